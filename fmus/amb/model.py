@@ -1,0 +1,91 @@
+"""Active magnetic bearing physics (physics.md section 2 and the ``amb_decay`` and
+``amb_negative_stiffness`` effects of section 4), one bearing, both axes.
+
+Before the failure instant the AMB is a spring-damper to the stator plus a static lift:
+``F = F_lift - k u - c u'``.  At ``t_fail`` it fails: the force vanishes instantly
+(baseline), or decays as ``exp(-(t - t_fail)/tau)`` (``amb_decay``), and the residual bias
+flux may add a destabilising ``+k_neg u`` (``amb_negative_stiffness``).
+
+The AMB has no states; over a communication step it returns the exact mean of its
+force along the predicted rotor motion ``u(s) = u0 + v0 s + a0 s^2/2``, so that a host
+holding the force over the step transfers the right impulse.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+# Gauss-Legendre 3-point rule on [0, 1]: exact for the quintic polynomials met here
+# (lift/spring/damper along a quadratic) and accurate to ~1e-9 for the decay factor.
+_GAUSS_NODES = (0.5 - math.sqrt(15.0) / 10.0, 0.5, 0.5 + math.sqrt(15.0) / 10.0)
+_GAUSS_WEIGHTS = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
+
+
+@dataclass
+class AmbParameters:
+    stiffness: float = 3.0e5         # k_amb, N/m per axis
+    damping: float = 600.0           # c_amb, N s/m per axis
+    lift_x: float = 0.0              # static lift F_lift, N (reference rig: half its weight)
+    lift_y: float = 42.45877290581794
+    t_fail: float = 0.05             # failure instant, s
+    decay_time: float = 0.0          # tau of amb_decay, s; 0 = instant failure (effect off)
+    negative_stiffness: float = 0.0  # k_neg of amb_negative_stiffness, N/m; 0 = off
+
+    @classmethod
+    def names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
+
+
+@dataclass
+class RotorMotion:
+    """Rotor displacement at the AMB node and its derivatives at the start of a step."""
+    x: float = 0.0
+    y: float = 0.0
+    vx: float = 0.0
+    vy: float = 0.0
+    ax: float = 0.0
+    ay: float = 0.0
+
+
+class Amb:
+    def __init__(self, params: AmbParameters | None = None):
+        self.params = params or AmbParameters()
+
+    def force(self, t: float, x: float, y: float, vx: float, vy: float) -> tuple[float, float]:
+        """AMB force on the rotor at time t (s) for displacement (m) and velocity (m/s)."""
+        p = self.params
+        fx = p.lift_x - p.stiffness * x - p.damping * vx
+        fy = p.lift_y - p.stiffness * y - p.damping * vy
+        if t < p.t_fail:
+            return fx, fy
+        if p.decay_time > 0.0:
+            factor = math.exp(-(t - p.t_fail) / p.decay_time)
+            fx, fy = fx * factor, fy * factor
+        else:
+            fx = fy = 0.0
+        return fx + p.negative_stiffness * x, fy + p.negative_stiffness * y
+
+    def mean_force(self, t: float, h: float, motion: RotorMotion) -> tuple[float, float]:
+        """Mean force over [t, t+h] along the predicted motion.  A step must not straddle
+        t_fail (the host is told the event time via ``next_event_time``)."""
+        mean_x = mean_y = 0.0
+        for node, weight in zip(_GAUSS_NODES, _GAUSS_WEIGHTS):
+            s = node * h
+            fx, fy = self.force(
+                t + s,
+                motion.x + motion.vx * s + 0.5 * motion.ax * s * s,
+                motion.y + motion.vy * s + 0.5 * motion.ay * s * s,
+                motion.vx + motion.ax * s, motion.vy + motion.ay * s)
+            mean_x += weight * fx
+            mean_y += weight * fy
+        return mean_x, mean_y
+
+    def get_state(self):
+        return None   # stateless
+
+    def set_state(self, saved):
+        pass
+
+    def next_event_time(self, t: float) -> float:
+        """The next instant where the force law changes discontinuously, s (inf: none)."""
+        return self.params.t_fail if t < self.params.t_fail else math.inf

@@ -1,0 +1,313 @@
+"""Backup (touchdown) bearing physics: contact with friction, inner race + balls + cage,
+outer race + mount (physics.md section 3 and the ``contact_friction`` / ``bb_offset``
+effects of section 4).
+
+Three inline mass-spring-damper systems from rotor to ground::
+
+    journal --contact (k_c, c_c, mu)--> inner race m_b --(k_b, c_b)--> mount m_mt --(k_mt, c_mt)--> anchor o
+
+Frames: x horizontal, y vertical up, gravity along -y; spin positive counter-clockwise
+about +z.  All quantities SI.
+
+Coupling over a communication step [t, t+h]: the journal's motion inside the step is
+modelled as the host predicts it (position, velocity, acceleration at t, see
+``JournalPrediction``), optionally corrected by the journal's *effective mass*: the
+contact force's change within the step then decelerates the predicted journal as it
+would a free mass.  The bearing returns the *mean* force and torque over the step
+(impulse / h), so that a host that holds them constant transfers the exact impulse.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ..stiff_integrator import IntegrationStats, integrate
+
+FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (physics.md)
+RACE_DRAG_SPIN_SCALE = 0.1   # rad/s, regularisation of the race's Coulomb drag
+
+# state layout: inner race (0-3), mount (4-7), race spin (8), journal (9-12), impulses (13-15)
+XB, YB, VXB, VYB, XM, YM, VXM, VYM, WB, XJ, YJ, VXJ, VYJ, IX, IY, IT = range(16)
+N_PHYSICAL = 9  # the bearing's own states; the rest live only inside one step
+JOURNAL_COLUMNS = [XJ, YJ, VXJ, VYJ]
+RACE_COLUMNS = [XB, YB, VXB, VYB]
+
+
+@dataclass
+class BackupBearingParameters:
+    """Parameters of one backup bearing; names follow the rig file's keys."""
+    clearance: float = 0.25e-3              # radial clearance R_airgap, m
+    journal_radius: float = 0.015           # R_j, m
+    contact_stiffness: float = 2.0e7        # k_c, N/m
+    contact_damping: float = 1500.0         # c_c, N s/m
+    inner_mass: float = 0.12                # m_b, kg
+    bearing_stiffness: float = 1.5e8        # k_b, N/m
+    bearing_damping: float = 300.0          # c_b, N s/m
+    mount_mass: float = 1.5                 # m_mt, kg
+    mount_stiffness: float = 5.0e7          # k_mt, N/m
+    mount_damping: float = 2000.0           # c_mt, N s/m
+    inner_race_inertia: float = 2.0e-5      # J_ir, kg m^2
+    inner_race_drag_torque: float = 0.005   # T_d, N m
+    inner_race_viscous_drag: float = 2.0e-6  # b_ir, N m s
+    friction_coefficient: float = 0.0       # mu of contact_friction, -; 0 = effect off
+    anchor_x: float = 0.0                   # housing anchor o (bb_offset), m; 0 = off
+    anchor_y: float = 0.0
+    gravity: float = 9.81                   # m/s^2
+
+    @classmethod
+    def names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
+
+    @property
+    def bore_radius(self) -> float:
+        return self.journal_radius + self.clearance
+
+
+@dataclass
+class JournalPrediction:
+    """The journal's motion over the coming step, as the host predicts it at its start.
+    ``effective_mass`` (kg) > 0 lets the contact force's change inside the step act on
+    the predicted journal; 0 (or inf) means the prediction is followed as given."""
+    x: float = 0.0
+    y: float = 0.0
+    vx: float = 0.0
+    vy: float = 0.0
+    ax: float = 0.0
+    ay: float = 0.0
+    spin: float = 0.0
+    effective_mass: float = 0.0
+
+
+@dataclass
+class ContactState:
+    """Instantaneous contact quantities (forces on the rotor / journal)."""
+    gap: float = 0.0            # clearance - |r_j - r_b|, m (negative: penetration)
+    normal_force: float = 0.0   # F_n >= 0, N
+    force_x: float = 0.0        # total contact force on the journal, N
+    force_y: float = 0.0
+    torque: float = 0.0         # friction torque on the rotor spin, N m
+    slip: float = 0.0           # slip velocity s, m/s
+
+
+@dataclass
+class StepResult:
+    mean_force_x: float
+    mean_force_y: float
+    mean_torque: float
+    contact: ContactState        # at the end of the step
+    min_gap: float               # smallest gap seen at the integrator's points, m
+    predicted_journal: tuple     # (x, y) of the in-step journal prediction at the step end, m
+
+
+@dataclass
+class BackupBearing:
+    """One backup bearing.  ``state`` holds [x_b, y_b, vx_b, vy_b, x_m, y_m, vx_m, vy_m,
+    omega_b] (m, m/s, rad/s); ``next_internal_step`` (s) is the error control's proposal
+    and is part of the state for exact save/restore."""
+    params: BackupBearingParameters = field(default_factory=BackupBearingParameters)
+    rtol: float = 1e-6
+    state: np.ndarray = None
+    next_internal_step: float = 1e-5
+    stats: IntegrationStats = field(default_factory=IntegrationStats)
+
+    def __post_init__(self):
+        if self.state is None:
+            self.state = self.equilibrium_state()
+        self._prepare()
+
+    # ----- set-up -----------------------------------------------------------------------
+    def _prepare(self):
+        """Cache the constant linear part of the Jacobian and the tolerance vector."""
+        p = self.params
+        jac = np.zeros((16, 16))
+        for pos, vel, other_pos, other_vel, m in ((XB, VXB, XM, VXM, p.inner_mass),
+                                                  (YB, VYB, YM, VYM, p.inner_mass)):
+            jac[pos, vel] = 1.0
+            jac[vel, pos] = -p.bearing_stiffness / m
+            jac[vel, vel] = -p.bearing_damping / m
+            jac[vel, other_pos] = p.bearing_stiffness / m
+            jac[vel, other_vel] = p.bearing_damping / m
+        for pos, vel, race_pos, race_vel in ((XM, VXM, XB, VXB), (YM, VYM, YB, VYB)):
+            m = p.mount_mass
+            jac[pos, vel] = 1.0
+            jac[vel, race_pos] = p.bearing_stiffness / m
+            jac[vel, race_vel] = p.bearing_damping / m
+            jac[vel, pos] = -(p.bearing_stiffness + p.mount_stiffness) / m
+            jac[vel, vel] = -(p.bearing_damping + p.mount_damping) / m
+        jac[XJ, VXJ] = jac[YJ, VYJ] = 1.0
+        self._linear_jacobian = jac
+        position_tol = 1e-4 * p.clearance
+        self._atol = np.array([position_tol] * 2 + [position_tol * 1e3] * 2
+                              + [position_tol] * 2 + [position_tol * 1e3] * 2 + [1e-3]
+                              + [position_tol] * 2 + [position_tol * 1e3] * 2
+                              + [1e-5, 1e-5, 1e-7])
+
+    def equilibrium_state(self) -> np.ndarray:
+        """Static equilibrium under gravity with no contact (physics.md section 3)."""
+        p = self.params
+        mount_y = p.anchor_y - (p.inner_mass + p.mount_mass) * p.gravity / p.mount_stiffness
+        race_y = mount_y - p.inner_mass * p.gravity / p.bearing_stiffness
+        state = np.zeros(N_PHYSICAL)
+        state[[XB, XM]] = p.anchor_x
+        state[YB], state[YM] = race_y, mount_y
+        return state
+
+    # ----- physics ----------------------------------------------------------------------
+    def contact(self, state: np.ndarray, journal_x, journal_y, journal_vx, journal_vy,
+                spin) -> ContactState:
+        """Contact force law of physics.md section 3 (normal) and 4 (contact_friction)."""
+        p = self.params
+        dx, dy = journal_x - state[XB], journal_y - state[YB]
+        distance = math.hypot(dx, dy)
+        gap = p.clearance - distance
+        if gap >= 0.0:
+            return ContactState(gap=gap)
+        nx, ny = dx / distance, dy / distance
+        dvx, dvy = journal_vx - state[VXB], journal_vy - state[VYB]
+        normal = p.contact_stiffness * (-gap) + p.contact_damping * (dvx * nx + dvy * ny)
+        if normal <= 0.0:
+            return ContactState(gap=gap)
+        tx, ty = -ny, nx
+        slip = dvx * tx + dvy * ty + spin * p.journal_radius - state[WB] * p.bore_radius
+        friction = -p.friction_coefficient * normal * math.tanh(slip / FRICTION_SLIP_SCALE)
+        return ContactState(gap=gap, normal_force=normal,
+                            force_x=-normal * nx + friction * tx,
+                            force_y=-normal * ny + friction * ty,
+                            torque=p.journal_radius * friction, slip=slip)
+
+    def race_derivatives(self, y: np.ndarray, contact: ContactState) -> list[float]:
+        """Time derivatives of the 9 bearing states for a given contact (section 3)."""
+        p = self.params
+        race_fx, race_fy = -contact.force_x, -contact.force_y
+        race_torque = -p.bore_radius / p.journal_radius * contact.torque
+        bx = p.bearing_stiffness * (y[XB] - y[XM]) + p.bearing_damping * (y[VXB] - y[VXM])
+        by = p.bearing_stiffness * (y[YB] - y[YM]) + p.bearing_damping * (y[VYB] - y[VYM])
+        mx = p.mount_stiffness * (y[XM] - p.anchor_x) + p.mount_damping * y[VXM]
+        my = p.mount_stiffness * (y[YM] - p.anchor_y) + p.mount_damping * y[VYM]
+        drag = (p.inner_race_drag_torque * math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
+                + p.inner_race_viscous_drag * y[WB])
+        return [y[VXB], y[VYB], (race_fx - bx) / p.inner_mass, (race_fy - by) / p.inner_mass - p.gravity,
+                y[VXM], y[VYM], (bx - mx) / p.mount_mass, (by - my) / p.mount_mass - p.gravity,
+                (race_torque - drag) / p.inner_race_inertia]
+
+    def _step_rhs(self, y: np.ndarray, prediction: JournalPrediction, contact_force_0):
+        c = self.contact(y, y[XJ], y[YJ], y[VXJ], y[VYJ], prediction.spin)
+        journal_ax, journal_ay = prediction.ax, prediction.ay
+        if prediction.effective_mass > 0.0 and math.isfinite(prediction.effective_mass):
+            journal_ax += (c.force_x - contact_force_0[0]) / prediction.effective_mass
+            journal_ay += (c.force_y - contact_force_0[1]) / prediction.effective_mass
+        return np.array(self.race_derivatives(y, c)
+                        + [y[VXJ], y[VYJ], journal_ax, journal_ay, c.force_x, c.force_y, c.torque])
+
+    def _contact_jacobian(self, y: np.ndarray, spin: float):
+        """d(force_x, force_y, torque on the journal)/d(r_j, v_j, omega_b) as a 3x5 array
+        (columns x_j, y_j, vx_j, vy_j, omega_b; r_b, v_b enter with the opposite sign),
+        or None out of contact.  Analytic and scalar: a finite-difference Jacobian would
+        cost 16 extra evaluations a step and numpy's small-array calls cost more than
+        the arithmetic here."""
+        p = self.params
+        dx, dy = y[XJ] - y[XB], y[YJ] - y[YB]
+        distance = math.hypot(dx, dy)
+        if distance <= p.clearance:
+            return None
+        nx, ny = dx / distance, dy / distance
+        tx, ty = -ny, nx
+        dvx, dvy = y[VXJ] - y[VXB], y[VYJ] - y[VYB]
+        kc, cc = p.contact_stiffness, p.contact_damping
+        normal = kc * (distance - p.clearance) + cc * (dvx * nx + dvy * ny)
+        if normal <= 0.0:
+            return None
+        # dn/dr = P/d with P = I - n n^T;  dt/dr = R P/d with R the +90 degree rotation
+        pxx, pxy, pyy = (1 - nx * nx) / distance, -nx * ny / distance, (1 - ny * ny) / distance
+        txx, txy, tyx, tyy = -pxy, -pyy, pxx, pxy          # rows of R P / d
+        dN_dx = kc * nx + cc * (dvx * pxx + dvy * pxy)
+        dN_dy = kc * ny + cc * (dvx * pxy + dvy * pyy)
+        slip = dvx * tx + dvy * ty + spin * p.journal_radius - y[WB] * p.bore_radius
+        th = math.tanh(slip / FRICTION_SLIP_SCALE)
+        mu = p.friction_coefficient
+        friction = -mu * normal * th
+        dF_dN = -mu * th
+        dF_ds = -mu * normal * (1.0 - th * th) / FRICTION_SLIP_SCALE
+        ds_dx = dvx * txx + dvy * tyx
+        ds_dy = dvx * txy + dvy * tyy
+        fric = (dF_dN * dN_dx + dF_ds * ds_dx, dF_dN * dN_dy + dF_ds * ds_dy,
+                dF_dN * cc * nx + dF_ds * tx, dF_dN * cc * ny + dF_ds * ty,
+                dF_ds * -p.bore_radius)
+        dN = (dN_dx, dN_dy, cc * nx, cc * ny, 0.0)
+        # force on journal: -N n + friction t
+        dn = ((pxx, pxy, 0.0, 0.0, 0.0), (pxy, pyy, 0.0, 0.0, 0.0))
+        dt = ((txx, txy, 0.0, 0.0, 0.0), (tyx, tyy, 0.0, 0.0, 0.0))
+        block = np.empty((3, 5))
+        for col in range(5):
+            block[0, col] = -nx * dN[col] - normal * dn[0][col] + tx * fric[col] + friction * dt[0][col]
+            block[1, col] = -ny * dN[col] - normal * dn[1][col] + ty * fric[col] + friction * dt[1][col]
+            block[2, col] = p.journal_radius * fric[col]
+        return block
+
+    def _step_jacobian(self, y: np.ndarray, prediction: JournalPrediction):
+        p = self.params
+        jac = self._linear_jacobian.copy()
+        drag_slope = (p.inner_race_drag_torque / RACE_DRAG_SPIN_SCALE
+                      * (1.0 - math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE) ** 2) + p.inner_race_viscous_drag)
+        jac[WB, WB] = -drag_slope / p.inner_race_inertia
+        contact_block = self._contact_jacobian(y, prediction.spin)
+        if contact_block is None:
+            return jac
+        block = np.zeros((3, 16))
+        block[:, JOURNAL_COLUMNS] = contact_block[:, :4]
+        block[:, RACE_COLUMNS] = -contact_block[:, :4]
+        block[:, WB] = contact_block[:, 4]
+        jac[VXB] -= block[0] / p.inner_mass
+        jac[VYB] -= block[1] / p.inner_mass
+        jac[WB] -= p.bore_radius / p.journal_radius * block[2] / p.inner_race_inertia
+        if prediction.effective_mass > 0.0 and math.isfinite(prediction.effective_mass):
+            jac[VXJ] += block[0] / prediction.effective_mass
+            jac[VYJ] += block[1] / prediction.effective_mass
+        jac[IX:IT + 1] = block
+        return jac
+
+    # ----- time stepping ----------------------------------------------------------------
+    def step(self, h: float, prediction: JournalPrediction) -> StepResult:
+        """Advance the bearing by h (s) with the journal predicted over the step."""
+        y0 = np.concatenate([self.state, [prediction.x, prediction.y, prediction.vx,
+                                          prediction.vy, 0.0, 0.0, 0.0]])
+        c0 = self.contact(self.state, prediction.x, prediction.y, prediction.vx,
+                          prediction.vy, prediction.spin)
+        force_0 = (c0.force_x, c0.force_y)
+        y1, self.next_internal_step = integrate(
+            lambda y: self._step_rhs(y, prediction, force_0),
+            lambda y: self._step_jacobian(y, prediction),
+            y0, h, self.next_internal_step, self.rtol, self._atol, stats=self.stats)
+        self.state = y1[:N_PHYSICAL].copy()
+        end_contact = self.contact(self.state, y1[XJ], y1[YJ], y1[VXJ], y1[VYJ], prediction.spin)
+        return StepResult(mean_force_x=y1[IX] / h, mean_force_y=y1[IY] / h, mean_torque=y1[IT] / h,
+                          contact=end_contact, min_gap=min(c0.gap, end_contact.gap),
+                          predicted_journal=(y1[XJ], y1[YJ]))
+
+    # ----- state for FMU save/restore ---------------------------------------------------
+    def get_state(self):
+        return (self.state.copy(), self.next_internal_step)
+
+    def set_state(self, saved):
+        state, self.next_internal_step = saved
+        self.state = state.copy()
+
+    # ----- outputs ----------------------------------------------------------------------
+    def mount_force(self) -> tuple[float, float]:
+        """Load-cell force F_mount = k_mt (r_m - o) + c_mt v_m, N (physics.md section 3)."""
+        p, s = self.params, self.state
+        return (p.mount_stiffness * (s[XM] - p.anchor_x) + p.mount_damping * s[VXM],
+                p.mount_stiffness * (s[YM] - p.anchor_y) + p.mount_damping * s[VYM])
+
+    def energy(self) -> float:
+        """Kinetic + elastic + gravitational energy of the race, mount and race spin, J
+        (gravity potential zero at y = 0)."""
+        p, s = self.params, self.state
+        kinetic = 0.5 * p.inner_mass * (s[VXB] ** 2 + s[VYB] ** 2) \
+            + 0.5 * p.mount_mass * (s[VXM] ** 2 + s[VYM] ** 2) + 0.5 * p.inner_race_inertia * s[WB] ** 2
+        elastic = 0.5 * p.bearing_stiffness * ((s[XB] - s[XM]) ** 2 + (s[YB] - s[YM]) ** 2) \
+            + 0.5 * p.mount_stiffness * ((s[XM] - p.anchor_x) ** 2 + (s[YM] - p.anchor_y) ** 2)
+        gravity = p.gravity * (p.inner_mass * s[YB] + p.mount_mass * s[YM])
+        return kinetic + elastic + gravity

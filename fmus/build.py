@@ -1,0 +1,128 @@
+"""Build the three FMUs with pythonfmu and complete their model descriptions.
+
+pythonfmu packs the FMI face script, a copy of the ``fmus`` package (the physics) and
+its own runtime into the FMU.  Two things are done on top of it:
+
+* the face script is packed under a unique module name (``rotordrop_rotor_fmu`` ...):
+  all Python FMUs in a process share one interpreter and import their script by name,
+  so three FMUs whose scripts were all called ``fmu`` would collide;
+* modelDescription.xml gets what pythonfmu does not write: a unit on every Real,
+  UnitDefinitions, the outputs' direct dependencies on inputs, the default experiment.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree
+
+from pythonfmu.builder import FmuBuilder
+
+from .units import BASE_UNITS
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+FMU_SOURCES = {  # FMU file stem: (face script, module name inside the FMU, face class)
+    "rotor": ("rotor/fmu.py", "rotordrop_rotor_fmu", "RotorFmu"),
+    "backup_bearing": ("backup_bearing/fmu.py", "rotordrop_backup_bearing_fmu", "BackupBearingFmu"),
+    "amb": ("amb/fmu.py", "rotordrop_amb_fmu", "AmbFmu"),
+}
+DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "0.45", "stepSize": "2e-05", "tolerance": "1e-06"}
+
+
+def face_class(kind: str):
+    """The FMI face class of an FMU kind (imported from the source tree)."""
+    import importlib
+    script, _, class_name = FMU_SOURCES[kind]
+    module = importlib.import_module("fmus." + script[:-3].replace("/", "."))
+    return getattr(module, class_name)
+
+
+def build_fmus(out_dir: str | Path) -> dict[str, Path]:
+    """Write rotor.fmu, backup_bearing.fmu and amb.fmu into out_dir; return their paths."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return {kind: build_fmu(kind, out_dir / f"{kind}.fmu") for kind in FMU_SOURCES}
+
+
+def build_fmu(kind: str, destination: Path) -> Path:
+    script, module_name, _ = FMU_SOURCES[kind]
+    with tempfile.TemporaryDirectory(prefix="rotordrop_build_") as tmp:
+        tmp = Path(tmp)
+        packed_script = tmp / f"{module_name}.py"
+        shutil.copy2(PACKAGE_DIR / script, packed_script)
+        package_copy = tmp / "fmus"
+        shutil.copytree(PACKAGE_DIR, package_copy, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py"))
+        built = Path(FmuBuilder.build_FMU(packed_script, dest=tmp / "out.fmu", project_files=[package_copy],
+                                          canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+                                          canHandleVariableCommunicationStepSize=True))
+        partial = destination.with_suffix(".fmu.partial")
+        _rewrite_with_complete_description(built, partial, face_class(kind))
+        os.replace(partial, destination)  # never leave a half-written FMU behind
+    return destination
+
+
+def _rewrite_with_complete_description(source: Path, target: Path, face) -> None:
+    with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                data = complete_model_description(data, face)
+            zout.writestr(item, data)
+
+
+def complete_model_description(xml_bytes: bytes, face) -> bytes:
+    """Add units, UnitDefinitions, output dependencies and the default experiment."""
+    root = ElementTree.fromstring(xml_bytes)
+    ports = {p.name: p for p in face(instance_name="describe").ports}
+    variables = root.find("ModelVariables")
+    index_of = {}
+    used_units = set()
+    for index, var in enumerate(variables.findall("ScalarVariable"), start=1):
+        name = var.get("name")
+        index_of[name] = index
+        real = var.find("Real")
+        port = ports.get(name)
+        if real is not None and port is not None:
+            real.set("unit", port.unit)
+            used_units.add(port.unit)
+    _insert_unit_definitions(root, sorted(used_units))
+    _set_default_experiment(root)
+    _write_output_dependencies(root, ports, index_of)
+    ElementTree.indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="utf-8")
+
+
+def _insert_unit_definitions(root, units):
+    definitions = ElementTree.Element("UnitDefinitions")
+    for unit in units:
+        element = ElementTree.SubElement(definitions, "Unit", name=unit)
+        exponents = BASE_UNITS[unit]
+        ElementTree.SubElement(element, "BaseUnit", {k: str(v) for k, v in exponents.items()})
+    # FMI 2.0 element order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, ...
+    position = list(root).index(root.find("CoSimulation")) + 1
+    root.insert(position, definitions)
+
+
+def _set_default_experiment(root):
+    experiment = root.find("DefaultExperiment")
+    if experiment is None:
+        experiment = ElementTree.Element("DefaultExperiment")
+        root.insert(list(root).index(root.find("ModelVariables")), experiment)
+    for key, value in DEFAULT_EXPERIMENT.items():
+        experiment.set(key, value)
+
+
+def _write_output_dependencies(root, ports, index_of):
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = ElementTree.SubElement(structure, "Outputs")
+    initial = ElementTree.SubElement(structure, "InitialUnknowns")
+    for name, port in ports.items():
+        if port.causality != "output":
+            continue
+        deps = " ".join(str(index_of[d]) for d in port.depends_on)
+        ElementTree.SubElement(outputs, "Unknown", index=str(index_of[name]), dependencies=deps)
+        ElementTree.SubElement(initial, "Unknown", index=str(index_of[name]), dependencies=deps)

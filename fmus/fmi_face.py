@@ -1,0 +1,149 @@
+"""The thin FMI face shared by the three FMUs.
+
+Each FMU class declares its ports in ``setup()`` (``add_parameter``, ``add_input``,
+``add_output``, each with unit and description, as OpenMDAO components declare theirs),
+builds its physics object from the parameter values in ``build_model()`` and moves it
+forward in ``compute(t, h)``.  This base class does the FMI bookkeeping once: value
+references, start values, FMU state save/restore (complete physics state, numpy arrays
+included, deep-copied) and state serialisation.
+
+The port table (``ports``) is also what ``fmus.build`` uses to write units,
+descriptions and output dependencies into modelDescription.xml, which pythonfmu itself
+does not emit.
+"""
+from __future__ import annotations
+
+import pickle
+from dataclasses import dataclass
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.enums import Fmi2Initial
+
+
+@dataclass(frozen=True)
+class Port:
+    name: str
+    causality: str       # "parameter", "input" or "output"
+    unit: str
+    description: str
+    start: float = 0.0
+    depends_on: tuple[str, ...] = ()   # inputs this output depends on directly (feedthrough)
+
+
+class PortedSlave(Fmi2Slave):
+    """Base of the rotordrop FMUs: declare ports in ``setup``, work in ``compute``."""
+
+    model_name = "rotordrop_component"   # the FMU's modelIdentifier; subclasses set theirs
+    author = "rotordrop"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.modelName = self.model_name
+        self.ports: list[Port] = []
+        self.values: dict[str, float] = {}
+        self.model = None
+        self.time = 0.0
+        self.setup()
+        for port in self.ports:
+            self._register(port)
+
+    # ----- declaration (called from setup) --------------------------------------------
+    def add_parameter(self, name: str, start: float, unit: str, description: str):
+        self._declare(Port(name, "parameter", unit, description, float(start)))
+
+    def add_input(self, name: str, unit: str, description: str, start: float = 0.0):
+        self._declare(Port(name, "input", unit, description, float(start)))
+
+    def add_output(self, name: str, unit: str, description: str, depends_on: tuple[str, ...] = ()):
+        self._declare(Port(name, "output", unit, description, 0.0, tuple(depends_on)))
+
+    def _declare(self, port: Port):
+        if port.name in self.values:
+            raise ValueError(f"port {port.name!r} declared twice")
+        self.ports.append(port)
+        self.values[port.name] = port.start
+
+    def _register(self, port: Port):
+        name = port.name
+        if port.depends_on:  # direct feedthrough: evaluated from the inputs set now
+            getter = lambda: self.live_output(name)  # noqa: E731
+        else:
+            getter = lambda: self.values[name]  # noqa: E731 - closures over the port name
+        if port.causality == "output":
+            var = Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                       description=port.description, getter=getter)
+        else:
+            causality = Fmi2Causality.parameter if port.causality == "parameter" else Fmi2Causality.input
+            variability = Fmi2Variability.fixed if port.causality == "parameter" else Fmi2Variability.continuous
+            var = Real(name, causality=causality, variability=variability,
+                       initial=Fmi2Initial.exact if port.causality == "parameter" else None,
+                       description=port.description, getter=getter,
+                       setter=lambda value: self.values.__setitem__(name, float(value)))
+        self.register_variable(var, nested=False)
+
+    # ----- what subclasses implement --------------------------------------------------
+    def setup(self):
+        raise NotImplementedError
+
+    def build_model(self):
+        """Return the physics object built from the parameter values."""
+        raise NotImplementedError
+
+    def compute(self, t: float, h: float):
+        """Advance the physics from t by h (s), reading inputs and writing outputs."""
+        raise NotImplementedError
+
+    def update_outputs(self, t: float):
+        """Write the outputs for the current state (called after initialisation)."""
+
+    def live_output(self, name: str) -> float:
+        """Value of a feedthrough output (one declared with ``depends_on``) for the
+        inputs as they are set now, at the current time ``self.time``."""
+        raise NotImplementedError
+
+    # ----- FMI life cycle ---------------------------------------------------------------
+    def parameter_values(self) -> dict[str, float]:
+        return {p.name: self.values[p.name] for p in self.ports if p.causality == "parameter"}
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+
+    def exit_initialization_mode(self):
+        self.model = self.build_model()
+        self.update_outputs(self.time)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if step_size <= 0.0:
+            self.log(f"do_step with non-positive step size {step_size}")
+            return False
+        self.compute(current_time, step_size)
+        self.time = current_time + step_size
+        return True
+
+    def _get_fmu_state(self):
+        # the physics object's get_state() copies every mutable array it owns; its
+        # constant matrices are rebuilt from the parameters, so they are not copied here
+        return {"values": dict(self.values), "model": self.model.get_state(), "time": self.time}
+
+    def _set_fmu_state(self, state):
+        self.values = dict(state["values"])
+        self.model.set_state(state["model"])
+        self.time = state["time"]
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        return pickle.dumps(state)
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        return pickle.loads(state)
+
+    # ----- helpers for compute ----------------------------------------------------------
+    def read(self, *names: str) -> list[float]:
+        return [self.values[n] for n in names]
+
+    def write(self, outputs: dict[str, float]):
+        for name, value in outputs.items():
+            self.values[name] = float(value)

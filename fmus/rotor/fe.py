@@ -1,0 +1,345 @@
+"""Rotor finite-element model: Timoshenko beam elements with rigid disks.
+
+Plain numbers in, numpy matrices out; no import from the ``rotordrop`` package, because
+this module is bundled inside the rotor FMU.  SI units throughout.
+
+Frames and degrees of freedom
+-----------------------------
+z runs along the rotor from end A (z = 0) to end B (z = L); x is horizontal, y is
+vertical (up, gravity along -y); spin Omega is positive counter-clockwise about +z
+(from +x towards +y).  Every node carries 4 lateral DOF, in this order::
+
+    q[4*i + 0] = x_i        lateral displacement along x, m
+    q[4*i + 1] = y_i        lateral displacement along y, m
+    q[4*i + 2] = theta_x_i  small rotation of the cross-section about +x, rad
+    q[4*i + 3] = theta_y_i  small rotation of the cross-section about +y, rad
+
+The rotations are right-handed rotations about the axes, so in the Euler-Bernoulli
+(no shear) limit ``theta_y = +dx/dz`` and ``theta_x = -dy/dz``.  (A rotation about +x
+turns the +z axis towards -y.)  With shear, ``dx/dz - theta_y`` and ``dy/dz + theta_x``
+are the shear strains.
+
+Equations of motion: ``M q'' + (C + Omega G) q' + K q = f`` with ``C = beta K`` (shaft
+damping) and G the gyroscopic matrix for unit spin (skew-symmetric).  For a rigid disk,
+G couples the rotations as ``G[theta_x, theta_y] = +Ip`` and ``G[theta_y, theta_x] = -Ip``,
+which follows from the angular momentum ``Ip Omega (theta_y, -theta_x, 1) +
+Id (theta_x', theta_y', 0)``; with it, forward whirl (orbit in the sense of the spin)
+stiffens with positive spin.
+
+How the matrices are built
+--------------------------
+The rotor is axisymmetric, so each bending plane is the same planar Timoshenko beam in
+the coordinates (w, psi), psi the bending rotation in the sense of the slope dw/dz:
+
+    x-z plane: w = x, psi = +theta_y        y-z plane: w = y, psi = -theta_x
+
+Planar element matrices come from the interdependent (exact static) Timoshenko shape
+functions, integrated with 4-point Gauss quadrature (exact: the integrands are degree-6
+polynomials).  They are expanded to the 4N DOF by the two plane maps ``P_x`` and ``P_y``
+(``P_y`` carries the sign of ``theta_x``); the gyroscopic matrix couples the planes,
+``G = P_x G_p P_y^T - P_y G_p P_x^T`` with ``G_p`` the planar polar-inertia matrix.
+
+Whirl frequencies use the exact complex form of the same equations: with
+``r = q_x + i q_y`` (q_x, q_y the planar coordinates), ``M_p r'' + (C_p - i Omega G_p) r' +
+K_p r = 0``; a root ``e^{lambda t}`` with Im(lambda) > 0 is forward whirl, < 0 backward.
+This needs isotropic supports (the same in x and y), as whirl_frequencies takes.  It is
+solved in the complete (untruncated) basis of the free shaft's undamped modes, with the
+rigid-body modes' stiffness set to exactly zero, so that round-off cannot give a free rotor
+spurious low frequencies.  Frequencies reported are damped, |Im lambda|.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+DOF_PER_NODE = 4
+STATION_TOLERANCE = 1e-9   # m: a station closer than this to a node is at that node
+_GAUSS_POINTS, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(4)
+
+
+@dataclass(frozen=True)
+class DiskSpec:
+    """A rigid disk lumped at the node at z."""
+    z: float      # axial position, m
+    mass: float   # kg
+    Ip: float     # polar moment of inertia, kg m^2
+    Id: float     # diametral moment of inertia (about a diameter through its centre), kg m^2
+
+
+@dataclass(eq=False)
+class RotorFE:
+    """Assembled rotor model (see the module docstring for the DOF convention)."""
+    node_z: np.ndarray   # (N,) node axial positions, m, increasing
+    M: np.ndarray        # (4N, 4N) mass matrix, kg / kg m^2
+    K: np.ndarray        # (4N, 4N) stiffness matrix, N/m / N m/rad
+    G: np.ndarray        # (4N, 4N) gyroscopic matrix for unit spin (1 rad/s), kg m^2
+    C: np.ndarray        # (4N, 4N) shaft damping, damping_beta * K, N s/m
+    polar_inertia: float  # J_p of the whole rotor (shaft + disks), kg m^2
+    mass: float           # total mass, kg
+    planar_M: np.ndarray  # (2N, 2N) planar (w, psi) matrices the 4N ones are built from
+    planar_K: np.ndarray
+    planar_G: np.ndarray  # planar polar-inertia matrix
+    planar_gravity_per_g: np.ndarray  # (2N,) planar consistent weight per unit g, kg (m)
+    damping_beta: float   # s
+
+    @property
+    def n_nodes(self) -> int:
+        return len(self.node_z)
+
+    @property
+    def n_dofs(self) -> int:
+        return DOF_PER_NODE * self.n_nodes
+
+    def node_index(self, z: float) -> int:
+        """Index of the node at z, m; ValueError if no node lies within 1e-9 m."""
+        nearest = int(np.argmin(np.abs(self.node_z - z)))
+        if abs(self.node_z[nearest] - z) > STATION_TOLERANCE:
+            raise ValueError(f"no rotor node at z = {z} m (nearest at {self.node_z[nearest]} m)")
+        return nearest
+
+    def dofs(self, node: int) -> tuple[int, int, int, int]:
+        """Global indices of (x, y, theta_x, theta_y) of a node."""
+        if not 0 <= node < self.n_nodes:
+            raise IndexError(f"node {node} out of range 0..{self.n_nodes - 1}")
+        first = DOF_PER_NODE * node
+        return first, first + 1, first + 2, first + 3
+
+    def gravity_force(self, g: float) -> np.ndarray:
+        """Consistent nodal load vector of the rotor's weight, gravity g (m/s^2) along -y.
+        N on displacements, N m on rotations."""
+        _, plane_y = plane_maps(self.n_nodes)
+        return plane_y @ (-g * self.planar_gravity_per_g)
+
+    def rigid_body_basis(self, z_ref: float) -> np.ndarray:
+        """(4N, 4) rigid-body motions: x and y translation at z_ref, unit theta_x and unit
+        theta_y tilt about the point at z_ref.  ``T.T @ M @ T`` is the rigid rotor's mass
+        matrix in the coordinates (x, y, theta_x, theta_y) of the point z_ref."""
+        plane_x, plane_y = plane_maps(self.n_nodes)
+        translation = np.zeros(2 * self.n_nodes)
+        translation[0::2] = 1.0
+        tilt = np.zeros(2 * self.n_nodes)
+        tilt[0::2] = self.node_z - z_ref     # w = psi (z - z_ref), psi = 1
+        tilt[1::2] = 1.0
+        # theta_x = +1 is psi_y = -1 in the y-z plane (theta_x = -dy/dz)
+        columns = [plane_x @ translation, plane_y @ translation, -(plane_y @ tilt), plane_x @ tilt]
+        return np.column_stack(columns)
+
+
+# ----- planar Timoshenko element ----------------------------------------------------
+
+def shear_coefficient_solid_circle(nu: float) -> float:
+    """Timoshenko shear coefficient of a solid circular section, kappa = 6(1+nu)/(7+6nu)."""
+    return 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)
+
+
+def timoshenko_shape_functions(xi: np.ndarray, length: float, phi: float):
+    """Interdependent Timoshenko shape functions at xi = s/length in [0, 1].
+
+    phi = 12 E I / (kappa G A length^2).  Returns (N_w, N_psi, dN_w/ds, dN_psi/ds), each
+    of shape (len(xi), 4), for planar element DOF (w1, psi1, w2, psi2).  They solve the
+    unloaded Timoshenko beam exactly, so the shear strain dw/ds - psi is constant."""
+    xi = np.asarray(xi, dtype=float)[:, None]
+    L, d = length, 1.0 + phi
+    x2, x3 = xi ** 2, xi ** 3
+    n_w = np.hstack([1 - 3 * x2 + 2 * x3 + (1 - xi) * phi,
+                     L * (xi - 2 * x2 + x3 + (xi - x2) * phi / 2),
+                     3 * x2 - 2 * x3 + xi * phi,
+                     L * (-x2 + x3 - (xi - x2) * phi / 2)]) / d
+    n_psi = np.hstack([6 * (x2 - xi) / L,
+                       1 - 4 * xi + 3 * x2 + (1 - xi) * phi,
+                       6 * (xi - x2) / L,
+                       -2 * xi + 3 * x2 + xi * phi]) / d
+    dn_w = np.hstack([(-6 * xi + 6 * x2 - phi) / L,
+                      1 - 4 * xi + 3 * x2 + (1 - 2 * xi) * phi / 2,
+                      (6 * xi - 6 * x2 + phi) / L,
+                      -2 * xi + 3 * x2 - (1 - 2 * xi) * phi / 2]) / d
+    dn_psi = np.hstack([6 * (2 * xi - 1) / L ** 2,
+                        (-4 + 6 * xi - phi) / L,
+                        6 * (1 - 2 * xi) / L ** 2,
+                        (-2 + 6 * xi + phi) / L]) / d
+    return n_w, n_psi, dn_w, dn_psi
+
+
+@dataclass(frozen=True)
+class _Section:
+    """Shaft section and material: the per-length properties an element needs."""
+    E: float; shear_modulus: float; rho: float; area: float; second_moment: float; kappa: float
+
+    @classmethod
+    def solid_circle(cls, diameter: float, E: float, nu: float, rho: float) -> "_Section":
+        return cls(E=E, shear_modulus=E / (2 * (1 + nu)), rho=rho,
+                   area=math.pi * diameter ** 2 / 4, second_moment=math.pi * diameter ** 4 / 64,
+                   kappa=shear_coefficient_solid_circle(nu))
+
+
+def planar_element_matrices(length: float, section: _Section):
+    """Planar element (4x4) mass (translation + rotary inertia), stiffness, polar-inertia
+    (gyroscopic, unit spin) matrices and the consistent load vector of unit line load
+    (4,), for DOF (w1, psi1, w2, psi2)."""
+    s = section
+    phi = 12 * s.E * s.second_moment / (s.kappa * s.shear_modulus * s.area * length ** 2)
+    xi = (_GAUSS_POINTS + 1) / 2
+    weights = _GAUSS_WEIGHTS * length / 2           # ds = length/2 dxi_gauss
+    n_w, n_psi, dn_w, dn_psi = timoshenko_shape_functions(xi, length, phi)
+    shear_strain = dn_w - n_psi
+
+    def integral(a, b, per_length):
+        return per_length * (a.T * weights) @ b
+
+    mass = integral(n_w, n_w, s.rho * s.area) + integral(n_psi, n_psi, s.rho * s.second_moment)
+    stiffness = (integral(dn_psi, dn_psi, s.E * s.second_moment)
+                 + integral(shear_strain, shear_strain, s.kappa * s.shear_modulus * s.area))
+    polar = integral(n_psi, n_psi, s.rho * 2 * s.second_moment)   # polar area moment J = 2I
+    unit_load = n_w.T @ weights
+    return mass, stiffness, polar, unit_load
+
+
+# ----- mesh and assembly ------------------------------------------------------------
+
+def build_mesh(length: float, station_z: Sequence[float], max_element_length: float) -> np.ndarray:
+    """Node positions, m: both ends and every station, each interval split into equal
+    elements no longer than max_element_length."""
+    if length <= 0 or max_element_length <= 0:
+        raise ValueError("length and max_element_length must be positive")
+    for z in station_z:
+        if not -STATION_TOLERANCE <= z <= length + STATION_TOLERANCE:
+            raise ValueError(f"station z = {z} m is off the shaft (0..{length} m)")
+    key_points = [0.0]
+    for z in sorted([*station_z, length]):
+        z = min(max(float(z), 0.0), length)
+        if z - key_points[-1] > STATION_TOLERANCE:
+            key_points.append(z)
+        elif z == length:          # snap a station within tolerance of the end onto it
+            key_points[-1] = length
+    nodes = [0.0]
+    for start, end in zip(key_points[:-1], key_points[1:]):
+        # the 1e-12 keeps an interval of exactly k * max_element_length at k elements
+        count = max(1, math.ceil((end - start) / max_element_length - 1e-12))
+        nodes.extend(np.linspace(start, end, count + 1)[1:])
+    return np.asarray(nodes)
+
+
+def plane_maps(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """(4N, 2N) maps from planar (w, psi) coordinates to the global DOF: the x-z plane
+    (x = w, theta_y = psi) and the y-z plane (y = w, theta_x = -psi)."""
+    plane_x = np.zeros((DOF_PER_NODE * n_nodes, 2 * n_nodes))
+    plane_y = np.zeros_like(plane_x)
+    for node in range(n_nodes):
+        plane_x[4 * node + 0, 2 * node] = 1.0
+        plane_x[4 * node + 3, 2 * node + 1] = 1.0
+        plane_y[4 * node + 1, 2 * node] = 1.0
+        plane_y[4 * node + 2, 2 * node + 1] = -1.0
+    return plane_x, plane_y
+
+
+def _assemble_planar(node_z: np.ndarray, section: _Section, disks: Sequence[DiskSpec]):
+    size = 2 * len(node_z)
+    mass, stiffness, polar = (np.zeros((size, size)) for _ in range(3))
+    weight = np.zeros(size)
+    for element, element_length in enumerate(np.diff(node_z)):
+        m_e, k_e, g_e, load_e = planar_element_matrices(element_length, section)
+        span = slice(2 * element, 2 * element + 4)
+        mass[span, span] += m_e
+        stiffness[span, span] += k_e
+        polar[span, span] += g_e
+        weight[span] += section.rho * section.area * load_e
+    for disk in disks:
+        node = int(np.argmin(np.abs(node_z - disk.z)))
+        if abs(node_z[node] - disk.z) > STATION_TOLERANCE:
+            raise ValueError(f"disk at z = {disk.z} m is not at a node; pass it in station_z")
+        mass[2 * node, 2 * node] += disk.mass
+        mass[2 * node + 1, 2 * node + 1] += disk.Id
+        polar[2 * node + 1, 2 * node + 1] += disk.Ip
+        weight[2 * node] += disk.mass
+    return mass, stiffness, polar, weight
+
+
+def build_rotor_fe(length: float, diameter: float, E: float, nu: float, rho: float,
+                   damping_beta: float, disks: Sequence[DiskSpec], station_z: Sequence[float],
+                   max_element_length: float = 0.05) -> RotorFE:
+    """Assemble the rotor: uniform solid shaft (length, diameter in m; E in Pa; nu; rho in
+    kg/m^3), stiffness-proportional damping damping_beta (s), rigid disks, nodes at every
+    station (the disks' z are added to station_z) and at most max_element_length (m)
+    apart."""
+    section = _Section.solid_circle(diameter, E, nu, rho)
+    node_z = build_mesh(length, [*station_z, *(d.z for d in disks)], max_element_length)
+    planar_m, planar_k, planar_g, weight = _assemble_planar(node_z, section, disks)
+    plane_x, plane_y = plane_maps(len(node_z))
+
+    def both_planes(planar):
+        return plane_x @ planar @ plane_x.T + plane_y @ planar @ plane_y.T
+
+    stiffness = both_planes(planar_k)
+    gyroscopic = plane_x @ planar_g @ plane_y.T - plane_y @ planar_g @ plane_x.T
+    shaft_mass = rho * section.area * length
+    shaft_polar = rho * 2 * section.second_moment * length
+    return RotorFE(node_z=node_z, M=both_planes(planar_m), K=stiffness, G=gyroscopic,
+                   C=damping_beta * stiffness,
+                   polar_inertia=shaft_polar + sum(d.Ip for d in disks),
+                   mass=shaft_mass + sum(d.mass for d in disks),
+                   planar_M=planar_m, planar_K=planar_k, planar_G=planar_g,
+                   planar_gravity_per_g=weight, damping_beta=damping_beta)
+
+
+# ----- whirl frequencies -------------------------------------------------------------
+
+def complex_whirl_eigenvalues(fe: RotorFE, speed: float, support_nodes: Sequence[int] = (),
+                              support_stiffness: float = 0.0,
+                              support_damping: float = 0.0) -> np.ndarray:
+    """All eigenvalues lambda (1/s) of the complex-coordinate equations
+    ``M_p r'' + (C_p + C_s - i speed G_p) r' + (K_p + K_s) r = 0`` (r = q_x + i q_y):
+    Im(lambda) > 0 forward whirl, < 0 backward.  Supports are isotropic springs and
+    dampers (N/m, N s/m, per axis) on the translations of support_nodes; speed in rad/s.
+
+    Solved in the complete basis of the free shaft's undamped modes (no truncation):
+    unit modal mass keeps the state matrix well scaled, and the rigid-body modes get
+    exactly zero stiffness, where round-off would otherwise give them spurious
+    frequencies of order sqrt(machine eps) * (highest shaft frequency)."""
+    squared, modes = _free_undamped_modes(fe)
+    support = np.zeros(len(squared))
+    for node in support_nodes:
+        support[2 * node] = 1.0                      # translation w of that node
+    support_shape = modes.T * support @ modes        # Phi^T S Phi, S the support pattern
+    stiffness = np.diag(squared) + support_stiffness * support_shape
+    damping = (np.diag(fe.damping_beta * squared) + support_damping * support_shape
+               - 1j * speed * (modes.T @ fe.planar_G @ modes))
+    size = len(squared)
+    state = np.block([[np.zeros((size, size)), np.eye(size)], [-stiffness, -damping]])
+    return np.linalg.eigvals(state)
+
+
+def _free_undamped_modes(fe: RotorFE, rigid_body_tolerance: float = 1e-7):
+    """Squared natural frequencies (rad^2/s^2) and mass-normalised planar modes of the
+    free-free, non-spinning shaft.  Those below rigid_body_tolerance times the highest
+    frequency are rigid-body modes, set to exactly zero (their computed value is
+    round-off, ~1e-8 of the highest)."""
+    # numpy only (the FMU need not ship scipy): K phi = w^2 M phi via M = L L^T
+    cholesky = np.linalg.cholesky(fe.planar_M)
+    inverse = np.linalg.inv(cholesky)
+    squared, vectors = np.linalg.eigh(inverse @ fe.planar_K @ inverse.T)
+    modes = inverse.T @ vectors
+    rigid = squared < (rigid_body_tolerance * math.sqrt(max(squared.max(), 0.0))) ** 2
+    squared[rigid] = 0.0
+    return squared, modes
+
+
+def whirl_frequencies(fe: RotorFE, speed: float, support_nodes: Sequence[int] = (),
+                      support_stiffness: float = 0.0, support_damping: float = 0.0,
+                      n: int = 8, zero_tolerance: float = 1e-6,
+                      max_damping_ratio: float = 0.95) -> list[tuple[float, str]]:
+    """The n lowest damped whirl frequencies |Im lambda| (rad/s) at spin speed (rad/s),
+    each with 'forward' or 'backward', sorted by frequency.
+
+    Left out: rigid-body roots (frequency below zero_tolerance, rad/s) and overdamped
+    roots (damping ratio -Re/|lambda| above max_damping_ratio): C = beta K overdamps the
+    high shaft modes, and in the complex form the gyroscopic term gives their real roots
+    a small imaginary part that is not a whirl frequency."""
+    eigenvalues = complex_whirl_eigenvalues(fe, speed, support_nodes, support_stiffness,
+                                            support_damping)
+    modes = [(float(abs(lam.imag)), "forward" if lam.imag > 0 else "backward")
+             for lam in eigenvalues
+             if abs(lam.imag) > zero_tolerance and -lam.real < max_damping_ratio * abs(lam)]
+    return sorted(modes)[:n]

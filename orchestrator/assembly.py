@@ -1,0 +1,117 @@
+"""Assemble the drop system (rotor + 2 backup bearings + 2 AMBs) from a rig and a model.
+
+This is the only place that maps rig keys and catalog effects to FMU parameters; the
+masters then know the FMUs only through the connections made here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from rotordrop.effects import get_effect
+from rotordrop.model_file import ModelSpec
+from rotordrop.rig import Rig
+
+from .system import Component, Connection, SystemDescription
+
+BEARING_PARAMETER_KEYS = (
+    "clearance", "journal_radius", "contact_stiffness", "contact_damping", "inner_mass",
+    "bearing_stiffness", "bearing_damping", "mount_mass", "mount_stiffness", "mount_damping",
+    "inner_race_inertia", "inner_race_drag_torque", "inner_race_viscous_drag")
+JOURNAL_SIGNALS = ("x", "y", "vx", "vy", "ax", "ay")
+PLANES = ("A", "B")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    speed0: float
+    t_fail: float
+    t_end: float
+
+    @classmethod
+    def of_rig(cls, rig: Rig, speed0=None, t_fail=None, t_end=None) -> "Scenario":
+        s = rig.scenario
+        return cls(s.speed0 if speed0 is None else float(speed0),
+                   s.t_fail if t_fail is None else float(t_fail),
+                   s.t_end if t_end is None else float(t_end))
+
+
+def rotor_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str, float]:
+    from fmus.rotor.fmu import DISK_SLOTS
+    if len(rig.disks) > DISK_SLOTS:
+        raise ValueError(f"{rig.source}: the rotor FMU holds {DISK_SLOTS} disks, the rig has {len(rig.disks)}")
+    params = {"length": rig.shaft.length, "diameter": rig.shaft.diameter, "E": rig.material.E,
+              "nu": rig.material.nu, "rho": rig.material.rho, "damping_beta": rig.shaft.damping_beta,
+              "gravity": rig.gravity, "speed0": scenario.speed0, "t_fail": scenario.t_fail,
+              "support_stiffness": rig.amb_model.stiffness, "load_z": rig.load_station_z,
+              "flexible": 0.0 if model.rigid else 1.0}
+    for station, table in (("bearing", rig.backup_bearings), ("amb", rig.ambs), ("sensor", rig.sensors)):
+        for s in table:
+            params[f"{station}_{s.name}.z"] = s.z
+    for k in range(DISK_SLOTS):
+        disk = rig.disks[k] if k < len(rig.disks) else None
+        params[f"disk_{k + 1}.z"] = disk.z if disk else 0.0
+        params[f"disk_{k + 1}.mass"] = disk.mass if disk else 0.0
+        params[f"disk_{k + 1}.Ip"] = disk.Ip if disk else 0.0
+        params[f"disk_{k + 1}.Id"] = disk.Id if disk else 0.0
+    return params
+
+
+def component_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str, dict[str, float]]:
+    """FMU parameter values of every component role, effects applied."""
+    bb = rig.backup_bearing_model
+    bearing = {k: getattr(bb, k) for k in BEARING_PARAMETER_KEYS}
+    bearing["gravity"] = rig.gravity
+    lift = rig.amb_lift()
+    roles = {"rotor": rotor_parameters(rig, model, scenario)}
+    for plane in PLANES:
+        roles[f"bearing_{plane}"] = dict(bearing)
+        roles[f"amb_{plane}"] = {"stiffness": rig.amb_model.stiffness, "damping": rig.amb_model.damping,
+                                 "lift_x": 0.0, "lift_y": lift[plane], "t_fail": scenario.t_fail}
+    for name, values in model.effects.items():
+        effect = get_effect(name)
+        if effect.kind == "measurement":
+            continue
+        for role, settings in effect.fmu_parameters(values).items():
+            roles[role].update(settings)
+    return roles
+
+
+def drop_connections() -> list[Connection]:
+    conns = []
+    for plane in PLANES:
+        bearing, amb, station = f"bearing_{plane}", f"amb_{plane}", f"bearing_{plane}"
+        for signal in JOURNAL_SIGNALS:
+            conns.append(Connection("rotor", f"{station}.{signal}", bearing, f"journal.{signal}"))
+            conns.append(Connection("rotor", f"amb_{plane}.{signal}", amb, f"rotor.{signal}"))
+        conns.append(Connection("rotor", "spin", bearing, "journal.spin"))
+        conns.append(Connection("rotor", f"{station}.effective_mass", bearing, "journal.effective_mass"))
+        conns.append(Connection(bearing, "force.x", "rotor", f"{station}.force_x"))
+        conns.append(Connection(bearing, "force.y", "rotor", f"{station}.force_y"))
+        conns.append(Connection(bearing, "torque", "rotor", f"{station}.torque"))
+        conns.append(Connection(amb, "force.x", "rotor", f"amb_{plane}.force_x"))
+        conns.append(Connection(amb, "force.y", "rotor", f"amb_{plane}.force_y"))
+    return conns
+
+
+def measurement_settings(rig: Rig, model: ModelSpec) -> dict:
+    settings = {"rate": rig.measurement.rate, "position_noise": rig.measurement.position_noise,
+                "speed_noise": rig.measurement.speed_noise, "force_noise": rig.measurement.force_noise,
+                "clearance": rig.backup_bearing_model.clearance}
+    runout = model.effects.get("sensor_runout")
+    settings["sensor_runout"] = dict(runout) if runout else {}
+    return settings
+
+
+def drop_system(model: ModelSpec, fmu_paths: dict[str, Path], scenario: Scenario | None = None) -> SystemDescription:
+    rig = model.load_rig()
+    scenario = scenario or Scenario.of_rig(rig)
+    roles = component_parameters(rig, model, scenario)
+    kinds = {"rotor": "rotor", "bearing_A": "backup_bearing", "bearing_B": "backup_bearing",
+             "amb_A": "amb", "amb_B": "amb"}
+    components = [Component(role, kinds[role], roles[role]) for role in kinds]
+    return SystemDescription(
+        name=f"drop_{rig.name}", components=components, connections=drop_connections(),
+        fmu_paths={k: Path(v) for k, v in fmu_paths.items()}, start_time=0.0, stop_time=scenario.t_end,
+        annotations={"model": model.describe(), "rig": rig.name, "measurement": measurement_settings(rig, model),
+                     "scenario": {"speed0": scenario.speed0, "t_fail": scenario.t_fail, "t_end": scenario.t_end}})

@@ -1,0 +1,166 @@
+"""A thin face over one FMI 2.0 co-simulation instance, through fmpy.
+
+One method per FMI function, named after it, nothing more; fmpy loads the binary and
+checks every call's status (an error or fatal status raises ``FmuError`` here, naming the
+instance, the function and the simulation time).  The one addition is ``ValueGroup``:
+a fixed list of value references with preallocated ctypes buffers, so that the hot loop
+of a master algorithm gets and sets its ports without building arrays on every call.
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2OK
+
+FMI2_DISCARD = 2
+
+
+class FmuError(RuntimeError):
+    """An FMU call failed: the message names the instance, the call and the time."""
+
+
+@dataclass
+class FmuArchive:
+    """An extracted FMU file: its model description and its unpacked folder."""
+    path: Path
+    description: object
+    unzip_dir: Path
+    _owned_dir: bool = True
+
+    @classmethod
+    def open(cls, path: str | Path) -> "FmuArchive":
+        path = Path(path)
+        description = read_model_description(str(path), validate=False)
+        unzip_dir = Path(extract(str(path), tempfile.mkdtemp(prefix=f"rotordrop_{path.stem}_")))
+        return cls(path, description, unzip_dir)
+
+    def variables(self) -> dict:
+        return {v.name: v for v in self.description.modelVariables}
+
+    def close(self):
+        if self._owned_dir:
+            shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+
+class ValueGroup:
+    """Value references of Real variables with reusable ctypes buffers."""
+
+    def __init__(self, references: list[int]):
+        self.size = len(references)
+        self.references = (ctypes.c_uint * self.size)(*references)
+        self.buffer = (ctypes.c_double * self.size)()
+        self.view = np.ctypeslib.as_array(self.buffer)   # shares memory with the buffer
+
+
+class FmuInstance:
+    """One instance of an FMU (fmi2Instantiate ... fmi2FreeInstance)."""
+
+    def __init__(self, archive: FmuArchive, instance_name: str):
+        self.archive = archive
+        self.name = instance_name
+        self.time = 0.0
+        md = archive.description
+        self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
+                                modelIdentifier=md.coSimulation.modelIdentifier,
+                                instanceName=instance_name)
+        self._references = {v.name: v.valueReference for v in md.modelVariables}
+        self._instantiated = False
+
+    # ----- name lookup -------------------------------------------------------------
+    def reference(self, variable: str) -> int:
+        try:
+            return self._references[variable]
+        except KeyError:
+            raise FmuError(f"{self.name}: FMU {self.archive.path.name} has no variable {variable!r}") from None
+
+    def group(self, variables: list[str]) -> ValueGroup:
+        return ValueGroup([self.reference(v) for v in variables])
+
+    # ----- FMI functions -------------------------------------------------------------
+    def _call(self, function: str, *args):
+        try:
+            return getattr(self._slave, function)(*args)
+        except Exception as err:  # fmpy raises on error/fatal status
+            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}") from err
+
+    def instantiate(self):
+        self._call("instantiate")
+        self._instantiated = True
+
+    def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None):
+        self.time = start_time
+        self._call("setupExperiment", None, start_time, stop_time)
+
+    def enter_initialization_mode(self):
+        self._call("enterInitializationMode")
+
+    def exit_initialization_mode(self):
+        self._call("exitInitializationMode")
+
+    def set_real(self, group: ValueGroup, values=None):
+        """fmi2SetReal of a group; values default to what is in group.view already."""
+        if values is not None:
+            group.view[:] = values
+        self._raw("fmi2SetReal", group.references, group.size, group.buffer)
+
+    def get_real(self, group: ValueGroup) -> np.ndarray:
+        """fmi2GetReal of a group into group.view (returned; copy it to keep it)."""
+        self._raw("fmi2GetReal", group.references, group.size, group.buffer)
+        return group.view
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """fmi2DoStep; False when the FMU discards the step."""
+        self.time = current_time
+        status = self._raw("fmi2DoStep", ctypes.c_double(current_time), ctypes.c_double(step_size),
+                           ctypes.c_int(1), allow_discard=True)
+        if status == FMI2_DISCARD:
+            return False
+        self.time = current_time + step_size
+        return True
+
+    def get_fmu_state(self):
+        return self._call("getFMUState")
+
+    def set_fmu_state(self, state, time: float):
+        self._call("setFMUState", state)
+        self.time = time
+
+    def free_fmu_state(self, state):
+        self._call("freeFMUState", state)
+
+    def terminate(self):
+        self._call("terminate")
+
+    def free_instance(self):
+        if self._instantiated:
+            self._instantiated = False
+            self._slave.freeInstance()
+
+    def _raw(self, function: str, *args, allow_discard: bool = False):
+        try:
+            status = getattr(self._slave, function)(self._slave.component, *args)
+        except Exception as err:
+            if allow_discard and "fmi2Discard" in str(err):
+                return FMI2_DISCARD
+            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}") from err
+        if status not in (fmi2OK, 1):
+            if allow_discard and status == FMI2_DISCARD:
+                return status
+            raise FmuError(f"{self.name}: {function} returned status {status} at t = {self.time:.9g} s")
+        return status
+
+
+def check_finite(instance: FmuInstance, values: np.ndarray, what: str):
+    """Raise FmuError naming the instance and time if an output is NaN or infinite."""
+    if not np.all(np.isfinite(values)):
+        bad = int(np.flatnonzero(~np.isfinite(values))[0])
+        raise FmuError(f"{instance.name}: {what} output {bad} is not finite at t = {instance.time:.9g} s")
+
+
+__all__ = ["FmuArchive", "FmuInstance", "ValueGroup", "FmuError", "check_finite"]

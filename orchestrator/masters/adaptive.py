@@ -1,0 +1,104 @@
+"""Variable-step master with error estimation, step rejection and rollback.
+
+Each step is a Gauss-Seidel step (force providers first, then the rotor).  Its error is
+estimated from the *coupling defect*: every FMU that predicts its inputs inside a step
+reports where its prediction ended (outputs ``predicted.<input>``), and the master
+compares that with the value the connected FMU actually reached.  In free flight and
+levitation the journal moves as predicted and the defect is ~0, so steps grow to
+``max_step``; at impacts the defect grows and steps shrink.  A step whose defect
+exceeds the tolerance, or in which a contact indicator (an output named ``gap``) goes
+from open to penetrated by more than ``onset_tolerance``, is rejected: every FMU is
+rolled back with fmi2SetFMUstate and the step retried, smaller — for a contact onset,
+sized to land on the onset itself, so no step ever steps over one.
+
+Error behaviour: the local coupling error is the defect times k_c h^2/m_eff, and the
+defect of the quadratic, effective-mass-corrected prediction falls as h^3; the step
+controller keeps the defect at ``tolerance``, so the global error scales with it
+(see docs/masters.md for the measured table).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..coupling import CONTACT_INDICATOR
+from .gauss_seidel import GaussSeidelMaster
+
+SAFETY = 0.9
+MAX_GROWTH = 2.0
+MIN_SHRINK = 0.2
+DEFECT_ORDER = 3.0
+
+
+class StepSizeTooSmall(RuntimeError):
+    pass
+
+
+class AdaptiveMaster(GaussSeidelMaster):
+    name = "adaptive"
+
+    def __init__(self, system, t_end, step_size=1e-4, probes=None, order=None, tolerance=1e-7,
+                 onset_tolerance=2e-8, min_step=1e-8, max_step=1e-3, max_rejections=60):
+        super().__init__(system, t_end, step_size, probes, order)
+        self.tolerance = tolerance              # m, allowed prediction defect per step
+        self.onset_tolerance = onset_tolerance  # m, allowed penetration at a contact onset
+        self.min_step, self.max_step = min_step, max_step
+        self.max_rejections = max_rejections
+        self._predictions = system.prediction_pairs()
+        self._gaps = system.outputs_named(CONTACT_INDICATOR)
+        self.step_size = min(step_size, max_step)
+
+    def _gap_values(self) -> np.ndarray:
+        return np.array([self.system.read(n, g)[0] for n, g in self._gaps])
+
+    def _defect(self) -> float:
+        worst = 0.0
+        for name, group, index in self._predictions:
+            predicted = self.system.read(name, group)
+            actual = self.system.inputs(name)[index]
+            worst = max(worst, float(np.max(np.abs(predicted - actual))))
+        return worst
+
+    def _advance(self, h):
+        system, t = self.system, self.t
+        gaps_before = self._gap_values()
+        saved = system.save()
+        try:
+            for _ in range(self.max_rejections):
+                self._step_all(self.order, t, h)
+                for name in self.order:
+                    system.push(name)
+                onset_step = self._onset_step(gaps_before, h)
+                defect = self._defect()
+                error = defect / self.tolerance
+                if onset_step is None and error <= 1.0:
+                    self.step_size = min(self.max_step, h * self._factor(error))
+                    return h
+                self.stats.rejected += 1
+                system.restore(saved, t)
+                h_retry = onset_step if onset_step is not None else h * max(MIN_SHRINK, self._factor(error))
+                if h_retry < self.min_step:
+                    raise StepSizeTooSmall(f"adaptive master: step {h_retry:.3g} s below {self.min_step:.1g} s at t = {t:.9g} s")
+                h = h_retry
+            raise StepSizeTooSmall(f"adaptive master: {self.max_rejections} rejections in a row at t = {t:.9g} s")
+        finally:
+            system.free(saved)
+
+    def _onset_step(self, gaps_before, h):
+        """A shorter step that lands on a contact onset inside this one, or None."""
+        if not self._gaps:
+            return None
+        gaps_after = self._gap_values()
+        opening = (gaps_before > 0.0) & (gaps_after < -self.onset_tolerance)
+        if not np.any(opening):
+            return None
+        # linear interpolation of the gap; aim a little short, never at zero length
+        fractions = gaps_before[opening] / (gaps_before[opening] - gaps_after[opening])
+        return max(self.min_step, h * float(np.min(fractions)) * 0.999)
+
+    @staticmethod
+    def _factor(error):
+        if error <= 0.0:
+            return MAX_GROWTH
+        return min(MAX_GROWTH, max(MIN_SHRINK, SAFETY * error ** (-1.0 / DEFECT_ORDER)))

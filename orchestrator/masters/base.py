@@ -1,0 +1,117 @@
+"""Common base of the master algorithms (in the manner of scipy's ``OdeSolver``).
+
+A master owns the time loop of a ``CoupledSystem``: each ``step()`` advances every FMU
+by one accepted communication step.  What is common is done here once: clipping steps
+so that none straddles an event instant announced by an FMU (outputs named
+``next_event_time``), never overshooting the end time, recording probe outputs after
+every accepted step, and the statistics.  A subclass implements ``_advance(h)``, which
+performs one step of size h (it may accept a smaller one) and returns the step taken.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..coupling import EVENT_TIME, CoupledSystem
+
+EVENT_EPSILON = 1e-12   # s: an event this close to the current time has happened
+
+
+class MasterStatistics:
+    def __init__(self):
+        self.accepted = 0
+        self.rejected = 0
+        self.fmu_steps = 0
+        self.smallest_step = math.inf
+        self.largest_step = 0.0
+
+    def as_dict(self) -> dict:
+        return {"accepted": self.accepted, "rejected": self.rejected, "fmu_steps": self.fmu_steps,
+                "smallest_step": self.smallest_step, "largest_step": self.largest_step}
+
+
+class Probes:
+    """Outputs recorded after every accepted step: {(component, port): list of values}."""
+
+    def __init__(self, system: CoupledSystem, probes: dict[str, list[str]]):
+        self.system = system
+        self.layout = [(comp, ports, system.instances[comp].group(ports)) for comp, ports in probes.items()]
+        self.times: list[float] = []
+        self.rows: list[np.ndarray] = []
+
+    def record(self, t: float):
+        values = [self.system.read(comp, group).copy() for comp, _, group in self.layout]
+        self.times.append(t)
+        self.rows.append(np.concatenate(values) if values else np.zeros(0))
+
+    def as_arrays(self) -> tuple[np.ndarray, dict[tuple[str, str], np.ndarray]]:
+        data = np.array(self.rows)
+        columns, k = {}, 0
+        for comp, ports, _ in self.layout:
+            for port in ports:
+                columns[(comp, port)] = data[:, k]
+                k += 1
+        return np.array(self.times), columns
+
+
+class MasterAlgorithm:
+    """Base class.  ``step_size`` is the fixed step, or the first step of an adaptive one."""
+
+    name = "base"
+
+    def __init__(self, system: CoupledSystem, t_end: float, step_size: float = 1e-5,
+                 probes: dict[str, list[str]] | None = None):
+        self.system = system
+        self.t = system.description.start_time
+        self.t_end = float(t_end)
+        self.step_size = float(step_size)
+        self.stats = MasterStatistics()
+        self._events = system.outputs_named(EVENT_TIME)
+        self.probes = Probes(system, probes or {})
+        self.probes.record(self.t)
+
+    def next_event(self) -> float:
+        upcoming = [self.system.read(name, group)[0] for name, group in self._events]
+        upcoming = [e for e in upcoming if e > self.t + EVENT_EPSILON]
+        return min(upcoming, default=math.inf)
+
+    def step(self) -> float:
+        """Advance by one accepted step; return its size."""
+        h = min(self.step_size, self.t_end - self.t, self.next_event() - self.t)
+        if self.t + h > self.t_end - EVENT_EPSILON:
+            h = self.t_end - self.t   # do not leave a sliver of a step at the end
+        taken = self._advance(h)
+        self.t += taken
+        stats = self.stats
+        stats.accepted += 1
+        stats.smallest_step = min(stats.smallest_step, taken)
+        stats.largest_step = max(stats.largest_step, taken)
+        self.probes.record(self.t)
+        return taken
+
+    def run(self, progress=None):
+        """Step to t_end.  ``progress(t)`` is called after each step (e.g. a progress bar)."""
+        while self.t < self.t_end - EVENT_EPSILON:
+            self.step()
+            if progress is not None:
+                progress(self.t)
+        return self
+
+    def _advance(self, h: float) -> float:
+        raise NotImplementedError
+
+    def _step_all(self, order, t, h):
+        """Step the components in ``order``; each sees the inputs pushed before it."""
+        for name in order:
+            self.system.push(name)
+            if not self.system.step(name, t, h):
+                raise FmuStepDiscarded(name, t, h)
+            self.system.exchange(name)
+        self.stats.fmu_steps += len(order)
+
+
+class FmuStepDiscarded(RuntimeError):
+    def __init__(self, name, t, h):
+        super().__init__(f"{name}: the FMU discarded the step from t = {t:.9g} s (h = {h:.3g} s)")
+        self.component, self.t, self.h = name, t, h

@@ -1,0 +1,158 @@
+"""A user's model: a rig, the catalog effects switched on with their parameters, and
+overridden rig parameters.  Stored as a small TOML file (docs/models.md)::
+
+    format = "rotordrop-model/1"
+    rig = "reference"           # a rig name, or a rig TOML path relative to this file
+    rotor = "flexible"          # or "rigid" (then rotor_flexibility is missing)
+    [effects.contact_friction]
+    mu = 0.15
+    [parameters]                # rig parameter keys (see rotordrop.rig)
+    contact_stiffness = 6.0e7
+
+The baseline model of a rig is the flexible rotor with every parametric effect off.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import tomli_w
+
+from .effects import get_effect
+from .errors import InputError
+from .rig import Rig, RigError, load_rig
+
+FORMAT = "rotordrop-model/1"
+
+
+class ModelError(InputError):
+    pass
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    rig: str = "reference"
+    effects: dict = field(default_factory=dict)      # name -> {parameter: value}
+    parameters: dict = field(default_factory=dict)   # rig key -> value
+    rigid: bool = False
+    name: str = "baseline"
+    base_dir: str | None = None                      # where a relative rig path is resolved
+
+    def load_rig(self) -> Rig:
+        rig = load_rig(self.rig, relative_to=Path(self.base_dir) if self.base_dir else None)
+        return rig.with_parameters(self.parameters) if self.parameters else rig
+
+    def has_effect(self, name: str) -> bool:
+        if name == "rotor_flexibility":
+            return not self.rigid
+        return name in self.effects
+
+    def with_effect(self, name: str, values: dict | None = None) -> "ModelSpec":
+        if name == "rotor_flexibility":
+            return replace(self, rigid=False)
+        effect = get_effect(name)
+        merged = dict(self.effects)
+        merged[name] = effect.complete(values or {})
+        return replace(self, effects=merged)
+
+    def without_effect(self, name: str) -> "ModelSpec":
+        if name == "rotor_flexibility":
+            return replace(self, rigid=True)
+        return replace(self, effects={k: v for k, v in self.effects.items() if k != name})
+
+    def with_parameters(self, overrides: dict) -> "ModelSpec":
+        merged = dict(self.parameters)
+        merged.update({k: float(v) for k, v in overrides.items()})
+        return replace(self, parameters=merged)
+
+    def describe(self) -> str:
+        parts = [f"rig {self.rig}", "rigid rotor" if self.rigid else "flexible rotor"]
+        parts += [f"{n}({', '.join(f'{k}={v:.4g}' for k, v in p.items())})" for n, p in self.effects.items()]
+        parts += [f"{k}={v:.4g}" for k, v in self.parameters.items()]
+        return ", ".join(parts)
+
+
+def model_from_dict(raw: dict, source: str, base_dir: str | None = None) -> ModelSpec:
+    if raw.get("format") != FORMAT:
+        raise ModelError(f"{source}: key 'format' must be {FORMAT!r}, got {raw.get('format')!r}")
+    rig = raw.get("rig", "reference")
+    if not isinstance(rig, str):
+        raise ModelError(f"{source}: key 'rig' must be a string")
+    rotor = raw.get("rotor", "flexible")
+    if rotor not in ("flexible", "rigid"):
+        raise ModelError(f"{source}: key 'rotor' must be 'flexible' or 'rigid', got {rotor!r}")
+    spec = ModelSpec(rig=rig, rigid=(rotor == "rigid"), name=str(raw.get("name", Path(source).stem)),
+                     base_dir=base_dir)
+    effects = raw.get("effects", {})
+    if not isinstance(effects, dict):
+        raise ModelError(f"{source}: [effects] must be a table of effect tables")
+    try:
+        for name, values in effects.items():
+            if not isinstance(values, dict):
+                raise ModelError(f"{source}: [effects.{name}] must be a table of parameter values")
+            _check_numbers(values, f"{source}: [effects.{name}]")
+            spec = spec.with_effect(name, values)
+        parameters = raw.get("parameters", {})
+        if not isinstance(parameters, dict):
+            raise ModelError(f"{source}: [parameters] must be a table")
+        _check_numbers(parameters, f"{source}: [parameters]")
+        spec = spec.with_parameters(parameters)
+        spec.load_rig()   # unknown rig or rig parameter: fail now, naming the file
+    except ModelError:
+        raise
+    except (InputError, RigError) as err:
+        raise ModelError(f"{source}: {err}") from None
+    return spec
+
+
+def _check_numbers(values: dict, where: str):
+    for key, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ModelError(f"{where}.{key} must be a finite number, got {value!r}")
+
+
+def read_model(path: str | Path) -> ModelSpec:
+    path = Path(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ModelError(f"{path}: model file not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ModelError(f"{path}: not valid TOML ({err})") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ModelError(f"{path}: cannot be read ({err})") from None
+    return model_from_dict(raw, str(path), base_dir=str(path.parent))
+
+
+def model_to_dict(spec: ModelSpec) -> dict:
+    raw = {"format": FORMAT, "name": spec.name, "rig": spec.rig,
+           "rotor": "rigid" if spec.rigid else "flexible"}
+    if spec.effects:
+        raw["effects"] = {n: dict(v) for n, v in spec.effects.items()}
+    if spec.parameters:
+        raw["parameters"] = dict(spec.parameters)
+    return raw
+
+
+def write_model(spec: ModelSpec, path: str | Path) -> Path:
+    """Write the model TOML atomically (temporary file, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            tomli_w.dump(model_to_dict(spec), handle)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def baseline_model(rig: str = "reference") -> ModelSpec:
+    return ModelSpec(rig=rig)

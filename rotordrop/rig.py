@@ -1,0 +1,334 @@
+"""Rig descriptions: the TOML file of a test rig, parsed into typed, validated parameters.
+
+A rig is named (``reference`` is shipped with the package, see ``rigs/``) or given as a
+path to a TOML file of the same layout as ``rigs/reference.toml``.  Every scalar of the
+rig's tables can be addressed by a *parameter key* so that a model file or a calibration
+can override it: ``table.key`` always works (``backup_bearing_model.contact_stiffness``),
+and the bare key works where it is unique (``contact_stiffness``).  The AMB model's
+``stiffness`` and ``damping`` are also reachable as ``amb_stiffness`` / ``amb_damping``.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from .errors import InputError
+
+
+class RigError(InputError):
+    """A rig file or rig parameter is invalid.  The message names the file and key."""
+
+
+SCALAR_TABLES = ("material", "shaft", "amb_model", "backup_bearing_model", "scenario", "measurement")
+ALIASES = {"amb_stiffness": "amb_model.stiffness", "amb_damping": "amb_model.damping"}
+REQUIRED_KEYS = {
+    "material": ("E", "nu", "rho"),
+    "shaft": ("length", "diameter", "damping_beta"),
+    "amb_model": ("stiffness", "damping"),
+    "backup_bearing_model": (
+        "clearance", "journal_radius", "contact_stiffness", "contact_damping", "inner_mass",
+        "bearing_stiffness", "bearing_damping", "mount_mass", "mount_stiffness", "mount_damping",
+        "inner_race_inertia", "inner_race_drag_torque", "inner_race_viscous_drag"),
+    "scenario": ("speed0", "t_fail", "t_end"),
+    "measurement": ("rate", "position_noise", "speed_noise", "force_noise"),
+}
+STATION_TABLES = ("disk", "amb", "backup_bearing", "sensor")
+BEARING_NAMES = ("A", "B")
+
+
+@dataclass(frozen=True)
+class Disk:
+    name: str
+    z: float      # m
+    mass: float   # kg
+    Ip: float     # polar moment of inertia, kg m^2
+    Id: float     # diametral moment of inertia, kg m^2
+
+
+@dataclass(frozen=True)
+class Station:
+    """A named axial position on the rotor (AMB, backup bearing or sensor plane)."""
+    name: str
+    z: float      # m
+
+
+@dataclass(frozen=True)
+class Material:
+    E: float      # Pa
+    nu: float     # -
+    rho: float    # kg/m^3
+
+    @property
+    def G(self) -> float:
+        """Shear modulus, Pa."""
+        return self.E / (2.0 * (1.0 + self.nu))
+
+
+@dataclass(frozen=True)
+class Shaft:
+    length: float        # m
+    diameter: float      # m
+    damping_beta: float  # s
+
+    @property
+    def area(self) -> float:
+        return math.pi * self.diameter ** 2 / 4.0
+
+    @property
+    def second_moment(self) -> float:
+        """Area moment of inertia I, m^4."""
+        return math.pi * self.diameter ** 4 / 64.0
+
+
+@dataclass(frozen=True)
+class AmbParameters:
+    stiffness: float  # N/m per axis
+    damping: float    # N s/m per axis
+
+
+@dataclass(frozen=True)
+class BackupBearingParameters:
+    clearance: float
+    journal_radius: float
+    contact_stiffness: float
+    contact_damping: float
+    inner_mass: float
+    bearing_stiffness: float
+    bearing_damping: float
+    mount_mass: float
+    mount_stiffness: float
+    mount_damping: float
+    inner_race_inertia: float
+    inner_race_drag_torque: float
+    inner_race_viscous_drag: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    speed0: float  # rad/s
+    t_fail: float  # s
+    t_end: float   # s
+
+
+@dataclass(frozen=True)
+class Measurement:
+    rate: float            # Hz
+    position_noise: float  # m
+    speed_noise: float     # rad/s
+    force_noise: float     # N
+
+
+@dataclass(frozen=True)
+class Rig:
+    name: str
+    gravity: float
+    material: Material
+    shaft: Shaft
+    disks: tuple[Disk, ...]
+    ambs: tuple[Station, ...]
+    amb_model: AmbParameters
+    backup_bearings: tuple[Station, ...]
+    backup_bearing_model: BackupBearingParameters
+    sensors: tuple[Station, ...]
+    scenario: Scenario
+    measurement: Measurement
+    source: str              # where the rig came from (file path), for error messages
+    raw: dict                # the parsed TOML, kept to apply parameter overrides
+
+    # ----- derived quantities -------------------------------------------------------
+    @property
+    def shaft_mass(self) -> float:
+        return self.material.rho * self.shaft.area * self.shaft.length
+
+    @property
+    def rotor_mass(self) -> float:
+        return self.shaft_mass + sum(d.mass for d in self.disks)
+
+    def disk(self, name: str) -> Disk:
+        for d in self.disks:
+            if d.name == name:
+                return d
+        raise RigError(f"{self.source}: no disk named {name!r}")
+
+    @property
+    def load_station_z(self) -> float:
+        """Axial position where unbalance and side load act: the flywheel node."""
+        try:
+            return self.disk("flywheel").z
+        except RigError:
+            heaviest = max(self.disks, key=lambda d: d.mass)
+            return heaviest.z
+
+    def amb_lift(self) -> dict[str, float]:
+        """Vertical static lift of each AMB, N: the support reactions of the rotor simply
+        supported at the two AMB nodes under its own weight (physics.md section 2)."""
+        if len(self.ambs) != 2:
+            raise RigError(f"{self.source}: the lift needs exactly two AMBs, found {len(self.ambs)}")
+        a, b = self.ambs
+        g = self.gravity
+        weights = [(self.shaft_mass * g, self.shaft.length / 2.0)]
+        weights += [(d.mass * g, d.z) for d in self.disks]
+        moment_about_a = sum(w * (z - a.z) for w, z in weights)
+        reaction_b = moment_about_a / (b.z - a.z)
+        reaction_a = sum(w for w, _ in weights) - reaction_b
+        return {a.name: reaction_a, b.name: reaction_b}
+
+    # ----- parameter access ---------------------------------------------------------
+    def parameter(self, key: str) -> float:
+        table, name = resolve_parameter_key(self.raw, key, self.source)
+        return float(self.raw[table][name]) if table else float(self.raw[name])
+
+    def with_parameters(self, overrides: dict[str, float]) -> "Rig":
+        """A copy of this rig with some scalar parameters replaced."""
+        raw = copy.deepcopy(self.raw)
+        for key, value in overrides.items():
+            table, name = resolve_parameter_key(raw, key, self.source)
+            if table:
+                raw[table][name] = float(value)
+            else:
+                raw[name] = float(value)
+        return rig_from_dict(raw, self.source)
+
+    def parameter_keys(self) -> list[str]:
+        keys = ["gravity"]
+        for table in SCALAR_TABLES:
+            keys += [f"{table}.{k}" for k in self.raw.get(table, {})]
+        return keys
+
+
+def resolve_parameter_key(raw: dict, key: str, source: str) -> tuple[str | None, str]:
+    """Map a parameter key (``table.key``, unique bare key or alias) to (table, key)."""
+    key = ALIASES.get(key, key)
+    if key == "gravity":
+        return None, "gravity"
+    if "." in key:
+        table, name = key.split(".", 1)
+        if table in SCALAR_TABLES and name in raw.get(table, {}):
+            return table, name
+        raise RigError(f"{source}: unknown rig parameter {key!r}")
+    owners = [t for t in SCALAR_TABLES if key in raw.get(t, {})]
+    if len(owners) == 1:
+        return owners[0], key
+    if not owners:
+        raise RigError(f"{source}: unknown rig parameter {key!r}")
+    raise RigError(f"{source}: rig parameter {key!r} is ambiguous; say one of "
+                   + ", ".join(f"{t}.{key}" for t in owners))
+
+
+def _number(raw: dict, table: str, key: str, source: str, positive: bool = True) -> float:
+    try:
+        value = raw[table][key]
+    except KeyError:
+        raise RigError(f"{source}: missing key [{table}].{key}") from None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise RigError(f"{source}: [{table}].{key} must be a finite number, got {value!r}")
+    if positive and value < 0:
+        raise RigError(f"{source}: [{table}].{key} must not be negative, got {value!r}")
+    return float(value)
+
+
+def _stations(raw: dict, table: str, source: str) -> tuple[Station, ...]:
+    entries = raw.get(table)
+    if not isinstance(entries, list) or not entries:
+        raise RigError(f"{source}: missing [[{table}]] entries")
+    stations = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict) or "name" not in entry or "z" not in entry:
+            raise RigError(f"{source}: [[{table}]] entry {i + 1} needs 'name' and 'z'")
+        z = entry["z"]
+        if not isinstance(z, (int, float)) or isinstance(z, bool):
+            raise RigError(f"{source}: [[{table}]] {entry['name']}: z must be a number")
+        stations.append(Station(str(entry["name"]), float(z)))
+    return tuple(stations)
+
+
+def _disks(raw: dict, source: str) -> tuple[Disk, ...]:
+    disks = []
+    for station, entry in zip(_stations(raw, "disk", source), raw["disk"]):
+        values = {}
+        for key in ("mass", "Ip", "Id"):
+            value = entry.get(key)
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0:
+                raise RigError(f"{source}: [[disk]] {station.name}: {key} must be a non-negative number")
+            values[key] = float(value)
+        disks.append(Disk(station.name, station.z, **values))
+    return tuple(disks)
+
+
+def rig_from_dict(raw: dict, source: str) -> Rig:
+    """Validate a parsed rig TOML and build the typed rig."""
+    for table, keys in REQUIRED_KEYS.items():
+        if not isinstance(raw.get(table), dict):
+            raise RigError(f"{source}: missing table [{table}]")
+        for key in keys:
+            _number(raw, table, key, source, positive=(table != "scenario" or key != "speed0"))
+    g = raw.get("gravity", 9.81)
+    if not isinstance(g, (int, float)) or isinstance(g, bool):
+        raise RigError(f"{source}: gravity must be a number")
+
+    def section(cls, table):
+        return cls(**{k: float(raw[table][k]) for k in REQUIRED_KEYS[table]})
+
+    rig = Rig(
+        name=str(raw.get("name", Path(source).stem)), gravity=float(g),
+        material=section(Material, "material"), shaft=section(Shaft, "shaft"),
+        disks=_disks(raw, source), ambs=_stations(raw, "amb", source),
+        amb_model=section(AmbParameters, "amb_model"),
+        backup_bearings=_stations(raw, "backup_bearing", source),
+        backup_bearing_model=section(BackupBearingParameters, "backup_bearing_model"),
+        sensors=_stations(raw, "sensor", source), scenario=section(Scenario, "scenario"),
+        measurement=section(Measurement, "measurement"), source=source, raw=raw)
+    _check_geometry(rig)
+    return rig
+
+
+def _check_geometry(rig: Rig) -> None:
+    length = rig.shaft.length
+    if length <= 0 or rig.shaft.diameter <= 0:
+        raise RigError(f"{rig.source}: shaft length and diameter must be positive")
+    for table, stations in (("disk", rig.disks), ("amb", rig.ambs),
+                            ("backup_bearing", rig.backup_bearings), ("sensor", rig.sensors)):
+        for s in stations:
+            if not 0.0 <= s.z <= length:
+                raise RigError(f"{rig.source}: [[{table}]] {s.name}: z = {s.z} m is off the shaft (0..{length})")
+    for table, stations in (("amb", rig.ambs), ("backup_bearing", rig.backup_bearings), ("sensor", rig.sensors)):
+        names = [s.name for s in stations]
+        if sorted(names) != sorted(BEARING_NAMES):
+            raise RigError(f"{rig.source}: [[{table}]] must name exactly A and B, found {names}")
+    if rig.backup_bearing_model.clearance <= 0:
+        raise RigError(f"{rig.source}: [backup_bearing_model].clearance must be positive")
+    if rig.scenario.t_end <= rig.scenario.t_fail:
+        raise RigError(f"{rig.source}: [scenario] t_end must be after t_fail")
+
+
+def known_rigs() -> list[str]:
+    """Names of the rigs shipped with the package."""
+    folder = resources.files("rotordrop") / "rigs"
+    return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_rig(name_or_path: str | Path = "reference", relative_to: Path | None = None) -> Rig:
+    """Load a shipped rig by name, or a rig TOML by path (relative paths are resolved
+    against ``relative_to`` when given, e.g. the folder of a drop record)."""
+    text_name = str(name_or_path)
+    if text_name in known_rigs():
+        path = Path(str(resources.files("rotordrop") / "rigs" / f"{text_name}.toml"))
+    else:
+        path = Path(text_name)
+        if relative_to is not None and not path.is_absolute():
+            path = Path(relative_to) / path
+        if not text_name.endswith(".toml") and not path.exists():
+            raise RigError(f"unknown rig {text_name!r}: not one of {known_rigs()} and not a rig file")
+    try:
+        raw = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise RigError(f"{path}: rig file not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise RigError(f"{path}: not valid TOML ({err})") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise RigError(f"{path}: cannot be read ({err})") from None
+    return rig_from_dict(raw, str(path))
