@@ -68,7 +68,7 @@ class PortedSlave(Fmi2Slave):
     def _register(self, port: Port):
         name = port.name
         if port.depends_on:  # direct feedthrough: evaluated from the inputs set now
-            getter = lambda: self.live_output(name)  # noqa: E731
+            getter = lambda: self._live(name)  # noqa: E731
         else:
             getter = lambda: self.values[name]  # noqa: E731 - closures over the port name
         if port.causality == "output":
@@ -102,6 +102,14 @@ class PortedSlave(Fmi2Slave):
         """Value of a feedthrough output (one declared with ``depends_on``) for the
         inputs as they are set now, at the current time ``self.time``."""
         raise NotImplementedError
+
+    def _live(self, name: str) -> float:
+        # FMI 2.0 lets a host read outputs in initialisation mode, before
+        # exit_initialization_mode builds the model: answer from a provisional one
+        # built from the parameters as set so far (rebuilt on exit)
+        if self.model is None:
+            self.model = self.build_model()
+        return self.live_output(name)
 
     # ----- FMI life cycle ---------------------------------------------------------------
     def parameter_values(self) -> dict[str, float]:

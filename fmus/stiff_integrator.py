@@ -48,7 +48,11 @@ def ros2_step(rhs: Callable, jacobian: Callable, y: np.ndarray, h: float):
     k1 = lapack.dgetrs(lu, pivots, rhs(y))[0]
     k2 = lapack.dgetrs(lu, pivots, rhs(y + h * k1) - 2.0 * k1)[0]
     y_new = y + h * (1.5 * k1 + 0.5 * k2)
-    error = 0.5 * h * (k1 + k2)  # y_new minus the embedded first-order y + h k1
+    # y_new minus the embedded first-order y + h k1, filtered through the iteration
+    # matrix (Shampine): the embedded solution is not L-stable, and unfiltered its error
+    # on the stiff, already-relaxed components (race vibration, friction slip) would
+    # force steps far below what the accuracy of the smooth motion needs
+    error = lapack.dgetrs(lu, pivots, 0.5 * h * (k1 + k2))[0]
     return y_new, error
 
 

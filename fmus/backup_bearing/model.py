@@ -27,6 +27,7 @@ from ..stiff_integrator import IntegrationStats, integrate
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (physics.md)
 RACE_DRAG_SPIN_SCALE = 0.1   # rad/s, regularisation of the race's Coulomb drag
+MOUNT_FORCE_TOLERANCE = 0.05  # N: absolute accuracy asked of the load-cell force
 
 # state layout: inner race (0-3), mount (4-7), race spin (8), journal (9-12), impulses (13-15)
 XB, YB, VXB, VYB, XM, YM, VXM, VYM, WB, XJ, YJ, VXJ, VYJ, IX, IY, IT = range(16)
@@ -138,10 +139,14 @@ class BackupBearing:
             jac[vel, vel] = -(p.bearing_damping + p.mount_damping) / m
         jac[XJ, VXJ] = jac[YJ, VYJ] = 1.0
         self._linear_jacobian = jac
-        position_tol = 1e-4 * p.clearance
-        self._atol = np.array([position_tol] * 2 + [position_tol * 1e3] * 2
-                              + [position_tol] * 2 + [position_tol * 1e3] * 2 + [1e-3]
-                              + [position_tol] * 2 + [position_tol * 1e3] * 2
+        # race and mount deflections are ~1e-6 m: their tolerance is set by the load-cell
+        # force it makes (k_mt * 1e-9 m = 0.05 N, well below the 2 N sensor noise); the
+        # journal proxy's by the clearance
+        race_tol = MOUNT_FORCE_TOLERANCE / p.mount_stiffness
+        journal_tol = 1e-4 * p.clearance
+        self._atol = np.array([race_tol] * 2 + [race_tol * 1e3] * 2
+                              + [race_tol] * 2 + [race_tol * 1e3] * 2 + [1e-3]
+                              + [journal_tol] * 2 + [journal_tol * 1e3] * 2
                               + [1e-5, 1e-5, 1e-7])
 
     def equilibrium_state(self) -> np.ndarray:

@@ -1,0 +1,33 @@
+"""rotordrop build-fmus --out DIR: write rotor.fmu, backup_bearing.fmu, amb.fmu and the
+system's SSP (drop.ssp) into DIR."""
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def add_parser(sub):
+    p = sub.add_parser("build-fmus", help="build the three FMUs and the SSP of the drop system")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--rig", default="reference", help="rig whose values the SSP's parameters take")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from dataclasses import replace
+
+    from fmus.build import build_fmus
+    from orchestrator.assembly import drop_system
+
+    from ..model_file import ModelSpec
+    out = Path(args.out)
+    paths = build_fmus(out)
+    for kind, path in paths.items():
+        print(f"{kind}: {path}")
+    try:
+        from orchestrator.ssp import write_ssp
+    except ImportError:
+        return 0
+    model = replace(ModelSpec(), rig=args.rig)
+    ssp = write_ssp(drop_system(model, paths), out / "drop.ssp")
+    print(f"system: {ssp}")
+    return 0

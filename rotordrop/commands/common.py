@@ -1,0 +1,62 @@
+"""Option parsing shared by the sub-commands: model selection and --effect switches."""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+from ..errors import InputError
+from ..model_file import ModelSpec, read_model
+
+
+def add_model_options(parser, effects: bool = True):
+    parser.add_argument("--rig", default=None, help="rig name or rig TOML (default: the model's, else 'reference')")
+    parser.add_argument("--model", default=None, help="model TOML (rig, effects, overridden parameters)")
+    if effects:
+        parser.add_argument("--effect", action="append", default=[], metavar="NAME:key=value,...",
+                            help="switch on a catalog effect, e.g. contact_friction:mu=0.15 (repeatable)")
+
+
+def parse_effect(text: str) -> tuple[str, dict]:
+    name, _, rest = text.partition(":")
+    values = {}
+    for item in filter(None, rest.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise InputError(f"--effect {text!r}: expected key=value, got {item!r}")
+        try:
+            values[key.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"--effect {text!r}: {key.strip()} = {value!r} is not a number") from None
+    return name.strip(), values
+
+
+def model_from_args(args) -> ModelSpec:
+    model = read_model(args.model) if args.model else ModelSpec()
+    if getattr(args, "rig", None):
+        from dataclasses import replace
+        model = replace(model, rig=args.rig, base_dir=None)
+        model.load_rig()
+    for text in getattr(args, "effect", []) or []:
+        name, values = parse_effect(text)
+        model = model.with_effect(name, values)
+    return model
+
+
+def write_json(data: dict, path: str | Path) -> Path:
+    """Write JSON atomically (temporary file in the same folder, then rename)."""
+    path = Path(path)
+    if not path.parent.exists():
+        raise InputError(f"{path}: the output folder {path.parent} does not exist")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as handle:
+            json.dump(data, handle, indent=2, default=float)
+            handle.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path

@@ -1,0 +1,44 @@
+"""rotordrop simulate: co-simulate a drop with the FMUs and write it as a drop record."""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+from .common import add_model_options, model_from_args
+
+
+def add_parser(sub):
+    p = sub.add_parser("simulate", help="co-simulate a drop with the FMUs and write a drop record")
+    add_model_options(p)
+    p.add_argument("--speed0", type=float, default=None, help="spin at t = 0, rad/s")
+    p.add_argument("--t-fail", type=float, default=None, help="AMB failure instant, s")
+    p.add_argument("--t-end", type=float, default=None, help="end of the record, s")
+    noise = p.add_mutually_exclusive_group()
+    noise.add_argument("--noise", dest="noise", action="store_true", help="apply the rig's measurement noise")
+    noise.add_argument("--no-noise", dest="noise", action="store_false", help="noise-free record (default)")
+    p.set_defaults(noise=False)
+    p.add_argument("--seed", type=int, default=None, help="seed of the measurement noise")
+    p.add_argument("--master", default=None, help="master algorithm: adaptive (default), gauss-seidel, jacobi")
+    p.add_argument("--step", type=float, default=None, help="communication step of a fixed-step master, s")
+    p.add_argument("--out", required=True, help="output record NAME.toml")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..record import write_record
+    from ..simulation import scenario_for, simulate_record
+    out = Path(args.out)
+    if out.suffix != ".toml":
+        raise InputError(f"{out}: the output record must be a .toml path")
+    if not out.parent.exists():
+        raise InputError(f"{out}: the output folder {out.parent} does not exist")
+    model = model_from_args(args)
+    scenario = scenario_for(model, args.speed0, args.t_fail, args.t_end)
+    if scenario.t_end <= scenario.t_fail or scenario.t_fail < 0:
+        raise InputError(f"scenario: need 0 <= t_fail < t_end, got t_fail = {scenario.t_fail}, t_end = {scenario.t_end}")
+    options = {"step_size": args.step} if args.step else {}
+    record = simulate_record(model, scenario, noise=args.noise, seed=args.seed, name=out.stem,
+                             master=args.master, progress=True, **options)
+    write_record(record, out)
+    print(f"wrote {out} ({record.n_samples} samples, {model.describe()})")
+    return 0

@@ -1,0 +1,408 @@
+"""Severity indicators of a delevitation (physics.md section 6; the seed paper's D_val and
+V_val), plus the rotor's lateral kinetic energy, impact impulses and how well they predict
+the measured mount forces.  See docs/severity.md for definitions and the method.
+
+Units: positions m, time s, velocities m/s, energies J, impulses N s, forces N.  D_val is
+a path length divided by the radial clearance (dimensionless); V_val is D_val per second.
+
+Noise: a path length summed over noisy samples counts the noise too (at the reference
+rig's 1 um noise and 20 kHz a resting journal "travels" about 1.8 um per sample, some
+50 clearance radii over a 0.4 s record).  The indicators are therefore computed on a
+denoised trajectory: local quadratic fits whose window is chosen per sample by the
+intersection-of-confidence-intervals rule from the noise level measured in the record
+itself, with a small corner restoration at impacts (`denoise_plane`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import minimum_filter1d, uniform_filter1d
+from scipy.signal import savgol_coeffs, savgol_filter
+
+from .errors import InputError
+from .record import DropRecord
+from .rig import Rig
+
+PLANES = ("A", "B")
+DEFAULT_WINDOW = 0.005  # s, t_k of the seed paper
+
+# Local-polynomial scales (half widths in samples), ratio ~sqrt(2) from 1 sample (0.1 ms
+# at 20 kHz, short enough for a contact of ~1 ms) to 256 (25 ms, long enough that a
+# resting journal's smoothed noise adds < 2 % of a typical bounce sequence's path).
+HALF_WIDTHS = (1, 2, 3, 4, 6, 8, 11, 16, 23, 32, 45, 64, 90, 128, 181, 256)
+POLY_ORDER = 2            # a free flight under gravity is exactly quadratic
+ICI_GAMMA = 2.5           # confidence-interval width, in standard deviations
+SCALE_GUARD = 9           # samples: the scale never exceeds the smallest one nearby ...
+SCALE_AVERAGE = 61        # ... and is averaged over this many samples (no switching noise)
+CORNER_HALF_WIDTH = 3     # samples: local fit of the residual to restore impact corners
+CORNER_THRESHOLD = 3.5    # standard deviations of that fit before a residual counts
+
+IMPACT_SPAN = 0.0015      # s, look-back/ahead for in/out radial velocities (contact ~1 ms)
+IMPACT_MIN_SPEED = 2e-3   # m/s, slower "impacts" are sliding or noise
+IMPACT_NOISE_FACTOR = 5.0  # ... and so are reversals within 5 robust stds of the radial velocity
+IMPACT_NEAR_CLEARANCE = 0.8  # impacts happen with r >= this fraction of the clearance
+
+
+class SeverityError(InputError):
+    """Bad options or a record that does not allow the indicators (e.g. t_d too long)."""
+
+
+# ----- noise-robust trajectory ---------------------------------------------------------
+def estimate_noise_sigma(values: np.ndarray) -> float:
+    """Std of white measurement noise on one channel, from the data itself (m).
+
+    The 4th difference of a smooth motion sampled at 20 kHz is tiny, while white noise of
+    std s gives a 4th difference of std s*sqrt(70); the median absolute value (MAD, scaled
+    by 1.4826 for a Gaussian) ignores the few samples at impacts where the motion itself
+    has a large 4th difference."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 6:
+        return 0.0
+    d4 = np.diff(values, 4)
+    return float(1.4826 * np.median(np.abs(d4)) / math.sqrt(70.0))
+
+
+def _scale_stack(values: np.ndarray, half_widths: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Estimates of ``values`` from each scale (row 0: the raw samples) and the noise gain
+    of each (std of the estimate / std of the noise)."""
+    rows = [values]
+    gains = [1.0]
+    for h in half_widths:
+        n = 2 * h + 1
+        rows.append(savgol_filter(values, n, POLY_ORDER, mode="interp"))
+        gains.append(float(np.sqrt(np.sum(savgol_coeffs(n, POLY_ORDER) ** 2))))
+    return np.array(rows), np.array(gains)
+
+
+def _ici_scale(stack: np.ndarray, sds: np.ndarray, gamma: float) -> np.ndarray:
+    """Intersection of confidence intervals: per sample, the largest scale whose interval
+    [estimate +- gamma*sd] still overlaps those of all smaller scales.  Beyond it the
+    estimate has moved by more than noise explains, i.e. the window has hit a corner or a
+    curvature it cannot fit."""
+    lower = np.maximum.accumulate(stack - gamma * sds[:, None], axis=0)
+    upper = np.minimum.accumulate(stack + gamma * sds[:, None], axis=0)
+    consistent = np.logical_and.accumulate(lower <= upper, axis=0)
+    return consistent.sum(axis=0) - 1
+
+
+def _at_scale(stack: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """Estimate at a fractional scale index per sample (linear blend of neighbours)."""
+    idx = np.arange(stack.shape[1])
+    low = np.floor(scale).astype(int)
+    high = np.minimum(low + 1, stack.shape[0] - 1)
+    frac = scale - low
+    return (1.0 - frac) * stack[low, idx] + frac * stack[high, idx]
+
+
+@dataclass
+class DenoisedPlane:
+    x: np.ndarray          # m
+    y: np.ndarray          # m
+    sigma_x: float         # estimated noise std, m
+    sigma_y: float
+    scale: np.ndarray      # chosen scale index per sample (0 = raw samples)
+
+
+def denoise_plane(x: np.ndarray, y: np.ndarray, sigma_x: float | None = None,
+                  sigma_y: float | None = None) -> DenoisedPlane:
+    """Estimate the true journal-centre trajectory of one plane from noisy samples (m).
+
+    1. Noise std per axis from the data (`estimate_noise_sigma`) unless given.
+    2. Local quadratic (Savitzky-Golay) estimates at 16 scales; per sample the
+       intersection-of-confidence-intervals rule picks the largest scale consistent with
+       the smaller ones, the same for x and y (a corner in either is a corner of the path).
+    3. The scale field is made conservative near corners (running minimum) and slowly
+       varying (running mean), because jumping between scales sample by sample would add
+       path length of its own.
+    4. Corners: the smoothed tip of a sharp reversal is cut by about gamma*sd.  A short
+       local fit of the residual (data - estimate) that exceeds CORNER_THRESHOLD of its
+       own noise is added back, soft-thresholded so the correction starts continuously.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    sx = estimate_noise_sigma(x) if sigma_x is None else float(sigma_x)
+    sy = estimate_noise_sigma(y) if sigma_y is None else float(sigma_y)
+    n = x.size
+    half_widths = tuple(h for h in HALF_WIDTHS if 2 * h + 1 <= n)
+    if not half_widths or (sx == 0.0 and sy == 0.0):
+        return DenoisedPlane(x.copy(), y.copy(), sx, sy, np.zeros(n))
+    stack_x, gains = _scale_stack(x, half_widths)
+    stack_y, _ = _scale_stack(y, half_widths)
+    scale = np.minimum(_ici_scale(stack_x, sx * gains, ICI_GAMMA),
+                       _ici_scale(stack_y, sy * gains, ICI_GAMMA)).astype(float)
+    scale = uniform_filter1d(minimum_filter1d(scale, SCALE_GUARD), SCALE_AVERAGE, mode="nearest")
+    smooth = []
+    for raw, stack, sigma in ((x, stack_x, sx), (y, stack_y, sy)):
+        estimate = _at_scale(stack, scale)
+        window = 2 * CORNER_HALF_WIDTH + 1
+        if window <= n:
+            residual = savgol_filter(raw - estimate, window, POLY_ORDER, mode="interp")
+            threshold = CORNER_THRESHOLD * sigma * math.sqrt(
+                float(np.sum(savgol_coeffs(window, POLY_ORDER) ** 2)))
+            estimate = estimate + np.sign(residual) * np.maximum(np.abs(residual) - threshold, 0.0)
+        smooth.append(estimate)
+    return DenoisedPlane(smooth[0], smooth[1], sx, sy, scale)
+
+
+# ----- D_val / V_val ---------------------------------------------------------------------
+def step_lengths(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """|r_i - r_(i-1)| for i = 1..n-1, m."""
+    return np.hypot(np.diff(x), np.diff(y))
+
+
+def window_path(t: np.ndarray, steps: np.ndarray, t_fail: float, t_d: float, window: float,
+                clearance: float, dt: float) -> tuple[float, list[dict]]:
+    """D_val per window and in total.  ``steps[i-1]`` is the step ending at sample i and
+    counts in the window holding t[i]; windows are [t_fail + k*window, t_fail +
+    (k+1)*window), the last one closed at t_fail + t_d (and possibly shorter).  Returns
+    (D_val_a, [{"t0", "t1", "D_val", "V_val"}]).  ``dt`` sets the tolerance (1e-6 of a
+    sample) for a sample time that sits on a window boundary."""
+    n_windows = max(1, int(math.ceil(t_d / window - 1e-9)))
+    tol = 1e-6 * dt
+    t_end_sample = np.asarray(t[1:], dtype=float)
+    inside = (t_end_sample >= t_fail - tol) & (t_end_sample <= t_fail + t_d + tol)
+    k = np.floor((t_end_sample[inside] - t_fail + tol) / window).astype(int)
+    k = np.clip(k, 0, n_windows - 1)
+    sums = np.bincount(k, weights=steps[inside], minlength=n_windows) / clearance
+    windows = []
+    for i, d_val in enumerate(sums):
+        t0 = t_fail + i * window
+        t1 = min(t0 + window, t_fail + t_d)
+        windows.append({"t0": t0, "t1": t1, "D_val": float(d_val), "V_val": float(d_val / (t1 - t0))})
+    return float(sums.sum()), windows
+
+
+# ----- rigid-body kinetic energy ------------------------------------------------------------
+@dataclass(frozen=True)
+class MassProperties:
+    mass: float        # kg, shaft + disks
+    z_cm: float        # m, axial position of the centre of mass
+    Id_cm: float       # kg m^2, diametral moment of inertia about the centre of mass
+    Ip: float          # kg m^2, polar moment of inertia
+
+
+def rotor_mass_properties(rig: Rig) -> MassProperties:
+    """Rigid-rotor mass, centre of mass and inertias from the rig: the shaft as a uniform
+    solid cylinder (rho, diameter, length) plus the lumped disks, parallel-axis terms
+    about the common centre of mass."""
+    length, diameter = rig.shaft.length, rig.shaft.diameter
+    m_shaft = rig.material.rho * math.pi * diameter ** 2 / 4.0 * length
+    parts = [(m_shaft, length / 2.0, m_shaft * (diameter ** 2 / 16.0 + length ** 2 / 12.0),
+              m_shaft * diameter ** 2 / 8.0)]
+    parts += [(d.mass, d.z, d.Id, d.Ip) for d in rig.disks]
+    mass = sum(p[0] for p in parts)
+    z_cm = sum(p[0] * p[1] for p in parts) / mass
+    id_cm = sum(own + m * (z - z_cm) ** 2 for m, z, own, _ in parts)
+    return MassProperties(mass, z_cm, id_cm, sum(p[3] for p in parts))
+
+
+def _plane_z(rig: Rig) -> dict[str, float]:
+    """Axial positions of the position-sensor planes A and B, m."""
+    return {s.name: s.z for s in rig.sensors}
+
+
+def plane_mass_shares(rig: Rig) -> dict[str, float]:
+    """Rotor mass attributed to each sensor plane by the lever rule (kg; sums to the rotor
+    mass): the static reactions of the rigid rotor supported at the two planes."""
+    props = rotor_mass_properties(rig)
+    z = _plane_z(rig)
+    span = z["B"] - z["A"]
+    return {"A": props.mass * (z["B"] - props.z_cm) / span,
+            "B": props.mass * (props.z_cm - z["A"]) / span}
+
+
+def lateral_kinetic_energy(velocities: dict[str, tuple[np.ndarray, np.ndarray]], rig: Rig) -> np.ndarray:
+    """Lateral kinetic energy of the rigid rotor, J, from the journal-centre velocities
+    (m/s) at sensor planes A and B: translation of the centre of mass plus tilt about it,
+    0.5*m*|v_cm|^2 + 0.5*Id_cm*|theta'|^2 (small angles; spin energy excluded)."""
+    props = rotor_mass_properties(rig)
+    z = _plane_z(rig)
+    span = z["B"] - z["A"]
+    energy = 0.0
+    for axis in (0, 1):
+        v_a, v_b = np.asarray(velocities["A"][axis]), np.asarray(velocities["B"][axis])
+        tilt_rate = (v_b - v_a) / span
+        v_cm = v_a + tilt_rate * (props.z_cm - z["A"])
+        energy = energy + 0.5 * props.mass * v_cm ** 2 + 0.5 * props.Id_cm * tilt_rate ** 2
+    return energy
+
+
+# ----- impacts ----------------------------------------------------------------------------
+def detect_impacts(t: np.ndarray, x: np.ndarray, y: np.ndarray, clearance: float, rate: float,
+                   t_start: float, t_stop: float) -> list[dict]:
+    """Impacts at one plane: sharp reversals of the radial velocity near the clearance
+    circle.  A candidate is a local maximum of r = |(x, y)| with r >= 0.8*clearance; its
+    inbound speed is the largest outward radial velocity in the IMPACT_SPAN before it, the
+    rebound the largest inward one in the IMPACT_SPAN after; both must exceed
+    IMPACT_MIN_SPEED and IMPACT_NOISE_FACTOR times the robust std (MAD) of the radial
+    velocity over the span, which during a whirl or at rest is the residual noise of the
+    denoised trajectory.  Candidates closer than IMPACT_SPAN keep the strongest.
+    Returns [{"t", "i", "i_in", "i_out", "r", "v_in", "v_out"}] (m, m/s; v_out < 0)."""
+    r = np.hypot(x, y)
+    v_r = np.gradient(r) * rate
+    span = max(1, int(round(IMPACT_SPAN * rate)))
+    n = r.size
+    in_span = (t >= t_start) & (t <= t_stop)
+    spread = 1.4826 * float(np.median(np.abs(v_r[in_span] - np.median(v_r[in_span])))) if in_span.any() else 0.0
+    min_speed = max(IMPACT_MIN_SPEED, IMPACT_NOISE_FACTOR * spread)
+    crossing = np.flatnonzero((v_r[:-1] > 0) & (v_r[1:] <= 0)) + 1
+    found: list[dict] = []
+    for i in crossing:
+        if not (t_start <= t[i] <= t_stop) or r[i] < IMPACT_NEAR_CLEARANCE * clearance:
+            continue
+        lo, hi = max(0, i - span), min(n, i + span + 1)
+        i_in = lo + int(np.argmax(v_r[lo:i + 1]))
+        i_out = i + int(np.argmin(v_r[i:hi]))
+        v_in, v_out = float(v_r[i_in]), float(v_r[i_out])
+        if v_in < min_speed or -v_out < min_speed:
+            continue
+        event = {"t": float(t[i]), "i": int(i), "i_in": i_in, "i_out": i_out,
+                 "r": float(r[i]), "v_in": v_in, "v_out": v_out}
+        if found and i - found[-1]["i"] <= span:
+            if v_in - v_out > found[-1]["v_in"] - found[-1]["v_out"]:
+                found[-1] = event
+            continue
+        found.append(event)
+    return found
+
+
+def _power_law_fit(energy: np.ndarray, force: np.ndarray) -> dict | None:
+    """Least-squares fit of log F = log a + b log E, and correlations."""
+    keep = (energy > 0) & (force > 0)
+    if keep.sum() < 3:
+        return None
+    log_e, log_f = np.log(energy[keep]), np.log(force[keep])
+    if np.ptp(log_e) == 0 or np.ptp(log_f) == 0:
+        return None
+    b, log_a = np.polyfit(log_e, log_f, 1)
+    predicted = log_a + b * log_e
+    r2 = 1.0 - np.sum((log_f - predicted) ** 2) / np.sum((log_f - log_f.mean()) ** 2)
+    return {"a": float(math.exp(log_a)), "b": float(b), "r2_log": float(r2),
+            "n": int(keep.sum()),
+            "pearson_energy_force": float(np.corrcoef(energy[keep], force[keep])[0, 1])}
+
+
+# ----- the indicators ----------------------------------------------------------------------
+def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WINDOW,
+                        t_d: float | None = None, denoise: bool = True) -> dict:
+    """The CLI contract's severity JSON for ``record`` (see docs/severity.md):
+    {"record", "window", "t_fail", "t_d", "planes": {"A": {"D_val_a", "V_val_a",
+    "windows": [{"t0", "D_val", "V_val", ...}]}, "B": ...}} plus "kinetic_energy",
+    "impacts", "force_prediction", "mass_properties" and "method".
+
+    ``window`` is t_k (s); ``t_d`` the analysed duration after t_fail (s, default: to the
+    record's end); ``denoise=False`` sums the raw samples (for noise-free simulations)."""
+    if not (isinstance(window, (int, float)) and math.isfinite(window) and window > 0):
+        raise SeverityError(f"record {record.name!r}: --window must be a positive number of seconds, got {window!r}")
+    t = np.asarray(record.t, dtype=float)
+    dt = record.dt
+    t_fail = float(record.t_fail)
+    if not (t[0] - 1e-6 * dt <= t_fail < t[-1]):
+        raise SeverityError(f"{record.path or record.name}: scenario.t_fail = {t_fail} s is outside "
+                            f"the samples ({t[0]} .. {t[-1]} s)")
+    if t_d is None:
+        t_d = float(t[-1]) - t_fail
+    if not (isinstance(t_d, (int, float)) and math.isfinite(t_d) and t_d > 0):
+        raise SeverityError(f"record {record.name!r}: --t-d must be a positive number of seconds, got {t_d!r}")
+    if t_fail + t_d > t[-1] + 1e-6 * dt:
+        raise SeverityError(f"{record.path or record.name}: t_fail + t_d = {t_fail + t_d} s is past "
+                            f"the record's end ({t[-1]} s)")
+    clearance = rig.backup_bearing_model.clearance
+
+    trajectories: dict[str, DenoisedPlane] = {}
+    planes_out: dict[str, dict] = {}
+    raw_totals: dict[str, float] = {}
+    for plane in PLANES:
+        x, y = record.plane_xy(plane)
+        if denoise:
+            trajectories[plane] = denoise_plane(x, y)
+        else:
+            trajectories[plane] = DenoisedPlane(np.asarray(x, float), np.asarray(y, float),
+                                                0.0, 0.0, np.zeros(len(x)))
+        est = trajectories[plane]
+        d_val_a, windows = window_path(t, step_lengths(est.x, est.y), t_fail, t_d, window, clearance, dt)
+        raw_totals[plane], _ = window_path(t, step_lengths(x, y), t_fail, t_d, window, clearance, dt)
+        planes_out[plane] = {"D_val_a": d_val_a, "V_val_a": d_val_a / t_d, "windows": windows}
+
+    rate = record.rate
+    velocities = {p: (np.gradient(trajectories[p].x) * rate, np.gradient(trajectories[p].y) * rate)
+                  for p in PLANES}
+    energy = lateral_kinetic_energy(velocities, rig)
+    kinetic = _energy_summary(t, energy, t_fail, t_d, window, dt)
+
+    shares = plane_mass_shares(rig)
+    impacts, force_pairs = [], []
+    for plane in PLANES:
+        est = trajectories[plane]
+        force = record.plane_force(plane)
+        baseline = None
+        if force is not None:
+            before = t < t_fail
+            chosen = before if before.sum() >= 10 else np.ones_like(before)
+            baseline = (float(np.mean(force[0][chosen])), float(np.mean(force[1][chosen])))
+        for event in detect_impacts(t, est.x, est.y, clearance, rate, t_fail, t_fail + t_d):
+            m = shares[plane]
+            entry = {"plane": plane, "t": event["t"], "r": event["r"],
+                     "v_in": event["v_in"], "v_out": event["v_out"],
+                     "delta_v": event["v_in"] - event["v_out"],
+                     "impulse": m * (event["v_in"] - event["v_out"]),
+                     "energy_in": 0.5 * m * event["v_in"] ** 2,
+                     "rotor_energy": float(energy[event["i_in"]])}
+            if force is not None:
+                span = max(1, int(round(IMPACT_SPAN * rate)))
+                lo, hi = event["i_in"], min(len(t), event["i_out"] + span + 1)
+                magnitude = np.hypot(force[0][lo:hi] - baseline[0], force[1][lo:hi] - baseline[1])
+                entry["F_peak"] = float(magnitude.max())
+                force_pairs.append((entry["energy_in"], entry["v_in"], entry["F_peak"]))
+            impacts.append(entry)
+    impacts.sort(key=lambda e: e["t"])
+
+    prediction = None
+    if force_pairs:
+        e_in, v_in, f_peak = (np.array(c) for c in zip(*force_pairs))
+        prediction = {"n_impacts": len(force_pairs), "energy_power_law": _power_law_fit(e_in, f_peak)}
+        if len(force_pairs) >= 3 and np.ptp(v_in) > 0 and np.ptp(f_peak) > 0:
+            prediction["pearson_velocity_force"] = float(np.corrcoef(v_in, f_peak)[0, 1])
+
+    props = rotor_mass_properties(rig)
+    return {
+        "record": record.name, "window": float(window), "t_fail": t_fail, "t_d": float(t_d),
+        "planes": planes_out,
+        "kinetic_energy": kinetic,
+        "impacts": impacts,
+        "force_prediction": prediction,
+        "mass_properties": {"mass": props.mass, "z_cm": props.z_cm, "Id_cm": props.Id_cm,
+                            "Ip": props.Ip, "plane_mass": shares},
+        "method": {
+            "denoised": bool(denoise),
+            "description": ("local quadratic fits, scale per sample by intersection of "
+                            "confidence intervals, noise std from the MAD of 4th differences"
+                            if denoise else "raw samples"),
+            "noise_sigma": {f"{axis}_{p}": getattr(trajectories[p], f"sigma_{axis}")
+                            for p in PLANES for axis in ("x", "y")},
+            "raw_D_val_a": raw_totals,
+            "clearance": clearance,
+            "units": {"D_val": "1", "V_val": "1/s", "energy": "J", "impulse": "N s", "force": "N"},
+        },
+    }
+
+
+def _energy_summary(t, energy, t_fail, t_d, window, dt) -> dict:
+    tol = 1e-6 * dt
+    inside = (t >= t_fail - tol) & (t <= t_fail + t_d + tol)
+    n_windows = max(1, int(math.ceil(t_d / window - 1e-9)))
+    k = np.clip(np.floor((t[inside] - t_fail + tol) / window).astype(int), 0, n_windows - 1)
+    values = energy[inside]
+    counts = np.bincount(k, minlength=n_windows)
+    sums = np.bincount(k, weights=values, minlength=n_windows)
+    maxima = np.full(n_windows, 0.0)
+    np.maximum.at(maxima, k, values)
+    i_max = int(np.argmax(values))
+    return {
+        "max": float(values[i_max]), "t_max": float(t[inside][i_max]),
+        "windows": [{"t0": t_fail + i * window,
+                     "E_mean": float(sums[i] / counts[i]) if counts[i] else 0.0,
+                     "E_max": float(maxima[i])} for i in range(n_windows)],
+    }
