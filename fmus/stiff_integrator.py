@@ -41,7 +41,8 @@ class IntegrationStats:
 
 def ros2_step(rhs: Callable, jacobian: Callable, y: np.ndarray, h: float):
     """One ROS2 step of size h from y.  Returns (y_new, error_vector)."""
-    matrix = np.eye(y.size) - (GAMMA * h) * jacobian(y)
+    matrix = jacobian(y) * (-GAMMA * h)
+    matrix.flat[::y.size + 1] += 1.0   # I - gamma h J without allocating I
     lu, pivots, info = lapack.dgetrf(matrix)
     if info != 0:
         raise StepSizeUnderflow(f"singular iteration matrix (LAPACK info {info})")
@@ -60,7 +61,8 @@ def integrate(rhs: Callable, jacobian: Callable, y0: np.ndarray, duration: float
               h_first: float, rtol: float, atol: np.ndarray | float,
               h_min: float = 1e-12, stats: IntegrationStats | None = None):
     """Integrate the autonomous system y' = rhs(y) over ``duration`` from y0 with error
-    control (weighted RMS norm, tolerances rtol/atol).  Returns (y_end, h_next) where
+    control (weighted max norm, tolerances rtol/atol: every component meets its own
+    tolerance; an RMS norm lets one state's error hide among many quiet ones).  Returns (y_end, h_next) where
     h_next is the step size to start the next call with (part of the caller's state)."""
     y = np.array(y0, dtype=float)
     remaining = duration
@@ -70,7 +72,7 @@ def integrate(rhs: Callable, jacobian: Callable, y0: np.ndarray, duration: float
         h_try = remaining if last else h
         y_new, error = ros2_step(rhs, jacobian, y, h_try)
         scale = atol + rtol * np.maximum(np.abs(y), np.abs(y_new))
-        err_norm = math.sqrt(float(np.mean((error / scale) ** 2)))
+        err_norm = float(np.max(np.abs(error / scale)))
         if not math.isfinite(err_norm):
             err_norm = 1e6
         factor = SAFETY * err_norm ** -0.5 if err_norm > 0 else MAX_GROWTH

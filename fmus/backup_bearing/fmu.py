@@ -65,7 +65,8 @@ class BackupBearingFmu(PortedSlave):
         self.add_output("race.spin", "rad/s", "inner-race spin speed omega_b")
         self.add_output("mount.x", "m", "outer-race/mount centre x")
         self.add_output("mount.y", "m", "outer-race/mount centre y")
-        self.add_output("energy", "J", "kinetic + elastic + gravitational energy of race, mount and race spin")
+        self.add_output("energy", "J", "kinetic + elastic + gravitational energy of race, mount and race spin, "
+                        "and the contact spring's 1/2 k_c delta^2", ALL_INPUTS[:2])
 
     def build_model(self):
         values = self.parameter_values()
@@ -99,6 +100,8 @@ class BackupBearingFmu(PortedSlave):
 
     def live_output(self, name):
         contact = self._contact_now()
+        if name == "energy":
+            return self.model.energy(self.values["journal.x"], self.values["journal.y"])
         return {"force_now.x": contact.force_x, "force_now.y": contact.force_y,
                 "normal_force": contact.normal_force, "gap": contact.gap}[name]
 
@@ -107,4 +110,4 @@ class BackupBearingFmu(PortedSlave):
         mount_fx, mount_fy = self.model.mount_force()
         self.write({"mount_force.x": mount_fx, "mount_force.y": mount_fy,
                     "race.x": state[0], "race.y": state[1], "race.spin": state[8],
-                    "mount.x": state[4], "mount.y": state[5], "energy": self.model.energy()})
+                    "mount.x": state[4], "mount.y": state[5]})

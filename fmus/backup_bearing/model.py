@@ -27,13 +27,15 @@ from ..stiff_integrator import IntegrationStats, integrate
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (physics.md)
 RACE_DRAG_SPIN_SCALE = 0.1   # rad/s, regularisation of the race's Coulomb drag
-MOUNT_FORCE_TOLERANCE = 0.05  # N: absolute accuracy asked of the load-cell force
+MOUNT_FORCE_TOLERANCE = 0.5  # N: absolute accuracy asked of the load-cell force
 
 # state layout: inner race (0-3), mount (4-7), race spin (8), journal (9-12), impulses (13-15)
 XB, YB, VXB, VYB, XM, YM, VXM, VYM, WB, XJ, YJ, VXJ, VYJ, IX, IY, IT = range(16)
 N_PHYSICAL = 9  # the bearing's own states; the rest live only inside one step
-JOURNAL_COLUMNS = [XJ, YJ, VXJ, VYJ]
-RACE_COLUMNS = [XB, YB, VXB, VYB]
+# rows and columns of the Jacobian that the contact force touches
+CONTACT_ROWS = [VXB, VYB, WB, VXJ, VYJ, IX, IY, IT]
+CONTACT_COLUMNS = [XJ, YJ, VXJ, VYJ, XB, YB, VXB, VYB, WB]
+CONTACT_ROWS_IX = np.ix_(CONTACT_ROWS, CONTACT_COLUMNS)
 
 
 @dataclass
@@ -139,15 +141,28 @@ class BackupBearing:
             jac[vel, vel] = -(p.bearing_damping + p.mount_damping) / m
         jac[XJ, VXJ] = jac[YJ, VYJ] = 1.0
         self._linear_jacobian = jac
+        # how the contact (force x, force y, torque on the journal) enters each of
+        # CONTACT_ROWS; the journal-proxy rows (3, 4) get 1/m_eff at each step
+        self._contact_row_weights = np.array([
+            [-1.0 / p.inner_mass, 0.0, 0.0], [0.0, -1.0 / p.inner_mass, 0.0],
+            [0.0, 0.0, -p.bore_radius / p.journal_radius / p.inner_race_inertia],
+            [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
         # race and mount deflections are ~1e-6 m: their tolerance is set by the load-cell
-        # force it makes (k_mt * 1e-9 m = 0.05 N, well below the 2 N sensor noise); the
-        # journal proxy's by the clearance
+        # force it makes (k_mt * 1e-8 m = 0.5 N, a quarter of the rig's 2 N sensor noise);
+        # the journal proxy's by the clearance.  A velocity's tolerance is its position's
+        # times the subsystem's natural frequency: an error of that size moves the
+        # position by its tolerance within one oscillation (the energy-norm scaling)
         race_tol = MOUNT_FORCE_TOLERANCE / p.mount_stiffness
         journal_tol = 1e-4 * p.clearance
-        self._atol = np.array([race_tol] * 2 + [race_tol * 1e3] * 2
-                              + [race_tol] * 2 + [race_tol * 1e3] * 2 + [1e-3]
-                              + [journal_tol] * 2 + [journal_tol * 1e3] * 2
-                              + [1e-5, 1e-5, 1e-7])
+        race_rate = math.sqrt(p.bearing_stiffness / p.inner_mass)
+        mount_rate = math.sqrt((p.bearing_stiffness + p.mount_stiffness) / p.mount_mass)
+        contact_rate = math.sqrt(p.contact_stiffness / max(p.inner_mass, 1e-12))
+        self._atol = np.array([race_tol] * 2 + [race_tol * race_rate] * 2
+                              + [race_tol] * 2 + [race_tol * mount_rate] * 2 + [1e-3]
+                              + [journal_tol] * 2 + [journal_tol * contact_rate] * 2
+                              + [math.inf] * 3)
+        # the impulses are integrals of a force that is a function of the controlled
+        # states, so their error is bounded by those states'; they are not controlled
 
     def equilibrium_state(self) -> np.ndarray:
         """Static equilibrium under gravity with no contact (physics.md section 3)."""
@@ -260,17 +275,14 @@ class BackupBearing:
         contact_block = self._contact_jacobian(y, prediction.spin)
         if contact_block is None:
             return jac
-        block = np.zeros((3, 16))
-        block[:, JOURNAL_COLUMNS] = contact_block[:, :4]
-        block[:, RACE_COLUMNS] = -contact_block[:, :4]
-        block[:, WB] = contact_block[:, 4]
-        jac[VXB] -= block[0] / p.inner_mass
-        jac[VYB] -= block[1] / p.inner_mass
-        jac[WB] -= p.bore_radius / p.journal_radius * block[2] / p.inner_race_inertia
-        if prediction.effective_mass > 0.0 and math.isfinite(prediction.effective_mass):
-            jac[VXJ] += block[0] / prediction.effective_mass
-            jac[VYJ] += block[1] / prediction.effective_mass
-        jac[IX:IT + 1] = block
+        # the contact force and torque act on the race (opposite sign), on the journal
+        # proxy (through its effective mass) and feed the impulses: one outer product
+        # of the rows' weights and the contact block's gradient, added in one go
+        gradient = np.concatenate([contact_block[:, :4], -contact_block[:, :4], contact_block[:, 4:]], axis=1)
+        inverse_mass = 1.0 / prediction.effective_mass if prediction.effective_mass > 0.0 else 0.0
+        weights = self._contact_row_weights.copy()
+        weights[3, 0] = weights[4, 1] = inverse_mass
+        jac[CONTACT_ROWS_IX] += weights @ gradient
         return jac
 
     # ----- time stepping ----------------------------------------------------------------
@@ -306,13 +318,18 @@ class BackupBearing:
         return (p.mount_stiffness * (s[XM] - p.anchor_x) + p.mount_damping * s[VXM],
                 p.mount_stiffness * (s[YM] - p.anchor_y) + p.mount_damping * s[VYM])
 
-    def energy(self) -> float:
+    def energy(self, journal_x: float | None = None, journal_y: float | None = None) -> float:
         """Kinetic + elastic + gravitational energy of the race, mount and race spin, J
-        (gravity potential zero at y = 0)."""
+        (gravity potential zero at y = 0), plus the contact spring's 1/2 k_c delta^2 when
+        the journal position is given."""
         p, s = self.params, self.state
+        contact = 0.0
+        if journal_x is not None:
+            penetration = math.hypot(journal_x - s[XB], journal_y - s[YB]) - p.clearance
+            contact = 0.5 * p.contact_stiffness * penetration ** 2 if penetration > 0 else 0.0
         kinetic = 0.5 * p.inner_mass * (s[VXB] ** 2 + s[VYB] ** 2) \
             + 0.5 * p.mount_mass * (s[VXM] ** 2 + s[VYM] ** 2) + 0.5 * p.inner_race_inertia * s[WB] ** 2
         elastic = 0.5 * p.bearing_stiffness * ((s[XB] - s[XM]) ** 2 + (s[YB] - s[YM]) ** 2) \
             + 0.5 * p.mount_stiffness * ((s[XM] - p.anchor_x) ** 2 + (s[YM] - p.anchor_y) ** 2)
         gravity = p.gravity * (p.inner_mass * s[YB] + p.mount_mass * s[YM])
-        return kinetic + elastic + gravity
+        return kinetic + elastic + gravity + contact

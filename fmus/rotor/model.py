@@ -51,7 +51,7 @@ class RotorParameters:
     load_z: float = 0.3                 # flywheel node: unbalance and side load act here
     max_element_length: float = 0.05
     flexible: bool = True               # rotor_flexibility
-    mode_cutoff: float = 2.0e4          # highest retained free-free mode, Hz
+    mode_cutoff: float = 1.0e4          # highest retained free-free mode, Hz (0.11 um orbit change vs full FE, docs/rotor.md)
     gravity: float = 9.81
     speed0: float = 1047.2              # spin held by the drive until t_fail, rad/s
     t_fail: float = 0.05

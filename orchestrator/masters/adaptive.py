@@ -76,6 +76,8 @@ class AdaptiveMaster(GaussSeidelMaster):
                     self.step_size = min(self.max_step, h * self._factor(error))
                     return h
                 self.stats.rejected += 1
+                if onset_step is not None:
+                    self.stats.rejected_at_onset += 1
                 system.restore(saved, t)
                 h_retry = onset_step if onset_step is not None else h * max(MIN_SHRINK, self._factor(error))
                 if h_retry < self.min_step:

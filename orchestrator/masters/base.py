@@ -22,12 +22,14 @@ class MasterStatistics:
     def __init__(self):
         self.accepted = 0
         self.rejected = 0
+        self.rejected_at_onset = 0
         self.fmu_steps = 0
         self.smallest_step = math.inf
         self.largest_step = 0.0
 
     def as_dict(self) -> dict:
-        return {"accepted": self.accepted, "rejected": self.rejected, "fmu_steps": self.fmu_steps,
+        return {"accepted": self.accepted, "rejected": self.rejected, "rejected_at_onset": self.rejected_at_onset,
+                "fmu_steps": self.fmu_steps,
                 "smallest_step": self.smallest_step, "largest_step": self.largest_step}
 
 

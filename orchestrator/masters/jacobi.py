@@ -13,11 +13,11 @@ class JacobiMaster(MasterAlgorithm):
     def _advance(self, h):
         system, t = self.system, self.t
         for name in system.names:
-            system.push(name)
-        for name in system.names:
             if not system.step(name, t, h):
                 raise FmuStepDiscarded(name, t, h)
         for name in system.names:
             system.exchange(name)
+        for name in system.names:   # inputs at t + h set now, so feedthrough outputs are current
+            system.push(name)
         self.stats.fmu_steps += len(system.names)
         return h
