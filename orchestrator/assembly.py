@@ -57,8 +57,10 @@ def rotor_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str
     return params
 
 
-def component_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str, dict[str, float]]:
-    """FMU parameter values of every component role, effects applied."""
+def component_parameters(rig: Rig, model: ModelSpec, scenario: Scenario,
+                         overrides: dict | None = None) -> dict[str, dict[str, float]]:
+    """FMU parameter values of every component role, effects applied, then any
+    ``overrides`` ({role: {FMU parameter: value}}, e.g. the rotor's mode_cutoff)."""
     bb = rig.backup_bearing_model
     bearing = {k: getattr(bb, k) for k in BEARING_PARAMETER_KEYS}
     bearing["gravity"] = rig.gravity
@@ -74,6 +76,8 @@ def component_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict
             continue
         for role, settings in effect.fmu_parameters(values).items():
             roles[role].update(settings)
+    for role, settings in (overrides or {}).items():
+        roles[role].update(settings)
     return roles
 
 
@@ -103,10 +107,11 @@ def measurement_settings(rig: Rig, model: ModelSpec) -> dict:
     return settings
 
 
-def drop_system(model: ModelSpec, fmu_paths: dict[str, Path], scenario: Scenario | None = None) -> SystemDescription:
+def drop_system(model: ModelSpec, fmu_paths: dict[str, Path], scenario: Scenario | None = None,
+                overrides: dict | None = None) -> SystemDescription:
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
-    roles = component_parameters(rig, model, scenario)
+    roles = component_parameters(rig, model, scenario, overrides)
     kinds = {"rotor": "rotor", "bearing_A": "backup_bearing", "bearing_B": "backup_bearing",
              "amb_A": "amb", "amb_B": "amb"}
     components = [Component(role, kinds[role], roles[role]) for role in kinds]

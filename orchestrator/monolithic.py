@@ -36,9 +36,9 @@ class MonolithicOptions:
     max_step: float = 1e-4         # s: bounds the step in free flight, so no onset is stepped over
 
 
-def build_models(model: ModelSpec, scenario: Scenario):
+def build_models(model: ModelSpec, scenario: Scenario, overrides: dict | None = None):
     rig = model.load_rig()
-    roles = component_parameters(rig, model, scenario)
+    roles = component_parameters(rig, model, scenario, overrides)
     rotor_values = dict(roles["rotor"])
     disks = []
     for k in range(1, 5):
@@ -56,10 +56,11 @@ def build_models(model: ModelSpec, scenario: Scenario):
 class MonolithicDrop:
     """The coupled drop as one ODE: y = [rotor state, bearing A state, bearing B state]."""
 
-    def __init__(self, model: ModelSpec, scenario: Scenario, options: MonolithicOptions | None = None):
+    def __init__(self, model: ModelSpec, scenario: Scenario, options: MonolithicOptions | None = None,
+                 overrides: dict | None = None):
         self.scenario = scenario
         self.options = options or MonolithicOptions()
-        self.rotor, self.bearings, self.ambs = build_models(model, scenario)
+        self.rotor, self.bearings, self.ambs = build_models(model, scenario, overrides)
         self.n_rotor = self.rotor.state.size
         self.rhs_calls = 0
 
@@ -152,12 +153,13 @@ class MonolithicDrop:
 
 
 def simulate_monolithic(model: ModelSpec | None = None, scenario: Scenario | None = None,
-                        rate: float | None = None, options: MonolithicOptions | None = None) -> SimulationResult:
+                        rate: float | None = None, options: MonolithicOptions | None = None,
+                        overrides: dict | None = None) -> SimulationResult:
     model = model or ModelSpec()
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
     rate = rate or rig.measurement.rate
-    drop = MonolithicDrop(model, scenario, options)
+    drop = MonolithicDrop(model, scenario, options, overrides)
     samples = np.arange(0, int(np.floor(scenario.t_end * rate + 1e-9)) + 1) / rate
     started = time.perf_counter()
     states = drop.solve(scenario.t_end, samples)

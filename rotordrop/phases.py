@@ -46,8 +46,10 @@ CONTACT_LEVEL = 0.99        # rho below this is a separation (resting rho is 1.0
 BOUNCE_DEPTH = 0.05         # a separation counts as a bounce when rho dips below 1 - this
                             # (12.5 um on the reference rig, >10 noise stds after denoising)
 BOUNCE_GAP = 0.010          # s: contacts shorter than this between bounces stay "bouncing"
-FIRST_IMPACT_MAX = 0.005    # s: the first impact ends at the first separation, or after this
-ONSET_LEVEL = 0.02          # departure from the levitated position that marks a fall, in c
+FIRST_IMPACT_MAX = 0.010    # s: the first impact ends at the first separation, or after this
+                            # (the reference rig stays in contact ~6 ms: race and mount ring)
+ONSET_LEVEL = 0.002         # departure from the levitated position that marks a fall, in c
+                            # (0.5 um; raised automatically above the noise)
 WHIRL_SMOOTHING = 0.005     # s: running mean of the orbit's angular velocity
 WHIRL_MIN_RATE = 2 * math.pi * 3.0   # rad/s: slower turning is not a whirl
 WHIRL_MIN_SWEEP = math.pi   # rad: a whirl turns at least half a revolution in one sense
@@ -97,30 +99,34 @@ def first_crossing(t: np.ndarray, values: np.ndarray, level: float, start: int =
 
 
 def _release_time(t: np.ndarray, x: np.ndarray, y: np.ndarray, clearance: float, i_contact: int) -> float | None:
-    """End of levitation, from the shape of the fall: for a fall from rest with any constant
-    acceleration the distance from the rest position d grows as a (t - t0)^2, so sqrt(d) is
-    linear in t; a straight-line fit of sqrt(d) over the fall (d above ONSET_LEVEL) is
-    extrapolated back to zero.  Returns None if the record starts already falling."""
+    """End of levitation (s).  The journal is "departed" once its distance d from the
+    levitated position (median of the quiet start) exceeds a threshold: ONSET_LEVEL of
+    the clearance, or 5 times the scatter of d over the quiet start when that is larger
+    (noise).  The release is earlier than the departure: for a fall from rest with a
+    constant acceleration sqrt(d) is linear in time, so a straight-line fit of sqrt(d)
+    over the first part of the fall (d up to 4 thresholds, before the overhung journal's
+    acceleration changes as the shaft unbends) is extrapolated back to d = 0.
+    Returns None if the record starts already falling."""
     if i_contact < 10:
         return None
-    rest_span = max(5, i_contact // 4)
-    x0, y0 = np.median(x[:rest_span]), np.median(y[:rest_span])
+    quiet_span = max(5, i_contact // 4)
+    x0, y0 = np.median(x[:quiet_span]), np.median(y[:quiet_span])
     d = np.hypot(x[:i_contact] - x0, y[:i_contact] - y0) / clearance
-    if d[:rest_span].max() > 0.5:   # no quiet start: the record begins mid-fall
+    if d[:quiet_span].max() > 0.5:   # no quiet start: the record begins mid-fall
         return None
-    quiet = np.flatnonzero(d < ONSET_LEVEL)
+    threshold = max(ONSET_LEVEL, 5.0 * float(np.std(d[:quiet_span])))
+    quiet = np.flatnonzero(d < threshold)
     if not quiet.size:
         return None
-    i_depart = int(quiet[-1]) + 1     # last time still near the rest position
-    fall = slice(i_depart, i_contact)
-    if i_contact - i_depart < 4:
+    i_depart = int(quiet[-1]) + 1     # the fall never comes back below the threshold
+    fall = np.flatnonzero((np.arange(d.size) >= i_depart) & (d <= 4.0 * threshold))
+    if fall.size < 3:
         return float(t[min(i_depart, len(t) - 1)])
     slope, intercept = np.polyfit(t[fall], np.sqrt(d[fall]), 1)
     if slope <= 0:
         return float(t[i_depart])
-    t0 = -intercept / slope
-    # The fit cannot put the release after the departure, nor before the quiet start.
-    return float(min(max(t0, t[0]), t[i_depart]))
+    # The fit cannot put the release after the departure, nor before the record.
+    return float(min(max(-intercept / slope, t[0]), t[i_depart]))
 
 
 def plane_phase_labels(t: np.ndarray, x: np.ndarray, y: np.ndarray, clearance: float,

@@ -27,7 +27,8 @@ from ..stiff_integrator import IntegrationStats, integrate
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (physics.md)
 RACE_DRAG_SPIN_SCALE = 0.1   # rad/s, regularisation of the race's Coulomb drag
-MOUNT_FORCE_TOLERANCE = 0.5  # N: absolute accuracy asked of the load-cell force
+MOUNT_FORCE_TOLERANCE = 0.5  # N: absolute accuracy asked of the load-cell force (at DEFAULT_RTOL)
+DEFAULT_RTOL = 1e-4
 
 # state layout: inner race (0-3), mount (4-7), race spin (8), journal (9-12), impulses (13-15)
 XB, YB, VXB, VYB, XM, YM, VXM, VYM, WB, XJ, YJ, VXJ, VYJ, IX, IY, IT = range(16)
@@ -110,7 +111,7 @@ class BackupBearing:
     omega_b] (m, m/s, rad/s); ``next_internal_step`` (s) is the error control's proposal
     and is part of the state for exact save/restore."""
     params: BackupBearingParameters = field(default_factory=BackupBearingParameters)
-    rtol: float = 1e-6
+    rtol: float = DEFAULT_RTOL
     state: np.ndarray = None
     next_internal_step: float = 1e-5
     stats: IntegrationStats = field(default_factory=IntegrationStats)
@@ -152,8 +153,11 @@ class BackupBearing:
         # the journal proxy's by the clearance.  A velocity's tolerance is its position's
         # times the subsystem's natural frequency: an error of that size moves the
         # position by its tolerance within one oscillation (the energy-norm scaling)
-        race_tol = MOUNT_FORCE_TOLERANCE / p.mount_stiffness
-        journal_tol = 1e-4 * p.clearance
+        # all absolute tolerances scale with rtol (defaults at rtol = 1e-4), so one
+        # number tightens the whole integration for a convergence study
+        scale = self.rtol / DEFAULT_RTOL
+        race_tol = scale * MOUNT_FORCE_TOLERANCE / p.mount_stiffness
+        journal_tol = scale * 1e-4 * p.clearance
         race_rate = math.sqrt(p.bearing_stiffness / p.inner_mass)
         mount_rate = math.sqrt((p.bearing_stiffness + p.mount_stiffness) / p.mount_mass)
         contact_rate = math.sqrt(p.contact_stiffness / max(p.inner_mass, 1e-12))

@@ -1,0 +1,66 @@
+"""``rotordrop compare RECORD.toml [--model MODEL.toml] [--effect ...] [--window 0.005]
+[--report DIR] --json OUT.json``
+
+Simulates the record's scenario with the model (default: the rig's baseline model, every
+catalog effect off), compares it with the record and writes the comparison as JSON (CLI
+contract; docs/compare.md).  ``--report DIR`` adds DIR/report.html.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from ..errors import InputError
+from ..record import read_record
+from ..severity import DEFAULT_WINDOW
+from .common import parse_effect, write_json
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser("compare", help="compare a drop record with a model's simulation of it")
+    parser.add_argument("record", type=Path, help="the drop record's NAME.toml")
+    parser.add_argument("--model", default=None, help="model TOML (default: the record rig's baseline model)")
+    parser.add_argument("--effect", action="append", default=[], metavar="NAME:key=value,...",
+                        help="switch on a catalog effect in the model, e.g. contact_friction:mu=0.15 (repeatable)")
+    parser.add_argument("--window", type=float, default=DEFAULT_WINDOW,
+                        help="duration of the comparison windows, s (default 0.005)")
+    parser.add_argument("--report", type=Path, default=None, help="folder for an HTML report (report.html)")
+    parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON result")
+    parser.set_defaults(run=run)
+
+
+def _model(args, record):
+    from ..compare import default_model
+    from ..model_file import read_model
+    model = read_model(args.model) if args.model else default_model(record)
+    for text in args.effect:
+        name, values = parse_effect(text)
+        model = model.with_effect(name, values)
+    if args.effect and not args.model:
+        model = replace(model, name="baseline+effects")
+    return model
+
+
+def run(args) -> int:
+    from ..compare import compare
+    if not args.json_out.parent.exists():   # fail before a simulation of several seconds
+        raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
+    if args.report is not None and args.report.exists() and not args.report.is_dir():
+        raise InputError(f"{args.report}: --report must be a folder, this is a file")
+    record = read_record(args.record)
+    model = _model(args, record)
+    comparison = compare(record, model, window=args.window)
+    write_json(comparison.to_json(), args.json_out)
+    print(f"{record.name} vs {model.describe()}: error {comparison.error:.4g} ({comparison.to_json()['metric']})")
+    worst_phase = comparison.worst_phase()
+    if worst_phase:
+        print(f"  worst phase: {worst_phase[0]} (error {worst_phase[1]:.3g})")
+    worst = comparison.worst_window()
+    if worst:
+        print(f"  worst window: {worst['t0']:.4f}-{worst['t1']:.4f} s, {worst['phase']} (error {worst['error']:.3g})")
+    if args.report is not None:
+        from ..report import write_report
+        page = write_report(comparison, args.report)
+        print(f"  report: {page}")
+    print(f"  written {args.json_out}")
+    return 0
