@@ -81,20 +81,34 @@ def component_parameters(rig: Rig, model: ModelSpec, scenario: Scenario,
     return roles
 
 
-def drop_connections() -> list[Connection]:
+# How the bearings and AMBs see the rotor inside a step and what they report over it:
+#   predictive     step-mean force; journal predicted with its acceleration and corrected
+#                  by the rotor's effective mass at the bearing (the default)
+#   quadratic      step-mean force; journal predicted with its acceleration
+#   linear         step-mean force; journal extrapolated linearly
+#   instantaneous  the force at the step end, held (plain zero-order hold), no prediction
+COUPLINGS = ("predictive", "quadratic", "linear", "instantaneous")
+
+
+def drop_connections(coupling: str = "predictive") -> list[Connection]:
+    if coupling not in COUPLINGS:
+        raise ValueError(f"unknown coupling {coupling!r}; choose from {COUPLINGS}")
+    signals = JOURNAL_SIGNALS if coupling in ("predictive", "quadratic") else JOURNAL_SIGNALS[:4]
+    force = "force_now" if coupling == "instantaneous" else "force"
     conns = []
     for plane in PLANES:
         bearing, amb, station = f"bearing_{plane}", f"amb_{plane}", f"bearing_{plane}"
-        for signal in JOURNAL_SIGNALS:
+        for signal in signals:
             conns.append(Connection("rotor", f"{station}.{signal}", bearing, f"journal.{signal}"))
             conns.append(Connection("rotor", f"amb_{plane}.{signal}", amb, f"rotor.{signal}"))
         conns.append(Connection("rotor", "spin", bearing, "journal.spin"))
-        conns.append(Connection("rotor", f"{station}.effective_mass", bearing, "journal.effective_mass"))
-        conns.append(Connection(bearing, "force.x", "rotor", f"{station}.force_x"))
-        conns.append(Connection(bearing, "force.y", "rotor", f"{station}.force_y"))
+        if coupling == "predictive":
+            conns.append(Connection("rotor", f"{station}.effective_mass", bearing, "journal.effective_mass"))
+        conns.append(Connection(bearing, f"{force}.x", "rotor", f"{station}.force_x"))
+        conns.append(Connection(bearing, f"{force}.y", "rotor", f"{station}.force_y"))
         conns.append(Connection(bearing, "torque", "rotor", f"{station}.torque"))
-        conns.append(Connection(amb, "force.x", "rotor", f"amb_{plane}.force_x"))
-        conns.append(Connection(amb, "force.y", "rotor", f"amb_{plane}.force_y"))
+        conns.append(Connection(amb, f"{force}.x", "rotor", f"amb_{plane}.force_x"))
+        conns.append(Connection(amb, f"{force}.y", "rotor", f"amb_{plane}.force_y"))
     return conns
 
 
@@ -108,7 +122,7 @@ def measurement_settings(rig: Rig, model: ModelSpec) -> dict:
 
 
 def drop_system(model: ModelSpec, fmu_paths: dict[str, Path], scenario: Scenario | None = None,
-                overrides: dict | None = None) -> SystemDescription:
+                overrides: dict | None = None, coupling: str = "predictive") -> SystemDescription:
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
     roles = component_parameters(rig, model, scenario, overrides)
@@ -116,7 +130,8 @@ def drop_system(model: ModelSpec, fmu_paths: dict[str, Path], scenario: Scenario
              "amb_A": "amb", "amb_B": "amb"}
     components = [Component(role, kinds[role], roles[role]) for role in kinds]
     return SystemDescription(
-        name=f"drop_{rig.name}", components=components, connections=drop_connections(),
+        name=f"drop_{rig.name}", components=components, connections=drop_connections(coupling),
         fmu_paths={k: Path(v) for k, v in fmu_paths.items()}, start_time=0.0, stop_time=scenario.t_end,
         annotations={"model": model.describe(), "rig": rig.name, "measurement": measurement_settings(rig, model),
-                     "scenario": {"speed0": scenario.speed0, "t_fail": scenario.t_fail, "t_end": scenario.t_end}})
+                     "scenario": {"speed0": scenario.speed0, "t_fail": scenario.t_fail, "t_end": scenario.t_end},
+                     "coupling": coupling})

@@ -75,13 +75,13 @@ def run_system(description, master: str = DEFAULT_MASTER, progress: bool = False
 
 def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, master: str = DEFAULT_MASTER,
              rate: float | None = None, progress: bool = False, fmu_paths=None, fmu_overrides=None,
-             **options) -> SimulationResult:
+             coupling: str = "predictive", **options) -> SimulationResult:
     """Co-simulate a drop.  ``fmu_overrides`` ({role: {FMU parameter: value}}) sets FMU
     parameters beyond the rig and model; ``options`` go to the master algorithm."""
     model = model or ModelSpec()
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
-    description = drop_system(model, fmu_paths or ensure_fmus(), scenario, fmu_overrides)
+    description = drop_system(model, fmu_paths or ensure_fmus(), scenario, fmu_overrides, coupling)
     started = time.perf_counter()
     times, columns, stats = run_system(description, master, progress, **options)
     wall = time.perf_counter() - started

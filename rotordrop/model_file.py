@@ -14,9 +14,6 @@ The baseline model of a rig is the flexible rotor with every parametric effect o
 from __future__ import annotations
 
 import math
-import os
-import tempfile
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -24,6 +21,7 @@ import tomli_w
 
 from .effects import get_effect
 from .errors import InputError
+from .files import atomic_output, read_toml
 from .rig import Rig, RigError, load_rig
 
 FORMAT = "rotordrop-model/1"
@@ -117,15 +115,7 @@ def _check_numbers(values: dict, where: str):
 
 def read_model(path: str | Path) -> ModelSpec:
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ModelError(f"{path}: model file not found") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ModelError(f"{path}: not valid TOML ({err})") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ModelError(f"{path}: cannot be read ({err})") from None
-    return model_from_dict(raw, str(path), base_dir=str(path.parent))
+    return model_from_dict(read_toml(path, ModelError, "model"), str(path), base_dir=str(path.parent))
 
 
 def model_to_dict(spec: ModelSpec) -> dict:
@@ -142,15 +132,8 @@ def write_model(spec: ModelSpec, path: str | Path) -> Path:
     """Write the model TOML atomically (temporary file, then rename)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            tomli_w.dump(model_to_dict(spec), handle)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_output(path, "wb") as handle:
+        tomli_w.dump(model_to_dict(spec), handle)
     return path
 
 

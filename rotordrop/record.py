@@ -15,7 +15,6 @@ import math
 import os
 import re
 import tempfile
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -23,6 +22,7 @@ import numpy as np
 import tomli_w
 
 from .errors import InputError
+from .files import read_toml
 from .rig import known_rigs
 
 FORMAT = "drop-record/1"
@@ -196,16 +196,7 @@ def read_record(path: str | Path) -> DropRecord:
 
 
 def _read_toml(toml_path: Path) -> dict:
-    try:
-        return tomllib.loads(toml_path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RecordError(f"{toml_path}: record file not found") from None
-    except IsADirectoryError:
-        raise RecordError(f"{toml_path}: is a folder, not a record .toml") from None
-    except tomllib.TOMLDecodeError as err:
-        raise RecordError(f"{toml_path}: not valid TOML ({err})") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise RecordError(f"{toml_path}: cannot be read ({_one_line(err)})") from None
+    return read_toml(toml_path, RecordError, "record")
 
 
 def _check_rig(meta: dict, toml_path: Path) -> str:

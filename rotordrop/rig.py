@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import copy
 import math
-import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from .errors import InputError
+from .files import read_toml
 
 
 class RigError(InputError):
@@ -323,12 +323,4 @@ def load_rig(name_or_path: str | Path = "reference", relative_to: Path | None = 
             path = Path(relative_to) / path
         if not text_name.endswith(".toml") and not path.exists():
             raise RigError(f"unknown rig {text_name!r}: not one of {known_rigs()} and not a rig file")
-    try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise RigError(f"{path}: rig file not found") from None
-    except tomllib.TOMLDecodeError as err:
-        raise RigError(f"{path}: not valid TOML ({err})") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise RigError(f"{path}: cannot be read ({err})") from None
-    return rig_from_dict(raw, str(path))
+    return rig_from_dict(read_toml(path, RigError, "rig"), str(path))

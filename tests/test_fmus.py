@@ -274,3 +274,11 @@ def test_five_instances_of_three_fmus_coexist(fmu_paths):
     finally:
         for f in instances:
             f.close()
+
+
+def test_ports_document_is_current():
+    from pathlib import Path
+
+    from fmus.describe import ports_markdown
+    committed = (Path(__file__).resolve().parent.parent / "docs" / "ports.md").read_text()
+    assert committed == ports_markdown(), "docs/ports.md is stale: run python -m fmus.describe > docs/ports.md"

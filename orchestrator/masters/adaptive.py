@@ -18,7 +18,6 @@ controller keeps the defect at ``tolerance``, so the global error scales with it
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 

@@ -2,11 +2,10 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 from ..errors import InputError
+from ..files import atomic_output
 from ..model_file import ModelSpec, read_model
 
 
@@ -49,14 +48,7 @@ def write_json(data: dict, path: str | Path) -> Path:
     path = Path(path)
     if not path.parent.exists():
         raise InputError(f"{path}: the output folder {path.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump(data, handle, indent=2, default=float)
-            handle.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_output(path) as handle:
+        json.dump(data, handle, indent=2, default=float)
+        handle.write("\n")
     return path

@@ -6,15 +6,12 @@ writes them as JSON (CLI contract).  See docs/severity.md.
 """
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from pathlib import Path
 
-from ..errors import InputError
 from ..record import read_record
 from ..rig import load_rig
 from ..severity import DEFAULT_WINDOW, severity_indicators
+from .common import write_json
 
 
 def add_parser(subparsers) -> None:
@@ -36,7 +33,7 @@ def run(args) -> int:
     record = read_record(args.record)
     rig = load_rig(record.rig, relative_to=record.path.parent)
     result = severity_indicators(record, rig, window=args.window, t_d=args.t_d, denoise=not args.raw)
-    _write_json_atomically(result, Path(args.json_out))
+    write_json(result, Path(args.json_out))
     print(f"{record.name}: t_fail {result['t_fail']:g} s, t_d {result['t_d']:g} s, "
           f"{len(result['planes']['A']['windows'])} windows of {result['window']:g} s")
     for plane, values in result["planes"].items():
@@ -49,20 +46,3 @@ def run(args) -> int:
     return 0
 
 
-def _write_json_atomically(result: dict, path: Path) -> None:
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"{path}: folder {folder} does not exist")
-    fd, tmp = tempfile.mkstemp(dir=folder, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            json.dump(result, handle, indent=1)
-            handle.write("\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
