@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
+from threadpoolctl import threadpool_limits
 
 from rotordrop.model_file import ModelSpec
 
@@ -62,7 +63,9 @@ def run_system(description, master: str = DEFAULT_MASTER, progress: bool = False
     if master not in MASTERS:
         raise ValueError(f"unknown master {master!r}; choose from {sorted(MASTERS)}")
     update, close = _progress_bar(description.stop_time, progress)
-    with CoupledSystem(description) as system:
+    # the matrices here are tiny: BLAS threads only add synchronisation, and on a busy
+    # machine OpenBLAS's spinning workers slow each small product down by 10-50x
+    with threadpool_limits(limits=1, user_api="blas"), CoupledSystem(description) as system:
         system.initialize()
         algorithm = MASTERS[master](system, description.stop_time, probes=PROBES, **options)
         try:

@@ -32,7 +32,7 @@ from .fe import RotorFE, build_rotor_fe
 STATIONS = ("bearing_A", "bearing_B", "amb_A", "amb_B")  # force inputs, in this order
 RK4_STABILITY_MARGIN = 1.0   # omega_max * substep: RK4 error ~ 1e-3 on the fastest mode,
                              # ~1e-9 on the contact-dominant ones
-RK4_SUBSTEP_LIMIT = 6        # more substeps than this cost more than one expm
+RK4_SUBSTEP_LIMIT = 16       # more substeps than this cost more than one expm (~135 us)
 
 
 @dataclass
