@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "model",
     "history",
     "demo",
+    "sweep",
 )
 
 

@@ -1,0 +1,36 @@
+"""The distributed engine for batch runs: dask.distributed.
+
+``cluster()`` yields a dask ``Client``: on a local cluster of single-threaded worker
+processes by default (one per core), or connected to an existing scheduler.  A dask
+client submits like a ``concurrent.futures`` executor and retries a task whose worker
+died on another worker.
+"""
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+
+SINGLE_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+@contextmanager
+def cluster(scheduler: str | None = None, workers: int | None = None):
+    from distributed import Client, LocalCluster
+    if scheduler:
+        client = Client(scheduler, timeout="20s")
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    workers = workers or max(1, min(2, os.cpu_count() or 1))
+    # worker processes (the FMUs hold interpreter state, threads would share it), one
+    # BLAS thread each (our matrices are small), no dashboard (no ports beyond loopback)
+    local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                         host="127.0.0.1", env=SINGLE_THREAD_ENV, silence_logs=40)
+    client = Client(local)
+    try:
+        yield client
+    finally:
+        client.close()
+        local.close()
