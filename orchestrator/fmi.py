@@ -15,8 +15,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from collections import deque
+
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, fmi2OK
+from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2OK
 
 FMI2_DISCARD = 2
 
@@ -71,6 +73,22 @@ class FmuInstance:
                                 instanceName=instance_name)
         self._references = {v.name: v.valueReference for v in md.modelVariables}
         self._instantiated = False
+        self.messages: deque[str] = deque(maxlen=8)   # the FMU's latest log messages
+        self._callbacks = self._logging_callbacks()
+
+    def _logging_callbacks(self):
+        """FMI callbacks whose logger keeps the FMU's messages, so that an error names
+        what the FMU itself said went wrong."""
+        def log(environment, instance, status, category, message):
+            self.messages.append((message or b"").decode("utf-8", "replace"))
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        callbacks.freeMemory = defaultCallbacks.freeMemory
+        return callbacks
+
+    def _reason(self) -> str:
+        return f" (the FMU said: {self.messages[-1].strip()})" if self.messages else ""
 
     # ----- name lookup -------------------------------------------------------------
     def reference(self, variable: str) -> int:
@@ -87,10 +105,10 @@ class FmuInstance:
         try:
             return getattr(self._slave, function)(*args)
         except Exception as err:  # fmpy raises on error/fatal status
-            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}") from err
+            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
 
     def instantiate(self):
-        self._call("instantiate")
+        self._call("instantiate", False, self._callbacks, True)
         self._instantiated = True
 
     def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None):
@@ -146,9 +164,9 @@ class FmuInstance:
         try:
             status = getattr(self._slave, function)(self._slave.component, *args)
         except Exception as err:
-            if allow_discard and "fmi2Discard" in str(err):
+            if allow_discard and "status 2 (discard)" in str(err):  # fmpy raises on a discard too
                 return FMI2_DISCARD
-            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}") from err
+            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
         if status not in (fmi2OK, 1):
             if allow_discard and status == FMI2_DISCARD:
                 return status
