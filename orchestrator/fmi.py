@@ -11,6 +11,7 @@ from __future__ import annotations
 import ctypes
 import shutil
 import tempfile
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +19,8 @@ import numpy as np
 from collections import deque
 
 from fmpy import extract, read_model_description
+from rotordrop.errors import InputError
+from rotordrop.files import archive_limit, unsafe_archive_member
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2OK
 
 FMI2_DISCARD = 2
@@ -25,6 +28,29 @@ FMI2_DISCARD = 2
 
 class FmuError(RuntimeError):
     """An FMU call failed: the message names the instance, the call and the time."""
+
+
+class FmuArchiveError(InputError):
+    """An FMU file is not a usable FMU archive (bad input: the message names the file)."""
+
+
+def check_fmu_archive(path: Path) -> None:
+    """Refuse what is not a zip, holds members escaping the extraction folder, or
+    unpacks to more than the archive limit, before anything is extracted."""
+    if not path.is_file():
+        raise FmuArchiveError(f"{path}: FMU file not found")
+    if not zipfile.is_zipfile(path):
+        raise FmuArchiveError(f"{path}: not an FMU (not a zip archive)")
+    with zipfile.ZipFile(path) as archive:
+        members = archive.infolist()
+        for member in members:
+            if unsafe_archive_member(member.filename):
+                raise FmuArchiveError(f"{path}: member {member.filename!r} would be extracted outside its folder")
+        total, limit = sum(m.file_size for m in members), archive_limit()
+        if total > limit:
+            raise FmuArchiveError(f"{path}: unpacks to {total} bytes, more than the limit of {limit}")
+        if "modelDescription.xml" not in {m.filename for m in members}:
+            raise FmuArchiveError(f"{path}: not an FMU (no modelDescription.xml)")
 
 
 @dataclass
@@ -38,7 +64,11 @@ class FmuArchive:
     @classmethod
     def open(cls, path: str | Path) -> "FmuArchive":
         path = Path(path)
-        description = read_model_description(str(path), validate=False)
+        check_fmu_archive(path)
+        try:
+            description = read_model_description(str(path), validate=False)
+        except Exception as err:   # fmpy raises plain exceptions for malformed XML
+            raise FmuArchiveError(f"{path}: unreadable modelDescription.xml ({' '.join(str(err).split())})") from None
         unzip_dir = Path(extract(str(path), tempfile.mkdtemp(prefix=f"rotordrop_{path.stem}_")))
         return cls(path, description, unzip_dir)
 

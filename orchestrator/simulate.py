@@ -85,11 +85,17 @@ def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, m
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
     description = drop_system(model, fmu_paths or ensure_fmus(), scenario, fmu_overrides, coupling)
+    return simulate_description(description, model, scenario, master, rate or rig.measurement.rate,
+                                progress, **options)
+
+
+def simulate_description(description, model: ModelSpec, scenario: Scenario, master: str = DEFAULT_MASTER,
+                         rate: float = 20000.0, progress: bool = False, **options) -> SimulationResult:
+    """Run a drop system description (built, or read from an SSP) and sample it."""
     started = time.perf_counter()
     times, columns, stats = run_system(description, master, progress, **options)
     wall = time.perf_counter() - started
-    rate = rate or rig.measurement.rate
-    samples = np.arange(0, int(np.floor(scenario.t_end * rate + 1e-9)) + 1) / rate
+    samples = np.arange(0, int(np.floor(description.stop_time * rate + 1e-9)) + 1) / rate
     return SimulationResult(
         t=samples, positions=_sample_positions(times, columns, samples),
         speed=np.interp(samples, times, columns[("rotor", "spin")]),

@@ -38,6 +38,7 @@ from xml.etree import ElementTree
 from fmpy import read_model_description
 
 from rotordrop.errors import InputError
+from rotordrop.files import archive_limit
 
 from .system import Component, Connection, SystemDescription, SystemError_
 
@@ -53,7 +54,7 @@ FMU_MIME = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_MIME = "application/x-ssp-parameter-set"
 ANNOTATION_TYPE = "org.rotordrop.annotations"
 OSP_ANNOTATION_TYPE = "com.opensimulationplatform"
-DEFAULT_MAX_UNCOMPRESSED_BYTES = 2 * 1024 ** 3   # 2 GiB
+DEFAULT_MAX_UNCOMPRESSED_BYTES = None   # None: rotordrop.files.archive_limit()
 
 CONNECTOR_KINDS = ("input", "output", "parameter", "calculatedParameter")
 VALUE_TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
@@ -743,7 +744,7 @@ def _extract(archive: zipfile.ZipFile, label: str, destination: Path, limit: int
 
 
 def read_ssp(path: str | Path, extract_dir: str | Path | None = None, *,
-             max_uncompressed_bytes: int = DEFAULT_MAX_UNCOMPRESSED_BYTES) -> SystemDescription:
+             max_uncompressed_bytes: int | None = DEFAULT_MAX_UNCOMPRESSED_BYTES) -> SystemDescription:
     """Read an SSP archive, a plain ``.ssd`` file (FMU paths relative to it) or an
     unpacked SSP folder into a validated ``SystemDescription``.
 
@@ -772,7 +773,7 @@ def read_ssp(path: str | Path, extract_dir: str | Path | None = None, *,
             destination = Path(tempfile.mkdtemp(prefix="rotordrop_ssp_")) if created else Path(extract_dir)
             try:
                 destination.mkdir(parents=True, exist_ok=True)
-                _extract(archive, label, destination, max_uncompressed_bytes)
+                _extract(archive, label, destination, max_uncompressed_bytes or archive_limit())
                 return _Reader(label, destination, confined=True).read((destination / SSD_NAME).read_bytes())
             except BaseException:
                 if created:

@@ -39,3 +39,19 @@ def atomic_output(path: str | Path, mode: str = "w"):
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+DEFAULT_ARCHIVE_LIMIT = 2 * 1024 ** 3   # bytes, uncompressed
+
+
+def archive_limit() -> int:
+    """Largest uncompressed size accepted for an FMU or SSP archive, bytes
+    (``$ROTORDROP_MAX_ARCHIVE_BYTES`` overrides the default of 2 GiB)."""
+    value = os.environ.get("ROTORDROP_MAX_ARCHIVE_BYTES")
+    return int(value) if value else DEFAULT_ARCHIVE_LIMIT
+
+
+def unsafe_archive_member(name: str) -> bool:
+    """A zip member that would land outside the extraction folder."""
+    parts = name.replace("\\", "/").split("/")
+    return name.startswith(("/", "\\")) or ":" in parts[0] or ".." in parts

@@ -20,6 +20,8 @@ def add_parser(sub):
     p.add_argument("--seed", type=int, default=None, help="seed of the measurement noise")
     p.add_argument("--master", default=None, help="master algorithm: adaptive (default), gauss-seidel, jacobi")
     p.add_argument("--step", type=float, default=None, help="communication step of a fixed-step master, s")
+    p.add_argument("--system", default=None, metavar="DROP.ssp",
+                   help="run this SSP system (its FMUs and parameter values) instead of building one from the rig")
     p.add_argument("--out", required=True, help="output record NAME.toml")
     p.set_defaults(run=run)
 
@@ -37,8 +39,36 @@ def run(args) -> int:
     if scenario.t_end <= scenario.t_fail or scenario.t_fail < 0:
         raise InputError(f"scenario: need 0 <= t_fail < t_end, got t_fail = {scenario.t_fail}, t_end = {scenario.t_end}")
     options = {"step_size": args.step} if args.step else {}
-    record = simulate_record(model, scenario, noise=args.noise, seed=args.seed, name=out.stem,
-                             master=args.master, progress=True, **options)
+    if args.system:
+        record = _simulate_ssp(args, model, options, out.stem)
+    else:
+        record = simulate_record(model, scenario, noise=args.noise, seed=args.seed, name=out.stem,
+                                 master=args.master, progress=True, **options)
     write_record(record, out)
     print(f"wrote {out} ({record.n_samples} samples, {model.describe()})")
     return 0
+
+
+def _simulate_ssp(args, model, options, name):
+    """Run a system read from an SSP file: its FMUs, connections and parameter values;
+    the scenario is the one the SSP was written for."""
+    import shutil
+    import tempfile
+
+    from orchestrator.assembly import Scenario
+    from orchestrator.masters import DEFAULT_MASTER
+    from orchestrator.simulate import simulate_description
+    from orchestrator.ssp import read_ssp
+
+    from ..simulation import result_to_record
+    folder = tempfile.mkdtemp(prefix="rotordrop_ssp_")
+    try:
+        description = read_ssp(args.system, folder)
+        values = description.annotations.get("scenario", {})
+        scenario = Scenario(float(values.get("speed0", 0.0)), float(values.get("t_fail", 0.0)),
+                            description.stop_time)
+        result = simulate_description(description, model, scenario, args.master or DEFAULT_MASTER,
+                                      model.load_rig().measurement.rate, progress=True, **options)
+        return result_to_record(result, noise=args.noise, seed=args.seed, name=name)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
