@@ -7,19 +7,30 @@ its own runtime into the FMU.  Two things are done on top of it:
   all Python FMUs in a process share one interpreter and import their script by name,
   so three FMUs whose scripts were all called ``fmu`` would collide;
 * modelDescription.xml gets what pythonfmu does not write: a unit on every Real,
-  UnitDefinitions, the outputs' direct dependencies on inputs, the default experiment.
+  UnitDefinitions, the outputs' direct dependencies on inputs, the default experiment;
+* the linux64 binary is our loader (``fmus/loader``), with pythonfmu's library packed
+  beside it: hosts that are not Python processes can then load the FMU too
+  (docs/other_tools.md).  ``build_fmus(out_dir, loader=False)`` keeps pythonfmu's plain
+  binary, and so does a machine without gcc, with a warning;
+* pythonfmu's Python runtime, which its builder packs as ``resources/pythonfmu``, is
+  renamed ``resources/rotordrop_pythonfmu_<version>`` and our faces import it under that
+  name (``fmus/_packed_runtime.py`` says which), so they work beside Python FMUs built
+  with other pythonfmu versions and do not hand those our ``pythonfmu`` (fmi_face.py).
 """
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
 
+import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
+from .loader import RUNTIME_NAME, compile_loader_or_warn
 from .units import BASE_UNITS
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -28,6 +39,7 @@ FMU_SOURCES = {  # FMU file stem: (face script, module name inside the FMU, face
     "backup_bearing": ("backup_bearing/fmu.py", "rotordrop_backup_bearing_fmu", "BackupBearingFmu"),
     "amb": ("amb/fmu.py", "rotordrop_amb_fmu", "AmbFmu"),
 }
+PRIVATE_RUNTIME = "rotordrop_pythonfmu_" + re.sub(r"\W", "_", pythonfmu.__version__)
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "0.45", "stepSize": "2e-05", "tolerance": "1e-06"}
 
 
@@ -39,36 +51,51 @@ def face_class(kind: str):
     return getattr(module, class_name)
 
 
-def build_fmus(out_dir: str | Path) -> dict[str, Path]:
-    """Write rotor.fmu, backup_bearing.fmu and amb.fmu into out_dir; return their paths."""
+def build_fmus(out_dir: str | Path, loader: bool = True) -> dict[str, Path]:
+    """Write rotor.fmu, backup_bearing.fmu and amb.fmu into out_dir; return their paths.
+    ``loader``: make the linux64 binary our loader (compiled once for the three FMUs)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    return {kind: build_fmu(kind, out_dir / f"{kind}.fmu") for kind in FMU_SOURCES}
+    with tempfile.TemporaryDirectory(prefix="rotordrop_loader_") as tmp:
+        loader_binary = compile_loader_or_warn(tmp) if loader else None
+        return {kind: build_fmu(kind, out_dir / f"{kind}.fmu", loader_binary) for kind in FMU_SOURCES}
 
 
-def build_fmu(kind: str, destination: Path) -> Path:
+def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None) -> Path:
     script, module_name, _ = FMU_SOURCES[kind]
     with tempfile.TemporaryDirectory(prefix="rotordrop_build_") as tmp:
         tmp = Path(tmp)
         packed_script = tmp / f"{module_name}.py"
         shutil.copy2(PACKAGE_DIR / script, packed_script)
         package_copy = tmp / "fmus"
-        shutil.copytree(PACKAGE_DIR, package_copy, ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py"))
+        shutil.copytree(PACKAGE_DIR, package_copy,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py", "loader"))
         built = Path(FmuBuilder.build_FMU(packed_script, dest=tmp / "out.fmu", project_files=[package_copy],
                                           canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                                           canHandleVariableCommunicationStepSize=True))
         partial = destination.with_suffix(".fmu.partial")
-        _rewrite_with_complete_description(built, partial, face_class(kind))
+        _rewrite_with_complete_description(built, partial, face_class(kind), loader_binary)
         os.replace(partial, destination)  # never leave a half-written FMU behind
     return destination
 
 
-def _rewrite_with_complete_description(source: Path, target: Path, face) -> None:
+def _rewrite_with_complete_description(source: Path, target: Path, face, loader_binary: Path | None = None) -> None:
     with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
+        linux_binary = f"binaries/linux64/{face.model_name}.so"
+        zout.writestr("resources/fmus/_packed_runtime.py",
+                      f"RUNTIME_PACKAGE = {PRIVATE_RUNTIME!r}   # written by fmus.build: see fmus/fmi_face.py\n")
         for item in zin.infolist():
             data = zin.read(item.filename)
+            if item.filename.startswith("resources/pythonfmu/"):
+                item.filename = f"resources/{PRIVATE_RUNTIME}/" + item.filename[len("resources/pythonfmu/"):]
             if item.filename == "modelDescription.xml":
                 data = complete_model_description(data, face)
+            if item.filename == linux_binary and loader_binary is not None:
+                # pythonfmu's library moves aside; the loader takes its name and loads it
+                runtime = zipfile.ZipInfo(f"binaries/linux64/{RUNTIME_NAME}", item.date_time)
+                runtime.external_attr = item.external_attr
+                zout.writestr(runtime, data, zipfile.ZIP_DEFLATED)
+                data = loader_binary.read_bytes()
             zout.writestr(item, data)
 
 

@@ -10,14 +10,29 @@ included, deep-copied) and state serialisation.
 The port table (``ports``) is also what ``fmus.build`` uses to write units,
 descriptions and output dependencies into modelDescription.xml, which pythonfmu itself
 does not emit.
+
+The base class comes from a private copy of pythonfmu's Python runtime inside the FMU
+(``rotordrop_pythonfmu_<version>``, named by ``fmus._packed_runtime``, both written by
+``fmus.build``), not from the module ``pythonfmu``: every Python FMU in a process shares
+one interpreter, so ``pythonfmu`` is whichever FMU imported it first, possibly one built
+with another pythonfmu version whose Python side does not match our FMU's C++ side (and
+ours would likewise break theirs).  In the source tree and at build time there is no
+``fmus._packed_runtime`` and the installed pythonfmu is used, as its builder expects.
 """
 from __future__ import annotations
 
+import importlib
 import pickle
 from dataclasses import dataclass
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu.enums import Fmi2Initial
+try:
+    from fmus._packed_runtime import RUNTIME_PACKAGE
+except ImportError:
+    RUNTIME_PACKAGE = "pythonfmu"
+_runtime = importlib.import_module(RUNTIME_PACKAGE)
+Fmi2Causality, Fmi2Initial, Fmi2Slave = _runtime.Fmi2Causality, _runtime.Fmi2Initial, _runtime.Fmi2Slave
+Fmi2Variability, Real = _runtime.Fmi2Variability, _runtime.Real
+Fmi2Status = importlib.import_module(RUNTIME_PACKAGE + ".enums").Fmi2Status
 
 
 @dataclass(frozen=True)
@@ -44,10 +59,15 @@ class PortedSlave(Fmi2Slave):
         self.ports: list[Port] = []
         self.values: dict[str, float] = {}
         self.model = None
+        self.failure = ""   # set once a step or the initialisation failed: the FMU is dead
         self.time = 0.0
         self.setup()
         for port in self.ports:
             self._register(port)
+        # every port is a Real: index getters and setters by value reference once, so
+        # the host's fmi2GetReal/fmi2SetReal skip the base class's per-variable checks
+        self._getters = {vr: var.getter for vr, var in self.vars.items()}
+        self._setters = {vr: var.setter for vr, var in self.vars.items() if var.setter is not None}
 
     # ----- declaration (called from setup) --------------------------------------------
     def add_parameter(self, name: str, start: float, unit: str, description: str):
@@ -83,6 +103,20 @@ class PortedSlave(Fmi2Slave):
                        setter=lambda value: self.values.__setitem__(name, float(value)))
         self.register_variable(var, nested=False)
 
+    def get_real(self, vrs):
+        getters = self._getters
+        try:
+            return [float(getters[vr]()) for vr in vrs]
+        except Exception as err:  # noqa: BLE001 - must not reach pythonfmu's C++ (do_step)
+            self.failure = self.failure or f"reading outputs failed: {type(err).__name__}: {err}"
+            self.log(self.failure, Fmi2Status.error)
+            return [float("nan")] * len(vrs)
+
+    def set_real(self, vrs, values):
+        setters = self._setters
+        for vr, value in zip(vrs, values):
+            setters[vr](value)
+
     # ----- what subclasses implement --------------------------------------------------
     def setup(self):
         raise NotImplementedError
@@ -107,6 +141,8 @@ class PortedSlave(Fmi2Slave):
         # FMI 2.0 lets a host read outputs in initialisation mode, before
         # exit_initialization_mode builds the model: answer from a provisional one
         # built from the parameters as set so far (rebuilt on exit)
+        if self.failure:
+            raise RuntimeError(self.failure)
         if self.model is None:
             self.model = self.build_model()
         return self.live_output(name)
@@ -118,27 +154,46 @@ class PortedSlave(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
 
+    # No exception may leave these methods: pythonfmu 0.7.0's C++ side, on a Python
+    # exception, releases its references to this object and then releases them again
+    # in fmi2FreeInstance, which corrupts the interpreter (a crash at some later garbage
+    # collection).  A failure is logged as an FMI error and the step discarded instead.
     def exit_initialization_mode(self):
-        self.model = self.build_model()
-        self.update_outputs(self.time)
+        try:
+            self.model = self.build_model()
+            self.update_outputs(self.time)
+        except Exception as err:  # noqa: BLE001 - see above
+            self.failure = f"initialisation failed: {type(err).__name__}: {err}"
+            self.log(self.failure, Fmi2Status.error)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if step_size <= 0.0:
-            self.log(f"do_step with non-positive step size {step_size}")
+        if self.failure:
+            self.log(self.failure, Fmi2Status.error)
             return False
-        self.compute(current_time, step_size)
+        if step_size <= 0.0:
+            self.log(f"do_step with non-positive step size {step_size}", Fmi2Status.error)
+            return False
+        try:
+            self.compute(current_time, step_size)
+        except Exception as err:  # noqa: BLE001 - see above
+            self.failure = f"step from t = {current_time:.9g} s failed: {type(err).__name__}: {err}"
+            self.log(self.failure, Fmi2Status.error)
+            return False
         self.time = current_time + step_size
         return True
 
     def _get_fmu_state(self):
         # the physics object's get_state() copies every mutable array it owns; its
         # constant matrices are rebuilt from the parameters, so they are not copied here
-        return {"values": dict(self.values), "model": self.model.get_state(), "time": self.time}
+        model = self.model.get_state() if self.model is not None else None   # None: failed to build
+        return {"values": dict(self.values), "model": model, "time": self.time, "failure": self.failure}
 
     def _set_fmu_state(self, state):
         self.values = dict(state["values"])
-        self.model.set_state(state["model"])
+        if self.model is not None and state["model"] is not None:
+            self.model.set_state(state["model"])
         self.time = state["time"]
+        self.failure = state["failure"]
 
     @staticmethod
     def _fmu_state_to_bytes(state) -> bytes:

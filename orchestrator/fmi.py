@@ -117,8 +117,12 @@ class FmuInstance:
         callbacks.freeMemory = defaultCallbacks.freeMemory
         return callbacks
 
+    def last_message(self) -> str:
+        """The FMU's latest log message, on one line."""
+        return " ".join(self.messages[-1].split()) if self.messages else ""
+
     def _reason(self) -> str:
-        return f" (the FMU said: {self.messages[-1].strip()})" if self.messages else ""
+        return f" (the FMU said: {self.last_message()})" if self.messages else ""
 
     # ----- name lookup -------------------------------------------------------------
     def reference(self, variable: str) -> int:
@@ -208,7 +212,8 @@ def check_finite(instance: FmuInstance, values: np.ndarray, what: str):
     """Raise FmuError naming the instance and time if an output is NaN or infinite."""
     if not np.all(np.isfinite(values)):
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
-        raise FmuError(f"{instance.name}: {what} output {bad} is not finite at t = {instance.time:.9g} s")
+        raise FmuError(f"{instance.name}: {what} output {bad} is not finite at t = {instance.time:.9g} s"
+                       f"{instance._reason()}")
 
 
 __all__ = ["FmuArchive", "FmuInstance", "ValueGroup", "FmuError", "check_finite"]

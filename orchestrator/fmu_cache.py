@@ -19,7 +19,7 @@ def cache_root() -> Path:
 
 def source_hash() -> str:
     digest = hashlib.sha256(pythonfmu.__version__.encode())
-    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+    for path in sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c")]):   # the C loader too
         digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]

@@ -139,7 +139,9 @@ def test_step_impulse_equals_the_integral_of_the_force():
             p = JournalPrediction(x=0.0, y=prediction.y + prediction.vy * k * h, vy=prediction.vy, spin=800.0)
             total += b.step(h, p).mean_force_y * h
         return total
-    assert run(1) == pytest.approx(run(20), rel=2e-4)
+    # the impulse is not error-controlled itself: it inherits the states' rtol of 1e-4
+    # per internal step, over the ~10 internal steps of the long step
+    assert run(1) == pytest.approx(run(20), rel=5e-4)
 
 
 def test_state_layout_is_nine_physical_states():

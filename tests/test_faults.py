@@ -1,6 +1,7 @@
 """An FMU that fails (raises, returns NaN, discards a step) gets a clear error naming
 the instance and the simulation time, and every instance of the system is freed."""
 import textwrap
+from pathlib import Path
 
 import pytest
 
@@ -56,7 +57,6 @@ def system(fmu, mode):
 
 @pytest.mark.parametrize("master", [JacobiMaster, GaussSeidelMaster])
 @pytest.mark.parametrize("mode, error, text", [
-    (1, FmuError, "injected exception"),
     (2, FmuError, "not finite"),
     (3, FmuStepDiscarded, "discarded"),
 ])
@@ -82,3 +82,58 @@ def test_a_healthy_system_runs_to_the_end(faulty_fmu):
         times, columns = run.probes.as_arrays()
     assert times[-1] == pytest.approx(0.02)
     assert columns[("sick", "y")][-1] > 5   # the two instances kept adding one each step
+
+
+RAISING = """
+import os
+import sys
+sys.path.insert(0, os.getcwd())
+from orchestrator.coupling import CoupledSystem
+from orchestrator.fmi import FmuError
+from orchestrator.masters import JacobiMaster
+from tests.test_faults import system
+coupled = CoupledSystem(system(sys.argv[1], 1))
+instances = list(coupled.instances.values())
+try:
+    with coupled:
+        coupled.initialize()
+        JacobiMaster(coupled, 0.1, step_size=1e-3).run()
+except FmuError as err:
+    print("ERROR", err)
+print("FREED", all(not i._instantiated for i in instances) and coupled.instances == {})
+"""
+
+
+def test_an_fmu_that_raises_is_named_with_the_time_and_freed(faulty_fmu, tmp_path):
+    """In its own process: pythonfmu 0.7.0 releases a raising FMU's Python objects twice
+    (once on the exception, again in fmi2FreeInstance), which corrupts the interpreter
+    for whatever runs after it.  Our FMUs never raise into it (fmi_face.py)."""
+    import subprocess
+    import sys
+    script = tmp_path / "raising.py"
+    script.write_text(RAISING)
+    root = Path(__file__).resolve().parent.parent
+    done = subprocess.run([sys.executable, str(script), str(faulty_fmu)], capture_output=True, text=True,
+                          cwd=root, timeout=120)
+    error = next(line for line in done.stdout.splitlines() if line.startswith("ERROR"))
+    assert "sick:" in error and "t = 0.01" in error and "injected exception" in error
+    assert "FREED True" in done.stdout
+
+
+def test_our_fmu_failing_inside_reports_and_leaves_the_process_healthy(fmu_paths):
+    """A failure inside one of our FMUs (here: a bearing with zero inner-race mass cannot
+    be built) is a discarded step naming the instance and the time, with the FMU's own
+    reason; the interpreter stays sound (a full garbage collection afterwards)."""
+    import gc
+
+    from orchestrator.assembly import Scenario
+    from orchestrator.simulate import simulate
+    from rotordrop.model_file import ModelSpec
+    with pytest.raises((FmuError, FmuStepDiscarded)) as caught:
+        simulate(ModelSpec().with_parameters({"inner_mass": 0.0}), Scenario(1047.2, 0.0, 0.01),
+                 fmu_paths=fmu_paths)
+    message = str(caught.value)
+    assert "bearing_A" in message and "t = 0 s" in message
+    assert "initialisation failed" in message
+    assert "ZeroDivisionError" in message   # the FMU's own reason, from its log
+    gc.collect()

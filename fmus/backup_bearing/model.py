@@ -289,6 +289,20 @@ class BackupBearing:
         jac[CONTACT_ROWS_IX] += weights @ gradient
         return jac
 
+    def _lagged_jacobian(self, prediction: JournalPrediction):
+        """A Jacobian for one communication step, re-evaluated only when the contact
+        opens or closes.  ROS2 is a W-method: second order with any approximation of
+        the Jacobian, so within a step the one of its first internal step serves; only
+        the switching contact terms must be current for the stiffness to stay damped."""
+        cache = {}
+
+        def jacobian(y):
+            in_contact = math.hypot(y[XJ] - y[XB], y[YJ] - y[YB]) > self.params.clearance
+            if cache.get("in_contact") is not in_contact:
+                cache["in_contact"], cache["matrix"] = in_contact, self._step_jacobian(y, prediction)
+            return cache["matrix"]
+        return jacobian
+
     # ----- time stepping ----------------------------------------------------------------
     def step(self, h: float, prediction: JournalPrediction) -> StepResult:
         """Advance the bearing by h (s) with the journal predicted over the step."""
@@ -299,7 +313,7 @@ class BackupBearing:
         force_0 = (c0.force_x, c0.force_y)
         y1, self.next_internal_step = integrate(
             lambda y: self._step_rhs(y, prediction, force_0),
-            lambda y: self._step_jacobian(y, prediction),
+            self._lagged_jacobian(prediction),
             y0, h, self.next_internal_step, self.rtol, self._atol, stats=self.stats)
         self.state = y1[:N_PHYSICAL].copy()
         end_contact = self.contact(self.state, y1[XJ], y1[YJ], y1[VXJ], y1[VYJ], prediction.spin)

@@ -108,12 +108,13 @@ class MasterAlgorithm:
         for name in order:
             self.system.push(name)
             if not self.system.step(name, t, h):
-                raise FmuStepDiscarded(name, t, h)
+                raise FmuStepDiscarded(name, t, h, self.system.instances[name].last_message())
             self.system.exchange(name)
         self.stats.fmu_steps += len(order)
 
 
 class FmuStepDiscarded(RuntimeError):
-    def __init__(self, name, t, h):
-        super().__init__(f"{name}: the FMU discarded the step from t = {t:.9g} s (h = {h:.3g} s)")
+    def __init__(self, name, t, h, reason: str = ""):
+        said = f" (the FMU said: {reason})" if reason else ""
+        super().__init__(f"{name}: the FMU discarded the step from t = {t:.9g} s (h = {h:.3g} s){said}")
         self.component, self.t, self.h = name, t, h
