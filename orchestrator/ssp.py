@@ -38,7 +38,7 @@ from xml.etree import ElementTree
 from fmpy import read_model_description
 
 from rotordrop.errors import InputError
-from rotordrop.files import archive_limit
+from rotordrop.files import archive_limit, atomic_output
 
 from .system import Component, Connection, SystemDescription, SystemError_
 
@@ -311,14 +311,6 @@ def _format_base(value) -> str:
     return str(value) if isinstance(value, int) else _format_real(value)
 
 
-def _atomic_target(path: Path):
-    """A temporary file in the target's folder, for write-then-os.replace."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
-    os.close(fd)
-    return Path(tmp)
-
-
 def _resolve_step_size(step_size, interfaces):
     if step_size is None:
         return _default_step_size(interfaces)
@@ -337,18 +329,13 @@ def write_ssp(system: SystemDescription, path: str | Path, *, step_size: float |
     path = Path(path)
     interfaces = _check_system_for_writing(system, path)
     ssd = ssd_document(system, interfaces, _resolve_step_size(step_size, interfaces))
-    tmp = _atomic_target(path)
-    try:
-        with zipfile.ZipFile(tmp, "w") as archive:
-            archive.writestr(zipfile.ZipInfo(SSD_NAME, date_time=time.localtime()[:6]), ssd,
-                             compress_type=zipfile.ZIP_DEFLATED)
-            for kind, fmu_path in system.fmu_paths.items():
-                # an FMU is already a zip: store it as it is
-                archive.write(fmu_path, f"resources/{kind}.fmu", compress_type=zipfile.ZIP_STORED)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_output(path, "wb") as handle, zipfile.ZipFile(handle, "w") as archive:
+        archive.writestr(zipfile.ZipInfo(SSD_NAME, date_time=time.localtime()[:6]), ssd,
+                         compress_type=zipfile.ZIP_DEFLATED)
+        for kind, fmu_path in system.fmu_paths.items():
+            # an FMU is already a zip: store it as it is
+            archive.write(fmu_path, f"resources/{kind}.fmu", compress_type=zipfile.ZIP_STORED)
     return path
 
 
@@ -364,20 +351,10 @@ def write_ssd(system: SystemDescription, path: str | Path, *, step_size: float |
         destination = resources / f"{kind}.fmu"
         if destination.exists() and os.path.samefile(destination, fmu_path):
             continue
-        tmp = _atomic_target(destination)
-        try:
-            shutil.copyfile(fmu_path, tmp)
-            os.replace(tmp, destination)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
-    tmp = _atomic_target(path)
-    try:
-        tmp.write_bytes(ssd)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        with atomic_output(destination, "wb") as handle, open(fmu_path, "rb") as source:
+            shutil.copyfileobj(source, handle)
+    with atomic_output(path, "wb") as handle:
+        handle.write(ssd)
     return path
 
 
@@ -829,11 +806,7 @@ def write_osp_system_structure(system: SystemDescription, path: str | Path, *,
             _element(connection, "Variable", simulator=conn.target, name=conn.target_port)
     ElementTree.indent(root)
     data = b'<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="utf-8") + b"\n"
-    tmp = _atomic_target(path)
-    try:
-        tmp.write_bytes(data)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_output(path, "wb") as handle:
+        handle.write(data)
     return path

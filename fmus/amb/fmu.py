@@ -47,8 +47,7 @@ class AmbFmu(PortedSlave):
         motion = self._motion()
         mean_x, mean_y = self.model.mean_force(t, h, motion)
         self.write({"force.x": mean_x, "force.y": mean_y,
-                    "predicted.rotor.x": motion.x + motion.vx * h + 0.5 * motion.ax * h * h,
-                    "predicted.rotor.y": motion.y + motion.vy * h + 0.5 * motion.ay * h * h,
+                    "predicted.rotor.x": motion.position_at(h)[0], "predicted.rotor.y": motion.position_at(h)[1],
                     "next_event_time": self._event_after(t + h)})
 
     def update_outputs(self, t):

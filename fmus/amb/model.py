@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from ..motion import PlanarMotion
+
 # Gauss-Legendre 3-point rule on [0, 1]: exact for the quintic polynomials met here
 # (lift/spring/damper along a quadratic) and accurate to ~1e-9 for the decay factor.
 _GAUSS_NODES = (0.5 - math.sqrt(15.0) / 10.0, 0.5, 0.5 + math.sqrt(15.0) / 10.0)
@@ -36,15 +38,8 @@ class AmbParameters:
         return [f.name for f in fields(cls)]
 
 
-@dataclass
-class RotorMotion:
+class RotorMotion(PlanarMotion):
     """Rotor displacement at the AMB node and its derivatives at the start of a step."""
-    x: float = 0.0
-    y: float = 0.0
-    vx: float = 0.0
-    vy: float = 0.0
-    ax: float = 0.0
-    ay: float = 0.0
 
 
 class Amb:
@@ -71,11 +66,7 @@ class Amb:
         mean_x = mean_y = 0.0
         for node, weight in zip(_GAUSS_NODES, _GAUSS_WEIGHTS):
             s = node * h
-            fx, fy = self.force(
-                t + s,
-                motion.x + motion.vx * s + 0.5 * motion.ax * s * s,
-                motion.y + motion.vy * s + 0.5 * motion.ay * s * s,
-                motion.vx + motion.ax * s, motion.vy + motion.ay * s)
+            fx, fy = self.force(t + s, *motion.position_at(s), *motion.velocity_at(s))
             mean_x += weight * fx
             mean_y += weight * fy
         return mean_x, mean_y

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..motion import PlanarMotion
 from ..stiff_integrator import IntegrationStats, integrate
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (physics.md)
@@ -70,18 +71,12 @@ class BackupBearingParameters:
 
 
 @dataclass
-class JournalPrediction:
+class JournalPrediction(PlanarMotion):
     """The journal's motion over the coming step, as the host predicts it at its start.
     ``effective_mass`` (kg) > 0 lets the contact force's change inside the step act on
     the predicted journal; 0 (or inf) means the prediction is followed as given."""
-    x: float = 0.0
-    y: float = 0.0
-    vx: float = 0.0
-    vy: float = 0.0
-    ax: float = 0.0
-    ay: float = 0.0
-    spin: float = 0.0
-    effective_mass: float = 0.0
+    spin: float = 0.0             # rad/s
+    effective_mass: float = 0.0   # kg
 
 
 @dataclass

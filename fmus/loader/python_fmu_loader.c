@@ -180,8 +180,8 @@ static char bring_up_error[8192] = "";
 static void (*runtime_clean_up)(void) = NULL;   /* pythonfmu's finalizePythonInterpreter */
 
 /* Registered with atexit right after pythonfmu's library is loaded, so it runs before
-   that library's own C++ exit handlers (they run last-in first-out); registered from
-   this shared object, it runs instead when the host unloads this library, if earlier.
+   that library's own C++ exit handlers (they run last-in first-out); this shared object
+   is pinned, so it never runs earlier, at a dlclose.
    With the interpreter started by us or the host, pythonfmu's clean-up only drops its
    bookkeeping object: it does not finalise Python. */
 static void clean_up_runtime_early(void)
@@ -210,8 +210,7 @@ static void bring_up(void)
                  ROTORDROP_PYTHON_VERSION);
         return;
     }
-    const int host_has_python = py_Py_IsInitialized();
-    if (!host_has_python && !start_interpreter(error, size)) return;
+    if (!py_Py_IsInitialized() && !start_interpreter(error, size)) return;
 
     Dl_info self;
     if (!dladdr((void*)&bring_up, &self) || self.dli_fname == NULL) {
@@ -227,13 +226,17 @@ static void bring_up(void)
         snprintf(error, size, "cannot load pythonfmu's library %s: %s", path, dlerror());
         return;
     }
-    /* optional: pythonfmu versions without it have no such exit-time clean-up.  Only
-       where we started Python: in a Python host (fmpy...) this library is dlclose'd at
-       every fmi2FreeInstance, which would run the handler in mid-process and empty
-       pythonfmu's state under the other FMUs still alive (a crash at the next garbage
-       collection); there pythonfmu's own exit handling is left as it is in its binary */
+    /* optional: pythonfmu versions without it have no such exit-time clean-up.  This
+       library is pinned first (RTLD_NODELETE): a host such as fmpy dlclose's it at every
+       fmi2FreeInstance, and an atexit handler of an unloaded library runs at that
+       dlclose, in mid-process, emptying pythonfmu's state under the FMUs still alive.
+       Pinned, it stays loaded and its handler runs at process exit only. */
+    if (dlopen(self.dli_fname, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE) == NULL) {
+        snprintf(error, size, "cannot pin the FMU's loader %s: %s", self.dli_fname, dlerror());
+        return;
+    }
     *(void**)&runtime_clean_up = dlsym(handle, "finalizePythonInterpreter");
-    if (!host_has_python) atexit(clean_up_runtime_early);
+    atexit(clean_up_runtime_early);
     brought_up = bind_runtime(handle, error, size);
 }
 
