@@ -1,0 +1,69 @@
+"""``rotordrop diagnose RECORD.toml [--model MODEL.toml] [--plugin FILE.py]... [--parameter KEY]...
+[--workers N] --json OUT.json``
+
+Names what the model lacks to explain the record: the missing catalog effects, the mis-set
+rig parameters, or that the rest is unexplained (CLI contract; docs/diagnosis.md).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+from .common import write_json
+
+
+def add_plugin_option(parser) -> None:
+    parser.add_argument("--plugin", action="append", default=[], metavar="FILE.py",
+                        help="a Python file that registers user-defined effects (repeatable); "
+                             "the only way rotordrop runs user code")
+
+
+def load_plugins(args) -> None:
+    from ..parallel import load_plugin
+    for path in getattr(args, "plugin", []) or []:
+        load_plugin(path)
+
+
+def add_workers_option(parser) -> None:
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes for simulations (default: 2 on a machine with 2 cores or more)")
+
+
+def add_parser(subparsers) -> None:
+    from ..diagnose import DEFAULT_PARAMETERS, TOP_FITS
+    parser = subparsers.add_parser("diagnose", help="name what a model lacks to explain a drop record")
+    parser.add_argument("record", type=Path, help="the drop record's NAME.toml")
+    parser.add_argument("--model", default=None, help="model TOML (default: the record rig's baseline model)")
+    add_plugin_option(parser)
+    parser.add_argument("--parameter", action="append", default=None, metavar="KEY",
+                        help="rig parameter to consider as mis-set (repeatable; default: "
+                             + ", ".join(DEFAULT_PARAMETERS) + ")")
+    parser.add_argument("--top", type=int, default=TOP_FITS, help="candidates fitted in full after screening")
+    add_workers_option(parser)
+    parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON result")
+    parser.set_defaults(run=run)
+
+
+def run(args) -> int:
+    import time
+
+    from ..compare import default_model
+    from ..diagnose import DEFAULT_PARAMETERS, diagnose, summary_lines
+    from ..model_file import read_model
+    from ..record import read_record
+    if not args.json_out.parent.exists():   # fail before minutes of simulations
+        raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
+    if args.top < 1:
+        raise InputError(f"--top must be at least 1, got {args.top}")
+    load_plugins(args)
+    record = read_record(args.record)
+    model = read_model(args.model) if args.model else default_model(record)
+    started = time.perf_counter()
+    result = diagnose(record, model, parameters=tuple(args.parameter or DEFAULT_PARAMETERS), workers=args.workers,
+                      progress=True, top=args.top, log=lambda line: print(f"  {line}", flush=True))
+    write_json(result.to_json(), args.json_out)
+    print(f"{record.name} vs {model.describe()}:")
+    for line in summary_lines(result):
+        print(f"  {line}")
+    print(f"  diagnosis took {time.perf_counter() - started:.0f} s; written {args.json_out}")
+    return 0

@@ -1,0 +1,175 @@
+"""``rotordrop model add-effect | remove-effect | show | calibrate``: edit and fit model files.
+
+    rotordrop model add-effect MODEL.toml NAME [key=value ...] [--plugin FILE.py]
+    rotordrop model remove-effect MODEL.toml NAME
+    rotordrop model show MODEL.toml
+    rotordrop model calibrate MODEL.toml RECORD.toml [--effect NAME] [--parameter KEY]...
+                              [--ratio 5] --out FITTED.toml
+
+``add-effect`` creates MODEL.toml from the rig's baseline model if it does not exist.
+``calibrate`` fits the effect's parameters and the chosen rig parameters through the
+co-simulation (bounded least squares, docs/diagnosis.md), writes the fitted model
+atomically and appends the comparisons before and after to the fitted model's history
+(FITTED.history.json, continuing MODEL's history).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import InputError
+from .diagnose import add_plugin_option, add_workers_option, load_plugins
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser("model", help="edit a model file or calibrate it against a record")
+    actions = parser.add_subparsers(dest="action", required=True)
+
+    add = actions.add_parser("add-effect", help="switch a catalog effect on in a model file")
+    add.add_argument("model", type=Path, help="model TOML (created from the baseline if missing)")
+    add.add_argument("name", help="effect name (see docs/effects.md)")
+    add.add_argument("values", nargs="*", metavar="key=value", help="effect parameter values (SI units)")
+    add.add_argument("--rig", default="reference", help="rig of a new model file (default: reference)")
+    add_plugin_option(add)
+    add.set_defaults(run=run_add)
+
+    remove = actions.add_parser("remove-effect", help="switch an effect off in a model file")
+    remove.add_argument("model", type=Path)
+    remove.add_argument("name")
+    add_plugin_option(remove)
+    remove.set_defaults(run=run_remove)
+
+    show = actions.add_parser("show", help="print a model file's description")
+    show.add_argument("model", type=Path)
+    add_plugin_option(show)
+    show.set_defaults(run=run_show)
+
+    cal = actions.add_parser("calibrate", help="fit effect and rig parameters of a model to a drop record")
+    cal.add_argument("model", type=Path, help="model TOML to start from")
+    cal.add_argument("record", type=Path, help="the drop record's NAME.toml")
+    cal.add_argument("--effect", default=None, help="effect whose parameters to fit (switched on if missing)")
+    cal.add_argument("--parameter", action="append", default=[], metavar="KEY",
+                     help="rig parameter to fit (repeatable), e.g. contact_stiffness")
+    cal.add_argument("--ratio", type=float, default=5.0, help="rig parameters stay within x/÷ this (default 5)")
+    cal.add_argument("--max-evaluations", type=int, default=12, help="least-squares evaluations (default 12)")
+    cal.add_argument("--out", type=Path, required=True, help="where to write the fitted model TOML")
+    add_plugin_option(cal)
+    add_workers_option(cal)
+    cal.set_defaults(run=run_calibrate)
+
+
+def parse_values(items: list[str]) -> dict:
+    values = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"expected key=value, got {item!r}")
+        try:
+            values[key.strip()] = float(text)
+        except ValueError:
+            raise InputError(f"{key.strip()} = {text!r} is not a number") from None
+    return values
+
+
+def _read_or_baseline(path: Path, rig: str):
+    from ..model_file import ModelSpec, read_model
+    if path.exists():
+        return read_model(path)
+    if not path.parent.exists():
+        raise InputError(f"{path}: the folder {path.parent} does not exist")
+    model = ModelSpec(rig=rig, name=path.stem, base_dir=str(path.parent))
+    model.load_rig()
+    return model
+
+
+def run_add(args) -> int:
+    from ..model_file import write_model
+    load_plugins(args)
+    model = _read_or_baseline(args.model, args.rig)
+    try:
+        model = model.with_effect(args.name, parse_values(args.values))
+    except InputError as err:
+        raise InputError(f"{args.model}: {err}") from None
+    write_model(model, args.model)
+    print(f"{args.model}: {model.describe()}")
+    return 0
+
+
+def run_remove(args) -> int:
+    from ..effects import get_effect
+    from ..model_file import read_model, write_model
+    load_plugins(args)
+    model = read_model(args.model)
+    get_effect(args.name)
+    if not model.has_effect(args.name):
+        raise InputError(f"{args.model}: the model has no effect {args.name!r}")
+    model = model.without_effect(args.name)
+    write_model(model, args.model)
+    print(f"{args.model}: {model.describe()}")
+    return 0
+
+
+def run_show(args) -> int:
+    from ..model_file import read_model
+    load_plugins(args)
+    print(f"{args.model}: {read_model(args.model).describe()}")
+    return 0
+
+
+def run_calibrate(args) -> int:
+    from dataclasses import replace
+
+    from ..calibrate import Evaluator, calibrate
+    from ..model_file import read_model, write_model
+    from ..record import read_record
+    if args.out.suffix != ".toml":
+        raise InputError(f"{args.out}: the fitted model must be a .toml path")
+    if not args.out.parent.exists():
+        raise InputError(f"{args.out}: the output folder {args.out.parent} does not exist")
+    if args.ratio <= 1.0:
+        raise InputError(f"--ratio must be > 1, got {args.ratio}")
+    load_plugins(args)
+    model = read_model(args.model)
+    record = read_record(args.record)
+    from tqdm import tqdm
+    bar = tqdm(total=0, unit="sim", desc="calibration", leave=False)
+    try:
+        evaluator = Evaluator(record, progress=bar, workers=args.workers)
+        fit = calibrate(record, model, effect=args.effect, parameters=args.parameter, ratio=args.ratio,
+                        max_nfev=args.max_evaluations, evaluator=evaluator)
+    finally:
+        bar.close()
+    fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
+    write_model(fitted, args.out)
+    record_history(args.model, args.out, record, [(model, "calibrate: start"), (fitted, "calibrate: fitted")],
+                   evaluator)
+    print(f"{record.name}: error {fit.error_before:.4g} -> {fit.error:.4g} "
+          f"({fit.simulations} simulations)")
+    for name, values in fit.values.items():
+        print(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" for k, v in values.items()))
+    print(f"  written {args.out}")
+    return 0
+
+
+def record_history(model_path: Path, out_path: Path, record, models, evaluator=None) -> list[dict]:
+    """Append comparisons of ``models`` with ``record`` to out_path's history, which
+    continues model_path's (a calibrated model keeps the lineage of its start)."""
+    from ..history import add_entry, read_history, write_history
+    if Path(out_path).resolve() != Path(model_path).resolve() and not read_history(out_path):
+        write_history(out_path, read_history(model_path))
+    added = []
+    for model, source in models:
+        added.append(add_entry(out_path, compare_with(record, model, evaluator), source=source, model=model))
+    return added
+
+
+def compare_with(record, model, evaluator=None):
+    """compare(record, model), re-using the evaluator's kept simulation when it has one."""
+    from dataclasses import replace
+
+    from ..compare import compare
+    from ..simulation import result_to_record
+    result = evaluator.kept_result(model) if evaluator is not None else None
+    if result is None:
+        return compare(record, model)
+    simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model")
+    return compare(record, model, simulated=simulated)

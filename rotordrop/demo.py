@@ -1,0 +1,119 @@
+"""``rotordrop demo``: the whole validation story on the shipped record of the reference
+rig (rotordrop/data/hidden_drop.toml, a virtual-rig drop with one effect the baseline
+model lacks; the record does not say which).
+
+1. compare the baseline model with the record and show where it fails (worst phases and
+   windows);
+2. diagnose: rank every catalog effect and plausible mis-set rig parameter;
+3. add the top explanation to the model, then calibrate it through the co-simulation;
+4. compare again; print the error (overall and per phase) falling across the model
+   versions and write the HTML report with the history into the output folder.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from importlib import resources
+from pathlib import Path
+
+from .errors import InputError
+
+DEMO_RECORD = "hidden_drop.toml"
+DEFAULT_OUT = "rotordrop-demo"
+
+
+def demo_record_path() -> Path:
+    path = Path(str(resources.files("rotordrop") / "data" / DEMO_RECORD))
+    if not path.is_file():
+        raise InputError(f"{path}: the demo record is not installed with the package")
+    return path
+
+
+def _worst(comparison, count: int = 3) -> tuple[list, list]:
+    phases = sorted(comparison.phase_errors.items(), key=lambda kv: -kv[1])[:count]
+    windows = sorted(comparison.windows, key=lambda w: -w["error"])[:count]
+    return phases, windows
+
+
+def _show_comparison(comparison, say) -> None:
+    phases, windows = _worst(comparison)
+    say(f"  error {comparison.error:.4g}")
+    say("  worst phases:  " + ", ".join(f"{name} {error:.3g}" for name, error in phases))
+    say("  worst windows: " + ", ".join(f"{w['t0']:.3f}-{w['t1']:.3f} s ({w['phase']}) {w['error']:.3g}"
+                                        for w in windows))
+
+
+def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=print) -> dict:
+    """Run the story, writing model files, history and report into ``out``; returns a
+    summary {"errors": [...], "diagnosis": {...}, "report": path, "seconds": ...}."""
+    from .calibrate import Evaluator, calibrate
+    from .commands.model import compare_with
+    from .compare import default_model
+    from .diagnose import diagnose, summary_lines
+    from .history import add_entry, history_path, latest_per_version, read_history, table_lines
+    from .model_file import write_model
+    from .record import read_record
+    from .report import write_report
+    started = time.perf_counter()
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"{out}: --out must be a folder, this is a file")
+    if not out.parent.exists():
+        raise InputError(f"{out}: the parent folder {out.parent} does not exist")
+    out.mkdir(exist_ok=True)
+    model_path = out / "model.toml"
+    history_path(model_path).unlink(missing_ok=True)     # a fresh story each run
+
+    record = read_record(demo_record_path())
+    say(f"record {record.name}: {record.n_samples} samples, t_fail {record.t_fail} s, "
+        f"speed0 {record.speed0:g} rad/s, rig {record.rig}")
+    from tqdm import tqdm
+    bar = tqdm(total=0, unit="sim", desc="simulations", leave=False)
+    evaluator = Evaluator(record, progress=bar, workers=workers)
+    try:
+        baseline = replace(default_model(record), name="baseline", base_dir=str(out))
+        write_model(baseline, model_path)
+        say("\n[1/4] baseline model against the record")
+        evaluator.evaluate(baseline, keep=True)
+        first = compare_with(record, baseline, evaluator)
+        _show_comparison(first, say)
+        add_entry(model_path, first, source="demo: baseline", model=baseline)
+
+        say("\n[2/4] diagnosis (screening every candidate, then fitting the best)")
+        diagnosis = diagnose(record, baseline, evaluator=evaluator, progress=True, log=lambda s: say(f"  {s}"))
+        for line in summary_lines(diagnosis):
+            say(f"  {line}")
+        if not diagnosis.ranking:
+            raise RuntimeError("the diagnosis produced no candidates")
+        top = diagnosis.ranking[0]
+
+        say(f"\n[3/4] add {top.kind} {top.name} and calibrate it")
+        added = replace(top.model, name=f"baseline+{top.name}")
+        write_model(added, model_path)
+        add_entry(model_path, compare_with(record, added, evaluator), source="demo: added", model=added)
+        effect = top.name if top.kind == "effect" and top.candidate.size else None
+        parameters = [top.name] if top.kind == "parameter" else []
+        if effect or parameters:
+            fit = calibrate(record, added, effect=effect, parameters=parameters, max_nfev=6, evaluator=evaluator)
+            fitted = replace(fit.model, name="calibrated", base_dir=str(out))
+            for name, values in fit.values.items():
+                say(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" for k, v in values.items()))
+        else:
+            fitted = replace(added, name="calibrated")
+        write_model(fitted, model_path)
+
+        say("\n[4/4] calibrated model against the record")
+        last = compare_with(record, fitted, evaluator)
+        _show_comparison(last, say)
+        add_entry(model_path, last, source="demo: calibrated", model=fitted)
+    finally:
+        bar.close()
+    entries = latest_per_version(read_history(model_path))
+    say("\nerror across model versions:")
+    for line in table_lines(entries):
+        say(f"  {line}")
+    page = write_report(last, out, history=entries)
+    seconds = time.perf_counter() - started
+    say(f"\nreport: {page}\nmodel:  {model_path}\n({evaluator.simulations} simulations, {seconds:.0f} s)")
+    return {"errors": [e["error"] for e in entries], "diagnosis": diagnosis.to_json(), "report": str(page),
+            "model": str(model_path), "seconds": seconds}

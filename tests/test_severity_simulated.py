@@ -1,0 +1,46 @@
+"""Severity indicators on co-simulated drops: with the reference rig's measurement noise
+they estimate the path of the true motion to within 3 % (issue: compare)."""
+import numpy as np
+import pytest
+
+from orchestrator.assembly import Scenario
+from orchestrator.simulate import simulate
+from rotordrop.model_file import ModelSpec
+from rotordrop.severity import severity_indicators
+from rotordrop.simulation import result_to_record
+
+CASES = {"baseline": ModelSpec(), "friction": ModelSpec().with_effect("contact_friction", {"mu": 0.15})}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def simulated(request, fmu_paths):
+    return simulate(CASES[request.param], Scenario(1047.2, 0.05, 0.2), fmu_paths=fmu_paths)
+
+
+def test_noisy_records_give_the_noise_free_path_within_3_percent(simulated, reference_rig):
+    clean = severity_indicators(result_to_record(simulated), reference_rig, denoise=False)
+    for seed in (1, 2, 3):
+        noisy_record = result_to_record(simulated, noise=True, seed=seed)
+        noisy = severity_indicators(noisy_record, reference_rig)
+        raw = severity_indicators(noisy_record, reference_rig, denoise=False)
+        for plane in "AB":
+            true_path = clean["planes"][plane]["D_val_a"]
+            assert noisy["planes"][plane]["D_val_a"] == pytest.approx(true_path, rel=0.03), (seed, plane)
+            # and the noise really would have inflated a naive sum
+            assert raw["planes"][plane]["D_val_a"] > 1.05 * true_path
+
+
+def test_windows_cover_the_delevitation_and_add_up(simulated, reference_rig):
+    result = severity_indicators(result_to_record(simulated), reference_rig, denoise=False)
+    for plane in "AB":
+        windows = result["planes"][plane]["windows"]
+        assert windows[0]["t0"] == pytest.approx(0.05)
+        assert len(windows) == 30                                  # 0.15 s in 5 ms windows
+        total = sum(w["D_val"] for w in windows)
+        assert total == pytest.approx(result["planes"][plane]["D_val_a"], rel=1e-12)
+        assert result["planes"][plane]["V_val_a"] == pytest.approx(total / 0.15, rel=1e-9)
+        # before contact the rotor only falls: the first window's path is the fall so far
+        x, y = simulated.positions[plane]
+        first = (simulated.t > 0.05) & (simulated.t <= 0.055)
+        fall = np.sum(np.hypot(np.diff(x[first]), np.diff(y[first]))) / 0.25e-3
+        assert windows[0]["D_val"] == pytest.approx(fall, rel=0.05)
