@@ -51,6 +51,11 @@ def run(args) -> int:
     model = _model(args, record)
     comparison = compare(record, model, window=args.window)
     write_json(comparison.to_json(), args.json_out)
+    history = None
+    if args.model:   # every comparison against a model file is kept beside it
+        from ..history import add_entry, for_record, read_history
+        add_entry(args.model, comparison, source="compare", model=model)
+        history = for_record(read_history(args.model), record.name)
     print(f"{record.name} vs {model.describe()}: error {comparison.error:.4g} ({comparison.to_json()['metric']})")
     worst_phase = comparison.worst_phase()
     if worst_phase:
@@ -60,7 +65,7 @@ def run(args) -> int:
         print(f"  worst window: {worst['t0']:.4f}-{worst['t1']:.4f} s, {worst['phase']} (error {worst['error']:.3g})")
     if args.report is not None:
         from ..report import write_report
-        page = write_report(comparison, args.report)
+        page = write_report(comparison, args.report, history=history)
         print(f"  report: {page}")
     print(f"  written {args.json_out}")
     return 0
