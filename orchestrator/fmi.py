@@ -12,16 +12,16 @@ import ctypes
 import shutil
 import tempfile
 import zipfile
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from collections import deque
-
 from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2OK
+
 from rotordrop.errors import InputError
 from rotordrop.files import archive_limit, unsafe_archive_member
-from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2OK
 
 FMI2_DISCARD = 2
 
