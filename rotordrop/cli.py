@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from .errors import InputError
@@ -46,6 +47,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if getattr(args, "scheduler", None) and args.command != "sweep":
+        os.environ["ROTORDROP_SCHEDULER"] = args.scheduler   # simulation pools go to dask
     try:
         return int(args.run(args) or 0)
     except InputError as err:

@@ -13,24 +13,25 @@ from contextlib import contextmanager
 SINGLE_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
-@contextmanager
-def cluster(scheduler: str | None = None, workers: int | None = None):
+def start_client(scheduler: str | None = None, workers: int | None = None):
+    """A dask client (and the local cluster it owns, or None); the caller closes both."""
     from distributed import Client, LocalCluster
-    if scheduler:
-        client = Client(scheduler, timeout="20s")
-        try:
-            yield client
-        finally:
-            client.close()
-        return
+    if scheduler and scheduler != "local":
+        return Client(scheduler, timeout="20s"), None
     workers = workers or max(1, min(2, os.cpu_count() or 1))
     # worker processes (the FMUs hold interpreter state, threads would share it), one
     # BLAS thread each (our matrices are small), no dashboard (no ports beyond loopback)
     local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                          host="127.0.0.1", env=SINGLE_THREAD_ENV, silence_logs=40)
-    client = Client(local)
+    return Client(local), local
+
+
+@contextmanager
+def cluster(scheduler: str | None = None, workers: int | None = None):
+    client, local = start_client(scheduler, workers)
     try:
         yield client
     finally:
         client.close()
-        local.close()
+        if local is not None:
+            local.close()

@@ -37,6 +37,7 @@ DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
 
 _PLUGINS: list[str] = []          # plugin files loaded in this process, in order
 _POOLS: dict[tuple, Executor] = {}
+_DASK: dict[tuple, tuple] = {}    # dask client and its local cluster (or None), per pool
 _POOL_LOCK = threading.Lock()
 
 
@@ -132,10 +133,16 @@ def _worker_start(plugins):
 
 def simulation_pool(workers: int | None = None) -> Executor:
     """A shared pool of ``workers`` processes (default: up to 2 = the cores here), created
-    on first use and reused; plugins loaded so far are loaded in its workers."""
+    on first use and reused; plugins loaded so far are loaded in its workers.
+
+    With ``$ROTORDROP_SCHEDULER`` set (a dask scheduler address, or ``local``), the
+    simulations go to dask instead, the engine of ``rotordrop sweep``."""
     workers = DEFAULT_WORKERS if workers is None else int(workers)
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
+    scheduler = os.environ.get("ROTORDROP_SCHEDULER")
+    if scheduler:
+        return _dask_pool(scheduler, workers)
     if workers == 1:
         return InlineExecutor()
     key = (workers, loaded_plugins())
@@ -150,11 +157,30 @@ def simulation_pool(workers: int | None = None) -> Executor:
         return pool
 
 
+def _dask_pool(scheduler: str, workers: int) -> Executor:
+    key = ("dask", scheduler, workers, loaded_plugins())
+    with _POOL_LOCK:
+        pool = _POOLS.get(key)
+        if pool is None:
+            from .cluster import start_client
+            client, local = start_client(scheduler, workers)
+            client.run(_worker_start, loaded_plugins())   # plugins and FMU imports on every worker
+            pool = client.get_executor(pure=False)
+            _DASK[key] = (client, local)
+            _POOLS[key] = pool
+        return pool
+
+
 def shutdown_pools() -> None:
     with _POOL_LOCK:
         for pool in _POOLS.values():
-            pool.shutdown(wait=True, cancel_futures=True)
+            pool.shutdown(wait=True)
         _POOLS.clear()
+        for client, local in _DASK.values():
+            client.close()
+            if local is not None:
+                local.close()
+        _DASK.clear()
 
 
 atexit.register(shutdown_pools)

@@ -27,6 +27,8 @@ def load_plugins(args) -> None:
 def add_workers_option(parser) -> None:
     parser.add_argument("--workers", type=int, default=None,
                         help="worker processes for simulations (default: 2 on a machine with 2 cores or more)")
+    parser.add_argument("--scheduler", default=None,
+                        help="run the simulations on dask: a scheduler address, or 'local' for a local cluster")
 
 
 def add_parser(subparsers) -> None:
