@@ -92,9 +92,9 @@ class CoupledSystem:
                 found.append((name, self.instances[name].group([port])))
         return found
 
-    def prediction_pairs(self) -> list[tuple[str, ValueGroup, np.ndarray, np.ndarray]]:
+    def prediction_pairs(self) -> list[tuple[str, ValueGroup, np.ndarray]]:
         """For each component with ``predicted.<input>`` outputs: (name, group of those
-        outputs, indices of the matching inputs in its input group, their units' scale)."""
+        outputs, indices of the matching inputs in its input group)."""
         pairs = []
         for name in self.names:
             variables = self.variables_of(name)

@@ -23,10 +23,7 @@ def run(args) -> int:
     paths = build_fmus(out)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
-    try:
-        from orchestrator.ssp import write_ssp
-    except ImportError:
-        return 0
+    from orchestrator.ssp import write_ssp
     model = replace(ModelSpec(), rig=args.rig)
     ssp = write_ssp(drop_system(model, paths), out / "drop.ssp")
     print(f"system: {ssp}")
