@@ -102,7 +102,7 @@ class Prepared:
 def prepare(record: DropRecord, t: np.ndarray | None = None) -> Prepared:
     """Denoise ``record``'s planes and, if ``t`` is given, resample it onto ``t`` (linear;
     a simulation at the record's rate needs none)."""
-    planes = {p: denoise_plane(*record.plane_xy(p)) for p in PLANES}
+    planes = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
     speed = np.asarray(record.speed, dtype=float)
     if t is not None and (len(t) != len(record.t) or not np.allclose(t, record.t, rtol=0, atol=1e-9)):
         if t[0] < record.t[0] - 1e-9 or t[-1] > record.t[-1] + 1e-9:

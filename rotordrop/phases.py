@@ -264,9 +264,10 @@ def detect_phases(t: np.ndarray, positions: dict[str, tuple[np.ndarray, np.ndarr
     levitated), then merged the same way."""
     t = np.asarray(t, dtype=float)
     per_plane = {}
+    rate = 1.0 / float(np.median(np.diff(t))) if t.size > 1 else 1.0
     for plane, (x, y) in positions.items():
         if denoise:
-            est = denoise_plane(x, y)
+            est = denoise_plane(x, y, rate)
             x, y = est.x, est.y
         per_plane[plane] = plane_phase_labels(t, np.asarray(x, float), np.asarray(y, float), clearance, spin_sign)
     return phases_from_events(t, per_plane)

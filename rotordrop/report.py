@@ -184,13 +184,16 @@ def plot_history(history: list[dict]) -> str:
     versions = [str(h.get("version", i)) for i, h in enumerate(history)]
     x = np.arange(len(history))
     fig, ax = plt.subplots(figsize=(9, 3.8))
-    ax.plot(x, [h["error"] for h in history], "o-", color="k", lw=2, label="overall")
+    plotted = [h["error"] for h in history]
+    ax.plot(x, plotted, "o-", color="k", lw=2, label="overall")
     phases = [n for n in PHASE_NAMES if any(n in (h.get("phase_errors") or {}) for h in history)]
     for name in phases:
         values = [(h.get("phase_errors") or {}).get(name, np.nan) for h in history]
         ax.plot(x, values, ".--", lw=1, label=name.replace("_", " "))
+        plotted += values
     ax.set_xticks(x, versions)
-    ax.set_yscale("log")
+    if np.nanmax(np.asarray(plotted, dtype=float), initial=0.0) > 0.0:   # all-zero errors: keep linear
+        ax.set_yscale("log")
     ax.set_xlabel("model version")
     ax.set_ylabel("error, -")
     ax.set_title("Error across model versions")

@@ -14,7 +14,8 @@ from rotordrop.record import DropRecord, write_record
 from rotordrop.rig import load_rig
 from rotordrop.severity import (
     denoise_plane, detect_impacts, estimate_noise_sigma, lateral_kinetic_energy, plane_mass_shares,
-    rotor_mass_properties, severity_indicators, step_lengths)
+    recover_oscillations, rotor_mass_properties, severity_indicators, step_lengths)
+from rotordrop import severity
 
 RIG = load_rig("reference")
 C = RIG.backup_bearing_model.clearance   # 0.25 mm
@@ -116,10 +117,42 @@ def test_raw_samples_would_fail_the_noise_requirement(ending, hz, e):
 
 def test_denoising_leaves_noise_free_data_almost_unchanged():
     t, x, y = drop_trajectory("whirl", 300.0, 0.6)
-    est = denoise_plane(x, y)
+    est = denoise_plane(x, y, RATE)
     assert step_lengths(est.x, est.y).sum() == pytest.approx(step_lengths(x, y).sum(), rel=1e-3)
     # away from the instantaneous reversals the estimate is the data to a few nm
     assert np.median(np.abs(est.y - y)) < 5e-9 and np.mean(np.abs(est.y - y)) < 2e-8
+
+
+def rattling_at_rest(amplitude=0.6e-6, hz=700.0, duration=0.2):
+    """Journal on the bottom of the clearance circle rattling at ``hz`` with ``amplitude``
+    (x) and half of it (y): each axis of a sinusoid travels 4*amplitude per period."""
+    t = np.arange(int(duration * RATE)) / RATE
+    return (amplitude * np.sin(2 * np.pi * hz * t),
+            -C + 0.5 * amplitude * np.sin(2 * np.pi * hz * t + 1.0))
+
+
+def test_rattling_below_the_noise_is_recovered_from_its_spectral_line(monkeypatch):
+    x, y = rattling_at_rest()
+    true_path = step_lengths(x, y).sum()
+    noisy_planes = [(noisy(x, rng), noisy(y, rng)) for rng in map(np.random.default_rng, range(5))]
+    for xn, yn in noisy_planes:
+        est = denoise_plane(xn, yn, RATE)
+        assert step_lengths(est.x, est.y).sum() == pytest.approx(true_path, rel=0.12)
+    # the local fits alone flatten it: without the recovery most of the path is lost
+    monkeypatch.setattr(severity, "RECOVERY_THRESHOLD", np.inf)
+    for xn, yn in noisy_planes:
+        est = denoise_plane(xn, yn, RATE)
+        assert step_lengths(est.x, est.y).sum() < 0.5 * true_path
+
+
+def test_white_noise_has_no_line_to_recover():
+    rng = np.random.default_rng(11)
+    noise = rng.normal(0.0, NOISE, 40000)
+    assert np.sqrt(np.mean(recover_oscillations(noise, NOISE, RATE) ** 2)) < 0.01 * NOISE
+    # a line above the recovery band is left to the local fits (the band's documented cap)
+    t = np.arange(noise.size) / RATE
+    above_band = 2e-6 * np.sin(2 * np.pi * 1.5 * severity.RECOVERY_BAND * t)
+    assert np.abs(recover_oscillations(above_band + noise, NOISE, RATE)).max() < 0.05 * NOISE
 
 
 @pytest.mark.parametrize("sigma", [0.5e-6, 1e-6, 3e-6])

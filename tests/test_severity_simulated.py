@@ -1,5 +1,7 @@
 """Severity indicators on co-simulated drops: with the reference rig's measurement noise
-they estimate the path of the true motion to within 3 % (issue: compare)."""
+they estimate the path of the true motion to within 3 % (issue: compare).  The frictionless
+"baseline" drop is the hard one: its rotor rattles on the contact at 300-700 Hz with
+0.3-0.7 um, below the 1 um noise, ~4 % of the path that the spectral recovery must find."""
 import numpy as np
 import pytest
 
@@ -22,11 +24,7 @@ def simulated(case, fmu_paths):
     return _RUNS[case]
 
 
-@pytest.mark.parametrize("case", ["friction", "unbalance", pytest.param("baseline", marks=pytest.mark.xfail(
-    # KNOWN GAP: without friction the rotor rattles at rest with sub-micron high-frequency
-    # vibration whose path (~4 % of the total) the denoiser cannot tell from 1 um noise;
-    # measured -3.8 .. -4.9 %.  Strict: this turns red once the gap is closed.
-    strict=True, reason="sub-micron rattling at rest is lost with the noise (-4.5 %)"))])
+@pytest.mark.parametrize("case", ["friction", "unbalance", "baseline"])
 def test_noisy_records_give_the_noise_free_path_within_3_percent(simulated, reference_rig):
     clean = severity_indicators(result_to_record(simulated), reference_rig, denoise=False)
     for seed in (1, 2, 3):
