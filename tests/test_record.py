@@ -314,17 +314,23 @@ def test_record_error_is_input_error():
 
 
 # ----- writer -----------------------------------------------------------------------------
-def test_writer_is_all_or_nothing_for_a_new_record(tmp_path, monkeypatch):
+def fail_the_second_replace(monkeypatch, message):
+    """os.replace works once, then raises OSError(message): the writer dies between
+    putting the first of the record's two files in place and the second."""
     real_replace = os.replace
     calls = []
 
     def failing_second(src, dst):
         calls.append(dst)
         if len(calls) == 2:
-            raise OSError("disk full")
+            raise OSError(message)
         return real_replace(src, dst)
 
     monkeypatch.setattr(os, "replace", failing_second)
+
+
+def test_writer_is_all_or_nothing_for_a_new_record(tmp_path, monkeypatch):
+    fail_the_second_replace(monkeypatch, "disk full")
     with pytest.raises(OSError, match="disk full"):
         write_record(make_record(), tmp_path / "drop.toml")
     assert list(tmp_path.iterdir()) == []  # neither file, no temporary left
@@ -334,19 +340,10 @@ def test_writer_keeps_the_old_record_when_interrupted(tmp_path, monkeypatch):
     old = make_record(seed=1)
     write_record(old, tmp_path / "drop.toml")
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
-    real_replace = os.replace
-    calls = []
-
-    def failing_second(src, dst):
-        calls.append(dst)
-        if len(calls) == 2:
-            raise OSError("interrupted")
-        return real_replace(src, dst)
-
-    monkeypatch.setattr(os, "replace", failing_second)
+    fail_the_second_replace(monkeypatch, "interrupted")
     with pytest.raises(OSError):
         write_record(make_record(seed=2, n=80), tmp_path / "drop.toml")
-    monkeypatch.setattr(os, "replace", real_replace)
+    monkeypatch.undo()   # the real os.replace again
     assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
     assert np.array_equal(read_record(tmp_path / "drop.toml").x["A"], old.x["A"])
 
