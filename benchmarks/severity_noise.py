@@ -8,7 +8,6 @@ by side on the same noisy records.  Run on purpose (about 2 minutes):
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -55,13 +54,6 @@ def errors_percent(clean: DropRecord, noisy_records: list[DropRecord], rig) -> d
     return out
 
 
-def with_noise(record: DropRecord, sigma: float, seed: int) -> DropRecord:
-    """``record`` with white noise of std ``sigma`` (m) on every position channel."""
-    rng = np.random.default_rng(seed)
-    return dataclasses.replace(record, x={p: v + rng.normal(0.0, sigma, v.size) for p, v in record.x.items()},
-                               y={p: v + rng.normal(0.0, sigma, v.size) for p, v in record.y.items()})
-
-
 def row(name: str, true_path: float, errors: dict[str, list[float]]) -> str:
     def stats(values):
         return f"{np.mean(values):+.2f} % | {min(values):+.2f} % | {max(values):+.2f} %"
@@ -95,10 +87,12 @@ def main(argv=None):
     print(f"\nOther noise levels, frictionless drop at 1047 rad/s, 0.2 s ({args.seeds} seeds x 2 planes)"
           f"\n{header}")
     model, scenario = SIMULATED["frictionless, 1047 rad/s, 0.2 s"]
-    clean = result_to_record(simulate(model, scenario))
+    result = simulate(model, scenario)
+    clean = result_to_record(result)
     truth = severity.severity_indicators(clean, rig, denoise=False)["planes"]["A"]["D_val_a"]
     for sigma in (0.3e-6, 1e-6, 2e-6, 3e-6):
-        records = [with_noise(clean, sigma, seed) for seed in range(args.seeds)]
+        records = [result_to_record(result, noise=True, seed=seed, position_noise=sigma)
+                   for seed in range(1, args.seeds + 1)]
         print(row(f"noise {sigma * 1e6:g} um", truth, errors_percent(clean, records, rig)), flush=True)
     record = records[0]
     started = time.perf_counter()

@@ -2,8 +2,6 @@
 they estimate the path of the true motion to within 3 % (issue: compare).  The frictionless
 "baseline" drop is the hard one: its rotor rattles on the contact at 300-700 Hz with
 0.3-0.7 um, below the 1 um noise, ~4 % of the path that the spectral recovery must find."""
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -62,13 +60,9 @@ def test_windows_cover_the_delevitation_and_add_up(simulated, reference_rig):
 def test_other_noise_levels_are_measured_from_the_record_not_assumed(simulated, reference_rig, sigma):
     """Nothing in the estimator is tuned to the rig's 1 um: a rig three times noisier (or
     three times quieter) gets the frictionless drop's path within 3 % too."""
-    record = result_to_record(simulated)
-    clean = severity_indicators(record, reference_rig, denoise=False)
+    clean = severity_indicators(result_to_record(simulated), reference_rig, denoise=False)
     for seed in (0, 1):
-        rng = np.random.default_rng(seed)
-        noisy_record = dataclasses.replace(
-            record, x={p: record.x[p] + rng.normal(0.0, sigma, record.x[p].size) for p in "AB"},
-            y={p: record.y[p] + rng.normal(0.0, sigma, record.y[p].size) for p in "AB"})
+        noisy_record = result_to_record(simulated, noise=True, seed=seed, position_noise=sigma)
         noisy = severity_indicators(noisy_record, reference_rig)
         for plane in "AB":
             assert noisy["method"]["noise_sigma"][f"x_{plane}"] == pytest.approx(sigma, rel=0.1)
