@@ -19,14 +19,15 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.assembly import Scenario, drop_system
-from orchestrator.fmu_cache import ensure_fmus
-from orchestrator.monolithic import MonolithicOptions, simulate_monolithic
-from orchestrator.simulate import simulate
-from rotordrop.measurement import measure
+from rotordrop.rig import Scenario
+from rotordrop.simulation.assembly import drop_system
+from rotordrop.simulation.fmu_cache import ensure_fmus
+from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
+from rotordrop.simulation import simulate
+from rotordrop.simulation.measurement import measure
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import load_rig
-from rotordrop.severity import severity_indicators
+from rotordrop.analysis.severity import severity_indicators
 
 CLEARANCE = 0.25e-3
 EARLY = 0.030   # s after t_fail: the window of sample-by-sample agreement

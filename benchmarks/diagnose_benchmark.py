@@ -12,18 +12,19 @@ import time
 
 
 def main(argv=None) -> int:
-    from rotordrop.compare import default_model
+    from rotordrop.analysis.compare import default_model
     from rotordrop.demo import demo_record_path
-    from rotordrop.diagnose import diagnose
-    from rotordrop.parallel import evaluate_model, shutdown_pools, simulation_pool
-    from rotordrop.record import read_record
+    from rotordrop.fitting.diagnose import diagnose
+    from rotordrop.fitting.evaluator import evaluation_job as evaluate_model
+    from rotordrop.workers.pool import shutdown_pools, simulation_pool
+    from rotordrop.records import read_record
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--record", default=None)
     parser.add_argument("--workers", type=int, nargs="*", default=[2, 1])
     args = parser.parse_args(argv)
     record = read_record(args.record or demo_record_path())
     model = default_model(record)
-    from rotordrop.compare import analysis_rig
+    from rotordrop.analysis.residuals import analysis_rig
     rig = analysis_rig(record)
     started = time.perf_counter()
     pool = simulation_pool(2)

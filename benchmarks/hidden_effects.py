@@ -101,7 +101,7 @@ def values_match(case: Case, top) -> str:
 
 
 def run_case(case: Case, t_end: float, workers: int, seed: int) -> dict:
-    from rotordrop.diagnose import diagnose
+    from rotordrop.fitting.diagnose import diagnose
     record = make_record(case, t_end, seed)
     model = replace(ModelSpec(), rigid=True) if case.rigid_model else ModelSpec()
     started = time.perf_counter()

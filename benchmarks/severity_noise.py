@@ -14,11 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.assembly import Scenario
-from orchestrator.simulate import simulate
+from rotordrop.rig import Scenario
+from rotordrop.simulation import simulate
 from rotordrop import severity
 from rotordrop.model_file import ModelSpec
-from rotordrop.record import DropRecord
+from rotordrop.records import DropRecord
 from rotordrop.rig import load_rig
 from rotordrop.simulation import result_to_record
 

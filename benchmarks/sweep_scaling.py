@@ -10,9 +10,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from orchestrator.fmu_cache import ensure_fmus
-from rotordrop.cluster import cluster
-from rotordrop.sweep import ResultStore, read_sweep, run_sweep, simulate_run
+from rotordrop.simulation.fmu_cache import ensure_fmus
+from rotordrop.workers.cluster import cluster
+from rotordrop.batch.sweep import ResultStore, read_sweep, run_job, run_sweep
 
 
 def sweep_file(folder: Path, runs: int, t_end: float) -> Path:
@@ -43,10 +43,10 @@ def main(argv=None):
         folder = Path(tmp)
         path = sweep_file(folder, args.runs, args.t_end)
         spec = read_sweep(path)
-        simulate_run(spec, spec.runs[0])                         # warm this process
+        run_job(spec, spec.runs[0])                         # warm this process
         started = time.perf_counter()
         for run in spec.runs[:3]:
-            simulate_run(spec, run)
+            run_job(spec, run)
         direct = (time.perf_counter() - started) / 3
         one = timed_sweep(path, folder / "store1", 1)
         two = timed_sweep(path, folder / "store2", 2)

@@ -68,7 +68,7 @@ def run(fmu_path: str | Path, orbit: np.ndarray | None = None, step_size: float 
 
 def default_fmu() -> Path:
     """The bearing FMU of the current sources (built into the rotordrop cache if needed)."""
-    from orchestrator.fmu_cache import ensure_fmus
+    from rotordrop.simulation.fmu_cache import ensure_fmus
     return ensure_fmus()["backup_bearing"]
 
 

@@ -20,8 +20,8 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2OK
 
-from rotordrop.errors import InputError
-from rotordrop.files import archive_limit, unsafe_archive_member
+from .errors import InputError
+from .files import archive_limit, unsafe_archive_member
 
 FMI2_DISCARD = 2
 

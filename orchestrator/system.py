@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rotordrop.errors import InputError
+from .errors import InputError
 
 
 class SystemError_(InputError):

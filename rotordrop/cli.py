@@ -35,13 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="rotordrop", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"rotordrop.commands.{name}")
-        except ModuleNotFoundError as err:
-            if err.name == f"rotordrop.commands.{name}":
-                continue  # command not built yet
-            raise
-        module.add_parser(sub)
+        importlib.import_module(f"rotordrop.commands.{name}").add_parser(sub)
     return parser
 
 

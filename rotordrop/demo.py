@@ -16,7 +16,17 @@ from dataclasses import replace
 from importlib import resources
 from pathlib import Path
 
+from tqdm import tqdm
+
+from .analysis.compare import default_model
 from .errors import InputError
+from .fitting.calibrate import calibrate
+from .fitting.diagnose import diagnose, summary_lines
+from .fitting.evaluator import Evaluator, compare_with
+from .model_file import write_model
+from .output.history import add_entry, history_path, latest_per_version, read_history, table_lines
+from .output.report import write_report
+from .records import read_record
 
 DEMO_RECORD = "hidden_drop.toml"
 DEFAULT_OUT = "rotordrop-demo"
@@ -46,14 +56,6 @@ def _show_comparison(comparison, say) -> None:
 def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=print) -> dict:
     """Run the story, writing model files, history and report into ``out``; returns a
     summary {"errors": [...], "diagnosis": {...}, "report": path, "seconds": ...}."""
-    from .calibrate import Evaluator, calibrate
-    from .commands.model import compare_with
-    from .compare import default_model
-    from .diagnose import diagnose, summary_lines
-    from .history import add_entry, history_path, latest_per_version, read_history, table_lines
-    from .model_file import write_model
-    from .record import read_record
-    from .report import write_report
     started = time.perf_counter()
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -67,7 +69,6 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
     record = read_record(demo_record_path())
     say(f"record {record.name}: {record.n_samples} samples, t_fail {record.t_fail} s, "
         f"speed0 {record.speed0:g} rad/s, rig {record.rig}")
-    from tqdm import tqdm
     bar = tqdm(total=0, unit="sim", desc="simulations", leave=False)
     evaluator = Evaluator(record, progress=bar, workers=workers)
     try:

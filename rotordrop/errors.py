@@ -2,10 +2,10 @@
 
 ``InputError`` (and its subclasses) means *the user's input is wrong*: the command line
 prints its one-line message and exits with status 2.  Anything else is a failure of the
-tool (status 1).
+tool (status 1).  It is the orchestrator's own ``InputError``, re-exported, so that the
+orchestrator's bad-input errors (FMU archives, SSP files, systems, masters) take the same
+exit.
 """
+from orchestrator.errors import InputError
 
-
-class InputError(ValueError):
-    """Bad input: a file, key, column or option that is missing, malformed or out of range.
-    The message names the file and what is wrong, on one line."""
+__all__ = ["InputError"]

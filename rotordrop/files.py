@@ -1,13 +1,15 @@
 """File helpers every reader and writer uses: TOML reading with one-line errors that
-name the file, and atomic writes (a temporary file in the target's folder, then
-``os.replace``), so a file is written completely or not at all."""
+name the file, and atomic writes (``orchestrator.files.atomic_output``, re-exported: a
+temporary file in the target's folder, then ``os.replace``), so a file is written
+completely or not at all."""
 from __future__ import annotations
 
-import os
-import tempfile
 import tomllib
-from contextlib import contextmanager
 from pathlib import Path
+
+from orchestrator.files import atomic_output
+
+__all__ = ["atomic_output", "read_toml"]
 
 
 def read_toml(path: Path, error: type[Exception], kind: str) -> dict:
@@ -22,36 +24,3 @@ def read_toml(path: Path, error: type[Exception], kind: str) -> dict:
         raise error(f"{path}: not valid TOML ({' '.join(str(err).split())})") from None
     except (OSError, UnicodeDecodeError) as err:
         raise error(f"{path}: cannot be read ({' '.join(str(err).split())})") from None
-
-
-@contextmanager
-def atomic_output(path: str | Path, mode: str = "w"):
-    """Open a temporary file beside ``path`` for writing; on success it replaces
-    ``path`` in one rename, on any error it is removed and ``path`` is untouched."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode) as handle:
-            os.fchmod(handle.fileno(), 0o644)   # mkstemp makes 0600; these are ordinary files
-            yield handle
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-DEFAULT_ARCHIVE_LIMIT = 2 * 1024 ** 3   # bytes, uncompressed
-
-
-def archive_limit() -> int:
-    """Largest uncompressed size accepted for an FMU or SSP archive, bytes
-    (``$ROTORDROP_MAX_ARCHIVE_BYTES`` overrides the default of 2 GiB)."""
-    value = os.environ.get("ROTORDROP_MAX_ARCHIVE_BYTES")
-    return int(value) if value else DEFAULT_ARCHIVE_LIMIT
-
-
-def unsafe_archive_member(name: str) -> bool:
-    """A zip member that would land outside the extraction folder."""
-    parts = name.replace("\\", "/").split("/")
-    return name.startswith(("/", "\\")) or ":" in parts[0] or ".." in parts

@@ -15,6 +15,9 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
+from fmus.amb.model import AmbParameters
+from fmus.backup_bearing.model import BackupBearingParameters
+
 from .errors import InputError
 from .files import read_toml
 
@@ -85,33 +88,20 @@ class Shaft:
 
 
 @dataclass(frozen=True)
-class AmbParameters:
-    stiffness: float  # N/m per axis
-    damping: float    # N s/m per axis
-
-
-@dataclass(frozen=True)
-class BackupBearingParameters:
-    clearance: float
-    journal_radius: float
-    contact_stiffness: float
-    contact_damping: float
-    inner_mass: float
-    bearing_stiffness: float
-    bearing_damping: float
-    mount_mass: float
-    mount_stiffness: float
-    mount_damping: float
-    inner_race_inertia: float
-    inner_race_drag_torque: float
-    inner_race_viscous_drag: float
-
-
-@dataclass(frozen=True)
 class Scenario:
-    speed0: float  # rad/s
-    t_fail: float  # s
-    t_end: float   # s
+    """What happens in one drop: the spin held until the failure instant, and how long
+    the drop is followed."""
+    speed0: float  # rad/s, spin at t = 0 (held by the drive until t_fail)
+    t_fail: float  # s, instant the AMBs and the drive let go
+    t_end: float   # s, end of the simulation or record
+
+    @classmethod
+    def of_rig(cls, rig: "Rig", speed0=None, t_fail=None, t_end=None) -> "Scenario":
+        """The rig's scenario with any of its values replaced."""
+        s = rig.scenario
+        return cls(s.speed0 if speed0 is None else float(speed0),
+                   s.t_fail if t_fail is None else float(t_fail),
+                   s.t_end if t_end is None else float(t_end))
 
 
 @dataclass(frozen=True)
@@ -124,6 +114,11 @@ class Measurement:
 
 @dataclass(frozen=True)
 class Rig:
+    """A test rig.  ``amb_model`` and ``backup_bearing_model`` are the FMUs' own parameter
+    classes (``fmus.amb.model.AmbParameters``, ``fmus.backup_bearing.model.
+    BackupBearingParameters``) filled from the rig file; the values the rig does not set
+    (effects, the AMB lift and t_fail) keep their defaults there and are set per drop by
+    ``rotordrop.simulation.assembly``."""
     name: str
     gravity: float
     material: Material
@@ -270,8 +265,8 @@ def rig_from_dict(raw: dict, source: str) -> Rig:
     if not isinstance(g, (int, float)) or isinstance(g, bool):
         raise RigError(f"{source}: gravity must be a number")
 
-    def section(cls, table):
-        return cls(**{k: float(raw[table][k]) for k in REQUIRED_KEYS[table]})
+    def section(cls, table, **more):
+        return cls(**{k: float(raw[table][k]) for k in REQUIRED_KEYS[table]}, **more)
 
     rig = Rig(
         name=str(raw.get("name", Path(source).stem)), gravity=float(g),
@@ -279,7 +274,7 @@ def rig_from_dict(raw: dict, source: str) -> Rig:
         disks=_disks(raw, source), ambs=_stations(raw, "amb", source),
         amb_model=section(AmbParameters, "amb_model"),
         backup_bearings=_stations(raw, "backup_bearing", source),
-        backup_bearing_model=section(BackupBearingParameters, "backup_bearing_model"),
+        backup_bearing_model=section(BackupBearingParameters, "backup_bearing_model", gravity=float(g)),
         sensors=_stations(raw, "sensor", source), scenario=section(Scenario, "scenario"),
         measurement=section(Measurement, "measurement"), source=source, raw=raw)
     _check_geometry(rig)

@@ -19,7 +19,7 @@ def private_fmu_cache(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def fmu_paths(private_fmu_cache):
-    from orchestrator.fmu_cache import ensure_fmus
+    from rotordrop.simulation.fmu_cache import ensure_fmus
     return ensure_fmus()
 
 

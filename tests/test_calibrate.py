@@ -21,7 +21,7 @@ def rotordrop_cli(*args, cwd=None):
 
 @pytest.fixture(scope="module")
 def friction_record_file(tmp_path_factory):
-    from rotordrop.record import write_record
+    from rotordrop.records import write_record
     model = ModelSpec().with_effect("contact_friction", {"mu": 0.2})
     record = simulate_record(model, scenario_for(model, t_end=T_END), noise=True, seed=21, name="friction-0.2")
     return write_record(record, tmp_path_factory.mktemp("records") / "friction-0.2.toml")
@@ -76,7 +76,8 @@ PLUGIN = textwrap.dedent('''
 
 @pytest.fixture
 def plugin_file(tmp_path):
-    from rotordrop import effects, parallel
+    from rotordrop import effects
+    from rotordrop.workers import plugins as parallel
     path = tmp_path / "mount_plugin.py"
     path.write_text(PLUGIN)
     yield path
@@ -86,9 +87,9 @@ def plugin_file(tmp_path):
 
 
 def test_plugin_effect_is_offered_to_diagnosis_and_runs_in_workers(plugin_file, tmp_path):
-    from rotordrop.calibrate import Evaluator
-    from rotordrop.diagnose import candidates_for
-    from rotordrop.parallel import load_plugin
+    from rotordrop.fitting.evaluator import Evaluator
+    from rotordrop.fitting.diagnose import candidates_for
+    from rotordrop.workers.plugins import load_plugin
     out = rotordrop_cli("model", "add-effect", tmp_path / "m.toml", "mount_softening_B", "factor=0.3",
                         "--plugin", plugin_file)
     assert out.returncode == 0, out.stderr
@@ -110,9 +111,9 @@ def test_plugin_that_fails_is_bad_input(tmp_path):
 
 # ----- residuals and the fit -------------------------------------------------------------
 def test_cached_residual_function_equals_compare_residual_vector(friction_record_file):
-    from rotordrop.calibrate import ResidualFunction
-    from rotordrop.compare import residual_vector
-    from rotordrop.record import read_record
+    from rotordrop.fitting.evaluator import ResidualFunction
+    from rotordrop.analysis.residuals import residual_vector
+    from rotordrop.records import read_record
     record = read_record(friction_record_file)
     simulated = simulate_record(ModelSpec(), scenario_for(ModelSpec(), record.speed0, record.t_fail, record.t_end))
     assert np.allclose(ResidualFunction(record, None, 0.005)(simulated), residual_vector(record, simulated))
@@ -142,7 +143,7 @@ def fake_comparison(error, record="r1"):
 
 
 def test_history_versions_follow_model_changes(tmp_path):
-    from rotordrop.history import add_entry, history_path, read_history, table_lines
+    from rotordrop.output.history import add_entry, history_path, read_history, table_lines
     path = tmp_path / "m.toml"
     base = ModelSpec()
     add_entry(path, fake_comparison(0.2), model=base)
@@ -156,7 +157,7 @@ def test_history_versions_follow_model_changes(tmp_path):
 
 
 def test_broken_history_file_is_bad_input(tmp_path):
-    from rotordrop.history import HistoryError, read_history
+    from rotordrop.output.history import HistoryError, read_history
     (tmp_path / "m.history.json").write_text("{not json")
     with pytest.raises(HistoryError, match="m.history.json"):
         read_history(tmp_path / "m.toml")

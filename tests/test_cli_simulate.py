@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rotordrop.cli import main
-from rotordrop.record import read_record
+from rotordrop.records import read_record
 
 
 def test_simulate_writes_a_record_with_the_rigs_noise(tmp_path, fmu_paths):

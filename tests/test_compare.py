@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 
 from rotordrop import cli
-from rotordrop.compare import (CompareError, Comparison, compare, residual_vector, window_bounds)
-from rotordrop.features import drop_features, full_spectrum, whirl_from_spectrum
-from rotordrop.measurement import measure
+from rotordrop.analysis.compare import Comparison, compare
+from rotordrop.analysis.residuals import CompareError, residual_vector, window_bounds
+from rotordrop.analysis.features import drop_features, full_spectrum, whirl_from_spectrum
+from rotordrop.simulation.measurement import measure
 from rotordrop.model_file import ModelSpec
-from rotordrop.record import DropRecord, write_record
+from rotordrop.records import DropRecord, write_record
 from rotordrop.rig import load_rig
 
 RIG = load_rig("reference")

@@ -2,7 +2,7 @@
 import json
 
 from rotordrop.cli import main
-from rotordrop.history import read_history
+from rotordrop.output.history import read_history
 
 
 def test_compare_with_a_model_file_appends_to_its_history(tmp_path, fmu_paths):

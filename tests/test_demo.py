@@ -3,7 +3,7 @@ import pytest
 
 from rotordrop.demo import demo_record_path
 from rotordrop.effects import CATALOG
-from rotordrop.record import read_record
+from rotordrop.records import read_record
 
 
 def test_shipped_record_is_small_readable_and_does_not_tell():

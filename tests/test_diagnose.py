@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from rotordrop.calibrate import effect_candidate, parameter_candidate
+from rotordrop.fitting.calibrate import effect_candidate, parameter_candidate
 from rotordrop.effects import CATALOG
 from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import scenario_for, simulate_record
@@ -28,7 +28,7 @@ def hidden_record(name, effects=(), parameters=None, seed=3):
 
 @pytest.fixture(scope="module")
 def friction_diagnosis():
-    from rotordrop.diagnose import diagnose
+    from rotordrop.fitting.diagnose import diagnose
     record = hidden_record("hidden-friction", [("contact_friction", {"mu": 0.15})])
     return diagnose(record)
 
@@ -92,7 +92,7 @@ def test_diagnosis_json_follows_the_contract(friction_diagnosis, tmp_path):
 
 @pytest.mark.slow
 def test_nothing_hidden_means_nothing_missing():
-    from rotordrop.diagnose import diagnose
+    from rotordrop.fitting.diagnose import diagnose
     d = diagnose(hidden_record("nothing-hidden", seed=5))
     assert d.missing_effects == [] and d.recalibrate == [] and not d.unexplained
     assert d.baseline_whitened <= 2.5 and all(r.confidence == 0.0 for r in d.ranking)
@@ -100,7 +100,7 @@ def test_nothing_hidden_means_nothing_missing():
 
 @pytest.mark.slow
 def test_contact_stiffness_x3_is_recalibrate_not_an_effect():
-    from rotordrop.diagnose import diagnose
+    from rotordrop.fitting.diagnose import diagnose
     d = diagnose(hidden_record("stiff-contact", parameters={"contact_stiffness": 6e7}))
     assert d.recalibrate == ["contact_stiffness"]
     assert d.missing_effects == [] and not d.unexplained
@@ -115,7 +115,7 @@ def test_contact_stiffness_x3_is_recalibrate_not_an_effect():
 def test_sensor_runout_and_unbalance_are_told_apart(hidden, values):
     """Both are once-per-revolution; runout moves only the readings (no contact change,
     identical in both planes' physics), unbalance moves the rotor."""
-    from rotordrop.diagnose import diagnose
+    from rotordrop.fitting.diagnose import diagnose
     d = diagnose(hidden_record(f"hidden-{hidden}", [(hidden, values)]),
                  effects=["sensor_runout", "unbalance"], parameters=())
     assert d.ranking[0].name == hidden

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from rotordrop.calibrate import Evaluator
+from rotordrop.fitting.evaluator import Evaluator
 from rotordrop.model_file import ModelSpec
-from rotordrop.parallel import shutdown_pools
+from rotordrop.workers.pool import shutdown_pools
 from rotordrop.simulation import scenario_for, simulate_record
 
 

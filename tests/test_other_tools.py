@@ -25,7 +25,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.assembly import Scenario, drop_system
+from rotordrop.rig import Scenario
+from rotordrop.simulation.assembly import drop_system
 from orchestrator.coupling import CoupledSystem
 from orchestrator.masters import MASTERS
 from orchestrator.ssp import read_ssp, write_ssp
@@ -202,7 +203,7 @@ DROP_SPEED, DEPTH, SPIN = 0.05, 260e-6, 500.0  # as in bearing_host.c
 
 def test_the_fmu_cache_key_follows_the_loader_source(tmp_path, monkeypatch):
     # an edit of the C loader must give a new cache key, so no stale binary is reused
-    import orchestrator.fmu_cache as cache
+    import rotordrop.simulation.fmu_cache as cache
     from fmus.loader import SOURCE
     before = cache.source_hash()
     copy = tmp_path / "fmus"

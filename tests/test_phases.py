@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from rotordrop.phases import (FIRST_IMPACT, FREE_FALL, LEVITATED, OVERALL, PHASE_NAMES, detect_phases,
+from rotordrop.analysis.phases import (FIRST_IMPACT, FREE_FALL, LEVITATED, OVERALL, PHASE_NAMES, detect_phases,
                               phase_at, record_phases)
 from tests.test_compare import C, G, RATE, T_FAIL, bounce_trajectory, drops, with_noise
 

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from rotordrop import cli
 from rotordrop.errors import InputError
-from rotordrop.record import DropRecord, RecordError, read_record, write_record
+from rotordrop.records import DropRecord, RecordError, read_record, write_record
 
 RATE = 20000.0
 GOOD_TOML = """format = "drop-record/1"

@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from rotordrop.report import REPORT_NAME, ReportError, write_report
+from rotordrop.output.report import REPORT_NAME, ReportError, write_report
 from tests.test_compare import comparisons
 
 HISTORY = [{"version": "v1", "model": "baseline", "error": 0.2, "phase_errors": {"bouncing": 0.3, "rest": 0.1}},

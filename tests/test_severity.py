@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 
 from rotordrop import cli
-from rotordrop.record import DropRecord, write_record
+from rotordrop.records import DropRecord, write_record
 from rotordrop.rig import load_rig
-from rotordrop.severity import (
-    denoise_plane, detect_impacts, estimate_noise_sigma, lateral_kinetic_energy, plane_mass_shares,
-    recover_oscillations, rotor_mass_properties, severity_indicators, step_lengths)
-from rotordrop import severity
+from rotordrop.analysis import denoise as denoise_module
+from rotordrop.analysis.denoise import denoise_plane, estimate_noise_sigma, recover_oscillations
+from rotordrop.analysis.severity import (
+    detect_impacts, lateral_kinetic_energy, plane_mass_shares, rotor_mass_properties, severity_indicators,
+    step_lengths)
 
 RIG = load_rig("reference")
 C = RIG.backup_bearing_model.clearance   # 0.25 mm
@@ -139,7 +140,7 @@ def test_rattling_below_the_noise_is_recovered_from_its_spectral_line(monkeypatc
         est = denoise_plane(xn, yn, RATE)
         assert step_lengths(est.x, est.y).sum() == pytest.approx(true_path, rel=0.12)
     # the local fits alone flatten it: without the recovery most of the path is lost
-    monkeypatch.setattr(severity, "RECOVERY_THRESHOLD", np.inf)
+    monkeypatch.setattr(denoise_module, "RECOVERY_THRESHOLD", np.inf)
     for xn, yn in noisy_planes:
         est = denoise_plane(xn, yn, RATE)
         assert step_lengths(est.x, est.y).sum() < 0.5 * true_path
@@ -151,7 +152,7 @@ def test_white_noise_has_no_line_to_recover():
     assert np.sqrt(np.mean(recover_oscillations(noise, NOISE, RATE) ** 2)) < 0.01 * NOISE
     # a line above the recovery band is left to the local fits (the band's documented cap)
     t = np.arange(noise.size) / RATE
-    above_band = 2e-6 * np.sin(2 * np.pi * 1.5 * severity.RECOVERY_BAND * t)
+    above_band = 2e-6 * np.sin(2 * np.pi * 1.5 * denoise_module.RECOVERY_BAND * t)
     assert np.abs(recover_oscillations(above_band + noise, NOISE, RATE)).max() < 0.05 * NOISE
 
 

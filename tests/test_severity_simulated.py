@@ -5,10 +5,10 @@ they estimate the path of the true motion to within 3 % (issue: compare).  The f
 import numpy as np
 import pytest
 
-from orchestrator.assembly import Scenario
-from orchestrator.simulate import simulate
+from rotordrop.rig import Scenario
+from rotordrop.simulation import simulate
 from rotordrop.model_file import ModelSpec
-from rotordrop.severity import severity_indicators
+from rotordrop.analysis.severity import severity_indicators
 from rotordrop.simulation import result_to_record
 
 CASES = {"friction": ModelSpec().with_effect("contact_friction", {"mu": 0.15}),

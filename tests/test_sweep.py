@@ -5,9 +5,9 @@ import os
 import pytest
 
 from rotordrop.cli import main
-from rotordrop.cluster import cluster
-from rotordrop.record import read_record
-from rotordrop.sweep import ResultStore, read_sweep, run_sweep
+from rotordrop.workers.cluster import cluster
+from rotordrop.records import read_record
+from rotordrop.batch.sweep import ResultStore, read_sweep, run_sweep
 from tests.helpers.sweep_runners import die_once_then_simulate, fail_on_high_speed
 
 SWEEP = """format = "rotordrop-sweep/1"
@@ -125,3 +125,4 @@ def test_a_store_of_another_sweep_is_refused(client, sweep_file, tmp_path):
     with pytest.raises(Exception, match="another sweep"):
         run_sweep(read_sweep(other), store, client, progress=False)
     assert json.loads((tmp_path / "store" / "store.json").read_text())["complete"] is True
+

@@ -2,7 +2,14 @@
 system's SSP (drop.ssp) into DIR."""
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
+
+from fmus.build import build_fmus
+from orchestrator.ssp import write_ssp
+
+from ..model_file import ModelSpec
+from ..simulation.assembly import drop_system
 
 
 def add_parser(sub):
@@ -13,17 +20,10 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    from dataclasses import replace
-
-    from fmus.build import build_fmus
-    from orchestrator.assembly import drop_system
-
-    from ..model_file import ModelSpec
     out = Path(args.out)
     paths = build_fmus(out)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
-    from orchestrator.ssp import write_ssp
     model = replace(ModelSpec(), rig=args.rig)
     ssp = write_ssp(drop_system(model, paths), out / "drop.ssp")
     print(f"system: {ssp}")

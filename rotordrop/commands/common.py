@@ -1,12 +1,15 @@
-"""Option parsing shared by the sub-commands: model selection and --effect switches."""
+"""Option parsing shared by the sub-commands: model selection, --effect switches,
+--plugin files and --workers / --scheduler, and the JSON writer."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 from ..errors import InputError
 from ..files import atomic_output
 from ..model_file import ModelSpec, read_model
+from ..workers.plugins import load_plugin
 
 
 def add_model_options(parser, effects: bool = True):
@@ -34,7 +37,6 @@ def parse_effect(text: str) -> tuple[str, dict]:
 def model_from_args(args) -> ModelSpec:
     model = read_model(args.model) if args.model else ModelSpec()
     if getattr(args, "rig", None):
-        from dataclasses import replace
         model = replace(model, rig=args.rig, base_dir=None)
         model.load_rig()
     for text in getattr(args, "effect", []) or []:
@@ -52,3 +54,21 @@ def write_json(data: dict, path: str | Path) -> Path:
         json.dump(data, handle, indent=2, default=float)
         handle.write("\n")
     return path
+
+
+def add_plugin_option(parser) -> None:
+    parser.add_argument("--plugin", action="append", default=[], metavar="FILE.py",
+                        help="a Python file that registers user-defined effects (repeatable); "
+                             "the only way rotordrop runs user code")
+
+
+def load_plugins(args) -> None:
+    for path in getattr(args, "plugin", []) or []:
+        load_plugin(path)
+
+
+def add_workers_option(parser) -> None:
+    parser.add_argument("--workers", type=int, default=None,
+                        help="worker processes for simulations (default: 2 on a machine with 2 cores or more)")
+    parser.add_argument("--scheduler", default=None,
+                        help="run the simulations on dask: a scheduler address, or 'local' for a local cluster")

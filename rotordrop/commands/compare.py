@@ -10,9 +10,12 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from ..analysis.compare import compare, default_model
+from ..analysis.severity import DEFAULT_WINDOW
 from ..errors import InputError
-from ..record import read_record
-from ..severity import DEFAULT_WINDOW
+from ..model_file import read_model
+from ..output.history import add_entry, for_record, read_history
+from ..records import read_record
 from .common import parse_effect, write_json
 
 
@@ -30,8 +33,6 @@ def add_parser(subparsers) -> None:
 
 
 def _model(args, record):
-    from ..compare import default_model
-    from ..model_file import read_model
     model = read_model(args.model) if args.model else default_model(record)
     for text in args.effect:
         name, values = parse_effect(text)
@@ -42,7 +43,6 @@ def _model(args, record):
 
 
 def run(args) -> int:
-    from ..compare import compare
     if not args.json_out.parent.exists():   # fail before a simulation of several seconds
         raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
     if args.report is not None and args.report.exists() and not args.report.is_dir():
@@ -53,7 +53,6 @@ def run(args) -> int:
     write_json(comparison.to_json(), args.json_out)
     history = None
     if args.model:   # every comparison against a model file is kept beside it
-        from ..history import add_entry, for_record, read_history
         add_entry(args.model, comparison, source="compare", model=model)
         history = for_record(read_history(args.model), record.name)
     print(f"{record.name} vs {model.describe()}: error {comparison.error:.4g} ({comparison.to_json()['metric']})")
@@ -64,7 +63,7 @@ def run(args) -> int:
     if worst:
         print(f"  worst window: {worst['t0']:.4f}-{worst['t1']:.4f} s, {worst['phase']} (error {worst['error']:.3g})")
     if args.report is not None:
-        from ..report import write_report
+        from ..output.report import write_report   # heavy (matplotlib): only when a report is asked for
         page = write_report(comparison, args.report, history=history)
         print(f"  report: {page}")
     print(f"  written {args.json_out}")

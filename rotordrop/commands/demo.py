@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .diagnose import add_workers_option
+from .common import add_workers_option
 
 
 def add_parser(subparsers) -> None:
@@ -16,6 +16,6 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..demo import run_demo
+    from ..demo import run_demo   # heavy (matplotlib, for its report): only when the demo runs
     run_demo(args.out, workers=args.workers, say=lambda line: print(line, flush=True))
     return 0

@@ -6,33 +6,18 @@ rig parameters, or that the rest is unexplained (CLI contract; docs/diagnosis.md
 """
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
+from ..analysis.compare import default_model
 from ..errors import InputError
-from .common import write_json
-
-
-def add_plugin_option(parser) -> None:
-    parser.add_argument("--plugin", action="append", default=[], metavar="FILE.py",
-                        help="a Python file that registers user-defined effects (repeatable); "
-                             "the only way rotordrop runs user code")
-
-
-def load_plugins(args) -> None:
-    from ..parallel import load_plugin
-    for path in getattr(args, "plugin", []) or []:
-        load_plugin(path)
-
-
-def add_workers_option(parser) -> None:
-    parser.add_argument("--workers", type=int, default=None,
-                        help="worker processes for simulations (default: 2 on a machine with 2 cores or more)")
-    parser.add_argument("--scheduler", default=None,
-                        help="run the simulations on dask: a scheduler address, or 'local' for a local cluster")
+from ..fitting.diagnose import DEFAULT_PARAMETERS, TOP_FITS, diagnose, summary_lines
+from ..model_file import read_model
+from ..records import read_record
+from .common import add_plugin_option, add_workers_option, load_plugins, write_json
 
 
 def add_parser(subparsers) -> None:
-    from ..diagnose import DEFAULT_PARAMETERS, TOP_FITS
     parser = subparsers.add_parser("diagnose", help="name what a model lacks to explain a drop record")
     parser.add_argument("record", type=Path, help="the drop record's NAME.toml")
     parser.add_argument("--model", default=None, help="model TOML (default: the record rig's baseline model)")
@@ -47,12 +32,6 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    import time
-
-    from ..compare import default_model
-    from ..diagnose import DEFAULT_PARAMETERS, diagnose, summary_lines
-    from ..model_file import read_model
-    from ..record import read_record
     if not args.json_out.parent.exists():   # fail before minutes of simulations
         raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
     if args.top < 1:

@@ -11,8 +11,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..analysis.compare import compare
 from ..errors import InputError
-from .diagnose import add_plugin_option, load_plugins
+from ..model_file import read_model
+from ..output.history import add_entry, for_record, history_path, latest_per_version, plot_history_png, read_history, \
+    table_lines
+from ..records import read_record
+from .common import add_plugin_option, load_plugins
 
 
 def add_parser(subparsers) -> None:
@@ -35,17 +40,12 @@ def _record_name(text: str | None) -> str | None:
 
 
 def run(args) -> int:
-    from ..history import add_entry, for_record, history_path, latest_per_version, plot_history_png, \
-        read_history, table_lines
-    from ..model_file import read_model
     load_plugins(args)
     if args.report is not None and not (args.record and args.record.endswith(".toml")):
         raise InputError("--report needs --record RECORD.toml (the record to compare the model with)")
     if not args.model.exists():
         raise InputError(f"{args.model}: model file not found")
     if args.add is not None:
-        from ..compare import compare
-        from ..record import read_record
         model = read_model(args.model)
         entry = add_entry(args.model, compare(read_record(args.add), model), source="history --add", model=model)
         print(f"added version {entry['version']} against {entry['record']}: error {entry['error']:.4g}")
@@ -58,9 +58,7 @@ def run(args) -> int:
             raise InputError(f"{history_path(args.model)}: no history entries to plot")
         print(f"  plot: {plot_history_png(latest_per_version(entries), args.plot)}")
     if args.report is not None:
-        from ..compare import compare
-        from ..record import read_record
-        from ..report import write_report
+        from ..output.report import write_report   # heavy (matplotlib): only when a report is asked for
         comparison = compare(read_record(args.record), read_model(args.model))
         print(f"  report: {write_report(comparison, args.report, history=latest_per_version(entries))}")
     return 0

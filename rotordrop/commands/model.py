@@ -14,10 +14,19 @@ atomically and appends the comparisons before and after to the fitted model's hi
 """
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
+from tqdm import tqdm
+
+from ..effects import get_effect
 from ..errors import InputError
-from .diagnose import add_plugin_option, add_workers_option, load_plugins
+from ..fitting.calibrate import calibrate
+from ..fitting.evaluator import Evaluator, compare_with
+from ..model_file import ModelSpec, read_model, write_model
+from ..output.history import add_entry, read_history, write_history
+from ..records import read_record
+from .common import add_plugin_option, add_workers_option, load_plugins
 
 
 def add_parser(subparsers) -> None:
@@ -71,7 +80,6 @@ def parse_values(items: list[str]) -> dict:
 
 
 def _read_or_baseline(path: Path, rig: str):
-    from ..model_file import ModelSpec, read_model
     if path.exists():
         return read_model(path)
     if not path.parent.exists():
@@ -82,7 +90,6 @@ def _read_or_baseline(path: Path, rig: str):
 
 
 def run_add(args) -> int:
-    from ..model_file import write_model
     load_plugins(args)
     model = _read_or_baseline(args.model, args.rig)
     try:
@@ -95,8 +102,6 @@ def run_add(args) -> int:
 
 
 def run_remove(args) -> int:
-    from ..effects import get_effect
-    from ..model_file import read_model, write_model
     load_plugins(args)
     model = read_model(args.model)
     get_effect(args.name)
@@ -109,18 +114,12 @@ def run_remove(args) -> int:
 
 
 def run_show(args) -> int:
-    from ..model_file import read_model
     load_plugins(args)
     print(f"{args.model}: {read_model(args.model).describe()}")
     return 0
 
 
 def run_calibrate(args) -> int:
-    from dataclasses import replace
-
-    from ..calibrate import Evaluator, calibrate
-    from ..model_file import read_model, write_model
-    from ..record import read_record
     if args.out.suffix != ".toml":
         raise InputError(f"{args.out}: the fitted model must be a .toml path")
     if not args.out.parent.exists():
@@ -130,7 +129,6 @@ def run_calibrate(args) -> int:
     load_plugins(args)
     model = read_model(args.model)
     record = read_record(args.record)
-    from tqdm import tqdm
     bar = tqdm(total=0, unit="sim", desc="calibration", leave=False)
     try:
         evaluator = Evaluator(record, progress=bar, workers=args.workers)
@@ -153,23 +151,9 @@ def run_calibrate(args) -> int:
 def record_history(model_path: Path, out_path: Path, record, models, evaluator=None) -> list[dict]:
     """Append comparisons of ``models`` with ``record`` to out_path's history, which
     continues model_path's (a calibrated model keeps the lineage of its start)."""
-    from ..history import add_entry, read_history, write_history
     if Path(out_path).resolve() != Path(model_path).resolve() and not read_history(out_path):
         write_history(out_path, read_history(model_path))
     added = []
     for model, source in models:
         added.append(add_entry(out_path, compare_with(record, model, evaluator), source=source, model=model))
     return added
-
-
-def compare_with(record, model, evaluator=None):
-    """compare(record, model), re-using the evaluator's kept simulation when it has one."""
-    from dataclasses import replace
-
-    from ..compare import compare
-    from ..simulation import result_to_record
-    result = evaluator.kept_result(model) if evaluator is not None else None
-    if result is None:
-        return compare(record, model)
-    simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model")
-    return compare(record, model, simulated=simulated)

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..record import read_record
+from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
+from ..records import read_record
 from ..rig import load_rig
-from ..severity import DEFAULT_WINDOW, severity_indicators
 from .common import write_json
 
 

@@ -1,9 +1,17 @@
 """rotordrop simulate: co-simulate a drop with the FMUs and write it as a drop record."""
 from __future__ import annotations
 
+import shutil
+import tempfile
 from pathlib import Path
 
+from orchestrator.masters import DEFAULT_MASTER
+from orchestrator.ssp import read_ssp
+
 from ..errors import InputError
+from ..records import write_record
+from ..rig import Scenario
+from ..simulation import result_to_record, scenario_for, simulate, simulate_record
 from .common import add_model_options, model_from_args
 
 
@@ -27,8 +35,6 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    from ..record import write_record
-    from ..simulation import scenario_for, simulate_record
     out = Path(args.out)
     if out.suffix != ".toml":
         raise InputError(f"{out}: the output record must be a .toml path")
@@ -52,23 +58,14 @@ def run(args) -> int:
 def _simulate_ssp(args, model, options, name):
     """Run a system read from an SSP file: its FMUs, connections and parameter values;
     the scenario is the one the SSP was written for."""
-    import shutil
-    import tempfile
-
-    from orchestrator.assembly import Scenario
-    from orchestrator.masters import DEFAULT_MASTER
-    from orchestrator.simulate import simulate_description
-    from orchestrator.ssp import read_ssp
-
-    from ..simulation import result_to_record
     folder = tempfile.mkdtemp(prefix="rotordrop_ssp_")
     try:
         description = read_ssp(args.system, folder)
         values = description.annotations.get("scenario", {})
         scenario = Scenario(float(values.get("speed0", 0.0)), float(values.get("t_fail", 0.0)),
                             description.stop_time)
-        result = simulate_description(description, model, scenario, args.master or DEFAULT_MASTER,
-                                      model.load_rig().measurement.rate, progress=True, **options)
+        result = simulate(model, scenario, args.master or DEFAULT_MASTER, progress=True, system=description,
+                          **options)
         return result_to_record(result, noise=args.noise, seed=args.seed, name=name)
     finally:
         shutil.rmtree(folder, ignore_errors=True)

@@ -1,6 +1,9 @@
 """rotordrop sweep SWEEP.toml --store DIR: many drops on dask, resumable."""
 from __future__ import annotations
 
+from ..batch.sweep import ResultStore, read_sweep, run_sweep
+from ..workers.cluster import cluster
+
 
 def add_parser(sub):
     p = sub.add_parser("sweep", help="run many drops (grid / Monte Carlo) on dask into a resumable store")
@@ -13,8 +16,6 @@ def add_parser(sub):
 
 
 def run(args) -> int:
-    from ..cluster import cluster
-    from ..sweep import ResultStore, read_sweep, run_sweep
     spec = read_sweep(args.sweep)
     store = ResultStore(args.store)
     with cluster(args.scheduler, args.workers) as client:

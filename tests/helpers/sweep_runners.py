@@ -2,7 +2,7 @@
 import os
 from pathlib import Path
 
-from rotordrop.sweep import simulate_run
+from rotordrop.batch.sweep import run_job
 
 
 def die_once_then_simulate(spec, run):
@@ -11,10 +11,10 @@ def die_once_then_simulate(spec, run):
     if not marker.exists():
         marker.write_text("died")
         os._exit(1)
-    return simulate_run(spec, run)
+    return run_job(spec, run)
 
 
 def fail_on_high_speed(spec, run):
     if dict(run.settings).get("speed0", 0) > 1000:
         raise RuntimeError("bearing_A: fmi2DoStep failed at t = 0.0571 s: injected fault")
-    return simulate_run(spec, run)
+    return run_job(spec, run)

@@ -5,14 +5,14 @@ masters then know the FMUs only through the connections made here.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-from rotordrop.effects import get_effect
-from rotordrop.model_file import ModelSpec
-from rotordrop.rig import Rig
+from fmus.rotor.fmu import DISK_SLOTS
+from orchestrator.system import Component, Connection, SystemDescription
 
-from .system import Component, Connection, SystemDescription
+from ..effects import get_effect
+from ..model_file import ModelSpec
+from ..rig import Rig, Scenario
 
 BEARING_PARAMETER_KEYS = (
     "clearance", "journal_radius", "contact_stiffness", "contact_damping", "inner_mass",
@@ -22,22 +22,7 @@ JOURNAL_SIGNALS = ("x", "y", "vx", "vy", "ax", "ay")
 PLANES = ("A", "B")
 
 
-@dataclass(frozen=True)
-class Scenario:
-    speed0: float
-    t_fail: float
-    t_end: float
-
-    @classmethod
-    def of_rig(cls, rig: Rig, speed0=None, t_fail=None, t_end=None) -> "Scenario":
-        s = rig.scenario
-        return cls(s.speed0 if speed0 is None else float(speed0),
-                   s.t_fail if t_fail is None else float(t_fail),
-                   s.t_end if t_end is None else float(t_end))
-
-
 def rotor_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str, float]:
-    from fmus.rotor.fmu import DISK_SLOTS
     if len(rig.disks) > DISK_SLOTS:
         raise ValueError(f"{rig.source}: the rotor FMU holds {DISK_SLOTS} disks, the rig has {len(rig.disks)}")
     params = {"length": rig.shaft.length, "diameter": rig.shaft.diameter, "E": rig.material.E,

@@ -1,10 +1,11 @@
-"""Co-simulate a drop with the FMUs and return arrays (the Python API behind
-``rotordrop simulate``).
+"""Co-simulate a drop with the FMUs and return arrays: ``simulate(model, scenario)``, the
+Python API behind ``rotordrop simulate`` (``simulate_record`` turns its result into a
+drop record).
 
 The result holds the true journal-centre motion at the sensor planes, the spin and the
 mount forces, sampled at the measurement rate (dense output: cubic Hermite on the
 positions with the rotor's velocities, linear on the rest), plus the master's accepted
-steps.  ``rotordrop.measurement`` turns it into a drop record (noise, runout).
+steps.  ``rotordrop.simulation.measurement`` turns it into a drop record (noise, runout).
 """
 from __future__ import annotations
 
@@ -14,13 +15,18 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 from threadpoolctl import threadpool_limits
+from tqdm import tqdm
 
-from rotordrop.model_file import ModelSpec
+from orchestrator.masters import DEFAULT_MASTER
+from orchestrator.run import run_system
+from orchestrator.system import SystemDescription
 
-from .assembly import PLANES, Scenario, drop_system
-from .coupling import CoupledSystem
+from ..model_file import ModelSpec
+from ..records.drop_record import DropRecord
+from ..rig import Scenario
+from .assembly import PLANES, drop_system
 from .fmu_cache import ensure_fmus
-from .masters import DEFAULT_MASTER, MASTERS
+from .measurement import result_to_record
 
 PROBES = {
     "rotor": ["sensor_A.x", "sensor_A.y", "sensor_B.x", "sensor_B.y",
@@ -46,10 +52,14 @@ class SimulationResult:
     wall_time: float = 0.0
 
 
+def scenario_for(model: ModelSpec, speed0=None, t_fail=None, t_end=None) -> Scenario:
+    """The scenario of ``model``'s rig with any of its values replaced."""
+    return Scenario.of_rig(model.load_rig(), speed0, t_fail, t_end)
+
+
 def _progress_bar(t_end: float, enabled: bool):
     if not enabled:
         return None, lambda: None
-    from tqdm import tqdm
     bar = tqdm(total=round(t_end * 1e3, 3), unit="ms", desc="co-simulation", delay=1.0, leave=False)
 
     def update(t):
@@ -58,44 +68,39 @@ def _progress_bar(t_end: float, enabled: bool):
     return update, bar.close
 
 
-def run_system(description, master: str = DEFAULT_MASTER, progress: bool = False, **options):
-    """Run a system description with a master; return (times, probe columns, stats)."""
-    if master not in MASTERS:
-        raise ValueError(f"unknown master {master!r}; choose from {sorted(MASTERS)}")
-    update, close = _progress_bar(description.stop_time, progress)
-    # the matrices here are tiny: BLAS threads only add synchronisation, and on a busy
-    # machine OpenBLAS's spinning workers slow each small product down by 10-50x
-    with threadpool_limits(limits=1, user_api="blas"), CoupledSystem(description) as system:
-        system.initialize()
-        algorithm = MASTERS[master](system, description.stop_time, probes=PROBES, **options)
-        try:
-            algorithm.run(update)
-        finally:
-            close()
-        times, columns = algorithm.probes.as_arrays()
-        return times, columns, algorithm.stats.as_dict()
-
-
 def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, master: str = DEFAULT_MASTER,
              rate: float | None = None, progress: bool = False, fmu_paths=None, fmu_overrides=None,
-             coupling: str = "predictive", **options) -> SimulationResult:
-    """Co-simulate a drop.  ``fmu_overrides`` ({role: {FMU parameter: value}}) sets FMU
-    parameters beyond the rig and model; ``options`` go to the master algorithm."""
+             coupling: str = "predictive", system: SystemDescription | None = None,
+             **options) -> SimulationResult:
+    """Co-simulate a drop of ``model`` (default: the reference rig's baseline) in
+    ``scenario`` (default: the rig's), sampled at ``rate`` Hz (default: the rig's).
+
+    ``fmu_overrides`` ({role: {FMU parameter: value}}) sets FMU parameters beyond the rig
+    and model; ``coupling`` picks the port coupling (``assembly.COUPLINGS``); ``system``
+    runs that drop system (e.g. read from an SSP file: its FMUs, connections and
+    parameter values) instead of one assembled from the model; ``options`` go to the
+    master algorithm."""
     model = model or ModelSpec()
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
-    description = drop_system(model, fmu_paths or ensure_fmus(), scenario, fmu_overrides, coupling)
-    return simulate_description(description, model, scenario, master, rate or rig.measurement.rate,
-                                progress, **options)
-
-
-def simulate_description(description, model: ModelSpec, scenario: Scenario, master: str = DEFAULT_MASTER,
-                         rate: float = 20000.0, progress: bool = False, **options) -> SimulationResult:
-    """Run a drop system description (built, or read from an SSP) and sample it."""
+    if system is None:
+        system = drop_system(model, fmu_paths or ensure_fmus(), scenario, fmu_overrides, coupling)
     started = time.perf_counter()
-    times, columns, stats = run_system(description, master, progress, **options)
+    update, close = _progress_bar(system.stop_time, progress)
+    # the matrices here are tiny: BLAS threads only add synchronisation, and on a busy
+    # machine OpenBLAS's spinning workers slow each small product down by 10-50x
+    try:
+        with threadpool_limits(limits=1, user_api="blas"):
+            times, columns, stats = run_system(system, PROBES, master, update, **options)
+    finally:
+        close()
     wall = time.perf_counter() - started
-    samples = np.arange(0, int(np.floor(description.stop_time * rate + 1e-9)) + 1) / rate
+    return _sampled(times, columns, stats, rate or rig.measurement.rate, system.stop_time, scenario, model, wall)
+
+
+def _sampled(times, columns, stats, rate, stop_time, scenario, model, wall) -> SimulationResult:
+    """The probes of a run sampled at ``rate`` Hz from 0 to ``stop_time``."""
+    samples = np.arange(0, int(np.floor(stop_time * rate + 1e-9)) + 1) / rate
     return SimulationResult(
         t=samples, positions=_sample_positions(times, columns, samples),
         speed=np.interp(samples, times, columns[("rotor", "spin")]),
@@ -116,3 +121,14 @@ def _sample_positions(times, columns, samples) -> dict:
             pair.append(CubicHermiteSpline(times[unique], value, slope)(samples))
         positions[plane] = tuple(pair)
     return positions
+
+
+def simulate_record(model: ModelSpec | None = None, scenario: Scenario | None = None, *, noise: bool = False,
+                    seed: int | None = None, name: str = "simulated", master: str | None = None,
+                    progress: bool = False, rate: float | None = None, **options) -> DropRecord:
+    """Co-simulate a drop with the FMUs and return its drop record."""
+    model = model or ModelSpec()
+    scenario = scenario or scenario_for(model)
+    kwargs = {"master": master} if master else {}
+    result = simulate(model, scenario, progress=progress, rate=rate, **kwargs, **options)
+    return result_to_record(result, noise=noise, seed=seed, name=name)

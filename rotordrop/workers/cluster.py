@@ -11,14 +11,15 @@ import os
 from contextlib import contextmanager
 
 SINGLE_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))   # one per core, at most 2
 
 
 def start_client(scheduler: str | None = None, workers: int | None = None):
     """A dask client (and the local cluster it owns, or None); the caller closes both."""
-    from distributed import Client, LocalCluster
+    from distributed import Client, LocalCluster   # heavy (dask): only when a cluster is asked for
     if scheduler and scheduler != "local":
         return Client(scheduler, timeout="20s"), None
-    workers = workers or max(1, min(2, os.cpu_count() or 1))
+    workers = workers or DEFAULT_WORKERS
     # worker processes (the FMUs hold interpreter state, threads would share it), one
     # BLAS thread each (our matrices are small), no dashboard (no ports beyond loopback)
     local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,

@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .denoise import DenoisedPlane, denoise_plane
 from .phases import CONTACT_LEVEL, first_crossing
-from .severity import DEFAULT_WINDOW, DenoisedPlane, denoise_plane, detect_impacts, severity_indicators
+from .severity import DEFAULT_WINDOW, detect_impacts, severity_indicators
 
 PLANES = ("A", "B")
 WHIRL_MIN_FREQUENCY = 2.0    # Hz: slower orbit components are drift, not whirl
@@ -151,7 +152,7 @@ def _impact_velocity(t, r, t_contact: float, i_contact: int, rate: float) -> flo
 def drop_features(record, rig, trajectories: dict[str, DenoisedPlane] | None = None,
                   window: float = DEFAULT_WINDOW) -> DropFeatures:
     """All features of a `DropRecord` on its rig.  ``trajectories`` (denoised planes) are
-    computed with `severity.denoise_plane` unless given; the indicators always come from
+    computed with `denoise.denoise_plane` unless given; the indicators always come from
     `severity.severity_indicators` with denoising, so a measurement and a noise-free model
     are treated alike."""
     clearance = rig.backup_bearing_model.clearance

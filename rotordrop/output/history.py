@@ -14,13 +14,13 @@ The file is rewritten atomically (temporary file, then rename).
 """
 from __future__ import annotations
 
+import base64
 import json
-import os
-import tempfile
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .errors import InputError
+from ..errors import InputError
+from ..files import atomic_output
 
 FORMAT = "rotordrop-history/1"
 
@@ -54,16 +54,9 @@ def read_history(model_path: str | Path) -> list[dict]:
 def write_history(model_path: str | Path, entries: list[dict]) -> Path:
     path = history_path(model_path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as handle:
-            json.dump({"format": FORMAT, "entries": entries}, handle, indent=1, default=float)
-            handle.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_output(path) as handle:
+        json.dump({"format": FORMAT, "entries": entries}, handle, indent=1, default=float)
+        handle.write("\n")
     return path
 
 
@@ -122,14 +115,11 @@ def table_lines(entries: list[dict]) -> list[str]:
 
 def plot_history_png(entries: list[dict], path: str | Path) -> Path:
     """The error per version (overall and per phase) as a PNG, written atomically."""
-    import base64
-    from .report import plot_history
+    from .report import plot_history   # heavy (matplotlib): only when a plot is asked for
     path = Path(path)
     if not path.parent.exists():
         raise HistoryError(f"{path}: the output folder {path.parent} does not exist")
     data = base64.b64decode(plot_history(entries))
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "wb") as handle:
+    with atomic_output(path, "wb") as handle:
         handle.write(data)
-    os.replace(tmp, path)
     return path

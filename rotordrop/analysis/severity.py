@@ -5,14 +5,9 @@ the measured mount forces.  See docs/severity.md for definitions and the method.
 Units: positions m, time s, velocities m/s, energies J, impulses N s, forces N.  D_val is
 a path length divided by the radial clearance (dimensionless); V_val is D_val per second.
 
-Noise: a path length summed over noisy samples counts the noise too (at the reference
-rig's 1 um noise and 20 kHz a resting journal "travels" about 1.8 um per sample, some
-50 clearance radii over a 0.4 s record).  The indicators are therefore computed on a
-denoised trajectory: local quadratic fits whose window is chosen per sample by the
-intersection-of-confidence-intervals rule from the noise level measured in the record
-itself, with a small corner restoration at impacts, and a spectral recovery of slow
-oscillations whose amplitude is below the noise but whose spectral line is not
-(`denoise_plane`).
+Noise: the indicators are computed on the denoised trajectory of
+``rotordrop.analysis.denoise`` (``denoise_plane``), because a path length summed over
+noisy samples counts the noise too.
 """
 from __future__ import annotations
 
@@ -20,38 +15,14 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.ndimage import minimum_filter1d, uniform_filter1d
-from scipy.signal import get_window, istft, savgol_coeffs, savgol_filter, stft
 
-from .errors import InputError
-from .record import DropRecord
-from .rig import Rig
+from ..errors import InputError
+from ..records import DropRecord
+from ..rig import Rig
+from .denoise import DenoisedPlane, denoise_plane
 
 PLANES = ("A", "B")
 DEFAULT_WINDOW = 0.005  # s, t_k of the seed paper
-
-# Local-polynomial scales (half widths in samples), ratio ~sqrt(2) from 1 sample (0.1 ms
-# at 20 kHz, short enough for a contact of ~1 ms) to 512 (51 ms, long enough that a
-# resting journal's smoothed noise adds < 2 % of a typical bounce sequence's path).
-HALF_WIDTHS = (1, 2, 3, 4, 6, 8, 11, 16, 23, 32, 45, 64, 90, 128, 181, 256, 362, 512)
-POLY_ORDER = 2            # a free flight under gravity is exactly quadratic
-ICI_GAMMA = 2.5           # confidence-interval width, in standard deviations
-SCALE_GUARD = 9           # samples: the scale never exceeds the smallest one nearby ...
-SCALE_AVERAGE = 61        # ... and is averaged over this many samples (no switching noise)
-CORNER_HALF_WIDTH = 3     # samples: local fit of the residual to restore impact corners
-CORNER_THRESHOLD = 3.5    # standard deviations of that fit before a residual counts
-
-# Spectral recovery of what the local fits flatten: a journal rattling on the contact at a
-# few hundred Hz with 0.3-0.7 um amplitude (the frictionless reference drop, ~4 % of its
-# path) is far below 1 um of white noise sample by sample, but its spectral line stands
-# 5-15 times above the noise floor.  The residual's short-time spectrum keeps the bins
-# whose power, averaged over RECOVERY_FRAMES frames, exceeds RECOVERY_THRESHOLD times the
-# noise's; RECOVERY_BAND caps it above the rigid-body rattling frequencies, because the
-# broadband residual of a sharp impact would otherwise let noise through.
-RECOVERY_SEGMENT = 0.0128   # s, short-time Fourier segment (78 Hz bins), hop a quarter of it
-RECOVERY_FRAMES = 9         # frames (~29 ms) over which a bin's power is averaged
-RECOVERY_THRESHOLD = 4.0    # averaged power / noise power per bin before a bin counts
-RECOVERY_BAND = 2000.0      # Hz, highest frequency recovered
 
 IMPACT_SPAN = 0.0015      # s, look-back/ahead for in/out radial velocities (contact ~1 ms)
 IMPACT_MIN_SPEED = 2e-3   # m/s, slower "impacts" are sliding or noise
@@ -61,136 +32,6 @@ IMPACT_NEAR_CLEARANCE = 0.8  # impacts happen with r >= this fraction of the cle
 
 class SeverityError(InputError):
     """Bad options or a record that does not allow the indicators (e.g. t_d too long)."""
-
-
-# ----- noise-robust trajectory ---------------------------------------------------------
-def estimate_noise_sigma(values: np.ndarray) -> float:
-    """Std of white measurement noise on one channel, from the data itself (m).
-
-    The 4th difference of a smooth motion sampled at 20 kHz is tiny, while white noise of
-    std s gives a 4th difference of std s*sqrt(70); the median absolute value (MAD, scaled
-    by 1.4826 for a Gaussian) ignores the few samples at impacts where the motion itself
-    has a large 4th difference."""
-    values = np.asarray(values, dtype=float)
-    if values.size < 6:
-        return 0.0
-    d4 = np.diff(values, 4)
-    return float(1.4826 * np.median(np.abs(d4)) / math.sqrt(70.0))
-
-
-def _scale_stack(values: np.ndarray, half_widths: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Estimates of ``values`` from each scale (row 0: the raw samples) and the noise gain
-    of each (std of the estimate / std of the noise)."""
-    rows = [values]
-    gains = [1.0]
-    for h in half_widths:
-        n = 2 * h + 1
-        rows.append(savgol_filter(values, n, POLY_ORDER, mode="interp"))
-        gains.append(float(np.sqrt(np.sum(savgol_coeffs(n, POLY_ORDER) ** 2))))
-    return np.array(rows), np.array(gains)
-
-
-def _ici_scale(stack: np.ndarray, sds: np.ndarray, gamma: float) -> np.ndarray:
-    """Intersection of confidence intervals: per sample, the largest scale whose interval
-    [estimate +- gamma*sd] still overlaps those of all smaller scales.  Beyond it the
-    estimate has moved by more than noise explains, i.e. the window has hit a corner or a
-    curvature it cannot fit."""
-    lower = np.maximum.accumulate(stack - gamma * sds[:, None], axis=0)
-    upper = np.minimum.accumulate(stack + gamma * sds[:, None], axis=0)
-    consistent = np.logical_and.accumulate(lower <= upper, axis=0)
-    return consistent.sum(axis=0) - 1
-
-
-def _at_scale(stack: np.ndarray, scale: np.ndarray) -> np.ndarray:
-    """Estimate at a fractional scale index per sample (linear blend of neighbours)."""
-    idx = np.arange(stack.shape[1])
-    low = np.floor(scale).astype(int)
-    high = np.minimum(low + 1, stack.shape[0] - 1)
-    frac = scale - low
-    return (1.0 - frac) * stack[low, idx] + frac * stack[high, idx]
-
-
-@dataclass
-class DenoisedPlane:
-    x: np.ndarray          # m
-    y: np.ndarray          # m
-    sigma_x: float         # estimated noise std, m
-    sigma_y: float
-    scale: np.ndarray      # chosen scale index per sample (0 = raw samples)
-
-
-def denoise_plane(x: np.ndarray, y: np.ndarray, rate: float, sigma_x: float | None = None,
-                  sigma_y: float | None = None) -> DenoisedPlane:
-    """Estimate the true journal-centre trajectory of one plane from noisy samples (m)
-    taken at ``rate`` Hz.
-
-    1. Noise std per axis from the data (`estimate_noise_sigma`) unless given.
-    2. Local quadratic (Savitzky-Golay) estimates at 18 scales; per sample the
-       intersection-of-confidence-intervals rule picks the largest scale consistent with
-       the smaller ones, the same for x and y (a corner in either is a corner of the path).
-    3. The scale field is made conservative near corners (running minimum) and slowly
-       varying (running mean), because jumping between scales sample by sample would add
-       path length of its own.
-    4. Corners: the smoothed tip of a sharp reversal is cut by about gamma*sd.  A short
-       local fit of the residual (data - estimate) that exceeds CORNER_THRESHOLD of its
-       own noise is added back, soft-thresholded so the correction starts continuously.
-    5. Slow sub-noise oscillations: `recover_oscillations` of the remaining residual is
-       added back.
-    """
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    sx = estimate_noise_sigma(x) if sigma_x is None else float(sigma_x)
-    sy = estimate_noise_sigma(y) if sigma_y is None else float(sigma_y)
-    n = x.size
-    half_widths = tuple(h for h in HALF_WIDTHS if 2 * h + 1 <= n)
-    if not half_widths or (sx == 0.0 and sy == 0.0):
-        return DenoisedPlane(x.copy(), y.copy(), sx, sy, np.zeros(n))
-    stack_x, gains = _scale_stack(x, half_widths)
-    stack_y, _ = _scale_stack(y, half_widths)
-    scale = np.minimum(_ici_scale(stack_x, sx * gains, ICI_GAMMA),
-                       _ici_scale(stack_y, sy * gains, ICI_GAMMA)).astype(float)
-    scale = uniform_filter1d(minimum_filter1d(scale, SCALE_GUARD), SCALE_AVERAGE, mode="nearest")
-    smooth = []
-    for raw, stack, sigma in ((x, stack_x, sx), (y, stack_y, sy)):
-        estimate = _at_scale(stack, scale)
-        window = 2 * CORNER_HALF_WIDTH + 1
-        if window <= n:
-            residual = savgol_filter(raw - estimate, window, POLY_ORDER, mode="interp")
-            threshold = CORNER_THRESHOLD * sigma * math.sqrt(
-                float(np.sum(savgol_coeffs(window, POLY_ORDER) ** 2)))
-            estimate = estimate + np.sign(residual) * np.maximum(np.abs(residual) - threshold, 0.0)
-        smooth.append(estimate + recover_oscillations(raw - estimate, sigma, rate))
-    return DenoisedPlane(smooth[0], smooth[1], sx, sy, scale)
-
-
-def recover_oscillations(residual: np.ndarray, sigma: float, rate: float) -> np.ndarray:
-    """The part of ``residual`` (data - smooth estimate, m) that is a persistent oscillation
-    below RECOVERY_BAND rather than white noise of std ``sigma`` (m), sampled at ``rate`` Hz.
-
-    Short-time spectrum (Hann, RECOVERY_SEGMENT, 75 % overlap); a bin counts when its power
-    averaged over RECOVERY_FRAMES neighbouring frames exceeds RECOVERY_THRESHOLD times the
-    noise power per bin.  Its two frequency neighbours are kept with it, because a Hann
-    window spreads a line over three bins and the peak bin alone gives back about half
-    the amplitude (half the path).  Kept bins pass unchanged: scaling them down by a
-    power-subtraction gain would shrink the amplitude, and the path with it.  Zeros when
-    the record is shorter than one segment or noise-free."""
-    residual = np.asarray(residual, dtype=float)
-    segment = int(round(RECOVERY_SEGMENT * rate))
-    if sigma <= 0.0 or segment < 16 or residual.size < segment:
-        return np.zeros_like(residual)
-    overlap = segment * 3 // 4
-    window = get_window("hann", segment)
-    frequency, _, spectrum = stft(residual, fs=rate, window=window, nperseg=segment, noverlap=overlap)
-    noise_power = sigma ** 2 * np.sum(window ** 2) / np.sum(window) ** 2   # stft's scaling
-    power = np.abs(spectrum) ** 2
-    averaged = uniform_filter1d(power, RECOVERY_FRAMES, axis=1, mode="nearest")
-    line = averaged > RECOVERY_THRESHOLD * noise_power
-    line[1:] |= line[:-1].copy()
-    line[:-1] |= line[1:].copy()
-    in_band = (frequency > 0.0) & (frequency <= RECOVERY_BAND)
-    kept = np.where(line & in_band[:, None], spectrum, 0.0)
-    _, recovered = istft(kept, fs=rate, window=window, nperseg=segment, noverlap=overlap)
-    return recovered[:residual.size]
 
 
 # ----- D_val / V_val ---------------------------------------------------------------------

@@ -1,7 +1,7 @@
 """Diagnosis: name what a model lacks to explain a drop record (docs/diagnosis.md; the
 API behind ``rotordrop diagnose``).
 
-    from rotordrop.diagnose import diagnose
+    from rotordrop.fitting.diagnose import diagnose
     result = diagnose(record, model)        # model default: the rig's baseline
     result.to_json()                        # the CLI contract's JSON
 
@@ -11,7 +11,7 @@ parameters that may be mis-set.  The method, in order:
 
 1. Noise: re-measure the model's own simulation with the record's noise (estimated from
    its samples) and compare with the noise-free simulation: per residual, the variance
-   that noise alone gives (``calibrate.NoiseModel``).  The *whitened* error (residual RMS
+   that noise alone gives (``fitting.noise.NoiseModel``).  The *whitened* error (residual RMS
    in noise stds) is ~1 for a correct model whatever the record; fits minimise it
    (weighted least squares) and verdicts are taken on it.
 2. Screening (cheap sensitivities): each 1-parameter candidate is simulated at two probe
@@ -21,7 +21,7 @@ parameters that may be mis-set.  The method, in order:
    the best whitened error seen.  Measurement effects (sensor_runout) are fitted in full
    here: re-measuring an existing simulation costs no co-simulation.
 3. Fits: the best ``top`` competitive candidates are fitted by bounded least squares
-   from their best screening point (``calibrate.fit_candidate``), side by side.
+   from their best screening point (``fitting.calibrate.fit_candidate``), side by side.
 4. Verdict (greedy): explained when the whitened error is <= EXPLAINED.  If the baseline
    is, nothing is missing.  Otherwise the best candidate is taken; if it leaves an
    unexplained excess but removed a good part of it, the search repeats on top of it for a
@@ -37,15 +37,20 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import lsq_linear
+from tqdm import tqdm
 
-from .calibrate import (Candidate, Evaluator, Fit, NoiseModel, PolarCoordinate, effect_candidate, fit_candidate,
-                        joint_candidate, noise_model, parameter_candidate)
-from .compare import METRIC, default_model
-from .effects import CATALOG, get_effect
-from .errors import InputError
-from .model_file import ModelSpec
-from .record import DropRecord
-from .severity import DEFAULT_WINDOW
+from ..analysis.compare import default_model
+from ..analysis.residuals import METRIC
+from ..analysis.severity import DEFAULT_WINDOW
+from ..effects import CATALOG, get_effect
+from ..errors import InputError
+from ..model_file import ModelSpec
+from ..records import DropRecord
+from ..workers.pool import InlineExecutor
+from .calibrate import Candidate, Fit, effect_candidate, fit_candidate, joint_candidate, parameter_candidate
+from .coordinates import PolarCoordinate
+from .evaluator import Evaluator
+from .noise import NoiseModel, noise_model
 
 DEFAULT_PARAMETERS = ("contact_stiffness", "contact_damping", "clearance", "mount_stiffness", "inner_mass",
                       "amb_stiffness")
@@ -320,13 +325,12 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
     log = log or (lambda text: None)
     bar = None
     if progress and (evaluator is None or evaluator.progress is None):
-        from tqdm import tqdm
         bar = tqdm(total=0, unit="sim", desc="diagnosis", leave=False)
     if evaluator is None:
         evaluator = Evaluator(record, window=window, progress=bar, workers=workers)
     elif bar is not None:
         evaluator.progress = bar
-    inline = evaluator.pool.__class__.__name__ == "InlineExecutor"
+    inline = isinstance(evaluator.pool, InlineExecutor)
     threads = ThreadPoolExecutor(1 if inline else max(1, top))
     try:
         return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from .severity import denoise_plane
+from .denoise import denoise_plane
 
 PLANES = ("A", "B")
 OVERALL = "overall"
@@ -258,7 +258,7 @@ def detect_phases(t: np.ndarray, positions: dict[str, tuple[np.ndarray, np.ndarr
                   spin_sign: float = 1.0, denoise: bool = True) -> list[Phase]:
     """Phases per plane and overall (plane "overall") from positions {plane: (x, y)} in m.
 
-    ``denoise``: positions are first passed through `severity.denoise_plane` (needed for
+    ``denoise``: positions are first passed through `denoise.denoise_plane` (needed for
     noisy measurements; harmless on noise-free ones).  The overall phase of each sample is
     the most active of the planes' (first impact > whirl > bouncing > rest > free fall >
     levitated), then merged the same way."""

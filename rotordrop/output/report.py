@@ -24,8 +24,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
-from .errors import InputError  # noqa: E402
-from .phases import OVERALL, PHASE_NAMES  # noqa: E402
+from ..analysis.phases import OVERALL, PHASE_NAMES  # noqa: E402
+from ..errors import InputError  # noqa: E402
 
 REPORT_NAME = "report.html"
 PHASE_COLOURS = {"levitated": "#d9d9d9", "free_fall": "#c6dbef", "first_impact": "#fc9272",

@@ -23,6 +23,7 @@ run's settings, so a re-run of the same sweep skips every run already in the sto
 """
 from __future__ import annotations
 
+import concurrent.futures
 import csv
 import hashlib
 import io
@@ -34,10 +35,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-from .errors import InputError
-from .files import atomic_output, read_toml
-from .model_file import ModelSpec, read_model
+from ..analysis.severity import severity_indicators
+from ..effects import CATALOG
+from ..errors import InputError
+from ..files import atomic_output, read_toml
+from ..model_file import ModelSpec, read_model
+from ..records import write_record
+from ..simulation import scenario_for, simulate_record
 
 FORMAT = "rotordrop-sweep/1"
 SCENARIO_KEYS = ("speed0", "t_fail", "t_end")
@@ -76,7 +82,7 @@ class SweepSpec:
         for key, value in run.settings:
             if key in SCENARIO_KEYS:
                 continue
-            if "." in key and key.split(".", 1)[0] in _effect_names():
+            if "." in key and key.split(".", 1)[0] in CATALOG:
                 effect, parameter = key.split(".", 1)
                 current = dict(model.effects.get(effect, {}))
                 current[parameter] = value
@@ -92,11 +98,6 @@ class SweepSpec:
 
     def digest(self) -> str:
         return hashlib.sha256(json.dumps(sorted(r.run_id for r in self.runs)).encode()).hexdigest()[:16]
-
-
-def _effect_names():
-    from .effects import CATALOG
-    return set(CATALOG)
 
 
 def _numbers(values, where: str) -> list[float]:
@@ -216,10 +217,9 @@ class ResultStore:
 
 
 # ----- running ---------------------------------------------------------------------------
-def simulate_run(spec: SweepSpec, run: RunSpec):
+def run_job(spec: SweepSpec, run: RunSpec):
     """One run, executed on a worker: returns (record, seconds).  Module-level so that
     any executor (a local pool, a dask cluster) can ship it."""
-    from .simulation import scenario_for, simulate_record
     started = time.perf_counter()
     model = spec.model_for(run)
     scenario = scenario_for(model, **spec.scenario_values(run))
@@ -228,7 +228,6 @@ def simulate_run(spec: SweepSpec, run: RunSpec):
 
 
 def summarise(record, rig) -> dict:
-    from .severity import severity_indicators
     indicators = severity_indicators(record, rig, denoise=False)
     row = {f"D_val_a_{p}": indicators["planes"][p]["D_val_a"] for p in "AB"}
     for p in "AB":
@@ -240,10 +239,9 @@ def run_sweep(spec: SweepSpec, store: ResultStore, executor, retries: int = 2, p
               runner=None, on_result=None) -> dict:
     """Run every run not yet in the store; return counts.  Ctrl-C keeps what finished and
     leaves the store marked incomplete.  ``runner(spec, run) -> (record, seconds)``
-    (default ``simulate_run``) must be a module-level function; ``on_result(row)`` is
+    (default ``run_job``) must be a module-level function; ``on_result(row)`` is
     called after each run is stored."""
-    runner = runner or simulate_run
-    from .record import write_record
+    runner = runner or run_job
     store.open(spec)
     done = store.finished()
     todo = [r for r in spec.runs if r.run_id not in done]
@@ -288,12 +286,10 @@ def _submit(executor, function, spec, run, retries):
 def _as_completed(futures):
     first = next(iter(futures), None)
     if first is not None and type(first).__module__.startswith("distributed"):
-        from distributed import as_completed
+        from distributed import as_completed   # heavy (dask): only for a dask executor's futures
         return as_completed(list(futures))
-    from concurrent.futures import as_completed
-    return as_completed(futures)
+    return concurrent.futures.as_completed(futures)
 
 
 def _bar(total, enabled):
-    from tqdm import tqdm
     return tqdm(total=total, unit="run", desc="sweep", disable=not enabled or total == 0, leave=False)

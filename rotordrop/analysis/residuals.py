@@ -1,9 +1,8 @@
-"""Compare a drop record with a model (docs/compare.md; the API behind ``rotordrop compare``).
+"""The comparison metric of a drop record and a model's simulation of it (docs/compare.md).
 
-    from rotordrop.compare import compare, residual_vector
-    comparison = compare(record, model)          # simulates the record's scenario
-    comparison.error                             # RMS of residual_vector(record, simulated)
-    comparison.to_json()                         # the CLI contract's JSON
+    from rotordrop.analysis.residuals import Comparator, residual_vector
+    residual_vector(record, simulated)           # the residuals; their RMS is the error
+    Comparator(record).residuals(simulated)      # the same, measured side prepared once
 
 The metric ("drop-residual/1") is the RMS of a vector of dimensionless residuals made of
 three blocks of equal weight (each block contributes its mean square):
@@ -23,7 +22,7 @@ three blocks of equal weight (each block contributes its mean square):
 
 Discrete features (impact count, whirl direction, whirl frequency) are reported but kept
 out of the residual: they jump as a parameter moves, and least-squares needs residuals
-that move smoothly.  Positions are denoised (`severity.denoise_plane`) for both records.
+that move smoothly.  Positions are denoised (`denoise.denoise_plane`) for both records.
 
 Units: s, m, rad/s; every residual, error and relative difference is dimensionless.
 """
@@ -36,13 +35,12 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import savgol_filter
 
-from .errors import InputError
+from ..errors import InputError
+from ..records import DropRecord
+from ..rig import Rig, load_rig
+from .denoise import DenoisedPlane, denoise_plane
 from .features import DropFeatures, drop_features
-from .model_file import ModelSpec
-from .phases import OVERALL, PHASE_NAMES, Phase, phase_labels_at, record_phases
-from .record import DropRecord
-from .rig import Rig, load_rig
-from .severity import DEFAULT_WINDOW, DenoisedPlane, denoise_plane
+from .severity import DEFAULT_WINDOW
 
 METRIC = "drop-residual/1"
 PLANES = ("A", "B")
@@ -167,7 +165,7 @@ def trajectory_residuals(measured: Prepared, model: Prepared, a: int, b: int, cl
     return np.array(rows)
 
 
-def _relative(model_value, measured_value, scale=None) -> float:
+def relative_difference(model_value, measured_value, scale=None) -> float:
     """Signed difference (model - measured) / scale, scale default |measured|; a feature
     present in one record only gives MISSING_FEATURE."""
     if model_value is None and measured_value is None:
@@ -188,11 +186,11 @@ def feature_residuals(measured: DropFeatures, model: DropFeatures, t_fail: float
     for p in PLANES:
         fm, fs = measured.planes[p], model.planes[p]
         fall = None if fm.t_contact is None else max(fm.t_contact - t_fail, 1e-4)
-        out[f"t_contact_{p}"] = _relative(fs.t_contact, fm.t_contact, fall)
-        out[f"impact_velocity_{p}"] = _relative(fs.impact_velocity, fm.impact_velocity)
-        out[f"rebound_height_{p}"] = _relative(fs.rebound_height, fm.rebound_height, clearance)
+        out[f"t_contact_{p}"] = relative_difference(fs.t_contact, fm.t_contact, fall)
+        out[f"impact_velocity_{p}"] = relative_difference(fs.impact_velocity, fm.impact_velocity)
+        out[f"rebound_height_{p}"] = relative_difference(fs.rebound_height, fm.rebound_height, clearance)
     scale = max(abs(measured.spin_down_rate), SPIN_RATE_FLOOR, 3.0 * measured.spin_down_rate_std)
-    out["spin_down_rate"] = _relative(model.spin_down_rate, measured.spin_down_rate, scale)
+    out["spin_down_rate"] = relative_difference(model.spin_down_rate, measured.spin_down_rate, scale)
     return out
 
 
@@ -251,13 +249,13 @@ def residual_parts(measured: Prepared, model: Prepared, measured_features: DropF
     return ResidualParts(trajectory, bounds, stats_s - stats_m, stats_m, stats_s, features, (a, b))
 
 
-def _check_window(window) -> float:
+def check_window(window) -> float:
     if isinstance(window, bool) or not isinstance(window, (int, float)) or not math.isfinite(window) or window <= 0:
         raise CompareError(f"--window must be a positive number of seconds, got {window!r}")
     return float(window)
 
 
-def _check_pair(record: DropRecord, simulated: DropRecord) -> None:
+def check_pair(record: DropRecord, simulated: DropRecord) -> None:
     if not (record.t[0] - 1e-6 * record.dt <= record.t_fail < record.t[-1]):
         raise CompareError(f"{record.path or record.name}: scenario.t_fail = {record.t_fail} s is outside "
                            f"the samples ({record.t[0]} .. {record.t[-1]} s)")
@@ -268,217 +266,38 @@ def _check_pair(record: DropRecord, simulated: DropRecord) -> None:
                            f"record {record.name!r} at {record.t_fail} s")
 
 
+class Comparator:
+    """The metric against one measured record, its measured side (denoised planes,
+    features) prepared once: a fit scores many simulations against the same record.
+
+        comparator = Comparator(record)
+        comparator.residuals(simulated)      # == residual_vector(record, simulated)
+    """
+
+    def __init__(self, record: DropRecord, window: float = DEFAULT_WINDOW, rig: Rig | None = None):
+        self.record = record
+        self.window = check_window(window)
+        self.rig = rig or analysis_rig(record)
+        self.measured = prepare(record)
+        self.features = drop_features(record, self.rig, self.measured.planes, self.window)
+
+    def parts(self, simulated: DropRecord) -> ResidualParts:
+        """The metric's blocks of ``simulated`` against the record."""
+        check_pair(self.record, simulated)
+        modelled = prepare(simulated, self.measured.t)
+        return residual_parts(self.measured, modelled, self.features,
+                              drop_features(simulated, self.rig, None, self.window), self.rig, self.window)
+
+    def residuals(self, simulated: DropRecord) -> np.ndarray:
+        """The residual vector of ``simulated`` (see ``residual_vector``)."""
+        return self.parts(simulated).vector()
+
+
 def residual_vector(record: DropRecord, simulated: DropRecord, window: float = DEFAULT_WINDOW,
                     rig: Rig | None = None) -> np.ndarray:
     """Dimensionless residuals of ``simulated`` against ``record`` (see the module doc);
     RMS(residual_vector) is the comparison's ``error``.  Its length depends only on the
     record and the window, so it can be handed to scipy.optimize.least_squares."""
-    window = _check_window(window)
-    _check_pair(record, simulated)
-    rig = rig or analysis_rig(record)
-    measured = prepare(record)
-    model = prepare(simulated, measured.t)
-    return residual_parts(measured, model, drop_features(record, rig, measured.planes, window),
-                          drop_features(simulated, rig, None, window), rig, window).vector()
-
-
-# ----- the comparison ------------------------------------------------------------------
-@dataclass
-class Comparison:
-    """A record compared with a model's simulation of its scenario.
-
-    ``error``: the metric (RMS of the residual vector).  ``windows``: per window
-    {"t0", "t1", "phase", "error", "trajectory_error", "stats_error"}.  ``phase_errors``:
-    measured overall phase name -> error over that phase.  ``phases`` /
-    ``model_phases``: detected in the record / in the simulation."""
-    record: DropRecord
-    simulated: DropRecord
-    model: ModelSpec | None
-    rig: Rig
-    window: float
-    parts: ResidualParts
-    error: float
-    block_errors: dict[str, float]
-    trajectory_errors: dict[str, float]
-    windows: list[dict]
-    phases: list[Phase]
-    model_phases: list[Phase]
-    phase_errors: dict[str, float]
-    features: DropFeatures
-    model_features: DropFeatures
-    measured_prepared: Prepared = field(repr=False)
-    model_prepared: Prepared = field(repr=False)
-
-    @property
-    def residuals(self) -> np.ndarray:
-        return self.parts.vector()
-
-    def worst_window(self) -> dict | None:
-        return max(self.windows, key=lambda w: w["error"]) if self.windows else None
-
-    def worst_phase(self) -> tuple[str, float] | None:
-        return max(self.phase_errors.items(), key=lambda kv: kv[1]) if self.phase_errors else None
-
-    def feature_table(self) -> list[dict]:
-        """Rows {"name", "plane", "unit", "measured", "model", "difference", "relative"}."""
-        rows = []
-        units = {"t_contact": "s", "impact_velocity": "m/s", "rebound_height": "m", "n_impacts": "-",
-                 "whirl_direction": "-", "whirl_frequency": "Hz", "D_val_a": "-", "V_val_a": "1/s",
-                 "D_val_early": "-"}
-        for p in PLANES:
-            fm, fs = self.features.planes[p].as_dict(), self.model_features.planes[p].as_dict()
-            for name, unit in units.items():
-                rows.append(_feature_row(name, p, unit, fm[name], fs[name],
-                                         self.parts.features.get(f"{name}_{p}")))
-        rows.append(_feature_row("spin_down_rate", "rotor", "rad/s^2", self.features.spin_down_rate,
-                                 self.model_features.spin_down_rate, self.parts.features["spin_down_rate"]))
-        return rows
-
-    def to_json(self) -> dict:
-        """The CLI contract's JSON: {"record", "metric", "error", "windows": [{"t0", "t1",
-        "phase", "error"}]} plus model, phases, phase_errors, features, indicators, planes,
-        trajectory, blocks and the method's constants."""
-        rows = self.feature_table()
-        planes = {}
-        for p in PLANES:
-            planes[p] = {"trajectory_error": self.trajectory_errors[p],
-                         "features": {r["name"]: {k: r[k] for k in ("measured", "model", "difference", "relative")}
-                                      for r in rows if r["plane"] == p}}
-        indicators = {p: {k: {"measured": getattr(self.features.planes[p], k),
-                              "model": getattr(self.model_features.planes[p], k),
-                              "relative": _relative(getattr(self.model_features.planes[p], k),
-                                                    getattr(self.features.planes[p], k))}
-                          for k in ("D_val_a", "V_val_a")} for p in PLANES}
-        return {
-            "record": self.record.name,
-            "model": self.model.describe() if self.model is not None else self.simulated.notes.get("model", self.simulated.name),
-            "metric": METRIC,
-            "error": self.error,
-            "window": self.window,
-            "t_fail": self.record.t_fail,
-            "blocks": {k: {"error": v, "weight": BLOCK_WEIGHTS[k]} for k, v in self.block_errors.items()},
-            "trajectory": {"span": EARLY_SPAN, **self.trajectory_errors},
-            "windows": self.windows,
-            "phases": [p.as_dict() for p in self.phases],
-            "model_phases": [p.as_dict() for p in self.model_phases],
-            "phase_errors": self.phase_errors,
-            "features": {"measured": self.features.as_dict(), "model": self.model_features.as_dict(),
-                         "differences": rows, "residuals": self.parts.features},
-            "indicators": indicators,
-            "planes": planes,
-            "method": {
-                "description": ("RMS of three equally weighted blocks: early trajectory (plane-common and "
-                                "plane-difference x, y over the first 30 ms after t_fail, sample by sample), "
-                                "window statistics (radius mean/std, path, common centroid and swept area, "
-                                "spin speed) and feature differences; positions denoised, in clearance units"),
-                "early_span": EARLY_SPAN, "speed_scale": SPEED_SCALE, "spin_rate_floor": SPIN_RATE_FLOOR,
-                "window_stats": list(WINDOW_STATS), "residual_features": list(RESIDUAL_FEATURES) + ["spin_down_rate"],
-                "clearance": self.rig.backup_bearing_model.clearance,
-                "units": {"error": "1", "t": "s", "positions": "m"},
-            },
-        }
-
-
-def _feature_row(name, plane, unit, measured, model, relative) -> dict:
-    numeric = isinstance(measured, (int, float)) and isinstance(model, (int, float)) \
-        and not isinstance(measured, bool)
-    difference = float(model - measured) if numeric else None
-    if relative is None and numeric:
-        relative = _relative(float(model), float(measured))
-    return {"name": name, "plane": plane, "unit": unit, "measured": measured, "model": model,
-            "difference": difference, "relative": relative}
-
-
-def simulate_scenario_of(record: DropRecord, model: ModelSpec) -> DropRecord:
-    """The model's noise-free drop in the record's scenario (speed0, t_fail, t_end, rate)."""
-    from .simulation import scenario_for, simulate_record
-    scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
-    return simulate_record(model, scenario, noise=False, rate=record.rate, name=f"{record.name}-model")
-
-
-def default_model(record: DropRecord) -> ModelSpec:
-    """The baseline model of the record's rig (every catalog effect off)."""
-    base_dir = str(Path(record.path).parent) if record.path else None
-    return ModelSpec(rig=record.rig, base_dir=base_dir)
-
-
-def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropRecord | None = None,
-            window: float = DEFAULT_WINDOW) -> Comparison:
-    """Compare ``record`` with ``model`` (default: the rig's baseline model), simulating the
-    record's scenario noise-free unless ``simulated`` (that simulation) is given.
-    ``window``: duration of the comparison windows, s."""
-    window = _check_window(window)
-    if simulated is None:
-        model = model or default_model(record)
-        simulated = simulate_scenario_of(record, model)
-    _check_pair(record, simulated)
-    rig = analysis_rig(record)
-    clearance = rig.backup_bearing_model.clearance
-    measured = prepare(record)
-    modelled = prepare(simulated, measured.t)
-    features_m = drop_features(record, rig, measured.planes, window)
-    features_s = drop_features(simulated, rig, None, window)
-    parts = residual_parts(measured, modelled, features_m, features_s, rig, window)
-    phases = record_phases(record, clearance)
-    model_phases = record_phases(simulated, clearance)
-
-    a, b = parts.early
-    early_rows = parts.trajectory
-    trajectory_errors = {
-        "common": _rms(early_rows[:2]), "difference": _rms(early_rows[2:]),
-        **{p: _rms(early_rows[:2] + sign * early_rows[2:])
-           for p, sign in (("A", 1.0), ("B", -1.0))}}
-    t = measured.t
-    labels = phase_labels_at(phases, t)
-    windows = []
-    for (i, j), row in zip(parts.window_bounds, parts.windows):
-        stats_ms = float(np.mean(row ** 2))
-        lo, hi = max(i, a), min(j, b)
-        entry = {"t0": float(t[i]), "t1": float(t[j]) if j < t.size else float(t[-1]),
-                 "phase": _dominant(labels[i:j]), "stats_error": math.sqrt(stats_ms)}
-        if hi > lo:
-            traj_ms = float(np.mean(early_rows[:, lo - a:hi - a] ** 2))
-            entry["trajectory_error"] = math.sqrt(traj_ms)
-            entry["error"] = math.sqrt(0.5 * (stats_ms + traj_ms))
-        else:
-            entry["error"] = math.sqrt(stats_ms)
-        windows.append(entry)
-
-    speed_unit = SPEED_SCALE * max(abs(record.speed0), 1.0)
-    phase_errors = {}
-    for name in PHASE_NAMES:
-        segments = [p for p in phases if p.plane == OVERALL and p.name == name]
-        if not segments:
-            continue
-        total, duration = 0.0, 0.0
-        for seg in segments:
-            i = int(np.searchsorted(t, seg.t0 - 1e-9))
-            j = max(i + 2, int(np.searchsorted(t, seg.t1 - 1e-9)))
-            j = min(j, t.size)
-            row = segment_stats(modelled, i, j, clearance, window, speed_unit) - \
-                segment_stats(measured, i, j, clearance, window, speed_unit)
-            ms = float(np.mean(row ** 2))
-            lo, hi = max(i, a), min(j, b)
-            if hi > lo:
-                ms = 0.5 * (ms + float(np.mean(early_rows[:, lo - a:hi - a] ** 2)))
-            total += ms * seg.duration
-            duration += seg.duration
-        phase_errors[name] = math.sqrt(total / duration) if duration > 0 else 0.0
-
-    block_errors = {k: math.sqrt(v) for k, v in parts.block_mean_squares().items()}
-    return Comparison(record, simulated, model, rig, window, parts, parts.error(), block_errors,
-                      trajectory_errors, windows, phases, model_phases, phase_errors, features_m, features_s,
-                      measured, modelled)
-
-
-def _rms(values) -> float:
-    values = np.asarray(values, dtype=float)
-    return float(np.sqrt(np.mean(values ** 2))) if values.size else 0.0
-
-
-def _dominant(labels: np.ndarray) -> str | None:
-    names = [n for n in labels if n is not None]
-    if not names:
-        return None
-    values, counts = np.unique(np.array(names, dtype=object).astype(str), return_counts=True)
-    return str(values[int(np.argmax(counts))])
+    window = check_window(window)
+    check_pair(record, simulated)
+    return Comparator(record, window, rig).residuals(simulated)

@@ -19,10 +19,10 @@ from fmus.amb.model import Amb, AmbParameters
 from fmus.backup_bearing.model import N_PHYSICAL, BackupBearing, BackupBearingParameters
 from fmus.rotor.fe import DiskSpec
 from fmus.rotor.model import RotorModel, RotorParameters
-from rotordrop.model_file import ModelSpec
-
-from .assembly import PLANES, Scenario, component_parameters
-from .simulate import SimulationResult
+from ..model_file import ModelSpec
+from ..rig import Scenario
+from .assembly import PLANES, component_parameters
+from .cosim import SimulationResult
 
 RESTART_NUDGE = 1e-12   # s: restart just after an event so it does not fire again at once
 EVENTLESS_SPAN = 1e-6   # s: integrated without events when event location fails at a restart

@@ -1,0 +1,255 @@
+"""Calibration: fit effect parameters and rig parameters of a model to a drop record
+through the co-simulation (docs/diagnosis.md; the API behind ``rotordrop model calibrate``).
+
+    from rotordrop.fitting.calibrate import calibrate
+    fit = calibrate(record, model, effect="contact_friction", parameters=["contact_stiffness"])
+    fit.model, fit.error, fit.values
+
+The objective is the comparison's residual vector (``analysis.residuals.residual_vector``): its RMS
+is the comparison error, and ``scipy.optimize.least_squares`` (trust-region reflective,
+bounded) minimises its sum of squares.  Parameters are fitted in dimensionless
+coordinates ``z`` of order one, chosen so that the residual is as smooth in z as it can
+be made:
+
+- a rig parameter: ``value = nominal * ratio**z``, z in [-1, 1] (x0.2 .. x5 by default);
+- an effect parameter that spans decades (``scale = "log"``, or one-sided with an upper
+  bound >= 10x its typical value): ``value = typical * 10**z``;
+- other effect parameters: ``value = off + step * z`` (step: typical - off, or 1/20 of
+  the range when the typical value is the off value);
+- a magnitude followed by its angle (``periodic``), e.g. unbalance (u, phase): Cartesian
+  ``z = (u/step) (cos phase, sin phase)`` -- the response to a rotating force or a runout
+  is close to linear in these, while in (u, phase) it has a wrap-around and, at u = 0, no
+  phase at all.
+
+Jacobians are forward differences whose simulations are submitted together with the
+point itself, so a pool of worker processes runs them side by side (``rotordrop.workers.pool``).
+Measurement effects (sensor_runout) do not need a new co-simulation: the record is
+re-measured from an existing simulation of the same physical model
+(``rotordrop.fitting.evaluator``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import least_squares
+from tqdm import tqdm
+
+from ..effects import get_effect
+from ..errors import InputError
+from ..model_file import ModelSpec
+from ..records import DropRecord
+from .coordinates import DEFAULT_RATIO, CalibrationError, RigCoordinate, effect_coordinates
+from .evaluator import Evaluator
+
+DIFF_STEP = 0.03             # forward-difference step in z (the co-simulation's adaptive
+                             # steps make its output noisy below ~1e-3 relative changes)
+
+
+# ----- candidates: what a fit may change ------------------------------------------------
+@dataclass
+class Candidate:
+    """One explanation to fit: a catalog effect switched on (kind "effect") or one rig
+    parameter changed (kind "parameter"), on top of ``base``.  ``parts`` combines several
+    (a joint fit)."""
+    kind: str
+    name: str
+    base: ModelSpec
+    coordinates: list = field(default_factory=list)
+    parts: list = field(default_factory=list)
+
+    @property
+    def size(self) -> int:
+        if self.parts:
+            return sum(p.size for p in self.parts)
+        return sum(c.size for c in self.coordinates)
+
+    @property
+    def measurement_only(self) -> bool:
+        if self.parts:
+            return all(p.measurement_only for p in self.parts)
+        return self.kind == "effect" and get_effect(self.name).kind == "measurement"
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        pairs = [b for p in (self.parts or [self]) for c in p.coordinates for b in c.bounds()]
+        return np.array([b[0] for b in pairs], float), np.array([b[1] for b in pairs], float)
+
+    def _split(self, z):
+        z, out = list(np.asarray(z, float)), []
+        for part in self.parts:
+            out.append(z[:part.size])
+            z = z[part.size:]
+        return out
+
+    def values(self, z) -> dict:
+        """Physical parameter values at z (joint: name -> values)."""
+        if self.parts:
+            return {p.name: p.values(zp) for p, zp in zip(self.parts, self._split(z))}
+        out, z = {}, list(np.asarray(z, float))
+        for c in self.coordinates:
+            out.update(c.values(z[:c.size]))
+            z = z[c.size:]
+        return out
+
+    def apply(self, model: ModelSpec, z) -> ModelSpec:
+        if self.parts:
+            for part, zp in zip(self.parts, self._split(z)):
+                model = part.apply(model, zp)
+            return model
+        if self.kind == "parameter":
+            return model.with_parameters(self.values(z))
+        return model.with_effect(self.name, self.values(z))
+
+    def model(self, z) -> ModelSpec:
+        return self.apply(self.base, z)
+
+    def to_z(self, values: dict) -> np.ndarray:
+        if self.parts:
+            return np.concatenate([p.to_z(values[p.name]) for p in self.parts])
+        return np.array([v for c in self.coordinates for v in c.to_z(values)], float)
+
+    def off_z(self) -> np.ndarray:
+        if self.parts:
+            return np.concatenate([p.off_z() for p in self.parts])
+        return np.array([v for c in self.coordinates for v in c.off_z()], float)
+
+
+def effect_candidate(base: ModelSpec, name: str) -> Candidate:
+    effect = get_effect(name)
+    coords = [] if effect.kind == "structural" else effect_coordinates(effect)
+    return Candidate("effect", name, base, coords)
+
+
+def parameter_candidate(base: ModelSpec, key: str, ratio: float = DEFAULT_RATIO) -> Candidate:
+    try:
+        nominal = base.load_rig().parameter(key)
+    except InputError as err:
+        raise CalibrationError(f"--parameter {key}: {err}") from None
+    return Candidate("parameter", key, base, [RigCoordinate(key, nominal, ratio)])
+
+
+def joint_candidate(base: ModelSpec, parts: list[Candidate]) -> Candidate:
+    parts = [replace(p, base=base) for p in parts]
+    return Candidate("joint", "+".join(p.name for p in parts), base, [], parts)
+
+
+# ----- the fit --------------------------------------------------------------------------
+@dataclass
+class Fit:
+    candidate: Candidate
+    z: np.ndarray
+    model: ModelSpec
+    error: float
+    values: dict
+    evaluations: int
+    success: bool
+    message: str = ""
+    score: float = float("nan")     # what the fit minimised: whitened error (or the metric's)
+
+
+def fit_candidate(candidate: Candidate, evaluator: Evaluator, z0=None, max_nfev: int = 10,
+                  diff_step: float = DIFF_STEP) -> Fit:
+    """Bounded least squares of the residual vector (whitened when the evaluator has a
+    noise model) over the candidate's coordinates, starting at z0 (default: the off
+    point).  The forward-difference simulations of a point are submitted with the point,
+    so they run in parallel.  ``Fit.error`` is the metric's error at the best point."""
+    lo, hi = candidate.bounds()
+    if candidate.size == 0:
+        evaluation = evaluator.evaluate(candidate.model([]))
+        return Fit(candidate, np.zeros(0), evaluation.model, evaluation.error, {}, 1, evaluation.failed is None,
+                   score=evaluator.score(evaluation))
+    z0 = candidate.off_z() if z0 is None else np.asarray(z0, float)
+    z0 = np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
+    seen: list[tuple[np.ndarray, float]] = []
+
+    def steps(z):
+        h = np.full(z.size, diff_step)
+        return np.where(z + h > hi, -h, h)          # step back inside at an upper bound
+
+    def submit_point(z):
+        point = candidate.model(z)
+        futures = [evaluator.submit(point)]
+        if not candidate.measurement_only:            # speculative: the Jacobian will want them
+            h = steps(z)
+            futures += [evaluator.submit(candidate.model(z + h[i] * np.eye(z.size)[i])) for i in range(z.size)]
+        return futures
+
+    def objective_at(z):
+        return evaluator.objective(evaluator.submit(candidate.model(z)).result())
+
+    def fun(z):
+        evaluation = submit_point(z)[0].result()
+        seen.append((np.array(z), evaluator.score(evaluation)))
+        return evaluator.objective(evaluation)
+
+    def jac(z):
+        h = steps(z)
+        f0 = objective_at(z)
+        return np.array([(objective_at(z + h[i] * np.eye(z.size)[i]) - f0) / h[i] for i in range(z.size)]).T
+
+    solution = least_squares(fun, z0, jac=jac, bounds=(lo, hi), x_scale=1.0, max_nfev=max_nfev,
+                             xtol=1e-3, ftol=1e-3, gtol=1e-8, method="trf")
+    z_best, _ = min(seen, key=lambda s: s[1]) if seen else (solution.x, None)
+    best = evaluator.evaluate(candidate.model(z_best))
+    return Fit(candidate, z_best, best.model, best.error, candidate.values(z_best), len(seen),
+               bool(solution.success), str(solution.message), evaluator.score(best))
+
+
+# ----- calibration (rotordrop model calibrate) ------------------------------------------
+@dataclass
+class Calibration:
+    model: ModelSpec
+    error_before: float
+    error: float
+    values: dict          # effect -> {parameter: value} and/or "parameters" -> {key: value}
+    evaluations: int
+    simulations: int
+
+
+def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, parameters=(),
+              start: dict | None = None, ratio: float = DEFAULT_RATIO, max_nfev: int = 12,
+              workers: int | None = None, progress: bool = False,
+              evaluator: Evaluator | None = None) -> Calibration:
+    """Fit ``effect``'s parameters (switching it on if the model lacks it) and the rig
+    ``parameters`` (keys, within x/÷ ``ratio`` of the model's current values) of ``model``
+    to ``record``.  The effect starts at ``start`` (its parameter values), else at the
+    model's values, else at its typical values."""
+    if effect is None and not parameters:
+        raise CalibrationError("nothing to calibrate: name an --effect and/or --parameter keys")
+    parts = []
+    if effect is not None:
+        found = get_effect(effect)
+        if found.kind == "structural" or not found.parameters:
+            raise CalibrationError(f"effect {effect} has no parameters to fit; use 'rotordrop model add-effect'")
+        parts.append(effect_candidate(model, effect))
+    parts += [parameter_candidate(model, key, ratio) for key in parameters]
+    candidate = parts[0] if len(parts) == 1 else joint_candidate(model, parts)
+    start_values = {}
+    for part in parts:
+        if part.kind == "parameter":
+            start_values[part.name] = {part.name: part.coordinates[0].nominal}
+        else:
+            values = start or model.effects.get(part.name) or {}
+            start_values[part.name] = get_effect(part.name).complete(values)
+    z0 = candidate.to_z(start_values if candidate.parts else start_values[candidate.name])
+    bar = _progress_bar(progress, "calibration")
+    evaluator = evaluator or Evaluator(record, progress=bar, workers=workers)
+    try:
+        before = evaluator.submit(model, keep=True)
+        if evaluator.noise is None:
+            evaluator.use_noise_of(model)
+        fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)
+        error_before = before.result().error
+    finally:
+        if bar is not None:
+            bar.close()
+    values = fit.values if candidate.parts else {candidate.name: fit.values}
+    name = model.name if model.name.endswith("calibrated") else f"{model.name}-calibrated"
+    return Calibration(replace(fit.model, name=name), error_before, fit.error, values, fit.evaluations,
+                       evaluator.simulations)
+
+
+def _progress_bar(enabled: bool, description: str):
+    if not enabled:
+        return None
+    return tqdm(total=0, unit="sim", desc=description, leave=False)

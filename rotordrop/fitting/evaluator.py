@@ -1,0 +1,246 @@
+"""Evaluating models against one drop record: the residual of a simulation, the cache of
+evaluations and kept simulation results, and the job a worker runs for one model
+(docs/diagnosis.md).  Simulations go to a worker pool (``rotordrop.workers.pool``) so
+that independent evaluations run side by side.  Measurement effects (sensor_runout) do
+not need a new co-simulation: the record is re-measured from a kept simulation of the
+same physical model.
+"""
+from __future__ import annotations
+
+import json
+import threading
+from collections import OrderedDict
+from concurrent.futures import Future
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..analysis.compare import Comparison, compare
+from ..analysis.residuals import Comparator, analysis_rig
+from ..analysis.severity import DEFAULT_WINDOW
+from ..effects import get_effect
+from ..errors import InputError
+from ..model_file import ModelSpec, model_to_dict
+from ..records import DropRecord
+from ..rig import Rig
+from ..simulation import result_to_record, scenario_for, simulate
+from ..workers.plugins import foreign_effects, register_shipped
+from ..workers.pool import simulation_pool
+from .noise import NoiseModel, noise_model
+
+KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
+FAILED_RESIDUAL = 10.0       # residual of a simulation that failed (far worse than any fit)
+
+
+# ----- the residual of one simulation ---------------------------------------------------
+class ResidualFunction:
+    """``residuals.residual_vector(record, simulated)`` with the measured side (denoising,
+    features) computed once: a fit evaluates the same record against many simulations."""
+
+    def __init__(self, record: DropRecord, rig: Rig | None, window: float):
+        self.record, self.window = record, window
+        self.rig = rig or analysis_rig(record)
+        self.comparator = Comparator(record, window, self.rig)
+
+    def __call__(self, simulated: DropRecord) -> np.ndarray:
+        return self.comparator.residuals(simulated)
+
+
+_RESIDUAL_FUNCTIONS: dict = {}
+
+
+def residual_function(record: DropRecord, rig: Rig | None, window: float) -> ResidualFunction:
+    """A ResidualFunction cached per (record, window) in this process."""
+    key = (record.name, id(record) if record.path is None else str(record.path), record.n_samples,
+           float(record.t[-1]), float(np.sum(record.x["A"][:50])), window)
+    if key not in _RESIDUAL_FUNCTIONS:
+        if len(_RESIDUAL_FUNCTIONS) > 8:
+            _RESIDUAL_FUNCTIONS.clear()
+        _RESIDUAL_FUNCTIONS[key] = ResidualFunction(record, rig, window)
+    return _RESIDUAL_FUNCTIONS[key]
+
+
+# ----- evaluating models against one record ---------------------------------------------
+@dataclass
+class Evaluation:
+    model: ModelSpec
+    residuals: np.ndarray
+    error: float
+    failed: str | None = None
+
+
+def model_key(model: ModelSpec) -> str:
+    return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir}, sort_keys=True)
+
+
+def physical_part(model: ModelSpec) -> ModelSpec:
+    """The model without its measurement effects: what the co-simulation sees."""
+    for name in list(model.effects):
+        if get_effect(name).kind == "measurement":
+            model = model.without_effect(name)
+    return model
+
+
+class Evaluator:
+    """Evaluates models against one record: simulations go to a worker pool, results are
+    cached by model, and models differing only in measurement effects re-use a kept
+    simulation.  ``progress``: a tqdm bar counting simulations."""
+
+    def __init__(self, record: DropRecord, pool=None, window: float = DEFAULT_WINDOW, progress=None,
+                 workers: int | None = None):
+        self.record, self.window = record, window
+        self.rig = analysis_rig(record)
+        self.pool = pool if pool is not None else simulation_pool(workers)
+        self.progress = progress
+        self._futures: dict[str, Future] = {}
+        self._results: OrderedDict = OrderedDict()   # physical model key -> SimulationResult (recent)
+        self._lock = threading.Lock()
+        self.simulations = 0
+        self._residual = residual_function(record, self.rig, window)
+        self.noise: NoiseModel | None = None      # set: fits and scores use whitened residuals
+
+    def objective(self, evaluation: Evaluation) -> np.ndarray:
+        """The residuals a fit minimises: whitened by the noise model when there is one
+        (weighted least squares: each residual counts by how far above noise it is)."""
+        if self.noise is None or evaluation.residuals.size != self.noise.variance.size:
+            return evaluation.residuals
+        return evaluation.residuals / np.sqrt(self.noise.variance)
+
+    def score(self, evaluation: Evaluation) -> float:
+        """Whitened error with a noise model, else the metric's error."""
+        return _rms(self.objective(evaluation)) if evaluation.failed is None else float("inf")
+
+    def use_noise_of(self, model: ModelSpec) -> NoiseModel:
+        """Estimate the noise model from ``model``'s simulation and use it from now on."""
+        self.noise = noise_model(self.record, self.result_of(model), self.window, self.rig)
+        return self.noise
+
+    # -- simulations ------------------------------------------------------------------
+    def submit(self, model: ModelSpec, keep: bool = False) -> Future:
+        """A future of the Evaluation of ``model`` (cached)."""
+        key = model_key(model)
+        with self._lock:
+            if key in self._futures and not (keep and self._needs_result(key, model)):
+                return self._futures[key]
+        physical = physical_part(model)
+        if physical is not model and model_key(physical) in self._results:
+            future = Future()
+            future.set_result(self._remeasure(model, self._results[model_key(physical)]))
+        elif physical is not model:
+            future = Future()
+            base = self.submit(physical, keep=True)
+            base.add_done_callback(lambda f: self._chain(f, model, future))
+        else:
+            future = self._simulate(model, keep)
+        with self._lock:
+            self._futures[key] = future
+        return future
+
+    def _needs_result(self, key: str, model: ModelSpec) -> bool:
+        """True when a finished evaluation's simulation is no longer kept."""
+        future = self._futures[key]
+        if not future.done() or future.exception() is not None or future.result().failed:
+            return False
+        return model_key(physical_part(model)) not in self._results
+
+    def _chain(self, base_future: Future, model: ModelSpec, future: Future) -> None:
+        try:
+            base_future.result()
+            future.set_result(self._remeasure(model, self.kept_result(model)))
+        except BaseException as err:  # noqa: BLE001 - passed on through the future
+            future.set_exception(err)
+
+    def _simulate(self, model: ModelSpec, keep: bool) -> Future:
+        job = self.pool.submit(evaluation_job, model, self.record, self.rig, self.window, True,
+                               foreign_effects(model.effects))
+        self.simulations += 1
+        if self.progress is not None:
+            self.progress.total = (self.progress.total or 0) + 1
+            self.progress.refresh()
+        future = Future()
+
+        def done(job_future):
+            if self.progress is not None:
+                self.progress.update(1)
+            try:
+                residuals, result = job_future.result()
+                evaluation = Evaluation(model, residuals, _rms(residuals))
+                if result is not None:
+                    self._keep(model, result)
+            except InputError as err:      # bad input: the caller must hear of it
+                future.set_exception(err)
+                return
+            except Exception as err:  # noqa: BLE001 - a model the co-simulation cannot run
+                evaluation = self._failed(model, f"{type(err).__name__}: {err}")
+            future.set_result(evaluation)
+        job.add_done_callback(done)
+        return future
+
+    def _keep(self, model: ModelSpec, result) -> None:
+        with self._lock:
+            self._results[model_key(model)] = result
+            while len(self._results) > KEPT_RESULTS:
+                self._results.popitem(last=False)
+
+    def kept_result(self, model: ModelSpec):
+        """The SimulationResult of ``model``'s physical part if still kept, else None."""
+        with self._lock:
+            return self._results.get(model_key(physical_part(model)))
+
+    def _failed(self, model, reason) -> Evaluation:
+        n = self._residual_length()
+        return Evaluation(model, np.full(n, FAILED_RESIDUAL), FAILED_RESIDUAL, reason)
+
+    def _residual_length(self) -> int:
+        for future in self._futures.values():
+            if future.done() and future.exception() is None and future.result().failed is None:
+                return future.result().residuals.size
+        return 1
+
+    def _remeasure(self, model: ModelSpec, result) -> Evaluation:
+        if result is None:
+            return self._failed(model, "its simulation failed")
+        simulated = result_to_record(replace(result, model=model), noise=False, name=f"{self.record.name}-model")
+        residuals = self._residual(simulated)
+        return Evaluation(model, residuals, _rms(residuals))
+
+    def evaluate(self, model: ModelSpec, keep: bool = False) -> Evaluation:
+        return self.submit(model, keep).result()
+
+    def evaluate_many(self, models, keep: bool = False) -> list[Evaluation]:
+        futures = [self.submit(m, keep) for m in models]
+        return [f.result() for f in futures]
+
+    def result_of(self, model: ModelSpec):
+        """The kept SimulationResult of ``model``'s physical part (simulating if needed)."""
+        physical = physical_part(model)
+        self.submit(physical, keep=True).result()
+        return self.kept_result(physical)
+
+
+def _rms(values) -> float:
+    values = np.asarray(values, dtype=float)
+    return float(np.sqrt(np.mean(values ** 2))) if values.size else 0.0
+
+
+# ----- the job a worker runs --------------------------------------------------------------
+def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=()):
+    """Simulate ``record``'s scenario with ``model`` (noise-free) and return
+    (residual vector, trimmed SimulationResult or None).  Runs in a worker
+    (``rotordrop.workers.pool``), so it is module-level and takes plain arguments."""
+    register_shipped(shipped_effects)
+    scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
+    result = simulate(model, scenario, rate=record.rate)
+    result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
+    simulated = result_to_record(result, noise=False, name=f"{record.name}-model")
+    residuals = residual_function(record, rig, window)(simulated)   # cached measured side, per worker
+    return residuals, (result if keep_result else None)
+
+
+def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None) -> Comparison:
+    """compare(record, model), re-using the evaluator's kept simulation when it has one."""
+    result = evaluator.kept_result(model) if evaluator is not None else None
+    if result is None:
+        return compare(record, model)
+    simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model")
+    return compare(record, model, simulated=simulated)

@@ -1,0 +1,64 @@
+"""The noise model of a fit: what measurement noise alone does to the residual vector of
+a perfect model (docs/diagnosis.md).  Decisions are taken on residuals whitened by it."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis.denoise import estimate_noise_sigma
+from ..analysis.residuals import residual_vector
+from ..analysis.severity import DEFAULT_WINDOW
+from ..records import DropRecord
+from ..simulation import result_to_record
+from ..simulation.measurement import measure
+
+NOISE_SEEDS = tuple(range(101, 109))   # re-measurements for the noise model
+
+
+# ----- noise: what a perfect model would still show ----------------------------------------------------------------------
+def record_noise(record: DropRecord) -> tuple[float, float]:
+    """(position noise std, m; speed noise std, rad/s) estimated from the samples."""
+    position = np.mean([estimate_noise_sigma(c[p]) for c in (record.x, record.y) for p in record.x])
+    return float(position), float(estimate_noise_sigma(record.speed))
+
+
+@dataclass
+class NoiseModel:
+    """What measurement noise alone does to the residual vector of a perfect model.
+
+    ``variance``: per residual, its mean square over re-measurements (plus a quarter of
+    the median, so that a residual that noise barely moves cannot dominate);
+    ``floor``: the metric's RMS error a perfect model would show.  ``whitened(r)`` is the
+    RMS of r in units of that noise: about 1 for a correct model, whatever the record.
+    The metric's blocks react to noise very unequally (the spin-down rate of a rotor that
+    hardly slows is pure noise), which is why decisions use the whitened error."""
+    variance: np.ndarray
+    floor: float
+
+    def whitened(self, residuals: np.ndarray) -> float:
+        residuals = np.asarray(residuals, float)
+        if residuals.size != self.variance.size:
+            return float("inf")
+        return float(np.sqrt(np.mean(residuals ** 2 / self.variance)))
+
+
+def noise_model(record: DropRecord, result, window: float = DEFAULT_WINDOW, rig=None) -> NoiseModel:
+    """Re-measure ``result`` (a noise-free simulation) with the record's noise, estimated
+    from its samples, NOISE_SEEDS times, and compare each with the noise-free record."""
+    position, speed = record_noise(record)
+    clean = result_to_record(result, noise=False, name="noise-free")
+    rig = rig or result.model.load_rig()
+    rows = np.array([residual_vector(_remeasure_with_noise(result, position, speed, seed), clean, window, rig)
+                     for seed in NOISE_SEEDS])
+    mean_square = np.mean(rows ** 2, axis=0)
+    variance = mean_square + 0.25 * max(float(np.median(mean_square)), 1e-18)
+    return NoiseModel(variance, float(np.sqrt(np.mean(mean_square))))
+
+
+def _remeasure_with_noise(result, position, speed, seed):
+    model = result.model
+    return measure(result.t, result.positions, result.speed, result.angle, None, rig_name=model.rig,
+                   speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=1.0 / (result.t[1] - result.t[0]),
+                   position_noise=position, speed_noise=speed, sensor_runout=model.effects.get("sensor_runout", {}),
+                   seed=seed, name="noisy")

@@ -1,0 +1,180 @@
+"""Drop records: the exchange format for measured and simulated delevitations.
+
+In memory a record is a `DropRecord` holding SI values only (s, m, rad/s, N), whatever
+units the files used.  On disk the project's own format ("drop-record/1") is ``NAME.toml``
+(metadata) plus ``NAME.csv`` (samples), read by ``records.reader`` and written by
+``records.writer``; see docs/records.md for the layout and every rule the reader
+enforces.  This module holds the type and the rules every record obeys
+(``validate_record``), whichever file it came from.
+
+Row numbers in error messages are 1-based line numbers of the CSV file: the header is
+line 1, so the first sample is "row 2".
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+FORMAT = "drop-record/1"
+PLANES = ("A", "B")
+POSITION_COLUMNS = ("x_A", "y_A", "x_B", "y_B")
+REQUIRED_COLUMNS = ("t",) + POSITION_COLUMNS + ("speed",)
+FORCE_COLUMNS = ("Fx_A", "Fy_A", "Fx_B", "Fy_B")
+
+# Factor that turns a value in the given unit into SI, per kind of channel.
+POSITION_UNITS = {"m": 1.0, "mm": 1e-3, "um": 1e-6}
+SPEED_UNITS = {"rad/s": 1.0, "rpm": 2.0 * math.pi / 60.0}
+FORCE_UNITS = {"N": 1.0}
+TIME_UNITS = {"s": 1.0}
+UNITS_BY_COLUMN = {"t": TIME_UNITS, "speed": SPEED_UNITS}
+UNITS_BY_COLUMN.update({c: POSITION_UNITS for c in POSITION_COLUMNS})
+UNITS_BY_COLUMN.update({c: FORCE_UNITS for c in FORCE_COLUMNS})
+SI_UNIT = {"t": "s", "speed": "rad/s", **{c: "m" for c in POSITION_COLUMNS},
+           **{c: "N" for c in FORCE_COLUMNS}}
+
+UNIFORM_STEP_TOLERANCE = 1e-6  # relative, drop-record.md
+KNOWN_TOP_KEYS = ("format", "rig", "data", "scenario", "sampling", "units", "notes")
+SCENARIO_KEYS = ("speed0", "t_fail")
+SAMPLING_KEYS = ("rate",)
+
+
+class RecordError(InputError):
+    """A drop record is malformed.  The message names the file and the key, or the column
+    and row, on one line."""
+
+
+@dataclass
+class DropRecord:
+    """One drop, in SI units.
+
+    ``x`` and ``y`` map a bearing plane ("A", "B") to the journal-centre coordinate
+    arrays (m); ``forces`` maps the mount-force channels present in the record
+    ("Fx_A", "Fy_A", "Fx_B", "Fy_B") to arrays (N).  ``rig`` is the rig as written in the
+    file: a known rig name or a path relative to the record's .toml.  ``extra`` holds
+    metadata this module does not interpret (unknown top-level keys and tables, unknown
+    keys of [scenario] / [sampling]); the writer writes it back unchanged.
+    """
+    name: str
+    t: np.ndarray                       # s
+    x: dict[str, np.ndarray]            # m, per plane
+    y: dict[str, np.ndarray]            # m, per plane
+    speed: np.ndarray                   # rotor spin, rad/s
+    rig: str
+    speed0: float                       # rad/s at t = 0
+    t_fail: float                       # s, AMB failure instant
+    rate: float                         # Hz
+    forces: dict[str, np.ndarray] = field(default_factory=dict)  # N, per channel
+    notes: dict = field(default_factory=dict)
+    path: Path | None = None            # the .toml it was read from
+    extra: dict = field(default_factory=dict)
+
+    # ----- helpers --------------------------------------------------------------------
+    @property
+    def dt(self) -> float:
+        """Sampling step, s."""
+        return 1.0 / self.rate
+
+    @property
+    def n_samples(self) -> int:
+        return int(len(self.t))
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last sample, s."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    @property
+    def t_end(self) -> float:
+        return float(self.t[-1])
+
+    def plane_xy(self, plane: str) -> tuple[np.ndarray, np.ndarray]:
+        """(x, y) of the journal centre at bearing plane ``plane``, m."""
+        if plane not in self.x:
+            raise KeyError(f"record {self.name!r} has no bearing plane {plane!r}")
+        return self.x[plane], self.y[plane]
+
+    @property
+    def positions(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        return {p: self.plane_xy(p) for p in self.x}
+
+    def plane_force(self, plane: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """(Fx, Fy) mount force at plane ``plane``, N; None unless both channels exist."""
+        fx, fy = self.forces.get(f"Fx_{plane}"), self.forces.get(f"Fy_{plane}")
+        return None if fx is None or fy is None else (fx, fy)
+
+    @property
+    def mount_forces(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Planes with both force channels -> (Fx, Fy), N."""
+        out = {}
+        for plane in PLANES:
+            pair = self.plane_force(plane)
+            if pair is not None:
+                out[plane] = pair
+        return out
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """All channels by CSV column name, SI, in the canonical column order."""
+        cols = {"t": self.t}
+        for plane in PLANES:
+            if plane in self.x:
+                cols[f"x_{plane}"] = self.x[plane]
+                cols[f"y_{plane}"] = self.y[plane]
+        cols["speed"] = self.speed
+        for name in FORCE_COLUMNS:
+            if name in self.forces:
+                cols[name] = self.forces[name]
+        return cols
+
+
+
+def check_time(t: np.ndarray, rate: float, where: str) -> None:
+    steps = np.diff(t)
+    bad = np.flatnonzero(steps <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1  # sample index of the offending sample
+        raise RecordError(f"{where}: column 't' row {i + 2}: t is not strictly increasing "
+                          f"({t[i - 1]!r} then {t[i]!r})")
+    deviation = np.abs(steps * rate - 1.0)
+    bad = np.flatnonzero(deviation > UNIFORM_STEP_TOLERANCE)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise RecordError(f"{where}: column 't' row {i + 2}: non-uniform time step "
+                          f"{steps[i - 1]!r} s, expected 1/rate = {1.0 / rate!r} s "
+                          f"(tolerance {UNIFORM_STEP_TOLERANCE:g} relative)")
+
+
+
+def validate_record(record: DropRecord) -> None:
+    """Check that ``record`` satisfies the reader's rules, so that a written record can be
+    read back.  Raises `RecordError`."""
+    where = f"record {record.name!r}"
+    for key in ("speed0", "t_fail", "rate"):
+        value = getattr(record, key)
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) \
+                or not math.isfinite(value):
+            raise RecordError(f"{where}: {key} must be a finite number, got {value!r}")
+    if record.rate <= 0:
+        raise RecordError(f"{where}: rate must be positive")
+    if sorted(record.x) != sorted(PLANES) or sorted(record.y) != sorted(PLANES):
+        raise RecordError(f"{where}: positions must be given for planes A and B")
+    unknown = set(record.forces) - set(FORCE_COLUMNS)
+    if unknown:
+        raise RecordError(f"{where}: unknown force channels {sorted(unknown)}")
+    columns = record.columns()
+    n = len(record.t)
+    if n < 2:
+        raise RecordError(f"{where}: needs at least 2 samples")
+    for name, values in columns.items():
+        arr = np.asarray(values, dtype=float)
+        if arr.shape != (n,):
+            raise RecordError(f"{where}: column '{name}' has shape {arr.shape}, expected ({n},)")
+        if not np.isfinite(arr).all():
+            raise RecordError(f"{where}: column '{name}' row {int(np.argmin(np.isfinite(arr))) + 2}"
+                              ": value is not finite")
+    check_time(np.asarray(record.t, dtype=float), float(record.rate), where)
+

@@ -1,0 +1,110 @@
+"""Run independent drop simulations in worker processes (both cores of the machine).
+
+Diagnosis and calibration evaluate many models of one record; each evaluation is one
+co-simulation plus the comparison's residual vector, and they do not depend on each
+other, so they go to a pool of worker processes::
+
+    pool = simulation_pool(workers=2)
+    future = pool.submit(evaluation_job, model, record, rig, window)   # rotordrop.fitting.evaluator
+
+The pool uses the 'spawn' start method (the FMUs are shared libraries holding interpreter
+state; a forked copy of a process that already loaded them is not safe), and each worker
+keeps its FMU imports between jobs.  Worker processes run single-threaded BLAS: on a
+2-core machine two workers each wanting two BLAS threads only fight over the cores.
+
+User-defined effects must exist in the workers too (``rotordrop.workers.plugins``):
+plugin files are loaded again by every worker, and effects registered from an
+importable module travel with each job by reference.  ``workers=1`` runs everything in
+this process.
+
+This module imports nothing heavy at the top, so a freshly spawned worker can still pick
+its BLAS thread count before numpy is loaded.
+"""
+from __future__ import annotations
+
+import atexit
+import multiprocessing
+import os
+import threading
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+
+from ..errors import InputError
+from .cluster import DEFAULT_WORKERS, SINGLE_THREAD_ENV, start_client
+from .plugins import load_plugin, loaded_plugins
+
+_POOLS: dict[tuple, Executor] = {}
+_DASK: dict[tuple, tuple] = {}    # dask client and its local cluster (or None), per pool
+_POOL_LOCK = threading.Lock()
+
+
+# ----- pools ----------------------------------------------------------------------------
+class InlineExecutor(Executor):
+    """An Executor that runs each job at once in the calling thread (workers=1)."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as err:  # noqa: BLE001 - handed to the caller via the future
+            future.set_exception(err)
+        return future
+
+
+def _worker_start(plugins):
+    os.environ.update(SINGLE_THREAD_ENV)
+    for path in plugins:
+        load_plugin(path)
+    import rotordrop.simulation  # noqa: F401  (after the BLAS threads are set: the FMU host, once per worker)
+
+
+def simulation_pool(workers: int | None = None) -> Executor:
+    """A shared pool of ``workers`` processes (default: up to 2 = the cores here), created
+    on first use and reused; plugins loaded so far are loaded in its workers.
+
+    With ``$ROTORDROP_SCHEDULER`` set (a dask scheduler address, or ``local``), the
+    simulations go to dask instead, the engine of ``rotordrop sweep``."""
+    workers = DEFAULT_WORKERS if workers is None else int(workers)
+    if workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    scheduler = os.environ.get("ROTORDROP_SCHEDULER")
+    if scheduler:
+        return _dask_pool(scheduler, workers)
+    if workers == 1:
+        return InlineExecutor()
+    key = (workers, loaded_plugins())
+    with _POOL_LOCK:
+        pool = _POOLS.get(key)
+        if pool is None:
+            os.environ.update(SINGLE_THREAD_ENV)   # inherited by the spawned workers
+            pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                       initializer=_worker_start, initargs=(loaded_plugins(),))
+            _POOLS[key] = pool
+        return pool
+
+
+def _dask_pool(scheduler: str, workers: int) -> Executor:
+    key = ("dask", scheduler, workers, loaded_plugins())
+    with _POOL_LOCK:
+        pool = _POOLS.get(key)
+        if pool is None:
+            client, local = start_client(scheduler, workers)
+            client.run(_worker_start, loaded_plugins())   # plugins and FMU imports on every worker
+            pool = client.get_executor(pure=False)
+            _DASK[key] = (client, local)
+            _POOLS[key] = pool
+        return pool
+
+
+def shutdown_pools() -> None:
+    with _POOL_LOCK:
+        for pool in _POOLS.values():
+            pool.shutdown(wait=True)
+        _POOLS.clear()
+        for client, local in _DASK.values():
+            client.close()
+            if local is not None:
+                local.close()
+        _DASK.clear()
+
+
+atexit.register(shutdown_pools)
