@@ -41,6 +41,7 @@ from scipy.optimize import least_squares
 from .compare import analysis_rig, residual_vector
 from .effects import Effect, EffectParameter, get_effect
 from .errors import InputError
+from .floor import VARIANTS, Floor, build_floor
 from .model_file import ModelSpec, model_to_dict
 from .record import DropRecord
 from .rig import Rig
@@ -52,6 +53,9 @@ FAILED_RESIDUAL = 10.0       # residual of a simulation that failed (far worse t
 DIFF_STEP = 0.03             # forward-difference step in z (the co-simulation's adaptive
                              # steps make its output noisy below ~1e-3 relative changes)
 NOISE_SEEDS = tuple(range(101, 109))   # re-measurements for the noise model
+SCAN_POINTS = 4              # global scan: points per log-scaled coordinate ...
+SCAN_FRACTIONS = (1 / 12, 1 / 6, 1 / 3, 2 / 3)   # ... fractions of a linear range, per side
+SCAN_ANGLES = 6              # ... angles per magnitude-angle pair
 LOG_DECADES_BELOW = 3.0      # a log parameter whose lower bound is 0 starts 3 decades below typical
 
 
@@ -71,8 +75,9 @@ class ResidualFunction:
             from . import compare as cmp
             from .features import drop_features
             measured = cmp.prepare(record)
-            self._cached = (cmp, drop_features, measured,
-                            drop_features(record, self.rig, measured.planes, window))
+            features_m = drop_features(record, self.rig, measured.planes, window)
+            self._cached = (cmp, drop_features, measured, features_m)
+            self.blocks = cmp.residual_parts(measured, measured, features_m, features_m, self.rig, window).blocks()
         except (AttributeError, ImportError, TypeError):   # compare's internals moved: use the API
             self._cached = None
 
@@ -109,8 +114,10 @@ class Evaluation:
     failed: str | None = None
 
 
-def model_key(model: ModelSpec) -> str:
-    return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir}, sort_keys=True)
+def model_key(model: ModelSpec, variant: dict | None = None) -> str:
+    """Cache key of a model's simulation (``variant``: a floor.VARIANTS entry, or None)."""
+    return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir,
+                       **({"variant": variant} if variant else {})}, sort_keys=True)
 
 
 def physical_part(model: ModelSpec) -> ModelSpec:
@@ -140,16 +147,47 @@ class Evaluator:
         self._residual = residual_function(record, self.rig, window)
         self.noise: NoiseModel | None = None      # set: fits and scores use whitened residuals
 
-    def objective(self, evaluation: Evaluation) -> np.ndarray:
-        """The residuals a fit minimises: whitened by the noise model when there is one
-        (weighted least squares: each residual counts by how far above noise it is)."""
-        if self.noise is None or evaluation.residuals.size != self.noise.variance.size:
+    def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
+        """The residuals a fit minimises: whitened by ``weights`` (a Floor or NoiseModel;
+        default the evaluator's own) when there is one (weighted least squares: each
+        residual counts by how far above the floor it is)."""
+        weights = self.noise if weights is None else weights
+        if weights is None or evaluation.residuals.size != weights.variance.size:
             return evaluation.residuals
-        return evaluation.residuals / np.sqrt(self.noise.variance)
+        return evaluation.residuals / np.sqrt(weights.variance)
 
-    def score(self, evaluation: Evaluation) -> float:
-        """Whitened error with a noise model, else the metric's error."""
-        return _rms(self.objective(evaluation)) if evaluation.failed is None else float("inf")
+    def score(self, evaluation: Evaluation, weights=None) -> float:
+        """Whitened error with a floor or noise model, else the metric's error."""
+        return _rms(self.objective(evaluation, weights)) if evaluation.failed is None else float("inf")
+
+    def floor_of(self, model: ModelSpec, allowance: dict | None = None) -> Floor:
+        """The floor of ``model`` on this record (floor.py): its noise model, its rerun at a
+        tighter tolerance and its nudged twin (simulated side by side)."""
+        futures = {name: self.submit(model, keep=name == "default", variant=variant)
+                   for name, variant in (("default", None), *VARIANTS.items())}
+        runs = {name: f.result() for name, f in futures.items()}
+        if runs["default"].failed:
+            raise CalibrationError(f"{self.record.path or self.record.name}: the model cannot simulate this record "
+                                   f"({runs['default'].failed})")
+        noise = noise_model(self.record, self.result_of(model), self.window, self.rig)
+        others = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
+        return build_floor(noise.variance, runs["default"].residuals, others["tight"], others["nudged"],
+                           self.blocks, allowance if allowance is not None else model.allowance)
+
+    def use_floor_of(self, model: ModelSpec) -> Floor:
+        """Estimate ``model``'s floor and weigh fits and scores by it from now on."""
+        self.noise = self.floor_of(model)
+        return self.noise
+
+    @property
+    def blocks(self):
+        return self._residual.blocks
+
+    @property
+    def inline(self) -> bool:
+        """True when simulations run one at a time in this thread (workers = 1)."""
+        from .parallel import InlineExecutor
+        return isinstance(self.pool, InlineExecutor)
 
     def use_noise_of(self, model: ModelSpec) -> NoiseModel:
         """Estimate the noise model from ``model``'s simulation and use it from now on."""
@@ -157,44 +195,45 @@ class Evaluator:
         return self.noise
 
     # -- simulations ------------------------------------------------------------------
-    def submit(self, model: ModelSpec, keep: bool = False) -> Future:
-        """A future of the Evaluation of ``model`` (cached)."""
-        key = model_key(model)
+    def submit(self, model: ModelSpec, keep: bool = False, variant: dict | None = None) -> Future:
+        """A future of the Evaluation of ``model`` (cached); ``variant``: a floor.VARIANTS
+        entry (a rerun of the same model for its floor)."""
+        key = model_key(model, variant)
         with self._lock:
-            if key in self._futures and not (keep and self._needs_result(key, model)):
+            if key in self._futures and not (keep and self._needs_result(key, model, variant)):
                 return self._futures[key]
         physical = physical_part(model)
-        if physical is not model and model_key(physical) in self._results:
+        if physical is not model and model_key(physical, variant) in self._results:
             future = Future()
-            future.set_result(self._remeasure(model, self._results[model_key(physical)]))
+            future.set_result(self._remeasure(model, self._results[model_key(physical, variant)]))
         elif physical is not model:
             future = Future()
-            base = self.submit(physical, keep=True)
-            base.add_done_callback(lambda f: self._chain(f, model, future))
+            base = self.submit(physical, keep=True, variant=variant)
+            base.add_done_callback(lambda f: self._chain(f, model, future, variant))
         else:
-            future = self._simulate(model, keep)
+            future = self._simulate(model, keep, variant)
         with self._lock:
             self._futures[key] = future
         return future
 
-    def _needs_result(self, key: str, model: ModelSpec) -> bool:
+    def _needs_result(self, key: str, model: ModelSpec, variant=None) -> bool:
         """True when a finished evaluation's simulation is no longer kept."""
         future = self._futures[key]
         if not future.done() or future.exception() is not None or future.result().failed:
             return False
-        return model_key(physical_part(model)) not in self._results
+        return model_key(physical_part(model), variant) not in self._results
 
-    def _chain(self, base_future: Future, model: ModelSpec, future: Future) -> None:
+    def _chain(self, base_future: Future, model: ModelSpec, future: Future, variant=None) -> None:
         try:
             base_future.result()
-            future.set_result(self._remeasure(model, self.kept_result(model)))
+            future.set_result(self._remeasure(model, self.kept_result(model, variant)))
         except BaseException as err:  # noqa: BLE001 - passed on through the future
             future.set_exception(err)
 
-    def _simulate(self, model: ModelSpec, keep: bool) -> Future:
+    def _simulate(self, model: ModelSpec, keep: bool, variant=None) -> Future:
         from .parallel import evaluate_model, foreign_effects
         job = self.pool.submit(evaluate_model, model, self.record, self.rig, self.window, True,
-                               foreign_effects(model.effects))
+                               foreign_effects(model.effects), variant)
         self.simulations += 1
         if self.progress is not None:
             self.progress.total = (self.progress.total or 0) + 1
@@ -208,7 +247,7 @@ class Evaluator:
                 residuals, result = job_future.result()
                 evaluation = Evaluation(model, residuals, _rms(residuals))
                 if result is not None:
-                    self._keep(model, result)
+                    self._keep(model_key(model, variant), result)
             except InputError as err:      # bad input: the caller must hear of it
                 future.set_exception(err)
                 return
@@ -218,16 +257,16 @@ class Evaluator:
         job.add_done_callback(done)
         return future
 
-    def _keep(self, model: ModelSpec, result) -> None:
+    def _keep(self, key: str, result) -> None:
         with self._lock:
-            self._results[model_key(model)] = result
+            self._results[key] = result
             while len(self._results) > KEPT_RESULTS:
                 self._results.popitem(last=False)
 
-    def kept_result(self, model: ModelSpec):
+    def kept_result(self, model: ModelSpec, variant=None):
         """The SimulationResult of ``model``'s physical part if still kept, else None."""
         with self._lock:
-            return self._results.get(model_key(physical_part(model)))
+            return self._results.get(model_key(physical_part(model), variant))
 
     def _failed(self, model, reason) -> Evaluation:
         n = self._residual_length()
@@ -345,6 +384,11 @@ class Coordinate:
         """The screening value of z when the candidate has several coordinates."""
         raise NotImplementedError
 
+    def scan_z(self) -> list[list[float]]:
+        """Points of the global scan over the coordinate's whole range (the off point is
+        evaluated anyway): log-spaced where the scale is log, both signs where signed."""
+        raise NotImplementedError
+
 
 class LinearCoordinate(Coordinate):
     def __init__(self, p: EffectParameter):
@@ -374,6 +418,13 @@ class LinearCoordinate(Coordinate):
 
     def single_probe(self):
         return self.probe_z()[-1] if self.bounds()[0][0] <= -0.5 <= 0.5 <= self.bounds()[0][1] else self.probe_z()[0]
+
+    def scan_z(self, fractions=None):
+        """``fractions`` (default SCAN_FRACTIONS, a factor-2 progression up to 2/3) of the
+        range on each side of off that has room: a parameter off at 0 with a range of 0.6
+        scans 0.05, 0.1, 0.2, 0.4."""
+        lo, hi = self.bounds()[0]
+        return [[side * f] for side in (hi, lo) if abs(side) > 1e-12 for f in (fractions or SCAN_FRACTIONS)]
 
 
 class LogCoordinate(Coordinate):
@@ -407,6 +458,11 @@ class LogCoordinate(Coordinate):
     def single_probe(self):
         return [0.0]
 
+    def scan_z(self):
+        """Evenly spaced decades strictly inside the range."""
+        lo, hi = self.bounds()[0]
+        return [[float(z)] for z in np.linspace(lo, hi, SCAN_POINTS + 2)[1:-1]]
+
 
 class PolarCoordinate(Coordinate):
     """A magnitude and its angle as Cartesian z = (m/step)(cos a, sin a)."""
@@ -435,6 +491,11 @@ class PolarCoordinate(Coordinate):
     def probe_z(self):
         return [[1.0, 0.0], [0.0, 1.0]]
 
+    def scan_z(self):
+        """SCAN_ANGLES angles at the typical magnitude and at 4x it."""
+        angles = 2 * np.pi * np.arange(SCAN_ANGLES) / SCAN_ANGLES
+        return [[r * float(np.cos(a)), r * float(np.sin(a))] for r in (1.0, 4.0) for a in angles]
+
 
 class RigCoordinate(Coordinate):
     def __init__(self, key: str, nominal: float, ratio: float = DEFAULT_RATIO):
@@ -459,6 +520,9 @@ class RigCoordinate(Coordinate):
 
     def single_probe(self):
         return [0.5]
+
+    def scan_z(self):
+        return [[-1.0], [-0.5], [0.5], [1.0]]
 
 
 def effect_coordinates(effect: Effect) -> list[Coordinate]:
@@ -583,16 +647,17 @@ class Fit:
 
 
 def fit_candidate(candidate: Candidate, evaluator: Evaluator, z0=None, max_nfev: int = 10,
-                  diff_step: float = DIFF_STEP) -> Fit:
-    """Bounded least squares of the residual vector (whitened when the evaluator has a
-    noise model) over the candidate's coordinates, starting at z0 (default: the off
-    point).  The forward-difference simulations of a point are submitted with the point,
-    so they run in parallel.  ``Fit.error`` is the metric's error at the best point."""
+                  diff_step: float = DIFF_STEP, weights=None) -> Fit:
+    """Bounded least squares of the residual vector (whitened by ``weights``, a Floor, or
+    else by the evaluator's floor or noise model) over the candidate's coordinates,
+    starting at z0 (default: the off point).  The forward-difference simulations of a
+    point are submitted with the point, so they run in parallel.  ``Fit.error`` is the
+    metric's error at the best point."""
     lo, hi = candidate.bounds()
     if candidate.size == 0:
         evaluation = evaluator.evaluate(candidate.model([]))
         return Fit(candidate, np.zeros(0), evaluation.model, evaluation.error, {}, 1, evaluation.failed is None,
-                   score=evaluator.score(evaluation))
+                   score=evaluator.score(evaluation, weights))
     z0 = candidate.off_z() if z0 is None else np.asarray(z0, float)
     z0 = np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
     seen: list[tuple[np.ndarray, float]] = []
@@ -610,24 +675,91 @@ def fit_candidate(candidate: Candidate, evaluator: Evaluator, z0=None, max_nfev:
         return futures
 
     def objective_at(z):
-        return evaluator.objective(evaluator.submit(candidate.model(z)).result())
+        return evaluator.objective(evaluator.submit(candidate.model(z)).result(), weights)
 
     def fun(z):
         evaluation = submit_point(z)[0].result()
-        seen.append((np.array(z), evaluator.score(evaluation)))
-        return evaluator.objective(evaluation)
+        seen.append((np.array(z), evaluator.score(evaluation, weights)))
+        return evaluator.objective(evaluation, weights)
 
     def jac(z):
-        h = steps(z)
-        f0 = objective_at(z)
-        return np.array([(objective_at(z + h[i] * np.eye(z.size)[i]) - f0) / h[i] for i in range(z.size)]).T
+        return whitened_jacobian(candidate, evaluator, z, weights, steps(z))
 
     solution = least_squares(fun, z0, jac=jac, bounds=(lo, hi), x_scale=1.0, max_nfev=max_nfev,
                              xtol=1e-3, ftol=1e-3, gtol=1e-8, method="trf")
     z_best, _ = min(seen, key=lambda s: s[1]) if seen else (solution.x, None)
     best = evaluator.evaluate(candidate.model(z_best))
     return Fit(candidate, z_best, best.model, best.error, candidate.values(z_best), len(seen),
-               bool(solution.success), str(solution.message), evaluator.score(best))
+               bool(solution.success), str(solution.message), evaluator.score(best, weights))
+
+
+def whitened_jacobian(candidate: Candidate, evaluator: Evaluator, z, weights, h=None) -> np.ndarray:
+    """Forward-difference Jacobian of the whitened residuals in z (n_residuals x size); the
+    simulations of all columns are submitted together."""
+    z = np.asarray(z, float)
+    lo, hi = candidate.bounds()
+    if h is None:
+        h = np.where(z + DIFF_STEP > hi, -DIFF_STEP, DIFF_STEP)
+    points = [z] + [z + h[i] * np.eye(z.size)[i] for i in range(z.size)]
+    futures = [evaluator.submit(candidate.model(p)) for p in points]
+    rows = [evaluator.objective(f.result(), weights) for f in futures]
+    return np.array([(rows[i + 1] - rows[0]) / h[i] for i in range(z.size)]).T
+
+
+INTERVAL_Z = 1.96            # 95 % two-sided, normal
+
+
+def parameter_intervals(candidate: Candidate, z, evaluator: Evaluator, floor) -> dict:
+    """95 % intervals of the candidate's physical parameters at its fit ``z``, from the
+    Jacobian J of the residuals whitened by ``floor``: cov(z) = (J^T J)^-1 s^2 n / n_eff,
+    with s^2 = max(1, W^2) (the misfit left, if above the floor) and n / n_eff the
+    correlation of neighbouring residuals (Floor.effective_count).  Each coordinate's
+    interval is mapped through its own transform (asymmetric in log scale); a
+    magnitude-angle pair goes through the delta method.  Returns {name: {parameter:
+    [low, high]}} (joint candidates: one entry per part)."""
+    z = np.asarray(z, float)
+    if candidate.size == 0:
+        return {}
+    jacobian = whitened_jacobian(candidate, evaluator, z, floor)
+    residuals = evaluator.objective(evaluator.evaluate(candidate.model(z)), floor)
+    n = residuals.size
+    count = floor.effective_count(residuals * np.sqrt(floor.variance))
+    inflation = max(1.0, float(np.mean(residuals ** 2))) * n / count
+    covariance = np.linalg.pinv(jacobian.T @ jacobian) * inflation
+    sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    out = {}
+    for part, offset in _parts_with_offsets(candidate):
+        values = {}
+        i = offset
+        for c in part.coordinates:
+            zs = z[i:i + c.size]
+            values.update(_coordinate_interval(c, zs, covariance[i:i + c.size, i:i + c.size], sigma[i:i + c.size]))
+            i += c.size
+        out[part.name] = values
+    return out
+
+
+def _parts_with_offsets(candidate: Candidate):
+    offset = 0
+    for part in (candidate.parts or [candidate]):
+        yield part, offset
+        offset += part.size
+
+
+def _coordinate_interval(c: Coordinate, z, covariance, sigma) -> dict:
+    if c.size == 1:
+        lo, hi = c.bounds()[0]
+        ends = [c.values([float(np.clip(z[0] + s * INTERVAL_Z * sigma[0], lo, hi))])[c.names[0]] for s in (-1, 1)]
+        return {c.names[0]: [min(ends), max(ends)]}
+    centre = c.values(list(z))
+    derivative = np.zeros((c.size, c.size))
+    for k in range(c.size):      # d(values)/dz numerically (the transforms are cheap)
+        step = np.zeros(c.size)
+        step[k] = 1e-6 * max(1.0, abs(z[k]))
+        moved = c.values(list(z + step))
+        derivative[:, k] = [(moved[name] - centre[name]) / step[k] for name in c.names]
+    spread = np.sqrt(np.clip(np.diag(derivative @ covariance @ derivative.T), 0.0, None))
+    return {name: [centre[name] - INTERVAL_Z * d, centre[name] + INTERVAL_Z * d] for name, d in zip(c.names, spread)}
 
 
 # ----- calibration (rotordrop model calibrate) ------------------------------------------
@@ -639,6 +771,8 @@ class Calibration:
     values: dict          # effect -> {parameter: value} and/or "parameters" -> {key: value}
     evaluations: int
     simulations: int
+    intervals: dict = field(default_factory=dict)   # part -> {parameter: [low, high]} (95 %)
+    whitened: float = float("nan")                 # error left, in floor units
 
 
 def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, parameters=(),
@@ -672,16 +806,18 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
     try:
         before = evaluator.submit(model, keep=True)
         if evaluator.noise is None:
-            evaluator.use_noise_of(model)
+            evaluator.use_floor_of(model)
         fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)
         error_before = before.result().error
+        floor = evaluator.floor_of(fit.model)
+        intervals = parameter_intervals(candidate, fit.z, evaluator, floor)
     finally:
         if bar is not None:
             bar.close()
     values = fit.values if candidate.parts else {candidate.name: fit.values}
     name = model.name if model.name.endswith("calibrated") else f"{model.name}-calibrated"
     return Calibration(replace(fit.model, name=name), error_before, fit.error, values, fit.evaluations,
-                       evaluator.simulations)
+                       evaluator.simulations, intervals, floor.whitened(evaluator.evaluate(fit.model).residuals))
 
 
 def _progress_bar(enabled: bool, description: str):

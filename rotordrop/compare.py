@@ -38,6 +38,7 @@ from scipy.signal import savgol_filter
 
 from .errors import InputError
 from .features import DropFeatures, drop_features
+from .floor import Block
 from .model_file import ModelSpec
 from .phases import OVERALL, PHASE_NAMES, Phase, phase_labels_at, record_phases
 from .record import DropRecord
@@ -227,9 +228,48 @@ class ResidualParts:
         return np.concatenate([v * math.sqrt(total * BLOCK_WEIGHTS[k] / (v.size * weight))
                                for k, v in present.items()]) if present else np.zeros(0)
 
+    def blocks(self) -> list[Block]:
+        """Where each block lies in ``vector()``, with its scale (for the floor)."""
+        sizes = {"trajectory": self.trajectory.size, "windows": self.windows.size, "features": len(self.features)}
+        rows = {"trajectory": self.trajectory.shape[0] if self.trajectory.ndim == 2 else 1,
+                "windows": len(WINDOW_STATS), "features": 1}
+        present = {k: n for k, n in sizes.items() if n}
+        total, weight = sum(present.values()), sum(BLOCK_WEIGHTS[k] for k in present)
+        out, start = [], 0
+        for k, n in present.items():
+            out.append(Block(k, start, start + n, rows[k], int(k == "trajectory"),
+                             math.sqrt(total * BLOCK_WEIGHTS[k] / (n * weight))))
+            start += n
+        return out
+
     def error(self) -> float:
         vec = self.vector()
         return float(np.sqrt(np.mean(vec ** 2))) if vec.size else 0.0
+
+
+def residual_groups(blocks: list[Block]) -> dict[str, np.ndarray]:
+    """Indices of the residual vector by what they measure: the early trajectory's common
+    and A-B motion in x and y, each window statistic in the first and second half of the
+    record, and each plane's drop features (for ``Floor.structure``)."""
+    groups = {}
+    for b in blocks:
+        idx = np.arange(b.start, b.stop)
+        if b.name == "trajectory":
+            rows = idx.reshape(b.rows, -1)
+            for k, label in enumerate(("common x", "common y", "A-B x", "A-B y")[:b.rows]):
+                groups[f"trajectory {label}"] = rows[k]
+        elif b.name == "windows":
+            table = idx.reshape(-1, b.rows)
+            half = table.shape[0] // 2
+            for k, stat in enumerate(WINDOW_STATS[:b.rows]):
+                groups[f"windows {stat} first half"] = table[:half, k]
+                groups[f"windows {stat} second half"] = table[half:, k]
+        else:
+            per_plane = len(RESIDUAL_FEATURES)
+            for k, plane in enumerate(PLANES):
+                groups[f"features plane {plane}"] = idx[k * per_plane:(k + 1) * per_plane]
+            groups["spin_down_rate"] = idx[len(PLANES) * per_plane:]
+    return groups
 
 
 def analysis_rig(record: DropRecord) -> Rig:
@@ -308,6 +348,7 @@ class Comparison:
     model_features: DropFeatures
     measured_prepared: Prepared = field(repr=False)
     model_prepared: Prepared = field(repr=False)
+    floor_band: float | None = None      # the metric's error a correct model reaches (attach_floor)
 
     @property
     def residuals(self) -> np.ndarray:
@@ -469,6 +510,30 @@ def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropR
     return Comparison(record, simulated, model, rig, window, parts, parts.error(), block_errors,
                       trajectory_errors, windows, phases, model_phases, phase_errors, features_m, features_s,
                       measured, modelled)
+
+
+def attach_floor(comparison: Comparison, floor) -> Comparison:
+    """Give each of ``comparison``'s windows the error a correct model would still show
+    there (``w["floor"]``, from a floor.Floor of the compared model on this record), computed
+    like the window's own error, so the report can draw the floor as a band."""
+    variance = floor.variance
+    blocks = {b.name: b for b in floor.blocks}
+    windows = blocks.get("windows")
+    trajectory = blocks.get("trajectory")
+    stats_var = variance[windows.start:windows.stop].reshape(-1, windows.rows) / windows.scale ** 2 \
+        if windows else None
+    traj_var = variance[trajectory.start:trajectory.stop].reshape(trajectory.rows, -1) / trajectory.scale ** 2 \
+        if trajectory else None
+    a, b = comparison.parts.early
+    for k, ((i, j), w) in enumerate(zip(comparison.parts.window_bounds, comparison.windows)):
+        stats_ms = float(np.mean(stats_var[k])) if stats_var is not None else 0.0
+        lo, hi = max(i, a), min(j, b)
+        if hi > lo and traj_var is not None:
+            w["floor"] = math.sqrt(0.5 * (stats_ms + float(np.mean(traj_var[:, lo - a:hi - a]))))
+        else:
+            w["floor"] = math.sqrt(stats_ms)
+    comparison.floor_band = floor.band()
+    return comparison
 
 
 def _rms(values) -> float:

@@ -1,6 +1,7 @@
-"""``rotordrop demo``: the whole validation story on the shipped record of the reference
-rig (rotordrop/data/hidden_drop.toml, a virtual-rig drop with one effect the baseline
-model lacks; the record does not say which).
+"""``rotordrop demo``: the whole validation story on a shipped record of the reference
+rig that our simulator did not make (rotordrop/data/independent/D01.toml, a drop written
+by an independent implementation of physics.md, with one effect the baseline model
+lacks; the record does not say which).
 
 1. compare the baseline model with the record and show where it fails (worst phases and
    windows);
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from .errors import InputError
 
-DEMO_RECORD = "hidden_drop.toml"
+DEMO_RECORD = "independent/D01.toml"
 DEFAULT_OUT = "rotordrop-demo"
 
 
@@ -48,7 +49,7 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
     summary {"errors": [...], "diagnosis": {...}, "report": path, "seconds": ...}."""
     from .calibrate import Evaluator, calibrate
     from .commands.model import compare_with
-    from .compare import default_model
+    from .compare import attach_floor, default_model
     from .diagnose import diagnose, summary_lines
     from .history import add_entry, history_path, latest_per_version, read_history, table_lines
     from .model_file import write_model
@@ -67,6 +68,8 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
     record = read_record(demo_record_path())
     say(f"record {record.name}: {record.n_samples} samples, t_fail {record.t_fail} s, "
         f"speed0 {record.speed0:g} rad/s, rig {record.rig}")
+    if record.notes.get("source"):
+        say(f"source: {record.notes['source']}")
     from tqdm import tqdm
     bar = tqdm(total=0, unit="sim", desc="simulations", leave=False)
     evaluator = Evaluator(record, progress=bar, workers=workers)
@@ -79,7 +82,7 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
         _show_comparison(first, say)
         add_entry(model_path, first, source="demo: baseline", model=baseline)
 
-        say("\n[2/4] diagnosis (screening every candidate, then fitting the best)")
+        say("\n[2/4] diagnosis (scanning every candidate's range, then fitting the best)")
         diagnosis = diagnose(record, baseline, evaluator=evaluator, progress=True, log=lambda s: say(f"  {s}"))
         for line in summary_lines(diagnosis):
             say(f"  {line}")
@@ -97,15 +100,20 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
             fit = calibrate(record, added, effect=effect, parameters=parameters, max_nfev=6, evaluator=evaluator)
             fitted = replace(fit.model, name="calibrated", base_dir=str(out))
             for name, values in fit.values.items():
-                say(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" for k, v in values.items()))
+                ranges = fit.intervals.get(name, {})
+                say(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.4g} .. {ranges[k][1]:.4g})"
+                                                                  if k in ranges else "")
+                                              for k, v in values.items()))
         else:
             fitted = replace(added, name="calibrated")
         write_model(fitted, model_path)
 
         say("\n[4/4] calibrated model against the record")
-        last = compare_with(record, fitted, evaluator)
+        last = attach_floor(compare_with(record, fitted, evaluator), evaluator.floor_of(fitted))
         _show_comparison(last, say)
-        add_entry(model_path, last, source="demo: calibrated", model=fitted)
+        say(f"  floor (what a correct model still leaves): {last.floor_band:.3g}")
+        add_entry(model_path, last, source="demo: calibrated", model=fitted,
+                  intervals=fit.intervals if effect or parameters else None)
     finally:
         bar.close()
     entries = latest_per_version(read_history(model_path))

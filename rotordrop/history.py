@@ -74,9 +74,11 @@ def next_version(entries: list[dict], description: str) -> int:
     return max((int(e.get("version", 0)) for e in entries), default=0) + 1
 
 
-def add_entry(model_path: str | Path, comparison, source: str = "compare", model=None) -> dict:
+def add_entry(model_path: str | Path, comparison, source: str = "compare", model=None,
+              intervals: dict | None = None) -> dict:
     """Append a comparison (``compare.Comparison``) of a record with the model stored at
-    ``model_path`` to that model's history; returns the new entry."""
+    ``model_path`` to that model's history; returns the new entry.  ``intervals``: 95 %
+    intervals of fitted parameters ({effect or key: {parameter: [low, high]}})."""
     entries = read_history(model_path)
     model = model if model is not None else comparison.model
     description = model.describe() if model is not None else str(comparison.to_json().get("model"))
@@ -86,6 +88,8 @@ def add_entry(model_path: str | Path, comparison, source: str = "compare", model
              "error": float(comparison.error),
              "phase_errors": {k: float(v) for k, v in comparison.phase_errors.items()},
              "source": source}
+    if intervals:
+        entry["intervals"] = {k: {p: [float(lo), float(hi)] for p, (lo, hi) in v.items()} for k, v in intervals.items()}
     entries.append(entry)
     write_history(model_path, entries)
     return entry

@@ -8,6 +8,8 @@ overridden rig parameters.  Stored as a small TOML file (docs/models.md)::
     mu = 0.15
     [parameters]                # rig parameter keys (see rotordrop.rig)
     contact_stiffness = 6.0e7
+    [allowance]                 # model-form allowance per residual block (floor.py)
+    windows = 5e-3
 
 The baseline model of a rig is the flexible rotor with every parametric effect off.
 """
@@ -22,6 +24,7 @@ import tomli_w
 from .effects import get_effect
 from .errors import InputError
 from .files import atomic_output, read_toml
+from .floor import DEFAULT_ALLOWANCE
 from .rig import Rig, RigError, load_rig
 
 FORMAT = "rotordrop-model/1"
@@ -39,6 +42,7 @@ class ModelSpec:
     rigid: bool = False
     name: str = "baseline"
     base_dir: str | None = None                      # where a relative rig path is resolved
+    allowance: dict = field(default_factory=dict)    # residual block -> model-form allowance (std)
 
     def load_rig(self) -> Rig:
         rig = load_rig(self.rig, relative_to=Path(self.base_dir) if self.base_dir else None)
@@ -99,12 +103,27 @@ def model_from_dict(raw: dict, source: str, base_dir: str | None = None) -> Mode
             raise ModelError(f"{source}: [parameters] must be a table")
         _check_numbers(parameters, f"{source}: [parameters]")
         spec = spec.with_parameters(parameters)
+        spec = replace(spec, allowance=_allowance(raw.get("allowance", {}), source))
         spec.load_rig()   # unknown rig or rig parameter: fail now, naming the file
     except ModelError:
         raise
     except (InputError, RigError) as err:
         raise ModelError(f"{source}: {err}") from None
     return spec
+
+
+def _allowance(values, source: str) -> dict:
+    """The [allowance] table: block name -> a std >= 0 (floor.DEFAULT_ALLOWANCE's keys)."""
+    if not isinstance(values, dict):
+        raise ModelError(f"{source}: [allowance] must be a table")
+    _check_numbers(values, f"{source}: [allowance]")
+    for key, value in values.items():
+        if key not in DEFAULT_ALLOWANCE:
+            raise ModelError(f"{source}: [allowance].{key}: unknown residual block; known: "
+                             f"{', '.join(DEFAULT_ALLOWANCE)}")
+        if value < 0:
+            raise ModelError(f"{source}: [allowance].{key} must be >= 0, got {value!r}")
+    return {k: float(v) for k, v in values.items()}
 
 
 def _check_numbers(values: dict, where: str):
@@ -125,6 +144,8 @@ def model_to_dict(spec: ModelSpec) -> dict:
         raw["effects"] = {n: dict(v) for n, v in spec.effects.items()}
     if spec.parameters:
         raw["parameters"] = dict(spec.parameters)
+    if spec.allowance:
+        raw["allowance"] = dict(spec.allowance)
     return raw
 
 

@@ -96,15 +96,20 @@ def _register_shipped(effects) -> None:
 
 
 # ----- the jobs -------------------------------------------------------------------------
-def evaluate_model(model, record, rig, window, keep_result=False, shipped_effects=()):
+def evaluate_model(model, record, rig, window, keep_result=False, shipped_effects=(), variant=None):
     """Simulate ``record``'s scenario with ``model`` (noise-free) and return
-    (residual vector, trimmed SimulationResult or None).  Runs in a worker."""
+    (residual vector, trimmed SimulationResult or None).  Runs in a worker.
+    ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
+    ``tolerance_factor`` scales the adaptive master's tolerance."""
     _register_shipped(shipped_effects)
     from .calibrate import residual_function   # cached measured side, per worker
     from .simulation import result_to_record, scenario_for
+    from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
     from orchestrator.simulate import simulate
-    scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
-    result = simulate(model, scenario, rate=record.rate)
+    variant = variant or {}
+    scenario = scenario_for(model, record.speed0 + variant.get("speed0_offset", 0.0), record.t_fail, record.t_end)
+    options = {"tolerance": DEFAULT_TOLERANCE * variant["tolerance_factor"]} if "tolerance_factor" in variant else {}
+    result = simulate(model, scenario, rate=record.rate, **options)
     result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
     simulated = result_to_record(result, noise=False, name=f"{record.name}-model")
     residuals = residual_function(record, rig, window)(simulated)

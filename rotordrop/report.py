@@ -136,6 +136,15 @@ def plot_window_error(cmp) -> str:
                for n in PHASE_NAMES if any(w["phase"] == n for w in cmp.windows)]
     labels = [n.replace("_", " ") for n in PHASE_NAMES if any(w["phase"] == n for w in cmp.windows)]
     ax.legend(handles, labels, fontsize=8, ncol=4, loc="upper right")
+    if cmp.windows and all("floor" in w for w in cmp.windows):
+        # the floor: what a correct model would still leave in each window (noise,
+        # numerical error, predictability, model-form allowance; docs/diagnosis.md)
+        edges = np.array([w["t0"] for w in cmp.windows] + [cmp.windows[-1]["t1"]])
+        ax.stairs([w["floor"] for w in cmp.windows], edges, fill=True, color="#999999", alpha=0.35,
+                  label="floor (a correct model)", zorder=3)
+        handles.append(plt.Rectangle((0, 0), 1, 1, color="#999999", alpha=0.35))
+        labels.append("floor: a correct model")
+        ax.legend(handles, labels, fontsize=8, ncol=5, loc="upper right")
     ax.axhline(cmp.error, color="k", ls="--", lw=0.8)
     ax.text(cmp.windows[0]["t0"] if cmp.windows else 0, cmp.error, f" overall error {cmp.error:.3g}",
             va="bottom", fontsize=8)
@@ -233,6 +242,8 @@ def render_html(cmp, history: list[dict] | None = None) -> str:
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Compare {html.escape(cmp.record.name)}</title>"
              f"<style>{STYLE}</style></head><body>",
              f"<h1>Drop record <code>{html.escape(cmp.record.name)}</code> against the model</h1>",
+             *([f"<p>Record source: {html.escape(str(cmp.record.notes['source']))}</p>"]
+               if cmp.record.notes.get("source") else []),
              f"<p>Model: {html.escape(data['model'])}<br>Metric <code>{data['metric']}</code>: "
              f"<b>error {cmp.error:.4g}</b> (dimensionless; 0 = identical, residuals in clearance units)."]
     if worst_phase:
@@ -256,6 +267,12 @@ def render_html(cmp, history: list[dict] | None = None) -> str:
     model_rows = [[p.name, p.t0, p.t1] for p in cmp.model_phases if p.plane == OVERALL]
     parts.append(_table(["model phase (both planes)", "t0, s", "t1, s"], model_rows))
     parts.append("<h2>Error per window</h2>" + _img(plot_window_error(cmp), "window error"))
+    if cmp.floor_band is not None:
+        above = [w for w in cmp.windows if w["error"] > 2.0 * w.get("floor", float("inf"))]
+        parts.append(f"<p class='note'>Grey band: the floor, the error a correct model would still show "
+                     f"(measurement noise, numerical error, the drop's predictability and the model-form "
+                     f"allowance; overall {cmp.floor_band:.3g}). {len(above)} of {len(cmp.windows)} windows "
+                     f"lie more than twice above it: there the model should have matched and did not.</p>")
     parts.append("<h2>Severity indicators</h2>" + _img(plot_indicators(cmp), "severity indicators"))
     ind_rows = [[f"{k} {p}", v["measured"], v["model"], v["relative"]]
                 for p, d in data["indicators"].items() for k, v in d.items()]

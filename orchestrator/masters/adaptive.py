@@ -34,10 +34,13 @@ class StepSizeTooSmall(RuntimeError):
     pass
 
 
+DEFAULT_TOLERANCE = 1e-7   # m, allowed prediction defect per step (docs/masters.md)
+
+
 class AdaptiveMaster(GaussSeidelMaster):
     name = "adaptive"
 
-    def __init__(self, system, t_end, step_size=1e-4, probes=None, order=None, tolerance=1e-7,
+    def __init__(self, system, t_end, step_size=1e-4, probes=None, order=None, tolerance=DEFAULT_TOLERANCE,
                  onset_tolerance=2e-8, min_step=1e-8, max_step=1e-3, max_rejections=60):
         super().__init__(system, t_end, step_size, probes, order)
         self.tolerance = tolerance              # m, allowed prediction defect per step

@@ -141,24 +141,28 @@ def run_calibrate(args) -> int:
     fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
     write_model(fitted, args.out)
     record_history(args.model, args.out, record, [(model, "calibrate: start"), (fitted, "calibrate: fitted")],
-                   evaluator)
-    print(f"{record.name}: error {fit.error_before:.4g} -> {fit.error:.4g} "
+                   evaluator, intervals=fit.intervals)
+    print(f"{record.name}: error {fit.error_before:.4g} -> {fit.error:.4g}, {fit.whitened:.3g} floor units "
           f"({fit.simulations} simulations)")
     for name, values in fit.values.items():
-        print(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" for k, v in values.items()))
+        ranges = fit.intervals.get(name, {})
+        print(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.5g} .. {ranges[k][1]:.5g})"
+                                                            if k in ranges else "") for k, v in values.items()))
     print(f"  written {args.out}")
     return 0
 
 
-def record_history(model_path: Path, out_path: Path, record, models, evaluator=None) -> list[dict]:
+def record_history(model_path: Path, out_path: Path, record, models, evaluator=None, intervals=None) -> list[dict]:
     """Append comparisons of ``models`` with ``record`` to out_path's history, which
-    continues model_path's (a calibrated model keeps the lineage of its start)."""
+    continues model_path's (a calibrated model keeps the lineage of its start);
+    ``intervals`` (the fit's 95 % intervals) go with the last model's entry."""
     from ..history import add_entry, read_history, write_history
     if Path(out_path).resolve() != Path(model_path).resolve() and not read_history(out_path):
         write_history(out_path, read_history(model_path))
     added = []
-    for model, source in models:
-        added.append(add_entry(out_path, compare_with(record, model, evaluator), source=source, model=model))
+    for k, (model, source) in enumerate(models):
+        added.append(add_entry(out_path, compare_with(record, model, evaluator), source=source, model=model,
+                               intervals=intervals if k == len(models) - 1 else None))
     return added
 
 

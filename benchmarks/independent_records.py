@@ -1,0 +1,130 @@
+"""Diagnosis on drops that our simulator did not make (issue 14).
+
+The seven development records D01-D07 of an independent simulator of physics.md
+(rotordrop/data/independent/, truth in answers.json) are diagnosed from the baseline model;
+per record this prints the verdict (right or wrong), each fitted parameter's error, whether
+the truth lies inside its 95 % interval, and the wall time.
+
+    python benchmarks/independent_records.py            # all seven
+    python benchmarks/independent_records.py D01 D04    # some
+    python benchmarks/independent_records.py --floor    # the true models in floor units
+
+``--floor`` simulates each record's *true* model (its effects and mis-set parameters) and
+prints its whitened error under the noise alone and under the whole floor, with the
+model-form allowance each residual block would need beyond noise, numerical error and
+predictability (how floor.DEFAULT_ALLOWANCE was chosen).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import brentq
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+DATA = ROOT / "rotordrop" / "data" / "independent"
+
+
+def true_model(base, answer):
+    model = base
+    for name, values in answer["effects"].items():
+        model = model.with_effect(name, values)
+    if answer["mis_set_parameters"]:
+        model = model.with_parameters({k: v["value"] for k, v in answer["mis_set_parameters"].items()})
+    return model
+
+
+def verdict_right(diagnosis: dict, expected: dict) -> bool:
+    got = diagnosis["verdict"]
+    return (sorted(got["missing_effects"]) == sorted(expected["missing_effects"])
+            and sorted(got["recalibrate"]) == sorted(expected["recalibrate"])
+            and bool(got["unexplained"]) == bool(expected["unexplained"]))
+
+
+def parameter_rows(diagnosis: dict, answer: dict) -> list[str]:
+    """One line per true parameter: fitted value, error, and whether the truth is inside."""
+    rows = []
+    effects = diagnosis["final_parameters"]["effects"]
+    fitted_parameters = diagnosis["final_parameters"]["parameters"]
+    intervals = diagnosis.get("intervals", {})
+    truths = [(name, key, value) for name, values in answer["effects"].items() for key, value in values.items()]
+    truths += [(key, key, v["value"]) for key, v in answer["mis_set_parameters"].items()]
+    for name, key, truth in truths:
+        fitted = effects.get(name, {}).get(key, fitted_parameters.get(key))
+        if fitted is None:
+            rows.append(f"    {name}.{key}: truth {truth:.4g}, not fitted")
+            continue
+        interval = intervals.get(name, {}).get(key)
+        error = (fitted - truth) / abs(truth) if truth else fitted - truth
+        if key.startswith("phase"):
+            error = math.remainder(fitted - truth, 2 * math.pi)
+        inside = "" if interval is None else \
+            f", 95 % [{interval[0]:.4g}, {interval[1]:.4g}] {'holds' if interval[0] <= truth <= interval[1] else 'MISSES'} the truth"
+        rows.append(f"    {name}.{key}: fitted {fitted:.4g}, truth {truth:.4g}, error {error:+.1%}{inside}")
+    return rows
+
+
+def run_diagnoses(names, answers, workers):
+    from rotordrop.diagnose import diagnose
+    from rotordrop.record import read_record
+    right = 0
+    for name in names:
+        started = time.perf_counter()
+        result = diagnose(read_record(DATA / f"{name}.toml"), workers=workers).to_json()
+        wall = time.perf_counter() - started
+        ok = verdict_right(result, answers[name]["expected_verdict"])
+        right += ok
+        v = result["verdict"]
+        print(f"{name}: {'RIGHT' if ok else 'WRONG'}  missing={v['missing_effects']} recalibrate={v['recalibrate']} "
+              f"unexplained={v['unexplained']}  (expected {answers[name]['expected_verdict']})  "
+              f"baseline {result['baseline_whitened_error']:.3g} -> {result['final_whitened_error']:.3g} floor units, "
+              f"{result['simulations']} simulations, {wall:.0f} s", flush=True)
+        for row in parameter_rows(result, answers[name]):
+            print(row, flush=True)
+    print(f"verdicts right: {right}/{len(names)}")
+
+
+def run_floor(names, answers, workers):
+    from rotordrop.calibrate import Evaluator
+    from rotordrop.compare import default_model
+    from rotordrop.floor import DEFAULT_ALLOWANCE
+    from rotordrop.record import read_record
+    for name in names:
+        record = read_record(DATA / f"{name}.toml")
+        evaluator = Evaluator(record, workers=workers)
+        model = true_model(default_model(record), answers[name])
+        floor = evaluator.floor_of(model, allowance={k: 0.0 for k in DEFAULT_ALLOWANCE})
+        r = evaluator.evaluate(model).residuals
+        needed = []
+        for b in floor.blocks:
+            sl = slice(b.start, b.stop)
+            var = floor.variance[sl]
+
+            def excess(a, rr=r[sl], v=var, scale=b.scale):
+                return float(np.mean(rr ** 2 / (v + (a * scale) ** 2))) - 1.0
+            needed.append(f"{b.name} {brentq(excess, 0.0, 10.0):.2e}" if excess(0.0) > 0 else f"{b.name} 0")
+        with_allowance = evaluator.floor_of(model)
+        print(f"{name}: true model {floor.noise_stds(r):.3g} noise stds, {floor.whitened(r):.3g} floor units "
+              f"without allowance, {with_allowance.whitened(r):.3g} with the default; allowance needed: "
+              f"{', '.join(needed)}", flush=True)
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("records", nargs="*")
+    parser.add_argument("--floor", action="store_true", help="the true models in floor units")
+    parser.add_argument("--workers", type=int, default=2)
+    args = parser.parse_args()
+    answers = json.loads((DATA / "answers.json").read_text())["records"]
+    names = args.records or sorted(answers)
+    (run_floor if args.floor else run_diagnoses)(names, answers, args.workers)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,187 @@
+"""The floor: what a *correct* model still leaves in the comparison's residual vector
+(docs/diagnosis.md, "The floor").
+
+A model with the right physics and the right parameters does not reproduce a record
+exactly.  Per residual, four independent parts add up in variance:
+
+- ``noise``: the record's measurement noise (``calibrate.NoiseModel``: the model's own
+  simulation re-measured with the record's noise);
+- ``numerical``: the simulation's own error, estimated as the change when the master's
+  tolerance is tightened by ``TIGHTER`` (a rerun of the same model);
+- ``predictability``: how far the drop itself lets a model predict.  The rotor's tilt
+  and whirl late in a drop are chaotic: a perturbation far below anything measurable (a
+  ``SPEED_NUDGE`` of 1e-3 rad/s on the speed at t_fail, 500 x below the speed sensor's
+  noise) grows past the sensor noise within 0.1-0.2 s.  The spread between the model and
+  its nudged twin is what no model can predict;
+- ``allowance``: a stated model-form allowance per residual block (``DEFAULT_ALLOWANCE``,
+  settable in the model file under ``[allowance]``): what a second, independent
+  implementation of the same physics leaves beyond the three parts above (modal
+  truncation, contact and coupling details).
+
+Two runs give one-sample estimates of the numerical and predictability variances; they
+are averaged over neighbouring residuals of the same kind (``SMOOTH_SAMPLES`` along the
+early trajectory, ``SMOOTH_WINDOWS`` windows along the record), so the floor is a local
+mean square rather than one chi-square draw per residual.
+
+``Floor.whitened(r)`` is the RMS of r in floor units: about 1 for a correct model (0.75-0.92
+on the seven independent development records with their true parameters).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+
+TIGHTER = 0.25               # the numerical-error rerun uses the master tolerance x this
+SPEED_NUDGE = 1e-3           # rad/s added to the speed at t_fail for the predictability twin
+SMOOTH_SAMPLES = 51          # trajectory samples averaged (2.5 ms at 20 kHz)
+SMOOTH_WINDOWS = 7           # windows averaged (35 ms at 5 ms windows)
+# Model-form allowance, one std per residual block, in the block's own dimensionless
+# units (trajectory and window positions: fractions of the clearance; features: relative).
+# Measured: the true-parameter models of the seven independent records need at most
+# 3.8e-4 (trajectory), 9.4e-3 (windows, a two-effect record; the others <= 3e-3) and
+# 8.7e-2 (features) beyond noise, numerical error and predictability
+# (benchmarks/independent_records.py --floor).  The defaults cover all but the largest.
+DEFAULT_ALLOWANCE = {"trajectory": 5e-4, "windows": 3e-3, "features": 0.05}
+
+VARIANTS = {"tight": {"tolerance_factor": TIGHTER}, "nudged": {"speed0_offset": SPEED_NUDGE}}
+
+
+@dataclass(frozen=True)
+class Block:
+    """Where one block of the residual vector lies: entries [start, stop), shaped
+    ``rows`` x (stop - start) / rows along time, each scaled by ``scale`` (the metric's
+    block weight, ``compare.ResidualParts.vector``)."""
+    name: str
+    start: int
+    stop: int
+    rows: int
+    along_time_axis: int      # 1: each row is a time series (trajectory); 0: rows are windows
+    scale: float
+
+
+def _smooth(values: np.ndarray, blocks: list[Block]) -> np.ndarray:
+    out = np.array(values, dtype=float)
+    for b in blocks:
+        part = out[b.start:b.stop]
+        if b.name == "features" or part.size == 0:
+            continue
+        if b.name == "trajectory":
+            shaped = part.reshape(b.rows, -1)
+            out[b.start:b.stop] = uniform_filter1d(shaped, SMOOTH_SAMPLES, axis=1, mode="nearest").ravel()
+        else:
+            shaped = part.reshape(-1, b.rows)
+            out[b.start:b.stop] = uniform_filter1d(shaped, SMOOTH_WINDOWS, axis=0, mode="nearest").ravel()
+    return out
+
+
+def allowance_variance(blocks: list[Block], allowance: dict | None = None) -> np.ndarray:
+    """Per residual, the allowance's variance in the metric's (scaled) units."""
+    stds = {**DEFAULT_ALLOWANCE, **(allowance or {})}
+    size = max((b.stop for b in blocks), default=0)
+    out = np.zeros(size)
+    for b in blocks:
+        out[b.start:b.stop] = (stds.get(b.name, 0.0) * b.scale) ** 2
+    return out
+
+
+@dataclass
+class Floor:
+    """Per-residual variances of the four parts (see the module doc)."""
+    noise: np.ndarray
+    numerical: np.ndarray
+    predictability: np.ndarray
+    allowance: np.ndarray
+    blocks: list
+
+    @property
+    def variance(self) -> np.ndarray:
+        return self.noise + self.numerical + self.predictability + self.allowance
+
+    def whitened(self, residuals, variance: np.ndarray | None = None) -> float:
+        """RMS of ``residuals`` in units of the floor (or of ``variance``)."""
+        residuals = np.asarray(residuals, float)
+        variance = self.variance if variance is None else variance
+        if residuals.size != variance.size:
+            return float("inf")
+        return float(np.sqrt(np.mean(residuals ** 2 / variance)))
+
+    def noise_stds(self, residuals) -> float:
+        """RMS of ``residuals`` in units of the measurement noise alone."""
+        return self.whitened(residuals, self.noise)
+
+    def parts(self) -> dict:
+        """Each part as the metric's RMS error it alone would give (drop-residual/1 units),
+        and its share of the floor's variance."""
+        total = float(np.sum(self.variance))
+        return {name: {"rms": float(math.sqrt(np.mean(v))), "share": float(np.sum(v) / total) if total else 0.0}
+                for name, v in (("noise", self.noise), ("numerical", self.numerical),
+                                ("predictability", self.predictability), ("allowance", self.allowance))}
+
+    def band(self) -> float:
+        """The metric's RMS error a correct model reaches: sqrt(mean of the floor variance)."""
+        return float(math.sqrt(np.mean(self.variance)))
+
+    def effective_count(self, residuals) -> float:
+        """Effective number of independent residuals in floor units: per block, n (1 - rho)
+        / (1 + rho) with rho the lag-1 autocorrelation along time (the AR(1) effective
+        sample size), so that smooth, correlated misfits are not counted as many pieces of
+        evidence."""
+        z = np.asarray(residuals, float) / np.sqrt(self.variance)
+        total = 0.0
+        for b in self.blocks:
+            part = z[b.start:b.stop]
+            if part.size < 3:
+                total += part.size
+                continue
+            series = part.reshape(b.rows, -1) if b.along_time_axis else part.reshape(-1, b.rows).T
+            rho = _lag1(series)
+            total += part.size * (1.0 - rho) / (1.0 + rho)
+        return max(total, 1.0)
+
+    def remaining(self, residuals) -> dict:
+        """What is left: RMS in noise stds and in floor units, per block too."""
+        r = np.asarray(residuals, float)
+        per_block = {}
+        for b in self.blocks:
+            sl = slice(b.start, b.stop)
+            if b.stop > b.start:
+                per_block[b.name] = {"noise_stds": self.whitened(r[sl], self.noise[sl]),
+                                     "floor_units": self.whitened(r[sl], self.variance[sl])}
+        return {"noise_stds": self.noise_stds(r), "floor_units": self.whitened(r), "blocks": per_block}
+
+    def structure(self, residuals, labels: dict) -> dict:
+        """The share of the excess over the floor carried by each labelled group of
+        residuals (``labels``: group name -> index array): one plane, one direction, one
+        phase standing out is the signature of physics outside the catalog."""
+        r = np.asarray(residuals, float)
+        excess = np.maximum(r ** 2 / self.variance - 1.0, 0.0)
+        total = float(np.sum(excess))
+        return {name: float(np.sum(excess[idx]) / total) if total else 0.0 for name, idx in labels.items()}
+
+
+def _lag1(series: np.ndarray) -> float:
+    """Mean lag-1 autocorrelation of the rows of ``series`` (clipped to [0, 0.99])."""
+    x = series - series.mean(axis=1, keepdims=True)
+    num = np.sum(x[:, 1:] * x[:, :-1])
+    den = np.sum(x * x)
+    return float(np.clip(num / den, 0.0, 0.99)) if den > 0 else 0.0
+
+
+def build_floor(noise_variance: np.ndarray, residuals: np.ndarray, tight: np.ndarray | None,
+                nudged: np.ndarray | None, blocks: list[Block], allowance: dict | None = None) -> Floor:
+    """The floor of a model from its residuals, those of its tighter-tolerance rerun and
+    those of its nudged twin (either may be None: that part is then zero)."""
+    zero = np.zeros_like(noise_variance)
+    numerical = zero if tight is None else _smooth((tight - residuals) ** 2, blocks)
+    # two members: the sample variance of (r, r_nudged) is half their squared difference
+    predictability = zero if nudged is None else _smooth(0.5 * (nudged - residuals) ** 2, blocks)
+    return Floor(noise_variance, numerical, predictability, allowance_variance(blocks, allowance), blocks)
+
+
+def information_criterion(floor_count: float, whitened: float, n_parameters: int) -> float:
+    """BIC under the inflated Gaussian noise model, up to a constant shared by all
+    candidates of one record: n_eff W^2 + k ln n_eff (lower is better)."""
+    return floor_count * whitened ** 2 + n_parameters * math.log(max(floor_count, 2.0))

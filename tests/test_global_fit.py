@@ -1,0 +1,112 @@
+"""Global fits (issue 14): the scan covers each candidate's whole range (log-spaced where the
+scale is log, both signs where signed), and the 95 % intervals of a fit hold the truth
+95 % of the time on a problem whose answer is known (a linear residual with white noise,
+fitted through the same least-squares path as a drop)."""
+from concurrent.futures import Future
+
+import numpy as np
+import pytest
+
+from rotordrop.calibrate import effect_candidate, fit_candidate, parameter_candidate, parameter_intervals
+from rotordrop.diagnose import scan_points
+from rotordrop.floor import Block, Floor
+from rotordrop.model_file import ModelSpec
+
+BASE = ModelSpec()
+
+
+def _values(candidate, points):
+    return [candidate.values(z) for z in points]
+
+
+def test_scan_of_a_one_sided_linear_effect_doubles_up_to_two_thirds_of_its_range():
+    friction = effect_candidate(BASE, "contact_friction")
+    mus = sorted(v["mu"] for v in _values(friction, scan_points(friction)))
+    assert mus == pytest.approx([0.05, 0.1, 0.2, 0.4])
+
+
+def test_scan_of_a_log_effect_spans_its_decades():
+    decay = effect_candidate(BASE, "amb_decay")
+    taus = sorted(v["tau"] for v in _values(decay, scan_points(decay)))
+    assert len(taus) == 4 and taus[0] < 1e-3 and taus[-1] > 1e-2
+    ratios = np.diff(np.log10(taus))
+    assert ratios == pytest.approx(np.full(3, ratios[0]))        # evenly spaced decades
+
+
+def test_scan_of_a_signed_pair_covers_both_signs_of_each_coordinate():
+    side = effect_candidate(BASE, "side_load")
+    values = _values(side, scan_points(side))
+    fx = sorted(v["Fx"] for v in values if v["Fy"] == 0.0 and v["Fx"] != 0.0)
+    fy = sorted(v["Fy"] for v in values if v["Fx"] == 0.0 and v["Fy"] != 0.0)
+    assert fx[0] < 0 < fx[-1] and fy[0] < 0 < fy[-1]
+    assert len(fx) == len(fy) == 4
+
+
+def test_scan_of_a_magnitude_angle_pair_goes_round_the_circle():
+    unbalance = effect_candidate(BASE, "unbalance")
+    phases = sorted({round(v["phase"], 6) for v in _values(unbalance, scan_points(unbalance))})
+    assert len(phases) == 6 and phases[-1] - phases[0] > 0.8 * 2 * np.pi
+
+
+def test_scan_of_a_rig_parameter_spans_x0_2_to_x5():
+    stiffness = parameter_candidate(BASE, "contact_stiffness")
+    nominal = BASE.load_rig().parameter("contact_stiffness")
+    ratios = sorted(v["contact_stiffness"] / nominal for v in _values(stiffness, scan_points(stiffness)))
+    assert ratios[0] == pytest.approx(0.2) and ratios[-1] == pytest.approx(5.0)
+
+
+# ----- intervals on a problem with a known answer ---------------------------------------
+N_RESIDUALS = 400
+TRUE_MU = 0.12
+SIGMA = 0.01
+
+
+class LinearDrop:
+    """An evaluator whose residual is linear in mu plus a fixed white-noise draw: the fit
+    and its interval see what they see on a drop, the answer is known."""
+
+    def __init__(self, seed):
+        rng = np.random.default_rng(seed)
+        self.gradient = np.sin(np.linspace(0.0, 9.0, N_RESIDUALS)) + 0.3
+        self.noise = rng.normal(0.0, SIGMA, N_RESIDUALS)
+        self.floor = Floor(np.full(N_RESIDUALS, SIGMA ** 2), np.zeros(N_RESIDUALS), np.zeros(N_RESIDUALS),
+                           np.zeros(N_RESIDUALS), [Block("windows", 0, N_RESIDUALS, 1, 0, 1.0)])
+        self.noise_model = self.floor
+
+    def _evaluation(self, model):
+        mu = model.effects["contact_friction"]["mu"]
+        residuals = (mu - TRUE_MU) * self.gradient + self.noise
+
+        class Evaluation:
+            pass
+        e = Evaluation()
+        e.model, e.residuals, e.error, e.failed = model, residuals, float(np.sqrt(np.mean(residuals ** 2))), None
+        return e
+
+    def submit(self, model, keep=False, variant=None):
+        future = Future()
+        future.set_result(self._evaluation(model))
+        return future
+
+    def evaluate(self, model, keep=False):
+        return self._evaluation(model)
+
+    def objective(self, evaluation, weights=None):
+        return evaluation.residuals / np.sqrt((weights or self.floor).variance)
+
+    def score(self, evaluation, weights=None):
+        return float(np.sqrt(np.mean(self.objective(evaluation, weights) ** 2)))
+
+
+def test_fit_and_95_percent_interval_hold_the_truth_at_the_nominal_rate():
+    friction = effect_candidate(BASE, "contact_friction")
+    held, fitted = 0, []
+    trials = 120
+    for seed in range(trials):
+        evaluator = LinearDrop(seed)
+        fit = fit_candidate(friction, evaluator, friction.to_z({"mu": 0.2}), max_nfev=20)
+        low, high = parameter_intervals(friction, fit.z, evaluator, evaluator.floor)["contact_friction"]["mu"]
+        held += low <= TRUE_MU <= high
+        fitted.append(fit.values["mu"])
+    assert np.mean(fitted) == pytest.approx(TRUE_MU, abs=2e-4)
+    assert 0.88 <= held / trials <= 1.0

@@ -1,0 +1,57 @@
+"""Records that our simulator did not make (issue 14): drops written by an independent
+implementation of physics.md (rotordrop/data/independent/, truth in answers.json).
+
+The friction record D01 is diagnosed in full by the demo's test (tests/test_demo.py); here
+the null record, and the floor that a correct model reaches on independent data."""
+import json
+
+import pytest
+
+from rotordrop.calibrate import Evaluator
+from rotordrop.compare import default_model
+from rotordrop.demo import demo_record_path
+from rotordrop.diagnose import EXPLAINED, diagnose
+from rotordrop.record import read_record
+
+DATA = demo_record_path().parent
+ANSWERS = json.loads((DATA / "answers.json").read_text())["records"]
+
+
+def true_model(name):
+    record = read_record(DATA / f"{name}.toml")
+    model = default_model(record)
+    for effect, values in ANSWERS[name]["effects"].items():
+        model = model.with_effect(effect, values)
+    overrides = {k: v["value"] for k, v in ANSWERS[name]["mis_set_parameters"].items()}
+    return record, model.with_parameters(overrides) if overrides else model
+
+
+def test_the_seven_records_and_their_truth_are_shipped():
+    assert sorted(ANSWERS) == [f"D0{i}" for i in range(1, 8)]
+    for name in ANSWERS:
+        record = read_record(DATA / f"{name}.toml")
+        assert record.rig == "reference" and record.t_end == pytest.approx(0.45)
+
+
+@pytest.mark.slow
+def test_null_record_is_explained_by_the_baseline_and_nothing_is_claimed():
+    record = read_record(DATA / "D04.toml")
+    d = diagnose(record)
+    assert ANSWERS["D04"]["expected_verdict"] == {"missing_effects": [], "recalibrate": [], "unexplained": False}
+    assert d.missing_effects == [] and d.recalibrate == [] and not d.unexplained
+    # with the measurement noise alone, the independent implementation would look wrong
+    assert d.remaining["noise_stds"] > EXPLAINED >= d.remaining["floor_units"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["D03", "D07"])
+def test_the_true_model_of_an_independent_record_is_within_the_floor(name):
+    """The floor's default allowance is met by a second implementation: the true model of a
+    whirling drop (unbalance) and of a two-effect drop is at ~1 floor unit, where noise
+    alone puts it at 11-16 noise stds."""
+    record, model = true_model(name)
+    evaluator = Evaluator(record)
+    floor = evaluator.floor_of(model)
+    residuals = evaluator.evaluate(model).residuals
+    assert floor.whitened(residuals) <= 1.5
+    assert floor.noise_stds(residuals) > 5.0
