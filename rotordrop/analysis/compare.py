@@ -55,6 +55,7 @@ class Comparison:
     model_features: DropFeatures
     measured_prepared: Prepared = field(repr=False)
     model_prepared: Prepared = field(repr=False)
+    floor_band: float | None = None      # the metric's error a correct model reaches (attach_floor)
 
     @property
     def residuals(self) -> np.ndarray:
@@ -225,3 +226,27 @@ def _dominant(labels: np.ndarray) -> str | None:
     values, counts = np.unique(np.array(names, dtype=object).astype(str), return_counts=True)
     return str(values[int(np.argmax(counts))])
 
+
+
+def attach_floor(comparison: Comparison, floor) -> Comparison:
+    """Give each of ``comparison``'s windows the error a correct model would still show
+    there (``w["floor"]``, from a ``fitting.floor.Floor`` of the compared model on this
+    record), computed like the window's own error, so the report can draw the floor as a
+    band."""
+    blocks = {b.name: b for b in floor.blocks}
+    variance = floor.variance
+    windows, trajectory = blocks.get("windows"), blocks.get("trajectory")
+    stats_var = variance[windows.start:windows.stop].reshape(-1, windows.rows) / windows.scale ** 2 \
+        if windows else None
+    traj_var = variance[trajectory.start:trajectory.stop].reshape(trajectory.rows, -1) / trajectory.scale ** 2 \
+        if trajectory else None
+    a, b = comparison.parts.early
+    for k, ((i, j), w) in enumerate(zip(comparison.parts.window_bounds, comparison.windows)):
+        stats_ms = float(np.mean(stats_var[k])) if stats_var is not None else 0.0
+        lo, hi = max(i, a), min(j, b)
+        if hi > lo and traj_var is not None:
+            w["floor"] = math.sqrt(0.5 * (stats_ms + float(np.mean(traj_var[:, lo - a:hi - a]))))
+        else:
+            w["floor"] = math.sqrt(stats_ms)
+    comparison.floor_band = floor.band()
+    return comparison

@@ -194,6 +194,44 @@ def feature_residuals(measured: DropFeatures, model: DropFeatures, t_fail: float
     return out
 
 
+@dataclass(frozen=True)
+class Block:
+    """Where one block of the residual vector lies: entries [start, stop), ``rows`` series
+    (trajectory: 4 rows along time; windows: one row per window of ``rows`` statistics),
+    each entry scaled by ``scale`` (the block's weight in ``ResidualParts.vector``)."""
+    name: str
+    start: int
+    stop: int
+    rows: int
+    along_time_axis: int      # 1: each row is a time series (trajectory); 0: rows are windows
+    scale: float
+
+
+def residual_groups(blocks: list[Block]) -> dict[str, np.ndarray]:
+    """Indices of the residual vector by what they measure: the early trajectory's common
+    and A-B motion in x and y, each window statistic in the first and second half of the
+    record, and each plane's drop features (for ``Floor.structure``)."""
+    groups = {}
+    for b in blocks:
+        idx = np.arange(b.start, b.stop)
+        if b.name == "trajectory":
+            rows = idx.reshape(b.rows, -1)
+            for k, label in enumerate(("common x", "common y", "A-B x", "A-B y")[:b.rows]):
+                groups[f"trajectory {label}"] = rows[k]
+        elif b.name == "windows":
+            table = idx.reshape(-1, b.rows)
+            half = table.shape[0] // 2
+            for k, stat in enumerate(WINDOW_STATS[:b.rows]):
+                groups[f"windows {stat} first half"] = table[:half, k]
+                groups[f"windows {stat} second half"] = table[half:, k]
+        else:
+            per_plane = len(RESIDUAL_FEATURES)
+            for k, plane in enumerate(PLANES):
+                groups[f"features plane {plane}"] = idx[k * per_plane:(k + 1) * per_plane]
+            groups["spin_down_rate"] = idx[len(PLANES) * per_plane:]
+    return groups
+
+
 @dataclass
 class ResidualParts:
     """The blocks of the metric before weighting.  ``trajectory``: (4, n_early) array;
@@ -224,6 +262,20 @@ class ResidualParts:
         weight = sum(BLOCK_WEIGHTS[k] for k in present)
         return np.concatenate([v * math.sqrt(total * BLOCK_WEIGHTS[k] / (v.size * weight))
                                for k, v in present.items()]) if present else np.zeros(0)
+
+    def blocks(self) -> list[Block]:
+        """Where each block lies in ``vector()``, with its scale (for the floor)."""
+        sizes = {"trajectory": self.trajectory.size, "windows": self.windows.size, "features": len(self.features)}
+        rows = {"trajectory": self.trajectory.shape[0] if self.trajectory.ndim == 2 else 1,
+                "windows": len(WINDOW_STATS), "features": 1}
+        present = {k: n for k, n in sizes.items() if n}
+        total, weight = sum(present.values()), sum(BLOCK_WEIGHTS[k] for k in present)
+        out, start = [], 0
+        for k, n in present.items():
+            out.append(Block(k, start, start + n, rows[k], int(k == "trajectory"),
+                             math.sqrt(total * BLOCK_WEIGHTS[k] / (n * weight))))
+            start += n
+        return out
 
     def error(self) -> float:
         vec = self.vector()
@@ -280,6 +332,7 @@ class Comparator:
         self.rig = rig or analysis_rig(record)
         self.measured = prepare(record)
         self.features = drop_features(record, self.rig, self.measured.planes, self.window)
+        self._blocks = None
 
     def parts(self, simulated: DropRecord) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record."""
@@ -291,6 +344,14 @@ class Comparator:
     def residuals(self, simulated: DropRecord) -> np.ndarray:
         """The residual vector of ``simulated`` (see ``residual_vector``)."""
         return self.parts(simulated).vector()
+
+    @property
+    def blocks(self) -> list[Block]:
+        """The layout of the residual vector (the same for every simulation of the record)."""
+        if self._blocks is None:
+            self._blocks = residual_parts(self.measured, self.measured, self.features, self.features, self.rig,
+                                          self.window).blocks()
+        return self._blocks
 
 
 def residual_vector(record: DropRecord, simulated: DropRecord, window: float = DEFAULT_WINDOW,

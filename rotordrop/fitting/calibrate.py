@@ -39,11 +39,9 @@ from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec
 from ..records import DropRecord
-from .coordinates import DEFAULT_RATIO, CalibrationError, RigCoordinate, effect_coordinates
+from .coordinates import DEFAULT_RATIO, DIFF_STEP, CalibrationError, RigCoordinate, effect_coordinates
 from .evaluator import Evaluator
-
-DIFF_STEP = 0.03             # forward-difference step in z (the co-simulation's adaptive
-                             # steps make its output noisy below ~1e-3 relative changes)
+from .uncertainty import parameter_intervals, whitened_jacobian
 
 
 # ----- candidates: what a fit may change ------------------------------------------------
@@ -148,16 +146,17 @@ class Fit:
 
 
 def fit_candidate(candidate: Candidate, evaluator: Evaluator, z0=None, max_nfev: int = 10,
-                  diff_step: float = DIFF_STEP) -> Fit:
-    """Bounded least squares of the residual vector (whitened when the evaluator has a
-    noise model) over the candidate's coordinates, starting at z0 (default: the off
-    point).  The forward-difference simulations of a point are submitted with the point,
-    so they run in parallel.  ``Fit.error`` is the metric's error at the best point."""
+                  diff_step: float = DIFF_STEP, weights=None) -> Fit:
+    """Bounded least squares of the residual vector (whitened by ``weights``, a Floor, or
+    else by the evaluator's floor or noise model) over the candidate's coordinates,
+    starting at z0 (default: the off point).  The forward-difference simulations of a
+    point are submitted with the point, so they run in parallel.  ``Fit.error`` is the
+    metric's error at the best point."""
     lo, hi = candidate.bounds()
     if candidate.size == 0:
         evaluation = evaluator.evaluate(candidate.model([]))
         return Fit(candidate, np.zeros(0), evaluation.model, evaluation.error, {}, 1, evaluation.failed is None,
-                   score=evaluator.score(evaluation))
+                   score=evaluator.score(evaluation, weights))
     z0 = candidate.off_z() if z0 is None else np.asarray(z0, float)
     z0 = np.clip(z0, lo + 1e-9 * (hi - lo), hi - 1e-9 * (hi - lo))
     seen: list[tuple[np.ndarray, float]] = []
@@ -174,25 +173,20 @@ def fit_candidate(candidate: Candidate, evaluator: Evaluator, z0=None, max_nfev:
             futures += [evaluator.submit(candidate.model(z + h[i] * np.eye(z.size)[i])) for i in range(z.size)]
         return futures
 
-    def objective_at(z):
-        return evaluator.objective(evaluator.submit(candidate.model(z)).result())
-
     def fun(z):
         evaluation = submit_point(z)[0].result()
-        seen.append((np.array(z), evaluator.score(evaluation)))
-        return evaluator.objective(evaluation)
+        seen.append((np.array(z), evaluator.score(evaluation, weights)))
+        return evaluator.objective(evaluation, weights)
 
     def jac(z):
-        h = steps(z)
-        f0 = objective_at(z)
-        return np.array([(objective_at(z + h[i] * np.eye(z.size)[i]) - f0) / h[i] for i in range(z.size)]).T
+        return whitened_jacobian(candidate, evaluator, z, weights, steps(z))
 
     solution = least_squares(fun, z0, jac=jac, bounds=(lo, hi), x_scale=1.0, max_nfev=max_nfev,
                              xtol=1e-3, ftol=1e-3, gtol=1e-8, method="trf")
     z_best, _ = min(seen, key=lambda s: s[1]) if seen else (solution.x, None)
     best = evaluator.evaluate(candidate.model(z_best))
     return Fit(candidate, z_best, best.model, best.error, candidate.values(z_best), len(seen),
-               bool(solution.success), str(solution.message), evaluator.score(best))
+               bool(solution.success), str(solution.message), evaluator.score(best, weights))
 
 
 # ----- calibration (rotordrop model calibrate) ------------------------------------------
@@ -204,6 +198,8 @@ class Calibration:
     values: dict          # effect -> {parameter: value} and/or "parameters" -> {key: value}
     evaluations: int
     simulations: int
+    intervals: dict = field(default_factory=dict)   # part -> {parameter: [low, high]} (95 %)
+    whitened: float = float("nan")                 # error left, in floor units
 
 
 def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, parameters=(),
@@ -237,16 +233,19 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
     try:
         before = evaluator.submit(model, keep=True)
         if evaluator.noise is None:
-            evaluator.use_noise_of(model)
+            evaluator.use_floor_of(model)
         fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)
         error_before = before.result().error
+        floor = evaluator.floor_of(fit.model)
+        intervals = parameter_intervals(candidate, fit.z, evaluator, floor)
+        whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
     finally:
         if bar is not None:
             bar.close()
     values = fit.values if candidate.parts else {candidate.name: fit.values}
     name = model.name if model.name.endswith("calibrated") else f"{model.name}-calibrated"
     return Calibration(replace(fit.model, name=name), error_before, fit.error, values, fit.evaluations,
-                       evaluator.simulations)
+                       evaluator.simulations, intervals, whitened)
 
 
 def _progress_bar(enabled: bool, description: str):

@@ -11,7 +11,12 @@ import numpy as np
 from ..effects import Effect, EffectParameter
 from ..errors import InputError
 
+DIFF_STEP = 0.03             # forward-difference step in z (the co-simulation's adaptive
+                             # steps make its output noisy below ~1e-3 relative changes)
 DEFAULT_RATIO = 5.0          # rig parameters are fitted within nominal x/÷ this
+SCAN_POINTS = 4              # global scan: points per log-scaled coordinate ...
+SCAN_FRACTIONS = (1 / 12, 1 / 6, 1 / 3, 2 / 3)   # ... fractions of a linear range, per side
+SCAN_ANGLES = 6              # ... angles per magnitude-angle pair
 LOG_DECADES_BELOW = 3.0      # a log parameter whose lower bound is 0 starts 3 decades below typical
 
 
@@ -47,6 +52,11 @@ class Coordinate:
         """The screening value of z when the candidate has several coordinates."""
         raise NotImplementedError
 
+    def scan_z(self) -> list[list[float]]:
+        """Points of the global scan over the coordinate's whole range (the off point is
+        evaluated anyway): log-spaced where the scale is log, both signs where signed."""
+        raise NotImplementedError
+
 
 class LinearCoordinate(Coordinate):
     def __init__(self, p: EffectParameter):
@@ -76,6 +86,13 @@ class LinearCoordinate(Coordinate):
 
     def single_probe(self):
         return self.probe_z()[-1] if self.bounds()[0][0] <= -0.5 <= 0.5 <= self.bounds()[0][1] else self.probe_z()[0]
+
+    def scan_z(self, fractions=None):
+        """``fractions`` (default SCAN_FRACTIONS, a factor-2 progression up to 2/3) of the
+        range on each side of off that has room: a parameter off at 0 with a range of 0.6
+        scans 0.05, 0.1, 0.2, 0.4."""
+        lo, hi = self.bounds()[0]
+        return [[side * f] for side in (hi, lo) if abs(side) > 1e-12 for f in (fractions or SCAN_FRACTIONS)]
 
 
 class LogCoordinate(Coordinate):
@@ -109,6 +126,11 @@ class LogCoordinate(Coordinate):
     def single_probe(self):
         return [0.0]
 
+    def scan_z(self):
+        """Evenly spaced decades strictly inside the range."""
+        lo, hi = self.bounds()[0]
+        return [[float(z)] for z in np.linspace(lo, hi, SCAN_POINTS + 2)[1:-1]]
+
 
 class PolarCoordinate(Coordinate):
     """A magnitude and its angle as Cartesian z = (m/step)(cos a, sin a)."""
@@ -137,6 +159,11 @@ class PolarCoordinate(Coordinate):
     def probe_z(self):
         return [[1.0, 0.0], [0.0, 1.0]]
 
+    def scan_z(self):
+        """SCAN_ANGLES angles at the typical magnitude and at 4x it."""
+        angles = 2 * np.pi * np.arange(SCAN_ANGLES) / SCAN_ANGLES
+        return [[r * float(np.cos(a)), r * float(np.sin(a))] for r in (1.0, 4.0) for a in angles]
+
 
 class RigCoordinate(Coordinate):
     def __init__(self, key: str, nominal: float, ratio: float = DEFAULT_RATIO):
@@ -161,6 +188,9 @@ class RigCoordinate(Coordinate):
 
     def single_probe(self):
         return [0.5]
+
+    def scan_z(self):
+        return [[-1.0], [-0.5], [0.5], [1.0]]
 
 
 def effect_coordinates(effect: Effect) -> list[Coordinate]:

@@ -15,6 +15,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
+
 from ..analysis.compare import Comparison, compare
 from ..analysis.residuals import Comparator, analysis_rig
 from ..analysis.severity import DEFAULT_WINDOW
@@ -25,7 +27,8 @@ from ..records import DropRecord
 from ..rig import Rig
 from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
-from ..workers.pool import simulation_pool
+from ..workers.pool import InlineExecutor, simulation_pool
+from .floor import VARIANTS, Floor, build_floor
 from .noise import NoiseModel, noise_model
 
 KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
@@ -44,6 +47,10 @@ class ResidualFunction:
 
     def __call__(self, simulated: DropRecord) -> np.ndarray:
         return self.comparator.residuals(simulated)
+
+    @property
+    def blocks(self):
+        return self.comparator.blocks
 
 
 _RESIDUAL_FUNCTIONS: dict = {}
@@ -69,8 +76,10 @@ class Evaluation:
     failed: str | None = None
 
 
-def model_key(model: ModelSpec) -> str:
-    return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir}, sort_keys=True)
+def model_key(model: ModelSpec, variant: dict | None = None) -> str:
+    """Cache key of a model's simulation (``variant``: a floor.VARIANTS entry, or None)."""
+    return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir,
+                       **({"variant": variant} if variant else {})}, sort_keys=True)
 
 
 def physical_part(model: ModelSpec) -> ModelSpec:
@@ -99,60 +108,83 @@ class Evaluator:
         self._residual = residual_function(record, self.rig, window)
         self.noise: NoiseModel | None = None      # set: fits and scores use whitened residuals
 
-    def objective(self, evaluation: Evaluation) -> np.ndarray:
-        """The residuals a fit minimises: whitened by the noise model when there is one
-        (weighted least squares: each residual counts by how far above noise it is)."""
-        if self.noise is None or evaluation.residuals.size != self.noise.variance.size:
+    def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
+        """The residuals a fit minimises: whitened by ``weights`` (a Floor or NoiseModel;
+        default the evaluator's own) when there is one (weighted least squares: each
+        residual counts by how far above the floor it is)."""
+        weights = self.noise if weights is None else weights
+        if weights is None or evaluation.residuals.size != weights.variance.size:
             return evaluation.residuals
-        return evaluation.residuals / np.sqrt(self.noise.variance)
+        return evaluation.residuals / np.sqrt(weights.variance)
 
-    def score(self, evaluation: Evaluation) -> float:
-        """Whitened error with a noise model, else the metric's error."""
-        return _rms(self.objective(evaluation)) if evaluation.failed is None else float("inf")
+    def score(self, evaluation: Evaluation, weights=None) -> float:
+        """Whitened error with a floor or noise model, else the metric's error."""
+        return _rms(self.objective(evaluation, weights)) if evaluation.failed is None else float("inf")
 
-    def use_noise_of(self, model: ModelSpec) -> NoiseModel:
-        """Estimate the noise model from ``model``'s simulation and use it from now on."""
-        self.noise = noise_model(self.record, self.result_of(model), self.window, self.rig)
+    def floor_of(self, model: ModelSpec, allowance: dict | None = None) -> Floor:
+        """The floor of ``model`` on this record (floor.py): its noise model, its rerun at a
+        tighter tolerance and its nudged twin (simulated side by side); ``allowance``
+        overrides the model's own."""
+        futures = {name: self.submit(model, keep=name == "default", variant=variant)
+                   for name, variant in (("default", None), *VARIANTS.items())}
+        runs = {name: f.result() for name, f in futures.items()}
+        if runs["default"].failed:
+            raise InputError(f"{self.record.path or self.record.name}: the model cannot simulate this record "
+                             f"({runs['default'].failed})")
+        noise = noise_model(self.record, self.result_of(model), self.window, self.rig)
+        reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
+        return build_floor(noise.variance, runs["default"].residuals, reruns["tight"], reruns["nudged"],
+                           self._residual.blocks, allowance if allowance is not None else model.allowance)
+
+    def use_floor_of(self, model: ModelSpec) -> Floor:
+        """Estimate ``model``'s floor and weigh fits and scores by it from now on."""
+        self.noise = self.floor_of(model)
         return self.noise
 
+    @property
+    def inline(self) -> bool:
+        """True when simulations run one at a time in this thread (workers = 1)."""
+        return isinstance(self.pool, InlineExecutor)
+
     # -- simulations ------------------------------------------------------------------
-    def submit(self, model: ModelSpec, keep: bool = False) -> Future:
-        """A future of the Evaluation of ``model`` (cached)."""
-        key = model_key(model)
+    def submit(self, model: ModelSpec, keep: bool = False, variant: dict | None = None) -> Future:
+        """A future of the Evaluation of ``model`` (cached); ``variant``: a floor.VARIANTS
+        entry (a rerun of the same model for its floor)."""
+        key = model_key(model, variant)
         with self._lock:
-            if key in self._futures and not (keep and self._needs_result(key, model)):
+            if key in self._futures and not (keep and self._needs_result(key, model, variant)):
                 return self._futures[key]
         physical = physical_part(model)
-        if physical is not model and model_key(physical) in self._results:
+        if physical is not model and model_key(physical, variant) in self._results:
             future = Future()
-            future.set_result(self._remeasure(model, self._results[model_key(physical)]))
+            future.set_result(self._remeasure(model, self._results[model_key(physical, variant)]))
         elif physical is not model:
             future = Future()
-            base = self.submit(physical, keep=True)
-            base.add_done_callback(lambda f: self._chain(f, model, future))
+            base = self.submit(physical, keep=True, variant=variant)
+            base.add_done_callback(lambda f: self._chain(f, model, future, variant))
         else:
-            future = self._simulate(model, keep)
+            future = self._simulate(model, keep, variant)
         with self._lock:
             self._futures[key] = future
         return future
 
-    def _needs_result(self, key: str, model: ModelSpec) -> bool:
+    def _needs_result(self, key: str, model: ModelSpec, variant=None) -> bool:
         """True when a finished evaluation's simulation is no longer kept."""
         future = self._futures[key]
         if not future.done() or future.exception() is not None or future.result().failed:
             return False
-        return model_key(physical_part(model)) not in self._results
+        return model_key(physical_part(model), variant) not in self._results
 
-    def _chain(self, base_future: Future, model: ModelSpec, future: Future) -> None:
+    def _chain(self, base_future: Future, model: ModelSpec, future: Future, variant=None) -> None:
         try:
             base_future.result()
-            future.set_result(self._remeasure(model, self.kept_result(model)))
+            future.set_result(self._remeasure(model, self.kept_result(model, variant)))
         except BaseException as err:  # noqa: BLE001 - passed on through the future
             future.set_exception(err)
 
-    def _simulate(self, model: ModelSpec, keep: bool) -> Future:
+    def _simulate(self, model: ModelSpec, keep: bool, variant=None) -> Future:
         job = self.pool.submit(evaluation_job, model, self.record, self.rig, self.window, True,
-                               foreign_effects(model.effects))
+                               foreign_effects(model.effects), variant)
         self.simulations += 1
         if self.progress is not None:
             self.progress.total = (self.progress.total or 0) + 1
@@ -166,7 +198,7 @@ class Evaluator:
                 residuals, result = job_future.result()
                 evaluation = Evaluation(model, residuals, _rms(residuals))
                 if result is not None:
-                    self._keep(model, result)
+                    self._keep(model_key(model, variant), result)
             except InputError as err:      # bad input: the caller must hear of it
                 future.set_exception(err)
                 return
@@ -176,16 +208,16 @@ class Evaluator:
         job.add_done_callback(done)
         return future
 
-    def _keep(self, model: ModelSpec, result) -> None:
+    def _keep(self, key: str, result) -> None:
         with self._lock:
-            self._results[model_key(model)] = result
+            self._results[key] = result
             while len(self._results) > KEPT_RESULTS:
                 self._results.popitem(last=False)
 
-    def kept_result(self, model: ModelSpec):
+    def kept_result(self, model: ModelSpec, variant=None):
         """The SimulationResult of ``model``'s physical part if still kept, else None."""
         with self._lock:
-            return self._results.get(model_key(physical_part(model)))
+            return self._results.get(model_key(physical_part(model), variant))
 
     def _failed(self, model, reason) -> Evaluation:
         n = self._residual_length()
@@ -224,13 +256,17 @@ def _rms(values) -> float:
 
 
 # ----- the job a worker runs --------------------------------------------------------------
-def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=()):
+def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=(), variant=None):
     """Simulate ``record``'s scenario with ``model`` (noise-free) and return
     (residual vector, trimmed SimulationResult or None).  Runs in a worker
-    (``rotordrop.workers.pool``), so it is module-level and takes plain arguments."""
+    (``rotordrop.workers.pool``), so it is module-level and takes plain arguments.
+    ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
+    ``tolerance_factor`` scales the adaptive master's tolerance."""
     register_shipped(shipped_effects)
-    scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
-    result = simulate(model, scenario, rate=record.rate)
+    variant = variant or {}
+    scenario = scenario_for(model, record.speed0 + variant.get("speed0_offset", 0.0), record.t_fail, record.t_end)
+    options = {"tolerance": DEFAULT_TOLERANCE * variant["tolerance_factor"]} if "tolerance_factor" in variant else {}
+    result = simulate(model, scenario, rate=record.rate, **options)
     result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
     simulated = result_to_record(result, noise=False, name=f"{record.name}-model")
     residuals = residual_function(record, rig, window)(simulated)   # cached measured side, per worker
