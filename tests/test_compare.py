@@ -233,7 +233,8 @@ def test_compare_command_writes_json_and_report(tmp_path, capsys):
                      "--report", str(tmp_path / "rep")]) == 0
     data = json.loads(out.read_text())
     assert data["record"] == "stiff" and data["error"] < 1e-3   # the right model explains it
-    assert (tmp_path / "rep" / "report.html").is_file()
+    page = (tmp_path / "rep" / "report.html").read_text()
+    assert "Grey band: the floor" in page      # the right model: its floor drawn under its errors
     assert "error" in capsys.readouterr().out
 
 

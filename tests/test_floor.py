@@ -62,6 +62,20 @@ def test_effective_count_follows_the_ar1_formula(rho):
     assert floor.effective_count(series.ravel()) == pytest.approx(expected, rel=0.08)
 
 
+def test_a_coherent_floor_counts_its_stretches_not_its_residuals():
+    """A floor made of the allowance alone (a model-form discrepancy that moves a whole
+    stretch of the drop alike) counts one piece of evidence per coherent stretch: 4
+    trajectory rows + 7 window statistics x 3 thirds + 7 features."""
+    rng = np.random.default_rng(5)
+    zero = np.zeros(N)
+    floor = Floor(np.full(N, 1e-30), zero, zero, allowance_variance(BLOCKS), BLOCKS)
+    assert floor.effective_count(rng.normal(0.0, np.sqrt(floor.variance))) == pytest.approx(4 + 21 + 7, rel=0.01)
+    half = Floor(allowance_variance(BLOCKS), zero, zero, allowance_variance(BLOCKS), BLOCKS)
+    # half noise, half allowance: per block 1 / (0.5^2 / n_b + 0.5^2 / u_b)
+    expected = sum(1.0 / (0.25 / n + 0.25 / u) for n, u in ((400, 4), (70, 21), (7, 7)))
+    assert half.effective_count(rng.normal(0.0, np.sqrt(half.variance))) == pytest.approx(expected, rel=0.1)
+
+
 def test_information_criterion_charges_parameters():
     assert information_criterion(100.0, 1.0, 2) - information_criterion(100.0, 1.0, 1) == pytest.approx(math.log(100))
     assert information_criterion(100.0, 2.0, 0) - information_criterion(100.0, 1.0, 0) == pytest.approx(300.0)

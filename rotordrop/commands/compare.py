@@ -3,16 +3,18 @@
 
 Simulates the record's scenario with the model (default: the rig's baseline model, every
 catalog effect off), compares it with the record and writes the comparison as JSON (CLI
-contract; docs/compare.md).  ``--report DIR`` adds DIR/report.html.
+contract; docs/compare.md).  ``--report DIR`` adds DIR/report.html, with the floor (what a
+correct model would still leave, docs/diagnosis.md) drawn under the error per window.
 """
 from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
 
-from ..analysis.compare import compare, default_model
+from ..analysis.compare import attach_floor, compare, default_model
 from ..analysis.severity import DEFAULT_WINDOW
 from ..errors import InputError
+from ..fitting.evaluator import Evaluator, compare_with
 from ..model_file import read_model
 from ..output.history import add_entry, for_record, read_history
 from ..records import read_record
@@ -49,7 +51,12 @@ def run(args) -> int:
         raise InputError(f"{args.report}: --report must be a folder, this is a file")
     record = read_record(args.record)
     model = _model(args, record)
-    comparison = compare(record, model, window=args.window)
+    if args.report is None:
+        comparison = compare(record, model, window=args.window)
+    else:   # the report draws the floor: the model's reruns go side by side with its run
+        evaluator = Evaluator(record, window=args.window)
+        floor = evaluator.floor_of(model)
+        comparison = attach_floor(compare_with(record, model, evaluator, window=args.window), floor)
     write_json(comparison.to_json(), args.json_out)
     history = None
     if args.model:   # every comparison against a model file is kept beside it

@@ -29,7 +29,7 @@ from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
 from ..workers.pool import InlineExecutor, simulation_pool
 from .floor import VARIANTS, Floor, build_floor
-from .noise import NoiseModel, noise_model
+from .noise import noise_model
 
 KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
 FAILED_RESIDUAL = 10.0       # residual of a simulation that failed (far worse than any fit)
@@ -106,10 +106,10 @@ class Evaluator:
         self._lock = threading.Lock()
         self.simulations = 0
         self._residual = residual_function(record, self.rig, window)
-        self.noise: NoiseModel | None = None      # set: fits and scores use whitened residuals
+        self.noise: Floor | None = None           # set: fits and scores use residuals whitened by it
 
     def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
-        """The residuals a fit minimises: whitened by ``weights`` (a Floor or NoiseModel;
+        """The residuals a fit minimises: whitened by ``weights`` (a Floor;
         default the evaluator's own) when there is one (weighted least squares: each
         residual counts by how far above the floor it is)."""
         weights = self.noise if weights is None else weights
@@ -131,7 +131,7 @@ class Evaluator:
         if runs["default"].failed:
             raise InputError(f"{self.record.path or self.record.name}: the model cannot simulate this record "
                              f"({runs['default'].failed})")
-        noise = noise_model(self.record, self.result_of(model), self.window, self.rig)
+        noise = noise_model(self.record, self.result_of(model), self.window, self.rig, self.pool)
         reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
         return build_floor(noise.variance, runs["default"].residuals, reruns["tight"], reruns["nudged"],
                            self._residual.blocks, allowance if allowance is not None else model.allowance)
@@ -273,10 +273,11 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
     return residuals, (result if keep_result else None)
 
 
-def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None) -> Comparison:
+def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None,
+                 window: float = DEFAULT_WINDOW) -> Comparison:
     """compare(record, model), re-using the evaluator's kept simulation when it has one."""
     result = evaluator.kept_result(model) if evaluator is not None else None
     if result is None:
-        return compare(record, model)
+        return compare(record, model, window=window)
     simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model")
-    return compare(record, model, simulated=simulated)
+    return compare(record, model, simulated=simulated, window=window)

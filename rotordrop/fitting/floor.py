@@ -4,7 +4,7 @@
 A model with the right physics and the right parameters does not reproduce a record
 exactly.  Per residual, four independent parts add up in variance:
 
-- ``noise``: the record's measurement noise (``calibrate.NoiseModel``: the model's own
+- ``noise``: the record's measurement noise (``fitting.noise.NoiseModel``: the model's own
   simulation re-measured with the record's noise);
 - ``numerical``: the simulation's own error, estimated as the change when the master's
   tolerance is tightened by ``TIGHTER`` (a rerun of the same model);
@@ -41,6 +41,8 @@ TIGHTER = 0.25               # the numerical-error rerun uses the master toleran
 SPEED_NUDGE = 1e-3           # rad/s added to the speed at t_fail for the predictability twin
 SMOOTH_SAMPLES = 51          # trajectory samples averaged (2.5 ms at 20 kHz)
 SMOOTH_WINDOWS = 7           # windows averaged (35 ms at 5 ms windows)
+COHERENT_SPANS = 3           # a discrepancy acts alike over a third of the record (fall and
+                             # first impacts, bouncing, rest): evidence units per window statistic
 VARIANTS = {"tight": {"tolerance_factor": TIGHTER}, "nudged": {"speed0_offset": SPEED_NUDGE}}
 
 
@@ -107,10 +109,15 @@ class Floor:
         return float(math.sqrt(np.mean(self.variance)))
 
     def effective_count(self, residuals) -> float:
-        """Effective number of independent residuals in floor units: per block, n (1 - rho)
-        / (1 + rho) with rho the lag-1 autocorrelation along time (the AR(1) effective
-        sample size), so that smooth, correlated misfits are not counted as many pieces of
-        evidence."""
+        """Effective number of independent pieces of evidence in ``residuals`` (floor units).
+
+        Per block, the floor's variance has a white part (the noise, share f) and parts
+        that are coherent over long stretches (numerical error, predictability, allowance):
+        a model-form discrepancy moves a whole phase of the drop the same way.  The white
+        part counts n (1 - rho) / (1 + rho) residuals (the AR(1) effective sample size, rho
+        the lag-1 autocorrelation along time); the coherent part counts one unit per
+        coherent stretch (``coherent_units``).  They combine as the variance of a mean
+        does: n_eff = 1 / (f^2 / n_white + (1 - f)^2 / n_coherent)."""
         z = np.asarray(residuals, float) / np.sqrt(self.variance)
         total = 0.0
         for b in self.blocks:
@@ -120,7 +127,10 @@ class Floor:
                 continue
             series = part.reshape(b.rows, -1) if b.along_time_axis else part.reshape(-1, b.rows).T
             rho = _lag1(series)
-            total += part.size * (1.0 - rho) / (1.0 + rho)
+            white = part.size * (1.0 - rho) / (1.0 + rho)
+            share = float(np.mean(self.noise[b.start:b.stop] / self.variance[b.start:b.stop]))
+            coherent = coherent_units(b)
+            total += 1.0 / (share ** 2 / white + (1.0 - share) ** 2 / coherent)
         return max(total, 1.0)
 
     def remaining(self, residuals) -> dict:
@@ -142,6 +152,18 @@ class Floor:
         excess = np.maximum(r ** 2 / self.variance - 1.0, 0.0)
         total = float(np.sum(excess))
         return {name: float(np.sum(excess[idx]) / total) if total else 0.0 for name, idx in labels.items()}
+
+
+def coherent_units(block: Block) -> int:
+    """Stretches of ``block`` over which a model-form discrepancy is taken as coherent: the
+    early trajectory's rows each over its whole span; each window statistic over
+    COHERENT_SPANS stretches of the record; each feature alone."""
+    if block.name == "trajectory":
+        return block.rows
+    if block.name == "windows":
+        windows = (block.stop - block.start) // block.rows
+        return block.rows * min(COHERENT_SPANS, max(windows, 1))
+    return block.stop - block.start
 
 
 def _lag1(series: np.ndarray) -> float:

@@ -13,7 +13,8 @@ from ..records import DropRecord
 from ..simulation import result_to_record
 from ..simulation.measurement import measure
 
-NOISE_SEEDS = tuple(range(101, 109))   # re-measurements for the noise model
+NOISE_SEEDS = tuple(range(101, 109))   # re-measurements for the noise model ...
+NOISE_JOBS = 2                         # ... in this many jobs when a pool takes them
 
 
 # ----- noise: what a perfect model would still show ----------------------------------------------------------------------
@@ -43,17 +44,30 @@ class NoiseModel:
         return float(np.sqrt(np.mean(residuals ** 2 / self.variance)))
 
 
-def noise_model(record: DropRecord, result, window: float = DEFAULT_WINDOW, rig=None) -> NoiseModel:
+def noise_model(record: DropRecord, result, window: float = DEFAULT_WINDOW, rig=None, pool=None) -> NoiseModel:
     """Re-measure ``result`` (a noise-free simulation) with the record's noise, estimated
-    from its samples, NOISE_SEEDS times, and compare each with the noise-free record."""
+    from its samples, NOISE_SEEDS times, and compare each with the noise-free record.
+    ``pool``: an Executor that takes the re-measurements in NOISE_JOBS jobs (each costs a
+    denoising of both records, ~1 s), so they do not hold up the calling thread."""
     position, speed = record_noise(record)
-    clean = result_to_record(result, noise=False, name="noise-free")
     rig = rig or result.model.load_rig()
-    rows = np.array([residual_vector(_remeasure_with_noise(result, position, speed, seed), clean, window, rig)
-                     for seed in NOISE_SEEDS])
+    if pool is None:
+        rows = noise_rows(result, position, speed, NOISE_SEEDS, window, rig)
+    else:
+        jobs = [pool.submit(noise_rows, result, position, speed, NOISE_SEEDS[k::NOISE_JOBS], window, rig)
+                for k in range(NOISE_JOBS)]
+        rows = np.concatenate([job.result() for job in jobs])
     mean_square = np.mean(rows ** 2, axis=0)
     variance = mean_square + 0.25 * max(float(np.median(mean_square)), 1e-18)
     return NoiseModel(variance, float(np.sqrt(np.mean(mean_square))))
+
+
+def noise_rows(result, position: float, speed: float, seeds, window: float, rig) -> np.ndarray:
+    """Residual vectors of ``result`` re-measured with noise (one row per seed) against
+    the noise-free record.  Module-level: it runs in the workers."""
+    clean = result_to_record(result, noise=False, name="noise-free")
+    return np.array([residual_vector(_remeasure_with_noise(result, position, speed, seed), clean, window, rig)
+                     for seed in seeds])
 
 
 def _remeasure_with_noise(result, position, speed, seed):

@@ -140,9 +140,10 @@ def plot_window_error(cmp) -> str:
         # the floor: what a correct model would still leave in each window (noise,
         # numerical error, predictability, model-form allowance; docs/diagnosis.md)
         edges = np.array([w["t0"] for w in cmp.windows] + [cmp.windows[-1]["t1"]])
-        ax.stairs([w["floor"] for w in cmp.windows], edges, fill=True, color="#999999", alpha=0.35,
-                  label="floor (a correct model)", zorder=3)
-        handles.append(plt.Rectangle((0, 0), 1, 1, color="#999999", alpha=0.35))
+        floor = [w["floor"] for w in cmp.windows]
+        ax.stairs(floor, edges, fill=True, color="#444444", alpha=0.35, zorder=3)
+        ax.stairs(floor, edges, color="#222222", lw=1.0, zorder=4)
+        handles.append(plt.Rectangle((0, 0), 1, 1, color="#444444", alpha=0.35))
         labels.append("floor: a correct model")
         ax.legend(handles, labels, fontsize=8, ncol=5, loc="upper right")
     ax.axhline(cmp.error, color="k", ls="--", lw=0.8)
