@@ -1,0 +1,107 @@
+"""Compile and pack the native backup-bearing and AMB FMUs (FMI 2.0 co-simulation).
+
+Each FMU holds:
+
+* ``modelDescription.xml``, generated from the Python face's port table (ports.py);
+* ``sources/``: the C sources with the generated ``model_ports.h``/``model_ports.c``,
+  listed in ``<SourceFiles>``, so any tool (or ``fmpy compile``) can build it for
+  another platform; the FMI 2.0 headers come from that tool, as the standard expects;
+* ``binaries/linux64/<modelIdentifier>.so`` (gcc), and ``binaries/win64/...dll`` when
+  the mingw-w64 cross compiler ``x86_64-w64-mingw32-gcc`` is on PATH.
+
+The binaries depend on libc and libm only (no Python).  ``-ffp-contract=off`` keeps the
+compiler from fusing multiply-adds, so the arithmetic is the Python model's, operation
+for operation, on every platform.
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import tempfile
+import zipfile
+from pathlib import Path
+
+from .ports import NATIVE_KINDS, model_description, native_guid, sources, write_sources
+
+LINUX_COMPILER = "gcc"
+WINDOWS_COMPILER = "x86_64-w64-mingw32-gcc"
+C_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wno-unused-parameter")
+PLATFORMS = {  # FMI platform folder: (compiler, binary suffix, extra flags)
+    "linux64": (LINUX_COMPILER, ".so", ("-fPIC", "-fvisibility=hidden")),
+    "win64": (WINDOWS_COMPILER, ".dll", ("-static-libgcc",)),
+}
+
+
+class NativeBuildError(RuntimeError):
+    """A native FMU cannot be built here (the message says why)."""
+
+
+def fmi2_headers() -> Path:
+    from fmus.loader import LoaderUnavailable, fmi2_header_folder
+    try:
+        return fmi2_header_folder()
+    except LoaderUnavailable as err:
+        raise NativeBuildError(f"no FMI 2.0 headers to compile against: {err}") from None
+
+
+def available_platforms() -> list[str]:
+    """linux64 always (it needs gcc); win64 where the mingw-w64 cross compiler is."""
+    if shutil.which(LINUX_COMPILER) is None:
+        raise NativeBuildError(f"no C compiler ({LINUX_COMPILER}) on PATH: the native FMUs need one to build")
+    return [p for p in PLATFORMS if shutil.which(PLATFORMS[p][0])]
+
+
+def compile_sources(kind: str, source_dir: Path, target: Path, platform: str = "linux64",
+                    export_all: bool = False) -> Path:
+    """Compile a kind's sources in source_dir into the shared library target.
+    ``export_all``: export every function (for tests calling the physics via ctypes)."""
+    compiler, _, extra = PLATFORMS[platform]
+    if export_all:
+        extra = tuple(f for f in extra if f != "-fvisibility=hidden")
+    command = [compiler, "-shared", *C_FLAGS, *extra, f"-I{source_dir}", f"-I{fmi2_headers()}",
+               *(str(source_dir / name) for name in sources(kind)), "-o", str(target), "-lm"]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise NativeBuildError(f"{compiler} failed on the {kind} sources:\n{done.stderr.strip()}")
+    return target
+
+
+def compile_test_library(kind: str, out_dir: str | Path) -> Path:
+    """A linux64 library of a kind's sources with every function exported (ctypes tests)."""
+    out_dir = Path(out_dir)
+    source_dir = write_sources(kind, out_dir / f"{kind}_sources", native_guid(kind))
+    return compile_sources(kind, source_dir, out_dir / f"lib{kind}_native.so", export_all=True)
+
+
+def build_native_fmu(kind: str, destination: str | Path, platforms: list[str] | None = None) -> Path:
+    """Write the native FMU of ``kind`` (backup_bearing or amb) to destination."""
+    destination = Path(destination)
+    platforms = available_platforms() if platforms is None else platforms
+    guid = native_guid(kind)
+    with tempfile.TemporaryDirectory(prefix=f"rotordrop_native_{kind}_") as tmp:
+        tmp = Path(tmp)
+        source_dir = write_sources(kind, tmp / "sources", guid)
+        identifier = f"rotordrop_{kind}"
+        binaries = {}
+        for platform in platforms:
+            suffix = PLATFORMS[platform][1]
+            binary = compile_sources(kind, source_dir, tmp / f"{platform}{suffix}", platform)
+            binaries[f"binaries/{platform}/{identifier}{suffix}"] = binary
+        partial = destination.with_suffix(".fmu.partial")
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
+            fmu.writestr("modelDescription.xml", model_description(kind, guid))
+            for name, binary in binaries.items():
+                fmu.write(binary, name)
+            for source in sorted(source_dir.iterdir()):
+                fmu.write(source, f"sources/{source.name}")
+        os.replace(partial, destination)   # never leave a half-written FMU behind
+    return destination
+
+
+def build_native_fmus(out_dir: str | Path) -> dict[str, Path]:
+    """Write backup_bearing.fmu and amb.fmu (native) into out_dir; return their paths."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    platforms = available_platforms()
+    return {kind: build_native_fmu(kind, out_dir / f"{kind}.fmu", platforms) for kind in NATIVE_KINDS}

@@ -1,0 +1,120 @@
+/* Backup-bearing physics: see bearing_model.h.  Each function names the Python method
+ * of fmus/backup_bearing/model.py it ports; tests/test_native_bearing_functions.py holds
+ * them to it at random states. */
+#include "bearing_model.h"
+
+#include <math.h>
+#include <string.h>
+
+static double bore_radius(const BearingParameters* p) { return p->journal_radius + p->clearance; }
+
+/* BackupBearing.equilibrium_state: static equilibrium under gravity, no contact */
+void bearing_equilibrium(const BearingParameters* p, double state[N_PHYSICAL])
+{
+    const double mount_y = p->anchor_y - (p->inner_mass + p->mount_mass) * p->gravity / p->mount_stiffness;
+    const double race_y = mount_y - p->inner_mass * p->gravity / p->bearing_stiffness;
+    memset(state, 0, sizeof(double) * N_PHYSICAL);
+    state[XB] = state[XM] = p->anchor_x;
+    state[YB] = race_y;
+    state[YM] = mount_y;
+}
+
+/* BackupBearing._prepare's tolerance vector: race and mount positions by the load-cell
+ * force they make, the journal proxy by the clearance, velocities by each subsystem's
+ * natural frequency; the impulses are not controlled (inf).  All scale with rtol. */
+void bearing_tolerances(const BearingParameters* p, double rtol, double atol[N_STEP_STATES])
+{
+    const double scale = rtol / DEFAULT_RTOL;
+    const double race_tol = scale * MOUNT_FORCE_TOLERANCE / p->mount_stiffness;
+    const double journal_tol = scale * 1e-4 * p->clearance;
+    const double race_rate = sqrt(p->bearing_stiffness / p->inner_mass);
+    const double mount_rate = sqrt((p->bearing_stiffness + p->mount_stiffness) / p->mount_mass);
+    const double contact_rate = sqrt(p->contact_stiffness / fmax(p->inner_mass, 1e-12));
+    atol[XB] = atol[YB] = atol[XM] = atol[YM] = race_tol;
+    atol[VXB] = atol[VYB] = race_tol * race_rate;
+    atol[VXM] = atol[VYM] = race_tol * mount_rate;
+    atol[WB] = 1e-3;   /* rad/s, absolute (as in the Python) */
+    atol[XJ] = atol[YJ] = journal_tol;
+    atol[VXJ] = atol[VYJ] = journal_tol * contact_rate;
+    atol[IX] = atol[IY] = atol[IT] = INFINITY;
+}
+
+void bearing_init(Bearing* bearing, const BearingParameters* p, double rtol)
+{
+    memset(bearing, 0, sizeof *bearing);
+    bearing->p = *p;
+    bearing->rtol = rtol;
+    bearing_tolerances(p, rtol, bearing->atol);
+    bearing_equilibrium(p, bearing->state);
+    bearing->next_internal_step = FIRST_INTERNAL_STEP;
+}
+
+/* BackupBearing.contact: the normal law of physics.md section 3 and the friction of
+ * contact_friction (section 4); state holds at least the 9 bearing states */
+Contact bearing_contact(const BearingParameters* p, const double* state, double journal_x, double journal_y,
+                        double journal_vx, double journal_vy, double spin)
+{
+    Contact c = {0};
+    const double dx = journal_x - state[XB], dy = journal_y - state[YB];
+    const double distance = hypot(dx, dy);
+    c.gap = p->clearance - distance;
+    if (c.gap >= 0.0) return c;
+    const double nx = dx / distance, ny = dy / distance;
+    const double dvx = journal_vx - state[VXB], dvy = journal_vy - state[VYB];
+    const double normal = p->contact_stiffness * (-c.gap) + p->contact_damping * (dvx * nx + dvy * ny);
+    if (normal <= 0.0) return c;
+    const double tx = -ny, ty = nx;
+    const double slip = dvx * tx + dvy * ty + spin * p->journal_radius - state[WB] * bore_radius(p);
+    const double friction = -p->friction_coefficient * normal * tanh(slip / FRICTION_SLIP_SCALE);
+    c.normal_force = normal;
+    c.force_x = -normal * nx + friction * tx;
+    c.force_y = -normal * ny + friction * ty;
+    c.torque = p->journal_radius * friction;
+    c.slip = slip;
+    return c;
+}
+
+/* BackupBearing.race_derivatives: the 9 bearing states' rates for a given contact */
+void bearing_race_derivatives(const BearingParameters* p, const double* y, const Contact* c, double out[N_PHYSICAL])
+{
+    const double race_fx = -c->force_x, race_fy = -c->force_y;
+    const double race_torque = -bore_radius(p) / p->journal_radius * c->torque;
+    const double bx = p->bearing_stiffness * (y[XB] - y[XM]) + p->bearing_damping * (y[VXB] - y[VXM]);
+    const double by = p->bearing_stiffness * (y[YB] - y[YM]) + p->bearing_damping * (y[VYB] - y[VYM]);
+    const double mx = p->mount_stiffness * (y[XM] - p->anchor_x) + p->mount_damping * y[VXM];
+    const double my = p->mount_stiffness * (y[YM] - p->anchor_y) + p->mount_damping * y[VYM];
+    const double drag = p->inner_race_drag_torque * tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
+                        + p->inner_race_viscous_drag * y[WB];
+    out[XB] = y[VXB];
+    out[YB] = y[VYB];
+    out[VXB] = (race_fx - bx) / p->inner_mass;
+    out[VYB] = (race_fy - by) / p->inner_mass - p->gravity;
+    out[XM] = y[VXM];
+    out[YM] = y[VYM];
+    out[VXM] = (bx - mx) / p->mount_mass;
+    out[VYM] = (by - my) / p->mount_mass - p->gravity;
+    out[WB] = (race_torque - drag) / p->inner_race_inertia;
+}
+
+static int reacts_to_force(double effective_mass) { return effective_mass > 0.0 && isfinite(effective_mass); }
+
+/* BackupBearing._step_rhs: bearing, journal proxy (its prediction, corrected through the
+ * effective mass by the change of the contact force since the step start) and impulses */
+void bearing_step_rhs(const BearingParameters* p, const double y[N_STEP_STATES], const JournalPrediction* prediction,
+                      double force0_x, double force0_y, double out[N_STEP_STATES])
+{
+    const Contact c = bearing_contact(p, y, y[XJ], y[YJ], y[VXJ], y[VYJ], prediction->spin);
+    double journal_ax = prediction->ax, journal_ay = prediction->ay;
+    if (reacts_to_force(prediction->effective_mass)) {
+        journal_ax += (c.force_x - force0_x) / prediction->effective_mass;
+        journal_ay += (c.force_y - force0_y) / prediction->effective_mass;
+    }
+    bearing_race_derivatives(p, y, &c, out);
+    out[XJ] = y[VXJ];
+    out[YJ] = y[VYJ];
+    out[VXJ] = journal_ax;
+    out[VYJ] = journal_ay;
+    out[IX] = c.force_x;
+    out[IY] = c.force_y;
+    out[IT] = c.torque;
+}

@@ -1,0 +1,98 @@
+/* Backup-bearing physics, a C port of fmus/backup_bearing/model.py (the source of truth:
+ * same equations, same operation order where it matters for round-off).
+ *
+ *   journal --contact (k_c, c_c, mu)--> inner race m_b --(k_b, c_b)--> mount m_mt --(k_mt, c_mt)--> anchor o
+ *
+ * SI units throughout; x horizontal, y up (gravity along -y), spin positive about +z.
+ * Everything here is a plain function of plain structs, so the FMU state stays a plain
+ * struct and tests can call each function through ctypes. */
+#ifndef ROTORDROP_BEARING_MODEL_H
+#define ROTORDROP_BEARING_MODEL_H
+
+#include "ros2.h"
+
+#define FRICTION_SLIP_SCALE 1e-3   /* m/s, regularisation of Coulomb friction (physics.md) */
+#define RACE_DRAG_SPIN_SCALE 0.1   /* rad/s, regularisation of the race's Coulomb drag */
+#define MOUNT_FORCE_TOLERANCE 0.5  /* N: load-cell accuracy asked at DEFAULT_RTOL */
+#define DEFAULT_RTOL 1e-4
+#define FIRST_INTERNAL_STEP 1e-5   /* s, the integrator's first proposal */
+
+/* state layout: inner race (0-3), mount (4-7), race spin (8), journal proxy (9-12),
+ * impulses (13-15); the journal and impulses live only inside one step */
+enum { XB, YB, VXB, VYB, XM, YM, VXM, VYM, WB, XJ, YJ, VXJ, VYJ, IX, IY, IT, N_STEP_STATES };
+#define N_PHYSICAL 9
+
+typedef struct {
+    double clearance;               /* radial clearance R_airgap, m */
+    double journal_radius;          /* R_j, m */
+    double contact_stiffness;       /* k_c, N/m */
+    double contact_damping;         /* c_c, N s/m */
+    double inner_mass;              /* m_b, kg */
+    double bearing_stiffness;       /* k_b, N/m */
+    double bearing_damping;         /* c_b, N s/m */
+    double mount_mass;              /* m_mt, kg */
+    double mount_stiffness;         /* k_mt, N/m */
+    double mount_damping;           /* c_mt, N s/m */
+    double inner_race_inertia;      /* J_ir, kg m^2 */
+    double inner_race_drag_torque;  /* T_d, N m */
+    double inner_race_viscous_drag; /* b_ir, N m s */
+    double friction_coefficient;    /* mu, 1 (0: contact_friction off) */
+    double anchor_x;                /* housing anchor o, m (bb_offset) */
+    double anchor_y;
+    double gravity;                 /* m/s^2 */
+} BearingParameters;
+
+/* instantaneous contact quantities: forces on the rotor / journal */
+typedef struct {
+    double gap;           /* clearance - |r_j - r_b|, m (negative: penetration) */
+    double normal_force;  /* F_n >= 0, N */
+    double force_x;       /* N */
+    double force_y;
+    double torque;        /* friction torque on the rotor spin, N m */
+    double slip;          /* m/s */
+} Contact;
+
+/* the journal's motion over the coming step as the host predicts it at its start */
+typedef struct {
+    double x, y;            /* m */
+    double vx, vy;          /* m/s */
+    double ax, ay;          /* m/s^2 */
+    double spin;            /* rad/s */
+    double effective_mass;  /* kg; > 0 lets the contact force act on the prediction */
+} JournalPrediction;
+
+/* one bearing's complete state, a plain struct: copying it saves the bearing */
+typedef struct {
+    BearingParameters p;
+    double rtol;                     /* relative tolerance of the integrator */
+    double atol[N_STEP_STATES];      /* absolute tolerances (inf: not controlled) */
+    double state[N_PHYSICAL];        /* x_b, y_b, vx_b, vy_b, x_m, y_m, vx_m, vy_m, omega_b */
+    double next_internal_step;       /* s, the error control's proposal */
+} Bearing;
+
+typedef struct {
+    double mean_force_x, mean_force_y;  /* N, impulse / h */
+    double mean_torque;                 /* N m */
+    Contact end_contact;                /* at the step end */
+    double min_gap;                     /* m */
+    double predicted_x, predicted_y;    /* m, journal prediction at the step end */
+} BearingStepResult;
+
+void bearing_init(Bearing* bearing, const BearingParameters* p, double rtol);
+void bearing_equilibrium(const BearingParameters* p, double state[N_PHYSICAL]);
+void bearing_tolerances(const BearingParameters* p, double rtol, double atol[N_STEP_STATES]);
+Contact bearing_contact(const BearingParameters* p, const double* state, double journal_x, double journal_y,
+                        double journal_vx, double journal_vy, double spin);
+void bearing_race_derivatives(const BearingParameters* p, const double* y, const Contact* c, double out[N_PHYSICAL]);
+void bearing_step_rhs(const BearingParameters* p, const double y[N_STEP_STATES], const JournalPrediction* prediction,
+                      double force0_x, double force0_y, double out[N_STEP_STATES]);
+int bearing_contact_jacobian(const BearingParameters* p, const double y[N_STEP_STATES], double spin,
+                             double block[3][5]);
+void bearing_step_jacobian(const BearingParameters* p, const double y[N_STEP_STATES],
+                           const JournalPrediction* prediction, double jac[N_STEP_STATES * N_STEP_STATES]);
+int bearing_step(Bearing* bearing, double h, const JournalPrediction* prediction, BearingStepResult* result,
+                 Ros2Stats* stats, char* why, int why_size);
+void bearing_mount_force(const Bearing* bearing, double* force_x, double* force_y);
+double bearing_energy(const Bearing* bearing, int with_journal, double journal_x, double journal_y);
+
+#endif

@@ -1,0 +1,32 @@
+/* ROS2, the 2-stage L-stable Rosenbrock W-method of fmus/stiff_integrator.py, in C:
+ * same coefficients, error filter, weighted max norm and step-size control, so that a
+ * native bearing takes the same internal steps as the Python one. */
+#ifndef ROTORDROP_ROS2_H
+#define ROTORDROP_ROS2_H
+
+#define ROS2_MAX_N 16
+
+typedef struct {
+    long steps;     /* accepted internal steps */
+    long rejected;  /* rejected internal steps */
+} Ros2Stats;
+
+typedef struct {
+    int n;                                                  /* number of states, <= ROS2_MAX_N */
+    void (*rhs)(void* context, const double* y, double* dydt);
+    /* the Jacobian to use at y (n x n, row-major); it may be a lagged one */
+    const double* (*jacobian)(void* context, const double* y);
+    void* context;
+} Ros2System;
+
+/* Integrate y' = rhs(y) over duration from y (overwritten with the end value).  h_first:
+ * first step to try (s); *h_next: the proposal for the next call.  Returns 0, or -1 with
+ * the reason in why (step below h_min, singular iteration matrix). */
+int ros2_integrate(const Ros2System* system, double* y, double duration, double h_first, double rtol,
+                   const double* atol, double h_min, double* h_next, Ros2Stats* stats, char* why, int why_size);
+
+/* LU with partial pivoting of an n x n row-major matrix, in place; 0, or -1 if singular */
+int lu_factor(double* a, int n, int* pivots);
+void lu_solve(const double* lu, int n, const int* pivots, double* b);
+
+#endif
