@@ -1,5 +1,6 @@
 """rotordrop build-fmus --out DIR: write rotor.fmu, backup_bearing.fmu, amb.fmu and the
-system's SSP (drop.ssp) into DIR."""
+system's SSP (drop.ssp) into DIR.  With --native the bearing and AMB FMUs are compiled C
+(fmus/native), for hosts without Python; the rotor stays the Python FMU."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,6 +10,8 @@ def add_parser(sub):
     p = sub.add_parser("build-fmus", help="build the three FMUs and the SSP of the drop system")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--rig", default="reference", help="rig whose values the SSP's parameters take")
+    p.add_argument("--native", action="store_true",
+                   help="compiled C backup_bearing.fmu and amb.fmu (no Python needed to run them); Python rotor.fmu")
     p.set_defaults(run=run)
 
 
@@ -20,7 +23,7 @@ def run(args) -> int:
 
     from ..model_file import ModelSpec
     out = Path(args.out)
-    paths = build_fmus(out)
+    paths = _build_native(out) if args.native else build_fmus(out)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     from orchestrator.ssp import write_ssp
@@ -28,3 +31,11 @@ def run(args) -> int:
     ssp = write_ssp(drop_system(model, paths), out / "drop.ssp")
     print(f"system: {ssp}")
     return 0
+
+
+def _build_native(out: Path) -> dict:
+    from fmus.native.build import NativeBuildError, build_mixed_fmus
+    try:
+        return build_mixed_fmus(out)
+    except NativeBuildError as err:
+        raise RuntimeError(f"build-fmus --native: {err}") from None

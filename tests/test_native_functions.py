@@ -1,0 +1,168 @@
+"""The native physics (fmus/native/c) held to the Python models, function by function,
+through ctypes: the contact law, the step's right-hand side and Jacobian at 10^4 random
+states (no contact, contact with F_n <= 0, in contact; friction on and off; effective
+mass on and off), the AMB force law, and whole bearing steps with their step counts."""
+from __future__ import annotations
+
+import ctypes
+import math
+
+import numpy as np
+import pytest
+
+from fmus.amb.model import Amb, AmbParameters, RotorMotion
+from fmus.backup_bearing.model import (VXJ, VYJ, XB, XJ, YB, YJ, BackupBearing, BackupBearingParameters,
+                                       JournalPrediction)
+from tests.native_bindings import AmbParameters as CAmbParameters
+from tests.native_bindings import NativeBearing, Parameters, Prediction
+from tests.native_bindings import RotorMotion as CRotorMotion
+from tests.native_fixtures import native_amb_lib, native_bearing_lib  # noqa: F401 - fixtures
+
+RTOL = 1e-12
+SAMPLES = 10_000
+CONTACT_FIELDS = ("gap", "normal_force", "force_x", "force_y", "torque", "slip")
+# spread of the random states about the bearing's equilibrium: race and mount positions
+# (m), velocities (m/s), race spin (rad/s)
+STATE_SPREAD = np.array([1e-5, 1e-5, 0.1, 0.1, 1e-6, 1e-6, 0.05, 0.05, 300.0])
+
+
+def random_states(model: BackupBearing, rng, n: int):
+    """(16-state vector, prediction, contact force at the step start) samples: the journal
+    at 0.8 to 1.15 clearances from the race, so a third lands in contact, and with fast
+    enough velocities that the contact damper often pulls (F_n <= 0)."""
+    p = model.params
+    for k in range(n):
+        y = np.zeros(16)
+        y[:9] = model.state + rng.normal(size=9) * STATE_SPREAD
+        radius, angle = p.clearance * rng.uniform(0.8, 1.15), rng.uniform(0.0, 2 * math.pi)
+        y[XJ], y[YJ] = y[XB] + radius * math.cos(angle), y[YB] + radius * math.sin(angle)
+        y[VXJ], y[VYJ] = rng.normal(size=2) * 0.5
+        prediction = JournalPrediction(y[XJ], y[YJ], y[VXJ], y[VYJ], *(rng.normal(size=2) * 100.0),
+                                       spin=rng.uniform(-1100.0, 1100.0), effective_mass=(0.0, 2.5)[k % 2])
+        yield y, prediction, tuple(rng.normal(size=2) * 100.0)
+
+
+def relative_error(native: np.ndarray, python: np.ndarray, scale: np.ndarray | None = None) -> float:
+    scale = np.abs(python) if scale is None else scale
+    error = np.abs(native - python)
+    return float(np.max(np.where(error == 0.0, 0.0, error / np.maximum(scale, 1e-300))))
+
+
+@pytest.fixture(scope="module", params=[0.0, 0.15], ids=["no_friction", "friction"])
+def sampled(request, native_bearing_lib):
+    """Python and native contact, RHS and Jacobian at SAMPLES random states."""
+    params = BackupBearingParameters(friction_coefficient=request.param)
+    model, c_params, lib = BackupBearing(params), Parameters.of(params), native_bearing_lib
+    out = {"kind": [], "contact": ([], []), "slip_scale": [], "rhs": ([], []), "jacobian": ([], []),
+           "params": params}
+    for y, prediction, force0 in random_states(model, np.random.default_rng(11), SAMPLES):
+        c_prediction = Prediction.of(prediction)
+        contact = model.contact(y, y[XJ], y[YJ], y[VXJ], y[VYJ], prediction.spin)
+        native = lib.bearing_contact(ctypes.byref(c_params), y, y[XJ], y[YJ], y[VXJ], y[VYJ], prediction.spin)
+        out["kind"].append("free" if contact.gap >= 0 else "pulling" if contact.normal_force == 0 else "pressing")
+        out["contact"][0].append([getattr(contact, f) for f in CONTACT_FIELDS])
+        out["contact"][1].append([getattr(native, f) for f in CONTACT_FIELDS])
+        # the slip is a difference of terms: its round-off is relative to theirs
+        out["slip_scale"].append(np.sum(np.abs(y[VXJ:VYJ + 1] - y[2:4])) + abs(prediction.spin * params.journal_radius)
+                                 + abs(y[8] * params.bore_radius))
+        rhs = np.zeros(16)
+        lib.bearing_step_rhs(ctypes.byref(c_params), y, ctypes.byref(c_prediction), force0[0], force0[1], rhs)
+        out["rhs"][0].append(model._step_rhs(y, prediction, force0))
+        out["rhs"][1].append(rhs)
+        jacobian = np.zeros(256)
+        lib.bearing_step_jacobian(ctypes.byref(c_params), y, ctypes.byref(c_prediction), jacobian)
+        out["jacobian"][0].append(model._step_jacobian(y, prediction).ravel())
+        out["jacobian"][1].append(jacobian)
+    for key in ("contact", "rhs", "jacobian"):
+        out[key] = tuple(np.array(a) for a in out[key])
+    out["kind"] = np.array(out["kind"])
+    return out
+
+
+def test_the_samples_cover_every_contact_case(sampled):
+    kinds = sampled["kind"]
+    for kind in ("free", "pulling", "pressing"):
+        assert np.sum(kinds == kind) > 1000, (kind, np.unique(kinds, return_counts=True))
+
+
+def test_contact_law_matches_python(sampled):
+    python, native = sampled["contact"]
+    fields = list(CONTACT_FIELDS)
+    # the gap is clearance - distance: its round-off is relative to the clearance
+    gap = fields.index("gap")
+    assert relative_error(native[:, gap], python[:, gap], np.full(len(python), sampled["params"].clearance)) < RTOL
+    slip = fields.index("slip")
+    assert relative_error(native[:, slip], python[:, slip], np.array(sampled["slip_scale"])) < RTOL
+    for name in ("normal_force", "force_x", "force_y", "torque"):
+        k = fields.index(name)
+        assert relative_error(native[:, k], python[:, k]) < RTOL, name
+    free = sampled["kind"] != "pressing"
+    assert np.all(native[free][:, 1:5] == 0.0)          # no force without compression
+    pressing = ~free
+    assert np.all(native[pressing][:, 1] > 0.0)
+    if sampled["params"].friction_coefficient == 0.0:
+        assert np.all(native[:, fields.index("torque")] == 0.0)
+    else:
+        assert np.mean(native[pressing][:, fields.index("torque")] != 0.0) > 0.99
+
+
+def test_step_rhs_matches_python(sampled):
+    python, native = sampled["rhs"]
+    assert relative_error(native, python) < RTOL
+
+
+def test_step_jacobian_matches_python(sampled):
+    python, native = sampled["jacobian"]
+    assert relative_error(native, python) < RTOL
+    # with the effective mass on, the journal rows see the contact (odd samples)
+    pressing = sampled["kind"] == "pressing"
+    journal_row = 11 * 16 + 9   # d(ax_j)/d(x_j)
+    with_mass = pressing & (np.arange(SAMPLES) % 2 == 1)
+    without_mass = np.arange(SAMPLES) % 2 == 0
+    assert np.all(native[with_mass, journal_row] != 0.0) and np.all(native[without_mass, journal_row] == 0.0)
+
+
+@pytest.mark.parametrize("mu, effective_mass", [(0.0, 0.0), (0.15, 0.0), (0.0, 2.5), (0.15, 2.5)])
+def test_bearing_steps_match_python_with_the_same_internal_steps(native_bearing_lib, mu, effective_mass):
+    # a journal pressed 12 um into the race and whirling: contact all along, friction
+    # spins the race up; steps of 10 to 80 us
+    params = BackupBearingParameters(friction_coefficient=mu)
+    python, native = BackupBearing(params), NativeBearing(native_bearing_lib, params, 1e-4)
+    rng = np.random.default_rng(5)
+    t, worst = 0.0, 0.0
+    for _ in range(300):
+        h = rng.uniform(1e-5, 8e-5)
+        angle, radius, rate = 3000.0 * t, 262e-6, 3000.0
+        prediction = JournalPrediction(radius * math.cos(angle), radius * math.sin(angle) - 2e-6,
+                                       -radius * rate * math.sin(angle), radius * rate * math.cos(angle),
+                                       -radius * rate ** 2 * math.cos(angle), -radius * rate ** 2 * math.sin(angle),
+                                       spin=900.0, effective_mass=effective_mass)
+        a, b = python.step(h, prediction), native.step(h, prediction)
+        assert native.stats.steps == python.stats.steps and native.stats.rejected == python.stats.rejected
+        worst = max(worst, abs(a.mean_force_y - b.mean_force_y) / 500.0)
+        t += h
+    assert worst < 1e-9
+    np.testing.assert_allclose(native.state, python.state, rtol=1e-9, atol=1e-15)
+    assert native.bearing.next_internal_step == pytest.approx(python.next_internal_step, rel=1e-9)
+
+
+def test_amb_force_law_matches_python(native_amb_lib):
+    rng = np.random.default_rng(3)
+    lib = native_amb_lib
+    for decay, k_neg in ((0.0, 0.0), (2e-3, 0.0), (0.0, 4e4), (2e-3, 4e4)):
+        params = AmbParameters(decay_time=decay, negative_stiffness=k_neg)
+        amb, c_params = Amb(params), CAmbParameters(*(getattr(params, n) for n, _ in CAmbParameters._fields_))
+        for _ in range(2000):
+            t, h = rng.uniform(0.0, 0.1), rng.uniform(1e-6, 1e-4)
+            motion = RotorMotion(*(rng.normal(size=6) * [1e-4, 1e-4, 0.1, 0.1, 100.0, 100.0]))
+            fx, fy, mx, my = (ctypes.c_double() for _ in range(4))
+            lib.amb_force(ctypes.byref(c_params), t, motion.x, motion.y, motion.vx, motion.vy, ctypes.byref(fx),
+                          ctypes.byref(fy))
+            assert (fx.value, fy.value) == amb.force(t, motion.x, motion.y, motion.vx, motion.vy)
+            c_motion = CRotorMotion(*(getattr(motion, n) for n, _ in CRotorMotion._fields_))
+            lib.amb_mean_force(ctypes.byref(c_params), t, h, ctypes.byref(c_motion), ctypes.byref(mx),
+                               ctypes.byref(my))
+            expected = amb.mean_force(t, h, motion)
+            assert mx.value == pytest.approx(expected[0], rel=RTOL, abs=1e-12)
+            assert my.value == pytest.approx(expected[1], rel=RTOL, abs=1e-12)
+            assert lib.amb_next_event_time(ctypes.byref(c_params), t) == amb.next_event_time(t)
