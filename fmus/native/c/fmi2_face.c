@@ -65,8 +65,16 @@ static void log_message(const Instance* instance, fmi2Status status, const char*
     va_start(args, format);
     vsnprintf(text, sizeof text, format, args);
     va_end(args);
-    /* the logger takes a printf format: pass the text as an argument, never as one */
-    instance->logger(instance->environment, instance->name, status, categories[status], "%s", text);
+    /* the logger takes a printf format, but hosts that cannot format (ctypes-based ones
+     * such as fmpy) show it as it is: pass the text itself, with any '%' doubled */
+    char escaped[4 * MESSAGE_SIZE];
+    size_t out = 0;
+    for (const char* c = text; *c && out + 2 < sizeof escaped; ++c) {
+        if (*c == '%') escaped[out++] = '%';
+        escaped[out++] = *c;
+    }
+    escaped[out] = '\0';
+    instance->logger(instance->environment, instance->name, status, categories[status], escaped);
 }
 
 static fmi2Status fail(Instance* instance, fmi2Status status, const char* format, ...)
