@@ -1,0 +1,66 @@
+"""Closed loop: the drop system with native bearings and AMBs and the Python rotor
+against the all-Python system, on the default drop and a friction drop.  D_val,a and the
+peak mount forces agree within 0.1 %.  And the mixed system as a user gets it:
+``rotordrop build-fmus --native`` then ``rotordrop simulate --system DIR/drop.ssp``."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from orchestrator.simulate import simulate
+from rotordrop.model_file import ModelSpec
+from rotordrop.simulation import result_to_record
+from rotordrop.severity import severity_indicators
+from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
+
+TOLERANCE = 1e-3   # 0.1 %
+CASES = {"default": ModelSpec(), "friction": ModelSpec().with_effect("contact_friction", {"mu": 0.15})}
+
+
+def summary(result, rig) -> dict:
+    severity = severity_indicators(result_to_record(result), rig, denoise=False)
+    out = {f"D_val_a {p}": severity["planes"][p]["D_val_a"] for p in "AB"}
+    for plane, (fx, fy) in result.mount_forces.items():
+        out[f"peak mount force {plane}"] = float(np.max(np.hypot(fx, fy)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def mixed_fmus(fmu_paths, native_fmus):
+    return {"rotor": fmu_paths["rotor"], **native_fmus}
+
+
+@pytest.fixture(scope="module")
+def native_default(mixed_fmus):
+    return simulate(CASES["default"], fmu_paths=mixed_fmus)
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_native_bearings_and_ambs_give_the_python_drop(case, mixed_fmus, fmu_paths, native_default, reference_rig):
+    model = CASES[case]
+    python = simulate(model, fmu_paths=fmu_paths)
+    native = native_default if case == "default" else simulate(model, fmu_paths=mixed_fmus)
+    expected, got = summary(python, reference_rig), summary(native, reference_rig)
+    assert got["peak mount force A"] > 100.0   # the drop has its impacts
+    for key, value in expected.items():
+        assert got[key] == pytest.approx(value, rel=TOLERANCE), (key, got, expected)
+
+
+def test_build_fmus_native_writes_the_mixed_system_and_simulate_runs_it(tmp_path, native_default, reference_rig):
+    from fmpy import read_model_description
+
+    from rotordrop.cli import main
+    from rotordrop.record import read_record
+    out = tmp_path / "build"
+    assert main(["build-fmus", "--native", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["amb.fmu", "backup_bearing.fmu", "drop.ssp", "rotor.fmu"]
+    for kind in ("backup_bearing", "amb"):
+        assert read_model_description(str(out / f"{kind}.fmu")).generationTool.startswith("rotordrop fmus/native")
+    assert read_model_description(str(out / "rotor.fmu")).generationTool.startswith("PythonFMU")
+    record_path = tmp_path / "mixed.toml"
+    assert main(["simulate", "--system", str(out / "drop.ssp"), "--out", str(record_path)]) == 0
+    # the SSP holds the default drop: the same drop as the native default above
+    severity = severity_indicators(read_record(record_path), reference_rig, denoise=False)
+    expected = summary(native_default, reference_rig)
+    for plane in "AB":
+        assert severity["planes"][plane]["D_val_a"] == pytest.approx(expected[f"D_val_a {plane}"], rel=1e-6)
