@@ -39,7 +39,7 @@ class Bearing(ctypes.Structure):
 
 
 class Stats(ctypes.Structure):
-    _fields_ = [("steps", ctypes.c_long), ("rejected", ctypes.c_long)]
+    _fields_ = [("steps", ctypes.c_longlong), ("rejected", ctypes.c_longlong)]
 
 
 class StepResult(ctypes.Structure):

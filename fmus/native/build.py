@@ -29,7 +29,7 @@ WINDOWS_COMPILER = "x86_64-w64-mingw32-gcc"
 C_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wno-unused-parameter")
 PLATFORMS = {  # FMI platform folder: (compiler, binary suffix, extra flags)
     "linux64": (LINUX_COMPILER, ".so", ("-fPIC", "-fvisibility=hidden")),
-    "win64": (WINDOWS_COMPILER, ".dll", ("-static-libgcc",)),
+    "win64": (WINDOWS_COMPILER, ".dll", ("-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1")),   # C99 printf (%zu)
 }
 
 

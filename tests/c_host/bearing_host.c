@@ -1,7 +1,9 @@
 /* A minimal FMI 2.0 co-simulation host in C, with no Python in it: it loads the
- * backup-bearing FMU's binary, drives the journal along a prescribed path (straight down
- * at a constant speed into the race, then held there) and prints the contact force.
- * tests/test_other_tools.py compiles it and runs it in an empty environment.
+ * backup-bearing FMU's binary (a .so; a .dll when built with mingw-w64), drives the
+ * journal along a prescribed path (straight down at a constant speed into the race, then
+ * held there) and prints the contact force.  tests/test_other_tools.py compiles it and
+ * runs it in an empty environment; tests/test_native_*.py run it in a chroot without
+ * Python and, built with mingw-w64, on the win64 binary under wine.
  *
  *   bearing_host <binary.so> <resource URI> <GUID> <steps> <step size>
  *                <vr journal.y> <vr journal.vy> <vr journal.spin> <vr force.y> <vr normal_force>
@@ -10,12 +12,25 @@
  * needs no XML parser.  Output: one "step" line per 100 steps and a last "final" line,
  * numbers printed to round trip (%.17g).  Exit status: 0 when every call succeeded.
  */
-#include <dlfcn.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 
 #include "fmi2FunctionTypes.h"
+
+#ifdef _WIN32   /* built with mingw-w64 to test the win64 binary, under wine */
+#include <windows.h>
+#define open_library(path) ((void*)LoadLibraryA(path))
+#define find_symbol(library, name) ((void*)GetProcAddress((HMODULE)(library), name))
+#define close_library(library) FreeLibrary((HMODULE)(library))
+static const char* library_error(void) { return "LoadLibrary/GetProcAddress failed"; }
+#else
+#include <dlfcn.h>
+#define open_library(path) dlopen(path, RTLD_NOW | RTLD_LOCAL)
+#define find_symbol(library, name) dlsym(library, name)
+#define close_library(library) dlclose(library)
+#define library_error dlerror
+#endif
 
 #define DROP_SPEED 0.05   /* m/s, journal speed downwards */
 #define DEPTH 260e-6      /* m, where the journal stops: 10 um past the 250 um clearance */
@@ -34,9 +49,9 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
 
 static void* symbol(void* library, const char* name)
 {
-    void* found = dlsym(library, name);
+    void* found = find_symbol(library, name);
     if (found == NULL) {
-        fprintf(stderr, "missing %s: %s\n", name, dlerror());
+        fprintf(stderr, "missing %s: %s\n", name, library_error());
         exit(2);
     }
     return found;
@@ -59,9 +74,9 @@ int main(int argc, char** argv)
     fmi2ValueReference inputs[3] = {(unsigned)atoi(argv[6]), (unsigned)atoi(argv[7]), (unsigned)atoi(argv[8])};
     fmi2ValueReference outputs[2] = {(unsigned)atoi(argv[9]), (unsigned)atoi(argv[10])};
 
-    void* library = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+    void* library = open_library(argv[1]);
     if (library == NULL) {
-        fprintf(stderr, "dlopen: %s\n", dlerror());
+        fprintf(stderr, "dlopen: %s\n", library_error());
         return 2;
     }
     fmi2InstantiateTYPE* instantiate = (fmi2InstantiateTYPE*)symbol(library, "fmi2Instantiate");
@@ -100,6 +115,6 @@ int main(int argc, char** argv)
     printf("final force.y %.17g normal_force %.17g peak %.17g\n", force[0], force[1], peak);
     CHECK(terminate(bearing))
     free_instance(bearing);
-    dlclose(library);
+    close_library(library);
     return 0;
 }

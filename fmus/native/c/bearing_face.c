@@ -122,6 +122,6 @@ double component_live_output(const ComponentState* state, const double* values, 
 
 void component_statistics(const ComponentState* state, char* text, int text_size)
 {
-    snprintf(text, text_size, "integrator: %ld internal steps accepted, %ld rejected", state->stats.steps,
+    snprintf(text, text_size, "integrator: %lld internal steps accepted, %lld rejected", state->stats.steps,
              state->stats.rejected);
 }

@@ -7,8 +7,8 @@
 #define ROS2_MAX_N 16
 
 typedef struct {
-    long steps;     /* accepted internal steps */
-    long rejected;  /* rejected internal steps */
+    long long steps;     /* accepted internal steps (long long: the same state layout on linux64 and win64) */
+    long long rejected;  /* rejected internal steps */
 } Ros2Stats;
 
 typedef struct {
