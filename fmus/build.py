@@ -69,7 +69,7 @@ def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None) -
         shutil.copy2(PACKAGE_DIR / script, packed_script)
         package_copy = tmp / "fmus"
         shutil.copytree(PACKAGE_DIR, package_copy,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py", "loader"))
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py", "loader", "native"))
         built = Path(FmuBuilder.build_FMU(packed_script, dest=tmp / "out.fmu", project_files=[package_copy],
                                           canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                                           canHandleVariableCommunicationStepSize=True))

@@ -249,3 +249,28 @@ def test_a_zero_mass_fails_initialisation_naming_the_parameter(native_fmus):
     except Exception:
         messages = fmu.messages
     assert messages and "initialisation failed: inner_mass = 0 must be > 0" in messages[-1]
+
+
+def test_fmpy_compile_builds_a_working_binary_from_the_sources(native_fmus, tmp_path):
+    # what another platform's user does: compile the FMU from its sources/ (fmpy compile
+    # runs CMake with fmpy's FMI headers)
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+    fmpy_command = Path(sys.executable).with_name("fmpy")
+    if not fmpy_command.exists() or shutil.which("cmake", path=f"{fmpy_command.parent}:/usr/bin:/bin") is None:
+        pytest.skip("no fmpy command or no cmake for fmpy compile")
+    source_only = tmp_path / "source_only.fmu"
+    with zipfile.ZipFile(native_fmus["backup_bearing"]) as full, zipfile.ZipFile(source_only, "w") as out:
+        for item in full.infolist():
+            if not item.filename.startswith("binaries/"):
+                out.writestr(item, full.read(item.filename))
+    done = subprocess.run([str(fmpy_command), "compile", str(source_only)], capture_output=True, text=True,
+                          timeout=300, cwd=tmp_path, env={"PATH": f"{fmpy_command.parent}:/usr/bin:/bin",
+                                                          "HOME": str(tmp_path)})
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    steps, inputs = journal_sequence()
+    shipped, _, _ = replay(native_fmus["backup_bearing"], "shipped", steps, inputs, BEARING_OUTPUTS, {})
+    compiled, _, _ = replay(source_only, "compiled", steps, inputs, BEARING_OUTPUTS, {})
+    np.testing.assert_allclose(compiled, shipped, rtol=1e-12, atol=1e-18)
