@@ -239,9 +239,21 @@ def test_bad_input_gets_a_clear_error(native_fmus):
         fmu.close()
 
 
+@pytest.mark.parametrize("kind, port", [("backup_bearing", "journal.vy"), ("amb", "rotor.x")])
+def test_a_non_finite_input_fails_the_step_naming_the_input(kind, port, native_fmus):
+    fmu = LoggedFmu(native_fmus[kind], "nan_input")
+    try:
+        fmu.set({port: float("nan")})
+        with pytest.raises(Exception):
+            fmu.step(1e-5)
+        assert f"step from t = 0 s failed: input {port} = nan is not a finite number" in fmu.messages[-1]
+        with pytest.raises(Exception):   # and the instance stays failed
+            fmu.step(1e-5)
+    finally:
+        fmu.close()
+
+
 def test_a_zero_mass_fails_initialisation_naming_the_parameter(native_fmus):
-    from fmpy import extract
-    from fmpy.fmi2 import FMU2Slave
     messages = []
     fmu = LoggedFmu.__new__(LoggedFmu)
     try:

@@ -57,6 +57,11 @@ void component_initial_outputs(const ComponentState* state, double* values, doub
 
 int component_do_step(ComponentState* state, double* values, double t, double h, char* why, int why_size)
 {
+    for (unsigned vr = 0; vr < N_VARIABLES; ++vr)
+        if (PORT_CAUSALITY[vr] == 'i' && !isfinite(values[vr])) {
+            snprintf(why, why_size, "input %s = %g is not a finite number", PORT_NAME[vr], values[vr]);
+            return -1;
+        }
     const RotorMotion m = motion_of(values);
     amb_mean_force(&state->p, t, h, &m, &values[VR_force_x], &values[VR_force_y]);
     motion_position_at(&m, h, &values[VR_predicted_rotor_x], &values[VR_predicted_rotor_y]);

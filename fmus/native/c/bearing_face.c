@@ -92,8 +92,24 @@ void component_initial_outputs(const ComponentState* state, double* values, doub
     write_state_outputs(state, values);
 }
 
+/* a NaN or infinite input would only surface as a step-size underflow: name it instead */
+static int check_inputs(const double* values, char* why, int why_size)
+{
+    for (unsigned vr = 0; vr < N_VARIABLES; ++vr)
+        if (PORT_CAUSALITY[vr] == 'i' && !isfinite(values[vr]) && vr != VR_journal_effective_mass) {
+            snprintf(why, why_size, "input %s = %g is not a finite number", PORT_NAME[vr], values[vr]);
+            return -1;
+        }
+    if (isnan(values[VR_journal_effective_mass])) {   /* inf is allowed: a rotor that does not yield */
+        snprintf(why, why_size, "input journal.effective_mass is not a number");
+        return -1;
+    }
+    return 0;
+}
+
 int component_do_step(ComponentState* state, double* values, double t, double h, char* why, int why_size)
 {
+    if (check_inputs(values, why, why_size) != 0) return -1;
     const JournalPrediction prediction = prediction_of(values);
     BearingStepResult result;
     if (bearing_step(&state->bearing, h, &prediction, &result, &state->stats, why, why_size) != 0) return -1;
