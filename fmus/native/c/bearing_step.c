@@ -77,7 +77,7 @@ static void linear_jacobian(const BearingParameters* p, double jac[N * N])
 
 /* the contact force and torque act on the race (opposite sign), on the journal proxy
  * (through its effective mass) and feed the impulses */
-static void add_contact_terms(const BearingParameters* p, const double block[3][5], double effective_mass,
+static void add_contact_terms(const BearingParameters* p, double block[3][5], double effective_mass,
                               double jac[N * N])
 {
     static const int columns[9] = {XJ, YJ, VXJ, VYJ, XB, YB, VXB, VYB, WB};
