@@ -286,3 +286,18 @@ def test_fmpy_compile_builds_a_working_binary_from_the_sources(native_fmus, tmp_
     shipped, _, _ = replay(native_fmus["backup_bearing"], "shipped", steps, inputs, BEARING_OUTPUTS, {})
     compiled, _, _ = replay(source_only, "compiled", steps, inputs, BEARING_OUTPUTS, {})
     np.testing.assert_allclose(compiled, shipped, rtol=1e-12, atol=1e-18)
+
+
+def test_without_a_cross_compiler_only_linux64_is_built_and_without_gcc_nothing(tmp_path, monkeypatch):
+    import fmus.native.build as build
+    from tests.native_fixtures import require_gcc
+    require_gcc()
+    which = build.shutil.which
+    monkeypatch.setattr(build.shutil, "which", lambda name: None if name == build.WINDOWS_COMPILER else which(name))
+    path = build.build_native_fmu("amb", tmp_path / "amb.fmu")
+    with zipfile.ZipFile(path) as fmu:
+        assert [n for n in fmu.namelist() if n.startswith("binaries/")] == ["binaries/linux64/rotordrop_amb.so"]
+    monkeypatch.setattr(build.shutil, "which", lambda name: None)
+    with pytest.raises(build.NativeBuildError, match=r"no C compiler \(gcc\) on PATH"):
+        build.build_native_fmus(tmp_path / "none")
+    assert not (tmp_path / "none" / "backup_bearing.fmu").exists()
