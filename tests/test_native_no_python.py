@@ -90,3 +90,21 @@ def test_the_c_host_runs_the_native_bearing_in_a_root_without_python(unpacked_na
     final = parse_final(done.stdout)
     for key, value in expected.items():
         assert final[key] == pytest.approx(value, rel=1e-9), (key, final, expected)
+
+
+def test_the_python_bearing_fmu_cannot_run_in_that_root(unpacked_native_bearing, host_binary, fmu_paths, tmp_path):
+    # the control: the root really has no Python (the failure issue 11 reported)
+    if os.geteuid() != 0 or not shutil.which("chroot"):
+        pytest.skip("chroot needs root and the chroot command")
+    root = tmp_path / "root"
+    build_root(root, host_binary, unpacked_native_bearing["folder"])
+    with zipfile.ZipFile(fmu_paths["backup_bearing"]) as fmu:
+        fmu.extractall(root / "python_fmu")
+    description = read_model_description(str(fmu_paths["backup_bearing"]))
+    refs = {v.name: v.valueReference for v in description.modelVariables}
+    command = [shutil.which("chroot"), str(root), "/bearing_host",
+               "/python_fmu/binaries/linux64/rotordrop_backup_bearing.so", "file:///python_fmu/resources",
+               description.guid, "10", repr(HOST_STEP),
+               *(str(refs[n]) for n in ("journal.y", "journal.vy", "journal.spin", "force.y", "normal_force"))]
+    done = subprocess.run(command, env={"PATH": "/"}, capture_output=True, text=True, timeout=60)
+    assert done.returncode != 0 and "libpython" in done.stderr, (done.returncode, done.stderr[-500:])
