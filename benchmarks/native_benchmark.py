@@ -17,10 +17,10 @@ import time
 import numpy as np
 
 from fmus.native.build import build_native_fmus
-from orchestrator.fmu_cache import ensure_fmus
-from orchestrator.simulate import simulate
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import load_rig
+from rotordrop.simulation import simulate
+from rotordrop.simulation.fmu_cache import ensure_fmus
 from tests.native_fixtures import LoggedFmu
 from tests.test_native_closed_loop import summary
 from tests.test_native_fmus import BEARING_OUTPUTS, journal_sequence

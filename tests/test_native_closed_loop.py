@@ -7,10 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.simulate import simulate
+from rotordrop.analysis.severity import severity_indicators
 from rotordrop.model_file import ModelSpec
-from rotordrop.simulation import result_to_record
-from rotordrop.severity import severity_indicators
+from rotordrop.simulation import result_to_record, simulate
 from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
 
 TOLERANCE = 1e-3   # 0.1 %
@@ -50,7 +49,7 @@ def test_build_fmus_native_writes_the_mixed_system_and_simulate_runs_it(tmp_path
     from fmpy import read_model_description
 
     from rotordrop.cli import main
-    from rotordrop.record import read_record
+    from rotordrop.records import read_record
     out = tmp_path / "build"
     assert main(["build-fmus", "--native", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["amb.fmu", "backup_bearing.fmu", "drop.ssp", "rotor.fmu"]
@@ -69,8 +68,9 @@ def test_build_fmus_native_writes_the_mixed_system_and_simulate_runs_it(tmp_path
 def test_libcosim_runs_the_mixed_ssp_and_matches_our_jacobi_master(mixed_fmus, tmp_path):
     # as tests/test_other_tools.py does for the Python FMUs: the same file, the same FMUs,
     # the same exchange; bit-identical step for step
-    from orchestrator.assembly import Scenario, drop_system
     from orchestrator.ssp import read_ssp, write_ssp
+    from rotordrop.rig import Scenario
+    from rotordrop.simulation.assembly import drop_system
     from tests.test_other_tools import COMPARED, STEP, run_libcosim, run_ours
     scenario = Scenario(1047.2, 0.005, 0.015)
     steps = round(scenario.t_end / STEP)
