@@ -22,6 +22,9 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from fmus.build import build_fmu
+from fmus.loader import LoaderUnavailable, compile_loader_or_warn, fmi2_header_folder
+
 from .ports import NATIVE_KINDS, model_description, native_guid, sources, write_sources
 
 LINUX_COMPILER = "gcc"
@@ -38,7 +41,6 @@ class NativeBuildError(RuntimeError):
 
 
 def fmi2_headers() -> Path:
-    from fmus.loader import LoaderUnavailable, fmi2_header_folder
     try:
         return fmi2_header_folder()
     except LoaderUnavailable as err:
@@ -110,8 +112,6 @@ def build_native_fmus(out_dir: str | Path) -> dict[str, Path]:
 def build_mixed_fmus(out_dir: str | Path) -> dict[str, Path]:
     """The mixed drop system's FMUs in out_dir: native backup_bearing.fmu and amb.fmu, and
     the Python rotor.fmu (fmus.build, with its C loader where it can be compiled)."""
-    from fmus.build import build_fmu
-    from fmus.loader import compile_loader_or_warn
     out_dir = Path(out_dir)
     paths = build_native_fmus(out_dir)
     with tempfile.TemporaryDirectory(prefix="rotordrop_loader_") as tmp:

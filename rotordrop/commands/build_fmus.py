@@ -7,6 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from fmus.build import build_fmus
+from fmus.native.build import NativeBuildError, build_mixed_fmus
 from orchestrator.ssp import write_ssp
 
 from ..model_file import ModelSpec
@@ -34,7 +35,6 @@ def run(args) -> int:
 
 
 def _build_native(out: Path) -> dict:
-    from fmus.native.build import NativeBuildError, build_mixed_fmus
     try:
         return build_mixed_fmus(out)
     except NativeBuildError as err:
