@@ -43,6 +43,10 @@ def test_the_native_face_is_the_python_face(kind, native_fmus, fmu_paths):
     assert units(native) == units(python)
     assert (native.modelName, native.description, native.coSimulation.modelIdentifier) == \
            (python.modelName, python.description, python.coSimulation.modelIdentifier)
+    # the replays below compare every output: a port added to the Python face and not
+    # computed by the C would show there
+    replayed = BEARING_OUTPUTS if kind == "backup_bearing" else AMB_OUTPUTS
+    assert sorted(replayed) == sorted(v.name for v in python.modelVariables if v.causality == "output")
     cs = native.coSimulation
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and cs.canHandleVariableCommunicationStepSize
     assert not cs.needsExecutionTool and native.guid != python.guid
