@@ -1,0 +1,79 @@
+"""Fixtures of the native-FMU tests (import them into a test module by name)."""
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+
+def require_gcc():
+    if shutil.which("gcc") is None:
+        pytest.skip("no gcc: the native FMUs cannot be built here")
+
+
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory):
+    """backup_bearing.fmu and amb.fmu built natively, once per session."""
+    require_gcc()
+    from fmus.native.build import build_native_fmus
+    return build_native_fmus(tmp_path_factory.mktemp("native_fmus"))
+
+
+@pytest.fixture(scope="session")
+def native_bearing_lib(tmp_path_factory):
+    require_gcc()
+    from fmus.native.build import compile_test_library
+    from tests.native_bindings import bearing_library
+    return bearing_library(compile_test_library("backup_bearing", tmp_path_factory.mktemp("native_bearing_lib")))
+
+
+@pytest.fixture(scope="session")
+def native_amb_lib(tmp_path_factory):
+    require_gcc()
+    from fmus.native.build import compile_test_library
+    from tests.native_bindings import amb_library
+    return amb_library(compile_test_library("amb", tmp_path_factory.mktemp("native_amb_lib")))
+
+
+class LoggedFmu:
+    """One FMU instance through fmpy's FMI 2.0 API, keeping every message it logs."""
+
+    def __init__(self, path, name="instance", parameters=None, logging=True):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+        self.description = read_model_description(str(path))
+        self.folder = extract(str(path))
+        self.refs = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.messages: list[str] = []
+
+        def log(environment, instance, status, category, message):
+            self.messages.append((message or b"").decode("utf-8", "replace"))
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        self._callbacks.freeMemory = defaultCallbacks.freeMemory
+        self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.folder,
+                             modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
+        self.fmu.setupExperiment(startTime=0.0)
+        self.fmu.enterInitializationMode()
+        if parameters:
+            self.set(parameters)
+        self.fmu.exitInitializationMode()
+        self.t = 0.0
+
+    def set(self, values: dict):
+        self.fmu.setReal([self.refs[k] for k in values], [float(v) for v in values.values()])
+
+    def get(self, names) -> list[float]:
+        return self.fmu.getReal([self.refs[n] for n in names])
+
+    def step(self, h):
+        self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
+        self.t += h
+
+    def close(self):
+        import shutil
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+        shutil.rmtree(self.folder, ignore_errors=True)
