@@ -348,11 +348,15 @@ def _decisive(ranked: list[Ranked], accepted: list[Ranked], final: Ranked, base_
     criterion (a BIC difference of 10: 'very strong' on the Kass-Raftery scale)."""
     if final.removed(base_whitened) < MOST_REMOVED:
         return False
+    final_ic = information_criterion(count, final.whitened, final.candidate.size)
+    if len(accepted) > 1:     # the second explanation must earn its parameters too
+        first = accepted[0]
+        if information_criterion(count, first.whitened, first.candidate.size) - final_ic < DECISIVE:
+            return False
     names = {r.name for r in accepted}
     rivals = [r for r in ranked if r.name not in names]
     if not rivals:
         return True
-    final_ic = information_criterion(count, final.whitened, final.candidate.size)
     rival_ic = min(information_criterion(count, r.whitened, r.candidate.size) for r in rivals)
     return rival_ic - final_ic >= DECISIVE
 
