@@ -10,8 +10,10 @@ import argparse
 import importlib
 import os
 import sys
+import warnings
 
 from .errors import InputError
+from .records import RecordWarning
 
 COMMAND_MODULES = (
     "build_fmus",
@@ -44,7 +46,9 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "scheduler", None) and args.command != "sweep":
         os.environ["ROTORDROP_SCHEDULER"] = args.scheduler   # simulation pools go to dask
     try:
-        return int(args.run(args) or 0)
+        with warnings.catch_warnings():
+            warnings.showwarning = _one_line_warnings(args.command, warnings.showwarning)
+            return int(args.run(args) or 0)
     except InputError as err:
         print(f"rotordrop {args.command}: {err}", file=sys.stderr)
         return 2
@@ -56,6 +60,18 @@ def main(argv: list[str] | None = None) -> int:
         if "--debug" in sys.argv:
             raise
         return 1
+
+
+def _one_line_warnings(command: str, show):
+    """A ``warnings.showwarning`` that prints what a user must know about their input
+    (`RecordWarning`) as one line, "rotordrop COMMAND: warning: ...", and leaves other
+    warnings to ``show``."""
+    def showwarning(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, RecordWarning):
+            print(f"rotordrop {command}: warning: {message}", file=sys.stderr)
+        else:
+            show(message, category, filename, lineno, file, line)
+    return showwarning
 
 
 if __name__ == "__main__":

@@ -2,6 +2,7 @@
 round trips, the all-or-nothing writer, and the CLI's exit status for a bad record."""
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
@@ -443,3 +444,37 @@ def test_cli_exit_2_for_a_bad_record(tmp_path, capsys):
 def test_cli_exit_2_for_a_missing_record(tmp_path, capsys):
     assert cli.main(["severity", str(tmp_path / "none.toml"), "--json", str(tmp_path / "o.json")]) == 2
     assert "none.toml" in capsys.readouterr().err
+
+
+# ----- samples that cannot be motion ---------------------------------------------------
+def test_an_absurd_sample_is_set_aside_with_a_warning_naming_file_column_and_count(tmp_path, capsys):
+    source = Path(__file__).resolve().parent.parent / "rotordrop" / "data"
+    clean = read_record(source / "hidden_drop.toml")
+    absurd = tmp_path / "absurd.toml"
+    write_record(clean, absurd)
+    lines = (tmp_path / "absurd.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[2001].split(",")                       # a sample 0.1 s into the record, after t_fail
+    row[header.index("x_A")] = "1e300"
+    lines[2001] = ",".join(row)
+    (tmp_path / "absurd.csv").write_text("\n".join(lines) + "\n")
+
+    assert cli.main(["severity", str(absurd), "--json", str(tmp_path / "absurd.json")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "warning" in err[0] and "absurd.toml" in err[0], err
+    assert "x_A: 1 " in err[0] and "set aside" in err[0] and "1 position sample " in err[0]
+    assert cli.main(["severity", str(source / "hidden_drop.toml"), "--json", str(tmp_path / "clean.json")]) == 0
+    assert "warning" not in capsys.readouterr().err                 # a clean record says nothing
+    result = json.loads((tmp_path / "absurd.json").read_text())
+    reference = json.loads((tmp_path / "clean.json").read_text())
+    for plane in "AB":
+        assert result["planes"][plane]["D_val_a"] == pytest.approx(reference["planes"][plane]["D_val_a"], rel=1e-3)
+
+
+def test_a_column_with_no_possible_sample_is_bad_input(tmp_path, capsys):
+    record = read_record(Path(__file__).resolve().parent.parent / "rotordrop" / "data" / "hidden_drop.toml")
+    record.y["B"] = np.full(record.n_samples, 5.0)
+    write_record(record, tmp_path / "far.toml")
+    assert read_record(tmp_path / "far.toml").y["B"][0] == 5.0          # the reader keeps every valid value
+    assert cli.main(["severity", str(tmp_path / "far.toml"), "--json", str(tmp_path / "far.json")]) == 2
+    assert "far.toml: column 'y_B': every sample" in capsys.readouterr().err

@@ -1,6 +1,11 @@
 """Batch runs on dask: the result store, resume, faults, interruption."""
 import json
 import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -126,3 +131,116 @@ def test_a_store_of_another_sweep_is_refused(client, sweep_file, tmp_path):
         run_sweep(read_sweep(other), store, client, progress=False)
     assert json.loads((tmp_path / "store" / "store.json").read_text())["complete"] is True
 
+
+# ----- what a run id covers: a store never serves a run made with other settings --------
+def _spec(tmp_path, text, name="sweep.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return read_sweep(path)
+
+
+def test_the_shared_scenario_changes_every_run_id(tmp_path):
+    short = _spec(tmp_path, SWEEP.replace("t_end = 0.056", "t_end = 0.07"), "short.toml")
+    long = _spec(tmp_path, SWEEP.replace("t_end = 0.056", "t_end = 0.3"), "long.toml")
+    assert not {r.run_id for r in short.runs} & {r.run_id for r in long.runs}
+    assert short.digest() != long.digest()
+    again = _spec(tmp_path, SWEEP.replace("t_end = 0.056", "t_end = 0.07"), "again.toml")
+    assert [r.run_id for r in again.runs] == [r.run_id for r in short.runs]   # the same sweep resumes
+
+
+def test_the_model_content_changes_every_run_id(tmp_path):
+    model = tmp_path / "model.toml"
+    model.write_text('format = "rotordrop-model/1"\n[effects.windage]\nb_w = 1e-5\n')
+    text = 'format = "rotordrop-sweep/1"\nmodel = "model.toml"\n[grid]\nspeed0 = [600.0, 800.0]\n'
+    before = _spec(tmp_path, text)
+    model.write_text('format = "rotordrop-model/1"\n[effects.windage]\nb_w = 2e-5\n')   # "calibrated"
+    after = _spec(tmp_path, text)
+    assert not {r.run_id for r in before.runs} & {r.run_id for r in after.runs}
+
+
+def test_the_rig_file_content_changes_every_run_id(tmp_path):
+    reference = (Path(__file__).resolve().parent.parent / "rotordrop" / "rigs" / "reference.toml").read_text()
+    rig = tmp_path / "rig.toml"
+    rig.write_text(reference)
+    (tmp_path / "model.toml").write_text('format = "rotordrop-model/1"\nrig = "rig.toml"\n')
+    text = 'format = "rotordrop-sweep/1"\nmodel = "model.toml"\n[grid]\nspeed0 = [600.0]\n'
+    before = _spec(tmp_path, text)
+    rig.write_text(reference.replace("rate = 20000.0", "rate = 10000.0"))          # the sampling rate
+    after = _spec(tmp_path, text)
+    assert before.runs[0].run_id != after.runs[0].run_id
+
+
+def test_the_fmu_build_hash_changes_every_run_id(tmp_path, monkeypatch):
+    from rotordrop.batch import sweep
+    before = _spec(tmp_path, SWEEP)
+    monkeypatch.setattr(sweep, "source_hash", lambda: "rebuilt")
+    after = _spec(tmp_path, SWEEP)
+    assert not {r.run_id for r in before.runs} & {r.run_id for r in after.runs}
+
+
+def test_a_plugin_source_changes_the_run_ids_of_its_effect(tmp_path):
+    from rotordrop.workers import plugins
+    plugin = tmp_path / "plugin_effect.py"
+    plugin.write_text(PLUGIN.format(value=1.0))
+    plugins.load_plugin(plugin)
+    try:
+        text = 'format = "rotordrop-sweep/1"\n[grid]\n"sweep_test_softening.factor" = [0.5, 0.8]\n'
+        before = _spec(tmp_path, text)
+    finally:
+        plugins._PLUGINS.remove(str(plugin.resolve()))
+    from rotordrop.effects import CATALOG
+    del CATALOG["sweep_test_softening"]
+    plugin.write_text(PLUGIN.format(value=2.0))
+    plugins.load_plugin(plugin)
+    try:
+        after = _spec(tmp_path, text)
+    finally:
+        plugins._PLUGINS.remove(str(plugin.resolve()))
+        del CATALOG["sweep_test_softening"]
+    assert not {r.run_id for r in before.runs} & {r.run_id for r in after.runs}
+
+
+PLUGIN = '''
+from rotordrop.effects import Effect, EffectParameter, register_effect
+
+
+def softening(values):
+    return {{"bearing_A": {{"mount_stiffness": {value} * 5.0e7 * values["factor"]}}}}
+
+
+register_effect(Effect("sweep_test_softening", "a softer mount A", (EffectParameter("factor", "1", 0.1, 1.0, 1.0, 0.8),),
+                       softening))
+'''
+
+
+def test_a_store_made_with_another_t_end_is_refused(tmp_path, capsys):
+    short = tmp_path / "short.toml"
+    short.write_text(SWEEP.replace("t_end = 0.056", "t_end = 0.07").replace("[600.0, 1047.2]", "[600.0]"))
+    assert main(["sweep", str(short), "--store", str(tmp_path / "store")]) == 0
+    kept = sorted(p.name for p in (tmp_path / "store" / "runs").iterdir())
+    capsys.readouterr()
+    long = tmp_path / "long.toml"
+    long.write_text(short.read_text().replace("t_end = 0.07", "t_end = 0.3"))
+    assert main(["sweep", str(long), "--store", str(tmp_path / "store")]) == 2
+    err = capsys.readouterr().err
+    assert "another sweep" in err and "store" in err and "\n" not in err.strip()
+    assert sorted(p.name for p in (tmp_path / "store" / "runs").iterdir()) == kept   # nothing stale served or added
+
+
+def test_ctrl_c_on_a_sweep_prints_one_line_and_no_worker_tracebacks(tmp_path, private_fmu_cache, fmu_paths):
+    sweep = tmp_path / "long.toml"
+    sweep.write_text(SWEEP.replace("t_end = 0.056", "t_end = 0.3"))
+    store = tmp_path / "store"
+    env = {**os.environ, "ROTORDROP_CACHE": str(private_fmu_cache)}
+    process = subprocess.Popen([sys.executable, "-m", "rotordrop.cli", "sweep", str(sweep), "--store", str(store)],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                               start_new_session=True)   # its own process group, as a terminal's job
+    deadline = time.monotonic() + 120
+    while not (store / "store.json").exists() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    time.sleep(2.0)                                      # the workers are busy with runs now
+    os.killpg(process.pid, signal.SIGINT)                # what Ctrl-C in a terminal does
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "interrupted" in out
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..records import without_impossible_positions
 from .denoise import DenoisedPlane, denoise_plane
 from .phases import CONTACT_LEVEL, first_crossing
 from .severity import DEFAULT_WINDOW, detect_impacts, severity_indicators
@@ -155,6 +156,7 @@ def drop_features(record, rig, trajectories: dict[str, DenoisedPlane] | None = N
     computed with `denoise.denoise_plane` unless given; the indicators always come from
     `severity.severity_indicators` with denoising, so a measurement and a noise-free model
     are treated alike."""
+    record = without_impossible_positions(record)
     clearance = rig.backup_bearing_model.clearance
     t = np.asarray(record.t, dtype=float)
     if trajectories is None:

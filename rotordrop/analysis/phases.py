@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
+from ..records import without_impossible_positions
 from .denoise import denoise_plane
 
 PLANES = ("A", "B")
@@ -290,6 +291,7 @@ def phases_from_events(t: np.ndarray, per_plane: dict[str, PlaneEvents]) -> list
 
 def record_phases(record, clearance: float, denoise: bool = True) -> list[Phase]:
     """`detect_phases` of a `DropRecord`; the spin sense is taken from its speed channel."""
+    record = without_impossible_positions(record)
     after = record.t >= record.t_fail
     speed = record.speed[after] if after.any() else record.speed
     spin_sign = -1.0 if np.median(speed) < 0 else 1.0

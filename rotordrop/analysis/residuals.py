@@ -36,7 +36,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from ..errors import InputError
-from ..records import DropRecord
+from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig, load_rig
 from .denoise import DenoisedPlane, denoise_plane
 from .features import DropFeatures, drop_features
@@ -100,6 +100,7 @@ class Prepared:
 def prepare(record: DropRecord, t: np.ndarray | None = None) -> Prepared:
     """Denoise ``record``'s planes and, if ``t`` is given, resample it onto ``t`` (linear;
     a simulation at the record's rate needs none)."""
+    record = without_impossible_positions(record)
     planes = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
     speed = np.asarray(record.speed, dtype=float)
     if t is not None and (len(t) != len(record.t) or not np.allclose(t, record.t, rtol=0, atol=1e-9)):

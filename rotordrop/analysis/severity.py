@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..records import DropRecord
+from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig
 from .denoise import DenoisedPlane, denoise_plane
 
@@ -184,6 +184,7 @@ def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WI
     record's end); ``denoise=False`` sums the raw samples (for noise-free simulations)."""
     if not (isinstance(window, (int, float)) and math.isfinite(window) and window > 0):
         raise SeverityError(f"record {record.name!r}: --window must be a positive number of seconds, got {window!r}")
+    record = without_impossible_positions(record)
     t = np.asarray(record.t, dtype=float)
     dt = record.dt
     t_fail = float(record.t_fail)

@@ -18,20 +18,28 @@ A sweep file (TOML)::
 
 The store is a folder: ``runs/<run id>.toml/.csv`` (one drop record per run),
 ``summary.csv`` (one row per finished run: its settings, severity indicators, status)
-and ``store.json`` (the sweep's hash and whether it completed).  Run ids are hashes of a
-run's settings, so a re-run of the same sweep skips every run already in the store.
+and ``store.json`` (the sweep's hash and whether it completed).
+
+A run id hashes everything that determines the run: its own settings, noise flag and
+seed, and what every run of the sweep shares (``shared_digest``): the base model's
+content (its rig file's values, effects and parameters), the shared scenario values, the
+sources of the effects it may use (built-in catalog and plugin files) and the FMUs'
+build hash.  A re-run of the same sweep skips every run already in the store; a sweep
+whose runs differ in any of these (another ``t_end``, a calibrated model, rebuilt FMUs)
+is refused by a store that another one made.
 """
 from __future__ import annotations
 
 import concurrent.futures
 import csv
 import hashlib
+import inspect
 import io
 import itertools
 import json
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -41,9 +49,11 @@ from ..analysis.severity import severity_indicators
 from ..effects import CATALOG
 from ..errors import InputError
 from ..files import atomic_output, read_toml
-from ..model_file import ModelSpec, read_model
+from ..model_file import ModelSpec, model_to_dict, read_model
 from ..records import write_record
 from ..simulation import scenario_for, simulate_record
+from ..simulation.fmu_cache import source_hash
+from ..workers.plugins import loaded_plugins
 
 FORMAT = "rotordrop-sweep/1"
 SCENARIO_KEYS = ("speed0", "t_fail", "t_end")
@@ -59,10 +69,11 @@ class RunSpec:
     settings: tuple          # sorted (key, value) pairs: scenario keys, rig keys, effect.parameter
     noise: bool
     seed: int | None
+    shared: str = ""         # shared_digest() of the sweep: what every run has in common
 
     @property
     def run_id(self) -> str:
-        text = json.dumps([list(self.settings), self.noise, self.seed], sort_keys=True)
+        text = json.dumps([list(self.settings), self.noise, self.seed, self.shared], sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:12]
 
     def as_dict(self) -> dict:
@@ -100,6 +111,33 @@ class SweepSpec:
         return hashlib.sha256(json.dumps(sorted(r.run_id for r in self.runs)).encode()).hexdigest()[:16]
 
 
+def shared_digest(model: ModelSpec, shared: dict, effect_names) -> str:
+    """Hash of what every run of a sweep has in common and that its result depends on:
+    the base model's content (the rig file's values with the model's parameters applied,
+    rotor, effects), the shared scenario values, the source of every effect the runs may
+    use (``effect_names``) and of every plugin file loaded, and the FMUs' build hash."""
+    effects = sorted(set(effect_names) | set(model.effects))
+    content = {
+        "model": model_to_dict(replace(model, name="")),
+        "rig": model.load_rig().raw,
+        "shared": shared,
+        "effect_sources": {name: _source_digest(CATALOG[name].fmu_parameters) for name in effects if name in CATALOG},
+        "plugins": [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in loaded_plugins()],
+        "fmus": source_hash(),
+    }
+    return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _source_digest(function) -> str:
+    """Hash of the source of the module that defines ``function`` (an effect's mapping)."""
+    module = inspect.getmodule(function)
+    try:
+        text = inspect.getsource(module) if module is not None else repr(function)
+    except (OSError, TypeError):   # defined interactively: no source to read
+        text = f"{getattr(module, '__name__', '')}.{getattr(function, '__qualname__', repr(function))}"
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
 def _numbers(values, where: str) -> list[float]:
     if not isinstance(values, list) or not values:
         raise SweepError(f"{where} must be a non-empty list of numbers")
@@ -126,7 +164,9 @@ def read_sweep(path: str | Path) -> SweepSpec:
     points = [tuple(zip([k for k, _ in axes], combo)) for combo in itertools.product(*[v for _, v in axes])] or [()]
     points = _monte_carlo(raw.get("monte_carlo"), points, path, int(raw.get("seed", 0)))
     noise, seed = bool(raw.get("noise", False)), raw.get("seed")
-    runs = [RunSpec(tuple(sorted(p)), noise, (int(seed) + i) if seed is not None else None)
+    grid_effects = {key.split(".", 1)[0] for point in points for key, _ in point if "." in key}
+    common = shared_digest(model, shared, grid_effects)
+    runs = [RunSpec(tuple(sorted(p)), noise, (int(seed) + i) if seed is not None else None, common)
             for i, p in enumerate(points)]
     spec = SweepSpec(model, runs, str(path), shared)
     for run in runs:   # every run must make a valid model and scenario: fail now, not mid-sweep
@@ -166,11 +206,16 @@ class ResultStore:
         self.folder = Path(folder)
         self.runs_dir = self.folder / "runs"
 
-    def open(self, spec: SweepSpec):
-        self.runs_dir.mkdir(parents=True, exist_ok=True)
+    def check(self, spec: SweepSpec):
+        """Refuse a store that another sweep, or this sweep with other settings, made."""
         state = self.state()
         if state and state.get("sweep") != spec.digest():
-            raise SweepError(f"{self.folder}: holds another sweep ({state.get('sweep')}); use a new store folder")
+            raise SweepError(f"{self.folder}: holds another sweep ({state.get('sweep')}), or this one with other "
+                             f"settings (model, rig, scenario, plugins or FMUs); use a new store folder")
+
+    def open(self, spec: SweepSpec):
+        self.check(spec)
+        self.runs_dir.mkdir(parents=True, exist_ok=True)
         self._write_state({"sweep": spec.digest(), "source": spec.source, "complete": False,
                            "runs": len(spec.runs)})
 

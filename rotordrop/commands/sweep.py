@@ -18,6 +18,7 @@ def add_parser(sub):
 def run(args) -> int:
     spec = read_sweep(args.sweep)
     store = ResultStore(args.store)
+    store.check(spec)   # a store of other settings is refused before a cluster is started
     with cluster(args.scheduler, args.workers) as client:
         try:
             counts = run_sweep(spec, store, client, retries=args.retries)

@@ -8,7 +8,10 @@ naming the file and what is wrong.  A new record format is one more entry::
     register_reader(RecordFormat("my-format/1", (".h5",), read_my_drop))
 
 The project's own format, "drop-record/1" (``NAME.toml`` + ``NAME.csv``), is the one
-``write_record`` writes; see docs/records.md.
+``write_record`` writes; see docs/records.md.  A reader never changes a record; the
+analyses set aside position samples that cannot be motion (farther than
+``POSITION_LIMIT`` off the sensor axis) with a `RecordWarning`
+(``without_impossible_positions``).
 """
 from __future__ import annotations
 
@@ -16,7 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from .drop_record import FORMAT, DropRecord, RecordError, validate_record
+from .drop_record import (FORMAT, POSITION_LIMIT, DropRecord, RecordError, RecordWarning, validate_record,
+                          without_impossible_positions)
 from .reader import read_drop_record
 from .writer import write_record
 
@@ -61,5 +65,6 @@ def read_record(path: str | Path) -> DropRecord:
 
 register_reader(RecordFormat(FORMAT, (".toml",), read_drop_record))
 
-__all__ = ["FORMAT", "READERS", "DropRecord", "RecordError", "RecordFormat", "read_record", "reader_for",
-           "register_reader", "validate_record", "write_record"]
+__all__ = ["FORMAT", "POSITION_LIMIT", "READERS", "DropRecord", "RecordError", "RecordFormat", "RecordWarning",
+           "read_record", "reader_for", "register_reader", "validate_record", "without_impossible_positions",
+           "write_record"]

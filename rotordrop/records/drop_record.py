@@ -13,7 +13,8 @@ line 1, so the first sample is "row 2".
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,9 +39,17 @@ SI_UNIT = {"t": "s", "speed": "rad/s", **{c: "m" for c in POSITION_COLUMNS},
            **{c: "N" for c in FORCE_COLUMNS}}
 
 UNIFORM_STEP_TOLERANCE = 1e-6  # relative, drop-record.md
+POSITION_LIMIT = 0.1   # m: no journal in a backup bearing is this far off the sensor axis
+                       # (clearances are below 1 mm, proximity sensors read a few mm), so a
+                       # sample beyond it is a sensor or logging fault, not motion
 KNOWN_TOP_KEYS = ("format", "rig", "data", "scenario", "sampling", "units", "notes")
 SCENARIO_KEYS = ("speed0", "t_fail")
 SAMPLING_KEYS = ("rate",)
+
+
+class RecordWarning(UserWarning):
+    """A record was read, but some of its samples were set aside (the message names the
+    file, the columns and how many)."""
 
 
 class RecordError(InputError):
@@ -178,3 +187,41 @@ def validate_record(record: DropRecord) -> None:
                               ": value is not finite")
     check_time(np.asarray(record.t, dtype=float), float(record.rate), where)
 
+
+_WARNED: set[str] = set()   # what was already said, so a record analysed n times warns once
+
+
+def without_impossible_positions(record: DropRecord) -> DropRecord:
+    """``record``, or a copy of it with the position samples that cannot be motion set
+    aside: those farther than POSITION_LIMIT (m) from the sensor axis are replaced by
+    linear interpolation in time between the nearest kept samples of their column, and a
+    `RecordWarning` names the file, the columns and the counts.  The analyses start with
+    this; the record itself is never changed.  A column with no sample left is an
+    error."""
+    where = str(record.path or record.name)
+    kept = {"x": dict(record.x), "y": dict(record.y)}
+    aside = {}
+    for axis, channels in kept.items():
+        for plane, values in channels.items():
+            bad = ~(np.abs(values) <= POSITION_LIMIT)
+            if not bad.any():
+                continue
+            column = f"{axis}_{plane}"
+            if bad.all():
+                raise RecordError(f"{where}: column '{column}': every sample is more than {POSITION_LIMIT} m "
+                                  "off the sensor axis")
+            values = np.array(values, dtype=float)
+            values[bad] = np.interp(record.t[bad], record.t[~bad], values[~bad])
+            channels[plane] = values
+            aside[column] = np.flatnonzero(bad)
+    if not aside:
+        return record
+    total = sum(len(index) for index in aside.values())
+    parts = ", ".join(f"{column}: {len(index)} (first at t = {record.t[index[0]]:.6g} s)"
+                      for column, index in aside.items())
+    message = (f"{where}: {total} position sample{'s' if total > 1 else ''} more than {POSITION_LIMIT} m off the "
+               f"sensor axis set aside ({parts}); each is replaced by interpolation between its neighbours")
+    if message not in _WARNED:
+        _WARNED.add(message)
+        warnings.warn(RecordWarning(message), stacklevel=2)
+    return replace(record, x=kept["x"], y=kept["y"])

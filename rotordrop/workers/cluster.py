@@ -4,10 +4,19 @@
 processes by default (one per core), or connected to an existing scheduler.  A dask
 client submits like a ``concurrent.futures`` executor and retries a task whose worker
 died on another worker.
+
+The workers of a local cluster ignore Ctrl-C (SIGINT): the terminal sends it to the
+whole process group, and it is the command, not each worker, that stops the sweep and
+says so in one line; the workers are shut down with the cluster.  Their own dask logs
+are silenced too: what goes wrong in a run comes back through its future, and at an
+interrupted shutdown a busy worker's heartbeat races the scheduler's close and would
+log a traceback.
 """
 from __future__ import annotations
 
+import logging
 import os
+import signal
 from contextlib import contextmanager
 
 SINGLE_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -24,7 +33,23 @@ def start_client(scheduler: str | None = None, workers: int | None = None):
     # BLAS thread each (our matrices are small), no dashboard (no ports beyond loopback)
     local = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                          host="127.0.0.1", env=SINGLE_THREAD_ENV, silence_logs=40)
-    return Client(local), local
+    client = Client(local)
+    client.register_plugin(_interrupts_ignored())   # restarted workers get it too
+    return client, local
+
+
+def _interrupts_ignored():
+    """A dask worker plugin that makes its worker ignore SIGINT (set up on the worker's
+    main thread, where signal handlers can be changed) and keep its dask logs to itself."""
+    from distributed import WorkerPlugin   # heavy (dask): only when a cluster is started
+
+    class InterruptsIgnored(WorkerPlugin):
+        name = "rotordrop-interrupts-ignored"
+
+        def setup(self, worker):
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+            logging.getLogger("distributed").setLevel(logging.CRITICAL)
+    return InterruptsIgnored()
 
 
 @contextmanager
