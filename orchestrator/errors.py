@@ -1,7 +1,7 @@
 """The orchestrator's error contract.
 
 ``InputError`` (and its subclasses: ``FmuArchiveError``, ``SystemError_``, ``SspError``,
-``UnknownMaster``) means *the input is wrong*: a file, port, parameter or option that is
+``masters.UnknownMaster``) means *the input is wrong*: a file, port, parameter or option that is
 missing, malformed or out of range.  Its message names the file and what is wrong, on one
 line, so a command line can print it as it is (and exit with status 2).  Anything else
 raised by the orchestrator is a failure of the tool or of an FMU (``fmi.FmuError``).

@@ -13,7 +13,7 @@ from typing import Callable
 import numpy as np
 
 from .coupling import CoupledSystem
-from .masters import DEFAULT_MASTER, MASTERS
+from .masters import DEFAULT_MASTER, master_class
 from .system import SystemDescription
 
 
@@ -21,14 +21,14 @@ def run_system(description: SystemDescription, probes: dict[str, list[str]], mas
                progress: Callable[[float], None] | None = None, **options
                ) -> tuple[np.ndarray, dict[tuple[str, str], np.ndarray], dict]:
     """Run ``description`` from its start to its stop time with the master algorithm
-    ``master`` (a name in ``MASTERS``; ``options`` go to it).  Returns (accepted step-end
+    ``master`` (a name registered in ``MASTERS``, else `UnknownMaster`; ``options`` go to
+    it).  Returns (accepted step-end
     times in s, {(component, output): values at those times}, the master's statistics).
     ``progress(t)`` is called after every accepted step."""
-    if master not in MASTERS:
-        raise ValueError(f"unknown master {master!r}; choose from {sorted(MASTERS)}")
+    algorithm_class = master_class(master)
     with CoupledSystem(description) as system:
         system.initialize()
-        algorithm = MASTERS[master](system, description.stop_time, probes=probes, **options)
+        algorithm = algorithm_class(system, description.stop_time, probes=probes, **options)
         algorithm.run(progress)
         times, columns = algorithm.probes.as_arrays()
         return times, columns, algorithm.stats.as_dict()

@@ -2,7 +2,10 @@
 
 Each effect names its parameters with unit, bounds for calibration, the off value and a
 typical value (a starting point for a fit), and says where it lives: which FMU
-parameters it sets, or that it is a measurement effect.  The physical signature of each
+parameters it sets (``fmu_parameters``), or, for a measurement effect, how it changes
+what the sensors read (``measure``, applied by ``rotordrop.simulation.measurement``).
+An effect ``in_baseline`` is on in a rig's baseline model (the flexible rotor); a model
+switches it off by name like any other.  The physical signature of each
 is described in docs/effects.md.  User-defined effects register here too
 (``register_effect``), so diagnosis and calibration consider them without any change to
 this module.
@@ -11,6 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Callable
+
+import numpy as np
 
 from .errors import InputError
 
@@ -35,12 +40,18 @@ class EffectParameter:
 class Effect:
     """A physical effect.  ``fmu_parameters(values)`` maps the effect's parameter values
     to ``{component role: {FMU parameter: value}}`` with roles rotor, bearing_A,
-    bearing_B, amb_A, amb_B; ``measurement`` effects map to the measurement model."""
+    bearing_B, amb_A, amb_B.  A ``measurement`` effect sets no FMU parameter; its
+    ``measure(values, readings)`` changes the sensors' readings in place
+    (``rotordrop.simulation.measurement.Readings``: positions x, y per plane in m, speed
+    in rad/s, forces in N, with the true time t and rotor angle), so a fit re-measures a
+    kept simulation instead of simulating again."""
     name: str
     description: str
     parameters: tuple[EffectParameter, ...]
     fmu_parameters: Callable[[dict], dict] = field(compare=False)
     kind: str = "parametric"    # "parametric", "structural" or "measurement"
+    measure: Callable[[dict, object], None] | None = field(default=None, compare=False)
+    in_baseline: bool = False   # on in a rig's baseline model
 
     def parameter(self, name: str) -> EffectParameter:
         for p in self.parameters:
@@ -115,12 +126,23 @@ register_effect(Effect(
     "windage", "spin drag torque -b_w Omega after t_fail",
     (EffectParameter("b_w", "N.m.s", 0.0, 1e-3, 0.0, 1e-5),),
     lambda v: {"rotor": {"windage": v["b_w"]}}))
+
+
+def add_runout(values: dict, readings) -> None:
+    """Runout adds ``r (cos(phi + phase), sin(phi + phase))`` (m) to a plane's position
+    reading, phi the rotor angle (rad)."""
+    for plane in readings.x:
+        radius, phase = values.get(f"r_{plane}", 0.0), values.get(f"phase_{plane}", 0.0)
+        readings.x[plane] = readings.x[plane] + radius * np.cos(readings.angle + phase)
+        readings.y[plane] = readings.y[plane] + radius * np.sin(readings.angle + phase)
+
+
 register_effect(Effect(
     "sensor_runout", "position sensors read a once-per-revolution runout",
     tuple(EffectParameter(n, u, lo, hi, 0.0, 0.0, periodic=(u == "rad"))
           for n, u, lo, hi in (("r_A", "m", 0.0, 5e-5), ("phase_A", "rad", -3.141592653589793, 3.141592653589793),
                                ("r_B", "m", 0.0, 5e-5), ("phase_B", "rad", -3.141592653589793, 3.141592653589793))),
-    lambda v: {"measurement": dict(v)}, kind="measurement"))
+    lambda v: {}, kind="measurement", measure=add_runout))
 register_effect(Effect(
     "rotor_flexibility", "flexible FE rotor instead of the rigid one", (),
-    lambda v: {"rotor": {"flexible": 1.0}}, kind="structural"))
+    lambda v: {"rotor": {"flexible": 1.0}}, kind="structural", in_baseline=True))

@@ -4,6 +4,7 @@ overridden rig parameters.  Stored as a small TOML file (docs/models.md)::
     format = "rotordrop-model/1"
     rig = "reference"           # a rig name, or a rig TOML path relative to this file
     rotor = "flexible"          # or "rigid" (then rotor_flexibility is missing)
+    without = []                # other baseline effects switched off (optional)
     [effects.contact_friction]
     mu = 0.15
     [parameters]                # rig parameter keys (see rotordrop.rig)
@@ -19,12 +20,13 @@ from pathlib import Path
 
 import tomli_w
 
-from .effects import get_effect
+from .effects import CATALOG, Effect, get_effect
 from .errors import InputError
 from .files import atomic_output, read_toml
 from .rig import Rig, RigError, load_rig
 
 FORMAT = "rotordrop-model/1"
+ROTOR_EFFECT = "rotor_flexibility"   # the file's ``rotor`` key: "flexible" (on) or "rigid" (off)
 
 
 class ModelError(InputError):
@@ -33,34 +35,53 @@ class ModelError(InputError):
 
 @dataclass(frozen=True)
 class ModelSpec:
+    """A model: a rig, the effects switched on beyond its baseline (``effects``), the
+    baseline effects switched off (``without``, names of ``Effect.in_baseline`` effects)
+    and the rig parameters changed (``parameters``)."""
     rig: str = "reference"
     effects: dict = field(default_factory=dict)      # name -> {parameter: value}
     parameters: dict = field(default_factory=dict)   # rig key -> value
-    rigid: bool = False
+    without: tuple = ()                              # baseline effects switched off, sorted
     name: str = "baseline"
     base_dir: str | None = None                      # where a relative rig path is resolved
+
+    @property
+    def rigid(self) -> bool:
+        """The rotor is rigid: rotor_flexibility is off (the file's ``rotor = "rigid"``)."""
+        return ROTOR_EFFECT in self.without
 
     def load_rig(self) -> Rig:
         rig = load_rig(self.rig, relative_to=Path(self.base_dir) if self.base_dir else None)
         return rig.with_parameters(self.parameters) if self.parameters else rig
 
     def has_effect(self, name: str) -> bool:
-        if name == "rotor_flexibility":
-            return not self.rigid
+        effect = CATALOG.get(name)
+        if effect is not None and effect.in_baseline:
+            return name not in self.without
         return name in self.effects
 
     def with_effect(self, name: str, values: dict | None = None) -> "ModelSpec":
-        if name == "rotor_flexibility":
-            return replace(self, rigid=False)
         effect = get_effect(name)
-        merged = dict(self.effects)
-        merged[name] = effect.complete(values or {})
-        return replace(self, effects=merged)
+        completed = effect.complete(values or {})
+        without = tuple(n for n in self.without if n != name)
+        if effect.in_baseline and not effect.parameters:
+            return replace(self, without=without)
+        return replace(self, effects={**self.effects, name: completed}, without=without)
 
     def without_effect(self, name: str) -> "ModelSpec":
-        if name == "rotor_flexibility":
-            return replace(self, rigid=True)
-        return replace(self, effects={k: v for k, v in self.effects.items() if k != name})
+        effect = get_effect(name)
+        effects = {k: v for k, v in self.effects.items() if k != name}
+        if effect.in_baseline and name not in self.without:
+            return replace(self, effects=effects, without=tuple(sorted(self.without + (name,))))
+        return replace(self, effects=effects)
+
+    def effects_on(self) -> list[tuple[Effect, dict]]:
+        """Every effect that is on, with its values: the baseline effects not switched
+        off (catalog order), then the model's own."""
+        on = [(e, self.effects.get(e.name, e.complete({}))) for e in CATALOG.values()
+              if e.in_baseline and e.name not in self.without]
+        baseline = {e.name for e, _ in on}
+        return on + [(get_effect(n), v) for n, v in self.effects.items() if n not in baseline]
 
     def with_parameters(self, overrides: dict) -> "ModelSpec":
         merged = dict(self.parameters)
@@ -69,6 +90,7 @@ class ModelSpec:
 
     def describe(self) -> str:
         parts = [f"rig {self.rig}", "rigid rotor" if self.rigid else "flexible rotor"]
+        parts += [f"without {n}" for n in self.without if n != ROTOR_EFFECT]
         parts += [f"{n}({', '.join(f'{k}={v:.4g}' for k, v in p.items())})" for n, p in self.effects.items()]
         parts += [f"{k}={v:.4g}" for k, v in self.parameters.items()]
         return ", ".join(parts)
@@ -83,12 +105,19 @@ def model_from_dict(raw: dict, source: str, base_dir: str | None = None) -> Mode
     rotor = raw.get("rotor", "flexible")
     if rotor not in ("flexible", "rigid"):
         raise ModelError(f"{source}: key 'rotor' must be 'flexible' or 'rigid', got {rotor!r}")
-    spec = ModelSpec(rig=rig, rigid=(rotor == "rigid"), name=str(raw.get("name", Path(source).stem)),
-                     base_dir=base_dir)
+    spec = ModelSpec(rig=rig, without=(ROTOR_EFFECT,) if rotor == "rigid" else (),
+                     name=str(raw.get("name", Path(source).stem)), base_dir=base_dir)
+    without = raw.get("without", [])
+    if not isinstance(without, list) or not all(isinstance(n, str) for n in without):
+        raise ModelError(f"{source}: key 'without' must be a list of baseline effect names")
     effects = raw.get("effects", {})
     if not isinstance(effects, dict):
         raise ModelError(f"{source}: [effects] must be a table of effect tables")
     try:
+        for name in without:
+            if not get_effect(name).in_baseline:
+                raise ModelError(f"{source}: 'without': {name} is not on in the baseline; leave it out of [effects]")
+            spec = spec.without_effect(name)
         for name, values in effects.items():
             if not isinstance(values, dict):
                 raise ModelError(f"{source}: [effects.{name}] must be a table of parameter values")
@@ -121,6 +150,9 @@ def read_model(path: str | Path) -> ModelSpec:
 def model_to_dict(spec: ModelSpec) -> dict:
     raw = {"format": FORMAT, "name": spec.name, "rig": spec.rig,
            "rotor": "rigid" if spec.rigid else "flexible"}
+    others = [n for n in spec.without if n != ROTOR_EFFECT]
+    if others:
+        raw["without"] = others
     if spec.effects:
         raw["effects"] = {n: dict(v) for n, v in spec.effects.items()}
     if spec.parameters:

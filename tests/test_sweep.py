@@ -178,25 +178,24 @@ def test_the_fmu_build_hash_changes_every_run_id(tmp_path, monkeypatch):
     assert not {r.run_id for r in before.runs} & {r.run_id for r in after.runs}
 
 
-def test_a_plugin_source_changes_the_run_ids_of_its_effect(tmp_path):
+def _spec_with_plugin(tmp_path, plugin_text, sweep_text):
+    """read_sweep of ``sweep_text`` with a plugin file of ``plugin_text`` loaded, then unloaded."""
+    from rotordrop.effects import CATALOG
     from rotordrop.workers import plugins
     plugin = tmp_path / "plugin_effect.py"
-    plugin.write_text(PLUGIN.format(value=1.0))
+    plugin.write_text(plugin_text)
     plugins.load_plugin(plugin)
     try:
-        text = 'format = "rotordrop-sweep/1"\n[grid]\n"sweep_test_softening.factor" = [0.5, 0.8]\n'
-        before = _spec(tmp_path, text)
-    finally:
-        plugins._PLUGINS.remove(str(plugin.resolve()))
-    from rotordrop.effects import CATALOG
-    del CATALOG["sweep_test_softening"]
-    plugin.write_text(PLUGIN.format(value=2.0))
-    plugins.load_plugin(plugin)
-    try:
-        after = _spec(tmp_path, text)
+        return _spec(tmp_path, sweep_text)
     finally:
         plugins._PLUGINS.remove(str(plugin.resolve()))
         del CATALOG["sweep_test_softening"]
+
+
+def test_a_plugin_source_changes_the_run_ids_of_its_effect(tmp_path):
+    text = 'format = "rotordrop-sweep/1"\n[grid]\n"sweep_test_softening.factor" = [0.5, 0.8]\n'
+    before = _spec_with_plugin(tmp_path, PLUGIN.format(value=1.0), text)
+    after = _spec_with_plugin(tmp_path, PLUGIN.format(value=2.0), text)
     assert not {r.run_id for r in before.runs} & {r.run_id for r in after.runs}
 
 

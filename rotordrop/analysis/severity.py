@@ -8,11 +8,17 @@ a path length divided by the radial clearance (dimensionless); V_val is D_val pe
 Noise: the indicators are computed on the denoised trajectory of
 ``rotordrop.analysis.denoise`` (``denoise_plane``), because a path length summed over
 noisy samples counts the noise too.
+
+Indicators are a table: ``INDICATORS`` maps a key of the JSON to a function of a
+`DropAnalysis` (the checked record, its rig, the span and the trajectories).  A user adds
+one with ``register_indicator(name, function)``; it is then in every severity JSON.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
+from typing import Callable
 
 import numpy as np
 
@@ -28,6 +34,9 @@ IMPACT_SPAN = 0.0015      # s, look-back/ahead for in/out radial velocities (con
 IMPACT_MIN_SPEED = 2e-3   # m/s, slower "impacts" are sliding or noise
 IMPACT_NOISE_FACTOR = 5.0  # ... and so are reversals within 5 robust stds of the radial velocity
 IMPACT_NEAR_CLEARANCE = 0.8  # impacts happen with r >= this fraction of the clearance
+
+
+RESERVED_KEYS = ("record", "window", "t_fail", "t_d", "method")   # the JSON's own keys
 
 
 class SeverityError(InputError):
@@ -173,15 +182,53 @@ def _power_law_fit(energy: np.ndarray, force: np.ndarray) -> dict | None:
 
 
 # ----- the indicators ----------------------------------------------------------------------
-def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WINDOW,
-                        t_d: float | None = None, denoise: bool = True) -> dict:
-    """The CLI contract's severity JSON for ``record`` (see docs/severity.md):
-    {"record", "window", "t_fail", "t_d", "planes": {"A": {"D_val_a", "V_val_a",
-    "windows": [{"t0", "D_val", "V_val", ...}]}, "B": ...}} plus "kinetic_energy",
-    "impacts", "force_prediction", "mass_properties" and "method".
+@dataclass
+class DropAnalysis:
+    """What every severity indicator is computed from: the record (positions set aside
+    where they cannot be motion), its rig, the analysed span [t_fail, t_fail + t_d] cut
+    into windows of ``window`` s, and the (denoised) trajectory per plane.  The rotor's
+    lateral kinetic energy and the impacts are computed once, when first asked for."""
+    record: DropRecord
+    rig: Rig
+    window: float                          # s, t_k
+    t_d: float                             # s, analysed duration after t_fail
+    denoise: bool
+    trajectories: dict[str, DenoisedPlane]
 
-    ``window`` is t_k (s); ``t_d`` the analysed duration after t_fail (s, default: to the
-    record's end); ``denoise=False`` sums the raw samples (for noise-free simulations)."""
+    @property
+    def t(self) -> np.ndarray:
+        return np.asarray(self.record.t, dtype=float)
+
+    @property
+    def t_fail(self) -> float:
+        return float(self.record.t_fail)
+
+    @property
+    def clearance(self) -> float:
+        return self.rig.backup_bearing_model.clearance
+
+    def path(self, x, y) -> tuple[float, list[dict]]:
+        """(D_val_a, windows) of the path (x, y) over the analysed span."""
+        return window_path(self.t, step_lengths(x, y), self.t_fail, self.t_d, self.window, self.clearance,
+                           self.record.dt)
+
+    @cached_property
+    def energy(self) -> np.ndarray:
+        """Lateral kinetic energy of the rigid rotor per sample, J."""
+        rate = self.record.rate
+        velocities = {p: (np.gradient(self.trajectories[p].x) * rate, np.gradient(self.trajectories[p].y) * rate)
+                      for p in PLANES}
+        return lateral_kinetic_energy(velocities, self.rig)
+
+    @cached_property
+    def impacts(self) -> tuple[list[dict], list[tuple[float, float, float]]]:
+        """(impacts in time order, (energy_in J, v_in m/s, F_peak N) of those with a force)."""
+        return _impacts(self)
+
+
+def analyse(record: DropRecord, rig: Rig, window: float = DEFAULT_WINDOW, t_d: float | None = None,
+            denoise: bool = True) -> DropAnalysis:
+    """Check the options against ``record`` and build what the indicators start from."""
     if not (isinstance(window, (int, float)) and math.isfinite(window) and window > 0):
         raise SeverityError(f"record {record.name!r}: --window must be a positive number of seconds, got {window!r}")
     record = without_impossible_positions(record)
@@ -198,47 +245,108 @@ def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WI
     if t_fail + t_d > t[-1] + 1e-6 * dt:
         raise SeverityError(f"{record.path or record.name}: t_fail + t_d = {t_fail + t_d} s is past "
                             f"the record's end ({t[-1]} s)")
-    clearance = rig.backup_bearing_model.clearance
-
-    trajectories: dict[str, DenoisedPlane] = {}
-    planes_out: dict[str, dict] = {}
-    raw_totals: dict[str, float] = {}
+    trajectories = {}
     for plane in PLANES:
         x, y = record.plane_xy(plane)
-        if denoise:
-            trajectories[plane] = denoise_plane(x, y, record.rate)
-        else:
-            trajectories[plane] = DenoisedPlane(np.asarray(x, float), np.asarray(y, float),
-                                                0.0, 0.0, np.zeros(len(x)))
-        est = trajectories[plane]
-        d_val_a, windows = window_path(t, step_lengths(est.x, est.y), t_fail, t_d, window, clearance, dt)
-        raw_totals[plane], _ = window_path(t, step_lengths(x, y), t_fail, t_d, window, clearance, dt)
-        planes_out[plane] = {"D_val_a": d_val_a, "V_val_a": d_val_a / t_d, "windows": windows}
+        trajectories[plane] = denoise_plane(x, y, record.rate) if denoise else \
+            DenoisedPlane(np.asarray(x, float), np.asarray(y, float), 0.0, 0.0, np.zeros(len(x)))
+    return DropAnalysis(record, rig, float(window), float(t_d), bool(denoise), trajectories)
 
-    rate = record.rate
-    velocities = {p: (np.gradient(trajectories[p].x) * rate, np.gradient(trajectories[p].y) * rate)
-                  for p in PLANES}
-    energy = lateral_kinetic_energy(velocities, rig)
-    kinetic = _energy_summary(t, energy, t_fail, t_d, window, dt)
 
-    shares = plane_mass_shares(rig)
+# ----- the indicators: name in the JSON -> function of a DropAnalysis ---------------------
+def path_indicators(drop: DropAnalysis) -> dict:
+    """Per plane: D_val_a (path / clearance over the span), V_val_a (per second) and the
+    windows' D_val and V_val."""
+    planes = {}
+    for plane, est in drop.trajectories.items():
+        d_val_a, windows = drop.path(est.x, est.y)
+        planes[plane] = {"D_val_a": d_val_a, "V_val_a": d_val_a / drop.t_d, "windows": windows}
+    return planes
+
+
+def kinetic_energy_indicator(drop: DropAnalysis) -> dict:
+    """The lateral kinetic energy's maximum (J) and its mean and maximum per window."""
+    return _energy_summary(drop.t, drop.energy, drop.t_fail, drop.t_d, drop.window, drop.record.dt)
+
+
+def impacts_indicator(drop: DropAnalysis) -> list[dict]:
+    """Every impact: plane, time, velocities in and out, impulse, energies, peak force."""
+    return drop.impacts[0]
+
+
+def force_prediction_indicator(drop: DropAnalysis) -> dict | None:
+    """How well impact energy and velocity predict the peak mount force (None without
+    force channels)."""
+    force_pairs = drop.impacts[1]
+    if not force_pairs:
+        return None
+    e_in, v_in, f_peak = (np.array(c) for c in zip(*force_pairs))
+    prediction = {"n_impacts": len(force_pairs), "energy_power_law": _power_law_fit(e_in, f_peak)}
+    if len(force_pairs) >= 3 and np.ptp(v_in) > 0 and np.ptp(f_peak) > 0:
+        prediction["pearson_velocity_force"] = float(np.corrcoef(v_in, f_peak)[0, 1])
+    return prediction
+
+
+def mass_properties_indicator(drop: DropAnalysis) -> dict:
+    """The rigid rotor's mass (kg), centre of mass (m), inertias (kg m^2), plane masses."""
+    props = rotor_mass_properties(drop.rig)
+    return {"mass": props.mass, "z_cm": props.z_cm, "Id_cm": props.Id_cm, "Ip": props.Ip,
+            "plane_mass": plane_mass_shares(drop.rig)}
+
+
+INDICATORS: dict[str, Callable[[DropAnalysis], object]] = {
+    "planes": path_indicators,
+    "kinetic_energy": kinetic_energy_indicator,
+    "impacts": impacts_indicator,
+    "force_prediction": force_prediction_indicator,
+    "mass_properties": mass_properties_indicator,
+}
+
+
+def register_indicator(name: str, indicator: Callable[[DropAnalysis], object]) -> None:
+    """Add a severity indicator: ``indicator(drop)`` (a `DropAnalysis`) returns a
+    JSON-serialisable value, written under ``name`` in the severity JSON."""
+    if name in RESERVED_KEYS or (name in INDICATORS and INDICATORS[name] is not indicator):
+        raise SeverityError(f"a severity indicator named {name!r} already exists")
+    INDICATORS[name] = indicator
+
+
+def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WINDOW,
+                        t_d: float | None = None, denoise: bool = True) -> dict:
+    """The CLI contract's severity JSON for ``record`` (see docs/severity.md):
+    {"record", "window", "t_fail", "t_d", "planes": {"A": {"D_val_a", "V_val_a",
+    "windows": [{"t0", "D_val", "V_val", ...}]}, "B": ...}} plus "kinetic_energy",
+    "impacts", "force_prediction", "mass_properties", any registered indicator
+    (``INDICATORS``) and "method".
+
+    ``window`` is t_k (s); ``t_d`` the analysed duration after t_fail (s, default: to the
+    record's end); ``denoise=False`` sums the raw samples (for noise-free simulations)."""
+    drop = analyse(record, rig, window, t_d, denoise)
+    result = {"record": drop.record.name, "window": drop.window, "t_fail": drop.t_fail, "t_d": drop.t_d}
+    result.update({name: indicator(drop) for name, indicator in INDICATORS.items()})
+    result["method"] = _method(drop)
+    return result
+
+
+def _impacts(drop: DropAnalysis) -> tuple[list[dict], list[tuple[float, float, float]]]:
+    t, t_fail, rate = drop.t, drop.t_fail, drop.record.rate
+    shares = plane_mass_shares(drop.rig)
     impacts, force_pairs = [], []
-    for plane in PLANES:
-        est = trajectories[plane]
-        force = record.plane_force(plane)
+    for plane, est in drop.trajectories.items():
+        force = drop.record.plane_force(plane)
         baseline = None
         if force is not None:
             before = t < t_fail
             chosen = before if before.sum() >= 10 else np.ones_like(before)
             baseline = (float(np.mean(force[0][chosen])), float(np.mean(force[1][chosen])))
-        for event in detect_impacts(t, est.x, est.y, clearance, rate, t_fail, t_fail + t_d):
+        for event in detect_impacts(t, est.x, est.y, drop.clearance, rate, t_fail, t_fail + drop.t_d):
             m = shares[plane]
             entry = {"plane": plane, "t": event["t"], "r": event["r"],
                      "v_in": event["v_in"], "v_out": event["v_out"],
                      "delta_v": event["v_in"] - event["v_out"],
                      "impulse": m * (event["v_in"] - event["v_out"]),
                      "energy_in": 0.5 * m * event["v_in"] ** 2,
-                     "rotor_energy": float(energy[event["i_in"]])}
+                     "rotor_energy": float(drop.energy[event["i_in"]])}
             if force is not None:
                 span = max(1, int(round(IMPACT_SPAN * rate)))
                 lo, hi = event["i_in"], min(len(t), event["i_out"] + span + 1)
@@ -247,35 +355,22 @@ def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WI
                 force_pairs.append((entry["energy_in"], entry["v_in"], entry["F_peak"]))
             impacts.append(entry)
     impacts.sort(key=lambda e: e["t"])
+    return impacts, force_pairs
 
-    prediction = None
-    if force_pairs:
-        e_in, v_in, f_peak = (np.array(c) for c in zip(*force_pairs))
-        prediction = {"n_impacts": len(force_pairs), "energy_power_law": _power_law_fit(e_in, f_peak)}
-        if len(force_pairs) >= 3 and np.ptp(v_in) > 0 and np.ptp(f_peak) > 0:
-            prediction["pearson_velocity_force"] = float(np.corrcoef(v_in, f_peak)[0, 1])
 
-    props = rotor_mass_properties(rig)
+def _method(drop: DropAnalysis) -> dict:
+    raw_totals = {p: drop.path(*drop.record.plane_xy(p))[0] for p in PLANES}
     return {
-        "record": record.name, "window": float(window), "t_fail": t_fail, "t_d": float(t_d),
-        "planes": planes_out,
-        "kinetic_energy": kinetic,
-        "impacts": impacts,
-        "force_prediction": prediction,
-        "mass_properties": {"mass": props.mass, "z_cm": props.z_cm, "Id_cm": props.Id_cm,
-                            "Ip": props.Ip, "plane_mass": shares},
-        "method": {
-            "denoised": bool(denoise),
-            "description": ("local quadratic fits, scale per sample by intersection of "
-                            "confidence intervals, noise std from the MAD of 4th differences, "
-                            "sub-noise oscillations recovered from the short-time spectrum"
-                            if denoise else "raw samples"),
-            "noise_sigma": {f"{axis}_{p}": getattr(trajectories[p], f"sigma_{axis}")
-                            for p in PLANES for axis in ("x", "y")},
-            "raw_D_val_a": raw_totals,
-            "clearance": clearance,
-            "units": {"D_val": "1", "V_val": "1/s", "energy": "J", "impulse": "N s", "force": "N"},
-        },
+        "denoised": drop.denoise,
+        "description": ("local quadratic fits, scale per sample by intersection of "
+                        "confidence intervals, noise std from the MAD of 4th differences, "
+                        "sub-noise oscillations recovered from the short-time spectrum"
+                        if drop.denoise else "raw samples"),
+        "noise_sigma": {f"{axis}_{p}": getattr(drop.trajectories[p], f"sigma_{axis}")
+                        for p in PLANES for axis in ("x", "y")},
+        "raw_D_val_a": raw_totals,
+        "clearance": drop.clearance,
+        "units": {"D_val": "1", "V_val": "1/s", "energy": "J", "impulse": "N s", "force": "N"},
     }
 
 

@@ -58,8 +58,8 @@ def write_json(data: dict, path: str | Path) -> Path:
 
 def add_plugin_option(parser) -> None:
     parser.add_argument("--plugin", action="append", default=[], metavar="FILE.py",
-                        help="a Python file that registers user-defined effects (repeatable); "
-                             "the only way rotordrop runs user code")
+                        help="a Python file that registers user-defined effects, masters or indicators "
+                             "(repeatable); the only way rotordrop runs user code")
 
 
 def load_plugins(args) -> None:

@@ -5,14 +5,14 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from orchestrator.masters import DEFAULT_MASTER
+from orchestrator.masters import DEFAULT_MASTER, MASTERS, master_class
 from orchestrator.ssp import read_ssp
 
 from ..errors import InputError
 from ..records import write_record
 from ..rig import Scenario
 from ..simulation import result_to_record, scenario_for, simulate, simulate_record
-from .common import add_model_options, model_from_args
+from .common import add_model_options, add_plugin_option, load_plugins, model_from_args
 
 
 def add_parser(sub):
@@ -26,11 +26,14 @@ def add_parser(sub):
     noise.add_argument("--no-noise", dest="noise", action="store_false", help="noise-free record (default)")
     p.set_defaults(noise=False)
     p.add_argument("--seed", type=int, default=None, help="seed of the measurement noise")
-    p.add_argument("--master", default=None, help="master algorithm: adaptive (default), gauss-seidel, jacobi")
+    p.add_argument("--master", default=None,
+                   help=f"master algorithm: {DEFAULT_MASTER} (default), {', '.join(sorted(set(MASTERS) - {DEFAULT_MASTER}))}, "
+                        "or one a --plugin file registers")
     p.add_argument("--step", type=float, default=None, help="communication step of a fixed-step master, s")
     p.add_argument("--system", default=None, metavar="DROP.ssp",
                    help="run this SSP system (its FMUs and parameter values) instead of building one from the rig")
     p.add_argument("--out", required=True, help="output record NAME.toml")
+    add_plugin_option(p)
     p.set_defaults(run=run)
 
 
@@ -40,6 +43,9 @@ def run(args) -> int:
         raise InputError(f"{out}: the output record must be a .toml path")
     if not out.parent.exists():
         raise InputError(f"{out}: the output folder {out.parent} does not exist")
+    load_plugins(args)
+    if args.master:
+        master_class(args.master)   # an unknown master is bad input: refused before any simulation
     model = model_from_args(args)
     scenario = scenario_for(model, args.speed0, args.t_fail, args.t_end)
     if scenario.t_end <= scenario.t_fail or scenario.t_fail < 0:

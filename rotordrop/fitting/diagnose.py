@@ -141,11 +141,9 @@ def candidates_for(model: ModelSpec, effects=None, parameters=DEFAULT_PARAMETERS
     names = sorted(CATALOG) if effects is None else list(effects)
     out = []
     for name in names:
-        effect = get_effect(name)
+        get_effect(name)   # an unknown name: a clear error now
         if model.has_effect(name):
             continue
-        if effect.kind == "measurement" and name != "sensor_runout":
-            continue   # the measurement model only knows sensor runout
         out.append(effect_candidate(model, name))
     rig = model.load_rig()
     for key in parameters:

@@ -11,7 +11,7 @@ from ..analysis.residuals import residual_vector
 from ..analysis.severity import DEFAULT_WINDOW
 from ..records import DropRecord
 from ..simulation import result_to_record
-from ..simulation.measurement import measure
+from ..simulation.measurement import measure, measurement_effects
 
 NOISE_SEEDS = tuple(range(101, 109))   # re-measurements for the noise model
 
@@ -60,5 +60,5 @@ def _remeasure_with_noise(result, position, speed, seed):
     model = result.model
     return measure(result.t, result.positions, result.speed, result.angle, None, rig_name=model.rig,
                    speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=1.0 / (result.t[1] - result.t[0]),
-                   position_noise=position, speed_noise=speed, sensor_runout=model.effects.get("sensor_runout", {}),
+                   position_noise=position, speed_noise=speed, effects=measurement_effects(model),
                    seed=seed, name="noisy")

@@ -7,8 +7,10 @@ naming the file and what is wrong.  A new record format is one more entry::
     from rotordrop.records import RecordFormat, register_reader
     register_reader(RecordFormat("my-format/1", (".h5",), read_my_drop))
 
-The project's own format, "drop-record/1" (``NAME.toml`` + ``NAME.csv``), is the one
-``write_record`` writes; see docs/records.md.  A reader never changes a record; the
+Two formats are registered: the project's own, "drop-record/1" (``NAME.toml`` +
+``NAME.csv``), the one ``write_record`` writes, and MATLAB drops, "matlab-drop/1"
+(``NAME.mat`` with an optional ``NAME.mapping.toml``, ``records.mat``); see
+docs/records.md.  A reader never changes a record; the
 analyses set aside position samples that cannot be motion (farther than
 ``POSITION_LIMIT`` off the sensor axis) with a `RecordWarning`
 (``without_impossible_positions``).
@@ -19,6 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from . import mat
 from .drop_record import (FORMAT, POSITION_LIMIT, DropRecord, RecordError, RecordWarning, validate_record,
                           without_impossible_positions)
 from .reader import read_drop_record
@@ -64,6 +67,7 @@ def read_record(path: str | Path) -> DropRecord:
 
 
 register_reader(RecordFormat(FORMAT, (".toml",), read_drop_record))
+register_reader(RecordFormat(mat.FORMAT, (".mat",), mat.read_mat_drop))
 
 __all__ = ["FORMAT", "POSITION_LIMIT", "READERS", "DropRecord", "RecordError", "RecordFormat", "RecordWarning",
            "read_record", "reader_for", "register_reader", "validate_record", "without_impossible_positions",

@@ -141,6 +141,17 @@ class DropRecord:
 
 
 
+def unit_factor(units: dict, column: str, toml_where: str) -> float:
+    """The factor that turns ``column``'s values, in the unit ``units`` gives it (SI by
+    default), into SI; an unknown unit is a `RecordError` naming ``toml_where``."""
+    unit = units.get(column, SI_UNIT[column])
+    allowed = UNITS_BY_COLUMN[column]
+    if not isinstance(unit, str) or unit not in allowed:
+        raise RecordError(f"{toml_where}: unknown unit {unit!r} for column '{column}' "
+                          f"(key 'units.{column}'; allowed: {', '.join(allowed)})")
+    return allowed[unit]
+
+
 def check_time(t: np.ndarray, rate: float, where: str) -> None:
     steps = np.diff(t)
     bad = np.flatnonzero(steps <= 0)

@@ -13,7 +13,7 @@ import numpy as np
 from ..files import read_toml
 from ..rig import known_rigs
 from .drop_record import (FORCE_COLUMNS, FORMAT, KNOWN_TOP_KEYS, PLANES, REQUIRED_COLUMNS, SAMPLING_KEYS,
-                          SCENARIO_KEYS, SI_UNIT, UNITS_BY_COLUMN, DropRecord, RecordError, check_time)
+                          SCENARIO_KEYS, UNITS_BY_COLUMN, DropRecord, RecordError, check_time, unit_factor)
 
 # A decimal number, optionally signed, optionally with an exponent ("1", "-0.5", ".5",
 # "2.", "1e-06").  Python's float() would also take "nan", "inf" and "1_0"; the format
@@ -156,21 +156,12 @@ def _read_csv(csv_path: Path, units: dict, toml_where: str) -> dict[str, np.ndar
     wanted = [c for c in REQUIRED_COLUMNS + FORCE_COLUMNS if c in index]
     out = {}
     for name in wanted:
-        factor = _unit_factor(units, name, toml_where)
+        factor = unit_factor(units, name, toml_where)
         j = index[name]
         fields = [row[j] for row in body]
         values = _parse_column(fields, name, where)
         out[name] = values * factor if factor != 1.0 else values
     return out
-
-
-def _unit_factor(units: dict, column: str, toml_where: str) -> float:
-    unit = units.get(column, SI_UNIT[column])
-    allowed = UNITS_BY_COLUMN[column]
-    if not isinstance(unit, str) or unit not in allowed:
-        raise RecordError(f"{toml_where}: unknown unit {unit!r} for column '{column}' "
-                          f"(key 'units.{column}'; allowed: {', '.join(allowed)})")
-    return allowed[unit]
 
 
 def _parse_column(fields: list[str], column: str, where: str) -> np.ndarray:

@@ -10,7 +10,6 @@ from pathlib import Path
 from fmus.rotor.fmu import DISK_SLOTS
 from orchestrator.system import Component, Connection, SystemDescription
 
-from ..effects import get_effect
 from ..model_file import ModelSpec
 from ..rig import Rig, Scenario
 
@@ -29,7 +28,7 @@ def rotor_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str
               "nu": rig.material.nu, "rho": rig.material.rho, "damping_beta": rig.shaft.damping_beta,
               "gravity": rig.gravity, "speed0": scenario.speed0, "t_fail": scenario.t_fail,
               "support_stiffness": rig.amb_model.stiffness, "load_z": rig.load_station_z,
-              "flexible": 0.0 if model.rigid else 1.0}
+              "flexible": 0.0}   # the rigid rotor; rotor_flexibility (on in the baseline) sets 1
     for station, table in (("bearing", rig.backup_bearings), ("amb", rig.ambs), ("sensor", rig.sensors)):
         for s in table:
             params[f"{station}_{s.name}.z"] = s.z
@@ -55,10 +54,7 @@ def component_parameters(rig: Rig, model: ModelSpec, scenario: Scenario,
         roles[f"bearing_{plane}"] = dict(bearing)
         roles[f"amb_{plane}"] = {"stiffness": rig.amb_model.stiffness, "damping": rig.amb_model.damping,
                                  "lift_x": 0.0, "lift_y": lift[plane], "t_fail": scenario.t_fail}
-    for name, values in model.effects.items():
-        effect = get_effect(name)
-        if effect.kind == "measurement":
-            continue
+    for effect, values in model.effects_on():
         for role, settings in effect.fmu_parameters(values).items():
             roles[role].update(settings)
     for role, settings in (overrides or {}).items():
@@ -101,8 +97,8 @@ def measurement_settings(rig: Rig, model: ModelSpec) -> dict:
     settings = {"rate": rig.measurement.rate, "position_noise": rig.measurement.position_noise,
                 "speed_noise": rig.measurement.speed_noise, "force_noise": rig.measurement.force_noise,
                 "clearance": rig.backup_bearing_model.clearance}
-    runout = model.effects.get("sensor_runout")
-    settings["sensor_runout"] = dict(runout) if runout else {}
+    settings["effects"] = {effect.name: dict(values) for effect, values in model.effects_on()
+                           if effect.kind == "measurement"}
     return settings
 
 
