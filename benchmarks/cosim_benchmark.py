@@ -19,15 +19,14 @@ from pathlib import Path
 
 import numpy as np
 
-from rotordrop.rig import Scenario
+from rotordrop.analysis.severity import severity_indicators
+from rotordrop.model_file import ModelSpec
+from rotordrop.rig import Scenario, load_rig
+from rotordrop.simulation import simulate
 from rotordrop.simulation.assembly import drop_system
 from rotordrop.simulation.fmu_cache import ensure_fmus
-from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
-from rotordrop.simulation import simulate
 from rotordrop.simulation.measurement import measure
-from rotordrop.model_file import ModelSpec
-from rotordrop.rig import load_rig
-from rotordrop.analysis.severity import severity_indicators
+from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
 
 CLEARANCE = 0.25e-3
 EARLY = 0.030   # s after t_fail: the window of sample-by-sample agreement

@@ -16,8 +16,8 @@ def main(argv=None) -> int:
     from rotordrop.demo import demo_record_path
     from rotordrop.fitting.diagnose import diagnose
     from rotordrop.fitting.evaluator import evaluation_job as evaluate_model
-    from rotordrop.workers.pool import shutdown_pools, simulation_pool
     from rotordrop.records import read_record
+    from rotordrop.workers.pool import shutdown_pools, simulation_pool
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--record", default=None)
     parser.add_argument("--workers", type=int, nargs="*", default=[2, 1])

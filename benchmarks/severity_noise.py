@@ -14,13 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from rotordrop.rig import Scenario
-from rotordrop.simulation import simulate
-from rotordrop import severity
+from rotordrop.analysis import denoise, severity
 from rotordrop.model_file import ModelSpec
 from rotordrop.records import DropRecord
-from rotordrop.rig import load_rig
-from rotordrop.simulation import result_to_record
+from rotordrop.rig import Scenario, load_rig
+from rotordrop.simulation import result_to_record, simulate
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the synthetic drops of the tests
 from tests.test_severity import VARIANTS, noisy, record_from, tilted_drop  # noqa: E402
@@ -41,16 +39,16 @@ SIMULATED = {
 def errors_percent(clean: DropRecord, noisy_records: list[DropRecord], rig) -> dict[str, list[float]]:
     """D_val,a error (%) per noisy record and plane, with the recovery on and off."""
     truth = severity.severity_indicators(clean, rig, denoise=False)["planes"]
-    threshold = severity.RECOVERY_THRESHOLD
+    threshold = denoise.RECOVERY_THRESHOLD
     out = {"on": [], "off": []}
     try:
         for label, value in (("on", threshold), ("off", np.inf)):
-            severity.RECOVERY_THRESHOLD = value
+            denoise.RECOVERY_THRESHOLD = value
             for record in noisy_records:
                 planes = severity.severity_indicators(record, rig)["planes"]
                 out[label] += [100.0 * (planes[p]["D_val_a"] / truth[p]["D_val_a"] - 1.0) for p in "AB"]
     finally:
-        severity.RECOVERY_THRESHOLD = threshold
+        denoise.RECOVERY_THRESHOLD = threshold
     return out
 
 

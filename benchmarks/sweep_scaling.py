@@ -10,9 +10,9 @@ import tempfile
 import time
 from pathlib import Path
 
+from rotordrop.batch.sweep import ResultStore, read_sweep, run_job, run_sweep
 from rotordrop.simulation.fmu_cache import ensure_fmus
 from rotordrop.workers.cluster import cluster
-from rotordrop.batch.sweep import ResultStore, read_sweep, run_job, run_sweep
 
 
 def sweep_file(folder: Path, runs: int, t_end: float) -> Path:

@@ -87,8 +87,8 @@ def plugin_file(tmp_path):
 
 
 def test_plugin_effect_is_offered_to_diagnosis_and_runs_in_workers(plugin_file, tmp_path):
-    from rotordrop.fitting.evaluator import Evaluator
     from rotordrop.fitting.diagnose import candidates_for
+    from rotordrop.fitting.evaluator import Evaluator
     from rotordrop.workers.plugins import load_plugin
     out = rotordrop_cli("model", "add-effect", tmp_path / "m.toml", "mount_softening_B", "factor=0.3",
                         "--plugin", plugin_file)
@@ -111,8 +111,8 @@ def test_plugin_that_fails_is_bad_input(tmp_path):
 
 # ----- residuals and the fit -------------------------------------------------------------
 def test_cached_residual_function_equals_compare_residual_vector(friction_record_file):
-    from rotordrop.fitting.evaluator import ResidualFunction
     from rotordrop.analysis.residuals import residual_vector
+    from rotordrop.fitting.evaluator import ResidualFunction
     from rotordrop.records import read_record
     record = read_record(friction_record_file)
     simulated = simulate_record(ModelSpec(), scenario_for(ModelSpec(), record.speed0, record.t_fail, record.t_end))

@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-from rotordrop.fitting.calibrate import effect_candidate, parameter_candidate
 from rotordrop.effects import CATALOG
+from rotordrop.fitting.calibrate import effect_candidate, parameter_candidate
 from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import scenario_for, simulate_record
 

@@ -5,8 +5,8 @@ import pytest
 
 from rotordrop.fitting.evaluator import Evaluator
 from rotordrop.model_file import ModelSpec
-from rotordrop.workers.pool import shutdown_pools
 from rotordrop.simulation import scenario_for, simulate_record
+from rotordrop.workers.pool import shutdown_pools
 
 
 def test_evaluations_on_dask_equal_those_of_the_process_pool(fmu_paths, reference_rig, monkeypatch):

@@ -126,9 +126,9 @@ def test_our_fmu_failing_inside_reports_and_leaves_the_process_healthy(fmu_paths
     reason; the interpreter stays sound (a full garbage collection afterwards)."""
     import gc
 
+    from rotordrop.model_file import ModelSpec
     from rotordrop.rig import Scenario
     from rotordrop.simulation import simulate
-    from rotordrop.model_file import ModelSpec
     with pytest.raises((FmuError, FmuStepDiscarded)) as caught:
         simulate(ModelSpec().with_parameters({"inner_mass": 0.0}), Scenario(1047.2, 0.0, 0.01),
                  fmu_paths=fmu_paths)

@@ -9,13 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from rotordrop.rig import Scenario
-from rotordrop.simulation.assembly import drop_system
 from orchestrator.coupling import CoupledSystem
 from orchestrator.masters import GaussSeidelMaster
-from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
-from rotordrop.simulation import simulate
 from rotordrop.model_file import ModelSpec
+from rotordrop.rig import Scenario
+from rotordrop.simulation import simulate
+from rotordrop.simulation.assembly import drop_system
+from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
 
 SHORT_DROP = Scenario(speed0=1047.2, t_fail=0.005, t_end=0.025)
 CLEARANCE = 0.25e-3

@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rotordrop.rig import Scenario
-from rotordrop.simulation.assembly import drop_system
 from orchestrator.coupling import CoupledSystem
 from orchestrator.masters import MASTERS
 from orchestrator.ssp import read_ssp, write_ssp
 from rotordrop.model_file import ModelSpec
+from rotordrop.rig import Scenario
+from rotordrop.simulation.assembly import drop_system
 
 REPO = Path(__file__).resolve().parents[1]
 STEP = 1e-5
@@ -203,8 +203,8 @@ DROP_SPEED, DEPTH, SPIN = 0.05, 260e-6, 500.0  # as in bearing_host.c
 
 def test_the_fmu_cache_key_follows_the_loader_source(tmp_path, monkeypatch):
     # an edit of the C loader must give a new cache key, so no stale binary is reused
-    import rotordrop.simulation.fmu_cache as cache
     from fmus.loader import SOURCE
+    import rotordrop.simulation.fmu_cache as cache
     before = cache.source_hash()
     copy = tmp_path / "fmus"
     import shutil
@@ -417,8 +417,8 @@ def test_our_fmu_works_beside_a_python_fmu_of_another_pythonfmu_version(order, o
 # ----- build without a C compiler -------------------------------------------------------------
 
 def test_without_gcc_the_build_warns_and_keeps_pythonfmus_binary(tmp_path, monkeypatch):
-    import fmus.loader
     from fmus.build import build_fmus
+    import fmus.loader
     monkeypatch.setattr(fmus.loader.shutil, "which", lambda name: None)
     with pytest.warns(RuntimeWarning, match="only Python hosts can load: no C compiler"):
         paths = build_fmus(tmp_path)

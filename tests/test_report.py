@@ -3,10 +3,12 @@ external references), with the plots and tables a reader expects."""
 from __future__ import annotations
 
 import base64
+import os
 import re
 
 import pytest
 
+from rotordrop.output.history import plot_history_png
 from rotordrop.output.report import REPORT_NAME, ReportError, write_report
 from tests.test_compare import comparisons
 
@@ -58,3 +60,19 @@ def test_report_on_a_file_is_an_input_error(tmp_path):
     target.write_text("x")
     with pytest.raises(ReportError, match="folder"):
         write_report(comparisons()["self"], target)
+
+
+def test_a_failed_history_plot_leaves_no_file_behind(tmp_path, monkeypatch):
+    entries = [{"version": 1, "record": "r", "error": 0.2, "phase_errors": {"bouncing": 0.1}},
+               {"version": 2, "record": "r", "error": 0.01, "phase_errors": {"bouncing": 0.005}}]
+    target = tmp_path / "history.png"
+    assert plot_history_png(entries, target) == target and target.read_bytes()[:4] == b"\x89PNG"
+    before = target.read_bytes()
+
+    def disk_full(*args):
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(os, "replace", disk_full)
+    with pytest.raises(OSError, match="No space"):
+        plot_history_png(entries, target)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["history.png"]    # no temporary PNG left
+    assert target.read_bytes() == before                                   # and the old plot kept

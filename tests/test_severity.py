@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from rotordrop import cli
-from rotordrop.records import DropRecord, write_record
-from rotordrop.rig import load_rig
 from rotordrop.analysis import denoise as denoise_module
 from rotordrop.analysis.denoise import denoise_plane, estimate_noise_sigma, recover_oscillations
+from rotordrop.records import DropRecord, write_record
+from rotordrop.rig import load_rig
 from rotordrop.analysis.severity import (
     detect_impacts, lateral_kinetic_energy, plane_mass_shares, rotor_mass_properties, severity_indicators,
     step_lengths)

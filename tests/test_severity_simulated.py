@@ -5,11 +5,10 @@ they estimate the path of the true motion to within 3 % (issue: compare).  The f
 import numpy as np
 import pytest
 
-from rotordrop.rig import Scenario
-from rotordrop.simulation import simulate
-from rotordrop.model_file import ModelSpec
 from rotordrop.analysis.severity import severity_indicators
-from rotordrop.simulation import result_to_record
+from rotordrop.model_file import ModelSpec
+from rotordrop.rig import Scenario
+from rotordrop.simulation import result_to_record, simulate
 
 CASES = {"friction": ModelSpec().with_effect("contact_friction", {"mu": 0.15}),
          "unbalance": ModelSpec().with_effect("unbalance", {"u": 3e-5, "phase": 0.0}),

@@ -9,10 +9,10 @@ from pathlib import Path
 
 import pytest
 
-from rotordrop.cli import main
-from rotordrop.workers.cluster import cluster
-from rotordrop.records import read_record
 from rotordrop.batch.sweep import ResultStore, read_sweep, run_sweep
+from rotordrop.cli import main
+from rotordrop.records import read_record
+from rotordrop.workers.cluster import cluster
 from tests.helpers.sweep_runners import die_once_then_simulate, fail_on_high_speed
 
 SWEEP = """format = "rotordrop-sweep/1"
