@@ -145,15 +145,17 @@ def default_model(record: DropRecord) -> ModelSpec:
 
 
 def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropRecord | None = None,
-            window: float = DEFAULT_WINDOW) -> Comparison:
+            window: float = DEFAULT_WINDOW, fmu_paths: dict | None = None) -> Comparison:
     """Compare ``record`` with ``model`` (default: the rig's baseline model), simulating the
     record's scenario noise-free unless ``simulated`` (that simulation) is given.
-    ``window``: duration of the comparison windows, s."""
+    ``window``: duration of the comparison windows, s; ``fmu_paths``: {FMU kind: file}
+    to simulate with (default: the Python FMUs)."""
     window = check_window(window)
     if simulated is None:
         model = model or default_model(record)
         scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
-        simulated = simulate_record(model, scenario, noise=False, rate=record.rate, name=f"{record.name}-model")
+        simulated = simulate_record(model, scenario, noise=False, rate=record.rate, name=f"{record.name}-model",
+                                    fmu_paths=fmu_paths)
     check_pair(record, simulated)
     rig = analysis_rig(record)
     clearance = rig.backup_bearing_model.clearance

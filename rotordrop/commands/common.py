@@ -1,14 +1,17 @@
 """Option parsing shared by the sub-commands: model selection, --effect switches,
---plugin files and --workers / --scheduler, and the JSON writer."""
+--plugin files, --workers / --scheduler and --system (the FMUs of an SSP), and the JSON
+writer."""
 from __future__ import annotations
 
 import json
+from contextlib import nullcontext
 from dataclasses import replace
 from pathlib import Path
 
 from ..errors import InputError
 from ..files import atomic_output
 from ..model_file import ModelSpec, read_model
+from ..simulation.system_fmus import system_fmus
 from ..workers.plugins import load_plugin
 
 
@@ -72,3 +75,15 @@ def add_workers_option(parser) -> None:
                         help="worker processes for simulations (default: 2 on a machine with 2 cores or more)")
     parser.add_argument("--scheduler", default=None,
                         help="run the simulations on dask: a scheduler address, or 'local' for a local cluster")
+
+
+def add_system_option(parser) -> None:
+    parser.add_argument("--system", default=None, metavar="DROP.ssp",
+                        help="simulate with the FMUs of this SSP drop system (e.g. build-fmus --native's "
+                             "drop.ssp); the rig and the model's effects still set their parameters")
+
+
+def system_fmus_of(args):
+    """A context giving {FMU kind: file} of ``--system`` (extracted for as long as it is
+    open), or None without the option: the Python FMUs."""
+    return system_fmus(args.system) if getattr(args, "system", None) else nullcontext(None)

@@ -1,10 +1,11 @@
 """``rotordrop compare RECORD.toml [--model MODEL.toml] [--effect ...] [--window 0.005]
-[--report DIR] --json OUT.json``
+[--system DROP.ssp] [--report DIR] --json OUT.json``
 
 Simulates the record's scenario with the model (default: the rig's baseline model, every
 catalog effect off), compares it with the record and writes the comparison as JSON (CLI
 contract; docs/compare.md).  ``--report DIR`` adds DIR/report.html, with the floor (what a
 correct model would still leave, docs/diagnosis.md) drawn under the error per window.
+``--system DROP.ssp`` simulates with that SSP's FMUs (e.g. the native bearings and AMBs).
 """
 from __future__ import annotations
 
@@ -18,7 +19,7 @@ from ..fitting.evaluator import Evaluator, compare_with
 from ..model_file import read_model
 from ..output.history import add_entry, for_record, read_history
 from ..records import read_record
-from .common import parse_effect, write_json
+from .common import add_system_option, parse_effect, system_fmus_of, write_json
 
 
 def add_parser(subparsers) -> None:
@@ -29,6 +30,7 @@ def add_parser(subparsers) -> None:
                         help="switch on a catalog effect in the model, e.g. contact_friction:mu=0.15 (repeatable)")
     parser.add_argument("--window", type=float, default=DEFAULT_WINDOW,
                         help="duration of the comparison windows, s (default 0.005)")
+    add_system_option(parser)
     parser.add_argument("--report", type=Path, default=None, help="folder for an HTML report (report.html)")
     parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON result")
     parser.set_defaults(run=run)
@@ -44,6 +46,16 @@ def _model(args, record):
     return model
 
 
+def _comparison(args, record, model, fmu_paths):
+    """``record`` compared with ``model`` simulated with ``fmu_paths`` (None: the Python FMUs)."""
+    if args.report is None:
+        return compare(record, model, window=args.window, fmu_paths=fmu_paths)
+    # the report draws the floor: the model's reruns go side by side with its run
+    evaluator = Evaluator(record, window=args.window, fmu_paths=fmu_paths)
+    floor = evaluator.floor_of(model)
+    return attach_floor(compare_with(record, model, evaluator, window=args.window), floor)
+
+
 def run(args) -> int:
     if not args.json_out.parent.exists():   # fail before a simulation of several seconds
         raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
@@ -51,12 +63,8 @@ def run(args) -> int:
         raise InputError(f"{args.report}: --report must be a folder, this is a file")
     record = read_record(args.record)
     model = _model(args, record)
-    if args.report is None:
-        comparison = compare(record, model, window=args.window)
-    else:   # the report draws the floor: the model's reruns go side by side with its run
-        evaluator = Evaluator(record, window=args.window)
-        floor = evaluator.floor_of(model)
-        comparison = attach_floor(compare_with(record, model, evaluator, window=args.window), floor)
+    with system_fmus_of(args) as fmu_paths:
+        comparison = _comparison(args, record, model, fmu_paths)
     write_json(comparison.to_json(), args.json_out)
     history = None
     if args.model:   # every comparison against a model file is kept beside it

@@ -1,8 +1,9 @@
 """``rotordrop diagnose RECORD.toml [--model MODEL.toml] [--plugin FILE.py]... [--parameter KEY]...
-[--workers N] --json OUT.json``
+[--workers N] [--system DROP.ssp] --json OUT.json``
 
 Names what the model lacks to explain the record: the missing catalog effects, the mis-set
 rig parameters, or that the rest is unexplained (CLI contract; docs/diagnosis.md).
+``--system DROP.ssp`` simulates with that SSP's FMUs (e.g. the native bearings and AMBs).
 """
 from __future__ import annotations
 
@@ -14,7 +15,8 @@ from ..errors import InputError
 from ..fitting.diagnose import DEFAULT_PARAMETERS, TOP_FITS, diagnose, summary_lines
 from ..model_file import read_model
 from ..records import read_record
-from .common import add_plugin_option, add_workers_option, load_plugins, write_json
+from .common import (add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of,
+                     write_json)
 
 
 def add_parser(subparsers) -> None:
@@ -27,6 +29,7 @@ def add_parser(subparsers) -> None:
                              + ", ".join(DEFAULT_PARAMETERS) + ")")
     parser.add_argument("--top", type=int, default=TOP_FITS, help="candidates fitted in full after screening")
     add_workers_option(parser)
+    add_system_option(parser)
     parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON result")
     parser.set_defaults(run=run)
 
@@ -40,8 +43,10 @@ def run(args) -> int:
     record = read_record(args.record)
     model = read_model(args.model) if args.model else default_model(record)
     started = time.perf_counter()
-    result = diagnose(record, model, parameters=tuple(args.parameter or DEFAULT_PARAMETERS), workers=args.workers,
-                      progress=True, top=args.top, log=lambda line: print(f"  {line}", flush=True))
+    with system_fmus_of(args) as fmu_paths:
+        result = diagnose(record, model, parameters=tuple(args.parameter or DEFAULT_PARAMETERS),
+                          workers=args.workers, progress=True, top=args.top, fmu_paths=fmu_paths,
+                          log=lambda line: print(f"  {line}", flush=True))
     write_json(result.to_json(), args.json_out)
     print(f"{record.name} vs {model.describe()}:")
     for line in summary_lines(result):

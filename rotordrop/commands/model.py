@@ -4,13 +4,14 @@
     rotordrop model remove-effect MODEL.toml NAME
     rotordrop model show MODEL.toml
     rotordrop model calibrate MODEL.toml RECORD.toml [--effect NAME] [--parameter KEY]...
-                              [--ratio 5] --out FITTED.toml
+                              [--ratio 5] [--system DROP.ssp] --out FITTED.toml
 
 ``add-effect`` creates MODEL.toml from the rig's baseline model if it does not exist.
 ``calibrate`` fits the effect's parameters and the chosen rig parameters through the
 co-simulation (bounded least squares, docs/diagnosis.md), writes the fitted model
 atomically and appends the comparisons before and after to the fitted model's history
-(FITTED.history.json, continuing MODEL's history).
+(FITTED.history.json, continuing MODEL's history).  ``--system DROP.ssp`` simulates with
+that SSP's FMUs (e.g. the native bearings and AMBs).
 """
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ from ..fitting.evaluator import Evaluator, compare_with
 from ..model_file import ModelSpec, read_model, write_model
 from ..output.history import add_entry, read_history, write_history
 from ..records import read_record
-from .common import add_plugin_option, add_workers_option, load_plugins
+from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of
 
 
 def add_parser(subparsers) -> None:
@@ -63,6 +64,7 @@ def add_parser(subparsers) -> None:
     cal.add_argument("--out", type=Path, required=True, help="where to write the fitted model TOML")
     add_plugin_option(cal)
     add_workers_option(cal)
+    add_system_option(cal)
     cal.set_defaults(run=run_calibrate)
 
 
@@ -129,17 +131,8 @@ def run_calibrate(args) -> int:
     load_plugins(args)
     model = read_model(args.model)
     record = read_record(args.record)
-    bar = tqdm(total=0, unit="sim", desc="calibration", leave=False)
-    try:
-        evaluator = Evaluator(record, progress=bar, workers=args.workers)
-        fit = calibrate(record, model, effect=args.effect, parameters=args.parameter, ratio=args.ratio,
-                        max_nfev=args.max_evaluations, evaluator=evaluator)
-    finally:
-        bar.close()
-    fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
-    write_model(fitted, args.out)
-    record_history(args.model, args.out, record, [(model, "calibrate: start"), (fitted, "calibrate: fitted")],
-                   evaluator, intervals=fit.intervals)
+    with system_fmus_of(args) as fmu_paths:
+        fit = _fit_and_record(args, model, record, fmu_paths)
     print(f"{record.name}: error {fit.error_before:.4g} -> {fit.error:.4g}, {fit.whitened:.3g} floor units "
           f"({fit.simulations} simulations)")
     for name, values in fit.values.items():
@@ -148,6 +141,24 @@ def run_calibrate(args) -> int:
                                                             if k in ranges else "") for k, v in values.items()))
     print(f"  written {args.out}")
     return 0
+
+
+def _fit_and_record(args, model, record, fmu_paths):
+    """Calibrate ``model`` to ``record`` simulating with ``fmu_paths`` (None: the Python
+    FMUs), write the fitted model and its history; return the Calibration."""
+    bar = tqdm(total=0, unit="sim", desc="calibration", leave=False)
+    try:
+        evaluator = Evaluator(record, progress=bar, workers=args.workers, fmu_paths=fmu_paths)
+        fit = calibrate(record, model, effect=args.effect, parameters=args.parameter, ratio=args.ratio,
+                        max_nfev=args.max_evaluations, evaluator=evaluator)
+    finally:
+        bar.close()
+    fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
+    write_model(fitted, args.out)
+    # the history's comparisons may simulate again: still inside the --system block
+    record_history(args.model, args.out, record, [(model, "calibrate: start"), (fitted, "calibrate: fitted")],
+                   evaluator, intervals=fit.intervals)
+    return fit
 
 
 def record_history(model_path: Path, out_path: Path, record, models, evaluator=None, intervals=None) -> list[dict]:

@@ -205,11 +205,12 @@ class Calibration:
 def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, parameters=(),
               start: dict | None = None, ratio: float = DEFAULT_RATIO, max_nfev: int = 12,
               workers: int | None = None, progress: bool = False,
-              evaluator: Evaluator | None = None) -> Calibration:
+              evaluator: Evaluator | None = None, fmu_paths: dict | None = None) -> Calibration:
     """Fit ``effect``'s parameters (switching it on if the model lacks it) and the rig
     ``parameters`` (keys, within x/÷ ``ratio`` of the model's current values) of ``model``
     to ``record``.  The effect starts at ``start`` (its parameter values), else at the
-    model's values, else at its typical values."""
+    model's values, else at its typical values.  ``fmu_paths``: {FMU kind: file} of a
+    new evaluator's simulations (Evaluator)."""
     if effect is None and not parameters:
         raise CalibrationError("nothing to calibrate: name an --effect and/or --parameter keys")
     parts = []
@@ -229,7 +230,7 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
             start_values[part.name] = get_effect(part.name).complete(values)
     z0 = candidate.to_z(start_values if candidate.parts else start_values[candidate.name])
     bar = _progress_bar(progress, "calibration")
-    evaluator = evaluator or Evaluator(record, progress=bar, workers=workers)
+    evaluator = evaluator or Evaluator(record, progress=bar, workers=workers, fmu_paths=fmu_paths)
     try:
         before = evaluator.submit(model, keep=True)
         if evaluator.noise is None:

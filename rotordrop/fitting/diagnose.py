@@ -263,11 +263,13 @@ def _round(base: ModelSpec, evaluator: Evaluator, candidates, top, threads, log,
 
 def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, parameters=DEFAULT_PARAMETERS,
              workers: int | None = None, progress: bool = False, top: int = TOP_FITS,
-             window: float = DEFAULT_WINDOW, log=None, evaluator: Evaluator | None = None) -> Diagnosis:
+             window: float = DEFAULT_WINDOW, log=None, evaluator: Evaluator | None = None,
+             fmu_paths: dict | None = None) -> Diagnosis:
     """Diagnose ``record`` against ``model`` (default: the rig's baseline model).
     ``effects``: effect names to consider (default: every registered effect);
     ``parameters``: rig keys to consider; ``log``: a function receiving progress lines;
-    ``evaluator``: share simulations with a later calibration of the same record."""
+    ``evaluator``: share simulations with a later calibration of the same record;
+    ``fmu_paths``: {FMU kind: file} of a new evaluator's simulations (Evaluator)."""
     started = time.perf_counter()
     model = model or default_model(record)
     log = log or (lambda text: None)
@@ -275,7 +277,7 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
     if progress and (evaluator is None or evaluator.progress is None):
         bar = tqdm(total=0, unit="sim", desc="diagnosis", leave=False)
     if evaluator is None:
-        evaluator = Evaluator(record, window=window, progress=bar, workers=workers)
+        evaluator = Evaluator(record, window=window, progress=bar, workers=workers, fmu_paths=fmu_paths)
     elif bar is not None:
         evaluator.progress = bar
     threads = ThreadPoolExecutor(1 if evaluator.inline else max(1, top))

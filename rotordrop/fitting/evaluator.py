@@ -93,11 +93,16 @@ def physical_part(model: ModelSpec) -> ModelSpec:
 class Evaluator:
     """Evaluates models against one record: simulations go to a worker pool, results are
     cached by model, and models differing only in measurement effects re-use a kept
-    simulation.  ``progress``: a tqdm bar counting simulations."""
+    simulation.  ``progress``: a tqdm bar counting simulations.  ``fmu_paths``: {FMU
+    kind: file} every simulation uses (e.g. ``simulation.system_fmus``'s, the native
+    bearings and AMBs of an SSP; default: the Python FMUs built from the sources); the
+    files must stay in place while the evaluator simulates."""
 
     def __init__(self, record: DropRecord, pool=None, window: float = DEFAULT_WINDOW, progress=None,
-                 workers: int | None = None):
+                 workers: int | None = None, fmu_paths: dict | None = None):
         self.record, self.window = record, window
+        # plain strings: they travel to the worker processes with every job
+        self.fmu_paths = {kind: str(path) for kind, path in fmu_paths.items()} if fmu_paths else None
         self.rig = analysis_rig(record)
         self.pool = pool if pool is not None else simulation_pool(workers)
         self.progress = progress
@@ -184,7 +189,7 @@ class Evaluator:
 
     def _simulate(self, model: ModelSpec, keep: bool, variant=None) -> Future:
         job = self.pool.submit(evaluation_job, model, self.record, self.rig, self.window, True,
-                               foreign_effects(model.effects), variant)
+                               foreign_effects(model.effects), variant, self.fmu_paths)
         self.simulations += 1
         if self.progress is not None:
             self.progress.total = (self.progress.total or 0) + 1
@@ -256,17 +261,19 @@ def _rms(values) -> float:
 
 
 # ----- the job a worker runs --------------------------------------------------------------
-def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=(), variant=None):
+def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=(), variant=None,
+                   fmu_paths=None):
     """Simulate ``record``'s scenario with ``model`` (noise-free) and return
     (residual vector, trimmed SimulationResult or None).  Runs in a worker
     (``rotordrop.workers.pool``), so it is module-level and takes plain arguments.
     ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
-    ``tolerance_factor`` scales the adaptive master's tolerance."""
+    ``tolerance_factor`` scales the adaptive master's tolerance.  ``fmu_paths``: {FMU
+    kind: file} to simulate with (default: the Python FMUs)."""
     register_shipped(shipped_effects)
     variant = variant or {}
     scenario = scenario_for(model, record.speed0 + variant.get("speed0_offset", 0.0), record.t_fail, record.t_end)
     options = {"tolerance": DEFAULT_TOLERANCE * variant["tolerance_factor"]} if "tolerance_factor" in variant else {}
-    result = simulate(model, scenario, rate=record.rate, **options)
+    result = simulate(model, scenario, rate=record.rate, fmu_paths=fmu_paths, **options)
     result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
     simulated = result_to_record(result, noise=False, name=f"{record.name}-model")
     residuals = residual_function(record, rig, window)(simulated)   # cached measured side, per worker
@@ -275,9 +282,10 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
 
 def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None,
                  window: float = DEFAULT_WINDOW) -> Comparison:
-    """compare(record, model), re-using the evaluator's kept simulation when it has one."""
+    """compare(record, model), re-using the evaluator's kept simulation when it has one
+    (else simulating with the evaluator's FMUs)."""
     result = evaluator.kept_result(model) if evaluator is not None else None
     if result is None:
-        return compare(record, model, window=window)
+        return compare(record, model, window=window, fmu_paths=evaluator.fmu_paths if evaluator else None)
     simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model")
     return compare(record, model, simulated=simulated, window=window)

@@ -20,6 +20,8 @@ BEARING_PARAMETER_KEYS = (
     "inner_race_inertia", "inner_race_drag_torque", "inner_race_viscous_drag")
 JOURNAL_SIGNALS = ("x", "y", "vx", "vy", "ax", "ay")
 PLANES = ("A", "B")
+ROLE_KINDS = {"rotor": "rotor", "bearing_A": "backup_bearing", "bearing_B": "backup_bearing",
+              "amb_A": "amb", "amb_B": "amb"}   # component role -> FMU kind (the keys of fmu_paths)
 
 
 def rotor_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str, float]:
@@ -111,9 +113,7 @@ def drop_system(model: ModelSpec, fmu_paths: dict[str, Path], scenario: Scenario
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
     roles = component_parameters(rig, model, scenario, overrides)
-    kinds = {"rotor": "rotor", "bearing_A": "backup_bearing", "bearing_B": "backup_bearing",
-             "amb_A": "amb", "amb_B": "amb"}
-    components = [Component(role, kinds[role], roles[role]) for role in kinds]
+    components = [Component(role, kind, roles[role]) for role, kind in ROLE_KINDS.items()]
     return SystemDescription(
         name=f"drop_{rig.name}", components=components, connections=drop_connections(coupling),
         fmu_paths={k: Path(v) for k, v in fmu_paths.items()}, start_time=0.0, stop_time=scenario.t_end,
