@@ -58,6 +58,7 @@ TOP_FITS = 3                # candidates fitted in full after screening ...
 COMPETITIVE = 2.0           # ... those whose screening score is within this x the best one's
 COMPETITIVE_SHARE = 0.25    # or that removed at least 75 % of what the best one removed
 SECOND_TOP_FITS = 2
+SECOND_CANDIDATES = 5       # first-round runners-up searched again on top of the first
 POLISH_EVALUATIONS = 8       # further evaluations of the best candidate, under its own floor
 OWN_FLOORS = 3              # top candidates rescored under their own floors
 MOST_REMOVED = 0.9          # a claim removes at least this share of the excess over the floor ...
@@ -311,7 +312,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
         accepted, final = [first], first
         log(f"best single explanation: {first.name} -> error {first.error:.4g} ({first.whitened:.3g} floor units)")
         if EXPLAINED < first.whitened < PARTIAL_GAIN * base_whitened:
-            second = _second_round(first, evaluator, effects, parameters, threads, log, steps)
+            second = _second_round(first, ranked, evaluator, effects, parameters, threads, log, steps)
             if second is not None and second.whitened < SECOND_GAIN * first.whitened:
                 joint = _joint_refit(model, first, second, evaluator, log, steps)
                 if joint.whitened < first.whitened:
@@ -375,11 +376,15 @@ def _polish(best: Ranked, evaluator, log) -> None:
     log(f"polished {best.name} -> error {best.error:.4g} ({best.whitened:.3g} floor units)")
 
 
-def _second_round(first, evaluator, effects, parameters, threads, log, steps):
-    others = [c for c in candidates_for(first.model, effects, parameters) if c.name != first.name]
+def _second_round(first, ranked, evaluator, effects, parameters, threads, log, steps):
+    """The search for a second explanation on top of the first, among the SECOND_CANDIDATES
+    best others of the first round: a second effect that is in the record already shows
+    there as a partial explanation on its own."""
+    promising = [r.name for r in ranked if r.name != first.name][:SECOND_CANDIDATES]
+    others = [c for c in candidates_for(first.model, effects, parameters) if c.name in promising]
     floor = first.floor or evaluator.floor_of(first.model)
-    ranked = _round(first.model, evaluator, others, SECOND_TOP_FITS, threads, log, floor)
-    second = ranked[0] if ranked else None
+    second_ranked = _round(first.model, evaluator, others, SECOND_TOP_FITS, threads, log, floor)
+    second = second_ranked[0] if second_ranked else None
     steps.append({"base": first.model.describe(), "base_error": first.error, "base_whitened": first.whitened,
                   "best": second.as_dict() if second else None})
     return second
