@@ -70,13 +70,16 @@ def parameter_rows(diagnosis: dict, answer: dict) -> list[str]:
     return rows
 
 
-def run_diagnoses(names, answers, workers):
+def run_diagnoses(names, answers, workers, verbose=False, json_dir=None):
     from rotordrop.fitting.diagnose import diagnose
     from rotordrop.records import read_record
     right = 0
     for name in names:
         started = time.perf_counter()
-        result = diagnose(read_record(DATA / f"{name}.toml"), workers=workers).to_json()
+        log = (lambda line: print(f"    | {line}", flush=True)) if verbose else None
+        result = diagnose(read_record(DATA / f"{name}.toml"), workers=workers, log=log).to_json()
+        if json_dir is not None:
+            (json_dir / f"{name}.json").write_text(json.dumps(result, indent=1, default=str))
         wall = time.perf_counter() - started
         ok = verdict_right(result, answers[name]["expected_verdict"])
         right += ok
@@ -120,10 +123,15 @@ def main():
     parser.add_argument("records", nargs="*")
     parser.add_argument("--floor", action="store_true", help="the true models in floor units")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--verbose", action="store_true", help="print the diagnosis's progress lines")
+    parser.add_argument("--json-dir", type=Path, default=None, help="write each diagnosis's JSON here")
     args = parser.parse_args()
     answers = json.loads((DATA / "answers.json").read_text())["records"]
     names = args.records or sorted(answers)
-    (run_floor if args.floor else run_diagnoses)(names, answers, args.workers)
+    if args.floor:
+        run_floor(names, answers, args.workers)
+    else:
+        run_diagnoses(names, answers, args.workers, args.verbose, args.json_dir)
 
 
 if __name__ == "__main__":

@@ -363,8 +363,9 @@ def _decisive(ranked: list[Ranked], accepted: list[Ranked], final: Ranked, base_
 
 
 def _polish(best: Ranked, evaluator, log) -> None:
-    """Continue the best candidate's fit weighted by its own floor (screening fits stop
-    early and weigh by the baseline's floor), then take the floor at the new point."""
+    """Continue the best candidate's (or pair's) fit weighted by its own floor (screening
+    fits stop early and weigh by the baseline's floor), then take the floor at the new
+    point."""
     weights = best.floor or evaluator.floor_of(best.model)
     fit = fit_candidate(best.candidate, evaluator, best.z, max_nfev=POLISH_EVALUATIONS, weights=weights)
     floor = evaluator.floor_of(fit.model)
@@ -402,6 +403,8 @@ def _joint_refit(model, first, second, evaluator, log, steps) -> Ranked:
     steps.append({"joint": joint.name, "parameters": joint.values(fit.z), "error": fit.error, "whitened": whitened})
     result = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)
     result.floor, result.fit = floor, fit
+    if whitened > EXPLAINED:      # not there yet: go on under the pair's own floor
+        _polish(result, evaluator, log)
     return result
 
 
