@@ -58,7 +58,7 @@ TOP_FITS = 3                # candidates fitted in full after screening ...
 COMPETITIVE = 2.0           # ... those whose screening score is within this x the best one's
 COMPETITIVE_SHARE = 0.25    # or that removed at least 75 % of what the best one removed
 SECOND_TOP_FITS = 2
-SECOND_CANDIDATES = 5       # first-round runners-up searched again on top of the first
+BRANCH = 1.25               # a runner-up this close to the first-round winner gets its own second round
 POLISH_EVALUATIONS = 8       # further evaluations of the best candidate, under its own floor
 OWN_FLOORS = 3              # top candidates rescored under their own floors
 MOST_REMOVED = 0.9          # a claim removes at least this share of the excess over the floor ...
@@ -312,11 +312,9 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
         accepted, final = [first], first
         log(f"best single explanation: {first.name} -> error {first.error:.4g} ({first.whitened:.3g} floor units)")
         if EXPLAINED < first.whitened < PARTIAL_GAIN * base_whitened:
-            second = _second_round(first, ranked, evaluator, effects, parameters, threads, log, steps)
-            if second is not None and second.whitened < SECOND_GAIN * first.whitened:
-                joint = _joint_refit(model, first, second, evaluator, log, steps)
-                if joint.whitened < first.whitened:
-                    accepted, final = [first, second], joint
+            pair = _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, threads, log, steps)
+            if pair is not None:
+                accepted, final = pair
         ranked.sort(key=lambda r: (r.whitened, r.error))
     explained = final is not None and final.whitened <= EXPLAINED
     _score(ranked, baseline, base_whitened, explained_already)
@@ -377,12 +375,32 @@ def _polish(best: Ranked, evaluator, log) -> None:
     log(f"polished {best.name} -> error {best.error:.4g} ({best.whitened:.3g} floor units)")
 
 
-def _second_round(first, ranked, evaluator, effects, parameters, threads, log, steps):
-    """The search for a second explanation on top of the first, among the SECOND_CANDIDATES
-    best others of the first round: a second effect that is in the record already shows
-    there as a partial explanation on its own."""
-    promising = [r.name for r in ranked if r.name != first.name][:SECOND_CANDIDATES]
-    others = [c for c in candidates_for(first.model, effects, parameters) if c.name in promising]
+def _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, threads, log, steps):
+    """The best two-part explanation, or None: a second round on top of the first-round
+    winner, and also on top of the runner-up when it is within BRANCH of the winner (two
+    effects can mask each other, so the winner alone may be the wrong half), each pair
+    refitted jointly.  Returns ([first, second], joint)."""
+    first = ranked[0]
+    bases = [first] + [r for r in ranked[1:2] if r.candidate.size and r.whitened <= BRANCH * first.whitened
+                       and r.whitened < PARTIAL_GAIN * base_whitened]
+    best = None
+    for base in bases:
+        if base is not first:
+            _polish(base, evaluator, log)
+        second = _second_round(base, evaluator, effects, parameters, threads, log, steps)
+        if second is None or second.whitened >= SECOND_GAIN * base.whitened:
+            continue
+        joint = _joint_refit(model, base, second, evaluator, log, steps)
+        if joint.whitened < base.whitened and (best is None or joint.whitened < best[1].whitened):
+            best = ([base, second], joint)
+    return best
+
+
+def _second_round(first, evaluator, effects, parameters, threads, log, steps):
+    """The search for a second explanation on top of ``first``, among all other candidates
+    (a second effect masked by the missing first one need not have shown in the first
+    round)."""
+    others = [c for c in candidates_for(first.model, effects, parameters) if c.name != first.name]
     floor = first.floor or evaluator.floor_of(first.model)
     second_ranked = _round(first.model, evaluator, others, SECOND_TOP_FITS, threads, log, floor)
     second = second_ranked[0] if second_ranked else None
