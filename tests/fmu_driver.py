@@ -14,13 +14,17 @@ class SingleFmu:
         self.refs = {v.name: v.valueReference for v in self.description.modelVariables}
         self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.folder,
                              modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate()
+        self.instantiate()
         self.fmu.setupExperiment(startTime=start_time)
         self.fmu.enterInitializationMode()
         if parameters:
             self.set(parameters)
         self.fmu.exitInitializationMode()
         self.t = start_time
+
+    def instantiate(self):
+        """fmi2Instantiate with fmpy's default callbacks (a subclass may pass its own)."""
+        self.fmu.instantiate()
 
     def set(self, values: dict):
         self.fmu.setReal([self.refs[k] for k in values], [float(v) for v in values.values()])

@@ -5,6 +5,8 @@ import shutil
 
 import pytest
 
+from tests.fmu_driver import SingleFmu
+
 
 def require_gcc():
     if shutil.which("gcc") is None:
@@ -35,16 +37,16 @@ def native_amb_lib(tmp_path_factory):
     return amb_library(compile_test_library("amb", tmp_path_factory.mktemp("native_amb_lib")))
 
 
-class LoggedFmu:
+class LoggedFmu(SingleFmu):
     """One FMU instance through fmpy's FMI 2.0 API, keeping every message it logs."""
 
     def __init__(self, path, name="instance", parameters=None, logging=True):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-        self.description = read_model_description(str(path))
-        self.folder = extract(str(path))
-        self.refs = {v.name: v.valueReference for v in self.description.modelVariables}
         self.messages: list[str] = []
+        self.logging = logging
+        super().__init__(path, name, parameters)
+
+    def instantiate(self):
+        from fmpy.fmi2 import defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
         def log(environment, instance, status, category, message):
             self.messages.append((message or b"").decode("utf-8", "replace"))
@@ -52,28 +54,7 @@ class LoggedFmu:
         self._callbacks.logger = fmi2CallbackLoggerTYPE(log)
         self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self._callbacks.freeMemory = defaultCallbacks.freeMemory
-        self.fmu = FMU2Slave(guid=self.description.guid, unzipDirectory=self.folder,
-                             modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        if parameters:
-            self.set(parameters)
-        self.fmu.exitInitializationMode()
-        self.t = 0.0
-
-    def set(self, values: dict):
-        self.fmu.setReal([self.refs[k] for k in values], [float(v) for v in values.values()])
+        self.fmu.instantiate(callbacks=self._callbacks, loggingOn=self.logging)
 
     def get(self, names) -> list[float]:
         return self.fmu.getReal([self.refs[n] for n in names])
-
-    def step(self, h):
-        self.fmu.doStep(currentCommunicationPoint=self.t, communicationStepSize=h)
-        self.t += h
-
-    def close(self):
-        import shutil
-        self.fmu.terminate()
-        self.fmu.freeInstance()
-        shutil.rmtree(self.folder, ignore_errors=True)
