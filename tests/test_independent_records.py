@@ -9,7 +9,7 @@ import pytest
 
 from rotordrop.analysis.compare import default_model
 from rotordrop.demo import demo_record_path
-from rotordrop.fitting.diagnose import EXPLAINED, diagnose
+from rotordrop.fitting.diagnose import diagnose
 from rotordrop.fitting.evaluator import Evaluator
 from rotordrop.records import read_record
 
@@ -39,8 +39,8 @@ def test_null_record_is_explained_by_the_baseline_and_nothing_is_claimed():
     d = diagnose(record)
     assert ANSWERS["D04"]["expected_verdict"] == {"missing_effects": [], "recalibrate": [], "unexplained": False}
     assert d.missing_effects == [] and d.recalibrate == [] and not d.unexplained
-    # with the measurement noise alone, the independent implementation would look wrong
-    assert d.remaining["noise_stds"] > EXPLAINED >= d.remaining["floor_units"]
+    # a second implementation of the same physics: within its floor, above the noise alone
+    assert d.remaining["floor_units"] <= 1.0 < d.remaining["noise_stds"]
 
 
 @pytest.mark.slow

@@ -13,6 +13,7 @@ from rotordrop.cli import main
 from rotordrop.effects import CATALOG, Effect, EffectParameter, register_effect
 from rotordrop.fitting.calibrate import calibrate
 from rotordrop.fitting.diagnose import candidates_for
+from rotordrop.fitting.floor import VARIANTS
 from rotordrop.model_file import ModelSpec
 from rotordrop.records import READERS, DropRecord, RecordFormat, read_record, register_reader
 from rotordrop.simulation import scenario_for, simulate, simulate_record
@@ -180,7 +181,11 @@ def test_a_user_measurement_effect_is_diagnosed_and_calibrated_like_sensor_runou
     fit = calibrate(record, ModelSpec(), effect="sensor_gain_A", workers=1)
     assert fit.values["sensor_gain_A"]["g"] == pytest.approx(0.08, abs=0.01)
     assert fit.error < fit.error_before
-    assert fit.simulations == 1      # re-measured from one simulation, never simulated again
+    # re-measured from one simulation of the physics, plus the floor's reruns of that same
+    # physical model (a tighter tolerance and the nudged twin): never simulated per guess
+    assert fit.simulations == 1 + len(VARIANTS)
+    low, high = fit.intervals["sensor_gain_A"]["g"]
+    assert low <= 0.08 <= high
 
 
 def always_some_friction(values):
