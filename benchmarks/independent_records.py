@@ -61,12 +61,15 @@ def parameter_rows(diagnosis: dict, answer: dict) -> list[str]:
             rows.append(f"    {name}.{key}: truth {truth:.4g}, not fitted")
             continue
         interval = intervals.get(name, {}).get(key)
-        error = (fitted - truth) / abs(truth) if truth else fitted - truth
         if key.startswith("phase"):
-            error = math.remainder(fitted - truth, 2 * math.pi)
+            error = f"{math.remainder(fitted - truth, 2 * math.pi):+.3g} rad"
+        elif truth:
+            error = f"{(fitted - truth) / abs(truth):+.1%}"
+        else:
+            error = f"{fitted - truth:+.3g} (absolute: the truth is 0)"
         inside = "" if interval is None else \
             f", 95 % [{interval[0]:.4g}, {interval[1]:.4g}] {'holds' if interval[0] <= truth <= interval[1] else 'MISSES'} the truth"
-        rows.append(f"    {name}.{key}: fitted {fitted:.4g}, truth {truth:.4g}, error {error:+.1%}{inside}")
+        rows.append(f"    {name}.{key}: fitted {fitted:.4g}, truth {truth:.4g}, error {error}{inside}")
     return rows
 
 
