@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import shutil
+import zipfile
+from pathlib import Path
 
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -41,3 +43,14 @@ class SingleFmu:
         self.fmu.terminate()
         self.fmu.freeInstance()
         shutil.rmtree(self.folder, ignore_errors=True)
+
+
+def unpack_fmu(path, folder: Path, platform: str = "linux64", suffix: str = ".so") -> dict:
+    """Unzip the FMU at ``path`` into ``folder`` for a C host: {"folder", "binary" (its
+    ``platform`` binary), "guid", "refs" (variable name -> value reference)}."""
+    with zipfile.ZipFile(path) as fmu:
+        fmu.extractall(folder)
+    description = read_model_description(str(path))
+    identifier = description.coSimulation.modelIdentifier
+    return {"folder": folder, "binary": folder / "binaries" / platform / f"{identifier}{suffix}",
+            "guid": description.guid, "refs": {v.name: v.valueReference for v in description.modelVariables}}

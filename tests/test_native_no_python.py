@@ -7,12 +7,11 @@ import os
 import re
 import shutil
 import subprocess
-import zipfile
 from pathlib import Path
 
 import pytest
-from fmpy import read_model_description
 
+from tests.fmu_driver import unpack_fmu
 from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
 from tests.test_other_tools import HOST_SOURCE, HOST_STEP, HOST_STEPS, parse_final, same_path_in_fmpy
 
@@ -31,12 +30,7 @@ def shared_libraries(binary: Path) -> list[Path]:
 
 @pytest.fixture(scope="module")
 def unpacked_native_bearing(native_fmus, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("native_bearing")
-    with zipfile.ZipFile(native_fmus["backup_bearing"]) as fmu:
-        fmu.extractall(folder)
-    description = read_model_description(str(native_fmus["backup_bearing"]))
-    return {"folder": folder, "binary": folder / "binaries" / "linux64" / "rotordrop_backup_bearing.so",
-            "guid": description.guid, "refs": {v.name: v.valueReference for v in description.modelVariables}}
+    return unpack_fmu(native_fmus["backup_bearing"], tmp_path_factory.mktemp("native_bearing"))
 
 
 @pytest.fixture(scope="module")
@@ -98,13 +92,11 @@ def test_the_python_bearing_fmu_cannot_run_in_that_root(unpacked_native_bearing,
         pytest.skip("chroot needs root and the chroot command")
     root = tmp_path / "root"
     build_root(root, host_binary, unpacked_native_bearing["folder"])
-    with zipfile.ZipFile(fmu_paths["backup_bearing"]) as fmu:
-        fmu.extractall(root / "python_fmu")
-    description = read_model_description(str(fmu_paths["backup_bearing"]))
-    refs = {v.name: v.valueReference for v in description.modelVariables}
+    python_fmu = unpack_fmu(fmu_paths["backup_bearing"], root / "python_fmu")
+    refs = python_fmu["refs"]
     command = [shutil.which("chroot"), str(root), "/bearing_host",
                "/python_fmu/binaries/linux64/rotordrop_backup_bearing.so", "file:///python_fmu/resources",
-               description.guid, "10", repr(HOST_STEP),
+               python_fmu["guid"], "10", repr(HOST_STEP),
                *(str(refs[n]) for n in ("journal.y", "journal.vy", "journal.spin", "force.y", "normal_force"))]
     done = subprocess.run(command, env={"PATH": "/"}, capture_output=True, text=True, timeout=60)
     assert done.returncode != 0 and "libpython" in done.stderr, (done.returncode, done.stderr[-500:])

@@ -7,12 +7,11 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import zipfile
 from pathlib import Path
 
 import pytest
-from fmpy import read_model_description
 
+from tests.fmu_driver import unpack_fmu
 from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
 from tests.test_other_tools import HOST_SOURCE, HOST_STEP, HOST_STEPS, parse_final, same_path_in_fmpy
 
@@ -28,12 +27,8 @@ def wine_command() -> str | None:
 def win64_bearing(native_fmus, tmp_path_factory):
     if shutil.which(MINGW) is None:
         pytest.skip(f"no mingw-w64 cross compiler ({MINGW}; Debian: gcc-mingw-w64-x86-64): no win64 binary built")
-    folder = tmp_path_factory.mktemp("win64_bearing")
-    with zipfile.ZipFile(native_fmus["backup_bearing"]) as fmu:
-        fmu.extractall(folder)
-    description = read_model_description(str(native_fmus["backup_bearing"]))
-    return {"folder": folder, "dll": folder / "binaries" / "win64" / "rotordrop_backup_bearing.dll",
-            "guid": description.guid, "refs": {v.name: v.valueReference for v in description.modelVariables}}
+    unpacked = unpack_fmu(native_fmus["backup_bearing"], tmp_path_factory.mktemp("win64_bearing"), "win64", ".dll")
+    return {**unpacked, "dll": unpacked["binary"]}
 
 
 def exported_names(dll: Path) -> set[str]:

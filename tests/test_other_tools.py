@@ -31,6 +31,7 @@ from orchestrator.ssp import read_ssp, write_ssp
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario
 from rotordrop.simulation.assembly import drop_system
+from tests.fmu_driver import unpack_fmu
 
 REPO = Path(__file__).resolve().parents[1]
 STEP = 1e-5
@@ -229,15 +230,7 @@ def c_host(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def unpacked_bearing(fmu_paths, tmp_path_factory):
-    from fmpy import read_model_description
-    folder = tmp_path_factory.mktemp("bearing_fmu")
-    with zipfile.ZipFile(fmu_paths["backup_bearing"]) as z:
-        z.extractall(folder)
-    description = read_model_description(str(fmu_paths["backup_bearing"]))
-    refs = {v.name: v.valueReference for v in description.modelVariables}
-    identifier = description.coSimulation.modelIdentifier
-    return {"folder": folder, "binary": folder / "binaries" / "linux64" / f"{identifier}.so",
-            "guid": description.guid, "refs": refs}
+    return unpack_fmu(fmu_paths["backup_bearing"], tmp_path_factory.mktemp("bearing_fmu"))
 
 
 def host_command(c_host, fmu) -> list[str]:
