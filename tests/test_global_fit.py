@@ -73,7 +73,6 @@ class LinearDrop:
         self.noise = rng.normal(0.0, SIGMA, N_RESIDUALS)
         self.floor = Floor(np.full(N_RESIDUALS, SIGMA ** 2), np.zeros(N_RESIDUALS), np.zeros(N_RESIDUALS),
                            np.zeros(N_RESIDUALS), [Block("windows", 0, N_RESIDUALS, 1, 0, 1.0)])
-        self.noise_model = self.floor
 
     def _evaluation(self, model):
         mu = model.effects["contact_friction"]["mu"]

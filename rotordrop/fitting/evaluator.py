@@ -29,7 +29,7 @@ from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
 from ..workers.pool import InlineExecutor, simulation_pool
 from .floor import VARIANTS, Floor, build_floor
-from .noise import noise_model
+from .noise import noise_variance
 
 KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
 FAILED_RESIDUAL = 10.0       # residual of a simulation that failed (far worse than any fit)
@@ -136,9 +136,9 @@ class Evaluator:
         if runs["default"].failed:
             raise InputError(f"{self.record.path or self.record.name}: the model cannot simulate this record "
                              f"({runs['default'].failed})")
-        noise = noise_model(self.record, self.result_of(model), self.window, self.rig, self.pool)
+        noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool)
         reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
-        return build_floor(noise.variance, runs["default"].residuals, reruns["tight"], reruns["nudged"],
+        return build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
                            self._residual.blocks, allowance if allowance is not None else model.allowance)
 
     def use_floor_of(self, model: ModelSpec) -> Floor:

@@ -4,7 +4,7 @@
 A model with the right physics and the right parameters does not reproduce a record
 exactly.  Per residual, four independent parts add up in variance:
 
-- ``noise``: the record's measurement noise (``fitting.noise.NoiseModel``: the model's own
+- ``noise``: the record's measurement noise (``fitting.noise.noise_variance``: the model's own
   simulation re-measured with the record's noise);
 - ``numerical``: the simulation's own error, estimated as the change when the master's
   tolerance is tightened by ``TIGHTER`` (a rerun of the same model);

@@ -1,8 +1,6 @@
-"""The noise model of a fit: what measurement noise alone does to the residual vector of
-a perfect model (docs/diagnosis.md).  Decisions are taken on residuals whitened by it."""
+"""The noise part of the floor: what measurement noise alone does to the residual vector
+of a perfect model (docs/diagnosis.md)."""
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,29 +22,12 @@ def record_noise(record: DropRecord) -> tuple[float, float]:
     return float(position), float(estimate_noise_sigma(record.speed))
 
 
-@dataclass
-class NoiseModel:
-    """What measurement noise alone does to the residual vector of a perfect model.
-
-    ``variance``: per residual, its mean square over re-measurements (plus a quarter of
-    the median, so that a residual that noise barely moves cannot dominate);
-    ``floor``: the metric's RMS error a perfect model would show.  ``whitened(r)`` is the
-    RMS of r in units of that noise: about 1 for a correct model, whatever the record.
-    The metric's blocks react to noise very unequally (the spin-down rate of a rotor that
-    hardly slows is pure noise), which is why decisions use the whitened error."""
-    variance: np.ndarray
-    floor: float
-
-    def whitened(self, residuals: np.ndarray) -> float:
-        residuals = np.asarray(residuals, float)
-        if residuals.size != self.variance.size:
-            return float("inf")
-        return float(np.sqrt(np.mean(residuals ** 2 / self.variance)))
-
-
-def noise_model(record: DropRecord, result, window: float = DEFAULT_WINDOW, rig=None, pool=None) -> NoiseModel:
-    """Re-measure ``result`` (a noise-free simulation) with the record's noise, estimated
-    from its samples, NOISE_SEEDS times, and compare each with the noise-free record.
+def noise_variance(record: DropRecord, result, window: float = DEFAULT_WINDOW, rig=None, pool=None) -> np.ndarray:
+    """What measurement noise alone does to the residual vector of a perfect model: per
+    residual, its mean square when ``result`` (a noise-free simulation) is re-measured with
+    the record's noise (estimated from its samples) NOISE_SEEDS times and compared with the
+    noise-free record, plus a quarter of the median, so that a residual noise barely moves
+    cannot dominate.  The floor's noise part (fitting/floor.py).
     ``pool``: an Executor that takes the re-measurements in NOISE_JOBS jobs (each costs a
     denoising of both records, ~1 s), so they do not hold up the calling thread."""
     position, speed = record_noise(record)
@@ -58,8 +39,7 @@ def noise_model(record: DropRecord, result, window: float = DEFAULT_WINDOW, rig=
                 for k in range(NOISE_JOBS)]
         rows = np.concatenate([job.result() for job in jobs])
     mean_square = np.mean(rows ** 2, axis=0)
-    variance = mean_square + 0.25 * max(float(np.median(mean_square)), 1e-18)
-    return NoiseModel(variance, float(np.sqrt(np.mean(mean_square))))
+    return mean_square + 0.25 * max(float(np.median(mean_square)), 1e-18)
 
 
 def noise_rows(result, position: float, speed: float, seeds, window: float, rig) -> np.ndarray:
