@@ -11,6 +11,7 @@ import pytest
 
 from orchestrator.coupling import CoupledSystem
 from orchestrator.masters import GaussSeidelMaster
+from orchestrator.run import run_system
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario
 from rotordrop.simulation import simulate
@@ -68,7 +69,8 @@ def test_adaptive_error_follows_its_tolerance(fmu_paths, reference):
 
 
 def test_adaptive_steps_small_through_impacts_large_in_flight_and_never_over_an_onset(fmu_paths):
-    result = simulate(scenario=Scenario(1047.2, 0.005, 0.03), fmu_paths=fmu_paths)
+    # the controller itself, without the drop's CONTACT_MAX_STEP bound
+    result = simulate(scenario=Scenario(1047.2, 0.005, 0.03), fmu_paths=fmu_paths, max_step=1e-3)
     t = result.step_times
     steps = np.diff(t)
     levitated = t[1:] < 0.005
@@ -150,3 +152,31 @@ def test_masters_document_their_order():
         module = __import__(cls.__module__, fromlist=["x"])
         assert "Error behaviour" in (module.__doc__ or ""), cls.__name__
     assert math.isclose(SHORT_DROP.t_end - SHORT_DROP.t_fail, 0.02)
+
+
+def test_dense_output_reads_the_rotor_at_every_output_instant(fmu_paths):
+    """With output_interval the rotor (it holds its forces over a step, a zero-order hold)
+    is stepped in pieces ending on the output instants, and read there; the bearings,
+    which predict the journal inside a step, are not cut.  Cutting the rotor's steps
+    leaves the trajectory as it was: the same physics, integrated in pieces."""
+    interval = 5e-5
+    system = drop_system(ModelSpec(), fmu_paths, SHORT_DROP)
+    probes = {"rotor": ["sensor_A.y"], "bearing_A": ["gap"]}
+    plain = run_system(system, probes)
+    dense = run_system(system, probes, output_interval=interval)
+    t_rotor, y_rotor = dense.dense[("rotor", "sensor_A.y")]
+    t_bearing, _ = dense.dense[("bearing_A", "gap")]
+    instants = np.arange(1, int(SHORT_DROP.t_end / interval)) * interval
+    assert np.any(np.diff(dense.times) > 2 * interval)                   # there are long steps to cut
+    assert np.all(np.min(np.abs(t_rotor[:, None] - instants[None, :]), axis=0) < 1e-12)
+    assert np.array_equal(t_bearing, dense.times)                        # the bearings are not cut
+    assert np.all(np.diff(t_rotor) >= 0)
+    # the same trajectory (linearly interpolated onto the plain run's step ends), to well
+    # below the master's own error at its tolerance (0.57 um against the monolithic
+    # reference, docs/masters.md) and the sensor noise (1 um)
+    assert np.max(np.abs(np.interp(plain.times, t_rotor, y_rotor) - plain.columns[("rotor", "sensor_A.y")])) < 0.1e-6
+
+
+def test_dense_output_refuses_a_non_positive_interval(fmu_paths):
+    with pytest.raises(ValueError, match="output_interval"):
+        simulate(scenario=SHORT_DROP, fmu_paths=fmu_paths, output_interval=0.0)

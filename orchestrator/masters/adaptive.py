@@ -41,8 +41,8 @@ class AdaptiveMaster(GaussSeidelMaster):
     name = "adaptive"
 
     def __init__(self, system, t_end, step_size=1e-4, probes=None, order=None, tolerance=DEFAULT_TOLERANCE,
-                 onset_tolerance=2e-8, min_step=1e-8, max_step=1e-3, max_rejections=60):
-        super().__init__(system, t_end, step_size, probes, order)
+                 onset_tolerance=2e-8, min_step=1e-8, max_step=1e-3, max_rejections=60, output_interval=None):
+        super().__init__(system, t_end, step_size, probes, order, output_interval)
         self.tolerance = tolerance              # m, allowed prediction defect per step
         self.onset_tolerance = onset_tolerance  # m, allowed penetration at a contact onset
         self.min_step, self.max_step = min_step, max_step

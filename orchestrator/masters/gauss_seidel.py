@@ -24,8 +24,8 @@ def default_order(system) -> list[str]:
 class GaussSeidelMaster(MasterAlgorithm):
     name = "gauss-seidel"
 
-    def __init__(self, system, t_end, step_size=1e-5, probes=None, order=None):
-        super().__init__(system, t_end, step_size, probes)
+    def __init__(self, system, t_end, step_size=1e-5, probes=None, order=None, output_interval=None):
+        super().__init__(system, t_end, step_size, probes, output_interval)
         self.order = list(order) if order else default_order(system)
 
     def _advance(self, h):

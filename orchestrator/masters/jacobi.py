@@ -15,14 +15,14 @@ in the last bits, exactly as libcosim's (tests/test_other_tools.py, docs/other_t
 """
 from fractions import Fraction
 
-from .base import EVENT_EPSILON, FmuStepDiscarded, MasterAlgorithm
+from .base import EVENT_EPSILON, MasterAlgorithm
 
 
 class JacobiMaster(MasterAlgorithm):
     name = "jacobi"
 
-    def __init__(self, system, t_end, step_size=1e-5, probes=None):
-        super().__init__(system, t_end, step_size=step_size, probes=probes)
+    def __init__(self, system, t_end, step_size=1e-5, probes=None, output_interval=None):
+        super().__init__(system, t_end, step_size=step_size, probes=probes, output_interval=output_interval)
         self._step_exact = Fraction(repr(self.step_size))
         self._anchor, self._steps_from_anchor = Fraction(repr(self.t)), 0
 
@@ -42,9 +42,9 @@ class JacobiMaster(MasterAlgorithm):
             # a step cut short by an event or end time off the grid: the grid restarts there
             fmu_h = taken = h
             self._anchor, self._steps_from_anchor = Fraction(t + h), 0
+        self._pending = []
         for name in system.names:
-            if not system.step(name, t, fmu_h):
-                raise FmuStepDiscarded(name, t, fmu_h, system.instances[name].last_message())
+            self._step_component(name, t, fmu_h)
         for name in system.names:
             system.exchange(name)
         for name in system.names:   # inputs at t + h set now, so feedthrough outputs are current

@@ -3,9 +3,15 @@ Python API behind ``rotordrop simulate`` (``simulate_record`` turns its result i
 drop record).
 
 The result holds the true journal-centre motion at the sensor planes, the spin and the
-mount forces, sampled at the measurement rate (dense output: cubic Hermite on the
-positions with the rotor's velocities, linear on the rest), plus the master's accepted
-steps.  ``rotordrop.simulation.measurement`` turns it into a drop record (noise, runout).
+mount forces, sampled at the measurement rate, plus the master's accepted steps: cubic
+Hermite on the positions with the rotor's velocities, linear on the rest, between the
+step ends (and, with ``output_interval=1/rate``, the rotor's own values at every sample
+instant, the master's dense output; measured to change D_val,a by 0.01 %, so it is off
+by default, docs/masters.md "Accuracy of D_val,a").
+
+The adaptive master's step is bounded by ``CONTACT_MAX_STEP`` in a drop: late in a drop
+the journal rests in the bore in persistent contact, and there the step-mean coupling
+damps the contact mode's micro-vibration that the path-length indicators add up.  ``rotordrop.simulation.measurement`` turns it into a drop record (noise, runout).
 """
 from __future__ import annotations
 
@@ -17,7 +23,7 @@ from scipy.interpolate import CubicHermiteSpline
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
-from orchestrator.masters import DEFAULT_MASTER
+from orchestrator.masters import DEFAULT_MASTER, AdaptiveMaster, master_class
 from orchestrator.run import run_system
 from orchestrator.system import SystemDescription
 
@@ -27,6 +33,14 @@ from ..rig import Scenario
 from .assembly import PLANES, drop_system
 from .fmu_cache import ensure_fmus
 from .measurement import result_to_record
+
+# s: the adaptive master's longest step in a drop.  In persistent contact the contact
+# mode (k_c = 2e7 N/m on the journal's ~0.5 kg, ~1 kHz) rings at 0.1 um; the master's
+# defect control lets steps grow to ~180 us there (omega h ~ 1.1), where the coupling
+# damps that ringing and D_val,a of the default drop comes out 1.3 % low; at 1e-4 s
+# (omega h ~ 0.6) it is 0.9 % low for +10-20 % wall time, at 2.5e-5 s 0.3 % for 3x
+# (benchmarks/master_accuracy.py, docs/masters.md).
+CONTACT_MAX_STEP = 1e-4
 
 PROBES = {
     "rotor": ["sensor_A.x", "sensor_A.y", "sensor_B.x", "sensor_B.y",
@@ -87,38 +101,46 @@ def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, m
         system = drop_system(model, fmu_paths or ensure_fmus(), scenario, fmu_overrides, coupling)
     started = time.perf_counter()
     update, close = _progress_bar(system.stop_time, progress)
+    sample_rate = rate or rig.measurement.rate
+    if issubclass(master_class(master), AdaptiveMaster):
+        options.setdefault("max_step", CONTACT_MAX_STEP)
     # the matrices here are tiny: BLAS threads only add synchronisation, and on a busy
     # machine OpenBLAS's spinning workers slow each small product down by 10-50x
     try:
         with threadpool_limits(limits=1, user_api="blas"):
-            times, columns, stats = run_system(system, PROBES, master, update, **options)
+            run = run_system(system, PROBES, master, update, **options)
     finally:
         close()
     wall = time.perf_counter() - started
-    return _sampled(times, columns, stats, rate or rig.measurement.rate, system.stop_time, scenario, model, wall)
+    return _sampled(run, sample_rate, system.stop_time, scenario, model, wall)
 
 
-def _sampled(times, columns, stats, rate, stop_time, scenario, model, wall) -> SimulationResult:
+def _sampled(run, rate, stop_time, scenario, model, wall) -> SimulationResult:
     """The probes of a run sampled at ``rate`` Hz from 0 to ``stop_time``."""
     samples = np.arange(0, int(np.floor(stop_time * rate + 1e-9)) + 1) / rate
+    dense = run.dense
+
+    def linear(component, port):
+        times, values = dense[(component, port)]
+        return np.interp(samples, times, values)
     return SimulationResult(
-        t=samples, positions=_sample_positions(times, columns, samples),
-        speed=np.interp(samples, times, columns[("rotor", "spin")]),
-        angle=np.interp(samples, times, columns[("rotor", "spin_angle")]),
-        mount_forces={p: (np.interp(samples, times, columns[(f"bearing_{p}", "mount_force.x")]),
-                          np.interp(samples, times, columns[(f"bearing_{p}", "mount_force.y")])) for p in PLANES},
-        step_times=times, step_values=columns, statistics=stats, scenario=scenario, model=model, wall_time=wall)
+        t=samples, positions=_sample_positions(dense, samples),
+        speed=linear("rotor", "spin"), angle=linear("rotor", "spin_angle"),
+        mount_forces={p: (linear(f"bearing_{p}", "mount_force.x"), linear(f"bearing_{p}", "mount_force.y"))
+                      for p in PLANES},
+        step_times=run.times, step_values=run.columns, statistics=run.statistics, scenario=scenario, model=model,
+        wall_time=wall)
 
 
-def _sample_positions(times, columns, samples) -> dict:
-    unique = np.concatenate([[True], np.diff(times) > 0])   # a zero-length step adds no point
+def _sample_positions(dense, samples) -> dict:
     positions = {}
     for plane in PLANES:
         pair = []
         for axis in "xy":
-            value = columns[("rotor", f"sensor_{plane}.{axis}")][unique]
-            slope = columns[("rotor", f"sensor_{plane}.v{axis}")][unique]
-            pair.append(CubicHermiteSpline(times[unique], value, slope)(samples))
+            times, value = dense[("rotor", f"sensor_{plane}.{axis}")]
+            _, slope = dense[("rotor", f"sensor_{plane}.v{axis}")]
+            unique = np.concatenate([[True], np.diff(times) > 0])   # a zero-length step adds no point
+            pair.append(CubicHermiteSpline(times[unique], value[unique], slope[unique])(samples))
         positions[plane] = tuple(pair)
     return positions
 
