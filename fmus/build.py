@@ -15,7 +15,10 @@ its own runtime into the FMU.  Two things are done on top of it:
 * pythonfmu's Python runtime, which its builder packs as ``resources/pythonfmu``, is
   renamed ``resources/rotordrop_pythonfmu_<version>`` and our faces import it under that
   name (``fmus/_packed_runtime.py`` says which), so they work beside Python FMUs built
-  with other pythonfmu versions and do not hand those our ``pythonfmu`` (fmi_face.py).
+  with other pythonfmu versions and do not hand those our ``pythonfmu`` (fmi_face.py);
+* the rotor FMU carries its geometry (shaft sections, disks) as
+  ``resources/rotor_geometry.json`` (``fmus/rotor/geometry.py``):
+  ``build_fmus(out_dir, rotor_geometry=...)``, the reference rig's when not given.
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from .loader import RUNTIME_NAME, compile_loader_or_warn
+from .rotor.geometry import GEOMETRY_FILE, REFERENCE_GEOMETRY, RotorGeometry
 from .units import BASE_UNITS
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -51,18 +55,25 @@ def face_class(kind: str):
     return getattr(module, class_name)
 
 
-def build_fmus(out_dir: str | Path, loader: bool = True) -> dict[str, Path]:
-    """Write rotor.fmu, backup_bearing.fmu and amb.fmu into out_dir; return their paths.
-    ``loader``: make the linux64 binary our loader (compiled once for the three FMUs)."""
+def build_fmus(out_dir: str | Path, loader: bool = True, rotor_geometry: RotorGeometry | None = None,
+               kinds=tuple(FMU_SOURCES)) -> dict[str, Path]:
+    """Write rotor.fmu, backup_bearing.fmu and amb.fmu (or those of ``kinds``) into
+    out_dir; return their paths.  ``loader``: make the linux64 binary our loader
+    (compiled once for all); ``rotor_geometry``: the rotor's sections and disks (default:
+    the reference rig's)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="rotordrop_loader_") as tmp:
         loader_binary = compile_loader_or_warn(tmp) if loader else None
-        return {kind: build_fmu(kind, out_dir / f"{kind}.fmu", loader_binary) for kind in FMU_SOURCES}
+        return {kind: build_fmu(kind, out_dir / f"{kind}.fmu", loader_binary, rotor_geometry) for kind in kinds}
 
 
-def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None) -> Path:
+def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None,
+              rotor_geometry: RotorGeometry | None = None) -> Path:
     script, module_name, _ = FMU_SOURCES[kind]
+    extra_resources = {}
+    if kind == "rotor":
+        extra_resources[f"resources/{GEOMETRY_FILE}"] = (rotor_geometry or REFERENCE_GEOMETRY).to_json()
     with tempfile.TemporaryDirectory(prefix="rotordrop_build_") as tmp:
         tmp = Path(tmp)
         packed_script = tmp / f"{module_name}.py"
@@ -74,16 +85,19 @@ def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None) -
                                           canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                                           canHandleVariableCommunicationStepSize=True))
         partial = destination.with_suffix(".fmu.partial")
-        _rewrite_with_complete_description(built, partial, face_class(kind), loader_binary)
+        _rewrite_with_complete_description(built, partial, face_class(kind), loader_binary, extra_resources)
         os.replace(partial, destination)  # never leave a half-written FMU behind
     return destination
 
 
-def _rewrite_with_complete_description(source: Path, target: Path, face, loader_binary: Path | None = None) -> None:
+def _rewrite_with_complete_description(source: Path, target: Path, face, loader_binary: Path | None = None,
+                                       extra_resources: dict[str, str] | None = None) -> None:
     with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
         linux_binary = f"binaries/linux64/{face.model_name}.so"
         zout.writestr("resources/fmus/_packed_runtime.py",
                       f"RUNTIME_PACKAGE = {PRIVATE_RUNTIME!r}   # written by fmus.build: see fmus/fmi_face.py\n")
+        for name, text in (extra_resources or {}).items():
+            zout.writestr(name, text)
         for item in zin.infolist():
             data = zin.read(item.filename)
             if item.filename.startswith("resources/pythonfmu/"):

@@ -18,19 +18,21 @@ from pathlib import Path
 from fmus.amb.model import AmbParameters
 from fmus.backup_bearing.model import BackupBearingParameters
 
-from .errors import InputError
+from fmus.rotor.geometry import RotorGeometry
+
 from .files import read_toml
+from .rig_geometry import (Disk, Material, RigError, Shaft, ShaftSection, Station, disks_from, material_from,
+                           rotor_geometry, shaft_from, stations_from)
 
-
-class RigError(InputError):
-    """A rig file or rig parameter is invalid.  The message names the file and key."""
+__all__ = ["Disk", "Material", "Measurement", "Rig", "RigError", "Scenario", "Shaft", "ShaftSection", "Station",
+           "known_rigs", "load_rig", "resolve_parameter_key", "rig_from_dict"]
 
 
 SCALAR_TABLES = ("material", "shaft", "amb_model", "backup_bearing_model", "scenario", "measurement")
 ALIASES = {"amb_stiffness": "amb_model.stiffness", "amb_damping": "amb_model.damping"}
 REQUIRED_KEYS = {
     "material": ("E", "nu", "rho"),
-    "shaft": ("length", "diameter", "damping_beta"),
+    "shaft": ("damping_beta",),   # and length + diameter or [[shaft.section]] (rig_geometry.py)
     "amb_model": ("stiffness", "damping"),
     "backup_bearing_model": (
         "clearance", "journal_radius", "contact_stiffness", "contact_damping", "inner_mass",
@@ -41,50 +43,6 @@ REQUIRED_KEYS = {
 }
 STATION_TABLES = ("disk", "amb", "backup_bearing", "sensor")
 BEARING_NAMES = ("A", "B")
-
-
-@dataclass(frozen=True)
-class Disk:
-    name: str
-    z: float      # m
-    mass: float   # kg
-    Ip: float     # polar moment of inertia, kg m^2
-    Id: float     # diametral moment of inertia, kg m^2
-
-
-@dataclass(frozen=True)
-class Station:
-    """A named axial position on the rotor (AMB, backup bearing or sensor plane)."""
-    name: str
-    z: float      # m
-
-
-@dataclass(frozen=True)
-class Material:
-    E: float      # Pa
-    nu: float     # -
-    rho: float    # kg/m^3
-
-    @property
-    def G(self) -> float:
-        """Shear modulus, Pa."""
-        return self.E / (2.0 * (1.0 + self.nu))
-
-
-@dataclass(frozen=True)
-class Shaft:
-    length: float        # m
-    diameter: float      # m
-    damping_beta: float  # s
-
-    @property
-    def area(self) -> float:
-        return math.pi * self.diameter ** 2 / 4.0
-
-    @property
-    def second_moment(self) -> float:
-        """Area moment of inertia I, m^4."""
-        return math.pi * self.diameter ** 4 / 64.0
 
 
 @dataclass(frozen=True)
@@ -137,7 +95,7 @@ class Rig:
     # ----- derived quantities -------------------------------------------------------
     @property
     def shaft_mass(self) -> float:
-        return self.material.rho * self.shaft.area * self.shaft.length
+        return self.shaft.mass
 
     @property
     def rotor_mass(self) -> float:
@@ -165,12 +123,16 @@ class Rig:
             raise RigError(f"{self.source}: the lift needs exactly two AMBs, found {len(self.ambs)}")
         a, b = self.ambs
         g = self.gravity
-        weights = [(self.shaft_mass * g, self.shaft.length / 2.0)]
-        weights += [(d.mass * g, d.z) for d in self.disks]
+        weights = [(s.mass * g, s.z_centre) for s in self.shaft.sections]
+        weights += [(d.mass * g, d.z_cm) for d in self.disks]
         moment_about_a = sum(w * (z - a.z) for w, z in weights)
         reaction_b = moment_about_a / (b.z - a.z)
         reaction_a = sum(w for w, _ in weights) - reaction_b
         return {a.name: reaction_a, b.name: reaction_b}
+
+    def rotor_geometry(self) -> RotorGeometry:
+        """The shaft sections and disks as the rotor FMU carries them."""
+        return rotor_geometry(self.shaft, self.disks)
 
     # ----- parameter access ---------------------------------------------------------
     def parameter(self, key: str) -> float:
@@ -191,8 +153,12 @@ class Rig:
     def parameter_keys(self) -> list[str]:
         keys = ["gravity"]
         for table in SCALAR_TABLES:
-            keys += [f"{table}.{k}" for k in self.raw.get(table, {})]
+            keys += [f"{table}.{k}" for k, v in self.raw.get(table, {}).items() if _is_scalar(v)]
         return keys
+
+
+def _is_scalar(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def resolve_parameter_key(raw: dict, key: str, source: str) -> tuple[str | None, str]:
@@ -202,10 +168,10 @@ def resolve_parameter_key(raw: dict, key: str, source: str) -> tuple[str | None,
         return None, "gravity"
     if "." in key:
         table, name = key.split(".", 1)
-        if table in SCALAR_TABLES and name in raw.get(table, {}):
+        if table in SCALAR_TABLES and _is_scalar(raw.get(table, {}).get(name)):
             return table, name
         raise RigError(f"{source}: unknown rig parameter {key!r}")
-    owners = [t for t in SCALAR_TABLES if key in raw.get(t, {})]
+    owners = [t for t in SCALAR_TABLES if _is_scalar(raw.get(t, {}).get(key))]
     if len(owners) == 1:
         return owners[0], key
     if not owners:
@@ -226,34 +192,6 @@ def _number(raw: dict, table: str, key: str, source: str, positive: bool = True)
     return float(value)
 
 
-def _stations(raw: dict, table: str, source: str) -> tuple[Station, ...]:
-    entries = raw.get(table)
-    if not isinstance(entries, list) or not entries:
-        raise RigError(f"{source}: missing [[{table}]] entries")
-    stations = []
-    for i, entry in enumerate(entries):
-        if not isinstance(entry, dict) or "name" not in entry or "z" not in entry:
-            raise RigError(f"{source}: [[{table}]] entry {i + 1} needs 'name' and 'z'")
-        z = entry["z"]
-        if not isinstance(z, (int, float)) or isinstance(z, bool):
-            raise RigError(f"{source}: [[{table}]] {entry['name']}: z must be a number")
-        stations.append(Station(str(entry["name"]), float(z)))
-    return tuple(stations)
-
-
-def _disks(raw: dict, source: str) -> tuple[Disk, ...]:
-    disks = []
-    for station, entry in zip(_stations(raw, "disk", source), raw["disk"]):
-        values = {}
-        for key in ("mass", "Ip", "Id"):
-            value = entry.get(key)
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0:
-                raise RigError(f"{source}: [[disk]] {station.name}: {key} must be a non-negative number")
-            values[key] = float(value)
-        disks.append(Disk(station.name, station.z, **values))
-    return tuple(disks)
-
-
 def rig_from_dict(raw: dict, source: str) -> Rig:
     """Validate a parsed rig TOML and build the typed rig."""
     for table, keys in REQUIRED_KEYS.items():
@@ -268,14 +206,15 @@ def rig_from_dict(raw: dict, source: str) -> Rig:
     def section(cls, table, **more):
         return cls(**{k: float(raw[table][k]) for k in REQUIRED_KEYS[table]}, **more)
 
+    material = material_from(raw["material"], f"{source}: [material]")
     rig = Rig(
         name=str(raw.get("name", Path(source).stem)), gravity=float(g),
-        material=section(Material, "material"), shaft=section(Shaft, "shaft"),
-        disks=_disks(raw, source), ambs=_stations(raw, "amb", source),
+        material=material, shaft=shaft_from(raw, source, material),
+        disks=disks_from(raw, source), ambs=stations_from(raw, "amb", source),
         amb_model=section(AmbParameters, "amb_model"),
-        backup_bearings=_stations(raw, "backup_bearing", source),
+        backup_bearings=stations_from(raw, "backup_bearing", source),
         backup_bearing_model=section(BackupBearingParameters, "backup_bearing_model", gravity=float(g)),
-        sensors=_stations(raw, "sensor", source), scenario=section(Scenario, "scenario"),
+        sensors=stations_from(raw, "sensor", source), scenario=section(Scenario, "scenario"),
         measurement=section(Measurement, "measurement"), source=source, raw=raw)
     _check_geometry(rig)
     return rig
@@ -283,8 +222,6 @@ def rig_from_dict(raw: dict, source: str) -> Rig:
 
 def _check_geometry(rig: Rig) -> None:
     length = rig.shaft.length
-    if length <= 0 or rig.shaft.diameter <= 0:
-        raise RigError(f"{rig.source}: shaft length and diameter must be positive")
     for table, stations in (("disk", rig.disks), ("amb", rig.ambs),
                             ("backup_bearing", rig.backup_bearings), ("sensor", rig.sensors)):
         for s in stations:

@@ -19,6 +19,10 @@ The rotations are right-handed rotations about the axes, so in the Euler-Bernoul
 turns the +z axis towards -y.)  With shear, ``dx/dz - theta_y`` and ``dy/dz + theta_x``
 are the shear strains.
 
+The shaft is a list of sections laid end to end from z = 0, each a uniform, possibly
+hollow circular tube of its own material (``SectionSpec``); the mesh has a node at every
+section edge, so each element lies in one section and takes its properties.
+
 Equations of motion: ``M q'' + (C + Omega G) q' + K q = f`` with ``C = beta K`` (shaft
 damping) and G the gyroscopic matrix for unit spin (skew-symmetric).  For a rigid disk,
 G couples the rotations as ``G[theta_x, theta_y] = +Ip`` and ``G[theta_y, theta_x] = -Ip``,
@@ -62,11 +66,69 @@ _GAUSS_POINTS, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(4)
 
 @dataclass(frozen=True)
 class DiskSpec:
-    """A rigid disk lumped at the node at z."""
-    z: float      # axial position, m
+    """A rigid disk lumped at the node at z.  Its centre of mass may sit ``offset`` (m)
+    along +z from that node, rigidly attached: the node's slope psi moves the centre by
+    offset * psi, so the disk adds [[m, m e], [m e, Id + m e^2]] to the node's planar
+    (w, psi) mass, m g and m g e to its weight load, and Ip (unchanged) to the
+    gyroscopic matrix."""
+    z: float      # axial position of the node it is lumped at, m
     mass: float   # kg
     Ip: float     # polar moment of inertia, kg m^2
     Id: float     # diametral moment of inertia (about a diameter through its centre), kg m^2
+    offset: float = 0.0   # axial offset e of the centre of mass from the node, m
+
+
+@dataclass(frozen=True)
+class SectionSpec:
+    """One shaft section: a uniform (possibly hollow) circular tube of its own material.
+    Sections are laid end to end from z = 0 in the order given."""
+    length: float           # m
+    outer_diameter: float   # m
+    inner_diameter: float   # m (0: solid)
+    E: float                # Young's modulus, Pa
+    nu: float               # Poisson's ratio
+    rho: float              # density, kg/m^3
+
+    @property
+    def area(self) -> float:
+        """A = pi (do^2 - di^2) / 4, m^2."""
+        return math.pi * (self.outer_diameter ** 2 - self.inner_diameter ** 2) / 4
+
+    @property
+    def second_moment(self) -> float:
+        """Area moment of inertia I = pi (do^4 - di^4) / 64, m^4."""
+        return math.pi * (self.outer_diameter ** 4 - self.inner_diameter ** 4) / 64
+
+    @property
+    def mass(self) -> float:
+        return self.rho * self.area * self.length
+
+    @property
+    def polar_inertia(self) -> float:
+        """Spin inertia rho J L with the polar area moment J = 2 I, kg m^2."""
+        return self.rho * 2 * self.second_moment * self.length
+
+    @property
+    def diametral_inertia(self) -> float:
+        """Diametral moment of inertia about its own centre, kg m^2:
+        m (L^2/12 + (do^2 + di^2)/16)."""
+        return self.mass * (self.length ** 2 / 12 + (self.outer_diameter ** 2 + self.inner_diameter ** 2) / 16)
+
+    def check(self, where: str = "section") -> None:
+        if not (self.length > 0 and self.outer_diameter > 0):
+            raise ValueError(f"{where}: length and outer diameter must be positive")
+        if not 0 <= self.inner_diameter < self.outer_diameter:
+            raise ValueError(f"{where}: inner diameter must be in [0, outer diameter)")
+        if not (self.E > 0 and self.rho > 0 and -1 < self.nu < 0.5):
+            raise ValueError(f"{where}: E and rho must be positive and -1 < nu < 0.5")
+
+
+def section_edges(sections: Sequence[SectionSpec]) -> np.ndarray:
+    """z of the section edges, m: 0, then the running sum of the section lengths."""
+    edges = [0.0]
+    for s in sections:
+        edges.append(edges[-1] + s.length)
+    return np.asarray(edges)
 
 
 @dataclass(eq=False)
@@ -135,6 +197,23 @@ def shear_coefficient_solid_circle(nu: float) -> float:
     return 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)
 
 
+def shear_coefficient_hollow_circle(nu: float, diameter_ratio: float) -> float:
+    """Timoshenko shear coefficient of a hollow circle, m = inner / outer diameter:
+
+        kappa = 6 (1+nu) (1+m^2)^2 / ((7+6nu) (1+m^2)^2 + (20+12nu) m^2)
+
+    G. R. Cowper, "The shear coefficient in Timoshenko's beam theory", J. Appl. Mech. 33
+    (1966) 335-340, Table 1 (hollow circular tube).  ROSS's ShaftElement uses the same
+    form (its default ``shear_method_calc="cowper"``); J. R. Hutchinson, J. Appl. Mech. 68
+    (2001) 87-92 gives a slightly different one, not used here.  It is the solid circle's
+    6(1+nu)/(7+6nu) at m = 0 (returned exactly so that a solid shaft's numbers do not
+    change by round-off)."""
+    if diameter_ratio == 0:
+        return shear_coefficient_solid_circle(nu)
+    m2 = diameter_ratio ** 2
+    return 6.0 * (1.0 + nu) * (1.0 + m2) ** 2 / ((7.0 + 6.0 * nu) * (1.0 + m2) ** 2 + (20.0 + 12.0 * nu) * m2)
+
+
 def timoshenko_shape_functions(xi: np.ndarray, length: float, phi: float):
     """Interdependent Timoshenko shape functions at xi = s/length in [0, 1].
 
@@ -169,10 +248,10 @@ class _Section:
     E: float; shear_modulus: float; rho: float; area: float; second_moment: float; kappa: float
 
     @classmethod
-    def solid_circle(cls, diameter: float, E: float, nu: float, rho: float) -> "_Section":
-        return cls(E=E, shear_modulus=E / (2 * (1 + nu)), rho=rho,
-                   area=math.pi * diameter ** 2 / 4, second_moment=math.pi * diameter ** 4 / 64,
-                   kappa=shear_coefficient_solid_circle(nu))
+    def of(cls, spec: SectionSpec) -> "_Section":
+        return cls(E=spec.E, shear_modulus=spec.E / (2 * (1 + spec.nu)), rho=spec.rho,
+                   area=spec.area, second_moment=spec.second_moment,
+                   kappa=shear_coefficient_hollow_circle(spec.nu, spec.inner_diameter / spec.outer_diameter))
 
 
 def planar_element_matrices(length: float, section: _Section):
@@ -235,11 +314,22 @@ def plane_maps(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     return plane_x, plane_y
 
 
-def _assemble_planar(node_z: np.ndarray, section: _Section, disks: Sequence[DiskSpec]):
+def _element_sections(node_z: np.ndarray, sections: Sequence[SectionSpec]) -> list[_Section]:
+    """The section of each element: the one holding the element's midpoint (the mesh has
+    a node at every section edge, so an element lies in one section)."""
+    edges = section_edges(sections)
+    properties = [_Section.of(s) for s in sections]
+    midpoints = (node_z[:-1] + node_z[1:]) / 2
+    owner = np.clip(np.searchsorted(edges, midpoints, side="right") - 1, 0, len(sections) - 1)
+    return [properties[k] for k in owner]
+
+
+def _assemble_planar(node_z: np.ndarray, sections: Sequence[SectionSpec], disks: Sequence[DiskSpec]):
     size = 2 * len(node_z)
     mass, stiffness, polar = (np.zeros((size, size)) for _ in range(3))
     weight = np.zeros(size)
-    for element, element_length in enumerate(np.diff(node_z)):
+    element_sections = _element_sections(node_z, sections)
+    for element, (element_length, section) in enumerate(zip(np.diff(node_z), element_sections)):
         m_e, k_e, g_e, load_e = planar_element_matrices(element_length, section)
         span = slice(2 * element, 2 * element + 4)
         mass[span, span] += m_e
@@ -250,23 +340,35 @@ def _assemble_planar(node_z: np.ndarray, section: _Section, disks: Sequence[Disk
         node = int(np.argmin(np.abs(node_z - disk.z)))
         if abs(node_z[node] - disk.z) > STATION_TOLERANCE:
             raise ValueError(f"disk at z = {disk.z} m is not at a node; pass it in station_z")
-        mass[2 * node, 2 * node] += disk.mass
-        mass[2 * node + 1, 2 * node + 1] += disk.Id
-        polar[2 * node + 1, 2 * node + 1] += disk.Ip
-        weight[2 * node] += disk.mass
+        w, psi, e = 2 * node, 2 * node + 1, disk.offset
+        mass[w, w] += disk.mass
+        mass[psi, psi] += disk.Id + disk.mass * e * e if e else disk.Id
+        if e:
+            mass[w, psi] += disk.mass * e
+            mass[psi, w] += disk.mass * e
+            weight[psi] += disk.mass * e
+        polar[psi, psi] += disk.Ip
+        weight[w] += disk.mass
     return mass, stiffness, polar, weight
 
 
-def build_rotor_fe(length: float, diameter: float, E: float, nu: float, rho: float,
-                   damping_beta: float, disks: Sequence[DiskSpec], station_z: Sequence[float],
-                   max_element_length: float = 0.05) -> RotorFE:
-    """Assemble the rotor: uniform solid shaft (length, diameter in m; E in Pa; nu; rho in
-    kg/m^3), stiffness-proportional damping damping_beta (s), rigid disks, nodes at every
-    station (the disks' z are added to station_z) and at most max_element_length (m)
-    apart."""
-    section = _Section.solid_circle(diameter, E, nu, rho)
-    node_z = build_mesh(length, [*station_z, *(d.z for d in disks)], max_element_length)
-    planar_m, planar_k, planar_g, weight = _assemble_planar(node_z, section, disks)
+def build_rotor_fe_sections(sections: Sequence[SectionSpec], damping_beta: float,
+                            disks: Sequence[DiskSpec], station_z: Sequence[float],
+                            max_element_length: float = 0.05) -> RotorFE:
+    """Assemble the rotor: shaft sections laid end to end from z = 0 (each a uniform,
+    possibly hollow tube of its own material), stiffness-proportional damping
+    damping_beta (s), rigid disks.  Mesh: nodes at both ends, every section edge, every
+    station and every disk, each interval split into equal elements no longer than
+    max_element_length (m)."""
+    sections = tuple(sections)
+    if not sections:
+        raise ValueError("a rotor needs at least one shaft section")
+    for k, spec in enumerate(sections):
+        spec.check(f"shaft section {k + 1}")
+    edges = section_edges(sections)
+    length = float(edges[-1])
+    node_z = build_mesh(length, [*station_z, *(d.z for d in disks), *edges[1:-1]], max_element_length)
+    planar_m, planar_k, planar_g, weight = _assemble_planar(node_z, sections, disks)
     plane_x, plane_y = plane_maps(len(node_z))
 
     def both_planes(planar):
@@ -274,14 +376,23 @@ def build_rotor_fe(length: float, diameter: float, E: float, nu: float, rho: flo
 
     stiffness = both_planes(planar_k)
     gyroscopic = plane_x @ planar_g @ plane_y.T - plane_y @ planar_g @ plane_x.T
-    shaft_mass = rho * section.area * length
-    shaft_polar = rho * 2 * section.second_moment * length
+    shaft_mass = sum(s.mass for s in sections)
+    shaft_polar = sum(s.polar_inertia for s in sections)
     return RotorFE(node_z=node_z, M=both_planes(planar_m), K=stiffness, G=gyroscopic,
                    C=damping_beta * stiffness,
                    polar_inertia=shaft_polar + sum(d.Ip for d in disks),
                    mass=shaft_mass + sum(d.mass for d in disks),
                    planar_M=planar_m, planar_K=planar_k, planar_G=planar_g,
                    planar_gravity_per_g=weight, damping_beta=damping_beta)
+
+
+def build_rotor_fe(length: float, diameter: float, E: float, nu: float, rho: float,
+                   damping_beta: float, disks: Sequence[DiskSpec], station_z: Sequence[float],
+                   max_element_length: float = 0.05) -> RotorFE:
+    """The rotor of a uniform solid shaft (length, diameter in m; E in Pa; nu; rho in
+    kg/m^3): ``build_rotor_fe_sections`` with one section."""
+    return build_rotor_fe_sections([SectionSpec(length, diameter, 0.0, E, nu, rho)], damping_beta,
+                                   disks, station_z, max_element_length)
 
 
 # ----- whirl frequencies -------------------------------------------------------------

@@ -1,23 +1,16 @@
 """FMI face of the rotor (FMI 2.0 co-simulation, built with pythonfmu).
 
 Ports are documented in docs/ports.md; the physics lives in ``model.RotorModel``.
-Up to ``DISK_SLOTS`` rigid disks are parameters ``disk_<k>.z/.mass/.Ip/.Id``; a slot
-with zero mass and inertia is unused.
+The geometry (shaft sections with their materials, rigid disks with their offsets) is
+not a parameter: it is ``resources/rotor_geometry.json``, written by ``fmus.build`` and
+read here when the model is built (``fmus.rotor.geometry``).  The tunable scalars are
+parameters.
 """
 from fmus.fmi_face import PortedSlave
-from fmus.rotor.fe import DiskSpec
+from fmus.rotor.geometry import geometry_in
 from fmus.rotor.model import STATIONS, RotorModel, RotorParameters
 
-DISK_SLOTS = 4
-REFERENCE_DISKS = ((0.300, 3.9952, 0.011686, 0.0061426),    # flywheel
-                   (0.120, 0.66586, 3.7455e-4, 2.7605e-4),  # AMB sleeve A
-                   (0.480, 0.66586, 3.7455e-4, 2.7605e-4))  # AMB sleeve B
 SCALAR_PARAMETERS = {  # name: (unit, description)
-    "length": ("m", "shaft length (z from end A = 0 to end B)"),
-    "diameter": ("m", "shaft diameter (solid, uniform)"),
-    "E": ("Pa", "Young's modulus of the shaft"),
-    "nu": ("1", "Poisson's ratio of the shaft"),
-    "rho": ("kg/m3", "density of the shaft"),
     "damping_beta": ("s", "stiffness-proportional shaft damping, C = beta K"),
     "max_element_length": ("m", "longest Timoshenko element of the mesh"),
     "flexible": ("1", "1: flexible FE rotor (rotor_flexibility); 0: rigid rotor"),
@@ -52,12 +45,6 @@ class RotorFmu(PortedSlave):
             self.add_parameter(name, float(getattr(defaults, name)), unit, text)
         for station, z in STATION_Z.items():
             self.add_parameter(f"{station}.z", z, "m", f"axial position of the {station} station")
-        for k in range(DISK_SLOTS):
-            z, mass, ip, id_ = REFERENCE_DISKS[k] if k < len(REFERENCE_DISKS) else (0.0, 0.0, 0.0, 0.0)
-            self.add_parameter(f"disk_{k + 1}.z", z, "m", f"axial position of rigid disk {k + 1}")
-            self.add_parameter(f"disk_{k + 1}.mass", mass, "kg", f"mass of rigid disk {k + 1} (0: slot unused)")
-            self.add_parameter(f"disk_{k + 1}.Ip", ip, "kg.m2", f"polar moment of inertia of disk {k + 1}")
-            self.add_parameter(f"disk_{k + 1}.Id", id_, "kg.m2", f"diametral moment of inertia of disk {k + 1}")
         for station in ("bearing_A", "bearing_B"):
             self.add_input(f"{station}.force_x", "N", f"force on the rotor at {station}, x, held over the step")
             self.add_input(f"{station}.force_y", "N", f"force on the rotor at {station}, y, held over the step")
@@ -83,12 +70,10 @@ class RotorFmu(PortedSlave):
 
     def build_model(self):
         v = self.values
-        disks = tuple(DiskSpec(v[f"disk_{k}.z"], v[f"disk_{k}.mass"], v[f"disk_{k}.Ip"], v[f"disk_{k}.Id"])
-                      for k in range(1, DISK_SLOTS + 1)
-                      if v[f"disk_{k}.mass"] > 0 or v[f"disk_{k}.Ip"] > 0 or v[f"disk_{k}.Id"] > 0)
+        geometry = geometry_in(getattr(self, "resources", None))
         scalars = {n: v[n] for n in SCALAR_PARAMETERS}
         scalars["flexible"] = scalars["flexible"] >= 0.5
-        params = RotorParameters(**scalars, disks=disks,
+        params = RotorParameters(**scalars, sections=geometry.sections, disks=geometry.disks,
                                  bearing_z=(v["bearing_A.z"], v["bearing_B.z"]),
                                  amb_z=(v["amb_A.z"], v["amb_B.z"]),
                                  sensor_z=(v["sensor_A.z"], v["sensor_B.z"]))

@@ -27,7 +27,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg import eigh, expm
 
-from .fe import RotorFE, build_rotor_fe
+from .fe import RotorFE, build_rotor_fe_sections, section_edges
+from .geometry import REFERENCE_GEOMETRY
 
 STATIONS = ("bearing_A", "bearing_B", "amb_A", "amb_B")  # force inputs, in this order
 RK4_STABILITY_MARGIN = 1.0   # omega_max * substep: RK4 error ~ 1e-3 on the fastest mode,
@@ -37,14 +38,12 @@ RK4_SUBSTEP_LIMIT = 16       # more substeps than this cost more than one expm (
 
 @dataclass
 class RotorParameters:
-    """Rotor geometry, loads and options (SI).  ``disks`` is a tuple of DiskSpec."""
-    length: float = 0.6
-    diameter: float = 0.03
-    E: float = 2.1e11
-    nu: float = 0.3
-    rho: float = 7850.0
+    """Rotor geometry, loads and options (SI).  ``sections`` is a tuple of SectionSpec
+    (end to end from z = 0), ``disks`` a tuple of DiskSpec; both default to the
+    reference rig's."""
+    sections: tuple = REFERENCE_GEOMETRY.sections
     damping_beta: float = 1.0e-5
-    disks: tuple = ()
+    disks: tuple = REFERENCE_GEOMETRY.disks
     bearing_z: tuple = (0.04, 0.56)     # backup-bearing stations A, B
     amb_z: tuple = (0.12, 0.48)         # AMB stations A, B
     sensor_z: tuple = (0.04, 0.56)      # sensor planes A, B
@@ -92,8 +91,7 @@ class RotorModel:
     def _build_fe(self) -> RotorFE:
         p = self.params
         stations = list(p.bearing_z) + list(p.amb_z) + list(p.sensor_z) + [p.load_z] + [d.z for d in p.disks]
-        return build_rotor_fe(p.length, p.diameter, p.E, p.nu, p.rho, p.damping_beta,
-                              p.disks, stations, p.max_element_length)
+        return build_rotor_fe_sections(p.sections, p.damping_beta, p.disks, stations, p.max_element_length)
 
     def _dof_rows(self, z: float) -> tuple[int, int]:
         x, y, _, _ = self.fe.dofs(self.fe.node_index(z))
@@ -138,9 +136,10 @@ class RotorModel:
 
     def _centre_of_mass(self) -> float:
         p = self.params
-        shaft_mass = p.rho * math.pi * p.diameter ** 2 / 4 * p.length
-        moment = shaft_mass * p.length / 2 + sum(d.mass * d.z for d in p.disks)
-        return moment / (shaft_mass + sum(d.mass for d in p.disks))
+        edges = section_edges(p.sections)
+        parts = [(s.mass, (a + b) / 2) for s, a, b in zip(p.sections, edges[:-1], edges[1:])]
+        parts += [(d.mass, d.z + d.offset) for d in p.disks]
+        return sum(m * z for m, z in parts) / sum(m for m, _ in parts)
 
     def _stable_substep(self) -> float:
         n = self.n_coordinates

@@ -81,14 +81,11 @@ class MassProperties:
 
 
 def rotor_mass_properties(rig: Rig) -> MassProperties:
-    """Rigid-rotor mass, centre of mass and inertias from the rig: the shaft as a uniform
-    solid cylinder (rho, diameter, length) plus the lumped disks, parallel-axis terms
-    about the common centre of mass."""
-    length, diameter = rig.shaft.length, rig.shaft.diameter
-    m_shaft = rig.material.rho * math.pi * diameter ** 2 / 4.0 * length
-    parts = [(m_shaft, length / 2.0, m_shaft * (diameter ** 2 / 16.0 + length ** 2 / 12.0),
-              m_shaft * diameter ** 2 / 8.0)]
-    parts += [(d.mass, d.z, d.Id, d.Ip) for d in rig.disks]
+    """Rigid-rotor mass, centre of mass and inertias from the rig: each shaft section a
+    uniform (possibly hollow) cylinder of its own material, plus the lumped disks at
+    their centres of mass, parallel-axis terms about the common centre of mass."""
+    parts = [(s.mass, s.z_centre, s.diametral_inertia, s.polar_inertia) for s in rig.shaft.sections]
+    parts += [(d.mass, d.z_cm, d.Id, d.Ip) for d in rig.disks]
     mass = sum(p[0] for p in parts)
     z_cm = sum(p[0] * p[1] for p in parts) / mass
     id_cm = sum(own + m * (z - z_cm) ** 2 for m, z, own, _ in parts)

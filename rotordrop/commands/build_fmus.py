@@ -1,5 +1,6 @@
-"""rotordrop build-fmus --out DIR: write rotor.fmu, backup_bearing.fmu, amb.fmu and the
-system's SSP (drop.ssp) into DIR.  With --native the bearing and AMB FMUs are compiled C
+"""rotordrop build-fmus --out DIR [--rig RIG]: write rotor.fmu (carrying the rig's shaft
+sections and disks, docs/rigs.md), backup_bearing.fmu, amb.fmu and the system's SSP
+(drop.ssp) into DIR.  With --native the bearing and AMB FMUs are compiled C
 (fmus/native), for hosts without Python; the rotor stays the Python FMU."""
 from __future__ import annotations
 
@@ -11,13 +12,15 @@ from fmus.native.build import NativeBuildError, build_mixed_fmus
 from orchestrator.ssp import write_ssp
 
 from ..model_file import ModelSpec
+from ..rig import load_rig
 from ..simulation.assembly import drop_system
 
 
 def add_parser(sub):
     p = sub.add_parser("build-fmus", help="build the three FMUs and the SSP of the drop system")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--rig", default="reference", help="rig whose values the SSP's parameters take")
+    p.add_argument("--rig", default="reference",
+                   help="rig (name or TOML file) whose geometry the rotor FMU carries and whose values the SSP's parameters take")
     p.add_argument("--native", action="store_true",
                    help="compiled C backup_bearing.fmu and amb.fmu (no Python needed to run them); Python rotor.fmu")
     p.set_defaults(run=run)
@@ -25,17 +28,18 @@ def add_parser(sub):
 
 def run(args) -> int:
     out = Path(args.out)
-    paths = _build_native(out) if args.native else build_fmus(out)
+    model = replace(ModelSpec(), rig=args.rig)
+    geometry = load_rig(args.rig).rotor_geometry()
+    paths = _build_native(out, geometry) if args.native else build_fmus(out, rotor_geometry=geometry)
     for kind, path in paths.items():
         print(f"{kind}: {path}")
-    model = replace(ModelSpec(), rig=args.rig)
     ssp = write_ssp(drop_system(model, paths), out / "drop.ssp")
     print(f"system: {ssp}")
     return 0
 
 
-def _build_native(out: Path) -> dict:
+def _build_native(out: Path, geometry) -> dict:
     try:
-        return build_mixed_fmus(out)
+        return build_mixed_fmus(out, geometry)
     except NativeBuildError as err:
         raise RuntimeError(f"build-fmus --native: {err}") from None

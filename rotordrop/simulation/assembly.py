@@ -5,9 +5,11 @@ masters then know the FMUs only through the connections made here.
 """
 from __future__ import annotations
 
+import json
+import zipfile
 from pathlib import Path
 
-from fmus.rotor.fmu import DISK_SLOTS
+from fmus.rotor.geometry import GEOMETRY_FILE, RotorGeometry
 from orchestrator.system import Component, Connection, SystemDescription
 
 from ..model_file import ModelSpec
@@ -23,24 +25,42 @@ ROLE_KINDS = {"rotor": "rotor", "bearing_A": "backup_bearing", "bearing_B": "bac
               "amb_A": "amb", "amb_B": "amb"}   # component role -> FMU kind (the keys of fmu_paths)
 
 
+class GeometryMismatch(ValueError):
+    """The rotor FMU given carries another rotor geometry than the model's rig."""
+
+
 def rotor_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str, float]:
-    if len(rig.disks) > DISK_SLOTS:
-        raise ValueError(f"{rig.source}: the rotor FMU holds {DISK_SLOTS} disks, the rig has {len(rig.disks)}")
-    params = {"length": rig.shaft.length, "diameter": rig.shaft.diameter, "E": rig.material.E,
-              "nu": rig.material.nu, "rho": rig.material.rho, "damping_beta": rig.shaft.damping_beta,
+    """The rotor FMU's scalar parameters; its geometry (sections, disks) is not among
+    them: the FMU carries it (``rig.rotor_geometry()``, fmus/rotor/geometry.py)."""
+    params = {"damping_beta": rig.shaft.damping_beta, "max_element_length": rig.shaft.max_element_length,
               "gravity": rig.gravity, "speed0": scenario.speed0, "t_fail": scenario.t_fail,
               "support_stiffness": rig.amb_model.stiffness, "load_z": rig.load_station_z,
               "flexible": 0.0}   # the rigid rotor; rotor_flexibility (on in the baseline) sets 1
     for station, table in (("bearing", rig.backup_bearings), ("amb", rig.ambs), ("sensor", rig.sensors)):
         for s in table:
             params[f"{station}_{s.name}.z"] = s.z
-    for k in range(DISK_SLOTS):
-        disk = rig.disks[k] if k < len(rig.disks) else None
-        params[f"disk_{k + 1}.z"] = disk.z if disk else 0.0
-        params[f"disk_{k + 1}.mass"] = disk.mass if disk else 0.0
-        params[f"disk_{k + 1}.Ip"] = disk.Ip if disk else 0.0
-        params[f"disk_{k + 1}.Id"] = disk.Id if disk else 0.0
     return params
+
+
+def fmu_geometry(rotor_fmu: str | Path) -> RotorGeometry | None:
+    """The geometry a rotor FMU carries (None: it carries none, e.g. a foreign FMU)."""
+    with zipfile.ZipFile(rotor_fmu) as archive:
+        try:
+            text = archive.read(f"resources/{GEOMETRY_FILE}")
+        except KeyError:
+            return None
+    return RotorGeometry.from_dict(json.loads(text))
+
+
+def check_rotor_geometry(rig: Rig, rotor_fmu: str | Path) -> None:
+    """Raise GeometryMismatch unless the rotor FMU carries the rig's geometry."""
+    carried = fmu_geometry(rotor_fmu)
+    wanted = rig.rotor_geometry()
+    if carried is not None and carried.digest() != wanted.digest():
+        raise GeometryMismatch(
+            f"{rotor_fmu} carries rotor geometry {carried.digest()}, the rig {rig.name!r} ({rig.source}) is "
+            f"{wanted.digest()}: build the FMUs for this rig (rotordrop build-fmus --rig ..., or "
+            "simulation.fmu_cache.ensure_fmus(rig.rotor_geometry()))")
 
 
 def component_parameters(rig: Rig, model: ModelSpec, scenario: Scenario,
@@ -106,13 +126,17 @@ def measurement_settings(rig: Rig, model: ModelSpec) -> dict:
 
 def drop_system(model: ModelSpec, fmu_paths: dict[str, Path], scenario: Scenario | None = None,
                 overrides: dict | None = None, coupling: str = "predictive") -> SystemDescription:
+    """The drop system of ``model`` over ``fmu_paths`` ({FMU kind: file}); the rotor FMU
+    must carry the model's rig geometry (GeometryMismatch otherwise)."""
     rig = model.load_rig()
+    check_rotor_geometry(rig, fmu_paths["rotor"])
     scenario = scenario or Scenario.of_rig(rig)
     roles = component_parameters(rig, model, scenario, overrides)
     components = [Component(role, kind, roles[role]) for role, kind in ROLE_KINDS.items()]
     return SystemDescription(
         name=f"drop_{rig.name}", components=components, connections=drop_connections(coupling),
         fmu_paths={k: Path(v) for k, v in fmu_paths.items()}, start_time=0.0, stop_time=scenario.t_end,
-        annotations={"model": model.describe(), "rig": rig.name, "measurement": measurement_settings(rig, model),
+        annotations={"model": model.describe(), "rig": rig.name, "rotor_geometry": rig.rotor_geometry().digest(),
+                     "measurement": measurement_settings(rig, model),
                      "scenario": {"speed0": scenario.speed0, "t_fail": scenario.t_fail, "t_end": scenario.t_end},
                      "coupling": coupling})

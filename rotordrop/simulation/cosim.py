@@ -84,7 +84,8 @@ def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, m
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
     if system is None:
-        system = drop_system(model, fmu_paths or ensure_fmus(), scenario, fmu_overrides, coupling)
+        system = drop_system(model, fmu_paths or ensure_fmus(rig.rotor_geometry()), scenario, fmu_overrides,
+                             coupling)
     started = time.perf_counter()
     update, close = _progress_bar(system.stop_time, progress)
     # the matrices here are tiny: BLAS threads only add synchronisation, and on a busy

@@ -17,7 +17,6 @@ from scipy.integrate import solve_ivp
 
 from fmus.amb.model import Amb, AmbParameters
 from fmus.backup_bearing.model import N_PHYSICAL, BackupBearing, BackupBearingParameters
-from fmus.rotor.fe import DiskSpec
 from fmus.rotor.model import RotorModel, RotorParameters
 from ..model_file import ModelSpec
 from ..rig import Scenario
@@ -40,14 +39,11 @@ def build_models(model: ModelSpec, scenario: Scenario, overrides: dict | None = 
     rig = model.load_rig()
     roles = component_parameters(rig, model, scenario, overrides)
     rotor_values = dict(roles["rotor"])
-    disks = []
-    for k in range(1, 5):
-        z, m, ip, id_ = (rotor_values.pop(f"disk_{k}.{q}") for q in ("z", "mass", "Ip", "Id"))
-        if m > 0 or ip > 0 or id_ > 0:
-            disks.append(DiskSpec(z, m, ip, id_))
+    geometry = rig.rotor_geometry()   # what the rotor FMU carries for this rig
     stations = {f"{s}_z": (rotor_values.pop(f"{s}_A.z"), rotor_values.pop(f"{s}_B.z")) for s in ("bearing", "amb", "sensor")}
     rotor_values["flexible"] = rotor_values["flexible"] >= 0.5
-    rotor = RotorModel(RotorParameters(**rotor_values, disks=tuple(disks), **stations))
+    rotor = RotorModel(RotorParameters(**rotor_values, sections=geometry.sections, disks=geometry.disks,
+                                       **stations))
     bearings = [BackupBearing(BackupBearingParameters(**roles[f"bearing_{p}"])) for p in PLANES]
     ambs = [Amb(AmbParameters(**roles[f"amb_{p}"])) for p in PLANES]
     return rotor, bearings, ambs
