@@ -24,6 +24,11 @@ Conventions shared by the three FMUs:
 - An output named `gap` is a contact indicator (m, negative in contact); one named
   `next_event_time` is an instant where the FMU's equations jump (a step should end there).
 - Outputs marked *feedthrough* depend directly on the listed inputs (ModelStructure).
+- The rotor's geometry (shaft sections with their materials, rigid disks with their
+  offsets) is no parameter: the rotor FMU carries it as `resources/rotor_geometry.json`,
+  written when it is built (`rotordrop build-fmus --rig RIG`; docs/rigs.md).  The
+  defaults below are the reference rig's.  The native C FMUs are the bearing and the
+  AMB only; there is no native rotor.
 """
 
 

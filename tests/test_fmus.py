@@ -66,10 +66,13 @@ def test_parameters_start_at_the_reference_rig(fmu_paths, reference_rig):
     assert amb["t_fail"] == reference_rig.scenario.t_fail
     rotor = {v.name: float(v.start) for v in read_model_description(str(fmu_paths["rotor"])).modelVariables
              if v.causality == "parameter"}
-    for k, disk in enumerate(reference_rig.disks, start=1):
-        assert (rotor[f"disk_{k}.z"], rotor[f"disk_{k}.mass"], rotor[f"disk_{k}.Ip"], rotor[f"disk_{k}.Id"]) == \
-            (disk.z, disk.mass, disk.Ip, disk.Id)
     assert rotor["speed0"] == reference_rig.scenario.speed0
+    assert rotor["damping_beta"] == reference_rig.shaft.damping_beta
+    assert rotor["max_element_length"] == reference_rig.shaft.max_element_length
+    # the geometry is no parameter: the default build carries the reference rig's in resources/
+    from rotordrop.simulation.assembly import fmu_geometry
+    assert not any(name.startswith("disk_") or name in ("length", "diameter", "E", "nu", "rho") for name in rotor)
+    assert fmu_geometry(fmu_paths["rotor"]).to_json() == reference_rig.rotor_geometry().to_json()
 
 
 # ----- backup bearing driven by a prescribed journal motion ------------------------------------

@@ -99,7 +99,7 @@ def test_round_trip_is_equal(good_ssp, fmu_paths, tmp_path):
 
 def test_round_trip_is_bit_identical_for_awkward_floats(fmu_paths, tmp_path):
     awkward = {"speed0": 0.1 + 0.2, "t_fail": 1 / 3, "unbalance": 5e-324, "side_load_x": -0.0,
-               "side_load_y": 1.7976931348623157e308, "windage": float("inf"), "E": float("nan"),
+               "side_load_y": 1.7976931348623157e308, "windage": float("inf"), "damping_beta": float("nan"),
                "gravity": 9.810000000000002}
     system = make_system(fmu_paths, start_time=1e-17, stop_time=0.1 + 0.35)
     system.components[0].parameters = awkward
