@@ -1,0 +1,83 @@
+"""The stepped, hollow rig (rotordrop/rigs/stepped.toml) through the FMUs: the rotor FMU
+carries the rig's geometry, the cache keys it by geometry, the assembly refuses a rotor
+FMU of another rig, and a short drop obeys the physics of its FE model."""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from fmus.rotor.fe import build_rotor_fe_sections
+from rotordrop.model_file import ModelSpec
+from rotordrop.rig import Scenario, load_rig
+from rotordrop.simulation import simulate
+from rotordrop.simulation.assembly import GeometryMismatch, drop_system, fmu_geometry
+from rotordrop.simulation.fmu_cache import ensure_fmus
+
+STEPPED = replace(ModelSpec(), rig="stepped")
+
+
+@pytest.fixture(scope="module")
+def stepped_fmus():
+    return ensure_fmus(load_rig("stepped").rotor_geometry())
+
+
+def test_the_rotor_fmu_carries_its_rigs_geometry_and_the_cache_keys_it(stepped_fmus, fmu_paths):
+    rig = load_rig("stepped")
+    assert fmu_geometry(stepped_fmus["rotor"]).to_json() == rig.rotor_geometry().to_json()
+    assert stepped_fmus["rotor"] != fmu_paths["rotor"]
+    # the bearing and AMB FMUs do not depend on the rig: the same files
+    assert (stepped_fmus["backup_bearing"], stepped_fmus["amb"]) == (fmu_paths["backup_bearing"], fmu_paths["amb"])
+    assert ensure_fmus(rig.rotor_geometry()) == stepped_fmus   # built once
+
+
+def test_the_assembly_refuses_a_rotor_fmu_of_another_rig(stepped_fmus, fmu_paths):
+    with pytest.raises(GeometryMismatch, match="stepped"):
+        drop_system(STEPPED, fmu_paths)
+    with pytest.raises(GeometryMismatch, match="reference"):
+        drop_system(ModelSpec(), stepped_fmus)
+    system = drop_system(STEPPED, stepped_fmus)
+    assert system.annotations["rotor_geometry"] == load_rig("stepped").rotor_geometry().digest()
+    assert not any(k.startswith("disk_") or k in ("length", "diameter")
+                   for k in next(c for c in system.components if c.name == "rotor").parameters)
+
+
+def static_sag(rig) -> dict[str, float]:
+    """y (m) of each sensor plane at static equilibrium on the AMB springs with the AMB
+    lift, from the full (unreduced) FE model."""
+    geometry = rig.rotor_geometry()
+    stations = [s.z for s in (*rig.ambs, *rig.backup_bearings, *rig.sensors)]
+    fe = build_rotor_fe_sections(geometry.sections, 0.0, geometry.disks, stations, rig.shaft.max_element_length)
+    stiffness, load = fe.K.copy(), fe.gravity_force(rig.gravity)
+    lift = rig.amb_lift()
+    for amb in rig.ambs:
+        x, y, _, _ = fe.dofs(fe.node_index(amb.z))
+        stiffness[x, x] += rig.amb_model.stiffness
+        stiffness[y, y] += rig.amb_model.stiffness
+        load[y] += lift[amb.name]
+    q = np.linalg.solve(stiffness, load)
+    return {s.name: q[fe.dofs(fe.node_index(s.z))[1]] for s in rig.sensors}
+
+
+def test_a_short_drop_of_the_stepped_rotor(stepped_fmus):
+    """Before t_fail the journals rest at the FE static equilibrium on the AMBs (the lift
+    balances the weight, so the ~1 um is the hollow, stepped shaft's bending: a rigid
+    rotor would give 0); observed 0.2 % off (the rotor FMU keeps modes below 10 kHz),
+    tolerance 0.5 %.  The co-simulation then rings about it by up to 5 % (35 nm) in the
+    first 10 ms, as on the reference rig (its 3.3 um sag by 1.5 %): tolerance 0.1 um.  After t_fail, before contact, the journals fall as g t^2 / 2 (the
+    centre of mass does so exactly; the shaft's elastic recoil adds ~2 %), tolerance 5 %."""
+    rig = load_rig("stepped")
+    scenario = Scenario(rig.scenario.speed0, t_fail=0.01, t_end=0.016)
+    result = simulate(STEPPED, scenario, fmu_paths=stepped_fmus)
+    sag = static_sag(rig)
+    levitated = result.t < scenario.t_fail - 2e-3
+    for plane, expected in sag.items():
+        y = result.positions[plane][1]
+        assert abs(expected) > 0.5e-6
+        assert y[0] == pytest.approx(expected, rel=5e-3)
+        assert np.abs(y[levitated] - expected).max() < 0.1e-6
+        fall = y[-1] - y[0]
+        free_fall = -rig.gravity / 2 * (scenario.t_end - scenario.t_fail) ** 2
+        assert fall == pytest.approx(free_fall, rel=0.05)
+        assert -fall < rig.backup_bearing_model.clearance   # no contact yet: free flight
