@@ -12,6 +12,7 @@ from pathlib import Path
 from fmus.rotor.geometry import GEOMETRY_FILE, RotorGeometry
 from orchestrator.system import Component, Connection, SystemDescription
 
+from ..errors import InputError
 from ..model_file import ModelSpec
 from ..rig import Rig, Scenario
 
@@ -25,7 +26,7 @@ ROLE_KINDS = {"rotor": "rotor", "bearing_A": "backup_bearing", "bearing_B": "bac
               "amb_A": "amb", "amb_B": "amb"}   # component role -> FMU kind (the keys of fmu_paths)
 
 
-class GeometryMismatch(ValueError):
+class GeometryMismatch(InputError):
     """The rotor FMU given carries another rotor geometry than the model's rig."""
 
 
@@ -125,11 +126,14 @@ def measurement_settings(rig: Rig, model: ModelSpec) -> dict:
 
 
 def drop_system(model: ModelSpec, fmu_paths: dict[str, Path], scenario: Scenario | None = None,
-                overrides: dict | None = None, coupling: str = "predictive") -> SystemDescription:
+                overrides: dict | None = None, coupling: str = "predictive",
+                check_geometry: bool = True) -> SystemDescription:
     """The drop system of ``model`` over ``fmu_paths`` ({FMU kind: file}); the rotor FMU
-    must carry the model's rig geometry (GeometryMismatch otherwise)."""
+    must carry the model's rig geometry (GeometryMismatch otherwise; ``check_geometry``
+    False skips that, for a check of the ports only)."""
     rig = model.load_rig()
-    check_rotor_geometry(rig, fmu_paths["rotor"])
+    if check_geometry:
+        check_rotor_geometry(rig, fmu_paths["rotor"])
     scenario = scenario or Scenario.of_rig(rig)
     roles = component_parameters(rig, model, scenario, overrides)
     components = [Component(role, kind, roles[role]) for role, kind in ROLE_KINDS.items()]

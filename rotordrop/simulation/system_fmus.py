@@ -63,7 +63,7 @@ def checked_drop_fmus(description: SystemDescription, label: str) -> dict[str, s
     """``drop_fmus``, checked against the drop's connections now rather than in the
     first worker's simulation: every connected port must exist on these FMUs."""
     paths = drop_fmus(description, label)
-    system = drop_system(ModelSpec(), paths)
+    system = drop_system(ModelSpec(), paths, check_geometry=False)   # the ports; the model's rig checks the geometry
     try:
         system.validate(ports_of_system(system))
     except SystemError_ as err:
