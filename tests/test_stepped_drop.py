@@ -81,3 +81,24 @@ def test_a_short_drop_of_the_stepped_rotor(stepped_fmus):
         free_fall = -rig.gravity / 2 * (scenario.t_end - scenario.t_fail) ** 2
         assert fall == pytest.approx(free_fall, rel=0.05)
         assert -fall < rig.backup_bearing_model.clearance   # no contact yet: free flight
+
+
+def test_a_plain_fmi_host_builds_the_rotor_from_the_packed_geometry(stepped_fmus, fmu_paths):
+    """fmpy loads the FMU as any host does (fmuResourceLocation): the rotor it builds is the
+    stepped rig's, seen in its effective mass at bearing A (a function of the whole mass
+    distribution), not the reference rig's."""
+    from fmpy import simulate_fmu
+    from fmus.rotor.model import RotorModel, RotorParameters
+    rig = load_rig("stepped")
+    geometry = rig.rotor_geometry()
+    stations = {"bearing_A.z": 0.03, "bearing_B.z": 0.65, "amb_A.z": 0.11, "amb_B.z": 0.57,
+                "sensor_A.z": 0.03, "sensor_B.z": 0.65, "load_z": 0.34, "max_element_length": 0.04}
+    expected = RotorModel(RotorParameters(sections=geometry.sections, disks=geometry.disks, bearing_z=(0.03, 0.65),
+                                          amb_z=(0.11, 0.57), sensor_z=(0.03, 0.65), load_z=0.34,
+                                          max_element_length=0.04)).effective_mass[0]
+    result = simulate_fmu(str(stepped_fmus["rotor"]), stop_time=1e-3, step_size=1e-4, start_values=stations,
+                          output=["bearing_A.effective_mass"], validate=False)
+    assert result["bearing_A.effective_mass"][-1] == pytest.approx(expected, rel=1e-12)
+    reference = simulate_fmu(str(fmu_paths["rotor"]), stop_time=1e-3, step_size=1e-4, start_values=stations,
+                             output=["bearing_A.effective_mass"], validate=False)
+    assert abs(reference["bearing_A.effective_mass"][-1] / expected - 1) > 0.1   # same parameters, other rotor
