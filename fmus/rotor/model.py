@@ -137,9 +137,13 @@ class RotorModel:
     def _centre_of_mass(self) -> float:
         p = self.params
         edges = section_edges(p.sections)
-        parts = [(s.mass, (a + b) / 2) for s, a, b in zip(p.sections, edges[:-1], edges[1:])]
-        parts += [(d.mass, d.z + d.offset) for d in p.disks]
-        return sum(m * z for m, z in parts) / sum(m for m, _ in parts)
+        # rho pi (do^2 - di^2) / 4 L, and the shaft's and disks' sums added last, in this
+        # order so that a solid one-section shaft gives the rigid rotor of before, bit for bit
+        shaft = [(s.rho * math.pi * (s.outer_diameter ** 2 - s.inner_diameter ** 2) / 4 * s.length, (a + b) / 2)
+                 for s, a, b in zip(p.sections, edges[:-1], edges[1:])]
+        disks = [(d.mass, d.z + d.offset) for d in p.disks]
+        moment = sum(m * z for m, z in shaft) + sum(m * z for m, z in disks)
+        return moment / (sum(m for m, _ in shaft) + sum(m for m, _ in disks))
 
     def _stable_substep(self) -> float:
         n = self.n_coordinates
