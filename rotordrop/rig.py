@@ -109,7 +109,10 @@ class Rig:
 
     @property
     def load_station_z(self) -> float:
-        """Axial position where unbalance and side load act: the flywheel node."""
+        """Axial position where unbalance and side load act: the flywheel node, else the
+        heaviest disk's, else (no disks) the middle of the shaft."""
+        if not self.disks:
+            return self.shaft.length / 2.0
         try:
             return self.disk("flywheel").z
         except RigError:

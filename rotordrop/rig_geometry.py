@@ -218,6 +218,9 @@ def stations_from(raw: dict, table: str, source: str) -> tuple[Station, ...]:
 
 
 def disks_from(raw: dict, source: str) -> tuple[Disk, ...]:
+    """The rig's ``[[disk]]`` entries, any number (none: a bare shaft)."""
+    if "disk" not in raw:
+        return ()
     disks = []
     for entry, station in _positions(raw, "disk", source):
         where = f"{source}: [[disk]] {station.name}"

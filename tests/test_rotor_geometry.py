@@ -117,6 +117,7 @@ def test_a_section_may_have_its_own_material():
     (lambda s: s.update(length=0.72), ("[shaft]", "both")),
     (lambda s: s.update(max_element_length=0.0), ("[shaft]", "max_element_length")),
     (lambda s: s.update(section=[]), ("[[shaft.section]]", "non-empty")),
+    (lambda s: s.update(diametre=0.03), ("[shaft]", "unknown", "diametre")),
 ])
 def test_bad_shaft_sections_name_file_and_key(change, words):
     raw = raw_rig("stepped")
@@ -324,3 +325,16 @@ def test_stepped_hollow_rotor_frequencies_match_ross(key):
     assert len(ross) == N_COMPARED
     assert np.allclose(ours, ross, rtol=1e-3, atol=0)
     assert np.allclose(ours, ross, rtol=1e-8, atol=0)   # same model: round-off only
+
+
+def test_a_bare_shaft_is_a_rig_too():
+    """No [[disk]]: the rotor is the shaft alone; unbalance and side load act mid-shaft."""
+    raw = raw_rig("stepped")
+    del raw["disk"]
+    rig = rig_from_dict(raw, "bare.toml")
+    assert rig.disks == () and rig.rotor_mass == rig.shaft_mass
+    assert rig.load_station_z == pytest.approx(0.36)
+    fe = fe_of_rig(rig)
+    assert fe.mass == pytest.approx(rig.shaft_mass, rel=1e-14)
+    lift = rig.amb_lift()
+    assert lift["A"] + lift["B"] == pytest.approx(rig.shaft_mass * rig.gravity, rel=1e-13)
