@@ -44,12 +44,13 @@ def rotor_parameters(rig: Rig, model: ModelSpec, scenario: Scenario) -> dict[str
 
 
 def fmu_geometry(rotor_fmu: str | Path) -> RotorGeometry | None:
-    """The geometry a rotor FMU carries (None: it carries none, e.g. a foreign FMU)."""
-    with zipfile.ZipFile(rotor_fmu) as archive:
-        try:
+    """The geometry a rotor FMU carries (None: it carries none, e.g. a foreign FMU, or it
+    is no readable FMU: the host reports that when it loads it, naming the file)."""
+    try:
+        with zipfile.ZipFile(rotor_fmu) as archive:
             text = archive.read(f"resources/{GEOMETRY_FILE}")
-        except KeyError:
-            return None
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return None
     return RotorGeometry.from_dict(json.loads(text))
 
 
