@@ -102,3 +102,19 @@ def test_a_plain_fmi_host_builds_the_rotor_from_the_packed_geometry(stepped_fmus
     reference = simulate_fmu(str(fmu_paths["rotor"]), stop_time=1e-3, step_size=1e-4, start_values=stations,
                              output=["bearing_A.effective_mass"], validate=False)
     assert abs(reference["bearing_A.effective_mass"][-1] / expected - 1) > 0.1   # same parameters, other rotor
+
+
+def test_the_monolithic_reference_is_the_same_stepped_rotor(stepped_fmus):
+    """The monolithic reference (physics classes, one stiff ODE) builds the rotor from the
+    same geometry as the FMU: through the first impacts of a stepped-rig drop the two agree
+    to 0.7 um (observed), tolerance 1 % of the clearance (2.5 um)."""
+    from rotordrop.simulation.monolithic import simulate_monolithic
+    rig = load_rig("stepped")
+    scenario = Scenario(rig.scenario.speed0, t_fail=0.005, t_end=0.02)
+    mono = simulate_monolithic(STEPPED, scenario)
+    cosim = simulate(STEPPED, scenario, fmu_paths=stepped_fmus)
+    clearance = rig.backup_bearing_model.clearance
+    for plane in ("A", "B"):
+        assert mono.positions[plane][1].min() < -clearance            # it landed
+        for axis in (0, 1):
+            assert np.abs(mono.positions[plane][axis] - cosim.positions[plane][axis]).max() < 0.01 * clearance
