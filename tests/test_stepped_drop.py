@@ -4,6 +4,7 @@ FMU of another rig, and a short drop obeys the physics of its FE model."""
 from __future__ import annotations
 
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -118,3 +119,21 @@ def test_the_monolithic_reference_is_the_same_stepped_rotor(stepped_fmus):
         assert mono.positions[plane][1].min() < -clearance            # it landed
         for axis in (0, 1):
             assert np.abs(mono.positions[plane][axis] - cosim.positions[plane][axis]).max() < 0.01 * clearance
+
+
+def test_build_fmus_for_a_rig_file_packs_its_geometry_and_the_ssp_records_it(tmp_path):
+    """`rotordrop build-fmus --rig MY.toml`: the rotor FMU carries that rig's geometry, and
+    the SSP holds that FMU, the rig's lifts and the geometry hash."""
+    from orchestrator.ssp import read_ssp
+    from rotordrop.cli import main
+    mine = tmp_path / "my_rig.toml"
+    mine.write_text(Path(load_rig("stepped").source).read_text().replace('name = "stepped"', 'name = "mine"')
+                    .replace("outer_diameter = 0.060", "outer_diameter = 0.064"))
+    rig = load_rig(mine)
+    assert main(["build-fmus", "--rig", str(mine), "--out", str(tmp_path / "build")]) == 0
+    assert fmu_geometry(tmp_path / "build" / "rotor.fmu").to_json() == rig.rotor_geometry().to_json()
+    system = read_ssp(tmp_path / "build" / "drop.ssp", tmp_path / "unpacked")
+    assert system.annotations["rotor_geometry"] == rig.rotor_geometry().digest()
+    assert fmu_geometry(system.fmu_paths[system.component("rotor").fmu]).digest() == rig.rotor_geometry().digest()
+    assert system.component("amb_B").parameters["lift_y"] == pytest.approx(rig.amb_lift()["B"], rel=1e-15)
+    assert rig.rotor_geometry().digest() != load_rig("stepped").rotor_geometry().digest()
