@@ -1,4 +1,6 @@
-"""Rig descriptions: the TOML file of a test rig, parsed into typed, validated parameters.
+"""Rig descriptions: the TOML file of a test rig, parsed into typed, validated parameters
+(every field: docs/rigs.md; the rotor's geometry, shaft sections and disks, in
+``rig_geometry.py``).
 
 A rig is named (``reference`` is shipped with the package, see ``rigs/``) or given as a
 path to a TOML file of the same layout as ``rigs/reference.toml``.  Every scalar of the
