@@ -25,6 +25,7 @@ COMMAND_MODULES = (
     "history",
     "demo",
     "sweep",
+    "rig",
 )
 
 

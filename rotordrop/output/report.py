@@ -40,14 +40,14 @@ class ReportError(InputError):
     """The report cannot be written where asked (e.g. DIR is a file)."""
 
 
-def _png(fig) -> str:
+def figure_png(fig) -> str:
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=90, bbox_inches="tight")
     plt.close(fig)
     return base64.b64encode(buffer.getvalue()).decode("ascii")
 
 
-def _img(data: str, alt: str) -> str:
+def image_tag(data: str, alt: str) -> str:
     return f'<img alt="{html.escape(alt)}" src="data:image/png;base64,{data}">'
 
 
@@ -65,7 +65,7 @@ def _fmt(value) -> str:
     return html.escape(str(value))
 
 
-def _table(header: list[str], rows: list[list], css: str = "") -> str:
+def html_table(header: list[str], rows: list[list], css: str = "") -> str:
     head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
     body = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>" for row in rows)
     return f'<table class="{css}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
@@ -107,7 +107,7 @@ def plot_orbits(cmp) -> str:
     fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=3, fontsize=9)
     fig.suptitle("Orbits from t_fail - 2 ms")
     fig.subplots_adjust(bottom=0.18)
-    return _png(fig)
+    return figure_png(fig)
 
 
 def plot_time_series(cmp) -> str:
@@ -124,7 +124,7 @@ def plot_time_series(cmp) -> str:
     axes[-1].set_xlabel("t, s")
     fig.suptitle("Journal position against time (measured phases shaded)")
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)
 
 
 def plot_window_error(cmp) -> str:
@@ -153,7 +153,7 @@ def plot_window_error(cmp) -> str:
     ax.set_ylabel("window error, -")
     ax.set_title(f"Error per {cmp.window * 1e3:g} ms window (bar colour: measured phase)")
     ax.grid(alpha=0.3, axis="y")
-    return _png(fig)
+    return figure_png(fig)
 
 
 def plot_indicators(cmp) -> str:
@@ -172,7 +172,7 @@ def plot_indicators(cmp) -> str:
         ax.grid(alpha=0.3, axis="y")
     axes[0].set_ylabel("D_val per window, -")
     axes[0].legend(fontsize=8)
-    return _png(fig)
+    return figure_png(fig)
 
 
 def plot_speed(cmp) -> str:
@@ -187,7 +187,7 @@ def plot_speed(cmp) -> str:
                  f"{cmp.model_features.spin_down_rate:.3g} model", fontsize=10)
     ax.legend(fontsize=8, loc="lower left")
     ax.grid(alpha=0.3)
-    return _png(fig)
+    return figure_png(fig)
 
 
 def plot_history(history: list[dict]) -> str:
@@ -209,7 +209,7 @@ def plot_history(history: list[dict]) -> str:
     ax.set_title("Error across model versions")
     ax.legend(fontsize=7, ncol=3)
     ax.grid(alpha=0.3, which="both")
-    return _png(fig)
+    return figure_png(fig)
 
 
 # ----- page -----------------------------------------------------------------------------
@@ -240,8 +240,7 @@ def render_html(cmp, history: list[dict] | None = None) -> str:
     data = cmp.to_json()
     worst_phase = cmp.worst_phase()
     worst_window = cmp.worst_window()
-    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Compare {html.escape(cmp.record.name)}</title>"
-             f"<style>{STYLE}</style></head><body>",
+    parts = [page_head(f"Compare {cmp.record.name}"),
              f"<h1>Drop record <code>{html.escape(cmp.record.name)}</code> against the model</h1>",
              *([f"<p>Record source: {html.escape(str(cmp.record.notes['source']))}</p>"]
                if cmp.record.notes.get("source") else []),
@@ -253,42 +252,42 @@ def render_html(cmp, history: list[dict] | None = None) -> str:
         parts.append(f" Worst window: {worst_window['t0']:.4f}-{worst_window['t1']:.4f} s "
                      f"({html.escape(str(worst_window['phase']))}, {worst_window['error']:.3g}).")
     parts.append("</p>")
-    parts.append(_table(["block", "error", "weight"],
+    parts.append(html_table(["block", "error", "weight"],
                         [[k, v["error"], v["weight"]] for k, v in data["blocks"].items()]))
     parts.append("<p class='note'>Early trajectory (first "
                  f"{data['trajectory']['span'] * 1e3:g} ms after t_fail, RMS / clearance): "
                  + ", ".join(f"{k} {data['trajectory'][k]:.3g}" for k in ("A", "B", "common", "difference"))
                  + "</p>")
 
-    parts.append("<h2>Orbits</h2>" + _img(plot_orbits(cmp), "orbits"))
-    parts.append("<h2>Position against time</h2>" + _img(plot_time_series(cmp), "positions"))
+    parts.append("<h2>Orbits</h2>" + image_tag(plot_orbits(cmp), "orbits"))
+    parts.append("<h2>Position against time</h2>" + image_tag(plot_time_series(cmp), "positions"))
     parts.append("<h2>Phases and error per phase</h2>")
     phase_rows = [[p.name, p.t0, p.t1, cmp.phase_errors.get(p.name)] for p in cmp.phases if p.plane == OVERALL]
-    parts.append(_table(["measured phase (both planes)", "t0, s", "t1, s", "phase error"], phase_rows))
+    parts.append(html_table(["measured phase (both planes)", "t0, s", "t1, s", "phase error"], phase_rows))
     model_rows = [[p.name, p.t0, p.t1] for p in cmp.model_phases if p.plane == OVERALL]
-    parts.append(_table(["model phase (both planes)", "t0, s", "t1, s"], model_rows))
-    parts.append("<h2>Error per window</h2>" + _img(plot_window_error(cmp), "window error"))
+    parts.append(html_table(["model phase (both planes)", "t0, s", "t1, s"], model_rows))
+    parts.append("<h2>Error per window</h2>" + image_tag(plot_window_error(cmp), "window error"))
     if cmp.floor_band is not None:
         above = [w for w in cmp.windows if w["error"] > 2.0 * w.get("floor", float("inf"))]
         parts.append(f"<p class='note'>Grey band: the floor, the error a correct model would still show "
                      f"(measurement noise, numerical error, the drop's predictability and the model-form "
                      f"allowance; overall {cmp.floor_band:.3g}). {len(above)} of {len(cmp.windows)} windows "
                      f"lie more than twice above it: there the model should have matched and did not.</p>")
-    parts.append("<h2>Severity indicators</h2>" + _img(plot_indicators(cmp), "severity indicators"))
+    parts.append("<h2>Severity indicators</h2>" + image_tag(plot_indicators(cmp), "severity indicators"))
     ind_rows = [[f"{k} {p}", v["measured"], v["model"], v["relative"]]
                 for p, d in data["indicators"].items() for k, v in d.items()]
-    parts.append(_table(["indicator", "measured", "model", "relative difference"], ind_rows))
-    parts.append("<h2>Spin speed</h2>" + _img(plot_speed(cmp), "spin speed"))
+    parts.append(html_table(["indicator", "measured", "model", "relative difference"], ind_rows))
+    parts.append("<h2>Spin speed</h2>" + image_tag(plot_speed(cmp), "spin speed"))
     parts.append("<h2>Features</h2>")
-    parts.append(_table(["feature", "plane", "unit", "measured", "model", "difference", "relative / residual"],
+    parts.append(html_table(["feature", "plane", "unit", "measured", "model", "difference", "relative / residual"],
                         [[r["name"], r["plane"], r["unit"], r["measured"], r["model"], r["difference"], r["relative"]]
                          for r in cmp.feature_table()], "features"))
     if history:
-        parts.append("<h2>Model history</h2>" + _img(plot_history(history), "error history"))
+        parts.append("<h2>Model history</h2>" + image_tag(plot_history(history), "error history"))
         names = [n for n in PHASE_NAMES if any(n in (h.get("phase_errors") or {}) for h in history)]
         rows = [[h.get("version", i), h.get("model", ""), h["error"]] +
                 [(h.get("phase_errors") or {}).get(n) for n in names] for i, h in enumerate(history)]
-        parts.append(_table(["version", "model", "error"] + names, rows, "history"))
+        parts.append(html_table(["version", "model", "error"] + names, rows, "history"))
     parts.append(f"<p class='note'>{html.escape(data['method']['description'])}. See docs/compare.md.</p>")
     parts.append("</body></html>")
     return "\n".join(parts)
@@ -298,19 +297,37 @@ def write_report(comparison, folder: str | Path, history: list[dict] | None = No
     """Write ``folder/report.html`` (created if needed) and return its path.  Atomic: the
     page is written in a temporary folder next to ``folder`` and renamed into place, so
     a reader never sees half a report."""
+    check_page_folder(folder, "--report")
+    return write_page(render_html(comparison, history), folder, REPORT_NAME)
+
+
+def check_page_folder(folder: str | Path, option: str) -> Path:
+    """``folder`` can take a page: a folder or nothing yet, in a folder that exists."""
     folder = Path(folder)
     if folder.exists() and not folder.is_dir():
-        raise ReportError(f"{folder}: --report must be a folder, this is a file")
+        raise ReportError(f"{folder}: {option} must be a folder, this is a file")
     if not folder.parent.exists():
         raise ReportError(f"{folder}: the parent folder {folder.parent} does not exist")
-    page = render_html(comparison, history)
+    return folder
+
+
+def page_head(title: str) -> str:
+    """The opening of a self-contained page with the report style."""
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{STYLE}</style></head><body>")
+
+
+def write_page(page: str, folder: str | Path, name: str) -> Path:
+    """Write ``page`` as ``folder/name`` (folder created if needed) and return its path.
+    Atomic: written in a temporary folder next to ``folder`` and renamed into place."""
+    folder = Path(folder)
     folder.mkdir(exist_ok=True)
     staging = Path(tempfile.mkdtemp(dir=folder.parent, prefix=f".{folder.name}.tmp-"))
     try:
-        staged = staging / REPORT_NAME
+        staged = staging / name
         staged.write_text(page, encoding="utf-8")
         os.chmod(staged, 0o644)
-        target = folder / REPORT_NAME
+        target = folder / name
         os.replace(staged, target)
     finally:
         shutil.rmtree(staging, ignore_errors=True)
