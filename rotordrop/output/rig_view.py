@@ -82,9 +82,6 @@ def draw_rotor(ax, rig: Rig, summary: RigSummary | None = None, labels: bool = T
             radius, width = shape
             _half_section(ax, d.z - width / 2, d.z + width / 2, bore, radius, DISK_COLOUR, "\\\\", zorder=3)
             top[d.z] = radius
-        if labels:
-            ax.annotate(d.name, (d.z * MM, -top[d.z] * MM), xytext=(0, -4), textcoords="offset points",
-                        ha="center", va="top", fontsize=8, color="#333333")
     extent = max([unit] + list(top.values()))
     for a in rig.ambs:     # stator above and below the rotor at the AMB node, one air gap out
         r0 = max(outer_radius_at(outline, a.z), top.get(a.z, 0.0)) + 0.05 * unit
@@ -120,6 +117,11 @@ def draw_rotor(ax, rig: Rig, summary: RigSummary | None = None, labels: bool = T
                         textcoords="offset points", ha="center", va="bottom", fontsize=8, color=SENSOR_COLOUR)
         extent = max(extent, r0 + 0.45 * unit)
     extent = max([extent] + list(top.values()))
+    if labels:   # disk names under whatever is drawn at their z
+        for d in rig.disks:
+            lowest = max((r for z, r in top.items() if abs(z - d.z) < 0.02 * rig.shaft.length), default=top[d.z])
+            ax.annotate(d.name, (d.z * MM, -lowest * MM), xytext=(0, -4 if lowest == top[d.z] else -14),
+                        textcoords="offset points", ha="center", va="top", fontsize=8, color="#333333")
     ax.axhline(0.0, color="k", lw=0.6, ls=(0, (8, 3, 2, 3)), zorder=6)      # the axis
     if summary is not None:
         z = summary.centre_of_gravity_z_m * MM
@@ -128,7 +130,8 @@ def draw_rotor(ax, rig: Rig, summary: RigSummary | None = None, labels: bool = T
         ax.add_patch(Rectangle((z, 0), r * 0.7, r * 0.7, facecolor="k", zorder=8, clip_on=True))
         ax.add_patch(Rectangle((z - r * 0.7, -r * 0.7), r * 0.7, r * 0.7, facecolor="k", zorder=8))
         if labels:
-            ax.annotate("CG", (z, r), xytext=(4, 2), textcoords="offset points", fontsize=8, zorder=9)
+            ax.annotate("CG", (z - r, 0), xytext=(-3, 0), textcoords="offset points", ha="right", va="center",
+                        fontsize=8, zorder=9, bbox={"facecolor": "white", "edgecolor": "none", "pad": 1})
     return extent * MM
 
 
@@ -183,29 +186,45 @@ def plot_mode_shapes(rig: Rig, summary: RigSummary) -> str:
     return figure_png(fig)
 
 
+def campbell_lines(data: Campbell) -> int:
+    """How many modes the diagram draws: those starting below twice the highest 1x
+    frequency of the range (the ones the speed range can meet), at least three."""
+    reach = 2 * data.speed_rad_s[-1] / (2 * math.pi)
+    return max(3, int(np.sum(data.forward_hz[0] <= reach)))
+
+
 def plot_campbell(data: Campbell) -> str:
     rpm = data.speed_rad_s * 60 / (2 * math.pi)
+    count = min(campbell_lines(data), data.forward_hz.shape[1])
     fig, ax = plt.subplots(figsize=(11, 5.5))
-    for k in range(data.forward_hz.shape[1]):
+    for k in range(count):
         colour = MODE_COLOURS[k % len(MODE_COLOURS)]
         ax.plot(rpm, data.forward_hz[:, k], color=colour, lw=1.8, label=f"mode {k + 1} forward")
         ax.plot(rpm, data.backward_hz[:, k], color=colour, lw=1.4, ls="--", label=f"mode {k + 1} backward")
     ax.plot(rpm, data.speed_rad_s / (2 * math.pi), color="k", lw=1.2, ls="-.", label="1x (synchronous)")
     operating = data.operating_speed_rad_s * 60 / (2 * math.pi)
     ax.axvline(operating, color="#c92a2a", lw=1.5, label=f"operating speed {operating:.5g} rpm")
+    groups = []   # crossings within 2 % of each other share one label
     for c in data.critical_speeds:
-        ax.plot(c["rpm"], c["frequency_hz"], "o", mfc="none", mec="#c92a2a" if c["direction"] == "forward"
-                else "#868e96", ms=9, mew=1.6)
-        ax.annotate(f"{c['rpm']:.0f} rpm ({c['direction'][0].upper()}{c['mode']})", (c["rpm"], c["frequency_hz"]),
-                    xytext=(6, -12), textcoords="offset points", fontsize=8)
-    top = np.nanmax([np.nanmax(data.forward_hz), data.speed_rad_s[-1] / (2 * math.pi)])
+        ax.plot(c["rpm"], c["frequency_hz"], "o", mfc="none", ms=9, mew=1.6,
+                mec="#c92a2a" if c["direction"] == "forward" else "#868e96")
+        if groups and c["rpm"] < 1.02 * groups[-1][0]["rpm"]:
+            groups[-1].append(c)
+        else:
+            groups.append([c])
+    for i, group in enumerate(groups):
+        names = ", ".join(f"{c['direction'][0].upper()}{c['mode']}" for c in group)
+        ax.annotate(f"{group[0]['rpm']:.0f} rpm ({names})", (group[0]["rpm"], group[0]["frequency_hz"]),
+                    xytext=(8, 10 if i % 2 else -16), textcoords="offset points", fontsize=8,
+                    bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1})
+    top = np.nanmax([np.nanmax(data.forward_hz[:, :count]), data.speed_rad_s[-1] / (2 * math.pi)])
     ax.set_xlim(0, rpm[-1])
-    ax.set_ylim(0, 1.05 * top)
+    ax.set_ylim(0, 1.1 * top)
     ax.set_xlabel("rotor speed, rpm")
     ax.set_ylabel("whirl frequency, Hz")
     ax.set_title("Campbell diagram on the AMBs (damped; solid forward, dashed backward whirl; "
-                 "circles: critical speeds)", fontsize=10)
-    ax.legend(fontsize=8, ncol=2, loc="upper left")
+                 "circles: critical speeds, F forward, B backward)", fontsize=10)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3)
     return figure_png(fig)
 
