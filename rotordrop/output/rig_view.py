@@ -231,6 +231,11 @@ def plot_campbell(data: Campbell) -> str:
 
 # ----- the page ---------------------------------------------------------------------------
 
+def _micrometres(value_m: float) -> str:
+    text = f"{value_m * UM:.3f}"
+    return "0.000" if text == "-0.000" else text   # round-off about an undeflected AMB
+
+
 def summary_tables(rig: Rig, summary: RigSummary) -> list[str]:
     """The numbers of ``rig check`` as HTML tables."""
     parts = [html_table(["quantity", "value", "unit"], [
@@ -239,10 +244,10 @@ def summary_tables(rig: Rig, summary: RigSummary) -> list[str]:
         *[[f"lift of AMB {name}", value, "N"] for name, value in summary.lift_n.items()],
         ["AMB stiffness per axis", rig.amb_model.stiffness, "N/m"],
         ["operating speed", rig.scenario.speed0, "rad/s"],
-        ["operating speed", rig.scenario.speed0 * 60 / (2 * math.pi), "rpm"]])]
+        ["operating speed", f"{rig.scenario.speed0 * 60 / (2 * math.pi):.0f}", "rpm"]])]
     parts.append("<h3>Static sag on the AMBs (gravity and lift)</h3>")
     parts.append(html_table(["station", "x, um", "y, um"],
-                            [[name, x * UM, y * UM] for name, (x, y) in summary.static_sag_m.items()]))
+                            [[name, _micrometres(x), _micrometres(y)] for name, (x, y) in summary.static_sag_m.items()]))
     parts.append("<h3>Natural frequencies at standstill (undamped, x/y pairs once)</h3>")
     parts.append(html_table(["mode", "free-free bending, Hz", "levitated on the AMBs, Hz"],
                             [[k + 1, f, g] for k, (f, g) in enumerate(zip(summary.free_free_hz, summary.levitated_hz))]))
