@@ -180,6 +180,14 @@ def rotor_model_of(rig) -> RotorModel:
         gravity=rig.gravity, support_stiffness=rig.amb_model.stiffness))
 
 
+def test_the_adapter_builds_the_rotor_fmus_fe_model():
+    rig = rig_with(**{"disk0.z": 0.22})
+    ours, fmu = rotor_fe_of(rig), rotor_model_of(rig).fe
+    assert np.array_equal(ours.node_z, fmu.node_z)
+    for name in ("M", "K", "G", "C", "planar_gravity_per_g"):
+        assert np.array_equal(getattr(ours, name), getattr(fmu, name)), name
+
+
 def test_static_sag_is_the_rotor_fmus_initial_equilibrium():
     """At rest on the AMBs the lift carries the weight, so the AMB springs are
     undeflected; the overhangs rise, the flywheel sags.  The rotor FMU's modal basis

@@ -44,7 +44,8 @@ def run_check(args) -> int:
         print(f"  lift of AMB {name:<10}{lift:10.5g} N")
     print("  static sag on the AMBs (x, y), um:")
     for station, (x, y) in summary.static_sag_m.items():
-        print(f"    {station:<20}{x * UM:9.3f} {y * UM:9.3f}")
+        x, y = (round(v * UM, 3) + 0.0 for v in (x, y))   # + 0.0: no "-0.000" from round-off
+        print(f"    {station:<20}{x:9.3f} {y:9.3f}")
     print("  free-free bending, Hz:  " + ", ".join(f"{f:.5g}" for f in summary.free_free_hz))
     print("  levitated on the AMBs, Hz: " + ", ".join(f"{f:.5g}" for f in summary.levitated_hz))
     if args.json_out:
@@ -54,9 +55,10 @@ def run_check(args) -> int:
 
 
 def run_show(args) -> int:
+    from ..output.rig_view import check_page_folder, write_rig_page   # heavy (matplotlib): only for a page
+    check_page_folder(args.out, "--out")     # refuse a bad --out before the work
     rig = load_rig(args.rig)
     summary = summarize(rig)
-    from ..output.rig_view import write_rig_page   # heavy (matplotlib): only when a page is asked for
     page = write_rig_page(rig, summary, campbell(rig, rotor_fe_of(rig)), args.out)
     print(f"rig {rig.name}: levitated {', '.join(f'{f:.4g}' for f in summary.levitated_hz[:3])} Hz ...; "
           f"written {page}")
