@@ -15,17 +15,17 @@ import pytest
 
 from fmus.rotor.fe import DiskSpec
 from fmus.rotor.model import RotorModel, RotorParameters
-from rotordrop.analysis.rig_summary import (campbell, check_rig, rotor_fe_of, shaft_outline, summarize,
-                                            mass_and_centre)
+from rotordrop.analysis.rig_summary import (campbell, check_rig, mass_and_centre, rotor_fe_of, shaft_outline,
+                                            summarize)
 from rotordrop.cli import main
-from rotordrop.rig import RigError, load_rig, rig_from_dict
+from rotordrop.rig import Rig, RigError, load_rig, rig_from_dict
 
 REFERENCE_TEXT = (Path(__file__).resolve().parent.parent / "rotordrop" / "rigs" / "reference.toml").read_text()
 ROSS_FILE = Path(__file__).parent / "data" / "ross_reference.json"
 JSON_KEYS = {"rig", "mass_kg", "centre_of_gravity_z_m", "lift_n", "static_sag_m", "free_free_hz", "levitated_hz"}
 
 
-def rig_with(**changes) -> "Rig":
+def rig_with(**changes) -> Rig:
     """The reference rig with some raw values changed: {"table.key": value} or
     {"disk0.z": value} for the first disk."""
     raw = copy.deepcopy(load_rig("reference").raw)

@@ -258,8 +258,8 @@ def render_rig_page(rig: Rig, summary: RigSummary, data: Campbell) -> str:
     parts = [page_head(f"Rig {rig.name}"), f"<h1>Rig <code>{html.escape(rig.name)}</code></h1>",
              f"<p>Rig file: {html.escape(rig.source)}</p>",
              "<h2>Rotor</h2>" + image_tag(plot_silhouette(rig, summary), "rotor half-section"),
-             "<p class='note'>Disks are drawn as the uniform annulus on the shaft with their mass, Ip and Id; "
-             "AMB stators (orange), backup bearings (blue, one clearance out) and sensors (green) at their z.</p>",
+             ("<p class='note'>Disks are drawn as the uniform annulus on the shaft with their mass, Ip and Id; "
+              "AMB stators (orange), backup bearings (blue, one clearance out) and sensors (green) at their z.</p>"),
              "<h2>What the rig builds</h2>", *summary_tables(rig, summary),
              "<h2>Levitated mode shapes</h2>" + image_tag(plot_mode_shapes(rig, summary), "mode shapes"),
              "<h2>Campbell diagram</h2>" + image_tag(plot_campbell(data), "Campbell diagram")]
