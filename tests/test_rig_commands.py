@@ -269,6 +269,11 @@ def test_campbell_lines_split_with_speed_and_cross_the_1x_line():
         line = np.interp(c["speed_rad_s"], data.speed_rad_s, data.forward_hz[:, c["mode"] - 1])
         assert line == pytest.approx(c["speed_rad_s"] / (2 * math.pi), rel=1e-3)
         assert c["rpm"] == pytest.approx(c["speed_rad_s"] * 30 / math.pi)
+        assert c["margin"] == pytest.approx(1 - c["speed_rad_s"] / rig.scenario.speed0)
+    # the operating speed lies on the grid (1/1.2 of the range): its row is that grid row
+    on_grid = int(round((len(data.speed_rad_s) - 1) / 1.2))
+    assert np.allclose(data.operating_forward_hz, data.forward_hz[on_grid], rtol=1e-9)
+    assert np.allclose(data.operating_backward_hz, data.backward_hz[on_grid], rtol=1e-9)
 
 
 # ----- the page ---------------------------------------------------------------------------

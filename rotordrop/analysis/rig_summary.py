@@ -226,7 +226,9 @@ class Campbell:
     forward_hz: np.ndarray      # (S, CAMPBELL_MODES) damped whirl frequencies, NaN where absent
     backward_hz: np.ndarray
     operating_speed_rad_s: float
-    critical_speeds: list[dict]  # {"mode", "direction", "speed_rad_s", "rpm", "frequency_hz"}
+    critical_speeds: list[dict]  # {"mode", "direction", "speed_rad_s", "rpm", "frequency_hz", "margin"}
+    operating_forward_hz: np.ndarray    # (CAMPBELL_MODES,) whirl frequencies at the operating speed
+    operating_backward_hz: np.ndarray
 
 
 def campbell(rig: Rig, fe: RotorFE | None = None, modes: int = CAMPBELL_MODES,
@@ -238,15 +240,19 @@ def campbell(rig: Rig, fe: RotorFE | None = None, modes: int = CAMPBELL_MODES,
     nodes = amb_nodes(rig, fe)
     speed0 = abs(rig.scenario.speed0)
     speeds = np.linspace(0.0, CAMPBELL_SPAN * speed0 if speed0 > 0 else 1.0, points)
-    lines = {"forward": np.full((points, modes), np.nan), "backward": np.full((points, modes), np.nan)}
-    for i, speed in enumerate(speeds):
+    all_speeds = np.append(speeds, speed0)          # the last row: the operating speed
+    lines = {"forward": np.full((points + 1, modes), np.nan), "backward": np.full((points + 1, modes), np.nan)}
+    for i, speed in enumerate(all_speeds):
         found = whirl_frequencies(fe, float(speed), nodes, rig.amb_model.stiffness, rig.amb_model.damping,
                                   n=4 * modes)
         for direction, table in lines.items():
             values = [f for f, d in found if d == direction][:modes]
             table[i, :len(values)] = np.asarray(values) / (2 * math.pi)
-    return Campbell(speeds, lines["forward"], lines["backward"], speed0,
-                    critical_speeds(speeds, lines["forward"], lines["backward"]))
+    forward, backward = lines["forward"], lines["backward"]
+    critical = critical_speeds(speeds, forward[:-1], backward[:-1])
+    for c in critical:   # separation margin from the operating speed, as API 684 states it
+        c["margin"] = abs(speed0 - c["speed_rad_s"]) / speed0 if speed0 > 0 else math.nan
+    return Campbell(speeds, forward[:-1], backward[:-1], speed0, critical, forward[-1], backward[-1])
 
 
 def critical_speeds(speeds, forward_hz, backward_hz) -> list[dict]:

@@ -263,9 +263,14 @@ def render_rig_page(rig: Rig, summary: RigSummary, data: Campbell) -> str:
              "<h2>What the rig builds</h2>", *summary_tables(rig, summary),
              "<h2>Levitated mode shapes</h2>" + image_tag(plot_mode_shapes(rig, summary), "mode shapes"),
              "<h2>Campbell diagram</h2>" + image_tag(plot_campbell(data), "Campbell diagram")]
-    rows = [[c["direction"], c["mode"], c["speed_rad_s"], c["rpm"], c["frequency_hz"]] for c in data.critical_speeds]
-    parts.append(html_table(["critical speed: whirl", "mode", "speed, rad/s", "speed, rpm", "frequency, Hz"], rows)
+    rows = [[c["direction"], c["mode"], c["speed_rad_s"], c["rpm"], c["frequency_hz"], 100 * c["margin"]]
+            for c in data.critical_speeds]
+    parts.append(html_table(["critical speed: whirl", "mode", "speed, rad/s", "speed, rpm", "frequency, Hz",
+                             "separation from the operating speed, %"], rows)
                  if rows else "<p>No line crosses the 1x line below 1.2 x the operating speed.</p>")
+    parts.append(html_table(["mode", "forward whirl at the operating speed, Hz", "backward whirl, Hz"],
+                            [[k + 1, f, b] for k, (f, b) in
+                             enumerate(zip(data.operating_forward_hz, data.operating_backward_hz))]))
     parts.append("<p class='note'>Frequencies from the rotor FMU's FE model (Timoshenko elements, disks "
                  "lumped at nodes). The Campbell diagram uses the shaft damping and the AMBs' stiffness and "
                  "damping; the standstill tables are undamped. See docs/rig_commands.md.</p></body></html>")
