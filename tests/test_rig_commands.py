@@ -291,3 +291,21 @@ def test_rig_show_writes_a_page_with_the_pictures_and_numbers(tmp_path, capsys):
     assert "critical speed" in page and "rpm" in page
     assert sorted(p.name for p in tmp_path.iterdir()) == ["page"]    # no staging folder left
     assert main(["rig", "show", "reference", "--out", str(out / "rig.html")]) == 2   # a file is no folder
+
+
+def test_the_half_section_shows_a_bore_where_a_section_is_hollow():
+    """The drawing reads shaft_outline, so a stepped, hollow shaft is drawn as such."""
+    from matplotlib.patches import Rectangle   # matplotlib only for the drawing tests
+    from rotordrop.output.rig_view import draw_rotor, plt
+
+    rig = load_rig("reference")
+    sections = [(0.0, 0.16, 0.03, 0.0), (0.16, 0.44, 0.05, 0.03), (0.44, 0.6, 0.03, 0.0)]
+    shaft = SimpleNamespace(length=0.6, diameter=0.03, damping_beta=1e-5,
+                            sections=[SimpleNamespace(z_start=a, z_end=b, outer_diameter=do, inner_diameter=di)
+                                      for a, b, do, di in sections])
+    fig, ax = plt.subplots()
+    draw_rotor(ax, SimpleNamespace(**{**rig.__dict__, "shaft": shaft}))
+    white = [p for p in ax.patches if isinstance(p, Rectangle) and p.get_facecolor()[:3] == (1.0, 1.0, 1.0)
+             and p.get_width() == pytest.approx(280.0)]
+    plt.close(fig)
+    assert [(p.get_y(), p.get_height()) for p in white] == [(pytest.approx(-15.0), pytest.approx(30.0))]

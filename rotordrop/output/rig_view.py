@@ -84,8 +84,9 @@ def draw_rotor(ax, rig: Rig, summary: RigSummary | None = None, labels: bool = T
             top[d.z] = radius
     extent = max([unit] + list(top.values()))
     for a in rig.ambs:     # stator above and below the rotor at the AMB node, one air gap out
-        r0 = max(outer_radius_at(outline, a.z), top.get(a.z, 0.0)) + 0.05 * unit
-        height, width = 0.9 * unit, 1.2 * unit
+        local = 2 * outer_radius_at(outline, a.z)   # symbols scale with the shaft where they sit
+        r0 = max(outer_radius_at(outline, a.z), top.get(a.z, 0.0)) + 0.05 * local
+        height, width = 0.9 * local, 1.2 * local
         _half_section(ax, a.z - width / 2, a.z + width / 2, r0, r0 + height, AMB_COLOUR, "", zorder=4, alpha=0.9)
         for sign in (1, -1):   # the coil windings
             ax.plot([(a.z - width / 2) * MM, (a.z + width / 2) * MM], [sign * r0 * MM, sign * (r0 + height) * MM],
@@ -97,7 +98,8 @@ def draw_rotor(ax, rig: Rig, summary: RigSummary | None = None, labels: bool = T
     clearance = rig.backup_bearing_model.clearance
     for b in rig.backup_bearings:   # ball bearing: outer race box with a ball, the clearance out
         r0 = outer_radius_at(outline, b.z) + clearance
-        height, width = 0.7 * unit, 0.6 * unit
+        local = 2 * outer_radius_at(outline, b.z)
+        height, width = 0.7 * local, 0.6 * local
         for sign in (1, -1):
             lo = r0 if sign > 0 else -(r0 + height)
             ax.add_patch(Rectangle(((b.z - width / 2) * MM, lo * MM), width * MM, height * MM,
@@ -109,13 +111,14 @@ def draw_rotor(ax, rig: Rig, summary: RigSummary | None = None, labels: bool = T
             ax.annotate(f"backup bearing {b.name}", (b.z * MM, -(r0 + height) * MM), xytext=(0, -4),
                         textcoords="offset points", ha="center", va="top", fontsize=8, color=BEARING_COLOUR)
     for s in rig.sensors:   # a triangle pointing at the journal from above
-        r0 = max(top.get(s.z, 0.0), outer_radius_at(outline, s.z)) + 0.15 * unit
-        tri = np.array([[s.z, r0], [s.z - 0.25 * unit, r0 + 0.45 * unit], [s.z + 0.25 * unit, r0 + 0.45 * unit]])
+        local = 2 * outer_radius_at(outline, s.z)
+        r0 = max(top.get(s.z, 0.0), outer_radius_at(outline, s.z)) + 0.15 * local
+        tri = np.array([[s.z, r0], [s.z - 0.25 * local, r0 + 0.45 * local], [s.z + 0.25 * local, r0 + 0.45 * local]])
         ax.add_patch(Polygon(tri * MM, closed=True, facecolor=SENSOR_COLOUR, edgecolor="k", lw=0.5, zorder=5))
         if labels:
-            ax.annotate(f"sensor {s.name}", (s.z * MM, (r0 + 0.45 * unit) * MM), xytext=(0, 2),
+            ax.annotate(f"sensor {s.name}", (s.z * MM, (r0 + 0.45 * local) * MM), xytext=(0, 2),
                         textcoords="offset points", ha="center", va="bottom", fontsize=8, color=SENSOR_COLOUR)
-        extent = max(extent, r0 + 0.45 * unit)
+        extent = max(extent, r0 + 0.45 * local)
     extent = max([extent] + list(top.values()))
     if labels:   # disk names under whatever is drawn at their z
         for d in rig.disks:
@@ -125,7 +128,7 @@ def draw_rotor(ax, rig: Rig, summary: RigSummary | None = None, labels: bool = T
     ax.axhline(0.0, color="k", lw=0.6, ls=(0, (8, 3, 2, 3)), zorder=6)      # the axis
     if summary is not None:
         z = summary.centre_of_gravity_z_m * MM
-        r = 0.35 * unit * MM
+        r = 0.35 * min(outer for _, _, outer, _ in outline) * MM
         ax.add_patch(Circle((z, 0), r, facecolor="white", edgecolor="k", lw=1.0, zorder=7))
         ax.add_patch(Rectangle((z, 0), r * 0.7, r * 0.7, facecolor="k", zorder=8, clip_on=True))
         ax.add_patch(Rectangle((z - r * 0.7, -r * 0.7), r * 0.7, r * 0.7, facecolor="k", zorder=8))
