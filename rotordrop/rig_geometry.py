@@ -158,9 +158,8 @@ def material_from(entry: dict, where: str, base: Material | None = None) -> Mate
     values = {}
     for key in MATERIAL_KEYS:
         default = getattr(base, key) if base is not None else None
-        values[key] = _value(entry, key, where, minimum=None, default=default)
-    if values["E"] <= 0 or values["rho"] <= 0:
-        raise RigError(f"{where}: E and rho must be positive")
+        values[key] = _value(entry, key, where, minimum=0.0 if key in ("E", "rho") else None, strict=True,
+                             default=default)
     if not -1.0 < values["nu"] < 0.5:
         raise RigError(f"{where}.nu must be in (-1, 0.5), got {values['nu']!r}")
     return Material(**values)

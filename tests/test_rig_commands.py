@@ -13,7 +13,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from fmus.rotor.fe import DiskSpec
 from fmus.rotor.model import RotorModel, RotorParameters
 from rotordrop.analysis.rig_summary import (campbell, check_rig, mass_and_centre, rotor_fe_of, shaft_outline,
                                             summarize)
@@ -64,7 +63,6 @@ EXTRA_DISKS = "".join(f'\n[[disk]]\nname = "extra{k}"\nz = 0.2\nmass = 0.1\nIp =
     (lambda t: t.replace("stiffness = 3.0e5", "stiffness = 0.0"), ["[amb_model].stiffness must be positive"]),
     (lambda t: t.replace("rho = 7850.0", "rho = 0.0"), ["[material].rho must be positive"]),
     (lambda t: t.replace("nu = 0.3 ", "nu = 0.7 "), ["[material].nu"]),
-    (lambda t: t + EXTRA_DISKS, ["[[disk]]", "4 disks"]),
     (lambda t: t + "\n[[[broken", ["not valid TOML"]),
 ])
 def test_rig_check_refuses_a_rig_that_cannot_be_built(tmp_path, capsys, change, fragments):
@@ -93,29 +91,6 @@ def test_rig_show_refuses_the_same_and_writes_nothing(tmp_path, capsys):
 def test_a_missing_rig_file_is_bad_input(tmp_path, capsys):
     assert main(["rig", "check", str(tmp_path / "nowhere.toml")]) == 2
     assert "nowhere.toml" in capsys.readouterr().err
-
-
-def test_sections_with_a_bore_not_inside_the_outer_diameter_are_refused():
-    """Before the stepped shaft lands, a rig with ``shaft.sections`` is simulated here."""
-    rig = load_rig("reference")
-
-    def with_sections(*sections):
-        shaft = SimpleNamespace(length=0.6, diameter=0.03, damping_beta=1e-5,
-                                sections=[SimpleNamespace(z_start=a, z_end=b, outer_diameter=do, inner_diameter=di)
-                                          for a, b, do, di in sections])
-        return SimpleNamespace(**{**rig.__dict__, "shaft": shaft})
-
-    good = with_sections((0.0, 0.3, 0.03, 0.0), (0.3, 0.6, 0.03, 0.01))
-    assert shaft_outline(good) == [(0.0, 0.3, 0.03, 0.0), (0.3, 0.6, 0.03, 0.01)]
-    check_rig(good)
-    with pytest.raises(RigError, match="shaft section 2 .*inner_diameter"):
-        check_rig(with_sections((0.0, 0.3, 0.03, 0.0), (0.3, 0.6, 0.03, 0.03)))
-    with pytest.raises(RigError, match="shaft section 2 .*z_start"):
-        check_rig(with_sections((0.0, 0.3, 0.03, 0.0), (0.35, 0.6, 0.03, 0.0)))
-    with pytest.raises(RigError, match="end at z = 0.5"):
-        check_rig(with_sections((0.0, 0.5, 0.03, 0.0)))
-    with pytest.raises(NotImplementedError):   # the uniform FE builder cannot take them: no silent solid shaft
-        rotor_fe_of(good)
 
 
 def test_a_disk_and_a_sensor_may_share_a_node_with_a_bearing():
@@ -171,10 +146,9 @@ def test_mass_and_centre_from_the_outline_agree_with_the_fe_model():
 
 def rotor_model_of(rig) -> RotorModel:
     """The rotor FMU's physics, flexible, as the drop assembly parameterises it."""
+    geometry = rig.rotor_geometry()
     return RotorModel(RotorParameters(
-        length=rig.shaft.length, diameter=rig.shaft.diameter, E=rig.material.E, nu=rig.material.nu,
-        rho=rig.material.rho, damping_beta=rig.shaft.damping_beta,
-        disks=tuple(DiskSpec(d.z, d.mass, d.Ip, d.Id) for d in rig.disks),
+        sections=geometry.sections, damping_beta=rig.shaft.damping_beta, disks=geometry.disks,
         bearing_z=tuple(s.z for s in rig.backup_bearings), amb_z=tuple(s.z for s in rig.ambs),
         sensor_z=tuple(s.z for s in rig.sensors), load_z=rig.load_station_z, flexible=True,
         gravity=rig.gravity, support_stiffness=rig.amb_model.stiffness))
@@ -309,3 +283,51 @@ def test_the_half_section_shows_a_bore_where_a_section_is_hollow():
              and p.get_width() == pytest.approx(280.0)]
     plt.close(fig)
     assert [(p.get_y(), p.get_height()) for p in white] == [(pytest.approx(-15.0), pytest.approx(30.0))]
+
+
+# ----- stepped, hollow rigs (docs/rigs.md) --------------------------------------------------------
+STEPPED_TEXT = (Path(load_rig("stepped").source)).read_text()
+
+
+def test_rig_check_takes_any_number_of_disks(tmp_path):
+    """Disks are a list of any length: two more on the reference rotor add their mass."""
+    rig_file = tmp_path / "six_disks.toml"
+    rig_file.write_text(REFERENCE_TEXT + EXTRA_DISKS)
+    out = tmp_path / "check.json"
+    assert main(["rig", "check", str(rig_file), "--json", str(out)]) == 0
+    reference = tmp_path / "reference.json"
+    assert main(["rig", "check", "reference", "--json", str(reference)]) == 0
+    added = json.loads(out.read_text())["mass_kg"] - json.loads(reference.read_text())["mass_kg"]
+    assert added == pytest.approx(0.2, rel=1e-9)
+
+
+def test_rig_check_refuses_a_section_whose_bore_is_not_inside_it(tmp_path, capsys):
+    text = STEPPED_TEXT.replace("inner_diameter = 0.040", "inner_diameter = 0.060", 1)
+    assert text != STEPPED_TEXT
+    rig_file = tmp_path / "bored_through.toml"
+    rig_file.write_text(text)
+    assert main(["rig", "check", str(rig_file)]) == 2
+    err = capsys.readouterr().err
+    assert "bored_through.toml" in err and "inner_diameter" in err
+
+
+def test_rig_check_of_the_stepped_rotor_gives_rosss_frequencies(tmp_path):
+    """The shipped stepped, hollow rig (its hub's axial offset removed: ROSS's disks have
+    none): free-free and levitated frequencies of ``rig check --json`` against ROSS
+    (tests/data/ross_stepped.json, benchmarks/ross_reference.py) to 0.1 %."""
+    text = "\n".join(line for line in STEPPED_TEXT.splitlines() if not line.strip().startswith("offset"))
+    rig_file = tmp_path / "stepped_no_offset.toml"
+    rig_file.write_text(text)
+    out = tmp_path / "check.json"
+    assert main(["rig", "check", str(rig_file), "--json", str(out)]) == 0
+    ours = json.loads(out.read_text())
+    cases = json.loads((Path(__file__).parent / "data" / "ross_stepped.json").read_text())["cases"]
+
+    def ross_hz(case):
+        values = []
+        for row in sorted(r[1] for r in cases[case]["frequencies"] if r[1] > 1.0):   # rigid-body modes out
+            if not values or row > values[-1] * (1 + 1e-7):
+                values.append(row)
+        return np.array(values[:6]) / (2 * math.pi)
+    assert np.allclose(ours["free_free_hz"], ross_hz("free_free/beta=0/speed=0"), rtol=1e-3)
+    assert np.allclose(ours["levitated_hz"], ross_hz("amb_supported/beta=0/speed=0"), rtol=1e-3)

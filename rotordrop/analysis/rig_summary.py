@@ -4,7 +4,7 @@ natural frequencies at standstill, and its Campbell diagram (``rotordrop rig che
 
 Every number comes from the rotor FMU's own finite-element model, reached through one
 adapter, ``rotor_fe_of(rig)``, which builds it exactly as the rotor FMU does (the same
-stations, ``max_element_length`` 0.05 m).  ``shaft_outline(rig)`` is the other adapter:
+stations, the rig's ``max_element_length``).  ``shaft_outline(rig)`` is the other adapter:
 the shaft as (z_start, z_end, outer_diameter, inner_diameter) sections, for drawing and
 for the checks.
 
@@ -24,12 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import eigh
 
-from fmus.rotor.fe import STATION_TOLERANCE, DiskSpec, RotorFE, build_rotor_fe, whirl_frequencies
-from fmus.rotor.fmu import DISK_SLOTS
+from fmus.rotor.fe import STATION_TOLERANCE, RotorFE, build_rotor_fe_sections, whirl_frequencies
 
 from ..rig import Rig, RigError
 
-MAX_ELEMENT_LENGTH = 0.05      # m, as the rotor FMU (RotorParameters.max_element_length)
 N_FREQUENCIES = 6
 CAMPBELL_SPAN = 1.2            # the Campbell diagram runs over 0 .. 1.2 x speed0
 CAMPBELL_POINTS = 61
@@ -59,16 +57,11 @@ def station_z(rig: Rig) -> list[float]:
 
 
 def rotor_fe_of(rig: Rig) -> RotorFE:
-    """The rotor FMU's finite-element model of the rig's rotor."""
-    outline = shaft_outline(rig)
-    if len(outline) != 1 or outline[0][3] != 0.0:
-        # the uniform builder cannot take a stepped or hollow shaft: fail rather than
-        # give the numbers of a different rotor
-        raise NotImplementedError("rotor_fe_of: a stepped or hollow shaft needs the sectioned FE builder")
-    _, _, diameter, _ = outline[0]
-    disks = [DiskSpec(d.z, d.mass, d.Ip, d.Id) for d in rig.disks]
-    return build_rotor_fe(rig.shaft.length, diameter, rig.material.E, rig.material.nu, rig.material.rho,
-                          rig.shaft.damping_beta, disks, station_z(rig), MAX_ELEMENT_LENGTH)
+    """The rotor FMU's finite-element model of the rig's rotor: the geometry it carries
+    (``Rig.rotor_geometry``), the same stations and element limit."""
+    geometry = rig.rotor_geometry()
+    return build_rotor_fe_sections(geometry.sections, rig.shaft.damping_beta, geometry.disks, station_z(rig),
+                                   rig.shaft.max_element_length)
 
 
 # ----- checks the loader does not make ----------------------------------------------------
@@ -85,9 +78,6 @@ def check_rig(rig: Rig) -> None:
             raise RigError(f"{where}: [{table}].{key} must be positive, got {value!r}")
     if not -1.0 < rig.material.nu < 0.5:
         raise RigError(f"{where}: [material].nu must lie in (-1, 0.5), got {rig.material.nu!r}")
-    if len(rig.disks) > DISK_SLOTS:
-        raise RigError(f"{where}: [[disk]]: the rotor FMU holds {DISK_SLOTS} disks, the rig has {len(rig.disks)}")
-    _check_outline(rig)
     stations = [(table, s) for table, group in (("amb", rig.ambs), ("backup_bearing", rig.backup_bearings))
                 for s in group]
     for i, (table, s) in enumerate(stations):
@@ -95,25 +85,6 @@ def check_rig(rig: Rig) -> None:
             if abs(s.z - other.z) <= STATION_TOLERANCE:
                 raise RigError(f"{where}: [[{other_table}]] {other.name}: z = {other.z} m is at the node of "
                                f"[[{table}]] {s.name}; an AMB or backup bearing needs a node of its own")
-
-
-def _check_outline(rig: Rig) -> None:
-    where, length = rig.source, rig.shaft.length
-    outline = shaft_outline(rig)
-    end = 0.0
-    for k, (z0, z1, outer, inner) in enumerate(outline, 1):
-        name = f"shaft section {k} (z = {z0:g}..{z1:g} m)"
-        if abs(z0 - end) > STATION_TOLERANCE or not z1 > z0:
-            raise RigError(f"{where}: {name}: z_start must be where the previous section ends ({end:g} m) "
-                           "and before z_end")
-        if not outer > 0:
-            raise RigError(f"{where}: {name}: outer_diameter must be positive, got {outer!r}")
-        if not 0 <= inner < outer:
-            raise RigError(f"{where}: {name}: inner_diameter = {inner!r} m must be >= 0 and below the "
-                           f"outer_diameter = {outer!r} m")
-        end = z1
-    if abs(end - length) > STATION_TOLERANCE:
-        raise RigError(f"{where}: the shaft sections end at z = {end:g} m, the shaft at {length:g} m")
 
 
 # ----- what the rig builds -----------------------------------------------------------------
