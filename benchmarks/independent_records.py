@@ -79,7 +79,8 @@ def run_diagnoses(names, answers, workers, verbose=False, json_dir=None):
     right = 0
     for name in names:
         started = time.perf_counter()
-        log = (lambda line: print(f"    | {line}", flush=True)) if verbose else None
+        log = (lambda line, t0=started: print(f"    | {time.perf_counter() - t0:6.1f} s  {line}", flush=True)) \
+            if verbose else None
         result = diagnose(read_record(DATA / f"{name}.toml"), workers=workers, log=log).to_json()
         if json_dir is not None:
             (json_dir / f"{name}.json").write_text(json.dumps(result, indent=1, default=str))

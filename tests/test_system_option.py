@@ -61,7 +61,9 @@ def compare_error(record: Path, out: Path, *options) -> float:
     return json.loads(out.read_text())["error"]
 
 
-def test_compare_with_the_native_system_gives_the_python_error(tmp_path, native_ssp, friction_record, used_fmus):
+def test_compare_with_the_native_system_gives_the_python_error(tmp_path, native_ssp, friction_record, used_fmus,
+                                                               monkeypatch):
+    monkeypatch.setenv("ROTORDROP_FMUS", "python")    # the all-Python drop, not the default native one
     python = compare_error(friction_record, tmp_path / "python.json")
     native = compare_error(friction_record, tmp_path / "native.json", "--system", str(native_ssp))
     assert native == pytest.approx(python, rel=1e-3)
@@ -71,6 +73,22 @@ def test_compare_with_the_native_system_gives_the_python_error(tmp_path, native_
     for kind in ("backup_bearing", "amb"):
         assert native_run[kind][0].startswith(NATIVE_TOOL), native_run
     assert not native_run["amb"][1].exists()   # the extracted SSP lived as long as the command
+
+
+def test_a_drop_runs_with_the_native_bearings_and_ambs_by_default(tmp_path, friction_record, used_fmus,
+                                                                  monkeypatch):
+    """Without --system the drop uses the native bearing and AMB FMUs (built once, cached)
+    with the Python rotor; ROTORDROP_FMUS=python asks for the Python ones.  Same physics:
+    the errors agree as the native system's do."""
+    native = compare_error(friction_record, tmp_path / "native.json")
+    monkeypatch.setenv("ROTORDROP_FMUS", "python")
+    python = compare_error(friction_record, tmp_path / "python.json")
+    assert native == pytest.approx(python, rel=1e-3)
+    native_run, python_run = used_fmus
+    for kind in ("backup_bearing", "amb"):
+        assert native_run[kind][0].startswith(NATIVE_TOOL), native_run
+        assert not python_run[kind][0].startswith(NATIVE_TOOL), python_run
+    assert not native_run["rotor"][0].startswith(NATIVE_TOOL)   # there is no native rotor
 
 
 def recorded_evaluators(monkeypatch, module, stop: bool = False) -> list[Evaluator]:

@@ -31,7 +31,7 @@ from ..model_file import ModelSpec
 from ..records.drop_record import DropRecord
 from ..rig import Scenario
 from .assembly import PLANES, drop_system
-from .fmu_cache import ensure_fmus
+from .fmu_cache import drop_fmus
 from .measurement import result_to_record
 
 # s: the adaptive master's longest step in a drop.  In persistent contact the contact
@@ -98,7 +98,7 @@ def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, m
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
     if system is None:
-        system = drop_system(model, fmu_paths or ensure_fmus(rig.rotor_geometry()), scenario, fmu_overrides,
+        system = drop_system(model, fmu_paths or drop_fmus(rig.rotor_geometry()), scenario, fmu_overrides,
                              coupling)
     started = time.perf_counter()
     update, close = _progress_bar(system.stop_time, progress)

@@ -5,6 +5,13 @@ The backup-bearing and AMB FMUs depend on the sources only: ``fmus/<source hash>
 The rotor FMU also carries the rig's geometry (``resources/rotor_geometry.json``,
 fmus/rotor/geometry.py), so it is keyed by source hash and geometry hash:
 ``fmus/<source hash>/rotor-<geometry hash>/rotor.fmu``.
+
+A drop runs by default with the *native* (C) backup-bearing and AMB FMUs
+(``fmus/<source hash>/native/``, built once with gcc for this machine) and the Python rotor
+(``drop_fmus``): the native ones are the same physics to round-off (7e-14 of the peak
+force over a rub, tests/test_native_*.py) and make a drop 2.2x faster, because the
+bearings cost the most per step.  Where they cannot be built (no gcc) the Python ones
+serve, with one warning; ``ROTORDROP_FMUS=python`` asks for the Python ones.
 """
 from __future__ import annotations
 
@@ -12,11 +19,13 @@ import hashlib
 import os
 import shutil
 import tempfile
+import warnings
 from pathlib import Path
 
 import pythonfmu
 
 from fmus.build import FMU_SOURCES, PACKAGE_DIR, build_fmus
+from fmus.native.build import NATIVE_KINDS, NativeBuildError, build_native_fmu
 from fmus.rotor.geometry import REFERENCE_GEOMETRY, RotorGeometry
 
 RIG_INDEPENDENT_KINDS = tuple(kind for kind in FMU_SOURCES if kind != "rotor")
@@ -28,7 +37,8 @@ def cache_root() -> Path:
 
 def source_hash() -> str:
     digest = hashlib.sha256(pythonfmu.__version__.encode())
-    for path in sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c")]):   # the C loader too
+    for path in sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c"),   # the C loader and
+                        *PACKAGE_DIR.rglob("*.h")]):                            # native sources too
         digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -45,14 +55,49 @@ def ensure_fmus(rotor_geometry: RotorGeometry | None = None) -> dict[str, Path]:
     return {kind: paths[kind] for kind in FMU_SOURCES}
 
 
-def _ensure(folder: Path, kinds: tuple[str, ...], options: dict) -> dict[str, Path]:
+_NATIVE_UNAVAILABLE: list[str] = []   # why the native FMUs cannot be built here, once known
+
+
+def ensure_native_fmus() -> dict[str, Path] | None:
+    """Paths of the native backup_bearing.fmu and amb.fmu (linux64) built from the current
+    sources, or None when they cannot be built on this machine (warned once)."""
+    if _NATIVE_UNAVAILABLE:
+        return None
+    try:
+        return _ensure(cache_root() / "fmus" / source_hash() / "native", NATIVE_KINDS, {}, _build_native)
+    except NativeBuildError as err:
+        _NATIVE_UNAVAILABLE.append(str(err))
+        warnings.warn(f"native FMUs unavailable, the Python ones serve (slower): {err}", RuntimeWarning)
+        return None
+
+
+def drop_fmus(rotor_geometry: RotorGeometry | None = None) -> dict[str, Path]:
+    """The FMUs a drop runs with by default: the Python rotor carrying ``rotor_geometry``
+    and the native bearing and AMB where they can be built (``ROTORDROP_FMUS=python``: the
+    Python ones)."""
+    paths = ensure_fmus(rotor_geometry)
+    if os.environ.get("ROTORDROP_FMUS", "native") != "python":
+        paths.update(ensure_native_fmus() or {})
+    return paths
+
+
+def _build_native(folder: Path, kinds: tuple[str, ...]) -> None:
+    for kind in kinds:
+        build_native_fmu(kind, folder / f"{kind}.fmu", ["linux64"])
+
+
+def _build_python(folder: Path, kinds: tuple[str, ...], **options) -> None:
+    build_fmus(folder, kinds=kinds, **options)
+
+
+def _ensure(folder: Path, kinds: tuple[str, ...], options: dict, build=_build_python) -> dict[str, Path]:
     paths = {kind: folder / f"{kind}.fmu" for kind in kinds}
     if all(p.is_file() for p in paths.values()):
         return paths
     folder.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".building_", dir=folder.parent))
     try:
-        build_fmus(staging, kinds=kinds, **options)
+        build(staging, kinds, **options)
         try:
             os.replace(staging, folder)   # atomic: a concurrent builder may have won
         except OSError:
