@@ -77,29 +77,31 @@ class ShaftSection:
     def z_centre(self) -> float:
         return (self.z_start + self.z_end) / 2.0
 
+    # the section's properties are the FE section's (fmus.rotor.fe.SectionSpec): one formula each
     @property
     def area(self) -> float:
-        """Cross-section area pi (do^2 - di^2) / 4, m^2."""
-        return math.pi * (self.outer_diameter ** 2 - self.inner_diameter ** 2) / 4.0
+        """Cross-section area, m^2."""
+        return self.spec().area
 
     @property
     def second_moment(self) -> float:
-        """Area moment of inertia pi (do^4 - di^4) / 64, m^4."""
-        return math.pi * (self.outer_diameter ** 4 - self.inner_diameter ** 4) / 64.0
+        """Area moment of inertia, m^4."""
+        return self.spec().second_moment
 
     @property
     def mass(self) -> float:
-        return self.material.rho * self.area * self.length
+        """kg."""
+        return self.spec().mass
 
     @property
     def polar_inertia(self) -> float:
-        """m (do^2 + di^2) / 8, kg m^2."""
-        return self.mass * (self.outer_diameter ** 2 + self.inner_diameter ** 2) / 8.0
+        """Spin inertia, kg m^2."""
+        return self.spec().polar_inertia
 
     @property
     def diametral_inertia(self) -> float:
-        """About its own centre of mass: m (L^2/12 + (do^2 + di^2)/16), kg m^2."""
-        return self.mass * (self.length ** 2 / 12.0 + (self.outer_diameter ** 2 + self.inner_diameter ** 2) / 16.0)
+        """About its own centre of mass, kg m^2."""
+        return self.spec().diametral_inertia
 
     def spec(self) -> SectionSpec:
         m = self.material
