@@ -15,7 +15,10 @@ its own runtime into the FMU.  Two things are done on top of it:
 * pythonfmu's Python runtime, which its builder packs as ``resources/pythonfmu``, is
   renamed ``resources/rotordrop_pythonfmu_<version>`` and our faces import it under that
   name (``fmus/_packed_runtime.py`` says which), so they work beside Python FMUs built
-  with other pythonfmu versions and do not hand those our ``pythonfmu`` (fmi_face.py).
+  with other pythonfmu versions and do not hand those our ``pythonfmu`` (fmi_face.py);
+* physics plugins (``physics_plugins``: files of ``fmus.physics_terms`` terms) are packed
+  into ``resources/physics_plugins`` of the FMUs whose bodies they act on; the face reads
+  them at instantiation and adds their parameters.
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ import pythonfmu
 from pythonfmu.builder import FmuBuilder
 
 from .loader import RUNTIME_NAME, compile_loader_or_warn
+from .physics_terms import KIND_LOCATIONS, RESOURCE_FOLDER, load_term_file
 from .units import BASE_UNITS
 
 PACKAGE_DIR = Path(__file__).resolve().parent
@@ -51,17 +55,25 @@ def face_class(kind: str):
     return getattr(module, class_name)
 
 
-def build_fmus(out_dir: str | Path, loader: bool = True) -> dict[str, Path]:
+def build_fmus(out_dir: str | Path, loader: bool = True, physics_plugins=()) -> dict[str, Path]:
     """Write rotor.fmu, backup_bearing.fmu and amb.fmu into out_dir; return their paths.
-    ``loader``: make the linux64 binary our loader (compiled once for the three FMUs)."""
+    ``loader``: make the linux64 binary our loader (compiled once for the three FMUs);
+    ``physics_plugins``: physics files packed into the FMUs their terms act on."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="rotordrop_loader_") as tmp:
         loader_binary = compile_loader_or_warn(tmp) if loader else None
-        return {kind: build_fmu(kind, out_dir / f"{kind}.fmu", loader_binary) for kind in FMU_SOURCES}
+        return {kind: build_fmu(kind, out_dir / f"{kind}.fmu", loader_binary, plugins_for(kind, physics_plugins))
+                for kind in FMU_SOURCES}
 
 
-def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None) -> Path:
+def plugins_for(kind: str, physics_plugins) -> list[Path]:
+    """The physics files with a term acting on a body of FMU ``kind``."""
+    locations = KIND_LOCATIONS.get(kind, ())
+    return [Path(f) for f in physics_plugins if any(t.acts_on in locations for t in load_term_file(f))]
+
+
+def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None, physics_plugins=()) -> Path:
     script, module_name, _ = FMU_SOURCES[kind]
     with tempfile.TemporaryDirectory(prefix="rotordrop_build_") as tmp:
         tmp = Path(tmp)
@@ -70,16 +82,24 @@ def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None) -
         package_copy = tmp / "fmus"
         shutil.copytree(PACKAGE_DIR, package_copy,
                         ignore=shutil.ignore_patterns("__pycache__", "*.pyc", "build.py", "loader", "native"))
-        built = Path(FmuBuilder.build_FMU(packed_script, dest=tmp / "out.fmu", project_files=[package_copy],
+        project_files = [package_copy]
+        if physics_plugins:
+            plugin_folder = tmp / RESOURCE_FOLDER
+            plugin_folder.mkdir()
+            for index, plugin in enumerate(physics_plugins):   # numbered: two files may share a name
+                shutil.copy2(plugin, plugin_folder / f"plugin_{index:02d}_{Path(plugin).name}")
+            project_files.append(plugin_folder)
+        built = Path(FmuBuilder.build_FMU(packed_script, dest=tmp / "out.fmu", project_files=project_files,
                                           canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                                           canHandleVariableCommunicationStepSize=True))
         partial = destination.with_suffix(".fmu.partial")
-        _rewrite_with_complete_description(built, partial, face_class(kind), loader_binary)
+        _rewrite_with_complete_description(built, partial, face_class(kind), loader_binary, tmp)
         os.replace(partial, destination)  # never leave a half-written FMU behind
     return destination
 
 
-def _rewrite_with_complete_description(source: Path, target: Path, face, loader_binary: Path | None = None) -> None:
+def _rewrite_with_complete_description(source: Path, target: Path, face, loader_binary: Path | None = None,
+                                       resources: Path | None = None) -> None:
     with zipfile.ZipFile(source) as zin, zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zout:
         linux_binary = f"binaries/linux64/{face.model_name}.so"
         zout.writestr("resources/fmus/_packed_runtime.py",
@@ -89,7 +109,7 @@ def _rewrite_with_complete_description(source: Path, target: Path, face, loader_
             if item.filename.startswith("resources/pythonfmu/"):
                 item.filename = f"resources/{PRIVATE_RUNTIME}/" + item.filename[len("resources/pythonfmu/"):]
             if item.filename == "modelDescription.xml":
-                data = complete_model_description(data, face)
+                data = complete_model_description(data, face, resources)
             if item.filename == linux_binary and loader_binary is not None:
                 # pythonfmu's library moves aside; the loader takes its name and loads it
                 runtime = zipfile.ZipInfo(f"binaries/linux64/{RUNTIME_NAME}", item.date_time)
@@ -99,10 +119,12 @@ def _rewrite_with_complete_description(source: Path, target: Path, face, loader_
             zout.writestr(item, data)
 
 
-def complete_model_description(xml_bytes: bytes, face) -> bytes:
-    """Add units, UnitDefinitions, output dependencies and the default experiment."""
+def complete_model_description(xml_bytes: bytes, face, resources: Path | None = None) -> bytes:
+    """Add units, UnitDefinitions, output dependencies and the default experiment
+    (``resources``: the folder the FMU's resources were packed from, for its plugins)."""
     root = ElementTree.fromstring(xml_bytes)
-    ports = {p.name: p for p in face(instance_name="describe").ports}
+    kwargs = {"resources": str(resources)} if resources is not None else {}
+    ports = {p.name: p for p in face(instance_name="describe", **kwargs).ports}
     variables = root.find("ModelVariables")
     index_of = {}
     used_units = set()
@@ -125,8 +147,9 @@ def _insert_unit_definitions(root, units):
     definitions = ElementTree.Element("UnitDefinitions")
     for unit in units:
         element = ElementTree.SubElement(definitions, "Unit", name=unit)
-        exponents = BASE_UNITS[unit]
-        ElementTree.SubElement(element, "BaseUnit", {k: str(v) for k, v in exponents.items()})
+        exponents = BASE_UNITS.get(unit)   # None: a plugin's unit with a non-integer exponent (N/m1.5)
+        if exponents is not None:
+            ElementTree.SubElement(element, "BaseUnit", {k: str(v) for k, v in exponents.items()})
     # FMI 2.0 element order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, ...
     position = list(root).index(root.find("CoSimulation")) + 1
     root.insert(position, definitions)

@@ -8,14 +8,19 @@ An effect ``in_baseline`` is on in a rig's baseline model (the flexible rotor); 
 switches it off by name like any other.  The physical signature of each
 is described in docs/effects.md.  User-defined effects register here too
 (``register_effect``), so diagnosis and calibration consider them without any change to
-this module.
+this module.  An effect that brings physics no FMU parameter can express names its physics
+files (``physics``, fmus/physics_terms.py): they are packed into the FMUs it runs with, and
+its ``fmu_parameters`` set the terms' parameters ``<term>.<parameter>``.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
+
+from fmus.physics_terms import PhysicsTermError, load_term_file
 
 from .errors import InputError
 
@@ -52,6 +57,10 @@ class Effect:
     kind: str = "parametric"    # "parametric", "structural" or "measurement"
     measure: Callable[[dict, object], None] | None = field(default=None, compare=False)
     in_baseline: bool = False   # on in a rig's baseline model
+    physics: tuple = ()         # physics files (fmus.physics_terms) packed into its FMUs, absolute paths
+
+    def __post_init__(self):
+        object.__setattr__(self, "physics", tuple(str(Path(p).resolve()) for p in self.physics))
 
     def parameter(self, name: str) -> EffectParameter:
         for p in self.parameters:
@@ -82,7 +91,13 @@ CATALOG: dict[str, Effect] = {}
 
 
 def register_effect(effect: Effect) -> Effect:
-    """Add an effect to the catalog (user-defined effects included)."""
+    """Add an effect to the catalog (user-defined effects included); its physics files must
+    load (their terms are checked here, not first inside an FMU)."""
+    for path in effect.physics:
+        try:
+            load_term_file(path)
+        except (OSError, PhysicsTermError, SyntaxError) as err:
+            raise EffectError(f"effect {effect.name!r}: physics file {path}: {err}") from None
     if effect.name in CATALOG and CATALOG[effect.name] != effect:
         raise EffectError(f"an effect named {effect.name!r} is already registered")
     CATALOG[effect.name] = effect

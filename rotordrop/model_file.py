@@ -94,6 +94,11 @@ class ModelSpec:
         baseline = {e.name for e, _ in on}
         return on + [(get_effect(n), v) for n, v in self.effects.items() if n not in baseline]
 
+    def physics_files(self) -> tuple[str, ...]:
+        """The physics plugin files of the effects that are on (docs/effects.md), each once,
+        sorted: what the FMUs must carry to run this model."""
+        return tuple(sorted({f for effect, _ in self.effects_on() for f in effect.physics}))
+
     def with_parameters(self, overrides: dict) -> "ModelSpec":
         merged = dict(self.parameters)
         merged.update({k: float(v) for k, v in overrides.items()})

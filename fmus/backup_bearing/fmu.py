@@ -5,6 +5,7 @@ this class only maps ports to it.
 """
 from fmus.backup_bearing.model import BackupBearing, BackupBearingParameters, JournalPrediction
 from fmus.fmi_face import PortedSlave
+from fmus.physics_terms import bind, packed_terms, term_ports
 
 PARAMETERS = {  # name: (unit, description)
     "clearance": ("m", "radial clearance R_airgap between journal and inner-race bore"),
@@ -39,6 +40,11 @@ class BackupBearingFmu(PortedSlave):
         for name, (unit, text) in PARAMETERS.items():
             self.add_parameter(name, getattr(defaults, name), unit, text)
         self.add_parameter("relative_tolerance", 1e-4, "1", "relative tolerance of the internal stiff integrator")
+        # physics plugins packed into resources/physics_plugins (fmus.build): <term>.<parameter>
+        self.physics_terms = packed_terms(getattr(self, "resources", None), "backup_bearing")
+        for port, parameter in term_ports(self.physics_terms):
+            self.add_parameter(port, parameter.off, parameter.unit,
+                               f"physics plugin: {parameter.description or parameter.name} (off = {parameter.off:g})")
         self.add_input("journal.x", "m", "journal centre x at the bearing plane, at the step start")
         self.add_input("journal.y", "m", "journal centre y at the bearing plane, at the step start")
         self.add_input("journal.vx", "m/s", "journal centre velocity x at the step start")
@@ -71,7 +77,7 @@ class BackupBearingFmu(PortedSlave):
     def build_model(self):
         values = self.parameter_values()
         params = BackupBearingParameters(**{n: values[n] for n in PARAMETERS})
-        return BackupBearing(params, rtol=values["relative_tolerance"])
+        return BackupBearing(params, rtol=values["relative_tolerance"], terms=bind(self.physics_terms, values))
 
     def _prediction(self) -> JournalPrediction:
         v = self.values

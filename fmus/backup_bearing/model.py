@@ -25,6 +25,7 @@ import numpy as np
 
 from ..motion import PlanarMotion
 from ..stiff_integrator import IntegrationStats, integrate
+from . import terms as bearing_terms
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (physics.md)
 RACE_DRAG_SPIN_SCALE = 0.1   # rad/s, regularisation of the race's Coulomb drag
@@ -104,17 +105,21 @@ class StepResult:
 class BackupBearing:
     """One backup bearing.  ``state`` holds [x_b, y_b, vx_b, vy_b, x_m, y_m, vx_m, vy_m,
     omega_b] (m, m/s, rad/s); ``next_internal_step`` (s) is the error control's proposal
-    and is part of the state for exact save/restore."""
+    and is part of the state for exact save/restore.  ``terms``: physics plugins
+    (``fmus.physics_terms.BoundTerm``, only those switched on) acting on the journal, the
+    race or the mount; with none, the physics is exactly the plain one."""
     params: BackupBearingParameters = field(default_factory=BackupBearingParameters)
     rtol: float = DEFAULT_RTOL
     state: np.ndarray = None
     next_internal_step: float = 1e-5
     stats: IntegrationStats = field(default_factory=IntegrationStats)
+    terms: tuple = ()
 
     def __post_init__(self):
         if self.state is None:
             self.state = self.equilibrium_state()
         self._prepare()
+        self._terms = bearing_terms.by_location(self.terms)   # location -> bound terms
 
     # ----- set-up -----------------------------------------------------------------------
     def _prepare(self):
@@ -176,7 +181,15 @@ class BackupBearing:
     # ----- physics ----------------------------------------------------------------------
     def contact(self, state: np.ndarray, journal_x, journal_y, journal_vx, journal_vy,
                 spin) -> ContactState:
-        """Contact force law of physics.md section 3 (normal) and 4 (contact_friction)."""
+        """Contact force law of physics.md section 3 (normal) and 4 (contact_friction), plus
+        the journal terms of physics plugins (in force_x, force_y; not in normal_force,
+        so friction sees the plain normal force only)."""
+        if self._terms["journal"]:
+            return bearing_terms.with_journal_terms(self, state, journal_x, journal_y, journal_vx, journal_vy, spin)
+        return self.plain_contact(state, journal_x, journal_y, journal_vx, journal_vy, spin)
+
+    def plain_contact(self, state: np.ndarray, journal_x, journal_y, journal_vx, journal_vy,
+                      spin) -> ContactState:
         p = self.params
         dx, dy = journal_x - state[XB], journal_y - state[YB]
         distance = math.hypot(dx, dy)
@@ -207,6 +220,9 @@ class BackupBearing:
         my = p.mount_stiffness * (y[YM] - p.anchor_y) + p.mount_damping * y[VYM]
         drag = (p.inner_race_drag_torque * math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
                 + p.inner_race_viscous_drag * y[WB])
+        if self._terms["race"] or self._terms["mount"]:   # plugin forces from ground on race, mount
+            (rx, ry), (gx, gy) = bearing_terms.body_forces(self, y)
+            race_fx, race_fy, mx, my = race_fx + rx, race_fy + ry, mx - gx, my - gy
         return [y[VXB], y[VYB], (race_fx - bx) / p.inner_mass, (race_fy - by) / p.inner_mass - p.gravity,
                 y[VXM], y[VYM], (bx - mx) / p.mount_mass, (by - my) / p.mount_mass - p.gravity,
                 (race_torque - drag) / p.inner_race_inertia]
@@ -271,6 +287,8 @@ class BackupBearing:
         drag_slope = (p.inner_race_drag_torque / RACE_DRAG_SPIN_SCALE
                       * (1.0 - math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE) ** 2) + p.inner_race_viscous_drag)
         jac[WB, WB] = -drag_slope / p.inner_race_inertia
+        if self.terms:
+            bearing_terms.add_term_jacobian(self, jac, y, prediction)
         contact_block = self._contact_jacobian(y, prediction.spin)
         if contact_block is None:
             return jac

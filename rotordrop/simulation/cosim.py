@@ -25,7 +25,7 @@ from ..model_file import ModelSpec
 from ..records.drop_record import DropRecord
 from ..rig import Scenario
 from .assembly import PLANES, drop_system
-from .fmu_cache import ensure_fmus
+from .fmu_cache import ensure_fmus, require_physics
 from .measurement import result_to_record
 
 PROBES = {
@@ -84,7 +84,10 @@ def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, m
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
     if system is None:
-        system = drop_system(model, fmu_paths or ensure_fmus(), scenario, fmu_overrides, coupling)
+        physics = model.physics_files()   # physics plugins: FMUs that carry them (docs/effects.md)
+        if fmu_paths and physics:
+            require_physics(fmu_paths, physics)
+        system = drop_system(model, fmu_paths or ensure_fmus(physics), scenario, fmu_overrides, coupling)
     started = time.perf_counter()
     update, close = _progress_bar(system.stop_time, progress)
     # the matrices here are tiny: BLAS threads only add synchronisation, and on a busy

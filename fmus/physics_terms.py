@@ -1,0 +1,196 @@
+"""Physics plugins: a user's force law that an FMU's physics class calls (docs/effects.md,
+"Adding physics: plugins").
+
+A physics file is a plain Python file that imports nothing but this module, numpy and
+the standard library (it is packed into the FMUs' resources, where no ``rotordrop``
+exists) and lists its terms in a module-level ``PHYSICS_TERMS``::
+
+    from fmus.physics_terms import PhysicsTerm, TermParameter
+
+    def hertz(state, params):                    # force on the journal, N
+        if state.penetration <= 0.0:
+            return 0.0, 0.0
+        f = params["k_h"] * state.penetration ** 1.5
+        return -f * state.nx, -f * state.ny
+
+    PHYSICS_TERMS = [PhysicsTerm("hertz", "journal", (TermParameter("k_h", "N/m1.5", 0.0, "..."),), hertz)]
+
+Where a term acts (``acts_on``), and what ``state`` then holds:
+
+* ``journal``: a force between journal and inner race, ``force`` returns the force on the
+  journal (the race gets the opposite); ``JournalState`` (journal minus race position and
+  velocity, the unit vector n from race to journal, penetration = distance - clearance
+  (negative: a gap) and its rate, the spins, clearance and radii);
+* ``race``, ``mount``: a force from ground on the inner race or on the mount;
+  ``BodyState`` (position relative to the housing anchor, velocity).
+
+A term's parameters become FMU parameters ``<term>.<parameter>`` whose start value is
+``off``, the value at which the term must exert no force; a term whose parameters are all
+off is not evaluated at all, so a model with the term off runs exactly the plain physics.
+``force(state, params)`` takes no time: the bearing's integrator is autonomous (a step's
+inputs live in its state), so a law must depend on the state and parameters only.
+Forces on a rotor node and torques on the spin are not available yet (the rotor FMU
+propagates a linear system over a step; see docs/effects.md).
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+RESOURCE_FOLDER = "physics_plugins"   # inside an FMU's resources
+KIND_LOCATIONS = {"backup_bearing": ("journal", "race", "mount")}   # FMU kind -> where its terms act
+LOCATIONS = tuple(loc for locs in KIND_LOCATIONS.values() for loc in locs)
+POSITION_STEP = 1e-9   # m: finite-difference step of a term's Jacobian column (penetrations ~1e-5 m)
+VELOCITY_STEP = 1e-6   # m/s
+
+
+class PhysicsTermError(ValueError):
+    """A physics file or term is malformed."""
+
+
+@dataclass(frozen=True)
+class TermParameter:
+    name: str
+    unit: str          # one of fmus/units.py's units, or a new one there
+    off: float         # the value at which the term exerts no force (the FMU's start value)
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class PhysicsTerm:
+    name: str
+    acts_on: str                          # "journal", "race" or "mount"
+    parameters: tuple[TermParameter, ...]
+    force: Callable                       # force(state, params) -> (fx, fy), N
+    description: str = ""
+
+    def __post_init__(self):
+        if not self.name.isidentifier():
+            raise PhysicsTermError(f"physics term name {self.name!r} must be an identifier")
+        if self.acts_on not in LOCATIONS:
+            raise PhysicsTermError(f"physics term {self.name}: acts_on {self.acts_on!r} is not one of "
+                                   f"{', '.join(LOCATIONS)}")
+
+    def port(self, parameter: str) -> str:
+        """The FMU parameter of one of the term's parameters."""
+        return f"{self.name}.{parameter}"
+
+
+class JournalState:
+    """The journal relative to the inner race, as a journal term sees it."""
+    __slots__ = ("dx", "dy", "dvx", "dvy", "distance", "nx", "ny", "penetration", "penetration_rate",
+                 "spin", "race_spin", "clearance", "journal_radius", "bore_radius")
+
+    def __init__(self, dx, dy, dvx, dvy, spin, race_spin, clearance, journal_radius, bore_radius):
+        self.dx, self.dy, self.dvx, self.dvy = dx, dy, dvx, dvy
+        self.distance = math.hypot(dx, dy)
+        d = self.distance if self.distance > 0.0 else 1.0
+        self.nx, self.ny = dx / d, dy / d                       # unit vector race -> journal
+        self.penetration = self.distance - clearance            # m; negative: a gap
+        self.penetration_rate = dvx * self.nx + dvy * self.ny   # m/s
+        self.spin, self.race_spin = spin, race_spin             # rad/s
+        self.clearance, self.journal_radius, self.bore_radius = clearance, journal_radius, bore_radius
+
+
+class BodyState:
+    """The inner race or the mount, as a race or mount term sees it (relative to the anchor)."""
+    __slots__ = ("x", "y", "vx", "vy")
+
+    def __init__(self, x, y, vx, vy):
+        self.x, self.y, self.vx, self.vy = x, y, vx, vy
+
+
+@dataclass(frozen=True)
+class BoundTerm:
+    """A term with its parameter values, as a physics object evaluates it."""
+    term: PhysicsTerm
+    params: dict
+
+    def force(self, state) -> tuple[float, float]:
+        fx, fy = self.term.force(state, self.params)
+        return float(fx), float(fy)
+
+
+def load_term_file(path: str | Path) -> tuple[PhysicsTerm, ...]:
+    """The terms of one physics file, loaded from the file itself (no ``sys.path`` entry, a
+    module name made from its path and content, so two FMUs never share or shadow it)."""
+    path = Path(path)
+    source = path.read_bytes()
+    name = "rotordrop_physics_" + hashlib.sha256(str(path.resolve()).encode() + source).hexdigest()[:16]
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise PhysicsTermError(f"{path}: not a Python file")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    terms = tuple(getattr(module, "PHYSICS_TERMS", ()))
+    if not terms or not all(isinstance(t, PhysicsTerm) for t in terms):
+        raise PhysicsTermError(f"{path}: a physics file lists its PhysicsTerm objects in PHYSICS_TERMS")
+    return terms
+
+
+def load_terms(paths) -> tuple[PhysicsTerm, ...]:
+    """The terms of several physics files; two terms of one name are an error."""
+    terms, seen = [], set()
+    for path in paths:
+        for term in load_term_file(path):
+            if term.name in seen:
+                raise PhysicsTermError(f"{path}: a physics term named {term.name!r} is already loaded")
+            seen.add(term.name)
+            terms.append(term)
+    return tuple(terms)
+
+
+def packed_terms(resources, kind: str) -> tuple[PhysicsTerm, ...]:
+    """The terms packed into an FMU's resources folder that act on FMU ``kind``'s bodies."""
+    if not resources:
+        return ()
+    folder = Path(resources) / RESOURCE_FOLDER
+    files = sorted(folder.glob("*.py")) if folder.is_dir() else []
+    return tuple(t for t in load_terms(files) if t.acts_on in KIND_LOCATIONS.get(kind, ()))
+
+
+def term_ports(terms) -> list[tuple[str, TermParameter]]:
+    return [(term.port(p.name), p) for term in terms for p in term.parameters]
+
+
+def bind(terms, values: dict) -> tuple[BoundTerm, ...]:
+    """The terms with their values from ``values`` ({"<term>.<parameter>": value}, missing
+    ones off), leaving out every term whose parameters are all off."""
+    bound = []
+    for term in terms:
+        params = {p.name: float(values.get(term.port(p.name), p.off)) for p in term.parameters}
+        if any(params[p.name] != p.off for p in term.parameters):
+            bound.append(BoundTerm(term, params))
+    return tuple(bound)
+
+
+def split_values(values: dict) -> tuple[dict, dict]:
+    """(plain parameters, term parameters "<term>.<parameter>") of one component's values."""
+    plain = {k: v for k, v in values.items() if "." not in k}
+    return plain, {k: v for k, v in values.items() if "." in k}
+
+
+def total_force(bound, state) -> tuple[float, float]:
+    fx = fy = 0.0
+    for term in bound:
+        tx, ty = term.force(state)
+        fx, fy = fx + tx, fy + ty
+    return fx, fy
+
+
+def force_gradient(function, point) -> list[tuple[float, float]]:
+    """Forward-difference columns d(fx, fy)/d(point[i]) of ``function(*point)`` for a
+    point (x, y, vx, vy): a term's Jacobian column for the bearing's stiff integrator (a
+    W-method, second order with any Jacobian; this one keeps a stiff law stable)."""
+    base = function(*point)
+    columns = []
+    for i, step in enumerate((POSITION_STEP, POSITION_STEP, VELOCITY_STEP, VELOCITY_STEP)):
+        moved = list(point)
+        moved[i] += step
+        fx, fy = function(*moved)
+        columns.append(((fx - base[0]) / step, (fy - base[1]) / step))
+    return columns
