@@ -23,8 +23,8 @@ and ``store.json`` (the sweep's hash and whether it completed).
 A run id hashes everything that determines the run: its own settings, noise flag and
 seed, and what every run of the sweep shares (``shared_digest``): the base model's
 content (its rig file's values, effects and parameters), the shared scenario values, the
-sources of the effects it may use (built-in catalog and plugin files) and the FMUs'
-build hash.  A re-run of the same sweep skips every run already in the store; a sweep
+sources of the effects it may use (built-in catalog, plugin files and the physics files
+they pack into the FMUs) and the FMUs' build hash.  A re-run of the same sweep skips every run already in the store; a sweep
 whose runs differ in any of these (another ``t_end``, a calibrated model, rebuilt FMUs)
 is refused by a store that another one made.
 """
@@ -115,7 +115,8 @@ def shared_digest(model: ModelSpec, shared: dict, effect_names) -> str:
     """Hash of what every run of a sweep has in common and that its result depends on:
     the base model's content (the rig file's values with the model's parameters applied,
     rotor, effects), the shared scenario values, the source of every effect the runs may
-    use (``effect_names``) and of every plugin file loaded, and the FMUs' build hash."""
+    use (``effect_names``), of every plugin file loaded and of the physics plugin files those
+    effects pack into the FMUs, and the FMUs' build hash."""
     effects = sorted(set(effect_names) | set(model.effects))
     content = {
         "model": model_to_dict(replace(model, name="")),
@@ -123,6 +124,8 @@ def shared_digest(model: ModelSpec, shared: dict, effect_names) -> str:
         "shared": shared,
         "effect_sources": {name: _source_digest(CATALOG[name].fmu_parameters) for name in effects if name in CATALOG},
         "plugins": [hashlib.sha256(Path(p).read_bytes()).hexdigest() for p in loaded_plugins()],
+        "physics": {name: [hashlib.sha256(Path(f).read_bytes()).hexdigest() for f in CATALOG[name].physics]
+                    for name in effects if name in CATALOG and CATALOG[name].physics},
         "fmus": source_hash(),
     }
     return hashlib.sha256(json.dumps(content, sort_keys=True, default=str).encode()).hexdigest()[:16]

@@ -1,6 +1,8 @@
 """rotordrop build-fmus --out DIR: write rotor.fmu, backup_bearing.fmu, amb.fmu and the
 system's SSP (drop.ssp) into DIR.  With --native the bearing and AMB FMUs are compiled C
-(fmus/native), for hosts without Python; the rotor stays the Python FMU."""
+(fmus/native), for hosts without Python; the rotor stays the Python FMU.  With --plugin,
+the physics files of the effects the plugin files register are packed into the FMUs their
+terms act on (docs/effects.md); the native FMUs cannot run them, so --native refuses."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -10,8 +12,11 @@ from fmus.build import build_fmus
 from fmus.native.build import NativeBuildError, build_mixed_fmus
 from orchestrator.ssp import write_ssp
 
+from ..effects import CATALOG
+from ..errors import InputError
 from ..model_file import ModelSpec
 from ..simulation.assembly import drop_system
+from .common import add_plugin_option, load_plugins
 
 
 def add_parser(sub):
@@ -20,12 +25,18 @@ def add_parser(sub):
     p.add_argument("--rig", default="reference", help="rig whose values the SSP's parameters take")
     p.add_argument("--native", action="store_true",
                    help="compiled C backup_bearing.fmu and amb.fmu (no Python needed to run them); Python rotor.fmu")
+    add_plugin_option(p)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     out = Path(args.out)
-    paths = _build_native(out) if args.native else build_fmus(out)
+    load_plugins(args)
+    physics = {f: name for name, effect in CATALOG.items() for f in effect.physics}
+    if args.native and physics:
+        raise InputError(f"build-fmus --native: the native (C) FMUs cannot run Python physics plugins "
+                         f"(effects {', '.join(sorted(set(physics.values())))}); build the Python FMUs instead")
+    paths = _build_native(out) if args.native else build_fmus(out, physics_plugins=sorted(physics))
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     model = replace(ModelSpec(), rig=args.rig)
