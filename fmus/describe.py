@@ -24,6 +24,10 @@ Conventions shared by the three FMUs:
 - An output named `gap` is a contact indicator (m, negative in contact); one named
   `next_event_time` is an instant where the FMU's equations jump (a step should end there).
 - Outputs marked *feedthrough* depend directly on the listed inputs (ModelStructure).
+- Physics plugins (docs/effects.md, "Adding physics: plugins") add parameters
+  `<term>.<parameter>` to the FMU they are packed into (today: backup_bearing.fmu), with
+  the term's unit and its off value as start (e.g. `hertz.k_h`, N/m1.5, start 0, from
+  examples/hertz_contact_physics.py); the tables below are the FMUs without plugins.
 """
 
 

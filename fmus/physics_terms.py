@@ -37,6 +37,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import math
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -117,7 +118,7 @@ class BoundTerm:
 
 def load_term_file(path: str | Path) -> tuple[PhysicsTerm, ...]:
     """The terms of one physics file, loaded from the file itself (no ``sys.path`` entry, a
-    module name made from its path and content, so two FMUs never share or shadow it)."""
+    module name made from its path and content, so two FMUs never shadow each other's)."""
     path = Path(path)
     source = path.read_bytes()
     name = "rotordrop_physics_" + hashlib.sha256(str(path.resolve()).encode() + source).hexdigest()[:16]
@@ -125,7 +126,12 @@ def load_term_file(path: str | Path) -> tuple[PhysicsTerm, ...]:
     if spec is None or spec.loader is None:
         raise PhysicsTermError(f"{path}: not a Python file")
     module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    sys.modules[name] = module   # a unique name (path and content): dataclasses and pickling find it
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
     terms = tuple(getattr(module, "PHYSICS_TERMS", ()))
     if not terms or not all(isinstance(t, PhysicsTerm) for t in terms):
         raise PhysicsTermError(f"{path}: a physics file lists its PhysicsTerm objects in PHYSICS_TERMS")
