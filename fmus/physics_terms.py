@@ -22,15 +22,21 @@ Where a term acts (``acts_on``), and what ``state`` then holds:
   velocity, the unit vector n from race to journal, penetration = distance - clearance
   (negative: a gap) and its rate, the spins, clearance and radii);
 * ``race``, ``mount``: a force from ground on the inner race or on the mount;
-  ``BodyState`` (position relative to the housing anchor, velocity).
+  ``BodyState`` (position relative to the housing anchor, velocity);
+* ``rotor_node``: a force from ground on the rotor node at axial position ``z`` (m, a node
+  is added to the FE mesh there when the term is on), ``force`` returns (fx, fy) or
+  (fx, fy, torque on the spin); ``BodyState`` of the node plus ``spin``, ``angle``;
+* ``spin_torque``: a torque on the rotor spin after t_fail, ``force`` returns the torque
+  (N m); ``BodyState`` of nothing (zeros) plus ``spin``, ``angle``.
 
 A term's parameters become FMU parameters ``<term>.<parameter>`` whose start value is
 ``off``, the value at which the term must exert no force; a term whose parameters are all
 off is not evaluated at all, so a model with the term off runs exactly the plain physics.
 ``force(state, params)`` takes no time: the bearing's integrator is autonomous (a step's
 inputs live in its state), so a law must depend on the state and parameters only.
-Forces on a rotor node and torques on the spin are not available yet (the rotor FMU
-propagates a linear system over a step; see docs/effects.md).
+Inside the rotor FMU a node force is evaluated at every RK4 stage with the spin at its
+step mean; a torque is evaluated at the step start and held over the step (the spin
+changes by ~1e-5 of itself in a millisecond), see fmus/rotor/terms.py.
 """
 from __future__ import annotations
 
@@ -43,7 +49,8 @@ from pathlib import Path
 from typing import Callable
 
 RESOURCE_FOLDER = "physics_plugins"   # inside an FMU's resources
-KIND_LOCATIONS = {"backup_bearing": ("journal", "race", "mount")}   # FMU kind -> where its terms act
+KIND_LOCATIONS = {"backup_bearing": ("journal", "race", "mount"),    # FMU kind -> where its terms act
+                  "rotor": ("rotor_node", "spin_torque")}
 LOCATIONS = tuple(loc for locs in KIND_LOCATIONS.values() for loc in locs)
 POSITION_STEP = 1e-9   # m: finite-difference step of a term's Jacobian column (penetrations ~1e-5 m)
 VELOCITY_STEP = 1e-6   # m/s
@@ -64,10 +71,11 @@ class TermParameter:
 @dataclass(frozen=True)
 class PhysicsTerm:
     name: str
-    acts_on: str                          # "journal", "race" or "mount"
+    acts_on: str                          # "journal", "race", "mount", "rotor_node", "spin_torque"
     parameters: tuple[TermParameter, ...]
-    force: Callable                       # force(state, params) -> (fx, fy), N
+    force: Callable                       # force(state, params) -> (fx, fy), N (see above)
     description: str = ""
+    z: float | None = None                # rotor_node: axial position of the node, m
 
     def __post_init__(self):
         if not self.name.isidentifier():
@@ -75,6 +83,8 @@ class PhysicsTerm:
         if self.acts_on not in LOCATIONS:
             raise PhysicsTermError(f"physics term {self.name}: acts_on {self.acts_on!r} is not one of "
                                    f"{', '.join(LOCATIONS)}")
+        if (self.acts_on == "rotor_node") != (self.z is not None):
+            raise PhysicsTermError(f"physics term {self.name}: a rotor_node term, and only one, gives z (m)")
 
     def port(self, parameter: str) -> str:
         """The FMU parameter of one of the term's parameters."""
@@ -98,11 +108,12 @@ class JournalState:
 
 
 class BodyState:
-    """The inner race or the mount, as a race or mount term sees it (relative to the anchor)."""
-    __slots__ = ("x", "y", "vx", "vy")
+    """The inner race, the mount (relative to the anchor) or a rotor node, as a term sees
+    it; ``spin`` and ``angle`` (rad/s, rad) are the rotor's, for rotor terms."""
+    __slots__ = ("x", "y", "vx", "vy", "spin", "angle")
 
-    def __init__(self, x, y, vx, vy):
-        self.x, self.y, self.vx, self.vy = x, y, vx, vy
+    def __init__(self, x, y, vx, vy, spin=0.0, angle=0.0):
+        self.x, self.y, self.vx, self.vy, self.spin, self.angle = x, y, vx, vy, spin, angle
 
 
 @dataclass(frozen=True)
@@ -114,6 +125,13 @@ class BoundTerm:
     def force(self, state) -> tuple[float, float]:
         fx, fy = self.term.force(state, self.params)
         return float(fx), float(fy)
+
+    def load(self, state) -> tuple[float, float, float]:
+        """(fx, fy, torque) of a rotor term: a node force with an optional torque, or a torque."""
+        value = self.term.force(state, self.params)
+        if self.term.acts_on == "spin_torque":
+            return 0.0, 0.0, float(value)
+        return float(value[0]), float(value[1]), float(value[2]) if len(value) > 2 else 0.0
 
 
 def load_term_file(path: str | Path) -> tuple[PhysicsTerm, ...]:
@@ -156,7 +174,12 @@ def packed_terms(resources, kind: str) -> tuple[PhysicsTerm, ...]:
         return ()
     folder = Path(resources) / RESOURCE_FOLDER
     files = sorted(folder.glob("*.py")) if folder.is_dir() else []
-    return tuple(t for t in load_terms(files) if t.acts_on in KIND_LOCATIONS.get(kind, ()))
+    return terms_of(load_terms(files), kind)
+
+
+def terms_of(terms, kind: str) -> tuple[PhysicsTerm, ...]:
+    """The terms that act on a body of FMU ``kind``."""
+    return tuple(t for t in terms if t.acts_on in KIND_LOCATIONS.get(kind, ()))
 
 
 def term_ports(terms) -> list[tuple[str, TermParameter]]:
@@ -174,10 +197,11 @@ def bind(terms, values: dict) -> tuple[BoundTerm, ...]:
     return tuple(bound)
 
 
-def split_values(values: dict) -> tuple[dict, dict]:
-    """(plain parameters, term parameters "<term>.<parameter>") of one component's values."""
-    plain = {k: v for k, v in values.items() if "." not in k}
-    return plain, {k: v for k, v in values.items() if "." in k}
+def split_values(values: dict, terms) -> tuple[dict, dict]:
+    """(the other parameters, the terms' parameters "<term>.<parameter>") of one
+    component's values."""
+    ports = {port for port, _ in term_ports(terms)}
+    return ({k: v for k, v in values.items() if k not in ports}, {k: v for k, v in values.items() if k in ports})
 
 
 def total_force(bound, state) -> tuple[float, float]:

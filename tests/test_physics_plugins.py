@@ -126,6 +126,33 @@ def test_co_simulation_with_the_term_agrees_with_the_monolithic_reference(hertz,
     assert deviation(cosim, reference) < 0.005 * CLEARANCE          # ... and both simulations agree on it
 
 
+def test_a_seal_rub_on_a_rotor_node_agrees_with_the_monolithic_reference_and_brakes_the_spin(private_fmu_cache):
+    """examples/seal_rub.py: a force on the flywheel node with a friction torque, in the
+    rotor FMU (RK4 stages, torque held over a step) and in the monolithic reference."""
+    plugins.load_plugin(EXAMPLES / "seal_rub.py")
+    try:
+        model = ModelSpec().with_effect("seal_rub", {"k_s": 2e6, "c_s": 2.2e-4, "mu_s": 0.2})
+        options = MonolithicOptions(rtol=1e-9)
+        reference, plain = (simulate_monolithic(m, SHORT_DROP, options=options) for m in (model, ModelSpec()))
+        cosim = simulate(model, SHORT_DROP)
+        seal_fmus = ensure_fmus(model.physics_files())
+        with zipfile.ZipFile(seal_fmus["rotor"]) as fmu:
+            assert b'name="seal.k_s"' in fmu.read("modelDescription.xml")
+        off = simulate(scenario=SHORT_DROP, fmu_paths=seal_fmus)     # the term at its off values
+        plain_cosim = simulate(scenario=SHORT_DROP)
+        assert np.array_equal(off.positions["A"][1], plain_cosim.positions["A"][1])
+        assert np.array_equal(off.speed, plain_cosim.speed)
+    finally:
+        CATALOG.pop("seal_rub", None)
+        plugins._PLUGINS.remove(str((EXAMPLES / "seal_rub.py").resolve()))
+    after = reference.t >= SHORT_DROP.t_fail
+    effect = max(np.max(np.abs(reference.positions[p][i][after] - plain.positions[p][i][after])) for p in "AB" for i in (0, 1))
+    deviation = max(np.max(np.abs(cosim.positions[p][i][after] - reference.positions[p][i][after])) for p in "AB" for i in (0, 1))
+    assert effect > 50e-6 and deviation < 0.005 * CLEARANCE, (effect, deviation)
+    assert reference.speed[-1] < plain.speed[-1] - 0.5              # the rub's torque brakes the spin
+    assert cosim.speed[-1] == pytest.approx(reference.speed[-1], abs=0.05)
+
+
 def test_the_term_off_gives_the_plain_run_bit_for_bit(hertz_fmus, fmu_paths):
     off = {"bearing_A": {"hertz.k_h": 0.0}, "bearing_B": {"hertz.k_h": 0.0}}
     with_plugin = simulate(scenario=SHORT_DROP, fmu_paths=hertz_fmus, fmu_overrides=off)

@@ -5,6 +5,7 @@ Up to ``DISK_SLOTS`` rigid disks are parameters ``disk_<k>.z/.mass/.Ip/.Id``; a 
 with zero mass and inertia is unused.
 """
 from fmus.fmi_face import PortedSlave
+from fmus.physics_terms import bind, packed_terms, term_ports
 from fmus.rotor.fe import DiskSpec
 from fmus.rotor.model import STATIONS, RotorModel, RotorParameters
 
@@ -58,6 +59,11 @@ class RotorFmu(PortedSlave):
             self.add_parameter(f"disk_{k + 1}.mass", mass, "kg", f"mass of rigid disk {k + 1} (0: slot unused)")
             self.add_parameter(f"disk_{k + 1}.Ip", ip, "kg.m2", f"polar moment of inertia of disk {k + 1}")
             self.add_parameter(f"disk_{k + 1}.Id", id_, "kg.m2", f"diametral moment of inertia of disk {k + 1}")
+        # physics plugins packed into resources/physics_plugins (fmus.build): <term>.<parameter>
+        self.physics_terms = packed_terms(getattr(self, "resources", None), "rotor")
+        for port, parameter in term_ports(self.physics_terms):
+            self.add_parameter(port, parameter.off, parameter.unit,
+                               f"physics plugin: {parameter.description or parameter.name} (off = {parameter.off:g})")
         for station in ("bearing_A", "bearing_B"):
             self.add_input(f"{station}.force_x", "N", f"force on the rotor at {station}, x, held over the step")
             self.add_input(f"{station}.force_y", "N", f"force on the rotor at {station}, y, held over the step")
@@ -92,7 +98,7 @@ class RotorFmu(PortedSlave):
                                  bearing_z=(v["bearing_A.z"], v["bearing_B.z"]),
                                  amb_z=(v["amb_A.z"], v["amb_B.z"]),
                                  sensor_z=(v["sensor_A.z"], v["sensor_B.z"]))
-        return RotorModel(params)
+        return RotorModel(params, terms=bind(self.physics_terms, v))
 
     def compute(self, t, h):
         model, v = self.model, self.values

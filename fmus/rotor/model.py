@@ -27,6 +27,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from scipy.linalg import eigh, expm
 
+from . import terms as rotor_terms
 from .fe import RotorFE, build_rotor_fe
 
 STATIONS = ("bearing_A", "bearing_B", "amb_A", "amb_B")  # force inputs, in this order
@@ -78,10 +79,13 @@ class StationMotion:
 
 
 class RotorModel:
-    """The rotor: state [eta, eta', Omega, phi], station forces in, station motion out."""
+    """The rotor: state [eta, eta', Omega, phi], station forces in, station motion out.
+    ``terms``: physics plugins on a rotor node or the spin (``fmus.physics_terms.BoundTerm``,
+    only those switched on; fmus/rotor/terms.py); with none, the physics is the plain one."""
 
-    def __init__(self, params: RotorParameters):
+    def __init__(self, params: RotorParameters, terms: tuple = ()):
         self.params = params
+        self.terms = tuple(terms)
         self.fe = self._build_fe()
         self._build_reduced_model()
         self.station_forces = np.zeros(2 * len(STATIONS))   # N, held over a step
@@ -92,6 +96,7 @@ class RotorModel:
     def _build_fe(self) -> RotorFE:
         p = self.params
         stations = list(p.bearing_z) + list(p.amb_z) + list(p.sensor_z) + [p.load_z] + [d.z for d in p.disks]
+        stations += rotor_terms.node_positions(self.terms)   # none without plugin terms: the plain mesh
         return build_rotor_fe(p.length, p.diameter, p.E, p.nu, p.rho, p.damping_beta,
                               p.disks, stations, p.max_element_length)
 
@@ -135,6 +140,7 @@ class RotorModel:
         compliance = self._station_shapes @ inv_mass @ self._station_shapes.T
         self.effective_mass = 1.0 / np.diag(compliance)
         self._substep = self._stable_substep()
+        self._terms = rotor_terms.prepare(self, inv_mass) if self.terms else []
 
     def _centre_of_mass(self) -> float:
         p = self.params
@@ -197,6 +203,11 @@ class RotorModel:
     def _acceleration(self, t, eta, eta_dot, spin, angle):
         forcing = self._held_forcing()
         spin_acc = self._spin_acceleration(t, spin)
+        if self._terms:
+            term_forcing, term_torque = rotor_terms.forcing(self, eta, eta_dot, spin, angle)
+            forcing = forcing + term_forcing
+            if t >= self.params.t_fail:
+                spin_acc += term_torque / self.fe.polar_inertia
         if self.params.unbalance:
             forcing = forcing + self._load_term @ self._unbalance_force(spin, spin_acc, angle)
         eta_acc = self._stiffness_term @ eta + (self._damping_term + spin * self._gyroscopic_term) @ eta_dot + forcing
@@ -208,13 +219,16 @@ class RotorModel:
         eta_acc, spin_acc = self._acceleration(t, y[:n], y[n:2 * n], y[2 * n], y[2 * n + 1])
         return np.concatenate([y[n:2 * n], eta_acc, (spin_acc, y[2 * n])])
 
-    def _spin_over(self, t, h):
-        """Exact spin and angle after h under the held torques (a linear scalar ODE), and
-        the mean spin and spin acceleration over the step."""
+    def _spin_over(self, t, h, extra_torque=0.0):
+        """Exact spin and angle after h under the held torques (a linear scalar ODE;
+        ``extra_torque``: the plugin terms', N m), and the mean spin and spin acceleration
+        over the step."""
         p, spin0 = self.params, self.spin
         if t < p.t_fail:
             return spin0, self.spin_angle + spin0 * h, spin0, 0.0
         torque, inertia, drag = self.station_torques.sum(), self.fe.polar_inertia, p.windage
+        if extra_torque:
+            torque += extra_torque
         if drag > 0.0:
             rate = drag / inertia
             final = torque / drag
@@ -255,12 +269,15 @@ class RotorModel:
             self.step(t_fail, t + h - t_fail)
             return
         n = self.n_coordinates
-        spin1, angle1, mean_spin, spin_acc = self._spin_over(t, h)
+        extra_torque = rotor_terms.held_torque(self, t) if self._terms else 0.0
+        spin1, angle1, mean_spin, spin_acc = self._spin_over(t, h, extra_torque)
         a = self._linear_system(mean_spin, spin_acc)
         z = np.concatenate([self.state[:2 * n], [1.0, math.cos(self.spin_angle + self.params.unbalance_phase),
                                                  math.sin(self.spin_angle + self.params.unbalance_phase)]])
         n_sub = max(1, math.ceil(h / self._substep - 1e-9))
-        if n_sub <= RK4_SUBSTEP_LIMIT:
+        if self._terms:              # nonlinear plugin forces: RK4 with them at every stage
+            z = rotor_terms.rk4(self, a, z, h, mean_spin, self.spin_angle)
+        elif n_sub <= RK4_SUBSTEP_LIMIT:
             dt = h / n_sub
             for _ in range(n_sub):   # classical RK4 on the linear system
                 k1 = a @ z

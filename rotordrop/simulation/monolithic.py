@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 from fmus.amb.model import Amb, AmbParameters
 from fmus.backup_bearing.model import N_PHYSICAL, BackupBearing, BackupBearingParameters
-from fmus.physics_terms import bind, load_terms, split_values
+from fmus.physics_terms import bind, load_terms, split_values, terms_of
 from fmus.rotor.fe import DiskSpec
 from fmus.rotor.model import RotorModel, RotorParameters
 from ..model_file import ModelSpec
@@ -47,13 +47,16 @@ def build_models(model: ModelSpec, scenario: Scenario, overrides: dict | None = 
         if m > 0 or ip > 0 or id_ > 0:
             disks.append(DiskSpec(z, m, ip, id_))
     stations = {f"{s}_z": (rotor_values.pop(f"{s}_A.z"), rotor_values.pop(f"{s}_B.z")) for s in ("bearing", "amb", "sensor")}
-    rotor_values["flexible"] = rotor_values["flexible"] >= 0.5
-    rotor = RotorModel(RotorParameters(**rotor_values, disks=tuple(disks), **stations))
     terms = load_terms(model.physics_files())   # the physics plugins, as the FMUs would load them
+    rotor_terms, bearing_terms = terms_of(terms, "rotor"), terms_of(terms, "backup_bearing")
+    rotor_values, rotor_term_values = split_values(rotor_values, rotor_terms)
+    rotor_values["flexible"] = rotor_values["flexible"] >= 0.5
+    rotor = RotorModel(RotorParameters(**rotor_values, disks=tuple(disks), **stations),
+                       terms=bind(rotor_terms, rotor_term_values))
     bearings = []
     for p in PLANES:
-        plain, term_values = split_values(roles[f"bearing_{p}"])
-        bearings.append(BackupBearing(BackupBearingParameters(**plain), terms=bind(terms, term_values)))
+        plain, term_values = split_values(roles[f"bearing_{p}"], bearing_terms)
+        bearings.append(BackupBearing(BackupBearingParameters(**plain), terms=bind(bearing_terms, term_values)))
     ambs = [Amb(AmbParameters(**roles[f"amb_{p}"])) for p in PLANES]
     return rotor, bearings, ambs
 
