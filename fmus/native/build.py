@@ -109,11 +109,12 @@ def build_native_fmus(out_dir: str | Path) -> dict[str, Path]:
     return {kind: build_native_fmu(kind, out_dir / f"{kind}.fmu", platforms) for kind in NATIVE_KINDS}
 
 
-def build_mixed_fmus(out_dir: str | Path) -> dict[str, Path]:
+def build_mixed_fmus(out_dir: str | Path, rotor_plugins=()) -> dict[str, Path]:
     """The mixed drop system's FMUs in out_dir: native backup_bearing.fmu and amb.fmu, and
-    the Python rotor.fmu (fmus.build, with its C loader where it can be compiled)."""
+    the Python rotor.fmu (fmus.build, with its C loader where it can be compiled), carrying
+    ``rotor_plugins`` (physics files of rotor terms: the native FMUs run none)."""
     out_dir = Path(out_dir)
     paths = build_native_fmus(out_dir)
     with tempfile.TemporaryDirectory(prefix="rotordrop_loader_") as tmp:
-        paths["rotor"] = build_fmu("rotor", out_dir / "rotor.fmu", compile_loader_or_warn(tmp))
+        paths["rotor"] = build_fmu("rotor", out_dir / "rotor.fmu", compile_loader_or_warn(tmp), rotor_plugins)
     return {kind: paths[kind] for kind in ("rotor", *NATIVE_KINDS)}

@@ -2,13 +2,14 @@
 system's SSP (drop.ssp) into DIR.  With --native the bearing and AMB FMUs are compiled C
 (fmus/native), for hosts without Python; the rotor stays the Python FMU.  With --plugin,
 the physics files of the effects the plugin files register are packed into the FMUs their
-terms act on (docs/effects.md); the native FMUs cannot run them, so --native refuses."""
+terms act on (docs/effects.md); the native bearing cannot run them, so --native refuses
+bearing terms (rotor terms go into the Python rotor.fmu as usual)."""
 from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
 
-from fmus.build import build_fmus
+from fmus.build import build_fmus, plugins_for
 from fmus.native.build import NativeBuildError, build_mixed_fmus
 from orchestrator.ssp import write_ssp
 
@@ -33,10 +34,12 @@ def run(args) -> int:
     out = Path(args.out)
     load_plugins(args)
     physics = {f: name for name, effect in CATALOG.items() for f in effect.physics}
-    if args.native and physics:
-        raise InputError(f"build-fmus --native: the native (C) FMUs cannot run Python physics plugins "
-                         f"(effects {', '.join(sorted(set(physics.values())))}); build the Python FMUs instead")
-    paths = _build_native(out) if args.native else build_fmus(out, physics_plugins=sorted(physics))
+    native_bodies = sorted({name for f, name in physics.items() if plugins_for("backup_bearing", [f])})
+    if args.native and native_bodies:
+        raise InputError(f"build-fmus --native: the native (C) bearing FMU cannot run Python physics plugins "
+                         f"(effects {', '.join(native_bodies)}); build the Python FMUs instead")
+    paths = _build_native(out, plugins_for("rotor", sorted(physics))) if args.native else \
+        build_fmus(out, physics_plugins=sorted(physics))
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     model = replace(ModelSpec(), rig=args.rig)
@@ -45,8 +48,8 @@ def run(args) -> int:
     return 0
 
 
-def _build_native(out: Path) -> dict:
+def _build_native(out: Path, rotor_plugins) -> dict:
     try:
-        return build_mixed_fmus(out)
+        return build_mixed_fmus(out, rotor_plugins)
     except NativeBuildError as err:
         raise RuntimeError(f"build-fmus --native: {err}") from None
