@@ -8,7 +8,7 @@ hertz_contact_physics.py, packed into the bearing FMUs).
 Magnitude: the rig's k_c = 2e7 N/m gives 200 N at delta = 10 um; k_h = 6.3e9 N/m^1.5 gives
 as much there (k_h = k_c / sqrt(delta); a steel point contact has k_h ~ 2e10).  The
 bounds 1e8..1e12 span a term 60 times weaker to 160 times stronger than the linear
-contact at 10 um (at 1 um, 6 to 2500 times stronger).  The top decade is there because up to
+contact at 10 um (the Hertz law's share grows with sqrt(delta)).  The top decade is there because up to
 k_h ~ 6e10 a recalibrated linear contact_stiffness absorbs the law on 50-100 ms records,
 so the case the linear catalog cannot explain (tests/test_physics_plugins.py, 4e11)
 must lie inside the bounds; typical 3e9 is where a fit starts.
