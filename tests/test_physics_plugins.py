@@ -202,15 +202,15 @@ K_H = 4e11   # N/m^1.5: at 1e10-6e10 a linear contact_stiffness up to x5 absorbs
 
 @pytest.mark.slow
 def test_hertz_data_is_unexplained_without_the_plugin_and_named_and_fitted_with_it(hertz):
-    """Candidates restricted to keep the test cheap (~100 s on two busy cores): without the
-    plugin the only catalog candidate that could absorb a stiffer contact, contact_stiffness
-    (at its x5 bound it leaves 3.5 floor units, the others change nothing on contact
-    stiffness); with it, hertz_contact alone.  One evaluator: the baseline and its floor are
+    """Candidates restricted to keep the test cheap (~55 s on two busy cores; a record of
+    35 ms after t_fail): without the plugin the catalog candidate that absorbs a stiffer
+    contact, contact_stiffness (at its x5 bound it leaves 3.3 floor units; at k_h <= 6e10
+    it explains the record, docs/effects.md); with it, hertz_contact alone.  One evaluator: the baseline and its floor are
     simulated once for both."""
     from rotordrop.fitting.diagnose import EXPLAINED, diagnose
     from rotordrop.fitting.evaluator import Evaluator
     truth = ModelSpec().with_effect("hertz_contact", {"k_h": K_H})
-    record = simulate_record(truth, scenario_for(truth, t_end=0.1), noise=True, seed=3, name="hertz")
+    record = simulate_record(truth, scenario_for(truth, t_end=0.085), noise=True, seed=3, name="hertz")
     evaluator = Evaluator(record)
     without = diagnose(record, effects=[], parameters=("contact_stiffness",), evaluator=evaluator, top=1)
     assert without.unexplained and without.missing_effects == [] and without.recalibrate == []
