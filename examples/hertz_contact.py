@@ -27,5 +27,5 @@ def hertz_parameters(values):
 
 register_effect(Effect(
     "hertz_contact", "Hertzian contact F_n = k_h delta^1.5 between journal and race, beside the linear one",
-    (EffectParameter("k_h", "N/m^1.5", 1e8, 1e12, 0.0, 3e9, scale="log"),),
+    (EffectParameter("k_h", "N/m1.5", 1e8, 1e12, 0.0, 3e9, scale="log"),),
     hertz_parameters, physics=(PHYSICS,)))

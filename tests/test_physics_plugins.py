@@ -183,7 +183,7 @@ def test_the_fmu_build_hash_and_the_sweep_id_follow_the_plugins_content(tmp_path
     from rotordrop.effects import Effect, EffectParameter, register_effect
     physics = tmp_path / "law.py"
     physics.write_bytes(PHYSICS.read_bytes())
-    register_effect(Effect("hertz_copy", "a copy of the Hertz law", (EffectParameter("k_h", "N/m^1.5", 1e8, 1e12, 0.0, 3e9),),
+    register_effect(Effect("hertz_copy", "a copy of the Hertz law", (EffectParameter("k_h", "N/m1.5", 1e8, 1e12, 0.0, 3e9),),
                            lambda v: {"bearing_A": {"hertz.k_h": v["k_h"]}}, physics=(physics,)))
     try:
         model = ModelSpec().with_effect("hertz_copy", {"k_h": 1e10})
