@@ -205,7 +205,10 @@ def test_hertz_data_is_unexplained_without_the_plugin_and_named_and_fitted_with_
     """Candidates restricted to keep the test cheap (~55 s on two busy cores; a record of
     35 ms after t_fail): without the plugin the catalog candidate that absorbs a stiffer
     contact, contact_stiffness (at its x5 bound it leaves 3.3 floor units; at k_h <= 6e10
-    it explains the record, docs/effects.md); with it, hertz_contact alone.  One evaluator: the baseline and its floor are
+    it explains the record, docs/effects.md); with it, hertz_contact alone.  Not what a full
+    diagnosis says without the plugin: it claims amb_negative_stiffness with contact_stiffness
+    at its bound (1.8 floor units, measured once, docs/effects.md); with the plugin the full
+    diagnosis names hertz_contact alone.  One evaluator: the baseline and its floor are
     simulated once for both."""
     from rotordrop.fitting.diagnose import EXPLAINED, diagnose
     from rotordrop.fitting.evaluator import Evaluator
