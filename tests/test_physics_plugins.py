@@ -201,7 +201,7 @@ K_H = 4e11   # N/m^1.5: at 1e10-6e10 a linear contact_stiffness up to x5 absorbs
 
 
 @pytest.mark.slow
-def test_hertz_data_is_unexplained_without_the_plugin_and_named_and_fitted_with_it(hertz):
+def test_hertz_data_is_unexplained_by_contact_stiffness_alone_and_named_and_fitted_with_the_plugin(hertz):
     """Candidates restricted to keep the test cheap (~55 s on two busy cores; a record of
     35 ms after t_fail): without the plugin the catalog candidate that absorbs a stiffer
     contact, contact_stiffness (at its x5 bound it leaves 3.3 floor units; at k_h <= 6e10
