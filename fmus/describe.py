@@ -29,6 +29,10 @@ Conventions shared by the three FMUs:
   written when it is built (`rotordrop build-fmus --rig RIG`; docs/rigs.md).  The
   defaults below are the reference rig's.  The native C FMUs are the bearing and the
   AMB only; there is no native rotor.
+- Physics plugins (docs/effects.md, "Adding physics: plugins") add parameters
+  `<term>.<parameter>` to the FMU they are packed into (today: backup_bearing.fmu), with
+  the term's unit and its off value as start (e.g. `hertz.k_h`, N/m1.5, start 0, from
+  examples/hertz_contact_physics.py); the tables below are the FMUs without plugins.
 """
 
 

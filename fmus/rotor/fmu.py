@@ -7,6 +7,7 @@ read here when the model is built (``fmus.rotor.geometry``).  The tunable scalar
 parameters.
 """
 from fmus.fmi_face import PortedSlave
+from fmus.physics_terms import bind, packed_terms, term_ports
 from fmus.rotor.geometry import geometry_in
 from fmus.rotor.model import STATIONS, RotorModel, RotorParameters
 
@@ -45,6 +46,11 @@ class RotorFmu(PortedSlave):
             self.add_parameter(name, float(getattr(defaults, name)), unit, text)
         for station, z in STATION_Z.items():
             self.add_parameter(f"{station}.z", z, "m", f"axial position of the {station} station")
+        # physics plugins packed into resources/physics_plugins (fmus.build): <term>.<parameter>
+        self.physics_terms = packed_terms(getattr(self, "resources", None), "rotor")
+        for port, parameter in term_ports(self.physics_terms):
+            self.add_parameter(port, parameter.off, parameter.unit,
+                               f"physics plugin: {parameter.description or parameter.name} (off = {parameter.off:g})")
         for station in ("bearing_A", "bearing_B"):
             self.add_input(f"{station}.force_x", "N", f"force on the rotor at {station}, x, held over the step")
             self.add_input(f"{station}.force_y", "N", f"force on the rotor at {station}, y, held over the step")
@@ -77,7 +83,7 @@ class RotorFmu(PortedSlave):
                                  bearing_z=(v["bearing_A.z"], v["bearing_B.z"]),
                                  amb_z=(v["amb_A.z"], v["amb_B.z"]),
                                  sensor_z=(v["sensor_A.z"], v["sensor_B.z"]))
-        return RotorModel(params)
+        return RotorModel(params, terms=bind(self.physics_terms, v))
 
     def compute(self, t, h):
         model, v = self.model, self.values

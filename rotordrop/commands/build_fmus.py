@@ -1,19 +1,25 @@
 """rotordrop build-fmus --out DIR [--rig RIG]: write rotor.fmu (carrying the rig's shaft
 sections and disks, docs/rigs.md), backup_bearing.fmu, amb.fmu and the system's SSP
 (drop.ssp) into DIR.  With --native the bearing and AMB FMUs are compiled C
-(fmus/native), for hosts without Python; the rotor stays the Python FMU."""
+(fmus/native), for hosts without Python; the rotor stays the Python FMU.  With --plugin,
+the physics files of the effects the plugin files register are packed into the FMUs their
+terms act on (docs/effects.md); the native bearing cannot run them, so --native refuses
+bearing terms (rotor terms go into the Python rotor.fmu as usual)."""
 from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
 
-from fmus.build import build_fmus
+from fmus.build import build_fmus, plugins_for
 from fmus.native.build import NativeBuildError, build_mixed_fmus
 from orchestrator.ssp import write_ssp
 
+from ..effects import CATALOG
+from ..errors import InputError
 from ..model_file import ModelSpec
 from ..rig import load_rig
 from ..simulation.assembly import drop_system
+from .common import add_plugin_option, load_plugins
 
 
 def add_parser(sub):
@@ -23,6 +29,7 @@ def add_parser(sub):
                    help="rig (name or TOML file) whose geometry the rotor FMU carries and whose values the SSP's parameters take")
     p.add_argument("--native", action="store_true",
                    help="compiled C backup_bearing.fmu and amb.fmu (no Python needed to run them); Python rotor.fmu")
+    add_plugin_option(p)
     p.set_defaults(run=run)
 
 
@@ -30,7 +37,14 @@ def run(args) -> int:
     out = Path(args.out)
     model = replace(ModelSpec(), rig=args.rig)
     geometry = load_rig(args.rig).rotor_geometry()
-    paths = _build_native(out, geometry) if args.native else build_fmus(out, rotor_geometry=geometry)
+    load_plugins(args)
+    physics = {f: name for name, effect in CATALOG.items() for f in effect.physics}
+    native_bodies = sorted({name for f, name in physics.items() if plugins_for("backup_bearing", [f])})
+    if args.native and native_bodies:
+        raise InputError(f"build-fmus --native: the native (C) bearing FMU cannot run Python physics plugins "
+                         f"(effects {', '.join(native_bodies)}); build the Python FMUs instead")
+    paths = _build_native(out, geometry, plugins_for("rotor", sorted(physics))) if args.native else \
+        build_fmus(out, rotor_geometry=geometry, physics_plugins=sorted(physics))
     for kind, path in paths.items():
         print(f"{kind}: {path}")
     ssp = write_ssp(drop_system(model, paths), out / "drop.ssp")
@@ -38,8 +52,8 @@ def run(args) -> int:
     return 0
 
 
-def _build_native(out: Path, geometry) -> dict:
+def _build_native(out: Path, geometry, rotor_plugins) -> dict:
     try:
-        return build_mixed_fmus(out, geometry)
+        return build_mixed_fmus(out, geometry, rotor_plugins)
     except NativeBuildError as err:
         raise RuntimeError(f"build-fmus --native: {err}") from None

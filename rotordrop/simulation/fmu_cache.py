@@ -1,17 +1,19 @@
 """Built FMUs, cached so that a simulation does not rebuild them every time.  The cache
 folder is ``$ROTORDROP_CACHE`` or ``~/.cache/rotordrop``.
 
-The backup-bearing and AMB FMUs depend on the sources only: ``fmus/<source hash>/common/``.
-The rotor FMU also carries the rig's geometry (``resources/rotor_geometry.json``,
-fmus/rotor/geometry.py), so it is keyed by source hash and geometry hash:
-``fmus/<source hash>/rotor-<geometry hash>/rotor.fmu``.
+The FMUs are keyed by their build hash: the sources' and the physics plugins' packed into
+them (``build_hash``).  The backup-bearing and AMB FMUs depend on nothing else:
+``fmus/<build hash>/common/``.  The rotor FMU also carries the rig's geometry
+(``resources/rotor_geometry.json``, fmus/rotor/geometry.py), so it is keyed by the
+geometry's hash too: ``fmus/<build hash>/rotor-<geometry hash>/rotor.fmu``.
 
 A drop runs by default with the *native* (C) backup-bearing and AMB FMUs
 (``fmus/<source hash>/native/``, built once with gcc for this machine) and the Python rotor
 (``drop_fmus``): the native ones are the same physics to round-off (7e-14 of the peak
 force over a rub, tests/test_native_*.py) and make a drop 2.2x faster, because the
-bearings cost the most per step.  Where they cannot be built (no gcc) the Python ones
-serve, with one warning; ``ROTORDROP_FMUS=python`` asks for the Python ones.
+bearings cost the most per step.  An FMU kind that a model's physics plugin acts on stays
+the Python one (C runs no Python terms).  Where the native ones cannot be built (no gcc)
+the Python ones serve, with one warning; ``ROTORDROP_FMUS=python`` asks for them.
 """
 from __future__ import annotations
 
@@ -20,13 +22,19 @@ import os
 import shutil
 import tempfile
 import warnings
+import zipfile
+from functools import lru_cache
 from pathlib import Path
+from xml.etree import ElementTree
 
 import pythonfmu
 
-from fmus.build import FMU_SOURCES, PACKAGE_DIR, build_fmus
+from fmus.build import FMU_SOURCES, PACKAGE_DIR, build_fmus, plugins_for
 from fmus.native.build import NATIVE_KINDS, NativeBuildError, build_native_fmu
+from fmus.physics_terms import KIND_LOCATIONS, load_terms
 from fmus.rotor.geometry import REFERENCE_GEOMETRY, RotorGeometry
+
+from ..errors import InputError
 
 RIG_INDEPENDENT_KINDS = tuple(kind for kind in FMU_SOURCES if kind != "rotor")
 
@@ -44,14 +52,27 @@ def source_hash() -> str:
     return digest.hexdigest()[:16]
 
 
-def ensure_fmus(rotor_geometry: RotorGeometry | None = None) -> dict[str, Path]:
+def build_hash(physics_plugins=()) -> str:
+    """The FMUs' build hash: their sources' and, with physics plugins, each plugin file's
+    content (in order: the order the FMU loads them in)."""
+    if not physics_plugins:
+        return source_hash()
+    digest = hashlib.sha256(source_hash().encode())
+    for plugin in physics_plugins:
+        digest.update(b"\0plugin\0" + Path(plugin).read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def ensure_fmus(rotor_geometry: RotorGeometry | None = None, physics_plugins=()) -> dict[str, Path]:
     """Paths of rotor.fmu (carrying ``rotor_geometry``, a rig's ``Rig.rotor_geometry()``;
     default the reference rig's), backup_bearing.fmu and amb.fmu built from the current
-    sources."""
+    sources, with the physics files ``physics_plugins`` packed in (fmus.build)."""
     geometry = rotor_geometry or REFERENCE_GEOMETRY
-    folder = cache_root() / "fmus" / source_hash()
-    paths = _ensure(folder / "common", RIG_INDEPENDENT_KINDS, {})
-    paths.update(_ensure(folder / f"rotor-{geometry.digest()}", ("rotor",), {"rotor_geometry": geometry}))
+    physics_plugins = tuple(str(Path(p).resolve()) for p in physics_plugins)
+    folder = cache_root() / "fmus" / build_hash(physics_plugins)
+    options = {"physics_plugins": physics_plugins}
+    paths = _ensure(folder / "common", RIG_INDEPENDENT_KINDS, options)
+    paths.update(_ensure(folder / f"rotor-{geometry.digest()}", ("rotor",), {**options, "rotor_geometry": geometry}))
     return {kind: paths[kind] for kind in FMU_SOURCES}
 
 
@@ -71,13 +92,14 @@ def ensure_native_fmus() -> dict[str, Path] | None:
         return None
 
 
-def drop_fmus(rotor_geometry: RotorGeometry | None = None) -> dict[str, Path]:
-    """The FMUs a drop runs with by default: the Python rotor carrying ``rotor_geometry``
-    and the native bearing and AMB where they can be built (``ROTORDROP_FMUS=python``: the
-    Python ones)."""
-    paths = ensure_fmus(rotor_geometry)
+def drop_fmus(rotor_geometry: RotorGeometry | None = None, physics_plugins=()) -> dict[str, Path]:
+    """The FMUs a drop runs with by default: the Python rotor carrying ``rotor_geometry``,
+    and the native bearing and AMB where they can be built and no physics plugin acts on
+    them (``ROTORDROP_FMUS=python``: the Python ones)."""
+    paths = ensure_fmus(rotor_geometry, physics_plugins)
     if os.environ.get("ROTORDROP_FMUS", "native") != "python":
-        paths.update(ensure_native_fmus() or {})
+        native = ensure_native_fmus() or {}
+        paths.update({kind: path for kind, path in native.items() if not plugins_for(kind, physics_plugins)})
     return paths
 
 
@@ -106,3 +128,26 @@ def _ensure(folder: Path, kinds: tuple[str, ...], options: dict, build=_build_py
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return paths
+
+
+@lru_cache(maxsize=64)
+def _parameters_of(path: str, mtime: float) -> frozenset:
+    with zipfile.ZipFile(path) as fmu:
+        root = ElementTree.fromstring(fmu.read("modelDescription.xml"))
+    return frozenset(v.get("name") for v in root.iter("ScalarVariable") if v.get("causality") == "parameter")
+
+
+def require_physics(fmu_paths: dict, physics_plugins) -> None:
+    """Refuse (InputError) FMUs that lack a physics plugin's parameters the model sets:
+    the compiled C FMUs (fmus/native) cannot run Python terms, nor can FMUs built without
+    the plugin (``rotordrop build-fmus --plugin`` packs them)."""
+    for term in load_terms(physics_plugins):
+        kind = next(k for k, locations in KIND_LOCATIONS.items() if term.acts_on in locations)
+        path = Path(fmu_paths[kind])
+        have = _parameters_of(str(path), path.stat().st_mtime)
+        missing = [term.port(p.name) for p in term.parameters if term.port(p.name) not in have]
+        if missing:
+            raise InputError(f"{path}: the model's physics plugin term {term.name!r} needs FMU parameters "
+                             f"{', '.join(missing)} that this {kind} FMU lacks; a native (C) FMU cannot run "
+                             f"Python physics plugins: use the Python FMUs (no --system) or FMUs built with "
+                             f"'rotordrop build-fmus --plugin'")
