@@ -43,7 +43,7 @@ def hertz():
 
 @pytest.fixture(scope="module")
 def hertz_fmus(hertz, private_fmu_cache):
-    return ensure_fmus([PHYSICS])
+    return ensure_fmus(physics_plugins=[PHYSICS])
 
 
 def hertz_bearing(k_h):
@@ -135,11 +135,11 @@ def test_a_seal_rub_on_a_rotor_node_agrees_with_the_monolithic_reference_and_bra
         options = MonolithicOptions(rtol=1e-9)
         reference, plain = (simulate_monolithic(m, SHORT_DROP, options=options) for m in (model, ModelSpec()))
         cosim = simulate(model, SHORT_DROP)
-        seal_fmus = ensure_fmus(model.physics_files())
+        seal_fmus = ensure_fmus(physics_plugins=model.physics_files())
         with zipfile.ZipFile(seal_fmus["rotor"]) as fmu:
             assert b'name="seal.k_s"' in fmu.read("modelDescription.xml")
         off = simulate(scenario=SHORT_DROP, fmu_paths=seal_fmus)     # the term at its off values
-        plain_cosim = simulate(scenario=SHORT_DROP)
+        plain_cosim = simulate(scenario=SHORT_DROP, fmu_paths=ensure_fmus())   # all-Python, as seal_fmus
         assert np.array_equal(off.positions["A"][1], plain_cosim.positions["A"][1])
         assert np.array_equal(off.speed, plain_cosim.speed)
     finally:

@@ -9,7 +9,7 @@ geometry's hash too: ``fmus/<build hash>/rotor-<geometry hash>/rotor.fmu``.
 
 A drop runs by default with the *native* (C) backup-bearing and AMB FMUs
 (``fmus/<source hash>/native/``, built once with gcc for this machine) and the Python rotor
-(``drop_fmus``): the native ones are the same physics to round-off (7e-14 of the peak
+(``default_fmus``): the native ones are the same physics to round-off (7e-14 of the peak
 force over a rub, tests/test_native_*.py) and make a drop 2.2x faster, because the
 bearings cost the most per step.  An FMU kind that a model's physics plugin acts on stays
 the Python one (C runs no Python terms).  Where the native ones cannot be built (no gcc)
@@ -92,7 +92,7 @@ def ensure_native_fmus() -> dict[str, Path] | None:
         return None
 
 
-def drop_fmus(rotor_geometry: RotorGeometry | None = None, physics_plugins=()) -> dict[str, Path]:
+def default_fmus(rotor_geometry: RotorGeometry | None = None, physics_plugins=()) -> dict[str, Path]:
     """The FMUs a drop runs with by default: the Python rotor carrying ``rotor_geometry``,
     and the native bearing and AMB where they can be built and no physics plugin acts on
     them (``ROTORDROP_FMUS=python``: the Python ones)."""
