@@ -57,6 +57,40 @@ def test_scan_of_a_rig_parameter_spans_x0_2_to_x5():
     assert ratios[0] == pytest.approx(0.2) and ratios[-1] == pytest.approx(5.0)
 
 
+# ----- parameters pinned at a bound are not claimed (diagnose: at_bound) -------------------
+def test_a_rig_parameter_at_its_x5_bound_is_pinned_and_one_inside_is_not():
+    stiffness = parameter_candidate(BASE, "contact_stiffness")
+    nominal = BASE.load_rig().parameter("contact_stiffness")
+    at_bound = stiffness.coordinates[0].to_z({"contact_stiffness": 5.0 * nominal})
+    inside = stiffness.coordinates[0].to_z({"contact_stiffness": 3.0 * nominal})
+    assert stiffness.pinned(at_bound) == ["contact_stiffness.contact_stiffness"]
+    assert stiffness.pinned(inside) == []
+    assert stiffness.pinned([-1.0]) != []          # the x0.2 bound too
+
+
+def test_an_effect_at_its_off_bound_is_off_not_pinned():
+    friction = effect_candidate(BASE, "contact_friction")
+    assert friction.pinned(friction.coordinates[0].to_z({"mu": 0.0})) == []      # off: nothing to claim
+    assert friction.pinned(friction.coordinates[0].to_z({"mu": 0.6})) == ["contact_friction.mu"]
+    assert friction.pinned(friction.coordinates[0].to_z({"mu": 0.3})) == []
+
+
+def test_a_log_effect_is_pinned_at_its_upper_bound_only():
+    windage = effect_candidate(BASE, "windage")      # lower bound 0: an artificial floor 3 decades down
+    coordinate = windage.coordinates[0]
+    assert windage.pinned(coordinate.to_z({"b_w": 1e-3})) == ["windage.b_w"]
+    assert windage.pinned(coordinate.to_z({"b_w": 1e-8})) == []
+    assert windage.pinned(coordinate.to_z({"b_w": 2e-4})) == []
+
+
+def test_a_magnitude_is_pinned_at_its_upper_bound_whatever_its_angle():
+    unbalance = effect_candidate(BASE, "unbalance")
+    coordinate = unbalance.coordinates[0]
+    for phase in (-3.0, 0.0, 2.0):
+        assert unbalance.pinned(coordinate.to_z({"u": 1e-3, "phase": phase})) == ["unbalance.u"]
+        assert unbalance.pinned(coordinate.to_z({"u": 3e-5, "phase": phase})) == []
+
+
 # ----- intervals on a problem with a known answer ---------------------------------------
 N_RESIDUALS = 400
 TRUE_MU = 0.12

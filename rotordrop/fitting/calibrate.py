@@ -79,6 +79,16 @@ class Candidate:
             z = z[part.size:]
         return out
 
+    def pinned(self, z) -> list[str]:
+        """``candidate.parameter`` names whose fitted z sits at a bound of its plausible
+        range (Coordinate.pinned)."""
+        names, z = [], list(np.asarray(z, float))
+        for part in (self.parts or [self]):
+            for c in part.coordinates:
+                names += [f"{part.name}.{n}" for n, at in zip(c.names, c.pinned(z[:c.size])) if at]
+                z = z[c.size:]
+        return names
+
     def values(self, z) -> dict:
         """Physical parameter values at z (joint: name -> values)."""
         if self.parts:

@@ -18,6 +18,7 @@ SCAN_POINTS = 4              # global scan: points per log-scaled coordinate ...
 SCAN_FRACTIONS = (1 / 12, 1 / 6, 1 / 3, 2 / 3)   # ... fractions of a linear range, per side
 SCAN_ANGLES = 6              # ... angles per magnitude-angle pair
 LOG_DECADES_BELOW = 3.0      # a log parameter whose lower bound is 0 starts 3 decades below typical
+PINNED = 0.01                # a coordinate within this share of its range of a bound is pinned there
 
 
 class CalibrationError(InputError):
@@ -57,6 +58,16 @@ class Coordinate:
         evaluated anyway): log-spaced where the scale is log, both signs where signed."""
         raise NotImplementedError
 
+    def pinned(self, z) -> list[bool]:
+        """Per coordinate: is z at a bound of the parameter's plausible range (within
+        PINNED of it)?  A bound that is the effect's off value does not count (there the
+        effect is simply off); an angle has none."""
+        raise NotImplementedError
+
+
+def _near(value: float, bound: float, span: float) -> bool:
+    return abs(value - bound) <= PINNED * span
+
 
 class LinearCoordinate(Coordinate):
     def __init__(self, p: EffectParameter):
@@ -86,6 +97,12 @@ class LinearCoordinate(Coordinate):
 
     def single_probe(self):
         return self.probe_z()[-1] if self.bounds()[0][0] <= -0.5 <= 0.5 <= self.bounds()[0][1] else self.probe_z()[0]
+
+    def pinned(self, z):
+        if self.p.periodic:
+            return [False]
+        lo, hi = self.bounds()[0]
+        return [(_near(z[0], lo, hi - lo) and not self.one_sided) or _near(z[0], hi, hi - lo)]
 
     def scan_z(self, fractions=None):
         """``fractions`` (default SCAN_FRACTIONS, a factor-2 progression up to 2/3) of the
@@ -126,6 +143,11 @@ class LogCoordinate(Coordinate):
     def single_probe(self):
         return [0.0]
 
+    def pinned(self, z):
+        lo, hi = self.bounds()[0]
+        real_floor = self.p.lower > 0 and self.p.lower != self.p.off   # not the artificial floor, not off
+        return [(_near(z[0], lo, hi - lo) and real_floor) or _near(z[0], hi, hi - lo)]
+
     def scan_z(self):
         """Evenly spaced decades strictly inside the range."""
         lo, hi = self.bounds()[0]
@@ -159,6 +181,10 @@ class PolarCoordinate(Coordinate):
     def probe_z(self):
         return [[1.0, 0.0], [0.0, 1.0]]
 
+    def pinned(self, z):
+        limit = self.bounds()[0][1]
+        return [math.hypot(z[0], z[1]) >= (1.0 - PINNED) * limit, False]   # the magnitude at its upper bound
+
     def scan_z(self):
         """SCAN_ANGLES angles at the typical magnitude and at 4x it."""
         angles = 2 * np.pi * np.arange(SCAN_ANGLES) / SCAN_ANGLES
@@ -188,6 +214,9 @@ class RigCoordinate(Coordinate):
 
     def single_probe(self):
         return [0.5]
+
+    def pinned(self, z):
+        return [abs(z[0]) >= 1.0 - 2 * PINNED]   # at nominal x/÷ ratio: the range is [-1, 1]
 
     def scan_z(self):
         return [[-1.0], [-0.5], [0.5], [1.0]]

@@ -131,6 +131,7 @@ class Diagnosis:
     intervals: dict = field(default_factory=dict)
     ambiguous: list = field(default_factory=list)
     structure: dict = field(default_factory=dict)
+    at_bound: list = field(default_factory=list)     # fitted parameters pinned at a bound: not claimed
 
     def to_json(self) -> dict:
         return {
@@ -147,6 +148,7 @@ class Diagnosis:
             "floor": {"band": self.noise_floor, "parts": self.floor.parts() if self.floor else {},
                       "allowance": {**DEFAULT_ALLOWANCE, **self.model.allowance}},
             "remaining": self.remaining, "intervals": self.intervals, "ambiguous": self.ambiguous,
+            "at_bound": self.at_bound,
             "remaining_structure": self.structure,
         }
 
@@ -324,7 +326,12 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
             floor.effective_count(base_eval.residuals)
         _evidence(ranked, final, count, base_whitened)
         decisive = _decisive(ranked, accepted, final, base_whitened, count)
-    claimed = accepted if explained and decisive else []
+    # a parameter pinned at a bound of its plausible range has not been fitted: the record
+    # asks for more than the effect can give, so it imitates physics that is not there
+    pinned = final.candidate.pinned(final.z) if final is not None and explained else []
+    if pinned:
+        log(f"not claimed: {', '.join(pinned)} at the bound of its range")
+    claimed = accepted if explained and decisive and not pinned else []
     final_model = final.model if claimed else model
     final_floor = final.floor if claimed and final.floor is not None else floor
     final_eval = evaluator.evaluate(final_model)
@@ -336,7 +343,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
         final_model=final_model, final_error=final_eval.error, baseline_whitened=base_whitened,
         final_whitened=final_floor.whitened(final_eval.residuals), steps=steps, simulations=evaluator.simulations,
         wall_time=time.perf_counter() - started, floor=floor, remaining=final_floor.remaining(final_eval.residuals),
-        intervals=intervals, ambiguous=[] if decisive else [r.name for r in ranked[:2]],
+        intervals=intervals, ambiguous=[] if decisive else [r.name for r in ranked[:2]], at_bound=pinned,
         structure=final_floor.structure(final_eval.residuals, residual_groups(final_floor.blocks)))
 
 
