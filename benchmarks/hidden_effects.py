@@ -14,7 +14,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from rotordrop.effects import CATALOG, Effect, EffectParameter, register_effect
 from rotordrop.model_file import ModelSpec
@@ -103,7 +103,7 @@ def values_match(case: Case, top) -> str:
 def run_case(case: Case, t_end: float, workers: int, seed: int) -> dict:
     from rotordrop.fitting.diagnose import diagnose
     record = make_record(case, t_end, seed)
-    model = replace(ModelSpec(), rigid=True) if case.rigid_model else ModelSpec()
+    model = ModelSpec().without_effect("rotor_flexibility") if case.rigid_model else ModelSpec()
     started = time.perf_counter()
     d = diagnose(record, model, effects=OFFERED, workers=workers)
     seconds = time.perf_counter() - started
