@@ -103,6 +103,7 @@ class FmuInstance:
                                 instanceName=instance_name)
         self._references = {v.name: v.valueReference for v in md.modelVariables}
         self._instantiated = False
+        self._failed = False       # a call returned fmi2Error or worse: only fmi2FreeInstance is left
         self.messages: deque[str] = deque(maxlen=8)   # the FMU's latest log messages
         self._callbacks = self._logging_callbacks()
 
@@ -139,6 +140,7 @@ class FmuInstance:
         try:
             return getattr(self._slave, function)(*args)
         except Exception as err:  # fmpy raises on error/fatal status
+            self._failed = True
             raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
 
     def instantiate(self):
@@ -187,7 +189,11 @@ class FmuInstance:
         self._call("freeFMUState", state)
 
     def terminate(self):
-        self._call("terminate")
+        """fmi2Terminate, unless a call failed: after fmi2Error the FMI 2.0 state machine
+        leaves only fmi2FreeInstance (and fmi2Reset), and a pythonfmu FMU that raised has
+        already released its Python objects, so terminating it would touch freed memory."""
+        if not self._failed:
+            self._call("terminate")
 
     def free_instance(self):
         if self._instantiated:
@@ -200,10 +206,12 @@ class FmuInstance:
         except Exception as err:
             if allow_discard and "status 2 (discard)" in str(err):  # fmpy raises on a discard too
                 return FMI2_DISCARD
+            self._failed = True
             raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
         if status not in (fmi2OK, 1):
             if allow_discard and status == FMI2_DISCARD:
                 return status
+            self._failed = True
             raise FmuError(f"{self.name}: {function} returned status {status} at t = {self.time:.9g} s")
         return status
 

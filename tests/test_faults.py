@@ -99,8 +99,8 @@ try:
         coupled.initialize()
         JacobiMaster(coupled, 0.1, step_size=1e-3).run()
 except FmuError as err:
-    print("ERROR", err)
-print("FREED", all(not i._instantiated for i in instances) and coupled.instances == {})
+    print("ERROR", err, flush=True)
+print("FREED", all(not i._instantiated for i in instances) and coupled.instances == {}, flush=True)
 """
 
 

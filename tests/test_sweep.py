@@ -228,7 +228,9 @@ def test_a_store_made_with_another_t_end_is_refused(tmp_path, capsys):
 
 def test_ctrl_c_on_a_sweep_prints_one_line_and_no_worker_tracebacks(tmp_path, private_fmu_cache, fmu_paths):
     sweep = tmp_path / "long.toml"
-    sweep.write_text(SWEEP.replace("t_end = 0.056", "t_end = 0.3"))
+    # 12 runs of the whole 0.45 s drop: far longer than the 2 s after which Ctrl-C comes
+    sweep.write_text(SWEEP.replace("t_end = 0.056", "t_end = 0.45")
+                     .replace('"contact_friction.mu" = [0.0, 0.1]', '"contact_friction.mu" = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]'))
     store = tmp_path / "store"
     env = {**os.environ, "ROTORDROP_CACHE": str(private_fmu_cache)}
     process = subprocess.Popen([sys.executable, "-m", "rotordrop.cli", "sweep", str(sweep), "--store", str(store)],

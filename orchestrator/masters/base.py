@@ -157,13 +157,14 @@ class MasterAlgorithm:
     def _step_component(self, name, t, h):
         """Step one component over [t, t + h]; one held in pieces ending on the output
         instants inside the step (dense output), recording its probes at each."""
-        start = t
-        if name in self._pieced:
-            group = self.probes.group_of(name)
-            for point in self._output_points(t, t + h):
-                self._checked_step(name, start, point - start)
-                self._pending.append((point, name, self.system.read(name, group).copy()))
-                start = point
+        if name not in self._pieced:
+            self._checked_step(name, t, h)   # h as given: a fixed-step master's exact grid step
+            return
+        start, group = t, self.probes.group_of(name)
+        for point in self._output_points(t, t + h):
+            self._checked_step(name, start, point - start)
+            self._pending.append((point, name, self.system.read(name, group).copy()))
+            start = point
         self._checked_step(name, start, t + h - start)
 
     def _output_points(self, t0: float, t1: float) -> list[float]:
