@@ -235,7 +235,10 @@ def test_ctrl_c_on_a_sweep_prints_one_line_and_no_worker_tracebacks(tmp_path, pr
     env = {**os.environ, "ROTORDROP_CACHE": str(private_fmu_cache)}
     process = subprocess.Popen([sys.executable, "-m", "rotordrop.cli", "sweep", str(sweep), "--store", str(store)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                               start_new_session=True)   # its own process group, as a terminal's job
+                               start_new_session=True,   # its own process group, as a terminal's job
+                               # and SIGINT handled as in a terminal: a shell's background job
+                               # (a CI runner's, say) hands its children SIGINT ignored
+                               preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     while not (store / "store.json").exists() and time.monotonic() < deadline and process.poll() is None:
         time.sleep(0.2)
