@@ -140,6 +140,8 @@ def load_term_file(path: str | Path) -> tuple[PhysicsTerm, ...]:
     path = Path(path)
     source = path.read_bytes()
     name = "rotordrop_physics_" + hashlib.sha256(str(path.resolve()).encode() + source).hexdigest()[:16]
+    if name in sys.modules:   # this path with this content is loaded already: its terms serve
+        return _terms_of(sys.modules[name], path)
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise PhysicsTermError(f"{path}: not a Python file")
@@ -150,6 +152,14 @@ def load_term_file(path: str | Path) -> tuple[PhysicsTerm, ...]:
     except BaseException:
         del sys.modules[name]
         raise
+    try:
+        return _terms_of(module, path)
+    except PhysicsTermError:
+        del sys.modules[name]   # not a physics file: nothing of it stays loaded
+        raise
+
+
+def _terms_of(module, path) -> tuple[PhysicsTerm, ...]:
     terms = tuple(getattr(module, "PHYSICS_TERMS", ()))
     if not terms or not all(isinstance(t, PhysicsTerm) for t in terms):
         raise PhysicsTermError(f"{path}: a physics file lists its PhysicsTerm objects in PHYSICS_TERMS")
