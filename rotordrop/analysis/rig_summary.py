@@ -2,11 +2,10 @@
 natural frequencies at standstill, and its Campbell diagram (``rotordrop rig check`` and
 ``rig show``, docs/rig_commands.md).
 
-Every number comes from the rotor FMU's own finite-element model, reached through one
-adapter, ``rotor_fe_of(rig)``, which builds it exactly as the rotor FMU does (the same
-stations, the rig's ``max_element_length``).  ``shaft_outline(rig)`` is the other adapter:
-the shaft as (z_start, z_end, outer_diameter, inner_diameter) sections, for drawing and
-for the checks.
+Every number comes from the rotor FMU's own finite-element model, ``rotor_fe_of(rig)``,
+built exactly as the rotor FMU does (the same geometry, stations and the rig's
+``max_element_length``).  ``shaft_outline(rig)`` gives the shaft as (z_start, z_end,
+outer_diameter, inner_diameter) sections, for drawing.
 
 Frequencies ("distinct") are undamped, at standstill, in one bending plane (the rotor is
 axisymmetric, so the x and y planes give every frequency twice; one plane counts each
@@ -36,17 +35,13 @@ CAMPBELL_MODES = 4             # forward and backward lines of the lowest four m
 FORCE_ROLES = ("amb", "backup_bearing")
 
 
-# ----- the adapter to the geometry ---------------------------------------------------------
+# ----- the rotor as the FMU builds it ---------------------------------------------------------
 
 def shaft_outline(rig: Rig) -> list[tuple[float, float, float, float]]:
     """The shaft as (z_start, z_end, outer_diameter, inner_diameter) sections, m, from
-    z = 0 to z = length.  ``rig.shaft.sections`` when the rig has them (stepped or hollow
-    shafts), else the one solid uniform section."""
-    sections = getattr(rig.shaft, "sections", None)
-    if sections:
-        return [(float(s.z_start), float(s.z_end), float(s.outer_diameter), float(s.inner_diameter))
-                for s in sections]
-    return [(0.0, rig.shaft.length, rig.shaft.diameter, 0.0)]
+    z = 0 to z = length (``rig.shaft.sections``; a legacy uniform shaft is one of them)."""
+    return [(float(s.z_start), float(s.z_end), float(s.outer_diameter), float(s.inner_diameter))
+            for s in rig.shaft.sections]
 
 
 def station_z(rig: Rig) -> list[float]:
