@@ -145,3 +145,89 @@ def test_fit_and_95_percent_interval_hold_the_truth_at_the_nominal_rate():
         fitted.append(fit.values["mu"])
     assert np.mean(fitted) == pytest.approx(TRUE_MU, abs=2e-4)
     assert 0.88 <= held / trials <= 1.0
+
+
+class JitteryDrop(LinearDrop):
+    """The linear drop with a jitter in mu far finer than the interval (as the late,
+    chaotic motion of a drop makes the residual jitter): its slope dominates a small-step
+    Jacobian, which then claims an interval several times too narrow."""
+    JITTER = 0.1 * SIGMA     # amplitude: its change moves the objective by ~2 (chi2 units)
+    PERIOD = 1.37e-4         # in mu: far below the Jacobian's step (3e-3) and the interval
+
+    def __init__(self, seed):
+        super().__init__(seed)
+        self.gradient = 0.1 * self.gradient       # a weakly identified parameter
+        self.pattern = np.random.default_rng(1000 + seed).normal(0.0, 1.0, N_RESIDUALS)
+
+    def _evaluation(self, model):
+        e = super()._evaluation(model)
+        mu = model.effects["contact_friction"]["mu"]
+        e.residuals = e.residuals + self.JITTER * np.sin(2 * np.pi * mu / self.PERIOD) * self.pattern
+        return e
+
+
+def _coverage(evaluator_class, profile, trials=120):
+    friction = effect_candidate(BASE, "contact_friction")
+    held = 0
+    for seed in range(trials):
+        evaluator = evaluator_class(seed)
+        g = evaluator.gradient       # the least-squares fit of the smooth part
+        z = friction.to_z({"mu": TRUE_MU - float(g @ evaluator.noise / (g @ g))})
+        low, high = parameter_intervals(friction, z, evaluator, evaluator.floor,
+                                        profile=profile)["contact_friction"]["mu"]
+        held += low <= TRUE_MU <= high
+    return held / trials
+
+
+def test_the_profile_widens_an_interval_that_a_jittery_jacobian_made_too_narrow():
+    # the same points, with and without the check on the objective: the small-step
+    # Jacobian alone misses the truth most of the time, the profiled interval holds it
+    assert _coverage(JitteryDrop, profile=False) < 0.8
+    assert _coverage(JitteryDrop, profile=True) >= 0.88
+
+
+def test_the_profile_leaves_a_linear_problem_alone():
+    friction = effect_candidate(BASE, "contact_friction")
+    evaluator = LinearDrop(3)
+    g = evaluator.gradient       # at the least-squares fit, the objective rises as t^2
+    z = friction.to_z({"mu": TRUE_MU - float(g @ evaluator.noise / (g @ g))})
+    plain = parameter_intervals(friction, z, evaluator, evaluator.floor, profile=False)["contact_friction"]["mu"]
+    profiled = parameter_intervals(friction, z, evaluator, evaluator.floor)["contact_friction"]["mu"]
+    assert profiled == pytest.approx(plain, rel=1e-9)
+
+
+class DiscrepantDrop(LinearDrop):
+    """The linear drop seen by a second implementation: its residual carries a model-form
+    discrepancy of one allowance std per residual, shaped like the parameter's own
+    signature (the worst case: it moves the fit instead of staying in the residual), and
+    the floor states that allowance."""
+    ALLOWANCE = 0.5 * SIGMA
+
+    def __init__(self, seed, noise=True):
+        super().__init__(seed)
+        self.noise = self.noise * noise + self.ALLOWANCE * np.sign(self.gradient)
+        self.floor.allowance[:] = self.ALLOWANCE ** 2
+
+
+def test_the_allowance_bias_is_the_shift_that_a_discrepancy_shaped_like_the_signature_causes():
+    from rotordrop.fitting.uncertainty import allowance_bias, whitened_jacobian
+    friction = effect_candidate(BASE, "contact_friction")
+    evaluator = DiscrepantDrop(0, noise=False)
+    g = evaluator.gradient
+    shift_mu = -float(g @ evaluator.noise / (g @ g))            # the least-squares fit's error
+    z = np.asarray(friction.to_z({"mu": TRUE_MU + shift_mu}))
+    bias_z = allowance_bias(whitened_jacobian(friction, evaluator, z, evaluator.floor), evaluator.floor)
+    step = friction.coordinates[0].step                          # mu per unit of z
+    assert bias_z[0] * step == pytest.approx(abs(shift_mu), rel=1e-6)
+
+
+def test_intervals_hold_the_truth_under_a_discrepancy_of_the_allowance_s_size():
+    friction = effect_candidate(BASE, "contact_friction")
+    held = 0
+    for seed in range(40):
+        evaluator = DiscrepantDrop(seed)
+        g = evaluator.gradient
+        z = friction.to_z({"mu": TRUE_MU - float(g @ evaluator.noise / (g @ g))})
+        low, high = parameter_intervals(friction, z, evaluator, evaluator.floor)["contact_friction"]["mu"]
+        held += low <= TRUE_MU <= high
+    assert held / 40 >= 0.95
