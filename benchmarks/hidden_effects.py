@@ -41,6 +41,7 @@ class Case:
     speed0: float | None = None
     rigid_model: bool = False                            # diagnose with the rigid rotor
     expect: str = "effects"                              # effects | parameters | none | unexplained
+    t_end: float | None = None                           # the record's end, s (None: --t-end)
 
 
 CASES = [
@@ -52,7 +53,10 @@ CASES = [
     Case("unbalance 2e-5 @-1 @700 rad/s", {"unbalance": {"u": 2e-5, "phase": -1.0}}, speed0=700.0),
     Case("bb_offset", {"bb_offset": {"dx_A": 2e-5, "dy_A": -3e-5, "dx_B": -1e-5, "dy_B": 2e-5}}),
     Case("side_load 30,-20 N", {"side_load": {"Fx": 30.0, "Fy": -20.0}}),
-    Case("windage 2e-4", {"windage": {"b_w": 2e-4}}),
+    # windage is a slow spin-down that grows with time: on a 0.15 s record its ~1.7 rad/s is
+    # inside the floor (0.91 floor units, measured), so its case runs the 0.45 s record that
+    # the independent development records have
+    Case("windage 2e-4", {"windage": {"b_w": 2e-4}}, t_end=0.45),
     Case("sensor_runout", {"sensor_runout": {"r_A": 1e-5, "phase_A": 0.5, "r_B": 1.5e-5, "phase_B": -1.0}}),
     Case("friction + side_load", {"contact_friction": {"mu": 0.12}, "side_load": {"Fx": 25.0, "Fy": 0.0}}),
     Case("none", expect="none"),
@@ -102,7 +106,7 @@ def values_match(case: Case, top) -> str:
 
 def run_case(case: Case, t_end: float, workers: int, seed: int) -> dict:
     from rotordrop.fitting.diagnose import diagnose
-    record = make_record(case, t_end, seed)
+    record = make_record(case, case.t_end or t_end, seed)
     model = ModelSpec().without_effect("rotor_flexibility") if case.rigid_model else ModelSpec()
     started = time.perf_counter()
     d = diagnose(record, model, effects=OFFERED, workers=workers)

@@ -197,11 +197,11 @@ def _ranked(screened: list[Screened], evaluator: Evaluator, floor: Floor) -> lis
     """Ranked explanations, best (lowest whitened error under ``floor``) first."""
     ranked = []
     for s in screened:
-        z, error, _ = s.best()
+        z, _, _ = s.best()
         model = s.candidate.model(z)
-        evaluation = evaluator.evaluate(model)
+        evaluation = evaluator.evaluate(model)       # the master's defaults, also for a scan point
         fitted = s.fit is not None or s.candidate.size == 0
-        ranked.append(Ranked(s.candidate, np.asarray(z, float), error, model, fitted,
+        ranked.append(Ranked(s.candidate, np.asarray(z, float), evaluation.error, model, fitted,
                              whitened=floor.whitened(evaluation.residuals)))
     ranked.sort(key=lambda r: (r.whitened, r.error))
     return ranked

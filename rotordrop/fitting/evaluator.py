@@ -154,7 +154,7 @@ class Evaluator:
     # -- simulations ------------------------------------------------------------------
     def submit(self, model: ModelSpec, keep: bool = False, variant: dict | None = None) -> Future:
         """A future of the Evaluation of ``model`` (cached); ``variant``: a floor.VARIANTS
-        entry (a rerun of the same model for its floor)."""
+        entry (a rerun of the same model for its floor) or the scan's ``SCAN_VARIANT``."""
         key = model_key(model, variant)
         with self._lock:
             if key in self._futures and not (keep and self._needs_result(key, model, variant)):
@@ -267,12 +267,16 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
     (residual vector, trimmed SimulationResult or None).  Runs in a worker
     (``rotordrop.workers.pool``), so it is module-level and takes plain arguments.
     ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
-    ``tolerance_factor`` scales the adaptive master's tolerance.  ``fmu_paths``: {FMU
-    kind: file} to simulate with (default: the Python FMUs)."""
+    ``tolerance_factor`` scales the adaptive master's tolerance, ``max_step`` (s) bounds its
+    step instead of the drop's default (the scan's cheaper simulations,
+    ``scan.SCAN_VARIANT``).  ``fmu_paths``: {FMU kind: file} to simulate with (default:
+    the Python FMUs)."""
     register_shipped(shipped_effects)
     variant = variant or {}
     scenario = scenario_for(model, record.speed0 + variant.get("speed0_offset", 0.0), record.t_fail, record.t_end)
     options = {"tolerance": DEFAULT_TOLERANCE * variant["tolerance_factor"]} if "tolerance_factor" in variant else {}
+    if "max_step" in variant:
+        options["max_step"] = variant["max_step"]
     result = simulate(model, scenario, rate=record.rate, fmu_paths=fmu_paths, **options)
     result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
     simulated = result_to_record(result, noise=False, name=f"{record.name}-model")

@@ -17,6 +17,14 @@ from .coordinates import SCAN_FRACTIONS, LinearCoordinate
 from .evaluator import Evaluator
 
 
+# The scan's simulations run at a looser master tolerance and the step bound of the drop
+# before CONTACT_MAX_STEP: ~35 % cheaper (1.44 s against 2.23 s for a 0.45 s friction drop,
+# side by side), and the scan only has to find each candidate's basin, where the
+# candidates differ by tens of floor units.  Every score that ranks, fits or decides is
+# then taken at the master's defaults: the prediction, the fits and ``diagnose._ranked``.
+SCAN_VARIANT = {"tolerance_factor": 4.0, "max_step": 2e-4}
+
+
 def scan_points(candidate: Candidate) -> list[np.ndarray]:
     """The global scan (``Coordinate.scan_z``): the whole range of each coordinate, the
     others at their off values.  Candidates of several coordinates scan fewer magnitudes
@@ -65,13 +73,15 @@ def _predict(candidate: Candidate, off_residuals: np.ndarray, probes: list[tuple
 
 @dataclass
 class Screened:
-    """A candidate's evaluated points (z, metric error, score = whitened error) and its fit."""
+    """A candidate's evaluated points (z, metric error, score = whitened error; the scan's
+    at SCAN_VARIANT, the prediction's at the defaults) and its fit."""
     candidate: Candidate
     points: list = field(default_factory=list)
     fit: Fit | None = None
 
     def best(self) -> tuple[np.ndarray, float, float]:
-        """(z, metric error, score) of the lowest score seen."""
+        """(z, metric error, score) of the lowest score seen (``diagnose._ranked`` takes
+        the ranking's score at that z with the master's defaults)."""
         options = list(self.points)
         if self.fit is not None:
             options.append((self.fit.z, self.fit.error, self.fit.score))
@@ -81,9 +91,12 @@ class Screened:
 def screen(candidates: list[Candidate], evaluator: Evaluator, base_eval, threads: ThreadPoolExecutor) -> list[Screened]:
     physical = [c for c in candidates if not c.measurement_only]
     measured = [c for c in candidates if c.measurement_only]
-    waves = {id(c): [(z, evaluator.submit(c.model(z))) for z in scan_points(c)] for c in physical}
+    waves = {id(c): [(z, evaluator.submit(c.model(z), variant=SCAN_VARIANT)) for z in scan_points(c)]
+             for c in physical}
     runout_fits = {id(c): threads.submit(fit_candidate, c, evaluator, None, 10) for c in measured}
-    base_objective = evaluator.objective(base_eval)
+    # the unchanged model at the scan's fidelity too: the prediction compares like with like
+    coarse_base = evaluator.submit(base_eval.model, variant=SCAN_VARIANT).result()
+    base_objective = evaluator.objective(coarse_base if coarse_base.failed is None else base_eval)
     out, predictions = [], {}
     for c in physical:
         evaluations = [(z, f.result()) for z, f in waves[id(c)]]

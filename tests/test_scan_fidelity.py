@@ -1,0 +1,42 @@
+"""The scan's cheaper simulations (scan.SCAN_VARIANT: a looser master tolerance and the
+pre-CONTACT_MAX_STEP step bound) keep what the scan needs: the order of the scan points
+of a candidate, with a fidelity error far below the differences between them."""
+import numpy as np
+import pytest
+
+from rotordrop.fitting.calibrate import effect_candidate
+from rotordrop.fitting.evaluator import Evaluator, evaluation_job
+from rotordrop.fitting.scan import SCAN_VARIANT, scan_points
+from rotordrop.model_file import ModelSpec
+from rotordrop.simulation import scenario_for, simulate_record
+from rotordrop.simulation.cosim import CONTACT_MAX_STEP
+
+T_END = 0.15
+
+
+@pytest.fixture(scope="module")
+def friction_record():
+    truth = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
+    return simulate_record(truth, scenario_for(truth, t_end=T_END), noise=True, seed=5, name="scan-fidelity")
+
+
+def test_the_scan_variant_bounds_the_step_at_its_own_limit(friction_record):
+    model = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
+    evaluator = Evaluator(friction_record, workers=1)
+    _, coarse = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), SCAN_VARIANT)
+    _, nominal = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), None)
+    assert nominal.statistics["largest_step"] <= CONTACT_MAX_STEP * (1 + 1e-9)
+    assert CONTACT_MAX_STEP < coarse.statistics["largest_step"] <= SCAN_VARIANT["max_step"] * (1 + 1e-9)
+    assert coarse.statistics["accepted"] < 0.8 * nominal.statistics["accepted"]
+
+
+def test_scan_scores_keep_their_order_at_the_scan_fidelity(friction_record):
+    evaluator = Evaluator(friction_record, workers=2)
+    evaluator.use_floor_of(ModelSpec())
+    friction = effect_candidate(ModelSpec(), "contact_friction")
+    points = scan_points(friction)
+    coarse = [evaluator.score(evaluator.submit(friction.model(z), variant=SCAN_VARIANT).result()) for z in points]
+    nominal = [evaluator.score(evaluator.evaluate(friction.model(z))) for z in points]
+    assert np.argsort(coarse).tolist() == np.argsort(nominal).tolist()
+    spread = np.min(np.diff(np.sort(nominal)))
+    assert np.max(np.abs(np.subtract(coarse, nominal))) < 0.2 * spread
