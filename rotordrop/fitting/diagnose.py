@@ -60,6 +60,10 @@ COMPETITIVE_SHARE = 0.25    # or that removed at least 75 % of what the best one
 SECOND_TOP_FITS = 2
 BRANCH = 1.25               # a runner-up this close to the first-round winner gets its own second round
 POLISH_EVALUATIONS = 8       # further evaluations of the best candidate, under its own floor
+POLISH_REACH = 4.0           # ... polished before a second round only within this x EXPLAINED:
+                             # a polish gained at most 1.6 x on the development records, so a
+                             # winner further off can only be a second round's base, and the
+                             # joint refit refines it there
 OWN_FLOORS = 3              # top candidates rescored under their own floors
 MOST_REMOVED = 0.9          # a claim removes at least this share of the excess over the floor ...
 DECISIVE = 10.0             # ... and beats every other candidate by this information criterion
@@ -309,7 +313,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
     accepted, final = [], None
     if not explained_already and ranked:
         first = ranked[0]
-        if first.candidate.size:
+        if first.candidate.size and first.whitened <= POLISH_REACH * EXPLAINED:
             _polish(first, evaluator, log)
         accepted, final = [first], first
         log(f"best single explanation: {first.name} -> error {first.error:.4g} ({first.whitened:.3g} floor units)")
@@ -317,6 +321,8 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
             pair = _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, threads, log, steps)
             if pair is not None:
                 accepted, final = pair
+            elif first.candidate.size and first.whitened > POLISH_REACH * EXPLAINED:
+                _polish(first, evaluator, log)      # the single explanation stands: finish its fit
         ranked.sort(key=lambda r: (r.whitened, r.error))
     explained = final is not None and final.whitened <= EXPLAINED
     _score(ranked, baseline, base_whitened, explained_already)
@@ -384,22 +390,37 @@ def _polish(best: Ranked, evaluator, log) -> None:
 
 def _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, threads, log, steps):
     """The best two-part explanation, or None: a second round on top of the first-round
-    winner, and also on top of the runner-up when it is within BRANCH of the winner (two
-    effects can mask each other, so the winner alone may be the wrong half), each pair
-    refitted jointly.  Returns ([first, second], joint)."""
+    winner; unless that pair already explains the record, the runner-up (when it is within
+    BRANCH of the winner: two effects can mask each other, so the winner alone may be the
+    wrong half) is tried too, first with the second found on top of the winner (what the
+    winner left unexplained is the other half's signature), then, if that does not reach
+    the floor either, with a second round of its own.  Each pair is refitted jointly.
+    Returns ([first, second], joint)."""
     first = ranked[0]
-    bases = [first] + [r for r in ranked[1:2] if r.candidate.size and r.whitened <= BRANCH * first.whitened
-                       and r.whitened < PARTIAL_GAIN * base_whitened]
-    best = None
-    for base in bases:
-        if base is not first:
+    runner_up = [r for r in ranked[1:2] if r.candidate.size and r.whitened <= BRANCH * first.whitened
+                 and r.whitened < PARTIAL_GAIN * base_whitened]
+    best, found = None, None
+
+    def consider(base, second):
+        nonlocal best
+        joint = _joint_refit(model, base, second, evaluator, log, steps)
+        if joint.whitened < base.whitened and (best is None or joint.whitened < best[1].whitened):
+            best = ([base, second], joint)
+
+    for base in [first] + runner_up:
+        if best is not None and best[1].whitened <= EXPLAINED:
+            break               # a pair within the floor: no other half is needed
+        if base is not first and found is not None and found.name != base.name:
+            consider(base, found)
+            if best is not None and best[1].whitened <= EXPLAINED:
+                break
+        if base is not first and base.whitened <= POLISH_REACH * EXPLAINED:
             _polish(base, evaluator, log)
         second = _second_round(base, evaluator, effects, parameters, threads, log, steps)
         if second is None or second.whitened >= SECOND_GAIN * base.whitened:
             continue
-        joint = _joint_refit(model, base, second, evaluator, log, steps)
-        if joint.whitened < base.whitened and (best is None or joint.whitened < best[1].whitened):
-            best = ([base, second], joint)
+        found = found or second
+        consider(base, second)
     return best
 
 
