@@ -421,6 +421,8 @@ def _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, thr
             continue
         found = found or second
         consider(base, second)
+    if best is not None and best[1].whitened > EXPLAINED:
+        _polish(best[1], evaluator, log)      # not there yet: go on under the pair's own floor
     return best
 
 
@@ -439,7 +441,8 @@ def _second_round(first, evaluator, effects, parameters, threads, log, steps):
 
 def _joint_refit(model, first, second, evaluator, log, steps) -> Ranked:
     """Both candidates refitted together from their fitted values, weighted by the second
-    round's floor; returned as one Ranked with its own floor."""
+    round's floor; returned as one Ranked with its own floor (``_best_pair`` polishes the
+    best pair if it is not within the floor, once every pair has been tried)."""
     joint = joint_candidate(model, [first.candidate, second.candidate])
     weights = second.floor or evaluator.floor_of(second.model)
     fit = fit_candidate(joint, evaluator, np.concatenate([first.z, second.z]), max_nfev=6, weights=weights)
@@ -449,8 +452,6 @@ def _joint_refit(model, first, second, evaluator, log, steps) -> Ranked:
     steps.append({"joint": joint.name, "parameters": joint.values(fit.z), "error": fit.error, "whitened": whitened})
     result = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)
     result.floor, result.fit = floor, fit
-    if whitened > EXPLAINED:      # not there yet: go on under the pair's own floor
-        _polish(result, evaluator, log)
     return result
 
 
