@@ -313,7 +313,10 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
     accepted, final = [], None
     if not explained_already and ranked:
         first = ranked[0]
-        if first.candidate.size and first.whitened <= POLISH_REACH * EXPLAINED:
+        # a winner far off the floor that a pair search will build on is refined by the
+        # joint refit there; it is polished only if no pair is accepted
+        deferred = POLISH_REACH * EXPLAINED < first.whitened < PARTIAL_GAIN * base_whitened
+        if first.candidate.size and not deferred:
             _polish(first, evaluator, log)
         accepted, final = [first], first
         log(f"best single explanation: {first.name} -> error {first.error:.4g} ({first.whitened:.3g} floor units)")
@@ -321,7 +324,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
             pair = _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, threads, log, steps)
             if pair is not None:
                 accepted, final = pair
-            elif first.candidate.size and first.whitened > POLISH_REACH * EXPLAINED:
+            elif first.candidate.size and deferred:
                 _polish(first, evaluator, log)      # the single explanation stands: finish its fit
         ranked.sort(key=lambda r: (r.whitened, r.error))
     explained = final is not None and final.whitened <= EXPLAINED

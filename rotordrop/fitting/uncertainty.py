@@ -94,7 +94,8 @@ def profile_widths(candidate, z, evaluator, floor, covariance, inflation, object
     taken with small steps, is steeper than the objective over the interval's span: the
     drop's late motion makes the residual jitter at small scales; or the fit is not
     linear there), the end moves out by a secant step in t^2, up to PROFILE_ROUNDS
-    measurements per end (their simulations submitted together).  The Jacobian's width is
+    measurements per end (their simulations submitted together; the step after the last
+    measurement is taken without another).  The Jacobian's width is
     the least an end gets: a rise larger than predicted does not shrink it."""
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     lo, hi = candidate.bounds()
