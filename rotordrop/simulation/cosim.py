@@ -7,11 +7,12 @@ mount forces, sampled at the measurement rate, plus the master's accepted steps:
 Hermite on the positions with the rotor's velocities, linear on the rest, between the
 step ends (and, with ``output_interval=1/rate``, the rotor's own values at every sample
 instant, the master's dense output; measured to change D_val,a by 0.01 %, so it is off
-by default, docs/masters.md "Accuracy of D_val,a").
+by default, docs/masters.md "Accuracy of D_val,a").  ``rotordrop.simulation.measurement``
+turns it into a drop record (noise, runout).
 
 The adaptive master's step is bounded by ``CONTACT_MAX_STEP`` in a drop: late in a drop
 the journal rests in the bore in persistent contact, and there the step-mean coupling
-damps the contact mode's micro-vibration that the path-length indicators add up.  ``rotordrop.simulation.measurement`` turns it into a drop record (noise, runout).
+damps the contact mode's micro-vibration that the path-length indicators add up.
 """
 from __future__ import annotations
 
