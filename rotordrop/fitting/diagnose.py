@@ -410,12 +410,15 @@ def _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, thr
         if joint.whitened < base.whitened and (best is None or joint.whitened < best[1].whitened):
             best = ([base, second], joint)
 
+    def within_floor() -> bool:   # a pair within the floor: no other half is needed
+        return best is not None and best[1].whitened <= EXPLAINED
+
     for base in [first] + runner_up:
-        if best is not None and best[1].whitened <= EXPLAINED:
-            break               # a pair within the floor: no other half is needed
+        if within_floor():
+            break
         if base is not first and found is not None and found.name != base.name:
             consider(base, found)
-            if best is not None and best[1].whitened <= EXPLAINED:
+            if within_floor():
                 break
         if base is not first and base.whitened <= POLISH_REACH * EXPLAINED:
             _polish(base, evaluator, log)
@@ -424,7 +427,7 @@ def _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, thr
             continue
         found = found or second
         consider(base, second)
-    if best is not None and best[1].whitened > EXPLAINED:
+    if best is not None and not within_floor():
         _polish(best[1], evaluator, log)      # not there yet: go on under the pair's own floor
     return best
 

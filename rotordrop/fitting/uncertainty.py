@@ -135,7 +135,9 @@ def _coordinate_interval(c: Coordinate, z, covariance, widths) -> dict:
         return {c.names[0]: [min(ends), max(ends)]}
     # the pair's covariance scaled to the wider side's half-width of each coordinate
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-    scale = np.where(sigma > 0, np.max(widths, axis=0) / (INTERVAL_Z * np.where(sigma > 0, sigma, 1.0)), 1.0)
+    known = sigma > 0
+    scale = np.ones_like(sigma)
+    scale[known] = np.max(widths, axis=0)[known] / (INTERVAL_Z * sigma[known])
     covariance = covariance * np.outer(scale, scale)
     centre = c.values(list(z))
     derivative = np.zeros((c.size, c.size))
