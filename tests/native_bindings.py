@@ -1,4 +1,4 @@
-"""ctypes bindings of the native bearing and AMB physics (fmus/native/c), for the
+"""ctypes bindings of the native bearing, AMB and rotor physics (fmus/native/c), for the
 function-level tests that hold the C to the Python models."""
 from __future__ import annotations
 
@@ -100,3 +100,73 @@ class NativeBearing:
     @property
     def state(self) -> np.ndarray:
         return np.array(self.bearing.state[:])
+
+
+ROTOR_PARAMETER_FIELDS = ("damping_beta", "gravity", "speed0", "t_fail", "support_stiffness", "unbalance",
+                          "unbalance_phase", "side_load_x", "side_load_y", "windage")
+
+
+class RotorParameters(ctypes.Structure):
+    _fields_ = [*((n, ctypes.c_double) for n in ROTOR_PARAMETER_FIELDS), ("flexible", ctypes.c_int)]
+
+    @classmethod
+    def of(cls, params) -> "RotorParameters":
+        """From a fmus.rotor.model.RotorParameters."""
+        return cls(*(float(getattr(params, n)) for n in ROTOR_PARAMETER_FIELDS), int(params.flexible))
+
+
+def rotor_struct(n_max: int):
+    """The C Rotor struct (rotor_model.h) of a build with ROTOR_N_MAX = n_max."""
+    class Rotor(ctypes.Structure):
+        _fields_ = [("p", RotorParameters), ("substep", ctypes.c_double), ("eta", ctypes.c_double * n_max),
+                    ("eta_dot", ctypes.c_double * n_max), ("spin", ctypes.c_double), ("angle", ctypes.c_double),
+                    ("forces", ctypes.c_double * 8), ("torques", ctypes.c_double * 2)]
+    return Rotor
+
+
+def rotor_library(path, n_max: int) -> ctypes.CDLL:
+    lib = ctypes.CDLL(str(path))
+    P, D = ctypes.POINTER, ctypes.c_double
+    Rotor = rotor_struct(n_max)
+    lib.rotor_init.argtypes = [P(Rotor), P(RotorParameters), ctypes.c_char_p, ctypes.c_int]
+    lib.rotor_substep.restype = D
+    lib.rotor_substep.argtypes = [P(RotorParameters)]
+    lib.rotor_step.argtypes = [P(Rotor), D, D]
+    lib.rotor_station_motion.argtypes = [P(Rotor), D, P(RotorMotion * 4)]
+    lib.rotor_sensors.argtypes = [P(Rotor), P(D * 4), P(D * 4)]
+    lib.rotor_energy.restype = D
+    lib.rotor_energy.argtypes = [P(Rotor)]
+    lib.Rotor = Rotor
+    return lib
+
+
+class NativeRotor:
+    """One native rotor driven like ``RotorModel``: forces and torques held, ``step``."""
+
+    def __init__(self, lib, params):
+        self.lib, self.rotor = lib, lib.Rotor()
+        why = ctypes.create_string_buffer(200)
+        if lib.rotor_init(ctypes.byref(self.rotor), ctypes.byref(RotorParameters.of(params)), why, 200) != 0:
+            raise RuntimeError(why.value.decode())
+
+    def step(self, t: float, h: float, forces, torques):
+        self.rotor.forces[:] = list(forces)
+        self.rotor.torques[:] = list(torques)
+        self.lib.rotor_step(ctypes.byref(self.rotor), t, h)
+
+    def state(self, n: int) -> np.ndarray:
+        return np.array([*self.rotor.eta[:n], *self.rotor.eta_dot[:n], self.rotor.spin, self.rotor.angle])
+
+    def station_motion(self, t: float) -> np.ndarray:
+        """(4 stations, x y vx vy ax ay)"""
+        motion = (RotorMotion * 4)()
+        self.lib.rotor_station_motion(ctypes.byref(self.rotor), t, ctypes.byref(motion))
+        return np.array([[getattr(m, k) for k, _ in RotorMotion._fields_] for m in motion])
+
+    def sensors(self) -> np.ndarray:
+        position, velocity = (ctypes.c_double * 4)(), (ctypes.c_double * 4)()
+        self.lib.rotor_sensors(ctypes.byref(self.rotor), ctypes.byref(position), ctypes.byref(velocity))
+        return np.array([*position, *velocity])
+
+    def energy(self) -> float:
+        return self.lib.rotor_energy(ctypes.byref(self.rotor))

@@ -15,7 +15,7 @@ def require_gcc():
 
 @pytest.fixture(scope="session")
 def native_fmus(tmp_path_factory):
-    """backup_bearing.fmu and amb.fmu built natively, once per session."""
+    """rotor.fmu (the reference rig's), backup_bearing.fmu and amb.fmu built natively, once per session."""
     require_gcc()
     from fmus.native.build import build_native_fmus
     return build_native_fmus(tmp_path_factory.mktemp("native_fmus"))

@@ -1,7 +1,9 @@
 """Closed loop: the drop system with native bearings and AMBs and the Python rotor
 against the all-Python system, on the default drop and a friction drop.  D_val,a and the
 peak mount forces agree within 0.1 %.  And the mixed system as a user gets it:
-``rotordrop build-fmus --native`` then ``rotordrop simulate --system DIR/drop.ssp``."""
+``rotordrop build-fmus --native`` (now with the native rotor too) then ``rotordrop
+simulate --system DIR/drop.ssp``.  The native rotor is held to the Python one in
+tests/test_native_rotor.py."""
 from __future__ import annotations
 
 import numpy as np
@@ -26,7 +28,7 @@ def summary(result, rig) -> dict:
 
 @pytest.fixture(scope="module")
 def mixed_fmus(fmu_paths, native_fmus):
-    return {"rotor": fmu_paths["rotor"], **native_fmus}
+    return {**native_fmus, "rotor": fmu_paths["rotor"]}   # the Python rotor: bearings and AMBs alone compared
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +47,7 @@ def test_native_bearings_and_ambs_give_the_python_drop(case, mixed_fmus, fmu_pat
         assert got[key] == pytest.approx(value, rel=TOLERANCE), (key, got, expected)
 
 
-def test_build_fmus_native_writes_the_mixed_system_and_simulate_runs_it(tmp_path, native_default, reference_rig):
+def test_build_fmus_native_writes_the_native_system_and_simulate_runs_it(tmp_path, native_fmus, reference_rig):
     from fmpy import read_model_description
 
     from rotordrop.cli import main
@@ -53,14 +55,13 @@ def test_build_fmus_native_writes_the_mixed_system_and_simulate_runs_it(tmp_path
     out = tmp_path / "build"
     assert main(["build-fmus", "--native", "--out", str(out)]) == 0
     assert sorted(p.name for p in out.iterdir()) == ["amb.fmu", "backup_bearing.fmu", "drop.ssp", "rotor.fmu"]
-    for kind in ("backup_bearing", "amb"):
+    for kind in ("rotor", "backup_bearing", "amb"):
         assert read_model_description(str(out / f"{kind}.fmu")).generationTool.startswith("rotordrop fmus/native")
-    assert read_model_description(str(out / "rotor.fmu")).generationTool.startswith("PythonFMU")
-    record_path = tmp_path / "mixed.toml"
+    record_path = tmp_path / "native.toml"
     assert main(["simulate", "--system", str(out / "drop.ssp"), "--out", str(record_path)]) == 0
-    # the SSP holds the default drop: the same drop as the native default above
+    # the SSP holds the default drop: the same drop as the all-native FMUs give it
     severity = severity_indicators(read_record(record_path), reference_rig, denoise=False)
-    expected = summary(native_default, reference_rig)
+    expected = summary(simulate(CASES["default"], fmu_paths=native_fmus), reference_rig)
     for plane in "AB":
         assert severity["planes"][plane]["D_val_a"] == pytest.approx(expected[f"D_val_a {plane}"], rel=1e-6)
 

@@ -15,6 +15,7 @@ from fmpy.validation import validate_fmu
 
 from fmus.native.ports import ports_header, ports_table
 from tests.native_fixtures import LoggedFmu, native_fmus  # noqa: F401 - fixture
+from tests.test_native_rotor import ROTOR_OUTPUTS
 
 BEARING_OUTPUTS = ["force.x", "force.y", "torque", "force_now.x", "force_now.y", "normal_force", "gap", "min_gap",
                    "predicted.journal.x", "predicted.journal.y", "mount_force.x", "mount_force.y", "race.x",
@@ -31,7 +32,7 @@ def variable_face(variable) -> tuple:
             variable.description, variable.unit, variable.start, variable.type)
 
 
-@pytest.mark.parametrize("kind", ["backup_bearing", "amb"])
+@pytest.mark.parametrize("kind", ["rotor", "backup_bearing", "amb"])
 def test_the_native_face_is_the_python_face(kind, native_fmus, fmu_paths):
     python, native = read_model_description(str(fmu_paths[kind])), read_model_description(str(native_fmus[kind]))
     assert [variable_face(v) for v in native.modelVariables] == [variable_face(v) for v in python.modelVariables]
@@ -45,14 +46,14 @@ def test_the_native_face_is_the_python_face(kind, native_fmus, fmu_paths):
            (python.modelName, python.description, python.coSimulation.modelIdentifier)
     # the replays below compare every output: a port added to the Python face and not
     # computed by the C would show there
-    replayed = BEARING_OUTPUTS if kind == "backup_bearing" else AMB_OUTPUTS
+    replayed = {"backup_bearing": BEARING_OUTPUTS, "amb": AMB_OUTPUTS, "rotor": ROTOR_OUTPUTS}[kind]
     assert sorted(replayed) == sorted(v.name for v in python.modelVariables if v.causality == "output")
     cs = native.coSimulation
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and cs.canHandleVariableCommunicationStepSize
     assert not cs.needsExecutionTool and native.guid != python.guid
 
 
-@pytest.mark.parametrize("kind", ["backup_bearing", "amb"])
+@pytest.mark.parametrize("kind", ["rotor", "backup_bearing", "amb"])
 def test_the_fmu_carries_its_sources_and_the_generated_port_header(kind, native_fmus):
     description = read_model_description(str(native_fmus[kind]))
     with zipfile.ZipFile(native_fmus[kind]) as fmu:
@@ -65,7 +66,7 @@ def test_the_fmu_carries_its_sources_and_the_generated_port_header(kind, native_
         assert f"binaries/linux64/rotordrop_{kind}.so" in names
 
 
-@pytest.mark.parametrize("kind", ["backup_bearing", "amb"])
+@pytest.mark.parametrize("kind", ["rotor", "backup_bearing", "amb"])
 def test_fmpy_validates_the_native_fmus(kind, native_fmus):
     assert validate_fmu(str(native_fmus[kind])) == []
 

@@ -75,20 +75,18 @@ def test_compare_with_the_native_system_gives_the_python_error(tmp_path, native_
     assert not native_run["amb"][1].exists()   # the extracted SSP lived as long as the command
 
 
-def test_a_drop_runs_with_the_native_bearings_and_ambs_by_default(tmp_path, friction_record, used_fmus,
-                                                                  monkeypatch):
-    """Without --system the drop uses the native bearing and AMB FMUs (built once, cached)
-    with the Python rotor; ROTORDROP_FMUS=python asks for the Python ones.  Same physics:
-    the errors agree as the native system's do."""
+def test_a_drop_runs_with_the_native_fmus_by_default(tmp_path, friction_record, used_fmus, monkeypatch):
+    """Without --system the drop uses the native rotor, bearing and AMB FMUs (built once,
+    cached; the rotor reduced for the rig); ROTORDROP_FMUS=python asks for the Python ones.
+    Same physics: the errors agree as the native system's do."""
     native = compare_error(friction_record, tmp_path / "native.json")
     monkeypatch.setenv("ROTORDROP_FMUS", "python")
     python = compare_error(friction_record, tmp_path / "python.json")
     assert native == pytest.approx(python, rel=1e-3)
     native_run, python_run = used_fmus
-    for kind in ("backup_bearing", "amb"):
+    for kind in ("rotor", "backup_bearing", "amb"):
         assert native_run[kind][0].startswith(NATIVE_TOOL), native_run
         assert not python_run[kind][0].startswith(NATIVE_TOOL), python_run
-    assert not native_run["rotor"][0].startswith(NATIVE_TOOL)   # there is no native rotor
 
 
 def recorded_evaluators(monkeypatch, module, stop: bool = False) -> list[Evaluator]:

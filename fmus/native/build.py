@@ -1,13 +1,16 @@
-"""Compile and pack the native backup-bearing and AMB FMUs (FMI 2.0 co-simulation).
+"""Compile and pack the native rotor, backup-bearing and AMB FMUs (FMI 2.0 co-simulation).
 
 Each FMU holds:
 
 * ``modelDescription.xml``, generated from the Python face's port table (ports.py);
-* ``sources/``: the C sources with the generated ``model_ports.h``/``model_ports.c``,
+* ``sources/``: the C sources with the generated ``model_ports.h``/``model_ports.c``
+  (and, for the rotor, the generated tables of its modal reduction, rotor_tables.py),
   listed in ``<SourceFiles>``, so any tool (or ``fmpy compile``) can build it for
   another platform; the FMI 2.0 headers come from that tool, as the standard expects;
 * ``binaries/linux64/<modelIdentifier>.so`` (gcc), and ``binaries/win64/...dll`` when
-  the mingw-w64 cross compiler ``x86_64-w64-mingw32-gcc`` is on PATH.
+  the mingw-w64 cross compiler ``x86_64-w64-mingw32-gcc`` is on PATH;
+* the rotor: ``resources/rotor_geometry.json``, the geometry it was reduced for (the
+  Python rotor's file, so a host checks a native and a Python rotor alike).
 
 The binaries depend on libc and libm only (no Python).  ``-ffp-contract=off`` keeps the
 compiler from fusing multiply-adds, so the arithmetic is the Python model's, operation
@@ -24,8 +27,10 @@ from pathlib import Path
 
 from fmus.build import build_fmu
 from fmus.loader import LoaderUnavailable, compile_loader_or_warn, fmi2_header_folder
+from fmus.rotor.geometry import GEOMETRY_FILE, REFERENCE_GEOMETRY
 
-from .ports import NATIVE_KINDS, model_description, native_guid, sources, write_sources
+from .ports import NATIVE_KINDS, model_description, native_guid, reduction_files, sources, write_sources
+from .rotor_tables import RotorBuild
 
 LINUX_COMPILER = "gcc"
 WINDOWS_COMPILER = "x86_64-w64-mingw32-gcc"
@@ -69,21 +74,25 @@ def compile_sources(kind: str, source_dir: Path, target: Path, platform: str = "
     return target
 
 
-def compile_test_library(kind: str, out_dir: str | Path) -> Path:
+def compile_test_library(kind: str, out_dir: str | Path, rotor_build: RotorBuild | None = None) -> Path:
     """A linux64 library of a kind's sources with every function exported (ctypes tests)."""
     out_dir = Path(out_dir)
-    source_dir = write_sources(kind, out_dir / f"{kind}_sources", native_guid(kind))
+    reduction = reduction_files(kind, rotor_build)
+    source_dir = write_sources(kind, out_dir / f"{kind}_sources", native_guid(kind, reduction), reduction)
     return compile_sources(kind, source_dir, out_dir / f"lib{kind}_native.so", export_all=True)
 
 
-def build_native_fmu(kind: str, destination: str | Path, platforms: list[str] | None = None) -> Path:
-    """Write the native FMU of ``kind`` (backup_bearing or amb) to destination."""
+def build_native_fmu(kind: str, destination: str | Path, platforms: list[str] | None = None,
+                     rotor_build: RotorBuild | None = None) -> Path:
+    """Write the native FMU of ``kind`` (rotor, backup_bearing or amb) to destination;
+    a rotor is reduced for ``rotor_build`` (default: the reference rig's)."""
     destination = Path(destination)
     platforms = available_platforms() if platforms is None else platforms
-    guid = native_guid(kind)
+    reduction = reduction_files(kind, rotor_build)
+    guid = native_guid(kind, reduction)
     with tempfile.TemporaryDirectory(prefix=f"rotordrop_native_{kind}_") as tmp:
         tmp = Path(tmp)
-        source_dir = write_sources(kind, tmp / "sources", guid)
+        source_dir = write_sources(kind, tmp / "sources", guid, reduction)
         identifier = f"rotordrop_{kind}"
         binaries = {}
         for platform in platforms:
@@ -97,27 +106,35 @@ def build_native_fmu(kind: str, destination: str | Path, platforms: list[str] | 
                 fmu.write(binary, name)
             for source in sorted(source_dir.iterdir()):
                 fmu.write(source, f"sources/{source.name}")
+            if kind == "rotor":
+                geometry = (rotor_build.geometry if rotor_build else None) or REFERENCE_GEOMETRY
+                fmu.writestr(f"resources/{GEOMETRY_FILE}", geometry.to_json())
         os.replace(partial, destination)   # never leave a half-written FMU behind
     return destination
 
 
-def build_native_fmus(out_dir: str | Path) -> dict[str, Path]:
-    """Write backup_bearing.fmu and amb.fmu (native) into out_dir; return their paths."""
+def build_native_fmus(out_dir: str | Path, kinds=tuple(NATIVE_KINDS), rotor_build: RotorBuild | None = None,
+                      platforms: list[str] | None = None) -> dict[str, Path]:
+    """Write the native FMUs of ``kinds`` (default all three; the rotor reduced for
+    ``rotor_build``) into out_dir; return their paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    platforms = available_platforms()
-    return {kind: build_native_fmu(kind, out_dir / f"{kind}.fmu", platforms) for kind in NATIVE_KINDS}
+    platforms = available_platforms() if platforms is None else platforms
+    return {kind: build_native_fmu(kind, out_dir / f"{kind}.fmu", platforms, rotor_build) for kind in kinds}
 
 
-def build_mixed_fmus(out_dir: str | Path, rotor_geometry=None, rotor_plugins=()) -> dict[str, Path]:
-    """The mixed drop system's FMUs in out_dir: native backup_bearing.fmu and amb.fmu, and
-    the Python rotor.fmu (fmus.build, with its C loader where it can be compiled) carrying
-    ``rotor_geometry`` (a fmus.rotor.geometry.RotorGeometry; default the reference rig's)
-    and ``rotor_plugins`` (physics files of rotor terms: the native FMUs run none).
-    There is no native rotor."""
+def build_mixed_fmus(out_dir: str | Path, rotor_build: RotorBuild | None = None, rotor_plugins=()) -> dict[str, Path]:
+    """The drop system's FMUs in out_dir, as native as they can be: native
+    backup_bearing.fmu and amb.fmu, and a native rotor.fmu reduced for ``rotor_build``
+    (default the reference rig's) unless ``rotor_plugins`` (physics files of rotor terms)
+    are given: C runs no Python terms, so then the rotor is the Python FMU (fmus.build,
+    with its C loader where it can be compiled) carrying them."""
     out_dir = Path(out_dir)
-    paths = build_native_fmus(out_dir)
-    with tempfile.TemporaryDirectory(prefix="rotordrop_loader_") as tmp:
-        paths["rotor"] = build_fmu("rotor", out_dir / "rotor.fmu", compile_loader_or_warn(tmp), rotor_geometry,
-                                   rotor_plugins)
-    return {kind: paths[kind] for kind in ("rotor", *NATIVE_KINDS)}
+    kinds = tuple(k for k in NATIVE_KINDS if not (rotor_plugins and k == "rotor"))
+    paths = build_native_fmus(out_dir, kinds, rotor_build)
+    if "rotor" not in paths:
+        geometry = rotor_build.geometry if rotor_build else None
+        with tempfile.TemporaryDirectory(prefix="rotordrop_loader_") as tmp:
+            paths["rotor"] = build_fmu("rotor", out_dir / "rotor.fmu", compile_loader_or_warn(tmp), geometry,
+                                       rotor_plugins)
+    return {kind: paths[kind] for kind in ("rotor", "backup_bearing", "amb")}

@@ -19,6 +19,8 @@ from xml.etree import ElementTree
 
 from fmus.build import complete_model_description, face_class
 
+from .rotor_tables import RotorBuild
+
 C_DIR = Path(__file__).resolve().parent / "c"
 COMMON_SOURCES = ("fmi2_face.c", "model_ports.c")
 COMMON_HEADERS = ("component.h", "model_ports.h")
@@ -26,8 +28,9 @@ NATIVE_KINDS = {   # FMU kind: (its C sources, its C headers), besides the commo
     "backup_bearing": (("bearing_face.c", "bearing_model.c", "bearing_step.c", "ros2.c"),
                        ("bearing_model.h", "ros2.h")),
     "amb": (("amb_face.c", "amb_model.c"), ("amb_model.h",)),
+    "rotor": (("rotor_face.c", "rotor_model.c", "rotor_tables.c"), ("rotor_model.h", "rotor_tables.h")),
 }
-GENERATED = ("model_ports.h", "model_ports.c")
+GENERATED = ("model_ports.h", "model_ports.c", "rotor_tables.h", "rotor_tables.c")   # rotor_tables.py: the reduction
 GENERATION_TOOL = "rotordrop fmus/native (C)"
 CAUSALITY_CODES = {"parameter": "p", "input": "i", "output": "o"}
 CO_SIMULATION = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
@@ -67,12 +70,23 @@ def c_string(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def native_guid(kind: str) -> str:
+def reduction_files(kind: str, rotor_build: RotorBuild | None = None) -> dict[str, str]:
+    """The generated tables of the rotor's modal reduction (rotor_tables.py; default the
+    reference rig's); none for the other kinds."""
+    check_kind(kind)
+    return (rotor_build or RotorBuild.of()).files() if kind == "rotor" else {}
+
+
+def native_guid(kind: str, reduction: dict[str, str] | None = None) -> str:
+    """A hash of the port table, the hand-written C sources and ``reduction`` (the
+    rotor's generated tables, reduction_files)."""
     digest = hashlib.sha256(kind.encode())
     for port in face(kind).ports:
         digest.update(repr(port).encode())
     for name in handwritten_files(kind):
         digest.update(name.encode() + (C_DIR / name).read_bytes())
+    for name, text in sorted((reduction if reduction is not None else reduction_files(kind)).items()):
+        digest.update(name.encode() + text.encode())
     return "{" + str(uuid.UUID(bytes=digest.digest()[:16], version=5)) + "}"
 
 
@@ -126,12 +140,15 @@ def model_description(kind: str, guid: str) -> bytes:
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="utf-8")
 
 
-def write_sources(kind: str, folder: Path, guid: str) -> Path:
-    """Write a kind's complete C sources (hand-written and generated) into folder."""
+def write_sources(kind: str, folder: Path, guid: str, reduction: dict[str, str] | None = None) -> Path:
+    """Write a kind's complete C sources (hand-written and generated) into folder;
+    ``reduction``: the rotor's tables (reduction_files; default the reference rig's)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     for name in handwritten_files(kind):
         (folder / name).write_bytes((C_DIR / name).read_bytes())
+    for name, text in (reduction if reduction is not None else reduction_files(kind)).items():
+        (folder / name).write_text(text)
     (folder / "model_ports.h").write_text(ports_header(kind, guid))
     (folder / "model_ports.c").write_text(ports_table(kind))
     return folder

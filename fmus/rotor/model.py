@@ -157,6 +157,8 @@ class RotorModel:
                                 [self._stiffness_term,
                                  self._damping_term + abs(self.params.speed0) * self._gyroscopic_term]])
         omega_max = max(np.max(np.abs(np.linalg.eigvals(first_order))), 1.0)
+        if self.params.unbalance:   # the two harmonic states of the unbalance turn at the spin
+            omega_max = max(omega_max, abs(self.params.speed0))
         return RK4_STABILITY_MARGIN / omega_max
 
     def support_lift(self) -> np.ndarray:

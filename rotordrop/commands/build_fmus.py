@@ -1,10 +1,11 @@
 """rotordrop build-fmus --out DIR [--rig RIG]: write rotor.fmu (carrying the rig's shaft
 sections and disks, docs/rigs.md), backup_bearing.fmu, amb.fmu and the system's SSP
-(drop.ssp) into DIR.  With --native the bearing and AMB FMUs are compiled C
-(fmus/native), for hosts without Python; the rotor stays the Python FMU.  With --plugin,
-the physics files of the effects the plugin files register are packed into the FMUs their
-terms act on (docs/effects.md); the native bearing cannot run them, so --native refuses
-bearing terms (rotor terms go into the Python rotor.fmu as usual)."""
+(drop.ssp) into DIR.  With --native all three are compiled C (fmus/native), for hosts
+without Python; the native rotor's modal reduction is the rig's (its geometry, mesh and
+stations).  With --plugin, the physics files of the effects the plugin files register are
+packed into the FMUs their terms act on (docs/effects.md); the native bearing cannot run
+them, so --native refuses bearing terms, and with rotor terms the rotor is the Python
+rotor.fmu carrying them."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -12,13 +13,14 @@ from pathlib import Path
 
 from fmus.build import build_fmus, plugins_for
 from fmus.native.build import NativeBuildError, build_mixed_fmus
+from fmus.native.rotor_tables import RotorBuild
 from orchestrator.ssp import write_ssp
 
 from ..effects import CATALOG
 from ..errors import InputError
 from ..model_file import ModelSpec
-from ..rig import load_rig
-from ..simulation.assembly import drop_system
+from ..rig import Scenario, load_rig
+from ..simulation.assembly import component_parameters, drop_system
 from .common import add_plugin_option, load_plugins
 
 
@@ -28,7 +30,7 @@ def add_parser(sub):
     p.add_argument("--rig", default="reference",
                    help="rig (name or TOML file) whose geometry the rotor FMU carries and whose values the SSP's parameters take")
     p.add_argument("--native", action="store_true",
-                   help="compiled C backup_bearing.fmu and amb.fmu (no Python needed to run them); Python rotor.fmu")
+                   help="compiled C rotor.fmu, backup_bearing.fmu and amb.fmu (no Python needed to run them)")
     add_plugin_option(p)
     p.set_defaults(run=run)
 
@@ -36,14 +38,16 @@ def add_parser(sub):
 def run(args) -> int:
     out = Path(args.out)
     model = replace(ModelSpec(), rig=args.rig)
-    geometry = load_rig(args.rig).rotor_geometry()
+    rig = load_rig(args.rig)
+    geometry = rig.rotor_geometry()
     load_plugins(args)
     physics = {f: name for name, effect in CATALOG.items() for f in effect.physics}
     native_bodies = sorted({name for f, name in physics.items() if plugins_for("backup_bearing", [f])})
     if args.native and native_bodies:
         raise InputError(f"build-fmus --native: the native (C) bearing FMU cannot run Python physics plugins "
                          f"(effects {', '.join(native_bodies)}); build the Python FMUs instead")
-    paths = _build_native(out, geometry, plugins_for("rotor", sorted(physics))) if args.native else \
+    rotor_build = RotorBuild.of(geometry, component_parameters(rig, model, Scenario.of_rig(rig))["rotor"])
+    paths = _build_native(out, rotor_build, plugins_for("rotor", sorted(physics))) if args.native else \
         build_fmus(out, rotor_geometry=geometry, physics_plugins=sorted(physics))
     for kind, path in paths.items():
         print(f"{kind}: {path}")
@@ -52,8 +56,8 @@ def run(args) -> int:
     return 0
 
 
-def _build_native(out: Path, geometry, rotor_plugins) -> dict:
+def _build_native(out: Path, rotor_build: RotorBuild, rotor_plugins) -> dict:
     try:
-        return build_mixed_fmus(out, geometry, rotor_plugins)
+        return build_mixed_fmus(out, rotor_build, rotor_plugins)
     except NativeBuildError as err:
         raise RuntimeError(f"build-fmus --native: {err}") from None

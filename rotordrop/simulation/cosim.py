@@ -31,7 +31,7 @@ from orchestrator.system import SystemDescription
 from ..model_file import ModelSpec
 from ..records.drop_record import DropRecord
 from ..rig import Scenario
-from .assembly import PLANES, drop_system
+from .assembly import PLANES, component_parameters, drop_system
 from .fmu_cache import default_fmus, require_physics
 from .measurement import result_to_record
 
@@ -102,8 +102,10 @@ def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, m
         physics = model.physics_files()   # physics plugins: FMUs that carry them (docs/effects.md)
         if fmu_paths and physics:
             require_physics(fmu_paths, physics)
-        system = drop_system(model, fmu_paths or default_fmus(rig.rotor_geometry(), physics), scenario,
-                             fmu_overrides, coupling)
+        if not fmu_paths:
+            rotor = component_parameters(rig, model, scenario, fmu_overrides)["rotor"]
+            fmu_paths = default_fmus(rig.rotor_geometry(), physics, rotor)
+        system = drop_system(model, fmu_paths, scenario, fmu_overrides, coupling)
     started = time.perf_counter()
     update, close = _progress_bar(system.stop_time, progress)
     sample_rate = rate or rig.measurement.rate

@@ -7,13 +7,18 @@ them (``build_hash``).  The backup-bearing and AMB FMUs depend on nothing else:
 (``resources/rotor_geometry.json``, fmus/rotor/geometry.py), so it is keyed by the
 geometry's hash too: ``fmus/<build hash>/rotor-<geometry hash>/rotor.fmu``.
 
-A drop runs by default with the *native* (C) backup-bearing and AMB FMUs
-(``fmus/<source hash>/native/``, built once with gcc for this machine) and the Python rotor
-(``default_fmus``): the native ones are the same physics to round-off (7e-14 of the peak
-force over a rub, tests/test_native_*.py) and make a drop 2.2x faster, because the
-bearings cost the most per step.  An FMU kind that a model's physics plugin acts on stays
-the Python one (C runs no Python terms).  Where the native ones cannot be built (no gcc)
-the Python ones serve, with one warning; ``ROTORDROP_FMUS=python`` asks for them.
+A drop runs by default with the *native* (C) FMUs (``default_fmus``), built once with gcc
+for this machine: the backup bearing and AMB in ``fmus/<source hash>/native/``, the rotor
+in ``fmus/<source hash>/native/rotor-<structure hash>/``, because its modal reduction is
+compiled in (fmus/native/rotor_tables.py): it is keyed by the geometry and the
+structural parameters (mesh, mode cutoff, stations) it was reduced for.  The native
+bearing and AMB are the same physics as the Python ones to round-off (7e-14 of the peak
+force over a rub); the native rotor steps the same linear system with a shorter RK4
+substep (round-off on equal substeps, tests/test_native_rotor.py).  Native bearings made
+a drop 2.2x faster, the native rotor another 2.1x (benchmarks/native_benchmark.py).  An
+FMU kind that a model's physics plugin acts on stays the Python one (C runs no Python
+terms).  Where the native ones cannot be built (no gcc) the Python ones serve, with one
+warning; ``ROTORDROP_FMUS=python`` asks for them.
 """
 from __future__ import annotations
 
@@ -30,7 +35,8 @@ from xml.etree import ElementTree
 import pythonfmu
 
 from fmus.build import FMU_SOURCES, PACKAGE_DIR, build_fmus, plugins_for
-from fmus.native.build import NATIVE_KINDS, NativeBuildError, build_native_fmu
+from fmus.native.build import NATIVE_KINDS, NativeBuildError, build_native_fmus
+from fmus.native.rotor_tables import RotorBuild
 from fmus.physics_terms import KIND_LOCATIONS, load_terms
 from fmus.rotor.geometry import REFERENCE_GEOMETRY, RotorGeometry
 
@@ -79,33 +85,41 @@ def ensure_fmus(rotor_geometry: RotorGeometry | None = None, physics_plugins=())
 _NATIVE_UNAVAILABLE: list[str] = []   # why the native FMUs cannot be built here, once known
 
 
-def ensure_native_fmus() -> dict[str, Path] | None:
-    """Paths of the native backup_bearing.fmu and amb.fmu (linux64) built from the current
-    sources, or None when they cannot be built on this machine (warned once)."""
+def ensure_native_fmus(rotor_build: RotorBuild | None = None) -> dict[str, Path] | None:
+    """Paths of the native rotor.fmu (reduced for ``rotor_build``, default the reference
+    rig's), backup_bearing.fmu and amb.fmu (linux64) built from the current sources, or
+    None when they cannot be built on this machine (warned once)."""
     if _NATIVE_UNAVAILABLE:
         return None
+    rotor_build = rotor_build or RotorBuild.of()
+    folder = cache_root() / "fmus" / source_hash() / "native"
+    common = tuple(kind for kind in NATIVE_KINDS if kind != "rotor")
     try:
-        return _ensure(cache_root() / "fmus" / source_hash() / "native", NATIVE_KINDS, {}, _build_native)
+        paths = _ensure(folder, common, {}, _build_native)
+        paths.update(_ensure(folder / f"rotor-{rotor_build.digest()}", ("rotor",), {"rotor_build": rotor_build},
+                             _build_native))
+        return paths
     except NativeBuildError as err:
         _NATIVE_UNAVAILABLE.append(str(err))
         warnings.warn(f"native FMUs unavailable, the Python ones serve (slower): {err}", RuntimeWarning)
         return None
 
 
-def default_fmus(rotor_geometry: RotorGeometry | None = None, physics_plugins=()) -> dict[str, Path]:
-    """The FMUs a drop runs with by default: the Python rotor carrying ``rotor_geometry``,
-    and the native bearing and AMB where they can be built and no physics plugin acts on
-    them (``ROTORDROP_FMUS=python``: the Python ones)."""
+def default_fmus(rotor_geometry: RotorGeometry | None = None, physics_plugins=(),
+                 rotor_parameters: dict | None = None) -> dict[str, Path]:
+    """The FMUs a drop runs with by default: the native ones where they can be built and
+    no physics plugin acts on them, the rotor reduced for ``rotor_geometry`` and the
+    structural values among ``rotor_parameters`` (its FMU parameters); else the Python
+    ones (``ROTORDROP_FMUS=python``: the Python ones only)."""
     paths = ensure_fmus(rotor_geometry, physics_plugins)
     if os.environ.get("ROTORDROP_FMUS", "native") != "python":
-        native = ensure_native_fmus() or {}
+        native = ensure_native_fmus(RotorBuild.of(rotor_geometry, rotor_parameters)) or {}
         paths.update({kind: path for kind, path in native.items() if not plugins_for(kind, physics_plugins)})
     return paths
 
 
-def _build_native(folder: Path, kinds: tuple[str, ...]) -> None:
-    for kind in kinds:
-        build_native_fmu(kind, folder / f"{kind}.fmu", ["linux64"])
+def _build_native(folder: Path, kinds: tuple[str, ...], rotor_build: RotorBuild | None = None) -> None:
+    build_native_fmus(folder, kinds, rotor_build, ["linux64"])
 
 
 def _build_python(folder: Path, kinds: tuple[str, ...], **options) -> None:
