@@ -3,8 +3,8 @@
 * the backup bearing's cost per communication step, on an open-loop replay of a journal
   falling into a whirling rub (1200 steps of 5-60 us, friction on): the fmi2DoStep call
   alone, and the host's whole set-inputs/step/get-outputs cycle through fmpy;
-* the default drop's wall time with native bearings and AMBs (Python rotor) against the
-  all-Python system, with D_val,a and the peak mount forces of both.
+* the default drop's wall time all-Python, with native bearings and AMBs (Python rotor),
+  and all-native, with D_val,a and the peak mount forces of each.
 
     python benchmarks/native_benchmark.py [--repeat N]
 """
@@ -64,7 +64,7 @@ def main() -> None:
     python = ensure_fmus()
     with tempfile.TemporaryDirectory(prefix="rotordrop_native_bench_") as tmp:
         native = build_native_fmus(tmp)
-        mixed = {"rotor": python["rotor"], **native}
+        mixed = {**native, "rotor": python["rotor"]}
         costs = {label: bearing_cost(paths["backup_bearing"], args.repeat)
                  for label, paths in (("python", python), ("native", native))}
         print("backup bearing, open-loop rub replay (1200 steps, friction 0.15), best of", args.repeat)
@@ -74,13 +74,16 @@ def main() -> None:
         print(f"{'ratio':10} {costs['python']['step_us'] / costs['native']['step_us']:15.1f}x "
               f"{costs['python']['cycle_us'] / costs['native']['cycle_us']:17.1f}x")
         rig = load_rig("reference")
-        times = {label: drop_time(paths, args.repeat) for label, paths in (("all-Python", python), ("native", mixed))}
+        times = {label: drop_time(paths, args.repeat)
+                 for label, paths in (("all-Python", python), ("mixed", mixed), ("all-native", native))}
         print("\ndefault drop (0.45 s, adaptive master), wall time, best of", args.repeat)
         for label, (wall, result) in times.items():
             figures = summary(result, rig)
             print(f"{label:12} {wall:6.2f} s  " + "  ".join(f"{k} {v:.6g}" for k, v in figures.items())
                   + f"  ({result.statistics.get('accepted', '?')} steps)")
-        print(f"{'ratio':12} {times['all-Python'][0] / times['native'][0]:6.2f}x")
+        for label in ("mixed", "all-native"):
+            print(f"{'ratio ' + label:18} {times['all-Python'][0] / times[label][0]:6.2f}x (all-Python / {label})")
+        print(f"{'ratio rotor':18} {times['mixed'][0] / times['all-native'][0]:6.2f}x (mixed / all-native)")
 
 
 if __name__ == "__main__":
