@@ -83,6 +83,7 @@ def run_diagnoses(names, answers, workers, verbose=False, json_dir=None):
             if verbose else None
         result = diagnose(read_record(DATA / f"{name}.toml"), workers=workers, log=log).to_json()
         if json_dir is not None:
+            json_dir.mkdir(parents=True, exist_ok=True)
             (json_dir / f"{name}.json").write_text(json.dumps(result, indent=1, default=str))
         wall = time.perf_counter() - started
         ok = verdict_right(result, answers[name]["expected_verdict"])

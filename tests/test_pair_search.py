@@ -23,14 +23,16 @@ def ranked(name, whitened):
 
 @pytest.fixture
 def search(monkeypatch):
-    """Runs _best_pair with a winner W (40 floor units), a runner-up R (45) and the given
-    whitened errors of the joint refits; returns the pair found and the calls made."""
-    def run(joints, seconds):
+    """Runs _best_pair with a winner W (40 floor units), a runner-up R (45), the given
+    whitened errors of the joint refits and of the second rounds (``sequential``, default
+    a second at 8 floor units on top of its base: within POLISH_REACH); returns the pair
+    found and the calls made."""
+    def run(joints, seconds, sequential=8.0):
         calls = []
 
         def second_round(base, *args):
             calls.append(("second round on", base.name))
-            return ranked(seconds[base.name], 20.0) if base.name in seconds else None
+            return ranked(seconds[base.name], sequential) if base.name in seconds else None
 
         def joint_refit(model, first, second, *args):
             calls.append(("joint", first.name + "+" + second.name))
@@ -62,3 +64,17 @@ def test_the_runner_up_gets_its_own_round_when_the_direct_pair_fails_and_the_bes
     assert pair[1].name == "R+T"
     assert calls == [("second round on", "W"), ("joint", "W+S"), ("joint", "R+S"),
                      ("second round on", "R"), ("joint", "R+T"), ("polish", "R+T")]
+
+
+def test_a_pair_far_from_the_floor_is_refitted_after_the_cheap_tries(search):
+    # W+S starts at 20 floor units (beyond POLISH_REACH): the runner-up's direct pair first
+    pair, calls = search({"W+S": 7.0, "R+S": 1.0}, {"W": "S", "R": "T"}, sequential=20.0)
+    assert pair[1].name == "R+S"
+    assert calls == [("second round on", "W"), ("joint", "R+S")]
+
+
+def test_a_far_pair_waits_but_is_refitted_when_nothing_else_explains(search):
+    pair, calls = search({"W+S": 2.0, "R+S": 6.0, "R+T": 5.0}, {"W": "S", "R": "T"}, sequential=20.0)
+    assert pair[1].name == "W+S"
+    assert calls == [("second round on", "W"), ("joint", "R+S"), ("second round on", "R"), ("joint", "R+T"),
+                     ("joint", "W+S")]

@@ -1,5 +1,5 @@
-"""The scan's cheaper simulations (scan.SCAN_VARIANT: a looser master tolerance and the
-pre-CONTACT_MAX_STEP step bound) keep what the scan needs: the order of the scan points
+"""The scan's cheaper simulations (scan.SCAN_VARIANT: a looser master tolerance and twice
+the evaluations' step bound) keep what the scan needs: the order of the scan points
 of a candidate, with a fidelity error far below the differences between them."""
 import numpy as np
 import pytest
@@ -9,6 +9,8 @@ from rotordrop.fitting.evaluator import Evaluator, evaluation_job
 from rotordrop.fitting.scan import SCAN_VARIANT, scan_points
 from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import scenario_for, simulate_record
+from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP
+from rotordrop.fitting.floor import VARIANTS
 from rotordrop.simulation.cosim import CONTACT_MAX_STEP
 
 T_END = 0.15
@@ -25,9 +27,11 @@ def test_the_scan_variant_bounds_the_step_at_its_own_limit(friction_record):
     evaluator = Evaluator(friction_record, workers=1)
     _, coarse = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), SCAN_VARIANT)
     _, nominal = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), None)
-    assert nominal.statistics["largest_step"] <= CONTACT_MAX_STEP * (1 + 1e-9)
-    assert CONTACT_MAX_STEP < coarse.statistics["largest_step"] <= SCAN_VARIANT["max_step"] * (1 + 1e-9)
-    assert coarse.statistics["accepted"] < 0.8 * nominal.statistics["accepted"]
+    _, tight = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), VARIANTS["tight"])
+    assert tight.statistics["largest_step"] <= CONTACT_MAX_STEP * (1 + 1e-9)   # the floor's rerun: the drop's bound
+    assert CONTACT_MAX_STEP < nominal.statistics["largest_step"] <= EVALUATION_MAX_STEP * (1 + 1e-9)
+    assert EVALUATION_MAX_STEP < coarse.statistics["largest_step"] <= SCAN_VARIANT["max_step"] * (1 + 1e-9)
+    assert coarse.statistics["accepted"] < 0.8 * nominal.statistics["accepted"] < 0.8 * tight.statistics["accepted"]
 
 
 def test_scan_scores_keep_their_order_at_the_scan_fidelity(friction_record):

@@ -397,15 +397,20 @@ def _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, thr
     BRANCH of the winner: two effects can mask each other, so the winner alone may be the
     wrong half) is tried too, first with the second found on top of the winner (what the
     winner left unexplained is the other half's signature), then, if that does not reach
-    the floor either, with a second round of its own.  Each pair is refitted jointly.
+    the floor either, with a second round of its own.  Each pair is refitted jointly; a
+    refit that starts beyond POLISH_REACH (the second fitted on top of the first is that
+    far from the floor) waits until the other pairs have been tried, as a far polish does.
     Returns ([first, second], joint)."""
     first = ranked[0]
     runner_up = [r for r in ranked[1:2] if r.candidate.size and r.whitened <= BRANCH * first.whitened
                  and r.whitened < PARTIAL_GAIN * base_whitened]
-    best, found = None, None
+    best, found, waiting = None, None, []
 
-    def consider(base, second):
+    def consider(base, second, others_left=False):
         nonlocal best
+        if others_left and second.whitened > POLISH_REACH * EXPLAINED:
+            waiting.append((base, second))   # far from the floor: the cheap tries first
+            return
         joint = _joint_refit(model, base, second, evaluator, log, steps)
         if joint.whitened < base.whitened and (best is None or joint.whitened < best[1].whitened):
             best = ([base, second], joint)
@@ -426,7 +431,10 @@ def _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, thr
         if second is None or second.whitened >= SECOND_GAIN * base.whitened:
             continue
         found = found or second
-        consider(base, second)
+        consider(base, second, others_left=base is first and bool(runner_up))
+    for base, second in waiting:
+        if not within_floor():
+            consider(base, second)
     if best is not None and not within_floor():
         _polish(best[1], evaluator, log)      # not there yet: go on under the pair's own floor
     return best

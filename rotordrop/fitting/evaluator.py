@@ -261,6 +261,12 @@ def _rms(values) -> float:
 
 
 # ----- the job a worker runs --------------------------------------------------------------
+# s: the step bound of the evaluations of a diagnosis or a calibration (hundreds per
+# record), 4x the drop's default CONTACT_MAX_STEP and 3.2x cheaper.  What it costs in
+# accuracy is measured on every record, not assumed: the floor's numerical part is the
+# change at the drop's default bound and a tighter tolerance (floor.VARIANTS["tight"]).
+EVALUATION_MAX_STEP = 1e-4
+
 def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=(), variant=None,
                    fmu_paths=None):
     """Simulate ``record``'s scenario with ``model`` (noise-free) and return
@@ -268,15 +274,14 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
     (``rotordrop.workers.pool``), so it is module-level and takes plain arguments.
     ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
     ``tolerance_factor`` scales the adaptive master's tolerance, ``max_step`` (s) bounds its
-    step instead of the drop's default (the scan's cheaper simulations,
-    ``scan.SCAN_VARIANT``).  ``fmu_paths``: {FMU kind: file} to simulate with (default:
+    step instead of EVALUATION_MAX_STEP (the scan's cheaper simulations,
+    ``scan.SCAN_VARIANT``; the floor's tighter rerun).  ``fmu_paths``: {FMU kind: file} to simulate with (default:
     the Python FMUs)."""
     register_shipped(shipped_effects)
     variant = variant or {}
     scenario = scenario_for(model, record.speed0 + variant.get("speed0_offset", 0.0), record.t_fail, record.t_end)
     options = {"tolerance": DEFAULT_TOLERANCE * variant["tolerance_factor"]} if "tolerance_factor" in variant else {}
-    if "max_step" in variant:
-        options["max_step"] = variant["max_step"]
+    options["max_step"] = variant.get("max_step", EVALUATION_MAX_STEP)
     result = simulate(model, scenario, rate=record.rate, fmu_paths=fmu_paths, **options)
     result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
     simulated = result_to_record(result, noise=False, name=f"{record.name}-model")

@@ -7,7 +7,8 @@ exactly.  Per residual, four independent parts add up in variance:
 - ``noise``: the record's measurement noise (``fitting.noise.noise_variance``: the model's own
   simulation re-measured with the record's noise);
 - ``numerical``: the simulation's own error, estimated as the change when the master's
-  tolerance is tightened by ``TIGHTER`` (a rerun of the same model);
+  tolerance is tightened by ``TIGHTER`` and its step bound is the drop's default
+  (the evaluations run at a 4x longer one: a rerun of the same model);
 - ``predictability``: how far the drop itself lets a model predict.  The rotor's tilt
   and whirl late in a drop are chaotic: a perturbation far below anything measurable (a
   ``SPEED_NUDGE`` of 1e-3 rad/s on the speed at t_fail, 500 x below the speed sensor's
@@ -36,6 +37,7 @@ from scipy.ndimage import uniform_filter1d
 
 from ..analysis.residuals import Block
 from ..model_file import DEFAULT_ALLOWANCE
+from ..simulation.cosim import CONTACT_MAX_STEP
 
 TIGHTER = 0.25               # the numerical-error rerun uses the master tolerance x this
 SPEED_NUDGE = 1e-3           # rad/s added to the speed at t_fail for the predictability twin
@@ -43,7 +45,10 @@ SMOOTH_SAMPLES = 51          # trajectory samples averaged (2.5 ms at 20 kHz)
 SMOOTH_WINDOWS = 7           # windows averaged (35 ms at 5 ms windows)
 COHERENT_SPANS = 3           # a discrepancy acts alike over a third of the record (fall and
                              # first impacts, bouncing, rest): evidence units per window statistic
-VARIANTS = {"tight": {"tolerance_factor": TIGHTER}, "nudged": {"speed0_offset": SPEED_NUDGE}}
+# the numerical-error rerun: a tighter tolerance and the drop's step bound (the
+# evaluations run at evaluator.EVALUATION_MAX_STEP)
+VARIANTS = {"tight": {"tolerance_factor": TIGHTER, "max_step": CONTACT_MAX_STEP},
+            "nudged": {"speed0_offset": SPEED_NUDGE}}
 
 
 def _smooth(values: np.ndarray, blocks: list[Block]) -> np.ndarray:

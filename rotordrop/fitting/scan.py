@@ -17,11 +17,12 @@ from .coordinates import SCAN_FRACTIONS, LinearCoordinate
 from .evaluator import Evaluator
 
 
-# The scan's simulations run at a looser master tolerance and the step bound of the drop
-# before CONTACT_MAX_STEP: ~35 % cheaper (1.44 s against 2.23 s for a 0.45 s friction drop,
-# side by side), and the scan only has to find each candidate's basin, where the
-# candidates differ by tens of floor units.  Every score that ranks, fits or decides is
-# then taken at the master's defaults: the prediction, the fits and ``diagnose._ranked``.
+# The scan's simulations run at a looser master tolerance and twice the evaluations' step
+# bound (evaluator.EVALUATION_MAX_STEP): ~35 % cheaper (1.44 s against 2.23 s for a 0.45 s
+# friction drop with the Python rotor, side by side), and the scan only has to find each
+# candidate's basin, where the candidates differ by tens of floor units.  Every score
+# that ranks, fits or decides is then taken at the evaluations' fidelity: the
+# prediction, the fits and ``diagnose._ranked``.
 SCAN_VARIANT = {"tolerance_factor": 4.0, "max_step": 2e-4}
 
 

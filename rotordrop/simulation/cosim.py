@@ -37,11 +37,16 @@ from .measurement import result_to_record
 
 # s: the adaptive master's longest step in a drop.  In persistent contact the contact
 # mode (k_c = 2e7 N/m on the journal's ~0.5 kg, ~1 kHz) rings at 0.1 um; the master's
-# defect control lets steps grow to ~180 us there (omega h ~ 1.1), where the coupling
-# damps that ringing and D_val,a of the default drop comes out 1.3 % low; at 1e-4 s
-# (omega h ~ 0.6) it is 0.9 % low for +10-20 % wall time, at 2.5e-5 s 0.3 % for 3x
-# (benchmarks/master_accuracy.py, docs/masters.md).
-CONTACT_MAX_STEP = 1e-4
+# defect control lets steps grow to ~180 us there (omega h ~ 1.1), where the step-mean
+# coupling damps that ringing, which the path-length indicators add up.  Measured with
+# the native rotor (benchmarks/master_accuracy.py, docs/masters.md), D_val,a of the
+# default drop against the independent simulator: -1.5 % at 1e-4 s (omega h ~ 0.6,
+# 0.68 s), -1.0 % at 5e-5 s (1.16 s), -0.3 % at 2.5e-5 s (omega h ~ 0.16, 2.2 s).  (With
+# the Python rotor 1e-4 s gave -0.86 %: its RK4 substep damped the highest modes, an
+# error that happened to offset this one.)  The diagnosis's hundreds of simulations
+# bound the step at fitting.evaluator.EVALUATION_MAX_STEP instead, and measure what
+# that costs in their floor.
+CONTACT_MAX_STEP = 2.5e-5
 
 PROBES = {
     "rotor": ["sensor_A.x", "sensor_A.y", "sensor_B.x", "sensor_B.y",
