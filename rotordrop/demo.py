@@ -23,7 +23,7 @@ from .analysis.compare import attach_floor, default_model
 from .errors import InputError
 from .fitting.calibrate import calibrate
 from .fitting.diagnose import diagnose, summary_lines
-from .fitting.evaluator import Evaluator, compare_with
+from .fitting.evaluator import EVALUATION_MAX_STEP, Evaluator, compare_with
 from .model_file import write_model
 from .output.history import add_entry, history_path, latest_per_version, read_history, table_lines
 from .output.report import write_report
@@ -73,7 +73,7 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
     if record.notes.get("source"):
         say(f"source: {record.notes['source']}")
     bar = tqdm(total=0, unit="sim", desc="simulations", leave=False)
-    evaluator = Evaluator(record, progress=bar, workers=workers)
+    evaluator = Evaluator(record, progress=bar, workers=workers, max_step=EVALUATION_MAX_STEP)
     try:
         baseline = replace(default_model(record), name="baseline", base_dir=str(out))
         write_model(baseline, model_path)

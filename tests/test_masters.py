@@ -61,8 +61,9 @@ def test_gauss_seidel_converges_at_second_order(fmu_paths, reference):
 
 def test_adaptive_error_follows_its_tolerance(fmu_paths, reference):
     tolerances = (4e-7, 1e-7, 2.5e-8)
-    errors = [max_deviation(simulate(scenario=SHORT_DROP, tolerance=tol, fmu_paths=fmu_paths), reference)
-              for tol in tolerances]
+    # the controller itself, without the drop's CONTACT_MAX_STEP bound (it would set the steps)
+    errors = [max_deviation(simulate(scenario=SHORT_DROP, tolerance=tol, fmu_paths=fmu_paths, max_step=1e-3),
+                            reference) for tol in tolerances]
     assert errors[0] > errors[1] > errors[2], errors
     for tol, err in zip(tolerances, errors):
         assert err < 10 * tol, (tol, err)   # the global error is a few times the per-step defect

@@ -26,7 +26,8 @@ def test_the_scan_variant_bounds_the_step_at_its_own_limit(friction_record):
     model = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
     evaluator = Evaluator(friction_record, workers=1)
     _, coarse = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), SCAN_VARIANT)
-    _, nominal = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), None)
+    _, nominal = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (),
+                                {"max_step": EVALUATION_MAX_STEP})   # what a diagnosis's evaluator runs
     _, tight = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), VARIANTS["tight"])
     assert tight.statistics["largest_step"] <= CONTACT_MAX_STEP * (1 + 1e-9)   # the floor's rerun: the drop's bound
     assert CONTACT_MAX_STEP < nominal.statistics["largest_step"] <= EVALUATION_MAX_STEP * (1 + 1e-9)
@@ -35,7 +36,7 @@ def test_the_scan_variant_bounds_the_step_at_its_own_limit(friction_record):
 
 
 def test_scan_scores_keep_their_order_at_the_scan_fidelity(friction_record):
-    evaluator = Evaluator(friction_record, workers=2)
+    evaluator = Evaluator(friction_record, workers=2, max_step=EVALUATION_MAX_STEP)   # as a diagnosis's
     evaluator.use_floor_of(ModelSpec())
     friction = effect_candidate(ModelSpec(), "contact_friction")
     points = scan_points(friction)

@@ -23,7 +23,7 @@ from tqdm import tqdm
 from ..effects import get_effect
 from ..errors import InputError
 from ..fitting.calibrate import calibrate
-from ..fitting.evaluator import Evaluator, compare_with
+from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator, compare_with
 from ..model_file import ModelSpec, read_model, write_model
 from ..output.history import add_entry, read_history, write_history
 from ..records import read_record
@@ -148,7 +148,8 @@ def _fit_and_record(args, model, record, fmu_paths):
     FMUs), write the fitted model and its history; return the Calibration."""
     bar = tqdm(total=0, unit="sim", desc="calibration", leave=False)
     try:
-        evaluator = Evaluator(record, progress=bar, workers=args.workers, fmu_paths=fmu_paths)
+        evaluator = Evaluator(record, progress=bar, workers=args.workers, fmu_paths=fmu_paths,
+                              max_step=EVALUATION_MAX_STEP)
         fit = calibrate(record, model, effect=args.effect, parameters=args.parameter, ratio=args.ratio,
                         max_nfev=args.max_evaluations, evaluator=evaluator)
     finally:

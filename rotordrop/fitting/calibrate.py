@@ -40,7 +40,7 @@ from ..errors import InputError
 from ..model_file import ModelSpec
 from ..records import DropRecord
 from .coordinates import DEFAULT_RATIO, DIFF_STEP, CalibrationError, RigCoordinate, effect_coordinates
-from .evaluator import Evaluator
+from .evaluator import EVALUATION_MAX_STEP, Evaluator
 from .uncertainty import parameter_intervals, whitened_jacobian
 
 
@@ -240,7 +240,8 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
             start_values[part.name] = get_effect(part.name).complete(values)
     z0 = candidate.to_z(start_values if candidate.parts else start_values[candidate.name])
     bar = _progress_bar(progress, "calibration")
-    evaluator = evaluator or Evaluator(record, progress=bar, workers=workers, fmu_paths=fmu_paths)
+    evaluator = evaluator or Evaluator(record, progress=bar, workers=workers, fmu_paths=fmu_paths,
+                                       max_step=EVALUATION_MAX_STEP)
     try:
         before = evaluator.submit(model, keep=True)
         if evaluator.noise is None:

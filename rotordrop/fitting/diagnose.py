@@ -10,10 +10,10 @@ catalog effect the model lacks (user-registered effects included) and a set of r
 parameters that may be mis-set.  The method, in order:
 
 1. The floor (``fitting.floor``): what a correct model would still leave, per residual:
-   measurement noise, the simulation's numerical error (a rerun at a tighter tolerance),
-   the drop's predictability (a twin nudged far below anything measurable) and a stated
-   model-form allowance.  The *whitened* error (residual RMS in floor units) is ~1 for a
-   correct model; fits minimise it and verdicts are taken on it.
+   noise, numerical error (the evaluations run at EVALUATION_MAX_STEP; a rerun at the
+   drop's bound and a tighter tolerance), the drop's predictability (a twin nudged far
+   below anything measurable) and a stated model-form allowance.  The *whitened* error
+   (residual RMS in floor units, ~1 for a correct model) is what fits and verdicts use.
 2. Global scan (``fitting.scan``): every candidate over its whole range, then a local
    prediction from the scan.
 3. Fits: the best ``top`` competitive candidates are fitted by bounded least squares from
@@ -42,7 +42,7 @@ from ..errors import InputError
 from ..model_file import DEFAULT_ALLOWANCE, ModelSpec
 from ..records import DropRecord
 from .calibrate import Candidate, Fit, effect_candidate, fit_candidate, joint_candidate, parameter_candidate
-from .evaluator import Evaluator
+from .evaluator import EVALUATION_MAX_STEP, Evaluator
 from .floor import VARIANTS, Floor, information_criterion
 from .scan import Screened, screen
 from .uncertainty import parameter_intervals
@@ -278,12 +278,11 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
     started = time.perf_counter()
     model = model or default_model(record)
     log = log or (lambda text: None)
-    bar = None
-    if progress and (evaluator is None or evaluator.progress is None):
-        bar = tqdm(total=0, unit="sim", desc="diagnosis", leave=False)
-    if evaluator is None:
-        evaluator = Evaluator(record, window=window, progress=bar, workers=workers, fmu_paths=fmu_paths)
-    elif bar is not None:
+    new_bar = progress and (evaluator is None or evaluator.progress is None)
+    bar = tqdm(total=0, unit="sim", desc="diagnosis", leave=False) if new_bar else None
+    evaluator = evaluator or Evaluator(record, window=window, workers=workers, fmu_paths=fmu_paths,
+                                       max_step=EVALUATION_MAX_STEP)
+    if bar is not None:
         evaluator.progress = bar
     threads = ThreadPoolExecutor(1 if evaluator.inline else max(1, top))
     try:

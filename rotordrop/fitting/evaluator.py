@@ -90,17 +90,27 @@ def physical_part(model: ModelSpec) -> ModelSpec:
     return model
 
 
+# s: the step bound of the simulations of a diagnosis or a calibration (hundreds per
+# record), 4x the drop's default CONTACT_MAX_STEP and 3.2x cheaper.  What it costs in
+# accuracy is measured on every record, not assumed: the floor's numerical part is the
+# change at the drop's default bound and a tighter tolerance (floor.VARIANTS["tight"]).
+EVALUATION_MAX_STEP = 1e-4
+
+
 class Evaluator:
     """Evaluates models against one record: simulations go to a worker pool, results are
     cached by model, and models differing only in measurement effects re-use a kept
     simulation.  ``progress``: a tqdm bar counting simulations.  ``fmu_paths``: {FMU
     kind: file} every simulation uses (e.g. ``simulation.system_fmus``'s, the native
     bearings and AMBs of an SSP; default: the Python FMUs built from the sources); the
-    files must stay in place while the evaluator simulates."""
+    files must stay in place while the evaluator simulates.  ``max_step``: the step bound
+    of its simulations (s; default the drop's, ``simulation.cosim.CONTACT_MAX_STEP``); a
+    diagnosis or a calibration, hundreds of simulations, uses EVALUATION_MAX_STEP."""
 
     def __init__(self, record: DropRecord, pool=None, window: float = DEFAULT_WINDOW, progress=None,
-                 workers: int | None = None, fmu_paths: dict | None = None):
+                 workers: int | None = None, fmu_paths: dict | None = None, max_step: float | None = None):
         self.record, self.window = record, window
+        self.max_step = max_step   # s; None: the drop's default (a model explains its own simulation exactly)
         # plain strings: they travel to the worker processes with every job
         self.fmu_paths = {kind: str(path) for kind, path in fmu_paths.items()} if fmu_paths else None
         self.rig = analysis_rig(record)
@@ -188,8 +198,10 @@ class Evaluator:
             future.set_exception(err)
 
     def _simulate(self, model: ModelSpec, keep: bool, variant=None) -> Future:
+        # the evaluator's step bound; a variant's own (the scan's, the floor's rerun) wins
+        run_as = {"max_step": self.max_step, **(variant or {})} if self.max_step is not None else variant
         job = self.pool.submit(evaluation_job, model, self.record, self.rig, self.window, True,
-                               foreign_effects(model.effects), variant, self.fmu_paths)
+                               foreign_effects(model.effects), run_as, self.fmu_paths)
         self.simulations += 1
         if self.progress is not None:
             self.progress.total = (self.progress.total or 0) + 1
@@ -261,12 +273,6 @@ def _rms(values) -> float:
 
 
 # ----- the job a worker runs --------------------------------------------------------------
-# s: the step bound of the evaluations of a diagnosis or a calibration (hundreds per
-# record), 4x the drop's default CONTACT_MAX_STEP and 3.2x cheaper.  What it costs in
-# accuracy is measured on every record, not assumed: the floor's numerical part is the
-# change at the drop's default bound and a tighter tolerance (floor.VARIANTS["tight"]).
-EVALUATION_MAX_STEP = 1e-4
-
 def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=(), variant=None,
                    fmu_paths=None):
     """Simulate ``record``'s scenario with ``model`` (noise-free) and return
@@ -274,14 +280,15 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
     (``rotordrop.workers.pool``), so it is module-level and takes plain arguments.
     ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
     ``tolerance_factor`` scales the adaptive master's tolerance, ``max_step`` (s) bounds its
-    step instead of EVALUATION_MAX_STEP (the scan's cheaper simulations,
-    ``scan.SCAN_VARIANT``; the floor's tighter rerun).  ``fmu_paths``: {FMU kind: file} to simulate with (default:
+    step instead of the drop's default (the evaluator's own bound, the scan's cheaper
+    simulations ``scan.SCAN_VARIANT``, the floor's tighter rerun).  ``fmu_paths``: {FMU kind: file} to simulate with (default:
     the Python FMUs)."""
     register_shipped(shipped_effects)
     variant = variant or {}
     scenario = scenario_for(model, record.speed0 + variant.get("speed0_offset", 0.0), record.t_fail, record.t_end)
     options = {"tolerance": DEFAULT_TOLERANCE * variant["tolerance_factor"]} if "tolerance_factor" in variant else {}
-    options["max_step"] = variant.get("max_step", EVALUATION_MAX_STEP)
+    if "max_step" in variant:
+        options["max_step"] = variant["max_step"]
     result = simulate(model, scenario, rate=record.rate, fmu_paths=fmu_paths, **options)
     result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
     simulated = result_to_record(result, noise=False, name=f"{record.name}-model")
