@@ -10,7 +10,7 @@ import pytest
 from rotordrop.analysis.compare import default_model
 from rotordrop.demo import demo_record_path
 from rotordrop.fitting.diagnose import diagnose
-from rotordrop.fitting.evaluator import Evaluator
+from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
 from rotordrop.records import read_record
 
 DATA = demo_record_path().parent
@@ -48,9 +48,10 @@ def test_null_record_is_explained_by_the_baseline_and_nothing_is_claimed():
 def test_the_true_model_of_an_independent_record_is_within_the_floor(name):
     """The floor's default allowance is met by a second implementation: the true model of a
     whirling drop (unbalance) and of a two-effect drop is at ~1 floor unit, where noise
-    alone puts it at 11-16 noise stds."""
+    alone puts it at 10-24 noise stds at the diagnosis's step bound (measured 23.8, 9.9;
+    at the drop's finer bound 8.1 and 4.9: closer to the independent simulator)."""
     record, model = true_model(name)
-    evaluator = Evaluator(record)
+    evaluator = Evaluator(record, max_step=EVALUATION_MAX_STEP)   # as a diagnosis evaluates
     floor = evaluator.floor_of(model)
     residuals = evaluator.evaluate(model).residuals
     assert floor.whitened(residuals) <= 1.5
