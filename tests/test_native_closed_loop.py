@@ -66,16 +66,19 @@ def test_build_fmus_native_writes_the_native_system_and_simulate_runs_it(tmp_pat
         assert severity["planes"][plane]["D_val_a"] == pytest.approx(expected[f"D_val_a {plane}"], rel=1e-6)
 
 
-def test_libcosim_runs_the_mixed_ssp_and_matches_our_jacobi_master(mixed_fmus, tmp_path):
+@pytest.mark.parametrize("system", ["mixed", "all-native"])
+def test_libcosim_runs_the_native_ssp_and_matches_our_jacobi_master(system, mixed_fmus, native_fmus, tmp_path):
     # as tests/test_other_tools.py does for the Python FMUs: the same file, the same FMUs,
-    # the same exchange; bit-identical step for step
+    # the same exchange; bit-identical step for step.  All-native: a C++ host running
+    # three compiled FMUs, no Python FMU in the loop
     from orchestrator.ssp import read_ssp, write_ssp
     from rotordrop.rig import Scenario
     from rotordrop.simulation.assembly import drop_system
     from tests.test_other_tools import COMPARED, STEP, run_libcosim, run_ours
     scenario = Scenario(1047.2, 0.005, 0.015)
     steps = round(scenario.t_end / STEP)
-    ssp = write_ssp(drop_system(ModelSpec(), mixed_fmus, scenario), tmp_path / "mixed.ssp", step_size=STEP)
+    fmus = mixed_fmus if system == "mixed" else native_fmus
+    ssp = write_ssp(drop_system(ModelSpec(), fmus, scenario), tmp_path / f"{system}.ssp", step_size=STEP)
     cosim = run_libcosim(ssp, steps, tmp_path)
     times, ours = run_ours(read_ssp(ssp, extract_dir=tmp_path / "ours"), scenario.t_end, COMPARED)
     assert np.max(ours[("bearing_A", "force.y")]) > 100.0, "the scenario must contain an impact"
