@@ -58,7 +58,8 @@ def run(name: str, answer: dict, options: dict, dense: bool = False) -> str:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("records", nargs="*", default=["D04", "D01"])
-    parser.add_argument("--max-steps", nargs="+", type=float, default=[1e-3, 1e-4])
+    # the drop's default bound (CONTACT_MAX_STEP), the diagnosis's evaluations', the orchestrator's
+    parser.add_argument("--max-steps", nargs="+", type=float, default=[2.5e-5, 1e-4, 1e-3])
     parser.add_argument("--dense", action="store_true", help="also read the rotor at every sample instant")
     args = parser.parse_args(argv)
     answers = json.loads((DATA / "answers.json").read_text())["records"]

@@ -11,19 +11,23 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
-from fmus.native.build import build_native_fmus
-from rotordrop.model_file import ModelSpec
-from rotordrop.rig import load_rig
-from rotordrop.simulation import simulate
-from rotordrop.simulation.fmu_cache import ensure_fmus
-from tests.native_fixtures import LoggedFmu
-from tests.test_native_closed_loop import summary
-from tests.test_native_fmus import BEARING_OUTPUTS, journal_sequence
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the tests' fixtures, run from anywhere
+
+from fmus.native.build import build_native_fmus  # noqa: E402
+from rotordrop.model_file import ModelSpec  # noqa: E402
+from rotordrop.rig import load_rig  # noqa: E402
+from rotordrop.simulation import simulate  # noqa: E402
+from rotordrop.simulation.fmu_cache import ensure_fmus  # noqa: E402
+from tests.native_fixtures import LoggedFmu  # noqa: E402
+from tests.test_native_closed_loop import summary  # noqa: E402
+from tests.test_native_fmus import BEARING_OUTPUTS, journal_sequence  # noqa: E402
 
 
 def bearing_cost(path, repeat: int) -> dict:
