@@ -188,6 +188,24 @@ class RotorModel:
     def _mass_reduced(self) -> np.ndarray:
         return self.basis.T @ self.fe.M @ self.basis
 
+    def reduced_system(self) -> dict[str, np.ndarray]:
+        """The reduced matrices the stepping uses (what the native rotor compiles in,
+        fmus/native/rotor_tables.py lists them), gravity per unit g and damping per unit
+        beta, so that both stay parameters there."""
+        n = self.n_coordinates
+        # the flexible basis is mass-normalised (M_r = I) and C_r = beta K_r: the damping
+        # term is beta times the stiffness term; the rigid rotor has neither
+        inverse_mass = np.eye(n) if self.params.flexible else np.linalg.inv(self._mass_reduced())
+        gravity_modal = self.basis.T @ self.fe.gravity_force(1.0)
+        return {"stiffness_term": self._stiffness_term,
+                "damping_per_beta": self._stiffness_term if self.params.flexible else np.zeros((n, n)),
+                "gyroscopic_term": self._gyroscopic_term, "gravity_per_g": inverse_mass @ gravity_modal,
+                "input_term": self._input_term, "load_term": self._load_term,
+                "station_shapes": self._station_shapes, "sensor_shapes": self._sensor_shapes,
+                "inverse_mass": inverse_mass, "mass_reduced": self._mass_reduced(),
+                "stiffness_reduced": self.basis.T @ self.fe.K @ self.basis, "gravity_modal_per_g": gravity_modal,
+                "effective_mass": self.effective_mass}
+
     # ----- dynamics -----------------------------------------------------------------------
     def _spin_acceleration(self, t: float, spin: float) -> float:
         p = self.params

@@ -232,9 +232,9 @@ void rotor_step(Rotor* rotor, double t, double h)
 /* RotorModel._acceleration: modal acceleration now, with the forces of the last step held */
 static void acceleration(const Rotor* rotor, double t, double* eta_acc)
 {
-    const RotorTables* t_ = rotor_tables(rotor);
+    const RotorTables* tables = rotor_tables(rotor);
     const RotorParameters* p = &rotor->p;
-    const int n = t_->n;
+    const int n = tables->n;
     double forcing[ROTOR_N_MAX];
     held_forcing(rotor, forcing);
     const double spin = rotor->spin;
@@ -244,13 +244,13 @@ static void acceleration(const Rotor* rotor, double t, double* eta_acc)
         const double a = rotor->angle + p->unbalance_phase, ca = cos(a), sa = sin(a);
         const double force[2] = {p->unbalance * (spin * spin * ca - spin_acc * sa),
                                  p->unbalance * (spin * spin * sa + spin_acc * ca)};
-        product(t_->load_term, n, 2, 2, force, forcing, 1);
+        product(tables->load_term, n, 2, 2, force, forcing, 1);
     }
     for (int i = 0; i < n; ++i) {
         double sum = forcing[i];
-        for (int j = 0; j < n; ++j) sum += t_->stiffness_term[i * n + j] * rotor->eta[j];
+        for (int j = 0; j < n; ++j) sum += tables->stiffness_term[i * n + j] * rotor->eta[j];
         for (int j = 0; j < n; ++j)
-            sum += (p->damping_beta * t_->damping_per_beta[i * n + j] + spin * t_->gyroscopic_term[i * n + j])
+            sum += (p->damping_beta * tables->damping_per_beta[i * n + j] + spin * tables->gyroscopic_term[i * n + j])
                    * rotor->eta_dot[j];
         eta_acc[i] = sum;
     }
