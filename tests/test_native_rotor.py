@@ -23,10 +23,9 @@ from fmus.native.rotor_tables import RotorBuild
 from fmus.rotor.model import RotorModel, RotorParameters
 from rotordrop.analysis.severity import severity_indicators
 from rotordrop.model_file import ModelSpec
-from rotordrop.rig import load_rig
+from rotordrop.rig import Scenario, load_rig
 from rotordrop.simulation import result_to_record, simulate
 from rotordrop.simulation.assembly import component_parameters
-from rotordrop.rig import Scenario
 from tests.native_bindings import NativeRotor, rotor_library
 from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
 

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from fmus.build import build_fmu
 from fmus.loader import LoaderUnavailable, compile_loader_or_warn, fmi2_header_folder
-from fmus.rotor.geometry import GEOMETRY_FILE, REFERENCE_GEOMETRY
+from fmus.rotor.geometry import GEOMETRY_FILE
 
 from .ports import NATIVE_KINDS, model_description, native_guid, reduction_files, sources, write_sources
 from .rotor_tables import RotorBuild
@@ -107,8 +107,7 @@ def build_native_fmu(kind: str, destination: str | Path, platforms: list[str] | 
             for source in sorted(source_dir.iterdir()):
                 fmu.write(source, f"sources/{source.name}")
             if kind == "rotor":
-                geometry = (rotor_build.geometry if rotor_build else None) or REFERENCE_GEOMETRY
-                fmu.writestr(f"resources/{GEOMETRY_FILE}", geometry.to_json())
+                fmu.writestr(f"resources/{GEOMETRY_FILE}", (rotor_build or RotorBuild.of()).geometry.to_json())
         os.replace(partial, destination)   # never leave a half-written FMU behind
     return destination
 
@@ -123,7 +122,7 @@ def build_native_fmus(out_dir: str | Path, kinds=tuple(NATIVE_KINDS), rotor_buil
     return {kind: build_native_fmu(kind, out_dir / f"{kind}.fmu", platforms, rotor_build) for kind in kinds}
 
 
-def build_mixed_fmus(out_dir: str | Path, rotor_build: RotorBuild | None = None, rotor_plugins=()) -> dict[str, Path]:
+def build_system_fmus(out_dir: str | Path, rotor_build: RotorBuild | None = None, rotor_plugins=()) -> dict[str, Path]:
     """The drop system's FMUs in out_dir, as native as they can be: native
     backup_bearing.fmu and amb.fmu, and a native rotor.fmu reduced for ``rotor_build``
     (default the reference rig's) unless ``rotor_plugins`` (physics files of rotor terms)

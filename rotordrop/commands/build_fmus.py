@@ -12,7 +12,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from fmus.build import build_fmus, plugins_for
-from fmus.native.build import NativeBuildError, build_mixed_fmus
+from fmus.native.build import NativeBuildError, build_system_fmus
 from fmus.native.rotor_tables import RotorBuild
 from orchestrator.ssp import write_ssp
 
@@ -58,6 +58,6 @@ def run(args) -> int:
 
 def _build_native(out: Path, rotor_build: RotorBuild, rotor_plugins) -> dict:
     try:
-        return build_mixed_fmus(out, rotor_build, rotor_plugins)
+        return build_system_fmus(out, rotor_build, rotor_plugins)
     except NativeBuildError as err:
         raise RuntimeError(f"build-fmus --native: {err}") from None
