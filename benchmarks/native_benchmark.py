@@ -16,7 +16,6 @@ import tempfile
 import time
 from pathlib import Path
 
-
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # the tests' fixtures, run from anywhere
 
 from fmus.native.build import build_native_fmus  # noqa: E402
