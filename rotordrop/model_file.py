@@ -55,6 +55,10 @@ class ModelSpec:
     name: str = "baseline"
     base_dir: str | None = None                      # where a relative rig path is resolved
     allowance: dict = field(default_factory=dict)    # residual block -> model-form allowance (std)
+    # s: the physical failure instant minus the record's logged t_fail (a trigger).  A
+    # nuisance of one record, not physics: never written to a model file (docs/diagnosis.md,
+    # "The failure instant")
+    t_fail_offset: float = 0.0
 
     @property
     def rigid(self) -> bool:

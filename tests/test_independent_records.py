@@ -4,6 +4,7 @@ implementation of physics.md (rotordrop/data/independent/, truth in answers.json
 The friction record D01 is diagnosed in full by the demo's test (tests/test_demo.py); here
 the null record, and the floor that a correct model reaches on independent data."""
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -23,14 +24,20 @@ def true_model(name):
     for effect, values in ANSWERS[name]["effects"].items():
         model = model.with_effect(effect, values)
     overrides = {k: v["value"] for k, v in ANSWERS[name]["mis_set_parameters"].items()}
+    # the trigger's latency: the AMBs failed this long after the record's t_fail
+    latency = ANSWERS[name].get("measurement_chain", {}).get("latency", 0.0)
+    model = replace(model, t_fail_offset=latency)
     return record, model.with_parameters(overrides) if overrides else model
 
 
-def test_the_seven_records_and_their_truth_are_shipped():
-    assert sorted(ANSWERS) == [f"D0{i}" for i in range(1, 8)]
-    for name in ANSWERS:
+def test_the_twelve_records_and_their_truth_are_shipped():
+    assert sorted(ANSWERS) == [f"D{i:02d}" for i in range(1, 13)]
+    for name, answer in ANSWERS.items():
         record = read_record(DATA / f"{name}.toml")
-        assert record.rig == "reference" and record.t_end == pytest.approx(0.45)
+        latency = answer.get("measurement_chain", {}).get("latency", 0.0)
+        assert record.rig == "reference" and record.t_end == pytest.approx(answer["scenario"]["t_end"], abs=1e-3)
+        assert record.t_fail + latency == pytest.approx(answer["scenario"]["t_fail"])   # the physical instant
+        assert record.rate == pytest.approx(answer.get("rate") or 20000.0)
 
 
 @pytest.mark.slow

@@ -1,80 +1,158 @@
-"""The order of the search for a two-part explanation (diagnose._best_pair), with the
-simulations replaced by a table of what each step would find: the cheap tries come first
-and the search stops at the first pair within the floor."""
+"""Pairs follow from a model of the problem (issue 20): the whole diagnosis (failure
+instant, scan, fits, pairs, verdict, detection limits) run on a world whose answer is
+known and whose residual is linear in the parameters, so it costs no co-simulation.
+
+- two weak effects, each removing about half of the excess alone, are found as a pair
+  (the old rule searched a second effect only on top of a first that removed 'a good
+  part');
+- a partner that only absorbs part of a discrepancy no candidate has is not claimed (the
+  nested test under the misfit's dispersion, fitting.verdict);
+- what is not claimed gets a detection limit that holds the truth.
+"""
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
-import rotordrop.fitting.diagnose as diagnose_module
-from rotordrop.fitting.diagnose import EXPLAINED, Ranked, _best_pair
+from rotordrop.analysis.residuals import Block
+from rotordrop.fitting.diagnose import EXPLAINED, diagnose
+from rotordrop.fitting.evaluator import Evaluation
+from rotordrop.fitting.floor import Floor
+from rotordrop.fitting.verdict import partner_claimed
+from rotordrop.model_file import ModelSpec
+
+ROWS, WINDOWS = 7, 60
+N = ROWS * WINDOWS
+SIGMA = 0.01
+EFFECTS = ["contact_friction", "windage", "side_load"]
 
 
 @dataclass
-class FakeCandidate:
-    name: str
-    size: int = 1
-    kind: str = "effect"
+class Record:
+    name: str = "linear-world"
+    path: str | None = None
+    t_fail: float = 0.05
 
 
-def ranked(name, whitened):
-    return Ranked(FakeCandidate(name), np.zeros(1), 0.1, None, True, whitened=whitened)
+def parameters_of(model: ModelSpec) -> dict:
+    effects = model.effects
+    return {"mu": effects.get("contact_friction", {}).get("mu", 0.0),
+            "b_w": effects.get("windage", {}).get("b_w", 0.0),
+            "Fx": effects.get("side_load", {}).get("Fx", 0.0), "Fy": effects.get("side_load", {}).get("Fy", 0.0),
+            "offset": model.t_fail_offset}
 
 
-@pytest.fixture
-def search(monkeypatch):
-    """Runs _best_pair with a winner W (40 floor units), a runner-up R (45), the given
-    whitened errors of the joint refits and of the second rounds (``sequential``, default
-    a second at 8 floor units on top of its base: within POLISH_REACH); returns the pair
-    found and the calls made."""
-    def run(joints, seconds, sequential=8.0):
-        calls = []
+class LinearWorld:
+    """An evaluator whose residual is linear in each parameter's value (scaled by a
+    typical size), plus a fixed noise draw and an optional discrepancy no candidate has."""
+    scales = {"mu": 0.1, "b_w": 2e-4, "Fx": 20.0, "Fy": 20.0, "offset": 5e-4}
+    inline = True
 
-        def second_round(base, *args):
-            calls.append(("second round on", base.name))
-            return ranked(seconds[base.name], sequential) if base.name in seconds else None
+    def __init__(self, truth: dict, discrepancy=None, seed=1, overlap=0.0):
+        rng = np.random.default_rng(seed)
+        x = np.linspace(0.0, 2 * np.pi, N, endpoint=False)    # orthogonal signatures, 4-6 floor units each
+        self.gradients = {"mu": 0.08 * np.sin(2 * x), "b_w": 0.08 * np.cos(3 * x), "Fx": 0.08 * np.sin(5 * x),
+                          "Fy": 0.08 * np.cos(7 * x), "offset": 0.08 * np.sin(11 * x)}
+        self.truth = {k: truth.get(k, 0.0) for k in self.scales}
+        self.noise_draw = rng.normal(0.0, SIGMA, N)
+        self.discrepancy = np.zeros(N) if discrepancy is None else discrepancy(self, rng)
+        # half noise, half allowance: the evidence counts coherent stretches (Floor.effective_count)
+        self.floor = Floor(np.full(N, SIGMA ** 2), np.zeros(N), np.zeros(N), np.full(N, SIGMA ** 2),
+                           [Block("windows", 0, N, ROWS, 0, 1.0)])
+        self.noise, self.simulations, self.progress = None, 0, None
 
-        def joint_refit(model, first, second, *args):
-            calls.append(("joint", first.name + "+" + second.name))
-            return ranked(first.name + "+" + second.name, joints[first.name + "+" + second.name])
+    def residuals(self, model) -> np.ndarray:
+        values = parameters_of(model)
+        r = self.noise_draw + self.discrepancy
+        for key, g in self.gradients.items():
+            r = r + g * (values[key] - self.truth[key]) / self.scales[key]
+        return r
 
-        monkeypatch.setattr(diagnose_module, "_second_round", second_round)
-        monkeypatch.setattr(diagnose_module, "_joint_refit", joint_refit)
-        monkeypatch.setattr(diagnose_module, "_polish", lambda best, *a: calls.append(("polish", best.name)))
-        pair = _best_pair(None, [ranked("W", 40.0), ranked("R", 45.0)], 172.0, None, None, (), None,
-                          lambda line: None, [])
-        return pair, calls
-    return run
+    def submit(self, model, keep=False, variant=None):
+        self.simulations += 1
+        r = self.residuals(model)
+        future = Future()
+        future.set_result(Evaluation(model, r, float(np.sqrt(np.mean(r ** 2)))))
+        return future
+
+    def evaluate(self, model, keep=False):
+        return self.submit(model).result()
+
+    def objective(self, evaluation, weights=None):
+        weights = weights or self.noise or self.floor
+        return evaluation.residuals / np.sqrt(weights.variance)
+
+    def score(self, evaluation, weights=None):
+        return float(np.sqrt(np.mean(self.objective(evaluation, weights) ** 2)))
+
+    def floor_of(self, model, allowance=None):
+        return self.floor
+
+    def use_floor_of(self, model):
+        self.noise = self.floor
+        return self.floor
+
+    def aligned(self, model):
+        return model
+
+    def measurement_chain(self):
+        return {}
 
 
-def test_a_pair_within_the_floor_ends_the_search(search):
-    pair, calls = search({"W+S": 1.0}, {"W": "S"})
-    assert [p.name for p in pair[0]] == ["W", "S"] and pair[1].whitened <= EXPLAINED
-    assert calls == [("second round on", "W"), ("joint", "W+S")]
+def run(world):
+    return diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=(), evaluator=world)
 
 
-def test_the_runner_up_is_paired_with_the_winners_second_before_a_round_of_its_own(search):
-    pair, calls = search({"W+S": 7.0, "R+S": 1.0}, {"W": "S", "R": "T"})
-    assert pair[1].name == "R+S"
-    assert calls == [("second round on", "W"), ("joint", "W+S"), ("joint", "R+S")]
+def test_two_weak_effects_that_each_remove_half_are_found_as_a_pair():
+    world = LinearWorld({"mu": 0.1, "b_w": 2e-4})
+    d = run(world)
+    singles = {r.name: r.whitened for r in d.ranking if r.kind == "effect"}
+    # neither single explains, and the best removes well under the old 'good part' rule's share
+    assert min(singles.values()) > EXPLAINED and min(singles.values()) > 0.6 * d.baseline_whitened
+    assert sorted(d.missing_effects) == ["contact_friction", "windage"] and not d.unexplained
+    assert d.final_model.effects["contact_friction"]["mu"] == pytest.approx(0.1, rel=0.05)
+    assert d.final_model.effects["windage"]["b_w"] == pytest.approx(2e-4, rel=0.05)
+    assert all(p["partner_claimed"] for p in d.partners) and len(d.partners) == 2
 
 
-def test_the_runner_up_gets_its_own_round_when_the_direct_pair_fails_and_the_best_is_polished(search):
-    pair, calls = search({"W+S": 7.0, "R+S": 6.0, "R+T": 3.0}, {"W": "S", "R": "T"})
-    assert pair[1].name == "R+T"
-    assert calls == [("second round on", "W"), ("joint", "W+S"), ("joint", "R+S"),
-                     ("second round on", "R"), ("joint", "R+T"), ("polish", "R+T")]
+def test_a_partner_that_only_absorbs_a_discrepancy_is_not_claimed():
+    """Friction is there; a discrepancy no candidate has keeps it just above the floor
+    alone, and windage (absent) can absorb a slice of it: the pair is within the floor and
+    fits better, but the partner is not claimed."""
+    def discrepancy(world, rng):
+        u = rng.normal(0.0, 1.0, N)
+        for g in world.gradients.values():                       # no candidate can reach it ...
+            u -= g * (u @ g) / (g @ g)
+        u *= 2.4 * SIGMA * np.sqrt(2.0) / np.sqrt(np.mean(u ** 2))
+        g = world.gradients["b_w"]
+        return u - 0.9 * SIGMA * np.sqrt(2.0) * g / np.sqrt(np.mean(g ** 2))   # ... but windage, a slice
+    d = run(LinearWorld({"mu": 0.1}, discrepancy))
+    friction = next(r for r in d.ranking if r.name == "contact_friction")
+    assert friction.whitened > EXPLAINED
+    pair = [p for p in d.partners if p["single"] == "contact_friction"]
+    joint = [s for s in d.steps if s.get("joint") == "contact_friction+windage"]
+    assert pair and joint and joint[0]["whitened"] <= EXPLAINED
+    assert pair[0]["likelihood_ratio"] > 10 + np.log(80)       # the raw ratio would claim it ...
+    assert not pair[0]["partner_claimed"]                       # ... under the dispersion it is not
+    assert "windage" not in d.missing_effects
 
 
-def test_a_pair_far_from_the_floor_is_refitted_after_the_cheap_tries(search):
-    # W+S starts at 20 floor units (beyond POLISH_REACH): the runner-up's direct pair first
-    pair, calls = search({"W+S": 7.0, "R+S": 1.0}, {"W": "S", "R": "T"}, sequential=20.0)
-    assert pair[1].name == "R+S"
-    assert calls == [("second round on", "W"), ("joint", "R+S")]
+def test_the_nested_test_divides_by_the_misfit_dispersion():
+    # n_eff 35, W from 2.6 to 2.45 with a 4-parameter partner: the raw ratio (26.6) would pass
+    # 10 + 4 ln 35 = 24.2; under the dispersion 2.6^2 it is 3.9 and does not
+    assert not partner_claimed(35.0, 2.6, 2.45, 4)
+    assert partner_claimed(35.0, 8.0, 0.9, 1)          # a partner that takes a record to its floor
 
 
-def test_a_far_pair_waits_but_is_refitted_when_nothing_else_explains(search):
-    pair, calls = search({"W+S": 2.0, "R+S": 6.0, "R+T": 5.0}, {"W": "S", "R": "T"}, sequential=20.0)
-    assert pair[1].name == "W+S"
-    assert calls == [("second round on", "W"), ("joint", "R+S"), ("second round on", "R"), ("joint", "R+T"),
-                     ("joint", "W+S")]
+def test_what_is_not_claimed_gets_a_detection_limit_that_holds_the_truth():
+    world = LinearWorld({"mu": 0.1, "Fy": 0.3})     # a side load far below what the record shows
+    d = run(world)
+    assert d.missing_effects == ["contact_friction"]
+    limits = d.limits["side_load"]
+    assert limits["Fy"] >= 0.3 and limits["Fx"] > 0.0
+    assert limits["Fy"] < 20.0                       # a bound, a tenth of the catalog's range (200 N)
+    assert "windage" in d.limits and d.limits["windage"]["b_w"] > 0.0
+    # and the failure instant comes with its interval, holding the truth (0 here)
+    low, high = d.t_fail_offset["interval"]
+    assert low <= 0.0 <= high and not d.t_fail_offset["logged_is_off"]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from rotordrop.fitting.calibrate import effect_candidate
-from rotordrop.fitting.evaluator import Evaluator, evaluation_job
+from rotordrop.fitting.evaluator import ALIGN_ONSET, Evaluator, evaluation_job
 from rotordrop.fitting.scan import SCAN_VARIANT, scan_points
 from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import scenario_for, simulate_record
@@ -25,10 +25,10 @@ def friction_record():
 def test_the_scan_variant_bounds_the_step_at_its_own_limit(friction_record):
     model = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
     evaluator = Evaluator(friction_record, workers=1)
-    _, coarse = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), SCAN_VARIANT)
-    _, nominal = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (),
+    _, coarse, _ = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), SCAN_VARIANT)
+    _, nominal, _ = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (),
                                 {"max_step": EVALUATION_MAX_STEP})   # what a diagnosis's evaluator runs
-    _, tight = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), VARIANTS["tight"])
+    _, tight, _ = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), VARIANTS["tight"])
     assert tight.statistics["largest_step"] <= CONTACT_MAX_STEP * (1 + 1e-9)   # the floor's rerun: the drop's bound
     assert CONTACT_MAX_STEP < nominal.statistics["largest_step"] <= EVALUATION_MAX_STEP * (1 + 1e-9)
     assert EVALUATION_MAX_STEP < coarse.statistics["largest_step"] <= SCAN_VARIANT["max_step"] * (1 + 1e-9)
@@ -41,7 +41,9 @@ def test_scan_scores_keep_their_order_at_the_scan_fidelity(friction_record):
     friction = effect_candidate(ModelSpec(), "contact_friction")
     points = scan_points(friction)
     coarse = [evaluator.score(evaluator.submit(friction.model(z), variant=SCAN_VARIANT).result()) for z in points]
-    nominal = [evaluator.score(evaluator.evaluate(friction.model(z))) for z in points]
+    # the defaults, aligned on the fall like the scan (the alignment is the scan's on purpose;
+    # this test is about the fidelity of its cheaper simulations)
+    nominal = [evaluator.score(evaluator.submit(friction.model(z), variant=ALIGN_ONSET).result()) for z in points]
     assert np.argsort(coarse).tolist() == np.argsort(nominal).tolist()
     spread = np.min(np.diff(np.sort(nominal)))
     assert np.max(np.abs(np.subtract(coarse, nominal))) < 0.2 * spread

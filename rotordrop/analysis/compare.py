@@ -56,6 +56,7 @@ class Comparison:
     measured_prepared: Prepared = field(repr=False)
     model_prepared: Prepared = field(repr=False)
     floor_band: float | None = None      # the metric's error a correct model reaches (attach_floor)
+    t_fail_offset: dict | None = None    # the failure instant fitted to the record (fitting.failure_instant)
 
     @property
     def residuals(self) -> np.ndarray:
@@ -104,6 +105,7 @@ class Comparison:
             "error": self.error,
             "window": self.window,
             "t_fail": self.record.t_fail,
+            **({"t_fail_offset": self.t_fail_offset} if self.t_fail_offset is not None else {}),
             "blocks": {k: {"error": v, "weight": BLOCK_WEIGHTS[k]} for k, v in self.block_errors.items()},
             "trajectory": {"span": EARLY_SPAN, **self.trajectory_errors},
             "windows": self.windows,

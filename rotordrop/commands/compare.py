@@ -15,7 +15,9 @@ from pathlib import Path
 from ..analysis.compare import attach_floor, compare, default_model
 from ..analysis.severity import DEFAULT_WINDOW
 from ..errors import InputError
-from ..fitting.evaluator import Evaluator, compare_with
+from ..fitting.evaluator import ALIGN_ONSET, Evaluator, compare_with
+from ..fitting.failure_instant import offset_line, offset_report
+from ..fitting.uncertainty import INTERVAL_Z
 from ..model_file import read_model
 from ..output.history import add_entry, for_record, read_history
 from ..records import read_record
@@ -31,6 +33,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--window", type=float, default=DEFAULT_WINDOW,
                         help="duration of the comparison windows, s (default 0.005)")
     add_system_option(parser)
+    parser.add_argument("--t-fail-offset", default="fit", metavar="fit|SECONDS",
+                        help="the physical failure instant relative to the record's t_fail: 'fit' (default) "
+                             "measures it on the fall and fits it, with its 95 %% interval; a number trusts it")
     parser.add_argument("--report", type=Path, default=None, help="folder for an HTML report (report.html)")
     parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON result")
     parser.set_defaults(run=run)
@@ -46,14 +51,39 @@ def _model(args, record):
     return model
 
 
+def _offset(text: str) -> float | None:
+    """--t-fail-offset: None for 'fit', else the offset in s."""
+    if text == "fit":
+        return None
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"--t-fail-offset must be 'fit' or a number of seconds, got {text!r}") from None
+
+
 def _comparison(args, record, model, fmu_paths):
-    """``record`` compared with ``model`` simulated with ``fmu_paths`` (None: the Python FMUs)."""
-    if args.report is None:
-        return compare(record, model, window=args.window, fmu_paths=fmu_paths)
-    # the report draws the floor: the model's reruns go side by side with its run
+    """``record`` compared with ``model`` simulated with ``fmu_paths`` (None: the Python
+    FMUs), at the failure instant fitted to the record (or the one given)."""
+    given = _offset(args.t_fail_offset)
+    if given is not None and args.report is None:
+        return compare(record, replace(model, t_fail_offset=given), window=args.window, fmu_paths=fmu_paths)
     evaluator = Evaluator(record, window=args.window, fmu_paths=fmu_paths)
-    floor = evaluator.floor_of(model)
-    return attach_floor(compare_with(record, model, evaluator, window=args.window), floor)
+    if given is None:
+        # the fall laid onto the record's: one simulation, the interval the alignment's
+        # least-squares standard error with its misfit as the variance (docs/compare.md)
+        found = evaluator.submit(model, variant=ALIGN_ONSET).result()
+        offset = model.t_fail_offset + found.onset_shift
+        half = INTERVAL_Z * found.onset_sigma
+        model, report = replace(model, t_fail_offset=offset), \
+            offset_report(offset, [offset - half, offset + half], record.t_fail)
+    else:
+        model, report = replace(model, t_fail_offset=given), offset_report(given, None, record.t_fail)
+    evaluator.submit(model, keep=True)
+    floor = evaluator.floor_of(model) if args.report is not None else None
+    comparison = compare_with(record, model, evaluator, window=args.window)
+    comparison.t_fail_offset = report
+    # the report draws the floor: the model's reruns went side by side with its run
+    return attach_floor(comparison, floor) if floor is not None else comparison
 
 
 def run(args) -> int:
@@ -71,6 +101,8 @@ def run(args) -> int:
         add_entry(args.model, comparison, source="compare", model=model)
         history = for_record(read_history(args.model), record.name)
     print(f"{record.name} vs {model.describe()}: error {comparison.error:.4g} ({comparison.to_json()['metric']})")
+    if comparison.t_fail_offset is not None:
+        print(f"  {offset_line(comparison.t_fail_offset)}")
     worst_phase = comparison.worst_phase()
     if worst_phase:
         print(f"  worst phase: {worst_phase[0]} (error {worst_phase[1]:.3g})")

@@ -39,7 +39,7 @@ from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec
 from ..records import DropRecord
-from .coordinates import DEFAULT_RATIO, DIFF_STEP, CalibrationError, RigCoordinate, effect_coordinates
+from .coordinates import DEFAULT_RATIO, DIFF_STEP, OFFSET, CalibrationError, RigCoordinate, effect_coordinates
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
 from .uncertainty import parameter_intervals, whitened_jacobian
 
@@ -49,31 +49,52 @@ from .uncertainty import parameter_intervals, whitened_jacobian
 class Candidate:
     """One explanation to fit: a catalog effect switched on (kind "effect") or one rig
     parameter changed (kind "parameter"), on top of ``base``.  ``parts`` combines several
-    (a joint fit)."""
+    (a joint fit).  ``timed``: the failure instant's offset (``coordinates.OFFSET``) is
+    fitted with it, as the last coordinate of z (a nuisance: never part of ``values``)."""
     kind: str
     name: str
     base: ModelSpec
     coordinates: list = field(default_factory=list)
     parts: list = field(default_factory=list)
+    timed: bool = False
 
     @property
-    def size(self) -> int:
+    def physical_size(self) -> int:
         if self.parts:
-            return sum(p.size for p in self.parts)
+            return sum(p.physical_size for p in self.parts)
         return sum(c.size for c in self.coordinates)
 
     @property
+    def size(self) -> int:
+        return self.physical_size + int(self.timed)
+
+    @property
     def measurement_only(self) -> bool:
+        if self.timed:
+            return False           # a new failure instant is a new co-simulation
         if self.parts:
             return all(p.measurement_only for p in self.parts)
         return self.kind == "effect" and get_effect(self.name).kind == "measurement"
 
+    def groups(self) -> list[tuple[str, list]]:
+        """(name, coordinates) in the order of z: each part's, then the offset's."""
+        out = [(p.name, p.coordinates) for p in (self.parts or [self])]
+        return out + ([("t_fail_offset", [OFFSET])] if self.timed else [])
+
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        pairs = [b for p in (self.parts or [self]) for c in p.coordinates for b in c.bounds()]
+        pairs = [b for _, coords in self.groups() for c in coords for b in c.bounds()]
         return np.array([b[0] for b in pairs], float), np.array([b[1] for b in pairs], float)
 
+    def physical_z(self, z) -> np.ndarray:
+        return np.asarray(z, float)[:self.physical_size]
+
+    def offset(self, z) -> float:
+        """The failure instant's offset (s) at z: fitted when timed, else the base's."""
+        return OFFSET.values([float(np.asarray(z, float)[-1])])["t_fail_offset"] if self.timed \
+            else self.base.t_fail_offset
+
     def _split(self, z):
-        z, out = list(np.asarray(z, float)), []
+        z, out = list(self.physical_z(z)), []
         for part in self.parts:
             out.append(z[:part.size])
             z = z[part.size:]
@@ -83,9 +104,9 @@ class Candidate:
         """``candidate.parameter`` names whose fitted z sits at a bound of its plausible
         range (Coordinate.pinned)."""
         names, z = [], list(np.asarray(z, float))
-        for part in (self.parts or [self]):
-            for c in part.coordinates:
-                names += [f"{part.name}.{n}" for n, at in zip(c.names, c.pinned(z[:c.size])) if at]
+        for name, coords in self.groups():
+            for c in coords:
+                names += [f"{name}.{n}" for n, at in zip(c.names, c.pinned(z[:c.size])) if at]
                 z = z[c.size:]
         return names
 
@@ -93,33 +114,61 @@ class Candidate:
         """Physical parameter values at z (joint: name -> values)."""
         if self.parts:
             return {p.name: p.values(zp) for p, zp in zip(self.parts, self._split(z))}
-        out, z = {}, list(np.asarray(z, float))
+        out, z = {}, list(self.physical_z(z))
         for c in self.coordinates:
             out.update(c.values(z[:c.size]))
             z = z[c.size:]
         return out
 
     def apply(self, model: ModelSpec, z) -> ModelSpec:
+        if self.timed:
+            model = replace(model, t_fail_offset=self.offset(z))
         if self.parts:
             for part, zp in zip(self.parts, self._split(z)):
                 model = part.apply(model, zp)
             return model
         if self.kind == "parameter":
             return model.with_parameters(self.values(z))
-        return model.with_effect(self.name, self.values(z))
+        return model.with_effect(self.name, self.values(z)) if self.kind == "effect" else model
 
     def model(self, z) -> ModelSpec:
         return self.apply(self.base, z)
 
-    def to_z(self, values: dict) -> np.ndarray:
+    def to_z(self, values: dict, offset: float | None = None) -> np.ndarray:
+        """z of physical ``values`` (joint: name -> values) and, when timed, of ``offset`` (s;
+        default the base's)."""
         if self.parts:
-            return np.concatenate([p.to_z(values[p.name]) for p in self.parts])
-        return np.array([v for c in self.coordinates for v in c.to_z(values)], float)
+            z = np.concatenate([p.to_z(values[p.name]) for p in self.parts])
+        else:
+            z = np.array([v for c in self.coordinates for v in c.to_z(values)], float)
+        return self._with_offset(z, offset)
 
     def off_z(self) -> np.ndarray:
         if self.parts:
-            return np.concatenate([p.off_z() for p in self.parts])
-        return np.array([v for c in self.coordinates for v in c.off_z()], float)
+            z = np.concatenate([p.off_z() for p in self.parts])
+        else:
+            z = np.array([v for c in self.coordinates for v in c.off_z()], float)
+        return self._with_offset(z, None)
+
+    def _with_offset(self, z: np.ndarray, offset: float | None) -> np.ndarray:
+        if not self.timed:
+            return z
+        offset = self.base.t_fail_offset if offset is None else offset
+        return np.append(z, OFFSET.to_z({"t_fail_offset": offset}))
+
+    def timed_z(self, z_physical, offset: float) -> np.ndarray:
+        """The timed twin's z from a physical z and an offset (s)."""
+        return np.append(np.asarray(z_physical, float)[:self.physical_size], OFFSET.to_z({"t_fail_offset": offset}))
+
+
+def timed(candidate: Candidate) -> Candidate:
+    """The candidate with the failure instant fitted alongside (its parts stay untimed)."""
+    return candidate if candidate.timed else replace(candidate, timed=True)
+
+
+def offset_candidate(base: ModelSpec) -> Candidate:
+    """Nothing changed but the failure instant: the baseline's own fit."""
+    return Candidate("nuisance", "t_fail_offset", base, [], [], True)
 
 
 def effect_candidate(base: ModelSpec, name: str) -> Candidate:
@@ -136,9 +185,9 @@ def parameter_candidate(base: ModelSpec, key: str, ratio: float = DEFAULT_RATIO)
     return Candidate("parameter", key, base, [RigCoordinate(key, nominal, ratio)])
 
 
-def joint_candidate(base: ModelSpec, parts: list[Candidate]) -> Candidate:
-    parts = [replace(p, base=base) for p in parts]
-    return Candidate("joint", "+".join(p.name for p in parts), base, [], parts)
+def joint_candidate(base: ModelSpec, parts: list[Candidate], with_offset: bool = False) -> Candidate:
+    parts = [replace(p, base=base, timed=False) for p in parts]
+    return Candidate("joint", "+".join(p.name for p in parts), base, [], parts, with_offset)
 
 
 # ----- the fit --------------------------------------------------------------------------
@@ -210,6 +259,8 @@ class Calibration:
     simulations: int
     intervals: dict = field(default_factory=dict)   # part -> {parameter: [low, high]} (95 %)
     whitened: float = float("nan")                 # error left, in floor units
+    t_fail_offset: float = 0.0                     # s: the fitted failure instant's offset (a nuisance)
+    t_fail_offset_interval: list | None = None     # its 95 % interval, s
 
 
 def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, parameters=(),
@@ -230,7 +281,7 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
             raise CalibrationError(f"effect {effect} has no parameters to fit; use 'rotordrop model add-effect'")
         parts.append(effect_candidate(model, effect))
     parts += [parameter_candidate(model, key, ratio) for key in parameters]
-    candidate = parts[0] if len(parts) == 1 else joint_candidate(model, parts)
+    candidate = timed(parts[0]) if len(parts) == 1 else joint_candidate(model, parts, with_offset=True)
     start_values = {}
     for part in parts:
         if part.kind == "parameter":
@@ -238,14 +289,17 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
         else:
             values = start or model.effects.get(part.name) or {}
             start_values[part.name] = get_effect(part.name).complete(values)
-    z0 = candidate.to_z(start_values if candidate.parts else start_values[candidate.name])
     bar = _progress_bar(progress, "calibration")
     evaluator = evaluator or Evaluator(record, progress=bar, workers=workers, fmu_paths=fmu_paths,
                                        max_step=EVALUATION_MAX_STEP)
     try:
         before = evaluator.submit(model, keep=True)
+        # the failure instant starts where the model's fall lies on the record's and is
+        # fitted alongside (docs/diagnosis.md, "The failure instant")
+        start_offset = evaluator.aligned(model).t_fail_offset
+        z0 = candidate.to_z(start_values if candidate.parts else start_values[candidate.name], start_offset)
         if evaluator.noise is None:
-            evaluator.use_floor_of(model)
+            evaluator.use_floor_of(replace(model, t_fail_offset=start_offset))
         fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)
         error_before = before.result().error
         floor = evaluator.floor_of(fit.model)
@@ -256,8 +310,9 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
             bar.close()
     values = fit.values if candidate.parts else {candidate.name: fit.values}
     name = model.name if model.name.endswith("calibrated") else f"{model.name}-calibrated"
+    offset_interval = intervals.pop("t_fail_offset", {}).get("t_fail_offset")
     return Calibration(replace(fit.model, name=name), error_before, fit.error, values, fit.evaluations,
-                       evaluator.simulations, intervals, whitened)
+                       evaluator.simulations, intervals, whitened, fit.model.t_fail_offset, offset_interval)
 
 
 def _progress_bar(enabled: bool, description: str):

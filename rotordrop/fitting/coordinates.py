@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..analysis.onset import MAX_OFFSET
 from ..effects import Effect, EffectParameter
 from ..errors import InputError
 
@@ -19,6 +20,8 @@ SCAN_FRACTIONS = (1 / 12, 1 / 6, 1 / 3, 2 / 3)   # ... fractions of a linear ran
 SCAN_ANGLES = 6              # ... angles per magnitude-angle pair
 LOG_DECADES_BELOW = 3.0      # a log parameter whose lower bound is 0 starts 3 decades below typical
 PINNED = 0.01                # a coordinate within this share of its range of a bound is pinned there
+OFFSET_STEP = 2.5e-4         # s: one unit of the failure-instant coordinate (DIFF_STEP: 7.5 us,
+                             # a seventh of a sample at 20 kHz; the fall moves smoothly with it)
 
 
 class CalibrationError(InputError):
@@ -220,6 +223,33 @@ class RigCoordinate(Coordinate):
 
     def scan_z(self):
         return [[-1.0], [-0.5], [0.5], [1.0]]
+
+
+class OffsetCoordinate(Coordinate):
+    """The failure instant's offset from the record's logged t_fail (s), a nuisance of every
+    fit (docs/diagnosis.md, "The failure instant"): value = OFFSET_STEP z, within
+    +- analysis.onset.MAX_OFFSET."""
+    names = ("t_fail_offset",)
+
+    def bounds(self):
+        return [(-MAX_OFFSET / OFFSET_STEP, MAX_OFFSET / OFFSET_STEP)]
+
+    def values(self, z):
+        lo, hi = self.bounds()[0]
+        return {"t_fail_offset": float(OFFSET_STEP * np.clip(z[0], lo, hi))}
+
+    def to_z(self, values):
+        return [values["t_fail_offset"] / OFFSET_STEP]
+
+    def off_z(self):
+        return [0.0]
+
+    def pinned(self, z):
+        lo, hi = self.bounds()[0]
+        return [_near(z[0], lo, hi - lo) or _near(z[0], hi, hi - lo)]
+
+
+OFFSET = OffsetCoordinate()
 
 
 def effect_coordinates(effect: Effect) -> list[Coordinate]:

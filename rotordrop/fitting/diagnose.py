@@ -9,21 +9,21 @@ Reasoning uses the record's samples only (never its notes).  The candidates are 
 catalog effect the model lacks (user-registered effects included) and a set of rig
 parameters that may be mis-set.  The method, in order:
 
-1. The floor (``fitting.floor``): what a correct model would still leave, per residual:
-   noise, numerical error (the evaluations run at EVALUATION_MAX_STEP; a rerun at the
-   drop's bound and a tighter tolerance), the drop's predictability (a twin nudged far
-   below anything measurable) and a stated model-form allowance.  The *whitened* error
-   (residual RMS in floor units, ~1 for a correct model) is what fits and verdicts use.
-2. Global scan (``fitting.scan``): every candidate over its whole range, then a local
-   prediction from the scan.
-3. Fits: the best ``top`` competitive candidates are fitted by bounded least squares from
-   their best scan point (``fitting.calibrate.fit_candidate``), side by side; the top three
-   are rescored under their own floors and the best is polished under its own.
-4. Verdict: explained when the whitened error is <= EXPLAINED.  A claim also needs most of
-   the excess removed and no rival within DECISIVE of its information criterion; a second
-   candidate is searched on top of a first that removed a good part of the excess, and both
-   are refitted jointly.  Otherwise ``unexplained`` is true and nothing is claimed.
-5. 95 % intervals of the claimed parameters (``fitting.uncertainty``).
+1. The failure instant (``fitting.failure_instant``): the physical failure's offset from
+   the logged t_fail is measured on the fall and fitted; every later fit takes it along.
+2. The floor (``fitting.floor``): what a correct model would still leave, per residual:
+   noise, numerical error, the drop's predictability and a stated model-form allowance.
+   The *whitened* error (residual RMS in floor units, ~1 for a correct model) is what
+   fits and verdicts use.
+3. A round (``fitting.ranking``): every candidate scanned over its whole range
+   (``fitting.scan``), the best fitted, ranked, the top rescored under their own floors.
+4. Pairs (``fitting.pairs``) when no single reaches the floor.
+5. Verdict (``fitting.verdict``): explained when the whitened error is <= EXPLAINED; a
+   claim also needs most of the excess removed and no rival within DECISIVE of its
+   information criterion (a pair: beating each of its singles).  Otherwise
+   ``unexplained`` is true and nothing is claimed.
+6. 95 % intervals of the claimed parameters and the offset (``fitting.uncertainty``), and
+   detection limits of what was not claimed (``fitting.limits``).
 """
 from __future__ import annotations
 
@@ -31,7 +31,6 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-import numpy as np
 from tqdm import tqdm
 
 from ..analysis.compare import default_model
@@ -41,76 +40,29 @@ from ..effects import CATALOG, get_effect
 from ..errors import InputError
 from ..model_file import DEFAULT_ALLOWANCE, ModelSpec
 from ..records import DropRecord
-from .calibrate import Candidate, Fit, effect_candidate, fit_candidate, joint_candidate, parameter_candidate
+from .calibrate import Candidate, effect_candidate, parameter_candidate
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
-from .floor import VARIANTS, Floor, information_criterion
-from .scan import Screened, screen
+from .failure_instant import fit_failure_instant, offset_line, offset_report
+from .limits import detection_limits, limit_lines
+from .pairs import best_pair
+from .ranking import POLISH_EVALUATIONS, Ranked, polish, round_of
 from .uncertainty import parameter_intervals
+from .verdict import DECISIVE, EXPLAINED, MOST_REMOVED, decisive, evidence, partner_evidence, score
 
 DEFAULT_PARAMETERS = ("contact_stiffness", "contact_damping", "clearance", "mount_stiffness", "inner_mass",
                       "amb_stiffness")
-EXPLAINED = 2.5             # whitened error (residual RMS in floor units, ~1 for a correct
-                            # model) at or below which the record is explained
-PARTIAL_GAIN = 0.6          # a first candidate must bring the whitened error below this x the
-                            # baseline's before a second one is searched on top of it
-SECOND_GAIN = 0.7           # ... and a second one below this x the first one's
-TOP_FITS = 3                # candidates fitted in full after screening ...
-COMPETITIVE = 2.0           # ... those whose screening score is within this x the best one's
-COMPETITIVE_SHARE = 0.25    # or that removed at least 75 % of what the best one removed
-SECOND_TOP_FITS = 2
-BRANCH = 1.25               # a runner-up this close to the first-round winner gets its own second round
-POLISH_EVALUATIONS = 8       # further evaluations of the best candidate, under its own floor
-POLISH_REACH = 4.0           # ... polished before a second round only within this x EXPLAINED:
-                             # a polish gained at most 1.6 x on the development records, so a
-                             # winner further off can only be a second round's base, and the
-                             # joint refit refines it there
-OWN_FLOORS = 3              # top candidates rescored under their own floors
-MOST_REMOVED = 0.9          # a claim removes at least this share of the excess over the floor ...
-DECISIVE = 10.0             # ... and beats every other candidate by this information criterion
+TOP_FITS = 3                # candidates fitted in full after screening
+POLISH_REACH = 4.0          # a winner beyond this x EXPLAINED is polished only if no pair is
+                            # found: a polish gained at most 1.6 x on the development records,
+                            # so a winner further off can only be a pair's part, and the joint
+                            # fit refines it there
+
+__all__ = ["DECISIVE", "DEFAULT_PARAMETERS", "Diagnosis", "DiagnosisError", "EXPLAINED", "MOST_REMOVED",
+           "POLISH_EVALUATIONS", "Ranked", "candidates_for", "diagnose", "summary_lines"]
 
 
 class DiagnosisError(InputError):
     pass
-
-
-@dataclass
-class Ranked:
-    """A candidate explanation with its best fit (or, if not fitted, its best screening
-    point)."""
-    candidate: Candidate
-    z: np.ndarray
-    error: float
-    model: ModelSpec
-    fitted: bool = False
-    whitened: float = float("inf")   # RMS residual in floor units (~1: explained)
-    reduction: float = 0.0
-    confidence: float = 0.0
-    floor: Floor | None = None       # its own floor, for the top candidates
-    fit: Fit | None = None
-    evidence: dict = field(default_factory=dict)
-
-    def removed(self, baseline_whitened: float) -> float:
-        """Share of the baseline's excess over the floor (in squared floor units) removed."""
-        if baseline_whitened <= 1.0:
-            return 0.0
-        return float(np.clip((baseline_whitened ** 2 - self.whitened ** 2) / (baseline_whitened ** 2 - 1.0), 0.0, 1.0))
-
-    @property
-    def kind(self) -> str:
-        return self.candidate.kind
-
-    @property
-    def name(self) -> str:
-        return self.candidate.name
-
-    @property
-    def parameters(self) -> dict:
-        return self.candidate.values(self.z)
-
-    def as_dict(self) -> dict:
-        return {"kind": self.kind, "name": self.name, "parameters": self.parameters, "error_after": self.error,
-                "reduction": self.reduction, "confidence": self.confidence, "fitted": self.fitted,
-                "whitened_error": self.whitened, "evidence": self.evidence}
 
 
 @dataclass
@@ -136,6 +88,10 @@ class Diagnosis:
     ambiguous: list = field(default_factory=list)
     structure: dict = field(default_factory=dict)
     at_bound: list = field(default_factory=list)     # fitted parameters pinned at a bound: not claimed
+    t_fail_offset: dict = field(default_factory=dict)   # failure_instant.offset_report
+    partners: list = field(default_factory=list)     # a pair against each of its singles (verdict)
+    limits: dict = field(default_factory=dict)       # name -> {parameter: 95 % bound} (limits)
+    measurement_chain: dict = field(default_factory=dict)   # the chain seen through (records.chain)
 
     def to_json(self) -> dict:
         return {
@@ -152,9 +108,11 @@ class Diagnosis:
             "floor": {"band": self.noise_floor, "parts": self.floor.parts() if self.floor else {},
                       "allowance": {**DEFAULT_ALLOWANCE, **self.model.allowance}},
             "remaining": self.remaining, "intervals": self.intervals, "ambiguous": self.ambiguous,
-            "at_bound": self.at_bound,
+            "at_bound": self.at_bound, "t_fail_offset": self.t_fail_offset, "partner_evidence": self.partners,
+            "detection_limits": self.limits, "measurement_chain": self.measurement_chain,
             "remaining_structure": self.structure,
         }
+
 
 
 # ----- candidates -----------------------------------------------------------------------
@@ -175,106 +133,17 @@ def candidates_for(model: ModelSpec, effects=None, parameters=DEFAULT_PARAMETERS
     return out
 
 
-# ----- ranking and fits -----------------------------------------------------------------
-def _fit_top(screened: list[Screened], evaluator: Evaluator, baseline: float, top: int,
-             threads: ThreadPoolExecutor) -> list[Screened]:
-    """Fit the best ``top`` screened candidates in full (side by side) where they are
-    competitive: a candidate far worse than the best after screening cannot win a fit.
-    ``baseline``: the unchanged model's score."""
-    order = sorted(screened, key=lambda s: s.best()[2])
-    best_score = order[0].best()[2] if order else baseline
-    jobs = {}
-    for s in order[:top]:
-        z, _, score = s.best()
-        competitive = score - best_score <= COMPETITIVE_SHARE * (baseline - best_score) or \
-            score <= COMPETITIVE * best_score
-        if s.fit is None and s.candidate.size > 0 and score < baseline and competitive:
-            max_nfev = 6 if s.candidate.size <= 2 else 4
-            jobs[id(s)] = threads.submit(fit_candidate, s.candidate, evaluator, z, max_nfev)
-    for s in screened:
-        if id(s) in jobs:
-            s.fit = jobs[id(s)].result()
-    return screened
-
-
-def _ranked(screened: list[Screened], evaluator: Evaluator, floor: Floor) -> list[Ranked]:
-    """Ranked explanations, best (lowest whitened error under ``floor``) first."""
-    ranked = []
-    for s in screened:
-        z, _, _ = s.best()
-        model = s.candidate.model(z)
-        evaluation = evaluator.evaluate(model)       # the master's defaults, also for a scan point
-        fitted = s.fit is not None or s.candidate.size == 0
-        ranked.append(Ranked(s.candidate, np.asarray(z, float), evaluation.error, model, fitted,
-                             whitened=floor.whitened(evaluation.residuals)))
-    ranked.sort(key=lambda r: (r.whitened, r.error))
-    return ranked
-
-
-def _rescore_with_own_floor(ranked: list[Ranked], evaluator: Evaluator, count: int = OWN_FLOORS) -> None:
-    """The top candidates' whitened errors under their own floors (a whirling rotor is less
-    predictable, and measured differently, than one at rest); their floor runs go to the
-    pool side by side."""
-    top = ranked[:count]
-    for r in top:      # submit every floor run first, then wait
-        for name, variant in VARIANTS.items():
-            evaluator.submit(r.model, variant=variant)
-    for r in top:
-        r.floor = evaluator.floor_of(r.model)
-        r.whitened = r.floor.whitened(evaluator.evaluate(r.model).residuals)
-    ranked.sort(key=lambda r: (r.whitened, r.error))
-
-
-def _score(ranked: list[Ranked], baseline: float, baseline_whitened: float, explained: bool) -> None:
-    """reduction = 1 - error/baseline; confidence = (share of the excess over the floor
-    removed) x (how clearly this candidate beats the best other one), both in floor units."""
-    for r in ranked:
-        r.reduction = 1.0 - r.error / baseline if baseline > 0 else 0.0
-        if explained or baseline_whitened <= 1.0:
-            r.confidence = 0.0
-            continue
-        others = [o.whitened for o in ranked if o is not r]
-        runner_up = min(others) if others else baseline_whitened
-        excess, other_excess = max(r.whitened ** 2 - 1.0, 0.0), max(runner_up ** 2 - 1.0, 1e-12)
-        r.confidence = float(r.removed(baseline_whitened) * np.clip(1.0 - excess / other_excess, 0.0, 1.0))
-
-
-def _evidence(ranked: list[Ranked], best: Ranked, count: float, baseline_whitened: float) -> None:
-    """Each candidate's information criterion (floor.information_criterion, with the best
-    candidate's effective residual count) and its difference to the best one's."""
-    best_ic = information_criterion(count, best.whitened, best.candidate.size)
-    base_ic = information_criterion(count, baseline_whitened, 0)
-    for r in ranked:
-        r.evidence = {"information_criterion": information_criterion(count, r.whitened, r.candidate.size) - base_ic,
-                      "behind_best": information_criterion(count, r.whitened, r.candidate.size) - best_ic,
-                      "excess_removed": r.removed(baseline_whitened),
-                      "own_floor": r.floor is not None}
-
-
-def _round(base: ModelSpec, evaluator: Evaluator, candidates, top, threads, log, floor) -> list[Ranked]:
-    base_eval = evaluator.evaluate(base, keep=True)
-    started = time.perf_counter()
-    screened = screen(candidates, evaluator, base_eval, threads)
-    log(f"scanned {len(candidates)} candidates in {time.perf_counter() - started:.0f} s")
-    if top > 0:
-        started = time.perf_counter()
-        _fit_top(screened, evaluator, evaluator.score(base_eval), top, threads)
-        log(f"fitted the best {top} in {time.perf_counter() - started:.0f} s")
-    ranked = _ranked(screened, evaluator, floor)
-    if top > 0:
-        _rescore_with_own_floor(ranked, evaluator)
-    return ranked
-
 
 def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, parameters=DEFAULT_PARAMETERS,
              workers: int | None = None, progress: bool = False, top: int = TOP_FITS,
              window: float = DEFAULT_WINDOW, log=None, evaluator: Evaluator | None = None,
-             fmu_paths: dict | None = None) -> Diagnosis:
+             fmu_paths: dict | None = None, limits: bool = True) -> Diagnosis:
     """Diagnose ``record`` against ``model`` (default: the rig's baseline model).
     ``effects``: effect names to consider (default: every registered effect);
     ``parameters``: rig keys to consider; ``log``: a function receiving progress lines;
     ``evaluator``: share simulations with a later calibration of the same record;
-    ``fmu_paths``: {FMU kind: file} of a new evaluator's simulations (Evaluator)."""
+    ``fmu_paths``: {FMU kind: file} of a new evaluator's simulations (Evaluator);
+    ``limits``: compute the detection limits of what is not claimed."""
     started = time.perf_counter()
     model = model or default_model(record)
     log = log or (lambda text: None)
@@ -286,7 +155,7 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
         evaluator.progress = bar
     threads = ThreadPoolExecutor(1 if evaluator.inline else max(1, top))
     try:
-        return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started)
+        return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits)
     finally:
         threads.shutdown(wait=True)
         if bar is not None:
@@ -294,183 +163,99 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
             evaluator.progress = None
 
 
-def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started) -> Diagnosis:
-    base_eval = evaluator.evaluate(model, keep=True)
-    if base_eval.failed:
-        raise DiagnosisError(f"{record.path or record.name}: the model cannot simulate this record ({base_eval.failed})")
-    baseline = base_eval.error
+def _baseline(record, model, evaluator, log):
+    """The baseline at its fitted failure instant: (model, evaluation, floor, offset fit)."""
+    first = evaluator.evaluate(model, keep=True)
+    if first.failed:
+        raise DiagnosisError(f"{record.path or record.name}: the model cannot simulate this record ({first.failed})")
+    model, fit = fit_failure_instant(model, evaluator)
     floor = evaluator.use_floor_of(model)
+    log(f"failure instant: logged t_fail {model.t_fail_offset * 1e3:+.3f} ms")
+    return model, evaluator.evaluate(model, keep=True), floor, fit
+
+
+def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits) -> Diagnosis:
+    original = model
+    model, base_eval, floor, offset_fit = _baseline(record, model, evaluator, log)
+    baseline = base_eval.error
     base_whitened = floor.whitened(base_eval.residuals)
     log(f"baseline error {baseline:.4g} ({base_whitened:.3g} floor units, "
         f"{floor.noise_stds(base_eval.residuals):.3g} noise stds; floor {floor.band():.3g})")
     candidates = candidates_for(model, effects, parameters)
     explained_already = base_whitened <= EXPLAINED
     # a model that already explains the record has nothing to rank: skip the screening
-    ranked = [] if explained_already else _round(model, evaluator, candidates, top, threads, log, floor)
+    ranked = [] if explained_already else round_of(model, evaluator, candidates, top, threads, log, floor)
     steps = [{"base": model.describe(), "base_error": baseline, "base_whitened": base_whitened,
-              "best": ranked[0].as_dict() if ranked else None}]
+              "t_fail_offset": model.t_fail_offset, "best": ranked[0].as_dict() if ranked else None}]
     accepted, final = [], None
-    if not explained_already and ranked:
+    if ranked:
         first = ranked[0]
-        # a winner far off the floor that a pair search will build on is refined by the
-        # joint refit there; it is polished only if no pair is accepted
-        deferred = POLISH_REACH * EXPLAINED < first.whitened < PARTIAL_GAIN * base_whitened
-        if first.candidate.size and not deferred:
-            _polish(first, evaluator, log)
+        far = first.whitened > POLISH_REACH * EXPLAINED     # a pair's part, refined by the joint fit
+        if first.candidate.size and not far:
+            polish(first, evaluator, log)
         accepted, final = [first], first
         log(f"best single explanation: {first.name} -> error {first.error:.4g} ({first.whitened:.3g} floor units)")
-        if EXPLAINED < first.whitened < PARTIAL_GAIN * base_whitened:
-            pair = _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, threads, log, steps)
-            if pair is not None:
+        if first.whitened > EXPLAINED:
+            pair = best_pair(model, ranked, evaluator, effects, parameters, threads, log, steps, candidates_for)
+            if pair is not None and pair[1].whitened < first.whitened:
                 accepted, final = pair
-            elif first.candidate.size and deferred:
-                _polish(first, evaluator, log)      # the single explanation stands: finish its fit
+            elif first.candidate.size and far:
+                polish(first, evaluator, log)      # the single explanation stands: finish its fit
         ranked.sort(key=lambda r: (r.whitened, r.error))
+    return _verdict(record, original, model, base_eval, floor, offset_fit, ranked, accepted, final, steps,
+                    explained_already, evaluator, started, limits, effects, parameters)
+
+
+def _verdict(record, original, model, base_eval, floor, offset_fit, ranked, accepted, final, steps,
+             explained_already, evaluator, started, limits, effects, parameters) -> Diagnosis:
+    base_whitened = floor.whitened(base_eval.residuals)
     explained = final is not None and final.whitened <= EXPLAINED
-    _score(ranked, baseline, base_whitened, explained_already)
-    decisive = True
+    score(ranked, base_eval.error, base_whitened, explained_already)
+    is_decisive, partners = True, []
     if final is not None:
         count = final.floor.effective_count(evaluator.evaluate(final.model).residuals) if final.floor else \
             floor.effective_count(base_eval.residuals)
-        _evidence(ranked, final, count, base_whitened)
-        decisive = _decisive(ranked, accepted, final, base_whitened, count)
+        evidence(ranked, final, count, base_whitened)
+        if len(accepted) > 1:
+            singles = [next((r for r in ranked if r.name == part.name and r.kind != "joint"), part)
+                       for part in accepted]
+            partners = partner_evidence(final, singles, evaluator, count)
+        is_decisive = decisive(ranked, accepted, final, base_whitened, count, partners)
     # a parameter pinned at a bound of its plausible range has not been fitted: the record
     # asks for more than the effect can give, so it imitates physics that is not there
     pinned = final.candidate.pinned(final.z) if final is not None and explained else []
-    if pinned:
-        log(f"not claimed: {', '.join(pinned)} at the bound of its range")
-    claimed = accepted if explained and decisive and not pinned else []
+    claimed = accepted if explained and is_decisive and not pinned else []
     final_model = final.model if claimed else model
     final_floor = final.floor if claimed and final.floor is not None else floor
     final_eval = evaluator.evaluate(final_model)
-    intervals = _intervals(final, evaluator) if claimed else {}
+    intervals = _intervals(final, evaluator) if claimed else \
+        parameter_intervals(offset_fit.candidate, offset_fit.z, evaluator, floor)
+    offset = offset_report(final_model.t_fail_offset, intervals.pop("t_fail_offset", {}).get("t_fail_offset"),
+                           record.t_fail)
+    bounds = detection_limits(final_model, _unclaimed(final_model, claimed, effects, parameters), evaluator,
+                              final_floor) if limits else {}
     return Diagnosis(
-        record=record.name, model=model, baseline_error=baseline, noise_floor=floor.band(), ranking=ranked,
+        record=record.name, model=original, baseline_error=base_eval.error, noise_floor=floor.band(), ranking=ranked,
         missing_effects=[r.name for r in claimed if r.kind == "effect"],
         recalibrate=[r.name for r in claimed if r.kind == "parameter"], unexplained=not claimed and not explained_already,
         final_model=final_model, final_error=final_eval.error, baseline_whitened=base_whitened,
         final_whitened=final_floor.whitened(final_eval.residuals), steps=steps, simulations=evaluator.simulations,
         wall_time=time.perf_counter() - started, floor=floor, remaining=final_floor.remaining(final_eval.residuals),
-        intervals=intervals, ambiguous=[] if decisive else [r.name for r in ranked[:2]], at_bound=pinned,
-        structure=final_floor.structure(final_eval.residuals, residual_groups(final_floor.blocks)))
+        intervals=intervals, ambiguous=[] if is_decisive else [r.name for r in ranked[:2]], at_bound=pinned,
+        structure=final_floor.structure(final_eval.residuals, residual_groups(final_floor.blocks)),
+        t_fail_offset=offset, partners=partners, limits=bounds,
+        measurement_chain=evaluator.measurement_chain())
 
 
-def _decisive(ranked: list[Ranked], accepted: list[Ranked], final: Ranked, base_whitened: float,
-              count: float) -> bool:
-    """True when the accepted explanation removes most of the excess over the floor
-    (MOST_REMOVED) and no other single candidate comes within DECISIVE of its information
-    criterion (a BIC difference of 10: 'very strong' on the Kass-Raftery scale)."""
-    if final.removed(base_whitened) < MOST_REMOVED:
-        return False
-    final_ic = information_criterion(count, final.whitened, final.candidate.size)
-    if len(accepted) > 1:     # the second explanation must earn its parameters too
-        first = accepted[0]
-        if information_criterion(count, first.whitened, first.candidate.size) - final_ic < DECISIVE:
-            return False
-    names = {r.name for r in accepted}
-    rivals = [r for r in ranked if r.name not in names]
-    if not rivals:
-        return True
-    rival_ic = min(information_criterion(count, r.whitened, r.candidate.size) for r in rivals)
-    return rival_ic - final_ic >= DECISIVE
-
-
-def _polish(best: Ranked, evaluator, log) -> None:
-    """Continue the best candidate's (or pair's) fit weighted by its own floor (screening
-    fits stop early and weigh by the baseline's floor), then take the floor at the new
-    point."""
-    weights = best.floor or evaluator.floor_of(best.model)
-    fit = fit_candidate(best.candidate, evaluator, best.z, max_nfev=POLISH_EVALUATIONS, weights=weights)
-    floor = evaluator.floor_of(fit.model)
-    whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
-    if whitened < best.whitened:
-        best.z, best.error, best.model, best.whitened, best.fitted, best.floor = \
-            fit.z, fit.error, fit.model, whitened, True, floor
-    best.fit = fit if best.fit is None or whitened <= best.whitened else best.fit
-    log(f"polished {best.name} -> error {best.error:.4g} ({best.whitened:.3g} floor units)")
-
-
-def _best_pair(model, ranked, base_whitened, evaluator, effects, parameters, threads, log, steps):
-    """The best two-part explanation, or None: a second round on top of the first-round
-    winner; unless that pair already explains the record, the runner-up (when it is within
-    BRANCH of the winner: two effects can mask each other, so the winner alone may be the
-    wrong half) is tried too, first with the second found on top of the winner (what the
-    winner left unexplained is the other half's signature), then, if that does not reach
-    the floor either, with a second round of its own.  Each pair is refitted jointly; a
-    refit that starts beyond POLISH_REACH (the second fitted on top of the first is that
-    far from the floor) waits until the other pairs have been tried, as a far polish does.
-    Returns ([first, second], joint)."""
-    first = ranked[0]
-    runner_up = [r for r in ranked[1:2] if r.candidate.size and r.whitened <= BRANCH * first.whitened
-                 and r.whitened < PARTIAL_GAIN * base_whitened]
-    best, found, waiting = None, None, []
-
-    def consider(base, second, others_left=False):
-        nonlocal best
-        if others_left and second.whitened > POLISH_REACH * EXPLAINED:
-            waiting.append((base, second))   # far from the floor: the cheap tries first
-            return
-        joint = _joint_refit(model, base, second, evaluator, log, steps)
-        if joint.whitened < base.whitened and (best is None or joint.whitened < best[1].whitened):
-            best = ([base, second], joint)
-
-    def within_floor() -> bool:   # a pair within the floor: no other half is needed
-        return best is not None and best[1].whitened <= EXPLAINED
-
-    for base in [first] + runner_up:
-        if within_floor():
-            break
-        if base is not first and found is not None and found.name != base.name:
-            consider(base, found)
-            if within_floor():
-                break
-        if base is not first and base.whitened <= POLISH_REACH * EXPLAINED:
-            _polish(base, evaluator, log)
-        second = _second_round(base, evaluator, effects, parameters, threads, log, steps)
-        if second is None or second.whitened >= SECOND_GAIN * base.whitened:
-            continue
-        found = found or second
-        consider(base, second, others_left=base is first and bool(runner_up))
-    for base, second in waiting:
-        if not within_floor():
-            consider(base, second)
-    if best is not None and not within_floor():
-        _polish(best[1], evaluator, log)      # not there yet: go on under the pair's own floor
-    return best
-
-
-def _second_round(first, evaluator, effects, parameters, threads, log, steps):
-    """The search for a second explanation on top of ``first``, among all other candidates
-    (a second effect masked by the missing first one need not have shown in the first
-    round)."""
-    others = [c for c in candidates_for(first.model, effects, parameters) if c.name != first.name]
-    floor = first.floor or evaluator.floor_of(first.model)
-    second_ranked = _round(first.model, evaluator, others, SECOND_TOP_FITS, threads, log, floor)
-    second = second_ranked[0] if second_ranked else None
-    steps.append({"base": first.model.describe(), "base_error": first.error, "base_whitened": first.whitened,
-                  "best": second.as_dict() if second else None})
-    return second
-
-
-def _joint_refit(model, first, second, evaluator, log, steps) -> Ranked:
-    """Both candidates refitted together from their fitted values, weighted by the second
-    round's floor; returned as one Ranked with its own floor (``_best_pair`` polishes the
-    best pair if it is not within the floor, once every pair has been tried)."""
-    joint = joint_candidate(model, [first.candidate, second.candidate])
-    weights = second.floor or evaluator.floor_of(second.model)
-    fit = fit_candidate(joint, evaluator, np.concatenate([first.z, second.z]), max_nfev=6, weights=weights)
-    floor = evaluator.floor_of(fit.model)
-    whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
-    log(f"joint refit {joint.name} -> error {fit.error:.4g} ({whitened:.3g} floor units)")
-    steps.append({"joint": joint.name, "parameters": joint.values(fit.z), "error": fit.error, "whitened": whitened})
-    result = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)
-    result.floor, result.fit = floor, fit
-    return result
+def _unclaimed(final_model, claimed, effects, parameters) -> list[Candidate]:
+    """The candidates not in the final model: what the detection limits are for."""
+    names = {r.name for r in claimed} | {part.name for r in claimed for part in r.candidate.parts}
+    return [c for c in candidates_for(final_model, effects, parameters) if c.name not in names]
 
 
 def _intervals(final: Ranked, evaluator) -> dict:
-    """95 % intervals of the claimed parameters (calibrate.parameter_intervals) under the
-    final model's floor."""
+    """95 % intervals of the claimed parameters and the failure instant
+    (uncertainty.parameter_intervals) under the final model's floor."""
     weights = final.floor or evaluator.floor_of(final.model)
     return parameter_intervals(final.candidate, final.z, evaluator, weights)
 
@@ -492,8 +277,15 @@ def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
                if diagnosis.unexplained else
                "missing: " + ", ".join(diagnosis.missing_effects or ["-"]) +
                "; recalibrate: " + ", ".join(diagnosis.recalibrate or ["-"]))
+    if diagnosis.t_fail_offset:
+        lines.append(offset_line(diagnosis.t_fail_offset))
     for name, values in diagnosis.intervals.items():
         lines.append(f"95 % intervals, {name}: " + ", ".join(f"{k} {lo:.4g} .. {hi:.4g}" for k, (lo, hi) in values.items()))
+    for p in diagnosis.partners:
+        lines.append(f"pair against {p['single']} alone (same floor): likelihood ratio {p['likelihood_ratio']:.1f}"
+                     f" / dispersion {p['dispersion']:.2g}, {p['extra_parameters']} more parameters: partner "
+                     f"{'claimed' if p['partner_claimed'] else 'not claimed'}")
+    lines += limit_lines(diagnosis.limits)
     if diagnosis.ambiguous:
         lines.append("ambiguous: " + " and ".join(diagnosis.ambiguous) + " explain the record about equally well")
     lines.append(f"verdict: {verdict}  ({diagnosis.simulations} simulations, {diagnosis.wall_time:.0f} s)")

@@ -18,6 +18,7 @@ import numpy as np
 from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
 
 from ..analysis.compare import Comparison, compare
+from ..analysis.onset import onset_shift, shifted
 from ..analysis.residuals import Comparator, analysis_rig
 from ..analysis.severity import DEFAULT_WINDOW
 from ..effects import get_effect
@@ -74,11 +75,14 @@ class Evaluation:
     residuals: np.ndarray
     error: float
     failed: str | None = None
+    onset_shift: float = 0.0    # s: the shift that laid its fall onto the record's (aligned runs only)
+    onset_sigma: float = 0.0    # s: its standard error (analysis.onset.OnsetShift)
 
 
 def model_key(model: ModelSpec, variant: dict | None = None) -> str:
     """Cache key of a model's simulation (``variant``: a floor.VARIANTS entry, or None)."""
     return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir,
+                       "t_fail_offset": model.t_fail_offset,
                        **({"variant": variant} if variant else {})}, sort_keys=True)
 
 
@@ -95,6 +99,7 @@ def physical_part(model: ModelSpec) -> ModelSpec:
 # accuracy is measured on every record, not assumed: the floor's numerical part is the
 # change at the drop's default bound and a tighter tolerance (floor.VARIANTS["tight"]).
 EVALUATION_MAX_STEP = 1e-4
+ALIGN_ONSET = {"align_onset": True}   # a variant: the simulation shifted to fall with the record
 
 
 class Evaluator:
@@ -150,6 +155,20 @@ class Evaluator:
         reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
         return build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
                            self._residual.blocks, allowance if allowance is not None else model.allowance)
+
+    def aligned(self, model: ModelSpec) -> ModelSpec:
+        """``model`` with its failure instant moved by the shift that lays its fall onto the
+        record's (``analysis.onset``; one simulation)."""
+        evaluation = self.submit(model, variant=ALIGN_ONSET).result()
+        if evaluation.failed:
+            return model
+        return replace(model, t_fail_offset=model.t_fail_offset + evaluation.onset_shift)
+
+    def measurement_chain(self) -> dict:
+        """What the comparison saw through of the record's measurement chain (the JSON's
+        ``measurement_chain``): the residual function's report, where it has one."""
+        report = getattr(self._residual.comparator, "chain_report", None)
+        return report() if callable(report) else {}
 
     def use_floor_of(self, model: ModelSpec) -> Floor:
         """Estimate ``model``'s floor and weigh fits and scores by it from now on."""
@@ -212,8 +231,8 @@ class Evaluator:
             if self.progress is not None:
                 self.progress.update(1)
             try:
-                residuals, result = job_future.result()
-                evaluation = Evaluation(model, residuals, _rms(residuals))
+                residuals, result, (shift, sigma) = job_future.result()
+                evaluation = Evaluation(model, residuals, _rms(residuals), onset_shift=shift, onset_sigma=sigma)
                 if result is not None:
                     self._keep(model_key(model, variant), result)
             except InputError as err:      # bad input: the caller must hear of it
@@ -279,6 +298,9 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
     (residual vector, trimmed SimulationResult or None).  Runs in a worker
     (``rotordrop.workers.pool``), so it is module-level and takes plain arguments.
     ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
+    ``align_onset`` (the scan's) shifts the simulation in time so that it falls with the
+    record (``analysis.onset``; the shift and its standard error are returned, a kept
+    result is the unshifted simulation),
     ``tolerance_factor`` scales the adaptive master's tolerance, ``max_step`` (s) bounds its
     step instead of the drop's default (the evaluator's own bound, the scan's cheaper
     simulations ``scan.SCAN_VARIANT``, the floor's tighter rerun).  ``fmu_paths``: {FMU kind: file} to simulate with (default:
@@ -292,8 +314,13 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
     result = simulate(model, scenario, rate=record.rate, fmu_paths=fmu_paths, **options)
     result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
     simulated = result_to_record(result, noise=False, name=f"{record.name}-model")
+    shift = sigma = 0.0
+    if variant.get("align_onset"):     # the scan: the failure instant profiled by a time shift
+        found = onset_shift(record, simulated)
+        shift, sigma = found.value, found.sigma
+        simulated = shifted(simulated, shift)
     residuals = residual_function(record, rig, window)(simulated)   # cached measured side, per worker
-    return residuals, (result if keep_result else None)
+    return residuals, (result if keep_result else None), (shift, sigma)   # a kept result is unshifted
 
 
 def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None,

@@ -9,7 +9,7 @@ from ..analysis.residuals import residual_vector
 from ..analysis.severity import DEFAULT_WINDOW
 from ..records import DropRecord
 from ..simulation import result_to_record
-from ..simulation.measurement import measure, measurement_effects
+from ..simulation.measurement import logged_t_fail, measure, measurement_effects
 
 NOISE_SEEDS = tuple(range(101, 109))   # re-measurements for the noise model ...
 NOISE_JOBS = 2                         # ... in this many jobs when a pool takes them
@@ -53,6 +53,6 @@ def noise_rows(result, position: float, speed: float, seeds, window: float, rig)
 def _remeasure_with_noise(result, position, speed, seed):
     model = result.model
     return measure(result.t, result.positions, result.speed, result.angle, None, rig_name=model.rig,
-                   speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=1.0 / (result.t[1] - result.t[0]),
+                   speed0=result.scenario.speed0, t_fail=logged_t_fail(result), rate=1.0 / (result.t[1] - result.t[0]),
                    position_noise=position, speed_noise=speed, effects=measurement_effects(model),
                    seed=seed, name="noisy")

@@ -12,9 +12,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import lsq_linear
 
-from .calibrate import Candidate, Fit, fit_candidate
+from .calibrate import Candidate, Fit, fit_candidate, timed
 from .coordinates import SCAN_FRACTIONS, LinearCoordinate
-from .evaluator import Evaluator
+from .evaluator import ALIGN_ONSET, Evaluator
 
 
 # The scan's simulations run at a looser master tolerance and twice the evaluations' step
@@ -23,7 +23,12 @@ from .evaluator import Evaluator
 # candidate's basin, where the candidates differ by tens of floor units.  Every score
 # that ranks, fits or decides is then taken at the evaluations' fidelity: the
 # prediction, the fits and ``diagnose._ranked``.
-SCAN_VARIANT = {"tolerance_factor": 4.0, "max_step": 2e-4}
+# The scan profiles the failure instant by a time shift of each simulation
+# (``analysis.onset``: its fall laid onto the record's, no new co-simulation), so a
+# candidate that changes the fall's shape (an AMB decay) is scanned at its own failure
+# instant, not at the baseline's; the fits then take the offset as a coordinate.
+SCAN_VARIANT = {"tolerance_factor": 4.0, "max_step": 2e-4, "align_onset": True}
+ALIGNED = ALIGN_ONSET               # the scan's prediction: the defaults, aligned likewise
 
 
 def scan_points(candidate: Candidate) -> list[np.ndarray]:
@@ -74,19 +79,31 @@ def _predict(candidate: Candidate, off_residuals: np.ndarray, probes: list[tuple
 
 @dataclass
 class Screened:
-    """A candidate's evaluated points (z, metric error, score = whitened error; the scan's
-    at SCAN_VARIANT, the prediction's at the defaults) and its fit."""
+    """A candidate's evaluated points (z, metric error, score = whitened error, onset
+    shift in s; the scan's at SCAN_VARIANT, the prediction's at the defaults) and its fit
+    (of ``timed``: the failure instant fitted alongside)."""
     candidate: Candidate
     points: list = field(default_factory=list)
     fit: Fit | None = None
 
+    @property
+    def timed(self) -> Candidate:
+        """The candidate the fits take: timed, unless it only re-measures (a new failure
+        instant would need a co-simulation)."""
+        return self.candidate if self.candidate.measurement_only else timed(self.candidate)
+
     def best(self) -> tuple[np.ndarray, float, float]:
-        """(z, metric error, score) of the lowest score seen (``diagnose._ranked`` takes
-        the ranking's score at that z with the master's defaults)."""
-        options = list(self.points)
+        """(z of ``timed``, metric error, score) of the lowest score seen, a scan point's
+        offset being the base's plus its onset shift (``diagnose._ranked`` takes the
+        ranking's score at that z with the master's defaults)."""
+        base_offset = self.candidate.base.t_fail_offset
+        options = [(self._timed_z(z, base_offset + shift), error, score) for z, error, score, shift in self.points]
         if self.fit is not None:
             options.append((self.fit.z, self.fit.error, self.fit.score))
         return min(options, key=lambda p: p[2])
+
+    def _timed_z(self, z, offset):
+        return self.timed.timed_z(z, offset) if self.timed.timed else np.asarray(z, float)
 
 
 def screen(candidates: list[Candidate], evaluator: Evaluator, base_eval, threads: ThreadPoolExecutor) -> list[Screened]:
@@ -101,16 +118,16 @@ def screen(candidates: list[Candidate], evaluator: Evaluator, base_eval, threads
     out, predictions = [], {}
     for c in physical:
         evaluations = [(z, f.result()) for z, f in waves[id(c)]]
-        screened = Screened(c, [(z, e.error, evaluator.score(e)) for z, e in evaluations])
+        screened = Screened(c, [(z, e.error, evaluator.score(e), e.onset_shift) for z, e in evaluations])
         if c.size > 0 and all(e.failed is None for _, e in evaluations):
             z_star = _predict(c, base_objective, [(z, evaluator.objective(e)) for z, e in evaluations])
-            predictions[id(c)] = (z_star, evaluator.submit(c.model(z_star)))
+            predictions[id(c)] = (z_star, evaluator.submit(c.model(z_star), variant=ALIGNED))
         out.append(screened)
     for screened in out:
         if id(screened.candidate) in predictions:
             z_star, future = predictions[id(screened.candidate)]
             evaluation = future.result()
-            screened.points.append((z_star, evaluation.error, evaluator.score(evaluation)))
+            screened.points.append((z_star, evaluation.error, evaluator.score(evaluation), evaluation.onset_shift))
     for c in measured:
         out.append(Screened(c, [], runout_fits[id(c)].result()))
     return out

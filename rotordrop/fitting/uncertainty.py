@@ -41,7 +41,8 @@ def parameter_intervals(candidate, z, evaluator, floor, profile: bool = True) ->
     size (``allowance_bias``), is added in quadrature.  Each
     coordinate's interval is mapped through its own transform (asymmetric in log scale); a
     magnitude-angle pair goes through the delta method.  Returns {name: {parameter:
-    [low, high]}}, one name per part of a joint candidate."""
+    [low, high]}}, one name per part of a joint candidate, and "t_fail_offset" (s) for a
+    timed one."""
     z = np.asarray(z, float)
     if candidate.size == 0:
         return {}
@@ -56,13 +57,13 @@ def parameter_intervals(candidate, z, evaluator, floor, profile: bool = True) ->
         widths = profile_widths(candidate, z, evaluator, floor, covariance, inflation, float(np.sum(whitened ** 2)))
     widths = np.sqrt(widths ** 2 + (INTERVAL_Z * allowance_bias(jacobian, floor)) ** 2)
     out, i = {}, 0
-    for part in (candidate.parts or [candidate]):
+    for name, coordinates in candidate.groups():
         values = {}
-        for c in part.coordinates:
+        for c in coordinates:
             block = slice(i, i + c.size)
             values.update(_coordinate_interval(c, z[block], covariance[block, block], widths[:, block]))
             i += c.size
-        out[part.name] = values
+        out[name] = values
     return out
 
 

@@ -252,6 +252,8 @@ def render_html(cmp, history: list[dict] | None = None) -> str:
         parts.append(f" Worst window: {worst_window['t0']:.4f}-{worst_window['t1']:.4f} s "
                      f"({html.escape(str(worst_window['phase']))}, {worst_window['error']:.3g}).")
     parts.append("</p>")
+    if cmp.t_fail_offset is not None:
+        parts.append(f"<p>{html.escape(offset_sentence(cmp.t_fail_offset))}</p>")
     parts.append(html_table(["block", "error", "weight"],
                         [[k, v["error"], v["weight"]] for k, v in data["blocks"].items()]))
     parts.append("<p class='note'>Early trajectory (first "
@@ -291,6 +293,17 @@ def render_html(cmp, history: list[dict] | None = None) -> str:
     parts.append(f"<p class='note'>{html.escape(data['method']['description'])}. See docs/compare.md.</p>")
     parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def offset_sentence(report: dict) -> str:
+    """The failure instant fitted to the record, as the report states it."""
+    value, interval = report["value"], report.get("interval")
+    span = f" (95 % {interval[0] * 1e3:+.3f} .. {interval[1] * 1e3:+.3f} ms)" if interval else ""
+    if report.get("logged_is_off"):
+        return (f"Failure instant: the AMBs failed {value * 1e3:+.3f} ms after the record's t_fail{span}; "
+                f"the record's t_fail is off by more than that interval, and the model is compared at "
+                f"t = {report['physical_t_fail']:.6g} s.")
+    return f"Failure instant: the record's t_fail is consistent with the data (offset {value * 1e3:+.3f} ms{span})."
 
 
 def write_report(comparison, folder: str | Path, history: list[dict] | None = None) -> Path:

@@ -73,8 +73,13 @@ class SimulationResult:
 
 
 def scenario_for(model: ModelSpec, speed0=None, t_fail=None, t_end=None) -> Scenario:
-    """The scenario of ``model``'s rig with any of its values replaced."""
-    return Scenario.of_rig(model.load_rig(), speed0, t_fail, t_end)
+    """The scenario of ``model``'s rig with any of its values replaced.  ``t_fail`` is the
+    logged failure instant (a record's trigger); the physics fails ``model.t_fail_offset``
+    later (0 unless a fit of a record's failure instant set it)."""
+    scenario = Scenario.of_rig(model.load_rig(), speed0, t_fail, t_end)
+    if model.t_fail_offset:
+        scenario = Scenario(scenario.speed0, scenario.t_fail + model.t_fail_offset, scenario.t_end)
+    return scenario
 
 
 def _progress_bar(t_end: float, enabled: bool):

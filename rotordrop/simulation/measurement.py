@@ -62,6 +62,12 @@ def measure(t, positions: dict, speed, angle, mount_forces: dict | None, *, rig_
                       forces=forces, notes=dict(notes or {}))
 
 
+def logged_t_fail(result) -> float:
+    """The failure instant a record of ``result`` logs (s): the trigger, which comes
+    ``model.t_fail_offset`` before the physical failure (simulation.scenario_for)."""
+    return result.scenario.t_fail - result.model.t_fail_offset
+
+
 def result_to_record(result, noise: bool = False, seed: int | None = None,
                      name: str = "simulated", with_forces: bool = True,
                      position_noise: float | None = None) -> DropRecord:
@@ -74,7 +80,7 @@ def result_to_record(result, noise: bool = False, seed: int | None = None,
         position_noise = m.position_noise
     return measure(result.t, result.positions, result.speed, result.angle,
                    result.mount_forces if with_forces else None, rig_name=model.rig,
-                   speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=1.0 / (result.t[1] - result.t[0]),
+                   speed0=result.scenario.speed0, t_fail=logged_t_fail(result), rate=1.0 / (result.t[1] - result.t[0]),
                    position_noise=position_noise if noise else 0.0, speed_noise=m.speed_noise if noise else 0.0,
                    force_noise=m.force_noise if noise else 0.0, effects=measurement_effects(model), seed=seed, name=name,
                    notes={"source": "rotordrop simulate", "model": model.describe(),

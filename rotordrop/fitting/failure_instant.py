@@ -1,0 +1,60 @@
+"""The failure instant as a nuisance of every evaluation (docs/diagnosis.md, "The failure
+instant").
+
+A record's ``t_fail`` is a trigger; the AMBs let go some latency later, which no user
+knows to 0.05 ms.  So the offset of the physical failure from the logged one is measured:
+first from the data, by laying the model's own fall onto the record's
+(``analysis.onset``: a time shift, no new co-simulation), then refined by least squares
+in the offset alone through the co-simulation (the baseline), or jointly with a
+candidate's parameters (every fit takes it as its last coordinate,
+``calibrate.Candidate.timed``).  An AMB decay is a shape, not a delay: the offset is fitted
+beside it, so a decay is claimed only where its shape, not a shift, is what the record
+shows.
+
+    model, fit = fit_failure_instant(model, evaluator)      # model.t_fail_offset set
+    report = offset_report(interval, model.t_fail_offset)
+"""
+from __future__ import annotations
+
+from ..model_file import ModelSpec
+from .calibrate import Fit, fit_candidate, offset_candidate
+from .evaluator import Evaluator
+from .uncertainty import parameter_intervals
+
+BASELINE_EVALUATIONS = 4     # least-squares evaluations of the offset alone
+
+
+def fit_failure_instant(model: ModelSpec, evaluator: Evaluator, weigh: bool = True) -> tuple[ModelSpec, Fit]:
+    """The model's failure-instant offset fitted to the record: aligned on the fall, the
+    floor taken there (``weigh``: the evaluator weighs by it from then on), then least
+    squares in the offset alone.  Returns the model at the fitted offset and the fit."""
+    model = evaluator.aligned(model)
+    if weigh:
+        evaluator.use_floor_of(model)
+    candidate = offset_candidate(model)
+    fit = fit_candidate(candidate, evaluator, candidate.off_z(), max_nfev=BASELINE_EVALUATIONS)
+    return fit.model, fit
+
+
+def offset_interval(candidate, z, evaluator, floor) -> list[float]:
+    """The 95 % interval (s) of a timed candidate's failure-instant offset at its fit z."""
+    return parameter_intervals(candidate, z, evaluator, floor)["t_fail_offset"]["t_fail_offset"]
+
+
+def offset_report(value: float, interval: list[float] | None, logged_t_fail: float) -> dict:
+    """The JSON's ``t_fail_offset``: the fitted offset (s), its 95 % interval, the logged
+    and the physical failure instants, and whether the logged one is off by more than the
+    interval (zero outside it)."""
+    off = interval is not None and not interval[0] <= 0.0 <= interval[1]
+    return {"value": value, "interval": interval, "logged_t_fail": logged_t_fail,
+            "physical_t_fail": logged_t_fail + value, "logged_is_off": bool(off)}
+
+
+def offset_line(report: dict) -> str:
+    """One line for the text output."""
+    value, interval = report["value"], report["interval"]
+    span = f" (95 % {interval[0] * 1e3:+.3f} .. {interval[1] * 1e3:+.3f} ms)" if interval else ""
+    verdict = ("the record's t_fail is off by more than that: the AMBs failed at "
+               f"{report['physical_t_fail']:.6g} s, not {report['logged_t_fail']:.6g} s"
+               if report["logged_is_off"] else "the record's t_fail is consistent with the data")
+    return f"failure instant: t_fail {value * 1e3:+.3f} ms{span}; {verdict}"

@@ -1,0 +1,114 @@
+"""The search for a two-part explanation (docs/diagnosis.md, "Algorithm", step 5), when no
+single candidate reaches the floor.
+
+Two effects can each remove little alone and explain the record together (a friction
+and a slow AMB decay), or mask each other (a bearing offset imitates a side load's static
+shift).  Whatever share of the excess the first removed, the search:
+
+1. fits jointly the pairs among the best ``POOL`` fitted singles, each from its two
+   singles' fits after a short scan of the partner's size on top of the other
+   (``partner_scan``);
+2. then, unless a pair is within the floor, searches the whole catalog on top of the
+   winner (a second effect masked by the missing first need not have shown in round
+   one: on D07 the side load appears only once friction is in) and refits that pair.
+
+Every joint fit takes the failure instant along (``calibrate.joint_candidate``).  Whether
+the partner is *claimed* is the verdict's business (``verdict.decisive``: a pair must
+beat each of its singles, under the same floor, by the information criterion).
+"""
+from __future__ import annotations
+
+from itertools import combinations
+
+import numpy as np
+
+from .calibrate import fit_candidate, joint_candidate
+from .ranking import Ranked, polish, round_of
+from .verdict import EXPLAINED
+
+POOL = 3                     # pairs are formed among this many best fitted singles
+PARTNER_SCALES = (0.5, 1.0)  # the partner's single fit scaled so, on top of the other's
+PAIR_EVALUATIONS = 5         # least-squares evaluations of a pool pair's joint fit
+SECOND_TOP_FITS = 2
+
+
+def best_pair(model, ranked: list[Ranked], evaluator, effects, parameters, threads, log, steps, candidates_for):
+    """The best two-part explanation as ([first, second], joint), or None."""
+    singles = [r for r in ranked if r.fitted and r.candidate.physical_size > 0 and r.kind != "joint"][:POOL]
+    best = None
+
+    def consider(first, second, joint):
+        nonlocal best
+        if joint is not None and (best is None or joint.whitened < best[1].whitened):
+            best = ([first, second], joint)
+
+    def within_floor() -> bool:
+        return best is not None and best[1].whitened <= EXPLAINED
+
+    tried = set()
+    for a, b in sorted(combinations(singles, 2), key=lambda p: p[0].whitened ** 2 + p[1].whitened ** 2):
+        if within_floor():
+            break
+        tried.add(frozenset((a.name, b.name)))
+        consider(a, b, pool_pair(model, a, b, evaluator, log, steps))
+    if not within_floor() and ranked:
+        first = ranked[0]
+        second = second_round(first, evaluator, effects, parameters, threads, log, steps, candidates_for)
+        if second is not None and frozenset((first.name, second.name)) not in tried:
+            consider(first, second, joint_refit(model, first, second, evaluator, log, steps))
+    if best is not None and not within_floor():
+        polish(best[1], evaluator, log)      # not there yet: go on under the pair's own floor
+    return best
+
+
+def partner_scan(model, first: Ranked, second: Ranked, evaluator) -> np.ndarray:
+    """The joint z to start from: both singles' physical fits, the partner's scaled by each
+    of PARTNER_SCALES (scored under the evaluator's floor), the first's failure instant."""
+    joint = joint_candidate(model, [first.candidate, second.candidate], with_offset=True)
+    z_first, z_second = first.candidate.physical_z(first.z), second.candidate.physical_z(second.z)
+    off_second = second.candidate.physical_z(second.candidate.off_z())
+    starts = [joint.timed_z(np.concatenate([z_first, off_second + s * (z_second - off_second)]),
+                            first.candidate.offset(first.z)) for s in PARTNER_SCALES]
+    futures = [evaluator.submit(joint.model(z)) for z in starts]
+    scores = [evaluator.score(f.result()) for f in futures]
+    return starts[int(np.argmin(scores))]
+
+
+def pool_pair(model, first: Ranked, second: Ranked, evaluator, log, steps) -> Ranked:
+    """Two singles of round one fitted jointly, from ``partner_scan``'s start."""
+    z0 = partner_scan(model, first, second, evaluator)
+    return _joint_fit(model, first, second, z0, first.floor, PAIR_EVALUATIONS, evaluator, log, steps)
+
+
+def joint_refit(model, first: Ranked, second: Ranked, evaluator, log, steps) -> Ranked:
+    """A second found on top of ``first`` refitted with it, from their fitted values,
+    weighted by the second round's floor."""
+    joint = joint_candidate(model, [first.candidate, second.candidate], with_offset=True)
+    z0 = joint.timed_z(np.concatenate([first.candidate.physical_z(first.z), second.candidate.physical_z(second.z)]),
+                       second.candidate.offset(second.z))
+    return _joint_fit(model, first, second, z0, second.floor, 6, evaluator, log, steps)
+
+
+def _joint_fit(model, first, second, z0, weights, max_nfev, evaluator, log, steps) -> Ranked:
+    joint = joint_candidate(model, [first.candidate, second.candidate], with_offset=True)
+    weights = weights or evaluator.floor_of(first.model)
+    fit = fit_candidate(joint, evaluator, z0, max_nfev=max_nfev, weights=weights)
+    floor = evaluator.floor_of(fit.model)
+    whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
+    log(f"joint fit {joint.name} -> error {fit.error:.4g} ({whitened:.3g} floor units)")
+    steps.append({"joint": joint.name, "parameters": joint.values(fit.z), "t_fail_offset": joint.offset(fit.z),
+                  "error": fit.error, "whitened": whitened})
+    result = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)
+    result.floor, result.fit = floor, fit
+    return result
+
+
+def second_round(first: Ranked, evaluator, effects, parameters, threads, log, steps, candidates_for):
+    """The search for a second explanation on top of ``first``, among all other candidates."""
+    others = [c for c in candidates_for(first.model, effects, parameters) if c.name != first.name]
+    floor = first.floor or evaluator.floor_of(first.model)
+    second_ranked = round_of(first.model, evaluator, others, SECOND_TOP_FITS, threads, log, floor)
+    second = second_ranked[0] if second_ranked else None
+    steps.append({"base": first.model.describe(), "base_error": first.error, "base_whitened": first.whitened,
+                  "best": second.as_dict() if second else None})
+    return second

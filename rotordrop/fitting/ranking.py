@@ -1,0 +1,150 @@
+"""One round of a diagnosis: screen the candidates, fit the best, rank them under the
+floor, rescore the top under their own floors, polish the winner (docs/diagnosis.md,
+"Algorithm", steps 2-4).
+
+    ranked = round_of(base_model, evaluator, candidates, top, threads, log, floor)
+"""
+from __future__ import annotations
+
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..model_file import ModelSpec
+from .calibrate import Candidate, Fit, fit_candidate
+from .evaluator import Evaluator
+from .floor import VARIANTS, Floor
+from .scan import Screened, screen
+
+COMPETITIVE = 2.0           # candidates fitted in full: screening score within this x the best one's ...
+COMPETITIVE_SHARE = 0.25    # ... or having removed at least 75 % of what the best one removed
+POLISH_EVALUATIONS = 8      # further evaluations of the best candidate, under its own floor
+OWN_FLOORS = 3              # top candidates rescored under their own floors
+
+
+@dataclass
+class Ranked:
+    """A candidate explanation with its best fit (or, if not fitted, its best screening
+    point).  ``candidate`` is timed (the failure instant is the last coordinate of ``z``)
+    unless it only re-measures."""
+    candidate: Candidate
+    z: np.ndarray
+    error: float
+    model: ModelSpec
+    fitted: bool = False
+    whitened: float = float("inf")   # RMS residual in floor units (~1: explained)
+    reduction: float = 0.0
+    confidence: float = 0.0
+    floor: Floor | None = None       # its own floor, for the top candidates
+    fit: Fit | None = None
+    evidence: dict = field(default_factory=dict)
+
+    def removed(self, baseline_whitened: float) -> float:
+        """Share of the baseline's excess over the floor (in squared floor units) removed."""
+        if baseline_whitened <= 1.0:
+            return 0.0
+        return float(np.clip((baseline_whitened ** 2 - self.whitened ** 2) / (baseline_whitened ** 2 - 1.0), 0.0, 1.0))
+
+    @property
+    def kind(self) -> str:
+        return self.candidate.kind
+
+    @property
+    def name(self) -> str:
+        return self.candidate.name
+
+    @property
+    def parameters(self) -> dict:
+        return self.candidate.values(self.z)
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "name": self.name, "parameters": self.parameters, "error_after": self.error,
+                "reduction": self.reduction, "confidence": self.confidence, "fitted": self.fitted,
+                "whitened_error": self.whitened, "t_fail_offset": self.model.t_fail_offset if self.model else 0.0,
+                "evidence": self.evidence}
+
+
+def fit_top(screened: list[Screened], evaluator: Evaluator, baseline: float, top: int,
+            threads: ThreadPoolExecutor) -> list[Screened]:
+    """Fit the best ``top`` screened candidates in full (side by side, the failure instant
+    along) where they are competitive: a candidate far worse than the best after
+    screening cannot win a fit.  ``baseline``: the unchanged model's score."""
+    order = sorted(screened, key=lambda s: s.best()[2])
+    best_score = order[0].best()[2] if order else baseline
+    jobs = {}
+    for s in order[:top]:
+        z, _, score = s.best()
+        competitive = score - best_score <= COMPETITIVE_SHARE * (baseline - best_score) or \
+            score <= COMPETITIVE * best_score
+        if s.fit is None and s.candidate.size > 0 and score < baseline and competitive:
+            max_nfev = 6 if s.candidate.size <= 2 else 4
+            jobs[id(s)] = threads.submit(fit_candidate, s.timed, evaluator, z, max_nfev)
+    for s in screened:
+        if id(s) in jobs:
+            s.fit = jobs[id(s)].result()
+    return screened
+
+
+def ranked_of(screened: list[Screened], evaluator: Evaluator, floor: Floor) -> list[Ranked]:
+    """Ranked explanations, best (lowest whitened error under ``floor``) first, each at its
+    best point, evaluated with the master's defaults (a scan point at its aligned failure
+    instant)."""
+    out = []
+    for s in screened:
+        z, _, _ = s.best()
+        candidate = s.fit.candidate if s.fit is not None else s.timed
+        model = candidate.model(z)
+        evaluation = evaluator.evaluate(model)
+        fitted = s.fit is not None or s.candidate.physical_size == 0
+        out.append(Ranked(candidate, np.asarray(z, float), evaluation.error, model, fitted,
+                          whitened=floor.whitened(evaluation.residuals)))
+    out.sort(key=lambda r: (r.whitened, r.error))
+    return out
+
+
+def rescore_with_own_floor(ranked: list[Ranked], evaluator: Evaluator, count: int = OWN_FLOORS) -> None:
+    """The top candidates' whitened errors under their own floors (a whirling rotor is less
+    predictable, and measured differently, than one at rest); their floor runs go to the
+    pool side by side."""
+    top = ranked[:count]
+    for r in top:      # submit every floor run first, then wait
+        for variant in VARIANTS.values():
+            evaluator.submit(r.model, variant=variant)
+    for r in top:
+        r.floor = evaluator.floor_of(r.model)
+        r.whitened = r.floor.whitened(evaluator.evaluate(r.model).residuals)
+    ranked.sort(key=lambda r: (r.whitened, r.error))
+
+
+def round_of(base: ModelSpec, evaluator: Evaluator, candidates, top, threads, log, floor) -> list[Ranked]:
+    """Screen ``candidates`` on top of ``base``, fit the best ``top``, rank under ``floor``
+    and rescore the top under their own floors."""
+    base_eval = evaluator.evaluate(base, keep=True)
+    started = time.perf_counter()
+    screened = screen(candidates, evaluator, base_eval, threads)
+    log(f"scanned {len(candidates)} candidates in {time.perf_counter() - started:.0f} s")
+    if top > 0:
+        started = time.perf_counter()
+        fit_top(screened, evaluator, evaluator.score(base_eval), top, threads)
+        log(f"fitted the best {top} in {time.perf_counter() - started:.0f} s")
+    ranked = ranked_of(screened, evaluator, floor)
+    if top > 0:
+        rescore_with_own_floor(ranked, evaluator)
+    return ranked
+
+
+def polish(best: Ranked, evaluator, log) -> None:
+    """Continue the best candidate's (or pair's) fit weighted by its own floor (screening
+    fits stop early and weigh by the baseline's floor), then take the floor at the new
+    point."""
+    weights = best.floor or evaluator.floor_of(best.model)
+    fit = fit_candidate(best.candidate, evaluator, best.z, max_nfev=POLISH_EVALUATIONS, weights=weights)
+    floor = evaluator.floor_of(fit.model)
+    whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
+    if whitened < best.whitened:
+        best.z, best.error, best.model, best.whitened, best.fitted, best.floor = \
+            fit.z, fit.error, fit.model, whitened, True, floor
+    best.fit = fit if best.fit is None or whitened <= best.whitened else best.fit
+    log(f"polished {best.name} -> error {best.error:.4g} ({best.whitened:.3g} floor units)")
