@@ -1,11 +1,13 @@
 """Diagnosis on drops that our simulator did not make (issue 14).
 
-The seven development records D01-D07 of an independent simulator of physics.md
+The twelve development records D01-D12 of an independent simulator of physics.md (D08-D12
+through real measurement chains: trigger latency, mains hum, another DAQ, a tachometer,
+probe bandwidth)
 (rotordrop/data/independent/, truth in answers.json) are diagnosed from the baseline model;
 per record this prints the verdict (right or wrong), each fitted parameter's error, whether
 the truth lies inside its 95 % interval, and the wall time.
 
-    python benchmarks/independent_records.py            # all seven
+    python benchmarks/independent_records.py            # all twelve
     python benchmarks/independent_records.py D01 D04    # some
     python benchmarks/independent_records.py --floor    # the true models in floor units
 
@@ -21,6 +23,7 @@ import json
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +35,7 @@ DATA = ROOT / "rotordrop" / "data" / "independent"
 
 
 def true_model(base, answer):
-    model = base
+    model = replace(base, t_fail_offset=answer.get("measurement_chain", {}).get("latency", 0.0))
     for name, values in answer["effects"].items():
         model = model.with_effect(name, values)
     if answer["mis_set_parameters"]:
@@ -93,9 +96,22 @@ def run_diagnoses(names, answers, workers, verbose=False, json_dir=None):
               f"unexplained={v['unexplained']}  (expected {answers[name]['expected_verdict']})  "
               f"baseline {result['baseline_whitened_error']:.3g} -> {result['final_whitened_error']:.3g} floor units, "
               f"{result['simulations']} simulations, {wall:.0f} s", flush=True)
-        for row in parameter_rows(result, answers[name]):
+        for row in parameter_rows(result, answers[name]) + [offset_row(result, answers[name])]:
             print(row, flush=True)
     print(f"verdicts right: {right}/{len(names)}")
+
+
+def offset_row(diagnosis: dict, answer: dict) -> str:
+    """The fitted failure-instant offset against the trigger latency the record hides."""
+    truth = answer.get("measurement_chain", {}).get("latency", 0.0)
+    offset = diagnosis.get("t_fail_offset") or {}
+    if not offset:
+        return f"    t_fail_offset: not reported, truth {truth * 1e3:+.3f} ms"
+    interval = offset.get("interval")
+    inside = "" if not interval else \
+        f", 95 % [{interval[0] * 1e3:+.3f}, {interval[1] * 1e3:+.3f}] ms " \
+        f"{'holds' if interval[0] <= truth <= interval[1] else 'MISSES'} the truth"
+    return f"    t_fail_offset: fitted {offset['value'] * 1e3:+.3f} ms, truth {truth * 1e3:+.3f} ms{inside}"
 
 
 def run_floor(names, answers, workers):

@@ -23,6 +23,7 @@ from tqdm import tqdm
 from ..effects import get_effect
 from ..errors import InputError
 from ..fitting.calibrate import calibrate
+from ..fitting.failure_instant import offset_line, offset_report
 from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator, compare_with
 from ..model_file import ModelSpec, read_model, write_model
 from ..output.history import add_entry, read_history, write_history
@@ -139,6 +140,7 @@ def run_calibrate(args) -> int:
         ranges = fit.intervals.get(name, {})
         print(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.5g} .. {ranges[k][1]:.5g})"
                                                             if k in ranges else "") for k, v in values.items()))
+    print(f"  {offset_line(offset_report(fit.t_fail_offset, fit.t_fail_offset_interval, record.t_fail))}")
     print(f"  written {args.out}")
     return 0
 
@@ -157,7 +159,9 @@ def _fit_and_record(args, model, record, fmu_paths):
     fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
     write_model(fitted, args.out)
     # the history's comparisons may simulate again: still inside the --system block
-    record_history(args.model, args.out, record, [(model, "calibrate: start"), (fitted, "calibrate: fitted")],
+    # both compared at the fitted failure instant: a nuisance of the record, not of the model
+    start = replace(model, t_fail_offset=fitted.t_fail_offset)
+    record_history(args.model, args.out, record, [(start, "calibrate: start"), (fitted, "calibrate: fitted")],
                    evaluator, intervals=fit.intervals)
     return fit
 
