@@ -26,6 +26,7 @@ COMMAND_MODULES = (
     "demo",
     "sweep",
     "rig",
+    "import_record",
 )
 
 

@@ -87,3 +87,9 @@ def system_fmus_of(args):
     """A context giving {FMU kind: file} of ``--system`` (extracted for as long as it is
     open), or None without the option: the Python FMUs."""
     return system_fmus(args.system) if getattr(args, "system", None) else nullcontext(None)
+
+
+def add_map_option(parser) -> None:
+    parser.add_argument("--map", dest="column_map", type=Path, default=None, metavar="MAP.toml",
+                        help="read RECORD, a DAQ file (CSV, HDF5, TDMS, .mat), through this column map "
+                             "(docs/records.md, \"Importing DAQ files\")")

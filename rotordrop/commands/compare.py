@@ -1,4 +1,4 @@
-"""``rotordrop compare RECORD.toml [--model MODEL.toml] [--effect ...] [--window 0.005]
+"""``rotordrop compare RECORD.toml [--map MAP.toml] [--model MODEL.toml] [--effect ...] [--window 0.005]
 [--system DROP.ssp] [--report DIR] --json OUT.json``
 
 Simulates the record's scenario with the model (default: the rig's baseline model, every
@@ -19,12 +19,13 @@ from ..fitting.evaluator import Evaluator, compare_with
 from ..model_file import read_model
 from ..output.history import add_entry, for_record, read_history
 from ..records import read_record
-from .common import add_system_option, parse_effect, system_fmus_of, write_json
+from .common import add_map_option, add_system_option, parse_effect, system_fmus_of, write_json
 
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser("compare", help="compare a drop record with a model's simulation of it")
-    parser.add_argument("record", type=Path, help="the drop record's NAME.toml")
+    parser.add_argument("record", type=Path, help="the drop record's NAME.toml, or a DAQ file with --map")
+    add_map_option(parser)
     parser.add_argument("--model", default=None, help="model TOML (default: the record rig's baseline model)")
     parser.add_argument("--effect", action="append", default=[], metavar="NAME:key=value,...",
                         help="switch on a catalog effect in the model, e.g. contact_friction:mu=0.15 (repeatable)")
@@ -61,7 +62,7 @@ def run(args) -> int:
         raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
     if args.report is not None and args.report.exists() and not args.report.is_dir():
         raise InputError(f"{args.report}: --report must be a folder, this is a file")
-    record = read_record(args.record)
+    record = read_record(args.record, args.column_map)
     model = _model(args, record)
     with system_fmus_of(args) as fmu_paths:
         comparison = _comparison(args, record, model, fmu_paths)

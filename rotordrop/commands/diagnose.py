@@ -1,4 +1,4 @@
-"""``rotordrop diagnose RECORD.toml [--model MODEL.toml] [--plugin FILE.py]... [--parameter KEY]...
+"""``rotordrop diagnose RECORD.toml [--map MAP.toml] [--model MODEL.toml] [--plugin FILE.py]... [--parameter KEY]...
 [--workers N] [--system DROP.ssp] --json OUT.json``
 
 Names what the model lacks to explain the record: the missing catalog effects, the mis-set
@@ -15,13 +15,14 @@ from ..errors import InputError
 from ..fitting.diagnose import DEFAULT_PARAMETERS, TOP_FITS, diagnose, summary_lines
 from ..model_file import read_model
 from ..records import read_record
-from .common import (add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of,
-                     write_json)
+from .common import (add_map_option, add_plugin_option, add_system_option, add_workers_option, load_plugins,
+                     system_fmus_of, write_json)
 
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser("diagnose", help="name what a model lacks to explain a drop record")
-    parser.add_argument("record", type=Path, help="the drop record's NAME.toml")
+    parser.add_argument("record", type=Path, help="the drop record's NAME.toml, or a DAQ file with --map")
+    add_map_option(parser)
     parser.add_argument("--model", default=None, help="model TOML (default: the record rig's baseline model)")
     add_plugin_option(parser)
     parser.add_argument("--parameter", action="append", default=None, metavar="KEY",
@@ -40,7 +41,7 @@ def run(args) -> int:
     if args.top < 1:
         raise InputError(f"--top must be at least 1, got {args.top}")
     load_plugins(args)
-    record = read_record(args.record)
+    record = read_record(args.record, args.column_map)
     model = read_model(args.model) if args.model else default_model(record)
     started = time.perf_counter()
     with system_fmus_of(args) as fmu_paths:

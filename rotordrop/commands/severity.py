@@ -1,4 +1,4 @@
-"""``rotordrop severity RECORD.toml [--window 0.005] [--t-d T] --json OUT.json``
+"""``rotordrop severity RECORD.toml [--map MAP.toml] [--window 0.005] [--t-d T] --json OUT.json``
 
 Computes the seed paper's severity indicators (D_val, V_val per bearing plane and
 window), the rotor's lateral kinetic energy and impact impulses of a drop record, and
@@ -11,13 +11,14 @@ from pathlib import Path
 from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
 from ..records import read_record
 from ..rig import load_rig
-from .common import write_json
+from .common import add_map_option, write_json
 
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "severity", help="severity indicators (D_val, V_val, kinetic energy, impulses) of a drop record")
-    parser.add_argument("record", type=Path, help="the drop record's NAME.toml")
+    parser.add_argument("record", type=Path, help="the drop record's NAME.toml, or a DAQ file with --map")
+    add_map_option(parser)
     parser.add_argument("--window", type=float, default=DEFAULT_WINDOW,
                         help="window duration t_k, s (default 0.005)")
     parser.add_argument("--t-d", dest="t_d", type=float, default=None,
@@ -30,7 +31,7 @@ def add_parser(subparsers) -> None:
 
 
 def run(args) -> int:
-    record = read_record(args.record)
+    record = read_record(args.record, args.column_map)
     rig = load_rig(record.rig, relative_to=record.path.parent)
     result = severity_indicators(record, rig, window=args.window, t_d=args.t_d, denoise=not args.raw)
     write_json(result, Path(args.json_out))

@@ -7,10 +7,15 @@ naming the file and what is wrong.  A new record format is one more entry::
     from rotordrop.records import RecordFormat, register_reader
     register_reader(RecordFormat("my-format/1", (".h5",), read_my_drop))
 
-Two formats are registered: the project's own, "drop-record/1" (``NAME.toml`` +
-``NAME.csv``), the one ``write_record`` writes, and MATLAB drops, "matlab-drop/1"
-(``NAME.mat`` with an optional ``NAME.mapping.toml``, ``records.mat``); see
-docs/records.md.  A reader never changes a record; the
+The project's own format is "drop-record/1" (``NAME.toml`` + ``NAME.csv``), the one
+``write_record`` writes.  DAQ files are read through a column map (``records.import_map``,
+the shared ``records.importing``): MATLAB drops, "matlab-drop/1" (``NAME.mat``, read
+without a map by the rules of ``records.mat``), delimited text ("delimited-text/1",
+``.csv``/``.txt``/``.tsv``/``.dat``), HDF5 ("hdf5-drop/1", ``records.hdf5``) and LabVIEW
+TDMS ("tdms-drop/1", ``records.tdms``).  A format that can be read through a map has a
+``channels(path, import_map) -> ChannelFile``; ``read_record(path, column_map)`` and
+``import_record`` use it, and its plain ``read(path)`` takes the map ``NAME.map.toml``
+beside the file.  See docs/records.md.  A reader never changes a record; the
 analyses set aside position samples that cannot be motion (farther than
 ``POSITION_LIMIT`` off the sensor axis) with a `RecordWarning`
 (``without_impossible_positions``).
@@ -21,9 +26,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from . import mat
+from . import delimited, hdf5, mat, tdms
+from .channels import ChannelFile
 from .drop_record import (FORMAT, POSITION_LIMIT, DropRecord, RecordError, RecordWarning, validate_record,
                           without_impossible_positions)
+from .import_map import ImportMap, read_map
+from .importing import ImportOptions, record_from_channels
 from .reader import read_drop_record
 from .writer import write_record
 
@@ -35,6 +43,7 @@ class RecordFormat:
     name: str
     suffixes: tuple[str, ...]
     read: Callable[[Path], DropRecord]
+    channels: Callable[[Path, ImportMap], ChannelFile] | None = None   # for formats read through a column map
 
 
 READERS: dict[str, RecordFormat] = {}   # format name -> RecordFormat
@@ -61,14 +70,57 @@ def reader_for(path: str | Path) -> RecordFormat:
     return READERS[FORMAT]
 
 
-def read_record(path: str | Path) -> DropRecord:
-    """Read the drop record at ``path`` with the reader of its format (by suffix)."""
+def read_record(path: str | Path, column_map: str | Path | ImportMap | None = None) -> DropRecord:
+    """Read the drop record at ``path`` with the reader of its format (by suffix), through
+    ``column_map`` (a map file or an `ImportMap`) if one is given."""
+    if column_map is not None:
+        return import_record(path, column_map)
     return reader_for(path).read(Path(path))
 
 
-register_reader(RecordFormat(FORMAT, (".toml",), read_drop_record))
-register_reader(RecordFormat(mat.FORMAT, (".mat",), mat.read_mat_drop))
+def open_channels(path: str | Path, import_map: ImportMap = ImportMap()) -> ChannelFile:
+    """The channels of the DAQ file at ``path`` (its format by suffix)."""
+    record_format = reader_for(path)
+    if record_format.channels is None:
+        raise RecordError(f"{path}: {record_format.name} files are not read through a column map (a "
+                          f"drop-record/1 record is read as it is; DAQ files: {', '.join(_map_suffixes())})")
+    return record_format.channels(Path(path), import_map)
 
-__all__ = ["FORMAT", "POSITION_LIMIT", "READERS", "DropRecord", "RecordError", "RecordFormat", "RecordWarning",
-           "read_record", "reader_for", "register_reader", "validate_record", "without_impossible_positions",
-           "write_record"]
+
+def import_record(path: str | Path, column_map: str | Path | ImportMap,
+                  options: ImportOptions = ImportOptions()) -> DropRecord:
+    """The drop record the DAQ file at ``path`` holds under ``column_map``."""
+    import_map = column_map if isinstance(column_map, ImportMap) else read_map(column_map)
+    return record_from_channels(open_channels(path, import_map), import_map, options)
+
+
+def map_beside(path: str | Path) -> Path:
+    """Where a DAQ file's own column map is looked for: ``NAME.map.toml`` beside it."""
+    return Path(path).with_name(Path(path).stem + ".map.toml")
+
+
+def _read_with_map_beside(path: Path) -> DropRecord:
+    beside = map_beside(path)
+    if not beside.is_file():
+        raise RecordError(f"{path}: a {reader_for(path).name} file is read through a column map: give --map MAP.toml "
+                          f"or put {beside.name} beside it (docs/records.md)")
+    return import_record(path, beside)
+
+
+def _map_suffixes() -> list[str]:
+    return [s for f in READERS.values() if f.channels is not None for s in f.suffixes]
+
+
+register_reader(RecordFormat(FORMAT, (".toml",), read_drop_record))
+register_reader(RecordFormat(mat.FORMAT, (".mat",), mat.read_mat_drop, lambda path, _: mat.open_mat_channels(path)))
+register_reader(RecordFormat("delimited-text/1", (".csv", ".txt", ".tsv", ".dat"), _read_with_map_beside,
+                             lambda path, import_map: delimited.open_delimited(path, import_map.text)))
+register_reader(RecordFormat("hdf5-drop/1", hdf5.SUFFIXES, _read_with_map_beside,
+                             lambda path, _: hdf5.Hdf5Channels(path)))
+register_reader(RecordFormat("tdms-drop/1", tdms.SUFFIXES, _read_with_map_beside,
+                             lambda path, _: tdms.TdmsChannels(path)))
+
+__all__ = ["FORMAT", "POSITION_LIMIT", "READERS", "DropRecord", "ImportMap", "ImportOptions", "RecordError",
+           "RecordFormat", "RecordWarning", "import_record", "map_beside", "open_channels", "read_map", "read_record",
+           "reader_for", "record_from_channels", "register_reader", "validate_record",
+           "without_impossible_positions", "write_record"]

@@ -30,8 +30,10 @@ import scipy.io
 
 from ..files import read_toml
 from ..rig import known_rigs
+from .channels import Channel, ChannelTable
 from .drop_record import (FORCE_COLUMNS, PLANES, POSITION_COLUMNS, SI_UNIT, DropRecord, RecordError, check_time,
                           unit_factor)
+from .import_map import ChannelSpec, ImportMap
 
 FORMAT = "matlab-drop/1"
 MAPPING_FORMAT = "rotordrop-mat-mapping/1"
@@ -145,3 +147,38 @@ def _metadata(mapping: dict, variables: dict, mat_path: Path, where: str, t: np.
         raise RecordError(f"{where}: 'sampling.rate' must be positive, got {rate!r}")
     return {"rig": rig, "speed0": number("scenario", "speed0"), "t_fail": number("scenario", "t_fail"),
             "rate": rate}
+
+
+_METADATA = ("speed0", "t_fail", "rate")
+
+
+def open_mat_channels(path: str | Path) -> ChannelTable:
+    """The vectors of ``NAME.mat`` as channels, for ``rotordrop import`` and a column map.
+    The reader's rules give the default map: the mapping file beside it if there is one,
+    else each record column is the variable of its name, in the unit of the ``units``
+    struct; the scalars ``rig``, ``speed0``, ``t_fail`` and ``rate`` are the file's
+    metadata."""
+    mat_path = Path(path)
+    variables = _load(mat_path)
+    units = _struct(variables.get("units"), mat_path)
+    channels, metadata = {}, {}
+    for name, value in variables.items():
+        if name == "rig" and isinstance(value, str):
+            metadata["rig"] = value
+        elif name in _METADATA and np.ndim(value) == 0 and isinstance(np.asarray(value)[()], (int, float, np.number)):
+            metadata[name] = float(np.asarray(value)[()])
+        elif isinstance(value, np.ndarray) and value.dtype.kind in "iuf" and value.size >= 2:
+            channels[name] = Channel(name, np.asarray(value, dtype=float).ravel(), unit=units.get(name))
+    mapping_file = mapping_path(mat_path)
+    if mapping_file.is_file():
+        mapping = _read_mapping(mapping_file)
+        names = mapping.get("columns", {})
+        default = ImportMap(
+            channels={c: ChannelSpec(names.get(c, c), mapping.get("units", {}).get(c, units.get(c)))
+                      for c in REQUIRED + FORCE_COLUMNS if c in REQUIRED or names.get(c, c) in channels},
+            rig=mapping.get("rig"), speed0=mapping.get("scenario", {}).get("speed0"),
+            t_fail=mapping.get("scenario", {}).get("t_fail"), rate=mapping.get("sampling", {}).get("rate"),
+            path=mapping_file)
+    else:
+        default = ImportMap(channels={c: ChannelSpec(c) for c in REQUIRED + FORCE_COLUMNS if c in channels})
+    return ChannelTable(mat_path, "MATLAB", channels, metadata, default)
