@@ -160,22 +160,29 @@ def _clock(where, time_channel: _Mapped | None, t: np.ndarray, rate: float | Non
         i = int(bad[0]) + 1
         raise RecordError(f"{where}: {row(i)}: channel {name}: time does not increase ({t[i - 1]!r} s then "
                           f"{t[i]!r} s)")
-    if rate is None:
-        rate = (t.size - 1) / float(t[-1] - t[0])
+    given = rate is not None
+    if not given:    # the median step: robust to a few irregular ones
+        rate = 1.0 / float(np.median(steps))
     deviation = np.abs(steps * rate - 1.0)
     irregular = np.flatnonzero(deviation > UNIFORM_STEP_TOLERANCE)
-    if not irregular.size:
-        return float(rate)
-    worst = int(irregular[np.argmax(deviation[irregular])])
-    missing = int(round(steps[worst] * rate)) - 1
-    what = f"a gap of {missing} missing samples" if missing >= 1 else "jitter"
+    if not irregular.size:   # uniform: the mean step is the most accurate
+        return float(rate) if given else (t.size - 1) / float(t[-1] - t[0])
+    first, worst = int(irregular[0]), int(irregular[np.argmax(deviation[irregular])])
     message = (f"clock not uniform: {irregular.size} of {steps.size} steps differ from 1/rate = {1.0 / rate:.6g} s by "
-               f"more than {UNIFORM_STEP_TOLERANCE:g} relative; the largest, {steps[worst]:.6g} s ({what}), ends at "
-               f"{row(worst + 1)} (t = {t[worst + 1]:.6g} s)")
+               f"more than {UNIFORM_STEP_TOLERANCE:g} relative; the first, {_step(steps, first, rate)}, ends at "
+               f"{row(first + 1)} (t = {t[first + 1]:.6g} s)")
+    if worst != first:
+        message += f"; the largest, {_step(steps, worst, rate)}, at {row(worst + 1)} (t = {t[worst + 1]:.6g} s)"
     if not options.resample:
         raise RecordError(f"{where}: channel {name}: {message}; --resample puts the record on a uniform grid")
     notes["resampled"] = f"{message}; resampled onto a uniform grid at {rate:.6g} Hz by linear interpolation"
     return float(rate)
+
+
+def _step(steps: np.ndarray, index: int, rate: float) -> str:
+    """A step of the clock described: its size, and a gap or jitter."""
+    missing = int(round(steps[index] * rate)) - 1
+    return f"{steps[index]:.6g} s (" + (f"a gap of {missing} missing samples)" if missing >= 1 else "jitter)")
 
 
 def _resampled(t: np.ndarray, signals: dict, rate: float) -> tuple[np.ndarray, dict]:

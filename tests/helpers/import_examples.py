@@ -62,7 +62,7 @@ def write_hdf5(folder: Path, columns: dict, t_fail: float) -> tuple[Path, Path]:
     """Python acquisition code: datasets by path, positions in um with a ``unit``
     attribute, forces in kN, the failure instant a number in the map."""
     import h5py
-    data = folder / "drop.h5"
+    data = folder / "acquisition.h5"
     with h5py.File(data, "w") as handle:
         handle["drop/time"] = columns["t"]
         handle["drop/speed"] = columns["speed"]
@@ -74,7 +74,7 @@ def write_hdf5(folder: Path, columns: dict, t_fail: float) -> tuple[Path, Path]:
     channels = {"t": "drop/time", "speed": {"column": "drop/speed", "unit": "rad/s"}}
     channels.update({name: f"drop/sensors/{name}" for name in ("x_A", "y_A", "x_B", "y_B")})
     channels.update({name: {"column": f"drop/forces/{name}", "unit": "kN"} for name in ("Fx_A", "Fy_A", "Fx_B", "Fy_B")})
-    return data, _write_map(folder / "drop.map.toml", {"rig": "reference", "t_fail": t_fail, "channels": channels})
+    return data, _write_map(folder / "acquisition.map.toml", {"rig": "reference", "t_fail": t_fail, "channels": channels})
 
 
 def write_tdms(folder: Path, columns: dict, t_fail: float) -> tuple[Path, Path]:
@@ -90,12 +90,12 @@ def write_tdms(folder: Path, columns: dict, t_fail: float) -> tuple[Path, Path]:
                                  properties={**timing, "unit_string": "rpm"}))
     objects.append(ChannelObject("Drop", "AMB enable", enable_line(columns["t"], t_fail),
                                  properties={**timing, "unit_string": "V"}))
-    data = folder / "drop.tdms"
+    data = folder / "labview.tdms"
     with TdmsWriter(str(data)) as writer:
         writer.write_segment(objects)
     channels = {f"{axis}_{plane}": f"Drop/Sensor {plane}-{axis.upper()}" for plane in "AB" for axis in "xy"}
     channels["speed"] = "Drop/Rotor speed"
-    return data, _write_map(folder / "drop_tdms.map.toml", {
+    return data, _write_map(folder / "labview.map.toml", {
         "rig": "reference", "channels": channels, "trigger": {"column": "Drop/AMB enable", "edge": "falling"}})
 
 
@@ -104,15 +104,15 @@ def write_mat(folder: Path, columns: dict, t_fail: float) -> tuple[Path, Path]:
     variable names, um and rpm, the metadata in the mapping."""
     names = {"t": "time", "x_A": "XA", "y_A": "YA", "x_B": "XB", "y_B": "YB", "speed": "Omega", "Fy_A": "load_A"}
     scale = {"x_A": 1e6, "y_A": 1e6, "x_B": 1e6, "y_B": 1e6, "speed": 60.0 / (2.0 * np.pi)}
-    data = folder / "drop.mat"
+    data = folder / "bbsim.mat"
     scipy.io.savemat(data, {variable: columns[c] * scale.get(c, 1.0) for c, variable in names.items()})
-    _write_map(folder / "drop.mapping.toml", {
+    _write_map(folder / "bbsim.mapping.toml", {
         "format": "rotordrop-mat-mapping/1", "rig": "reference",
         "scenario": {"speed0": float(columns["speed"][0]), "t_fail": t_fail}, "columns": names,
         "units": {c: ("rpm" if c == "speed" else "um") for c in scale}})
     channels = {c: {"column": variable, "unit": {"speed": "rpm", "t": "s", "Fy_A": "N"}.get(c, "um")}
                 for c, variable in names.items()}
-    return data, _write_map(folder / "drop_mat.map.toml", {"rig": "reference", "t_fail": t_fail, "channels": channels})
+    return data, _write_map(folder / "bbsim.map.toml", {"rig": "reference", "t_fail": t_fail, "channels": channels})
 
 
 def _write_map(path: Path, table: dict) -> Path:
@@ -125,7 +125,8 @@ WRITERS = {"csv": write_csv, "hdf5": write_hdf5, "tdms": write_tdms, "mat": writ
 
 
 def write_examples(folder: Path) -> dict[str, tuple[Path, Path]]:
-    """Every example into ``folder``: {format: (data file, column map)}."""
+    """Every example into ``folder``: {format: (data file, column map)}; each map is
+    ``NAME.map.toml`` beside ``NAME.*``, where ``read_record`` finds it."""
     folder.mkdir(parents=True, exist_ok=True)
     columns, t_fail, _ = source_drop()
     return {kind: write(folder, columns, t_fail) for kind, write in WRITERS.items()}
