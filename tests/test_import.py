@@ -136,6 +136,18 @@ def test_tdms_channels_timed_by_their_own_waveform_properties(capsys, tmp_path, 
     assert record.t[0] == drop[0]["t"][0] and "t =" not in record.notes["channels"]
 
 
+def test_hdf5_datasets_timed_by_their_attributes(capsys, tmp_path, examples, drop):
+    """No time dataset: the datasets' wf_start_offset / wf_increment attributes time them."""
+    data, column_map = examples["hdf5"]
+    with h5py.File(data, "a") as handle:
+        t = handle["drop/time"][()]
+        del handle["drop/time"]
+        for name in ("speed", "sensors/x_A", "sensors/y_A", "sensors/x_B", "sensors/y_B"):
+            handle[f"drop/{name}"].attrs.update({"wf_start_offset": t[0], "wf_increment": 1.0 / drop[2]})
+    record, _ = imported(capsys, tmp_path, [data, "--map", _map_without(column_map, tmp_path, "t")])
+    assert_same_drop(record, drop)
+
+
 def test_text_layout_is_detected_or_given(capsys, tmp_path, examples, drop):
     """The same samples as a plain comma file with one header line, and with the layout
     given by flags: the same record."""
@@ -248,6 +260,13 @@ def test_a_non_numeric_cell_is_refused_with_its_row(capsys, tmp_path, examples):
             "'Sensor A-X (mm)'", "'12,3x' is not a number")
 
 
+@pytest.mark.parametrize("name, fragment", [("bad.tdms", "no TDMS channels"), ("bad.h5", "not a readable HDF5 file"),
+                                            ("bad.mat", "not a readable MATLAB file")])
+def test_a_file_that_is_not_of_its_format_is_refused(capsys, tmp_path, name, fragment):
+    (tmp_path / name).write_text("garbage\n")
+    refused(capsys, tmp_path, [tmp_path / name, "--rig", "reference"], name, fragment)
+
+
 def test_a_missing_hdf5_path_or_tdms_channel_is_refused(capsys, tmp_path, examples):
     data, column_map = examples["hdf5"]
     edited = _edited_map(column_map, tmp_path, '"drop/sensors/x_B"', '"drop/sensor/x_B"')
@@ -317,3 +336,15 @@ def test_the_shipped_examples_are_what_the_writer_makes(examples, kind):
         np.testing.assert_array_equal(shipped.columns()[name], values)
     assert shipped.t_fail == fresh.t_fail
     assert (SHIPPED / data.name).stat().st_size < 200_000
+
+
+def test_compare_reads_a_daq_file_given_a_map(capsys, tmp_path, examples):
+    """compare on the CSV through its map and on the record imported from it: the same
+    comparison (the record is the same drop, the simulation the same scenario)."""
+    data, column_map = examples["csv"]
+    assert main(["import", str(data), "--map", str(column_map), "--out", str(tmp_path / "drop.toml")]) == 0
+    assert main(["compare", str(tmp_path / "drop.toml"), "--json", str(tmp_path / "a.json")]) == 0
+    assert main(["compare", str(data), "--map", str(column_map), "--json", str(tmp_path / "b.json")]) == 0
+    a, b = (json.loads((tmp_path / f"{n}.json").read_text()) for n in "ab")
+    assert a["error"] == pytest.approx(b["error"], rel=1e-9) and a["error"] > 0
+    assert a["windows"] == b["windows"]

@@ -110,6 +110,8 @@ def matching_name(names: list[str], wanted: str) -> str | None:
 
 def shown(names: list[str], most: int = 12) -> str:
     """A short list of names for a message."""
+    if not names:
+        return "no channels"
     text = ", ".join(repr(n) for n in names[:most])
     return text + (f", ... ({len(names)} in all)" if len(names) > most else "")
 

@@ -25,6 +25,8 @@ class Hdf5Channels:
         with self._open() as handle:
             handle.visititems(lambda name, item: self._names.append(name)
                               if isinstance(item, h5py.Dataset) else None)
+        if not self._names:
+            raise RecordError(f"{self.path}: no datasets in this HDF5 file")
         self.metadata = {}
 
     def _open(self):

@@ -86,7 +86,8 @@ def _load(mat_path: Path) -> dict:
         raw = scipy.io.loadmat(str(mat_path), squeeze_me=True, simplify_cells=True)
     except FileNotFoundError:
         raise RecordError(f"{mat_path}: record file not found") from None
-    except (OSError, ValueError, TypeError, NotImplementedError) as err:   # scipy's ways of refusing a file
+    except (OSError, ValueError, TypeError, NotImplementedError,
+            scipy.io.matlab.MatReadError) as err:   # scipy's ways of refusing a file
         raise RecordError(f"{mat_path}: not a readable MATLAB file ({' '.join(str(err).split())})") from None
     return {k: v for k, v in raw.items() if not k.startswith("__")}
 

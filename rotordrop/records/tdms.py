@@ -28,6 +28,8 @@ class TdmsChannels:
             raise RecordError(f"{self.path}: not a readable TDMS file ({' '.join(str(err).split())})") from None
         self._channels = {f"{group.name}/{channel.name}": channel
                           for group in tdms.groups() for channel in group.channels()}
+        if not self._channels:   # npTDMS reads a file that is not TDMS as one without segments
+            raise RecordError(f"{self.path}: no TDMS channels (not a TDMS file, or an empty one)")
         self.metadata = {}
 
     def names(self) -> list[str]:
