@@ -348,3 +348,21 @@ def test_compare_reads_a_daq_file_given_a_map(capsys, tmp_path, examples):
     a, b = (json.loads((tmp_path / f"{n}.json").read_text()) for n in "ab")
     assert a["error"] == pytest.approx(b["error"], rel=1e-9) and a["error"] > 0
     assert a["windows"] == b["windows"]
+
+
+def test_a_rig_file_is_found_from_the_map_and_written_relative_to_the_record(capsys, tmp_path, examples, drop):
+    data, column_map = examples["csv"]
+    rigs = tmp_path / "rigs"
+    rigs.mkdir()
+    (rigs / "bench.toml").write_text((Path(__file__).parent.parent / "rotordrop" / "rigs" / "reference.toml")
+                                     .read_text())
+    edited = _edited_map(column_map, tmp_path, 'rig = "reference"', 'rig = "rigs/bench.toml"')   # beside the map
+    (tmp_path / "records").mkdir()
+    status = main(["import", str(data), "--map", str(edited), "--out", str(tmp_path / "records" / "d.toml"),
+                   "--save-map", str(tmp_path / "records" / "saved.map.toml")])
+    assert status == 0, capsys.readouterr().err
+    record = read_record(tmp_path / "records" / "d.toml")
+    assert record.rig == "../rigs/bench.toml"
+    assert tomllib.loads((tmp_path / "records" / "saved.map.toml").read_text())["rig"] == "../rigs/bench.toml"
+    refused(capsys, tmp_path, [data, "--map", column_map, "--save-map", tmp_path / "nowhere" / "m.toml"],
+            "nowhere", "does not exist")

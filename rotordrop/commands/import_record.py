@@ -128,9 +128,12 @@ def run(args) -> int:
     out = args.out
     if out.suffix != ".toml":
         raise InputError(f"{out}: a drop record is written as NAME.toml")
-    if not (out.parent if str(out.parent) else Path(".")).is_dir():
-        raise InputError(f"{out}: the output folder {out.parent} does not exist")
+    for path in filter(None, (out, args.save_map)):   # refuse before anything is read or written
+        if not (path.parent if str(path.parent) else Path(".")).is_dir():
+            raise InputError(f"{path}: the output folder {path.parent} does not exist")
     base = read_map(args.map_file) if args.map_file else ImportMap()
+    if base.rig and base.rig not in known_rigs() and (args.map_file.parent / base.rig).is_file():
+        base = replace(base, rig=str((args.map_file.parent / base.rig).resolve()))   # so a saved map keeps it
     import_map = _flag_map(args, base)
     source = open_channels(args.file, import_map)
     if args.map_file is None:
