@@ -31,7 +31,10 @@ def open_delimited(path: str | Path, text: TextOptions = TextOptions()) -> Chann
     delimiter = text.delimiter or _detect_delimiter(path, lines)
     if delimiter == "\\t":
         delimiter = "\t"
-    rows = [next(csv.reader([line], delimiter=delimiter)) if line.strip() else [] for line in lines]
+    try:
+        rows = list(csv.reader(lines, delimiter=delimiter))
+    except csv.Error as err:
+        raise RecordError(f"{path}: not valid delimited text ({' '.join(str(err).split())})") from None
     width = len(rows[-1])
     header_index = text.header_line - 1 if text.header_line else _detect_header(path, rows, width)
     if header_index >= len(rows) - 2:
@@ -108,19 +111,22 @@ def _detect_header(path: Path, rows: list[list[str]], width: int) -> int:
 
 def _numbers(path: Path, name: str, fields: list[str], decimal: str, first_row: int) -> np.ndarray:
     """The column as floats, NaN for a missing value; any other text is a `RecordError`
-    naming the channel and the row (the file's line)."""
-    cleaned = [f.strip() for f in fields]
+    naming the channel and the row (the file's line).  float() converts the whole column
+    in one pass; only a column it refuses is scanned field by field."""
+    written = fields
     if decimal != ".":
-        cleaned = [f.replace(decimal, ".") for f in cleaned]
-    cleaned = ["nan" if f.casefold() in _MISSING else f for f in cleaned]
+        fields = [f.replace(decimal, ".") for f in fields]
     try:
-        return np.array(cleaned, dtype=np.str_).astype(np.float64)
+        return np.fromiter(map(float, fields), dtype=np.float64, count=len(fields))
     except ValueError:
         pass
-    for i, text in enumerate(cleaned):
+    values = np.empty(len(fields))
+    for i, text in enumerate(fields):
         try:
-            float(text)
+            values[i] = float(text)
         except ValueError:
-            raise RecordError(f"{path}: row {first_row + i}: channel {name!r}: {fields[i].strip()[:40]!r} is not "
-                              "a number") from None
-    raise RecordError(f"{path}: channel {name!r}: not numeric")
+            if text.strip().casefold() not in _MISSING:
+                raise RecordError(f"{path}: row {first_row + i}: channel {name!r}: {written[i].strip()[:40]!r} is not "
+                                  "a number") from None
+            values[i] = np.nan
+    return values

@@ -47,7 +47,8 @@ def record_from_channels(source: ChannelFile, import_map: ImportMap,
     uses_trigger = import_map.t_fail is None and import_map.trigger is not None
     trigger = source.channel(import_map.trigger.column) if uses_trigger else None
     _check_lengths(where, [m.channel for m in mapped.values()] + ([trigger] if trigger else []), mapped)
-    t = _time(source, mapped, import_map.rate or meta.get("rate"))
+    rate = import_map.rate or meta.get("rate")
+    t = _time(source, mapped, rate)
     signals = {c: m.si for c, m in mapped.items() if c != "t"}
     if trigger is not None:
         signals["trigger"] = trigger.values
@@ -55,7 +56,6 @@ def record_from_channels(source: ChannelFile, import_map: ImportMap,
              "map": str(import_map.path) if import_map.path else "flags and names guessed by rotordrop import",
              "channels": "; ".join(m.label for m in mapped.values())}
     t, signals = _without_missing(where, t, signals, mapped, trigger, options, notes)
-    rate = import_map.rate or meta.get("rate")
     rate = _clock(where, mapped.get("t"), t, rate, options, notes)
     t_fail = _failure_instant(where, import_map, meta, t, signals.get("trigger"), trigger, notes)
     if options.resample and "resampled" in notes:
@@ -98,14 +98,14 @@ def _mapped(source: ChannelFile, column: str, spec, import_map: ImportMap) -> _M
 
 def _check_lengths(where: str, channels: list[Channel], mapped: dict) -> None:
     lengths = [c.values.size for c in channels]
-    longest = max(lengths)
+    usual = max(set(lengths), key=lengths.count)     # the length most channels have
     for channel, length in zip(channels, lengths):
-        if length != longest:
+        if length != usual:
             column = next((c for c, m in mapped.items() if m.channel is channel), "trigger")
             raise RecordError(f"{where}: channel {channel.name!r} ({column}) has {length} samples, "
-                              f"the others {longest}")
-    if longest < 2:
-        raise RecordError(f"{where}: needs at least 2 samples, found {longest}")
+                              f"the others {usual}")
+    if usual < 2:
+        raise RecordError(f"{where}: needs at least 2 samples, found {usual}")
 
 
 def _time(source: ChannelFile, mapped: dict, rate: float | None) -> np.ndarray:
@@ -141,7 +141,7 @@ def _without_missing(where, t, signals, mapped, trigger, options, notes):
     column = next(c for c, values in arrays.items() if not np.isfinite(values[first]))
     channel = channels[column]
     if not options.drop_nan:
-        raise RecordError(f"{where}: {channel.row(first)}: channel {channel.name!r} has no value (NaN or empty); "
+        raise RecordError(f"{where}: {channel.row(first)}: channel {channel.name!r} has no finite value (NaN, inf or empty); "
                           "--drop-nan leaves such rows out")
     keep = ~missing
     notes["dropped_rows"] = (f"{int(missing.sum())} rows with a missing value left out (--drop-nan), "
