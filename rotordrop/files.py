@@ -9,7 +9,7 @@ from pathlib import Path
 
 from orchestrator.files import atomic_output
 
-__all__ = ["atomic_output", "read_toml"]
+__all__ = ["atomic_output", "read_toml", "write_text_atomically"]
 
 
 def read_toml(path: Path, error: type[Exception], kind: str) -> dict:
@@ -24,3 +24,14 @@ def read_toml(path: Path, error: type[Exception], kind: str) -> dict:
         raise error(f"{path}: not valid TOML ({' '.join(str(err).split())})") from None
     except (OSError, UnicodeDecodeError) as err:
         raise error(f"{path}: cannot be read ({' '.join(str(err).split())})") from None
+
+
+def write_text_atomically(path: str | Path, text: str, error: type[Exception]) -> Path:
+    """Write ``text`` to ``path`` completely or not at all; a missing output folder is
+    ``error`` naming it."""
+    path = Path(path)
+    if not path.parent.exists():
+        raise error(f"{path}: the output folder {path.parent} does not exist")
+    with atomic_output(path) as handle:
+        handle.write(text)
+    return path

@@ -9,7 +9,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..errors import InputError
-from ..files import atomic_output
+from ..files import write_text_atomically
 from ..model_file import ModelSpec, read_model
 from ..simulation.system_fmus import system_fmus
 from ..workers.plugins import load_plugin
@@ -50,13 +50,7 @@ def model_from_args(args) -> ModelSpec:
 
 def write_json(data: dict, path: str | Path) -> Path:
     """Write JSON atomically (temporary file in the same folder, then rename)."""
-    path = Path(path)
-    if not path.parent.exists():
-        raise InputError(f"{path}: the output folder {path.parent} does not exist")
-    with atomic_output(path) as handle:
-        json.dump(data, handle, indent=2, default=float)
-        handle.write("\n")
-    return path
+    return write_text_atomically(path, json.dumps(data, indent=2, default=float) + "\n", InputError)
 
 
 def add_plugin_option(parser) -> None:

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import tomli_w
 
-from ..files import atomic_output, read_toml
+from ..files import read_toml, write_text_atomically
 from .channels import UNITS_OF, split_unit
 from .drop_record import RecordError
 
@@ -152,12 +152,7 @@ def map_as_toml(import_map: ImportMap) -> dict:
 
 def write_map(import_map: ImportMap, path: str | Path) -> Path:
     """Save ``import_map`` as a map file (atomically), to be reused for a campaign."""
-    path = Path(path)
-    if not path.parent.exists():
-        raise RecordError(f"{path}: the output folder {path.parent} does not exist")
-    with atomic_output(path) as handle:
-        handle.write(tomli_w.dumps(map_as_toml(import_map)))
-    return path
+    return write_text_atomically(path, tomli_w.dumps(map_as_toml(import_map)), RecordError)
 
 
 def with_overrides(import_map: ImportMap, channels: dict[str, ChannelSpec] | None = None, **values) -> ImportMap:

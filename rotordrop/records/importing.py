@@ -141,8 +141,8 @@ def _without_missing(where, t, signals, mapped, trigger, options, notes):
     column = next(c for c, values in arrays.items() if not np.isfinite(values[first]))
     channel = channels[column]
     if not options.drop_nan:
-        raise RecordError(f"{where}: {channel.row(first)}: channel {channel.name!r} has no finite value (NaN, inf or empty); "
-                          "--drop-nan leaves such rows out")
+        raise RecordError(f"{where}: {channel.row(first)}: channel {channel.name!r} has no finite value "
+                          "(NaN, inf or empty); --drop-nan leaves such rows out")
     keep = ~missing
     notes["dropped_rows"] = (f"{int(missing.sum())} rows with a missing value left out (--drop-nan), "
                              f"the first {channel.row(first)}")

@@ -73,17 +73,18 @@ def write_hdf5(folder: Path, columns: dict, t_fail: float) -> tuple[Path, Path]:
             handle[f"drop/forces/{name}"] = columns[name] * 1e-3
     channels = {"t": "drop/time", "speed": {"column": "drop/speed", "unit": "rad/s"}}
     channels.update({name: f"drop/sensors/{name}" for name in ("x_A", "y_A", "x_B", "y_B")})
-    channels.update({name: {"column": f"drop/forces/{name}", "unit": "kN"} for name in ("Fx_A", "Fy_A", "Fx_B", "Fy_B")})
-    return data, _write_map(folder / "acquisition.map.toml", {"rig": "reference", "t_fail": t_fail, "channels": channels})
+    channels.update({name: {"column": f"drop/forces/{name}", "unit": "kN"}
+                     for name in ("Fx_A", "Fy_A", "Fx_B", "Fy_B")})
+    return data, _write_map(folder / "acquisition.map.toml",
+                            {"rig": "reference", "t_fail": t_fail, "channels": channels})
 
 
 def write_tdms(folder: Path, columns: dict, t_fail: float) -> tuple[Path, Path]:
     """LabVIEW: group "Drop", waveform channels timed by wf_increment / wf_start_offset
     (no time channel), units in unit_string, the enable line as a channel."""
     from nptdms import ChannelObject, TdmsWriter
-    dt = float(columns["t"][1] - columns["t"][0])
-    timing = {"wf_increment": 1.0 / 20000.0, "wf_start_offset": float(columns["t"][0])}
-    assert abs(dt * 20000.0 - 1.0) < 1e-9
+    dt = float(np.median(np.diff(columns["t"])))
+    timing = {"wf_increment": dt, "wf_start_offset": float(columns["t"][0])}
     objects = [ChannelObject("Drop", f"Sensor {plane}-{axis.upper()}", columns[f"{axis}_{plane}"] * 1e3,
                              properties={**timing, "unit_string": "mm"}) for plane in "AB" for axis in "xy"]
     objects.append(ChannelObject("Drop", "Rotor speed", columns["speed"] * 60.0 / (2.0 * np.pi),
