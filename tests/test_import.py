@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+import scipy.io
 import tomli_w
 import tomllib
 
@@ -366,3 +367,29 @@ def test_a_rig_file_is_found_from_the_map_and_written_relative_to_the_record(cap
     assert tomllib.loads((tmp_path / "records" / "saved.map.toml").read_text())["rig"] == "../rigs/bench.toml"
     refused(capsys, tmp_path, [data, "--map", column_map, "--save-map", tmp_path / "nowhere" / "m.toml"],
             "nowhere", "does not exist")
+
+
+def test_a_matlab_v73_file_is_read_as_hdf5(capsys, tmp_path, examples, drop):
+    """MATLAB -v7.3 writes HDF5 (scipy cannot read it): its variables are datasets at the root,
+    stored as 1 x N matrices."""
+    _, column_map = examples["mat"]
+    variables = scipy.io.loadmat(examples["mat"][0], squeeze_me=True)
+    data = tmp_path / "v73.mat"
+    with h5py.File(data, "w") as handle:
+        for name, values in variables.items():
+            if not name.startswith("__"):
+                handle[name] = np.atleast_2d(values)
+    record, _ = imported(capsys, tmp_path, [data, "--map", column_map])
+    assert_same_drop(record, drop)
+    assert "MATLAB v7.3" in record.notes["source"]
+
+
+def test_diagnose_and_a_drop_records_csv_are_pointed_to_the_map(capsys, tmp_path, examples):
+    data, column_map = examples["hdf5"]
+    edited = _edited_map(column_map, tmp_path, '"drop/sensors/x_B"', '"drop/sensors/x_Q"')
+    status = main(["diagnose", str(data), "--map", str(edited), "--json", str(tmp_path / "d.json")])
+    assert status == 2 and "no HDF5 dataset 'drop/sensors/x_Q'" in capsys.readouterr().err
+    assert main(["import", str(data), "--map", str(column_map), "--out", str(tmp_path / "rec.toml")]) == 0
+    capsys.readouterr()
+    assert main(["severity", str(tmp_path / "rec.csv"), "--json", str(tmp_path / "s.json")]) == 2
+    assert "or read the record rec.toml whose data this is" in capsys.readouterr().err

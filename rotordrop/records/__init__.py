@@ -102,8 +102,10 @@ def map_beside(path: str | Path) -> Path:
 def _read_with_map_beside(path: Path) -> DropRecord:
     beside = map_beside(path)
     if not beside.is_file():
+        record = path.with_suffix(".toml")
+        hint = f"; or read the record {record.name} whose data this is" if record.is_file() else ""
         raise RecordError(f"{path}: a {reader_for(path).name} file is read through a column map: give --map MAP.toml "
-                          f"or put {beside.name} beside it (docs/records.md)")
+                          f"or put {beside.name} beside it (docs/records.md){hint}")
     return import_record(path, beside)
 
 

@@ -15,12 +15,11 @@ SUFFIXES = (".h5", ".hdf5", ".he5")
 
 class Hdf5Channels:
     """The datasets of an HDF5 file; each is read when asked for."""
-    kind = KIND
-
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, kind: str = KIND):
         import h5py   # imported on use: every rotordrop command imports the records package
         self._h5py = h5py
         self.path = Path(path)
+        self.kind = kind
         self._names = []
         with self._open() as handle:
             handle.visititems(lambda name, item: self._names.append(name)
@@ -50,6 +49,12 @@ class Hdf5Channels:
             attrs = dict(dataset.attrs)
         return Channel(found, values, unit=_text(attrs.get("unit", attrs.get("units"))),
                        start=_number(attrs.get("wf_start_offset")), increment=_number(attrs.get("wf_increment")))
+
+
+def is_hdf5_file(path: Path) -> bool:
+    """Whether ``path`` starts with the HDF5 signature (as MATLAB v7.3 files do)."""
+    with open(path, "rb") as handle:
+        return handle.read(8) == b"\x89HDF\r\n\x1a\n"
 
 
 def _text(value) -> str | None:

@@ -31,6 +31,7 @@ import scipy.io
 from ..files import read_toml
 from ..rig import known_rigs
 from .channels import Channel, ChannelTable
+from .hdf5 import Hdf5Channels, is_hdf5_file
 from .drop_record import (FORCE_COLUMNS, PLANES, POSITION_COLUMNS, SI_UNIT, DropRecord, RecordError, check_time,
                           unit_factor)
 from .import_map import ChannelSpec, ImportMap
@@ -160,6 +161,8 @@ def open_mat_channels(path: str | Path) -> ChannelTable:
     struct; the scalars ``rig``, ``speed0``, ``t_fail`` and ``rate`` are the file's
     metadata."""
     mat_path = Path(path)
+    if _is_hdf5(mat_path):   # MATLAB v7.3 files are HDF5, which scipy does not read: datasets by name
+        return Hdf5Channels(mat_path, kind="MATLAB v7.3 (HDF5)")
     variables = _load(mat_path)
     units = _struct(variables.get("units"), mat_path)
     channels, metadata = {}, {}
@@ -183,3 +186,7 @@ def open_mat_channels(path: str | Path) -> ChannelTable:
     else:
         default = ImportMap(channels={c: ChannelSpec(c) for c in REQUIRED + FORCE_COLUMNS if c in channels})
     return ChannelTable(mat_path, "MATLAB", channels, metadata, default)
+
+
+def _is_hdf5(mat_path: Path) -> bool:
+    return mat_path.is_file() and is_hdf5_file(mat_path)
