@@ -24,7 +24,7 @@ def add_parser(subparsers) -> None:
     parser = subparsers.add_parser("import", help="write a drop record from a DAQ file (CSV, HDF5, TDMS, .mat)")
     parser.add_argument("file", type=Path, help="the DAQ file: .csv/.txt/.tsv/.dat, .h5/.hdf5, .tdms or .mat")
     parser.add_argument("--rig", default=None, help="the record's rig: a rig name or a rig TOML")
-    parser.add_argument("--map", dest="map_file", type=Path, default=None,
+    parser.add_argument("--map", dest="map_file", type=Path, default=None, metavar="MAP.toml",
                         help="column map TOML (rotordrop-import-map/1); without it, names are guessed")
     for option, metavar, text in (
             ("--channel", "COLUMN=NAME", "record column (t, x_A, ..., speed, Fx_A, ...) = the file's channel"),
@@ -32,7 +32,7 @@ def add_parser(subparsers) -> None:
             ("--sign", "COLUMN=-1", "sign of that column's channel (-1 flips it, e.g. a y sensor pointing down)"),
             ("--scale", "COLUMN=FACTOR", "extra factor on that column's channel (e.g. a sensor gain)")):
         parser.add_argument(option, action="append", default=[], metavar=metavar, help=text + " (repeatable)")
-    parser.add_argument("--t-fail", dest="t_fail", type=float, default=None, help="the failure instant, s")
+    parser.add_argument("--t-fail", dest="t_fail", type=float, default=None, metavar="T", help="the failure instant, s")
     parser.add_argument("--trigger", default=None, metavar="CHANNEL",
                         help="the failure instant is where this channel first crosses --threshold")
     parser.add_argument("--threshold", type=float, default=None,
@@ -49,9 +49,10 @@ def add_parser(subparsers) -> None:
                              "refusing it")
     parser.add_argument("--drop-nan", dest="drop_nan", action="store_true",
                         help="leave out rows with a missing value instead of refusing them")
-    parser.add_argument("--save-map", dest="save_map", type=Path, default=None,
+    parser.add_argument("--save-map", dest="save_map", type=Path, default=None, metavar="MAP.toml",
                         help="also save the map used (flags and guesses included), to reuse for a campaign")
-    parser.add_argument("--out", type=Path, required=True, help="the record's NAME.toml (NAME.csv beside it)")
+    parser.add_argument("--out", type=Path, required=True, metavar="NAME.toml",
+                        help="the record's NAME.toml (NAME.csv beside it)")
     parser.set_defaults(run=run)
 
 
