@@ -30,8 +30,11 @@ import scipy.io
 
 from ..files import read_toml
 from ..rig import known_rigs
+from .channels import Channel, ChannelTable
+from .hdf5 import Hdf5Channels, is_hdf5_file
 from .drop_record import (FORCE_COLUMNS, PLANES, POSITION_COLUMNS, SI_UNIT, DropRecord, RecordError, check_time,
                           unit_factor)
+from .import_map import ChannelSpec, ImportMap
 
 FORMAT = "matlab-drop/1"
 MAPPING_FORMAT = "rotordrop-mat-mapping/1"
@@ -84,7 +87,8 @@ def _load(mat_path: Path) -> dict:
         raw = scipy.io.loadmat(str(mat_path), squeeze_me=True, simplify_cells=True)
     except FileNotFoundError:
         raise RecordError(f"{mat_path}: record file not found") from None
-    except (OSError, ValueError, TypeError, NotImplementedError) as err:   # scipy's ways of refusing a file
+    except (OSError, ValueError, TypeError, NotImplementedError,
+            scipy.io.matlab.MatReadError) as err:   # scipy's ways of refusing a file
         raise RecordError(f"{mat_path}: not a readable MATLAB file ({' '.join(str(err).split())})") from None
     return {k: v for k, v in raw.items() if not k.startswith("__")}
 
@@ -145,3 +149,44 @@ def _metadata(mapping: dict, variables: dict, mat_path: Path, where: str, t: np.
         raise RecordError(f"{where}: 'sampling.rate' must be positive, got {rate!r}")
     return {"rig": rig, "speed0": number("scenario", "speed0"), "t_fail": number("scenario", "t_fail"),
             "rate": rate}
+
+
+_METADATA = ("speed0", "t_fail", "rate")
+
+
+def open_mat_channels(path: str | Path) -> ChannelTable:
+    """The vectors of ``NAME.mat`` as channels, for ``rotordrop import`` and a column map.
+    The reader's rules give the default map: the mapping file beside it if there is one,
+    else each record column is the variable of its name, in the unit of the ``units``
+    struct; the scalars ``rig``, ``speed0``, ``t_fail`` and ``rate`` are the file's
+    metadata."""
+    mat_path = Path(path)
+    if _is_hdf5(mat_path):   # MATLAB v7.3 files are HDF5, which scipy does not read: datasets by name
+        return Hdf5Channels(mat_path, kind="MATLAB v7.3 (HDF5)")
+    variables = _load(mat_path)
+    units = _struct(variables.get("units"), mat_path)
+    channels, metadata = {}, {}
+    for name, value in variables.items():
+        if name == "rig" and isinstance(value, str):
+            metadata["rig"] = value
+        elif name in _METADATA and np.ndim(value) == 0 and isinstance(np.asarray(value)[()], (int, float, np.number)):
+            metadata[name] = float(np.asarray(value)[()])
+        elif isinstance(value, np.ndarray) and value.dtype.kind in "iuf" and value.size >= 2:
+            channels[name] = Channel(name, np.asarray(value, dtype=float).ravel(), unit=units.get(name))
+    mapping_file = mapping_path(mat_path)
+    if mapping_file.is_file():
+        mapping = _read_mapping(mapping_file)
+        names = mapping.get("columns", {})
+        default = ImportMap(
+            channels={c: ChannelSpec(names.get(c, c), mapping.get("units", {}).get(c, units.get(c)))
+                      for c in REQUIRED + FORCE_COLUMNS if c in REQUIRED or names.get(c, c) in channels},
+            rig=mapping.get("rig"), speed0=mapping.get("scenario", {}).get("speed0"),
+            t_fail=mapping.get("scenario", {}).get("t_fail"), rate=mapping.get("sampling", {}).get("rate"),
+            path=mapping_file)
+    else:
+        default = ImportMap(channels={c: ChannelSpec(c) for c in REQUIRED + FORCE_COLUMNS if c in channels})
+    return ChannelTable(mat_path, "MATLAB", channels, metadata, default)
+
+
+def _is_hdf5(mat_path: Path) -> bool:
+    return mat_path.is_file() and is_hdf5_file(mat_path)
