@@ -3,6 +3,10 @@
 Each sub-command lives in its own module under ``rotordrop.commands`` with two functions:
 ``add_parser(subparsers)`` declares its options and ``run(args) -> int`` does the work.
 Exit status: 0 success, 2 bad input (one line naming the file and what is wrong), 1 failure.
+
+Only the sub-command that runs is imported (with what it needs: scipy, fmpy, dask...);
+the others are listed from ``SUMMARIES``, so ``rotordrop --help`` starts at once
+(tests/test_cli_startup.py holds the contract of what it imports).
 """
 from __future__ import annotations
 
@@ -13,7 +17,6 @@ import sys
 import warnings
 
 from .errors import InputError
-from .records import RecordWarning
 
 COMMAND_MODULES = (
     "build_fmus",
@@ -28,22 +31,45 @@ COMMAND_MODULES = (
     "rig",
 )
 
+# module -> (sub-command, one-line help) for the listing; a module not here is imported to list it
+SUMMARIES = {
+    "build_fmus": ("build-fmus", "build the three FMUs and the SSP of the drop system"),
+    "simulate": ("simulate", "co-simulate a drop with the FMUs and write a drop record"),
+    "severity": ("severity", "severity indicators (D_val, V_val, kinetic energy, impulses) of a drop record"),
+    "compare": ("compare", "compare a drop record with a model's simulation of it"),
+    "diagnose": ("diagnose", "name what a model lacks to explain a drop record"),
+    "model": ("model", "edit a model file or calibrate it against a record"),
+    "history": ("history", "print (and plot) a model's error history"),
+    "demo": ("demo", "the whole validation story on the shipped demo record"),
+    "sweep": ("sweep", "run many drops (grid / Monte Carlo) on dask into a resumable store"),
+    "rig": ("rig", "check a rig file and show its rotor"),
+}
+
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # argparse's usage errors are bad input too: exit 2, one line
         self.exit(2, f"rotordrop: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The parser for the command line ``argv``: every sub-command listed, the options
+    declared (and its module imported) of the one ``argv`` names only; without ``argv``,
+    of all of them."""
     parser = _Parser(prog="rotordrop", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    for name in COMMAND_MODULES:
-        importlib.import_module(f"rotordrop.commands.{name}").add_parser(sub)
+    chosen = None if argv is None else next((word for word in argv if not word.startswith("-")), "")
+    for module in COMMAND_MODULES:
+        command, summary = SUMMARIES.get(module, (None, None))
+        if chosen is None or command is None or command == chosen:
+            importlib.import_module(f"rotordrop.commands.{module}").add_parser(sub)
+        else:
+            sub.add_parser(command, help=summary, add_help=False)   # listed; never parses (not chosen)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = build_parser(argv).parse_args(argv)
     if getattr(args, "scheduler", None) and args.command != "sweep":
         os.environ["ROTORDROP_SCHEDULER"] = args.scheduler   # simulation pools go to dask
     try:
@@ -68,6 +94,7 @@ def _one_line_warnings(command: str, show):
     (`RecordWarning`) as one line, "rotordrop COMMAND: warning: ...", and leaves other
     warnings to ``show``."""
     def showwarning(message, category, filename, lineno, file=None, line=None):
+        from .records import RecordWarning   # here: the records (and scipy.io) only when a warning shows
         if issubclass(category, RecordWarning):
             print(f"rotordrop {command}: warning: {message}", file=sys.stderr)
         else:

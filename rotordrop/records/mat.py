@@ -26,7 +26,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import scipy.io
 
 from ..files import read_toml
 from ..rig import known_rigs
@@ -80,6 +79,7 @@ def read_mat_drop(path: str | Path) -> DropRecord:
 
 
 def _load(mat_path: Path) -> dict:
+    import scipy.io   # here: reading a MATLAB file is the only use, and scipy.io is slow to import
     try:
         raw = scipy.io.loadmat(str(mat_path), squeeze_me=True, simplify_cells=True)
     except FileNotFoundError:

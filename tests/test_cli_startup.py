@@ -1,0 +1,53 @@
+"""The command line starts at once: which modules building its parser imports (a
+contract on imports, checked in a fresh interpreter; the time itself is measured by
+benchmarks/master_loop_benchmark.py, never here)."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from rotordrop import cli
+
+ROOT = Path(__file__).resolve().parents[1]
+SLOW_TO_IMPORT = ("scipy.signal", "scipy.stats", "scipy.io", "matplotlib", "dask", "distributed")
+
+
+def imported_by(code: str) -> set[str]:
+    """The module names loaded in a fresh interpreter after running ``code``."""
+    script = f"import sys, json\n{code}\nprint(json.dumps(sorted(sys.modules)))"
+    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, check=True)
+    return set(json.loads(done.stdout.splitlines()[-1]))
+
+
+def test_the_listing_imports_no_sub_command_nor_numpy():
+    loaded = imported_by("import rotordrop, rotordrop.cli\nrotordrop.cli.build_parser(['--help'])")
+    assert not [m for m in loaded if m.startswith("rotordrop.commands.")]
+    assert not {"numpy", "fmpy", *SLOW_TO_IMPORT} & loaded
+
+
+@pytest.mark.parametrize("command", ["simulate", "build-fmus"])
+def test_a_simulation_command_imports_no_analysis_libraries(command):
+    loaded = imported_by(f"import rotordrop.cli\nrotordrop.cli.build_parser([{command!r}, '--help'])")
+    module = next(m for m, (name, _) in cli.SUMMARIES.items() if name == command)
+    assert f"rotordrop.commands.{module}" in loaded
+    assert not set(SLOW_TO_IMPORT) & loaded
+
+
+def test_the_listing_says_what_each_sub_command_says_of_itself():
+    full = cli.build_parser()   # every sub-command module imported: its own help
+    own = {action.dest: action.help for action in full._subparsers._group_actions[0]._choices_actions}
+    assert own == dict(cli.SUMMARIES.values())
+
+
+def test_only_the_chosen_sub_command_parses_and_the_others_are_still_choices(capsys):
+    argv = ["severity", "r.toml", "--json", "o.json"]
+    args = cli.build_parser(argv).parse_args(argv)
+    assert (args.command, str(args.record), str(args.json_out)) == ("severity", "r.toml", "o.json")
+    with pytest.raises(SystemExit) as stop:
+        cli.main(["simulat", "--out", "x.toml"])
+    assert stop.value.code == 2
+    assert "invalid choice: 'simulat'" in capsys.readouterr().err
