@@ -1,0 +1,457 @@
+/* The compiled master loop: the time loop of orchestrator/masters (Jacobi, Gauss-Seidel,
+ * adaptive) over FMI 2.0 co-simulation instances, with no Python inside it.
+ *
+ * The Python face (orchestrator/native_master/loop.py) instantiates and initialises the
+ * FMUs (fmpy), configures the Python master object and hands this loop everything it
+ * reads: per component its binary (dlopened here; the same file fmpy loaded, so the same
+ * handle), its fmi2Component and the value references and buffers of its ports (the very
+ * buffers of the Python side), the routes, the probes and the master's options.  Every
+ * floating-point operation is the Python master's, in the same order (-ffp-contract=off),
+ * so both give the same trajectories to the bit.
+ *
+ * master_run() advances at most max_steps accepted steps and returns, so that the host
+ * can take the recorded rows, report progress and handle Ctrl-C between chunks.  A chunk
+ * ends between accepted steps: no FMU state is saved across a return.
+ */
+#include <dlfcn.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+
+#define EVENT_EPSILON 1e-12   /* s, orchestrator.masters.base */
+#define SAFETY 0.9            /* orchestrator.masters.adaptive */
+#define MAX_GROWTH 2.0
+#define MIN_SHRINK 0.2
+#define DEFECT_ORDER 3.0
+
+enum { JACOBI = 0, GAUSS_SEIDEL = 1, ADAPTIVE = 2 };
+enum { RUN_DONE = 0, RUN_CHUNK = 1, RUN_NEED_GRID = 2, RUN_FAILED = -1 };
+enum { FAIL_NONE = 0, FAIL_CALL = 1, FAIL_DISCARD = 2, FAIL_NOT_FINITE = 3, FAIL_STEP_TOO_SMALL = 4,
+       FAIL_REJECTIONS = 5, FAIL_LOAD = 6, FAIL_MEMORY = 7 };
+enum { CALL_DO_STEP = 0, CALL_GET_REAL = 1, CALL_SET_REAL = 2, CALL_GET_STATE = 3, CALL_SET_STATE = 4,
+       CALL_FREE_STATE = 5 };
+
+typedef struct {            /* a list of value references and its buffer (a Python ValueGroup) */
+    int size;
+    const fmi2ValueReference *references;
+    double *values;
+} Group;
+
+typedef struct {
+    const char *library_path;   /* the FMU's shared library */
+    void *component;            /* its fmi2Component (instantiated by the host) */
+    double time;                /* s, the instance's time as the Python FmuInstance keeps it */
+    int pieced;                 /* stepped in pieces ending on the output instants (dense output) */
+    int probe_offset;           /* where its probes start in a recorded row */
+    Group inputs, outputs, probes, predicted, gap, event;
+    const long *predicted_index;   /* indices into inputs of the predicted inputs */
+    /* set here */
+    void *library;
+    fmi2DoStepTYPE *do_step;
+    fmi2GetRealTYPE *get_real;
+    fmi2SetRealTYPE *set_real;
+    fmi2GetFMUstateTYPE *get_state;
+    fmi2SetFMUstateTYPE *set_state;
+    fmi2FreeFMUstateTYPE *free_state;
+    fmi2FMUstate saved;
+    double *saved_inputs;
+} Unit;
+
+typedef struct {            /* values[target_index[i]] of target = outputs[source_index[i]] of source */
+    int source, target, size;
+    const long *source_index, *target_index;
+} Route;
+
+typedef struct {
+    int code, unit, call, status, index;
+    double t, h, time;
+} Failure;
+
+typedef struct {
+    int kind, n_units, n_order, n_routes;
+    Unit *units;
+    const int *order;           /* Gauss-Seidel / adaptive stepping order */
+    Route *routes;
+    double t, t_end, step_size;
+    double tolerance, onset_tolerance, min_step, max_step;
+    int max_rejections;
+    double output_interval;     /* s; 0: no dense output */
+    /* Jacobi's exact grid: grid[j] = t_anchor + (grid_base + j) h, correctly rounded by the host */
+    const double *grid;
+    long grid_base, grid_size, steps_from_anchor;
+    int anchor_moved;           /* the grid restarts at anchor (the host recomputes it) */
+    double anchor;
+    /* statistics */
+    long accepted, rejected, rejected_at_onset, fmu_steps;
+    double smallest_step, largest_step;
+    /* what a chunk records: rows of the probes after each accepted step, and dense points */
+    int row_width, dense_width;
+    long rows_capacity, n_rows, dense_capacity, n_dense, n_pending;
+    double *row_times, *rows, *dense_times, *dense_values;
+    int *dense_units;
+    Failure failure;
+} Master;
+
+size_t master_struct_size(void) { return sizeof(Master); }
+size_t master_unit_size(void) { return sizeof(Unit); }
+
+static int fail(Master *m, int code, int unit, double t, double h) {
+    m->failure.code = code;
+    m->failure.unit = unit;
+    m->failure.t = t;
+    m->failure.h = h;
+    m->failure.time = unit >= 0 ? m->units[unit].time : t;
+    return -1;
+}
+
+static int fail_call(Master *m, int unit, int call, int status) {
+    m->failure.call = call;
+    m->failure.status = status;
+    return fail(m, FAIL_CALL, unit, m->units[unit].time, 0.0);
+}
+
+/* fmpy's check: a status above fmi2Warning fails the call */
+#define CHECKED(m, k, call, expression) \
+    do { int status_ = (expression); if (status_ > fmi2Warning) return fail_call(m, k, call, status_); } while (0)
+
+/* ----- loading -------------------------------------------------------------------------- */
+static void *symbol(Unit *u, const char *name) { return dlsym(u->library, name); }
+
+int master_load(Master *m) {
+    for (int k = 0; k < m->n_units; k++) {
+        Unit *u = &m->units[k];
+        u->library = dlopen(u->library_path, RTLD_NOW | RTLD_LOCAL);
+        if (!u->library) return fail(m, FAIL_LOAD, k, m->t, 0.0);
+        u->do_step = (fmi2DoStepTYPE *)symbol(u, "fmi2DoStep");
+        u->get_real = (fmi2GetRealTYPE *)symbol(u, "fmi2GetReal");
+        u->set_real = (fmi2SetRealTYPE *)symbol(u, "fmi2SetReal");
+        u->get_state = (fmi2GetFMUstateTYPE *)symbol(u, "fmi2GetFMUstate");
+        u->set_state = (fmi2SetFMUstateTYPE *)symbol(u, "fmi2SetFMUstate");
+        u->free_state = (fmi2FreeFMUstateTYPE *)symbol(u, "fmi2FreeFMUstate");
+        if (!u->do_step || !u->get_real || !u->set_real || !u->get_state || !u->set_state || !u->free_state)
+            return fail(m, FAIL_LOAD, k, m->t, 0.0);
+        u->saved = NULL;
+        u->saved_inputs = u->inputs.size ? malloc(sizeof(double) * u->inputs.size) : NULL;
+        if (u->inputs.size && !u->saved_inputs) return fail(m, FAIL_MEMORY, k, m->t, 0.0);
+    }
+    return 0;
+}
+
+void master_unload(Master *m) {
+    for (int k = 0; k < m->n_units; k++) {
+        Unit *u = &m->units[k];
+        if (u->saved && u->free_state) u->free_state(u->component, &u->saved);
+        u->saved = NULL;
+        free(u->saved_inputs);
+        u->saved_inputs = NULL;
+        if (u->library) dlclose(u->library);
+        u->library = NULL;
+    }
+}
+
+/* ----- the four operations of orchestrator.coupling.CoupledSystem ---------------------- */
+static int read_group(Master *m, int k, Group *g) {
+    Unit *u = &m->units[k];
+    CHECKED(m, k, CALL_GET_REAL, u->get_real(u->component, g->references, (size_t)g->size, g->values));
+    return 0;
+}
+
+static int push(Master *m, int k) {
+    Unit *u = &m->units[k];
+    CHECKED(m, k, CALL_SET_REAL, u->set_real(u->component, u->inputs.references, (size_t)u->inputs.size,
+                                             u->inputs.values));
+    return 0;
+}
+
+static int exchange(Master *m, int k) {
+    Unit *u = &m->units[k];
+    if (read_group(m, k, &u->outputs)) return -1;
+    for (int i = 0; i < u->outputs.size; i++)
+        if (!isfinite(u->outputs.values[i])) {
+            m->failure.index = i;
+            return fail(m, FAIL_NOT_FINITE, k, u->time, 0.0);
+        }
+    for (int r = 0; r < m->n_routes; r++) {
+        Route *route = &m->routes[r];
+        if (route->source != k) continue;
+        double *target = m->units[route->target].inputs.values;
+        for (int i = 0; i < route->size; i++) target[route->target_index[i]] = u->outputs.values[route->source_index[i]];
+    }
+    return 0;
+}
+
+static int checked_step(Master *m, int k, double t, double h) {
+    Unit *u = &m->units[k];
+    u->time = t;
+    int status = u->do_step(u->component, t, h, fmi2True);
+    if (status == fmi2Discard) return fail(m, FAIL_DISCARD, k, t, h);
+    if (status > fmi2Warning) return fail_call(m, k, CALL_DO_STEP, status);
+    u->time = t + h;
+    return 0;
+}
+
+static int save_all(Master *m) {
+    for (int k = 0; k < m->n_units; k++) {
+        Unit *u = &m->units[k];
+        CHECKED(m, k, CALL_GET_STATE, u->get_state(u->component, &u->saved));
+        memcpy(u->saved_inputs, u->inputs.values, sizeof(double) * u->inputs.size);
+    }
+    return 0;
+}
+
+static int restore_all(Master *m, double t) {
+    for (int k = 0; k < m->n_units; k++) {
+        Unit *u = &m->units[k];
+        CHECKED(m, k, CALL_SET_STATE, u->set_state(u->component, u->saved));
+        u->time = t;
+        memcpy(u->inputs.values, u->saved_inputs, sizeof(double) * u->inputs.size);
+    }
+    return 0;
+}
+
+static int free_all(Master *m) {
+    for (int k = 0; k < m->n_units; k++) {
+        Unit *u = &m->units[k];
+        if (!u->saved) continue;
+        int status = u->free_state(u->component, &u->saved);
+        u->saved = NULL;
+        if (status > fmi2Warning) return fail_call(m, k, CALL_FREE_STATE, status);
+    }
+    return 0;
+}
+
+/* ----- dense output: MasterAlgorithm._step_component / _output_points ---------------------- */
+static int add_pending(Master *m, int k, double point) {
+    Unit *u = &m->units[k];
+    if (read_group(m, k, &u->probes)) return -1;
+    long slot = m->n_dense + m->n_pending++;
+    m->dense_times[slot] = point;
+    m->dense_units[slot] = k;
+    memcpy(m->dense_values + slot * m->dense_width, u->probes.values, sizeof(double) * u->probes.size);
+    return 0;
+}
+
+static int step_component(Master *m, int k, double t, double h) {
+    if (!m->units[k].pieced) return checked_step(m, k, t, h);
+    double dt = m->output_interval, t1 = t + h, start = t;
+    long long first = (long long)floor(t / dt) + 1, last = (long long)ceil(t1 / dt) - 1;
+    for (long long j = first; j <= last; j++) {
+        double point = (double)j * dt;
+        if (!(t + EVENT_EPSILON < point && point < t1 - EVENT_EPSILON)) continue;
+        if (checked_step(m, k, start, point - start) || add_pending(m, k, point)) return -1;
+        start = point;
+    }
+    return checked_step(m, k, start, t + h - start);
+}
+
+/* the points of the accepted step (those before its end) become dense output */
+static void keep_pending(Master *m, double step_end) {
+    long kept = 0;
+    for (long i = 0; i < m->n_pending; i++) {
+        long from = m->n_dense + i, to = m->n_dense + kept;
+        if (!(m->dense_times[from] < step_end - EVENT_EPSILON)) continue;
+        if (from != to) {
+            m->dense_times[to] = m->dense_times[from];
+            m->dense_units[to] = m->dense_units[from];
+            memmove(m->dense_values + to * m->dense_width, m->dense_values + from * m->dense_width,
+                    sizeof(double) * m->dense_width);
+        }
+        kept++;
+    }
+    m->n_dense += kept;
+    m->n_pending = 0;
+}
+
+/* an upper bound on the dense points of a step of size h */
+static long dense_bound(Master *m, double h) {
+    if (m->output_interval <= 0.0) return 0;
+    long per_unit = (long)(h / m->output_interval) + 2, bound = 0;
+    for (int k = 0; k < m->n_units; k++) bound += m->units[k].pieced ? per_unit : 0;
+    return bound;
+}
+
+/* ----- the masters' _advance -------------------------------------------------------------- */
+static int step_all(Master *m, double t, double h) {   /* MasterAlgorithm._step_all */
+    m->n_pending = 0;
+    for (int i = 0; i < m->n_order; i++) {
+        int k = m->order[i];
+        if (push(m, k) || step_component(m, k, t, h) || exchange(m, k)) return -1;
+    }
+    m->fmu_steps += m->n_order;
+    return 0;
+}
+
+static int push_in_order(Master *m) {
+    for (int i = 0; i < m->n_order; i++)
+        if (push(m, m->order[i])) return -1;
+    return 0;
+}
+
+static int advance_jacobi(Master *m, double h, double *taken) {
+    double t = m->t, grid_end = m->grid[m->steps_from_anchor + 1 - m->grid_base];
+    if (fabs(t + h - grid_end) <= EVENT_EPSILON) {
+        *taken = grid_end - t;   /* the difference of two grid points: t + h lands on the grid */
+        m->steps_from_anchor += 1;
+    } else {                     /* cut short off the grid: the grid restarts there */
+        *taken = h;
+        m->anchor = t + h;
+        m->anchor_moved = 1;
+        m->steps_from_anchor = 0;
+    }
+    m->n_pending = 0;
+    for (int k = 0; k < m->n_units; k++)
+        if (step_component(m, k, t, *taken)) return -1;
+    for (int k = 0; k < m->n_units; k++)
+        if (exchange(m, k)) return -1;
+    for (int k = 0; k < m->n_units; k++)
+        if (push(m, k)) return -1;
+    m->fmu_steps += m->n_units;
+    return 0;
+}
+
+static double growth_factor(double error) {   /* AdaptiveMaster._factor */
+    if (error <= 0.0) return MAX_GROWTH;
+    double factor = SAFETY * pow(error, -1.0 / DEFECT_ORDER);
+    factor = factor > MIN_SHRINK ? factor : MIN_SHRINK;
+    return MAX_GROWTH < factor ? MAX_GROWTH : factor;
+}
+
+static int read_gaps(Master *m, double *gaps) {
+    for (int k = 0; k < m->n_units; k++)
+        if (m->units[k].gap.size) {
+            if (read_group(m, k, &m->units[k].gap)) return -1;
+            gaps[k] = m->units[k].gap.values[0];
+        }
+    return 0;
+}
+
+/* AdaptiveMaster._onset_step: a shorter step landing on a contact onset, or 0 (none) */
+static int onset_step(Master *m, const double *before, double *after, double h, double *onset) {
+    double smallest = INFINITY;
+    int opening = 0;
+    *onset = 0.0;
+    if (read_gaps(m, after)) return -1;
+    for (int k = 0; k < m->n_units; k++) {
+        if (!m->units[k].gap.size || !(before[k] > 0.0 && after[k] < -m->onset_tolerance)) continue;
+        double fraction = before[k] / (before[k] - after[k]);
+        smallest = (opening && !(fraction < smallest)) ? smallest : fraction;
+        opening = 1;
+    }
+    if (opening) {
+        double aimed = h * smallest * 0.999;
+        *onset = aimed > m->min_step ? aimed : m->min_step;
+    }
+    return 0;
+}
+
+static int prediction_defect(Master *m, double *worst) {   /* AdaptiveMaster._defect */
+    *worst = 0.0;
+    for (int k = 0; k < m->n_units; k++) {
+        Unit *u = &m->units[k];
+        if (!u->predicted.size) continue;
+        if (read_group(m, k, &u->predicted)) return -1;
+        double largest = 0.0;
+        for (int i = 0; i < u->predicted.size; i++) {   /* np.max: NaN wins */
+            double d = fabs(u->predicted.values[i] - u->inputs.values[u->predicted_index[i]]);
+            if (i == 0 || isnan(d) || d > largest) largest = d;
+            if (isnan(d)) break;
+        }
+        if (largest > *worst) *worst = largest;          /* max(worst, x): a NaN never wins */
+    }
+    return 0;
+}
+
+static int try_adaptive(Master *m, double *h, const double *before, double *after, int *accepted) {
+    double t = m->t, onset, defect;
+    if (step_all(m, t, *h) || push_in_order(m) || onset_step(m, before, after, *h, &onset)
+        || prediction_defect(m, &defect)) return -1;
+    double error = defect / m->tolerance;
+    if (onset == 0.0 && error <= 1.0) {
+        double next = *h * growth_factor(error);
+        m->step_size = next < m->max_step ? next : m->max_step;
+        *accepted = 1;
+        return 0;
+    }
+    m->rejected += 1;
+    if (onset != 0.0) m->rejected_at_onset += 1;
+    if (restore_all(m, t)) return -1;
+    double shrink = growth_factor(error);
+    double retry = onset != 0.0 ? onset : *h * (shrink > MIN_SHRINK ? shrink : MIN_SHRINK);
+    if (retry < m->min_step) return fail(m, FAIL_STEP_TOO_SMALL, -1, t, retry);
+    *h = retry;
+    return 0;
+}
+
+static int advance_adaptive(Master *m, double h, double *taken, double *before, double *after) {
+    int accepted = 0, failed = 0;
+    if (read_gaps(m, before) || save_all(m)) {
+        free_all(m);
+        return -1;
+    }
+    for (int attempt = 0; attempt < m->max_rejections && !accepted && !failed; attempt++)
+        failed = try_adaptive(m, &h, before, after, &accepted);
+    Failure first = m->failure;
+    int freed = free_all(m);
+    if (failed) {
+        m->failure = first;   /* the step's own failure is the one reported */
+        return -1;
+    }
+    if (freed) return -1;
+    if (!accepted) return fail(m, FAIL_REJECTIONS, -1, m->t, h);
+    *taken = h;
+    return 0;
+}
+
+/* ----- MasterAlgorithm.step / run ---------------------------------------------------------- */
+static double next_event(Master *m, int *failed) {
+    double upcoming = INFINITY;
+    for (int k = 0; k < m->n_units; k++) {
+        if (!m->units[k].event.size) continue;
+        if (read_group(m, k, &m->units[k].event)) { *failed = 1; return 0.0; }
+        double e = m->units[k].event.values[0];
+        if (e > m->t + EVENT_EPSILON && e < upcoming) upcoming = e;
+    }
+    return upcoming;
+}
+
+static int record_row(Master *m) {
+    double *row = m->rows + m->n_rows * m->row_width;
+    for (int k = 0; k < m->n_units; k++) {
+        Unit *u = &m->units[k];
+        if (!u->probes.size) continue;
+        if (read_group(m, k, &u->probes)) return -1;
+        memcpy(row + u->probe_offset, u->probes.values, sizeof(double) * u->probes.size);
+    }
+    m->row_times[m->n_rows++] = m->t;
+    return 0;
+}
+
+int master_run(Master *m, long max_steps, double *gaps_before, double *gaps_after) {
+    for (long n = 0; n < max_steps; n++) {
+        if (!(m->t < m->t_end - EVENT_EPSILON)) return RUN_DONE;
+        if (m->kind == JACOBI && (m->anchor_moved || m->steps_from_anchor + 1 - m->grid_base >= m->grid_size))
+            return RUN_NEED_GRID;
+        int failed = 0;
+        double h = m->step_size, to_end = m->t_end - m->t, event = next_event(m, &failed) - m->t, taken = 0.0;
+        if (failed) return RUN_FAILED;
+        if (to_end < h) h = to_end;
+        if (event < h) h = event;
+        if (m->t + h > m->t_end - EVENT_EPSILON) h = m->t_end - m->t;   /* no sliver at the end */
+        if (m->n_rows >= m->rows_capacity || m->n_dense + dense_bound(m, h) > m->dense_capacity) return RUN_CHUNK;
+        if (m->kind == JACOBI) failed = advance_jacobi(m, h, &taken);
+        else if (m->kind == GAUSS_SEIDEL) {
+            taken = h;
+            failed = step_all(m, m->t, h) || push_in_order(m);
+        } else failed = advance_adaptive(m, h, &taken, gaps_before, gaps_after);
+        if (failed) return RUN_FAILED;
+        keep_pending(m, m->t + taken);
+        m->t += taken;
+        m->accepted += 1;
+        m->smallest_step = taken < m->smallest_step ? taken : m->smallest_step;
+        m->largest_step = taken > m->largest_step ? taken : m->largest_step;
+        if (record_row(m)) return RUN_FAILED;
+    }
+    return m->t < m->t_end - EVENT_EPSILON ? RUN_CHUNK : RUN_DONE;
+}
