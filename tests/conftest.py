@@ -8,13 +8,15 @@ import pytest
 def private_fmu_cache(tmp_path_factory):
     """Build FMUs into a session folder, so tests never reuse a stale user cache."""
     folder = tmp_path_factory.mktemp("rotordrop_cache")
-    previous = os.environ.get("ROTORDROP_CACHE")
-    os.environ["ROTORDROP_CACHE"] = str(folder)
+    caches = {"ROTORDROP_CACHE": folder, "ORCHESTRATOR_CACHE": folder / "orchestrator"}   # the compiled master loop's
+    previous = {name: os.environ.get(name) for name in caches}
+    os.environ.update({name: str(path) for name, path in caches.items()})
     yield folder
-    if previous is None:
-        os.environ.pop("ROTORDROP_CACHE", None)
-    else:
-        os.environ["ROTORDROP_CACHE"] = previous
+    for name, value in previous.items():
+        if value is None:
+            os.environ.pop(name, None)
+        else:
+            os.environ[name] = value
 
 
 @pytest.fixture(scope="session")
