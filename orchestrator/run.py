@@ -69,9 +69,10 @@ def _run(algorithm, progress, compiled: bool | None) -> dict:
         return {"master_loop": "python"}
     refusal = compiled_loop_refusal(algorithm)
     if refusal is None:
+        timing = os.environ.get("ROTORDROP_MASTER_LOOP_TIMING", "") == "1"   # a benchmark's: the FMUs' own time
         try:
-            run_compiled(algorithm, progress)
-            return {"master_loop": "compiled"}
+            inside = run_compiled(algorithm, progress, timing)
+            return {"master_loop": "compiled", **({"fmi_seconds": inside} if timing else {})}
         except MasterLoopUnavailable as err:   # raised before any step: the Python master can still run
             refusal = str(err)
     if compiled:

@@ -47,7 +47,8 @@ class Unit(ctypes.Structure):
                 *[(name, Group) for name in ("inputs", "outputs", "probes", "predicted", "gap", "event")],
                 ("predicted_index", ctypes.c_void_p), ("library", ctypes.c_void_p),
                 *[(name, ctypes.c_void_p) for name in ("do_step", "get_real", "set_real", "get_state", "set_state",
-                                                       "free_state", "saved", "saved_inputs")]]
+                                                       "free_state", "saved", "saved_inputs")],
+                ("fmi_seconds", ctypes.c_double)]
 
 
 class Route(ctypes.Structure):
@@ -69,7 +70,8 @@ class Master(ctypes.Structure):
                 *_fields(ctypes.c_void_p, "units", "order", "routes"),
                 *_fields(ctypes.c_double, "t", "t_end", "step_size", "tolerance", "onset_tolerance", "min_step",
                          "max_step"),
-                ("max_rejections", ctypes.c_int), ("output_interval", ctypes.c_double), ("grid", ctypes.c_void_p),
+                ("max_rejections", ctypes.c_int), ("output_interval", ctypes.c_double), ("timing", ctypes.c_int),
+                ("grid", ctypes.c_void_p),
                 *_fields(ctypes.c_long, "grid_base", "grid_size", "steps_from_anchor"),
                 ("anchor_moved", ctypes.c_int), ("anchor", ctypes.c_double),
                 *_fields(ctypes.c_long, "accepted", "rejected", "rejected_at_onset", "fmu_steps"),
@@ -97,7 +99,7 @@ def _address(array: np.ndarray) -> int:
 class CompiledRun:
     """One run of the compiled loop over the system of a configured Python master."""
 
-    def __init__(self, algorithm):
+    def __init__(self, algorithm, timing: bool = False):
         kind = KINDS.get(type(algorithm))
         if kind is None:
             raise MasterLoopUnavailable(f"master {algorithm.name!r} is not one the compiled loop ports")
@@ -107,6 +109,7 @@ class CompiledRun:
         self.master = Master()
         self._describe_units()
         self._describe_master()
+        self.master.timing = int(timing)
         self.library = _library()
         self.gaps = np.zeros(len(self.names)), np.zeros(len(self.names))
 
@@ -264,8 +267,16 @@ class CompiledRun:
                         f"{FMICallException(function, f.status)}{instance._reason()}")
 
 
-def run_compiled(algorithm, progress=None):
+    def fmi_seconds(self) -> dict[str, float]:
+        """{component: s spent inside its FMI calls} (measured with ``timing``)."""
+        return {name: self.units[k].fmi_seconds for k, name in enumerate(self.names)}
+
+
+def run_compiled(algorithm, progress=None, timing: bool = False) -> dict:
     """Run a configured built-in master (``JacobiMaster``, ``GaussSeidelMaster``,
     ``AdaptiveMaster``, not a subclass) to its end time with the compiled loop;
-    `MasterLoopUnavailable` (before any step) when the loop cannot run it here."""
-    return CompiledRun(algorithm).run(progress)
+    `MasterLoopUnavailable` (before any step) when the loop cannot run it here.
+    Returns, with ``timing``, {component: s spent inside its FMI calls}, else {}."""
+    run = CompiledRun(algorithm, timing)
+    run.run(progress)
+    return run.fmi_seconds() if timing else {}

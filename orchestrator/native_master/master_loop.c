@@ -13,10 +13,12 @@
  * can take the recorded rows, report progress and handle Ctrl-C between chunks.  A chunk
  * ends between accepted steps: no FMU state is saved across a return.
  */
+#define _POSIX_C_SOURCE 199309L   /* clock_gettime */
 #include <dlfcn.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "fmi2Functions.h"
 
@@ -57,6 +59,7 @@ typedef struct {
     fmi2FreeFMUstateTYPE *free_state;
     fmi2FMUstate saved;
     double *saved_inputs;
+    double fmi_seconds;         /* s spent in this FMU's FMI calls (with Master.timing) */
 } Unit;
 
 typedef struct {            /* values[target_index[i]] of target = outputs[source_index[i]] of source */
@@ -78,6 +81,7 @@ typedef struct {
     double tolerance, onset_tolerance, min_step, max_step;
     int max_rejections;
     double output_interval;     /* s; 0: no dense output */
+    int timing;                 /* measure the time spent inside the FMUs (Unit.fmi_seconds) */
     /* Jacobi's exact grid: grid[j] = t_anchor + (grid_base + j) h, correctly rounded by the host */
     const double *grid;
     long grid_base, grid_size, steps_from_anchor;
@@ -112,9 +116,27 @@ static int fail_call(Master *m, int unit, int call, int status) {
     return fail(m, FAIL_CALL, unit, m->units[unit].time, 0.0);
 }
 
+static double now(void) {
+    struct timespec clock;
+    clock_gettime(CLOCK_MONOTONIC, &clock);
+    return (double)clock.tv_sec + 1e-9 * (double)clock.tv_nsec;
+}
+
+/* an FMI call, its time added to the unit's when timing (a benchmark: the FMUs' own share) */
+#define TIMED(m, u, status, expression) \
+    do { \
+        double started_ = (m)->timing ? now() : 0.0; \
+        status = (expression); \
+        if ((m)->timing) (u)->fmi_seconds += now() - started_; \
+    } while (0)
+
 /* fmpy's check: a status above fmi2Warning fails the call */
 #define CHECKED(m, k, call, expression) \
-    do { int status_ = (expression); if (status_ > fmi2Warning) return fail_call(m, k, call, status_); } while (0)
+    do { \
+        int status_; \
+        TIMED(m, &(m)->units[k], status_, expression); \
+        if (status_ > fmi2Warning) return fail_call(m, k, call, status_); \
+    } while (0)
 
 /* ----- loading -------------------------------------------------------------------------- */
 static void *symbol(Unit *u, const char *name) { return dlsym(u->library, name); }
@@ -185,7 +207,8 @@ static int exchange(Master *m, int k) {
 static int checked_step(Master *m, int k, double t, double h) {
     Unit *u = &m->units[k];
     u->time = t;
-    int status = u->do_step(u->component, t, h, fmi2True);
+    int status;
+    TIMED(m, u, status, u->do_step(u->component, t, h, fmi2True));
     if (status == fmi2Discard) return fail(m, FAIL_DISCARD, k, t, h);
     if (status > fmi2Warning) return fail_call(m, k, CALL_DO_STEP, status);
     u->time = t + h;
@@ -215,7 +238,8 @@ static int free_all(Master *m) {
     for (int k = 0; k < m->n_units; k++) {
         Unit *u = &m->units[k];
         if (!u->saved) continue;
-        int status = u->free_state(u->component, &u->saved);
+        int status;
+        TIMED(m, u, status, u->free_state(u->component, &u->saved));
         u->saved = NULL;
         if (status > fmi2Warning) return fail_call(m, k, CALL_FREE_STATE, status);
     }
