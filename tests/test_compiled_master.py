@@ -16,7 +16,7 @@ import pytest
 from orchestrator.fmi import FmuError
 from orchestrator.masters.adaptive import StepSizeTooSmall
 from orchestrator.masters.base import FmuStepDiscarded
-from orchestrator.native_master import MasterLoopUnavailable
+from orchestrator.native_master import MasterLoopUnavailable, build
 from orchestrator.run import run_system
 from orchestrator.system import Component, Connection, SystemDescription
 from rotordrop.effects import CATALOG
@@ -136,6 +136,14 @@ def test_the_python_master_is_asked_for_by_the_environment(generic_fmus, monkeyp
     assert run.statistics["master_loop"] == "python" and "master_loop_note" not in run.statistics
     monkeypatch.delenv("ROTORDROP_MASTER_LOOP")
     assert run_system(mass_on_bearings(generic_fmus, stop_time=0.001), PROBES).statistics["master_loop"] == "compiled"
+
+
+def test_without_a_c_compiler_the_python_master_runs_and_says_why(generic_fmus, monkeypatch, tmp_path):
+    monkeypatch.setenv("ORCHESTRATOR_CACHE", str(tmp_path))   # nothing built there yet
+    monkeypatch.setattr(build.shutil, "which", lambda name: None)
+    run = run_system(mass_on_bearings(generic_fmus, stop_time=0.001), PROBES)
+    assert run.statistics["master_loop"] == "python"
+    assert "no C compiler (gcc) on PATH" in run.statistics["master_loop_note"]
 
 
 # ----- failures: reported as the Python master reports them -----------------------------------------

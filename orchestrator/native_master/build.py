@@ -45,9 +45,20 @@ def source_hash() -> str:
     return digest.hexdigest()[:16]
 
 
+_UNAVAILABLE: dict[str, str] = {}   # cache folder -> why the loop cannot be built there, once known
+
+
 def master_loop_library() -> Path:
-    """The path of the compiled loop, built into the cache if it is not there yet."""
-    return _library_in(str(cache_root()))
+    """The path of the compiled loop, built into the cache if it is not there yet;
+    `MasterLoopUnavailable` where it cannot be built (tried once per process)."""
+    root = str(cache_root())
+    if root in _UNAVAILABLE:
+        raise MasterLoopUnavailable(_UNAVAILABLE[root])
+    try:
+        return _library_in(root)
+    except (MasterLoopUnavailable, OSError) as err:
+        _UNAVAILABLE[root] = str(err)
+        raise MasterLoopUnavailable(str(err)) from None
 
 
 @lru_cache(maxsize=None)
