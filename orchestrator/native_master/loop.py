@@ -195,8 +195,8 @@ class CompiledRun:
         count = min(GRID_POINTS, int((a.t_end - a.t) / a.step_size) + 3)
         numerator, denominator = anchor.numerator * step.denominator, anchor.denominator * step.denominator
         increment = step.numerator * anchor.denominator
-        grid = self._array([(numerator + n * increment) / denominator for n in range(base, base + count)], float)
-        m.grid, m.grid_base, m.grid_size = _address(grid), base, count
+        self.grid = np.array([(numerator + n * increment) / denominator for n in range(base, base + count)])
+        m.grid, m.grid_base, m.grid_size = _address(self.grid), base, count   # the previous grid may go
 
     def run(self, progress=None):
         m, a = self.master, self.algorithm
