@@ -43,6 +43,7 @@ SUMMARIES = {
     "demo": ("demo", "the whole validation story on the shipped demo record"),
     "sweep": ("sweep", "run many drops (grid / Monte Carlo) on dask into a resumable store"),
     "rig": ("rig", "check a rig file and show its rotor"),
+    "import_record": ("import", "write a drop record from a DAQ file (CSV, HDF5, TDMS, .mat)"),   # rotordrop import (its own branch)
 }
 
 

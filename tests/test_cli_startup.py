@@ -40,7 +40,7 @@ def test_a_simulation_command_imports_no_analysis_libraries(command):
 def test_the_listing_says_what_each_sub_command_says_of_itself():
     full = cli.build_parser()   # every sub-command module imported: its own help
     own = {action.dest: action.help for action in full._subparsers._group_actions[0]._choices_actions}
-    assert own == dict(cli.SUMMARIES.values())
+    assert own == dict(summary for module, summary in cli.SUMMARIES.items() if module in cli.COMMAND_MODULES)
 
 
 def test_only_the_chosen_sub_command_parses_and_the_others_are_still_choices(capsys):
