@@ -161,7 +161,7 @@ def drop_features(record, rig, trajectories: dict[str, DenoisedPlane] | None = N
     t = np.asarray(record.t, dtype=float)
     if trajectories is None:
         trajectories = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
-    severity = severity_indicators(record, rig, window=window)
+    severity = severity_indicators(record, rig, window=window, trajectories=trajectories)
     after = t >= record.t_fail
     spin_sign = -1.0 if np.median(record.speed[after] if after.any() else record.speed) < 0 else 1.0
     planes = {p: plane_features(t, trajectories[p], clearance, record.rate, record.t_fail, spin_sign,

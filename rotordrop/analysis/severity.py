@@ -224,8 +224,10 @@ class DropAnalysis:
 
 
 def analyse(record: DropRecord, rig: Rig, window: float = DEFAULT_WINDOW, t_d: float | None = None,
-            denoise: bool = True) -> DropAnalysis:
-    """Check the options against ``record`` and build what the indicators start from."""
+            denoise: bool = True, trajectories: dict | None = None) -> DropAnalysis:
+    """Check the options against ``record`` and build what the indicators start from.
+    ``trajectories``: the record's planes already denoised (`denoise.denoise_plane`, the
+    same as denoising here: a comparison denoises each simulation once, not three times)."""
     if not (isinstance(window, (int, float)) and math.isfinite(window) and window > 0):
         raise SeverityError(f"record {record.name!r}: --window must be a positive number of seconds, got {window!r}")
     record = without_impossible_positions(record)
@@ -242,11 +244,12 @@ def analyse(record: DropRecord, rig: Rig, window: float = DEFAULT_WINDOW, t_d: f
     if t_fail + t_d > t[-1] + 1e-6 * dt:
         raise SeverityError(f"{record.path or record.name}: t_fail + t_d = {t_fail + t_d} s is past "
                             f"the record's end ({t[-1]} s)")
-    trajectories = {}
-    for plane in PLANES:
-        x, y = record.plane_xy(plane)
-        trajectories[plane] = denoise_plane(x, y, record.rate) if denoise else \
-            DenoisedPlane(np.asarray(x, float), np.asarray(y, float), 0.0, 0.0, np.zeros(len(x)))
+    if trajectories is None or not denoise:
+        trajectories = {}
+        for plane in PLANES:
+            x, y = record.plane_xy(plane)
+            trajectories[plane] = denoise_plane(x, y, record.rate) if denoise else \
+                DenoisedPlane(np.asarray(x, float), np.asarray(y, float), 0.0, 0.0, np.zeros(len(x)))
     return DropAnalysis(record, rig, float(window), float(t_d), bool(denoise), trajectories)
 
 
@@ -309,7 +312,7 @@ def register_indicator(name: str, indicator: Callable[[DropAnalysis], object]) -
 
 
 def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WINDOW,
-                        t_d: float | None = None, denoise: bool = True) -> dict:
+                        t_d: float | None = None, denoise: bool = True, trajectories: dict | None = None) -> dict:
     """The CLI contract's severity JSON for ``record`` (see docs/severity.md):
     {"record", "window", "t_fail", "t_d", "planes": {"A": {"D_val_a", "V_val_a",
     "windows": [{"t0", "D_val", "V_val", ...}]}, "B": ...}} plus "kinetic_energy",
@@ -317,8 +320,9 @@ def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WI
     (``INDICATORS``) and "method".
 
     ``window`` is t_k (s); ``t_d`` the analysed duration after t_fail (s, default: to the
-    record's end); ``denoise=False`` sums the raw samples (for noise-free simulations)."""
-    drop = analyse(record, rig, window, t_d, denoise)
+    record's end); ``denoise=False`` sums the raw samples (for noise-free simulations);
+    ``trajectories``: the planes already denoised (``analyse``)."""
+    drop = analyse(record, rig, window, t_d, denoise, trajectories)
     result = {"record": drop.record.name, "window": drop.window, "t_fail": drop.t_fail, "t_d": drop.t_d}
     result.update({name: indicator(drop) for name, indicator in INDICATORS.items()})
     result["method"] = _method(drop)
