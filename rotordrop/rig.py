@@ -18,7 +18,7 @@ from importlib import resources
 from pathlib import Path
 
 from fmus.amb.model import AmbParameters
-from fmus.backup_bearing.model import BackupBearingParameters
+from fmus.backup_bearing.parameters import BackupBearingParameters
 
 from fmus.rotor.geometry import RotorGeometry
 

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rotordrop import cli
@@ -35,6 +36,9 @@ def test_a_simulation_command_imports_no_analysis_libraries(command):
     module = next(m for m, (name, _) in cli.SUMMARIES.items() if name == command)
     assert f"rotordrop.commands.{module}" in loaded
     assert not set(SLOW_TO_IMPORT) & loaded
+    # nor scipy's interpolation and linear algebra (0.45 s): a drop with the native FMUs
+    # needs neither the Python rotor's and bearing's integrators nor scipy's spline
+    assert not {"scipy.interpolate", "scipy.linalg"} & loaded
 
 
 def test_the_listing_says_what_each_sub_command_says_of_itself():
@@ -51,3 +55,16 @@ def test_only_the_chosen_sub_command_parses_and_the_others_are_still_choices(cap
         cli.main(["simulat", "--out", "x.toml"])
     assert stop.value.code == 2
     assert "invalid choice: 'simulat'" in capsys.readouterr().err
+
+
+def test_the_sampling_cubic_is_scipys_cubic_hermite_spline():
+    """simulation.cosim samples the rotor's sensors with its own cubic Hermite (scipy's
+    import would cost half of a whole simulate): the same polynomial, to round-off."""
+    from scipy.interpolate import CubicHermiteSpline
+    from rotordrop.simulation.cosim import cubic_hermite
+    rng = np.random.default_rng(4)
+    times = np.cumsum(rng.uniform(1e-6, 3e-5, 400))
+    values, slopes = rng.normal(0, 1e-4, times.size), rng.normal(0, 1e-1, times.size)
+    samples = np.concatenate([rng.uniform(times[0], times[-1], 2000), times])   # knots too
+    expected = CubicHermiteSpline(times, values, slopes)(samples)
+    assert np.max(np.abs(cubic_hermite(times, values, slopes, samples) - expected)) <= 1e-12 * np.max(np.abs(values))

@@ -19,13 +19,14 @@ would a free mass.  The bearing returns the *mean* force and torque over the ste
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..motion import PlanarMotion
 from ..stiff_integrator import IntegrationStats, integrate
 from . import terms as bearing_terms
+from .parameters import BackupBearingParameters
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (physics.md)
 RACE_DRAG_SPIN_SCALE = 0.1   # rad/s, regularisation of the race's Coulomb drag
@@ -39,36 +40,6 @@ N_PHYSICAL = 9  # the bearing's own states; the rest live only inside one step
 CONTACT_ROWS = [VXB, VYB, WB, VXJ, VYJ, IX, IY, IT]
 CONTACT_COLUMNS = [XJ, YJ, VXJ, VYJ, XB, YB, VXB, VYB, WB]
 CONTACT_ROWS_IX = np.ix_(CONTACT_ROWS, CONTACT_COLUMNS)
-
-
-@dataclass
-class BackupBearingParameters:
-    """Parameters of one backup bearing; names follow the rig file's keys."""
-    clearance: float = 0.25e-3              # radial clearance R_airgap, m
-    journal_radius: float = 0.015           # R_j, m
-    contact_stiffness: float = 2.0e7        # k_c, N/m
-    contact_damping: float = 1500.0         # c_c, N s/m
-    inner_mass: float = 0.12                # m_b, kg
-    bearing_stiffness: float = 1.5e8        # k_b, N/m
-    bearing_damping: float = 300.0          # c_b, N s/m
-    mount_mass: float = 1.5                 # m_mt, kg
-    mount_stiffness: float = 5.0e7          # k_mt, N/m
-    mount_damping: float = 2000.0           # c_mt, N s/m
-    inner_race_inertia: float = 2.0e-5      # J_ir, kg m^2
-    inner_race_drag_torque: float = 0.005   # T_d, N m
-    inner_race_viscous_drag: float = 2.0e-6  # b_ir, N m s
-    friction_coefficient: float = 0.0       # mu of contact_friction, -; 0 = effect off
-    anchor_x: float = 0.0                   # housing anchor o (bb_offset), m; 0 = off
-    anchor_y: float = 0.0
-    gravity: float = 9.81                   # m/s^2
-
-    @classmethod
-    def names(cls) -> list[str]:
-        return [f.name for f in fields(cls)]
-
-    @property
-    def bore_radius(self) -> float:
-        return self.journal_radius + self.clearance
 
 
 @dataclass

@@ -17,11 +17,15 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from fmus.rotor.geometry import REFERENCE_GEOMETRY, RotorGeometry
-from fmus.rotor.model import RotorModel, RotorParameters
+from fmus.rotor.parameters import RotorParameters
+
+if TYPE_CHECKING:   # annotations only: importing the model costs scipy.linalg
+    from fmus.rotor.model import RotorModel
 
 # FMU parameter: RotorParameters field (and index into a tuple field)
 STRUCTURAL_PARAMETERS = {
@@ -78,6 +82,7 @@ def reduced_models(geometry: RotorGeometry | None, parameters: dict | None = Non
         else:
             tuples.setdefault(field, list(getattr(base, field)))[index] = values[port]
     base = replace(base, **scalars, **{k: tuple(v) for k, v in tuples.items()})
+    from fmus.rotor.model import RotorModel   # the FE model and scipy.linalg: only when a build reduces it
     return [RotorModel(replace(base, flexible=flexible)) for flexible in (False, True)]
 
 

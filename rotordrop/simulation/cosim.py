@@ -20,7 +20,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 from threadpoolctl import threadpool_limits
 from tqdm import tqdm
 
@@ -157,9 +156,24 @@ def _sample_positions(dense, samples) -> dict:
             times, value = dense[("rotor", f"sensor_{plane}.{axis}")]
             _, slope = dense[("rotor", f"sensor_{plane}.v{axis}")]
             unique = np.concatenate([[True], np.diff(times) > 0])   # a zero-length step adds no point
-            pair.append(CubicHermiteSpline(times[unique], value[unique], slope[unique])(samples))
+            pair.append(cubic_hermite(times[unique], value[unique], slope[unique], samples))
         positions[plane] = tuple(pair)
     return positions
+
+
+def cubic_hermite(times: np.ndarray, values: np.ndarray, slopes: np.ndarray, samples: np.ndarray) -> np.ndarray:
+    """The piecewise cubic through ``values`` with ``slopes`` at the strictly increasing
+    ``times``, at ``samples`` (inside [times[0], times[-1]]): what
+    scipy.interpolate.CubicHermiteSpline computes (held to it by
+    tests/test_cli_startup.py), written here because importing scipy.interpolate costs
+    0.45 s of a whole ``rotordrop simulate`` that should take under a second
+    (docs/decisions.md)."""
+    k = np.clip(np.searchsorted(times, samples, side="right") - 1, 0, times.size - 2)
+    h = times[k + 1] - times[k]
+    s = (samples - times[k]) / h
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * values[k] + (s3 - 2 * s2 + s) * h * slopes[k]
+            + (-2 * s3 + 3 * s2) * values[k + 1] + (s3 - s2) * h * slopes[k + 1])
 
 
 def simulate_record(model: ModelSpec | None = None, scenario: Scenario | None = None, *, noise: bool = False,

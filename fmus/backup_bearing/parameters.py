@@ -1,0 +1,37 @@
+"""The backup bearing's parameters, apart from its physics so that a rig can be read
+without the stiff integrator (and scipy.linalg) a bearing step needs: ``rotordrop.rig``
+fills this class, and ``rotordrop simulate`` with the native FMUs never imports the
+Python bearing."""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+
+@dataclass
+class BackupBearingParameters:
+    """Parameters of one backup bearing; names follow the rig file's keys."""
+    clearance: float = 0.25e-3              # radial clearance R_airgap, m
+    journal_radius: float = 0.015           # R_j, m
+    contact_stiffness: float = 2.0e7        # k_c, N/m
+    contact_damping: float = 1500.0         # c_c, N s/m
+    inner_mass: float = 0.12                # m_b, kg
+    bearing_stiffness: float = 1.5e8        # k_b, N/m
+    bearing_damping: float = 300.0          # c_b, N s/m
+    mount_mass: float = 1.5                 # m_mt, kg
+    mount_stiffness: float = 5.0e7          # k_mt, N/m
+    mount_damping: float = 2000.0           # c_mt, N s/m
+    inner_race_inertia: float = 2.0e-5      # J_ir, kg m^2
+    inner_race_drag_torque: float = 0.005   # T_d, N m
+    inner_race_viscous_drag: float = 2.0e-6  # b_ir, N m s
+    friction_coefficient: float = 0.0       # mu of contact_friction, -; 0 = effect off
+    anchor_x: float = 0.0                   # housing anchor o (bb_offset), m; 0 = off
+    anchor_y: float = 0.0
+    gravity: float = 9.81                   # m/s^2
+
+    @classmethod
+    def names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
+
+    @property
+    def bore_radius(self) -> float:
+        return self.journal_radius + self.clearance

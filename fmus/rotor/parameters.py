@@ -1,0 +1,38 @@
+"""The rotor's parameters, apart from its physics (the FE model and scipy.linalg) so that
+a drop can be set up, and a native rotor looked up in the cache, without importing them
+(``rotordrop simulate`` with the native FMUs never steps the Python rotor)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from .geometry import REFERENCE_GEOMETRY
+
+
+@dataclass
+class RotorParameters:
+    """Rotor geometry, loads and options (SI).  ``sections`` is a tuple of SectionSpec
+    (end to end from z = 0), ``disks`` a tuple of DiskSpec; both default to the
+    reference rig's."""
+    sections: tuple = REFERENCE_GEOMETRY.sections
+    damping_beta: float = 1.0e-5
+    disks: tuple = REFERENCE_GEOMETRY.disks
+    bearing_z: tuple = (0.04, 0.56)     # backup-bearing stations A, B
+    amb_z: tuple = (0.12, 0.48)         # AMB stations A, B
+    sensor_z: tuple = (0.04, 0.56)      # sensor planes A, B
+    load_z: float = 0.3                 # flywheel node: unbalance and side load act here
+    max_element_length: float = 0.05
+    flexible: bool = True               # rotor_flexibility
+    mode_cutoff: float = 1.0e4          # highest retained free-free mode, Hz (0.11 um orbit change vs full FE, docs/rotor.md)
+    gravity: float = 9.81
+    speed0: float = 1047.2              # spin held by the drive until t_fail, rad/s
+    t_fail: float = 0.05
+    support_stiffness: float = 3.0e5    # AMB stiffness for the initial equilibrium, N/m
+    unbalance: float = 0.0              # u, kg m (unbalance effect); 0 = off
+    unbalance_phase: float = 0.0        # rad
+    side_load_x: float = 0.0            # N (side_load effect)
+    side_load_y: float = 0.0
+    windage: float = 0.0                # b_w, N m s (windage effect)
+
+    @classmethod
+    def names(cls) -> list[str]:
+        return [f.name for f in fields(cls)]
