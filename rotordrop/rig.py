@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
@@ -70,6 +70,54 @@ class Measurement:
     position_noise: float  # m
     speed_noise: float     # rad/s
     force_noise: float     # N
+    # the measurement chain (records/chain.py); the defaults are the identity
+    probe_bandwidth: float = 0.0            # Hz, probes' low-pass cutoff; 0: none
+    probe_order: int = 1                    # 1 or 2 (second-order Butterworth)
+    speed_sensor: str = "continuous"        # or "tachometer"
+    gains: dict = field(default_factory=dict)   # position channel -> gain (missing: 1)
+
+
+CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains")
+GAIN_CHANNELS = ("x_A", "y_A", "x_B", "y_B")
+
+
+def chain_values(table: dict, where: str, error=None) -> dict:
+    """The measurement-chain keys of a ``[measurement]`` table (a rig's or a record's),
+    validated; only the keys present.  A bad value raises ``error`` (default `RigError`)
+    naming ``where`` and the key."""
+    error = error or RigError
+    out = {}
+    if "probe_bandwidth" in table:
+        value = table["probe_bandwidth"]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            raise error(f"{where}: [measurement].probe_bandwidth must be a number of Hz >= 0 (0: no low-pass), "
+                        f"got {value!r}")
+        out["probe_bandwidth"] = float(value)
+    if "probe_order" in table:
+        value = table["probe_order"]
+        if isinstance(value, bool) or value not in (1, 2):
+            raise error(f"{where}: [measurement].probe_order must be 1 or 2, got {value!r}")
+        out["probe_order"] = int(value)
+    if "speed_sensor" in table:
+        value = table["speed_sensor"]
+        if value not in ("continuous", "tachometer"):
+            raise error(f"{where}: [measurement].speed_sensor must be \"continuous\" or \"tachometer\", got {value!r}")
+        out["speed_sensor"] = value
+    if "gains" in table:
+        out["gains"] = _gains(table["gains"], where, error)
+    return out
+
+
+def _gains(gains, where: str, error) -> dict:
+    if not isinstance(gains, dict):
+        raise error(f"{where}: [measurement].gains must be a table of position channels, got {gains!r}")
+    for channel, value in gains.items():
+        if channel not in GAIN_CHANNELS:
+            raise error(f"{where}: [measurement].gains.{channel}: not a position channel "
+                        f"({', '.join(GAIN_CHANNELS)})")
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+            raise error(f"{where}: [measurement].gains.{channel} must be a positive number, got {value!r}")
+    return {channel: float(value) for channel, value in gains.items()}
 
 
 @dataclass(frozen=True)
@@ -220,7 +268,8 @@ def rig_from_dict(raw: dict, source: str) -> Rig:
         backup_bearings=stations_from(raw, "backup_bearing", source),
         backup_bearing_model=section(BackupBearingParameters, "backup_bearing_model", gravity=float(g)),
         sensors=stations_from(raw, "sensor", source), scenario=section(Scenario, "scenario"),
-        measurement=section(Measurement, "measurement"), source=source, raw=raw)
+        measurement=section(Measurement, "measurement", **chain_values(raw["measurement"], source)),
+        source=source, raw=raw)
     _check_geometry(rig)
     return rig
 

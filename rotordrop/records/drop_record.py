@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..rig import chain_values
 
 FORMAT = "drop-record/1"
 PLANES = ("A", "B")
@@ -42,7 +43,7 @@ UNIFORM_STEP_TOLERANCE = 1e-6  # relative, drop-record.md
 POSITION_LIMIT = 0.1   # m: no journal in a backup bearing is this far off the sensor axis
                        # (clearances are below 1 mm, proximity sensors read a few mm), so a
                        # sample beyond it is a sensor or logging fault, not motion
-KNOWN_TOP_KEYS = ("format", "rig", "data", "scenario", "sampling", "units", "notes")
+KNOWN_TOP_KEYS = ("format", "rig", "data", "scenario", "sampling", "units", "notes", "measurement")
 SCENARIO_KEYS = ("speed0", "t_fail")
 SAMPLING_KEYS = ("rate",)
 
@@ -67,6 +68,8 @@ class DropRecord:
     file: a known rig name or a path relative to the record's .toml.  ``extra`` holds
     metadata this module does not interpret (unknown top-level keys and tables, unknown
     keys of [scenario] / [sampling]); the writer writes it back unchanged.
+    ``measurement`` holds the record's own ``[measurement]`` table: overrides of the
+    rig's measurement chain (``records.chain.record_chain``), validated by the reader.
     """
     name: str
     t: np.ndarray                       # s
@@ -81,6 +84,7 @@ class DropRecord:
     notes: dict = field(default_factory=dict)
     path: Path | None = None            # the .toml it was read from
     extra: dict = field(default_factory=dict)
+    measurement: dict = field(default_factory=dict)   # overrides of the rig's measurement chain
 
     # ----- helpers --------------------------------------------------------------------
     @property
@@ -182,6 +186,7 @@ def validate_record(record: DropRecord) -> None:
         raise RecordError(f"{where}: rate must be positive")
     if sorted(record.x) != sorted(PLANES) or sorted(record.y) != sorted(PLANES):
         raise RecordError(f"{where}: positions must be given for planes A and B")
+    chain_values(record.measurement or {}, where, RecordError)
     unknown = set(record.forces) - set(FORCE_COLUMNS)
     if unknown:
         raise RecordError(f"{where}: unknown force channels {sorted(unknown)}")

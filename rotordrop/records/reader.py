@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from ..files import read_toml
-from ..rig import known_rigs
+from ..rig import CHAIN_KEYS, chain_values, known_rigs
 from .drop_record import (FORCE_COLUMNS, FORMAT, KNOWN_TOP_KEYS, PLANES, REQUIRED_COLUMNS, SAMPLING_KEYS,
                           SCENARIO_KEYS, UNITS_BY_COLUMN, DropRecord, RecordError, check_time, unit_factor)
 
@@ -49,6 +49,8 @@ def read_drop_record(path: str | Path) -> DropRecord:
         raise RecordError(f"{where}: key 'sampling.rate' must be positive, got {rate!r}")
     units = _table(meta, "units", where, required=False)
     notes = _table(meta, "notes", where, required=False)
+    measurement_table = _table(meta, "measurement", where, required=False)
+    measurement = chain_values(measurement_table, where, RecordError)
 
     data = meta.get("data", f"{toml_path.stem}.csv")
     if not isinstance(data, str) or not data:
@@ -61,7 +63,8 @@ def read_drop_record(path: str | Path) -> DropRecord:
 
     extra = {k: copy.deepcopy(v) for k, v in meta.items() if k not in KNOWN_TOP_KEYS}
     for table_name, table, known in (("scenario", scenario, SCENARIO_KEYS),
-                                     ("sampling", sampling, SAMPLING_KEYS)):
+                                     ("sampling", sampling, SAMPLING_KEYS),
+                                     ("measurement", measurement_table, CHAIN_KEYS)):
         unknown = {k: copy.deepcopy(v) for k, v in table.items() if k not in known}
         if unknown:
             extra[table_name] = unknown
@@ -71,7 +74,8 @@ def read_drop_record(path: str | Path) -> DropRecord:
         x={p: columns[f"x_{p}"] for p in PLANES}, y={p: columns[f"y_{p}"] for p in PLANES},
         speed=columns["speed"], rig=rig, speed0=speed0, t_fail=t_fail, rate=rate,
         forces={c: columns[c] for c in FORCE_COLUMNS if c in columns},
-        notes=copy.deepcopy(notes), path=toml_path, extra=extra)
+        notes=copy.deepcopy(notes), path=toml_path, extra=extra,
+        measurement=measurement)
 
 
 def _read_toml(toml_path: Path) -> dict:

@@ -52,7 +52,9 @@ def write_record(record: DropRecord, path: str | Path) -> Path:
     meta["scenario"] = {"speed0": float(record.speed0), "t_fail": float(record.t_fail)}
     meta["sampling"] = {"rate": float(record.rate)}
     extra = copy.deepcopy(record.extra)
-    for table in ("scenario", "sampling"):
+    if record.measurement or "measurement" in extra:
+        meta["measurement"] = copy.deepcopy(record.measurement)
+    for table in ("scenario", "sampling", "measurement"):
         for key, value in extra.pop(table, {}).items():
             meta[table].setdefault(key, value)
     meta["units"] = {name: SI_UNIT[name] for name in columns}

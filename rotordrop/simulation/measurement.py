@@ -4,7 +4,11 @@ into a drop record (``result_to_record``).
 Sensors read the journal centre at the bearing planes, sampled instantaneously (no
 anti-alias filter), with independent white Gaussian noise; the speed and optional
 mount-force channels likewise.  The model's measurement effects (``Effect.measure``,
-e.g. ``sensor_runout``) change the readings before the noise is added.
+e.g. ``sensor_runout``) change the readings before the noise is added.  Then the
+measurement chain (``records.chain``, docs/records.md): the channel gains on the
+readings, the noise, the probes' low-pass on the noisy positions, and a tachometer in
+place of the speed channel (from the true angle), so that a simulation passes through the
+same chain as the record it is compared with.
 """
 from __future__ import annotations
 
@@ -13,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..effects import Effect, get_effect
+from ..records.chain import MeasurementChain, apply_gains, lowpass, rig_chain, tachometer_speed
 from ..records.drop_record import DropRecord
 
 
@@ -36,22 +41,29 @@ def measurement_effects(model) -> list[tuple[Effect, dict]]:
 def measure(t, positions: dict, speed, angle, mount_forces: dict | None, *, rig_name: str, speed0: float,
             t_fail: float, rate: float, position_noise: float = 0.0, speed_noise: float = 0.0,
             force_noise: float = 0.0, effects=(), seed: int | None = None,
-            name: str = "simulated", notes: dict | None = None) -> DropRecord:
+            name: str = "simulated", notes: dict | None = None, chain: MeasurementChain | None = None,
+            measurement: dict | None = None) -> DropRecord:
     """Build a drop record from true signals: ``effects`` ((Effect, values) pairs, see
-    ``measurement_effects``) change the readings, then the noise is added (stds of 0 give
-    a noise-free record)."""
+    ``measurement_effects``) change the readings, the ``chain``'s gains scale them, then
+    the noise is added (stds of 0 give a noise-free record), then the chain's low-pass
+    filters the positions and its tachometer replaces the speed channel (no noise: a
+    pulse timer).  ``chain`` None: the identity.  ``measurement``: the record's
+    ``[measurement]`` overrides, kept on the record."""
+    chain = chain or MeasurementChain()
     rng = np.random.default_rng(seed)
     readings = Readings(np.asarray(t, dtype=float), angle, {p: px for p, (px, _) in positions.items()},
                         {p: py for p, (_, py) in positions.items()}, speed,
                         {f"F{axis}_{p}": f for p, pair in (mount_forces or {}).items() for axis, f in zip("xy", pair)})
     for effect, values in effects:
         effect.measure(values, readings)
+    gained_x, gained_y = apply_gains(readings.x, readings.y, chain.gains)
     x, y = {}, {}
     for plane in positions:
-        px, py = readings.x[plane], readings.y[plane]
-        x[plane] = px + (rng.normal(0.0, position_noise, px.size) if position_noise else 0.0)
-        y[plane] = py + (rng.normal(0.0, position_noise, py.size) if position_noise else 0.0)
+        x[plane] = _probe(gained_x[plane], rng, position_noise, rate, chain)
+        y[plane] = _probe(gained_y[plane], rng, position_noise, rate, chain)
     measured_speed = readings.speed + (rng.normal(0.0, speed_noise, readings.speed.size) if speed_noise else 0.0)
+    if chain.speed_sensor == "tachometer":
+        measured_speed = tachometer_speed(readings.t, readings.angle)
     forces = {}
     for plane in (mount_forces or {}):
         fx, fy = readings.forces[f"Fx_{plane}"], readings.forces[f"Fy_{plane}"]
@@ -59,17 +71,34 @@ def measure(t, positions: dict, speed, angle, mount_forces: dict | None, *, rig_
         forces[f"Fy_{plane}"] = fy + (rng.normal(0.0, force_noise, fy.size) if force_noise else 0.0)
     return DropRecord(name=name, t=readings.t, x=x, y=y, speed=np.asarray(measured_speed, float),
                       rig=rig_name, speed0=float(speed0), t_fail=float(t_fail), rate=float(rate),
-                      forces=forces, notes=dict(notes or {}))
+                      forces=forces, notes=dict(notes or {}), measurement=dict(measurement or {}))
+
+
+def _probe(reading: np.ndarray, rng, noise_std: float, rate: float, chain: MeasurementChain) -> np.ndarray:
+    """One position channel: the reading plus white noise, through the probes' low-pass.
+    The filter is linear, so the two parts go through it apart, each discretised exactly
+    for what it is: the motion linear between samples, the noise held over each sample."""
+    noise = rng.normal(0.0, noise_std, reading.size) if noise_std else None
+    if not chain.probe_bandwidth:
+        return reading + noise if noise is not None else reading
+    out = lowpass(reading, rate, chain.probe_bandwidth, chain.probe_order, hold="linear")
+    if noise is not None:
+        out += lowpass(noise, rate, chain.probe_bandwidth, chain.probe_order, hold="step")
+    return out
 
 
 def result_to_record(result, noise: bool = False, seed: int | None = None,
                      name: str = "simulated", with_forces: bool = True,
-                     position_noise: float | None = None) -> DropRecord:
+                     position_noise: float | None = None, chain: MeasurementChain | None = None) -> DropRecord:
     """``result`` (a ``SimulationResult``) as measured by the rig's sensors; ``noise`` adds the rig's measurement
-    noise, with ``position_noise`` (m, std) in place of the rig's position noise if given."""
+    noise, with ``position_noise`` (m, std) in place of the rig's position noise if given.  ``chain``: the
+    measurement chain (default: the rig's); one other than the rig's is written into the record as its
+    ``[measurement]`` overrides."""
     model = result.model
     rig = model.load_rig()
     m = rig.measurement
+    base = rig_chain(rig)
+    chain = chain or base
     if position_noise is None:
         position_noise = m.position_noise
     return measure(result.t, result.positions, result.speed, result.angle,
@@ -77,6 +106,7 @@ def result_to_record(result, noise: bool = False, seed: int | None = None,
                    speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=1.0 / (result.t[1] - result.t[0]),
                    position_noise=position_noise if noise else 0.0, speed_noise=m.speed_noise if noise else 0.0,
                    force_noise=m.force_noise if noise else 0.0, effects=measurement_effects(model), seed=seed, name=name,
+                   chain=chain, measurement=chain.overrides_against(base),
                    notes={"source": "rotordrop simulate", "model": model.describe(),
                           "noise": "rig measurement noise" if noise else "none",
                           **({"seed": str(seed)} if seed is not None else {})})

@@ -1,0 +1,204 @@
+"""The record's noise as it is (docs/records.md, "The measurement chain"): its colour, from
+the probes' low-pass, measured from the record itself.
+
+- ``estimate_probe_bandwidth(record)``: the cutoff of a first-order low-pass the
+  position noise went through, or None when white noise explains it;
+- ``white_noise_sigma(record, chain)``: the std of the white noise before the chain's
+  low-pass (what the virtual instrumentation adds before filtering), from the 4th
+  differences, corrected for the low-pass;
+- ``effective_chain(record, rig)``: the record's chain with what it leaves unknown
+  (probe bandwidth, a tachometer) filled from the data, and notes saying so.
+
+Before t_fail the rotor levitates: the positions are quasi-static (a trend, the
+once-per-revolution whirl, perhaps mains hum) plus noise.  ``quasi_static_design`` holds
+those columns; what the least-squares fit on them leaves is the noise.
+
+Units: Hz, s, m.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from math import comb
+
+import numpy as np
+
+from ..records import DropRecord
+from ..records.chain import MeasurementChain, impulse_response, record_chain
+from ..rig import Rig
+from .denoise import estimate_noise_sigma
+
+CHANNELS = ("x_A", "y_A", "x_B", "y_B")
+HUM_FAMILIES = (50.0, 60.0)      # Hz, mains frequencies
+HUM_HARMONICS = (1, 2, 3)        # multiples of the mains frequency fitted
+DIFFERENCE_ORDERS = (1, 2, 4)    # differences whose variances show the noise's colour
+BANDWIDTH_LOW = 200.0            # Hz, lowest cutoff tried (below it the noise is no longer "noise"
+                                 # against the quasi-static motion's few-hundred-Hz content)
+BANDWIDTH_GRID = 240             # cutoffs on a log grid from BANDWIDTH_LOW to rate / 2 (1.7 % steps)
+REJECT_WHITE = 5.0               # standard errors: white noise is rejected beyond this misfit
+TACHOMETER_HOLD_SHARE = 0.9      # a speed channel that holds its value over this share of steps
+                                 # is a pulse timer: a continuous channel with noise never repeats
+
+
+def channel(record: DropRecord, name: str) -> np.ndarray:
+    axis, plane = name.split("_")
+    return (record.x if axis == "x" else record.y)[plane]
+
+
+def quasi_static_design(t: np.ndarray, speed0: float, hum_hz=HUM_FAMILIES) -> np.ndarray:
+    """Columns of the levitating rotor's positions: 1, t, cos/sin of the spin (speed0,
+    rad/s) and cos/sin at k f0 (k in HUM_HARMONICS) for each f0 of ``hum_hz``."""
+    t = np.asarray(t, dtype=float)
+    tc = t - t.mean()
+    columns = [np.ones_like(t), tc]
+    angles = [abs(speed0) * t] if speed0 else []
+    angles += [2.0 * math.pi * k * f0 * t for f0 in hum_hz for k in HUM_HARMONICS]
+    for angle in angles:
+        columns += [np.cos(angle), np.sin(angle)]
+    return np.column_stack(columns)
+
+
+def pre_failure_noise(record: DropRecord) -> dict[str, np.ndarray]:
+    """Per position channel, the samples before t_fail minus their least-squares fit on
+    ``quasi_static_design`` (50 and 60 Hz families both): the noise."""
+    before = record.t < record.t_fail
+    t = record.t[before]
+    design = quasi_static_design(t, record.speed0)
+    values = np.column_stack([channel(record, name)[before] for name in CHANNELS])
+    coefficients = np.linalg.lstsq(design, values, rcond=None)[0]
+    residual = values - design @ coefficients
+    return {name: residual[:, k] for k, name in enumerate(CHANNELS)}
+
+
+# ----- the colour of the noise ------------------------------------------------------------------------------------------
+def difference_kernel(m: int) -> np.ndarray:
+    """The m-th difference as a convolution kernel ([1, -1], [1, -2, 1], ...)."""
+    return np.diff(np.r_[np.zeros(m), 1.0, np.zeros(m)], m)
+
+
+def first_order_noise_response(rate: float, bandwidth: float, decay: float = 40.0) -> np.ndarray:
+    """The first-order low-pass's response to one sample of held white noise
+    (``chain.impulse_response(rate, bandwidth, 1, hold="step")``), in closed form: 0, then
+    (1 - a) a^(k-1), a = exp(-2 pi bandwidth / rate); it spares the grid of
+    ``estimate_probe_bandwidth`` a matrix exponential per cutoff."""
+    a = math.exp(-2.0 * math.pi * bandwidth / rate)
+    n = max(64, int(math.ceil(decay * rate / (2.0 * math.pi * bandwidth))))
+    return np.r_[0.0, (1.0 - a) * a ** np.arange(n - 1)]
+
+
+def _gains(rate: float, bandwidth: float | None) -> np.ndarray:
+    """Variance of each difference of unit white noise through a first-order low-pass of
+    cutoff ``bandwidth`` (None: no filter): sum of the squared filtered kernel."""
+    if not bandwidth:
+        return np.array([float(comb(2 * m, m)) for m in DIFFERENCE_ORDERS])
+    h = first_order_noise_response(rate, bandwidth)
+    return np.array([float(np.sum(np.convolve(h, difference_kernel(m)) ** 2)) for m in DIFFERENCE_ORDERS])
+
+
+def _filtered_kernels(rate: float, bandwidth: float | None) -> list[np.ndarray]:
+    """Each difference kernel convolved with the first-order low-pass's impulse response
+    (the noise's hold; None: no filter), over 10 time constants (enough for covariances)."""
+    if not bandwidth:
+        return [difference_kernel(m) for m in DIFFERENCE_ORDERS]
+    h = first_order_noise_response(rate, bandwidth, decay=10.0)
+    return [np.convolve(h, difference_kernel(m)) for m in DIFFERENCE_ORDERS]
+
+
+def _log_variance_covariance(n: int, kernels: list[np.ndarray]) -> np.ndarray:
+    """Covariance of the log sample variances of white noise (n samples) through each
+    kernel: 2/n sum_k R_ab(k)^2 / (R_aa(0) R_bb(0)), R_ab the kernels' cross-correlation
+    (for independent samples this is the 2/n of a single variance)."""
+    size = len(kernels)
+    cov = np.empty((size, size))
+    for i in range(size):
+        for j in range(size):
+            r = np.correlate(kernels[i], kernels[j], mode="full")
+            cov[i, j] = 2.0 / n * np.sum(r ** 2) / (np.sum(kernels[i] ** 2) * np.sum(kernels[j] ** 2))
+    return cov
+
+
+def _misfit(log_variances: np.ndarray, gains: np.ndarray, weight: np.ndarray) -> tuple[float, float]:
+    """(chi-square, log sigma^2) of the model log v_m = log sigma^2 + log g_m, sigma^2
+    profiled out by generalised least squares (``weight``: inverse covariance)."""
+    e = log_variances - np.log(gains)
+    ones = np.ones_like(e)
+    level = float(ones @ weight @ e / (ones @ weight @ ones))
+    r = e - level
+    return float(r @ weight @ r), level
+
+
+def estimate_probe_bandwidth(record: DropRecord) -> tuple[float | None, dict]:
+    """The cutoff (Hz) of a first-order low-pass that the record's position noise went
+    through, from the noise before t_fail (``pre_failure_noise``), or None.
+
+    The variances of the 1st, 2nd and 4th differences of white noise of variance s^2
+    are s^2 (2, 6, 70); through a low-pass they fall, the higher differences most.  Each
+    cutoff f of a log grid from BANDWIDTH_LOW to rate/2 predicts s^2 g_m(f) (g_m: the sum
+    of squares of the discretised filter's impulse response convolved with the
+    difference kernel); s^2 is profiled out and the log-variances compared by
+    generalised least squares, with their covariance for white noise (about 2/N each).
+    The best f is taken only when "no filter" misfits by more than REJECT_WHITE standard
+    errors (chi-square > 25); ``detail`` gives the figures, with the range of cutoffs
+    within one standard error (chi-square within 1 of its minimum)."""
+    noise = pre_failure_noise(record)
+    n = sum(v.size for v in noise.values())
+    if n < 50 * len(CHANNELS):
+        return None, {"reason": "fewer than 50 samples per channel before t_fail"}
+    diffs = [np.concatenate([np.diff(v, m) for v in noise.values()]) for m in DIFFERENCE_ORDERS]
+    log_variances = np.log([np.mean(d ** 2) for d in diffs])
+    weight = np.linalg.inv(_log_variance_covariance(n, _filtered_kernels(record.rate, None)))
+    white, _ = _misfit(log_variances, _gains(record.rate, None), weight)
+    grid = np.geomspace(BANDWIDTH_LOW, 0.5 * record.rate, BANDWIDTH_GRID)
+    gains = [_gains(record.rate, f) for f in grid]
+    fits = [_misfit(log_variances, g, weight)[0] for g in gains]
+    best = int(np.argmin(fits))
+    # the interval: chi-square within 1 of its minimum, with the covariance of noise so filtered
+    weight = np.linalg.inv(_log_variance_covariance(n, _filtered_kernels(record.rate, grid[best])))
+    fits_at_best = np.array([_misfit(log_variances, g, weight)[0] for g in gains])
+    inside = grid[fits_at_best <= fits_at_best.min() + 1.0]
+    detail = {"white_noise_misfit_se": math.sqrt(white), "best_bandwidth_hz": float(grid[best]),
+              "bandwidth_range_hz": (float(inside.min()), float(inside.max())),
+              "best_misfit_se": math.sqrt(fits[best]), "threshold_se": REJECT_WHITE, "samples": n}
+    if white <= REJECT_WHITE ** 2 or fits[best] >= white:
+        return None, detail
+    return float(grid[best]), detail
+
+
+def white_noise_sigma(record: DropRecord, chain: MeasurementChain | None = None) -> float:
+    """Std (m) of the white position noise before the chain's low-pass: the 4th-difference
+    estimate (``denoise.estimate_noise_sigma``, which takes white noise: 70 s^2) divided by
+    sqrt(g_4 / 70), g_4 the 4th-difference variance of unit white noise through the
+    low-pass.  Re-measuring with white noise of this std through the same low-pass gives
+    noise of the record's spectrum."""
+    measured = float(np.mean([estimate_noise_sigma(channel(record, name)) for name in CHANNELS]))
+    if chain is None or not chain.probe_bandwidth:
+        return measured
+    h = impulse_response(record.rate, chain.probe_bandwidth, chain.probe_order, hold="step")
+    g4 = float(np.sum(np.convolve(h, difference_kernel(4)) ** 2))
+    return measured / math.sqrt(g4 / 70.0)
+
+
+def looks_like_tachometer(record: DropRecord) -> bool:
+    """Whether the speed channel holds its value between pulses (most steps exactly 0)."""
+    steps = np.diff(np.asarray(record.speed, dtype=float))
+    return steps.size > 0 and float(np.mean(steps == 0.0)) > TACHOMETER_HOLD_SHARE
+
+
+def effective_chain(record: DropRecord, rig: Rig) -> tuple[MeasurementChain, dict]:
+    """The record's chain (``record_chain``) with what it leaves unknown filled from the
+    data, and notes (key -> sentence) saying what was filled: a probe bandwidth estimated
+    from the noise when none is given, a tachometer when the speed channel holds its
+    value between pulses."""
+    chain = record_chain(record, rig)
+    notes = {}
+    if not chain.probe_bandwidth:
+        hz, detail = estimate_probe_bandwidth(record)
+        if hz is not None:
+            chain = replace(chain, probe_bandwidth=hz, probe_order=1)
+            notes["probe_bandwidth"] = (f"no probe bandwidth given; the noise before t_fail shows a first-order "
+                                        f"low-pass of {hz:.0f} Hz (white noise misfits by "
+                                        f"{detail['white_noise_misfit_se']:.1f} standard errors)")
+    if chain.speed_sensor == "continuous" and looks_like_tachometer(record):
+        chain = replace(chain, speed_sensor="tachometer")
+        notes["speed_sensor"] = "the speed channel holds its value between pulses: read as a tachometer"
+    return chain, notes
