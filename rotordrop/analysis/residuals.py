@@ -40,6 +40,7 @@ from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig, load_rig
 from .denoise import DenoisedPlane, denoise_plane
 from .features import DropFeatures, drop_features
+from .hum import HumFit, HumLines, detect_hum, fit_hum_lines, with_hum
 from .severity import DEFAULT_WINDOW
 
 METRIC = "drop-residual/1"
@@ -325,19 +326,43 @@ class Comparator:
 
         comparator = Comparator(record)
         comparator.residuals(simulated)      # == residual_vector(record, simulated)
+
+    Mains hum (``hum.detect_hum``, on the record, once) is a linear nuisance profiled out
+    of every evaluation: when the record has it, the hum fitted to (record - simulation)
+    up to t_fail + EARLY_SPAN (``hum.fit_hum_lines``) is added to the simulation before
+    it is compared; ``hum`` holds the last fit (None without hum).  ``chain``: the
+    record's measurement chain for the hum test's noise level (None: its effective chain).
     """
 
-    def __init__(self, record: DropRecord, window: float = DEFAULT_WINDOW, rig: Rig | None = None):
+    def __init__(self, record: DropRecord, window: float = DEFAULT_WINDOW, rig: Rig | None = None, chain=None):
         self.record = record
         self.window = check_window(window)
         self.rig = rig or analysis_rig(record)
         self.measured = prepare(record)
         self.features = drop_features(record, self.rig, self.measured.planes, self.window)
+        self.hum_lines: HumLines | None = detect_hum(record, chain, self.rig)
+        self.hum: HumFit | None = None
         self._blocks = None
+
+    def with_hum(self, simulated: DropRecord) -> DropRecord:
+        """``simulated`` with the record's hum (fitted against it) added; unchanged
+        when the record has none.  Sets ``hum``."""
+        if self.hum_lines is None:
+            return simulated
+        self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, self.record.t_fail + EARLY_SPAN)
+        return with_hum(simulated, self.hum)
+
+    def hum_report(self, simulated: DropRecord) -> dict | None:
+        """The hum fitted against ``simulated`` (amplitudes and phases per channel and
+        line, ``HumFit.as_dict``), for ``measurement_chain`` in the JSON; None without hum."""
+        if self.hum_lines is None:
+            return None
+        return fit_hum_lines(self.record, simulated, self.hum_lines, self.record.t_fail + EARLY_SPAN).as_dict()
 
     def parts(self, simulated: DropRecord) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record."""
         check_pair(self.record, simulated)
+        simulated = self.with_hum(simulated)
         modelled = prepare(simulated, self.measured.t)
         return residual_parts(self.measured, modelled, self.features,
                               drop_features(simulated, self.rig, None, self.window), self.rig, self.window)

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import shutil
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 from orchestrator.masters import DEFAULT_MASTER, MASTERS, master_class
@@ -10,6 +11,7 @@ from orchestrator.ssp import read_ssp
 
 from ..errors import InputError
 from ..records import write_record
+from ..records.chain import rig_chain
 from ..rig import Scenario
 from ..simulation import result_to_record, scenario_for, simulate, simulate_record
 from .common import add_model_options, add_plugin_option, load_plugins, model_from_args
@@ -26,6 +28,14 @@ def add_parser(sub):
     noise.add_argument("--no-noise", dest="noise", action="store_false", help="noise-free record (default)")
     p.set_defaults(noise=False)
     p.add_argument("--seed", type=int, default=None, help="seed of the measurement noise")
+    p.add_argument("--rate", type=float, default=None, help="sampling rate of the record, Hz (default: the rig's)")
+    chain = p.add_argument_group("measurement chain (default: the rig's [measurement]; written into the record)")
+    chain.add_argument("--probe-bandwidth", type=float, default=None, metavar="HZ",
+                       help="probes' low-pass cutoff, Hz (0: none)")
+    chain.add_argument("--probe-order", type=int, choices=(1, 2), default=None,
+                       help="order of the probes' low-pass: 1, or 2 (Butterworth)")
+    chain.add_argument("--tachometer", action="store_true",
+                       help="a once-per-revolution tachometer as the speed channel")
     p.add_argument("--master", default=None,
                    help=f"master algorithm: {DEFAULT_MASTER} (default), {', '.join(sorted(set(MASTERS) - {DEFAULT_MASTER}))}, "
                         "or one a --plugin file registers")
@@ -51,17 +61,34 @@ def run(args) -> int:
     if scenario.t_end <= scenario.t_fail or scenario.t_fail < 0:
         raise InputError(f"scenario: need 0 <= t_fail < t_end, got t_fail = {scenario.t_fail}, t_end = {scenario.t_end}")
     options = {"step_size": args.step} if args.step else {}
+    chain = _chain_from_args(args, model.load_rig())
+    if args.rate is not None and not 0 < args.rate <= 1e6:
+        raise InputError(f"--rate must be a positive number of Hz up to 1e6, got {args.rate}")
     if args.system:
-        record = _simulate_ssp(args, model, options, out.stem)
+        record = _simulate_ssp(args, model, options, out.stem, chain)
     else:
         record = simulate_record(model, scenario, noise=args.noise, seed=args.seed, name=out.stem,
-                                 master=args.master, progress=True, **options)
+                                 master=args.master, progress=True, rate=args.rate, chain=chain, **options)
     write_record(record, out)
     print(f"wrote {out} ({record.n_samples} samples, {model.describe()})")
     return 0
 
 
-def _simulate_ssp(args, model, options, name):
+def _chain_from_args(args, rig):
+    """The rig's measurement chain with the command line's changes."""
+    chain = rig_chain(rig)
+    if args.probe_bandwidth is not None:
+        if not args.probe_bandwidth >= 0 or args.probe_bandwidth == float("inf"):
+            raise InputError(f"--probe-bandwidth must be a number of Hz >= 0, got {args.probe_bandwidth}")
+        chain = replace(chain, probe_bandwidth=args.probe_bandwidth)
+    if args.probe_order is not None:
+        chain = replace(chain, probe_order=args.probe_order)
+    if args.tachometer:
+        chain = replace(chain, speed_sensor="tachometer")
+    return chain
+
+
+def _simulate_ssp(args, model, options, name, chain):
     """Run a system read from an SSP file: its FMUs, connections and parameter values;
     the scenario is the one the SSP was written for."""
     folder = tempfile.mkdtemp(prefix="rotordrop_ssp_")
@@ -71,7 +98,7 @@ def _simulate_ssp(args, model, options, name):
         scenario = Scenario(float(values.get("speed0", 0.0)), float(values.get("t_fail", 0.0)),
                             description.stop_time)
         result = simulate(model, scenario, args.master or DEFAULT_MASTER, progress=True, system=description,
-                          **options)
-        return result_to_record(result, noise=args.noise, seed=args.seed, name=name)
+                          rate=args.rate, **options)
+        return result_to_record(result, noise=args.noise, seed=args.seed, name=name, chain=chain)
     finally:
         shutil.rmtree(folder, ignore_errors=True)

@@ -159,10 +159,11 @@ def _sample_positions(dense, samples) -> dict:
 
 def simulate_record(model: ModelSpec | None = None, scenario: Scenario | None = None, *, noise: bool = False,
                     seed: int | None = None, name: str = "simulated", master: str | None = None,
-                    progress: bool = False, rate: float | None = None, **options) -> DropRecord:
-    """Co-simulate a drop with the FMUs and return its drop record."""
+                    progress: bool = False, rate: float | None = None, chain=None, **options) -> DropRecord:
+    """Co-simulate a drop with the FMUs and return its drop record, measured through
+    ``chain`` (a ``records.chain.MeasurementChain``; default: the rig's)."""
     model = model or ModelSpec()
     scenario = scenario or scenario_for(model)
     kwargs = {"master": master} if master else {}
     result = simulate(model, scenario, progress=progress, rate=rate, **kwargs, **options)
-    return result_to_record(result, noise=noise, seed=seed, name=name)
+    return result_to_record(result, noise=noise, seed=seed, name=name, chain=chain)

@@ -32,6 +32,14 @@ class Readings:
     forces: dict         # channel ("Fx_A", ...) -> mount force, N
 
 
+def sampling_rate(t) -> float:
+    """The rate (Hz) of uniform sample times ``t``, to 12 significant digits: the
+    simulator samples at k / rate, and 1 / (t[1] - t[0]) would carry its rounding into
+    the record (49999.99999999999 for 50 kHz)."""
+    t = np.asarray(t, dtype=float)
+    return float(f"{(t.size - 1) / (t[-1] - t[0]):.12g}")
+
+
 def measurement_effects(model) -> list[tuple[Effect, dict]]:
     """The model's measurement effects with their values, in the model's order."""
     found = [(get_effect(name), values) for name, values in model.effects.items()]
@@ -103,7 +111,7 @@ def result_to_record(result, noise: bool = False, seed: int | None = None,
         position_noise = m.position_noise
     return measure(result.t, result.positions, result.speed, result.angle,
                    result.mount_forces if with_forces else None, rig_name=model.rig,
-                   speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=1.0 / (result.t[1] - result.t[0]),
+                   speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=sampling_rate(result.t),
                    position_noise=position_noise if noise else 0.0, speed_noise=m.speed_noise if noise else 0.0,
                    force_noise=m.force_noise if noise else 0.0, effects=measurement_effects(model), seed=seed, name=name,
                    chain=chain, measurement=chain.overrides_against(base),

@@ -1,0 +1,190 @@
+"""Mains hum on the position channels (docs/records.md, "The measurement chain"): lines at
+k f0 (k = 1, 2, 3; f0 = 50 or 60 Hz) with an amplitude and phase per channel.
+
+- ``detect_hum(record)``: whether the record carries hum, from the record alone;
+- ``fit_hum(measured, simulated, lines, t_stop)``: the hum of the record against a
+  simulation of it, a linear nuisance profiled out of every comparison
+  (``residuals.Comparator``): no co-simulation.
+
+Units: s, Hz, m, rad.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..records import DropRecord
+from ..records.chain import MeasurementChain
+from ..rig import Rig, load_rig
+from .noise_spectrum import (CHANNELS, HUM_FAMILIES, HUM_HARMONICS, channel, effective_chain, quasi_static_design,
+                             white_noise_sigma)
+
+DETECTION_LEVEL = 0.999      # quantile of the no-hum chi-square a family must exceed
+
+
+@dataclass(frozen=True)
+class HumLines:
+    """Hum found on a record: the mains frequency f0 (Hz) and its harmonics, with the test
+    that found it (the chi-square statistic, its threshold and degrees of freedom)."""
+    f0: float
+    harmonics: tuple[int, ...] = HUM_HARMONICS
+    statistic: float = 0.0
+    threshold: float = 0.0
+    dof: int = 0
+
+    @property
+    def frequencies(self) -> tuple[float, ...]:
+        return tuple(k * self.f0 for k in self.harmonics)
+
+
+def hum_columns(t: np.ndarray, lines: HumLines) -> np.ndarray:
+    """cos, sin at each line's frequency (columns, in the order of ``lines.frequencies``)."""
+    t = np.asarray(t, dtype=float)
+    return np.column_stack([f(2.0 * math.pi * hz * t) for hz in lines.frequencies for f in (np.cos, np.sin)])
+
+
+def levitation_settling(rig: Rig) -> tuple[float, float]:
+    """(decay time constant, s; damped angular frequency, rad/s) of the levitated rotor's
+    translational mode on its AMBs: each bearing carries its share m of the rotor (its
+    lift / g) on the AMB's stiffness k and damping c, so the free response decays as
+    exp(-t c / 2m) at sqrt(k/m - (c/2m)^2).  A simulated drop starts from rest at t = 0
+    and settles into its spin response with it (a rig in service has settled long before).
+    (inf, 0) when the AMBs have no damping or stiffness."""
+    k, c = rig.amb_model.stiffness, rig.amb_model.damping
+    mass = max(rig.amb_lift().values()) / rig.gravity
+    if c <= 0 or k <= 0 or mass <= 0:
+        return math.inf, 0.0
+    rate = c / (2.0 * mass)
+    return 1.0 / rate, math.sqrt(max(k / mass - rate * rate, 0.0))
+
+
+def _settling_columns(t: np.ndarray, tau: float, omega: float) -> np.ndarray:
+    if not math.isfinite(tau):
+        return np.zeros((t.size, 0))
+    envelope = np.exp(-t / tau)
+    return np.column_stack([envelope * np.cos(omega * t), envelope * np.sin(omega * t)])
+
+
+def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: Rig | None = None) -> HumLines | None:
+    """The hum family (50 or 60 Hz) the record carries, or None.
+
+    On the samples before t_fail (the rotor levitates: quasi-static), per position channel
+    a least-squares fit on [1, t, cos/sin of the spin] (the spin: speed0 / 2 pi, physical
+    motion, not hum) with and without cos/sin at k f0, k = 1, 2, 3.  Without hum, the
+    reduction of the residual sum of squares by the hum columns, summed over the 4
+    channels and divided by the noise variance, is chi-square with 4 x 6 degrees of
+    freedom; a family is detected when it exceeds the DETECTION_LEVEL (99.9 %) quantile,
+    and of two detected families the larger statistic wins.  The noise variance is that
+    of the white noise before the chain's low-pass (``noise_spectrum.white_noise_sigma``;
+    the low-pass passes the hum frequencies nearly unchanged).  ``chain`` None: the
+    record's effective chain (``noise_spectrum.effective_chain``).
+
+    The rotor is quasi-static only once it has settled on its AMBs: the first decay time
+    of ``levitation_settling`` after the record's first sample is left out, and that
+    mode's free response (cos/sin under its decay) is a column of both fits, so that a
+    settling drop is not read as hum.  A family with fewer than one cycle of f0 in what
+    remains before t_fail is not tried (nothing is detected on a record that has none)."""
+    rig = rig or load_rig(record.rig, relative_to=Path(record.path).parent if record.path else None)
+    tau, omega = levitation_settling(rig)
+    start = record.t[0] + (tau if math.isfinite(tau) else 0.0)
+    window = (record.t >= start) & (record.t < record.t_fail)
+    t = record.t[window]
+    if t.size < 2:
+        return None
+    if chain is None:
+        chain, _ = effective_chain(record, rig)
+    variance = white_noise_sigma(record, chain) ** 2
+    if variance <= 0:
+        return None
+    values = np.column_stack([channel(record, name)[window] for name in CHANNELS])
+    settling = _settling_columns(t, tau, omega)
+    baseline = _rss(np.column_stack([quasi_static_design(t, record.speed0, hum_hz=()), settling]), values)
+    from scipy.stats import chi2   # scipy.stats costs start-up time; only the test needs it
+    found = []
+    for f0 in HUM_FAMILIES:
+        if t[-1] - t[0] < 1.0 / f0:
+            continue
+        dof = len(CHANNELS) * 2 * len(HUM_HARMONICS)
+        design = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=(f0,)), settling])
+        statistic = float(np.sum(baseline - _rss(design, values))) / variance
+        threshold = float(chi2.ppf(DETECTION_LEVEL, dof))
+        if statistic > threshold:
+            found.append(HumLines(f0, HUM_HARMONICS, statistic, threshold, dof))
+    return max(found, key=lambda lines: lines.statistic) if found else None
+
+
+def _rss(design: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Residual sum of squares of each column of ``values`` after a least-squares fit."""
+    coefficients = np.linalg.lstsq(design, values, rcond=None)[0]
+    return np.sum((values - design @ coefficients) ** 2, axis=0)
+
+
+@dataclass
+class HumFit:
+    """The hum fitted on a record: per channel the cos/sin coefficients of each line (m)
+    and their covariance."""
+    lines: HumLines
+    coefficients: dict = field(default_factory=dict)   # channel -> array (cos, sin per line)
+    covariance: dict = field(default_factory=dict)     # channel -> matrix of those
+
+    def signals(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """The hum of each channel at times ``t`` (m)."""
+        columns = hum_columns(t, self.lines)
+        return {name: columns @ c for name, c in self.coefficients.items()}
+
+    def as_dict(self) -> dict:
+        """For the JSON: per channel and line, amplitude A (m) with its standard error and
+        phase (rad) with its standard error, the hum being A cos(2 pi f t - phase)."""
+        out = {"hum_hz": self.lines.f0, "statistic": self.lines.statistic, "threshold": self.lines.threshold,
+               "channels": {}}
+        for name, c in self.coefficients.items():
+            lines = []
+            for j, hz in enumerate(self.lines.frequencies):
+                a, b = c[2 * j], c[2 * j + 1]
+                cov = self.covariance[name][2 * j:2 * j + 2, 2 * j:2 * j + 2]
+                amplitude = math.hypot(a, b)
+                grad_a = np.array([a, b]) / max(amplitude, 1e-300)
+                grad_p = np.array([-b, a]) / max(amplitude ** 2, 1e-300)
+                lines.append({"hz": hz, "amplitude": amplitude,
+                              "amplitude_se": math.sqrt(max(float(grad_a @ cov @ grad_a), 0.0)),
+                              "phase": math.atan2(b, a),
+                              "phase_se": math.sqrt(max(float(grad_p @ cov @ grad_p), 0.0))})
+            out["channels"][name] = lines
+        return out
+
+
+def fit_hum_lines(measured: DropRecord, simulated: DropRecord, lines: HumLines, t_stop: float) -> HumFit:
+    """Per channel, least squares of (measured - simulated) over [first sample, t_stop] on
+    [1, t, the hum columns]; the simulation is taken on the record's samples (linear
+    interpolation where its grid differs)."""
+    keep = measured.t <= t_stop
+    t = measured.t[keep]
+    design = np.column_stack([np.ones_like(t), t - t.mean(), hum_columns(t, lines)])
+    fit = HumFit(lines)
+    gram_inverse = np.linalg.pinv(design.T @ design)
+    for name in CHANNELS:
+        model = np.interp(t, simulated.t, channel(simulated, name))
+        difference = channel(measured, name)[keep] - model
+        c = np.linalg.lstsq(design, difference, rcond=None)[0]
+        residual = difference - design @ c
+        scale = float(residual @ residual) / max(t.size - design.shape[1], 1)
+        fit.coefficients[name] = c[2:]
+        fit.covariance[name] = scale * gram_inverse[2:, 2:]
+    return fit
+
+
+def fit_hum(measured: DropRecord, simulated: DropRecord, lines: HumLines, t_stop: float) -> dict[str, np.ndarray]:
+    """The hum of each position channel ("x_A", ...) over the whole record (m): the line
+    part of ``fit_hum_lines``, evaluated at the record's samples."""
+    return fit_hum_lines(measured, simulated, lines, t_stop).signals(measured.t)
+
+
+def with_hum(record: DropRecord, fit: HumFit) -> DropRecord:
+    """``record`` with the fitted hum added to its positions (at its own samples)."""
+    hum = fit.signals(record.t)
+    x = {p: record.x[p] + hum[f"x_{p}"] for p in record.x}
+    y = {p: record.y[p] + hum[f"y_{p}"] for p in record.y}
+    return replace(record, x=x, y=y)

@@ -1,0 +1,327 @@
+"""The measurement chain (records/chain.py, docs/records.md): the rig's keys and the
+record's override, each filter against its analytic response, the virtual
+instrumentation through the chain, mains hum (detection, fit, profile), the probe
+bandwidth and white-noise level from the noise, and any DAQ rate.
+
+The co-simulations are short (t_fail 0.05 s, t_end 0.1 s) and made once (`drops`)."""
+from __future__ import annotations
+
+import copy
+import functools
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rotordrop.analysis.hum import HumLines, detect_hum, fit_hum, fit_hum_lines
+from rotordrop.analysis.noise_spectrum import (effective_chain, estimate_probe_bandwidth,
+                                               first_order_noise_response, white_noise_sigma)
+from rotordrop.analysis.residuals import Comparator
+from rotordrop.files import read_toml
+from rotordrop.model_file import ModelSpec
+from rotordrop.records import DropRecord, RecordError, read_record, write_record
+from rotordrop.records.chain import (MeasurementChain, apply_gains, impulse_response, lowpass, record_chain,
+                                     rig_chain, tachometer_speed)
+from rotordrop.rig import RigError, load_rig, rig_from_dict
+from rotordrop.simulation.measurement import measure
+
+RIG = load_rig("reference")
+NOISE = RIG.measurement.position_noise
+
+
+# ----- the chain's description ------------------------------------------------------------------------------------------
+def rig_with_measurement(**keys):
+    raw = copy.deepcopy(read_toml(RIG.source, RigError, "rig"))
+    raw["measurement"].update(keys)
+    return rig_from_dict(raw, "chain.toml")
+
+
+def test_the_shipped_rigs_keep_the_identity_chain():
+    for name in ("reference", "stepped"):
+        assert rig_chain(load_rig(name)).is_identity
+
+
+def test_the_rig_describes_its_chain_and_a_record_overrides_it(tmp_path):
+    rig = rig_with_measurement(probe_bandwidth=4000.0, probe_order=2, speed_sensor="tachometer",
+                               gains={"x_A": 1.05})
+    chain = rig_chain(rig)
+    assert (chain.probe_bandwidth, chain.probe_order, chain.speed_sensor) == (4000.0, 2, "tachometer")
+    assert chain.gains == {"x_A": 1.05, "y_A": 1.0, "x_B": 1.0, "y_B": 1.0}
+    t = np.arange(100) / 20000.0
+    record = DropRecord("r", t, {"A": 0 * t, "B": 0 * t}, {"A": 0 * t, "B": 0 * t}, 0 * t + 100.0, "reference",
+                        100.0, 0.002, 20000.0, measurement={"probe_bandwidth": 0.0, "gains": {"y_B": 0.9}})
+    back = read_record(write_record(record, tmp_path / "r.toml"))
+    assert back.measurement == {"probe_bandwidth": 0.0, "gains": {"y_B": 0.9}}
+    merged = record_chain(back, rig)
+    assert merged.probe_bandwidth is None and merged.probe_order == 2 and merged.speed_sensor == "tachometer"
+    assert merged.gains == {"x_A": 1.05, "y_A": 1.0, "x_B": 1.0, "y_B": 0.9}
+
+
+@pytest.mark.parametrize("key, value, says", [
+    ("probe_bandwidth", -5.0, "probe_bandwidth"), ("probe_order", 3, "probe_order"),
+    ("speed_sensor", "encoder", "speed_sensor"), ("gains", {"z_A": 1.0}, "gains.z_A"),
+    ("gains", {"x_A": 0.0}, "gains.x_A")])
+def test_bad_chain_values_name_the_file_and_the_key(tmp_path, key, value, says):
+    with pytest.raises(RigError, match=rf"chain\.toml: \[measurement\]\.{says}"):
+        rig_with_measurement(**{key: value})
+    t = np.arange(10) / 1000.0
+    good = DropRecord("r", t, {"A": 0 * t, "B": 0 * t}, {"A": 0 * t, "B": 0 * t}, 0 * t, "reference", 0.0, 0.005,
+                      1000.0)
+    path = write_record(good, tmp_path / "r.toml")
+    text = path.read_text() + f"\n[measurement]\n{key} = {_toml(value)}\n"
+    path.write_text(text)
+    with pytest.raises(RecordError, match=rf"r\.toml: \[measurement\]\.{says}"):
+        read_record(path)
+
+
+def _toml(value):
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {v}" for k, v in value.items()) + " }"
+    return f'"{value}"' if isinstance(value, str) else repr(value)
+
+
+# ----- the filters against their analytic responses ---------------------------------------------------------------------
+def test_the_first_order_low_pass_is_exact_on_a_ramp():
+    rate, bandwidth = 20000.0, 1500.0
+    tau = 1.0 / (2.0 * math.pi * bandwidth)
+    t = np.arange(0.0, 0.01, 1.0 / rate)
+    response = lowpass(t, rate, bandwidth, 1)
+    assert np.max(np.abs(response - (t - tau * (1.0 - np.exp(-t / tau))))) < 1e-12
+
+
+@pytest.mark.parametrize("frequency", [50.0, 400.0, 1500.0, 4000.0, 9000.0])
+def test_the_second_order_low_pass_has_the_butterworth_response(frequency):
+    """Steady state of a sampled sine: the continuous H(j w) seen through the first-order
+    hold, i.e. sum_k H(j (w + k w_s)) sinc^2((f + k f_s) / f_s) (the hold's triangle
+    spectrum and the aliases), and H(j w) itself where f << f_s."""
+    rate, bandwidth = 20000.0, 1500.0
+    wc = 2.0 * math.pi * bandwidth
+
+    def butterworth(f):
+        s = 2j * math.pi * f
+        return wc * wc / (s * s + math.sqrt(2.0) * wc * s + wc * wc)
+
+    t = np.arange(0.0, 0.2, 1.0 / rate)
+    out = lowpass(np.sin(2.0 * math.pi * frequency * t), rate, bandwidth, 2)
+    tail = t > 0.1
+    basis = np.column_stack([np.sin(2 * math.pi * frequency * t[tail]), np.cos(2 * math.pi * frequency * t[tail])])
+    sin_part, cos_part = np.linalg.lstsq(basis, out[tail], rcond=None)[0]
+    gain = complex(sin_part, cos_part)
+    aliases = frequency + rate * np.arange(-20000, 20001)
+    sampled = np.sum(butterworth(aliases) * np.sinc(aliases / rate) ** 2)
+    assert abs(abs(gain) - abs(sampled)) < 1e-9 and abs(np.angle(gain) - np.angle(sampled)) < 1e-9
+    hold = np.sinc(frequency / rate) ** 2
+    assert abs(abs(gain) - abs(butterworth(frequency))) <= 2 * (1 - hold) + 1e-9
+    assert abs(np.angle(gain) - np.angle(butterworth(frequency))) <= 2 * (1 - hold) * math.pi + 1e-9
+
+
+def test_held_white_noise_through_the_first_order_low_pass_is_the_sampled_continuous_process():
+    """Its response to one sample is 0, (1 - a) a^(k-1) with a = exp(-w dt): the
+    autocorrelation of continuous white noise through 1/(1 + s/w), sampled."""
+    rate, bandwidth = 20000.0, 3000.0
+    closed = first_order_noise_response(rate, bandwidth)
+    numeric = impulse_response(rate, bandwidth, 1, hold="step")
+    n = min(closed.size, numeric.size)
+    assert np.max(np.abs(closed[:n] - numeric[:n])) < 1e-14
+    a = math.exp(-2 * math.pi * bandwidth / rate)
+    assert closed[2] / closed[1] == pytest.approx(a, rel=1e-12)
+
+
+def _pulse_times(w0, decel, phase, t_end):
+    """Exact times where w0 t - decel t^2 / 2 + phase = 2 pi k."""
+    k = np.arange(math.ceil(phase / (2 * math.pi)), 10000)
+    angle = 2 * math.pi * k - phase
+    if decel == 0:
+        times = angle / w0
+    else:
+        disc = w0 * w0 - 2 * decel * angle
+        times = (w0 - np.sqrt(np.clip(disc, 0, None))) / decel
+        times = times[disc > 0]
+    return times[(times >= 0) & (times <= t_end)]
+
+
+@pytest.mark.parametrize("decel", [0.0, 400.0])
+def test_the_tachometer_holds_two_pi_over_the_last_revolution(decel):
+    rate, w0, phase, t_end = 20000.0, 1000.0, 0.7, 0.3
+    t = np.arange(0.0, t_end, 1.0 / rate)
+    speed = tachometer_speed(t, w0 * t - 0.5 * decel * t * t + phase)
+    pulses = _pulse_times(w0, decel, phase, t[-1])
+    periods = np.diff(pulses)
+    expected = np.empty_like(t)
+    for j, (start, stop) in enumerate(zip(pulses[1:], np.r_[pulses[2:], np.inf])):
+        expected[(t >= start) & (t < stop)] = 2 * math.pi / periods[j]
+    expected[t < pulses[1]] = 2 * math.pi / periods[0]
+    assert np.max(np.abs(speed - expected) / expected) < 1e-7
+    if decel == 0:
+        assert np.allclose(speed, w0, rtol=1e-9)
+
+
+def test_the_virtual_instrumentation_applies_gains_noise_low_pass_and_tachometer():
+    rate = 20000.0
+    t = np.arange(0.0, 0.05, 1.0 / rate)
+    motion = {"A": (1e-5 * np.sin(300 * t), 2e-5 * t), "B": (3e-6 * np.cos(200 * t), -1e-5 * t)}
+    angle = 900.0 * t - 300.0 * t * t
+    chain = MeasurementChain(2500.0, 1, "tachometer", {"x_A": 1.1, "y_B": 0.95})
+    record = measure(t, motion, 900.0 - 600.0 * t, angle, None, rig_name="reference", speed0=900.0, t_fail=0.01,
+                     rate=rate, chain=chain)
+    gained_x, gained_y = apply_gains({p: xy[0] for p, xy in motion.items()}, {p: xy[1] for p, xy in motion.items()},
+                                     chain.gains)
+    assert np.array_equal(record.x["A"], lowpass(gained_x["A"], rate, 2500.0, 1))
+    assert np.array_equal(record.y["B"], lowpass(1e-5 * -t * 0.95, rate, 2500.0, 1))
+    assert np.array_equal(record.speed, tachometer_speed(t, angle))
+    noisy = measure(t, motion, 900.0 - 600.0 * t, angle, None, rig_name="reference", speed0=900.0, t_fail=0.01,
+                    rate=rate, position_noise=1e-6, speed_noise=0.5, seed=3, chain=chain)
+    assert np.array_equal(noisy.speed, record.speed)        # a pulse timer: no amplitude noise
+    assert 0 < np.std(noisy.x["B"] - record.x["B"]) < 1e-6  # the noise, low-passed
+
+
+# ----- the colour of the noise ------------------------------------------------------------------------------------------
+def noise_record(bandwidth: float | None, seed: int, rate: float = 20000.0, t_fail: float = 0.2,
+                 order: int = 1) -> DropRecord:
+    """A levitating rotor (at rest) with white position noise of the rig's std through a
+    low-pass of ``bandwidth``: what the virtual instrumentation makes of it."""
+    t = np.arange(0.0, t_fail + 0.01, 1.0 / rate)
+    rest = {"A": (0 * t, 0 * t), "B": (0 * t, 0 * t)}
+    chain = MeasurementChain(bandwidth, order)
+    return measure(t, rest, 0 * t + 800.0, 800.0 * t, None, rig_name="reference", speed0=800.0, t_fail=t_fail,
+                   rate=rate, position_noise=NOISE, speed_noise=0.5, seed=seed, chain=chain)
+
+
+@pytest.mark.parametrize("bandwidth", [1000.0, 3000.0, 5000.0])
+def test_the_probe_bandwidth_is_measured_from_the_noise(bandwidth):
+    record = noise_record(bandwidth, seed=int(bandwidth))
+    found, detail = estimate_probe_bandwidth(record)
+    assert found == pytest.approx(bandwidth, rel=0.15), detail
+    chain = MeasurementChain(bandwidth)
+    assert white_noise_sigma(record, chain) == pytest.approx(NOISE, rel=0.05)
+    assert white_noise_sigma(record, None) < 0.9 * NOISE     # uncorrected, the filter hides noise
+    assert effective_chain(record, RIG)[0].probe_bandwidth == found
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_white_noise_shows_no_probe_bandwidth(seed):
+    record = noise_record(None, seed=seed)
+    found, detail = estimate_probe_bandwidth(record)
+    assert found is None and detail["white_noise_misfit_se"] < 5.0
+    chain, notes = effective_chain(record, RIG)
+    assert chain.is_identity and notes == {}
+
+
+def test_a_held_speed_channel_reads_as_a_tachometer():
+    record = noise_record(None, seed=4)
+    held = replace(record, speed=tachometer_speed(record.t, 800.0 * record.t - 100 * record.t ** 2))
+    chain, notes = effective_chain(held, RIG)
+    assert chain.speed_sensor == "tachometer" and "speed_sensor" in notes
+    assert effective_chain(record, RIG)[0].speed_sensor == "continuous"
+
+
+# ----- mains hum --------------------------------------------------------------------------------------------------------
+T_FAIL, T_END = 0.05, 0.1
+
+
+@functools.cache
+def drops() -> dict:
+    """A noise-free baseline drop (20 kHz; also at 5 and 50 kHz) and one with friction."""
+    from rotordrop.simulation import scenario_for, simulate_record
+    base = ModelSpec()
+    scenario = scenario_for(base, t_fail=T_FAIL, t_end=T_END)
+    out = {f"baseline_{int(rate)}": simulate_record(base, scenario, rate=rate, name=f"b{int(rate)}")
+           for rate in (5000.0, 20000.0, 50000.0)}
+    friction = base.with_effect("contact_friction", {"mu": 0.2})
+    out.update({f"friction_{int(rate)}": simulate_record(friction, scenario, rate=rate, name=f"f{int(rate)}")
+                for rate in (5000.0, 50000.0)})
+    return out
+
+
+def noisy(record: DropRecord, seed: int, hum: dict | None = None) -> DropRecord:
+    """``record`` with the rig's position noise and ``hum`` (channel -> signal) added."""
+    rng = np.random.default_rng(seed)
+    hum = hum or {}
+    x = {p: v + rng.normal(0, NOISE, v.size) + hum.get(f"x_{p}", 0.0) for p, v in record.x.items()}
+    y = {p: v + rng.normal(0, NOISE, v.size) + hum.get(f"y_{p}", 0.0) for p, v in record.y.items()}
+    return replace(record, x=x, y=y, speed=record.speed + rng.normal(0, 0.5, record.speed.size), name="noisy")
+
+
+HUM_AMPLITUDE = {"x_A": 1.5e-6, "y_A": 1.0e-6, "x_B": 1.2e-6, "y_B": 0.8e-6}   # m, 60 Hz line
+HUM_PHASE = {"x_A": 0.3, "y_A": -1.2, "x_B": 2.0, "y_B": 2.9}                 # rad
+
+
+def hum_signals(t):
+    """60 Hz with a third of it at 180 Hz, A cos(2 pi f t - phase)."""
+    return {c: HUM_AMPLITUDE[c] * (np.cos(2 * math.pi * 60 * t - HUM_PHASE[c])
+                                   + np.cos(2 * math.pi * 180 * t - 2 * HUM_PHASE[c]) / 3.0) for c in HUM_AMPLITUDE}
+
+
+def test_the_hum_fit_recovers_the_lines_within_three_standard_errors():
+    clean = drops()["baseline_20000"]
+    record = noisy(clean, seed=11, hum=hum_signals(clean.t))
+    lines = detect_hum(record, MeasurementChain(), RIG)
+    assert lines is not None and lines.f0 == 60.0 and lines.statistic > lines.threshold
+    report = fit_hum_lines(record, clean, lines, T_FAIL + 0.03).as_dict()
+    for c in HUM_AMPLITUDE:
+        fundamental, second, third = report["channels"][c]
+        for line, amplitude, phase in ((fundamental, HUM_AMPLITUDE[c], HUM_PHASE[c]),
+                                       (third, HUM_AMPLITUDE[c] / 3, 2 * HUM_PHASE[c])):
+            assert abs(line["amplitude"] - amplitude) < 3 * line["amplitude_se"], (c, line)
+            wrapped = (line["phase"] - phase + math.pi) % (2 * math.pi) - math.pi
+            assert abs(wrapped) < 3 * line["phase_se"], (c, line)
+        assert second["amplitude"] < 3 * second["amplitude_se"] + 1e-12
+    signals = fit_hum(record, clean, lines, T_FAIL + 0.03)
+    assert np.std(signals["x_A"] - hum_signals(clean.t)["x_A"]) < 0.3 * HUM_AMPLITUDE["x_A"]
+
+
+@pytest.mark.parametrize("seed", [21, 22, 23])
+def test_no_hum_is_found_on_a_hum_free_noisy_record(seed):
+    assert detect_hum(noisy(drops()["baseline_20000"], seed), MeasurementChain(), RIG) is None
+
+
+def test_a_perfect_model_is_as_close_to_a_hummed_record_as_to_a_hum_free_one():
+    """The blocks that see the positions sample by sample (trajectory) and window by
+    window: with the hum profiled out they are as small as without hum, with it left in
+    much larger.  (The feature block is the same in all three: noise-driven.)"""
+    clean = drops()["baseline_20000"]
+    hum_free, hummed = noisy(clean, seed=31), noisy(clean, seed=31, hum=hum_signals(clean.t))
+    free = Comparator(hum_free, rig=RIG, chain=MeasurementChain()).parts(clean).block_mean_squares()
+    comparator = Comparator(hummed, rig=RIG, chain=MeasurementChain())
+    profiled = comparator.parts(clean).block_mean_squares()
+    assert comparator.hum is not None and comparator.hum_lines.f0 == 60.0
+    comparator.hum_lines = None                       # the same comparison with the hum left in
+    left_in = comparator.parts(clean).block_mean_squares()
+    for block in ("trajectory", "windows"):
+        assert math.sqrt(profiled[block]) < 1.15 * math.sqrt(free[block]), block
+        assert math.sqrt(left_in[block]) > 1.5 * math.sqrt(free[block]), block
+
+
+# ----- any DAQ ----------------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("rate", [5000, 50000])
+def test_a_model_matches_its_own_simulation_at_any_rate(rate):
+    """At 5 and 50 kHz the comparison of a model with its own noisy simulation stays at
+    the noise level (two noise draws agree) and far below a changed model's, in the
+    blocks that follow the positions (the feature block jumps with the noise draw: a
+    rebound seen or not)."""
+    d = drops()
+    clean, other = d[f"baseline_{rate}"], d[f"friction_{rate}"]
+    assert clean.rate == rate and clean.t_fail == T_FAIL and clean.n_samples == round(T_END * rate) + 1
+    for block in ("trajectory", "windows"):
+        draws = []
+        for seed in (41, 42):
+            comparator = Comparator(noisy(clean, seed), rig=RIG, chain=MeasurementChain())
+            draws.append((comparator.parts(clean).block_mean_squares()[block],
+                          comparator.parts(other).block_mean_squares()[block]))
+        (self_a, other_a), (self_b, other_b) = draws
+        assert math.sqrt(self_a) == pytest.approx(math.sqrt(self_b), rel=0.3), block
+        assert max(self_a, self_b) < 0.01 * min(other_a, other_b), block
+
+
+def test_a_simulated_record_keeps_its_chain(tmp_path):
+    clean = drops()["baseline_20000"]
+    assert clean.measurement == {}                       # the rig's chain: nothing to override
+    from rotordrop.simulation import scenario_for, simulate
+    result = simulate(ModelSpec(), scenario_for(ModelSpec(), t_fail=0.01, t_end=0.02))
+    from rotordrop.simulation import result_to_record
+    chain = MeasurementChain(3000.0, 2, "tachometer")
+    record = result_to_record(result, chain=chain)
+    back = read_record(write_record(record, tmp_path / "c.toml"))
+    assert record_chain(back, RIG) == chain
+    assert np.allclose(back.x["A"], lowpass(result.positions["A"][0], back.rate, 3000.0, 2), rtol=0, atol=1e-15)
