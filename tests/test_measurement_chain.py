@@ -276,6 +276,14 @@ def test_no_hum_is_found_on_a_hum_free_noisy_record(seed):
     assert detect_hum(noisy(drops()["baseline_20000"], seed), MeasurementChain(), RIG) is None
 
 
+def test_a_noise_free_simulation_shows_no_hum_no_bandwidth_and_no_tachometer():
+    """Its sub-nanometre numerical ripple is no white noise: neither test applies."""
+    clean = drops()["baseline_20000"]
+    assert detect_hum(clean, MeasurementChain(), RIG) is None
+    chain, notes = effective_chain(clean, RIG)
+    assert chain.is_identity and notes == {}
+
+
 def test_a_perfect_model_is_as_close_to_a_hummed_record_as_to_a_hum_free_one():
     """The blocks that see the positions sample by sample (trajectory) and window by
     window: with the hum profiled out they are as small as without hum, with it left in

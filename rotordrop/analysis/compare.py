@@ -22,9 +22,10 @@ from ..records import DropRecord
 from ..rig import Rig
 from ..simulation import scenario_for, simulate_record
 from .features import DropFeatures, drop_features
+from .noise_spectrum import effective_chain
 from .phases import OVERALL, PHASE_NAMES, Phase, phase_labels_at, record_phases
 from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE, SPIN_RATE_FLOOR,
-                        WINDOW_STATS, Prepared, ResidualParts, analysis_rig, check_pair, check_window, prepare,
+                        WINDOW_STATS, Comparator, Prepared, ResidualParts, analysis_rig, check_pair, check_window, prepare,
                         relative_difference, residual_parts, segment_stats)
 from .severity import DEFAULT_WINDOW
 
@@ -151,17 +152,20 @@ def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropR
     ``window``: duration of the comparison windows, s; ``fmu_paths``: {FMU kind: file}
     to simulate with (default: the Python FMUs)."""
     window = check_window(window)
+    rig = analysis_rig(record)
+    chain, _ = effective_chain(record, rig)
     if simulated is None:
         model = model or default_model(record)
         scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
         simulated = simulate_record(model, scenario, noise=False, rate=record.rate, name=f"{record.name}-model",
-                                    fmu_paths=fmu_paths)
+                                    fmu_paths=fmu_paths, chain=chain)
     check_pair(record, simulated)
-    rig = analysis_rig(record)
     clearance = rig.backup_bearing_model.clearance
-    measured = prepare(record)
+    comparator = Comparator(record, window, rig, chain)   # the measured side, and its hum profiled out
+    simulated = comparator.with_hum(simulated)
+    measured = comparator.measured
     modelled = prepare(simulated, measured.t)
-    features_m = drop_features(record, rig, measured.planes, window)
+    features_m = comparator.features
     features_s = drop_features(simulated, rig, None, window)
     parts = residual_parts(measured, modelled, features_m, features_s, rig, window)
     phases = record_phases(record, clearance)

@@ -23,6 +23,9 @@ from .noise_spectrum import (CHANNELS, HUM_FAMILIES, HUM_HARMONICS, channel, eff
                              white_noise_sigma)
 
 DETECTION_LEVEL = 0.999      # quantile of the no-hum chi-square a family must exceed
+NOISE_CONSISTENCY = 2.0      # the test holds only where the fit leaves at most this many times the
+                             # noise variance: more is no white noise (a noise-free simulation's
+                             # numerical ripple, motion the fit does not describe), chance gives 1 +- 0.1
 
 
 @dataclass(frozen=True)
@@ -86,7 +89,9 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     of ``levitation_settling`` after the record's first sample is left out, and that
     mode's free response (cos/sin under its decay) is a column of both fits, so that a
     settling drop is not read as hum.  A family with fewer than one cycle of f0 in what
-    remains before t_fail is not tried (nothing is detected on a record that has none)."""
+    remains before t_fail is not tried (nothing is detected on a record that has none),
+    nor one whose fit leaves more than NOISE_CONSISTENCY times the noise variance (the
+    chi-square law needs the rest to be that noise: not so on a noise-free simulation)."""
     rig = rig or load_rig(record.rig, relative_to=Path(record.path).parent if record.path else None)
     tau, omega = levitation_settling(rig)
     start = record.t[0] + (tau if math.isfinite(tau) else 0.0)
@@ -109,7 +114,10 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
             continue
         dof = len(CHANNELS) * 2 * len(HUM_HARMONICS)
         design = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=(f0,)), settling])
-        statistic = float(np.sum(baseline - _rss(design, values))) / variance
+        left = _rss(design, values)
+        if float(np.sum(left)) > NOISE_CONSISTENCY * variance * (values.size - values.shape[1] * design.shape[1]):
+            continue
+        statistic = float(np.sum(baseline - left)) / variance
         threshold = float(chi2.ppf(DETECTION_LEVEL, dof))
         if statistic > threshold:
             found.append(HumLines(f0, HUM_HARMONICS, statistic, threshold, dof))

@@ -37,7 +37,9 @@ BANDWIDTH_LOW = 200.0            # Hz, lowest cutoff tried (below it the noise i
 BANDWIDTH_GRID = 240             # cutoffs on a log grid from BANDWIDTH_LOW to rate / 2 (1.7 % steps)
 REJECT_WHITE = 5.0               # standard errors: white noise is rejected beyond this misfit
 TACHOMETER_HOLD_SHARE = 0.9      # a speed channel that holds its value over this share of steps
-                                 # is a pulse timer: a continuous channel with noise never repeats
+                                 # is a pulse timer: a continuous channel with noise never repeats ...
+TACHOMETER_PULSE_SHARE = 0.2     # ... when it changes at most once per revolution, give or take
+                                 # this share (the revolutions are counted from its own values)
 
 
 def channel(record: DropRecord, name: str) -> np.ndarray:
@@ -138,7 +140,8 @@ def estimate_probe_bandwidth(record: DropRecord) -> tuple[float | None, dict]:
     difference kernel); s^2 is profiled out and the log-variances compared by
     generalised least squares, with their covariance for white noise (about 2/N each).
     The best f is taken only when "no filter" misfits by more than REJECT_WHITE standard
-    errors (chi-square > 25); ``detail`` gives the figures, with the range of cutoffs
+    errors (chi-square > 25) and the best f does not (else what is left is no probe noise
+    at all, e.g. a noise-free simulation's); ``detail`` gives the figures, with the range of cutoffs
     within one standard error (chi-square within 1 of its minimum)."""
     noise = pre_failure_noise(record)
     n = sum(v.size for v in noise.values())
@@ -159,8 +162,8 @@ def estimate_probe_bandwidth(record: DropRecord) -> tuple[float | None, dict]:
     detail = {"white_noise_misfit_se": math.sqrt(white), "best_bandwidth_hz": float(grid[best]),
               "bandwidth_range_hz": (float(inside.min()), float(inside.max())),
               "best_misfit_se": math.sqrt(fits[best]), "threshold_se": REJECT_WHITE, "samples": n}
-    if white <= REJECT_WHITE ** 2 or fits[best] >= white:
-        return None, detail
+    if white <= REJECT_WHITE ** 2 or fits[best] > REJECT_WHITE ** 2:
+        return None, detail   # white noise explains it, or no first-order low-pass does either
     return float(grid[best]), detail
 
 
@@ -179,9 +182,18 @@ def white_noise_sigma(record: DropRecord, chain: MeasurementChain | None = None)
 
 
 def looks_like_tachometer(record: DropRecord) -> bool:
-    """Whether the speed channel holds its value between pulses (most steps exactly 0)."""
-    steps = np.diff(np.asarray(record.speed, dtype=float))
-    return steps.size > 0 and float(np.mean(steps == 0.0)) > TACHOMETER_HOLD_SHARE
+    """Whether the speed channel is a once-per-revolution pulse timer: it holds its value
+    over most steps (a continuous channel with noise never repeats) and changes at least
+    once, and at most once per revolution (give or take TACHOMETER_PULSE_SHARE of the
+    revolutions its own values make over the record); it keeps its value over steady
+    revolutions.  A constant channel is not read as one."""
+    speed = np.asarray(record.speed, dtype=float)
+    steps = np.diff(speed)
+    if steps.size == 0 or float(np.mean(steps == 0.0)) <= TACHOMETER_HOLD_SHARE:
+        return False
+    revolutions = abs(float(np.sum(speed[1:] * np.diff(record.t)))) / (2.0 * math.pi)
+    changes = int(np.count_nonzero(steps))
+    return 1 <= changes <= (1.0 + TACHOMETER_PULSE_SHARE) * revolutions + 1
 
 
 def effective_chain(record: DropRecord, rig: Rig) -> tuple[MeasurementChain, dict]:
