@@ -333,3 +333,39 @@ def test_a_simulated_record_keeps_its_chain(tmp_path):
     back = read_record(write_record(record, tmp_path / "c.toml"))
     assert record_chain(back, RIG) == chain
     assert np.allclose(back.x["A"], lowpass(result.positions["A"][0], back.rate, 3000.0, 2), rtol=0, atol=1e-15)
+
+
+def test_the_noise_floor_re_measures_with_the_records_spectrum():
+    """White noise of ``white_noise_sigma`` through the chain's low-pass (what
+    ``fitting.noise`` adds to each re-measurement) has the record's difference variances."""
+    from types import SimpleNamespace
+
+    from rotordrop.fitting.noise import _remeasure_with_noise, record_noise
+    from rotordrop.rig import Scenario
+    chain = MeasurementChain(2000.0)
+    record = noise_record(2000.0, seed=5)
+    rest = {"A": (0 * record.t, 0 * record.t), "B": (0 * record.t, 0 * record.t)}
+    result = SimpleNamespace(t=record.t, positions=rest, speed=record.speed, angle=800.0 * record.t,
+                             model=ModelSpec(), scenario=Scenario(800.0, record.t_fail, record.t[-1]))
+    position, speed = record_noise(record, chain)
+    again = _remeasure_with_noise(result, position, speed, 9, chain)
+    for m in (0, 1, 2, 4):
+        ours = np.mean([np.var(np.diff(again.x[p], m)) for p in "AB"])
+        theirs = np.mean([np.var(np.diff(record.x[p], m)) for p in "AB"])
+        assert ours == pytest.approx(theirs, rel=0.1), m
+
+
+def test_simulate_makes_a_record_through_a_chain(tmp_path, fmu_paths):
+    from rotordrop.cli import main
+    out = tmp_path / "chain.toml"
+    assert main(["simulate", "--t-fail", "0.05", "--t-end", "0.06", "--noise", "--seed", "3",
+                 "--probe-bandwidth", "3000", "--tachometer", "--rate", "10000", "--out", str(out)]) == 0
+    record = read_record(out)
+    assert record.rate == 10000.0 and record.measurement == {"probe_bandwidth": 3000.0,
+                                                             "speed_sensor": "tachometer"}
+    assert record_chain(record, RIG) == MeasurementChain(3000.0, 1, "tachometer")
+    unknown = replace(record, measurement={})
+    chain, notes = effective_chain(unknown, RIG)
+    assert chain.probe_bandwidth == pytest.approx(3000.0, rel=0.2) and chain.speed_sensor == "tachometer"
+    assert set(notes) == {"probe_bandwidth", "speed_sensor"}
+    assert main(["simulate", "--probe-bandwidth", "-1", "--out", str(tmp_path / "bad.toml")]) == 2
