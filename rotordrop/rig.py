@@ -73,11 +73,12 @@ class Measurement:
     # the measurement chain (records/chain.py); the defaults are the identity
     probe_bandwidth: float = 0.0            # Hz, probes' low-pass cutoff; 0: none
     probe_order: int = 1                    # 1 or 2 (second-order Butterworth)
-    speed_sensor: str = "continuous"        # or "tachometer"
+    speed_sensor: str = "continuous"        # or "tachometer", "tachometer_sampled"
     gains: dict = field(default_factory=dict)   # position channel -> gain (missing: 1)
 
 
 CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains")
+SPEED_SENSORS = ("continuous", "tachometer", "tachometer_sampled")
 GAIN_CHANNELS = ("x_A", "y_A", "x_B", "y_B")
 
 
@@ -100,8 +101,8 @@ def chain_values(table: dict, where: str, error=None) -> dict:
         out["probe_order"] = int(value)
     if "speed_sensor" in table:
         value = table["speed_sensor"]
-        if value not in ("continuous", "tachometer"):
-            raise error(f"{where}: [measurement].speed_sensor must be \"continuous\" or \"tachometer\", got {value!r}")
+        if value not in SPEED_SENSORS:
+            raise error(f"{where}: [measurement].speed_sensor must be one of {', '.join(SPEED_SENSORS)}, got {value!r}")
         out["speed_sensor"] = value
     if "gains" in table:
         out["gains"] = _gains(table["gains"], where, error)

@@ -14,7 +14,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rotordrop.analysis.hum import HumLines, detect_hum, fit_hum, fit_hum_lines
+from rotordrop.analysis.hum import detect_hum, fit_hum, fit_hum_lines
 from rotordrop.analysis.noise_spectrum import (effective_chain, estimate_probe_bandwidth,
                                                first_order_noise_response, white_noise_sigma)
 from rotordrop.analysis.residuals import Comparator
@@ -155,6 +155,28 @@ def test_the_tachometer_holds_two_pi_over_the_last_revolution(decel):
     assert np.max(np.abs(speed - expected) / expected) < 1e-7
     if decel == 0:
         assert np.allclose(speed, w0, rtol=1e-9)
+
+
+def test_the_sampled_tachometer_counts_periods_in_whole_samples():
+    """Pulses seen at the first sample at or after each crossing: the periods are whole
+    numbers of samples, the exact pulse times rounded up to the sample grid."""
+    rate, w0, phase = 20000.0, 1000.0, 0.7
+    t = np.arange(0.0, 0.3, 1.0 / rate)
+    speed = tachometer_speed(t, w0 * t + phase, sampled=True)
+    exact = _pulse_times(w0, 0.0, phase, t[-1])
+    seen = np.ceil(exact * rate - 1e-9)                 # sample index of each pulse
+    periods = np.diff(seen)
+    assert set(periods) == {125.0, 126.0}               # 2 pi / 1000 rad/s = 125.66 samples
+    expected = np.empty_like(t)
+    index = np.arange(t.size)
+    for j in range(periods.size):
+        expected[index >= seen[j + 1]] = 2 * math.pi * rate / periods[j]
+    expected[index < seen[1]] = 2 * math.pi * rate / periods[0]
+    assert np.allclose(speed, expected, rtol=1e-12)
+    assert abs(np.mean(periods) - 2 * math.pi / w0 * rate) < 2.0 / periods.size
+    record = noise_record(None, seed=6)
+    record = replace(record, speed=tachometer_speed(record.t, 800.0 * record.t - 50.0 * record.t ** 2, sampled=True))
+    assert effective_chain(record, RIG)[0].speed_sensor == "tachometer_sampled"
 
 
 def test_the_virtual_instrumentation_applies_gains_noise_low_pass_and_tachometer():

@@ -196,6 +196,19 @@ def looks_like_tachometer(record: DropRecord) -> bool:
     return 1 <= changes <= (1.0 + TACHOMETER_PULSE_SHARE) * revolutions + 1
 
 
+def periods_in_whole_samples(record: DropRecord) -> bool:
+    """Whether every value a tachometer channel takes after its first change is 2 pi / (n
+    dt) for a whole n (to 1e-6 of a sample): pulses seen at the DAQ's samples."""
+    speed = np.asarray(record.speed, dtype=float)
+    changed = np.flatnonzero(np.diff(speed) != 0.0) + 1
+    values = speed[changed]
+    values = values[values != 0.0]
+    if values.size == 0:
+        return False
+    samples = 2.0 * math.pi / (np.abs(values) * record.dt)
+    return bool(np.all(np.abs(samples - np.round(samples)) < 1e-6))
+
+
 def effective_chain(record: DropRecord, rig: Rig) -> tuple[MeasurementChain, dict]:
     """The record's chain (``record_chain``) with what it leaves unknown filled from the
     data, and notes (key -> sentence) saying what was filled: a probe bandwidth estimated
@@ -211,6 +224,9 @@ def effective_chain(record: DropRecord, rig: Rig) -> tuple[MeasurementChain, dic
                                         f"low-pass of {hz:.0f} Hz (white noise misfits by "
                                         f"{detail['white_noise_misfit_se']:.1f} standard errors)")
     if chain.speed_sensor == "continuous" and looks_like_tachometer(record):
-        chain = replace(chain, speed_sensor="tachometer")
-        notes["speed_sensor"] = "the speed channel holds its value between pulses: read as a tachometer"
+        sampled = periods_in_whole_samples(record)
+        chain = replace(chain, speed_sensor="tachometer_sampled" if sampled else "tachometer")
+        notes["speed_sensor"] = ("the speed channel holds its value between pulses: read as a tachometer"
+                                 + (", its periods whole numbers of samples (pulses seen at the DAQ's samples)"
+                                    if sampled else ""))
     return chain, notes

@@ -34,8 +34,9 @@ def add_parser(sub):
                        help="probes' low-pass cutoff, Hz (0: none)")
     chain.add_argument("--probe-order", type=int, choices=(1, 2), default=None,
                        help="order of the probes' low-pass: 1, or 2 (Butterworth)")
-    chain.add_argument("--tachometer", action="store_true",
-                       help="a once-per-revolution tachometer as the speed channel")
+    chain.add_argument("--tachometer", nargs="?", const="timer", choices=("timer", "sampled"), default=None,
+                       help="a once-per-revolution tachometer as the speed channel: pulse times to a fine "
+                            "timer (default) or 'sampled' at the record's samples")
     p.add_argument("--master", default=None,
                    help=f"master algorithm: {DEFAULT_MASTER} (default), {', '.join(sorted(set(MASTERS) - {DEFAULT_MASTER}))}, "
                         "or one a --plugin file registers")
@@ -84,7 +85,7 @@ def _chain_from_args(args, rig):
     if args.probe_order is not None:
         chain = replace(chain, probe_order=args.probe_order)
     if args.tachometer:
-        chain = replace(chain, speed_sensor="tachometer")
+        chain = replace(chain, speed_sensor="tachometer" if args.tachometer == "timer" else "tachometer_sampled")
     return chain
 
 

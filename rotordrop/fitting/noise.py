@@ -25,7 +25,7 @@ def record_noise(record: DropRecord, chain: MeasurementChain | None = None) -> t
     position noise as white noise before the chain's low-pass (``white_noise_sigma``),
     the speed noise none behind a tachometer (a pulse timer)."""
     position = white_noise_sigma(record, chain)
-    speed = 0.0 if chain is not None and chain.speed_sensor == "tachometer" else estimate_noise_sigma(record.speed)
+    speed = 0.0 if chain is not None and chain.is_tachometer else estimate_noise_sigma(record.speed)
     return float(position), float(speed)
 
 

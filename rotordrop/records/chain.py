@@ -23,10 +23,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..rig import CHAIN_KEYS, Rig
+from ..rig import CHAIN_KEYS, SPEED_SENSORS, Rig
 from .drop_record import POSITION_COLUMNS, DropRecord
-
-SPEED_SENSORS = ("continuous", "tachometer")
 
 
 def _unit_gains() -> dict[str, float]:
@@ -39,7 +37,9 @@ class MeasurementChain:
     low-pass, a continuous speed channel, unit gains."""
     probe_bandwidth: float | None = None   # Hz, cutoff of the probes' low-pass; None: none
     probe_order: int = 1                   # 1: first order; 2: second-order Butterworth
-    speed_sensor: str = "continuous"       # or "tachometer" (once per revolution)
+    speed_sensor: str = "continuous"       # or "tachometer" (once per revolution, pulse times
+                                           # to the timer's fine clock) or "tachometer_sampled"
+                                           # (pulses seen at the DAQ's samples)
     gains: dict = field(default_factory=_unit_gains)   # position channel ("x_A", ...) -> gain
 
     def __post_init__(self):
@@ -50,18 +50,16 @@ class MeasurementChain:
     def __hash__(self):
         return hash((self.probe_bandwidth, self.probe_order, self.speed_sensor, tuple(sorted(self.gains.items()))))
 
-    @classmethod
-    def from_values(cls, values: dict) -> "MeasurementChain":
-        """A chain from validated ``[measurement]`` values (``rig.chain_values``); keys
-        not given keep the identity's."""
-        return cls(**{key: values[key] for key in CHAIN_KEYS if key in values})
-
     def merged(self, overrides: dict) -> "MeasurementChain":
         """This chain with ``overrides`` (validated ``[measurement]`` values) applied;
         gains are overridden channel by channel."""
         values = {key: overrides[key] for key in CHAIN_KEYS if key in overrides and key != "gains"}
         gains = {**self.gains, **overrides.get("gains", {})}
         return replace(self, **values, gains=gains)
+
+    @property
+    def is_tachometer(self) -> bool:
+        return self.speed_sensor in ("tachometer", "tachometer_sampled")
 
     @property
     def is_identity(self) -> bool:
@@ -85,8 +83,9 @@ class MeasurementChain:
         parts = []
         if self.probe_bandwidth:
             parts.append(f"{'first' if self.probe_order == 1 else 'second'}-order {self.probe_bandwidth:g} Hz low-pass")
-        if self.speed_sensor == "tachometer":
-            parts.append("once-per-revolution tachometer")
+        if self.is_tachometer:
+            parts.append("once-per-revolution tachometer"
+                         + (" (pulses at the DAQ's samples)" if self.speed_sensor == "tachometer_sampled" else ""))
         gains = {k: v for k, v in self.gains.items() if v != 1.0}
         if gains:
             parts.append("gains " + ", ".join(f"{k} {v:g}" for k, v in gains.items()))
@@ -154,13 +153,14 @@ def impulse_response(rate: float, bandwidth_hz: float, order: int = 1, hold: str
     return lfilter(*discrete_lowpass(rate, bandwidth_hz, order, hold), impulse)
 
 
-def tachometer_speed(t, angle) -> np.ndarray:
+def tachometer_speed(t, angle, sampled: bool = False) -> np.ndarray:
     """The speed a once-per-revolution tachometer reports (rad/s): a pulse where the
-    unwrapped rotor ``angle`` (rad) crosses 2 pi k (its time interpolated linearly between
-    samples); from each pulse on, the channel holds 2 pi / the period of the revolution
-    that pulse ends (signed by the direction of rotation); before the second pulse it
-    holds the first period's value.  Fewer than two pulses: the mean speed over the
-    record."""
+    unwrapped rotor ``angle`` (rad) crosses 2 pi k, its time interpolated linearly between
+    samples (a timer with a fine clock) or, ``sampled``, the first sample at or after the
+    crossing (a pulse input read at the DAQ's rate: periods in whole samples); from each
+    pulse on, the channel holds 2 pi / the period of the revolution that pulse ends
+    (signed by the direction of rotation); before the second pulse it holds the first
+    period's value.  Fewer than two pulses: the mean speed over the record."""
     t, angle = np.asarray(t, dtype=float), np.asarray(angle, dtype=float)
     turns = np.floor(angle / (2.0 * math.pi))
     crossed = np.flatnonzero(np.diff(turns) != 0)
@@ -169,7 +169,7 @@ def tachometer_speed(t, angle) -> np.ndarray:
         return np.full(t.shape, float(mean))
     level = 2.0 * math.pi * np.maximum(turns[crossed], turns[crossed + 1])
     share = (level - angle[crossed]) / (angle[crossed + 1] - angle[crossed])
-    pulses = t[crossed] + share * (t[crossed + 1] - t[crossed])
+    pulses = t[crossed + 1] if sampled else t[crossed] + share * (t[crossed + 1] - t[crossed])
     direction = np.sign(angle[crossed + 1] - angle[crossed])
     held = direction[1:] * 2.0 * math.pi / np.diff(pulses)   # value from pulse k+1 on
     index = np.searchsorted(pulses, t, side="right") - 2     # the last pulse at or before t, minus one

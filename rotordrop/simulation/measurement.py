@@ -70,8 +70,8 @@ def measure(t, positions: dict, speed, angle, mount_forces: dict | None, *, rig_
         x[plane] = _probe(gained_x[plane], rng, position_noise, rate, chain)
         y[plane] = _probe(gained_y[plane], rng, position_noise, rate, chain)
     measured_speed = readings.speed + (rng.normal(0.0, speed_noise, readings.speed.size) if speed_noise else 0.0)
-    if chain.speed_sensor == "tachometer":
-        measured_speed = tachometer_speed(readings.t, readings.angle)
+    if chain.is_tachometer:
+        measured_speed = tachometer_speed(readings.t, readings.angle, sampled=chain.speed_sensor == "tachometer_sampled")
     forces = {}
     for plane in (mount_forces or {}):
         fx, fy = readings.forces[f"Fx_{plane}"], readings.forces[f"Fy_{plane}"]
