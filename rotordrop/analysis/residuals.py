@@ -20,6 +20,9 @@ three blocks of equal weight (each block contributes its mean square):
    the fall time), first-impact velocity, rebound height (in clearances) and D_val,a; the
    spin-down rate relative to max(|measured|, SPIN_RATE_FLOOR, 3 standard errors).
 
+Mains hum on the record (``hum.detect_hum``) is profiled out: the hum fitted to (record -
+simulation) is added to the simulation before the comparison (``Comparator.with_hum``).
+
 Discrete features (impact count, whirl direction, whirl frequency) are reported but kept
 out of the residual: they jump as a parameter moves, and least-squares needs residuals
 that move smoothly.  Positions are denoised (`denoise.denoise_plane`) for both records.
