@@ -244,7 +244,7 @@ T_FAIL, T_END = 0.05, 0.1
 
 @functools.cache
 def drops() -> dict:
-    """A noise-free baseline drop (20 kHz; also at 5 and 50 kHz) and one with friction."""
+    """A noise-free baseline drop and one with friction, at 5, 20 and 50 kHz."""
     from rotordrop.simulation import scenario_for, simulate_record
     base = ModelSpec()
     scenario = scenario_for(base, t_fail=T_FAIL, t_end=T_END)
@@ -252,7 +252,7 @@ def drops() -> dict:
            for rate in (5000.0, 20000.0, 50000.0)}
     friction = base.with_effect("contact_friction", {"mu": 0.2})
     out.update({f"friction_{int(rate)}": simulate_record(friction, scenario, rate=rate, name=f"f{int(rate)}")
-                for rate in (5000.0, 50000.0)})
+                for rate in (5000.0, 20000.0, 50000.0)})
     return out
 
 
@@ -275,12 +275,15 @@ def hum_signals(t):
                                    + np.cos(2 * math.pi * 180 * t - 2 * HUM_PHASE[c]) / 3.0) for c in HUM_AMPLITUDE}
 
 
-def test_the_hum_fit_recovers_the_lines_within_three_standard_errors():
+@pytest.mark.parametrize("model", ["baseline", "friction"])
+def test_the_hum_fit_recovers_the_lines_within_three_standard_errors(model):
+    """Against the right model and against a wrong one (friction): the fit stops at
+    t_fail, where the wrong physics has not acted yet."""
     clean = drops()["baseline_20000"]
     record = noisy(clean, seed=11, hum=hum_signals(clean.t))
     lines = detect_hum(record, MeasurementChain(), RIG)
     assert lines is not None and lines.f0 == 60.0 and lines.statistic > lines.threshold
-    report = fit_hum_lines(record, clean, lines, T_FAIL + 0.03).as_dict()
+    report = fit_hum_lines(record, drops()[f"{model}_20000"], lines, T_FAIL).as_dict()
     for c in HUM_AMPLITUDE:
         fundamental, second, third = report["channels"][c]
         for line, amplitude, phase in ((fundamental, HUM_AMPLITUDE[c], HUM_PHASE[c]),
@@ -289,7 +292,7 @@ def test_the_hum_fit_recovers_the_lines_within_three_standard_errors():
             wrapped = (line["phase"] - phase + math.pi) % (2 * math.pi) - math.pi
             assert abs(wrapped) < 3 * line["phase_se"], (c, line)
         assert second["amplitude"] < 3 * second["amplitude_se"] + 1e-12
-    signals = fit_hum(record, clean, lines, T_FAIL + 0.03)
+    signals = fit_hum(record, clean, lines, T_FAIL)
     assert np.std(signals["x_A"] - hum_signals(clean.t)["x_A"]) < 0.3 * HUM_AMPLITUDE["x_A"]
 
 

@@ -31,12 +31,14 @@ NOISE_CONSISTENCY = 2.0      # the test holds only where the fit leaves at most 
 @dataclass(frozen=True)
 class HumLines:
     """Hum found on a record: the mains frequency f0 (Hz) and its harmonics, with the test
-    that found it (the chi-square statistic, its threshold and degrees of freedom)."""
+    that found it (the chi-square statistic, its threshold and degrees of freedom) and the
+    levitation's settling mode it was told from (``levitation_settling``)."""
     f0: float
     harmonics: tuple[int, ...] = HUM_HARMONICS
     statistic: float = 0.0
     threshold: float = 0.0
     dof: int = 0
+    settling: tuple[float, float] = (math.inf, 0.0)   # (decay time, s; angular frequency, rad/s)
 
     @property
     def frequencies(self) -> tuple[float, ...]:
@@ -120,7 +122,7 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
         statistic = float(np.sum(baseline - left)) / variance
         threshold = float(chi2.ppf(DETECTION_LEVEL, dof))
         if statistic > threshold:
-            found.append(HumLines(f0, HUM_HARMONICS, statistic, threshold, dof))
+            found.append(HumLines(f0, HUM_HARMONICS, statistic, threshold, dof, (tau, omega)))
     return max(found, key=lambda lines: lines.statistic) if found else None
 
 
@@ -165,12 +167,22 @@ class HumFit:
 
 
 def fit_hum_lines(measured: DropRecord, simulated: DropRecord, lines: HumLines, t_stop: float) -> HumFit:
-    """Per channel, least squares of (measured - simulated) over [first sample, t_stop] on
-    [1, t, the hum columns]; the simulation is taken on the record's samples (linear
-    interpolation where its grid differs)."""
-    keep = measured.t <= t_stop
+    """Per channel, least squares of (measured - simulated) on [1, t, the hum columns] plus
+    the quasi-static nuisances of ``detect_hum`` (cos/sin of the spin, the levitation's
+    settling mode: what a model without unbalance misses before t_fail), over the samples
+    from the first settling time after the record's start up to ``t_stop``; the
+    simulation is taken on the record's samples (linear interpolation where its grid
+    differs).  ``Comparator`` stops at t_fail: after it a wrong model's mismatch would
+    leak into the lines."""
+    tau, omega = lines.settling
+    start = measured.t[0] + (tau if math.isfinite(tau) else 0.0)
+    keep = (measured.t >= start) & (measured.t <= t_stop)
+    if np.count_nonzero(keep) < 4 * len(lines.frequencies) + 8:
+        keep = measured.t <= t_stop        # too short a window after the settling: all of it
     t = measured.t[keep]
-    design = np.column_stack([np.ones_like(t), t - t.mean(), hum_columns(t, lines)])
+    design = np.column_stack([hum_columns(t, lines), quasi_static_design(t, measured.speed0, hum_hz=()),
+                              _settling_columns(t, tau, omega)])
+    hum = slice(0, 2 * len(lines.frequencies))
     fit = HumFit(lines)
     gram_inverse = np.linalg.pinv(design.T @ design)
     for name in CHANNELS:
@@ -179,8 +191,8 @@ def fit_hum_lines(measured: DropRecord, simulated: DropRecord, lines: HumLines, 
         c = np.linalg.lstsq(design, difference, rcond=None)[0]
         residual = difference - design @ c
         scale = float(residual @ residual) / max(t.size - design.shape[1], 1)
-        fit.coefficients[name] = c[2:]
-        fit.covariance[name] = scale * gram_inverse[2:, 2:]
+        fit.coefficients[name] = c[hum]
+        fit.covariance[name] = scale * gram_inverse[hum, hum]
     return fit
 
 

@@ -62,6 +62,10 @@ PATH_SMOOTHING = 0.001       # s: both records' common motion is smoothed alike 
                              # and swept area are summed (what is left of the noise would
                              # otherwise lengthen the measured path)
 MISSING_FEATURE = 1.0        # residual when one record shows a feature and the other not
+HUM_FIT_STOP = 0.0           # s after t_fail where the hum fit stops: after the failure a wrong
+                             # model's mismatch leaks into the lines (on D09, friction 0.2 fitted
+                             # over 30 ms more gave 16 um of "hum" for 2 um); the hum is stationary,
+                             # so the levitated samples alone determine it
 
 
 class CompareError(InputError):
@@ -332,7 +336,7 @@ class Comparator:
 
     Mains hum (``hum.detect_hum``, on the record, once) is a linear nuisance profiled out
     of every evaluation: when the record has it, the hum fitted to (record - simulation)
-    up to t_fail + EARLY_SPAN (``hum.fit_hum_lines``) is added to the simulation before
+    before t_fail (``hum.fit_hum_lines``; HUM_FIT_STOP) is added to the simulation before
     it is compared; ``hum`` holds the last fit (None without hum).  ``chain``: the
     record's measurement chain for the hum test's noise level (None: its effective chain).
     """
@@ -352,7 +356,7 @@ class Comparator:
         when the record has none.  Sets ``hum``."""
         if self.hum_lines is None:
             return simulated
-        self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, self.record.t_fail + EARLY_SPAN)
+        self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, self.record.t_fail + HUM_FIT_STOP)
         return with_hum(simulated, self.hum)
 
     def hum_report(self, simulated: DropRecord) -> dict | None:
@@ -360,7 +364,7 @@ class Comparator:
         line, ``HumFit.as_dict``), for ``measurement_chain`` in the JSON; None without hum."""
         if self.hum_lines is None:
             return None
-        return fit_hum_lines(self.record, simulated, self.hum_lines, self.record.t_fail + EARLY_SPAN).as_dict()
+        return fit_hum_lines(self.record, simulated, self.hum_lines, self.record.t_fail + HUM_FIT_STOP).as_dict()
 
     def parts(self, simulated: DropRecord) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record."""
