@@ -19,8 +19,8 @@ import numpy as np
 from ..records import DropRecord
 from ..records.chain import MeasurementChain
 from ..rig import Rig, load_rig
-from .noise_spectrum import (CHANNELS, HUM_FAMILIES, HUM_HARMONICS, channel, effective_chain, quasi_static_design,
-                             white_noise_sigma)
+from .noise_spectrum import (CHANNELS, HUM_FAMILIES, HUM_HARMONICS, channel, effective_chain, levitated_until,
+                             quasi_static_design, white_noise_sigma)
 
 DETECTION_LEVEL = 0.999      # quantile of the no-hum chi-square a family must exceed
 NOISE_CONSISTENCY = 2.0      # the test holds only where the fit leaves at most this many times the
@@ -76,7 +76,8 @@ def _settling_columns(t: np.ndarray, tau: float, omega: float) -> np.ndarray:
 def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: Rig | None = None) -> HumLines | None:
     """The hum family (50 or 60 Hz) the record carries, or None.
 
-    On the samples before t_fail (the rotor levitates: quasi-static), per position channel
+    On the samples before t_fail (the rotor levitates: quasi-static; up to the earliest
+    physical failure allowed, ``noise_spectrum.levitated_until``), per position channel
     a least-squares fit on [1, t, cos/sin of the spin] (the spin: speed0 / 2 pi, physical
     motion, not hum) with and without cos/sin at k f0, k = 1, 2, 3.  Without hum, the
     reduction of the residual sum of squares by the hum columns, summed over the 4
@@ -97,7 +98,7 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     rig = rig or load_rig(record.rig, relative_to=Path(record.path).parent if record.path else None)
     tau, omega = levitation_settling(rig)
     start = record.t[0] + (tau if math.isfinite(tau) else 0.0)
-    window = (record.t >= start) & (record.t < record.t_fail)
+    window = (record.t >= start) & (record.t < levitated_until(record))
     t = record.t[window]
     if t.size < 2:
         return None
@@ -172,8 +173,9 @@ def fit_hum_lines(measured: DropRecord, simulated: DropRecord, lines: HumLines, 
     settling mode: what a model without unbalance misses before t_fail), over the samples
     from the first settling time after the record's start up to ``t_stop``; the
     simulation is taken on the record's samples (linear interpolation where its grid
-    differs).  ``Comparator`` stops at t_fail: after it a wrong model's mismatch would
-    leak into the lines."""
+    differs).  ``Comparator`` stops where the levitation may end
+    (``noise_spectrum.levitated_until``): after it a wrong model's mismatch (or a wrong
+    failure instant) would leak into the lines."""
     tau, omega = lines.settling
     start = measured.t[0] + (tau if math.isfinite(tau) else 0.0)
     keep = (measured.t >= start) & (measured.t <= t_stop)

@@ -27,6 +27,7 @@ from ..records import DropRecord
 from ..records.chain import MeasurementChain, impulse_response, record_chain
 from ..rig import Rig
 from .denoise import estimate_noise_sigma
+from .onset import MAX_OFFSET
 
 CHANNELS = ("x_A", "y_A", "x_B", "y_B")
 HUM_FAMILIES = (50.0, 60.0)      # Hz, mains frequencies
@@ -60,10 +61,16 @@ def quasi_static_design(t: np.ndarray, speed0: float, hum_hz=HUM_FAMILIES) -> np
     return np.column_stack(columns)
 
 
+def levitated_until(record: DropRecord) -> float:
+    """The end of the samples known to be levitated (s): the earliest the physical failure
+    may come, onset.MAX_OFFSET before the logged t_fail (a trigger, not the physics)."""
+    return record.t_fail - MAX_OFFSET
+
+
 def pre_failure_noise(record: DropRecord) -> dict[str, np.ndarray]:
-    """Per position channel, the samples before t_fail minus their least-squares fit on
-    ``quasi_static_design`` (50 and 60 Hz families both): the noise."""
-    before = record.t < record.t_fail
+    """Per position channel, the levitated samples (``levitated_until``) minus their
+    least-squares fit on ``quasi_static_design`` (50 and 60 Hz families both): the noise."""
+    before = record.t < levitated_until(record)
     t = record.t[before]
     design = quasi_static_design(t, record.speed0)
     values = np.column_stack([channel(record, name)[before] for name in CHANNELS])

@@ -44,6 +44,7 @@ from ..rig import Rig, load_rig
 from .denoise import DenoisedPlane, denoise_plane
 from .features import DropFeatures, drop_features
 from .hum import HumFit, HumLines, detect_hum, fit_hum_lines, with_hum
+from .noise_spectrum import levitated_until
 from .severity import DEFAULT_WINDOW
 
 METRIC = "drop-residual/1"
@@ -62,10 +63,6 @@ PATH_SMOOTHING = 0.001       # s: both records' common motion is smoothed alike 
                              # and swept area are summed (what is left of the noise would
                              # otherwise lengthen the measured path)
 MISSING_FEATURE = 1.0        # residual when one record shows a feature and the other not
-HUM_FIT_STOP = 0.0           # s after t_fail where the hum fit stops: after the failure a wrong
-                             # model's mismatch leaks into the lines (on D09, friction 0.2 fitted
-                             # over 30 ms more gave 16 um of "hum" for 2 um); the hum is stationary,
-                             # so the levitated samples alone determine it
 
 
 class CompareError(InputError):
@@ -336,8 +333,10 @@ class Comparator:
 
     Mains hum (``hum.detect_hum``, on the record, once) is a linear nuisance profiled out
     of every evaluation: when the record has it, the hum fitted to (record - simulation)
-    before t_fail (``hum.fit_hum_lines``; HUM_FIT_STOP) is added to the simulation before
-    it is compared; ``hum`` holds the last fit (None without hum).  ``chain``: the
+    on the levitated samples (``hum.fit_hum_lines``, up to ``noise_spectrum.levitated_until``:
+    after the failure a wrong model's mismatch would leak into the lines; on D09 friction
+    0.2 fitted over 30 ms more gave 16 um of "hum" for 2 um) is added to the simulation
+    before it is compared; ``hum`` holds the last fit (None without hum).  ``chain``: the
     record's measurement chain for the hum test's noise level (None: its effective chain).
     """
 
@@ -356,7 +355,7 @@ class Comparator:
         when the record has none.  Sets ``hum``."""
         if self.hum_lines is None:
             return simulated
-        self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, self.record.t_fail + HUM_FIT_STOP)
+        self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record))
         return with_hum(simulated, self.hum)
 
     def hum_report(self, simulated: DropRecord) -> dict | None:
@@ -364,7 +363,7 @@ class Comparator:
         line, ``HumFit.as_dict``), for ``measurement_chain`` in the JSON; None without hum."""
         if self.hum_lines is None:
             return None
-        return fit_hum_lines(self.record, simulated, self.hum_lines, self.record.t_fail + HUM_FIT_STOP).as_dict()
+        return fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record)).as_dict()
 
     def parts(self, simulated: DropRecord) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record."""

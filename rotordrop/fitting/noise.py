@@ -13,7 +13,7 @@ from ..analysis.severity import DEFAULT_WINDOW
 from ..records import DropRecord
 from ..records.chain import MeasurementChain, record_chain
 from ..simulation import result_to_record
-from ..simulation.measurement import measure, measurement_effects, sampling_rate
+from ..simulation.measurement import logged_t_fail, measure, measurement_effects, sampling_rate
 
 NOISE_SEEDS = tuple(range(101, 109))   # re-measurements for the noise model ...
 NOISE_JOBS = 2                         # ... in this many jobs when a pool takes them
@@ -67,6 +67,6 @@ def noise_rows(result, position: float, speed: float, seeds, window: float, rig,
 def _remeasure_with_noise(result, position, speed, seed, chain):
     model = result.model
     return measure(result.t, result.positions, result.speed, result.angle, None, rig_name=model.rig,
-                   speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=sampling_rate(result.t),
+                   speed0=result.scenario.speed0, t_fail=logged_t_fail(result), rate=sampling_rate(result.t),
                    position_noise=position, speed_noise=speed, effects=measurement_effects(model),
                    seed=seed, name="noisy", chain=chain)

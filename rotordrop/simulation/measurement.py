@@ -95,6 +95,12 @@ def _probe(reading: np.ndarray, rng, noise_std: float, rate: float, chain: Measu
     return out
 
 
+def logged_t_fail(result) -> float:
+    """The failure instant a record of ``result`` logs (s): the trigger, which comes
+    ``model.t_fail_offset`` before the physical failure (simulation.scenario_for)."""
+    return result.scenario.t_fail - result.model.t_fail_offset
+
+
 def result_to_record(result, noise: bool = False, seed: int | None = None,
                      name: str = "simulated", with_forces: bool = True,
                      position_noise: float | None = None, chain: MeasurementChain | None = None) -> DropRecord:
@@ -111,7 +117,7 @@ def result_to_record(result, noise: bool = False, seed: int | None = None,
         position_noise = m.position_noise
     return measure(result.t, result.positions, result.speed, result.angle,
                    result.mount_forces if with_forces else None, rig_name=model.rig,
-                   speed0=result.scenario.speed0, t_fail=result.scenario.t_fail, rate=sampling_rate(result.t),
+                   speed0=result.scenario.speed0, t_fail=logged_t_fail(result), rate=sampling_rate(result.t),
                    position_noise=position_noise if noise else 0.0, speed_noise=m.speed_noise if noise else 0.0,
                    force_noise=m.force_noise if noise else 0.0, effects=measurement_effects(model), seed=seed, name=name,
                    chain=chain, measurement=chain.overrides_against(base),
