@@ -394,3 +394,22 @@ def test_simulate_makes_a_record_through_a_chain(tmp_path, fmu_paths):
     assert chain.probe_bandwidth == pytest.approx(3000.0, rel=0.2) and chain.speed_sensor == "tachometer"
     assert set(notes) == {"probe_bandwidth", "speed_sensor"}
     assert main(["simulate", "--probe-bandwidth", "-1", "--out", str(tmp_path / "bad.toml")]) == 2
+
+
+def test_the_independent_records_chains_are_recognised():
+    """The independent simulator's D01-D12 (rotordrop/data/independent, truth in
+    answers.json): hum found where it put hum, at its frequency; a probe bandwidth and a
+    sampled tachometer only where it put them; nothing on the others."""
+    import json
+
+    from rotordrop.demo import demo_record_path
+    folder = demo_record_path().parent
+    answers = json.loads((folder / "answers.json").read_text())["records"]
+    for name, answer in sorted(answers.items()):
+        truth = answer.get("measurement_chain", {})
+        record = read_record(folder / f"{name}.toml")
+        chain, notes = effective_chain(record, RIG)
+        lines = detect_hum(record, chain, RIG)
+        assert (lines.f0 if lines else None) == (truth.get("hum_hz") if truth.get("hum") else None), name
+        assert (chain.probe_bandwidth is not None) == ("lowpass_hz" in truth), name
+        assert chain.speed_sensor == ("tachometer_sampled" if truth.get("tacho") else "continuous"), name
