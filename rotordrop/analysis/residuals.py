@@ -20,6 +20,9 @@ three blocks of equal weight (each block contributes its mean square):
    the fall time), first-impact velocity, rebound height (in clearances) and D_val,a; the
    spin-down rate relative to max(|measured|, SPIN_RATE_FLOOR, 3 standard errors).
 
+Mains hum on the record (``hum.detect_hum``) is profiled out: the hum fitted to (record -
+simulation) is added to the simulation before the comparison (``Comparator.with_hum``).
+
 Discrete features (impact count, whirl direction, whirl frequency) are reported but kept
 out of the residual: they jump as a parameter moves, and least-squares needs residuals
 that move smoothly.  Positions are denoised (`denoise.denoise_plane`) for both records.
@@ -40,6 +43,8 @@ from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig, load_rig
 from .denoise import DenoisedPlane, denoise_plane
 from .features import DropFeatures, drop_features
+from .hum import HumFit, HumLines, detect_hum, fit_hum_lines, with_hum
+from .noise_spectrum import levitated_until
 from .severity import DEFAULT_WINDOW
 
 METRIC = "drop-residual/1"
@@ -325,19 +330,45 @@ class Comparator:
 
         comparator = Comparator(record)
         comparator.residuals(simulated)      # == residual_vector(record, simulated)
+
+    Mains hum (``hum.detect_hum``, on the record, once) is a linear nuisance profiled out
+    of every evaluation: when the record has it, the hum fitted to (record - simulation)
+    on the levitated samples (``hum.fit_hum_lines``, up to ``noise_spectrum.levitated_until``:
+    after the failure a wrong model's mismatch would leak into the lines; on D09 friction
+    0.2 fitted over 30 ms more gave 16 um of "hum" for 2 um) is added to the simulation
+    before it is compared; ``hum`` holds the last fit (None without hum).  ``chain``: the
+    record's measurement chain for the hum test's noise level (None: its effective chain).
     """
 
-    def __init__(self, record: DropRecord, window: float = DEFAULT_WINDOW, rig: Rig | None = None):
+    def __init__(self, record: DropRecord, window: float = DEFAULT_WINDOW, rig: Rig | None = None, chain=None):
         self.record = record
         self.window = check_window(window)
         self.rig = rig or analysis_rig(record)
         self.measured = prepare(record)
         self.features = drop_features(record, self.rig, self.measured.planes, self.window)
+        self.hum_lines: HumLines | None = detect_hum(record, chain, self.rig)
+        self.hum: HumFit | None = None
         self._blocks = None
+
+    def with_hum(self, simulated: DropRecord) -> DropRecord:
+        """``simulated`` with the record's hum (fitted against it) added; unchanged
+        when the record has none.  Sets ``hum``."""
+        if self.hum_lines is None:
+            return simulated
+        self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record))
+        return with_hum(simulated, self.hum)
+
+    def hum_report(self, simulated: DropRecord) -> dict | None:
+        """The hum fitted against ``simulated`` (amplitudes and phases per channel and
+        line, ``HumFit.as_dict``), for ``measurement_chain`` in the JSON; None without hum."""
+        if self.hum_lines is None:
+            return None
+        return fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record)).as_dict()
 
     def parts(self, simulated: DropRecord) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record."""
         check_pair(self.record, simulated)
+        simulated = self.with_hum(simulated)
         modelled = prepare(simulated, self.measured.t)
         return residual_parts(self.measured, modelled, self.features,
                               drop_features(simulated, self.rig, None, self.window), self.rig, self.window)
