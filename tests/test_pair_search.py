@@ -96,7 +96,7 @@ class LinearWorld:
     def aligned(self, model):
         return model
 
-    def measurement_chain(self):
+    def measurement_chain(self, model=None):
         return {}
 
 

@@ -244,7 +244,7 @@ def _verdict(record, original, model, base_eval, floor, offset_fit, ranked, acce
         intervals=intervals, ambiguous=[] if is_decisive else [r.name for r in ranked[:2]], at_bound=pinned,
         structure=final_floor.structure(final_eval.residuals, residual_groups(final_floor.blocks)),
         t_fail_offset=offset, partners=partners, limits=bounds,
-        measurement_chain=evaluator.measurement_chain())
+        measurement_chain=evaluator.measurement_chain(final_model))
 
 
 def _unclaimed(final_model, claimed, effects, parameters) -> list[Candidate]:
@@ -258,6 +258,21 @@ def _intervals(final: Ranked, evaluator) -> dict:
     (uncertainty.parameter_intervals) under the final model's floor."""
     weights = final.floor or evaluator.floor_of(final.model)
     return parameter_intervals(final.candidate, final.z, evaluator, weights)
+
+
+def chain_lines(chain: dict) -> list[str]:
+    """The measurement chain seen through, apart from the physics: never a reason for a
+    verdict, never a stand-in for an effect."""
+    if not chain:
+        return []
+    lines = [f"measurement chain (not physics): {chain['described']}"]
+    lines += [f"  measured from the record: {note}" for note in chain["measured_from_the_record"].values()]
+    hum = chain.get("hum")
+    if hum:
+        fundamental = [c[0]["amplitude"] for c in hum["channels"].values() if c]
+        lines.append(f"  mains hum at {hum['hum_hz']:g} Hz and harmonics profiled out of every comparison: "
+                     f"fundamental {min(fundamental) * 1e6:.2f}-{max(fundamental) * 1e6:.2f} um on the position channels")
+    return lines
 
 
 def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
@@ -279,6 +294,7 @@ def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
                "; recalibrate: " + ", ".join(diagnosis.recalibrate or ["-"]))
     if diagnosis.t_fail_offset:
         lines.append(offset_line(diagnosis.t_fail_offset))
+    lines += chain_lines(diagnosis.measurement_chain)
     for name, values in diagnosis.intervals.items():
         lines.append(f"95 % intervals, {name}: " + ", ".join(f"{k} {lo:.4g} .. {hi:.4g}" for k, (lo, hi) in values.items()))
     for p in diagnosis.partners:

@@ -18,6 +18,7 @@ import numpy as np
 from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
 
 from ..analysis.compare import Comparison, compare
+from ..analysis.noise_spectrum import effective_chain
 from ..analysis.onset import onset_shift, shifted
 from ..analysis.residuals import Comparator, analysis_rig
 from ..analysis.severity import DEFAULT_WINDOW
@@ -25,6 +26,7 @@ from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec, model_to_dict
 from ..records import DropRecord
+from ..records.chain import MeasurementChain
 from ..rig import Rig
 from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
@@ -41,10 +43,10 @@ class ResidualFunction:
     """``residuals.residual_vector(record, simulated)`` with the measured side (denoising,
     features) computed once: a fit evaluates the same record against many simulations."""
 
-    def __init__(self, record: DropRecord, rig: Rig | None, window: float):
+    def __init__(self, record: DropRecord, rig: Rig | None, window: float, chain: MeasurementChain | None = None):
         self.record, self.window = record, window
         self.rig = rig or analysis_rig(record)
-        self.comparator = Comparator(record, window, self.rig)
+        self.comparator = Comparator(record, window, self.rig, chain)
 
     def __call__(self, simulated: DropRecord) -> np.ndarray:
         return self.comparator.residuals(simulated)
@@ -57,14 +59,16 @@ class ResidualFunction:
 _RESIDUAL_FUNCTIONS: dict = {}
 
 
-def residual_function(record: DropRecord, rig: Rig | None, window: float) -> ResidualFunction:
-    """A ResidualFunction cached per (record, window) in this process."""
+def residual_function(record: DropRecord, rig: Rig | None, window: float,
+                      chain: MeasurementChain | None = None) -> ResidualFunction:
+    """A ResidualFunction cached per (record, window) in this process (``chain``: the
+    record's effective chain, one per record)."""
     key = (record.name, id(record) if record.path is None else str(record.path), record.n_samples,
            float(record.t[-1]), float(np.sum(record.x["A"][:50])), window)
     if key not in _RESIDUAL_FUNCTIONS:
         if len(_RESIDUAL_FUNCTIONS) > 8:
             _RESIDUAL_FUNCTIONS.clear()
-        _RESIDUAL_FUNCTIONS[key] = ResidualFunction(record, rig, window)
+        _RESIDUAL_FUNCTIONS[key] = ResidualFunction(record, rig, window, chain)
     return _RESIDUAL_FUNCTIONS[key]
 
 
@@ -119,13 +123,16 @@ class Evaluator:
         # plain strings: they travel to the worker processes with every job
         self.fmu_paths = {kind: str(path) for kind, path in fmu_paths.items()} if fmu_paths else None
         self.rig = analysis_rig(record)
+        # the record's measurement chain, what it leaves unknown measured from its noise
+        # and speed channel (analysis.noise_spectrum); every simulation passes through it
+        self.chain, self.chain_notes = effective_chain(record, self.rig)
         self.pool = pool if pool is not None else simulation_pool(workers)
         self.progress = progress
         self._futures: dict[str, Future] = {}
         self._results: OrderedDict = OrderedDict()   # physical model key -> SimulationResult (recent)
         self._lock = threading.Lock()
         self.simulations = 0
-        self._residual = residual_function(record, self.rig, window)
+        self._residual = residual_function(record, self.rig, window, self.chain)
         self.noise: Floor | None = None           # set: fits and scores use residuals whitened by it
 
     def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
@@ -151,7 +158,7 @@ class Evaluator:
         if runs["default"].failed:
             raise InputError(f"{self.record.path or self.record.name}: the model cannot simulate this record "
                              f"({runs['default'].failed})")
-        noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool)
+        noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool, self.chain)
         reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
         return build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
                            self._residual.blocks, allowance if allowance is not None else model.allowance)
@@ -164,11 +171,18 @@ class Evaluator:
             return model
         return replace(model, t_fail_offset=model.t_fail_offset + evaluation.onset_shift)
 
-    def measurement_chain(self) -> dict:
-        """What the comparison saw through of the record's measurement chain (the JSON's
-        ``measurement_chain``): the residual function's report, where it has one."""
-        report = getattr(self._residual.comparator, "chain_report", None)
-        return report() if callable(report) else {}
+    def measurement_chain(self, model: ModelSpec | None = None) -> dict:
+        """What the comparison sees through of the record's measurement chain (the JSON's
+        ``measurement_chain``, apart from the physics): the chain the simulations pass
+        through, what of it was measured from the record (``notes``) and the mains hum
+        fitted against ``model``'s simulation (None: no hum on the record)."""
+        hum = None
+        result = self.result_of(model) if model is not None else None
+        if result is not None:
+            simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
+            hum = self._residual.comparator.hum_report(simulated)
+        return {"chain": self.chain.as_table(), "described": self.chain.describe(),
+                "measured_from_the_record": dict(self.chain_notes), "hum": hum}
 
     def use_floor_of(self, model: ModelSpec) -> Floor:
         """Estimate ``model``'s floor and weigh fits and scores by it from now on."""
@@ -220,7 +234,7 @@ class Evaluator:
         # the evaluator's step bound; a variant's own (the scan's, the floor's rerun) wins
         run_as = {"max_step": self.max_step, **(variant or {})} if self.max_step is not None else variant
         job = self.pool.submit(evaluation_job, model, self.record, self.rig, self.window, True,
-                               foreign_effects(model.effects), run_as, self.fmu_paths)
+                               foreign_effects(model.effects), run_as, self.fmu_paths, self.chain)
         self.simulations += 1
         if self.progress is not None:
             self.progress.total = (self.progress.total or 0) + 1
@@ -268,7 +282,8 @@ class Evaluator:
     def _remeasure(self, model: ModelSpec, result) -> Evaluation:
         if result is None:
             return self._failed(model, "its simulation failed")
-        simulated = result_to_record(replace(result, model=model), noise=False, name=f"{self.record.name}-model")
+        simulated = result_to_record(replace(result, model=model), noise=False, name=f"{self.record.name}-model",
+                                     chain=self.chain)
         residuals = self._residual(simulated)
         return Evaluation(model, residuals, _rms(residuals))
 
@@ -293,7 +308,7 @@ def _rms(values) -> float:
 
 # ----- the job a worker runs --------------------------------------------------------------
 def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=(), variant=None,
-                   fmu_paths=None):
+                   fmu_paths=None, chain=None):
     """Simulate ``record``'s scenario with ``model`` (noise-free) and return
     (residual vector, trimmed SimulationResult or None).  Runs in a worker
     (``rotordrop.workers.pool``), so it is module-level and takes plain arguments.
@@ -313,13 +328,14 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
         options["max_step"] = variant["max_step"]
     result = simulate(model, scenario, rate=record.rate, fmu_paths=fmu_paths, **options)
     result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
-    simulated = result_to_record(result, noise=False, name=f"{record.name}-model")
+    chain = chain or effective_chain(record, rig)[0]
+    simulated = result_to_record(result, noise=False, name=f"{record.name}-model", chain=chain)
     shift = sigma = 0.0
     if variant.get("align_onset"):     # the scan: the failure instant profiled by a time shift
         found = onset_shift(record, simulated)
         shift, sigma = found.value, found.sigma
         simulated = shifted(simulated, shift)
-    residuals = residual_function(record, rig, window)(simulated)   # cached measured side, per worker
+    residuals = residual_function(record, rig, window, chain)(simulated)   # cached measured side, per worker
     return residuals, (result if keep_result else None), (shift, sigma)   # a kept result is unshifted
 
 
@@ -330,5 +346,6 @@ def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | No
     result = evaluator.kept_result(model) if evaluator is not None else None
     if result is None:
         return compare(record, model, window=window, fmu_paths=evaluator.fmu_paths if evaluator else None)
-    simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model")
+    simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model",
+                                 chain=evaluator.chain)
     return compare(record, model, simulated=simulated, window=window)
