@@ -5,12 +5,14 @@ Two effects can each remove little alone and explain the record together (a fric
 and a slow AMB decay), or mask each other (a bearing offset imitates a side load's static
 shift).  Whatever share of the excess the first removed, the search:
 
-1. fits jointly the pairs among the best ``POOL`` fitted singles, each from its two
-   singles' fits after a short scan of the partner's size on top of the other
-   (``partner_scan``);
-2. then, unless a pair is within the floor, searches the whole catalog on top of the
-   winner (a second effect masked by the missing first need not have shown in round
-   one: on D07 the side load appears only once friction is in) and refits that pair.
+1. searches the whole catalog on top of the winner (a second effect masked by the
+   missing first need not have shown in round one: on D07 the side load appears only on
+   top of the winner) and fits that second jointly with the winner and with each of the
+   other best singles (the winner may be the wrong half: on D07 a bearing offset
+   imitates the side load's static shift and edges out friction);
+2. then, unless a pair is within the floor, fits jointly the pairs among the best
+   ``POOL`` fitted singles, each from its two singles' fits after a short scan of the
+   partner's size on top of the other (``partner_scan``).
 
 Every joint fit takes the failure instant along (``calibrate.joint_candidate``).  Whether
 the partner is *claimed* is the verdict's business (``verdict.decisive``: a pair must
@@ -27,6 +29,7 @@ from .ranking import Ranked, polish, round_of
 from .verdict import EXPLAINED
 
 POOL = 3                     # pairs are formed among this many best fitted singles
+POLISH_REACH = 4.0           # x EXPLAINED: a second this far from the floor is paired with the winner last
 PARTNER_SCALES = (0.5, 1.0)  # the partner's single fit scaled so, on top of the other's
 PAIR_EVALUATIONS = 5         # least-squares evaluations of a pool pair's joint fit
 SECOND_TOP_FITS = 2
@@ -46,16 +49,25 @@ def best_pair(model, ranked: list[Ranked], evaluator, effects, parameters, threa
         return best is not None and best[1].whitened <= EXPLAINED
 
     tried = set()
+
+    def pair(a, b, fit):
+        if not within_floor() and frozenset((a.name, b.name)) not in tried and a.name != b.name:
+            tried.add(frozenset((a.name, b.name)))
+            consider(a, b, fit(model, a, b, evaluator, log, steps))
+
+    first = ranked[0]
+    second = second_round(first, evaluator, effects, parameters, threads, log, steps, candidates_for)
+    if second is not None:
+        # what the winner left unexplained is the other half's signature: the second also
+        # pairs with the other singles (two effects can mask each other, so the winner alone
+        # may be the wrong half); a pair that starts far from the floor is refitted last
+        direct = [(b, second) for b in singles if b is not first]
+        ordered = direct + [(first, second)] if second.whitened > POLISH_REACH * EXPLAINED else \
+            [(first, second)] + direct
+        for a, b in ordered:
+            pair(a, b, joint_refit)
     for a, b in sorted(combinations(singles, 2), key=lambda p: p[0].whitened ** 2 + p[1].whitened ** 2):
-        if within_floor():
-            break
-        tried.add(frozenset((a.name, b.name)))
-        consider(a, b, pool_pair(model, a, b, evaluator, log, steps))
-    if not within_floor() and ranked:
-        first = ranked[0]
-        second = second_round(first, evaluator, effects, parameters, threads, log, steps, candidates_for)
-        if second is not None and frozenset((first.name, second.name)) not in tried:
-            consider(first, second, joint_refit(model, first, second, evaluator, log, steps))
+        pair(a, b, pool_pair)
     if best is not None and not within_floor():
         polish(best[1], evaluator, log)      # not there yet: go on under the pair's own floor
     return best
