@@ -181,9 +181,10 @@ def test_a_user_measurement_effect_is_diagnosed_and_calibrated_like_sensor_runou
     fit = calibrate(record, ModelSpec(), effect="sensor_gain_A", workers=1)
     assert fit.values["sensor_gain_A"]["g"] == pytest.approx(0.08, abs=0.01)
     assert fit.error < fit.error_before
-    # re-measured from one simulation of the physics, plus the floor's reruns of that same
-    # physical model (a tighter tolerance and the nudged twin): never simulated per guess
-    assert fit.simulations == 1 + len(VARIANTS)
+    # re-measured from one simulation of the physics at the logged failure instant (the fall
+    # laid onto the record's from it), one at the instant found, and the floor's reruns of
+    # that same physical model (a tighter tolerance and the nudged twin): never per guess
+    assert fit.simulations == 2 + len(VARIANTS)
     low, high = fit.intervals["sensor_gain_A"]["g"]
     assert low <= 0.08 <= high
 

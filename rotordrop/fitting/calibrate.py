@@ -281,7 +281,10 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
             raise CalibrationError(f"effect {effect} has no parameters to fit; use 'rotordrop model add-effect'")
         parts.append(effect_candidate(model, effect))
     parts += [parameter_candidate(model, key, ratio) for key in parameters]
-    candidate = timed(parts[0]) if len(parts) == 1 else joint_candidate(model, parts, with_offset=True)
+    # the failure instant is fitted alongside, unless the fit only re-measures (a new
+    # instant would need a co-simulation per guess): then it stays where the fall puts it
+    joint = parts[0] if len(parts) == 1 else joint_candidate(model, parts)
+    candidate = joint if joint.measurement_only else timed(joint)
     start_values = {}
     for part in parts:
         if part.kind == "parameter":
@@ -298,6 +301,7 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
         # fitted alongside (docs/diagnosis.md, "The failure instant")
         start_offset = evaluator.aligned(model).t_fail_offset
         z0 = candidate.to_z(start_values if candidate.parts else start_values[candidate.name], start_offset)
+        candidate = replace(candidate, base=replace(candidate.base, t_fail_offset=start_offset))
         if evaluator.noise is None:
             evaluator.use_floor_of(replace(model, t_fail_offset=start_offset))
         fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)

@@ -165,11 +165,13 @@ class Evaluator:
 
     def aligned(self, model: ModelSpec) -> ModelSpec:
         """``model`` with its failure instant moved by the shift that lays its fall onto the
-        record's (``analysis.onset``; one simulation)."""
-        evaluation = self.submit(model, variant=ALIGN_ONSET).result()
-        if evaluation.failed:
+        record's (``analysis.onset``), measured on its kept simulation (simulated once if
+        there is none)."""
+        if self.submit(model, keep=True).result().failed:
             return model
-        return replace(model, t_fail_offset=model.t_fail_offset + evaluation.onset_shift)
+        result = self.result_of(model)
+        simulated = result_to_record(replace(result, model=model), noise=False, name="aligned", chain=self.chain)
+        return replace(model, t_fail_offset=model.t_fail_offset + onset_shift(self.record, simulated).value)
 
     def measurement_chain(self, model: ModelSpec | None = None) -> dict:
         """What the comparison sees through of the record's measurement chain (the JSON's
