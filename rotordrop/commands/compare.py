@@ -15,7 +15,7 @@ from pathlib import Path
 from ..analysis.compare import attach_floor, compare, default_model
 from ..analysis.severity import DEFAULT_WINDOW
 from ..errors import InputError
-from ..fitting.evaluator import ALIGN_ONSET, Evaluator, compare_with
+from ..fitting.evaluator import Evaluator, compare_with
 from ..fitting.failure_instant import offset_line, offset_report
 from ..fitting.uncertainty import INTERVAL_Z
 from ..model_file import read_model
@@ -72,9 +72,9 @@ def _comparison(args, record, model, fmu_paths):
     if given is None:
         # the fall laid onto the record's: one simulation, the interval the alignment's
         # least-squares standard error with its misfit as the variance (docs/compare.md)
-        found = evaluator.submit(model, variant=ALIGN_ONSET).result()
-        offset = model.t_fail_offset + found.onset_shift
-        half = INTERVAL_Z * found.onset_sigma
+        found = evaluator.onset_of(model)      # None: the comparison's simulation will say why
+        offset = model.t_fail_offset + (found.value if found else 0.0)
+        half = INTERVAL_Z * (found.sigma if found else 0.0)
         model, report = replace(model, t_fail_offset=offset), \
             offset_report(offset, [offset - half, offset + half], record.t_fail)
     else:

@@ -163,15 +163,20 @@ class Evaluator:
         return build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
                            self._residual.blocks, allowance if allowance is not None else model.allowance)
 
-    def aligned(self, model: ModelSpec) -> ModelSpec:
-        """``model`` with its failure instant moved by the shift that lays its fall onto the
-        record's (``analysis.onset``), measured on its kept simulation (simulated once if
-        there is none)."""
+    def onset_of(self, model: ModelSpec):
+        """The shift (``analysis.onset.OnsetShift``, s) that lays ``model``'s fall onto the
+        record's, measured on its kept simulation (simulated once if there is none); None
+        when the model cannot simulate the record."""
         if self.submit(model, keep=True).result().failed:
-            return model
+            return None
         result = self.result_of(model)
         simulated = result_to_record(replace(result, model=model), noise=False, name="aligned", chain=self.chain)
-        return replace(model, t_fail_offset=model.t_fail_offset + onset_shift(self.record, simulated).value)
+        return onset_shift(self.record, simulated)
+
+    def aligned(self, model: ModelSpec) -> ModelSpec:
+        """``model`` with its failure instant moved by ``onset_of`` it."""
+        found = self.onset_of(model)
+        return model if found is None else replace(model, t_fail_offset=model.t_fail_offset + found.value)
 
     def measurement_chain(self, model: ModelSpec | None = None) -> dict:
         """What the comparison sees through of the record's measurement chain (the JSON's
