@@ -1,0 +1,114 @@
+"""What a calibration knows beyond the fitted model: ``MODEL.calibration.json`` beside the
+model file (docs/campaigns.md).  ``rotordrop predict`` reads it to give its bands.
+
+    {"format": "rotordrop-calibration/1",
+     "parts": [{"kind": "effect", "name": "contact_friction"},
+               {"kind": "parameter", "name": "contact_stiffness", "ratio": 5.0}],
+     "z": [...], "covariance_z": [[...]],          # the fit's coordinates and their covariance
+     "values": {"contact_friction": {"mu": 0.11}},  # physical values at z
+     "intervals": {"contact_friction": {"mu": [0.105, 0.115]}},
+     "drops": [{"record": "C01", "path": "...", "speed0": 500.0, "t_fail": 0.05,
+                "t_fail_offset": 0.0, "error": 0.01, "whitened": 1.1}],
+     "numerical_parts": {...}, "model_form": {...}}
+
+The covariance is in the fit's dimensionless coordinates z (``fitting.calibrate``'s
+Candidate of ``parts`` on the fitted model): in them the fit is close to linear, and a
+rig parameter's log-ratio coordinate does not depend on its nominal value, so the same
+covariance holds around the fitted model.  ``model_form``: what a validation over the
+campaign found the model's form to leave, per indicator (V&V 20's delta_model spread;
+``campaign.validate``), empty until one has run.
+"""
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..files import atomic_output
+from ..fitting.calibrate import Candidate, effect_candidate, joint_candidate, parameter_candidate
+from ..fitting.coordinates import DEFAULT_RATIO
+from ..model_file import ModelSpec
+
+FORMAT = "rotordrop-calibration/1"
+
+
+class CalibrationFileError(InputError):
+    pass
+
+
+@dataclass
+class CalibrationFile:
+    parts: list                    # [{"kind": "effect"|"parameter", "name": ..., "ratio": ...}]
+    z: list                        # the fit's coordinates (dimensionless)
+    covariance_z: list             # their covariance (95 % half-width = 1.96 sqrt(diagonal))
+    values: dict = field(default_factory=dict)      # part -> {parameter: value}
+    intervals: dict = field(default_factory=dict)   # part -> {parameter: [low, high]} (95 %)
+    drops: list = field(default_factory=list)       # per drop: record, path, speed0, t_fail, offset, errors
+    numerical_parts: dict = field(default_factory=dict)   # floor parts per drop (docs/diagnosis.md)
+    model_form: dict = field(default_factory=dict)  # indicator -> std (campaign validation)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        return np.asarray(self.covariance_z, float).reshape(len(self.z), len(self.z))
+
+    def candidate(self, model: ModelSpec) -> Candidate:
+        """The fit's candidate on ``model`` (untimed): its z is the fitted model's own."""
+        return candidate_of(self.parts, model)
+
+
+def part_entry(candidate: Candidate) -> dict:
+    entry = {"kind": candidate.kind, "name": candidate.name}
+    if candidate.kind == "parameter":
+        entry["ratio"] = float(candidate.coordinates[0].ratio)
+    return entry
+
+
+def parts_of(candidate: Candidate) -> list[dict]:
+    return [part_entry(p) for p in (candidate.parts or [candidate])]
+
+
+def candidate_of(parts: list[dict], model: ModelSpec) -> Candidate:
+    built = []
+    for part in parts:
+        if part["kind"] == "parameter":
+            built.append(parameter_candidate(model, part["name"], float(part.get("ratio", DEFAULT_RATIO))))
+        else:
+            built.append(effect_candidate(model, part["name"]))
+    return built[0] if len(built) == 1 else joint_candidate(model, built)
+
+
+def calibration_path(model_path: str | Path) -> Path:
+    model_path = Path(model_path)
+    return model_path.with_name(f"{model_path.stem}.calibration.json")
+
+
+def write_calibration(calibration: CalibrationFile, model_path: str | Path) -> Path:
+    path = calibration_path(model_path)
+    with atomic_output(path) as handle:
+        json.dump({"format": FORMAT, **asdict(calibration)}, handle, indent=1, default=float)
+        handle.write("\n")
+    return path
+
+
+def read_calibration(model_path: str | Path) -> CalibrationFile | None:
+    """The calibration beside ``model_path`` (None if it has none)."""
+    path = calibration_path(model_path)
+    try:
+        raw = json.loads(path.read_text())
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise CalibrationFileError(f"{path}: not a readable calibration file ({err})") from None
+    if not isinstance(raw, dict) or raw.get("format") != FORMAT:
+        raise CalibrationFileError(f"{path}: key 'format' must be {FORMAT!r}")
+    try:
+        calibration = CalibrationFile(**{k: v for k, v in raw.items() if k != "format"})
+        n = len(calibration.z)
+        if np.asarray(calibration.covariance_z, float).shape != (n, n):
+            raise ValueError(f"covariance_z must be {n} x {n}")
+    except (TypeError, ValueError) as err:
+        raise CalibrationFileError(f"{path}: {err}") from None
+    return calibration
