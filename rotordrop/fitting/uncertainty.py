@@ -30,7 +30,16 @@ def whitened_jacobian(candidate, evaluator, z, weights, h=None) -> np.ndarray:
 
 
 def parameter_intervals(candidate, z, evaluator, floor, profile: bool = True) -> dict:
-    """95 % intervals of ``candidate``'s physical parameters at its fit ``z``.
+    """95 % intervals of ``candidate``'s physical parameters at its fit ``z``
+    (``parameter_uncertainty``'s first half)."""
+    return parameter_uncertainty(candidate, z, evaluator, floor, profile)[0]
+
+
+def parameter_uncertainty(candidate, z, evaluator, floor, profile: bool = True) -> tuple[dict, np.ndarray]:
+    """95 % intervals of ``candidate``'s physical parameters at its fit ``z``, and the
+    covariance of z they stand for (the statistical covariance's correlations, scaled so
+    that 1.96 sqrt(diagonal) is each coordinate's wider half-width: what a prediction
+    propagates).
 
     cov(z) = (J^T J)^-1 s^2 n / n_eff, J the Jacobian of the residuals whitened by
     ``floor``, s^2 = max(1, W^2) (the misfit left, where above the floor) and n / n_eff
@@ -45,7 +54,7 @@ def parameter_intervals(candidate, z, evaluator, floor, profile: bool = True) ->
     timed one."""
     z = np.asarray(z, float)
     if candidate.size == 0:
-        return {}
+        return {}, np.zeros((0, 0))
     jacobian = whitened_jacobian(candidate, evaluator, z, floor)
     whitened = evaluator.objective(evaluator.evaluate(candidate.model(z)), floor)
     count = floor.effective_count(whitened * np.sqrt(floor.variance))
@@ -64,7 +73,9 @@ def parameter_intervals(candidate, z, evaluator, floor, profile: bool = True) ->
             values.update(_coordinate_interval(c, z[block], covariance[block, block], widths[:, block]))
             i += c.size
         out[name] = values
-    return out
+    scale = np.ones_like(sigma)
+    scale[sigma > 0] = np.max(widths, axis=0)[sigma > 0] / (INTERVAL_Z * sigma[sigma > 0])
+    return out, covariance * np.outer(scale, scale)
 
 
 def allowance_bias(jacobian: np.ndarray, floor) -> np.ndarray:

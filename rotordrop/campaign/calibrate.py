@@ -1,0 +1,214 @@
+"""The joint calibration of a campaign (``rotordrop campaign calibrate``; docs/campaigns.md).
+
+    fit = calibrate_campaign(campaign, effects=["contact_friction", "side_load"])
+    fit.model, fit.values, fit.intervals, fit.drops
+
+The shared physical parameters and each drop's failure-instant offset are fitted together
+by bounded least squares over the drops' stacked whitened residuals
+(``campaign.joint``).  Each drop starts at the offset where the start model's fall lies on
+its record, and is weighed by its own floor there; the intervals are taken under the
+drops' floors at the fit, so each drop's evidence counts as its own floor allows.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..effects import get_effect
+from tqdm import tqdm
+
+from ..fitting.calibrate import (Candidate, CalibrationError, effect_candidate, fit_candidate, joint_candidate,
+                                 parameter_candidate)
+from ..fitting.coordinates import DEFAULT_RATIO
+from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
+from ..fitting.uncertainty import parameter_uncertainty
+from ..model_file import ModelSpec
+from .calibration_file import CalibrationFile, parts_of
+from .campaign_file import Campaign
+from .consistency import DropFit
+from .joint import CampaignCandidate, StackedEvaluator, offset_name
+
+MAX_EVALUATIONS = 12        # least-squares evaluations of the joint fit
+
+
+@dataclass
+class CampaignCalibration:
+    model: ModelSpec                  # the shared physical model (no drop's offset)
+    candidate: CampaignCandidate
+    z: np.ndarray
+    covariance: np.ndarray            # of the physical z (95 % half-widths = 1.96 sqrt(diag))
+    values: dict                      # part -> {parameter: value}
+    intervals: dict                   # part -> {parameter: [low, high]} (95 %)
+    drops: list                       # per drop: record, offset, its interval, errors before and after
+    evaluations: int
+    simulations: int
+    whitened: float                   # the stacked error left, in floor units
+    floor_parts: list = field(default_factory=list)   # per drop, Floor.parts()
+    floor: object = None              # the drops' floors at the fit (joint.StackedFloor)
+
+    def calibration_file(self) -> CalibrationFile:
+        n = self.candidate.physical_size
+        return CalibrationFile(parts_of(self.candidate.physical), list(map(float, self.z[:n])),
+                               self.covariance.tolist(), self.values, self.intervals, self.drops,
+                               {d["record"]: parts for d, parts in zip(self.drops, self.floor_parts)})
+
+    def models(self) -> list[ModelSpec]:
+        """Each drop's model: the shared one at that drop's fitted offset."""
+        return [replace(self.model, t_fail_offset=d["t_fail_offset"]) for d in self.drops]
+
+
+def physical_candidate(model: ModelSpec, effects=(), parameters=(), ratio: float = DEFAULT_RATIO) -> Candidate:
+    """The shared part of a campaign fit: ``effects`` (switched on if the model lacks
+    them) and rig ``parameters`` (within x/÷ ``ratio``)."""
+    if not effects and not parameters:
+        raise CalibrationError("nothing to calibrate: name an --effect and/or --parameter keys")
+    parts = []
+    for name in effects:
+        effect = get_effect(name)
+        if effect.kind == "structural" or not effect.parameters:
+            raise CalibrationError(f"effect {name} has no parameters to fit; use 'rotordrop model add-effect'")
+        if effect.kind == "measurement":
+            raise CalibrationError(f"effect {name} is a measurement effect: it belongs to one drop's sensors, "
+                                   "not to the machine a campaign shares")
+        parts.append(effect_candidate(model, name))
+    parts += [parameter_candidate(model, key, ratio) for key in parameters]
+    return parts[0] if len(parts) == 1 else joint_candidate(model, parts)
+
+
+def start_values(candidate: Candidate, model: ModelSpec, start: dict | None = None) -> dict:
+    """Where the fit starts: ``start`` (part -> values), else the model's, else typical."""
+    out = {}
+    for part in candidate.parts or [candidate]:
+        if part.kind == "parameter":
+            out[part.name] = {part.name: part.coordinates[0].nominal}
+        else:
+            values = (start or {}).get(part.name) or model.effects.get(part.name) or {}
+            out[part.name] = get_effect(part.name).complete(values)
+    return out if candidate.parts else out[candidate.name]
+
+
+def evaluators_for(campaign: Campaign, workers=None, progress=None, fmu_paths=None) -> list[Evaluator]:
+    return [Evaluator(r, progress=progress, workers=workers, fmu_paths=fmu_paths, max_step=EVALUATION_MAX_STEP)
+            for r in campaign.records]
+
+
+def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dict | None = None,
+                       ratio: float = DEFAULT_RATIO, max_nfev: int = MAX_EVALUATIONS, workers=None,
+                       progress: bool = False, evaluators: list | None = None,
+                       fmu_paths: dict | None = None) -> CampaignCalibration:
+    """Fit the shared ``effects`` and rig ``parameters`` (default: the campaign's
+    ``[shared]``) of ``campaign.model`` to all its drops at once, each drop with its own
+    failure-instant offset.  ``start``: part -> parameter values to start from (default:
+    the model's, else typical); ``evaluators``: one per record, to share simulations with
+    an earlier or later fit of the same records."""
+    model = campaign.model
+    effects, parameters = list(effects or campaign.effects), list(parameters or campaign.parameters)
+    physical = physical_candidate(model, effects, parameters, ratio)
+    bar = tqdm(total=0, unit="sim", desc="campaign calibration", leave=False) if progress else None
+    evaluators = evaluators or evaluators_for(campaign, workers, bar, fmu_paths)
+    stacked = StackedEvaluator(evaluators)
+    try:
+        before = stacked.submit(tuple(model for _ in evaluators), keep=True)
+        aligned = _aligned(evaluators, model)
+        if stacked.noise is None:
+            stacked.use_floors_of(aligned)
+        candidate = CampaignCandidate(physical, campaign.names)
+        z0 = candidate.to_z(start_values(physical, model, start), [m.t_fail_offset for m in aligned])
+        if candidate.angles:
+            z0 = phase_start(candidate, stacked, z0)
+        fit = fit_candidate(candidate, stacked, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)
+        floor = stacked.floor_of(fit.model)
+        intervals, covariance = parameter_uncertainty(candidate, fit.z, stacked, floor)
+        after = stacked.evaluate(fit.model)
+        start_eval = stacked.evaluate(tuple(aligned))
+        before.result()
+    finally:
+        if bar is not None:
+            bar.close()
+    drops = _drop_rows(campaign, candidate, fit.z, intervals, floor, start_eval, after)
+    values = fit.values if physical.parts else {physical.name: fit.values}
+    n = physical.physical_size
+    name = model.name if model.name.endswith("calibrated") else f"{model.name}-calibrated"
+    shared = [k for k in intervals if not k.startswith("t_fail_offset")]
+    return CampaignCalibration(replace(candidate.shared_model(fit.z), name=name), candidate, np.asarray(fit.z),
+                               covariance[:n, :n], values, {k: intervals[k] for k in shared}, drops,
+                               fit.evaluations, stacked.simulations, floor.whitened(after.residuals),
+                               [f.parts() for f in floor.members], floor)
+
+
+PHASE_STARTS = 8           # angles tried for each drop's phase of a rotating load
+
+
+def phase_start(candidate: CampaignCandidate, stacked: StackedEvaluator, z0) -> np.ndarray:
+    """Each drop's phase of each rotating load, started at the best of PHASE_STARTS angles.
+
+    The misfit is periodic in a phase, with as many minima as maxima: a local fit
+    started on the wrong side converges to a wrong phase.  With every shift at zero, drop
+    k's phase is the shared one, and its residual depends on no other drop's: so one sweep
+    of the shared angle over PHASE_STARTS values gives every drop its own best angle, the
+    first drop's becomes the shared phase and the others' their shifts from it."""
+    values, offsets = candidate.values(z0), candidate.offsets(z0)
+    angles = 2 * np.pi * np.arange(PHASE_STARTS) / PHASE_STARTS - np.pi
+    shifts = np.zeros((len(offsets), len(candidate.angles)))
+    for index, (part, angle) in enumerate(candidate.angles):
+        trials = []
+        for a in angles:
+            tried = _with_value(values, part, angle, float(a), candidate.physical.parts)
+            trials.append((tried, stacked.submit(candidate.model(candidate.to_z(tried, offsets)))))
+        scores = np.array([[float(np.sum(e.objective(p) ** 2)) for e, p in zip(stacked.evaluators, f.result().parts)]
+                           for _, f in trials])          # (angle, drop)
+        best = angles[np.argmin(scores, axis=0)]
+        values = _with_value(values, part, angle, float(best[0]), candidate.physical.parts)
+        shifts[:, index] = np.remainder(best - best[0] + np.pi, 2 * np.pi) - np.pi
+        z0 = candidate.to_z(values, offsets, shifts)
+    return z0
+
+
+def _with_value(values: dict, part: str, name: str, value: float, joint: bool) -> dict:
+    if not joint:
+        return {**values, name: value}
+    return {**values, part: {**values[part], name: value}}
+
+
+def _aligned(evaluators: list, model: ModelSpec) -> list[ModelSpec]:
+    """``model`` at each drop's fall (``Evaluator.aligned``), the drops side by side."""
+    with ThreadPoolExecutor(len(evaluators)) as threads:
+        return list(threads.map(lambda e: e.aligned(model), evaluators))
+
+
+def _drop_rows(campaign, candidate, z, intervals, floor, start_eval, after) -> list[dict]:
+    rows = []
+    for record, offset, member, first, last in zip(campaign.records, candidate.offsets(z), floor.members,
+                                                    start_eval.parts, after.parts):
+        interval = intervals.get(offset_name(record.name), {}).get("t_fail_offset")
+        rows.append({"record": record.name, "path": str(record.path) if record.path else None,
+                     "speed0": float(record.speed0), "t_fail": float(record.t_fail), "t_end": float(record.t_end),
+                     "t_fail_offset": float(offset), "t_fail_offset_interval": interval,
+                     "error_before": first.error, "whitened_before": member.whitened(first.residuals),
+                     "error": last.error, "whitened": member.whitened(last.residuals)})
+    for k, row in enumerate(rows):      # each drop's own phase of every rotating load
+        model = candidate.drop_model(candidate.shared_model(z), z, k)
+        row["phases"] = {f"{part}.{angle}": model.effects[part][angle] for part, angle in candidate.angles}
+    return rows
+
+
+def drop_by_drop(campaign: Campaign, effects=(), parameters=(), evaluators: list | None = None,
+                 start: dict | None = None, ratio: float = DEFAULT_RATIO, max_nfev: int = MAX_EVALUATIONS,
+                 workers=None) -> list[CampaignCalibration]:
+    """Each drop fitted alone (a campaign of one, its evaluator shared with the joint
+    fit's): the consistency check's input (``campaign.consistency``)."""
+    evaluators = evaluators or evaluators_for(campaign, workers)
+    with ThreadPoolExecutor(len(evaluators)) as threads:
+        return list(threads.map(
+            lambda re: calibrate_campaign(replace(campaign, records=[re[0]]), effects, parameters, start, ratio,
+                                          max_nfev, evaluators=[re[1]]),
+            zip(campaign.records, evaluators)))
+
+
+def drop_fit(fit: CampaignCalibration):
+    """A one-drop calibration as the consistency check's ``DropFit``."""
+    n = fit.candidate.physical_size
+    return DropFit(fit.drops[0]["record"], fit.drops[0]["speed0"], np.asarray(fit.z[:n]), fit.covariance,
+                   fit.values, fit.intervals)

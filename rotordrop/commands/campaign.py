@@ -1,0 +1,126 @@
+"""``rotordrop campaign diagnose | calibrate | validate``: many drops of one machine.
+
+    rotordrop campaign diagnose CAMPAIGN.toml | RECORD.toml... [--model MODEL.toml] --json OUT
+    rotordrop campaign calibrate MODEL.toml CAMPAIGN.toml | RECORD.toml... [--effect NAME]...
+                                 [--parameter KEY]... --out FITTED.toml [--json OUT]
+    rotordrop campaign validate FITTED.toml CAMPAIGN.toml | RECORD.toml... --json OUT [--report DIR]
+
+A campaign is a ``rotordrop-campaign/1`` file or the records themselves (docs/campaigns.md).
+``calibrate`` writes the fitted model, its calibration (FITTED.calibration.json: the
+parameters' covariance, what ``rotordrop predict`` propagates) and one history entry
+before and after per drop (FITTED.history.json).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from ..campaign.calibrate import calibrate_campaign, evaluators_for
+from ..campaign.calibration_file import write_calibration
+from ..campaign.campaign_file import campaign_from_paths
+from ..campaign.diagnose import diagnose_campaign
+from ..errors import InputError
+from ..fitting.failure_instant import offset_line, offset_report
+from ..model_file import read_model, write_model
+from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of, write_json
+from .model import record_history
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser("campaign", help="diagnose, calibrate and validate a model on many drops")
+    actions = parser.add_subparsers(dest="action", required=True)
+
+    diag = actions.add_parser("diagnose", help="diagnose every drop, fit what they name jointly, check it holds")
+    diag.add_argument("sources", nargs="+", type=Path, help="a campaign TOML, or the drop records")
+    diag.add_argument("--model", type=Path, default=None, help="model to start from (default: the campaign's)")
+    diag.add_argument("--json", type=Path, required=True, help="where to write the campaign diagnosis JSON")
+    _common(diag, run_diagnose)
+
+    cal = actions.add_parser("calibrate", help="fit a model's shared parameters to all drops at once")
+    cal.add_argument("model", type=Path, help="model TOML to start from")
+    cal.add_argument("sources", nargs="+", type=Path, help="a campaign TOML, or the drop records")
+    cal.add_argument("--effect", action="append", default=[], metavar="NAME",
+                     help="effect to fit (repeatable; default: the campaign's [shared] effects)")
+    cal.add_argument("--parameter", action="append", default=[], metavar="KEY", help="rig parameter to fit")
+    cal.add_argument("--ratio", type=float, default=5.0, help="rig parameters stay within x/÷ this (default 5)")
+    cal.add_argument("--max-evaluations", type=int, default=12, help="least-squares evaluations (default 12)")
+    cal.add_argument("--out", type=Path, required=True, help="where to write the fitted model TOML")
+    cal.add_argument("--json", type=Path, default=None, help="also write the calibration as JSON")
+    _common(cal, run_calibrate)
+
+
+def _common(parser, run) -> None:
+    add_plugin_option(parser)
+    add_workers_option(parser)
+    add_system_option(parser)
+    parser.set_defaults(run=run)
+
+
+def _campaign(args, model_path):
+    load_plugins(args)
+    model = read_model(model_path) if model_path is not None else None
+    return campaign_from_paths(args.sources, model)
+
+
+def run_diagnose(args) -> int:
+    campaign = _campaign(args, args.model)
+    _check_output(args.json, ".json")
+    with system_fmus_of(args) as fmu_paths:
+        result = diagnose_campaign(campaign, workers=args.workers, progress=True, log=print, fmu_paths=fmu_paths)
+    write_json(result.to_json(), args.json)
+    verdict = ", ".join(result.missing_effects + result.recalibrate) or "nothing missing"
+    print(f"{campaign.name}: {verdict}" + ("; unexplained by the shared model" if result.unexplained else ""))
+    for row in result.drops:
+        print(f"  {row['record']}: alone {', '.join(row['missing_effects'] + row['recalibrate']) or '-'}"
+              + (f"; joint model {row['joint_whitened']:.3g} floor units" if "joint_whitened" in row else ""))
+    for name in result.inconsistent:
+        print(f"  inconsistent across drops: {name} (the model's form, not its parameters, is in question)")
+    print(f"  written {args.json}")
+    return 0
+
+
+def run_calibrate(args) -> int:
+    _check_output(args.out, ".toml")
+    if args.json is not None:
+        _check_output(args.json, ".json")
+    if args.ratio <= 1.0:
+        raise InputError(f"--ratio must be > 1, got {args.ratio}")
+    campaign = _campaign(args, args.model)
+    with system_fmus_of(args) as fmu_paths:
+        evaluators = evaluators_for(campaign, args.workers, fmu_paths=fmu_paths)
+        fit = calibrate_campaign(campaign, args.effect, args.parameter, ratio=args.ratio,
+                                 max_nfev=args.max_evaluations, progress=True, evaluators=evaluators)
+        fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
+        write_model(fitted, args.out)
+        write_calibration(fit.calibration_file(), args.out)
+        for record, evaluator, drop in zip(campaign.records, evaluators, fit.drops):
+            offset = drop["t_fail_offset"]
+            record_history(args.model, args.out, record,
+                           [(replace(campaign.model, t_fail_offset=offset), "campaign calibrate: start"),
+                            (replace(fitted, t_fail_offset=offset), "campaign calibrate: fitted")],
+                           evaluator, intervals=fit.intervals)
+    if args.json is not None:
+        write_json({"campaign": campaign.name, "parameters": fit.values, "intervals": fit.intervals,
+                    "drops": fit.drops, "whitened_error": fit.whitened, "simulations": fit.simulations}, args.json)
+    _print_fit(campaign, fit, args.out)
+    return 0
+
+
+def _print_fit(campaign, fit, out: Path) -> None:
+    print(f"{campaign.name}: {len(fit.drops)} drops, {fit.whitened:.3g} floor units ({fit.simulations} simulations)")
+    for name, values in fit.values.items():
+        ranges = fit.intervals.get(name, {})
+        print(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.5g} .. {ranges[k][1]:.5g})"
+                                                            if k in ranges else "") for k, v in values.items()))
+    for drop in fit.drops:
+        report = offset_report(drop["t_fail_offset"], drop["t_fail_offset_interval"], drop["t_fail"])
+        print(f"  {drop['record']}: error {drop['error_before']:.4g} -> {drop['error']:.4g} "
+              f"({drop['whitened_before']:.3g} -> {drop['whitened']:.3g} floor units); {offset_line(report)}")
+    print(f"  written {out} (and {out.stem}.calibration.json, {out.stem}.history.json)")
+
+
+def _check_output(path: Path, suffix: str) -> None:
+    if path.suffix != suffix:
+        raise InputError(f"{path}: must be a {suffix} path")
+    if not path.parent.exists():
+        raise InputError(f"{path}: the output folder {path.parent} does not exist")
