@@ -16,12 +16,15 @@ from dataclasses import replace
 from pathlib import Path
 
 from ..campaign.calibrate import calibrate_campaign, evaluators_for
-from ..campaign.calibration_file import write_calibration
+from ..campaign.calibration_file import calibration_path, read_calibration, write_calibration
 from ..campaign.campaign_file import campaign_from_paths
 from ..campaign.diagnose import diagnose_campaign
+from ..campaign.validate import headline_rows, validate_campaign
 from ..errors import InputError
 from ..fitting.failure_instant import offset_line, offset_report
 from ..model_file import read_model, write_model
+from ..output.report import check_page_folder
+from ..output.validation_page import write_validation_page
 from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of, write_json
 from .model import record_history
 
@@ -47,6 +50,13 @@ def add_parser(subparsers) -> None:
     cal.add_argument("--out", type=Path, required=True, help="where to write the fitted model TOML")
     cal.add_argument("--json", type=Path, default=None, help="also write the calibration as JSON")
     _common(cal, run_calibrate)
+
+    val = actions.add_parser("validate", help="hold each drop out, predict it from the others (V&V 20 table)")
+    val.add_argument("model", type=Path, help="the campaign's fitted model TOML (with its .calibration.json)")
+    val.add_argument("sources", nargs="+", type=Path, help="a campaign TOML, or the drop records")
+    val.add_argument("--json", type=Path, required=True, help="where to write the validation JSON")
+    val.add_argument("--report", type=Path, default=None, help="folder for validation.html")
+    _common(val, run_validate)
 
 
 def _common(parser, run) -> None:
@@ -103,6 +113,33 @@ def run_calibrate(args) -> int:
         write_json({"campaign": campaign.name, "parameters": fit.values, "intervals": fit.intervals,
                     "drops": fit.drops, "whitened_error": fit.whitened, "simulations": fit.simulations}, args.json)
     _print_fit(campaign, fit, args.out)
+    return 0
+
+
+def run_validate(args) -> int:
+    _check_output(args.json, ".json")
+    if args.report is not None:
+        check_page_folder(args.report, "--report")
+    calibration = read_calibration(args.model)
+    if calibration is None:
+        raise InputError(f"{calibration_path(args.model)}: not found; validate a model written by "
+                         "'rotordrop campaign calibrate'")
+    campaign = _campaign(args, args.model)
+    if len(campaign.records) < 2:
+        raise InputError(f"{campaign.source or campaign.name}: a leave-one-out validation needs at least two drops")
+    with system_fmus_of(args) as fmu_paths:
+        result = validate_campaign(campaign, calibration, workers=args.workers, progress=True,
+                                   log=print, fmu_paths=fmu_paths)
+    data = result.to_json()
+    write_json(data, args.json)
+    calibration.model_form = {k: v for k, v in result.model_form.items()}
+    written = write_calibration(calibration, args.model)
+    if args.report is not None:
+        print(f"  written {write_validation_page(data, args.report)}")
+    print(f"{campaign.name}: coverage " + ", ".join(f"{k} {v:.0%}" for k, v in result.coverage.items()))
+    for line in headline_rows(result):
+        print(line)
+    print(f"  written {args.json}; the model-form allowance written into {written}")
     return 0
 
 
