@@ -112,3 +112,28 @@ def read_calibration(model_path: str | Path) -> CalibrationFile | None:
     except (TypeError, ValueError) as err:
         raise CalibrationFileError(f"{path}: {err}") from None
     return calibration
+
+
+def model_form_std(model_form: dict, indicator: str, value: float) -> float | None:
+    """The model-form standard uncertainty of ``indicator`` (e.g. "D_val_a.A",
+    "D_val.A.w03") from a calibration's ``model_form``: its own entry, else its family's
+    (the name before the first dot, "D_val_a").  An entry is a std in the indicator's
+    units, or {"std": s} or {"relative": r} (r |value|).  None when there is none."""
+    entry = model_form.get(indicator, model_form.get(indicator.split(".")[0]))
+    if entry is None:
+        return None
+    if isinstance(entry, dict):
+        return float(entry["std"]) if "std" in entry else float(entry["relative"]) * abs(value)
+    return float(entry)
+
+
+def read_calibration_file(path: str | Path) -> CalibrationFile:
+    """The calibration file at ``path`` (named MODEL.calibration.json), which must exist."""
+    path = Path(path)
+    suffix = ".calibration.json"
+    if not path.name.endswith(suffix):
+        raise CalibrationFileError(f"{path}: a calibration file is named MODEL{suffix}")
+    calibration = read_calibration(path.with_name(path.name[:-len(suffix)] + ".toml"))
+    if calibration is None:
+        raise CalibrationFileError(f"{path}: no such calibration file")
+    return calibration

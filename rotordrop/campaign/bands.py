@@ -1,0 +1,152 @@
+"""The arithmetic of a prediction's band (docs/predictions.md): where to evaluate a model
+to propagate a parameter covariance, and how the parts of the band combine.
+
+Two propagations of z ~ N(z0, C) (the calibration's coordinates and covariance) through
+an indicator f(z):
+
+- ``central``: C = V diag(lambda) V^T; along each principal axis v_i, f at
+  z0 +- sqrt(lambda_i) v_i (2P evaluations).  In the whitened coordinates u (z = z0 +
+  V sqrt(lambda) u, u ~ N(0, I)), g_i = (f+ - f-)/2 is the slope and h_i = f+ + f- - 2 f0
+  the curvature along axis i, and
+
+      var f = sum_i (g_i^2 + h_i^2 / 2),    E f - f0 = sum_i h_i / 2,
+
+  exact for any f that is quadratic in u without mixed terms u_i u_j (then the axes are
+  independent: var(g u + h u^2 / 2) = g^2 + h^2 / 2 for a standard normal u), first-order
+  (the delta method) otherwise;
+- ``monte_carlo``: N draws of z, the sample standard deviation of f (its own standard
+  error is about std / sqrt(2 (N - 1))).
+
+The band (V&V 20, ASME 2009): each part is a standard uncertainty u in the indicator's
+units; u_val = sqrt(u_num^2 + u_input^2 + u_D^2) is the validation uncertainty; the
+prediction's 95 % band is value +- 1.96 sqrt(sum of every part^2).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+Z95 = 1.959963984540054      # the standard normal's 97.5 % quantile: a 95 % two-sided band
+RELATIVE_RANK = 1e-12        # principal axes with a variance below this share of the largest carry nothing
+PARTS = ("input", "numerical", "predictability", "model_form", "data")
+
+
+# ----- propagation points ------------------------------------------------------------------
+def principal_axes(covariance) -> tuple[np.ndarray, np.ndarray]:
+    """(standard deviations sqrt(lambda_i), axes v_i as columns) of a covariance, the
+    axes without variance left out."""
+    covariance = np.atleast_2d(np.asarray(covariance, float))
+    if covariance.size == 0:
+        return np.zeros(0), np.zeros((0, 0))
+    symmetric = 0.5 * (covariance + covariance.T)
+    eigenvalues, axes = np.linalg.eigh(symmetric)
+    keep = eigenvalues > RELATIVE_RANK * max(float(eigenvalues.max()), 0.0)
+    return np.sqrt(eigenvalues[keep]), axes[:, keep]
+
+
+def central_points(z0, covariance) -> np.ndarray:
+    """The 2P points z0 + sqrt(lambda_i) v_i, z0 - sqrt(lambda_i) v_i, axis by axis
+    (rows: +axis 0, -axis 0, +axis 1, ...)."""
+    z0 = np.asarray(z0, float)
+    stds, axes = principal_axes(covariance)
+    points = []
+    for std, axis in zip(stds, axes.T):
+        points += [z0 + std * axis, z0 - std * axis]
+    return np.array(points, float).reshape(-1, z0.size)
+
+
+def central_spread(f0, f_points) -> tuple[np.ndarray, np.ndarray]:
+    """(std, mean shift) of f from its value ``f0`` (K indicators) and its values at
+    ``central_points`` (2P x K, in their order); see the module doc."""
+    f0 = np.asarray(f0, float)
+    f_points = np.asarray(f_points, float).reshape(-1, 2, f0.size)
+    if f_points.shape[0] == 0:
+        return np.zeros_like(f0), np.zeros_like(f0)
+    plus, minus = f_points[:, 0, :], f_points[:, 1, :]
+    slope = 0.5 * (plus - minus)
+    curvature = plus + minus - 2.0 * f0
+    variance = np.sum(slope ** 2 + 0.5 * curvature ** 2, axis=0)
+    return np.sqrt(variance), 0.5 * np.sum(curvature, axis=0)
+
+
+def monte_carlo_points(z0, covariance, samples: int, seed: int = 0) -> np.ndarray:
+    """``samples`` draws of N(z0, covariance) (rows), through the principal axes (a
+    singular covariance is fine)."""
+    z0 = np.asarray(z0, float)
+    stds, axes = principal_axes(covariance)
+    normal = np.random.default_rng(seed).standard_normal((int(samples), stds.size))
+    return z0 + (normal * stds) @ axes.T
+
+
+def sample_spread(values) -> tuple[np.ndarray, np.ndarray]:
+    """(sample std, mean) over the rows of ``values`` (0 with fewer than two rows)."""
+    values = np.asarray(values, float)
+    if values.shape[0] < 2:
+        return np.zeros(values.shape[1:]), values.mean(axis=0) if values.shape[0] else np.zeros(values.shape[1:])
+    return values.std(axis=0, ddof=1), values.mean(axis=0)
+
+
+def std_standard_error(std, samples: int):
+    """The standard error of a sample std of ``samples`` normal draws: std / sqrt(2 (N-1))."""
+    return np.asarray(std, float) / math.sqrt(2.0 * max(samples - 1, 1))
+
+
+def without_coordinates(z0, covariance, fixed: list[int]) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """(z0, covariance, kept indices) with the ``fixed`` coordinates removed: what the
+    other coordinates' marginal distribution is while those are held."""
+    kept = [i for i in range(len(z0)) if i not in set(fixed)]
+    covariance = np.asarray(covariance, float)
+    return np.asarray(z0, float)[kept], covariance[np.ix_(kept, kept)], kept
+
+
+# ----- the band ------------------------------------------------------------------------
+@dataclass
+class Band:
+    """One indicator's prediction: ``value`` and its parts as standard uncertainties (the
+    indicator's units).  ``data`` is None without a record; ``comparable`` (S) and
+    ``measured`` (D) come with it."""
+    value: float
+    input: float = 0.0
+    numerical: float = 0.0
+    predictability: float = 0.0
+    model_form: float = 0.0
+    data: float | None = None
+    comparable: float | None = None
+    measured: float | None = None
+    input_mean: float | None = None     # the input propagation's mean of f (its shift from value)
+
+    def parts(self) -> dict:
+        return {name: getattr(self, name) for name in PARTS}
+
+    @property
+    def standard_uncertainty(self) -> float:
+        return math.sqrt(sum((u or 0.0) ** 2 for u in self.parts().values()))
+
+    @property
+    def half_width(self) -> float:
+        return Z95 * self.standard_uncertainty
+
+    @property
+    def u_val(self) -> float:
+        """V&V 20's validation uncertainty sqrt(u_num^2 + u_input^2 + u_D^2)."""
+        return math.sqrt(self.numerical ** 2 + self.input ** 2 + (self.data or 0.0) ** 2)
+
+    @property
+    def error(self) -> float | None:
+        """V&V 20's comparison error E = S - D (None without a record)."""
+        if self.comparable is None or self.measured is None:
+            return None
+        return self.comparable - self.measured
+
+    def to_json(self, unit: str) -> dict:
+        out = {"value": self.value, "unit": unit, "low": self.value - self.half_width,
+               "high": self.value + self.half_width, "half_width": self.half_width,
+               "standard_uncertainty": self.standard_uncertainty, "parts": self.parts(), "u_val": self.u_val}
+        if self.input_mean is not None:
+            out["input_mean"] = self.input_mean
+        if self.data is not None:
+            out.update({"S": self.comparable, "D": self.measured, "E": self.error,
+                        "D_in_band": bool(abs(self.measured - self.value) <= self.half_width)})
+        return out

@@ -1,0 +1,382 @@
+"""Predict a drop's severity indicators with 95 % bands (docs/predictions.md; the API
+behind ``rotordrop predict``)::
+
+    from rotordrop.campaign.predict import predict
+    prediction = predict(model, read_calibration("fitted.toml"), Scenario(1047.2, 0.05, 0.45))
+    prediction.bands["D_val_a.A"].half_width, prediction.to_json()
+
+One prediction is a set of co-simulations submitted together to a worker pool
+(``rotordrop.workers.pool``): the model itself (the value), the input propagation (2P
+points along the calibration covariance's principal axes, or N Monte Carlo draws:
+``bands``), a rerun at a tighter master tolerance (the numerical part,
+``fitting.floor.VARIANTS["tight"]``) and an ensemble of twins nudged by what the
+prediction cannot know (the predictability part: the speed at t_fail within one reading
+of the rig's speed sensor, the failure instant within one sample, the unbalance's phase
+at failure when the model has one).  With a record, the model's own simulation is also
+measured as that record was (its chain, the rig's noise, several seeds) and denoised as
+``severity`` does: the spread of those is the data part u_D, their mean the comparable S.
+"""
+from __future__ import annotations
+
+import math
+import time
+from concurrent.futures import as_completed
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from tqdm import tqdm
+
+from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
+
+from ..analysis.noise_spectrum import effective_chain
+from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
+from ..effects import get_effect
+from ..errors import InputError
+from ..model_file import ModelSpec
+from ..records import DropRecord
+from ..rig import Scenario
+from ..simulation import result_to_record, simulate
+from ..workers.plugins import foreign_effects, register_shipped
+from ..workers.pool import simulation_pool
+from ..fitting.floor import VARIANTS
+from . import bands
+from .calibration_file import CalibrationFile, model_form_std
+
+FORMAT = "rotordrop-prediction/1"
+MEMBERS = 6            # nudged twins of the predictability ensemble
+DATA_SEEDS = 5         # noise realisations of the data part
+METHODS = ("central", "monte_carlo")
+UNITS = {"D_val_a": "1", "V_val_a": "1/s", "D_val": "1", "V_val": "1/s", "impact_velocity_max": "m/s",
+         "impulse_max": "N s", "kinetic_energy_max": "J", "F_peak_max": "N"}
+
+
+class PredictionError(InputError):
+    """A prediction request that cannot be honoured (bad --set, bad method)."""
+
+
+# ----- the indicators ----------------------------------------------------------------------
+def indicator_values(severity: dict) -> dict[str, float]:
+    """The predicted indicators of a severity JSON (``analysis.severity``), flat: per
+    plane P ``D_val_a.P``, ``V_val_a.P`` and per window k ``D_val.P.wKK``, ``V_val.P.wKK``;
+    ``impact_velocity_max`` (m/s), ``impulse_max`` (N s), ``kinetic_energy_max`` (J) and,
+    where the record has mount forces, ``F_peak_max`` (N, the impacts' peak force)."""
+    out = {}
+    for plane, values in severity["planes"].items():
+        out[f"D_val_a.{plane}"] = float(values["D_val_a"])
+        out[f"V_val_a.{plane}"] = float(values["V_val_a"])
+    for plane, values in severity["planes"].items():
+        for k, window in enumerate(values["windows"]):
+            out[f"D_val.{plane}.w{k:02d}"] = float(window["D_val"])
+            out[f"V_val.{plane}.w{k:02d}"] = float(window["V_val"])
+    impacts = severity.get("impacts") or []
+    out["impact_velocity_max"] = max((float(i["v_in"]) for i in impacts), default=0.0)
+    out["impulse_max"] = max((float(i["impulse"]) for i in impacts), default=0.0)
+    out["kinetic_energy_max"] = float(severity["kinetic_energy"]["max"])
+    forces = [float(i["F_peak"]) for i in impacts if "F_peak" in i]
+    if forces:
+        out["F_peak_max"] = max(forces)
+    return out
+
+
+def unit_of(indicator: str) -> str:
+    return UNITS[indicator.split(".")[0]]
+
+
+def vector(values: dict, names: list[str]) -> np.ndarray:
+    return np.array([values.get(name, 0.0) for name in names], float)
+
+
+# ----- --set effect.param=value ---------------------------------------------------------
+def parse_setting(text: str) -> tuple[str, str, float]:
+    """``effect.param=value`` or ``rig.KEY=value`` -> (effect or "rig", parameter, value)."""
+    target, sep, value = text.partition("=")
+    name, dot, parameter = target.strip().partition(".")
+    if not sep or not dot or not name or not parameter:
+        raise PredictionError(f"--set {text!r}: expected effect.param=value (or rig.KEY=value)")
+    try:
+        number = float(value)
+    except ValueError:
+        raise PredictionError(f"--set {text!r}: {value.strip()!r} is not a number") from None
+    if not math.isfinite(number):
+        raise PredictionError(f"--set {text!r}: the value must be finite")
+    return name, parameter, number
+
+
+def check_setting(model: ModelSpec, name: str, parameter: str) -> None:
+    if name == "rig":
+        model.load_rig().parameter(parameter)          # an InputError naming the rig if unknown
+        return
+    known = [p.name for p in get_effect(name).parameters]
+    if parameter not in known:
+        raise PredictionError(f"--set {name}.{parameter}: effect {name!r} has no parameter {parameter!r}; "
+                              f"known: {', '.join(known) or 'none'}")
+
+
+def apply_settings(model: ModelSpec, settings: dict) -> ModelSpec:
+    """``model`` with the fixed values of ``settings`` ({(effect or "rig", parameter): value})."""
+    for (name, parameter), value in settings.items():
+        if name == "rig":
+            model = model.with_parameters({parameter: value})
+        else:
+            model = model.with_effect(name, {**model.effects.get(name, {}), parameter: value})
+    return model
+
+
+def fixed_coordinates(candidate, settings: dict) -> list[int]:
+    """Indices in z of the coordinates that hold a fixed parameter (a magnitude-angle pair
+    is held whole)."""
+    fixed, start = [], 0
+    kinds = {p.name: p.kind for p in (candidate.parts or [candidate])}
+    for group, coordinates in candidate.groups():
+        for c in coordinates:
+            for name, parameter in settings:
+                held = (name == "rig" and kinds.get(group) == "parameter" and group == parameter) or \
+                       (name == group and parameter in c.names)
+                if held:
+                    fixed += range(start, start + c.size)
+            start += c.size
+    return sorted(set(fixed))
+
+
+# ----- the job a worker runs ---------------------------------------------------------------
+def indicator_job(model: ModelSpec, scenario: Scenario, options: dict, rate: float | None, window: float,
+                  keep_result: bool = False, shipped_effects=()):
+    """Simulate ``model`` in ``scenario`` (noise-free) and return (its severity JSON over
+    [t_fail, t_end], the trimmed SimulationResult or None).  Module-level: it runs in a
+    worker process."""
+    register_shipped(shipped_effects)
+    result = simulate(model, scenario, rate=rate, **options)
+    result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
+    record = result_to_record(result, noise=False, name="predicted")
+    t_d = scenario.t_end - record.t_fail
+    severity = severity_indicators(record, model.load_rig(), window=window, t_d=t_d, denoise=False)
+    return severity, (result if keep_result else None)
+
+
+# ----- the plan of one prediction -----------------------------------------------------------
+@dataclass
+class Run:
+    role: str               # "value", "input", "numerical", "predictability"
+    model: ModelSpec
+    scenario: Scenario
+    options: dict = field(default_factory=dict)
+    keep: bool = False
+
+
+def numerical_options() -> dict:
+    tight = VARIANTS["tight"]
+    return {"tolerance": DEFAULT_TOLERANCE * tight["tolerance_factor"], "max_step": tight["max_step"]}
+
+
+def nudged_twins(model: ModelSpec, scenario: Scenario, members: int, seed: int) -> list[tuple[ModelSpec, Scenario]]:
+    """The predictability ensemble (docs/predictions.md): speed0 + N(0, speed sensor std),
+    the physical failure U(-1/2, 1/2) sample after the logged one, and, when the model
+    has an unbalance, its phase at failure U(-pi, pi)."""
+    rig = model.load_rig()
+    rng = np.random.default_rng(seed)
+    dt = 1.0 / rig.measurement.rate
+    twins = []
+    for _ in range(members):
+        offset = float(rng.uniform(-0.5, 0.5) * dt)
+        twin = replace(model, t_fail_offset=model.t_fail_offset + offset)
+        if model.has_effect("unbalance"):
+            twin = twin.with_effect("unbalance", {**model.effects.get("unbalance", {}),
+                                                  "phase": float(rng.uniform(-math.pi, math.pi))})
+        speed0 = scenario.speed0 + float(rng.normal(0.0, rig.measurement.speed_noise))
+        twins.append((twin, Scenario(speed0, scenario.t_fail + offset, scenario.t_end)))
+    return twins
+
+
+@dataclass
+class InputPlan:
+    """How the parameter covariance is sampled: the candidate, its z0 and covariance with
+    the fixed coordinates removed, and the points."""
+    candidate: object = None
+    z0: np.ndarray | None = None
+    covariance: np.ndarray | None = None
+    kept: list = field(default_factory=list)
+    fixed: list = field(default_factory=list)
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    notes: list = field(default_factory=list)
+    full_z0: np.ndarray | None = None      # z0 with the fixed coordinates still in
+
+    def model_at(self, point, settings: dict) -> ModelSpec:
+        z = np.array(self.full_z0, float)
+        z[self.kept] = point
+        return apply_settings(self.candidate.model(z), settings)
+
+
+def input_plan(model: ModelSpec, calibration: CalibrationFile | None, settings: dict, method: str,
+               samples: int, seed: int) -> InputPlan:
+    if calibration is None:
+        return InputPlan(notes=["no calibration file: the input part is 0 (no parameter covariance to propagate)"])
+    candidate = calibration.candidate(model)
+    size = candidate.physical_size
+    if len(calibration.z) < size:
+        raise PredictionError(f"the calibration has {len(calibration.z)} coordinates, its parts need {size}")
+    notes = []
+    if len(calibration.z) > size:
+        notes.append(f"the calibration's last {len(calibration.z) - size} coordinates are nuisances "
+                     "(failure-instant offsets): marginalised out")
+    full_z0 = np.asarray(calibration.z, float)[:size]
+    covariance = calibration.covariance[:size, :size]
+    fixed = fixed_coordinates(candidate, settings)
+    z0, covariance, kept = bands.without_coordinates(full_z0, covariance, fixed)
+    if fixed:
+        notes.append(f"fixed by --set: coordinates {fixed} of z dropped from the covariance")
+    points = bands.central_points(z0, covariance) if method == "central" else \
+        bands.monte_carlo_points(z0, covariance, samples, seed)
+    return InputPlan(candidate, z0, covariance, kept, fixed, points, notes, full_z0)
+
+
+# ----- the prediction ------------------------------------------------------------------------
+@dataclass
+class Prediction:
+    scenario: Scenario
+    model: ModelSpec
+    bands: dict                       # indicator -> bands.Band
+    method: dict
+    notes: list
+    severity: dict                    # the value run's severity JSON
+    calibration: dict | None = None
+    simulations: int = 0
+    wall_time: float = 0.0
+
+    def to_json(self) -> dict:
+        return {"format": FORMAT, "model": self.model.describe(),
+                "scenario": {"speed0": self.scenario.speed0, "t_fail": self.scenario.t_fail,
+                             "t_end": self.scenario.t_end},
+                "calibration": self.calibration, "method": self.method, "notes": self.notes,
+                "indicators": {name: band.to_json(unit_of(name)) for name, band in self.bands.items()},
+                "simulations": self.simulations, "wall_time": self.wall_time}
+
+
+def predict(model: ModelSpec, calibration: CalibrationFile | None, scenario: Scenario,
+            record: DropRecord | None = None, workers=None, progress=False, **options) -> Prediction:
+    """The indicators of ``model`` in ``scenario`` with their 95 % bands, part by part
+    (module doc; ``options`` as ``predict_many``'s)."""
+    return predict_many(model, calibration, [scenario], [record], workers, progress, **options)[0]
+
+
+def predict_many(model: ModelSpec, calibration: CalibrationFile | None, scenarios: list[Scenario],
+                 records: list | None = None, workers=None, progress=False, method: str = "central",
+                 samples: int = 64, settings: dict | None = None, members: int = MEMBERS,
+                 data_seeds: int = DATA_SEEDS, window: float = DEFAULT_WINDOW, seed: int = 0) -> list[Prediction]:
+    """One prediction per scenario, every simulation submitted to one pool at once.
+    ``records[i]`` (or None): the record scenario i is compared with (the data part).
+    ``method``: "central" (2P points) or "monte_carlo" (``samples`` draws); ``settings``:
+    {(effect or "rig", parameter): value} fixed values (``parse_setting``)."""
+    if method not in METHODS:
+        raise PredictionError(f"method must be one of {', '.join(METHODS)}, got {method!r}")
+    if method == "monte_carlo" and samples < 2:
+        raise PredictionError(f"--samples must be at least 2, got {samples}")
+    settings = dict(settings or {})
+    for name, parameter in settings:
+        check_setting(model, name, parameter)
+    records = list(records or [None] * len(scenarios))
+    started = time.perf_counter()
+    plan = input_plan(model, calibration, settings, method, samples, seed)
+    base = apply_settings(model, settings)
+    runs = [scenario_runs(base, plan, settings, s, members, seed) for s in scenarios]
+    done = run_all(base, [r for group in runs for r in group], records, scenarios, runs, window, workers, progress)
+    wall = time.perf_counter() - started
+    predictions = []
+    for i, (scenario, record) in enumerate(zip(scenarios, records)):
+        outcomes = done[i]
+        predictions.append(assemble(base, calibration, plan, method, scenario, record, outcomes, settings,
+                                    data_seeds, window, members, wall, seed))
+    return predictions
+
+
+def scenario_runs(base: ModelSpec, plan: InputPlan, settings: dict, scenario: Scenario, members: int,
+                  seed: int) -> list[Run]:
+    runs = [Run("value", base, scenario, keep=True)]
+    runs += [Run("input", plan.model_at(point, settings), scenario) for point in plan.points]
+    runs.append(Run("numerical", base, scenario, numerical_options()))
+    runs += [Run("predictability", twin, twin_scenario)
+             for twin, twin_scenario in nudged_twins(base, scenario, members, seed + 1)]
+    return runs
+
+
+def run_all(base, flat: list[Run], records, scenarios, grouped, window, workers, progress) -> list[list]:
+    """Submit every run; per scenario the (run, severity, result) triples in plan order."""
+    pool = simulation_pool(workers)
+    rates = [record.rate if record is not None else None for record in records]
+    futures, owners = [], []
+    for i, group in enumerate(grouped):
+        for run in group:
+            futures.append(pool.submit(indicator_job, run.model, run.scenario, run.options, rates[i], window,
+                                       run.keep, foreign_effects(run.model.effects)))
+            owners.append((i, run))
+    bar = tqdm(total=len(futures), unit="sim", desc="predict", disable=not progress, leave=False)
+    try:
+        for future in as_completed(futures):
+            future.result()
+            bar.update(1)
+    finally:
+        bar.close()
+    out = [[] for _ in scenarios]
+    for future, (i, run) in zip(futures, owners):
+        severity, result = future.result()
+        out[i].append((run, severity, result))
+    return out
+
+
+def assemble(base, calibration, plan, method, scenario, record, outcomes, settings, data_seeds, window,
+             members, wall, seed) -> Prediction:
+    value_severity, value_result = next((s, r) for run, s, r in outcomes if run.role == "value")
+    values = indicator_values(value_severity)
+    names = list(values)
+    f0 = vector(values, names)
+    of = {role: np.array([vector(indicator_values(s), names) for run, s, _ in outcomes if run.role == role])
+          .reshape(-1, len(names)) for role in ("input", "numerical", "predictability")}
+    notes = list(plan.notes)
+    if method == "central":
+        u_input, shift = bands.central_spread(f0, of["input"])
+        input_mean = f0 + shift
+    else:
+        u_input, input_mean = bands.sample_spread(of["input"])
+    u_num = np.abs(of["numerical"][0] - f0)
+    u_pred, _ = bands.sample_spread(of["predictability"])
+    model_form = (calibration.model_form if calibration is not None else {}) or {}
+    if not model_form:
+        notes.append("no model-form allowance in the calibration (no campaign validation has run): that part is 0")
+    data = data_part(value_result, record, base, window, data_seeds, scenario, names, seed) if record is not None else None
+    result = {}
+    for k, name in enumerate(names):
+        band = bands.Band(float(f0[k]), float(u_input[k]), float(u_num[k]), float(u_pred[k]),
+                          float(model_form_std(model_form, name, float(f0[k])) or 0.0),
+                          input_mean=float(input_mean[k]) if plan.points.size else None)
+        if data is not None:
+            band.data, band.comparable, band.measured = (float(v[k]) for v in data)
+        result[name] = band
+    method_json = {"input": method if plan.points.size else "none", "input_points": int(len(plan.points)),
+                   "numerical": {"tolerance": numerical_options()["tolerance"], "max_step": numerical_options()["max_step"]},
+                   "predictability": {"members": members, "speed0_std": base.load_rig().measurement.speed_noise,
+                                      "t_fail_within": 1.0 / base.load_rig().measurement.rate,
+                                      "unbalance_phase": base.has_effect("unbalance")},
+                   "data_seeds": data_seeds if record is not None else 0, "window": window, "seed": seed,
+                   "confidence": 0.95, "coverage_factor": bands.Z95}
+    calibration_json = None if calibration is None else {
+        "parts": calibration.parts, "z": [float(v) for v in plan.full_z0],
+        "fixed": [f"{n}.{p}={v:g}" for (n, p), v in settings.items()], "fixed_coordinates": plan.fixed,
+        "drops": [d.get("record") for d in calibration.drops]}
+    return Prediction(scenario, base, result, method_json, notes, value_severity, calibration_json,
+                      len(outcomes), wall)
+
+
+def data_part(result, record: DropRecord, model: ModelSpec, window: float, seeds: int, scenario: Scenario,
+              names: list[str], seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(u_D, S, D): the model's simulation measured as ``record`` was (its chain, the rig's
+    noise) with ``seeds`` noise draws, denoised as severity does; D from the record."""
+    rig = model.load_rig()
+    chain = effective_chain(record, rig)[0]
+    t_d = min(scenario.t_end, float(record.t[-1])) - float(record.t_fail)
+    measured = vector(indicator_values(severity_indicators(record, rig, window=window, t_d=t_d)), names)
+    draws = []
+    for k in range(seeds):
+        noisy = result_to_record(replace(result, model=model), noise=True, seed=seed + 1000 + k,
+                                 name=f"{record.name}-model", chain=chain)
+        draws.append(vector(indicator_values(severity_indicators(noisy, rig, window=window, t_d=t_d)), names))
+    u_data, comparable = bands.sample_spread(np.array(draws))
+    return u_data, comparable, measured
