@@ -30,6 +30,7 @@ COMMAND_MODULES = (
     "sweep",
     "rig",
     "import_record",
+    "predict",
 )
 
 # module -> (sub-command, one-line help) for the listing; a module not here is imported to list it
@@ -45,6 +46,7 @@ SUMMARIES = {
     "sweep": ("sweep", "run many drops (grid / Monte Carlo) on dask into a resumable store"),
     "rig": ("rig", "check a rig file and show its rotor"),
     "import_record": ("import", "write a drop record from a DAQ file (CSV, HDF5, TDMS, .mat)"),   # rotordrop import (its own branch)
+    "predict": ("predict", "severity indicators a model predicts, with 95 % bands"),
 }
 
 

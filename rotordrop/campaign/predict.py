@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from pathlib import Path
 from concurrent.futures import as_completed
 from dataclasses import dataclass, field, replace
 
@@ -33,8 +34,8 @@ from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
 from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec
-from ..records import DropRecord
-from ..rig import Scenario
+from ..records import DropRecord, read_record
+from ..rig import Scenario, load_rig
 from ..simulation import result_to_record, simulate
 from ..workers.plugins import foreign_effects, register_shipped
 from ..workers.pool import simulation_pool
@@ -380,3 +381,30 @@ def data_part(result, record: DropRecord, model: ModelSpec, window: float, seeds
         draws.append(vector(indicator_values(severity_indicators(noisy, rig, window=window, t_d=t_d)), names))
     u_data, comparable = bands.sample_spread(np.array(draws))
     return u_data, comparable, measured
+
+
+# ----- the measured drops of a calibration ---------------------------------------------------
+def measured_drops(calibration: CalibrationFile | None, folder, t_d: float | None = None,
+                   window: float = DEFAULT_WINDOW) -> tuple[list[dict], list[str]]:
+    """The indicators the calibration's drops measure (their records denoised as severity
+    does; a path is read as given, else beside the calibration file in ``folder``):
+    ([{"record", "speed0", "indicators", "severity"}], notes on the drops left out)."""
+    out, notes = [], []
+    for drop in (calibration.drops if calibration is not None else []):
+        path = drop.get("path")
+        candidates = [Path(path), Path(folder) / path] if path else []
+        found = next((c for c in candidates if c.is_file()), None)
+        if found is None:
+            notes.append(f"drop {drop.get('record')}: its record {path!r} is not readable here; not plotted")
+            continue
+        record = read_record(found)
+        rig = model_rig(record, found)
+        span = float(record.t[-1]) - float(record.t_fail)
+        severity = severity_indicators(record, rig, window=window, t_d=min(span, t_d) if t_d else None)
+        out.append({"record": record.name, "speed0": float(record.speed0), "path": str(found),
+                    "indicators": indicator_values(severity), "severity": severity})
+    return out, notes
+
+
+def model_rig(record: DropRecord, path):
+    return load_rig(record.rig, relative_to=Path(path).parent)
