@@ -15,7 +15,7 @@ an indicator f(z):
   independent: var(g u + h u^2 / 2) = g^2 + h^2 / 2 for a standard normal u), first-order
   (the delta method) otherwise;
 - ``monte_carlo``: N draws of z, the sample standard deviation of f (its own standard
-  error is about std / sqrt(2 (N - 1))).
+  error is about std / sqrt(2 (N - 1)), ``std_standard_error``).
 
 The band (V&V 20, ASME 2009): each part is a standard uncertainty u in the indicator's
 units; u_val = sqrt(u_num^2 + u_input^2 + u_D^2) is the validation uncertainty; the
@@ -88,9 +88,16 @@ def sample_spread(values) -> tuple[np.ndarray, np.ndarray]:
     return values.std(axis=0, ddof=1), values.mean(axis=0)
 
 
-def std_standard_error(std, samples: int):
-    """The standard error of a sample std of ``samples`` normal draws: std / sqrt(2 (N-1))."""
-    return np.asarray(std, float) / math.sqrt(2.0 * max(samples - 1, 1))
+def std_standard_error(values) -> np.ndarray:
+    """The standard error of the sample std over the rows of ``values``, from their own
+    fourth moment (for normal draws it is std / sqrt(2 (N - 1)); a skewed or heavy-tailed
+    output has a larger one): var(s^2) = (m4 - s^4 (N - 3) / (N - 1)) / N, se(s) = se(s^2) / 2s."""
+    values = np.asarray(values, float)
+    n = values.shape[0]
+    s2 = values.var(axis=0, ddof=1)
+    m4 = np.mean((values - values.mean(axis=0)) ** 4, axis=0)
+    var_s2 = np.maximum(m4 - s2 ** 2 * (n - 3) / (n - 1), 0.0) / n
+    return np.sqrt(var_s2) / (2.0 * np.sqrt(s2))
 
 
 def without_coordinates(z0, covariance, fixed: list[int]) -> tuple[np.ndarray, np.ndarray, list[int]]:
@@ -116,6 +123,7 @@ class Band:
     comparable: float | None = None
     measured: float | None = None
     input_mean: float | None = None     # the input propagation's mean of f (its shift from value)
+    as_measured: tuple | None = None    # without a record: (S, u_D) through the rig's own chain, not in the band
 
     def parts(self) -> dict:
         return {name: getattr(self, name) for name in PARTS}
@@ -146,6 +154,8 @@ class Band:
                "standard_uncertainty": self.standard_uncertainty, "parts": self.parts(), "u_val": self.u_val}
         if self.input_mean is not None:
             out["input_mean"] = self.input_mean
+        if self.as_measured is not None:
+            out["as_measured"] = {"S": self.as_measured[0], "u_D": self.as_measured[1]}
         if self.data is not None:
             out.update({"S": self.comparable, "D": self.measured, "E": self.error,
                         "D_in_band": bool(abs(self.measured - self.value) <= self.half_width)})

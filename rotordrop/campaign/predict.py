@@ -35,8 +35,10 @@ from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec
 from ..records import DropRecord, read_record
+from ..records.chain import rig_chain
 from ..rig import Scenario, load_rig
 from ..simulation import result_to_record, simulate
+from ..simulation.measurement import logged_t_fail
 from ..workers.plugins import foreign_effects, register_shipped
 from ..workers.pool import simulation_pool
 from ..fitting.floor import VARIANTS
@@ -342,21 +344,23 @@ def assemble(base, calibration, plan, method, scenario, record, outcomes, settin
     model_form = (calibration.model_form if calibration is not None else {}) or {}
     if not model_form:
         notes.append("no model-form allowance in the calibration (no campaign validation has run): that part is 0")
-    data = data_part(value_result, record, base, window, data_seeds, scenario, names, seed) if record is not None else None
+    data = data_part(value_result, record, base, window, data_seeds, scenario, names, seed)
     result = {}
     for k, name in enumerate(names):
         band = bands.Band(float(f0[k]), float(u_input[k]), float(u_num[k]), float(u_pred[k]),
                           float(model_form_std(model_form, name, float(f0[k])) or 0.0),
                           input_mean=float(input_mean[k]) if plan.points.size else None)
-        if data is not None:
+        if record is not None:
             band.data, band.comparable, band.measured = (float(v[k]) for v in data)
+        else:
+            band.as_measured = (float(data[1][k]), float(data[0][k]))
         result[name] = band
     method_json = {"input": method if plan.points.size else "none", "input_points": int(len(plan.points)),
                    "numerical": {"tolerance": numerical_options()["tolerance"], "max_step": numerical_options()["max_step"]},
                    "predictability": {"members": members, "speed0_std": base.load_rig().measurement.speed_noise,
                                       "t_fail_within": 1.0 / base.load_rig().measurement.rate,
                                       "unbalance_phase": base.has_effect("unbalance")},
-                   "data_seeds": data_seeds if record is not None else 0, "window": window, "seed": seed,
+                   "data_seeds": data_seeds, "data_chain": "the record's" if record is not None else "the rig's (as_measured)", "window": window, "seed": seed,
                    "confidence": 0.95, "coverage_factor": bands.Z95}
     calibration_json = None if calibration is None else {
         "parts": calibration.parts, "z": [float(v) for v in plan.full_z0],
@@ -366,18 +370,22 @@ def assemble(base, calibration, plan, method, scenario, record, outcomes, settin
                       len(outcomes), wall)
 
 
-def data_part(result, record: DropRecord, model: ModelSpec, window: float, seeds: int, scenario: Scenario,
-              names: list[str], seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def data_part(result, record: DropRecord | None, model: ModelSpec, window: float, seeds: int, scenario: Scenario,
+              names: list[str], seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """(u_D, S, D): the model's simulation measured as ``record`` was (its chain, the rig's
-    noise) with ``seeds`` noise draws, denoised as severity does; D from the record."""
+    noise; without a record, the rig's own chain) with ``seeds`` noise draws, denoised as
+    severity does; D from the record (None without one)."""
     rig = model.load_rig()
-    chain = effective_chain(record, rig)[0]
-    t_d = min(scenario.t_end, float(record.t[-1])) - float(record.t_fail)
-    measured = vector(indicator_values(severity_indicators(record, rig, window=window, t_d=t_d)), names)
+    chain = effective_chain(record, rig)[0] if record is not None else rig_chain(rig)
+    t_d = scenario.t_end - logged_t_fail(result)
+    measured = None
+    if record is not None:
+        t_d = min(scenario.t_end, float(record.t[-1])) - float(record.t_fail)
+        measured = vector(indicator_values(severity_indicators(record, rig, window=window, t_d=t_d)), names)
     draws = []
     for k in range(seeds):
         noisy = result_to_record(replace(result, model=model), noise=True, seed=seed + 1000 + k,
-                                 name=f"{record.name}-model", chain=chain)
+                                 name="predicted-measured", chain=chain)
         draws.append(vector(indicator_values(severity_indicators(noisy, rig, window=window, t_d=t_d)), names))
     u_data, comparable = bands.sample_spread(np.array(draws))
     return u_data, comparable, measured
