@@ -26,6 +26,20 @@ def _curve_points(data: dict, name: str):
         np.array([r[1]["high"] for r in rows])
 
 
+def _as_measured(data: dict, name: str):
+    """(speeds, S, low, high) of the indicator as the rig would measure it: S +- 1.96
+    sqrt(u^2 + u_D^2), or None when the curve does not carry it."""
+    curve = data.get("curve") or [data]
+    rows = [(c["scenario"]["speed0"], c["indicators"][name]) for c in curve
+            if "as_measured" in c["indicators"].get(name, {})]
+    if not rows:
+        return None
+    speeds = np.array([r[0] for r in rows], float)
+    s = np.array([r[1]["as_measured"]["S"] for r in rows])
+    half = 1.96 * np.hypot([r[1]["standard_uncertainty"] for r in rows], [r[1]["as_measured"]["u_D"] for r in rows])
+    return speeds, s, s - half, s + half
+
+
 def plot_curves(data: dict) -> str:
     from .report import MEASURED_COLOUR, MODEL_COLOUR, figure_png, plt   # here: matplotlib only when a page is drawn
     shown = [(n, t) for n, t in CURVES if n in data["indicators"]]
@@ -37,6 +51,12 @@ def plot_curves(data: dict) -> str:
         speeds, value, low, high = _curve_points(data, name)
         ax.fill_between(speeds, low, high, color=MODEL_COLOUR, alpha=0.2, label="95 % band")
         ax.plot(speeds, value, "-o", color=MODEL_COLOUR, ms=3, label="predicted")
+        measured_curve = _as_measured(data, name)
+        if measured_curve is not None:
+            speeds_m, s, low_m, high_m = measured_curve
+            ax.plot(speeds_m, s, "--", color=MODEL_COLOUR, lw=1, label="as the rig would measure it")
+            ax.plot(speeds_m, low_m, ":", color=MODEL_COLOUR, lw=0.8)
+            ax.plot(speeds_m, high_m, ":", color=MODEL_COLOUR, lw=0.8)
         entry = data["indicators"][name]
         ax.errorbar([at], [entry["value"]], yerr=[[entry["half_width"]], [entry["half_width"]]], fmt="s",
                     color=MODEL_COLOUR, capsize=4)
