@@ -31,6 +31,7 @@ COMMAND_MODULES = (
     "rig",
     "import_record",
     "campaign",
+    "predict",
 )
 
 # module -> (sub-command, one-line help) for the listing; a module not here is imported to list it
@@ -47,6 +48,7 @@ SUMMARIES = {
     "rig": ("rig", "check a rig file and show its rotor"),
     "import_record": ("import", "write a drop record from a DAQ file (CSV, HDF5, TDMS, .mat)"),   # rotordrop import (its own branch)
     "campaign": ("campaign", "diagnose, calibrate and validate a model on many drops"),
+    "predict": ("predict", "severity indicators a model predicts, with 95 % bands"),
 }
 
 
