@@ -88,3 +88,26 @@ def test_a_measurement_effect_is_not_shared_across_drops(campaign_folder):
                         "--effect", "sensor_runout", "--out", campaign_folder / "runout.toml")
     assert out.returncode == 2 and "measurement effect" in out.stderr
     assert not (campaign_folder / "runout.toml").exists()
+
+
+def test_campaign_validate_predicts_each_drop_from_the_other(calibrated):
+    out = rotordrop_cli("campaign", "validate", calibrated / "fitted.toml", calibrated / "campaign.toml",
+                        "--json", calibrated / "validation.json", "--report", calibrated / "validation")
+    assert out.returncode == 0, out.stderr
+    data = json.loads((calibrated / "validation.json").read_text())
+    assert [d["record"] for d in data["drops"]] == ["drop-700", "drop-1000"]
+    for drop in data["drops"]:
+        assert drop["calibrated_on"] == [d for d in ("drop-700", "drop-1000") if d != drop["record"]]
+        assert drop["parameters"]["contact_friction"]["mu"] == pytest.approx(MU, rel=0.05)
+        for name in ("D_val_a.A", "D_val_a.B"):
+            e = drop["indicators"][name]
+            assert e["E"] == pytest.approx(e["S"] - e["D"])
+            assert e["u_val"] == pytest.approx(np.sqrt(e["u_num"] ** 2 + e["u_input"] ** 2 + e["u_D"] ** 2))
+            assert e["band"][0] < e["S"] < e["band"][1]
+            # our own simulator predicting its own drops: the measured value is in the band
+            assert e["D_in_band"], (drop["record"], name, e)
+    assert 0.0 <= data["coverage"]["all"] <= 1.0 and data["coverage"]["D_val_a"] == 1.0
+    calibration = read_calibration(calibrated / "fitted.toml")
+    assert set(data["model_form"]) <= set(calibration.model_form) and "D_val_a.A" in calibration.model_form
+    page = (calibrated / "validation" / "validation.html").read_text()
+    assert "Coverage" in page and "drop-1000" in page and page.count("<img") >= 2
