@@ -73,6 +73,13 @@ def test_the_curvature_term_is_what_a_linearisation_misses():
     assert shift[0] == pytest.approx(h / 2, rel=1e-12)
 
 
+def test_a_kinked_indicator_is_flagged_and_a_smooth_one_is_not():
+    covariance = np.diag([0.04, 0.09])
+    points = bands.central_points(np.zeros(2), covariance)
+    f = lambda z: np.stack([3 * z[:, 0] + 0.1 * z[:, 1] ** 2, np.abs(z[:, 0]) + 0.2 * z[:, 1]], axis=1)  # noqa: E731
+    assert list(bands.curvature_dominated(f(np.zeros((1, 2)))[0], f(points))) == [False, True]
+
+
 def test_the_band_adds_its_parts_in_quadrature():
     band = bands.Band(10.0, input=0.3, numerical=0.1, predictability=0.2, model_form=0.4, data=0.5,
                       comparable=10.2, measured=9.9)
@@ -129,11 +136,17 @@ def real_predictions(fmu_paths):
 
 
 def test_the_real_models_propagation_agrees_with_monte_carlo(real_predictions):
+    """On the smooth indicators (path lengths); a maximum over impacts is not smooth in the
+    parameters, and the prediction says so."""
     central, carlo = real_predictions
-    for name in ("D_val_a.A", "D_val_a.B", "kinetic_energy_max"):
+    names = list(carlo.bands)
+    for name in ("D_val_a.A", "D_val_a.B", "V_val.A.w02", "V_val.B.w04"):
         u_cd, u_mc = central.bands[name].input, carlo.bands[name].input
         assert u_cd > 10 * central.bands[name].numerical      # the covariance, not the solver, makes the spread
-        assert abs(u_cd - u_mc) <= 3 * u_mc / math.sqrt(2 * 47), name
+        se = bands.std_standard_error(carlo.input_values[:, [names.index(name)]])[0]
+        assert abs(u_cd - u_mc) <= 3 * se, name
+    rough = next(n for n in central.notes if "monte_carlo is the reference" in n)
+    assert "kinetic_energy_max" in rough and "D_val_a.A" not in rough, rough
 
 
 def test_the_parts_add_in_quadrature_on_a_real_prediction(real_predictions):

@@ -30,6 +30,7 @@ import numpy as np
 
 Z95 = 1.959963984540054      # the standard normal's 97.5 % quantile: a 95 % two-sided band
 RELATIVE_RANK = 1e-12        # principal axes with a variance below this share of the largest carry nothing
+CURVATURE_SHARE = 0.25      # a central-difference spread more than this share curvature is flagged
 PARTS = ("input", "numerical", "predictability", "model_form", "data")
 
 
@@ -69,6 +70,22 @@ def central_spread(f0, f_points) -> tuple[np.ndarray, np.ndarray]:
     curvature = plus + minus - 2.0 * f0
     variance = np.sum(slope ** 2 + 0.5 * curvature ** 2, axis=0)
     return np.sqrt(variance), 0.5 * np.sum(curvature, axis=0)
+
+
+def curvature_dominated(f0, f_points, share: float = CURVATURE_SHARE) -> np.ndarray:
+    """Per indicator: does the curvature carry more than ``share`` of the central
+    difference's variance (sum h_i^2 / 2 against sum g_i^2 + h_i^2 / 2)?  Then f is far
+    from linear over one standard deviation, often not smooth at all (a maximum that moves
+    from one impact to another), the neglected higher orders matter, and the spread can be
+    wrong either way: Monte Carlo is the reference."""
+    f0 = np.asarray(f0, float)
+    f_points = np.asarray(f_points, float).reshape(-1, 2, f0.size)
+    if f_points.shape[0] == 0:
+        return np.zeros(f0.size, bool)
+    slope = 0.5 * (f_points[:, 0, :] - f_points[:, 1, :])
+    curvature = f_points[:, 0, :] + f_points[:, 1, :] - 2.0 * f0
+    curved = np.sum(0.5 * curvature ** 2, axis=0)
+    return curved > share * (np.sum(slope ** 2, axis=0) + curved)
 
 
 def monte_carlo_points(z0, covariance, samples: int, seed: int = 0) -> np.ndarray:

@@ -244,6 +244,7 @@ class Prediction:
     calibration: dict | None = None
     simulations: int = 0
     wall_time: float = 0.0
+    input_values: np.ndarray | None = None   # the input runs' indicators (rows: runs, columns: bands' order)
 
     def to_json(self) -> dict:
         return {"format": FORMAT, "model": self.model.describe(),
@@ -281,11 +282,10 @@ def predict_many(model: ModelSpec, calibration: CalibrationFile | None, scenario
     plan = input_plan(model, calibration, settings, method, samples, seed)
     base = apply_settings(model, settings)
     runs = [scenario_runs(base, plan, settings, s, members, seed) for s in scenarios]
-    done = run_all(base, [r for group in runs for r in group], records, scenarios, runs, window, workers, progress)
+    done = run_all(runs, records, window, workers, progress)
     wall = time.perf_counter() - started
     predictions = []
-    for i, (scenario, record) in enumerate(zip(scenarios, records)):
-        outcomes = done[i]
+    for scenario, record, outcomes in zip(scenarios, records, done):
         predictions.append(assemble(base, calibration, plan, method, scenario, record, outcomes, settings,
                                     data_seeds, window, members, wall, seed))
     return predictions
@@ -301,8 +301,9 @@ def scenario_runs(base: ModelSpec, plan: InputPlan, settings: dict, scenario: Sc
     return runs
 
 
-def run_all(base, flat: list[Run], records, scenarios, grouped, window, workers, progress) -> list[list]:
-    """Submit every run; per scenario the (run, severity, result) triples in plan order."""
+def run_all(grouped: list[list[Run]], records: list, window: float, workers, progress) -> list[list]:
+    """Submit every run of every scenario; per scenario the (run, severity, result)
+    triples in plan order."""
     pool = simulation_pool(workers)
     rates = [record.rate if record is not None else None for record in records]
     futures, owners = [], []
@@ -318,7 +319,7 @@ def run_all(base, flat: list[Run], records, scenarios, grouped, window, workers,
             bar.update(1)
     finally:
         bar.close()
-    out = [[] for _ in scenarios]
+    out = [[] for _ in grouped]
     for future, (i, run) in zip(futures, owners):
         severity, result = future.result()
         out[i].append((run, severity, result))
@@ -337,6 +338,12 @@ def assemble(base, calibration, plan, method, scenario, record, outcomes, settin
     if method == "central":
         u_input, shift = bands.central_spread(f0, of["input"])
         input_mean = f0 + shift
+        rough = [n for n, flag in zip(names, bands.curvature_dominated(f0, of["input"]))
+                 if flag and not n.startswith(("D_val.", "V_val."))]     # the windows are too many to list
+        if rough:
+            notes.append(f"{', '.join(rough)}: over a quarter of the input variance is curvature (far from linear, "
+                         "or not smooth, over one standard deviation): the central-difference input part is "
+                         "rough there; --method monte_carlo is the reference")
     else:
         u_input, input_mean = bands.sample_spread(of["input"])
     u_num = np.abs(of["numerical"][0] - f0)
@@ -367,7 +374,7 @@ def assemble(base, calibration, plan, method, scenario, record, outcomes, settin
         "fixed": [f"{n}.{p}={v:g}" for (n, p), v in settings.items()], "fixed_coordinates": plan.fixed,
         "drops": [d.get("record") for d in calibration.drops]}
     return Prediction(scenario, base, result, method_json, notes, value_severity, calibration_json,
-                      len(outcomes), wall)
+                      len(outcomes), wall, of["input"])
 
 
 def data_part(result, record: DropRecord | None, model: ModelSpec, window: float, seeds: int, scenario: Scenario,
@@ -406,13 +413,9 @@ def measured_drops(calibration: CalibrationFile | None, folder, t_d: float | Non
             notes.append(f"drop {drop.get('record')}: its record {path!r} is not readable here; not plotted")
             continue
         record = read_record(found)
-        rig = model_rig(record, found)
+        rig = load_rig(record.rig, relative_to=found.parent)
         span = float(record.t[-1]) - float(record.t_fail)
         severity = severity_indicators(record, rig, window=window, t_d=min(span, t_d) if t_d else None)
         out.append({"record": record.name, "speed0": float(record.speed0), "path": str(found),
                     "indicators": indicator_values(severity), "severity": severity})
     return out, notes
-
-
-def model_rig(record: DropRecord, path):
-    return load_rig(record.rig, relative_to=Path(path).parent)
