@@ -140,7 +140,7 @@ class Band:
     comparable: float | None = None
     measured: float | None = None
     input_mean: float | None = None     # the input propagation's mean of f (its shift from value)
-    as_measured: tuple | None = None    # without a record: (S, u_D) through the rig's own chain, not in the band
+    as_measured: tuple | None = None    # (S, u_D) as measured (the record's chain, else the rig's); in the band only with a record
 
     def parts(self) -> dict:
         return {name: getattr(self, name) for name in PARTS}

@@ -284,11 +284,9 @@ def predict_many(model: ModelSpec, calibration: CalibrationFile | None, scenario
     runs = [scenario_runs(base, plan, settings, s, members, seed) for s in scenarios]
     done = run_all(runs, records, window, workers, progress)
     wall = time.perf_counter() - started
-    predictions = []
-    for scenario, record, outcomes in zip(scenarios, records, done):
-        predictions.append(assemble(base, calibration, plan, method, scenario, record, outcomes, settings,
-                                    data_seeds, window, members, wall, seed))
-    return predictions
+    request = Request(base, calibration, plan, method, settings, members, data_seeds, window, seed)
+    return [assemble(request, scenario, record, outcomes, wall)
+            for scenario, record, outcomes in zip(scenarios, records, done)]
 
 
 def scenario_runs(base: ModelSpec, plan: InputPlan, settings: dict, scenario: Scenario, members: int,
@@ -326,55 +324,82 @@ def run_all(grouped: list[list[Run]], records: list, window: float, workers, pro
     return out
 
 
-def assemble(base, calibration, plan, method, scenario, record, outcomes, settings, data_seeds, window,
-             members, wall, seed) -> Prediction:
+@dataclass
+class Request:
+    """What every prediction of one ``predict_many`` call shares."""
+    model: ModelSpec                 # with the --set values
+    calibration: CalibrationFile | None
+    plan: InputPlan
+    method: str
+    settings: dict
+    members: int
+    data_seeds: int
+    window: float
+    seed: int
+
+
+def assemble(request: Request, scenario: Scenario, record, outcomes, wall: float) -> Prediction:
     value_severity, value_result = next((s, r) for run, s, r in outcomes if run.role == "value")
     values = indicator_values(value_severity)
     names = list(values)
     f0 = vector(values, names)
     of = {role: np.array([vector(indicator_values(s), names) for run, s, _ in outcomes if run.role == role])
           .reshape(-1, len(names)) for role in ("input", "numerical", "predictability")}
-    notes = list(plan.notes)
-    if method == "central":
-        u_input, shift = bands.central_spread(f0, of["input"])
-        input_mean = f0 + shift
-        rough = [n for n, flag in zip(names, bands.curvature_dominated(f0, of["input"]))
-                 if flag and not n.startswith(("D_val.", "V_val."))]     # the windows are too many to list
-        if rough:
-            notes.append(f"{', '.join(rough)}: over a quarter of the input variance is curvature (far from linear, "
-                         "or not smooth, over one standard deviation): the central-difference input part is "
-                         "rough there; --method monte_carlo is the reference")
-    else:
-        u_input, input_mean = bands.sample_spread(of["input"])
+    notes = list(request.plan.notes)
+    u_input, input_mean = input_part(request.method, f0, of["input"], names, notes)
     u_num = np.abs(of["numerical"][0] - f0)
     u_pred, _ = bands.sample_spread(of["predictability"])
-    model_form = (calibration.model_form if calibration is not None else {}) or {}
+    model_form = (request.calibration.model_form if request.calibration is not None else {}) or {}
     if not model_form:
         notes.append("no model-form allowance in the calibration (no campaign validation has run): that part is 0")
-    data = data_part(value_result, record, base, window, data_seeds, scenario, names, seed)
+    data = data_part(value_result, record, request.model, request.window, request.data_seeds, scenario, names,
+                     request.seed)
     result = {}
     for k, name in enumerate(names):
         band = bands.Band(float(f0[k]), float(u_input[k]), float(u_num[k]), float(u_pred[k]),
                           float(model_form_std(model_form, name, float(f0[k])) or 0.0),
-                          input_mean=float(input_mean[k]) if plan.points.size else None)
+                          input_mean=float(input_mean[k]) if request.plan.points.size else None,
+                          as_measured=(float(data[1][k]), float(data[0][k])))
         if record is not None:
             band.data, band.comparable, band.measured = (float(v[k]) for v in data)
-        else:
-            band.as_measured = (float(data[1][k]), float(data[0][k]))
         result[name] = band
-    method_json = {"input": method if plan.points.size else "none", "input_points": int(len(plan.points)),
-                   "numerical": {"tolerance": numerical_options()["tolerance"], "max_step": numerical_options()["max_step"]},
-                   "predictability": {"members": members, "speed0_std": base.load_rig().measurement.speed_noise,
-                                      "t_fail_within": 1.0 / base.load_rig().measurement.rate,
-                                      "unbalance_phase": base.has_effect("unbalance")},
-                   "data_seeds": data_seeds, "data_chain": "the record's" if record is not None else "the rig's (as_measured)", "window": window, "seed": seed,
-                   "confidence": 0.95, "coverage_factor": bands.Z95}
-    calibration_json = None if calibration is None else {
-        "parts": calibration.parts, "z": [float(v) for v in plan.full_z0],
-        "fixed": [f"{n}.{p}={v:g}" for (n, p), v in settings.items()], "fixed_coordinates": plan.fixed,
-        "drops": [d.get("record") for d in calibration.drops]}
-    return Prediction(scenario, base, result, method_json, notes, value_severity, calibration_json,
-                      len(outcomes), wall, of["input"])
+    return Prediction(scenario, request.model, result, method_summary(request, record), notes, value_severity,
+                      calibration_summary(request), len(outcomes), wall, of["input"])
+
+
+def input_part(method: str, f0, f_input, names: list[str], notes: list) -> tuple[np.ndarray, np.ndarray]:
+    """(u_input, the input propagation's mean of f); a note names the summary indicators
+    whose central-difference spread is mostly curvature."""
+    if method != "central":
+        return bands.sample_spread(f_input)
+    u_input, shift = bands.central_spread(f0, f_input)
+    rough = [n for n, flag in zip(names, bands.curvature_dominated(f0, f_input))
+             if flag and not n.startswith(("D_val.", "V_val."))]     # the windows are too many to list
+    if rough:
+        notes.append(f"{', '.join(rough)}: over a quarter of the input variance is curvature (far from linear, "
+                     "or not smooth, over one standard deviation): the central-difference input part is "
+                     "rough there; --method monte_carlo is the reference")
+    return u_input, f0 + shift
+
+
+def method_summary(request: Request, record) -> dict:
+    measurement = request.model.load_rig().measurement
+    return {"input": request.method if request.plan.points.size else "none",
+            "input_points": int(len(request.plan.points)), "numerical": numerical_options(),
+            "predictability": {"members": request.members, "speed0_std": measurement.speed_noise,
+                               "t_fail_within": 1.0 / measurement.rate,
+                               "unbalance_phase": request.model.has_effect("unbalance")},
+            "data_seeds": request.data_seeds, "data_chain": "the record's" if record is not None else "the rig's",
+            "window": request.window, "seed": request.seed, "confidence": 0.95, "coverage_factor": bands.Z95}
+
+
+def calibration_summary(request: Request) -> dict | None:
+    calibration, plan = request.calibration, request.plan
+    if calibration is None:
+        return None
+    return {"parts": calibration.parts, "z": [float(v) for v in plan.full_z0],
+            "fixed": [f"{n}.{p}={v:g}" for (n, p), v in request.settings.items()], "fixed_coordinates": plan.fixed,
+            "drops": [d.get("record") for d in calibration.drops]}
 
 
 def data_part(result, record: DropRecord | None, model: ModelSpec, window: float, seeds: int, scenario: Scenario,
