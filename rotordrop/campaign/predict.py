@@ -106,10 +106,13 @@ def parse_setting(text: str) -> tuple[str, str, float]:
 
 
 def check_setting(model: ModelSpec, name: str, parameter: str) -> None:
-    if name == "rig":
-        model.load_rig().parameter(parameter)          # an InputError naming the rig if unknown
-        return
-    known = [p.name for p in get_effect(name).parameters]
+    try:
+        if name == "rig":
+            model.load_rig().parameter(parameter)
+            return
+        known = [p.name for p in get_effect(name).parameters]
+    except InputError as err:
+        raise PredictionError(f"--set {name}.{parameter}: {err}") from None
     if parameter not in known:
         raise PredictionError(f"--set {name}.{parameter}: effect {name!r} has no parameter {parameter!r}; "
                               f"known: {', '.join(known) or 'none'}")
