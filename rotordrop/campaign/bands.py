@@ -140,6 +140,7 @@ class Band:
     comparable: float | None = None
     measured: float | None = None
     input_mean: float | None = None     # the input propagation's mean of f (its shift from value)
+    input_interval: tuple | None = None  # Monte Carlo: the input draws' 2.5 and 97.5 % quantiles of f
     as_measured: tuple | None = None    # (S, u_D) as measured (the record's chain, else the rig's); in the band only with a record
 
     def parts(self) -> dict:
@@ -171,6 +172,8 @@ class Band:
                "standard_uncertainty": self.standard_uncertainty, "parts": self.parts(), "u_val": self.u_val}
         if self.input_mean is not None:
             out["input_mean"] = self.input_mean
+        if self.input_interval is not None:
+            out["input_interval"] = list(self.input_interval)
         if self.as_measured is not None:
             out["as_measured"] = {"S": self.as_measured[0], "u_D": self.as_measured[1]}
         if self.data is not None:

@@ -350,6 +350,7 @@ def assemble(request: Request, scenario: Scenario, record, outcomes, wall: float
           .reshape(-1, len(names)) for role in ("input", "numerical", "predictability")}
     notes = list(request.plan.notes)
     u_input, input_mean = input_part(request.method, f0, of["input"], names, notes)
+    quantiles = np.percentile(of["input"], [2.5, 97.5], axis=0) if request.method == "monte_carlo" else None
     u_num = np.abs(of["numerical"][0] - f0)
     u_pred, _ = bands.sample_spread(of["predictability"])
     model_form = (request.calibration.model_form if request.calibration is not None else {}) or {}
@@ -362,7 +363,8 @@ def assemble(request: Request, scenario: Scenario, record, outcomes, wall: float
         band = bands.Band(float(f0[k]), float(u_input[k]), float(u_num[k]), float(u_pred[k]),
                           float(model_form_std(model_form, name, float(f0[k])) or 0.0),
                           input_mean=float(input_mean[k]) if request.plan.points.size else None,
-                          as_measured=(float(data[1][k]), float(data[0][k])))
+                          as_measured=(float(data[1][k]), float(data[0][k])),
+                          input_interval=None if quantiles is None else (float(quantiles[0, k]), float(quantiles[1, k])))
         if record is not None:
             band.data, band.comparable, band.measured = (float(v[k]) for v in data)
         result[name] = band
