@@ -180,7 +180,7 @@ def test_the_command_writes_the_bands(tmp_path, fmu_paths, capsys):
     model = write_fitted(tmp_path)
     out = tmp_path / "prediction.json"
     code = cli.main(["predict", str(model), "--speed0", "1047.2", "--t-end", "0.07", "--set", "side_load.Fx=0",
-                     "--speeds", "800,1047.2", "--json", str(out)])
+                     "--speeds", "800,1047.2", "--json", str(out), "--report", str(tmp_path / "page")])
     assert code == 0, capsys.readouterr().err
     data = json.loads(out.read_text())
     assert data["format"] == "rotordrop-prediction/1"
@@ -192,22 +192,27 @@ def test_the_command_writes_the_bands(tmp_path, fmu_paths, capsys):
     assert [c["scenario"]["speed0"] for c in data["curve"]] == [800.0, 1047.2]
     assert data["calibration"]["fixed"] == ["side_load.Fx=0"] and data["calibration"]["fixed_coordinates"] == [1]
     assert "relation" in data and "measured" in data
+    page = (tmp_path / "page" / "prediction.html").read_text()
+    assert page.count("data:image/png;base64") >= 2          # the curves against speed, D_val per window
+    assert all(f"<td>{name}</td>" in page for name in ("D_val_a.A", "V_val_a.B", "kinetic_energy_max"))
 
 
 @pytest.mark.parametrize("case", ["missing model", "missing calibration", "unknown parameter", "no value",
-                                  "unknown effect"])
+                                  "unknown effect", "report is a file"])
 def test_the_command_refuses_bad_input_with_status_2(tmp_path, capsys, case):
     model = write_fitted(tmp_path, with_calibration=False)
     argv = {"missing model": [str(tmp_path / "none.toml")],
             "missing calibration": [str(model), "--calibration", str(tmp_path / "gone.calibration.json")],
             "unknown parameter": [str(model), "--set", "side_load.Fz=1"],
             "no value": [str(model), "--set", "side_load.Fy"],
-            "unknown effect": [str(model), "--set", "warp_drive.k=1"]}[case]
+            "unknown effect": [str(model), "--set", "warp_drive.k=1"],
+            "report is a file": [str(model), "--report", str(model)]}[case]
     code = cli.main(["predict", *argv, "--speed0", "1000", "--json", str(tmp_path / "out.json")])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1
     assert {"missing model": "none.toml", "missing calibration": "gone.calibration.json",
-            "unknown parameter": "Fz", "no value": "side_load.Fy", "unknown effect": "warp_drive"}[case] in err[0]
+            "unknown parameter": "Fz", "no value": "side_load.Fy", "unknown effect": "warp_drive",
+            "report is a file": "fitted.toml"}[case] in err[0]
     assert not (tmp_path / "out.json").exists()
 
 
