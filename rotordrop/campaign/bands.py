@@ -30,6 +30,7 @@ import numpy as np
 
 Z95 = 1.959963984540054      # the standard normal's 97.5 % quantile: a 95 % two-sided band
 RELATIVE_RANK = 1e-12        # principal axes with a variance below this share of the largest carry nothing
+CURVATURE_SHARE = 0.25      # a central-difference spread more than this share curvature is flagged
 PARTS = ("input", "numerical", "predictability", "model_form", "data")
 
 
@@ -69,6 +70,22 @@ def central_spread(f0, f_points) -> tuple[np.ndarray, np.ndarray]:
     curvature = plus + minus - 2.0 * f0
     variance = np.sum(slope ** 2 + 0.5 * curvature ** 2, axis=0)
     return np.sqrt(variance), 0.5 * np.sum(curvature, axis=0)
+
+
+def curvature_dominated(f0, f_points, share: float = CURVATURE_SHARE) -> np.ndarray:
+    """Per indicator: does the curvature carry more than ``share`` of the central
+    difference's variance (sum h_i^2 / 2 against sum g_i^2 + h_i^2 / 2)?  Then f is far
+    from linear over one standard deviation, often not smooth at all (a maximum that moves
+    from one impact to another), the neglected higher orders matter, and the spread can be
+    wrong either way: Monte Carlo is the reference."""
+    f0 = np.asarray(f0, float)
+    f_points = np.asarray(f_points, float).reshape(-1, 2, f0.size)
+    if f_points.shape[0] == 0:
+        return np.zeros(f0.size, bool)
+    slope = 0.5 * (f_points[:, 0, :] - f_points[:, 1, :])
+    curvature = f_points[:, 0, :] + f_points[:, 1, :] - 2.0 * f0
+    curved = np.sum(0.5 * curvature ** 2, axis=0)
+    return curved > share * (np.sum(slope ** 2, axis=0) + curved)
 
 
 def monte_carlo_points(z0, covariance, samples: int, seed: int = 0) -> np.ndarray:
@@ -123,7 +140,8 @@ class Band:
     comparable: float | None = None
     measured: float | None = None
     input_mean: float | None = None     # the input propagation's mean of f (its shift from value)
-    as_measured: tuple | None = None    # without a record: (S, u_D) through the rig's own chain, not in the band
+    input_interval: tuple | None = None  # Monte Carlo: the input draws' 2.5 and 97.5 % quantiles of f
+    as_measured: tuple | None = None    # (S, u_D) as measured (the record's chain, else the rig's); in the band only with a record
 
     def parts(self) -> dict:
         return {name: getattr(self, name) for name in PARTS}
@@ -154,6 +172,8 @@ class Band:
                "standard_uncertainty": self.standard_uncertainty, "parts": self.parts(), "u_val": self.u_val}
         if self.input_mean is not None:
             out["input_mean"] = self.input_mean
+        if self.input_interval is not None:
+            out["input_interval"] = list(self.input_interval)
         if self.as_measured is not None:
             out["as_measured"] = {"S": self.as_measured[0], "u_D": self.as_measured[1]}
         if self.data is not None:
