@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fmi import FmuArchive, FmuError, FmuInstance, ValueGroup, check_finite
+from .fmi import FmuArchive, FmuError, InstanceFace, ValueGroup, check_finite, open_instance
 from .system import SystemDescription
 
 PREDICTION_PREFIX = "predicted."   # an output "predicted.<input>" is the FMU's in-step prediction of that input
@@ -32,7 +32,7 @@ class CoupledSystem:
         self.description = description
         self._own_archives = archives is None
         self.archives = archives or {k: FmuArchive.open(p) for k, p in description.fmu_paths.items()}
-        self.instances: dict[str, FmuInstance] = {}
+        self.instances: dict[str, InstanceFace] = {}   # either FMI version's face
         self.names = [c.name for c in description.components]
         try:
             self._instantiate()
@@ -44,7 +44,7 @@ class CoupledSystem:
     # ----- set-up -------------------------------------------------------------------------
     def _instantiate(self):
         for comp in self.description.components:
-            inst = FmuInstance(self.archives[comp.fmu], comp.name)
+            inst = open_instance(self.archives[comp.fmu], comp.name)
             self.instances[comp.name] = inst
             inst.instantiate()
             inst.setup_experiment(self.description.start_time, self.description.stop_time)

@@ -1,4 +1,5 @@
-"""A thin face over one FMI 2.0 co-simulation instance, through fmpy.
+"""A thin face over one FMI 2.0 co-simulation instance, through fmpy (the FMI 3.0 face is
+orchestrator/fmi3.py; ``open_instance`` picks the face an FMU's version needs).
 
 One method per FMI function, named after it, nothing more; fmpy loads the binary and
 checks every call's status (an error or fatal status raises ``FmuError`` here, naming the
@@ -90,33 +91,23 @@ class ValueGroup:
         self.view = np.ctypeslib.as_array(self.buffer)   # shares memory with the buffer
 
 
-class FmuInstance:
-    """One instance of an FMU (fmi2Instantiate ... fmi2FreeInstance)."""
+class InstanceFace:
+    """What the faces of both FMI versions share: names to value references, and the
+    FMU's latest log messages for error reports."""
+
+    fmi_version = "2.0"
+    can_return_early = False   # FMI 3.0: the FMU may end a step early (at an event inside it)
+    returned_early = False     # the last do_step ended early (FMI 3.0), at ``time``
 
     def __init__(self, archive: FmuArchive, instance_name: str):
         self.archive = archive
         self.name = instance_name
         self.time = 0.0
         md = archive.description
-        self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
-                                modelIdentifier=md.coSimulation.modelIdentifier,
-                                instanceName=instance_name)
         self._references = {v.name: v.valueReference for v in md.modelVariables}
         self._instantiated = False
-        self._failed = False       # a call returned fmi2Error or worse: only fmi2FreeInstance is left
+        self._failed = False       # a call returned an error or worse: only freeing the instance is left
         self.messages: deque[str] = deque(maxlen=8)   # the FMU's latest log messages
-        self._callbacks = self._logging_callbacks()
-
-    def _logging_callbacks(self):
-        """FMI callbacks whose logger keeps the FMU's messages, so that an error names
-        what the FMU itself said went wrong."""
-        def log(environment, instance, status, category, message):
-            self.messages.append((message or b"").decode("utf-8", "replace"))
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        callbacks.freeMemory = defaultCallbacks.freeMemory
-        return callbacks
 
     def last_message(self) -> str:
         """The FMU's latest log message, on one line."""
@@ -135,7 +126,6 @@ class FmuInstance:
     def group(self, variables: list[str]) -> ValueGroup:
         return ValueGroup([self.reference(v) for v in variables])
 
-    # ----- FMI functions -------------------------------------------------------------
     def _call(self, function: str, *args):
         try:
             return getattr(self._slave, function)(*args)
@@ -143,6 +133,30 @@ class FmuInstance:
             self._failed = True
             raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
 
+
+class FmuInstance(InstanceFace):
+    """One instance of an FMI 2.0 FMU (fmi2Instantiate ... fmi2FreeInstance)."""
+
+    def __init__(self, archive: FmuArchive, instance_name: str):
+        super().__init__(archive, instance_name)
+        md = archive.description
+        self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
+                                modelIdentifier=md.coSimulation.modelIdentifier,
+                                instanceName=instance_name)
+        self._callbacks = self._logging_callbacks()
+
+    def _logging_callbacks(self):
+        """FMI callbacks whose logger keeps the FMU's messages, so that an error names
+        what the FMU itself said went wrong."""
+        def log(environment, instance, status, category, message):
+            self.messages.append((message or b"").decode("utf-8", "replace"))
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        callbacks.freeMemory = defaultCallbacks.freeMemory
+        return callbacks
+
+    # ----- FMI functions -------------------------------------------------------------
     def instantiate(self):
         self._call("instantiate", False, self._callbacks, True)
         self._instantiated = True
@@ -216,7 +230,18 @@ class FmuInstance:
         return status
 
 
-def check_finite(instance: FmuInstance, values: np.ndarray, what: str):
+def open_instance(archive: FmuArchive, instance_name: str) -> InstanceFace:
+    """An instance of the archive's FMU through the face of its FMI version (2.0 or 3.0)."""
+    version = archive.description.fmiVersion
+    if version.startswith("3."):
+        from .fmi3 import Fmi3Instance   # noqa: PLC0415 - fmi3 builds on this module
+        return Fmi3Instance(archive, instance_name)
+    if version.startswith("2."):
+        return FmuInstance(archive, instance_name)
+    raise FmuArchiveError(f"{archive.path}: FMI {version} is not hosted (FMI 2.0 and 3.0 are)")
+
+
+def check_finite(instance: InstanceFace, values: np.ndarray, what: str):
     """Raise FmuError naming the instance and time if an output is NaN or infinite."""
     if not np.all(np.isfinite(values)):
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
@@ -224,4 +249,4 @@ def check_finite(instance: FmuInstance, values: np.ndarray, what: str):
                        f"{instance._reason()}")
 
 
-__all__ = ["FmuArchive", "FmuInstance", "ValueGroup", "FmuError", "check_finite"]
+__all__ = ["FmuArchive", "FmuInstance", "InstanceFace", "ValueGroup", "FmuError", "check_finite", "open_instance"]

@@ -1,14 +1,17 @@
-"""Compile and pack the native rotor, backup-bearing and AMB FMUs (FMI 2.0 co-simulation).
+"""Compile and pack the native rotor, backup-bearing and AMB FMUs, FMI 2.0 or FMI 3.0
+co-simulation (``fmi_version``): one C core, one face per FMI version.
 
 Each FMU holds:
 
 * ``modelDescription.xml``, generated from the Python face's port table (ports.py);
 * ``sources/``: the C sources with the generated ``model_ports.h``/``model_ports.c``
   (and, for the rotor, the generated tables of its modal reduction, rotor_tables.py),
-  listed in ``<SourceFiles>``, so any tool (or ``fmpy compile``) can build it for
-  another platform; the FMI 2.0 headers come from that tool, as the standard expects;
+  listed in ``<SourceFiles>`` (FMI 3.0: in ``sources/buildDescription.xml``), so any
+  tool (or ``fmpy compile``) can build it for another platform; the FMI headers come
+  from that tool, as the standard expects;
 * ``binaries/linux64/<modelIdentifier>.so`` (gcc), and ``binaries/win64/...dll`` when
-  the mingw-w64 cross compiler ``x86_64-w64-mingw32-gcc`` is on PATH;
+  the mingw-w64 cross compiler ``x86_64-w64-mingw32-gcc`` is on PATH (FMI 3.0: the
+  folders ``x86_64-linux`` and ``x86_64-windows``);
 * the rotor: ``resources/rotor_geometry.json``, the geometry it was reduced for (the
   Python rotor's file, so a host checks a native and a Python rotor alike).
 
@@ -29,7 +32,9 @@ from fmus.build import build_fmu
 from fmus.loader import LoaderUnavailable, compile_loader_or_warn, fmi2_header_folder
 from fmus.rotor.geometry import GEOMETRY_FILE
 
-from .ports import NATIVE_KINDS, model_description, native_guid, reduction_files, sources, write_sources
+from .fmi3_description import PLATFORMS as FMI3_PLATFORMS
+from .fmi3_description import build_description, fmi3_model_description
+from .ports import NATIVE_KINDS, check_fmi_version, model_description, native_guid, reduction_files, sources, write_sources
 from .rotor_tables import RotorBuild
 
 LINUX_COMPILER = "gcc"
@@ -60,14 +65,15 @@ def available_platforms() -> list[str]:
 
 
 def compile_sources(kind: str, source_dir: Path, target: Path, platform: str = "linux64",
-                    export_all: bool = False) -> Path:
-    """Compile a kind's sources in source_dir into the shared library target.
-    ``export_all``: export every function (for tests calling the physics via ctypes)."""
+                    export_all: bool = False, fmi_version: int = 2) -> Path:
+    """Compile a kind's sources in source_dir (with its FMI version's face) into the
+    shared library target.  ``export_all``: export every function (for tests calling
+    the physics via ctypes)."""
     compiler, _, extra = PLATFORMS[platform]
     if export_all:
         extra = tuple(f for f in extra if f != "-fvisibility=hidden")
     command = [compiler, "-shared", *C_FLAGS, *extra, f"-I{source_dir}", f"-I{fmi2_headers()}",
-               *(str(source_dir / name) for name in sources(kind)), "-o", str(target), "-lm"]
+               *(str(source_dir / name) for name in sources(kind, fmi_version)), "-o", str(target), "-lm"]
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:
         raise NativeBuildError(f"{compiler} failed on the {kind} sources:\n{done.stderr.strip()}")
@@ -83,25 +89,32 @@ def compile_test_library(kind: str, out_dir: str | Path, rotor_build: RotorBuild
 
 
 def build_native_fmu(kind: str, destination: str | Path, platforms: list[str] | None = None,
-                     rotor_build: RotorBuild | None = None) -> Path:
-    """Write the native FMU of ``kind`` (rotor, backup_bearing or amb) to destination;
-    a rotor is reduced for ``rotor_build`` (default: the reference rig's)."""
+                     rotor_build: RotorBuild | None = None, fmi_version: int = 2) -> Path:
+    """Write the native FMU of ``kind`` (rotor, backup_bearing or amb) to destination,
+    FMI 2.0 or 3.0 (``fmi_version``); a rotor is reduced for ``rotor_build`` (default:
+    the reference rig's)."""
+    check_fmi_version(fmi_version)
     destination = Path(destination)
     platforms = available_platforms() if platforms is None else platforms
     reduction = reduction_files(kind, rotor_build)
-    guid = native_guid(kind, reduction)
+    guid = native_guid(kind, reduction, fmi_version)
     with tempfile.TemporaryDirectory(prefix=f"rotordrop_native_{kind}_") as tmp:
         tmp = Path(tmp)
-        source_dir = write_sources(kind, tmp / "sources", guid, reduction)
+        source_dir = write_sources(kind, tmp / "sources", guid, reduction, fmi_version)
         identifier = f"rotordrop_{kind}"
         binaries = {}
         for platform in platforms:
             suffix = PLATFORMS[platform][1]
-            binary = compile_sources(kind, source_dir, tmp / f"{platform}{suffix}", platform)
-            binaries[f"binaries/{platform}/{identifier}{suffix}"] = binary
+            binary = compile_sources(kind, source_dir, tmp / f"{platform}{suffix}", platform, fmi_version=fmi_version)
+            folder = FMI3_PLATFORMS[platform] if fmi_version == 3 else platform
+            binaries[f"binaries/{folder}/{identifier}{suffix}"] = binary
         partial = destination.with_suffix(".fmu.partial")
         with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as fmu:
-            fmu.writestr("modelDescription.xml", model_description(kind, guid))
+            if fmi_version == 3:
+                fmu.writestr("modelDescription.xml", fmi3_model_description(kind, guid))
+                fmu.writestr("sources/buildDescription.xml", build_description(kind))
+            else:
+                fmu.writestr("modelDescription.xml", model_description(kind, guid))
             for name, binary in binaries.items():
                 fmu.write(binary, name)
             for source in sorted(source_dir.iterdir()):
@@ -113,24 +126,27 @@ def build_native_fmu(kind: str, destination: str | Path, platforms: list[str] | 
 
 
 def build_native_fmus(out_dir: str | Path, kinds=tuple(NATIVE_KINDS), rotor_build: RotorBuild | None = None,
-                      platforms: list[str] | None = None) -> dict[str, Path]:
+                      platforms: list[str] | None = None, fmi_version: int = 2) -> dict[str, Path]:
     """Write the native FMUs of ``kinds`` (default all three; the rotor reduced for
-    ``rotor_build``) into out_dir; return their paths."""
+    ``rotor_build``), FMI 2.0 or 3.0 (``fmi_version``), into out_dir; return their paths."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     platforms = available_platforms() if platforms is None else platforms
-    return {kind: build_native_fmu(kind, out_dir / f"{kind}.fmu", platforms, rotor_build) for kind in kinds}
+    return {kind: build_native_fmu(kind, out_dir / f"{kind}.fmu", platforms, rotor_build, fmi_version)
+            for kind in kinds}
 
 
-def build_system_fmus(out_dir: str | Path, rotor_build: RotorBuild | None = None, rotor_plugins=()) -> dict[str, Path]:
+def build_system_fmus(out_dir: str | Path, rotor_build: RotorBuild | None = None, rotor_plugins=(),
+                      fmi_version: int = 2) -> dict[str, Path]:
     """The drop system's FMUs in out_dir, as native as they can be: native
     backup_bearing.fmu and amb.fmu, and a native rotor.fmu reduced for ``rotor_build``
     (default the reference rig's) unless ``rotor_plugins`` (physics files of rotor terms)
     are given: C runs no Python terms, so then the rotor is the Python FMU (fmus.build,
-    with its C loader where it can be compiled) carrying them."""
+    with its C loader where it can be compiled; FMI 2.0, pythonfmu's) carrying them.
+    ``fmi_version``: the native FMUs' FMI version (2 or 3)."""
     out_dir = Path(out_dir)
     kinds = tuple(k for k in NATIVE_KINDS if not (rotor_plugins and k == "rotor"))
-    paths = build_native_fmus(out_dir, kinds, rotor_build)
+    paths = build_native_fmus(out_dir, kinds, rotor_build, fmi_version=fmi_version)
     if "rotor" not in paths:
         geometry = rotor_build.geometry if rotor_build else None
         with tempfile.TemporaryDirectory(prefix="rotordrop_loader_") as tmp:

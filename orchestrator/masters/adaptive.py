@@ -11,6 +11,13 @@ from open to penetrated by more than ``onset_tolerance``, is rejected: every FMU
 rolled back with fmi2SetFMUstate and the step retried, smaller — for a contact onset,
 sized to land on the onset itself, so no step ever steps over one.
 
+Early return (FMI 3.0): an FMU that can end a step early at an event inside it (the
+bearing at a contact onset) is allowed to, unless ``early_return=False``.  The step then
+ends at that instant for every FMU: the ones after it in the order step only that far;
+the ones before it, which went past it, are taken again (from the step's saved state)
+to the instant.  The rotor, last in the order, never steps over the onset, and no
+system-wide rollback is needed to land on it.  The statistics count ``early_returns``.
+
 Error behaviour: the local coupling error is the defect times k_c h^2/m_eff, and the
 defect of the quadratic, effective-mass-corrected prediction falls as h^3; the step
 controller keeps the defect at ``tolerance``, so the global error scales with it
@@ -41,7 +48,8 @@ class AdaptiveMaster(GaussSeidelMaster):
     name = "adaptive"
 
     def __init__(self, system, t_end, step_size=1e-4, probes=None, order=None, tolerance=DEFAULT_TOLERANCE,
-                 onset_tolerance=2e-8, min_step=1e-8, max_step=1e-3, max_rejections=60, output_interval=None):
+                 onset_tolerance=2e-8, min_step=1e-8, max_step=1e-3, max_rejections=60, output_interval=None,
+                 early_return=True):
         super().__init__(system, t_end, step_size, probes, order, output_interval)
         self.tolerance = tolerance              # m, allowed prediction defect per step
         self.onset_tolerance = onset_tolerance  # m, allowed penetration at a contact onset
@@ -50,6 +58,10 @@ class AdaptiveMaster(GaussSeidelMaster):
         self._predictions = system.prediction_pairs()
         self._gaps = system.outputs_named(CONTACT_INDICATOR)
         self.step_size = min(step_size, max_step)
+        self._returning_early = [n for n in self.order if early_return and n not in self._pieced
+                                 and system.instances[n].can_return_early]
+        for name in self._returning_early:
+            system.instances[name].accept_early_return = True
 
     def _gap_values(self) -> np.ndarray:
         return np.array([self.system.read(n, g)[0] for n, g in self._gaps])
@@ -68,7 +80,10 @@ class AdaptiveMaster(GaussSeidelMaster):
         saved = system.save()
         try:
             for _ in range(self.max_rejections):
-                self._step_all(self.order, t, h)
+                if self._returning_early:
+                    h = self._sweep(t, h, saved)
+                else:
+                    self._step_all(self.order, t, h)
                 for name in self.order:
                     system.push(name)
                 onset_step = self._onset_step(gaps_before, h)
@@ -88,6 +103,38 @@ class AdaptiveMaster(GaussSeidelMaster):
             raise StepSizeTooSmall(f"adaptive master: {self.max_rejections} rejections in a row at t = {t:.9g} s")
         finally:
             system.free(saved)
+
+    def _sweep(self, t, h, saved) -> float:
+        """The Gauss-Seidel step of _step_all, ended where an FMU returned early; the
+        step's size."""
+        self._pending = []
+        first = 0
+        while True:
+            ended = self._step_from(first, t, h)
+            if ended is None:
+                return h
+            index, h = ended
+            self.stats.early_returns += 1
+            if index == 0:   # nothing went past the instant: the others step to it
+                first = 1
+            else:            # the ones before it did: take the step again, to the instant
+                self.system.restore(saved, t)
+                self._pending, first = [], 0
+
+    def _step_from(self, first, t, h):
+        """Step the components of the order from index ``first``; (index, step to the
+        instant) of the first that returned early, or None."""
+        system = self.system
+        for index in range(first, len(self.order)):
+            name = self.order[index]
+            system.push(name)
+            self._step_component(name, t, h)
+            system.exchange(name)
+            self.stats.fmu_steps += 1
+            instance = system.instances[name]
+            if instance.returned_early and instance.time < t + h:
+                return index, instance.time - t
+        return None
 
     def _onset_step(self, gaps_before, h):
         """A shorter step that lands on a contact onset inside this one, or None."""

@@ -31,13 +31,14 @@ class MasterStatistics:
         self.accepted = 0
         self.rejected = 0
         self.rejected_at_onset = 0
+        self.early_returns = 0     # steps an FMU ended early (FMI 3.0), at an event inside them
         self.fmu_steps = 0
         self.smallest_step = math.inf
         self.largest_step = 0.0
 
     def as_dict(self) -> dict:
         return {"accepted": self.accepted, "rejected": self.rejected, "rejected_at_onset": self.rejected_at_onset,
-                "fmu_steps": self.fmu_steps,
+                "early_returns": self.early_returns, "fmu_steps": self.fmu_steps,
                 "smallest_step": self.smallest_step, "largest_step": self.largest_step}
 
 

@@ -163,8 +163,8 @@ class _Reader:
                 interface = fmu_interface(fmu_path)
             except Exception as e:
                 self.fail(f"{what}: {source!r} is not a readable FMU: {one_line(e)}")
-            if not interface.fmi_version.startswith("2.") or not interface.co_simulation:
-                self.fail(f"{what}: {source!r} is not an FMI 2.0 co-simulation FMU")
+            if not interface.fmi_version.startswith(("2.", "3.")) or not interface.co_simulation:
+                self.fail(f"{what}: {source!r} is not an FMI 2.0 or 3.0 co-simulation FMU")
             kind = kinds.get(fmu_path)
             if kind is None:
                 kind = fmu_path.stem

@@ -5,7 +5,8 @@ without Python; the native rotor's modal reduction is the rig's (its geometry, m
 stations).  With --plugin, the physics files of the effects the plugin files register are
 packed into the FMUs their terms act on (docs/effects.md); the native bearing cannot run
 them, so --native refuses bearing terms, and with rotor terms the rotor is the Python
-rotor.fmu carrying them."""
+rotor.fmu carrying them.  --fmi 3 (with --native) writes the native FMUs as FMI 3.0
+co-simulation FMUs from the same C core (default --fmi 2, FMI 2.0)."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -31,6 +32,8 @@ def add_parser(sub):
                    help="rig (name or TOML file) whose geometry the rotor FMU carries and whose values the SSP's parameters take")
     p.add_argument("--native", action="store_true",
                    help="compiled C rotor.fmu, backup_bearing.fmu and amb.fmu (no Python needed to run them)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                   help="FMI version of the native FMUs: 2 (FMI 2.0, the default) or 3 (FMI 3.0; needs --native)")
     add_plugin_option(p)
     p.set_defaults(run=run)
 
@@ -40,6 +43,9 @@ def run(args) -> int:
     model = replace(ModelSpec(), rig=args.rig)
     rig = load_rig(args.rig)
     geometry = rig.rotor_geometry()
+    if args.fmi == 3 and not args.native:
+        raise InputError("build-fmus --fmi 3: only the native FMUs are built as FMI 3.0; add --native "
+                         "(the Python FMUs are FMI 2.0)")
     load_plugins(args)
     physics = {f: name for name, effect in CATALOG.items() for f in effect.physics}
     native_bodies = sorted({name for f, name in physics.items() if plugins_for("backup_bearing", [f])})
@@ -47,7 +53,7 @@ def run(args) -> int:
         raise InputError(f"build-fmus --native: the native (C) bearing FMU cannot run Python physics plugins "
                          f"(effects {', '.join(native_bodies)}); build the Python FMUs instead")
     rotor_build = RotorBuild.of(geometry, component_parameters(rig, model, Scenario.of_rig(rig))["rotor"])
-    paths = _build_native(out, rotor_build, plugins_for("rotor", sorted(physics))) if args.native else \
+    paths = _build_native(out, rotor_build, plugins_for("rotor", sorted(physics)), args.fmi) if args.native else \
         build_fmus(out, rotor_geometry=geometry, physics_plugins=sorted(physics))
     for kind, path in paths.items():
         print(f"{kind}: {path}")
@@ -56,8 +62,8 @@ def run(args) -> int:
     return 0
 
 
-def _build_native(out: Path, rotor_build: RotorBuild, rotor_plugins) -> dict:
+def _build_native(out: Path, rotor_build: RotorBuild, rotor_plugins, fmi_version: int) -> dict:
     try:
-        return build_system_fmus(out, rotor_build, rotor_plugins)
+        return build_system_fmus(out, rotor_build, rotor_plugins, fmi_version)
     except NativeBuildError as err:
         raise RuntimeError(f"build-fmus --native: {err}") from None

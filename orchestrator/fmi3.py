@@ -1,0 +1,153 @@
+"""A thin face over one FMI 3.0 co-simulation instance, through fmpy (as fmi.py's
+``FmuInstance`` is for FMI 2.0).
+
+One method per FMI function, named after it (fmpy's ``fmi3.py`` names), nothing more;
+fmpy checks every call's status (error or fatal raises ``FmuError`` here, naming the
+instance, the function and the time).  The coupled system calls both faces alike:
+``get_real``/``set_real`` are fmi3GetFloat64/fmi3SetFloat64 here (the FMI 2.0 face's
+Real variables are FMI 3.0's Float64), and ``setup_experiment`` only keeps the start
+and stop time that FMI 3.0 passes to fmi3EnterInitializationMode.
+
+Early return: an FMU that declares ``mightReturnEarlyFromDoStep`` is instantiated with
+early return allowed and with an intermediate-update callback, through which the FMU
+asks before it ends a step early (at an event inside it).  The answer is
+``accept_early_return`` (False by default: a step ends where the host asked, as in
+FMI 2.0); a master that can use an early return sets it.  ``do_step`` then leaves
+``time`` at the FMU's last successful time and ``returned_early`` True.
+"""
+from __future__ import annotations
+
+import ctypes
+
+from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback, fmi3OK, fmi3Warning
+
+from .fmi import FmuArchive, FmuError, InstanceFace, ValueGroup
+
+FMI3_DISCARD = 2
+
+
+class Fmi3Instance(InstanceFace):
+    """One instance of an FMI 3.0 co-simulation FMU (fmi3InstantiateCoSimulation ...
+    fmi3FreeInstance)."""
+
+    fmi_version = "3.0"
+
+    def __init__(self, archive: FmuArchive, instance_name: str):
+        super().__init__(archive, instance_name)
+        md = archive.description
+        self.can_return_early = bool(md.coSimulation.mightReturnEarlyFromDoStep)
+        self.accept_early_return = False
+        self.returned_early = False
+        self._experiment = (0.0, None)
+        self._slave = FMU3Slave(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
+                                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+
+    def _log(self, environment, status, category, message):
+        self.messages.append((message or b"").decode("utf-8", "replace"))
+
+    def _intermediate_update(self, environment, update_time, set_requested, get_allowed, step_finished,
+                             can_return_early, early_return_requested, early_return_time):
+        """The FMU's question at an intermediate point: may it return early there?"""
+        early_return_requested[0] = bool(can_return_early and self.accept_early_return)
+        early_return_time[0] = update_time
+
+    # ----- FMI functions -------------------------------------------------------------
+    def instantiate(self):
+        """fmi3InstantiateCoSimulation, without event mode (these FMUs' events change no
+        discrete state); early return allowed where the FMU offers it."""
+        self._call("instantiate", False, True, False, self.can_return_early, self._log,
+                   self._intermediate_update if self.can_return_early else None)
+        self._instantiated = True
+
+    def setup_experiment(self, start_time: float = 0.0, stop_time: float | None = None):
+        """No FMI 3.0 call: the experiment goes to fmi3EnterInitializationMode."""
+        self.time = start_time
+        self._experiment = (start_time, stop_time)
+
+    def enter_initialization_mode(self):
+        start, stop = self._experiment
+        self._call("enterInitializationMode", None, start, stop)
+
+    def exit_initialization_mode(self):
+        self._call("exitInitializationMode")
+
+    def enter_event_mode(self):
+        self._call("enterEventMode")
+
+    def update_discrete_states(self):
+        return self._call("updateDiscreteStates")
+
+    def enter_step_mode(self):
+        self._call("enterStepMode")
+
+    def set_float64(self, group: ValueGroup, values=None):
+        """fmi3SetFloat64 of a group; values default to what is in group.view already."""
+        if values is not None:
+            group.view[:] = values
+        self._raw("fmi3SetFloat64", group.references, group.size, group.buffer, group.size)
+
+    def get_float64(self, group: ValueGroup):
+        """fmi3GetFloat64 of a group into group.view (returned; copy it to keep it)."""
+        self._raw("fmi3GetFloat64", group.references, group.size, group.buffer, group.size)
+        return group.view
+
+    set_real = set_float64   # the names the coupled system uses for either version
+    get_real = get_float64
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        """fmi3DoStep; False when the FMU discards the step.  After an early return,
+        ``time`` is the FMU's last successful time and ``returned_early`` is True."""
+        self.time = current_time
+        event, terminate, early, last = (ctypes.c_bool(), ctypes.c_bool(), ctypes.c_bool(), ctypes.c_double())
+        status = self._raw("fmi3DoStep", ctypes.c_double(current_time), ctypes.c_double(step_size), ctypes.c_bool(True),
+                           ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last),
+                           allow_discard=True)
+        if status == FMI3_DISCARD:
+            return False
+        self.returned_early = bool(early.value)
+        self.time = last.value if self.returned_early else current_time + step_size
+        return True
+
+    def get_fmu_state(self):
+        return self._call("getFMUState")
+
+    def set_fmu_state(self, state, time: float):
+        self._call("setFMUState", state)
+        self.time = time
+
+    def free_fmu_state(self, state):
+        self._call("freeFMUState", state)
+
+    def serialize_fmu_state(self, state) -> bytes:
+        return bytes(self._call("serializeFMUState", state))
+
+    def deserialize_fmu_state(self, serialized: bytes):
+        return self._call("deserializeFMUState", serialized)
+
+    def terminate(self):
+        """fmi3Terminate, unless a call failed (then only fmi3FreeInstance is left)."""
+        if not self._failed:
+            self._call("terminate")
+
+    def free_instance(self):
+        if self._instantiated:
+            self._instantiated = False
+            self._slave.freeInstance()
+
+    def _raw(self, function: str, *args, allow_discard: bool = False):
+        try:
+            status = getattr(self._slave, function)(self._slave.component, *args)
+        except Exception as err:
+            if allow_discard and "status 2" in str(err):   # fmpy raises on a discard too
+                return FMI3_DISCARD
+            self._failed = True
+            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
+        if status not in (fmi3OK, fmi3Warning):
+            if allow_discard and status == FMI3_DISCARD:
+                return status
+            self._failed = True
+            raise FmuError(f"{self.name}: {function} returned status {status} at t = {self.time:.9g} s")
+        return status
+
+
+__all__ = ["Fmi3Instance"]
