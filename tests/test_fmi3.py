@@ -1,0 +1,287 @@
+"""The native FMUs as FMI 3.0 co-simulation FMUs (``build_native_fmus(..., fmi_version=3)``,
+``rotordrop build-fmus --native --fmi 3``) against their FMI 2.0 twins: fmpy validates
+them; their model description is the twin's port table; run alone through fmpy's FMI 3.0
+API on the replays of tests/test_native_fmus.py and tests/test_native_rotor.py, every
+output matches the twin's at every step; state save/restore and serialisation; and the
+bearing's early return at a contact onset."""
+from __future__ import annotations
+
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
+from fmpy.validation import validate_fmu
+
+from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
+from tests.test_native_fmus import AMB_OUTPUTS, BEARING_OUTPUTS, journal_sequence
+from tests.test_native_rotor import ROTOR_INPUTS, ROTOR_OUTPUTS
+
+KINDS = ("rotor", "backup_bearing", "amb")
+SAME = 1e-12   # of each output's peak: the twins run one C core
+
+
+@pytest.fixture(scope="session")
+def fmi3_fmus(tmp_path_factory):
+    """rotor.fmu, backup_bearing.fmu and amb.fmu built natively as FMI 3.0, once per session."""
+    require_gcc()
+    from fmus.native.build import build_native_fmus
+    return build_native_fmus(tmp_path_factory.mktemp("fmi3_fmus"), fmi_version=3)
+
+
+class Fmu3:
+    """One FMU instance through fmpy's FMI 3.0 API, keeping every message it logs."""
+
+    def __init__(self, path, name="instance", parameters=None, early_return=False, event_mode=False,
+                 answer_early_return=None):
+        self.messages: list[str] = []
+        self.description = read_model_description(str(path))
+        self.folder = extract(str(path))
+        self.refs = {v.name: v.valueReference for v in self.description.modelVariables}
+        self.fmu = FMU3Slave(guid=self.description.guid, unzipDirectory=self.folder,
+                             modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
+        self.asked: list[float] = []   # the instants the FMU asked to return early at
+        self._log = fmi3LogMessageCallback(lambda env, status, category, message:
+                                           self.messages.append(message.decode()))
+        callback = None
+        if answer_early_return is not None:
+            def intermediate_update(env, time, set_requested, get_allowed, finished, can_return, requested, when):
+                self.asked.append(time)
+                requested[0] = answer_early_return
+            callback = intermediate_update
+        self.fmu.instantiate(loggingOn=True, eventModeUsed=event_mode, earlyReturnAllowed=early_return,
+                             logMessage=lambda *args: self._log(*args), intermediateUpdate=callback)
+        self.fmu.enterInitializationMode(startTime=0.0)
+        if parameters:
+            self.set(parameters)
+        self.fmu.exitInitializationMode()
+        if event_mode:
+            self.fmu.updateDiscreteStates()
+            self.fmu.enterStepMode()
+        self.t = 0.0
+        self.returns: list[tuple] = []   # (event handling needed, early return, last successful time) per step
+
+    def set(self, values: dict):
+        self.fmu.setFloat64([self.refs[k] for k in values], [float(v) for v in values.values()])
+
+    def get(self, names) -> list[float]:
+        return self.fmu.getFloat64([self.refs[n] for n in names])
+
+    def step(self, h):
+        event, _, early, last = self.fmu.doStep(self.t, h)
+        self.returns.append((event, early, last))
+        self.t = last if early else self.t + h
+
+    def close(self):
+        self.fmu.terminate()
+        self.fmu.freeInstance()
+
+
+def replay(fmu, steps, inputs: dict, outputs) -> np.ndarray:
+    rows = []
+    try:
+        for k, h in enumerate(steps):
+            fmu.set({port: values[k] for port, values in inputs.items()})
+            fmu.step(h)
+            rows.append(fmu.get(outputs))
+    finally:
+        fmu.close()
+    return np.array(rows)
+
+
+def assert_twins(fmi3, fmi2, outputs):
+    peaks = np.max(np.abs(fmi2), axis=0)
+    for k, name in enumerate(outputs):
+        assert np.all(np.abs(fmi3[:, k] - fmi2[:, k]) <= SAME * peaks[k]), name
+
+
+# ----- the FMUs -------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_fmpy_validates_every_fmi3_fmu(kind, fmi3_fmus):
+    assert read_model_description(str(fmi3_fmus[kind])).fmiVersion == "3.0"
+    assert validate_fmu(str(fmi3_fmus[kind])) == []
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_the_fmi3_description_is_the_fmi2_port_table(kind, fmi3_fmus, native_fmus):
+    fmi3, fmi2 = (read_model_description(str(p[kind])) for p in (fmi3_fmus, native_fmus))
+    face = lambda v: (v.name, v.valueReference, v.causality, v.variability, v.description, v.unit,  # noqa: E731
+                      None if v.start is None else float(v.start))
+    ports = [v for v in fmi3.modelVariables if v.causality != "independent"]
+    assert [face(v) for v in ports] == [face(v) for v in fmi2.modelVariables]
+    assert all(v.type == "Float64" for v in ports)
+    (time,) = [v for v in fmi3.modelVariables if v.causality == "independent"]
+    assert time.name == "time" and time.valueReference == len(ports)
+    structure = lambda md: [(u.variable.name, [d.name for d in u.dependencies]) for u in md.outputs]  # noqa: E731
+    assert structure(fmi3) == structure(fmi2)
+    assert {u.name: str(u.baseUnit) for u in fmi3.unitDefinitions} == {u.name: str(u.baseUnit)
+                                                                      for u in fmi2.unitDefinitions}
+    cs = fmi3.coSimulation
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and cs.canHandleVariableCommunicationStepSize   # fmpy's names
+    bearing = kind == "backup_bearing"   # the one with contact onsets
+    assert (cs.hasEventMode, cs.mightReturnEarlyFromDoStep, cs.canReturnEarlyAfterIntermediateUpdate) == \
+           (bearing, bearing, bearing)
+    assert fmi3.guid != fmi2.guid   # another build: each binary refuses the other's description
+    with zipfile.ZipFile(fmi3_fmus[kind]) as fmu:
+        names = set(fmu.namelist())
+    assert f"binaries/x86_64-linux/rotordrop_{kind}.so" in names and "sources/buildDescription.xml" in names
+    listed = fmi3.buildConfigurations[0].sourceFileSets[0].sourceFiles
+    assert "fmi3_face.c" in listed and all(f"sources/{name}" in names for name in listed)
+
+
+# ----- replays: the FMI 3.0 FMU against its FMI 2.0 twin ---------------------------------------
+
+def fmi2_replay(path, name, steps, inputs, outputs, parameters):
+    fmu = LoggedFmu(path, name, parameters, logging=False)
+    rows = []
+    try:
+        for k, h in enumerate(steps):
+            fmu.set({port: values[k] for port, values in inputs.items()})
+            fmu.step(h)
+            rows.append(fmu.get(outputs))
+    finally:
+        fmu.close()
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("mu", [0.0, 0.15], ids=["no_friction", "friction"])
+@pytest.mark.parametrize("early_return", [False, True], ids=["plain", "early_return_declined"])
+def test_the_fmi3_bearing_replays_its_fmi2_twin(mu, early_return, fmi3_fmus, native_fmus):
+    # early_return_declined: allowed at instantiation, but the host's intermediate-update
+    # callback declines at each onset, so every step ends where it was asked to
+    steps, inputs = journal_sequence()
+    parameters = {"friction_coefficient": mu}
+    fmi2 = fmi2_replay(native_fmus["backup_bearing"], "fmi2", steps, inputs, BEARING_OUTPUTS, parameters)
+    fmu = Fmu3(fmi3_fmus["backup_bearing"], "fmi3", parameters, early_return=early_return,
+               answer_early_return=False if early_return else None)
+    fmi3 = replay(fmu, steps, inputs, BEARING_OUTPUTS)
+    assert np.max(fmi2[:, BEARING_OUTPUTS.index("normal_force")]) > 100.0, "the replay must hold a rub"
+    assert_twins(fmi3, fmi2, BEARING_OUTPUTS)
+    assert bool(fmu.asked) == early_return   # the onset was offered, and declined
+    assert not any(early for _, early, _ in fmu.returns)
+
+
+@pytest.mark.parametrize("decay, k_neg", [(0.0, 0.0), (2e-3, 5e4)], ids=["baseline", "decay_negative_stiffness"])
+def test_the_fmi3_amb_replays_its_fmi2_twin(decay, k_neg, fmi3_fmus, native_fmus):
+    steps, journal = journal_sequence(400)
+    inputs = {f"rotor.{axis}": journal[f"journal.{axis}"] for axis in ("x", "y", "vx", "vy", "ax", "ay")}
+    parameters = {"t_fail": float(np.sum(steps[:150])), "decay_time": decay, "negative_stiffness": k_neg}
+    fmi2 = fmi2_replay(native_fmus["amb"], "fmi2", steps, inputs, AMB_OUTPUTS, parameters)
+    fmi3 = replay(Fmu3(fmi3_fmus["amb"], "fmi3", parameters), steps, inputs, AMB_OUTPUTS)
+    assert_twins(fmi3, fmi2, AMB_OUTPUTS)
+    assert fmi3[-1, AMB_OUTPUTS.index("next_event_time")] == 1e300   # t_fail passed, as for FMI 2.0 hosts
+
+
+def test_the_fmi3_rotor_replays_its_fmi2_twin(fmi3_fmus, native_fmus):
+    rng = np.random.default_rng(3)   # tests/test_native_rotor.py's open-loop replay
+    steps = rng.uniform(2e-6, 1.2e-5, 400)
+    forces = np.column_stack([rng.normal(0.0, 40.0, (400, 8)), rng.normal(0.0, 0.05, (400, 2))])
+    inputs = {port: forces[:, k] for k, port in enumerate(ROTOR_INPUTS)}
+    parameters = {"unbalance": 1e-5, "unbalance_phase": 0.3, "side_load_x": 4.0, "windage": 1e-4,
+                  "t_fail": 1.00005e-3}
+    fmi2 = fmi2_replay(native_fmus["rotor"], "fmi2", steps, inputs, ROTOR_OUTPUTS, parameters)
+    fmi3 = replay(Fmu3(fmi3_fmus["rotor"], "fmi3", parameters), steps, inputs, ROTOR_OUTPUTS)
+    assert fmi2[-1, ROTOR_OUTPUTS.index("spin")] < 1047.2 - 1e-3   # it spun down after t_fail
+    assert_twins(fmi3, fmi2, ROTOR_OUTPUTS)
+
+
+# ----- FMU state ------------------------------------------------------------------------------
+
+def replay_part(fmu, steps, inputs, start, count):
+    rows = []
+    for k in range(start, start + count):
+        fmu.set({port: values[k] for port, values in inputs.items()})
+        fmu.step(steps[k])
+        rows.append(fmu.get(BEARING_OUTPUTS))
+    return np.array(rows)
+
+
+def test_fmi3_state_rewinds_and_serialises_bit_identically(fmi3_fmus):
+    steps, inputs = journal_sequence()
+    fmu = Fmu3(fmi3_fmus["backup_bearing"], "state", {"friction_coefficient": 0.15})
+    fresh = Fmu3(fmi3_fmus["backup_bearing"], "fresh")   # default parameters: the state brings its own
+    amb = Fmu3(fmi3_fmus["amb"], "amb")
+    try:
+        replay_part(fmu, steps, inputs, 0, 700)   # well into the rub
+        t = fmu.t
+        state = fmu.fmu.getFMUState()
+        serialised = fmu.fmu.serializeFMUState(state)
+        first = replay_part(fmu, steps, inputs, 700, 200)
+        fmu.fmu.setFMUState(state)
+        fmu.t = t
+        again = replay_part(fmu, steps, inputs, 700, 200)
+        fmu.fmu.freeFMUState(state)
+        restored = fresh.fmu.deserializeFMUState(serialised)
+        fresh.fmu.setFMUState(restored)
+        fresh.fmu.freeFMUState(restored)
+        fresh.t = t
+        elsewhere = replay_part(fresh, steps, inputs, 700, 200)
+        assert np.max(first[:, BEARING_OUTPUTS.index("normal_force")]) > 50.0   # in the rub
+        assert np.array_equal(first, again) and np.array_equal(first, elsewhere)
+        with pytest.raises(Exception):
+            amb.fmu.deserializeFMUState(serialised)
+        assert "state of another build" in amb.messages[-1]
+    finally:
+        for instance in (fmu, fresh, amb):
+            instance.close()
+
+
+def test_the_fmi3_binary_refuses_the_fmi2_token(fmi3_fmus, native_fmus):
+    path = fmi3_fmus["backup_bearing"]
+    fmu = FMU3Slave(guid=read_model_description(str(native_fmus["backup_bearing"])).guid,
+                    unzipDirectory=extract(str(path)), modelIdentifier="rotordrop_backup_bearing", instanceName="x")
+    messages = []
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        fmu.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
+    assert "does not match this binary" in messages[-1]
+
+
+# ----- early return at a contact onset ---------------------------------------------------------
+
+FALL_SPEED = 0.05   # m/s: the journal falls straight down from the centre, predicted exactly in a step
+
+
+@pytest.mark.parametrize("event_mode", [False, True], ids=["step_mode", "event_mode"])
+def test_the_bearing_returns_early_at_the_contact_onset(event_mode, fmi3_fmus):
+    h, t_end = 1e-4, 6e-3   # the journal reaches the race after about 5 ms
+    fmu = Fmu3(fmi3_fmus["backup_bearing"], "onset", early_return=True, event_mode=event_mode)
+    onsets = []
+    try:
+        while fmu.t < t_end - 1e-12:
+            start, end = fmu.t, (np.floor(fmu.t / h + 1e-6) + 1) * h   # on to the host's grid
+            fmu.set({"journal.y": -FALL_SPEED * start, "journal.vy": -FALL_SPEED, "journal.spin": 500.0})
+            gap_before = fmu.get(["gap"])[0]
+            fmu.step(end - start)
+            event, early, last = fmu.returns[-1]
+            if not early:
+                continue
+            onsets.append(last)
+            assert start < last < end and gap_before > 0.0
+            assert event == event_mode   # with event mode, the host is told to handle it
+            fmu.set({"journal.y": -FALL_SPEED * last})
+            assert -1e-9 <= fmu.get(["gap"])[0] <= 0.0   # on the onset, to the location tolerance
+            if event_mode:
+                fmu.fmu.enterEventMode()
+                fmu.fmu.updateDiscreteStates()
+                fmu.fmu.enterStepMode()
+        assert len(onsets) == 1 and fmu.get(["normal_force"])[0] > 0.0   # one onset, then in contact
+        assert any("returned early at the onset" in m for m in fmu.messages)
+    finally:
+        fmu.close()
+
+
+def test_without_early_return_allowed_the_step_crosses_the_onset(fmi3_fmus):
+    h = 1e-4
+    fmu = Fmu3(fmi3_fmus["backup_bearing"], "no_early")
+    try:
+        for k in range(60):
+            fmu.set({"journal.y": -FALL_SPEED * k * h, "journal.vy": -FALL_SPEED, "journal.spin": 500.0})
+            fmu.step(h)
+            if fmu.get(["min_gap"])[0] < -1e-9:
+                break
+        assert not any(early for _, early, _ in fmu.returns) and fmu.get(["min_gap"])[0] < -1e-9
+        assert fmu.t == pytest.approx((k + 1) * h)   # the step that crossed the onset ended where asked
+    finally:
+        fmu.close()
