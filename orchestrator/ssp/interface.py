@@ -10,11 +10,15 @@ from fmpy import read_model_description
 from ..system import SystemDescription
 from .values import BASE_UNIT_KEYS
 
+# FMI 3.0 variable types as the SSP (and FMI 2.0) types they carry
+FMI3_TYPES = {"Float64": "Real", "Float32": "Real", **{f"{sign}Int{bits}": "Integer" for sign in ("", "U")
+                                                       for bits in (8, 16, 32, 64)}}
+
 @dataclass(frozen=True)
 class Variable:
     name: str
     causality: str
-    type: str               # Real, Integer, Boolean, String, Enumeration
+    type: str               # Real, Integer, Boolean, String, Enumeration (FMI 3.0's as these: FMI3_TYPES)
     unit: str | None
 
 
@@ -50,7 +54,7 @@ def fmu_interface(path: str | Path) -> FmuInterface:
         unit = v.unit
         if unit is None and v.declaredType is not None:
             unit = getattr(v.declaredType, "unit", None)
-        variables[v.name] = Variable(v.name, v.causality, v.type, unit or None)
+        variables[v.name] = Variable(v.name, v.causality, FMI3_TYPES.get(v.type, v.type), unit or None)
     units = {}
     for u in md.unitDefinitions or []:
         base = {}
