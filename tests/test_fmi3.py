@@ -14,6 +14,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
 from fmpy.validation import validate_fmu
 
+from fmus.native.ports import ONSET_INDICATORS
 from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
 from tests.test_native_fmus import AMB_OUTPUTS, BEARING_OUTPUTS, journal_sequence
 from tests.test_native_rotor import ROTOR_INPUTS, ROTOR_OUTPUTS
@@ -241,6 +242,7 @@ def test_the_fmi3_binary_refuses_the_fmi2_token(fmi3_fmus, native_fmus):
 # ----- early return at a contact onset ---------------------------------------------------------
 
 FALL_SPEED = 0.05   # m/s: the journal falls straight down from the centre, predicted exactly in a step
+ONSET_TOLERANCE = ONSET_INDICATORS["backup_bearing"][2]   # m, how far past the onset a step may end
 
 
 @pytest.mark.parametrize("event_mode", [False, True], ids=["step_mode", "event_mode"])
@@ -261,7 +263,7 @@ def test_the_bearing_returns_early_at_the_contact_onset(event_mode, fmi3_fmus):
             assert start < last < end and gap_before > 0.0
             assert event == event_mode   # with event mode, the host is told to handle it
             fmu.set({"journal.y": -FALL_SPEED * last})
-            assert -1e-9 <= fmu.get(["gap"])[0] <= 0.0   # on the onset, to the location tolerance
+            assert -ONSET_TOLERANCE <= fmu.get(["gap"])[0] <= -ONSET_TOLERANCE / 2   # just past the onset
             if event_mode:
                 fmu.fmu.enterEventMode()
                 fmu.fmu.updateDiscreteStates()
@@ -279,9 +281,9 @@ def test_without_early_return_allowed_the_step_crosses_the_onset(fmi3_fmus):
         for k in range(60):
             fmu.set({"journal.y": -FALL_SPEED * k * h, "journal.vy": -FALL_SPEED, "journal.spin": 500.0})
             fmu.step(h)
-            if fmu.get(["min_gap"])[0] < -1e-9:
+            if fmu.get(["min_gap"])[0] < -ONSET_TOLERANCE:
                 break
-        assert not any(early for _, early, _ in fmu.returns) and fmu.get(["min_gap"])[0] < -1e-9
+        assert not any(early for _, early, _ in fmu.returns) and fmu.get(["min_gap"])[0] < -ONSET_TOLERANCE
         assert fmu.t == pytest.approx((k + 1) * h)   # the step that crossed the onset ended where asked
     finally:
         fmu.close()

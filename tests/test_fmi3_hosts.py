@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from fmus.native.ports import ONSET_INDICATORS
 from tests.fmu_driver import unpack_fmu
 from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
 from tests.test_fmi3 import fmi3_fmus  # noqa: F401 - fixture
@@ -25,6 +26,7 @@ HOST3_SOURCE = Path(__file__).resolve().parent / "c_host" / "bearing_host3.c"
 PORTS = ("journal.y", "journal.vy", "journal.spin", "force.y", "normal_force", "gap")
 CLEARANCE = 250e-6
 IDENTIFIER = "rotordrop_backup_bearing"
+ONSET_TOLERANCE = ONSET_INDICATORS["backup_bearing"][2]   # m, how far past the onset a step may end
 
 
 def headers() -> str:
@@ -60,7 +62,7 @@ def check_runs(plain: str, early: str, expected: dict) -> None:
         assert final[key] == pytest.approx(value, rel=1e-12), (key, final, expected)
     assert not early_lines(plain)
     (onset,) = early_lines(early)
-    assert -1e-9 <= onset["gap"] <= 0.0 and onset["event"] == 1.0
+    assert -ONSET_TOLERANCE <= onset["gap"] <= -ONSET_TOLERANCE / 2 and onset["event"] == 1.0   # just past it
     assert onset["t"] / HOST_STEP % 1.0 > 1e-6   # inside a host step, not on its grid
     assert CLEARANCE / DROP_SPEED * 0.9 < onset["t"] < DEPTH / DROP_SPEED   # where the journal meets the race
     assert parse_final(early)["normal_force"] == pytest.approx(final["normal_force"], rel=1e-3)   # held there

@@ -36,8 +36,9 @@ GENERATED = ("model_ports.h", "model_ports.c", "model_events.h", "rotor_tables.h
 GENERATION_TOOL = "rotordrop fmus/native (C)"
 # an FMU kind whose step may end early at an onset (FMI 3.0): (output holding the smallest
 # value over the last step, feedthrough output of its value now, location tolerance in its
-# unit); the onset is where it falls through zero
-ONSET_INDICATORS = {"backup_bearing": ("min_gap", "gap", 1e-9)}
+# unit); the onset is where it falls through zero.  The bearing's: 10 nm, half the
+# adaptive master's onset_tolerance (2e-8 m), the penetration it accepts at an onset
+ONSET_INDICATORS = {"backup_bearing": ("min_gap", "gap", 1e-8)}
 CAUSALITY_CODES = {"parameter": "p", "input": "i", "output": "o"}
 CO_SIMULATION = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
                  "canInterpolateInputs": "false", "canBeInstantiatedOnlyOncePerProcess": "false",

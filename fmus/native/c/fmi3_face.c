@@ -11,7 +11,7 @@
  * starts a contact) may end a step at the onset.  When the host allowed early return
  * at instantiation and a step takes the indicator from > 0 to below -ONSET_TOLERANCE,
  * the face re-takes the step from its start, shorter, until the indicator ends within
- * [-ONSET_TOLERANCE, 0] (regula falsi, Illinois), and returns there with earlyReturn
+ * [-ONSET_TOLERANCE, -ONSET_TOLERANCE / 2] (regula falsi, Illinois), and returns there with earlyReturn
  * set.  A host that gave an intermediate-update callback is asked first (the onset is
  * an intermediate point; it returns early only if the host requests it). */
 #include <math.h>
@@ -274,30 +274,33 @@ static double retake(Instance* instance, double t, double h, char* why, int* fai
     return instance->face.values[ONSET_INDICATOR];
 }
 
-/* the step of size h (s) from t crossed an onset: shorten it to end on the onset; the
- * step taken, or -1 with the reason in why */
+/* the step of size h (s) from t crossed an onset: shorten it to end just past the onset,
+ * the indicator in [-ONSET_TOLERANCE, -ONSET_TOLERANCE / 2] (so that a host reading the
+ * indicator from its own, slightly different, state finds the contact begun, not about
+ * to begin); the step taken, or -1 with the reason in why */
 static double locate_onset(Instance* instance, double t, double h, double start_indicator, double end_indicator,
                            char* why)
 {
-    double a = 0.0, fa = start_indicator, b = h, fb = end_indicator;
+    const double aim = 0.75 * ONSET_TOLERANCE;   /* the root sought: indicator = -aim */
+    double a = 0.0, fa = start_indicator + aim, b = h, fb = end_indicator + aim;
     int side = 0, failed = 0;
     for (int k = 0; k < ONSET_ITERATIONS; ++k) {
         double x = b - fb * (b - a) / (fb - fa);
         if (!(x > a && x < b)) x = 0.5 * (a + b);
         const double fx = retake(instance, t, x, why, &failed);
         if (failed) return -1.0;
-        if (fx <= 0.0 && fx >= -ONSET_TOLERANCE) return x;
-        if (fx > 0.0) {
-            a = x, fa = fx;
+        if (fx <= -0.5 * ONSET_TOLERANCE && fx >= -ONSET_TOLERANCE) return x;
+        if (fx + aim > 0.0) {
+            a = x, fa = fx + aim;
             if (side == -1) fb *= 0.5;   /* Illinois: halve the end that stayed */
             side = -1;
         } else {
-            b = x, fb = fx;
+            b = x, fb = fx + aim;
             if (side == 1) fa *= 0.5;
             side = 1;
         }
     }
-    retake(instance, t, a, why, &failed);   /* no root to the tolerance: end just before the onset */
+    retake(instance, t, a, why, &failed);   /* not located to the tolerance: end before the onset */
     return failed ? -1.0 : a;
 }
 
