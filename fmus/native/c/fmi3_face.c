@@ -279,7 +279,7 @@ static double retake(Instance* instance, double t, double h, char* why, int* fai
  * indicator from its own, slightly different, state finds the contact begun, not about
  * to begin); the step taken, or -1 with the reason in why */
 static double locate_onset(Instance* instance, double t, double h, double start_indicator, double end_indicator,
-                           char* why)
+                           char* why, int* retakes)
 {
     const double aim = 0.75 * ONSET_TOLERANCE;   /* the root sought: indicator = -aim */
     double a = 0.0, fa = start_indicator + aim, b = h, fb = end_indicator + aim;
@@ -288,6 +288,7 @@ static double locate_onset(Instance* instance, double t, double h, double start_
         double x = b - fb * (b - a) / (fb - fa);
         if (!(x > a && x < b)) x = 0.5 * (a + b);
         const double fx = retake(instance, t, x, why, &failed);
+        *retakes = k + 1;
         if (failed) return -1.0;
         if (fx <= -0.5 * ONSET_TOLERANCE && fx >= -ONSET_TOLERANCE) return x;
         if (fx + aim > 0.0) {
@@ -300,6 +301,7 @@ static double locate_onset(Instance* instance, double t, double h, double start_
             side = 1;
         }
     }
+    if (!(a > 0.0)) return h;   /* nothing found before the onset: the full step stands */
     retake(instance, t, a, why, &failed);   /* not located to the tolerance: end before the onset */
     return failed ? -1.0 : a;
 }
@@ -321,6 +323,28 @@ static int onset_possible(const Instance* instance)
     return ONSET_INDICATOR >= 0 && instance->early_return_allowed;
 }
 
+/* the step of h (s) from t crossed an onset: end it there if the host agrees, else keep
+ * the full step; the step taken, or -1 with the reason in why */
+static double end_at_onset(Instance* instance, double t, double h, double start_indicator, char* why, int* retakes)
+{
+    ComponentState* full = malloc(component_state_size());   /* the full step, if the host declines */
+    double full_values[N_VARIABLES];
+    if (full == NULL) {
+        snprintf(why, REASON_SIZE, "out of memory");
+        return -1.0;
+    }
+    memcpy(full, instance->component, component_state_size());
+    memcpy(full_values, instance->face.values, sizeof full_values);
+    double taken = locate_onset(instance, t, h, start_indicator, instance->face.values[ONSET_INDICATOR], why, retakes);
+    if (taken >= 0.0 && (taken >= h || !host_wants_early_return(instance, t + taken))) {
+        memcpy(instance->component, full, component_state_size());
+        memcpy(instance->face.values, full_values, sizeof full_values);
+        taken = h;
+    }
+    free(full);
+    return taken;
+}
+
 fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_prior_state,
                       fmi3Boolean* event_handling_needed, fmi3Boolean* terminate, fmi3Boolean* early_return,
                       fmi3Float64* last_successful_time)
@@ -335,6 +359,7 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
                     "event mode without fmi3EnterStepMode, or after fmi3Terminate)");
     if (!(h > 0.0)) return FAIL(instance, fmi3Error, "do_step with non-positive step size %g", h);
     double start_indicator = 0.0, taken = h;
+    int retakes = 0;
     if (onset_possible(instance)) {
         start_indicator = component_live_output(instance->component, instance->face.values, t, ONSET_START);
         memcpy(instance->step_start, instance->component, component_state_size());
@@ -343,32 +368,21 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     int failed = take_step(instance, t, h, why) != 0;
     if (!failed && onset_possible(instance) && start_indicator > 0.0
         && instance->face.values[ONSET_INDICATOR] < -ONSET_TOLERANCE) {
-        ComponentState* full = malloc(component_state_size());   /* the full step, if the host declines */
-        double full_values[N_VARIABLES];
-        if (full == NULL) return FAIL(instance, fmi3Error, "fmi3DoStep: out of memory");
-        memcpy(full, instance->component, component_state_size());
-        memcpy(full_values, instance->face.values, sizeof full_values);
-        taken = locate_onset(instance, t, h, start_indicator, instance->face.values[ONSET_INDICATOR], why);
+        taken = end_at_onset(instance, t, h, start_indicator, why, &retakes);
         failed = taken < 0.0;
-        if (!failed && !host_wants_early_return(instance, t + taken)) {
-            memcpy(instance->component, full, component_state_size());
-            memcpy(instance->face.values, full_values, sizeof full_values);
-            taken = h;
-        }
-        free(full);
     }
     if (failed) {
         instance->face.failed = 1;
         snprintf(instance->face.failure, MESSAGE_SIZE, "step from t = %.9g s failed: %s", t, why);
         return FAIL(instance, fmi3Error, "%s", instance->face.failure);
     }
-    instance->face.time = taken < h ? t + taken : t + h;
+    instance->face.time = t + taken;
     *last_successful_time = instance->face.time;
     if (taken < h) {
         *early_return = fmi3True;
         *event_handling_needed = instance->event_mode_used ? fmi3True : fmi3False;
-        fmi3_face_log(instance, fmi3OK, "returned early at the onset t = %.12g s (step of %.6g s asked)",
-                    instance->face.time, h);
+        fmi3_face_log(instance, fmi3OK, "returned early at the onset t = %.12g s (step of %.6g s asked; onset "
+                      "located in %d re-takes)", instance->face.time, h, retakes);
     }
     return fmi3OK;
 }
