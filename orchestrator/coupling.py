@@ -12,7 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .fmi import FmuArchive, FmuError, InstanceFace, ValueGroup, check_finite, open_instance
+from .faces import open_instance
+from .fmi import FmuArchive, FmuError, InstanceFace, ValueGroup, check_finite
 from .system import SystemDescription
 
 PREDICTION_PREFIX = "predicted."   # an output "predicted.<input>" is the FMU's in-step prediction of that input

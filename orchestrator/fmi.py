@@ -1,5 +1,5 @@
 """A thin face over one FMI 2.0 co-simulation instance, through fmpy (the FMI 3.0 face is
-orchestrator/fmi3.py; ``open_instance`` picks the face an FMU's version needs).
+orchestrator/fmi3.py; ``orchestrator.faces.open_instance`` picks the one an FMU needs).
 
 One method per FMI function, named after it, nothing more; fmpy loads the binary and
 checks every call's status (an error or fatal status raises ``FmuError`` here, naming the
@@ -230,17 +230,6 @@ class FmuInstance(InstanceFace):
         return status
 
 
-def open_instance(archive: FmuArchive, instance_name: str) -> InstanceFace:
-    """An instance of the archive's FMU through the face of its FMI version (2.0 or 3.0)."""
-    version = archive.description.fmiVersion
-    if version.startswith("3."):
-        from .fmi3 import Fmi3Instance   # noqa: PLC0415 - fmi3 builds on this module
-        return Fmi3Instance(archive, instance_name)
-    if version.startswith("2."):
-        return FmuInstance(archive, instance_name)
-    raise FmuArchiveError(f"{archive.path}: FMI {version} is not hosted (FMI 2.0 and 3.0 are)")
-
-
 def check_finite(instance: InstanceFace, values: np.ndarray, what: str):
     """Raise FmuError naming the instance and time if an output is NaN or infinite."""
     if not np.all(np.isfinite(values)):
@@ -249,4 +238,4 @@ def check_finite(instance: InstanceFace, values: np.ndarray, what: str):
                        f"{instance._reason()}")
 
 
-__all__ = ["FmuArchive", "FmuInstance", "InstanceFace", "ValueGroup", "FmuError", "check_finite", "open_instance"]
+__all__ = ["FmuArchive", "FmuInstance", "InstanceFace", "ValueGroup", "FmuError", "check_finite"]
