@@ -19,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2OK
+from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from .errors import InputError
 from .files import archive_limit, unsafe_archive_member
 
-FMI2_DISCARD = 2
+OK, WARNING, DISCARD = 0, 1, 2   # the status codes, the same in FMI 2.0 and 3.0
 
 
 class FmuError(RuntimeError):
@@ -133,6 +133,45 @@ class InstanceFace:
             self._failed = True
             raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
 
+    # ----- FMI functions alike in both versions (fmpy names them alike) ---------------
+    def get_fmu_state(self):
+        return self._call("getFMUState")
+
+    def set_fmu_state(self, state, time: float):
+        self._call("setFMUState", state)
+        self.time = time
+
+    def free_fmu_state(self, state):
+        self._call("freeFMUState", state)
+
+    def terminate(self):
+        """Terminate, unless a call failed: after an error status the FMI state machine
+        (2.0 and 3.0) leaves only freeing the instance (and reset), and a pythonfmu FMU
+        that raised has already released its Python objects, so terminating it would
+        touch freed memory."""
+        if not self._failed:
+            self._call("terminate")
+
+    def free_instance(self):
+        if self._instantiated:
+            self._instantiated = False
+            self._slave.freeInstance()
+
+    def _raw(self, function: str, *args, allow_discard: bool = False):
+        try:
+            status = getattr(self._slave, function)(self._slave.component, *args)
+        except Exception as err:
+            if allow_discard and "status 2 (discard)" in str(err):  # fmpy raises on a discard too
+                return DISCARD
+            self._failed = True
+            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
+        if status not in (OK, WARNING):
+            if allow_discard and status == DISCARD:
+                return status
+            self._failed = True
+            raise FmuError(f"{self.name}: {function} returned status {status} at t = {self.time:.9g} s")
+        return status
+
 
 class FmuInstance(InstanceFace):
     """One instance of an FMI 2.0 FMU (fmi2Instantiate ... fmi2FreeInstance)."""
@@ -187,47 +226,10 @@ class FmuInstance(InstanceFace):
         self.time = current_time
         status = self._raw("fmi2DoStep", ctypes.c_double(current_time), ctypes.c_double(step_size),
                            ctypes.c_int(1), allow_discard=True)
-        if status == FMI2_DISCARD:
+        if status == DISCARD:
             return False
         self.time = current_time + step_size
         return True
-
-    def get_fmu_state(self):
-        return self._call("getFMUState")
-
-    def set_fmu_state(self, state, time: float):
-        self._call("setFMUState", state)
-        self.time = time
-
-    def free_fmu_state(self, state):
-        self._call("freeFMUState", state)
-
-    def terminate(self):
-        """fmi2Terminate, unless a call failed: after fmi2Error the FMI 2.0 state machine
-        leaves only fmi2FreeInstance (and fmi2Reset), and a pythonfmu FMU that raised has
-        already released its Python objects, so terminating it would touch freed memory."""
-        if not self._failed:
-            self._call("terminate")
-
-    def free_instance(self):
-        if self._instantiated:
-            self._instantiated = False
-            self._slave.freeInstance()
-
-    def _raw(self, function: str, *args, allow_discard: bool = False):
-        try:
-            status = getattr(self._slave, function)(self._slave.component, *args)
-        except Exception as err:
-            if allow_discard and "status 2 (discard)" in str(err):  # fmpy raises on a discard too
-                return FMI2_DISCARD
-            self._failed = True
-            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
-        if status not in (fmi2OK, 1):
-            if allow_discard and status == FMI2_DISCARD:
-                return status
-            self._failed = True
-            raise FmuError(f"{self.name}: {function} returned status {status} at t = {self.time:.9g} s")
-        return status
 
 
 def check_finite(instance: InstanceFace, values: np.ndarray, what: str):

@@ -19,12 +19,9 @@ from __future__ import annotations
 
 import ctypes
 
-from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback, fmi3OK, fmi3Warning
+from fmpy.fmi3 import FMU3Slave
 
-from .fmi import FmuArchive, FmuError, InstanceFace, ValueGroup
-
-FMI3_DISCARD = 2
-
+from .fmi import DISCARD, FmuArchive, InstanceFace, ValueGroup
 
 class Fmi3Instance(InstanceFace):
     """One instance of an FMI 3.0 co-simulation FMU (fmi3InstantiateCoSimulation ...
@@ -102,52 +99,17 @@ class Fmi3Instance(InstanceFace):
         status = self._raw("fmi3DoStep", ctypes.c_double(current_time), ctypes.c_double(step_size), ctypes.c_bool(True),
                            ctypes.byref(event), ctypes.byref(terminate), ctypes.byref(early), ctypes.byref(last),
                            allow_discard=True)
-        if status == FMI3_DISCARD:
+        if status == DISCARD:
             return False
         self.returned_early = bool(early.value)
         self.time = last.value if self.returned_early else current_time + step_size
         return True
-
-    def get_fmu_state(self):
-        return self._call("getFMUState")
-
-    def set_fmu_state(self, state, time: float):
-        self._call("setFMUState", state)
-        self.time = time
-
-    def free_fmu_state(self, state):
-        self._call("freeFMUState", state)
 
     def serialize_fmu_state(self, state) -> bytes:
         return bytes(self._call("serializeFMUState", state))
 
     def deserialize_fmu_state(self, serialized: bytes):
         return self._call("deserializeFMUState", serialized)
-
-    def terminate(self):
-        """fmi3Terminate, unless a call failed (then only fmi3FreeInstance is left)."""
-        if not self._failed:
-            self._call("terminate")
-
-    def free_instance(self):
-        if self._instantiated:
-            self._instantiated = False
-            self._slave.freeInstance()
-
-    def _raw(self, function: str, *args, allow_discard: bool = False):
-        try:
-            status = getattr(self._slave, function)(self._slave.component, *args)
-        except Exception as err:
-            if allow_discard and "status 2" in str(err):   # fmpy raises on a discard too
-                return FMI3_DISCARD
-            self._failed = True
-            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
-        if status not in (fmi3OK, fmi3Warning):
-            if allow_discard and status == FMI3_DISCARD:
-                return status
-            self._failed = True
-            raise FmuError(f"{self.name}: {function} returned status {status} at t = {self.time:.9g} s")
-        return status
 
 
 __all__ = ["Fmi3Instance"]

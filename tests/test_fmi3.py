@@ -11,12 +11,12 @@ import zipfile
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi3 import FMU3Slave, fmi3IntermediateUpdateCallback, fmi3LogMessageCallback
+from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 from fmus.native.ports import ONSET_INDICATORS
 from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
-from tests.test_native_fmus import AMB_OUTPUTS, BEARING_OUTPUTS, journal_sequence
+from tests.test_native_fmus import AMB_OUTPUTS, BEARING_OUTPUTS, drive, journal_sequence
 from tests.test_native_rotor import ROTOR_INPUTS, ROTOR_OUTPUTS
 
 KINDS = ("rotor", "backup_bearing", "amb")
@@ -43,8 +43,6 @@ class Fmu3:
         self.fmu = FMU3Slave(guid=self.description.guid, unzipDirectory=self.folder,
                              modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=name)
         self.asked: list[float] = []   # the instants the FMU asked to return early at
-        self._log = fmi3LogMessageCallback(lambda env, status, category, message:
-                                           self.messages.append(message.decode()))
         callback = None
         if answer_early_return is not None:
             def intermediate_update(env, time, set_requested, get_allowed, finished, can_return, requested, when):
@@ -52,7 +50,7 @@ class Fmu3:
                 requested[0] = answer_early_return
             callback = intermediate_update
         self.fmu.instantiate(loggingOn=True, eventModeUsed=event_mode, earlyReturnAllowed=early_return,
-                             logMessage=lambda *args: self._log(*args), intermediateUpdate=callback)
+                             logMessage=self._log, intermediateUpdate=callback)
         self.fmu.enterInitializationMode(startTime=0.0)
         if parameters:
             self.set(parameters)
@@ -62,6 +60,9 @@ class Fmu3:
             self.fmu.enterStepMode()
         self.t = 0.0
         self.returns: list[tuple] = []   # (event handling needed, early return, last successful time) per step
+
+    def _log(self, environment, status, category, message):
+        self.messages.append(message.decode())
 
     def set(self, values: dict):
         self.fmu.setFloat64([self.refs[k] for k in values], [float(v) for v in values.values()])
@@ -135,16 +136,7 @@ def test_the_fmi3_description_is_the_fmi2_port_table(kind, fmi3_fmus, native_fmu
 # ----- replays: the FMI 3.0 FMU against its FMI 2.0 twin ---------------------------------------
 
 def fmi2_replay(path, name, steps, inputs, outputs, parameters):
-    fmu = LoggedFmu(path, name, parameters, logging=False)
-    rows = []
-    try:
-        for k, h in enumerate(steps):
-            fmu.set({port: values[k] for port, values in inputs.items()})
-            fmu.step(h)
-            rows.append(fmu.get(outputs))
-    finally:
-        fmu.close()
-    return np.array(rows)
+    return replay(LoggedFmu(path, name, parameters, logging=False), steps, inputs, outputs)
 
 
 @pytest.mark.parametrize("mu", [0.0, 0.15], ids=["no_friction", "friction"])
@@ -190,35 +182,26 @@ def test_the_fmi3_rotor_replays_its_fmi2_twin(fmi3_fmus, native_fmus):
 
 # ----- FMU state ------------------------------------------------------------------------------
 
-def replay_part(fmu, steps, inputs, start, count):
-    rows = []
-    for k in range(start, start + count):
-        fmu.set({port: values[k] for port, values in inputs.items()})
-        fmu.step(steps[k])
-        rows.append(fmu.get(BEARING_OUTPUTS))
-    return np.array(rows)
-
-
 def test_fmi3_state_rewinds_and_serialises_bit_identically(fmi3_fmus):
     steps, inputs = journal_sequence()
     fmu = Fmu3(fmi3_fmus["backup_bearing"], "state", {"friction_coefficient": 0.15})
     fresh = Fmu3(fmi3_fmus["backup_bearing"], "fresh")   # default parameters: the state brings its own
     amb = Fmu3(fmi3_fmus["amb"], "amb")
     try:
-        replay_part(fmu, steps, inputs, 0, 700)   # well into the rub
+        drive(fmu, steps, inputs, 0, 700)   # well into the rub
         t = fmu.t
         state = fmu.fmu.getFMUState()
         serialised = fmu.fmu.serializeFMUState(state)
-        first = replay_part(fmu, steps, inputs, 700, 200)
+        first = drive(fmu, steps, inputs, 700, 200)
         fmu.fmu.setFMUState(state)
         fmu.t = t
-        again = replay_part(fmu, steps, inputs, 700, 200)
+        again = drive(fmu, steps, inputs, 700, 200)
         fmu.fmu.freeFMUState(state)
         restored = fresh.fmu.deserializeFMUState(serialised)
         fresh.fmu.setFMUState(restored)
         fresh.fmu.freeFMUState(restored)
         fresh.t = t
-        elsewhere = replay_part(fresh, steps, inputs, 700, 200)
+        elsewhere = drive(fresh, steps, inputs, 700, 200)
         assert np.max(first[:, BEARING_OUTPUTS.index("normal_force")]) > 50.0   # in the rub
         assert np.array_equal(first, again) and np.array_equal(first, elsewhere)
         with pytest.raises(Exception):
