@@ -18,23 +18,7 @@
 
 #include "fmi2FunctionTypes.h"
 
-#ifdef _WIN32   /* built with mingw-w64 to test the win64 binary, under wine */
-#include <windows.h>
-#define open_library(path) ((void*)LoadLibraryA(path))
-#define find_symbol(library, name) ((void*)GetProcAddress((HMODULE)(library), name))
-#define close_library(library) FreeLibrary((HMODULE)(library))
-static const char* library_error(void) { return "LoadLibrary/GetProcAddress failed"; }
-#else
-#include <dlfcn.h>
-#define open_library(path) dlopen(path, RTLD_NOW | RTLD_LOCAL)
-#define find_symbol(library, name) dlsym(library, name)
-#define close_library(library) dlclose(library)
-#define library_error dlerror
-#endif
-
-#define DROP_SPEED 0.05   /* m/s, journal speed downwards */
-#define DEPTH 260e-6      /* m, where the journal stops: 10 um past the 250 um clearance */
-#define SPIN 500.0        /* rad/s */
+#include "host_library.h"
 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status, fmi2String category,
                    fmi2String message, ...)
@@ -45,16 +29,6 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
     vfprintf(stderr, message, args);
     fprintf(stderr, "\n");
     va_end(args);
-}
-
-static void* symbol(void* library, const char* name)
-{
-    void* found = find_symbol(library, name);
-    if (found == NULL) {
-        fprintf(stderr, "missing %s: %s\n", name, library_error());
-        exit(2);
-    }
-    return found;
 }
 
 #define CHECK(call) \

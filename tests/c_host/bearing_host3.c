@@ -17,35 +17,11 @@
 
 #include "fmi3FunctionTypes.h"
 
-#ifdef _WIN32   /* built with mingw-w64 to test the win64 binary, under wine */
-#include <windows.h>
-#define open_library(path) ((void*)LoadLibraryA(path))
-#define find_symbol(library, name) ((void*)GetProcAddress((HMODULE)(library), name))
-static const char* library_error(void) { return "LoadLibrary/GetProcAddress failed"; }
-#else
-#include <dlfcn.h>
-#define open_library(path) dlopen(path, RTLD_NOW | RTLD_LOCAL)
-#define find_symbol(library, name) dlsym(library, name)
-#define library_error dlerror
-#endif
-
-#define DROP_SPEED 0.05   /* m/s, journal speed downwards */
-#define DEPTH 260e-6      /* m, where the journal stops: 10 um past the 250 um clearance */
-#define SPIN 500.0        /* rad/s */
+#include "host_library.h"
 
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
 {
     fprintf(stderr, "[%s %d] %s\n", category ? category : "", (int)status, message ? message : "");
-}
-
-static void* symbol(void* library, const char* name)
-{
-    void* found = find_symbol(library, name);
-    if (found == NULL) {
-        fprintf(stderr, "missing %s: %s\n", name, library_error());
-        exit(2);
-    }
-    return found;
 }
 
 #define CHECK(call) \
@@ -144,5 +120,6 @@ int main(int argc, char** argv)
     printf("final force.y %.17g normal_force %.17g peak %.17g\n", force[0], force[1], peak);
     CHECK(terminate(bearing))
     free_instance(bearing);
+    close_library(library);
     return 0;
 }
