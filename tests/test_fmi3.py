@@ -16,7 +16,7 @@ from fmpy.validation import validate_fmu
 
 from fmus.native.ports import ONSET_INDICATORS
 from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
-from tests.test_native_fmus import AMB_OUTPUTS, BEARING_OUTPUTS, drive, journal_sequence
+from tests.test_native_fmus import AMB_OUTPUTS, BEARING_OUTPUTS, compile_from_sources, drive, journal_sequence
 from tests.test_native_rotor import ROTOR_INPUTS, ROTOR_OUTPUTS
 
 KINDS = ("rotor", "backup_bearing", "amb")
@@ -270,3 +270,12 @@ def test_without_early_return_allowed_the_step_crosses_the_onset(fmi3_fmus):
         assert fmu.t == pytest.approx((k + 1) * h)   # the step that crossed the onset ended where asked
     finally:
         fmu.close()
+
+
+def test_fmpy_compile_builds_a_working_fmi3_binary_from_the_build_description(fmi3_fmus, tmp_path):
+    # the sources as sources/buildDescription.xml lists them (FMI 3.0 has no <SourceFiles>)
+    source_only = compile_from_sources(fmi3_fmus["backup_bearing"], tmp_path)
+    steps, inputs = journal_sequence(400)
+    shipped = replay(Fmu3(fmi3_fmus["backup_bearing"], "shipped"), steps, inputs, BEARING_OUTPUTS)
+    compiled = replay(Fmu3(source_only, "compiled"), steps, inputs, BEARING_OUTPUTS)
+    np.testing.assert_allclose(compiled, shipped, rtol=1e-12, atol=1e-18)

@@ -268,9 +268,10 @@ def test_a_zero_mass_fails_initialisation_naming_the_parameter(native_fmus):
     assert messages and "initialisation failed: inner_mass = 0 must be > 0" in messages[-1]
 
 
-def test_fmpy_compile_builds_a_working_binary_from_the_sources(native_fmus, tmp_path):
-    # what another platform's user does: compile the FMU from its sources/ (fmpy compile
-    # runs CMake with fmpy's FMI headers)
+def compile_from_sources(fmu_path, tmp_path):
+    """The FMU at fmu_path without its binaries, compiled by ``fmpy compile`` from its
+    sources/ (CMake with fmpy's FMI headers), as another platform's user does; skips
+    without the fmpy command or cmake."""
     import shutil
     import subprocess
     import sys
@@ -279,7 +280,7 @@ def test_fmpy_compile_builds_a_working_binary_from_the_sources(native_fmus, tmp_
     if not fmpy_command.exists() or shutil.which("cmake", path=f"{fmpy_command.parent}:/usr/bin:/bin") is None:
         pytest.skip("no fmpy command or no cmake for fmpy compile")
     source_only = tmp_path / "source_only.fmu"
-    with zipfile.ZipFile(native_fmus["backup_bearing"]) as full, zipfile.ZipFile(source_only, "w") as out:
+    with zipfile.ZipFile(fmu_path) as full, zipfile.ZipFile(source_only, "w") as out:
         for item in full.infolist():
             if not item.filename.startswith("binaries/"):
                 out.writestr(item, full.read(item.filename))
@@ -287,6 +288,11 @@ def test_fmpy_compile_builds_a_working_binary_from_the_sources(native_fmus, tmp_
                           timeout=300, cwd=tmp_path, env={"PATH": f"{fmpy_command.parent}:/usr/bin:/bin",
                                                           "HOME": str(tmp_path)})
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    return source_only
+
+
+def test_fmpy_compile_builds_a_working_binary_from_the_sources(native_fmus, tmp_path):
+    source_only = compile_from_sources(native_fmus["backup_bearing"], tmp_path)
     steps, inputs = journal_sequence()
     shipped, _, _ = replay(native_fmus["backup_bearing"], "shipped", steps, inputs, BEARING_OUTPUTS, {})
     compiled, _, _ = replay(source_only, "compiled", steps, inputs, BEARING_OUTPUTS, {})
