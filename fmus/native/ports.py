@@ -23,8 +23,8 @@ from .rotor_tables import RotorBuild
 
 C_DIR = Path(__file__).resolve().parent / "c"
 FMI_VERSIONS = (2, 3)
-FACE_SOURCES = {2: ("fmi2_face.c",), 3: ("fmi3_face.c", "fmi3_state.c")}   # one FMI face per version
-FACE_HEADERS = {2: (), 3: ("fmi3_face.h", "model_events.h")}
+FACE_SOURCES = {2: ("fmi2_face.c", "face_common.c"), 3: ("fmi3_face.c", "fmi3_state.c", "face_common.c")}
+FACE_HEADERS = {2: ("face_common.h",), 3: ("face_common.h", "fmi3_face.h", "model_events.h")}   # one face per version
 COMMON_HEADERS = ("component.h", "model_ports.h")
 NATIVE_KINDS = {   # FMU kind: (its C sources, its C headers), besides the common ones
     "backup_bearing": (("bearing_face.c", "bearing_model.c", "bearing_step.c", "ros2.c"),

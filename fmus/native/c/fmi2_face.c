@@ -14,29 +14,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "component.h"
+#include "face_common.h"
 #include "fmi2Functions.h"
 
-#define MESSAGE_SIZE 256
-#define REASON_SIZE 160   /* a component's reason, quoted inside a MESSAGE_SIZE message */
 #define SERIAL_MAGIC "RDNATIVE"   /* 8 bytes opening a serialised state */
-#define SERIAL_FORMAT 1
 
 typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_STEPPING, MODE_TERMINATED } Mode;
-
-/* everything that a saved FMU state holds besides the component's own struct */
-typedef struct {
-    double values[N_VARIABLES];
-    double time;                 /* s, the end of the last step */
-    int built;                   /* the physics was built at the end of initialisation */
-    int failed;
-    char failure[MESSAGE_SIZE];
-} FaceState;
-
-typedef struct {
-    FaceState face;
-    ComponentState* component;   /* component_state_size() bytes */
-} Snapshot;
 
 typedef struct {
     char name[MESSAGE_SIZE];
@@ -47,13 +30,6 @@ typedef struct {
     FaceState face;
     ComponentState* component;
 } Instance;
-
-typedef struct {
-    char magic[8];
-    uint32_t format;
-    uint32_t payload_size;
-    char guid[64];
-} SerialHeader;
 
 static void log_message(const Instance* instance, fmi2Status status, const char* format, ...)
 {
@@ -88,13 +64,9 @@ static fmi2Status fail(Instance* instance, fmi2Status status, const char* format
     return status;
 }
 
-static size_t snapshot_bytes(void) { return sizeof(FaceState) + component_state_size(); }
-
 static void reset_face(Instance* instance)
 {
-    memset(&instance->face, 0, sizeof instance->face);
-    memcpy(instance->face.values, PORT_START, sizeof instance->face.values);
-    memset(instance->component, 0, component_state_size());
+    face_reset(&instance->face, instance->component);
     instance->mode = MODE_INSTANTIATED;
 }
 
@@ -204,28 +176,10 @@ static fmi2Status check_reference(Instance* instance, fmi2ValueReference vr, con
 
 static fmi2Status live_value(Instance* instance, fmi2ValueReference vr, double* value)
 {
-    if (instance->face.failed) {
-        *value = NAN;
-        return fail(instance, fmi2Error, "%s", instance->face.failure);
-    }
-    if (instance->face.built) {
-        *value = component_live_output(instance->component, instance->face.values, instance->face.time, vr);
-        return fmi2OK;
-    }
-    /* FMI 2.0 lets a host read outputs in initialisation mode: answer from a provisional
-     * build from the parameters as set so far (the real one is made on exit) */
-    ComponentState* provisional = calloc(1, component_state_size());
-    char why[REASON_SIZE];
-    fmi2Status status = fmi2OK;
-    if (provisional == NULL) return fail(instance, fmi2Error, "out of memory");
-    if (component_build(provisional, instance->face.values, why, sizeof why) != 0) {
-        *value = NAN;
-        status = fail(instance, fmi2Error, "reading %s: %s", PORT_NAME[vr], why);
-    } else {
-        *value = component_live_output(provisional, instance->face.values, instance->face.time, vr);
-    }
-    free(provisional);
-    return status;
+    char why[MESSAGE_SIZE];
+    if (face_live_value(&instance->face, instance->component, vr, value, why, sizeof why) != 0)
+        return fail(instance, fmi2Error, "%s", why);
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
@@ -329,25 +283,12 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 
 /* ----- FMU state -------------------------------------------------------------------- */
 
-static Snapshot* new_snapshot(void)
-{
-    Snapshot* snapshot = calloc(1, sizeof *snapshot);
-    if (snapshot == NULL) return NULL;
-    snapshot->component = calloc(1, component_state_size());
-    if (snapshot->component == NULL) {
-        free(snapshot);
-        return NULL;
-    }
-    return snapshot;
-}
-
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* state)
 {
     Instance* instance = c;
-    Snapshot* snapshot = *state ? (Snapshot*)*state : new_snapshot();   /* FMI: reuse a given one */
+    Snapshot* snapshot = *state ? (Snapshot*)*state : face_snapshot_new();   /* FMI: reuse a given one */
     if (snapshot == NULL) return fail(instance, fmi2Error, "fmi2GetFMUstate: out of memory");
-    snapshot->face = instance->face;
-    memcpy(snapshot->component, instance->component, component_state_size());
+    face_snapshot_take(snapshot, &instance->face, instance->component);
     *state = snapshot;
     return fmi2OK;
 }
@@ -357,63 +298,45 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
     Instance* instance = c;
     const Snapshot* snapshot = state;
     if (snapshot == NULL) return fail(instance, fmi2Error, "fmi2SetFMUstate: no state given");
-    instance->face = snapshot->face;
-    memcpy(instance->component, snapshot->component, component_state_size());
+    face_snapshot_put(snapshot, &instance->face, instance->component);
     if (instance->face.built) instance->mode = MODE_STEPPING;
     return fmi2OK;
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* state)
 {
-    Snapshot* snapshot = state ? *state : NULL;
-    if (snapshot != NULL) {
-        free(snapshot->component);
-        free(snapshot);
+    if (state != NULL) {
+        face_snapshot_free(*state);
         *state = NULL;
     }
     return fmi2OK;
 }
 
-/* Serialised form: SerialHeader, then FaceState and the component's struct as bytes of
- * this platform (little-endian IEEE doubles on linux64 and win64).  The header's GUID
- * ties the bytes to the build that wrote them. */
+/* Serialised form: face_common.h's, opening with SERIAL_MAGIC */
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t* size)
 {
-    *size = sizeof(SerialHeader) + snapshot_bytes();
+    *size = face_serialized_size();
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte bytes[], size_t size)
 {
-    const Snapshot* snapshot = state;
-    SerialHeader header = {{0}, SERIAL_FORMAT, (uint32_t)snapshot_bytes(), {0}};
-    if (snapshot == NULL) return fail(c, fmi2Error, "fmi2SerializeFMUstate: no state given");
-    if (size < sizeof header + snapshot_bytes())
-        return fail(c, fmi2Error, "fmi2SerializeFMUstate: buffer of %zu bytes, %zu needed", size,
-                    sizeof header + snapshot_bytes());
-    memcpy(header.magic, SERIAL_MAGIC, 8);
-    snprintf(header.guid, sizeof header.guid, "%s", MODEL_GUID);
-    memcpy(bytes, &header, sizeof header);
-    memcpy(bytes + sizeof header, &snapshot->face, sizeof(FaceState));
-    memcpy(bytes + sizeof header + sizeof(FaceState), snapshot->component, component_state_size());
+    char why[MESSAGE_SIZE];
+    if (state == NULL) return fail(c, fmi2Error, "fmi2SerializeFMUstate: no state given");
+    if (face_serialize(state, SERIAL_MAGIC, (unsigned char*)bytes, size, why, sizeof why) != 0)
+        return fail(c, fmi2Error, "fmi2SerializeFMUstate: %s", why);
     return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte bytes[], size_t size, fmi2FMUstate* state)
 {
-    SerialHeader header;
-    if (size < sizeof header) return fail(c, fmi2Error, "fmi2DeSerializeFMUstate: %zu bytes is too short", size);
-    memcpy(&header, bytes, sizeof header);
-    if (memcmp(header.magic, SERIAL_MAGIC, 8) != 0 || header.format != SERIAL_FORMAT)
-        return fail(c, fmi2Error, "fmi2DeSerializeFMUstate: not a state serialised by %s", MODEL_IDENTIFIER);
-    if (strncmp(header.guid, MODEL_GUID, sizeof header.guid) != 0 || header.payload_size != snapshot_bytes()
-        || size != sizeof header + snapshot_bytes())
-        return fail(c, fmi2Error, "fmi2DeSerializeFMUstate: state of another build (GUID %.40s, %zu bytes)",
-                    header.guid, size);
-    Snapshot* snapshot = *state ? (Snapshot*)*state : new_snapshot();
+    char why[MESSAGE_SIZE];
+    Snapshot* snapshot = *state ? (Snapshot*)*state : face_snapshot_new();
     if (snapshot == NULL) return fail(c, fmi2Error, "fmi2DeSerializeFMUstate: out of memory");
-    memcpy(&snapshot->face, bytes + sizeof header, sizeof(FaceState));
-    memcpy(snapshot->component, bytes + sizeof header + sizeof(FaceState), component_state_size());
+    if (face_deserialize((const unsigned char*)bytes, size, SERIAL_MAGIC, snapshot, why, sizeof why) != 0) {
+        if (snapshot != *state) face_snapshot_free(snapshot);
+        return fail(c, fmi2Error, "fmi2DeSerializeFMUstate: %s", why);
+    }
     *state = snapshot;
     return fmi2OK;
 }

@@ -38,13 +38,9 @@ void fmi3_face_log(const Instance* instance, fmi3Status status, const char* form
     instance->logger(instance->environment, status, categories[status], text);   /* FMI 3: plain text */
 }
 
-size_t fmi3_snapshot_bytes(void) { return sizeof(FaceState) + component_state_size(); }
-
 static void reset_face(Instance* instance)
 {
-    memset(&instance->face, 0, sizeof instance->face);
-    memcpy(instance->face.values, PORT_START, sizeof instance->face.values);
-    memset(instance->component, 0, component_state_size());
+    face_reset(&instance->face, instance->component);
     instance->mode = MODE_INSTANTIATED;
 }
 
@@ -196,27 +192,10 @@ static fmi3Status check_reference(Instance* instance, fmi3ValueReference vr, con
 
 static fmi3Status live_value(Instance* instance, fmi3ValueReference vr, double* value)
 {
-    if (instance->face.failed) {
-        *value = NAN;
-        return FAIL(instance, fmi3Error, "%s", instance->face.failure);
-    }
-    if (instance->face.built) {
-        *value = component_live_output(instance->component, instance->face.values, instance->face.time, vr);
-        return fmi3OK;
-    }
-    /* read in initialisation mode: a provisional build from the parameters set so far */
-    ComponentState* provisional = calloc(1, component_state_size());
-    char why[REASON_SIZE];
-    fmi3Status status = fmi3OK;
-    if (provisional == NULL) return FAIL(instance, fmi3Error, "out of memory");
-    if (component_build(provisional, instance->face.values, why, sizeof why) != 0) {
-        *value = NAN;
-        status = FAIL(instance, fmi3Error, "reading %s: %s", PORT_NAME[vr], why);
-    } else {
-        *value = component_live_output(provisional, instance->face.values, instance->face.time, vr);
-    }
-    free(provisional);
-    return status;
+    char why[MESSAGE_SIZE];
+    if (face_live_value(&instance->face, instance->component, vr, value, why, sizeof why) != 0)
+        return FAIL(instance, fmi3Error, "%s", why);
+    return fmi3OK;
 }
 
 fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t nvr, fmi3Float64 value[],

@@ -1,32 +1,17 @@
 /* What the two halves of the FMI 3.0 face (fmi3_face.c: life cycle, values, stepping;
  * fmi3_state.c: FMU state and the functions a co-simulation FMU of Float64 variables
- * refuses) share: the instance and the saved state. */
+ * refuses) share: the instance (the face's state beside the component's is
+ * face_common.h's, as for FMI 2.0). */
 #ifndef ROTORDROP_FMI3_FACE_H
 #define ROTORDROP_FMI3_FACE_H
 
 #include <stdint.h>
 
-#include "component.h"
+#include "face_common.h"
 #include "fmi3Functions.h"
 #include "model_events.h"
 
-#define MESSAGE_SIZE 256
-#define REASON_SIZE 160
-
 typedef enum { MODE_INSTANTIATED, MODE_INITIALIZATION, MODE_EVENT, MODE_STEPPING, MODE_TERMINATED } Mode;
-
-typedef struct {
-    double values[N_VARIABLES];
-    double time;
-    int built;
-    int failed;
-    char failure[MESSAGE_SIZE];
-} FaceState;
-
-typedef struct {
-    FaceState face;
-    ComponentState* component;
-} Snapshot;
 
 typedef struct {
     char name[MESSAGE_SIZE];
@@ -43,6 +28,5 @@ typedef struct {
 
 void fmi3_face_log(const Instance* instance, fmi3Status status, const char* format, ...);
 #define FAIL(instance, status, ...) (fmi3_face_log((instance), (status), __VA_ARGS__), (status))
-size_t fmi3_snapshot_bytes(void);
 
 #endif

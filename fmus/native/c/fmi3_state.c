@@ -1,41 +1,16 @@
-/* The FMI 3.0 face, second half: FMU state save/restore and serialisation (as the FMI 2.0
- * face's, fmi2_face.c), and the functions these FMUs refuse: they have Float64
+/* The FMI 3.0 face, second half: FMU state save/restore and serialisation (face_common.c,
+ * as for the FMI 2.0 face), and the functions these FMUs refuse: they have Float64
  * variables only, no clocks, no derivatives, no model exchange. */
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
 #include "fmi3_face.h"
 
-#define SERIAL_MAGIC "RDNATIV3"   /* 8 bytes opening a serialised state */
-#define SERIAL_FORMAT 1
-
-typedef struct {
-    char magic[8];
-    uint32_t format;
-    uint32_t payload_size;
-    char token[64];
-} SerialHeader;
-
-static Snapshot* new_snapshot(void)
-{
-    Snapshot* snapshot = calloc(1, sizeof *snapshot);
-    if (snapshot == NULL) return NULL;
-    snapshot->component = calloc(1, component_state_size());
-    if (snapshot->component == NULL) {
-        free(snapshot);
-        return NULL;
-    }
-    return snapshot;
-}
+#define SERIAL_MAGIC "RDNATIV3"   /* 8 bytes opening a serialised state (FMI 2.0's: "RDNATIVE") */
 
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState* state)
 {
     Instance* instance = c;
-    Snapshot* snapshot = *state ? (Snapshot*)*state : new_snapshot();   /* FMI: reuse a given one */
+    Snapshot* snapshot = *state ? (Snapshot*)*state : face_snapshot_new();   /* FMI: reuse a given one */
     if (snapshot == NULL) return FAIL(instance, fmi3Error, "fmi3GetFMUState: out of memory");
-    snapshot->face = instance->face;
-    memcpy(snapshot->component, instance->component, component_state_size());
+    face_snapshot_take(snapshot, &instance->face, instance->component);
     *state = snapshot;
     return fmi3OK;
 }
@@ -43,65 +18,46 @@ fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState* state)
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState state)
 {
     Instance* instance = c;
-    const Snapshot* snapshot = state;
-    if (snapshot == NULL) return FAIL(instance, fmi3Error, "fmi3SetFMUState: no state given");
-    instance->face = snapshot->face;
-    memcpy(instance->component, snapshot->component, component_state_size());
+    if (state == NULL) return FAIL(instance, fmi3Error, "fmi3SetFMUState: no state given");
+    face_snapshot_put(state, &instance->face, instance->component);
     if (instance->face.built) instance->mode = MODE_STEPPING;
     return fmi3OK;
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState* state)
 {
-    Snapshot* snapshot = state ? *state : NULL;
-    if (snapshot != NULL) {
-        free(snapshot->component);
-        free(snapshot);
+    if (state != NULL) {
+        face_snapshot_free(*state);
         *state = NULL;
     }
     return fmi3OK;
 }
 
-/* Serialised form: SerialHeader, then FaceState and the component's struct as bytes of
- * this platform (little-endian IEEE doubles on x86_64 Linux and Windows); the header's
- * instantiation token ties the bytes to the build that wrote them. */
+/* Serialised form: face_common.h's, opening with SERIAL_MAGIC */
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState state, size_t* size)
 {
-    *size = sizeof(SerialHeader) + fmi3_snapshot_bytes();
+    *size = face_serialized_size();
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState state, fmi3Byte bytes[], size_t size)
 {
-    const Snapshot* snapshot = state;
-    SerialHeader header = {{0}, SERIAL_FORMAT, (uint32_t)fmi3_snapshot_bytes(), {0}};
-    if (snapshot == NULL) return FAIL(c, fmi3Error, "fmi3SerializeFMUState: no state given");
-    if (size < sizeof header + fmi3_snapshot_bytes())
-        return FAIL(c, fmi3Error, "fmi3SerializeFMUState: buffer of %zu bytes, %zu needed", size,
-                    sizeof header + fmi3_snapshot_bytes());
-    memcpy(header.magic, SERIAL_MAGIC, 8);
-    snprintf(header.token, sizeof header.token, "%s", MODEL_GUID);
-    memcpy(bytes, &header, sizeof header);
-    memcpy(bytes + sizeof header, &snapshot->face, sizeof(FaceState));
-    memcpy(bytes + sizeof header + sizeof(FaceState), snapshot->component, component_state_size());
+    char why[MESSAGE_SIZE];
+    if (state == NULL) return FAIL(c, fmi3Error, "fmi3SerializeFMUState: no state given");
+    if (face_serialize(state, SERIAL_MAGIC, bytes, size, why, sizeof why) != 0)
+        return FAIL(c, fmi3Error, "fmi3SerializeFMUState: %s", why);
     return fmi3OK;
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte bytes[], size_t size, fmi3FMUState* state)
 {
-    SerialHeader header;
-    if (size < sizeof header) return FAIL(c, fmi3Error, "fmi3DeserializeFMUState: %zu bytes is too short", size);
-    memcpy(&header, bytes, sizeof header);
-    if (memcmp(header.magic, SERIAL_MAGIC, 8) != 0 || header.format != SERIAL_FORMAT)
-        return FAIL(c, fmi3Error, "fmi3DeserializeFMUState: not a state serialised by %s (FMI 3.0)", MODEL_IDENTIFIER);
-    if (strncmp(header.token, MODEL_GUID, sizeof header.token) != 0 || header.payload_size != fmi3_snapshot_bytes()
-        || size != sizeof header + fmi3_snapshot_bytes())
-        return FAIL(c, fmi3Error, "fmi3DeserializeFMUState: state of another build (token %.40s, %zu bytes)",
-                    header.token, size);
-    Snapshot* snapshot = *state ? (Snapshot*)*state : new_snapshot();
+    char why[MESSAGE_SIZE];
+    Snapshot* snapshot = *state ? (Snapshot*)*state : face_snapshot_new();
     if (snapshot == NULL) return FAIL(c, fmi3Error, "fmi3DeserializeFMUState: out of memory");
-    memcpy(&snapshot->face, bytes + sizeof header, sizeof(FaceState));
-    memcpy(snapshot->component, bytes + sizeof header + sizeof(FaceState), component_state_size());
+    if (face_deserialize(bytes, size, SERIAL_MAGIC, snapshot, why, sizeof why) != 0) {
+        if (snapshot != *state) face_snapshot_free(snapshot);
+        return FAIL(c, fmi3Error, "fmi3DeserializeFMUState: %s (FMI 3.0)", why);
+    }
     *state = snapshot;
     return fmi3OK;
 }
