@@ -11,12 +11,12 @@ from open to penetrated by more than ``onset_tolerance``, is rejected: every FMU
 rolled back with fmi2SetFMUstate and the step retried, smaller — for a contact onset,
 sized to land on the onset itself, so no step ever steps over one.
 
-Early return (FMI 3.0): an FMU that can end a step early at an event inside it (the
-bearing at a contact onset) is allowed to, unless ``early_return=False``.  The step then
-ends at that instant for every FMU: the ones after it in the order step only that far;
-the ones before it, which went past it, are taken again (from the step's saved state)
-to the instant.  The rotor, last in the order, never steps over the onset, and no
-system-wide rollback is needed to land on it.  The statistics count ``early_returns``.
+Early return (FMI 3.0): an FMU that can end a step early at an event inside it (a
+contact onset) is allowed to, unless ``early_return=False``.  The step then ends at that
+instant for every FMU: the ones after it in the order step only that far; the ones
+before it, which went past it, are taken again (from the step's saved state) to the
+instant.  No FMU steps over the event, and no rollback of the whole system is needed to
+land on it.  The statistics count ``early_returns``.
 
 Error behaviour: the local coupling error is the defect times k_c h^2/m_eff, and the
 defect of the quadratic, effective-mass-corrected prediction falls as h^3; the step
