@@ -1,4 +1,5 @@
-"""A thin face over one FMI 2.0 co-simulation instance, through fmpy.
+"""A thin face over one FMI 2.0 co-simulation instance, through fmpy (the FMI 3.0 face is
+orchestrator/fmi3.py; ``orchestrator.faces.open_instance`` picks the one an FMU needs).
 
 One method per FMI function, named after it, nothing more; fmpy loads the binary and
 checks every call's status (an error or fatal status raises ``FmuError`` here, naming the
@@ -18,12 +19,12 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2OK
+from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
 from .errors import InputError
 from .files import archive_limit, unsafe_archive_member
 
-FMI2_DISCARD = 2
+OK, WARNING, DISCARD = 0, 1, 2   # the status codes, the same in FMI 2.0 and 3.0
 
 
 class FmuError(RuntimeError):
@@ -90,33 +91,23 @@ class ValueGroup:
         self.view = np.ctypeslib.as_array(self.buffer)   # shares memory with the buffer
 
 
-class FmuInstance:
-    """One instance of an FMU (fmi2Instantiate ... fmi2FreeInstance)."""
+class InstanceFace:
+    """What the faces of both FMI versions share: names to value references, and the
+    FMU's latest log messages for error reports."""
+
+    fmi_version = "2.0"
+    can_return_early = False   # FMI 3.0: the FMU may end a step early (at an event inside it)
+    returned_early = False     # the last do_step ended early (FMI 3.0), at ``time``
 
     def __init__(self, archive: FmuArchive, instance_name: str):
         self.archive = archive
         self.name = instance_name
         self.time = 0.0
         md = archive.description
-        self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
-                                modelIdentifier=md.coSimulation.modelIdentifier,
-                                instanceName=instance_name)
         self._references = {v.name: v.valueReference for v in md.modelVariables}
         self._instantiated = False
-        self._failed = False       # a call returned fmi2Error or worse: only fmi2FreeInstance is left
+        self._failed = False       # a call returned an error or worse: only freeing the instance is left
         self.messages: deque[str] = deque(maxlen=8)   # the FMU's latest log messages
-        self._callbacks = self._logging_callbacks()
-
-    def _logging_callbacks(self):
-        """FMI callbacks whose logger keeps the FMU's messages, so that an error names
-        what the FMU itself said went wrong."""
-        def log(environment, instance, status, category, message):
-            self.messages.append((message or b"").decode("utf-8", "replace"))
-        callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(log)
-        callbacks.allocateMemory = defaultCallbacks.allocateMemory
-        callbacks.freeMemory = defaultCallbacks.freeMemory
-        return callbacks
 
     def last_message(self) -> str:
         """The FMU's latest log message, on one line."""
@@ -135,7 +126,6 @@ class FmuInstance:
     def group(self, variables: list[str]) -> ValueGroup:
         return ValueGroup([self.reference(v) for v in variables])
 
-    # ----- FMI functions -------------------------------------------------------------
     def _call(self, function: str, *args):
         try:
             return getattr(self._slave, function)(*args)
@@ -143,6 +133,69 @@ class FmuInstance:
             self._failed = True
             raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
 
+    # ----- FMI functions alike in both versions (fmpy names them alike) ---------------
+    def get_fmu_state(self):
+        return self._call("getFMUState")
+
+    def set_fmu_state(self, state, time: float):
+        self._call("setFMUState", state)
+        self.time = time
+
+    def free_fmu_state(self, state):
+        self._call("freeFMUState", state)
+
+    def terminate(self):
+        """Terminate, unless a call failed: after an error status the FMI state machine
+        (2.0 and 3.0) leaves only freeing the instance (and reset), and a pythonfmu FMU
+        that raised has already released its Python objects, so terminating it would
+        touch freed memory."""
+        if not self._failed:
+            self._call("terminate")
+
+    def free_instance(self):
+        if self._instantiated:
+            self._instantiated = False
+            self._slave.freeInstance()
+
+    def _raw(self, function: str, *args, allow_discard: bool = False):
+        try:
+            status = getattr(self._slave, function)(self._slave.component, *args)
+        except Exception as err:
+            if allow_discard and "status 2 (discard)" in str(err):  # fmpy raises on a discard too
+                return DISCARD
+            self._failed = True
+            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
+        if status not in (OK, WARNING):
+            if allow_discard and status == DISCARD:
+                return status
+            self._failed = True
+            raise FmuError(f"{self.name}: {function} returned status {status} at t = {self.time:.9g} s")
+        return status
+
+
+class FmuInstance(InstanceFace):
+    """One instance of an FMI 2.0 FMU (fmi2Instantiate ... fmi2FreeInstance)."""
+
+    def __init__(self, archive: FmuArchive, instance_name: str):
+        super().__init__(archive, instance_name)
+        md = archive.description
+        self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
+                                modelIdentifier=md.coSimulation.modelIdentifier,
+                                instanceName=instance_name)
+        self._callbacks = self._logging_callbacks()
+
+    def _logging_callbacks(self):
+        """FMI callbacks whose logger keeps the FMU's messages, so that an error names
+        what the FMU itself said went wrong."""
+        def log(environment, instance, status, category, message):
+            self.messages.append((message or b"").decode("utf-8", "replace"))
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(log)
+        callbacks.allocateMemory = defaultCallbacks.allocateMemory
+        callbacks.freeMemory = defaultCallbacks.freeMemory
+        return callbacks
+
+    # ----- FMI functions -------------------------------------------------------------
     def instantiate(self):
         self._call("instantiate", False, self._callbacks, True)
         self._instantiated = True
@@ -173,50 +226,13 @@ class FmuInstance:
         self.time = current_time
         status = self._raw("fmi2DoStep", ctypes.c_double(current_time), ctypes.c_double(step_size),
                            ctypes.c_int(1), allow_discard=True)
-        if status == FMI2_DISCARD:
+        if status == DISCARD:
             return False
         self.time = current_time + step_size
         return True
 
-    def get_fmu_state(self):
-        return self._call("getFMUState")
 
-    def set_fmu_state(self, state, time: float):
-        self._call("setFMUState", state)
-        self.time = time
-
-    def free_fmu_state(self, state):
-        self._call("freeFMUState", state)
-
-    def terminate(self):
-        """fmi2Terminate, unless a call failed: after fmi2Error the FMI 2.0 state machine
-        leaves only fmi2FreeInstance (and fmi2Reset), and a pythonfmu FMU that raised has
-        already released its Python objects, so terminating it would touch freed memory."""
-        if not self._failed:
-            self._call("terminate")
-
-    def free_instance(self):
-        if self._instantiated:
-            self._instantiated = False
-            self._slave.freeInstance()
-
-    def _raw(self, function: str, *args, allow_discard: bool = False):
-        try:
-            status = getattr(self._slave, function)(self._slave.component, *args)
-        except Exception as err:
-            if allow_discard and "status 2 (discard)" in str(err):  # fmpy raises on a discard too
-                return FMI2_DISCARD
-            self._failed = True
-            raise FmuError(f"{self.name}: {function} failed at t = {self.time:.9g} s: {err}{self._reason()}") from err
-        if status not in (fmi2OK, 1):
-            if allow_discard and status == FMI2_DISCARD:
-                return status
-            self._failed = True
-            raise FmuError(f"{self.name}: {function} returned status {status} at t = {self.time:.9g} s")
-        return status
-
-
-def check_finite(instance: FmuInstance, values: np.ndarray, what: str):
+def check_finite(instance: InstanceFace, values: np.ndarray, what: str):
     """Raise FmuError naming the instance and time if an output is NaN or infinite."""
     if not np.all(np.isfinite(values)):
         bad = int(np.flatnonzero(~np.isfinite(values))[0])
@@ -224,4 +240,4 @@ def check_finite(instance: FmuInstance, values: np.ndarray, what: str):
                        f"{instance._reason()}")
 
 
-__all__ = ["FmuArchive", "FmuInstance", "ValueGroup", "FmuError", "check_finite"]
+__all__ = ["FmuArchive", "FmuInstance", "InstanceFace", "ValueGroup", "FmuError", "check_finite"]
