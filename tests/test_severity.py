@@ -124,6 +124,22 @@ def test_denoising_leaves_noise_free_data_almost_unchanged():
     assert np.median(np.abs(est.y - y)) < 5e-9 and np.mean(np.abs(est.y - y)) < 2e-8
 
 
+@pytest.mark.parametrize("length", [7, 9001])
+def test_the_local_quadratics_are_scipys_savgol_filter(length):
+    # one FFT convolution and precomputed edge fits in place of savgol_filter(mode="interp")
+    # per scale: the same estimates to round-off, interior and edges, at every scale that fits
+    from scipy.signal import savgol_filter
+    rng = np.random.default_rng(5)
+    t = np.arange(length) / RATE
+    x = 1e-4 * np.sin(40 * t) + 1e-6 * rng.normal(size=length) + np.where(t > 0.2, 5e-5, 0.0)
+    windows = tuple(2 * h + 1 for h in denoise_module.HALF_WIDTHS if 2 * h + 1 <= length)
+    ours = denoise_module.local_quadratic(np.stack([x, -2 * x]), windows)
+    for k, window in enumerate(windows):
+        expected = savgol_filter(x, window, denoise_module.POLY_ORDER, mode="interp")
+        assert np.abs(ours[0, k] - expected).max() <= 1e-13 * np.abs(x).max(), window
+        assert np.abs(ours[1, k] + 2 * expected).max() <= 2e-13 * np.abs(x).max(), window
+
+
 def rattling_at_rest(amplitude=0.6e-6, hz=700.0, duration=0.2):
     """Journal on the bottom of the clearance circle rattling at ``hz`` with ``amplitude``
     (x) and half of it (y): each axis of a sinusoid travels 4*amplitude per period."""

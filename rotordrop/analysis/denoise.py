@@ -14,10 +14,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from scipy.ndimage import minimum_filter1d, uniform_filter1d
-from scipy.signal import get_window, istft, savgol_coeffs, savgol_filter, stft
+from scipy.signal import fftconvolve, get_window, istft, savgol_coeffs, stft
 
 # Local-polynomial scales (half widths in samples), ratio ~sqrt(2) from 1 sample (0.1 ms
 # at 20 kHz, short enough for a contact of ~1 ms) to 512 (51 ms, long enough that a
@@ -57,16 +58,58 @@ def estimate_noise_sigma(values: np.ndarray) -> float:
     return float(1.4826 * np.median(np.abs(d4)) / math.sqrt(70.0))
 
 
+@lru_cache(maxsize=64)
+def _smoothing_kernel(window: int) -> np.ndarray:
+    """Savitzky-Golay smoothing coefficients of ``window`` samples (POLY_ORDER), read-only."""
+    coefficients = savgol_coeffs(window, POLY_ORDER)
+    coefficients.setflags(write=False)
+    return coefficients
+
+
+@lru_cache(maxsize=64)
+def _edge_operator(window: int) -> np.ndarray:
+    """(window // 2, window): scipy's ``mode="interp"`` edge as a linear map: the
+    POLY_ORDER polynomial fitted to the first ``window`` samples, evaluated at the first
+    window // 2.  A least-squares fit is linear in the data, so its operator is computed
+    once per window instead of a polynomial fit per call (in a centred, scaled time, for
+    conditioning; the fit does not depend on the basis)."""
+    half = window // 2
+    u = (np.arange(window, dtype=float) - half) / max(half, 1)
+    operator = np.vander(u[:half], POLY_ORDER + 1) @ np.linalg.pinv(np.vander(u, POLY_ORDER + 1))
+    operator.setflags(write=False)
+    return operator
+
+
+def local_quadratic(values: np.ndarray, windows: tuple[int, ...]) -> np.ndarray:
+    """``savgol_filter(values[..., :], w, POLY_ORDER, mode="interp")`` for each odd window w
+    (each <= the last axis' length), stacked on a new second-last axis.  The interior is one
+    FFT convolution for all windows (an O(n w) direct one per window cost most of a
+    denoising), the edges ``_edge_operator``'s; equal to scipy's to round-off."""
+    values = np.asarray(values, dtype=float)
+    widest = max(windows)
+    kernels = np.zeros((len(windows), widest))
+    for row, window in zip(kernels, windows):
+        pad = (widest - window) // 2
+        row[pad:pad + window] = _smoothing_kernel(window)
+    kernels = kernels.reshape((1,) * (values.ndim - 1) + kernels.shape)
+    full = fftconvolve(values[..., None, :], kernels, mode="full", axes=-1)
+    out = full[..., widest // 2:widest // 2 + values.shape[-1]]   # centred: each output on its window's middle
+    for k, window in enumerate(windows):
+        half = window // 2
+        if half:
+            edge = _edge_operator(window)
+            out[..., k, :half] = values[..., :window] @ edge.T
+            out[..., k, -half:] = values[..., -window:] @ edge[::-1, ::-1].T
+    return out
+
+
 def _scale_stack(values: np.ndarray, half_widths: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """Estimates of ``values`` from each scale (row 0: the raw samples) and the noise gain
-    of each (std of the estimate / std of the noise)."""
-    rows = [values]
-    gains = [1.0]
-    for h in half_widths:
-        n = 2 * h + 1
-        rows.append(savgol_filter(values, n, POLY_ORDER, mode="interp"))
-        gains.append(float(np.sqrt(np.sum(savgol_coeffs(n, POLY_ORDER) ** 2))))
-    return np.array(rows), np.array(gains)
+    """Estimates of ``values`` (channels on the first axis) from each scale (row 0: the
+    raw samples) and the noise gain of each (std of the estimate / std of the noise)."""
+    windows = tuple(2 * h + 1 for h in half_widths)
+    stack = np.concatenate([values[:, None, :], local_quadratic(values, windows)], axis=1)
+    gains = [1.0] + [float(np.sqrt(np.sum(_smoothing_kernel(n) ** 2))) for n in windows]
+    return stack, np.array(gains)
 
 
 def _ici_scale(stack: np.ndarray, sds: np.ndarray, gamma: float) -> np.ndarray:
@@ -124,8 +167,7 @@ def denoise_plane(x: np.ndarray, y: np.ndarray, rate: float, sigma_x: float | No
     half_widths = tuple(h for h in HALF_WIDTHS if 2 * h + 1 <= n)
     if not half_widths or (sx == 0.0 and sy == 0.0):
         return DenoisedPlane(x.copy(), y.copy(), sx, sy, np.zeros(n))
-    stack_x, gains = _scale_stack(x, half_widths)
-    stack_y, _ = _scale_stack(y, half_widths)
+    (stack_x, stack_y), gains = _scale_stack(np.stack([x, y]), half_widths)
     scale = np.minimum(_ici_scale(stack_x, sx * gains, ICI_GAMMA),
                        _ici_scale(stack_y, sy * gains, ICI_GAMMA)).astype(float)
     scale = uniform_filter1d(minimum_filter1d(scale, SCALE_GUARD), SCALE_AVERAGE, mode="nearest")
@@ -134,9 +176,8 @@ def denoise_plane(x: np.ndarray, y: np.ndarray, rate: float, sigma_x: float | No
         estimate = _at_scale(stack, scale)
         window = 2 * CORNER_HALF_WIDTH + 1
         if window <= n:
-            residual = savgol_filter(raw - estimate, window, POLY_ORDER, mode="interp")
-            threshold = CORNER_THRESHOLD * sigma * math.sqrt(
-                float(np.sum(savgol_coeffs(window, POLY_ORDER) ** 2)))
+            residual = local_quadratic(raw - estimate, (window,))[0]
+            threshold = CORNER_THRESHOLD * sigma * math.sqrt(float(np.sum(_smoothing_kernel(window) ** 2)))
             estimate = estimate + np.sign(residual) * np.maximum(np.abs(residual) - threshold, 0.0)
         smooth.append(estimate + recover_oscillations(raw - estimate, sigma, rate))
     return DenoisedPlane(smooth[0], smooth[1], sx, sy, scale)
