@@ -3,8 +3,8 @@
 * step by step through ctypes, flexible and rigid, with unbalance, side load, windage,
   the drive letting go inside a step, and non-default damping, gravity, support and
   speed: on the same RK4 substep the states agree to round-off;
-* its substep comes from a bound on the fastest eigenvalue: a bound (never longer than
-  the Python one, which uses the eigenvalues), not a needlessly loose one;
+* its substep is the Python one's, from the fastest eigenvalue (C estimates its modulus by
+  Gelfand's formula): never longer, and shorter by less than 1e-3;
 * the whole drop system, all native against all Python: the same drop, within the RK4
   truncation that their different substeps leave;
 * its reduction is fixed per build: another mesh, cutoff or station is refused, naming
@@ -93,14 +93,15 @@ def test_the_c_rotor_steps_the_python_rotor_to_round_off(flexible, rig_library):
 
 @pytest.mark.parametrize("speed0", [0.0, 1047.2, 3000.0])
 @pytest.mark.parametrize("beta", [0.0, 1e-5, 1e-4])
-def test_the_substep_comes_from_a_bound_on_the_fastest_eigenvalue(speed0, beta, rig_library):
+def test_the_substep_comes_from_the_fastest_eigenvalue(speed0, beta, rig_library):
     lib, base = rig_library
     for flexible in (True, False):
         params = replace(base, flexible=flexible, speed0=speed0, damping_beta=beta)
         python, native = RotorModel(params), NativeRotor(lib, params)
-        # Python: margin / max |eigenvalue|; C: margin / a bound on it
+        # Python: margin / max |eigenvalue| (numpy's eigenvalues); C: margin / ||A^k||^(1/k),
+        # never below the eigenvalue's modulus and converging to it
         assert native.rotor.substep <= python._substep * (1 + 1e-12)
-        assert native.rotor.substep >= 0.2 * python._substep   # and not a needlessly loose bound
+        assert native.rotor.substep >= python._substep * (1 - 1e-3)
 
 
 STATIONS = ("bearing_A", "bearing_B", "amb_A", "amb_B")
@@ -125,8 +126,8 @@ def replay_rotor(path, name: str, steps, inputs, parameters) -> np.ndarray:
 
 
 def test_open_loop_replay_of_the_rotor_fmu_matches_python_port_by_port(native_fmus, fmu_paths):
-    # steps shorter than both substeps (1.2e-5 s C, 1.65e-5 s Python on this rig): one RK4
-    # step each, the same arithmetic; the drive lets go at 1 ms, inside a step
+    # steps shorter than the substep (1.65e-5 s on this rig, C and Python): one RK4 step
+    # each, the same arithmetic; the drive lets go at 1 ms, inside a step
     rng = np.random.default_rng(3)
     steps = rng.uniform(2e-6, 1.2e-5, 400)
     inputs = np.column_stack([rng.normal(0.0, 40.0, (400, 8)), rng.normal(0.0, 0.05, (400, 2))])

@@ -32,16 +32,62 @@ static double row_sum_norm(const double* a, double scale_a, const double* b, dou
     return norm;
 }
 
-/* RotorModel._stable_substep, with a bound in place of the eigenvalues: an eigenvalue
- * lambda of z' = [[0, I], [K, B]] z (B = D + |speed0| G) has lambda^2 x = K x + lambda B x,
- * so |lambda|^2 <= ||K|| + |lambda| ||B||, and |lambda| <= (b + sqrt(b^2 + 4 k)) / 2; the
- * harmonic states of the unbalance add +-i speed0 */
+/* out = a a (n x n, row-major), scaled to a row-sum norm of 1; returns the norm of a a */
+static double normalised_square(const double* a, double* out, int n)
+{
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            double sum = 0.0;
+            for (int k = 0; k < n; ++k) sum += a[i * n + k] * a[k * n + j];
+            out[i * n + j] = sum;
+        }
+    const double norm = row_sum_norm(out, 1.0, NULL, 0.0, n);
+    if (norm > 0.0)
+        for (int i = 0; i < n * n; ++i) out[i] /= norm;
+    return norm;
+}
+
+/* RotorModel._stable_substep: RK4_STABILITY_MARGIN / the largest |eigenvalue| of
+ * z' = [[0, I], [K, B]] z (B = D + |speed0| G), without an eigensolver (C has none
+ * without LAPACK): by Gelfand's formula, ||A^k||^(1/k) >= rho(A) for every k and tends
+ * to it, so A is squared SPECTRAL_SQUARINGS times (k = 65536, each square rescaled to
+ * norm 1 and its scale kept as a logarithm).  The estimate is never below the largest
+ * |eigenvalue| (the substep never longer than the eigenvalues' one) and within ~1e-4
+ * above it on the reference rotor.  The velocity rows are scaled by sqrt(||K||) first
+ * (a similarity: the same eigenvalues), which keeps the powers' constant near 1.  The
+ * harmonic states of the unbalance add +-i speed0. */
+#define SPECTRAL_SQUARINGS 16
+static double spectral_radius(const RotorTables* t, const RotorParameters* p)
+{
+    const int n = t->n, m = 2 * n;
+    double a[4 * ROTOR_N_MAX * ROTOR_N_MAX], work[4 * ROTOR_N_MAX * ROTOR_N_MAX];
+    const double scale = fmax(sqrt(row_sum_norm(t->stiffness_term, 1.0, NULL, 0.0, n)), 1.0);
+    memset(a, 0, sizeof a);
+    for (int i = 0; i < n; ++i) {
+        a[i * m + n + i] = scale;
+        for (int j = 0; j < n; ++j) {
+            a[(n + i) * m + j] = t->stiffness_term[i * n + j] / scale;
+            a[(n + i) * m + n + j] = p->damping_beta * t->damping_per_beta[i * n + j]
+                                     + fabs(p->speed0) * t->gyroscopic_term[i * n + j];
+        }
+    }
+    double norm = row_sum_norm(a, 1.0, NULL, 0.0, m);
+    if (norm == 0.0) return 0.0;
+    for (int i = 0; i < m * m; ++i) a[i] /= norm;
+    double log_power = log(norm);   /* log ||A^k||, k = 2^j */
+    for (int j = 1; j <= SPECTRAL_SQUARINGS; ++j) {
+        double* from = (j % 2) ? a : work;
+        double* to = (j % 2) ? work : a;
+        const double square = normalised_square(from, to, m);
+        if (square == 0.0) return 0.0;   /* nilpotent: no oscillation at all */
+        log_power = 2.0 * log_power + log(square);
+    }
+    return exp(log_power / (double)(1L << SPECTRAL_SQUARINGS));
+}
+
 double rotor_substep(const RotorParameters* p)
 {
-    const RotorTables* t = &ROTOR_VARIANTS[p->flexible ? 1 : 0];
-    const double k = row_sum_norm(t->stiffness_term, 1.0, NULL, 0.0, t->n);
-    const double b = row_sum_norm(t->damping_per_beta, p->damping_beta, t->gyroscopic_term, fabs(p->speed0), t->n);
-    double omega = fmax(0.5 * (b + sqrt(b * b + 4.0 * k)), 1.0);
+    double omega = fmax(spectral_radius(&ROTOR_VARIANTS[p->flexible ? 1 : 0], p), 1.0);
     if (p->unbalance) omega = fmax(omega, fabs(p->speed0));   /* the unbalance's harmonic states turn at the spin */
     return RK4_STABILITY_MARGIN / omega;
 }
