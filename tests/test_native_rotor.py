@@ -5,8 +5,7 @@
   speed: on the same RK4 substep the states agree to round-off;
 * its substep is the Python one's, from the fastest eigenvalue (C estimates its modulus by
   Gelfand's formula): never longer, and shorter by less than 1e-3;
-* the whole drop system, all native against all Python: the same drop, within the RK4
-  truncation that their different substeps leave;
+* the whole drop system, all native against all Python: the same drop, to round-off;
 * its reduction is fixed per build: another mesh, cutoff or station is refused, naming
   the parameter; a stepped, hollow rig's reduction is as exact as the reference one's;
 * its FMU state saves and restores bit for bit.
@@ -195,14 +194,14 @@ def test_get_and_set_state_rewinds_the_native_rotor_bit_identically(native_fmus)
 
 
 def test_the_all_native_drop_is_the_python_drop(native_fmus, fmu_paths, reference_rig):
-    """Both rotors step one linear system by RK4; the native one with a shorter substep.
-    Measured: 0.4 nm apart 10 ms after t_fail, D_val,a 0.11 % apart over the record, the
-    drop's sensitivity amplifying the truncation difference late in it."""
+    """Both rotors step one linear system by RK4 on the same substep (from the fastest
+    eigenvalue).  Measured: 3e-19 m apart 10 ms after t_fail, D_val,a 3e-8 apart over
+    the record (round-off, amplified by the drop's sensitivity late in it)."""
     python, native = simulate(ModelSpec(), fmu_paths=fmu_paths), simulate(ModelSpec(), fmu_paths=native_fmus)
     early = python.t <= python.scenario.t_fail + 0.01
     gap = max(np.abs(native.positions[p][i][early] - python.positions[p][i][early]).max() for p in "AB" for i in (0, 1))
-    assert gap < 2e-9
+    assert gap < 1e-15
     for plane in "AB":
         d_native, d_python = (severity_indicators(result_to_record(r), reference_rig, denoise=False)
                               ["planes"][plane]["D_val_a"] for r in (native, python))
-        assert d_native == pytest.approx(d_python, rel=5e-3)
+        assert d_native == pytest.approx(d_python, rel=1e-6)
