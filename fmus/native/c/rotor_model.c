@@ -198,7 +198,12 @@ static void spin_over(const Rotor* rotor, double t, double h, double* spin1, dou
 
 typedef struct {        /* RotorModel._linear_system, in the form the derivative uses */
     int n;
-    const double* stiffness;       /* K, n x n */
+    /* K (n x n) by its nonzero entries, row by row: in modal coordinates it is diagonal
+     * (zero on the rigid-body modes), so this halves the derivative's work; skipping exact
+     * zeros changes no sum */
+    int stiffness_start[ROTOR_N_MAX + 1];
+    int stiffness_column[ROTOR_N_MAX * ROTOR_N_MAX];
+    double stiffness_value[ROTOR_N_MAX * ROTOR_N_MAX];
     double rate[ROTOR_N_MAX * ROTOR_N_MAX];   /* D + Omega G, n x n */
     double forcing[ROTOR_N_MAX];   /* held forces' modal acceleration */
     double cosine[ROTOR_N_MAX];    /* unbalance force's coefficient of cos a */
@@ -213,7 +218,8 @@ static void derivative(const LinearSystem* s, const double* z, double* dz)
     memcpy(dz, z + n, n * sizeof *dz);
     for (int i = 0; i < n; ++i) {
         double sum = 0.0;
-        for (int j = 0; j < n; ++j) sum += s->stiffness[i * n + j] * z[j];
+        for (int k = s->stiffness_start[i]; k < s->stiffness_start[i + 1]; ++k)
+            sum += s->stiffness_value[k] * z[s->stiffness_column[k]];
         for (int j = 0; j < n; ++j) sum += s->rate[i * n + j] * z[n + j];
         dz[n + i] = sum + s->forcing[i] + s->cosine[i] * c + s->sine[i] * sn;
     }
@@ -225,7 +231,16 @@ static void linear_system(const Rotor* rotor, double spin, double spin_acc, Line
 {
     const RotorTables* t = rotor_tables(rotor);
     const int n = s->n = t->n;
-    s->stiffness = t->stiffness_term;
+    int count = 0;
+    for (int i = 0; i < n; ++i) {
+        s->stiffness_start[i] = count;
+        for (int j = 0; j < n; ++j)
+            if (t->stiffness_term[i * n + j] != 0.0) {
+                s->stiffness_column[count] = j;
+                s->stiffness_value[count++] = t->stiffness_term[i * n + j];
+            }
+    }
+    s->stiffness_start[n] = count;
     s->spin = rotor->p.unbalance ? spin : 0.0;
     for (int k = 0; k < n * n; ++k)
         s->rate[k] = rotor->p.damping_beta * t->damping_per_beta[k] + spin * t->gyroscopic_term[k];
