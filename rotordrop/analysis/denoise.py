@@ -67,24 +67,28 @@ def _smoothing_kernel(window: int) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _edge_operator(window: int) -> np.ndarray:
-    """(window // 2, window): scipy's ``mode="interp"`` edge as a linear map: the
-    POLY_ORDER polynomial fitted to the first ``window`` samples, evaluated at the first
-    window // 2.  A least-squares fit is linear in the data, so its operator is computed
-    once per window instead of a polynomial fit per call (in a centred, scaled time, for
-    conditioning; the fit does not depend on the basis)."""
+def _edge_fit(window: int) -> tuple[np.ndarray, np.ndarray]:
+    """scipy's ``mode="interp"`` edge as two small linear maps: (POLY_ORDER + 1, window),
+    the least-squares polynomial of the first ``window`` samples (linear in them, so
+    computed once per window instead of a polynomial fit per call), and
+    (window // 2, POLY_ORDER + 1), its values at the first window // 2.  In a centred,
+    scaled time, for conditioning (the fit does not depend on the basis).  Two thin
+    products rather than their (window // 2, window) product: no large matrix product,
+    which a threaded BLAS would spread over cores the workers share."""
     half = window // 2
     u = (np.arange(window, dtype=float) - half) / max(half, 1)
-    operator = np.vander(u[:half], POLY_ORDER + 1) @ np.linalg.pinv(np.vander(u, POLY_ORDER + 1))
-    operator.setflags(write=False)
-    return operator
+    fit = np.linalg.pinv(np.vander(u, POLY_ORDER + 1))
+    at_edge = np.vander(u[:half], POLY_ORDER + 1)
+    fit.setflags(write=False)
+    at_edge.setflags(write=False)
+    return fit, at_edge
 
 
 def local_quadratic(values: np.ndarray, windows: tuple[int, ...]) -> np.ndarray:
     """``savgol_filter(values[..., :], w, POLY_ORDER, mode="interp")`` for each odd window w
     (each <= the last axis' length), stacked on a new second-last axis.  The interior is one
     FFT convolution for all windows (an O(n w) direct one per window cost most of a
-    denoising), the edges ``_edge_operator``'s; equal to scipy's to round-off."""
+    denoising), the edges ``_edge_fit``'s; equal to scipy's to round-off."""
     values = np.asarray(values, dtype=float)
     widest = max(windows)
     kernels = np.zeros((len(windows), widest))
@@ -96,10 +100,10 @@ def local_quadratic(values: np.ndarray, windows: tuple[int, ...]) -> np.ndarray:
     out = full[..., widest // 2:widest // 2 + values.shape[-1]]   # centred: each output on its window's middle
     for k, window in enumerate(windows):
         half = window // 2
-        if half:
-            edge = _edge_operator(window)
-            out[..., k, :half] = values[..., :window] @ edge.T
-            out[..., k, -half:] = values[..., -window:] @ edge[::-1, ::-1].T
+        if half:   # the right edge: the left one's fit of the reversed samples, reversed
+            fit, at_edge = _edge_fit(window)
+            out[..., k, :half] = (values[..., :window] @ fit.T) @ at_edge.T
+            out[..., k, -half:] = ((values[..., :-window - 1:-1] @ fit.T) @ at_edge.T)[..., ::-1]
     return out
 
 
