@@ -47,16 +47,19 @@ def environment(**changes) -> dict:
     return {k: v for k, v in env.items() if v is not None}
 
 
-def in_process(repeat: int, loop: str) -> tuple[float, dict]:
+def in_process(repeat: int, loop: str) -> tuple[float, float, dict]:
+    """(median wall s, median CPU s of this process, statistics): the CPU time is what a
+    shared machine's load does not inflate (much)."""
     os.environ["ROTORDROP_MASTER_LOOP"] = loop
     try:
         simulate(ModelSpec())   # FMUs built and cached, the loop compiled
-        times, result = [], None
+        times, cpu, result = [], [], None
         for _ in range(repeat):
-            started = time.perf_counter()
+            started, started_cpu = time.perf_counter(), time.process_time()
             result = simulate(ModelSpec())
             times.append(time.perf_counter() - started)
-        return statistics.median(times), result.statistics
+            cpu.append(time.process_time() - started_cpu)
+        return statistics.median(times), statistics.median(cpu), result.statistics
     finally:
         os.environ.pop("ROTORDROP_MASTER_LOOP")
 
@@ -76,8 +79,8 @@ def main(argv=None) -> int:
     parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args(argv)
     n = args.repeat
-    compiled_s, compiled_stats = in_process(n, "compiled")
-    python_s, python_stats = in_process(max(1, n // 2), "python")
+    compiled_s, compiled_cpu, compiled_stats = in_process(n, "compiled")
+    python_s, python_cpu, python_stats = in_process(max(1, n // 2), "python")
     share = fmu_share()
     with tempfile.TemporaryDirectory() as tmp:
         simulate_command = [sys.executable, "-m", "rotordrop.cli", "simulate", "--no-noise", "--out", f"{tmp}/d.toml"]
@@ -93,6 +96,7 @@ def main(argv=None) -> int:
     print(f"{'figure':<52}{'compiled loop':>15}{'Python master':>15}")
     print(f"{'rotordrop simulate --no-noise, whole process (s)':<52}{whole:>15.2f}{whole_python:>15.2f}")
     print(f"{'simulate(ModelSpec()) in-process (s)':<52}{compiled_s:>15.3f}{python_s:>15.3f}")
+    print(f"{'  its CPU time (s)':<52}{compiled_cpu:>15.3f}{python_cpu:>15.3f}")
     print(f"{'  inside the FMUs own FMI calls (s)':<52}{inside:>15.3f}")
     for name, seconds in share.items():
         if name != "wall":
