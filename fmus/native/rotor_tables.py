@@ -49,6 +49,24 @@ VARIANT_TABLES = (
     ("stiffness_reduced", "n x n: B^T K B (strain energy)"),
     ("gravity_modal_per_g", "n: B^T f_gravity per m/s^2 of g (gravitational energy)"),
     ("effective_mass", "8: 1 / instantaneous compliance at each station row, kg"))
+# the nonzero entries of stiffness_term, row by row (diagonal in modal coordinates, zero on
+# the rigid-body modes): the C derivative skips the exact zeros, which changes no sum
+PATTERN_TABLES = (
+    ("stiffness_start", "n + 1: row i's entries are stiffness_column[start[i] .. start[i + 1])"),
+    ("stiffness_column", "the column of each nonzero entry of stiffness_term"))
+
+
+def stiffness_pattern(stiffness_term: np.ndarray) -> dict[str, list[int]]:
+    """PATTERN_TABLES of a (n x n) stiffness term: row starts and columns of its nonzeros."""
+    start, columns = [0], []
+    for row in np.asarray(stiffness_term, dtype=float):
+        columns += [int(j) for j in np.flatnonzero(row != 0.0)]
+        start.append(len(columns))
+    return {"stiffness_start": start, "stiffness_column": columns}
+
+
+def _int_literal(values: list[int]) -> str:
+    return "{" + ", ".join(str(v) for v in (values or [0])) + "}"   # C has no empty initialiser
 
 
 def structural_values(parameters: dict | None = None) -> dict[str, float]:
@@ -101,6 +119,7 @@ def tables_header(models: list[RotorModel]) -> str:
         f"#define ROTOR_N_STRUCTURAL {len(STRUCTURAL_PARAMETERS)}", "",
         "typedef struct {", "    int n;   /* modal coordinates */",
         *[f"    const double* {name};   /* {text} */" for name, text in VARIANT_TABLES],
+        *[f"    const int* {name};   /* {text} */" for name, text in PATTERN_TABLES],
         "} RotorTables;", "",
         "extern const RotorTables ROTOR_VARIANTS[2];   /* 0: rigid rotor, 1: flexible rotor */",
         "extern const double ROTOR_POLAR_INERTIA;   /* J_p, kg m^2 */",
@@ -115,10 +134,12 @@ def tables_source(models: list[RotorModel], parameters: dict | None = None) -> s
     for variant, model in zip(("rigid", "flexible"), models):
         arrays = model.reduced_system()
         lines += [f"static const double {variant}_{name}[] = {_literal(arrays[name])};" for name, _ in VARIANT_TABLES]
+        pattern = stiffness_pattern(arrays["stiffness_term"])
+        lines += [f"static const int {variant}_{name}[] = {_int_literal(pattern[name])};" for name, _ in PATTERN_TABLES]
     lines.append("")
     lines.append("const RotorTables ROTOR_VARIANTS[2] = {")
     for variant, model in zip(("rigid", "flexible"), models):
-        members = ", ".join(f"{variant}_{name}" for name, _ in VARIANT_TABLES)
+        members = ", ".join(f"{variant}_{name}" for name, _ in (*VARIANT_TABLES, *PATTERN_TABLES))
         lines.append(f"    {{{model.n_coordinates}, {members}}},")
     lines.append("};")
     values = structural_values(parameters)

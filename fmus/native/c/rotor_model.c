@@ -196,14 +196,20 @@ static void spin_over(const Rotor* rotor, double t, double h, double* spin1, dou
     *spin_acc = (*spin1 - spin0) / h;
 }
 
+/* row i of K x, K = stiffness_term by its nonzero entries (rotor_tables.py's pattern: in
+ * modal coordinates K is diagonal, so this is a few multiplications, not n; skipping
+ * exact zeros changes no sum) */
+static double stiffness_row_times(const RotorTables* t, int i, const double* x)
+{
+    double sum = 0.0;
+    for (int k = t->stiffness_start[i]; k < t->stiffness_start[i + 1]; ++k)
+        sum += t->stiffness_term[i * t->n + t->stiffness_column[k]] * x[t->stiffness_column[k]];
+    return sum;
+}
+
 typedef struct {        /* RotorModel._linear_system, in the form the derivative uses */
     int n;
-    /* K (n x n) by its nonzero entries, row by row: in modal coordinates it is diagonal
-     * (zero on the rigid-body modes), so this halves the derivative's work; skipping exact
-     * zeros changes no sum */
-    int stiffness_start[ROTOR_N_MAX + 1];
-    int stiffness_column[ROTOR_N_MAX * ROTOR_N_MAX];
-    double stiffness_value[ROTOR_N_MAX * ROTOR_N_MAX];
+    const RotorTables* tables;     /* K = stiffness_term, taken by its nonzero entries */
     double rate[ROTOR_N_MAX * ROTOR_N_MAX];   /* D + Omega G, n x n */
     double forcing[ROTOR_N_MAX];   /* held forces' modal acceleration */
     double cosine[ROTOR_N_MAX];    /* unbalance force's coefficient of cos a */
@@ -218,8 +224,7 @@ static void derivative(const LinearSystem* s, const double* z, double* dz)
     memcpy(dz, z + n, n * sizeof *dz);
     for (int i = 0; i < n; ++i) {
         double sum = 0.0;
-        for (int k = s->stiffness_start[i]; k < s->stiffness_start[i + 1]; ++k)
-            sum += s->stiffness_value[k] * z[s->stiffness_column[k]];
+        sum += stiffness_row_times(s->tables, i, z);
         for (int j = 0; j < n; ++j) sum += s->rate[i * n + j] * z[n + j];
         dz[n + i] = sum + s->forcing[i] + s->cosine[i] * c + s->sine[i] * sn;
     }
@@ -231,16 +236,7 @@ static void linear_system(const Rotor* rotor, double spin, double spin_acc, Line
 {
     const RotorTables* t = rotor_tables(rotor);
     const int n = s->n = t->n;
-    int count = 0;
-    for (int i = 0; i < n; ++i) {
-        s->stiffness_start[i] = count;
-        for (int j = 0; j < n; ++j)
-            if (t->stiffness_term[i * n + j] != 0.0) {
-                s->stiffness_column[count] = j;
-                s->stiffness_value[count++] = t->stiffness_term[i * n + j];
-            }
-    }
-    s->stiffness_start[n] = count;
+    s->tables = t;
     s->spin = rotor->p.unbalance ? spin : 0.0;
     for (int k = 0; k < n * n; ++k)
         s->rate[k] = rotor->p.damping_beta * t->damping_per_beta[k] + spin * t->gyroscopic_term[k];
@@ -308,8 +304,7 @@ static void acceleration(const Rotor* rotor, double t, double* eta_acc)
         product(tables->load_term, n, 2, 2, force, forcing, 1);
     }
     for (int i = 0; i < n; ++i) {
-        double sum = forcing[i];
-        for (int j = 0; j < n; ++j) sum += tables->stiffness_term[i * n + j] * rotor->eta[j];
+        double sum = forcing[i] + stiffness_row_times(tables, i, rotor->eta);
         for (int j = 0; j < n; ++j)
             sum += (p->damping_beta * tables->damping_per_beta[i * n + j] + spin * tables->gyroscopic_term[i * n + j])
                    * rotor->eta_dot[j];
