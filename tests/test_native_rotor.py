@@ -3,10 +3,9 @@
 * step by step through ctypes, flexible and rigid, with unbalance, side load, windage,
   the drive letting go inside a step, and non-default damping, gravity, support and
   speed: on the same RK4 substep the states agree to round-off;
-* its substep comes from a bound on the fastest eigenvalue: a bound (never longer than
-  the Python one, which uses the eigenvalues), not a needlessly loose one;
-* the whole drop system, all native against all Python: the same drop, within the RK4
-  truncation that their different substeps leave;
+* its substep is the Python one's, from the fastest eigenvalue (C estimates its modulus by
+  Gelfand's formula): never longer, and shorter by less than 1e-3;
+* the whole drop system, all native against all Python: the same drop, to round-off;
 * its reduction is fixed per build: another mesh, cutoff or station is refused, naming
   the parameter; a stepped, hollow rig's reduction is as exact as the reference one's;
 * its FMU state saves and restores bit for bit.
@@ -93,14 +92,15 @@ def test_the_c_rotor_steps_the_python_rotor_to_round_off(flexible, rig_library):
 
 @pytest.mark.parametrize("speed0", [0.0, 1047.2, 3000.0])
 @pytest.mark.parametrize("beta", [0.0, 1e-5, 1e-4])
-def test_the_substep_comes_from_a_bound_on_the_fastest_eigenvalue(speed0, beta, rig_library):
+def test_the_substep_comes_from_the_fastest_eigenvalue(speed0, beta, rig_library):
     lib, base = rig_library
     for flexible in (True, False):
         params = replace(base, flexible=flexible, speed0=speed0, damping_beta=beta)
         python, native = RotorModel(params), NativeRotor(lib, params)
-        # Python: margin / max |eigenvalue|; C: margin / a bound on it
+        # Python: margin / max |eigenvalue| (numpy's eigenvalues); C: margin / ||A^k||^(1/k),
+        # never below the eigenvalue's modulus and converging to it
         assert native.rotor.substep <= python._substep * (1 + 1e-12)
-        assert native.rotor.substep >= 0.2 * python._substep   # and not a needlessly loose bound
+        assert native.rotor.substep >= python._substep * (1 - 1e-3)
 
 
 STATIONS = ("bearing_A", "bearing_B", "amb_A", "amb_B")
@@ -125,8 +125,8 @@ def replay_rotor(path, name: str, steps, inputs, parameters) -> np.ndarray:
 
 
 def test_open_loop_replay_of_the_rotor_fmu_matches_python_port_by_port(native_fmus, fmu_paths):
-    # steps shorter than both substeps (1.2e-5 s C, 1.65e-5 s Python on this rig): one RK4
-    # step each, the same arithmetic; the drive lets go at 1 ms, inside a step
+    # steps shorter than the substep (1.65e-5 s on this rig, C and Python): one RK4 step
+    # each, the same arithmetic; the drive lets go at 1 ms, inside a step
     rng = np.random.default_rng(3)
     steps = rng.uniform(2e-6, 1.2e-5, 400)
     inputs = np.column_stack([rng.normal(0.0, 40.0, (400, 8)), rng.normal(0.0, 0.05, (400, 2))])
@@ -194,14 +194,14 @@ def test_get_and_set_state_rewinds_the_native_rotor_bit_identically(native_fmus)
 
 
 def test_the_all_native_drop_is_the_python_drop(native_fmus, fmu_paths, reference_rig):
-    """Both rotors step one linear system by RK4; the native one with a shorter substep.
-    Measured: 0.4 nm apart 10 ms after t_fail, D_val,a 0.11 % apart over the record, the
-    drop's sensitivity amplifying the truncation difference late in it."""
+    """Both rotors step one linear system by RK4 on the same substep (from the fastest
+    eigenvalue).  Measured: 3e-19 m apart 10 ms after t_fail, D_val,a 3e-8 apart over
+    the record (round-off, amplified by the drop's sensitivity late in it)."""
     python, native = simulate(ModelSpec(), fmu_paths=fmu_paths), simulate(ModelSpec(), fmu_paths=native_fmus)
     early = python.t <= python.scenario.t_fail + 0.01
     gap = max(np.abs(native.positions[p][i][early] - python.positions[p][i][early]).max() for p in "AB" for i in (0, 1))
-    assert gap < 2e-9
+    assert gap < 1e-15
     for plane in "AB":
         d_native, d_python = (severity_indicators(result_to_record(r), reference_rig, denoise=False)
                               ["planes"][plane]["D_val_a"] for r in (native, python))
-        assert d_native == pytest.approx(d_python, rel=5e-3)
+        assert d_native == pytest.approx(d_python, rel=1e-6)

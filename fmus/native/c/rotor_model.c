@@ -32,16 +32,62 @@ static double row_sum_norm(const double* a, double scale_a, const double* b, dou
     return norm;
 }
 
-/* RotorModel._stable_substep, with a bound in place of the eigenvalues: an eigenvalue
- * lambda of z' = [[0, I], [K, B]] z (B = D + |speed0| G) has lambda^2 x = K x + lambda B x,
- * so |lambda|^2 <= ||K|| + |lambda| ||B||, and |lambda| <= (b + sqrt(b^2 + 4 k)) / 2; the
- * harmonic states of the unbalance add +-i speed0 */
+/* out = a a (n x n, row-major), scaled to a row-sum norm of 1; returns the norm of a a */
+static double normalised_square(const double* a, double* out, int n)
+{
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j) {
+            double sum = 0.0;
+            for (int k = 0; k < n; ++k) sum += a[i * n + k] * a[k * n + j];
+            out[i * n + j] = sum;
+        }
+    const double norm = row_sum_norm(out, 1.0, NULL, 0.0, n);
+    if (norm > 0.0)
+        for (int i = 0; i < n * n; ++i) out[i] /= norm;
+    return norm;
+}
+
+/* RotorModel._stable_substep: RK4_STABILITY_MARGIN / the largest |eigenvalue| of
+ * z' = [[0, I], [K, B]] z (B = D + |speed0| G), without an eigensolver (C has none
+ * without LAPACK): by Gelfand's formula, ||A^k||^(1/k) >= rho(A) for every k and tends
+ * to it, so A is squared SPECTRAL_SQUARINGS times (k = 65536, each square rescaled to
+ * norm 1 and its scale kept as a logarithm).  The estimate is never below the largest
+ * |eigenvalue| (the substep never longer than the eigenvalues' one) and within ~1e-4
+ * above it on the reference rotor.  The velocity rows are scaled by sqrt(||K||) first
+ * (a similarity: the same eigenvalues), which keeps the powers' constant near 1.  The
+ * harmonic states of the unbalance add +-i speed0. */
+#define SPECTRAL_SQUARINGS 16
+static double spectral_radius(const RotorTables* t, const RotorParameters* p)
+{
+    const int n = t->n, m = 2 * n;
+    double a[4 * ROTOR_N_MAX * ROTOR_N_MAX], work[4 * ROTOR_N_MAX * ROTOR_N_MAX];
+    const double scale = fmax(sqrt(row_sum_norm(t->stiffness_term, 1.0, NULL, 0.0, n)), 1.0);
+    memset(a, 0, sizeof a);
+    for (int i = 0; i < n; ++i) {
+        a[i * m + n + i] = scale;
+        for (int j = 0; j < n; ++j) {
+            a[(n + i) * m + j] = t->stiffness_term[i * n + j] / scale;
+            a[(n + i) * m + n + j] = p->damping_beta * t->damping_per_beta[i * n + j]
+                                     + fabs(p->speed0) * t->gyroscopic_term[i * n + j];
+        }
+    }
+    double norm = row_sum_norm(a, 1.0, NULL, 0.0, m);
+    if (norm == 0.0) return 0.0;
+    for (int i = 0; i < m * m; ++i) a[i] /= norm;
+    double log_power = log(norm);   /* log ||A^k||, k = 2^j */
+    for (int j = 1; j <= SPECTRAL_SQUARINGS; ++j) {
+        double* from = (j % 2) ? a : work;
+        double* to = (j % 2) ? work : a;
+        const double square = normalised_square(from, to, m);
+        if (square == 0.0) return 0.0;   /* nilpotent: no oscillation at all */
+        log_power = 2.0 * log_power + log(square);
+    }
+    return exp(log_power / (double)(1L << SPECTRAL_SQUARINGS));
+}
+
 double rotor_substep(const RotorParameters* p)
 {
-    const RotorTables* t = &ROTOR_VARIANTS[p->flexible ? 1 : 0];
-    const double k = row_sum_norm(t->stiffness_term, 1.0, NULL, 0.0, t->n);
-    const double b = row_sum_norm(t->damping_per_beta, p->damping_beta, t->gyroscopic_term, fabs(p->speed0), t->n);
-    double omega = fmax(0.5 * (b + sqrt(b * b + 4.0 * k)), 1.0);
+    double omega = fmax(spectral_radius(&ROTOR_VARIANTS[p->flexible ? 1 : 0], p), 1.0);
     if (p->unbalance) omega = fmax(omega, fabs(p->speed0));   /* the unbalance's harmonic states turn at the spin */
     return RK4_STABILITY_MARGIN / omega;
 }
@@ -150,9 +196,20 @@ static void spin_over(const Rotor* rotor, double t, double h, double* spin1, dou
     *spin_acc = (*spin1 - spin0) / h;
 }
 
+/* row i of K x, K = stiffness_term by its nonzero entries (rotor_tables.py's pattern: in
+ * modal coordinates K is diagonal, so this is a few multiplications, not n; skipping
+ * exact zeros changes no sum) */
+static double stiffness_row_times(const RotorTables* t, int i, const double* x)
+{
+    double sum = 0.0;
+    for (int k = t->stiffness_start[i]; k < t->stiffness_start[i + 1]; ++k)
+        sum += t->stiffness_term[i * t->n + t->stiffness_column[k]] * x[t->stiffness_column[k]];
+    return sum;
+}
+
 typedef struct {        /* RotorModel._linear_system, in the form the derivative uses */
     int n;
-    const double* stiffness;       /* K, n x n */
+    const RotorTables* tables;     /* K = stiffness_term, taken by its nonzero entries */
     double rate[ROTOR_N_MAX * ROTOR_N_MAX];   /* D + Omega G, n x n */
     double forcing[ROTOR_N_MAX];   /* held forces' modal acceleration */
     double cosine[ROTOR_N_MAX];    /* unbalance force's coefficient of cos a */
@@ -167,7 +224,7 @@ static void derivative(const LinearSystem* s, const double* z, double* dz)
     memcpy(dz, z + n, n * sizeof *dz);
     for (int i = 0; i < n; ++i) {
         double sum = 0.0;
-        for (int j = 0; j < n; ++j) sum += s->stiffness[i * n + j] * z[j];
+        sum += stiffness_row_times(s->tables, i, z);
         for (int j = 0; j < n; ++j) sum += s->rate[i * n + j] * z[n + j];
         dz[n + i] = sum + s->forcing[i] + s->cosine[i] * c + s->sine[i] * sn;
     }
@@ -179,7 +236,7 @@ static void linear_system(const Rotor* rotor, double spin, double spin_acc, Line
 {
     const RotorTables* t = rotor_tables(rotor);
     const int n = s->n = t->n;
-    s->stiffness = t->stiffness_term;
+    s->tables = t;
     s->spin = rotor->p.unbalance ? spin : 0.0;
     for (int k = 0; k < n * n; ++k)
         s->rate[k] = rotor->p.damping_beta * t->damping_per_beta[k] + spin * t->gyroscopic_term[k];
@@ -247,8 +304,7 @@ static void acceleration(const Rotor* rotor, double t, double* eta_acc)
         product(tables->load_term, n, 2, 2, force, forcing, 1);
     }
     for (int i = 0; i < n; ++i) {
-        double sum = forcing[i];
-        for (int j = 0; j < n; ++j) sum += tables->stiffness_term[i * n + j] * rotor->eta[j];
+        double sum = forcing[i] + stiffness_row_times(tables, i, rotor->eta);
         for (int j = 0; j < n; ++j)
             sum += (p->damping_beta * tables->damping_per_beta[i * n + j] + spin * tables->gyroscopic_term[i * n + j])
                    * rotor->eta_dot[j];
