@@ -134,6 +134,17 @@ def test_model_calibrate_cli_fits_mu_and_keeps_history(friction_record_file, tmp
     shown = rotordrop_cli("history", fitted, "--plot", tmp_path / "h.png")
     assert shown.returncode == 0 and (tmp_path / "h.png").stat().st_size > 1000
     assert "friction-0.2" in shown.stdout
+    # what `rotordrop predict` propagates: the friction coordinate about the fitted value,
+    # with the variance its 95 % interval stands for (the offset, a nuisance, left out)
+    from rotordrop.campaign.calibration_file import read_calibration
+    calibration = read_calibration(fitted)
+    model = read_model(fitted)
+    assert calibration.parts == [{"kind": "effect", "name": "contact_friction"}]
+    assert calibration.z == pytest.approx(calibration.candidate(model).to_z(model.effects["contact_friction"]))
+    low, high = calibration.intervals["contact_friction"]["mu"]
+    z_ends = [calibration.candidate(model).to_z({"mu": v})[0] for v in (low, high)]
+    assert 1.96 * np.sqrt(calibration.covariance[0, 0]) == pytest.approx(max(np.abs(np.array(z_ends) - calibration.z[0])),
+                                                                          rel=1e-6)
 
 
 # ----- history ---------------------------------------------------------------------------

@@ -178,5 +178,7 @@ class Band:
             out["as_measured"] = {"S": self.as_measured[0], "u_D": self.as_measured[1]}
         if self.data is not None:
             out.update({"S": self.comparable, "D": self.measured, "E": self.error,
-                        "D_in_band": bool(abs(self.measured - self.value) <= self.half_width)})
+                        # like with like: D against the prediction as it would be measured (S),
+                        # within the band whose parts include the data's own u_D
+                        "D_in_band": bool(abs(self.error) <= self.half_width)})
         return out

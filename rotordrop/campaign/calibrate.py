@@ -25,7 +25,7 @@ from ..fitting.coordinates import DEFAULT_RATIO
 from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
 from ..fitting.uncertainty import parameter_uncertainty
 from ..model_file import ModelSpec
-from .calibration_file import CalibrationFile, parts_of
+from .calibration_file import CalibrationFile, fitted_z, parts_of
 from .campaign_file import Campaign
 from .consistency import DropFit
 from .joint import CampaignCandidate, StackedEvaluator, offset_name
@@ -49,8 +49,8 @@ class CampaignCalibration:
     floor: object = None              # the drops' floors at the fit (joint.StackedFloor)
 
     def calibration_file(self) -> CalibrationFile:
-        n = self.candidate.physical_size
-        return CalibrationFile(parts_of(self.candidate.physical), list(map(float, self.z[:n])),
+        parts = parts_of(self.candidate.physical)
+        return CalibrationFile(parts, fitted_z(parts, self.model, self.values),
                                self.covariance.tolist(), self.values, self.intervals, self.drops,
                                {d["record"]: parts for d, parts in zip(self.drops, self.floor_parts)})
 

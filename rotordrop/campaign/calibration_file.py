@@ -21,7 +21,7 @@ campaign found the model's form to leave, per indicator (V&V 20's delta_model sp
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +78,28 @@ def candidate_of(parts: list[dict], model: ModelSpec) -> Candidate:
         else:
             built.append(effect_candidate(model, part["name"]))
     return built[0] if len(built) == 1 else joint_candidate(model, built)
+
+
+def fitted_z(parts: list[dict], model: ModelSpec, values: dict) -> list[float]:
+    """z of the fitted ``values`` (part -> values) on the fitted ``model`` itself: the point
+    the covariance is about (a rig parameter's coordinate is then 0, its nominal the fit)."""
+    candidate = candidate_of(parts, model)
+    return [float(v) for v in candidate.to_z(values if candidate.parts else values[candidate.name])]
+
+
+def single_record_calibration(fit, record) -> CalibrationFile:
+    """The calibration file of a one-record ``fitting.calibrate.Calibration``: its physical
+    coordinates and their covariance (the failure instant's offset, a nuisance of that
+    record, left out)."""
+    n = fit.candidate.physical_size
+    physical = replace(fit.candidate, timed=False)
+    drop = {"record": record.name, "path": str(record.path) if record.path else None,
+            "speed0": float(record.speed0), "t_fail": float(record.t_fail), "t_end": float(record.t_end),
+            "t_fail_offset": float(fit.t_fail_offset), "t_fail_offset_interval": fit.t_fail_offset_interval,
+            "error_before": fit.error_before, "error": fit.error, "whitened": fit.whitened}
+    parts = parts_of(physical)
+    return CalibrationFile(parts, fitted_z(parts, fit.model, fit.values), fit.covariance[:n, :n].tolist(),
+                           fit.values, fit.intervals, [drop])
 
 
 def calibration_path(model_path: str | Path) -> Path:

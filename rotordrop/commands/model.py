@@ -20,6 +20,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from ..campaign.calibration_file import single_record_calibration, write_calibration
 from ..effects import get_effect
 from ..errors import InputError
 from ..fitting.calibrate import calibrate
@@ -158,6 +159,7 @@ def _fit_and_record(args, model, record, fmu_paths):
         bar.close()
     fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
     write_model(fitted, args.out)
+    write_calibration(single_record_calibration(fit, record), args.out)   # what `rotordrop predict` propagates
     # the history's comparisons may simulate again: still inside the --system block
     # both compared at the fitted failure instant: a nuisance of the record, not of the model
     start = replace(model, t_fail_offset=fitted.t_fail_offset)

@@ -41,7 +41,7 @@ from ..model_file import ModelSpec
 from ..records import DropRecord
 from .coordinates import DEFAULT_RATIO, DIFF_STEP, OFFSET, CalibrationError, RigCoordinate, effect_coordinates
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
-from .uncertainty import parameter_intervals, whitened_jacobian
+from .uncertainty import parameter_uncertainty, whitened_jacobian
 
 
 # ----- candidates: what a fit may change ------------------------------------------------
@@ -261,6 +261,9 @@ class Calibration:
     whitened: float = float("nan")                 # error left, in floor units
     t_fail_offset: float = 0.0                     # s: the fitted failure instant's offset (a nuisance)
     t_fail_offset_interval: list | None = None     # its 95 % interval, s
+    candidate: Candidate | None = None             # what was fitted (timed: the offset last in z)
+    z: np.ndarray | None = None                    # the fit's coordinates
+    covariance: np.ndarray | None = None           # of z (95 % half-widths = 1.96 sqrt(diag))
 
 
 def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, parameters=(),
@@ -307,7 +310,7 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
         fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)
         error_before = before.result().error
         floor = evaluator.floor_of(fit.model)
-        intervals = parameter_intervals(candidate, fit.z, evaluator, floor)
+        intervals, covariance = parameter_uncertainty(candidate, fit.z, evaluator, floor)
         whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
     finally:
         if bar is not None:
@@ -316,7 +319,8 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
     name = model.name if model.name.endswith("calibrated") else f"{model.name}-calibrated"
     offset_interval = intervals.pop("t_fail_offset", {}).get("t_fail_offset")
     return Calibration(replace(fit.model, name=name), error_before, fit.error, values, fit.evaluations,
-                       evaluator.simulations, intervals, whitened, fit.model.t_fail_offset, offset_interval)
+                       evaluator.simulations, intervals, whitened, fit.model.t_fail_offset, offset_interval,
+                       candidate, np.asarray(fit.z), covariance)
 
 
 def _progress_bar(enabled: bool, description: str):
