@@ -65,3 +65,34 @@ def test_the_report_says_when_the_logged_instant_is_off_by_more_than_its_interva
     assert offset_report(8e-4, [7.8e-4, 8.2e-4], 0.05)["logged_is_off"]
     assert not offset_report(1e-6, [-2e-5, 2e-5], 0.05)["logged_is_off"]
     assert offset_report(8e-4, [7.8e-4, 8.2e-4], 0.05)["physical_t_fail"] == pytest.approx(0.0508)
+
+
+# ----- an estimated probe filter's delay ------------------------------------------------------------------------------
+def test_an_estimated_probe_filters_delay_widens_the_interval_and_a_given_one_does_not():
+    """A first-order low-pass delays the fall by 1 / (2 pi f): an offset cannot be told from
+    it, so where f is estimated the interval carries its uncertainty; the two realisations
+    of its pole at the samples (the recursion and the same one sample later) bound the
+    analog filter's delay and lie exactly one sample apart."""
+    import math
+
+    from rotordrop.analysis.noise_spectrum import effective_chain, probe_delay_uncertainty
+    from rotordrop.rig import load_rig
+    from tests.test_measurement_chain import noise_record
+
+    rig = load_rig("reference")
+    record = noise_record(3000.0, seed=7)
+    chain, notes = effective_chain(record, rig)
+    delay = probe_delay_uncertainty(record, chain, notes)
+    assert delay["delay"] == pytest.approx(1.0 / (2 * math.pi * chain.probe_bandwidth))
+    below, above = delay["realisation"]
+    assert below > 0 and above > 0 and (below + above) * record.rate == pytest.approx(1.0)
+    # on the modelled noise the second estimator agrees with the first to a few of its errors
+    assert abs(delay["lag_one_bandwidth_hz"] - chain.probe_bandwidth) < 0.15 * chain.probe_bandwidth
+    report = offset_report(1e-5, [0.0, 2e-5], 0.2, delay)
+    low, high = report["interval"]
+    assert report["fit_interval"] == [0.0, 2e-5]
+    assert low == pytest.approx(1e-5 - math.hypot(1e-5, 1.96 * delay["sigma"]) - below)
+    assert high == pytest.approx(1e-5 + math.hypot(1e-5, 1.96 * delay["sigma"]) + above)
+    given = replace(record, measurement={"probe_bandwidth": 3000.0})
+    assert probe_delay_uncertainty(given, *effective_chain(given, rig)) is None
+    assert offset_report(1e-5, [0.0, 2e-5], 0.2, None)["interval"] == [0.0, 2e-5]

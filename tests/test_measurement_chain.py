@@ -413,3 +413,67 @@ def test_the_independent_records_chains_are_recognised():
         assert (lines.f0 if lines else None) == (truth.get("hum_hz") if truth.get("hum") else None), name
         assert (chain.probe_bandwidth is not None) == ("lowpass_hz" in truth), name
         assert chain.speed_sensor == ("tachometer_sampled" if truth.get("tacho") else "continuous"), name
+
+
+# ----- channel gains, measured by re-measuring ----------------------------------------------------------------------------
+GAIN = {"y_A": 1.03}   # a 3 % gain on one channel, which the record does not state
+
+
+@functools.lru_cache(maxsize=None)
+def gain_records() -> dict:
+    """A noisy baseline drop read through GAIN and its gain-free twin (same noise), neither
+    stating a chain."""
+    from rotordrop.simulation import scenario_for, simulate_record
+    model = ModelSpec()
+    out = {}
+    for name, gains in (("gained", GAIN), ("plain", {})):
+        record = simulate_record(model, scenario_for(model, t_end=0.08), noise=True, seed=5, name=name,
+                                 chain=MeasurementChain(gains=gains))
+        out[name] = replace(record, measurement={})
+    return out
+
+
+def fitted_gains(record):
+    from rotordrop.fitting.evaluator import Evaluator
+    from rotordrop.fitting.gains import fit_gains
+    evaluator = Evaluator(record, workers=1)
+    floor = evaluator.use_floor_of(ModelSpec())
+    simulations = evaluator.simulations
+    found = fit_gains(evaluator, ModelSpec(), floor)
+    assert evaluator.simulations == simulations              # re-measured, never co-simulated
+    return found
+
+
+def test_a_three_percent_gain_is_recovered_within_its_interval():
+    found = fitted_gains(gain_records()["gained"])
+    low, high = found.intervals["y_A"]
+    assert low <= GAIN["y_A"] <= high and high - low < 0.01     # pinned by the clearance-limited fall
+    assert set(found.measured()) == {"y_A"}
+    assert found.whitened_after < 0.3 * found.whitened_before
+
+
+def test_no_gain_is_found_on_a_record_without_one():
+    found = fitted_gains(gain_records()["plain"])
+    assert found.measured() == {}
+    assert all(low <= 1.0 <= high for low, high in found.intervals.values())
+
+
+def test_a_gain_the_record_gives_is_taken_and_not_fitted():
+    record = replace(gain_records()["gained"], measurement={"gains": dict(GAIN)})
+    found = fitted_gains(record)
+    assert found.given == GAIN and "y_A" not in found.intervals and found.values["y_A"] == GAIN["y_A"]
+    assert found.measured() == {}            # the rest of the chain: unit gains, as the record was made
+
+
+def test_a_gain_leaves_the_verdict_unchanged_and_is_reported_apart_from_physics():
+    """The diagnosis of the gained drop: nothing missing, as on the plain one; the gain is in
+    ``measurement_chain``, recovered within its interval, and in the chain compared through."""
+    from rotordrop.fitting.diagnose import diagnose, summary_lines
+    diagnosis = diagnose(gain_records()["gained"], limits=False)
+    assert diagnosis.missing_effects == [] and diagnosis.recalibrate == [] and not diagnosis.unexplained
+    gains = diagnosis.to_json()["measurement_chain"]["gains"]
+    low, high = gains["intervals"]["y_A"]
+    assert low <= GAIN["y_A"] <= high and set(gains["measured"]) == {"y_A"}
+    assert diagnosis.measurement_chain["chain"]["gains"]["y_A"] == pytest.approx(GAIN["y_A"], abs=high - low)
+    assert gains["whitened_before"] > 2.5 >= gains["whitened_after"]   # without it, no model would explain it
+    assert any("channel gains" in line and "y_A" in line for line in summary_lines(diagnosis))

@@ -76,3 +76,91 @@ def test_a_failed_history_plot_leaves_no_file_behind(tmp_path, monkeypatch):
         plot_history_png(entries, target)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["history.png"]    # no temporary PNG left
     assert target.read_bytes() == before                                   # and the old plot kept
+
+
+# ----- the measurement-chain section ----------------------------------------------------------------------------------
+def chained_record():
+    """A short drop recorded through a chain the record does not state: 3 kHz first-order
+    probes, a tachometer read at the DAQ's samples, a 3 % gain on y_A and 60 Hz hum."""
+    from dataclasses import replace
+
+    from rotordrop.model_file import ModelSpec
+    from rotordrop.records.chain import MeasurementChain
+    from rotordrop.simulation import scenario_for, simulate_record
+    from tests.test_measurement_chain import hum_signals
+
+    model = ModelSpec()
+    chain = MeasurementChain(probe_bandwidth=3000.0, speed_sensor="tachometer_sampled", gains={"y_A": 1.03})
+    record = simulate_record(model, scenario_for(model, t_end=0.08), noise=True, seed=4, name="chained", chain=chain)
+    hum = hum_signals(record.t)
+    return replace(record, x={p: v + hum[f"x_{p}"] for p, v in record.x.items()},
+                   y={p: v + hum[f"y_{p}"] for p, v in record.y.items()}, measurement={})
+
+
+@pytest.fixture(scope="module")
+def chained(tmp_path_factory):
+    from rotordrop.fitting.evaluator import Evaluator, compare_with
+    from rotordrop.fitting.failure_instant import offset_report
+    from rotordrop.model_file import ModelSpec
+
+    record = chained_record()
+    evaluator = Evaluator(record, workers=1)
+    model = ModelSpec()
+    evaluator.submit(model, keep=True)
+    floor = evaluator.floor_of(model)
+    comparison = compare_with(record, model, evaluator, weights=floor)
+    comparison.t_fail_offset = offset_report(0.0, [-2e-5, 2e-5], record.t_fail, evaluator.delay_uncertainty)
+    text = write_report(comparison, tmp_path_factory.mktemp("reports") / "chained").read_text(encoding="utf-8")
+    start = text.index("<h2 id='measurement-chain'>")
+    return comparison.to_json(), text[start:text.index("<h2>", start + 10)]
+
+
+def table_rows(section: str, css: str) -> list[list[str]]:
+    body = re.search(rf'<table class="{css}">.*?<tbody>(.*?)</tbody>', section, re.S).group(1)
+    return [re.findall(r"<td>(.*?)</td>", row) for row in re.findall(r"<tr>(.*?)</tr>", body)]
+
+
+def test_the_report_states_the_estimated_chain_as_the_json_does(chained):
+    from rotordrop.output.report import _fmt
+    data, section = chained
+    chain = data["measurement_chain"]
+    rows = {r[0]: r[1:] for r in table_rows(section, "chain")}
+    assert rows["probe bandwidth, Hz"] == [_fmt(chain["chain"]["probe_bandwidth"]), "estimated from the record"]
+    assert rows["speed sensor"] == ["tachometer_sampled", "estimated from the record"]
+    assert chain["chain"]["probe_bandwidth"] == pytest.approx(3000.0, rel=0.2)
+    delay = chain["probe_delay"]
+    assert f"{delay['delay'] * 1e6:.1f} us" in section and f"{delay['sigma'] * 1e6:.1f} us" in section
+
+
+def test_the_report_lists_the_hum_lines_with_their_amplitudes(chained):
+    from rotordrop.output.report import UM, _fmt
+    data, section = chained
+    hum = data["measurement_chain"]["hum"]
+    assert hum is not None and hum["hum_hz"] == 60.0
+    rows = table_rows(section, "hum")
+    expected = [[c, _fmt(line["hz"]), _fmt(line["amplitude"] * UM), _fmt(line["amplitude_se"] * UM), _fmt(line["phase"])]
+                for c, lines in hum["channels"].items() for line in lines]
+    assert rows == expected and len(rows) == 12
+
+
+def test_the_report_gives_each_gain_with_its_interval_and_whether_it_is_used(chained):
+    from rotordrop.output.report import _fmt
+    data, section = chained
+    gains = data["measurement_chain"]["gains"]
+    rows = {r[0]: r[1:] for r in table_rows(section, "gains")}
+    for channel, value in gains["values"].items():
+        low, high = gains["intervals"][channel]
+        used = "in the chain" if channel in gains["measured"] else "not used"
+        assert rows[channel][0] == _fmt(value) and rows[channel][2:] == [_fmt(low), _fmt(high)]
+        assert used in rows[channel][1]
+    assert "y_A" in gains["measured"]                                       # the 3 % gain is seen
+    assert gains["intervals"]["y_A"][0] <= 1.03 <= gains["intervals"]["y_A"][1]
+
+
+def test_the_report_states_the_failure_instant_with_its_widened_interval(chained):
+    data, section = chained
+    offset = data["t_fail_offset"]
+    low, high = offset["interval"]
+    assert low < -2e-5 and high > 2e-5           # the estimated filter's delay widens the fit's interval
+    assert f"95 % {low * 1e3:+.3f} .. {high * 1e3:+.3f} ms" in section
+    assert "is consistent with the data" in section and f"{offset['physical_t_fail']:.6g} s" in section

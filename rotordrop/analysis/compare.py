@@ -22,7 +22,7 @@ from ..records import DropRecord
 from ..rig import Rig
 from ..simulation import scenario_for, simulate_record
 from .features import DropFeatures, drop_features
-from .noise_spectrum import effective_chain
+from .noise_spectrum import chain_summary, effective_chain
 from .phases import OVERALL, PHASE_NAMES, Phase, phase_labels_at, record_phases
 from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE, SPIN_RATE_FLOOR,
                         WINDOW_STATS, Comparator, Prepared, ResidualParts, analysis_rig, check_pair, check_window, prepare,
@@ -58,6 +58,7 @@ class Comparison:
     model_prepared: Prepared = field(repr=False)
     floor_band: float | None = None      # the metric's error a correct model reaches (attach_floor)
     t_fail_offset: dict | None = None    # the failure instant fitted to the record (fitting.failure_instant)
+    measurement_chain: dict | None = None   # the chain seen through (noise_spectrum.chain_summary)
 
     @property
     def residuals(self) -> np.ndarray:
@@ -107,6 +108,7 @@ class Comparison:
             "window": self.window,
             "t_fail": self.record.t_fail,
             **({"t_fail_offset": self.t_fail_offset} if self.t_fail_offset is not None else {}),
+            **({"measurement_chain": self.measurement_chain} if self.measurement_chain is not None else {}),
             "blocks": {k: {"error": v, "weight": BLOCK_WEIGHTS[k]} for k, v in self.block_errors.items()},
             "trajectory": {"span": EARLY_SPAN, **self.trajectory_errors},
             "windows": self.windows,
@@ -155,7 +157,7 @@ def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropR
     to simulate with (default: the Python FMUs)."""
     window = check_window(window)
     rig = analysis_rig(record)
-    chain, _ = effective_chain(record, rig)
+    chain, notes = effective_chain(record, rig)
     if simulated is None:
         model = model or default_model(record)
         scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
@@ -219,7 +221,8 @@ def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropR
     block_errors = {k: math.sqrt(v) for k, v in parts.block_mean_squares().items()}
     return Comparison(record, simulated, model, rig, window, parts, parts.error(), block_errors,
                       trajectory_errors, windows, phases, model_phases, phase_errors, features_m, features_s,
-                      measured, modelled)
+                      measured, modelled,
+                      measurement_chain=chain_summary(chain, notes, comparator.hum.as_dict() if comparator.hum else None))
 
 
 def _rms(values) -> float:

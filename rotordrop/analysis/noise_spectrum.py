@@ -168,10 +168,77 @@ def estimate_probe_bandwidth(record: DropRecord) -> tuple[float | None, dict]:
     inside = grid[fits_at_best <= fits_at_best.min() + 1.0]
     detail = {"white_noise_misfit_se": math.sqrt(white), "best_bandwidth_hz": float(grid[best]),
               "bandwidth_range_hz": (float(inside.min()), float(inside.max())),
+              "lag_one_bandwidth_hz": lag_one_bandwidth(noise, record.rate),
               "best_misfit_se": math.sqrt(fits[best]), "threshold_se": REJECT_WHITE, "samples": n}
     if white <= REJECT_WHITE ** 2 or fits[best] > REJECT_WHITE ** 2:
         return None, detail   # white noise explains it, or no first-order low-pass does either
     return float(grid[best]), detail
+
+
+def lag_one_bandwidth(noise: dict[str, np.ndarray], rate: float) -> float | None:
+    """A second estimate of the cutoff (Hz) from another statistic of the same noise: held
+    white noise through a first-order low-pass is an AR(1) process whose lag-1
+    autocorrelation is a = exp(-2 pi f / rate), so f = -rate ln(rho_1) / (2 pi), rho_1 the
+    channels' mean lag-1 autocorrelation; None when rho_1 is not in (0, 1)."""
+    rho = float(np.mean([np.sum(v[1:] * v[:-1]) / np.sum(v * v) for v in noise.values() if np.any(v)]))
+    return -rate * math.log(rho) / (2.0 * math.pi) if 0.0 < rho < 1.0 else None
+
+
+def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: dict) -> dict | None:
+    """How well the delay of an estimated probe filter is known (docs/diagnosis.md, "The
+    failure instant"); None when the chain's bandwidth is given (or there is none).
+
+    A first-order low-pass of cutoff f delays slow motion by tau = 1 / (2 pi f), and a
+    failure-instant offset cannot be told from a delay: whatever the filter's delay is
+    wrong by, the offset takes up.  So the offset's interval carries:
+
+    - ``sigma`` (s): the delay's standard error, tau sigma_f / f, sigma_f the estimate's
+      standard error (half its one-standard-error range) and, in quadrature, the
+      disagreement of a second estimator of the same cutoff from the same noise
+      (``lag_one_bandwidth``): zero where the noise is the modelled process, its model-form
+      error where it is not;
+    - ``realisation`` (s, (below, above)): a filter whose cutoff the record does not state
+      is not known to be analog either.  A one-pole filter of pole a = exp(-2 pi f / rate)
+      realised at the DAQ's samples is the recursion y[n] = a y[n-1] + (1 - a) x[n]
+      (delay a / (1 - a) samples) or the same one sample later (x[n-1]: the step-invariant
+      filter, 1 / (1 - a) samples); the analog filter the simulation applies (tau rate
+      samples) lies between.  The physical offset may then lie up to
+      tau - a / (1 - a) / rate above the fitted one and up to 1 / (1 - a) / rate - tau
+      below: bounds added to the interval's ends, not a distribution."""
+    if "probe_bandwidth" not in notes or not chain.probe_bandwidth or chain.probe_order != 1:
+        return None
+    f, rate = chain.probe_bandwidth, record.rate
+    _, detail = estimate_probe_bandwidth(record)
+    low, high = detail.get("bandwidth_range_hz", (f, f))
+    spread = (detail.get("lag_one_bandwidth_hz") or f) - f
+    sigma_f = math.hypot(0.5 * (high - low), spread)
+    tau = 1.0 / (2.0 * math.pi * f)
+    a = math.exp(-2.0 * math.pi * f / rate)
+    return {"delay": tau, "sigma": tau * sigma_f / f, "bandwidth_sigma_hz": sigma_f,
+            "lag_one_bandwidth_hz": detail.get("lag_one_bandwidth_hz"),
+            "realisation": [max(0.0, 1.0 / (1.0 - a) / rate - tau), max(0.0, tau - a / (1.0 - a) / rate)]}
+
+
+def widen_for_probe_delay(interval: list[float] | None, value: float, uncertainty: dict | None) -> list[float] | None:
+    """A failure-instant ``interval`` (s, 95 %, around the fitted ``value``) with the probe
+    filter's delay uncertainty (``probe_delay_uncertainty``): each side's half-width and
+    1.96 sigma added in quadrature, then the realisation's bounds added to the ends."""
+    if interval is None or not uncertainty:
+        return interval
+    spread = 1.96 * uncertainty["sigma"]
+    below, above = uncertainty["realisation"]
+    return [value - math.hypot(value - interval[0], spread) - below,
+            value + math.hypot(interval[1] - value, spread) + above]
+
+
+def chain_summary(chain: MeasurementChain, notes: dict, hum: dict | None = None, gains: dict | None = None,
+                  delay: dict | None = None) -> dict:
+    """The JSON's ``measurement_chain``: the chain the simulations pass through (as a
+    ``[measurement]`` table and in words), what of it was measured from the record, the
+    mains hum (``HumFit.as_dict``), the channel gains (``fitting.gains.GainFit.as_dict``)
+    and the estimated filter's delay uncertainty (``probe_delay_uncertainty``)."""
+    return {"chain": chain.as_table(), "described": chain.describe(), "measured_from_the_record": dict(notes),
+            "hum": hum, "gains": gains, "probe_delay": delay}
 
 
 def white_noise_sigma(record: DropRecord, chain: MeasurementChain | None = None) -> float:

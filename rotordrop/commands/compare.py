@@ -76,12 +76,12 @@ def _comparison(args, record, model, fmu_paths):
         offset = model.t_fail_offset + (found.value if found else 0.0)
         half = INTERVAL_Z * (found.sigma if found else 0.0)
         model, report = replace(model, t_fail_offset=offset), \
-            offset_report(offset, [offset - half, offset + half], record.t_fail)
+            offset_report(offset, [offset - half, offset + half], record.t_fail, evaluator.delay_uncertainty)
     else:
         model, report = replace(model, t_fail_offset=given), offset_report(given, None, record.t_fail)
     evaluator.submit(model, keep=True)
     floor = evaluator.floor_of(model) if args.report is not None else None
-    comparison = compare_with(record, model, evaluator, window=args.window)
+    comparison = compare_with(record, model, evaluator, window=args.window, weights=floor)
     comparison.t_fail_offset = report
     # the report draws the floor: the model's reruns went side by side with its run
     return attach_floor(comparison, floor) if floor is not None else comparison

@@ -35,6 +35,7 @@ import numpy as np
 from scipy.optimize import least_squares
 from tqdm import tqdm
 
+from ..analysis.noise_spectrum import widen_for_probe_delay
 from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec
@@ -314,7 +315,8 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
             bar.close()
     values = fit.values if candidate.parts else {candidate.name: fit.values}
     name = model.name if model.name.endswith("calibrated") else f"{model.name}-calibrated"
-    offset_interval = intervals.pop("t_fail_offset", {}).get("t_fail_offset")
+    offset_interval = widen_for_probe_delay(intervals.pop("t_fail_offset", {}).get("t_fail_offset"),
+                                            fit.model.t_fail_offset, evaluator.delay_uncertainty)
     return Calibration(replace(fit.model, name=name), error_before, fit.error, values, fit.evaluations,
                        evaluator.simulations, intervals, whitened, fit.model.t_fail_offset, offset_interval)
 

@@ -43,6 +43,7 @@ from ..records import DropRecord
 from .calibrate import Candidate, effect_candidate, parameter_candidate
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
 from .failure_instant import fit_failure_instant, offset_line, offset_report
+from .gains import gain_lines
 from .limits import detection_limits, limit_lines
 from .pairs import best_pair
 from .ranking import POLISH_EVALUATIONS, Ranked, polish, round_of
@@ -231,7 +232,7 @@ def _verdict(record, original, model, base_eval, floor, offset_fit, ranked, acce
     intervals = _intervals(final, evaluator) if claimed else \
         parameter_intervals(offset_fit.candidate, offset_fit.z, evaluator, floor)
     offset = offset_report(final_model.t_fail_offset, intervals.pop("t_fail_offset", {}).get("t_fail_offset"),
-                           record.t_fail)
+                           record.t_fail, evaluator.delay_uncertainty)
     bounds = detection_limits(final_model, _unclaimed(final_model, claimed, effects, parameters), evaluator,
                               final_floor) if limits else {}
     return Diagnosis(
@@ -265,7 +266,7 @@ def chain_lines(chain: dict) -> list[str]:
     verdict, never a stand-in for an effect."""
     if not chain:
         return []
-    lines = [f"measurement chain (not physics): {chain['described']}"]
+    lines = [f"measurement chain (not physics): {chain['described']}"] + gain_lines(chain.get("gains"))
     lines += [f"  measured from the record: {note}" for note in chain["measured_from_the_record"].values()]
     hum = chain.get("hum")
     if hum:

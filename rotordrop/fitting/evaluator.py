@@ -18,7 +18,7 @@ import numpy as np
 from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
 
 from ..analysis.compare import Comparison, compare
-from ..analysis.noise_spectrum import effective_chain
+from ..analysis.noise_spectrum import chain_summary, effective_chain, probe_delay_uncertainty
 from ..analysis.onset import onset_shift, shifted
 from ..analysis.residuals import Comparator, analysis_rig
 from ..analysis.severity import DEFAULT_WINDOW
@@ -32,6 +32,7 @@ from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
 from ..workers.pool import InlineExecutor, simulation_pool
 from .floor import VARIANTS, Floor, build_floor
+from .gains import fit_gains
 from .noise import noise_variance
 
 KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
@@ -126,6 +127,9 @@ class Evaluator:
         # the record's measurement chain, what it leaves unknown measured from its noise
         # and speed channel (analysis.noise_spectrum); every simulation passes through it
         self.chain, self.chain_notes = effective_chain(record, self.rig)
+        # s: the delay of an estimated probe filter, not known better than this (the
+        # failure instant's interval carries it; noise_spectrum.probe_delay_uncertainty)
+        self.delay_uncertainty = probe_delay_uncertainty(record, self.chain, self.chain_notes)
         self.pool = pool if pool is not None else simulation_pool(workers)
         self.progress = progress
         self._futures: dict[str, Future] = {}
@@ -178,18 +182,39 @@ class Evaluator:
         found = self.onset_of(model)
         return model if found is None else replace(model, t_fail_offset=model.t_fail_offset + found.value)
 
-    def measurement_chain(self, model: ModelSpec | None = None) -> dict:
+    def measurement_chain(self, model: ModelSpec | None = None, weights: Floor | None = None) -> dict:
         """What the comparison sees through of the record's measurement chain (the JSON's
-        ``measurement_chain``, apart from the physics): the chain the simulations pass
-        through, what of it was measured from the record (``notes``) and the mains hum
-        fitted against ``model``'s simulation (None: no hum on the record)."""
-        hum = None
+        ``measurement_chain``, apart from the physics, ``noise_spectrum.chain_summary``):
+        the chain the simulations pass through, what of it was measured from the record,
+        the mains hum and the channel gains (``gains.fit_gains``) fitted against
+        ``model``'s simulation, the gains under ``weights`` (default the evaluator's
+        floor; none: not fitted)."""
+        hum = found = None
         result = self.result_of(model) if model is not None else None
+        weights = weights if weights is not None else self.noise
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             hum = self._residual.comparator.hum_report(simulated)
-        return {"chain": self.chain.as_table(), "described": self.chain.describe(),
-                "measured_from_the_record": dict(self.chain_notes), "hum": hum}
+            found = fit_gains(self, model, weights) if weights is not None else None
+        return chain_summary(self.chain, self.chain_notes, hum, found.as_dict() if found else None,
+                             self.delay_uncertainty)
+
+    # -- measurement effects of the chain: re-measuring, no co-simulation ---------------
+    def remeasured(self, model: ModelSpec, gains: dict) -> Evaluation:
+        """``model``'s kept simulation re-measured through the chain with channel ``gains``
+        (channel -> gain) in place of the chain's (simulated first if not kept)."""
+        return self._remeasure(model, self.result_of(model), replace(self.chain, gains=gains))
+
+    def use_gains(self, gains: dict) -> None:
+        """Take channel ``gains`` into the chain every later evaluation passes through.
+        Evaluations made through the old chain are dropped; kept simulations stay and are
+        re-measured (``submit``)."""
+        chain = replace(self.chain, gains={**self.chain.gains, **gains})
+        if chain == self.chain:
+            return
+        with self._lock:
+            self.chain = chain
+            self._futures.clear()
 
     def use_floor_of(self, model: ModelSpec) -> Floor:
         """Estimate ``model``'s floor and weigh fits and scores by it from now on."""
@@ -210,7 +235,10 @@ class Evaluator:
             if key in self._futures and not (keep and self._needs_result(key, model, variant)):
                 return self._futures[key]
         physical = physical_part(model)
-        if physical is not model and model_key(physical, variant) in self._results:
+        if physical is model and variant is None and key in self._results:   # a chain changed (use_gains)
+            future = Future()
+            future.set_result(self._remeasure(model, self._results[key]))
+        elif physical is not model and model_key(physical, variant) in self._results:
             future = Future()
             future.set_result(self._remeasure(model, self._results[model_key(physical, variant)]))
         elif physical is not model:
@@ -286,11 +314,11 @@ class Evaluator:
                 return future.result().residuals.size
         return 1
 
-    def _remeasure(self, model: ModelSpec, result) -> Evaluation:
+    def _remeasure(self, model: ModelSpec, result, chain: MeasurementChain | None = None) -> Evaluation:
         if result is None:
             return self._failed(model, "its simulation failed")
         simulated = result_to_record(replace(result, model=model), noise=False, name=f"{self.record.name}-model",
-                                     chain=self.chain)
+                                     chain=chain or self.chain)
         residuals = self._residual(simulated)
         return Evaluation(model, residuals, _rms(residuals))
 
@@ -347,12 +375,16 @@ def evaluation_job(model, record, rig, window, keep_result=False, shipped_effect
 
 
 def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None,
-                 window: float = DEFAULT_WINDOW) -> Comparison:
+                 window: float = DEFAULT_WINDOW, weights: Floor | None = None) -> Comparison:
     """compare(record, model), re-using the evaluator's kept simulation when it has one
-    (else simulating with the evaluator's FMUs)."""
+    (else simulating with the evaluator's FMUs); with an evaluator, the comparison's
+    ``measurement_chain`` is the evaluator's (its chain, the hum and the channel gains
+    fitted under ``weights``, default its floor: ``Evaluator.measurement_chain``)."""
     result = evaluator.kept_result(model) if evaluator is not None else None
     if result is None:
         return compare(record, model, window=window, fmu_paths=evaluator.fmu_paths if evaluator else None)
     simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model",
                                  chain=evaluator.chain)
-    return compare(record, model, simulated=simulated, window=window)
+    comparison = compare(record, model, simulated=simulated, window=window)
+    comparison.measurement_chain = evaluator.measurement_chain(model, weights)
+    return comparison

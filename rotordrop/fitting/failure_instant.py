@@ -18,7 +18,9 @@ from __future__ import annotations
 
 from ..model_file import ModelSpec
 from .calibrate import Fit, fit_candidate, offset_candidate
+from ..analysis.noise_spectrum import widen_for_probe_delay
 from .evaluator import Evaluator
+from .gains import GainFit, fit_gains
 from .uncertainty import parameter_intervals
 
 BASELINE_EVALUATIONS = 4     # least-squares evaluations of the offset alone
@@ -33,7 +35,21 @@ def fit_failure_instant(model: ModelSpec, evaluator: Evaluator, weigh: bool = Tr
         evaluator.use_floor_of(model)
     candidate = offset_candidate(model)
     fit = fit_candidate(candidate, evaluator, candidate.off_z(), max_nfev=BASELINE_EVALUATIONS)
+    if weigh:
+        measure_gains(fit.model, evaluator)
     return fit.model, fit
+
+
+def measure_gains(model: ModelSpec, evaluator: Evaluator) -> GainFit | None:
+    """The channel gains the record shows against ``model`` (``gains.fit_gains``, by
+    re-measuring under the evaluator's floor), taken into the evaluator's chain where their
+    interval excludes 1, so that no candidate stands in for a probe's calibration.  The
+    floor is then taken again through that chain."""
+    found = fit_gains(evaluator, model, evaluator.noise)
+    if found is not None and found.measured():
+        evaluator.use_gains(found.measured())
+        evaluator.use_floor_of(model)
+    return found
 
 
 def offset_interval(candidate, z, evaluator, floor) -> list[float]:
@@ -41,13 +57,19 @@ def offset_interval(candidate, z, evaluator, floor) -> list[float]:
     return parameter_intervals(candidate, z, evaluator, floor)["t_fail_offset"]["t_fail_offset"]
 
 
-def offset_report(value: float, interval: list[float] | None, logged_t_fail: float) -> dict:
+def offset_report(value: float, interval: list[float] | None, logged_t_fail: float,
+                  probe_delay: dict | None = None) -> dict:
     """The JSON's ``t_fail_offset``: the fitted offset (s), its 95 % interval, the logged
     and the physical failure instants, and whether the logged one is off by more than the
-    interval (zero outside it)."""
-    off = interval is not None and not interval[0] <= 0.0 <= interval[1]
-    return {"value": value, "interval": interval, "logged_t_fail": logged_t_fail,
-            "physical_t_fail": logged_t_fail + value, "logged_is_off": bool(off)}
+    interval (zero outside it).  ``probe_delay``: the delay uncertainty of an estimated
+    probe filter (``Evaluator.delay_uncertainty``), which the offset cannot be told from:
+    the interval carries it (``noise_spectrum.widen_for_probe_delay``), and the fit's own
+    interval is kept as ``fit_interval``."""
+    widened = widen_for_probe_delay(interval, value, probe_delay)
+    off = widened is not None and not widened[0] <= 0.0 <= widened[1]
+    return {"value": value, "interval": widened, "logged_t_fail": logged_t_fail,
+            "physical_t_fail": logged_t_fail + value, "logged_is_off": bool(off),
+            **({"fit_interval": interval, "probe_delay": probe_delay} if widened is not interval else {})}
 
 
 def offset_line(report: dict) -> str:
@@ -57,4 +79,6 @@ def offset_line(report: dict) -> str:
     verdict = ("the record's t_fail is off by more than that: the AMBs failed at "
                f"{report['physical_t_fail']:.6g} s, not {report['logged_t_fail']:.6g} s"
                if report["logged_is_off"] else "the record's t_fail is consistent with the data")
-    return f"failure instant: t_fail {value * 1e3:+.3f} ms{span}; {verdict}"
+    carried = (f", carrying the estimated probe filter's delay ({report['probe_delay']['delay'] * 1e6:.0f} us, "
+               f"not known better than its bandwidth and its realisation)" if report.get("probe_delay") else "")
+    return f"failure instant: t_fail {value * 1e3:+.3f} ms{span}{carried}; {verdict}"

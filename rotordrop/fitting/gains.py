@@ -1,0 +1,123 @@
+"""A gain per position channel, measured where the rig and the record do not give it
+(docs/diagnosis.md, "Channel gains").
+
+A probe reads g x with g near 1: its calibration factor, off by a few per cent on a rig in
+service.  The gain is a measurement effect: the kept simulation of a model is re-measured
+through the chain with gains g (``Evaluator.remeasured``: no co-simulation) and the gains
+are fitted by Gauss-Newton on the residuals whitened by the floor.  What makes it
+identifiable is the clearance-limited orbit: in contact the journal rides the clearance
+circle of the rig, so a gain on one channel reads as an ellipse that no physics of the
+catalog draws; before the failure the rotor sits near the centre and a gain changes almost
+nothing.
+
+A gain is never physics: it is reported under ``measurement_chain`` (never a reason for a
+verdict), and it is taken into the chain of the comparisons only where its 95 % interval
+excludes 1 (``GainFit.measured``), so on a record without gains nothing changes.
+
+    found = fit_gains(evaluator, model, floor)
+    found.values["x_A"], found.intervals["x_A"]          # 1.03, [1.027, 1.033]
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..records.drop_record import POSITION_COLUMNS
+from .uncertainty import INTERVAL_Z, allowance_bias
+
+GAIN_RANGE = 0.2          # a fitted gain lies within 1 +- this (a probe off by more is broken, not mis-scaled)
+GAIN_STEP = 2e-3          # the Jacobian's difference step: a 0.2 % gain, many times the residuals' jitter
+GAIN_ITERATIONS = 3       # Gauss-Newton steps: the readings are linear in the gains, the residuals nearly so
+
+
+@dataclass
+class GainFit:
+    """Gains fitted per position channel: ``values`` (all four channels; a given one as
+    given), 95 % ``intervals`` of the fitted ones, ``given`` (channel -> the rig's or the
+    record's gain, not fitted) and the whitened error before and after (floor units)."""
+    values: dict
+    intervals: dict
+    given: dict = field(default_factory=dict)
+    whitened_before: float = float("nan")
+    whitened_after: float = float("nan")
+
+    def measured(self) -> dict:
+        """The fitted gains whose interval excludes 1: what the record shows."""
+        return {c: self.values[c] for c, (lo, hi) in self.intervals.items() if not lo <= 1.0 <= hi}
+
+    def as_dict(self) -> dict:
+        return {"values": dict(self.values), "intervals": {c: list(v) for c, v in self.intervals.items()},
+                "given": dict(self.given), "measured": self.measured(),
+                "whitened_before": self.whitened_before, "whitened_after": self.whitened_after}
+
+
+def given_gains(record, rig) -> dict:
+    """The gains the rig's ``[measurement]`` or the record's own give (channel -> gain)."""
+    return {**dict(rig.measurement.gains), **dict((record.measurement or {}).get("gains", {}))}
+
+
+def fit_gains(evaluator, model, weights) -> GainFit | None:
+    """The gains of the channels the rig and the record leave open, fitted to the record by
+    re-measuring ``model``'s kept simulation, the others as given; None when the model
+    cannot simulate the record or every gain is given.  ``weights``: the floor whitening
+    the residuals.  Intervals: the Jacobian's covariance inflated as a parameter's
+    (``uncertainty.parameter_intervals``: the misfit left where above the floor, the
+    residuals' correlation) with the allowance's systematic part in quadrature."""
+    given = given_gains(evaluator.record, evaluator.rig)
+    free = [c for c in POSITION_COLUMNS if c not in given]
+    if not free or evaluator.result_of(model) is None:
+        return None
+    base = {**{c: 1.0 for c in POSITION_COLUMNS}, **given}
+
+    def gains_at(z):
+        return {**base, **{c: 1.0 + float(v) for c, v in zip(free, z)}}
+
+    def whitened(z):
+        return evaluator.objective(evaluator.remeasured(model, gains_at(z)), weights)
+
+    z = np.zeros(len(free))
+    r = whitened(z)
+    before = float(np.sqrt(np.mean(r ** 2)))
+    for _ in range(GAIN_ITERATIONS):
+        jacobian = _jacobian(whitened, z, r)
+        step = np.linalg.lstsq(jacobian, -r, rcond=None)[0]
+        trial = np.clip(z + step, -GAIN_RANGE, GAIN_RANGE)
+        r_trial = whitened(trial)
+        if np.sum(r_trial ** 2) >= np.sum(r ** 2):
+            break
+        z, r = trial, r_trial
+        if np.max(np.abs(step)) < 0.1 * GAIN_STEP:
+            break
+    jacobian = _jacobian(whitened, z, r)
+    count = weights.effective_count(r * np.sqrt(weights.variance))
+    inflation = max(1.0, float(np.mean(r ** 2))) * r.size / count
+    covariance = np.linalg.pinv(jacobian.T @ jacobian) * inflation
+    sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+    half = INTERVAL_Z * np.sqrt(sigma ** 2 + allowance_bias(jacobian, weights) ** 2)
+    values = gains_at(z)
+    intervals = {c: [values[c] - h, values[c] + h] for c, h in zip(free, half)}
+    return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))))
+
+
+def _jacobian(whitened, z, r0) -> np.ndarray:
+    """Forward differences of the whitened residuals in z (each column one re-measuring)."""
+    columns = []
+    for k in range(z.size):
+        step = GAIN_STEP if z[k] + GAIN_STEP <= GAIN_RANGE else -GAIN_STEP
+        moved = z.copy()
+        moved[k] += step
+        columns.append((whitened(moved) - r0) / step)
+    return np.array(columns).T
+
+
+def gain_lines(found: dict | None) -> list[str]:
+    """The text output's lines of a ``GainFit.as_dict``."""
+    if not found:
+        return []
+    parts = [f"{c} {v:.4f} (95 % {lo:.4f} .. {hi:.4f})" for c, v in found["values"].items()
+             if c in found["intervals"] for lo, hi in [found["intervals"][c]]]
+    given = [f"{c} {v:g} (given)" for c, v in found["given"].items()]
+    verdict = ("; taken into the chain: " + ", ".join(f"{c} {v:.4f}" for c, v in found["measured"].items())
+               if found["measured"] else "; every interval holds 1: none taken into the chain")
+    return ["  channel gains: " + ", ".join(given + parts) + verdict]
