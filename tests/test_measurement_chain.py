@@ -448,13 +448,13 @@ def test_a_three_percent_gain_is_recovered_within_its_interval():
     found = fitted_gains(gain_records()["gained"])
     low, high = found.intervals["y_A"]
     assert low <= GAIN["y_A"] <= high and high - low < 0.01     # pinned by the clearance-limited fall
-    assert set(found.measured()) == {"y_A"}
+    assert set(found.significant()) == {"y_A"}
     assert found.whitened_after < 0.3 * found.whitened_before
 
 
 def test_no_gain_is_found_on_a_record_without_one():
     found = fitted_gains(gain_records()["plain"])
-    assert found.measured() == {}
+    assert found.significant() == {}
     assert all(low <= 1.0 <= high for low, high in found.intervals.values())
 
 
@@ -462,7 +462,7 @@ def test_a_gain_the_record_gives_is_taken_and_not_fitted():
     record = replace(gain_records()["gained"], measurement={"gains": dict(GAIN)})
     found = fitted_gains(record)
     assert found.given == GAIN and "y_A" not in found.intervals and found.values["y_A"] == GAIN["y_A"]
-    assert found.measured() == {}            # the rest of the chain: unit gains, as the record was made
+    assert found.significant() == {}            # the rest of the chain: unit gains, as the record was made
 
 
 def test_a_gain_leaves_the_verdict_unchanged_and_is_reported_apart_from_physics():
@@ -473,7 +473,7 @@ def test_a_gain_leaves_the_verdict_unchanged_and_is_reported_apart_from_physics(
     assert diagnosis.missing_effects == [] and diagnosis.recalibrate == [] and not diagnosis.unexplained
     gains = diagnosis.to_json()["measurement_chain"]["gains"]
     low, high = gains["intervals"]["y_A"]
-    assert low <= GAIN["y_A"] <= high and set(gains["measured"]) == {"y_A"}
+    assert low <= GAIN["y_A"] <= high and set(gains["significant"]) == {"y_A"}
     assert diagnosis.measurement_chain["chain"]["gains"]["y_A"] == pytest.approx(GAIN["y_A"], abs=high - low)
     assert gains["whitened_before"] > 2.5 >= gains["whitened_after"]   # without it, no model would explain it
     assert any("channel gains" in line and "y_A" in line for line in summary_lines(diagnosis))

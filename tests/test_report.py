@@ -100,15 +100,15 @@ def chained_record():
 @pytest.fixture(scope="module")
 def chained(tmp_path_factory):
     from rotordrop.fitting.evaluator import Evaluator, compare_with
-    from rotordrop.fitting.failure_instant import offset_report
+    from rotordrop.fitting.failure_instant import measure_gains, offset_report
     from rotordrop.model_file import ModelSpec
 
     record = chained_record()
     evaluator = Evaluator(record, workers=1)
     model = ModelSpec()
-    evaluator.submit(model, keep=True)
-    floor = evaluator.floor_of(model)
-    comparison = compare_with(record, model, evaluator, weights=floor)
+    evaluator.use_floor_of(model)
+    measure_gains(model, evaluator)          # as a diagnosis does: the gain the record shows, compared through
+    comparison = compare_with(record, model, evaluator)
     comparison.t_fail_offset = offset_report(0.0, [-2e-5, 2e-5], record.t_fail, evaluator.delay_uncertainty)
     text = write_report(comparison, tmp_path_factory.mktemp("reports") / "chained").read_text(encoding="utf-8")
     start = text.index("<h2 id='measurement-chain'>")
@@ -150,10 +150,11 @@ def test_the_report_gives_each_gain_with_its_interval_and_whether_it_is_used(cha
     rows = {r[0]: r[1:] for r in table_rows(section, "gains")}
     for channel, value in gains["values"].items():
         low, high = gains["intervals"][channel]
-        used = "in the chain" if channel in gains["measured"] else "not used"
+        used = "compared through it" if data["measurement_chain"]["chain"]["gains"][channel] != 1.0 else \
+            "not in this comparison's chain" if channel in gains["significant"] else "interval holds 1"
         assert rows[channel][0] == _fmt(value) and rows[channel][2:] == [_fmt(low), _fmt(high)]
         assert used in rows[channel][1]
-    assert "y_A" in gains["measured"]                                       # the 3 % gain is seen
+    assert "y_A" in gains["significant"] and "compared through it" in rows["y_A"][1]   # the 3 % gain is seen
     assert gains["intervals"]["y_A"][0] <= 1.03 <= gains["intervals"]["y_A"][1]
 
 

@@ -266,7 +266,7 @@ def chain_lines(chain: dict) -> list[str]:
     verdict, never a stand-in for an effect."""
     if not chain:
         return []
-    lines = [f"measurement chain (not physics): {chain['described']}"] + gain_lines(chain.get("gains"))
+    lines = [f"measurement chain (not physics): {chain['described']}"] + gain_lines(chain.get("gains"), chain["chain"]["gains"])
     lines += [f"  measured from the record: {note}" for note in chain["measured_from_the_record"].values()]
     hum = chain.get("hum")
     if hum:

@@ -46,8 +46,8 @@ def measure_gains(model: ModelSpec, evaluator: Evaluator) -> GainFit | None:
     interval excludes 1, so that no candidate stands in for a probe's calibration.  The
     floor is then taken again through that chain."""
     found = fit_gains(evaluator, model, evaluator.noise)
-    if found is not None and found.measured():
-        evaluator.use_gains(found.measured())
+    if found is not None and found.significant():
+        evaluator.use_gains(found.significant())
         evaluator.use_floor_of(model)
     return found
 

@@ -12,7 +12,7 @@ nothing.
 
 A gain is never physics: it is reported under ``measurement_chain`` (never a reason for a
 verdict), and it is taken into the chain of the comparisons only where its 95 % interval
-excludes 1 (``GainFit.measured``), so on a record without gains nothing changes.
+excludes 1 (``GainFit.significant``), so on a record without gains nothing changes.
 
     found = fit_gains(evaluator, model, floor)
     found.values["x_A"], found.intervals["x_A"]          # 1.03, [1.027, 1.033]
@@ -42,13 +42,13 @@ class GainFit:
     whitened_before: float = float("nan")
     whitened_after: float = float("nan")
 
-    def measured(self) -> dict:
+    def significant(self) -> dict:
         """The fitted gains whose interval excludes 1: what the record shows."""
         return {c: self.values[c] for c, (lo, hi) in self.intervals.items() if not lo <= 1.0 <= hi}
 
     def as_dict(self) -> dict:
         return {"values": dict(self.values), "intervals": {c: list(v) for c, v in self.intervals.items()},
-                "given": dict(self.given), "measured": self.measured(),
+                "given": dict(self.given), "significant": self.significant(),
                 "whitened_before": self.whitened_before, "whitened_after": self.whitened_after}
 
 
@@ -111,13 +111,16 @@ def _jacobian(whitened, z, r0) -> np.ndarray:
     return np.array(columns).T
 
 
-def gain_lines(found: dict | None) -> list[str]:
-    """The text output's lines of a ``GainFit.as_dict``."""
+def gain_lines(found: dict | None, applied: dict) -> list[str]:
+    """The text output's lines of a ``GainFit.as_dict``; ``applied``: the gains of the
+    chain the comparisons went through (channel -> gain)."""
     if not found:
         return []
     parts = [f"{c} {v:.4f} (95 % {lo:.4f} .. {hi:.4f})" for c, v in found["values"].items()
              if c in found["intervals"] for lo, hi in [found["intervals"][c]]]
     given = [f"{c} {v:g} (given)" for c, v in found["given"].items()]
-    verdict = ("; taken into the chain: " + ", ".join(f"{c} {v:.4f}" for c, v in found["measured"].items())
-               if found["measured"] else "; every interval holds 1: none taken into the chain")
+    used = {c: g for c, g in applied.items() if g != 1.0 and c not in found["given"]}
+    verdict = ("; compared through " + ", ".join(f"{c} {v:.4f}" for c, v in used.items()) if used else
+               "; every interval holds 1: compared through unit gains" if not found["significant"] else
+               "; compared through unit gains")
     return ["  channel gains: " + ", ".join(given + parts) + verdict]

@@ -2,7 +2,9 @@
 
 One page, ``DIR/report.html``: the plots are PNGs drawn with matplotlib's Agg backend and
 embedded as base64 data URIs, the styling is an inline <style>; nothing is fetched from a
-server.  Contents: summary, orbits inside the clearance circle per plane, x and y against
+server.  Contents: summary, the measurement chain (what the rig and the record gave, what
+was estimated from the record: bandwidth, speed sensor, hum lines, channel gains, the
+failure instant's offset), orbits inside the clearance circle per plane, x and y against
 time with the measured phases shaded, the windowed error, the severity indicators side by
 side, the spin speed, the table of features (measured, model, difference) and, given a
 ``history`` of model versions, the error falling across versions.
@@ -357,10 +359,13 @@ def _gain_table(gains: dict | None, applied: dict) -> str:
             rows.append([c, g, "given (rig or record)", None, None])
             continue
         lo, hi = gains["intervals"][c]
-        taken = "estimated; in the chain" if c in gains["measured"] else "estimated; interval holds 1, not used"
+        used = applied.get(c, 1.0) != 1.0
+        taken = ("estimated; compared through it" if used else
+                 "estimated; interval excludes 1, not in this comparison's chain" if c in gains["significant"] else
+                 "estimated; interval holds 1, compared through 1")
         rows.append([c, g, taken, lo, hi])
-    return ("<p class='note'>Channel gains fitted by re-measuring the model's simulation (no co-simulation); "
-            "taken into the chain only where the 95 % interval excludes 1.</p>"
+    return ("<p class='note'>Channel gains fitted by re-measuring the model's simulation (no co-simulation). A "
+            "diagnosis compares through a gain only where its 95 % interval excludes 1.</p>"
             + html_table(["channel", "gain", "source", "95 % low", "95 % high"], rows, "gains"))
 
 
