@@ -99,6 +99,11 @@ class LinearWorld:
     def measurement_chain(self, model=None):
         return {}
 
+    delay_uncertainty = None             # no probe filter in a linear world
+
+    def fit_gains(self, model, weights):
+        return None                      # nor channel gains
+
 
 def run(world):
     return diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=(), evaluator=world)

@@ -144,7 +144,6 @@ def test_the_report_lists_the_hum_lines_with_their_amplitudes(chained):
 
 
 def test_the_report_gives_each_gain_with_its_interval_and_whether_it_is_used(chained):
-    from rotordrop.output.report import _fmt
     data, section = chained
     gains = data["measurement_chain"]["gains"]
     rows = {r[0]: r[1:] for r in table_rows(section, "gains")}
@@ -152,7 +151,7 @@ def test_the_report_gives_each_gain_with_its_interval_and_whether_it_is_used(cha
         low, high = gains["intervals"][channel]
         used = "compared through it" if data["measurement_chain"]["chain"]["gains"][channel] != 1.0 else \
             "not in this comparison's chain" if channel in gains["significant"] else "interval holds 1"
-        assert rows[channel][0] == _fmt(value) and rows[channel][2:] == [_fmt(low), _fmt(high)]
+        assert rows[channel][0] == f"{value:.4f}" and rows[channel][2:] == [f"{low:.4f}", f"{high:.4f}"]
         assert used in rows[channel][1]
     assert "y_A" in gains["significant"] and "compared through it" in rows["y_A"][1]   # the 3 % gain is seen
     assert gains["intervals"]["y_A"][0] <= 1.03 <= gains["intervals"]["y_A"][1]

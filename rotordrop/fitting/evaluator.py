@@ -195,11 +195,15 @@ class Evaluator:
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             hum = self._residual.comparator.hum_report(simulated)
-            found = fit_gains(self, model, weights) if weights is not None else None
+            found = self.fit_gains(model, weights) if weights is not None else None
         return chain_summary(self.chain, self.chain_notes, hum, found.as_dict() if found else None,
                              self.delay_uncertainty)
 
     # -- measurement effects of the chain: re-measuring, no co-simulation ---------------
+    def fit_gains(self, model: ModelSpec, weights: Floor):
+        """The channel gains the record shows against ``model`` (``gains.fit_gains``)."""
+        return fit_gains(self, model, weights)
+
     def remeasured(self, model: ModelSpec, gains: dict) -> Evaluation:
         """``model``'s kept simulation re-measured through the chain with channel ``gains``
         (channel -> gain) in place of the chain's (simulated first if not kept)."""

@@ -20,7 +20,7 @@ from ..model_file import ModelSpec
 from .calibrate import Fit, fit_candidate, offset_candidate
 from ..analysis.noise_spectrum import widen_for_probe_delay
 from .evaluator import Evaluator
-from .gains import GainFit, fit_gains
+from .gains import GainFit
 from .uncertainty import parameter_intervals
 
 BASELINE_EVALUATIONS = 4     # least-squares evaluations of the offset alone
@@ -45,7 +45,7 @@ def measure_gains(model: ModelSpec, evaluator: Evaluator) -> GainFit | None:
     re-measuring under the evaluator's floor), taken into the evaluator's chain where their
     interval excludes 1, so that no candidate stands in for a probe's calibration.  The
     floor is then taken again through that chain."""
-    found = fit_gains(evaluator, model, evaluator.noise)
+    found = evaluator.fit_gains(model, evaluator.noise)
     if found is not None and found.significant():
         evaluator.use_gains(found.significant())
         evaluator.use_floor_of(model)

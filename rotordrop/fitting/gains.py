@@ -96,7 +96,8 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     half = INTERVAL_Z * np.sqrt(sigma ** 2 + allowance_bias(jacobian, weights) ** 2)
     values = gains_at(z)
-    intervals = {c: [values[c] - h, values[c] + h] for c, h in zip(free, half)}
+    intervals = {c: [max(values[c] - h, 1.0 - GAIN_RANGE), min(values[c] + h, 1.0 + GAIN_RANGE)]
+                 for c, h in zip(free, half)}
     return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))))
 
 
@@ -111,12 +112,17 @@ def _jacobian(whitened, z, r0) -> np.ndarray:
     return np.array(columns).T
 
 
+def unconstrained(low: float, high: float) -> str:
+    """A note for an interval that spans the whole range: the drop hardly moves along that channel."""
+    return ": its whole range, this record does not constrain it" if high - low >= 2.0 * GAIN_RANGE - 1e-12 else ""
+
+
 def gain_lines(found: dict | None, applied: dict) -> list[str]:
     """The text output's lines of a ``GainFit.as_dict``; ``applied``: the gains of the
     chain the comparisons went through (channel -> gain)."""
     if not found:
         return []
-    parts = [f"{c} {v:.4f} (95 % {lo:.4f} .. {hi:.4f})" for c, v in found["values"].items()
+    parts = [f"{c} {v:.4f} (95 % {lo:.4f} .. {hi:.4f}{unconstrained(lo, hi)})" for c, v in found["values"].items()
              if c in found["intervals"] for lo, hi in [found["intervals"][c]]]
     given = [f"{c} {v:g} (given)" for c, v in found["given"].items()]
     used = {c: g for c, g in applied.items() if g != 1.0 and c not in found["given"]}

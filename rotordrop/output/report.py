@@ -356,17 +356,22 @@ def _gain_table(gains: dict | None, applied: dict) -> str:
     rows = []
     for c, g in gains["values"].items():
         if c in gains["given"]:
-            rows.append([c, g, "given (rig or record)", None, None])
+            rows.append([c, _gain(g), "given (rig or record)", None, None])
             continue
         lo, hi = gains["intervals"][c]
         used = applied.get(c, 1.0) != 1.0
         taken = ("estimated; compared through it" if used else
                  "estimated; interval excludes 1, not in this comparison's chain" if c in gains["significant"] else
                  "estimated; interval holds 1, compared through 1")
-        rows.append([c, g, taken, lo, hi])
+        rows.append([c, _gain(g), taken, _gain(lo), _gain(hi)])
     return ("<p class='note'>Channel gains fitted by re-measuring the model's simulation (no co-simulation). A "
             "diagnosis compares through a gain only where its 95 % interval excludes 1.</p>"
             + html_table(["channel", "gain", "source", "95 % low", "95 % high"], rows, "gains"))
+
+
+def _gain(value: float) -> str:
+    """A gain to 0.01 %: four significant digits would show 1.004 for 1.0041."""
+    return f"{value:.4f}"
 
 
 def _offset_paragraph(cmp) -> str:
