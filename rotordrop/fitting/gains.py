@@ -96,7 +96,7 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     half = INTERVAL_Z * np.sqrt(sigma ** 2 + allowance_bias(jacobian, weights) ** 2)
     values = gains_at(z)
-    intervals = {c: [max(values[c] - h, 1.0 - GAIN_RANGE), min(values[c] + h, 1.0 + GAIN_RANGE)]
+    intervals = {c: [float(max(values[c] - h, 1.0 - GAIN_RANGE)), float(min(values[c] + h, 1.0 + GAIN_RANGE))]
                  for c, h in zip(free, half)}
     return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))))
 
