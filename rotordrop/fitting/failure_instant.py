@@ -22,6 +22,7 @@ from ..analysis.noise_spectrum import widen_for_probe_delay
 from .evaluator import Evaluator
 from .gains import GainFit
 from .uncertainty import parameter_intervals
+from .verdict import EXPLAINED
 
 BASELINE_EVALUATIONS = 4     # least-squares evaluations of the offset alone
 
@@ -43,10 +44,14 @@ def fit_failure_instant(model: ModelSpec, evaluator: Evaluator, weigh: bool = Tr
 def measure_gains(model: ModelSpec, evaluator: Evaluator) -> GainFit | None:
     """The channel gains the record shows against ``model`` (``gains.fit_gains``, by
     re-measuring under the evaluator's floor), taken into the evaluator's chain where their
-    interval excludes 1, so that no candidate stands in for a probe's calibration.  The
-    floor is then taken again through that chain."""
+    interval excludes 1 and, with them, ``model`` explains the record (whitened error <=
+    verdict.EXPLAINED): then no physics is missing and the gains are the record's, so no
+    candidate stands in for a probe's calibration.  Where the model does not explain the
+    record, physics is looked for first: a gain never takes what a physical effect could
+    explain (on D06, a soft mount, the baseline's y gains came out at 1.017 and would
+    have stood in for the mount).  The floor is then taken again through that chain."""
     found = evaluator.fit_gains(model, evaluator.noise)
-    if found is not None and found.significant():
+    if found is not None and found.significant() and found.whitened_after <= EXPLAINED:
         evaluator.use_gains(found.significant())
         evaluator.use_floor_of(model)
     return found
