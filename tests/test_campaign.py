@@ -7,19 +7,22 @@ co-simulation), and the refusal of bad campaign files.
 - a campaign pins a parameter down better than any of its drops alone;
 - the consistency check flags friction that changes with speed, and not one that does not.
 """
-from concurrent.futures import Future
+import shutil
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from rotordrop.analysis.residuals import Block
 from rotordrop.campaign.calibrate import calibrate_campaign, drop_by_drop, drop_fit
-from rotordrop.campaign.campaign_file import Campaign
+from rotordrop.campaign.campaign_file import Campaign, CampaignError, campaign_from_paths, read_campaign
 from rotordrop.campaign.consistency import ALPHA, consistency, coordinate_names
-from rotordrop.fitting.evaluator import Evaluation
 from rotordrop.fitting.floor import Floor
+from rotordrop.cli import main
 from rotordrop.model_file import ModelSpec
+
+from tests.helpers.linear_world import LinearEvaluator
 
 N = 400
 SIGMA = 0.01
@@ -43,11 +46,11 @@ def parameters_of(model: ModelSpec) -> dict:
             "offset": model.t_fail_offset}
 
 
-class DropWorld:
+class DropWorld(LinearEvaluator):
     """One drop of a linear world: the residual is linear in each parameter's value.  The
     side load's signature leans on friction's by an angle that turns with the drop's
     speed, so one drop alone confuses them and drops at several speeds tell them apart."""
-    inline = True
+    scales = SCALES
 
     def __init__(self, record: Record, truth: dict, seed: int):
         rng = np.random.default_rng(seed)
@@ -67,28 +70,8 @@ class DropWorld:
                            [Block("windows", 0, N, 4, 0, 1.0)])
         self.noise, self.simulations, self.progress = None, 0, None
 
-    def submit(self, model, keep=False, variant=None):
-        self.simulations += 1
-        values = parameters_of(model)
-        r = self.noise_draw.copy()
-        for key, g in self.gradients.items():
-            r += g * (values[key] - self.truth[key]) / SCALES[key]
-        future = Future()
-        future.set_result(Evaluation(model, r, float(np.sqrt(np.mean(r ** 2)))))
-        return future
-
-    def evaluate(self, model, keep=False):
-        return self.submit(model).result()
-
-    def objective(self, evaluation, weights=None):
-        weights = weights or self.noise or self.floor
-        return evaluation.residuals / np.sqrt(weights.variance)
-
-    def floor_of(self, model, allowance=None):
-        return self.floor
-
-    def aligned(self, model):
-        return model
+    def parameters_of(self, model) -> dict:
+        return parameters_of(model)
 
 
 def campaign_world(truths: list[dict], speeds, seed=0):
@@ -167,11 +150,6 @@ def test_the_consistency_check_flags_friction_that_changes_with_speed():
 
 
 # ----- campaign files: what is refused, with exit 2 and the file named ----------------------
-import shutil                                  # noqa: E402
-from pathlib import Path                       # noqa: E402
-
-from rotordrop.campaign.campaign_file import CampaignError, campaign_from_paths, read_campaign   # noqa: E402
-from rotordrop.cli import main                 # noqa: E402
 
 CAMPAIGN_DATA = Path(__file__).resolve().parent.parent / "rotordrop" / "data" / "independent" / "campaign"
 

@@ -9,7 +9,6 @@ known and whose residual is linear in the parameters, so it costs no co-simulati
   nested test under the misfit's dispersion, fitting.verdict);
 - what is not claimed gets a detection limit that holds the truth.
 """
-from concurrent.futures import Future
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,10 +16,11 @@ import pytest
 
 from rotordrop.analysis.residuals import Block
 from rotordrop.fitting.diagnose import EXPLAINED, diagnose
-from rotordrop.fitting.evaluator import Evaluation
 from rotordrop.fitting.floor import Floor
 from rotordrop.fitting.verdict import partner_claimed
 from rotordrop.model_file import ModelSpec
+
+from tests.helpers.linear_world import LinearEvaluator
 
 ROWS, WINDOWS = 7, 60
 N = ROWS * WINDOWS
@@ -43,11 +43,10 @@ def parameters_of(model: ModelSpec) -> dict:
             "offset": model.t_fail_offset}
 
 
-class LinearWorld:
+class LinearWorld(LinearEvaluator):
     """An evaluator whose residual is linear in each parameter's value (scaled by a
     typical size), plus a fixed noise draw and an optional discrepancy no candidate has."""
     scales = {"mu": 0.1, "b_w": 2e-4, "Fx": 20.0, "Fy": 20.0, "offset": 5e-4}
-    inline = True
 
     def __init__(self, truth: dict, discrepancy=None, seed=1, overlap=0.0):
         rng = np.random.default_rng(seed)
@@ -62,47 +61,8 @@ class LinearWorld:
                            [Block("windows", 0, N, ROWS, 0, 1.0)])
         self.noise, self.simulations, self.progress = None, 0, None
 
-    def residuals(self, model) -> np.ndarray:
-        values = parameters_of(model)
-        r = self.noise_draw + self.discrepancy
-        for key, g in self.gradients.items():
-            r = r + g * (values[key] - self.truth[key]) / self.scales[key]
-        return r
-
-    def submit(self, model, keep=False, variant=None):
-        self.simulations += 1
-        r = self.residuals(model)
-        future = Future()
-        future.set_result(Evaluation(model, r, float(np.sqrt(np.mean(r ** 2)))))
-        return future
-
-    def evaluate(self, model, keep=False):
-        return self.submit(model).result()
-
-    def objective(self, evaluation, weights=None):
-        weights = weights or self.noise or self.floor
-        return evaluation.residuals / np.sqrt(weights.variance)
-
-    def score(self, evaluation, weights=None):
-        return float(np.sqrt(np.mean(self.objective(evaluation, weights) ** 2)))
-
-    def floor_of(self, model, allowance=None):
-        return self.floor
-
-    def use_floor_of(self, model):
-        self.noise = self.floor
-        return self.floor
-
-    def aligned(self, model):
-        return model
-
-    def measurement_chain(self, model=None):
-        return {}
-
-    delay_uncertainty = None             # no probe filter in a linear world
-
-    def fit_gains(self, model, weights):
-        return None                      # nor channel gains
+    def parameters_of(self, model) -> dict:
+        return parameters_of(model)
 
 
 def run(world):
