@@ -76,12 +76,14 @@ def validate_campaign(campaign: Campaign, calibration: CalibrationFile, workers=
                                  parameters, start=calibration.values, evaluators=[evaluators[j] for j in others],
                                  max_nfev=REFIT_EVALUATIONS, ratio=_ratio(calibration))
         # the held-out drop's trigger latency is a nuisance of its measurement, not a
-        # prediction: it is where the campaign's fit laid that drop's fall
-        t_fail = float(record.t_fail) + float(offsets.get(record.name, 0.0))
-        scenario = Scenario(float(record.speed0), t_fail, float(record.t_end))
+        # prediction: it is where the campaign's fit laid that drop's fall.  The physics
+        # fails then; the simulated record logs the record's own t_fail (scenario_for's rule)
+        offset = float(offsets.get(record.name, 0.0))
+        scenario = Scenario(float(record.speed0), float(record.t_fail) + offset, float(record.t_end))
+        model = replace(fit.model, base_dir=campaign.model.base_dir, t_fail_offset=offset)
         log(f"{record.name}: predicting {record.speed0:g} rad/s from the others")
-        prediction = predict(replace(fit.model, base_dir=campaign.model.base_dir), fit.calibration_file(), scenario,
-                             record=record, workers=workers, progress=progress)
+        prediction = predict(model, fit.calibration_file(), scenario, record=record, workers=workers,
+                             progress=progress)
         simulations += prediction.simulations
         held_out.append((record, fit, prediction))
     rows, model_form, coverage = _table(held_out)
