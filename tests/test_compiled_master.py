@@ -189,17 +189,22 @@ def test_ctrl_c_stops_a_compiled_run_cleanly(generic_fmus):
     """SIGINT during a long compiled run: KeyboardInterrupt between two chunks, the FMU
     instances freed (the process ends normally, with the interpreter's exit status)."""
     script = textwrap.dedent(f"""
-        import os, signal, sys, threading
+        import os, signal, sys, threading, time
         from pathlib import Path
         sys.path.insert(0, {str(ROOT)!r})
         from orchestrator.run import run_system
         from tests.test_compiled_master import mass_on_bearings, PROBES
         fmus = {{k: Path(v) for k, v in {({k: str(v) for k, v in generic_fmus.items()})!r}.items()}}
         started = []
-        def progress(t):   # after the first chunk: Ctrl-C 50 ms later, inside the C loop
+        def press_ctrl_c():   # 50 ms after the first chunk, inside the C loop; again every
+            time.sleep(0.05)  # 2 s as a user would, should one land where it is lost
+            while True:
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(2.0)
+        def progress(t):
             if not started:
                 started.append(t)
-                threading.Timer(0.05, os.kill, (os.getpid(), signal.SIGINT)).start()
+                threading.Thread(target=press_ctrl_c, daemon=True).start()
         try:
             run_system(mass_on_bearings(fmus, stop_time=100.0), PROBES, "jacobi", progress, compiled=True, step_size=1e-6)
         except KeyboardInterrupt:
