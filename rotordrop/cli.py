@@ -48,7 +48,7 @@ SUMMARIES = {
     "rig": ("rig", "check a rig file and show its rotor"),
     "import_record": ("import", "write a drop record from a DAQ file (CSV, HDF5, TDMS, .mat)"),   # rotordrop import (its own branch)
     "campaign": ("campaign", "diagnose, calibrate and validate a model on many drops"),
-    "predict": ("predict", "severity indicators a model predicts, with 95 % bands"),
+    "predict": ("predict", "severity indicators a model predicts, with 95 %% bands"),
 }
 
 

@@ -68,3 +68,15 @@ def test_the_sampling_cubic_is_scipys_cubic_hermite_spline():
     samples = np.concatenate([rng.uniform(times[0], times[-1], 2000), times])   # knots too
     expected = CubicHermiteSpline(times, values, slopes)(samples)
     assert np.max(np.abs(cubic_hermite(times, values, slopes, samples) - expected)) <= 1e-12 * np.max(np.abs(values))
+
+
+@pytest.mark.parametrize("words", [[], *[[c] for _, (c, _) in sorted(cli.SUMMARIES.items())],
+                                   ["campaign", "diagnose"], ["campaign", "calibrate"], ["campaign", "validate"],
+                                   ["model", "calibrate"], ["rig", "check"]])
+def test_every_help_prints(words, capsys):
+    """`--help` of the command and of every sub-command prints its usage and exits 0 (a
+    help string argparse cannot format, e.g. a bare '%', fails here)."""
+    with pytest.raises(SystemExit) as done:
+        cli.main([*words, "--help"])
+    assert done.value.code == 0
+    assert "usage: rotordrop" in capsys.readouterr().out

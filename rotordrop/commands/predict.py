@@ -28,7 +28,7 @@ SHOWN = ("D_val_a.A", "D_val_a.B", "V_val_a.A", "V_val_a.B", "impact_velocity_ma
 
 
 def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser("predict", help="severity indicators a model predicts, with 95 % bands")
+    parser = subparsers.add_parser("predict", help="severity indicators a model predicts, with 95 %% bands")
     parser.add_argument("model", type=Path, help="the model TOML (e.g. a calibration's fitted.toml)")
     parser.add_argument("--speed0", type=float, required=True, help="spin speed held until failure, rad/s")
     parser.add_argument("--t-fail", dest="t_fail", type=float, default=None, help="failure instant, s (default: the rig's)")
