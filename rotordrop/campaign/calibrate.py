@@ -104,7 +104,9 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
     the model's, else typical); ``evaluators``: one per record, to share simulations with
     an earlier or later fit of the same records."""
     model = campaign.model
-    effects, parameters = list(effects or campaign.effects), list(parameters or campaign.parameters)
+    if not effects and not parameters:      # nothing named: what the campaign file shares
+        effects, parameters = campaign.effects, campaign.parameters
+    effects, parameters = list(effects), list(parameters)
     physical = physical_candidate(model, effects, parameters, ratio)
     bar = tqdm(total=0, unit="sim", desc="campaign calibration", leave=False) if progress else None
     evaluators = evaluators or evaluators_for(campaign, workers, bar, fmu_paths)
