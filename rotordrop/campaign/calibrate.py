@@ -12,7 +12,7 @@ drops' floors at the fit, so each drop's evidence counts as its own floor allows
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -45,14 +45,13 @@ class CampaignCalibration:
     evaluations: int
     simulations: int
     whitened: float                   # the stacked error left, in floor units
-    floor_parts: list = field(default_factory=list)   # per drop, Floor.parts()
     floor: object = None              # the drops' floors at the fit (joint.StackedFloor)
 
     def calibration_file(self) -> CalibrationFile:
         parts = parts_of(self.candidate.physical)
         return CalibrationFile(parts, fitted_z(parts, self.model, self.values),
                                self.covariance.tolist(), self.values, self.intervals, self.drops,
-                               {d["record"]: parts for d, parts in zip(self.drops, self.floor_parts)})
+                               {d["record"]: parts for d, parts in zip(self.drops, self.floor.parts_per_drop())})
 
     def models(self) -> list[ModelSpec]:
         """Each drop's model: the shared one at that drop's fitted offset."""
@@ -137,7 +136,7 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
     return CampaignCalibration(replace(candidate.shared_model(fit.z), name=name), candidate, np.asarray(fit.z),
                                covariance[:n, :n], values, {k: intervals[k] for k in shared}, drops,
                                fit.evaluations, stacked.simulations, floor.whitened(after.residuals),
-                               [f.parts() for f in floor.members], floor)
+                               floor)
 
 
 PHASE_STARTS = 8           # angles tried for each drop's phase of a rotating load
