@@ -107,10 +107,13 @@ def offset_row(diagnosis: dict, answer: dict) -> str:
     offset = diagnosis.get("t_fail_offset") or {}
     if not offset:
         return f"    t_fail_offset: not reported, truth {truth * 1e3:+.3f} ms"
-    interval = offset.get("interval")
-    inside = "" if not interval else \
-        f", 95 % [{interval[0] * 1e3:+.3f}, {interval[1] * 1e3:+.3f}] ms " \
-        f"{'holds' if interval[0] <= truth <= interval[1] else 'MISSES'} the truth"
+    inside = ""
+    # the interval with the model's parameters as fitted, and the joint fit's (them free)
+    for label, key in (("", "interval"), (" joint", "joint_interval")):
+        interval = offset.get(key)
+        if interval:
+            inside += (f",{label} 95 % [{interval[0] * 1e3:+.3f}, {interval[1] * 1e3:+.3f}] ms "
+                       f"{'holds' if interval[0] <= truth <= interval[1] else 'MISSES'} the truth")
     return f"    t_fail_offset: fitted {offset['value'] * 1e3:+.3f} ms, truth {truth * 1e3:+.3f} ms{inside}"
 
 

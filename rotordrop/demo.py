@@ -19,12 +19,15 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .analysis.compare import attach_floor, default_model
+from .analysis.compare import default_model
 from .errors import InputError
 from .fitting.calibrate import calibrate
 from .fitting.diagnose import diagnose, summary_lines
-from .fitting.evaluator import EVALUATION_MAX_STEP, Evaluator, compare_with
+from .fitting.assessment import assess
+from .fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
+from .fitting.failure_instant import offset_line
 from .model_file import write_model
+from .parameter_units import fitted_line
 from .output.history import add_entry, history_path, latest_per_version, read_history, table_lines
 from .output.report import write_report
 from .records import read_record
@@ -46,9 +49,10 @@ def _worst(comparison, count: int = 3) -> tuple[list, list]:
     return phases, windows
 
 
-def _show_comparison(comparison, say) -> None:
-    phases, windows = _worst(comparison)
-    say(f"  error {comparison.error:.4g}")
+def _show_assessment(assessment, say) -> None:
+    phases, windows = _worst(assessment.comparison)
+    say(f"  {assessment.line()}")
+    say(f"  {offset_line(assessment.t_fail_offset)}")
     say("  worst phases:  " + ", ".join(f"{name} {error:.3g}" for name, error in phases))
     say("  worst windows: " + ", ".join(f"{w['t0']:.3f}-{w['t1']:.3f} s ({w['phase']}) {w['error']:.3g}"
                                         for w in windows))
@@ -78,10 +82,9 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
         baseline = replace(default_model(record), name="baseline", base_dir=str(out))
         write_model(baseline, model_path)
         say("\n[1/4] baseline model against the record")
-        evaluator.evaluate(baseline, keep=True)
-        first = compare_with(record, baseline, evaluator)
-        _show_comparison(first, say)
-        add_entry(model_path, first, source="demo: baseline", model=baseline)
+        first = assess(record, baseline, evaluator)     # the diagnosis starts from the same
+        _show_assessment(first, say)
+        add_entry(model_path, first.comparison, source="demo: baseline", model=baseline)
 
         say("\n[2/4] diagnosis (scanning every candidate's range, then fitting the best)")
         diagnosis = diagnose(record, baseline, evaluator=evaluator, progress=True, log=lambda s: say(f"  {s}"))
@@ -94,25 +97,23 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
         say(f"\n[3/4] add {top.kind} {top.name} and calibrate it")
         added = replace(top.model, name=f"baseline+{top.name}")
         write_model(added, model_path)
-        add_entry(model_path, compare_with(record, added, evaluator), source="demo: added", model=added)
+        add_entry(model_path, assess(record, added, evaluator.sibling()).comparison, source="demo: added",
+                  model=added)
         effect = top.name if top.kind == "effect" and top.candidate.size else None
         parameters = [top.name] if top.kind == "parameter" else []
         if effect or parameters:
             fit = calibrate(record, added, effect=effect, parameters=parameters, max_nfev=6, evaluator=evaluator)
             fitted = replace(fit.model, name="calibrated", base_dir=str(out))
             for name, values in fit.values.items():
-                ranges = fit.intervals.get(name, {})
-                say(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.4g} .. {ranges[k][1]:.4g})"
-                                                                  if k in ranges else "")
-                                              for k, v in values.items()))
+                say(f"  {fitted_line(name, values, fit.intervals.get(name))}")
         else:
             fitted = replace(added, name="calibrated")
         write_model(fitted, model_path)
 
         say("\n[4/4] calibrated model against the record")
-        last = attach_floor(compare_with(record, fitted, evaluator), evaluator.floor_of(fitted))
-        _show_comparison(last, say)
-        say(f"  floor (what a correct model still leaves): {last.floor_band:.3g}")
+        assessed = assess(record, fitted, evaluator.sibling())   # as `rotordrop compare` of it says
+        last = assessed.comparison
+        _show_assessment(assessed, say)
         add_entry(model_path, last, source="demo: calibrated", model=fitted,
                   intervals=fit.intervals if effect or parameters else None)
     finally:

@@ -25,6 +25,7 @@ import tomli_w
 from .effects import CATALOG, Effect, get_effect
 from .errors import InputError
 from .files import atomic_output, read_toml
+from .parameter_units import with_unit
 from .rig import Rig, RigError, load_rig
 
 FORMAT = "rotordrop-model/1"
@@ -111,8 +112,8 @@ class ModelSpec:
     def describe(self) -> str:
         parts = [f"rig {self.rig}", "rigid rotor" if self.rigid else "flexible rotor"]
         parts += [f"without {n}" for n in self.without if n != ROTOR_EFFECT]
-        parts += [f"{n}({', '.join(f'{k}={v:.4g}' for k, v in p.items())})" for n, p in self.effects.items()]
-        parts += [f"{k}={v:.4g}" for k, v in self.parameters.items()]
+        parts += [f"{n}({', '.join(with_unit(n, k, v) for k, v in p.items())})" for n, p in self.effects.items()]
+        parts += [with_unit(k, k, v) for k, v in self.parameters.items()]
         return ", ".join(parts)
 
 

@@ -232,7 +232,9 @@ def test_compare_command_writes_json_and_report(tmp_path, capsys):
     assert cli.main(["compare", str(path), "--model", str(model), "--json", str(out),
                      "--report", str(tmp_path / "rep")]) == 0
     data = json.loads(out.read_text())
-    assert data["record"] == "stiff" and data["error"] < 1e-3   # the right model explains it
+    # the right model explains it: well inside its floor (what is left is the numerical
+    # error of the evaluations' 0.1 ms step against the record's 25 us, docs/compare.md)
+    assert data["record"] == "stiff" and data["whitened_error"] < 0.5 and data["error"] < 0.25 * data["floor_band"]
     page = (tmp_path / "rep" / "report.html").read_text()
     assert "Grey band: the floor" in page      # the right model: its floor drawn under its errors
     assert "error" in capsys.readouterr().out

@@ -147,7 +147,14 @@ def test_the_report_gives_each_gain_with_its_interval_and_whether_it_is_used(cha
     data, section = chained
     gains = data["measurement_chain"]["gains"]
     rows = {r[0]: r[1:] for r in table_rows(section, "gains")}
+    # on this short drop the journal hardly moves sideways: the x gains are not constrained
+    assert set(gains["not_constrained"]) == {"x_A", "x_B"}
+    for channel in gains["not_constrained"]:
+        assert gains["values"][channel] is None and gains["intervals"][channel] is None
+        assert rows[channel] == ["&ndash;", "estimated; not constrained by this record", "&ndash;", "&ndash;"]
     for channel, value in gains["values"].items():
+        if channel in gains["not_constrained"]:
+            continue
         low, high = gains["intervals"][channel]
         used = "compared through it" if data["measurement_chain"]["chain"]["gains"][channel] != 1.0 else \
             "not in this comparison's chain" if channel in gains["significant"] else "interval holds 1"

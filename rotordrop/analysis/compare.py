@@ -59,6 +59,7 @@ class Comparison:
     floor_band: float | None = None      # the metric's error a correct model reaches (attach_floor)
     t_fail_offset: dict | None = None    # the failure instant fitted to the record (fitting.failure_instant)
     measurement_chain: dict | None = None   # the chain seen through (noise_spectrum.chain_summary)
+    whitened: float | None = None        # each residual over its floor, RMS (fitting.assessment)
 
     @property
     def residuals(self) -> np.ndarray:
@@ -105,6 +106,8 @@ class Comparison:
             "model": self.model.describe() if self.model is not None else self.simulated.notes.get("model", self.simulated.name),
             "metric": METRIC,
             "error": self.error,
+            **({"floor_band": self.floor_band} if self.floor_band is not None else {}),
+            **({"whitened_error": self.whitened} if self.whitened is not None else {}),
             "window": self.window,
             "t_fail": self.record.t_fail,
             **({"t_fail_offset": self.t_fail_offset} if self.t_fail_offset is not None else {}),

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..parameter_units import units_map
 from ..fitting.diagnose import diagnose
 from ..fitting.verdict import EXPLAINED, partner_claimed
 from .calibrate import CampaignCalibration, calibrate_campaign, drop_by_drop, drop_fit, evaluators_for
@@ -50,7 +51,8 @@ class CampaignDiagnosis:
                 "verdict": {"missing_effects": self.missing_effects, "recalibrate": self.recalibrate,
                             "unexplained": self.unexplained, "inconsistent": self.inconsistent},
                 "drops": self.drops,
-                "joint": None if joint is None else {"parameters": joint.values, "intervals": joint.intervals,
+                "joint": None if joint is None else {"parameters": joint.values, "units": units_map(joint.values),
+                                                     "intervals": joint.intervals,
                                                      "whitened_error": joint.whitened, "drops": joint.drops},
                 "consistency": self.consistency, "partner_evidence": self.evidence,
                 "explained_below": EXPLAINED, "simulations": self.simulations, "wall_time": self.wall_time}
@@ -114,7 +116,7 @@ def _earn_places(campaign, singles, joint, effects, parameters, start, evaluator
                          "whitened_with": w_with, "whitened_without": w_without, "effective_count": count,
                          "extra_parameters": extra, "claimed": kept})
         log(f"{name}: {'kept' if kept else 'not claimed'} by the joint nested test "
-            f"({w_without:.3g} -> {w_with:.3g} floor units)")
+            f"(whitened {w_without:.3g} -> {w_with:.3g})")
         if not kept:
             joint = without
     return evidence, joint

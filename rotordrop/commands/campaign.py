@@ -21,6 +21,8 @@ from ..campaign.campaign_file import campaign_from_paths
 from ..campaign.diagnose import diagnose_campaign
 from ..campaign.validate import headline_rows, validate_campaign
 from ..errors import InputError
+from ..fitting.assessment import assess
+from ..parameter_units import fitted_line, units_map
 from ..fitting.failure_instant import offset_line, offset_report
 from ..model_file import read_model, write_model
 from ..output.report import check_page_folder
@@ -82,7 +84,7 @@ def run_diagnose(args) -> int:
     print(f"{campaign.name}: {verdict}" + ("; unexplained by the shared model" if result.unexplained else ""))
     for row in result.drops:
         print(f"  {row['record']}: alone {', '.join(row['missing_effects'] + row['recalibrate']) or '-'}"
-              + (f"; joint model {row['joint_whitened']:.3g} floor units" if "joint_whitened" in row else ""))
+              + (f"; joint model whitened {row['joint_whitened']:.3g}" if "joint_whitened" in row else ""))
     for name in result.inconsistent:
         print(f"  inconsistent across drops: {name} (the model's form, not its parameters, is in question)")
     print(f"  written {args.json}")
@@ -104,13 +106,14 @@ def run_calibrate(args) -> int:
         write_model(fitted, args.out)
         write_calibration(fit.calibration_file(), args.out)
         for record, evaluator, drop in zip(campaign.records, evaluators, fit.drops):
-            offset = drop["t_fail_offset"]
-            record_history(args.model, args.out, record,
-                           [(replace(campaign.model, t_fail_offset=offset), "campaign calibrate: start"),
-                            (replace(fitted, t_fail_offset=offset), "campaign calibrate: fitted")],
-                           evaluator, intervals=fit.intervals)
+            # both at the drop's failure instant as the campaign fitted it: a nuisance of the record
+            entries = [(assess(record, m, evaluator, offset=drop["t_fail_offset"]), source)
+                       for m, source in ((campaign.model, "campaign calibrate: start"),
+                                         (fitted, "campaign calibrate: fitted"))]
+            record_history(args.model, args.out, record, entries, intervals=fit.intervals)
     if args.json is not None:
-        write_json({"campaign": campaign.name, "parameters": fit.values, "intervals": fit.intervals,
+        write_json({"campaign": campaign.name, "parameters": fit.values, "units": units_map(fit.values),
+                    "intervals": fit.intervals,
                     "drops": fit.drops, "whitened_error": fit.whitened, "simulations": fit.simulations}, args.json)
     _print_fit(campaign, fit, args.out)
     return 0
@@ -144,15 +147,13 @@ def run_validate(args) -> int:
 
 
 def _print_fit(campaign, fit, out: Path) -> None:
-    print(f"{campaign.name}: {len(fit.drops)} drops, {fit.whitened:.3g} floor units ({fit.simulations} simulations)")
+    print(f"{campaign.name}: {len(fit.drops)} drops, whitened {fit.whitened:.3g} ({fit.simulations} simulations)")
     for name, values in fit.values.items():
-        ranges = fit.intervals.get(name, {})
-        print(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.5g} .. {ranges[k][1]:.5g})"
-                                                            if k in ranges else "") for k, v in values.items()))
+        print(f"  {fitted_line(name, values, fit.intervals.get(name))}")
     for drop in fit.drops:
         report = offset_report(drop["t_fail_offset"], drop["t_fail_offset_interval"], drop["t_fail"])
         print(f"  {drop['record']}: error {drop['error_before']:.4g} -> {drop['error']:.4g} "
-              f"({drop['whitened_before']:.3g} -> {drop['whitened']:.3g} floor units); {offset_line(report)}")
+              f"(whitened {drop['whitened_before']:.3g} -> {drop['whitened']:.3g}); {offset_line(report)}")
     print(f"  written {out} (and {out.stem}.calibration.json, {out.stem}.history.json)")
 
 

@@ -12,12 +12,11 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from ..analysis.compare import attach_floor, compare, default_model
+from ..analysis.compare import default_model
 from ..analysis.severity import DEFAULT_WINDOW
 from ..errors import InputError
-from ..fitting.evaluator import Evaluator, compare_with
-from ..fitting.failure_instant import offset_line, offset_report
-from ..fitting.uncertainty import INTERVAL_Z
+from ..fitting.assessment import assess, new_evaluator
+from ..fitting.failure_instant import offset_line
 from ..model_file import read_model
 from ..output.history import add_entry, for_record, read_history
 from ..records import read_record
@@ -62,29 +61,12 @@ def _offset(text: str) -> float | None:
         raise InputError(f"--t-fail-offset must be 'fit' or a number of seconds, got {text!r}") from None
 
 
-def _comparison(args, record, model, fmu_paths):
-    """``record`` compared with ``model`` simulated with ``fmu_paths`` (None: the Python
-    FMUs), at the failure instant fitted to the record (or the one given)."""
-    given = _offset(args.t_fail_offset)
-    if given is not None and args.report is None:
-        return compare(record, replace(model, t_fail_offset=given), window=args.window, fmu_paths=fmu_paths)
-    evaluator = Evaluator(record, window=args.window, fmu_paths=fmu_paths)
-    if given is None:
-        # the fall laid onto the record's: one simulation, the interval the alignment's
-        # least-squares standard error with its misfit as the variance (docs/compare.md)
-        found = evaluator.onset_of(model)      # None: the comparison's simulation will say why
-        offset = model.t_fail_offset + (found.value if found else 0.0)
-        half = INTERVAL_Z * (found.sigma if found else 0.0)
-        model, report = replace(model, t_fail_offset=offset), \
-            offset_report(offset, [offset - half, offset + half], record.t_fail, evaluator.delay_uncertainty)
-    else:
-        model, report = replace(model, t_fail_offset=given), offset_report(given, None, record.t_fail)
-    evaluator.submit(model, keep=True)
-    floor = evaluator.floor_of(model) if args.report is not None else None
-    comparison = compare_with(record, model, evaluator, window=args.window, weights=floor)
-    comparison.t_fail_offset = report
-    # the report draws the floor: the model's reruns went side by side with its run
-    return attach_floor(comparison, floor) if floor is not None else comparison
+def _assessment(args, record, model, fmu_paths):
+    """``record`` against ``model`` simulated with ``fmu_paths`` (None: the Python FMUs),
+    at the failure instant fitted to the record (or the one given): the one path every
+    command reports by (``fitting.assessment``)."""
+    evaluator = new_evaluator(record, window=args.window, fmu_paths=fmu_paths)
+    return assess(record, model, evaluator, offset=_offset(args.t_fail_offset))
 
 
 def run(args) -> int:
@@ -94,14 +76,16 @@ def run(args) -> int:
         raise InputError(f"{args.report}: --report must be a folder, this is a file")
     record = read_record(args.record, args.column_map)
     model = _model(args, record)
+    _offset(args.t_fail_offset)        # a bad value: refused before any simulation
     with system_fmus_of(args) as fmu_paths:
-        comparison = _comparison(args, record, model, fmu_paths)
+        assessment = _assessment(args, record, model, fmu_paths)
+    comparison = assessment.comparison
     write_json(comparison.to_json(), args.json_out)
     history = None
     if args.model:   # every comparison against a model file is kept beside it
         add_entry(args.model, comparison, source="compare", model=model)
         history = for_record(read_history(args.model), record.name)
-    print(f"{record.name} vs {model.describe()}: error {comparison.error:.4g} ({comparison.to_json()['metric']})")
+    print(f"{record.name} vs {model.describe()}: {assessment.line()}")
     if comparison.t_fail_offset is not None:
         print(f"  {offset_line(comparison.t_fail_offset)}")
     worst_phase = comparison.worst_phase()

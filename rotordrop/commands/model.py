@@ -24,9 +24,11 @@ from ..campaign.calibration_file import single_record_calibration, write_calibra
 from ..effects import get_effect
 from ..errors import InputError
 from ..fitting.calibrate import calibrate
-from ..fitting.failure_instant import offset_line, offset_report
-from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator, compare_with
+from ..fitting.assessment import assess
+from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
+from ..fitting.failure_instant import offset_line, with_joint_interval
 from ..model_file import ModelSpec, read_model, write_model
+from ..parameter_units import fitted_line
 from ..output.history import add_entry, read_history, write_history
 from ..records import read_record
 from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of
@@ -134,48 +136,48 @@ def run_calibrate(args) -> int:
     model = read_model(args.model)
     record = read_record(args.record)
     with system_fmus_of(args) as fmu_paths:
-        fit = _fit_and_record(args, model, record, fmu_paths)
-    print(f"{record.name}: error {fit.error_before:.4g} -> {fit.error:.4g}, {fit.whitened:.3g} floor units "
-          f"({fit.simulations} simulations)")
+        fit, before, after = _fit_and_record(args, model, record, fmu_paths)
+    print(f"{record.name}: calibrated in {fit.simulations} simulations")
+    print(f"  start:  {before.line()}")
+    print(f"  fitted: {after.line()}")
     for name, values in fit.values.items():
-        ranges = fit.intervals.get(name, {})
-        print(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.5g} .. {ranges[k][1]:.5g})"
-                                                            if k in ranges else "") for k, v in values.items()))
-    print(f"  {offset_line(offset_report(fit.t_fail_offset, fit.t_fail_offset_interval, record.t_fail))}")
+        print(f"  {fitted_line(name, values, fit.intervals.get(name))}")
+    print(f"  {offset_line(with_joint_interval(after.t_fail_offset, fit.t_fail_offset_interval))}")
     print(f"  written {args.out}")
     return 0
 
 
 def _fit_and_record(args, model, record, fmu_paths):
     """Calibrate ``model`` to ``record`` simulating with ``fmu_paths`` (None: the Python
-    FMUs), write the fitted model and its history; return the Calibration."""
+    FMUs), write the fitted model and its history; return the Calibration and the
+    assessments of the start and the fitted model (``fitting.assessment``: what
+    ``rotordrop compare`` of each says)."""
     bar = tqdm(total=0, unit="sim", desc="calibration", leave=False)
     try:
         evaluator = Evaluator(record, progress=bar, workers=args.workers, fmu_paths=fmu_paths,
                               max_step=EVALUATION_MAX_STEP)
         fit = calibrate(record, model, effect=args.effect, parameters=args.parameter, ratio=args.ratio,
                         max_nfev=args.max_evaluations, evaluator=evaluator)
+        fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
+        before, after = (assess(record, m, evaluator.sibling()) for m in (model, fitted))
     finally:
         bar.close()
-    fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
     write_model(fitted, args.out)
     write_calibration(single_record_calibration(fit, record), args.out)   # what `rotordrop predict` propagates
-    # the history's comparisons may simulate again: still inside the --system block
-    # both compared at the fitted failure instant: a nuisance of the record, not of the model
-    start = replace(model, t_fail_offset=fitted.t_fail_offset)
-    record_history(args.model, args.out, record, [(start, "calibrate: start"), (fitted, "calibrate: fitted")],
-                   evaluator, intervals=fit.intervals)
-    return fit
+    record_history(args.model, args.out, record, [(before, "calibrate: start"), (after, "calibrate: fitted")],
+                   intervals=fit.intervals)
+    return fit, before, after
 
 
-def record_history(model_path: Path, out_path: Path, record, models, evaluator=None, intervals=None) -> list[dict]:
-    """Append comparisons of ``models`` with ``record`` to out_path's history, which
-    continues model_path's (a calibrated model keeps the lineage of its start);
-    ``intervals`` (the fit's 95 % intervals) go with the last model's entry."""
+def record_history(model_path: Path, out_path: Path, record, assessments, intervals=None) -> list[dict]:
+    """Append ``assessments`` ((``fitting.assessment.Assessment``, source) pairs) of
+    models against ``record`` to out_path's history, which continues model_path's (a
+    calibrated model keeps the lineage of its start); ``intervals`` (the fit's 95 %
+    intervals) go with the last entry."""
     if Path(out_path).resolve() != Path(model_path).resolve() and not read_history(out_path):
         write_history(out_path, read_history(model_path))
     added = []
-    for k, (model, source) in enumerate(models):
-        added.append(add_entry(out_path, compare_with(record, model, evaluator), source=source, model=model,
-                               intervals=intervals if k == len(models) - 1 else None))
+    for k, (assessment, source) in enumerate(assessments):
+        added.append(add_entry(out_path, assessment.comparison, source=source, model=assessment.model,
+                               intervals=intervals if k == len(assessments) - 1 else None))
     return added

@@ -39,12 +39,14 @@ from ..analysis.severity import DEFAULT_WINDOW
 from ..effects import CATALOG, get_effect
 from ..errors import InputError
 from ..model_file import DEFAULT_ALLOWANCE, ModelSpec
+from ..parameter_units import unit_of, unit_suffix as _unit, units_map, with_unit
 from ..records import DropRecord
 from .calibrate import Candidate, effect_candidate, parameter_candidate
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
-from .failure_instant import fit_failure_instant, offset_line, offset_report
+from .assessment import WHITENED_DEFINITION, Assessment, assess, error_phrase
+from .failure_instant import offset_line, with_joint_interval
 from .gains import gain_lines
-from .limits import detection_limits, limit_lines
+from .limits import at_least_fitted, detection_limits, limit_lines
 from .pairs import best_pair
 from .ranking import POLISH_EVALUATIONS, Ranked, polish, round_of
 from .uncertainty import parameter_intervals
@@ -112,7 +114,19 @@ class Diagnosis:
             "at_bound": self.at_bound, "t_fail_offset": self.t_fail_offset, "partner_evidence": self.partners,
             "detection_limits": self.limits, "measurement_chain": self.measurement_chain,
             "remaining_structure": self.structure,
+            "units": self.units(), "whitened_error_definition": WHITENED_DEFINITION,
         }
+
+    def units(self) -> dict:
+        """{candidate: {parameter: unit}} of every parameter the JSON gives a value of (the
+        ranking, the final model, the intervals, the detection limits), "t_fail_offset": s."""
+        merged = {}
+        for table in [{r.name: r.parameters} for r in self.ranking] + [self.final_model.effects, self.intervals,
+                                                                        self.limits]:
+            for name, params in units_map(table).items():
+                merged.setdefault(name, {}).update(params)
+        return {**merged, "parameters": {k: unit_of(k, k) for k in self.final_model.parameters},
+                "t_fail_offset": "s", "error": "1 (drop-residual/1)", "whitened_error": "1"}
 
 
 
@@ -164,24 +178,23 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
             evaluator.progress = None
 
 
-def _baseline(record, model, evaluator, log):
-    """The baseline at its fitted failure instant: (model, evaluation, floor, offset fit)."""
+def _baseline(record, model, evaluator, log) -> Assessment:
+    """The baseline at its fitted failure instant, assessed as every command assesses a
+    model (``fitting.assessment``); the evaluator weighs by its floor from then on."""
     first = evaluator.evaluate(model, keep=True)
     if first.failed:
         raise DiagnosisError(f"{record.path or record.name}: the model cannot simulate this record ({first.failed})")
-    model, fit = fit_failure_instant(model, evaluator)
-    floor = evaluator.use_floor_of(model)
-    log(f"failure instant: logged t_fail {model.t_fail_offset * 1e3:+.3f} ms")
-    return model, evaluator.evaluate(model, keep=True), floor, fit
+    baseline = assess(record, model, evaluator)
+    log(f"failure instant: logged t_fail {baseline.model.t_fail_offset * 1e3:+.3f} ms")
+    return baseline
 
 
 def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits) -> Diagnosis:
     original = model
-    model, base_eval, floor, offset_fit = _baseline(record, model, evaluator, log)
-    baseline = base_eval.error
-    base_whitened = floor.whitened(base_eval.residuals)
-    log(f"baseline error {baseline:.4g} ({base_whitened:.3g} floor units, "
-        f"{floor.noise_stds(base_eval.residuals):.3g} noise stds; floor {floor.band():.3g})")
+    assessed = _baseline(record, model, evaluator, log)
+    model, base_eval, floor = assessed.model, assessed.evaluation, assessed.floor
+    baseline, base_whitened = assessed.error, assessed.whitened
+    log(f"baseline: {assessed.line()}")
     candidates = candidates_for(model, effects, parameters)
     explained_already = base_whitened <= EXPLAINED
     # a model that already explains the record has nothing to rank: skip the screening
@@ -195,7 +208,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
         if first.candidate.size and not far:
             polish(first, evaluator, log)
         accepted, final = [first], first
-        log(f"best single explanation: {first.name} -> error {first.error:.4g} ({first.whitened:.3g} floor units)")
+        log(f"best single explanation: {first.name} -> error {first.error:.4g} (whitened {first.whitened:.3g})")
         if first.whitened > EXPLAINED:
             pair = best_pair(model, ranked, evaluator, effects, parameters, threads, log, steps, candidates_for)
             if pair is not None and pair[1].whitened < first.whitened:
@@ -203,13 +216,13 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
             elif first.candidate.size and far:
                 polish(first, evaluator, log)      # the single explanation stands: finish its fit
         ranked.sort(key=lambda r: (r.whitened, r.error))
-    return _verdict(record, original, model, base_eval, floor, offset_fit, ranked, accepted, final, steps,
+    return _verdict(record, original, assessed, ranked, accepted, final, steps,
                     explained_already, evaluator, started, limits, effects, parameters)
 
 
-def _verdict(record, original, model, base_eval, floor, offset_fit, ranked, accepted, final, steps,
+def _verdict(record, original, assessed, ranked, accepted, final, steps,
              explained_already, evaluator, started, limits, effects, parameters) -> Diagnosis:
-    base_whitened = floor.whitened(base_eval.residuals)
+    model, base_eval, floor, base_whitened = assessed.model, assessed.evaluation, assessed.floor, assessed.whitened
     explained = final is not None and final.whitened <= EXPLAINED
     score(ranked, base_eval.error, base_whitened, explained_already)
     is_decisive, partners = True, []
@@ -228,24 +241,29 @@ def _verdict(record, original, model, base_eval, floor, offset_fit, ranked, acce
     claimed = accepted if explained and is_decisive and not pinned else []
     final_model = final.model if claimed else model
     final_floor = final.floor if claimed and final.floor is not None else floor
-    final_eval = evaluator.evaluate(final_model)
-    intervals = _intervals(final, evaluator) if claimed else \
-        parameter_intervals(offset_fit.candidate, offset_fit.z, evaluator, floor)
-    offset = offset_report(final_model.t_fail_offset, intervals.pop("t_fail_offset", {}).get("t_fail_offset"),
-                           record.t_fail, evaluator.delay_uncertainty)
-    bounds = detection_limits(final_model, _unclaimed(final_model, claimed, effects, parameters), evaluator,
-                              final_floor) if limits else {}
+    intervals = _intervals(final, evaluator) if claimed else {}
+    joint = intervals.pop("t_fail_offset", {}).get("t_fail_offset")
+    bounds = at_least_fitted(detection_limits(final_model, _unclaimed(final_model, claimed, effects, parameters),
+                                              evaluator, final_floor),
+                             [] if claimed else ranked) if limits else {}   # the fits were on this model
+    # the figures of the final model are what `compare` of it says (fitting.assessment);
+    # the joint fit's offset interval, its parameters free, is kept beside them
+    sibling = evaluator.sibling() if claimed else None
+    reported = assess(record, final_model, sibling) if claimed else assessed
+    offset = with_joint_interval(reported.t_fail_offset, joint, evaluator.delay_uncertainty)
+    residuals = reported.evaluation.residuals
     return Diagnosis(
         record=record.name, model=original, baseline_error=base_eval.error, noise_floor=floor.band(), ranking=ranked,
         missing_effects=[r.name for r in claimed if r.kind == "effect"],
         recalibrate=[r.name for r in claimed if r.kind == "parameter"], unexplained=not claimed and not explained_already,
-        final_model=final_model, final_error=final_eval.error, baseline_whitened=base_whitened,
-        final_whitened=final_floor.whitened(final_eval.residuals), steps=steps, simulations=evaluator.simulations,
-        wall_time=time.perf_counter() - started, floor=floor, remaining=final_floor.remaining(final_eval.residuals),
+        final_model=reported.model, final_error=reported.error, baseline_whitened=base_whitened,
+        final_whitened=reported.whitened, steps=steps,
+        simulations=evaluator.simulations + (sibling.simulations if sibling else 0),
+        wall_time=time.perf_counter() - started, floor=floor, remaining=reported.floor.remaining(residuals),
         intervals=intervals, ambiguous=[] if is_decisive else [r.name for r in ranked[:2]], at_bound=pinned,
-        structure=final_floor.structure(final_eval.residuals, residual_groups(final_floor.blocks)),
+        structure=reported.floor.structure(residuals, residual_groups(reported.floor.blocks)),
         t_fail_offset=offset, partners=partners, limits=bounds,
-        measurement_chain=evaluator.measurement_chain(final_model))
+        measurement_chain=reported.comparison.measurement_chain)
 
 
 def _unclaimed(final_model, claimed, effects, parameters) -> list[Candidate]:
@@ -278,12 +296,13 @@ def chain_lines(chain: dict) -> list[str]:
 
 def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
     """A short human-readable table of the diagnosis."""
-    lines = [f"baseline error {diagnosis.baseline_error:.4g} ({diagnosis.baseline_whitened:.3g} floor units; "
-             f"a correct model: ~1, explained at <= {EXPLAINED}; floor {diagnosis.noise_floor:.3g})",
-             f"{'rank':>4}  {'kind':<9} {'name':<24} {'error':>9} {'floor':>7} {'reduction':>9} {'conf.':>6}  parameters"]
+    lines = [f"baseline: {error_phrase(diagnosis.baseline_error, diagnosis.baseline_whitened, diagnosis.noise_floor)}",
+             f"  (explained at whitened <= {EXPLAINED}; 'whitened' below is the same measure)",
+             f"{'rank':>4}  {'kind':<9} {'name':<24} {'error':>9} {'whitened':>8} {'reduction':>9} {'conf.':>6}  "
+             "parameters"]
     for i, r in enumerate(diagnosis.ranking[:rows], 1):
-        params = ", ".join(f"{k}={v:.4g}" for k, v in r.parameters.items())
-        lines.append(f"{i:>4}  {r.kind:<9} {r.name:<24} {r.error:>9.4g} {r.whitened:>7.3g} {r.reduction:>9.1%} "
+        params = ", ".join(with_unit(r.name, k, v) for k, v in r.parameters.items())
+        lines.append(f"{i:>4}  {r.kind:<9} {r.name:<24} {r.error:>9.4g} {r.whitened:>8.3g} {r.reduction:>9.1%} "
                      f"{r.confidence:>6.2f}  "
                      f"{params}{'' if r.fitted else '  (screened)'}")
     verdict = ("nothing missing: the model explains the record to within the floor"
@@ -297,7 +316,8 @@ def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
         lines.append(offset_line(diagnosis.t_fail_offset))
     lines += chain_lines(diagnosis.measurement_chain)
     for name, values in diagnosis.intervals.items():
-        lines.append(f"95 % intervals, {name}: " + ", ".join(f"{k} {lo:.4g} .. {hi:.4g}" for k, (lo, hi) in values.items()))
+        lines.append(f"95 % intervals, {name}: " + ", ".join(f"{k} {lo:.4g} .. {hi:.4g}" + _unit(name, k)
+                                                             for k, (lo, hi) in values.items()))
     for p in diagnosis.partners:
         lines.append(f"pair against {p['single']} alone (same floor): likelihood ratio {p['likelihood_ratio']:.1f}"
                      f" / dispersion {p['dispersion']:.2g}, {p['extra_parameters']} more parameters: partner "

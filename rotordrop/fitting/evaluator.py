@@ -138,6 +138,20 @@ class Evaluator:
         self.simulations = 0
         self._residual = residual_function(record, self.rig, window, self.chain)
         self.noise: Floor | None = None           # set: fits and scores use residuals whitened by it
+        self._estimated = (self.chain, self.chain_notes, self.delay_uncertainty)
+
+    def sibling(self) -> "Evaluator":
+        """A new evaluator of the same record on the same pool, step bound, FMUs and
+        progress bar, with the record's chain as estimated (no channel gains taken, no
+        floor): what a fresh ``compare`` of a model would see (``fitting.assessment``).
+        The chain is not estimated again."""
+        twin = object.__new__(Evaluator)
+        twin.__dict__.update(self.__dict__)
+        twin.chain, twin.chain_notes, twin.delay_uncertainty = self._estimated
+        twin._futures, twin._results, twin._lock = {}, OrderedDict(), threading.Lock()
+        twin.simulations, twin.noise = 0, None
+        twin._residual = residual_function(self.record, self.rig, self.window, twin.chain)
+        return twin
 
     def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
         """The residuals a fit minimises: whitened by ``weights`` (a Floor;

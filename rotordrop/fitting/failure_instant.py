@@ -77,10 +77,23 @@ def offset_report(value: float, interval: list[float] | None, logged_t_fail: flo
             **({"fit_interval": interval, "probe_delay": probe_delay} if widened is not interval else {})}
 
 
+def with_joint_interval(report: dict, joint: list[float] | None, probe_delay: dict | None = None) -> dict:
+    """``report`` (``offset_report``, the offset with the model's physics as given) with
+    the 95 % interval of a joint fit beside it (``joint_interval``, s: the offset fitted
+    with the claimed parameters free, so wider), widened for the probe delay alike."""
+    if joint is None:
+        return report
+    return {**report, "joint_interval": widen_for_probe_delay(joint, report["value"], probe_delay)}
+
+
 def offset_line(report: dict) -> str:
     """One line for the text output."""
     value, interval = report["value"], report["interval"]
     span = f" (95 % {interval[0] * 1e3:+.3f} .. {interval[1] * 1e3:+.3f} ms)" if interval else ""
+    joint = report.get("joint_interval")
+    if joint and interval and [f"{v * 1e3:+.3f}" for v in joint] != [f"{v * 1e3:+.3f}" for v in interval]:
+        span = (f" (95 % {interval[0] * 1e3:+.3f} .. {interval[1] * 1e3:+.3f} ms with the model's parameters as "
+                f"fitted, {joint[0] * 1e3:+.3f} .. {joint[1] * 1e3:+.3f} ms with them free)")
     verdict = ("the record's t_fail is off by more than that: the AMBs failed at "
                f"{report['physical_t_fail']:.6g} s, not {report['logged_t_fail']:.6g} s"
                if report["logged_is_off"] else "the record's t_fail is consistent with the data")

@@ -41,13 +41,23 @@ class GainFit:
     given: dict = field(default_factory=dict)
     whitened_before: float = float("nan")
     whitened_after: float = float("nan")
+    unconstrained: tuple = ()   # fitted channels the record does not constrain (see ``constrained``)
 
     def significant(self) -> dict:
-        """The fitted gains whose interval excludes 1: what the record shows."""
-        return {c: self.values[c] for c, (lo, hi) in self.intervals.items() if not lo <= 1.0 <= hi}
+        """The fitted gains whose interval excludes 1: what the record shows (never one
+        it does not constrain)."""
+        return {c: self.values[c] for c, (lo, hi) in self.intervals.items()
+                if not lo <= 1.0 <= hi and c not in self.unconstrained}
 
     def as_dict(self) -> dict:
-        return {"values": dict(self.values), "intervals": {c: list(v) for c, v in self.intervals.items()},
+        """The JSON: an unconstrained channel's value and interval are null (never a
+        number at a bound of the plausible range), and it is listed under
+        ``not_constrained``."""
+        def shown(c, v):
+            return None if c in self.unconstrained else v
+        return {"values": {c: shown(c, v) for c, v in self.values.items()},
+                "intervals": {c: shown(c, list(v)) for c, v in self.intervals.items()},
+                "not_constrained": list(self.unconstrained),
                 "given": dict(self.given), "significant": self.significant(),
                 "whitened_before": self.whitened_before, "whitened_after": self.whitened_after}
 
@@ -95,10 +105,23 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     covariance = np.linalg.pinv(jacobian.T @ jacobian) * inflation
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     half = INTERVAL_Z * np.sqrt(sigma ** 2 + allowance_bias(jacobian, weights) ** 2)
+    # a channel whose gain, moved over the whole plausible range, changes the objective by
+    # less than the 95 % threshold carries no information (pinv would give it zero width)
+    blind = np.linalg.norm(jacobian, axis=0) * GAIN_RANGE < INTERVAL_Z * np.sqrt(inflation)
+    half = np.where(blind, np.inf, half)
     values = gains_at(z)
     intervals = {c: [float(max(values[c] - h, 1.0 - GAIN_RANGE)), float(min(values[c] + h, 1.0 + GAIN_RANGE))]
                  for c, h in zip(free, half)}
-    return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))))
+    loose = tuple(c for c, h in zip(free, half) if not constrained(values[c], h))
+    return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))), loose)
+
+
+def constrained(value: float, half: float) -> bool:
+    """True when the record, not the plausible range, bounds a gain: its whole 95 %
+    interval (value +- half, before clipping) lies inside 1 +- GAIN_RANGE.  A gain whose
+    interval reaches a bound (or that the fit pushed onto one) is what the range allows,
+    not what the record shows: "not constrained by this record"."""
+    return 1.0 - GAIN_RANGE < value - half and value + half < 1.0 + GAIN_RANGE
 
 
 def _jacobian(whitened, z, r0) -> np.ndarray:
@@ -112,18 +135,15 @@ def _jacobian(whitened, z, r0) -> np.ndarray:
     return np.array(columns).T
 
 
-def unconstrained(low: float, high: float) -> str:
-    """A note for an interval that spans the whole range: the drop hardly moves along that channel."""
-    return ": its whole range, this record does not constrain it" if high - low >= 2.0 * GAIN_RANGE - 1e-12 else ""
-
-
 def gain_lines(found: dict | None, applied: dict) -> list[str]:
     """The text output's lines of a ``GainFit.as_dict``; ``applied``: the gains of the
     chain the comparisons went through (channel -> gain)."""
     if not found:
         return []
-    parts = [f"{c} {v:.4f} (95 % {lo:.4f} .. {hi:.4f}{unconstrained(lo, hi)})" for c, v in found["values"].items()
-             if c in found["intervals"] for lo, hi in [found["intervals"][c]]]
+    loose = found.get("not_constrained", [])
+    parts = [f"{c} {v:.4f} (95 % {lo:.4f} .. {hi:.4f})" for c, v in found["values"].items()
+             if c in found["intervals"] and c not in loose for lo, hi in [found["intervals"][c]]]
+    parts += [f"{c} not constrained by this record" for c in loose]
     given = [f"{c} {v:g} (given)" for c, v in found["given"].items()]
     used = {c: g for c, g in applied.items() if g != 1.0 and c not in found["given"]}
     verdict = ("; compared through " + ", ".join(f"{c} {v:.4f}" for c, v in used.items()) if used else

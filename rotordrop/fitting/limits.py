@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from ..parameter_units import unit_suffix as _unit
 from .coordinates import DEFAULT_RATIO as RIG_RANGE, LogCoordinate, PolarCoordinate, RigCoordinate
 from .uncertainty import INTERVAL_Z, allowance_bias
 
@@ -101,6 +102,29 @@ def limit_lines(limits: dict) -> list[str]:
     lines = []
     for name, bounds in limits.items():
         parts = [(f"x/÷ {v:.4g}" + (" (its whole range: this record does not constrain it)" if v >= RIG_RANGE else "")
-                  if k == name else f"|{k}| < {v:.3g}") for k, v in bounds.items()]
+                  if k == name else f"|{k}| < {v:.3g}" + _unit(name, k)) for k, v in bounds.items()]
         lines.append(f"not claimed, 95 % detection limit: {name}: {', '.join(parts)}")
     return lines
+
+
+def at_least_fitted(limits: dict, ranked: list) -> dict:
+    """``limits`` with each bound raised to the size its own fit reached, where that fit
+    removed part of the excess (``Ranked.reduction`` > 0): a value the record prefers to
+    the effect's absence lies inside any honest 95 % bound, and the linearised bound
+    (``detection_limits``) is local to the off value, so it can fall short of it for a
+    residual that is not linear in the size.  A rig parameter's bound is its factor."""
+    out = {name: dict(bounds) for name, bounds in limits.items()}
+    for r in ranked:
+        if r.name not in out or r.reduction <= 0.0:
+            continue
+        fitted = r.parameters
+        for key, bound in out[r.name].items():
+            if key not in fitted:
+                continue
+            if key == r.name and r.kind == "parameter":
+                nominal = r.candidate.coordinates[0].nominal
+                size = max(fitted[key] / nominal, nominal / fitted[key])
+            else:
+                size = abs(fitted[key])
+            out[r.name][key] = max(bound, float(size))
+    return out

@@ -107,7 +107,7 @@ def _joint_fit(model, first, second, z0, weights, max_nfev, evaluator, log, step
     fit = fit_candidate(joint, evaluator, z0, max_nfev=max_nfev, weights=weights)
     floor = evaluator.floor_of(fit.model)
     whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
-    log(f"joint fit {joint.name} -> error {fit.error:.4g} ({whitened:.3g} floor units)")
+    log(f"joint fit {joint.name} -> error {fit.error:.4g} (whitened {whitened:.3g})")
     steps.append({"joint": joint.name, "parameters": joint.values(fit.z), "t_fail_offset": joint.offset(fit.z),
                   "error": fit.error, "whitened": whitened})
     result = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)

@@ -147,4 +147,4 @@ def polish(best: Ranked, evaluator, log) -> None:
         best.z, best.error, best.model, best.whitened, best.fitted, best.floor = \
             fit.z, fit.error, fit.model, whitened, True, floor
     best.fit = fit if best.fit is None or whitened <= best.whitened else best.fit
-    log(f"polished {best.name} -> error {best.error:.4g} ({best.whitened:.3g} floor units)")
+    log(f"polished {best.name} -> error {best.error:.4g} (whitened {best.whitened:.3g})")

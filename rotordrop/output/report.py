@@ -358,6 +358,9 @@ def _gain_table(gains: dict | None, applied: dict) -> str:
         if c in gains["given"]:
             rows.append([c, _gain(g), "given (rig or record)", None, None])
             continue
+        if c in gains.get("not_constrained", []):
+            rows.append([c, None, "estimated; not constrained by this record", None, None])
+            continue
         lo, hi = gains["intervals"][c]
         used = applied.get(c, 1.0) != 1.0
         taken = ("estimated; compared through it" if used else

@@ -1,0 +1,107 @@
+"""One answer per question: a model measured against a record (docs/compare.md, "One
+answer per question").
+
+Every command that says how well a model explains a record (``compare``, ``diagnose``,
+``model calibrate``, the demo and its report) asks the same three questions of it, and
+answers them here, by one code path:
+
+1. when did the AMBs fail, given this model?  The failure-instant offset, laid on the
+   fall and then fitted by least squares in the offset alone, weighted by the floor
+   (``failure_instant.fit_failure_instant``), with its 95 % interval with the model's
+   physics as given;
+2. what would a correct model still leave?  The floor of the model laid on the fall
+   (``fitting.floor``), the one the offset fit was weighed by (a few microseconds from
+   the fitted offset change it by far less than its own spread);
+3. how far off is it?  The metric's error of its simulation at the evaluator's step
+   bound, and the whitened error: each residual divided by its own floor standard
+   deviation, then the RMS (about 1 for a correct model; not error / floor band).
+
+    assessment = assess(record, model, new_evaluator(record))
+    assessment.error, assessment.whitened, assessment.t_fail_offset, assessment.comparison
+
+A diagnosis or calibration that fitted the model asks the same questions of its result on
+a sibling evaluator (``Evaluator.sibling``: the record's chain as estimated, no floor, no
+channel gains taken yet), so that ``compare`` of the same model on the same record prints
+the same figures.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from ..analysis.compare import Comparison, attach_floor
+from ..model_file import ModelSpec
+from ..records import DropRecord
+from .calibrate import Fit
+from .evaluator import EVALUATION_MAX_STEP, Evaluation, Evaluator, compare_with
+from .failure_instant import fit_failure_instant, offset_interval, offset_report
+from .floor import Floor
+
+__all__ = ["Assessment", "assess", "error_phrase", "new_evaluator", "WHITENED_DEFINITION"]
+
+WHITENED_DEFINITION = ("whitened error: each residual over its own floor standard deviation, then the RMS; "
+                       "a correct model shows about 1")
+
+
+@dataclass
+class Assessment:
+    """A model against a record, as every command reports it.  ``model``: at its failure
+    instant (fitted, or as given); ``comparison``: the record compared with its
+    simulation, carrying ``t_fail_offset`` and the floor per window; ``floor``: what a
+    correct model would still leave; ``whitened``: the whitened error (dimensionless);
+    ``evaluation``: the residuals behind both; ``fit``: the offset's fit (None when the
+    offset was given)."""
+    model: ModelSpec
+    comparison: Comparison
+    floor: Floor
+    whitened: float
+    evaluation: Evaluation
+    fit: Fit | None = None
+
+    @property
+    def error(self) -> float:
+        """The metric's error (drop-residual/1, dimensionless)."""
+        return self.comparison.error
+
+    @property
+    def t_fail_offset(self) -> dict:
+        return self.comparison.t_fail_offset
+
+    def line(self) -> str:
+        return error_phrase(self.error, self.whitened, self.floor.band())
+
+
+def new_evaluator(record: DropRecord, **options) -> Evaluator:
+    """The evaluator a command assesses with when it has none: the evaluation step bound
+    (``EVALUATION_MAX_STEP``, whose numerical error the floor counts), as a diagnosis or a
+    calibration simulates; ``options`` go to ``Evaluator`` (workers, fmu_paths, progress)."""
+    return Evaluator(record, max_step=EVALUATION_MAX_STEP, **options)
+
+
+def assess(record: DropRecord, model: ModelSpec, evaluator: Evaluator, offset: float | None = None) -> Assessment:
+    """``model`` against ``record`` on ``evaluator`` (a fresh one, or a sibling: the
+    offset fit weighs it by the floor and may take channel gains into its chain).
+    ``offset``: the failure-instant offset to trust (s), else (None) it is fitted."""
+    if offset is None:
+        # from the logged instant, whatever offset the model was fitted at: the answer
+        # must not depend on where an earlier fit left it (a model file keeps none)
+        model, fit = fit_failure_instant(replace(model, t_fail_offset=0.0), evaluator)
+        floor = evaluator.noise     # the floor the fit was weighed by: the aligned model's
+        interval = offset_interval(fit.candidate, fit.z, evaluator, floor)
+    else:
+        model, interval, fit = replace(model, t_fail_offset=offset), None, None
+        floor = evaluator.use_floor_of(model)
+    evaluation = evaluator.evaluate(model, keep=True)
+    comparison = compare_with(record, model, evaluator, window=evaluator.window, weights=floor)
+    comparison.t_fail_offset = offset_report(model.t_fail_offset, interval, record.t_fail,
+                                             evaluator.delay_uncertainty if offset is None else None)
+    attach_floor(comparison, floor)
+    comparison.whitened = floor.whitened(evaluation.residuals)
+    return Assessment(model, comparison, floor, comparison.whitened, evaluation, fit)
+
+
+def error_phrase(error: float, whitened: float, band: float) -> str:
+    """The one way an error is printed: the metric with its unit, the whitened error
+    named and defined, and the floor band named as what it is."""
+    return (f"error {error:.4g} (drop-residual/1, dimensionless); whitened {whitened:.3g} "
+            f"(each residual over its floor, RMS: ~1 for a correct model); "
+            f"floor band {band:.3g} (the error a correct model would show)")
