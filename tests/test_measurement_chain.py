@@ -283,20 +283,54 @@ def test_the_hum_fit_recovers_the_lines_within_three_standard_errors(model):
     record = noisy(clean, seed=11, hum=hum_signals(clean.t))
     lines = detect_hum(record, MeasurementChain(), RIG)
     assert lines is not None and lines.f0 == 60.0 and lines.statistic > lines.threshold
+    assert lines.harmonics == (1, 3)          # the lines the record has, no second harmonic
     report = fit_hum_lines(record, drops()[f"{model}_20000"], lines, T_FAIL).as_dict()
     for c in HUM_AMPLITUDE:
-        fundamental, second, third = report["channels"][c]
+        fundamental, third = report["channels"][c]
+        assert (fundamental["hz"], third["hz"]) == (60.0, 180.0)
         for line, amplitude, phase in ((fundamental, HUM_AMPLITUDE[c], HUM_PHASE[c]),
                                        (third, HUM_AMPLITUDE[c] / 3, 2 * HUM_PHASE[c])):
             assert abs(line["amplitude"] - amplitude) < 3 * line["amplitude_se"], (c, line)
             wrapped = (line["phase"] - phase + math.pi) % (2 * math.pi) - math.pi
             assert abs(wrapped) < 3 * line["phase_se"], (c, line)
-        assert second["amplitude"] < 3 * second["amplitude_se"] + 1e-12
     signals = fit_hum(record, clean, lines, T_FAIL)
     assert np.std(signals["x_A"] - hum_signals(clean.t)["x_A"]) < 0.3 * HUM_AMPLITUDE["x_A"]
 
 
-@pytest.mark.parametrize("seed", [21, 22, 23])
+def rectifier_hum(t, f0, seed):
+    """Hum as a rectifier load makes it: a line at every multiple of f0 up to the 10th,
+    with random amplitudes (0.3-1.5 um, one in three harmonics absent) and phases, the
+    same content on every channel up to a per-channel scale."""
+    rng = np.random.default_rng(seed)
+    amplitudes = {k: (0.0 if rng.random() < 1 / 3 else rng.uniform(0.3e-6, 1.5e-6)) for k in range(1, 11)}
+    phases = {k: rng.uniform(-math.pi, math.pi) for k in amplitudes}
+    scales = dict(zip(HUM_AMPLITUDE, (1.0, 0.8, 1.2, 0.9)))
+    signals = {c: scale * sum(a * np.cos(2 * math.pi * k * f0 * t - phases[k]) for k, a in amplitudes.items())
+               for c, scale in scales.items()}
+    return signals, tuple(k for k, a in amplitudes.items() if a > 0)
+
+
+@pytest.mark.parametrize("f0, seed", [(50.0, 1), (60.0, 2), (50.0, 3), (60.0, 4)])
+def test_every_harmonic_the_record_carries_is_found_up_to_the_tenth(f0, seed):
+    """Issue 28: hum at any multiple of the mains frequency, not the first three only;
+    each line of at least 0.3 um (a tenth of the noise's 1 um std per sample, over 37 ms
+    of levitation) is found, and no line the record does not carry."""
+    clean = drops()["baseline_20000"]
+    signals, present = rectifier_hum(clean.t, f0, seed)
+    lines = detect_hum(noisy(clean, seed=40 + seed, hum=signals), MeasurementChain(), RIG)
+    assert lines is not None and lines.f0 == f0
+    assert lines.harmonics == present
+
+
+def test_the_harmonics_tried_are_limited_by_the_rate_and_the_window():
+    from rotordrop.analysis.hum import candidate_harmonics
+    assert candidate_harmonics(50.0, 20000.0, 10 ** 6, 8)[-1] == 160     # 0.4 x the rate
+    assert candidate_harmonics(60.0, 5000.0, 10 ** 6, 8)[-1] == 33
+    assert candidate_harmonics(50.0, 20000.0, 740, 8)[-1] == 88         # a quarter of the samples
+    assert candidate_harmonics(50.0, 20000.0, 20, 8) == ()
+
+
+@pytest.mark.parametrize("seed", [21, 22, 23, 24, 25, 26])
 def test_no_hum_is_found_on_a_hum_free_noisy_record(seed):
     assert detect_hum(noisy(drops()["baseline_20000"], seed), MeasurementChain(), RIG) is None
 

@@ -1,5 +1,6 @@
 """Mains hum on the position channels (docs/records.md, "The measurement chain"): lines at
-k f0 (k = 1, 2, 3; f0 = 50 or 60 Hz) with an amplitude and phase per channel.
+k f0 (f0 = 50 or 60 Hz; every multiple k that the record's spectrum shows, chosen by a
+test, not a fixed list) with an amplitude and phase per channel.
 
 - ``detect_hum(record)``: whether the record carries hum, from the record alone;
 - ``fit_hum(measured, simulated, lines, t_stop)``: the hum of the record against a
@@ -74,23 +75,29 @@ def _settling_columns(t: np.ndarray, tau: float, omega: float) -> np.ndarray:
 
 
 def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: Rig | None = None) -> HumLines | None:
-    """The hum family (50 or 60 Hz) the record carries, or None.
+    """The hum family (50 or 60 Hz) the record carries, with the harmonics its spectrum
+    shows, or None.
 
     On the samples before t_fail (the rotor levitates: quasi-static; up to the earliest
     physical failure allowed, ``noise_spectrum.levitated_until``), per position channel
     a least-squares fit on [1, t, cos/sin of the spin] (the spin: speed0 / 2 pi, physical
-    motion, not hum) with and without cos/sin at k f0, k = 1, 2, 3.  Without hum, the
-    reduction of the residual sum of squares by the hum columns, summed over the 4
-    channels and divided by the noise variance, is chi-square with 4 x 6 degrees of
-    freedom; a family is detected when it exceeds the DETECTION_LEVEL (99.9 %) quantile,
-    and of two detected families the larger statistic wins.  The noise variance is that
-    of the white noise before the chain's low-pass (``noise_spectrum.white_noise_sigma``;
-    the low-pass passes the hum frequencies nearly unchanged).  ``chain`` None: the
-    record's effective chain (``noise_spectrum.effective_chain``).
+    motion, not hum).  Every multiple k f0 the record can carry is a candidate
+    (``candidate_harmonics``: below 0.4 x the sampling rate, and as many as the window's
+    samples can tell apart), and the harmonics are chosen by forward selection: the
+    candidate whose cos/sin columns reduce the residual sum of squares most, summed over
+    the 4 channels and divided by the noise variance (chi-square with 4 x 2 degrees of
+    freedom where it carries no hum), is taken while that exceeds the chi-square quantile
+    at a false-alarm rate of (1 - DETECTION_LEVEL) shared among the candidates
+    (Bonferroni), each test given the lines already taken.  A family is detected when it
+    takes a harmonic; of two detected families the larger total statistic wins.  The
+    noise variance is that of the white noise before the chain's low-pass
+    (``noise_spectrum.white_noise_sigma``; the low-pass passes the hum frequencies nearly
+    unchanged).  ``chain`` None: the record's effective chain
+    (``noise_spectrum.effective_chain``).
 
     The rotor is quasi-static only once it has settled on its AMBs: the first decay time
     of ``levitation_settling`` after the record's first sample is left out, and that
-    mode's free response (cos/sin under its decay) is a column of both fits, so that a
+    mode's free response (cos/sin under its decay) is a column of every fit, so that a
     settling drop is not read as hum.  A family with fewer than one cycle of f0 in what
     remains before t_fail is not tried (nothing is detected on a record that has none),
     nor one whose fit leaves more than NOISE_CONSISTENCY times the noise variance (the
@@ -108,23 +115,66 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     if variance <= 0:
         return None
     values = np.column_stack([channel(record, name)[window] for name in CHANNELS])
-    settling = _settling_columns(t, tau, omega)
-    baseline = _rss(np.column_stack([quasi_static_design(t, record.speed0, hum_hz=()), settling]), values)
-    from scipy.stats import chi2   # scipy.stats costs start-up time; only the test needs it
+    base = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=()), _settling_columns(t, tau, omega)])
     found = []
     for f0 in HUM_FAMILIES:
         if t[-1] - t[0] < 1.0 / f0:
             continue
-        dof = len(CHANNELS) * 2 * len(HUM_HARMONICS)
-        design = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=(f0,)), settling])
+        candidates = candidate_harmonics(f0, record.rate, t.size, base.shape[1])
+        lines = _select_harmonics(t, values, base, f0, candidates, variance)
+        if lines is None:
+            continue
+        design = np.column_stack([base, hum_columns(t, lines)])
         left = _rss(design, values)
         if float(np.sum(left)) > NOISE_CONSISTENCY * variance * (values.size - values.shape[1] * design.shape[1]):
             continue
-        statistic = float(np.sum(baseline - left)) / variance
-        threshold = float(chi2.ppf(DETECTION_LEVEL, dof))
-        if statistic > threshold:
-            found.append(HumLines(f0, HUM_HARMONICS, statistic, threshold, dof, (tau, omega)))
+        found.append(replace(lines, settling=(tau, omega)))
     return max(found, key=lambda lines: lines.statistic) if found else None
+
+
+def candidate_harmonics(f0: float, rate: float, samples: int, base_columns: int) -> tuple[int, ...]:
+    """The multiples k of f0 a record can show as hum: k f0 below 0.4 x the sampling rate
+    (nearer Nyquist an anti-aliasing filter takes them, and a line there is told from the
+    noise by few samples per cycle), and no more than a quarter of the levitated window's
+    samples spent on columns (two per harmonic, with the quasi-static ones), so that the
+    noise keeps three quarters of the degrees of freedom."""
+    by_rate = int(math.floor(0.4 * rate / f0 + 1e-9))
+    by_samples = (samples // 4 - base_columns) // 2
+    return tuple(range(1, max(0, min(by_rate, by_samples)) + 1))
+
+
+def _select_harmonics(t, values, base, f0, candidates, variance) -> HumLines | None:
+    """Forward selection of ``detect_hum``: the harmonics of f0 the levitated ``values``
+    (samples x channels) show beyond ``base``, as HumLines (statistic: their total
+    reduction in noise variances; threshold: the per-test quantile), or None."""
+    if not candidates:
+        return None
+    from scipy.stats import chi2   # scipy.stats costs start-up time; only the test needs it
+    dof = 2 * values.shape[1]
+    threshold = float(chi2.isf((1.0 - DETECTION_LEVEL) / len(candidates), dof))
+    columns = {k: hum_columns(t, HumLines(f0, (k,))) for k in candidates}
+    chosen, total = [], 0.0
+    while len(chosen) < len(candidates):
+        design = np.column_stack([base] + [columns[k] for k in chosen])
+        q, _ = np.linalg.qr(design)
+        rest = values - q @ (q.T @ values)
+        gains = {k: _reduction(q, columns[k], rest) / variance for k in candidates if k not in chosen}
+        best = max(gains, key=gains.get)
+        if gains[best] <= threshold:
+            break
+        chosen.append(best)
+        total += gains[best]
+    if not chosen:
+        return None
+    return HumLines(f0, tuple(sorted(chosen)), total, threshold, dof * len(chosen))
+
+
+def _reduction(q: np.ndarray, lines: np.ndarray, rest: np.ndarray) -> float:
+    """The residual sum of squares (all channels) that ``lines`` (samples x 2), made
+    orthogonal to the columns of ``q``, remove from ``rest``."""
+    own = lines - q @ (q.T @ lines)
+    basis, _ = np.linalg.qr(own)
+    return float(np.sum((basis.T @ rest) ** 2))
 
 
 def _rss(design: np.ndarray, values: np.ndarray) -> np.ndarray:
