@@ -15,7 +15,9 @@ from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
 from rotordrop.records import read_record
 
 DATA = demo_record_path().parent
-ANSWERS = json.loads((DATA / "answers.json").read_text())["records"]
+ALL_ANSWERS = json.loads((DATA / "answers.json").read_text())["records"]
+# the catalog's records: D13 and D14 are out of the catalog (their truth is a law no effect has)
+ANSWERS = {name: answer for name, answer in ALL_ANSWERS.items() if not answer.get("out_of_catalog")}
 
 
 def true_model(name):
@@ -30,14 +32,29 @@ def true_model(name):
     return record, model.with_parameters(overrides) if overrides else model
 
 
-def test_the_twelve_records_and_their_truth_are_shipped():
+def test_the_fourteen_records_and_their_truth_are_shipped():
     assert sorted(ANSWERS) == [f"D{i:02d}" for i in range(1, 13)]
-    for name, answer in ANSWERS.items():
+    assert sorted(ALL_ANSWERS) == [f"D{i:02d}" for i in range(1, 15)]
+    for name, answer in ALL_ANSWERS.items():
         record = read_record(DATA / f"{name}.toml")
         latency = answer.get("measurement_chain", {}).get("latency", 0.0)
         assert record.rig == "reference" and record.t_end == pytest.approx(answer["scenario"]["t_end"], abs=1e-3)
         assert record.t_fail + latency == pytest.approx(answer["scenario"]["t_fail"])   # the physical instant
         assert record.rate == pytest.approx(answer.get("rate") or 20000.0)
+    for name in ("D13", "D14"):
+        assert ALL_ANSWERS[name]["expected_verdict"]["unexplained"] is True
+
+
+@pytest.mark.parametrize("folder, names", [("campaign", ["C01", "C02", "C03", "C04"]),
+                                           ("campaign_slip", ["C05", "C06", "C07"]),
+                                           ("history", [f"W{i:02d}" for i in range(1, 7)])])
+def test_the_campaigns_and_the_history_are_shipped_with_their_truth(folder, names):
+    answers = json.loads((DATA / folder / "answers.json").read_text())["records"]
+    assert sorted(answers) == names
+    for name in names:
+        record = read_record(DATA / folder / f"{name}.toml")
+        assert record.rig == "reference" and "independent" in record.notes["source"]
+        assert record.speed0 == pytest.approx(answers[name]["scenario"]["speed0"])
 
 
 @pytest.mark.slow

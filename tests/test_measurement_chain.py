@@ -406,6 +406,8 @@ def test_the_independent_records_chains_are_recognised():
     folder = demo_record_path().parent
     answers = json.loads((folder / "answers.json").read_text())["records"]
     for name, answer in sorted(answers.items()):
+        if answer.get("out_of_catalog"):
+            continue   # D13, D14: no chain, physics out of the catalog; D01-D12 are the chain's set
         truth = answer.get("measurement_chain", {})
         record = read_record(folder / f"{name}.toml")
         chain, notes = effective_chain(record, RIG)
