@@ -1,6 +1,6 @@
 """Diagnosis on drops that our simulator did not make (issue 14).
 
-The twelve development records D01-D12 of an independent simulator of physics.md (D08-D12
+The twelve development records D01-D12 of an independent simulator of docs/spec/physics.md (D08-D12
 through real measurement chains: trigger latency, mains hum, another DAQ, a tachometer,
 probe bandwidth)
 (rotordrop/data/independent/, truth in answers.json) are diagnosed from the baseline model;

@@ -1,6 +1,6 @@
 """``rotordrop demo``: the whole validation story on a shipped record of the reference
 rig that our simulator did not make (rotordrop/data/independent/D01.toml, a drop written
-by an independent implementation of physics.md, with one effect the baseline model
+by an independent implementation of docs/spec/physics.md, with one effect the baseline model
 lacks; the record does not say which).
 
 1. compare the baseline model with the record and show where it fails (worst phases and

@@ -1,4 +1,4 @@
-"""The catalog of named physical effects (physics.md section 4).
+"""The catalog of named physical effects (docs/spec/physics.md section 4).
 
 Each effect names its parameters with unit, bounds for calibration, the off value and a
 typical value (a starting point for a fit), and says where it lives: which FMU

@@ -172,7 +172,7 @@ class Rig:
 
     def amb_lift(self) -> dict[str, float]:
         """Vertical static lift of each AMB, N: the support reactions of the rotor simply
-        supported at the two AMB nodes under its own weight (physics.md section 2)."""
+        supported at the two AMB nodes under its own weight (docs/spec/physics.md section 2)."""
         if len(self.ambs) != 2:
             raise RigError(f"{self.source}: the lift needs exactly two AMBs, found {len(self.ambs)}")
         a, b = self.ambs

@@ -1,4 +1,4 @@
-"""Active magnetic bearing physics (physics.md section 2 and the ``amb_decay`` and
+"""Active magnetic bearing physics (docs/spec/physics.md section 2 and the ``amb_decay`` and
 ``amb_negative_stiffness`` effects of section 4), one bearing, both axes.
 
 Before the failure instant the AMB is a spring-damper to the stator plus a static lift:

@@ -1,5 +1,5 @@
 """Backup (touchdown) bearing physics: contact with friction, inner race + balls + cage,
-outer race + mount (physics.md section 3 and the ``contact_friction`` / ``bb_offset``
+outer race + mount (docs/spec/physics.md section 3 and the ``contact_friction`` / ``bb_offset``
 effects of section 4).
 
 Three inline mass-spring-damper systems from rotor to ground::
@@ -28,7 +28,7 @@ from ..stiff_integrator import IntegrationStats, integrate
 from . import terms as bearing_terms
 from .parameters import BackupBearingParameters
 
-FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (physics.md)
+FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (docs/spec/physics.md)
 RACE_DRAG_SPIN_SCALE = 0.1   # rad/s, regularisation of the race's Coulomb drag
 MOUNT_FORCE_TOLERANCE = 0.5  # N: absolute accuracy asked of the load-cell force (at DEFAULT_RTOL)
 DEFAULT_RTOL = 1e-4
@@ -140,7 +140,7 @@ class BackupBearing:
         # states, so their error is bounded by those states'; they are not controlled
 
     def equilibrium_state(self) -> np.ndarray:
-        """Static equilibrium under gravity with no contact (physics.md section 3)."""
+        """Static equilibrium under gravity with no contact (docs/spec/physics.md section 3)."""
         p = self.params
         mount_y = p.anchor_y - (p.inner_mass + p.mount_mass) * p.gravity / p.mount_stiffness
         race_y = mount_y - p.inner_mass * p.gravity / p.bearing_stiffness
@@ -152,7 +152,7 @@ class BackupBearing:
     # ----- physics ----------------------------------------------------------------------
     def contact(self, state: np.ndarray, journal_x, journal_y, journal_vx, journal_vy,
                 spin) -> ContactState:
-        """Contact force law of physics.md section 3 (normal) and 4 (contact_friction), plus
+        """Contact force law of docs/spec/physics.md section 3 (normal) and 4 (contact_friction), plus
         the journal terms of physics plugins (in force_x, force_y; not in normal_force,
         so friction sees the plain normal force only)."""
         if self._terms["journal"]:
@@ -315,7 +315,7 @@ class BackupBearing:
 
     # ----- outputs ----------------------------------------------------------------------
     def mount_force(self) -> tuple[float, float]:
-        """Load-cell force F_mount = k_mt (r_m - o) + c_mt v_m, N (physics.md section 3)."""
+        """Load-cell force F_mount = k_mt (r_m - o) + c_mt v_m, N (docs/spec/physics.md section 3)."""
         p, s = self.params, self.state
         return (p.mount_stiffness * (s[XM] - p.anchor_x) + p.mount_damping * s[VXM],
                 p.mount_stiffness * (s[YM] - p.anchor_y) + p.mount_damping * s[VYM])

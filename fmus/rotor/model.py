@@ -1,5 +1,5 @@
 """Rotor physics: flexible (FE, modally reduced) or rigid rotor with spin dynamics
-(physics.md section 1 and the ``unbalance``, ``side_load``, ``windage`` and
+(docs/spec/physics.md section 1 and the ``unbalance``, ``side_load``, ``windage`` and
 ``rotor_flexibility`` effects of section 4).
 
 Equations, in the reduced coordinates eta (q = basis @ eta)::

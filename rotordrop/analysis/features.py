@@ -25,7 +25,7 @@ WHIRL_MIN_FREQUENCY = 2.0    # Hz: slower orbit components are drift, not whirl
 WHIRL_DIRECTIONALITY = 0.2   # |(P+ - P-)/(P+ + P-)| below this: planar motion, no whirl sense
 IMPACT_FIT_SPAN = 0.002     # s before the first contact fitted by a parabola for the impact speed
 PREDICTABLE_SPAN = 0.050    # s after t_fail over which planes A and B are predictable one by one
-                            # (physics.md section 7); D_val_early covers it
+                            # (docs/spec/physics.md section 7); D_val_early covers it
 
 
 @dataclass

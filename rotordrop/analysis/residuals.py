@@ -10,7 +10,7 @@ three blocks of equal weight (each block contributes its mean square):
 1. ``trajectory``: the first EARLY_SPAN (30 ms) after t_fail, sample by sample: the
    difference model - measurement of the plane-common motion (mean of planes A and B) and
    of the plane-difference motion (half of A - B), x and y, divided by the clearance.
-   Early in the drop two correct models agree to well under 1 um (physics.md section 7).
+   Early in the drop two correct models agree to well under 1 um (docs/spec/physics.md section 7).
 2. ``windows``: every `window` (5 ms) of the whole record, statistics that do not depend
    on the phase of chaotic late motion: per plane the mean and std of the radius and the
    path travelled (the window's D_val), for the common motion the centroid (x, y) and the

@@ -1,4 +1,4 @@
-"""Severity indicators of a delevitation (physics.md section 6; the seed paper's D_val and
+"""Severity indicators of a delevitation (docs/spec/physics.md section 6; the seed paper's D_val and
 V_val), plus the rotor's lateral kinetic energy, impact impulses and how well they predict
 the measured mount forces.  See docs/severity.md for definitions and the method.
 

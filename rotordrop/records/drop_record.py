@@ -39,7 +39,7 @@ UNITS_BY_COLUMN.update({c: FORCE_UNITS for c in FORCE_COLUMNS})
 SI_UNIT = {"t": "s", "speed": "rad/s", **{c: "m" for c in POSITION_COLUMNS},
            **{c: "N" for c in FORCE_COLUMNS}}
 
-UNIFORM_STEP_TOLERANCE = 1e-6  # relative, drop-record.md
+UNIFORM_STEP_TOLERANCE = 1e-6  # relative, docs/spec/drop-record.md
 POSITION_LIMIT = 0.1   # m: no journal in a backup bearing is this far off the sensor axis
                        # (clearances are below 1 mm, proximity sensors read a few mm), so a
                        # sample beyond it is a sensor or logging fault, not motion

@@ -1,4 +1,4 @@
-"""The virtual instrumentation (physics.md section 5): turn a simulation's true motion
+"""The virtual instrumentation (docs/spec/physics.md section 5): turn a simulation's true motion
 into a drop record (``result_to_record``).
 
 Sensors read the journal centre at the bearing planes, sampled instantaneously (no

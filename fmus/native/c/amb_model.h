@@ -1,5 +1,5 @@
 /* Active-magnetic-bearing physics, a C port of fmus/amb/model.py (the source of truth):
- * a spring-damper with static lift, failing at t_fail (physics.md section 2, effects
+ * a spring-damper with static lift, failing at t_fail (docs/spec/physics.md section 2, effects
  * amb_decay and amb_negative_stiffness).  SI units; no states. */
 #ifndef ROTORDROP_AMB_MODEL_H
 #define ROTORDROP_AMB_MODEL_H

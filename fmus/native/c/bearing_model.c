@@ -49,7 +49,7 @@ void bearing_init(Bearing* bearing, const BearingParameters* p, double rtol)
     bearing->next_internal_step = FIRST_INTERNAL_STEP;
 }
 
-/* BackupBearing.contact: the normal law of physics.md section 3 and the friction of
+/* BackupBearing.contact: the normal law of docs/spec/physics.md section 3 and the friction of
  * contact_friction (section 4); state holds at least the 9 bearing states */
 Contact bearing_contact(const BearingParameters* p, const double* state, double journal_x, double journal_y,
                         double journal_vx, double journal_vy, double spin)

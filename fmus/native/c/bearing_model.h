@@ -11,7 +11,7 @@
 
 #include "ros2.h"
 
-#define FRICTION_SLIP_SCALE 1e-3   /* m/s, regularisation of Coulomb friction (physics.md) */
+#define FRICTION_SLIP_SCALE 1e-3   /* m/s, regularisation of Coulomb friction (docs/spec/physics.md) */
 #define RACE_DRAG_SPIN_SCALE 0.1   /* rad/s, regularisation of the race's Coulomb drag */
 #define MOUNT_FORCE_TOLERANCE 0.5  /* N: load-cell accuracy asked at DEFAULT_RTOL */
 #define DEFAULT_RTOL 1e-4

@@ -168,7 +168,7 @@ int bearing_step(Bearing* bearing, double h, const JournalPrediction* prediction
     return 0;
 }
 
-/* load-cell force F_mount = k_mt (r_m - o) + c_mt v_m, N (physics.md section 3) */
+/* load-cell force F_mount = k_mt (r_m - o) + c_mt v_m, N (docs/spec/physics.md section 3) */
 void bearing_mount_force(const Bearing* bearing, double* force_x, double* force_y)
 {
     const BearingParameters* p = &bearing->p;
