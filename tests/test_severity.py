@@ -398,6 +398,37 @@ def test_cli_writes_the_contract_json(tmp_path, capsys):
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
+def test_without_json_the_command_prints_the_indicators_with_their_units(tmp_path, capsys):
+    """No --json: a table of the seed paper's indicators per plane, each with its unit,
+    whose values are the JSON's (to the 6 digits printed); nothing is written."""
+    from rotordrop.demo import demo_record_path
+    record = demo_record_path()          # D01: an independent drop with mount forces
+    before = set(tmp_path.iterdir())
+    assert cli.main(["severity", str(record)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert set(tmp_path.iterdir()) == before
+    assert cli.main(["severity", str(record), "--json", str(tmp_path / "s.json")]) == 0
+    capsys.readouterr()
+    data = json.loads((tmp_path / "s.json").read_text())
+    rows = {line[:32].strip(): line[32:].split() for line in table[2:-1]}
+    assert table[1].split() == ["indicator", "plane", "A", "plane", "B", "unit"]
+    impacts = {p: [i for i in data["impacts"] if i["plane"] == p] for p in "AB"}
+    expected = {
+        "D_val,a (path / clearance)": ([data["planes"][p]["D_val_a"] for p in "AB"], "1"),
+        "V_val,a (D_val,a / t_d)": ([data["planes"][p]["V_val_a"] for p in "AB"], "1/s"),
+        "V_val,k largest window": ([max(w["V_val"] for w in data["planes"][p]["windows"]) for p in "AB"], "1/s"),
+        "impact velocity v_in, max": ([max(i["v_in"] for i in impacts[p]) for p in "AB"], "m/s"),
+        "impulse, max": ([max(i["impulse"] for i in impacts[p]) for p in "AB"], "N s"),
+        "mount force F_peak, max": ([max(i["F_peak"] for i in impacts[p]) for p in "AB"], "N"),
+    }
+    for name, (values, unit) in expected.items():
+        assert [float(v) for v in rows[name][:2]] == pytest.approx(values, rel=1e-5), name
+        assert " ".join(rows[name][2:]) == unit, name
+    assert [int(v) for v in rows["impacts"][:2]] == [len(impacts["A"]), len(impacts["B"])]
+    energy = rows["lateral kinetic energy, max"]
+    assert float(energy[0]) == pytest.approx(data["kinetic_energy"]["max"], rel=1e-5) and energy[1] == "J"
+
+
 def test_cli_bad_t_d_exits_2(tmp_path, capsys):
     t, x, y = drop_trajectory("rest", 0.0, 0.5)
     write_record(same_both_planes(t, x, y, 0.02), tmp_path / "r.toml")
