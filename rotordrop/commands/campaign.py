@@ -4,6 +4,7 @@
     rotordrop campaign calibrate MODEL.toml CAMPAIGN.toml | RECORD.toml... [--effect NAME]...
                                  [--parameter KEY]... --out FITTED.toml [--json OUT]
     rotordrop campaign validate FITTED.toml CAMPAIGN.toml | RECORD.toml... --json OUT [--report DIR]
+    rotordrop campaign example DIR      # the shipped campaign C01-C04, ready to run
 
 A campaign is a ``rotordrop-campaign/1`` file or the records themselves (docs/campaigns.md).
 ``calibrate`` writes the fitted model, its calibration (FITTED.calibration.json: the
@@ -57,6 +58,10 @@ def add_parser(subparsers) -> None:
     val.add_argument("--json", type=Path, required=True, help="where to write the validation JSON")
     val.add_argument("--report", type=Path, default=None, help="folder for validation.html")
     _common(val, run_validate)
+
+    example = actions.add_parser("example", help="write the shipped example campaign (C01-C04) into a folder")
+    example.add_argument("out", type=Path, help="folder to write campaign.toml, baseline.toml and the records into")
+    example.set_defaults(run=run_example)
 
 
 def _common(parser, run) -> None:
@@ -140,6 +145,15 @@ def run_validate(args) -> int:
     for line in headline_rows(result):
         print(line)
     print(f"  written {args.json}; the model-form allowance written into {written}")
+    return 0
+
+
+def run_example(args) -> int:
+    from ..campaign.example import MODEL_FILE, RECORDS, write_example   # light, but only this action needs it
+    path = write_example(args.out)
+    print(f"written {path} ({len(RECORDS)} drops: {', '.join(RECORDS)}, beside it) and {path.parent / MODEL_FILE}")
+    print(f"  rotordrop campaign calibrate {path.parent / MODEL_FILE} {path} --effect contact_friction "
+          "--effect side_load --out fitted.toml")
     return 0
 
 
