@@ -192,8 +192,12 @@ def test_the_command_writes_the_bands(tmp_path, fmu_paths, capsys):
     assert [c["scenario"]["speed0"] for c in data["curve"]] == [800.0, 1047.2]
     assert data["calibration"]["fixed"] == ["side_load.Fx=0"] and data["calibration"]["fixed_coordinates"] == [1]
     assert "relation" in data and "measured" in data
+    dense = data["dense_curve"]              # the value alone between the predicted speeds, simulated
+    assert dense["simulations"] == len(dense["speeds"]) == 16 and all(800.0 < v < 1047.2 for v in dense["speeds"])
+    assert len(dense["indicators"]["D_val_a.A"]) == 16
     page = (tmp_path / "page" / "prediction.html").read_text()
-    assert page.count("data:image/png;base64") >= 2          # the curves against speed, D_val per window
+    assert "<svg" in page and page.count("data:image/png;base64") >= 1   # the curves (SVG), D_val per window
+    assert "input + numerical only" in page                 # this calibration has no model-form part
     assert all(f"<td>{name}</td>" in page for name in ("D_val_a.A", "V_val_a.B", "kinetic_energy_max"))
 
 

@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 from ..campaign.calibration_file import read_calibration, read_calibration_file
+from ..campaign.dense_curve import DENSE_POINTS, dense_speeds, value_curve
 from ..campaign.predict import (METHODS, check_setting, measured_drops, parse_setting, predict_many)
 from ..campaign.relation import indicator_relation
 from ..errors import InputError
@@ -48,6 +49,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the draws, nudges and noise")
     parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON")
     parser.add_argument("--report", type=Path, default=None, help="folder for the HTML page")
+    parser.add_argument("--dense", type=int, default=DENSE_POINTS, metavar="N",
+                        help=f"with --report: the value (no band) at N more speeds between the lowest and highest "
+                             f"predicted one, one simulation each (default {DENSE_POINTS}; 0: none)")
     add_plugin_option(parser)
     add_workers_option(parser)
     parser.set_defaults(run=run)
@@ -64,6 +68,8 @@ def parse_speeds(text: str) -> list[float]:
 
 
 def check_outputs(args) -> None:
+    if args.dense < 0:
+        raise InputError(f"--dense {args.dense}: expected a number of speeds, 0 or more")
     for option, path in (("--json", args.json_out), ("--report", args.report)):
         if path is not None and not Path(path).parent.exists():
             raise InputError(f"{path}: {option}'s folder {Path(path).parent} does not exist")
@@ -101,6 +107,9 @@ def run(args) -> int:
     result["notes"] += notes
     if len(predictions) > 1 or args.report:
         result["curve"] = sorted((p.to_json() for p in predictions), key=lambda p: p["scenario"]["speed0"])
+    dense = dense_speeds([s.speed0 for s in scenarios], args.dense) if args.report else []
+    if dense:
+        result["dense_curve"] = value_curve(model, at, dense, settings, workers=args.workers, progress=True)
     result["measured"] = [{k: v for k, v in m.items() if k != "severity"} for m in measured]
     source = measured or [{"record": f"predicted {p.scenario.speed0:g} rad/s", "severity": p.severity}
                           for p in predictions]
@@ -137,4 +146,7 @@ def print_summary(result: dict, args) -> None:
         print(line)
     for note in result["notes"]:
         print(f"  note: {note}")
+    if "dense_curve" in result:
+        print(f"  the value at {result['dense_curve']['simulations']} more speeds for the page's curves "
+              "(one simulation each, no band)")
     print(f"  written {args.json_out}")

@@ -10,67 +10,32 @@ from pathlib import Path
 
 import numpy as np
 
+from .prediction_curves import CURVES, NO_MODEL_FORM_LABEL, plot_curves
+
 PAGE_NAME = "prediction.html"
-CURVES = (("D_val_a.A", "D_val,a plane A"), ("D_val_a.B", "D_val,a plane B"),
-          ("V_val_a.A", "V_val,a plane A"), ("V_val_a.B", "V_val,a plane B"),
-          ("impact_velocity_max", "peak impact velocity"), ("impulse_max", "peak impulse"),
-          ("kinetic_energy_max", "max lateral kinetic energy"), ("F_peak_max", "peak mount force"))
 PART_NAMES = ("input", "numerical", "predictability", "model_form", "data")
 
 
-def _curve_points(data: dict, name: str):
-    curve = data.get("curve") or [data]
-    rows = [(c["scenario"]["speed0"], c["indicators"][name]) for c in curve if name in c["indicators"]]
-    speeds = np.array([r[0] for r in rows], float)
-    return speeds, np.array([r[1]["value"] for r in rows]), np.array([r[1]["low"] for r in rows]), \
-        np.array([r[1]["high"] for r in rows])
-
-
-def _as_measured(data: dict, name: str):
-    """(speeds, S, low, high) of the indicator as the rig would measure it: S +- 1.96
-    sqrt(u^2 + u_D^2), or None when the curve does not carry it."""
-    curve = data.get("curve") or [data]
-    rows = [(c["scenario"]["speed0"], c["indicators"][name]) for c in curve
-            if "as_measured" in c["indicators"].get(name, {})]
-    if not rows:
-        return None
-    speeds = np.array([r[0] for r in rows], float)
-    s = np.array([r[1]["as_measured"]["S"] for r in rows])
-    half = 1.96 * np.hypot([r[1]["standard_uncertainty"] for r in rows], [r[1]["as_measured"]["u_D"] for r in rows])
-    return speeds, s, s - half, s + half
-
-
-def plot_curves(data: dict) -> str:
-    from .report import MEASURED_COLOUR, MODEL_COLOUR, figure_png, plt   # here: matplotlib only when a page is drawn
-    shown = [(n, t) for n, t in CURVES if n in data["indicators"]]
-    columns = 2
-    rows = (len(shown) + columns - 1) // columns
-    fig, axes = plt.subplots(rows, columns, figsize=(10, 2.8 * rows), squeeze=False)
-    at = data["scenario"]["speed0"]
-    for ax, (name, title) in zip(axes.ravel(), shown):
-        speeds, value, low, high = _curve_points(data, name)
-        ax.fill_between(speeds, low, high, color=MODEL_COLOUR, alpha=0.2, label="95 % band")
-        ax.plot(speeds, value, "-o", color=MODEL_COLOUR, ms=3, label="predicted")
-        measured_curve = _as_measured(data, name)
-        if measured_curve is not None:
-            speeds_m, s, low_m, high_m = measured_curve
-            ax.plot(speeds_m, s, "--", color=MODEL_COLOUR, lw=1, label="as the rig would measure it")
-            ax.plot(speeds_m, low_m, ":", color=MODEL_COLOUR, lw=0.8)
-            ax.plot(speeds_m, high_m, ":", color=MODEL_COLOUR, lw=0.8)
-        entry = data["indicators"][name]
-        ax.errorbar([at], [entry["value"]], yerr=[[entry["half_width"]], [entry["half_width"]]], fmt="s",
-                    color=MODEL_COLOUR, capsize=4)
-        measured = [(m["speed0"], m["indicators"][name]) for m in data.get("measured", []) if name in m["indicators"]]
-        if measured:
-            ax.plot(*zip(*measured), "o", color=MEASURED_COLOUR, label="measured drops")
-        ax.set_title(title, fontsize=9)
-        ax.set_xlabel("speed0 (rad/s)")
-        ax.set_ylabel(entry["unit"])
-    for ax in axes.ravel()[len(shown):]:
-        ax.set_visible(False)
-    axes.ravel()[0].legend(fontsize=7)
-    fig.tight_layout()
-    return figure_png(fig)
+def curves_caption(said: dict) -> str:
+    """What the curves say, in words above them: which bands lack the model-form part and
+    how many measured drops fall outside."""
+    lacking = [name for name, s in said.items() if not s["model_form"]]
+    outside = {name: s for name, s in said.items() if s["outside"]}
+    text = ("Bands are drawn only at the speeds a full prediction was made at (never interpolated "
+            "between them); the line goes through simulated values only.")
+    if lacking:
+        text += (f" <strong>{html.escape(NO_MODEL_FORM_LABEL)}</strong> for {html.escape(', '.join(lacking))}: "
+                 "no campaign validation has set a model-form part (rotordrop campaign validate), so these "
+                 "bands leave out the model's own error.")
+    if outside:
+        text += " Measured drops outside the band as the rig would measure it (marked &#10006;): " + \
+            html.escape(", ".join(f"{name} {s['outside']} of {s['judged']}" for name, s in outside.items())) + "."
+    rough = [name for name, s in said.items() if s.get("rough")]
+    if rough:
+        text += (f" Rough in speed: {html.escape(', '.join(rough))} change between neighbouring simulated speeds "
+                 "by more than twice their band's half-width, so a band holds only at its own speed (the "
+                 "predictability part covers the speed sensor's error, not a speed that is not known).")
+    return f"<p>{text}</p>"
 
 
 def plot_windows(data: dict) -> str:
@@ -141,12 +106,13 @@ def relation_rows(relation: dict) -> list[list]:
 def render_page(data: dict) -> str:
     from .report import html_table, image_tag, page_head   # here: matplotlib only when a page is drawn
     scenario = data["scenario"]
+    svg, said = plot_curves(data)
     title = f"Prediction at {scenario['speed0']:g} rad/s"
     body = [page_head(title), f"<h1>{html.escape(title)}</h1>",
             f"<p>{html.escape(data['model'])}; t_fail {scenario['t_fail']:g} s, t_end {scenario['t_end']:g} s; "
             f"{data['simulations']} simulations. Band: value &plusmn; 1.96 &radic;(sum of the parts&sup2;), each "
             "part a standard uncertainty (docs/predictions.md).</p>",
-            "<h2>Indicators against speed</h2>", image_tag(plot_curves(data), "indicators against speed"),
+            "<h2>Indicators against speed</h2>", curves_caption(said), svg,
             "<h2>The band's parts at the predicted speed</h2>",
             html_table(["indicator", "value", "95 % half-width", "unit", *(f"u_{p}" for p in PART_NAMES),
                         "u_val", "D", "E"], parts_rows(data)),
