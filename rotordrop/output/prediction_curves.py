@@ -140,6 +140,7 @@ def draw_panel(ax, data: dict, name: str, title: str, colours: tuple[str, str]) 
     ax.set_title(title, fontsize=9, pad=6 + 10 * (note.count("\n") + 1 if note else 0))
     ax.set_xlabel("speed0 (rad/s)")
     ax.set_ylabel(entries[0][1]["unit"] if entries else "")
+    ax.margins(y=0.08)   # room for the large outside markers inside the frame
     return {"model_form": with_form, "outside": len(outside), "judged": len(judged), "rough": rough}
 
 
