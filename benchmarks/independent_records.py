@@ -148,7 +148,8 @@ def main():
     parser.add_argument("--json-dir", type=Path, default=None, help="write each diagnosis's JSON here")
     args = parser.parse_args()
     answers = json.loads((DATA / "answers.json").read_text())["records"]
-    names = args.records or sorted(answers)
+    # default: the catalog's records D01-D12 (D13, D14 are out of the catalog: name them to run them)
+    names = args.records or sorted(n for n, a in answers.items() if not a.get("out_of_catalog"))
     if args.floor:
         run_floor(names, answers, args.workers)
     else:
