@@ -65,6 +65,19 @@ the host goes on with `fmi3EnterStepMode`.  Without early return allowed (and fo
 hosts) every step ends where it was asked to, and both versions compute the same values
 to the bit.  The AMB's `next_event_time` output is in both versions: an FMI 2.0 host (or
 any host) ends a step at t_fail by it.
+
+The FMI 3.0 AMB also declares `hasEventMode` and announces its failure instant as a time
+event: in event mode (after initialisation, and whenever the host enters it)
+`fmi3UpdateDiscreteStates` returns `nextEventTimeDefined = true` and `nextEventTime =
+t_fail` while the failure is ahead, and `nextEventTimeDefined = false` from t_fail on
+(an instant within 1e-12 s of the current time counts as reached, as for the masters).
+A host in event mode clips its step to `nextEventTime`, lands on t_fail with no rollback
+and enters event mode there; the values are those of the FMI 2.0 twin stepped onto
+t_fail by `next_event_time`, to the bit.  A contact onset is no time event: it is a state
+event, found in the step (early return, above), so the bearing announces none; nor does
+the rotor, which splits its own step at t_fail (its drive lets go there) and needs no
+host at that instant.  No FMU has discrete states, so none declares
+`providesEvaluateDiscreteStates`.
 """
 
 

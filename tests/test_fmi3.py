@@ -55,8 +55,9 @@ class Fmu3:
         if parameters:
             self.set(parameters)
         self.fmu.exitInitializationMode()
+        self.discrete = None   # what fmi3UpdateDiscreteStates returned last (event mode)
         if event_mode:
-            self.fmu.updateDiscreteStates()
+            self.discrete = self.fmu.updateDiscreteStates()
             self.fmu.enterStepMode()
         self.t = 0.0
         self.returns: list[tuple] = []   # (event handling needed, early return, last successful time) per step
@@ -123,8 +124,8 @@ def test_the_fmi3_description_is_the_fmi2_port_table(kind, fmi3_fmus, native_fmu
     cs = fmi3.coSimulation
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and cs.canHandleVariableCommunicationStepSize   # fmpy's names
     bearing = kind == "backup_bearing"   # the one with contact onsets
-    assert (cs.hasEventMode, cs.mightReturnEarlyFromDoStep, cs.canReturnEarlyAfterIntermediateUpdate) == \
-           (bearing, bearing, bearing)
+    assert (cs.mightReturnEarlyFromDoStep, cs.canReturnEarlyAfterIntermediateUpdate) == (bearing, bearing)
+    assert cs.hasEventMode == (kind in ("backup_bearing", "amb"))   # the AMB: its time event, t_fail
     assert fmi3.guid != fmi2.guid   # another build: each binary refuses the other's description
     with zipfile.ZipFile(fmi3_fmus[kind]) as fmu:
         names = set(fmu.namelist())
@@ -178,6 +179,56 @@ def test_the_fmi3_rotor_replays_its_fmi2_twin(fmi3_fmus, native_fmus):
     fmi3 = replay(Fmu3(fmi3_fmus["rotor"], "fmi3", parameters), steps, inputs, ROTOR_OUTPUTS)
     assert fmi2[-1, ROTOR_OUTPUTS.index("spin")] < 1047.2 - 1e-3   # it spun down after t_fail
     assert_twins(fmi3, fmi2, ROTOR_OUTPUTS)
+
+
+# ----- the AMB's failure instant: a time event -----------------------------------------------
+
+def test_the_amb_announces_t_fail_as_a_time_event_and_a_host_steps_onto_it(fmi3_fmus, native_fmus):
+    # a host in event mode, on a grid of 1 ms that t_fail is not on, clips its step to the
+    # nextEventTime fmi3UpdateDiscreteStates gave and enters event mode there: it lands on
+    # the failure with no rollback (no FMU state set back), and the values are the FMI 2.0
+    # twin's, stepped the same way by its next_event_time output, to the bit
+    t_fail, h, n_steps = 0.01234, 1e-3, 20
+    steps, journal = journal_sequence(n_steps)
+    inputs = {f"rotor.{axis}": journal[f"journal.{axis}"] for axis in ("x", "y", "vx", "vy", "ax", "ay")}
+    fmu = Fmu3(fmi3_fmus["amb"], "time_event", {"t_fail": t_fail}, event_mode=True)
+    fmi2 = LoggedFmu(native_fmus["amb"], "fmi2", {"t_fail": t_fail}, logging=False)
+    announced = [fmu.discrete[4:]]   # (nextEventTimeDefined, nextEventTime) at each event mode
+    fmi2.t, rows3, rows2, landed = 0.0, [], [], []
+    try:
+        for k in range(n_steps):
+            defined, next_event = announced[-1]
+            end = min(fmu.t + h, next_event) if defined else fmu.t + h
+            for instance, rows in ((fmu, rows3), (fmi2, rows2)):
+                instance.set({port: values[k] for port, values in inputs.items()})
+                instance.step(end - instance.t)
+                rows.append(instance.get(AMB_OUTPUTS))
+            if defined and end == next_event:
+                landed.append(fmu.t)
+            if (defined and end == next_event) or k == 3:   # the time event, or an event mode on the grid
+                fmu.fmu.enterEventMode()
+                fmu.discrete = fmu.fmu.updateDiscreteStates()
+                fmu.fmu.enterStepMode()
+                announced.append(fmu.discrete[4:])
+    finally:
+        fmu.close()
+        fmi2.close()
+    assert announced[0] == (True, t_fail) and announced[1] == (True, t_fail)   # before: t_fail, exactly
+    assert landed == [pytest.approx(t_fail, abs=1e-15)] and announced[2:] == [(False, 0.0)]   # after: none
+    assert not any(early or event for event, early, _ in fmu.returns)   # no step ended otherwise than asked
+    assert np.array_equal(np.array(rows3), np.array(rows2))   # the FMI 2.0 twin's values, to the bit
+    next_event_output = np.array(rows3)[:, AMB_OUTPUTS.index("next_event_time")]
+    assert np.all(next_event_output[:12] == t_fail) and np.all(next_event_output[12:] == 1e300)   # 13th step: on t_fail
+
+
+def test_the_bearing_announces_no_time_event(fmi3_fmus):
+    # its contact onsets are state events (early return), not scheduled instants; the
+    # rotor, which splits its own step at t_fail, has no event mode at all (above)
+    fmu = Fmu3(fmi3_fmus["backup_bearing"], "no_time_event", event_mode=True)
+    try:
+        assert not fmu.discrete[4]
+    finally:
+        fmu.close()
 
 
 # ----- FMU state ------------------------------------------------------------------------------

@@ -8,18 +8,20 @@ output dependencies are given by value reference (FMI 3.0) instead of by index. 
 FMI 3.0 adds: the independent variable ``time`` (value reference after the ports), the
 instantiation token (a hash as for FMI 2.0, of the FMI 3.0 face's sources), and for a
 kind with an onset indicator (ports.ONSET_INDICATORS) the event-mode and early-return
-capabilities.
+capabilities, for a kind with time events (an output ports.TIME_EVENT_OUTPUT: the AMB)
+event mode, where fmi3UpdateDiscreteStates returns the next scheduled instant.
 """
 from __future__ import annotations
 
 from xml.etree import ElementTree
 
-from .ports import GENERATION_TOOL, ONSET_INDICATORS, face, model_description, sources
+from .ports import GENERATION_TOOL, ONSET_INDICATORS, face, has_time_events, model_description, sources
 
 PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}   # FMI 2.0 folder: FMI 3.0 platform tuple
 CO_SIMULATION = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
                  "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
                  "canSerializeFMUState": "true"}
+TIME_EVENTS = {"hasEventMode": "true"}   # fmi3UpdateDiscreteStates announces the next scheduled instant
 EARLY_RETURN = {"hasEventMode": "true", "mightReturnEarlyFromDoStep": "true",
                 "canReturnEarlyAfterIntermediateUpdate": "true", "providesIntermediateUpdate": "true"}
 ROOT_ATTRIBUTES = ("modelName", "description", "author", "version", "license", "variableNamingConvention")
@@ -36,7 +38,8 @@ def fmi3_model_description(kind: str, token: str) -> bytes:
     root.set("instantiationToken", token)
     root.set("generationTool", GENERATION_TOOL)
     identifier = fmi2.find("CoSimulation").get("modelIdentifier")
-    attributes = {"modelIdentifier": identifier, **CO_SIMULATION, **(EARLY_RETURN if kind in ONSET_INDICATORS else {})}
+    attributes = {"modelIdentifier": identifier, **CO_SIMULATION, **(TIME_EVENTS if has_time_events(kind) else {}),
+                  **(EARLY_RETURN if kind in ONSET_INDICATORS else {})}
     ElementTree.SubElement(root, "CoSimulation", attributes)
     root.append(fmi2.find("UnitDefinitions"))
     categories = ElementTree.SubElement(root, "LogCategories")

@@ -148,14 +148,30 @@ fmi3Status fmi3EnterEventMode(fmi3Instance c)
     return fmi3OK;
 }
 
-/* the components have no discrete states: an event (a contact onset) changes no value,
- * it only marks where a step ended */
+/* the next scheduled instant (s) after the current time (not within TIME_EVENT_RESOLUTION
+ * of it: a host landing on it an ulp short has reached it), or NO_TIME_EVENT: the
+ * component's time-event output (model_events.h; the AMB's next_event_time, t_fail until
+ * the failure), as its last step or its initialisation wrote it */
+static double next_time_event(const Instance* instance)
+{
+    if (TIME_EVENT_OUTPUT < 0 || !instance->face.built || instance->face.failed) return NO_TIME_EVENT;
+    const double next = instance->face.values[TIME_EVENT_OUTPUT];
+    return next > instance->face.time + TIME_EVENT_RESOLUTION && next < NO_TIME_EVENT ? next : NO_TIME_EVENT;
+}
+
+/* the components have no discrete states: an event (a contact onset, a scheduled instant
+ * reached) changes no value, it only marks where a step ended.  What is returned is the
+ * next time event: the instant a host must step onto and enter event mode at (the AMB's
+ * t_fail while it is ahead; none after, and none for the bearing, whose contact onsets are
+ * state events, or the rotor, which splits its own step at t_fail) */
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean* need_update, fmi3Boolean* terminate,
                                     fmi3Boolean* nominals_changed, fmi3Boolean* values_changed,
                                     fmi3Boolean* next_event_time_defined, fmi3Float64* next_event_time)
 {
-    *need_update = *terminate = *nominals_changed = *values_changed = *next_event_time_defined = fmi3False;
-    *next_event_time = 0.0;
+    const double next = next_time_event(c);
+    *need_update = *terminate = *nominals_changed = *values_changed = fmi3False;
+    *next_event_time_defined = next < NO_TIME_EVENT ? fmi3True : fmi3False;
+    *next_event_time = *next_event_time_defined ? next : 0.0;
     return fmi3OK;
 }
 
