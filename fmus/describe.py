@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 from fmus.build import FMU_SOURCES, face_class
+from fmus.parameter_ranges import parameter_ranges
 
 INTRO = """# FMU ports
 
@@ -24,6 +25,15 @@ Conventions shared by the three FMUs:
 - An output named `gap` is a contact indicator (m, negative in contact); one named
   `next_event_time` is an instant where the FMU's equations jump (a step should end there).
 - Outputs marked *feedthrough* depend directly on the listed inputs (ModelStructure).
+- A parameter's *range* is its physical range (`fmus/parameter_ranges.py`, one table):
+  `(0, inf)` strictly positive, `[0, inf)` non-negative, `[0, inf]` +inf allowed (a
+  failure that never comes), `any` any number.  The native FMUs (FMI 2.0 and 3.0) carry
+  it in their model description as `min`/`max` (inclusive, so `(0, inf)` is
+  `min="5e-324"`, the smallest positive double) and refuse a value outside it at
+  `fmi2ExitInitializationMode`/`fmi3ExitInitializationMode` with `fmi2Error`/`fmi3Error`,
+  logging one line: `initialisation failed: clearance = -0.001 is outside its physical
+  range (0, inf) m`.  Every parameter must also be a finite number (`t_fail` may be +inf).
+  The table imports nothing, so the Python faces (fmus/*/fmu.py) can check against it too.
 - The rotor's geometry (shaft sections with their materials, rigid disks with their
   offsets) is no parameter: the rotor FMU carries it as `resources/rotor_geometry.json`,
   written when it is built (`rotordrop build-fmus --rig RIG`; docs/rigs.md).  The
@@ -83,14 +93,18 @@ host at that instant.  No FMU has discrete states, so none declares
 
 def port_tables(kind: str) -> str:
     face = face_class(kind)(instance_name="describe")
+    span = parameter_ranges(kind)
     lines = [f"## {kind}.fmu — `{face.model_name}`", "", type(face).description, ""]
     for causality, title in (("parameter", "Parameters"), ("input", "Inputs"), ("output", "Outputs")):
         ports = [p for p in face.ports if p.causality == causality]
-        lines += [f"### {title}", "", "| name | unit | " + ("start | " if causality != "output" else "")
-                  + "description |", "|---|---|" + ("---|" if causality != "output" else "") + "---|"]
+        extra = {"parameter": ("start", "range"), "input": ("start",), "output": ()}[causality]
+        lines += [f"### {title}", "", "| name | unit | " + "".join(f"{e} | " for e in extra) + "description |",
+                  "|---|---|" + "---|" * len(extra) + "---|"]
         for p in ports:
             text = p.description + (f" *(feedthrough: {', '.join(p.depends_on)})*" if p.depends_on else "")
             start = f"{p.start:g} | " if causality != "output" else ""
+            if causality == "parameter":
+                start += f"{span[p.name].text if p.name in span else 'any'} | "
             lines.append(f"| `{p.name}` | {p.unit} | {start}{text} |")
         lines.append("")
     return "\n".join(lines)

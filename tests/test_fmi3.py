@@ -16,7 +16,8 @@ from fmpy.validation import validate_fmu
 
 from fmus.native.ports import ONSET_INDICATORS
 from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
-from tests.test_native_fmus import AMB_OUTPUTS, BEARING_OUTPUTS, compile_from_sources, drive, journal_sequence
+from tests.test_native_fmus import (AMB_OUTPUTS, BEARING_OUTPUTS, NEGATIVE, compile_from_sources, drive,
+                                    journal_sequence, refusal)
 from tests.test_native_rotor import ROTOR_INPUTS, ROTOR_OUTPUTS
 
 KINDS = ("rotor", "backup_bearing", "amb")
@@ -229,6 +230,14 @@ def test_the_bearing_announces_no_time_event(fmi3_fmus):
         assert not fmu.discrete[4]
     finally:
         fmu.close()
+
+
+@pytest.mark.parametrize("kind, name, span", NEGATIVE)
+def test_a_negative_parameter_is_refused_at_fmi3_initialisation_naming_it(kind, name, span, fmi3_fmus):
+    messages = refusal(Fmu3, fmi3_fmus[kind], kind, name)
+    assert messages[-1].endswith(f"initialisation failed: {name} = -1 is outside its physical range {span}")
+    variables = {v.name: v for v in read_model_description(str(fmi3_fmus[kind])).modelVariables}
+    assert float(variables[name].min) >= 0.0   # the range, as FMI 3.0's min
 
 
 # ----- FMU state ------------------------------------------------------------------------------

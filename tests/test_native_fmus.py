@@ -265,7 +265,48 @@ def test_a_zero_mass_fails_initialisation_naming_the_parameter(native_fmus):
         LoggedFmu.__init__(fmu, native_fmus["backup_bearing"], "massless", {"inner_mass": 0.0})
     except Exception:
         messages = fmu.messages
-    assert messages and "initialisation failed: inner_mass = 0 must be > 0" in messages[-1]
+    assert messages and "initialisation failed: inner_mass = 0 is outside its physical range (0, inf) kg" \
+        in messages[-1]
+
+
+# one parameter of each kind that the physics forbids negative, with its range's text
+NEGATIVE = [("rotor", "speed0", "(0, inf) rad/s"), ("rotor", "windage", "[0, inf) N.m.s"),
+            ("backup_bearing", "clearance", "(0, inf) m"), ("backup_bearing", "friction_coefficient", "[0, inf)"),
+            ("amb", "stiffness", "(0, inf) N/m"), ("amb", "t_fail", "[0, inf] s")]
+
+
+def refusal(fmu_class, path, kind, name) -> list[str]:
+    """The messages of an instance of ``fmu_class`` given ``name`` = -1, whose
+    initialisation must fail."""
+    fmu = fmu_class.__new__(fmu_class)
+    fmu.messages = []
+    with pytest.raises(Exception):
+        fmu_class.__init__(fmu, path, f"negative_{kind}", {name: -1.0})
+    return fmu.messages
+
+
+@pytest.mark.parametrize("kind, name, span", NEGATIVE)
+def test_a_negative_parameter_is_refused_at_initialisation_naming_it(kind, name, span, native_fmus):
+    messages = refusal(LoggedFmu, native_fmus[kind], kind, name)
+    assert messages[-1].endswith(f"initialisation failed: {name} = -1 is outside its physical range {span}")
+    assert len(messages[-1].splitlines()) == 1
+
+
+@pytest.mark.parametrize("kind", ["rotor", "backup_bearing", "amb"])
+def test_the_model_description_carries_the_ranges(kind, native_fmus):
+    from fmus.parameter_ranges import parameter_ranges
+    variables = {v.name: v for v in read_model_description(str(native_fmus[kind])).modelVariables}
+    for name, span in parameter_ranges(kind).items():
+        assert float(variables[name].min) == span.smallest() and span.holds(float(variables[name].start))
+        assert (variables[name].max is None) == (span.high == float("inf"))
+
+
+def test_the_range_table_checks_a_value_as_the_fmus_do():
+    from fmus.parameter_ranges import check_parameter
+    check_parameter("amb", "t_fail", float("inf"))   # a failure that never comes
+    check_parameter("amb", "lift_x", -5.0)           # no range: any number
+    with pytest.raises(ValueError, match=r"^clearance = 0 m is outside its physical range \(0, inf\)$"):
+        check_parameter("backup_bearing", "clearance", 0.0, "m")
 
 
 def compile_from_sources(fmu_path, tmp_path):

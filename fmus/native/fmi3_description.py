@@ -53,7 +53,7 @@ def fmi3_model_description(kind: str, token: str) -> bytes:
         real = scalar.find("Real")
         float64 = ElementTree.SubElement(variables, "Float64", {k: scalar.get(k) for k in VARIABLE_ATTRIBUTES
                                                                  if scalar.get(k) is not None})
-        for key in ("start", "unit"):
+        for key in ("start", "unit", "min", "max"):
             if real.get(key) is not None:
                 float64.set(key, real.get(key))
         if scalar.get("causality") == "output":

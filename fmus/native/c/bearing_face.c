@@ -20,10 +20,8 @@ static const unsigned PARAMETER_VRS[] = {
     VR_bearing_stiffness, VR_bearing_damping, VR_mount_mass, VR_mount_stiffness, VR_mount_damping,
     VR_inner_race_inertia, VR_inner_race_drag_torque, VR_inner_race_viscous_drag, VR_friction_coefficient,
     VR_anchor_x, VR_anchor_y, VR_gravity};
-/* divisors of the physics: a zero or negative value is a mistake, not a model */
-static const unsigned POSITIVE_VRS[] = {
-    VR_clearance, VR_journal_radius, VR_inner_mass, VR_mount_mass, VR_mount_stiffness, VR_bearing_stiffness,
-    VR_inner_race_inertia, VR_relative_tolerance};
+/* the physical ranges (a zero mass, a negative stiffness ...) are the face's, from
+ * fmus/parameter_ranges.py (face_check_ranges), checked before the build */
 #define COUNT(array) (sizeof(array) / sizeof((array)[0]))
 typedef char parameters_are_all_listed[sizeof(BearingParameters) == COUNT(PARAMETER_VRS) * sizeof(double) ? 1 : -1];
 
@@ -33,11 +31,6 @@ static int check_parameters(const double* values, char* why, int why_size)
         if (!isfinite(values[PARAMETER_VRS[k]])) {
             snprintf(why, why_size, "%s = %g is not a finite number", PORT_NAME[PARAMETER_VRS[k]],
                      values[PARAMETER_VRS[k]]);
-            return -1;
-        }
-    for (size_t k = 0; k < COUNT(POSITIVE_VRS); ++k)
-        if (!(values[POSITIVE_VRS[k]] > 0.0)) {
-            snprintf(why, why_size, "%s = %g must be > 0", PORT_NAME[POSITIVE_VRS[k]], values[POSITIVE_VRS[k]]);
             return -1;
         }
     return 0;

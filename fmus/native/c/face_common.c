@@ -25,6 +25,18 @@ void face_reset(FaceState* face, ComponentState* component)
     memset(component, 0, component_state_size());
 }
 
+int face_check_ranges(const double* values, char* why, size_t why_size)
+{
+    for (unsigned vr = 0; vr < N_VARIABLES; ++vr)
+        if (PORT_CAUSALITY[vr] == 'p' && PORT_RANGE[vr][0] != '\0'
+            && !(values[vr] >= PORT_MIN[vr] && values[vr] <= PORT_MAX[vr])) {
+            snprintf(why, why_size, "%s = %g is outside its physical range %s", PORT_NAME[vr], values[vr],
+                     PORT_RANGE[vr]);
+            return -1;
+        }
+    return 0;
+}
+
 int face_live_value(const FaceState* face, const ComponentState* component, unsigned vr, double* value,
                     char* why, size_t why_size)
 {

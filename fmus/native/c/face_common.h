@@ -29,6 +29,9 @@ typedef struct {
 
 /* the state of a fresh instance: start values, nothing built */
 void face_reset(FaceState* face, ComponentState* component);
+/* every parameter with a physical range (model_ports.h: PORT_MIN, PORT_MAX, from
+ * fmus/parameter_ranges.py) inside it; 0, or -1 naming the first outside, with its range */
+int face_check_ranges(const double* values, char* why, size_t why_size);
 /* a feedthrough output vr for the inputs as set now (before initialisation ends, from a
  * provisional build of the parameters set so far) */
 int face_live_value(const FaceState* face, const ComponentState* component, unsigned vr, double* value,

@@ -139,7 +139,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     Instance* instance = c;
     char why[REASON_SIZE];
     instance->mode = MODE_STEPPING;
-    if (component_build(instance->component, instance->face.values, why, sizeof why) != 0) {
+    if (face_check_ranges(instance->face.values, why, sizeof why) != 0
+        || component_build(instance->component, instance->face.values, why, sizeof why) != 0) {
         instance->face.failed = 1;
         snprintf(instance->face.failure, MESSAGE_SIZE, "initialisation failed: %s", why);
         return fail(instance, fmi2Error, "%s", instance->face.failure);

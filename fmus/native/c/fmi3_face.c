@@ -132,7 +132,8 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
     Instance* instance = c;
     char why[REASON_SIZE];
     instance->mode = instance->event_mode_used ? MODE_EVENT : MODE_STEPPING;
-    if (component_build(instance->component, instance->face.values, why, sizeof why) != 0) {
+    if (face_check_ranges(instance->face.values, why, sizeof why) != 0
+        || component_build(instance->component, instance->face.values, why, sizeof why) != 0) {
         instance->face.failed = 1;
         snprintf(instance->face.failure, MESSAGE_SIZE, "initialisation failed: %s", why);
         return FAIL(instance, fmi3Error, "%s", instance->face.failure);
