@@ -11,8 +11,8 @@ Where every FMU is native (compiled, no Python inside), the built-in masters run
 compiled master loop (``orchestrator.native_master``), to the bit the same run as the
 Python master's; ``compiled=False`` or ``ROTORDROP_MASTER_LOOP=python`` asks for the
 Python master.  The statistics say which ran (``master_loop``) and, when the Python
-master ran on its own choice, why (``master_loop_note``): with an FMI 3.0 FMU in the
-system the Python master runs (the compiled loop is FMI 2.0 only), and says so.
+master ran on its own choice, why (``master_loop_note``).  The compiled loop hosts FMI
+2.0 and FMI 3.0 FMUs, in any mix (with the FMI 3.0 bearing's early return at onsets).
 """
 from __future__ import annotations
 
@@ -60,15 +60,6 @@ def run_system(description: SystemDescription, probes: dict[str, list[str]], mas
         return RunResult(times, columns, statistics, algorithm.probes.dense_arrays())
 
 
-def _fmi3_refusal(algorithm) -> str | None:
-    """The compiled loop calls the FMI 2.0 functions only: name an FMI 3.0 component."""
-    for name, instance in algorithm.system.instances.items():
-        if instance.fmi_version != "2.0":
-            return (f"component {name}: FMU {instance.archive.path.name} is FMI {instance.fmi_version}, and the "
-                    f"compiled master loop hosts FMI 2.0 only")
-    return None
-
-
 def _run(algorithm, progress, compiled: bool | None) -> dict:
     """Run ``algorithm`` to its end, in the compiled loop or in Python; return which, and
     why Python when that was not asked for."""
@@ -77,7 +68,7 @@ def _run(algorithm, progress, compiled: bool | None) -> dict:
     if compiled is False:
         algorithm.run(progress)
         return {"master_loop": "python"}
-    refusal = _fmi3_refusal(algorithm) or compiled_loop_refusal(algorithm)
+    refusal = compiled_loop_refusal(algorithm)
     if refusal is None:
         timing = os.environ.get("ROTORDROP_MASTER_LOOP_TIMING", "") == "1"   # a benchmark's: the FMUs' own time
         try:

@@ -2,8 +2,8 @@
 drop with all three native FMUs as FMI 3.0 is the FMI 2.0 drop (to round-off without
 early return; within the master's accuracy with it, and then with no rollback to an
 onset); the fixed-step masters step both versions to the bit; the compiled master loop
-refuses FMI 3.0 and says so; ``build-fmus --native --fmi 3`` writes an SSP that
-``simulate --system`` runs."""
+runs them (tests/test_compiled_master_fmi3.py holds it to the Python master's bits);
+``build-fmus --native --fmi 3`` writes an SSP that ``simulate --system`` runs."""
 from __future__ import annotations
 
 from dataclasses import replace
@@ -22,7 +22,6 @@ from tests.test_fmi3 import fmi3_fmus  # noqa: F401 - fixture
 ROUND_OFF = 1e-9        # relative: one C core behind both faces
 MASTER_ACCURACY = 1e-3  # relative: two ways of landing on onsets, each within the master's error
 ONSET_TOLERANCE = 2e-8  # m, the adaptive master's onset_tolerance
-FMI3_NOTE = "and the compiled master loop hosts FMI 2.0 only"
 
 
 def d_val(result, rig) -> dict[str, float]:
@@ -43,7 +42,7 @@ def test_the_all_fmi3_drop_without_early_return_is_the_fmi2_drop(fmi3_fmus, fmi2
     for count in ("accepted", "rejected", "rejected_at_onset"):
         assert fmi3.statistics[count] == fmi2_drop.statistics[count], count
     assert fmi2_drop.statistics["rejected_at_onset"] > 0   # the FMI 2.0 master lands on onsets by rollback
-    assert fmi3.statistics["master_loop"] == "python" and FMI3_NOTE in fmi3.statistics["master_loop_note"]
+    assert fmi3.statistics["master_loop"] == "compiled"   # the compiled loop hosts FMI 3.0 too
 
 
 def landed_on_every_onset(result) -> int:
@@ -73,7 +72,7 @@ def test_a_mixed_system_fmi3_bearings_fmi2_rotor_and_ambs(fmi3_fmus, native_fmus
     mixed = {**native_fmus, "backup_bearing": fmi3_fmus["backup_bearing"]}
     result = simulate(ModelSpec(), fmu_paths=mixed)
     assert result.statistics["early_returns"] > 0 and result.statistics["rejected_at_onset"] == 0
-    assert "component bearing_A" in result.statistics["master_loop_note"]   # the first FMI 3.0 one named
+    assert result.statistics["master_loop"] == "compiled"   # any mix of versions
     landed_on_every_onset(result)
     expected, got = d_val(fmi2_drop, reference_rig), d_val(result, reference_rig)
     for plane in "AB":
@@ -96,11 +95,9 @@ def test_the_fixed_step_masters_step_both_versions_to_the_bit(master, fmi3_fmus,
     assert fmi3.statistics["early_returns"] == 0
 
 
-def test_compiled_true_refuses_fmi3_naming_the_component(fmi3_fmus):
-    from orchestrator.native_master import MasterLoopUnavailable
+def test_compiled_true_runs_fmi3(fmi3_fmus):
     system = replace(drop_system(ModelSpec(), fmi3_fmus), stop_time=0.001)
-    with pytest.raises(MasterLoopUnavailable, match="is FMI 3.0, " + FMI3_NOTE):
-        run_system(system, PROBES, compiled=True)
+    assert run_system(system, PROBES, compiled=True).statistics["master_loop"] == "compiled"
 
 
 def test_build_fmus_fmi3_writes_an_ssp_that_simulate_runs(tmp_path, fmi2_drop, reference_rig):

@@ -1,5 +1,5 @@
 """The compiled master loop: the masters of ``orchestrator.masters`` in C, for systems
-whose FMUs are all native (docs/masters.md, "The compiled master loop").
+whose FMUs are all native (docs/masters.md, "The compiled master loop"), FMI 2.0 or 3.0.
 
 ``run_system`` (orchestrator.run) uses it when ``compiled_loop_refusal`` finds nothing
 against it: the master is one of the three built-in ones (not a subclass, which may
@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fmpy import platform, sharedLibraryExtension
+from fmpy import platform, platform_tuple, sharedLibraryExtension
 
 from .build import MasterLoopUnavailable
 from .loop import KINDS, run_compiled
@@ -44,7 +44,8 @@ def not_native(archive, rollback: bool) -> str | None:
     cosimulation = archive.description.coSimulation
     if cosimulation is None:
         return "it has no co-simulation interface"
-    binary = archive.unzip_dir / "binaries" / platform / f"{cosimulation.modelIdentifier}{sharedLibraryExtension}"
+    folder = platform_tuple if str(archive.description.fmiVersion).startswith("3") else platform   # FMI 3.0: x86_64-linux
+    binary = archive.unzip_dir / "binaries" / folder / f"{cosimulation.modelIdentifier}{sharedLibraryExtension}"
     if not binary.is_file():
         return f"it has no binary for {platform}"
     python = python_inside(archive)

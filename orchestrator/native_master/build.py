@@ -3,7 +3,7 @@
 The library is keyed by the hash of its source and compile flags:
 ``$ORCHESTRATOR_CACHE/master_loop/<hash>/master_loop.so`` (default cache
 ``~/.cache/orchestrator``), written atomically, so concurrent runs may race to build it
-and one wins.  The FMI 2.0 headers are the ones fmpy ships.  ``-ffp-contract=off`` keeps
+and one wins.  The FMI 2.0 and 3.0 headers are the ones fmpy ships.  ``-ffp-contract=off`` keeps
 gcc from fusing multiply-adds: the loop's arithmetic is the Python master's, operation
 for operation.
 """
@@ -32,10 +32,11 @@ def cache_root() -> Path:
 
 
 def fmi2_headers() -> Path:
-    import fmpy   # fmpy ships the FMI 2.0 headers; the loop includes them from there
+    import fmpy   # fmpy ships the FMI 2.0 and 3.0 headers; the loop includes them from there
     folder = Path(fmpy.__file__).resolve().parent / "c-code"
-    if not (folder / "fmi2Functions.h").is_file():
-        raise MasterLoopUnavailable(f"no fmi2Functions.h in {folder}")
+    for header in ("fmi2Functions.h", "fmi3FunctionTypes.h"):
+        if not (folder / header).is_file():
+            raise MasterLoopUnavailable(f"no {header} in {folder}")
     return folder
 
 

@@ -29,9 +29,13 @@ from .build import MasterLoopUnavailable, master_loop_library
 KINDS = {JacobiMaster: 0, GaussSeidelMaster: 1, AdaptiveMaster: 2}
 RUN_DONE, RUN_CHUNK, RUN_NEED_GRID = 0, 1, 2
 FAIL_CALL, FAIL_DISCARD, FAIL_NOT_FINITE, FAIL_STEP_TOO_SMALL, FAIL_REJECTIONS, FAIL_LOAD = 1, 2, 3, 4, 5, 6
-# the loop's FMI calls: (FmuInstance method the Python master goes through, fmpy's function name)
-CALLS = [("fmi2DoStep", "fmi2DoStep"), ("fmi2GetReal", "fmi2GetReal"), ("fmi2SetReal", "fmi2SetReal"),
-         ("getFMUState", "fmi2GetFMUstate"), ("setFMUState", "fmi2SetFMUstate"), ("freeFMUState", "fmi2FreeFMUstate")]
+# the loop's FMI calls, per FMI version: (the method the Python master goes through, fmpy's function name)
+CALLS = {2: [("fmi2DoStep", "fmi2DoStep"), ("fmi2GetReal", "fmi2GetReal"), ("fmi2SetReal", "fmi2SetReal"),
+             ("getFMUState", "fmi2GetFMUstate"), ("setFMUState", "fmi2SetFMUstate"),
+             ("freeFMUState", "fmi2FreeFMUstate")],
+         3: [("fmi3DoStep", "fmi3DoStep"), ("fmi3GetFloat64", "fmi3GetFloat64"), ("fmi3SetFloat64", "fmi3SetFloat64"),
+             ("getFMUState", "fmi3GetFMUState"), ("setFMUState", "fmi3SetFMUState"),
+             ("freeFMUState", "fmi3FreeFMUState")]}
 CHUNK_STEPS = 512      # accepted steps between two returns to Python (progress, Ctrl-C)
 GRID_POINTS = 1 << 16  # Jacobi grid points computed at a time
 DENSE_POINTS = 8192    # dense-output points a chunk holds at least
@@ -42,7 +46,8 @@ class Group(ctypes.Structure):
 
 
 class Unit(ctypes.Structure):
-    _fields_ = [("library_path", ctypes.c_char_p), ("component", ctypes.c_void_p), ("time", ctypes.c_double),
+    _fields_ = [("library_path", ctypes.c_char_p), ("component", ctypes.c_void_p), ("fmi_version", ctypes.c_int),
+                ("returned_early", ctypes.c_int), ("time", ctypes.c_double),
                 ("pieced", ctypes.c_int), ("probe_offset", ctypes.c_int),
                 *[(name, Group) for name in ("inputs", "outputs", "probes", "predicted", "gap", "event")],
                 ("predicted_index", ctypes.c_void_p), ("library", ctypes.c_void_p),
@@ -70,11 +75,12 @@ class Master(ctypes.Structure):
                 *_fields(ctypes.c_void_p, "units", "order", "routes"),
                 *_fields(ctypes.c_double, "t", "t_end", "step_size", "tolerance", "onset_tolerance", "min_step",
                          "max_step"),
-                ("max_rejections", ctypes.c_int), ("output_interval", ctypes.c_double), ("timing", ctypes.c_int),
+                ("max_rejections", ctypes.c_int), ("sweep", ctypes.c_int), ("output_interval", ctypes.c_double),
+                ("timing", ctypes.c_int),
                 ("grid", ctypes.c_void_p),
                 *_fields(ctypes.c_long, "grid_base", "grid_size", "steps_from_anchor"),
                 ("anchor_moved", ctypes.c_int), ("anchor", ctypes.c_double),
-                *_fields(ctypes.c_long, "accepted", "rejected", "rejected_at_onset", "fmu_steps"),
+                *_fields(ctypes.c_long, "accepted", "rejected", "rejected_at_onset", "fmu_steps", "early_returns"),
                 *_fields(ctypes.c_double, "smallest_step", "largest_step"),
                 *_fields(ctypes.c_int, "row_width", "dense_width"),
                 *_fields(ctypes.c_long, "rows_capacity", "n_rows", "dense_capacity", "n_dense", "n_pending"),
@@ -94,6 +100,11 @@ def _library():
 
 def _address(array: np.ndarray) -> int:
     return array.ctypes.data
+
+
+def fmi_version(instance) -> int:
+    """2 or 3: the FMI functions the loop calls an instance (FmuInstance, Fmi3Instance) through."""
+    return 3 if instance.fmi_version.startswith("3") else 2
 
 
 class CompiledRun:
@@ -140,6 +151,8 @@ class CompiledRun:
             unit = self.units[k]
             unit.library_path = instance._slave.dll._name.encode()
             unit.component = instance._slave.component
+            unit.fmi_version = fmi_version(instance)
+            unit.returned_early = int(instance.returned_early)
             unit.time = instance.time
             unit.pieced = int(name in algorithm._pieced)
             probe_group, unit.probe_offset = probes.get(name, (None, 0))
@@ -166,8 +179,10 @@ class CompiledRun:
         for option in ("tolerance", "onset_tolerance", "min_step", "max_step"):
             setattr(m, option, getattr(a, option, 0.0))
         m.max_rejections = getattr(a, "max_rejections", 0)
+        m.sweep = int(bool(getattr(a, "_returning_early", [])))   # the adaptive master's early-return sweep
         m.output_interval = a.output_interval or 0.0
         m.smallest_step, m.largest_step = a.stats.smallest_step, a.stats.largest_step
+        m.early_returns = a.stats.early_returns
         m.row_width, m.dense_width = self.row_width, self.dense_width
         longest = min(getattr(a, "max_step", a.step_size), a.t_end - a.t) if self.kind == 2 else a.step_size
         per_step = (int(longest / a.output_interval) + 2) * len(a._pieced) if a.output_interval else 0
@@ -203,7 +218,8 @@ class CompiledRun:
         if self.library.master_load(ctypes.byref(m)) != 0:
             self.library.master_unload(ctypes.byref(m))
             unit = self.units[m.failure.unit]
-            raise MasterLoopUnavailable(f"cannot load the FMI 2.0 functions of {unit.library_path.decode()}")
+            raise MasterLoopUnavailable(f"cannot load the FMI {unit.fmi_version}.0 functions of "
+                                        f"{unit.library_path.decode()}")
         try:
             while True:
                 status = self.library.master_run(ctypes.byref(m), CHUNK_STEPS, _address(self.gaps[0]),
@@ -242,10 +258,12 @@ class CompiledRun:
         a.t, a.step_size = m.t, m.step_size
         if self.kind == 0:
             a._steps_from_anchor = m.steps_from_anchor
-        for field in ("accepted", "rejected", "rejected_at_onset", "fmu_steps", "smallest_step", "largest_step"):
+        for field in ("accepted", "rejected", "rejected_at_onset", "fmu_steps", "early_returns", "smallest_step",
+                      "largest_step"):
             setattr(a.stats, field, getattr(m, field))
         for k, name in enumerate(self.names):
             self.system.instances[name].time = self.units[k].time
+            self.system.instances[name].returned_early = bool(self.units[k].returned_early)
 
     def _failure(self) -> Exception:
         """The exception the Python master raises for the loop's failure."""
@@ -261,7 +279,7 @@ class CompiledRun:
         if f.code == FAIL_NOT_FINITE:
             return FmuError(f"{name}: a connected output {f.index} is not finite at t = {f.time:.9g} s"
                             f"{instance._reason()}")
-        method, function = CALLS[f.call]
+        method, function = CALLS[fmi_version(instance)][f.call]
         instance._failed = True   # as after the Python master's failed call: only fmi2FreeInstance is left
         return FmuError(f"{name}: {method} failed at t = {f.time:.9g} s: "
                         f"{FMICallException(function, f.status)}{instance._reason()}")

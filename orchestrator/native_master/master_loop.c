@@ -1,10 +1,13 @@
 /* The compiled master loop: the time loop of orchestrator/masters (Jacobi, Gauss-Seidel,
- * adaptive) over FMI 2.0 co-simulation instances, with no Python inside it.
+ * adaptive) over FMI 2.0 and FMI 3.0 co-simulation instances (any mix), with no Python
+ * inside it.  An FMI 3.0 instance may end a step early at an event inside it (a contact
+ * onset), as the Python adaptive master lets it (AdaptiveMaster._sweep): the others then
+ * step only to that instant, nothing is rolled back.
  *
  * The Python face (orchestrator/native_master/loop.py) instantiates and initialises the
  * FMUs (fmpy), configures the Python master object and hands this loop everything it
  * reads: per component its binary (dlopened here; the same file fmpy loaded, so the same
- * handle), its fmi2Component and the value references and buffers of its ports (the very
+ * handle), its fmi2Component or fmi3Instance and the value references and buffers of its ports (the very
  * buffers of the Python side), the routes, the probes and the master's options.  Every
  * floating-point operation is the Python master's, in the same order (-ffp-contract=off),
  * so both give the same trajectories to the bit.
@@ -21,6 +24,7 @@
 #include <time.h>
 
 #include "fmi2Functions.h"
+#include "fmi3FunctionTypes.h"
 
 #define EVENT_EPSILON 1e-12   /* s, orchestrator.masters.base */
 #define SAFETY 0.9            /* orchestrator.masters.adaptive */
@@ -43,21 +47,19 @@ typedef struct {            /* a list of value references and its buffer (a Pyth
 
 typedef struct {
     const char *library_path;   /* the FMU's shared library */
-    void *component;            /* its fmi2Component (instantiated by the host) */
+    void *component;            /* its fmi2Component or fmi3Instance (instantiated by the host) */
+    int fmi_version;            /* 2 or 3: which functions the library is called through */
+    int returned_early;         /* FMI 3.0: the last step ended early, at time */
     double time;                /* s, the instance's time as the Python FmuInstance keeps it */
     int pieced;                 /* stepped in pieces ending on the output instants (dense output) */
     int probe_offset;           /* where its probes start in a recorded row */
     Group inputs, outputs, probes, predicted, gap, event;
     const long *predicted_index;   /* indices into inputs of the predicted inputs */
-    /* set here */
+    /* set here: the version's functions (fmi2DoStep or fmi3DoStep, ...; called through
+     * the wrappers below, which give both versions one signature) */
     void *library;
-    fmi2DoStepTYPE *do_step;
-    fmi2GetRealTYPE *get_real;
-    fmi2SetRealTYPE *set_real;
-    fmi2GetFMUstateTYPE *get_state;
-    fmi2SetFMUstateTYPE *set_state;
-    fmi2FreeFMUstateTYPE *free_state;
-    fmi2FMUstate saved;
+    void *do_step, *get_real, *set_real, *get_state, *set_state, *free_state;
+    void *saved;                /* fmi2FMUstate or fmi3FMUState */
     double *saved_inputs;
     double fmi_seconds;         /* s spent in this FMU's FMI calls (with Master.timing) */
 } Unit;
@@ -80,6 +82,7 @@ typedef struct {
     double t, t_end, step_size;
     double tolerance, onset_tolerance, min_step, max_step;
     int max_rejections;
+    int sweep;                  /* adaptive: some FMU may return early (AdaptiveMaster._returning_early) */
     double output_interval;     /* s; 0: no dense output */
     int timing;                 /* measure the time spent inside the FMUs (Unit.fmi_seconds) */
     /* Jacobi's exact grid: grid[j] = t_anchor + (grid_base + j) h, correctly rounded by the host */
@@ -88,7 +91,7 @@ typedef struct {
     int anchor_moved;           /* the grid restarts at anchor (the host recomputes it) */
     double anchor;
     /* statistics */
-    long accepted, rejected, rejected_at_onset, fmu_steps;
+    long accepted, rejected, rejected_at_onset, fmu_steps, early_returns;
     double smallest_step, largest_step;
     /* what a chunk records: rows of the probes after each accepted step, and dense points */
     int row_width, dense_width;
@@ -141,17 +144,23 @@ static double now(void) {
 /* ----- loading -------------------------------------------------------------------------- */
 static void *symbol(Unit *u, const char *name) { return dlsym(u->library, name); }
 
+/* the function names of each version, in the order of Unit's pointers */
+static const char *const FUNCTIONS[2][6] = {
+    {"fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate"},
+    {"fmi3DoStep", "fmi3GetFloat64", "fmi3SetFloat64", "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState"}};
+
 int master_load(Master *m) {
     for (int k = 0; k < m->n_units; k++) {
         Unit *u = &m->units[k];
         u->library = dlopen(u->library_path, RTLD_NOW | RTLD_LOCAL);
-        if (!u->library) return fail(m, FAIL_LOAD, k, m->t, 0.0);
-        u->do_step = (fmi2DoStepTYPE *)symbol(u, "fmi2DoStep");
-        u->get_real = (fmi2GetRealTYPE *)symbol(u, "fmi2GetReal");
-        u->set_real = (fmi2SetRealTYPE *)symbol(u, "fmi2SetReal");
-        u->get_state = (fmi2GetFMUstateTYPE *)symbol(u, "fmi2GetFMUstate");
-        u->set_state = (fmi2SetFMUstateTYPE *)symbol(u, "fmi2SetFMUstate");
-        u->free_state = (fmi2FreeFMUstateTYPE *)symbol(u, "fmi2FreeFMUstate");
+        if (!u->library || (u->fmi_version != 2 && u->fmi_version != 3)) return fail(m, FAIL_LOAD, k, m->t, 0.0);
+        const char *const *names = FUNCTIONS[u->fmi_version - 2];
+        u->do_step = symbol(u, names[0]);
+        u->get_real = symbol(u, names[1]);
+        u->set_real = symbol(u, names[2]);
+        u->get_state = symbol(u, names[3]);
+        u->set_state = symbol(u, names[4]);
+        u->free_state = symbol(u, names[5]);
         if (!u->do_step || !u->get_real || !u->set_real || !u->get_state || !u->set_state || !u->free_state)
             return fail(m, FAIL_LOAD, k, m->t, 0.0);
         u->saved = NULL;
@@ -161,10 +170,12 @@ int master_load(Master *m) {
     return 0;
 }
 
+static int unit_free_state(Unit *u);
+
 void master_unload(Master *m) {
     for (int k = 0; k < m->n_units; k++) {
         Unit *u = &m->units[k];
-        if (u->saved && u->free_state) u->free_state(u->component, &u->saved);
+        if (u->saved && u->free_state) unit_free_state(u);
         u->saved = NULL;
         free(u->saved_inputs);
         u->saved_inputs = NULL;
@@ -173,17 +184,62 @@ void master_unload(Master *m) {
     }
 }
 
+/* ----- one signature for both versions' functions (the statuses are numbered alike) ------ */
+static int unit_get(Unit *u, const Group *g) {
+    if (u->fmi_version == 2)
+        return ((fmi2GetRealTYPE *)u->get_real)(u->component, g->references, (size_t)g->size, g->values);
+    return ((fmi3GetFloat64TYPE *)u->get_real)(u->component, g->references, (size_t)g->size, g->values,
+                                               (size_t)g->size);
+}
+
+static int unit_set(Unit *u, const Group *g) {
+    if (u->fmi_version == 2)
+        return ((fmi2SetRealTYPE *)u->set_real)(u->component, g->references, (size_t)g->size, g->values);
+    return ((fmi3SetFloat64TYPE *)u->set_real)(u->component, g->references, (size_t)g->size, g->values,
+                                               (size_t)g->size);
+}
+
+/* a step from t of h; *last: where it ended (before t + h after an FMI 3.0 early return) */
+static int unit_do_step(Unit *u, double t, double h, int *early, double *last) {
+    *early = 0;
+    *last = t + h;
+    if (u->fmi_version == 2) return ((fmi2DoStepTYPE *)u->do_step)(u->component, t, h, fmi2True);
+    fmi3Boolean event = fmi3False, terminate = fmi3False, returned = fmi3False;
+    fmi3Float64 reached = t + h;
+    int status = ((fmi3DoStepTYPE *)u->do_step)(u->component, t, h, fmi3True, &event, &terminate, &returned,
+                                                 &reached);
+    if (returned) {   /* Fmi3Instance.do_step: time is the last successful time */
+        *early = 1;
+        *last = reached;
+    }
+    return status;
+}
+
+static int unit_get_state(Unit *u) {
+    if (u->fmi_version == 2) return ((fmi2GetFMUstateTYPE *)u->get_state)(u->component, (fmi2FMUstate *)&u->saved);
+    return ((fmi3GetFMUStateTYPE *)u->get_state)(u->component, (fmi3FMUState *)&u->saved);
+}
+
+static int unit_set_state(Unit *u) {
+    if (u->fmi_version == 2) return ((fmi2SetFMUstateTYPE *)u->set_state)(u->component, u->saved);
+    return ((fmi3SetFMUStateTYPE *)u->set_state)(u->component, u->saved);
+}
+
+static int unit_free_state(Unit *u) {
+    if (u->fmi_version == 2) return ((fmi2FreeFMUstateTYPE *)u->free_state)(u->component, (fmi2FMUstate *)&u->saved);
+    return ((fmi3FreeFMUStateTYPE *)u->free_state)(u->component, (fmi3FMUState *)&u->saved);
+}
+
 /* ----- the four operations of orchestrator.coupling.CoupledSystem ---------------------- */
 static int read_group(Master *m, int k, Group *g) {
     Unit *u = &m->units[k];
-    CHECKED(m, k, CALL_GET_REAL, u->get_real(u->component, g->references, (size_t)g->size, g->values));
+    CHECKED(m, k, CALL_GET_REAL, unit_get(u, g));
     return 0;
 }
 
 static int push(Master *m, int k) {
     Unit *u = &m->units[k];
-    CHECKED(m, k, CALL_SET_REAL, u->set_real(u->component, u->inputs.references, (size_t)u->inputs.size,
-                                             u->inputs.values));
+    CHECKED(m, k, CALL_SET_REAL, unit_set(u, &u->inputs));
     return 0;
 }
 
@@ -207,18 +263,20 @@ static int exchange(Master *m, int k) {
 static int checked_step(Master *m, int k, double t, double h) {
     Unit *u = &m->units[k];
     u->time = t;
-    int status;
-    TIMED(m, u, status, u->do_step(u->component, t, h, fmi2True));
+    int status, early;
+    double last;
+    TIMED(m, u, status, unit_do_step(u, t, h, &early, &last));
     if (status == fmi2Discard) return fail(m, FAIL_DISCARD, k, t, h);
     if (status > fmi2Warning) return fail_call(m, k, CALL_DO_STEP, status);
-    u->time = t + h;
+    u->returned_early = early;
+    u->time = last;
     return 0;
 }
 
 static int save_all(Master *m) {
     for (int k = 0; k < m->n_units; k++) {
         Unit *u = &m->units[k];
-        CHECKED(m, k, CALL_GET_STATE, u->get_state(u->component, &u->saved));
+        CHECKED(m, k, CALL_GET_STATE, unit_get_state(u));
         memcpy(u->saved_inputs, u->inputs.values, sizeof(double) * u->inputs.size);
     }
     return 0;
@@ -227,7 +285,7 @@ static int save_all(Master *m) {
 static int restore_all(Master *m, double t) {
     for (int k = 0; k < m->n_units; k++) {
         Unit *u = &m->units[k];
-        CHECKED(m, k, CALL_SET_STATE, u->set_state(u->component, u->saved));
+        CHECKED(m, k, CALL_SET_STATE, unit_set_state(u));
         u->time = t;
         memcpy(u->inputs.values, u->saved_inputs, sizeof(double) * u->inputs.size);
     }
@@ -239,7 +297,7 @@ static int free_all(Master *m) {
         Unit *u = &m->units[k];
         if (!u->saved) continue;
         int status;
-        TIMED(m, u, status, u->free_state(u->component, &u->saved));
+        TIMED(m, u, status, unit_free_state(u));
         u->saved = NULL;
         if (status > fmi2Warning) return fail_call(m, k, CALL_FREE_STATE, status);
     }
@@ -387,9 +445,47 @@ static int prediction_defect(Master *m, double *worst) {   /* AdaptiveMaster._de
     return 0;
 }
 
+/* AdaptiveMaster._step_from: step the order from index first; *index: the first that
+ * returned early (*to_instant its step to that instant), or -1 */
+static int step_from(Master *m, int first, double t, double h, int *index, double *to_instant) {
+    *index = -1;
+    for (int i = first; i < m->n_order; i++) {
+        int k = m->order[i];
+        if (push(m, k) || step_component(m, k, t, h) || exchange(m, k)) return -1;
+        m->fmu_steps += 1;
+        Unit *u = &m->units[k];
+        if (u->returned_early && u->time < t + h) {
+            *index = i;
+            *to_instant = u->time - t;
+            return 0;
+        }
+    }
+    return 0;
+}
+
+/* AdaptiveMaster._sweep: the Gauss-Seidel step, ended where an FMU returned early; *h
+ * becomes the step's size */
+static int sweep(Master *m, double t, double *h) {
+    int first = 0, index;
+    double to_instant;
+    m->n_pending = 0;
+    for (;;) {
+        if (step_from(m, first, t, *h, &index, &to_instant)) return -1;
+        if (index < 0) return 0;
+        *h = to_instant;
+        m->early_returns += 1;
+        if (index == 0) first = 1;   /* nothing went past the instant: the others step to it */
+        else {                       /* the ones before it did: take the step again, to the instant */
+            if (restore_all(m, t)) return -1;
+            m->n_pending = 0;
+            first = 0;
+        }
+    }
+}
+
 static int try_adaptive(Master *m, double *h, const double *before, double *after, int *accepted) {
     double t = m->t, onset, defect;
-    if (step_all(m, t, *h) || push_in_order(m) || onset_step(m, before, after, *h, &onset)
+    if ((m->sweep ? sweep(m, t, h) : step_all(m, t, *h)) || push_in_order(m) || onset_step(m, before, after, *h, &onset)
         || prediction_defect(m, &defect)) return -1;
     double error = defect / m->tolerance;
     if (onset == 0.0 && error <= 1.0) {

@@ -1,0 +1,65 @@
+"""The compiled master loop (orchestrator/native_master) hosting FMI 3.0 native FMUs,
+alone and mixed with FMI 2.0 ones, against the Python masters, as tests/
+test_compiled_master.py holds it for FMI 2.0: the same steps (accepted, rejected, at
+onsets, early returns, FMU steps) at the same instants, and the same trajectories.  With
+early return, the bearing ends its step at each contact onset inside the compiled loop
+(the adaptive master's sweep) and nothing is rolled back to it; without, the loop lands on
+onsets by rollback through the FMI 3.0 state functions."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rotordrop.model_file import ModelSpec
+from rotordrop.rig import Scenario
+from rotordrop.simulation import simulate
+from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
+from tests.test_compiled_master import DROP, STEP_COUNTS
+from tests.test_fmi3 import fmi3_fmus  # noqa: F401 - fixture
+
+COUNTS = (*STEP_COUNTS, "early_returns")
+
+
+def same_run(compiled, python):
+    """The two runs took the same steps and computed the same values, to the bit."""
+    assert compiled.statistics["master_loop"] == "compiled" and python.statistics["master_loop"] == "python"
+    assert {k: compiled.statistics[k] for k in COUNTS} == {k: python.statistics[k] for k in COUNTS}
+    assert np.array_equal(compiled.step_times, python.step_times)
+    for key, reference in python.step_values.items():
+        assert np.array_equal(compiled.step_values[key], reference), key
+
+
+def pair(model, scenario=DROP, **options):
+    compiled, python = (simulate(model, scenario, compiled=flag, **options) for flag in (True, False))
+    same_run(compiled, python)
+    return compiled
+
+
+def test_the_fmi3_drop_with_early_return_is_the_python_masters_to_the_bit(fmi3_fmus):
+    compiled = pair(ModelSpec(), fmu_paths=fmi3_fmus)
+    stats = compiled.statistics
+    assert stats["early_returns"] > 0 and stats["rejected_at_onset"] == 0   # onsets landed on, no rollback
+    assert np.min(compiled.step_values[("bearing_A", "gap")]) < 0   # the journal reaches the race
+
+
+def test_the_fmi3_drop_without_early_return_rolls_back_as_the_python_master(fmi3_fmus):
+    compiled = pair(ModelSpec(), fmu_paths=fmi3_fmus, early_return=False)
+    assert compiled.statistics["rejected_at_onset"] > 0 and compiled.statistics["early_returns"] == 0
+
+
+def test_a_mixed_friction_drop_with_dense_output_is_the_python_masters(fmi3_fmus, native_fmus):
+    # FMI 3.0 bearings (early return), FMI 2.0 rotor and AMBs, dense output of the rotor
+    mixed = {**native_fmus, "backup_bearing": fmi3_fmus["backup_bearing"]}
+    model = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
+    compiled = pair(model, fmu_paths=mixed, output_interval=1e-4)
+    assert compiled.statistics["early_returns"] > 0
+    for plane in "AB":
+        assert len(compiled.positions[plane][1]) > len(compiled.step_times) / 10   # dense points recorded
+
+
+@pytest.mark.parametrize("master, options", [("gauss-seidel", {"step_size": 2e-5}),
+                                             ("jacobi", {"step_size": 1e-5, "output_interval": 3e-5})])
+def test_the_fixed_step_masters_on_fmi3_are_the_python_masters(master, options, fmi3_fmus):
+    short = Scenario(speed0=1047.2, t_fail=0.005, t_end=0.012)
+    compiled = pair(ModelSpec(), short, fmu_paths=fmi3_fmus, master=master, **options)
+    assert compiled.statistics["early_returns"] == 0   # these masters decline early return
