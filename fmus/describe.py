@@ -86,7 +86,8 @@ and enters event mode there; the values are those of the FMI 2.0 twin stepped on
 t_fail by `next_event_time`, to the bit.  A contact onset is no time event: it is a state
 event, found in the step (early return, above), so the bearing announces none; nor does
 the rotor, which splits its own step at t_fail (its drive lets go there) and needs no
-host at that instant.  No FMU has discrete states, so none declares
+host at that instant: it has no event mode, and refuses `eventModeUsed` at
+instantiation, as FMI 3.0 requires.  No FMU has discrete states, so none declares
 `providesEvaluateDiscreteStates`.
 """
 

@@ -222,6 +222,14 @@ def test_the_amb_announces_t_fail_as_a_time_event_and_a_host_steps_onto_it(fmi3_
     assert np.all(next_event_output[:12] == t_fail) and np.all(next_event_output[12:] == 1e300)   # 13th step: on t_fail
 
 
+def test_the_rotor_without_event_mode_refuses_event_mode_used(fmi3_fmus):
+    # FMI 3.0: eventModeUsed may only be true where hasEventMode is; else the FMU refuses
+    fmu = Fmu3.__new__(Fmu3)
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        Fmu3.__init__(fmu, fmi3_fmus["rotor"], "event_mode", event_mode=True)
+    assert "has no event mode" in fmu.messages[-1]
+
+
 def test_the_bearing_announces_no_time_event(fmi3_fmus):
     # its contact onsets are state events (early return), not scheduled instants; the
     # rotor, which splits its own step at t_fail, has no event mode at all (above)

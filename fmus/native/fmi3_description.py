@@ -15,13 +15,13 @@ from __future__ import annotations
 
 from xml.etree import ElementTree
 
-from .ports import GENERATION_TOOL, ONSET_INDICATORS, face, has_time_events, model_description, sources
+from .ports import GENERATION_TOOL, ONSET_INDICATORS, face, has_event_mode, model_description, sources
 
 PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}   # FMI 2.0 folder: FMI 3.0 platform tuple
 CO_SIMULATION = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
                  "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
                  "canSerializeFMUState": "true"}
-TIME_EVENTS = {"hasEventMode": "true"}   # fmi3UpdateDiscreteStates announces the next scheduled instant
+EVENT_MODE = {"hasEventMode": "true"}   # the AMB: fmi3UpdateDiscreteStates announces its next scheduled instant
 EARLY_RETURN = {"hasEventMode": "true", "mightReturnEarlyFromDoStep": "true",
                 "canReturnEarlyAfterIntermediateUpdate": "true", "providesIntermediateUpdate": "true"}
 ROOT_ATTRIBUTES = ("modelName", "description", "author", "version", "license", "variableNamingConvention")
@@ -38,7 +38,7 @@ def fmi3_model_description(kind: str, token: str) -> bytes:
     root.set("instantiationToken", token)
     root.set("generationTool", GENERATION_TOOL)
     identifier = fmi2.find("CoSimulation").get("modelIdentifier")
-    attributes = {"modelIdentifier": identifier, **CO_SIMULATION, **(TIME_EVENTS if has_time_events(kind) else {}),
+    attributes = {"modelIdentifier": identifier, **CO_SIMULATION, **(EVENT_MODE if has_event_mode(kind) else {}),
                   **(EARLY_RETURN if kind in ONSET_INDICATORS else {})}
     ElementTree.SubElement(root, "CoSimulation", attributes)
     root.append(fmi2.find("UnitDefinitions"))

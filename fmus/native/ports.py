@@ -95,6 +95,11 @@ def has_time_events(kind: str) -> bool:
     return any(p.name == TIME_EVENT_OUTPUT and p.causality == "output" for p in face(kind).ports)
 
 
+def has_event_mode(kind: str) -> bool:
+    """FMI 3.0 ``hasEventMode``: a kind with onsets (early return) or time events."""
+    return kind in ONSET_INDICATORS or has_time_events(kind)
+
+
 def events_header(kind: str) -> str:
     """The FMI 3.0 face's ``model_events.h``: the value reference of the independent
     variable (time, after the ports), the kind's onset indicator (ONSET_INDICATORS) and
@@ -115,7 +120,8 @@ def events_header(kind: str) -> str:
         lines += [f"#define TIME_EVENT_OUTPUT {c_identifier(TIME_EVENT_OUTPUT)}   /* the next scheduled instant, s */"]
     else:
         lines += ["#define TIME_EVENT_OUTPUT (-1)   /* no scheduled instants: no time events */"]
-    lines += [f"#define NO_TIME_EVENT {NO_TIME_EVENT!r}   /* its value when none is coming */",
+    lines += [f"#define HAS_EVENT_MODE {int(has_event_mode(kind))}   /* hasEventMode: eventModeUsed allowed */",
+              f"#define NO_TIME_EVENT {NO_TIME_EVENT!r}   /* its value when none is coming */",
               f"#define TIME_EVENT_RESOLUTION {TIME_EVENT_RESOLUTION!r}   /* s: this close, an instant is reached */"]
     return "\n".join(lines + ["", "#endif", ""])
 

@@ -66,6 +66,11 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
              "of another build?)", token ? token : "(null)", MODEL_GUID);
         return NULL;
     }
+    if (event_mode_used && !HAS_EVENT_MODE) {   /* FMI 3.0: eventModeUsed needs hasEventMode */
+        fmi3_face_log(&probe, fmi3Error, "eventModeUsed: " MODEL_IDENTIFIER " has no event mode (hasEventMode is "
+                      "false: it has no events a host must handle)");
+        return NULL;
+    }
     Instance* instance = calloc(1, sizeof *instance);
     if (instance == NULL) return NULL;
     *instance = probe;
