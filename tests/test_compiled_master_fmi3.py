@@ -7,14 +7,19 @@ early return, the bearing ends its step at each contact onset inside the compile
 onsets by rollback through the FMI 3.0 state functions."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
+from orchestrator.fmi import FmuError
+from orchestrator.run import run_system
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario
 from rotordrop.simulation import simulate
 from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
-from tests.test_compiled_master import DROP, STEP_COUNTS
+from tests.helpers.point_mass_fmu import build_point_mass_fmu
+from tests.test_compiled_master import DROP, PROBES, STEP_COUNTS, mass_on_bearings
 from tests.test_fmi3 import fmi3_fmus  # noqa: F401 - fixture
 
 COUNTS = (*STEP_COUNTS, "early_returns")
@@ -63,3 +68,34 @@ def test_the_fixed_step_masters_on_fmi3_are_the_python_masters(master, options, 
     short = Scenario(speed0=1047.2, t_fail=0.005, t_end=0.012)
     compiled = pair(ModelSpec(), short, fmu_paths=fmi3_fmus, master=master, **options)
     assert compiled.statistics["early_returns"] == 0   # these masters decline early return
+
+
+@pytest.fixture(scope="module")
+def mass_on_fmi3(fmi3_fmus, tmp_path_factory):
+    """tests/test_compiled_master.py's point mass (an FMI 2.0 C FMU) on the FMI 3.0 bearing and AMB."""
+    fmus = {"point_mass": build_point_mass_fmu(tmp_path_factory.mktemp("point_mass")),
+            "backup_bearing": fmi3_fmus["backup_bearing"], "amb": fmi3_fmus["amb"]}
+    return mass_on_bearings(fmus)
+
+
+def test_a_mass_on_fmi3_bearings_runs_the_same_in_both_loops(mass_on_fmi3):
+    compiled, python = (run_system(mass_on_fmi3, PROBES, "adaptive", compiled=flag, max_step=1e-4)
+                        for flag in (True, False))
+    assert compiled.statistics["master_loop"] == "compiled" and compiled.statistics["early_returns"] > 0
+    assert {k: compiled.statistics[k] for k in COUNTS} == {k: python.statistics[k] for k in COUNTS}
+    assert np.array_equal(compiled.times, python.times)
+    for key, values in python.columns.items():
+        assert np.array_equal(compiled.columns[key], values), key
+
+
+def test_a_failing_fmi3_fmu_is_reported_in_the_python_masters_words(mass_on_fmi3):
+    # a tolerance no step size can meet: the bearing's first step fails (fmi3Error)
+    components = [replace(c, parameters={**c.parameters, "relative_tolerance": 1e-300}) if c.name == "bearing" else c
+                  for c in mass_on_fmi3.components]
+    system, messages = replace(mass_on_fmi3, components=components), []
+    for flag in (True, False):
+        with pytest.raises(FmuError) as caught:
+            run_system(system, PROBES, "adaptive", compiled=flag, max_step=1e-4)
+        messages.append(str(caught.value))
+    assert messages[0] == messages[1]
+    assert messages[0].startswith("bearing: fmi3DoStep failed at t = 0 s: fmi3DoStep failed with status 3")
