@@ -16,7 +16,8 @@ from fmpy.validation import validate_fmu
 
 from fmus.native.ports import ONSET_INDICATORS
 from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
-from tests.test_native_fmus import AMB_OUTPUTS, BEARING_OUTPUTS, compile_from_sources, drive, journal_sequence
+from tests.test_native_fmus import (AMB_OUTPUTS, BEARING_OUTPUTS, NEGATIVE, compile_from_sources, drive,
+                                    journal_sequence, refusal)
 from tests.test_native_rotor import ROTOR_INPUTS, ROTOR_OUTPUTS
 
 KINDS = ("rotor", "backup_bearing", "amb")
@@ -55,8 +56,9 @@ class Fmu3:
         if parameters:
             self.set(parameters)
         self.fmu.exitInitializationMode()
+        self.discrete = None   # what fmi3UpdateDiscreteStates returned last (event mode)
         if event_mode:
-            self.fmu.updateDiscreteStates()
+            self.discrete = self.fmu.updateDiscreteStates()
             self.fmu.enterStepMode()
         self.t = 0.0
         self.returns: list[tuple] = []   # (event handling needed, early return, last successful time) per step
@@ -123,8 +125,8 @@ def test_the_fmi3_description_is_the_fmi2_port_table(kind, fmi3_fmus, native_fmu
     cs = fmi3.coSimulation
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and cs.canHandleVariableCommunicationStepSize   # fmpy's names
     bearing = kind == "backup_bearing"   # the one with contact onsets
-    assert (cs.hasEventMode, cs.mightReturnEarlyFromDoStep, cs.canReturnEarlyAfterIntermediateUpdate) == \
-           (bearing, bearing, bearing)
+    assert (cs.mightReturnEarlyFromDoStep, cs.canReturnEarlyAfterIntermediateUpdate) == (bearing, bearing)
+    assert cs.hasEventMode == (kind in ("backup_bearing", "amb"))   # the AMB: its time event, t_fail
     assert fmi3.guid != fmi2.guid   # another build: each binary refuses the other's description
     with zipfile.ZipFile(fmi3_fmus[kind]) as fmu:
         names = set(fmu.namelist())
@@ -178,6 +180,72 @@ def test_the_fmi3_rotor_replays_its_fmi2_twin(fmi3_fmus, native_fmus):
     fmi3 = replay(Fmu3(fmi3_fmus["rotor"], "fmi3", parameters), steps, inputs, ROTOR_OUTPUTS)
     assert fmi2[-1, ROTOR_OUTPUTS.index("spin")] < 1047.2 - 1e-3   # it spun down after t_fail
     assert_twins(fmi3, fmi2, ROTOR_OUTPUTS)
+
+
+# ----- the AMB's failure instant: a time event -----------------------------------------------
+
+def test_the_amb_announces_t_fail_as_a_time_event_and_a_host_steps_onto_it(fmi3_fmus, native_fmus):
+    # a host in event mode, on a grid of 1 ms that t_fail is not on, clips its step to the
+    # nextEventTime fmi3UpdateDiscreteStates gave and enters event mode there: it lands on
+    # the failure with no rollback (no FMU state set back), and the values are the FMI 2.0
+    # twin's, stepped the same way by its next_event_time output, to the bit
+    t_fail, h, n_steps = 0.01234, 1e-3, 20
+    steps, journal = journal_sequence(n_steps)
+    inputs = {f"rotor.{axis}": journal[f"journal.{axis}"] for axis in ("x", "y", "vx", "vy", "ax", "ay")}
+    fmu = Fmu3(fmi3_fmus["amb"], "time_event", {"t_fail": t_fail}, event_mode=True)
+    fmi2 = LoggedFmu(native_fmus["amb"], "fmi2", {"t_fail": t_fail}, logging=False)
+    announced = [fmu.discrete[4:]]   # (nextEventTimeDefined, nextEventTime) at each event mode
+    fmi2.t, rows3, rows2, landed = 0.0, [], [], []
+    try:
+        for k in range(n_steps):
+            defined, next_event = announced[-1]
+            end = min(fmu.t + h, next_event) if defined else fmu.t + h
+            for instance, rows in ((fmu, rows3), (fmi2, rows2)):
+                instance.set({port: values[k] for port, values in inputs.items()})
+                instance.step(end - instance.t)
+                rows.append(instance.get(AMB_OUTPUTS))
+            if defined and end == next_event:
+                landed.append(fmu.t)
+            if (defined and end == next_event) or k == 3:   # the time event, or an event mode on the grid
+                fmu.fmu.enterEventMode()
+                fmu.discrete = fmu.fmu.updateDiscreteStates()
+                fmu.fmu.enterStepMode()
+                announced.append(fmu.discrete[4:])
+    finally:
+        fmu.close()
+        fmi2.close()
+    assert announced[0] == (True, t_fail) and announced[1] == (True, t_fail)   # before: t_fail, exactly
+    assert landed == [pytest.approx(t_fail, abs=1e-15)] and announced[2:] == [(False, 0.0)]   # after: none
+    assert not any(early or event for event, early, _ in fmu.returns)   # no step ended otherwise than asked
+    assert np.array_equal(np.array(rows3), np.array(rows2))   # the FMI 2.0 twin's values, to the bit
+    next_event_output = np.array(rows3)[:, AMB_OUTPUTS.index("next_event_time")]
+    assert np.all(next_event_output[:12] == t_fail) and np.all(next_event_output[12:] == 1e300)   # 13th step: on t_fail
+
+
+def test_the_rotor_without_event_mode_refuses_event_mode_used(fmi3_fmus):
+    # FMI 3.0: eventModeUsed may only be true where hasEventMode is; else the FMU refuses
+    fmu = Fmu3.__new__(Fmu3)
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        Fmu3.__init__(fmu, fmi3_fmus["rotor"], "event_mode", event_mode=True)
+    assert "has no event mode" in fmu.messages[-1]
+
+
+def test_the_bearing_announces_no_time_event(fmi3_fmus):
+    # its contact onsets are state events (early return), not scheduled instants; the
+    # rotor, which splits its own step at t_fail, has no event mode at all (above)
+    fmu = Fmu3(fmi3_fmus["backup_bearing"], "no_time_event", event_mode=True)
+    try:
+        assert not fmu.discrete[4]
+    finally:
+        fmu.close()
+
+
+@pytest.mark.parametrize("kind, name, span", NEGATIVE)
+def test_a_negative_parameter_is_refused_at_fmi3_initialisation_naming_it(kind, name, span, fmi3_fmus):
+    messages = refusal(Fmu3, fmi3_fmus[kind], kind, name)
+    assert messages[-1].endswith(f"initialisation failed: {name} = -1 is outside its physical range {span}")
+    variables = {v.name: v for v in read_model_description(str(fmi3_fmus[kind])).modelVariables}
+    assert float(variables[name].min) >= 0.0   # the range, as FMI 3.0's min
 
 
 # ----- FMU state ------------------------------------------------------------------------------

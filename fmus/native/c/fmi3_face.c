@@ -66,6 +66,11 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
              "of another build?)", token ? token : "(null)", MODEL_GUID);
         return NULL;
     }
+    if (event_mode_used && !HAS_EVENT_MODE) {   /* FMI 3.0: eventModeUsed needs hasEventMode */
+        fmi3_face_log(&probe, fmi3Error, "eventModeUsed: " MODEL_IDENTIFIER " has no event mode (hasEventMode is "
+                      "false: it has no events a host must handle)");
+        return NULL;
+    }
     Instance* instance = calloc(1, sizeof *instance);
     if (instance == NULL) return NULL;
     *instance = probe;
@@ -132,7 +137,8 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance c)
     Instance* instance = c;
     char why[REASON_SIZE];
     instance->mode = instance->event_mode_used ? MODE_EVENT : MODE_STEPPING;
-    if (component_build(instance->component, instance->face.values, why, sizeof why) != 0) {
+    if (face_check_ranges(instance->face.values, why, sizeof why) != 0
+        || component_build(instance->component, instance->face.values, why, sizeof why) != 0) {
         instance->face.failed = 1;
         snprintf(instance->face.failure, MESSAGE_SIZE, "initialisation failed: %s", why);
         return FAIL(instance, fmi3Error, "%s", instance->face.failure);
@@ -148,14 +154,30 @@ fmi3Status fmi3EnterEventMode(fmi3Instance c)
     return fmi3OK;
 }
 
-/* the components have no discrete states: an event (a contact onset) changes no value,
- * it only marks where a step ended */
+/* the next scheduled instant (s) after the current time (not within TIME_EVENT_RESOLUTION
+ * of it: a host landing on it an ulp short has reached it), or NO_TIME_EVENT: the
+ * component's time-event output (model_events.h; the AMB's next_event_time, t_fail until
+ * the failure), as its last step or its initialisation wrote it */
+static double next_time_event(const Instance* instance)
+{
+    if (TIME_EVENT_OUTPUT < 0 || !instance->face.built || instance->face.failed) return NO_TIME_EVENT;
+    const double next = instance->face.values[TIME_EVENT_OUTPUT];
+    return next > instance->face.time + TIME_EVENT_RESOLUTION && next < NO_TIME_EVENT ? next : NO_TIME_EVENT;
+}
+
+/* the components have no discrete states: an event (a contact onset, a scheduled instant
+ * reached) changes no value, it only marks where a step ended.  What is returned is the
+ * next time event: the instant a host must step onto and enter event mode at (the AMB's
+ * t_fail while it is ahead; none after, and none for the bearing, whose contact onsets are
+ * state events, or the rotor, which splits its own step at t_fail) */
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean* need_update, fmi3Boolean* terminate,
                                     fmi3Boolean* nominals_changed, fmi3Boolean* values_changed,
                                     fmi3Boolean* next_event_time_defined, fmi3Float64* next_event_time)
 {
-    *need_update = *terminate = *nominals_changed = *values_changed = *next_event_time_defined = fmi3False;
-    *next_event_time = 0.0;
+    const double next = next_time_event(c);
+    *need_update = *terminate = *nominals_changed = *values_changed = fmi3False;
+    *next_event_time_defined = next < NO_TIME_EVENT ? fmi3True : fmi3False;
+    *next_event_time = *next_event_time_defined ? next : 0.0;
     return fmi3OK;
 }
 
