@@ -33,13 +33,15 @@ NOISE_CONSISTENCY = 2.0      # the test holds only where the fit leaves at most 
 class HumLines:
     """Hum found on a record: the mains frequency f0 (Hz) and its harmonics, with the test
     that found it (the chi-square statistic, its threshold and degrees of freedom) and the
-    levitation's settling mode it was told from (``levitation_settling``)."""
+    levitated rotor's free modes it was told from (``levitated_modes``: complex
+    eigenvalues, 1/s) and the settling time left out at the record's start (s)."""
     f0: float
     harmonics: tuple[int, ...] = HUM_HARMONICS
     statistic: float = 0.0
     threshold: float = 0.0
     dof: int = 0
-    settling: tuple[float, float] = (math.inf, 0.0)   # (decay time, s; angular frequency, rad/s)
+    settling: tuple = ()          # the levitated rotor's free modes (complex eigenvalues, 1/s)
+    settled_after: float = 0.0    # s after the record's first sample where the window starts
 
     @property
     def frequencies(self) -> tuple[float, ...]:
@@ -67,11 +69,59 @@ def levitation_settling(rig: Rig) -> tuple[float, float]:
     return 1.0 / rate, math.sqrt(max(k / mass - rate * rate, 0.0))
 
 
-def _settling_columns(t: np.ndarray, tau: float, omega: float) -> np.ndarray:
-    if not math.isfinite(tau):
-        return np.zeros((t.size, 0))
-    envelope = np.exp(-t / tau)
-    return np.column_stack([envelope * np.cos(omega * t), envelope * np.sin(omega * t)])
+VISIBLE = 1e-3      # a free mode decayed below this share of its start amplitude is no column
+MEASURED_NOISE = 1e-3   # a record whose white noise is below this share of the rig's stated
+                        # position noise is a noise-free simulation, not a measurement: its
+                        # numerical ripple (1e-12 m on the reference rig, 1e-6 m stated) is
+                        # smooth over the short levitated window, and enough harmonics fit
+                        # any smooth residual there, so the chi-square test has no noise to
+                        # stand on (three decades leave room for a quieter probe than stated)
+LIGHT_DAMPING = 0.1  # damping ratio below which a free mode rings through the levitated window
+
+
+def levitated_modes(rig: Rig, speed: float) -> tuple[complex, ...]:
+    """The lightly damped free modes of the rotor levitated on its AMBs at ``speed``
+    (rad/s): the complex eigenvalues (1/s) of the rig's FE rotor with the AMB stiffness
+    and damping at their nodes (``fmus.rotor.fe``) whose damping ratio is below
+    LIGHT_DAMPING, one per distinct frequency.  A simulated drop starts from rest and
+    rings in its modes while it settles into its spin response.  The well-damped
+    rigid-body modes (on the reference rig at 1047 rad/s: 40, 47 and 61 Hz, damping ratios
+    0.26-0.36) have died down over the settling time ``detect_hum`` leaves out (the
+    translational one, ``levitation_settling``, stays a column); the lightly damped ones
+    ring through the window (261 and 265 Hz, ratio 0.04, for the first bending pair), so
+    their free response is a nuisance of the hum test: a line where the rotor rings
+    cannot be told from its ringing, and is not claimed as hum (on D03, an unbalance, a
+    50 Hz fifth harmonic was found at 250 Hz without these columns)."""
+    key = (repr(sorted(rig.raw.items())), float(speed))
+    if key not in _MODES:
+        from fmus.rotor.fe import complex_whirl_eigenvalues
+        from .rig_summary import amb_nodes, rotor_fe_of
+        fe = rotor_fe_of(rig)
+        roots = complex_whirl_eigenvalues(fe, abs(float(speed)), amb_nodes(rig, fe), rig.amb_model.stiffness,
+                                          rig.amb_model.damping)
+        modes, seen = [], []
+        for root in sorted(roots, key=lambda r: abs(r.imag)):
+            hz = abs(root.imag) / (2.0 * math.pi)
+            if hz > 1e-6 and -root.real < LIGHT_DAMPING * abs(root) and all(abs(hz - other) > 0.1 for other in seen):
+                modes.append(complex(root))
+                seen.append(hz)
+        _MODES[key] = tuple(modes)
+    return _MODES[key]
+
+
+_MODES: dict = {}
+
+
+def _settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float) -> np.ndarray:
+    """cos/sin under each free mode's decay from ``t_start``, for the modes still visible
+    ``settled_after`` s after it (amplitude above VISIBLE of their start)."""
+    columns = []
+    for root in modes:
+        if math.exp(root.real * settled_after) < VISIBLE:
+            continue
+        envelope = np.exp(root.real * (t - t_start))
+        columns += [envelope * np.cos(abs(root.imag) * t), envelope * np.sin(abs(root.imag) * t)]
+    return np.column_stack(columns) if columns else np.zeros((t.size, 0))
 
 
 def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: Rig | None = None) -> HumLines | None:
@@ -96,15 +146,19 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     (``noise_spectrum.effective_chain``).
 
     The rotor is quasi-static only once it has settled on its AMBs: the first decay time
-    of ``levitation_settling`` after the record's first sample is left out, and that
-    mode's free response (cos/sin under its decay) is a column of every fit, so that a
-    settling drop is not read as hum.  A family with fewer than one cycle of f0 in what
+    of ``levitation_settling`` after the record's first sample is left out, and the free
+    response of every mode of the levitated rotor still visible then (``levitated_modes``:
+    cos/sin under its decay) is a column of every fit, so that a settling drop is not read
+    as hum.  A family with fewer than one cycle of f0 in what
     remains before t_fail is not tried (nothing is detected on a record that has none),
     nor one whose fit leaves more than NOISE_CONSISTENCY times the noise variance (the
-    chi-square law needs the rest to be that noise: not so on a noise-free simulation)."""
+    chi-square law needs the rest to be that noise), nor a record whose noise is below
+    MEASURED_NOISE of the rig's stated position noise (a noise-free simulation)."""
     rig = rig or load_rig(record.rig, relative_to=Path(record.path).parent if record.path else None)
     tau, omega = levitation_settling(rig)
-    start = record.t[0] + (tau if math.isfinite(tau) else 0.0)
+    settled_after = tau if math.isfinite(tau) else 0.0
+    start = record.t[0] + settled_after
+    modes = levitated_modes(rig, record.speed0) + ((complex(-1.0 / tau, omega),) if math.isfinite(tau) else ())
     window = (record.t >= start) & (record.t < levitated_until(record))
     t = record.t[window]
     if t.size < 2:
@@ -112,10 +166,11 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     if chain is None:
         chain, _ = effective_chain(record, rig)
     variance = white_noise_sigma(record, chain) ** 2
-    if variance <= 0:
-        return None
+    if variance <= (MEASURED_NOISE * rig.measurement.position_noise) ** 2:
+        return None       # a noise-free simulation: no noise for the chi-square law to stand on
     values = np.column_stack([channel(record, name)[window] for name in CHANNELS])
-    base = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=()), _settling_columns(t, tau, omega)])
+    base = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=()),
+                            _settling_columns(t, modes, record.t[0], settled_after)])
     found = []
     for f0 in HUM_FAMILIES:
         if t[-1] - t[0] < 1.0 / f0:
@@ -128,7 +183,7 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
         left = _rss(design, values)
         if float(np.sum(left)) > NOISE_CONSISTENCY * variance * (values.size - values.shape[1] * design.shape[1]):
             continue
-        found.append(replace(lines, settling=(tau, omega)))
+        found.append(replace(lines, settling=modes, settled_after=settled_after))
     return max(found, key=lambda lines: lines.statistic) if found else None
 
 
@@ -226,14 +281,13 @@ def fit_hum_lines(measured: DropRecord, simulated: DropRecord, lines: HumLines, 
     differs).  ``Comparator`` stops where the levitation may end
     (``noise_spectrum.levitated_until``): after it a wrong model's mismatch (or a wrong
     failure instant) would leak into the lines."""
-    tau, omega = lines.settling
-    start = measured.t[0] + (tau if math.isfinite(tau) else 0.0)
+    start = measured.t[0] + lines.settled_after
     keep = (measured.t >= start) & (measured.t <= t_stop)
     if np.count_nonzero(keep) < 4 * len(lines.frequencies) + 8:
         keep = measured.t <= t_stop        # too short a window after the settling: all of it
     t = measured.t[keep]
     design = np.column_stack([hum_columns(t, lines), quasi_static_design(t, measured.speed0, hum_hz=()),
-                              _settling_columns(t, tau, omega)])
+                              _settling_columns(t, lines.settling, measured.t[0], lines.settled_after)])
     hum = slice(0, 2 * len(lines.frequencies))
     fit = HumFit(lines)
     gram_inverse = np.linalg.pinv(design.T @ design)
