@@ -94,8 +94,8 @@ def levitated_modes(rig: Rig, speed: float) -> tuple[complex, ...]:
     50 Hz fifth harmonic was found at 250 Hz without these columns)."""
     key = (repr(sorted(rig.raw.items())), float(speed))
     if key not in _MODES:
-        from fmus.rotor.fe import complex_whirl_eigenvalues
-        from .rig_summary import amb_nodes, rotor_fe_of
+        from fmus.rotor.fe import complex_whirl_eigenvalues   # scipy.linalg: only where a record is tested
+        from .rig_summary import amb_nodes, rotor_fe_of        # (a simulation's start-up needs neither)
         fe = rotor_fe_of(rig)
         roots = complex_whirl_eigenvalues(fe, abs(float(speed)), amb_nodes(rig, fe), rig.amb_model.stiffness,
                                           rig.amb_model.damping)
