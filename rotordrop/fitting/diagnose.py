@@ -248,8 +248,7 @@ def _verdict(record, original, assessed, ranked, accepted, final, steps,
                              [] if claimed else ranked) if limits else {}   # the fits were on this model
     # the figures of the final model are what `compare` of it says (fitting.assessment);
     # the joint fit's offset interval, its parameters free, is kept beside them
-    sibling = evaluator.sibling() if claimed else None
-    reported = assess(record, final_model, sibling) if claimed else assessed
+    reported = assess(record, final_model, evaluator.sibling()) if claimed else assessed
     offset = with_joint_interval(reported.t_fail_offset, joint, evaluator.delay_uncertainty)
     residuals = reported.evaluation.residuals
     return Diagnosis(
@@ -258,7 +257,7 @@ def _verdict(record, original, assessed, ranked, accepted, final, steps,
         recalibrate=[r.name for r in claimed if r.kind == "parameter"], unexplained=not claimed and not explained_already,
         final_model=reported.model, final_error=reported.error, baseline_whitened=base_whitened,
         final_whitened=reported.whitened, steps=steps,
-        simulations=evaluator.simulations + (sibling.simulations if sibling else 0),
+        simulations=evaluator.simulations,
         wall_time=time.perf_counter() - started, floor=floor, remaining=reported.floor.remaining(residuals),
         intervals=intervals, ambiguous=[] if is_decisive else [r.name for r in ranked[:2]], at_bound=pinned,
         structure=reported.floor.structure(residuals, residual_groups(reported.floor.blocks)),

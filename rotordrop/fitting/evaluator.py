@@ -139,17 +139,18 @@ class Evaluator:
         self._residual = residual_function(record, self.rig, window, self.chain)
         self.noise: Floor | None = None           # set: fits and scores use residuals whitened by it
         self._estimated = (self.chain, self.chain_notes, self.delay_uncertainty)
+        self._parent: Evaluator | None = None    # a sibling's parent (``sibling``)
 
     def sibling(self) -> "Evaluator":
         """A new evaluator of the same record on the same pool, step bound, FMUs and
         progress bar, with the record's chain as estimated (no channel gains taken, no
         floor): what a fresh ``compare`` of a model would see (``fitting.assessment``).
-        The chain is not estimated again."""
+        The chain is not estimated again; its simulations count in this one's too."""
         twin = object.__new__(Evaluator)
         twin.__dict__.update(self.__dict__)
         twin.chain, twin.chain_notes, twin.delay_uncertainty = self._estimated
         twin._futures, twin._results, twin._lock = {}, OrderedDict(), threading.Lock()
-        twin.simulations, twin.noise = 0, None
+        twin.simulations, twin.noise, twin._parent = 0, None, self   # its simulations count in ours too
         twin._residual = residual_function(self.record, self.rig, self.window, twin.chain)
         return twin
 
@@ -288,7 +289,10 @@ class Evaluator:
         run_as = {"max_step": self.max_step, **(variant or {})} if self.max_step is not None else variant
         job = self.pool.submit(evaluation_job, model, self.record, self.rig, self.window, True,
                                foreign_effects(model.effects), run_as, self.fmu_paths, self.chain)
-        self.simulations += 1
+        counting = self
+        while counting is not None:
+            counting.simulations += 1
+            counting = counting._parent
         if self.progress is not None:
             self.progress.total = (self.progress.total or 0) + 1
             self.progress.refresh()
