@@ -94,6 +94,10 @@ class Candidate:
         return OFFSET.values([float(np.asarray(z, float)[-1])])["t_fail_offset"] if self.timed \
             else self.base.t_fail_offset
 
+    def parts_z(self, z) -> list:
+        """The physical z of each part of a joint candidate, in order."""
+        return self._split(z)
+
     def _split(self, z):
         z, out = list(self.physical_z(z)), []
         for part in self.parts:

@@ -47,7 +47,7 @@ from .assessment import WHITENED_DEFINITION, Assessment, assess, error_phrase
 from .failure_instant import offset_line, with_joint_interval
 from .gains import gain_lines
 from .limits import at_least_fitted, detection_limits, limit_lines
-from .pairs import best_pair
+from .pairs import best_pair, refit_singles
 from .ranking import POLISH_EVALUATIONS, Ranked, polish, round_of
 from .uncertainty import parameter_intervals
 from .verdict import DECISIVE, EXPLAINED, MOST_REMOVED, decisive, evidence, partner_evidence, score
@@ -212,12 +212,26 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
         if first.whitened > EXPLAINED:
             pair = best_pair(model, ranked, evaluator, effects, parameters, threads, log, steps, candidates_for)
             if pair is not None and pair[1].whitened < first.whitened:
-                accepted, final = pair
+                accepted, final = _pair_or_single(pair, ranked, evaluator, log)
             elif first.candidate.size and far:
                 polish(first, evaluator, log)      # the single explanation stands: finish its fit
         ranked.sort(key=lambda r: (r.whitened, r.error))
     return _verdict(record, original, assessed, ranked, accepted, final, steps,
                     explained_already, evaluator, started, limits, effects, parameters)
+
+
+def _pair_or_single(pair, ranked, evaluator, log) -> tuple[list, Ranked]:
+    """The pair, or one of its singles where, refitted from the pair's values
+    (``pairs.refit_singles``), it alone explains the record: the pair was then that
+    single's way out of a local minimum, not a second effect.  The ranking takes the
+    refitted singles (the pair's nested test is against them)."""
+    singles = refit_singles(pair, evaluator, log)
+    for single in singles:
+        for i, r in enumerate(ranked):
+            if r.name == single.name and r.kind != "joint" and single.whitened < r.whitened:
+                ranked[i] = single
+    best = min(singles, key=lambda r: r.whitened)
+    return ([best], best) if best.whitened <= EXPLAINED else pair
 
 
 def _verdict(record, original, assessed, ranked, accepted, final, steps,

@@ -33,6 +33,7 @@ POLISH_REACH = 4.0           # x EXPLAINED: a second this far from the floor is 
 PARTNER_SCALES = (0.5, 1.0)  # the partner's single fit scaled so, on top of the other's
 PAIR_EVALUATIONS = 5         # least-squares evaluations of a pool pair's joint fit
 SECOND_TOP_FITS = 2
+REFIT_EVALUATIONS = 6        # least-squares evaluations of a single refitted from a pair's values
 
 
 def best_pair(model, ranked: list[Ranked], evaluator, effects, parameters, threads, log, steps, candidates_for):
@@ -124,3 +125,29 @@ def second_round(first: Ranked, evaluator, effects, parameters, threads, log, st
     steps.append({"base": first.model.describe(), "base_error": first.error, "base_whitened": first.whitened,
                   "best": second.as_dict() if second else None})
     return second
+
+
+def refit_singles(pair, evaluator, log) -> list[Ranked]:
+    """Each single of ``pair`` (([first, second], joint)) fitted again, alone, from its
+    values in the joint fit and the joint's failure instant, under the joint's floor: a
+    single fitted from the scan can end in a local minimum (an unbalance's phase and the
+    failure instant trade off: on a simulated 3e-5 kg m at phase 0 the single stopped at
+    0.70 rad, 19 floor units, and a runout partner took the rest), and a pair is only
+    evidence against the best fit of each of its singles.  Returns each single at the
+    better of its two fits."""
+    parts, joint = pair
+    offset = joint.candidate.offset(joint.z)
+    out = []
+    for part, z_part in zip(parts, joint.candidate.parts_z(joint.z)):
+        z0 = part.candidate.timed_z(z_part, offset) if part.candidate.timed else np.asarray(z_part, float)
+        fit = fit_candidate(part.candidate, evaluator, z0, max_nfev=REFIT_EVALUATIONS, weights=joint.floor)
+        floor = evaluator.floor_of(fit.model)
+        whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
+        log(f"{part.name} alone from the joint fit's values -> error {fit.error:.4g} (whitened {whitened:.3g}; "
+            f"was {part.whitened:.3g})")
+        if whitened < part.whitened:
+            refit = Ranked(part.candidate, fit.z, fit.error, fit.model, True, whitened=whitened)
+            refit.floor, refit.fit = floor, fit
+            part = refit
+        out.append(part)
+    return out
