@@ -23,6 +23,7 @@ import numpy as np
 from fmus.physics_terms import PhysicsTermError, load_term_file
 
 from .errors import InputError
+from .files import nearest
 
 
 class EffectError(InputError):
@@ -67,7 +68,7 @@ class Effect:
             if p.name == name:
                 return p
         raise EffectError(f"effect {self.name!r} has no parameter {name!r} "
-                          f"(it has {', '.join(q.name for q in self.parameters) or 'none'})")
+                          f"({nearest(name, [q.name for q in self.parameters])})")
 
     def complete(self, values: dict) -> dict:
         """The effect's parameter values with the unspecified ones at their typical value;
@@ -108,7 +109,7 @@ def get_effect(name: str) -> Effect:
     try:
         return CATALOG[name]
     except KeyError:
-        raise EffectError(f"unknown effect {name!r}; known: {', '.join(sorted(CATALOG))}") from None
+        raise EffectError(f"unknown effect {name!r} ({nearest(name, sorted(CATALOG))})") from None
 
 
 register_effect(Effect(

@@ -24,8 +24,9 @@ import tomli_w
 
 from .effects import CATALOG, Effect, get_effect
 from .errors import InputError
-from .files import atomic_output, read_toml
-from .rig import Rig, RigError, load_rig
+from .files import atomic_output, check_keys, read_toml
+from .rig import Rig, RigError, load_rig, parameter_range
+from fmus.ranges import out_of_range
 
 FORMAT = "rotordrop-model/1"
 ROTOR_EFFECT = "rotor_flexibility"   # the file's ``rotor`` key: "flexible" (on) or "rigid" (off)
@@ -37,6 +38,7 @@ ROTOR_EFFECT = "rotor_flexibility"   # the file's ``rotor`` key: "flexible" (on)
 # 8.7e-2 (features) beyond noise, numerical error and predictability
 # (benchmarks/independent_records.py --floor).
 DEFAULT_ALLOWANCE = {"trajectory": 5e-4, "windows": 3e-3, "features": 0.05}
+TOP_KEYS = ("format", "name", "rig", "rotor", "without", "effects", "parameters", "allowance")
 
 
 class ModelError(InputError):
@@ -59,6 +61,17 @@ class ModelSpec:
     # nuisance of one record, not physics: never written to a model file (docs/diagnosis.md,
     # "The failure instant")
     t_fail_offset: float = 0.0
+
+    def __post_init__(self):
+        """A rig parameter outside its physical range (rig.PARAMETER_RANGES) is refused
+        here, where every model is made (``with_parameters``, a model file, --set, a
+        sweep's grid): a ``ModelError``, which is a ``ValueError``."""
+        for key, value in self.parameters.items():
+            reason = parameter_problem(key, value)
+            if reason:
+                raise ModelError(f"model {self.name!r}: parameter {reason}")
+        if not math.isfinite(self.t_fail_offset):
+            raise ModelError(f"model {self.name!r}: t_fail_offset = {self.t_fail_offset!r}: must be finite")
 
     @property
     def rigid(self) -> bool:
@@ -116,9 +129,18 @@ class ModelSpec:
         return ", ".join(parts)
 
 
+def parameter_problem(key: str, value) -> str | None:
+    """Why ``value`` cannot be rig parameter ``key`` (its physical range), or None."""
+    allowed = parameter_range(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        return f"{key} = {value!r}: must be a finite number"
+    return out_of_range(key, value, allowed) if allowed is not None else None
+
+
 def model_from_dict(raw: dict, source: str, base_dir: str | None = None) -> ModelSpec:
     if raw.get("format") != FORMAT:
         raise ModelError(f"{source}: key 'format' must be {FORMAT!r}, got {raw.get('format')!r}")
+    check_keys(raw, TOP_KEYS, source, ModelError)
     rig = raw.get("rig", "reference")
     if not isinstance(rig, str):
         raise ModelError(f"{source}: key 'rig' must be a string")
@@ -147,6 +169,10 @@ def model_from_dict(raw: dict, source: str, base_dir: str | None = None) -> Mode
         if not isinstance(parameters, dict):
             raise ModelError(f"{source}: [parameters] must be a table")
         _check_numbers(parameters, f"{source}: [parameters]")
+        for key, value in parameters.items():
+            reason = parameter_problem(key, value)
+            if reason:
+                raise ModelError(f"{source}: [parameters].{reason}")
         spec = spec.with_parameters(parameters)
         spec = replace(spec, allowance=_allowance(raw.get("allowance", {}), source))
         spec.load_rig()   # unknown rig or rig parameter: fail now, naming the file
@@ -161,11 +187,9 @@ def _allowance(values, source: str) -> dict:
     """The [allowance] table: block name -> a std >= 0 (DEFAULT_ALLOWANCE's keys)."""
     if not isinstance(values, dict):
         raise ModelError(f"{source}: [allowance] must be a table")
+    check_keys(values, tuple(DEFAULT_ALLOWANCE), source, ModelError, "allowance.")   # residual blocks
     _check_numbers(values, f"{source}: [allowance]")
     for key, value in values.items():
-        if key not in DEFAULT_ALLOWANCE:
-            raise ModelError(f"{source}: [allowance].{key}: unknown residual block; known: "
-                             f"{', '.join(DEFAULT_ALLOWANCE)}")
         if value < 0:
             raise ModelError(f"{source}: [allowance].{key} must be >= 0, got {value!r}")
     return {k: float(v) for k, v in values.items()}

@@ -17,17 +17,19 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-from fmus.amb.model import AmbParameters
-from fmus.backup_bearing.parameters import BackupBearingParameters
+from fmus.amb.model import RANGES as AMB_RANGES, AmbParameters
+from fmus.backup_bearing.parameters import RANGES as BEARING_RANGES, BackupBearingParameters
+from fmus.ranges import Range, non_negative, out_of_range, positive
 
 from fmus.rotor.geometry import RotorGeometry
 
-from .files import read_toml
-from .rig_geometry import (Disk, Material, RigError, Shaft, ShaftSection, Station, disks_from, material_from,
-                           rotor_geometry, shaft_from, stations_from)
+from .files import check_keys, nearest, read_toml
+from .errors import InputError
+from .rig_geometry import (MATERIAL_KEYS, Disk, Material, RigError, Shaft, ShaftSection, Station, disks_from,
+                           material_from, rotor_geometry, shaft_from, stations_from)
 
-__all__ = ["Disk", "Material", "Measurement", "Rig", "RigError", "Scenario", "Shaft", "ShaftSection", "Station",
-           "known_rigs", "load_rig", "resolve_parameter_key", "rig_from_dict"]
+__all__ = ["Disk", "Material", "Measurement", "Rig", "RigError", "Scenario", "ScenarioError", "Shaft", "ShaftSection",
+           "Station", "known_rigs", "load_rig", "parameter_range", "resolve_parameter_key", "rig_from_dict"]
 
 
 SCALAR_TABLES = ("material", "shaft", "amb_model", "backup_bearing_model", "scenario", "measurement")
@@ -45,15 +47,56 @@ REQUIRED_KEYS = {
 }
 STATION_TABLES = ("disk", "amb", "backup_bearing", "sensor")
 BEARING_NAMES = ("A", "B")
+CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains")
+TOP_KEYS = ("name", "gravity", "material", "shaft", "disk", "amb", "amb_model", "backup_bearing",
+            "backup_bearing_model", "sensor", "scenario", "measurement")
+TABLE_KEYS = {"material": MATERIAL_KEYS, "amb_model": REQUIRED_KEYS["amb_model"],
+              "backup_bearing_model": REQUIRED_KEYS["backup_bearing_model"], "scenario": REQUIRED_KEYS["scenario"],
+              "measurement": REQUIRED_KEYS["measurement"] + CHAIN_KEYS}
+# The physical range of every scalar a rig file, a model's [parameters] or a --set can
+# give (docs/decisions.md, "Physical ranges"); the FMU parameter classes' own for the
+# AMB and bearing models, so the rig and the FMUs refuse the same values.  The material
+# and the shaft are checked by rig_geometry, the measurement chain by chain_values.
+PARAMETER_RANGES: dict[str, Range] = {
+    "gravity": non_negative("m/s2"),
+    **{f"amb_model.{k}": AMB_RANGES[k] for k in REQUIRED_KEYS["amb_model"]},
+    **{f"backup_bearing_model.{k}": BEARING_RANGES[k] for k in REQUIRED_KEYS["backup_bearing_model"]},
+    "scenario.speed0": positive("rad/s"), "scenario.t_fail": positive("s"), "scenario.t_end": positive("s"),
+    "measurement.rate": positive("Hz"), "measurement.position_noise": non_negative("m"),
+    "measurement.speed_noise": non_negative("rad/s"), "measurement.force_noise": non_negative("N"),
+    "material.E": positive("Pa"), "material.rho": positive("kg/m3"), "material.nu": Range(-1.0, 0.5, "1", True, True),
+    "shaft.damping_beta": non_negative("s"), "shaft.max_element_length": positive("m"),
+    "shaft.length": positive("m"), "shaft.diameter": positive("m"),
+}
+
+
+class ScenarioError(InputError):
+    """A drop scenario out of its physical range (a ``ValueError`` too: ``InputError`` is one)."""
 
 
 @dataclass(frozen=True)
 class Scenario:
     """What happens in one drop: the spin held until the failure instant, and how long
-    the drop is followed."""
+    the drop is followed.  Every drop (simulated, predicted, swept, fitted) is built as
+    one, so this is where a speed or a failure instant out of range is refused:
+    ``speed0 > 0``, ``0 < t_fail < t_end`` (docs/decisions.md, "Physical ranges")."""
     speed0: float  # rad/s, spin at t = 0 (held by the drive until t_fail)
     t_fail: float  # s, instant the AMBs and the drive let go
     t_end: float   # s, end of the simulation or record
+
+    def __post_init__(self):
+        for name in ("speed0", "t_fail", "t_end"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ScenarioError(f"scenario: {name} = {value!r}: must be a finite number")
+        if self.speed0 <= 0:
+            raise ScenarioError(f"scenario: speed0 = {self.speed0!r} rad/s: must be positive (> 0 rad/s, the spin "
+                                "the drive holds until t_fail)")
+        if not 0 < self.t_fail < self.t_end:
+            name, value = ("t_end", self.t_end) if self.t_fail > 0 else ("t_fail", self.t_fail)
+            raise ScenarioError(f"scenario: {name} = {value!r} s: need 0 < t_fail < t_end (the AMBs fail after the "
+                                f"drop starts and before it ends), got t_fail = {self.t_fail!r} s, "
+                                f"t_end = {self.t_end!r} s")
 
     @classmethod
     def of_rig(cls, rig: "Rig", speed0=None, t_fail=None, t_end=None) -> "Scenario":
@@ -77,7 +120,6 @@ class Measurement:
     gains: dict = field(default_factory=dict)   # position channel -> gain (missing: 1)
 
 
-CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains")
 SPEED_SENSORS = ("continuous", "tachometer", "tachometer_sampled")
 GAIN_CHANNELS = ("x_A", "y_A", "x_B", "y_B")
 
@@ -112,10 +154,8 @@ def chain_values(table: dict, where: str, error=None) -> dict:
 def _gains(gains, where: str, error) -> dict:
     if not isinstance(gains, dict):
         raise error(f"{where}: [measurement].gains must be a table of position channels, got {gains!r}")
+    check_keys(gains, GAIN_CHANNELS, where, error, "measurement.gains.")
     for channel, value in gains.items():
-        if channel not in GAIN_CHANNELS:
-            raise error(f"{where}: [measurement].gains.{channel}: not a position channel "
-                        f"({', '.join(GAIN_CHANNELS)})")
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
             raise error(f"{where}: [measurement].gains.{channel} must be a positive number, got {value!r}")
     return {channel: float(value) for channel, value in gains.items()}
@@ -224,38 +264,69 @@ def resolve_parameter_key(raw: dict, key: str, source: str) -> tuple[str | None,
         table, name = key.split(".", 1)
         if table in SCALAR_TABLES and _is_scalar(raw.get(table, {}).get(name)):
             return table, name
-        raise RigError(f"{source}: unknown rig parameter {key!r}")
+        raise RigError(f"{source}: unknown rig parameter {key!r} ({nearest(key, _parameter_keys(raw))})")
     owners = [t for t in SCALAR_TABLES if _is_scalar(raw.get(t, {}).get(key))]
     if len(owners) == 1:
         return owners[0], key
     if not owners:
-        raise RigError(f"{source}: unknown rig parameter {key!r}")
+        bare = sorted({k.split(".")[-1] for k in _parameter_keys(raw)})
+        raise RigError(f"{source}: unknown rig parameter {key!r} ({nearest(key, bare)})")
     raise RigError(f"{source}: rig parameter {key!r} is ambiguous; say one of "
                    + ", ".join(f"{t}.{key}" for t in owners))
 
 
-def _number(raw: dict, table: str, key: str, source: str, positive: bool = True) -> float:
+def _parameter_keys(raw: dict) -> list[str]:
+    keys = ["gravity", *ALIASES]
+    for table in SCALAR_TABLES:
+        keys += [f"{table}.{k}" for k, v in raw.get(table, {}).items() if _is_scalar(v)]
+    return keys
+
+
+def parameter_range(key: str) -> Range | None:
+    """The physical range of rig parameter ``key`` (``table.key``, a bare key unique among
+    the ranged ones, or an alias); None when it has none here (the rig checks it)."""
+    key = ALIASES.get(key, key)
+    if key in PARAMETER_RANGES:
+        return PARAMETER_RANGES[key]
+    owners = [k for k in PARAMETER_RANGES if k.split(".")[-1] == key]
+    return PARAMETER_RANGES[owners[0]] if len(owners) == 1 else None
+
+
+def _number(raw: dict, table: str, key: str, source: str) -> float:
     try:
         value = raw[table][key]
     except KeyError:
         raise RigError(f"{source}: missing key [{table}].{key}") from None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise RigError(f"{source}: [{table}].{key} must be a finite number, got {value!r}")
-    if positive and value < 0:
-        raise RigError(f"{source}: [{table}].{key} must not be negative, got {value!r}")
+    allowed = PARAMETER_RANGES.get(f"{table}.{key}")
+    if allowed is not None and not allowed.holds(float(value)):
+        raise RigError(f"{source}: [{table}].{key} must be {allowed.text()}, got {value!r}")
     return float(value)
+
+
+def _check_rig_keys(raw: dict, source: str) -> None:
+    """Every table of a rig file is strict: an unknown key is refused (files.check_keys)."""
+    check_keys(raw, TOP_KEYS, source, RigError)
+    for table, known in TABLE_KEYS.items():
+        if isinstance(raw.get(table), dict):
+            check_keys(raw[table], known, source, RigError, f"{table}.")
 
 
 def rig_from_dict(raw: dict, source: str) -> Rig:
     """Validate a parsed rig TOML and build the typed rig."""
+    _check_rig_keys(raw, source)
     for table, keys in REQUIRED_KEYS.items():
         if not isinstance(raw.get(table), dict):
             raise RigError(f"{source}: missing table [{table}]")
         for key in keys:
-            _number(raw, table, key, source, positive=(table != "scenario" or key != "speed0"))
+            _number(raw, table, key, source)
     g = raw.get("gravity", 9.81)
     if not isinstance(g, (int, float)) or isinstance(g, bool):
         raise RigError(f"{source}: gravity must be a number")
+    reason = out_of_range("gravity", g, PARAMETER_RANGES["gravity"])
+    if reason:
+        raise RigError(f"{source}: {reason}")
 
     def section(cls, table, **more):
         return cls(**{k: float(raw[table][k]) for k in REQUIRED_KEYS[table]}, **more)
@@ -268,11 +339,18 @@ def rig_from_dict(raw: dict, source: str) -> Rig:
         amb_model=section(AmbParameters, "amb_model"),
         backup_bearings=stations_from(raw, "backup_bearing", source),
         backup_bearing_model=section(BackupBearingParameters, "backup_bearing_model", gravity=float(g)),
-        sensors=stations_from(raw, "sensor", source), scenario=section(Scenario, "scenario"),
+        sensors=stations_from(raw, "sensor", source), scenario=_scenario(raw, source),
         measurement=section(Measurement, "measurement", **chain_values(raw["measurement"], source)),
         source=source, raw=raw)
     _check_geometry(rig)
     return rig
+
+
+def _scenario(raw: dict, source: str) -> Scenario:
+    try:
+        return Scenario(*(float(raw["scenario"][k]) for k in REQUIRED_KEYS["scenario"]))
+    except ScenarioError as err:
+        raise RigError(f"{source}: [{str(err).replace('scenario: ', 'scenario].', 1)}") from None
 
 
 def _check_geometry(rig: Rig) -> None:
@@ -286,10 +364,6 @@ def _check_geometry(rig: Rig) -> None:
         names = [s.name for s in stations]
         if sorted(names) != sorted(BEARING_NAMES):
             raise RigError(f"{rig.source}: [[{table}]] must name exactly A and B, found {names}")
-    if rig.backup_bearing_model.clearance <= 0:
-        raise RigError(f"{rig.source}: [backup_bearing_model].clearance must be positive")
-    if rig.scenario.t_end <= rig.scenario.t_fail:
-        raise RigError(f"{rig.source}: [scenario] t_end must be after t_fail")
 
 
 def known_rigs() -> list[str]:

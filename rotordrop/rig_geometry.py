@@ -14,12 +14,14 @@ from fmus.rotor.fe import DiskSpec, SectionSpec
 from fmus.rotor.geometry import RotorGeometry
 
 from .errors import InputError
+from .files import check_keys
 
 DEFAULT_MAX_ELEMENT_LENGTH = 0.05   # m
 SHAFT_KEYS = ("length", "diameter", "damping_beta", "max_element_length", "section")
 SECTION_KEYS = ("length", "outer_diameter", "inner_diameter", "E", "nu", "rho")
 MATERIAL_KEYS = ("E", "nu", "rho")
 DISK_KEYS = ("name", "z", "mass", "Ip", "Id", "offset")
+STATION_KEYS = ("name", "z")   # [[amb]], [[backup_bearing]], [[sensor]]
 
 
 class RigError(InputError):
@@ -150,10 +152,8 @@ def _value(entry: dict, key: str, where: str, minimum: float | None = 0.0, stric
     return float(value)
 
 
-def _unknown(entry: dict, allowed: tuple[str, ...], where: str) -> None:
-    extra = sorted(set(entry) - set(allowed))
-    if extra:
-        raise RigError(f"{where}: unknown key(s) {', '.join(extra)}; allowed: {', '.join(allowed)}")
+def _unknown(entry: dict, allowed: tuple[str, ...], where: str, prefix: str) -> None:
+    check_keys(entry, allowed, where, RigError, prefix)
 
 
 def material_from(entry: dict, where: str, base: Material | None = None) -> Material:
@@ -169,7 +169,7 @@ def material_from(entry: dict, where: str, base: Material | None = None) -> Mate
 
 def shaft_from(raw: dict, source: str, material: Material) -> Shaft:
     table = raw["shaft"]
-    _unknown(table, SHAFT_KEYS, f"{source}: [shaft]")
+    _unknown(table, SHAFT_KEYS, f"{source}: [shaft]", "shaft.")
     beta = _value(table, "damping_beta", f"{source}: [shaft]")
     max_element = _value(table, "max_element_length", f"{source}: [shaft]", strict=True,
                          default=DEFAULT_MAX_ELEMENT_LENGTH)
@@ -187,7 +187,7 @@ def shaft_from(raw: dict, source: str, material: Material) -> Shaft:
     sections, z = [], 0.0
     for k, entry in enumerate(entries, start=1):
         where = f"{source}: [[shaft.section]] {k}"
-        _unknown(entry, SECTION_KEYS, where)
+        _unknown(entry, SECTION_KEYS, where, "shaft.section.")
         length = _value(entry, "length", where, strict=True)
         outer = _value(entry, "outer_diameter", where, strict=True)
         inner = _value(entry, "inner_diameter", where, default=0.0)
@@ -207,6 +207,8 @@ def _positions(raw: dict, table: str, source: str) -> list[tuple[dict, Station]]
     for i, entry in enumerate(entries):
         if not isinstance(entry, dict) or "name" not in entry or "z" not in entry:
             raise RigError(f"{source}: [[{table}]] entry {i + 1} needs 'name' and 'z'")
+        if table != "disk":   # a disk's other keys: disks_from
+            _unknown(entry, STATION_KEYS, f"{source}: [[{table}]] {entry['name']}", f"{table}.")
         z = entry["z"]
         if not isinstance(z, (int, float)) or isinstance(z, bool):
             raise RigError(f"{source}: [[{table}]] {entry['name']}: z must be a number")
@@ -225,7 +227,7 @@ def disks_from(raw: dict, source: str) -> tuple[Disk, ...]:
     disks = []
     for entry, station in _positions(raw, "disk", source):
         where = f"{source}: [[disk]] {station.name}"
-        _unknown(entry, DISK_KEYS, where)
+        _unknown(entry, DISK_KEYS, where, "disk.")
         values = {key: _value(entry, key, where) for key in ("mass", "Ip", "Id")}
         values["offset"] = _value(entry, "offset", where, minimum=None, default=0.0)
         disks.append(Disk(station.name, station.z, **values))

@@ -25,7 +25,7 @@ def refused(capsys, argv, *fragments):
 
 # ----- rigs -----------------------------------------------------------------------------
 @pytest.mark.parametrize("change, fragment", [
-    (lambda t: t.replace("[shaft]", "[shafts]"), "missing table [shaft]"),
+    (lambda t: t.replace("[shaft]", "[shafts]"), "unknown key 'shafts' (did you mean 'shaft'?)"),
     (lambda t: t.replace("clearance = 0.25e-3", "clearance = -0.25e-3"), "clearance"),
     (lambda t: t.replace('z = 0.560', 'z = 0.9', 1), "off the shaft"),
     (lambda t: t.replace("stiffness = 3.0e5", 'stiffness = "stiff"'), "stiffness must be a finite number"),

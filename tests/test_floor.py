@@ -94,7 +94,7 @@ def test_model_file_allowance_round_trips_and_bad_values_are_refused():
     spec = model_from_dict(raw, "m.toml")
     assert spec.allowance == {"windows": 5e-3}
     assert model_to_dict(spec)["allowance"] == {"windows": 5e-3}
-    with pytest.raises(ModelError, match=r"m.toml: \[allowance\].wobble: unknown residual block"):
+    with pytest.raises(ModelError, match=r"m.toml: unknown key 'allowance.wobble' \(known: trajectory, windows, features\)"):
         model_from_dict({**raw, "allowance": {"wobble": 1.0}}, "m.toml")
     with pytest.raises(ModelError, match=r"m.toml: \[allowance\].windows must be >= 0"):
         model_from_dict({**raw, "allowance": {"windows": -1.0}}, "m.toml")

@@ -78,7 +78,6 @@ def assert_record_error(path: Path, *fragments: str):
 # ----- round trips and conversions --------------------------------------------------------
 def test_round_trip_is_bit_exact(tmp_path):
     record = make_record()
-    record.extra = {"model": {"effects": ["contact_friction"]}, "scenario": {"t_end": 0.45}}
     write_record(record, tmp_path / "drop.toml")
     back = read_record(tmp_path / "drop.toml")
     assert back.name == "drop" and back.path == tmp_path / "drop.toml"
@@ -86,9 +85,19 @@ def test_round_trip_is_bit_exact(tmp_path):
         assert np.array_equal(back.columns()[name], values), name
     assert (back.rig, back.speed0, back.t_fail, back.rate) == ("reference", 1047.2, 0.0105, RATE)
     assert back.notes == {"source": "unit test", "run": 3}
-    assert back.extra == record.extra
+    assert back.extra == {}
     assert back.plane_force("A")[1] is back.forces["Fy_A"]
     assert back.duration == pytest.approx(49 / RATE)
+
+
+def test_metadata_the_format_does_not_know_is_refused_by_the_writer(tmp_path):
+    """A drop-record/1 file is strict (an unknown key is refused when read), so the
+    writer refuses what it could not read back: free metadata goes into notes."""
+    record = make_record()
+    record.extra = {"model": {"effects": ["contact_friction"]}}
+    with pytest.raises(RecordError, match="'model'.*notes"):
+        write_record(record, tmp_path / "drop.toml")
+    assert not (tmp_path / "drop.toml").exists() and not (tmp_path / "drop.csv").exists()
 
 
 def test_round_trip_without_forces_and_helpers(tmp_path):
@@ -136,10 +145,13 @@ def test_force_and_time_units_and_ignored_columns(tmp_path):
     header = "t,x_A,y_A,x_B,y_B,speed,Fx_A,Fy_A,temperature"
     text = csv_text(header=header, extra_cols=3)
     text = text.replace(",7\n", ",warm\n")  # an ignored column may hold anything
-    toml = GOOD_TOML + '\n[units]\nt = "s"\nFx_A = "N"\nFy_A = "N"\ntemperature = "degC"\n'
+    toml = GOOD_TOML + '\n[units]\nt = "s"\nFx_A = "N"\nFy_A = "N"\n'
     record = read_record(write_files(tmp_path, toml, text))
     assert set(record.forces) == {"Fx_A", "Fy_A"} and record.forces["Fx_A"][0] == 7.0
     assert record.mount_forces.keys() == {"A"}
+    # the units table is strict: a unit for a column that is no record column is refused
+    toml = GOOD_TOML + '\n[units]\ntemperature = "degC"\n'
+    assert_record_error(write_files(tmp_path, toml, text), "unknown key 'units.temperature'")
 
 
 def test_reader_accepts_whitespace_crlf_and_final_blank_lines(tmp_path):

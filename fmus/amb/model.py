@@ -16,11 +16,20 @@ import math
 from dataclasses import dataclass, fields
 
 from ..motion import PlanarMotion
+from ..ranges import check_ranges, finite, non_negative, positive
 
 # Gauss-Legendre 3-point rule on [0, 1]: exact for the quintic polynomials met here
 # (lift/spring/damper along a quadratic) and accurate to ~1e-9 for the decay factor.
 _GAUSS_NODES = (0.5 - math.sqrt(15.0) / 10.0, 0.5, 0.5 + math.sqrt(15.0) / 10.0)
 _GAUSS_WEIGHTS = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
+
+
+# docs/decisions.md, "Physical ranges": a levitating AMB has a positive stiffness (with 0
+# the rotor's static equilibrium on its AMBs is singular); damping, decay time and the
+# residual negative stiffness's magnitude must not be negative.
+RANGES = {"stiffness": positive("N/m"), "damping": non_negative("N.s/m"), "lift_x": finite("N"),
+          "lift_y": finite("N"), "t_fail": non_negative("s"), "decay_time": non_negative("s"),
+          "negative_stiffness": non_negative("N/m")}
 
 
 @dataclass
@@ -32,6 +41,9 @@ class AmbParameters:
     t_fail: float = 0.05             # failure instant, s
     decay_time: float = 0.0          # tau of amb_decay, s; 0 = instant failure (effect off)
     negative_stiffness: float = 0.0  # k_neg of amb_negative_stiffness, N/m; 0 = off
+
+    def __post_init__(self):
+        check_ranges(self, RANGES, "AMB: ")
 
     @classmethod
     def names(cls) -> list[str]:

@@ -6,6 +6,23 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+from ..ranges import MAX_FRICTION, Range, check_ranges, finite, non_negative, positive
+
+# docs/decisions.md, "Physical ranges": the bodies' masses, the springs in series, the
+# clearance, radius and race inertia must be positive (the equations divide by them, or a
+# zero spring disconnects a body); dampings and drags must not be negative (they would
+# feed energy in); the housing anchor may be anywhere.
+RANGES = {
+    "clearance": positive("m"), "journal_radius": positive("m"),
+    "contact_stiffness": positive("N/m"), "contact_damping": non_negative("N.s/m"),
+    "inner_mass": positive("kg"), "bearing_stiffness": positive("N/m"), "bearing_damping": non_negative("N.s/m"),
+    "mount_mass": positive("kg"), "mount_stiffness": positive("N/m"), "mount_damping": non_negative("N.s/m"),
+    "inner_race_inertia": positive("kg.m2"), "inner_race_drag_torque": non_negative("N.m"),
+    "inner_race_viscous_drag": non_negative("N.m.s"),
+    "friction_coefficient": Range(0.0, MAX_FRICTION, "1"),
+    "anchor_x": finite("m"), "anchor_y": finite("m"), "gravity": non_negative("m/s2"),
+}
+
 
 @dataclass
 class BackupBearingParameters:
@@ -27,6 +44,9 @@ class BackupBearingParameters:
     anchor_x: float = 0.0                   # housing anchor o (bb_offset), m; 0 = off
     anchor_y: float = 0.0
     gravity: float = 9.81                   # m/s^2
+
+    def __post_init__(self):
+        check_ranges(self, RANGES, "backup bearing: ")
 
     @classmethod
     def names(cls) -> list[str]:

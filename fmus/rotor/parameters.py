@@ -5,7 +5,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
+from ..ranges import check_ranges, finite, non_negative, positive
 from .geometry import REFERENCE_GEOMETRY
+
+# docs/decisions.md, "Physical ranges".  The FMU takes a still rotor (speed0 = 0) and a
+# failure at t = 0; a drop scenario (rotordrop.rig.Scenario) asks more: speed0 > 0, 0 < t_fail.
+RANGES = {"damping_beta": non_negative("s"), "max_element_length": positive("m"), "mode_cutoff": positive("Hz"),
+          "gravity": non_negative("m/s2"), "speed0": non_negative("rad/s"), "t_fail": non_negative("s"),
+          "support_stiffness": positive("N/m"), "unbalance": non_negative("kg.m"), "unbalance_phase": finite("rad"),
+          "side_load_x": finite("N"), "side_load_y": finite("N"), "windage": non_negative("N.m.s"),
+          "load_z": non_negative("m")}
 
 
 @dataclass
@@ -32,6 +41,9 @@ class RotorParameters:
     side_load_x: float = 0.0            # N (side_load effect)
     side_load_y: float = 0.0
     windage: float = 0.0                # b_w, N m s (windage effect)
+
+    def __post_init__(self):
+        check_ranges(self, RANGES, "rotor: ")
 
     @classmethod
     def names(cls) -> list[str]:

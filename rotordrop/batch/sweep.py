@@ -48,7 +48,7 @@ from tqdm import tqdm
 from ..analysis.severity import severity_indicators
 from ..effects import CATALOG
 from ..errors import InputError
-from ..files import atomic_output, read_toml
+from ..files import atomic_output, check_keys, read_toml
 from ..model_file import ModelSpec, model_to_dict, read_model
 from ..records import write_record
 from ..simulation import scenario_for, simulate_record
@@ -57,6 +57,8 @@ from ..workers.plugins import loaded_plugins
 
 FORMAT = "rotordrop-sweep/1"
 SCENARIO_KEYS = ("speed0", "t_fail", "t_end")
+TOP_KEYS = ("format", "model", *SCENARIO_KEYS, "noise", "seed", "grid", "monte_carlo")
+MONTE_CARLO_KEYS = ("samples", "normal")
 
 
 class SweepError(InputError):
@@ -155,6 +157,10 @@ def read_sweep(path: str | Path) -> SweepSpec:
     raw = read_toml(path, SweepError, "sweep")
     if raw.get("format") != FORMAT:
         raise SweepError(f"{path}: key 'format' must be {FORMAT!r}, got {raw.get('format')!r}")
+    check_keys(raw, TOP_KEYS, str(path), SweepError)   # [grid] and [monte_carlo.normal]: checked run by run below
+    for key in SCENARIO_KEYS:
+        if key in raw:
+            _numbers([raw[key]], f"{path}: key '{key}'")
     try:
         model = read_model(path.parent / raw["model"]) if "model" in raw else ModelSpec()
     except InputError as err:
@@ -174,7 +180,9 @@ def read_sweep(path: str | Path) -> SweepSpec:
     spec = SweepSpec(model, runs, str(path), shared)
     for run in runs:   # every run must make a valid model and scenario: fail now, not mid-sweep
         try:
-            spec.model_for(run).load_rig()
+            model_of_run = spec.model_for(run)
+            model_of_run.load_rig()
+            scenario_for(model_of_run, **spec.scenario_values(run))   # speed0 > 0, 0 < t_fail < t_end
         except InputError as err:
             raise SweepError(f"{path}: run {run.as_dict()}: {err}") from None
     return spec
@@ -183,6 +191,9 @@ def read_sweep(path: str | Path) -> SweepSpec:
 def _monte_carlo(table, points, path, seed):
     if not table:
         return points
+    if not isinstance(table, dict):
+        raise SweepError(f"{path}: [monte_carlo] must be a table")
+    check_keys(table, MONTE_CARLO_KEYS, str(path), SweepError, "monte_carlo.")
     samples = int(table.get("samples", 0))
     normal = table.get("normal", {})
     if samples <= 0 or not isinstance(normal, dict) or not normal:

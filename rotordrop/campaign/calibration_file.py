@@ -21,18 +21,23 @@ campaign found the model's form to leave, per indicator (V&V 20's delta_model sp
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
-from ..files import atomic_output
+from ..files import atomic_output, check_keys
 from ..fitting.calibrate import Candidate, effect_candidate, joint_candidate, parameter_candidate
 from ..fitting.coordinates import DEFAULT_RATIO
 from ..model_file import ModelSpec
 
 FORMAT = "rotordrop-calibration/1"
+PART_KEYS = ("kind", "name", "ratio")
+PART_KINDS = ("effect", "parameter")
+DROP_KEYS = ("record", "path", "speed0", "t_fail", "t_end", "t_fail_offset", "t_fail_offset_interval",
+             "error_before", "whitened_before", "error", "whitened", "phases")   # what the calibrations write
+MODEL_FORM_KEYS = ("std", "relative")
 
 
 class CalibrationFileError(InputError):
@@ -126,6 +131,7 @@ def read_calibration(model_path: str | Path) -> CalibrationFile | None:
         raise CalibrationFileError(f"{path}: not a readable calibration file ({err})") from None
     if not isinstance(raw, dict) or raw.get("format") != FORMAT:
         raise CalibrationFileError(f"{path}: key 'format' must be {FORMAT!r}")
+    _check_calibration_keys(raw, str(path))
     try:
         calibration = CalibrationFile(**{k: v for k, v in raw.items() if k != "format"})
         n = len(calibration.z)
@@ -134,6 +140,28 @@ def read_calibration(model_path: str | Path) -> CalibrationFile | None:
     except (TypeError, ValueError) as err:
         raise CalibrationFileError(f"{path}: {err}") from None
     return calibration
+
+
+def _check_calibration_keys(raw: dict, where: str) -> None:
+    """The calibration file is strict (files.check_keys): its top level, each part, each
+    drop and each model-form entry.  ``values``, ``intervals``, ``numerical_parts`` and a
+    drop's ``phases`` are keyed by the parts, drops and angles themselves."""
+    check_keys(raw, ("format",) + tuple(f.name for f in fields(CalibrationFile)), where, CalibrationFileError)
+    for key, known in (("parts", PART_KEYS), ("drops", DROP_KEYS)):
+        entries = raw.get(key, [])
+        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+            raise CalibrationFileError(f"{where}: key '{key}' must be a list of tables")
+        for i, entry in enumerate(entries):
+            check_keys(entry, known, where, CalibrationFileError, f"{key}[{i}].")
+    for i, part in enumerate(raw.get("parts", [])):
+        if part.get("kind") not in PART_KINDS or not isinstance(part.get("name"), str):
+            raise CalibrationFileError(f"{where}: parts[{i}] needs a kind ({', '.join(PART_KINDS)}) and a name")
+    model_form = raw.get("model_form", {})
+    if not isinstance(model_form, dict):
+        raise CalibrationFileError(f"{where}: key 'model_form' must be a table of indicators")
+    for name, entry in model_form.items():
+        if isinstance(entry, dict):
+            check_keys(entry, MODEL_FORM_KEYS, where, CalibrationFileError, f"model_form.{name}.")
 
 
 def model_form_std(model_form: dict, indicator: str, value: float) -> float | None:

@@ -28,13 +28,14 @@ from ..analysis.compare import default_model
 from ..analysis.residuals import analysis_rig
 from ..effects import get_effect
 from ..errors import InputError
-from ..files import read_toml
+from ..files import check_keys, read_toml
 from ..model_file import ModelSpec, read_model
 from ..records import DropRecord, read_record
-from ..rig import load_rig
+from ..rig import Scenario, ScenarioError, load_rig
 
 FORMAT = "rotordrop-campaign/1"
 KNOWN_KEYS = ("format", "name", "model", "records", "shared")
+SHARED_KEYS = ("effects", "parameters")
 
 
 class CampaignError(InputError):
@@ -73,9 +74,7 @@ def read_campaign(path: str | Path, model: ModelSpec | None = None) -> Campaign:
     raw = read_toml(path, CampaignError, "campaign")
     if raw.get("format") != FORMAT:
         raise CampaignError(f"{path}: key 'format' must be {FORMAT!r}, got {raw.get('format')!r}")
-    unknown = sorted(set(raw) - set(KNOWN_KEYS))
-    if unknown:
-        raise CampaignError(f"{path}: unknown key(s) {', '.join(unknown)}; known: {', '.join(KNOWN_KEYS)}")
+    check_keys(raw, KNOWN_KEYS, str(path), CampaignError)
     entries = raw.get("records")
     if not isinstance(entries, list) or not entries or not all(isinstance(e, str) for e in entries):
         raise CampaignError(f"{path}: 'records' must be a non-empty list of record file paths")
@@ -86,6 +85,7 @@ def read_campaign(path: str | Path, model: ModelSpec | None = None) -> Campaign:
     shared = raw.get("shared", {})
     if not isinstance(shared, dict):
         raise CampaignError(f"{path}: [shared] must be a table")
+    check_keys(shared, SHARED_KEYS, str(path), CampaignError, "shared.")
     effects, parameters = _names(shared, "effects", path), _names(shared, "parameters", path)
     for name in effects:
         try:
@@ -111,6 +111,11 @@ def campaign_of(records: list, model: ModelSpec | None, name: str, effects=(), p
     if not records:
         raise CampaignError(f"{source or name}: a campaign needs at least one record")
     _refuse_duplicates(records)
+    for record in records:   # each drop is simulated in its own scenario: refused now, not mid-fit
+        try:
+            Scenario(float(record.speed0), float(record.t_fail), float(record.t_end))
+        except ScenarioError as err:
+            raise CampaignError(f"{record.path or record.name}: {err}") from None
     model = model or default_model(records[0])
     rig = load_rig(model.rig, relative_to=Path(model.base_dir) if model.base_dir else None)
     for record in records:

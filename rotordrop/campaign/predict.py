@@ -105,17 +105,19 @@ def parse_setting(text: str) -> tuple[str, str, float]:
     return name, parameter, number
 
 
-def check_setting(model: ModelSpec, name: str, parameter: str) -> None:
+def check_setting(model: ModelSpec, name: str, parameter: str, value: float | None = None) -> None:
+    """Refuse a --set that names no parameter of the model's rig or of a catalog effect,
+    or (``value`` given) sets it outside its physical range: the rig parameter's
+    (rig.PARAMETER_RANGES, via ``ModelSpec``) or the effect's bounds (``Effect.complete``)."""
     try:
         if name == "rig":
             model.load_rig().parameter(parameter)
-            return
-        known = [p.name for p in get_effect(name).parameters]
+        else:
+            get_effect(name).parameter(parameter)
+        if value is not None:
+            apply_settings(model, {(name, parameter): value}).load_rig()
     except InputError as err:
-        raise PredictionError(f"--set {name}.{parameter}: {err}") from None
-    if parameter not in known:
-        raise PredictionError(f"--set {name}.{parameter}: effect {name!r} has no parameter {parameter!r}; "
-                              f"known: {', '.join(known) or 'none'}")
+        raise PredictionError(f"--set {name}.{parameter}{'' if value is None else f'={value:g}'}: {err}") from None
 
 
 def apply_settings(model: ModelSpec, settings: dict) -> ModelSpec:
@@ -278,8 +280,8 @@ def predict_many(model: ModelSpec, calibration: CalibrationFile | None, scenario
     if method == "monte_carlo" and samples < 2:
         raise PredictionError(f"--samples must be at least 2, got {samples}")
     settings = dict(settings or {})
-    for name, parameter in settings:
-        check_setting(model, name, parameter)
+    for (name, parameter), value in settings.items():
+        check_setting(model, name, parameter, value)
     records = list(records or [None] * len(scenarios))
     started = time.perf_counter()
     plan = input_plan(model, calibration, settings, method, samples, seed)

@@ -58,8 +58,8 @@ def parse_speeds(text: str) -> list[float]:
         speeds = [float(s) for s in text.split(",") if s.strip()]
     except ValueError:
         raise InputError(f"--speeds {text!r}: expected numbers separated by commas") from None
-    if not speeds or not all(math.isfinite(s) and s >= 0 for s in speeds):
-        raise InputError(f"--speeds {text!r}: expected non-negative speeds in rad/s")
+    if not speeds or not all(math.isfinite(s) and s > 0 for s in speeds):
+        raise InputError(f"--speeds {text!r}: expected positive speeds in rad/s (a drop spins: speed0 > 0)")
     return speeds
 
 
@@ -80,15 +80,13 @@ def run(args) -> int:
     settings = {}
     for text in args.settings:
         name, parameter, value = parse_setting(text)
-        check_setting(model, name, parameter)
+        check_setting(model, name, parameter, value)
         settings[(name, parameter)] = value
     record = read_record(args.record) if args.record else None
     rig = model.load_rig()
     t_fail = args.t_fail if args.t_fail is not None or record is None else float(record.t_fail)
     t_end = args.t_end if args.t_end is not None or record is None else float(record.t[-1])
-    at = Scenario.of_rig(rig, args.speed0, t_fail, t_end)
-    if not (0 <= at.t_fail < at.t_end):
-        raise InputError(f"{args.model}: the drop needs 0 <= t_fail < t_end, got t_fail {at.t_fail}, t_end {at.t_end}")
+    at = Scenario.of_rig(rig, args.speed0, t_fail, t_end)   # ScenarioError: speed0 > 0, 0 < t_fail < t_end
     speeds = curve_speeds(args, calibration)
     scenarios = [at] + [Scenario(s, at.t_fail, at.t_end) for s in speeds if s != at.speed0]
     predictions = predict_many(model, calibration, scenarios, [record] + [None] * (len(scenarios) - 1),

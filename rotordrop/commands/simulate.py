@@ -58,9 +58,7 @@ def run(args) -> int:
     if args.master:
         master_class(args.master)   # an unknown master is bad input: refused before any simulation
     model = model_from_args(args)
-    scenario = scenario_for(model, args.speed0, args.t_fail, args.t_end)
-    if scenario.t_end <= scenario.t_fail or scenario.t_fail < 0:
-        raise InputError(f"scenario: need 0 <= t_fail < t_end, got t_fail = {scenario.t_fail}, t_end = {scenario.t_end}")
+    scenario = scenario_for(model, args.speed0, args.t_fail, args.t_end)   # ScenarioError: out of range
     options = {"step_size": args.step} if args.step else {}
     chain = _chain_from_args(args, model.load_rig())
     if args.rate is not None and not 0 < args.rate <= 1e6:

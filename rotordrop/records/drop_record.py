@@ -65,9 +65,10 @@ class DropRecord:
     ``x`` and ``y`` map a bearing plane ("A", "B") to the journal-centre coordinate
     arrays (m); ``forces`` maps the mount-force channels present in the record
     ("Fx_A", "Fy_A", "Fx_B", "Fy_B") to arrays (N).  ``rig`` is the rig as written in the
-    file: a known rig name or a path relative to the record's .toml.  ``extra`` holds
-    metadata this module does not interpret (unknown top-level keys and tables, unknown
-    keys of [scenario] / [sampling]); the writer writes it back unchanged.
+    file: a known rig name or a path relative to the record's .toml.  ``extra`` is
+    always empty for a record read from a file (a drop-record/1 file is strict: an unknown
+    key is refused, docs/records.md "Strict keys"); a record built in memory with
+    ``extra`` is refused by the writer, so free metadata goes into ``notes``.
     ``measurement`` holds the record's own ``[measurement]`` table: overrides of the
     rig's measurement chain (``records.chain.record_chain``), validated by the reader.
     """
@@ -184,6 +185,9 @@ def validate_record(record: DropRecord) -> None:
             raise RecordError(f"{where}: {key} must be a finite number, got {value!r}")
     if record.rate <= 0:
         raise RecordError(f"{where}: rate must be positive")
+    if record.extra:
+        raise RecordError(f"{where}: metadata {', '.join(map(repr, record.extra))} is not a drop-record/1 key "
+                          "and would be refused when read back; put free metadata in notes")
     if sorted(record.x) != sorted(PLANES) or sorted(record.y) != sorted(PLANES):
         raise RecordError(f"{where}: positions must be given for planes A and B")
     chain_values(record.measurement or {}, where, RecordError)

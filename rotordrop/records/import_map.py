@@ -27,7 +27,7 @@ from pathlib import Path
 
 import tomli_w
 
-from ..files import read_toml, write_text_atomically
+from ..files import check_keys, read_toml, write_text_atomically
 from .channels import UNITS_OF, split_unit
 from .drop_record import RecordError
 
@@ -36,6 +36,7 @@ EDGES = ("falling", "rising", "either")
 CHANNEL_KEYS = ("column", "unit", "scale", "sign")
 TOP_KEYS = ("format", "rig", "speed0", "t_fail", "rate", "channels", "trigger", "text")
 TEXT_KEYS = ("delimiter", "decimal", "header_line")
+TRIGGER_KEYS = ("column", "threshold", "edge")
 
 
 @dataclass(frozen=True)
@@ -84,11 +85,11 @@ def read_map(path: str | Path) -> ImportMap:
     raw = read_toml(path, RecordError, "column map")
     if raw.get("format") != MAP_FORMAT:
         raise RecordError(f"{where}: key 'format' must be {MAP_FORMAT!r}, got {raw.get('format')!r}")
-    _no_unknown(raw, TOP_KEYS, where, "")
+    check_keys(raw, TOP_KEYS, where, RecordError)
     channels = {}
-    for name, entry in _table(raw, "channels", where).items():
-        if name not in UNITS_OF:
-            raise RecordError(f"{where}: [channels].{name}: not a record column ({', '.join(UNITS_OF)})")
+    channel_table = _table(raw, "channels", where)
+    check_keys(channel_table, tuple(UNITS_OF), where, RecordError, "channels.")   # record columns
+    for name, entry in channel_table.items():
         if isinstance(entry, str):
             entry = {"column": entry}
         if not isinstance(entry, dict):
@@ -97,14 +98,14 @@ def read_map(path: str | Path) -> ImportMap:
     trigger = None
     if "trigger" in raw:
         entry = _table(raw, "trigger", where)
-        _no_unknown(entry, ("column", "threshold", "edge"), where, "trigger.")
+        check_keys(entry, TRIGGER_KEYS, where, RecordError, "trigger.")
         trigger = trigger_spec(_text(entry, "column", where, "trigger.column"),
                                _number(entry, "threshold", where, "trigger.threshold"),
                                entry.get("edge", "falling"), f"{where}: key 'trigger.edge'")
     if trigger is not None and "t_fail" in raw:
         raise RecordError(f"{where}: give t_fail or [trigger], not both")
     text_table = _table(raw, "text", where)
-    _no_unknown(text_table, TEXT_KEYS, where, "text.")
+    check_keys(text_table, TEXT_KEYS, where, RecordError, "text.")
     header_line = text_table.get("header_line")
     if header_line is not None and (not isinstance(header_line, int) or isinstance(header_line, bool)
                                     or header_line < 1):
@@ -231,7 +232,7 @@ def guess_map(names: list[str], known: ImportMap) -> tuple[ImportMap, list[str]]
 
 # --- small readers of map values ----------------------------------------------------------
 def _channel_spec(entry: dict, where: str, key: str) -> ChannelSpec:
-    _no_unknown(entry, CHANNEL_KEYS, where, f"{key}.")
+    check_keys(entry, CHANNEL_KEYS, where, RecordError, f"{key}.")
     sign = _number(entry, "sign", where, f"{key}.sign")
     if sign is not None and sign not in (1.0, -1.0):
         raise RecordError(f"{where}: key '{key}.sign' must be 1 or -1, got {entry['sign']!r}")
@@ -248,12 +249,6 @@ def _table(raw: dict, name: str, where: str) -> dict:
     if not isinstance(table, dict):
         raise RecordError(f"{where}: key '{name}' must be a table [{name}]")
     return table
-
-
-def _no_unknown(table: dict, known: tuple, where: str, prefix: str) -> None:
-    for key in table:
-        if key not in known:
-            raise RecordError(f"{where}: unknown key '{prefix}{key}' (known: {', '.join(known)})")
 
 
 def _text(table: dict, key: str, where: str, name: str, required: bool = True) -> str | None:

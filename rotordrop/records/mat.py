@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import read_toml
+from ..files import check_keys, read_toml
 from ..rig import known_rigs
 from .channels import Channel, ChannelTable
 from .hdf5 import Hdf5Channels, is_hdf5_file
@@ -37,6 +37,7 @@ from .import_map import ChannelSpec, ImportMap
 
 FORMAT = "matlab-drop/1"
 MAPPING_FORMAT = "rotordrop-mat-mapping/1"
+MAPPING_KEYS = ("format", "rig", "scenario", "sampling", "columns", "units")
 MAPPING_SUFFIX = ".mapping.toml"
 REQUIRED = ("t",) + POSITION_COLUMNS + ("speed",)
 
@@ -97,13 +98,13 @@ def _read_mapping(mapping_file: Path) -> dict:
     mapping = read_toml(mapping_file, RecordError, "mapping")
     if mapping.get("format") != MAPPING_FORMAT:
         raise RecordError(f"{mapping_file}: key 'format' must be {MAPPING_FORMAT!r}, got {mapping.get('format')!r}")
-    for table in ("columns", "units", "scenario", "sampling"):
+    check_keys(mapping, MAPPING_KEYS, str(mapping_file), RecordError)
+    for table, known in (("columns", tuple(SI_UNIT)), ("units", tuple(SI_UNIT)), ("scenario", ("speed0", "t_fail")),
+                         ("sampling", ("rate",))):
         if not isinstance(mapping.get(table, {}), dict):
             raise RecordError(f"{mapping_file}: key '{table}' must be a table [{table}]")
+        check_keys(mapping.get(table, {}), known, str(mapping_file), RecordError, f"{table}.")
     for column, variable in mapping.get("columns", {}).items():
-        if column not in SI_UNIT:
-            raise RecordError(f"{mapping_file}: [columns].{column}: not a record column "
-                              f"({', '.join(SI_UNIT)})")
         if not isinstance(variable, str) or not variable:
             raise RecordError(f"{mapping_file}: [columns].{column} must be a MATLAB variable name")
     return mapping

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..files import read_toml
+from ..files import check_keys, read_toml
 from ..rig import CHAIN_KEYS, chain_values, known_rigs
 from .drop_record import (FORCE_COLUMNS, FORMAT, KNOWN_TOP_KEYS, PLANES, REQUIRED_COLUMNS, SAMPLING_KEYS,
                           SCENARIO_KEYS, UNITS_BY_COLUMN, DropRecord, RecordError, check_time, unit_factor)
@@ -32,6 +32,7 @@ def read_drop_record(path: str | Path) -> DropRecord:
     toml_path = Path(path)
     meta = _read_toml(toml_path)
     where = str(toml_path)
+    check_keys(meta, KNOWN_TOP_KEYS, where, RecordError)
 
     fmt = meta.get("format")
     if fmt is None:
@@ -42,14 +43,18 @@ def read_drop_record(path: str | Path) -> DropRecord:
     rig = _check_rig(meta, toml_path)
     scenario = _table(meta, "scenario", where, required=True)
     sampling = _table(meta, "sampling", where, required=True)
+    check_keys(scenario, SCENARIO_KEYS, where, RecordError, "scenario.")
+    check_keys(sampling, SAMPLING_KEYS, where, RecordError, "sampling.")
     speed0 = _meta_number(scenario, "scenario", "speed0", where)
     t_fail = _meta_number(scenario, "scenario", "t_fail", where)
     rate = _meta_number(sampling, "sampling", "rate", where)
     if rate <= 0:
         raise RecordError(f"{where}: key 'sampling.rate' must be positive, got {rate!r}")
     units = _table(meta, "units", where, required=False)
-    notes = _table(meta, "notes", where, required=False)
+    check_keys(units, tuple(UNITS_BY_COLUMN), where, RecordError, "units.")
+    notes = _table(meta, "notes", where, required=False)   # free metadata: open by design
     measurement_table = _table(meta, "measurement", where, required=False)
+    check_keys(measurement_table, CHAIN_KEYS, where, RecordError, "measurement.")
     measurement = chain_values(measurement_table, where, RecordError)
 
     data = meta.get("data", f"{toml_path.stem}.csv")
@@ -61,20 +66,13 @@ def read_drop_record(path: str | Path) -> DropRecord:
     t = columns["t"]
     check_time(t, rate, str(csv_path))
 
-    extra = {k: copy.deepcopy(v) for k, v in meta.items() if k not in KNOWN_TOP_KEYS}
-    for table_name, table, known in (("scenario", scenario, SCENARIO_KEYS),
-                                     ("sampling", sampling, SAMPLING_KEYS),
-                                     ("measurement", measurement_table, CHAIN_KEYS)):
-        unknown = {k: copy.deepcopy(v) for k, v in table.items() if k not in known}
-        if unknown:
-            extra[table_name] = unknown
 
     return DropRecord(
         name=toml_path.stem, t=t,
         x={p: columns[f"x_{p}"] for p in PLANES}, y={p: columns[f"y_{p}"] for p in PLANES},
         speed=columns["speed"], rig=rig, speed0=speed0, t_fail=t_fail, rate=rate,
         forces={c: columns[c] for c in FORCE_COLUMNS if c in columns},
-        notes=copy.deepcopy(notes), path=toml_path, extra=extra,
+        notes=copy.deepcopy(notes), path=toml_path,
         measurement=measurement)
 
 
@@ -157,6 +155,10 @@ def _read_csv(csv_path: Path, units: dict, toml_where: str) -> dict[str, np.ndar
         if len(row) != width:
             raise RecordError(f"{where}: row {i + 2} has {len(row)} fields, the header has {width}")
 
+    for name in units:   # a unit for a column the data does not have is a mistake (a typo, a wrong file)
+        if name not in index:
+            raise RecordError(f"{toml_where}: key 'units.{name}' gives a unit to column '{name}', which {where} "
+                              f"does not have (header: {','.join(header)})")
     wanted = [c for c in REQUIRED_COLUMNS + FORCE_COLUMNS if c in index]
     out = {}
     for name in wanted:

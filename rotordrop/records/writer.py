@@ -51,18 +51,11 @@ def write_record(record: DropRecord, path: str | Path) -> Path:
     meta = {"format": FORMAT, "rig": _relocated_rig(record, folder), "data": csv_path.name}
     meta["scenario"] = {"speed0": float(record.speed0), "t_fail": float(record.t_fail)}
     meta["sampling"] = {"rate": float(record.rate)}
-    extra = copy.deepcopy(record.extra)
-    if record.measurement or "measurement" in extra:
+    if record.measurement:
         meta["measurement"] = copy.deepcopy(record.measurement)
-    for table in ("scenario", "sampling", "measurement"):
-        for key, value in extra.pop(table, {}).items():
-            meta[table].setdefault(key, value)
     meta["units"] = {name: SI_UNIT[name] for name in columns}
     if record.notes:
         meta["notes"] = copy.deepcopy(record.notes)
-    for key, value in extra.items():
-        if key not in meta:
-            meta[key] = value
     try:
         toml_text = tomli_w.dumps(meta)
     except TypeError as err:
