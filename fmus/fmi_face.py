@@ -104,6 +104,8 @@ class PortedSlave(Fmi2Slave):
         self.register_variable(var, nested=False)
 
     def get_real(self, vrs):
+        if self.failure:   # a dead FMU (its initialisation refused, or a step failed) has no values to read
+            return [float("nan")] * len(vrs)
         getters = self._getters
         try:
             return [float(getters[vr]()) for vr in vrs]
@@ -154,6 +156,10 @@ class PortedSlave(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         self.time = float(start_time)
 
+    # An out-of-range parameter (fmus/ranges.py: the parameter classes check their RANGES)
+    # makes build_model raise: the FMU refuses it at initialisation, logged as an FMI
+    # error naming the parameter; from then on every output reads NaN and every step is
+    # discarded (pythonfmu ignores what exit_initialization_mode returns, hence no status).
     # No exception may leave these methods: pythonfmu 0.7.0's C++ side, on a Python
     # exception, releases its references to this object and then releases them again
     # in fmi2FreeInstance, which corrupts the interpreter (a crash at some later garbage

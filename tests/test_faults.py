@@ -121,19 +121,20 @@ def test_an_fmu_that_raises_is_named_with_the_time_and_freed(faulty_fmu, tmp_pat
 
 
 def test_our_fmu_failing_inside_reports_and_leaves_the_process_healthy(fmu_paths):
-    """A failure inside one of our FMUs (here: a bearing with zero inner-race mass cannot
-    be built) is a discarded step naming the instance and the time, with the FMU's own
-    reason; the interpreter stays sound (a full garbage collection afterwards)."""
+    """A failure inside one of our FMUs (here: a bearing given a zero inner-race mass
+    past the rig's checks refuses it at initialisation) is a discarded step naming the
+    instance and the time, with the FMU's own reason; the interpreter stays sound (a full
+    garbage collection afterwards)."""
     import gc
 
     from rotordrop.model_file import ModelSpec
     from rotordrop.rig import Scenario
     from rotordrop.simulation import simulate
     with pytest.raises((FmuError, FmuStepDiscarded)) as caught:
-        simulate(ModelSpec().with_parameters({"inner_mass": 0.0}), Scenario(1047.2, 0.0, 0.01),
-                 fmu_paths=fmu_paths)
+        simulate(ModelSpec(), Scenario(1047.2, 0.001, 0.01), fmu_paths=fmu_paths,
+                 fmu_overrides={"bearing_A": {"inner_mass": 0.0}})
     message = str(caught.value)
     assert "bearing_A" in message and "t = 0 s" in message
     assert "initialisation failed" in message
-    assert "ZeroDivisionError" in message   # the FMU's own reason, from its log
+    assert "inner_mass = 0.0: must be positive" in message   # the FMU's own reason, from its log
     gc.collect()

@@ -93,12 +93,12 @@ def test_adaptive_steps_small_through_impacts_large_in_flight_and_never_over_an_
 
 def test_rollback_restores_every_fmu_exactly(fmu_paths):
     model = ModelSpec().with_effect("contact_friction", {"mu": 0.1})
-    description = drop_system(model, fmu_paths, Scenario(1047.2, 0.0, 0.05))
+    description = drop_system(model, fmu_paths, Scenario(1047.2, 0.001, 0.05))   # t_fail > 0 (Scenario)
     probes = {"rotor": ["bearing_A.x", "bearing_A.y", "spin"], "bearing_A": ["race.spin", "mount_force.y"]}
     with CoupledSystem(description) as system:
         system.initialize()
         master = GaussSeidelMaster(system, 0.05, step_size=2e-5, probes=probes)
-        while master.t < 0.0085:   # into the first impact
+        while master.t < 0.0095:   # into the first impact
             master.step()
         t_saved = master.t
         saved = system.save()
@@ -120,7 +120,7 @@ def test_energy_balance_of_an_undamped_drop(fmu_paths):
     their energy through free fall and impacts."""
     undamped = ModelSpec().with_parameters({"contact_damping": 0.0, "bearing_damping": 0.0,
                                             "mount_damping": 0.0, "damping_beta": 0.0})
-    result = simulate(undamped, Scenario(1047.2, 0.0, 0.02), tolerance=2.5e-8, fmu_paths=fmu_paths)
+    result = simulate(undamped, Scenario(1047.2, 0.001, 0.021), tolerance=2.5e-8, fmu_paths=fmu_paths)
     values = result.step_values
     total = values[("rotor", "energy")] + values[("bearing_A", "energy")] + values[("bearing_B", "energy")]
     kinetic = values[("rotor", "lateral_kinetic_energy")]
