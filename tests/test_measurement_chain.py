@@ -59,11 +59,12 @@ def test_the_rig_describes_its_chain_and_a_record_overrides_it(tmp_path):
 
 
 @pytest.mark.parametrize("key, value, says", [
-    ("probe_bandwidth", -5.0, "probe_bandwidth"), ("probe_order", 3, "probe_order"),
-    ("speed_sensor", "encoder", "speed_sensor"), ("gains", {"z_A": 1.0}, "gains.z_A"),
-    ("gains", {"x_A": 0.0}, "gains.x_A")])
+    ("probe_bandwidth", -5.0, r"\[measurement\]\.probe_bandwidth"), ("probe_order", 3, r"\[measurement\]\.probe_order"),
+    ("speed_sensor", "encoder", r"\[measurement\]\.speed_sensor"),
+    ("gains", {"z_A": 1.0}, r"unknown key 'measurement\.gains\.z_A' \(did you mean 'x_A'\?\)"),
+    ("gains", {"x_A": 0.0}, r"\[measurement\]\.gains\.x_A")])
 def test_bad_chain_values_name_the_file_and_the_key(tmp_path, key, value, says):
-    with pytest.raises(RigError, match=rf"chain\.toml: \[measurement\]\.{says}"):
+    with pytest.raises(RigError, match=rf"chain\.toml: {says}"):
         rig_with_measurement(**{key: value})
     t = np.arange(10) / 1000.0
     good = DropRecord("r", t, {"A": 0 * t, "B": 0 * t}, {"A": 0 * t, "B": 0 * t}, 0 * t, "reference", 0.0, 0.005,
@@ -71,7 +72,7 @@ def test_bad_chain_values_name_the_file_and_the_key(tmp_path, key, value, says):
     path = write_record(good, tmp_path / "r.toml")
     text = path.read_text() + f"\n[measurement]\n{key} = {_toml(value)}\n"
     path.write_text(text)
-    with pytest.raises(RecordError, match=rf"r\.toml: \[measurement\]\.{says}"):
+    with pytest.raises(RecordError, match=rf"r\.toml: {says}"):
         read_record(path)
 
 

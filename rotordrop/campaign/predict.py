@@ -31,8 +31,6 @@ from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
 
 from ..analysis.noise_spectrum import effective_chain
 from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
-from ..effects import get_effect
-from ..errors import InputError
 from ..model_file import ModelSpec
 from ..records import DropRecord, read_record
 from ..records.chain import rig_chain
@@ -44,6 +42,7 @@ from ..workers.pool import simulation_pool
 from ..fitting.floor import VARIANTS
 from . import bands
 from .calibration_file import CalibrationFile, model_form_std
+from .settings import PredictionError, apply_settings, check_setting, fixed_coordinates, parse_setting  # noqa: F401
 
 FORMAT = "rotordrop-prediction/1"
 MEMBERS = 6            # nudged twins of the predictability ensemble
@@ -51,10 +50,6 @@ DATA_SEEDS = 5         # noise realisations of the data part
 METHODS = ("central", "monte_carlo")
 UNITS = {"D_val_a": "1", "V_val_a": "1/s", "D_val": "1", "V_val": "1/s", "impact_velocity_max": "m/s",
          "impulse_max": "N s", "kinetic_energy_max": "J", "F_peak_max": "N"}
-
-
-class PredictionError(InputError):
-    """A prediction request that cannot be honoured (bad --set, bad method)."""
 
 
 # ----- the indicators ----------------------------------------------------------------------
@@ -87,63 +82,6 @@ def unit_of(indicator: str) -> str:
 
 def vector(values: dict, names: list[str]) -> np.ndarray:
     return np.array([values.get(name, 0.0) for name in names], float)
-
-
-# ----- --set effect.param=value ---------------------------------------------------------
-def parse_setting(text: str) -> tuple[str, str, float]:
-    """``effect.param=value`` or ``rig.KEY=value`` -> (effect or "rig", parameter, value)."""
-    target, sep, value = text.partition("=")
-    name, dot, parameter = target.strip().partition(".")
-    if not sep or not dot or not name or not parameter:
-        raise PredictionError(f"--set {text!r}: expected effect.param=value (or rig.KEY=value)")
-    try:
-        number = float(value)
-    except ValueError:
-        raise PredictionError(f"--set {text!r}: {value.strip()!r} is not a number") from None
-    if not math.isfinite(number):
-        raise PredictionError(f"--set {text!r}: the value must be finite")
-    return name, parameter, number
-
-
-def check_setting(model: ModelSpec, name: str, parameter: str, value: float | None = None) -> None:
-    """Refuse a --set that names no parameter of the model's rig or of a catalog effect,
-    or (``value`` given) sets it outside its physical range: the rig parameter's
-    (rig.PARAMETER_RANGES, via ``ModelSpec``) or the effect's bounds (``Effect.complete``)."""
-    try:
-        if name == "rig":
-            model.load_rig().parameter(parameter)
-        else:
-            get_effect(name).parameter(parameter)
-        if value is not None:
-            apply_settings(model, {(name, parameter): value}).load_rig()
-    except InputError as err:
-        raise PredictionError(f"--set {name}.{parameter}{'' if value is None else f'={value:g}'}: {err}") from None
-
-
-def apply_settings(model: ModelSpec, settings: dict) -> ModelSpec:
-    """``model`` with the fixed values of ``settings`` ({(effect or "rig", parameter): value})."""
-    for (name, parameter), value in settings.items():
-        if name == "rig":
-            model = model.with_parameters({parameter: value})
-        else:
-            model = model.with_effect(name, {**model.effects.get(name, {}), parameter: value})
-    return model
-
-
-def fixed_coordinates(candidate, settings: dict) -> list[int]:
-    """Indices in z of the coordinates that hold a fixed parameter (a magnitude-angle pair
-    is held whole)."""
-    fixed, start = [], 0
-    kinds = {p.name: p.kind for p in (candidate.parts or [candidate])}
-    for group, coordinates in candidate.groups():
-        for c in coordinates:
-            for name, parameter in settings:
-                held = (name == "rig" and kinds.get(group) == "parameter" and group == parameter) or \
-                       (name == group and parameter in c.names)
-                if held:
-                    fixed += range(start, start + c.size)
-            start += c.size
-    return sorted(set(fixed))
 
 
 # ----- the job a worker runs ---------------------------------------------------------------
