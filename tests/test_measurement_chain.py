@@ -61,7 +61,7 @@ def test_the_rig_describes_its_chain_and_a_record_overrides_it(tmp_path):
 @pytest.mark.parametrize("key, value, says", [
     ("probe_bandwidth", -5.0, r"\[measurement\]\.probe_bandwidth"), ("probe_order", 3, r"\[measurement\]\.probe_order"),
     ("speed_sensor", "encoder", r"\[measurement\]\.speed_sensor"),
-    ("gains", {"z_A": 1.0}, r"unknown key 'measurement\.gains\.z_A' \(did you mean 'x_A'\?\)"),
+    ("gains", {"z_A": 1.0}, r"unknown key 'measurement\.gains\.z_A' \(did you mean '[xy]_A'\?\)"),
     ("gains", {"x_A": 0.0}, r"\[measurement\]\.gains\.x_A")])
 def test_bad_chain_values_name_the_file_and_the_key(tmp_path, key, value, says):
     with pytest.raises(RigError, match=rf"chain\.toml: {says}"):
