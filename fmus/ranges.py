@@ -13,6 +13,7 @@ may be anything finite.  A value that is not a finite number is refused everywhe
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 MAX_FRICTION = 1.0   # Coulomb coefficient: no steel journal on a race shows more (the catalog fits 0-0.6)
@@ -62,11 +63,8 @@ def finite(unit: str) -> Range:
 
 def out_of_range(name: str, value, allowed: Range) -> str | None:
     """The one-line reason ``value`` is not a value of parameter ``name``, or None."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        try:
-            value = float(value)
-        except (TypeError, ValueError):
-            return f"{name} = {value!r}: must be a number {allowed.text()}"
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return f"{name} = {value!r}: must be a number, {allowed.text()}"
     if allowed.holds(float(value)):
         return None
     return f"{name} = {value!r}: must be {allowed.text()}"

@@ -17,6 +17,7 @@ The baseline model of a rig is the flexible rotor with every parametric effect o
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -132,7 +133,7 @@ class ModelSpec:
 def parameter_problem(key: str, value) -> str | None:
     """Why ``value`` cannot be rig parameter ``key`` (its physical range), or None."""
     allowed = parameter_range(key)
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
         return f"{key} = {value!r}: must be a finite number"
     return out_of_range(key, value, allowed) if allowed is not None else None
 

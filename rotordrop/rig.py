@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import copy
 import math
+import numbers
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -87,7 +88,7 @@ class Scenario:
     def __post_init__(self):
         for name in ("speed0", "t_fail", "t_end"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
                 raise ScenarioError(f"scenario: {name} = {value!r}: must be a finite number")
         if self.speed0 <= 0:
             raise ScenarioError(f"scenario: speed0 = {self.speed0!r} rad/s: must be positive (> 0 rad/s, the spin "
