@@ -4,7 +4,7 @@ Each parameter class (``AmbParameters``, ``BackupBearingParameters``, ``RotorPar
 checks its values against its ``RANGES`` when it is built, so the FMUs refuse an
 out-of-range parameter at initialisation, and ``rotordrop.rig`` checks a rig file (and
 every ``--set`` / model parameter, which go through the rig) against the same table.  The
-ranges follow from the physics (docs/decisions.md, "Physical ranges"): a mass, a spring
+ranges follow from the physics (docs/decisions.md, "Never silently wrong"): a mass, a spring
 in series, a clearance, a radius, an inertia must be positive (the equations divide by
 them, or a zero one disconnects a body); a damping, a drag, a noise, an effect's
 magnitude must not be negative (a negative one feeds energy in); an angle or an offset

@@ -45,7 +45,7 @@ def check_keys(table: dict, known, where: str, error: type[Exception], prefix: s
     naming ``where`` (the file), the dotted key (``prefix`` + key, e.g. "units.x_a") and
     the nearest known key (or the known keys when none is close).  Every reader calls
     this on every table that is not free-form by design, so a misspelt key is an error,
-    never silently ignored (docs/decisions.md, "Strict files")."""
+    never silently ignored (docs/decisions.md, "Never silently wrong")."""
     known = tuple(known)
     for key in table:
         if key not in known:

@@ -55,7 +55,7 @@ TABLE_KEYS = {"material": MATERIAL_KEYS, "amb_model": REQUIRED_KEYS["amb_model"]
               "backup_bearing_model": REQUIRED_KEYS["backup_bearing_model"], "scenario": REQUIRED_KEYS["scenario"],
               "measurement": REQUIRED_KEYS["measurement"] + CHAIN_KEYS}
 # The physical range of every scalar a rig file, a model's [parameters] or a --set can
-# give (docs/decisions.md, "Physical ranges"); the FMU parameter classes' own for the
+# give (docs/decisions.md, "Never silently wrong"); the FMU parameter classes' own for the
 # AMB and bearing models, so the rig and the FMUs refuse the same values.  The material
 # and the shaft are checked by rig_geometry, the measurement chain by chain_values.
 PARAMETER_RANGES: dict[str, Range] = {
@@ -80,7 +80,7 @@ class Scenario:
     """What happens in one drop: the spin held until the failure instant, and how long
     the drop is followed.  Every drop (simulated, predicted, swept, fitted) is built as
     one, so this is where a speed or a failure instant out of range is refused:
-    ``speed0 > 0``, ``0 < t_fail < t_end`` (docs/decisions.md, "Physical ranges")."""
+    ``speed0 > 0``, ``0 < t_fail < t_end`` (docs/decisions.md, "Never silently wrong")."""
     speed0: float  # rad/s, spin at t = 0 (held by the drive until t_fail)
     t_fail: float  # s, instant the AMBs and the drive let go
     t_end: float   # s, end of the simulation or record

@@ -91,6 +91,7 @@ def test_sweep_refuses_a_run_out_of_range_before_any_run(tmp_path, capsys, text,
     ("speed0 = ", "speed0 = -5.0", "speed0 = -5.0"),
     ("t_fail = ", "t_fail = 0.0", "t_fail = 0.0"),
     ("t_fail = ", "t_fail = 9.0", "t_end = "),
+    ("rate = ", "rate = 0.0", "'sampling.rate' must be positive"),
 ])
 @pytest.mark.parametrize("action", ["diagnose", "calibrate", "validate"])
 def test_campaign_refuses_a_drop_out_of_range(tmp_path, capsys, action, start, line, fragment):

@@ -24,7 +24,7 @@ _GAUSS_NODES = (0.5 - math.sqrt(15.0) / 10.0, 0.5, 0.5 + math.sqrt(15.0) / 10.0)
 _GAUSS_WEIGHTS = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
 
 
-# docs/decisions.md, "Physical ranges": a levitating AMB has a positive stiffness (with 0
+# docs/decisions.md, "Never silently wrong": a levitating AMB has a positive stiffness (with 0
 # the rotor's static equilibrium on its AMBs is singular); damping, decay time and the
 # residual negative stiffness's magnitude must not be negative.
 RANGES = {"stiffness": positive("N/m"), "damping": non_negative("N.s/m"), "lift_x": finite("N"),

@@ -8,7 +8,7 @@ from dataclasses import dataclass, fields
 
 from ..ranges import MAX_FRICTION, Range, check_ranges, finite, non_negative, positive
 
-# docs/decisions.md, "Physical ranges": the bodies' masses, the springs in series, the
+# docs/decisions.md, "Never silently wrong": the bodies' masses, the springs in series, the
 # clearance, radius and race inertia must be positive (the equations divide by them, or a
 # zero spring disconnects a body); dampings and drags must not be negative (they would
 # feed energy in); the housing anchor may be anywhere.

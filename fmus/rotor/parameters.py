@@ -8,7 +8,7 @@ from dataclasses import dataclass, fields
 from ..ranges import check_ranges, finite, non_negative, positive
 from .geometry import REFERENCE_GEOMETRY
 
-# docs/decisions.md, "Physical ranges".  The FMU takes a still rotor (speed0 = 0) and a
+# docs/decisions.md, "Never silently wrong".  The FMU takes a still rotor (speed0 = 0) and a
 # failure at t = 0; a drop scenario (rotordrop.rig.Scenario) asks more: speed0 > 0, 0 < t_fail.
 RANGES = {"damping_beta": non_negative("s"), "max_element_length": positive("m"), "mode_cutoff": positive("Hz"),
           "gravity": non_negative("m/s2"), "speed0": non_negative("rad/s"), "t_fail": non_negative("s"),

@@ -32,13 +32,13 @@ def read_drop_record(path: str | Path) -> DropRecord:
     toml_path = Path(path)
     meta = _read_toml(toml_path)
     where = str(toml_path)
-    check_keys(meta, KNOWN_TOP_KEYS, where, RecordError)
 
     fmt = meta.get("format")
     if fmt is None:
         raise RecordError(f"{where}: missing key 'format' (expected {FORMAT!r})")
     if fmt != FORMAT:
         raise RecordError(f"{where}: key 'format' is {fmt!r}, expected {FORMAT!r}")
+    check_keys(meta, KNOWN_TOP_KEYS, where, RecordError)   # strict: only [notes] is free-form
 
     rig = _check_rig(meta, toml_path)
     scenario = _table(meta, "scenario", where, required=True)
