@@ -90,16 +90,6 @@ def test_round_trip_is_bit_exact(tmp_path):
     assert back.duration == pytest.approx(49 / RATE)
 
 
-def test_metadata_the_format_does_not_know_is_refused_by_the_writer(tmp_path):
-    """A drop-record/1 file is strict (an unknown key is refused when read), so the
-    writer refuses what it could not read back: free metadata goes into notes."""
-    record = make_record()
-    record.extra = {"model": {"effects": ["contact_friction"]}}
-    with pytest.raises(RecordError, match="'model'.*notes"):
-        write_record(record, tmp_path / "drop.toml")
-    assert not (tmp_path / "drop.toml").exists() and not (tmp_path / "drop.csv").exists()
-
-
 def test_round_trip_without_forces_and_helpers(tmp_path):
     record = make_record(forces=False)
     write_record(record, tmp_path / "drop.toml")
@@ -149,9 +139,7 @@ def test_force_and_time_units_and_ignored_columns(tmp_path):
     record = read_record(write_files(tmp_path, toml, text))
     assert set(record.forces) == {"Fx_A", "Fy_A"} and record.forces["Fx_A"][0] == 7.0
     assert record.mount_forces.keys() == {"A"}
-    # the units table is strict: a unit for a column that is no record column is refused
-    toml = GOOD_TOML + '\n[units]\ntemperature = "degC"\n'
-    assert_record_error(write_files(tmp_path, toml, text), "unknown key 'units.temperature'")
+    # strict units: a unit for a column that is no record column, tests/test_strict_inputs.py
 
 
 def test_reader_accepts_whitespace_crlf_and_final_blank_lines(tmp_path):

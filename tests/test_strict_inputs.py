@@ -62,6 +62,26 @@ def test_notes_stay_free_form(tmp_path):
     assert read_record(record).notes["operator"] == "A. N. Other"
 
 
+def test_a_unit_for_a_column_that_is_no_record_column_is_refused(tmp_path, capsys):
+    """The reader reads only the record's columns: a unit for anything else is a mistake,
+    even for a column the CSV has (it is ignored, so its unit could only mislead)."""
+    record = copy_record(tmp_path)
+    edit(record, 'speed = "rad/s"', 'speed = "rad/s"\ntemperature = "degC"')
+    refused(capsys, ["severity", record, "--json", tmp_path / "s.json"], "D01.toml", "unknown key 'units.temperature'")
+
+
+def test_the_writer_refuses_metadata_it_could_not_read_back(tmp_path):
+    """A drop-record/1 file is strict, so the writer refuses a record whose ``extra``
+    holds anything: free metadata goes into notes."""
+    from rotordrop.records import RecordError, read_record, write_record
+    record = read_record(copy_record(tmp_path))
+    assert record.extra == {}
+    record.extra = {"model": {"effects": ["contact_friction"]}}
+    with pytest.raises(RecordError, match="'model'.*notes"):
+        write_record(record, tmp_path / "drop2.toml")
+    assert not (tmp_path / "drop2.toml").exists() and not (tmp_path / "drop2.csv").exists()
+
+
 def test_a_unit_for_a_column_the_data_lacks_is_refused(tmp_path, capsys):
     record = copy_record(tmp_path)
     csv = tmp_path / "D01.csv"
