@@ -32,6 +32,10 @@ Conventions shared by the three FMUs:
   `<term>.<parameter>` to the FMU they are packed into (today: backup_bearing.fmu), with
   the term's unit and its off value as start (e.g. `hertz.k_h`, N/m1.5, start 0, from
   examples/hertz_contact_physics.py); the tables below are the FMUs without plugins.
+- The Python FMUs refuse a parameter outside its physical range (`fmus/ranges.py`: e.g.
+  a mass, a stiffness in series, the clearance > 0; a damping >= 0; the friction
+  coefficient in [0, 1]) at initialisation: an FMI error naming it, then NaN outputs and
+  every step discarded (docs/decisions.md, "Never silently wrong").
 
 ## FMI 2.0 and FMI 3.0
 
