@@ -246,10 +246,7 @@ class Rig:
         return rig_from_dict(raw, self.source)
 
     def parameter_keys(self) -> list[str]:
-        keys = ["gravity"]
-        for table in SCALAR_TABLES:
-            keys += [f"{table}.{k}" for k, v in self.raw.get(table, {}).items() if _is_scalar(v)]
-        return keys
+        return _parameter_keys(self.raw, aliases=False)
 
 
 def _is_scalar(value) -> bool:
@@ -276,8 +273,8 @@ def resolve_parameter_key(raw: dict, key: str, source: str) -> tuple[str | None,
                    + ", ".join(f"{t}.{key}" for t in owners))
 
 
-def _parameter_keys(raw: dict) -> list[str]:
-    keys = ["gravity", *ALIASES]
+def _parameter_keys(raw: dict, aliases: bool = True) -> list[str]:
+    keys = ["gravity", *(ALIASES if aliases else ())]
     for table in SCALAR_TABLES:
         keys += [f"{table}.{k}" for k, v in raw.get(table, {}).items() if _is_scalar(v)]
     return keys
