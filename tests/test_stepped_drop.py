@@ -3,6 +3,7 @@ carries the rig's geometry, the cache keys it by geometry, the assembly refuses 
 FMU of another rig, and a short drop obeys the physics of its FE model."""
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -100,9 +101,14 @@ def test_a_plain_fmi_host_builds_the_rotor_from_the_packed_geometry(stepped_fmus
     result = simulate_fmu(str(stepped_fmus["rotor"]), stop_time=1e-3, step_size=1e-4, start_values=stations,
                           output=["bearing_A.effective_mass"], validate=False)
     assert result["bearing_A.effective_mass"][-1] == pytest.approx(expected, rel=1e-12)
-    reference = simulate_fmu(str(fmu_paths["rotor"]), stop_time=1e-3, step_size=1e-4, start_values=stations,
-                             output=["bearing_A.effective_mass"], validate=False)
-    assert abs(reference["bearing_A.effective_mass"][-1] / expected - 1) > 0.1   # same parameters, other rotor
+    # the same parameters on both rotors: stations on the reference rig's 0.6 m shaft too (with the
+    # stepped rig's B-side stations the reference rotor refuses them and reads NaN, a dead FMU)
+    common = {**stations, "bearing_B.z": 0.56, "amb_B.z": 0.48, "sensor_B.z": 0.56}
+    stepped, reference = (simulate_fmu(str(path), stop_time=1e-3, step_size=1e-4, start_values=common,
+                                       output=["bearing_A.effective_mass"], validate=False)["bearing_A.effective_mass"][-1]
+                          for path in (stepped_fmus["rotor"], fmu_paths["rotor"]))
+    assert math.isfinite(stepped) and math.isfinite(reference)
+    assert abs(reference / stepped - 1) > 0.1   # same parameters, other rotor
 
 
 def test_the_monolithic_reference_is_the_same_stepped_rotor(stepped_fmus):
