@@ -93,11 +93,12 @@ class Scenario:
         if self.speed0 <= 0:
             raise ScenarioError(f"scenario: speed0 = {self.speed0!r} rad/s: must be positive (> 0 rad/s, the spin "
                                 "the drive holds until t_fail)")
-        if not 0 < self.t_fail < self.t_end:
-            name, value = ("t_end", self.t_end) if self.t_fail > 0 else ("t_fail", self.t_fail)
-            raise ScenarioError(f"scenario: {name} = {value!r} s: need 0 < t_fail < t_end (the AMBs fail after the "
-                                f"drop starts and before it ends), got t_fail = {self.t_fail!r} s, "
-                                f"t_end = {self.t_end!r} s")
+        if self.t_fail <= 0:
+            raise ScenarioError(f"scenario: t_fail = {self.t_fail!r} s: must be positive (0 < t_fail < t_end: the "
+                                "AMBs fail after the drop starts, so it has levitated samples)")
+        if self.t_end <= self.t_fail:
+            raise ScenarioError(f"scenario: t_end = {self.t_end!r} s: must be after t_fail = {self.t_fail!r} s "
+                                "(0 < t_fail < t_end: the AMBs fail before the drop ends)")
 
     @classmethod
     def of_rig(cls, rig: "Rig", speed0=None, t_fail=None, t_end=None) -> "Scenario":
