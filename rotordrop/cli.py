@@ -2,7 +2,8 @@
 
 Each sub-command lives in its own module under ``rotordrop.commands`` with two functions:
 ``add_parser(subparsers)`` declares its options and ``run(args) -> int`` does the work.
-Exit status: 0 success, 2 bad input (one line naming the file and what is wrong), 1 failure.
+Exit status: 0 success, 2 bad input (one line naming the file and what is wrong), 1 failure,
+130 Ctrl-C (one line; the workers stopped, nothing half-written: ``rotordrop.interrupt``).
 
 Only the sub-command that runs is imported (with what it needs: scipy, fmpy, dask...);
 the others are listed from ``SUMMARIES``, so ``rotordrop --help`` starts at once
@@ -17,6 +18,7 @@ import sys
 import warnings
 
 from .errors import InputError
+from .interrupt import EXIT_STATUS, handling_interrupts
 
 COMMAND_MODULES = (
     "build_fmus",
@@ -79,15 +81,16 @@ def main(argv: list[str] | None = None) -> int:
     if getattr(args, "scheduler", None) and args.command != "sweep":
         os.environ["ROTORDROP_SCHEDULER"] = args.scheduler   # simulation pools go to dask
     try:
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), handling_interrupts():
             warnings.showwarning = _one_line_warnings(args.command, warnings.showwarning)
             return int(args.run(args) or 0)
     except InputError as err:
         print(f"rotordrop {args.command}: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"rotordrop {args.command}: interrupted", file=sys.stderr)
-        return 130
+        action = getattr(args, "action", None)   # campaign calibrate, model add-effect...
+        print(f"rotordrop {args.command}{f' {action}' if action else ''}: interrupted", file=sys.stderr, flush=True)
+        return EXIT_STATUS
     except Exception as err:  # noqa: BLE001 - the contract wants status 1 and a short reason
         print(f"rotordrop {args.command}: failed: {type(err).__name__}: {err}", file=sys.stderr)
         if "--debug" in sys.argv:

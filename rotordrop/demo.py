@@ -9,24 +9,30 @@ lacks; the record does not say which).
 3. add the top explanation to the model, then calibrate it through the co-simulation;
 4. compare again; print the error (overall and per phase) falling across the model
    versions and write the HTML report with the history into the output folder.
+
+The story is written into a temporary folder beside the output folder and moved into it
+at the end (model, history and report together): an interrupted demo leaves nothing.
 """
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 import time
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
-
-from tqdm import tqdm
 
 from .analysis.compare import attach_floor, default_model
 from .errors import InputError
 from .fitting.calibrate import calibrate
 from .fitting.diagnose import diagnose, summary_lines
 from .fitting.evaluator import EVALUATION_MAX_STEP, Evaluator, compare_with
+from .interrupt import uninterrupted
 from .model_file import write_model
-from .output.history import add_entry, history_path, latest_per_version, read_history, table_lines
+from .output.history import add_entry, latest_per_version, read_history, table_lines
 from .output.report import write_report
+from .progress import progress, stage
 from .records import read_record
 
 DEMO_RECORD = "independent/D01.toml"
@@ -63,66 +69,85 @@ def run_demo(out: str | Path = DEFAULT_OUT, workers: int | None = None, say=prin
         raise InputError(f"{out}: --out must be a folder, this is a file")
     if not out.parent.exists():
         raise InputError(f"{out}: the parent folder {out.parent} does not exist")
-    out.mkdir(exist_ok=True)
-    model_path = out / "model.toml"
-    history_path(model_path).unlink(missing_ok=True)     # a fresh story each run
+    staging = Path(tempfile.mkdtemp(dir=out.parent, prefix=f".{out.name}.tmp-"))
+    try:
+        with progress("demo"):
+            summary = _story(out, staging, workers, say)
+        with uninterrupted():   # the model, its history and the report: all of them or none
+            _publish(staging, out)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    seconds = time.perf_counter() - started
+    say(f"\nreport: {out / summary['report']}\nmodel:  {out / summary['model']}\n"
+        f"({summary.pop('simulations')} simulations, {seconds:.0f} s)")
+    return {**summary, "report": str(out / summary["report"]), "model": str(out / summary["model"]),
+            "seconds": seconds}
 
+
+def _publish(staging: Path, out: Path) -> None:
+    """Move the story's files from ``staging`` into ``out`` (created if needed)."""
+    out.mkdir(exist_ok=True)
+    for item in sorted(staging.iterdir()):
+        os.replace(item, out / item.name)
+
+
+def _story(out: Path, staging: Path, workers, say) -> dict:
+    """The story, its files written into ``staging`` (the models' own folder is ``out``)."""
+    model_path = staging / "model.toml"
     record = read_record(demo_record_path())
     say(f"record {record.name}: {record.n_samples} samples, t_fail {record.t_fail} s, "
         f"speed0 {record.speed0:g} rad/s, rig {record.rig}")
     if record.notes.get("source"):
         say(f"source: {record.notes['source']}")
-    bar = tqdm(total=0, unit="sim", desc="simulations", leave=False)
-    evaluator = Evaluator(record, progress=bar, workers=workers, max_step=EVALUATION_MAX_STEP)
-    try:
-        baseline = replace(default_model(record), name="baseline", base_dir=str(out))
-        write_model(baseline, model_path)
-        say("\n[1/4] baseline model against the record")
-        evaluator.evaluate(baseline, keep=True)
-        first = compare_with(record, baseline, evaluator)
-        _show_comparison(first, say)
-        add_entry(model_path, first, source="demo: baseline", model=baseline)
+    evaluator = Evaluator(record, workers=workers, max_step=EVALUATION_MAX_STEP)
+    baseline = replace(default_model(record), name="baseline", base_dir=str(out))
+    write_model(baseline, model_path)
+    say("\n[1/4] baseline model against the record")
+    stage("step 1/4: baseline")
+    evaluator.evaluate(baseline, keep=True)
+    first = compare_with(record, baseline, evaluator)
+    _show_comparison(first, say)
+    add_entry(model_path, first, source="demo: baseline", model=baseline)
 
-        say("\n[2/4] diagnosis (scanning every candidate's range, then fitting the best)")
-        diagnosis = diagnose(record, baseline, evaluator=evaluator, progress=True, log=lambda s: say(f"  {s}"))
-        for line in summary_lines(diagnosis):
-            say(f"  {line}")
-        if not diagnosis.ranking:
-            raise RuntimeError("the diagnosis produced no candidates")
-        top = diagnosis.ranking[0]
+    say("\n[2/4] diagnosis (scanning every candidate's range, then fitting the best)")
+    stage("step 2/4")
+    diagnosis = diagnose(record, baseline, evaluator=evaluator, progress=True, log=lambda s: say(f"  {s}"))
+    for line in summary_lines(diagnosis):
+        say(f"  {line}")
+    if not diagnosis.ranking:
+        raise RuntimeError("the diagnosis produced no candidates")
+    top = diagnosis.ranking[0]
 
-        say(f"\n[3/4] add {top.kind} {top.name} and calibrate it")
-        added = replace(top.model, name=f"baseline+{top.name}")
-        write_model(added, model_path)
-        add_entry(model_path, compare_with(record, added, evaluator), source="demo: added", model=added)
-        effect = top.name if top.kind == "effect" and top.candidate.size else None
-        parameters = [top.name] if top.kind == "parameter" else []
-        if effect or parameters:
-            fit = calibrate(record, added, effect=effect, parameters=parameters, max_nfev=6, evaluator=evaluator)
-            fitted = replace(fit.model, name="calibrated", base_dir=str(out))
-            for name, values in fit.values.items():
-                ranges = fit.intervals.get(name, {})
-                say(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.4g} .. {ranges[k][1]:.4g})"
-                                                                  if k in ranges else "")
-                                              for k, v in values.items()))
-        else:
-            fitted = replace(added, name="calibrated")
-        write_model(fitted, model_path)
+    say(f"\n[3/4] add {top.kind} {top.name} and calibrate it")
+    stage(f"step 3/4: calibrating {top.name}")
+    added = replace(top.model, name=f"baseline+{top.name}")
+    write_model(added, model_path)
+    add_entry(model_path, compare_with(record, added, evaluator), source="demo: added", model=added)
+    effect = top.name if top.kind == "effect" and top.candidate.size else None
+    parameters = [top.name] if top.kind == "parameter" else []
+    if effect or parameters:
+        fit = calibrate(record, added, effect=effect, parameters=parameters, max_nfev=6, evaluator=evaluator)
+        fitted = replace(fit.model, name="calibrated", base_dir=str(out))
+        for name, values in fit.values.items():
+            ranges = fit.intervals.get(name, {})
+            say(f"  {name}: " + ", ".join(f"{k} = {v:.5g}" + (f" (95 % {ranges[k][0]:.4g} .. {ranges[k][1]:.4g})"
+                                                              if k in ranges else "")
+                                          for k, v in values.items()))
+    else:
+        fitted = replace(added, name="calibrated")
+    write_model(fitted, model_path)
 
-        say("\n[4/4] calibrated model against the record")
-        last = attach_floor(compare_with(record, fitted, evaluator), evaluator.floor_of(fitted))
-        _show_comparison(last, say)
-        say(f"  floor (what a correct model still leaves): {last.floor_band:.3g}")
-        add_entry(model_path, last, source="demo: calibrated", model=fitted,
-                  intervals=fit.intervals if effect or parameters else None)
-    finally:
-        bar.close()
+    say("\n[4/4] calibrated model against the record")
+    stage("step 4/4: calibrated model")
+    last = attach_floor(compare_with(record, fitted, evaluator), evaluator.floor_of(fitted))
+    _show_comparison(last, say)
+    say(f"  floor (what a correct model still leaves): {last.floor_band:.3g}")
+    add_entry(model_path, last, source="demo: calibrated", model=fitted,
+              intervals=fit.intervals if effect or parameters else None)
     entries = latest_per_version(read_history(model_path))
     say("\nerror across model versions:")
     for line in table_lines(entries):
         say(f"  {line}")
-    page = write_report(last, out, history=entries)
-    seconds = time.perf_counter() - started
-    say(f"\nreport: {page}\nmodel:  {model_path}\n({evaluator.simulations} simulations, {seconds:.0f} s)")
-    return {"errors": [e["error"] for e in entries], "diagnosis": diagnosis.to_json(), "report": str(page),
-            "model": str(model_path), "seconds": seconds}
+    page = write_report(last, staging, history=entries)
+    return {"errors": [e["error"] for e in entries], "diagnosis": diagnosis.to_json(), "report": page.name,
+            "model": model_path.name, "simulations": evaluator.simulations}

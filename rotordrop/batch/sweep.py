@@ -43,12 +43,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from ..analysis.severity import severity_indicators
 from ..effects import CATALOG
 from ..errors import InputError
 from ..files import atomic_output, read_toml
+from ..progress import progress as progress_of
 from ..model_file import ModelSpec, model_to_dict, read_model
 from ..records import write_record
 from ..simulation import scenario_for, simulate_record
@@ -310,7 +310,7 @@ def run_sweep(spec: SweepSpec, store: ResultStore, executor, retries: int = 2, p
                 row.update(status="failed", message=" ".join(f"{type(err).__name__}: {err}".split()))
                 counts["failed"] += 1
             store.add_row(row)
-            bar.update(1)
+            bar.done(1)
             if on_result is not None:
                 on_result(row)
     except KeyboardInterrupt:
@@ -340,4 +340,4 @@ def _as_completed(futures):
 
 
 def _bar(total, enabled):
-    return tqdm(total=total, unit="run", desc="sweep", disable=not enabled or total == 0, leave=False)
+    return progress_of("sweep", total=total, unit="run", enabled=enabled and total > 0)

@@ -17,7 +17,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..effects import get_effect
-from tqdm import tqdm
 
 from ..fitting.calibrate import (Candidate, CalibrationError, effect_candidate, fit_candidate, joint_candidate,
                                  parameter_candidate)
@@ -25,6 +24,7 @@ from ..fitting.coordinates import DEFAULT_RATIO
 from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
 from ..fitting.uncertainty import parameter_uncertainty
 from ..model_file import ModelSpec
+from ..progress import progress as progress_of
 from .calibration_file import CalibrationFile, fitted_z, parts_of
 from .campaign_file import Campaign
 from .consistency import DropFit
@@ -107,10 +107,10 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
         effects, parameters = campaign.effects, campaign.parameters
     effects, parameters = list(effects), list(parameters)
     physical = physical_candidate(model, effects, parameters, ratio)
-    bar = tqdm(total=0, unit="sim", desc="campaign calibration", leave=False) if progress else None
-    evaluators = evaluators or evaluators_for(campaign, workers, bar, fmu_paths)
+    evaluators = evaluators or evaluators_for(campaign, workers, fmu_paths=fmu_paths)
     stacked = StackedEvaluator(evaluators)
-    try:
+    # every simulation of the evaluators counts in it, the given evaluators' too
+    with progress_of(f"joint fit to {len(evaluators)} drops", enabled=progress):
         before = stacked.submit(tuple(model for _ in evaluators), keep=True)
         aligned = _aligned(evaluators, model)
         if stacked.noise is None:
@@ -125,9 +125,6 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
         after = stacked.evaluate(fit.model)
         start_eval = stacked.evaluate(tuple(aligned))
         before.result()
-    finally:
-        if bar is not None:
-            bar.close()
     drops = _drop_rows(campaign, candidate, fit.z, intervals, floor, start_eval, after)
     values = fit.values if physical.parts else {physical.name: fit.values}
     n = physical.physical_size

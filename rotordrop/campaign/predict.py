@@ -25,7 +25,6 @@ from concurrent.futures import as_completed
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from tqdm import tqdm
 
 from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
 
@@ -34,6 +33,7 @@ from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
 from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec
+from ..progress import progress as progress_of
 from ..records import DropRecord, read_record
 from ..records.chain import rig_chain
 from ..rig import Scenario, load_rig
@@ -313,13 +313,10 @@ def run_all(grouped: list[list[Run]], records: list, window: float, workers, pro
             futures.append(pool.submit(indicator_job, run.model, run.scenario, run.options, rates[i], window,
                                        run.keep, foreign_effects(run.model.effects)))
             owners.append((i, run))
-    bar = tqdm(total=len(futures), unit="sim", desc="predict", disable=not progress, leave=False)
-    try:
+    with progress_of("prediction", total=len(futures), enabled=progress) as shown:
         for future in as_completed(futures):
             future.result()
-            bar.update(1)
-    finally:
-        bar.close()
+            shown.done(1)
     out = [[] for _ in grouped]
     for future, (i, run) in zip(futures, owners):
         severity, result = future.result()

@@ -21,12 +21,14 @@ from ..campaign.campaign_file import campaign_from_paths
 from ..campaign.diagnose import diagnose_campaign
 from ..campaign.validate import headline_rows, validate_campaign
 from ..errors import InputError
+from ..interrupt import uninterrupted
 from ..fitting.failure_instant import offset_line, offset_report
 from ..model_file import read_model, write_model
 from ..output.report import check_page_folder
 from ..output.validation_page import write_validation_page
+from ..progress import progress, say
 from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of, write_json
-from .model import record_history
+from .model import comparisons, record_history
 
 
 def add_parser(subparsers) -> None:
@@ -75,8 +77,8 @@ def _campaign(args, model_path):
 def run_diagnose(args) -> int:
     campaign = _campaign(args, args.model)
     _check_output(args.json, ".json")
-    with system_fmus_of(args) as fmu_paths:
-        result = diagnose_campaign(campaign, workers=args.workers, progress=True, log=print, fmu_paths=fmu_paths)
+    with system_fmus_of(args) as fmu_paths, progress("campaign diagnose"):
+        result = diagnose_campaign(campaign, workers=args.workers, progress=True, log=say, fmu_paths=fmu_paths)
     write_json(result.to_json(), args.json)
     verdict = ", ".join(result.missing_effects + result.recalibrate) or "nothing missing"
     print(f"{campaign.name}: {verdict}" + ("; unexplained by the shared model" if result.unexplained else ""))
@@ -96,22 +98,25 @@ def run_calibrate(args) -> int:
     if args.ratio <= 1.0:
         raise InputError(f"--ratio must be > 1, got {args.ratio}")
     campaign = _campaign(args, args.model)
-    with system_fmus_of(args) as fmu_paths:
+    with system_fmus_of(args) as fmu_paths, progress("campaign calibrate"):
         evaluators = evaluators_for(campaign, args.workers, fmu_paths=fmu_paths)
         fit = calibrate_campaign(campaign, args.effect, args.parameter, ratio=args.ratio,
                                  max_nfev=args.max_evaluations, progress=True, evaluators=evaluators)
         fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
+        compared = [comparisons(record, [(replace(campaign.model, t_fail_offset=drop["t_fail_offset"]),
+                                          "campaign calibrate: start"),
+                                         (replace(fitted, t_fail_offset=drop["t_fail_offset"]),
+                                          "campaign calibrate: fitted")], evaluator)
+                    for record, evaluator, drop in zip(campaign.records, evaluators, fit.drops)]
+    with uninterrupted():   # the fitted model, its calibration, history and JSON: all of them or none
         write_model(fitted, args.out)
         write_calibration(fit.calibration_file(), args.out)
-        for record, evaluator, drop in zip(campaign.records, evaluators, fit.drops):
-            offset = drop["t_fail_offset"]
-            record_history(args.model, args.out, record,
-                           [(replace(campaign.model, t_fail_offset=offset), "campaign calibrate: start"),
-                            (replace(fitted, t_fail_offset=offset), "campaign calibrate: fitted")],
-                           evaluator, intervals=fit.intervals)
-    if args.json is not None:
-        write_json({"campaign": campaign.name, "parameters": fit.values, "intervals": fit.intervals,
-                    "drops": fit.drops, "whitened_error": fit.whitened, "simulations": fit.simulations}, args.json)
+        for drop_comparisons in compared:
+            record_history(args.model, args.out, drop_comparisons, intervals=fit.intervals)
+        if args.json is not None:
+            write_json({"campaign": campaign.name, "parameters": fit.values, "intervals": fit.intervals,
+                        "drops": fit.drops, "whitened_error": fit.whitened, "simulations": fit.simulations},
+                       args.json)
     _print_fit(campaign, fit, args.out)
     return 0
 
@@ -127,15 +132,17 @@ def run_validate(args) -> int:
     campaign = _campaign(args, args.model)
     if len(campaign.records) < 2:
         raise InputError(f"{campaign.source or campaign.name}: a leave-one-out validation needs at least two drops")
-    with system_fmus_of(args) as fmu_paths:
+    with system_fmus_of(args) as fmu_paths, progress("campaign validate"):
         result = validate_campaign(campaign, calibration, workers=args.workers, progress=True,
-                                   log=print, fmu_paths=fmu_paths)
+                                   log=say, fmu_paths=fmu_paths)
     data = result.to_json()
-    write_json(data, args.json)
     calibration.model_form = {k: v for k, v in result.model_form.items()}
-    written = write_calibration(calibration, args.model)
-    if args.report is not None:
-        print(f"  written {write_validation_page(data, args.report)}")
+    with uninterrupted():   # the validation, the allowance it writes into the calibration and its page
+        write_json(data, args.json)
+        written = write_calibration(calibration, args.model)
+        page = write_validation_page(data, args.report) if args.report is not None else None
+    if page is not None:
+        print(f"  written {page}")
     print(f"{campaign.name}: coverage " + ", ".join(f"{k} {v:.0%}" for k, v in result.coverage.items()))
     for line in headline_rows(result):
         print(line)

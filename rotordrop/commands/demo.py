@@ -17,5 +17,6 @@ def add_parser(subparsers) -> None:
 
 def run(args) -> int:
     from ..demo import run_demo   # heavy (matplotlib, for its report): only when the demo runs
-    run_demo(args.out, workers=args.workers, say=lambda line: print(line, flush=True))
+    from ..progress import say    # with the demo: tqdm only when it runs
+    run_demo(args.out, workers=args.workers, say=say)
     return 0

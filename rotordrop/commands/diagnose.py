@@ -14,6 +14,7 @@ from ..analysis.compare import default_model
 from ..errors import InputError
 from ..fitting.diagnose import DEFAULT_PARAMETERS, TOP_FITS, diagnose, summary_lines
 from ..model_file import read_model
+from ..progress import say
 from ..records import read_record
 from .common import (add_map_option, add_plugin_option, add_system_option, add_workers_option, load_plugins,
                      system_fmus_of, write_json)
@@ -47,7 +48,7 @@ def run(args) -> int:
     with system_fmus_of(args) as fmu_paths:
         result = diagnose(record, model, parameters=tuple(args.parameter or DEFAULT_PARAMETERS),
                           workers=args.workers, progress=True, top=args.top, fmu_paths=fmu_paths,
-                          log=lambda line: print(f"  {line}", flush=True))
+                          log=lambda line: say(f"  {line}"))
     write_json(result.to_json(), args.json_out)
     print(f"{record.name} vs {model.describe()}:")
     for line in summary_lines(result):

@@ -18,16 +18,17 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from tqdm import tqdm
 
 from ..campaign.calibration_file import single_record_calibration, write_calibration
 from ..effects import get_effect
 from ..errors import InputError
+from ..interrupt import uninterrupted
 from ..fitting.calibrate import calibrate
 from ..fitting.failure_instant import offset_line, offset_report
 from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator, compare_with
 from ..model_file import ModelSpec, read_model, write_model
 from ..output.history import add_entry, read_history, write_history
+from ..progress import progress
 from ..records import read_record
 from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of
 
@@ -149,33 +150,36 @@ def run_calibrate(args) -> int:
 def _fit_and_record(args, model, record, fmu_paths):
     """Calibrate ``model`` to ``record`` simulating with ``fmu_paths`` (None: the Python
     FMUs), write the fitted model and its history; return the Calibration."""
-    bar = tqdm(total=0, unit="sim", desc="calibration", leave=False)
-    try:
-        evaluator = Evaluator(record, progress=bar, workers=args.workers, fmu_paths=fmu_paths,
-                              max_step=EVALUATION_MAX_STEP)
+    with progress(f"calibration to {record.name}"):
+        evaluator = Evaluator(record, workers=args.workers, fmu_paths=fmu_paths, max_step=EVALUATION_MAX_STEP)
         fit = calibrate(record, model, effect=args.effect, parameters=args.parameter, ratio=args.ratio,
                         max_nfev=args.max_evaluations, evaluator=evaluator)
-    finally:
-        bar.close()
-    fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
-    write_model(fitted, args.out)
-    write_calibration(single_record_calibration(fit, record), args.out)   # what `rotordrop predict` propagates
-    # the history's comparisons may simulate again: still inside the --system block
-    # both compared at the fitted failure instant: a nuisance of the record, not of the model
-    start = replace(model, t_fail_offset=fitted.t_fail_offset)
-    record_history(args.model, args.out, record, [(start, "calibrate: start"), (fitted, "calibrate: fitted")],
-                   evaluator, intervals=fit.intervals)
+        fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
+        # the history's comparisons may simulate again: still inside the --system block
+        # both compared at the fitted failure instant: a nuisance of the record, not of the model
+        start = replace(model, t_fail_offset=fitted.t_fail_offset)
+        compared = comparisons(record, [(start, "calibrate: start"), (fitted, "calibrate: fitted")], evaluator)
+    with uninterrupted():   # the fitted model, its calibration and history: all of them or none
+        write_model(fitted, args.out)
+        write_calibration(single_record_calibration(fit, record), args.out)   # what `rotordrop predict` propagates
+        record_history(args.model, args.out, compared, intervals=fit.intervals)
     return fit
 
 
-def record_history(model_path: Path, out_path: Path, record, models, evaluator=None, intervals=None) -> list[dict]:
-    """Append comparisons of ``models`` with ``record`` to out_path's history, which
-    continues model_path's (a calibrated model keeps the lineage of its start);
-    ``intervals`` (the fit's 95 % intervals) go with the last model's entry."""
+def comparisons(record, models, evaluator=None) -> list[tuple]:
+    """(model, source, comparison with ``record``) of each (model, source) of ``models``:
+    what ``record_history`` writes (computed first: they may simulate)."""
+    return [(model, source, compare_with(record, model, evaluator)) for model, source in models]
+
+
+def record_history(model_path: Path, out_path: Path, compared: list[tuple], intervals=None) -> list[dict]:
+    """Append the ``comparisons`` ``compared`` to out_path's history, which continues
+    model_path's (a calibrated model keeps the lineage of its start); ``intervals`` (the
+    fit's 95 % intervals) go with the last model's entry."""
     if Path(out_path).resolve() != Path(model_path).resolve() and not read_history(out_path):
         write_history(out_path, read_history(model_path))
     added = []
-    for k, (model, source) in enumerate(models):
-        added.append(add_entry(out_path, compare_with(record, model, evaluator), source=source, model=model,
-                               intervals=intervals if k == len(models) - 1 else None))
+    for k, (model, source, comparison) in enumerate(compared):
+        added.append(add_entry(out_path, comparison, source=source, model=model,
+                               intervals=intervals if k == len(compared) - 1 else None))
     return added

@@ -33,12 +33,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import least_squares
-from tqdm import tqdm
 
 from ..analysis.noise_spectrum import widen_for_probe_delay
 from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec
+from ..progress import progress as progress_of
 from ..records import DropRecord
 from .coordinates import DEFAULT_RATIO, DIFF_STEP, OFFSET, CalibrationError, RigCoordinate, effect_coordinates
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
@@ -296,10 +296,8 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
         else:
             values = start or model.effects.get(part.name) or {}
             start_values[part.name] = get_effect(part.name).complete(values)
-    bar = _progress_bar(progress, "calibration")
-    evaluator = evaluator or Evaluator(record, progress=bar, workers=workers, fmu_paths=fmu_paths,
-                                       max_step=EVALUATION_MAX_STEP)
-    try:
+    evaluator = evaluator or Evaluator(record, workers=workers, fmu_paths=fmu_paths, max_step=EVALUATION_MAX_STEP)
+    with progress_of(f"calibration to {record.name}", enabled=progress):   # its simulations count in it
         before = evaluator.submit(model, keep=True)
         # the failure instant starts where the model's fall lies on the record's and is
         # fitted alongside (docs/diagnosis.md, "The failure instant")
@@ -313,9 +311,6 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
         floor = evaluator.floor_of(fit.model)
         intervals, covariance = parameter_uncertainty(candidate, fit.z, evaluator, floor)
         whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
-    finally:
-        if bar is not None:
-            bar.close()
     values = fit.values if candidate.parts else {candidate.name: fit.values}
     name = model.name if model.name.endswith("calibrated") else f"{model.name}-calibrated"
     offset_interval = widen_for_probe_delay(intervals.pop("t_fail_offset", {}).get("t_fail_offset"),
@@ -324,8 +319,3 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
                        evaluator.simulations, intervals, whitened, fit.model.t_fail_offset, offset_interval,
                        candidate, np.asarray(fit.z), covariance)
 
-
-def _progress_bar(enabled: bool, description: str):
-    if not enabled:
-        return None
-    return tqdm(total=0, unit="sim", desc=description, leave=False)

@@ -31,14 +31,13 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-from tqdm import tqdm
-
 from ..analysis.compare import default_model
 from ..analysis.residuals import METRIC, residual_groups
 from ..analysis.severity import DEFAULT_WINDOW
 from ..effects import CATALOG, get_effect
 from ..errors import InputError
 from ..model_file import DEFAULT_ALLOWANCE, ModelSpec
+from ..progress import progress as progress_of, stage
 from ..records import DropRecord
 from .calibrate import Candidate, effect_candidate, parameter_candidate
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
@@ -148,24 +147,19 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
     started = time.perf_counter()
     model = model or default_model(record)
     log = log or (lambda text: None)
-    new_bar = progress and (evaluator is None or evaluator.progress is None)
-    bar = tqdm(total=0, unit="sim", desc="diagnosis", leave=False) if new_bar else None
     evaluator = evaluator or Evaluator(record, window=window, workers=workers, fmu_paths=fmu_paths,
                                        max_step=EVALUATION_MAX_STEP)
-    if bar is not None:
-        evaluator.progress = bar
     threads = ThreadPoolExecutor(1 if evaluator.inline else max(1, top))
     try:
-        return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits)
+        with progress_of(f"diagnosis of {record.name}", enabled=progress):   # its simulations count in it
+            return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits)
     finally:
         threads.shutdown(wait=True)
-        if bar is not None:
-            bar.close()
-            evaluator.progress = None
 
 
 def _baseline(record, model, evaluator, log):
     """The baseline at its fitted failure instant: (model, evaluation, floor, offset fit)."""
+    stage("failure instant and floor")
     first = evaluator.evaluate(model, keep=True)
     if first.failed:
         raise DiagnosisError(f"{record.path or record.name}: the model cannot simulate this record ({first.failed})")
@@ -184,6 +178,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
         f"{floor.noise_stds(base_eval.residuals):.3g} noise stds; floor {floor.band():.3g})")
     candidates = candidates_for(model, effects, parameters)
     explained_already = base_whitened <= EXPLAINED
+    stage(f"screening {len(candidates)} candidates")
     # a model that already explains the record has nothing to rank: skip the screening
     ranked = [] if explained_already else round_of(model, evaluator, candidates, top, threads, log, floor)
     steps = [{"base": model.describe(), "base_error": baseline, "base_whitened": base_whitened,
@@ -197,6 +192,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
         accepted, final = [first], first
         log(f"best single explanation: {first.name} -> error {first.error:.4g} ({first.whitened:.3g} floor units)")
         if first.whitened > EXPLAINED:
+            stage("pairs")
             pair = best_pair(model, ranked, evaluator, effects, parameters, threads, log, steps, candidates_for)
             if pair is not None and pair[1].whitened < first.whitened:
                 accepted, final = pair
@@ -211,6 +207,7 @@ def _verdict(record, original, model, base_eval, floor, offset_fit, ranked, acce
              explained_already, evaluator, started, limits, effects, parameters) -> Diagnosis:
     base_whitened = floor.whitened(base_eval.residuals)
     explained = final is not None and final.whitened <= EXPLAINED
+    stage("verdict, intervals and detection limits")
     score(ranked, base_eval.error, base_whitened, explained_already)
     is_decisive, partners = True, []
     if final is not None:

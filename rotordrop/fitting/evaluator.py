@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import threading
 from collections import OrderedDict
-from concurrent.futures import Future
+from concurrent.futures import BrokenExecutor, CancelledError, Future
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -25,6 +25,7 @@ from ..analysis.severity import DEFAULT_WINDOW
 from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec, model_to_dict
+from ..progress import active
 from ..records import DropRecord
 from ..records.chain import MeasurementChain
 from ..rig import Rig
@@ -110,7 +111,8 @@ ALIGN_ONSET = {"align_onset": True}   # a variant: the simulation shifted to fal
 class Evaluator:
     """Evaluates models against one record: simulations go to a worker pool, results are
     cached by model, and models differing only in measurement effects re-use a kept
-    simulation.  ``progress``: a tqdm bar counting simulations.  ``fmu_paths``: {FMU
+    simulation.  ``progress``: a ``rotordrop.progress`` counter of its simulations
+    (default: the progress open when one is submitted, ``progress.active()``).  ``fmu_paths``: {FMU
     kind: file} every simulation uses (e.g. ``simulation.system_fmus``'s, the native
     bearings and AMBs of an SSP; default: the Python FMUs built from the sources); the
     files must stay in place while the evaluator simulates.  ``max_step``: the step bound
@@ -275,24 +277,27 @@ class Evaluator:
         job = self.pool.submit(evaluation_job, model, self.record, self.rig, self.window, True,
                                foreign_effects(model.effects), run_as, self.fmu_paths, self.chain)
         self.simulations += 1
-        if self.progress is not None:
-            self.progress.total = (self.progress.total or 0) + 1
-            self.progress.refresh()
+        counter = self.progress if self.progress is not None else active()
+        if counter is not None:
+            counter.submitted(1)
         future = Future()
 
-        def done(job_future):
-            if self.progress is not None:
-                self.progress.update(1)
+        def done(job_future):   # runs in the pool's thread: it must never raise
+            if counter is not None:
+                counter.done(1)
             try:
                 residuals, result, (shift, sigma) = job_future.result()
                 evaluation = Evaluation(model, residuals, _rms(residuals), onset_shift=shift, onset_sigma=sigma)
                 if result is not None:
                     self._keep(model_key(model, variant), result)
-            except InputError as err:      # bad input: the caller must hear of it
-                future.set_exception(err)
+            except (InputError, BrokenExecutor, CancelledError) as err:   # bad input, or the pool is gone
+                future.set_exception(err)                                # (Ctrl-C): the caller must hear of it
                 return
             except Exception as err:  # noqa: BLE001 - a model the co-simulation cannot run
                 evaluation = self._failed(model, f"{type(err).__name__}: {err}")
+            except BaseException as err:  # noqa: BLE001 - e.g. a worker's KeyboardInterrupt: to the caller
+                future.set_exception(err)
+                return
             future.set_result(evaluation)
         job.add_done_callback(done)
         return future

@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from threadpoolctl import threadpool_limits
-from tqdm import tqdm
 
 from orchestrator.masters import DEFAULT_MASTER, AdaptiveMaster, master_class
 from orchestrator.run import run_system
@@ -84,12 +83,14 @@ def scenario_for(model: ModelSpec, speed0=None, t_fail=None, t_end=None) -> Scen
 def _progress_bar(t_end: float, enabled: bool):
     if not enabled:
         return None, lambda: None
-    bar = tqdm(total=round(t_end * 1e3, 3), unit="ms", desc="co-simulation", delay=1.0, leave=False)
+    from ..progress import progress   # here: the workers' simulations never show progress
+    shown = progress("co-simulation", total=int(round(t_end * 1e3)), unit="ms")   # whole ms: n/total reads well
 
     def update(t):
-        bar.n = round(t * 1e3, 3)
-        bar.refresh() if bar.n >= bar.total else bar.update(0)
-    return update, bar.close
+        reached = min(int(t * 1e3), shown.total)
+        if reached > shown.n:
+            shown.done(reached - shown.n)
+    return update, shown.close
 
 
 def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, master: str = DEFAULT_MASTER,

@@ -7,7 +7,8 @@ died on another worker.
 
 The workers of a local cluster ignore Ctrl-C (SIGINT): the terminal sends it to the
 whole process group, and it is the command, not each worker, that stops the sweep and
-says so in one line; the workers are shut down with the cluster.  Their own dask logs
+says so in one line; the workers are killed and the cluster closed without waiting
+for the runs under way (``close_at_once``).  Their own dask logs
 are silenced too: what goes wrong in a run comes back through its future, and at an
 interrupted shutdown a busy worker's heartbeat races the scheduler's close and would
 log a traceback.
@@ -18,6 +19,8 @@ import logging
 import os
 import signal
 from contextlib import contextmanager
+
+from ..interrupt import interrupted
 
 SINGLE_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))   # one per core, at most 2
@@ -58,6 +61,28 @@ def cluster(scheduler: str | None = None, workers: int | None = None):
     try:
         yield client
     finally:
-        client.close()
-        if local is not None:
-            local.close()
+        if interrupted():   # Ctrl-C: the command exits at once, its workers' runs are dropped
+            close_at_once(client, local)
+        else:
+            client.close()
+            if local is not None:
+                local.close()
+
+
+def close_at_once(client, local) -> None:
+    """Close ``client`` and its ``local`` cluster (or None) without waiting for the runs
+    under way: the local workers are killed (their nannies told not to restart them)."""
+    for nanny in list(getattr(local, "workers", {}).values()):
+        pid = getattr(nanny, "pid", None)
+        try:
+            nanny.close_gracefully()      # a worker that goes away now is not restarted
+            if pid:
+                os.kill(pid, signal.SIGKILL)
+        except (AttributeError, OSError):
+            pass
+    for closing in (client, local):
+        if closing is not None:
+            try:
+                closing.close(timeout=2)
+            except Exception:  # noqa: BLE001 - a timeout here must not hide the interrupt
+                pass

@@ -12,6 +12,11 @@ state; a forked copy of a process that already loaded them is not safe), and eac
 keeps its FMU imports between jobs.  Worker processes run single-threaded BLAS: on a
 2-core machine two workers each wanting two BLAS threads only fight over the cores.
 
+Ctrl-C belongs to the command (``rotordrop.interrupt``): the workers ignore SIGINT
+(blocked while they are spawned, ignored from their first line of Python on), and on
+Ctrl-C the command terminates them (``kill_workers``), which fails every pending job
+at once; ``shutdown_pools`` then does not wait for them.
+
 User-defined effects must exist in the workers too (``rotordrop.workers.plugins``):
 plugin files are loaded again by every worker, and effects registered from an
 importable module travel with each job by reference.  ``workers=1`` runs everything in
@@ -25,10 +30,12 @@ from __future__ import annotations
 import atexit
 import multiprocessing
 import os
+import signal
 import threading
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 
 from ..errors import InputError
+from ..interrupt import interrupted, on_interrupt
 from .cluster import DEFAULT_WORKERS, SINGLE_THREAD_ENV, start_client
 from .plugins import load_plugin, loaded_plugins
 
@@ -50,7 +57,22 @@ class InlineExecutor(Executor):
         return future
 
 
+class _WorkerPool(ProcessPoolExecutor):
+    """A process pool whose workers never see the terminal's SIGINT: it is blocked in
+    the submitting thread while a submit may spawn a worker (a spawned process inherits
+    the mask), and the worker ignores it before unblocking it (``_worker_start``)."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return super().submit(fn, *args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 def _worker_start(plugins):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # a pending Ctrl-C is dropped with it
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     os.environ.update(SINGLE_THREAD_ENV)
     for path in plugins:
         load_plugin(path)
@@ -76,7 +98,7 @@ def simulation_pool(workers: int | None = None) -> Executor:
         pool = _POOLS.get(key)
         if pool is None:
             os.environ.update(SINGLE_THREAD_ENV)   # inherited by the spawned workers
-            pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+            pool = _WorkerPool(workers, mp_context=multiprocessing.get_context("spawn"),
                                        initializer=_worker_start, initargs=(loaded_plugins(),))
             _POOLS[key] = pool
         return pool
@@ -95,16 +117,39 @@ def _dask_pool(scheduler: str, workers: int) -> Executor:
         return pool
 
 
+def kill_workers() -> None:
+    """Kill every worker process of the process pools (Ctrl-C): their pending jobs fail
+    with BrokenProcessPool at once.  Takes no lock (it runs in a signal handler).  A dask
+    pool's workers are left to ``shutdown_pools`` (a nanny would restart a killed one)."""
+    for pool in list(_POOLS.values()):
+        for process in _processes_of(pool):
+            try:
+                process.kill()
+            except (OSError, ValueError, AttributeError):   # gone already
+                pass
+
+
+def _processes_of(pool) -> list:
+    """The worker processes of a ProcessPoolExecutor (none for other executors)."""
+    return list((getattr(pool, "_processes", None) or {}).values())
+
+
 def shutdown_pools() -> None:
+    """Close every pool; after a Ctrl-C without waiting for (killed) workers' jobs."""
+    hurry = interrupted()
     with _POOL_LOCK:
         for pool in _POOLS.values():
-            pool.shutdown(wait=True)
+            processes = _processes_of(pool) if hurry else []
+            pool.shutdown(wait=not hurry, cancel_futures=hurry)
+            for process in processes:
+                process.join(timeout=1.0)
         _POOLS.clear()
         for client, local in _DASK.values():
-            client.close()
+            client.close(**({"timeout": 2} if hurry else {}))
             if local is not None:
-                local.close()
+                local.close(**({"timeout": 2} if hurry else {}))
         _DASK.clear()
 
 
+on_interrupt(kill_workers)
 atexit.register(shutdown_pools)

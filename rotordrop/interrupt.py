@@ -1,0 +1,97 @@
+"""Ctrl-C for every command: one line, exit status 130 at once, nothing half-written.
+
+The terminal sends SIGINT to the command's whole process group: the command and its
+worker processes.  The workers ignore it (``rotordrop.workers.pool``, ``.cluster``):
+the command owns it.  ``handling_interrupts()`` (what ``rotordrop.cli.main`` runs a
+command in) installs the command's handler; on the first Ctrl-C it
+
+1. stops the progress display (``rotordrop.progress``), so nothing is drawn after the
+   command's last line;
+2. runs the ``on_interrupt`` hooks: the worker pools terminate their processes, which
+   fails every pending simulation at once, so no thread waits for a result that will
+   not come;
+3. raises KeyboardInterrupt in the main thread, which unwinds the command (an atomic
+   write in progress removes its temporary file, ``rotordrop.files``); the CLI prints
+   one line and returns 130.
+
+Inside ``uninterrupted()`` (writing a set of files that belong together, e.g. a fitted
+model and its calibration) a Ctrl-C waits until the block is done.  A second Ctrl-C
+while the first one unwinds ends the process at once (status 130, no traceback).
+"""
+from __future__ import annotations
+
+import os
+import signal
+import threading
+from contextlib import contextmanager
+
+EXIT_STATUS = 130            # 128 + SIGINT, what a shell reports for a job ended by Ctrl-C
+
+_HOOKS: list = []
+_STATE = {"pressed": 0, "deferred": 0, "pending": False}
+
+
+def on_interrupt(hook) -> None:
+    """Call ``hook()`` on Ctrl-C, before KeyboardInterrupt is raised.  It runs in the
+    main thread between two bytecodes of whatever that thread was doing: it must not
+    take locks (terminating processes is fine) and must not raise."""
+    if hook not in _HOOKS:
+        _HOOKS.append(hook)
+
+
+def interrupted() -> bool:
+    """True once Ctrl-C was pressed in this command."""
+    return _STATE["pressed"] > 0
+
+
+def _run_hooks() -> None:
+    from .progress import stop_all   # here: progress imports tqdm, needed only when a command runs
+    stop_all()
+    for hook in list(_HOOKS):
+        try:
+            hook()
+        except Exception:  # noqa: BLE001 - an interrupt must go through whatever a hook meets
+            pass
+
+
+def _handler(signum, frame):
+    _STATE["pressed"] += 1
+    if _STATE["pressed"] > 1:          # a second Ctrl-C: the user wants out now
+        _run_hooks()
+        os._exit(EXIT_STATUS)
+    if _STATE["deferred"]:             # inside uninterrupted(): at its end
+        _STATE["pending"] = True
+        return
+    _run_hooks()
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def handling_interrupts():
+    """Run a command with the Ctrl-C handling above (main thread only; a process that
+    was started with SIGINT ignored, e.g. a shell's background job, keeps ignoring it)."""
+    main = threading.current_thread() is threading.main_thread()
+    if not main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    _STATE.update(pressed=0, deferred=0, pending=False)
+    signal.signal(signal.SIGINT, _handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+@contextmanager
+def uninterrupted():
+    """A block a Ctrl-C does not cut short: pressed inside it, it takes effect when the
+    block ends.  For short work only (writing outputs that belong together)."""
+    _STATE["deferred"] += 1
+    try:
+        yield
+    finally:
+        _STATE["deferred"] -= 1
+        if not _STATE["deferred"] and _STATE["pending"]:
+            _STATE["pending"] = False
+            _run_hooks()
+            raise KeyboardInterrupt
