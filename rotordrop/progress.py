@@ -211,9 +211,10 @@ def _label() -> str:
     return ": ".join(part for part in parts if part)
 
 
-def progress(desc: str, total: float | None = None, unit: str = "sim", enabled: bool = True):
-    """The progress of ``desc`` (see the module's docstring): a new one, or a stage of
-    the one already open; with ``enabled`` false, one that shows nothing."""
+def progress(desc: str, total: float | None = None, unit: str = "sim", enabled: bool = True, stream=None):
+    """The progress of ``desc`` (see the module's docstring): a new one (shown on
+    ``stream``, default stderr), or a stage of the one already open; with ``enabled``
+    false, one that shows nothing."""
     if not enabled:
         return _Nothing()
     with _LOCK:
@@ -222,7 +223,7 @@ def progress(desc: str, total: float | None = None, unit: str = "sim", enabled: 
             _OPEN.append(shown)
             _OPEN[0].show(_label())
             return shown
-        shown = Progress(desc, unit, total)
+        shown = Progress(desc, unit, total, stream)
         _OPEN.append(shown)
         return shown
 
