@@ -18,7 +18,7 @@ import sys
 import warnings
 
 from .errors import InputError
-from .interrupt import EXIT_STATUS, handling_interrupts
+from .interrupt import EXIT_STATUS, handling_interrupts, interrupted
 
 COMMAND_MODULES = (
     "build_fmus",
@@ -77,21 +77,31 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(argv).parse_args(argv)
+    args = None
+    try:
+        with handling_interrupts():   # from the start: a Ctrl-C while the command's modules load too
+            args = build_parser(argv).parse_args(argv)
+            return _run(args)
+    except KeyboardInterrupt:
+        action = getattr(args, "action", None)   # campaign calibrate, model add-effect...
+        name = f"rotordrop {args.command}{f' {action}' if action else ''}" if args is not None else "rotordrop"
+        print(f"{name}: interrupted", file=sys.stderr, flush=True)
+        return EXIT_STATUS
+
+
+def _run(args) -> int:
     if getattr(args, "scheduler", None) and args.command != "sweep":
         os.environ["ROTORDROP_SCHEDULER"] = args.scheduler   # simulation pools go to dask
     try:
-        with warnings.catch_warnings(), handling_interrupts():
+        with warnings.catch_warnings():
             warnings.showwarning = _one_line_warnings(args.command, warnings.showwarning)
             return int(args.run(args) or 0)
     except InputError as err:
         print(f"rotordrop {args.command}: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        action = getattr(args, "action", None)   # campaign calibrate, model add-effect...
-        print(f"rotordrop {args.command}{f' {action}' if action else ''}: interrupted", file=sys.stderr, flush=True)
-        return EXIT_STATUS
     except Exception as err:  # noqa: BLE001 - the contract wants status 1 and a short reason
+        if interrupted():   # what a Ctrl-C broke on its way out (a killed pool): still the Ctrl-C
+            raise KeyboardInterrupt from None
         print(f"rotordrop {args.command}: failed: {type(err).__name__}: {err}", file=sys.stderr)
         if "--debug" in sys.argv:
             raise

@@ -57,7 +57,7 @@ class Progress:
     """The progress of one command (see the module's docstring).  ``total``: the work
     known in advance (None: it grows with ``submitted``)."""
 
-    def __init__(self, desc: str, unit: str = "sim", total: float | None = None, stream=None):
+    def __init__(self, desc: str, unit: str = "sim", total: float | None = None, stream=None, delay: float = 0.0):
         self.desc, self.unit, self.known = desc, unit, total is not None
         self.stream = stream if stream is not None else sys.stderr
         self.total, self.n = (total or 0), 0
@@ -67,7 +67,7 @@ class Progress:
             grows = None if self.known else (f"{{desc}}: {{n_fmt}}/{_at_least(self.stream)}{{total_fmt}} {{unit}} "
                                               "[{elapsed}, {rate_fmt}]")
             self.bar = _Bar(total=self.total, desc=desc, unit=unit, leave=False, file=self.stream,
-                            bar_format=grows, dynamic_ncols=True, mininterval=0.2)
+                            bar_format=grows, dynamic_ncols=True, mininterval=0.2, delay=delay)
         self.reported = 0          # tenths of a known total reported (redirected)
         self.drawn = 0.0           # when a growing total was last drawn
 
@@ -211,10 +211,11 @@ def _label() -> str:
     return ": ".join(part for part in parts if part)
 
 
-def progress(desc: str, total: float | None = None, unit: str = "sim", enabled: bool = True, stream=None):
+def progress(desc: str, total: float | None = None, unit: str = "sim", enabled: bool = True, stream=None,
+             delay: float = 0.0):
     """The progress of ``desc`` (see the module's docstring): a new one (shown on
-    ``stream``, default stderr), or a stage of the one already open; with ``enabled``
-    false, one that shows nothing."""
+    ``stream``, default stderr; a bar only after ``delay`` s), or a stage of the one
+    already open; with ``enabled`` false, one that shows nothing."""
     if not enabled:
         return _Nothing()
     with _LOCK:
@@ -223,7 +224,7 @@ def progress(desc: str, total: float | None = None, unit: str = "sim", enabled: 
             _OPEN.append(shown)
             _OPEN[0].show(_label())
             return shown
-        shown = Progress(desc, unit, total, stream)
+        shown = Progress(desc, unit, total, stream, delay)
         _OPEN.append(shown)
         return shown
 

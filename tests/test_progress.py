@@ -109,7 +109,17 @@ def test_a_done_callback_passes_a_broken_pool_on_and_raises_nothing():
         evaluator._simulate(ModelSpec(), False).result()
 
 
-def test_a_ctrl_c_inside_uninterrupted_takes_effect_at_its_end():
+@pytest.fixture
+def fresh_interrupt_state():
+    """The test presses Ctrl-C in this process: what follows must not see it pressed."""
+    before = dict(interrupt._STATE)
+    yield
+    interrupt._STATE.update(before)
+
+
+def test_a_ctrl_c_inside_uninterrupted_takes_effect_at_its_end(fresh_interrupt_state, monkeypatch):
+    from rotordrop.workers import pool
+    monkeypatch.setattr(pool, "_POOLS", {})   # the session's pools are not this test's to kill
     written = []
     with interrupt.handling_interrupts():
         with pytest.raises(KeyboardInterrupt):

@@ -37,6 +37,7 @@ from ..analysis.severity import DEFAULT_WINDOW
 from ..effects import CATALOG, get_effect
 from ..errors import InputError
 from ..model_file import DEFAULT_ALLOWANCE, ModelSpec
+from ..interrupt import interrupted
 from ..progress import progress as progress_of, stage
 from ..records import DropRecord
 from .calibrate import Candidate, effect_candidate, parameter_candidate
@@ -154,7 +155,7 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
         with progress_of(f"diagnosis of {record.name}", enabled=progress):   # its simulations count in it
             return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits)
     finally:
-        threads.shutdown(wait=True)
+        threads.shutdown(wait=True, cancel_futures=interrupted())   # Ctrl-C: the queued candidates dropped
 
 
 def _baseline(record, model, evaluator, log):

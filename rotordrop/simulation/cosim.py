@@ -84,7 +84,8 @@ def _progress_bar(t_end: float, enabled: bool):
     if not enabled:
         return None, lambda: None
     from ..progress import progress   # here: the workers' simulations never show progress
-    shown = progress("co-simulation", total=int(round(t_end * 1e3)), unit="ms")   # whole ms: n/total reads well
+    # whole ms: n/total reads well; a bar on runs longer than a second only
+    shown = progress("co-simulation", total=int(round(t_end * 1e3)), unit="ms", delay=1.0)
 
     def update(t):
         reached = min(int(t * 1e3), shown.total)

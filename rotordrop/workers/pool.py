@@ -32,7 +32,7 @@ import multiprocessing
 import os
 import signal
 import threading
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import BrokenExecutor, Executor, Future, ProcessPoolExecutor
 
 from ..errors import InputError
 from ..interrupt import interrupted, on_interrupt
@@ -46,9 +46,13 @@ _POOL_LOCK = threading.Lock()
 
 # ----- pools ----------------------------------------------------------------------------
 class InlineExecutor(Executor):
-    """An Executor that runs each job at once in the calling thread (workers=1)."""
+    """An Executor that runs each job at once in the calling thread (workers=1).  After
+    a Ctrl-C it refuses new jobs, as a killed pool does: a thread running simulations
+    one after another stops at its next one."""
 
     def submit(self, fn, /, *args, **kwargs):
+        if interrupted():
+            raise BrokenExecutor("interrupted (Ctrl-C)")
         future = Future()
         try:
             future.set_result(fn(*args, **kwargs))
