@@ -18,7 +18,7 @@ import sys
 import warnings
 
 from .errors import InputError
-from .interrupt import EXIT_STATUS, handling_interrupts, interrupted
+from .interrupt import EXIT_STATUS, after_interrupt, handling_interrupts, interrupted
 
 COMMAND_MODULES = (
     "build_fmus",
@@ -76,6 +76,7 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    exiting = argv is None   # the process's own command line: it exits when this returns
     argv = sys.argv[1:] if argv is None else list(argv)
     args = None
     try:
@@ -87,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         name = f"rotordrop {args.command}{f' {action}' if action else ''}" if args is not None else "rotordrop"
         print(f"{name}: interrupted", file=sys.stderr, flush=True)
         return EXIT_STATUS
+    finally:
+        after_interrupt(exiting)   # after a Ctrl-C (the sweep says so itself): no second one mid-exit
 
 
 def _run(args) -> int:

@@ -16,7 +16,8 @@ command in) installs the command's handler; on the first Ctrl-C it
 
 Inside ``uninterrupted()`` (writing a set of files that belong together, e.g. a fitted
 model and its calibration) a Ctrl-C waits until the block is done.  A second Ctrl-C
-while the first one unwinds ends the process at once (status 130, no traceback).
+while the first one unwinds ends the process at once (status 130, no traceback); once
+the command has printed its line, the exiting process ignores further presses.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from contextlib import contextmanager
 EXIT_STATUS = 130            # 128 + SIGINT, what a shell reports for a job ended by Ctrl-C
 
 _HOOKS: list = []
-_STATE = {"pressed": 0, "deferred": 0, "pending": False}
+_STATE = {"pressed": 0, "deferred": 0, "pending": False, "installed": False}
 
 
 def on_interrupt(hook) -> None:
@@ -74,12 +75,23 @@ def handling_interrupts():
     if not main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
         yield
         return
-    _STATE.update(pressed=0, deferred=0, pending=False)
+    _STATE.update(pressed=0, deferred=0, pending=False, installed=True)
     signal.signal(signal.SIGINT, _handler)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        if not interrupted():   # interrupted: a second Ctrl-C still exits at once (``after_interrupt``)
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+            _STATE["installed"] = False
+
+
+def after_interrupt(exiting: bool) -> None:
+    """Once the interrupted command has said so: the process is ``exiting`` (Ctrl-C is
+    ignored from now on, so that one more cannot kill it or print a traceback while the
+    interpreter shuts down, which takes a moment), or not (Python's own handling back)."""
+    if _STATE["installed"] and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN if exiting else signal.default_int_handler)
+        _STATE["installed"] = False
 
 
 @contextmanager

@@ -30,7 +30,6 @@ t_end = 0.45
 speed0 = [600.0, 1047.2]
 "contact_friction.mu" = [0.0, 0.1, 0.2, 0.3, 0.4, 0.5]
 """
-LATENCIES: dict = {}
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +90,6 @@ def test_one_ctrl_c_stops_the_command_at_once_and_cleanly(name, inputs, tmp_path
         time.sleep(1.0)                       # busy: simulations running in the workers
         assert run.process.poll() is None, run.text()[-2000:]
         run.press_ctrl_c(timeout=30)
-        LATENCIES[name] = run.latency
         print(f"\n{name}: exit {run.process.returncode} {run.latency:.2f} s after Ctrl-C")
         assert run.process.returncode == 130, run.text()[-3000:]
         assert run.latency <= LATENCY_LIMIT
@@ -108,3 +106,23 @@ def test_one_ctrl_c_stops_the_command_at_once_and_cleanly(name, inputs, tmp_path
         state = json.loads((out / "store" / "store.json").read_text())
         assert state["complete"] is False and state["interrupted"] is True
         assert [p.name for p in (out / "store").rglob(".*")] == [], "a temporary file left in the store"
+
+
+def test_a_second_ctrl_c_while_the_first_is_handled_ends_it_at_once(inputs, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    argv, outputs, working = commands(inputs, out)["diagnose"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "COLUMNS": "160"}
+    run = start_in_terminal([sys.executable, "-m", "rotordrop.cli", *argv], env=env, cwd=tmp_path)
+    try:
+        assert run.wait_for(working, timeout=120), run.text()[-2000:]
+        time.sleep(1.0)
+        run.press_ctrl_c(timeout=30, times=2)
+        print(f"\ndiagnose, Ctrl-C twice: exit {run.process.returncode} {run.latency:.2f} s after the first")
+        assert run.process.returncode == 130 and run.latency <= LATENCY_LIMIT
+        assert len(run.lines_after_press()) <= 1
+        assert "Traceback" not in run.text() and "Exception in thread" not in run.text(), run.text()[-3000:]
+        assert alive(run.children) == []
+    finally:
+        run.stop()
+    assert not (out / "d.json").exists() and [p.name for p in out.iterdir()] == []

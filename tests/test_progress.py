@@ -129,6 +129,7 @@ def test_a_ctrl_c_inside_uninterrupted_takes_effect_at_its_end(fresh_interrupt_s
                 written.append("calibration")
         assert interrupt.interrupted()
     assert written == ["model", "calibration"]
+    interrupt.after_interrupt(exiting=False)   # what cli.main does when it does not exit
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 

@@ -137,12 +137,11 @@ def run_validate(args) -> int:
                                    log=say, fmu_paths=fmu_paths)
     data = result.to_json()
     calibration.model_form = {k: v for k, v in result.model_form.items()}
-    with uninterrupted():   # the validation, the allowance it writes into the calibration and its page
+    with uninterrupted():   # the validation and the allowance it writes into the calibration
         write_json(data, args.json)
         written = write_calibration(calibration, args.model)
-        page = write_validation_page(data, args.report) if args.report is not None else None
-    if page is not None:
-        print(f"  written {page}")
+    if args.report is not None:   # a view of the JSON (seconds of plotting): written after it, atomically
+        print(f"  written {write_validation_page(data, args.report)}")
     print(f"{campaign.name}: coverage " + ", ".join(f"{k} {v:.0%}" for k, v in result.coverage.items()))
     for line in headline_rows(result):
         print(line)

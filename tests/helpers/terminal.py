@@ -48,12 +48,16 @@ class TerminalRun:
             time.sleep(0.05)
         return bool(re.search(pattern, self.text()))
 
-    def press_ctrl_c(self, timeout: float = 30.0) -> None:
-        """Press Ctrl-C once; wait (up to ``timeout``) for the command to end."""
+    def press_ctrl_c(self, timeout: float = 30.0, times: int = 1) -> None:
+        """Press Ctrl-C (``times`` times, 50 ms apart); wait (up to ``timeout``) for the
+        command to end."""
         self.children = descendants(self.process.pid)
         self.pressed_at = len(self.output)
         pressed = time.monotonic()
-        os.write(self.master, b"\x03")
+        for press in range(times):
+            if press:
+                time.sleep(0.05)
+            os.write(self.master, b"\x03")
         try:
             self.process.wait(timeout)
         except subprocess.TimeoutExpired:
