@@ -107,15 +107,16 @@ class Progress:
             pass
 
     # -- what is done now ----------------------------------------------------------------
-    def show(self, label: str) -> None:
-        """Name the current stage: in the bar's description, or one plain line."""
+    def show(self, label: str, announce: bool = True) -> None:
+        """Name the current stage: in the bar's description, or (``announce``) one plain
+        line (not when an inner stage ends and its outer one goes on)."""
         with _LOCK:
             if self.stopped or label == self.label:
                 return
             self.label = label
             if self.bar is not None:
                 self.bar.set_description_str(f"{self.desc} [{label}]" if label else self.desc)
-            elif label:
+            elif label and announce:
                 so_far = f"{_number(self.n)}/{_number(self.total)}" if self.known else _number(self.n)
                 self._line(f"{self.desc}: {label} ({so_far} {self.unit} done)")
 
@@ -173,7 +174,7 @@ class _Stage:
         with _LOCK:
             if self in _OPEN:
                 _OPEN.remove(self)
-            self.root.show(_label())
+            self.root.show(_label(), announce=False)
 
     def __enter__(self):
         return self
