@@ -57,6 +57,8 @@ def commands(inputs: Path, out: Path) -> dict:
                      r"diagnosis of D01 .*[1-9]\d*/"),
         "diagnose --workers 1": (["diagnose", str(DATA / "D01.toml"), "--workers", "1", "--json",
                                   str(out / "d.json")], ["d.json"], r"diagnosis of D01 .*[1-9]\d*/"),
+        "diagnose --scheduler local": (["diagnose", str(DATA / "D01.toml"), "--scheduler", "local", "--json",
+                                        str(out / "d.json")], ["d.json"], r"diagnosis of D01 .*[1-9]\d*/"),
         "campaign diagnose": (["campaign", "diagnose", *drops, "--json", str(out / "cd.json")], ["cd.json"],
                               r"campaign diagnose .*[1-9]\d*/"),
         # the bar counts its simulations (it showed 0sim for the whole of a calibration)
@@ -76,8 +78,9 @@ def commands(inputs: Path, out: Path) -> dict:
     }
 
 
-@pytest.mark.parametrize("name", ["diagnose", "diagnose --workers 1", "campaign diagnose", "campaign calibrate",
-                                  "campaign validate", "predict", "sweep", "demo", "simulate"])
+@pytest.mark.parametrize("name", ["diagnose", "diagnose --workers 1", "diagnose --scheduler local",
+                                  "campaign diagnose", "campaign calibrate", "campaign validate", "predict", "sweep",
+                                  "demo", "simulate"])
 def test_one_ctrl_c_stops_the_command_at_once_and_cleanly(name, inputs, tmp_path):
     out = tmp_path / "out"
     out.mkdir()

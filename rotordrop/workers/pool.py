@@ -36,7 +36,7 @@ from concurrent.futures import BrokenExecutor, Executor, Future, ProcessPoolExec
 
 from ..errors import InputError
 from ..interrupt import interrupted, on_interrupt
-from .cluster import DEFAULT_WORKERS, SINGLE_THREAD_ENV, start_client
+from .cluster import DEFAULT_WORKERS, SINGLE_THREAD_ENV, close_at_once, start_client
 from .plugins import load_plugin, loaded_plugins
 
 _POOLS: dict[tuple, Executor] = {}
@@ -140,18 +140,37 @@ def _processes_of(pool) -> list:
 
 def shutdown_pools() -> None:
     """Close every pool; after a Ctrl-C without waiting for (killed) workers' jobs."""
-    hurry = interrupted()
+    if interrupted():
+        _shutdown_at_once()
+        return
     with _POOL_LOCK:
         for pool in _POOLS.values():
-            processes = _processes_of(pool) if hurry else []
-            pool.shutdown(wait=not hurry, cancel_futures=hurry)
-            for process in processes:
-                process.join(timeout=1.0)
+            pool.shutdown(wait=True)
         _POOLS.clear()
         for client, local in _DASK.values():
-            client.close(**({"timeout": 2} if hurry else {}))
+            client.close()
             if local is not None:
-                local.close(**({"timeout": 2} if hurry else {}))
+                local.close()
+        _DASK.clear()
+
+
+def _shutdown_at_once() -> None:
+    """After a Ctrl-C: the process pools' (killed) workers reaped, the dask clients and
+    local clusters closed without waiting for their runs; nothing raised (an exit
+    hook's error would print a traceback after the command's last line)."""
+    with _POOL_LOCK:
+        for pool in _POOLS.values():
+            processes = _processes_of(pool)
+            try:
+                if isinstance(pool, ProcessPoolExecutor):
+                    pool.shutdown(wait=False, cancel_futures=True)
+                for process in processes:
+                    process.join(timeout=1.0)
+            except Exception:  # noqa: BLE001 - see above
+                pass
+        _POOLS.clear()
+        for client, local in _DASK.values():
+            close_at_once(client, local)
         _DASK.clear()
 
 
