@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 from contextlib import contextmanager
 
@@ -46,9 +47,9 @@ def interrupted() -> bool:
 
 
 def _run_hooks() -> None:
-    from .progress import stop_all   # here: progress imports tqdm, needed only when a command runs
-    stop_all()
-    for hook in list(_HOOKS):
+    shown = sys.modules.get("rotordrop.progress")   # no import in a signal handler: not loaded, nothing shown
+    hooks = ([shown.stop_all] if shown is not None and hasattr(shown, "stop_all") else []) + list(_HOOKS)
+    for hook in hooks:
         try:
             hook()
         except Exception:  # noqa: BLE001 - an interrupt must go through whatever a hook meets
