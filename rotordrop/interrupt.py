@@ -89,10 +89,18 @@ def handling_interrupts():
 def after_interrupt(exiting: bool) -> None:
     """Once the interrupted command has said so: the process is ``exiting`` (Ctrl-C is
     ignored from now on, so that one more cannot kill it or print a traceback while the
-    interpreter shuts down, which takes a moment), or not (Python's own handling back)."""
-    if _STATE["installed"] and threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGINT, signal.SIG_IGN if exiting else signal.default_int_handler)
-        _STATE["installed"] = False
+    interpreter shuts down, which takes a moment), or it goes on (``cli.main`` called in
+    a program): Python's own handling back, the killed pools closed (new ones are
+    started when next needed) and the press forgotten."""
+    if not _STATE["installed"] or threading.current_thread() is not threading.main_thread():
+        return
+    signal.signal(signal.SIGINT, signal.SIG_IGN if exiting else signal.default_int_handler)
+    _STATE["installed"] = False
+    if not exiting:
+        pools = sys.modules.get("rotordrop.workers.pool")   # loaded: it may hold killed pools
+        if pools is not None:
+            pools.shutdown_pools()
+        _STATE.update(pressed=0, pending=False)
 
 
 @contextmanager

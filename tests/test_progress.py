@@ -130,7 +130,7 @@ def test_a_ctrl_c_inside_uninterrupted_takes_effect_at_its_end(fresh_interrupt_s
         assert interrupt.interrupted()
     assert written == ["model", "calibration"]
     interrupt.after_interrupt(exiting=False)   # what cli.main does when it does not exit
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler and not interrupt.interrupted()
 
 
 def test_the_pools_workers_ignore_sigint(fmu_paths):
