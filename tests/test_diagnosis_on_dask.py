@@ -19,7 +19,7 @@ def test_evaluations_on_dask_equal_those_of_the_process_pool(fmu_paths, referenc
     monkeypatch.setenv("ROTORDROP_SCHEDULER", "local")
     try:
         on_dask = Evaluator(record, workers=2)
-        assert type(on_dask.pool).__module__.startswith("distributed")
+        assert type(on_dask.pool.inner).__module__.startswith("distributed")   # in a Ctrl-C-able wrapper
         errors = [on_dask.evaluate(m).error for m in candidates]
     finally:
         shutdown_pools()

@@ -32,7 +32,7 @@ import multiprocessing
 import os
 import signal
 import threading
-from concurrent.futures import BrokenExecutor, Executor, Future, ProcessPoolExecutor
+from concurrent.futures import BrokenExecutor, CancelledError, Executor, Future, InvalidStateError, ProcessPoolExecutor
 
 from ..errors import InputError
 from ..interrupt import interrupted, on_interrupt
@@ -72,6 +72,46 @@ class _WorkerPool(ProcessPoolExecutor):
             return super().submit(fn, *args, **kwargs)
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
+class _Interruptible(Executor):
+    """A dask executor whose futures a Ctrl-C fails at once: each job's future is ours,
+    settled from dask's (whose own run on until the client closes, at exit)."""
+
+    def __init__(self, inner: Executor):
+        self.inner, self.pending = inner, set()
+
+    def submit(self, fn, /, *args, **kwargs):
+        if interrupted():
+            raise BrokenExecutor("interrupted (Ctrl-C)")
+        ours = Future()
+        theirs = self.inner.submit(fn, *args, **kwargs)
+        self.pending.add(ours)
+        theirs.add_done_callback(lambda done: self._settle(ours, done))   # at once if done already
+        return ours
+
+    def _settle(self, ours: Future, theirs: Future) -> None:   # in dask's thread: never raises
+        self.pending.discard(ours)
+        try:
+            if theirs.cancelled():
+                ours.set_exception(CancelledError())
+            elif theirs.exception() is not None:
+                ours.set_exception(theirs.exception())
+            else:
+                ours.set_result(theirs.result())
+        except InvalidStateError:   # failed already by a Ctrl-C
+            pass
+
+    def fail_pending(self) -> None:
+        """Ctrl-C: every job not done fails now (no lock taken: a signal handler's)."""
+        for ours in list(self.pending):
+            try:
+                ours.set_exception(BrokenExecutor("interrupted (Ctrl-C)"))
+            except InvalidStateError:
+                pass
+
+    def shutdown(self, wait=True, **options):
+        self.inner.shutdown(wait=wait)
 
 
 def _worker_start(plugins):
@@ -115,7 +155,7 @@ def _dask_pool(scheduler: str, workers: int) -> Executor:
         if pool is None:
             client, local = start_client(scheduler, workers)
             client.run(_worker_start, loaded_plugins())   # plugins and FMU imports on every worker
-            pool = client.get_executor(pure=False)
+            pool = _Interruptible(client.get_executor(pure=False))
             _DASK[key] = (client, local)
             _POOLS[key] = pool
         return pool
@@ -123,9 +163,12 @@ def _dask_pool(scheduler: str, workers: int) -> Executor:
 
 def kill_workers() -> None:
     """Kill every worker process of the process pools (Ctrl-C): their pending jobs fail
-    with BrokenProcessPool at once.  Takes no lock (it runs in a signal handler).  A dask
-    pool's workers are left to ``shutdown_pools`` (a nanny would restart a killed one)."""
+    with BrokenProcessPool at once; a dask pool's pending jobs fail too (its workers are
+    left to ``shutdown_pools``: a nanny would restart a killed one).  Takes no lock (it
+    runs in a signal handler)."""
     for pool in list(_POOLS.values()):
+        if isinstance(pool, _Interruptible):
+            pool.fail_pending()
         for process in _processes_of(pool):
             try:
                 process.kill()
