@@ -2,7 +2,8 @@
 
 Each sub-command lives in its own module under ``rotordrop.commands`` with two functions:
 ``add_parser(subparsers)`` declares its options and ``run(args) -> int`` does the work.
-Exit status: 0 success, 2 bad input (one line naming the file and what is wrong), 1 failure.
+Exit status: 0 success, 2 bad input (one line naming the file and what is wrong), 1 failure,
+130 Ctrl-C (one line; the workers stopped, nothing half-written: ``rotordrop.interrupt``).
 
 Only the sub-command that runs is imported (with what it needs: scipy, fmpy, dask...);
 the others are listed from ``SUMMARIES``, so ``rotordrop --help`` starts at once
@@ -17,6 +18,7 @@ import sys
 import warnings
 
 from .errors import InputError
+from .interrupt import EXIT_STATUS, after_interrupt, handling_interrupts, interrupted
 
 COMMAND_MODULES = (
     "build_fmus",
@@ -74,8 +76,23 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    exiting = argv is None   # the process's own command line: it exits when this returns
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = build_parser(argv).parse_args(argv)
+    args = None
+    try:
+        with handling_interrupts():   # from the start: a Ctrl-C while the command's modules load too
+            args = build_parser(argv).parse_args(argv)
+            return _run(args)
+    except KeyboardInterrupt:
+        action = getattr(args, "action", None)   # campaign calibrate, model add-effect...
+        name = f"rotordrop {args.command}{f' {action}' if action else ''}" if args is not None else "rotordrop"
+        print(f"{name}: interrupted", file=sys.stderr, flush=True)
+        return EXIT_STATUS
+    finally:
+        after_interrupt(exiting)   # after a Ctrl-C (the sweep says so itself): no second one mid-exit
+
+
+def _run(args) -> int:
     if getattr(args, "scheduler", None) and args.command != "sweep":
         os.environ["ROTORDROP_SCHEDULER"] = args.scheduler   # simulation pools go to dask
     try:
@@ -85,10 +102,9 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as err:
         print(f"rotordrop {args.command}: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"rotordrop {args.command}: interrupted", file=sys.stderr)
-        return 130
     except Exception as err:  # noqa: BLE001 - the contract wants status 1 and a short reason
+        if interrupted():   # what a Ctrl-C broke on its way out (a killed pool): still the Ctrl-C
+            raise KeyboardInterrupt from None
         print(f"rotordrop {args.command}: failed: {type(err).__name__}: {err}", file=sys.stderr)
         if "--debug" in sys.argv:
             raise

@@ -23,11 +23,13 @@ from ..campaign.diagnose import diagnose_campaign
 from ..campaign.validate import headline_rows, validate_campaign
 from ..errors import InputError
 from ..fitting.assessment import assess
+from ..interrupt import uninterrupted
 from ..parameter_units import fitted_line, units_map
 from ..fitting.failure_instant import offset_line, offset_report
 from ..model_file import read_model, write_model
 from ..output.report import check_page_folder
 from ..output.validation_page import write_validation_page
+from ..progress import progress, say
 from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of, write_json
 from .model import record_history
 
@@ -82,8 +84,8 @@ def _campaign(args, model_path):
 def run_diagnose(args) -> int:
     campaign = _campaign(args, args.model)
     _check_output(args.json, ".json")
-    with system_fmus_of(args) as fmu_paths:
-        result = diagnose_campaign(campaign, workers=args.workers, progress=True, log=print, fmu_paths=fmu_paths)
+    with system_fmus_of(args) as fmu_paths, progress("campaign diagnose"):
+        result = diagnose_campaign(campaign, workers=args.workers, progress=True, log=say, fmu_paths=fmu_paths)
     write_json(result.to_json(), args.json)
     verdict = ", ".join(result.missing_effects + result.recalibrate) or "nothing missing"
     print(f"{campaign.name}: {verdict}" + ("; unexplained by the shared model" if result.unexplained else ""))
@@ -103,23 +105,26 @@ def run_calibrate(args) -> int:
     if args.ratio <= 1.0:
         raise InputError(f"--ratio must be > 1, got {args.ratio}")
     campaign = _campaign(args, args.model)
-    with system_fmus_of(args) as fmu_paths:
+    with system_fmus_of(args) as fmu_paths, progress("campaign calibrate"):
         evaluators = evaluators_for(campaign, args.workers, fmu_paths=fmu_paths)
         fit = calibrate_campaign(campaign, args.effect, args.parameter, ratio=args.ratio,
                                  max_nfev=args.max_evaluations, progress=True, evaluators=evaluators)
         fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
+        # both at the drop's failure instant as the campaign fitted it: a nuisance of the record;
+        # assessed first (they simulate), then written
+        assessed = [[(assess(record, m, evaluator, offset=drop["t_fail_offset"]), source)
+                     for m, source in ((campaign.model, "campaign calibrate: start"),
+                                       (fitted, "campaign calibrate: fitted"))]
+                    for record, evaluator, drop in zip(campaign.records, evaluators, fit.drops)]
+    with uninterrupted():   # the fitted model, its calibration, history and JSON: all of them or none
         write_model(fitted, args.out)
         write_calibration(fit.calibration_file(), args.out)
-        for record, evaluator, drop in zip(campaign.records, evaluators, fit.drops):
-            # both at the drop's failure instant as the campaign fitted it: a nuisance of the record
-            entries = [(assess(record, m, evaluator, offset=drop["t_fail_offset"]), source)
-                       for m, source in ((campaign.model, "campaign calibrate: start"),
-                                         (fitted, "campaign calibrate: fitted"))]
-            record_history(args.model, args.out, record, entries, intervals=fit.intervals)
-    if args.json is not None:
-        write_json({"campaign": campaign.name, "parameters": fit.values, "units": units_map(fit.values),
-                    "intervals": fit.intervals,
-                    "drops": fit.drops, "whitened_error": fit.whitened, "simulations": fit.simulations}, args.json)
+        for entries in assessed:
+            record_history(args.model, args.out, entries, intervals=fit.intervals)
+        if args.json is not None:
+            write_json({"campaign": campaign.name, "parameters": fit.values, "units": units_map(fit.values),
+                        "intervals": fit.intervals, "drops": fit.drops, "whitened_error": fit.whitened,
+                        "simulations": fit.simulations}, args.json)
     _print_fit(campaign, fit, args.out)
     return 0
 
@@ -135,14 +140,15 @@ def run_validate(args) -> int:
     campaign = _campaign(args, args.model)
     if len(campaign.records) < 2:
         raise InputError(f"{campaign.source or campaign.name}: a leave-one-out validation needs at least two drops")
-    with system_fmus_of(args) as fmu_paths:
+    with system_fmus_of(args) as fmu_paths, progress("campaign validate"):
         result = validate_campaign(campaign, calibration, workers=args.workers, progress=True,
-                                   log=print, fmu_paths=fmu_paths)
+                                   log=say, fmu_paths=fmu_paths)
     data = result.to_json()
-    write_json(data, args.json)
     calibration.model_form = {k: v for k, v in result.model_form.items()}
-    written = write_calibration(calibration, args.model)
-    if args.report is not None:
+    with uninterrupted():   # the validation and the allowance it writes into the calibration
+        write_json(data, args.json)
+        written = write_calibration(calibration, args.model)
+    if args.report is not None:   # a view of the JSON (seconds of plotting): written after it, atomically
         print(f"  written {write_validation_page(data, args.report)}")
     print(f"{campaign.name}: coverage " + ", ".join(f"{k} {v:.0%}" for k, v in result.coverage.items()))
     for line in headline_rows(result):

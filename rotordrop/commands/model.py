@@ -18,11 +18,11 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from tqdm import tqdm
 
 from ..campaign.calibration_file import single_record_calibration, write_calibration
 from ..effects import get_effect
 from ..errors import InputError
+from ..interrupt import uninterrupted
 from ..fitting.calibrate import calibrate
 from ..fitting.assessment import assess
 from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
@@ -30,6 +30,7 @@ from ..fitting.failure_instant import offset_line, with_joint_interval
 from ..model_file import ModelSpec, read_model, write_model
 from ..parameter_units import fitted_line
 from ..output.history import add_entry, read_history, write_history
+from ..progress import progress
 from ..records import read_record
 from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of
 
@@ -152,26 +153,24 @@ def _fit_and_record(args, model, record, fmu_paths):
     FMUs), write the fitted model and its history; return the Calibration and the
     assessments of the start and the fitted model (``fitting.assessment``: what
     ``rotordrop compare`` of each says)."""
-    bar = tqdm(total=0, unit="sim", desc="calibration", leave=False)
-    try:
-        evaluator = Evaluator(record, progress=bar, workers=args.workers, fmu_paths=fmu_paths,
-                              max_step=EVALUATION_MAX_STEP)
+    with progress(f"calibration to {record.name}"):
+        evaluator = Evaluator(record, workers=args.workers, fmu_paths=fmu_paths, max_step=EVALUATION_MAX_STEP)
         fit = calibrate(record, model, effect=args.effect, parameters=args.parameter, ratio=args.ratio,
                         max_nfev=args.max_evaluations, evaluator=evaluator)
         fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
+        # assessed first (they simulate; still inside the --system block), then written
         before, after = (assess(record, m, evaluator.sibling()) for m in (model, fitted))
-    finally:
-        bar.close()
-    write_model(fitted, args.out)
-    write_calibration(single_record_calibration(fit, record), args.out)   # what `rotordrop predict` propagates
-    record_history(args.model, args.out, record, [(before, "calibrate: start"), (after, "calibrate: fitted")],
-                   intervals=fit.intervals)
+    with uninterrupted():   # the fitted model, its calibration and history: all of them or none
+        write_model(fitted, args.out)
+        write_calibration(single_record_calibration(fit, record), args.out)   # what `rotordrop predict` propagates
+        record_history(args.model, args.out, [(before, "calibrate: start"), (after, "calibrate: fitted")],
+                       intervals=fit.intervals)
     return fit, before, after
 
 
-def record_history(model_path: Path, out_path: Path, record, assessments, intervals=None) -> list[dict]:
-    """Append ``assessments`` ((``fitting.assessment.Assessment``, source) pairs) of
-    models against ``record`` to out_path's history, which continues model_path's (a
+def record_history(model_path: Path, out_path: Path, assessments, intervals=None) -> list[dict]:
+    """Append ``assessments`` ((``fitting.assessment.Assessment``, source) pairs, computed
+    first: they simulate) to out_path's history, which continues model_path's (a
     calibrated model keeps the lineage of its start); ``intervals`` (the fit's 95 %
     intervals) go with the last entry."""
     if Path(out_path).resolve() != Path(model_path).resolve() and not read_history(out_path):

@@ -31,15 +31,15 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
-from tqdm import tqdm
-
 from ..analysis.compare import default_model
 from ..analysis.residuals import METRIC, residual_groups
 from ..analysis.severity import DEFAULT_WINDOW
 from ..effects import CATALOG, get_effect
 from ..errors import InputError
 from ..model_file import DEFAULT_ALLOWANCE, ModelSpec
+from ..interrupt import interrupted
 from ..parameter_units import unit_of, unit_suffix as _unit, units_map, with_unit
+from ..progress import progress as progress_of, stage
 from ..records import DropRecord
 from .calibrate import Candidate, effect_candidate, parameter_candidate
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
@@ -162,25 +162,20 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
     started = time.perf_counter()
     model = model or default_model(record)
     log = log or (lambda text: None)
-    new_bar = progress and (evaluator is None or evaluator.progress is None)
-    bar = tqdm(total=0, unit="sim", desc="diagnosis", leave=False) if new_bar else None
     evaluator = evaluator or Evaluator(record, window=window, workers=workers, fmu_paths=fmu_paths,
                                        max_step=EVALUATION_MAX_STEP)
-    if bar is not None:
-        evaluator.progress = bar
     threads = ThreadPoolExecutor(1 if evaluator.inline else max(1, top))
     try:
-        return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits)
+        with progress_of(f"diagnosis of {record.name}", enabled=progress):   # its simulations count in it
+            return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits)
     finally:
-        threads.shutdown(wait=True)
-        if bar is not None:
-            bar.close()
-            evaluator.progress = None
+        threads.shutdown(wait=True, cancel_futures=interrupted())   # Ctrl-C: the queued candidates dropped
 
 
 def _baseline(record, model, evaluator, log) -> Assessment:
     """The baseline at its fitted failure instant, assessed as every command assesses a
     model (``fitting.assessment``); the evaluator weighs by its floor from then on."""
+    stage("failure instant and floor")
     first = evaluator.evaluate(model, keep=True)
     if first.failed:
         raise DiagnosisError(f"{record.path or record.name}: the model cannot simulate this record ({first.failed})")
@@ -197,6 +192,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
     log(f"baseline: {assessed.line()}")
     candidates = candidates_for(model, effects, parameters)
     explained_already = base_whitened <= EXPLAINED
+    stage(f"screening {len(candidates)} candidates")
     # a model that already explains the record has nothing to rank: skip the screening
     ranked = [] if explained_already else round_of(model, evaluator, candidates, top, threads, log, floor)
     steps = [{"base": model.describe(), "base_error": baseline, "base_whitened": base_whitened,
@@ -210,6 +206,7 @@ def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, 
         accepted, final = [first], first
         log(f"best single explanation: {first.name} -> error {first.error:.4g} (whitened {first.whitened:.3g})")
         if first.whitened > EXPLAINED:
+            stage("pairs")
             pair = best_pair(model, ranked, evaluator, effects, parameters, threads, log, steps, candidates_for)
             if pair is not None and pair[1].whitened < first.whitened:
                 accepted, final = _pair_or_single(pair, ranked, evaluator, log)
@@ -238,6 +235,7 @@ def _verdict(record, original, assessed, ranked, accepted, final, steps,
              explained_already, evaluator, started, limits, effects, parameters) -> Diagnosis:
     model, base_eval, floor, base_whitened = assessed.model, assessed.evaluation, assessed.floor, assessed.whitened
     explained = final is not None and final.whitened <= EXPLAINED
+    stage("verdict, intervals and detection limits")
     score(ranked, base_eval.error, base_whitened, explained_already)
     is_decisive, partners = True, []
     if final is not None:

@@ -12,6 +12,11 @@ state; a forked copy of a process that already loaded them is not safe), and eac
 keeps its FMU imports between jobs.  Worker processes run single-threaded BLAS: on a
 2-core machine two workers each wanting two BLAS threads only fight over the cores.
 
+Ctrl-C belongs to the command (``rotordrop.interrupt``): the workers ignore SIGINT
+(blocked while they are spawned, ignored from their first line of Python on), and on
+Ctrl-C the command terminates them (``kill_workers``), which fails every pending job
+at once; ``shutdown_pools`` then does not wait for them.
+
 User-defined effects must exist in the workers too (``rotordrop.workers.plugins``):
 plugin files are loaded again by every worker, and effects registered from an
 importable module travel with each job by reference.  ``workers=1`` runs everything in
@@ -25,11 +30,13 @@ from __future__ import annotations
 import atexit
 import multiprocessing
 import os
+import signal
 import threading
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import BrokenExecutor, CancelledError, Executor, Future, InvalidStateError, ProcessPoolExecutor
 
 from ..errors import InputError
-from .cluster import DEFAULT_WORKERS, SINGLE_THREAD_ENV, start_client
+from ..interrupt import interrupted, on_interrupt
+from .cluster import DEFAULT_WORKERS, SINGLE_THREAD_ENV, close_at_once, start_client
 from .plugins import load_plugin, loaded_plugins
 
 _POOLS: dict[tuple, Executor] = {}
@@ -39,9 +46,13 @@ _POOL_LOCK = threading.Lock()
 
 # ----- pools ----------------------------------------------------------------------------
 class InlineExecutor(Executor):
-    """An Executor that runs each job at once in the calling thread (workers=1)."""
+    """An Executor that runs each job at once in the calling thread (workers=1).  After
+    a Ctrl-C it refuses new jobs, as a killed pool does: a thread running simulations
+    one after another stops at its next one."""
 
     def submit(self, fn, /, *args, **kwargs):
+        if interrupted():
+            raise BrokenExecutor("interrupted (Ctrl-C)")
         future = Future()
         try:
             future.set_result(fn(*args, **kwargs))
@@ -50,7 +61,62 @@ class InlineExecutor(Executor):
         return future
 
 
+class _WorkerPool(ProcessPoolExecutor):
+    """A process pool whose workers never see the terminal's SIGINT: it is blocked in
+    the submitting thread while a submit may spawn a worker (a spawned process inherits
+    the mask), and the worker ignores it before unblocking it (``_worker_start``)."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return super().submit(fn, *args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
+class _Interruptible(Executor):
+    """A dask executor whose futures a Ctrl-C fails at once: each job's future is ours,
+    settled from dask's (whose own run on until the client closes, at exit)."""
+
+    def __init__(self, inner: Executor):
+        self.inner, self.pending = inner, set()
+
+    def submit(self, fn, /, *args, **kwargs):
+        if interrupted():
+            raise BrokenExecutor("interrupted (Ctrl-C)")
+        ours = Future()
+        theirs = self.inner.submit(fn, *args, **kwargs)
+        self.pending.add(ours)
+        theirs.add_done_callback(lambda done: self._settle(ours, done))   # at once if done already
+        return ours
+
+    def _settle(self, ours: Future, theirs: Future) -> None:   # in dask's thread: never raises
+        self.pending.discard(ours)
+        try:
+            if theirs.cancelled():
+                ours.set_exception(CancelledError())
+            elif theirs.exception() is not None:
+                ours.set_exception(theirs.exception())
+            else:
+                ours.set_result(theirs.result())
+        except InvalidStateError:   # failed already by a Ctrl-C
+            pass
+
+    def fail_pending(self) -> None:
+        """Ctrl-C: every job not done fails now (no lock taken: a signal handler's)."""
+        for ours in list(self.pending):
+            try:
+                ours.set_exception(BrokenExecutor("interrupted (Ctrl-C)"))
+            except InvalidStateError:
+                pass
+
+    def shutdown(self, wait=True, **options):
+        self.inner.shutdown(wait=wait)
+
+
 def _worker_start(plugins):
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # a pending Ctrl-C is dropped with it
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     os.environ.update(SINGLE_THREAD_ENV)
     for path in plugins:
         load_plugin(path)
@@ -76,7 +142,7 @@ def simulation_pool(workers: int | None = None) -> Executor:
         pool = _POOLS.get(key)
         if pool is None:
             os.environ.update(SINGLE_THREAD_ENV)   # inherited by the spawned workers
-            pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+            pool = _WorkerPool(workers, mp_context=multiprocessing.get_context("spawn"),
                                        initializer=_worker_start, initargs=(loaded_plugins(),))
             _POOLS[key] = pool
         return pool
@@ -89,13 +155,37 @@ def _dask_pool(scheduler: str, workers: int) -> Executor:
         if pool is None:
             client, local = start_client(scheduler, workers)
             client.run(_worker_start, loaded_plugins())   # plugins and FMU imports on every worker
-            pool = client.get_executor(pure=False)
+            pool = _Interruptible(client.get_executor(pure=False))
             _DASK[key] = (client, local)
             _POOLS[key] = pool
         return pool
 
 
+def kill_workers() -> None:
+    """Kill every worker process of the process pools (Ctrl-C): their pending jobs fail
+    with BrokenProcessPool at once; a dask pool's pending jobs fail too (its workers are
+    left to ``shutdown_pools``: a nanny would restart a killed one).  Takes no lock (it
+    runs in a signal handler)."""
+    for pool in list(_POOLS.values()):
+        if isinstance(pool, _Interruptible):
+            pool.fail_pending()
+        for process in _processes_of(pool):
+            try:
+                process.kill()
+            except (OSError, ValueError, AttributeError):   # gone already
+                pass
+
+
+def _processes_of(pool) -> list:
+    """The worker processes of a ProcessPoolExecutor (none for other executors)."""
+    return list((getattr(pool, "_processes", None) or {}).values())
+
+
 def shutdown_pools() -> None:
+    """Close every pool; after a Ctrl-C without waiting for (killed) workers' jobs."""
+    if interrupted():
+        _shutdown_at_once()
+        return
     with _POOL_LOCK:
         for pool in _POOLS.values():
             pool.shutdown(wait=True)
@@ -107,4 +197,25 @@ def shutdown_pools() -> None:
         _DASK.clear()
 
 
+def _shutdown_at_once() -> None:
+    """After a Ctrl-C: the process pools' (killed) workers reaped, the dask clients and
+    local clusters closed without waiting for their runs; nothing raised (an exit
+    hook's error would print a traceback after the command's last line)."""
+    with _POOL_LOCK:
+        for pool in _POOLS.values():
+            processes = _processes_of(pool)
+            try:
+                if isinstance(pool, ProcessPoolExecutor):
+                    pool.shutdown(wait=False, cancel_futures=True)
+                for process in processes:
+                    process.join(timeout=1.0)
+            except Exception:  # noqa: BLE001 - see above
+                pass
+        _POOLS.clear()
+        for client, local in _DASK.values():
+            close_at_once(client, local)
+        _DASK.clear()
+
+
+on_interrupt(kill_workers)
 atexit.register(shutdown_pools)
