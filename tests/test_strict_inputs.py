@@ -203,7 +203,7 @@ def test_every_shipped_file_reads(tmp_path):
     from rotordrop.records.import_map import read_map
     from rotordrop.rig import known_rigs, load_rig
     records = sorted(glob.glob(str(DATA / "**" / "*.toml"), recursive=True))
-    assert len(records) == 17
+    assert len(records) == 28     # hidden_drop, D01-D14, C01-C04, C05-C07, W01-W06
     for path in records:
         assert read_record(path).n_samples > 2, path
     assert {"reference", "stepped"} <= set(known_rigs())

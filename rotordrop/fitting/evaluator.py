@@ -119,6 +119,8 @@ class Evaluator:
     of its simulations (s; default the drop's, ``simulation.cosim.CONTACT_MAX_STEP``); a
     diagnosis or a calibration, hundreds of simulations, uses EVALUATION_MAX_STEP."""
 
+    _parent: "Evaluator | None" = None     # a sibling's parent (``sibling``): its simulations count there too
+
     def __init__(self, record: DropRecord, pool=None, window: float = DEFAULT_WINDOW, progress=None,
                  workers: int | None = None, fmu_paths: dict | None = None, max_step: float | None = None):
         self.record, self.window = record, window
@@ -141,7 +143,6 @@ class Evaluator:
         self._residual = residual_function(record, self.rig, window, self.chain)
         self.noise: Floor | None = None           # set: fits and scores use residuals whitened by it
         self._estimated = (self.chain, self.chain_notes, self.delay_uncertainty)
-        self._parent: Evaluator | None = None    # a sibling's parent (``sibling``)
 
     def sibling(self) -> "Evaluator":
         """A new evaluator of the same record on the same pool, step bound, FMUs and
