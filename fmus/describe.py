@@ -109,7 +109,7 @@ def port_tables(kind: str) -> str:
             text = p.description + (f" *(feedthrough: {', '.join(p.depends_on)})*" if p.depends_on else "")
             start = f"{p.start:g} | " if causality != "output" else ""
             if causality == "parameter":
-                start += f"{span[p.name].text if p.name in span else 'any'} | "
+                start += f"{span[p.name].interval if p.name in span else 'any'} | "
             lines.append(f"| `{p.name}` | {p.unit} | {start}{text} |")
         lines.append("")
     return "\n".join(lines)

@@ -29,11 +29,33 @@ class Range:
     high_open: bool = False
 
     def holds(self, value: float) -> bool:
-        if not math.isfinite(value):
+        """Within the range; an infinite value only where the range closes on it
+        (``may_be_infinite``: a failure instant that never comes)."""
+        if math.isnan(value) or (math.isinf(value) and not (value == self.high and not self.high_open)):
             return False
         above = value > self.low if self.low_open else value >= self.low
         below = value < self.high if self.high_open else value <= self.high
         return above and below
+
+    @property
+    def interval(self) -> str:
+        """The range as an interval, "(0, inf)", "[0, 1]": how the native FMUs log it."""
+        def end(v):
+            return "inf" if v == math.inf else "-inf" if v == -math.inf else f"{v:g}"
+        return (f"{'(' if self.low_open or self.low == -math.inf else '['}{end(self.low)}, {end(self.high)}"
+                f"{')' if self.high_open else ']'}")
+
+    @property
+    def bounded(self) -> bool:
+        return self.low > -math.inf or self.high < math.inf
+
+    def smallest(self) -> float:
+        """The smallest double in the range: FMI's inclusive ``min``."""
+        return math.nextafter(self.low, math.inf) if self.low_open else self.low
+
+    def largest(self) -> float:
+        """The largest double in the range: FMI's inclusive ``max``."""
+        return math.nextafter(self.high, -math.inf) if self.high_open and self.high < math.inf else self.high
 
     def text(self) -> str:
         unit = f" {self.unit}" if self.unit and self.unit != "1" else ""
@@ -50,15 +72,20 @@ class Range:
 
 
 def positive(unit: str) -> Range:
-    return Range(0.0, unit=unit, low_open=True)
+    return Range(0.0, unit=unit, low_open=True, high_open=True)
 
 
 def non_negative(unit: str) -> Range:
-    return Range(0.0, unit=unit)
+    return Range(0.0, unit=unit, high_open=True)
+
+
+def instant(unit: str = "s") -> Range:
+    """A time from 0 on that may be +inf: an event that never comes."""
+    return Range(0.0, math.inf, unit)
 
 
 def finite(unit: str) -> Range:
-    return Range(unit=unit)
+    return Range(unit=unit, high_open=True)
 
 
 def out_of_range(name: str, value, allowed: Range) -> str | None:

@@ -270,8 +270,8 @@ def test_a_zero_mass_fails_initialisation_naming_the_parameter(native_fmus):
 
 
 # one parameter of each kind that the physics forbids negative, with its range's text
-NEGATIVE = [("rotor", "speed0", "(0, inf) rad/s"), ("rotor", "windage", "[0, inf) N.m.s"),
-            ("backup_bearing", "clearance", "(0, inf) m"), ("backup_bearing", "friction_coefficient", "[0, inf)"),
+NEGATIVE = [("rotor", "speed0", "[0, inf) rad/s"), ("rotor", "windage", "[0, inf) N.m.s"),
+            ("backup_bearing", "clearance", "(0, inf) m"), ("backup_bearing", "friction_coefficient", "[0, 1]"),
             ("amb", "stiffness", "(0, inf) N/m"), ("amb", "t_fail", "[0, inf] s")]
 
 

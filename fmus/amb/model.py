@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass, fields
 
 from ..motion import PlanarMotion
-from ..ranges import check_ranges, finite, non_negative, positive
+from ..ranges import check_ranges, finite, instant, non_negative, positive
 
 # Gauss-Legendre 3-point rule on [0, 1]: exact for the quintic polynomials met here
 # (lift/spring/damper along a quadratic) and accurate to ~1e-9 for the decay factor.
@@ -28,7 +28,7 @@ _GAUSS_WEIGHTS = (5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0)
 # the rotor's static equilibrium on its AMBs is singular); damping, decay time and the
 # residual negative stiffness's magnitude must not be negative.
 RANGES = {"stiffness": positive("N/m"), "damping": non_negative("N.s/m"), "lift_x": finite("N"),
-          "lift_y": finite("N"), "t_fail": non_negative("s"), "decay_time": non_negative("s"),
+          "lift_y": finite("N"), "t_fail": instant("s"), "decay_time": non_negative("s"),
           "negative_stiffness": non_negative("N/m")}
 
 

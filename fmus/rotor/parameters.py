@@ -5,13 +5,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
-from ..ranges import check_ranges, finite, non_negative, positive
+from ..ranges import check_ranges, finite, instant, non_negative, positive
 from .geometry import REFERENCE_GEOMETRY
 
 # docs/decisions.md, "Never silently wrong".  The FMU takes a still rotor (speed0 = 0) and a
 # failure at t = 0; a drop scenario (rotordrop.rig.Scenario) asks more: speed0 > 0, 0 < t_fail.
 RANGES = {"damping_beta": non_negative("s"), "max_element_length": positive("m"), "mode_cutoff": positive("Hz"),
-          "gravity": non_negative("m/s2"), "speed0": non_negative("rad/s"), "t_fail": non_negative("s"),
+          "gravity": non_negative("m/s2"), "speed0": non_negative("rad/s"), "t_fail": instant("s"),
           "support_stiffness": positive("N/m"), "unbalance": non_negative("kg.m"), "unbalance_phase": finite("rad"),
           "side_load_x": finite("N"), "side_load_y": finite("N"), "windage": non_negative("N.m.s"),
           "load_z": non_negative("m")}
