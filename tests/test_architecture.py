@@ -133,3 +133,11 @@ def test_no_module_is_longer_than_500_lines():
 def test_every_doc_the_code_cites_exists():
     cited = {match for path in MODULES.values() for match in re.findall(r"docs/[\w-]+\.md", path.read_text())}
     assert cited and {doc for doc in cited if not (REPO / doc).is_file()} == set()
+
+
+def test_architecture_md_names_every_module():
+    """docs/architecture.md, "Every module": a module added without its line there fails."""
+    text = (REPO / "docs" / "architecture.md").read_text(encoding="utf-8")
+    missing = sorted(str(path.relative_to(REPO)) for path in MODULES.values()
+                     if path.name != "__init__.py" and f"`{path.relative_to(REPO)}`" not in text)
+    assert missing == []
