@@ -140,7 +140,7 @@ def test_the_report_lists_the_hum_lines_with_their_amplitudes(chained):
     rows = table_rows(section, "hum")
     expected = [[c, _fmt(line["hz"]), _fmt(line["amplitude"] * UM), _fmt(line["amplitude_se"] * UM), _fmt(line["phase"])]
                 for c, lines in hum["channels"].items() for line in lines]
-    assert rows == expected and len(rows) == 12
+    assert rows == expected and len(rows) == 8     # 60 Hz and its third harmonic on each channel (no second)
 
 
 def test_the_report_gives_each_gain_with_its_interval_and_whether_it_is_used(chained):

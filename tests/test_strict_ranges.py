@@ -117,6 +117,29 @@ def test_campaign_of_records_given_one_by_one_refuses_a_drop_out_of_range(tmp_pa
     assert not out.exists()
 
 
+@pytest.mark.parametrize("command", ["compare", "diagnose", "compare with --report"])
+def test_a_record_no_drop_can_be_made_of_is_refused_naming_its_file(tmp_path, capsys, command):
+    """compare and diagnose refuse a record whose speed0 or t_fail no drop has, naming the
+    record's file (not only "scenario"), before simulating."""
+    record = copy_record(tmp_path, "D01")
+    set_line(record, "speed0 = ", "speed0 = -5.0")
+    out = tmp_path / "out.json"
+    argv = {"compare": ["compare", record, "--json", out], "diagnose": ["diagnose", record, "--json", out],
+            "compare with --report": ["compare", record, "--json", out, "--report", tmp_path / "r"]}
+    refused(capsys, argv[command], "D01.toml", "speed0 = -5.0")
+    assert not out.exists() and not (tmp_path / "r").exists()
+
+
+def test_import_refuses_a_negative_speed0_and_writes_nothing(tmp_path, capsys):
+    from tests.helpers.strict_files import ROOT
+    data = ROOT / "examples" / "import" / "probe_export.txt"        # the shipped DAQ example
+    column_map = data.with_name("probe_export.map.toml")
+    out = tmp_path / "drop.toml"
+    refused(capsys, ["import", data, "--map", column_map, "--speed0", "-5", "--out", out], data.name,
+            "speed0 = -5 rad/s")
+    assert not out.exists() and not out.with_suffix(".csv").exists()
+
+
 # ----- 2. physical ranges in the Python API ----------------------------------------------------
 @pytest.mark.parametrize("args, name", [
     ((-5.0, 0.05, 0.45), "speed0"), ((0.0, 0.05, 0.45), "speed0"), ((math.nan, 0.05, 0.45), "speed0"),

@@ -57,7 +57,8 @@ def used_fmus(monkeypatch) -> list[dict]:
 
 
 def compare_error(record: Path, out: Path, *options) -> float:
-    assert main(["compare", str(record), "--json", str(out), *options]) == 0
+    # one worker: the simulations run in this process, where used_fmus sees them
+    assert main(["compare", str(record), "--json", str(out), "--workers", "1", *options]) == 0
     return json.loads(out.read_text())["error"]
 
 
@@ -65,14 +66,16 @@ def test_compare_with_the_native_system_gives_the_python_error(tmp_path, native_
                                                                monkeypatch):
     monkeypatch.setenv("ROTORDROP_FMUS", "python")    # the all-Python drop, not the default native one
     python = compare_error(friction_record, tmp_path / "python.json")
+    first = len(used_fmus)       # a comparison's runs: its failure-instant fit and its floor too
     native = compare_error(friction_record, tmp_path / "native.json", "--system", str(native_ssp))
     assert native == pytest.approx(python, rel=1e-3)
     assert python > 0.05          # the baseline lacks the record's friction: a real difference to match
-    python_run, native_run = used_fmus
-    assert not python_run["backup_bearing"][0].startswith(NATIVE_TOOL)
+    python_runs, native_runs = used_fmus[:first], used_fmus[first:]
+    assert python_runs and native_runs
+    assert not any(run["backup_bearing"][0].startswith(NATIVE_TOOL) for run in python_runs)
     for kind in ("backup_bearing", "amb"):
-        assert native_run[kind][0].startswith(NATIVE_TOOL), native_run
-    assert not native_run["amb"][1].exists()   # the extracted SSP lived as long as the command
+        assert all(run[kind][0].startswith(NATIVE_TOOL) for run in native_runs), native_runs
+    assert not native_runs[-1]["amb"][1].exists()   # the extracted SSP lived as long as the command
 
 
 def test_a_drop_runs_with_the_native_fmus_by_default(tmp_path, friction_record, used_fmus, monkeypatch):
@@ -80,13 +83,15 @@ def test_a_drop_runs_with_the_native_fmus_by_default(tmp_path, friction_record, 
     cached; the rotor reduced for the rig); ROTORDROP_FMUS=python asks for the Python ones.
     Same physics: the errors agree as the native system's do."""
     native = compare_error(friction_record, tmp_path / "native.json")
+    first = len(used_fmus)
     monkeypatch.setenv("ROTORDROP_FMUS", "python")
     python = compare_error(friction_record, tmp_path / "python.json")
     assert native == pytest.approx(python, rel=1e-3)
-    native_run, python_run = used_fmus
+    native_runs, python_runs = used_fmus[:first], used_fmus[first:]
+    assert native_runs and python_runs
     for kind in ("rotor", "backup_bearing", "amb"):
-        assert native_run[kind][0].startswith(NATIVE_TOOL), native_run
-        assert not python_run[kind][0].startswith(NATIVE_TOOL), python_run
+        assert all(run[kind][0].startswith(NATIVE_TOOL) for run in native_runs), native_runs
+        assert not any(run[kind][0].startswith(NATIVE_TOOL) for run in python_runs), python_runs
 
 
 def recorded_evaluators(monkeypatch, module, stop: bool = False) -> list[Evaluator]:

@@ -112,7 +112,7 @@ def run_calibrate(args) -> int:
         fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
         # both at the drop's failure instant as the campaign fitted it: a nuisance of the record;
         # assessed first (they simulate), then written
-        assessed = [[(assess(record, m, evaluator, offset=drop["t_fail_offset"]), source)
+        assessed = [[(assess(record, m, evaluator, offset=drop["t_fail_offset"]).compared(), source)
                      for m, source in ((campaign.model, "campaign calibrate: start"),
                                        (fitted, "campaign calibrate: fitted"))]
                     for record, evaluator, drop in zip(campaign.records, evaluators, fit.drops)]

@@ -20,7 +20,7 @@ from ..fitting.failure_instant import offset_line
 from ..model_file import read_model
 from ..output.history import add_entry, for_record, read_history
 from ..records import read_record
-from .common import add_map_option, add_system_option, parse_effect, system_fmus_of, write_json
+from .common import add_map_option, add_system_option, add_workers_option, parse_effect, system_fmus_of, write_json
 
 
 def add_parser(subparsers) -> None:
@@ -32,6 +32,7 @@ def add_parser(subparsers) -> None:
                         help="switch on a catalog effect in the model, e.g. contact_friction:mu=0.15 (repeatable)")
     parser.add_argument("--window", type=float, default=DEFAULT_WINDOW,
                         help="duration of the comparison windows, s (default 0.005)")
+    add_workers_option(parser)
     add_system_option(parser)
     parser.add_argument("--t-fail-offset", default="fit", metavar="fit|SECONDS",
                         help="the physical failure instant relative to the record's t_fail: 'fit' (default) "
@@ -65,7 +66,7 @@ def _assessment(args, record, model, fmu_paths):
     """``record`` against ``model`` simulated with ``fmu_paths`` (None: the Python FMUs),
     at the failure instant fitted to the record (or the one given): the one path every
     command reports by (``fitting.assessment``)."""
-    evaluator = new_evaluator(record, window=args.window, fmu_paths=fmu_paths)
+    evaluator = new_evaluator(record, window=args.window, fmu_paths=fmu_paths, workers=args.workers)
     return assess(record, model, evaluator, offset=_offset(args.t_fail_offset))
 
 

@@ -147,6 +147,9 @@ def run(args) -> int:
     import_map = _adjusted(args, import_map)
     record = record_from_channels(source, import_map, ImportOptions(resample=args.resample, drop_nan=args.drop_nan))
     record = replace(record, name=out.stem, path=None, rig=_relative_rig(record.rig, out))
+    if not record.speed0 > 0:     # nothing written: every analysis would refuse it (rig.Scenario)
+        raise InputError(f"{args.file}: speed0 = {record.speed0:g} rad/s: must be positive (a drop spins; "
+                         f"{record.notes.get('speed0', 'as given')})")
     write_record(record, out)
     if args.save_map:
         write_map(replace(import_map, rig=_relative_rig(import_map.rig, args.save_map) if import_map.rig else None),

@@ -159,7 +159,7 @@ def _fit_and_record(args, model, record, fmu_paths):
                         max_nfev=args.max_evaluations, evaluator=evaluator)
         fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
         # assessed first (they simulate; still inside the --system block), then written
-        before, after = (assess(record, m, evaluator.sibling()) for m in (model, fitted))
+        before, after = (assess(record, m, evaluator.sibling()).compared() for m in (model, fitted))
     with uninterrupted():   # the fitted model, its calibration and history: all of them or none
         write_model(fitted, args.out)
         write_calibration(single_record_calibration(fit, record), args.out)   # what `rotordrop predict` propagates

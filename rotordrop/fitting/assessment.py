@@ -26,7 +26,7 @@ the same figures.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 from ..analysis.compare import Comparison, attach_floor
 from ..model_file import ModelSpec
@@ -45,26 +45,47 @@ WHITENED_DEFINITION = ("whitened error: each residual over its own floor standar
 @dataclass
 class Assessment:
     """A model against a record, as every command reports it.  ``model``: at its failure
-    instant (fitted, or as given); ``comparison``: the record compared with its
-    simulation, carrying ``t_fail_offset`` and the floor per window; ``floor``: what a
-    correct model would still leave; ``whitened``: the whitened error (dimensionless);
-    ``evaluation``: the residuals behind both; ``fit``: the offset's fit (None when the
-    offset was given)."""
+    instant (fitted, or as given); ``floor``: what a correct model would still leave;
+    ``whitened``: the whitened error (dimensionless); ``evaluation``: the residuals behind
+    both (its error is the metric's); ``t_fail_offset``: the offset's report
+    (``failure_instant.offset_report``); ``fit``: the offset's fit (None when the offset
+    was given).  ``comparison``, the record compared window by window with the model's
+    kept simulation (what ``compare`` writes), is made when first asked for."""
+    record: DropRecord
     model: ModelSpec
-    comparison: Comparison
+    evaluator: Evaluator
     floor: Floor
     whitened: float
     evaluation: Evaluation
+    t_fail_offset: dict
     fit: Fit | None = None
+    _comparison: Comparison | None = field(default=None, repr=False)
 
     @property
     def error(self) -> float:
         """The metric's error (drop-residual/1, dimensionless)."""
-        return self.comparison.error
+        return self.evaluation.error
 
     @property
-    def t_fail_offset(self) -> dict:
-        return self.comparison.t_fail_offset
+    def comparison(self) -> Comparison:
+        """The record compared with the model's kept simulation, carrying the offset's
+        report, the whitened error and the floor per window."""
+        if self._comparison is None:
+            comparison = compare_with(self.record, self.model, self.evaluator, window=self.evaluator.window,
+                                      weights=self.floor)
+            comparison.t_fail_offset, comparison.whitened = self.t_fail_offset, self.whitened
+            self._comparison = attach_floor(comparison, self.floor)
+        return self._comparison
+
+    def compared(self) -> "Assessment":
+        """This assessment with its comparison made now (before a block that must not
+        simulate: the comparison re-uses the kept simulation, or simulates again)."""
+        _ = self.comparison
+        return self
+
+    def measurement_chain(self) -> dict:
+        """The chain seen through, apart from the physics (``Evaluator.measurement_chain``)."""
+        return self.evaluator.measurement_chain(self.model, self.floor)
 
     def line(self) -> str:
         return error_phrase(self.error, self.whitened, self.floor.band())
@@ -91,12 +112,9 @@ def assess(record: DropRecord, model: ModelSpec, evaluator: Evaluator, offset: f
         model, interval, fit = replace(model, t_fail_offset=offset), None, None
         floor = evaluator.use_floor_of(model)
     evaluation = evaluator.evaluate(model, keep=True)
-    comparison = compare_with(record, model, evaluator, window=evaluator.window, weights=floor)
-    comparison.t_fail_offset = offset_report(model.t_fail_offset, interval, record.t_fail,
-                                             evaluator.delay_uncertainty if offset is None else None)
-    attach_floor(comparison, floor)
-    comparison.whitened = floor.whitened(evaluation.residuals)
-    return Assessment(model, comparison, floor, comparison.whitened, evaluation, fit)
+    report = offset_report(model.t_fail_offset, interval, record.t_fail,
+                           evaluator.delay_uncertainty if offset is None else None)
+    return Assessment(record, model, evaluator, floor, floor.whitened(evaluation.residuals), evaluation, report, fit)
 
 
 def error_phrase(error: float, whitened: float, band: float) -> str:

@@ -222,13 +222,13 @@ def _pair_or_single(pair, ranked, evaluator, log) -> tuple[list, Ranked]:
     (``pairs.refit_singles``), it alone explains the record: the pair was then that
     single's way out of a local minimum, not a second effect.  The ranking takes the
     refitted singles (the pair's nested test is against them)."""
-    singles = refit_singles(pair, evaluator, log)
+    singles = refit_singles(pair, ranked, evaluator, log)
     for single in singles:
         for i, r in enumerate(ranked):
             if r.name == single.name and r.kind != "joint" and single.whitened < r.whitened:
                 ranked[i] = single
-    best = min(singles, key=lambda r: r.whitened)
-    return ([best], best) if best.whitened <= EXPLAINED else pair
+    best = min(singles, key=lambda r: r.whitened, default=None)
+    return ([best], best) if best is not None and best.whitened <= EXPLAINED else pair
 
 
 def _verdict(record, original, assessed, ranked, accepted, final, steps,
@@ -274,7 +274,7 @@ def _verdict(record, original, assessed, ranked, accepted, final, steps,
         intervals=intervals, ambiguous=[] if is_decisive else [r.name for r in ranked[:2]], at_bound=pinned,
         structure=reported.floor.structure(residuals, residual_groups(reported.floor.blocks)),
         t_fail_offset=offset, partners=partners, limits=bounds,
-        measurement_chain=reported.comparison.measurement_chain)
+        measurement_chain=reported.measurement_chain())
 
 
 def _unclaimed(final_model, claimed, effects, parameters) -> list[Candidate]:

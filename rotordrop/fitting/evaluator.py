@@ -28,7 +28,7 @@ from ..model_file import ModelSpec, model_to_dict
 from ..progress import active
 from ..records import DropRecord
 from ..records.chain import MeasurementChain
-from ..rig import Rig
+from ..rig import Rig, Scenario, ScenarioError
 from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
 from ..workers.pool import InlineExecutor, simulation_pool
@@ -123,6 +123,10 @@ class Evaluator:
 
     def __init__(self, record: DropRecord, pool=None, window: float = DEFAULT_WINDOW, progress=None,
                  workers: int | None = None, fmu_paths: dict | None = None, max_step: float | None = None):
+        try:      # a record no drop can be made of: refused naming the file, before any simulation
+            Scenario(record.speed0, record.t_fail, record.t_end)
+        except ScenarioError as err:
+            raise InputError(f"{record.path or record.name}: {err}") from None
         self.record, self.window = record, window
         self.max_step = max_step   # s; None: the drop's default (a model explains its own simulation exactly)
         # plain strings: they travel to the worker processes with every job

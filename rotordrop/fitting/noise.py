@@ -43,10 +43,12 @@ def noise_variance(record: DropRecord, result, window: float = DEFAULT_WINDOW, r
     rig = rig or result.model.load_rig()
     chain = chain or record_chain(record, rig)
     position, speed = record_noise(record, chain)
+    start = float(record.t[0])        # a DAQ export may start after t = 0: compare on its span
     if pool is None:
-        rows = noise_rows(result, position, speed, NOISE_SEEDS, window, rig, chain)
+        rows = noise_rows(result, position, speed, NOISE_SEEDS, window, rig, chain, start)
     else:
-        jobs = [pool.submit(noise_rows, result, position, speed, NOISE_SEEDS[k::NOISE_JOBS], window, rig, chain)
+        jobs = [pool.submit(noise_rows, result, position, speed, NOISE_SEEDS[k::NOISE_JOBS], window, rig, chain,
+                            start)
                 for k in range(NOISE_JOBS)]
         rows = np.concatenate([job.result() for job in jobs])
     mean_square = np.mean(rows ** 2, axis=0)
@@ -54,13 +56,13 @@ def noise_variance(record: DropRecord, result, window: float = DEFAULT_WINDOW, r
 
 
 def noise_rows(result, position: float, speed: float, seeds, window: float, rig,
-               chain: MeasurementChain | None = None) -> np.ndarray:
+               chain: MeasurementChain | None = None, start: float = 0.0) -> np.ndarray:
     """Residual vectors of ``result`` re-measured with noise through ``chain`` (one row
-    per seed) against the noise-free record through the same chain.  Module-level: it
-    runs in the workers."""
-    clean = result_to_record(result, noise=False, name="noise-free", chain=chain)
-    return np.array([Comparator(_remeasure_with_noise(result, position, speed, seed, chain), window, rig,
-                                chain=chain).residuals(clean)
+    per seed) against the noise-free record through the same chain, both from ``start``
+    (s: the record's first sample) on.  Module-level: it runs in the workers."""
+    clean = result_to_record(result, noise=False, name="noise-free", chain=chain).since(start)
+    return np.array([Comparator(_remeasure_with_noise(result, position, speed, seed, chain).since(start), window,
+                                rig, chain=chain).residuals(clean)
                      for seed in seeds])
 
 

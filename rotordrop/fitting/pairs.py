@@ -127,27 +127,31 @@ def second_round(first: Ranked, evaluator, effects, parameters, threads, log, st
     return second
 
 
-def refit_singles(pair, evaluator, log) -> list[Ranked]:
-    """Each single of ``pair`` (([first, second], joint)) fitted again, alone, from its
-    values in the joint fit and the joint's failure instant, under the joint's floor: a
-    single fitted from the scan can end in a local minimum (an unbalance's phase and the
-    failure instant trade off: on a simulated 3e-5 kg m at phase 0 the single stopped at
-    0.70 rad, 19 floor units, and a runout partner took the rest), and a pair is only
-    evidence against the best fit of each of its singles.  Returns each single at the
-    better of its two fits."""
+def refit_singles(pair, ranked: list[Ranked], evaluator, log) -> list[Ranked]:
+    """Each single of ``pair`` (([first, second], joint)) fitted again, alone on the
+    diagnosis's base (its entry in round one's ``ranked``: a second found on top of the
+    first has the first in its base), from its values in the joint fit and the joint's
+    failure instant, under the joint's floor.  A single fitted from the scan can end in a
+    local minimum (an unbalance's phase and the failure instant trade off: on a simulated
+    3e-5 kg m at phase 0 the single stopped at 0.70 rad, 19 floor units, and a runout
+    partner took the rest), and a pair is only evidence against the best fit of each of
+    its singles.  Returns each single (of round one) at the better of its two fits."""
     parts, joint = pair
     offset = joint.candidate.offset(joint.z)
     out = []
     for part, z_part in zip(parts, joint.candidate.parts_z(joint.z)):
-        z0 = part.candidate.timed_z(z_part, offset) if part.candidate.timed else np.asarray(z_part, float)
-        fit = fit_candidate(part.candidate, evaluator, z0, max_nfev=REFIT_EVALUATIONS, weights=joint.floor)
+        single = next((r for r in ranked if r.name == part.name and r.kind != "joint"), None)
+        if single is None or single.candidate.physical_size != len(z_part):
+            continue
+        z0 = single.candidate.timed_z(z_part, offset) if single.candidate.timed else np.asarray(z_part, float)
+        fit = fit_candidate(single.candidate, evaluator, z0, max_nfev=REFIT_EVALUATIONS, weights=joint.floor)
         floor = evaluator.floor_of(fit.model)
         whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
-        log(f"{part.name} alone from the joint fit's values -> error {fit.error:.4g} (whitened {whitened:.3g}; "
-            f"was {part.whitened:.3g})")
-        if whitened < part.whitened:
-            refit = Ranked(part.candidate, fit.z, fit.error, fit.model, True, whitened=whitened)
+        log(f"{single.name} alone from the joint fit's values -> error {fit.error:.4g} (whitened {whitened:.3g}; "
+            f"was {single.whitened:.3g})")
+        if whitened < single.whitened:
+            refit = Ranked(single.candidate, fit.z, fit.error, fit.model, True, whitened=whitened)
             refit.floor, refit.fit = floor, fit
-            part = refit
-        out.append(part)
+            single = refit
+        out.append(single)
     return out

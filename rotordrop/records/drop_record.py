@@ -88,6 +88,16 @@ class DropRecord:
     measurement: dict = field(default_factory=dict)   # overrides of the rig's measurement chain
 
     # ----- helpers --------------------------------------------------------------------
+    def since(self, t0: float) -> "DropRecord":
+        """The samples from ``t0`` (s) on (all of them when the record starts there)."""
+        first = int(np.searchsorted(self.t, t0 - 0.5 / self.rate))
+        if first == 0:
+            return self
+        cut = {"t": self.t[first:], "x": {p: v[first:] for p, v in self.x.items()},
+               "y": {p: v[first:] for p, v in self.y.items()}, "speed": self.speed[first:],
+               "forces": {c: v[first:] for c, v in self.forces.items()}}
+        return replace(self, **cut)
+
     @property
     def dt(self) -> float:
         """Sampling step, s."""

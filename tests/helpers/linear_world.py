@@ -3,6 +3,7 @@ value, so a fit's answer is known and costs no co-simulation.  A world sets
 ``gradients`` (parameter -> signature), ``scales``, ``truth``, ``noise_draw`` and
 ``floor``, and reads a model's parameters with ``parameters_of`` (tests/test_pair_search.py,
 tests/test_campaign.py)."""
+import copy
 from concurrent.futures import Future
 
 import numpy as np
@@ -52,8 +53,14 @@ class LinearEvaluator:
     def aligned(self, model):
         return model
 
-    def measurement_chain(self, model=None):
+    def measurement_chain(self, model=None, weights=None):
         return {}
+
+    def sibling(self):
+        """The same world with no floor taken yet (``Evaluator.sibling``)."""
+        twin = copy.copy(self)
+        twin.noise = None
+        return twin
 
     def fit_gains(self, model, weights):
         return None                      # nor channel gains
