@@ -80,10 +80,16 @@ def offset_report(value: float, interval: list[float] | None, logged_t_fail: flo
 def with_joint_interval(report: dict, joint: list[float] | None, probe_delay: dict | None = None) -> dict:
     """``report`` (``offset_report``, the offset with the model's physics as given) with
     the 95 % interval of a joint fit beside it (``joint_interval``, s: the offset fitted
-    with the claimed parameters free, so wider), widened for the probe delay alike."""
+    with the claimed parameters free, so wider), widened for the probe delay alike.  The
+    claim that the logged t_fail is off is then the joint interval's: the physical
+    failure instant is uncertain by the parameters' uncertainty too (on D02, a side load,
+    the offset given the fitted load was -0.011 ms [-0.020, -0.001], with the load free
+    [-0.030, +0.008]); the model-given verdict is kept as ``logged_is_off_given_the_model``."""
     if joint is None:
         return report
-    return {**report, "joint_interval": widen_for_probe_delay(joint, report["value"], probe_delay)}
+    widened = widen_for_probe_delay(joint, report["value"], probe_delay)
+    return {**report, "joint_interval": widened, "logged_is_off": bool(not widened[0] <= 0.0 <= widened[1]),
+            "logged_is_off_given_the_model": report["logged_is_off"]}
 
 
 def offset_line(report: dict) -> str:
@@ -94,9 +100,11 @@ def offset_line(report: dict) -> str:
     if joint and interval and [f"{v * 1e3:+.3f}" for v in joint] != [f"{v * 1e3:+.3f}" for v in interval]:
         span = (f" (95 % {interval[0] * 1e3:+.3f} .. {interval[1] * 1e3:+.3f} ms with the model's parameters as "
                 f"fitted, {joint[0] * 1e3:+.3f} .. {joint[1] * 1e3:+.3f} ms with them free)")
-    verdict = ("the record's t_fail is off by more than that: the AMBs failed at "
+    # without a joint fit the interval holds the model's parameters as given: so does the verdict
+    given = "" if joint else "with this model, "
+    verdict = (f"{given}the record's t_fail is off by more than that: the AMBs failed at "
                f"{report['physical_t_fail']:.6g} s, not {report['logged_t_fail']:.6g} s"
-               if report["logged_is_off"] else "the record's t_fail is consistent with the data")
+               if report["logged_is_off"] else f"{given}the record's t_fail is consistent with the data")
     carried = (f", carrying the estimated probe filter's delay ({report['probe_delay']['delay'] * 1e6:.0f} us, "
                f"not known better than its bandwidth and its realisation)" if report.get("probe_delay") else "")
     return f"failure instant: t_fail {value * 1e3:+.3f} ms{span}{carried}; {verdict}"
