@@ -76,6 +76,35 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        status = _main(argv)
+    except KeyboardInterrupt:   # one that lands while the first is reported: still 130, no traceback
+        status = EXIT_STATUS
+    if argv is None and status == EXIT_STATUS and interrupted():
+        _exit_now()
+    return status
+
+
+def _exit_now() -> None:
+    """End an interrupted process once its exit handlers ran (the dask cluster closed, the
+    pools' threads joined), without the interpreter's teardown: a simulation thread or a
+    C callback caught mid-step by the Ctrl-C could touch Python while it is torn down
+    ("Fatal Python error ... finalizing", measured once in 20 Ctrl-C of `predict`).
+    Every output is written atomically or in a block a Ctrl-C cannot cut, so nothing is
+    lost."""
+    import atexit
+    try:
+        atexit._run_exitfuncs()
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(EXIT_STATUS)
+
+
+def _main(argv: list[str] | None) -> int:
     exiting = argv is None   # the process's own command line: it exits when this returns
     argv = sys.argv[1:] if argv is None else list(argv)
     args = None

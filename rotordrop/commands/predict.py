@@ -19,6 +19,7 @@ from ..campaign.dense_curve import DENSE_POINTS, dense_speeds, value_curve
 from ..campaign.predict import (METHODS, check_setting, measured_drops, parse_setting, predict_many)
 from ..campaign.relation import indicator_relation
 from ..errors import InputError
+from ..interrupt import uninterrupted
 from ..model_file import read_model
 from ..records import read_record
 from ..rig import Scenario
@@ -113,11 +114,16 @@ def run(args) -> int:
                           for p in predictions]
     result["relation"] = indicator_relation([m["severity"] for m in source], [m["record"] for m in source])
     result["relation"]["source"] = "measured drops" if measured else "the model's predictions (no readable drop)"
-    write_json(result, args.json_out)
+    write_page = None
+    if args.report:   # drawn first (seconds, a Ctrl-C may stop it), written with the JSON
+        from ..output.prediction_page import rendered_page   # here: matplotlib only when a page is asked for
+        write_page = rendered_page(result, args.report)
+    with uninterrupted():   # the JSON and its page: both or neither
+        write_json(result, args.json_out)
+        page = write_page() if write_page else None
     print_summary(result, args)
-    if args.report:
-        from ..output.prediction_page import write_prediction_page   # here: matplotlib only when a page is asked for
-        print(f"  page {write_prediction_page(result, args.report)}")
+    if page:
+        print(f"  page {page}")
     return 0
 
 

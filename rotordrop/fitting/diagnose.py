@@ -187,7 +187,7 @@ def _baseline(record, model, evaluator, log) -> Assessment:
 def _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits) -> Diagnosis:
     original = model
     assessed = _baseline(record, model, evaluator, log)
-    model, base_eval, floor = assessed.model, assessed.evaluation, assessed.floor
+    model, floor = assessed.model, assessed.floor
     baseline, base_whitened = assessed.error, assessed.whitened
     log(f"baseline: {assessed.line()}")
     candidates = candidates_for(model, effects, parameters)

@@ -132,6 +132,14 @@ def render_page(data: dict) -> str:
 
 def write_prediction_page(data: dict, folder: str | Path) -> Path:
     """Write ``folder/prediction.html`` (atomically) from the prediction JSON ``data``."""
+    return rendered_page(data, folder)()
+
+
+def rendered_page(data: dict, folder: str | Path):
+    """The page of ``data`` drawn now (the slow part), and a function that writes it into
+    ``folder`` (fast, atomic) and returns its path: so a command can write it in one block
+    with the JSON it shows (``interrupt.uninterrupted``)."""
     from .report import check_page_folder, write_page   # here: matplotlib only when a page is drawn
     check_page_folder(folder, "--report")
-    return write_page(render_page(data), folder, PAGE_NAME)
+    html = render_page(data)
+    return lambda: write_page(html, folder, PAGE_NAME)
