@@ -12,6 +12,7 @@ the others are listed from ``SUMMARIES``, so ``rotordrop --help`` starts at once
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import os
 import sys
@@ -92,7 +93,6 @@ def _exit_now() -> None:
     ("Fatal Python error ... finalizing", measured once in 20 Ctrl-C of `predict`).
     Every output is written atomically or in a block a Ctrl-C cannot cut, so nothing is
     lost."""
-    import atexit
     try:
         atexit._run_exitfuncs()
     finally:
