@@ -81,7 +81,9 @@ def main(argv: list[str] | None = None) -> int:
         status = _main(argv)
     except KeyboardInterrupt:   # one that lands while the first is reported: still 130, no traceback
         status = EXIT_STATUS
-    if argv is None and status == EXIT_STATUS and interrupted():
+    # dask's clusters close in the interpreter's own exit (their handlers, run early,
+    # print the scheduler's tracebacks): an interrupted dask run exits the usual way
+    if argv is None and status == EXIT_STATUS and interrupted() and "distributed" not in sys.modules:
         _exit_now()
     return status
 
