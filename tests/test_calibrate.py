@@ -8,6 +8,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from rotordrop.confidence import INTERVAL_Z
+
 from rotordrop.model_file import ModelSpec, read_model
 from rotordrop.simulation import scenario_for, simulate_record
 
@@ -143,7 +145,7 @@ def test_model_calibrate_cli_fits_mu_and_keeps_history(friction_record_file, tmp
     assert calibration.z == pytest.approx(calibration.candidate(model).to_z(model.effects["contact_friction"]))
     low, high = calibration.intervals["contact_friction"]["mu"]
     z_ends = [calibration.candidate(model).to_z({"mu": v})[0] for v in (low, high)]
-    assert 1.96 * np.sqrt(calibration.covariance[0, 0]) == pytest.approx(max(np.abs(np.array(z_ends) - calibration.z[0])),
+    assert INTERVAL_Z * np.sqrt(calibration.covariance[0, 0]) == pytest.approx(max(np.abs(np.array(z_ends) - calibration.z[0])),
                                                                           rel=1e-6)
 
 

@@ -6,6 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from rotordrop.confidence import INTERVAL_Z
+
 from rotordrop.analysis.onset import MAX_OFFSET, onset_shift, shifted
 from rotordrop.fitting.calibrate import effect_candidate, joint_candidate, offset_candidate, timed
 from rotordrop.fitting.failure_instant import offset_report
@@ -91,8 +93,8 @@ def test_an_estimated_probe_filters_delay_widens_the_interval_and_a_given_one_do
     report = offset_report(1e-5, [0.0, 2e-5], 0.2, delay)
     low, high = report["interval"]
     assert report["fit_interval"] == [0.0, 2e-5]
-    assert low == pytest.approx(1e-5 - math.hypot(1e-5, 1.96 * delay["sigma"]) - below)
-    assert high == pytest.approx(1e-5 + math.hypot(1e-5, 1.96 * delay["sigma"]) + above)
+    assert low == pytest.approx(1e-5 - math.hypot(1e-5, INTERVAL_Z * delay["sigma"]) - below)
+    assert high == pytest.approx(1e-5 + math.hypot(1e-5, INTERVAL_Z * delay["sigma"]) + above)
     given = replace(record, measurement={"probe_bandwidth": 3000.0})
     assert probe_delay_uncertainty(given, *effective_chain(given, rig)) is None
     assert offset_report(1e-5, [0.0, 2e-5], 0.2, None)["interval"] == [0.0, 2e-5]

@@ -8,13 +8,17 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from rotordrop.fitting.gains import GAIN_RANGE, constrained, fit_gains, gain_lines
+from rotordrop.fitting.gains import constrained, fit_gains, gain_lines
+from rotordrop.fitting.policy import DEFAULT_POLICY
+
+GAIN_RANGE = DEFAULT_POLICY.gain_range
 
 CHANNELS = ("x_A", "y_A", "x_B", "y_B")
 N = 400
 
 
 class LinearWorld:
+    policy = DEFAULT_POLICY
     """Residuals = signal_c * (g_c - true_c) + noise; the signal of y_B is zero."""
 
     def __init__(self, true_gains: dict, seed: int = 0):

@@ -9,6 +9,7 @@ import pytest
 
 from rotordrop.analysis.residuals import Block
 from rotordrop.fitting.calibrate import effect_candidate, fit_candidate, parameter_candidate
+from rotordrop.fitting.policy import DEFAULT_POLICY
 from rotordrop.fitting.floor import Floor
 from rotordrop.fitting.scan import scan_points
 from rotordrop.fitting.uncertainty import parameter_intervals
@@ -98,6 +99,7 @@ SIGMA = 0.01
 
 
 class LinearDrop:
+    policy = DEFAULT_POLICY
     """An evaluator whose residual is linear in mu plus a fixed white-noise draw: the fit
     and its interval see what they see on a drop, the answer is known."""
 

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from rotordrop.analysis.residuals import Block
-from rotordrop.fitting.diagnose import EXPLAINED, diagnose
+from rotordrop.fitting.diagnose import diagnose
+from rotordrop.fitting.policy import DEFAULT_POLICY
 from rotordrop.fitting.floor import Floor
 from rotordrop.fitting.verdict import partner_claimed
 from rotordrop.model_file import ModelSpec
@@ -74,7 +75,7 @@ def test_two_weak_effects_that_each_remove_half_are_found_as_a_pair():
     d = run(world)
     singles = {r.name: r.whitened for r in d.ranking if r.kind == "effect"}
     # neither single explains, and the best removes well under the old 'good part' rule's share
-    assert min(singles.values()) > EXPLAINED and min(singles.values()) > 0.6 * d.baseline_whitened
+    assert min(singles.values()) > DEFAULT_POLICY.explained and min(singles.values()) > 0.6 * d.baseline_whitened
     assert sorted(d.missing_effects) == ["contact_friction", "windage"] and not d.unexplained
     assert d.final_model.effects["contact_friction"]["mu"] == pytest.approx(0.1, rel=0.05)
     assert d.final_model.effects["windage"]["b_w"] == pytest.approx(2e-4, rel=0.05)
@@ -94,10 +95,10 @@ def test_a_partner_that_only_absorbs_a_discrepancy_is_not_claimed():
         return u - 0.9 * SIGMA * np.sqrt(2.0) * g / np.sqrt(np.mean(g ** 2))   # ... but windage, a slice
     d = run(LinearWorld({"mu": 0.1}, discrepancy))
     friction = next(r for r in d.ranking if r.name == "contact_friction")
-    assert friction.whitened > EXPLAINED
+    assert friction.whitened > DEFAULT_POLICY.explained
     pair = [p for p in d.partners if p["single"] == "contact_friction"]
     joint = [s for s in d.steps if s.get("joint") == "contact_friction+windage"]
-    assert pair and joint and joint[0]["whitened"] <= EXPLAINED
+    assert pair and joint and joint[0]["whitened"] <= DEFAULT_POLICY.explained
     assert pair[0]["likelihood_ratio"] > 10 + np.log(80)       # the raw ratio would claim it ...
     assert not pair[0]["partner_claimed"]                       # ... under the dispersion it is not
     assert "windage" not in d.missing_effects

@@ -210,7 +210,9 @@ def test_hertz_data_is_unexplained_by_contact_stiffness_alone_and_named_and_fitt
     at its bound (1.8 floor units, measured once, docs/effects.md); with the plugin the full
     diagnosis names hertz_contact alone.  One evaluator: the baseline and its floor are
     simulated once for both."""
-    from rotordrop.fitting.diagnose import EXPLAINED, diagnose
+    from rotordrop.fitting.diagnose import diagnose
+    from rotordrop.fitting.policy import DEFAULT_POLICY
+    EXPLAINED = DEFAULT_POLICY.explained
     from rotordrop.fitting.evaluator import Evaluator
     truth = ModelSpec().with_effect("hertz_contact", {"k_h": K_H})
     record = simulate_record(truth, scenario_for(truth, t_end=0.085), noise=True, seed=3, name="hertz")

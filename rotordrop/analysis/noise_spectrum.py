@@ -23,6 +23,7 @@ from math import comb
 
 import numpy as np
 
+from ..confidence import INTERVAL_Z
 from ..records import DropRecord
 from ..records.chain import MeasurementChain, impulse_response, record_chain
 from ..rig import Rig
@@ -225,7 +226,7 @@ def widen_for_probe_delay(interval: list[float] | None, value: float, uncertaint
     1.96 sigma added in quadrature, then the realisation's bounds added to the ends."""
     if interval is None or not uncertainty:
         return interval
-    spread = 1.96 * uncertainty["sigma"]
+    spread = INTERVAL_Z * uncertainty["sigma"]
     below, above = uncertainty["realisation"]
     return [value - math.hypot(value - interval[0], spread) - below,
             value + math.hypot(interval[1] - value, spread) + above]

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-from ..fitting.uncertainty import INTERVAL_Z
+from ..confidence import INTERVAL_Z
 
 ALPHA = 0.01                # false-flag probability per coordinate under one common value
 

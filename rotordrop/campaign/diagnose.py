@@ -8,7 +8,7 @@
    diagnosis applies to a partner (``fitting.verdict.partner_claimed``, the evidence of all
    drops added).  One every drop names has passed that test drop by drop already.
 4. Each drop's error with the joint model is given in its own floor's units: a drop the
-   shared model leaves above EXPLAINED is unexplained by it.
+   shared model leaves above the policy's ``explained`` is unexplained by it.
 5. The consistency check (``campaign.consistency``): each drop refitted alone from the
    joint fit; a shared parameter whose drops disagree beyond their intervals is flagged
    as the model's form, not its parameters, being wrong.
@@ -22,7 +22,8 @@ import numpy as np
 
 from ..parameter_units import units_map
 from ..fitting.diagnose import diagnose
-from ..fitting.verdict import EXPLAINED, partner_claimed
+from ..fitting.policy import DEFAULT_POLICY, DiagnosisPolicy
+from ..fitting.verdict import partner_claimed
 from .calibrate import CampaignCalibration, calibrate_campaign, drop_by_drop, drop_fit, evaluators_for
 from .campaign_file import Campaign
 from .consistency import consistency, coordinate_names
@@ -40,6 +41,7 @@ class CampaignDiagnosis:
     evidence: list = field(default_factory=list)     # the nested tests of effects only some drops name
     simulations: int = 0
     wall_time: float = 0.0
+    policy: DiagnosisPolicy = DEFAULT_POLICY
 
     @property
     def inconsistent(self) -> list[str]:
@@ -55,21 +57,26 @@ class CampaignDiagnosis:
                                                      "intervals": joint.intervals,
                                                      "whitened_error": joint.whitened, "drops": joint.drops},
                 "consistency": self.consistency, "partner_evidence": self.evidence,
-                "explained_below": EXPLAINED, "simulations": self.simulations, "wall_time": self.wall_time}
+                "explained_below": self.policy.explained, "simulations": self.simulations,
+                "wall_time": self.wall_time, "policy": self.policy.to_json()}
 
 
 def diagnose_campaign(campaign: Campaign, workers=None, progress: bool = False, log=None,
-                      fmu_paths: dict | None = None, effects=None) -> CampaignDiagnosis:
+                      fmu_paths: dict | None = None, effects=None,
+                      policy: DiagnosisPolicy = DEFAULT_POLICY) -> CampaignDiagnosis:
     """Diagnose every drop, fit what they name jointly and check it holds for each drop.
-    ``effects``: the catalog effects to consider (default: all); ``log``: progress lines."""
+    ``effects``: the catalog effects to consider (default: all); ``log``: progress lines;
+    ``policy``: the numbers that steer every drop's diagnosis and the joint tests."""
     started = time.perf_counter()
     log = log or (lambda text: None)
     evaluators = evaluators_for(campaign, workers, fmu_paths=fmu_paths)
+    for evaluator in evaluators:
+        evaluator.policy = policy
     singles = []
     for record, evaluator in zip(campaign.records, evaluators):
         log(f"{record.name}: diagnosing alone")
-        singles.append(diagnose(record, campaign.model, effects=effects, evaluator=evaluator, progress=progress,
-                                limits=False))
+        singles.append(diagnose(record, campaign.model, effects=effects, policy=policy, evaluator=evaluator,
+                                progress=progress, limits=False))
         log(f"{record.name}: {', '.join(singles[-1].missing_effects + singles[-1].recalibrate) or 'nothing missing'}")
     named_effects = _union(d.missing_effects for d in singles)
     named_parameters = _union(d.recalibrate for d in singles)
@@ -77,7 +84,7 @@ def diagnose_campaign(campaign: Campaign, workers=None, progress: bool = False, 
     if not named_effects and not named_parameters:
         return CampaignDiagnosis(campaign.name, rows, [], [], any(d.unexplained for d in singles), None,
                                  simulations=sum(e.simulations for e in evaluators),
-                                 wall_time=time.perf_counter() - started)
+                                 wall_time=time.perf_counter() - started, policy=policy)
     start = _mean_start(singles, named_effects)
     log(f"joint fit of {', '.join(named_effects + named_parameters)} over {len(evaluators)} drops")
     joint = calibrate_campaign(campaign, named_effects, named_parameters, start=start, evaluators=evaluators)
@@ -91,9 +98,9 @@ def diagnose_campaign(campaign: Campaign, workers=None, progress: bool = False, 
     for row, drop in zip(rows, joint.drops):
         row.update({"joint_error": drop["error"], "joint_whitened": drop["whitened"],
                     "t_fail_offset": drop["t_fail_offset"], "t_fail_offset_interval": drop["t_fail_offset_interval"]})
-    unexplained = any(d["whitened"] > EXPLAINED for d in joint.drops)
+    unexplained = any(d["whitened"] > policy.explained for d in joint.drops)
     return CampaignDiagnosis(campaign.name, rows, claimed, recalibrate, unexplained, joint, checks, evidence,
-                             sum(e.simulations for e in evaluators), time.perf_counter() - started)
+                             sum(e.simulations for e in evaluators), time.perf_counter() - started, policy)
 
 
 def _earn_places(campaign, singles, joint, effects, parameters, start, evaluators, log):
@@ -111,7 +118,7 @@ def _earn_places(campaign, singles, joint, effects, parameters, start, evaluator
         count = floor.effective_count(with_residuals)
         w_with, w_without = floor.whitened(with_residuals), floor.whitened(_residuals(evaluators, without))
         extra = joint.candidate.physical_size - without.candidate.physical_size
-        kept = partner_claimed(count, w_without, w_with, extra)
+        kept = partner_claimed(count, w_without, w_with, extra, evaluators[0].policy)
         evidence.append({"name": name, "named_by": [d.record for d in singles if name in d.missing_effects + d.recalibrate],
                          "whitened_with": w_with, "whitened_without": w_without, "effective_count": count,
                          "extra_parameters": extra, "claimed": kept})

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..fitting.calibrate import Candidate
-from ..fitting.coordinates import OFFSET, Coordinate, PolarCoordinate
+from ..fitting.coordinates import OFFSET, PINNED, Coordinate, PolarCoordinate
 from ..fitting.floor import Floor
 from ..model_file import ModelSpec
 
@@ -52,7 +52,7 @@ class PhaseShiftCoordinate(Coordinate):
     def off_z(self):
         return [0.0]
 
-    def pinned(self, z):
+    def pinned(self, z, share=PINNED):
         return [False]
 
 
@@ -125,8 +125,8 @@ class CampaignCandidate:
     def values(self, z) -> dict:
         return self.physical.values(self.physical_z(z))
 
-    def pinned(self, z) -> list[str]:
-        return self.physical.pinned(self.physical_z(z))
+    def pinned(self, z, share: float = PINNED) -> list[str]:
+        return self.physical.pinned(self.physical_z(z), share)
 
     def shared_model(self, z) -> ModelSpec:
         """The physical model at z (no drop's offset: what a calibration writes)."""
@@ -203,7 +203,7 @@ def stacked_floor(floors: list[Floor]) -> StackedFloor:
         start += floor.variance.size
     join = lambda name: np.concatenate([getattr(f, name) for f in floors])   # noqa: E731
     return StackedFloor(join("noise"), join("numerical"), join("predictability"), join("allowance"), blocks,
-                        list(floors))
+                        floors[0].coherent_spans, list(floors))
 
 
 class StackedEvaluator:
@@ -216,6 +216,11 @@ class StackedEvaluator:
     @property
     def simulations(self) -> int:
         return sum(e.simulations for e in self.evaluators)
+
+    @property
+    def policy(self):
+        """The drops' evaluators' policy (one for the campaign: the first's)."""
+        return self.evaluators[0].policy
 
     @property
     def inline(self) -> bool:

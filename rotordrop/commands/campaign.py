@@ -30,7 +30,8 @@ from ..model_file import read_model, write_model
 from ..output.report import check_page_folder
 from ..output.validation_page import write_validation_page
 from ..progress import progress, say
-from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of, write_json
+from .common import (add_plugin_option, add_policy_option, add_system_option, add_workers_option, load_plugins,
+                     policy_of, system_fmus_of, write_json)
 from .model import record_history
 
 
@@ -42,6 +43,7 @@ def add_parser(subparsers) -> None:
     diag.add_argument("sources", nargs="+", type=Path, help="a campaign TOML, or the drop records")
     diag.add_argument("--model", type=Path, default=None, help="model to start from (default: the campaign's)")
     diag.add_argument("--json", type=Path, required=True, help="where to write the campaign diagnosis JSON")
+    add_policy_option(diag)
     _common(diag, run_diagnose)
 
     cal = actions.add_parser("calibrate", help="fit a model's shared parameters to all drops at once")
@@ -82,10 +84,12 @@ def _campaign(args, model_path):
 
 
 def run_diagnose(args) -> int:
+    policy = policy_of(args)
     campaign = _campaign(args, args.model)
     _check_output(args.json, ".json")
     with system_fmus_of(args) as fmu_paths, progress("campaign diagnose"):
-        result = diagnose_campaign(campaign, workers=args.workers, progress=True, log=say, fmu_paths=fmu_paths)
+        result = diagnose_campaign(campaign, workers=args.workers, progress=True, log=say, fmu_paths=fmu_paths,
+                                   policy=policy)
     write_json(result.to_json(), args.json)
     verdict = ", ".join(result.missing_effects + result.recalibrate) or "nothing missing"
     print(f"{campaign.name}: {verdict}" + ("; unexplained by the shared model" if result.unexplained else ""))

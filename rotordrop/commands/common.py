@@ -10,6 +10,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..files import write_text_atomically
+from ..fitting.policy import DEFAULT_POLICY, read_policy
 from ..model_file import ModelSpec, read_model
 from ..simulation.system_fmus import system_fmus
 from ..workers.plugins import load_plugin
@@ -87,3 +88,14 @@ def add_map_option(parser) -> None:
     parser.add_argument("--map", dest="column_map", type=Path, default=None, metavar="MAP.toml",
                         help="read RECORD, a DAQ file (CSV, HDF5, TDMS, .mat), through this column map "
                              "(docs/records.md, \"Importing DAQ files\")")
+
+
+def add_policy_option(parser) -> None:
+    parser.add_argument("--policy", type=Path, default=None, metavar="POLICY.toml",
+                        help="override numbers of the diagnosis policy (name = value; docs/diagnosis.md, "
+                             "'The policy', lists them)")
+
+
+def policy_of(args):
+    """The diagnosis policy of ``--policy`` (the defaults without it)."""
+    return read_policy(args.policy) if getattr(args, "policy", None) else DEFAULT_POLICY

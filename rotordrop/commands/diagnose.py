@@ -1,9 +1,10 @@
 """``rotordrop diagnose RECORD.toml [--map MAP.toml] [--model MODEL.toml] [--plugin FILE.py]... [--parameter KEY]...
-[--workers N] [--system DROP.ssp] --json OUT.json``
+[--policy POLICY.toml] [--workers N] [--system DROP.ssp] --json OUT.json``
 
 Names what the model lacks to explain the record: the missing catalog effects, the mis-set
 rig parameters, or that the rest is unexplained (CLI contract; docs/diagnosis.md).
-``--system DROP.ssp`` simulates with that SSP's FMUs (e.g. the native bearings and AMBs).
+``--system DROP.ssp`` simulates with that SSP's FMUs (e.g. the native bearings and AMBs);
+``--policy`` overrides numbers of the diagnosis policy (docs/diagnosis.md, "The policy").
 """
 from __future__ import annotations
 
@@ -12,12 +13,12 @@ from pathlib import Path
 
 from ..analysis.compare import default_model
 from ..errors import InputError
-from ..fitting.diagnose import DEFAULT_PARAMETERS, TOP_FITS, diagnose, summary_lines
+from ..fitting.diagnose import DEFAULT_PARAMETERS, diagnose, summary_lines
 from ..model_file import read_model
 from ..progress import say
 from ..records import read_record
-from .common import (add_map_option, add_plugin_option, add_system_option, add_workers_option, load_plugins,
-                     system_fmus_of, write_json)
+from .common import (add_map_option, add_plugin_option, add_policy_option, add_system_option, add_workers_option,
+                     load_plugins, policy_of, system_fmus_of, write_json)
 
 
 def add_parser(subparsers) -> None:
@@ -29,7 +30,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--parameter", action="append", default=None, metavar="KEY",
                         help="rig parameter to consider as mis-set (repeatable; default: "
                              + ", ".join(DEFAULT_PARAMETERS) + ")")
-    parser.add_argument("--top", type=int, default=TOP_FITS, help="candidates fitted in full after screening")
+    parser.add_argument("--top", type=int, default=None,
+                        help="candidates fitted in full after screening (default: the policy's top_fits)")
+    add_policy_option(parser)
     add_workers_option(parser)
     add_system_option(parser)
     parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON result")
@@ -39,16 +42,17 @@ def add_parser(subparsers) -> None:
 def run(args) -> int:
     if not args.json_out.parent.exists():   # fail before minutes of simulations
         raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
-    if args.top < 1:
+    if args.top is not None and args.top < 1:
         raise InputError(f"--top must be at least 1, got {args.top}")
+    policy = policy_of(args)
     load_plugins(args)
     record = read_record(args.record, args.column_map)
     model = read_model(args.model) if args.model else default_model(record)
     started = time.perf_counter()
     with system_fmus_of(args) as fmu_paths:
         result = diagnose(record, model, parameters=tuple(args.parameter or DEFAULT_PARAMETERS),
-                          workers=args.workers, progress=True, top=args.top, fmu_paths=fmu_paths,
-                          log=lambda line: say(f"  {line}"))
+                          policy=policy, workers=args.workers, progress=True, fmu_paths=fmu_paths,
+                          log=lambda line: say(f"  {line}"), **({} if args.top is None else {"top": args.top}))
     write_json(result.to_json(), args.json_out)
     print(f"{record.name} vs {model.describe()}:")
     for line in summary_lines(result):

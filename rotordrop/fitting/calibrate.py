@@ -40,7 +40,7 @@ from ..errors import InputError
 from ..model_file import ModelSpec
 from ..progress import progress as progress_of
 from ..records import DropRecord
-from .coordinates import DEFAULT_RATIO, DIFF_STEP, OFFSET, CalibrationError, RigCoordinate, effect_coordinates
+from .coordinates import DEFAULT_RATIO, OFFSET, PINNED, CalibrationError, RigCoordinate, effect_coordinates
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
 from .uncertainty import parameter_uncertainty, whitened_jacobian
 
@@ -105,13 +105,13 @@ class Candidate:
             z = z[part.size:]
         return out
 
-    def pinned(self, z) -> list[str]:
+    def pinned(self, z, share: float = PINNED) -> list[str]:
         """``candidate.parameter`` names whose fitted z sits at a bound of its plausible
         range (Coordinate.pinned)."""
         names, z = [], list(np.asarray(z, float))
         for name, coords in self.groups():
             for c in coords:
-                names += [f"{name}.{n}" for n, at in zip(c.names, c.pinned(z[:c.size])) if at]
+                names += [f"{name}.{n}" for n, at in zip(c.names, c.pinned(z[:c.size], share)) if at]
                 z = z[c.size:]
         return names
 
@@ -210,12 +210,14 @@ class Fit:
 
 
 def fit_candidate(candidate: Candidate, evaluator: Evaluator, z0=None, max_nfev: int = 10,
-                  diff_step: float = DIFF_STEP, weights=None) -> Fit:
+                  diff_step: float | None = None, weights=None) -> Fit:
     """Bounded least squares of the residual vector (whitened by ``weights``, a Floor, or
     else by the evaluator's floor or noise model) over the candidate's coordinates,
     starting at z0 (default: the off point).  The forward-difference simulations of a
-    point are submitted with the point, so they run in parallel.  ``Fit.error`` is the
-    metric's error at the best point."""
+    point are submitted with the point, so they run in parallel.  ``diff_step``: the
+    difference step in z (default the policy's).  ``Fit.error`` is the metric's error at
+    the best point."""
+    diff_step = evaluator.policy.diff_step if diff_step is None else diff_step
     lo, hi = candidate.bounds()
     if candidate.size == 0:
         evaluation = evaluator.evaluate(candidate.model([]))

@@ -11,16 +11,15 @@ import numpy as np
 from ..analysis.onset import MAX_OFFSET
 from ..effects import Effect, EffectParameter
 from ..errors import InputError
+from .policy import DEFAULT_POLICY
 
-DIFF_STEP = 0.03             # forward-difference step in z (the co-simulation's adaptive
-                             # steps make its output noisy below ~1e-3 relative changes)
-DEFAULT_RATIO = 5.0          # rig parameters are fitted within nominal x/÷ this
+DEFAULT_RATIO = DEFAULT_POLICY.parameter_ratio   # rig parameters are fitted within nominal x/÷ this
 SCAN_POINTS = 4              # global scan: points per log-scaled coordinate ...
 SCAN_FRACTIONS = (1 / 12, 1 / 6, 1 / 3, 2 / 3)   # ... fractions of a linear range, per side
 SCAN_ANGLES = 6              # ... angles per magnitude-angle pair
 LOG_DECADES_BELOW = 3.0      # a log parameter whose lower bound is 0 starts 3 decades below typical
-PINNED = 0.01                # a coordinate within this share of its range of a bound is pinned there
-OFFSET_STEP = 2.5e-4         # s: one unit of the failure-instant coordinate (DIFF_STEP: 7.5 us,
+PINNED = DEFAULT_POLICY.pinned   # a coordinate within this share of its range of a bound is pinned there
+OFFSET_STEP = 2.5e-4         # s: one unit of the failure-instant coordinate (the default diff_step: 7.5 us,
                              # a seventh of a sample at 20 kHz; the fall moves smoothly with it)
 
 
@@ -61,15 +60,15 @@ class Coordinate:
         evaluated anyway): log-spaced where the scale is log, both signs where signed."""
         raise NotImplementedError
 
-    def pinned(self, z) -> list[bool]:
+    def pinned(self, z, share: float = PINNED) -> list[bool]:
         """Per coordinate: is z at a bound of the parameter's plausible range (within
-        PINNED of it)?  A bound that is the effect's off value does not count (there the
+        ``share`` of it: the policy's ``pinned``)?  A bound that is the effect's off value does not count (there the
         effect is simply off); an angle has none."""
         raise NotImplementedError
 
 
-def _near(value: float, bound: float, span: float) -> bool:
-    return abs(value - bound) <= PINNED * span
+def _near(value: float, bound: float, span: float, share: float) -> bool:
+    return abs(value - bound) <= share * span
 
 
 class LinearCoordinate(Coordinate):
@@ -101,11 +100,11 @@ class LinearCoordinate(Coordinate):
     def single_probe(self):
         return self.probe_z()[-1] if self.bounds()[0][0] <= -0.5 <= 0.5 <= self.bounds()[0][1] else self.probe_z()[0]
 
-    def pinned(self, z):
+    def pinned(self, z, share=PINNED):
         if self.p.periodic:
             return [False]
         lo, hi = self.bounds()[0]
-        return [(_near(z[0], lo, hi - lo) and not self.one_sided) or _near(z[0], hi, hi - lo)]
+        return [(_near(z[0], lo, hi - lo, share) and not self.one_sided) or _near(z[0], hi, hi - lo, share)]
 
     def scan_z(self, fractions=None):
         """``fractions`` (default SCAN_FRACTIONS, a factor-2 progression up to 2/3) of the
@@ -146,10 +145,10 @@ class LogCoordinate(Coordinate):
     def single_probe(self):
         return [0.0]
 
-    def pinned(self, z):
+    def pinned(self, z, share=PINNED):
         lo, hi = self.bounds()[0]
         real_floor = self.p.lower > 0 and self.p.lower != self.p.off   # not the artificial floor, not off
-        return [(_near(z[0], lo, hi - lo) and real_floor) or _near(z[0], hi, hi - lo)]
+        return [(_near(z[0], lo, hi - lo, share) and real_floor) or _near(z[0], hi, hi - lo, share)]
 
     def scan_z(self):
         """Evenly spaced decades strictly inside the range."""
@@ -184,9 +183,9 @@ class PolarCoordinate(Coordinate):
     def probe_z(self):
         return [[1.0, 0.0], [0.0, 1.0]]
 
-    def pinned(self, z):
+    def pinned(self, z, share=PINNED):
         limit = self.bounds()[0][1]
-        return [math.hypot(z[0], z[1]) >= (1.0 - PINNED) * limit, False]   # the magnitude at its upper bound
+        return [math.hypot(z[0], z[1]) >= (1.0 - share) * limit, False]   # the magnitude at its upper bound
 
     def scan_z(self):
         """SCAN_ANGLES angles at the typical magnitude and at 4x it."""
@@ -218,8 +217,8 @@ class RigCoordinate(Coordinate):
     def single_probe(self):
         return [0.5]
 
-    def pinned(self, z):
-        return [abs(z[0]) >= 1.0 - 2 * PINNED]   # at nominal x/÷ ratio: the range is [-1, 1]
+    def pinned(self, z, share=PINNED):
+        return [abs(z[0]) >= 1.0 - 2 * share]   # at nominal x/÷ ratio: the range is [-1, 1]
 
     def scan_z(self):
         return [[-1.0], [-0.5], [0.5], [1.0]]
@@ -244,9 +243,9 @@ class OffsetCoordinate(Coordinate):
     def off_z(self):
         return [0.0]
 
-    def pinned(self, z):
+    def pinned(self, z, share=PINNED):
         lo, hi = self.bounds()[0]
-        return [_near(z[0], lo, hi - lo) or _near(z[0], hi, hi - lo)]
+        return [_near(z[0], lo, hi - lo, share) or _near(z[0], hi, hi - lo, share)]
 
 
 OFFSET = OffsetCoordinate()

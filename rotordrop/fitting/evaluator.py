@@ -32,7 +32,8 @@ from ..rig import Rig, Scenario, ScenarioError
 from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
 from ..workers.pool import InlineExecutor, simulation_pool
-from .floor import VARIANTS, Floor, build_floor
+from .floor import Floor, build_floor, floor_variants
+from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .gains import fit_gains
 from .noise import noise_variance
 
@@ -86,7 +87,7 @@ class Evaluation:
 
 
 def model_key(model: ModelSpec, variant: dict | None = None) -> str:
-    """Cache key of a model's simulation (``variant``: a floor.VARIANTS entry, or None)."""
+    """Cache key of a model's simulation (``variant``: a ``floor.floor_variants`` entry, or None)."""
     return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir,
                        "t_fail_offset": model.t_fail_offset,
                        **({"variant": variant} if variant else {})}, sort_keys=True)
@@ -117,17 +118,19 @@ class Evaluator:
     bearings and AMBs of an SSP; default: the Python FMUs built from the sources); the
     files must stay in place while the evaluator simulates.  ``max_step``: the step bound
     of its simulations (s; default the drop's, ``simulation.cosim.CONTACT_MAX_STEP``); a
-    diagnosis or a calibration, hundreds of simulations, uses EVALUATION_MAX_STEP."""
+    diagnosis or a calibration, hundreds of simulations, uses EVALUATION_MAX_STEP.
+    ``policy``: the numbers every fit and floor on it reads (``fitting.policy``)."""
 
     _parent: "Evaluator | None" = None     # a sibling's parent (``sibling``): its simulations count there too
 
     def __init__(self, record: DropRecord, pool=None, window: float = DEFAULT_WINDOW, progress=None,
-                 workers: int | None = None, fmu_paths: dict | None = None, max_step: float | None = None):
+                 workers: int | None = None, fmu_paths: dict | None = None, max_step: float | None = None,
+                 policy: DiagnosisPolicy = DEFAULT_POLICY):
         try:      # a record no drop can be made of: refused naming the file, before any simulation
             Scenario(record.speed0, record.t_fail, record.t_end)
         except ScenarioError as err:
             raise InputError(f"{record.path or record.name}: {err}") from None
-        self.record, self.window = record, window
+        self.record, self.window, self.policy = record, window, policy
         self.max_step = max_step   # s; None: the drop's default (a model explains its own simulation exactly)
         # plain strings: they travel to the worker processes with every job
         self.fmu_paths = {kind: str(path) for kind, path in fmu_paths.items()} if fmu_paths else None
@@ -179,15 +182,17 @@ class Evaluator:
         tighter tolerance and its nudged twin (simulated side by side); ``allowance``
         overrides the model's own."""
         futures = {name: self.submit(model, keep=name == "default", variant=variant)
-                   for name, variant in (("default", None), *VARIANTS.items())}
+                   for name, variant in (("default", None), *floor_variants(self.policy).items())}
         runs = {name: f.result() for name, f in futures.items()}
         if runs["default"].failed:
             raise InputError(f"{self.record.path or self.record.name}: the model cannot simulate this record "
                              f"({runs['default'].failed})")
-        noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool, self.chain)
+        noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool, self.chain,
+                               self.policy.noise_seeds)
         reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
         return build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
-                           self._residual.blocks, allowance if allowance is not None else model.allowance)
+                           self._residual.blocks, allowance if allowance is not None else model.allowance,
+                           self.policy)
 
     def onset_of(self, model: ModelSpec):
         """The shift (``analysis.onset.OnsetShift``, s) that lays ``model``'s fall onto the

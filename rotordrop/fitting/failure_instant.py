@@ -22,9 +22,6 @@ from ..analysis.noise_spectrum import widen_for_probe_delay
 from .evaluator import Evaluator
 from .gains import GainFit
 from .uncertainty import parameter_intervals
-from .verdict import EXPLAINED
-
-BASELINE_EVALUATIONS = 4     # least-squares evaluations of the offset alone
 
 
 def fit_failure_instant(model: ModelSpec, evaluator: Evaluator, weigh: bool = True) -> tuple[ModelSpec, Fit]:
@@ -35,7 +32,7 @@ def fit_failure_instant(model: ModelSpec, evaluator: Evaluator, weigh: bool = Tr
     if weigh:
         evaluator.use_floor_of(model)
     candidate = offset_candidate(model)
-    fit = fit_candidate(candidate, evaluator, candidate.off_z(), max_nfev=BASELINE_EVALUATIONS)
+    fit = fit_candidate(candidate, evaluator, candidate.off_z(), max_nfev=evaluator.policy.baseline_evaluations)
     if weigh:
         measure_gains(fit.model, evaluator)
     return fit.model, fit
@@ -45,13 +42,13 @@ def measure_gains(model: ModelSpec, evaluator: Evaluator) -> GainFit | None:
     """The channel gains the record shows against ``model`` (``gains.fit_gains``, by
     re-measuring under the evaluator's floor), taken into the evaluator's chain where their
     interval excludes 1 and, with them, ``model`` explains the record (whitened error <=
-    verdict.EXPLAINED): then no physics is missing and the gains are the record's, so no
+    the policy's ``explained``): then no physics is missing and the gains are the record's, so no
     candidate stands in for a probe's calibration.  Where the model does not explain the
     record, physics is looked for first: a gain never takes what a physical effect could
     explain (on D06, a soft mount, the baseline's y gains came out at 1.017 and would
     have stood in for the mount).  The floor is then taken again through that chain."""
     found = evaluator.fit_gains(model, evaluator.noise)
-    if found is not None and found.significant() and found.whitened_after <= EXPLAINED:
+    if found is not None and found.significant() and found.whitened_after <= evaluator.policy.explained:
         evaluator.use_gains(found.significant())
         evaluator.use_floor_of(model)
     return found

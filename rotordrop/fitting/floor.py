@@ -7,11 +7,11 @@ exactly.  Per residual, four independent parts add up in variance:
 - ``noise``: the record's measurement noise (``fitting.noise.noise_variance``: the model's own
   simulation re-measured with the record's noise);
 - ``numerical``: the simulation's own error, estimated as the change when the master's
-  tolerance is tightened by ``TIGHTER`` and its step bound is the drop's default
+  tolerance is tightened by the policy's ``tighter`` and its step bound is the drop's default
   (the evaluations run at a 4x longer one: a rerun of the same model);
 - ``predictability``: how far the drop itself lets a model predict.  The rotor's tilt
   and whirl late in a drop are chaotic: a perturbation far below anything measurable (a
-  ``SPEED_NUDGE`` of 1e-3 rad/s on the speed at t_fail, 500 x below the speed sensor's
+  ``speed_nudge`` of 1e-3 rad/s on the speed at t_fail, 500 x below the speed sensor's
   noise) grows past the sensor noise within 0.1-0.2 s.  The spread between the model and
   its nudged twin is what no model can predict;
 - ``allowance``: a stated model-form allowance per residual block
@@ -20,8 +20,8 @@ exactly.  Per residual, four independent parts add up in variance:
   truncation, contact and coupling details).
 
 Two runs give one-sample estimates of the numerical and predictability variances; they
-are averaged over neighbouring residuals of the same kind (``SMOOTH_SAMPLES`` along the
-early trajectory, ``SMOOTH_WINDOWS`` windows along the record), so the floor is a local
+are averaged over neighbouring residuals of the same kind (the policy's ``smooth_samples``
+along the early trajectory, ``smooth_windows`` windows along the record), so the floor is a local
 mean square rather than one chi-square draw per residual.
 
 ``Floor.whitened(r)`` is the RMS of r in floor units: about 1 for a correct model (0.75-0.92
@@ -38,20 +38,21 @@ from scipy.ndimage import uniform_filter1d
 from ..analysis.residuals import Block
 from ..model_file import DEFAULT_ALLOWANCE
 from ..simulation.cosim import CONTACT_MAX_STEP
-
-TIGHTER = 0.25               # the numerical-error rerun uses the master tolerance x this
-SPEED_NUDGE = 1e-3           # rad/s added to the speed at t_fail for the predictability twin
-SMOOTH_SAMPLES = 51          # trajectory samples averaged (2.5 ms at 20 kHz)
-SMOOTH_WINDOWS = 7           # windows averaged (35 ms at 5 ms windows)
-COHERENT_SPANS = 3           # a discrepancy acts alike over a third of the record (fall and
-                             # first impacts, bouncing, rest): evidence units per window statistic
-# the numerical-error rerun: a tighter tolerance and the drop's step bound (the
-# evaluations run at evaluator.EVALUATION_MAX_STEP)
-VARIANTS = {"tight": {"tolerance_factor": TIGHTER, "max_step": CONTACT_MAX_STEP},
-            "nudged": {"speed0_offset": SPEED_NUDGE}}
+from .policy import DEFAULT_POLICY, DiagnosisPolicy
 
 
-def _smooth(values: np.ndarray, blocks: list[Block]) -> np.ndarray:
+def floor_variants(policy: DiagnosisPolicy = DEFAULT_POLICY) -> dict:
+    """The floor's two reruns of a model: the numerical-error rerun at a tighter tolerance
+    and the drop's step bound (the evaluations run at evaluator.EVALUATION_MAX_STEP), and
+    the predictability twin nudged in its speed at t_fail."""
+    return {"tight": {"tolerance_factor": policy.tighter, "max_step": CONTACT_MAX_STEP},
+            "nudged": {"speed0_offset": policy.speed_nudge}}
+
+
+VARIANTS = floor_variants()   # the default policy's
+
+
+def _smooth(values: np.ndarray, blocks: list[Block], policy: DiagnosisPolicy) -> np.ndarray:
     out = np.array(values, dtype=float)
     for b in blocks:
         part = out[b.start:b.stop]
@@ -59,10 +60,10 @@ def _smooth(values: np.ndarray, blocks: list[Block]) -> np.ndarray:
             continue
         if b.name == "trajectory":
             shaped = part.reshape(b.rows, -1)
-            out[b.start:b.stop] = uniform_filter1d(shaped, SMOOTH_SAMPLES, axis=1, mode="nearest").ravel()
+            out[b.start:b.stop] = uniform_filter1d(shaped, policy.smooth_samples, axis=1, mode="nearest").ravel()
         else:
             shaped = part.reshape(-1, b.rows)
-            out[b.start:b.stop] = uniform_filter1d(shaped, SMOOTH_WINDOWS, axis=0, mode="nearest").ravel()
+            out[b.start:b.stop] = uniform_filter1d(shaped, policy.smooth_windows, axis=0, mode="nearest").ravel()
     return out
 
 
@@ -84,6 +85,7 @@ class Floor:
     predictability: np.ndarray
     allowance: np.ndarray
     blocks: list
+    coherent_spans: int = DEFAULT_POLICY.coherent_spans   # the policy's: evidence units per window statistic
 
     @property
     def variance(self) -> np.ndarray:
@@ -134,7 +136,7 @@ class Floor:
             rho = _lag1(series)
             white = part.size * (1.0 - rho) / (1.0 + rho)
             share = float(np.mean(self.noise[b.start:b.stop] / self.variance[b.start:b.stop]))
-            coherent = coherent_units(b)
+            coherent = coherent_units(b, self.coherent_spans)
             total += 1.0 / (share ** 2 / white + (1.0 - share) ** 2 / coherent)
         return max(total, 1.0)
 
@@ -159,15 +161,15 @@ class Floor:
         return {name: float(np.sum(excess[idx]) / total) if total else 0.0 for name, idx in labels.items()}
 
 
-def coherent_units(block: Block) -> int:
+def coherent_units(block: Block, spans: int = DEFAULT_POLICY.coherent_spans) -> int:
     """Stretches of ``block`` over which a model-form discrepancy is taken as coherent: the
     early trajectory's rows each over its whole span; each window statistic over
-    COHERENT_SPANS stretches of the record; each feature alone."""
+    ``spans`` stretches of the record; each feature alone."""
     if block.name == "trajectory":
         return block.rows
     if block.name == "windows":
         windows = (block.stop - block.start) // block.rows
-        return block.rows * min(COHERENT_SPANS, max(windows, 1))
+        return block.rows * min(spans, max(windows, 1))
     return block.stop - block.start
 
 
@@ -180,14 +182,17 @@ def _lag1(series: np.ndarray) -> float:
 
 
 def build_floor(noise_variance: np.ndarray, residuals: np.ndarray, tight: np.ndarray | None,
-                nudged: np.ndarray | None, blocks: list[Block], allowance: dict | None = None) -> Floor:
+                nudged: np.ndarray | None, blocks: list[Block], allowance: dict | None = None,
+                policy: DiagnosisPolicy = DEFAULT_POLICY) -> Floor:
     """The floor of a model from its residuals, those of its tighter-tolerance rerun and
-    those of its nudged twin (either may be None: that part is then zero)."""
+    those of its nudged twin (either may be None: that part is then zero), averaged and
+    counted as ``policy`` says."""
     zero = np.zeros_like(noise_variance)
-    numerical = zero if tight is None else _smooth((tight - residuals) ** 2, blocks)
+    numerical = zero if tight is None else _smooth((tight - residuals) ** 2, blocks, policy)
     # two members: the sample variance of (r, r_nudged) is half their squared difference
-    predictability = zero if nudged is None else _smooth(0.5 * (nudged - residuals) ** 2, blocks)
-    return Floor(noise_variance, numerical, predictability, allowance_variance(blocks, allowance), blocks)
+    predictability = zero if nudged is None else _smooth(0.5 * (nudged - residuals) ** 2, blocks, policy)
+    return Floor(noise_variance, numerical, predictability, allowance_variance(blocks, allowance), blocks,
+                 policy.coherent_spans)
 
 
 def information_criterion(floor_count: float, whitened: float, n_parameters: int) -> float:

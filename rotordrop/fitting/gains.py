@@ -24,11 +24,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..records.drop_record import POSITION_COLUMNS
-from .uncertainty import INTERVAL_Z, allowance_bias
-
-GAIN_RANGE = 0.2          # a fitted gain lies within 1 +- this (a probe off by more is broken, not mis-scaled)
-GAIN_STEP = 2e-3          # the Jacobian's difference step: a 0.2 % gain, many times the residuals' jitter
-GAIN_ITERATIONS = 3       # Gauss-Newton steps: the readings are linear in the gains, the residuals nearly so
+from .policy import DEFAULT_POLICY
+from .uncertainty import allowance_bias
 
 
 @dataclass
@@ -73,7 +70,11 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     cannot simulate the record or every gain is given.  ``weights``: the floor whitening
     the residuals.  Intervals: the Jacobian's covariance inflated as a parameter's
     (``uncertainty.parameter_intervals``: the misfit left where above the floor, the
-    residuals' correlation) with the allowance's systematic part in quadrature."""
+    residuals' correlation) with the allowance's systematic part in quadrature.  The
+    range, step and iterations are the policy's (``gain_range``, ``gain_step``,
+    ``gain_iterations``)."""
+    policy = evaluator.policy
+    span, z95 = policy.gain_range, policy.interval_z
     given = given_gains(evaluator.record, evaluator.rig)
     free = [c for c in POSITION_COLUMNS if c not in given]
     if not free or evaluator.result_of(model) is None:
@@ -89,46 +90,48 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     z = np.zeros(len(free))
     r = whitened(z)
     before = float(np.sqrt(np.mean(r ** 2)))
-    for _ in range(GAIN_ITERATIONS):
-        jacobian = _jacobian(whitened, z, r)
+    for _ in range(policy.gain_iterations):
+        jacobian = _jacobian(whitened, z, r, policy)
         step = np.linalg.lstsq(jacobian, -r, rcond=None)[0]
-        trial = np.clip(z + step, -GAIN_RANGE, GAIN_RANGE)
+        trial = np.clip(z + step, -span, span)
         r_trial = whitened(trial)
         if np.sum(r_trial ** 2) >= np.sum(r ** 2):
             break
         z, r = trial, r_trial
-        if np.max(np.abs(step)) < 0.1 * GAIN_STEP:
+        if np.max(np.abs(step)) < 0.1 * policy.gain_step:
             break
-    jacobian = _jacobian(whitened, z, r)
+    jacobian = _jacobian(whitened, z, r, policy)
     count = weights.effective_count(r * np.sqrt(weights.variance))
     inflation = max(1.0, float(np.mean(r ** 2))) * r.size / count
     covariance = np.linalg.pinv(jacobian.T @ jacobian) * inflation
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-    half = INTERVAL_Z * np.sqrt(sigma ** 2 + allowance_bias(jacobian, weights) ** 2)
+    half = z95 * np.sqrt(sigma ** 2 + allowance_bias(jacobian, weights) ** 2)
     # a channel whose gain, moved over the whole plausible range, changes the objective by
     # less than the 95 % threshold carries no information (pinv would give it zero width)
-    blind = np.linalg.norm(jacobian, axis=0) * GAIN_RANGE < INTERVAL_Z * np.sqrt(inflation)
+    blind = np.linalg.norm(jacobian, axis=0) * span < z95 * np.sqrt(inflation)
     half = np.where(blind, np.inf, half)
     values = gains_at(z)
-    intervals = {c: [float(max(values[c] - h, 1.0 - GAIN_RANGE)), float(min(values[c] + h, 1.0 + GAIN_RANGE))]
+    intervals = {c: [float(max(values[c] - h, 1.0 - span)), float(min(values[c] + h, 1.0 + span))]
                  for c, h in zip(free, half)}
-    loose = tuple(c for c, h in zip(free, half) if not constrained(values[c], h))
+    loose = tuple(c for c, h in zip(free, half) if not constrained(values[c], h, span))
     return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))), loose)
 
 
-def constrained(value: float, half: float) -> bool:
+def constrained(value: float, half: float, span: float = DEFAULT_POLICY.gain_range) -> bool:
     """True when the record, not the plausible range, bounds a gain: its whole 95 %
-    interval (value +- half, before clipping) lies inside 1 +- GAIN_RANGE.  A gain whose
+    interval (value +- half, before clipping) lies inside 1 +- ``span`` (the policy's
+    ``gain_range``).  A gain whose
     interval reaches a bound (or that the fit pushed onto one) is what the range allows,
     not what the record shows: "not constrained by this record"."""
-    return 1.0 - GAIN_RANGE < value - half and value + half < 1.0 + GAIN_RANGE
+    return 1.0 - span < value - half and value + half < 1.0 + span
 
 
-def _jacobian(whitened, z, r0) -> np.ndarray:
+def _jacobian(whitened, z, r0, policy) -> np.ndarray:
     """Forward differences of the whitened residuals in z (each column one re-measuring)."""
     columns = []
+    gain_step = policy.gain_step
     for k in range(z.size):
-        step = GAIN_STEP if z[k] + GAIN_STEP <= GAIN_RANGE else -GAIN_STEP
+        step = gain_step if z[k] + gain_step <= policy.gain_range else -gain_step
         moved = z.copy()
         moved[k] += step
         columns.append((whitened(moved) - r0) / step)

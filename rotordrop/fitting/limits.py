@@ -21,7 +21,7 @@ import numpy as np
 
 from ..parameter_units import unit_suffix as _unit
 from .coordinates import DEFAULT_RATIO as RIG_RANGE, LogCoordinate, PolarCoordinate, RigCoordinate
-from .uncertainty import INTERVAL_Z, allowance_bias
+from .uncertainty import allowance_bias
 
 
 def _probe(c, off) -> np.ndarray:
@@ -69,13 +69,14 @@ def detection_limits(model, candidates, evaluator, floor) -> dict:
         if len(rows) != len(points):
             continue
         jacobian = np.array(rows).T @ np.linalg.pinv(np.array(steps)).T    # d r / d z, per entry
-        out.setdefault(candidate.name, {}).update(_bounds(c, off, jacobian, r0, inflation, floor))
+        out.setdefault(candidate.name, {}).update(_bounds(c, off, jacobian, r0, inflation, floor,
+                                                                      evaluator.policy.interval_z))
     return out
 
 
-def _bounds(c, off, jacobian, r0, inflation, floor) -> dict:
-    """The 95 % bound of coordinate ``c``: the linear estimate's distance from off plus 1.96
-    x its statistical and systematic (allowance-shaped, ``uncertainty.allowance_bias``)
+def _bounds(c, off, jacobian, r0, inflation, floor, z95: float) -> dict:
+    """The 95 % bound of coordinate ``c``: the linear estimate's distance from off plus z95
+    (1.96) x its statistical and systematic (allowance-shaped, ``uncertainty.allowance_bias``)
     standard errors in quadrature, as an interval's half-width is made."""
     information = jacobian.T @ jacobian
     covariance = np.linalg.pinv(information) * inflation
@@ -83,9 +84,9 @@ def _bounds(c, off, jacobian, r0, inflation, floor) -> dict:
     bias = allowance_bias(jacobian, floor)
     if isinstance(c, PolarCoordinate):
         spread = math.sqrt(max(np.linalg.eigvalsh(covariance)[-1], 0.0) + float(np.max(bias)) ** 2)
-        magnitude = float(np.hypot(*z_hat) + INTERVAL_Z * spread)
+        magnitude = float(np.hypot(*z_hat) + z95 * spread)
         return {c.names[0]: min(magnitude * c.step, c.m.upper)}
-    reach = float(abs(z_hat[0]) + INTERVAL_Z * math.sqrt(max(covariance[0, 0], 0.0) + float(bias[0]) ** 2))
+    reach = float(abs(z_hat[0]) + z95 * math.sqrt(max(covariance[0, 0], 0.0) + float(bias[0]) ** 2))
     if isinstance(c, RigCoordinate):
         return {c.names[0]: float(c.ratio ** min(reach, 1.0))}     # the factor x/÷
     if isinstance(c, LogCoordinate):

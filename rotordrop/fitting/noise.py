@@ -14,9 +14,10 @@ from ..records import DropRecord
 from ..records.chain import MeasurementChain, record_chain
 from ..simulation import result_to_record
 from ..simulation.measurement import logged_t_fail, measure, measurement_effects, sampling_rate
+from .policy import DEFAULT_POLICY
 
-NOISE_SEEDS = tuple(range(101, 109))   # re-measurements for the noise model ...
-NOISE_JOBS = 2                         # ... in this many jobs when a pool takes them
+FIRST_SEED = 101    # the re-measurements' seeds: FIRST_SEED, FIRST_SEED + 1, ... (the policy's noise_seeds of them)
+NOISE_JOBS = 2      # ... in this many jobs when a pool takes them
 
 
 # ----- noise: what a perfect model would still show ----------------------------------------------------------------------
@@ -30,11 +31,11 @@ def record_noise(record: DropRecord, chain: MeasurementChain | None = None) -> t
 
 
 def noise_variance(record: DropRecord, result, window: float = DEFAULT_WINDOW, rig=None, pool=None,
-                   chain: MeasurementChain | None = None) -> np.ndarray:
+                   chain: MeasurementChain | None = None, seeds: int = DEFAULT_POLICY.noise_seeds) -> np.ndarray:
     """What measurement noise alone does to the residual vector of a perfect model: per
     residual, its mean square when ``result`` (a noise-free simulation) is re-measured
     through ``chain`` (default: the record's, ``record_chain``) with the record's noise
-    (estimated from its samples, of the record's spectrum) NOISE_SEEDS times and compared
+    (estimated from its samples, of the record's spectrum) ``seeds`` times and compared
     with the noise-free record through the same chain, plus a quarter of the median, so
     that a residual noise barely moves cannot dominate.  The floor's noise part
     (fitting/floor.py).
@@ -44,10 +45,11 @@ def noise_variance(record: DropRecord, result, window: float = DEFAULT_WINDOW, r
     chain = chain or record_chain(record, rig)
     position, speed = record_noise(record, chain)
     start = float(record.t[0])        # a DAQ export may start after t = 0: compare on its span
+    every = tuple(range(FIRST_SEED, FIRST_SEED + seeds))
     if pool is None:
-        rows = noise_rows(result, position, speed, NOISE_SEEDS, window, rig, chain, start)
+        rows = noise_rows(result, position, speed, every, window, rig, chain, start)
     else:
-        jobs = [pool.submit(noise_rows, result, position, speed, NOISE_SEEDS[k::NOISE_JOBS], window, rig, chain,
+        jobs = [pool.submit(noise_rows, result, position, speed, every[k::NOISE_JOBS], window, rig, chain,
                             start)
                 for k in range(NOISE_JOBS)]
         rows = np.concatenate([job.result() for job in jobs])

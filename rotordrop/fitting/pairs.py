@@ -11,7 +11,7 @@ shift).  Whatever share of the excess the first removed, the search:
    other best singles (the winner may be the wrong half: on D07 a bearing offset
    imitates the side load's static shift and edges out friction);
 2. then, unless a pair is within the floor, fits jointly the pairs among the best
-   ``POOL`` fitted singles, each from its two singles' fits after a short scan of the
+   ``pool`` (the policy's) fitted singles, each from its two singles' fits after a short scan of the
    partner's size on top of the other (``partner_scan``).
 
 Every joint fit takes the failure instant along (``calibrate.joint_candidate``).  Whether
@@ -26,19 +26,14 @@ import numpy as np
 
 from .calibrate import fit_candidate, joint_candidate
 from .ranking import Ranked, polish, round_of
-from .verdict import EXPLAINED
-
-POOL = 3                     # pairs are formed among this many best fitted singles
-POLISH_REACH = 4.0           # x EXPLAINED: a second this far from the floor is paired with the winner last
-PARTNER_SCALES = (0.5, 1.0)  # the partner's single fit scaled so, on top of the other's
-PAIR_EVALUATIONS = 5         # least-squares evaluations of a pool pair's joint fit
-SECOND_TOP_FITS = 2
-REFIT_EVALUATIONS = 6        # least-squares evaluations of a single refitted from a pair's values
+from .search import Search
 
 
-def best_pair(model, ranked: list[Ranked], evaluator, effects, parameters, threads, log, steps, candidates_for):
-    """The best two-part explanation as ([first, second], joint), or None."""
-    singles = [r for r in ranked if r.fitted and r.candidate.physical_size > 0 and r.kind != "joint"][:POOL]
+def best_pair(model, ranked: list[Ranked], evaluator, search: Search):
+    """The best two-part explanation as ([first, second], joint), or None.  Budgets and
+    reaches are the policy's (``pool``, ``far_from_floor``, ...)."""
+    policy = evaluator.policy
+    singles = [r for r in ranked if r.fitted and r.candidate.physical_size > 0 and r.kind != "joint"][:policy.pool]
     best = None
 
     def consider(first, second, joint):
@@ -47,82 +42,89 @@ def best_pair(model, ranked: list[Ranked], evaluator, effects, parameters, threa
             best = ([first, second], joint)
 
     def within_floor() -> bool:
-        return best is not None and best[1].whitened <= EXPLAINED
+        return best is not None and best[1].whitened <= policy.explained
 
     tried = set()
 
     def pair(a, b, fit):
         if not within_floor() and frozenset((a.name, b.name)) not in tried and a.name != b.name:
             tried.add(frozenset((a.name, b.name)))
-            consider(a, b, fit(model, a, b, evaluator, log, steps))
+            consider(a, b, fit(model, (a, b), evaluator, search))
 
     first = ranked[0]
-    second = second_round(first, evaluator, effects, parameters, threads, log, steps, candidates_for)
+    second = second_round(first, evaluator, search)
     if second is not None:
         # what the winner left unexplained is the other half's signature: the second also
         # pairs with the other singles (two effects can mask each other, so the winner alone
         # may be the wrong half); a pair that starts far from the floor is refitted last
         direct = [(b, second) for b in singles if b is not first]
-        ordered = direct + [(first, second)] if second.whitened > POLISH_REACH * EXPLAINED else \
+        ordered = direct + [(first, second)] if policy.is_far(second.whitened) else \
             [(first, second)] + direct
         for a, b in ordered:
             pair(a, b, joint_refit)
     for a, b in sorted(combinations(singles, 2), key=lambda p: p[0].whitened ** 2 + p[1].whitened ** 2):
         pair(a, b, pool_pair)
     if best is not None and not within_floor():
-        polish(best[1], evaluator, log)      # not there yet: go on under the pair's own floor
+        polish(best[1], evaluator, search.log)      # not there yet: go on under the pair's own floor
     return best
 
 
 def partner_scan(model, first: Ranked, second: Ranked, evaluator) -> np.ndarray:
     """The joint z to start from: both singles' physical fits, the partner's scaled by each
-    of PARTNER_SCALES (scored under the evaluator's floor), the first's failure instant."""
+    of the policy's ``partner_scales`` (scored under the evaluator's floor), the first's
+    failure instant."""
     joint = joint_candidate(model, [first.candidate, second.candidate], with_offset=True)
     z_first, z_second = first.candidate.physical_z(first.z), second.candidate.physical_z(second.z)
     off_second = second.candidate.physical_z(second.candidate.off_z())
     starts = [joint.timed_z(np.concatenate([z_first, off_second + s * (z_second - off_second)]),
-                            first.candidate.offset(first.z)) for s in PARTNER_SCALES]
+                            first.candidate.offset(first.z)) for s in evaluator.policy.partner_scales]
     futures = [evaluator.submit(joint.model(z)) for z in starts]
     scores = [evaluator.score(f.result()) for f in futures]
     return starts[int(np.argmin(scores))]
 
 
-def pool_pair(model, first: Ranked, second: Ranked, evaluator, log, steps) -> Ranked:
+def pool_pair(model, pair: tuple[Ranked, Ranked], evaluator, search: Search) -> Ranked:
     """Two singles of round one fitted jointly, from ``partner_scan``'s start."""
+    first, second = pair
     z0 = partner_scan(model, first, second, evaluator)
-    return _joint_fit(model, first, second, z0, first.floor, PAIR_EVALUATIONS, evaluator, log, steps)
+    return _joint_fit(model, pair, z0, (first.floor, evaluator.policy.pair_evaluations), evaluator, search)
 
 
-def joint_refit(model, first: Ranked, second: Ranked, evaluator, log, steps) -> Ranked:
+def joint_refit(model, pair: tuple[Ranked, Ranked], evaluator, search: Search) -> Ranked:
     """A second found on top of ``first`` refitted with it, from their fitted values,
     weighted by the second round's floor."""
+    first, second = pair
     joint = joint_candidate(model, [first.candidate, second.candidate], with_offset=True)
     z0 = joint.timed_z(np.concatenate([first.candidate.physical_z(first.z), second.candidate.physical_z(second.z)]),
                        second.candidate.offset(second.z))
-    return _joint_fit(model, first, second, z0, second.floor, 6, evaluator, log, steps)
+    return _joint_fit(model, pair, z0, (second.floor, evaluator.policy.joint_refit_evaluations), evaluator, search)
 
 
-def _joint_fit(model, first, second, z0, weights, max_nfev, evaluator, log, steps) -> Ranked:
+def _joint_fit(model, pair, z0, budget: tuple, evaluator, search: Search) -> Ranked:
+    """``pair`` fitted jointly from ``z0``; ``budget``: (the floor it is weighted by, None
+    for the first's; least-squares evaluations)."""
+    (first, second), (weights, max_nfev) = pair, budget
     joint = joint_candidate(model, [first.candidate, second.candidate], with_offset=True)
     weights = weights or evaluator.floor_of(first.model)
     fit = fit_candidate(joint, evaluator, z0, max_nfev=max_nfev, weights=weights)
     floor = evaluator.floor_of(fit.model)
     whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
-    log(f"joint fit {joint.name} -> error {fit.error:.4g} (whitened {whitened:.3g})")
-    steps.append({"joint": joint.name, "parameters": joint.values(fit.z), "t_fail_offset": joint.offset(fit.z),
+    search.log(f"joint fit {joint.name} -> error {fit.error:.4g} (whitened {whitened:.3g})")
+    search.steps.append({"joint": joint.name, "parameters": joint.values(fit.z), "t_fail_offset": joint.offset(fit.z),
                   "error": fit.error, "whitened": whitened})
     result = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)
     result.floor, result.fit = floor, fit
     return result
 
 
-def second_round(first: Ranked, evaluator, effects, parameters, threads, log, steps, candidates_for):
+def second_round(first: Ranked, evaluator, search: Search):
     """The search for a second explanation on top of ``first``, among all other candidates."""
-    others = [c for c in candidates_for(first.model, effects, parameters) if c.name != first.name]
+    policy = evaluator.policy
+    others = [c for c in search.considered.candidates(first.model, policy.parameter_ratio) if c.name != first.name]
     floor = first.floor or evaluator.floor_of(first.model)
-    second_ranked = round_of(first.model, evaluator, others, SECOND_TOP_FITS, threads, log, floor)
+    second_ranked = round_of(first.model, evaluator, others, policy.second_top_fits, search, floor)
     second = second_ranked[0] if second_ranked else None
-    steps.append({"base": first.model.describe(), "base_error": first.error, "base_whitened": first.whitened,
+    search.steps.append({"base": first.model.describe(), "base_error": first.error, "base_whitened": first.whitened,
                   "best": second.as_dict() if second else None})
     return second
 
@@ -144,7 +146,8 @@ def refit_singles(pair, ranked: list[Ranked], evaluator, log) -> list[Ranked]:
         if single is None or single.candidate.physical_size != len(z_part):
             continue
         z0 = single.candidate.timed_z(z_part, offset) if single.candidate.timed else np.asarray(z_part, float)
-        fit = fit_candidate(single.candidate, evaluator, z0, max_nfev=REFIT_EVALUATIONS, weights=joint.floor)
+        fit = fit_candidate(single.candidate, evaluator, z0, max_nfev=evaluator.policy.refit_evaluations,
+                           weights=joint.floor)
         floor = evaluator.floor_of(fit.model)
         whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
         log(f"{single.name} alone from the joint fit's values -> error {fit.error:.4g} (whitened {whitened:.3g}; "

@@ -2,7 +2,7 @@
 floor, rescore the top under their own floors, polish the winner (docs/diagnosis.md,
 "Algorithm", steps 2-4).
 
-    ranked = round_of(base_model, evaluator, candidates, top, threads, log, floor)
+    ranked = round_of(base_model, evaluator, candidates, top, search, floor)
 """
 from __future__ import annotations
 
@@ -15,13 +15,8 @@ import numpy as np
 from ..model_file import ModelSpec
 from .calibrate import Candidate, Fit, fit_candidate
 from .evaluator import Evaluator
-from .floor import VARIANTS, Floor
+from .floor import Floor, floor_variants
 from .scan import Screened, screen
-
-COMPETITIVE = 2.0           # candidates fitted in full: screening score within this x the best one's ...
-COMPETITIVE_SHARE = 0.25    # ... or having removed at least 75 % of what the best one removed
-POLISH_EVALUATIONS = 8      # further evaluations of the best candidate, under its own floor
-OWN_FLOORS = 3              # top candidates rescored under their own floors
 
 
 @dataclass
@@ -70,16 +65,18 @@ def fit_top(screened: list[Screened], evaluator: Evaluator, baseline: float, top
             threads: ThreadPoolExecutor) -> list[Screened]:
     """Fit the best ``top`` screened candidates in full (side by side, the failure instant
     along) where they are competitive: a candidate far worse than the best after
-    screening cannot win a fit.  ``baseline``: the unchanged model's score."""
+    screening cannot win a fit (the policy's ``competitive`` and ``competitive_share``).
+    ``baseline``: the unchanged model's score."""
+    policy = evaluator.policy
     order = sorted(screened, key=lambda s: s.best()[2])
     best_score = order[0].best()[2] if order else baseline
     jobs = {}
     for s in order[:top]:
         z, _, score = s.best()
-        competitive = score - best_score <= COMPETITIVE_SHARE * (baseline - best_score) or \
-            score <= COMPETITIVE * best_score
+        competitive = score - best_score <= policy.competitive_share * (baseline - best_score) or \
+            score <= policy.competitive * best_score
         if s.fit is None and s.candidate.size > 0 and score < baseline and competitive:
-            max_nfev = 6 if s.candidate.size <= 2 else 4
+            max_nfev = policy.screening_budget(s.candidate.size)
             jobs[id(s)] = threads.submit(fit_candidate, s.timed, evaluator, z, max_nfev)
     for s in screened:
         if id(s) in jobs:
@@ -104,13 +101,13 @@ def ranked_of(screened: list[Screened], evaluator: Evaluator, floor: Floor) -> l
     return out
 
 
-def rescore_with_own_floor(ranked: list[Ranked], evaluator: Evaluator, count: int = OWN_FLOORS) -> None:
-    """The top candidates' whitened errors under their own floors (a whirling rotor is less
+def rescore_with_own_floor(ranked: list[Ranked], evaluator: Evaluator) -> None:
+    """The policy's ``own_floors`` top candidates' whitened errors under their own floors (a whirling rotor is less
     predictable, and measured differently, than one at rest); their floor runs go to the
     pool side by side."""
-    top = ranked[:count]
+    top = ranked[:evaluator.policy.own_floors]
     for r in top:      # submit every floor run first, then wait
-        for variant in VARIANTS.values():
+        for variant in floor_variants(evaluator.policy).values():
             evaluator.submit(r.model, variant=variant)
     for r in top:
         r.floor = evaluator.floor_of(r.model)
@@ -118,9 +115,11 @@ def rescore_with_own_floor(ranked: list[Ranked], evaluator: Evaluator, count: in
     ranked.sort(key=lambda r: (r.whitened, r.error))
 
 
-def round_of(base: ModelSpec, evaluator: Evaluator, candidates, top, threads, log, floor) -> list[Ranked]:
+def round_of(base: ModelSpec, evaluator: Evaluator, candidates, top, search, floor) -> list[Ranked]:
     """Screen ``candidates`` on top of ``base``, fit the best ``top``, rank under ``floor``
-    and rescore the top under their own floors."""
+    and rescore the top under their own floors; ``search``: the diagnosis's
+    ``search.Search`` (its threads and log)."""
+    threads, log = search.threads, search.log
     base_eval = evaluator.evaluate(base, keep=True)
     started = time.perf_counter()
     screened = screen(candidates, evaluator, base_eval, threads)
@@ -140,7 +139,7 @@ def polish(best: Ranked, evaluator, log) -> None:
     fits stop early and weigh by the baseline's floor), then take the floor at the new
     point."""
     weights = best.floor or evaluator.floor_of(best.model)
-    fit = fit_candidate(best.candidate, evaluator, best.z, max_nfev=POLISH_EVALUATIONS, weights=weights)
+    fit = fit_candidate(best.candidate, evaluator, best.z, max_nfev=evaluator.policy.polish_evaluations, weights=weights)
     floor = evaluator.floor_of(fit.model)
     whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
     if whitened < best.whitened:

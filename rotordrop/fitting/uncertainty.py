@@ -8,21 +8,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .coordinates import DIFF_STEP, Coordinate
-
-INTERVAL_Z = 1.96            # 95 % two-sided, normal
-PROFILE_ROUNDS = 2           # objective measurements per interval end (profile_widths)
-PROFILE_GROWTH = 4.0         # an end moves at most this x further per measurement
+from .coordinates import Coordinate
 
 
 def whitened_jacobian(candidate, evaluator, z, weights, h=None) -> np.ndarray:
     """Forward-difference Jacobian (n_residuals x size) in z of ``candidate``'s residuals
     whitened by ``weights``; the simulations of all columns are submitted together.
-    ``h``: the steps (default DIFF_STEP, turned back inside at an upper bound)."""
+    ``h``: the steps (default the policy's ``diff_step``, turned back inside at an upper
+    bound)."""
     z = np.asarray(z, float)
     if h is None:
         _, hi = candidate.bounds()
-        h = np.where(z + DIFF_STEP > hi, -DIFF_STEP, DIFF_STEP)
+        step = evaluator.policy.diff_step
+        h = np.where(z + step > hi, -step, step)
     points = [z] + [z + h[i] * np.eye(z.size)[i] for i in range(z.size)]
     futures = [evaluator.submit(candidate.model(p)) for p in points]
     rows = [evaluator.objective(f.result(), weights) for f in futures]
@@ -52,7 +50,7 @@ def parameter_uncertainty(candidate, z, evaluator, floor, profile: bool = True) 
     magnitude-angle pair goes through the delta method.  Returns {name: {parameter:
     [low, high]}}, one name per part of a joint candidate, and "t_fail_offset" (s) for a
     timed one."""
-    z = np.asarray(z, float)
+    z, z95 = np.asarray(z, float), evaluator.policy.interval_z
     if candidate.size == 0:
         return {}, np.zeros((0, 0))
     jacobian = whitened_jacobian(candidate, evaluator, z, floor)
@@ -61,20 +59,20 @@ def parameter_uncertainty(candidate, z, evaluator, floor, profile: bool = True) 
     inflation = max(1.0, float(np.mean(whitened ** 2))) * whitened.size / count
     covariance = np.linalg.pinv(jacobian.T @ jacobian) * inflation
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
-    widths = np.stack([INTERVAL_Z * sigma, INTERVAL_Z * sigma])          # (low side, high side)
+    widths = np.stack([z95 * sigma, z95 * sigma])          # (low side, high side)
     if profile:
         widths = profile_widths(candidate, z, evaluator, floor, covariance, inflation, float(np.sum(whitened ** 2)))
-    widths = np.sqrt(widths ** 2 + (INTERVAL_Z * allowance_bias(jacobian, floor)) ** 2)
+    widths = np.sqrt(widths ** 2 + (z95 * allowance_bias(jacobian, floor)) ** 2)
     out, i = {}, 0
     for name, coordinates in candidate.groups():
         values = {}
         for c in coordinates:
             block = slice(i, i + c.size)
-            values.update(_coordinate_interval(c, z[block], covariance[block, block], widths[:, block]))
+            values.update(_coordinate_interval(c, z[block], covariance[block, block], widths[:, block], z95))
             i += c.size
         out[name] = values
     scale = np.ones_like(sigma)
-    scale[sigma > 0] = np.max(widths, axis=0)[sigma > 0] / (INTERVAL_Z * sigma[sigma > 0])
+    scale[sigma > 0] = np.max(widths, axis=0)[sigma > 0] / (z95 * sigma[sigma > 0])
     return out, covariance * np.outer(scale, scale)
 
 
@@ -105,16 +103,18 @@ def profile_widths(candidate, z, evaluator, floor, covariance, inflation, object
     so the Jacobian's end is t = 1.96.  Where the measured rise is smaller (the Jacobian,
     taken with small steps, is steeper than the objective over the interval's span: the
     drop's late motion makes the residual jitter at small scales; or the fit is not
-    linear there), the end moves out by a secant step in t^2, up to PROFILE_ROUNDS
+    linear there), the end moves out by a secant step in t^2, up to the policy's ``profile_rounds``
     measurements per end (their simulations submitted together; the step after the last
     measurement is taken without another).  The Jacobian's width is
     the least an end gets: a rise larger than predicted does not shrink it."""
+    policy = evaluator.policy
+    z95, growth = policy.interval_z, policy.profile_growth
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     lo, hi = candidate.bounds()
-    target = INTERVAL_Z ** 2
-    t = np.full((2, z.size), INTERVAL_Z)
+    target = z95 ** 2
+    t = np.full((2, z.size), z95)
     open_ends = [(side, k) for side in (0, 1) for k in range(z.size) if sigma[k] > 0]
-    for _ in range(PROFILE_ROUNDS):
+    for _ in range(policy.profile_rounds):
         if not open_ends:
             break
         points = {}
@@ -131,16 +131,17 @@ def profile_widths(candidate, z, evaluator, floor, covariance, inflation, object
             at_bound = abs(points[(side, k)][k] - (hi[k] if side else lo[k])) < 1e-12
             if rise >= target or at_bound:
                 continue
-            # S rises as t^2 near a minimum: the secant end, at most PROFILE_GROWTH x further
-            grow = PROFILE_GROWTH if rise <= target / PROFILE_GROWTH ** 2 else np.sqrt(target / rise)
+            # S rises as t^2 near a minimum: the secant end, at most ``growth`` x further
+            grow = growth if rise <= target / growth ** 2 else np.sqrt(target / rise)
             t[side, k] *= grow
             still_open.append((side, k))
         open_ends = still_open
     return t * sigma
 
 
-def _coordinate_interval(c: Coordinate, z, covariance, widths) -> dict:
-    """``widths``: (2, size) half-widths in z, low side then high side."""
+def _coordinate_interval(c: Coordinate, z, covariance, widths, z95: float) -> dict:
+    """``widths``: (2, size) half-widths in z, low side then high side; ``z95``: the
+    interval's normal quantile."""
     if c.size == 1:
         lo, hi = c.bounds()[0]
         ends = [c.values([float(np.clip(z[0] + w, lo, hi))])[c.names[0]] for w in (-widths[0, 0], widths[1, 0])]
@@ -149,7 +150,7 @@ def _coordinate_interval(c: Coordinate, z, covariance, widths) -> dict:
     sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     known = sigma > 0
     scale = np.ones_like(sigma)
-    scale[known] = np.max(widths, axis=0)[known] / (INTERVAL_Z * sigma[known])
+    scale[known] = np.max(widths, axis=0)[known] / (z95 * sigma[known])
     covariance = covariance * np.outer(scale, scale)
     centre = c.values(list(z))
     derivative = np.zeros((c.size, c.size))
@@ -159,4 +160,4 @@ def _coordinate_interval(c: Coordinate, z, covariance, widths) -> dict:
         moved = c.values(list(z + step))
         derivative[:, k] = [(moved[name] - centre[name]) / step[k] for name in c.names]
     spread = np.sqrt(np.clip(np.diag(derivative @ covariance @ derivative.T), 0.0, None))
-    return {name: [centre[name] - INTERVAL_Z * d, centre[name] + INTERVAL_Z * d] for name, d in zip(c.names, spread)}
+    return {name: [centre[name] - z95 * d, centre[name] + z95 * d] for name, d in zip(c.names, spread)}

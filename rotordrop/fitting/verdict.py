@@ -3,16 +3,17 @@ threshold, the share of the excess a claim must remove, and the information-crit
 tests against the rivals and, for a pair, against each of its singles.
 
 The comparisons are BIC differences under the inflated Gaussian noise model
-(``floor.information_criterion``): n_eff W^2 + k ln n_eff.  A difference of DECISIVE = 10
+(``floor.information_criterion``): n_eff W^2 + k ln n_eff.  A difference of ``decisive`` = 10
 is 'very strong' evidence on the Kass-Raftery scale (posterior odds of e^5, about 150 to 1,
 under unit-information priors).  For a pair against one of its singles this is the
 likelihood-ratio statistic n_eff (W_single^2 - W_pair^2), divided by the misfit's
-dispersion max(1, W_pair^2) as in a quasi-likelihood criterion, against DECISIVE + k_partner
+dispersion max(1, W_pair^2) as in a quasi-likelihood criterion, against ``decisive`` + k_partner
 ln n_eff: a partner must lower the misfit by more than its parameters' price, measured
 against what the pair leaves unexplained (``partner_claimed``).  Both are
 scored under the *same* floor, the pair's own (a pair's whirling motion can have a larger
 floor than its single's, and comparing each under its own would let that difference pass
-for evidence).
+for evidence).  The thresholds are the policy's (``fitting.policy``: ``explained``,
+``most_removed``, ``decisive``).
 """
 from __future__ import annotations
 
@@ -21,11 +22,7 @@ import math
 import numpy as np
 
 from .floor import information_criterion
-
-EXPLAINED = 2.5             # whitened error (residual RMS in floor units, ~1 for a correct
-                            # model) at or below which the record is explained
-MOST_REMOVED = 0.9          # a claim removes at least this share of the excess over the floor ...
-DECISIVE = 10.0             # ... and beats every other candidate by this information criterion
+from .policy import DEFAULT_POLICY, DiagnosisPolicy
 
 
 def score(ranked, baseline: float, baseline_whitened: float, explained: bool) -> None:
@@ -54,15 +51,16 @@ def evidence(ranked, best, count: float, baseline_whitened: float) -> None:
                       "excess_removed": r.removed(baseline_whitened), "own_floor": r.floor is not None}
 
 
-def partner_claimed(count: float, single_whitened: float, pair_whitened: float, extra_parameters: int) -> bool:
+def partner_claimed(count: float, single_whitened: float, pair_whitened: float, extra_parameters: int,
+                    policy: DiagnosisPolicy = DEFAULT_POLICY) -> bool:
     """The nested test of a pair against one of its singles: the likelihood-ratio statistic
     n_eff (W_single^2 - W_pair^2), divided by the dispersion max(1, W_pair^2) the pair
-    leaves, must exceed the partner's BIC price k ln n_eff by DECISIVE (a quasi-likelihood
+    leaves, must exceed the partner's BIC price k ln n_eff by ``decisive`` (a quasi-likelihood
     BIC: a misfit the floor does not hold is a discrepancy, and a partner that absorbs a
     share of it has not been seen)."""
     dispersion = max(1.0, pair_whitened ** 2)
     ratio = count * (single_whitened ** 2 - pair_whitened ** 2) / dispersion
-    return ratio - extra_parameters * math.log(max(count, 2.0)) >= DECISIVE
+    return ratio - extra_parameters * math.log(max(count, 2.0)) >= policy.decisive
 
 
 def partner_evidence(final, singles, evaluator, count: float) -> list[dict]:
@@ -77,15 +75,16 @@ def partner_evidence(final, singles, evaluator, count: float) -> list[dict]:
         out.append({"single": single.name, "whitened_under_pair_floor": whitened,
                     "likelihood_ratio": count * (whitened ** 2 - final.whitened ** 2),
                     "dispersion": max(1.0, final.whitened ** 2), "extra_parameters": extra,
-                    "partner_claimed": partner_claimed(count, whitened, final.whitened, extra)})
+                    "partner_claimed": partner_claimed(count, whitened, final.whitened, extra, evaluator.policy)})
     return out
 
 
-def decisive(ranked, accepted, final, base_whitened: float, count: float, partners: list[dict]) -> bool:
+def decisive(ranked, accepted, final, base_whitened: float, count: float, partners: list[dict],
+             policy: DiagnosisPolicy = DEFAULT_POLICY) -> bool:
     """True when the accepted explanation removes most of the excess over the floor
-    (MOST_REMOVED), a pair beats each of its singles (``partners``, partner_evidence) and no
-    other single candidate comes within DECISIVE of its information criterion."""
-    if final.removed(base_whitened) < MOST_REMOVED:
+    (``most_removed``), a pair beats each of its singles (``partners``, partner_evidence) and
+    no other single candidate comes within ``decisive`` of its information criterion."""
+    if final.removed(base_whitened) < policy.most_removed:
         return False
     if len(accepted) > 1 and not all(p["partner_claimed"] for p in partners):
         return False
@@ -95,4 +94,4 @@ def decisive(ranked, accepted, final, base_whitened: float, count: float, partne
     if not rivals:
         return True
     rival_ic = min(information_criterion(count, r.whitened, r.candidate.size) for r in rivals)
-    return rival_ic - final_ic >= DECISIVE
+    return rival_ic - final_ic >= policy.decisive

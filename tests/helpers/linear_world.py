@@ -9,9 +9,11 @@ from concurrent.futures import Future
 import numpy as np
 
 from rotordrop.fitting.evaluator import Evaluation
+from rotordrop.fitting.policy import DEFAULT_POLICY
 
 
 class LinearEvaluator:
+    policy = DEFAULT_POLICY
     """What the fits ask of an ``Evaluator``, on a linear world."""
     inline = True
     delay_uncertainty = None             # no probe filter in a linear world
