@@ -25,7 +25,7 @@ from rotordrop.rig import Scenario, load_rig
 from rotordrop.simulation import simulate
 from rotordrop.simulation.assembly import drop_system
 from rotordrop.simulation.fmu_cache import ensure_fmus
-from rotordrop.simulation.measurement import measure
+from rotordrop.simulation.measurement import Instruments, TrueMotion, measure
 from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
 
 CLEARANCE = 0.25e-3
@@ -39,8 +39,8 @@ def deviation(result_positions, reference, t, t_fail) -> float:
 
 
 def path_indicators(t, positions, speed, scenario, rig) -> dict:
-    record = measure(t, positions, speed, np.zeros_like(t), None, rig_name="reference", speed0=scenario.speed0,
-                     t_fail=scenario.t_fail, rate=1.0 / (t[1] - t[0]))
+    record = measure(TrueMotion(t, positions, speed, np.zeros_like(t)),
+                     Instruments("reference", scenario.speed0, scenario.t_fail, 1.0 / (t[1] - t[0])))
     s = severity_indicators(record, rig, denoise=False)
     return {p: s["planes"][p]["D_val_a"] for p in "AB"}
 

@@ -20,7 +20,7 @@ from rotordrop.analysis.residuals import CompareError, residual_vector, window_b
 from rotordrop.model_file import ModelSpec
 from rotordrop.records import DropRecord, write_record
 from rotordrop.rig import load_rig
-from rotordrop.simulation.measurement import measure
+from rotordrop.simulation.measurement import Instruments, TrueMotion, measure
 
 RIG = load_rig("reference")
 C = RIG.backup_bearing_model.clearance
@@ -47,10 +47,10 @@ def drops() -> dict[str, DropRecord]:
 def with_noise(record: DropRecord, seed: int) -> DropRecord:
     """The rig's virtual instrumentation applied to a noise-free record."""
     m = RIG.measurement
-    return measure(record.t, {p: record.plane_xy(p) for p in "AB"}, record.speed, np.zeros_like(record.t),
-                   None, rig_name="reference", speed0=record.speed0, t_fail=record.t_fail, rate=record.rate,
-                   position_noise=m.position_noise, speed_noise=m.speed_noise, seed=seed,
-                   name=record.name + "_noisy")
+    motion = TrueMotion(record.t, {p: record.plane_xy(p) for p in "AB"}, record.speed, np.zeros_like(record.t))
+    instruments = Instruments("reference", record.speed0, record.t_fail, record.rate, m.position_noise,
+                              m.speed_noise)
+    return measure(motion, instruments, seed=seed, name=record.name + "_noisy")
 
 
 @functools.cache

@@ -24,7 +24,7 @@ from rotordrop.records import DropRecord, RecordError, read_record, write_record
 from rotordrop.records.chain import (MeasurementChain, apply_gains, impulse_response, lowpass, record_chain,
                                      rig_chain, tachometer_speed)
 from rotordrop.rig import RigError, load_rig, rig_from_dict
-from rotordrop.simulation.measurement import measure
+from rotordrop.simulation.measurement import Instruments, TrueMotion, measure
 
 RIG = load_rig("reference")
 NOISE = RIG.measurement.position_noise
@@ -186,15 +186,14 @@ def test_the_virtual_instrumentation_applies_gains_noise_low_pass_and_tachometer
     motion = {"A": (1e-5 * np.sin(300 * t), 2e-5 * t), "B": (3e-6 * np.cos(200 * t), -1e-5 * t)}
     angle = 900.0 * t - 300.0 * t * t
     chain = MeasurementChain(2500.0, 1, "tachometer", {"x_A": 1.1, "y_B": 0.95})
-    record = measure(t, motion, 900.0 - 600.0 * t, angle, None, rig_name="reference", speed0=900.0, t_fail=0.01,
-                     rate=rate, chain=chain)
+    true = TrueMotion(t, motion, 900.0 - 600.0 * t, angle)
+    record = measure(true, Instruments("reference", 900.0, 0.01, rate, chain=chain))
     gained_x, gained_y = apply_gains({p: xy[0] for p, xy in motion.items()}, {p: xy[1] for p, xy in motion.items()},
                                      chain.gains)
     assert np.array_equal(record.x["A"], lowpass(gained_x["A"], rate, 2500.0, 1))
     assert np.array_equal(record.y["B"], lowpass(1e-5 * -t * 0.95, rate, 2500.0, 1))
     assert np.array_equal(record.speed, tachometer_speed(t, angle))
-    noisy = measure(t, motion, 900.0 - 600.0 * t, angle, None, rig_name="reference", speed0=900.0, t_fail=0.01,
-                    rate=rate, position_noise=1e-6, speed_noise=0.5, seed=3, chain=chain)
+    noisy = measure(true, Instruments("reference", 900.0, 0.01, rate, 1e-6, 0.5, chain=chain), seed=3)
     assert np.array_equal(noisy.speed, record.speed)        # a pulse timer: no amplitude noise
     assert 0 < np.std(noisy.x["B"] - record.x["B"]) < 1e-6  # the noise, low-passed
 
@@ -207,8 +206,8 @@ def noise_record(bandwidth: float | None, seed: int, rate: float = 20000.0, t_fa
     t = np.arange(0.0, t_fail + 0.01, 1.0 / rate)
     rest = {"A": (0 * t, 0 * t), "B": (0 * t, 0 * t)}
     chain = MeasurementChain(bandwidth, order)
-    return measure(t, rest, 0 * t + 800.0, 800.0 * t, None, rig_name="reference", speed0=800.0, t_fail=t_fail,
-                   rate=rate, position_noise=NOISE, speed_noise=0.5, seed=seed, chain=chain)
+    return measure(TrueMotion(t, rest, 0 * t + 800.0, 800.0 * t),
+                   Instruments("reference", 800.0, t_fail, rate, NOISE, 0.5, chain=chain), seed=seed)
 
 
 @pytest.mark.parametrize("bandwidth", [1000.0, 3000.0, 5000.0])

@@ -17,7 +17,7 @@ from rotordrop.fitting.floor import VARIANTS
 from rotordrop.model_file import ModelSpec
 from rotordrop.records import READERS, DropRecord, RecordFormat, read_record, register_reader
 from rotordrop.simulation import scenario_for, simulate, simulate_record
-from rotordrop.simulation.measurement import measurement_effects, measure
+from rotordrop.simulation.measurement import Instruments, TrueMotion, measurement_effects, measure
 
 DATA = Path(__file__).resolve().parent.parent / "rotordrop" / "data"
 
@@ -167,9 +167,8 @@ def test_a_user_measurement_effect_changes_only_the_readings(sensor_gain, fmu_pa
     result = simulate(model, scenario)
     plain = simulate(ModelSpec(), scenario)
     assert np.array_equal(result.positions["A"][0], plain.positions["A"][0])    # the physics is untouched
-    measured = measure(result.t, result.positions, result.speed, result.angle, None, rig_name="reference",
-                       speed0=scenario.speed0, t_fail=scenario.t_fail, rate=20000.0,
-                       effects=measurement_effects(model))
+    measured = measure(TrueMotion.of(result, with_forces=False),
+                       Instruments("reference", scenario.speed0, scenario.t_fail, 20000.0), measurement_effects(model))
     assert np.allclose(measured.x["A"], 1.1 * result.positions["A"][0], rtol=1e-12, atol=0)
     assert np.array_equal(measured.x["B"], result.positions["B"][0])
 

@@ -273,24 +273,28 @@ class Calibration:
     covariance: np.ndarray | None = None           # of z (95 % half-widths = 1.96 sqrt(diag))
 
 
+@dataclass(frozen=True)
+class CalibrationOptions:
+    """How ``calibrate`` starts and runs: the effect's ``start`` values, the rig parameters'
+    ``ratio`` (x/÷ of the model's values), the least-squares budget ``max_nfev``, and, for a
+    new evaluator, its ``workers``, ``fmu_paths`` ({FMU kind: file}) and a ``progress`` bar."""
+    start: dict | None = None
+    ratio: float = DEFAULT_RATIO
+    max_nfev: int = 12
+    workers: int | None = None
+    progress: bool = False
+    fmu_paths: dict | None = None
+
+
 def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, parameters=(),
-              start: dict | None = None, ratio: float = DEFAULT_RATIO, max_nfev: int = 12,
-              workers: int | None = None, progress: bool = False,
-              evaluator: Evaluator | None = None, fmu_paths: dict | None = None) -> Calibration:
+              evaluator: Evaluator | None = None, **options) -> Calibration:
     """Fit ``effect``'s parameters (switching it on if the model lacks it) and the rig
     ``parameters`` (keys, within x/÷ ``ratio`` of the model's current values) of ``model``
     to ``record``.  The effect starts at ``start`` (its parameter values), else at the
-    model's values, else at its typical values.  ``fmu_paths``: {FMU kind: file} of a
-    new evaluator's simulations (Evaluator)."""
-    if effect is None and not parameters:
-        raise CalibrationError("nothing to calibrate: name an --effect and/or --parameter keys")
-    parts = []
-    if effect is not None:
-        found = get_effect(effect)
-        if found.kind == "structural" or not found.parameters:
-            raise CalibrationError(f"effect {effect} has no parameters to fit; use 'rotordrop model add-effect'")
-        parts.append(effect_candidate(model, effect))
-    parts += [parameter_candidate(model, key, ratio) for key in parameters]
+    model's values, else at its typical values.  ``options``: ``CalibrationOptions``'
+    fields."""
+    run = CalibrationOptions(**options)
+    parts = calibration_parts(model, effect, parameters, run.ratio)
     # the failure instant is fitted alongside, unless the fit only re-measures (a new
     # instant would need a co-simulation per guess): then it stays where the fall puts it
     joint = parts[0] if len(parts) == 1 else joint_candidate(model, parts)
@@ -300,10 +304,29 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
         if part.kind == "parameter":
             start_values[part.name] = {part.name: part.coordinates[0].nominal}
         else:
-            values = start or model.effects.get(part.name) or {}
+            values = run.start or model.effects.get(part.name) or {}
             start_values[part.name] = get_effect(part.name).complete(values)
-    evaluator = evaluator or Evaluator(record, workers=workers, fmu_paths=fmu_paths, max_step=EVALUATION_MAX_STEP)
-    with progress_of(f"calibration to {record.name}", enabled=progress):   # its simulations count in it
+    return _calibrated(record, model, candidate, start_values, evaluator, run)
+
+
+def calibration_parts(model: ModelSpec, effect: str | None, parameters, ratio: float) -> list[Candidate]:
+    """The candidates a calibration fits: ``effect`` (None: none) and the rig ``parameters``."""
+    if effect is None and not parameters:
+        raise CalibrationError("nothing to calibrate: name an --effect and/or --parameter keys")
+    parts = []
+    if effect is not None:
+        found = get_effect(effect)
+        if found.kind == "structural" or not found.parameters:
+            raise CalibrationError(f"effect {effect} has no parameters to fit; use 'rotordrop model add-effect'")
+        parts.append(effect_candidate(model, effect))
+    return parts + [parameter_candidate(model, key, ratio) for key in parameters]
+
+
+def _calibrated(record, model, candidate, start_values, evaluator, run: CalibrationOptions) -> Calibration:
+    """``candidate`` fitted from ``start_values`` (by part name), its intervals and floor."""
+    evaluator = evaluator or Evaluator(record, workers=run.workers, fmu_paths=run.fmu_paths,
+                                       max_step=EVALUATION_MAX_STEP)
+    with progress_of(f"calibration to {record.name}", enabled=run.progress):   # its simulations count in it
         before = evaluator.submit(model, keep=True)
         # the failure instant starts where the model's fall lies on the record's and is
         # fitted alongside (docs/diagnosis.md, "The failure instant")
@@ -312,7 +335,7 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
         candidate = replace(candidate, base=replace(candidate.base, t_fail_offset=start_offset))
         if evaluator.noise is None:
             evaluator.use_floor_of(replace(model, t_fail_offset=start_offset))
-        fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)
+        fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=run.max_nfev)
         error_before = before.result().error
         floor = evaluator.floor_of(fit.model)
         intervals, covariance = parameter_uncertainty(candidate, fit.z, evaluator, floor)

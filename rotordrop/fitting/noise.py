@@ -13,7 +13,8 @@ from ..analysis.severity import DEFAULT_WINDOW
 from ..records import DropRecord
 from ..records.chain import MeasurementChain, record_chain
 from ..simulation import result_to_record
-from ..simulation.measurement import logged_t_fail, measure, measurement_effects, sampling_rate
+from ..simulation.measurement import (Instruments, TrueMotion, logged_t_fail, measure, measurement_effects,
+                                      sampling_rate)
 from .policy import DEFAULT_POLICY
 
 FIRST_SEED = 101    # the re-measurements' seeds: FIRST_SEED, FIRST_SEED + 1, ... (the policy's noise_seeds of them)
@@ -70,7 +71,6 @@ def noise_rows(result, position: float, speed: float, seeds, window: float, rig,
 
 def _remeasure_with_noise(result, position, speed, seed, chain):
     model = result.model
-    return measure(result.t, result.positions, result.speed, result.angle, None, rig_name=model.rig,
-                   speed0=result.scenario.speed0, t_fail=logged_t_fail(result), rate=sampling_rate(result.t),
-                   position_noise=position, speed_noise=speed, effects=measurement_effects(model),
-                   seed=seed, name="noisy", chain=chain)
+    instruments = Instruments(model.rig, result.scenario.speed0, logged_t_fail(result), sampling_rate(result.t),
+                              position, speed, chain=chain)
+    return measure(TrueMotion.of(result, with_forces=False), instruments, measurement_effects(model), seed, "noisy")

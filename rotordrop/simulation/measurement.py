@@ -46,17 +46,54 @@ def measurement_effects(model) -> list[tuple[Effect, dict]]:
     return [(effect, values) for effect, values in found if effect.kind == "measurement"]
 
 
-def measure(t, positions: dict, speed, angle, mount_forces: dict | None, *, rig_name: str, speed0: float,
-            t_fail: float, rate: float, position_noise: float = 0.0, speed_noise: float = 0.0,
-            force_noise: float = 0.0, effects=(), seed: int | None = None,
-            name: str = "simulated", notes: dict | None = None, chain: MeasurementChain | None = None,
-            measurement: dict | None = None) -> DropRecord:
+@dataclass(frozen=True)
+class TrueMotion:
+    """What the sensors would read without noise or chain: sample times ``t`` (s), the
+    journal ``positions`` {plane: (x, y)} (m), the ``speed`` (rad/s), the rotor ``angle``
+    (rad) and the optional ``mount_forces`` {plane: (Fx, Fy)} (N)."""
+    t: np.ndarray
+    positions: dict
+    speed: np.ndarray
+    angle: np.ndarray
+    mount_forces: dict | None = None
+
+    @classmethod
+    def of(cls, result, with_forces: bool = True) -> "TrueMotion":
+        """A ``SimulationResult``'s motion."""
+        return cls(result.t, result.positions, result.speed, result.angle,
+                   result.mount_forces if with_forces else None)
+
+
+@dataclass(frozen=True)
+class Instruments:
+    """A record's instruments: what it logs (``rig_name``, ``speed0`` in rad/s, the logged
+    ``t_fail`` in s, the sampling ``rate`` in Hz), the noise stds (m, rad/s, N; 0: none),
+    the measurement ``chain`` (None: the identity) and the ``measurement`` overrides the
+    record keeps (its ``[measurement]`` table)."""
+    rig_name: str
+    speed0: float
+    t_fail: float
+    rate: float
+    position_noise: float = 0.0
+    speed_noise: float = 0.0
+    force_noise: float = 0.0
+    chain: MeasurementChain | None = None
+    measurement: dict | None = None
+
+
+def measure(motion: TrueMotion, instruments: Instruments, effects=(), seed: int | None = None,
+            name: str = "simulated", notes: dict | None = None) -> DropRecord:
     """Build a drop record from true signals: ``effects`` ((Effect, values) pairs, see
-    ``measurement_effects``) change the readings, the ``chain``'s gains scale them, then
+    ``measurement_effects``) change the readings, the chain's gains scale them, then
     the noise is added (stds of 0 give a noise-free record), then the chain's low-pass
     filters the positions and its tachometer replaces the speed channel (no noise: a
-    pulse timer).  ``chain`` None: the identity.  ``measurement``: the record's
-    ``[measurement]`` overrides, kept on the record."""
+    pulse timer)."""
+    t, positions, speed, angle, mount_forces = (motion.t, motion.positions, motion.speed, motion.angle,
+                                                motion.mount_forces)
+    rig_name, speed0, t_fail, rate = instruments.rig_name, instruments.speed0, instruments.t_fail, instruments.rate
+    position_noise, speed_noise, force_noise = (instruments.position_noise, instruments.speed_noise,
+                                                instruments.force_noise)
+    chain, measurement = instruments.chain, instruments.measurement
     chain = chain or MeasurementChain()
     rng = np.random.default_rng(seed)
     readings = Readings(np.asarray(t, dtype=float), angle, {p: px for p, (px, _) in positions.items()},
@@ -115,12 +152,10 @@ def result_to_record(result, noise: bool = False, seed: int | None = None,
     chain = chain or base
     if position_noise is None:
         position_noise = m.position_noise
-    return measure(result.t, result.positions, result.speed, result.angle,
-                   result.mount_forces if with_forces else None, rig_name=model.rig,
-                   speed0=result.scenario.speed0, t_fail=logged_t_fail(result), rate=sampling_rate(result.t),
-                   position_noise=position_noise if noise else 0.0, speed_noise=m.speed_noise if noise else 0.0,
-                   force_noise=m.force_noise if noise else 0.0, effects=measurement_effects(model), seed=seed, name=name,
-                   chain=chain, measurement=chain.overrides_against(base),
+    instruments = Instruments(model.rig, result.scenario.speed0, logged_t_fail(result), sampling_rate(result.t),
+                              position_noise if noise else 0.0, m.speed_noise if noise else 0.0,
+                              m.force_noise if noise else 0.0, chain, chain.overrides_against(base))
+    return measure(TrueMotion.of(result, with_forces), instruments, measurement_effects(model), seed, name,
                    notes={"source": "rotordrop simulate", "model": model.describe(),
                           "noise": "rig measurement noise" if noise else "none",
                           **({"seed": str(seed)} if seed is not None else {})})
