@@ -24,6 +24,7 @@ from fmus.ranges import Range, non_negative, out_of_range, positive
 
 from fmus.rotor.geometry import RotorGeometry
 
+from .planes import POSITION_COLUMNS
 from .files import check_keys, nearest, read_toml
 from .errors import InputError
 from .rig_geometry import (MATERIAL_KEYS, Disk, Material, RigError, Shaft, ShaftSection, Station, disks_from,
@@ -123,7 +124,6 @@ class Measurement:
 
 
 SPEED_SENSORS = ("continuous", "tachometer", "tachometer_sampled")
-GAIN_CHANNELS = ("x_A", "y_A", "x_B", "y_B")
 
 
 def chain_values(table: dict, where: str, error=None) -> dict:
@@ -156,7 +156,7 @@ def chain_values(table: dict, where: str, error=None) -> dict:
 def _gains(gains, where: str, error) -> dict:
     if not isinstance(gains, dict):
         raise error(f"{where}: [measurement].gains must be a table of position channels, got {gains!r}")
-    check_keys(gains, GAIN_CHANNELS, where, error, "measurement.gains.")
+    check_keys(gains, POSITION_COLUMNS, where, error, "measurement.gains.")
     for channel, value in gains.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
             raise error(f"{where}: [measurement].gains.{channel} must be a positive number, got {value!r}")

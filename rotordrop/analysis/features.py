@@ -15,12 +15,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..planes import PLANES
 from ..records import without_impossible_positions
 from .denoise import DenoisedPlane, denoise_plane
 from .phases import CONTACT_LEVEL, first_crossing
 from .severity import DEFAULT_WINDOW, detect_impacts, severity_indicators
 
-PLANES = ("A", "B")
 WHIRL_MIN_FREQUENCY = 2.0    # Hz: slower orbit components are drift, not whirl
 WHIRL_DIRECTIONALITY = 0.2   # |(P+ - P-)/(P+ + P-)| below this: planar motion, no whirl sense
 IMPACT_FIT_SPAN = 0.002     # s before the first contact fitted by a parabola for the impact speed

@@ -17,10 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 from ..records.chain import MeasurementChain
 from ..rig import Rig, load_rig
-from .noise_spectrum import (CHANNELS, HUM_FAMILIES, HUM_HARMONICS, channel, effective_chain, levitated_until,
+from .noise_spectrum import (HUM_FAMILIES, HUM_HARMONICS, channel, effective_chain, levitated_until,
                              quasi_static_design, white_noise_sigma)
 
 DETECTION_LEVEL = 0.999      # quantile of the no-hum chi-square a family must exceed
@@ -168,7 +169,7 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     variance = white_noise_sigma(record, chain) ** 2
     if variance <= (MEASURED_NOISE * rig.measurement.position_noise) ** 2:
         return None       # a noise-free simulation: no noise for the chi-square law to stand on
-    values = np.column_stack([channel(record, name)[window] for name in CHANNELS])
+    values = np.column_stack([channel(record, name)[window] for name in POSITION_COLUMNS])
     base = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=()),
                             _settling_columns(t, modes, record.t[0], settled_after)])
     found = []
@@ -291,7 +292,7 @@ def fit_hum_lines(measured: DropRecord, simulated: DropRecord, lines: HumLines, 
     hum = slice(0, 2 * len(lines.frequencies))
     fit = HumFit(lines)
     gram_inverse = np.linalg.pinv(design.T @ design)
-    for name in CHANNELS:
+    for name in POSITION_COLUMNS:
         model = np.interp(t, simulated.t, channel(simulated, name))
         difference = channel(measured, name)[keep] - model
         c = np.linalg.lstsq(design, difference, rcond=None)[0]

@@ -23,6 +23,7 @@ from math import comb
 
 import numpy as np
 
+from ..planes import POSITION_COLUMNS
 from ..confidence import INTERVAL_Z
 from ..records import DropRecord
 from ..records.chain import MeasurementChain, impulse_response, record_chain
@@ -30,7 +31,6 @@ from ..rig import Rig
 from .denoise import estimate_noise_sigma
 from .onset import MAX_OFFSET
 
-CHANNELS = ("x_A", "y_A", "x_B", "y_B")
 HUM_FAMILIES = (50.0, 60.0)      # Hz, mains frequencies
 HUM_HARMONICS = (1, 2, 3)        # multiples of the mains frequency fitted
 DIFFERENCE_ORDERS = (1, 2, 4)    # differences whose variances show the noise's colour
@@ -74,10 +74,10 @@ def pre_failure_noise(record: DropRecord) -> dict[str, np.ndarray]:
     before = record.t < levitated_until(record)
     t = record.t[before]
     design = quasi_static_design(t, record.speed0)
-    values = np.column_stack([channel(record, name)[before] for name in CHANNELS])
+    values = np.column_stack([channel(record, name)[before] for name in POSITION_COLUMNS])
     coefficients = np.linalg.lstsq(design, values, rcond=None)[0]
     residual = values - design @ coefficients
-    return {name: residual[:, k] for k, name in enumerate(CHANNELS)}
+    return {name: residual[:, k] for k, name in enumerate(POSITION_COLUMNS)}
 
 
 # ----- the colour of the noise ------------------------------------------------------------------------------------------
@@ -153,7 +153,7 @@ def estimate_probe_bandwidth(record: DropRecord) -> tuple[float | None, dict]:
     within one standard error (chi-square within 1 of its minimum)."""
     noise = pre_failure_noise(record)
     n = sum(v.size for v in noise.values())
-    if n < 50 * len(CHANNELS):
+    if n < 50 * len(POSITION_COLUMNS):
         return None, {"reason": "fewer than 50 samples per channel before t_fail"}
     diffs = [np.concatenate([np.diff(v, m) for v in noise.values()]) for m in DIFFERENCE_ORDERS]
     log_variances = np.log([np.mean(d ** 2) for d in diffs])
@@ -248,7 +248,7 @@ def white_noise_sigma(record: DropRecord, chain: MeasurementChain | None = None)
     sqrt(g_4 / 70), g_4 the 4th-difference variance of unit white noise through the
     low-pass.  Re-measuring with white noise of this std through the same low-pass gives
     noise of the record's spectrum."""
-    measured = float(np.mean([estimate_noise_sigma(channel(record, name)) for name in CHANNELS]))
+    measured = float(np.mean([estimate_noise_sigma(channel(record, name)) for name in POSITION_COLUMNS]))
     if chain is None or not chain.probe_bandwidth:
         return measured
     h = impulse_response(record.rate, chain.probe_bandwidth, chain.probe_order, hold="step")

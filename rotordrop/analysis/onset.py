@@ -21,12 +21,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 
 MAX_OFFSET = 2.5e-3          # s: the failure instant is searched within +- this of t_fail
 FALL_SPAN = 6e-3             # s: the fall compared, after the latest failure allowed
 GRID_STEP = 2.5e-5           # s: the coarse grid of trial shifts, refined parabolically
-CHANNELS = ("x_A", "y_A", "x_B", "y_B")
 
 
 @dataclass(frozen=True)
@@ -42,7 +42,7 @@ class OnsetShift:
 
 def _channels(record: DropRecord) -> list[np.ndarray]:
     return [np.asarray(record.x[p] if axis == "x" else record.y[p], float)
-            for axis, p in (c.split("_") for c in CHANNELS)]
+            for axis, p in (c.split("_") for c in POSITION_COLUMNS)]
 
 
 def _span(record: DropRecord, max_offset: float) -> np.ndarray:

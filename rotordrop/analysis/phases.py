@@ -26,7 +26,6 @@ from scipy.ndimage import uniform_filter1d
 from ..records import without_impossible_positions
 from .denoise import denoise_plane
 
-PLANES = ("A", "B")
 OVERALL = "overall"
 
 LEVITATED = "levitated"

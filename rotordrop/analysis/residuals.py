@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import savgol_filter
 
+from ..planes import PLANES
 from ..errors import InputError
 from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig, load_rig
@@ -48,7 +49,6 @@ from .noise_spectrum import levitated_until
 from .severity import DEFAULT_WINDOW
 
 METRIC = "drop-residual/1"
-PLANES = ("A", "B")
 EARLY_SPAN = 0.030           # s after t_fail compared sample by sample
 SPEED_SCALE = 0.05           # spin speeds are compared in units of 5 % of speed0
 SPIN_RATE_FLOOR = 3.0        # rad/s^2: spin-down rates below this count as "no spin-down"

@@ -22,12 +22,12 @@ from typing import Callable
 
 import numpy as np
 
+from ..planes import PLANES
 from ..errors import InputError
 from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig
 from .denoise import DenoisedPlane, denoise_plane
 
-PLANES = ("A", "B")
 DEFAULT_WINDOW = 0.005  # s, t_k of the seed paper
 
 IMPACT_SPAN = 0.0015      # s, look-back/ahead for in/out radial velocities (contact ~1 ms)

@@ -20,11 +20,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..planes import PLANES, POSITION_COLUMNS
 from ..rig import chain_values
 
 FORMAT = "drop-record/1"
-PLANES = ("A", "B")
-POSITION_COLUMNS = ("x_A", "y_A", "x_B", "y_B")
 REQUIRED_COLUMNS = ("t",) + POSITION_COLUMNS + ("speed",)
 FORCE_COLUMNS = ("Fx_A", "Fy_A", "Fx_B", "Fy_B")
 

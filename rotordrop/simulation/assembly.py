@@ -12,6 +12,7 @@ from pathlib import Path
 from fmus.rotor.geometry import GEOMETRY_FILE, RotorGeometry
 from orchestrator.system import Component, Connection, SystemDescription
 
+from ..planes import PLANES
 from ..errors import InputError
 from ..model_file import ModelSpec
 from ..rig import Rig, Scenario
@@ -21,7 +22,6 @@ BEARING_PARAMETER_KEYS = (
     "bearing_stiffness", "bearing_damping", "mount_mass", "mount_stiffness", "mount_damping",
     "inner_race_inertia", "inner_race_drag_torque", "inner_race_viscous_drag")
 JOURNAL_SIGNALS = ("x", "y", "vx", "vy", "ax", "ay")
-PLANES = ("A", "B")
 ROLE_KINDS = {"rotor": "rotor", "bearing_A": "backup_bearing", "bearing_B": "backup_bearing",
               "amb_A": "amb", "amb_B": "amb"}   # component role -> FMU kind (the keys of fmu_paths)
 
