@@ -68,7 +68,7 @@ class DropWorld(LinearEvaluator):
         self.noise_draw = rng.normal(0.0, SIGMA, N)
         self.floor = Floor(np.full(N, SIGMA ** 2), np.zeros(N), np.zeros(N), np.zeros(N),
                            [Block("windows", 0, N, 4, 0, 1.0)])
-        self.noise, self.simulations, self.progress = None, 0, None
+        self.weights, self.simulations, self.progress = None, 0, None
 
     def parameters_of(self, model) -> dict:
         return parameters_of(model)

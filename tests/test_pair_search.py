@@ -60,7 +60,7 @@ class LinearWorld(LinearEvaluator):
         # half noise, half allowance: the evidence counts coherent stretches (Floor.effective_count)
         self.floor = Floor(np.full(N, SIGMA ** 2), np.zeros(N), np.zeros(N), np.full(N, SIGMA ** 2),
                            [Block("windows", 0, N, ROWS, 0, 1.0)])
-        self.noise, self.simulations, self.progress = None, 0, None
+        self.weights, self.simulations, self.progress = None, 0, None
 
     def parameters_of(self, model) -> dict:
         return parameters_of(model)

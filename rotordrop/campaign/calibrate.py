@@ -113,7 +113,7 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
     with progress_of(f"joint fit to {len(evaluators)} drops", enabled=progress):
         before = stacked.submit(tuple(model for _ in evaluators), keep=True)
         aligned = _aligned(evaluators, model)
-        if stacked.noise is None:
+        if stacked.weights is None:
             stacked.use_floors_of(aligned)
         candidate = CampaignCandidate(physical, campaign.names)
         z0 = candidate.to_z(start_values(physical, model, start), [m.t_fail_offset for m in aligned])

@@ -227,8 +227,8 @@ class StackedEvaluator:
         return all(getattr(e, "inline", False) for e in self.evaluators)
 
     @property
-    def noise(self) -> Floor | None:
-        floors = [e.noise for e in self.evaluators]
+    def weights(self) -> Floor | None:
+        floors = [e.weights for e in self.evaluators]
         return None if any(f is None for f in floors) else stacked_floor(floors)
 
     def floors(self, weights: StackedFloor | None) -> list:
@@ -244,7 +244,7 @@ class StackedEvaluator:
         """Weigh each drop by its floor at ``models`` from now on."""
         floor = self.floor_of(models)
         for e, member in zip(self.evaluators, floor.members):
-            e.noise = member
+            e.weights = member
         return floor
 
     def submit(self, models, keep: bool = False) -> Future:

@@ -106,7 +106,7 @@ def assess(record: DropRecord, model: ModelSpec, evaluator: Evaluator, offset: f
         # from the logged instant, whatever offset the model was fitted at: the answer
         # must not depend on where an earlier fit left it (a model file keeps none)
         model, fit = fit_failure_instant(replace(model, t_fail_offset=0.0), evaluator)
-        floor = evaluator.noise     # the floor the fit was weighed by: the aligned model's
+        floor = evaluator.weights   # the floor the fit was weighed by: the aligned model's
         interval = offset_interval(fit.candidate, fit.z, evaluator, floor)
     else:
         model, interval, fit = replace(model, t_fail_offset=offset), None, None

@@ -333,7 +333,7 @@ def _calibrated(record, model, candidate, start_values, evaluator, run: Calibrat
         start_offset = evaluator.aligned(model).t_fail_offset
         z0 = candidate.to_z(start_values if candidate.parts else start_values[candidate.name], start_offset)
         candidate = replace(candidate, base=replace(candidate.base, t_fail_offset=start_offset))
-        if evaluator.noise is None:
+        if evaluator.weights is None:
             evaluator.use_floor_of(replace(model, t_fail_offset=start_offset))
         fit = fit_candidate(candidate, evaluator, np.clip(z0, *candidate.bounds()), max_nfev=run.max_nfev)
         error_before = before.result().error

@@ -230,7 +230,7 @@ class Diagnoser:
         residuals = reported.evaluation.residuals
         return Diagnosis(
             record=self.record.name, model=self.original, baseline_error=assessed.evaluation.error,
-            noise_floor=assessed.floor.band(), ranking=ranked,
+            floor_band=assessed.floor.band(), ranking=ranked,
             missing_effects=[r.name for r in claimed if r.kind == "effect"],
             recalibrate=[r.name for r in claimed if r.kind == "parameter"],
             unexplained=not claimed and not self.explained_already,

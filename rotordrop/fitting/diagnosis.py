@@ -21,7 +21,7 @@ class Diagnosis:
     record: str
     model: ModelSpec
     baseline_error: float
-    noise_floor: float
+    floor_band: float                    # the metric's RMS error a correct model reaches (Floor.band)
     ranking: list[Ranked]
     missing_effects: list[str]
     recalibrate: list[str]
@@ -51,13 +51,13 @@ class Diagnosis:
             "ranking": [r.as_dict() for r in self.ranking],
             "verdict": {"missing_effects": self.missing_effects, "recalibrate": self.recalibrate,
                         "unexplained": self.unexplained},
-            "model": self.model.describe(), "noise_floor": self.noise_floor,
+            "model": self.model.describe(), "noise_floor": self.floor_band,
             "baseline_whitened_error": self.baseline_whitened, "explained_below": self.policy.explained,
             "final_model": self.final_model.describe(), "final_error": self.final_error,
             "final_whitened_error": self.final_whitened,
             "final_parameters": {"effects": self.final_model.effects, "parameters": self.final_model.parameters},
             "steps": self.steps, "simulations": self.simulations, "wall_time": self.wall_time,
-            "floor": {"band": self.noise_floor, "parts": self.floor.parts() if self.floor else {},
+            "floor": {"band": self.floor_band, "parts": self.floor.parts() if self.floor else {},
                       "allowance": {**DEFAULT_ALLOWANCE, **self.model.allowance}},
             "remaining": self.remaining, "intervals": self.intervals, "ambiguous": self.ambiguous,
             "at_bound": self.at_bound, "t_fail_offset": self.t_fail_offset, "partner_evidence": self.partners,
@@ -96,7 +96,7 @@ def chain_lines(chain: dict) -> list[str]:
 
 def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
     """A short human-readable table of the diagnosis."""
-    lines = [f"baseline: {error_phrase(diagnosis.baseline_error, diagnosis.baseline_whitened, diagnosis.noise_floor)}",
+    lines = [f"baseline: {error_phrase(diagnosis.baseline_error, diagnosis.baseline_whitened, diagnosis.floor_band)}",
              f"  (explained at whitened <= {diagnosis.policy.explained}; 'whitened' below is the same measure)",
              f"{'rank':>4}  {'kind':<9} {'name':<24} {'error':>9} {'whitened':>8} {'reduction':>9} {'conf.':>6}  "
              "parameters"]

@@ -148,7 +148,7 @@ class Evaluator:
         self._lock = threading.Lock()
         self.simulations = 0
         self._residual = residual_function(record, self.rig, window, self.chain)
-        self.noise: Floor | None = None           # set: fits and scores use residuals whitened by it
+        self.weights: Floor | None = None         # set: fits and scores use residuals whitened by this floor
         self._estimated = (self.chain, self.chain_notes, self.delay_uncertainty)
 
     def sibling(self) -> "Evaluator":
@@ -160,7 +160,7 @@ class Evaluator:
         twin.__dict__.update(self.__dict__)
         twin.chain, twin.chain_notes, twin.delay_uncertainty = self._estimated
         twin._futures, twin._results, twin._lock = {}, OrderedDict(), threading.Lock()
-        twin.simulations, twin.noise, twin._parent = 0, None, self   # its simulations count in ours too
+        twin.simulations, twin.weights, twin._parent = 0, None, self   # its simulations count in ours too
         twin._residual = residual_function(self.record, self.rig, self.window, twin.chain)
         return twin
 
@@ -168,7 +168,7 @@ class Evaluator:
         """The residuals a fit minimises: whitened by ``weights`` (a Floor;
         default the evaluator's own) when there is one (weighted least squares: each
         residual counts by how far above the floor it is)."""
-        weights = self.noise if weights is None else weights
+        weights = self.weights if weights is None else weights
         if weights is None or evaluation.residuals.size != weights.variance.size:
             return evaluation.residuals
         return evaluation.residuals / np.sqrt(weights.variance)
@@ -218,7 +218,7 @@ class Evaluator:
         floor; none: not fitted)."""
         hum = found = None
         result = self.result_of(model) if model is not None else None
-        weights = weights if weights is not None else self.noise
+        weights = weights if weights is not None else self.weights
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             hum = self._residual.comparator.hum_report(simulated)
@@ -249,8 +249,8 @@ class Evaluator:
 
     def use_floor_of(self, model: ModelSpec) -> Floor:
         """Estimate ``model``'s floor and weigh fits and scores by it from now on."""
-        self.noise = self.floor_of(model)
-        return self.noise
+        self.weights = self.floor_of(model)
+        return self.weights
 
     @property
     def inline(self) -> bool:

@@ -39,7 +39,7 @@ class LinearEvaluator:
         return self.submit(model).result()
 
     def objective(self, evaluation, weights=None):
-        weights = weights or self.noise or self.floor
+        weights = weights or self.weights or self.floor
         return evaluation.residuals / np.sqrt(weights.variance)
 
     def score(self, evaluation, weights=None):
@@ -49,7 +49,7 @@ class LinearEvaluator:
         return self.floor
 
     def use_floor_of(self, model):
-        self.noise = self.floor
+        self.weights = self.floor
         return self.floor
 
     def aligned(self, model):
@@ -61,7 +61,7 @@ class LinearEvaluator:
     def sibling(self):
         """The same world with no floor taken yet (``Evaluator.sibling``)."""
         twin = copy.copy(self)
-        twin.noise = None
+        twin.weights = None
         return twin
 
     def fit_gains(self, model, weights):
