@@ -22,7 +22,7 @@ from .evaluator import ALIGN_ONSET, Evaluator
 # friction drop with the Python rotor, side by side), and the scan only has to find each
 # candidate's basin, where the candidates differ by tens of floor units.  Every score
 # that ranks, fits or decides is then taken at the evaluations' fidelity: the
-# prediction, the fits and ``diagnose._ranked``.
+# prediction, the fits and ``ranking.ranked_of``.
 # The scan profiles the failure instant by a time shift of each simulation
 # (``analysis.onset``: its fall laid onto the record's, no new co-simulation), so a
 # candidate that changes the fall's shape (an AMB decay) is scanned at its own failure
@@ -94,7 +94,7 @@ class Screened:
 
     def best(self) -> tuple[np.ndarray, float, float]:
         """(z of ``timed``, metric error, score) of the lowest score seen, a scan point's
-        offset being the base's plus its onset shift (``diagnose._ranked`` takes the
+        offset being the base's plus its onset shift (``ranking.ranked_of`` takes the
         ranking's score at that z with the master's defaults)."""
         base_offset = self.candidate.base.t_fail_offset
         options = [(self._timed_z(z, base_offset + shift), error, score) for z, error, score, shift in self.points]
