@@ -30,35 +30,27 @@ import numpy as np
 
 from ..coupling import CONTACT_INDICATOR
 from .gauss_seidel import GaussSeidelMaster
-
-SAFETY = 0.9
-MAX_GROWTH = 2.0
-MIN_SHRINK = 0.2
-DEFECT_ORDER = 3.0
+from .step_control import DEFAULT_TOLERANCE, STEP_CONSTANTS, StepControl, growth_factor  # noqa: F401 (DEFAULT_TOLERANCE: its old home)
 
 
 class StepSizeTooSmall(RuntimeError):
     pass
 
 
-DEFAULT_TOLERANCE = 1e-7   # m, allowed prediction defect per step (docs/masters.md)
-
-
 class AdaptiveMaster(GaussSeidelMaster):
+    """``control`` (a ``StepControl``) holds the step control's options; any of them may
+    also be given by name (``tolerance=1e-8``), replacing control's."""
     name = "adaptive"
 
-    def __init__(self, system, t_end, step_size=1e-4, probes=None, order=None, tolerance=DEFAULT_TOLERANCE,
-                 onset_tolerance=2e-8, min_step=1e-8, max_step=1e-3, max_rejections=60, output_interval=None,
-                 early_return=True):
+    def __init__(self, system, t_end, step_size=1e-4, probes=None, order=None, output_interval=None,
+                 control: StepControl | None = None, **control_options):
+        control = StepControl.of(control, **control_options)
         super().__init__(system, t_end, step_size, probes, order, output_interval)
-        self.tolerance = tolerance              # m, allowed prediction defect per step
-        self.onset_tolerance = onset_tolerance  # m, allowed penetration at a contact onset
-        self.min_step, self.max_step = min_step, max_step
-        self.max_rejections = max_rejections
+        self.control = control
         self._predictions = system.prediction_pairs()
         self._gaps = system.outputs_named(CONTACT_INDICATOR)
-        self.step_size = min(step_size, max_step)
-        self._returning_early = [n for n in self.order if early_return and n not in self._pieced
+        self.step_size = min(step_size, control.max_step)
+        self._returning_early = [n for n in self.order if control.early_return and n not in self._pieced
                                  and system.instances[n].can_return_early]
         for name in self._returning_early:
             system.instances[name].accept_early_return = True
@@ -75,11 +67,11 @@ class AdaptiveMaster(GaussSeidelMaster):
         return worst
 
     def _advance(self, h):
-        system, t = self.system, self.t
+        system, t, control = self.system, self.t, self.control
         gaps_before = self._gap_values()
         saved = system.save()
         try:
-            for _ in range(self.max_rejections):
+            for _ in range(control.max_rejections):
                 if self._returning_early:
                     h = self._sweep(t, h, saved)
                 else:
@@ -88,19 +80,23 @@ class AdaptiveMaster(GaussSeidelMaster):
                     system.push(name)
                 onset_step = self._onset_step(gaps_before, h)
                 defect = self._defect()
-                error = defect / self.tolerance
+                error = defect / control.tolerance
                 if onset_step is None and error <= 1.0:
-                    self.step_size = min(self.max_step, h * self._factor(error))
+                    self.step_size = min(control.max_step, h * growth_factor(error))
                     return h
                 self.stats.rejected += 1
                 if onset_step is not None:
                     self.stats.rejected_at_onset += 1
                 system.restore(saved, t)
-                h_retry = onset_step if onset_step is not None else h * max(MIN_SHRINK, self._factor(error))
-                if h_retry < self.min_step:
-                    raise StepSizeTooSmall(f"adaptive master: step {h_retry:.3g} s below {self.min_step:.1g} s at t = {t:.9g} s")
+                if onset_step is not None:
+                    h_retry = onset_step
+                else:
+                    h_retry = h * max(STEP_CONSTANTS.min_shrink, growth_factor(error))
+                if h_retry < control.min_step:
+                    raise StepSizeTooSmall(f"adaptive master: step {h_retry:.3g} s below {control.min_step:.1g} s "
+                                           f"at t = {t:.9g} s")
                 h = h_retry
-            raise StepSizeTooSmall(f"adaptive master: {self.max_rejections} rejections in a row at t = {t:.9g} s")
+            raise StepSizeTooSmall(f"adaptive master: {control.max_rejections} rejections in a row at t = {t:.9g} s")
         finally:
             system.free(saved)
 
@@ -141,15 +137,9 @@ class AdaptiveMaster(GaussSeidelMaster):
         if not self._gaps:
             return None
         gaps_after = self._gap_values()
-        opening = (gaps_before > 0.0) & (gaps_after < -self.onset_tolerance)
+        opening = (gaps_before > 0.0) & (gaps_after < -self.control.onset_tolerance)
         if not np.any(opening):
             return None
         # linear interpolation of the gap; aim a little short, never at zero length
         fractions = gaps_before[opening] / (gaps_before[opening] - gaps_after[opening])
-        return max(self.min_step, h * float(np.min(fractions)) * 0.999)
-
-    @staticmethod
-    def _factor(error):
-        if error <= 0.0:
-            return MAX_GROWTH
-        return min(MAX_GROWTH, max(MIN_SHRINK, SAFETY * error ** (-1.0 / DEFECT_ORDER)))
+        return max(self.control.min_step, h * float(np.min(fractions)) * STEP_CONSTANTS.onset_aim)

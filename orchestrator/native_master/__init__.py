@@ -21,6 +21,7 @@ from pathlib import Path
 from fmpy import platform, platform_tuple, sharedLibraryExtension
 
 from .build import MasterLoopUnavailable
+from .layout import MasterKind
 from .loop import KINDS, run_compiled
 
 PYTHON_MARKER = Path("resources") / "slavemodule.txt"
@@ -65,7 +66,7 @@ def compiled_loop_refusal(algorithm) -> str | None:
     system = algorithm.system
     for component in system.description.components:
         archive = system.archives[component.fmu]
-        reason = not_native(archive, rollback=kind == 2)
+        reason = not_native(archive, rollback=kind == MasterKind.ADAPTIVE)
         if reason:
             return f"component {component.name}: FMU {archive.path.name} is not native: {reason}"
     return None

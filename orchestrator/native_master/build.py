@@ -1,8 +1,10 @@
-"""Compile the master loop (master_loop.c) with gcc once, and keep it in a cache.
+"""Compile the master loop (master_loop.c, with its generated header master_layout.h,
+layout.py) with gcc once, and keep it in a cache.
 
-The library is keyed by the hash of its source and compile flags:
+The library is keyed by the hash of its source, its generated header and the compile
+flags, so a changed step-control constant or structure is a new build:
 ``$ORCHESTRATOR_CACHE/master_loop/<hash>/master_loop.so`` (default cache
-``~/.cache/orchestrator``), written atomically, so concurrent runs may race to build it
+``~/.cache/orchestrator``), beside the header it was built with, written atomically, so concurrent runs may race to build it
 and one wins.  The FMI 2.0 and 3.0 headers are the ones fmpy ships.  ``-ffp-contract=off`` keeps
 gcc from fusing multiply-adds: the loop's arithmetic is the Python master's, operation
 for operation.
@@ -16,6 +18,8 @@ import subprocess
 import tempfile
 from functools import lru_cache
 from pathlib import Path
+
+from .layout import HEADER_NAME, header
 
 SOURCE = Path(__file__).with_name("master_loop.c")
 COMPILER = "gcc"
@@ -41,7 +45,9 @@ def fmi2_headers() -> Path:
 
 
 def source_hash() -> str:
+    """The build's cache key: the source, the generated header and the flags."""
     digest = hashlib.sha256(SOURCE.read_bytes())
+    digest.update(header().encode())
     digest.update(" ".join((*C_FLAGS, *LIBRARIES)).encode())
     return digest.hexdigest()[:16]
 
@@ -71,15 +77,15 @@ def _library_in(root: str) -> Path:
     if shutil.which(COMPILER) is None:
         raise MasterLoopUnavailable(f"no C compiler ({COMPILER}) on PATH to build the compiled master loop")
     folder.mkdir(parents=True, exist_ok=True)
-    handle, partial = tempfile.mkstemp(prefix=".building_", suffix=".so", dir=folder)
-    os.close(handle)
-    try:
-        command = [COMPILER, *C_FLAGS, f"-I{fmi2_headers()}", str(SOURCE), "-o", partial, *LIBRARIES]
+    with tempfile.TemporaryDirectory(prefix=".building_", dir=folder) as building:
+        generated = Path(building) / HEADER_NAME
+        generated.write_text(header())
+        partial = Path(building) / library.name
+        command = [COMPILER, *C_FLAGS, f"-I{building}", f"-I{fmi2_headers()}", str(SOURCE), "-o", str(partial),
+                   *LIBRARIES]
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:
             raise MasterLoopUnavailable(f"{COMPILER} failed on {SOURCE.name}:\n{done.stderr.strip()}")
+        os.replace(generated, folder / HEADER_NAME)   # the header beside the library, to read
         os.replace(partial, library)
-    finally:
-        if os.path.exists(partial):
-            os.remove(partial)
     return library

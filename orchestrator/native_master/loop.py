@@ -25,67 +25,17 @@ from ..masters.base import FmuStepDiscarded
 from ..masters.gauss_seidel import GaussSeidelMaster
 from ..masters.jacobi import JacobiMaster
 from .build import MasterLoopUnavailable, master_loop_library
+from .layout import FailureCode, MasterKind, RunStatus, ctypes_structures, python_calls
 
-KINDS = {JacobiMaster: 0, GaussSeidelMaster: 1, AdaptiveMaster: 2}
-RUN_DONE, RUN_CHUNK, RUN_NEED_GRID = 0, 1, 2
-FAIL_CALL, FAIL_DISCARD, FAIL_NOT_FINITE, FAIL_STEP_TOO_SMALL, FAIL_REJECTIONS, FAIL_LOAD = 1, 2, 3, 4, 5, 6
+KINDS = {JacobiMaster: MasterKind.JACOBI, GaussSeidelMaster: MasterKind.GAUSS_SEIDEL, AdaptiveMaster: MasterKind.ADAPTIVE}
 # the loop's FMI calls, per FMI version: (the method the Python master goes through, fmpy's function name)
-CALLS = {2: [("fmi2DoStep", "fmi2DoStep"), ("fmi2GetReal", "fmi2GetReal"), ("fmi2SetReal", "fmi2SetReal"),
-             ("getFMUState", "fmi2GetFMUstate"), ("setFMUState", "fmi2SetFMUstate"),
-             ("freeFMUState", "fmi2FreeFMUstate")],
-         3: [("fmi3DoStep", "fmi3DoStep"), ("fmi3GetFloat64", "fmi3GetFloat64"), ("fmi3SetFloat64", "fmi3SetFloat64"),
-             ("getFMUState", "fmi3GetFMUState"), ("setFMUState", "fmi3SetFMUState"),
-             ("freeFMUState", "fmi3FreeFMUState")]}
+CALLS = {version: python_calls(version) for version in (2, 3)}
 CHUNK_STEPS = 512      # accepted steps between two returns to Python (progress, Ctrl-C)
 GRID_POINTS = 1 << 16  # Jacobi grid points computed at a time
 DENSE_POINTS = 8192    # dense-output points a chunk holds at least
 
-
-class Group(ctypes.Structure):
-    _fields_ = [("size", ctypes.c_int), ("references", ctypes.c_void_p), ("values", ctypes.c_void_p)]
-
-
-class Unit(ctypes.Structure):
-    _fields_ = [("library_path", ctypes.c_char_p), ("component", ctypes.c_void_p), ("fmi_version", ctypes.c_int),
-                ("returned_early", ctypes.c_int), ("time", ctypes.c_double),
-                ("pieced", ctypes.c_int), ("probe_offset", ctypes.c_int),
-                *[(name, Group) for name in ("inputs", "outputs", "probes", "predicted", "gap", "event")],
-                ("predicted_index", ctypes.c_void_p), ("library", ctypes.c_void_p),
-                *[(name, ctypes.c_void_p) for name in ("do_step", "get_real", "set_real", "get_state", "set_state",
-                                                       "free_state", "saved", "saved_inputs")],
-                ("fmi_seconds", ctypes.c_double)]
-
-
-class Route(ctypes.Structure):
-    _fields_ = [("source", ctypes.c_int), ("target", ctypes.c_int), ("size", ctypes.c_int),
-                ("source_index", ctypes.c_void_p), ("target_index", ctypes.c_void_p)]
-
-
-class Failure(ctypes.Structure):
-    _fields_ = [*[(name, ctypes.c_int) for name in ("code", "unit", "call", "status", "index")],
-                *[(name, ctypes.c_double) for name in ("t", "h", "time")]]
-
-
-def _fields(kind, *names):
-    return [(name, kind) for name in names]
-
-
-class Master(ctypes.Structure):
-    _fields_ = [*_fields(ctypes.c_int, "kind", "n_units", "n_order", "n_routes"),
-                *_fields(ctypes.c_void_p, "units", "order", "routes"),
-                *_fields(ctypes.c_double, "t", "t_end", "step_size", "tolerance", "onset_tolerance", "min_step",
-                         "max_step"),
-                ("max_rejections", ctypes.c_int), ("sweep", ctypes.c_int), ("output_interval", ctypes.c_double),
-                ("timing", ctypes.c_int),
-                ("grid", ctypes.c_void_p),
-                *_fields(ctypes.c_long, "grid_base", "grid_size", "steps_from_anchor"),
-                ("anchor_moved", ctypes.c_int), ("anchor", ctypes.c_double),
-                *_fields(ctypes.c_long, "accepted", "rejected", "rejected_at_onset", "fmu_steps", "early_returns"),
-                *_fields(ctypes.c_double, "smallest_step", "largest_step"),
-                *_fields(ctypes.c_int, "row_width", "dense_width"),
-                *_fields(ctypes.c_long, "rows_capacity", "n_rows", "dense_capacity", "n_dense", "n_pending"),
-                *_fields(ctypes.c_void_p, "row_times", "rows", "dense_times", "dense_values", "dense_units"),
-                ("failure", Failure)]
+_STRUCTURES = ctypes_structures()   # master_loop.c's structures, from layout.py's table
+Group, Unit, Route, Failure, Master = (_STRUCTURES[name] for name in ("Group", "Unit", "Route", "Failure", "Master"))
 
 
 def _library():
@@ -176,18 +126,19 @@ class CompiledRun:
         m.units, m.routes = ctypes.addressof(self.units), ctypes.addressof(self.routes)
         m.order = _address(self._array(order, np.int32))
         m.t, m.t_end, m.step_size = a.t, a.t_end, a.step_size
-        for option in ("tolerance", "onset_tolerance", "min_step", "max_step"):
-            setattr(m, option, getattr(a, option, 0.0))
-        m.max_rejections = getattr(a, "max_rejections", 0)
+        control = getattr(a, "control", None)   # the adaptive master's StepControl
+        for option in ("tolerance", "onset_tolerance", "min_step", "max_step", "max_rejections"):
+            setattr(m, option, getattr(control, option, 0))
         m.sweep = int(bool(getattr(a, "_returning_early", [])))   # the adaptive master's early-return sweep
         m.output_interval = a.output_interval or 0.0
         m.smallest_step, m.largest_step = a.stats.smallest_step, a.stats.largest_step
         m.early_returns = a.stats.early_returns
         m.row_width, m.dense_width = self.row_width, self.dense_width
-        longest = min(getattr(a, "max_step", a.step_size), a.t_end - a.t) if self.kind == 2 else a.step_size
+        adaptive = self.kind == MasterKind.ADAPTIVE
+        longest = min(a.control.max_step, a.t_end - a.t) if adaptive else a.step_size
         per_step = (int(longest / a.output_interval) + 2) * len(a._pieced) if a.output_interval else 0
         self._buffers(CHUNK_STEPS, max(DENSE_POINTS, 2 * per_step))
-        if self.kind == 0:
+        if self.kind == MasterKind.JACOBI:
             m.steps_from_anchor = a._steps_from_anchor
             self._grid(base=a._steps_from_anchor + 1)
 
@@ -227,9 +178,9 @@ class CompiledRun:
                 self._collect(status)
                 if status < 0:
                     raise self._failure()
-                if status == RUN_DONE:
+                if status == RunStatus.RUN_DONE:
                     return a
-                if status == RUN_NEED_GRID:
+                if status == RunStatus.RUN_NEED_GRID:
                     self._next_grid()
                 if progress is not None:
                     progress(a.t)
@@ -252,11 +203,11 @@ class CompiledRun:
             name = self.names[self.dense_units[i]]
             width = probes.group_of(name).size
             probes.dense[name].append((float(self.dense_times[i]), self.dense_values[i, :width].copy()))
-        if status == RUN_CHUNK and m.n_rows == 0:   # the next step has more dense points than there is room
+        if status == RunStatus.RUN_CHUNK and m.n_rows == 0:   # the next step has more dense points than there is room
             self._buffers(CHUNK_STEPS, 4 * int(m.dense_capacity))
         m.n_rows = m.n_dense = 0
         a.t, a.step_size = m.t, m.step_size
-        if self.kind == 0:
+        if self.kind == MasterKind.JACOBI:
             a._steps_from_anchor = m.steps_from_anchor
         for field in ("accepted", "rejected", "rejected_at_onset", "fmu_steps", "early_returns", "smallest_step",
                       "largest_step"):
@@ -268,15 +219,16 @@ class CompiledRun:
     def _failure(self) -> Exception:
         """The exception the Python master raises for the loop's failure."""
         f, a = self.master.failure, self.algorithm
-        if f.code == FAIL_STEP_TOO_SMALL:
-            return StepSizeTooSmall(f"adaptive master: step {f.h:.3g} s below {a.min_step:.1g} s at t = {f.t:.9g} s")
-        if f.code == FAIL_REJECTIONS:
-            return StepSizeTooSmall(f"adaptive master: {a.max_rejections} rejections in a row at t = {f.t:.9g} s")
+        if f.code == FailureCode.FAIL_STEP_TOO_SMALL:
+            return StepSizeTooSmall(f"adaptive master: step {f.h:.3g} s below {a.control.min_step:.1g} s "
+                                    f"at t = {f.t:.9g} s")
+        if f.code == FailureCode.FAIL_REJECTIONS:
+            return StepSizeTooSmall(f"adaptive master: {a.control.max_rejections} rejections in a row at t = {f.t:.9g} s")
         name = self.names[f.unit]
         instance = self.system.instances[name]
-        if f.code == FAIL_DISCARD:
+        if f.code == FailureCode.FAIL_DISCARD:
             return FmuStepDiscarded(name, f.t, f.h, instance.last_message())
-        if f.code == FAIL_NOT_FINITE:
+        if f.code == FailureCode.FAIL_NOT_FINITE:
             return FmuError(f"{name}: a connected output {f.index} is not finite at t = {f.time:.9g} s"
                             f"{instance._reason()}")
         method, function = CALLS[fmi_version(instance)][f.call]

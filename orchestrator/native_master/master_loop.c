@@ -26,80 +26,10 @@
 #include "fmi2Functions.h"
 #include "fmi3FunctionTypes.h"
 
-#define EVENT_EPSILON 1e-12   /* s, orchestrator.masters.base */
-#define SAFETY 0.9            /* orchestrator.masters.adaptive */
-#define MAX_GROWTH 2.0
-#define MIN_SHRINK 0.2
-#define DEFECT_ORDER 3.0
-
-enum { JACOBI = 0, GAUSS_SEIDEL = 1, ADAPTIVE = 2 };
-enum { RUN_DONE = 0, RUN_CHUNK = 1, RUN_NEED_GRID = 2, RUN_FAILED = -1 };
-enum { FAIL_NONE = 0, FAIL_CALL = 1, FAIL_DISCARD = 2, FAIL_NOT_FINITE = 3, FAIL_STEP_TOO_SMALL = 4,
-       FAIL_REJECTIONS = 5, FAIL_LOAD = 6, FAIL_MEMORY = 7 };
-enum { CALL_DO_STEP = 0, CALL_GET_REAL = 1, CALL_SET_REAL = 2, CALL_GET_STATE = 3, CALL_SET_STATE = 4,
-       CALL_FREE_STATE = 5 };
-
-typedef struct {            /* a list of value references and its buffer (a Python ValueGroup) */
-    int size;
-    const fmi2ValueReference *references;
-    double *values;
-} Group;
-
-typedef struct {
-    const char *library_path;   /* the FMU's shared library */
-    void *component;            /* its fmi2Component or fmi3Instance (instantiated by the host) */
-    int fmi_version;            /* 2 or 3: which functions the library is called through */
-    int returned_early;         /* FMI 3.0: the last step ended early, at time */
-    double time;                /* s, the instance's time as the Python FmuInstance keeps it */
-    int pieced;                 /* stepped in pieces ending on the output instants (dense output) */
-    int probe_offset;           /* where its probes start in a recorded row */
-    Group inputs, outputs, probes, predicted, gap, event;
-    const long *predicted_index;   /* indices into inputs of the predicted inputs */
-    /* set here: the version's functions (fmi2DoStep or fmi3DoStep, ...; called through
-     * the wrappers below, which give both versions one signature) */
-    void *library;
-    void *do_step, *get_real, *set_real, *get_state, *set_state, *free_state;
-    void *saved;                /* fmi2FMUstate or fmi3FMUState */
-    double *saved_inputs;
-    double fmi_seconds;         /* s spent in this FMU's FMI calls (with Master.timing) */
-} Unit;
-
-typedef struct {            /* values[target_index[i]] of target = outputs[source_index[i]] of source */
-    int source, target, size;
-    const long *source_index, *target_index;
-} Route;
-
-typedef struct {
-    int code, unit, call, status, index;
-    double t, h, time;
-} Failure;
-
-typedef struct {
-    int kind, n_units, n_order, n_routes;
-    Unit *units;
-    const int *order;           /* Gauss-Seidel / adaptive stepping order */
-    Route *routes;
-    double t, t_end, step_size;
-    double tolerance, onset_tolerance, min_step, max_step;
-    int max_rejections;
-    int sweep;                  /* adaptive: some FMU may return early (AdaptiveMaster._returning_early) */
-    double output_interval;     /* s; 0: no dense output */
-    int timing;                 /* measure the time spent inside the FMUs (Unit.fmi_seconds) */
-    /* Jacobi's exact grid: grid[j] = t_anchor + (grid_base + j) h, correctly rounded by the host */
-    const double *grid;
-    long grid_base, grid_size, steps_from_anchor;
-    int anchor_moved;           /* the grid restarts at anchor (the host recomputes it) */
-    double anchor;
-    /* statistics */
-    long accepted, rejected, rejected_at_onset, fmu_steps, early_returns;
-    double smallest_step, largest_step;
-    /* what a chunk records: rows of the probes after each accepted step, and dense points */
-    int row_width, dense_width;
-    long rows_capacity, n_rows, dense_capacity, n_dense, n_pending;
-    double *row_times, *rows, *dense_times, *dense_values;
-    int *dense_units;
-    Failure failure;
-} Master;
+/* the structures, enumerations and constants shared with the Python face (loop.py) and
+ * the Python adaptive master (orchestrator/masters/step_control.py): generated at build
+ * time by orchestrator/native_master/layout.py */
+#include "master_layout.h"
 
 size_t master_struct_size(void) { return sizeof(Master); }
 size_t master_unit_size(void) { return sizeof(Unit); }
@@ -144,23 +74,18 @@ static double now(void) {
 /* ----- loading -------------------------------------------------------------------------- */
 static void *symbol(Unit *u, const char *name) { return dlsym(u->library, name); }
 
-/* the function names of each version, in the order of Unit's pointers */
-static const char *const FUNCTIONS[2][6] = {
-    {"fmi2DoStep", "fmi2GetReal", "fmi2SetReal", "fmi2GetFMUstate", "fmi2SetFMUstate", "fmi2FreeFMUstate"},
-    {"fmi3DoStep", "fmi3GetFloat64", "fmi3SetFloat64", "fmi3GetFMUState", "fmi3SetFMUState", "fmi3FreeFMUState"}};
-
 int master_load(Master *m) {
     for (int k = 0; k < m->n_units; k++) {
         Unit *u = &m->units[k];
         u->library = dlopen(u->library_path, RTLD_NOW | RTLD_LOCAL);
         if (!u->library || (u->fmi_version != 2 && u->fmi_version != 3)) return fail(m, FAIL_LOAD, k, m->t, 0.0);
-        const char *const *names = FUNCTIONS[u->fmi_version - 2];
-        u->do_step = symbol(u, names[0]);
-        u->get_real = symbol(u, names[1]);
-        u->set_real = symbol(u, names[2]);
-        u->get_state = symbol(u, names[3]);
-        u->set_state = symbol(u, names[4]);
-        u->free_state = symbol(u, names[5]);
+        const char *const *names = FMI_FUNCTIONS[u->fmi_version - 2];
+        u->do_step = symbol(u, names[CALL_DO_STEP]);
+        u->get_real = symbol(u, names[CALL_GET_REAL]);
+        u->set_real = symbol(u, names[CALL_SET_REAL]);
+        u->get_state = symbol(u, names[CALL_GET_STATE]);
+        u->set_state = symbol(u, names[CALL_SET_STATE]);
+        u->free_state = symbol(u, names[CALL_FREE_STATE]);
         if (!u->do_step || !u->get_real || !u->set_real || !u->get_state || !u->set_state || !u->free_state)
             return fail(m, FAIL_LOAD, k, m->t, 0.0);
         u->saved = NULL;
@@ -393,11 +318,11 @@ static int advance_jacobi(Master *m, double h, double *taken) {
     return 0;
 }
 
-static double growth_factor(double error) {   /* AdaptiveMaster._factor */
-    if (error <= 0.0) return MAX_GROWTH;
-    double factor = SAFETY * pow(error, -1.0 / DEFECT_ORDER);
-    factor = factor > MIN_SHRINK ? factor : MIN_SHRINK;
-    return MAX_GROWTH < factor ? MAX_GROWTH : factor;
+static double growth_factor(double error) {   /* step_control.growth_factor */
+    if (error <= 0.0) return STEP_MAX_GROWTH;
+    double factor = STEP_SAFETY * pow(error, -1.0 / STEP_DEFECT_ORDER);
+    factor = factor > STEP_MIN_SHRINK ? factor : STEP_MIN_SHRINK;
+    return STEP_MAX_GROWTH < factor ? STEP_MAX_GROWTH : factor;
 }
 
 static int read_gaps(Master *m, double *gaps) {
@@ -422,7 +347,7 @@ static int onset_step(Master *m, const double *before, double *after, double h, 
         opening = 1;
     }
     if (opening) {
-        double aimed = h * smallest * 0.999;
+        double aimed = h * smallest * STEP_ONSET_AIM;
         *onset = aimed > m->min_step ? aimed : m->min_step;
     }
     return 0;
@@ -498,7 +423,7 @@ static int try_adaptive(Master *m, double *h, const double *before, double *afte
     if (onset != 0.0) m->rejected_at_onset += 1;
     if (restore_all(m, t)) return -1;
     double shrink = growth_factor(error);
-    double retry = onset != 0.0 ? onset : *h * (shrink > MIN_SHRINK ? shrink : MIN_SHRINK);
+    double retry = onset != 0.0 ? onset : *h * (shrink > STEP_MIN_SHRINK ? shrink : STEP_MIN_SHRINK);
     if (retry < m->min_step) return fail(m, FAIL_STEP_TOO_SMALL, -1, t, retry);
     *h = retry;
     return 0;
