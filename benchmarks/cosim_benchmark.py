@@ -22,7 +22,7 @@ import numpy as np
 from rotordrop.analysis.severity import severity_indicators
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario, load_rig
-from rotordrop.simulation import simulate
+from rotordrop.simulation import DropAssembly, simulate
 from rotordrop.simulation.assembly import drop_system
 from rotordrop.simulation.fmu_cache import ensure_fmus
 from rotordrop.simulation.measurement import measure
@@ -61,7 +61,8 @@ def coupling_table(fmu_paths, quick: bool) -> list[dict]:
         for h in steps:
             if h < 5e-6 and coupling not in ("instantaneous", "linear"):
                 continue
-            result = simulate(scenario=scenario, master=master, step_size=h, coupling=coupling, fmu_paths=fmu_paths)
+            result = simulate(scenario=scenario, master=master, step_size=h, fmu_paths=fmu_paths,
+                              assembly=DropAssembly(coupling=coupling))
             row[f"{h * 1e6:g} us"] = 100 * deviation(result.positions, reference, result.t, scenario.t_fail) / CLEARANCE
         rows.append(row)
         print("  ", row, flush=True)

@@ -91,12 +91,25 @@ class PhysicsTerm:
         return f"{self.name}.{parameter}"
 
 
+@dataclass(frozen=True)
+class RaceGeometry:
+    """The bearing's gap as a journal term sees it, m: the radial clearance, the journal's
+    radius and the inner race's bore radius (journal radius + clearance)."""
+    clearance: float
+    journal_radius: float
+    bore_radius: float
+
+
 class JournalState:
-    """The journal relative to the inner race, as a journal term sees it."""
+    """The journal relative to the inner race, as a journal term sees it: its position
+    (dx, dy, m) and velocity (dvx, dvy, m/s) relative to the race, the rotor's and the
+    race's spins (rad/s) and the gap's geometry (a ``RaceGeometry``, whose values it also
+    holds as ``clearance``, ``journal_radius``, ``bore_radius``)."""
     __slots__ = ("dx", "dy", "dvx", "dvy", "distance", "nx", "ny", "penetration", "penetration_rate",
                  "spin", "race_spin", "clearance", "journal_radius", "bore_radius")
 
-    def __init__(self, dx, dy, dvx, dvy, spin, race_spin, clearance, journal_radius, bore_radius):
+    def __init__(self, dx, dy, dvx, dvy, spin, race_spin, geometry: RaceGeometry):
+        clearance = geometry.clearance
         self.dx, self.dy, self.dvx, self.dvy = dx, dy, dvx, dvy
         self.distance = math.hypot(dx, dy)
         d = self.distance if self.distance > 0.0 else 1.0
@@ -104,7 +117,7 @@ class JournalState:
         self.penetration = self.distance - clearance            # m; negative: a gap
         self.penetration_rate = dvx * self.nx + dvy * self.ny   # m/s
         self.spin, self.race_spin = spin, race_spin             # rad/s
-        self.clearance, self.journal_radius, self.bore_radius = clearance, journal_radius, bore_radius
+        self.clearance, self.journal_radius, self.bore_radius = clearance, geometry.journal_radius, geometry.bore_radius
 
 
 class BodyState:

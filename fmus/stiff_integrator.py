@@ -57,13 +57,21 @@ def ros2_step(rhs: Callable, jacobian: Callable, y: np.ndarray, h: float):
     return y_new, error
 
 
-def integrate(rhs: Callable, jacobian: Callable, y0: np.ndarray, duration: float,
-              h_first: float, rtol: float, atol: np.ndarray | float,
-              h_min: float = 1e-12, stats: IntegrationStats | None = None):
-    """Integrate the autonomous system y' = rhs(y) over ``duration`` from y0 with error
+@dataclass(frozen=True)
+class AutonomousSystem:
+    """y' = rhs(y), with the Jacobian to use at y (it may be a lagged one): the C port's
+    ``Ros2System`` (fmus/native/c/ros2.h)."""
+    rhs: Callable        # rhs(y) -> dy/dt
+    jacobian: Callable   # jacobian(y) -> (n, n) matrix
+
+
+def integrate(system: AutonomousSystem, y0: np.ndarray, duration: float, h_first: float, rtol: float,
+              atol: np.ndarray | float, h_min: float = 1e-12, stats: IntegrationStats | None = None):
+    """Integrate the autonomous ``system`` over ``duration`` from y0 with error
     control (weighted max norm, tolerances rtol/atol: every component meets its own
     tolerance; an RMS norm lets one state's error hide among many quiet ones).  Returns (y_end, h_next) where
     h_next is the step size to start the next call with (part of the caller's state)."""
+    rhs, jacobian = system.rhs, system.jacobian
     y = np.array(y0, dtype=float)
     remaining = duration
     h = min(h_first, duration)

@@ -5,7 +5,9 @@
 - nothing imports the command-line room (``rotordrop.commands``) but ``rotordrop.cli``;
 - an import inside a function of the orchestrator or rotordrop says why on its line (a
   ``#`` comment);
-- no module is longer than 500 lines.
+- no module is longer than 500 lines;
+- no module is longer than 400 lines and no function takes more than 8 parameters (self
+  and cls not counted), but those on the allow-lists below, which are being reduced.
 """
 import ast
 import re
@@ -16,6 +18,25 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 PACKAGES = ("orchestrator", "rotordrop", "fmus")
 MAX_LINES = 500
+AIMED_LINES = 400
+MAX_PARAMETERS = 8
+# being reduced in 0.5.0: the lead empties these lists as the reductions land
+PARAMETERS_ALLOWED_OVER = {
+    "rotordrop.campaign.calibrate.calibrate_campaign",
+    "rotordrop.campaign.predict.predict_many",
+    "rotordrop.fitting.calibrate.calibrate",
+    "rotordrop.fitting.diagnose.diagnose",
+    "rotordrop.fitting.diagnose._diagnose",
+    "rotordrop.fitting.diagnose._verdict",
+    "rotordrop.fitting.evaluator.evaluation_job",
+    "rotordrop.fitting.pairs.best_pair",
+    "rotordrop.fitting.pairs._joint_fit",
+    "rotordrop.simulation.measurement.measure",
+}
+LINES_ALLOWED_OVER = {   # being reduced in 0.5.0
+    "rotordrop.fitting.evaluator",
+    "rotordrop.output.report",
+}
 
 
 def module_name(path: Path) -> str:
@@ -141,3 +162,58 @@ def test_architecture_md_names_every_module():
     missing = sorted(str(path.relative_to(REPO)) for path in MODULES.values()
                      if path.name != "__init__.py" and f"`{path.relative_to(REPO)}`" not in text)
     assert missing == []
+
+
+def parameter_count(function: ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda) -> int:
+    """What a caller may pass: ``*args`` and ``**kwargs`` count one each, a method's first
+    ``self`` or ``cls`` none."""
+    a = function.args
+    names = [x.arg for x in (*a.posonlyargs, *a.args)]
+    if names and names[0] in ("self", "cls"):
+        names = names[1:]
+    return len(names) + len(a.kwonlyargs) + (a.vararg is not None) + (a.kwarg is not None)
+
+
+def parameter_counts() -> dict[str, int]:
+    """{module.qualified.name: parameter_count} of every function (and method, nested
+    function, lambda) of the three packages."""
+    counts = {}
+
+    def visit(node, prefix):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+                name = f"{prefix}.{getattr(child, 'name', f'<lambda:{child.lineno}>')}"
+                counts[name] = parameter_count(child)
+                visit(child, name)
+            else:
+                visit(child, f"{prefix}.{child.name}" if isinstance(child, ast.ClassDef) else prefix)
+
+    for module, path in MODULES.items():
+        visit(ast.parse(path.read_text(), str(path)), module)
+    return counts
+
+
+def test_the_parameter_count_is_what_a_caller_passes():
+    tree = ast.parse("class C:\n    def m(self, a, *b, c, **d): pass\n"
+                     "def f(x, /, y=1, *, z): pass\ng = lambda cls, u: u")
+    functions = [n for n in ast.walk(tree) if isinstance(n, (ast.FunctionDef, ast.Lambda))]
+    assert sorted(parameter_count(f) for f in functions) == [1, 3, 4]
+    assert parameter_counts()["orchestrator.masters.adaptive.AdaptiveMaster.__init__"] == 8   # system ... **control_options
+
+
+def test_no_function_takes_more_than_8_parameters():
+    over = {name: n for name, n in parameter_counts().items() if n > MAX_PARAMETERS}
+    assert {name: n for name, n in over.items() if name not in PARAMETERS_ALLOWED_OVER} == {}
+
+
+def test_no_module_is_longer_than_400_lines():
+    long = {name: n for name, path in MODULES.items() if (n := len(path.read_text().splitlines())) > AIMED_LINES}
+    assert {name: n for name, n in long.items() if name not in LINES_ALLOWED_OVER} == {}
+
+
+def test_the_allow_lists_name_only_what_is_still_over():
+    """An entry whose function or module is back within the limit (or gone) is removed."""
+    counts = parameter_counts()
+    assert {name for name in PARAMETERS_ALLOWED_OVER if counts.get(name, 0) <= MAX_PARAMETERS} == set()
+    assert {name for name in LINES_ALLOWED_OVER
+            if name not in MODULES or len(MODULES[name].read_text().splitlines()) <= AIMED_LINES} == set()

@@ -6,7 +6,7 @@ import pytest
 
 from fmus.backup_bearing.model import (IT, IX, IY, N_PHYSICAL, VXB, VXJ, VYB, WB, XB, XJ, YB, YJ,
                                        BackupBearing, BackupBearingParameters, JournalPrediction)
-from fmus.stiff_integrator import integrate
+from fmus.stiff_integrator import AutonomousSystem, integrate
 
 PARAMS = BackupBearingParameters()
 
@@ -107,7 +107,7 @@ def test_ros2_is_second_order_and_l_stable():
 def test_error_control_meets_its_tolerance():
     a = np.array([[0.0, 1.0], [-(2 * math.pi * 50) ** 2, -1.0]])   # a 50 Hz oscillator
     y0 = np.array([1.0, 0.0])
-    y, _ = integrate(lambda v: a @ v, lambda v: a, y0, 0.02, 1e-5, 1e-6, 1e-9)
+    y, _ = integrate(AutonomousSystem(lambda v: a @ v, lambda v: a), y0, 0.02, 1e-5, 1e-6, 1e-9)
     from scipy.linalg import expm
     exact = expm(a * 0.02) @ y0
     assert abs(y[0] - exact[0]) < 1e-3   # rtol 1e-6 per step, ~300 steps: well inside 1e-3

@@ -129,10 +129,10 @@ def test_our_fmu_failing_inside_reports_and_leaves_the_process_healthy(fmu_paths
 
     from rotordrop.model_file import ModelSpec
     from rotordrop.rig import Scenario
-    from rotordrop.simulation import simulate
+    from rotordrop.simulation import DropAssembly, simulate
     with pytest.raises((FmuError, FmuStepDiscarded)) as caught:
         simulate(ModelSpec(), Scenario(1047.2, 0.001, 0.01), fmu_paths=fmu_paths,
-                 fmu_overrides={"bearing_A": {"inner_mass": 0.0}})
+                 assembly=DropAssembly(fmu_overrides={"bearing_A": {"inner_mass": 0.0}}))
     message = str(caught.value)
     assert "bearing_A" in message and "t = 0 s" in message
     assert "initialisation failed" in message

@@ -227,10 +227,11 @@ def test_flexible_rotor_conserves_energy_in_free_flight(fmu_paths):
 def test_rotor_on_amb_springs_rings_at_the_fe_natural_frequency(fmu_paths, reference_rig):
     """Close the AMB spring loop around the rotor FMU, kick it, and read its first
     natural frequency from the response: it must be the FE model's (ROSS-verified)."""
-    from fmus.rotor.fe import DiskSpec, build_rotor_fe, whirl_frequencies
+    from fmus.rotor.fe import DiskSpec, ShaftMaterial, build_rotor_fe
+    from fmus.rotor.whirl import whirl_frequencies
     rig = reference_rig
-    fe = build_rotor_fe(rig.shaft.length, rig.shaft.diameter, rig.material.E, rig.material.nu, rig.material.rho,
-                        0.0, [DiskSpec(d.z, d.mass, d.Ip, d.Id) for d in rig.disks],
+    material = ShaftMaterial(rig.material.E, rig.material.nu, rig.material.rho)
+    fe = build_rotor_fe(rig.shaft.length, rig.shaft.diameter, material, 0.0, [DiskSpec(d.z, d.mass, d.Ip, d.Id) for d in rig.disks],
                         [0.04, 0.12, 0.3, 0.48, 0.56])
     supports = [fe.node_index(0.12), fe.node_index(0.48)]
     modes = sorted({round(w, 6) for w, _ in whirl_frequencies(fe, 0.0, supports, 3e5)})

@@ -14,7 +14,7 @@ from orchestrator.masters import GaussSeidelMaster
 from orchestrator.run import run_system
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario
-from rotordrop.simulation import simulate
+from rotordrop.simulation import DropAssembly, simulate
 from rotordrop.simulation.assembly import drop_system
 from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
 
@@ -52,8 +52,9 @@ TIGHT_BEARINGS = {"bearing_A": {"relative_tolerance": 1e-7}, "bearing_B": {"rela
 
 def test_gauss_seidel_converges_at_second_order(fmu_paths, reference):
     """With the bearings' own integration tight, the coupling error shows its order."""
+    tight = DropAssembly(fmu_overrides=TIGHT_BEARINGS)
     coarse, fine = (max_deviation(simulate(scenario=SHORT_DROP, master="gauss-seidel", step_size=h,
-                                           fmu_paths=fmu_paths, fmu_overrides=TIGHT_BEARINGS), reference)
+                                           fmu_paths=fmu_paths, assembly=tight), reference)
                     for h in (4e-5, 2e-5))
     assert coarse / fine > 2 ** 1.7, (coarse, fine)   # second order or better
     assert fine < 0.001 * CLEARANCE

@@ -18,7 +18,7 @@ from rotordrop.effects import CATALOG
 from rotordrop.errors import InputError
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario
-from rotordrop.simulation import scenario_for, simulate, simulate_record
+from rotordrop.simulation import DropAssembly, scenario_for, simulate, simulate_record
 from rotordrop.simulation.fmu_cache import build_hash, ensure_fmus
 from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
 from rotordrop.workers import plugins
@@ -155,7 +155,7 @@ def test_a_seal_rub_on_a_rotor_node_agrees_with_the_monolithic_reference_and_bra
 
 def test_the_term_off_gives_the_plain_run_bit_for_bit(hertz_fmus, fmu_paths):
     off = {"bearing_A": {"hertz.k_h": 0.0}, "bearing_B": {"hertz.k_h": 0.0}}
-    with_plugin = simulate(scenario=SHORT_DROP, fmu_paths=hertz_fmus, fmu_overrides=off)
+    with_plugin = simulate(scenario=SHORT_DROP, fmu_paths=hertz_fmus, assembly=DropAssembly(fmu_overrides=off))
     plain = simulate(scenario=SHORT_DROP, fmu_paths=fmu_paths)
     for p in "AB":
         assert np.array_equal(with_plugin.positions[p][1], plain.positions[p][1])

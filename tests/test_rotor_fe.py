@@ -16,8 +16,8 @@ import pytest
 import scipy.linalg
 from hypothesis import given, settings, strategies as st
 
-from fmus.rotor.fe import (DiskSpec, RotorFE, build_mesh, build_rotor_fe,
-                           complex_whirl_eigenvalues, whirl_frequencies)
+from fmus.rotor.fe import DiskSpec, RotorFE, ShaftMaterial, build_mesh, build_rotor_fe
+from fmus.rotor.whirl import complex_whirl_eigenvalues, whirl_frequencies
 from rotordrop.rig import load_rig
 
 STEEL = dict(E=2.1e11, nu=0.3, rho=7850.0)
@@ -30,8 +30,8 @@ SPEED0 = 1047.2  # rad/s, the reference drop's initial spin
 def uniform_beam(length, diameter, n_elements, **material) -> RotorFE:
     """Bare uniform steel shaft in n_elements equal elements, no damping."""
     props = {**STEEL, **material}
-    return build_rotor_fe(length, diameter, damping_beta=0.0, disks=[], station_z=[],
-                          max_element_length=length / n_elements, **props)
+    return build_rotor_fe(length, diameter, ShaftMaterial(**props), damping_beta=0.0, disks=[], station_z=[],
+                          max_element_length=length / n_elements)
 
 
 def natural_frequencies(fe: RotorFE, fixed_dofs=()) -> np.ndarray:
@@ -72,8 +72,8 @@ def reference_rotor(E_scale=1.0, damping_beta=None, max_element_length=0.05) -> 
     rig = load_rig("reference")
     disks = [DiskSpec(d.z, d.mass, d.Ip, d.Id) for d in rig.disks]
     stations = [s.z for s in (*rig.ambs, *rig.backup_bearings, *rig.sensors)]
-    return build_rotor_fe(rig.shaft.length, rig.shaft.diameter, rig.material.E * E_scale,
-                          rig.material.nu, rig.material.rho,
+    material = ShaftMaterial(rig.material.E * E_scale, rig.material.nu, rig.material.rho)
+    return build_rotor_fe(rig.shaft.length, rig.shaft.diameter, material,
                           rig.shaft.damping_beta if damping_beta is None else damping_beta,
                           disks, stations,
                           max_element_length=max_element_length)
@@ -124,7 +124,7 @@ def test_mesh_contains_every_station_and_respects_max_length(stations, max_lengt
 
 def test_station_off_the_shaft_is_rejected():
     with pytest.raises(ValueError):
-        build_rotor_fe(0.6, 0.03, damping_beta=0.0, disks=[], station_z=[0.7], **STEEL)
+        build_rotor_fe(0.6, 0.03, ShaftMaterial(**STEEL), damping_beta=0.0, disks=[], station_z=[0.7])
 
 
 def test_matrices_are_symmetric_and_gyroscopic_is_skew():

@@ -17,8 +17,9 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from fmus.rotor.fe import (DiskSpec, SectionSpec, build_rotor_fe, build_rotor_fe_sections,
-                           shear_coefficient_hollow_circle, shear_coefficient_solid_circle, whirl_frequencies)
+from fmus.rotor.fe import DiskSpec, SectionSpec, ShaftMaterial, build_rotor_fe, build_rotor_fe_sections
+from fmus.rotor.timoshenko import shear_coefficient_hollow_circle, shear_coefficient_solid_circle
+from fmus.rotor.whirl import whirl_frequencies
 from fmus.rotor.geometry import REFERENCE_GEOMETRY
 from rotordrop.analysis.severity import rotor_mass_properties
 from rotordrop.files import read_toml
@@ -78,8 +79,8 @@ def test_sections_form_of_the_reference_shaft_gives_the_same_rotor_bit_for_bit()
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert (a.mass, a.polar_inertia) == (b.mass, b.polar_inertia)
     # and the old entry point is the same code path
-    old = build_rotor_fe(0.6, 0.03, damping_beta=legacy.shaft.damping_beta,
-                         disks=legacy.rotor_geometry().disks, station_z=rig_stations(legacy), **STEEL)
+    old = build_rotor_fe(0.6, 0.03, ShaftMaterial(**STEEL), damping_beta=legacy.shaft.damping_beta,
+                         disks=legacy.rotor_geometry().disks, station_z=rig_stations(legacy))
     assert np.array_equal(old.K, a.K) and np.array_equal(old.M, a.M)
 
 

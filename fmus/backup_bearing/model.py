@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..motion import PlanarMotion
-from ..stiff_integrator import IntegrationStats, integrate
+from ..stiff_integrator import AutonomousSystem, IntegrationStats, integrate
 from . import terms as bearing_terms
 from .parameters import BackupBearingParameters
 
@@ -295,10 +295,9 @@ class BackupBearing:
         c0 = self.contact(self.state, prediction.x, prediction.y, prediction.vx,
                           prediction.vy, prediction.spin)
         force_0 = (c0.force_x, c0.force_y)
-        y1, self.next_internal_step = integrate(
-            lambda y: self._step_rhs(y, prediction, force_0),
-            self._lagged_jacobian(prediction),
-            y0, h, self.next_internal_step, self.rtol, self._atol, stats=self.stats)
+        system = AutonomousSystem(lambda y: self._step_rhs(y, prediction, force_0), self._lagged_jacobian(prediction))
+        y1, self.next_internal_step = integrate(system, y0, h, self.next_internal_step, self.rtol, self._atol,
+                                                stats=self.stats)
         self.state = y1[:N_PHYSICAL].copy()
         end_contact = self.contact(self.state, y1[XJ], y1[YJ], y1[VXJ], y1[VYJ], prediction.spin)
         return StepResult(mean_force_x=y1[IX] / h, mean_force_y=y1[IY] / h, mean_torque=y1[IT] / h,

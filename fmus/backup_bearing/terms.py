@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..physics_terms import KIND_LOCATIONS, BodyState, JournalState, force_gradient, total_force
+from ..physics_terms import KIND_LOCATIONS, BodyState, JournalState, RaceGeometry, force_gradient, total_force
 
 # state indices of the bearing (model.py's layout), repeated here to avoid an import circle
 XB, YB, VXB, VYB, XM, YM, VXM, VYM, WB, XJ, YJ, VXJ, VYJ, IX, IY = range(15)
@@ -23,7 +23,8 @@ def by_location(bound_terms) -> dict:
 def journal_force(bearing, dx, dy, dvx, dvy, spin, race_spin) -> tuple[float, float]:
     """The journal terms' force on the journal, N, for a journal-minus-race motion."""
     p = bearing.params
-    state = JournalState(dx, dy, dvx, dvy, spin, race_spin, p.clearance, p.journal_radius, p.bore_radius)
+    geometry = RaceGeometry(p.clearance, p.journal_radius, p.bore_radius)
+    state = JournalState(dx, dy, dvx, dvy, spin, race_spin, geometry)
     return total_force(bearing._terms["journal"], state)
 
 

@@ -37,19 +37,11 @@ the coordinates (w, psi), psi the bending rotation in the sense of the slope dw/
 
     x-z plane: w = x, psi = +theta_y        y-z plane: w = y, psi = -theta_x
 
-Planar element matrices come from the interdependent (exact static) Timoshenko shape
-functions, integrated with 4-point Gauss quadrature (exact: the integrands are degree-6
-polynomials).  They are expanded to the 4N DOF by the two plane maps ``P_x`` and ``P_y``
-(``P_y`` carries the sign of ``theta_x``); the gyroscopic matrix couples the planes,
-``G = P_x G_p P_y^T - P_y G_p P_x^T`` with ``G_p`` the planar polar-inertia matrix.
-
-Whirl frequencies use the exact complex form of the same equations: with
-``r = q_x + i q_y`` (q_x, q_y the planar coordinates), ``M_p r'' + (C_p - i Omega G_p) r' +
-K_p r = 0``; a root ``e^{lambda t}`` with Im(lambda) > 0 is forward whirl, < 0 backward.
-This needs isotropic supports (the same in x and y), as whirl_frequencies takes.  It is
-solved in the complete (untruncated) basis of the free shaft's undamped modes, with the
-rigid-body modes' stiffness set to exactly zero, so that round-off cannot give a free rotor
-spurious low frequencies.  Frequencies reported are damped, |Im lambda|.
+The planar element matrices (fmus/rotor/timoshenko.py) are expanded to the 4N DOF by the
+two plane maps ``P_x`` and ``P_y`` (``P_y`` carries the sign of ``theta_x``); the
+gyroscopic matrix couples the planes, ``G = P_x G_p P_y^T - P_y G_p P_x^T`` with ``G_p``
+the planar polar-inertia matrix.  The whirl frequencies of the assembled rotor are
+fmus/rotor/whirl.py's.
 """
 from __future__ import annotations
 
@@ -59,9 +51,10 @@ from typing import Sequence
 
 import numpy as np
 
+from .timoshenko import BeamSection, planar_element_matrices, shear_coefficient_hollow_circle
+
 DOF_PER_NODE = 4
 STATION_TOLERANCE = 1e-9   # m: a station closer than this to a node is at that node
-_GAUSS_POINTS, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(4)
 
 
 @dataclass(frozen=True)
@@ -121,6 +114,14 @@ class SectionSpec:
             raise ValueError(f"{where}: inner diameter must be in [0, outer diameter)")
         if not (self.E > 0 and self.rho > 0 and -1 < self.nu < 0.5):
             raise ValueError(f"{where}: E and rho must be positive and -1 < nu < 0.5")
+
+
+@dataclass(frozen=True)
+class ShaftMaterial:
+    """A shaft's material: Young's modulus E (Pa), Poisson's ratio nu, density rho (kg/m^3)."""
+    E: float
+    nu: float
+    rho: float
 
 
 def section_edges(sections: Sequence[SectionSpec]) -> np.ndarray:
@@ -190,93 +191,14 @@ class RotorFE:
         return np.column_stack(columns)
 
 
-# ----- planar Timoshenko element ----------------------------------------------------
-
-def shear_coefficient_solid_circle(nu: float) -> float:
-    """Timoshenko shear coefficient of a solid circular section, kappa = 6(1+nu)/(7+6nu)."""
-    return 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)
-
-
-def shear_coefficient_hollow_circle(nu: float, diameter_ratio: float) -> float:
-    """Timoshenko shear coefficient of a hollow circle, m = inner / outer diameter:
-
-        kappa = 6 (1+nu) (1+m^2)^2 / ((7+6nu) (1+m^2)^2 + (20+12nu) m^2)
-
-    G. R. Cowper, "The shear coefficient in Timoshenko's beam theory", J. Appl. Mech. 33
-    (1966) 335-340, Table 1 (hollow circular tube).  ROSS's ShaftElement uses the same
-    form (its default ``shear_method_calc="cowper"``); J. R. Hutchinson, J. Appl. Mech. 68
-    (2001) 87-92 gives a slightly different one, not used here.  It is the solid circle's
-    6(1+nu)/(7+6nu) at m = 0 (returned exactly so that a solid shaft's numbers do not
-    change by round-off)."""
-    if diameter_ratio == 0:
-        return shear_coefficient_solid_circle(nu)
-    m2 = diameter_ratio ** 2
-    return 6.0 * (1.0 + nu) * (1.0 + m2) ** 2 / ((7.0 + 6.0 * nu) * (1.0 + m2) ** 2 + (20.0 + 12.0 * nu) * m2)
-
-
-def timoshenko_shape_functions(xi: np.ndarray, length: float, phi: float):
-    """Interdependent Timoshenko shape functions at xi = s/length in [0, 1].
-
-    phi = 12 E I / (kappa G A length^2).  Returns (N_w, N_psi, dN_w/ds, dN_psi/ds), each
-    of shape (len(xi), 4), for planar element DOF (w1, psi1, w2, psi2).  They solve the
-    unloaded Timoshenko beam exactly, so the shear strain dw/ds - psi is constant."""
-    xi = np.asarray(xi, dtype=float)[:, None]
-    L, d = length, 1.0 + phi
-    x2, x3 = xi ** 2, xi ** 3
-    n_w = np.hstack([1 - 3 * x2 + 2 * x3 + (1 - xi) * phi,
-                     L * (xi - 2 * x2 + x3 + (xi - x2) * phi / 2),
-                     3 * x2 - 2 * x3 + xi * phi,
-                     L * (-x2 + x3 - (xi - x2) * phi / 2)]) / d
-    n_psi = np.hstack([6 * (x2 - xi) / L,
-                       1 - 4 * xi + 3 * x2 + (1 - xi) * phi,
-                       6 * (xi - x2) / L,
-                       -2 * xi + 3 * x2 + xi * phi]) / d
-    dn_w = np.hstack([(-6 * xi + 6 * x2 - phi) / L,
-                      1 - 4 * xi + 3 * x2 + (1 - 2 * xi) * phi / 2,
-                      (6 * xi - 6 * x2 + phi) / L,
-                      -2 * xi + 3 * x2 - (1 - 2 * xi) * phi / 2]) / d
-    dn_psi = np.hstack([6 * (2 * xi - 1) / L ** 2,
-                        (-4 + 6 * xi - phi) / L,
-                        6 * (1 - 2 * xi) / L ** 2,
-                        (-2 + 6 * xi + phi) / L]) / d
-    return n_w, n_psi, dn_w, dn_psi
-
-
-@dataclass(frozen=True)
-class _Section:
-    """Shaft section and material: the per-length properties an element needs."""
-    E: float; shear_modulus: float; rho: float; area: float; second_moment: float; kappa: float
-
-    @classmethod
-    def of(cls, spec: SectionSpec) -> "_Section":
-        return cls(E=spec.E, shear_modulus=spec.E / (2 * (1 + spec.nu)), rho=spec.rho,
-                   area=spec.area, second_moment=spec.second_moment,
-                   kappa=shear_coefficient_hollow_circle(spec.nu, spec.inner_diameter / spec.outer_diameter))
-
-
-def planar_element_matrices(length: float, section: _Section):
-    """Planar element (4x4) mass (translation + rotary inertia), stiffness, polar-inertia
-    (gyroscopic, unit spin) matrices and the consistent load vector of unit line load
-    (4,), for DOF (w1, psi1, w2, psi2)."""
-    s = section
-    phi = 12 * s.E * s.second_moment / (s.kappa * s.shear_modulus * s.area * length ** 2)
-    xi = (_GAUSS_POINTS + 1) / 2
-    weights = _GAUSS_WEIGHTS * length / 2           # ds = length/2 dxi_gauss
-    n_w, n_psi, dn_w, dn_psi = timoshenko_shape_functions(xi, length, phi)
-    shear_strain = dn_w - n_psi
-
-    def integral(a, b, per_length):
-        return per_length * (a.T * weights) @ b
-
-    mass = integral(n_w, n_w, s.rho * s.area) + integral(n_psi, n_psi, s.rho * s.second_moment)
-    stiffness = (integral(dn_psi, dn_psi, s.E * s.second_moment)
-                 + integral(shear_strain, shear_strain, s.kappa * s.shear_modulus * s.area))
-    polar = integral(n_psi, n_psi, s.rho * 2 * s.second_moment)   # polar area moment J = 2I
-    unit_load = n_w.T @ weights
-    return mass, stiffness, polar, unit_load
-
-
 # ----- mesh and assembly ------------------------------------------------------------
+
+def beam_section(spec: SectionSpec) -> BeamSection:
+    """The element properties of a shaft section (its shear coefficient: a hollow circle's)."""
+    return BeamSection(E=spec.E, shear_modulus=spec.E / (2 * (1 + spec.nu)), rho=spec.rho, area=spec.area,
+                       second_moment=spec.second_moment,
+                       kappa=shear_coefficient_hollow_circle(spec.nu, spec.inner_diameter / spec.outer_diameter))
+
 
 def build_mesh(length: float, station_z: Sequence[float], max_element_length: float) -> np.ndarray:
     """Node positions, m: both ends and every station, each interval split into equal
@@ -314,11 +236,11 @@ def plane_maps(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     return plane_x, plane_y
 
 
-def _element_sections(node_z: np.ndarray, sections: Sequence[SectionSpec]) -> list[_Section]:
+def _element_sections(node_z: np.ndarray, sections: Sequence[SectionSpec]) -> list[BeamSection]:
     """The section of each element: the one holding the element's midpoint (the mesh has
     a node at every section edge, so an element lies in one section)."""
     edges = section_edges(sections)
-    properties = [_Section.of(s) for s in sections]
+    properties = [beam_section(s) for s in sections]
     midpoints = (node_z[:-1] + node_z[1:]) / 2
     owner = np.clip(np.searchsorted(edges, midpoints, side="right") - 1, 0, len(sections) - 1)
     return [properties[k] for k in owner]
@@ -386,71 +308,11 @@ def build_rotor_fe_sections(sections: Sequence[SectionSpec], damping_beta: float
                    planar_gravity_per_g=weight, damping_beta=damping_beta)
 
 
-def build_rotor_fe(length: float, diameter: float, E: float, nu: float, rho: float,
-                   damping_beta: float, disks: Sequence[DiskSpec], station_z: Sequence[float],
+def build_rotor_fe(length: float, diameter: float, material: ShaftMaterial, damping_beta: float,
+                   disks: Sequence[DiskSpec], station_z: Sequence[float],
                    max_element_length: float = 0.05) -> RotorFE:
-    """The rotor of a uniform solid shaft (length, diameter in m; E in Pa; nu; rho in
-    kg/m^3): ``build_rotor_fe_sections`` with one section."""
-    return build_rotor_fe_sections([SectionSpec(length, diameter, 0.0, E, nu, rho)], damping_beta,
+    """The rotor of a uniform solid shaft (length, diameter in m) of one material:
+    ``build_rotor_fe_sections`` with one section."""
+    m = material
+    return build_rotor_fe_sections([SectionSpec(length, diameter, 0.0, m.E, m.nu, m.rho)], damping_beta,
                                    disks, station_z, max_element_length)
-
-
-# ----- whirl frequencies -------------------------------------------------------------
-
-def complex_whirl_eigenvalues(fe: RotorFE, speed: float, support_nodes: Sequence[int] = (),
-                              support_stiffness: float = 0.0,
-                              support_damping: float = 0.0) -> np.ndarray:
-    """All eigenvalues lambda (1/s) of the complex-coordinate equations
-    ``M_p r'' + (C_p + C_s - i speed G_p) r' + (K_p + K_s) r = 0`` (r = q_x + i q_y):
-    Im(lambda) > 0 forward whirl, < 0 backward.  Supports are isotropic springs and
-    dampers (N/m, N s/m, per axis) on the translations of support_nodes; speed in rad/s.
-
-    Solved in the complete basis of the free shaft's undamped modes (no truncation):
-    unit modal mass keeps the state matrix well scaled, and the rigid-body modes get
-    exactly zero stiffness, where round-off would otherwise give them spurious
-    frequencies of order sqrt(machine eps) * (highest shaft frequency)."""
-    squared, modes = _free_undamped_modes(fe)
-    support = np.zeros(len(squared))
-    for node in support_nodes:
-        support[2 * node] = 1.0                      # translation w of that node
-    support_shape = modes.T * support @ modes        # Phi^T S Phi, S the support pattern
-    stiffness = np.diag(squared) + support_stiffness * support_shape
-    damping = (np.diag(fe.damping_beta * squared) + support_damping * support_shape
-               - 1j * speed * (modes.T @ fe.planar_G @ modes))
-    size = len(squared)
-    state = np.block([[np.zeros((size, size)), np.eye(size)], [-stiffness, -damping]])
-    return np.linalg.eigvals(state)
-
-
-def _free_undamped_modes(fe: RotorFE, rigid_body_tolerance: float = 1e-7):
-    """Squared natural frequencies (rad^2/s^2) and mass-normalised planar modes of the
-    free-free, non-spinning shaft.  Those below rigid_body_tolerance times the highest
-    frequency are rigid-body modes, set to exactly zero (their computed value is
-    round-off, ~1e-8 of the highest)."""
-    # numpy only (the FMU need not ship scipy): K phi = w^2 M phi via M = L L^T
-    cholesky = np.linalg.cholesky(fe.planar_M)
-    inverse = np.linalg.inv(cholesky)
-    squared, vectors = np.linalg.eigh(inverse @ fe.planar_K @ inverse.T)
-    modes = inverse.T @ vectors
-    rigid = squared < (rigid_body_tolerance * math.sqrt(max(squared.max(), 0.0))) ** 2
-    squared[rigid] = 0.0
-    return squared, modes
-
-
-def whirl_frequencies(fe: RotorFE, speed: float, support_nodes: Sequence[int] = (),
-                      support_stiffness: float = 0.0, support_damping: float = 0.0,
-                      n: int = 8, zero_tolerance: float = 1e-6,
-                      max_damping_ratio: float = 0.95) -> list[tuple[float, str]]:
-    """The n lowest damped whirl frequencies |Im lambda| (rad/s) at spin speed (rad/s),
-    each with 'forward' or 'backward', sorted by frequency.
-
-    Left out: rigid-body roots (frequency below zero_tolerance, rad/s) and overdamped
-    roots (damping ratio -Re/|lambda| above max_damping_ratio): C = beta K overdamps the
-    high shaft modes, and in the complex form the gyroscopic term gives their real roots
-    a small imaginary part that is not a whirl frequency."""
-    eigenvalues = complex_whirl_eigenvalues(fe, speed, support_nodes, support_stiffness,
-                                            support_damping)
-    modes = [(float(abs(lam.imag)), "forward" if lam.imag > 0 else "backward")
-             for lam in eigenvalues
-             if abs(lam.imag) > zero_tolerance and -lam.real < max_damping_ratio * abs(lam)]
-    return sorted(modes)[:n]

@@ -19,7 +19,7 @@ import tempfile
 from functools import lru_cache
 from pathlib import Path
 
-from .layout import HEADER_NAME, header
+from . import layout
 
 SOURCE = Path(__file__).with_name("master_loop.c")
 COMPILER = "gcc"
@@ -47,7 +47,7 @@ def fmi2_headers() -> Path:
 def source_hash() -> str:
     """The build's cache key: the source, the generated header and the flags."""
     digest = hashlib.sha256(SOURCE.read_bytes())
-    digest.update(header().encode())
+    digest.update(layout.header().encode())
     digest.update(" ".join((*C_FLAGS, *LIBRARIES)).encode())
     return digest.hexdigest()[:16]
 
@@ -78,14 +78,14 @@ def _library_in(root: str) -> Path:
         raise MasterLoopUnavailable(f"no C compiler ({COMPILER}) on PATH to build the compiled master loop")
     folder.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".building_", dir=folder) as building:
-        generated = Path(building) / HEADER_NAME
-        generated.write_text(header())
+        generated = Path(building) / layout.HEADER_NAME
+        generated.write_text(layout.header())
         partial = Path(building) / library.name
         command = [COMPILER, *C_FLAGS, f"-I{building}", f"-I{fmi2_headers()}", str(SOURCE), "-o", str(partial),
                    *LIBRARIES]
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:
             raise MasterLoopUnavailable(f"{COMPILER} failed on {SOURCE.name}:\n{done.stderr.strip()}")
-        os.replace(generated, folder / HEADER_NAME)   # the header beside the library, to read
+        os.replace(generated, folder / layout.HEADER_NAME)   # the header beside the library, to read
         os.replace(partial, library)
     return library

@@ -82,7 +82,7 @@ LIGHT_DAMPING = 0.1  # damping ratio below which a free mode rings through the l
 def levitated_modes(rig: Rig, speed: float) -> tuple[complex, ...]:
     """The lightly damped free modes of the rotor levitated on its AMBs at ``speed``
     (rad/s): the complex eigenvalues (1/s) of the rig's FE rotor with the AMB stiffness
-    and damping at their nodes (``fmus.rotor.fe``) whose damping ratio is below
+    and damping at their nodes (``fmus.rotor.whirl``) whose damping ratio is below
     LIGHT_DAMPING, one per distinct frequency.  A simulated drop starts from rest and
     rings in its modes while it settles into its spin response.  The well-damped
     rigid-body modes (on the reference rig at 1047 rad/s: 40, 47 and 61 Hz, damping ratios
@@ -94,7 +94,7 @@ def levitated_modes(rig: Rig, speed: float) -> tuple[complex, ...]:
     50 Hz fifth harmonic was found at 250 Hz without these columns)."""
     key = (repr(sorted(rig.raw.items())), float(speed))
     if key not in _MODES:
-        from fmus.rotor.fe import complex_whirl_eigenvalues   # scipy.linalg: only where a record is tested
+        from fmus.rotor.whirl import complex_whirl_eigenvalues   # scipy.linalg: only where a record is tested
         from .rig_summary import amb_nodes, rotor_fe_of        # (a simulation's start-up needs neither)
         fe = rotor_fe_of(rig)
         roots = complex_whirl_eigenvalues(fe, abs(float(speed)), amb_nodes(rig, fe), rig.amb_model.stiffness,

@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import eigh
 
-from fmus.rotor.fe import STATION_TOLERANCE, RotorFE, build_rotor_fe_sections, whirl_frequencies
+from fmus.rotor.fe import STATION_TOLERANCE, RotorFE, build_rotor_fe_sections
+from fmus.rotor.whirl import whirl_frequencies
 
 from ..rig import Rig, RigError
 

@@ -13,7 +13,7 @@ from ..errors import InputError
 from ..records import write_record
 from ..records.chain import rig_chain
 from ..rig import Scenario
-from ..simulation import result_to_record, scenario_for, simulate, simulate_record
+from ..simulation import DropAssembly, result_to_record, scenario_for, simulate, simulate_record
 from .common import add_model_options, add_plugin_option, load_plugins, model_from_args
 
 
@@ -96,8 +96,8 @@ def _simulate_ssp(args, model, options, name, chain):
         values = description.annotations.get("scenario", {})
         scenario = Scenario(float(values.get("speed0", 0.0)), float(values.get("t_fail", 0.0)),
                             description.stop_time)
-        result = simulate(model, scenario, args.master or DEFAULT_MASTER, progress=True, system=description,
-                          rate=args.rate, **options)
+        result = simulate(model, scenario, args.master or DEFAULT_MASTER, progress=True,
+                          assembly=DropAssembly(system=description), rate=args.rate, **options)
         return result_to_record(result, noise=args.noise, seed=args.seed, name=name, chain=chain)
     finally:
         shutil.rmtree(folder, ignore_errors=True)

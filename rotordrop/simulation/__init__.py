@@ -10,7 +10,7 @@ The two public ways to simulate a drop::
     record = simulate_record(model, scenario)   # a DropRecord, as the rig would measure it
 """
 from ..rig import Scenario
-from .cosim import SimulationResult, scenario_for, simulate, simulate_record
+from .cosim import DropAssembly, SimulationResult, scenario_for, simulate, simulate_record
 from .measurement import result_to_record
 
-__all__ = ["Scenario", "SimulationResult", "result_to_record", "scenario_for", "simulate", "simulate_record"]
+__all__ = ["DropAssembly", "Scenario", "SimulationResult", "result_to_record", "scenario_for", "simulate", "simulate_record"]

@@ -94,29 +94,39 @@ def _progress_bar(t_end: float, enabled: bool):
     return update, shown.close
 
 
-def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, master: str = DEFAULT_MASTER,
-             rate: float | None = None, progress: bool = False, fmu_paths=None, fmu_overrides=None,
-             coupling: str = "predictive", system: SystemDescription | None = None,
-             **options) -> SimulationResult:
-    """Co-simulate a drop of ``model`` (default: the reference rig's baseline) in
-    ``scenario`` (default: the rig's), sampled at ``rate`` Hz (default: the rig's).
-
+@dataclass(frozen=True)
+class DropAssembly:
+    """How ``simulate`` makes the drop system, beyond the model, scenario and FMUs:
     ``fmu_overrides`` ({role: {FMU parameter: value}}) sets FMU parameters beyond the rig
     and model; ``coupling`` picks the port coupling (``assembly.COUPLINGS``); ``system``
     runs that drop system (e.g. read from an SSP file: its FMUs, connections and
-    parameter values) instead of one assembled from the model; ``options`` go to the
-    master algorithm."""
+    parameter values) instead of one assembled from the model."""
+    fmu_overrides: dict | None = None
+    coupling: str = "predictive"
+    system: SystemDescription | None = None
+
+
+def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, master: str = DEFAULT_MASTER,
+             rate: float | None = None, progress: bool = False, fmu_paths=None,
+             assembly: DropAssembly | None = None, **options) -> SimulationResult:
+    """Co-simulate a drop of ``model`` (default: the reference rig's baseline) in
+    ``scenario`` (default: the rig's), sampled at ``rate`` Hz (default: the rig's), with
+    the FMUs of ``fmu_paths`` (default: the model's, built and cached) put together as
+    ``assembly`` says (a ``DropAssembly``; default: as the model says); ``options`` go
+    to the master algorithm."""
     model = model or ModelSpec()
+    assembly = assembly or DropAssembly()
     rig = model.load_rig()
     scenario = scenario or Scenario.of_rig(rig)
+    system = assembly.system
     if system is None:
         physics = model.physics_files()   # physics plugins: FMUs that carry them (docs/effects.md)
         if fmu_paths and physics:
             require_physics(fmu_paths, physics)
         if not fmu_paths:
-            rotor = component_parameters(rig, model, scenario, fmu_overrides)["rotor"]
+            rotor = component_parameters(rig, model, scenario, assembly.fmu_overrides)["rotor"]
             fmu_paths = default_fmus(rig.rotor_geometry(), physics, rotor)
-        system = drop_system(model, fmu_paths, scenario, fmu_overrides, coupling)
+        system = drop_system(model, fmu_paths, scenario, assembly.fmu_overrides, assembly.coupling)
     started = time.perf_counter()
     update, close = _progress_bar(system.stop_time, progress)
     sample_rate = rate or rig.measurement.rate
@@ -179,12 +189,15 @@ def cubic_hermite(times: np.ndarray, values: np.ndarray, slopes: np.ndarray, sam
 
 
 def simulate_record(model: ModelSpec | None = None, scenario: Scenario | None = None, *, noise: bool = False,
-                    seed: int | None = None, name: str = "simulated", master: str | None = None,
-                    progress: bool = False, rate: float | None = None, chain=None, **options) -> DropRecord:
-    """Co-simulate a drop with the FMUs and return its drop record, measured through
-    ``chain`` (a ``records.chain.MeasurementChain``; default: the rig's)."""
+                    seed: int | None = None, name: str = "simulated", chain=None, **simulation) -> DropRecord:
+    """Co-simulate a drop with the FMUs and return its drop record named ``name``,
+    measured through ``chain`` (a ``records.chain.MeasurementChain``; default: the
+    rig's), with the rig's noise if ``noise`` (drawn from ``seed``).  ``simulation``:
+    ``simulate``'s other arguments by name (``master``, None for the default, ``rate``,
+    ``progress``, ``fmu_paths``, ``assembly``) and the master's options."""
     model = model or ModelSpec()
     scenario = scenario or scenario_for(model)
-    kwargs = {"master": master} if master else {}
-    result = simulate(model, scenario, progress=progress, rate=rate, **kwargs, **options)
+    if simulation.get("master") is None:
+        simulation.pop("master", None)
+    result = simulate(model, scenario, **simulation)
     return result_to_record(result, noise=noise, seed=seed, name=name, chain=chain)
