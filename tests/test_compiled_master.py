@@ -16,6 +16,7 @@ import pytest
 from orchestrator.fmi import FmuError
 from orchestrator.masters.adaptive import StepSizeTooSmall
 from orchestrator.masters.base import FmuStepDiscarded
+from orchestrator.masters.step_control import StepControl
 from orchestrator.native_master import MasterLoopUnavailable, build
 from orchestrator.run import run_system
 from orchestrator.system import Component, Connection, SystemDescription
@@ -128,6 +129,24 @@ def test_a_system_that_is_not_a_rotor_runs_the_same_in_both_loops(generic_fmus, 
     for key, (times, values) in python.dense.items():
         assert np.array_equal(compiled.dense[key][0], times) and np.array_equal(compiled.dense[key][1], values)
     assert np.min(python.columns[("bearing", "gap")]) < 0   # it reaches the race
+
+
+def test_the_step_control_as_one_object_is_the_run_of_its_options_by_name(generic_fmus):
+    """AdaptiveMaster's ``control`` (a StepControl) and its options by name are one thing;
+    a tighter control changes the run (the options reach the compiled loop)."""
+    system = mass_on_bearings(generic_fmus)
+    by_name = run_system(system, PROBES, "adaptive", compiled=True, tolerance=2e-8, max_step=1e-4)
+    as_object = run_system(system, PROBES, "adaptive", compiled=True,
+                           control=StepControl(tolerance=2e-8, max_step=1e-4))
+    overridden = run_system(system, PROBES, "adaptive", compiled=True, control=StepControl(tolerance=1e-5),
+                            tolerance=2e-8, max_step=1e-4)
+    for run in (as_object, overridden):
+        assert run.statistics["accepted"] == by_name.statistics["accepted"]
+        assert all(np.array_equal(run.columns[key], values) for key, values in by_name.columns.items())
+    looser = run_system(system, PROBES, "adaptive", compiled=True, tolerance=1e-6, max_step=1e-4)
+    assert looser.statistics["accepted"] < by_name.statistics["accepted"]
+    with pytest.raises(TypeError, match="no option 'tolerence'"):
+        run_system(system, PROBES, "adaptive", tolerence=1e-8)
 
 
 def test_the_python_master_is_asked_for_by_the_environment(generic_fmus, monkeypatch):
