@@ -49,7 +49,8 @@ REQUIRED_KEYS = {
 }
 STATION_TABLES = ("disk", "amb", "backup_bearing", "sensor")
 BEARING_NAMES = ("A", "B")
-CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains")
+CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains", "zeros", "drifts", "zero_tolerance",
+              "drift_tolerance")
 TOP_KEYS = ("name", "gravity", "material", "shaft", "disk", "amb", "amb_model", "backup_bearing",
             "backup_bearing_model", "sensor", "scenario", "measurement")
 TABLE_KEYS = {"material": MATERIAL_KEYS, "amb_model": REQUIRED_KEYS["amb_model"],
@@ -110,6 +111,12 @@ class Scenario:
                    s.t_end if t_end is None else float(t_end))
 
 
+DEFAULT_ZERO_TOLERANCE = 20e-6     # m: a probe zeroed on the bearing centre by touching the backup bearing
+                                   # round its clearance (the centre of a measured circle) is off by this
+DEFAULT_DRIFT_TOLERANCE = 5e-6     # m/s: 2 um over a 0.4 s drop, an eddy-current probe's thermal drift
+                                   # (~0.05 % of its range per K) over the few kelvin a drop's contact heats it
+
+
 @dataclass(frozen=True)
 class Measurement:
     rate: float            # Hz
@@ -121,6 +128,12 @@ class Measurement:
     probe_order: int = 1                    # 1 or 2 (second-order Butterworth)
     speed_sensor: str = "continuous"        # or "tachometer", "tachometer_sampled"
     gains: dict = field(default_factory=dict)   # position channel -> gain (missing: 1)
+    zeros: dict = field(default_factory=dict)   # position channel -> probe zero, m (missing: 0)
+    drifts: dict = field(default_factory=dict)  # position channel -> drift, m/s (missing: 0)
+    # the data sheet's tolerances (95 % half-widths) of what the chain leaves unknown: the
+    # priors of the zeros and drifts every comparison profiles out (docs/rigs.md, "Priors")
+    zero_tolerance: float = DEFAULT_ZERO_TOLERANCE     # m
+    drift_tolerance: float = DEFAULT_DRIFT_TOLERANCE   # m/s
 
 
 SPEED_SENSORS = ("continuous", "tachometer", "tachometer_sampled")
@@ -148,19 +161,30 @@ def chain_values(table: dict, where: str, error=None) -> dict:
         if value not in SPEED_SENSORS:
             raise error(f"{where}: [measurement].speed_sensor must be one of {', '.join(SPEED_SENSORS)}, got {value!r}")
         out["speed_sensor"] = value
-    if "gains" in table:
-        out["gains"] = _gains(table["gains"], where, error)
+    for key, positive in (("gains", True), ("zeros", False), ("drifts", False)):
+        if key in table:
+            out[key] = _per_channel(table[key], key, positive, where, error)
+    for key in ("zero_tolerance", "drift_tolerance"):
+        if key in table:
+            value = table[key]
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise error(f"{where}: [measurement].{key} must be a positive number, got {value!r}")
+            out[key] = float(value)
     return out
 
 
-def _gains(gains, where: str, error) -> dict:
-    if not isinstance(gains, dict):
-        raise error(f"{where}: [measurement].gains must be a table of position channels, got {gains!r}")
-    check_keys(gains, POSITION_COLUMNS, where, error, "measurement.gains.")
-    for channel, value in gains.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-            raise error(f"{where}: [measurement].gains.{channel} must be a positive number, got {value!r}")
-    return {channel: float(value) for channel, value in gains.items()}
+def _per_channel(values, key: str, positive: bool, where: str, error) -> dict:
+    """A ``[measurement]`` table of position channels (gains: positive; zeros, drifts: any
+    finite number)."""
+    if not isinstance(values, dict):
+        raise error(f"{where}: [measurement].{key} must be a table of position channels, got {values!r}")
+    check_keys(values, POSITION_COLUMNS, where, error, f"measurement.{key}.")
+    for channel, value in values.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                or (positive and value <= 0):
+            raise error(f"{where}: [measurement].{key}.{channel} must be a {'positive' if positive else 'finite'} "
+                        f"number, got {value!r}")
+    return {channel: float(value) for channel, value in values.items()}
 
 
 @dataclass(frozen=True)

@@ -168,8 +168,8 @@ def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropR
                                     fmu_paths=fmu_paths, chain=chain)
     check_pair(record, simulated)
     clearance = rig.backup_bearing_model.clearance
-    comparator = Comparator(record, window, rig, chain)   # the measured side, and its hum profiled out
-    simulated = comparator.with_hum(simulated)
+    comparator = Comparator(record, window, rig, chain)   # the measured side; its hum, zeros, drifts profiled out
+    simulated = comparator.with_chain(simulated)
     measured = comparator.measured
     modelled = prepare(simulated, measured.t)
     features_m = comparator.features
@@ -225,7 +225,9 @@ def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropR
     return Comparison(record, simulated, model, rig, window, parts, parts.error(), block_errors,
                       trajectory_errors, windows, phases, model_phases, phase_errors, features_m, features_s,
                       measured, modelled,
-                      measurement_chain=chain_summary(chain, notes, comparator.hum.as_dict() if comparator.hum else None))
+                      measurement_chain=chain_summary(chain, notes, comparator.hum.as_dict() if comparator.hum else None,
+                                                      offsets=comparator.offsets.as_dict() if comparator.offsets
+                                                      else None))
 
 
 def _rms(values) -> float:

@@ -156,10 +156,8 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     chi-square law needs the rest to be that noise), nor a record whose noise is below
     MEASURED_NOISE of the rig's stated position noise (a noise-free simulation)."""
     rig = rig or load_rig(record.rig, relative_to=Path(record.path).parent if record.path else None)
-    tau, omega = levitation_settling(rig)
-    settled_after = tau if math.isfinite(tau) else 0.0
+    modes, settled_after = settling_of(record, rig)
     start = record.t[0] + settled_after
-    modes = levitated_modes(rig, record.speed0) + ((complex(-1.0 / tau, omega),) if math.isfinite(tau) else ())
     window = (record.t >= start) & (record.t < levitated_until(record))
     t = record.t[window]
     if t.size < 2:
@@ -186,6 +184,20 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
             continue
         found.append(replace(lines, settling=modes, settled_after=settled_after))
     return max(found, key=lambda lines: lines.statistic) if found else None
+
+
+def settling_of(record: DropRecord, rig: Rig) -> tuple[tuple, float]:
+    """(the levitated rotor's free modes still ringing, complex 1/s; the settling time left
+    out at the record's start, s): the nuisances of every fit on the levitated samples."""
+    tau, omega = levitation_settling(rig)
+    settled_after = tau if math.isfinite(tau) else 0.0
+    modes = levitated_modes(rig, record.speed0) + ((complex(-1.0 / tau, omega),) if math.isfinite(tau) else ())
+    return modes, settled_after
+
+
+def settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float) -> np.ndarray:
+    """The free modes' columns (``_settling_columns``) for a fit on the levitated samples."""
+    return _settling_columns(t, modes, t_start, settled_after)
 
 
 def candidate_harmonics(f0: float, rate: float, samples: int, base_columns: int) -> tuple[int, ...]:

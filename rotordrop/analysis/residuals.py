@@ -20,8 +20,9 @@ three blocks of equal weight (each block contributes its mean square):
    the fall time), first-impact velocity, rebound height (in clearances) and D_val,a; the
    spin-down rate relative to max(|measured|, SPIN_RATE_FLOOR, 3 standard errors).
 
-Mains hum on the record (``hum.detect_hum``) is profiled out: the hum fitted to (record -
-simulation) is added to the simulation before the comparison (``Comparator.with_hum``).
+Mains hum on the record (``hum.detect_hum``) and the probes' zeros and drifts
+(``probe_offsets``) are profiled out: fitted to (record - simulation) on the levitated
+samples, they are added to the simulation before the comparison (``Comparator.with_chain``).
 
 Discrete features (impact count, whirl direction, whirl frequency) are reported but kept
 out of the residual: they jump as a parameter moves, and least-squares needs residuals
@@ -44,7 +45,8 @@ from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig, load_rig
 from .denoise import DenoisedPlane, denoise_plane
 from .features import DropFeatures, drop_features
-from .hum import HumFit, HumLines, detect_hum, fit_hum_lines, with_hum
+from .hum import HumFit, HumLines, detect_hum, fit_hum_lines, hum_columns, settling_columns, settling_of, with_hum
+from .probe_offsets import OffsetFit, OffsetPriors, fit_offsets, levitated_window, spin_columns, with_offsets
 from .noise_spectrum import levitated_until
 from .severity import DEFAULT_WINDOW
 
@@ -348,27 +350,44 @@ class Comparator:
         self.features = drop_features(record, self.rig, self.measured.planes, self.window)
         self.hum_lines: HumLines | None = detect_hum(record, chain, self.rig)
         self.hum: HumFit | None = None
+        self.offsets: OffsetFit | None = None
+        self.priors = OffsetPriors.of(record, self.rig)
+        modes, settled_after = settling_of(record, self.rig)
+        self._keep = levitated_window(record, settled_after, levitated_until(record))
+        t = record.t[self._keep]
+        # the nuisances of the levitated fit: the spin, the free modes, the hum's lines
+        self._nuisances = np.column_stack([hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0)),
+                                           spin_columns(t, record.speed0),
+                                           settling_columns(t, modes, record.t[0], settled_after)])
         self._blocks = None
 
-    def with_hum(self, simulated: DropRecord) -> DropRecord:
-        """``simulated`` with the record's hum (fitted against it) added; unchanged
-        when the record has none.  Sets ``hum``."""
+    def with_chain(self, simulated: DropRecord) -> DropRecord:
+        """``simulated`` with the record's probe zeros and drifts and its hum (fitted
+        against it on the levitated samples, ``probe_offsets``) added.  Sets ``offsets``
+        and ``hum``."""
+        if np.count_nonzero(self._keep) < self._nuisances.shape[1] + 4:
+            return simulated          # too few levitated samples to tell anything from
+        self.offsets, rest = fit_offsets(self.record, simulated, self._keep, self._nuisances, self.priors)
+        simulated = with_offsets(simulated, self.offsets)
         if self.hum_lines is None:
             return simulated
-        self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record))
+        lines = slice(0, 2 * len(self.hum_lines.frequencies))
+        self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
+                          {c: r[1][lines, lines] for c, r in rest.items()})
         return with_hum(simulated, self.hum)
 
-    def hum_report(self, simulated: DropRecord) -> dict | None:
-        """The hum fitted against ``simulated`` (amplitudes and phases per channel and
-        line, ``HumFit.as_dict``), for ``measurement_chain`` in the JSON; None without hum."""
-        if self.hum_lines is None:
-            return None
-        return fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record)).as_dict()
+    def chain_report(self, simulated: DropRecord) -> dict:
+        """What the comparison profiled out against ``simulated``: ``hum`` (amplitudes and
+        phases per channel and line, ``HumFit.as_dict``; None without hum) and
+        ``offsets`` (the probes' zeros and drifts, ``OffsetFit.as_dict``)."""
+        self.with_chain(simulated)
+        return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
+                "offsets": self.offsets.as_dict() if self.offsets else None}
 
     def parts(self, simulated: DropRecord) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record."""
         check_pair(self.record, simulated)
-        simulated = self.with_hum(simulated)
+        simulated = self.with_chain(simulated)
         modelled = prepare(simulated, self.measured.t)
         return residual_parts(self.measured, modelled, self.features,
                               drop_features(simulated, self.rig, None, self.window), self.rig, self.window)

@@ -216,15 +216,15 @@ class Evaluator:
         the mains hum and the channel gains (``gains.fit_gains``) fitted against
         ``model``'s simulation, the gains under ``weights`` (default the evaluator's
         floor; none: not fitted)."""
-        hum = found = None
+        profiled, found = {}, None
         result = self.result_of(model) if model is not None else None
         weights = weights if weights is not None else self.weights
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
-            hum = self._residual.comparator.hum_report(simulated)
+            profiled = self._residual.comparator.chain_report(simulated)
             found = self.fit_gains(model, weights) if weights is not None else None
-        return chain_summary(self.chain, self.chain_notes, hum, found.as_dict() if found else None,
-                             self.delay_uncertainty)
+        return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), found.as_dict() if found else None,
+                             self.delay_uncertainty, profiled.get("offsets"))
 
     # -- measurement effects of the chain: re-measuring, no co-simulation ---------------
     def fit_gains(self, model: ModelSpec, weights: Floor):

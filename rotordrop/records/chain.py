@@ -1,5 +1,6 @@
 """The measurement chain a record passed through (docs/records.md, "The measurement chain"):
-the probes' low-pass, the speed sensor and a gain per position channel.
+the probes' low-pass, the speed sensor, and per position channel a gain, a zero and a
+drift (a reading is gain x the filtered position + zero + drift x t).
 
 The rig's ``[measurement]`` table describes its chain and a record may override it with
 a ``[measurement]`` table of its own (``DropRecord.measurement``); ``record_chain``
@@ -12,7 +13,8 @@ same chain as the record it is compared with:
   white noise held over each sample (zero-order hold: the noise);
 - ``tachometer_speed``: a once-per-revolution pulse, the channel holding 2 pi / the last
   revolution's period;
-- ``apply_gains``: a gain per position channel.
+- ``apply_gains``: a gain per position channel;
+- ``MeasurementChain.offsets``: the zero and drift of each channel at given times.
 
 Units: s, Hz, rad, rad/s.
 """
@@ -26,9 +28,15 @@ import numpy as np
 from ..rig import CHAIN_KEYS, SPEED_SENSORS, Rig
 from .drop_record import POSITION_COLUMNS, DropRecord
 
+PER_CHANNEL = ("gains", "zeros", "drifts")   # the chain's tables of one value per position channel
+
 
 def _unit_gains() -> dict[str, float]:
     return {channel: 1.0 for channel in POSITION_COLUMNS}
+
+
+def _none() -> dict[str, float]:
+    return {channel: 0.0 for channel in POSITION_COLUMNS}
 
 
 @dataclass(frozen=True)
@@ -41,21 +49,34 @@ class MeasurementChain:
                                            # to the timer's fine clock) or "tachometer_sampled"
                                            # (pulses seen at the DAQ's samples)
     gains: dict = field(default_factory=_unit_gains)   # position channel ("x_A", ...) -> gain
+    zeros: dict = field(default_factory=_none)         # position channel -> the probe's zero, m
+    drifts: dict = field(default_factory=_none)        # position channel -> its drift from t = 0, m/s
 
     def __post_init__(self):
         bandwidth = self.probe_bandwidth
         object.__setattr__(self, "probe_bandwidth", float(bandwidth) if bandwidth else None)
         object.__setattr__(self, "gains", {**_unit_gains(), **{k: float(v) for k, v in self.gains.items()}})
+        object.__setattr__(self, "zeros", {**_none(), **{k: float(v) for k, v in self.zeros.items()}})
+        object.__setattr__(self, "drifts", {**_none(), **{k: float(v) for k, v in self.drifts.items()}})
 
     def __hash__(self):
-        return hash((self.probe_bandwidth, self.probe_order, self.speed_sensor, tuple(sorted(self.gains.items()))))
+        return hash((self.probe_bandwidth, self.probe_order, self.speed_sensor,
+                     *(tuple(sorted(table.items())) for table in (self.gains, self.zeros, self.drifts))))
 
     def merged(self, overrides: dict) -> "MeasurementChain":
         """This chain with ``overrides`` (validated ``[measurement]`` values) applied;
-        gains are overridden channel by channel."""
-        values = {key: overrides[key] for key in CHAIN_KEYS if key in overrides and key != "gains"}
-        gains = {**self.gains, **overrides.get("gains", {})}
-        return replace(self, **values, gains=gains)
+        gains, zeros and drifts are overridden channel by channel."""
+        values = {key: overrides[key] for key in CHAIN_KEYS
+                  if key in overrides and key in ("probe_bandwidth", "probe_order", "speed_sensor")}
+        tables = {key: {**getattr(self, key), **overrides.get(key, {})} for key in PER_CHANNEL}
+        return replace(self, **values, **tables)
+
+    def offsets(self, t) -> dict[str, np.ndarray]:
+        """Per position channel, zero + drift x t (m) at times ``t`` (s); {} when none."""
+        if not any(self.zeros.values()) and not any(self.drifts.values()):
+            return {}
+        t = np.asarray(t, float)
+        return {c: self.zeros[c] + self.drifts[c] * t for c in POSITION_COLUMNS}
 
     @property
     def is_tachometer(self) -> bool:
@@ -68,15 +89,16 @@ class MeasurementChain:
     def as_table(self) -> dict:
         """The chain as a ``[measurement]`` table (0 for no low-pass)."""
         return {"probe_bandwidth": self.probe_bandwidth or 0.0, "probe_order": self.probe_order,
-                "speed_sensor": self.speed_sensor, "gains": dict(self.gains)}
+                "speed_sensor": self.speed_sensor, **{key: dict(getattr(self, key)) for key in PER_CHANNEL}}
 
     def overrides_against(self, base: "MeasurementChain") -> dict:
         """The ``[measurement]`` table that turns ``base`` into this chain (only what differs)."""
         mine, theirs = self.as_table(), base.as_table()
-        out = {k: v for k, v in mine.items() if k != "gains" and v != theirs[k]}
-        gains = {k: v for k, v in self.gains.items() if v != base.gains[k]}
-        if gains:
-            out["gains"] = gains
+        out = {k: v for k, v in mine.items() if k not in PER_CHANNEL and v != theirs[k]}
+        for key in PER_CHANNEL:
+            differing = {k: v for k, v in getattr(self, key).items() if v != getattr(base, key)[k]}
+            if differing:
+                out[key] = differing
         return out
 
     def describe(self) -> str:
@@ -89,13 +111,18 @@ class MeasurementChain:
         gains = {k: v for k, v in self.gains.items() if v != 1.0}
         if gains:
             parts.append("gains " + ", ".join(f"{k} {v:g}" for k, v in gains.items()))
+        for key, unit, scale in (("zeros", "um", 1e6), ("drifts", "um/s", 1e6)):
+            shown = {k: v for k, v in getattr(self, key).items() if v != 0.0}
+            if shown:
+                parts.append(f"{key} " + ", ".join(f"{k} {v * scale:+.3g} {unit}" for k, v in shown.items()))
         return "; ".join(parts) or "identity"
 
 
 def rig_chain(rig: Rig) -> MeasurementChain:
     """The chain the rig's ``[measurement]`` table describes."""
     m = rig.measurement
-    return MeasurementChain(m.probe_bandwidth, m.probe_order, m.speed_sensor, dict(m.gains))
+    return MeasurementChain(m.probe_bandwidth, m.probe_order, m.speed_sensor, dict(m.gains), dict(m.zeros),
+                            dict(m.drifts))
 
 
 def record_chain(record: DropRecord, rig: Rig) -> MeasurementChain:

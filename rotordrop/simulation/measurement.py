@@ -6,7 +6,8 @@ anti-alias filter), with independent white Gaussian noise; the speed and optiona
 mount-force channels likewise.  The model's measurement effects (``Effect.measure``,
 e.g. ``sensor_runout``) change the readings before the noise is added.  Then the
 measurement chain (``records.chain``, docs/records.md): the channel gains on the
-readings, the noise, the probes' low-pass on the noisy positions, and a tachometer in
+readings, the noise, the probes' low-pass on the noisy positions, their zeros and drifts,
+and a tachometer in
 place of the speed channel (from the true angle), so that a simulation passes through the
 same chain as the record it is compared with.
 """
@@ -103,9 +104,10 @@ def measure(motion: TrueMotion, instruments: Instruments, effects=(), seed: int 
         effect.measure(values, readings)
     gained_x, gained_y = apply_gains(readings.x, readings.y, chain.gains)
     x, y = {}, {}
+    offsets = chain.offsets(readings.t)     # the probes' zeros and drifts: after the probe, in its electronics
     for plane in positions:
-        x[plane] = _probe(gained_x[plane], rng, position_noise, rate, chain)
-        y[plane] = _probe(gained_y[plane], rng, position_noise, rate, chain)
+        x[plane] = _probe(gained_x[plane], rng, position_noise, rate, chain) + offsets.get(f"x_{plane}", 0.0)
+        y[plane] = _probe(gained_y[plane], rng, position_noise, rate, chain) + offsets.get(f"y_{plane}", 0.0)
     measured_speed = readings.speed + (rng.normal(0.0, speed_noise, readings.speed.size) if speed_noise else 0.0)
     if chain.is_tachometer:
         measured_speed = tachometer_speed(readings.t, readings.angle, sampled=chain.speed_sensor == "tachometer_sampled")
