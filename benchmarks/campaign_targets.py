@@ -19,7 +19,7 @@ from pathlib import Path
 
 from rotordrop.campaign.calibrate import calibrate_campaign
 from rotordrop.campaign.campaign_file import campaign_from_paths
-from rotordrop.campaign.predict import predict
+from rotordrop.prediction.predict import predict
 from rotordrop.campaign.validate import validate_campaign
 from rotordrop.rig import Scenario
 

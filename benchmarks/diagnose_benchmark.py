@@ -15,7 +15,7 @@ def main(argv=None) -> int:
     from rotordrop.analysis.compare import default_model
     from rotordrop.demo import demo_record_path
     from rotordrop.fitting.diagnose import diagnose
-    from rotordrop.fitting.evaluator import evaluation_job as evaluate_model
+    from rotordrop.fitting.simulation_job import EvaluationJob, evaluation_job
     from rotordrop.records import read_record
     from rotordrop.workers.pool import shutdown_pools, simulation_pool
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -32,10 +32,10 @@ def main(argv=None) -> int:
     pool.submit(sum, [1]).result()
     print(f"pool of 2 spawned workers ready in {time.perf_counter() - started:.1f} s")
     started = time.perf_counter()
-    pool.submit(evaluate_model, model, record, rig, 0.005).result()
+    pool.submit(evaluation_job, EvaluationJob(model, record, rig, 0.005)).result()
     print(f"one simulation + residuals in a worker: {time.perf_counter() - started:.1f} s")
     started = time.perf_counter()
-    list(f.result() for f in [pool.submit(evaluate_model, model.with_effect("windage", {"b_w": b}), record, rig, 0.005)
+    list(f.result() for f in [pool.submit(evaluation_job, EvaluationJob(model.with_effect("windage", {"b_w": b}), record, rig, 0.005))
                               for b in (1e-6, 2e-6, 3e-6, 4e-6)])
     print(f"four simulations on 2 workers: {time.perf_counter() - started:.1f} s")
     for workers in args.workers:

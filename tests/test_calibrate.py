@@ -136,7 +136,7 @@ def test_model_calibrate_cli_fits_mu_and_keeps_history(friction_record_file, tmp
     assert "friction-0.2" in shown.stdout
     # what `rotordrop predict` propagates: the friction coordinate about the fitted value,
     # with the variance its 95 % interval stands for (the offset, a nuisance, left out)
-    from rotordrop.campaign.calibration_file import read_calibration
+    from rotordrop.prediction.calibration_file import read_calibration
     calibration = read_calibration(fitted)
     model = read_model(fitted)
     assert calibration.parts == [{"kind": "effect", "name": "contact_friction"}]

@@ -16,7 +16,7 @@ import sys
 import numpy as np
 import pytest
 
-from rotordrop.campaign.calibration_file import read_calibration
+from rotordrop.prediction.calibration_file import read_calibration
 from rotordrop.model_file import ModelSpec, read_model, write_model
 from rotordrop.output.history import read_history
 from rotordrop.records import write_record

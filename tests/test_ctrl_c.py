@@ -35,7 +35,7 @@ speed0 = [600.0, 1047.2]
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory, fmu_paths):
     """A baseline model, a fitted one with its calibration file and a sweep (small)."""
-    from rotordrop.campaign.calibration_file import CalibrationFile, fitted_z, write_calibration
+    from rotordrop.prediction.calibration_file import CalibrationFile, fitted_z, write_calibration
     from rotordrop.model_file import ModelSpec, write_model
     folder = tmp_path_factory.mktemp("ctrl_c_inputs")
     write_model(ModelSpec(name="baseline"), folder / "baseline.toml")

@@ -12,9 +12,11 @@ import numpy as np
 import pytest
 
 from rotordrop import cli
-from rotordrop.campaign import bands
-from rotordrop.campaign.calibration_file import (CalibrationFile, candidate_of, model_form_std, write_calibration)
-from rotordrop.campaign.predict import input_plan, parse_setting, predict, predict_many
+from rotordrop.prediction import bands
+from rotordrop.prediction.calibration_file import (CalibrationFile, candidate_of, model_form_std, write_calibration)
+from rotordrop.prediction.plan import PredictionOptions, input_plan
+from rotordrop.prediction.predict import predict, predict_many
+from rotordrop.prediction.settings import parse_setting
 from rotordrop.campaign.relation import indicator_relation
 from rotordrop.model_file import ModelSpec, write_model
 from rotordrop.rig import Scenario
@@ -94,8 +96,8 @@ def test_the_band_adds_its_parts_in_quadrature():
 def test_a_fixed_parameter_is_held_and_drops_out_of_the_covariance():
     cal = calibration()
     settings = {("side_load", "Fy"): -12.0}
-    free = input_plan(fitted_model(), cal, {}, "central", 0, 0)
-    held = input_plan(fitted_model(), cal, settings, "central", 0, 0)
+    free = input_plan(fitted_model(), cal, PredictionOptions())
+    held = input_plan(fitted_model(), cal, PredictionOptions(settings=settings))
     assert held.fixed == [2] and held.kept == [0, 1]
     assert np.allclose(held.covariance, np.asarray(cal.covariance_z)[:2, :2])
     models = [held.model_at(p, settings) for p in held.points]
@@ -105,7 +107,7 @@ def test_a_fixed_parameter_is_held_and_drops_out_of_the_covariance():
 
 
 def test_without_calibration_the_input_part_is_zero_and_said(tmp_path):
-    plan = input_plan(fitted_model(), None, {}, "central", 0, 0)
+    plan = input_plan(fitted_model(), None, PredictionOptions())
     assert plan.points.size == 0 and "input part is 0" in plan.notes[0]
 
 
@@ -130,8 +132,9 @@ def real_predictions(fmu_paths):
     data part) and a Monte Carlo of 48 draws of the same covariance, in one pool."""
     model, cal = fitted_model(), calibration()
     record = simulate_record(model, SHORT, noise=True, seed=11, name="twin")
-    central = predict(model, cal, SHORT, record=record, members=3)
-    carlo = predict_many(model, cal, [SHORT], method="monte_carlo", samples=48, members=2, seed=5)[0]
+    central = predict(model, cal, SHORT, record=record, options=PredictionOptions(members=3))
+    carlo = predict_many(model, cal, [SHORT], options=PredictionOptions(method="monte_carlo", samples=48, members=2,
+                                                                 seed=5))[0]
     return central, carlo
 
 

@@ -8,8 +8,8 @@ import re
 
 import pytest
 
-from rotordrop.output.prediction_curves import NO_MODEL_FORM_LABEL, OUTSIDE_GID, judged_drops, curve_entries
-from rotordrop.output.prediction_page import render_page
+from rotordrop.prediction.curves import NO_MODEL_FORM_LABEL, OUTSIDE_GID, judged_drops, curve_entries
+from rotordrop.prediction.page import render_page
 
 SPEEDS = (500.0, 800.0, 1100.0)
 NAMES = ("D_val_a.A", "kinetic_energy_max")

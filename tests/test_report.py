@@ -121,7 +121,7 @@ def table_rows(section: str, css: str) -> list[list[str]]:
 
 
 def test_the_report_states_the_estimated_chain_as_the_json_does(chained):
-    from rotordrop.output.report import _fmt
+    from rotordrop.output.page_kit import cell_text as _fmt
     data, section = chained
     chain = data["measurement_chain"]
     rows = {r[0]: r[1:] for r in table_rows(section, "chain")}
@@ -133,7 +133,7 @@ def test_the_report_states_the_estimated_chain_as_the_json_does(chained):
 
 
 def test_the_report_lists_the_hum_lines_with_their_amplitudes(chained):
-    from rotordrop.output.report import UM, _fmt
+    from rotordrop.output.page_kit import UM, cell_text as _fmt
     data, section = chained
     hum = data["measurement_chain"]["hum"]
     assert hum is not None and hum["hum_hz"] == 60.0

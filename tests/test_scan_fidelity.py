@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from rotordrop.fitting.calibrate import effect_candidate
-from rotordrop.fitting.evaluator import ALIGN_ONSET, Evaluator, evaluation_job
+from rotordrop.fitting.evaluator import ALIGN_ONSET, Evaluator
+from rotordrop.fitting.simulation_job import EvaluationJob, evaluation_job
 from rotordrop.fitting.scan import SCAN_VARIANT, scan_points
 from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import scenario_for, simulate_record
@@ -25,10 +26,11 @@ def friction_record():
 def test_the_scan_variant_bounds_the_step_at_its_own_limit(friction_record):
     model = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
     evaluator = Evaluator(friction_record, workers=1)
-    _, coarse, _ = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), SCAN_VARIANT)
-    _, nominal, _ = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (),
-                                {"max_step": EVALUATION_MAX_STEP})   # what a diagnosis's evaluator runs
-    _, tight, _ = evaluation_job(model, friction_record, evaluator.rig, evaluator.window, True, (), VARIANTS["tight"])
+    def run(variant):
+        return evaluation_job(EvaluationJob(model, friction_record, evaluator.rig, evaluator.window, True, variant))[1]
+    coarse = run(SCAN_VARIANT)
+    nominal = run({"max_step": EVALUATION_MAX_STEP})   # what a diagnosis's evaluator runs
+    tight = run(VARIANTS["tight"])
     assert tight.statistics["largest_step"] <= CONTACT_MAX_STEP * (1 + 1e-9)   # the floor's rerun: the drop's bound
     assert CONTACT_MAX_STEP < nominal.statistics["largest_step"] <= EVALUATION_MAX_STEP * (1 + 1e-9)
     assert EVALUATION_MAX_STEP < coarse.statistics["largest_step"] <= SCAN_VARIANT["max_step"] * (1 + 1e-9)

@@ -25,12 +25,25 @@ from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
 from ..fitting.uncertainty import parameter_uncertainty
 from ..model_file import ModelSpec
 from ..progress import progress as progress_of
-from .calibration_file import CalibrationFile, fitted_z, parts_of
+from ..prediction.calibration_file import CalibrationFile, fitted_z, parts_of
 from .campaign_file import Campaign
 from .consistency import DropFit
 from .joint import CampaignCandidate, StackedEvaluator, offset_name
 
 MAX_EVALUATIONS = 12        # least-squares evaluations of the joint fit
+
+
+@dataclass(frozen=True)
+class JointFitOptions:
+    """How a campaign fit runs: rig parameters within x/÷ ``ratio`` of their nominal, at
+    most ``max_nfev`` least-squares evaluations; when it makes its own evaluators, on
+    ``workers`` processes with ``fmu_paths`` ({FMU kind: file}, default the Python FMUs);
+    ``progress``: one bar over its simulations."""
+    ratio: float = DEFAULT_RATIO
+    max_nfev: int = MAX_EVALUATIONS
+    workers: int | None = None
+    progress: bool = False
+    fmu_paths: dict | None = None
 
 
 @dataclass
@@ -94,23 +107,23 @@ def evaluators_for(campaign: Campaign, workers=None, progress=None, fmu_paths=No
 
 
 def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dict | None = None,
-                       ratio: float = DEFAULT_RATIO, max_nfev: int = MAX_EVALUATIONS, workers=None,
-                       progress: bool = False, evaluators: list | None = None,
-                       fmu_paths: dict | None = None) -> CampaignCalibration:
+                       evaluators: list | None = None, options: JointFitOptions | None = None) -> CampaignCalibration:
     """Fit the shared ``effects`` and rig ``parameters`` (default: the campaign's
     ``[shared]``) of ``campaign.model`` to all its drops at once, each drop with its own
     failure-instant offset.  ``start``: part -> parameter values to start from (default:
     the model's, else typical); ``evaluators``: one per record, to share simulations with
-    an earlier or later fit of the same records."""
+    an earlier or later fit of the same records; ``options``: the ratio, the evaluation
+    budget, the workers, the progress bar."""
+    options = options or JointFitOptions()
     model = campaign.model
     if not effects and not parameters:      # nothing named: what the campaign file shares
         effects, parameters = campaign.effects, campaign.parameters
     effects, parameters = list(effects), list(parameters)
-    physical = physical_candidate(model, effects, parameters, ratio)
-    evaluators = evaluators or evaluators_for(campaign, workers, fmu_paths=fmu_paths)
+    physical = physical_candidate(model, effects, parameters, options.ratio)
+    evaluators = evaluators or evaluators_for(campaign, options.workers, fmu_paths=options.fmu_paths)
     stacked = StackedEvaluator(evaluators)
     # every simulation of the evaluators counts in it, the given evaluators' too
-    with progress_of(f"joint fit to {len(evaluators)} drops", enabled=progress):
+    with progress_of(f"joint fit to {len(evaluators)} drops", enabled=options.progress):
         before = stacked.submit(tuple(model for _ in evaluators), keep=True)
         aligned = _aligned(evaluators, model)
         if stacked.noise is None:
@@ -119,7 +132,7 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
         z0 = candidate.to_z(start_values(physical, model, start), [m.t_fail_offset for m in aligned])
         if candidate.angles:
             z0 = phase_start(candidate, stacked, z0)
-        fit = fit_candidate(candidate, stacked, np.clip(z0, *candidate.bounds()), max_nfev=max_nfev)
+        fit = fit_candidate(candidate, stacked, np.clip(z0, *candidate.bounds()), max_nfev=options.max_nfev)
         floor = stacked.floor_of(fit.model)
         intervals, covariance = parameter_uncertainty(candidate, fit.z, stacked, floor)
         after = stacked.evaluate(fit.model)
@@ -193,15 +206,16 @@ def _drop_rows(campaign, candidate, z, intervals, floor, start_eval, after) -> l
 
 
 def drop_by_drop(campaign: Campaign, effects=(), parameters=(), evaluators: list | None = None,
-                 start: dict | None = None, ratio: float = DEFAULT_RATIO, max_nfev: int = MAX_EVALUATIONS,
-                 workers=None) -> list[CampaignCalibration]:
+                 start: dict | None = None, options: JointFitOptions | None = None) -> list[CampaignCalibration]:
     """Each drop fitted alone (a campaign of one, its evaluator shared with the joint
     fit's): the consistency check's input (``campaign.consistency``)."""
-    evaluators = evaluators or evaluators_for(campaign, workers)
+    options = options or JointFitOptions()
+    evaluators = evaluators or evaluators_for(campaign, options.workers)
+    alone = replace(options, progress=False)     # as before: the drops' fits draw no bars of their own
     with ThreadPoolExecutor(len(evaluators)) as threads:
         return list(threads.map(
-            lambda re: calibrate_campaign(replace(campaign, records=[re[0]]), effects, parameters, start, ratio,
-                                          max_nfev, evaluators=[re[1]]),
+            lambda re: calibrate_campaign(replace(campaign, records=[re[0]]), effects, parameters, start,
+                                          evaluators=[re[1]], options=alone),
             zip(campaign.records, evaluators)))
 
 

@@ -3,7 +3,7 @@
 
 Each drop is held out in turn: the model is calibrated on the others (the same parts as
 the campaign's calibration, started from its values) and predicts the held-out drop as
-its record measures it (``campaign.predict``, with the record: its chain, the rig's noise,
+its record measures it (``prediction.predict``, with the record: its chain, the rig's noise,
 denoised as ``severity`` does).  Per drop and indicator this gives, as ASME V&V 20
 tabulates them:
 
@@ -29,11 +29,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..rig import Scenario
-from .bands import Z95
-from .calibrate import calibrate_campaign, evaluators_for
-from .calibration_file import CalibrationFile
+from ..prediction.bands import Z95
+from .calibrate import JointFitOptions, calibrate_campaign, evaluators_for
+from ..prediction.calibration_file import CalibrationFile
 from .campaign_file import Campaign
-from .predict import predict
+from ..prediction.predict import predict
 
 REFIT_EVALUATIONS = 6       # least-squares evaluations of a held-out refit (started at the campaign's fit)
 HEADLINE = ("D_val_a.A", "D_val_a.B", "V_val_a.A", "V_val_a.B", "impact_velocity_max", "impulse_max",
@@ -74,7 +74,7 @@ def validate_campaign(campaign: Campaign, calibration: CalibrationFile, workers=
         log(f"{record.name}: calibrating on {', '.join(campaign.records[j].name for j in others)}")
         fit = calibrate_campaign(replace(campaign, records=[campaign.records[j] for j in others]), effects,
                                  parameters, start=calibration.values, evaluators=[evaluators[j] for j in others],
-                                 max_nfev=REFIT_EVALUATIONS, ratio=_ratio(calibration))
+                                 options=JointFitOptions(ratio=_ratio(calibration), max_nfev=REFIT_EVALUATIONS))
         # the held-out drop's trigger latency is a nuisance of its measurement, not a
         # prediction: it is where the campaign's fit laid that drop's fall.  The physics
         # fails then; the simulated record logs the record's own t_fail (scenario_for's rule)

@@ -16,8 +16,8 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from ..campaign.calibrate import calibrate_campaign, evaluators_for
-from ..campaign.calibration_file import calibration_path, read_calibration, write_calibration
+from ..campaign.calibrate import JointFitOptions, calibrate_campaign, evaluators_for
+from ..prediction.calibration_file import calibration_path, read_calibration, write_calibration
 from ..campaign.campaign_file import campaign_from_paths
 from ..campaign.diagnose import diagnose_campaign
 from ..campaign.validate import headline_rows, validate_campaign
@@ -27,7 +27,7 @@ from ..interrupt import uninterrupted
 from ..parameter_units import fitted_line, units_map
 from ..fitting.failure_instant import offset_line, offset_report
 from ..model_file import read_model, write_model
-from ..output.report import check_page_folder
+from ..output.page_kit import check_page_folder
 from ..output.validation_page import write_validation_page
 from ..progress import progress, say
 from .common import add_plugin_option, add_system_option, add_workers_option, load_plugins, system_fmus_of, write_json
@@ -107,8 +107,9 @@ def run_calibrate(args) -> int:
     campaign = _campaign(args, args.model)
     with system_fmus_of(args) as fmu_paths, progress("campaign calibrate"):
         evaluators = evaluators_for(campaign, args.workers, fmu_paths=fmu_paths)
-        fit = calibrate_campaign(campaign, args.effect, args.parameter, ratio=args.ratio,
-                                 max_nfev=args.max_evaluations, progress=True, evaluators=evaluators)
+        fit = calibrate_campaign(campaign, args.effect, args.parameter, evaluators=evaluators,
+                                 options=JointFitOptions(ratio=args.ratio, max_nfev=args.max_evaluations,
+                                                         progress=True))
         fitted = replace(fit.model, name=args.out.stem, base_dir=str(args.out.parent))
         # both at the drop's failure instant as the campaign fitted it: a nuisance of the record;
         # assessed first (they simulate), then written

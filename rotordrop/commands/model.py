@@ -19,7 +19,7 @@ from dataclasses import replace
 from pathlib import Path
 
 
-from ..campaign.calibration_file import single_record_calibration, write_calibration
+from ..prediction.calibration_file import single_record_calibration, write_calibration
 from ..effects import get_effect
 from ..errors import InputError
 from ..interrupt import uninterrupted

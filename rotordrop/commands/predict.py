@@ -14,13 +14,16 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ..campaign.calibration_file import read_calibration, read_calibration_file
-from ..campaign.dense_curve import DENSE_POINTS, dense_speeds, value_curve
-from ..campaign.predict import (METHODS, check_setting, measured_drops, parse_setting, predict_many)
 from ..campaign.relation import indicator_relation
 from ..errors import InputError
 from ..interrupt import uninterrupted
 from ..model_file import read_model
+from ..prediction.calibration_file import read_calibration, read_calibration_file
+from ..prediction.dense_curve import DENSE_POINTS, dense_speeds, value_curve
+from ..prediction.measured import measured_drops
+from ..prediction.plan import METHODS, PredictionOptions
+from ..prediction.predict import predict_many
+from ..prediction.settings import check_setting, parse_setting
 from ..records import read_record
 from ..rig import Scenario
 from .common import add_plugin_option, add_workers_option, load_plugins, write_json
@@ -96,9 +99,9 @@ def run(args) -> int:
     at = Scenario.of_rig(rig, args.speed0, t_fail, t_end)   # ScenarioError: speed0 > 0, 0 < t_fail < t_end
     speeds = curve_speeds(args, calibration)
     scenarios = [at] + [Scenario(s, at.t_fail, at.t_end) for s in speeds if s != at.speed0]
+    options = PredictionOptions(method=args.method, samples=args.samples, settings=settings, seed=args.seed)
     predictions = predict_many(model, calibration, scenarios, [record] + [None] * (len(scenarios) - 1),
-                               workers=args.workers, progress=True, method=args.method, samples=args.samples,
-                               settings=settings, seed=args.seed)
+                               workers=args.workers, progress=True, options=options)
     result = predictions[0].to_json()
     result["calibration_file"] = str(args.calibration) if args.calibration else \
         (str(args.model.with_name(f"{args.model.stem}.calibration.json")) if calibration else None)
@@ -116,7 +119,7 @@ def run(args) -> int:
     result["relation"]["source"] = "measured drops" if measured else "the model's predictions (no readable drop)"
     write_page = None
     if args.report:   # drawn first (seconds, a Ctrl-C may stop it), written with the JSON
-        from ..output.prediction_page import rendered_page   # here: matplotlib only when a page is asked for
+        from ..prediction.page import rendered_page   # here: matplotlib only when a page is asked for
         write_page = rendered_page(result, args.report)
     with uninterrupted():   # the JSON and its page: both or neither
         write_json(result, args.json_out)

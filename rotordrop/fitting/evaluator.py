@@ -1,6 +1,6 @@
-"""Evaluating models against one drop record: the residual of a simulation, the cache of
-evaluations and kept simulation results, and the job a worker runs for one model
-(docs/diagnosis.md).  Simulations go to a worker pool (``rotordrop.workers.pool``) so
+"""Evaluating models against one drop record: the cache of evaluations and kept
+simulation results (docs/diagnosis.md; the residual of one simulation and the job a
+worker runs are ``fitting.simulation_job``'s).  Simulations go to a worker pool (``rotordrop.workers.pool``) so
 that independent evaluations run side by side.  Measurement effects (sensor_runout) do
 not need a new co-simulation: the record is re-measured from a kept simulation of the
 same physical model.
@@ -15,12 +15,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
-
 from ..analysis.compare import Comparison, compare
 from ..analysis.noise_spectrum import chain_summary, effective_chain, probe_delay_uncertainty
-from ..analysis.onset import onset_shift, shifted
-from ..analysis.residuals import Comparator, analysis_rig
+from ..analysis.onset import onset_shift
+from ..analysis.residuals import analysis_rig
 from ..analysis.severity import DEFAULT_WINDOW
 from ..effects import get_effect
 from ..errors import InputError
@@ -28,50 +26,16 @@ from ..model_file import ModelSpec, model_to_dict
 from ..progress import active
 from ..records import DropRecord
 from ..records.chain import MeasurementChain
-from ..rig import Rig, Scenario, ScenarioError
-from ..simulation import result_to_record, scenario_for, simulate
-from ..workers.plugins import foreign_effects, register_shipped
+from ..rig import Scenario, ScenarioError
+from ..simulation import result_to_record
 from ..workers.pool import InlineExecutor, simulation_pool
 from .floor import VARIANTS, Floor, build_floor
 from .gains import fit_gains
 from .noise import noise_variance
+from .simulation_job import EvaluationJob, ResidualFunction, evaluation_job, residual_function  # noqa: F401
 
 KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
 FAILED_RESIDUAL = 10.0       # residual of a simulation that failed (far worse than any fit)
-
-
-# ----- the residual of one simulation ---------------------------------------------------
-class ResidualFunction:
-    """``residuals.residual_vector(record, simulated)`` with the measured side (denoising,
-    features) computed once: a fit evaluates the same record against many simulations."""
-
-    def __init__(self, record: DropRecord, rig: Rig | None, window: float, chain: MeasurementChain | None = None):
-        self.record, self.window = record, window
-        self.rig = rig or analysis_rig(record)
-        self.comparator = Comparator(record, window, self.rig, chain)
-
-    def __call__(self, simulated: DropRecord) -> np.ndarray:
-        return self.comparator.residuals(simulated)
-
-    @property
-    def blocks(self):
-        return self.comparator.blocks
-
-
-_RESIDUAL_FUNCTIONS: dict = {}
-
-
-def residual_function(record: DropRecord, rig: Rig | None, window: float,
-                      chain: MeasurementChain | None = None) -> ResidualFunction:
-    """A ResidualFunction cached per (record, window) in this process (``chain``: the
-    record's effective chain, one per record)."""
-    key = (record.name, id(record) if record.path is None else str(record.path), record.n_samples,
-           float(record.t[-1]), float(np.sum(record.x["A"][:50])), window)
-    if key not in _RESIDUAL_FUNCTIONS:
-        if len(_RESIDUAL_FUNCTIONS) > 8:
-            _RESIDUAL_FUNCTIONS.clear()
-        _RESIDUAL_FUNCTIONS[key] = ResidualFunction(record, rig, window, chain)
-    return _RESIDUAL_FUNCTIONS[key]
 
 
 # ----- evaluating models against one record ---------------------------------------------
@@ -294,8 +258,8 @@ class Evaluator:
     def _simulate(self, model: ModelSpec, keep: bool, variant=None) -> Future:
         # the evaluator's step bound; a variant's own (the scan's, the floor's rerun) wins
         run_as = {"max_step": self.max_step, **(variant or {})} if self.max_step is not None else variant
-        job = self.pool.submit(evaluation_job, model, self.record, self.rig, self.window, True,
-                               foreign_effects(model.effects), run_as, self.fmu_paths, self.chain)
+        job = self.pool.submit(evaluation_job, EvaluationJob(model, self.record, self.rig, self.window, True, run_as,
+                                                             self.fmu_paths, self.chain))
         counting = self
         while counting is not None:     # a sibling's simulations count in its parent's too
             counting.simulations += 1
@@ -371,39 +335,6 @@ class Evaluator:
 def _rms(values) -> float:
     values = np.asarray(values, dtype=float)
     return float(np.sqrt(np.mean(values ** 2))) if values.size else 0.0
-
-
-# ----- the job a worker runs --------------------------------------------------------------
-def evaluation_job(model, record, rig, window, keep_result=False, shipped_effects=(), variant=None,
-                   fmu_paths=None, chain=None):
-    """Simulate ``record``'s scenario with ``model`` (noise-free) and return
-    (residual vector, trimmed SimulationResult or None).  Runs in a worker
-    (``rotordrop.workers.pool``), so it is module-level and takes plain arguments.
-    ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
-    ``align_onset`` (the scan's) shifts the simulation in time so that it falls with the
-    record (``analysis.onset``; the shift and its standard error are returned, a kept
-    result is the unshifted simulation),
-    ``tolerance_factor`` scales the adaptive master's tolerance, ``max_step`` (s) bounds its
-    step instead of the drop's default (the evaluator's own bound, the scan's cheaper
-    simulations ``scan.SCAN_VARIANT``, the floor's tighter rerun).  ``fmu_paths``: {FMU kind: file} to simulate with (default:
-    the Python FMUs)."""
-    register_shipped(shipped_effects)
-    variant = variant or {}
-    scenario = scenario_for(model, record.speed0 + variant.get("speed0_offset", 0.0), record.t_fail, record.t_end)
-    options = {"tolerance": DEFAULT_TOLERANCE * variant["tolerance_factor"]} if "tolerance_factor" in variant else {}
-    if "max_step" in variant:
-        options["max_step"] = variant["max_step"]
-    result = simulate(model, scenario, rate=record.rate, fmu_paths=fmu_paths, **options)
-    result.step_values, result.step_times = {}, result.step_times[:0]   # keep the return small
-    chain = chain or effective_chain(record, rig)[0]
-    simulated = result_to_record(result, noise=False, name=f"{record.name}-model", chain=chain)
-    shift = sigma = 0.0
-    if variant.get("align_onset"):     # the scan: the failure instant profiled by a time shift
-        found = onset_shift(record, simulated)
-        shift, sigma = found.value, found.sigma
-        simulated = shifted(simulated, shift)
-    residuals = residual_function(record, rig, window, chain)(simulated)   # cached measured side, per worker
-    return residuals, (result if keep_result else None), (shift, sigma)   # a kept result is unshifted
 
 
 def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None,

@@ -19,7 +19,7 @@ from scipy.interpolate import CubicHermiteSpline
 
 from ..analysis.rig_summary import Campbell, RigSummary, shaft_outline
 from ..rig import Rig
-from .report import check_page_folder, figure_png, html_table, image_tag, page_head, plt, write_page
+from .page_kit import check_page_folder, figure_png, html_table, image_tag, page_head, plt, write_page
 
 PAGE_NAME = "rig.html"
 MM = 1e3     # drawings in millimetres

@@ -14,7 +14,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-from .report import (MEASURED_COLOUR, MODEL_COLOUR, check_page_folder, figure_png, html_table, image_tag, page_head,
+from .page_kit import (MEASURED_COLOUR, MODEL_COLOUR, check_page_folder, figure_png, html_table, image_tag, page_head,
                      plt, write_page)
 
 PAGE_NAME = "validation.html"

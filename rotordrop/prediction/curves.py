@@ -18,7 +18,7 @@ import io
 
 import numpy as np
 
-from ..campaign.bands import Z95
+from .bands import Z95
 
 CURVES = (("D_val_a.A", "D_val,a plane A"), ("D_val_a.B", "D_val,a plane B"),
           ("V_val_a.A", "V_val,a plane A"), ("V_val_a.B", "V_val,a plane B"),
@@ -156,7 +156,7 @@ def figure_svg(fig, plt) -> str:
 
 def plot_curves(data: dict) -> tuple[str, dict]:
     """(the inline SVG of every indicator against speed, {indicator: what its panel says})."""
-    from .report import MEASURED_COLOUR, MODEL_COLOUR, plt   # here: matplotlib only when a page is drawn
+    from ..output.page_kit import MEASURED_COLOUR, MODEL_COLOUR, plt   # here: matplotlib only when a page is drawn
     shown = [(n, t) for n, t in CURVES if n in data["indicators"]]
     columns = 2
     rows = (len(shown) + columns - 1) // columns

@@ -1,6 +1,6 @@
 """The predicted value between the predicted speeds (``rotordrop predict --report``,
 docs/predictions.md): one noise-free co-simulation of the model per speed of a dense
-grid, the same run as a prediction's "value" run (``predict.indicator_job``).
+grid, the same run as a prediction's "value" run (``plan``, ``fitting.simulation_job``).
 
 Only the value: a band at a speed needs that speed's own input, numerical and
 predictability runs (2P + 8 simulations, where the value is one), so the page draws
@@ -8,17 +8,16 @@ bands only at the speeds a full prediction was made at, and never interpolates o
 between them.  The value line itself is drawn through simulated points only."""
 from __future__ import annotations
 
-from concurrent.futures import as_completed
-
 import numpy as np
-from tqdm import tqdm
 
 from ..analysis.severity import DEFAULT_WINDOW
+from ..fitting.simulation_job import IndicatorJob, SimulationJob
 from ..model_file import ModelSpec
 from ..rig import Scenario
-from ..workers.plugins import foreign_effects
-from ..workers.pool import simulation_pool
-from .predict import apply_settings, indicator_job, indicator_values
+from .indicators import indicator_values
+from .plan import Run
+from .run import run_all
+from .settings import apply_settings
 
 DENSE_POINTS = 16      # speeds between the lowest and the highest predicted one (1 simulation each)
 SUMMARY_PREFIXES = ("D_val_a.", "V_val_a.", "impact_velocity_max", "impulse_max", "kinetic_energy_max",
@@ -42,20 +41,13 @@ def value_curve(model: ModelSpec, scenario: Scenario, speeds: list[float], setti
     ``speeds`` with ``scenario``'s t_fail and t_end: {"speeds", "indicators": {name:
     [value per speed]}, "simulations", "about"}; the page's summary indicators only."""
     base = apply_settings(model, dict(settings or {}))
-    pool = simulation_pool(workers)
-    futures = [pool.submit(indicator_job, base, Scenario(speed, scenario.t_fail, scenario.t_end), {}, None,
-                           window, False, foreign_effects(base.effects)) for speed in speeds]
-    bar = tqdm(total=len(futures), unit="sim", desc="dense curve", disable=not progress, leave=False)
-    try:
-        for future in as_completed(futures):
-            future.result()
-            bar.update(1)
-    finally:
-        bar.close()
-    values = [indicator_values(future.result()[0]) for future in futures]
+    runs = [Run("value", IndicatorJob(SimulationJob(base, Scenario(speed, scenario.t_fail, scenario.t_end)),
+                                      window)) for speed in speeds]
+    outcomes = run_all([runs], workers, progress, label="dense curve")[0]
+    values = [indicator_values(severity) for _, severity, _ in outcomes]
     names = sorted({n for v in values for n in v if n.startswith(SUMMARY_PREFIXES)})
     return {"speeds": [float(s) for s in speeds],
             "indicators": {name: [v.get(name) for v in values] for name in names},   # None: not in that run
-            "simulations": len(futures),
+            "simulations": len(runs),
             "about": "the model's value at each speed (one noise-free simulation each, as a prediction's "
                      "value run); no band: bands only where a full prediction was made"}

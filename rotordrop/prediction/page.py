@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .prediction_curves import CURVES, NO_MODEL_FORM_LABEL, plot_curves
+from .curves import CURVES, NO_MODEL_FORM_LABEL, plot_curves
 
 PAGE_NAME = "prediction.html"
 PART_NAMES = ("input", "numerical", "predictability", "model_form", "data")
@@ -39,7 +39,7 @@ def curves_caption(said: dict) -> str:
 
 
 def plot_windows(data: dict) -> str:
-    from .report import MODEL_COLOUR, figure_png, plt   # here: matplotlib only when a page is drawn
+    from ..output.page_kit import MODEL_COLOUR, figure_png, plt   # here: matplotlib only when a page is drawn
     fig, axes = plt.subplots(1, 2, figsize=(10, 2.8), squeeze=False)
     for ax, plane in zip(axes.ravel(), ("A", "B")):
         names = sorted(n for n in data["indicators"] if n.startswith(f"D_val.{plane}.w"))
@@ -57,7 +57,7 @@ def plot_windows(data: dict) -> str:
 def plot_relation(relation: dict) -> str | None:
     """V_val against the impacts' impulse and force, per window, with the fitted line and
     its 95 % band (``relation["per_window"][target]["line"]``)."""
-    from .report import MODEL_COLOUR, figure_png, plt   # here: matplotlib only when a page is drawn
+    from ..output.page_kit import MODEL_COLOUR, figure_png, plt   # here: matplotlib only when a page is drawn
     level = relation.get("per_window", {})
     targets = [t for t in ("impulse", "F_peak") if level.get(t)]
     if not targets:
@@ -104,7 +104,7 @@ def relation_rows(relation: dict) -> list[list]:
 
 
 def render_page(data: dict) -> str:
-    from .report import html_table, image_tag, page_head   # here: matplotlib only when a page is drawn
+    from ..output.page_kit import html_table, image_tag, page_head   # here: matplotlib only when a page is drawn
     scenario = data["scenario"]
     svg, said = plot_curves(data)
     title = f"Prediction at {scenario['speed0']:g} rad/s"
@@ -139,7 +139,7 @@ def rendered_page(data: dict, folder: str | Path):
     """The page of ``data`` drawn now (the slow part), and a function that writes it into
     ``folder`` (fast, atomic) and returns its path: so a command can write it in one block
     with the JSON it shows (``interrupt.uninterrupted``)."""
-    from .report import check_page_folder, write_page   # here: matplotlib only when a page is drawn
+    from ..output.page_kit import check_page_folder, write_page   # here: matplotlib only when a page is drawn
     check_page_folder(folder, "--report")
     html = render_page(data)
     return lambda: write_page(html, folder, PAGE_NAME)
