@@ -2,6 +2,8 @@
 
     fit = calibrate_campaign(campaign, effects=["contact_friction", "side_load"])
     fit.model, fit.values, fit.intervals, fit.drops
+    calibrate_campaign(campaign, parameters=["contact_stiffness"],
+                       options=JointFitOptions(ratio=3.0, max_nfev=20, workers=2, progress=True))
 
 The shared physical parameters and each drop's failure-instant offset are fitted together
 by bounded least squares over the drops' stacked whitened residuals

@@ -18,7 +18,7 @@ job (``shipped_effects``, taken where the job is made) and are registered in the
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -100,7 +100,7 @@ class EvaluationJob:
     variant: dict | None = None
     fmu_paths: dict | None = None
     chain: MeasurementChain | None = None
-    shipped_effects: tuple | None = None     # default: the model's non-built-in effects
+    shipped_effects: tuple | None = field(default=None, init=False)   # the model's non-built-in effects
 
     def __post_init__(self):
         _shipped(self, self.model)
