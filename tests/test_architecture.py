@@ -21,15 +21,8 @@ MAX_LINES = 500
 AIMED_LINES = 400
 MAX_PARAMETERS = 8
 # being reduced in 0.5.0: the lead empties these lists as the reductions land
-PARAMETERS_ALLOWED_OVER = {
-    "rotordrop.campaign.calibrate.calibrate_campaign",
-    "rotordrop.campaign.predict.predict_many",
-    "rotordrop.fitting.evaluator.evaluation_job",
-}
-LINES_ALLOWED_OVER = {   # being reduced in 0.5.0
-    "rotordrop.fitting.evaluator",
-    "rotordrop.output.report",
-}
+PARAMETERS_ALLOWED_OVER: set = set()   # emptied in 0.5.0: no function takes more than 8 parameters
+LINES_ALLOWED_OVER: set = set()       # emptied in 0.5.0: no module is longer than 400 lines
 
 
 def module_name(path: Path) -> str:
