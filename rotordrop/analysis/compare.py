@@ -169,10 +169,8 @@ def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropR
     check_pair(record, simulated)
     clearance = rig.backup_bearing_model.clearance
     comparator = Comparator(record, window, rig, chain)   # the measured side; its hum, zeros, drifts profiled out
-    simulated = comparator.with_chain(simulated)
-    measured = comparator.measured
+    simulated, measured, features_m = comparator.with_chain(simulated)
     modelled = prepare(simulated, measured.t)
-    features_m = comparator.features
     features_s = drop_features(simulated, rig, None, window)
     parts = residual_parts(measured, modelled, features_m, features_s, rig, window)
     phases = record_phases(record, clearance)

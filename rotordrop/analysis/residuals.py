@@ -33,13 +33,13 @@ Units: s, m, rad/s; every residual, error and relative difference is dimensionle
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ..planes import PLANES
+from ..planes import PLANES, POSITION_COLUMNS
 from ..errors import InputError
 from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig, load_rig
@@ -359,22 +359,43 @@ class Comparator:
         self._nuisances = np.column_stack([hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0)),
                                            spin_columns(t, record.speed0),
                                            settling_columns(t, modes, record.t[0], settled_after)])
+        self._frames: dict = {}      # the measured side in the bearing frame, by rounded offsets
         self._blocks = None
 
-    def with_chain(self, simulated: DropRecord) -> DropRecord:
-        """``simulated`` with the record's probe zeros and drifts and its hum (fitted
-        against it on the levitated samples, ``probe_offsets``) added.  Sets ``offsets``
-        and ``hum``."""
+    def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
+        """The comparison's two sides for ``simulated``: (``simulated`` with the record's
+        hum added, the record prepared in the bearing frame, its features there).  The
+        probes' zeros and drifts and the hum are fitted against ``simulated`` on the
+        levitated samples (``probe_offsets``); the record's denoised planes less the zeros
+        and drifts (the denoiser's local quadratics carry a linear trend unchanged) are the
+        record as a probe zeroed on the bearing centre would have read it, so that the
+        features, which look for the clearance, see it where it is.  Sets ``offsets`` and
+        ``hum``."""
         if np.count_nonzero(self._keep) < self._nuisances.shape[1] + 4:
-            return simulated          # too few levitated samples to tell anything from
+            return simulated, self.measured, self.features   # too few levitated samples to tell anything from
         self.offsets, rest = fit_offsets(self.record, simulated, self._keep, self._nuisances, self.priors)
-        simulated = with_offsets(simulated, self.offsets)
-        if self.hum_lines is None:
-            return simulated
-        lines = slice(0, 2 * len(self.hum_lines.frequencies))
-        self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
-                          {c: r[1][lines, lines] for c, r in rest.items()})
-        return with_hum(simulated, self.hum)
+        if self.hum_lines is not None:
+            lines = slice(0, 2 * len(self.hum_lines.frequencies))
+            self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
+                              {c: r[1][lines, lines] for c, r in rest.items()})
+            simulated = with_hum(simulated, self.hum)
+        return (simulated, *self._in_bearing_frame(self.offsets))
+
+    def _in_bearing_frame(self, fit: OffsetFit) -> tuple[Prepared, DropFeatures]:
+        """The measured side less ``fit``'s zeros and drifts (cached to 0.1 um over the record)."""
+        span = float(self.record.t[-1] - self.record.t[0])
+        key = tuple(round(fit.zeros[c] * 1e7) for c in POSITION_COLUMNS) + \
+            tuple(round(fit.drifts[c] * span * 1e7) for c in POSITION_COLUMNS)
+        if key not in self._frames:
+            if len(self._frames) > 16:
+                self._frames.clear()
+            shifted = with_offsets(self.record, _negated(fit))
+            offsets = fit.offsets(self.measured.t)
+            planes = {p: replace(d, x=d.x - offsets[f"x_{p}"], y=d.y - offsets[f"y_{p}"])
+                      for p, d in self.measured.planes.items()}
+            prepared = replace(self.measured, record=shifted, planes=planes, _smooth=None)
+            self._frames[key] = (prepared, drop_features(shifted, self.rig, planes, self.window))
+        return self._frames[key]
 
     def chain_report(self, simulated: DropRecord) -> dict:
         """What the comparison profiled out against ``simulated``: ``hum`` (amplitudes and
@@ -387,9 +408,9 @@ class Comparator:
     def parts(self, simulated: DropRecord) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record."""
         check_pair(self.record, simulated)
-        simulated = self.with_chain(simulated)
-        modelled = prepare(simulated, self.measured.t)
-        return residual_parts(self.measured, modelled, self.features,
+        simulated, measured, features = self.with_chain(simulated)
+        modelled = prepare(simulated, measured.t)
+        return residual_parts(measured, modelled, features,
                               drop_features(simulated, self.rig, None, self.window), self.rig, self.window)
 
     def residuals(self, simulated: DropRecord) -> np.ndarray:
@@ -403,6 +424,10 @@ class Comparator:
             self._blocks = residual_parts(self.measured, self.measured, self.features, self.features, self.rig,
                                           self.window).blocks()
         return self._blocks
+
+
+def _negated(fit: OffsetFit) -> OffsetFit:
+    return replace(fit, zeros={c: -v for c, v in fit.zeros.items()}, drifts={c: -v for c, v in fit.drifts.items()})
 
 
 def residual_vector(record: DropRecord, simulated: DropRecord, window: float = DEFAULT_WINDOW,
