@@ -57,7 +57,7 @@ def best_pair(model, ranked: list[Ranked], evaluator, effects, parameters, threa
             consider(a, b, fit(model, a, b, evaluator, log, steps))
 
     first = ranked[0]
-    second = second_round(first, evaluator, effects, parameters, threads, log, steps, candidates_for)
+    second, other_kind = second_round(first, evaluator, effects, parameters, threads, log, steps, candidates_for)
     if second is not None:
         # what the winner left unexplained is the other half's signature: the second also
         # pairs with the other singles (two effects can mask each other, so the winner alone
@@ -67,6 +67,8 @@ def best_pair(model, ranked: list[Ranked], evaluator, effects, parameters, threa
             [(first, second)] + direct
         for a, b in ordered:
             pair(a, b, joint_refit)
+    if other_kind is not None:
+        pair(first, other_kind, joint_refit)     # an effect beside a mis-set rig parameter (or the reverse)
     for a, b in sorted(combinations(singles, 2), key=lambda p: p[0].whitened ** 2 + p[1].whitened ** 2):
         pair(a, b, pool_pair)
     if best is not None and not within_floor():
@@ -117,14 +119,23 @@ def _joint_fit(model, first, second, z0, weights, max_nfev, evaluator, log, step
 
 
 def second_round(first: Ranked, evaluator, effects, parameters, threads, log, steps, candidates_for):
-    """The search for a second explanation on top of ``first``, among all other candidates."""
+    """The search for a second explanation on top of ``first``, among all other candidates:
+    (the best second, the best second of the other kind or None).  The kinds are effects
+    and rig parameters: wear is a rising friction beside a clearance grown past the rig
+    file's, and on top of the friction an effect can imitate part of a mis-set parameter
+    and rank above it (a bearing offset 6 um down for a clearance 10 um larger, on W06):
+    only the joint fit, judged by the same nested test, tells which pair it is."""
     others = [c for c in candidates_for(first.model, effects, parameters) if c.name != first.name]
     floor = first.floor or evaluator.floor_of(first.model)
     second_ranked = round_of(first.model, evaluator, others, SECOND_TOP_FITS, threads, log, floor)
     second = second_ranked[0] if second_ranked else None
     steps.append({"base": first.model.describe(), "base_error": first.error, "base_whitened": first.whitened,
                   "best": second.as_dict() if second else None})
-    return second
+    kinds = {"effect": "parameter", "parameter": "effect"}
+    other_kind = None if second is None else \
+        next((r for r in second_ranked if r.kind == kinds.get(second.kind) and r.candidate.physical_size
+                            and r.whitened < first.whitened), None)    # it removes some of what is left
+    return second, other_kind
 
 
 def refit_singles(pair, ranked: list[Ranked], evaluator, log) -> list[Ranked]:
