@@ -35,6 +35,7 @@ COMMAND_MODULES = (
     "import_record",
     "campaign",
     "predict",
+    "life",
 )
 
 # module -> (sub-command, one-line help) for the listing; a module not here is imported to list it
@@ -52,6 +53,7 @@ SUMMARIES = {
     "import_record": ("import", "write a drop record from a DAQ file (CSV, HDF5, TDMS, .mat)"),   # rotordrop import (its own branch)
     "campaign": ("campaign", "diagnose, calibrate and validate a model on many drops"),
     "predict": ("predict", "severity indicators a model predicts, with 95 %% bands"),
+    "life": ("life", "a backup bearing's drops: what wears, and when it crosses a limit"),
 }
 
 

@@ -287,6 +287,15 @@ def force_prediction_indicator(drop: DropAnalysis) -> dict | None:
     return prediction
 
 
+def mount_force_peak_indicator(drop: DropAnalysis) -> dict | None:
+    """Per plane, the largest mount-force magnitude (N) from t_fail over the analysed
+    span: the peak load the bearing's mount carries (None without force channels)."""
+    span = (drop.t >= drop.t_fail) & (drop.t <= drop.t_fail + drop.t_d)
+    peaks = {plane: float(np.hypot(fx[span], fy[span]).max())
+             for plane, (fx, fy) in drop.record.mount_forces.items() if span.any()}
+    return peaks or None
+
+
 def mass_properties_indicator(drop: DropAnalysis) -> dict:
     """The rigid rotor's mass (kg), centre of mass (m), inertias (kg m^2), plane masses."""
     props = rotor_mass_properties(drop.rig)
@@ -299,6 +308,7 @@ INDICATORS: dict[str, Callable[[DropAnalysis], object]] = {
     "kinetic_energy": kinetic_energy_indicator,
     "impacts": impacts_indicator,
     "force_prediction": force_prediction_indicator,
+    "mount_force_peak": mount_force_peak_indicator,
     "mass_properties": mass_properties_indicator,
 }
 
@@ -316,7 +326,7 @@ def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WI
     """The CLI contract's severity JSON for ``record`` (see docs/severity.md):
     {"record", "window", "t_fail", "t_d", "planes": {"A": {"D_val_a", "V_val_a",
     "windows": [{"t0", "D_val", "V_val", ...}]}, "B": ...}} plus "kinetic_energy",
-    "impacts", "force_prediction", "mass_properties", any registered indicator
+    "impacts", "force_prediction", "mount_force_peak", "mass_properties", any registered indicator
     (``INDICATORS``) and "method".
 
     ``window`` is t_k (s); ``t_d`` the analysed duration after t_fail (s, default: to the

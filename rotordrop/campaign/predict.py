@@ -49,7 +49,7 @@ MEMBERS = 6            # nudged twins of the predictability ensemble
 DATA_SEEDS = 5         # noise realisations of the data part
 METHODS = ("central", "monte_carlo")
 UNITS = {"D_val_a": "1", "V_val_a": "1/s", "D_val": "1", "V_val": "1/s", "impact_velocity_max": "m/s",
-         "impulse_max": "N s", "kinetic_energy_max": "J", "F_peak_max": "N"}
+         "impulse_max": "N s", "kinetic_energy_max": "J", "F_peak_max": "N", "F_peak": "N"}
 
 
 # ----- the indicators ----------------------------------------------------------------------
@@ -57,7 +57,8 @@ def indicator_values(severity: dict) -> dict[str, float]:
     """The predicted indicators of a severity JSON (``analysis.severity``), flat: per
     plane P ``D_val_a.P``, ``V_val_a.P`` and per window k ``D_val.P.wKK``, ``V_val.P.wKK``;
     ``impact_velocity_max`` (m/s), ``impulse_max`` (N s), ``kinetic_energy_max`` (J) and,
-    where the record has mount forces, ``F_peak_max`` (N, the impacts' peak force)."""
+    where the record has mount forces, ``F_peak_max`` (N, the impacts' peak force) and
+    per plane ``F_peak.P`` (N, the mount force's largest magnitude after t_fail)."""
     out = {}
     for plane, values in severity["planes"].items():
         out[f"D_val_a.{plane}"] = float(values["D_val_a"])
@@ -73,6 +74,8 @@ def indicator_values(severity: dict) -> dict[str, float]:
     forces = [float(i["F_peak"]) for i in impacts if "F_peak" in i]
     if forces:
         out["F_peak_max"] = max(forces)
+    for plane, peak in (severity.get("mount_force_peak") or {}).items():
+        out[f"F_peak.{plane}"] = float(peak)      # the mount force's largest magnitude after t_fail
     return out
 
 
