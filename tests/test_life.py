@@ -220,3 +220,62 @@ def test_history_ordered_by_date_and_refusals(tmp_path):
     mixed = _history_file(tmp_path, [("campaign/C01.toml", {"index": 1}), ("campaign/C02.toml", {"date": "2026-03-01"})])
     with pytest.raises(HistoryError, match="same"):
         read_history(mixed)
+
+
+# ----- one co-simulated short history --------------------------------------------------
+SHORT_END = 0.15            # s: 100 ms of drop after t_fail = 0.05 s
+WEAR = (0.10, 0.14, 0.18)   # friction mu per drop: +0.04 a drop
+NEXT_MU = 0.22
+
+
+def _worn(mu):
+    return ModelSpec().with_effect("contact_friction", {"mu": mu})
+
+
+@pytest.fixture(scope="module")
+def short_history():
+    from rotordrop.life.track import track_history
+    from rotordrop.simulation import scenario_for, simulate_record
+    drops = []
+    for k, mu in enumerate(WEAR, 1):
+        model = _worn(mu)
+        record = simulate_record(model, scenario_for(model, t_end=SHORT_END), noise=True, seed=70 + k,
+                                 name=f"S{k}")
+        drops.append(Drop(record, k, k))
+    history = History("short", drops, ModelSpec())
+    candidates = {"effects": ["contact_friction", "side_load"], "parameters": ["clearance"]}
+    return track_history(history, candidates=candidates)
+
+
+@pytest.mark.slow
+def test_short_cosimulated_history_names_the_drifting_friction(short_history):
+    tracking = short_history
+    assert tracking.effects == ["contact_friction"] and tracking.parameters == []
+    assert tracking.drifting == ["contact_friction.mu"]
+    entry = tracking.drift[0]
+    lo, hi = entry["trend"]["slope_interval"]
+    assert lo <= 0.04 <= hi
+    for drop, mu in zip(tracking.drops, WEAR):
+        low, high = drop.intervals["contact_friction"]["mu"]
+        half = (high - low) / 2
+        assert abs(drop.values[0] - mu) <= 2 * half          # within twice its 95 % half-width
+        assert drop.diagnosis is None or drop.number == 1    # diagnosed once: the set explains the rest
+        assert drop.speed0 == pytest.approx(1047.2, rel=0.01)
+
+
+@pytest.mark.slow
+def test_short_history_forecast_holds_the_next_drop(short_history):
+    from rotordrop.analysis.severity import severity_indicators
+    from rotordrop.campaign.predict import indicator_values
+    from rotordrop.life.forecast import forecast
+    from rotordrop.simulation import scenario_for, simulate_record
+    result = forecast(short_history.to_json(), ModelSpec(), {"D_val_a": 1e6}, horizon=1)
+    point = next(p for p in result["points"] if p["drop"] == 4)
+    assert point["parameters"]["contact_friction.mu"]["value"] == pytest.approx(NEXT_MU, abs=0.01)
+    truth_model = _worn(NEXT_MU)
+    truth = simulate_record(truth_model, scenario_for(truth_model, t_end=SHORT_END), noise=False, name="S4")
+    values = indicator_values(severity_indicators(truth, truth_model.load_rig(), denoise=False))
+    for name in ("D_val_a.A", "D_val_a.B", "F_peak.A", "F_peak.B"):
+        band = point["indicators"][name]
+        assert band["low"] <= values[name] <= band["high"], (name, values[name], band)
+    assert result["limits"]["D_val_a"]["answer"].startswith("not within 1 drop ")

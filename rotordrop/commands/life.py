@@ -29,7 +29,7 @@ def add_parser(subparsers) -> None:
     diag = actions.add_parser("diagnose", help="calibrate every drop of a history, name what drifts, its trend")
     _common(diag)
     diag.set_defaults(run=run_diagnose)
-    fore = actions.add_parser("forecast", help="the drop at which each limit is first crossed, with 95 % intervals")
+    fore = actions.add_parser("forecast", help="the drop at which each limit is first crossed, with 95 %% intervals")
     _common(fore)
     fore.add_argument("--limit", action="append", default=[], required=True, metavar="NAME=VALUE",
                       help="a limit on D_val_a (each plane's, 1) or F_peak (each plane's peak mount force, N); "

@@ -172,7 +172,7 @@ def crossing(points: list[dict], family: str, limit: float, last: int, horizon: 
     first = min(per_plane.values(), key=lambda c: (c["interval"][0] is None, c["interval"][0] or 0,
                                                   c["drop"] is None, c["drop"] or 0))
     if first["interval"][0] is None:
-        answer = f"not within {horizon} drops (after drop {last})"
+        answer = f"not within {horizon} drop{'s' if horizon != 1 else ''} (after drop {last})"
     else:
         low, high = first["interval"]
         answer = (f"drop {first['drop'] if first['drop'] is not None else f'> {last + horizon}'}"
