@@ -140,46 +140,68 @@ def track_history(history: History, workers=None, progress: bool = False, log=No
     arguments ``effects`` and ``parameters`` (default: the whole catalog, the default rig
     parameters)."""
     started = time.perf_counter()
-    log = log or (lambda text: None)
     if diagnose is None:
         from ..fitting.diagnose import diagnose   # here: a test's stand-in needs none of it
     evaluators = evaluators or [Evaluator(d.record, workers=workers, max_step=EVALUATION_MAX_STEP)
                                 for d in history.drops]
-    effects, parameters, states, notes = [], [], [], []
-    model = history.model
+    tracker = _Tracker(history, diagnose, dict(candidates or {}, progress=progress, limits=False),
+                       log or (lambda text: None))
+    model, states = history.model, []
     for drop, evaluator in zip(history.drops, evaluators):
-        state = fit_drop(drop, model, effects, parameters, evaluator) if effects or parameters else None
-        if state is None or state.whitened > EXPLAINED or state.pinned:
-            log(f"drop {drop.number} ({drop.record.name}): "
-                + ("diagnosed" if state is None else f"the set leaves {state.whitened:.3g} floor units; diagnosed"))
-            found = diagnose(drop.record, history.model, evaluator=evaluator, progress=progress, limits=False,
-                             **(candidates or {}))
-            new_effects, new_parameters, own = claims_of(found)
-            effects += [e for e in new_effects if e not in effects]
-            parameters += [p for p in new_parameters if p not in parameters]
-            if own:
-                notes.append(f"drop {drop.number} ({drop.record.name}): {', '.join(own)} claimed by its diagnosis "
-                             "belong to that drop alone (its sensors), not to the bearing")
-            verdict = {"missing_effects": found.missing_effects, "recalibrate": found.recalibrate,
-                       "unexplained": found.unexplained, "whitened_error": found.final_whitened}
-            start = _merged(model, found.final_model)
-            if effects or parameters:
-                state = fit_drop(drop, start, effects, parameters, evaluator)
-                state.diagnosis = verdict
-            else:
-                notes.append(f"drop {drop.number} ({drop.record.name}): diagnosed, nothing to calibrate")
-                continue
-        log(f"drop {drop.number} ({drop.record.name}): " +
-            ", ".join(f"{n} {v:.4g}" for n, v in zip(state.names, state.values)) +
-            f" (whitened {state.whitened:.3g})")
+        state = tracker.drop(drop, model, evaluator)
         states.append(state)
-        model = state.model
-    states = _complete(history, states, effects, parameters, evaluators, log)
-    tracking = Tracking(history, effects, parameters, states, drift_of(states), notes=notes, window=window)
+        model = state.model if state is not None else model
+    states = _complete(history, states, tracker.effects, tracker.parameters, evaluators, tracker.log)
+    for state in states:
+        if state.whitened > EXPLAINED:
+            tracker.notes.append(f"drop {state.number} ({state.record}): the bearing's set leaves "
+                                 f"{state.whitened:.3g} floor units; its diagnosis found nothing more to claim")
+    tracking = Tracking(history, tracker.effects, tracker.parameters, states, drift_of(states), notes=tracker.notes,
+                        window=window)
     tracking.indicators = indicator_table(history, window)
     tracking.simulations = sum(getattr(e, "simulations", 0) for e in evaluators)
     tracking.wall_time = time.perf_counter() - started
     return tracking
+
+
+@dataclass
+class _Tracker:
+    """The bearing's set as it grows over the drops, and the notes on the way."""
+    history: History
+    diagnose: object
+    options: dict                 # the diagnoses' keyword arguments
+    log: object
+    effects: list = field(default_factory=list)
+    parameters: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+
+    def drop(self, drop, model: ModelSpec, evaluator) -> DropState | None:
+        """Steps 1 and 2 of the module doc on one drop (None: nothing to calibrate yet)."""
+        state = fit_drop(drop, model, self.effects, self.parameters, evaluator) if self.effects or self.parameters \
+            else None
+        if state is None or state.whitened > EXPLAINED or state.pinned:
+            self.log(f"drop {drop.number} ({drop.record.name}): " + ("diagnosed" if state is None else
+                     f"the set leaves {state.whitened:.3g} floor units; diagnosed"))
+            found = self.diagnose(drop.record, self.history.model, evaluator=evaluator, **self.options)
+            self._claim(drop, found)
+            if not (self.effects or self.parameters):
+                self.notes.append(f"drop {drop.number} ({drop.record.name}): diagnosed, nothing to calibrate")
+                return None
+            state = fit_drop(drop, _merged(model, found.final_model), self.effects, self.parameters, evaluator)
+            state.diagnosis = {"missing_effects": list(found.missing_effects), "recalibrate": list(found.recalibrate),
+                               "unexplained": found.unexplained, "whitened_error": found.final_whitened}
+        self.log(f"drop {drop.number} ({drop.record.name}): " +
+                 ", ".join(f"{n} {v:.4g}" for n, v in zip(state.names, state.values)) +
+                 f" (whitened {state.whitened:.3g})")
+        return state
+
+    def _claim(self, drop, found) -> None:
+        new_effects, new_parameters, own = claims_of(found)
+        self.effects += [e for e in new_effects if e not in self.effects]
+        self.parameters += [p for p in new_parameters if p not in self.parameters]
+        if own:
+            self.notes.append(f"drop {drop.number} ({drop.record.name}): {', '.join(own)} claimed by its diagnosis "
+                              "belong to that drop alone (its sensors), not to the bearing")
 
 
 def _merged(previous: ModelSpec, diagnosed: ModelSpec) -> ModelSpec:
@@ -191,21 +213,20 @@ def _merged(previous: ModelSpec, diagnosed: ModelSpec) -> ModelSpec:
 
 
 def _complete(history, states, effects, parameters, evaluators, log) -> list[DropState]:
-    """Drops calibrated with a smaller set than the final one, calibrated again with it,
-    each from its neighbour's model (the first drop with the whole set, going back)."""
+    """``states`` (per drop, None where nothing was calibrated) with every drop calibrated
+    with a smaller set than the final one, or not at all, calibrated again with the whole
+    set, going back from the first drop that had it, each from its later neighbour's model."""
     size = len(effects) + len(parameters)
-    full = [s for s in states if s.set_size == size]
-    if not full or len(full) == len(states):
-        return states
-    by_record = {e.record.name: e for e in evaluators}
-    drops = {d.record.name: d for d in history.drops}
-    model = full[0].model
+    first_full = next((k for k, s in enumerate(states) if s is not None and s.set_size == size), None)
+    if first_full is None:
+        return [s for s in states if s is not None]
     out = list(states)
-    first_full = states.index(full[0])
-    for k in range(first_full - 1, -1, -1):        # backwards from the first drop with the whole set
-        log(f"drop {states[k].number} ({states[k].record}): calibrated again with the whole set")
-        out[k] = fit_drop(drops[states[k].record], model, effects, parameters, by_record[states[k].record])
-        out[k].diagnosis = states[k].diagnosis
+    model = states[first_full].model
+    for k in range(first_full - 1, -1, -1):
+        drop = history.drops[k]
+        log(f"drop {drop.number} ({drop.record.name}): calibrated again with the whole set")
+        out[k] = fit_drop(drop, model, effects, parameters, evaluators[k])
+        out[k].diagnosis = states[k].diagnosis if states[k] is not None else None
         model = out[k].model
     return out
 

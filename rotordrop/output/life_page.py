@@ -17,7 +17,8 @@ Z95 = 1.959963984540054
 
 def plot_parameters(data: dict) -> str:
     from .report import MEASURED_COLOUR, MODEL_COLOUR, figure_png, plt   # here: matplotlib only when a page is drawn
-    drift = data["tracking"]["drift"]
+    drift = [dict(entry, unit=entry.get("unit", ""), drops=entry.get("drops") or _drops_of(data, entry["parameter"]))
+             for entry in data["tracking"]["drift"]]
     fig, axes = plt.subplots(1, max(1, len(drift)), figsize=(5 * max(1, len(drift)), 3.2), squeeze=False)
     for ax, entry in zip(axes.ravel(), drift):
         name = entry["parameter"]
@@ -37,6 +38,13 @@ def plot_parameters(data: dict) -> str:
         ax.set_ylabel(entry["unit"])
         ax.legend(fontsize=7)
     return figure_png(fig)
+
+
+def _drops_of(data: dict, name: str) -> list[dict]:
+    """Each drop's value and standard error of ``name`` from the tracking's drops."""
+    return [{"drop": d["drop"], "value": d["values"][name],
+             "std": float(np.sqrt(d["covariance"][k][k]))}
+            for d in data["tracking"]["drops"] for k in [list(d["values"]).index(name)]]
 
 
 def plot_indicators(data: dict) -> str:
@@ -82,7 +90,7 @@ def render_page(data: dict) -> str:
             f"<p>Bearing pair {html.escape(str(tracking.get('bearing_pair') or '?'))}; "
             f"{len(tracking['drops'])} drops; the bearing's set: "
             f"{html.escape(', '.join(tracking['bearing_set']['effects'] + tracking['bearing_set']['parameters']))}; "
-            f"drifting: <strong>{html.escape(', '.join(tracking['drifting']) or 'nothing')}</strong>. "
+            f"drifting: <strong>{html.escape(', '.join(tracking.get('drifting', [])) or 'nothing')}</strong>. "
             f"Forecast at {scenario['speed0']:g} rad/s; {data['simulations']} simulations. The indicators are the "
             "model's at the parameters' trend, never the measured values extrapolated.</p>",
             "<h2>The limits</h2>",
