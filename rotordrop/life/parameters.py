@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..campaign.calibrate import physical_candidate
+
 STEP = 1e-6                # z step of the Jacobian's central difference
 
 
@@ -79,3 +81,9 @@ def values_dict(candidate, vector) -> dict:
     """part -> {parameter: value} of a physical vector (a multi-name coordinate through z)."""
     return candidate.values(to_z(candidate, vector)) if candidate.parts else \
         {candidate.name: candidate.values(to_z(candidate, vector))}
+
+
+def model_with(base, effects, parameters, vector):
+    """``base`` with the set's (``effects``, rig ``parameters``) physical ``vector``."""
+    candidate = physical_candidate(base, effects, parameters)
+    return candidate.model(to_z(candidate, vector))

@@ -148,7 +148,7 @@ def track_history(history: History, workers=None, progress: bool = False, log=No
                        log or (lambda text: None))
     model, states = history.model, []
     for drop, evaluator in zip(history.drops, evaluators):
-        state = tracker.drop(drop, model, evaluator)
+        state = tracker.drop(drop, model, evaluator, [s for s in states if s is not None])
         states.append(state)
         model = state.model if state is not None else model
     states = _complete(history, states, tracker.effects, tracker.parameters, evaluators, tracker.log)
@@ -175,10 +175,13 @@ class _Tracker:
     parameters: list = field(default_factory=list)
     notes: list = field(default_factory=list)
 
-    def drop(self, drop, model: ModelSpec, evaluator) -> DropState | None:
-        """Steps 1 and 2 of the module doc on one drop (None: nothing to calibrate yet)."""
+    def drop(self, drop, model: ModelSpec, evaluator, before: list) -> DropState | None:
+        """Steps 1 and 2 of the module doc on one drop (None: nothing to calibrate yet);
+        ``before``: the earlier drops' states."""
         state = fit_drop(drop, model, self.effects, self.parameters, evaluator) if self.effects or self.parameters \
             else None
+        if state is not None and (state.whitened > EXPLAINED or state.pinned):
+            state = self._from_the_trend(drop, state, evaluator, before)
         if state is None or state.whitened > EXPLAINED or state.pinned:
             self.log(f"drop {drop.number} ({drop.record.name}): " + ("diagnosed" if state is None else
                      f"the set leaves {state.whitened:.3g} floor units; diagnosed"))
@@ -194,6 +197,22 @@ class _Tracker:
                  ", ".join(f"{n} {v:.4g}" for n, v in zip(state.names, state.values)) +
                  f" (whitened {state.whitened:.3g})")
         return state
+
+    def _from_the_trend(self, drop, state: DropState, evaluator, before: list) -> DropState:
+        """A drop the set's fit from the previous drop's values does not explain, fitted
+        again from the last two drops' values carried on to this one: a drop is chaotic
+        enough that a start one drop's wear away can end in another minimum (W06 from
+        W05's values: 19.8 floor units; from the diagnosis's: 0.78).  The better fit."""
+        size = len(self.effects) + len(self.parameters)
+        last = [s for s in before if s.set_size == size][-2:]
+        if len(last) < 2 or last[1].number == last[0].number:
+            return state
+        step = (last[1].values - last[0].values) * (drop.number - last[1].number) / (last[1].number - last[0].number)
+        start = trend_parameters.model_with(last[1].model, self.effects, self.parameters, last[1].values + step)
+        self.log(f"drop {drop.number} ({drop.record.name}): {state.whitened:.3g} floor units from the previous "
+                 "drop's values; fitted again from the last two drops' trend")
+        again = fit_drop(drop, start, self.effects, self.parameters, evaluator)
+        return again if again.whitened < state.whitened else state
 
     def _claim(self, drop, found) -> None:
         new_effects, new_parameters, own = claims_of(found)
