@@ -25,6 +25,8 @@ from rotordrop.errors import InputError
 from rotordrop.fitting.floor import Floor
 from rotordrop.life import track as track_module
 from rotordrop.life.forecast import crossing, grid_of, parse_limit
+from rotordrop.campaign.bands import Z95
+from rotordrop.life.model_form import form_line, form_std
 from rotordrop.life.history_file import Drop, History, HistoryError, read_history
 from rotordrop.life.trend import ALPHA, change_point, joint_trend, weighted_line
 from rotordrop.model_file import ModelSpec
@@ -92,6 +94,21 @@ def test_crossing_read_off_the_band_and_not_within_the_horizon():
     assert grid_of([1, 2, 3], 20)[:8] == [1, 2, 3, 4, 5, 6, 7, 8]
     with pytest.raises(InputError):
         parse_limit("V_val=3")
+
+
+def test_model_form_part_holds_a_new_drops_comparison_error_at_least_95_percent():
+    """E_i = a + b n_i + noise over five drops: the next drop's E within 1.96 u_form(6)."""
+    rng = np.random.default_rng(3)
+    n = np.arange(1, 6, dtype=float)
+    held, trials = 0, 2000
+    for _ in range(trials):
+        a, b = rng.normal(0.0, 1.0, 2)
+        e = a + b * n + rng.normal(0.0, 0.3, n.size)
+        line = form_line([(k, v, 0.0) for k, v in zip(n, e)])
+        held += abs(a + b * 6 + rng.normal(0.0, 0.3)) <= Z95 * form_std(line, 6.0)
+    assert held / trials >= 0.95
+    exact = form_line([(k, -0.3 * k, 0.0) for k in n])
+    assert form_std(exact, 6.0) == pytest.approx(1.8)          # a bias the forecast does not correct counts whole
 
 
 # ----- linear worlds -------------------------------------------------------------------
@@ -267,9 +284,10 @@ def test_short_cosimulated_history_names_the_drifting_friction(short_history):
 def test_short_history_forecast_holds_the_next_drop(short_history):
     from rotordrop.analysis.severity import severity_indicators
     from rotordrop.campaign.predict import indicator_values
-    from rotordrop.life.forecast import forecast
+    from rotordrop.life.forecast import Ask, forecast
     from rotordrop.simulation import scenario_for, simulate_record
-    result = forecast(short_history.to_json(), ModelSpec(), {"D_val_a": 1e6}, horizon=1)
+    records = {d.number: d.record for d in short_history.history.drops}
+    result = forecast(short_history.to_json(), ModelSpec(), {"D_val_a": 1e6}, Ask(horizon=1), records=records)
     point = next(p for p in result["points"] if p["drop"] == 4)
     assert point["parameters"]["contact_friction.mu"]["value"] == pytest.approx(NEXT_MU, abs=0.01)
     truth_model = _worn(NEXT_MU)

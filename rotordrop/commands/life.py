@@ -19,6 +19,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..model_file import read_model
+from ..parameter_units import unit_of
 from ..progress import say
 from .common import add_plugin_option, add_workers_option, load_plugins, write_json
 
@@ -80,14 +81,15 @@ def run_diagnose(args) -> int:
 
 
 def run_forecast(args) -> int:
-    from ..life.forecast import forecast, parse_limit   # here: the prediction room only for a forecast
+    from ..life.forecast import Ask, forecast, parse_limit   # here: the prediction room only for a forecast
     limits = dict(parse_limit(text) for text in args.limit)
     history = _history(args)
     if args.page is not None:
         from ..output.report import check_page_folder   # here: matplotlib only when a page is asked for
         check_page_folder(args.page, "--page")
     data = _read_tracking(args.diagnosis, history) if args.diagnosis is not None else _track(args, history)
-    result = forecast(data, history.model, limits, args.speed, args.horizon, workers=args.workers, progress=True)
+    result = forecast(data, history.model, limits, Ask(args.speed, args.horizon),
+                      records={d.number: d.record for d in history.drops}, workers=args.workers, progress=True)
     result["tracking"] = data
     for line in forecast_lines(result):
         print(line)
@@ -121,7 +123,7 @@ def tracking_lines(data: dict) -> list[str]:
              + (", ".join(data["bearing_set"]["effects"] + data["bearing_set"]["parameters"]) or "nothing")]
     for drop in data["drops"]:
         c = drop["conditions"]
-        values = ", ".join(f"{name} {value:.4g}" for name, value in drop["values"].items())
+        values = ", ".join(_value_text(name, value, drop["intervals"]) for name, value in drop["values"].items())
         told = drop["diagnosis"]
         said = "" if told is None else ("; diagnosed: unexplained" if told["unexplained"] else
                                          "; diagnosed: " + ", ".join(told["missing_effects"] + told["recalibrate"]))
@@ -135,7 +137,7 @@ def tracking_lines(data: dict) -> list[str]:
         text = f"  {entry['parameter']}: {'DRIFTS' if entry['drifting'] else 'steady'} (one value: p = {p})"
         if trend:
             lo, hi = trend["slope_interval"]
-            text += f"; slope {trend['slope']:.4g} {trend['unit']} (95 % {lo:.4g} .. {hi:.4g})"
+            text += f"; slope {trend['slope']:.4g} (95 % {lo:.4g} .. {hi:.4g}) {trend['unit']}"
         if entry.get("change_point"):
             cp = entry["change_point"]
             text += f"; one slope does not fit: change after drop {cp['after_drop']:g} (p = {cp['p_value']:.2g})"
@@ -152,6 +154,15 @@ def tracking_lines(data: dict) -> list[str]:
     lines.append(f"  drifting: {', '.join(data['drifting']) or 'nothing'}  ({data['simulations']} simulations, "
                  f"{data['wall_time']:.0f} s)")
     return lines
+
+
+def _value_text(name: str, value: float, intervals: dict) -> str:
+    """``part.parameter value [95 % low, high] unit``."""
+    part, parameter = name.split(".", 1)
+    interval = intervals.get(part, {}).get(parameter)
+    unit = unit_of(part, parameter)
+    shown = f"{name} {value:.5g}" + (f" [{interval[0]:.5g}, {interval[1]:.5g}]" if interval else "")
+    return shown + ("" if unit in ("1", "?") else f" {unit}")
 
 
 def forecast_lines(result: dict) -> list[str]:

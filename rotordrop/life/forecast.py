@@ -11,8 +11,9 @@ widened by the Birge ratio where the drops scatter more than their intervals say
 n of a grid (the measured drops, every drop of the next five, then further apart to the
 horizon) the model with those parameters is predicted as ``rotordrop predict`` predicts
 (``campaign.predict``: the value, the input part propagated from the trend's covariance,
-the numerical part, the predictability ensemble, the model-form part when a validation
-set one), at the drop's speed (default: the history's last).  An indicator is forecast by
+the numerical part, the predictability ensemble, and the model-form part, taken from the
+history's own drops: ``life.model_form``), at the drop's speed (default: the history's
+last).  An indicator is forecast by
 the model, never by extrapolating its own measured values.
 
 A limit L on a family (``D_val_a``: each plane's D_val_a; ``F_peak``: each plane's peak
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -36,6 +38,7 @@ from ..model_file import ModelSpec
 from ..rig import Scenario
 from . import parameters as trend_parameters
 from .indicators import FAMILIES, life_indicators
+from .model_form import comparison_errors, form_line, form_std
 from .trend import joint_trend
 
 FORMAT = "rotordrop-life-forecast/1"
@@ -87,62 +90,101 @@ def model_at(base: ModelSpec, effects, parameters, vector) -> tuple:
     """(the model with the physical ``vector``, a trend's parameters; the calibration of
     its candidate on that model, its covariance zero for the caller to fill; the
     candidate)."""
-    candidate = physical_candidate(base, effects, parameters)
-    model = candidate.model(trend_parameters.to_z(candidate, vector))
+    model = trend_parameters.model_with(base, effects, parameters, vector)
     own = physical_candidate(model, effects, parameters)     # rig parameters: nominal = their value here
     z = trend_parameters.to_z(own, vector)
     size = len(z)
     return model, CalibrationFile(parts_of(own), list(z), np.zeros((size, size)).tolist()), own
 
 
-def forecast(tracking: dict, base: ModelSpec, limits: dict, speed0: float | None = None, horizon: int = 20,
-             workers=None, progress: bool = False, seed: int = 0) -> dict:
+@dataclass
+class Ask:
+    """What the user asks of a forecast: the drops' speed (rad/s; default the history's
+    last drop's), the horizon (drops after the last), the ensembles' seed."""
+    speed0: float | None = None
+    horizon: int = 20
+    seed: int = 0
+
+
+def forecast(tracking: dict, base: ModelSpec, limits: dict, ask: Ask | None = None, records: dict | None = None,
+             workers=None, progress: bool = False) -> dict:
     """The forecast JSON (module doc) of a tracking (``Tracking.to_json()``) of a history
-    whose new bearing is ``base``."""
+    whose new bearing is ``base``; ``records``: {drop number: its DropRecord}, the measured
+    drops the model-form part is taken from (``life.model_form``; without them it is 0)."""
     started = time.perf_counter()
+    ask = ask or Ask()
     effects, parameters = tracking["bearing_set"]["effects"], tracking["bearing_set"]["parameters"]
     if not (effects or parameters) or not tracking["drops"]:
         raise ForecastError(f"{tracking.get('source') or tracking['history']}: no drop was calibrated, so there "
                             "is no bearing to forecast")
-    if horizon < 1:
-        raise ForecastError(f"--horizon must be at least 1 drop, got {horizon}")
+    if ask.horizon < 1:
+        raise ForecastError(f"--horizon must be at least 1 drop, got {ask.horizon}")
     trend, ratio = trend_of(tracking)
     last = tracking["drops"][-1]
-    speed = float(speed0 if speed0 is not None else last["conditions"]["speed0"])
-    scenario = Scenario(speed, float(last["conditions"]["t_fail"]), float(last.get("t_end", 0.45)))
-    numbers = [d["drop"] for d in tracking["drops"]]
-    grid = grid_of(numbers, horizon)
-    requests, groups = [], []
+    conditions = {d["drop"]: d for d in tracking["drops"]}
+    ahead = Scenario(float(ask.speed0 if ask.speed0 is not None else last["conditions"]["speed0"]),
+                     float(last["conditions"]["t_fail"]), float(last.get("t_end", 0.45)))
+    grid = grid_of(list(conditions), ask.horizon)
+    requests, groups, scenarios = [], [], []
     for n in grid:
+        scenario = _measured_scenario(conditions[n]) if n in conditions else ahead
         vector, covariance = trend.at(float(n))
-        model, calibration, candidate = model_at(base, effects, parameters, vector)
-        j = trend_parameters.jacobian(candidate, calibration.z)
-        inverse = np.linalg.pinv(j)
-        calibration.covariance_z = (inverse @ covariance @ inverse.T).tolist()
-        plan = input_plan(model, calibration, {}, "central", 0, seed)
-        requests.append((n, vector, covariance, Request(model, calibration, plan, "central", {}, MEMBERS,
-                                                        DATA_SEEDS, tracking.get("window", 0.005), seed)))
-        groups.append(scenario_runs(model, plan, {}, scenario, MEMBERS, seed))
-    done = run_all(groups, [None] * len(groups), requests[0][3].window, workers, progress)
-    wall = time.perf_counter() - started
-    points = []
-    for (n, vector, covariance, request), outcomes in zip(requests, done):
-        prediction = assemble(request, scenario, None, outcomes, wall)
-        bands = {name: band.to_json(unit_of(name)) for name, band in prediction.bands.items()
-                 if name in life_indicators({k: 0.0 for k in prediction.bands})}
-        points.append({"drop": int(n), "measured_drop": int(n) in numbers,
-                       "parameters": {name: {"value": float(v), "std": float(math.sqrt(max(c, 0.0)))}
-                                      for name, v, c in zip(trend.names, vector, np.diag(covariance))},
-                       "indicators": bands, "notes": prediction.notes})
+        request = _request(base, effects, parameters, vector, covariance, tracking.get("window", 0.005), ask.seed)
+        requests.append((n, vector, covariance, request))
+        groups.append(scenario_runs(request.model, request.plan, {}, scenario, MEMBERS, ask.seed))
+        scenarios.append(scenario)
+    measured = [(records or {}).get(n) if n in conditions else None for n in grid]
+    done = run_all(groups, measured, requests[0][3].window, workers, progress)
+    predictions = [assemble(request, scenario, record, outcomes, time.perf_counter() - started)
+                   for (_, _, _, request), scenario, record, outcomes in zip(requests, scenarios, measured, done)]
+    lines = {name: form_line(rows) for name, rows in comparison_errors(
+        [(n, p.bands) for n, p, r in zip(grid, predictions, measured) if r is not None]).items()}
+    points = [_point(n, vector, covariance, prediction, lines, trend.names, n in conditions)
+              for (n, vector, covariance, _), prediction in zip(requests, predictions)]
+    last_drop = max(conditions)
     return {"format": FORMAT, "history": tracking["history"], "source": tracking.get("source"),
-            "scenario": {"speed0": scenario.speed0, "t_fail": scenario.t_fail, "t_end": scenario.t_end},
-            "last_drop": max(numbers), "horizon": horizon,
+            "scenario": {"speed0": ahead.speed0, "t_fail": ahead.t_fail, "t_end": ahead.t_end},
+            "last_drop": last_drop, "horizon": ask.horizon,
             "trend": {"parameters": trend.names, "drifting": trend.drifting, "birge_ratio": math.sqrt(ratio),
                       "chi2": trend.chi2, "dof": trend.dof},
-            "points": points, "limits": {name: crossing(points, name, value, max(numbers), horizon)
+            "model_form": {"from": "the history's measured drops: E = S - D (like with like), its line against "
+                                   "drop number (docs/life.md)", "lines": lines},
+            "points": points, "limits": {name: crossing(points, name, value, last_drop, ask.horizon)
                                          for name, value in limits.items()},
             "measured": tracking.get("indicators", {}), "simulations": sum(len(g) for g in groups),
             "wall_time": time.perf_counter() - started}
+
+
+def _measured_scenario(drop: dict) -> Scenario:
+    """A measured drop's own conditions: its speed, logged failure instant and end."""
+    c = drop["conditions"]
+    return Scenario(float(c["speed0"]), float(c["t_fail"]), float(drop.get("t_end", 0.45)))
+
+
+def _request(base, effects, parameters, vector, covariance, window: float, seed: int) -> Request:
+    """The prediction request of the model at a trend's ``vector`` with its covariance."""
+    model, calibration, candidate = model_at(base, effects, parameters, vector)
+    inverse = np.linalg.pinv(trend_parameters.jacobian(candidate, calibration.z))
+    calibration.covariance_z = (inverse @ covariance @ inverse.T).tolist()
+    plan = input_plan(model, calibration, {}, "central", 0, seed)
+    return Request(model, calibration, plan, "central", {}, MEMBERS, DATA_SEEDS, window, seed)
+
+
+def _point(n, vector, covariance, prediction, lines: dict, names: list, measured: bool) -> dict:
+    """One drop number's parameters and indicator bands, the model-form part set from the
+    history's comparison errors where no calibration gave one."""
+    bands = {}
+    for name, band in prediction.bands.items():
+        if name not in life_indicators({name: 0.0}):
+            continue
+        if not band.model_form and name in lines:
+            band.model_form = form_std(lines[name], float(n))
+        bands[name] = band.to_json(unit_of(name))
+    return {"drop": int(n), "measured_drop": measured,
+            "parameters": {name: {"value": float(v), "std": float(math.sqrt(max(c, 0.0)))}
+                           for name, v, c in zip(names, vector, np.diag(covariance))},
+            "indicators": bands, "notes": [note for note in prediction.notes if not lines or
+                                           not note.startswith("no model-form allowance")]}
 
 
 def _first(ns, ys, limit) -> float | None:
