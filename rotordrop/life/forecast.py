@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -135,7 +135,8 @@ def forecast(tracking: dict, base: ModelSpec, limits: dict, ask: Ask | None = No
         scenarios.append(scenario)
     measured = [(records or {}).get(n) if n in conditions else None for n in grid]
     done = run_all(groups, measured, requests[0][3].window, workers, progress)
-    predictions = [assemble(request, scenario, record, outcomes, time.perf_counter() - started)
+    predictions = [on_the_rigs_clearance(assemble(request, scenario, record, outcomes, time.perf_counter() - started),
+                                         request.model, base)
                    for (_, _, _, request), scenario, record, outcomes in zip(requests, scenarios, measured, done)]
     lines = {name: form_line(rows) for name, rows in comparison_errors(
         [(n, p.bands) for n, p, r in zip(grid, predictions, measured) if r is not None]).items()}
@@ -153,6 +154,28 @@ def forecast(tracking: dict, base: ModelSpec, limits: dict, ask: Ask | None = No
                                          for name, value in limits.items()},
             "measured": tracking.get("indicators", {}), "simulations": sum(len(g) for g in groups),
             "wall_time": time.perf_counter() - started}
+
+
+def on_the_rigs_clearance(prediction, model: ModelSpec, base: ModelSpec):
+    """``prediction`` with its path indicators (D_val_a.P) over the new bearing's clearance
+    (``base``'s, the rig file's) instead of the worn one of ``model``: a life measures every
+    drop's path with one yardstick, as its records are measured (``life.indicators``) and
+    a limit is set.  D_val_a is a path over the clearance, so the band and every part scale
+    by c_model / c_base (on W06, 260 / 250 um: 38.27 becomes 39.80, its truth 39.82)."""
+    factor = model.load_rig().backup_bearing_model.clearance / base.load_rig().backup_bearing_model.clearance
+    if factor == 1.0:
+        return prediction
+    for name, band in prediction.bands.items():
+        if name.split(".")[0] == "D_val_a":
+            prediction.bands[name] = _scaled(band, factor)
+    return prediction
+
+
+def _scaled(band, factor: float):
+    def times(value):
+        return None if value is None else (tuple(v * factor for v in value) if isinstance(value, tuple)
+                                           else value * factor)
+    return replace(band, **{f.name: times(getattr(band, f.name)) for f in fields(band)})
 
 
 def _measured_scenario(drop: dict) -> Scenario:

@@ -6,8 +6,7 @@ measured as the drop's record was (``campaign.predict``'s data part: the record'
 the rig's noise, several seeds, denoised as ``severity`` does) and compared with it, like
 with like: E_i = S_i - D_i, V&V 20's comparison error.  What the model's form leaves is
 what E_i does not owe to the band's other parts; on a wearing bearing it can grow with
-the wear (the model's friction acts on D_val_a a little differently from the bearing's:
-on W01-W05, E of D_val_a runs from -0.05 to -1.2), so E is trended against drop number:
+the wear, so E is trended against drop number:
 the ordinary least-squares line of E_i on n_i (its mean, with fewer than 3 drops), and at
 drop n
 
