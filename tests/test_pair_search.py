@@ -7,7 +7,9 @@ known and whose residual is linear in the parameters, so it costs no co-simulati
   part');
 - a partner that only absorbs part of a discrepancy no candidate has is not claimed (the
   nested test under the misfit's dispersion, fitting.verdict);
-- what is not claimed gets a detection limit that holds the truth.
+- what is not claimed gets a detection limit that holds the truth;
+- an effect beside a mis-set rig parameter (wear: friction and a grown clearance) is found
+  as a pair when an effect imitates the parameter on top of the first (issue 31).
 """
 from dataclasses import dataclass
 
@@ -121,3 +123,44 @@ def test_what_is_not_claimed_gets_a_detection_limit_that_holds_the_truth():
     # and the failure instant comes with its interval, holding the truth (0 here)
     low, high = d.t_fail_offset["interval"]
     assert low <= 0.0 <= high and not d.t_fail_offset["logged_is_off"]
+
+
+class WearWorld(LinearEvaluator):
+    """Friction beside a clearance grown past the rig file's (wear), on a linear world where
+    a side load imitates most of what the clearance adds to the friction: on top of the
+    friction fitted alone the side load ranks above the clearance (W06's bearing offset),
+    and the clearance alone ranks below the other singles of round one."""
+    scales = {"mu": 0.1, "b_w": 2e-5, "Fx": 20.0, "Fy": 20.0, "offset": 5e-4, "clearance": 1e-5}
+    nominal_clearance = 2.5e-4
+
+    def __init__(self, truth: dict, seed=1):
+        rng = np.random.default_rng(seed)
+        x = np.linspace(0.0, 2 * np.pi, N, endpoint=False)
+        a, b, c, d, e = np.sin(2 * x), np.sin(13 * x), np.cos(7 * x), np.cos(3 * x), np.sin(5 * x)
+        self.gradients = {k: 0.08 * g for k, g in {
+            "mu": a, "clearance": 0.6 * a + 0.8 * b, "b_w": 0.9 * a + np.sqrt(0.19) * d,
+            "Fx": 0.85 * a + np.sqrt(1 - 0.85 ** 2) * e, "Fy": 0.9 * b + np.sqrt(0.19) * c,
+            "offset": np.sin(11 * x)}.items()}
+        self.truth = {k: truth.get(k, 0.0) for k in self.scales}
+        self.truth["clearance"] = truth.get("clearance", self.nominal_clearance)
+        self.noise_draw = rng.normal(0.0, SIGMA, N)
+        self.discrepancy = np.zeros(N)
+        self.floor = Floor(np.full(N, SIGMA ** 2), np.zeros(N), np.zeros(N), np.full(N, SIGMA ** 2),
+                           [Block("windows", 0, N, ROWS, 0, 1.0)])
+        self.noise, self.simulations, self.progress = None, 0, None
+
+    def parameters_of(self, model) -> dict:
+        return {**parameters_of(model), "clearance": model.parameters.get("clearance", self.nominal_clearance)}
+
+
+def test_an_effect_beside_a_mis_set_rig_parameter_is_found_as_a_pair():
+    """Without the second round's other kind (pairs.second_round) this world is unexplained
+    (21.8 floor units): the clearance alone ranks fourth in round one, so no pool pair
+    holds it, and friction + side load stops at 3 floor units."""
+    world = WearWorld({"mu": 0.4, "clearance": 2.7e-4})
+    d = diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=("clearance",), evaluator=world)
+    seconds = [s["best"]["name"] for s in d.steps[1:2] if s.get("best")]
+    assert seconds == ["side_load"]                 # on top of the friction, the imitation ranks first
+    assert d.missing_effects == ["contact_friction"] and d.recalibrate == ["clearance"] and not d.unexplained
+    assert d.final_model.effects["contact_friction"]["mu"] == pytest.approx(0.4, rel=0.02)
+    assert d.final_model.parameters["clearance"] == pytest.approx(2.7e-4, rel=0.01)
