@@ -126,13 +126,19 @@ def forecast(tracking: dict, base: ModelSpec, limits: dict, ask: Ask | None = No
                      float(last["conditions"]["t_fail"]), float(last.get("t_end", 0.45)))
     grid = grid_of(list(conditions), ask.horizon)
     requests, groups, scenarios = [], [], []
+    notes = []
     for n in grid:
         scenario = _measured_scenario(conditions[n]) if n in conditions else ahead
         vector, covariance = trend.at(float(n))
-        request = _request(base, effects, parameters, vector, covariance, tracking.get("window", 0.005), ask.seed)
+        try:
+            request = _request(base, effects, parameters, vector, covariance, tracking.get("window", 0.005), ask.seed)
+        except InputError as err:         # the trend has left a parameter's physical range
+            notes.append(f"from drop {n} on the trend leaves the model's range ({err}): not forecast further")
+            break
         requests.append((n, vector, covariance, request))
         groups.append(scenario_runs(request.model, request.plan, {}, scenario, MEMBERS, ask.seed))
         scenarios.append(scenario)
+    grid = grid[:len(requests)]
     measured = [(records or {}).get(n) if n in conditions else None for n in grid]
     done = run_all(groups, measured, requests[0][3].window, workers, progress)
     predictions = [on_the_rigs_clearance(assemble(request, scenario, record, outcomes, time.perf_counter() - started),
@@ -152,7 +158,7 @@ def forecast(tracking: dict, base: ModelSpec, limits: dict, ask: Ask | None = No
                                    "drop number (docs/life.md)", "lines": lines},
             "points": points, "limits": {name: crossing(points, name, value, last_drop, ask.horizon)
                                          for name, value in limits.items()},
-            "measured": tracking.get("indicators", {}), "simulations": sum(len(g) for g in groups),
+            "measured": tracking.get("indicators", {}), "notes": notes, "simulations": sum(len(g) for g in groups),
             "wall_time": time.perf_counter() - started}
 
 

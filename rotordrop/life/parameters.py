@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..campaign.calibrate import physical_candidate
+from ..errors import InputError
 
 STEP = 1e-6                # z step of the Jacobian's central difference
 
@@ -84,6 +85,13 @@ def values_dict(candidate, vector) -> dict:
 
 
 def model_with(base, effects, parameters, vector):
-    """``base`` with the set's (``effects``, rig ``parameters``) physical ``vector``."""
+    """``base`` with the set's (``effects``, rig ``parameters``) physical ``vector``;
+    InputError where a value lies outside its coordinate's range (never clipped)."""
     candidate = physical_candidate(base, effects, parameters)
-    return candidate.model(to_z(candidate, vector))
+    z = to_z(candidate, vector)
+    reached = physical_vector(candidate, z)
+    if not np.allclose(reached, vector, rtol=1e-9, atol=0.0):   # a coordinate clips at its bound
+        outside = [f"{name} {v:.4g}" for name, v, r in zip(names_of(candidate), vector, reached)
+                   if not np.isclose(r, v, rtol=1e-9, atol=0.0)]
+        raise InputError(f"{', '.join(outside)} outside the parameter's range")
+    return candidate.model(z)

@@ -35,6 +35,7 @@ from ..campaign.calibrate import calibrate_campaign
 from ..campaign.campaign_file import Campaign
 from ..campaign.consistency import DropFit, consistency
 from ..effects import get_effect
+from ..errors import InputError
 from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
 from ..fitting.verdict import EXPLAINED
 from ..model_file import ModelSpec
@@ -208,7 +209,10 @@ class _Tracker:
         if len(last) < 2 or last[1].number == last[0].number:
             return state
         step = (last[1].values - last[0].values) * (drop.number - last[1].number) / (last[1].number - last[0].number)
-        start = trend_parameters.model_with(last[1].model, self.effects, self.parameters, last[1].values + step)
+        try:
+            start = trend_parameters.model_with(last[1].model, self.effects, self.parameters, last[1].values + step)
+        except InputError:          # carried on, a value leaves its range: no second start
+            return state
         self.log(f"drop {drop.number} ({drop.record.name}): {state.whitened:.3g} floor units from the previous "
                  "drop's values; fitted again from the last two drops' trend")
         again = fit_drop(drop, start, self.effects, self.parameters, evaluator)
