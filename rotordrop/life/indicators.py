@@ -5,7 +5,6 @@ trended against drop number (``life.trend.indicator_trend``: their own errors ar
 known, so the scatter about the line is what the slope's interval is made of)."""
 from __future__ import annotations
 
-from ..analysis.residuals import analysis_rig
 from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
 from ..campaign.predict import indicator_values, unit_of
 from .trend import indicator_trend
@@ -18,15 +17,17 @@ def life_indicators(values: dict) -> dict[str, float]:
     return {name: v for name, v in values.items() if name.split(".")[0] in FAMILIES}
 
 
-def measured(record, window: float = DEFAULT_WINDOW) -> dict[str, float]:
-    """The life indicators of one measured record."""
-    rig = analysis_rig(record)
+def measured(record, rig, window: float = DEFAULT_WINDOW) -> dict[str, float]:
+    """The life indicators of one measured record, its paths over ``rig``'s clearance."""
     return life_indicators(indicator_values(severity_indicators(record, rig, window=window)))
 
 
 def indicator_table(history, window: float = DEFAULT_WINDOW) -> dict:
-    """{indicator: {"unit", "drops": [{"drop", "value"}], "trend"}} over the history's drops."""
-    per_drop = [(d.number, measured(d.record, window)) for d in history.drops]
+    """{indicator: {"unit", "drops": [{"drop", "value"}], "trend"}} over the history's drops,
+    every path over the new bearing's clearance (the history model's rig: the forecast's
+    yardstick too, ``forecast.on_the_rigs_clearance``)."""
+    rig = history.model.load_rig()
+    per_drop = [(d.number, measured(d.record, rig, window)) for d in history.drops]
     names = sorted({name for _, values in per_drop for name in values})
     out = {}
     for name in names:
