@@ -222,6 +222,19 @@ def test_history_without_an_order_is_refused_exit_2_naming_the_file(tmp_path):
     assert not (tmp_path / "out.json").exists()
 
 
+def test_forecast_refuses_an_unknown_limit_and_a_diagnosis_of_other_drops(tmp_path):
+    def forecast(*extra):
+        return subprocess.run([sys.executable, "-m", "rotordrop.cli", "life", "forecast", str(HISTORY), "--json",
+                               str(tmp_path / "f.json"), *extra], capture_output=True, text=True, cwd=ROOT)
+    out = forecast("--limit", "V_val=3")
+    assert out.returncode == 2 and "D_val_a, F_peak" in out.stderr
+    other = tmp_path / "life.json"
+    other.write_text('{"format": "rotordrop-life/1", "drops": [{"record": "C01"}]}')
+    out = forecast("--limit", "D_val_a=45", "--diagnosis", str(other))
+    assert out.returncode == 2 and str(other) in out.stderr and "not of" in out.stderr
+    assert not (tmp_path / "f.json").exists()
+
+
 def test_history_ordered_by_date_and_refusals(tmp_path):
     path = _history_file(tmp_path, [("campaign/C02.toml", {"date": "2026-03-05"}),
                                     ("campaign/C01.toml", {"date": "2026-03-01"})])
