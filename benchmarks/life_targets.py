@@ -6,10 +6,11 @@ examples/life/history.toml), printed as figures (run on purpose, with nice; minu
 2. `rotordrop life diagnose` of W01-W06: its wall time (target <= 10 min on 2 cores), the
    drifting quantities (target: contact_friction.mu and clearance, nothing else), each
    drop's values inside their 95 % intervals, each slope's interval holding the truth;
-3. `rotordrop life forecast --first 5`: the band at drop 6 of D_val_a and of the peak mount
-   force against W06's noise-free values (answers.json).
+3. `rotordrop life diagnose --first 5`, then `rotordrop life forecast --first 5` from it: the
+   band at drop 6 of D_val_a and of the peak mount force against W06's noise-free values
+   (answers.json), and when the limits D_val_a = 45 and F_peak = 400 N are first crossed.
 
-    nice -n 10 python benchmarks/life_targets.py [--skip-single] [--out DIR]
+    nice -n 10 python benchmarks/life_targets.py [--skip-single] [--skip-tracking] [--tracked5 LIFE5.json] [--out DIR]
 """
 from __future__ import annotations
 
@@ -85,10 +86,14 @@ def tracked(folder: Path, answers: dict) -> None:
               f"{truth:g} {'holds' if lo <= truth <= hi else 'MISSES'} (Birge {trend.get('birge_ratio', 1):.2f})")
 
 
-def forecast(folder: Path, answers: dict) -> None:
+def forecast(folder: Path, answers: dict, tracked5: Path | None) -> None:
     out = folder / "forecast.json"
-    run("3. life forecast from W01-W05", "life", "forecast", str(HISTORY), "--first", "5", "--limit", "D_val_a=45",
-        "--limit", "F_peak=400", "--json", str(out), "--page", str(folder / "page"))
+    if tracked5 is None:
+        tracked5 = folder / "life5.json"
+        run("3a. life diagnose W01-W05", "life", "diagnose", str(HISTORY), "--first", "5", "--json", str(tracked5))
+    run("3b. life forecast from W01-W05", "life", "forecast", str(HISTORY), "--first", "5", "--diagnosis",
+        str(tracked5), "--limit", "D_val_a=45", "--limit", "F_peak=400", "--json", str(out), "--page",
+        str(folder / "page"))
     data = json.loads(out.read_text())
     point = next(p for p in data["points"] if p["drop"] == 6)
     w06 = answers["records"]["W06"]
@@ -106,6 +111,9 @@ def forecast(folder: Path, answers: dict) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-single", action="store_true")
+    parser.add_argument("--skip-tracking", action="store_true", help="leave out step 2")
+    parser.add_argument("--tracked5", type=Path, default=None,
+                        help="a `life diagnose --first 5` JSON to forecast from (default: track W01-W05 again)")
     parser.add_argument("--out", type=Path, default=None, help="folder for the JSON and the page (default: a temp)")
     args = parser.parse_args()
     answers = json.loads((DATA / "answers.json").read_text())
@@ -114,8 +122,9 @@ def main() -> None:
     print(f"rotordrop life targets, {time.strftime('%Y-%m-%d %H:%M')}, {os.cpu_count()} cores; output in {folder}")
     if not args.skip_single:
         single(folder, answers)
-    tracked(folder, answers)
-    forecast(folder, answers)
+    if not args.skip_tracking:
+        tracked(folder, answers)
+    forecast(folder, answers, args.tracked5)
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from rotordrop.analysis.residuals import Block
 from rotordrop.errors import InputError
 from rotordrop.fitting.floor import Floor
 from rotordrop.life import track as track_module
-from rotordrop.life.forecast import crossing, grid_of, parse_limit
+from rotordrop.life.forecast import crossing, grid_of, parse_limit, refinement
 from rotordrop.campaign.bands import Z95
 from rotordrop.life.model_form import form_line, form_std
 from rotordrop.life.history_file import Drop, History, HistoryError, read_history
@@ -92,6 +92,9 @@ def test_crossing_read_off_the_band_and_not_within_the_horizon():
     never = crossing(points, "D_val_a", 100.0, 6, 10)
     assert never["answer"].startswith("not within 10 drops")
     assert grid_of([1, 2, 3], 20)[:8] == [1, 2, 3, 4, 5, 6, 7, 8]
+    sparse = [p for p in points if p["drop"] in (7, 8, 14)]       # a bracket 8 .. 14 to fill in
+    assert refinement(sparse, {"D_val_a": 40.0}, 6) == [9, 10, 11, 12, 13]
+    assert crossing(sparse, "D_val_a", 40.0, 6, 10)["first_crossing"]["interval"] == [9, 14]
     with pytest.raises(InputError):
         parse_limit("V_val=3")
 

@@ -177,5 +177,6 @@ def forecast_lines(result: dict) -> list[str]:
         lines.append(f"  drop {point['drop']}: {bands}")
     for name, answer in result["limits"].items():
         lines.append(f"  {name} >= {answer['limit']:g}: {answer['answer']}")
+    lines += [f"  note: {note}" for note in result.get("notes", [])]
     lines.append(f"  ({result['simulations']} simulations, {result['wall_time']:.0f} s)")
     return lines

@@ -17,10 +17,13 @@ last).  An indicator is forecast by
 the model, never by extrapolating its own measured values.
 
 A limit L on a family (``D_val_a``: each plane's D_val_a; ``F_peak``: each plane's peak
-mount force) is first crossed at the first n where the band's centre reaches L (linear
-between grid points); its 95 % interval runs from where the band's upper edge reaches L to
-where its lower edge does; "not within N drops" where that does not happen by the horizon.
-The family's answer is its first plane to cross.
+mount force) is first crossed at the first n where the band's centre reaches L; its 95 %
+interval runs from where the band's upper edge reaches L to where its lower edge does;
+"not within N drops" where that does not happen by the horizon.  Between two predicted
+drops the indicator need not be monotone (a drop's motion can change regime), so the
+drops inside each crossing's bracket are predicted too (``refinement``), and an end still
+between two predicted drops is taken at the bracket's safe side.  The family's answer is
+its first plane to cross.
 """
 from __future__ import annotations
 
@@ -121,45 +124,96 @@ def forecast(tracking: dict, base: ModelSpec, limits: dict, ask: Ask | None = No
         raise ForecastError(f"--horizon must be at least 1 drop, got {ask.horizon}")
     trend, ratio = trend_of(tracking)
     last = tracking["drops"][-1]
-    conditions = {d["drop"]: d for d in tracking["drops"]}
     ahead = Scenario(float(ask.speed0 if ask.speed0 is not None else last["conditions"]["speed0"]),
                      float(last["conditions"]["t_fail"]), float(last.get("t_end", 0.45)))
-    grid = grid_of(list(conditions), ask.horizon)
-    requests, groups, scenarios = [], [], []
-    notes = []
-    for n in grid:
-        scenario = _measured_scenario(conditions[n]) if n in conditions else ahead
-        vector, covariance = trend.at(float(n))
-        try:
-            request = _request(base, effects, parameters, vector, covariance, tracking.get("window", 0.005), ask.seed)
-        except InputError as err:         # the trend has left a parameter's physical range
-            notes.append(f"from drop {n} on the trend leaves the model's range ({err}): not forecast further")
-            break
-        requests.append((n, vector, covariance, request))
-        groups.append(scenario_runs(request.model, request.plan, {}, scenario, MEMBERS, ask.seed))
-        scenarios.append(scenario)
-    grid = grid[:len(requests)]
-    measured = [(records or {}).get(n) if n in conditions else None for n in grid]
-    done = run_all(groups, measured, requests[0][3].window, workers, progress)
-    predictions = [on_the_rigs_clearance(assemble(request, scenario, record, outcomes, time.perf_counter() - started),
-                                         request.model, base)
-                   for (_, _, _, request), scenario, record, outcomes in zip(requests, scenarios, measured, done)]
+    run = _Forecaster(tracking, base, trend, ahead, ask, records or {}, (workers, progress))
+    done = run.predict(grid_of(list(run.conditions), ask.horizon))
     lines = {name: form_line(rows) for name, rows in comparison_errors(
-        [(n, p.bands) for n, p, r in zip(grid, predictions, measured) if r is not None]).items()}
-    points = [_point(n, vector, covariance, prediction, lines, trend.names, n in conditions)
-              for (n, vector, covariance, _), prediction in zip(requests, predictions)]
-    last_drop = max(conditions)
+        [(n, prediction.bands) for n, _, _, prediction, record in done if record is not None]).items()}
+    points = [_point(n, v, c, prediction, lines, trend.names, n in run.conditions) for n, v, c, prediction, _ in done]
+    last_drop = max(run.conditions)
+    extra = refinement(points, limits, last_drop)
+    if extra:                         # the brackets of each crossing filled in, drop by drop
+        points = sorted(points + [_point(n, v, c, prediction, lines, trend.names, False)
+                                  for n, v, c, prediction, _ in run.predict(extra)], key=lambda p: p["drop"])
+    reach = max(p["drop"] for p in points) - last_drop     # the horizon, or where the trend leaves the range
     return {"format": FORMAT, "history": tracking["history"], "source": tracking.get("source"),
             "scenario": {"speed0": ahead.speed0, "t_fail": ahead.t_fail, "t_end": ahead.t_end},
-            "last_drop": last_drop, "horizon": ask.horizon,
+            "last_drop": last_drop, "horizon": ask.horizon, "reach": reach,
             "trend": {"parameters": trend.names, "drifting": trend.drifting, "birge_ratio": math.sqrt(ratio),
                       "chi2": trend.chi2, "dof": trend.dof},
             "model_form": {"from": "the history's measured drops: E = S - D (like with like), its line against "
                                    "drop number (docs/life.md)", "lines": lines},
-            "points": points, "limits": {name: crossing(points, name, value, last_drop, ask.horizon)
+            "points": points, "limits": {name: crossing(points, name, value, last_drop, reach)
                                          for name, value in limits.items()},
-            "measured": tracking.get("indicators", {}), "notes": notes, "simulations": sum(len(g) for g in groups),
+            "measured": tracking.get("indicators", {}), "notes": list(dict.fromkeys(run.notes)),
+            "simulations": run.simulations,
             "wall_time": time.perf_counter() - started}
+
+
+@dataclass
+class _Forecaster:
+    """What every prediction of one forecast shares."""
+    tracking: dict
+    base: ModelSpec
+    trend: object
+    ahead: Scenario
+    ask: Ask
+    records: dict
+    pool: tuple                   # (workers, progress)
+
+    def __post_init__(self):
+        self.conditions = {d["drop"]: d for d in self.tracking["drops"]}
+        self.notes, self.simulations = [], 0
+
+    def predict(self, grid: list) -> list[tuple]:
+        """(n, parameters, their covariance, the Prediction, the measured record or None)
+        per drop number of ``grid``, up to where the trend leaves the model's range."""
+        set_ = self.tracking["bearing_set"]
+        requests, groups, scenarios = [], [], []
+        for n in grid:
+            scenario = _measured_scenario(self.conditions[n]) if n in self.conditions else self.ahead
+            vector, covariance = self.trend.at(float(n))
+            try:
+                request = _request(self.base, set_["effects"], set_["parameters"], vector, covariance,
+                                   self.tracking.get("window", 0.005), self.ask.seed)
+            except InputError as err:         # the trend has left a parameter's physical range
+                self.notes.append(f"from drop {n} on the trend leaves the model's range ({err}): not forecast further")
+                break
+            requests.append((n, vector, covariance, request))
+            groups.append(scenario_runs(request.model, request.plan, {}, scenario, MEMBERS, self.ask.seed))
+            scenarios.append(scenario)
+        if not requests:
+            return []
+        measured = [self.records.get(n) if n in self.conditions else None for n, *_ in requests]
+        done = run_all(groups, measured, requests[0][3].window, *self.pool)
+        self.simulations += sum(len(g) for g in groups)
+        return [(n, vector, covariance, on_the_rigs_clearance(assemble(request, scenario, record, outcomes, 0.0),
+                                                              request.model, self.base), record)
+                for (n, vector, covariance, request), scenario, record, outcomes
+                in zip(requests, scenarios, measured, done)]
+
+
+REFINE_PER_BRACKET = 6      # drops predicted inside one crossing's bracket, at most
+
+
+def refinement(points: list[dict], limits: dict, last: int) -> list[int]:
+    """The drops between two predicted ones where a band's centre or edge first reaches a
+    limit (each bracket's inner drops, at most REFINE_PER_BRACKET evenly spread)."""
+    future = [p for p in points if p["drop"] > last]
+    ns = [p["drop"] for p in future]
+    extra = set()
+    for family, limit in limits.items():
+        names = {name for p in future for name in p["indicators"] if name.split(".")[0] == family}
+        for name in names:
+            for key in ("value", "low", "high"):
+                ys = [p["indicators"][name][key] for p in future]
+                k = next((i for i, y in enumerate(ys) if y >= limit), None)
+                if k is not None and k > 0 and ns[k] - ns[k - 1] > 1:
+                    inner = np.arange(ns[k - 1] + 1, ns[k])
+                    extra |= {int(v) for v in np.unique(np.round(np.linspace(inner[0], inner[-1],
+                                                                             min(len(inner), REFINE_PER_BRACKET))))}
+    return sorted(extra - set(ns))
 
 
 def on_the_rigs_clearance(prediction, model: ModelSpec, base: ModelSpec):
@@ -236,8 +290,9 @@ def crossing(points: list[dict], family: str, limit: float, last: int, horizon: 
         value = [p["indicators"][name]["value"] for p in future]
         low = [p["indicators"][name]["low"] for p in future]
         high = [p["indicators"][name]["high"] for p in future]
-        at, early, late = _first(ns, value, limit), _first(ns, high, limit), _first(ns, low, limit)
-        per_plane[name] = {"drop": _drop(at), "interval": [_drop(early), _drop(late)]}
+        at = _first(ns, value, limit)
+        per_plane[name] = {"drop": _drop(at), "interval": [_bracket(ns, high, limit, early=True),
+                                                           _bracket(ns, low, limit, early=False)]}
     if not per_plane:
         return {"limit": limit, "answer": f"no {family} indicator in the forecast"}
     first = min(per_plane.values(), key=lambda c: (c["interval"][0] is None, c["interval"][0] or 0,
@@ -249,6 +304,16 @@ def crossing(points: list[dict], family: str, limit: float, last: int, horizon: 
         answer = (f"drop {first['drop'] if first['drop'] is not None else f'> {last + horizon}'}"
                   f" (95 %: {low} .. {high if high is not None else f'not within {horizon} drops'})")
     return {"limit": limit, "first_crossing": first, "planes": per_plane, "answer": answer}
+
+
+def _bracket(ns, ys, limit, early: bool) -> int | None:
+    """The interval's end from the first predicted drop n_k where ``ys`` (a band's edge)
+    reaches ``limit``: the upper edge may have crossed just after the drop before it
+    (early: n_{k-1} + 1), the lower edge has crossed by n_k (late: n_k).  None if never."""
+    k = next((i for i, y in enumerate(ys) if y >= limit), None)
+    if k is None:
+        return None
+    return int(ns[k - 1] + 1) if early and k > 0 else int(ns[k])
 
 
 def _drop(n: float | None) -> int | None:
