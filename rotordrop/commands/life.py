@@ -18,6 +18,7 @@ import json
 from pathlib import Path
 
 from ..errors import InputError
+from ..interrupt import uninterrupted
 from ..model_file import read_model
 from ..parameter_units import unit_of
 from ..progress import say
@@ -93,10 +94,14 @@ def run_forecast(args) -> int:
     result["tracking"] = data
     for line in forecast_lines(result):
         print(line)
+    write_page = None
     if args.page is not None:
-        from ..output.life_page import write_life_page   # here: matplotlib only when a page is asked for
-        print(f"  page: {write_life_page(result, args.page)}")
-    write_json(result, args.json)
+        from ..output.life_page import rendered_life_page   # here: matplotlib only when a page is asked for
+        write_page = rendered_life_page(result, args.page)
+    with uninterrupted():   # the JSON and its page: both or neither
+        write_json(result, args.json)
+        if write_page is not None:
+            print(f"  page: {write_page()}")
     print(f"  written {args.json}")
     return 0
 

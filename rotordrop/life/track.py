@@ -40,6 +40,7 @@ from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
 from ..fitting.verdict import EXPLAINED
 from ..model_file import ModelSpec
 from ..parameter_units import unit_of
+from ..progress import progress as progress_of
 from . import parameters as trend_parameters
 from .history_file import History
 from .indicators import indicator_table
@@ -148,11 +149,12 @@ def track_history(history: History, workers=None, progress: bool = False, log=No
     tracker = _Tracker(history, diagnose, dict(candidates or {}, progress=progress, limits=False),
                        log or (lambda text: None))
     model, states = history.model, []
-    for drop, evaluator in zip(history.drops, evaluators):
-        state = tracker.drop(drop, model, evaluator, [s for s in states if s is not None])
-        states.append(state)
-        model = state.model if state is not None else model
-    states = _complete(history, states, tracker.effects, tracker.parameters, evaluators, tracker.log)
+    with progress_of(f"life of {history.name} ({len(history.drops)} drops)", enabled=progress):
+        for drop, evaluator in zip(history.drops, evaluators):   # every simulation counts in the bar
+            state = tracker.drop(drop, model, evaluator, [s for s in states if s is not None])
+            states.append(state)
+            model = state.model if state is not None else model
+        states = _complete(history, states, tracker.effects, tracker.parameters, evaluators, tracker.log)
     for state in states:
         if state.whitened > EXPLAINED:
             tracker.notes.append(f"drop {state.number} ({state.record}): the bearing's set leaves "

@@ -112,6 +112,13 @@ def render_page(data: dict) -> str:
 
 def write_life_page(data: dict, folder: str | Path) -> Path:
     """Write ``folder/life.html`` (atomically) from the forecast JSON ``data``."""
+    return rendered_life_page(data, folder)()
+
+
+def rendered_life_page(data: dict, folder: str | Path):
+    """The page drawn now (the slow part) and a function that writes it into ``folder``
+    (fast, atomic) and returns its path: a command writes it in one block with its JSON."""
     from .report import check_page_folder, write_page   # here: matplotlib only when a page is drawn
     check_page_folder(folder, "--page")
-    return write_page(render_page(data), folder, PAGE_NAME)
+    page = render_page(data)
+    return lambda: write_page(page, folder, PAGE_NAME)
