@@ -34,14 +34,13 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ..campaign.calibrate import physical_candidate
-from ..campaign.calibration_file import CalibrationFile, parts_of
-from ..campaign.predict import DATA_SEEDS, MEMBERS, Request, assemble, input_plan, run_all, scenario_runs, unit_of
 from ..errors import InputError
 from ..model_file import ModelSpec
 from ..rig import Scenario
 from . import parameters as trend_parameters
 from .indicators import FAMILIES, life_indicators
 from .model_form import comparison_errors, form_line, form_std
+from .predictions import CalibrationFile, parts_of, predict_points, unit_of
 from .trend import joint_trend
 
 FORMAT = "rotordrop-life-forecast/1"
@@ -170,28 +169,24 @@ class _Forecaster:
         """(n, parameters, their covariance, the Prediction, the measured record or None)
         per drop number of ``grid``, up to where the trend leaves the model's range."""
         set_ = self.tracking["bearing_set"]
-        requests, groups, scenarios = [], [], []
+        rows, points = [], []
         for n in grid:
-            scenario = _measured_scenario(self.conditions[n]) if n in self.conditions else self.ahead
             vector, covariance = self.trend.at(float(n))
             try:
-                request = _request(self.base, set_["effects"], set_["parameters"], vector, covariance,
-                                   self.tracking.get("window", 0.005), self.ask.seed)
+                model, calibration = _calibrated(self.base, set_["effects"], set_["parameters"], vector, covariance)
             except InputError as err:         # the trend has left a parameter's physical range
                 self.notes.append(f"from drop {n} on the trend leaves the model's range ({err}): not forecast further")
                 break
-            requests.append((n, vector, covariance, request))
-            groups.append(scenario_runs(request.model, request.plan, {}, scenario, MEMBERS, self.ask.seed))
-            scenarios.append(scenario)
-        if not requests:
+            measured = n in self.conditions
+            scenario = _measured_scenario(self.conditions[n]) if measured else self.ahead
+            rows.append((n, vector, covariance, model))
+            points.append((model, calibration, scenario, self.records.get(n) if measured else None))
+        if not points:
             return []
-        measured = [self.records.get(n) if n in self.conditions else None for n, *_ in requests]
-        done = run_all(groups, measured, requests[0][3].window, *self.pool)
-        self.simulations += sum(len(g) for g in groups)
-        return [(n, vector, covariance, on_the_rigs_clearance(assemble(request, scenario, record, outcomes, 0.0),
-                                                              request.model, self.base), record)
-                for (n, vector, covariance, request), scenario, record, outcomes
-                in zip(requests, scenarios, measured, done)]
+        done, simulations = predict_points(points, self.tracking.get("window", 0.005), self.ask.seed, *self.pool)
+        self.simulations += simulations
+        return [(n, vector, covariance, on_the_rigs_clearance(prediction, model, self.base), point[3])
+                for (n, vector, covariance, model), prediction, point in zip(rows, done, points)]
 
 
 REFINE_PER_BRACKET = 6      # drops predicted inside one crossing's bracket, at most
@@ -244,13 +239,13 @@ def _measured_scenario(drop: dict) -> Scenario:
     return Scenario(float(c["speed0"]), float(c["t_fail"]), float(drop.get("t_end", 0.45)))
 
 
-def _request(base, effects, parameters, vector, covariance, window: float, seed: int) -> Request:
-    """The prediction request of the model at a trend's ``vector`` with its covariance."""
+def _calibrated(base, effects, parameters, vector, covariance) -> tuple:
+    """(the model at a trend's ``vector``, its calibration with the trend's covariance
+    carried into the candidate's z)."""
     model, calibration, candidate = model_at(base, effects, parameters, vector)
     inverse = np.linalg.pinv(trend_parameters.jacobian(candidate, calibration.z))
     calibration.covariance_z = (inverse @ covariance @ inverse.T).tolist()
-    plan = input_plan(model, calibration, {}, "central", 0, seed)
-    return Request(model, calibration, plan, "central", {}, MEMBERS, DATA_SEEDS, window, seed)
+    return model, calibration
 
 
 def _point(n, vector, covariance, prediction, lines: dict, names: list, measured: bool) -> dict:

@@ -6,7 +6,7 @@ known, so the scatter about the line is what the slope's interval is made of).""
 from __future__ import annotations
 
 from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
-from ..campaign.predict import indicator_values, unit_of
+from .predictions import indicator_values, unit_of
 from .trend import indicator_trend
 
 FAMILIES = ("D_val_a", "F_peak")      # what a --limit may name: each plane's indicator of the family

@@ -24,7 +24,7 @@ import math
 import numpy as np
 from scipy import stats
 
-from ..campaign.bands import Z95
+from .predictions import Z95
 
 
 def comparison_errors(points: list) -> dict:
