@@ -24,7 +24,7 @@ drop's speed, so drops at different speeds belong in one history.
 from __future__ import annotations
 
 import datetime
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from ..campaign.campaign_file import Campaign, CampaignError, campaign_of
