@@ -18,9 +18,12 @@ exists) and lists its terms in a module-level ``PHYSICS_TERMS``::
 Where a term acts (``acts_on``), and what ``state`` then holds:
 
 * ``journal``: a force between journal and inner race, ``force`` returns the force on the
-  journal (the race gets the opposite); ``JournalState`` (journal minus race position and
-  velocity, the unit vector n from race to journal, penetration = distance - clearance
-  (negative: a gap) and its rate, the spins, clearance and radii);
+  journal (the race gets the opposite), or (fx, fy, torque on the rotor spin) (the race
+  spin then gets -bore/journal radius times the torque, as from a friction force);
+  ``JournalState`` (journal minus race position and velocity, the unit vector n from race
+  to journal, penetration = distance - clearance (negative: a gap) and its rate, the
+  spins, clearance and radii, the plain linear normal force k_c delta + c_c delta' and
+  the slip velocity the plain friction sees);
 * ``race``, ``mount``: a force from ground on the inner race or on the mount;
   ``BodyState`` (position relative to the housing anchor, velocity);
 * ``rotor_node``: a force from ground on the rotor node at axial position ``z`` (m, a node
@@ -94,9 +97,11 @@ class PhysicsTerm:
 class JournalState:
     """The journal relative to the inner race, as a journal term sees it."""
     __slots__ = ("dx", "dy", "dvx", "dvy", "distance", "nx", "ny", "penetration", "penetration_rate",
-                 "spin", "race_spin", "clearance", "journal_radius", "bore_radius")
+                 "spin", "race_spin", "clearance", "journal_radius", "bore_radius", "contact_stiffness",
+                 "normal_force", "slip")
 
-    def __init__(self, dx, dy, dvx, dvy, spin, race_spin, clearance, journal_radius, bore_radius):
+    def __init__(self, dx, dy, dvx, dvy, spin, race_spin, clearance, journal_radius, bore_radius,
+                 contact_stiffness=0.0, contact_damping=0.0):
         self.dx, self.dy, self.dvx, self.dvy = dx, dy, dvx, dvy
         self.distance = math.hypot(dx, dy)
         d = self.distance if self.distance > 0.0 else 1.0
@@ -105,6 +110,12 @@ class JournalState:
         self.penetration_rate = dvx * self.nx + dvy * self.ny   # m/s
         self.spin, self.race_spin = spin, race_spin             # rad/s
         self.clearance, self.journal_radius, self.bore_radius = clearance, journal_radius, bore_radius
+        self.contact_stiffness = contact_stiffness                 # k_c, N/m
+        # the plain contact's normal force (N, >= 0) and slip (m/s, along t = (-ny, nx)):
+        # what the plain friction sees, for a term that corrects the friction law
+        normal = contact_stiffness * self.penetration + contact_damping * self.penetration_rate
+        self.normal_force = normal if self.penetration > 0.0 and normal > 0.0 else 0.0
+        self.slip = -dvx * self.ny + dvy * self.nx + spin * journal_radius - race_spin * bore_radius
 
 
 class BodyState:
@@ -123,8 +134,13 @@ class BoundTerm:
     params: dict
 
     def force(self, state) -> tuple[float, float]:
-        fx, fy = self.term.force(state, self.params)
-        return float(fx), float(fy)
+        value = self.term.force(state, self.params)
+        return float(value[0]), float(value[1])
+
+    def journal_load(self, state) -> tuple[float, float, float]:
+        """(fx, fy, torque on the rotor spin) of a journal term (a torque is optional)."""
+        value = self.term.force(state, self.params)
+        return float(value[0]), float(value[1]), float(value[2]) if len(value) > 2 else 0.0
 
     def load(self, state) -> tuple[float, float, float]:
         """(fx, fy, torque) of a rotor term: a node force with an optional torque, or a torque."""
@@ -220,6 +236,14 @@ def total_force(bound, state) -> tuple[float, float]:
         tx, ty = term.force(state)
         fx, fy = fx + tx, fy + ty
     return fx, fy
+
+
+def total_journal_load(bound, state) -> tuple[float, float, float]:
+    fx = fy = torque = 0.0
+    for term in bound:
+        tx, ty, tq = term.journal_load(state)
+        fx, fy, torque = fx + tx, fy + ty, torque + tq
+    return fx, fy, torque
 
 
 def force_gradient(function, point) -> list[tuple[float, float]]:

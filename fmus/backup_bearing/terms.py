@@ -7,10 +7,12 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..physics_terms import KIND_LOCATIONS, BodyState, JournalState, force_gradient, total_force
+from ..physics_terms import (POSITION_STEP, VELOCITY_STEP, KIND_LOCATIONS, BodyState, JournalState, force_gradient,
+                             total_force, total_journal_load)
 
 # state indices of the bearing (model.py's layout), repeated here to avoid an import circle
-XB, YB, VXB, VYB, XM, YM, VXM, VYM, WB, XJ, YJ, VXJ, VYJ, IX, IY = range(15)
+XB, YB, VXB, VYB, XM, YM, VXM, VYM, WB, XJ, YJ, VXJ, VYJ, IX, IY, IT = range(16)
+SPIN_STEP = 1e-3   # rad/s: finite-difference step of a journal term's race-spin column
 
 
 def by_location(bound_terms) -> dict:
@@ -20,19 +22,23 @@ def by_location(bound_terms) -> dict:
     return located
 
 
-def journal_force(bearing, dx, dy, dvx, dvy, spin, race_spin) -> tuple[float, float]:
-    """The journal terms' force on the journal, N, for a journal-minus-race motion."""
+def journal_load(bearing, dx, dy, dvx, dvy, spin, race_spin) -> tuple[float, float, float]:
+    """The journal terms' force on the journal, N, and torque on the rotor spin, N m, for a
+    journal-minus-race motion."""
     p = bearing.params
-    state = JournalState(dx, dy, dvx, dvy, spin, race_spin, p.clearance, p.journal_radius, p.bore_radius)
-    return total_force(bearing._terms["journal"], state)
+    state = JournalState(dx, dy, dvx, dvy, spin, race_spin, p.clearance, p.journal_radius, p.bore_radius,
+                         p.contact_stiffness, p.contact_damping)
+    return total_journal_load(bearing._terms["journal"], state)
 
 
 def with_journal_terms(bearing, state, journal_x, journal_y, journal_vx, journal_vy, spin):
-    """The plain contact with the journal terms' force added (on the journal)."""
+    """The plain contact with the journal terms' force (on the journal) and torque (on the
+    rotor spin; the race spin gets its reaction through ``race_derivatives``) added."""
     contact = bearing.plain_contact(state, journal_x, journal_y, journal_vx, journal_vy, spin)
-    fx, fy = journal_force(bearing, journal_x - state[XB], journal_y - state[YB],
-                           journal_vx - state[VXB], journal_vy - state[VYB], spin, state[WB])
-    return replace(contact, force_x=contact.force_x + fx, force_y=contact.force_y + fy)
+    fx, fy, torque = journal_load(bearing, journal_x - state[XB], journal_y - state[YB],
+                                  journal_vx - state[VXB], journal_vy - state[VYB], spin, state[WB])
+    return replace(contact, force_x=contact.force_x + fx, force_y=contact.force_y + fy,
+                   torque=contact.torque + torque)
 
 
 def _race_force(bearing, x, y, vx, vy):
@@ -57,16 +63,7 @@ def add_term_jacobian(bearing, jac, y, prediction) -> None:
     p = bearing.params
     located = bearing._terms
     if located["journal"]:
-        spin, race_spin = prediction.spin, y[WB]
-        columns = force_gradient(lambda dx, dy, dvx, dvy: journal_force(bearing, dx, dy, dvx, dvy, spin, race_spin),
-                                 (y[XJ] - y[XB], y[YJ] - y[YB], y[VXJ] - y[VXB], y[VYJ] - y[VYB]))
-        m_eff = prediction.effective_mass
-        inverse_mass = 1.0 / m_eff if m_eff > 0.0 and math.isfinite(m_eff) else 0.0
-        for (journal_col, race_col), (dfx, dfy) in zip(((XJ, XB), (YJ, YB), (VXJ, VXB), (VYJ, VYB)), columns):
-            for row, weight in ((VXB, -dfx / p.inner_mass), (VYB, -dfy / p.inner_mass),
-                                (VXJ, dfx * inverse_mass), (VYJ, dfy * inverse_mass), (IX, dfx), (IY, dfy)):
-                jac[row, journal_col] += weight
-                jac[row, race_col] -= weight
+        _add_journal_jacobian(bearing, jac, y, prediction)
     for location, force, (px, py, pvx, pvy), mass in (("race", _race_force, (XB, YB, VXB, VYB), p.inner_mass),
                                                       ("mount", _mount_force, (XM, YM, VXM, VYM), p.mount_mass)):
         if not located[location]:
@@ -75,3 +72,36 @@ def add_term_jacobian(bearing, jac, y, prediction) -> None:
         for col, (dfx, dfy) in zip((px, py, pvx, pvy), columns):
             jac[pvx, col] += dfx / mass
             jac[pvy, col] += dfy / mass
+
+
+def _journal_columns(bearing, y, spin) -> list[tuple[float, float, float]]:
+    """Forward-difference columns d(fx, fy, torque)/d(dx, dy, dvx, dvy, race spin) of the
+    journal terms (5 evaluations besides the point)."""
+    point = [y[XJ] - y[XB], y[YJ] - y[YB], y[VXJ] - y[VXB], y[VYJ] - y[VYB], y[WB]]
+    base = journal_load(bearing, *point[:4], spin, point[4])
+    columns = []
+    for i, step in enumerate((POSITION_STEP, POSITION_STEP, VELOCITY_STEP, VELOCITY_STEP, SPIN_STEP)):
+        moved = list(point)
+        moved[i] += step
+        load = journal_load(bearing, *moved[:4], spin, moved[4])
+        columns.append(tuple((a - b) / step for a, b in zip(load, base)))
+    return columns
+
+
+def _add_journal_jacobian(bearing, jac, y, prediction) -> None:
+    """The journal terms' columns in the step Jacobian: the force on the race (opposite),
+    the journal proxy (through its effective mass) and the impulses; the torque on the
+    race spin (-bore/journal radius of it) and its impulse."""
+    p = bearing.params
+    m_eff = prediction.effective_mass
+    inverse_mass = 1.0 / m_eff if m_eff > 0.0 and math.isfinite(m_eff) else 0.0
+    race_spin_weight = -p.bore_radius / p.journal_radius / p.inner_race_inertia
+    columns = _journal_columns(bearing, y, prediction.spin)
+    pairs = ((XJ, XB), (YJ, YB), (VXJ, VXB), (VYJ, VYB), (WB, None))
+    for (journal_col, race_col), (dfx, dfy, dtq) in zip(pairs, columns):
+        for row, weight in ((VXB, -dfx / p.inner_mass), (VYB, -dfy / p.inner_mass),
+                            (VXJ, dfx * inverse_mass), (VYJ, dfy * inverse_mass), (IX, dfx), (IY, dfy),
+                            (WB, race_spin_weight * dtq), (IT, dtq)):
+            jac[row, journal_col] += weight
+            if race_col is not None:
+                jac[row, race_col] -= weight

@@ -1,9 +1,11 @@
 """``rotordrop diagnose RECORD.toml [--map MAP.toml] [--model MODEL.toml] [--plugin FILE.py]... [--parameter KEY]...
-[--workers N] [--system DROP.ssp] --json OUT.json``
+[--workers N] [--system DROP.ssp] [--draft DIR] --json OUT.json``
 
 Names what the model lacks to explain the record: the missing catalog effects, the mis-set
 rig parameters, or that the rest is unexplained (CLI contract; docs/diagnosis.md).
 ``--system DROP.ssp`` simulates with that SSP's FMUs (e.g. the native bearings and AMBs).
+``--draft DIR``: when the forms tier proposes a law (docs/forms.md), write it there as a
+physics plugin and a model file using it (an existing, non-empty DIR is refused).
 """
 from __future__ import annotations
 
@@ -13,6 +15,7 @@ from pathlib import Path
 from ..analysis.compare import default_model
 from ..errors import InputError
 from ..fitting.diagnose import DEFAULT_PARAMETERS, TOP_FITS, diagnose, summary_lines
+from ..forms.draft import check_draft_folder, write_draft
 from ..model_file import read_model
 from ..progress import say
 from ..records import read_record
@@ -32,6 +35,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--top", type=int, default=TOP_FITS, help="candidates fitted in full after screening")
     add_workers_option(parser)
     add_system_option(parser)
+    parser.add_argument("--draft", type=Path, default=None, metavar="DIR",
+                        help="write a proposed law beyond the catalog as a physics plugin and model file here "
+                             "(docs/forms.md; refused if DIR exists and is not empty)")
     parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON result")
     parser.set_defaults(run=run)
 
@@ -41,6 +47,8 @@ def run(args) -> int:
         raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
     if args.top < 1:
         raise InputError(f"--top must be at least 1, got {args.top}")
+    if args.draft is not None:
+        check_draft_folder(args.draft)
     load_plugins(args)
     record = read_record(args.record, args.column_map)
     model = read_model(args.model) if args.model else default_model(record)
@@ -53,5 +61,18 @@ def run(args) -> int:
     print(f"{record.name} vs {model.describe()}:")
     for line in summary_lines(result):
         print(f"  {line}")
+    if args.draft is not None:
+        _draft(result, model, record, args.draft)
     print(f"  diagnosis took {time.perf_counter() - started:.0f} s; written {args.json_out}")
     return 0
+
+
+def _draft(result, model, record, folder) -> None:
+    proposed = (result.form or {}).get("proposed")
+    if not proposed:
+        print(f"  --draft {folder}: no law beyond the catalog was proposed; nothing drafted")
+        return
+    written = write_draft(proposed, model, record.name, folder)
+    print(f"  drafted {proposed['form']} as a plugin: " + ", ".join(str(p) for p in written))
+    print(f"  next: rotordrop model calibrate {written[2]} {record.path or record.name} --plugin {written[1]} "
+          f"--effect {written[1].stem} --out CALIBRATED.toml")

@@ -35,6 +35,7 @@ from ..analysis.compare import default_model
 from ..analysis.residuals import METRIC, residual_groups
 from ..analysis.severity import DEFAULT_WINDOW
 from ..effects import CATALOG, get_effect
+from ..forms.tier import form_lines, propose_form
 from ..errors import InputError
 from ..model_file import DEFAULT_ALLOWANCE, ModelSpec
 from ..interrupt import interrupted
@@ -95,6 +96,7 @@ class Diagnosis:
     partners: list = field(default_factory=list)     # a pair against each of its singles (verdict)
     limits: dict = field(default_factory=dict)       # name -> {parameter: 95 % bound} (limits)
     measurement_chain: dict = field(default_factory=dict)   # the chain seen through (records.chain)
+    form: dict = field(default_factory=dict)         # the forms tier's report when unexplained (forms.tier)
 
     def to_json(self) -> dict:
         return {
@@ -113,7 +115,7 @@ class Diagnosis:
             "remaining": self.remaining, "intervals": self.intervals, "ambiguous": self.ambiguous,
             "at_bound": self.at_bound, "t_fail_offset": self.t_fail_offset, "partner_evidence": self.partners,
             "detection_limits": self.limits, "measurement_chain": self.measurement_chain,
-            "remaining_structure": self.structure,
+            "remaining_structure": self.structure, "form": self.form,
             "units": self.units(), "whitened_error_definition": WHITENED_DEFINITION,
         }
 
@@ -152,13 +154,14 @@ def candidates_for(model: ModelSpec, effects=None, parameters=DEFAULT_PARAMETERS
 def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, parameters=DEFAULT_PARAMETERS,
              workers: int | None = None, progress: bool = False, top: int = TOP_FITS,
              window: float = DEFAULT_WINDOW, log=None, evaluator: Evaluator | None = None,
-             fmu_paths: dict | None = None, limits: bool = True) -> Diagnosis:
+             fmu_paths: dict | None = None, limits: bool = True, forms: bool = True) -> Diagnosis:
     """Diagnose ``record`` against ``model`` (default: the rig's baseline model).
     ``effects``: effect names to consider (default: every registered effect);
     ``parameters``: rig keys to consider; ``log``: a function receiving progress lines;
     ``evaluator``: share simulations with a later calibration of the same record;
     ``fmu_paths``: {FMU kind: file} of a new evaluator's simulations (Evaluator);
-    ``limits``: compute the detection limits of what is not claimed."""
+    ``limits``: compute the detection limits of what is not claimed; ``forms``: when
+    unexplained, run the forms tier (``forms.tier``, docs/forms.md)."""
     started = time.perf_counter()
     model = model or default_model(record)
     log = log or (lambda text: None)
@@ -167,7 +170,11 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
     threads = ThreadPoolExecutor(1 if evaluator.inline else max(1, top))
     try:
         with progress_of(f"diagnosis of {record.name}", enabled=progress):   # its simulations count in it
-            return _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits)
+            diagnosis = _diagnose(record, model, effects, parameters, evaluator, top, threads, log, started, limits)
+            if diagnosis.unexplained and forms:
+                diagnosis.form = propose_form(diagnosis, evaluator, log)
+                diagnosis.simulations, diagnosis.wall_time = evaluator.simulations, time.perf_counter() - started
+            return diagnosis
     finally:
         threads.shutdown(wait=True, cancel_futures=interrupted())   # Ctrl-C: the queued candidates dropped
 
@@ -333,7 +340,7 @@ def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
         lines.append(f"pair against {p['single']} alone (same floor): likelihood ratio {p['likelihood_ratio']:.1f}"
                      f" / dispersion {p['dispersion']:.2g}, {p['extra_parameters']} more parameters: partner "
                      f"{'claimed' if p['partner_claimed'] else 'not claimed'}")
-    lines += limit_lines(diagnosis.limits)
+    lines += limit_lines(diagnosis.limits) + form_lines(diagnosis.form)
     if diagnosis.ambiguous:
         lines.append("ambiguous: " + " and ".join(diagnosis.ambiguous) + " explain the record about equally well")
     lines.append(f"verdict: {verdict}  ({diagnosis.simulations} simulations, {diagnosis.wall_time:.0f} s)")

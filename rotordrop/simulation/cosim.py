@@ -50,8 +50,8 @@ PROBES = {
     "rotor": ["sensor_A.x", "sensor_A.y", "sensor_B.x", "sensor_B.y",
               "sensor_A.vx", "sensor_A.vy", "sensor_B.vx", "sensor_B.vy",
               "spin", "spin_angle", "lateral_kinetic_energy", "energy"],
-    "bearing_A": ["mount_force.x", "mount_force.y", "normal_force", "gap", "energy"],
-    "bearing_B": ["mount_force.x", "mount_force.y", "normal_force", "gap", "energy"],
+    "bearing_A": ["mount_force.x", "mount_force.y", "normal_force", "gap", "energy", "race.spin"],
+    "bearing_B": ["mount_force.x", "mount_force.y", "normal_force", "gap", "energy", "race.spin"],
 }
 
 

@@ -1,0 +1,174 @@
+"""The forms: generic corrections to the force laws at the backup bearing's ports
+(docs/forms.md), each a catalog-like effect whose physics is a term of
+``rotordrop/forms/physics.py``.
+
+A ``Form`` names its port and local variable, its basis (the term's polynomial, in a
+scaled variable, zero at zero coefficients), the orders tried (the fewest coefficients
+first), the catalog effect its law builds on (``companion``: friction forms correct
+``contact_friction``'s constant mu) and the catalog candidates its basis spans
+(``Coefficient.spans``: the contact form's linear coefficient is a contact stiffness).  ``law``
+gives the whole law at the port (catalog part plus the correction) for a model, so the
+diagnosis can draw it against the catalog's.
+
+The forms' effects are registered only while the forms tier runs (``registered``): the
+catalog's diagnosis never sees them, and a form is never renamed as a catalog effect.
+"""
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..effects import CATALOG, Effect, EffectParameter, register_effect
+from ..model_file import ModelSpec
+from . import physics
+
+PHYSICS_FILE = Path(physics.__file__).resolve()
+ROLES = ("bearing_A", "bearing_B")
+
+
+@dataclass(frozen=True)
+class Coefficient:
+    name: str
+    typical: float      # the screening's probe and the fit's step
+    lower: float
+    upper: float
+    spans: str | None = None   # the catalog candidate this coefficient's direction is (it replaces it)
+
+
+@dataclass(frozen=True)
+class Form:
+    name: str                    # the form's effect names are f"{name}_{order}"
+    term: str                    # the physics term (rotordrop/forms/physics.py)
+    port: str
+    variable: str                # the local variable, with its unit
+    law_quantity: str            # what the law gives, with its unit
+    basis: str                   # the correction's formula
+    catalog_law: str
+    coefficients: tuple          # Coefficient, in the order the orders add them
+    companion: str | None = None     # the catalog effect the law builds on
+
+    def spans(self, order: int) -> set:
+        """The catalog candidates the first ``order`` coefficients span."""
+        return {c.spans for c in self.coefficients[:order] if c.spans}
+
+    @property
+    def orders(self) -> range:
+        return range(1, len(self.coefficients) + 1)
+
+    def effect_name(self, order: int) -> str:
+        return f"{self.name}_{order}"
+
+    def effect(self, order: int) -> Effect:
+        parameters = tuple(EffectParameter(c.name, "1", c.lower, c.upper, 0.0, c.typical)
+                           for c in self.coefficients[:order])
+        return Effect(self.effect_name(order), f"{self.port}: {self.law_quantity} vs {self.variable}, "
+                      f"correction {self.basis} (order {order})", parameters,
+                      partial(term_ports, self.term), physics=(PHYSICS_FILE,))
+
+    def law(self, model: ModelSpec, x: np.ndarray) -> np.ndarray:
+        """The whole law at the port for ``model`` at the variable's values ``x``."""
+        return LAWS[self.name](model, self, np.asarray(x, float))
+
+    def catalog_value(self, model: ModelSpec, x: np.ndarray) -> np.ndarray:
+        """The catalog's law of ``model`` (the correction off) at ``x``."""
+        return LAWS[self.name](model, self, np.asarray(x, float), catalog_only=True)
+
+
+def term_ports(term: str, values: dict) -> dict:
+    """The form's coefficients on both bearings' term parameters (module level: the
+    effect travels to worker processes by reference)."""
+    return {role: {f"{term}.{k}": float(v) for k, v in values.items()} for role in ROLES}
+
+
+def _coefficients_of(model: ModelSpec, form: Form) -> dict:
+    for order in reversed(form.orders):
+        values = model.effects.get(form.effect_name(order))
+        if values is not None:
+            return values
+    return {}
+
+
+def _poly(values: dict, x: np.ndarray) -> np.ndarray:
+    return sum(values.get(f"c{k}", 0.0) * x ** k for k in (1, 2, 3))
+
+
+def _rig_value(model: ModelSpec, key: str, default: float = 0.0) -> float:
+    if key in model.parameters:
+        return float(model.parameters[key])
+    try:
+        return float(model.load_rig().parameter(key))
+    except InputError:
+        return default
+
+
+def _friction(model, form, load_or_slip, scale, catalog_only=False):
+    mu = model.effects.get("contact_friction", {}).get("mu", _rig_value(model, "friction_coefficient"))
+    return mu + (0.0 if catalog_only else _poly(_coefficients_of(model, form), load_or_slip / scale))
+
+
+def _contact(model, form, delta, catalog_only=False):
+    k_c = _rig_value(model, "contact_stiffness")
+    extra = 0.0 if catalog_only else k_c * physics.PENETRATION_SCALE * _poly(_coefficients_of(model, form),
+                                                                             delta / physics.PENETRATION_SCALE)
+    return np.maximum(k_c * delta + extra, 0.0)
+
+
+def _mount(model, form, u, catalog_only=False):
+    k_mt = _rig_value(model, "mount_stiffness")
+    c3 = 0.0 if catalog_only else _coefficients_of(model, form).get("c3", 0.0)
+    return k_mt * u + physics.MOUNT_FORCE_SCALE * c3 * (u / physics.MOUNT_SCALE) ** 3
+
+
+LAWS = {
+    "friction_vs_load": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.LOAD_SCALE, catalog_only),
+    "friction_vs_slip": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.SLIP_SCALE, catalog_only),
+    "contact_vs_penetration": _contact,
+    "mount_vs_displacement": _mount,
+}
+
+FORMS = (
+    Form("friction_vs_load", "form_friction_load", "contact friction (both bearings)", "normal load F_n (N)",
+         "friction coefficient mu (1)", "mu + c1 (F_n / 100 N) + c2 (F_n / 100 N)^2", "mu constant",
+         (Coefficient("c1", 0.02, -0.2, 0.5), Coefficient("c2", 0.01, -0.2, 0.2)), companion="contact_friction"),
+    Form("friction_vs_slip", "form_friction_slip", "contact friction (both bearings)", "slip speed |s| (m/s)",
+         "friction coefficient mu (1)", "mu + c1 (|s| / 10 m/s) + c2 (|s| / 10 m/s)^2", "mu constant",
+         (Coefficient("c1", 0.02, -0.2, 0.5), Coefficient("c2", 0.01, -0.2, 0.2)), companion="contact_friction"),
+    Form("contact_vs_penetration", "form_contact", "backup-bearing contact (both bearings)", "penetration delta (m)",
+         "contact normal force F_n (N, static part)",
+         "k_c delta + k_c 1e-5 m (c1 (delta / 1e-5 m) + c2 (delta / 1e-5 m)^2)", "F_n = k_c delta + c_c delta'",
+         (Coefficient("c2", 0.3, -1.0, 3.0), Coefficient("c1", 0.3, -0.8, 3.0, spans="contact_stiffness"))),
+    Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
+         "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
+         (Coefficient("c3", 0.05, -0.2, 2.0),)),
+)
+FORM_BY_NAME = {f.name: f for f in FORMS}
+
+
+def form_of_effect(name: str) -> tuple[Form, int] | None:
+    """(form, order) of one of the forms' effect names, or None."""
+    base, _, order = name.rpartition("_")
+    form = FORM_BY_NAME.get(base)
+    return (form, int(order)) if form is not None and order.isdigit() else None
+
+
+@contextlib.contextmanager
+def registered(forms=FORMS):
+    """The forms' effects in the catalog while the tier runs, removed afterwards (so a
+    later catalog diagnosis in the same process does not see them)."""
+    added = []
+    try:
+        for form in forms:
+            for order in form.orders:
+                effect = form.effect(order)
+                if effect.name not in CATALOG:
+                    register_effect(effect)
+                    added.append(effect.name)
+        yield
+    finally:
+        for name in added:
+            CATALOG.pop(name, None)

@@ -1,0 +1,184 @@
+"""``rotordrop diagnose ... --draft DIR``: the proposed law as a physics plugin the user
+adds, calibrates, renames and refines (docs/forms.md, "Add it, calibrate it").
+
+Three files, readable and documented:
+
+* ``<effect>_physics.py``: the physics file (fmus/physics_terms.py's API), the law's
+  formula in its docstring, packed into the bearing FMUs;
+* ``<effect>.py``: the ``--plugin`` file registering the effect ``<effect>`` with the
+  form's coefficients as parameters (bounds from the form, typical = the fitted value);
+* ``model.toml``: the diagnosed model with the effect on at its fitted coefficients and
+  the catalog values fitted with it (``model calibrate --plugin <effect>.py`` refines them).
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from ..errors import InputError
+from ..model_file import ModelSpec, write_model
+from . import physics
+from .catalog import FORM_BY_NAME
+
+PHYSICS_HEADER = '''"""{title}
+
+Drafted by ``rotordrop diagnose --draft`` from record {record} (docs/forms.md).
+
+Port: {port}.  Variable: {variable}.
+Law: {law_quantity} = {basis}
+(the catalog's: {catalog_law}).  Fitted: {fitted}.
+The law is constrained only over the range the drop visited, {variable} {low:.4g} .. {high:.4g};
+outside it the record says nothing.  At zero coefficients the term exerts no force.
+"""
+import math
+
+from fmus.physics_terms import PhysicsTerm, TermParameter
+'''
+
+FRICTION_BODY = '''
+SCALE = {scale!r}            # {scale_unit}: the variable's scale, x = {variable_expression} / SCALE
+FRICTION_SLIP_SCALE = {slip_scale!r}   # m/s: the plain friction's regularisation
+
+
+def {term}(state, params):
+    """The friction coefficient's correction {polynomial} on the plain normal force, along
+    the tangent t = (-n_y, n_x), with its torque on the rotor spin (N, N, N m)."""
+    if state.normal_force <= 0.0:
+        return 0.0, 0.0, 0.0
+    x = {variable_expression} / SCALE
+    extra_mu = {polynomial}
+    friction = -extra_mu * state.normal_force * math.tanh(state.slip / FRICTION_SLIP_SCALE)
+    return -friction * state.ny, friction * state.nx, state.journal_radius * friction
+'''
+
+CONTACT_BODY = '''
+SCALE = {scale!r}            # m: x = delta / SCALE
+
+
+def {term}(state, params):
+    """The normal force's correction k_c SCALE ({polynomial}) along the contact normal (N);
+    the contact never pulls."""
+    if state.penetration <= 0.0:
+        return 0.0, 0.0
+    x = state.penetration / SCALE
+    extra = max(state.contact_stiffness * SCALE * ({polynomial}), -state.normal_force)
+    return -extra * state.nx, -extra * state.ny
+'''
+
+MOUNT_BODY = '''
+SCALE = {scale!r}            # m: u = displacement / SCALE
+FORCE_SCALE = {force_scale!r}      # N
+
+
+def {term}(state, params):
+    """A force from ground on the mount, per axis, -FORCE_SCALE c3 u^3 (N)."""
+    return (-FORCE_SCALE * params["c3"] * (state.x / SCALE) ** 3,
+            -FORCE_SCALE * params["c3"] * (state.y / SCALE) ** 3)
+'''
+
+TERMS_FOOTER = '''
+
+PHYSICS_TERMS = [PhysicsTerm({term!r}, {acts_on!r}, (
+{parameters}), {term}, {description!r})]
+'''
+
+PLUGIN = '''"""--plugin file: the ``{effect}`` effect, {law_quantity} = {basis} at the {port}
+(drafted by ``rotordrop diagnose --draft`` from record {record}; its physics:
+{physics_name}, packed into the bearing FMUs).
+
+    rotordrop model calibrate model.toml RECORD.toml --plugin {plugin_name} --effect {effect}
+    rotordrop compare RECORD.toml --model model.toml --plugin {plugin_name} --json OUT.json
+
+Rename the effect (and its term) freely; widen the bounds if a calibration pins a
+coefficient at one.
+"""
+from pathlib import Path
+
+from rotordrop.effects import Effect, EffectParameter, register_effect
+
+PHYSICS = Path(__file__).resolve().with_name({physics_name!r})
+
+
+def {effect}_parameters(values):
+    """The coefficients -> the term's FMU parameters on both bearings."""
+    return {{role: {{f"{term}.{{k}}": v for k, v in values.items()}} for role in ("bearing_A", "bearing_B")}}
+
+
+register_effect(Effect(
+    {effect!r}, {description!r},
+    (
+{parameters}),
+    {effect}_parameters, physics=(PHYSICS,)))
+'''
+
+
+def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
+    """Write the draft of ``form_report`` (a Diagnosis's ``form["proposed"]``) into
+    ``folder`` (refused when it exists and is not empty: nothing is overwritten)."""
+    folder = Path(folder)
+    check_draft_folder(folder)
+    form = FORM_BY_NAME[form_report["form"]]
+    effect = f"drafted_{form.name}"
+    coefficients = form_report["coefficients"]
+    fitted = ", ".join(f"{k} = {v:.6g}" for k, v in coefficients.items())
+    description = f"{form.law_quantity} = {form.basis} at the {form.port} (drafted from {record})"
+    physics_text = PHYSICS_HEADER.format(title=f"{effect}: {description}.", record=record, port=form.port,
+                                         variable=form.variable, law_quantity=form.law_quantity, basis=form.basis,
+                                         catalog_law=form.catalog_law, fitted=fitted,
+                                         low=form_report["visited_range"][0], high=form_report["visited_range"][1])
+    physics_text += _body(form, effect, coefficients) + TERMS_FOOTER.format(
+        term=effect, acts_on="mount" if form.name == "mount_vs_displacement" else "journal",
+        parameters="".join(f"    TermParameter({k!r}, '1', 0.0, 'coefficient {k} of the polynomial'),\n"
+                           for k in coefficients), description=description)
+    bounds = {c.name: c for c in form.coefficients}
+    plugin_text = PLUGIN.format(effect=effect, law_quantity=form.law_quantity, basis=form.basis, port=form.port,
+                                record=record, physics_name=f"{effect}_physics.py", plugin_name=f"{effect}.py",
+                                term=effect, description=description, parameters="".join(
+                                    f"        EffectParameter({k!r}, '1', {bounds[k].lower!r}, {bounds[k].upper!r}, "
+                                    f"0.0, {_typical(v, bounds[k])!r}),\n" for k, v in coefficients.items()))
+    folder.mkdir(parents=True, exist_ok=True)
+    written = [folder / f"{effect}_physics.py", folder / f"{effect}.py", folder / "model.toml"]
+    written[0].write_text(physics_text)
+    written[1].write_text(plugin_text)
+    write_model(_drafted_model(form_report, diagnosed, effect), written[2])
+    return written
+
+
+def check_draft_folder(folder: Path) -> None:
+    folder = Path(folder)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise InputError(f"{folder}: --draft folder exists and is not empty (nothing overwritten)")
+
+
+def _typical(value: float, bound) -> float:
+    """The fitted value where a calibration starts, inside the bounds and off zero."""
+    value = min(max(float(value), bound.lower), bound.upper)
+    return value if value != 0.0 else bound.typical
+
+
+def _polynomial(coefficients: dict) -> str:
+    return " + ".join(f'params["{k}"] * x ** {k[1:]}' if k != "c1" else 'params["c1"] * x' for k in coefficients)
+
+
+def _body(form, effect, coefficients) -> str:
+    polynomial = _polynomial(coefficients)
+    if form.name == "friction_vs_load":
+        return FRICTION_BODY.format(scale=physics.LOAD_SCALE, scale_unit="N", variable_expression="state.normal_force",
+                                    slip_scale=physics.FRICTION_SLIP_SCALE, term=effect, polynomial=polynomial)
+    if form.name == "friction_vs_slip":
+        return FRICTION_BODY.format(scale=physics.SLIP_SCALE, scale_unit="m/s", variable_expression="abs(state.slip)",
+                                    slip_scale=physics.FRICTION_SLIP_SCALE, term=effect, polynomial=polynomial)
+    if form.name == "contact_vs_penetration":
+        return CONTACT_BODY.format(scale=physics.PENETRATION_SCALE, term=effect, polynomial=polynomial)
+    return MOUNT_BODY.format(scale=physics.MOUNT_SCALE, force_scale=physics.MOUNT_FORCE_SCALE, term=effect)
+
+
+def _drafted_model(form_report: dict, diagnosed: ModelSpec, effect: str) -> ModelSpec:
+    """The diagnosed model with the fitted catalog values and the drafted effect on."""
+    effects = {k: v for k, v in form_report["model_effects"].items() if k != form_report["effect"]}
+    effects[effect] = dict(form_report["coefficients"])
+    rig = diagnosed.rig
+    if diagnosed.base_dir and (Path(diagnosed.base_dir) / rig).is_file():
+        rig = str((Path(diagnosed.base_dir) / rig).resolve())    # the draft's folder is elsewhere
+    return replace(diagnosed, name=effect, rig=rig, base_dir=None, effects=effects,
+                   parameters=dict(form_report["model_parameters"]), t_fail_offset=0.0)

@@ -1,0 +1,112 @@
+"""What the forms tier reports of a proposed law (docs/forms.md, "What the verdict says"):
+the law as a curve with its 95 % band over the range the drop visited, the
+coefficients with their intervals, the error before and after in floor units, and the
+phase of the drop where it mattered."""
+from __future__ import annotations
+
+import numpy as np
+
+from ..analysis.residuals import residual_groups
+from ..fitting.uncertainty import INTERVAL_Z
+from ..simulation import scenario_for, simulate
+from .catalog import Form
+
+CURVE_POINTS = 25
+LAW_STEP = 1e-4          # z step of the law's gradient (the law is a cheap function of z)
+PHASES = (("trajectory", "first impact and bouncing"), ("windows", "first half", "bouncing and rolling"),
+          ("windows", "second half", "rolling or whirl"), ("spin_down_rate", "coast-down"),
+          ("features", "the drop's features (impacts, rest, whirl)"))
+
+
+def visited_range(form: Form, model, record) -> list[float]:
+    """[low, high] of the form's variable over the drop's contacts, from one simulation of
+    ``model`` (the proposed law): F_n, |s| (the rolling part spin R_j - race spin R_b,
+    the journal's own tangential speed being ~1 % of it), delta, |mount displacement|
+    (the load-cell force over k_mt)."""
+    result = simulate(model, scenario_for(model, record.speed0, record.t_fail, record.t_end), rate=record.rate)
+    rig = model.load_rig()
+    values = []
+    for role in ("bearing_A", "bearing_B"):
+        normal = np.asarray(result.step_values[(role, "normal_force")])
+        touching = normal > 0.0
+        if form.name == "friction_vs_load":
+            values.append(normal[touching])
+        elif form.name == "friction_vs_slip":
+            spin = np.interp(result.step_times, result.t, result.speed)
+            race = np.asarray(result.step_values[(role, "race.spin")])
+            radius = rig.parameter("journal_radius")
+            bore = radius + model.parameters.get("clearance", rig.parameter("clearance"))
+            values.append(np.abs(spin * radius - race * bore)[touching])
+        elif form.name == "contact_vs_penetration":
+            gap = np.asarray(result.step_values[(role, "gap")])
+            values.append(-gap[gap < 0.0])
+        else:
+            fx, fy = (np.asarray(result.step_values[(role, f"mount_force.{a}")]) for a in "xy")
+            values.append(np.hypot(fx, fy) / model.parameters.get("mount_stiffness", rig.parameter("mount_stiffness")))
+    visited = np.concatenate(values) if values else np.zeros(0)
+    return [0.0, float(visited.max())] if visited.size else [0.0, 0.0]
+
+
+def law_curve(form: Form, candidate, z, covariance, x) -> dict:
+    """The whole law at ``x`` with its 95 % band (the delta method through z's
+    covariance: the law is linear in the coefficients), and the catalog's law of the
+    same fit."""
+    z = np.asarray(z, float)
+    centre = form.law(candidate.model(z), x)
+    gradient = np.empty((len(x), z.size))
+    for k in range(z.size):
+        moved = z.copy()
+        moved[k] += LAW_STEP
+        gradient[:, k] = (form.law(candidate.model(moved), x) - centre) / LAW_STEP
+    # z's covariance is scaled so that 1.96 sqrt(diagonal) is each coordinate's half-width
+    spread = INTERVAL_Z * np.sqrt(np.clip(np.einsum("ik,kl,il->i", gradient, covariance, gradient), 0.0, None))
+    return {"x": list(map(float, x)), "law": list(map(float, centre)),
+            "low": list(map(float, centre - spread)), "high": list(map(float, centre + spread)),
+            "catalog": list(map(float, np.broadcast_to(form.catalog_value(candidate.model(z), x), np.shape(x)))),
+            "band": f"95 % (the delta method, {INTERVAL_Z} sigma of the fit's covariance)"}
+
+
+def phase_of_gain(chosen, base, evaluator) -> dict:
+    """Where the form lowered the squared whitened residual most (under the form's floor):
+    the residual's groups mapped to the drop's phases."""
+    floor = chosen.floor
+    after = evaluator.objective(evaluator.evaluate(chosen.model), floor) ** 2
+    before = evaluator.objective(evaluator.evaluate(base.model), floor) ** 2
+    gains = {}
+    for label, index in residual_groups(floor.blocks).items():
+        phase = next(p[-1] for p in PHASES if label.startswith(p[0]) and all(w in label for w in p[1:-1]))
+        gains[phase] = gains.get(phase, 0.0) + float(np.sum(before[index] - after[index]))
+    total = sum(max(g, 0.0) for g in gains.values()) or 1.0
+    shares = {phase: max(g, 0.0) / total for phase, g in gains.items()}
+    return {"phase": max(shares, key=shares.get), "shares": shares}
+
+
+def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
+    """The verdict's ``form``: port, variable, law curve and band over the visited
+    range, coefficients with intervals, errors before and after (floor units), phase."""
+    form, chosen = proposal["form"], proposal["chosen"]
+    visited = visited(form, chosen.model, evaluator.record)
+    x = np.linspace(visited[0], visited[1], CURVE_POINTS)
+    own = chosen.candidate.parts[-1].name
+    nested = proposal["nested"]
+    return {"form": form.name, "effect": own, "port": form.port, "variable": form.variable,
+            "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
+            "coefficients": chosen.parameters[own], "intervals": proposal["intervals"],
+            "fitted_with": {k: v for k, v in chosen.parameters.items() if k != own},
+            "t_fail_offset": chosen.candidate.offset(chosen.z),
+            "visited_range": visited, "outside_visited_range": "not constrained",
+            "curve": law_curve(form, chosen.candidate, chosen.z, proposal["covariance"], x),
+            "whitened_before": nested["base_whitened"], "whitened_after": chosen.whitened,
+            "base": base.name, "nested_test": nested, "mattered_in": proposal["gain_phase"],
+            "model": chosen.model.describe(), "model_effects": chosen.model.effects,
+            "model_parameters": chosen.model.parameters, "sentence": sentence(form, chosen, proposal)}
+
+
+def sentence(form: Form, chosen, proposal) -> str:
+    """One sentence for the text summary."""
+    own = chosen.parameters[chosen.candidate.parts[-1].name]
+    leading = next(iter(own.values()))
+    trend = "growing" if leading > 0 else "falling"
+    return (f"a {form.law_quantity.split(' (')[0]} {trend} with {form.variable.split(' (')[0]} at the "
+            f"{form.port} explains the rest: whitened error {proposal['nested']['base_whitened']:.3g} -> "
+            f"{chosen.whitened:.3g} floor units, mattering most in {proposal['gain_phase']['phase']}")

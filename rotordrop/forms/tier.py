@@ -1,0 +1,261 @@
+"""The forms tier (docs/forms.md): when the catalog leaves a record unexplained, propose
+the missing force law at one port from the residual, by the diagnosis's own statistics.
+
+    form = propose_form(diagnosis, evaluator, log)     # diagnose() calls it when unexplained
+
+The method, in order:
+
+1. The base: the catalog's best single explanation (its fit, its floor), or the
+   baseline when none was fitted.
+2. Screening: each form's first coefficient jointly with the base's parameters, one
+   Gauss-Newton step from the base's fit (its Jacobian: one simulation per coordinate,
+   under the base's floor); forms whose predicted error would not pass the nested test
+   are not fitted.
+3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
+   base's own parameters (a coefficient that spans a catalog candidate replaces it), the
+   catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
+   failure instant's offset; a second coefficient only when the first does not reach the
+   floor.
+4. Proposal: a form is proposed only when it reaches the floor (whitened <= EXPLAINED),
+   passes the nested test against the base under its own floor
+   (``verdict.partner_claimed``: the likelihood ratio over the dispersion beats the
+   coefficients' BIC price by DECISIVE), has every coefficient's 95 % interval
+   excluding zero, and no other form comes within DECISIVE of its information criterion
+   (two ports explaining alike: the record cannot tell them apart, and nothing is proposed).
+5. What is reported (``forms.law``): the law as a curve with its 95 % band over the range
+   the drop visited, the coefficients with their intervals, the error before and after in
+   floor units, the phase where it mattered; detection limits for every form not proposed.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..fitting.calibrate import effect_candidate, fit_candidate, joint_candidate, offset_candidate
+from ..fitting.floor import information_criterion
+from ..fitting.limits import detection_limits
+from ..fitting.ranking import Ranked
+from ..fitting.uncertainty import parameter_uncertainty
+from ..fitting.verdict import DECISIVE, EXPLAINED, partner_claimed
+from ..progress import stage
+from .catalog import FORMS, Form, registered
+from .law import law_report, phase_of_gain, visited_range
+
+FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
+SCREENED_FITS = 2           # forms fitted after screening
+SCREEN_STEP = 0.05          # z step of the screening's Jacobian (z = 1: a coefficient's typical value)
+
+
+def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_range) -> dict:
+    """The forms tier's report for an unexplained ``diagnosis`` (its ranking and final
+    model, on ``evaluator``): {"proposed": {...} or None, "tried": [...],
+    "detection_limits": {...}, "ambiguous": [...]}.  ``visited(form, model, record)``:
+    the range of the form's variable the drop visited (default: one simulation)."""
+    log = log or (lambda text: None)
+    with registered(forms):
+        stage("forms: screening")
+        return _tier(diagnosis, evaluator, log, forms, visited)
+
+
+def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
+    base = _base(diagnosis, evaluator)
+    base_floor = base.floor or evaluator.floor_of(base.model)
+    screened = _screen(base, forms, evaluator, base_floor)
+    for form, score in screened:
+        log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g})")
+    fitted = []
+    for form, _ in screened[:SCREENED_FITS]:
+        stage(f"forms: fitting {form.name}")
+        fitted.append(_fit_orders(form, base, evaluator, base_floor, log))
+    proposal, ambiguous = _select(fitted, base, evaluator, log)
+    not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
+    limits = _limits(base, not_proposed, evaluator, base_floor)
+    report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
+              "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
+                                                         for f, _ in screened[SCREENED_FITS:]],
+              "detection_limits": limits, "ambiguous": ambiguous, "proposed": None}
+    if proposal is not None:
+        stage("forms: the law and its band")
+        report["proposed"] = law_report(proposal, base, evaluator, visited)
+    return report
+
+
+def _base(diagnosis, evaluator) -> Ranked:
+    """The catalog's best fitted single (not a pair), else the baseline itself."""
+    for r in diagnosis.ranking:
+        if r.fitted and r.kind != "joint" and r.candidate.physical_size > 0 and np.isfinite(r.whitened):
+            return r
+    model = diagnosis.final_model
+    floor = evaluator.floor_of(model)
+    whitened = floor.whitened(evaluator.evaluate(model).residuals)
+    candidate = offset_candidate(model)
+    base = Ranked(candidate, candidate.off_z(), diagnosis.final_error, model, True, whitened=whitened)
+    base.floor = floor
+    return base
+
+
+def _parts(form: Form, order: int, base: Ranked) -> tuple[list, np.ndarray]:
+    """The joint candidate's parts (the base's, the companion's, the form's) and the
+    physical z to start from (the base's fit, the companion at the model's value, the
+    form off)."""
+    model = base.candidate.base
+    spanned = form.spans(order)
+    parts, z = [], []
+    if base.candidate.physical_size and base.name not in spanned:
+        parts.append(base.candidate)
+        z.append(base.candidate.physical_z(base.z))
+    if form.companion and base.name != form.companion:
+        companion = effect_candidate(model, form.companion)
+        values = model.effects.get(form.companion)
+        parts.append(companion)
+        z.append(companion.to_z(values) if values else companion.physical_z(companion.off_z()))
+    own = effect_candidate(model, form.effect_name(order))
+    parts.append(own)
+    z.append(own.physical_z(own.off_z()))
+    return parts, np.concatenate(z) if z else np.zeros(0)
+
+
+def _joint(form, order, base):
+    parts, z_physical = _parts(form, order, base)
+    joint = joint_candidate(base.candidate.base, parts, with_offset=True)
+    return joint, joint.timed_z(z_physical, base.candidate.offset(base.z))
+
+
+def _screen(base, forms, evaluator, floor) -> list[tuple[Form, float]]:
+    """Each form's first coefficient, with the base's parameters, at one Gauss-Newton step
+    from the base's fit (the Jacobian's simulations of every form submitted together):
+    the forms whose predicted whitened error would pass the nested test, best first."""
+    base_residuals = evaluator.evaluate(base.model).residuals
+    count = floor.effective_count(base_residuals)
+    jobs = []
+    for form in forms:
+        joint, z0 = _joint(form, 1, base)
+        jobs.append((form, joint, z0, _jacobian_futures(joint, z0, evaluator)))
+    out = []
+    for form, joint, z0, futures in jobs:
+        rows = [evaluator.objective(f.result(), floor) for f in futures]
+        if any(f.result().failed for f in futures):
+            continue
+        jacobian = np.array([(row - rows[0]) / SCREEN_STEP for row in rows[1:]]).T
+        step = -np.linalg.lstsq(jacobian, rows[0], rcond=None)[0]
+        predicted = float(np.sqrt(np.mean((rows[0] + jacobian @ step) ** 2)))
+        extra = joint.size - base.candidate.size
+        if partner_claimed(count, base.whitened, predicted, extra):
+            out.append((form, predicted))
+    return sorted(out, key=lambda pair: pair[1])
+
+
+def _jacobian_futures(joint, z0, evaluator) -> list:
+    lo, hi = joint.bounds()
+    h = np.where(z0 + SCREEN_STEP > hi, -SCREEN_STEP, SCREEN_STEP)
+    points = [z0] + [z0 + h[i] * np.eye(z0.size)[i] for i in range(z0.size)]
+    return [evaluator.submit(joint.model(p)) for p in points]
+
+
+def _fit_orders(form, base, evaluator, floor, log) -> dict:
+    """The form fitted at each order until one reaches the floor."""
+    fits, z_start = [], None
+    for order in form.orders:
+        joint, z0 = _joint(form, order, base)
+        if z_start is not None and z_start.size + 1 == z0.size:
+            z0 = np.insert(z_start, joint.physical_size - 1, 0.0)   # the new coefficient off, the rest as fitted
+        fit = fit_candidate(joint, evaluator, z0, max_nfev=FORM_EVALUATIONS, weights=floor)
+        own_floor = evaluator.floor_of(fit.model)
+        whitened = own_floor.whitened(evaluator.evaluate(fit.model).residuals)
+        ranked = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)
+        ranked.floor, ranked.fit = own_floor, fit
+        fits.append(ranked)
+        log(f"forms: {joint.name} -> error {fit.error:.4g} (whitened {whitened:.3g})")
+        z_start = fit.z
+        if whitened <= EXPLAINED:
+            break
+        floor = own_floor
+    return {"form": form, "fits": fits}
+
+
+def _nested(ranked: Ranked, base: Ranked, evaluator) -> dict:
+    """The nested test of a form's fit against the base, both under the form's floor."""
+    floor = ranked.floor
+    residuals = evaluator.evaluate(ranked.model).residuals
+    count = floor.effective_count(residuals)
+    base_whitened = floor.whitened(evaluator.evaluate(base.model).residuals)
+    extra = ranked.candidate.size - base.candidate.size
+    return {"count": count, "base_whitened": base_whitened, "whitened": ranked.whitened, "extra_parameters": extra,
+            "likelihood_ratio": count * (base_whitened ** 2 - ranked.whitened ** 2),
+            "dispersion": max(1.0, ranked.whitened ** 2),
+            "passed": partner_claimed(count, base_whitened, ranked.whitened, extra),
+            "information_criterion": information_criterion(count, ranked.whitened, ranked.candidate.size)}
+
+
+def _select(fitted, base, evaluator, log):
+    """(the proposal or None, the names of forms that explain alike)."""
+    candidates = []
+    for entry in fitted:
+        form, fits = entry["form"], entry["fits"]
+        reaching = [r for r in fits if r.whitened <= EXPLAINED]
+        chosen = reaching[0] if reaching else min(fits, key=lambda r: r.whitened)
+        entry["chosen"], entry["nested"] = chosen, _nested(chosen, base, evaluator)
+        entry["reaches_floor"] = chosen.whitened <= EXPLAINED
+        if entry["reaches_floor"] and entry["nested"]["passed"]:
+            intervals, covariance = parameter_uncertainty(chosen.candidate, chosen.z, evaluator, chosen.floor)
+            own = intervals.get(chosen.candidate.parts[-1].name, {})
+            entry["intervals"], entry["covariance"] = intervals, covariance
+            entry["excludes_zero"] = bool(own) and all(lo > 0 or hi < 0 for lo, hi in own.values())
+            log(f"forms: {chosen.name}: nested test passed, coefficients {own} "
+                f"{'exclude' if entry['excludes_zero'] else 'do not exclude'} zero")
+            if entry["excludes_zero"]:
+                candidates.append(entry)
+    if not candidates:
+        return None, []
+    candidates.sort(key=lambda e: e["nested"]["information_criterion"])
+    best = candidates[0]
+    rivals = [e for e in fitted if e is not best and "nested" in e and e["reaches_floor"]
+              and e["nested"]["information_criterion"] - best["nested"]["information_criterion"] < DECISIVE]
+    if rivals:
+        return None, [best["form"].name] + [e["form"].name for e in rivals]
+    best["gain_phase"] = phase_of_gain(best["chosen"], base, evaluator)
+    return best, []
+
+
+def _tried_row(entry) -> dict:
+    chosen = entry.get("chosen")
+    return {"form": entry["form"].name, "port": entry["form"].port, "variable": entry["form"].variable,
+            "fits": [{"name": r.name, "parameters": r.parameters, "whitened_error": r.whitened} for r in entry["fits"]],
+            "reaches_floor": entry.get("reaches_floor", False),
+            "nested_test": {k: v for k, v in entry.get("nested", {}).items()},
+            "coefficients_exclude_zero": entry.get("excludes_zero"),
+            "chosen": chosen.name if chosen is not None else None}
+
+
+def _limits(base, forms, evaluator, floor) -> dict:
+    """95 % detection limits of each form not proposed (its highest order, on the base)."""
+    candidates = [effect_candidate(base.model, f.effect_name(max(f.orders))) for f in forms]
+    return detection_limits(base.model, candidates, evaluator, floor)
+
+
+def form_lines(report: dict) -> list[str]:
+    """The forms tier in the text summary: the proposal in one sentence, else why not."""
+    if not report:
+        return []
+    proposed = report.get("proposed")
+    if proposed:
+        intervals = proposed["intervals"].get(proposed["effect"], {})
+        return [f"beyond the catalog: {proposed['sentence']}",
+                f"  law: {proposed['law_quantity']} = {proposed['basis']}; " +
+                ", ".join(f"{k} = {v:.4g} (95 % {lo:.4g} .. {hi:.4g})"
+                          for (k, v), (lo, hi) in zip(proposed["coefficients"].items(), intervals.values())) +
+                f"; constrained over {proposed['variable']} {proposed['visited_range'][0]:.4g} .. "
+                f"{proposed['visited_range'][1]:.4g} only"]
+    if report.get("ambiguous"):
+        return ["beyond the catalog: " + " and ".join(report["ambiguous"]) +
+                " explain the rest about equally well: this record cannot tell these ports apart; no law proposed"]
+    lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
+             "no law proposed"]
+    for name, bounds in report.get("detection_limits", {}).items():
+        lines.append(f"  not proposed, 95 % detection limit: {name}: " +
+                     ", ".join(f"|{k}| < {v:.3g}" for k, v in _limit_values(bounds)))
+    return lines
+
+
+def _limit_values(bounds: dict):
+    for k, v in bounds.items():
+        yield k, (max(abs(x) for x in v) if isinstance(v, (list, tuple)) else float(v))

@@ -1,0 +1,109 @@
+"""The forms' physics (rotordrop/forms/physics.py, docs/forms.md): each correction is the
+law it says at its port, with its torque where it is a friction; zero coefficients run
+the plain physics bit for bit; the step Jacobian holds the new columns (the torque's and
+the race spin's)."""
+import math
+
+import numpy as np
+import pytest
+
+from fmus.backup_bearing.model import VXB, VYB, WB, XB, XJ, YB, BackupBearing, JournalPrediction
+from fmus.backup_bearing.parameters import BackupBearingParameters
+from fmus.physics_terms import bind, load_terms
+from rotordrop.forms.catalog import FORMS, PHYSICS_FILE
+from rotordrop.forms import physics
+from rotordrop.rig import Scenario
+from rotordrop.simulation import simulate
+from rotordrop.simulation.fmu_cache import ensure_fmus
+
+TERMS = load_terms([PHYSICS_FILE])
+SHORT_DROP = Scenario(speed0=1047.2, t_fail=0.005, t_end=0.025)
+
+
+def bearing_with(values, **params):
+    return BackupBearing(params=BackupBearingParameters(**params), terms=bind(TERMS, values))
+
+
+def contact_of(bearing, delta=12e-6, rate=0.03, spin=800.0, angle=-1.2):
+    """The contact at a penetration delta (m) and its rate (m/s), the journal spinning."""
+    p, state = bearing.params, bearing.state
+    nx, ny = math.cos(angle), math.sin(angle)
+    distance = p.clearance + delta
+    return bearing.contact(state, state[XB] + distance * nx, state[YB] + distance * ny,
+                           state[VXB] + rate * nx, state[VYB] + rate * ny, spin)
+
+
+@pytest.mark.parametrize("c1, c2", [(0.05, 0.0), (0.03, -0.01)])
+def test_friction_vs_load_is_a_friction_coefficient_growing_with_the_plain_normal_force(c1, c2):
+    formed = bearing_with({"form_friction_load.c1": c1, "form_friction_load.c2": c2}, friction_coefficient=0.1)
+    p = formed.params
+    normal = p.contact_stiffness * 12e-6 + p.contact_damping * 0.03
+    x = normal / physics.LOAD_SCALE
+    plain = bearing_with({}, friction_coefficient=0.1 + c1 * x + c2 * x ** 2)
+    got, expected = contact_of(formed), contact_of(plain)
+    assert expected.normal_force == pytest.approx(normal, rel=1e-12)
+    for name in ("force_x", "force_y", "torque"):     # the torque too: the speed channel sees it
+        assert getattr(got, name) == pytest.approx(getattr(expected, name), rel=1e-12, abs=1e-12)
+
+
+def test_friction_vs_slip_grows_with_the_slip_speed():
+    formed = bearing_with({"form_friction_slip.c1": 0.04}, friction_coefficient=0.06)
+    p = formed.params
+    slip = 800.0 * p.journal_radius        # the race at rest, the journal spinning (its radial motion has no slip)
+    plain = bearing_with({}, friction_coefficient=0.06 + 0.04 * slip / physics.SLIP_SCALE)
+    got, expected = contact_of(formed), contact_of(plain)
+    assert expected.slip == pytest.approx(slip, rel=1e-12)
+    for name in ("force_x", "force_y", "torque"):
+        assert getattr(got, name) == pytest.approx(getattr(expected, name), rel=1e-12)
+
+
+def test_the_contact_form_linear_coefficient_is_a_stiffer_contact_and_its_square_stiffens():
+    formed = bearing_with({"form_contact.c1": 0.4, "form_contact.c2": 0.7})
+    p = formed.params
+    delta = 12e-6
+    x = delta / physics.PENETRATION_SCALE
+    stiffer = bearing_with({}, contact_stiffness=p.contact_stiffness * 1.4)
+    got, linear = contact_of(formed, delta), contact_of(stiffer, delta)
+    extra = p.contact_stiffness * physics.PENETRATION_SCALE * 0.7 * x ** 2
+    nx, ny = math.cos(-1.2), math.sin(-1.2)
+    assert -(got.force_x * nx + got.force_y * ny) == pytest.approx(linear.normal_force + extra, rel=1e-12)
+
+
+def test_the_mount_form_is_odd_and_cubic_in_the_displacement():
+    formed = bearing_with({"form_mount.c3": 0.5})
+    plain = bearing_with({})
+    state = plain.state.copy()
+    state[4], state[5] = 4e-6, -6e-6          # mount x, y (m, anchor at 0)
+    no_contact = plain.contact(state, 0.0, 0.0, 0.0, 0.0, 0.0)
+    difference = np.subtract(formed.race_derivatives(state, no_contact), plain.race_derivatives(state, no_contact))
+    m = plain.params.mount_mass
+    for axis, u in ((6, 4e-6), (7, -6e-6)):
+        assert difference[axis] * m == pytest.approx(-physics.MOUNT_FORCE_SCALE * 0.5 * (u / physics.MOUNT_SCALE) ** 3)
+
+
+def test_the_step_jacobian_holds_the_friction_forms_torque_and_race_spin_columns():
+    bearing = bearing_with({"form_friction_load.c1": 0.08}, friction_coefficient=0.1)
+    prediction = JournalPrediction(effective_mass=2.0, spin=800.0)
+    y = np.concatenate([bearing.state, np.zeros(7)])
+    y[XJ], y[XJ + 1], y[XJ + 2] = y[XB] + bearing.params.clearance + 15e-6, y[YB] + 1e-6, 0.02
+    y[WB] = 11.5 / bearing.params.bore_radius    # slip 0.5 m/s: tanh saturated, a smooth point
+    plain = bearing_with({}, friction_coefficient=0.1)
+    jac, plain_jac = bearing._step_jacobian(y, prediction), plain._step_jacobian(y, prediction)
+    force_0 = (0.0, 0.0)
+    for column, step in ((XJ, 1e-10), (XB, 1e-10), (WB, 1e-3)):
+        moved = y.copy()
+        moved[column] += step
+        numeric = (bearing._step_rhs(moved, prediction, force_0) - bearing._step_rhs(y, prediction, force_0)) / step
+        assert np.allclose(jac[:, column], numeric, rtol=2e-3, atol=1e-3 * np.max(np.abs(numeric)))
+    assert abs(jac[WB, XJ]) > 1.2 * abs(plain_jac[WB, XJ])   # the form's torque is in the race-spin row
+
+
+def test_every_form_at_zero_coefficients_runs_the_plain_drop_bit_for_bit(private_fmu_cache):
+    formed_fmus, plain_fmus = ensure_fmus(physics_plugins=[PHYSICS_FILE]), ensure_fmus()
+    off = {role: {f"{t.name}.{q.name}": 0.0 for t in TERMS for q in t.parameters} for role in ("bearing_A", "bearing_B")}
+    with_forms = simulate(scenario=SHORT_DROP, fmu_paths=formed_fmus, fmu_overrides=off)
+    plain = simulate(scenario=SHORT_DROP, fmu_paths=plain_fmus)
+    for p in "AB":
+        assert np.array_equal(with_forms.positions[p][1], plain.positions[p][1])
+        assert np.array_equal(with_forms.mount_forces[p][1], plain.mount_forces[p][1])
+    assert {f.term for f in FORMS} == {t.name for t in TERMS}

@@ -1,0 +1,113 @@
+"""The forms tier's statistics in linear worlds (docs/forms.md): a record that sees the
+friction law mu(F_n) at the loads it visited, through white noise of known size (one
+floor unit), so that the truth, the floor and the false-alarm rate are known exactly.
+
+A law in the basis is recovered (the fewest coefficients, its interval and its band
+covering the truth); a law outside the basis is not proposed (its detection limit is
+given); with no law, nothing is proposed at the 1 % level over many seeds."""
+from concurrent.futures import Future
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from rotordrop.analysis.residuals import Block
+from rotordrop.fitting.calibrate import effect_candidate, fit_candidate, timed
+from rotordrop.fitting.evaluator import Evaluation
+from rotordrop.fitting.floor import Floor
+from rotordrop.fitting.ranking import Ranked
+from rotordrop.forms.catalog import FORM_BY_NAME, FORMS
+from rotordrop.forms.tier import propose_form
+from rotordrop.model_file import ModelSpec
+
+LOADS = np.linspace(5.0, 300.0, 60)     # N: the normal loads the drop visited
+MU_PER_FLOOR_UNIT = 0.002               # the residual's noise, in friction-coefficient units
+FRICTION = FORM_BY_NAME["friction_vs_load"]
+
+
+class LinearWorld:
+    """An evaluator whose residual is (mu_model(F) - mu_true(F)) / 0.002 + unit noise at
+    LOADS: the record's view of the friction law, with the evaluator's interface."""
+
+    def __init__(self, true_mu, seed):
+        self.true = true_mu(LOADS)
+        self.noise_draw = np.random.default_rng(seed).normal(size=LOADS.size)
+        n = LOADS.size
+        self.floor = Floor(np.ones(n), np.zeros(n), np.zeros(n), np.zeros(n), [Block("features", 0, n, 1, 0, 1.0)])
+        self.simulations, self.record, self.noise = 0, None, self.floor
+
+    def evaluate(self, model, keep=False):
+        self.simulations += 1
+        residuals = (FRICTION.law(model, LOADS) - self.true) / MU_PER_FLOOR_UNIT + self.noise_draw
+        return Evaluation(model, residuals, float(np.sqrt(np.mean(residuals ** 2))))
+
+    def submit(self, model, keep=False):
+        future = Future()
+        future.set_result(self.evaluate(model))
+        return future
+
+    def objective(self, evaluation, weights=None):
+        return evaluation.residuals / np.sqrt((weights or self.floor).variance)
+
+    def score(self, evaluation, weights=None):
+        return float(np.sqrt(np.mean(self.objective(evaluation, weights) ** 2)))
+
+    def floor_of(self, model, allowance=None):
+        return self.floor
+
+
+def tier_on(true_mu, seed=0):
+    """The catalog's best (a constant mu, fitted), then the forms tier on top of it."""
+    world = LinearWorld(true_mu, seed)
+    base_model = ModelSpec()
+    candidate = timed(effect_candidate(base_model, "contact_friction"))
+    fit = fit_candidate(candidate, world, candidate.to_z({"mu": 0.1}), max_nfev=20, weights=world.floor)
+    best = Ranked(candidate, fit.z, fit.error, fit.model, True,
+                  whitened=world.floor.whitened(world.evaluate(fit.model).residuals))
+    best.floor = world.floor
+    diagnosis = SimpleNamespace(ranking=[best], final_model=base_model, final_error=fit.error)
+    return propose_form(diagnosis, world, forms=FORMS, visited=lambda *_: [0.0, float(LOADS.max())]), best
+
+
+def covers(proposed, true_mu) -> bool:
+    curve = proposed["curve"]
+    truth = true_mu(np.asarray(curve["x"]))
+    return bool(np.all((np.asarray(curve["low"]) <= truth) & (truth <= np.asarray(curve["high"]))))
+
+
+def test_a_friction_rising_with_load_is_proposed_at_its_port_with_one_coefficient_and_covered():
+    def true_mu(load):
+        return 0.10 * (1.0 + load / 300.0)
+    report, best = tier_on(true_mu)
+    assert best.whitened > 5.0                      # the catalog's constant mu does not explain it
+    proposed = report["proposed"]
+    assert proposed is not None and proposed["form"] == "friction_vs_load"
+    assert list(proposed["coefficients"]) == ["c1"]  # parsimony: the fewest coefficients that reach the floor
+    low, high = proposed["intervals"][proposed["effect"]]["c1"]
+    assert low <= 0.10 / 3.0 <= high and low > 0.0
+    assert covers(proposed, true_mu)
+    assert proposed["whitened_after"] < 2.5 < proposed["whitened_before"]
+
+
+def test_a_quadratic_law_needs_and_gets_its_second_coefficient():
+    def true_mu(load):
+        x = load / 100.0
+        return 0.08 + 0.01 * x + 0.012 * x ** 2
+    proposed = tier_on(true_mu)[0]["proposed"]
+    assert proposed is not None and list(proposed["coefficients"]) == ["c1", "c2"]
+    assert covers(proposed, true_mu)
+
+
+def test_a_law_outside_the_basis_is_not_proposed_and_gets_a_detection_limit():
+    def true_mu(load):
+        return 0.10 + 0.02 * np.sin(2.0 * np.pi * load / 120.0)
+    report = tier_on(true_mu)[0]
+    assert report["proposed"] is None
+    assert "friction_vs_load_2" in report["detection_limits"]
+    assert not any(t.get("reaches_floor") for t in report["tried"])   # screened out, or fitted short of the floor
+
+
+def test_with_no_law_nothing_is_proposed_at_the_one_percent_level_over_many_seeds():
+    proposals = sum(tier_on(lambda load: np.full_like(load, 0.10), seed)[0]["proposed"] is not None
+                    for seed in range(200))
+    assert proposals <= 5          # binomial(200, 0.01): P(X >= 6) = 1.6 %
