@@ -48,10 +48,16 @@ def relative_error(native: np.ndarray, python: np.ndarray, scale: np.ndarray | N
     return float(np.max(np.where(error == 0.0, 0.0, error / np.maximum(scale, 1e-300))))
 
 
-@pytest.fixture(scope="module", params=[0.0, 0.15], ids=["no_friction", "friction"])
+# the forms built into the bearing (fmus/backup_bearing/forms.py, docs/forms.md), all on
+FORMS = {"friction_coefficient": 0.1, "friction_load_c1": 0.03, "friction_load_c2": 0.01, "friction_slip_c1": 0.02,
+         "friction_slip_c2": -0.005, "contact_form_c1": -0.3, "contact_form_c2": 0.05}
+
+
+@pytest.fixture(scope="module", params=[{}, {"friction_coefficient": 0.15}, FORMS],
+                ids=["no_friction", "friction", "forms"])
 def sampled(request, native_bearing_lib):
     """Python and native contact, RHS and Jacobian at SAMPLES random states."""
-    params = BackupBearingParameters(friction_coefficient=request.param)
+    params = BackupBearingParameters(**request.param)
     model, c_params, lib = BackupBearing(params), Parameters.of(params), native_bearing_lib
     out = {"kind": [], "contact": ([], []), "slip_scale": [], "rhs": ([], []), "jacobian": ([], []),
            "params": params}
@@ -122,11 +128,12 @@ def test_step_jacobian_matches_python(sampled):
     assert np.all(native[with_mass, journal_row] != 0.0) and np.all(native[without_mass, journal_row] == 0.0)
 
 
-@pytest.mark.parametrize("mu, effective_mass", [(0.0, 0.0), (0.15, 0.0), (0.0, 2.5), (0.15, 2.5)])
-def test_bearing_steps_match_python_with_the_same_internal_steps(native_bearing_lib, mu, effective_mass):
+@pytest.mark.parametrize("values, effective_mass", [({}, 0.0), ({"friction_coefficient": 0.15}, 0.0), ({}, 2.5),
+                                                    ({"friction_coefficient": 0.15}, 2.5), (FORMS, 2.5)])
+def test_bearing_steps_match_python_with_the_same_internal_steps(native_bearing_lib, values, effective_mass):
     # a journal pressed 12 um into the race and whirling: contact all along, friction
     # spins the race up; steps of 10 to 80 us
-    params = BackupBearingParameters(friction_coefficient=mu)
+    params = BackupBearingParameters(**values)
     python, native = BackupBearing(params), NativeBearing(native_bearing_lib, params, 1e-4)
     rng = np.random.default_rng(5)
     t, worst = 0.0, 0.0

@@ -25,6 +25,13 @@ PARAMETERS = {  # name: (unit, description)
     "anchor_x": ("m", "housing anchor x offset (bb_offset); 0 = on the sensor axis"),
     "anchor_y": ("m", "housing anchor y offset (bb_offset); 0 = on the sensor axis"),
     "gravity": ("m/s2", "gravitational acceleration along -y"),
+    # the forms (forms.py, docs/forms.md), 0 = off
+    "friction_load_c1": ("1", "form: mu + c1 (F_n / 100 N) + c2 (F_n / 100 N)^2, coefficient c1"),
+    "friction_load_c2": ("1", "form: mu + c1 (F_n / 100 N) + c2 (F_n / 100 N)^2, coefficient c2"),
+    "friction_slip_c1": ("1", "form: mu + c1 (|s| / 10 m/s) + c2 (|s| / 10 m/s)^2, coefficient c1"),
+    "friction_slip_c2": ("1", "form: mu + c1 (|s| / 10 m/s) + c2 (|s| / 10 m/s)^2, coefficient c2"),
+    "contact_form_c1": ("1", "form: F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m, coefficient c1"),
+    "contact_form_c2": ("1", "form: F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m, coefficient c2"),
 }
 JOURNAL_INPUTS = ("journal.x", "journal.y", "journal.vx", "journal.vy")
 ALL_INPUTS = JOURNAL_INPUTS + ("journal.ax", "journal.ay", "journal.spin", "journal.effective_mass")

@@ -26,6 +26,7 @@ import numpy as np
 from ..motion import PlanarMotion
 from ..stiff_integrator import IntegrationStats, integrate
 from . import terms as bearing_terms
+from .forms import contact_form, friction_form, has_contact_form, has_friction_form
 from .parameters import BackupBearingParameters
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (docs/spec/physics.md)
@@ -170,11 +171,14 @@ class BackupBearing:
         nx, ny = dx / distance, dy / distance
         dvx, dvy = journal_vx - state[VXB], journal_vy - state[VYB]
         normal = p.contact_stiffness * (-gap) + p.contact_damping * (dvx * nx + dvy * ny)
+        if has_contact_form(p):          # forms.py: zero coefficients leave the plain law untouched
+            normal += contact_form(p, -gap)[0]
         if normal <= 0.0:
             return ContactState(gap=gap)
         tx, ty = -ny, nx
         slip = dvx * tx + dvy * ty + spin * p.journal_radius - state[WB] * p.bore_radius
-        friction = -p.friction_coefficient * normal * math.tanh(slip / FRICTION_SLIP_SCALE)
+        mu = friction_form(p, normal, slip)[0] if has_friction_form(p) else p.friction_coefficient
+        friction = -mu * normal * math.tanh(slip / FRICTION_SLIP_SCALE)
         return ContactState(gap=gap, normal_force=normal,
                             force_x=-normal * nx + friction * tx,
                             force_y=-normal * ny + friction * ty,
@@ -223,6 +227,9 @@ class BackupBearing:
         dvx, dvy = y[VXJ] - y[VXB], y[VYJ] - y[VYB]
         kc, cc = p.contact_stiffness, p.contact_damping
         normal = kc * (distance - p.clearance) + cc * (dvx * nx + dvy * ny)
+        if has_contact_form(p):
+            extra, slope = contact_form(p, distance - p.clearance)
+            normal, kc = normal + extra, kc + slope     # kc: d(normal)/d(penetration) from here on
         if normal <= 0.0:
             return None
         # dn/dr = P/d with P = I - n n^T;  dt/dr = R P/d with R the +90 degree rotation
@@ -232,10 +239,14 @@ class BackupBearing:
         dN_dy = kc * ny + cc * (dvx * pxy + dvy * pyy)
         slip = dvx * tx + dvy * ty + spin * p.journal_radius - y[WB] * p.bore_radius
         th = math.tanh(slip / FRICTION_SLIP_SCALE)
-        mu = p.friction_coefficient
+        mu, dmu_dn, dmu_ds = friction_form(p, normal, slip) if has_friction_form(p) else \
+            (p.friction_coefficient, 0.0, 0.0)
         friction = -mu * normal * th
         dF_dN = -mu * th
         dF_ds = -mu * normal * (1.0 - th * th) / FRICTION_SLIP_SCALE
+        if dmu_dn != 0.0 or dmu_ds != 0.0:
+            dF_dN -= normal * dmu_dn * th
+            dF_ds -= normal * th * dmu_ds
         ds_dx = dvx * txx + dvy * tyx
         ds_dy = dvx * txy + dvy * tyy
         fric = (dF_dN * dN_dx + dF_ds * ds_dx, dF_dN * dN_dy + dF_ds * ds_dy,

@@ -8,6 +8,8 @@ from dataclasses import dataclass, fields
 
 from ..ranges import MAX_FRICTION, Range, check_ranges, finite, non_negative, positive
 
+FORM_LIMIT = 10.0   # a form's coefficient beyond this changes its law tenfold over its scale: not a correction
+
 # docs/decisions.md, "Never silently wrong": the bodies' masses, the springs in series, the
 # clearance, radius and race inertia must be positive (the equations divide by them, or a
 # zero spring disconnects a body); dampings and drags must not be negative (they would
@@ -21,6 +23,10 @@ RANGES = {
     "inner_race_viscous_drag": non_negative("N.m.s"),
     "friction_coefficient": Range(0.0, MAX_FRICTION, "1"),
     "anchor_x": finite("m"), "anchor_y": finite("m"), "gravity": non_negative("m/s2"),
+    # the forms (forms.py, docs/forms.md): dimensionless polynomial coefficients, 0 = off
+    **{name: Range(-FORM_LIMIT, FORM_LIMIT, "1") for name in ("friction_load_c1", "friction_load_c2",
+                                                             "friction_slip_c1", "friction_slip_c2",
+                                                             "contact_form_c1", "contact_form_c2")},
 }
 
 
@@ -44,6 +50,14 @@ class BackupBearingParameters:
     anchor_x: float = 0.0                   # housing anchor o (bb_offset), m; 0 = off
     anchor_y: float = 0.0
     gravity: float = 9.81                   # m/s^2
+    # the forms (forms.py): mu + c1 x + c2 x^2 with x = F_n / 100 N, u = |s| / 10 m/s; the
+    # normal force + k_c 1e-5 m (c1 x + c2 x^2) with x = delta / 1e-5 m; all 0 = off
+    friction_load_c1: float = 0.0           # 1
+    friction_load_c2: float = 0.0           # 1
+    friction_slip_c1: float = 0.0           # 1
+    friction_slip_c2: float = 0.0           # 1
+    contact_form_c1: float = 0.0            # 1
+    contact_form_c2: float = 0.0            # 1
 
     def __post_init__(self):
         check_ranges(self, RANGES, "backup bearing: ")

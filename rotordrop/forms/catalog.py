@@ -51,6 +51,8 @@ class Form:
     catalog_law: str
     coefficients: tuple          # Coefficient, in the order the orders add them
     companion: str | None = None     # the catalog effect the law builds on
+    built_in: str | None = None      # the bearing's own parameters' prefix (fmus/backup_bearing/forms.py):
+                                     # native FMUs run it; None: the physics term (Python FMUs)
 
     def spans(self, order: int) -> set:
         """The catalog candidates the first ``order`` coefficients span."""
@@ -66,9 +68,11 @@ class Form:
     def effect(self, order: int) -> Effect:
         parameters = tuple(EffectParameter(c.name, "1", c.lower, c.upper, 0.0, c.typical)
                            for c in self.coefficients[:order])
-        return Effect(self.effect_name(order), f"{self.port}: {self.law_quantity} vs {self.variable}, "
-                      f"correction {self.basis} (order {order})", parameters,
-                      partial(term_ports, self.term), physics=(PHYSICS_FILE,))
+        description = f"{self.port}: {self.law_quantity} vs {self.variable}, correction {self.basis} (order {order})"
+        if self.built_in:
+            return Effect(self.effect_name(order), description, parameters, partial(bearing_ports, self.built_in))
+        return Effect(self.effect_name(order), description, parameters, partial(term_ports, self.term),
+                      physics=(PHYSICS_FILE,))
 
     def law(self, model: ModelSpec, x: np.ndarray) -> np.ndarray:
         """The whole law at the port for ``model`` at the variable's values ``x``."""
@@ -83,6 +87,11 @@ def term_ports(term: str, values: dict) -> dict:
     """The form's coefficients on both bearings' term parameters (module level: the
     effect travels to worker processes by reference)."""
     return {role: {f"{term}.{k}": float(v) for k, v in values.items()} for role in ROLES}
+
+
+def bearing_ports(prefix: str, values: dict) -> dict:
+    """The form's coefficients on both bearings' own parameters ``<prefix>_<c>``."""
+    return {role: {f"{prefix}_{k}": float(v) for k, v in values.items()} for role in ROLES}
 
 
 def _coefficients_of(model: ModelSpec, form: Form) -> dict:
@@ -134,14 +143,17 @@ LAWS = {
 FORMS = (
     Form("friction_vs_load", "form_friction_load", "contact friction (both bearings)", "normal load F_n (N)",
          "friction coefficient mu (1)", "mu + c1 (F_n / 100 N) + c2 (F_n / 100 N)^2", "mu constant",
-         (Coefficient("c1", 0.02, -0.2, 0.5), Coefficient("c2", 0.01, -0.2, 0.2)), companion="contact_friction"),
+         (Coefficient("c1", 0.02, -0.2, 0.5), Coefficient("c2", 0.01, -0.2, 0.2)), companion="contact_friction",
+         built_in="friction_load"),
     Form("friction_vs_slip", "form_friction_slip", "contact friction (both bearings)", "slip speed |s| (m/s)",
          "friction coefficient mu (1)", "mu + c1 (|s| / 10 m/s) + c2 (|s| / 10 m/s)^2", "mu constant",
-         (Coefficient("c1", 0.02, -0.2, 0.5), Coefficient("c2", 0.01, -0.2, 0.2)), companion="contact_friction"),
+         (Coefficient("c1", 0.02, -0.2, 0.5), Coefficient("c2", 0.01, -0.2, 0.2)), companion="contact_friction",
+         built_in="friction_slip"),
     Form("contact_vs_penetration", "form_contact", "backup-bearing contact (both bearings)", "penetration delta (m)",
          "contact normal force F_n (N, static part)",
          "k_c delta + k_c 1e-5 m (c1 (delta / 1e-5 m) + c2 (delta / 1e-5 m)^2)", "F_n = k_c delta + c_c delta'",
-         (Coefficient("c2", 0.3, -1.0, 3.0), Coefficient("c1", 0.3, -0.8, 3.0, spans="contact_stiffness"))),
+         (Coefficient("c2", 0.3, -1.0, 3.0), Coefficient("c1", 0.3, -0.8, 3.0, spans="contact_stiffness")),
+         built_in="contact_form"),
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
          (Coefficient("c3", 0.05, -0.2, 2.0),)),

@@ -7,10 +7,9 @@ The method, in order:
 
 1. The base: the catalog's best single explanation (its fit, its floor), or the
    baseline when none was fitted.
-2. Screening: each form's first coefficient jointly with the base's parameters, one
-   Gauss-Newton step from the base's fit (its Jacobian: one simulation per coordinate,
-   under the base's floor); forms whose predicted error would not pass the nested test
-   are not fitted.
+2. Screening: each form's first coefficient fitted briefly (SCREEN_EVALUATIONS) jointly
+   with the base's parameters, under the base's floor; forms whose fit does not already
+   pass the nested test are not fitted further.
 3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
    base's own parameters (a coefficient that spans a catalog candidate replaces it), the
    catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
@@ -34,7 +33,7 @@ from ..fitting.calibrate import effect_candidate, fit_candidate, joint_candidate
 from ..fitting.floor import information_criterion
 from ..fitting.limits import detection_limits
 from ..fitting.ranking import Ranked
-from ..fitting.uncertainty import parameter_uncertainty
+from ..fitting.uncertainty import parameter_uncertainty, whitened_jacobian
 from ..fitting.verdict import DECISIVE, EXPLAINED, partner_claimed
 from ..progress import stage
 from .catalog import FORMS, Form, registered
@@ -42,7 +41,7 @@ from .law import law_report, phase_of_gain, visited_range
 
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
-SCREEN_STEP = 0.05          # z step of the screening's Jacobian (z = 1: a coefficient's typical value)
+SCREEN_EVALUATIONS = 5      # least-squares evaluations of a form's screening fit
 
 
 def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_range) -> dict:
@@ -60,18 +59,18 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     base = _base(diagnosis, evaluator)
     base_floor = base.floor or evaluator.floor_of(base.model)
     screened = _screen(base, forms, evaluator, base_floor)
-    for form, score in screened:
+    for form, score, _ in screened:
         log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g})")
     fitted = []
-    for form, _ in screened[:SCREENED_FITS]:
+    for form, _, z_screen in screened[:SCREENED_FITS]:
         stage(f"forms: fitting {form.name}")
-        fitted.append(_fit_orders(form, base, evaluator, base_floor, log))
+        fitted.append(_fit_orders(form, base, evaluator, base_floor, log, z_screen))
     proposal, ambiguous = _select(fitted, base, evaluator, log)
     not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
     limits = _limits(base, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
               "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
-                                                         for f, _ in screened[SCREENED_FITS:]],
+                                                         for f, _, _ in screened[SCREENED_FITS:]],
               "detection_limits": limits, "ambiguous": ambiguous, "proposed": None}
     if proposal is not None:
         stage("forms: the law and its band")
@@ -120,44 +119,48 @@ def _joint(form, order, base):
     return joint, joint.timed_z(z_physical, base.candidate.offset(base.z))
 
 
-def _screen(base, forms, evaluator, floor) -> list[tuple[Form, float]]:
-    """Each form's first coefficient, with the base's parameters, at one Gauss-Newton step
-    from the base's fit (the Jacobian's simulations of every form submitted together):
-    the forms whose predicted whitened error would pass the nested test, best first."""
-    base_residuals = evaluator.evaluate(base.model).residuals
-    count = floor.effective_count(base_residuals)
-    jobs = []
+def _screen(base, forms, evaluator, floor) -> list[tuple[Form, float, np.ndarray]]:
+    """Each form's first coefficient fitted briefly (SCREEN_EVALUATIONS) jointly with the
+    base's parameters, under the base's floor: the forms whose fit already passes the
+    nested test, best first, with where their fit got to."""
+    count = floor.effective_count(evaluator.evaluate(base.model).residuals)
+    out = []
     for form in forms:
         joint, z0 = _joint(form, 1, base)
-        jobs.append((form, joint, z0, _jacobian_futures(joint, z0, evaluator)))
-    out = []
-    for form, joint, z0, futures in jobs:
-        rows = [evaluator.objective(f.result(), floor) for f in futures]
-        if any(f.result().failed for f in futures):
-            continue
-        jacobian = np.array([(row - rows[0]) / SCREEN_STEP for row in rows[1:]]).T
-        step = -np.linalg.lstsq(jacobian, rows[0], rcond=None)[0]
-        predicted = float(np.sqrt(np.mean((rows[0] + jacobian @ step) ** 2)))
-        extra = joint.size - base.candidate.size
-        if partner_claimed(count, base.whitened, predicted, extra):
-            out.append((form, predicted))
-    return sorted(out, key=lambda pair: pair[1])
+        fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, z0, evaluator, floor),
+                            max_nfev=SCREEN_EVALUATIONS, weights=floor)
+        if np.isfinite(fit.score) and partner_claimed(count, base.whitened, fit.score, joint.size - base.candidate.size):
+            out.append((form, fit.score, fit.z))
+    return sorted(out, key=lambda entry: entry[1])
 
 
-def _jacobian_futures(joint, z0, evaluator) -> list:
-    lo, hi = joint.bounds()
-    h = np.where(z0 + SCREEN_STEP > hi, -SCREEN_STEP, SCREEN_STEP)
-    points = [z0] + [z0 + h[i] * np.eye(z0.size)[i] for i in range(z0.size)]
-    return [evaluator.submit(joint.model(p)) for p in points]
+def gauss_newton_start(candidate, z0, evaluator, floor) -> np.ndarray:
+    """One Gauss-Newton step from z0 (clipped into the bounds), if it lowers the whitened
+    error: the bounded trust-region fit creeps along a coordinate near its bound (the
+    base's friction coefficient, a new coefficient from zero), so it starts where the
+    linearised problem's minimum is."""
+    z0 = np.asarray(z0, float)
+    lo, hi = candidate.bounds()
+    jacobian = whitened_jacobian(candidate, evaluator, z0, floor)
+    r0 = evaluator.objective(evaluator.evaluate(candidate.model(z0)), floor)
+    step = -np.linalg.lstsq(jacobian, r0, rcond=None)[0]
+    z1 = np.clip(z0 + step, lo + 1e-6 * (hi - lo), hi - 1e-6 * (hi - lo))
+    score0 = evaluator.score(evaluator.evaluate(candidate.model(z0)), floor)
+    score1 = evaluator.score(evaluator.evaluate(candidate.model(z1)), floor)
+    return z1 if score1 < score0 else z0
 
 
-def _fit_orders(form, base, evaluator, floor, log) -> dict:
-    """The form fitted at each order until one reaches the floor."""
+def _fit_orders(form, base, evaluator, floor, log, z_screen) -> dict:
+    """The form fitted at each order until one reaches the floor (order 1 from its
+    screening fit)."""
     fits, z_start = [], None
     for order in form.orders:
         joint, z0 = _joint(form, order, base)
-        if z_start is not None and z_start.size + 1 == z0.size:
+        if order == 1:
+            z0 = z_screen
+        elif z_start is not None and z_start.size + 1 == z0.size:
             z0 = np.insert(z_start, joint.physical_size - 1, 0.0)   # the new coefficient off, the rest as fitted
+            z0 = gauss_newton_start(joint, z0, evaluator, floor)
         fit = fit_candidate(joint, evaluator, z0, max_nfev=FORM_EVALUATIONS, weights=floor)
         own_floor = evaluator.floor_of(fit.model)
         whitened = own_floor.whitened(evaluator.evaluate(fit.model).residuals)

@@ -49,6 +49,37 @@ void bearing_init(Bearing* bearing, const BearingParameters* p, double rtol)
     bearing->next_internal_step = FIRST_INTERNAL_STEP;
 }
 
+/* fmus/backup_bearing/forms.py: the forms' corrections, zero coefficients = the plain law */
+int bearing_has_contact_form(const BearingParameters* p)
+{
+    return p->contact_form_c1 != 0.0 || p->contact_form_c2 != 0.0;
+}
+
+int bearing_has_friction_form(const BearingParameters* p)
+{
+    return p->friction_load_c1 != 0.0 || p->friction_load_c2 != 0.0 || p->friction_slip_c1 != 0.0
+           || p->friction_slip_c2 != 0.0;
+}
+
+void bearing_contact_form(const BearingParameters* p, double penetration, double* force, double* slope)
+{
+    const double x = penetration / FORM_PENETRATION_SCALE;
+    *force = p->contact_stiffness * FORM_PENETRATION_SCALE * (p->contact_form_c1 * x + p->contact_form_c2 * x * x);
+    *slope = p->contact_stiffness * (p->contact_form_c1 + 2.0 * p->contact_form_c2 * x);
+}
+
+double bearing_friction_form(const BearingParameters* p, double normal, double slip, double* dmu_dn, double* dmu_ds)
+{
+    const double x = normal / FORM_LOAD_SCALE;
+    const double u = fabs(slip) / FORM_SLIP_SCALE;
+    const double mu = p->friction_coefficient + (p->friction_load_c1 * x + p->friction_load_c2 * x * x)
+                      + (p->friction_slip_c1 * u + p->friction_slip_c2 * u * u);
+    const double sign = slip > 0.0 ? 1.0 : slip < 0.0 ? -1.0 : 0.0;
+    *dmu_dn = (p->friction_load_c1 + 2.0 * p->friction_load_c2 * x) / FORM_LOAD_SCALE;
+    *dmu_ds = sign * (p->friction_slip_c1 + 2.0 * p->friction_slip_c2 * u) / FORM_SLIP_SCALE;
+    return mu;
+}
+
 /* BackupBearing.contact: the normal law of docs/spec/physics.md section 3 and the friction of
  * contact_friction (section 4); state holds at least the 9 bearing states */
 Contact bearing_contact(const BearingParameters* p, const double* state, double journal_x, double journal_y,
@@ -61,11 +92,18 @@ Contact bearing_contact(const BearingParameters* p, const double* state, double 
     if (c.gap >= 0.0) return c;
     const double nx = dx / distance, ny = dy / distance;
     const double dvx = journal_vx - state[VXB], dvy = journal_vy - state[VYB];
-    const double normal = p->contact_stiffness * (-c.gap) + p->contact_damping * (dvx * nx + dvy * ny);
+    double normal = p->contact_stiffness * (-c.gap) + p->contact_damping * (dvx * nx + dvy * ny);
+    if (bearing_has_contact_form(p)) {
+        double extra, slope;
+        bearing_contact_form(p, -c.gap, &extra, &slope);
+        normal += extra;
+    }
     if (normal <= 0.0) return c;
     const double tx = -ny, ty = nx;
     const double slip = dvx * tx + dvy * ty + spin * p->journal_radius - state[WB] * bore_radius(p);
-    const double friction = -p->friction_coefficient * normal * tanh(slip / FRICTION_SLIP_SCALE);
+    double mu = p->friction_coefficient, dmu_dn = 0.0, dmu_ds = 0.0;
+    if (bearing_has_friction_form(p)) mu = bearing_friction_form(p, normal, slip, &dmu_dn, &dmu_ds);
+    const double friction = -mu * normal * tanh(slip / FRICTION_SLIP_SCALE);
     c.normal_force = normal;
     c.force_x = -normal * nx + friction * tx;
     c.force_y = -normal * ny + friction * ty;

@@ -40,7 +40,19 @@ typedef struct {
     double anchor_x;                /* housing anchor o, m (bb_offset) */
     double anchor_y;
     double gravity;                 /* m/s^2 */
+    /* the forms (fmus/backup_bearing/forms.py, docs/forms.md), 1, all 0 = off */
+    double friction_load_c1, friction_load_c2;   /* mu + c1 x + c2 x^2, x = F_n / 100 N */
+    double friction_slip_c1, friction_slip_c2;   /* mu + c1 u + c2 u^2, u = |s| / 10 m/s */
+    double contact_form_c1, contact_form_c2;     /* F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m */
 } BearingParameters;
+
+#define FORM_LOAD_SCALE 100.0          /* N */
+#define FORM_SLIP_SCALE 10.0           /* m/s */
+#define FORM_PENETRATION_SCALE 1e-5    /* m */
+int bearing_has_contact_form(const BearingParameters* p);
+int bearing_has_friction_form(const BearingParameters* p);
+void bearing_contact_form(const BearingParameters* p, double penetration, double* force, double* slope);
+double bearing_friction_form(const BearingParameters* p, double normal, double slip, double* dmu_dn, double* dmu_ds);
 
 /* instantaneous contact quantities: forces on the rotor / journal */
 typedef struct {

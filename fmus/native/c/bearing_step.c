@@ -22,8 +22,15 @@ int bearing_contact_jacobian(const BearingParameters* p, const double y[N], doub
     const double nx = dx / distance, ny = dy / distance;
     const double tx = -ny, ty = nx;
     const double dvx = y[VXJ] - y[VXB], dvy = y[VYJ] - y[VYB];
-    const double kc = p->contact_stiffness, cc = p->contact_damping;
-    const double normal = kc * (distance - p->clearance) + cc * (dvx * nx + dvy * ny);
+    double kc = p->contact_stiffness;
+    const double cc = p->contact_damping;
+    double normal = kc * (distance - p->clearance) + cc * (dvx * nx + dvy * ny);
+    if (bearing_has_contact_form(p)) {
+        double extra, slope;
+        bearing_contact_form(p, distance - p->clearance, &extra, &slope);
+        normal += extra;
+        kc += slope;   /* d(normal)/d(penetration) from here on */
+    }
     if (normal <= 0.0) return 0;
     /* dn/dr = P/d with P = I - n n^T; dt/dr = R P/d with R the +90 degree rotation */
     const double pxx = (1 - nx * nx) / distance, pxy = -nx * ny / distance, pyy = (1 - ny * ny) / distance;
@@ -32,10 +39,15 @@ int bearing_contact_jacobian(const BearingParameters* p, const double y[N], doub
     const double dN_dy = kc * ny + cc * (dvx * pxy + dvy * pyy);
     const double slip = dvx * tx + dvy * ty + spin * p->journal_radius - y[WB] * bore_radius(p);
     const double th = tanh(slip / FRICTION_SLIP_SCALE);
-    const double mu = p->friction_coefficient;
+    double mu = p->friction_coefficient, dmu_dn = 0.0, dmu_ds = 0.0;
+    if (bearing_has_friction_form(p)) mu = bearing_friction_form(p, normal, slip, &dmu_dn, &dmu_ds);
     const double friction = -mu * normal * th;
-    const double dF_dN = -mu * th;
-    const double dF_ds = -mu * normal * (1.0 - th * th) / FRICTION_SLIP_SCALE;
+    double dF_dN = -mu * th;
+    double dF_ds = -mu * normal * (1.0 - th * th) / FRICTION_SLIP_SCALE;
+    if (dmu_dn != 0.0 || dmu_ds != 0.0) {
+        dF_dN -= normal * dmu_dn * th;
+        dF_ds -= normal * th * dmu_ds;
+    }
     const double ds_dx = dvx * txx + dvy * tyx;
     const double ds_dy = dvx * txy + dvy * tyy;
     const double fric[5] = {dF_dN * dN_dx + dF_ds * ds_dx, dF_dN * dN_dy + dF_ds * ds_dy,

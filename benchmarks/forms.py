@@ -1,0 +1,135 @@
+"""The forms tier on the out-of-catalog development records (issue 30; docs/forms.md).
+
+For D14 (friction rising with the normal load) and D13 (a contact stiffening with the
+penetration) this diagnoses the record from the baseline, runs the forms tier on the
+unexplained verdict (timed on its own), and prints:
+
+* the form proposed (port, variable) or why none was, and the detection limits;
+* the proposed law against the true one (from answers.json's generating overrides) over
+  the range the drop visited: the largest relative deviation, and whether the 95 % band
+  holds the truth;
+* the drafted plugin (``--draft``) calibrated to the record (``model calibrate``'s
+  ``calibrate``): its whitened error in floor units;
+* the tier's wall time (the target: <= 3 minutes on this 2-core machine).
+
+    nice -n 10 python benchmarks/forms.py              # D14 and D13
+    nice -n 10 python benchmarks/forms.py D14 --json OUT.json
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+DATA = ROOT / "rotordrop" / "data" / "independent"
+
+from rotordrop.fitting.calibrate import calibrate  # noqa: E402
+from rotordrop.fitting.diagnose import diagnose  # noqa: E402
+from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP, Evaluator  # noqa: E402
+from rotordrop.forms.draft import write_draft  # noqa: E402
+from rotordrop.forms.tier import form_lines, propose_form  # noqa: E402
+from rotordrop.model_file import read_model  # noqa: E402
+from rotordrop.records import read_record  # noqa: E402
+from rotordrop.workers.plugins import load_plugin  # noqa: E402
+
+TRUE_FORMS = {"friction_load_scale": "friction_vs_load", "contact_exponent": "contact_vs_penetration"}
+
+
+def true_law(answer: dict, rig):
+    """The generating law at the form's variable, from the record's overrides."""
+    overrides = answer["generated_with_overrides"]
+    if "friction_load_scale" in overrides:
+        mu = answer["effects"]["contact_friction"]["mu"]
+        return lambda load: mu * (1.0 + np.asarray(load) / overrides["friction_load_scale"])
+    if "contact_exponent" in overrides:
+        k_c, reference, exponent = rig.parameter("contact_stiffness"), overrides["contact_reference"], \
+            overrides["contact_exponent"]
+        return lambda delta: k_c * np.asarray(delta) * (np.asarray(delta) / reference) ** (exponent - 1.0)
+    return None
+
+
+def run(name: str, answers: dict, log) -> dict:
+    record = read_record(DATA / f"{name}.toml")
+    answer = answers[name]
+    evaluator = Evaluator(record, max_step=EVALUATION_MAX_STEP)
+    started = time.perf_counter()
+    diagnosis = diagnose(record, evaluator=evaluator, forms=False, log=log)
+    catalog_time = time.perf_counter() - started
+    out = {"record": name, "unexplained": diagnosis.unexplained, "catalog_wall_s": catalog_time,
+           "catalog_best_whitened": diagnosis.ranking[0].whitened if diagnosis.ranking else None}
+    if not diagnosis.unexplained:
+        return out
+    started = time.perf_counter()
+    report = propose_form(diagnosis, evaluator, log)
+    out["tier_wall_s"] = time.perf_counter() - started
+    out["lines"] = form_lines(report)
+    out["tier"] = {k: v for k, v in report.items() if k != "proposed"}
+    proposed = report["proposed"]
+    expected = next((form for key, form in TRUE_FORMS.items() if key in answer["generated_with_overrides"]), None)
+    out["expected_form"] = expected
+    if proposed is None:
+        return out
+    out["proposed_form"] = proposed["form"]
+    law = true_law(answer, diagnosis.model.load_rig())
+    curve = proposed["curve"]
+    x, fitted = np.asarray(curve["x"]), np.asarray(curve["law"])
+    if law is not None and proposed["form"] == expected:
+        truth = law(x)
+        scale = np.maximum(np.abs(truth), 1e-12)
+        out["max_relative_deviation"] = float(np.max(np.abs(fitted - truth)[1:] / scale[1:]))
+        out["band_holds_truth"] = bool(np.all((np.asarray(curve["low"]) <= truth) & (truth <= np.asarray(curve["high"]))))
+    out["proposed"] = {k: proposed[k] for k in ("port", "variable", "coefficients", "intervals", "visited_range",
+                                                "whitened_before", "whitened_after", "mattered_in", "sentence")}
+    out["draft"] = calibrate_draft(proposed, diagnosis, record, evaluator)
+    return out
+
+
+def calibrate_draft(proposed, diagnosis, record, evaluator) -> dict:
+    """The drafted plugin added and calibrated to the record: its whitened error."""
+    folder = Path(tempfile.mkdtemp(prefix="forms_draft_")) / "draft"
+    physics_file, plugin, model_file = write_draft(proposed, diagnosis.model, record.name, folder)
+    load_plugin(plugin)
+    model = read_model(model_file)
+    started = time.perf_counter()
+    fit = calibrate(record, model, effect=plugin.stem, evaluator=evaluator.sibling())
+    return {"folder": str(folder), "whitened_after_calibration": fit.whitened, "values": fit.values,
+            "intervals": fit.intervals, "wall_s": time.perf_counter() - started}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("records", nargs="*", default=["D14", "D13"])
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args()
+    answers = json.loads((DATA / "answers.json").read_text())["records"]
+    results = []
+    for name in args.records:
+        result = run(name, answers, lambda line: print(f"    {line}", flush=True))
+        results.append(result)
+        print(f"{name}: catalog unexplained {result['unexplained']} (best whitened "
+              f"{result['catalog_best_whitened']:.3g}, {result['catalog_wall_s']:.0f} s)")
+        for line in result.get("lines", []):
+            print(f"  {line}")
+        if "tier_wall_s" in result:
+            print(f"  expected form {result['expected_form']}; proposed {result.get('proposed_form')}; "
+                  f"tier {result['tier_wall_s']:.0f} s")
+        if "max_relative_deviation" in result:
+            print(f"  law vs truth over the visited range: max deviation {result['max_relative_deviation']:.1%}, "
+                  f"band holds the truth: {result['band_holds_truth']}")
+        if "draft" in result:
+            print(f"  drafted plugin calibrated: whitened {result['draft']['whitened_after_calibration']:.3g} "
+                  f"floor units ({result['draft']['wall_s']:.0f} s)")
+    if args.json:
+        args.json.write_text(json.dumps(results, indent=1, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Generic force-law forms beyond the catalog (docs/forms.md)."""
