@@ -1,5 +1,5 @@
 """``rotordrop compare RECORD.toml [--map MAP.toml] [--model MODEL.toml] [--effect ...] [--window 0.005]
-[--system DROP.ssp] [--report DIR] --json OUT.json``
+[--plugin FILE.py]... [--system DROP.ssp] [--report DIR] --json OUT.json``
 
 Simulates the record's scenario with the model (default: the rig's baseline model, every
 catalog effect off), compares it with the record and writes the comparison as JSON (CLI
@@ -20,7 +20,8 @@ from ..fitting.failure_instant import offset_line
 from ..model_file import read_model
 from ..output.history import add_entry, for_record, read_history
 from ..records import read_record
-from .common import add_map_option, add_system_option, add_workers_option, parse_effect, system_fmus_of, write_json
+from .common import (add_map_option, add_plugin_option, add_system_option, add_workers_option, load_plugins,
+                     parse_effect, system_fmus_of, write_json)
 
 
 def add_parser(subparsers) -> None:
@@ -28,6 +29,7 @@ def add_parser(subparsers) -> None:
     parser.add_argument("record", type=Path, help="the drop record's NAME.toml, or a DAQ file with --map")
     add_map_option(parser)
     parser.add_argument("--model", default=None, help="model TOML (default: the record rig's baseline model)")
+    add_plugin_option(parser)
     parser.add_argument("--effect", action="append", default=[], metavar="NAME:key=value,...",
                         help="switch on a catalog effect in the model, e.g. contact_friction:mu=0.15 (repeatable)")
     parser.add_argument("--window", type=float, default=DEFAULT_WINDOW,
@@ -75,6 +77,7 @@ def run(args) -> int:
         raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
     if args.report is not None and args.report.exists() and not args.report.is_dir():
         raise InputError(f"{args.report}: --report must be a folder, this is a file")
+    load_plugins(args)
     record = read_record(args.record, args.column_map)
     model = _model(args, record)
     _offset(args.t_fail_offset)        # a bad value: refused before any simulation

@@ -83,33 +83,45 @@ PHYSICS_TERMS = [PhysicsTerm({term!r}, {acts_on!r}, (
 '''
 
 PLUGIN = '''"""--plugin file: the ``{effect}`` effect, {law_quantity} = {basis} at the {port}
-(drafted by ``rotordrop diagnose --draft`` from record {record}; its physics:
-{physics_name}, packed into the bearing FMUs).
+(drafted by ``rotordrop diagnose --draft`` from record {record}).
 
-    rotordrop model calibrate model.toml RECORD.toml --plugin {plugin_name} --effect {effect}
-    rotordrop compare RECORD.toml --model model.toml --plugin {plugin_name} --json OUT.json
+{how}
 
-Rename the effect (and its term) freely; widen the bounds if a calibration pins a
-coefficient at one.
+    rotordrop model calibrate model.toml RECORD.toml --plugin {plugin_name} --effect {effect} --out calibrated.toml
+    rotordrop compare RECORD.toml --model calibrated.toml --plugin {plugin_name} --json compare.json
+
+Rename the effect freely; widen the bounds if a calibration pins a coefficient at one.
 """
 from pathlib import Path
 
 from rotordrop.effects import Effect, EffectParameter, register_effect
 
 PHYSICS = Path(__file__).resolve().with_name({physics_name!r})
+PARAMETERS = (
+{parameters})
 
 
 def {effect}_parameters(values):
-    """The coefficients -> the term's FMU parameters on both bearings."""
+    """The coefficients -> {target} on both bearings."""
+    return {{role: {{{port_pattern}: v for k, v in values.items()}} for role in ("bearing_A", "bearing_B")}}
+
+
+def {effect}_term_parameters(values):
+    """The coefficients -> the physics term's FMU parameters on both bearings."""
     return {{role: {{f"{term}.{{k}}": v for k, v in values.items()}} for role in ("bearing_A", "bearing_B")}}
 
 
-register_effect(Effect(
-    {effect!r}, {description!r},
-    (
-{parameters}),
-    {effect}_parameters, physics=(PHYSICS,)))
-'''
+register_effect(Effect({effect!r}, {description!r}, PARAMETERS, {effect}_parameters{physics_argument}))
+{term_registration}'''
+
+BUILT_IN_HOW = """The law is built into the backup-bearing FMUs (their parameters {prefix}_c1 ...,
+fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and in other
+tools.  To refine the law itself, edit {physics_name} (the same law as a physics term,
+packed into the Python bearing FMUs) and use the effect ``{effect}_term`` instead."""
+TERM_HOW = """Its physics: {physics_name}, packed into the (Python) bearing FMUs; edit the law there."""
+TERM_REGISTRATION = """register_effect(Effect({name!r}, {description!r}, PARAMETERS, {effect}_term_parameters,
+                       physics=(PHYSICS,)))
+"""
 
 
 def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
@@ -131,11 +143,23 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
         parameters="".join(f"    TermParameter({k!r}, '1', 0.0, 'coefficient {k} of the polynomial'),\n"
                            for k in coefficients), description=description)
     bounds = {c.name: c for c in form.coefficients}
+    physics_name = f"{effect}_physics.py"
+    parameters = "".join(f"    EffectParameter({k!r}, '1', {bounds[k].lower!r}, {bounds[k].upper!r}, 0.0, "
+                         f"{_typical(v, bounds[k])!r}),\n" for k, v in coefficients.items())
+    if form.built_in:
+        how = BUILT_IN_HOW.format(prefix=form.built_in, physics_name=physics_name, effect=effect)
+        port_pattern, target, physics_argument = f'f"{form.built_in}_{{k}}"', "the bearing's own parameters", ""
+        term_registration = "\n" + TERM_REGISTRATION.format(name=f"{effect}_term", description=description + ", as a "
+                                                            "physics term", effect=effect)
+    else:
+        how, term_registration = TERM_HOW.format(physics_name=physics_name), ""
+        port_pattern, target, physics_argument = f'f"{effect}.{{k}}"', "the physics term's FMU parameters", \
+            ", physics=(PHYSICS,)"
     plugin_text = PLUGIN.format(effect=effect, law_quantity=form.law_quantity, basis=form.basis, port=form.port,
-                                record=record, physics_name=f"{effect}_physics.py", plugin_name=f"{effect}.py",
-                                term=effect, description=description, parameters="".join(
-                                    f"        EffectParameter({k!r}, '1', {bounds[k].lower!r}, {bounds[k].upper!r}, "
-                                    f"0.0, {_typical(v, bounds[k])!r}),\n" for k, v in coefficients.items()))
+                                record=record, how=how, plugin_name=f"{effect}.py", physics_name=physics_name,
+                                parameters=parameters, target=target, port_pattern=port_pattern, term=effect,
+                                description=description, physics_argument=physics_argument,
+                                term_registration=term_registration)
     folder.mkdir(parents=True, exist_ok=True)
     written = [folder / f"{effect}_physics.py", folder / f"{effect}.py", folder / "model.toml"]
     written[0].write_text(physics_text)
