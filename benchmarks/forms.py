@@ -94,7 +94,7 @@ def run(name: str, answers: dict, log) -> dict:
 def calibrate_draft(proposed, diagnosis, record, evaluator) -> dict:
     """The drafted plugin added and calibrated to the record: its whitened error."""
     folder = Path(tempfile.mkdtemp(prefix="forms_draft_")) / "draft"
-    physics_file, plugin, model_file = write_draft(proposed, diagnosis.model, record.name, folder)
+    _, plugin, model_file, _ = write_draft(proposed, diagnosis.model, record.name, folder)
     load_plugin(plugin)
     model = read_model(model_file)
     started = time.perf_counter()

@@ -87,9 +87,9 @@ def test_the_catalog_leaves_it_unexplained_and_the_tier_proposes_friction_vs_loa
 
 def test_the_drafted_plugin_runs_through_model_calibrate_and_compare(world, tmp_path):
     diagnosis, _, record_path = world
-    physics_file, plugin, model_file = write_draft(diagnosis.form["proposed"], diagnosis.model,
+    physics_file, plugin, model_file, picture = write_draft(diagnosis.form["proposed"], diagnosis.model,
                                                    diagnosis.record, tmp_path / "draft")
-    assert "PHYSICS_TERMS" in physics_file.read_text() and "c1" in plugin.read_text()
+    assert "PHYSICS_TERMS" in physics_file.read_text() and "c1" in plugin.read_text() and picture.stat().st_size > 0
     out = tmp_path / "calibrated.toml"
     assert main(["model", "calibrate", str(model_file), str(record_path), "--plugin", str(plugin),
                  "--effect", plugin.stem, "--max-evaluations", "4", "--out", str(out)]) == 0

@@ -107,3 +107,38 @@ def test_every_form_at_zero_coefficients_runs_the_plain_drop_bit_for_bit(private
         assert np.array_equal(with_forms.positions[p][1], plain.positions[p][1])
         assert np.array_equal(with_forms.mount_forces[p][1], plain.mount_forces[p][1])
     assert {f.term for f in FORMS} == {t.name for t in TERMS}
+
+
+# ----- the forms built into the bearing (fmus/backup_bearing/forms.py) -----------------------
+BUILT_IN = {"friction_load": ("form_friction_load", {"c1": 0.05, "c2": -0.01}),
+            "friction_slip": ("form_friction_slip", {"c1": 0.04, "c2": 0.01}),
+            "contact_form": ("form_contact", {"c1": 0.4, "c2": 0.7})}
+
+
+@pytest.mark.parametrize("prefix", sorted(BUILT_IN))
+def test_a_built_in_form_is_the_same_law_as_its_physics_term(prefix):
+    term, coefficients = BUILT_IN[prefix]
+    built_in = bearing_with({}, friction_coefficient=0.0 if prefix == "contact_form" else 0.1,
+                            **{f"{prefix}_{k}": v for k, v in coefficients.items()})
+    as_term = bearing_with({f"{term}.{k}": v for k, v in coefficients.items()},
+                           friction_coefficient=built_in.params.friction_coefficient)
+    for delta, rate in ((12e-6, 0.03), (4e-6, -0.01), (20e-6, 0.2)):
+        a, b = contact_of(built_in, delta, rate), contact_of(as_term, delta, rate)
+        for name in ("force_x", "force_y", "torque"):
+            assert getattr(a, name) == pytest.approx(getattr(b, name), rel=1e-12, abs=1e-12)
+
+
+def test_the_step_jacobian_holds_the_built_in_forms_derivatives():
+    bearing = bearing_with({}, friction_coefficient=0.1, friction_load_c1=0.05, friction_load_c2=0.02,
+                           friction_slip_c1=0.03, friction_slip_c2=0.01, contact_form_c1=0.3, contact_form_c2=0.6)
+    prediction = JournalPrediction(effective_mass=2.0, spin=800.0)
+    y = np.concatenate([bearing.state, np.zeros(7)])
+    y[XJ], y[XJ + 1], y[XJ + 2] = y[XB] + bearing.params.clearance + 15e-6, y[YB] + 1e-6, 0.02
+    y[WB] = 11.5 / bearing.params.bore_radius    # slip 0.5 m/s: tanh saturated, |s| smooth
+    jac = bearing._step_jacobian(y, prediction)
+    force_0 = (0.0, 0.0)
+    for column, step in ((XJ, 1e-10), (XB, 1e-10), (XJ + 2, 1e-7), (WB, 1e-3)):
+        moved = y.copy()
+        moved[column] += step
+        numeric = (bearing._step_rhs(moved, prediction, force_0) - bearing._step_rhs(y, prediction, force_0)) / step
+        assert np.allclose(jac[:, column], numeric, rtol=2e-3, atol=1e-3 * np.max(np.abs(numeric)))

@@ -152,7 +152,7 @@ FORMS = (
     Form("contact_vs_penetration", "form_contact", "backup-bearing contact (both bearings)", "penetration delta (m)",
          "contact normal force F_n (N, static part)",
          "k_c delta + k_c 1e-5 m (c1 (delta / 1e-5 m) + c2 (delta / 1e-5 m)^2)", "F_n = k_c delta + c_c delta'",
-         (Coefficient("c2", 0.3, -1.0, 3.0), Coefficient("c1", 0.3, -0.8, 3.0, spans="contact_stiffness")),
+         (Coefficient("c2", 0.3, -1.0, 3.0), Coefficient("c1", 0.3, -0.99, 3.0, spans="contact_stiffness")),
          built_in="contact_form"),
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",

@@ -8,7 +8,8 @@ Three files, readable and documented:
 * ``<effect>.py``: the ``--plugin`` file registering the effect ``<effect>`` with the
   form's coefficients as parameters (bounds from the form, typical = the fitted value);
 * ``model.toml``: the diagnosed model with the effect on at its fitted coefficients and
-  the catalog values fitted with it (``model calibrate --plugin <effect>.py`` refines them).
+  the catalog values fitted with it (``model calibrate --plugin <effect>.py`` refines them);
+* ``law.png``: the law with its 95 % band over the visited range, against the catalog's.
 """
 from __future__ import annotations
 
@@ -161,11 +162,31 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
                                 description=description, physics_argument=physics_argument,
                                 term_registration=term_registration)
     folder.mkdir(parents=True, exist_ok=True)
-    written = [folder / f"{effect}_physics.py", folder / f"{effect}.py", folder / "model.toml"]
+    written = [folder / f"{effect}_physics.py", folder / f"{effect}.py", folder / "model.toml", folder / "law.png"]
     written[0].write_text(physics_text)
     written[1].write_text(plugin_text)
     write_model(_drafted_model(form_report, diagnosed, effect), written[2])
+    draw_law(form_report, written[3])
     return written
+
+
+def draw_law(form_report: dict, path: Path) -> None:
+    """The proposed law with its 95 % band over the visited range, against the catalog's."""
+    import matplotlib   # here: only a draft draws
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt   # here: after the backend is chosen
+    curve = form_report["curve"]
+    figure, axes = plt.subplots(figsize=(6.4, 4.0))
+    axes.fill_between(curve["x"], curve["low"], curve["high"], alpha=0.3, label="95 % band")
+    axes.plot(curve["x"], curve["law"], label=f"proposed: {form_report['basis']}")
+    axes.plot(curve["x"], curve["catalog"], "--", label=f"catalog: {form_report['catalog_law']}")
+    axes.set_xlabel(f"{form_report['variable']} (visited range only)")
+    axes.set_ylabel(form_report["law_quantity"])
+    axes.set_title(form_report["port"])
+    axes.legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
 
 
 def check_draft_folder(folder: Path) -> None:
