@@ -50,6 +50,7 @@ class Form:
     basis: str                   # the correction's formula
     catalog_law: str
     coefficients: tuple          # Coefficient, in the order the orders add them
+    scale: float = 1.0               # the variable's scale in its unit (the basis's x = variable / scale)
     companion: str | None = None     # the catalog effect the law builds on
     built_in: str | None = None      # the bearing's own parameters' prefix (fmus/backup_bearing/forms.py):
                                      # native FMUs run it; None: the physics term (Python FMUs)
@@ -144,19 +145,19 @@ FORMS = (
     Form("friction_vs_load", "form_friction_load", "contact friction (both bearings)", "normal load F_n (N)",
          "friction coefficient mu (1)", "mu + c1 (F_n / 100 N) + c2 (F_n / 100 N)^2", "mu constant",
          (Coefficient("c1", 0.02, -0.2, 0.5), Coefficient("c2", 0.01, -0.2, 0.2)), companion="contact_friction",
-         built_in="friction_load"),
+         built_in="friction_load", scale=physics.LOAD_SCALE),
     Form("friction_vs_slip", "form_friction_slip", "contact friction (both bearings)", "slip speed |s| (m/s)",
          "friction coefficient mu (1)", "mu + c1 (|s| / 10 m/s) + c2 (|s| / 10 m/s)^2", "mu constant",
          (Coefficient("c1", 0.02, -0.2, 0.5), Coefficient("c2", 0.01, -0.2, 0.2)), companion="contact_friction",
-         built_in="friction_slip"),
+         built_in="friction_slip", scale=physics.SLIP_SCALE),
     Form("contact_vs_penetration", "form_contact", "backup-bearing contact (both bearings)", "penetration delta (m)",
          "contact normal force F_n (N, static part)",
          "k_c delta + k_c 1e-5 m (c1 (delta / 1e-5 m) + c2 (delta / 1e-5 m)^2)", "F_n = k_c delta + c_c delta'",
          (Coefficient("c2", 0.3, -1.0, 3.0), Coefficient("c1", 0.3, -0.99, 3.0, spans="contact_stiffness")),
-         built_in="contact_form"),
+         built_in="contact_form", scale=physics.PENETRATION_SCALE),
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
-         (Coefficient("c3", 0.05, -0.2, 2.0),)),
+         (Coefficient("c3", 0.05, -0.2, 2.0),), scale=physics.MOUNT_SCALE),
 )
 FORM_BY_NAME = {f.name: f for f in FORMS}
 

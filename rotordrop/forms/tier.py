@@ -8,8 +8,10 @@ The method, in order:
 1. The base: the catalog's best single explanation (its fit, its floor), or the
    baseline when none was fitted.
 2. Screening: each form's first coefficient fitted briefly (SCREEN_EVALUATIONS) jointly
-   with the base's parameters, under the base's floor; forms whose fit does not already
-   pass the nested test are not fitted further.
+   with the base's parameters, under the base's floor, from the best of a few tilted
+   starts (the law pivoting about the catalog's compromise at the middle of the visited
+   range) and one Gauss-Newton step; forms whose fit does not already pass the nested
+   test are not fitted further.
 3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
    base's own parameters (a coefficient that spans a catalog candidate replaces it), the
    catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
@@ -42,6 +44,7 @@ from .law import law_report, phase_of_gain, visited_range
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
 SCREEN_EVALUATIONS = 5      # least-squares evaluations of a form's screening fit
+TILTS = (-2.0, -1.0, 1.0, 2.0, 4.0)   # a form's first coefficient's starts, x its typical value
 
 
 def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_range) -> dict:
@@ -58,7 +61,7 @@ def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_ra
 def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     base = _base(diagnosis, evaluator)
     base_floor = base.floor or evaluator.floor_of(base.model)
-    screened = _screen(base, forms, evaluator, base_floor)
+    screened = _screen(base, forms, evaluator, base_floor, visited)
     for form, score, _ in screened:
         log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g})")
     fitted = []
@@ -119,19 +122,49 @@ def _joint(form, order, base):
     return joint, joint.timed_z(z_physical, base.candidate.offset(base.z))
 
 
-def _screen(base, forms, evaluator, floor) -> list[tuple[Form, float, np.ndarray]]:
+def _screen(base, forms, evaluator, floor, visited) -> list[tuple[Form, float, np.ndarray]]:
     """Each form's first coefficient fitted briefly (SCREEN_EVALUATIONS) jointly with the
-    base's parameters, under the base's floor: the forms whose fit already passes the
-    nested test, best first, with where their fit got to."""
+    base's parameters, under the base's floor, from the best of its tilted starts
+    (``tilted_starts``): the forms whose fit already passes the nested test, best first,
+    with where their fit got to."""
     count = floor.effective_count(evaluator.evaluate(base.model).residuals)
     out = []
     for form in forms:
         joint, z0 = _joint(form, 1, base)
-        fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, z0, evaluator, floor),
+        low, high = visited(form, base.model, evaluator.record)
+        starts = tilted_starts(form, joint, z0, 0.5 * (low + high) / form.scale)
+        futures = [evaluator.submit(joint.model(z)) for z in starts]
+        scores = [evaluator.score(f.result(), floor) for f in futures]
+        start = starts[int(np.argmin(scores))]
+        fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, start, evaluator, floor),
                             max_nfev=SCREEN_EVALUATIONS, weights=floor)
         if np.isfinite(fit.score) and partner_claimed(count, base.whitened, fit.score, joint.size - base.candidate.size):
             out.append((form, fit.score, fit.z))
     return sorted(out, key=lambda entry: entry[1])
+
+
+def tilted_starts(form: Form, joint, z0, pivot: float) -> list[np.ndarray]:
+    """z0 and the form's first coefficient at each of TILTS x its typical value, the law
+    kept at the visited range's middle (``pivot``, in the form's scaled variable) where
+    the form builds on a catalog constant (friction's mu): the catalog's fit is a
+    compromise over the range, so a tilted law pivots about it."""
+    values = joint.values(z0)
+    own = form.effect_name(1)
+    first = form.coefficients[0]
+    lo, hi = joint.bounds()
+    starts = [np.asarray(z0, float)]
+    for tilt in TILTS:
+        moved = {name: dict(v) for name, v in values.items()}
+        moved[own][first.name] = tilt * first.typical
+        if form.companion and form.companion in moved:
+            constant = next(iter(moved[form.companion]))
+            moved[form.companion][constant] -= tilt * first.typical * pivot ** int(first.name[1:])
+        try:
+            z = joint.to_z(moved, joint.offset(z0))
+        except (ValueError, ArithmeticError):
+            continue
+        starts.append(np.clip(z, lo, hi))
+    return starts
 
 
 def gauss_newton_start(candidate, z0, evaluator, floor) -> np.ndarray:
