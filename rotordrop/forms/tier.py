@@ -10,8 +10,8 @@ The method, in order:
 2. Screening: each form's first coefficient fitted briefly (SCREEN_EVALUATIONS) jointly
    with the base's parameters, under the base's floor, from the best of a few tilted
    starts (the law pivoting about the catalog's compromise at the middle of the visited
-   range) and one Gauss-Newton step; forms whose fit does not already pass the nested
-   test are not fitted further.
+   range) and one Gauss-Newton step; forms whose fit does not lower the base's whitened
+   error are not fitted further, the best SCREENED_FITS are.
 3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
    base's own parameters (a coefficient that spans a catalog candidate replaces it), the
    catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
@@ -63,7 +63,8 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     base_floor = base.floor or evaluator.floor_of(base.model)
     screened = _screen(base, forms, evaluator, base_floor, visited)
     for form, score, _ in screened:
-        log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g})")
+        log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g}, its floor)")
+    screened = [entry for entry in screened if entry[1] < base.whitened]
     fitted = []
     for form, _, z_screen in screened[:SCREENED_FITS]:
         stage(f"forms: fitting {form.name}")
@@ -125,9 +126,10 @@ def _joint(form, order, base):
 def _screen(base, forms, evaluator, floor, visited) -> list[tuple[Form, float, np.ndarray]]:
     """Each form's first coefficient fitted briefly (SCREEN_EVALUATIONS) jointly with the
     base's parameters, under the base's floor, from the best of its tilted starts
-    (``tilted_starts``): the forms whose fit already passes the nested test, best first,
-    with where their fit got to."""
-    count = floor.effective_count(evaluator.evaluate(base.model).residuals)
+    (``tilted_starts``): the forms whose fit lowers the base's whitened error, best first,
+    with where their fit got to.  Only a ranking: the nested test is the proposal's, under
+    the form's own floor (the base's floor holds the base's own unpredictability, which a
+    law that explains the drop need not share)."""
     out = []
     for form in forms:
         joint, z0 = _joint(form, 1, base)
@@ -138,8 +140,7 @@ def _screen(base, forms, evaluator, floor, visited) -> list[tuple[Form, float, n
         start = starts[int(np.argmin(scores))]
         fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, start, evaluator, floor),
                             max_nfev=SCREEN_EVALUATIONS, weights=floor)
-        if np.isfinite(fit.score) and partner_claimed(count, base.whitened, fit.score, joint.size - base.candidate.size):
-            out.append((form, fit.score, fit.z))
+        out.append((form, fit.score if np.isfinite(fit.score) else float("inf"), fit.z))
     return sorted(out, key=lambda entry: entry[1])
 
 
