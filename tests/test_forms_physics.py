@@ -142,3 +142,16 @@ def test_the_step_jacobian_holds_the_built_in_forms_derivatives():
         moved[column] += step
         numeric = (bearing._step_rhs(moved, prediction, force_0) - bearing._step_rhs(y, prediction, force_0)) / step
         assert np.allclose(jac[:, column], numeric, rtol=2e-3, atol=1e-3 * np.max(np.abs(numeric)))
+
+
+def test_the_built_in_mount_form_moves_the_mount_as_its_term_does_and_the_load_cell_reads_it():
+    built_in, as_term = bearing_with({}, mount_form_c3=0.5), bearing_with({"form_mount.c3": 0.5})
+    for bearing in (built_in, as_term):
+        bearing.state[4], bearing.state[5] = 4e-6, -6e-6
+    no_contact = built_in.contact(built_in.state, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert built_in.race_derivatives(built_in.state, no_contact) == \
+        pytest.approx(as_term.race_derivatives(as_term.state, no_contact), rel=1e-12, abs=1e-12)
+    plain = bearing_with({})
+    plain.state[4], plain.state[5] = 4e-6, -6e-6
+    difference = np.subtract(built_in.mount_force(), plain.mount_force())
+    assert difference == pytest.approx([250.0 * 0.5 * 0.8 ** 3, -250.0 * 0.5 * 1.2 ** 3], rel=1e-12)

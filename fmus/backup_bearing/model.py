@@ -26,7 +26,7 @@ import numpy as np
 from ..motion import PlanarMotion
 from ..stiff_integrator import IntegrationStats, integrate
 from . import terms as bearing_terms
-from .forms import contact_form, friction_form, has_contact_form, has_friction_form
+from .forms import contact_form, friction_form, has_contact_form, has_friction_form, mount_form, mount_form_energy
 from .parameters import BackupBearingParameters
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (docs/spec/physics.md)
@@ -193,6 +193,9 @@ class BackupBearing:
         by = p.bearing_stiffness * (y[YB] - y[YM]) + p.bearing_damping * (y[VYB] - y[VYM])
         mx = p.mount_stiffness * (y[XM] - p.anchor_x) + p.mount_damping * y[VXM]
         my = p.mount_stiffness * (y[YM] - p.anchor_y) + p.mount_damping * y[VYM]
+        if p.mount_form_c3 != 0.0:      # forms.py: the mount's spring stiffens
+            mx += mount_form(p, y[XM] - p.anchor_x)[0]
+            my += mount_form(p, y[YM] - p.anchor_y)[0]
         drag = (p.inner_race_drag_torque * math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
                 + p.inner_race_viscous_drag * y[WB])
         if self._terms["race"] or self._terms["mount"]:   # plugin forces from ground on race, mount
@@ -269,6 +272,9 @@ class BackupBearing:
         drag_slope = (p.inner_race_drag_torque / RACE_DRAG_SPIN_SCALE
                       * (1.0 - math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE) ** 2) + p.inner_race_viscous_drag)
         jac[WB, WB] = -drag_slope / p.inner_race_inertia
+        if p.mount_form_c3 != 0.0:
+            jac[VXM, XM] -= mount_form(p, y[XM] - p.anchor_x)[1] / p.mount_mass
+            jac[VYM, YM] -= mount_form(p, y[YM] - p.anchor_y)[1] / p.mount_mass
         if self.terms:
             bearing_terms.add_term_jacobian(self, jac, y, prediction)
         contact_block = self._contact_jacobian(y, prediction.spin)
@@ -328,8 +334,11 @@ class BackupBearing:
     def mount_force(self) -> tuple[float, float]:
         """Load-cell force F_mount = k_mt (r_m - o) + c_mt v_m, N (docs/spec/physics.md section 3)."""
         p, s = self.params, self.state
-        return (p.mount_stiffness * (s[XM] - p.anchor_x) + p.mount_damping * s[VXM],
-                p.mount_stiffness * (s[YM] - p.anchor_y) + p.mount_damping * s[VYM])
+        fx = p.mount_stiffness * (s[XM] - p.anchor_x) + p.mount_damping * s[VXM]
+        fy = p.mount_stiffness * (s[YM] - p.anchor_y) + p.mount_damping * s[VYM]
+        if p.mount_form_c3 != 0.0:
+            fx, fy = fx + mount_form(p, s[XM] - p.anchor_x)[0], fy + mount_form(p, s[YM] - p.anchor_y)[0]
+        return fx, fy
 
     def energy(self, journal_x: float | None = None, journal_y: float | None = None) -> float:
         """Kinetic + elastic + gravitational energy of the race, mount and race spin, J
@@ -345,4 +354,6 @@ class BackupBearing:
         elastic = 0.5 * p.bearing_stiffness * ((s[XB] - s[XM]) ** 2 + (s[YB] - s[YM]) ** 2) \
             + 0.5 * p.mount_stiffness * ((s[XM] - p.anchor_x) ** 2 + (s[YM] - p.anchor_y) ** 2)
         gravity = p.gravity * (p.inner_mass * s[YB] + p.mount_mass * s[YM])
+        if p.mount_form_c3 != 0.0:
+            elastic += mount_form_energy(p, s[XM] - p.anchor_x) + mount_form_energy(p, s[YM] - p.anchor_y)
         return kinetic + elastic + gravity + contact

@@ -26,7 +26,8 @@ RANGES = {
     # the forms (forms.py, docs/forms.md): dimensionless polynomial coefficients, 0 = off
     **{name: Range(-FORM_LIMIT, FORM_LIMIT, "1") for name in ("friction_load_c1", "friction_load_c2",
                                                              "friction_slip_c1", "friction_slip_c2",
-                                                             "contact_form_c1", "contact_form_c2")},
+                                                             "contact_form_c1", "contact_form_c2",
+                                                             "mount_form_c3")},
 }
 
 
@@ -58,6 +59,7 @@ class BackupBearingParameters:
     friction_slip_c2: float = 0.0           # 1
     contact_form_c1: float = 0.0            # 1
     contact_form_c2: float = 0.0            # 1
+    mount_form_c3: float = 0.0              # 1: the mount force + 250 N c3 (u / 5e-6 m)^3 per axis
 
     def __post_init__(self):
         check_ranges(self, RANGES, "backup bearing: ")

@@ -157,7 +157,7 @@ FORMS = (
          built_in="contact_form", scale=physics.PENETRATION_SCALE),
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
-         (Coefficient("c3", 0.05, -0.2, 2.0),), scale=physics.MOUNT_SCALE),
+         (Coefficient("c3", 0.05, -0.2, 2.0),), built_in="mount_form", scale=physics.MOUNT_SCALE),
 )
 FORM_BY_NAME = {f.name: f for f in FORMS}
 

@@ -80,6 +80,19 @@ double bearing_friction_form(const BearingParameters* p, double normal, double s
     return mu;
 }
 
+double bearing_mount_form(const BearingParameters* p, double displacement, double* slope)
+{
+    const double u = displacement / FORM_MOUNT_SCALE;
+    *slope = 3.0 * FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u / FORM_MOUNT_SCALE;
+    return FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u * u;
+}
+
+double bearing_mount_form_energy(const BearingParameters* p, double displacement)
+{
+    const double u = displacement / FORM_MOUNT_SCALE;
+    return 0.25 * FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * FORM_MOUNT_SCALE * pow(u, 4);
+}
+
 /* BackupBearing.contact: the normal law of docs/spec/physics.md section 3 and the friction of
  * contact_friction (section 4); state holds at least the 9 bearing states */
 Contact bearing_contact(const BearingParameters* p, const double* state, double journal_x, double journal_y,
@@ -119,8 +132,13 @@ void bearing_race_derivatives(const BearingParameters* p, const double* y, const
     const double race_torque = -bore_radius(p) / p->journal_radius * c->torque;
     const double bx = p->bearing_stiffness * (y[XB] - y[XM]) + p->bearing_damping * (y[VXB] - y[VXM]);
     const double by = p->bearing_stiffness * (y[YB] - y[YM]) + p->bearing_damping * (y[VYB] - y[VYM]);
-    const double mx = p->mount_stiffness * (y[XM] - p->anchor_x) + p->mount_damping * y[VXM];
-    const double my = p->mount_stiffness * (y[YM] - p->anchor_y) + p->mount_damping * y[VYM];
+    double mx = p->mount_stiffness * (y[XM] - p->anchor_x) + p->mount_damping * y[VXM];
+    double my = p->mount_stiffness * (y[YM] - p->anchor_y) + p->mount_damping * y[VYM];
+    if (p->mount_form_c3 != 0.0) {
+        double slope;
+        mx += bearing_mount_form(p, y[XM] - p->anchor_x, &slope);
+        my += bearing_mount_form(p, y[YM] - p->anchor_y, &slope);
+    }
     const double drag = p->inner_race_drag_torque * tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
                         + p->inner_race_viscous_drag * y[WB];
     out[XB] = y[VXB];

@@ -44,11 +44,16 @@ typedef struct {
     double friction_load_c1, friction_load_c2;   /* mu + c1 x + c2 x^2, x = F_n / 100 N */
     double friction_slip_c1, friction_slip_c2;   /* mu + c1 u + c2 u^2, u = |s| / 10 m/s */
     double contact_form_c1, contact_form_c2;     /* F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m */
+    double mount_form_c3;                        /* mount force + 250 N c3 (u / 5e-6 m)^3 per axis */
 } BearingParameters;
 
 #define FORM_LOAD_SCALE 100.0          /* N */
 #define FORM_SLIP_SCALE 10.0           /* m/s */
 #define FORM_PENETRATION_SCALE 1e-5    /* m */
+#define FORM_MOUNT_SCALE 5e-6          /* m */
+#define FORM_MOUNT_FORCE_SCALE 250.0   /* N */
+double bearing_mount_form(const BearingParameters* p, double displacement, double* slope);
+double bearing_mount_form_energy(const BearingParameters* p, double displacement);
 int bearing_has_contact_form(const BearingParameters* p);
 int bearing_has_friction_form(const BearingParameters* p);
 void bearing_contact_form(const BearingParameters* p, double penetration, double* force, double* slope);

@@ -116,6 +116,13 @@ void bearing_step_jacobian(const BearingParameters* p, const double y[N], const 
     const double drag_slope = p->inner_race_drag_torque / RACE_DRAG_SPIN_SCALE * (1.0 - th * th)
                               + p->inner_race_viscous_drag;
     jac[AT(WB, WB)] = -drag_slope / p->inner_race_inertia;
+    if (p->mount_form_c3 != 0.0) {
+        double slope;
+        bearing_mount_form(p, y[XM] - p->anchor_x, &slope);
+        jac[AT(VXM, XM)] -= slope / p->mount_mass;
+        bearing_mount_form(p, y[YM] - p->anchor_y, &slope);
+        jac[AT(VYM, YM)] -= slope / p->mount_mass;
+    }
     if (bearing_contact_jacobian(p, y, prediction->spin, block))
         add_contact_terms(p, block, prediction->effective_mass, jac);
 }
@@ -187,6 +194,11 @@ void bearing_mount_force(const Bearing* bearing, double* force_x, double* force_
     const double* s = bearing->state;
     *force_x = p->mount_stiffness * (s[XM] - p->anchor_x) + p->mount_damping * s[VXM];
     *force_y = p->mount_stiffness * (s[YM] - p->anchor_y) + p->mount_damping * s[VYM];
+    if (p->mount_form_c3 != 0.0) {
+        double slope;
+        *force_x += bearing_mount_form(p, s[XM] - p->anchor_x, &slope);
+        *force_y += bearing_mount_form(p, s[YM] - p->anchor_y, &slope);
+    }
 }
 
 /* kinetic + elastic + gravitational energy of race, mount and race spin, J, plus the
@@ -203,9 +215,11 @@ double bearing_energy(const Bearing* bearing, int with_journal, double journal_x
     const double kinetic = 0.5 * p->inner_mass * (s[VXB] * s[VXB] + s[VYB] * s[VYB])
                            + 0.5 * p->mount_mass * (s[VXM] * s[VXM] + s[VYM] * s[VYM])
                            + 0.5 * p->inner_race_inertia * (s[WB] * s[WB]);
-    const double elastic = 0.5 * p->bearing_stiffness * ((s[XB] - s[XM]) * (s[XB] - s[XM]) + (s[YB] - s[YM]) * (s[YB] - s[YM]))
-                           + 0.5 * p->mount_stiffness * ((s[XM] - p->anchor_x) * (s[XM] - p->anchor_x)
-                                                          + (s[YM] - p->anchor_y) * (s[YM] - p->anchor_y));
+    double elastic = 0.5 * p->bearing_stiffness * ((s[XB] - s[XM]) * (s[XB] - s[XM]) + (s[YB] - s[YM]) * (s[YB] - s[YM]))
+                     + 0.5 * p->mount_stiffness * ((s[XM] - p->anchor_x) * (s[XM] - p->anchor_x)
+                                                    + (s[YM] - p->anchor_y) * (s[YM] - p->anchor_y));
+    if (p->mount_form_c3 != 0.0)
+        elastic += bearing_mount_form_energy(p, s[XM] - p->anchor_x) + bearing_mount_form_energy(p, s[YM] - p->anchor_y);
     const double gravity = p->gravity * (p->inner_mass * s[YB] + p->mount_mass * s[YM]);
     return kinetic + elastic + gravity + contact;
 }
