@@ -285,8 +285,15 @@ def form_lines(report: dict) -> list[str]:
     if report.get("ambiguous"):
         return ["beyond the catalog: " + " and ".join(report["ambiguous"]) +
                 " explain the rest about equally well: this record cannot tell these ports apart; no law proposed"]
-    lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
-             "no law proposed"]
+    base = report.get("base", {})
+    if base.get("whitened_error", float("inf")) <= EXPLAINED:
+        lines = [f"beyond the catalog: the catalog's best, {base['name']}, already reaches the floor "
+                 f"(whitened {base['whitened_error']:.3g}) and no form improves on it by the nested test: this "
+                 f"record cannot tell a law at these ports from {base['name']}; no law proposed (the limits "
+                 f"below are on top of {base['name']}, which may stand in for one)"]
+    else:
+        lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
+                 "no law proposed"]
     for name, bounds in report.get("detection_limits", {}).items():
         lines.append(f"  not proposed, 95 % detection limit: {name}: " +
                      ", ".join(f"|{k}| < {v:.3g}" for k, v in _limit_values(bounds)))
