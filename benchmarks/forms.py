@@ -38,6 +38,7 @@ from rotordrop.forms.tier import form_lines, propose_form  # noqa: E402
 from rotordrop.model_file import read_model  # noqa: E402
 from rotordrop.records import read_record  # noqa: E402
 from rotordrop.workers.plugins import load_plugin  # noqa: E402
+from rotordrop.workers.pool import shutdown_pools  # noqa: E402
 
 TRUE_FORMS = {"friction_load_scale": "friction_vs_load", "contact_exponent": "contact_vs_penetration"}
 
@@ -95,10 +96,11 @@ def calibrate_draft(proposed, diagnosis, record, evaluator) -> dict:
     """The drafted plugin added and calibrated to the record: its whitened error."""
     folder = Path(tempfile.mkdtemp(prefix="forms_draft_")) / "draft"
     _, plugin, model_file, _ = write_draft(proposed, diagnosis.model, record.name, folder)
+    shutdown_pools()          # new workers load the drafted plugin, as a command's would
     load_plugin(plugin)
     model = read_model(model_file)
     started = time.perf_counter()
-    fit = calibrate(record, model, effect=plugin.stem, evaluator=evaluator.sibling())
+    fit = calibrate(record, model, effect=plugin.stem)
     return {"folder": str(folder), "whitened_after_calibration": fit.whitened, "values": fit.values,
             "intervals": fit.intervals, "wall_s": time.perf_counter() - started}
 

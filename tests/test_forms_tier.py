@@ -66,7 +66,7 @@ def tier_on(true_mu, seed=0):
                   whitened=world.floor.whitened(world.evaluate(fit.model).residuals))
     best.floor = world.floor
     diagnosis = SimpleNamespace(ranking=[best], final_model=base_model, final_error=fit.error)
-    return propose_form(diagnosis, world, forms=FORMS, visited=lambda *_: [0.0, float(LOADS.max())]), best
+    return propose_form(diagnosis, world, forms=FORMS, visited=lambda *_: [0.0, float(LOADS.max()), float(np.sum(LOADS ** 2) / np.sum(LOADS))]), best
 
 
 def covers(proposed, true_mu) -> bool:

@@ -19,32 +19,38 @@ PHASES = (("trajectory", "first impact and bouncing"), ("windows", "first half",
 
 
 def visited_range(form: Form, model, record) -> list[float]:
-    """[low, high] of the form's variable over the drop's contacts, from one simulation of
-    ``model`` (the proposed law): F_n, |s| (the rolling part spin R_j - race spin R_b,
-    the journal's own tangential speed being ~1 % of it), delta, |mount displacement|
-    (the load-cell force over k_mt)."""
+    """[low, high, pivot] of the form's variable over the drop's contacts, from one
+    simulation of ``model``: F_n, |s| (the rolling part spin R_j - race spin R_b, the
+    journal's own tangential speed being ~1 % of it), delta, |mount displacement| (the
+    load-cell force over k_mt).  ``pivot`` is the variable's mean weighted by the normal
+    force, where a constant friction coefficient does the same friction work as a law in
+    the variable (the catalog's mu is that law's F_n-weighted mean)."""
     result = simulate(model, scenario_for(model, record.speed0, record.t_fail, record.t_end), rate=record.rate)
     rig = model.load_rig()
-    values = []
+    values, weights = [], []
     for role in ("bearing_A", "bearing_B"):
         normal = np.asarray(result.step_values[(role, "normal_force")])
         touching = normal > 0.0
         if form.name == "friction_vs_load":
-            values.append(normal[touching])
+            variable = normal
         elif form.name == "friction_vs_slip":
             spin = np.interp(result.step_times, result.t, result.speed)
             race = np.asarray(result.step_values[(role, "race.spin")])
             radius = rig.parameter("journal_radius")
-            bore = radius + model.parameters.get("clearance", rig.parameter("clearance"))
-            values.append(np.abs(spin * radius - race * bore)[touching])
+            variable = np.abs(spin * radius - race * (radius + rig.parameter("clearance")))
         elif form.name == "contact_vs_penetration":
-            gap = np.asarray(result.step_values[(role, "gap")])
-            values.append(-gap[gap < 0.0])
+            variable = np.maximum(-np.asarray(result.step_values[(role, "gap")]), 0.0)
         else:
             fx, fy = (np.asarray(result.step_values[(role, f"mount_force.{a}")]) for a in "xy")
-            values.append(np.hypot(fx, fy) / model.parameters.get("mount_stiffness", rig.parameter("mount_stiffness")))
-    visited = np.concatenate(values) if values else np.zeros(0)
-    return [0.0, float(visited.max())] if visited.size else [0.0, 0.0]
+            variable = np.hypot(fx, fy) / rig.parameter("mount_stiffness")
+            touching = np.ones_like(touching)
+        values.append(variable[touching])
+        weights.append(normal[touching] if form.name.startswith("friction") else np.ones(int(np.sum(touching))))
+    visited, weight = np.concatenate(values), np.concatenate(weights)
+    if not visited.size:
+        return [0.0, 0.0, 0.0]
+    pivot = float(np.sum(weight * visited) / np.sum(weight)) if np.sum(weight) > 0 else float(np.mean(visited))
+    return [0.0, float(visited.max()), pivot]
 
 
 def law_curve(form: Form, candidate, z, covariance, x) -> dict:
@@ -85,7 +91,7 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
     """The verdict's ``form``: port, variable, law curve and band over the visited
     range, coefficients with intervals, errors before and after (floor units), phase."""
     form, chosen = proposal["form"], proposal["chosen"]
-    visited = visited(form, chosen.model, evaluator.record)
+    visited = list(visited(form, chosen.model, evaluator.record))[:2]
     x = np.linspace(visited[0], visited[1], CURVE_POINTS)
     own = chosen.candidate.parts[-1].name
     nested = proposal["nested"]

@@ -7,11 +7,11 @@ The method, in order:
 
 1. The base: the catalog's best single explanation (its fit, its floor), or the
    baseline when none was fitted.
-2. Screening: each form's first coefficient fitted briefly (SCREEN_EVALUATIONS) jointly
-   with the base's parameters, under the base's floor, from the best of a few tilted
-   starts (the law pivoting about the catalog's compromise at the middle of the visited
-   range) and one Gauss-Newton step; forms whose fit does not lower the base's whitened
-   error are not fitted further, the best SCREENED_FITS are.
+2. Screening: each form's first coefficient jointly with the base's parameters, from
+   the best of a few tilted starts (the law pivoting about the catalog's compromise at
+   the load-weighted mean of the variable), each scored under its own floor, then one
+   Gauss-Newton step and a short fit (SCREEN_EVALUATIONS); only a ranking: the best
+   SCREENED_FITS forms that lower the base's whitened error are fitted further.
 3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
    base's own parameters (a coefficient that spans a catalog candidate replaces it), the
    catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
@@ -44,7 +44,7 @@ from .law import law_report, phase_of_gain, visited_range
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
 SCREEN_EVALUATIONS = 5      # least-squares evaluations of a form's screening fit
-TILTS = (-2.0, -1.0, 1.0, 2.0, 4.0)   # a form's first coefficient's starts, x its typical value
+TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a form's first coefficient's starts, x its typical value
 
 
 def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_range) -> dict:
@@ -61,20 +61,20 @@ def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_ra
 def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     base = _base(diagnosis, evaluator)
     base_floor = base.floor or evaluator.floor_of(base.model)
-    screened = _screen(base, forms, evaluator, base_floor, visited)
-    for form, score, _ in screened:
-        log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g}, its floor)")
+    screened = _screen(base, forms, evaluator, visited)
+    for form, score, _, _ in screened:
+        log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g})")
     screened = [entry for entry in screened if entry[1] < base.whitened]
     fitted = []
-    for form, _, z_screen in screened[:SCREENED_FITS]:
+    for form, _, z_screen, floor in screened[:SCREENED_FITS]:
         stage(f"forms: fitting {form.name}")
-        fitted.append(_fit_orders(form, base, evaluator, base_floor, log, z_screen))
+        fitted.append(_fit_orders(form, base, evaluator, floor, log, z_screen))
     proposal, ambiguous = _select(fitted, base, evaluator, log)
     not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
     limits = _limits(base, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
               "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
-                                                         for f, _, _ in screened[SCREENED_FITS:]],
+                                                         for f, _, _, _ in screened[SCREENED_FITS:]],
               "detection_limits": limits, "ambiguous": ambiguous, "proposed": None}
     if proposal is not None:
         stage("forms: the law and its band")
@@ -123,32 +123,44 @@ def _joint(form, order, base):
     return joint, joint.timed_z(z_physical, base.candidate.offset(base.z))
 
 
-def _screen(base, forms, evaluator, floor, visited) -> list[tuple[Form, float, np.ndarray]]:
-    """Each form's first coefficient fitted briefly (SCREEN_EVALUATIONS) jointly with the
-    base's parameters, under the base's floor, from the best of its tilted starts
-    (``tilted_starts``): the forms whose fit lowers the base's whitened error, best first,
-    with where their fit got to.  Only a ranking: the nested test is the proposal's, under
-    the form's own floor (the base's floor holds the base's own unpredictability, which a
-    law that explains the drop need not share)."""
+def _screen(base, forms, evaluator, visited) -> list[tuple]:
+    """Each form's first coefficient from the best of its tilted starts
+    (``tilted_starts``), each scored under its own floor, then one Gauss-Newton step and a
+    short fit (SCREEN_EVALUATIONS) jointly with the base's parameters under that start's
+    floor: [(form, whitened, z, floor)], best first.  Only a ranking: the nested test is
+    the proposal's.  Each start is scored under its own floor because the base's floor
+    holds the base's own unpredictability (the chaotic bouncing of a wrong law), which a
+    law that explains the drop need not share: under the base's floor the right law can
+    score worse than the base."""
     out = []
     for form in forms:
         joint, z0 = _joint(form, 1, base)
-        low, high = visited(form, base.model, evaluator.record)
-        starts = tilted_starts(form, joint, z0, 0.5 * (low + high) / form.scale)
-        futures = [evaluator.submit(joint.model(z)) for z in starts]
-        scores = [evaluator.score(f.result(), floor) for f in futures]
-        start = starts[int(np.argmin(scores))]
+        span = list(visited(form, base.model, evaluator.record))
+        pivot = span[2] if len(span) > 2 else 0.5 * (span[0] + span[1])
+        starts = tilted_starts(form, joint, z0, pivot / form.scale)
+        for z in starts:
+            evaluator.submit(joint.model(z))          # the starts' simulations side by side
+        scored = []
+        for z in starts:
+            model = joint.model(z)
+            if evaluator.evaluate(model).failed is None:
+                floor = evaluator.floor_of(model)
+                scored.append((floor.whitened(evaluator.evaluate(model).residuals), z, floor))
+        if not scored:
+            continue
+        _, start, floor = min(scored, key=lambda entry: entry[0])
         fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, start, evaluator, floor),
                             max_nfev=SCREEN_EVALUATIONS, weights=floor)
-        out.append((form, fit.score if np.isfinite(fit.score) else float("inf"), fit.z))
+        out.append((form, fit.score if np.isfinite(fit.score) else float("inf"), fit.z, floor))
     return sorted(out, key=lambda entry: entry[1])
 
 
 def tilted_starts(form: Form, joint, z0, pivot: float) -> list[np.ndarray]:
     """z0 and the form's first coefficient at each of TILTS x its typical value, the law
-    kept at the visited range's middle (``pivot``, in the form's scaled variable) where
-    the form builds on a catalog constant (friction's mu): the catalog's fit is a
-    compromise over the range, so a tilted law pivots about it."""
+    kept at ``pivot`` (in the form's scaled variable: the load-weighted mean of the
+    variable, ``law.visited_range``) where the form builds on a catalog constant
+    (friction's mu): the catalog's fit is the law's weighted mean, so a tilted law pivots
+    about it."""
     values = joint.values(z0)
     own = form.effect_name(1)
     first = form.coefficients[0]
