@@ -8,10 +8,10 @@ The method, in order:
 1. The base: the catalog's best single explanation (its fit, its floor), or the
    baseline when none was fitted.
 2. Screening: each form's first coefficient jointly with the base's parameters, from
-   the best of a few tilted starts (the law pivoting about the catalog's compromise at
-   the load-weighted mean of the variable), each scored under its own floor, then one
-   Gauss-Newton step and a short fit (SCREEN_EVALUATIONS); only a ranking: the best
-   SCREENED_FITS forms that lower the base's whitened error are fitted further.
+   the best of tilted starts (the law pivoting about the catalog's compromise at a few
+   points of the visited range), each scored under its own floor, then one Gauss-Newton
+   step and a short fit (SCREEN_EVALUATIONS); only a ranking: the best SCREENED_FITS forms that lower the
+   base's whitened error are fitted further.
 3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
    base's own parameters (a coefficient that spans a catalog candidate replaces it), the
    catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
@@ -125,42 +125,46 @@ def _joint(form, order, base):
 
 def _screen(base, forms, evaluator, visited) -> list[tuple]:
     """Each form's first coefficient from the best of its tilted starts
-    (``tilted_starts``), each scored under its own floor, then one Gauss-Newton step and a
-    short fit (SCREEN_EVALUATIONS) jointly with the base's parameters under that start's
-    floor: [(form, whitened, z, floor)], best first.  Only a ranking: the nested test is
-    the proposal's.  Each start is scored under its own floor because the base's floor
-    holds the base's own unpredictability (the chaotic bouncing of a wrong law), which a
-    law that explains the drop need not share: under the base's floor the right law can
-    score worse than the base."""
+    (``tilted_starts``, about several pivots), each scored under its own floor, then one
+    Gauss-Newton step and a short fit (SCREEN_EVALUATIONS) jointly with the base's
+    parameters under that floor: [(form, whitened, z, floor)], best first.  Only a
+    ranking: the nested test is the proposal's.  Not under the base's floor: it holds the
+    base's own unpredictability (the chaotic bouncing of a wrong law, measured by its
+    nudged twin), under which the true law's neighbourhood on D14 scores 13.8 against the
+    base's 4.9 (under its own floor 1.4); nor under noise and allowance alone, which
+    penalise the true law's own chaotic part and ranked a local minimum above it."""
     out = []
     for form in forms:
         joint, z0 = _joint(form, 1, base)
         span = list(visited(form, base.model, evaluator.record))
-        pivot = span[2] if len(span) > 2 else 0.5 * (span[0] + span[1])
-        starts = tilted_starts(form, joint, z0, pivot / form.scale)
+        pivots = {span[2] if len(span) > 2 else 0.5 * span[1], 0.5 * span[1], 0.7 * span[1]}
+        starts = [z0] + [z for pivot in sorted(pivots) for z in tilted_starts(form, joint, z0, pivot / form.scale)[1:]]
+        starts = list({tuple(np.round(z, 12)): z for z in starts}.values())   # a form with no constant: one set
         for z in starts:
-            evaluator.submit(joint.model(z))          # the starts' simulations side by side
-        scored = []
-        for z in starts:
-            model = joint.model(z)
-            if evaluator.evaluate(model).failed is None:
-                floor = evaluator.floor_of(model)
-                scored.append((floor.whitened(evaluator.evaluate(model).residuals), z, floor))
-        if not scored:
-            continue
-        _, start, floor = min(scored, key=lambda entry: entry[0])
+            evaluator.submit(joint.model(z))                                  # side by side
+        scored = [_own_floor_score(joint.model(z), evaluator) for z in starts]
+        best = int(np.argmin([score for score, _ in scored]))
+        start, floor = starts[best], scored[best][1]
         fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, start, evaluator, floor),
                             max_nfev=SCREEN_EVALUATIONS, weights=floor)
         out.append((form, fit.score if np.isfinite(fit.score) else float("inf"), fit.z, floor))
     return sorted(out, key=lambda entry: entry[1])
 
 
+def _own_floor_score(model, evaluator):
+    """(whitened error under the model's own floor, that floor), inf where it fails."""
+    if evaluator.evaluate(model).failed is not None:
+        return float("inf"), None
+    floor = evaluator.floor_of(model)
+    return floor.whitened(evaluator.evaluate(model).residuals), floor
+
+
 def tilted_starts(form: Form, joint, z0, pivot: float) -> list[np.ndarray]:
     """z0 and the form's first coefficient at each of TILTS x its typical value, the law
-    kept at ``pivot`` (in the form's scaled variable: the load-weighted mean of the
-    variable, ``law.visited_range``) where the form builds on a catalog constant
-    (friction's mu): the catalog's fit is the law's weighted mean, so a tilted law pivots
-    about it."""
+    kept at ``pivot`` (in the form's scaled variable) where the form builds on a catalog
+    constant (friction's mu): the catalog's fit is a compromise of the law over the range,
+    so a tilted law pivots about a point inside it (which one depends on where the record
+    weighs the law most: the load-weighted mean, the middle, two thirds of the range)."""
     values = joint.values(z0)
     own = form.effect_name(1)
     first = form.coefficients[0]
