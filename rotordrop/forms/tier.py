@@ -44,6 +44,7 @@ from .law import law_report, phase_of_gain, visited_range
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
 SCREEN_EVALUATIONS = 5      # least-squares evaluations of a form's screening fit
+SCREEN_STARTS = 3           # short fits per form, from its best starts
 TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a form's first coefficient's starts, x its typical value
 
 
@@ -143,11 +144,17 @@ def _screen(base, forms, evaluator, visited) -> list[tuple]:
         for z in starts:
             evaluator.submit(joint.model(z))                                  # side by side
         scored = [_own_floor_score(joint.model(z), evaluator) for z in starts]
-        best = int(np.argmin([score for score, _ in scored]))
-        start, floor = starts[best], scored[best][1]
-        fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, start, evaluator, floor),
-                            max_nfev=SCREEN_EVALUATIONS, weights=floor)
-        out.append((form, fit.score if np.isfinite(fit.score) else float("inf"), fit.z, floor))
+        order = [k for k in np.argsort([score for score, _ in scored]) if np.isfinite(scored[k][0])]
+        best = None
+        for k in order[:SCREEN_STARTS]:            # the landscape is rough: a short fit from each of the best
+            floor = scored[k][1]
+            fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, starts[k], evaluator, floor),
+                                max_nfev=SCREEN_EVALUATIONS, weights=floor)
+            own = _own_floor_score(fit.model, evaluator)
+            if best is None or own[0] < best[1]:
+                best = (form, own[0], fit.z, own[1])
+        if best is not None:
+            out.append(best)
     return sorted(out, key=lambda entry: entry[1])
 
 
