@@ -95,24 +95,26 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
     x = np.linspace(visited[0], visited[1], CURVE_POINTS)
     own = chosen.candidate.parts[-1].name
     nested = proposal["nested"]
+    curve = law_curve(form, chosen.candidate, chosen.z, proposal["covariance"], x)
     return {"form": form.name, "effect": own, "port": form.port, "variable": form.variable,
             "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
             "coefficients": chosen.parameters[own], "intervals": proposal["intervals"],
             "fitted_with": {k: v for k, v in chosen.parameters.items() if k != own},
             "t_fail_offset": chosen.candidate.offset(chosen.z),
             "visited_range": visited, "outside_visited_range": "not constrained",
-            "curve": law_curve(form, chosen.candidate, chosen.z, proposal["covariance"], x),
+            "curve": curve,
             "whitened_before": nested["base_whitened"], "whitened_after": chosen.whitened,
             "base": base.name, "nested_test": nested, "mattered_in": proposal["gain_phase"],
             "model": chosen.model.describe(), "model_effects": chosen.model.effects,
-            "model_parameters": chosen.model.parameters, "sentence": sentence(form, chosen, proposal)}
+            "model_parameters": chosen.model.parameters, "sentence": sentence(form, chosen, proposal, curve)}
 
 
-def sentence(form: Form, chosen, proposal) -> str:
-    """One sentence for the text summary."""
-    own = chosen.parameters[chosen.candidate.parts[-1].name]
-    leading = next(iter(own.values()))
-    trend = "growing" if leading > 0 else "falling"
-    return (f"a {form.law_quantity.split(' (')[0]} {trend} with {form.variable.split(' (')[0]} at the "
+def sentence(form: Form, chosen, proposal, curve) -> str:
+    """One sentence for the text summary; the trend is the law's over the visited range."""
+    law = curve["law"]
+    trend = "growing" if law[-1] > law[0] else "falling"
+    shape = "" if len(chosen.parameters[chosen.candidate.parts[-1].name]) == 1 else " (not monotone: see its curve)" \
+        if np.any(np.diff(np.sign(np.diff(law))) != 0) else ""
+    return (f"a {form.law_quantity.split(' (')[0]} {trend} with {form.variable.split(' (')[0]}{shape} at the "
             f"{form.port} explains the rest: whitened error {proposal['nested']['base_whitened']:.3g} -> "
             f"{chosen.whitened:.3g} floor units, mattering most in {proposal['gain_phase']['phase']}")
