@@ -14,6 +14,12 @@ unexplained verdict (timed on its own), and prints:
 
     nice -n 10 python benchmarks/forms.py              # D14 and D13
     nice -n 10 python benchmarks/forms.py D14 --json OUT.json
+    nice -n 10 python benchmarks/forms.py D14 --calibrated-base
+
+``--calibrated-base`` runs the tier on the catalog's best candidate calibrated afresh from
+the baseline (``calibrate``, 10 evaluations) instead of the diagnosis's own fit of it: a
+different local optimum of the same catalog explanation, to see how much the tier's
+outcome depends on where the catalog's fit ended.
 """
 from __future__ import annotations
 
@@ -23,6 +29,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -33,6 +40,7 @@ DATA = ROOT / "rotordrop" / "data" / "independent"
 from rotordrop.fitting.calibrate import calibrate  # noqa: E402
 from rotordrop.fitting.diagnose import diagnose  # noqa: E402
 from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP, Evaluator  # noqa: E402
+from rotordrop.fitting.ranking import Ranked  # noqa: E402
 from rotordrop.forms.draft import write_draft  # noqa: E402
 from rotordrop.forms.tier import form_lines, propose_form  # noqa: E402
 from rotordrop.model_file import read_model  # noqa: E402
@@ -56,7 +64,18 @@ def true_law(answer: dict, rig):
     return None
 
 
-def run(name: str, answers: dict, log) -> dict:
+def calibrated_base(diagnosis, record, evaluator):
+    """The diagnosis with its best single refitted from the baseline (see the module doc)."""
+    best = next(r for r in diagnosis.ranking if r.fitted and r.kind != "joint" and r.candidate.physical_size)
+    kind = {"effect": {"effect": best.name}, "parameter": {"parameters": [best.name]}}[best.kind]
+    fit = calibrate(record, diagnosis.final_model, evaluator=evaluator, max_nfev=10, **kind)
+    refit = Ranked(fit.candidate, fit.z, fit.error, fit.model, True, whitened=fit.whitened)
+    refit.floor = evaluator.floor_of(fit.model)
+    return SimpleNamespace(ranking=[refit], final_model=diagnosis.final_model, final_error=fit.error,
+                           model=diagnosis.model, unexplained=True)
+
+
+def run(name: str, answers: dict, log, refit_base: bool = False) -> dict:
     record = read_record(DATA / f"{name}.toml")
     answer = answers[name]
     evaluator = Evaluator(record, max_step=EVALUATION_MAX_STEP)
@@ -67,6 +86,9 @@ def run(name: str, answers: dict, log) -> dict:
            "catalog_best_whitened": diagnosis.ranking[0].whitened if diagnosis.ranking else None}
     if not diagnosis.unexplained:
         return out
+    if refit_base:
+        diagnosis = calibrated_base(diagnosis, record, evaluator)
+        out["catalog_best_whitened"] = diagnosis.ranking[0].whitened
     started = time.perf_counter()
     report = propose_form(diagnosis, evaluator, log)
     out["tier_wall_s"] = time.perf_counter() - started
@@ -109,11 +131,13 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("records", nargs="*", default=["D14", "D13"])
     parser.add_argument("--json", type=Path, default=None)
+    parser.add_argument("--calibrated-base", action="store_true",
+                        help="the tier on the catalog's best calibrated afresh from the baseline")
     args = parser.parse_args()
     answers = json.loads((DATA / "answers.json").read_text())["records"]
     results = []
     for name in args.records:
-        result = run(name, answers, lambda line: print(f"    {line}", flush=True))
+        result = run(name, answers, lambda line: print(f"    {line}", flush=True), args.calibrated_base)
         results.append(result)
         print(f"{name}: catalog unexplained {result['unexplained']} (best whitened "
               f"{result['catalog_best_whitened']:.3g}, {result['catalog_wall_s']:.0f} s)")
