@@ -69,7 +69,7 @@ class LinearWorld(LinearEvaluator):
 
 
 def run(world):
-    return diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=(), evaluator=world)
+    return diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=(), evaluator=world, forms=False)
 
 
 def test_two_weak_effects_that_each_remove_half_are_found_as_a_pair():
@@ -159,7 +159,7 @@ def test_an_effect_beside_a_mis_set_rig_parameter_is_found_as_a_pair():
     (21.8 floor units): the clearance alone ranks fourth in round one, so no pool pair
     holds it, and friction + side load stops at 3 floor units."""
     world = WearWorld({"mu": 0.4, "clearance": 2.7e-4})
-    d = diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=("clearance",), evaluator=world)
+    d = diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=("clearance",), evaluator=world, forms=False)
     seconds = [s["best"]["name"] for s in d.steps[1:2] if s.get("best")]
     assert seconds == ["side_load"]                 # on top of the friction, the imitation ranks first
     assert d.missing_effects == ["contact_friction"] and d.recalibrate == ["clearance"] and not d.unexplained

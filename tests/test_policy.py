@@ -87,7 +87,7 @@ def test_the_policy_steers_the_verdict_and_is_written_into_the_json():
     assert relaxed.to_json()["policy"]["explained"]["value"] == lenient.explained
     assert relaxed.to_json()["explained_below"] == lenient.explained
     strict = replace(DEFAULT_POLICY, decisive=1e6)
-    doubtful = diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=(), policy=strict,
+    doubtful = diagnose(Record(), ModelSpec(), effects=EFFECTS, parameters=(), policy=strict, forms=False,
                         evaluator=LinearWorld(truth))
     assert len(doubtful.missing_effects) < 2
 

@@ -10,6 +10,7 @@ from ..parameter_units import unit_of, unit_suffix as _unit, units_map, with_uni
 from .assessment import WHITENED_DEFINITION, error_phrase
 from .failure_instant import offset_line
 from .floor import Floor
+from .forms.tier import form_lines
 from .gains import gain_lines
 from .limits import limit_lines
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
@@ -44,6 +45,7 @@ class Diagnosis:
     limits: dict = field(default_factory=dict)       # name -> {parameter: 95 % bound} (limits)
     measurement_chain: dict = field(default_factory=dict)   # the chain seen through (records.chain)
     policy: DiagnosisPolicy = DEFAULT_POLICY                 # the numbers that steered it
+    form: dict = field(default_factory=dict)                 # the forms tier's report when unexplained (forms.tier)
 
     def to_json(self) -> dict:
         return {
@@ -62,7 +64,7 @@ class Diagnosis:
             "remaining": self.remaining, "intervals": self.intervals, "ambiguous": self.ambiguous,
             "at_bound": self.at_bound, "t_fail_offset": self.t_fail_offset, "partner_evidence": self.partners,
             "detection_limits": self.limits, "measurement_chain": self.measurement_chain,
-            "remaining_structure": self.structure,
+            "remaining_structure": self.structure, "form": self.form,
             "units": self.units(), "whitened_error_definition": WHITENED_DEFINITION,
             "policy": self.policy.to_json(),
         }
@@ -122,7 +124,7 @@ def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
         lines.append(f"pair against {p['single']} alone (same floor): likelihood ratio {p['likelihood_ratio']:.1f}"
                      f" / dispersion {p['dispersion']:.2g}, {p['extra_parameters']} more parameters: partner "
                      f"{'claimed' if p['partner_claimed'] else 'not claimed'}")
-    lines += limit_lines(diagnosis.limits)
+    lines += limit_lines(diagnosis.limits) + form_lines(diagnosis.form)
     if diagnosis.ambiguous:
         lines.append("ambiguous: " + " and ".join(diagnosis.ambiguous) + " explain the record about equally well")
     lines.append(f"verdict: {verdict}  ({diagnosis.simulations} simulations, {diagnosis.wall_time:.0f} s)")
