@@ -8,7 +8,6 @@ co-simulation), and the refusal of bad campaign files.
 - the consistency check flags friction that changes with speed, and not one that does not.
 """
 import shutil
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -22,20 +21,14 @@ from rotordrop.fitting.floor import Floor
 from rotordrop.cli import main
 from rotordrop.model_file import ModelSpec
 
-from tests.helpers.linear_world import LinearEvaluator
+from tests.helpers.linear_world import DropStub, LinearEvaluator
 
 N = 400
 SIGMA = 0.01
 SCALES = {"mu": 0.1, "Fx": 20.0, "Fy": 20.0, "offset": 5e-4, "ua": 2e-5, "ub": 2e-5}
 
 
-@dataclass
-class Record:
-    name: str
-    speed0: float
-    t_fail: float = 0.05
-    t_end: float = 0.45
-    path: str | None = None
+Record = DropStub
 
 
 def parameters_of(model: ModelSpec) -> dict:

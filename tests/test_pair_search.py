@@ -11,7 +11,6 @@ known and whose residual is linear in the parameters, so it costs no co-simulati
 - an effect beside a mis-set rig parameter (wear: friction and a grown clearance) is found
   as a pair when an effect imitates the parameter on top of the first (issue 31).
 """
-from dataclasses import dataclass
 
 import numpy as np
 import pytest
@@ -23,27 +22,12 @@ from rotordrop.fitting.floor import Floor
 from rotordrop.fitting.verdict import partner_claimed
 from rotordrop.model_file import ModelSpec
 
+from tests.helpers.known_world import EFFECTS, Record, parameters_of
 from tests.helpers.linear_world import LinearEvaluator
 
 ROWS, WINDOWS = 7, 60
 N = ROWS * WINDOWS
 SIGMA = 0.01
-EFFECTS = ["contact_friction", "windage", "side_load"]
-
-
-@dataclass
-class Record:
-    name: str = "linear-world"
-    path: str | None = None
-    t_fail: float = 0.05
-
-
-def parameters_of(model: ModelSpec) -> dict:
-    effects = model.effects
-    return {"mu": effects.get("contact_friction", {}).get("mu", 0.0),
-            "b_w": effects.get("windage", {}).get("b_w", 0.0),
-            "Fx": effects.get("side_load", {}).get("Fx", 0.0), "Fy": effects.get("side_load", {}).get("Fy", 0.0),
-            "offset": model.t_fail_offset}
 
 
 class LinearWorld(LinearEvaluator):

@@ -25,6 +25,7 @@ from rotordrop.campaign.campaign_file import Campaign
 from rotordrop.model_file import ModelSpec
 from rotordrop.prediction.bands import Z95, Band
 from rotordrop.prediction.calibration_file import CalibrationFile
+from tests.helpers.linear_world import DropStub
 
 INDICATORS = ("D_val_a.A", "impulse_max")
 PARTS = {"numerical": 0.3, "input": 0.6, "data": 0.8}       # u_val = sqrt(0.09 + 0.36 + 0.64) = 1.044
@@ -32,13 +33,7 @@ U_VAL = math.sqrt(sum(v ** 2 for v in PARTS.values()))
 U_PRED = 0.5
 
 
-@dataclass
-class Record:
-    name: str
-    speed0: float
-    t_fail: float = 0.05
-    t_end: float = 0.45
-    path: str | None = None
+Record = DropStub
 
 
 @dataclass

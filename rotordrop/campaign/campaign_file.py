@@ -67,21 +67,39 @@ def is_campaign_file(path: str | Path) -> bool:
         return False
 
 
+@dataclass(frozen=True)
+class FileKind:
+    """A file of many drops: its kind (for messages), its ``format`` key's value, its
+    known top-level keys and the error it raises."""
+    kind: str
+    format: str
+    known_keys: tuple
+    error: type
+
+
+def read_drops_file(path: Path, model: ModelSpec | None, kind: FileKind) -> tuple[dict, ModelSpec | None]:
+    """(the file's TOML table, checked for its format and keys; the model it names,
+    relative to it, unless ``model`` overrides it): what a campaign and a drop history
+    file (``life.history_file``) share."""
+    raw = read_toml(path, kind.error, kind.kind)
+    if raw.get("format") != kind.format:
+        raise kind.error(f"{path}: key 'format' must be {kind.format!r}, got {raw.get('format')!r}")
+    check_keys(raw, kind.known_keys, str(path), kind.error)
+    if model is None and "model" in raw:
+        if not isinstance(raw["model"], str):
+            raise kind.error(f"{path}: 'model' must be a model file path")
+        model = read_model(path.parent / raw["model"])
+    return raw, model
+
+
 def read_campaign(path: str | Path, model: ModelSpec | None = None) -> Campaign:
     """The campaign file at ``path`` (its records read and checked); ``model`` overrides
     the file's."""
     path = Path(path)
-    raw = read_toml(path, CampaignError, "campaign")
-    if raw.get("format") != FORMAT:
-        raise CampaignError(f"{path}: key 'format' must be {FORMAT!r}, got {raw.get('format')!r}")
-    check_keys(raw, KNOWN_KEYS, str(path), CampaignError)
+    raw, model = read_drops_file(path, model, FileKind("campaign", FORMAT, KNOWN_KEYS, CampaignError))
     entries = raw.get("records")
     if not isinstance(entries, list) or not entries or not all(isinstance(e, str) for e in entries):
         raise CampaignError(f"{path}: 'records' must be a non-empty list of record file paths")
-    if model is None and "model" in raw:
-        if not isinstance(raw["model"], str):
-            raise CampaignError(f"{path}: 'model' must be a model file path")
-        model = read_model(path.parent / raw["model"])
     shared = raw.get("shared", {})
     if not isinstance(shared, dict):
         raise CampaignError(f"{path}: [shared] must be a table")

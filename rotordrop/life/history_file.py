@@ -27,10 +27,10 @@ import datetime
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..campaign.campaign_file import Campaign, CampaignError, campaign_of
+from ..campaign.campaign_file import Campaign, CampaignError, FileKind, campaign_of, read_drops_file
 from ..errors import InputError
-from ..files import check_keys, read_toml
-from ..model_file import ModelSpec, read_model
+from ..files import check_keys
+from ..model_file import ModelSpec
 from ..records import DropRecord, read_record
 
 FORMAT = "rotordrop-history/1"
@@ -82,17 +82,10 @@ def read_history(path: str | Path, model: ModelSpec | None = None) -> History:
     """The history file at ``path``, its records read, ordered and checked; ``model``
     overrides the file's."""
     path = Path(path)
-    raw = read_toml(path, HistoryError, "history")
-    if raw.get("format") != FORMAT:
-        raise HistoryError(f"{path}: key 'format' must be {FORMAT!r}, got {raw.get('format')!r}")
-    check_keys(raw, KNOWN_KEYS, str(path), HistoryError)
+    raw, model = read_drops_file(path, model, FileKind("history", FORMAT, KNOWN_KEYS, HistoryError))
     entries = raw.get("drops")
     if not isinstance(entries, list) or not entries or not all(isinstance(e, dict) for e in entries):
         raise HistoryError(f"{path}: 'drops' must be a non-empty array of [[drops]] tables")
-    if model is None and "model" in raw:
-        if not isinstance(raw["model"], str):
-            raise HistoryError(f"{path}: 'model' must be a model file path")
-        model = read_model(path.parent / raw["model"])
     serial = raw.get("bearing_pair")
     drops = [_drop(path, k, entry) for k, entry in enumerate(entries)]
     ordered_by = _order(path, drops)

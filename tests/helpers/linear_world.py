@@ -5,11 +5,22 @@ value, so a fit's answer is known and costs no co-simulation.  A world sets
 tests/test_campaign.py)."""
 import copy
 from concurrent.futures import Future
+from dataclasses import dataclass
 
 import numpy as np
 
 from rotordrop.fitting.evaluator import Evaluation
 from rotordrop.fitting.policy import DEFAULT_POLICY
+
+
+@dataclass
+class DropStub:
+    """What a campaign's code reads of a drop record in a linear world."""
+    name: str
+    speed0: float
+    t_fail: float = 0.05
+    t_end: float = 0.45
+    path: str | None = None
 
 
 class LinearEvaluator:
