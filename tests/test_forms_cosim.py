@@ -91,14 +91,18 @@ def test_the_drafted_plugin_runs_through_model_calibrate_and_compare(world, tmp_
                                                    diagnosis.record, tmp_path / "draft")
     assert "PHYSICS_TERMS" in physics_file.read_text() and "c1" in plugin.read_text() and picture.stat().st_size > 0
     out = tmp_path / "calibrated.toml"
-    assert main(["model", "calibrate", str(model_file), str(record_path), "--plugin", str(plugin),
-                 "--effect", plugin.stem, "--max-evaluations", "4", "--out", str(out)]) == 0
-    result = tmp_path / "compare.json"
-    assert main(["compare", str(record_path), "--model", str(out), "--plugin", str(plugin),
-                 "--json", str(result)]) == 0
-    compared = json.loads(result.read_text())
-    assert compared["whitened_error"] <= 2.5      # the law added and calibrated: at the floor
-    CATALOG.pop(plugin.stem, None)
+    before = set(CATALOG)
+    try:
+        assert main(["model", "calibrate", str(model_file), str(record_path), "--plugin", str(plugin),
+                     "--effect", plugin.stem, "--max-evaluations", "4", "--out", str(out)]) == 0
+        result = tmp_path / "compare.json"
+        assert main(["compare", str(record_path), "--model", str(out), "--plugin", str(plugin),
+                     "--json", str(result)]) == 0
+        compared = json.loads(result.read_text())
+        assert compared["whitened_error"] <= 2.5      # the law added and calibrated: at the floor
+    finally:
+        for name in set(CATALOG) - before:            # the plugin's effects (the law, its term): not the next test's
+            CATALOG.pop(name)
 
 
 def test_a_non_empty_draft_folder_is_refused_with_exit_2(world, tmp_path):
