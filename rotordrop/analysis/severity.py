@@ -29,13 +29,10 @@ from ..rig import Rig
 from .denoise import DenoisedPlane, denoise_plane
 
 DEFAULT_WINDOW = 0.005  # s, t_k of the seed paper
-
 IMPACT_SPAN = 0.0015      # s, look-back/ahead for in/out radial velocities (contact ~1 ms)
 IMPACT_MIN_SPEED = 2e-3   # m/s, slower "impacts" are sliding or noise
 IMPACT_NOISE_FACTOR = 5.0  # ... and so are reversals within 5 robust stds of the radial velocity
 IMPACT_NEAR_CLEARANCE = 0.8  # impacts happen with r >= this fraction of the clearance
-
-
 RESERVED_KEYS = ("record", "window", "t_fail", "t_d", "method")   # the JSON's own keys
 
 
@@ -287,6 +284,13 @@ def force_prediction_indicator(drop: DropAnalysis) -> dict | None:
     return prediction
 
 
+def mount_force_peak_indicator(drop: DropAnalysis) -> dict | None:
+    """Per plane, the largest mount-force magnitude (N) after t_fail (None without forces)."""
+    span = (drop.t >= drop.t_fail) & (drop.t <= drop.t_fail + drop.t_d)
+    return {p: float(np.hypot(fx[span], fy[span]).max()) for p, (fx, fy) in drop.record.mount_forces.items()
+            if span.any()} or None
+
+
 def mass_properties_indicator(drop: DropAnalysis) -> dict:
     """The rigid rotor's mass (kg), centre of mass (m), inertias (kg m^2), plane masses."""
     props = rotor_mass_properties(drop.rig)
@@ -299,6 +303,7 @@ INDICATORS: dict[str, Callable[[DropAnalysis], object]] = {
     "kinetic_energy": kinetic_energy_indicator,
     "impacts": impacts_indicator,
     "force_prediction": force_prediction_indicator,
+    "mount_force_peak": mount_force_peak_indicator,
     "mass_properties": mass_properties_indicator,
 }
 
@@ -316,8 +321,8 @@ def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WI
     """The CLI contract's severity JSON for ``record`` (see docs/severity.md):
     {"record", "window", "t_fail", "t_d", "planes": {"A": {"D_val_a", "V_val_a",
     "windows": [{"t0", "D_val", "V_val", ...}]}, "B": ...}} plus "kinetic_energy",
-    "impacts", "force_prediction", "mass_properties", any registered indicator
-    (``INDICATORS``) and "method".
+    "impacts", "force_prediction", "mount_force_peak", "mass_properties", any registered
+    indicator (``INDICATORS``) and "method".
 
     ``window`` is t_k (s); ``t_d`` the analysed duration after t_fail (s, default: to the
     record's end); ``denoise=False`` sums the raw samples (for noise-free simulations);

@@ -26,6 +26,8 @@ parameters that may be mis-set (``fitting.search``).  Every number that steers i
    Otherwise ``unexplained`` is true and nothing is claimed.  95 % intervals of the
    claimed parameters and the offset (``fitting.uncertainty``), and ``limits``: the
    detection limits of what was not claimed (``fitting.limits``).
+5. ``beyond_the_catalog``, when unexplained: the forms tier (``fitting.forms``,
+   docs/forms.md), a generic force law at a port proposed by the same statistics.
 """
 from __future__ import annotations
 
@@ -44,6 +46,7 @@ from ..records import DropRecord
 from .assessment import Assessment, assess
 from .calibrate import Candidate
 from .diagnosis import Diagnosis, chain_lines, summary_lines
+from .forms.tier import propose_form
 from .evaluator import EVALUATION_MAX_STEP, Evaluator
 from .failure_instant import with_joint_interval
 from .limits import at_least_fitted, detection_limits
@@ -74,6 +77,7 @@ class DiagnosisOptions:
     fmu_paths: dict | None = None
     limits: bool = True
     log: object = None
+    forms: bool = True       # when unexplained, run the forms tier (``fitting.forms.tier``, docs/forms.md)
 
 
 def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, parameters=DEFAULT_PARAMETERS,
@@ -97,7 +101,11 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
                     run.log or (lambda text: None))
     try:
         with progress_of(f"diagnosis of {record.name}", enabled=run.progress):   # its simulations count in it
-            return Diagnoser(record, model, evaluator, search, run.limits).run()
+            diagnoser = Diagnoser(record, model, evaluator, search, run.limits)
+            diagnosis = diagnoser.run()
+            if diagnosis.unexplained and run.forms:
+                diagnosis = diagnoser.beyond_the_catalog(diagnosis)
+            return diagnosis
     finally:
         threads.shutdown(wait=True, cancel_futures=interrupted())   # Ctrl-C: the queued candidates dropped
 
@@ -257,6 +265,13 @@ class Diagnoser:
         (uncertainty.parameter_intervals) under the final model's floor."""
         weights = final.floor or self.evaluator.floor_of(final.model)
         return parameter_intervals(final.candidate, final.z, self.evaluator, weights)
+
+    def beyond_the_catalog(self, diagnosis: Diagnosis) -> Diagnosis:
+        """The forms tier (``fitting.forms.tier``, docs/forms.md) on an unexplained
+        diagnosis: ``form`` is its report, proposed law or detection limits."""
+        diagnosis.form = propose_form(diagnosis, self.evaluator, self.log)
+        diagnosis.simulations, diagnosis.wall_time = self.evaluator.simulations, time.perf_counter() - self.started
+        return diagnosis
 
     # ----- helpers --------------------------------------------------------------------
     def candidates(self, model: ModelSpec) -> list[Candidate]:

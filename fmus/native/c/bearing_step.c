@@ -22,8 +22,15 @@ int bearing_contact_jacobian(const BearingParameters* p, const double y[N], doub
     const double nx = dx / distance, ny = dy / distance;
     const double tx = -ny, ty = nx;
     const double dvx = y[VXJ] - y[VXB], dvy = y[VYJ] - y[VYB];
-    const double kc = p->contact_stiffness, cc = p->contact_damping;
-    const double normal = kc * (distance - p->clearance) + cc * (dvx * nx + dvy * ny);
+    double kc = p->contact_stiffness;
+    const double cc = p->contact_damping;
+    double normal = kc * (distance - p->clearance) + cc * (dvx * nx + dvy * ny);
+    if (bearing_has_contact_form(p)) {
+        double extra, slope;
+        bearing_contact_form(p, distance - p->clearance, &extra, &slope);
+        normal += extra;
+        kc += slope;   /* d(normal)/d(penetration) from here on */
+    }
     if (normal <= 0.0) return 0;
     /* dn/dr = P/d with P = I - n n^T; dt/dr = R P/d with R the +90 degree rotation */
     const double pxx = (1 - nx * nx) / distance, pxy = -nx * ny / distance, pyy = (1 - ny * ny) / distance;
@@ -32,10 +39,15 @@ int bearing_contact_jacobian(const BearingParameters* p, const double y[N], doub
     const double dN_dy = kc * ny + cc * (dvx * pxy + dvy * pyy);
     const double slip = dvx * tx + dvy * ty + spin * p->journal_radius - y[WB] * bore_radius(p);
     const double th = tanh(slip / FRICTION_SLIP_SCALE);
-    const double mu = p->friction_coefficient;
+    double mu = p->friction_coefficient, dmu_dn = 0.0, dmu_ds = 0.0;
+    if (bearing_has_friction_form(p)) mu = bearing_friction_form(p, normal, slip, &dmu_dn, &dmu_ds);
     const double friction = -mu * normal * th;
-    const double dF_dN = -mu * th;
-    const double dF_ds = -mu * normal * (1.0 - th * th) / FRICTION_SLIP_SCALE;
+    double dF_dN = -mu * th;
+    double dF_ds = -mu * normal * (1.0 - th * th) / FRICTION_SLIP_SCALE;
+    if (dmu_dn != 0.0 || dmu_ds != 0.0) {
+        dF_dN -= normal * dmu_dn * th;
+        dF_ds -= normal * th * dmu_ds;
+    }
     const double ds_dx = dvx * txx + dvy * tyx;
     const double ds_dy = dvx * txy + dvy * tyy;
     const double fric[5] = {dF_dN * dN_dx + dF_ds * ds_dx, dF_dN * dN_dy + dF_ds * ds_dy,
@@ -104,6 +116,13 @@ void bearing_step_jacobian(const BearingParameters* p, const double y[N], const 
     const double drag_slope = p->inner_race_drag_torque / RACE_DRAG_SPIN_SCALE * (1.0 - th * th)
                               + p->inner_race_viscous_drag;
     jac[AT(WB, WB)] = -drag_slope / p->inner_race_inertia;
+    if (p->mount_form_c3 != 0.0) {
+        double slope;
+        bearing_mount_form(p, y[XM] - p->anchor_x, &slope);
+        jac[AT(VXM, XM)] -= slope / p->mount_mass;
+        bearing_mount_form(p, y[YM] - p->anchor_y, &slope);
+        jac[AT(VYM, YM)] -= slope / p->mount_mass;
+    }
     if (bearing_contact_jacobian(p, y, prediction->spin, block))
         add_contact_terms(p, block, prediction->effective_mass, jac);
 }
@@ -175,6 +194,11 @@ void bearing_mount_force(const Bearing* bearing, double* force_x, double* force_
     const double* s = bearing->state;
     *force_x = p->mount_stiffness * (s[XM] - p->anchor_x) + p->mount_damping * s[VXM];
     *force_y = p->mount_stiffness * (s[YM] - p->anchor_y) + p->mount_damping * s[VYM];
+    if (p->mount_form_c3 != 0.0) {
+        double slope;
+        *force_x += bearing_mount_form(p, s[XM] - p->anchor_x, &slope);
+        *force_y += bearing_mount_form(p, s[YM] - p->anchor_y, &slope);
+    }
 }
 
 /* kinetic + elastic + gravitational energy of race, mount and race spin, J, plus the
@@ -191,9 +215,11 @@ double bearing_energy(const Bearing* bearing, int with_journal, double journal_x
     const double kinetic = 0.5 * p->inner_mass * (s[VXB] * s[VXB] + s[VYB] * s[VYB])
                            + 0.5 * p->mount_mass * (s[VXM] * s[VXM] + s[VYM] * s[VYM])
                            + 0.5 * p->inner_race_inertia * (s[WB] * s[WB]);
-    const double elastic = 0.5 * p->bearing_stiffness * ((s[XB] - s[XM]) * (s[XB] - s[XM]) + (s[YB] - s[YM]) * (s[YB] - s[YM]))
-                           + 0.5 * p->mount_stiffness * ((s[XM] - p->anchor_x) * (s[XM] - p->anchor_x)
-                                                          + (s[YM] - p->anchor_y) * (s[YM] - p->anchor_y));
+    double elastic = 0.5 * p->bearing_stiffness * ((s[XB] - s[XM]) * (s[XB] - s[XM]) + (s[YB] - s[YM]) * (s[YB] - s[YM]))
+                     + 0.5 * p->mount_stiffness * ((s[XM] - p->anchor_x) * (s[XM] - p->anchor_x)
+                                                    + (s[YM] - p->anchor_y) * (s[YM] - p->anchor_y));
+    if (p->mount_form_c3 != 0.0)
+        elastic += bearing_mount_form_energy(p, s[XM] - p->anchor_x) + bearing_mount_form_energy(p, s[YM] - p->anchor_y);
     const double gravity = p->gravity * (p->inner_mass * s[YB] + p->mount_mass * s[YM]);
     return kinetic + elastic + gravity + contact;
 }
