@@ -5,4 +5,11 @@ from __future__ import annotations
 from statistics import NormalDist
 
 INTERVAL_LEVEL = 0.95
-INTERVAL_Z = NormalDist().inv_cdf(0.5 + INTERVAL_LEVEL / 2.0)   # 1.959964: two-sided, normal
+
+
+def two_sided_quantile(level: float) -> float:
+    """The standard normal's quantile of a two-sided interval at ``level`` (1.96 at 0.95)."""
+    return NormalDist().inv_cdf(0.5 + level / 2.0)
+
+
+INTERVAL_Z = two_sided_quantile(INTERVAL_LEVEL)   # 1.959964

@@ -20,12 +20,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rotordrop.confidence import INTERVAL_Z
 from rotordrop.analysis.residuals import Block
 from rotordrop.errors import InputError
 from rotordrop.fitting.floor import Floor
 from rotordrop.life import track as track_module
 from rotordrop.life.forecast import crossing, grid_of, parse_limit, refinement
-from rotordrop.prediction.bands import Z95
 from rotordrop.life.model_form import form_line, form_std
 from rotordrop.life.history_file import Drop, History, HistoryError, read_history
 from rotordrop.life.trend import ALPHA, change_point, joint_trend, weighted_line
@@ -108,7 +108,7 @@ def test_model_form_part_holds_a_new_drops_comparison_error_at_least_95_percent(
         a, b = rng.normal(0.0, 1.0, 2)
         e = a + b * n + rng.normal(0.0, 0.3, n.size)
         line = form_line([(k, v, 0.0) for k, v in zip(n, e)])
-        held += abs(a + b * 6 + rng.normal(0.0, 0.3)) <= Z95 * form_std(line, 6.0)
+        held += abs(a + b * 6 + rng.normal(0.0, 0.3)) <= INTERVAL_Z * form_std(line, 6.0)
     assert held / trials >= 0.95
     exact = form_line([(k, -0.3 * k, 0.0) for k in n])
     assert form_std(exact, 6.0) == pytest.approx(1.8)          # a bias the forecast does not correct counts whole

@@ -20,10 +20,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from rotordrop.confidence import INTERVAL_Z
 from rotordrop.campaign import validate
 from rotordrop.campaign.campaign_file import Campaign
 from rotordrop.model_file import ModelSpec
-from rotordrop.prediction.bands import Z95, Band
+from rotordrop.prediction.bands import Band
 from rotordrop.prediction.calibration_file import CalibrationFile
 from tests.helpers.linear_world import DropStub
 
@@ -100,7 +101,7 @@ def test_the_bands_with_the_form_part_cover_at_their_nominal_rate(monkeypatch):
     tolerance = 3 * math.sqrt(0.95 * 0.05 / (drops * len(INDICATORS)))
     assert abs(result.coverage["all"] - 0.95) < tolerance
     # without the model-form part the same errors would fall outside far more often
-    without = np.mean([abs(e) <= Z95 * math.hypot(U_VAL, U_PRED) for errors in world.errors.values()
+    without = np.mean([abs(e) <= INTERVAL_Z * math.hypot(U_VAL, U_PRED) for errors in world.errors.values()
                        for e in errors.values()])
     assert without < 0.95 - 3 * tolerance
 
@@ -114,7 +115,7 @@ def test_each_held_out_drop_takes_its_form_part_from_the_others_only(monkeypatch
         others = [v for r, v in excess.items() if r != row["record"]]
         entry = row["indicators"]["D_val_a.A"]
         assert entry["s_form_others"] == pytest.approx(math.sqrt(max(0.0, float(np.mean(others)))))
-        half = Z95 * math.sqrt(U_VAL ** 2 + U_PRED ** 2 + entry["s_form_others"] ** 2)
+        half = INTERVAL_Z * math.sqrt(U_VAL ** 2 + U_PRED ** 2 + entry["s_form_others"] ** 2)
         assert entry["band"] == pytest.approx([40.0 - half, 40.0 + half])
         assert entry["D_in_band"] == (abs(entry["E"]) <= half)
     far = next(r for r in result.rows if r["record"] == "D002")["indicators"]["D_val_a.A"]

@@ -28,8 +28,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from ..confidence import INTERVAL_Z
 from ..rig import Scenario
-from ..prediction.bands import Z95
 from .calibrate import JointFitOptions, calibrate_campaign, evaluators_for
 from ..prediction.calibration_file import CalibrationFile
 from .campaign_file import Campaign
@@ -110,7 +110,7 @@ def _table(held_out) -> tuple[list, dict, dict]:
             others = np.delete(excess[name], k)
             s_form = math.sqrt(max(0.0, float(np.mean(others)))) if others.size else 0.0
             u_pred = band.predictability
-            half = Z95 * math.sqrt(band.u_val ** 2 + u_pred ** 2 + s_form ** 2)
+            half = INTERVAL_Z * math.sqrt(band.u_val ** 2 + u_pred ** 2 + s_form ** 2)
             hit = abs(band.error) <= half
             inside.setdefault(_family(name), []).append(hit)
             entries[name] = {"S": band.comparable, "D": band.measured, "E": band.error, "u_val": band.u_val,

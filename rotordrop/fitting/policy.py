@@ -23,9 +23,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from statistics import NormalDist
 
-from ..confidence import INTERVAL_LEVEL
+from ..confidence import INTERVAL_LEVEL, two_sided_quantile
 from ..errors import InputError
 from ..files import check_keys, read_toml
 
@@ -152,7 +151,7 @@ class DiagnosisPolicy:
     @property
     def interval_z(self) -> float:
         """The normal quantile of ``interval_level`` (1.96 at 95 %)."""
-        return NormalDist().inv_cdf(0.5 + self.interval_level / 2.0)
+        return two_sided_quantile(self.interval_level)
 
     def screening_budget(self, size: int) -> int:
         """Least-squares evaluations of a screened candidate of ``size`` coordinates."""

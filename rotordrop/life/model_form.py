@@ -24,7 +24,7 @@ import math
 import numpy as np
 from scipy import stats
 
-from .predictions import Z95
+from ..confidence import INTERVAL_Z
 
 
 def comparison_errors(points: list) -> dict:
@@ -48,7 +48,7 @@ def form_line(rows: list) -> dict | None:
         fit = stats.linregress(n, e)
         residual = e - (fit.intercept + fit.slope * n)
         s_r = math.sqrt(float(np.sum(residual ** 2)) / (len(n) - 2)) if len(n) > 2 else 0.0
-        k = float(stats.t.ppf(0.975, len(n) - 2)) / Z95 if len(n) > 2 else 1.0
+        k = float(stats.t.ppf(0.975, len(n) - 2)) / INTERVAL_Z if len(n) > 2 else 1.0
         return {"intercept": float(fit.intercept), "slope": float(fit.slope), "n_mean": float(np.mean(n)),
                 "sxx": float(np.sum((n - np.mean(n)) ** 2)), "count": int(len(n)), "s_r": s_r, "k": k,
                 "held": float(np.mean(held)), "drops": [[float(a), float(b)] for a, b in zip(n, e)]}

@@ -12,13 +12,12 @@ data part and E = S - D).
 from __future__ import annotations
 
 from ..prediction.assemble import Request, assemble
-from ..prediction.bands import Z95
 from ..prediction.calibration_file import CalibrationFile, parts_of
 from ..prediction.indicators import indicator_values, unit_of
 from ..prediction.plan import PredictionOptions, input_plan, scenario_runs
 from ..prediction.run import run_all
 
-__all__ = ["CalibrationFile", "Z95", "indicator_values", "parts_of", "predict_points", "unit_of"]
+__all__ = ["CalibrationFile", "indicator_values", "parts_of", "predict_points", "unit_of"]
 
 
 def predict_points(points: list, window: float, seed: int = 0, workers=None, progress: bool = False) -> tuple:

@@ -12,7 +12,7 @@ import numpy as np
 
 PAGE_NAME = "life.html"
 PART_NAMES = ("input", "numerical", "predictability", "model_form")
-Z95 = 1.959963984540054
+INTERVAL_Z = 1.959963984540054
 
 
 def plot_parameters(data: dict) -> str:
@@ -25,13 +25,13 @@ def plot_parameters(data: dict) -> str:
         n = np.array([d["drop"] for d in entry["drops"]], float)
         v = np.array([d["value"] for d in entry["drops"]])
         s = np.array([d["std"] for d in entry["drops"]])
-        ax.errorbar(n, v, yerr=Z95 * s, fmt="o", color=MEASURED_COLOUR, label="each drop (95 %)")
+        ax.errorbar(n, v, yerr=INTERVAL_Z * s, fmt="o", color=MEASURED_COLOUR, label="each drop (95 %)")
         points = data["points"]
         pn = np.array([p["drop"] for p in points], float)
         pv = np.array([p["parameters"][name]["value"] for p in points])
         ps = np.array([p["parameters"][name]["std"] for p in points])
         ax.plot(pn, pv, color=MODEL_COLOUR, label="trend" + ("" if entry["drifting"] else " (steady: its mean)"))
-        ax.fill_between(pn, pv - Z95 * ps, pv + Z95 * ps, color=MODEL_COLOUR, alpha=0.2, label="trend's 95 %")
+        ax.fill_between(pn, pv - INTERVAL_Z * ps, pv + INTERVAL_Z * ps, color=MODEL_COLOUR, alpha=0.2, label="trend's 95 %")
         ax.axvline(data["last_drop"] + 0.5, color="grey", lw=0.8, ls=":")
         ax.set_title(f"{name} ({'drifts' if entry['drifting'] else 'steady'})")
         ax.set_xlabel("drop")

@@ -114,7 +114,7 @@ def method_summary(request: Request, record) -> dict:
                                "t_fail_within": 1.0 / measurement.rate,
                                "unbalance_phase": request.model.has_effect("unbalance")},
             "data_seeds": options.data_seeds, "data_chain": "the record's" if record is not None else "the rig's",
-            "window": options.window, "seed": options.seed, "confidence": 0.95, "coverage_factor": bands.Z95}
+            "window": options.window, "seed": options.seed, "confidence": 0.95, "coverage_factor": bands.INTERVAL_Z}
 
 
 def calibration_summary(request: Request) -> dict | None:

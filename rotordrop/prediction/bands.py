@@ -28,7 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-Z95 = 1.959963984540054      # the standard normal's 97.5 % quantile: a 95 % two-sided band
+from ..confidence import INTERVAL_Z
+
 RELATIVE_RANK = 1e-12        # principal axes with a variance below this share of the largest carry nothing
 CURVATURE_SHARE = 0.25      # a central-difference spread more than this share curvature is flagged
 PARTS = ("input", "numerical", "predictability", "model_form", "data")
@@ -152,7 +153,7 @@ class Band:
 
     @property
     def half_width(self) -> float:
-        return Z95 * self.standard_uncertainty
+        return INTERVAL_Z * self.standard_uncertainty
 
     @property
     def u_val(self) -> float:

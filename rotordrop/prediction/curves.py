@@ -18,7 +18,7 @@ import io
 
 import numpy as np
 
-from .bands import Z95
+from ..confidence import INTERVAL_Z
 
 CURVES = (("D_val_a.A", "D_val,a plane A"), ("D_val_a.B", "D_val,a plane B"),
           ("V_val_a.A", "V_val,a plane A"), ("V_val_a.B", "V_val,a plane B"),
@@ -48,7 +48,7 @@ def as_measured_band(entry: dict) -> tuple[float, float, float]:
     if "as_measured" not in entry:
         return entry["value"], entry["low"], entry["high"]
     s = entry["as_measured"]["S"]
-    half = Z95 * float(np.hypot(entry["standard_uncertainty"], entry["as_measured"]["u_D"]))
+    half = INTERVAL_Z * float(np.hypot(entry["standard_uncertainty"], entry["as_measured"]["u_D"]))
     return s, s - half, s + half
 
 
