@@ -10,7 +10,7 @@ drops' diagnoses claim.  Drop by drop, in order:
 
 1. the set is calibrated on the drop alone (``campaign.calibrate``: a campaign of one, the
    failure instant its own nuisance), starting from the previous drop's model;
-2. where that does not explain the drop (whitened error above the diagnosis's EXPLAINED,
+2. where that does not explain the drop (whitened error above the diagnosis policy's ``explained``,
    or a parameter pinned at a bound), or the set is empty, the drop is diagnosed alone
    from the new bearing's model (``fitting.diagnose``), what it claims joins the set, and
    the drop is calibrated again;
@@ -46,7 +46,6 @@ from .history_file import History
 from .indicators import indicator_table
 from .trend import change_point, weighted_line
 
-EXPLAINED = DEFAULT_POLICY.explained   # the diagnosis's: a drop explained by the bearing's set
 
 FORMAT = "rotordrop-life/1"
 
@@ -94,6 +93,7 @@ class Tracking:
     simulations: int = 0
     wall_time: float = 0.0
     window: float = DEFAULT_WINDOW
+    explained: float = DEFAULT_POLICY.explained   # the evaluators' policy's: a drop explained by the bearing's set
 
     @property
     def drifting(self) -> list[str]:
@@ -105,7 +105,7 @@ class Tracking:
                 "model": self.history.model.describe(),
                 "bearing_set": {"effects": self.effects, "parameters": self.parameters},
                 "drifting": self.drifting, "drift": self.drift, "drops": [d.to_json() for d in self.drops],
-                "indicators": self.indicators, "notes": self.notes, "explained_below": EXPLAINED, "window": self.window,
+                "indicators": self.indicators, "notes": self.notes, "explained_below": self.explained, "window": self.window,
                 "simulations": self.simulations, "wall_time": self.wall_time}
 
 
@@ -157,12 +157,13 @@ def track_history(history: History, workers=None, progress: bool = False, log=No
             states.append(state)
             model = state.model if state is not None else model
         states = _complete(history, states, tracker.effects, tracker.parameters, evaluators, tracker.log)
+    explained = evaluators[0].policy.explained
     for state in states:
-        if state.whitened > EXPLAINED:
+        if state.whitened > explained:
             tracker.notes.append(f"drop {state.number} ({state.record}): the bearing's set leaves "
                                  f"{state.whitened:.3g} floor units; its diagnosis found nothing more to claim")
     tracking = Tracking(history, tracker.effects, tracker.parameters, states, drift_of(states), notes=tracker.notes,
-                        window=window)
+                        window=window, explained=explained)
     tracking.indicators = indicator_table(history, window)
     tracking.simulations = sum(getattr(e, "simulations", 0) for e in evaluators)
     tracking.wall_time = time.perf_counter() - started
@@ -185,9 +186,10 @@ class _Tracker:
         ``before``: the earlier drops' states."""
         state = fit_drop(drop, model, self.effects, self.parameters, evaluator) if self.effects or self.parameters \
             else None
-        if state is not None and (state.whitened > EXPLAINED or state.pinned):
+        explained = evaluator.policy.explained
+        if state is not None and (state.whitened > explained or state.pinned):
             state = self._from_the_trend(drop, state, evaluator, before)
-        if state is None or state.whitened > EXPLAINED or state.pinned:
+        if state is None or state.whitened > explained or state.pinned:
             self.log(f"drop {drop.number} ({drop.record.name}): " + ("diagnosed" if state is None else
                      f"the set leaves {state.whitened:.3g} floor units; diagnosed"))
             found = self.diagnose(drop.record, self.history.model, evaluator=evaluator, **self.options)
