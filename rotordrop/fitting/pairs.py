@@ -25,7 +25,7 @@ from itertools import combinations
 import numpy as np
 
 from .calibrate import fit_candidate, joint_candidate
-from .ranking import Ranked, polish, round_of
+from .ranking import Ranked, own_floor, polish, round_of
 from .search import Search
 
 
@@ -109,8 +109,7 @@ def _joint_fit(model, pair, z0, budget: tuple, evaluator, search: Search) -> Ran
     joint = joint_candidate(model, [first.candidate, second.candidate], with_offset=True)
     weights = weights or evaluator.floor_of(first.model)
     fit = fit_candidate(joint, evaluator, z0, max_nfev=max_nfev, weights=weights)
-    floor = evaluator.floor_of(fit.model)
-    whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
+    floor, whitened = own_floor(evaluator, fit.model)
     search.log(f"joint fit {joint.name} -> error {fit.error:.4g} (whitened {whitened:.3g})")
     search.steps.append({"joint": joint.name, "parameters": joint.values(fit.z), "t_fail_offset": joint.offset(fit.z),
                   "error": fit.error, "whitened": whitened})
@@ -159,8 +158,7 @@ def refit_singles(pair, ranked: list[Ranked], evaluator, log) -> list[Ranked]:
         z0 = single.candidate.timed_z(z_part, offset) if single.candidate.timed else np.asarray(z_part, float)
         fit = fit_candidate(single.candidate, evaluator, z0, max_nfev=evaluator.policy.refit_evaluations,
                            weights=joint.floor)
-        floor = evaluator.floor_of(fit.model)
-        whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
+        floor, whitened = own_floor(evaluator, fit.model)
         log(f"{single.name} alone from the joint fit's values -> error {fit.error:.4g} (whitened {whitened:.3g}; "
             f"was {single.whitened:.3g})")
         if whitened < single.whitened:

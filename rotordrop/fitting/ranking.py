@@ -61,6 +61,13 @@ class Ranked:
                 "evidence": self.evidence}
 
 
+def own_floor(evaluator, model: ModelSpec) -> tuple[Floor, float]:
+    """(``model``'s own floor on the evaluator's record, ``model``'s whitened error under
+    it): how every stage scores a fit where it ended."""
+    floor = evaluator.floor_of(model)
+    return floor, floor.whitened(evaluator.evaluate(model).residuals)
+
+
 def fit_top(screened: list[Screened], evaluator: Evaluator, baseline: float, top: int,
             threads: ThreadPoolExecutor) -> list[Screened]:
     """Fit the best ``top`` screened candidates in full (side by side, the failure instant
@@ -110,8 +117,7 @@ def rescore_with_own_floor(ranked: list[Ranked], evaluator: Evaluator) -> None:
         for variant in floor_variants(evaluator.policy).values():
             evaluator.submit(r.model, variant=variant)
     for r in top:
-        r.floor = evaluator.floor_of(r.model)
-        r.whitened = r.floor.whitened(evaluator.evaluate(r.model).residuals)
+        r.floor, r.whitened = own_floor(evaluator, r.model)
     ranked.sort(key=lambda r: (r.whitened, r.error))
 
 
@@ -140,8 +146,7 @@ def polish(best: Ranked, evaluator, log) -> None:
     point."""
     weights = best.floor or evaluator.floor_of(best.model)
     fit = fit_candidate(best.candidate, evaluator, best.z, max_nfev=evaluator.policy.polish_evaluations, weights=weights)
-    floor = evaluator.floor_of(fit.model)
-    whitened = floor.whitened(evaluator.evaluate(fit.model).residuals)
+    floor, whitened = own_floor(evaluator, fit.model)
     if whitened < best.whitened:
         best.z, best.error, best.model, best.whitened, best.fitted, best.floor = \
             fit.z, fit.error, fit.model, whitened, True, floor

@@ -34,7 +34,7 @@ import numpy as np
 from ..calibrate import effect_candidate, fit_candidate, joint_candidate, offset_candidate
 from ..floor import information_criterion
 from ..limits import detection_limits
-from ..ranking import Ranked
+from ..ranking import Ranked, own_floor
 from ..uncertainty import parameter_uncertainty, whitened_jacobian
 from ..policy import DEFAULT_POLICY
 from ..verdict import partner_claimed
@@ -91,8 +91,7 @@ def _base(diagnosis, evaluator) -> Ranked:
         if r.fitted and r.kind != "joint" and r.candidate.physical_size > 0 and np.isfinite(r.whitened):
             return r
     model = diagnosis.final_model
-    floor = evaluator.floor_of(model)
-    whitened = floor.whitened(evaluator.evaluate(model).residuals)
+    floor, whitened = own_floor(evaluator, model)
     candidate = offset_candidate(model)
     base = Ranked(candidate, candidate.off_z(), diagnosis.final_error, model, True, whitened=whitened)
     base.floor = floor
@@ -164,8 +163,8 @@ def _own_floor_score(model, evaluator):
     """(whitened error under the model's own floor, that floor), inf where it fails."""
     if evaluator.evaluate(model).failed is not None:
         return float("inf"), None
-    floor = evaluator.floor_of(model)
-    return floor.whitened(evaluator.evaluate(model).residuals), floor
+    floor, whitened = own_floor(evaluator, model)
+    return whitened, floor
 
 
 def tilted_starts(form: Form, joint, z0, pivot: float) -> list[np.ndarray]:
@@ -221,16 +220,15 @@ def _fit_orders(form, base, evaluator, floor, log, z_screen) -> dict:
             z0 = np.insert(z_start, joint.physical_size - 1, 0.0)   # the new coefficient off, the rest as fitted
             z0 = gauss_newton_start(joint, z0, evaluator, floor)
         fit = fit_candidate(joint, evaluator, z0, max_nfev=FORM_EVALUATIONS, weights=floor)
-        own_floor = evaluator.floor_of(fit.model)
-        whitened = own_floor.whitened(evaluator.evaluate(fit.model).residuals)
+        floor_there, whitened = own_floor(evaluator, fit.model)
         ranked = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)
-        ranked.floor, ranked.fit = own_floor, fit
+        ranked.floor, ranked.fit = floor_there, fit
         fits.append(ranked)
         log(f"forms: {joint.name} -> error {fit.error:.4g} (whitened {whitened:.3g})")
         z_start = fit.z
         if whitened <= evaluator.policy.explained:
             break
-        floor = own_floor
+        floor = floor_there
     return {"form": form, "fits": fits}
 
 
