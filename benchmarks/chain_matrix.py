@@ -8,7 +8,7 @@ at 50 or 60 Hz with random harmonic content up to the 10th, a first- or second-o
 of 2-10 kHz, a trigger latency up to 2 ms and a 5-50 kHz DAQ; none of it is stated in the
 record (only its rate).  Each chain is laid on one of: nothing missing, contact friction,
 a side load, unbalance.  Gains, the probe filter and the rate go through the simulator's
-own chain (``records.chain``); zeros, drift and hum are added to the written positions.
+own chain (``chain.model``); zeros, drift and hum are added to the written positions.
 
     python benchmarks/chain_matrix.py [--records 32] [--seed 1] [--t-end 0.15] [--only zeros,hum,...]
 
@@ -32,9 +32,9 @@ sys.path.insert(0, str(ROOT))
 from rotordrop.fitting.diagnose import diagnose  # noqa: E402
 from rotordrop.model_file import ModelSpec  # noqa: E402
 from rotordrop.planes import POSITION_COLUMNS  # noqa: E402
-from rotordrop.records.chain import MeasurementChain  # noqa: E402
+from rotordrop.chain.model import MeasurementChain
 from rotordrop.simulation import scenario_for, simulate  # noqa: E402
-from rotordrop.simulation.measurement import result_to_record  # noqa: E402
+from rotordrop.chain.instruments import result_to_record
 
 EFFECTS = [("nothing", {}), ("contact_friction", {"mu": 0.12}), ("side_load", {"Fx": 0.0, "Fy": -15.0}),
            ("unbalance", {"u": 2e-5, "phase": 1.0})]

@@ -25,7 +25,7 @@ from rotordrop.rig import Scenario, load_rig
 from rotordrop.simulation import DropAssembly, simulate
 from rotordrop.simulation.assembly import drop_system
 from rotordrop.simulation.fmu_cache import ensure_fmus
-from rotordrop.simulation.measurement import Instruments, TrueMotion, measure
+from rotordrop.chain.instruments import Instruments, TrueMotion, measure
 from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
 
 CLEARANCE = 0.25e-3

@@ -24,18 +24,18 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     record = read_record(args.record or demo_record_path())
     model = default_model(record)
-    from rotordrop.analysis.residuals import analysis_rig
-    rig = analysis_rig(record)
+    from rotordrop.chain.resolved import resolve
+    case = resolve(record)
     started = time.perf_counter()
     pool = simulation_pool(2)
     pool.submit(sum, [1]).result()
     pool.submit(sum, [1]).result()
     print(f"pool of 2 spawned workers ready in {time.perf_counter() - started:.1f} s")
     started = time.perf_counter()
-    pool.submit(evaluation_job, EvaluationJob(model, record, rig, 0.005)).result()
+    pool.submit(evaluation_job, EvaluationJob(model, case, 0.005)).result()
     print(f"one simulation + residuals in a worker: {time.perf_counter() - started:.1f} s")
     started = time.perf_counter()
-    list(f.result() for f in [pool.submit(evaluation_job, EvaluationJob(model.with_effect("windage", {"b_w": b}), record, rig, 0.005))
+    list(f.result() for f in [pool.submit(evaluation_job, EvaluationJob(model.with_effect("windage", {"b_w": b}), case, 0.005))
                               for b in (1e-6, 2e-6, 3e-6, 4e-6)])
     print(f"four simulations on 2 workers: {time.perf_counter() - started:.1f} s")
     for workers in args.workers:

@@ -34,16 +34,15 @@ def one_simulation(record) -> dict:
     """CPU seconds of one evaluation job of the baseline model (median of 3): the
     co-simulation and the residuals."""
     from rotordrop.analysis.compare import default_model
-    from rotordrop.analysis.noise_spectrum import effective_chain
-    from rotordrop.analysis.residuals import analysis_rig
+    from rotordrop.chain.resolved import resolve
     from rotordrop.analysis.severity import DEFAULT_WINDOW
     from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP, residual_function
     from rotordrop.simulation import result_to_record, scenario_for, simulate
     model = default_model(record)
-    rig = analysis_rig(record)
-    chain = effective_chain(record, rig)[0]
+    case = resolve(record)
+    model, chain = case.bind(model), case.chain
     scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
-    residual = residual_function(record, rig, DEFAULT_WINDOW, chain)
+    residual = residual_function(case, DEFAULT_WINDOW)
     runs = []
     for _ in range(4):   # the first builds and loads: not counted
         started = time.process_time()

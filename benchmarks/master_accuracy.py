@@ -28,7 +28,7 @@ from independent_records import DATA, true_model  # noqa: E402  (the benchmark's
 from rotordrop.analysis.severity import severity_indicators  # noqa: E402
 from rotordrop.model_file import ModelSpec  # noqa: E402
 from rotordrop.simulation import scenario_for, simulate  # noqa: E402
-from rotordrop.simulation.measurement import result_to_record  # noqa: E402
+from rotordrop.chain.instruments import result_to_record
 
 
 def thirds(ours: list[dict], truth: list[dict]) -> list[float]:

@@ -3,7 +3,7 @@
 Each effect names its parameters with unit, bounds for calibration, the off value and a
 typical value (a starting point for a fit), and says where it lives: which FMU
 parameters it sets (``fmu_parameters``), or, for a measurement effect, how it changes
-what the sensors read (``measure``, applied by ``rotordrop.simulation.measurement``).
+what the sensors read (``measure``, applied by ``rotordrop.chain.instruments``).
 An effect ``in_baseline`` is on in a rig's baseline model (the flexible rotor); a model
 switches it off by name like any other.  The physical signature of each
 is described in docs/effects.md.  User-defined effects register here too
@@ -48,7 +48,7 @@ class Effect:
     to ``{component role: {FMU parameter: value}}`` with roles rotor, bearing_A,
     bearing_B, amb_A, amb_B.  A ``measurement`` effect sets no FMU parameter; its
     ``measure(values, readings)`` changes the sensors' readings in place
-    (``rotordrop.simulation.measurement.Readings``: positions x, y per plane in m, speed
+    (``rotordrop.chain.instruments.Readings``: positions x, y per plane in m, speed
     in rad/s, forces in N, with the true time t and rotor angle), so a fit re-measures a
     kept simulation instead of simulating again."""
     name: str

@@ -27,7 +27,7 @@ from .effects import CATALOG, Effect, get_effect
 from .errors import InputError
 from .files import atomic_output, check_keys, read_toml
 from .parameter_units import with_unit
-from .rig import Rig, RigError, load_rig, parameter_range
+from .rig import Rig, RigError, load_rig, parameter_range, rig_path
 from fmus.ranges import out_of_range
 
 FORMAT = "rotordrop-model/1"
@@ -63,6 +63,10 @@ class ModelSpec:
     # nuisance of one record, not physics: never written to a model file (docs/diagnosis.md,
     # "The failure instant")
     t_fail_offset: float = 0.0
+    # the rig ``rig`` names, loaded once where a record is resolved (``chain.resolved``,
+    # ``ResolvedRecord.bind``): ``load_rig`` then reads no file.  Not part of the model's
+    # identity (equality, hash, the file)
+    loaded_rig: object = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         """A rig parameter outside its physical range (rig.PARAMETER_RANGES) is refused
@@ -81,8 +85,17 @@ class ModelSpec:
         return ROTOR_EFFECT in self.without
 
     def load_rig(self) -> Rig:
-        rig = load_rig(self.rig, relative_to=Path(self.base_dir) if self.base_dir else None)
+        """The model's rig with its parameters (the rig bound at resolution, else read)."""
+        rig = self.loaded_rig or self.base_rig()
         return rig.with_parameters(self.parameters) if self.parameters else rig
+
+    def base_rig(self) -> Rig:
+        """The rig file ``rig`` names, read (without the model's parameters)."""
+        return load_rig(self.rig, relative_to=Path(self.base_dir) if self.base_dir else None)
+
+    def rig_file(self) -> Path:
+        """The file ``rig`` names (not read)."""
+        return rig_path(self.rig, relative_to=Path(self.base_dir) if self.base_dir else None)
 
     def has_effect(self, name: str) -> bool:
         effect = CATALOG.get(name)

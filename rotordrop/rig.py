@@ -123,7 +123,7 @@ class Measurement:
     position_noise: float  # m
     speed_noise: float     # rad/s
     force_noise: float     # N
-    # the measurement chain (records/chain.py); the defaults are the identity
+    # the measurement chain (chain/model.py); the defaults are the identity
     probe_bandwidth: float = 0.0            # Hz, probes' low-pass cutoff; 0: none
     probe_order: int = 1                    # 1 or 2 (second-order Butterworth)
     speed_sensor: str = "continuous"        # or "tachometer", "tachometer_sampled"
@@ -395,16 +395,22 @@ def known_rigs() -> list[str]:
     return sorted(p.name[:-5] for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
+def rig_path(name_or_path: str | Path = "reference", relative_to: Path | None = None) -> Path:
+    """The file a rig name or path stands for (``load_rig``'s), without reading it: a
+    shipped rig by name, or a path resolved against ``relative_to`` when relative."""
+    text_name = str(name_or_path)
+    if text_name in known_rigs():
+        return Path(str(resources.files("rotordrop") / "rigs" / f"{text_name}.toml"))
+    path = Path(text_name)
+    if relative_to is not None and not path.is_absolute():
+        path = Path(relative_to) / path
+    if not text_name.endswith(".toml") and not path.exists():
+        raise RigError(f"unknown rig {text_name!r}: not one of {known_rigs()} and not a rig file")
+    return path
+
+
 def load_rig(name_or_path: str | Path = "reference", relative_to: Path | None = None) -> Rig:
     """Load a shipped rig by name, or a rig TOML by path (relative paths are resolved
     against ``relative_to`` when given, e.g. the folder of a drop record)."""
-    text_name = str(name_or_path)
-    if text_name in known_rigs():
-        path = Path(str(resources.files("rotordrop") / "rigs" / f"{text_name}.toml"))
-    else:
-        path = Path(text_name)
-        if relative_to is not None and not path.is_absolute():
-            path = Path(relative_to) / path
-        if not text_name.endswith(".toml") and not path.exists():
-            raise RigError(f"unknown rig {text_name!r}: not one of {known_rigs()} and not a rig file")
+    path = rig_path(name_or_path, relative_to)
     return rig_from_dict(read_toml(path, RigError, "rig"), str(path))

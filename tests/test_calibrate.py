@@ -113,12 +113,13 @@ def test_plugin_that_fails_is_bad_input(tmp_path):
 
 # ----- residuals and the fit -------------------------------------------------------------
 def test_cached_residual_function_equals_compare_residual_vector(friction_record_file):
-    from rotordrop.analysis.residuals import residual_vector
-    from rotordrop.fitting.evaluator import ResidualFunction
+    from rotordrop.analysis.comparator import residual_vector
+    from rotordrop.chain.resolved import resolve
+    from rotordrop.fitting.simulation_job import ResidualFunction
     from rotordrop.records import read_record
     record = read_record(friction_record_file)
     simulated = simulate_record(ModelSpec(), scenario_for(ModelSpec(), record.speed0, record.t_fail, record.t_end))
-    assert np.allclose(ResidualFunction(record, None, 0.005)(simulated), residual_vector(record, simulated))
+    assert np.allclose(ResidualFunction(resolve(record), 0.005)(simulated), residual_vector(record, simulated))
 
 
 @pytest.mark.slow

@@ -16,11 +16,12 @@ import pytest
 from rotordrop import cli
 from rotordrop.analysis.compare import Comparison, compare
 from rotordrop.analysis.features import drop_features, full_spectrum, whirl_from_spectrum
-from rotordrop.analysis.residuals import CompareError, residual_vector, window_bounds
+from rotordrop.analysis.residuals import CompareError, window_bounds
+from rotordrop.analysis.comparator import residual_vector
 from rotordrop.model_file import ModelSpec
 from rotordrop.records import DropRecord, write_record
 from rotordrop.rig import load_rig
-from rotordrop.simulation.measurement import Instruments, TrueMotion, measure
+from rotordrop.chain.instruments import Instruments, TrueMotion, measure
 
 RIG = load_rig("reference")
 C = RIG.backup_bearing_model.clearance

@@ -8,7 +8,8 @@ import pytest
 
 from rotordrop.confidence import INTERVAL_Z
 
-from rotordrop.analysis.onset import MAX_OFFSET, onset_shift, shifted
+from rotordrop.chain.model import MAX_OFFSET
+from rotordrop.analysis.onset import onset_shift, shifted
 from rotordrop.fitting.calibrate import effect_candidate, joint_candidate, offset_candidate, timed
 from rotordrop.fitting.failure_instant import offset_report
 from rotordrop.model_file import ModelSpec
@@ -77,7 +78,7 @@ def test_an_estimated_probe_filters_delay_widens_the_interval_and_a_given_one_do
     analog filter's delay and lie exactly one sample apart."""
     import math
 
-    from rotordrop.analysis.noise_spectrum import effective_chain, probe_delay_uncertainty
+    from rotordrop.chain.estimate import effective_chain, probe_delay_uncertainty
     from rotordrop.rig import load_rig
     from tests.test_measurement_chain import noise_record
 

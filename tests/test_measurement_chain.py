@@ -1,4 +1,4 @@
-"""The measurement chain (records/chain.py, docs/records.md): the rig's keys and the
+"""The measurement chain (chain/model.py, docs/records.md): the rig's keys and the
 record's override, each filter against its analytic response, the virtual
 instrumentation through the chain, mains hum (detection, fit, profile), the probe
 bandwidth and white-noise level from the noise, and any DAQ rate.
@@ -14,17 +14,18 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rotordrop.analysis.hum import detect_hum, fit_hum, fit_hum_lines
-from rotordrop.analysis.noise_spectrum import (effective_chain, estimate_probe_bandwidth,
-                                               first_order_noise_response, white_noise_sigma)
-from rotordrop.analysis.residuals import Comparator
+from rotordrop.chain.hum import detect_hum, fit_hum, fit_hum_lines
+from rotordrop.chain.estimate import effective_chain
+from rotordrop.chain.spectrum import estimate_probe_bandwidth, first_order_noise_response, white_noise_sigma
+from rotordrop.analysis.comparator import Comparator
+from rotordrop.chain.resolved import resolve
 from rotordrop.files import read_toml
 from rotordrop.model_file import ModelSpec
 from rotordrop.records import DropRecord, RecordError, read_record, write_record
-from rotordrop.records.chain import (MeasurementChain, apply_gains, impulse_response, lowpass, record_chain,
-                                     rig_chain, tachometer_speed)
+from rotordrop.chain.model import MeasurementChain, record_chain, rig_chain
+from rotordrop.chain.filters import apply_gains, impulse_response, lowpass, tachometer_speed
 from rotordrop.rig import RigError, load_rig, rig_from_dict
-from rotordrop.simulation.measurement import Instruments, TrueMotion, measure
+from rotordrop.chain.instruments import Instruments, TrueMotion, measure
 
 RIG = load_rig("reference")
 NOISE = RIG.measurement.position_noise
@@ -323,7 +324,7 @@ def test_every_harmonic_the_record_carries_is_found_up_to_the_tenth(f0, seed):
 
 
 def test_the_harmonics_tried_are_limited_by_the_rate_and_the_window():
-    from rotordrop.analysis.hum import candidate_harmonics
+    from rotordrop.chain.hum import candidate_harmonics
     assert candidate_harmonics(50.0, 20000.0, 10 ** 6, 8)[-1] == 160     # 0.4 x the rate
     assert candidate_harmonics(60.0, 5000.0, 10 ** 6, 8)[-1] == 33
     assert candidate_harmonics(50.0, 20000.0, 740, 8)[-1] == 88         # a quarter of the samples
@@ -349,8 +350,8 @@ def test_a_perfect_model_is_as_close_to_a_hummed_record_as_to_a_hum_free_one():
     much larger.  (The feature block is the same in all three: noise-driven.)"""
     clean = drops()["baseline_20000"]
     hum_free, hummed = noisy(clean, seed=31), noisy(clean, seed=31, hum=hum_signals(clean.t))
-    free = Comparator(hum_free, rig=RIG, chain=MeasurementChain()).parts(clean).block_mean_squares()
-    comparator = Comparator(hummed, rig=RIG, chain=MeasurementChain())
+    free = Comparator(resolve(hum_free, RIG, MeasurementChain())).parts(clean).block_mean_squares()
+    comparator = Comparator(resolve(hummed, RIG, MeasurementChain()))
     profiled = comparator.parts(clean).block_mean_squares()
     assert comparator.hum is not None and comparator.hum_lines.f0 == 60.0
     comparator.hum_lines = None                       # the same comparison with the hum left in
@@ -373,7 +374,7 @@ def test_a_model_matches_its_own_simulation_at_any_rate(rate):
     for block in ("trajectory", "windows"):
         draws = []
         for seed in (41, 42):
-            comparator = Comparator(noisy(clean, seed), rig=RIG, chain=MeasurementChain())
+            comparator = Comparator(resolve(noisy(clean, seed), RIG, MeasurementChain()))
             draws.append((comparator.parts(clean).block_mean_squares()[block],
                           comparator.parts(other).block_mean_squares()[block]))
         (self_a, other_a), (self_b, other_b) = draws

@@ -17,7 +17,7 @@ from rotordrop.fitting.floor import VARIANTS
 from rotordrop.model_file import ModelSpec
 from rotordrop.records import READERS, DropRecord, RecordFormat, read_record, register_reader
 from rotordrop.simulation import scenario_for, simulate, simulate_record
-from rotordrop.simulation.measurement import Instruments, TrueMotion, measurement_effects, measure
+from rotordrop.chain.instruments import Instruments, TrueMotion, measurement_effects, measure
 
 DATA = Path(__file__).resolve().parent.parent / "rotordrop" / "data"
 

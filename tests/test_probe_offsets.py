@@ -16,16 +16,16 @@ import numpy as np
 import pytest
 
 from rotordrop.analysis.compare import compare
-from rotordrop.analysis.probe_offsets import OffsetPriors, fit_offsets, levitated_window
-from rotordrop.analysis.residuals import Comparator
+from rotordrop.chain.offsets import OffsetPriors, fit_offsets, levitated_window
+from rotordrop.analysis.comparator import Comparator
 from rotordrop.confidence import INTERVAL_Z
 from rotordrop.model_file import ModelSpec
 from rotordrop.planes import POSITION_COLUMNS
 from rotordrop.records import DropRecord
-from rotordrop.records.chain import MeasurementChain
+from rotordrop.chain.model import MeasurementChain
 from rotordrop.rig import DEFAULT_DRIFT_TOLERANCE, DEFAULT_ZERO_TOLERANCE, load_rig
 from rotordrop.simulation import scenario_for, simulate
-from rotordrop.simulation.measurement import result_to_record
+from rotordrop.chain.instruments import result_to_record
 
 PRIORS = OffsetPriors(DEFAULT_ZERO_TOLERANCE, DEFAULT_DRIFT_TOLERANCE)
 RATE, T_FAIL, NOISE = 20000.0, 0.05, 1e-6

@@ -85,7 +85,7 @@ def chained_record():
     from dataclasses import replace
 
     from rotordrop.model_file import ModelSpec
-    from rotordrop.records.chain import MeasurementChain
+    from rotordrop.chain.model import MeasurementChain
     from rotordrop.simulation import scenario_for, simulate_record
     from tests.test_measurement_chain import hum_signals
 

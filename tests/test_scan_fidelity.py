@@ -27,7 +27,7 @@ def test_the_scan_variant_bounds_the_step_at_its_own_limit(friction_record):
     model = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
     evaluator = Evaluator(friction_record, workers=1)
     def run(variant):
-        return evaluation_job(EvaluationJob(model, friction_record, evaluator.rig, evaluator.window, True, variant))[1]
+        return evaluation_job(EvaluationJob(model, evaluator.case, evaluator.window, True, variant))[1]
     coarse = run(SCAN_VARIANT)
     nominal = run({"max_step": EVALUATION_MAX_STEP})   # what a diagnosis's evaluator runs
     tight = run(VARIANTS["tight"])

@@ -11,7 +11,8 @@ import pytest
 
 from rotordrop import cli
 from rotordrop.analysis import denoise as denoise_module
-from rotordrop.analysis.denoise import denoise_plane, estimate_noise_sigma, recover_oscillations
+from rotordrop.analysis.denoise import denoise_plane, recover_oscillations
+from rotordrop.chain.spectrum import estimate_noise_sigma
 from rotordrop.records import DropRecord, write_record
 from rotordrop.rig import load_rig
 from rotordrop.analysis.severity import (

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
-from rotordrop.analysis.residuals import analysis_rig
+from rotordrop.chain.model import MeasurementChain
+from rotordrop.chain.resolved import ResolvedRecord, resolve
 from rotordrop.effects import CATALOG, Effect, EffectParameter, register_effect
 from rotordrop.fitting.floor import VARIANTS
 from rotordrop.fitting.simulation_job import (EvaluationJob, IndicatorJob, SimulationJob, evaluation_job,
@@ -45,13 +46,13 @@ class Record:
 
 def test_an_evaluations_simulation_is_the_records_scenario_with_the_variant():
     model = ModelSpec(t_fail_offset=2e-4)
-    job = EvaluationJob(model, Record(), None, keep_result=True,
+    job = EvaluationJob(model, ResolvedRecord(Record(), None, MeasurementChain(), {}, None, None), keep_result=True,
                         variant={"speed0_offset": 1.5, "tolerance_factor": 0.5, "max_step": 5e-5})
     simulation = job.simulation()
     assert simulation.scenario == Scenario(901.5, 0.05 + 2e-4, 0.3)
     assert simulation.rate == 20000.0 and simulation.keep_result
     assert simulation.tolerance == pytest.approx(0.5 * DEFAULT_TOLERANCE) and simulation.max_step == 5e-5
-    plain = EvaluationJob(model, Record(), None).simulation()
+    plain = EvaluationJob(model, ResolvedRecord(Record(), None, MeasurementChain(), {}, None, None)).simulation()
     assert (plain.tolerance, plain.max_step, plain.keep_result) == (None, None, False)
 
 
@@ -61,10 +62,10 @@ def test_effects_a_worker_does_not_know_travel_with_the_job():
     register_effect(effect)
     try:
         model = ModelSpec().with_effect("test_job_effect", {"k": 0.5}).with_effect("contact_friction", {"mu": 0.1})
-        for job in (SimulationJob(model, SHORT), EvaluationJob(model, Record(), None)):
+        for job in (SimulationJob(model, SHORT), EvaluationJob(model, ResolvedRecord(Record(), None, MeasurementChain(), {}, None, None))):
             assert [e.name for e in job.shipped_effects] == ["test_job_effect"]      # not the built-in one
             assert [e.name for e in pickle.loads(pickle.dumps(job)).shipped_effects] == ["test_job_effect"]
-        assert EvaluationJob(model, Record(), None).simulation().shipped_effects[0].name == "test_job_effect"
+        assert EvaluationJob(model, ResolvedRecord(Record(), None, MeasurementChain(), {}, None, None)).simulation().shipped_effects[0].name == "test_job_effect"
     finally:
         CATALOG.pop("test_job_effect", None)       # keep the catalog as other tests expect it
     assert SimulationJob(ModelSpec(), SHORT).shipped_effects == ()
@@ -74,14 +75,14 @@ def test_an_evaluation_and_a_prediction_run_the_same_simulation():
     truth = ModelSpec().with_effect("contact_friction", {"mu": 0.12})
     record = simulate_record(truth, SHORT, noise=True, seed=3, name="job-twin")
     model = ModelSpec().with_effect("contact_friction", {"mu": 0.1})
-    rig = analysis_rig(record)
-    residuals, kept, (shift, sigma) = evaluation_job(EvaluationJob(model, record, rig, keep_result=True))
+    case = resolve(record)
+    residuals, kept, (shift, sigma) = evaluation_job(EvaluationJob(model, case, keep_result=True))
     scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
     plain = SimulationJob(model, scenario, record.rate).run()
     assert (shift, sigma) == (0.0, 0.0)
     for plane in "AB":
         assert np.array_equal(kept.positions[plane][1], plain.positions[plane][1])
-    expected = residual_function(record, rig, 0.005)(result_to_record(plain, noise=False, name="job-twin-model"))
+    expected = residual_function(case, 0.005)(result_to_record(plain, noise=False, name="job-twin-model"))
     assert np.array_equal(residuals, expected) and np.sqrt(np.mean(residuals ** 2)) > 0
     severity, none = indicator_job(IndicatorJob(SimulationJob(model, scenario, record.rate)))
     assert none is None and set(severity["planes"]) == {"A", "B"}

@@ -12,7 +12,7 @@ import pytest
 from rotordrop.effects import get_effect
 from rotordrop.fitting.coordinates import (LOG_DECADES_BELOW, OFFSET, OFFSET_STEP, LinearCoordinate,
                                            LogCoordinate, PolarCoordinate, RigCoordinate, effect_coordinates)
-from rotordrop.analysis.onset import MAX_OFFSET
+from rotordrop.chain.model import MAX_OFFSET
 
 
 def parameter(effect: str, name: str):

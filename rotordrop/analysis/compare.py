@@ -17,16 +17,18 @@ from pathlib import Path
 
 import numpy as np
 
+from ..chain.report import chain_summary
+from ..chain.resolved import ResolvedRecord, resolve
 from ..model_file import ModelSpec
 from ..records import DropRecord
 from ..rig import Rig
 from ..simulation import scenario_for, simulate_record
+from .comparator import Comparator
 from .features import DropFeatures, drop_features
-from .noise_spectrum import chain_summary, effective_chain
 from .phases import OVERALL, PHASE_NAMES, Phase, phase_labels_at, record_phases
 from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE, SPIN_RATE_FLOOR,
-                        WINDOW_STATS, Comparator, Prepared, ResidualParts, analysis_rig, check_pair, check_window, prepare,
-                        relative_difference, residual_parts, segment_stats)
+                        WINDOW_STATS, Prepared, ResidualParts, check_pair, check_window, prepare, relative_difference,
+                        residual_parts, segment_stats)
 from .severity import DEFAULT_WINDOW
 
 
@@ -58,7 +60,7 @@ class Comparison:
     model_prepared: Prepared = field(repr=False)
     floor_band: float | None = None      # the metric's error a correct model reaches (attach_floor)
     t_fail_offset: dict | None = None    # the failure instant fitted to the record (fitting.failure_instant)
-    measurement_chain: dict | None = None   # the chain seen through (noise_spectrum.chain_summary)
+    measurement_chain: dict | None = None   # the chain seen through (chain.report.chain_summary)
     whitened: float | None = None        # each residual over its floor, RMS (fitting.assessment)
 
     @property
@@ -152,23 +154,25 @@ def default_model(record: DropRecord) -> ModelSpec:
     return ModelSpec(rig=record.rig, base_dir=base_dir)
 
 
-def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropRecord | None = None,
+def compare(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None, simulated: DropRecord | None = None,
             window: float = DEFAULT_WINDOW, fmu_paths: dict | None = None) -> Comparison:
     """Compare ``record`` with ``model`` (default: the rig's baseline model), simulating the
     record's scenario noise-free unless ``simulated`` (that simulation) is given.
-    ``window``: duration of the comparison windows, s; ``fmu_paths``: {FMU kind: file}
-    to simulate with (default: the Python FMUs)."""
+    ``record``: the record or the record resolved (``chain.resolved.resolve``: its rig and
+    chain, made once; a plain record is resolved here).  ``window``: duration of the
+    comparison windows, s; ``fmu_paths``: {FMU kind: file} to simulate with (default: the
+    Python FMUs)."""
     window = check_window(window)
-    rig = analysis_rig(record)
-    chain, notes = effective_chain(record, rig)
+    case = resolve(record)
+    record, rig, chain = case.record, case.rig, case.chain
     if simulated is None:
-        model = model or default_model(record)
+        model = case.bind(model or default_model(record))
         scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
         simulated = simulate_record(model, scenario, noise=False, rate=record.rate, name=f"{record.name}-model",
                                     fmu_paths=fmu_paths, chain=chain)
     check_pair(record, simulated)
     clearance = rig.backup_bearing_model.clearance
-    comparator = Comparator(record, window, rig, chain)   # the measured side; its hum, zeros, drifts profiled out
+    comparator = Comparator(case, window)   # the measured side; its hum, zeros, drifts profiled out
     simulated, measured, features_m = comparator.with_chain(simulated)
     modelled = prepare(simulated, measured.t)
     features_s = drop_features(simulated, rig, None, window)
@@ -223,7 +227,7 @@ def compare(record: DropRecord, model: ModelSpec | None = None, simulated: DropR
     return Comparison(record, simulated, model, rig, window, parts, parts.error(), block_errors,
                       trajectory_errors, windows, phases, model_phases, phase_errors, features_m, features_s,
                       measured, modelled,
-                      measurement_chain=chain_summary(chain, notes, comparator.hum.as_dict() if comparator.hum else None,
+                      measurement_chain=chain_summary(chain, case.notes, comparator.hum.as_dict() if comparator.hum else None,
                                                       offsets=comparator.offsets.as_dict() if comparator.offsets
                                                       else None))
 

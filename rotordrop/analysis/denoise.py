@@ -20,6 +20,8 @@ import numpy as np
 from scipy.ndimage import minimum_filter1d, uniform_filter1d
 from scipy.signal import fftconvolve, get_window, istft, savgol_coeffs, stft
 
+from ..chain.spectrum import estimate_noise_sigma
+
 # Local-polynomial scales (half widths in samples), ratio ~sqrt(2) from 1 sample (0.1 ms
 # at 20 kHz, short enough for a contact of ~1 ms) to 512 (51 ms, long enough that a
 # resting journal's smoothed noise adds < 2 % of a typical bounce sequence's path).
@@ -42,20 +44,6 @@ RECOVERY_SEGMENT = 0.0128   # s, short-time Fourier segment (78 Hz bins), hop a 
 RECOVERY_FRAMES = 9         # frames (~29 ms) over which a bin's power is averaged
 RECOVERY_THRESHOLD = 4.0    # averaged power / noise power per bin before a bin counts
 RECOVERY_BAND = 2000.0      # Hz, highest frequency recovered
-
-
-def estimate_noise_sigma(values: np.ndarray) -> float:
-    """Std of white measurement noise on one channel, from the data itself (m).
-
-    The 4th difference of a smooth motion sampled at 20 kHz is tiny, while white noise of
-    std s gives a 4th difference of std s*sqrt(70); the median absolute value (MAD, scaled
-    by 1.4826 for a Gaussian) ignores the few samples at impacts where the motion itself
-    has a large 4th difference."""
-    values = np.asarray(values, dtype=float)
-    if values.size < 6:
-        return 0.0
-    d4 = np.diff(values, 4)
-    return float(1.4826 * np.median(np.abs(d4)) / math.sqrt(70.0))
 
 
 @lru_cache(maxsize=64)

@@ -22,9 +22,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..planes import POSITION_COLUMNS
+from ..chain.model import MAX_OFFSET
 from ..records import DropRecord
 
-MAX_OFFSET = 2.5e-3          # s: the failure instant is searched within +- this of t_fail
 FALL_SPAN = 6e-3             # s: the fall compared, after the latest failure allowed
 GRID_STEP = 2.5e-5           # s: the coarse grid of trial shifts, refined parabolically
 

@@ -1,8 +1,11 @@
 """The comparison metric of a drop record and a model's simulation of it (docs/compare.md).
 
-    from rotordrop.analysis.residuals import Comparator, residual_vector
+    from rotordrop.analysis.comparator import Comparator, residual_vector
     residual_vector(record, simulated)           # the residuals; their RMS is the error
     Comparator(record).residuals(simulated)      # the same, measured side prepared once
+
+This module holds the metric's pieces; ``analysis.comparator`` the comparison of one
+record with many simulations, the chain's linear nuisances profiled out.
 
 The metric ("drop-residual/1") is the RMS of a vector of dimensionless residuals made of
 three blocks of equal weight (each block contributes its mean square):
@@ -21,7 +24,7 @@ three blocks of equal weight (each block contributes its mean square):
    spin-down rate relative to max(|measured|, SPIN_RATE_FLOOR, 3 standard errors).
 
 Mains hum on the record (``hum.detect_hum``) and the probes' zeros and drifts
-(``probe_offsets``) are profiled out: fitted to (record - simulation) on the levitated
+(``chain.offsets``) are profiled out: fitted to (record - simulation) on the levitated
 samples, they are added to the simulation before the comparison (``Comparator.with_chain``).
 
 Discrete features (impact count, whirl direction, whirl frequency) are reported but kept
@@ -33,22 +36,17 @@ Units: s, m, rad/s; every residual, error and relative difference is dimensionle
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
-from pathlib import Path
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.signal import savgol_filter
 
-from ..planes import PLANES, POSITION_COLUMNS
+from ..planes import PLANES
 from ..errors import InputError
 from ..records import DropRecord, without_impossible_positions
-from ..rig import Rig, load_rig
+from ..rig import Rig
 from .denoise import DenoisedPlane, denoise_plane
-from .features import DropFeatures, drop_features
-from .hum import HumFit, HumLines, detect_hum, fit_hum_lines, hum_columns, settling_columns, settling_of, with_hum
-from .probe_offsets import OffsetFit, OffsetPriors, fit_offsets, levitated_window, spin_columns, with_offsets
-from .noise_spectrum import levitated_until
-from .severity import DEFAULT_WINDOW
+from .features import DropFeatures
 
 METRIC = "drop-residual/1"
 EARLY_SPAN = 0.030           # s after t_fail compared sample by sample
@@ -290,11 +288,6 @@ class ResidualParts:
         return float(np.sqrt(np.mean(vec ** 2))) if vec.size else 0.0
 
 
-def analysis_rig(record: DropRecord) -> Rig:
-    """The record's own rig: it sets the clearance the residuals are normalised by."""
-    return load_rig(record.rig, relative_to=Path(record.path).parent if record.path else None)
-
-
 def residual_parts(measured: Prepared, model: Prepared, measured_features: DropFeatures,
                    model_features: DropFeatures, rig: Rig, window: float) -> ResidualParts:
     record = measured.record
@@ -324,117 +317,3 @@ def check_pair(record: DropRecord, simulated: DropRecord) -> None:
     if abs(simulated.t_fail - record.t_fail) > 0.5 * record.dt:
         raise CompareError(f"simulated record {simulated.name!r} fails at {simulated.t_fail} s, "
                            f"record {record.name!r} at {record.t_fail} s")
-
-
-class Comparator:
-    """The metric against one measured record, its measured side (denoised planes,
-    features) prepared once: a fit scores many simulations against the same record.
-
-        comparator = Comparator(record)
-        comparator.residuals(simulated)      # == residual_vector(record, simulated)
-
-    Mains hum (``hum.detect_hum``, on the record, once) is a linear nuisance profiled out
-    of every evaluation: when the record has it, the hum fitted to (record - simulation)
-    on the levitated samples (``hum.fit_hum_lines``, up to ``noise_spectrum.levitated_until``:
-    after the failure a wrong model's mismatch would leak into the lines; on D09 friction
-    0.2 fitted over 30 ms more gave 16 um of "hum" for 2 um) is added to the simulation
-    before it is compared; ``hum`` holds the last fit (None without hum).  ``chain``: the
-    record's measurement chain for the hum test's noise level (None: its effective chain).
-    """
-
-    def __init__(self, record: DropRecord, window: float = DEFAULT_WINDOW, rig: Rig | None = None, chain=None):
-        self.record = record
-        self.window = check_window(window)
-        self.rig = rig or analysis_rig(record)
-        self.measured = prepare(record)
-        self.features = drop_features(record, self.rig, self.measured.planes, self.window)
-        self.hum_lines: HumLines | None = detect_hum(record, chain, self.rig)
-        self.hum: HumFit | None = None
-        self.offsets: OffsetFit | None = None
-        self.priors = OffsetPriors.of(record, self.rig)
-        modes, settled_after = settling_of(record, self.rig)
-        self._keep = levitated_window(record, settled_after, levitated_until(record))
-        t = record.t[self._keep]
-        # the nuisances of the levitated fit: the spin, the free modes, the hum's lines
-        self._nuisances = np.column_stack([hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0)),
-                                           spin_columns(t, record.speed0),
-                                           settling_columns(t, modes, record.t[0], settled_after)])
-        self._frames: dict = {}      # the measured side in the bearing frame, by rounded offsets
-        self._blocks = None
-
-    def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
-        """The comparison's two sides for ``simulated``: (``simulated`` with the record's
-        hum added, the record prepared in the bearing frame, its features there).  The
-        probes' zeros and drifts and the hum are fitted against ``simulated`` on the
-        levitated samples (``probe_offsets``); the record's denoised planes less the zeros
-        and drifts (the denoiser's local quadratics carry a linear trend unchanged) are the
-        record as a probe zeroed on the bearing centre would have read it, so that the
-        features, which look for the clearance, see it where it is.  Sets ``offsets`` and
-        ``hum``."""
-        if np.count_nonzero(self._keep) < self._nuisances.shape[1] + 4:
-            return simulated, self.measured, self.features   # too few levitated samples to tell anything from
-        self.offsets, rest = fit_offsets(self.record, simulated, self._keep, self._nuisances, self.priors)
-        if self.hum_lines is not None:
-            lines = slice(0, 2 * len(self.hum_lines.frequencies))
-            self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
-                              {c: r[1][lines, lines] for c, r in rest.items()})
-            simulated = with_hum(simulated, self.hum)
-        return (simulated, *self._in_bearing_frame(self.offsets))
-
-    def _in_bearing_frame(self, fit: OffsetFit) -> tuple[Prepared, DropFeatures]:
-        """The measured side less ``fit``'s zeros and drifts (cached to 0.1 um over the record)."""
-        span = float(self.record.t[-1] - self.record.t[0])
-        key = tuple(round(fit.zeros[c] * 1e7) for c in POSITION_COLUMNS) + \
-            tuple(round(fit.drifts[c] * span * 1e7) for c in POSITION_COLUMNS)
-        if key not in self._frames:
-            if len(self._frames) > 16:
-                self._frames.clear()
-            shifted = with_offsets(self.record, _negated(fit))
-            offsets = fit.offsets(self.measured.t)
-            planes = {p: replace(d, x=d.x - offsets[f"x_{p}"], y=d.y - offsets[f"y_{p}"])
-                      for p, d in self.measured.planes.items()}
-            prepared = replace(self.measured, record=shifted, planes=planes, _smooth=None)
-            self._frames[key] = (prepared, drop_features(shifted, self.rig, planes, self.window))
-        return self._frames[key]
-
-    def chain_report(self, simulated: DropRecord) -> dict:
-        """What the comparison profiled out against ``simulated``: ``hum`` (amplitudes and
-        phases per channel and line, ``HumFit.as_dict``; None without hum) and
-        ``offsets`` (the probes' zeros and drifts, ``OffsetFit.as_dict``)."""
-        self.with_chain(simulated)
-        return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
-                "offsets": self.offsets.as_dict() if self.offsets else None}
-
-    def parts(self, simulated: DropRecord) -> ResidualParts:
-        """The metric's blocks of ``simulated`` against the record."""
-        check_pair(self.record, simulated)
-        simulated, measured, features = self.with_chain(simulated)
-        modelled = prepare(simulated, measured.t)
-        return residual_parts(measured, modelled, features,
-                              drop_features(simulated, self.rig, None, self.window), self.rig, self.window)
-
-    def residuals(self, simulated: DropRecord) -> np.ndarray:
-        """The residual vector of ``simulated`` (see ``residual_vector``)."""
-        return self.parts(simulated).vector()
-
-    @property
-    def blocks(self) -> list[Block]:
-        """The layout of the residual vector (the same for every simulation of the record)."""
-        if self._blocks is None:
-            self._blocks = residual_parts(self.measured, self.measured, self.features, self.features, self.rig,
-                                          self.window).blocks()
-        return self._blocks
-
-
-def _negated(fit: OffsetFit) -> OffsetFit:
-    return replace(fit, zeros={c: -v for c, v in fit.zeros.items()}, drifts={c: -v for c, v in fit.drifts.items()})
-
-
-def residual_vector(record: DropRecord, simulated: DropRecord, window: float = DEFAULT_WINDOW,
-                    rig: Rig | None = None) -> np.ndarray:
-    """Dimensionless residuals of ``simulated`` against ``record`` (see the module doc);
-    RMS(residual_vector) is the comparison's ``error``.  Its length depends only on the
-    record and the window, so it can be handed to scipy.optimize.least_squares."""
-    window = check_window(window)
-    check_pair(record, simulated)
-    return Comparator(record, window, rig).residuals(simulated)

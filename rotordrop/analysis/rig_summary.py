@@ -23,9 +23,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import eigh
 
-from fmus.rotor.fe import STATION_TOLERANCE, RotorFE, build_rotor_fe_sections
+from fmus.rotor.fe import STATION_TOLERANCE, RotorFE
 from fmus.rotor.whirl import whirl_frequencies
 
+from ..levitation import amb_nodes, rotor_fe_of
 from ..rig import Rig, RigError
 
 N_FREQUENCIES = 6
@@ -44,23 +45,6 @@ def shaft_outline(rig: Rig) -> list[tuple[float, float, float, float]]:
     return [(float(s.z_start), float(s.z_end), float(s.outer_diameter), float(s.inner_diameter))
             for s in rig.shaft.sections]
 
-
-def station_z(rig: Rig) -> list[float]:
-    """The axial positions, m, the rotor FMU puts nodes at: bearings, AMBs, sensors, the
-    load node, the disks (fmus.rotor.model.RotorModel._build_fe)."""
-    return ([s.z for s in (*rig.backup_bearings, *rig.ambs, *rig.sensors)] + [rig.load_station_z]
-            + [d.z for d in rig.disks])
-
-
-def rotor_fe_of(rig: Rig) -> RotorFE:
-    """The rotor FMU's finite-element model of the rig's rotor: the geometry it carries
-    (``Rig.rotor_geometry``), the same stations and element limit."""
-    geometry = rig.rotor_geometry()
-    return build_rotor_fe_sections(geometry.sections, rig.shaft.damping_beta, geometry.disks, station_z(rig),
-                                   rig.shaft.max_element_length)
-
-
-# ----- checks the loader does not make ----------------------------------------------------
 
 def check_rig(rig: Rig) -> None:
     """Refuse a rig the rotor FMU cannot build, naming the key (RigError).  The loader
@@ -112,10 +96,6 @@ def mass_and_centre(fe: RotorFE) -> tuple[float, float]:
     translation_y, tilt_x = rigid[:, 1], rigid[:, 2]     # theta_x = +1 moves y by -z
     mass = float(translation_y @ fe.M @ translation_y)
     return mass, float(-(translation_y @ fe.M @ tilt_x) / mass)
-
-
-def amb_nodes(rig: Rig, fe: RotorFE) -> list[int]:
-    return [fe.node_index(a.z) for a in rig.ambs]
 
 
 def amb_lift(rig: Rig, fe: RotorFE) -> dict[str, float]:

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.compare import default_model
-from ..analysis.residuals import analysis_rig
+from ..chain.resolved import record_rig
 from ..effects import get_effect
 from ..errors import InputError
 from ..files import check_keys, read_toml
@@ -137,7 +137,7 @@ def campaign_of(records: list, model: ModelSpec | None, name: str, effects=(), p
     model = model or default_model(records[0])
     rig = load_rig(model.rig, relative_to=Path(model.base_dir) if model.base_dir else None)
     for record in records:
-        if analysis_rig(record).raw != rig.raw:
+        if record_rig(record).raw != rig.raw:
             raise CampaignError(f"{record.path or record.name}: a record of rig {record.rig!r}, not of the "
                                 f"campaign model's rig {model.rig!r}: one campaign is one machine")
     return Campaign(name, list(records), model, list(effects), list(parameters), source)

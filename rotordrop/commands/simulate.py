@@ -11,7 +11,7 @@ from orchestrator.ssp import read_ssp
 
 from ..errors import InputError
 from ..records import write_record
-from ..records.chain import rig_chain
+from ..chain.model import rig_chain
 from ..rig import Scenario
 from ..simulation import DropAssembly, result_to_record, scenario_for, simulate, simulate_record
 from .common import add_model_options, add_plugin_option, load_plugins, model_from_args

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..analysis.noise_spectrum import widen_for_probe_delay
+from ..chain.estimate import widen_for_probe_delay
 from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..analysis.onset import MAX_OFFSET
+from ..chain.model import MAX_OFFSET
 from ..effects import Effect, EffectParameter
 from ..errors import InputError
 from .policy import DEFAULT_POLICY

@@ -42,6 +42,7 @@ from ..errors import InputError
 from ..interrupt import interrupted
 from ..model_file import ModelSpec
 from ..progress import progress as progress_of, stage
+from ..chain.resolved import ResolvedRecord
 from ..records import DropRecord
 from .assessment import Assessment, assess
 from .calibrate import Candidate
@@ -80,7 +81,7 @@ class DiagnosisOptions:
     forms: bool = True       # when unexplained, run the forms tier (``fitting.forms.tier``, docs/forms.md)
 
 
-def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, parameters=DEFAULT_PARAMETERS,
+def diagnose(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None, effects=None, parameters=DEFAULT_PARAMETERS,
              policy: DiagnosisPolicy | None = None, evaluator: Evaluator | None = None, **options) -> Diagnosis:
     """Diagnose ``record`` against ``model`` (default: the rig's baseline model).
     ``effects``: effect names to consider (default: every registered effect);
@@ -92,9 +93,10 @@ def diagnose(record: DropRecord, model: ModelSpec | None = None, effects=None, p
     if "top" in options:
         policy = replace(policy, top_fits=options.pop("top"))
     run = DiagnosisOptions(**options)
-    model = model or default_model(record)
     evaluator = evaluator or Evaluator(record, window=run.window, workers=run.workers, fmu_paths=run.fmu_paths,
                                        max_step=EVALUATION_MAX_STEP, policy=policy)
+    record = evaluator.record                     # resolved once, in the evaluator (``chain.resolved``)
+    model = evaluator.case.bind(model or default_model(record))
     evaluator.policy = policy
     threads = ThreadPoolExecutor(1 if evaluator.inline else max(1, policy.top_fits))
     search = Search(Considered(None if effects is None else tuple(effects), tuple(parameters)), threads,

@@ -43,7 +43,7 @@ class Diagnosis:
     t_fail_offset: dict = field(default_factory=dict)   # failure_instant.offset_report
     partners: list = field(default_factory=list)     # a pair against each of its singles (verdict)
     limits: dict = field(default_factory=dict)       # name -> {parameter: 95 % bound} (limits)
-    measurement_chain: dict = field(default_factory=dict)   # the chain seen through (records.chain)
+    measurement_chain: dict = field(default_factory=dict)   # the chain seen through (chain.model)
     policy: DiagnosisPolicy = DEFAULT_POLICY                 # the numbers that steered it
     form: dict = field(default_factory=dict)                 # the forms tier's report when unexplained (forms.tier)
 

@@ -16,16 +16,16 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..analysis.compare import Comparison, compare
-from ..analysis.noise_spectrum import chain_summary, effective_chain, probe_delay_uncertainty
 from ..analysis.onset import onset_shift
-from ..analysis.residuals import analysis_rig
 from ..analysis.severity import DEFAULT_WINDOW
+from ..chain.model import MeasurementChain
+from ..chain.report import chain_summary
+from ..chain.resolved import ResolvedRecord, resolve
 from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec, model_to_dict
 from ..progress import active
 from ..records import DropRecord
-from ..records.chain import MeasurementChain
 from ..rig import Scenario, ScenarioError
 from ..simulation import result_to_record
 from ..workers.pool import InlineExecutor, simulation_pool
@@ -33,7 +33,7 @@ from .floor import Floor, build_floor, floor_variants
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .gains import fit_gains
 from .noise import noise_variance
-from .simulation_job import EvaluationJob, ResidualFunction, evaluation_job, residual_function  # noqa: F401
+from .simulation_job import EvaluationJob, evaluation_job, residual_function
 
 KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
 FAILED_RESIDUAL = 10.0       # residual of a simulation that failed (far worse than any fit)
@@ -87,31 +87,35 @@ class Evaluator:
 
     _parent: "Evaluator | None" = None     # a sibling's parent (``sibling``): its simulations count there too
 
-    def __init__(self, record: DropRecord, pool=None, window: float = DEFAULT_WINDOW, progress=None,
+    def __init__(self, record: DropRecord | ResolvedRecord, pool=None, window: float = DEFAULT_WINDOW, progress=None,
                  workers: int | None = None, fmu_paths: dict | None = None, max_step: float | None = None,
                  policy: DiagnosisPolicy = DEFAULT_POLICY):
+        plain = record.record if isinstance(record, ResolvedRecord) else record
         try:      # a record no drop can be made of: refused naming the file, before any simulation
-            Scenario(record.speed0, record.t_fail, record.t_end)
+            Scenario(plain.speed0, plain.t_fail, plain.t_end)
         except ScenarioError as err:
-            raise InputError(f"{record.path or record.name}: {err}") from None
-        self.record, self.window, self.policy = record, window, policy
+            raise InputError(f"{plain.path or plain.name}: {err}") from None
+        # the record resolved once (its rig read, its chain estimated, its hum tested):
+        # every job, comparison and remeasuring below uses it, nothing reads them again
+        self.case = resolve(record)
+        self.record, self.window, self.policy = plain, window, policy
         self.max_step = max_step   # s; None: the drop's default (a model explains its own simulation exactly)
         # plain strings: they travel to the worker processes with every job
         self.fmu_paths = {kind: str(path) for kind, path in fmu_paths.items()} if fmu_paths else None
-        self.rig = analysis_rig(record)
+        self.rig = self.case.rig
         # the record's measurement chain, what it leaves unknown measured from its noise
-        # and speed channel (analysis.noise_spectrum); every simulation passes through it
-        self.chain, self.chain_notes = effective_chain(record, self.rig)
+        # and speed channel (chain.estimate); every simulation passes through it
+        self.chain, self.chain_notes = self.case.chain, self.case.notes
         # s: the delay of an estimated probe filter, not known better than this (the
-        # failure instant's interval carries it; noise_spectrum.probe_delay_uncertainty)
-        self.delay_uncertainty = probe_delay_uncertainty(record, self.chain, self.chain_notes)
+        # failure instant's interval carries it; chain.estimate.probe_delay_uncertainty)
+        self.delay_uncertainty = self.case.delay_uncertainty
         self.pool = pool if pool is not None else simulation_pool(workers)
         self.progress = progress
         self._futures: dict[str, Future] = {}
         self._results: OrderedDict = OrderedDict()   # physical model key -> SimulationResult (recent)
         self._lock = threading.Lock()
         self.simulations = 0
-        self._residual = residual_function(record, self.rig, window, self.chain)
+        self._residual = residual_function(self.case, window)
         self.weights: Floor | None = None         # set: fits and scores use residuals whitened by this floor
         self._estimated = (self.chain, self.chain_notes, self.delay_uncertainty)
 
@@ -125,7 +129,8 @@ class Evaluator:
         twin.chain, twin.chain_notes, twin.delay_uncertainty = self._estimated
         twin._futures, twin._results, twin._lock = {}, OrderedDict(), threading.Lock()
         twin.simulations, twin.weights, twin._parent = 0, None, self   # its simulations count in ours too
-        twin._residual = residual_function(self.record, self.rig, self.window, twin.chain)
+        twin.case = self.case.with_chain(twin.chain)
+        twin._residual = residual_function(twin.case, self.window)
         return twin
 
     def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
@@ -175,7 +180,7 @@ class Evaluator:
 
     def measurement_chain(self, model: ModelSpec | None = None, weights: Floor | None = None) -> dict:
         """What the comparison sees through of the record's measurement chain (the JSON's
-        ``measurement_chain``, apart from the physics, ``noise_spectrum.chain_summary``):
+        ``measurement_chain``, apart from the physics, ``chain.report.chain_summary``):
         the chain the simulations pass through, what of it was measured from the record,
         the mains hum and the channel gains (``gains.fit_gains``) fitted against
         ``model``'s simulation, the gains under ``weights`` (default the evaluator's
@@ -209,6 +214,7 @@ class Evaluator:
             return
         with self._lock:
             self.chain = chain
+            self.case = self.case.with_chain(chain)
             self._futures.clear()
 
     def use_floor_of(self, model: ModelSpec) -> Floor:
@@ -225,6 +231,7 @@ class Evaluator:
     def submit(self, model: ModelSpec, keep: bool = False, variant: dict | None = None) -> Future:
         """A future of the Evaluation of ``model`` (cached); ``variant``: a floor.VARIANTS
         entry (a rerun of the same model for its floor) or the scan's ``SCAN_VARIANT``."""
+        model = self.case.bind(model)     # the record's rig, read once, travels with the model
         key = model_key(model, variant)
         with self._lock:
             if key in self._futures and not (keep and self._needs_result(key, model, variant)):
@@ -263,8 +270,8 @@ class Evaluator:
     def _simulate(self, model: ModelSpec, keep: bool, variant=None) -> Future:
         # the evaluator's step bound; a variant's own (the scan's, the floor's rerun) wins
         run_as = {"max_step": self.max_step, **(variant or {})} if self.max_step is not None else variant
-        job = self.pool.submit(evaluation_job, EvaluationJob(model, self.record, self.rig, self.window, True, run_as,
-                                                             self.fmu_paths, self.chain))
+        job = self.pool.submit(evaluation_job, EvaluationJob(model, self.case, self.window, True, run_as,
+                                                             self.fmu_paths))
         counting = self
         while counting is not None:     # a sibling's simulations count in its parent's too
             counting.simulations += 1
@@ -350,9 +357,10 @@ def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | No
     fitted under ``weights``, default its floor: ``Evaluator.measurement_chain``)."""
     result = evaluator.kept_result(model) if evaluator is not None else None
     if result is None:
-        return compare(record, model, window=window, fmu_paths=evaluator.fmu_paths if evaluator else None)
+        return compare(evaluator.case if evaluator else record, model, window=window,
+                       fmu_paths=evaluator.fmu_paths if evaluator else None)
     simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model",
                                  chain=evaluator.chain)
-    comparison = compare(record, model, simulated=simulated, window=window)
+    comparison = compare(evaluator.case, model, simulated=simulated, window=window)
     comparison.measurement_chain = evaluator.measurement_chain(model, weights)
     return comparison

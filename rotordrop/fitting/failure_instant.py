@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from ..model_file import ModelSpec
 from .calibrate import Fit, fit_candidate, offset_candidate
-from ..analysis.noise_spectrum import widen_for_probe_delay
+from ..chain.estimate import widen_for_probe_delay
 from .evaluator import Evaluator
 from .gains import GainFit
 from .uncertainty import parameter_intervals
@@ -65,7 +65,7 @@ def offset_report(value: float, interval: list[float] | None, logged_t_fail: flo
     and the physical failure instants, and whether the logged one is off by more than the
     interval (zero outside it).  ``probe_delay``: the delay uncertainty of an estimated
     probe filter (``Evaluator.delay_uncertainty``), which the offset cannot be told from:
-    the interval carries it (``noise_spectrum.widen_for_probe_delay``), and the fit's own
+    the interval carries it (``chain.spectrum.widen_for_probe_delay``), and the fit's own
     interval is kept as ``fit_interval``."""
     widened = widen_for_probe_delay(interval, value, probe_delay)
     off = widened is not None and not widened[0] <= 0.0 <= widened[1]

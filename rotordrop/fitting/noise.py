@@ -1,20 +1,19 @@
 """The noise part of the floor: what measurement noise alone does to the residual vector
 of a perfect model (docs/diagnosis.md).  The noise is re-made with the record's own
 spectrum: white noise of the record's pre-filter level through the measurement chain's
-low-pass (``analysis.noise_spectrum``, docs/records.md)."""
+low-pass (``chain.spectrum``, docs/records.md)."""
 from __future__ import annotations
 
 import numpy as np
 
-from ..analysis.denoise import estimate_noise_sigma
-from ..analysis.noise_spectrum import white_noise_sigma
-from ..analysis.residuals import Comparator
+from ..analysis.comparator import Comparator
 from ..analysis.severity import DEFAULT_WINDOW
+from ..chain.instruments import Instruments, TrueMotion, logged_t_fail, measure, measurement_effects, sampling_rate
+from ..chain.model import MeasurementChain, record_chain
+from ..chain.resolved import resolve
+from ..chain.spectrum import estimate_noise_sigma, white_noise_sigma
 from ..records import DropRecord
-from ..records.chain import MeasurementChain, record_chain
 from ..simulation import result_to_record
-from ..simulation.measurement import (Instruments, TrueMotion, logged_t_fail, measure, measurement_effects,
-                                      sampling_rate)
 from .policy import DEFAULT_POLICY
 
 FIRST_SEED = 101    # the re-measurements' seeds: FIRST_SEED, FIRST_SEED + 1, ... (the policy's noise_seeds of them)
@@ -64,8 +63,9 @@ def noise_rows(result, position: float, speed: float, seeds, window: float, rig,
     per seed) against the noise-free record through the same chain, both from ``start``
     (s: the record's first sample) on.  Module-level: it runs in the workers."""
     clean = result_to_record(result, noise=False, name="noise-free", chain=chain).since(start)
-    return np.array([Comparator(_remeasure_with_noise(result, position, speed, seed, chain).since(start), window,
-                                rig, chain=chain).residuals(clean)
+    chain = chain or MeasurementChain()
+    return np.array([Comparator(resolve(_remeasure_with_noise(result, position, speed, seed, chain).since(start),
+                                        rig, chain), window).residuals(clean)
                      for seed in seeds])
 
 

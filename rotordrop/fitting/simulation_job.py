@@ -24,14 +24,13 @@ import numpy as np
 
 from orchestrator.masters.adaptive import DEFAULT_TOLERANCE
 
-from ..analysis.noise_spectrum import effective_chain
+from ..analysis.comparator import Comparator
 from ..analysis.onset import onset_shift, shifted
-from ..analysis.residuals import Comparator, analysis_rig
 from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
+from ..chain.resolved import ResolvedRecord
 from ..model_file import ModelSpec
 from ..records import DropRecord
-from ..records.chain import MeasurementChain
-from ..rig import Rig, Scenario
+from ..rig import Scenario
 from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
 
@@ -85,25 +84,28 @@ def variant_options(variant: dict | None) -> dict:
 
 @dataclass(frozen=True)
 class EvaluationJob:
-    """``record``'s scenario simulated with ``model`` and compared with ``record`` (the
-    residual vector of ``analysis.residuals``, its measured side cached per worker).
-    ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed at t_fail,
-    ``align_onset`` (the scan's) shifts the simulation in time so that it falls with the
-    record (``analysis.onset``), ``tolerance_factor`` and ``max_step`` as
-    ``variant_options``.  ``chain``: the record's effective measurement chain (default:
-    estimated from the record in the worker)."""
+    """The scenario of ``case``'s record simulated with ``model`` and compared with the
+    record (the residual vector of ``analysis.comparator``, its measured side cached per
+    worker).  ``case``: the record resolved once (``chain.resolved.ResolvedRecord``: its
+    rig, measurement chain and hum test travel with the job; nothing is re-estimated in
+    the worker).  ``variant`` (floor.VARIANTS): ``speed0_offset`` (rad/s) nudges the speed
+    at t_fail, ``align_onset`` (the scan's) shifts the simulation in time so that it falls
+    with the record (``analysis.onset``), ``tolerance_factor`` and ``max_step`` as
+    ``variant_options``."""
     model: ModelSpec
-    record: DropRecord
-    rig: Rig
+    case: ResolvedRecord
     window: float = DEFAULT_WINDOW
     keep_result: bool = False
     variant: dict | None = None
     fmu_paths: dict | None = None
-    chain: MeasurementChain | None = None
     shipped_effects: tuple | None = field(default=None, init=False)   # the model's non-built-in effects
 
     def __post_init__(self):
         _shipped(self, self.model)
+
+    @property
+    def record(self) -> DropRecord:
+        return self.case.record
 
     def simulation(self) -> SimulationJob:
         """The co-simulation of this evaluation (its scenario made in the worker: a nudge
@@ -118,13 +120,12 @@ class EvaluationJob:
 
 # ----- the residual of one simulation ---------------------------------------------------
 class ResidualFunction:
-    """``residuals.residual_vector(record, simulated)`` with the measured side (denoising,
+    """``comparator.residual_vector(record, simulated)`` with the measured side (denoising,
     features) computed once: a fit evaluates the same record against many simulations."""
 
-    def __init__(self, record: DropRecord, rig: Rig | None, window: float, chain: MeasurementChain | None = None):
-        self.record, self.window = record, window
-        self.rig = rig or analysis_rig(record)
-        self.comparator = Comparator(record, window, self.rig, chain)
+    def __init__(self, case: ResolvedRecord, window: float):
+        self.record, self.window = case.record, window
+        self.comparator = Comparator(case, window)
 
     def __call__(self, simulated: DropRecord) -> np.ndarray:
         return self.comparator.residuals(simulated)
@@ -137,16 +138,16 @@ class ResidualFunction:
 _RESIDUAL_FUNCTIONS: dict = {}
 
 
-def residual_function(record: DropRecord, rig: Rig | None, window: float,
-                      chain: MeasurementChain | None = None) -> ResidualFunction:
-    """A ResidualFunction cached per (record, window) in this process (``chain``: the
-    record's effective chain, one per record)."""
+def residual_function(case: ResolvedRecord, window: float) -> ResidualFunction:
+    """A ResidualFunction of the resolved record ``case`` cached per (record, window) in
+    this process."""
+    record = case.record
     key = (record.name, id(record) if record.path is None else str(record.path), record.n_samples,
            float(record.t[-1]), float(np.sum(record.x["A"][:50])), window)
     if key not in _RESIDUAL_FUNCTIONS:
         if len(_RESIDUAL_FUNCTIONS) > 8:
             _RESIDUAL_FUNCTIONS.clear()
-        _RESIDUAL_FUNCTIONS[key] = ResidualFunction(record, rig, window, chain)
+        _RESIDUAL_FUNCTIONS[key] = ResidualFunction(case, window)
     return _RESIDUAL_FUNCTIONS[key]
 
 
@@ -155,14 +156,13 @@ def evaluation_job(job: EvaluationJob):
     error s)) of ``job``; with ``align_onset`` the residuals are the shifted simulation's,
     a kept result the unshifted one."""
     result = job.simulation().run()
-    chain = job.chain or effective_chain(job.record, job.rig)[0]
-    simulated = result_to_record(result, noise=False, name=f"{job.record.name}-model", chain=chain)
+    simulated = result_to_record(result, noise=False, name=f"{job.record.name}-model", chain=job.case.chain)
     shift = sigma = 0.0
     if (job.variant or {}).get("align_onset"):     # the scan: the failure instant profiled by a time shift
         found = onset_shift(job.record, simulated)
         shift, sigma = found.value, found.sigma
         simulated = shifted(simulated, shift)
-    residuals = residual_function(job.record, job.rig, job.window, chain)(simulated)   # cached measured side, per worker
+    residuals = residual_function(job.case, job.window)(simulated)   # cached measured side, per worker
     return residuals, (result if job.keep_result else None), (shift, sigma)
 
 

@@ -12,7 +12,7 @@ from .page_kit import UM, html_table
 def measurement_section(cmp) -> str:
     """The measurement chain, apart from the physics: what the rig and the record gave and
     what was estimated from the record (``Comparison.measurement_chain``,
-    ``noise_spectrum.chain_summary``), and the failure instant's offset."""
+    ``chain.report.chain_summary``), and the failure instant's offset."""
     chain = cmp.measurement_chain or {}
     table = chain.get("chain") or {}
     estimated = chain.get("measured_from_the_record") or {}

@@ -7,14 +7,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..analysis.noise_spectrum import effective_chain
+from ..chain.estimate import effective_chain
 from ..analysis.severity import severity_indicators
 from ..model_file import ModelSpec
 from ..records import DropRecord
-from ..records.chain import rig_chain
+from ..chain.model import rig_chain
 from ..rig import Scenario
 from ..simulation import result_to_record
-from ..simulation.measurement import logged_t_fail
+from ..chain.instruments import logged_t_fail
 from . import bands
 from .calibration_file import CalibrationFile, model_form_std
 from .indicators import indicator_values, unit_of, vector

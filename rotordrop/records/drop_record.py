@@ -69,7 +69,7 @@ class DropRecord:
     key is refused, docs/records.md "Strict keys"); a record built in memory with
     ``extra`` is refused by the writer, so free metadata goes into ``notes``.
     ``measurement`` holds the record's own ``[measurement]`` table: overrides of the
-    rig's measurement chain (``records.chain.record_chain``), validated by the reader.
+    rig's measurement chain (``chain.model.record_chain``), validated by the reader.
     """
     name: str
     t: np.ndarray                       # s

@@ -11,6 +11,6 @@ The two public ways to simulate a drop::
 """
 from ..rig import Scenario
 from .cosim import DropAssembly, SimulationResult, scenario_for, simulate, simulate_record
-from .measurement import result_to_record
+from ..chain.instruments import result_to_record
 
 __all__ = ["DropAssembly", "Scenario", "SimulationResult", "result_to_record", "scenario_for", "simulate", "simulate_record"]

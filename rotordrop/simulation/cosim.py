@@ -7,7 +7,7 @@ mount forces, sampled at the measurement rate, plus the master's accepted steps:
 Hermite on the positions with the rotor's velocities, linear on the rest, between the
 step ends (and, with ``output_interval=1/rate``, the rotor's own values at every sample
 instant, the master's dense output; measured to change D_val,a by 0.01 %, so it is off
-by default, docs/masters.md "Accuracy of D_val,a").  ``rotordrop.simulation.measurement``
+by default, docs/masters.md "Accuracy of D_val,a").  ``rotordrop.chain.instruments``
 turns it into a drop record (noise, runout).
 
 The adaptive master's step is bounded by ``CONTACT_MAX_STEP`` in a drop: late in a drop
@@ -31,7 +31,7 @@ from ..records.drop_record import DropRecord
 from ..rig import Scenario
 from .assembly import PLANES, component_parameters, drop_system
 from .fmu_cache import default_fmus, require_physics
-from .measurement import result_to_record
+from ..chain.instruments import result_to_record
 
 # s: the adaptive master's longest step in a drop.  In persistent contact the contact
 # mode (k_c = 2e7 N/m on the journal's ~0.5 kg, ~1 kHz) rings at 0.1 um; the master's
@@ -191,7 +191,7 @@ def cubic_hermite(times: np.ndarray, values: np.ndarray, slopes: np.ndarray, sam
 def simulate_record(model: ModelSpec | None = None, scenario: Scenario | None = None, *, noise: bool = False,
                     seed: int | None = None, name: str = "simulated", chain=None, **simulation) -> DropRecord:
     """Co-simulate a drop with the FMUs and return its drop record named ``name``,
-    measured through ``chain`` (a ``records.chain.MeasurementChain``; default: the
+    measured through ``chain`` (a ``chain.model.MeasurementChain``; default: the
     rig's), with the rig's noise if ``noise`` (drawn from ``seed``).  ``simulation``:
     ``simulate``'s other arguments by name (``master``, None for the default, ``rate``,
     ``progress``, ``fmu_paths``, ``assembly``) and the master's options."""

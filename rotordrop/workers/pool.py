@@ -5,7 +5,7 @@ co-simulation plus the comparison's residual vector, and they do not depend on e
 other, so they go to a pool of worker processes::
 
     pool = simulation_pool(workers=2)
-    future = pool.submit(evaluation_job, EvaluationJob(model, record, rig))   # rotordrop.fitting.simulation_job
+    future = pool.submit(evaluation_job, EvaluationJob(model, case))   # rotordrop.fitting.simulation_job
 
 The pool uses the 'spawn' start method (the FMUs are shared libraries holding interpreter
 state; a forked copy of a process that already loaded them is not safe), and each worker

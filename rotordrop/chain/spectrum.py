@@ -6,8 +6,8 @@ the probes' low-pass, measured from the record itself.
 - ``white_noise_sigma(record, chain)``: the std of the white noise before the chain's
   low-pass (what the virtual instrumentation adds before filtering), from the 4th
   differences, corrected for the low-pass;
-- ``effective_chain(record, rig)``: the record's chain with what it leaves unknown
-  (probe bandwidth, a tachometer) filled from the data, and notes saying so.
+- ``estimate_noise_sigma(values)``: the std of white noise on one channel, from its 4th
+  differences.
 
 Before t_fail the rotor levitates: the positions are quasi-static (a trend, the
 once-per-revolution whirl, perhaps mains hum) plus noise.  ``quasi_static_design`` holds
@@ -18,18 +18,14 @@ Units: Hz, s, m.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from math import comb
 
 import numpy as np
 
 from ..planes import POSITION_COLUMNS
-from ..confidence import INTERVAL_Z
 from ..records import DropRecord
-from ..records.chain import MeasurementChain, impulse_response, record_chain
-from ..rig import Rig
-from .denoise import estimate_noise_sigma
-from .onset import MAX_OFFSET
+from .filters import impulse_response
+from .model import MAX_OFFSET, MeasurementChain
 
 HUM_FAMILIES = (50.0, 60.0)      # Hz, mains frequencies
 HUM_HARMONICS = (1, 2, 3)        # multiples of the mains frequency fitted
@@ -38,10 +34,18 @@ BANDWIDTH_LOW = 200.0            # Hz, lowest cutoff tried (below it the noise i
                                  # against the quasi-static motion's few-hundred-Hz content)
 BANDWIDTH_GRID = 240             # cutoffs on a log grid from BANDWIDTH_LOW to rate / 2 (1.7 % steps)
 REJECT_WHITE = 5.0               # standard errors: white noise is rejected beyond this misfit
-TACHOMETER_HOLD_SHARE = 0.9      # a speed channel that holds its value over this share of steps
-                                 # is a pulse timer: a continuous channel with noise never repeats ...
-TACHOMETER_PULSE_SHARE = 0.2     # ... when it changes at most once per revolution, give or take
-                                 # this share (the revolutions are counted from its own values)
+def estimate_noise_sigma(values: np.ndarray) -> float:
+    """Std of white measurement noise on one channel, from the data itself (m).
+
+    The 4th difference of a smooth motion sampled at 20 kHz is tiny, while white noise of
+    std s gives a 4th difference of std s*sqrt(70); the median absolute value (MAD, scaled
+    by 1.4826 for a Gaussian) ignores the few samples at impacts where the motion itself
+    has a large 4th difference."""
+    values = np.asarray(values, dtype=float)
+    if values.size < 6:
+        return 0.0
+    d4 = np.diff(values, 4)
+    return float(1.4826 * np.median(np.abs(d4)) / math.sqrt(70.0))
 
 
 def channel(record: DropRecord, name: str) -> np.ndarray:
@@ -185,64 +189,6 @@ def lag_one_bandwidth(noise: dict[str, np.ndarray], rate: float) -> float | None
     return -rate * math.log(rho) / (2.0 * math.pi) if 0.0 < rho < 1.0 else None
 
 
-def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: dict) -> dict | None:
-    """How well the delay of an estimated probe filter is known (docs/diagnosis.md, "The
-    failure instant"); None when the chain's bandwidth is given (or there is none).
-
-    A first-order low-pass of cutoff f delays slow motion by tau = 1 / (2 pi f), and a
-    failure-instant offset cannot be told from a delay: whatever the filter's delay is
-    wrong by, the offset takes up.  So the offset's interval carries:
-
-    - ``sigma`` (s): the delay's standard error, tau sigma_f / f, sigma_f the estimate's
-      standard error (half its one-standard-error range) and, in quadrature, the
-      disagreement of a second estimator of the same cutoff from the same noise
-      (``lag_one_bandwidth``): zero where the noise is the modelled process, its model-form
-      error where it is not;
-    - ``realisation`` (s, (below, above)): a filter whose cutoff the record does not state
-      is not known to be analog either.  A one-pole filter of pole a = exp(-2 pi f / rate)
-      realised at the DAQ's samples is the recursion y[n] = a y[n-1] + (1 - a) x[n]
-      (delay a / (1 - a) samples) or the same one sample later (x[n-1]: the step-invariant
-      filter, 1 / (1 - a) samples); the analog filter the simulation applies (tau rate
-      samples) lies between.  The physical offset may then lie up to
-      tau - a / (1 - a) / rate above the fitted one and up to 1 / (1 - a) / rate - tau
-      below: bounds added to the interval's ends, not a distribution."""
-    if "probe_bandwidth" not in notes or not chain.probe_bandwidth or chain.probe_order != 1:
-        return None
-    f, rate = chain.probe_bandwidth, record.rate
-    _, detail = estimate_probe_bandwidth(record)
-    low, high = detail.get("bandwidth_range_hz", (f, f))
-    spread = (detail.get("lag_one_bandwidth_hz") or f) - f
-    sigma_f = math.hypot(0.5 * (high - low), spread)
-    tau = 1.0 / (2.0 * math.pi * f)
-    a = math.exp(-2.0 * math.pi * f / rate)
-    return {"delay": tau, "sigma": tau * sigma_f / f, "bandwidth_sigma_hz": sigma_f,
-            "lag_one_bandwidth_hz": detail.get("lag_one_bandwidth_hz"),
-            "realisation": [max(0.0, 1.0 / (1.0 - a) / rate - tau), max(0.0, tau - a / (1.0 - a) / rate)]}
-
-
-def widen_for_probe_delay(interval: list[float] | None, value: float, uncertainty: dict | None) -> list[float] | None:
-    """A failure-instant ``interval`` (s, 95 %, around the fitted ``value``) with the probe
-    filter's delay uncertainty (``probe_delay_uncertainty``): each side's half-width and
-    1.96 sigma added in quadrature, then the realisation's bounds added to the ends."""
-    if interval is None or not uncertainty:
-        return interval
-    spread = INTERVAL_Z * uncertainty["sigma"]
-    below, above = uncertainty["realisation"]
-    return [value - math.hypot(value - interval[0], spread) - below,
-            value + math.hypot(interval[1] - value, spread) + above]
-
-
-def chain_summary(chain: MeasurementChain, notes: dict, hum: dict | None = None, gains: dict | None = None,
-                  delay: dict | None = None, offsets: dict | None = None) -> dict:
-    """The JSON's ``measurement_chain``: the chain the simulations pass through (as a
-    ``[measurement]`` table and in words), what of it was measured from the record, the
-    mains hum (``HumFit.as_dict``), the channel gains (``fitting.gains.GainFit.as_dict``),
-    the estimated filter's delay uncertainty (``probe_delay_uncertainty``) and the probes'
-    zeros and drifts profiled out (``probe_offsets.OffsetFit.as_dict``)."""
-    return {"chain": chain.as_table(), "described": chain.describe(), "measured_from_the_record": dict(notes),
-            "hum": hum, "gains": gains, "probe_delay": delay, "offsets": offsets}
-
-
 def white_noise_sigma(record: DropRecord, chain: MeasurementChain | None = None) -> float:
     """Std (m) of the white position noise before the chain's low-pass: the 4th-difference
     estimate (``denoise.estimate_noise_sigma``, which takes white noise: 70 s^2) divided by
@@ -257,52 +203,3 @@ def white_noise_sigma(record: DropRecord, chain: MeasurementChain | None = None)
     return measured / math.sqrt(g4 / 70.0)
 
 
-def looks_like_tachometer(record: DropRecord) -> bool:
-    """Whether the speed channel is a once-per-revolution pulse timer: it holds its value
-    over most steps (a continuous channel with noise never repeats) and changes at least
-    once, and at most once per revolution (give or take TACHOMETER_PULSE_SHARE of the
-    revolutions its own values make over the record); it keeps its value over steady
-    revolutions.  A constant channel is not read as one."""
-    speed = np.asarray(record.speed, dtype=float)
-    steps = np.diff(speed)
-    if steps.size == 0 or float(np.mean(steps == 0.0)) <= TACHOMETER_HOLD_SHARE:
-        return False
-    revolutions = abs(float(np.sum(speed[1:] * np.diff(record.t)))) / (2.0 * math.pi)
-    changes = int(np.count_nonzero(steps))
-    return 1 <= changes <= (1.0 + TACHOMETER_PULSE_SHARE) * revolutions + 1
-
-
-def periods_in_whole_samples(record: DropRecord) -> bool:
-    """Whether every value a tachometer channel takes after its first change is 2 pi / (n
-    dt) for a whole n (to 1e-6 of a sample): pulses seen at the DAQ's samples."""
-    speed = np.asarray(record.speed, dtype=float)
-    changed = np.flatnonzero(np.diff(speed) != 0.0) + 1
-    values = speed[changed]
-    values = values[values != 0.0]
-    if values.size == 0:
-        return False
-    samples = 2.0 * math.pi / (np.abs(values) * record.dt)
-    return bool(np.all(np.abs(samples - np.round(samples)) < 1e-6))
-
-
-def effective_chain(record: DropRecord, rig: Rig) -> tuple[MeasurementChain, dict]:
-    """The record's chain (``record_chain``) with what it leaves unknown filled from the
-    data, and notes (key -> sentence) saying what was filled: a probe bandwidth estimated
-    from the noise when none is given, a tachometer when the speed channel holds its
-    value between pulses."""
-    chain = record_chain(record, rig)
-    notes = {}
-    if not chain.probe_bandwidth:
-        hz, detail = estimate_probe_bandwidth(record)
-        if hz is not None:
-            chain = replace(chain, probe_bandwidth=hz, probe_order=1)
-            notes["probe_bandwidth"] = (f"no probe bandwidth given; the noise before t_fail shows a first-order "
-                                        f"low-pass of {hz:.0f} Hz (white noise misfits by "
-                                        f"{detail['white_noise_misfit_se']:.1f} standard errors)")
-    if chain.speed_sensor == "continuous" and looks_like_tachometer(record):
-        sampled = periods_in_whole_samples(record)
-        chain = replace(chain, speed_sensor="tachometer_sampled" if sampled else "tachometer")
-        notes["speed_sensor"] = ("the speed channel holds its value between pulses: read as a tachometer"
-                                 + (", its periods whole numbers of samples (pulses seen at the DAQ's samples)"
-                                    if sampled else ""))
-    return chain, notes

@@ -6,7 +6,7 @@ bearing centre, found by touching the backup bearing round its clearance, to wit
 of um) and it drifts with its temperature.  Neither is physics, and both are linear in
 the reading, so they are solved in closed form for every simulation compared: on the
 samples where the rotor is known to levitate (before the earliest physical failure,
-``noise_spectrum.levitated_until``, after the levitation has settled), the difference
+``chain.spectrum.levitated_until``, after the levitation has settled), the difference
 record - simulation, per channel, is fitted by least squares on
 
     [1, t, cos/sin of the spin, the levitated rotor's free modes, the hum's lines]
@@ -36,7 +36,7 @@ import numpy as np
 from ..confidence import INTERVAL_Z
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
-from .noise_spectrum import channel, quasi_static_design
+from .spectrum import channel, quasi_static_design
 
 
 @dataclass(frozen=True)

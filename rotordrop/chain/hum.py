@@ -19,10 +19,11 @@ import numpy as np
 
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
-from ..records.chain import MeasurementChain
+from .model import MeasurementChain
+from ..levitation import levitated_modes, levitation_settling
 from ..rig import Rig, load_rig
-from .noise_spectrum import (HUM_FAMILIES, HUM_HARMONICS, channel, effective_chain, levitated_until,
-                             quasi_static_design, white_noise_sigma)
+from .spectrum import HUM_FAMILIES, HUM_HARMONICS, channel, levitated_until, quasi_static_design, white_noise_sigma
+from .estimate import effective_chain
 
 DETECTION_LEVEL = 0.999      # quantile of the no-hum chi-square a family must exceed
 NOISE_CONSISTENCY = 2.0      # the test holds only where the fit leaves at most this many times the
@@ -55,21 +56,6 @@ def hum_columns(t: np.ndarray, lines: HumLines) -> np.ndarray:
     return np.column_stack([f(2.0 * math.pi * hz * t) for hz in lines.frequencies for f in (np.cos, np.sin)])
 
 
-def levitation_settling(rig: Rig) -> tuple[float, float]:
-    """(decay time constant, s; damped angular frequency, rad/s) of the levitated rotor's
-    translational mode on its AMBs: each bearing carries its share m of the rotor (its
-    lift / g) on the AMB's stiffness k and damping c, so the free response decays as
-    exp(-t c / 2m) at sqrt(k/m - (c/2m)^2).  A simulated drop starts from rest at t = 0
-    and settles into its spin response with it (a rig in service has settled long before).
-    (inf, 0) when the AMBs have no damping or stiffness."""
-    k, c = rig.amb_model.stiffness, rig.amb_model.damping
-    mass = max(rig.amb_lift().values()) / rig.gravity
-    if c <= 0 or k <= 0 or mass <= 0:
-        return math.inf, 0.0
-    rate = c / (2.0 * mass)
-    return 1.0 / rate, math.sqrt(max(k / mass - rate * rate, 0.0))
-
-
 VISIBLE = 1e-3      # a free mode decayed below this share of its start amplitude is no column
 MEASURED_NOISE = 1e-3   # a record whose white noise is below this share of the rig's stated
                         # position noise is a noise-free simulation, not a measurement: its
@@ -77,40 +63,6 @@ MEASURED_NOISE = 1e-3   # a record whose white noise is below this share of the 
                         # smooth over the short levitated window, and enough harmonics fit
                         # any smooth residual there, so the chi-square test has no noise to
                         # stand on (three decades leave room for a quieter probe than stated)
-LIGHT_DAMPING = 0.1  # damping ratio below which a free mode rings through the levitated window
-
-
-def levitated_modes(rig: Rig, speed: float) -> tuple[complex, ...]:
-    """The lightly damped free modes of the rotor levitated on its AMBs at ``speed``
-    (rad/s): the complex eigenvalues (1/s) of the rig's FE rotor with the AMB stiffness
-    and damping at their nodes (``fmus.rotor.whirl``) whose damping ratio is below
-    LIGHT_DAMPING, one per distinct frequency.  A simulated drop starts from rest and
-    rings in its modes while it settles into its spin response.  The well-damped
-    rigid-body modes (on the reference rig at 1047 rad/s: 40, 47 and 61 Hz, damping ratios
-    0.26-0.36) have died down over the settling time ``detect_hum`` leaves out (the
-    translational one, ``levitation_settling``, stays a column); the lightly damped ones
-    ring through the window (261 and 265 Hz, ratio 0.04, for the first bending pair), so
-    their free response is a nuisance of the hum test: a line where the rotor rings
-    cannot be told from its ringing, and is not claimed as hum (on D03, an unbalance, a
-    50 Hz fifth harmonic was found at 250 Hz without these columns)."""
-    key = (repr(sorted(rig.raw.items())), float(speed))
-    if key not in _MODES:
-        from fmus.rotor.whirl import complex_whirl_eigenvalues   # scipy.linalg: only where a record is tested
-        from .rig_summary import amb_nodes, rotor_fe_of        # (a simulation's start-up needs neither)
-        fe = rotor_fe_of(rig)
-        roots = complex_whirl_eigenvalues(fe, abs(float(speed)), amb_nodes(rig, fe), rig.amb_model.stiffness,
-                                          rig.amb_model.damping)
-        modes, seen = [], []
-        for root in sorted(roots, key=lambda r: abs(r.imag)):
-            hz = abs(root.imag) / (2.0 * math.pi)
-            if hz > 1e-6 and -root.real < LIGHT_DAMPING * abs(root) and all(abs(hz - other) > 0.1 for other in seen):
-                modes.append(complex(root))
-                seen.append(hz)
-        _MODES[key] = tuple(modes)
-    return _MODES[key]
-
-
-_MODES: dict = {}
 
 
 def _settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float) -> np.ndarray:
@@ -130,7 +82,7 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     shows, or None.
 
     On the samples before t_fail (the rotor levitates: quasi-static; up to the earliest
-    physical failure allowed, ``noise_spectrum.levitated_until``), per position channel
+    physical failure allowed, ``chain.spectrum.levitated_until``), per position channel
     a least-squares fit on [1, t, cos/sin of the spin] (the spin: speed0 / 2 pi, physical
     motion, not hum).  Every multiple k f0 the record can carry is a candidate
     (``candidate_harmonics``: below 0.4 x the sampling rate, and as many as the window's
@@ -142,9 +94,9 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     (Bonferroni), each test given the lines already taken.  A family is detected when it
     takes a harmonic; of two detected families the larger total statistic wins.  The
     noise variance is that of the white noise before the chain's low-pass
-    (``noise_spectrum.white_noise_sigma``; the low-pass passes the hum frequencies nearly
+    (``chain.spectrum.white_noise_sigma``; the low-pass passes the hum frequencies nearly
     unchanged).  ``chain`` None: the record's effective chain
-    (``noise_spectrum.effective_chain``).
+    (``chain.estimate.effective_chain``).
 
     The rotor is quasi-static only once it has settled on its AMBs: the first decay time
     of ``levitation_settling`` after the record's first sample is left out, and the free
@@ -292,7 +244,7 @@ def fit_hum_lines(measured: DropRecord, simulated: DropRecord, lines: HumLines, 
     from the first settling time after the record's start up to ``t_stop``; the
     simulation is taken on the record's samples (linear interpolation where its grid
     differs).  ``Comparator`` stops where the levitation may end
-    (``noise_spectrum.levitated_until``): after it a wrong model's mismatch (or a wrong
+    (``chain.spectrum.levitated_until``): after it a wrong model's mismatch (or a wrong
     failure instant) would leak into the lines."""
     start = measured.t[0] + lines.settled_after
     keep = (measured.t >= start) & (measured.t <= t_stop)

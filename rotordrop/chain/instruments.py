@@ -5,7 +5,7 @@ Sensors read the journal centre at the bearing planes, sampled instantaneously (
 anti-alias filter), with independent white Gaussian noise; the speed and optional
 mount-force channels likewise.  The model's measurement effects (``Effect.measure``,
 e.g. ``sensor_runout``) change the readings before the noise is added.  Then the
-measurement chain (``records.chain``, docs/records.md): the channel gains on the
+measurement chain (``chain.model``, docs/records.md): the channel gains on the
 readings, the noise, the probes' low-pass on the noisy positions, their zeros and drifts,
 and a tachometer in
 place of the speed channel (from the true angle), so that a simulation passes through the
@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..effects import Effect, get_effect
-from ..records.chain import MeasurementChain, apply_gains, lowpass, rig_chain, tachometer_speed
+from .model import MeasurementChain, rig_chain
+from .filters import apply_gains, lowpass, tachometer_speed
 from ..records.drop_record import DropRecord
 
 

@@ -1,0 +1,143 @@
+"""One measured record compared with many simulations (docs/compare.md): the metric of
+``analysis.residuals`` with the measured side prepared once, and the measurement chain's
+linear nuisances, the mains hum and the probes' zeros and drifts (``chain.hum``,
+``chain.offsets``), profiled out of every comparison.
+
+    from rotordrop.analysis.comparator import Comparator, residual_vector
+    comparator = Comparator(resolve(record))     # or Comparator(record)
+    comparator.residuals(simulated)              # == residual_vector(record, simulated)
+
+Units: s, m; every residual is dimensionless.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from ..chain.hum import HumFit, HumLines, hum_columns, settling_columns, settling_of, with_hum
+from ..chain.offsets import OffsetFit, OffsetPriors, fit_offsets, levitated_window, spin_columns, with_offsets
+from ..chain.resolved import ResolvedRecord, resolve
+from ..chain.spectrum import levitated_until
+from ..planes import POSITION_COLUMNS
+from ..records import DropRecord
+from ..rig import Rig
+from .features import DropFeatures, drop_features
+from .residuals import Block, Prepared, ResidualParts, check_pair, check_window, prepare, residual_parts
+from .severity import DEFAULT_WINDOW
+
+
+class Comparator:
+    """The metric against one measured record, its measured side (denoised planes,
+    features) prepared once: a fit scores many simulations against the same record.
+
+        comparator = Comparator(record)
+        comparator.residuals(simulated)      # == residual_vector(record, simulated)
+
+    Mains hum (``hum.detect_hum``, on the record, once) is a linear nuisance profiled out
+    of every evaluation: when the record has it, the hum fitted to (record - simulation)
+    on the levitated samples (``hum.fit_hum_lines``, up to ``chain.spectrum.levitated_until``:
+    after the failure a wrong model's mismatch would leak into the lines; on D09 friction
+    0.2 fitted over 30 ms more gave 16 um of "hum" for 2 um) is added to the simulation
+    before it is compared; ``hum`` holds the last fit (None without hum).  ``source``: the
+    record, or the record resolved (``chain.resolved.resolve``: its rig, chain and hum
+    test, made once; a plain record is resolved here).
+    """
+
+    def __init__(self, source: DropRecord | ResolvedRecord, window: float = DEFAULT_WINDOW):
+        self.case = resolve(source)
+        record = self.record = self.case.record
+        self.rig = self.case.rig
+        self.window = check_window(window)
+        self.measured = prepare(record)
+        self.features = drop_features(record, self.rig, self.measured.planes, self.window)
+        self.hum_lines: HumLines | None = self.case.hum_lines
+        self.hum: HumFit | None = None
+        self.offsets: OffsetFit | None = None
+        self.priors = OffsetPriors.of(record, self.rig)
+        modes, settled_after = settling_of(record, self.rig)
+        self._keep = levitated_window(record, settled_after, levitated_until(record))
+        t = record.t[self._keep]
+        # the nuisances of the levitated fit: the spin, the free modes, the hum's lines
+        self._nuisances = np.column_stack([hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0)),
+                                           spin_columns(t, record.speed0),
+                                           settling_columns(t, modes, record.t[0], settled_after)])
+        self._frames: dict = {}      # the measured side in the bearing frame, by rounded offsets
+        self._blocks = None
+
+    def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
+        """The comparison's two sides for ``simulated``: (``simulated`` with the record's
+        hum added, the record prepared in the bearing frame, its features there).  The
+        probes' zeros and drifts and the hum are fitted against ``simulated`` on the
+        levitated samples (``chain.offsets``); the record's denoised planes less the zeros
+        and drifts (the denoiser's local quadratics carry a linear trend unchanged) are the
+        record as a probe zeroed on the bearing centre would have read it, so that the
+        features, which look for the clearance, see it where it is.  Sets ``offsets`` and
+        ``hum``."""
+        if np.count_nonzero(self._keep) < self._nuisances.shape[1] + 4:
+            return simulated, self.measured, self.features   # too few levitated samples to tell anything from
+        self.offsets, rest = fit_offsets(self.record, simulated, self._keep, self._nuisances, self.priors)
+        if self.hum_lines is not None:
+            lines = slice(0, 2 * len(self.hum_lines.frequencies))
+            self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
+                              {c: r[1][lines, lines] for c, r in rest.items()})
+            simulated = with_hum(simulated, self.hum)
+        return (simulated, *self._in_bearing_frame(self.offsets))
+
+    def _in_bearing_frame(self, fit: OffsetFit) -> tuple[Prepared, DropFeatures]:
+        """The measured side less ``fit``'s zeros and drifts (cached to 0.1 um over the record)."""
+        span = float(self.record.t[-1] - self.record.t[0])
+        key = tuple(round(fit.zeros[c] * 1e7) for c in POSITION_COLUMNS) + \
+            tuple(round(fit.drifts[c] * span * 1e7) for c in POSITION_COLUMNS)
+        if key not in self._frames:
+            if len(self._frames) > 16:
+                self._frames.clear()
+            shifted = with_offsets(self.record, _negated(fit))
+            offsets = fit.offsets(self.measured.t)
+            planes = {p: replace(d, x=d.x - offsets[f"x_{p}"], y=d.y - offsets[f"y_{p}"])
+                      for p, d in self.measured.planes.items()}
+            prepared = replace(self.measured, record=shifted, planes=planes, _smooth=None)
+            self._frames[key] = (prepared, drop_features(shifted, self.rig, planes, self.window))
+        return self._frames[key]
+
+    def chain_report(self, simulated: DropRecord) -> dict:
+        """What the comparison profiled out against ``simulated``: ``hum`` (amplitudes and
+        phases per channel and line, ``HumFit.as_dict``; None without hum) and
+        ``offsets`` (the probes' zeros and drifts, ``OffsetFit.as_dict``)."""
+        self.with_chain(simulated)
+        return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
+                "offsets": self.offsets.as_dict() if self.offsets else None}
+
+    def parts(self, simulated: DropRecord) -> ResidualParts:
+        """The metric's blocks of ``simulated`` against the record."""
+        check_pair(self.record, simulated)
+        simulated, measured, features = self.with_chain(simulated)
+        modelled = prepare(simulated, measured.t)
+        return residual_parts(measured, modelled, features,
+                              drop_features(simulated, self.rig, None, self.window), self.rig, self.window)
+
+    def residuals(self, simulated: DropRecord) -> np.ndarray:
+        """The residual vector of ``simulated`` (see ``residual_vector``)."""
+        return self.parts(simulated).vector()
+
+    @property
+    def blocks(self) -> list[Block]:
+        """The layout of the residual vector (the same for every simulation of the record)."""
+        if self._blocks is None:
+            self._blocks = residual_parts(self.measured, self.measured, self.features, self.features, self.rig,
+                                          self.window).blocks()
+        return self._blocks
+
+
+def _negated(fit: OffsetFit) -> OffsetFit:
+    return replace(fit, zeros={c: -v for c, v in fit.zeros.items()}, drifts={c: -v for c, v in fit.drifts.items()})
+
+
+def residual_vector(record: DropRecord, simulated: DropRecord, window: float = DEFAULT_WINDOW,
+                    rig: Rig | None = None) -> np.ndarray:
+    """Dimensionless residuals of ``simulated`` against ``record`` (see the module doc);
+    RMS(residual_vector) is the comparison's ``error``.  Its length depends only on the
+    record and the window, so it can be handed to scipy.optimize.least_squares."""
+    window = check_window(window)
+    check_pair(record, simulated)
+    return Comparator(resolve(record, rig), window).residuals(simulated)
