@@ -14,7 +14,7 @@ from __future__ import annotations
 import copy
 import math
 import numbers
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -24,9 +24,9 @@ from fmus.ranges import Range, non_negative, out_of_range, positive
 
 from fmus.rotor.geometry import RotorGeometry
 
-from .planes import POSITION_COLUMNS
 from .files import check_keys, nearest, read_toml
 from .errors import InputError
+from .rig_measurement import CHAIN_KEYS, Measurement, chain_values
 from .rig_geometry import (MATERIAL_KEYS, Disk, Material, RigError, Shaft, ShaftSection, Station, disks_from,
                            material_from, rotor_geometry, shaft_from, stations_from)
 
@@ -49,8 +49,6 @@ REQUIRED_KEYS = {
 }
 STATION_TABLES = ("disk", "amb", "backup_bearing", "sensor")
 BEARING_NAMES = ("A", "B")
-CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains", "zeros", "drifts", "zero_tolerance",
-              "drift_tolerance")
 TOP_KEYS = ("name", "gravity", "material", "shaft", "disk", "amb", "amb_model", "backup_bearing",
             "backup_bearing_model", "sensor", "scenario", "measurement")
 TABLE_KEYS = {"material": MATERIAL_KEYS, "amb_model": REQUIRED_KEYS["amb_model"],
@@ -109,82 +107,6 @@ class Scenario:
         return cls(s.speed0 if speed0 is None else float(speed0),
                    s.t_fail if t_fail is None else float(t_fail),
                    s.t_end if t_end is None else float(t_end))
-
-
-DEFAULT_ZERO_TOLERANCE = 20e-6     # m: a probe zeroed on the bearing centre by touching the backup bearing
-                                   # round its clearance (the centre of a measured circle) is off by this
-DEFAULT_DRIFT_TOLERANCE = 5e-6     # m/s: 2 um over a 0.4 s drop, an eddy-current probe's thermal drift
-                                   # (~0.05 % of its range per K) over the few kelvin a drop's contact heats it
-
-
-@dataclass(frozen=True)
-class Measurement:
-    rate: float            # Hz
-    position_noise: float  # m
-    speed_noise: float     # rad/s
-    force_noise: float     # N
-    # the measurement chain (chain/model.py); the defaults are the identity
-    probe_bandwidth: float = 0.0            # Hz, probes' low-pass cutoff; 0: none
-    probe_order: int = 1                    # 1 or 2 (second-order Butterworth)
-    speed_sensor: str = "continuous"        # or "tachometer", "tachometer_sampled"
-    gains: dict = field(default_factory=dict)   # position channel -> gain (missing: 1)
-    zeros: dict = field(default_factory=dict)   # position channel -> probe zero, m (missing: 0)
-    drifts: dict = field(default_factory=dict)  # position channel -> drift, m/s (missing: 0)
-    # the data sheet's tolerances (95 % half-widths) of what the chain leaves unknown: the
-    # priors of the zeros and drifts every comparison profiles out (docs/rigs.md, "Priors")
-    zero_tolerance: float = DEFAULT_ZERO_TOLERANCE     # m
-    drift_tolerance: float = DEFAULT_DRIFT_TOLERANCE   # m/s
-
-
-SPEED_SENSORS = ("continuous", "tachometer", "tachometer_sampled")
-
-
-def chain_values(table: dict, where: str, error=None) -> dict:
-    """The measurement-chain keys of a ``[measurement]`` table (a rig's or a record's),
-    validated; only the keys present.  A bad value raises ``error`` (default `RigError`)
-    naming ``where`` and the key."""
-    error = error or RigError
-    out = {}
-    if "probe_bandwidth" in table:
-        value = table["probe_bandwidth"]
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-            raise error(f"{where}: [measurement].probe_bandwidth must be a number of Hz >= 0 (0: no low-pass), "
-                        f"got {value!r}")
-        out["probe_bandwidth"] = float(value)
-    if "probe_order" in table:
-        value = table["probe_order"]
-        if isinstance(value, bool) or value not in (1, 2):
-            raise error(f"{where}: [measurement].probe_order must be 1 or 2, got {value!r}")
-        out["probe_order"] = int(value)
-    if "speed_sensor" in table:
-        value = table["speed_sensor"]
-        if value not in SPEED_SENSORS:
-            raise error(f"{where}: [measurement].speed_sensor must be one of {', '.join(SPEED_SENSORS)}, got {value!r}")
-        out["speed_sensor"] = value
-    for key, positive in (("gains", True), ("zeros", False), ("drifts", False)):
-        if key in table:
-            out[key] = _per_channel(table[key], key, positive, where, error)
-    for key in ("zero_tolerance", "drift_tolerance"):
-        if key in table:
-            value = table[key]
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise error(f"{where}: [measurement].{key} must be a positive number, got {value!r}")
-            out[key] = float(value)
-    return out
-
-
-def _per_channel(values, key: str, positive: bool, where: str, error) -> dict:
-    """A ``[measurement]`` table of position channels (gains: positive; zeros, drifts: any
-    finite number)."""
-    if not isinstance(values, dict):
-        raise error(f"{where}: [measurement].{key} must be a table of position channels, got {values!r}")
-    check_keys(values, POSITION_COLUMNS, where, error, f"measurement.{key}.")
-    for channel, value in values.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                or (positive and value <= 0):
-            raise error(f"{where}: [measurement].{key}.{channel} must be a {'positive' if positive else 'finite'} "
-                        f"number, got {value!r}")
-    return {channel: float(value) for channel, value in values.items()}
 
 
 @dataclass(frozen=True)

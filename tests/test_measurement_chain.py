@@ -484,7 +484,9 @@ def fitted_gains(record):
 def test_a_three_percent_gain_is_recovered_within_its_interval():
     found = fitted_gains(gain_records()["gained"])
     low, high = found.intervals["y_A"]
-    assert low <= GAIN["y_A"] <= high and high - low < 0.01     # pinned by the clearance-limited fall
+    # pinned by the clearance-limited fall; the probes' zeros, profiled on the same fall, widen it a little
+    # (a y zero and a y gain both move where the fall ends: 0.0105 wide at 0.6.0)
+    assert low <= GAIN["y_A"] <= high and high - low < 0.015
     assert set(found.significant()) == {"y_A"}
     assert found.whitened_after < 0.3 * found.whitened_before
 

@@ -1,9 +1,11 @@
 """The probes' zeros and drifts (issue 28): put into a record by the chain, profiled out of
-every comparison on the levitated samples under the data sheet's priors.
+every comparison (the drift on the levitated samples, the zero on the fall) under the data
+sheet's priors.
 
-- linear world: a levitated window of known zero, drift and noise; the fit recovers both
-  inside their 95 % intervals at the nominal rate over many draws, and with no data the
-  prior holds them at zero with the prior's width;
+- linear world: levitated samples and a fall of known zero, drift and noise; the fit
+  recovers both inside their 95 % intervals at the nominal rate over many draws; a
+  static shift of the levitated rotor alone is not a zero; a wrong model's smooth
+  mismatch over the fall is held back by the prior;
 - the chain: a simulation measured through zeros and drifts reads exactly gain x position
   + zero + drift x t;
 - co-simulated: a record of the baseline model through unknown zeros and a drift is
@@ -16,18 +18,19 @@ import numpy as np
 import pytest
 
 from rotordrop.analysis.compare import compare
-from rotordrop.chain.offsets import OffsetPriors, fit_offsets, levitated_window
+from rotordrop.chain.offsets import OffsetPriors, OffsetRows, fit_offsets, levitated_window
 from rotordrop.analysis.comparator import Comparator
 from rotordrop.confidence import INTERVAL_Z
 from rotordrop.model_file import ModelSpec
 from rotordrop.planes import POSITION_COLUMNS
 from rotordrop.records import DropRecord
 from rotordrop.chain.model import MeasurementChain
-from rotordrop.rig import DEFAULT_DRIFT_TOLERANCE, DEFAULT_ZERO_TOLERANCE, load_rig
+from rotordrop.rig_measurement import TYPICAL_DRIFT_TOLERANCE, TYPICAL_ZERO_TOLERANCE
 from rotordrop.simulation import scenario_for, simulate
 from rotordrop.chain.instruments import result_to_record
 
-PRIORS = OffsetPriors(DEFAULT_ZERO_TOLERANCE, DEFAULT_DRIFT_TOLERANCE)
+PRIORS = OffsetPriors(TYPICAL_ZERO_TOLERANCE, TYPICAL_DRIFT_TOLERANCE)
+STATED = {"zero_tolerance": TYPICAL_ZERO_TOLERANCE, "drift_tolerance": TYPICAL_DRIFT_TOLERANCE}   # a rig's data sheet
 RATE, T_FAIL, NOISE = 20000.0, 0.05, 1e-6
 
 
@@ -38,13 +41,28 @@ def levitated(values: dict, t) -> DropRecord:
                       speed0=1000.0, t_fail=T_FAIL, rate=RATE)
 
 
-def world(seed: int, zeros: dict, drifts: dict):
+FALL = 0.03     # s after T_FAIL: the fall's samples (the metric's early span)
+
+
+def world(seed: int, zeros: dict, drifts: dict, shift: dict | None = None, mismatch=None):
+    """A linear world over the levitated samples and the fall: the model's motion (a slow
+    sine), the record's the same plus zeros, drifts and white noise; ``shift``: a static
+    shift of the levitated samples only (a force the model lacks); ``mismatch(t)``: what a
+    wrong model misses over the fall."""
     rng = np.random.default_rng(seed)
-    t = np.arange(0.0, 0.06, 1.0 / RATE)
+    t = np.arange(0.0, T_FAIL + FALL, 1.0 / RATE)
     truth = {c: 1e-6 * np.sin(2 * np.pi * 17.0 * t + k) for k, c in enumerate(POSITION_COLUMNS)}
+    falling = t >= T_FAIL
     measured = {c: truth[c] + zeros.get(c, 0.0) + drifts.get(c, 0.0) * t + rng.normal(0.0, NOISE, t.size)
+                + np.where(falling, 0.0, (shift or {}).get(c, 0.0))
+                + (np.where(falling, mismatch(t - T_FAIL), 0.0) if mismatch else 0.0)
                 for c in POSITION_COLUMNS}
     return levitated(measured, t), levitated(truth, t)
+
+
+def rows_of(record, settled=0.005, t_stop=T_FAIL - 2.5e-3) -> OffsetRows:
+    keep = levitated_window(record, settled, t_stop)
+    return OffsetRows(keep, record.t >= T_FAIL, np.zeros((int(keep.sum()), 0)))
 
 
 def test_zeros_and_drifts_are_recovered_inside_their_intervals_at_the_nominal_rate():
@@ -52,8 +70,7 @@ def test_zeros_and_drifts_are_recovered_inside_their_intervals_at_the_nominal_ra
     hits, total = 0, 0
     for seed in range(40):
         measured, model = world(seed, zeros, drifts)
-        keep = levitated_window(measured, 0.005, T_FAIL - 2.5e-3)
-        fit, _ = fit_offsets(measured, model, keep, np.zeros((int(keep.sum()), 0)), PRIORS)
+        fit, _ = fit_offsets(measured, model, rows_of(measured), PRIORS)
         report = fit.as_dict()["channels"]
         for c in POSITION_COLUMNS:
             lo, hi = report[c]["zero_interval"]
@@ -65,22 +82,46 @@ def test_zeros_and_drifts_are_recovered_inside_their_intervals_at_the_nominal_ra
     assert 0.90 <= hits / total <= 1.0
 
 
-def test_the_covariance_is_the_gaussian_posterior_with_the_data_sheets_prior():
-    """(D^T D / s^2 + P^-1)^-1, D = [1, t] on the window, s the residual's std, P the
-    prior's (its 95 % half-widths / 1.96, squared)."""
+def test_the_drifts_covariance_is_the_gaussian_posterior_and_the_zeros_the_falls():
+    """The drift: (D^T D / s^2 + P^-1)^-1 on the levitated window, D = [1, t], s the
+    residual's std, P the drift's prior (its 95 % half-width / 1.96, squared; the level
+    has none).  The zero: the fall's mean under its prior; for white noise its variance is
+    near s^2 / n (batch means of 8: within a factor 2)."""
     measured, model = world(3, {"x_A": 5e-6}, {})
-    keep = levitated_window(measured, 0.005, 0.008)            # 3 ms: the prior matters for the drift
-    t = measured.t[keep]
-    fit, _ = fit_offsets(measured, model, keep, np.zeros((t.size, 0)), PRIORS)
+    rows = rows_of(measured, 0.005, 0.008)                   # 3 ms: the prior matters for the drift
+    t = measured.t[rows.levitated]
+    fit, _ = fit_offsets(measured, model, rows, PRIORS)
     design = np.column_stack([np.ones_like(t), t])
-    difference = measured.x["A"][keep] - model.x["A"][keep]
+    difference = measured.x["A"][rows.levitated] - model.x["A"][rows.levitated]
     left = difference - design @ np.linalg.lstsq(design, difference, rcond=None)[0]
     s2 = float(left @ left) / (t.size - 2)
-    prior = np.diag([(PRIORS.zero / INTERVAL_Z) ** 2, (PRIORS.drift / INTERVAL_Z) ** 2])
-    posterior = np.linalg.inv(design.T @ design / s2 + np.linalg.inv(prior))
-    assert fit.covariance["x_A"] == pytest.approx(posterior, rel=1e-6)
+    prior = np.diag([0.0, (PRIORS.drift / INTERVAL_Z) ** -2])
+    posterior = np.linalg.inv(design.T @ design / s2 + prior)
+    assert fit.covariance["x_A"][1, 1] == pytest.approx(posterior[1, 1], rel=1e-6)
     assert np.sqrt(posterior[1, 1]) < PRIORS.drift / INTERVAL_Z          # the data narrowed the prior ...
     assert np.sqrt(posterior[1, 1]) > 0.2 * PRIORS.drift / INTERVAL_Z    # ... but over 3 ms not by much
+    t_fall = measured.t[rows.fall]
+    white = NOISE ** 2 / t_fall.size + np.mean(t_fall) ** 2 * posterior[1, 1]   # the fall's mean and the drift's
+    assert 0.5 * white < fit.covariance["x_A"][0, 0] < 2.0 * white
+
+
+def test_a_static_shift_before_the_failure_is_not_taken_for_a_zero():
+    """A force the model lacks shifts the levitated rotor (24 um on D07) as a zero would;
+    the fall tells them apart: the zero found is the true one (0), not the shift."""
+    measured, model = world(5, {}, {}, shift={"x_A": 24e-6, "x_B": 24e-6})
+    fit, _ = fit_offsets(measured, model, rows_of(measured), PRIORS)
+    for c in ("x_A", "x_B"):
+        lo, hi = fit.as_dict()["channels"][c]["zero_interval"]
+        assert lo <= 0.0 <= hi and abs(fit.zeros[c]) < 1e-6
+
+
+def test_a_wrong_models_smooth_mismatch_does_not_outweigh_the_prior():
+    """What a wrong model leaves of the fall is smooth: its hundreds of samples are a few
+    independent pieces, so the prior holds the zero back (a ramp to 160 um, mean 80 um:
+    the zero stays under half of it, where its samples alone would take all of it)."""
+    measured, model = world(6, {}, {}, mismatch=lambda t: 160e-6 * t / FALL)
+    fit, _ = fit_offsets(measured, model, rows_of(measured), PRIORS)
+    assert 0.0 < fit.zeros["y_A"] < 40e-6
 
 
 def test_the_chain_adds_zero_and_drift_to_every_reading():
@@ -104,7 +145,7 @@ def drop():
 
 def test_a_record_through_unknown_zeros_and_a_drift_is_explained_once_they_are_profiled(drop):
     chain = MeasurementChain(zeros={"y_A": 15e-6, "x_B": -12e-6}, drifts={"y_B": 4e-6})
-    record = replace(result_to_record(drop, noise=True, seed=4, chain=chain), measurement={})   # the rig's secret
+    record = replace(result_to_record(drop, noise=True, seed=4, chain=chain), measurement=dict(STATED))   # the zeros: the rig's secret
     profiled = compare(record, ModelSpec())
     fitted = profiled.measurement_chain["offsets"]["channels"]
     assert fitted["y_A"]["zero_interval"][0] <= 15e-6 <= fitted["y_A"]["zero_interval"][1]
@@ -112,18 +153,30 @@ def test_a_record_through_unknown_zeros_and_a_drift_is_explained_once_they_are_p
     comparator = Comparator(record)
     simulated = result_to_record(drop)
     with_offsets = comparator.residuals(simulated)
-    comparator._keep[:] = False                        # the same comparison with nothing profiled out
+    comparator._rows.levitated[:] = False               # the same comparison with nothing profiled out
     without = comparator.residuals(simulated)
     assert np.sqrt(np.mean(with_offsets ** 2)) < 0.2 * np.sqrt(np.mean(without ** 2))
 
 
 def test_profiling_does_not_make_a_correct_models_comparison_worse(drop):
-    record = result_to_record(drop, noise=True, seed=5)
+    record = replace(result_to_record(drop, noise=True, seed=5), measurement=dict(STATED))
     comparator = Comparator(record)
     simulated = result_to_record(drop)
     with_offsets = comparator.residuals(simulated)
-    comparator._keep[:] = False
+    comparator._rows.levitated[:] = False
     without = comparator.residuals(simulated)
     assert np.sqrt(np.mean(with_offsets ** 2)) <= 1.1 * np.sqrt(np.mean(without ** 2))
     report = comparator.offsets
     assert report is None or all(abs(report.zeros[c]) < 1e-6 for c in POSITION_COLUMNS)
+
+
+def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
+    """The rig's default tolerances are 0 (docs/rigs.md, "Priors"): nothing is profiled and
+    the comparison is the one without offsets, sample for sample."""
+    record = result_to_record(drop, noise=True, seed=7)
+    comparator = Comparator(record)
+    simulated = result_to_record(drop)
+    plain = comparator.residuals(simulated)
+    assert comparator.offsets is None and not comparator.priors.profiled
+    stated = Comparator(replace(record, measurement=dict(STATED)))
+    assert not np.array_equal(plain, stated.residuals(simulated)) and stated.offsets is not None

@@ -15,15 +15,17 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..chain.hum import HumFit, HumLines, hum_columns, settling_columns, settling_of, with_hum
-from ..chain.offsets import OffsetFit, OffsetPriors, fit_offsets, levitated_window, spin_columns, with_offsets
+from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, settling_columns, settling_of, with_hum
+from ..chain.offsets import (OffsetFit, OffsetPriors, OffsetRows, fit_offsets, levitated_window, spin_columns,
+                             with_offsets)
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 from ..rig import Rig
 from .features import DropFeatures, drop_features
-from .residuals import Block, Prepared, ResidualParts, check_pair, check_window, prepare, residual_parts
+from .residuals import (Block, Prepared, ResidualParts, check_pair, check_window, early_range, prepare,
+                        residual_parts)
 from .severity import DEFAULT_WINDOW
 
 
@@ -56,12 +58,15 @@ class Comparator:
         self.offsets: OffsetFit | None = None
         self.priors = OffsetPriors.of(record, self.rig)
         modes, settled_after = settling_of(record, self.rig)
-        self._keep = levitated_window(record, settled_after, levitated_until(record))
-        t = record.t[self._keep]
-        # the nuisances of the levitated fit: the spin, the free modes, the hum's lines
-        self._nuisances = np.column_stack([hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0)),
-                                           spin_columns(t, record.speed0),
-                                           settling_columns(t, modes, record.t[0], settled_after)])
+        levitated = levitated_window(record, settled_after, levitated_until(record))
+        t = record.t[levitated]
+        fall = np.zeros(record.t.size, dtype=bool)
+        fall[slice(*early_range(record.t, record.t_fail))] = True
+        # the nuisances of the levitated fit: the hum's lines, the spin, the free modes
+        hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
+        self._rows = OffsetRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0),
+                                                                  settling_columns(t, modes, record.t[0], settled_after)]),
+                                hum.shape[1], self.case.policy.fall_batches)
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded offsets
         self._blocks = None
 
@@ -69,16 +74,21 @@ class Comparator:
         """The comparison's two sides for ``simulated``: (``simulated`` with the record's
         hum added, the record prepared in the bearing frame, its features there).  The
         probes' zeros and drifts and the hum are fitted against ``simulated`` on the
-        levitated samples (``chain.offsets``); the record's denoised planes less the zeros
+        levitated samples and the fall (``chain.offsets``); the record's denoised planes less the zeros
         and drifts (the denoiser's local quadratics carry a linear trend unchanged) are the
         record as a probe zeroed on the bearing centre would have read it, so that the
         features, which look for the clearance, see it where it is.  Sets ``offsets`` and
         ``hum``."""
-        if np.count_nonzero(self._keep) < self._nuisances.shape[1] + 4:
-            return simulated, self.measured, self.features   # too few levitated samples to tell anything from
-        self.offsets, rest = fit_offsets(self.record, simulated, self._keep, self._nuisances, self.priors)
+        if not (self.priors.profiled and self._rows.usable):   # zeros and drifts known, or nothing to tell them from
+            self.offsets = None
+            if self.hum_lines is not None:
+                self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record))
+                simulated = with_hum(simulated, self.hum)
+            return simulated, self.measured, self.features
+        hum_of = (lambda t, c: hum_columns(t, self.hum_lines) @ c) if self.hum_lines is not None else None
+        self.offsets, rest = fit_offsets(self.record, simulated, self._rows, self.priors, hum_of)
         if self.hum_lines is not None:
-            lines = slice(0, 2 * len(self.hum_lines.frequencies))
+            lines = slice(0, self._rows.hum_columns)
             self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
                               {c: r[1][lines, lines] for c, r in rest.items()})
             simulated = with_hum(simulated, self.hum)

@@ -20,15 +20,11 @@ from ..confidence import INTERVAL_Z
 from ..records import DropRecord
 from ..rig import Rig
 from .model import MeasurementChain, record_chain
+from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 from .spectrum import estimate_probe_bandwidth
 
-TACHOMETER_HOLD_SHARE = 0.9      # a speed channel that holds its value over this share of steps
-                                 # is a pulse timer: a continuous channel with noise never repeats ...
-TACHOMETER_PULSE_SHARE = 0.2     # ... when it changes at most once per revolution, give or take
-                                 # this share (the revolutions are counted from its own values)
-
-
-def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: dict) -> dict | None:
+def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: dict,
+                            policy: ChainPolicy = DEFAULT_CHAIN_POLICY) -> dict | None:
     """How well the delay of an estimated probe filter is known (docs/diagnosis.md, "The
     failure instant"); None when the chain's bandwidth is given (or there is none).
 
@@ -52,7 +48,7 @@ def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: 
     if "probe_bandwidth" not in notes or not chain.probe_bandwidth or chain.probe_order != 1:
         return None
     f, rate = chain.probe_bandwidth, record.rate
-    _, detail = estimate_probe_bandwidth(record)
+    _, detail = estimate_probe_bandwidth(record, policy)
     low, high = detail.get("bandwidth_range_hz", (f, f))
     spread = (detail.get("lag_one_bandwidth_hz") or f) - f
     sigma_f = math.hypot(0.5 * (high - low), spread)
@@ -75,19 +71,19 @@ def widen_for_probe_delay(interval: list[float] | None, value: float, uncertaint
             value + math.hypot(interval[1] - value, spread) + above]
 
 
-def looks_like_tachometer(record: DropRecord) -> bool:
+def looks_like_tachometer(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY) -> bool:
     """Whether the speed channel is a once-per-revolution pulse timer: it holds its value
     over most steps (a continuous channel with noise never repeats) and changes at least
-    once, and at most once per revolution (give or take TACHOMETER_PULSE_SHARE of the
+    once, and at most once per revolution (give or take the policy's ``tachometer_pulse_share`` of the
     revolutions its own values make over the record); it keeps its value over steady
     revolutions.  A constant channel is not read as one."""
     speed = np.asarray(record.speed, dtype=float)
     steps = np.diff(speed)
-    if steps.size == 0 or float(np.mean(steps == 0.0)) <= TACHOMETER_HOLD_SHARE:
+    if steps.size == 0 or float(np.mean(steps == 0.0)) <= policy.tachometer_hold_share:
         return False
     revolutions = abs(float(np.sum(speed[1:] * np.diff(record.t)))) / (2.0 * math.pi)
     changes = int(np.count_nonzero(steps))
-    return 1 <= changes <= (1.0 + TACHOMETER_PULSE_SHARE) * revolutions + 1
+    return 1 <= changes <= (1.0 + policy.tachometer_pulse_share) * revolutions + 1
 
 
 def periods_in_whole_samples(record: DropRecord) -> bool:
@@ -103,7 +99,8 @@ def periods_in_whole_samples(record: DropRecord) -> bool:
     return bool(np.all(np.abs(samples - np.round(samples)) < 1e-6))
 
 
-def effective_chain(record: DropRecord, rig: Rig) -> tuple[MeasurementChain, dict]:
+def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_CHAIN_POLICY
+                    ) -> tuple[MeasurementChain, dict]:
     """The record's chain (``record_chain``) with what it leaves unknown filled from the
     data, and notes (key -> sentence) saying what was filled: a probe bandwidth estimated
     from the noise when none is given, a tachometer when the speed channel holds its
@@ -111,13 +108,13 @@ def effective_chain(record: DropRecord, rig: Rig) -> tuple[MeasurementChain, dic
     chain = record_chain(record, rig)
     notes = {}
     if not chain.probe_bandwidth:
-        hz, detail = estimate_probe_bandwidth(record)
+        hz, detail = estimate_probe_bandwidth(record, policy)
         if hz is not None:
             chain = replace(chain, probe_bandwidth=hz, probe_order=1)
             notes["probe_bandwidth"] = (f"no probe bandwidth given; the noise before t_fail shows a first-order "
                                         f"low-pass of {hz:.0f} Hz (white noise misfits by "
                                         f"{detail['white_noise_misfit_se']:.1f} standard errors)")
-    if chain.speed_sensor == "continuous" and looks_like_tachometer(record):
+    if chain.speed_sensor == "continuous" and looks_like_tachometer(record, policy):
         sampled = periods_in_whole_samples(record)
         chain = replace(chain, speed_sensor="tachometer_sampled" if sampled else "tachometer")
         notes["speed_sensor"] = ("the speed channel holds its value between pulses: read as a tachometer"

@@ -24,11 +24,7 @@ from ..levitation import levitated_modes, levitation_settling
 from ..rig import Rig, load_rig
 from .spectrum import HUM_FAMILIES, HUM_HARMONICS, channel, levitated_until, quasi_static_design, white_noise_sigma
 from .estimate import effective_chain
-
-DETECTION_LEVEL = 0.999      # quantile of the no-hum chi-square a family must exceed
-NOISE_CONSISTENCY = 2.0      # the test holds only where the fit leaves at most this many times the
-                             # noise variance: more is no white noise (a noise-free simulation's
-                             # numerical ripple, motion the fit does not describe), chance gives 1 +- 0.1
+from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 
 
 @dataclass(frozen=True)
@@ -56,28 +52,22 @@ def hum_columns(t: np.ndarray, lines: HumLines) -> np.ndarray:
     return np.column_stack([f(2.0 * math.pi * hz * t) for hz in lines.frequencies for f in (np.cos, np.sin)])
 
 
-VISIBLE = 1e-3      # a free mode decayed below this share of its start amplitude is no column
-MEASURED_NOISE = 1e-3   # a record whose white noise is below this share of the rig's stated
-                        # position noise is a noise-free simulation, not a measurement: its
-                        # numerical ripple (1e-12 m on the reference rig, 1e-6 m stated) is
-                        # smooth over the short levitated window, and enough harmonics fit
-                        # any smooth residual there, so the chi-square test has no noise to
-                        # stand on (three decades leave room for a quieter probe than stated)
 
-
-def _settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float) -> np.ndarray:
+def _settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float,
+                      visible: float = DEFAULT_CHAIN_POLICY.mode_visible) -> np.ndarray:
     """cos/sin under each free mode's decay from ``t_start``, for the modes still visible
-    ``settled_after`` s after it (amplitude above VISIBLE of their start)."""
+    ``settled_after`` s after it (amplitude above ``visible`` of their start: the policy's ``mode_visible``)."""
     columns = []
     for root in modes:
-        if math.exp(root.real * settled_after) < VISIBLE:
+        if math.exp(root.real * settled_after) < visible:
             continue
         envelope = np.exp(root.real * (t - t_start))
         columns += [envelope * np.cos(abs(root.imag) * t), envelope * np.sin(abs(root.imag) * t)]
     return np.column_stack(columns) if columns else np.zeros((t.size, 0))
 
 
-def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: Rig | None = None) -> HumLines | None:
+def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: Rig | None = None,
+               policy: ChainPolicy = DEFAULT_CHAIN_POLICY) -> HumLines | None:
     """The hum family (50 or 60 Hz) the record carries, with the harmonics its spectrum
     shows, or None.
 
@@ -90,7 +80,7 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     candidate whose cos/sin columns reduce the residual sum of squares most, summed over
     the 4 channels and divided by the noise variance (chi-square with 4 x 2 degrees of
     freedom where it carries no hum), is taken while that exceeds the chi-square quantile
-    at a false-alarm rate of (1 - DETECTION_LEVEL) shared among the candidates
+    at the policy's false-alarm rate ``hum_false_alarm`` shared among the candidates
     (Bonferroni), each test given the lines already taken.  A family is detected when it
     takes a harmonic; of two detected families the larger total statistic wins.  The
     noise variance is that of the white noise before the chain's low-pass
@@ -104,9 +94,9 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     cos/sin under its decay) is a column of every fit, so that a settling drop is not read
     as hum.  A family with fewer than one cycle of f0 in what
     remains before t_fail is not tried (nothing is detected on a record that has none),
-    nor one whose fit leaves more than NOISE_CONSISTENCY times the noise variance (the
+    nor one whose fit leaves more than ``hum_noise_consistency`` times the noise variance (the
     chi-square law needs the rest to be that noise), nor a record whose noise is below
-    MEASURED_NOISE of the rig's stated position noise (a noise-free simulation)."""
+    ``noise_free_share`` of the rig's stated position noise (a noise-free simulation)."""
     rig = rig or load_rig(record.rig, relative_to=Path(record.path).parent if record.path else None)
     modes, settled_after = settling_of(record, rig)
     start = record.t[0] + settled_after
@@ -115,24 +105,24 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
     if t.size < 2:
         return None
     if chain is None:
-        chain, _ = effective_chain(record, rig)
+        chain, _ = effective_chain(record, rig, policy)
     variance = white_noise_sigma(record, chain) ** 2
-    if variance <= (MEASURED_NOISE * rig.measurement.position_noise) ** 2:
+    if variance <= (policy.noise_free_share * rig.measurement.position_noise) ** 2:
         return None       # a noise-free simulation: no noise for the chi-square law to stand on
     values = np.column_stack([channel(record, name)[window] for name in POSITION_COLUMNS])
     base = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=()),
-                            _settling_columns(t, modes, record.t[0], settled_after)])
+                            _settling_columns(t, modes, record.t[0], settled_after, policy.mode_visible)])
     found = []
     for f0 in HUM_FAMILIES:
         if t[-1] - t[0] < 1.0 / f0:
             continue
         candidates = candidate_harmonics(f0, record.rate, t.size, base.shape[1])
-        lines = _select_harmonics(t, values, base, f0, candidates, variance)
+        lines = _select_harmonics(t, values, base, f0, candidates, variance, policy.hum_false_alarm)
         if lines is None:
             continue
         design = np.column_stack([base, hum_columns(t, lines)])
         left = _rss(design, values)
-        if float(np.sum(left)) > NOISE_CONSISTENCY * variance * (values.size - values.shape[1] * design.shape[1]):
+        if float(np.sum(left)) > policy.hum_noise_consistency * variance * (values.size - values.shape[1] * design.shape[1]):
             continue
         found.append(replace(lines, settling=modes, settled_after=settled_after))
     return max(found, key=lambda lines: lines.statistic) if found else None
@@ -163,7 +153,7 @@ def candidate_harmonics(f0: float, rate: float, samples: int, base_columns: int)
     return tuple(range(1, max(0, min(by_rate, by_samples)) + 1))
 
 
-def _select_harmonics(t, values, base, f0, candidates, variance) -> HumLines | None:
+def _select_harmonics(t, values, base, f0, candidates, variance, false_alarm: float) -> HumLines | None:
     """Forward selection of ``detect_hum``: the harmonics of f0 the levitated ``values``
     (samples x channels) show beyond ``base``, as HumLines (statistic: their total
     reduction in noise variances; threshold: the per-test quantile), or None."""
@@ -171,7 +161,7 @@ def _select_harmonics(t, values, base, f0, candidates, variance) -> HumLines | N
         return None
     from scipy.stats import chi2   # scipy.stats costs start-up time; only the test needs it
     dof = 2 * values.shape[1]
-    threshold = float(chi2.isf((1.0 - DETECTION_LEVEL) / len(candidates), dof))
+    threshold = float(chi2.isf(false_alarm / len(candidates), dof))
     columns = {k: hum_columns(t, HumLines(f0, (k,))) for k in candidates}
     chosen, total = [], 0.0
     while len(chosen) < len(candidates):

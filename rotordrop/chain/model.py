@@ -15,7 +15,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..rig import CHAIN_KEYS, Rig
+from ..rig import Rig
+from ..rig_measurement import CHAIN_KEYS
 from ..records.drop_record import POSITION_COLUMNS, DropRecord
 
 MAX_OFFSET = 2.5e-3          # s: the trigger's latency bound: the failure instant

@@ -4,27 +4,30 @@ and drifts"; issue 28).
 A probe reads gain x position + zero + drift x t: its zero is where it was set (on the
 bearing centre, found by touching the backup bearing round its clearance, to within tens
 of um) and it drifts with its temperature.  Neither is physics, and both are linear in
-the reading, so they are solved in closed form for every simulation compared: on the
-samples where the rotor is known to levitate (before the earliest physical failure,
-``chain.spectrum.levitated_until``, after the levitation has settled), the difference
-record - simulation, per channel, is fitted by least squares on
+the reading, so they are solved in closed form for every simulation compared, in two
+stages, each under the data sheet's tolerances as Gaussian priors (``[measurement]``
+``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths; docs/rigs.md, "Priors"):
 
-    [1, t, cos/sin of the spin, the levitated rotor's free modes, the hum's lines]
+1. **The levitated samples** (after the levitation has settled, before the earliest
+   physical failure, ``chain.spectrum.levitated_until``): per channel, record -
+   simulation on [1, t, cos/sin of the spin, the levitated rotor's free modes, the hum's
+   lines], the drift's prior as an extra residual (a penalised least squares).  They give
+   the drift, the hum and a *level*, but not the zero: a static force the model lacks (a
+   side load on AMBs of finite stiffness: 24 um on D07) shifts the levitated rotor exactly
+   as a zero does, so the level is zero + an unknown physical shift.
+2. **The fall** (the metric's early span after t_fail, where two correct models agree to
+   well under 1 um): per channel, the mean of record - simulation - drift x t - hum under
+   the zero's prior (``_posterior_mean``: the mean's variance from batch means, so that
+   the smooth mismatch a wrong model leaves counts as few independent pieces, not as
+   hundreds of samples).  The zero moves the whole fall; a force the model lacks bends it.
 
-with the data sheet's tolerances as Gaussian priors on the zero and the drift (a
-penalised least squares: the prior as two extra residuals, ``[measurement]``
-``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths; docs/rigs.md, "Priors").
-The fitted zero and drift (with the hum when the record has it) are then added to the
-simulation over the whole record, so the comparison sees the physics apart from the
-chain.  The levitated samples are no part of the metric (it starts at t_fail), so the
-fit takes nothing from the evidence the physics is judged by; what it gives up is that
-a physical cause of a static shift before the failure (a side load pushing the rotor off
-its AMBs' centre) can no longer be told from a zero by the levitated position alone: it
-is then told by the drop itself (where the rotor rests, how it whirls).
+The zero and drift (with the hum) are added to the simulation over the whole record, so
+the comparison sees the physics apart from the chain; each candidate model gets its own
+(a profile: what its fall leaves is the zero it would need, held by the prior).
 
 The floor's noise part re-measures the model's simulation with noise through the same
-comparison (``fitting.noise``), so what the fit's own noise does to every residual (a
-drift fitted over ~40 ms and carried over the record) is in the floor.
+comparison (``fitting.noise``), so what the fit's own noise does to every residual is in
+the floor.
 """
 from __future__ import annotations
 
@@ -36,7 +39,11 @@ import numpy as np
 from ..confidence import INTERVAL_Z
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
+from .policy import DEFAULT_CHAIN_POLICY
 from .spectrum import channel, quasi_static_design
+
+
+KNOWN = 1e-15    # m, m/s: the width a tolerance of 0 stands for
 
 
 @dataclass(frozen=True)
@@ -44,6 +51,11 @@ class OffsetPriors:
     """The data sheet's 95 % half-widths of a probe's zero (m) and drift (m/s)."""
     zero: float
     drift: float
+
+    @property
+    def profiled(self) -> bool:
+        """Whether any of them is unknown (a tolerance of 0: known exactly, not fitted)."""
+        return self.zero > 0.0 or self.drift > 0.0
 
     @classmethod
     def of(cls, record: DropRecord, rig) -> "OffsetPriors":
@@ -90,34 +102,76 @@ def levitated_window(record: DropRecord, settled_after: float, t_stop: float) ->
     return keep if np.count_nonzero(keep) >= 16 else record.t <= t_stop
 
 
-def fit_offsets(measured: DropRecord, simulated: DropRecord, keep: np.ndarray, nuisances: np.ndarray,
-                priors: OffsetPriors) -> tuple[OffsetFit, dict]:
-    """Per channel, the penalised least squares of (measured - simulated) on ``keep``'s
-    samples over [1, t, ``nuisances``] (columns on those samples: the spin, the free
-    modes, the hum's lines), the zero and drift under ``priors``.  Returns the fit and,
-    per channel, the coefficients of ``nuisances`` (the hum's among them)."""
-    t = measured.t[keep]
-    n_extra = nuisances.shape[1]
-    design = np.column_stack([np.ones_like(t), t, nuisances])
+@dataclass(frozen=True)
+class OffsetRows:
+    """The samples of the two stages (``fit_offsets``): ``levitated`` and ``fall`` (boolean
+    masks over the record's samples) and the levitated stage's nuisance columns
+    (``nuisances``: samples of ``levitated`` x columns; the hum's lines first,
+    ``hum_columns`` of them)."""
+    levitated: np.ndarray
+    fall: np.ndarray
+    nuisances: np.ndarray
+    hum_columns: int = 0
+    batches: int = DEFAULT_CHAIN_POLICY.fall_batches   # the fall's, for the zero's variance (_posterior_mean)
+
+    @property
+    def usable(self) -> bool:
+        return np.count_nonzero(self.levitated) >= self.nuisances.shape[1] + 4 and np.count_nonzero(self.fall) >= 4
+
+
+def fit_offsets(measured: DropRecord, simulated: DropRecord, rows: OffsetRows, priors: OffsetPriors,
+                hum_of=None) -> tuple[OffsetFit, dict]:
+    """The zeros and drifts of ``measured`` against ``simulated`` (the module doc's two
+    stages), and per channel the coefficients of the levitated stage's nuisances with
+    their covariance (the hum's among them).  ``hum_of(t, coefficients)``: the hum those
+    coefficients give at times ``t`` (None: the record has no hum)."""
+    t = measured.t[rows.levitated]
+    t_fall = measured.t[rows.fall]
+    design = np.column_stack([np.ones_like(t), t, rows.nuisances])
     fit, rest = OffsetFit(priors), {}
-    prior_sd = np.array([priors.zero, priors.drift]) / INTERVAL_Z
+    # a tolerance of 0 is a value known exactly: a prior too narrow for the data to move
+    zero_sd, drift_sd = max(priors.zero, KNOWN) / INTERVAL_Z, max(priors.drift, KNOWN) / INTERVAL_Z
     for name in POSITION_COLUMNS:
-        model = np.interp(t, simulated.t, channel(simulated, name))
-        difference = channel(measured, name)[keep] - model
-        plain = np.linalg.lstsq(design, difference, rcond=None)[0]
-        left = difference - design @ plain
-        sigma = math.sqrt(max(float(left @ left) / max(t.size - design.shape[1], 1), 1e-30))
-        # the prior as two extra residuals, in the data's units: (coefficient / prior sd) x sigma
-        penalty = np.zeros((2, design.shape[1]))
-        penalty[0, 0], penalty[1, 1] = sigma / prior_sd[0], sigma / prior_sd[1]
+        difference = channel(measured, name)[rows.levitated] - np.interp(t, simulated.t, channel(simulated, name))
+        sigma = _scatter(design, difference)
+        # the level (column 0) is free: zero + a static shift the model may lack; the drift's prior as a residual
+        penalty = np.zeros((1, design.shape[1]))
+        penalty[0, 1] = sigma / drift_sd
         stacked = np.vstack([design, penalty])
-        target = np.concatenate([difference, np.zeros(2)])
-        c = np.linalg.lstsq(stacked, target, rcond=None)[0]
+        c = np.linalg.lstsq(stacked, np.concatenate([difference, [0.0]]), rcond=None)[0]
         covariance = sigma ** 2 * np.linalg.pinv(stacked.T @ stacked)
-        fit.zeros[name], fit.drifts[name] = float(c[0]), float(c[1])
-        fit.covariance[name] = covariance[:2, :2]
-        rest[name] = (c[2:2 + n_extra], covariance[2:, 2:])
+        drift, lines = float(c[1]), c[2:2 + rows.hum_columns]
+        fall = channel(measured, name)[rows.fall] - np.interp(t_fall, simulated.t, channel(simulated, name))
+        fall = fall - drift * t_fall - (hum_of(t_fall, lines) if hum_of is not None and lines.size else 0.0)
+        zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
+        # the drift's own error carried into the zero over the fall's mean time
+        t_mean, drift_variance = float(np.mean(t_fall)), float(covariance[1, 1])
+        fit.zeros[name], fit.drifts[name] = zero, drift
+        fit.covariance[name] = np.array([[zero_variance + t_mean ** 2 * drift_variance, -t_mean * drift_variance],
+                                         [-t_mean * drift_variance, drift_variance]])
+        rest[name] = (c[2:], covariance[2:, 2:])
     return fit, rest
+
+
+def _scatter(design: np.ndarray, values: np.ndarray) -> float:
+    """The std of what a least-squares fit on ``design`` leaves of ``values``."""
+    left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
+    return math.sqrt(max(float(left @ left) / max(values.size - design.shape[1], 1), 1e-30))
+
+
+def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int) -> tuple[float, float]:
+    """(mean, variance) of a constant seen in ``values`` under a zero-mean Gaussian prior of
+    std ``prior_sd``.  The mean's variance is that of ``batches`` batch means over their
+    number (batch means: exact for white noise, and for a correlated series, such as what
+    a wrong model leaves of the fall, it counts the series' few independent pieces, so
+    that a smooth mismatch cannot outweigh the prior by its many samples)."""
+    batches = min(batches, values.size // 2)
+    if batches < 2:
+        return 0.0, prior_sd ** 2
+    means = np.array([part.mean() for part in np.array_split(values, batches)])
+    mean_variance = max(float(np.var(means, ddof=1)) / batches, 1e-30)
+    precision = 1.0 / mean_variance + 1.0 / prior_sd ** 2
+    return float(np.mean(values) / mean_variance / precision), 1.0 / precision
 
 
 def with_offsets(record: DropRecord, fit: OffsetFit) -> DropRecord:

@@ -22,6 +22,7 @@ from ..rig import Rig, Scenario, load_rig
 from .estimate import effective_chain, probe_delay_uncertainty
 from .hum import HumLines, detect_hum
 from .model import MeasurementChain
+from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 
 
 def record_rig(record: DropRecord) -> Rig:
@@ -36,13 +37,15 @@ class ResolvedRecord:
     measurement ``chain`` (the rig's and the record's, what they leave unknown estimated
     from the data), the ``notes`` saying what was estimated, the estimated probe filter's
     ``delay_uncertainty`` (``chain.estimate.probe_delay_uncertainty``; None when the
-    bandwidth is given) and the mains ``hum_lines`` the record carries (None: no hum)."""
+    bandwidth is given), the mains ``hum_lines`` the record carries (None: no hum) and the
+    ``policy`` they were found under."""
     record: DropRecord
     rig: Rig
     chain: MeasurementChain
     notes: dict
     delay_uncertainty: dict | None
     hum_lines: HumLines | None
+    policy: ChainPolicy = DEFAULT_CHAIN_POLICY
 
     @property
     def name(self) -> str:
@@ -70,16 +73,17 @@ class ResolvedRecord:
         return replace(model, loaded_rig=self.rig) if same else model
 
 
-def resolve(record: DropRecord | ResolvedRecord, rig: Rig | None = None,
-            chain: MeasurementChain | None = None) -> ResolvedRecord:
+def resolve(record: DropRecord | ResolvedRecord, rig: Rig | None = None, chain: MeasurementChain | None = None,
+            policy: ChainPolicy = DEFAULT_CHAIN_POLICY) -> ResolvedRecord:
     """``record`` resolved (see the module doc); ``rig``: its rig when already read (default
     ``record_rig``); ``chain``: its chain when known (a simulation re-measured through a
-    chain: nothing is estimated).  A ``ResolvedRecord`` is returned as it is."""
+    chain: nothing is estimated); ``policy``: the numbers that steer the estimates (a
+    ``DiagnosisPolicy`` is one).  A ``ResolvedRecord`` is returned as it is."""
     if isinstance(record, ResolvedRecord):
         return record
     rig = rig or record_rig(record)
     if chain is not None:
-        return ResolvedRecord(record, rig, chain, {}, None, detect_hum(record, chain, rig))
-    chain, notes = effective_chain(record, rig)
-    return ResolvedRecord(record, rig, chain, notes, probe_delay_uncertainty(record, chain, notes),
-                          detect_hum(record, chain, rig))
+        return ResolvedRecord(record, rig, chain, {}, None, detect_hum(record, chain, rig, policy), policy)
+    chain, notes = effective_chain(record, rig, policy)
+    return ResolvedRecord(record, rig, chain, notes, probe_delay_uncertainty(record, chain, notes, policy),
+                          detect_hum(record, chain, rig, policy), policy)

@@ -26,14 +26,11 @@ from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 from .filters import impulse_response
 from .model import MAX_OFFSET, MeasurementChain
+from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 
 HUM_FAMILIES = (50.0, 60.0)      # Hz, mains frequencies
 HUM_HARMONICS = (1, 2, 3)        # multiples of the mains frequency fitted
 DIFFERENCE_ORDERS = (1, 2, 4)    # differences whose variances show the noise's colour
-BANDWIDTH_LOW = 200.0            # Hz, lowest cutoff tried (below it the noise is no longer "noise"
-                                 # against the quasi-static motion's few-hundred-Hz content)
-BANDWIDTH_GRID = 240             # cutoffs on a log grid from BANDWIDTH_LOW to rate / 2 (1.7 % steps)
-REJECT_WHITE = 5.0               # standard errors: white noise is rejected beyond this misfit
 def estimate_noise_sigma(values: np.ndarray) -> float:
     """Std of white measurement noise on one channel, from the data itself (m).
 
@@ -141,17 +138,18 @@ def _misfit(log_variances: np.ndarray, gains: np.ndarray, weight: np.ndarray) ->
     return float(r @ weight @ r), level
 
 
-def estimate_probe_bandwidth(record: DropRecord) -> tuple[float | None, dict]:
+def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY
+                             ) -> tuple[float | None, dict]:
     """The cutoff (Hz) of a first-order low-pass that the record's position noise went
     through, from the noise before t_fail (``pre_failure_noise``), or None.
 
     The variances of the 1st, 2nd and 4th differences of white noise of variance s^2
     are s^2 (2, 6, 70); through a low-pass they fall, the higher differences most.  Each
-    cutoff f of a log grid from BANDWIDTH_LOW to rate/2 predicts s^2 g_m(f) (g_m: the sum
+    cutoff f of a log grid from the policy's ``lowest_bandwidth`` to rate/2 predicts s^2 g_m(f) (g_m: the sum
     of squares of the discretised filter's impulse response convolved with the
     difference kernel); s^2 is profiled out and the log-variances compared by
     generalised least squares, with their covariance for white noise (about 2/N each).
-    The best f is taken only when "no filter" misfits by more than REJECT_WHITE standard
+    The best f is taken only when "no filter" misfits by more than ``white_noise_rejection`` standard
     errors (chi-square > 25) and the best f does not (else what is left is no probe noise
     at all, e.g. a noise-free simulation's); ``detail`` gives the figures, with the range of cutoffs
     within one standard error (chi-square within 1 of its minimum)."""
@@ -163,7 +161,8 @@ def estimate_probe_bandwidth(record: DropRecord) -> tuple[float | None, dict]:
     log_variances = np.log([np.mean(d ** 2) for d in diffs])
     weight = np.linalg.inv(_log_variance_covariance(n, _filtered_kernels(record.rate, None)))
     white, _ = _misfit(log_variances, _gains(record.rate, None), weight)
-    grid = np.geomspace(BANDWIDTH_LOW, 0.5 * record.rate, BANDWIDTH_GRID)
+    reject = policy.white_noise_rejection
+    grid = np.geomspace(policy.lowest_bandwidth, 0.5 * record.rate, policy.bandwidth_grid)
     gains = [_gains(record.rate, f) for f in grid]
     fits = [_misfit(log_variances, g, weight)[0] for g in gains]
     best = int(np.argmin(fits))
@@ -174,8 +173,8 @@ def estimate_probe_bandwidth(record: DropRecord) -> tuple[float | None, dict]:
     detail = {"white_noise_misfit_se": math.sqrt(white), "best_bandwidth_hz": float(grid[best]),
               "bandwidth_range_hz": (float(inside.min()), float(inside.max())),
               "lag_one_bandwidth_hz": lag_one_bandwidth(noise, record.rate),
-              "best_misfit_se": math.sqrt(fits[best]), "threshold_se": REJECT_WHITE, "samples": n}
-    if white <= REJECT_WHITE ** 2 or fits[best] > REJECT_WHITE ** 2:
+              "best_misfit_se": math.sqrt(fits[best]), "threshold_se": reject, "samples": n}
+    if white <= reject ** 2 or fits[best] > reject ** 2:
         return None, detail   # white noise explains it, or no first-order low-pass does either
     return float(grid[best]), detail
 

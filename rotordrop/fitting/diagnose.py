@@ -95,8 +95,10 @@ def diagnose(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None
     run = DiagnosisOptions(**options)
     evaluator = evaluator or Evaluator(record, window=run.window, workers=run.workers, fmu_paths=run.fmu_paths,
                                        max_step=EVALUATION_MAX_STEP, policy=policy)
-    record = evaluator.record                     # resolved once, in the evaluator (``chain.resolved``)
-    model = evaluator.case.bind(model or default_model(record))
+    record = record.record if isinstance(record, ResolvedRecord) else record
+    model = model or default_model(record)
+    case = getattr(evaluator, "case", None)      # the record resolved once, in the evaluator (``chain.resolved``)
+    model = case.bind(model) if case is not None else model
     evaluator.policy = policy
     threads = ThreadPoolExecutor(1 if evaluator.inline else max(1, policy.top_fits))
     search = Search(Considered(None if effects is None else tuple(effects), tuple(parameters)), threads,

@@ -97,7 +97,7 @@ class Evaluator:
             raise InputError(f"{plain.path or plain.name}: {err}") from None
         # the record resolved once (its rig read, its chain estimated, its hum tested):
         # every job, comparison and remeasuring below uses it, nothing reads them again
-        self.case = resolve(record)
+        self.case = resolve(record, policy=policy)
         self.record, self.window, self.policy = plain, window, policy
         self.max_step = max_step   # s; None: the drop's default (a model explains its own simulation exactly)
         # plain strings: they travel to the worker processes with every job

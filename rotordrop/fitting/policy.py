@@ -21,14 +21,14 @@ why}}.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
+from ..chain.policy import SECTIONS, ChainPolicy, policy_entry
 from ..confidence import INTERVAL_LEVEL, two_sided_quantile
 from ..errors import InputError
 from ..files import check_keys, read_toml
 
-SECTIONS = ("derived", "budget", "tuned")
 DEVELOPMENT = "benchmarks/independent_records.py (D01-D12) and benchmarks/hidden_effects.py (16 co-simulated drops)"
 
 
@@ -36,13 +36,13 @@ class PolicyError(InputError):
     pass
 
 
-def _entry(value, section: str, source: str, why: str):
-    return field(default=value, metadata={"section": section, "source": source, "why": why})
+_entry = policy_entry
 
 
 @dataclass(frozen=True)
-class DiagnosisPolicy:
-    """The numbers of a diagnosis; see the module docstring for the sections."""
+class DiagnosisPolicy(ChainPolicy):
+    """The numbers of a diagnosis; see the module docstring for the sections.  It extends
+    the measurement chain's (``chain.policy.ChainPolicy``: its entries come first)."""
     # ----- the verdict -----
     explained: float = _entry(
         2.5, "tuned", DEVELOPMENT + "; with their true parameters the records give 0.75-0.92",

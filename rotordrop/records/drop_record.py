@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..planes import PLANES, POSITION_COLUMNS
-from ..rig import chain_values
+from ..rig_measurement import chain_values
 
 FORMAT = "drop-record/1"
 REQUIRED_COLUMNS = ("t",) + POSITION_COLUMNS + ("speed",)

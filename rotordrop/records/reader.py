@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from ..files import check_keys, read_toml
-from ..rig import CHAIN_KEYS, chain_values, known_rigs
+from ..rig import known_rigs
+from ..rig_measurement import CHAIN_KEYS, chain_values
 from .drop_record import (FORCE_COLUMNS, FORMAT, KNOWN_TOP_KEYS, PLANES, REQUIRED_COLUMNS, SAMPLING_KEYS,
                           SCENARIO_KEYS, UNITS_BY_COLUMN, DropRecord, RecordError, check_time, unit_factor)
 
