@@ -7,9 +7,13 @@
   (``ROTORDROP_MASTER_LOOP_TIMING=1``) per component;
 * ``rotordrop --help`` (median of N);
 * the import share of the whole process (``python -c "import ..."`` of what simulate
-  imports, median of N).
+  imports, median of N);
+* the default drop in-process through the compiled loop with the native FMUs as FMI 2.0
+  and as FMI 3.0 (with early return, the default, and without), the runs interleaved
+  (median of N each, wall and CPU), with their step counts and how far the trajectories
+  are apart (issue 33; ``--fmi-only`` prints this table alone).
 
-    python benchmarks/master_loop_benchmark.py [--repeat 5]
+    python benchmarks/master_loop_benchmark.py [--repeat 5] [--fmi-only]
 
 Run it on a quiet machine: print ``uptime`` with the figures.
 """
@@ -74,11 +78,99 @@ def fmu_share() -> dict:
         os.environ.pop("ROTORDROP_MASTER_LOOP_TIMING")
 
 
+FMI_RUNS = (("FMI 2.0 native", 2, {}), ("FMI 3.0 native, early return", 3, {}),
+            ("FMI 3.0 native, no early return", 3, {"early_return": False}))
+
+
+def fmi_versions(repeat: int) -> list[tuple[str, float, float, dict, float]]:
+    """The default drop through the compiled loop with each FMI_RUNS row's FMUs, the rows'
+    runs interleaved so that a changing load weighs on all alike: (label, median wall s,
+    median CPU s, statistics, largest |difference| of the rotor's sensor A x from the FMI
+    2.0 run's, m, on the same steps, else NaN)."""
+    from fmus.native.build import build_native_fmus
+    with tempfile.TemporaryDirectory() as tmp:
+        paths = {version: build_native_fmus(Path(tmp) / f"fmi{version}", fmi_version=version) for version in (2, 3)}
+        runs = [lambda version=version, options=options: simulate(ModelSpec(), fmu_paths=paths[version],
+                                                                  compiled=True, **options)
+                for _, version, options in FMI_RUNS]
+        results = [run() for run in runs]   # the loop compiled, the FMUs loaded once
+        wall, cpu = [[] for _ in runs], [[] for _ in runs]
+        for _ in range(repeat):
+            for k, run in enumerate(runs):
+                started, started_cpu = time.perf_counter(), time.process_time()
+                results[k] = run()
+                wall[k].append(time.perf_counter() - started)
+                cpu[k].append(time.process_time() - started_cpu)
+    reference = results[0]
+    key = ("rotor", "sensor_A.x")
+
+    def apart(result) -> float:
+        if not (len(result.step_times) == len(reference.step_times)
+                and (result.step_times == reference.step_times).all()):
+            return float("nan")
+        return float(abs(result.step_values[key] - reference.step_values[key]).max())
+    reference_d_val = d_val_a(reference)
+    return [(label, statistics.median(w), statistics.median(c), r.statistics, apart(r),
+             d_val_a(r) / reference_d_val - 1.0)
+            for (label, _, _), w, c, r in zip(FMI_RUNS, wall, cpu, results)]
+
+
+def d_val_a(result) -> float:
+    """D_val,a of plane A of a default drop (m of path, noise-free)."""
+    from rotordrop.analysis.severity import severity_indicators
+    from rotordrop.rig import load_rig
+    from rotordrop.simulation import result_to_record
+    planes = severity_indicators(result_to_record(result), load_rig("reference"), denoise=False)["planes"]
+    return planes["A"]["D_val_a"]
+
+
+def whole_process_fmi(repeat: int) -> dict[int, float]:
+    """{FMI version: median wall s of ``rotordrop simulate --system drop.ssp --no-noise``}
+    on the SSP ``rotordrop build-fmus --native --fmi N`` writes (the default drop), the
+    two versions' runs interleaved."""
+    with tempfile.TemporaryDirectory() as tmp:
+        commands = {}
+        for version in (2, 3):
+            folder = Path(tmp) / f"fmi{version}"
+            subprocess.run([sys.executable, "-m", "rotordrop.cli", "build-fmus", "--native", "--fmi", str(version),
+                            "--out", str(folder)], cwd=ROOT, env=environment(), check=True, capture_output=True)
+            commands[version] = [sys.executable, "-m", "rotordrop.cli", "simulate", "--system",
+                                 str(folder / "drop.ssp"), "--no-noise", "--out", str(folder / "d.toml")]
+        times = {version: [] for version in commands}
+        for _ in range(repeat):
+            for version, command in commands.items():
+                times[version].append(median_wall(command, 1, environment()))
+    return {version: statistics.median(t) for version, t in times.items()}
+
+
+def print_fmi_versions(rows) -> None:
+    print(f"{'default drop, compiled loop':<34}{'wall s':>8}{'CPU s':>8}{'accepted':>10}{'rejected':>10}"
+          f"{'(onsets)':>10}{'early ret.':>11}{'FMU steps':>11}{'|dx_A| m':>11}{'D_val,a A':>11}")
+    for label, wall, cpu, stats, apart, d_val in rows:
+        print(f"{label:<34}{wall:>8.3f}{cpu:>8.3f}{stats['accepted']:>10}{stats['rejected']:>10}"
+              f"{stats['rejected_at_onset']:>10}{stats['early_returns']:>11}{stats['fmu_steps']:>11}"
+              f"{apart:>11.2g}{d_val:>+11.2e}")
+    print("(|dx_A|: the largest difference of the rotor's sensor A x from the FMI 2.0 run's on the same "
+          "steps, nan: other steps; D_val,a A: relative to the FMI 2.0 run's)")
+
+
+def print_whole_process_fmi(seconds: dict[int, float]) -> None:
+    print(f"{'rotordrop simulate --system drop.ssp --no-noise, whole process (s)':<70}"
+          f"FMI 2.0 {seconds[2]:.2f}   FMI 3.0 {seconds[3]:.2f}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--fmi-only", action="store_true", help="only the FMI 2.0 against FMI 3.0 table")
     args = parser.parse_args(argv)
     n = args.repeat
+    if args.fmi_only:
+        print(f"load: {os.getloadavg()[0]:.2f} (1 min) before")
+        print_fmi_versions(fmi_versions(n))
+        print_whole_process_fmi(whole_process_fmi(n))
+        print(f"load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
+        return 0
     compiled_s, compiled_cpu, compiled_stats = in_process(n, "compiled")
     python_s, python_cpu, python_stats = in_process(max(1, n // 2), "python")
     share = fmu_share()
@@ -105,6 +197,8 @@ def main(argv=None) -> int:
     print(f"{'python -c pass (s)':<52}{bare_s:>15.2f}")
     label = f"python -c {SIMULATE_IMPORTS!r} (s)"
     print(f"{label:<52}{imports_s:>15.2f}")
+    print_fmi_versions(fmi_versions(n))
+    print_whole_process_fmi(whole_process_fmi(n))
     print(f"load: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
     return 0
 

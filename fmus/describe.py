@@ -87,7 +87,18 @@ t_fail` while the failure is ahead, and `nextEventTimeDefined = false` from t_fa
 (an instant within 1e-12 s of the current time counts as reached, as for the masters).
 A host in event mode clips its step to `nextEventTime`, lands on t_fail with no rollback
 and enters event mode there; the values are those of the FMI 2.0 twin stepped onto
-t_fail by `next_event_time`, to the bit.  A contact onset is no time event: it is a state
+t_fail by `next_event_time`, to the bit.  A host may also step on its own grid and leave
+the instant to the FMU, as fmpy's and Reference-FMUs' `fmusim` FMI 3.0 co-simulation
+loops do (they read no `nextEventTime`): so the AMB declares `mightReturnEarlyFromDoStep`
+(with `canReturnEarlyAfterIntermediateUpdate`, `providesIntermediateUpdate`) too, and a
+step that would pass t_fail ends on it (`earlyReturn`, `lastSuccessfulTime = t_fail`)
+when the host allowed early return (and its intermediate-update callback, if it gave
+one, requests it at t_fail; declined, the step is taken whole, as asked).  In event mode
+a step that reaches t_fail (ends on it, early or as asked, or passes it) sets
+`eventHandlingNeeded`, the event encountered at `lastSuccessfulTime` (FMI 3.0,
+`fmi3DoStep`).  The AMB's physics may not straddle t_fail (its step-mean force jumps
+there), so a host that neither lands on t_fail nor allows early return gets the FMI 2.0
+AMB's answer to the same step.  A contact onset is no time event: it is a state
 event, found in the step (early return, above), so the bearing announces none; nor does
 the rotor, which splits its own step at t_fail (its drive lets go there) and needs no
 host at that instant: it has no event mode, and refuses `eventModeUsed` at

@@ -44,6 +44,8 @@ def test_the_fmi3_drop_with_early_return_is_the_python_masters_to_the_bit(fmi3_f
     compiled = pair(ModelSpec(), fmu_paths=fmi3_fmus)
     stats = compiled.statistics
     assert stats["early_returns"] > 0 and stats["rejected_at_onset"] == 0   # onsets landed on, no rollback
+    before = compiled.step_times < DROP.t_fail + 1e-12
+    assert abs(compiled.step_times[before][-1] - DROP.t_fail) <= 1e-15   # a step ends on the AMBs' time event
     assert np.min(compiled.step_values[("bearing_A", "gap")]) < 0   # the journal reaches the race
 
 

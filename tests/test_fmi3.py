@@ -124,9 +124,9 @@ def test_the_fmi3_description_is_the_fmi2_port_table(kind, fmi3_fmus, native_fmu
                                                                       for u in fmi2.unitDefinitions}
     cs = fmi3.coSimulation
     assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and cs.canHandleVariableCommunicationStepSize   # fmpy's names
-    bearing = kind == "backup_bearing"   # the one with contact onsets
-    assert (cs.mightReturnEarlyFromDoStep, cs.canReturnEarlyAfterIntermediateUpdate) == (bearing, bearing)
-    assert cs.hasEventMode == (kind in ("backup_bearing", "amb"))   # the AMB: its time event, t_fail
+    events = kind in ("backup_bearing", "amb")   # the bearing's contact onsets, the AMB's time event (t_fail)
+    assert cs.hasEventMode == events
+    assert (cs.mightReturnEarlyFromDoStep, cs.canReturnEarlyAfterIntermediateUpdate) == (events, events)
     assert fmi3.guid != fmi2.guid   # another build: each binary refuses the other's description
     with zipfile.ZipFile(fmi3_fmus[kind]) as fmu:
         names = set(fmu.namelist())
@@ -216,7 +216,9 @@ def test_the_amb_announces_t_fail_as_a_time_event_and_a_host_steps_onto_it(fmi3_
         fmi2.close()
     assert announced[0] == (True, t_fail) and announced[1] == (True, t_fail)   # before: t_fail, exactly
     assert landed == [pytest.approx(t_fail, abs=1e-15)] and announced[2:] == [(False, 0.0)]   # after: none
-    assert not any(early or event for event, early, _ in fmu.returns)   # no step ended otherwise than asked
+    assert not any(early for _, early, _ in fmu.returns)   # no step ended otherwise than asked
+    events = [k for k, (event, _, _) in enumerate(fmu.returns) if event]
+    assert events == [12]   # the step ending on t_fail asks for event handling there (FMI 3.0), no other
     assert np.array_equal(np.array(rows3), np.array(rows2))   # the FMI 2.0 twin's values, to the bit
     next_event_output = np.array(rows3)[:, AMB_OUTPUTS.index("next_event_time")]
     assert np.all(next_event_output[:12] == t_fail) and np.all(next_event_output[12:] == 1e300)   # 13th step: on t_fail

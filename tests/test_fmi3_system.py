@@ -35,14 +35,21 @@ def fmi2_drop(native_fmus):
 
 
 def test_the_all_fmi3_drop_without_early_return_is_the_fmi2_drop(fmi3_fmus, fmi2_drop, reference_rig):
+    # through the compiled loop, both: the same steps and every recorded value to the bit
+    # (one C core behind both faces; the AMBs, stepped onto t_fail by the master, never
+    # return early, and the bearings, early return declined, never do)
     fmi3 = simulate(ModelSpec(), fmu_paths=fmi3_fmus, early_return=False)
+    assert fmi3.statistics["master_loop"] == fmi2_drop.statistics["master_loop"] == "compiled"
     expected, got = d_val(fmi2_drop, reference_rig), d_val(fmi3, reference_rig)
     for plane in "AB":
         assert got[plane] == pytest.approx(expected[plane], rel=ROUND_OFF)
-    for count in ("accepted", "rejected", "rejected_at_onset"):
+        assert all(np.array_equal(a, b) for a, b in zip(fmi3.positions[plane], fmi2_drop.positions[plane]))
+    for count in ("accepted", "rejected", "rejected_at_onset", "fmu_steps"):
         assert fmi3.statistics[count] == fmi2_drop.statistics[count], count
+    assert np.array_equal(fmi3.step_times, fmi2_drop.step_times)
+    for key, values in fmi2_drop.step_values.items():
+        assert np.array_equal(fmi3.step_values[key], values), key
     assert fmi2_drop.statistics["rejected_at_onset"] > 0   # the FMI 2.0 master lands on onsets by rollback
-    assert fmi3.statistics["master_loop"] == "compiled"   # the compiled loop hosts FMI 3.0 too
 
 
 def landed_on_every_onset(result) -> int:

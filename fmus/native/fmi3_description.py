@@ -9,20 +9,21 @@ FMI 3.0 adds: the independent variable ``time`` (value reference after the ports
 instantiation token (a hash as for FMI 2.0, of the FMI 3.0 face's sources), and for a
 kind with an onset indicator (ports.ONSET_INDICATORS) the event-mode and early-return
 capabilities, for a kind with time events (an output ports.TIME_EVENT_OUTPUT: the AMB)
-event mode, where fmi3UpdateDiscreteStates returns the next scheduled instant.
+event mode, where fmi3UpdateDiscreteStates returns the next scheduled instant, and early
+return, where fmi3DoStep ends a step that would pass it on it (docs/other_tools.md).
 """
 from __future__ import annotations
 
 from xml.etree import ElementTree
 
-from .ports import GENERATION_TOOL, ONSET_INDICATORS, face, has_event_mode, model_description, sources
+from .ports import GENERATION_TOOL, face, has_event_mode, might_return_early, model_description, sources
 
 PLATFORMS = {"linux64": "x86_64-linux", "win64": "x86_64-windows"}   # FMI 2.0 folder: FMI 3.0 platform tuple
 CO_SIMULATION = {"needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
                  "canBeInstantiatedOnlyOncePerProcess": "false", "canGetAndSetFMUState": "true",
                  "canSerializeFMUState": "true"}
-EVENT_MODE = {"hasEventMode": "true"}   # the AMB: fmi3UpdateDiscreteStates announces its next scheduled instant
-EARLY_RETURN = {"hasEventMode": "true", "mightReturnEarlyFromDoStep": "true",
+EVENT_MODE = {"hasEventMode": "true"}   # fmi3UpdateDiscreteStates announces the next scheduled instant (AMB: t_fail)
+EARLY_RETURN = {"mightReturnEarlyFromDoStep": "true",   # at an onset (bearing), at a time event stepped past (AMB)
                 "canReturnEarlyAfterIntermediateUpdate": "true", "providesIntermediateUpdate": "true"}
 ROOT_ATTRIBUTES = ("modelName", "description", "author", "version", "license", "variableNamingConvention")
 VARIABLE_ATTRIBUTES = ("name", "valueReference", "description", "causality", "variability", "initial")
@@ -39,7 +40,7 @@ def fmi3_model_description(kind: str, token: str) -> bytes:
     root.set("generationTool", GENERATION_TOOL)
     identifier = fmi2.find("CoSimulation").get("modelIdentifier")
     attributes = {"modelIdentifier": identifier, **CO_SIMULATION, **(EVENT_MODE if has_event_mode(kind) else {}),
-                  **(EARLY_RETURN if kind in ONSET_INDICATORS else {})}
+                  **(EARLY_RETURN if might_return_early(kind) else {})}
     ElementTree.SubElement(root, "CoSimulation", attributes)
     root.append(fmi2.find("UnitDefinitions"))
     categories = ElementTree.SubElement(root, "LogCategories")

@@ -100,6 +100,12 @@ def has_event_mode(kind: str) -> bool:
     return kind in ONSET_INDICATORS or has_time_events(kind)
 
 
+def might_return_early(kind: str) -> bool:
+    """FMI 3.0 ``mightReturnEarlyFromDoStep``: a kind whose step may end at an onset, or at
+    its time event when a host steps past it (docs/other_tools.md, "Time events")."""
+    return has_event_mode(kind)
+
+
 def events_header(kind: str) -> str:
     """The FMI 3.0 face's ``model_events.h``: the value reference of the independent
     variable (time, after the ports), the kind's onset indicator (ONSET_INDICATORS) and

@@ -266,12 +266,18 @@ static int take_step(Instance* instance, double t, double h, char* why)
     return component_do_step(instance->component, instance->face.values, t, h, why, REASON_SIZE);
 }
 
-/* re-take the step from its start with size h (s); the onset indicator it ends with */
-static double retake(Instance* instance, double t, double h, char* why, int* failed)
+/* take the step again from its start (step_start), with size h (s); 0, or -1 with the reason */
+static int restart(Instance* instance, double t, double h, char* why)
 {
     memcpy(instance->component, instance->step_start, component_state_size());
     memcpy(instance->face.values, instance->step_start_values, sizeof instance->face.values);
-    *failed = take_step(instance, t, h, why) != 0;
+    return take_step(instance, t, h, why);
+}
+
+/* re-take the step from its start with size h (s); the onset indicator it ends with */
+static double retake(Instance* instance, double t, double h, char* why, int* failed)
+{
+    *failed = restart(instance, t, h, why) != 0;
     return instance->face.values[ONSET_INDICATOR];
 }
 
@@ -324,6 +330,25 @@ static int onset_possible(const Instance* instance)
     return ONSET_INDICATOR >= 0 && instance->early_return_allowed;
 }
 
+/* does a step of h (s) from t pass the time event at `event` (s)?  (ending on it, within
+ * TIME_EVENT_RESOLUTION, is reaching it, not passing it) */
+static int passes_time_event(double t, double h, double event)
+{
+    return event < NO_TIME_EVENT && event > t + TIME_EVENT_RESOLUTION && t + h > event + TIME_EVENT_RESOLUTION;
+}
+
+/* the step of h (s) from t passes the time event at `event`: take it to the instant (the
+ * AMB's physics may not straddle t_fail, amb_model.c) and end it there if the host agrees
+ * (asked, as at an onset, through its intermediate-update callback at the instant); else
+ * the full step; the step taken, or -1 with the reason in why */
+static double end_at_time_event(Instance* instance, double t, double h, double event, char* why)
+{
+    const double to_event = event - t;
+    if (restart(instance, t, to_event, why) != 0) return -1.0;
+    if (host_wants_early_return(instance, t + to_event)) return to_event;
+    return restart(instance, t, h, why) != 0 ? -1.0 : h;
+}
+
 /* the step of h (s) from t crossed an onset: end it there if the host agrees, else keep
  * the full step; the step taken, or -1 with the reason in why */
 static double end_at_onset(Instance* instance, double t, double h, double start_indicator, char* why, int* retakes)
@@ -361,15 +386,24 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     if (!(h > 0.0)) return FAIL(instance, fmi3Error, "do_step with non-positive step size %g", h);
     double start_indicator = 0.0, taken = h;
     int retakes = 0;
-    if (onset_possible(instance)) {
+    const double event = next_time_event(instance);   /* the time event ahead (s), or NO_TIME_EVENT */
+    const int to_time_event = instance->early_return_allowed && passes_time_event(t, h, event);
+    if (onset_possible(instance))
         start_indicator = component_live_output(instance->component, instance->face.values, t, ONSET_START);
+    if (onset_possible(instance) || to_time_event) {
         memcpy(instance->step_start, instance->component, component_state_size());
         memcpy(instance->step_start_values, instance->face.values, sizeof instance->face.values);
     }
-    int failed = take_step(instance, t, h, why) != 0;
+    int failed;
+    if (to_time_event) {
+        taken = end_at_time_event(instance, t, h, event, why);
+        failed = taken < 0.0;
+    } else {
+        failed = take_step(instance, t, h, why) != 0;
+    }
     if (!failed && onset_possible(instance) && start_indicator > 0.0
         && instance->face.values[ONSET_INDICATOR] < -ONSET_TOLERANCE) {
-        taken = end_at_onset(instance, t, h, start_indicator, why, &retakes);
+        taken = end_at_onset(instance, t, taken, start_indicator, why, &retakes);
         failed = taken < 0.0;
     }
     if (failed) {
@@ -379,11 +413,19 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
     }
     instance->face.time = t + taken;
     *last_successful_time = instance->face.time;
+    /* FMI 3.0: an event encountered at lastSuccessfulTime asks an event-mode host into event
+     * mode; the time event when the step ended on it (or, declined early, past it) */
+    const int time_event_reached = event < NO_TIME_EVENT && t + taken >= event - TIME_EVENT_RESOLUTION;
+    if (time_event_reached && instance->event_mode_used) *event_handling_needed = fmi3True;
     if (taken < h) {
         *early_return = fmi3True;
         *event_handling_needed = instance->event_mode_used ? fmi3True : fmi3False;
-        fmi3_face_log(instance, fmi3OK, "returned early at the onset t = %.12g s (step of %.6g s asked; onset "
-                      "located in %d re-takes)", instance->face.time, h, retakes);
+        if (retakes == 0)
+            fmi3_face_log(instance, fmi3OK, "returned early at the time event t = %.12g s (step of %.6g s asked)",
+                          instance->face.time, h);
+        else
+            fmi3_face_log(instance, fmi3OK, "returned early at the onset t = %.12g s (step of %.6g s asked; onset "
+                          "located in %d re-takes)", instance->face.time, h, retakes);
     }
     return fmi3OK;
 }
