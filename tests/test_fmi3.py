@@ -21,7 +21,6 @@ from tests.test_native_fmus import (AMB_OUTPUTS, BEARING_OUTPUTS, NEGATIVE, comp
 from tests.test_native_rotor import ROTOR_INPUTS, ROTOR_OUTPUTS
 
 KINDS = ("rotor", "backup_bearing", "amb")
-SAME = 1e-12   # of each output's peak: the twins run one C core
 
 
 @pytest.fixture(scope="session")
@@ -95,9 +94,9 @@ def replay(fmu, steps, inputs: dict, outputs) -> np.ndarray:
 
 
 def assert_twins(fmi3, fmi2, outputs):
-    peaks = np.max(np.abs(fmi2), axis=0)
+    """Every output at every step the twin's, to the bit: one C core behind both faces."""
     for k, name in enumerate(outputs):
-        assert np.all(np.abs(fmi3[:, k] - fmi2[:, k]) <= SAME * peaks[k]), name
+        assert np.array_equal(fmi3[:, k], fmi2[:, k]), name
 
 
 # ----- the FMUs -------------------------------------------------------------------------------
