@@ -127,15 +127,19 @@ class CoupledSystem:
         return self.instances[name].get_real(group)
 
     def save(self) -> dict:
-        return {n: (inst.get_fmu_state(), self.input_groups[n].view.copy()) for n, inst in self.instances.items()}
+        """Every instance's FMU state, its inputs and the nextEventTime its host keeps
+        (FMI 3.0 event mode: learnt at the last event, so a rollback sets it back too)."""
+        return {n: (inst.get_fmu_state(), self.input_groups[n].view.copy(), inst.next_event_time)
+                for n, inst in self.instances.items()}
 
     def restore(self, saved: dict, t: float):
-        for n, (state, inputs) in saved.items():
+        for n, (state, inputs, next_event_time) in saved.items():
             self.instances[n].set_fmu_state(state, t)
+            self.instances[n].next_event_time = next_event_time
             self.input_groups[n].view[:] = inputs
 
     def free(self, saved: dict):
-        for n, (state, _) in saved.items():
+        for n, (state, _, _) in saved.items():
             self.instances[n].free_fmu_state(state)
 
     def close(self):

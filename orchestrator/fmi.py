@@ -10,6 +10,7 @@ of a master algorithm gets and sets its ports without building arrays on every c
 from __future__ import annotations
 
 import ctypes
+import math
 import shutil
 import tempfile
 import zipfile
@@ -25,6 +26,7 @@ from .errors import InputError
 from .files import archive_limit, unsafe_archive_member
 
 OK, WARNING, DISCARD = 0, 1, 2   # the status codes, the same in FMI 2.0 and 3.0
+TIME_RESOLUTION = 1e-12   # s: an instant this close to the current time has been reached (the masters' EVENT_EPSILON)
 
 
 class FmuError(RuntimeError):
@@ -98,6 +100,8 @@ class InstanceFace:
     fmi_version = "2.0"
     can_return_early = False   # FMI 3.0: the FMU may end a step early (at an event inside it)
     returned_early = False     # the last do_step ended early (FMI 3.0), at ``time``
+    uses_event_mode = False    # FMI 3.0: instantiated with eventModeUsed (the FMU has an event mode)
+    next_event_time = math.inf  # FMI 3.0 event mode: the FMU's nextEventTime (s), inf when not defined
 
     def __init__(self, archive: FmuArchive, instance_name: str):
         self.archive = archive
@@ -240,4 +244,4 @@ def check_finite(instance: InstanceFace, values: np.ndarray, what: str):
                        f"{instance._reason()}")
 
 
-__all__ = ["FmuArchive", "FmuInstance", "InstanceFace", "ValueGroup", "FmuError", "check_finite"]
+__all__ = ["FmuArchive", "FmuInstance", "InstanceFace", "ValueGroup", "FmuError", "TIME_RESOLUTION", "check_finite"]

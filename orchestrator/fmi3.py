@@ -14,14 +14,26 @@ asks before it ends a step early (at an event inside it).  The answer is
 ``accept_early_return`` (False by default: a step ends where the host asked, as in
 FMI 2.0); a master that can use an early return sets it.  ``do_step`` then leaves
 ``time`` at the FMU's last successful time and ``returned_early`` True.
+
+Event mode: an FMU that declares ``hasEventMode`` is instantiated with ``eventModeUsed``,
+so that it can announce its time events (FMI 3.0's way; the AMB's t_fail).  After
+initialisation, and after a step that ended where the FMU asked for event handling
+(``eventHandlingNeeded``) or on the last ``nextEventTime``, the face enters event mode,
+calls fmi3UpdateDiscreteStates until the FMU needs no further update, keeps its
+``nextEventTime`` (``next_event_time``, inf when not defined; the masters end a step
+there) and returns to step mode.  Event mode here is per FMU: these FMUs have no discrete
+states, so it changes no value a connected FMU would need at the same instant.
 """
 from __future__ import annotations
 
 import ctypes
+import math
 
 from fmpy.fmi3 import FMU3Slave
 
-from .fmi import DISCARD, FmuArchive, InstanceFace, ValueGroup
+from .fmi import DISCARD, TIME_RESOLUTION, FmuArchive, FmuError, InstanceFace, ValueGroup
+
+EVENT_ITERATIONS = 100   # fmi3UpdateDiscreteStates calls at one instant before the event iteration is refused
 
 class Fmi3Instance(InstanceFace):
     """One instance of an FMI 3.0 co-simulation FMU (fmi3InstantiateCoSimulation ...
@@ -33,6 +45,7 @@ class Fmi3Instance(InstanceFace):
         super().__init__(archive, instance_name)
         md = archive.description
         self.can_return_early = bool(md.coSimulation.mightReturnEarlyFromDoStep)
+        self.uses_event_mode = bool(md.coSimulation.hasEventMode)
         self.accept_early_return = False
         self.returned_early = False
         self._experiment = (0.0, None)
@@ -50,9 +63,9 @@ class Fmi3Instance(InstanceFace):
 
     # ----- FMI functions -------------------------------------------------------------
     def instantiate(self):
-        """fmi3InstantiateCoSimulation, without event mode (these FMUs' events change no
-        discrete state); early return allowed where the FMU offers it."""
-        self._call("instantiate", False, True, False, self.can_return_early, self._log,
+        """fmi3InstantiateCoSimulation, with event mode where the FMU has one, early return
+        allowed where it offers it."""
+        self._call("instantiate", False, True, self.uses_event_mode, self.can_return_early, self._log,
                    self._intermediate_update if self.can_return_early else None)
         self._instantiated = True
 
@@ -66,7 +79,12 @@ class Fmi3Instance(InstanceFace):
         self._call("enterInitializationMode", None, start, stop)
 
     def exit_initialization_mode(self):
+        """fmi3ExitInitializationMode; in event mode, the event iteration at the start time
+        (the first nextEventTime) and step mode."""
         self._call("exitInitializationMode")
+        if self.uses_event_mode:
+            self._iterate_events()
+            self.enter_step_mode()
 
     def enter_event_mode(self):
         self._call("enterEventMode")
@@ -76,6 +94,28 @@ class Fmi3Instance(InstanceFace):
 
     def enter_step_mode(self):
         self._call("enterStepMode")
+
+    def _iterate_events(self):
+        """fmi3UpdateDiscreteStates until the FMU needs no further update; keep its
+        nextEventTime (inf when not defined)."""
+        for _ in range(EVENT_ITERATIONS):
+            need_update, terminate, _, _, defined, next_time = self.update_discrete_states()
+            if terminate:
+                self._failed = True
+                raise FmuError(f"{self.name}: the FMU asked to terminate the simulation at t = {self.time:.9g} s "
+                               f"(fmi3UpdateDiscreteStates){self._reason()}")
+            if not need_update:
+                self.next_event_time = next_time if defined else math.inf
+                return
+        self._failed = True
+        raise FmuError(f"{self.name}: the event iteration at t = {self.time:.9g} s did not end in "
+                       f"{EVENT_ITERATIONS} fmi3UpdateDiscreteStates calls{self._reason()}")
+
+    def handle_event(self):
+        """Event mode at the current time: enter it, iterate, return to step mode."""
+        self.enter_event_mode()
+        self._iterate_events()
+        self.enter_step_mode()
 
     def set_float64(self, group: ValueGroup, values=None):
         """fmi3SetFloat64 of a group; values default to what is in group.view already."""
@@ -103,6 +143,8 @@ class Fmi3Instance(InstanceFace):
             return False
         self.returned_early = bool(early.value)
         self.time = last.value if self.returned_early else current_time + step_size
+        if self.uses_event_mode and (event.value or self.time >= self.next_event_time - TIME_RESOLUTION):
+            self.handle_event()   # the FMU asked for it, or its announced instant is reached
         return True
 
     def serialize_fmu_state(self, state) -> bytes:

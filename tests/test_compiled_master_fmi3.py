@@ -13,6 +13,8 @@ import numpy as np
 import pytest
 
 from orchestrator.fmi import FmuError
+from orchestrator.fmi3 import Fmi3Instance
+from orchestrator.masters import base as masters_base
 from orchestrator.run import run_system
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario
@@ -47,6 +49,48 @@ def test_the_fmi3_drop_with_early_return_is_the_python_masters_to_the_bit(fmi3_f
     before = compiled.step_times < DROP.t_fail + 1e-12
     assert abs(compiled.step_times[before][-1] - DROP.t_fail) <= 1e-15   # a step ends on the AMBs' time event
     assert np.min(compiled.step_values[("bearing_A", "gap")]) < 0   # the journal reaches the race
+
+
+OFF_GRID = replace(DROP, t_fail=0.0050123, t_end=0.03)   # t_fail not on the drop's 25 us steps
+
+
+def same_steps(run, reference):
+    assert np.array_equal(run.step_times, reference.step_times)
+    for key, values in reference.step_values.items():
+        assert np.array_equal(run.step_values[key], values), key
+
+
+def test_blind_to_next_event_time_the_fmi3_amb_s_time_event_ends_a_step_on_t_fail(fmi3_fmus, native_fmus,
+                                                                                 monkeypatch):
+    # the masters blind to the AMBs' next_event_time output, early return declined: the
+    # FMI 3.0 AMBs' nextEventTime (event mode, fmi3UpdateDiscreteStates) still ends a step
+    # on t_fail, in the compiled loop as in Python, and the run is the one the output
+    # gives, to the bit.  FMI 2.0 AMBs have no other way to announce it: blind, the
+    # master steps across t_fail
+    seen = pair(ModelSpec(), OFF_GRID, fmu_paths=fmi3_fmus, early_return=False)
+    monkeypatch.setattr(masters_base, "EVENT_TIME", "no_such_output")
+    blind = pair(ModelSpec(), OFF_GRID, fmu_paths=fmi3_fmus, early_return=False)
+    same_steps(blind, seen)
+    assert np.min(np.abs(blind.step_times - OFF_GRID.t_fail)) <= 1e-15
+    fmi2 = simulate(ModelSpec(), OFF_GRID, fmu_paths=native_fmus)
+    assert np.min(np.abs(fmi2.step_times - OFF_GRID.t_fail)) > 1e-9
+
+
+def test_blind_and_without_event_mode_the_fmi3_amb_returns_early_onto_t_fail(fmi3_fmus, monkeypatch):
+    # neither the output nor event mode: a step that would pass t_fail is ended on it by
+    # the AMB itself (early return, the adaptive master's sweep), in both loops, to the
+    # same run as the output's
+    seen = pair(ModelSpec(), OFF_GRID, fmu_paths=fmi3_fmus)
+    instantiated = Fmi3Instance.__init__
+
+    def without_event_mode(self, *args):
+        instantiated(self, *args)
+        self.uses_event_mode = False
+    monkeypatch.setattr(Fmi3Instance, "__init__", without_event_mode)
+    monkeypatch.setattr(masters_base, "EVENT_TIME", "no_such_output")
+    blind = pair(ModelSpec(), OFF_GRID, fmu_paths=fmi3_fmus)
+    same_steps(blind, seen)
+    assert blind.statistics["early_returns"] > seen.statistics["early_returns"]   # the AMB's, at t_fail
 
 
 def test_the_fmi3_drop_without_early_return_rolls_back_as_the_python_master(fmi3_fmus):

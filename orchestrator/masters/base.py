@@ -22,8 +22,9 @@ import math
 import numpy as np
 
 from ..coupling import EVENT_TIME, CoupledSystem
+from ..fmi import TIME_RESOLUTION
 
-EVENT_EPSILON = 1e-12   # s: an event this close to the current time has happened
+EVENT_EPSILON = TIME_RESOLUTION   # s (1e-12): an event this close to the current time has happened
 
 
 class MasterStatistics:
@@ -107,6 +108,7 @@ class MasterAlgorithm:
         self.step_size = float(step_size)
         self.stats = MasterStatistics()
         self._events = system.outputs_named(EVENT_TIME)
+        self._event_mode = [n for n in system.names if system.instances[n].uses_event_mode]   # FMI 3.0 nextEventTime
         self.probes = Probes(system, probes or {})
         self.probes.record(self.t)
         self.output_interval = output_interval
@@ -115,7 +117,10 @@ class MasterAlgorithm:
         self._pending: list[tuple[float, str, np.ndarray]] = []   # dense points of the step being tried
 
     def next_event(self) -> float:
+        """The next instant announced ahead: by an output named next_event_time, or by an
+        FMI 3.0 FMU in event mode as its nextEventTime (fmi3UpdateDiscreteStates)."""
         upcoming = [self.system.read(name, group)[0] for name, group in self._events]
+        upcoming += [self.system.instances[name].next_event_time for name in self._event_mode]
         upcoming = [e for e in upcoming if e > self.t + EVENT_EPSILON]
         return min(upcoming, default=math.inf)
 

@@ -6,7 +6,8 @@ is built (build.py; its text is part of the build's cache key); ``ctypes_structu
 and the ``IntEnum`` classes below are the same table for Python.  Neither face restates
 the other: a field added here is in both, in the same place.  The step-control
 constants come from ``orchestrator.masters.step_control`` (the Python adaptive master's
-own table) and ``EVENT_EPSILON`` from ``orchestrator.masters.base``.
+own table), ``EVENT_EPSILON`` from ``orchestrator.masters.base`` and ``EVENT_ITERATIONS``
+from ``orchestrator.fmi3``.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import ctypes
 from dataclasses import dataclass
 from enum import IntEnum
 
+from ..fmi3 import EVENT_ITERATIONS
 from ..masters.base import EVENT_EPSILON
 from ..masters.step_control import STEP_CONSTANTS
 
@@ -63,7 +65,8 @@ ENUMS = (
                                                   ("RUN_FAILED", -1))),
     Enum("FailureCode", "Failure.code", (("FAIL_NONE", 0), ("FAIL_CALL", 1), ("FAIL_DISCARD", 2),
                                          ("FAIL_NOT_FINITE", 3), ("FAIL_STEP_TOO_SMALL", 4), ("FAIL_REJECTIONS", 5),
-                                         ("FAIL_LOAD", 6), ("FAIL_MEMORY", 7))),
+                                         ("FAIL_LOAD", 6), ("FAIL_MEMORY", 7), ("FAIL_TERMINATE", 8),
+                                         ("FAIL_EVENT_ITERATION", 9))),
 )
 
 FMI_CALLS = (   # in the order of their CALL_ numbers
@@ -73,7 +76,13 @@ FMI_CALLS = (   # in the order of their CALL_ numbers
     FmiCall("CALL_GET_STATE", "get_state", "fmi2GetFMUstate", "fmi3GetFMUState", "getFMUState"),
     FmiCall("CALL_SET_STATE", "set_state", "fmi2SetFMUstate", "fmi3SetFMUState", "setFMUState"),
     FmiCall("CALL_FREE_STATE", "free_state", "fmi2FreeFMUstate", "fmi3FreeFMUState", "freeFMUState"),
+    # FMI 3.0 event mode only (no FMI 2.0 co-simulation counterpart: "")
+    FmiCall("CALL_ENTER_EVENT_MODE", "enter_event_mode", "", "fmi3EnterEventMode", "enterEventMode"),
+    FmiCall("CALL_UPDATE_DISCRETE_STATES", "update_discrete_states", "", "fmi3UpdateDiscreteStates",
+            "updateDiscreteStates"),
+    FmiCall("CALL_ENTER_STEP_MODE", "enter_step_mode", "", "fmi3EnterStepMode", "enterStepMode"),
 )
+
 
 STRUCTS = (
     Struct("Group", "a list of value references and its buffer (a Python ValueGroup)", (
@@ -83,6 +92,9 @@ STRUCTS = (
         Field("void *", "component", "its fmi2Component or fmi3Instance (instantiated by the host)"),
         Field("int", "fmi_version", "2 or 3: which functions the library is called through"),
         Field("int", "returned_early", "FMI 3.0: the last step ended early, at time"),
+        Field("int", "event_mode", "FMI 3.0: instantiated with eventModeUsed (Fmi3Instance.uses_event_mode)"),
+        *_fields("double", "next_event_time", "saved_next_event_time",
+                 comment="s, FMI 3.0: its nextEventTime (inf: none), and at the saved state"),
         Field("double", "time", "s, the instance's time as the Python FmuInstance keeps it"),
         Field("int", "pieced", "stepped in pieces ending on the output instants (dense output)"),
         Field("int", "probe_offset", "where its probes start in a recorded row"),
@@ -143,7 +155,9 @@ def header() -> str:
              " * orchestrator/masters/base.py): do not edit. */",
              "#ifndef ORCHESTRATOR_MASTER_LAYOUT_H", "#define ORCHESTRATOR_MASTER_LAYOUT_H", "",
              '#include "fmi2Functions.h"', "",
-             f"#define EVENT_EPSILON {_c_double(EVENT_EPSILON)}   /* s, orchestrator.masters.base */"]
+             f"#define EVENT_EPSILON {_c_double(EVENT_EPSILON)}   /* s, orchestrator.masters.base */",
+             f"#define EVENT_ITERATIONS {EVENT_ITERATIONS}   /* fmi3UpdateDiscreteStates calls at one instant, "
+             "orchestrator.fmi3 */"]
     lines += [f"#define {name} {_c_double(value)}   /* {why} */" for name, value, why in STEP_CONSTANTS.c_macros()]
     for enum in ENUMS:
         members = ", ".join(f"{name} = {value}" for name, value in enum.members)

@@ -20,6 +20,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from ..fmi import FmuError
+from ..fmi3 import EVENT_ITERATIONS
 from ..masters.adaptive import AdaptiveMaster, StepSizeTooSmall
 from ..masters.base import FmuStepDiscarded
 from ..masters.gauss_seidel import GaussSeidelMaster
@@ -103,6 +104,8 @@ class CompiledRun:
             unit.component = instance._slave.component
             unit.fmi_version = fmi_version(instance)
             unit.returned_early = int(instance.returned_early)
+            unit.event_mode = int(instance.uses_event_mode)
+            unit.next_event_time = unit.saved_next_event_time = instance.next_event_time
             unit.time = instance.time
             unit.pieced = int(name in algorithm._pieced)
             probe_group, unit.probe_offset = probes.get(name, (None, 0))
@@ -215,6 +218,7 @@ class CompiledRun:
         for k, name in enumerate(self.names):
             self.system.instances[name].time = self.units[k].time
             self.system.instances[name].returned_early = bool(self.units[k].returned_early)
+            self.system.instances[name].next_event_time = self.units[k].next_event_time
 
     def _failure(self) -> Exception:
         """The exception the Python master raises for the loop's failure."""
@@ -228,6 +232,14 @@ class CompiledRun:
         instance = self.system.instances[name]
         if f.code == FailureCode.FAIL_DISCARD:
             return FmuStepDiscarded(name, f.t, f.h, instance.last_message())
+        if f.code == FailureCode.FAIL_TERMINATE:
+            instance._failed = True
+            return FmuError(f"{name}: the FMU asked to terminate the simulation at t = {f.time:.9g} s "
+                            f"(fmi3UpdateDiscreteStates){instance._reason()}")
+        if f.code == FailureCode.FAIL_EVENT_ITERATION:
+            instance._failed = True
+            return FmuError(f"{name}: the event iteration at t = {f.time:.9g} s did not end in "
+                            f"{EVENT_ITERATIONS} fmi3UpdateDiscreteStates calls{instance._reason()}")
         if f.code == FailureCode.FAIL_NOT_FINITE:
             return FmuError(f"{name}: a connected output {f.index} is not finite at t = {f.time:.9g} s"
                             f"{instance._reason()}")

@@ -2,7 +2,9 @@
  * adaptive) over FMI 2.0 and FMI 3.0 co-simulation instances (any mix), with no Python
  * inside it.  An FMI 3.0 instance may end a step early at an event inside it (a contact
  * onset), as the Python adaptive master lets it (AdaptiveMaster._sweep): the others then
- * step only to that instant, nothing is rolled back.
+ * step only to that instant, nothing is rolled back.  An FMI 3.0 instance in event mode
+ * passes through it where it asks (eventHandlingNeeded) or its nextEventTime is reached,
+ * as orchestrator/fmi3.py's Fmi3Instance does, and its nextEventTime ends a step too.
  *
  * The Python face (orchestrator/native_master/loop.py) instantiates and initialises the
  * FMUs (fmpy), configures the Python master object and hands this loop everything it
@@ -88,6 +90,13 @@ int master_load(Master *m) {
         u->free_state = symbol(u, names[CALL_FREE_STATE]);
         if (!u->do_step || !u->get_real || !u->set_real || !u->get_state || !u->set_state || !u->free_state)
             return fail(m, FAIL_LOAD, k, m->t, 0.0);
+        if (u->event_mode) {   /* FMI 3.0 only (loop.py sets it for an Fmi3Instance in event mode) */
+            u->enter_event_mode = symbol(u, names[CALL_ENTER_EVENT_MODE]);
+            u->update_discrete_states = symbol(u, names[CALL_UPDATE_DISCRETE_STATES]);
+            u->enter_step_mode = symbol(u, names[CALL_ENTER_STEP_MODE]);
+            if (u->fmi_version != 3 || !u->enter_event_mode || !u->update_discrete_states || !u->enter_step_mode)
+                return fail(m, FAIL_LOAD, k, m->t, 0.0);
+        }
         u->saved = NULL;
         u->saved_inputs = u->inputs.size ? malloc(sizeof(double) * u->inputs.size) : NULL;
         if (u->inputs.size && !u->saved_inputs) return fail(m, FAIL_MEMORY, k, m->t, 0.0);
@@ -124,19 +133,33 @@ static int unit_set(Unit *u, const Group *g) {
                                                (size_t)g->size);
 }
 
-/* a step from t of h; *last: where it ended (before t + h after an FMI 3.0 early return) */
-static int unit_do_step(Unit *u, double t, double h, int *early, double *last) {
-    *early = 0;
+/* a step from t of h; *last: where it ended (before t + h after an FMI 3.0 early return);
+ * *event: FMI 3.0 eventHandlingNeeded */
+static int unit_do_step(Unit *u, double t, double h, int *early, double *last, int *event) {
+    *early = *event = 0;
     *last = t + h;
     if (u->fmi_version == 2) return ((fmi2DoStepTYPE *)u->do_step)(u->component, t, h, fmi2True);
-    fmi3Boolean event = fmi3False, terminate = fmi3False, returned = fmi3False;
+    fmi3Boolean needed = fmi3False, terminate = fmi3False, returned = fmi3False;
     fmi3Float64 reached = t + h;
-    int status = ((fmi3DoStepTYPE *)u->do_step)(u->component, t, h, fmi3True, &event, &terminate, &returned,
+    int status = ((fmi3DoStepTYPE *)u->do_step)(u->component, t, h, fmi3True, &needed, &terminate, &returned,
                                                  &reached);
     if (returned) {   /* Fmi3Instance.do_step: time is the last successful time */
         *early = 1;
         *last = reached;
     }
+    *event = needed ? 1 : 0;
+    return status;
+}
+
+static int unit_update_discrete_states(Unit *u, int *need_update, int *terminate, int *defined, double *next) {
+    fmi3Boolean update = fmi3False, stop = fmi3False, nominals = fmi3False, values = fmi3False, known = fmi3False;
+    fmi3Float64 at = 0.0;
+    int status = ((fmi3UpdateDiscreteStatesTYPE *)u->update_discrete_states)(u->component, &update, &stop, &nominals,
+                                                                             &values, &known, &at);
+    *need_update = update ? 1 : 0;
+    *terminate = stop ? 1 : 0;
+    *defined = known ? 1 : 0;
+    *next = at;
     return status;
 }
 
@@ -185,16 +208,36 @@ static int exchange(Master *m, int k) {
     return 0;
 }
 
+/* Fmi3Instance.handle_event: event mode at the unit's time, fmi3UpdateDiscreteStates until
+ * no further update is needed (its nextEventTime kept), step mode */
+static int handle_event(Master *m, int k) {
+    Unit *u = &m->units[k];
+    CHECKED(m, k, CALL_ENTER_EVENT_MODE, ((fmi3EnterEventModeTYPE *)u->enter_event_mode)(u->component));
+    int need_update = 1, terminate = 0, defined = 0;
+    double next = 0.0;
+    for (int i = 0; i < EVENT_ITERATIONS && need_update; i++) {
+        CHECKED(m, k, CALL_UPDATE_DISCRETE_STATES, unit_update_discrete_states(u, &need_update, &terminate, &defined,
+                                                                              &next));
+        if (terminate) return fail(m, FAIL_TERMINATE, k, u->time, 0.0);
+    }
+    if (need_update) return fail(m, FAIL_EVENT_ITERATION, k, u->time, 0.0);
+    u->next_event_time = defined ? next : INFINITY;
+    CHECKED(m, k, CALL_ENTER_STEP_MODE, ((fmi3EnterStepModeTYPE *)u->enter_step_mode)(u->component));
+    return 0;
+}
+
 static int checked_step(Master *m, int k, double t, double h) {
     Unit *u = &m->units[k];
     u->time = t;
-    int status, early;
+    int status, early, event;
     double last;
-    TIMED(m, u, status, unit_do_step(u, t, h, &early, &last));
+    TIMED(m, u, status, unit_do_step(u, t, h, &early, &last, &event));
     if (status == fmi2Discard) return fail(m, FAIL_DISCARD, k, t, h);
     if (status > fmi2Warning) return fail_call(m, k, CALL_DO_STEP, status);
     u->returned_early = early;
     u->time = last;
+    if (u->event_mode && (event || u->time >= u->next_event_time - EVENT_EPSILON))
+        return handle_event(m, k);   /* the FMU asked for it, or its announced instant is reached */
     return 0;
 }
 
@@ -203,6 +246,7 @@ static int save_all(Master *m) {
         Unit *u = &m->units[k];
         CHECKED(m, k, CALL_GET_STATE, unit_get_state(u));
         memcpy(u->saved_inputs, u->inputs.values, sizeof(double) * u->inputs.size);
+        u->saved_next_event_time = u->next_event_time;
     }
     return 0;
 }
@@ -212,6 +256,7 @@ static int restore_all(Master *m, double t) {
         Unit *u = &m->units[k];
         CHECKED(m, k, CALL_SET_STATE, unit_set_state(u));
         u->time = t;
+        u->next_event_time = u->saved_next_event_time;
         memcpy(u->inputs.values, u->saved_inputs, sizeof(double) * u->inputs.size);
     }
     return 0;
@@ -450,13 +495,17 @@ static int advance_adaptive(Master *m, double h, double *taken, double *before, 
 }
 
 /* ----- MasterAlgorithm.step / run ---------------------------------------------------------- */
-static double next_event(Master *m, int *failed) {
+static double next_event(Master *m, int *failed) {   /* MasterAlgorithm.next_event */
     double upcoming = INFINITY;
     for (int k = 0; k < m->n_units; k++) {
         if (!m->units[k].event.size) continue;
         if (read_group(m, k, &m->units[k].event)) { *failed = 1; return 0.0; }
         double e = m->units[k].event.values[0];
         if (e > m->t + EVENT_EPSILON && e < upcoming) upcoming = e;
+    }
+    for (int k = 0; k < m->n_units; k++) {   /* FMI 3.0 event mode: the nextEventTime learnt at the last event */
+        double e = m->units[k].next_event_time;
+        if (m->units[k].event_mode && e > m->t + EVENT_EPSILON && e < upcoming) upcoming = e;
     }
     return upcoming;
 }
