@@ -12,7 +12,8 @@ compiled master loop (``orchestrator.native_master``), to the bit the same run a
 Python master's; ``compiled=False`` or ``ROTORDROP_MASTER_LOOP=python`` asks for the
 Python master.  The statistics say which ran (``master_loop``) and, when the Python
 master ran on its own choice, why (``master_loop_note``).  The compiled loop hosts FMI
-2.0 and FMI 3.0 FMUs, in any mix (with the FMI 3.0 bearing's early return at onsets).
+2.0 and FMI 3.0 FMUs, in any mix (with the FMI 3.0 bearing's early return at onsets, and
+FMI 3.0 event mode: an FMU's nextEventTime ends a step, as in the Python masters).
 """
 from __future__ import annotations
 

@@ -133,3 +133,18 @@ def test_build_fmus_fmi3_without_native_is_refused(tmp_path, capsys):
     error = capsys.readouterr().err
     assert "--fmi 3" in error and "--native" in error and len(error.strip().splitlines()) == 1
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("answer, message", [
+    ((True, False, False, False, False, 0.0), "did not end in 100 fmi3UpdateDiscreteStates calls"),
+    ((False, True, False, False, False, 0.0), "the FMU asked to terminate the simulation at t = 0 s"),
+])
+def test_an_event_iteration_that_does_not_end_is_refused_naming_the_fmu(answer, message, fmi3_fmus, monkeypatch):
+    # the host's event iteration (orchestrator/fmi3.py) is bounded, and a request to
+    # terminate stops the run, each with the component and the instant named
+    from orchestrator.fmi import FmuError
+    from orchestrator.fmi3 import Fmi3Instance
+    monkeypatch.setattr(Fmi3Instance, "update_discrete_states", lambda self: answer)
+    system = replace(drop_system(ModelSpec(), fmi3_fmus), stop_time=0.001)
+    with pytest.raises(FmuError, match=rf"^(bearing|amb)_[AB]: .*{message}"):
+        run_system(system, PROBES, compiled=False)
