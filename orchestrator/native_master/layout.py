@@ -83,7 +83,6 @@ FMI_CALLS = (   # in the order of their CALL_ numbers
     FmiCall("CALL_ENTER_STEP_MODE", "enter_step_mode", "", "fmi3EnterStepMode", "enterStepMode"),
 )
 
-
 STRUCTS = (
     Struct("Group", "a list of value references and its buffer (a Python ValueGroup)", (
         Field("int", "size"), Field("const fmi2ValueReference *", "references"), Field("double *", "values"))),
