@@ -120,3 +120,14 @@ def test_the_comparator_of_a_resolved_record_equals_the_plain_records():
     simulated = simulate_record(ModelSpec(), scenario_for(ModelSpec(), record.speed0, record.t_fail, record.t_end))
     plain, case = Comparator(record).residuals(simulated), Comparator(resolve(record)).residuals(simulated)
     assert np.array_equal(plain, case) and np.sqrt(np.mean(plain ** 2)) > 0
+
+
+def test_a_calibration_and_a_comparison_resolve_their_record_once(climbs):
+    from rotordrop.analysis.compare import compare
+    from rotordrop.fitting.calibrate import calibrate
+    record, counter = climbs
+    fitted = calibrate(record, ModelSpec(), "contact_friction", workers=1, progress=False)
+    assert fitted.evaluations > 3                                          # a real fit ran
+    assert counter.counts == Counter({"read the rig": 1, "estimate the chain": 1, "test the hum": 1}), counter.counts
+    compare(record, fitted.model)
+    assert counter.counts == Counter({"read the rig": 2, "estimate the chain": 2, "test the hum": 2}), counter.counts

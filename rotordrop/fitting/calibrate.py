@@ -294,6 +294,12 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
     model's values, else at its typical values.  ``options``: ``CalibrationOptions``'
     fields."""
     run = CalibrationOptions(**options)
+    if effect is None and not parameters:       # refused before the record is resolved
+        raise CalibrationError("nothing to calibrate: name an --effect and/or --parameter keys")
+    evaluator = evaluator or Evaluator(record, workers=run.workers, fmu_paths=run.fmu_paths,
+                                       max_step=EVALUATION_MAX_STEP)
+    case = getattr(evaluator, "case", None)     # the record resolved once: the model reads its rig from it
+    model = case.bind(model) if case is not None else model
     parts = calibration_parts(model, effect, parameters, run.ratio)
     # the failure instant is fitted alongside, unless the fit only re-measures (a new
     # instant would need a co-simulation per guess): then it stays where the fall puts it
@@ -324,8 +330,6 @@ def calibration_parts(model: ModelSpec, effect: str | None, parameters, ratio: f
 
 def _calibrated(record, model, candidate, start_values, evaluator, run: CalibrationOptions) -> Calibration:
     """``candidate`` fitted from ``start_values`` (by part name), its intervals and floor."""
-    evaluator = evaluator or Evaluator(record, workers=run.workers, fmu_paths=run.fmu_paths,
-                                       max_step=EVALUATION_MAX_STEP)
     with progress_of(f"calibration to {record.name}", enabled=run.progress):   # its simulations count in it
         before = evaluator.submit(model, keep=True)
         # the failure instant starts where the model's fall lies on the record's and is
