@@ -13,7 +13,9 @@ own chain (``chain.model``); zeros, drift and hum are added to the written posit
     python benchmarks/chain_matrix.py [--records 32] [--seed 1] [--t-end 0.15] [--only zeros,hum,...]
 
 ``--only`` keeps only the named parts of every chain (gains, zeros, drift, hum, probe,
-latency, rate), to see which part breaks a verdict.
+latency, rate), to see which part breaks a verdict; ``--stated-tolerances`` has every
+record state the data sheet's zero and drift tolerances (not the values), so that its
+zeros and drifts are fitted (docs/rigs.md, "Priors": known by default).
 """
 from __future__ import annotations
 
@@ -29,12 +31,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from rotordrop.chain.instruments import result_to_record  # noqa: E402
+from rotordrop.chain.model import MeasurementChain  # noqa: E402
 from rotordrop.fitting.diagnose import diagnose  # noqa: E402
 from rotordrop.model_file import ModelSpec  # noqa: E402
 from rotordrop.planes import POSITION_COLUMNS  # noqa: E402
-from rotordrop.chain.model import MeasurementChain
+from rotordrop.rig_measurement import TYPICAL_DRIFT_TOLERANCE, TYPICAL_ZERO_TOLERANCE  # noqa: E402
 from rotordrop.simulation import scenario_for, simulate  # noqa: E402
-from rotordrop.chain.instruments import result_to_record
 
 EFFECTS = [("nothing", {}), ("contact_friction", {"mu": 0.12}), ("side_load", {"Fx": 0.0, "Fy": -15.0}),
            ("unbalance", {"u": 2e-5, "phase": 1.0})]
@@ -62,7 +65,7 @@ def draw_chain(rng, parts) -> dict:
     return chain
 
 
-def record_through(effect, values, chain, seed, t_end):
+def record_through(effect, values, chain, seed, t_end, stated: dict | None = None):
     model = ModelSpec() if effect == "nothing" else ModelSpec().with_effect(effect, values)
     model = replace(model, t_fail_offset=chain.get("latency", 0.0))
     scenario = scenario_for(model, 1047.2, 0.05, t_end)
@@ -82,7 +85,7 @@ def record_through(effect, values, chain, seed, t_end):
         for k, amplitude in chain.get("hum", {}).items():
             extra = extra + amplitude * np.cos(2 * math.pi * k * chain["hum_hz"] * record.t - rng.uniform(0, 2 * np.pi))
         table[plane] = table[plane] + extra
-    return replace(record, x=x, y=y, measurement={}), model
+    return replace(record, x=x, y=y, measurement=dict(stated or {})), model
 
 
 def covered(diagnosis, effect, values) -> tuple[int, int]:
@@ -106,7 +109,12 @@ def main() -> int:
     parser.add_argument("--t-end", type=float, default=0.15)
     parser.add_argument("--only", default=",".join(PARTS))
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--stated-tolerances", action="store_true",
+                        help="each record states the data sheet's zero and drift tolerances (20 um, 5 um/s; "
+                             "docs/rigs.md, 'Priors'), so its zeros and drifts are fitted")
     args = parser.parse_args()
+    stated = ({"zero_tolerance": TYPICAL_ZERO_TOLERANCE, "drift_tolerance": TYPICAL_DRIFT_TOLERANCE}
+              if args.stated_tolerances else None)
     parts = set(args.only.split(","))
     rng = np.random.default_rng(args.seed)
     right = inside_total = total_total = 0
@@ -115,7 +123,7 @@ def main() -> int:
     for k in range(args.records):
         effect, values = EFFECTS[k % len(EFFECTS)]
         chain = draw_chain(rng, parts)
-        record, _ = record_through(effect, values, chain, args.seed * 100 + k, args.t_end)
+        record, _ = record_through(effect, values, chain, args.seed * 100 + k, args.t_end, stated)
         t0 = time.perf_counter()
         d = diagnose(record, workers=args.workers, limits=False, forms=False)
         expected = [] if effect == "nothing" else [effect]

@@ -64,8 +64,8 @@ class Comparator:
         fall[slice(*early_range(record.t, record.t_fail))] = True
         # the nuisances of the levitated fit: the hum's lines, the spin, the free modes
         hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
-        self._rows = OffsetRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0),
-                                                                  settling_columns(t, modes, record.t[0], settled_after)]),
+        free = settling_columns(t, modes, record.t[0], settled_after, self.case.policy.mode_visible)
+        self._rows = OffsetRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
                                 hum.shape[1], self.case.policy.fall_batches)
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded offsets
         self._blocks = None

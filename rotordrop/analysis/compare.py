@@ -227,9 +227,9 @@ def compare(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None,
     return Comparison(record, simulated, model, rig, window, parts, parts.error(), block_errors,
                       trajectory_errors, windows, phases, model_phases, phase_errors, features_m, features_s,
                       measured, modelled,
-                      measurement_chain=chain_summary(chain, case.notes, comparator.hum.as_dict() if comparator.hum else None,
-                                                      offsets=comparator.offsets.as_dict() if comparator.offsets
-                                                      else None))
+                      measurement_chain=chain_summary(
+                          chain, case.notes, comparator.hum.as_dict() if comparator.hum else None,
+                          offsets=comparator.offsets.as_dict() if comparator.offsets else None))
 
 
 def _rms(values) -> float:

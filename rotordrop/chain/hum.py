@@ -137,9 +137,10 @@ def settling_of(record: DropRecord, rig: Rig) -> tuple[tuple, float]:
     return modes, settled_after
 
 
-def settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float) -> np.ndarray:
+def settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float,
+                     visible: float = DEFAULT_CHAIN_POLICY.mode_visible) -> np.ndarray:
     """The free modes' columns (``_settling_columns``) for a fit on the levitated samples."""
-    return _settling_columns(t, modes, t_start, settled_after)
+    return _settling_columns(t, modes, t_start, settled_after, visible)
 
 
 def candidate_harmonics(f0: float, rate: float, samples: int, base_columns: int) -> tuple[int, ...]:

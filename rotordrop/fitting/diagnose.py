@@ -38,11 +38,11 @@ from dataclasses import dataclass, replace
 from ..analysis.compare import default_model
 from ..analysis.residuals import residual_groups
 from ..analysis.severity import DEFAULT_WINDOW
+from ..chain.resolved import ResolvedRecord
 from ..errors import InputError
 from ..interrupt import interrupted
 from ..model_file import ModelSpec
 from ..progress import progress as progress_of, stage
-from ..chain.resolved import ResolvedRecord
 from ..records import DropRecord
 from .assessment import Assessment, assess
 from .calibrate import Candidate
@@ -81,8 +81,9 @@ class DiagnosisOptions:
     forms: bool = True       # when unexplained, run the forms tier (``fitting.forms.tier``, docs/forms.md)
 
 
-def diagnose(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None, effects=None, parameters=DEFAULT_PARAMETERS,
-             policy: DiagnosisPolicy | None = None, evaluator: Evaluator | None = None, **options) -> Diagnosis:
+def diagnose(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None, effects=None,
+             parameters=DEFAULT_PARAMETERS, policy: DiagnosisPolicy | None = None, evaluator: Evaluator | None = None,
+             **options) -> Diagnosis:
     """Diagnose ``record`` against ``model`` (default: the rig's baseline model).
     ``effects``: effect names to consider (default: every registered effect);
     ``parameters``: rig keys to consider; ``policy``: the numbers that steer it (default

@@ -102,13 +102,6 @@ class Evaluator:
         self.max_step = max_step   # s; None: the drop's default (a model explains its own simulation exactly)
         # plain strings: they travel to the worker processes with every job
         self.fmu_paths = {kind: str(path) for kind, path in fmu_paths.items()} if fmu_paths else None
-        self.rig = self.case.rig
-        # the record's measurement chain, what it leaves unknown measured from its noise
-        # and speed channel (chain.estimate); every simulation passes through it
-        self.chain, self.chain_notes = self.case.chain, self.case.notes
-        # s: the delay of an estimated probe filter, not known better than this (the
-        # failure instant's interval carries it; chain.estimate.probe_delay_uncertainty)
-        self.delay_uncertainty = self.case.delay_uncertainty
         self.pool = pool if pool is not None else simulation_pool(workers)
         self.progress = progress
         self._futures: dict[str, Future] = {}
@@ -117,7 +110,31 @@ class Evaluator:
         self.simulations = 0
         self._residual = residual_function(self.case, window)
         self.weights: Floor | None = None         # set: fits and scores use residuals whitened by this floor
-        self._estimated = (self.chain, self.chain_notes, self.delay_uncertainty)
+        self._estimated = self.case          # as resolved: a sibling starts from it (no gains taken)
+
+    # what the record's resolution holds (``chain.resolved.ResolvedRecord``), under the names fits read
+    @property
+    def rig(self):
+        """The record's rig, read once."""
+        return self.case.rig
+
+    @property
+    def chain(self) -> MeasurementChain:
+        """The record's measurement chain (what it leaves unknown measured from its noise and
+        speed channel, ``chain.estimate``; channel gains once taken): every simulation passes
+        through it."""
+        return self.case.chain
+
+    @property
+    def chain_notes(self) -> dict:
+        """What of the chain was estimated from the record (key -> sentence)."""
+        return self.case.notes
+
+    @property
+    def delay_uncertainty(self) -> dict | None:
+        """s: the delay of an estimated probe filter, not known better than this (the failure
+        instant's interval carries it; ``chain.estimate.probe_delay_uncertainty``)."""
+        return self.case.delay_uncertainty
 
     def sibling(self) -> "Evaluator":
         """A new evaluator of the same record on the same pool, step bound, FMUs and
@@ -126,10 +143,7 @@ class Evaluator:
         The chain is not estimated again; its simulations count in this one's too."""
         twin = object.__new__(Evaluator)
         twin.__dict__.update(self.__dict__)
-        twin.chain, twin.chain_notes, twin.delay_uncertainty = self._estimated
-        twin._futures, twin._results, twin._lock = {}, OrderedDict(), threading.Lock()
-        twin.simulations, twin.weights, twin._parent = 0, None, self   # its simulations count in ours too
-        twin.case = self.case.with_chain(twin.chain)
+        twin.case = self._estimated
         twin._residual = residual_function(twin.case, self.window)
         return twin
 
@@ -213,7 +227,6 @@ class Evaluator:
         if chain == self.chain:
             return
         with self._lock:
-            self.chain = chain
             self.case = self.case.with_chain(chain)
             self._futures.clear()
 
