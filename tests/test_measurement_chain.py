@@ -63,7 +63,9 @@ def test_the_rig_describes_its_chain_and_a_record_overrides_it(tmp_path):
     ("probe_bandwidth", -5.0, r"\[measurement\]\.probe_bandwidth"), ("probe_order", 3, r"\[measurement\]\.probe_order"),
     ("speed_sensor", "encoder", r"\[measurement\]\.speed_sensor"),
     ("gains", {"z_A": 1.0}, r"unknown key 'measurement\.gains\.z_A' \(did you mean '[xy]_A'\?\)"),
-    ("gains", {"x_A": 0.0}, r"\[measurement\]\.gains\.x_A")])
+    ("gains", {"x_A": 0.0}, r"\[measurement\]\.gains\.x_A"),
+    ("zero_tolerance", -1e-6, r"\[measurement\]\.zero_tolerance must be a number >= 0"),
+    ("drift_tolerance", "wide", r"\[measurement\]\.drift_tolerance must be a number >= 0")])
 def test_bad_chain_values_name_the_file_and_the_key(tmp_path, key, value, says):
     with pytest.raises(RigError, match=rf"chain\.toml: {says}"):
         rig_with_measurement(**{key: value})
