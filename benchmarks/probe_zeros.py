@@ -45,7 +45,7 @@ def main(argv=None) -> int:
         cells = []
         for comparator in comparators.values():
             error = float(np.sqrt(np.mean(comparator.residuals(simulated) ** 2)))
-            zero = comparator.offsets.zeros["x_A"] * 1e6 if comparator.offsets else 0.0
+            zero = comparator.zeros.zeros["x_A"] * 1e6 if comparator.zeros else 0.0
             cells.append(f"{error:.4f} ({zero:+.1f} um)")
         print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
 

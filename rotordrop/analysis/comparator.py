@@ -1,7 +1,7 @@
 """One measured record compared with many simulations (docs/compare.md): the metric of
 ``analysis.residuals`` with the measured side prepared once, and the measurement chain's
 linear nuisances, the mains hum and the probes' zeros and drifts (``chain.hum``,
-``chain.offsets``), profiled out of every comparison.
+``chain.zeros``), profiled out of every comparison.
 
     from rotordrop.analysis.comparator import Comparator, residual_vector
     comparator = Comparator(resolve(record))     # or Comparator(record)
@@ -16,8 +16,8 @@ from dataclasses import replace
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, settling_columns, settling_of, with_hum
-from ..chain.offsets import (OffsetFit, OffsetPriors, OffsetRows, fit_offsets, levitated_window, spin_columns,
-                             with_offsets)
+from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns,
+                             with_zeros)
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until
 from ..planes import POSITION_COLUMNS
@@ -55,8 +55,8 @@ class Comparator:
         self.features = drop_features(record, self.rig, self.measured.planes, self.window)
         self.hum_lines: HumLines | None = self.case.hum_lines
         self.hum: HumFit | None = None
-        self.offsets: OffsetFit | None = None
-        self.priors = OffsetPriors.of(record, self.rig)
+        self.zeros: ZeroFit | None = None
+        self.priors = ZeroPriors.of(record, self.rig)
         modes, settled_after = settling_of(record, self.rig)
         levitated = levitated_window(record, settled_after, levitated_until(record))
         t = record.t[levitated]
@@ -65,36 +65,36 @@ class Comparator:
         # the nuisances of the levitated fit: the hum's lines, the spin, the free modes
         hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
         free = settling_columns(t, modes, record.t[0], settled_after, self.case.policy.mode_visible)
-        self._rows = OffsetRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
+        self._rows = ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
                                 hum.shape[1], self.case.policy.fall_batches)
-        self._frames: dict = {}      # the measured side in the bearing frame, by rounded offsets
+        self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
         self._blocks = None
 
     def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
         """The comparison's two sides for ``simulated``: (``simulated`` with the record's
         hum added, the record prepared in the bearing frame, its features there).  The
         probes' zeros and drifts and the hum are fitted against ``simulated`` on the
-        levitated samples and the fall (``chain.offsets``); the record's denoised planes less the zeros
+        levitated samples and the fall (``chain.zeros``); the record's denoised planes less the zeros
         and drifts (the denoiser's local quadratics carry a linear trend unchanged) are the
         record as a probe zeroed on the bearing centre would have read it, so that the
-        features, which look for the clearance, see it where it is.  Sets ``offsets`` and
+        features, which look for the clearance, see it where it is.  Sets ``zeros`` and
         ``hum``."""
         if not (self.priors.profiled and self._rows.usable):   # zeros and drifts known, or nothing to tell them from
-            self.offsets = None
+            self.zeros = None
             if self.hum_lines is not None:
                 self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record))
                 simulated = with_hum(simulated, self.hum)
             return simulated, self.measured, self.features
         hum_of = (lambda t, c: hum_columns(t, self.hum_lines) @ c) if self.hum_lines is not None else None
-        self.offsets, rest = fit_offsets(self.record, simulated, self._rows, self.priors, hum_of)
+        self.zeros, rest = fit_zeros(self.record, simulated, self._rows, self.priors, hum_of)
         if self.hum_lines is not None:
             lines = slice(0, self._rows.hum_columns)
             self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
                               {c: r[1][lines, lines] for c, r in rest.items()})
             simulated = with_hum(simulated, self.hum)
-        return (simulated, *self._in_bearing_frame(self.offsets))
+        return (simulated, *self._in_bearing_frame(self.zeros))
 
-    def _in_bearing_frame(self, fit: OffsetFit) -> tuple[Prepared, DropFeatures]:
+    def _in_bearing_frame(self, fit: ZeroFit) -> tuple[Prepared, DropFeatures]:
         """The measured side less ``fit``'s zeros and drifts (cached to 0.1 um over the record)."""
         span = float(self.record.t[-1] - self.record.t[0])
         key = tuple(round(fit.zeros[c] * 1e7) for c in POSITION_COLUMNS) + \
@@ -102,9 +102,9 @@ class Comparator:
         if key not in self._frames:
             if len(self._frames) > 16:
                 self._frames.clear()
-            shifted = with_offsets(self.record, _negated(fit))
-            offsets = fit.offsets(self.measured.t)
-            planes = {p: replace(d, x=d.x - offsets[f"x_{p}"], y=d.y - offsets[f"y_{p}"])
+            shifted = with_zeros(self.record, _negated(fit))
+            added = fit.added(self.measured.t)
+            planes = {p: replace(d, x=d.x - added[f"x_{p}"], y=d.y - added[f"y_{p}"])
                       for p, d in self.measured.planes.items()}
             prepared = replace(self.measured, record=shifted, planes=planes, _smooth=None)
             self._frames[key] = (prepared, drop_features(shifted, self.rig, planes, self.window))
@@ -113,10 +113,10 @@ class Comparator:
     def chain_report(self, simulated: DropRecord) -> dict:
         """What the comparison profiled out against ``simulated``: ``hum`` (amplitudes and
         phases per channel and line, ``HumFit.as_dict``; None without hum) and
-        ``offsets`` (the probes' zeros and drifts, ``OffsetFit.as_dict``)."""
+        ``zeros`` (the probes' zeros and drifts, ``ZeroFit.as_dict``)."""
         self.with_chain(simulated)
         return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
-                "offsets": self.offsets.as_dict() if self.offsets else None}
+                "zeros": self.zeros.as_dict() if self.zeros else None}
 
     def parts(self, simulated: DropRecord) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record."""
@@ -139,7 +139,7 @@ class Comparator:
         return self._blocks
 
 
-def _negated(fit: OffsetFit) -> OffsetFit:
+def _negated(fit: ZeroFit) -> ZeroFit:
     return replace(fit, zeros={c: -v for c, v in fit.zeros.items()}, drifts={c: -v for c, v in fit.drifts.items()})
 
 

@@ -229,7 +229,7 @@ def compare(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None,
                       measured, modelled,
                       measurement_chain=chain_summary(
                           chain, case.notes, comparator.hum.as_dict() if comparator.hum else None,
-                          offsets=comparator.offsets.as_dict() if comparator.offsets else None))
+                          zeros=comparator.zeros.as_dict() if comparator.zeros else None))
 
 
 def _rms(values) -> float:

@@ -24,7 +24,7 @@ three blocks of equal weight (each block contributes its mean square):
    spin-down rate relative to max(|measured|, SPIN_RATE_FLOOR, 3 standard errors).
 
 Mains hum on the record (``hum.detect_hum``) and the probes' zeros and drifts
-(``chain.offsets``) are profiled out: fitted to (record - simulation) on the levitated
+(``chain.zeros``) are profiled out: fitted to (record - simulation) on the levitated
 samples, they are added to the simulation before the comparison (``Comparator.with_chain``).
 
 Discrete features (impact count, whirl direction, whirl frequency) are reported but kept

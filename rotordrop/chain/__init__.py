@@ -10,7 +10,7 @@ lies between the journal's motion and a record's samples, in one place.
 - ``spectrum``: the record's noise, its colour and level, the levitated samples;
 - ``estimate``: what a record leaves unknown of its chain, estimated from its data;
 - ``hum``: mains hum, tested on the record and profiled out of every comparison;
-- ``offsets``: the probes' zeros and drifts, profiled out of every comparison;
+- ``zeros``: the probes' zeros and drifts, profiled out of every comparison;
 - ``resolved``: a record resolved once with its rig and chain (``resolve``);
 - ``report``: the chain as the JSON reports it.
 

@@ -105,10 +105,10 @@ def measure(motion: TrueMotion, instruments: Instruments, effects=(), seed: int 
         effect.measure(values, readings)
     gained_x, gained_y = apply_gains(readings.x, readings.y, chain.gains)
     x, y = {}, {}
-    offsets = chain.offsets(readings.t)     # the probes' zeros and drifts: after the probe, in its electronics
+    added = chain.added(readings.t)     # the probes' zeros and drifts: after the probe, in its electronics
     for plane in positions:
-        x[plane] = _probe(gained_x[plane], rng, position_noise, rate, chain) + offsets.get(f"x_{plane}", 0.0)
-        y[plane] = _probe(gained_y[plane], rng, position_noise, rate, chain) + offsets.get(f"y_{plane}", 0.0)
+        x[plane] = _probe(gained_x[plane], rng, position_noise, rate, chain) + added.get(f"x_{plane}", 0.0)
+        y[plane] = _probe(gained_y[plane], rng, position_noise, rate, chain) + added.get(f"y_{plane}", 0.0)
     measured_speed = readings.speed + (rng.normal(0.0, speed_noise, readings.speed.size) if speed_noise else 0.0)
     if chain.is_tachometer:
         measured_speed = tachometer_speed(readings.t, readings.angle, sampled=chain.speed_sensor == "tachometer_sampled")

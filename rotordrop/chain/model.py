@@ -4,7 +4,7 @@ drift (a reading is gain x the filtered position + zero + drift x t).
 
 The rig's ``[measurement]`` table describes its chain and a record may override it with
 a ``[measurement]`` table of its own (``DropRecord.measurement``); ``record_chain``
-merges them.  ``MeasurementChain.offsets`` gives the zero and drift of each channel at given times;
+merges them.  ``MeasurementChain.added`` gives the zero + drift x t each channel reads at given times;
 the filters that apply the chain are in ``chain.filters``.
 
 Units: s, Hz, rad, rad/s.
@@ -64,7 +64,7 @@ class MeasurementChain:
         tables = {key: {**getattr(self, key), **overrides.get(key, {})} for key in PER_CHANNEL}
         return replace(self, **values, **tables)
 
-    def offsets(self, t) -> dict[str, np.ndarray]:
+    def added(self, t) -> dict[str, np.ndarray]:
         """Per position channel, zero + drift x t (m) at times ``t`` (s); {} when none."""
         if not any(self.zeros.values()) and not any(self.drifts.values()):
             return {}

@@ -57,7 +57,7 @@ class ChainPolicy:
     fall_batches: int = policy_entry(
         8, "derived", "batch means (e.g. Law and Kelton, Simulation Modeling and Analysis, 9.5.3): 8 batches give "
         "the mean's variance with 7 degrees of freedom", "batches of the fall's samples the probes' zeros are "
-        "weighed in against their prior (chain.offsets)")
+        "weighed in against their prior (chain.zeros)")
 
 
 DEFAULT_CHAIN_POLICY = ChainPolicy()

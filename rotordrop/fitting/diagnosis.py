@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from ..chain.report import zero_lines
 from ..analysis.residuals import METRIC
 from ..model_file import DEFAULT_ALLOWANCE, ModelSpec
 from ..parameter_units import unit_of, unit_suffix as _unit, units_map, with_unit
@@ -87,6 +88,7 @@ def chain_lines(chain: dict) -> list[str]:
     if not chain:
         return []
     lines = [f"measurement chain (not physics): {chain['described']}"] + gain_lines(chain.get("gains"), chain["chain"]["gains"])
+    lines += zero_lines(chain.get("zeros"))
     lines += [f"  measured from the record: {note}" for note in chain["measured_from_the_record"].values()]
     hum = chain.get("hum")
     if hum:

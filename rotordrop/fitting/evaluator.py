@@ -207,7 +207,7 @@ class Evaluator:
             profiled = self._residual.comparator.chain_report(simulated)
             found = self.fit_gains(model, weights) if weights is not None else None
         return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), found.as_dict() if found else None,
-                             self.delay_uncertainty, profiled.get("offsets"))
+                             self.delay_uncertainty, profiled.get("zeros"))
 
     # -- measurement effects of the chain: re-measuring, no co-simulation ---------------
     def fit_gains(self, model: ModelSpec, weights: Floor):

@@ -30,6 +30,7 @@ def measurement_section(cmp) -> str:
     out += [f"<p class='note'>Estimated: {html.escape(note)}</p>" for note in estimated.values()]
     out.append(_hum_table(chain.get("hum")))
     out.append(_gain_table(chain.get("gains"), table.get("gains") or {}))
+    out.append(_zero_table(chain.get("zeros")))
     delay = chain.get("probe_delay")
     if delay:
         below, above = delay["realisation"]
@@ -57,6 +58,27 @@ def _hum_table(hum: dict | None) -> str:
     return (f"<p class='hum'>Mains hum at {hum['hum_hz']:g} Hz and harmonics (detection statistic "
             f"{hum['statistic']:.4g}, threshold {hum['threshold']:.4g}), profiled out of every comparison:</p>"
             + html_table(["channel", "line, Hz", "amplitude, um", "standard error, um", "phase, rad"], rows, "hum"))
+
+
+def _zero_table(zeros: dict | None) -> str:
+    """The probes' zeros and drifts fitted (``chain.zeros.ZeroFit.as_dict``), or a line
+    saying they were taken as known."""
+    if not zeros:
+        return ("<p class='zeros'>Probe zeros and drifts: taken as known (the rig states no tolerance; "
+                "docs/rigs.md, \"Priors\").</p>")
+    loose = set(zeros.get("not_constrained", []))
+    rows = []
+    for c, v in zeros["channels"].items():
+        zero_lo, zero_hi = (None, None) if f"zero {c}" in loose else v["zero_interval"]
+        rows.append([c, None if f"zero {c}" in loose else v["zero"] * UM,
+                     None if zero_lo is None else zero_lo * UM, None if zero_hi is None else zero_hi * UM,
+                     None if f"drift {c}" in loose else v["drift"] * UM,
+                     "at its prior's edge" if v["at_prior_edge"] else ("not constrained" if f"zero {c}" in loose else "")])
+    prior = zeros["prior_95"]
+    return (f"<p class='zeros'>Probe zeros and drifts fitted in every comparison under the data sheet's priors "
+            f"(95 %: zero +-{prior['zero'] * UM:g} um, drift +-{prior['drift'] * UM:g} um/s); a blank is a value "
+            "the record does not constrain:</p>"
+            + html_table(["channel", "zero, um", "95 % low", "95 % high", "drift, um/s", "note"], rows, "zeros"))
 
 
 def _gain_table(gains: dict | None, applied: dict) -> str:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from rotordrop.analysis.compare import compare
-from rotordrop.chain.offsets import OffsetPriors, OffsetRows, fit_offsets, levitated_window
+from rotordrop.chain.zeros import ZeroPriors, ZeroRows, fit_zeros, levitated_window
 from rotordrop.analysis.comparator import Comparator
 from rotordrop.confidence import INTERVAL_Z
 from rotordrop.model_file import ModelSpec
@@ -29,7 +29,7 @@ from rotordrop.rig_measurement import TYPICAL_DRIFT_TOLERANCE, TYPICAL_ZERO_TOLE
 from rotordrop.simulation import scenario_for, simulate
 from rotordrop.chain.instruments import result_to_record
 
-PRIORS = OffsetPriors(TYPICAL_ZERO_TOLERANCE, TYPICAL_DRIFT_TOLERANCE)
+PRIORS = ZeroPriors(TYPICAL_ZERO_TOLERANCE, TYPICAL_DRIFT_TOLERANCE)
 STATED = {"zero_tolerance": TYPICAL_ZERO_TOLERANCE, "drift_tolerance": TYPICAL_DRIFT_TOLERANCE}   # a rig's data sheet
 RATE, T_FAIL, NOISE = 20000.0, 0.05, 1e-6
 
@@ -60,9 +60,9 @@ def world(seed: int, zeros: dict, drifts: dict, shift: dict | None = None, misma
     return levitated(measured, t), levitated(truth, t)
 
 
-def rows_of(record, settled=0.005, t_stop=T_FAIL - 2.5e-3) -> OffsetRows:
+def rows_of(record, settled=0.005, t_stop=T_FAIL - 2.5e-3) -> ZeroRows:
     keep = levitated_window(record, settled, t_stop)
-    return OffsetRows(keep, record.t >= T_FAIL, np.zeros((int(keep.sum()), 0)))
+    return ZeroRows(keep, record.t >= T_FAIL, np.zeros((int(keep.sum()), 0)))
 
 
 def test_zeros_and_drifts_are_recovered_inside_their_intervals_at_the_nominal_rate():
@@ -70,7 +70,7 @@ def test_zeros_and_drifts_are_recovered_inside_their_intervals_at_the_nominal_ra
     hits, total = 0, 0
     for seed in range(40):
         measured, model = world(seed, zeros, drifts)
-        fit, _ = fit_offsets(measured, model, rows_of(measured), PRIORS)
+        fit, _ = fit_zeros(measured, model, rows_of(measured), PRIORS)
         report = fit.as_dict()["channels"]
         for c in POSITION_COLUMNS:
             lo, hi = report[c]["zero_interval"]
@@ -90,7 +90,7 @@ def test_the_drifts_covariance_is_the_gaussian_posterior_and_the_zeros_the_falls
     measured, model = world(3, {"x_A": 5e-6}, {})
     rows = rows_of(measured, 0.005, 0.008)                   # 3 ms: the prior matters for the drift
     t = measured.t[rows.levitated]
-    fit, _ = fit_offsets(measured, model, rows, PRIORS)
+    fit, _ = fit_zeros(measured, model, rows, PRIORS)
     design = np.column_stack([np.ones_like(t), t])
     difference = measured.x["A"][rows.levitated] - model.x["A"][rows.levitated]
     left = difference - design @ np.linalg.lstsq(design, difference, rcond=None)[0]
@@ -109,7 +109,7 @@ def test_a_static_shift_before_the_failure_is_not_taken_for_a_zero():
     """A force the model lacks shifts the levitated rotor (24 um on D07) as a zero would;
     the fall tells them apart: the zero found is the true one (0), not the shift."""
     measured, model = world(5, {}, {}, shift={"x_A": 24e-6, "x_B": 24e-6})
-    fit, _ = fit_offsets(measured, model, rows_of(measured), PRIORS)
+    fit, _ = fit_zeros(measured, model, rows_of(measured), PRIORS)
     for c in ("x_A", "x_B"):
         lo, hi = fit.as_dict()["channels"][c]["zero_interval"]
         assert lo <= 0.0 <= hi and abs(fit.zeros[c]) < 1e-6
@@ -120,7 +120,7 @@ def test_a_wrong_models_smooth_mismatch_does_not_outweigh_the_prior():
     independent pieces, so the prior holds the zero back (a ramp to 160 um, mean 80 um:
     the zero stays under half of it, where its samples alone would take all of it)."""
     measured, model = world(6, {}, {}, mismatch=lambda t: 160e-6 * t / FALL)
-    fit, _ = fit_offsets(measured, model, rows_of(measured), PRIORS)
+    fit, _ = fit_zeros(measured, model, rows_of(measured), PRIORS)
     assert 0.0 < fit.zeros["y_A"] < 40e-6
 
 
@@ -147,36 +147,60 @@ def test_a_record_through_unknown_zeros_and_a_drift_is_explained_once_they_are_p
     chain = MeasurementChain(zeros={"y_A": 15e-6, "x_B": -12e-6}, drifts={"y_B": 4e-6})
     record = replace(result_to_record(drop, noise=True, seed=4, chain=chain), measurement=dict(STATED))   # the zeros: the rig's secret
     profiled = compare(record, ModelSpec())
-    fitted = profiled.measurement_chain["offsets"]["channels"]
+    fitted = profiled.measurement_chain["zeros"]["channels"]
     assert fitted["y_A"]["zero_interval"][0] <= 15e-6 <= fitted["y_A"]["zero_interval"][1]
     assert fitted["x_B"]["zero"] == pytest.approx(-12e-6, abs=1e-6)
     comparator = Comparator(record)
     simulated = result_to_record(drop)
-    with_offsets = comparator.residuals(simulated)
+    with_zeros = comparator.residuals(simulated)
     comparator._rows.levitated[:] = False               # the same comparison with nothing profiled out
     without = comparator.residuals(simulated)
-    assert np.sqrt(np.mean(with_offsets ** 2)) < 0.2 * np.sqrt(np.mean(without ** 2))
+    assert np.sqrt(np.mean(with_zeros ** 2)) < 0.2 * np.sqrt(np.mean(without ** 2))
 
 
 def test_profiling_does_not_make_a_correct_models_comparison_worse(drop):
     record = replace(result_to_record(drop, noise=True, seed=5), measurement=dict(STATED))
     comparator = Comparator(record)
     simulated = result_to_record(drop)
-    with_offsets = comparator.residuals(simulated)
+    with_zeros = comparator.residuals(simulated)
     comparator._rows.levitated[:] = False
     without = comparator.residuals(simulated)
-    assert np.sqrt(np.mean(with_offsets ** 2)) <= 1.1 * np.sqrt(np.mean(without ** 2))
-    report = comparator.offsets
+    assert np.sqrt(np.mean(with_zeros ** 2)) <= 1.1 * np.sqrt(np.mean(without ** 2))
+    report = comparator.zeros
     assert report is None or all(abs(report.zeros[c]) < 1e-6 for c in POSITION_COLUMNS)
 
 
 def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
     """The rig's default tolerances are 0 (docs/rigs.md, "Priors"): nothing is profiled and
-    the comparison is the one without offsets, sample for sample."""
+    the comparison is the one without zeros, sample for sample."""
     record = result_to_record(drop, noise=True, seed=7)
     comparator = Comparator(record)
     simulated = result_to_record(drop)
     plain = comparator.residuals(simulated)
-    assert comparator.offsets is None and not comparator.priors.profiled
+    assert comparator.zeros is None and not comparator.priors.profiled
     stated = Comparator(replace(record, measurement=dict(STATED)))
-    assert not np.array_equal(plain, stated.residuals(simulated)) and stated.offsets is not None
+    assert not np.array_equal(plain, stated.residuals(simulated)) and stated.zeros is not None
+
+
+def test_a_zero_the_record_cannot_narrow_is_reported_not_constrained():
+    """A prior far narrower than what the fall can tell (0.1 um against samples of 1 um
+    noise over a few batches) leaves the interval at the prior's: said, not printed."""
+    from rotordrop.chain.report import zero_lines
+    measured, model = world(8, {}, {})
+    fit, _ = fit_zeros(measured, model, rows_of(measured), ZeroPriors(1e-9, TYPICAL_DRIFT_TOLERANCE))
+    report = fit.as_dict()
+    assert {f"zero {c}" for c in POSITION_COLUMNS} <= set(report["not_constrained"])
+    assert "zero not constrained" in zero_lines(report)[0]
+    wide, _ = fit_zeros(measured, model, rows_of(measured), PRIORS)
+    assert not any(name.startswith("zero") for name in wide.as_dict()["not_constrained"])
+
+
+def test_the_zeros_are_in_the_text_and_the_report(drop):
+    from rotordrop.chain.report import zero_lines
+    from rotordrop.output.measurement_section import _zero_table
+    chain = MeasurementChain(zeros={"y_A": 15e-6})
+    record = replace(result_to_record(drop, noise=True, seed=9, chain=chain), measurement=dict(STATED))
+    zeros = compare(record, ModelSpec()).measurement_chain["zeros"]
+    line = zero_lines(zeros)[0]
+    assert "y_A zero +15." in line or "y_A zero +14." in line
+    assert "Probe zeros and drifts fitted" in _zero_table(zeros) and "taken as known" in _zero_table(None)

@@ -47,7 +47,7 @@ KNOWN = 1e-15    # m, m/s: the width a tolerance of 0 stands for
 
 
 @dataclass(frozen=True)
-class OffsetPriors:
+class ZeroPriors:
     """The data sheet's 95 % half-widths of a probe's zero (m) and drift (m/s)."""
     zero: float
     drift: float
@@ -58,7 +58,7 @@ class OffsetPriors:
         return self.zero > 0.0 or self.drift > 0.0
 
     @classmethod
-    def of(cls, record: DropRecord, rig) -> "OffsetPriors":
+    def of(cls, record: DropRecord, rig) -> "ZeroPriors":
         """The rig's ``[measurement]`` tolerances, the record's own where it states them."""
         stated = record.measurement or {}
         m = rig.measurement
@@ -67,24 +67,32 @@ class OffsetPriors:
 
 
 @dataclass
-class OffsetFit:
+class ZeroFit:
     """The zeros (m) and drifts (m/s, from the record's t = 0) fitted per channel, with
     their 2 x 2 covariances (posterior, the prior included), and the hum's coefficients
     when the fit carried its lines (``hum.HumFit``)."""
-    priors: OffsetPriors
+    priors: ZeroPriors
     zeros: dict = field(default_factory=dict)
     drifts: dict = field(default_factory=dict)
     covariance: dict = field(default_factory=dict)
     hum: object = None
 
-    def offsets(self, t: np.ndarray) -> dict[str, np.ndarray]:
+    def added(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """Per channel the zero + drift x t (m) the fit says the probe reads at times ``t``."""
         t = np.asarray(t, float)
         return {c: self.zeros[c] + self.drifts[c] * t for c in self.zeros}
 
+    def not_constrained(self) -> list[str]:
+        """The zeros and drifts whose interval is (nearly) the prior's: "zero x_A", ..."""
+        return _not_constrained(self)
+
     def as_dict(self) -> dict:
         """For the JSON: per channel the zero (m) and drift (m/s) with 95 % intervals and
-        the prior each was fitted under (never at a bound: a prior has none)."""
-        out = {"prior_95": {"zero": self.priors.zero, "drift": self.priors.drift}, "channels": {}}
+        the prior each was fitted under (never at a bound: a prior has none); a value the
+        record leaves at its prior (its interval at least NOT_CONSTRAINED of the prior's)
+        is listed under ``not_constrained`` as "zero x_A", "drift y_B"."""
+        out = {"prior_95": {"zero": self.priors.zero, "drift": self.priors.drift}, "channels": {},
+               "not_constrained": self.not_constrained()}
         for c in self.zeros:
             se = np.sqrt(np.clip(np.diag(self.covariance[c]), 0.0, None))
             out["channels"][c] = {
@@ -96,15 +104,28 @@ class OffsetFit:
         return out
 
 
+NOT_CONSTRAINED = 0.9   # an interval this share of its prior's or wider: the record says (almost) nothing
+
+
+def _not_constrained(fit: "ZeroFit") -> list[str]:
+    loose = []
+    for c, covariance in fit.covariance.items():
+        se = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
+        for k, (what, prior) in enumerate((("zero", fit.priors.zero), ("drift", fit.priors.drift))):
+            if prior > 0.0 and INTERVAL_Z * se[k] >= NOT_CONSTRAINED * prior:
+                loose.append(f"{what} {c}")
+    return loose
+
+
 def levitated_window(record: DropRecord, settled_after: float, t_stop: float) -> np.ndarray:
-    """The samples the offsets are fitted on: from the levitation's settling to ``t_stop``."""
+    """The levitated samples the drifts are fitted on: from the levitation's settling to ``t_stop``."""
     keep = (record.t >= record.t[0] + settled_after) & (record.t <= t_stop)
     return keep if np.count_nonzero(keep) >= 16 else record.t <= t_stop
 
 
 @dataclass(frozen=True)
-class OffsetRows:
-    """The samples of the two stages (``fit_offsets``): ``levitated`` and ``fall`` (boolean
+class ZeroRows:
+    """The samples of the two stages (``fit_zeros``): ``levitated`` and ``fall`` (boolean
     masks over the record's samples) and the levitated stage's nuisance columns
     (``nuisances``: samples of ``levitated`` x columns; the hum's lines first,
     ``hum_columns`` of them)."""
@@ -119,8 +140,8 @@ class OffsetRows:
         return np.count_nonzero(self.levitated) >= self.nuisances.shape[1] + 4 and np.count_nonzero(self.fall) >= 4
 
 
-def fit_offsets(measured: DropRecord, simulated: DropRecord, rows: OffsetRows, priors: OffsetPriors,
-                hum_of=None) -> tuple[OffsetFit, dict]:
+def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, priors: ZeroPriors,
+                hum_of=None) -> tuple[ZeroFit, dict]:
     """The zeros and drifts of ``measured`` against ``simulated`` (the module doc's two
     stages), and per channel the coefficients of the levitated stage's nuisances with
     their covariance (the hum's among them).  ``hum_of(t, coefficients)``: the hum those
@@ -128,7 +149,7 @@ def fit_offsets(measured: DropRecord, simulated: DropRecord, rows: OffsetRows, p
     t = measured.t[rows.levitated]
     t_fall = measured.t[rows.fall]
     design = np.column_stack([np.ones_like(t), t, rows.nuisances])
-    fit, rest = OffsetFit(priors), {}
+    fit, rest = ZeroFit(priors), {}
     # a tolerance of 0 is a value known exactly: a prior too narrow for the data to move
     zero_sd, drift_sd = max(priors.zero, KNOWN) / INTERVAL_Z, max(priors.drift, KNOWN) / INTERVAL_Z
     for name in POSITION_COLUMNS:
@@ -174,11 +195,11 @@ def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int) -> tuple[
     return float(np.mean(values) / mean_variance / precision), 1.0 / precision
 
 
-def with_offsets(record: DropRecord, fit: OffsetFit) -> DropRecord:
+def with_zeros(record: DropRecord, fit: ZeroFit) -> DropRecord:
     """``record`` with the fitted zeros and drifts added to its positions."""
-    offsets = fit.offsets(record.t)
-    x = {p: record.x[p] + offsets[f"x_{p}"] for p in record.x}
-    y = {p: record.y[p] + offsets[f"y_{p}"] for p in record.y}
+    added = fit.added(record.t)
+    x = {p: record.x[p] + added[f"x_{p}"] for p in record.x}
+    y = {p: record.y[p] + added[f"y_{p}"] for p in record.y}
     return replace(record, x=x, y=y)
 
 
