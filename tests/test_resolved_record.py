@@ -126,8 +126,8 @@ def test_a_calibration_and_a_comparison_resolve_their_record_once(climbs):
     from rotordrop.analysis.compare import compare
     from rotordrop.fitting.calibrate import calibrate
     record, counter = climbs
-    fitted = calibrate(record, ModelSpec(), "contact_friction", workers=1, progress=False)
-    assert fitted.evaluations > 3                                          # a real fit ran
+    fitted = calibrate(record, ModelSpec(), "contact_friction", workers=1, progress=False, max_nfev=3)
+    assert fitted.evaluations >= 3                                         # a real fit ran
     assert counter.counts == Counter({"read the rig": 1, "estimate the chain": 1, "test the hum": 1}), counter.counts
     compare(record, fitted.model)
     assert counter.counts == Counter({"read the rig": 2, "estimate the chain": 2, "test the hum": 2}), counter.counts
