@@ -89,37 +89,57 @@ def measure(motion: TrueMotion, instruments: Instruments, effects=(), seed: int 
     ``measurement_effects``) change the readings, the chain's gains scale them, then
     the noise is added (stds of 0 give a noise-free record), then the chain's low-pass
     filters the positions and its tachometer replaces the speed channel (no noise: a
-    pulse timer)."""
-    t, positions, speed, angle, mount_forces = (motion.t, motion.positions, motion.speed, motion.angle,
-                                                motion.mount_forces)
-    rig_name, speed0, t_fail, rate = instruments.rig_name, instruments.speed0, instruments.t_fail, instruments.rate
-    position_noise, speed_noise, force_noise = (instruments.position_noise, instruments.speed_noise,
-                                                instruments.force_noise)
-    chain, measurement = instruments.chain, instruments.measurement
-    chain = chain or MeasurementChain()
+    pulse timer).  The noise is drawn in one order (positions plane by plane, x then y;
+    the speed; the forces), so a seed gives one record."""
+    chain = instruments.chain or MeasurementChain()
     rng = np.random.default_rng(seed)
-    readings = Readings(np.asarray(t, dtype=float), angle, {p: px for p, (px, _) in positions.items()},
-                        {p: py for p, (_, py) in positions.items()}, speed,
-                        {f"F{axis}_{p}": f for p, pair in (mount_forces or {}).items() for axis, f in zip("xy", pair)})
+    readings = _readings(motion)
     for effect, values in effects:
         effect.measure(values, readings)
+    x, y = _positions(readings, instruments, chain, rng)
+    speed = _speed(readings, instruments.speed_noise, chain, rng)
+    forces = _forces(readings, instruments.force_noise, rng)
+    return DropRecord(name=name, t=readings.t, x=x, y=y, speed=speed, rig=instruments.rig_name,
+                      speed0=float(instruments.speed0), t_fail=float(instruments.t_fail), rate=float(instruments.rate),
+                      forces=forces, notes=dict(notes or {}), measurement=dict(instruments.measurement or {}))
+
+
+def _readings(motion: TrueMotion) -> Readings:
+    """What the sensors read before noise (measurement effects change it in place)."""
+    forces = {f"F{axis}_{p}": f for p, pair in (motion.mount_forces or {}).items() for axis, f in zip("xy", pair)}
+    return Readings(np.asarray(motion.t, dtype=float), motion.angle, {p: px for p, (px, _) in motion.positions.items()},
+                    {p: py for p, (_, py) in motion.positions.items()}, motion.speed, forces)
+
+
+def _positions(readings: Readings, instruments: Instruments, chain: MeasurementChain, rng) -> tuple[dict, dict]:
+    """The position channels: gained, with noise, through the probe, with its zero and drift."""
     gained_x, gained_y = apply_gains(readings.x, readings.y, chain.gains)
-    x, y = {}, {}
     added = chain.added(readings.t)     # the probes' zeros and drifts: after the probe, in its electronics
-    for plane in positions:
-        x[plane] = _probe(gained_x[plane], rng, position_noise, rate, chain) + added.get(f"x_{plane}", 0.0)
-        y[plane] = _probe(gained_y[plane], rng, position_noise, rate, chain) + added.get(f"y_{plane}", 0.0)
-    measured_speed = readings.speed + (rng.normal(0.0, speed_noise, readings.speed.size) if speed_noise else 0.0)
+    noise, rate = instruments.position_noise, instruments.rate
+    x, y = {}, {}
+    for plane in readings.x:
+        x[plane] = _probe(gained_x[plane], rng, noise, rate, chain) + added.get(f"x_{plane}", 0.0)
+        y[plane] = _probe(gained_y[plane], rng, noise, rate, chain) + added.get(f"y_{plane}", 0.0)
+    return x, y
+
+
+def _speed(readings: Readings, noise: float, chain: MeasurementChain, rng) -> np.ndarray:
+    """The speed channel: with noise, or a tachometer's (no noise: a pulse timer)."""
+    measured = readings.speed + (rng.normal(0.0, noise, readings.speed.size) if noise else 0.0)
     if chain.is_tachometer:
-        measured_speed = tachometer_speed(readings.t, readings.angle, sampled=chain.speed_sensor == "tachometer_sampled")
+        measured = tachometer_speed(readings.t, readings.angle, sampled=chain.speed_sensor == "tachometer_sampled")
+    return np.asarray(measured, float)
+
+
+def _forces(readings: Readings, noise: float, rng) -> dict:
+    """The mount-force channels (N), with noise."""
     forces = {}
-    for plane in (mount_forces or {}):
+    for channel in [c for c in readings.forces if c.startswith("Fx_")]:
+        plane = channel[3:]
         fx, fy = readings.forces[f"Fx_{plane}"], readings.forces[f"Fy_{plane}"]
-        forces[f"Fx_{plane}"] = fx + (rng.normal(0.0, force_noise, fx.size) if force_noise else 0.0)
-        forces[f"Fy_{plane}"] = fy + (rng.normal(0.0, force_noise, fy.size) if force_noise else 0.0)
-    return DropRecord(name=name, t=readings.t, x=x, y=y, speed=np.asarray(measured_speed, float),
-                      rig=rig_name, speed0=float(speed0), t_fail=float(t_fail), rate=float(rate),
-                      forces=forces, notes=dict(notes or {}), measurement=dict(measurement or {}))
+        forces[f"Fx_{plane}"] = fx + (rng.normal(0.0, noise, fx.size) if noise else 0.0)
+        forces[f"Fy_{plane}"] = fy + (rng.normal(0.0, noise, fy.size) if noise else 0.0)
+    return forces
 
 
 def _probe(reading: np.ndarray, rng, noise_std: float, rate: float, chain: MeasurementChain) -> np.ndarray:
