@@ -55,7 +55,7 @@ from .pairs import best_pair, refit_singles
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .ranking import Ranked, polish, round_of
 from .search import DEFAULT_PARAMETERS, Considered, Search, candidates_for
-from .uncertainty import parameter_intervals
+from .uncertainty import gain_trade_offs, parameter_intervals
 from .verdict import decisive, evidence, partner_evidence, score
 
 __all__ = ["DEFAULT_PARAMETERS", "Diagnoser", "Diagnosis", "DiagnosisError", "DiagnosisOptions", "Ranked",
@@ -234,6 +234,7 @@ class Diagnoser:
         model = assessed.model
         final_model = final.model if claimed else model
         intervals = self.intervals(final) if claimed else {}
+        trade_offs = self.trade_offs(final) if claimed else {}
         joint = intervals.pop("t_fail_offset", {}).get("t_fail_offset")
         bounds = self.detection_limits(final_model, claimed, final, ranked) if self.limits else {}
         # the figures of the final model are what `compare` of it says (fitting.assessment);
@@ -254,7 +255,7 @@ class Diagnoser:
             ambiguous=[] if is_decisive else [r.name for r in ranked[:2]], at_bound=pinned,
             structure=reported.floor.structure(residuals, residual_groups(reported.floor.blocks)),
             t_fail_offset=offset, partners=partners, limits=bounds,
-            measurement_chain=reported.measurement_chain(), policy=self.policy)
+            measurement_chain=reported.measurement_chain(), policy=self.policy, trade_offs=trade_offs)
 
     def detection_limits(self, final_model: ModelSpec, claimed: list, final, ranked) -> dict:
         """The 95 % bounds of what was not claimed, on the final model, under its floor;
@@ -270,6 +271,12 @@ class Diagnoser:
         (uncertainty.parameter_intervals) under the final model's floor."""
         weights = final.floor or self.evaluator.floor_of(final.model)
         return parameter_intervals(final.candidate, final.z, self.evaluator, weights)
+
+    def trade_offs(self, final: Ranked) -> dict:
+        """The claimed parameters traded off against the probe gains
+        (``uncertainty.gain_trade_offs``) under the final model's floor."""
+        weights = final.floor or self.evaluator.floor_of(final.model)
+        return gain_trade_offs(final.candidate, final.z, self.evaluator, weights)
 
     def beyond_the_catalog(self, diagnosis: Diagnosis) -> Diagnosis:
         """The forms tier (``fitting.forms.tier``, docs/forms.md) on an unexplained

@@ -47,6 +47,7 @@ class Diagnosis:
     measurement_chain: dict = field(default_factory=dict)   # the chain seen through (chain.model)
     policy: DiagnosisPolicy = DEFAULT_POLICY                 # the numbers that steered it
     form: dict = field(default_factory=dict)                 # the forms tier's report when unexplained (forms.tier)
+    trade_offs: dict = field(default_factory=dict)           # claimed parameters traded off against the gains
 
     def to_json(self) -> dict:
         return {
@@ -66,6 +67,7 @@ class Diagnosis:
             "at_bound": self.at_bound, "t_fail_offset": self.t_fail_offset, "partner_evidence": self.partners,
             "detection_limits": self.limits, "measurement_chain": self.measurement_chain,
             "remaining_structure": self.structure, "form": self.form,
+            "traded_off_against_the_gains": self.trade_offs,
             "units": self.units(), "whitened_error_definition": WHITENED_DEFINITION,
             "policy": self.policy.to_json(),
         }
@@ -98,6 +100,19 @@ def chain_lines(chain: dict) -> list[str]:
     return lines
 
 
+def trade_off_lines(trade_offs: dict) -> list[str]:
+    """A line per claimed parameter traded off against the probe gains
+    (``uncertainty.gain_trade_offs``)."""
+    lines = []
+    for name, parameters in trade_offs.items():
+        for parameter, found in parameters.items():
+            by = f" ({', '.join(found['channels'])})" if found["channels"] else ""
+            lines.append(f"  {name}.{parameter} is traded off against the probe gains{by}: its interval is "
+                         f"{found['widening']:.2g} x wider with the gains free"
+                         + ("" if found["identifiable"] else "; with them free this record cannot tell it from none"))
+    return lines
+
+
 def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
     """A short human-readable table of the diagnosis."""
     lines = [f"baseline: {error_phrase(diagnosis.baseline_error, diagnosis.baseline_whitened, diagnosis.floor_band)}",
@@ -118,7 +133,7 @@ def summary_lines(diagnosis: Diagnosis, rows: int = 6) -> list[str]:
                "; recalibrate: " + ", ".join(diagnosis.recalibrate or ["-"]))
     if diagnosis.t_fail_offset:
         lines.append(offset_line(diagnosis.t_fail_offset))
-    lines += chain_lines(diagnosis.measurement_chain)
+    lines += chain_lines(diagnosis.measurement_chain) + trade_off_lines(diagnosis.trade_offs)
     for name, values in diagnosis.intervals.items():
         lines.append(f"95 % intervals, {name}: " + ", ".join(f"{k} {lo:.4g} .. {hi:.4g}" + _unit(name, k)
                                                              for k, (lo, hi) in values.items()))

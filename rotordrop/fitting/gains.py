@@ -117,6 +117,25 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))), loose)
 
 
+def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
+    """The whitened residuals' Jacobian in the gains the rig and the record leave open,
+    at unit gains (the gains the evaluator's chain holds, for the ones taken), by
+    re-measuring ``model``'s kept simulation (no co-simulation): (n_residuals x channels,
+    the channels); an empty list when every gain is given or the model cannot simulate."""
+    given = given_gains(evaluator.record, evaluator.rig)
+    free = [c for c in POSITION_COLUMNS if c not in given]
+    if not free or evaluator.result_of(model) is None:
+        return np.zeros((0, 0)), []
+    base = {**{c: 1.0 for c in POSITION_COLUMNS}, **dict(evaluator.chain.gains), **given}
+
+    def whitened(z):
+        return evaluator.objective(evaluator.remeasured(model, {**base, **{c: base[c] + float(v)
+                                                                           for c, v in zip(free, z)}}), weights)
+
+    z = np.zeros(len(free))
+    return _jacobian(whitened, z, whitened(z), evaluator.policy), free
+
+
 def constrained(value: float, half: float, span: float = DEFAULT_POLICY.gain_range) -> bool:
     """True when the record, not the plausible range, bounds a gain: its whole 95 %
     interval (value +- half, before clipping) lies inside 1 +- ``span`` (the policy's
