@@ -14,18 +14,19 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from rotordrop.chain.hum import detect_hum, fit_hum, fit_hum_lines
-from rotordrop.chain.estimate import effective_chain
-from rotordrop.chain.spectrum import estimate_probe_bandwidth, first_order_noise_response, white_noise_sigma
 from rotordrop.analysis.comparator import Comparator
+from rotordrop.chain.estimate import effective_chain
+from rotordrop.chain.filters import apply_gains, impulse_response, lowpass, tachometer_speed
+from rotordrop.chain.hum import detect_hum, fit_hum, fit_hum_lines
+from rotordrop.chain.instruments import Instruments, TrueMotion, measure, result_to_record
+from rotordrop.chain.model import MeasurementChain, record_chain, rig_chain
 from rotordrop.chain.resolved import resolve
+from rotordrop.chain.spectrum import estimate_probe_bandwidth, first_order_noise_response, white_noise_sigma
 from rotordrop.files import read_toml
 from rotordrop.model_file import ModelSpec
 from rotordrop.records import DropRecord, RecordError, read_record, write_record
-from rotordrop.chain.model import MeasurementChain, record_chain, rig_chain
-from rotordrop.chain.filters import apply_gains, impulse_response, lowpass, tachometer_speed
 from rotordrop.rig import RigError, load_rig, rig_from_dict
-from rotordrop.chain.instruments import Instruments, TrueMotion, measure
+from rotordrop.simulation import scenario_for, simulate
 
 RIG = load_rig("reference")
 NOISE = RIG.measurement.position_noise
@@ -518,3 +519,24 @@ def test_a_gain_leaves_the_verdict_unchanged_and_is_reported_apart_from_physics(
     assert diagnosis.measurement_chain["chain"]["gains"]["y_A"] == pytest.approx(GAIN["y_A"], abs=high - low)
     assert gains["whitened_before"] > 2.5 >= gains["whitened_after"]   # without it, no model would explain it
     assert any("channel gains" in line and "y_A" in line for line in summary_lines(diagnosis))
+
+
+@pytest.mark.parametrize("rate", [5000.0, 20000.0])
+def test_hum_beyond_the_third_harmonic_is_found_and_is_not_read_as_a_probe_filter(rate):
+    """A rectifier's odd harmonics (issue 28: 'harmonics beyond the 3rd'): 50 Hz with its
+    5th, 7th and 9th, 1.2-2 um against 1 um of noise, on a 5 and a 20 kHz DAQ: every line is
+    found, and the noise's colour test still sees white noise (no probe filter invented)."""
+    model = ModelSpec()
+    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.12), rate=rate)
+    record = result_to_record(result, noise=True, seed=1)
+    rng = np.random.default_rng(1)
+    x, y = dict(record.x), dict(record.y)
+    for table in (x, y):
+        for plane in table:
+            table[plane] = table[plane] + sum(a * np.cos(2 * math.pi * k * 50.0 * record.t + rng.uniform(0, 2 * math.pi))
+                                              for k, a in ((1, 2e-6), (5, 1.5e-6), (7, 1.5e-6), (9, 1.2e-6)))
+    record = replace(record, x=x, y=y)
+    chain, notes = effective_chain(record, RIG)
+    found = detect_hum(record, chain, RIG)
+    assert found is not None and found.f0 == 50.0 and found.harmonics == (1, 5, 7, 9)
+    assert chain.probe_bandwidth is None and "probe_bandwidth" not in notes
