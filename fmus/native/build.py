@@ -17,7 +17,9 @@ Each FMU holds:
 
 The binaries depend on libc and libm only (no Python).  ``-ffp-contract=off`` keeps the
 compiler from fusing multiply-adds, so the arithmetic is the Python model's, operation
-for operation, on every platform.
+for operation, on every platform.  ``-O3`` (no ``-ffast-math``: gcc reorders no floating-point
+operation) runs the default drop's FMUs in 25 % less CPU than ``-O2``, its record
+bit-identical (0.5.0, 2026-12-24, benchmarks/master_loop_benchmark.py).
 """
 from __future__ import annotations
 
@@ -39,7 +41,7 @@ from .rotor_tables import RotorBuild
 
 LINUX_COMPILER = "gcc"
 WINDOWS_COMPILER = "x86_64-w64-mingw32-gcc"
-C_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wno-unused-parameter")
+C_FLAGS = ("-O3", "-std=c99", "-ffp-contract=off", "-Wall", "-Wextra", "-Wno-unused-parameter")
 PLATFORMS = {  # FMI platform folder: (compiler, binary suffix, extra flags)
     "linux64": (LINUX_COMPILER, ".so", ("-fPIC", "-fvisibility=hidden")),
     "win64": (WINDOWS_COMPILER, ".dll", ("-static-libgcc", "-D__USE_MINGW_ANSI_STDIO=1")),   # C99 printf (%zu)
