@@ -79,13 +79,30 @@ class Prepared:
     planes: dict[str, DenoisedPlane]
     speed: np.ndarray
     _smooth: tuple | None = field(default=None, repr=False)
+    _common: tuple | None = field(default=None, repr=False)
+    _segments: dict = field(default_factory=dict, repr=False)
 
     def xy(self, plane: str) -> tuple[np.ndarray, np.ndarray]:
         return self.planes[plane].x, self.planes[plane].y
 
     def common(self) -> tuple[np.ndarray, np.ndarray]:
-        (xa, ya), (xb, yb) = self.xy("A"), self.xy("B")
-        return 0.5 * (xa + xb), 0.5 * (ya + yb)
+        """The plane-common motion (m), computed once."""
+        if self._common is None:
+            (xa, ya), (xb, yb) = self.xy("A"), self.xy("B")
+            self._common = (0.5 * (xa + xb), 0.5 * (ya + yb))
+        return self._common
+
+    def segment_series(self, clearance: float) -> tuple[np.ndarray, ...]:
+        """What ``segment_stats`` sums over, sample by sample, for the whole record once
+        (element-wise, so a window's slice of it is what the window alone would give, to
+        the bit): the common radius / c, the smoothed common motion's step lengths (m) and
+        swept areas x dy - y dx (m^2; entry k: the step from sample k to k + 1)."""
+        if clearance not in self._segments:
+            xc, yc = self.common()
+            xs, ys = self.smooth_common()
+            dx, dy = np.diff(xs), np.diff(ys)
+            self._segments[clearance] = (np.hypot(xc, yc) / clearance, np.hypot(dx, dy), xs[:-1] * dy - ys[:-1] * dx)
+        return self._segments[clearance]
 
     def smooth_common(self) -> tuple[np.ndarray, np.ndarray]:
         """Common motion through a PATH_SMOOTHING local-quadratic filter (m)."""
@@ -102,11 +119,21 @@ class Prepared:
         return 0.5 * (xa - xb), 0.5 * (ya - yb)
 
 
-def prepare(record: DropRecord, t: np.ndarray | None = None) -> Prepared:
-    """Denoise ``record``'s planes and, if ``t`` is given, resample it onto ``t`` (linear;
-    a simulation at the record's rate needs none)."""
+def denoised_planes(record: DropRecord) -> dict[str, DenoisedPlane]:
+    """``record``'s planes denoised (its impossible positions set aside first): what
+    ``prepare`` and ``features.drop_features`` work on."""
     record = without_impossible_positions(record)
-    planes = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
+    return {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
+
+
+def prepare(record: DropRecord, t: np.ndarray | None = None,
+            planes: dict[str, DenoisedPlane] | None = None) -> Prepared:
+    """Denoise ``record``'s planes (unless ``planes``, its ``denoised_planes``, are given)
+    and, if ``t`` is given, resample it onto ``t`` (linear; a simulation at the record's
+    rate needs none)."""
+    if planes is None:
+        record = without_impossible_positions(record)
+        planes = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
     speed = np.asarray(record.speed, dtype=float)
     if t is not None and (len(t) != len(record.t) or not np.allclose(t, record.t, rtol=0, atol=1e-9)):
         if t[0] < record.t[0] - 1e-9 or t[-1] > record.t[-1] + 1e-9:
@@ -144,12 +171,11 @@ def segment_stats(data: Prepared, a: int, b: int, clearance: float, window: floa
     t = data.t
     duration = max(t[min(b, t.size - 1)] - t[a], (b - a) * (t[1] - t[0]))
     xc, yc = data.common()
-    r = np.hypot(xc[a:b], yc[a:b]) / clearance
-    xs, ys = data.smooth_common()
+    radius, steps, swept = data.segment_series(clearance)
+    r = radius[a:b]
     lo = max(a, 1)
-    dx, dy = np.diff(xs[lo - 1:b]), np.diff(ys[lo - 1:b])
-    path = np.sum(np.hypot(dx, dy)) / clearance
-    sweep = np.sum(xs[lo - 1:b - 1] * dy - ys[lo - 1:b - 1] * dx) / clearance ** 2
+    path = np.sum(steps[lo - 1:b - 1]) / clearance
+    sweep = np.sum(swept[lo - 1:b - 1]) / clearance ** 2
     scale = window / duration
     return np.array([r.mean(), r.std(), path * scale, xc[a:b].mean() / clearance, yc[a:b].mean() / clearance,
                      sweep * scale, data.speed[a:b].mean() / speed_unit], dtype=float)
@@ -293,16 +319,26 @@ def analysis_rig(record: DropRecord) -> Rig:
     return load_rig(record.rig, relative_to=Path(record.path).parent if record.path else None)
 
 
+def window_table(data: Prepared, bounds: list[tuple[int, int]], clearance: float, window: float,
+                 speed_unit: float) -> np.ndarray:
+    """``segment_stats`` of every window of ``bounds``: (n_windows, len(WINDOW_STATS))."""
+    return np.array([segment_stats(data, i, j, clearance, window, speed_unit) for i, j in bounds])
+
+
 def residual_parts(measured: Prepared, model: Prepared, measured_features: DropFeatures,
-                   model_features: DropFeatures, rig: Rig, window: float) -> ResidualParts:
+                   model_features: DropFeatures, rig: Rig, window: float,
+                   measured_windows: np.ndarray | None = None) -> ResidualParts:
+    """The metric's blocks of ``model`` against ``measured`` (``measured_windows``: the
+    measured side's ``window_table``, when a comparator has it already)."""
     record = measured.record
     clearance = rig.backup_bearing_model.clearance
     speed_unit = SPEED_SCALE * max(abs(record.speed0), 1.0)
     a, b = early_range(measured.t, record.t_fail)
     trajectory = trajectory_residuals(measured, model, a, b, clearance)
     bounds = window_bounds(measured.t, record.t_fail, window)
-    stats_m = np.array([segment_stats(measured, i, j, clearance, window, speed_unit) for i, j in bounds])
-    stats_s = np.array([segment_stats(model, i, j, clearance, window, speed_unit) for i, j in bounds])
+    stats_m = window_table(measured, bounds, clearance, window, speed_unit) if measured_windows is None \
+        else measured_windows
+    stats_s = window_table(model, bounds, clearance, window, speed_unit)
     features = feature_residuals(measured_features, model_features, record.t_fail, clearance)
     return ResidualParts(trajectory, bounds, stats_s - stats_m, stats_m, stats_s, features, (a, b))
 
@@ -349,6 +385,7 @@ class Comparator:
         self.hum_lines: HumLines | None = detect_hum(record, chain, self.rig)
         self.hum: HumFit | None = None
         self._blocks = None
+        self._measured_windows = None   # the measured side's window_table, once
 
     def with_hum(self, simulated: DropRecord) -> DropRecord:
         """``simulated`` with the record's hum (fitted against it) added; unchanged
@@ -369,9 +406,13 @@ class Comparator:
         """The metric's blocks of ``simulated`` against the record."""
         check_pair(self.record, simulated)
         simulated = self.with_hum(simulated)
-        modelled = prepare(simulated, self.measured.t)
-        return residual_parts(self.measured, modelled, self.features,
-                              drop_features(simulated, self.rig, None, self.window), self.rig, self.window)
+        planes = denoised_planes(simulated)   # once: the trajectories the features need too
+        modelled = prepare(simulated, self.measured.t, planes)
+        parts = residual_parts(self.measured, modelled, self.features,
+                               drop_features(simulated, self.rig, planes, self.window), self.rig, self.window,
+                               self._measured_windows)
+        self._measured_windows = parts.window_measured
+        return parts
 
     def residuals(self, simulated: DropRecord) -> np.ndarray:
         """The residual vector of ``simulated`` (see ``residual_vector``)."""

@@ -1,0 +1,85 @@
+"""The comparator's fast path (issue 33) is the metric as written, to 1e-12: the residual
+vector of a co-simulated record against a measured one, computed by
+``Comparator.residuals`` (the simulation's planes denoised once for the trajectories
+and the features, the measured side's window statistics kept, each window's sums taken
+from series computed once per record), equals the one composed here from the metric's
+definition (module docstring of analysis/residuals.py): both records prepared and
+featured independently, every window's statistics computed from its own samples.
+
+D01 (single effect, no hum) and D09 (mains hum on the record: the hum profiled out of
+every evaluation) against the baseline model's co-simulation of their scenario, then a
+second, different simulation against the same comparator (what is kept between
+evaluations must not leak from one into the next)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rotordrop.analysis.compare import default_model
+from rotordrop.analysis.features import drop_features
+from rotordrop.analysis.noise_spectrum import effective_chain
+from rotordrop.analysis.residuals import (SPEED_SCALE, Comparator, ResidualParts, analysis_rig, early_range,
+                                          feature_residuals, prepare, trajectory_residuals, window_bounds)
+from rotordrop.records import read_record
+from rotordrop.simulation import result_to_record, scenario_for, simulate
+
+DATA = Path(__file__).resolve().parents[1] / "rotordrop" / "data" / "independent"
+
+
+def window_statistics(data, a: int, b: int, clearance: float, window: float, speed_unit: float) -> np.ndarray:
+    """WINDOW_STATS of samples [a, b), from those samples alone (the metric's definition)."""
+    t = data.t
+    duration = max(t[min(b, t.size - 1)] - t[a], (b - a) * (t[1] - t[0]))
+    (xa, ya), (xb, yb) = data.xy("A"), data.xy("B")
+    xc, yc = 0.5 * (xa + xb), 0.5 * (ya + yb)
+    r = np.hypot(xc[a:b], yc[a:b]) / clearance
+    xs, ys = data.smooth_common()
+    lo = max(a, 1)
+    dx, dy = np.diff(xs[lo - 1:b]), np.diff(ys[lo - 1:b])
+    path = np.sum(np.hypot(dx, dy)) / clearance
+    sweep = np.sum(xs[lo - 1:b - 1] * dy - ys[lo - 1:b - 1] * dx) / clearance ** 2
+    scale = window / duration
+    return np.array([r.mean(), r.std(), path * scale, xc[a:b].mean() / clearance, yc[a:b].mean() / clearance,
+                     sweep * scale, data.speed[a:b].mean() / speed_unit])
+
+
+def defined_residuals(comparator: Comparator, simulated) -> np.ndarray:
+    """The residual vector of ``simulated`` composed from the definition, nothing shared."""
+    record, rig, window = comparator.record, comparator.rig, comparator.window
+    simulated = comparator.with_hum(simulated)
+    measured, modelled = prepare(record), prepare(simulated, comparator.measured.t)
+    features_m = drop_features(record, rig, None, window)
+    features_s = drop_features(simulated, rig, None, window)
+    clearance = rig.backup_bearing_model.clearance
+    speed_unit = SPEED_SCALE * max(abs(record.speed0), 1.0)
+    a, b = early_range(measured.t, record.t_fail)
+    bounds = window_bounds(measured.t, record.t_fail, window)
+    stats_m = np.array([window_statistics(measured, i, j, clearance, window, speed_unit) for i, j in bounds])
+    stats_s = np.array([window_statistics(modelled, i, j, clearance, window, speed_unit) for i, j in bounds])
+    parts = ResidualParts(trajectory_residuals(measured, modelled, a, b, clearance), bounds, stats_s - stats_m,
+                          stats_m, stats_s, feature_residuals(features_m, features_s, record.t_fail, clearance),
+                          (a, b))
+    return parts.vector()
+
+
+@pytest.mark.parametrize("name", ["D01", "D09"])
+def test_the_comparators_residuals_are_the_metric_as_defined(name):
+    record = read_record(DATA / f"{name}.toml")
+    rig = analysis_rig(record)
+    chain = effective_chain(record, rig)[0]
+    comparator = Comparator(record, rig=rig, chain=chain)
+    if name == "D09":
+        assert comparator.hum_lines is not None   # the hum branch is the one tested here
+    baseline = default_model(record)
+    models = [baseline, baseline.with_effect("contact_friction", {"mu": 0.2})]
+    for model in models:
+        scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
+        simulated = result_to_record(simulate(model, scenario, rate=record.rate), noise=False, name="model",
+                                     chain=chain)
+        fast = comparator.residuals(simulated)
+        defined = defined_residuals(comparator, simulated)
+        assert fast.shape == defined.shape
+        assert np.max(np.abs(fast - defined)) <= 1e-12 * np.max(np.abs(defined))
+        assert np.max(np.abs(defined)) > 0   # a different model: residuals to compare
