@@ -26,15 +26,21 @@ from __future__ import annotations
 import sys
 import threading
 import time
-
-from tqdm import tqdm
+from functools import cache
 
 _OPEN: list = []            # the open progress (root first), then its open stages
 _LOCK = threading.RLock()   # RLock: stop_all runs in a signal handler, maybe inside a method here
 
 
-class _Bar(tqdm):
-    monitor_interval = 0     # no monitor thread: nothing may draw after the command's last line
+@cache
+def _bar_class():
+    """tqdm's bar, imported when a terminal shows one (its import is a twentieth of a
+    whole ``rotordrop simulate``, whose output is often redirected)."""
+    from tqdm import tqdm
+
+    class _Bar(tqdm):
+        monitor_interval = 0     # no monitor thread: nothing may draw after the command's last line
+    return _Bar
 
 
 def _is_terminal(stream) -> bool:
@@ -66,7 +72,7 @@ class Progress:
         if _is_terminal(self.stream):
             grows = None if self.known else (f"{{desc}}: {{n_fmt}}/{_at_least(self.stream)}{{total_fmt}} {{unit}} "
                                               "[{elapsed}, {rate_fmt}]")
-            self.bar = _Bar(total=self.total, desc=desc, unit=unit, leave=False, file=self.stream,
+            self.bar = _bar_class()(total=self.total, desc=desc, unit=unit, leave=False, file=self.stream,
                             bar_format=grows, dynamic_ncols=True, mininterval=0.2, delay=delay)
         self.reported = 0          # tenths of a known total reported (redirected)
         self.drawn = 0.0           # when a growing total was last drawn

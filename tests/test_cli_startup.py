@@ -39,6 +39,16 @@ def test_a_simulation_command_imports_no_analysis_libraries(command):
     # nor scipy's interpolation and linear algebra (0.45 s): a drop with the native FMUs
     # needs neither the Python rotor's and bearing's integrators nor scipy's spline
     assert not {"scipy.interpolate", "scipy.linalg"} & loaded
+    # nor the diagnosis policy, tqdm, nor (simulate) the SSP reader: the options and
+    # terminals that ask for them import them (issue 33)
+    assert not {"rotordrop.fitting.policy", "tqdm", *(["orchestrator.ssp"] if command == "simulate" else [])} & loaded
+
+
+def test_a_redirected_simulation_never_imports_tqdm(tmp_path):
+    """The drop's progress goes to a pipe here: plain lines, no bar, so no tqdm."""
+    loaded = imported_by(f"import rotordrop.cli\nrotordrop.cli.main(['simulate', '--t-end', '0.06', "
+                         f"'--out', {str(tmp_path / 'd.toml')!r}])")
+    assert "rotordrop.simulation.cosim" in loaded and "tqdm" not in loaded
 
 
 def test_the_listing_says_what_each_sub_command_says_of_itself():

@@ -10,10 +10,11 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..files import write_text_atomically
-from ..fitting.policy import DEFAULT_POLICY, read_policy
 from ..model_file import ModelSpec, read_model
-from ..simulation.system_fmus import system_fmus
 from ..workers.plugins import load_plugin
+
+# The SSP reader (simulation.system_fmus) and the diagnosis policy are imported where an
+# option needs them: a `rotordrop simulate` of the rig's drop needs neither (issue 33).
 
 
 def add_model_options(parser, effects: bool = True):
@@ -81,7 +82,10 @@ def add_system_option(parser) -> None:
 def system_fmus_of(args):
     """A context giving {FMU kind: file} of ``--system`` (extracted for as long as it is
     open), or None without the option: the Python FMUs."""
-    return system_fmus(args.system) if getattr(args, "system", None) else nullcontext(None)
+    if not getattr(args, "system", None):
+        return nullcontext(None)
+    from ..simulation.system_fmus import system_fmus
+    return system_fmus(args.system)
 
 
 def add_map_option(parser) -> None:
@@ -98,4 +102,5 @@ def add_policy_option(parser) -> None:
 
 def policy_of(args):
     """The diagnosis policy of ``--policy`` (the defaults without it)."""
+    from ..fitting.policy import DEFAULT_POLICY, read_policy
     return read_policy(args.policy) if getattr(args, "policy", None) else DEFAULT_POLICY

@@ -7,7 +7,6 @@ from dataclasses import replace
 from pathlib import Path
 
 from orchestrator.masters import DEFAULT_MASTER, MASTERS, master_class
-from orchestrator.ssp import read_ssp
 
 from ..errors import InputError
 from ..records import write_record
@@ -90,6 +89,7 @@ def _chain_from_args(args, rig):
 def _simulate_ssp(args, model, options, name, chain):
     """Run a system read from an SSP file: its FMUs, connections and parameter values;
     the scenario is the one the SSP was written for."""
+    from orchestrator.ssp import read_ssp   # here: a drop from the rig needs no SSP reader
     folder = tempfile.mkdtemp(prefix="rotordrop_ssp_")
     try:
         description = read_ssp(args.system, folder)
