@@ -83,3 +83,20 @@ def test_the_comparators_residuals_are_the_metric_as_defined(name):
         assert fast.shape == defined.shape
         assert np.max(np.abs(fast - defined)) <= 1e-12 * np.max(np.abs(defined))
         assert np.max(np.abs(defined)) > 0   # a different model: residuals to compare
+
+
+@pytest.mark.parametrize("scales, samples", [(2, 50), (19, 9001), (12, 7)])
+def test_the_intersection_of_confidence_intervals_is_the_accumulated_one(scales, samples):
+    """denoise._ici_scale, row by row, picks per sample the scale the accumulations along
+    the scale axis pick (the rule as written in its docstring), to the index."""
+    from rotordrop.analysis.denoise import _ici_scale
+    rng = np.random.default_rng(scales * samples)
+    # estimates that drift apart with the scale, as at a corner, on some samples only
+    stack = rng.normal(0.0, 1.0, (scales, samples)) + np.outer(np.arange(scales), rng.uniform(-2, 2, samples))
+    sds = np.sqrt(np.linspace(1.0, 0.1, scales))
+    lower = np.maximum.accumulate(stack - 2.5 * sds[:, None], axis=0)
+    upper = np.minimum.accumulate(stack + 2.5 * sds[:, None], axis=0)
+    accumulated = np.logical_and.accumulate(lower <= upper, axis=0).sum(axis=0) - 1
+    found = _ici_scale(stack, sds, 2.5)
+    assert np.array_equal(found, accumulated)
+    assert np.unique(found).size > 1   # not one scale everywhere: the rule decided something
