@@ -3,6 +3,13 @@ simulation costs (issue 22's targets: D01 <= 60 s, D07 <= 120 s on this 2-core m
 
     python benchmarks/diagnosis_cost.py                 # D01 and D07
     python benchmarks/diagnosis_cost.py D01 --workers 2
+    python benchmarks/diagnosis_cost.py D01 --against DIR
+
+``--against DIR`` (a checkout of the code before a change, e.g. ``git archive main | tar
+-x -C DIR``) runs the whole process ``rotordrop diagnose RECORD --json`` with this tree and
+with DIR, one after the other (``nice -n 10``), and prints their wall and CPU seconds (all
+processes), the load, one evaluation's split in each, and whether the two JSONs are the
+same but for ``wall_time`` (issue 33).
 
 The machine is shared, so the wall time alone says little: the CPU seconds of the whole
 diagnosis (this process and its worker processes, ``resource.getrusage``) are printed
@@ -55,6 +62,63 @@ def one_simulation(record) -> dict:
     return {"simulation_cpu_s": simulation, "residuals_cpu_s": residuals, "accepted_steps": steps}
 
 
+ONE_EVALUATION = """
+import json, sys
+sys.path.insert(0, {benchmarks!r})
+from diagnosis_cost import one_simulation
+from rotordrop.records import read_record
+print(json.dumps(one_simulation(read_record({record!r}))))
+"""
+
+
+def whole_diagnosis(tree: Path, record: Path, out: Path) -> tuple[float, float, float, float]:
+    """(wall s, CPU s of all its processes, load before, after) of ``rotordrop diagnose``
+    of ``record`` with the code of ``tree``, its JSON written to ``out``."""
+    import subprocess
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    before, load = resource.getrusage(resource.RUSAGE_CHILDREN), os.getloadavg()[0]
+    started = time.perf_counter()
+    subprocess.run(["nice", "-n", "10", sys.executable, "-m", "rotordrop.cli", "diagnose", str(record), "--json",
+                    str(out)], cwd=tree, env=env, check=True, capture_output=True)
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    return wall, cpu, load, os.getloadavg()[0]
+
+
+def against(names: list[str], other: Path) -> int:
+    """This tree and ``other``, record by record (the module's docstring, ``--against``)."""
+    import json
+    import subprocess
+    import tempfile
+    trees = {"this tree": ROOT, str(other): other.resolve()}
+    same_everywhere = True
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:
+            record = DATA / f"{name}.toml"
+            outputs = {}
+            print(f"| {name} | wall s | CPU s (all processes) | load before / after | one evaluation: "
+                  "co-simulation + residuals, CPU s |")
+            print("|---|---|---|---|---|")
+            for k, (label, tree) in enumerate(trees.items()):
+                split = json.loads(subprocess.run(
+                    [sys.executable, "-c", ONE_EVALUATION.format(benchmarks=str(tree / "benchmarks"),
+                                                                 record=str(record))],
+                    cwd=tree, env={**os.environ, "PYTHONPATH": str(tree)}, check=True, capture_output=True,
+                    text=True).stdout.splitlines()[-1])
+                outputs[label] = Path(tmp) / f"{name}_{k}.json"
+                wall, cpu, before, after = whole_diagnosis(tree, record, outputs[label])
+                print(f"| {label} | {wall:.1f} | {cpu:.1f} | {before:.1f} / {after:.1f} | "
+                      f"{split['simulation_cpu_s']:.3f} + {split['residuals_cpu_s']:.3f} |", flush=True)
+            results = [json.loads(path.read_text()) for path in outputs.values()]
+            for result in results:
+                result.pop("wall_time", None)
+            same = results[0] == results[1]
+            same_everywhere &= same
+            print(f"{name}: the two JSONs {'are the same' if same else 'DIFFER'} (but for wall_time)\n")
+    return 0 if same_everywhere else 1
+
+
 def main(argv=None) -> int:
     from rotordrop.fitting.diagnose import diagnose
     from rotordrop.records import read_record
@@ -62,7 +126,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("records", nargs="*", default=["D01", "D07"])
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--against", type=Path, default=None, metavar="DIR",
+                        help="a checkout of the code before: whole-process diagnoses side by side")
     args = parser.parse_args(argv)
+    if args.against:
+        return against(args.records, args.against)
     print("| record | wall s | simulations | CPU s (all processes) | CPU s / simulation | one simulation: "
           "co-simulation + residuals, CPU s | load before / after | verdict |")
     print("|---|---|---|---|---|---|---|---|")

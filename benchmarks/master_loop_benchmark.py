@@ -14,6 +14,13 @@
   are apart (issue 33; ``--fmi-only`` prints this table alone).
 
     python benchmarks/master_loop_benchmark.py [--repeat 5] [--fmi-only]
+    python benchmarks/master_loop_benchmark.py --against DIR [--repeat 9]
+
+``--against DIR`` (a checkout of the code before a change, e.g. ``git archive main | tar
+-x -C DIR``) prints this tree and DIR side by side, their runs interleaved: the whole
+process ``rotordrop simulate --no-noise`` (median wall and CPU) and the default drop
+in-process (median wall and CPU, in a fresh interpreter per tree), and whether the two
+trees' records are byte-identical (issue 33).
 
 Run it on a quiet machine: print ``uptime`` with the figures.
 """
@@ -159,12 +166,74 @@ def print_whole_process_fmi(seconds: dict[int, float]) -> None:
           f"FMI 2.0 {seconds[2]:.2f}   FMI 3.0 {seconds[3]:.2f}")
 
 
+IN_PROCESS = """
+import statistics, sys, time
+from rotordrop.model_file import ModelSpec
+from rotordrop.simulation import simulate
+simulate(ModelSpec())
+wall, cpu = [], []
+for _ in range({repeat}):
+    started, started_cpu = time.perf_counter(), time.process_time()
+    simulate(ModelSpec())
+    wall.append(time.perf_counter() - started)
+    cpu.append(time.process_time() - started_cpu)
+print(statistics.median(wall), statistics.median(cpu))
+"""
+
+
+def whole_process_cpu(command: list[str], env: dict, cwd: Path) -> tuple[float, float]:
+    """(wall s, CPU s of the child) of one run of ``command``."""
+    import resource
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    started = time.perf_counter()
+    subprocess.run(command, cwd=cwd, env=env, check=True, capture_output=True)
+    wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+
+
+def against(other: Path, repeat: int) -> int:
+    """This tree and ``other`` side by side (the module's docstring, ``--against``)."""
+    trees = {"this tree": ROOT, f"{other}": other.resolve()}
+    load_before = os.getloadavg()[0]
+    whole = {name: [] for name in trees}
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeat):
+            for k, (name, tree) in enumerate(trees.items()):
+                out = Path(tmp) / f"tree{k}.toml"
+                command = [sys.executable, "-m", "rotordrop.cli", "simulate", "--no-noise", "--out", str(out)]
+                whole[name].append(whole_process_cpu(command, {**environment(), "PYTHONPATH": str(tree)}, tree))
+        same = all((Path(tmp) / f"tree0{suffix}").read_bytes() == (Path(tmp) / f"tree1{suffix}").read_bytes()
+                   for suffix in (".csv",))
+    inside = {name: [] for name in trees}
+    for _ in range(3):
+        for name, tree in trees.items():
+            done = subprocess.run([sys.executable, "-c", IN_PROCESS.format(repeat=repeat)], cwd=tree, check=True,
+                                  env={**environment(), "PYTHONPATH": str(tree)}, capture_output=True, text=True)
+            inside[name].append(tuple(float(v) for v in done.stdout.split()))
+    print(f"{'default drop':<48}" + "".join(f"{name[-24:]:>26}" for name in trees))
+    rows = (("rotordrop simulate --no-noise, whole process: wall s", whole, 0),
+            ("  its CPU s", whole, 1), ("simulate(ModelSpec()) in-process: wall s", inside, 0), ("  its CPU s", inside, 1))
+    for label, figures, column in rows:
+        print(f"{label:<48}" + "".join(f"{statistics.median(v[column] for v in figures[name]):>26.3f}"
+                                       for name in trees))
+    print(f"records' CSV byte-identical: {same}")
+    print(f"load: {load_before:.2f} before, {os.getloadavg()[0]:.2f} after (1 min), {os.cpu_count()} cores; "
+          f"whole process: median of {repeat} runs each, interleaved; in-process: median of 3 interpreters' "
+          f"medians of {repeat}")
+    return 0 if same else 1
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--fmi-only", action="store_true", help="only the FMI 2.0 against FMI 3.0 table")
+    parser.add_argument("--against", type=Path, default=None, metavar="DIR",
+                        help="a checkout of the code before: both side by side (whole process, in-process)")
     args = parser.parse_args(argv)
     n = args.repeat
+    if args.against:
+        return against(args.against, n)
     if args.fmi_only:
         print(f"load: {os.getloadavg()[0]:.2f} (1 min) before")
         print_fmi_versions(fmi_versions(n))
