@@ -36,7 +36,7 @@ _LOCK = threading.RLock()   # RLock: stop_all runs in a signal handler, maybe in
 def _bar_class():
     """tqdm's bar, imported when a terminal shows one (its import is a twentieth of a
     whole ``rotordrop simulate``, whose output is often redirected)."""
-    from tqdm import tqdm
+    from tqdm import tqdm   # here: only a terminal shows a bar
 
     class _Bar(tqdm):
         monitor_interval = 0     # no monitor thread: nothing may draw after the command's last line
@@ -255,7 +255,7 @@ def say(line: str = "") -> None:
     """Print a line of the command's output without garbling a bar on the terminal."""
     root = active()
     if root is not None and root.bar is not None and not root.stopped:
-        _Bar.write(line, file=sys.stdout)
+        _bar_class().write(line, file=sys.stdout)
         sys.stdout.flush()
     else:
         print(line, flush=True)

@@ -21,7 +21,8 @@ from rotordrop.analysis.compare import default_model
 from rotordrop.analysis.features import drop_features
 from rotordrop.analysis.noise_spectrum import effective_chain
 from rotordrop.analysis.residuals import (SPEED_SCALE, Comparator, ResidualParts, analysis_rig, early_range,
-                                          feature_residuals, prepare, trajectory_residuals, window_bounds)
+                                          feature_residuals, prepare, simulated_side, trajectory_residuals,
+                                          window_bounds)
 from rotordrop.records import read_record
 from rotordrop.simulation import result_to_record, scenario_for, simulate
 
@@ -80,6 +81,9 @@ def test_the_comparators_residuals_are_the_metric_as_defined(name):
                                      chain=chain)
         fast = comparator.residuals(simulated)
         defined = defined_residuals(comparator, simulated)
+        # the simulated side made beforehand (the noise floor's way) gives the same vector
+        reused = comparator.residuals(simulated, simulated_side(simulated, rig, comparator.window))
+        assert np.array_equal(reused, fast)
         assert fast.shape == defined.shape
         assert np.max(np.abs(fast - defined)) <= 1e-12 * np.max(np.abs(defined))
         assert np.max(np.abs(defined)) > 0   # a different model: residuals to compare

@@ -32,20 +32,19 @@ Units: s, m, rad/s; every residual, error and relative difference is dimensionle
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from ..planes import PLANES
-from ..errors import InputError
-from ..records import DropRecord, without_impossible_positions
+from ..records import DropRecord
 from ..rig import Rig, load_rig
-from .denoise import DenoisedPlane, denoise_plane
 from .features import DropFeatures, drop_features
 from .hum import HumFit, HumLines, detect_hum, fit_hum_lines, with_hum
 from .noise_spectrum import levitated_until
+from .prepared import (PATH_SMOOTHING, CompareError, Prepared, SimulatedSide, denoised_planes, prepare,  # noqa: F401
+                       simulated_side)   # (re-exported: the metric's pieces, where they were)
 from .severity import DEFAULT_WINDOW
 
 METRIC = "drop-residual/1"
@@ -59,93 +58,10 @@ BLOCK_WEIGHTS = {"trajectory": 1.0, "windows": 1.0, "features": 0.2}
 WINDOW_STATS = ("r_mean_common", "r_std_common", "path_common", "x_common", "y_common",
                 "sweep_common", "speed")
 RESIDUAL_FEATURES = ("t_contact", "impact_velocity", "rebound_height")
-PATH_SMOOTHING = 0.001       # s: both records' common motion is smoothed alike before the path
-                             # and swept area are summed (what is left of the noise would
-                             # otherwise lengthen the measured path)
 MISSING_FEATURE = 1.0        # residual when one record shows a feature and the other not
 
 
-class CompareError(InputError):
-    """The record and the model output cannot be compared (e.g. bad window, time grids
-    that do not overlap)."""
-
-
 # ----- the pieces the metric is built from ---------------------------------------------
-@dataclass
-class Prepared:
-    """One record on the analysis time grid: denoised planes and the derived signals."""
-    record: DropRecord
-    t: np.ndarray
-    planes: dict[str, DenoisedPlane]
-    speed: np.ndarray
-    _smooth: tuple | None = field(default=None, repr=False)
-    _common: tuple | None = field(default=None, repr=False)
-    _segments: dict = field(default_factory=dict, repr=False)
-
-    def xy(self, plane: str) -> tuple[np.ndarray, np.ndarray]:
-        return self.planes[plane].x, self.planes[plane].y
-
-    def common(self) -> tuple[np.ndarray, np.ndarray]:
-        """The plane-common motion (m), computed once."""
-        if self._common is None:
-            (xa, ya), (xb, yb) = self.xy("A"), self.xy("B")
-            self._common = (0.5 * (xa + xb), 0.5 * (ya + yb))
-        return self._common
-
-    def segment_series(self, clearance: float) -> tuple[np.ndarray, ...]:
-        """What ``segment_stats`` sums over, sample by sample, for the whole record once
-        (element-wise, so a window's slice of it is what the window alone would give, to
-        the bit): the common radius / c, the smoothed common motion's step lengths (m) and
-        swept areas x dy - y dx (m^2; entry k: the step from sample k to k + 1)."""
-        if clearance not in self._segments:
-            xc, yc = self.common()
-            xs, ys = self.smooth_common()
-            dx, dy = np.diff(xs), np.diff(ys)
-            self._segments[clearance] = (np.hypot(xc, yc) / clearance, np.hypot(dx, dy), xs[:-1] * dy - ys[:-1] * dx)
-        return self._segments[clearance]
-
-    def smooth_common(self) -> tuple[np.ndarray, np.ndarray]:
-        """Common motion through a PATH_SMOOTHING local-quadratic filter (m)."""
-        if self._smooth is None:
-            n = 2 * max(1, int(round(0.5 * PATH_SMOOTHING / (self.t[1] - self.t[0])))) + 1
-            xc, yc = self.common()
-            if n <= xc.size:
-                xc, yc = savgol_filter(xc, n, 2, mode="interp"), savgol_filter(yc, n, 2, mode="interp")
-            self._smooth = (xc, yc)
-        return self._smooth
-
-    def difference(self) -> tuple[np.ndarray, np.ndarray]:
-        (xa, ya), (xb, yb) = self.xy("A"), self.xy("B")
-        return 0.5 * (xa - xb), 0.5 * (ya - yb)
-
-
-def denoised_planes(record: DropRecord) -> dict[str, DenoisedPlane]:
-    """``record``'s planes denoised (its impossible positions set aside first): what
-    ``prepare`` and ``features.drop_features`` work on."""
-    record = without_impossible_positions(record)
-    return {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
-
-
-def prepare(record: DropRecord, t: np.ndarray | None = None,
-            planes: dict[str, DenoisedPlane] | None = None) -> Prepared:
-    """Denoise ``record``'s planes (unless ``planes``, its ``denoised_planes``, are given)
-    and, if ``t`` is given, resample it onto ``t`` (linear; a simulation at the record's
-    rate needs none)."""
-    if planes is None:
-        record = without_impossible_positions(record)
-        planes = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
-    speed = np.asarray(record.speed, dtype=float)
-    if t is not None and (len(t) != len(record.t) or not np.allclose(t, record.t, rtol=0, atol=1e-9)):
-        if t[0] < record.t[0] - 1e-9 or t[-1] > record.t[-1] + 1e-9:
-            raise CompareError(f"record {record.name!r} covers {record.t[0]:g}..{record.t[-1]:g} s, "
-                               f"cannot be compared over {t[0]:g}..{t[-1]:g} s")
-        planes = {p: DenoisedPlane(np.interp(t, record.t, d.x), np.interp(t, record.t, d.y),
-                                   d.sigma_x, d.sigma_y, np.interp(t, record.t, d.scale))
-                  for p, d in planes.items()}
-        speed = np.interp(t, record.t, speed)
-    return Prepared(record, np.asarray(record.t if t is None else t, dtype=float), planes, speed)
-
-
 def window_bounds(t: np.ndarray, t_fail: float, window: float) -> list[tuple[int, int]]:
     """[start, stop) sample ranges of windows of ``window`` s over the whole record, one
     boundary at t_fail; an end piece shorter than half a window joins its neighbour."""
@@ -402,21 +318,24 @@ class Comparator:
             return None
         return fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record)).as_dict()
 
-    def parts(self, simulated: DropRecord) -> ResidualParts:
-        """The metric's blocks of ``simulated`` against the record."""
+    def parts(self, simulated: DropRecord, side: SimulatedSide | None = None) -> ResidualParts:
+        """The metric's blocks of ``simulated`` against the record.  ``side``:
+        ``simulated_side(simulated, ...)`` made before, used where it is what this
+        comparator would make (the same record, rig and window, and no hum added to it)."""
         check_pair(self.record, simulated)
-        simulated = self.with_hum(simulated)
-        planes = denoised_planes(simulated)   # once: the trajectories the features need too
-        modelled = prepare(simulated, self.measured.t, planes)
-        parts = residual_parts(self.measured, modelled, self.features,
-                               drop_features(simulated, self.rig, planes, self.window), self.rig, self.window,
+        compared = self.with_hum(simulated)
+        if side is None or not (side.record is simulated is compared and side.rig is self.rig
+                                and side.window == self.window):
+            side = simulated_side(compared, self.rig, self.window)   # denoised once: trajectories and features
+        modelled = prepare(compared, self.measured.t, side.planes)
+        parts = residual_parts(self.measured, modelled, self.features, side.features, self.rig, self.window,
                                self._measured_windows)
         self._measured_windows = parts.window_measured
         return parts
 
-    def residuals(self, simulated: DropRecord) -> np.ndarray:
-        """The residual vector of ``simulated`` (see ``residual_vector``)."""
-        return self.parts(simulated).vector()
+    def residuals(self, simulated: DropRecord, side: SimulatedSide | None = None) -> np.ndarray:
+        """The residual vector of ``simulated`` (see ``residual_vector``; ``side`` as in ``parts``)."""
+        return self.parts(simulated, side).vector()
 
     @property
     def blocks(self) -> list[Block]:

@@ -84,7 +84,7 @@ def system_fmus_of(args):
     open), or None without the option: the Python FMUs."""
     if not getattr(args, "system", None):
         return nullcontext(None)
-    from ..simulation.system_fmus import system_fmus
+    from ..simulation.system_fmus import system_fmus   # here: the SSP reader only with --system
     return system_fmus(args.system)
 
 
@@ -102,5 +102,5 @@ def add_policy_option(parser) -> None:
 
 def policy_of(args):
     """The diagnosis policy of ``--policy`` (the defaults without it)."""
-    from ..fitting.policy import DEFAULT_POLICY, read_policy
+    from ..fitting.policy import DEFAULT_POLICY, read_policy   # here: a simulate needs no policy
     return read_policy(args.policy) if getattr(args, "policy", None) else DEFAULT_POLICY

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..analysis.denoise import estimate_noise_sigma
 from ..analysis.noise_spectrum import white_noise_sigma
-from ..analysis.residuals import Comparator
+from ..analysis.residuals import Comparator, simulated_side
 from ..analysis.severity import DEFAULT_WINDOW
 from ..records import DropRecord
 from ..records.chain import MeasurementChain, record_chain
@@ -64,8 +64,9 @@ def noise_rows(result, position: float, speed: float, seeds, window: float, rig,
     per seed) against the noise-free record through the same chain, both from ``start``
     (s: the record's first sample) on.  Module-level: it runs in the workers."""
     clean = result_to_record(result, noise=False, name="noise-free", chain=chain).since(start)
+    side = simulated_side(clean, rig, window)   # the noise-free side denoised once, not once per seed
     return np.array([Comparator(_remeasure_with_noise(result, position, speed, seed, chain).since(start), window,
-                                rig, chain=chain).residuals(clean)
+                                rig, chain=chain).residuals(clean, side)
                      for seed in seeds])
 
 

@@ -1,0 +1,125 @@
+"""One record on the analysis time grid, as the comparison metric works on it
+(analysis/residuals.py, docs/compare.md): its planes denoised (``denoise.denoise_plane``),
+resampled onto the measured record's samples when a simulation's differ, and the signals
+the metric sums over (the plane-common and plane-difference motion, the common motion
+smoothed for the path), each computed once per record; and a simulated record's side of
+a comparison made once for several comparators (``simulated_side``).
+
+Units: s, m, rad/s.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from ..errors import InputError
+from ..planes import PLANES
+from ..records import DropRecord, without_impossible_positions
+from ..rig import Rig
+from .denoise import DenoisedPlane, denoise_plane
+from .features import DropFeatures, drop_features
+from .severity import DEFAULT_WINDOW
+
+PATH_SMOOTHING = 0.001       # s: both records' common motion is smoothed alike before the path
+                             # and swept area are summed (what is left of the noise would
+                             # otherwise lengthen the measured path)
+
+
+class CompareError(InputError):
+    """The record and the model output cannot be compared (e.g. bad window, time grids
+    that do not overlap)."""
+
+
+@dataclass
+class Prepared:
+    """One record on the analysis time grid: denoised planes and the derived signals."""
+    record: DropRecord
+    t: np.ndarray
+    planes: dict[str, DenoisedPlane]
+    speed: np.ndarray
+    _smooth: tuple | None = field(default=None, repr=False)
+    _common: tuple | None = field(default=None, repr=False)
+    _segments: dict = field(default_factory=dict, repr=False)
+
+    def xy(self, plane: str) -> tuple[np.ndarray, np.ndarray]:
+        return self.planes[plane].x, self.planes[plane].y
+
+    def common(self) -> tuple[np.ndarray, np.ndarray]:
+        """The plane-common motion (m), computed once."""
+        if self._common is None:
+            (xa, ya), (xb, yb) = self.xy("A"), self.xy("B")
+            self._common = (0.5 * (xa + xb), 0.5 * (ya + yb))
+        return self._common
+
+    def segment_series(self, clearance: float) -> tuple[np.ndarray, ...]:
+        """What ``segment_stats`` sums over, sample by sample, for the whole record once
+        (element-wise, so a window's slice of it is what the window alone would give, to
+        the bit): the common radius / c, the smoothed common motion's step lengths (m) and
+        swept areas x dy - y dx (m^2; entry k: the step from sample k to k + 1)."""
+        if clearance not in self._segments:
+            xc, yc = self.common()
+            xs, ys = self.smooth_common()
+            dx, dy = np.diff(xs), np.diff(ys)
+            self._segments[clearance] = (np.hypot(xc, yc) / clearance, np.hypot(dx, dy), xs[:-1] * dy - ys[:-1] * dx)
+        return self._segments[clearance]
+
+    def smooth_common(self) -> tuple[np.ndarray, np.ndarray]:
+        """Common motion through a PATH_SMOOTHING local-quadratic filter (m)."""
+        if self._smooth is None:
+            n = 2 * max(1, int(round(0.5 * PATH_SMOOTHING / (self.t[1] - self.t[0])))) + 1
+            xc, yc = self.common()
+            if n <= xc.size:
+                xc, yc = savgol_filter(xc, n, 2, mode="interp"), savgol_filter(yc, n, 2, mode="interp")
+            self._smooth = (xc, yc)
+        return self._smooth
+
+    def difference(self) -> tuple[np.ndarray, np.ndarray]:
+        (xa, ya), (xb, yb) = self.xy("A"), self.xy("B")
+        return 0.5 * (xa - xb), 0.5 * (ya - yb)
+
+
+def denoised_planes(record: DropRecord) -> dict[str, DenoisedPlane]:
+    """``record``'s planes denoised (its impossible positions set aside first): what
+    ``prepare`` and ``features.drop_features`` work on."""
+    record = without_impossible_positions(record)
+    return {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
+
+
+@dataclass(frozen=True)
+class SimulatedSide:
+    """A simulated record's side of a comparison, denoised and featured once
+    (``simulated_side``): the noise floor compares one noise-free record with many noisy
+    re-measurements of it (fitting/noise.py), each a comparator of its own."""
+    record: DropRecord
+    rig: Rig
+    window: float
+    planes: dict[str, DenoisedPlane]
+    features: DropFeatures
+
+
+def simulated_side(simulated: DropRecord, rig: Rig, window: float = DEFAULT_WINDOW) -> SimulatedSide:
+    """``simulated`` denoised (``denoised_planes``) and its features on ``rig`` per ``window`` s."""
+    planes = denoised_planes(simulated)
+    return SimulatedSide(simulated, rig, window, planes, drop_features(simulated, rig, planes, window))
+
+
+def prepare(record: DropRecord, t: np.ndarray | None = None,
+            planes: dict[str, DenoisedPlane] | None = None) -> Prepared:
+    """Denoise ``record``'s planes (unless ``planes``, its ``denoised_planes``, are given)
+    and, if ``t`` is given, resample it onto ``t`` (linear; a simulation at the record's
+    rate needs none)."""
+    if planes is None:
+        record = without_impossible_positions(record)
+        planes = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
+    speed = np.asarray(record.speed, dtype=float)
+    if t is not None and (len(t) != len(record.t) or not np.allclose(t, record.t, rtol=0, atol=1e-9)):
+        if t[0] < record.t[0] - 1e-9 or t[-1] > record.t[-1] + 1e-9:
+            raise CompareError(f"record {record.name!r} covers {record.t[0]:g}..{record.t[-1]:g} s, "
+                               f"cannot be compared over {t[0]:g}..{t[-1]:g} s")
+        planes = {p: DenoisedPlane(np.interp(t, record.t, d.x), np.interp(t, record.t, d.y),
+                                   d.sigma_x, d.sigma_y, np.interp(t, record.t, d.scale))
+                  for p, d in planes.items()}
+        speed = np.interp(t, record.t, speed)
+    return Prepared(record, np.asarray(record.t if t is None else t, dtype=float), planes, speed)
