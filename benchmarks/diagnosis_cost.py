@@ -115,7 +115,8 @@ def against(names: list[str], other: Path) -> int:
                 result.pop("wall_time", None)
             same = results[0] == results[1]
             same_everywhere &= same
-            print(f"{name}: the two JSONs {'are the same' if same else 'DIFFER'} (but for wall_time)\n")
+            print(f"{name}: the two JSONs {'are the same' if same else 'DIFFER'} (but for wall_time); simulations "
+                  f"{' and '.join(str(result.get('simulations')) for result in results)}\n")
     return 0 if same_everywhere else 1
 
 
