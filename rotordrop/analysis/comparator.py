@@ -24,8 +24,8 @@ from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 from ..rig import Rig
 from .features import DropFeatures, drop_features
-from .residuals import (Block, Prepared, ResidualParts, check_pair, check_window, early_range, prepare,
-                        residual_parts)
+from .prepared import Prepared, SimulatedSide, prepare, simulated_side
+from .residuals import Block, ResidualParts, check_pair, check_window, early_range, residual_parts
 from .severity import DEFAULT_WINDOW
 
 
@@ -68,6 +68,7 @@ class Comparator:
         self._rows = ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
                                 hum.shape[1], self.case.policy.fall_batches)
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
+        self._measured_windows = None   # the measured side's window_table in its own frame, once
         self._blocks = None
 
     def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
@@ -106,7 +107,7 @@ class Comparator:
             added = fit.added(self.measured.t)
             planes = {p: replace(d, x=d.x - added[f"x_{p}"], y=d.y - added[f"y_{p}"])
                       for p, d in self.measured.planes.items()}
-            prepared = replace(self.measured, record=shifted, planes=planes, _smooth=None)
+            prepared = replace(self.measured, record=shifted, planes=planes, _smooth=None, _common=None, _segments={})
             self._frames[key] = (prepared, drop_features(shifted, self.rig, planes, self.window))
         return self._frames[key]
 
@@ -118,17 +119,26 @@ class Comparator:
         return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
                 "zeros": self.zeros.as_dict() if self.zeros else None}
 
-    def parts(self, simulated: DropRecord) -> ResidualParts:
-        """The metric's blocks of ``simulated`` against the record."""
+    def parts(self, simulated: DropRecord, side: SimulatedSide | None = None) -> ResidualParts:
+        """The metric's blocks of ``simulated`` against the record.  ``side``:
+        ``simulated_side(simulated, ...)`` made before, used where it is what this
+        comparator would make (the same record, rig and window, and no hum added to it)."""
         check_pair(self.record, simulated)
-        simulated, measured, features = self.with_chain(simulated)
-        modelled = prepare(simulated, measured.t)
-        return residual_parts(measured, modelled, features,
-                              drop_features(simulated, self.rig, None, self.window), self.rig, self.window)
+        compared, measured, features = self.with_chain(simulated)
+        if side is None or not (side.record is simulated is compared and side.rig is self.rig
+                                and side.window == self.window):
+            side = simulated_side(compared, self.rig, self.window)   # denoised once: trajectories and features
+        modelled = prepare(compared, measured.t, side.planes)
+        as_is = measured is self.measured      # the record's own frame (no zeros fitted): its windows kept
+        parts = residual_parts(measured, modelled, features, side.features, self.rig, self.window,
+                               self._measured_windows if as_is else None)
+        if as_is:
+            self._measured_windows = parts.window_measured
+        return parts
 
-    def residuals(self, simulated: DropRecord) -> np.ndarray:
-        """The residual vector of ``simulated`` (see ``residual_vector``)."""
-        return self.parts(simulated).vector()
+    def residuals(self, simulated: DropRecord, side: SimulatedSide | None = None) -> np.ndarray:
+        """The residual vector of ``simulated`` (see ``residual_vector``; ``side`` as in ``parts``)."""
+        return self.parts(simulated, side).vector()
 
     @property
     def blocks(self) -> list[Block]:

@@ -4,8 +4,9 @@
     residual_vector(record, simulated)           # the residuals; their RMS is the error
     Comparator(record).residuals(simulated)      # the same, measured side prepared once
 
-This module holds the metric's pieces; ``analysis.comparator`` the comparison of one
-record with many simulations, the chain's linear nuisances profiled out.
+This module holds the metric's pieces (a record on the analysis grid: ``analysis.prepared``);
+``analysis.comparator`` the comparison of one record with many simulations, the chain's
+linear nuisances profiled out.
 
 The metric ("drop-residual/1") is the RMS of a vector of dimensionless residuals made of
 three blocks of equal weight (each block contributes its mean square):
@@ -23,9 +24,10 @@ three blocks of equal weight (each block contributes its mean square):
    the fall time), first-impact velocity, rebound height (in clearances) and D_val,a; the
    spin-down rate relative to max(|measured|, SPIN_RATE_FLOOR, 3 standard errors).
 
-Mains hum on the record (``hum.detect_hum``) and the probes' zeros and drifts
-(``chain.zeros``) are profiled out: fitted to (record - simulation) on the levitated
-samples, they are added to the simulation before the comparison (``Comparator.with_chain``).
+Mains hum on the record (``chain.hum.detect_hum``) and, where their tolerances are stated,
+the probes' zeros and drifts (``chain.zeros``) are profiled out: fitted to (record -
+simulation), they are added to the simulation before the comparison
+(``Comparator.with_chain``).
 
 Discrete features (impact count, whirl direction, whirl frequency) are reported but kept
 out of the residual: they jump as a parameter moves, and least-squares needs residuals
@@ -36,17 +38,15 @@ Units: s, m, rad/s; every residual, error and relative difference is dimensionle
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from ..planes import PLANES
-from ..errors import InputError
-from ..records import DropRecord, without_impossible_positions
+from ..records import DropRecord
 from ..rig import Rig
-from .denoise import DenoisedPlane, denoise_plane
 from .features import DropFeatures
+from .prepared import CompareError, Prepared
 
 METRIC = "drop-residual/1"
 EARLY_SPAN = 0.030           # s after t_fail compared sample by sample
@@ -59,66 +59,10 @@ BLOCK_WEIGHTS = {"trajectory": 1.0, "windows": 1.0, "features": 0.2}
 WINDOW_STATS = ("r_mean_common", "r_std_common", "path_common", "x_common", "y_common",
                 "sweep_common", "speed")
 RESIDUAL_FEATURES = ("t_contact", "impact_velocity", "rebound_height")
-PATH_SMOOTHING = 0.001       # s: both records' common motion is smoothed alike before the path
-                             # and swept area are summed (what is left of the noise would
-                             # otherwise lengthen the measured path)
 MISSING_FEATURE = 1.0        # residual when one record shows a feature and the other not
 
 
-class CompareError(InputError):
-    """The record and the model output cannot be compared (e.g. bad window, time grids
-    that do not overlap)."""
-
-
 # ----- the pieces the metric is built from ---------------------------------------------
-@dataclass
-class Prepared:
-    """One record on the analysis time grid: denoised planes and the derived signals."""
-    record: DropRecord
-    t: np.ndarray
-    planes: dict[str, DenoisedPlane]
-    speed: np.ndarray
-    _smooth: tuple | None = field(default=None, repr=False)
-
-    def xy(self, plane: str) -> tuple[np.ndarray, np.ndarray]:
-        return self.planes[plane].x, self.planes[plane].y
-
-    def common(self) -> tuple[np.ndarray, np.ndarray]:
-        (xa, ya), (xb, yb) = self.xy("A"), self.xy("B")
-        return 0.5 * (xa + xb), 0.5 * (ya + yb)
-
-    def smooth_common(self) -> tuple[np.ndarray, np.ndarray]:
-        """Common motion through a PATH_SMOOTHING local-quadratic filter (m)."""
-        if self._smooth is None:
-            n = 2 * max(1, int(round(0.5 * PATH_SMOOTHING / (self.t[1] - self.t[0])))) + 1
-            xc, yc = self.common()
-            if n <= xc.size:
-                xc, yc = savgol_filter(xc, n, 2, mode="interp"), savgol_filter(yc, n, 2, mode="interp")
-            self._smooth = (xc, yc)
-        return self._smooth
-
-    def difference(self) -> tuple[np.ndarray, np.ndarray]:
-        (xa, ya), (xb, yb) = self.xy("A"), self.xy("B")
-        return 0.5 * (xa - xb), 0.5 * (ya - yb)
-
-
-def prepare(record: DropRecord, t: np.ndarray | None = None) -> Prepared:
-    """Denoise ``record``'s planes and, if ``t`` is given, resample it onto ``t`` (linear;
-    a simulation at the record's rate needs none)."""
-    record = without_impossible_positions(record)
-    planes = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
-    speed = np.asarray(record.speed, dtype=float)
-    if t is not None and (len(t) != len(record.t) or not np.allclose(t, record.t, rtol=0, atol=1e-9)):
-        if t[0] < record.t[0] - 1e-9 or t[-1] > record.t[-1] + 1e-9:
-            raise CompareError(f"record {record.name!r} covers {record.t[0]:g}..{record.t[-1]:g} s, "
-                               f"cannot be compared over {t[0]:g}..{t[-1]:g} s")
-        planes = {p: DenoisedPlane(np.interp(t, record.t, d.x), np.interp(t, record.t, d.y),
-                                   d.sigma_x, d.sigma_y, np.interp(t, record.t, d.scale))
-                  for p, d in planes.items()}
-        speed = np.interp(t, record.t, speed)
-    return Prepared(record, np.asarray(record.t if t is None else t, dtype=float), planes, speed)
-
-
 def window_bounds(t: np.ndarray, t_fail: float, window: float) -> list[tuple[int, int]]:
     """[start, stop) sample ranges of windows of ``window`` s over the whole record, one
     boundary at t_fail; an end piece shorter than half a window joins its neighbour."""
@@ -144,12 +88,11 @@ def segment_stats(data: Prepared, a: int, b: int, clearance: float, window: floa
     t = data.t
     duration = max(t[min(b, t.size - 1)] - t[a], (b - a) * (t[1] - t[0]))
     xc, yc = data.common()
-    r = np.hypot(xc[a:b], yc[a:b]) / clearance
-    xs, ys = data.smooth_common()
+    radius, steps, swept = data.segment_series(clearance)
+    r = radius[a:b]
     lo = max(a, 1)
-    dx, dy = np.diff(xs[lo - 1:b]), np.diff(ys[lo - 1:b])
-    path = np.sum(np.hypot(dx, dy)) / clearance
-    sweep = np.sum(xs[lo - 1:b - 1] * dy - ys[lo - 1:b - 1] * dx) / clearance ** 2
+    path = np.sum(steps[lo - 1:b - 1]) / clearance
+    sweep = np.sum(swept[lo - 1:b - 1]) / clearance ** 2
     scale = window / duration
     return np.array([r.mean(), r.std(), path * scale, xc[a:b].mean() / clearance, yc[a:b].mean() / clearance,
                      sweep * scale, data.speed[a:b].mean() / speed_unit], dtype=float)
@@ -288,16 +231,26 @@ class ResidualParts:
         return float(np.sqrt(np.mean(vec ** 2))) if vec.size else 0.0
 
 
+def window_table(data: Prepared, bounds: list[tuple[int, int]], clearance: float, window: float,
+                 speed_unit: float) -> np.ndarray:
+    """``segment_stats`` of every window of ``bounds``: (n_windows, len(WINDOW_STATS))."""
+    return np.array([segment_stats(data, i, j, clearance, window, speed_unit) for i, j in bounds])
+
+
 def residual_parts(measured: Prepared, model: Prepared, measured_features: DropFeatures,
-                   model_features: DropFeatures, rig: Rig, window: float) -> ResidualParts:
+                   model_features: DropFeatures, rig: Rig, window: float,
+                   measured_windows: np.ndarray | None = None) -> ResidualParts:
+    """The metric's blocks of ``model`` against ``measured`` (``measured_windows``: the
+    measured side's ``window_table``, when a comparator has it already)."""
     record = measured.record
     clearance = rig.backup_bearing_model.clearance
     speed_unit = SPEED_SCALE * max(abs(record.speed0), 1.0)
     a, b = early_range(measured.t, record.t_fail)
     trajectory = trajectory_residuals(measured, model, a, b, clearance)
     bounds = window_bounds(measured.t, record.t_fail, window)
-    stats_m = np.array([segment_stats(measured, i, j, clearance, window, speed_unit) for i, j in bounds])
-    stats_s = np.array([segment_stats(model, i, j, clearance, window, speed_unit) for i, j in bounds])
+    stats_m = window_table(measured, bounds, clearance, window, speed_unit) if measured_windows is None \
+        else measured_windows
+    stats_s = window_table(model, bounds, clearance, window, speed_unit)
     features = feature_residuals(measured_features, model_features, record.t_fail, clearance)
     return ResidualParts(trajectory, bounds, stats_s - stats_m, stats_m, stats_s, features, (a, b))
 

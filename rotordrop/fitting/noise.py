@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..analysis.comparator import Comparator
+from ..analysis.prepared import simulated_side
 from ..analysis.severity import DEFAULT_WINDOW
 from ..chain.instruments import Instruments, TrueMotion, logged_t_fail, measure, measurement_effects, sampling_rate
 from ..chain.model import MeasurementChain, record_chain
@@ -64,8 +65,9 @@ def noise_rows(result, position: float, speed: float, seeds, window: float, rig,
     (s: the record's first sample) on.  Module-level: it runs in the workers."""
     clean = result_to_record(result, noise=False, name="noise-free", chain=chain).since(start)
     chain = chain or MeasurementChain()
+    side = simulated_side(clean, rig, window)   # the noise-free side denoised once, not once per seed
     return np.array([Comparator(resolve(_remeasure_with_noise(result, position, speed, seed, chain).since(start),
-                                        rig, chain), window).residuals(clean)
+                                        rig, chain), window).residuals(clean, side)
                      for seed in seeds])
 
 
