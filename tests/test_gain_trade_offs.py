@@ -1,5 +1,5 @@
 """A claimed parameter traded off against the probe gains (issue 28, item 3;
-``fitting.uncertainty.gain_trade_offs``): in a linear world of known correlation the
+``fitting.gains.gain_trade_offs``): in a linear world of known correlation the
 widening is the Gaussian marginal's and names the gain that carries it; on a co-simulated
 drop a softer mount, which lets the journal sink further into the bearing when it rests,
 is traded off against the y probes (a y probe reading a few per cent high shows the
@@ -13,7 +13,7 @@ import pytest
 from rotordrop.fitting.calibrate import parameter_candidate
 from rotordrop.fitting.policy import DEFAULT_POLICY
 from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
-from rotordrop.fitting.uncertainty import TRADED_OFF, gain_trade_offs
+from rotordrop.fitting.gains import TRADED_OFF, gain_trade_offs
 from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import scenario_for, simulate_record
 

@@ -26,9 +26,8 @@ from ..simulation import scenario_for, simulate_record
 from .comparator import Comparator
 from .features import DropFeatures, drop_features
 from .phases import OVERALL, PHASE_NAMES, Phase, phase_labels_at, record_phases
-from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE, SPIN_RATE_FLOOR,
-                        WINDOW_STATS, Prepared, ResidualParts, check_pair, check_window, prepare, relative_difference,
-                        residual_parts, segment_stats)
+from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE, SPIN_RATE_FLOOR, WINDOW_STATS, ResidualParts, check_pair, check_window, relative_difference, residual_parts, segment_stats)
+from .prepared import Prepared, prepare
 from .severity import DEFAULT_WINDOW
 
 

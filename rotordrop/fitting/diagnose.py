@@ -55,7 +55,8 @@ from .pairs import best_pair, refit_singles
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .ranking import Ranked, polish, round_of
 from .search import DEFAULT_PARAMETERS, Considered, Search, candidates_for
-from .uncertainty import gain_trade_offs, parameter_intervals
+from .gains import gain_trade_offs
+from .uncertainty import parameter_intervals
 from .verdict import decisive, evidence, partner_evidence, score
 
 __all__ = ["DEFAULT_PARAMETERS", "Diagnoser", "Diagnosis", "DiagnosisError", "DiagnosisOptions", "Ranked",
@@ -274,7 +275,7 @@ class Diagnoser:
 
     def trade_offs(self, final: Ranked) -> dict:
         """The claimed parameters traded off against the probe gains
-        (``uncertainty.gain_trade_offs``) under the final model's floor."""
+        (``gains.gain_trade_offs``) under the final model's floor."""
         weights = final.floor or self.evaluator.floor_of(final.model)
         return gain_trade_offs(final.candidate, final.z, self.evaluator, weights)
 

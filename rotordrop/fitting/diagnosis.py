@@ -102,7 +102,7 @@ def chain_lines(chain: dict) -> list[str]:
 
 def trade_off_lines(trade_offs: dict) -> list[str]:
     """A line per claimed parameter traded off against the probe gains
-    (``uncertainty.gain_trade_offs``)."""
+    (``gains.gain_trade_offs``)."""
     lines = []
     for name, parameters in trade_offs.items():
         for parameter, found in parameters.items():

@@ -6,8 +6,6 @@
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .coordinates import Coordinate
@@ -173,54 +171,3 @@ def value_spread(c: Coordinate, z, covariance) -> dict:
         derivative[:, k] = [(moved[name] - centre[name]) / step[k] for name in c.names]
     spread = np.sqrt(np.clip(np.diag(derivative @ covariance @ derivative.T), 0.0, None))
     return dict(zip(c.names, (float(d) for d in spread)))
-
-
-TRADED_OFF = 1.1    # a parameter whose standard error grows by this factor with the gains free is traded off
-
-
-def gain_trade_offs(candidate, z, evaluator, weights) -> dict:
-    """Which of ``candidate``'s parameters at its fit ``z`` trade off against the probe
-    gains (issue 28): per parameter whose standard error grows by TRADED_OFF or more when
-    the channel gains the rig and the record leave open are fitted beside it (the
-    whitened Jacobian of the parameters, its simulations already made for the intervals,
-    and of the gains, by re-measuring: no co-simulation), ``{"widening": factor,
-    "channels": [the gains that widen it most, each alone by TRADED_OFF or more]}``;
-    {name: {parameter: ...}}.  Empty when every gain is given."""
-    from .gains import gain_jacobian    # gains sit beside: they re-measure through the evaluator
-    z = np.asarray(z, float)
-    if candidate.size == 0:
-        return {}
-    physics = whitened_jacobian(candidate, evaluator, z, weights)
-    gains, channels = gain_jacobian(evaluator, candidate.model(z), weights)
-    if not channels:
-        return {}
-
-    def marginal(columns):
-        joint = np.column_stack([physics, columns])
-        return np.linalg.pinv(joint.T @ joint)[:z.size, :z.size]
-
-    fixed = np.linalg.pinv(physics.T @ physics)
-    free = marginal(gains)
-    off = np.asarray(candidate.off_z(), float)      # where the candidate does nothing
-    z95 = evaluator.policy.interval_z
-    alone = {ch: marginal(gains[:, [k]]) for k, ch in enumerate(channels)}
-    out, i = {}, 0
-    for name, coordinates in candidate.groups():
-        for c in coordinates:
-            block = slice(i, i + c.size)
-            base = value_spread(c, z[block], fixed[block, block])
-            wide = value_spread(c, z[block], free[block, block])
-            singles = {ch: value_spread(c, z[block], cov[block, block]) for ch, cov in alone.items()}
-            for parameter, sigma in base.items():
-                if c.names == ("t_fail_offset",) or sigma <= 0 or wide[parameter] < TRADED_OFF * sigma:
-                    continue
-                # the gains that carry it: each alone widens the variance by at least its share of the whole widening
-                share = (wide[parameter] ** 2 - sigma ** 2) / len(channels)
-                by = sorted((ch for ch in channels if singles[ch][parameter] ** 2 - sigma ** 2 >= share),
-                            key=lambda ch: -singles[ch][parameter])
-                # with the gains free, does the parameter's interval still exclude "no effect"?
-                apart = c.size != 1 or abs(z[block][0] - off[block][0]) > z95 * math.sqrt(max(free[i, i], 0.0))
-                out.setdefault(name, {})[parameter] = {"widening": wide[parameter] / sigma, "channels": by,
-                                                       "identifiable": bool(apart)}
-            i += c.size
-    return out
