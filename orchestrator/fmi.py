@@ -9,14 +9,12 @@ of a master algorithm gets and sets its ports without building arrays on every c
 """
 from __future__ import annotations
 
-import atexit
 import ctypes
 import math
 import shutil
 import tempfile
-import threading
 import zipfile
-from collections import OrderedDict, deque
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -77,53 +75,12 @@ class FmuArchive:
         unzip_dir = Path(extract(str(path), tempfile.mkdtemp(prefix=f"rotordrop_{path.stem}_")))
         return cls(path, description, unzip_dir)
 
-    @classmethod
-    def shared(cls, path: str | Path) -> "FmuArchive":
-        """The archive of ``path`` checked, read and extracted once in this process and
-        kept for the next system that runs it (a diagnosis runs hundreds of simulations
-        of the same few FMUs: extracting and removing them cost each simulation 20-40 ms,
-        benchmarks/master_loop_benchmark.py).  Keyed by the file's identity and content
-        stamp (device, inode, size, modification time), so a rebuilt FMU is extracted
-        anew; its ``close`` keeps the folder, removed at exit or when more than
-        ``SHARED_ARCHIVES`` others were opened since."""
-        path = Path(path)
-        try:
-            stat = path.stat()
-        except OSError:
-            return cls.open(path)   # names the file in the error
-        key = (str(path.resolve()), stat.st_dev, stat.st_ino, stat.st_size, stat.st_mtime_ns)
-        with _SHARED_LOCK:
-            archive = _SHARED.get(key)
-            if archive is None:
-                opened = cls.open(path)
-                archive = _SHARED[key] = cls(opened.path, opened.description, opened.unzip_dir, _owned_dir=False)
-                while len(_SHARED) > SHARED_ARCHIVES:
-                    _remove_folder(_SHARED.popitem(last=False)[1])
-            _SHARED.move_to_end(key)
-            return archive
-
     def variables(self) -> dict:
         return {v.name: v for v in self.description.modelVariables}
 
     def close(self):
         if self._owned_dir:
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
-
-
-SHARED_ARCHIVES = 32   # extracted FMUs kept per process (FmuArchive.shared)
-_SHARED: OrderedDict[tuple, FmuArchive] = OrderedDict()
-_SHARED_LOCK = threading.Lock()
-
-
-def _remove_folder(archive: FmuArchive) -> None:
-    shutil.rmtree(archive.unzip_dir, ignore_errors=True)
-
-
-@atexit.register
-def _remove_shared_archives() -> None:
-    with _SHARED_LOCK:
-        while _SHARED:
-            _remove_folder(_SHARED.popitem()[1])
 
 
 class ValueGroup:

@@ -83,8 +83,8 @@ def test_the_evaluator_counts_every_simulation_into_the_open_progress():
             return future
 
     evaluator = object.__new__(Evaluator)
-    evaluator.__dict__.update(pool=Failing(), progress=None, max_step=None, record=None, rig=None, window=0.1,
-                              fmu_paths=None, chain=None, simulations=0, _futures={})
+    evaluator.__dict__.update(pool=Failing(), progress=None, max_step=None, record=None, case=None, window=0.1,
+                              fmu_paths=None, simulations=0, _futures={})
     stream = io.StringIO()
     with progress("campaign calibrate", stream=stream) as shown:
         for _ in range(4):
@@ -103,8 +103,8 @@ def test_a_done_callback_passes_a_broken_pool_on_and_raises_nothing():
             return future
 
     evaluator = object.__new__(Evaluator)
-    evaluator.__dict__.update(pool=Broken(), progress=None, max_step=None, record=None, rig=None, window=0.1,
-                              fmu_paths=None, chain=None, simulations=0, _futures={})
+    evaluator.__dict__.update(pool=Broken(), progress=None, max_step=None, record=None, case=None, window=0.1,
+                              fmu_paths=None, simulations=0, _futures={})
     with pytest.raises(BrokenProcessPool):
         evaluator._simulate(ModelSpec(), False).result()
 

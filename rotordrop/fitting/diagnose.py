@@ -276,6 +276,8 @@ class Diagnoser:
     def trade_offs(self, final: Ranked) -> dict:
         """The claimed parameters traded off against the probe gains
         (``gains.gain_trade_offs``) under the final model's floor."""
+        if getattr(self.evaluator, "case", None) is None:
+            return {}          # an evaluator of no record (a linear world): no gains to re-measure
         weights = final.floor or self.evaluator.floor_of(final.model)
         return gain_trade_offs(final.candidate, final.z, self.evaluator, weights)
 
