@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..calibrate import effect_candidate, fit_candidate, joint_candidate, offset_candidate
+from ..calibrate import effect_candidate, fit_candidate, joint_candidate
 from ..floor import information_criterion
 from ..limits import detection_limits
 from ..ranking import Ranked, own_floor
@@ -39,6 +39,7 @@ from ..uncertainty import parameter_uncertainty, whitened_jacobian
 from ..policy import DEFAULT_POLICY
 from ..verdict import partner_claimed
 from ...progress import stage
+from .bases import catalog_best, restarted
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
 
@@ -61,41 +62,40 @@ def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_ra
 
 
 def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
-    base = _base(diagnosis, evaluator)
+    base = catalog_best(diagnosis, evaluator)
     base_floor = base.floor or evaluator.floor_of(base.model)
-    screened = _screen(base, forms, evaluator, visited)
-    for form, score, _, _ in screened:
-        log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g})")
-    screened = [entry for entry in screened if entry[1] < base.whitened]
-    fitted = []
-    for form, _, z_screen, floor in screened[:SCREENED_FITS]:
-        stage(f"forms: fitting {form.name}")
-        fitted.append(_fit_orders(form, base, evaluator, floor, log, z_screen))
-    proposal, ambiguous = _select(fitted, base, evaluator, log)
+    screened = _screened(base, forms, evaluator, visited, log)
+    fitted = [_fit_orders(form, base, evaluator, floor, log, z) for form, _, z, floor in screened[:SCREENED_FITS]]
+    # the same explanation fitted afresh from its start (forms.bases): the forms the record
+    # showed evidence for (they lowered the base) are screened and fitted from there too
+    fresh = restarted(base, evaluator, getattr(diagnosis, "floor", None)) if screened else None
+    if fresh is not None:
+        log(f"forms: {base.name} fitted afresh from its start -> whitened {fresh.whitened:.3g}")
+        again = _screened(fresh, [entry[0] for entry in screened], evaluator, visited, log)
+        fitted += [{**_fit_orders(form, fresh, evaluator, floor, log, z), "start": "its fresh refit"}
+                   for form, _, z, floor in again[:SCREENED_FITS]]
+    proposal, ambiguous = _select(fitted, [b for b in (base, fresh) if b is not None], evaluator, log)
     not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
     limits = _limits(base, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
+              "restarted_base": None if fresh is None else {"whitened_error": fresh.whitened,
+                                                            "model": fresh.model.describe()},
               "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
                                                          for f, _, _, _ in screened[SCREENED_FITS:]],
               "detection_limits": limits, "ambiguous": ambiguous, "proposed": None,
               "explained_below": evaluator.policy.explained}
     if proposal is not None:
         stage("forms: the law and its band")
-        report["proposed"] = law_report(proposal, base, evaluator, visited)
+        report["proposed"] = law_report(proposal, proposal["against"], evaluator, visited)
     return report
 
 
-def _base(diagnosis, evaluator) -> Ranked:
-    """The catalog's best fitted single (not a pair), else the baseline itself."""
-    for r in diagnosis.ranking:
-        if r.fitted and r.kind != "joint" and r.candidate.physical_size > 0 and np.isfinite(r.whitened):
-            return r
-    model = diagnosis.final_model
-    floor, whitened = own_floor(evaluator, model)
-    candidate = offset_candidate(model)
-    base = Ranked(candidate, candidate.off_z(), diagnosis.final_error, model, True, whitened=whitened)
-    base.floor = floor
-    return base
+def _screened(base, forms, evaluator, visited, log) -> list[tuple]:
+    """The screening from ``base``, kept where it lowers the base's whitened error."""
+    screened = _screen(base, forms, evaluator, visited)
+    for form, score, _, _ in screened:
+        log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g})")
+    return [entry for entry in screened if entry[1] < base.whitened]
 
 
 def _parts(form: Form, order: int, base: Ranked) -> tuple[list, np.ndarray]:
@@ -229,31 +229,40 @@ def _fit_orders(form, base, evaluator, floor, log, z_screen) -> dict:
         if whitened <= evaluator.policy.explained:
             break
         floor = floor_there
-    return {"form": form, "fits": fits}
+    return {"form": form, "fits": fits, "base": base}
 
 
-def _nested(ranked: Ranked, base: Ranked, evaluator) -> dict:
-    """The nested test of a form's fit against the base, both under the form's floor."""
+def _nested(ranked: Ranked, bases: list, evaluator) -> dict:
+    """The nested test of a form's fit against the catalog's explanation, both under the
+    form's floor: against the stronger of ``bases`` there (the diagnosis's fit and its
+    fresh refit, forms.bases), so that a start can make a form easier to find, never
+    easier to claim."""
     floor = ranked.floor
     residuals = evaluator.evaluate(ranked.model).residuals
     count = floor.effective_count(residuals)
-    base_whitened = floor.whitened(evaluator.evaluate(base.model).residuals)
-    extra = ranked.candidate.size - base.candidate.size
+    base_whitened, against = min(((floor.whitened(evaluator.evaluate(b.model).residuals), k)
+                                  for k, b in enumerate(bases)))
+    extra = ranked.candidate.size - bases[against].candidate.size
     return {"count": count, "base_whitened": base_whitened, "whitened": ranked.whitened, "extra_parameters": extra,
+            "against": "the diagnosis's fit" if against == 0 else "its fresh refit",
             "likelihood_ratio": count * (base_whitened ** 2 - ranked.whitened ** 2),
             "dispersion": max(1.0, ranked.whitened ** 2),
             "passed": partner_claimed(count, base_whitened, ranked.whitened, extra),
-            "information_criterion": information_criterion(count, ranked.whitened, ranked.candidate.size)}
+            "information_criterion": information_criterion(count, ranked.whitened, ranked.candidate.size)}, \
+        bases[against]
 
 
-def _select(fitted, base, evaluator, log):
-    """(the proposal or None, the names of forms that explain alike)."""
+def _select(fitted, bases, evaluator, log):
+    """(the proposal or None, the names of forms that explain alike): the passing fit of
+    lowest information criterion over every form and start; another form within the
+    policy's decisive of it makes the record ambiguous (a form's other start is no rival)."""
     candidates = []
     for entry in fitted:
         form, fits = entry["form"], entry["fits"]
         reaching = [r for r in fits if r.whitened <= evaluator.policy.explained]
         chosen = reaching[0] if reaching else min(fits, key=lambda r: r.whitened)
-        entry["chosen"], entry["nested"] = chosen, _nested(chosen, base, evaluator)
+        entry["chosen"] = chosen
+        entry["nested"], entry["against"] = _nested(chosen, bases, evaluator)
         entry["reaches_floor"] = chosen.whitened <= evaluator.policy.explained
         if entry["reaches_floor"] and entry["nested"]["passed"]:
             intervals, covariance = parameter_uncertainty(chosen.candidate, chosen.z, evaluator, chosen.floor)
@@ -268,18 +277,19 @@ def _select(fitted, base, evaluator, log):
         return None, []
     candidates.sort(key=lambda e: e["nested"]["information_criterion"])
     best = candidates[0]
-    rivals = [e for e in fitted if e is not best and "nested" in e and e["reaches_floor"]
+    rivals = [e for e in fitted if e["form"] is not best["form"] and e["reaches_floor"]
               and e["nested"]["information_criterion"] - best["nested"]["information_criterion"]
               < evaluator.policy.decisive]
     if rivals:
-        return None, [best["form"].name] + [e["form"].name for e in rivals]
-    best["gain_phase"] = phase_of_gain(best["chosen"], base, evaluator)
+        return None, [best["form"].name] + list(dict.fromkeys(e["form"].name for e in rivals))
+    best["gain_phase"] = phase_of_gain(best["chosen"], best["against"], evaluator)
     return best, []
 
 
 def _tried_row(entry) -> dict:
     chosen = entry.get("chosen")
     return {"form": entry["form"].name, "port": entry["form"].port, "variable": entry["form"].variable,
+            "started_from": entry.get("start", "the diagnosis's fit"),
             "fits": [{"name": r.name, "parameters": r.parameters, "whitened_error": r.whitened} for r in entry["fits"]],
             "reaches_floor": entry.get("reaches_floor", False),
             "nested_test": {k: v for k, v in entry.get("nested", {}).items()},

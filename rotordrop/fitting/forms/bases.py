@@ -1,0 +1,67 @@
+"""Where the forms tier starts (docs/forms.md, "The selection"): the catalog's best single
+explanation as the diagnosis left it, and the same explanation fitted afresh from its own
+start.
+
+Why two: the landscape of a drop with a wrong force law is rough (a friction law changes
+the bouncing regime: on D14, (mu, c1) = (0.100, 0.033) leaves 0.8 floor units and (0.102,
+0.040) leaves 21), so where the catalog's fit ends decides where the form's local fits
+can go.  The diagnosis's own fit is the most polished constant (under the floor of its
+own chaotic bouncing, after polish and a pair's refit); a fresh fit of the same candidate
+from its start under the baseline's floor ends at another compromise of the same law.
+The tier runs from both and keeps what the same statistics prefer (the nested test is
+always against the better of the two, the strongest catalog explanation).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ...effects import get_effect
+from ..calibrate import fit_candidate, offset_candidate
+from ..ranking import Ranked, own_floor
+
+RESTART_EVALUATIONS = 10     # least-squares evaluations of the fresh fit (a calibration's budget)
+SAME_POINT = 1e-3            # z distance under which the fresh fit is the diagnosis's own (its xtol)
+
+
+def catalog_best(diagnosis, evaluator) -> Ranked:
+    """The catalog's best fitted single (not a pair), else the baseline itself."""
+    for r in diagnosis.ranking:
+        if r.fitted and r.kind != "joint" and r.candidate.physical_size > 0 and np.isfinite(r.whitened):
+            return r
+    model = diagnosis.final_model
+    floor, whitened = own_floor(evaluator, model)
+    candidate = offset_candidate(model)
+    base = Ranked(candidate, candidate.off_z(), diagnosis.final_error, model, True, whitened=whitened)
+    base.floor = floor
+    return base
+
+
+def start_z(candidate) -> np.ndarray:
+    """The candidate's own start, as a calibration starts it: an effect at the model's
+    values, else its typical ones; a rig parameter at the model's value; the failure
+    instant at the model's."""
+    model = candidate.base
+    if candidate.kind == "effect":
+        values = get_effect(candidate.name).complete(model.effects.get(candidate.name) or {})
+    else:
+        values = {candidate.name: candidate.coordinates[0].nominal}
+    return candidate.to_z(values, model.t_fail_offset)
+
+
+def restarted(base: Ranked, evaluator, weights=None) -> Ranked | None:
+    """``base``'s candidate fitted afresh from its start (``start_z``) under ``weights``
+    (the baseline's floor: what a first calibration weighs by), scored under its own
+    floor; None when there is nothing to refit or it ends where ``base`` is."""
+    candidate = base.candidate
+    if candidate.physical_size == 0 or candidate.kind not in ("effect", "parameter"):
+        return None
+    fit = fit_candidate(candidate, evaluator, start_z(candidate), max_nfev=RESTART_EVALUATIONS,
+                        weights=weights if weights is not None else evaluator.weights)
+    if np.linalg.norm(candidate.physical_z(fit.z) - candidate.physical_z(base.z)) < SAME_POINT:
+        return None
+    if evaluator.evaluate(fit.model).failed is not None:
+        return None
+    floor, whitened = own_floor(evaluator, fit.model)
+    fresh = Ranked(candidate, fit.z, fit.error, fit.model, True, whitened=whitened)
+    fresh.floor, fresh.fit = floor, fit
+    return fresh
