@@ -33,6 +33,7 @@ from .consistency import DropFit
 from .joint import CampaignCandidate, StackedEvaluator, offset_name
 
 MAX_EVALUATIONS = 12        # least-squares evaluations of the joint fit
+DROP_FLOOR_ROUNDS = 3       # a drop-by-drop fit's refits under its own floor (converged in 1-2 on C05-C07)
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,7 @@ class JointFitOptions:
     workers: int | None = None
     progress: bool = False
     fmu_paths: dict | None = None
+    floor_rounds: int = 0         # refits under the floor at the fit, until it stops moving (converged)
 
 
 @dataclass
@@ -135,7 +137,7 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
         if candidate.angles:
             z0 = phase_start(candidate, stacked, z0)
         fit = fit_candidate(candidate, stacked, np.clip(z0, *candidate.bounds()), max_nfev=options.max_nfev)
-        floor = stacked.floor_of(fit.model)
+        fit, floor = converged(candidate, stacked, fit, options)
         intervals, covariance = parameter_uncertainty(candidate, fit.z, stacked, floor)
         after = stacked.evaluate(fit.model)
         start_eval = stacked.evaluate(tuple(aligned))
@@ -149,6 +151,27 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
                                covariance[:n, :n], values, {k: intervals[k] for k in shared}, drops,
                                fit.evaluations, stacked.simulations, floor.whitened(after.residuals),
                                floor)
+
+
+CONVERGED_STEP = 1e-3       # z: the fit's own xtol; a refit moving less has converged
+
+
+def converged(candidate, stacked, fit, options: JointFitOptions):
+    """(the fit, the floor at it), refitted up to ``options.floor_rounds`` times under the
+    floor at its own point until it moves less than CONVERGED_STEP in z.  A fit weighed by
+    the start's floor (the baseline's, or the joint fit's) stops where that floor's
+    minimum is, not the drop's own: its interval, taken under the floor at the fit, then
+    has the value at one end (the objective there still falls towards the other).  Each
+    refit starts at the last point, so it never ends worse under its floor."""
+    floor = stacked.floor_of(fit.model)
+    for _ in range(options.floor_rounds):
+        again = fit_candidate(candidate, stacked, fit.z, max_nfev=options.max_nfev, weights=floor)
+        moved = float(np.max(np.abs(np.asarray(again.z) - np.asarray(fit.z)))) if np.size(fit.z) else 0.0
+        fit = again
+        floor = stacked.floor_of(fit.model)
+        if moved < CONVERGED_STEP:
+            break
+    return fit, floor
 
 
 PHASE_STARTS = 8           # angles tried for each drop's phase of a rotating load
@@ -210,10 +233,13 @@ def _drop_rows(campaign, candidate, z, intervals, floor, start_eval, after) -> l
 def drop_by_drop(campaign: Campaign, effects=(), parameters=(), evaluators: list | None = None,
                  start: dict | None = None, options: JointFitOptions | None = None) -> list[CampaignCalibration]:
     """Each drop fitted alone (a campaign of one, its evaluator shared with the joint
-    fit's): the consistency check's input (``campaign.consistency``)."""
+    fit's): the consistency check's input (``campaign.consistency``).  Each is refitted
+    under the floor at its own fit until converged (``converged``): the check compares
+    the drops' values by their intervals, so each must be a minimum of its own drop."""
     options = options or JointFitOptions()
     evaluators = evaluators or evaluators_for(campaign, options.workers)
-    alone = replace(options, progress=False)     # as before: the drops' fits draw no bars of their own
+    # as before, the drops' fits draw no bars of their own
+    alone = replace(options, progress=False, floor_rounds=max(options.floor_rounds, DROP_FLOOR_ROUNDS))
     with ThreadPoolExecutor(len(evaluators)) as threads:
         return list(threads.map(
             lambda re: calibrate_campaign(replace(campaign, records=[re[0]]), effects, parameters, start,
