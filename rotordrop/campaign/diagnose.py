@@ -10,8 +10,11 @@
 4. Each drop's error with the joint model is given in its own floor's units: a drop the
    shared model leaves above the policy's ``explained`` is unexplained by it.
 5. The consistency check (``campaign.consistency``): each drop refitted alone from the
-   joint fit; a shared parameter whose drops disagree beyond their intervals is flagged
-   as the model's form, not its parameters, being wrong.
+   joint fit (converged under its own floor); a shared parameter whose drops disagree
+   beyond their intervals is flagged as the model's form, not its parameters, being wrong.
+6. Beyond the catalog, only on a flag (``campaign.forms``, docs/forms.md): the forms
+   whose variable could carry the difference, fitted jointly over all drops; the law
+   that makes the drops consistent is proposed.
 """
 from __future__ import annotations
 
@@ -27,6 +30,7 @@ from ..fitting.verdict import partner_claimed
 from .calibrate import CampaignCalibration, calibrate_campaign, drop_by_drop, drop_fit, evaluators_for
 from .campaign_file import Campaign
 from .consistency import consistency, coordinate_names
+from .forms import campaign_forms
 
 
 @dataclass
@@ -39,6 +43,7 @@ class CampaignDiagnosis:
     joint: CampaignCalibration | None
     consistency: list = field(default_factory=list)
     evidence: list = field(default_factory=list)     # the nested tests of effects only some drops name
+    form: dict = field(default_factory=dict)         # the forms tier on a flagged coordinate (campaign.forms)
     simulations: int = 0
     wall_time: float = 0.0
     policy: DiagnosisPolicy = DEFAULT_POLICY
@@ -56,17 +61,18 @@ class CampaignDiagnosis:
                 "joint": None if joint is None else {"parameters": joint.values, "units": units_map(joint.values),
                                                      "intervals": joint.intervals,
                                                      "whitened_error": joint.whitened, "drops": joint.drops},
-                "consistency": self.consistency, "partner_evidence": self.evidence,
+                "consistency": self.consistency, "partner_evidence": self.evidence, "form": self.form,
                 "explained_below": self.policy.explained, "simulations": self.simulations,
                 "wall_time": self.wall_time, "policy": self.policy.to_json()}
 
 
 def diagnose_campaign(campaign: Campaign, workers=None, progress: bool = False, log=None,
                       fmu_paths: dict | None = None, effects=None,
-                      policy: DiagnosisPolicy = DEFAULT_POLICY) -> CampaignDiagnosis:
+                      policy: DiagnosisPolicy = DEFAULT_POLICY, forms: bool = True) -> CampaignDiagnosis:
     """Diagnose every drop, fit what they name jointly and check it holds for each drop.
     ``effects``: the catalog effects to consider (default: all); ``log``: progress lines;
-    ``policy``: the numbers that steer every drop's diagnosis and the joint tests."""
+    ``policy``: the numbers that steer every drop's diagnosis and the joint tests;
+    ``forms``: on a flagged coordinate, try the forms (``campaign.forms``)."""
     started = time.perf_counter()
     log = log or (lambda text: None)
     evaluators = evaluators_for(campaign, workers, fmu_paths=fmu_paths)
@@ -76,10 +82,17 @@ def diagnose_campaign(campaign: Campaign, workers=None, progress: bool = False, 
     for record, evaluator in zip(campaign.records, evaluators):
         log(f"{record.name}: diagnosing alone")
         singles.append(diagnose(record, campaign.model, effects=effects, policy=policy, evaluator=evaluator,
-                                progress=progress, limits=False))
+                                progress=progress, limits=False, forms=False))   # the campaign's own tier: step 6
         log(f"{record.name}: {', '.join(singles[-1].missing_effects + singles[-1].recalibrate) or 'nothing missing'}")
     named_effects = _union(d.missing_effects for d in singles)
     named_parameters = _union(d.recalibrate for d in singles)
+    suspected = forms and not named_effects and not named_parameters and all(d.unexplained for d in singles)
+    if suspected:
+        # every drop unexplained alone: their common best single explanation is fitted
+        # jointly, so that the consistency check can say whether one value serves them all
+        named_effects, named_parameters = _common_best(singles)
+        if named_effects or named_parameters:
+            log(f"every drop unexplained alone; their common best: {', '.join(named_effects + named_parameters)}")
     rows = [_single_row(d) for d in singles]
     if not named_effects and not named_parameters:
         return CampaignDiagnosis(campaign.name, rows, [], [], any(d.unexplained for d in singles), None,
@@ -93,14 +106,20 @@ def diagnose_campaign(campaign: Campaign, workers=None, progress: bool = False, 
     recalibrate = [n for n in named_parameters if n in joint.values]
     log("consistency: each drop refitted alone from the joint fit")
     fits = drop_by_drop(campaign, claimed, recalibrate, evaluators=evaluators, start=joint.values)
+    if suspected:           # fitted for the check, not claimed: no drop claimed it
+        claimed, recalibrate = [], []
     names = coordinate_names(joint.candidate.physical)
     checks = consistency([drop_fit(f) for f in fits], names, joint.z)
     for row, drop in zip(rows, joint.drops):
         row.update({"joint_error": drop["error"], "joint_whitened": drop["whitened"],
                     "t_fail_offset": drop["t_fail_offset"], "t_fail_offset_interval": drop["t_fail_offset_interval"]})
     unexplained = any(d["whitened"] > policy.explained for d in joint.drops)
+    form = {}
+    if forms and any(c["flagged"] for c in checks):
+        log("beyond the catalog: the forms that could carry the flagged difference, jointly over the drops")
+        form = campaign_forms(campaign, joint, checks, evaluators, log)
     return CampaignDiagnosis(campaign.name, rows, claimed, recalibrate, unexplained, joint, checks, evidence,
-                             sum(e.simulations for e in evaluators), time.perf_counter() - started, policy)
+                             sum(e.simulations for e in evaluators), time.perf_counter() - started, policy, form)
 
 
 def _earn_places(campaign, singles, joint, effects, parameters, start, evaluators, log):
@@ -132,6 +151,20 @@ def _earn_places(campaign, singles, joint, effects, parameters, start, evaluator
 def _residuals(evaluators, fit: CampaignCalibration) -> np.ndarray:
     """The stacked residuals of ``fit``'s models (each drop's cached evaluation)."""
     return np.concatenate([e.evaluate(m).residuals for e, m in zip(evaluators, fit.models())])
+
+
+def _common_best(singles) -> tuple[list, list]:
+    """([effect], []) or ([], [parameter]): the best fitted single of every drop's ranking
+    when it is the same for all drops, else nothing."""
+    bests = []
+    for d in singles:
+        best = next((r for r in d.ranking if r.fitted and r.kind in ("effect", "parameter")
+                     and r.candidate.physical_size > 0), None)
+        bests.append(None if best is None else (best.kind, best.name))
+    if None in bests or len(set(bests)) != 1:
+        return [], []
+    kind, name = bests[0]
+    return ([name], []) if kind == "effect" else ([], [name])
 
 
 def _union(lists) -> list[str]:

@@ -20,6 +20,7 @@ from ..campaign.calibrate import JointFitOptions, calibrate_campaign, evaluators
 from ..prediction.calibration_file import calibration_path, read_calibration, write_calibration
 from ..campaign.campaign_file import campaign_from_paths
 from ..campaign.diagnose import diagnose_campaign
+from ..campaign.forms import campaign_form_lines
 from ..campaign.validate import headline_rows, validate_campaign
 from ..errors import InputError
 from ..fitting.assessment import assess
@@ -98,6 +99,8 @@ def run_diagnose(args) -> int:
               + (f"; joint model whitened {row['joint_whitened']:.3g}" if "joint_whitened" in row else ""))
     for name in result.inconsistent:
         print(f"  inconsistent across drops: {name} (the model's form, not its parameters, is in question)")
+    for line in campaign_form_lines(result.form):
+        print(f"  {line}")
     print(f"  written {args.json}")
     return 0
 

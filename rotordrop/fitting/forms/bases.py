@@ -20,7 +20,6 @@ from ..calibrate import fit_candidate, offset_candidate
 from ..ranking import Ranked, own_floor
 
 RESTART_EVALUATIONS = 10     # least-squares evaluations of the fresh fit (a calibration's budget)
-SAME_POINT = 1e-3            # z distance under which the fresh fit is the diagnosis's own (its xtol)
 
 
 def catalog_best(diagnosis, evaluator) -> Ranked:
@@ -51,15 +50,19 @@ def start_z(candidate) -> np.ndarray:
 def restarted(base: Ranked, evaluator, weights=None) -> Ranked | None:
     """``base``'s candidate fitted afresh from its start (``start_z``) under ``weights``
     (the baseline's floor: what a first calibration weighs by), scored under its own
-    floor; None when there is nothing to refit or it ends where ``base`` is."""
+    floor; None when there is nothing to refit, or when it ends where ``base`` is as far
+    as the record can tell: the two models' residuals differ by less than one floor unit
+    (RMS, under ``base``'s floor), so the forms would start from the same point."""
     candidate = base.candidate
     if candidate.physical_size == 0 or candidate.kind not in ("effect", "parameter"):
         return None
     fit = fit_candidate(candidate, evaluator, start_z(candidate), max_nfev=RESTART_EVALUATIONS,
                         weights=weights if weights is not None else evaluator.weights)
-    if np.linalg.norm(candidate.physical_z(fit.z) - candidate.physical_z(base.z)) < SAME_POINT:
+    there, here = evaluator.evaluate(base.model), evaluator.evaluate(fit.model)
+    if here.failed is not None:
         return None
-    if evaluator.evaluate(fit.model).failed is not None:
+    floor = base.floor or evaluator.floor_of(base.model)
+    if floor.whitened(here.residuals - there.residuals) < 1.0:
         return None
     floor, whitened = own_floor(evaluator, fit.model)
     fresh = Ranked(candidate, fit.z, fit.error, fit.model, True, whitened=whitened)

@@ -6,7 +6,11 @@ the missing force law at one port from the residual, by the diagnosis's own stat
 The method, in order:
 
 1. The base: the catalog's best single explanation (its fit, its floor), or the
-   baseline when none was fitted.
+   baseline when none was fitted; and the same explanation fitted afresh from its own
+   start (``forms.bases``), from which the forms that lowered the first base are
+   screened and fitted again (the landscape is rough: where the catalog's fit ended
+   decides where a form's local fit can go).  The nested test is always against the
+   stronger of the two.
 2. Screening: each form's first coefficient jointly with the base's parameters, from
    the best of tilted starts (the law pivoting about the catalog's compromise at a few
    points of the visited range), each scored under its own floor, then one Gauss-Newton
@@ -83,7 +87,8 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
               "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
                                                          for f, _, _, _ in screened[SCREENED_FITS:]],
               "detection_limits": limits, "ambiguous": ambiguous, "proposed": None,
-              "explained_below": evaluator.policy.explained}
+              "explained_below": evaluator.policy.explained,
+              "catalog_alike": [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]}
     if proposal is not None:
         stage("forms: the law and its band")
         report["proposed"] = law_report(proposal, proposal["against"], evaluator, visited)
@@ -321,10 +326,11 @@ def form_lines(report: dict) -> list[str]:
                 " explain the rest about equally well: this record cannot tell these ports apart; no law proposed"]
     base = report.get("base", {})
     if base.get("whitened_error", float("inf")) <= report.get("explained_below", DEFAULT_POLICY.explained):
+        alike = " or ".join([base["name"]] + report.get("catalog_alike", []))
         lines = [f"beyond the catalog: the catalog's best, {base['name']}, already reaches the floor "
                  f"(whitened {base['whitened_error']:.3g}) and no form improves on it by the nested test: this "
-                 f"record cannot tell a law at these ports from {base['name']}; no law proposed (the limits "
-                 f"below are on top of {base['name']}, which may stand in for one)"]
+                 f"record cannot tell a law at these ports from {alike} (a stiffer or softer linear part stands in "
+                 f"for it); no law proposed (the limits below are on top of {base['name']})"]
     else:
         lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
                  "no law proposed"]
