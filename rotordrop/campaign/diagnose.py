@@ -43,10 +43,10 @@ class CampaignDiagnosis:
     joint: CampaignCalibration | None
     consistency: list = field(default_factory=list)
     evidence: list = field(default_factory=list)     # the nested tests of effects only some drops name
-    form: dict = field(default_factory=dict)         # the forms tier on a flagged coordinate (campaign.forms)
     simulations: int = 0
     wall_time: float = 0.0
     policy: DiagnosisPolicy = DEFAULT_POLICY
+    form: dict = field(default_factory=dict)         # the forms tier on a flagged coordinate (campaign.forms)
 
     @property
     def inconsistent(self) -> list[str]:

@@ -216,6 +216,7 @@ def gauss_newton_start(candidate, z0, evaluator, floor) -> np.ndarray:
 def _fit_orders(form, base, evaluator, floor, log, z_screen) -> dict:
     """The form fitted at each order until one reaches the floor (order 1 from its
     screening fit)."""
+    stage(f"forms: fitting {form.name}")
     fits, z_start = [], None
     for order in form.orders:
         joint, z0 = _joint(form, order, base)
@@ -237,9 +238,9 @@ def _fit_orders(form, base, evaluator, floor, log, z_screen) -> dict:
     return {"form": form, "fits": fits, "base": base}
 
 
-def _nested(ranked: Ranked, bases: list, evaluator) -> dict:
-    """The nested test of a form's fit against the catalog's explanation, both under the
-    form's floor: against the stronger of ``bases`` there (the diagnosis's fit and its
+def _nested(ranked: Ranked, bases: list, evaluator) -> tuple[dict, Ranked]:
+    """(the nested test, the base it is against) of a form's fit against the catalog's
+    explanation, both under the form's floor: against the stronger of ``bases`` there (the diagnosis's fit and its
     fresh refit, forms.bases), so that a start can make a form easier to find, never
     easier to claim."""
     floor = ranked.floor
