@@ -327,11 +327,12 @@ def form_lines(report: dict) -> list[str]:
                 " explain the rest about equally well: this record cannot tell these ports apart; no law proposed"]
     base = report.get("base", {})
     if base.get("whitened_error", float("inf")) <= report.get("explained_below", DEFAULT_POLICY.explained):
-        alike = " or ".join([base["name"]] + report.get("catalog_alike", []))
+        alike = report.get("catalog_alike", [])
+        alike = f"; the diagnosis found {' and '.join(alike)} explaining it about as well" if alike else ""
         lines = [f"beyond the catalog: the catalog's best, {base['name']}, already reaches the floor "
                  f"(whitened {base['whitened_error']:.3g}) and no form improves on it by the nested test: this "
-                 f"record cannot tell a law at these ports from {alike} (a stiffer or softer linear part stands in "
-                 f"for it); no law proposed (the limits below are on top of {base['name']})"]
+                 f"record cannot tell a law at these ports from {base['name']} refitted{alike}; no law proposed "
+                 f"(the detection limits below are on top of {base['name']}, which may stand in for one)"]
     else:
         lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
                  "no law proposed"]
