@@ -46,9 +46,10 @@ def true_law(answers: dict):
 def check_rows(checks) -> list[str]:
     lines = []
     for c in checks:
-        inside = [d["interval"] is not None and d["interval"][0] <= d["value"] <= d["interval"][1] for d in c["drops"]]
+        inside = [d["interval"] is not None and d["interval"][0] <= d["value"] <= d["interval"][1]
+                  for d in c.get("drops", [])]
         drops = "; ".join(f"{d['record']} {d['value']:.4g} [{d['interval'][0]:.4g}, {d['interval'][1]:.4g}]"
-                          for d in c["drops"] if d["interval"] is not None)
+                          for d in c.get("drops", []) if d["interval"] is not None)
         p = "-" if c.get("p_value") is None else f"{c['p_value']:.3g}"
         lines.append(f"{c['coordinate']}: p {p}, flagged {c['flagged']}; values inside their intervals "
                      f"{sum(inside)}/{len(inside)}: {drops}")
@@ -73,6 +74,8 @@ def main() -> int:
     result = diagnose_campaign(campaign, log=log, effects=args.effects)
     wall = time.perf_counter() - started
     out = result.to_json()
+    if args.json:           # at once: what follows only prints
+        args.json.write_text(json.dumps(out, indent=1, default=str))
     print(f"{campaign.name}: {', '.join(result.missing_effects) or 'nothing claimed'}; unexplained {result.unexplained}; "
           f"{wall:.0f} s, {result.simulations} simulations")
     for row in result.drops:
@@ -82,8 +85,8 @@ def main() -> int:
     for line in check_rows(result.consistency):
         print(f"  consistency: {line}")
     if "forms" in marks:
-        out["forms_wall_s"] = time.perf_counter() - marks["forms"] - 0.0
-        print(f"  forms part: {wall - (marks['forms'] - started):.0f} s")
+        out["forms_wall_s"] = wall - (marks["forms"] - started)
+        print(f"  forms part: {out['forms_wall_s']:.0f} s")
     for line in campaign_form_lines(result.form):
         print(f"  {line}")
     for tried in result.form.get("tried", []):

@@ -157,7 +157,7 @@ def _row(t) -> dict:
                       "drops_whitened": [d["whitened"] for d in f.drops]} for f in t["fits"]],
             "nested_test": t["nested"], "reaches_floor": t["reaches_floor"],
             "coefficients_exclude_zero": t["coefficients_exclude_zero"],
-            "consistency": [{k: c.get(k) for k in ("coordinate", "chi2", "dof", "p_value", "flagged")}
+            "consistency": [{k: c.get(k) for k in ("coordinate", "drops", "chi2", "dof", "p_value", "flagged")}
                             for c in t["consistency"]], "consistent": t["consistent"]}
 
 
