@@ -5,7 +5,6 @@ fit's value is far from each drop's own.  Each drop's refit from the joint fit m
 converged fit of that drop: its value inside its own 95 % interval, the interval no wider
 than the drop's own diagnosis gives for the same parameter (and holding the drop's
 truth), and the check flags the difference."""
-import numpy as np
 import pytest
 
 from rotordrop.campaign.calibrate import calibrate_campaign, drop_by_drop, drop_fit

@@ -264,7 +264,7 @@ def _select(fitted, bases, evaluator, log):
     policy's decisive of it makes the record ambiguous (a form's other start is no rival)."""
     candidates = []
     for entry in fitted:
-        form, fits = entry["form"], entry["fits"]
+        fits = entry["fits"]
         reaching = [r for r in fits if r.whitened <= evaluator.policy.explained]
         chosen = reaching[0] if reaching else min(fits, key=lambda r: r.whitened)
         entry["chosen"] = chosen
