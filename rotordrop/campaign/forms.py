@@ -29,6 +29,7 @@ from ..effects import get_effect
 from ..fitting.floor import information_criterion
 from ..fitting.forms.catalog import FORMS, registered
 from ..fitting.forms.law import law_curve, visited_range, CURVE_POINTS
+from ..fitting.forms.tier import proposal_lines
 from ..fitting.verdict import partner_claimed
 from .calibrate import JointFitOptions, calibrate_campaign, drop_by_drop, drop_fit
 from .consistency import consistency, coordinate_names
@@ -188,12 +189,7 @@ def campaign_form_lines(report: dict) -> list[str]:
         return []
     proposed = report.get("proposed")
     if proposed:
-        intervals = proposed["intervals"].get(proposed["effect"], {})
-        return [f"beyond the catalog: {proposed['sentence']}",
-                f"  law: {proposed['law_quantity']} = {proposed['basis']}; " +
-                ", ".join(f"{k} = {v:.4g} (95 % {lo:.4g} .. {hi:.4g})"
-                          for (k, v), (lo, hi) in zip(proposed["coefficients"].items(), intervals.values())) +
-                f"; constrained over {proposed['variable']} 0 .. {proposed['visited_range'][1]:.4g} only"]
+        return proposal_lines(proposed)
     if report.get("ambiguous"):
         return ["beyond the catalog: " + " and ".join(report["ambiguous"]) + " make the drops consistent "
                 "about equally well: these drops cannot tell the laws apart; no law proposed"]

@@ -309,19 +309,25 @@ def _limits(base, forms, evaluator, floor) -> dict:
     return detection_limits(base.model, candidates, evaluator, floor)
 
 
+def proposal_lines(proposed: dict) -> list[str]:
+    """A proposed law in the text summary: its sentence, the law with its coefficients and
+    their 95 % intervals, and the range of its variable the drops visited."""
+    intervals = proposed["intervals"].get(proposed["effect"], {})
+    return [f"beyond the catalog: {proposed['sentence']}",
+            f"  law: {proposed['law_quantity']} = {proposed['basis']}; " +
+            ", ".join(f"{k} = {v:.4g} (95 % {lo:.4g} .. {hi:.4g})"
+                      for (k, v), (lo, hi) in zip(proposed["coefficients"].items(), intervals.values())) +
+            f"; constrained over {proposed['variable']} {proposed['visited_range'][0]:.4g} .. "
+            f"{proposed['visited_range'][1]:.4g} only"]
+
+
 def form_lines(report: dict) -> list[str]:
     """The forms tier in the text summary: the proposal in one sentence, else why not."""
     if not report:
         return []
     proposed = report.get("proposed")
     if proposed:
-        intervals = proposed["intervals"].get(proposed["effect"], {})
-        return [f"beyond the catalog: {proposed['sentence']}",
-                f"  law: {proposed['law_quantity']} = {proposed['basis']}; " +
-                ", ".join(f"{k} = {v:.4g} (95 % {lo:.4g} .. {hi:.4g})"
-                          for (k, v), (lo, hi) in zip(proposed["coefficients"].items(), intervals.values())) +
-                f"; constrained over {proposed['variable']} {proposed['visited_range'][0]:.4g} .. "
-                f"{proposed['visited_range'][1]:.4g} only"]
+        return proposal_lines(proposed)
     if report.get("ambiguous"):
         return ["beyond the catalog: " + " and ".join(report["ambiguous"]) +
                 " explain the rest about equally well: this record cannot tell these ports apart; no law proposed"]
