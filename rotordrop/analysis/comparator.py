@@ -12,6 +12,7 @@ Units: s, m; every residual is dimensionless.
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -27,6 +28,17 @@ from .features import DropFeatures, drop_features
 from .prepared import Prepared, SimulatedSide, prepare, simulated_side
 from .residuals import Block, ResidualParts, check_pair, check_window, early_range, residual_parts
 from .severity import DEFAULT_WINDOW
+
+
+class Sides(NamedTuple):
+    """One comparison's two sides: the simulation with the record's hum added
+    (``simulated``), the record in the bearing frame (``measured``) and its features, the
+    simulation on the record's grid (``modelled``) and its features."""
+    simulated: DropRecord
+    measured: Prepared
+    measured_features: DropFeatures
+    modelled: Prepared
+    model_features: DropFeatures
 
 
 class Comparator:
@@ -57,19 +69,24 @@ class Comparator:
         self.hum: HumFit | None = None
         self.zeros: ZeroFit | None = None
         self.priors = ZeroPriors.of(record, self.rig)
+        self._rows = self._zero_rows() if self.priors.profiled else None   # the samples the zeros are fitted on
+        self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
+        self._measured_windows = None   # the measured side's window_table in its own frame, once
+        self._blocks = None
+
+    def _zero_rows(self) -> ZeroRows:
+        """The levitated samples and the fall, with the levitated fit's nuisance columns:
+        the hum's lines, the spin, the free modes (``chain.zeros``)."""
+        record = self.record
         modes, settled_after = settling_of(record, self.rig)
         levitated = levitated_window(record, settled_after, levitated_until(record))
         t = record.t[levitated]
         fall = np.zeros(record.t.size, dtype=bool)
         fall[slice(*early_range(record.t, record.t_fail))] = True
-        # the nuisances of the levitated fit: the hum's lines, the spin, the free modes
         hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
         free = settling_columns(t, modes, record.t[0], settled_after, self.case.policy.mode_visible)
-        self._rows = ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
-                                hum.shape[1], self.case.policy.fall_batches)
-        self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
-        self._measured_windows = None   # the measured side's window_table in its own frame, once
-        self._blocks = None
+        return ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
+                        hum.shape[1], self.case.policy.fall_batches)
 
     def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
         """The comparison's two sides for ``simulated``: (``simulated`` with the record's
@@ -80,7 +97,7 @@ class Comparator:
         record as a probe zeroed on the bearing centre would have read it, so that the
         features, which look for the clearance, see it where it is.  Sets ``zeros`` and
         ``hum``."""
-        if not (self.priors.profiled and self._rows.usable):   # zeros and drifts known, or nothing to tell them from
+        if self._rows is None or not self._rows.usable:   # zeros and drifts known, or nothing to tell them from
             self.zeros = None
             if self.hum_lines is not None:
                 self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record))
@@ -119,19 +136,27 @@ class Comparator:
         return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
                 "zeros": self.zeros.as_dict() if self.zeros else None}
 
-    def parts(self, simulated: DropRecord, side: SimulatedSide | None = None) -> ResidualParts:
-        """The metric's blocks of ``simulated`` against the record.  ``side``:
-        ``simulated_side(simulated, ...)`` made before, used where it is what this
+    def sides(self, simulated: DropRecord, side: SimulatedSide | None = None) -> Sides:
+        """The comparison's two sides for ``simulated`` (``Sides``): the chain profiled out
+        (``with_chain``), the simulation denoised once for its trajectories and features.
+        ``side``: ``simulated_side(simulated, ...)`` made before, used where it is what this
         comparator would make (the same record, rig and window, and no hum added to it)."""
         check_pair(self.record, simulated)
         compared, measured, features = self.with_chain(simulated)
         if side is None or not (side.record is simulated is compared and side.rig is self.rig
                                 and side.window == self.window):
-            side = simulated_side(compared, self.rig, self.window)   # denoised once: trajectories and features
-        modelled = prepare(compared, measured.t, side.planes)
-        as_is = measured is self.measured      # the record's own frame (no zeros fitted): its windows kept
-        parts = residual_parts(measured, modelled, features, side.features, self.rig, self.window,
-                               self._measured_windows if as_is else None)
+            side = simulated_side(compared, self.rig, self.window)
+        return Sides(compared, measured, features, prepare(compared, measured.t, side.planes), side.features)
+
+    def parts(self, simulated: DropRecord, side: SimulatedSide | None = None) -> ResidualParts:
+        """The metric's blocks of ``simulated`` against the record (``side`` as in ``sides``)."""
+        return self.parts_of(self.sides(simulated, side))
+
+    def parts_of(self, sides: Sides) -> ResidualParts:
+        """The metric's blocks of two ``sides`` this comparator made."""
+        as_is = sides.measured is self.measured      # the record's own frame (no zeros fitted): its windows kept
+        parts = residual_parts(sides.measured, sides.modelled, sides.measured_features, sides.model_features,
+                               self.rig, self.window, self._measured_windows if as_is else None)
         if as_is:
             self._measured_windows = parts.window_measured
         return parts

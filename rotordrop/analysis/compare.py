@@ -24,10 +24,11 @@ from ..records import DropRecord
 from ..rig import Rig
 from ..simulation import scenario_for, simulate_record
 from .comparator import Comparator
-from .features import DropFeatures, drop_features
+from .features import DropFeatures
 from .phases import OVERALL, PHASE_NAMES, Phase, phase_labels_at, record_phases
-from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE, SPIN_RATE_FLOOR, WINDOW_STATS, ResidualParts, check_pair, check_window, relative_difference, residual_parts, segment_stats)
-from .prepared import Prepared, prepare
+from .prepared import Prepared
+from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE, SPIN_RATE_FLOOR,
+                        WINDOW_STATS, ResidualParts, check_window, relative_difference, segment_stats)
 from .severity import DEFAULT_WINDOW
 
 
@@ -169,13 +170,11 @@ def compare(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None,
         scenario = scenario_for(model, record.speed0, record.t_fail, record.t_end)
         simulated = simulate_record(model, scenario, noise=False, rate=record.rate, name=f"{record.name}-model",
                                     fmu_paths=fmu_paths, chain=chain)
-    check_pair(record, simulated)
     clearance = rig.backup_bearing_model.clearance
     comparator = Comparator(case, window)   # the measured side; its hum, zeros, drifts profiled out
-    simulated, measured, features_m = comparator.with_chain(simulated)
-    modelled = prepare(simulated, measured.t)
-    features_s = drop_features(simulated, rig, None, window)
-    parts = residual_parts(measured, modelled, features_m, features_s, rig, window)
+    sides = comparator.sides(simulated)
+    simulated, measured, features_m, modelled, features_s = sides
+    parts = comparator.parts_of(sides)
     phases = record_phases(record, clearance)
     model_phases = record_phases(simulated, clearance)
 
