@@ -234,8 +234,9 @@ class Diagnoser:
         claimed, pinned, partners, is_decisive = self.claims(ranked, accepted, final)
         model = assessed.model
         final_model = final.model if claimed else model
-        intervals = self.intervals(final) if claimed else {}
-        trade_offs = self.trade_offs(final) if claimed else {}
+        weights = (final.floor or evaluator.floor_of(final.model)) if claimed else None   # the final model's floor, once
+        intervals = self.intervals(final, weights) if claimed else {}
+        trade_offs = self.trade_offs(final, weights) if claimed else {}
         joint = intervals.pop("t_fail_offset", {}).get("t_fail_offset")
         bounds = self.detection_limits(final_model, claimed, final, ranked) if self.limits else {}
         # the figures of the final model are what `compare` of it says (fitting.assessment);
@@ -267,18 +268,16 @@ class Diagnoser:
         return at_least_fitted(detection_limits(final_model, unclaimed, self.evaluator, floor),
                                [] if claimed else ranked)   # the fits were on this model
 
-    def intervals(self, final: Ranked) -> dict:
+    def intervals(self, final: Ranked, weights) -> dict:
         """95 % intervals of the claimed parameters and the failure instant
-        (uncertainty.parameter_intervals) under the final model's floor."""
-        weights = final.floor or self.evaluator.floor_of(final.model)
+        (uncertainty.parameter_intervals) under ``weights``, the final model's floor."""
         return parameter_intervals(final.candidate, final.z, self.evaluator, weights)
 
-    def trade_offs(self, final: Ranked) -> dict:
+    def trade_offs(self, final: Ranked, weights) -> dict:
         """The claimed parameters traded off against the probe gains
-        (``gains.gain_trade_offs``) under the final model's floor."""
+        (``gains.gain_trade_offs``) under ``weights``, the final model's floor."""
         if getattr(self.evaluator, "case", None) is None:
             return {}          # an evaluator of no record (a linear world): no gains to re-measure
-        weights = final.floor or self.evaluator.floor_of(final.model)
         return gain_trade_offs(final.candidate, final.z, self.evaluator, weights)
 
     def beyond_the_catalog(self, diagnosis: Diagnosis) -> Diagnosis:
