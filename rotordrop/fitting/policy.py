@@ -36,108 +36,108 @@ class PolicyError(InputError):
     pass
 
 
-_entry = policy_entry
-
-
 @dataclass(frozen=True)
 class DiagnosisPolicy(ChainPolicy):
     """The numbers of a diagnosis; see the module docstring for the sections.  It extends
     the measurement chain's (``chain.policy.ChainPolicy``: its entries come first)."""
     # ----- the verdict -----
-    explained: float = _entry(
+    explained: float = policy_entry(
         2.5, "tuned", DEVELOPMENT + "; with their true parameters the records give 0.75-0.92",
         "whitened error at or below which a record is explained: a correct model gives ~1, the margin "
         "holds the floor's own estimation error and the model-form allowance's")
-    most_removed: float = _entry(
+    most_removed: float = policy_entry(
         0.9, "tuned", DEVELOPMENT,
         "share of the baseline's excess over the floor (squared floor units) a claim must remove")
-    decisive: float = _entry(
+    decisive: float = policy_entry(
         10.0, "derived", "Kass and Raftery (1995), J. Am. Stat. Assoc. 90, 773: 'very strong' evidence",
         "information-criterion (BIC) difference by which a claim beats every rival, and a pair's partner "
         "beats its price: posterior odds of about 150 to 1")
-    interval_level: float = _entry(
+    interval_level: float = policy_entry(
         INTERVAL_LEVEL, "derived", "ASME V&V 20-2009 and the seed paper report 95 % intervals",
         "two-sided level of every interval (its normal quantile is interval_z)")
-    far_from_floor: float = _entry(
+    far_from_floor: float = policy_entry(
         4.0, "tuned", DEVELOPMENT + ": a polish gained at most 1.6 x",
         "a fit whose whitened error exceeds this x explained is taken as one part of a pair, not an "
         "explanation: it is polished only if no pair is found, and a second found this far is paired "
         "with the winner last")
-    pinned: float = _entry(
+    pinned: float = policy_entry(
         0.01, "tuned", DEVELOPMENT,
         "a fitted coordinate within this share of its range of a bound is pinned there: not claimed")
     # ----- screening and ranking -----
-    competitive: float = _entry(
+    competitive: float = policy_entry(
         2.0, "tuned", DEVELOPMENT,
         "a screened candidate is fitted in full when its score is within this x the best one's ...")
-    competitive_share: float = _entry(
+    competitive_share: float = policy_entry(
         0.25, "tuned", DEVELOPMENT,
         "... or it removed at least (1 - this) of what the best one removed")
-    top_fits: int = _entry(3, "budget", "benchmarks/diagnosis_cost.py", "candidates fitted in full after screening")
-    second_top_fits: int = _entry(2, "budget", "benchmarks/diagnosis_cost.py",
-                                  "candidates fitted in full in the search for a second on top of the winner")
-    own_floors: int = _entry(3, "budget", "benchmarks/diagnosis_cost.py",
-                             "top candidates rescored under their own floors")
-    screening_evaluations: int = _entry(
+    top_fits: int = policy_entry(3, "budget", "benchmarks/diagnosis_cost.py",
+                                 "candidates fitted in full after screening")
+    second_top_fits: int = policy_entry(2, "budget", "benchmarks/diagnosis_cost.py",
+                                         "candidates fitted in full in the search for a second on top of the winner")
+    own_floors: int = policy_entry(3, "budget", "benchmarks/diagnosis_cost.py",
+                                    "top candidates rescored under their own floors")
+    screening_evaluations: int = policy_entry(
         6, "budget", "benchmarks/diagnosis_cost.py",
         "least-squares evaluations of a screened candidate of one or two coordinates")
-    screening_evaluations_many: int = _entry(
+    screening_evaluations_many: int = policy_entry(
         4, "budget", "benchmarks/diagnosis_cost.py",
         "... of more coordinates (each evaluation costs a Jacobian of size + 1 simulations)")
-    polish_evaluations: int = _entry(8, "budget", "benchmarks/diagnosis_cost.py",
-                                     "further evaluations of the best candidate, under its own floor")
-    baseline_evaluations: int = _entry(4, "budget", "tests/test_failure_instant.py (converges in 2-3)",
-                                       "least-squares evaluations of the failure-instant offset alone")
+    polish_evaluations: int = policy_entry(8, "budget", "benchmarks/diagnosis_cost.py",
+                                            "further evaluations of the best candidate, under its own floor")
+    baseline_evaluations: int = policy_entry(4, "budget", "tests/test_failure_instant.py (converges in 2-3)",
+                                              "least-squares evaluations of the failure-instant offset alone")
     # ----- pairs -----
-    pool: int = _entry(3, "budget", "benchmarks/diagnosis_cost.py", "pairs are formed among this many best singles")
-    partner_scales: tuple = _entry(
+    pool: int = policy_entry(3, "budget", "benchmarks/diagnosis_cost.py",
+                             "pairs are formed among this many best singles")
+    partner_scales: tuple = policy_entry(
         (0.5, 1.0), "tuned", DEVELOPMENT + " (D07)",
         "the partner's single fit scaled so, on top of the other's, to start a pool pair's joint fit")
-    pair_evaluations: int = _entry(5, "budget", "benchmarks/diagnosis_cost.py",
-                                   "least-squares evaluations of a pool pair's joint fit")
-    joint_refit_evaluations: int = _entry(6, "budget", "benchmarks/diagnosis_cost.py",
-                                          "least-squares evaluations of a second refitted jointly with the winner")
-    refit_evaluations: int = _entry(6, "budget", "benchmarks/unbalance_grid.py",
-                                    "least-squares evaluations of a single refitted from its pair's values")
+    pair_evaluations: int = policy_entry(5, "budget", "benchmarks/diagnosis_cost.py",
+                                          "least-squares evaluations of a pool pair's joint fit")
+    joint_refit_evaluations: int = policy_entry(
+        6, "budget", "benchmarks/diagnosis_cost.py",
+        "least-squares evaluations of a second refitted jointly with the winner")
+    refit_evaluations: int = policy_entry(6, "budget", "benchmarks/unbalance_grid.py",
+                                           "least-squares evaluations of a single refitted from its pair's values")
     # ----- intervals -----
-    profile_rounds: int = _entry(2, "budget", "tests/test_global_fit.py",
-                                 "objective measurements per interval end (the profile)")
-    profile_growth: float = _entry(
+    profile_rounds: int = policy_entry(2, "budget", "tests/test_global_fit.py",
+                                        "objective measurements per interval end (the profile)")
+    profile_growth: float = policy_entry(
         4.0, "tuned", "tests/test_global_fit.py",
         "an interval end moves at most this x further per profile measurement (a secant step in t^2)")
     # ----- fit coordinates -----
-    diff_step: float = _entry(
+    diff_step: float = policy_entry(
         0.03, "tuned", "benchmarks/master_accuracy.py: the adaptive master's output is noisy below ~1e-3 "
         "relative changes", "forward-difference step in the dimensionless fit coordinate z")
-    parameter_ratio: float = _entry(
+    parameter_ratio: float = policy_entry(
         5.0, "tuned", DEVELOPMENT + "; a rig parameter mis-set by more is a different rig",
         "a rig parameter is fitted within nominal x/÷ this")
     # ----- the floor -----
-    tighter: float = _entry(
+    tighter: float = policy_entry(
         0.25, "derived", "Hairer, Norsett and Wanner, Solving ODEs I, II.4 (error per unit step): a "
         "first-order error estimate by a rerun at a quarter of the tolerance is within 1/3 of the base's",
         "the numerical-error rerun runs at the master tolerance x this")
-    speed_nudge: float = _entry(
+    speed_nudge: float = policy_entry(
         1e-3, "derived", "the rig's speed noise (0.5 rad/s, docs/rigs.md): 500 x below it",
         "rad/s added to the speed at t_fail for the predictability twin: unmeasurably small")
-    smooth_samples: int = _entry(51, "tuned", DEVELOPMENT,
-                                 "trajectory samples over which the floor's one-run estimates are averaged")
-    smooth_windows: int = _entry(7, "tuned", DEVELOPMENT,
-                                 "windows over which the floor's one-run estimates are averaged")
-    coherent_spans: int = _entry(
+    smooth_samples: int = policy_entry(51, "tuned", DEVELOPMENT,
+                                        "trajectory samples over which the floor's one-run estimates are averaged")
+    smooth_windows: int = policy_entry(7, "tuned", DEVELOPMENT,
+                                        "windows over which the floor's one-run estimates are averaged")
+    coherent_spans: int = policy_entry(
         3, "tuned", DEVELOPMENT,
         "a discrepancy acts alike over a third of the record (fall and first impacts, bouncing, rest): "
         "evidence units per window statistic")
-    noise_seeds: int = _entry(8, "budget", "benchmarks/severity_noise.py",
-                              "re-measurements of the model's simulation with the record's noise")
+    noise_seeds: int = policy_entry(8, "budget", "benchmarks/severity_noise.py",
+                                     "re-measurements of the model's simulation with the record's noise")
     # ----- probe gains -----
-    gain_range: float = _entry(
+    gain_range: float = policy_entry(
         0.2, "tuned", "eddy-current probe data sheets: a few % off on another target material; off by "
         "more than 20 % a probe is broken, not mis-scaled", "a fitted gain lies within 1 +- this")
-    gain_step: float = _entry(2e-3, "tuned", "tests/test_gain_statements.py",
-                              "the gains' Jacobian step: a 0.2 % gain, many times the residuals' jitter")
-    gain_iterations: int = _entry(3, "budget", "tests/test_gain_statements.py",
-                                  "Gauss-Newton steps of the gains (the readings are linear in them)")
+    gain_step: float = policy_entry(2e-3, "tuned", "tests/test_gain_statements.py",
+                                     "the gains' Jacobian step: a 0.2 % gain, many times the residuals' jitter")
+    gain_iterations: int = policy_entry(3, "budget", "tests/test_gain_statements.py",
+                                         "Gauss-Newton steps of the gains (the readings are linear in them)")
 
     def __post_init__(self):
         for f in fields(self):
