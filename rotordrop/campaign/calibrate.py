@@ -21,7 +21,7 @@ import numpy as np
 from ..effects import get_effect
 
 from ..fitting.calibrate import (Candidate, CalibrationError, effect_candidate, fit_candidate, joint_candidate,
-                                 parameter_candidate)
+                                 parameter_candidate, start_of)
 from ..fitting.coordinates import DEFAULT_RATIO
 from ..fitting.evaluator import EVALUATION_MAX_STEP, Evaluator
 from ..fitting.uncertainty import parameter_uncertainty
@@ -95,13 +95,7 @@ def physical_candidate(model: ModelSpec, effects=(), parameters=(), ratio: float
 
 def start_values(candidate: Candidate, model: ModelSpec, start: dict | None = None) -> dict:
     """Where the fit starts: ``start`` (part -> values), else the model's, else typical."""
-    out = {}
-    for part in candidate.parts or [candidate]:
-        if part.kind == "parameter":
-            out[part.name] = {part.name: part.coordinates[0].nominal}
-        else:
-            values = (start or {}).get(part.name) or model.effects.get(part.name) or {}
-            out[part.name] = get_effect(part.name).complete(values)
+    out = {part.name: start_of(part, model, (start or {}).get(part.name)) for part in candidate.parts or [candidate]}
     return out if candidate.parts else out[candidate.name]
 
 

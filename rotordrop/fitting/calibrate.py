@@ -305,14 +305,16 @@ def calibrate(record: DropRecord, model: ModelSpec, effect: str | None = None, p
     # instant would need a co-simulation per guess): then it stays where the fall puts it
     joint = parts[0] if len(parts) == 1 else joint_candidate(model, parts)
     candidate = joint if joint.measurement_only else timed(joint)
-    start_values = {}
-    for part in parts:
-        if part.kind == "parameter":
-            start_values[part.name] = {part.name: part.coordinates[0].nominal}
-        else:
-            values = run.start or model.effects.get(part.name) or {}
-            start_values[part.name] = get_effect(part.name).complete(values)
+    start_values = {part.name: start_of(part, model, run.start) for part in parts}
     return _calibrated(record, model, candidate, start_values, evaluator, run)
+
+
+def start_of(part: Candidate, model: ModelSpec, given: dict | None = None) -> dict:
+    """Where a calibration starts ``part``: a rig parameter at the model's value; an effect
+    at ``given`` values, else the model's, else its typical ones."""
+    if part.kind == "parameter":
+        return {part.name: part.coordinates[0].nominal}
+    return get_effect(part.name).complete(given or model.effects.get(part.name) or {})
 
 
 def calibration_parts(model: ModelSpec, effect: str | None, parameters, ratio: float) -> list[Candidate]:

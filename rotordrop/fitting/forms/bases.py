@@ -15,8 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...effects import get_effect
-from ..calibrate import fit_candidate, offset_candidate
+from ..calibrate import fit_candidate, offset_candidate, start_of
 from ..ranking import Ranked, own_floor
 
 RESTART_EVALUATIONS = 10     # least-squares evaluations of the fresh fit (a calibration's budget)
@@ -40,11 +39,7 @@ def start_z(candidate) -> np.ndarray:
     values, else its typical ones; a rig parameter at the model's value; the failure
     instant at the model's."""
     model = candidate.base
-    if candidate.kind == "effect":
-        values = get_effect(candidate.name).complete(model.effects.get(candidate.name) or {})
-    else:
-        values = {candidate.name: candidate.coordinates[0].nominal}
-    return candidate.to_z(values, model.t_fail_offset)
+    return candidate.to_z(start_of(candidate, model), model.t_fail_offset)
 
 
 def restarted(base: Ranked, evaluator, weights=None) -> Ranked | None:
