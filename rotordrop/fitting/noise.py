@@ -59,12 +59,11 @@ def noise_variance(record: DropRecord, result, window: float = DEFAULT_WINDOW, r
 
 
 def noise_rows(result, position: float, speed: float, seeds, window: float, rig,
-               chain: MeasurementChain | None = None, start: float = 0.0) -> np.ndarray:
+               chain: MeasurementChain, start: float = 0.0) -> np.ndarray:
     """Residual vectors of ``result`` re-measured with noise through ``chain`` (one row
     per seed) against the noise-free record through the same chain, both from ``start``
     (s: the record's first sample) on.  Module-level: it runs in the workers."""
     clean = result_to_record(result, noise=False, name="noise-free", chain=chain).since(start)
-    chain = chain or MeasurementChain()
     side = simulated_side(clean, rig, window)   # the noise-free side denoised once, not once per seed
     return np.array([Comparator(resolve(_remeasure_with_noise(result, position, speed, seed, chain).since(start),
                                         rig, chain), window).residuals(clean, side)
