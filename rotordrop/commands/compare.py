@@ -1,10 +1,12 @@
 """``rotordrop compare RECORD.toml [--map MAP.toml] [--model MODEL.toml] [--effect ...] [--window 0.005]
-[--plugin FILE.py]... [--system DROP.ssp] [--report DIR] --json OUT.json``
+[--plugin FILE.py]... [--system DROP.ssp] [--report DIR [--diagnosis DIAG.json]] --json OUT.json``
 
 Simulates the record's scenario with the model (default: the rig's baseline model, every
 catalog effect off), compares it with the record and writes the comparison as JSON (CLI
 contract; docs/compare.md).  ``--report DIR`` adds DIR/report.html, with the floor (what a
-correct model would still leave, docs/diagnosis.md) drawn under the error per window.
+correct model would still leave, docs/diagnosis.md) drawn under the error per window;
+``--diagnosis DIAG.json`` draws there the law that diagnosis's forms tier proposed against
+the catalog's (docs/forms.md).
 ``--system DROP.ssp`` simulates with that SSP's FMUs (e.g. the native bearings and AMBs).
 """
 from __future__ import annotations
@@ -40,6 +42,9 @@ def add_parser(subparsers) -> None:
                         help="the physical failure instant relative to the record's t_fail: 'fit' (default) "
                              "measures it on the fall and fits it, with its 95 %% interval; a number trusts it")
     parser.add_argument("--report", type=Path, default=None, help="folder for an HTML report (report.html)")
+    parser.add_argument("--diagnosis", type=Path, default=None, metavar="DIAG.json",
+                        help="with --report: draw the law this diagnosis's (or campaign diagnosis's) forms tier "
+                             "proposed against the catalog's (docs/forms.md)")
     parser.add_argument("--json", dest="json_out", type=Path, required=True, help="where to write the JSON result")
     parser.set_defaults(run=run)
 
@@ -77,6 +82,12 @@ def run(args) -> int:
         raise InputError(f"{args.json_out}: the output folder {args.json_out.parent} does not exist")
     if args.report is not None and args.report.exists() and not args.report.is_dir():
         raise InputError(f"{args.report}: --report must be a folder, this is a file")
+    if args.diagnosis is not None and args.report is None:
+        raise InputError(f"{args.diagnosis}: --diagnosis is drawn in the report: give --report DIR too")
+    diagnosis = None
+    if args.diagnosis is not None:     # checked before any simulation
+        from ..output.law_section import read_diagnosis   # heavy (matplotlib): only when a report is asked for
+        diagnosis = read_diagnosis(args.diagnosis)
     load_plugins(args)
     record = read_record(args.record, args.column_map)
     model = _model(args, record)
@@ -100,7 +111,7 @@ def run(args) -> int:
         print(f"  worst window: {worst['t0']:.4f}-{worst['t1']:.4f} s, {worst['phase']} (error {worst['error']:.3g})")
     if args.report is not None:
         from ..output.report import write_report   # heavy (matplotlib): only when a report is asked for
-        page = write_report(comparison, args.report, history=history)
+        page = write_report(comparison, args.report, history=history, diagnosis=diagnosis)
         print(f"  report: {page}")
     print(f"  written {args.json_out}")
     return 0

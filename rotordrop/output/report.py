@@ -7,7 +7,9 @@ was estimated from the record: bandwidth, speed sensor, hum lines, channel gains
 failure instant's offset), orbits inside the clearance circle per plane, x and y against
 time with the measured phases shaded, the windowed error, the severity indicators side by
 side, the spin speed, the table of features (measured, model, difference) and, given a
-``history`` of model versions, the error falling across versions.
+``history`` of model versions, the error falling across versions; given a ``diagnosis``
+(a diagnosis or campaign JSON, ``--diagnosis``), the law its forms tier proposed beyond the
+catalog, drawn against the catalog's over the range the drop visited (law_section.py).
 """
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.phases import OVERALL, PHASE_NAMES
+from .law_section import law_section
 from .measurement_section import measurement_section, offset_sentence
 from .page_kit import (MEASURED_COLOUR, MODEL_COLOUR, UM, ReportError, check_page_folder, figure_png,
                        html_table, image_tag, page_head, plt, write_page)
@@ -180,8 +183,8 @@ def _validate_history(history) -> list[dict]:
     return history
 
 
-def render_html(cmp, history: list[dict] | None = None) -> str:
-    """The report page as a string."""
+def render_html(cmp, history: list[dict] | None = None, diagnosis: dict | None = None) -> str:
+    """The report page as a string; ``diagnosis``: a diagnosis's JSON whose forms tier's law is drawn."""
     history = _validate_history(history)
     data = cmp.to_json()
     worst_phase = cmp.worst_phase()
@@ -237,14 +240,17 @@ def render_html(cmp, history: list[dict] | None = None) -> str:
         rows = [[h.get("version", i), h.get("model", ""), h["error"]] +
                 [(h.get("phase_errors") or {}).get(n) for n in names] for i, h in enumerate(history)]
         parts.append(html_table(["version", "model", "error"] + names, rows, "history"))
+    if diagnosis is not None:
+        parts.append(law_section(diagnosis))
     parts.append(f"<p class='note'>{html.escape(data['method']['description'])}. See docs/compare.md.</p>")
     parts.append("</body></html>")
     return "\n".join(parts)
 
 
-def write_report(comparison, folder: str | Path, history: list[dict] | None = None) -> Path:
+def write_report(comparison, folder: str | Path, history: list[dict] | None = None,
+                 diagnosis: dict | None = None) -> Path:
     """Write ``folder/report.html`` (created if needed) and return its path.  Atomic: the
     page is written in a temporary folder next to ``folder`` and renamed into place, so
     a reader never sees half a report."""
     check_page_folder(folder, "--report")
-    return write_page(render_html(comparison, history), folder, REPORT_NAME)
+    return write_page(render_html(comparison, history, diagnosis), folder, REPORT_NAME)

@@ -171,20 +171,10 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
 
 
 def draw_law(form_report: dict, path: Path) -> None:
-    """The proposed law with its 95 % band over the visited range, against the catalog's."""
-    import matplotlib   # here: only a draft draws
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt   # here: after the backend is chosen
-    curve = form_report["curve"]
-    figure, axes = plt.subplots(figsize=(6.4, 4.0))
-    axes.fill_between(curve["x"], curve["low"], curve["high"], alpha=0.3, label="95 % band")
-    axes.plot(curve["x"], curve["law"], label=f"proposed: {form_report['basis']}")
-    axes.plot(curve["x"], curve["catalog"], "--", label=f"catalog: {form_report['catalog_law']}")
-    axes.set_xlabel(f"{form_report['variable']} (visited range only)")
-    axes.set_ylabel(form_report["law_quantity"])
-    axes.set_title(form_report["port"])
-    axes.legend(fontsize=7)
-    figure.tight_layout()
+    """The proposed law with its 95 % band over the visited range, against the catalog's
+    (the report's figure, rotordrop/output/law_section.py)."""
+    from ...output.law_section import law_figure, plt   # here: matplotlib, only a draft draws
+    figure = law_figure(form_report)
     figure.savefig(path, dpi=110)
     plt.close(figure)
 
