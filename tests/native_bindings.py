@@ -50,7 +50,7 @@ class StepResult(ctypes.Structure):
 
 class AmbParameters(ctypes.Structure):
     _fields_ = [(n, ctypes.c_double) for n in ("stiffness", "damping", "lift_x", "lift_y", "t_fail", "decay_time",
-                                               "negative_stiffness")]
+                                               "negative_stiffness", "residual_c1", "residual_c2")]
 
 
 class RotorMotion(ctypes.Structure):

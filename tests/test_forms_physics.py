@@ -106,7 +106,7 @@ def test_every_form_at_zero_coefficients_runs_the_plain_drop_bit_for_bit(private
     for p in "AB":
         assert np.array_equal(with_forms.positions[p][1], plain.positions[p][1])
         assert np.array_equal(with_forms.mount_forces[p][1], plain.mount_forces[p][1])
-    assert {f.term for f in FORMS} == {t.name for t in TERMS}
+    assert {f.term for f in FORMS if f.term} == {t.name for t in TERMS}
 
 
 # ----- the forms built into the bearing (fmus/backup_bearing/forms.py) -----------------------

@@ -156,8 +156,10 @@ def test_bearing_steps_match_python_with_the_same_internal_steps(native_bearing_
 def test_amb_force_law_matches_python(native_amb_lib):
     rng = np.random.default_rng(3)
     lib = native_amb_lib
-    for decay, k_neg in ((0.0, 0.0), (2e-3, 0.0), (0.0, 4e4), (2e-3, 4e4)):
-        params = AmbParameters(decay_time=decay, negative_stiffness=k_neg)
+    # the last two: the residual form on (fmus/amb/model.py, docs/forms.md)
+    for decay, k_neg, c1, c2 in ((0.0, 0.0, 0.0, 0.0), (2e-3, 0.0, 0.0, 0.0), (0.0, 4e4, 0.0, 0.0),
+                                 (2e-3, 4e4, 0.0, 0.0), (0.0, 0.0, 0.4, -0.3), (2e-3, 4e4, -0.2, 0.9)):
+        params = AmbParameters(decay_time=decay, negative_stiffness=k_neg, residual_c1=c1, residual_c2=c2)
         amb, c_params = Amb(params), CAmbParameters(*(getattr(params, n) for n, _ in CAmbParameters._fields_))
         for _ in range(2000):
             t, h = rng.uniform(0.0, 0.1), rng.uniform(1e-6, 1e-4)

@@ -11,6 +11,11 @@ PARAMETERS = {
     "t_fail": ("s", "AMB failure instant"),
     "decay_time": ("s", "decay time tau of the force after failure (amb_decay); 0 = instant loss"),
     "negative_stiffness": ("N/m", "residual negative stiffness k_neg after failure (amb_negative_stiffness); 0 = off"),
+    # the residual form (model.py, docs/forms.md), 0 = off
+    "residual_c1": ("1", "form: F += (1 - tau)^2 (c1 + c2 tau) (F_lift - k u - c u') after t_fail, "
+                         "tau = (t - t_fail) / 0.02 s < 1, coefficient c1"),
+    "residual_c2": ("1", "form: F += (1 - tau)^2 (c1 + c2 tau) (F_lift - k u - c u') after t_fail, "
+                         "tau = (t - t_fail) / 0.02 s < 1, coefficient c2"),
 }
 ROTOR_INPUTS = ("rotor.x", "rotor.y", "rotor.vx", "rotor.vy", "rotor.ax", "rotor.ay")
 

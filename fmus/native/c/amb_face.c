@@ -17,7 +17,8 @@ size_t component_state_size(void) { return sizeof(struct ComponentState); }
 int component_build(ComponentState* state, const double* values, char* why, int why_size)
 {
     /* t_fail may be +inf (an AMB that never fails); nothing may be NaN */
-    const unsigned finite[] = {VR_stiffness, VR_damping, VR_lift_x, VR_lift_y, VR_decay_time, VR_negative_stiffness};
+    const unsigned finite[] = {VR_stiffness, VR_damping, VR_lift_x, VR_lift_y, VR_decay_time, VR_negative_stiffness,
+                               VR_residual_c1, VR_residual_c2};
     for (size_t k = 0; k < sizeof finite / sizeof finite[0]; ++k)
         if (!isfinite(values[finite[k]])) {
             snprintf(why, why_size, "%s = %g is not a finite number", PORT_NAME[finite[k]], values[finite[k]]);
@@ -28,7 +29,8 @@ int component_build(ComponentState* state, const double* values, char* why, int 
         return -1;
     }
     const AmbParameters p = {values[VR_stiffness], values[VR_damping], values[VR_lift_x], values[VR_lift_y],
-                             values[VR_t_fail], values[VR_decay_time], values[VR_negative_stiffness]};
+                             values[VR_t_fail], values[VR_decay_time], values[VR_negative_stiffness],
+                             values[VR_residual_c1], values[VR_residual_c2]};
     state->p = p;
     return 0;
 }

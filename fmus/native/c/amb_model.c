@@ -3,6 +3,16 @@
 
 #include <math.h>
 
+/* residual_share: the share of the AMB's own law left since_failure s after it failed */
+double amb_residual_share(const AmbParameters* p, double since_failure)
+{
+    const double tau = since_failure / RESIDUAL_TIME;
+    if (tau >= 1.0)
+        return 0.0;
+    const double rest = 1.0 - tau;
+    return rest * rest * (p->residual_c1 + p->residual_c2 * tau);
+}
+
 /* Amb.force: force on the rotor at time t (s) for displacement (m) and velocity (m/s) */
 void amb_force(const AmbParameters* p, double t, double x, double y, double vx, double vy,
                double* force_x, double* force_y)
@@ -14,12 +24,18 @@ void amb_force(const AmbParameters* p, double t, double x, double y, double vx, 
         *force_y = fy;
         return;
     }
+    const double own_x = fx, own_y = fy;
     if (p->decay_time > 0.0) {
         const double factor = exp(-(t - p->t_fail) / p->decay_time);
         fx = fx * factor;
         fy = fy * factor;
     } else {
         fx = fy = 0.0;
+    }
+    if (p->residual_c1 != 0.0 || p->residual_c2 != 0.0) {   /* zero leaves the plain law untouched */
+        const double share = amb_residual_share(p, t - p->t_fail);
+        fx = fx + share * own_x;
+        fy = fy + share * own_y;
     }
     *force_x = fx + p->negative_stiffness * x;
     *force_y = fy + p->negative_stiffness * y;

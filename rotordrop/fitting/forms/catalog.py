@@ -1,5 +1,6 @@
 """The forms: generic corrections to the force laws at the backup bearing's ports
-(docs/forms.md), each a catalog-like effect whose physics is a term of
+and the AMB's (docs/forms.md), each a catalog-like effect whose physics is built into the
+FMUs (their own parameters) and, for the bearing's, also a term of
 ``rotordrop/fitting/forms/physics.py``.
 
 A ``Form`` names its port and local variable, its basis (the term's polynomial, in a
@@ -22,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.amb.model import RESIDUAL_TIME
 from ...errors import InputError
 from ...effects import CATALOG, Effect, EffectParameter, register_effect
 from ...model_file import ModelSpec
@@ -29,6 +31,7 @@ from . import physics
 
 PHYSICS_FILE = Path(physics.__file__).resolve()
 ROLES = ("bearing_A", "bearing_B")
+AMB_ROLES = ("amb_A", "amb_B")
 
 
 @dataclass(frozen=True)
@@ -43,7 +46,8 @@ class Coefficient:
 @dataclass(frozen=True)
 class Form:
     name: str                    # the form's effect names are f"{name}_{order}"
-    term: str                    # the physics term (rotordrop/fitting/forms/physics.py)
+    term: str | None             # the physics term (rotordrop/fitting/forms/physics.py); None: the FMU takes
+                                 # no terms (the AMB), the form is only built in
     port: str
     variable: str                # the local variable, with its unit
     law_quantity: str            # what the law gives, with its unit
@@ -52,8 +56,9 @@ class Form:
     coefficients: tuple          # Coefficient, in the order the orders add them
     scale: float = 1.0               # the variable's scale in its unit (the basis's x = variable / scale)
     companion: str | None = None     # the catalog effect the law builds on
-    built_in: str | None = None      # the bearing's own parameters' prefix (fmus/backup_bearing/forms.py):
-                                     # native FMUs run it; None: the physics term (Python FMUs)
+    built_in: str | None = None      # the FMU's own parameters' prefix (fmus/backup_bearing/forms.py,
+                                     # fmus/amb/model.py): native FMUs run it; None: the physics term (Python FMUs)
+    roles: tuple = ROLES             # the FMUs the built-in parameters are set on
 
     def spans(self, order: int) -> set:
         """The catalog candidates the first ``order`` coefficients span."""
@@ -71,7 +76,8 @@ class Form:
                            for c in self.coefficients[:order])
         description = f"{self.port}: {self.law_quantity} vs {self.variable}, correction {self.basis} (order {order})"
         if self.built_in:
-            return Effect(self.effect_name(order), description, parameters, partial(bearing_ports, self.built_in))
+            return Effect(self.effect_name(order), description, parameters,
+                          partial(built_in_ports, self.built_in, self.roles))
         return Effect(self.effect_name(order), description, parameters, partial(term_ports, self.term),
                       physics=(PHYSICS_FILE,))
 
@@ -90,9 +96,10 @@ def term_ports(term: str, values: dict) -> dict:
     return {role: {f"{term}.{k}": float(v) for k, v in values.items()} for role in ROLES}
 
 
-def bearing_ports(prefix: str, values: dict) -> dict:
-    """The form's coefficients on both bearings' own parameters ``<prefix>_<c>``."""
-    return {role: {f"{prefix}_{k}": float(v) for k, v in values.items()} for role in ROLES}
+def built_in_ports(prefix: str, roles: tuple, values: dict) -> dict:
+    """The form's coefficients on the FMUs' own parameters ``<prefix>_<c>`` (both bearings,
+    or both AMBs)."""
+    return {role: {f"{prefix}_{k}": float(v) for k, v in values.items()} for role in roles}
 
 
 def _coefficients_of(model: ModelSpec, form: Form) -> dict:
@@ -134,11 +141,25 @@ def _mount(model, form, u, catalog_only=False):
     return k_mt * u + physics.MOUNT_FORCE_SCALE * c3 * (u / physics.MOUNT_SCALE) ** 3
 
 
+def _amb_residual(model, form, since_failure, catalog_only=False):
+    """The share of the AMB's own law left after failure: the catalog's (0, or
+    exp(-t / tau) with amb_decay) plus the form's (1 - tau)^2 (c1 + c2 tau)."""
+    decay = model.effects.get("amb_decay", {}).get("tau")
+    catalog = np.exp(-since_failure / decay) if decay else np.zeros_like(since_failure)
+    if catalog_only:
+        return catalog
+    values = _coefficients_of(model, form)
+    tau = since_failure / RESIDUAL_TIME
+    share = (1.0 - tau) ** 2 * (values.get("c1", 0.0) + values.get("c2", 0.0) * tau)
+    return catalog + np.where(tau < 1.0, share, 0.0)
+
+
 LAWS = {
     "friction_vs_load": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.LOAD_SCALE, catalog_only),
     "friction_vs_slip": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.SLIP_SCALE, catalog_only),
     "contact_vs_penetration": _contact,
     "mount_vs_displacement": _mount,
+    "amb_residual_vs_time": _amb_residual,
 }
 
 FORMS = (
@@ -158,6 +179,11 @@ FORMS = (
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
          (Coefficient("c3", 0.05, -0.2, 2.0),), built_in="mount_form", scale=physics.MOUNT_SCALE),
+    Form("amb_residual_vs_time", None, "AMB after failure (both AMBs)", "time since failure t - t_fail (s)",
+         "share of the AMB's own force left (1)", "(1 - tau)^2 (c1 + c2 tau), tau = (t - t_fail) / 0.02 s < 1",
+         "0 (exp(-(t - t_fail) / tau) with amb_decay)",
+         (Coefficient("c1", 0.1, -1.0, 1.5), Coefficient("c2", 0.1, -3.0, 3.0)), built_in="residual",
+         scale=RESIDUAL_TIME, roles=AMB_ROLES),
 )
 FORM_BY_NAME = {f.name: f for f in FORMS}
 

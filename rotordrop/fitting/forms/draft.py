@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
+from fmus.amb.model import RESIDUAL_TIME
 from ...errors import InputError
 from ...model_file import ModelSpec, write_model
 from . import physics
@@ -103,13 +104,8 @@ PARAMETERS = (
 
 
 def {effect}_parameters(values):
-    """The coefficients -> {target} on both bearings."""
-    return {{role: {{{port_pattern}: v for k, v in values.items()}} for role in ("bearing_A", "bearing_B")}}
-
-
-def {effect}_term_parameters(values):
-    """The coefficients -> the physics term's FMU parameters on both bearings."""
-    return {{role: {{f"{term}.{{k}}": v for k, v in values.items()}} for role in ("bearing_A", "bearing_B")}}
+    """The coefficients -> {target} on {roles_text}."""
+    return {{role: {{{port_pattern}: v for k, v in values.items()}} for role in {roles!r}}}
 
 
 register_effect(Effect({effect!r}, {description!r}, PARAMETERS, {effect}_parameters{physics_argument}))
@@ -120,9 +116,41 @@ fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and i
 tools.  To refine the law itself, edit {physics_name} (the same law as a physics term,
 packed into the Python bearing FMUs) and use the effect ``{effect}_term`` instead."""
 TERM_HOW = """Its physics: {physics_name}, packed into the (Python) bearing FMUs; edit the law there."""
-TERM_REGISTRATION = """register_effect(Effect({name!r}, {description!r}, PARAMETERS, {effect}_term_parameters,
+TERM_REGISTRATION = """
+
+def {effect}_term_parameters(values):
+    \"\"\"The coefficients -> the physics term's FMU parameters on both bearings.\"\"\"
+    return {{role: {{f"{term}.{{k}}": v for k, v in values.items()}} for role in ("bearing_A", "bearing_B")}}
+
+
+register_effect(Effect({name!r}, {description!r}, PARAMETERS, {effect}_term_parameters,
                        physics=(PHYSICS,)))
 """
+AMB_HOW = """The law is built into the AMB FMUs (their parameters residual_c1, residual_c2,
+fmus/amb/model.py), so it runs in the native FMUs at full speed and in other tools.  The
+AMB FMU takes no physics terms: {law_name} states the law (its formula, the fitted values
+and a function evaluating it); another shape of fade needs the AMB's physics class."""
+AMB_LAW = '''"""{title}
+
+Drafted by ``rotordrop diagnose --draft`` from record {record} (docs/forms.md).
+
+Port: {port}.  Variable: {variable}.
+Law: F_AMB = (catalog's) + w (F_lift - k u - c u'), w = {basis}
+(the catalog's share: {catalog_law}).  Fitted: {fitted}.
+The AMB FMUs run it as their parameters residual_c1, residual_c2 (fmus/amb/model.py);
+the AMB takes no physics terms, so this file only states and evaluates the law.
+Constrained only over {variable} {low:.4g} .. {high:.4g}; the basis is zero beyond
+RESIDUAL_TIME, where the catalog's law holds.
+"""
+RESIDUAL_TIME = {residual_time!r}    # s: tau = (t - t_fail) / RESIDUAL_TIME
+FITTED = {coefficients!r}
+
+
+def share(since_failure, c1=FITTED.get("c1", 0.0), c2=FITTED.get("c2", 0.0)):
+    """w, the share of the AMB's own law left since_failure s after it failed (1)."""
+    tau = since_failure / RESIDUAL_TIME
+    return (1.0 - tau) ** 2 * (c1 + c2 * tau) if 0.0 <= tau < 1.0 else 0.0
+'''
 
 
 def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
@@ -135,6 +163,8 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
     coefficients = form_report["coefficients"]
     fitted = ", ".join(f"{k} = {v:.6g}" for k, v in coefficients.items())
     description = f"{form.law_quantity} = {form.basis} at the {form.port} (drafted from {record})"
+    if form.term is None:
+        return _write_amb_draft(form_report, form, diagnosed, record, folder)
     physics_text = PHYSICS_HEADER.format(title=f"{effect}: {description}.", record=record, port=form.port,
                                          variable=form.variable, law_quantity=form.law_quantity, basis=form.basis,
                                          catalog_law=form.catalog_law, fitted=fitted,
@@ -150,8 +180,8 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
     if form.built_in:
         how = BUILT_IN_HOW.format(prefix=form.built_in, physics_name=physics_name, effect=effect)
         port_pattern, target, physics_argument = f'f"{form.built_in}_{{k}}"', "the bearing's own parameters", ""
-        term_registration = "\n" + TERM_REGISTRATION.format(name=f"{effect}_term", description=description + ", as a "
-                                                            "physics term", effect=effect)
+        term_registration = TERM_REGISTRATION.format(name=f"{effect}_term", description=description + ", as a "
+                                                     "physics term", effect=effect, term=effect)
     else:
         how, term_registration = TERM_HOW.format(physics_name=physics_name), ""
         port_pattern, target, physics_argument = f'f"{effect}.{{k}}"', "the physics term's FMU parameters", \
@@ -160,10 +190,39 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
                                 record=record, how=how, plugin_name=f"{effect}.py", physics_name=physics_name,
                                 parameters=parameters, target=target, port_pattern=port_pattern, term=effect,
                                 description=description, physics_argument=physics_argument,
-                                term_registration=term_registration)
+                                term_registration=term_registration, roles=form.roles, roles_text="both bearings")
     folder.mkdir(parents=True, exist_ok=True)
     written = [folder / f"{effect}_physics.py", folder / f"{effect}.py", folder / "model.toml", folder / "law.png"]
     written[0].write_text(physics_text)
+    written[1].write_text(plugin_text)
+    write_model(_drafted_model(form_report, diagnosed, effect), written[2])
+    draw_law(form_report, written[3])
+    return written
+
+
+def _write_amb_draft(form_report: dict, form, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
+    """The AMB residual form's draft: the law stated (the AMB takes no physics terms), the
+    plugin on the AMBs' own parameters, the model, the plot."""
+    effect = f"drafted_{form.name}"
+    coefficients = form_report["coefficients"]
+    fitted = ", ".join(f"{k} = {v:.6g}" for k, v in coefficients.items())
+    description = f"{form.law_quantity} = {form.basis} at the {form.port} (drafted from {record})"
+    law_name = f"{effect}_law.py"
+    law_text = AMB_LAW.format(title=f"{effect}: {description}.", record=record, port=form.port,
+                              variable=form.variable, basis=form.basis, catalog_law=form.catalog_law, fitted=fitted,
+                              low=form_report["visited_range"][0], high=form_report["visited_range"][1],
+                              residual_time=RESIDUAL_TIME, coefficients=dict(coefficients))
+    bounds = {c.name: c for c in form.coefficients}
+    parameters = "".join(f"    EffectParameter({k!r}, '1', {bounds[k].lower!r}, {bounds[k].upper!r}, 0.0, "
+                         f"{_typical(v, bounds[k])!r}),\n" for k, v in coefficients.items())
+    plugin_text = PLUGIN.format(effect=effect, law_quantity=form.law_quantity, basis=form.basis, port=form.port,
+                                record=record, how=AMB_HOW.format(law_name=law_name), plugin_name=f"{effect}.py",
+                                physics_name=law_name, parameters=parameters, target="the AMBs' own parameters",
+                                port_pattern=f'f"{form.built_in}_{{k}}"', term=effect, description=description,
+                                physics_argument="", term_registration="", roles=form.roles, roles_text="both AMBs")
+    folder.mkdir(parents=True, exist_ok=True)
+    written = [folder / law_name, folder / f"{effect}.py", folder / "model.toml", folder / "law.png"]
+    written[0].write_text(law_text)
     written[1].write_text(plugin_text)
     write_model(_drafted_model(form_report, diagnosed, effect), written[2])
     draw_law(form_report, written[3])

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...analysis.residuals import residual_groups
+from fmus.amb.model import RESIDUAL_TIME
 from ...confidence import INTERVAL_Z
 from ...simulation import scenario_for, simulate
 from .catalog import Form
@@ -24,7 +25,13 @@ def visited_range(form: Form, model, record) -> list[float]:
     journal's own tangential speed being ~1 % of it), delta, |mount displacement| (the
     load-cell force over k_mt).  ``pivot`` is the variable's mean weighted by the normal
     force, where a constant friction coefficient does the same friction work as a law in
-    the variable (the catalog's mu is that law's F_n-weighted mean)."""
+    the variable (the catalog's mu is that law's F_n-weighted mean).  The AMB's residual
+    form needs no simulation: the drop visits every time since failure up to its end, and
+    the form's basis lives on its first RESIDUAL_TIME (zero beyond, where the catalog's law
+    holds), so that is its range."""
+    if form.name == "amb_residual_vs_time":
+        high = max(0.0, min(RESIDUAL_TIME, record.t_end - record.t_fail))
+        return [0.0, high, 0.5 * high]
     result = simulate(model, scenario_for(model, record.speed0, record.t_fail, record.t_end), rate=record.rate)
     rig = model.load_rig()
     values, weights = [], []
