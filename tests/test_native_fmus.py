@@ -139,13 +139,15 @@ def test_open_loop_replay_of_the_bearing_matches_python_step_by_step(mu, native_
     assert python_stats is not None and native_integration_stats(messages) == python_stats
 
 
-@pytest.mark.parametrize("decay, k_neg", [(0.0, 0.0), (2e-3, 5e4)], ids=["baseline", "decay_negative_stiffness"])
-def test_open_loop_replay_of_the_amb_matches_python_step_by_step(decay, k_neg, native_fmus, fmu_paths):
+@pytest.mark.parametrize("decay, k_neg, residual", [(0.0, 0.0, (0.0, 0.0)), (2e-3, 5e4, (0.0, 0.0)), (0.0, 0.0, (0.4, 0.6))],
+                         ids=["baseline", "decay_negative_stiffness", "residual_form"])
+def test_open_loop_replay_of_the_amb_matches_python_step_by_step(decay, k_neg, residual, native_fmus, fmu_paths):
     steps, journal = journal_sequence(400)
     inputs = {f"rotor.{axis}": journal[f"journal.{axis}"] for axis in ("x", "y", "vx", "vy", "ax", "ay")}
     # end a step exactly at t_fail, as the masters do when told by next_event_time
     t_fail = float(np.sum(steps[:150]))
-    parameters = {"t_fail": t_fail, "decay_time": decay, "negative_stiffness": k_neg}
+    parameters = {"t_fail": t_fail, "decay_time": decay, "negative_stiffness": k_neg,
+                  "residual_c1": residual[0], "residual_c2": residual[1]}
     python, _, _ = replay(fmu_paths["amb"], "py_amb", steps, inputs, AMB_OUTPUTS, parameters)
     native, _, _ = replay(native_fmus["amb"], "c_amb", steps, inputs, AMB_OUTPUTS, parameters)
     peaks = np.max(np.abs(python), axis=0)

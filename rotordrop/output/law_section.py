@@ -22,8 +22,8 @@ from .page_kit import MEASURED_COLOUR, MODEL_COLOUR, figure_png, html_table, ima
 
 CURVE_KEYS = ("x", "law", "low", "high", "catalog")
 BEYOND_VISITED = 0.25          # the plot shows a quarter of the visited span beyond it, greyed
-# a variable in metres (penetration, displacement) is drawn in micrometres
-DISPLAY_UNITS = {"m": ("um", 1e6)}
+# a variable in metres (penetration, displacement) is drawn in micrometres, a time in ms
+DISPLAY_UNITS = {"m": ("um", 1e6), "s": ("ms", 1e3)}
 
 
 class DiagnosisFileError(InputError):
