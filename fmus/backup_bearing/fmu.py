@@ -33,6 +33,10 @@ PARAMETERS = {  # name: (unit, description)
     "contact_form_c1": ("1", "form: F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m, coefficient c1"),
     "contact_form_c2": ("1", "form: F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m, coefficient c2"),
     "mount_form_c3": ("1", "form: mount force + 250 N c3 (u / 5e-6 m)^3 per axis (the load cell reads it)"),
+    "race_drag_c1": ("1", "form: race drag + 0.005 N m (c1 v + c2 v^2) against the spin, v = |w_b| / 1000 rad/s, "
+                          "coefficient c1"),
+    "race_drag_c2": ("1", "form: race drag + 0.005 N m (c1 v + c2 v^2) against the spin, v = |w_b| / 1000 rad/s, "
+                          "coefficient c2"),
 }
 JOURNAL_INPUTS = ("journal.x", "journal.y", "journal.vx", "journal.vy")
 ALL_INPUTS = JOURNAL_INPUTS + ("journal.ax", "journal.ay", "journal.spin", "journal.effective_mass")

@@ -9,7 +9,11 @@ built in so that a proposed law runs in the native FMU at full speed.
 * contact vs penetration: F_n = k_c delta + c_c delta' + k_c PENETRATION_SCALE (c1 x + c2 x^2),
   x = delta / PENETRATION_SCALE (a contact whose total is <= 0 exerts no force);
 * mount vs displacement, each axis: k_mt u + c_mt u' + MOUNT_FORCE_SCALE c3 (u / MOUNT_SCALE)^3
-  (odd: a mount that stiffens as it compresses; the load cell reads it, it is the mount's spring).
+  (odd: a mount that stiffens as it compresses; the load cell reads it, it is the mount's spring);
+* inner-race drag vs race spin: T_d tanh(w_b / 0.1 rad/s) + b_ir w_b
+  + RACE_DRAG_TORQUE_SCALE tanh(w_b / 0.1 rad/s) (c1 v + c2 v^2), v = |w_b| / RACE_SPIN_SCALE
+  (a drag growing, or falling, with the spin beyond the Coulomb and viscous parts; always
+  against the spin, with the same regularisation as the Coulomb drag).
 """
 from __future__ import annotations
 
@@ -18,8 +22,10 @@ SLIP_SCALE = 10.0            # m/s
 PENETRATION_SCALE = 1e-5     # m
 MOUNT_SCALE = 5e-6           # m (300 N / 5e7 N/m = 6e-6 m)
 MOUNT_FORCE_SCALE = 250.0    # N (k_mt MOUNT_SCALE of the reference rig)
+RACE_SPIN_SCALE = 1000.0     # rad/s (the race spins up to ~1030 rad/s at 10,000 rpm)
+RACE_DRAG_TORQUE_SCALE = 0.005   # N m (the reference rig's Coulomb drag T_d)
 COEFFICIENTS = ("friction_load_c1", "friction_load_c2", "friction_slip_c1", "friction_slip_c2",
-                "contact_form_c1", "contact_form_c2", "mount_form_c3")
+                "contact_form_c1", "contact_form_c2", "mount_form_c3", "race_drag_c1", "race_drag_c2")
 
 
 def has_contact_form(p) -> bool:
@@ -61,3 +67,19 @@ def mount_form_energy(p, displacement: float) -> float:
     """The correction's potential along one axis, J (its force's integral from 0)."""
     u = displacement / MOUNT_SCALE
     return 0.25 * MOUNT_FORCE_SCALE * p.mount_form_c3 * MOUNT_SCALE * u ** 4
+
+
+def has_race_drag_form(p) -> bool:
+    return p.race_drag_c1 != 0.0 or p.race_drag_c2 != 0.0
+
+
+def race_drag_form(p, spin: float, regularised_sign: float, sign_slope: float) -> tuple[float, float]:
+    """(the race drag torque's correction, N m; its derivative in the race spin, N m s).
+    ``regularised_sign`` = tanh(spin / RACE_DRAG_SPIN_SCALE) and ``sign_slope`` its
+    derivative (1/(rad/s)): the Coulomb drag's own, so the correction changes sign with it."""
+    v = abs(spin) / RACE_SPIN_SCALE
+    shape = p.race_drag_c1 * v + p.race_drag_c2 * v * v
+    sign = 1.0 if spin > 0.0 else -1.0 if spin < 0.0 else 0.0
+    shape_slope = sign * (p.race_drag_c1 + 2.0 * p.race_drag_c2 * v) / RACE_SPIN_SCALE
+    return (RACE_DRAG_TORQUE_SCALE * regularised_sign * shape,
+            RACE_DRAG_TORQUE_SCALE * (sign_slope * shape + regularised_sign * shape_slope))

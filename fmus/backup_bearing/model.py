@@ -26,7 +26,8 @@ import numpy as np
 from ..motion import PlanarMotion
 from ..stiff_integrator import AutonomousSystem, IntegrationStats, integrate
 from . import terms as bearing_terms
-from .forms import contact_form, friction_form, has_contact_form, has_friction_form, mount_form, mount_form_energy
+from .forms import (contact_form, friction_form, has_contact_form, has_friction_form, has_race_drag_form, mount_form,
+                    mount_form_energy, race_drag_form)
 from .parameters import BackupBearingParameters
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (docs/spec/physics.md)
@@ -198,6 +199,8 @@ class BackupBearing:
             my += mount_form(p, y[YM] - p.anchor_y)[0]
         drag = (p.inner_race_drag_torque * math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
                 + p.inner_race_viscous_drag * y[WB])
+        if has_race_drag_form(p):        # forms.py: the drag's own law in the race spin
+            drag += race_drag_form(p, y[WB], math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE), 0.0)[0]
         if self._terms["race"] or self._terms["mount"]:   # plugin forces from ground on race, mount
             (rx, ry), (gx, gy) = bearing_terms.body_forces(self, y)
             race_fx, race_fy, mx, my = race_fx + rx, race_fy + ry, mx - gx, my - gy
@@ -271,6 +274,9 @@ class BackupBearing:
         jac = self._linear_jacobian.copy()
         drag_slope = (p.inner_race_drag_torque / RACE_DRAG_SPIN_SCALE
                       * (1.0 - math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE) ** 2) + p.inner_race_viscous_drag)
+        if has_race_drag_form(p):
+            th = math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
+            drag_slope += race_drag_form(p, y[WB], th, (1.0 - th * th) / RACE_DRAG_SPIN_SCALE)[1]
         jac[WB, WB] = -drag_slope / p.inner_race_inertia
         if p.mount_form_c3 != 0.0:
             jac[VXM, XM] -= mount_form(p, y[XM] - p.anchor_x)[1] / p.mount_mass

@@ -27,7 +27,7 @@ RANGES = {
     **{name: Range(-FORM_LIMIT, FORM_LIMIT, "1") for name in ("friction_load_c1", "friction_load_c2",
                                                              "friction_slip_c1", "friction_slip_c2",
                                                              "contact_form_c1", "contact_form_c2",
-                                                             "mount_form_c3")},
+                                                             "mount_form_c3", "race_drag_c1", "race_drag_c2")},
 }
 
 
@@ -60,6 +60,8 @@ class BackupBearingParameters:
     contact_form_c1: float = 0.0            # 1
     contact_form_c2: float = 0.0            # 1
     mount_form_c3: float = 0.0              # 1: the mount force + 250 N c3 (u / 5e-6 m)^3 per axis
+    race_drag_c1: float = 0.0               # 1: the race drag + 0.005 N m (c1 v + c2 v^2), v = |w_b| / 1000 rad/s
+    race_drag_c2: float = 0.0               # 1
 
     def __post_init__(self):
         check_ranges(self, RANGES, "backup bearing: ")

@@ -87,6 +87,24 @@ double bearing_mount_form(const BearingParameters* p, double displacement, doubl
     return FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u * u;
 }
 
+int bearing_has_race_drag_form(const BearingParameters* p)
+{
+    return p->race_drag_c1 != 0.0 || p->race_drag_c2 != 0.0;
+}
+
+/* race_drag_form: the drag torque's correction (N m) and its slope in the race spin (N m s);
+ * regularised_sign = tanh(spin / RACE_DRAG_SPIN_SCALE), sign_slope its derivative */
+double bearing_race_drag_form(const BearingParameters* p, double spin, double regularised_sign, double sign_slope,
+                              double* slope)
+{
+    const double v = fabs(spin) / FORM_RACE_SPIN_SCALE;
+    const double shape = p->race_drag_c1 * v + p->race_drag_c2 * v * v;
+    const double sign = spin > 0.0 ? 1.0 : spin < 0.0 ? -1.0 : 0.0;
+    const double shape_slope = sign * (p->race_drag_c1 + 2.0 * p->race_drag_c2 * v) / FORM_RACE_SPIN_SCALE;
+    *slope = FORM_RACE_DRAG_TORQUE_SCALE * (sign_slope * shape + regularised_sign * shape_slope);
+    return FORM_RACE_DRAG_TORQUE_SCALE * regularised_sign * shape;
+}
+
 double bearing_mount_form_energy(const BearingParameters* p, double displacement)
 {
     const double u = displacement / FORM_MOUNT_SCALE;
@@ -139,8 +157,12 @@ void bearing_race_derivatives(const BearingParameters* p, const double* y, const
         mx += bearing_mount_form(p, y[XM] - p->anchor_x, &slope);
         my += bearing_mount_form(p, y[YM] - p->anchor_y, &slope);
     }
-    const double drag = p->inner_race_drag_torque * tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
-                        + p->inner_race_viscous_drag * y[WB];
+    double drag = p->inner_race_drag_torque * tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
+                  + p->inner_race_viscous_drag * y[WB];
+    if (bearing_has_race_drag_form(p)) {   /* forms.py: the drag's own law in the race spin */
+        double slope;
+        drag += bearing_race_drag_form(p, y[WB], tanh(y[WB] / RACE_DRAG_SPIN_SCALE), 0.0, &slope);
+    }
     out[XB] = y[VXB];
     out[YB] = y[VYB];
     out[VXB] = (race_fx - bx) / p->inner_mass;

@@ -45,6 +45,7 @@ typedef struct {
     double friction_slip_c1, friction_slip_c2;   /* mu + c1 u + c2 u^2, u = |s| / 10 m/s */
     double contact_form_c1, contact_form_c2;     /* F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m */
     double mount_form_c3;                        /* mount force + 250 N c3 (u / 5e-6 m)^3 per axis */
+    double race_drag_c1, race_drag_c2;           /* race drag + 0.005 N m (c1 v + c2 v^2), v = |w_b| / 1000 rad/s */
 } BearingParameters;
 
 #define FORM_LOAD_SCALE 100.0          /* N */
@@ -52,10 +53,15 @@ typedef struct {
 #define FORM_PENETRATION_SCALE 1e-5    /* m */
 #define FORM_MOUNT_SCALE 5e-6          /* m */
 #define FORM_MOUNT_FORCE_SCALE 250.0   /* N */
+#define FORM_RACE_SPIN_SCALE 1000.0    /* rad/s */
+#define FORM_RACE_DRAG_TORQUE_SCALE 0.005   /* N m */
 double bearing_mount_form(const BearingParameters* p, double displacement, double* slope);
 double bearing_mount_form_energy(const BearingParameters* p, double displacement);
 int bearing_has_contact_form(const BearingParameters* p);
 int bearing_has_friction_form(const BearingParameters* p);
+int bearing_has_race_drag_form(const BearingParameters* p);
+double bearing_race_drag_form(const BearingParameters* p, double spin, double regularised_sign, double sign_slope,
+                              double* slope);
 void bearing_contact_form(const BearingParameters* p, double penetration, double* force, double* slope);
 double bearing_friction_form(const BearingParameters* p, double normal, double slip, double* dmu_dn, double* dmu_ds);
 

@@ -113,8 +113,13 @@ void bearing_step_jacobian(const BearingParameters* p, const double y[N], const 
     double block[3][5];
     linear_jacobian(p, jac);
     const double th = tanh(y[WB] / RACE_DRAG_SPIN_SCALE);
-    const double drag_slope = p->inner_race_drag_torque / RACE_DRAG_SPIN_SCALE * (1.0 - th * th)
-                              + p->inner_race_viscous_drag;
+    double drag_slope = p->inner_race_drag_torque / RACE_DRAG_SPIN_SCALE * (1.0 - th * th)
+                        + p->inner_race_viscous_drag;
+    if (bearing_has_race_drag_form(p)) {
+        double slope;
+        bearing_race_drag_form(p, y[WB], th, (1.0 - th * th) / RACE_DRAG_SPIN_SCALE, &slope);
+        drag_slope += slope;
+    }
     jac[AT(WB, WB)] = -drag_slope / p->inner_race_inertia;
     if (p->mount_form_c3 != 0.0) {
         double slope;

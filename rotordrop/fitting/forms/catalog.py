@@ -24,6 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from fmus.amb.model import RESIDUAL_TIME
+from fmus.backup_bearing.forms import RACE_DRAG_TORQUE_SCALE, RACE_SPIN_SCALE
+from fmus.backup_bearing.model import RACE_DRAG_SPIN_SCALE
 from ...errors import InputError
 from ...effects import CATALOG, Effect, EffectParameter, register_effect
 from ...model_file import ModelSpec
@@ -154,12 +156,24 @@ def _amb_residual(model, form, since_failure, catalog_only=False):
     return catalog + np.where(tau < 1.0, share, 0.0)
 
 
+def _race_drag(model, form, spin, catalog_only=False):
+    """The inner race's drag torque at race spin ``spin`` >= 0 (N m): the catalog's Coulomb
+    and viscous drag, plus the form's 0.005 N m (c1 v + c2 v^2), v = spin / 1000 rad/s."""
+    regularised = np.tanh(spin / RACE_DRAG_SPIN_SCALE)
+    catalog = _rig_value(model, "inner_race_drag_torque") * regularised + _rig_value(model, "inner_race_viscous_drag") \
+        * spin
+    if catalog_only:
+        return catalog
+    return catalog + RACE_DRAG_TORQUE_SCALE * regularised * _poly(_coefficients_of(model, form), spin / RACE_SPIN_SCALE)
+
+
 LAWS = {
     "friction_vs_load": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.LOAD_SCALE, catalog_only),
     "friction_vs_slip": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.SLIP_SCALE, catalog_only),
     "contact_vs_penetration": _contact,
     "mount_vs_displacement": _mount,
     "amb_residual_vs_time": _amb_residual,
+    "race_drag_vs_spin": _race_drag,
 }
 
 FORMS = (
@@ -184,8 +198,21 @@ FORMS = (
          "0 (exp(-(t - t_fail) / tau) with amb_decay)",
          (Coefficient("c1", 0.1, -1.0, 1.5), Coefficient("c2", 0.1, -3.0, 3.0)), built_in="residual",
          scale=RESIDUAL_TIME, roles=AMB_ROLES),
+    Form("race_drag_vs_spin", None, "inner-race drag (both bearings)", "race spin w_b (rad/s)",
+         "inner-race drag torque (N m)", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b + 0.005 N m (c1 v + c2 v^2), "
+         "v = |w_b| / 1000 rad/s", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b",
+         (Coefficient("c1", 0.5, -0.5, 10.0), Coefficient("c2", 0.5, -5.0, 10.0)), built_in="race_drag",
+         scale=RACE_SPIN_SCALE),
 )
-FORM_BY_NAME = {f.name: f for f in FORMS}
+# The forms the tier tries.  Not the race drag: the race spin is not measured, and on a
+# co-simulated full drop with c1 = 4 a fit from zero stalls at c1 = 0.68 with a 95 %
+# interval [0.30, 0.78] that excludes the truth (whose error is a quarter of it): the
+# landscape is too rough for its local intervals, so the tier would risk a confident wrong
+# law (docs/forms.md, "Which ports this rig can resolve").  It is built in and drafted alike,
+# for a user who adds it by hand (``registered(ALL_FORMS)``).
+ALL_FORMS = FORMS
+FORMS = tuple(f for f in ALL_FORMS if f.name != "race_drag_vs_spin")
+FORM_BY_NAME = {f.name: f for f in ALL_FORMS}
 
 
 def form_of_effect(name: str) -> tuple[Form, int] | None:

@@ -4,7 +4,8 @@ adds, calibrates, renames and refines (docs/forms.md, "Add it, calibrate it").
 Three files, readable and documented:
 
 * ``<effect>_physics.py``: the physics file (fmus/physics_terms.py's API), the law's
-  formula in its docstring, packed into the bearing FMUs;
+  formula in its docstring, packed into the bearing FMUs (a form no physics term can carry,
+  the AMB's residual or the race drag: ``<effect>_law.py``, the law stated and evaluated);
 * ``<effect>.py``: the ``--plugin`` file registering the effect ``<effect>`` with the
   form's coefficients as parameters (bounds from the form, typical = the fitted value);
 * ``model.toml``: the diagnosed model with the effect on at its fitted coefficients and
@@ -17,6 +18,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from fmus.amb.model import RESIDUAL_TIME
+from fmus.backup_bearing.forms import RACE_DRAG_TORQUE_SCALE, RACE_SPIN_SCALE
+from fmus.backup_bearing.model import RACE_DRAG_SPIN_SCALE
 from ...errors import InputError
 from ...model_file import ModelSpec, write_model
 from . import physics
@@ -130,27 +133,45 @@ AMB_HOW = """The law is built into the AMB FMUs (their parameters residual_c1, r
 fmus/amb/model.py), so it runs in the native FMUs at full speed and in other tools.  The
 AMB FMU takes no physics terms: {law_name} states the law (its formula, the fitted values
 and a function evaluating it); another shape of fade needs the AMB's physics class."""
-AMB_LAW = '''"""{title}
+RACE_HOW = """The law is built into the backup-bearing FMUs (their parameters race_drag_c1, race_drag_c2,
+fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and in other
+tools.  No physics term can put a torque on the race spin: {law_name} states the law (its
+formula, the fitted values and a function evaluating it); another shape needs the
+bearing's physics class."""
+LAW_FILE = '''"""{title}
 
 Drafted by ``rotordrop diagnose --draft`` from record {record} (docs/forms.md).
 
 Port: {port}.  Variable: {variable}.
-Law: F_AMB = (catalog's) + w (F_lift - k u - c u'), w = {basis}
-(the catalog's share: {catalog_law}).  Fitted: {fitted}.
-The AMB FMUs run it as their parameters residual_c1, residual_c2 (fmus/amb/model.py);
-the AMB takes no physics terms, so this file only states and evaluates the law.
-Constrained only over {variable} {low:.4g} .. {high:.4g}; the basis is zero beyond
-RESIDUAL_TIME, where the catalog's law holds.
+Law: {law_quantity} = {basis}
+(the catalog's: {catalog_law}).  Fitted: {fitted}.
+The FMUs run it as their own parameters {prefix}_c1 ... ({where}); no physics term
+reaches this port, so this file only states and evaluates the law.
+Constrained only over {variable} {low:.4g} .. {high:.4g}.
 """
-RESIDUAL_TIME = {residual_time!r}    # s: tau = (t - t_fail) / RESIDUAL_TIME
+import math
+
 FITTED = {coefficients!r}
+{function}'''
+AMB_FUNCTION = '''RESIDUAL_TIME = {residual_time!r}    # s: tau = (t - t_fail) / RESIDUAL_TIME
 
 
 def share(since_failure, c1=FITTED.get("c1", 0.0), c2=FITTED.get("c2", 0.0)):
-    """w, the share of the AMB's own law left since_failure s after it failed (1)."""
+    """The form's share w of the AMB's own law left since_failure s after it failed (1)."""
     tau = since_failure / RESIDUAL_TIME
     return (1.0 - tau) ** 2 * (c1 + c2 * tau) if 0.0 <= tau < 1.0 else 0.0
 '''
+RACE_FUNCTION = '''SPIN_SCALE = {spin_scale!r}        # rad/s: v = |w_b| / SPIN_SCALE
+TORQUE_SCALE = {torque_scale!r}     # N m
+SIGN_SCALE = {sign_scale!r}         # rad/s: the Coulomb drag's regularisation
+
+
+def extra_drag(spin, c1=FITTED.get("c1", 0.0), c2=FITTED.get("c2", 0.0)):
+    """The form's drag torque against the race spin ``spin`` (rad/s), beyond the catalog's (N m)."""
+    v = abs(spin) / SPIN_SCALE
+    return TORQUE_SCALE * math.tanh(spin / SIGN_SCALE) * (c1 * v + c2 * v * v)
+'''
+
 
 
 def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
@@ -164,7 +185,7 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
     fitted = ", ".join(f"{k} = {v:.6g}" for k, v in coefficients.items())
     description = f"{form.law_quantity} = {form.basis} at the {form.port} (drafted from {record})"
     if form.term is None:
-        return _write_amb_draft(form_report, form, diagnosed, record, folder)
+        return _write_built_in_draft(form_report, form, diagnosed, record, folder)
     physics_text = PHYSICS_HEADER.format(title=f"{effect}: {description}.", record=record, port=form.port,
                                          variable=form.variable, law_quantity=form.law_quantity, basis=form.basis,
                                          catalog_law=form.catalog_law, fitted=fitted,
@@ -200,26 +221,41 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
     return written
 
 
-def _write_amb_draft(form_report: dict, form, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
-    """The AMB residual form's draft: the law stated (the AMB takes no physics terms), the
-    plugin on the AMBs' own parameters, the model, the plot."""
+def _built_in_only(form) -> dict:
+    """What the draft of a form with no physics term says: how it runs, and its law file's code."""
+    if form.name == "amb_residual_vs_time":
+        return {"how": AMB_HOW, "where": "fmus/amb/model.py", "roles_text": "both AMBs",
+                "function": AMB_FUNCTION.format(residual_time=RESIDUAL_TIME)}
+    return {"how": RACE_HOW, "where": "fmus/backup_bearing/forms.py", "roles_text": "both bearings",
+            "function": RACE_FUNCTION.format(spin_scale=RACE_SPIN_SCALE, torque_scale=RACE_DRAG_TORQUE_SCALE,
+                                             sign_scale=RACE_DRAG_SPIN_SCALE)}
+
+
+def _write_built_in_draft(form_report: dict, form, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
+    """The draft of a form no physics term can carry (the AMB's residual, the race drag):
+    the law stated in a file of its own, the plugin on the FMUs' own parameters, the model,
+    the plot."""
     effect = f"drafted_{form.name}"
     coefficients = form_report["coefficients"]
     fitted = ", ".join(f"{k} = {v:.6g}" for k, v in coefficients.items())
     description = f"{form.law_quantity} = {form.basis} at the {form.port} (drafted from {record})"
     law_name = f"{effect}_law.py"
-    law_text = AMB_LAW.format(title=f"{effect}: {description}.", record=record, port=form.port,
-                              variable=form.variable, basis=form.basis, catalog_law=form.catalog_law, fitted=fitted,
-                              low=form_report["visited_range"][0], high=form_report["visited_range"][1],
-                              residual_time=RESIDUAL_TIME, coefficients=dict(coefficients))
+    kind = _built_in_only(form)
+    law_text = LAW_FILE.format(title=f"{effect}: {description}.", record=record, port=form.port,
+                               variable=form.variable, law_quantity=form.law_quantity, basis=form.basis,
+                               catalog_law=form.catalog_law, fitted=fitted, prefix=form.built_in,
+                               where=kind["where"], low=form_report["visited_range"][0],
+                               high=form_report["visited_range"][1], coefficients=dict(coefficients),
+                               function=kind["function"])
     bounds = {c.name: c for c in form.coefficients}
     parameters = "".join(f"    EffectParameter({k!r}, '1', {bounds[k].lower!r}, {bounds[k].upper!r}, 0.0, "
                          f"{_typical(v, bounds[k])!r}),\n" for k, v in coefficients.items())
     plugin_text = PLUGIN.format(effect=effect, law_quantity=form.law_quantity, basis=form.basis, port=form.port,
-                                record=record, how=AMB_HOW.format(law_name=law_name), plugin_name=f"{effect}.py",
-                                physics_name=law_name, parameters=parameters, target="the AMBs' own parameters",
+                                record=record, how=kind["how"].format(law_name=law_name), plugin_name=f"{effect}.py",
+                                physics_name=law_name, parameters=parameters, target="the FMUs' own parameters",
                                 port_pattern=f'f"{form.built_in}_{{k}}"', term=effect, description=description,
-                                physics_argument="", term_registration="", roles=form.roles, roles_text="both AMBs")
+                                physics_argument="", term_registration="", roles=form.roles,
+                                roles_text=kind["roles_text"])
     folder.mkdir(parents=True, exist_ok=True)
     written = [folder / law_name, folder / f"{effect}.py", folder / "model.toml", folder / "law.png"]
     written[0].write_text(law_text)

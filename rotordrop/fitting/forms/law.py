@@ -45,6 +45,9 @@ def visited_range(form: Form, model, record) -> list[float]:
             race = np.asarray(result.step_values[(role, "race.spin")])
             radius = rig.parameter("journal_radius")
             variable = np.abs(spin * radius - race * (radius + rig.parameter("clearance")))
+        elif form.name == "race_drag_vs_spin":       # the race spins free between contacts too
+            variable = np.abs(np.asarray(result.step_values[(role, "race.spin")]))
+            touching = np.ones_like(touching)
         elif form.name == "contact_vs_penetration":
             variable = np.maximum(-np.asarray(result.step_values[(role, "gap")]), 0.0)
         else:
