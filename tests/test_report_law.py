@@ -118,3 +118,18 @@ def test_compare_refuses_a_bad_diagnosis_file_before_simulating(tmp_path, capsys
                  "--diagnosis", str(bad), "--json", str(tmp_path / "c.json")])
     assert code == 2 and "bad.json" in capsys.readouterr().err
     assert not (tmp_path / "c.json").exists() and not (tmp_path / "r").exists()
+
+
+def test_a_campaign_diagnosis_is_drawn_alike():
+    """campaign/forms.py's proposal: no catalog_law, the fitted values under 'parameters'."""
+    proposed = proposed_friction()
+    proposed.update(form="friction_vs_slip", effect="friction_vs_slip_1", variable="slip speed |s| (m/s)",
+                    coefficients={"c1": 0.04}, parameters={"contact_friction": {"mu": 0.0601},
+                                                           "friction_vs_slip_1": {"c1": 0.04}},
+                    intervals={"friction_vs_slip_1": {"c1": [0.0393, 0.0407]},
+                               "contact_friction": {"mu": [0.0593, 0.0608]}})
+    for key in ("catalog_law", "fitted_with", "mattered_in"):
+        proposed.pop(key)
+    text = law_section({"form": {"flagged": ["contact_friction.mu"], "proposed": proposed}}, "the campaign")
+    assert "the campaign" in text and '<img alt="proposed law"' in text
+    assert "0.0393" in text and "0.0601" in text and "0.0593" in text
