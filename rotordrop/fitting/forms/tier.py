@@ -97,7 +97,7 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
 
 def _screened(base, forms, evaluator, visited, log) -> list[tuple]:
     """The screening from ``base``, kept where it lowers the base's whitened error."""
-    screened = _screen(base, forms, evaluator, visited)
+    screened = _screen(base, forms, evaluator, visited, log)
     for form, score, _, _ in screened:
         log(f"forms: screened {form.name} -> whitened {score:.3g} (base {base.whitened:.3g})")
     return [entry for entry in screened if entry[1] < base.whitened]
@@ -130,7 +130,7 @@ def _joint(form, order, base):
     return joint, joint.timed_z(z_physical, base.candidate.offset(base.z))
 
 
-def _screen(base, forms, evaluator, visited) -> list[tuple]:
+def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
     """Each form's first coefficient from the best of its tilted starts
     (``tilted_starts``, about several pivots), each scored under its own floor, then one
     Gauss-Newton step and a short fit (SCREEN_EVALUATIONS) jointly with the base's
@@ -139,7 +139,12 @@ def _screen(base, forms, evaluator, visited) -> list[tuple]:
     base's own unpredictability (the chaotic bouncing of a wrong law, measured by its
     nudged twin), under which the true law's neighbourhood on D14 scores 13.8 against the
     base's 4.9 (under its own floor 1.4); nor under noise and allowance alone, which
-    penalise the true law's own chaotic part and ranked a local minimum above it."""
+    penalise the true law's own chaotic part and ranked a local minimum above it.
+
+    A form none of whose starts lowers the base's whitened error gets no short fits (its
+    entry is its best start, which ``_screened`` then drops): on D14 three of five forms
+    ended their fits exactly at the base (the form off), about 80 simulations each; the
+    tier then spent 40 % of its time on forms it could not keep."""
     out = []
     for form in forms:
         joint, z0 = _joint(form, 1, base)
@@ -151,6 +156,11 @@ def _screen(base, forms, evaluator, visited) -> list[tuple]:
             evaluator.submit(joint.model(z))                                  # side by side
         scored = [_own_floor_score(joint.model(z), evaluator) for z in starts]
         order = [k for k in np.argsort([score for score, _ in scored]) if np.isfinite(scored[k][0])]
+        if order and log is not None:
+            log(f"forms: {form.name}: best of {len(starts)} starts whitened {scored[order[0]][0]:.3g}")
+        if order and scored[order[0]][0] >= base.whitened:     # no start lowers the base: no short fits
+            out.append((form, scored[order[0]][0], starts[order[0]], scored[order[0]][1]))
+            continue
         best = None
         for k in order[:SCREEN_STARTS]:            # the landscape is rough: a short fit from each of the best
             floor = scored[k][1]
