@@ -29,11 +29,12 @@ def proposed_friction() -> dict:
             "variable": "normal load F_n (N)", "law_quantity": "friction coefficient mu (1)",
             "basis": "mu + c1 (F_n / 100 N) + c2 (F_n / 100 N)^2", "catalog_law": "mu constant",
             "coefficients": {"c1": 0.0328}, "intervals": {"friction_vs_load_1": {"c1": [0.0315, 0.0342]},
-                                                          "contact_friction": {"mu": [0.0989, 0.1030]}},
+                                                          "contact_friction": {"mu": [0.0989, 0.1030]},
+                                                          "t_fail_offset": {"t_fail_offset": [-9e-6, 1e-5]}},
             "fitted_with": {"contact_friction": {"mu": 0.101}}, "t_fail_offset": 1e-5,
             "visited_range": [0.0, 274.0], "outside_visited_range": "not constrained",
             "curve": {"x": list(X), "law": list(law), "low": list(law - half), "high": list(law + half),
-                      "catalog": [0.101] * X.size, "band": "95 %"},
+                      "catalog": [0.101] * X.size, "catalog_best": [0.157] * X.size, "band": "95 %"},
             "whitened_before": 4.5, "whitened_after": 0.74, "base": "contact_friction",
             "mattered_in": {"phase": "first impact and bouncing", "shares": {}},
             "sentence": "a friction coefficient growing with normal load at the contact friction explains the rest"}
@@ -54,6 +55,8 @@ def test_the_figure_plots_the_diagnosis_curve_band_and_catalog_law():
         np.testing.assert_array_equal(lines["proposed"].get_xdata(), proposed["curve"]["x"])
         np.testing.assert_array_equal(lines["proposed"].get_ydata(), proposed["curve"]["law"])
         np.testing.assert_array_equal(lines["catalog"].get_ydata(), proposed["curve"]["catalog"])
+        np.testing.assert_array_equal(lines["catalog's best fit (contact_friction), no form"].get_ydata(),
+                                      proposed["curve"]["catalog_best"])
         band = next(c for c in axes.collections if isinstance(c, PolyCollection)
                     and c.get_label().startswith("95 %"))
         vertices = band.get_paths()[0].vertices
@@ -90,7 +93,7 @@ def test_the_report_of_a_diagnosis_with_a_form_has_the_law_section(tmp_path):
     assert re.search(r'<img alt="proposed law" src="data:image/png;base64,[A-Za-z0-9+/=]{1000,}"', text)
     assert "Beyond the catalog" in text and "not constrain" in text
     assert "0.0328" in text and "0.0315" in text and "0.0342" in text    # the coefficient and its interval
-    assert "contact_friction.mu (fitted with it)" in text
+    assert "contact_friction.mu (fitted with it)" in text and "failure-instant offset, s (fitted with it)" in text
     assert "4.5 &rarr; <b>0.74</b>" in text
 
 

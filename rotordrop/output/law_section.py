@@ -100,6 +100,9 @@ def law_figure(proposed: dict):
     axes.plot(x, curve["law"], color=MODEL_COLOUR, lw=2.0, label=f"proposed: the fitted law ({fitted})")
     axes.plot(x, curve["catalog"], color=MEASURED_COLOUR, lw=1.5, ls="--",
               label=f"catalog: {proposed.get('catalog_law', 'its law')} (the same fit, the form off)")
+    if "catalog_best" in curve:       # the diagnosis's tier: the catalog's best explanation's own fit
+        axes.plot(x, curve["catalog_best"], color="#555555", lw=1.2, ls=":",
+                  label=f"catalog's best fit ({proposed.get('base', 'the base')}), no form")
     left, right = low_end, high_end + BEYOND_VISITED * span
     if low_end > 0.0:           # the variable's own zero was not reached either
         left = low_end - BEYOND_VISITED * span
@@ -129,6 +132,10 @@ def _coefficient_rows(proposed: dict) -> list[list]:
     rows = [[name, value, *_bounds(intervals.get(own, {}).get(name))]
             for name, value in values[own].items()]
     for effect, bounds in intervals.items():
+        if effect == "t_fail_offset" and isinstance(proposed.get("t_fail_offset"), (int, float)):
+            rows.append(["failure-instant offset, s (fitted with it)", proposed["t_fail_offset"],
+                         *_bounds(next(iter(bounds.values()), None) if isinstance(bounds, dict) else bounds)])
+            continue
         if effect == own or not isinstance(bounds, dict):
             continue
         rows += [[f"{effect}.{name} (fitted with it)", (values.get(effect) or {}).get(name), *_bounds(bound)]
@@ -155,7 +162,8 @@ def law_section(data: dict, source: str = "the diagnosis") -> str:
     parts = [title, f"<p>The forms tier of {html.escape(source)}: {html.escape(proposed.get('sentence', ''))}.</p>",
              image_tag(figure_png(law_figure(proposed)), "proposed law"),
              "<p class='note'>The fitted law (solid, its 95 % band shaded) against the catalog's law of the same "
-             "fit (dashed), over the range of "
+             "fit (dashed)" + (" and as the catalog's best explanation fitted alone left it (dotted)"
+                               if "catalog_best" in proposed["curve"] else "") + ", over the range of "
              f"{html.escape(label)} the drop visited ({low_end:.4g} .. {high_end:.4g}); outside it the record "
              "does not constrain the law (greyed: not constrained).</p>"]
     whitened = [proposed.get("whitened_before"), proposed.get("whitened_after")]

@@ -106,6 +106,8 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
     own = chosen.candidate.parts[-1].name
     nested = proposal["nested"]
     curve = law_curve(form, chosen.candidate, chosen.z, proposal["covariance"], x)
+    # the catalog's law as the catalog's own best fit left it (what the form is compared with)
+    curve["catalog_best"] = list(map(float, np.broadcast_to(form.catalog_value(base.model, x), x.shape)))
     return {"form": form.name, "effect": own, "port": form.port, "variable": form.variable,
             "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
             "coefficients": chosen.parameters[own], "intervals": proposal["intervals"],
