@@ -141,10 +141,12 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
     base's 4.9 (under its own floor 1.4); nor under noise and allowance alone, which
     penalise the true law's own chaotic part and ranked a local minimum above it.
 
-    A form none of whose starts lowers the base's whitened error gets no short fits (its
-    entry is its best start, which ``_screened`` then drops): on D14 three of five forms
-    ended their fits exactly at the base (the form off), about 80 simulations each; the
-    tier then spent 40 % of its time on forms it could not keep."""
+    A form none of whose starts lowers the base's whitened error is fitted from its best
+    start only, and only if one Gauss-Newton step from there lowers the score (else its
+    entry is that start, which ``_screened`` then drops): on D14 three of five forms ended
+    their three short fits exactly at the base (the form off), about 80 simulations each,
+    40 % of the tier's time on forms it could not keep; friction vs slip, whose best start
+    was the base too, still gets its one fit (it lowered the base, 4.89 -> 4.24)."""
     out = []
     for form in forms:
         joint, z0 = _joint(form, 1, base)
@@ -158,14 +160,15 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
         order = [k for k in np.argsort([score for score, _ in scored]) if np.isfinite(scored[k][0])]
         if order and log is not None:
             log(f"forms: {form.name}: best of {len(starts)} starts whitened {scored[order[0]][0]:.3g}")
-        if order and scored[order[0]][0] >= base.whitened:     # no start lowers the base: no short fits
-            out.append((form, scored[order[0]][0], starts[order[0]], scored[order[0]][1]))
-            continue
+        lowering = bool(order) and scored[order[0]][0] < base.whitened
         best = None
-        for k in order[:SCREEN_STARTS]:            # the landscape is rough: a short fit from each of the best
+        for k in order[:SCREEN_STARTS if lowering else 1]:   # rough landscape: a short fit from each of the best
             floor = scored[k][1]
-            fit = fit_candidate(joint, evaluator, gauss_newton_start(joint, starts[k], evaluator, floor),
-                                max_nfev=SCREEN_EVALUATIONS, weights=floor)
+            z_start = gauss_newton_start(joint, starts[k], evaluator, floor)
+            if not lowering and np.array_equal(z_start, starts[k]):   # not even the linearised step helps
+                best = (form, scored[k][0], starts[k], floor)
+                break
+            fit = fit_candidate(joint, evaluator, z_start, max_nfev=SCREEN_EVALUATIONS, weights=floor)
             own = _own_floor_score(fit.model, evaluator)
             if best is None or own[0] < best[1]:
                 best = (form, own[0], fit.z, own[1])
