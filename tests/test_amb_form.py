@@ -5,15 +5,22 @@ formula), zero coefficients give the plain drop bit for bit, and a co-simulated 
 with known coefficients has them recovered inside their 95 % intervals."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
 from fmus.amb.model import Amb, AmbParameters
 from rotordrop.fitting.assessment import new_evaluator
 from rotordrop.fitting.calibrate import effect_candidate, fit_candidate
+from rotordrop.cli import main
+from rotordrop.effects import CATALOG
 from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+from rotordrop.fitting.forms.draft import write_draft
+from rotordrop.fitting.forms.law import law_curve
 from rotordrop.fitting.uncertainty import parameter_uncertainty
 from rotordrop.model_file import ModelSpec
+from rotordrop.records.writer import write_record
 from rotordrop.rig import Scenario
 from rotordrop.simulation import simulate, simulate_record
 from rotordrop.workers.pool import shutdown_pools
@@ -78,16 +85,50 @@ def test_zero_coefficients_give_the_plain_drop_bit_for_bit(residual_world):
     assert moved.max() > 1e-6                                  # the form on moves the drop by micrometres
 
 
-def test_a_drop_with_known_residual_coefficients_recovers_them_within_their_intervals(residual_world):
+@pytest.fixture(scope="module")
+def recovered(residual_world):
+    """The form fitted from zero to the world's drop, with its 95 % intervals."""
     _, record = residual_world
     evaluator = new_evaluator(record, workers=2)
     candidate = effect_candidate(ModelSpec(), FORM.effect_name(2))
     fit = fit_candidate(candidate, evaluator, max_nfev=8)
     floor = evaluator.floor_of(fit.model)
-    intervals, _ = parameter_uncertainty(candidate, fit.z, evaluator, floor)
+    intervals, covariance = parameter_uncertainty(candidate, fit.z, evaluator, floor)
+    return fit, candidate, intervals, covariance, floor.whitened(evaluator.evaluate(fit.model).residuals)
+
+
+def test_a_drop_with_known_residual_coefficients_recovers_them_within_their_intervals(recovered):
+    fit, _, intervals, _, whitened = recovered
     own = intervals[FORM.effect_name(2)]
     for name, value in TRUTH.items():
         low, high = own[name]
         assert low <= value <= high, (name, own, fit.model.effects)
         assert low > 0.0                                       # the coefficient is claimed: its interval excludes zero
-    assert floor.whitened(evaluator.evaluate(fit.model).residuals) < 2.5   # the fit reaches the floor
+    assert whitened < 2.5                                      # the fit reaches the floor
+
+
+def test_the_drafted_amb_plugin_runs_through_model_calibrate_and_compare(residual_world, recovered, tmp_path):
+    _, record = residual_world
+    fit, candidate, intervals, covariance, _ = recovered
+    x = np.linspace(0.0, 0.02, 25)
+    report = {"form": FORM.name, "effect": FORM.effect_name(2), "port": FORM.port, "variable": FORM.variable,
+              "law_quantity": FORM.law_quantity, "basis": FORM.basis, "catalog_law": FORM.catalog_law,
+              "coefficients": fit.model.effects[FORM.effect_name(2)], "intervals": intervals,
+              "visited_range": [0.0, 0.02], "curve": law_curve(FORM, candidate, fit.z, covariance, x),
+              "model_effects": fit.model.effects, "model_parameters": {}}
+    law_file, plugin, model_file, picture = write_draft(report, ModelSpec(), record.name, tmp_path / "draft")
+    assert "def share" in law_file.read_text() and "residual_" in plugin.read_text() and picture.stat().st_size > 0
+    record_path = write_record(record, tmp_path / "amb_residual.toml")
+    out, result = tmp_path / "calibrated.toml", tmp_path / "compare.json"
+    before = set(CATALOG)
+    try:
+        assert main(["model", "calibrate", str(model_file), str(record_path), "--plugin", str(plugin),
+                     "--effect", plugin.stem, "--max-evaluations", "4", "--out", str(out)]) == 0
+        assert main(["compare", str(record_path), "--model", str(out), "--plugin", str(plugin),
+                     "--json", str(result)]) == 0
+        assert json.loads(result.read_text())["whitened_error"] <= 2.5   # the law added and calibrated: at the floor
+        assert CATALOG[plugin.stem].fmu_parameters({"c1": 0.4, "c2": 0.6}) == \
+            {role: {"residual_c1": 0.4, "residual_c2": 0.6} for role in ("amb_A", "amb_B")}
+    finally:
+        for name in set(CATALOG) - before:
+            CATALOG.pop(name)
