@@ -2,7 +2,9 @@
 failure a share w(tau) = (1 - tau)^2 (c1 + c2 tau) of the AMB's own law is left, tau the
 time since failure over 20 ms.  The law is the stated one (against this test's own
 formula), zero coefficients give the plain drop bit for bit, and a co-simulated short drop
-with known coefficients has them recovered inside their 95 % intervals."""
+with known coefficients has them recovered inside their 95 % intervals, its draft runs
+through ``model calibrate`` and ``compare``, and the whole tier proposes it on a drop whose
+catalog diagnosis is left unexplained."""
 from __future__ import annotations
 
 import json
@@ -13,6 +15,7 @@ import pytest
 from fmus.amb.model import Amb, AmbParameters
 from rotordrop.fitting.assessment import new_evaluator
 from rotordrop.fitting.calibrate import effect_candidate, fit_candidate
+from rotordrop.fitting.diagnose import diagnose
 from rotordrop.cli import main
 from rotordrop.effects import CATALOG
 from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
@@ -132,3 +135,29 @@ def test_the_drafted_amb_plugin_runs_through_model_calibrate_and_compare(residua
     finally:
         for name in set(CATALOG) - before:
             CATALOG.pop(name)
+
+
+WORLD_DROP = Scenario(speed0=1047.2, t_fail=0.01, t_end=0.09)
+WORLD_TRUTH = {"c1": 0.3, "c2": 0.6}       # a share lingering, then gone by 20 ms: no exponential fade
+
+
+def test_the_tier_proposes_the_amb_residual_with_the_truth_in_its_intervals_and_band(private_fmu_cache):
+    """End to end: the catalog (friction, amb_decay, contact stiffness) leaves the drop
+    unexplained; the tier tries every form and proposes the AMB's residual."""
+    with registered([FORM]):
+        truth = ModelSpec().with_effect("contact_friction", {"mu": 0.1}).with_effect(FORM.effect_name(2), WORLD_TRUTH)
+        record = simulate_record(truth, WORLD_DROP, noise=True, seed=3301, name="amb_world")
+    try:
+        diagnosis = diagnose(record, effects=["contact_friction", "amb_decay"], parameters=("contact_stiffness",))
+    finally:
+        shutdown_pools()
+    assert diagnosis.unexplained
+    proposed = diagnosis.form["proposed"]
+    assert proposed is not None and proposed["form"] == FORM.name
+    for name, value in WORLD_TRUTH.items():
+        low, high = proposed["intervals"][proposed["effect"]][name]
+        assert low <= value <= high
+    curve = proposed["curve"]
+    truth_curve = np.array([own_share(v, **WORLD_TRUTH) for v in curve["x"]])
+    assert np.all((np.asarray(curve["low"]) <= truth_curve + 1e-12) & (truth_curve <= np.asarray(curve["high"]) + 1e-12))
+    assert proposed["whitened_after"] <= 2.5 < proposed["whitened_before"]
