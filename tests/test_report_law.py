@@ -136,3 +136,24 @@ def test_a_campaign_diagnosis_is_drawn_alike():
     text = law_section({"form": {"flagged": ["contact_friction.mu"], "proposed": proposed}}, "the campaign")
     assert "the campaign" in text and '<img alt="proposed law"' in text
     assert "0.0393" in text and "0.0601" in text and "0.0593" in text
+
+
+def test_the_amb_residual_is_drawn_in_ms_and_beyond_its_basis_is_the_catalogs_law():
+    """The AMB form's basis ends 20 ms after the failure: beyond it the law is the
+    catalog's, not unconstrained (forms/law.py's outside_of)."""
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME
+    from rotordrop.fitting.forms.law import outside_of
+    form = FORM_BY_NAME["amb_residual_vs_time"]
+    proposed = proposed_friction()
+    proposed.update(variable=form.variable, law_quantity=form.law_quantity, visited_range=[0.0, 0.02],
+                    outside_visited_range=outside_of(form))
+    proposed["curve"]["x"] = list(np.linspace(0.0, 0.02, 25))
+    figure = law_figure(proposed)
+    try:
+        axes = figure.axes[0]
+        assert axes.get_xlabel().startswith("time since failure t - t_fail (ms)")
+        assert [t.get_text() for t in axes.texts] == ["catalog's law"]
+        line = next(li for li in axes.get_lines() if li.get_label().startswith("proposed"))
+        np.testing.assert_allclose(line.get_xdata(), np.linspace(0.0, 20.0, 25))
+    finally:
+        plt.close(figure)

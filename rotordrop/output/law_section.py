@@ -107,10 +107,14 @@ def law_figure(proposed: dict):
     if low_end > 0.0:           # the variable's own zero was not reached either
         left = low_end - BEYOND_VISITED * span
         axes.axvspan(left, low_end, color="#bbbbbb", alpha=0.35, lw=0)
-    axes.axvspan(high_end, right, color="#bbbbbb", alpha=0.35, lw=0, label="not constrained (not visited)")
+    outside = proposed.get("outside_visited_range", "not constrained")
+    constrained = outside == "not constrained"
+    axes.axvspan(high_end, right, color="#bbbbbb", alpha=0.35, lw=0,
+                 label="not constrained (not visited)" if constrained else f"beyond: {outside}")
     axes.set_xlim(left, right)
     bottom, top = axes.get_ylim()
-    axes.text(high_end + 0.5 * BEYOND_VISITED * span, bottom + 0.5 * (top - bottom), "not constrained",
+    axes.text(high_end + 0.5 * BEYOND_VISITED * span, bottom + 0.5 * (top - bottom),
+              "not constrained" if constrained else "catalog's law",
               rotation=90, ha="center", va="center", color="#555555", fontsize=9)
     axes.set_xlabel(f"{label}; visited {low_end:.3g} .. {high_end:.3g}")
     axes.set_ylabel(proposed["law_quantity"])
@@ -164,8 +168,10 @@ def law_section(data: dict, source: str = "the diagnosis") -> str:
              "<p class='note'>The fitted law (solid, its 95 % band shaded) against the catalog's law of the same "
              "fit (dashed)" + (" and as the catalog's best explanation fitted alone left it (dotted)"
                                if "catalog_best" in proposed["curve"] else "") + ", over the range of "
-             f"{html.escape(label)} the drop visited ({low_end:.4g} .. {high_end:.4g}); outside it the record "
-             "does not constrain the law (greyed: not constrained).</p>"]
+             f"{html.escape(label)} the drop visited ({low_end:.4g} .. {high_end:.4g}); "
+             + ("outside it the record does not constrain the law (greyed: not constrained)"
+                if proposed.get("outside_visited_range", "not constrained") == "not constrained"
+                else f"beyond it {html.escape(proposed['outside_visited_range'])} (greyed)") + ".</p>"]
     whitened = [proposed.get("whitened_before"), proposed.get("whitened_after")]
     if all(isinstance(w, (int, float)) for w in whitened):
         mattered = (proposed.get("mattered_in") or {}).get("phase")

@@ -113,12 +113,20 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
             "coefficients": chosen.parameters[own], "intervals": proposal["intervals"],
             "fitted_with": {k: v for k, v in chosen.parameters.items() if k != own},
             "t_fail_offset": chosen.candidate.offset(chosen.z),
-            "visited_range": visited, "outside_visited_range": "not constrained",
+            "visited_range": visited, "outside_visited_range": outside_of(form),
             "curve": curve,
             "whitened_before": nested["base_whitened"], "whitened_after": chosen.whitened,
             "base": base.name, "nested_test": nested, "mattered_in": proposal["gain_phase"],
             "model": chosen.model.describe(), "model_effects": chosen.model.effects,
             "model_parameters": chosen.model.parameters, "sentence": sentence(form, chosen, proposal, curve)}
+
+
+def outside_of(form: Form) -> str:
+    """What the law is beyond the range reported: unconstrained by the record, or, for the
+    AMB's residual (whose basis ends RESIDUAL_TIME after the failure), the catalog's law."""
+    if form.name == "amb_residual_vs_time":
+        return f"the form ends {RESIDUAL_TIME * 1e3:g} ms after the failure: the catalog's law"
+    return "not constrained"
 
 
 def sentence(form: Form, chosen, proposal, curve) -> str:
