@@ -12,6 +12,8 @@ import pytest
 from matplotlib.collections import PolyCollection
 
 from rotordrop.cli import main
+from rotordrop.fitting.forms.catalog import FORM_BY_NAME
+from rotordrop.fitting.forms.law import outside_of
 from rotordrop.output.law_section import DiagnosisFileError, law_figure, law_section, read_diagnosis
 from rotordrop.output.page_kit import plt
 from rotordrop.output.report import write_report
@@ -141,8 +143,6 @@ def test_a_campaign_diagnosis_is_drawn_alike():
 def test_the_amb_residual_is_drawn_in_ms_and_beyond_its_basis_is_the_catalogs_law():
     """The AMB form's basis ends 20 ms after the failure: beyond it the law is the
     catalog's, not unconstrained (forms/law.py's outside_of)."""
-    from rotordrop.fitting.forms.catalog import FORM_BY_NAME
-    from rotordrop.fitting.forms.law import outside_of
     form = FORM_BY_NAME["amb_residual_vs_time"]
     proposed = proposed_friction()
     proposed.update(variable=form.variable, law_quantity=form.law_quantity, visited_range=[0.0, 0.02],
