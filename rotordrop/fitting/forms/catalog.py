@@ -1,5 +1,6 @@
 """The forms: generic corrections to the force laws at the backup bearing's ports
-(docs/forms.md), each a catalog-like effect whose physics is a term of
+and the AMB's (docs/forms.md), each a catalog-like effect whose physics is built into the
+FMUs (their own parameters) and, for the bearing's, also a term of
 ``rotordrop/fitting/forms/physics.py``.
 
 A ``Form`` names its port and local variable, its basis (the term's polynomial, in a
@@ -22,6 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fmus.amb.model import RESIDUAL_TIME
+from fmus.backup_bearing.forms import RACE_DRAG_TORQUE_SCALE, RACE_SPIN_SCALE
+from fmus.backup_bearing.model import RACE_DRAG_SPIN_SCALE
 from ...errors import InputError
 from ...effects import CATALOG, Effect, EffectParameter, register_effect
 from ...model_file import ModelSpec
@@ -29,6 +33,7 @@ from . import physics
 
 PHYSICS_FILE = Path(physics.__file__).resolve()
 ROLES = ("bearing_A", "bearing_B")
+AMB_ROLES = ("amb_A", "amb_B")
 
 
 @dataclass(frozen=True)
@@ -43,7 +48,8 @@ class Coefficient:
 @dataclass(frozen=True)
 class Form:
     name: str                    # the form's effect names are f"{name}_{order}"
-    term: str                    # the physics term (rotordrop/fitting/forms/physics.py)
+    term: str | None             # the physics term (rotordrop/fitting/forms/physics.py); None: the FMU takes
+                                 # no terms (the AMB), the form is only built in
     port: str
     variable: str                # the local variable, with its unit
     law_quantity: str            # what the law gives, with its unit
@@ -52,8 +58,9 @@ class Form:
     coefficients: tuple          # Coefficient, in the order the orders add them
     scale: float = 1.0               # the variable's scale in its unit (the basis's x = variable / scale)
     companion: str | None = None     # the catalog effect the law builds on
-    built_in: str | None = None      # the bearing's own parameters' prefix (fmus/backup_bearing/forms.py):
-                                     # native FMUs run it; None: the physics term (Python FMUs)
+    built_in: str | None = None      # the FMU's own parameters' prefix (fmus/backup_bearing/forms.py,
+                                     # fmus/amb/model.py): native FMUs run it; None: the physics term (Python FMUs)
+    roles: tuple = ROLES             # the FMUs the built-in parameters are set on
 
     def spans(self, order: int) -> set:
         """The catalog candidates the first ``order`` coefficients span."""
@@ -71,7 +78,8 @@ class Form:
                            for c in self.coefficients[:order])
         description = f"{self.port}: {self.law_quantity} vs {self.variable}, correction {self.basis} (order {order})"
         if self.built_in:
-            return Effect(self.effect_name(order), description, parameters, partial(bearing_ports, self.built_in))
+            return Effect(self.effect_name(order), description, parameters,
+                          partial(built_in_ports, self.built_in, self.roles))
         return Effect(self.effect_name(order), description, parameters, partial(term_ports, self.term),
                       physics=(PHYSICS_FILE,))
 
@@ -90,9 +98,10 @@ def term_ports(term: str, values: dict) -> dict:
     return {role: {f"{term}.{k}": float(v) for k, v in values.items()} for role in ROLES}
 
 
-def bearing_ports(prefix: str, values: dict) -> dict:
-    """The form's coefficients on both bearings' own parameters ``<prefix>_<c>``."""
-    return {role: {f"{prefix}_{k}": float(v) for k, v in values.items()} for role in ROLES}
+def built_in_ports(prefix: str, roles: tuple, values: dict) -> dict:
+    """The form's coefficients on the FMUs' own parameters ``<prefix>_<c>`` (both bearings,
+    or both AMBs)."""
+    return {role: {f"{prefix}_{k}": float(v) for k, v in values.items()} for role in roles}
 
 
 def _coefficients_of(model: ModelSpec, form: Form) -> dict:
@@ -134,11 +143,37 @@ def _mount(model, form, u, catalog_only=False):
     return k_mt * u + physics.MOUNT_FORCE_SCALE * c3 * (u / physics.MOUNT_SCALE) ** 3
 
 
+def _amb_residual(model, form, since_failure, catalog_only=False):
+    """The share of the AMB's own law left after failure: the catalog's (0, or
+    exp(-t / tau) with amb_decay) plus the form's (1 - tau)^2 (c1 + c2 tau)."""
+    decay = model.effects.get("amb_decay", {}).get("tau")
+    catalog = np.exp(-since_failure / decay) if decay else np.zeros_like(since_failure)
+    if catalog_only:
+        return catalog
+    values = _coefficients_of(model, form)
+    tau = since_failure / RESIDUAL_TIME
+    share = (1.0 - tau) ** 2 * (values.get("c1", 0.0) + values.get("c2", 0.0) * tau)
+    return catalog + np.where(tau < 1.0, share, 0.0)
+
+
+def _race_drag(model, form, spin, catalog_only=False):
+    """The inner race's drag torque at race spin ``spin`` >= 0 (N m): the catalog's Coulomb
+    and viscous drag, plus the form's 0.005 N m (c1 v + c2 v^2), v = spin / 1000 rad/s."""
+    regularised = np.tanh(spin / RACE_DRAG_SPIN_SCALE)
+    catalog = _rig_value(model, "inner_race_drag_torque") * regularised + _rig_value(model, "inner_race_viscous_drag") \
+        * spin
+    if catalog_only:
+        return catalog
+    return catalog + RACE_DRAG_TORQUE_SCALE * regularised * _poly(_coefficients_of(model, form), spin / RACE_SPIN_SCALE)
+
+
 LAWS = {
     "friction_vs_load": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.LOAD_SCALE, catalog_only),
     "friction_vs_slip": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.SLIP_SCALE, catalog_only),
     "contact_vs_penetration": _contact,
     "mount_vs_displacement": _mount,
+    "amb_residual_vs_time": _amb_residual,
+    "race_drag_vs_spin": _race_drag,
 }
 
 FORMS = (
@@ -158,8 +193,26 @@ FORMS = (
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
          (Coefficient("c3", 0.05, -0.2, 2.0),), built_in="mount_form", scale=physics.MOUNT_SCALE),
+    Form("amb_residual_vs_time", None, "AMB after failure (both AMBs)", "time since failure t - t_fail (s)",
+         "share of the AMB's own force left (1)", "(1 - tau)^2 (c1 + c2 tau), tau = (t - t_fail) / 0.02 s < 1",
+         "0 (exp(-(t - t_fail) / tau) with amb_decay)",
+         (Coefficient("c1", 0.1, -1.0, 1.5), Coefficient("c2", 0.1, -3.0, 3.0)), built_in="residual",
+         scale=RESIDUAL_TIME, roles=AMB_ROLES),
+    Form("race_drag_vs_spin", None, "inner-race drag (both bearings)", "race spin w_b (rad/s)",
+         "inner-race drag torque (N m)", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b + 0.005 N m (c1 v + c2 v^2), "
+         "v = |w_b| / 1000 rad/s", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b",
+         (Coefficient("c1", 0.5, -0.5, 10.0), Coefficient("c2", 0.5, -5.0, 10.0)), built_in="race_drag",
+         scale=RACE_SPIN_SCALE),
 )
-FORM_BY_NAME = {f.name: f for f in FORMS}
+# The forms the tier tries.  Not the race drag: the race spin is not measured, and on a
+# co-simulated full drop with c1 = 4 a fit from zero stalls at c1 = 0.68 with a 95 %
+# interval [0.30, 0.78] that excludes the truth (whose error is a quarter of it): the
+# landscape is too rough for its local intervals, so the tier would risk a confident wrong
+# law (docs/forms.md, "Which ports this rig can resolve").  It is built in and drafted alike,
+# for a user who adds it by hand (``registered(ALL_FORMS)``).
+ALL_FORMS = FORMS
+FORMS = tuple(f for f in ALL_FORMS if f.name != "race_drag_vs_spin")
+FORM_BY_NAME = {f.name: f for f in ALL_FORMS}
 
 
 def form_of_effect(name: str) -> tuple[Form, int] | None:

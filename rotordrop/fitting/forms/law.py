@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ...analysis.residuals import residual_groups
+from fmus.amb.model import RESIDUAL_TIME
 from ...confidence import INTERVAL_Z
 from ...simulation import scenario_for, simulate
 from .catalog import Form
@@ -24,7 +25,13 @@ def visited_range(form: Form, model, record) -> list[float]:
     journal's own tangential speed being ~1 % of it), delta, |mount displacement| (the
     load-cell force over k_mt).  ``pivot`` is the variable's mean weighted by the normal
     force, where a constant friction coefficient does the same friction work as a law in
-    the variable (the catalog's mu is that law's F_n-weighted mean)."""
+    the variable (the catalog's mu is that law's F_n-weighted mean).  The AMB's residual
+    form needs no simulation: the drop visits every time since failure up to its end, and
+    the form's basis lives on its first RESIDUAL_TIME (zero beyond, where the catalog's law
+    holds), so that is its range."""
+    if form.name == "amb_residual_vs_time":
+        high = max(0.0, min(RESIDUAL_TIME, record.t_end - record.t_fail))
+        return [0.0, high, 0.5 * high]
     result = simulate(model, scenario_for(model, record.speed0, record.t_fail, record.t_end), rate=record.rate)
     rig = model.load_rig()
     values, weights = [], []
@@ -38,6 +45,9 @@ def visited_range(form: Form, model, record) -> list[float]:
             race = np.asarray(result.step_values[(role, "race.spin")])
             radius = rig.parameter("journal_radius")
             variable = np.abs(spin * radius - race * (radius + rig.parameter("clearance")))
+        elif form.name == "race_drag_vs_spin":       # the race spins free between contacts too
+            variable = np.abs(np.asarray(result.step_values[(role, "race.spin")]))
+            touching = np.ones_like(touching)
         elif form.name == "contact_vs_penetration":
             variable = np.maximum(-np.asarray(result.step_values[(role, "gap")]), 0.0)
         else:
@@ -96,17 +106,27 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
     own = chosen.candidate.parts[-1].name
     nested = proposal["nested"]
     curve = law_curve(form, chosen.candidate, chosen.z, proposal["covariance"], x)
+    # the catalog's law as the catalog's own best fit left it (what the form is compared with)
+    curve["catalog_best"] = list(map(float, np.broadcast_to(form.catalog_value(base.model, x), x.shape)))
     return {"form": form.name, "effect": own, "port": form.port, "variable": form.variable,
             "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
             "coefficients": chosen.parameters[own], "intervals": proposal["intervals"],
             "fitted_with": {k: v for k, v in chosen.parameters.items() if k != own},
             "t_fail_offset": chosen.candidate.offset(chosen.z),
-            "visited_range": visited, "outside_visited_range": "not constrained",
+            "visited_range": visited, "outside_visited_range": outside_of(form),
             "curve": curve,
             "whitened_before": nested["base_whitened"], "whitened_after": chosen.whitened,
             "base": base.name, "nested_test": nested, "mattered_in": proposal["gain_phase"],
             "model": chosen.model.describe(), "model_effects": chosen.model.effects,
             "model_parameters": chosen.model.parameters, "sentence": sentence(form, chosen, proposal, curve)}
+
+
+def outside_of(form: Form) -> str:
+    """What the law is beyond the range reported: unconstrained by the record, or, for the
+    AMB's residual (whose basis ends RESIDUAL_TIME after the failure), the catalog's law."""
+    if form.name == "amb_residual_vs_time":
+        return f"the form ends {RESIDUAL_TIME * 1e3:g} ms after the failure: the catalog's law"
+    return "not constrained"
 
 
 def sentence(form: Form, chosen, proposal, curve) -> str:
