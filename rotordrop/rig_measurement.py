@@ -15,7 +15,7 @@ from .planes import POSITION_COLUMNS
 from .rig_geometry import RigError
 
 CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains", "zeros", "drifts", "zero_tolerance",
-              "drift_tolerance")
+              "drift_tolerance", "gain_tolerance")
 
 # The data sheet's tolerances default to 0: the probes read the bearing centre as zero and do
 # not drift, as the records of the project's and the independent simulator do.  A rig states
@@ -27,6 +27,10 @@ TYPICAL_ZERO_TOLERANCE = 20e-6     # m: a probe zeroed on the bearing centre by 
                                    # round its clearance (the centre of a measured circle) is off by this
 TYPICAL_DRIFT_TOLERANCE = 5e-6     # m/s: 2 um over a 0.4 s drop, an eddy-current probe's thermal drift
                                    # (~0.05 % of its range per K) over the few kelvin a drop's contact heats it
+# A probe's gain is never known to better than its data sheet's scale factor, so it is profiled
+# by default: an eddy-current system's incremental scale factor holds +-5 % on its calibration
+# target (docs/rigs.md, "Priors"); a rig that calibrated its probes on the shaft states less.
+DEFAULT_GAIN_TOLERANCE = 0.05      # 1: the 95 % half-width of a channel's gain about 1
 
 
 @dataclass(frozen=True)
@@ -46,6 +50,7 @@ class Measurement:
     # priors of the zeros and drifts every comparison profiles out (docs/rigs.md, "Priors")
     zero_tolerance: float = DEFAULT_ZERO_TOLERANCE     # m
     drift_tolerance: float = DEFAULT_DRIFT_TOLERANCE   # m/s
+    gain_tolerance: float = DEFAULT_GAIN_TOLERANCE     # 1, of the gains neither the rig nor the record gives
 
 
 SPEED_SENSORS = ("continuous", "tachometer", "tachometer_sampled")
@@ -76,7 +81,7 @@ def chain_values(table: dict, where: str, error=None) -> dict:
     for key, positive in (("gains", True), ("zeros", False), ("drifts", False)):
         if key in table:
             out[key] = _per_channel(table[key], key, positive, where, error)
-    for key in ("zero_tolerance", "drift_tolerance"):
+    for key in ("zero_tolerance", "drift_tolerance", "gain_tolerance"):
         if key in table:
             value = table[key]
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:

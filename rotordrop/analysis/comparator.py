@@ -17,8 +17,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, settling_columns, settling_of, with_hum
-from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns,
-                             with_zeros)
+from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_fall, fit_zeros, levitated_window, spin_columns,
+                           with_zeros)
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until
 from ..planes import POSITION_COLUMNS
@@ -73,6 +73,7 @@ class Comparator:
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
         self._measured_windows = None   # the measured side's window_table in its own frame, once
         self._blocks = None
+        self.held_gains: dict | None = None   # channel -> gain taken as given, not fitted (``chain.zeros.fit_fall``)
 
     def _zero_rows(self) -> ZeroRows:
         """The levitated samples and the fall, with the levitated fit's nuisance columns:
@@ -97,20 +98,30 @@ class Comparator:
         record as a probe zeroed on the bearing centre would have read it, so that the
         features, which look for the clearance, see it where it is.  Sets ``zeros`` and
         ``hum``."""
-        if self._rows is None or not self._rows.usable:   # zeros and drifts known, or nothing to tell them from
+        if self._rows is None or not self._rows.usable:   # nothing unknown, or nothing to tell it from
             self.zeros = None
-            if self.hum_lines is not None:
-                self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record))
-                simulated = with_hum(simulated, self.hum)
-            return simulated, self.measured, self.features
+            return self._with_hum(simulated), self.measured, self.features
+        if not self.priors.zeros_profiled:    # the gains only: the fall, after the hum; the record as it is
+            simulated = self._with_hum(simulated)
+            self.zeros = ZeroFit(self.priors)
+            fit_fall(self.zeros, self.record, simulated, self._rows, {}, {}, self.held_gains)
+            return self.zeros.gained(simulated), self.measured, self.features
         hum_of = (lambda t, c: hum_columns(t, self.hum_lines) @ c) if self.hum_lines is not None else None
-        self.zeros, rest = fit_zeros(self.record, simulated, self._rows, self.priors, hum_of)
+        self.zeros, rest = fit_zeros(self.record, simulated, self._rows, self.priors, hum_of, self.held_gains)
+        simulated = self.zeros.gained(simulated)
         if self.hum_lines is not None:
             lines = slice(0, self._rows.hum_columns)
             self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
                               {c: r[1][lines, lines] for c, r in rest.items()})
             simulated = with_hum(simulated, self.hum)
         return (simulated, *self._in_bearing_frame(self.zeros))
+
+    def _with_hum(self, simulated: DropRecord) -> DropRecord:
+        """``simulated`` with the record's hum, fitted to (record - simulation) on the levitated samples."""
+        if self.hum_lines is None:
+            return simulated
+        self.hum = fit_hum_lines(self.record, simulated, self.hum_lines, levitated_until(self.record))
+        return with_hum(simulated, self.hum)
 
     def _in_bearing_frame(self, fit: ZeroFit) -> tuple[Prepared, DropFeatures]:
         """The measured side less ``fit``'s zeros and drifts (cached to 0.1 um over the record)."""
@@ -134,7 +145,8 @@ class Comparator:
         ``zeros`` (the probes' zeros and drifts, ``ZeroFit.as_dict``)."""
         self.with_chain(simulated)
         return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
-                "zeros": self.zeros.as_dict() if self.zeros else None}
+                "zeros": self.zeros.as_dict() if self.zeros else None,
+                "gains": self.zeros.gains_dict() if self.zeros and self.zeros.gains else None}
 
     def sides(self, simulated: DropRecord, side: SimulatedSide | None = None) -> Sides:
         """The comparison's two sides for ``simulated`` (``Sides``): the chain profiled out

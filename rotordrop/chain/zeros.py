@@ -48,22 +48,37 @@ KNOWN = 1e-15    # m, m/s: the width a tolerance of 0 stands for
 
 @dataclass(frozen=True)
 class ZeroPriors:
-    """The data sheet's 95 % half-widths of a probe's zero (m) and drift (m/s)."""
+    """The data sheet's 95 % half-widths of a probe's zero (m), drift (m/s) and gain (1,
+    about 1), and the channels whose gain the rig or the record gives (``known_gains``:
+    not fitted)."""
     zero: float
     drift: float
+    gain: float = 0.0
+    known_gains: frozenset = frozenset()
 
     @property
     def profiled(self) -> bool:
         """Whether any of them is unknown (a tolerance of 0: known exactly, not fitted)."""
+        return self.zeros_profiled or bool(self.gain_channels)
+
+    @property
+    def zeros_profiled(self) -> bool:
         return self.zero > 0.0 or self.drift > 0.0
+
+    @property
+    def gain_channels(self) -> tuple:
+        """The channels whose gain is fitted: all the rig and the record leave open."""
+        return () if self.gain <= 0.0 else tuple(c for c in POSITION_COLUMNS if c not in self.known_gains)
 
     @classmethod
     def of(cls, record: DropRecord, rig) -> "ZeroPriors":
         """The rig's ``[measurement]`` tolerances, the record's own where it states them."""
         stated = record.measurement or {}
         m = rig.measurement
+        known = frozenset({**dict(m.gains), **dict(stated.get("gains", {}))})
         return cls(float(stated.get("zero_tolerance", m.zero_tolerance)),
-                   float(stated.get("drift_tolerance", m.drift_tolerance)))
+                   float(stated.get("drift_tolerance", m.drift_tolerance)),
+                   float(stated.get("gain_tolerance", m.gain_tolerance)), known)
 
 
 @dataclass
@@ -76,6 +91,33 @@ class ZeroFit:
     drifts: dict = field(default_factory=dict)
     covariance: dict = field(default_factory=dict)
     hum: object = None
+    gains: dict = field(default_factory=dict)            # channel -> the gain fitted (1: the chain's)
+    gain_variance: dict = field(default_factory=dict)    # channel -> its posterior variance
+
+    def gained(self, record: DropRecord) -> DropRecord:
+        """``record`` (a simulation) read through the fitted gains."""
+        if not any(g != 1.0 for g in self.gains.values()):
+            return record
+        return replace(record, x={p: v * self.gains.get(f"x_{p}", 1.0) for p, v in record.x.items()},
+                       y={p: v * self.gains.get(f"y_{p}", 1.0) for p, v in record.y.items()})
+
+    def gains_dict(self) -> dict:
+        """The fitted gains for the JSON, in ``fitting.gains.GainFit.as_dict``'s layout
+        (values, 95 % intervals, ``not_constrained``, ``significant``) with the prior
+        (``prior_95``) and ``profiled``: true; a gain the record leaves at its prior has
+        neither value nor interval (never a number the prior alone gives)."""
+        loose = [c for c in self.gains if _loose(self.gain_variance[c], self.priors.gain)]
+        values, intervals, significant = {}, {}, {}
+        for c, g in self.gains.items():
+            half = INTERVAL_Z * math.sqrt(max(self.gain_variance[c], 0.0))
+            shown = c not in loose
+            values[c] = g if shown else None
+            intervals[c] = [g - half, g + half] if shown else None
+            if shown and not g - half <= 1.0 <= g + half:
+                significant[c] = g
+        return {"values": values, "intervals": intervals, "not_constrained": loose, "given": {},
+                "significant": significant, "prior_95": self.priors.gain, "profiled": True,
+                "at_prior_edge": [c for c, g in self.gains.items() if abs(g - 1.0) > self.priors.gain]}
 
     def added(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """Per channel the zero + drift x t (m) the fit says the probe reads at times ``t``."""
@@ -91,6 +133,8 @@ class ZeroFit:
         the prior each was fitted under (never at a bound: a prior has none); a value the
         record leaves at its prior (its interval at least NOT_CONSTRAINED of the prior's)
         is listed under ``not_constrained`` as "zero x_A", "drift y_B"."""
+        if not self.priors.zeros_profiled:
+            return None
         out = {"prior_95": {"zero": self.priors.zero, "drift": self.priors.drift}, "channels": {},
                "not_constrained": self.not_constrained()}
         for c in self.zeros:
@@ -107,12 +151,16 @@ class ZeroFit:
 NOT_CONSTRAINED = 0.9   # an interval this share of its prior's or wider: the record says (almost) nothing
 
 
+def _loose(variance: float, prior: float) -> bool:
+    """A value the record leaves at its prior: its 95 % half-width NOT_CONSTRAINED of the prior's or more."""
+    return prior > 0.0 and INTERVAL_Z * math.sqrt(max(variance, 0.0)) >= NOT_CONSTRAINED * prior
+
+
 def _not_constrained(fit: "ZeroFit") -> list[str]:
     loose = []
     for c, covariance in fit.covariance.items():
-        se = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
         for k, (what, prior) in enumerate((("zero", fit.priors.zero), ("drift", fit.priors.drift))):
-            if prior > 0.0 and INTERVAL_Z * se[k] >= NOT_CONSTRAINED * prior:
+            if _loose(float(covariance[k, k]), prior):
                 loose.append(f"{what} {c}")
     return loose
 
@@ -141,17 +189,15 @@ class ZeroRows:
 
 
 def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, priors: ZeroPriors,
-                hum_of=None) -> tuple[ZeroFit, dict]:
-    """The zeros and drifts of ``measured`` against ``simulated`` (the module doc's two
-    stages), and per channel the coefficients of the levitated stage's nuisances with
+              hum_of=None, held: dict | None = None) -> tuple[ZeroFit, dict]:
+    """The zeros, drifts and gains of ``measured`` against ``simulated`` (the module doc's
+    two stages), and per channel the coefficients of the levitated stage's nuisances with
     their covariance (the hum's among them).  ``hum_of(t, coefficients)``: the hum those
-    coefficients give at times ``t`` (None: the record has no hum)."""
+    coefficients give at times ``t`` (None: the record has no hum); ``held``: as in ``fit_fall``."""
     t = measured.t[rows.levitated]
-    t_fall = measured.t[rows.fall]
     design = np.column_stack([np.ones_like(t), t, rows.nuisances])
-    fit, rest = ZeroFit(priors), {}
-    # a tolerance of 0 is a value known exactly: a prior too narrow for the data to move
-    zero_sd, drift_sd = max(priors.zero, KNOWN) / INTERVAL_Z, max(priors.drift, KNOWN) / INTERVAL_Z
+    fit, rest, drifts, hums = ZeroFit(priors), {}, {}, {}
+    drift_sd = max(priors.drift, KNOWN) / INTERVAL_Z    # a tolerance of 0: a prior too narrow for the data to move
     for name in POSITION_COLUMNS:
         difference = channel(measured, name)[rows.levitated] - np.interp(t, simulated.t, channel(simulated, name))
         sigma = _scatter(design, difference)
@@ -161,17 +207,68 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
         stacked = np.vstack([design, penalty])
         c = np.linalg.lstsq(stacked, np.concatenate([difference, [0.0]]), rcond=None)[0]
         covariance = sigma ** 2 * np.linalg.pinv(stacked.T @ stacked)
-        drift, lines = float(c[1]), c[2:2 + rows.hum_columns]
-        fall = channel(measured, name)[rows.fall] - np.interp(t_fall, simulated.t, channel(simulated, name))
-        fall = fall - drift * t_fall - (hum_of(t_fall, lines) if hum_of is not None and lines.size else 0.0)
-        zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
+        drifts[name] = (float(c[1]), float(covariance[1, 1]))
+        lines = c[2:2 + rows.hum_columns]
+        hums[name] = (lambda tt, lines=lines: hum_of(tt, lines)) if hum_of is not None and lines.size else None
+        rest[name] = (c[2:], covariance[2:, 2:])
+    fit_fall(fit, measured, simulated, rows, drifts, hums, held)
+    return fit, rest
+
+
+def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: ZeroRows, drifts: dict,
+             hums: dict, held: dict | None = None) -> None:
+    """The second stage into ``fit``: per channel the zero and the gain from the fall, what
+    the record less ``simulated`` leaves there after the drift (``drifts``: channel ->
+    (drift, its variance), or none) and the hum (``hums``: channel -> t -> hum, or None),
+    regressed on [1, the simulation] under the zero's and the gain's priors (a value known
+    exactly, its column left out), the variance of the mean from batch means
+    (``_posterior_regression``).  ``held``: channel -> a gain taken as given, not fitted
+    (what a parameter's trade-off against the gains is measured with)."""
+    priors, t_fall = fit.priors, measured.t[rows.fall]
+    zero_sd = max(priors.zero, KNOWN) / INTERVAL_Z
+    gained = set(priors.gain_channels)
+    for name in POSITION_COLUMNS:
+        drift, drift_variance = drifts.get(name, (0.0, 0.0))
+        modelled = np.interp(t_fall, simulated.t, channel(simulated, name))
+        fall = channel(measured, name)[rows.fall] - modelled - drift * t_fall
+        hum = hums.get(name)
+        fall = fall - (hum(t_fall) if hum is not None else 0.0)
+        if held is not None and name in held:
+            fit.gains[name], fit.gain_variance[name] = float(held[name]), 0.0
+            zero, zero_variance = _posterior_mean(fall - (held[name] - 1.0) * modelled, zero_sd, rows.batches) \
+                if priors.zero > 0.0 else (0.0, 0.0)
+        elif name in gained:
+            columns, sds = [modelled], [priors.gain / INTERVAL_Z]
+            if priors.zero > 0.0:
+                columns, sds = [np.ones_like(t_fall)] + columns, [zero_sd] + sds
+            values, covariance = _posterior_regression(fall, np.column_stack(columns), np.array(sds), rows.batches)
+            fit.gains[name], fit.gain_variance[name] = 1.0 + float(values[-1]), float(covariance[-1, -1])
+            zero, zero_variance = (float(values[0]), float(covariance[0, 0])) if priors.zero > 0.0 else (0.0, 0.0)
+        else:
+            zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
         # the drift's own error carried into the zero over the fall's mean time
-        t_mean, drift_variance = float(np.mean(t_fall)), float(covariance[1, 1])
+        t_mean = float(np.mean(t_fall))
         fit.zeros[name], fit.drifts[name] = zero, drift
         fit.covariance[name] = np.array([[zero_variance + t_mean ** 2 * drift_variance, -t_mean * drift_variance],
                                          [-t_mean * drift_variance, drift_variance]])
-        rest[name] = (c[2:], covariance[2:, 2:])
-    return fit, rest
+
+
+def _posterior_regression(values: np.ndarray, design: np.ndarray, prior_sds: np.ndarray,
+                          batches: int) -> tuple[np.ndarray, np.ndarray]:
+    """(coefficients, covariance) of ``values`` ~ ``design`` under zero-mean Gaussian priors
+    of stds ``prior_sds``: ``_posterior_mean`` for several columns.  A sample's variance is
+    taken from the batch means of what the least-squares fit leaves (batch means of size m:
+    m times their variance), so that a smooth mismatch counts as few independent pieces."""
+    batches = min(batches, values.size // 2)
+    prior_precision = np.diag(1.0 / prior_sds ** 2)
+    if batches < 2:
+        return np.zeros(design.shape[1]), np.linalg.inv(prior_precision)
+    left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
+    means = np.array([part.mean() for part in np.array_split(left, batches)])
+    sample_variance = max(float(np.var(means, ddof=1)) * values.size / batches, 1e-30)
+    precision = design.T @ design / sample_variance + prior_precision
+    covariance = np.linalg.inv(precision)
+    return covariance @ (design.T @ values) / sample_variance, covariance
 
 
 def _scatter(design: np.ndarray, values: np.ndarray) -> float:

@@ -7,6 +7,8 @@ same physical model.
 """
 from __future__ import annotations
 
+import contextlib
+
 import json
 import threading
 from collections import OrderedDict
@@ -205,9 +207,34 @@ class Evaluator:
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             profiled = self._residual.comparator.chain_report(simulated)
-            found = self.fit_gains(model, weights) if weights is not None else None
-        return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), found.as_dict() if found else None,
-                             self.delay_uncertainty, profiled.get("zeros"))
+            if profiled.get("gains") is None and weights is not None:
+                found = self.fit_gains(model, weights)
+        gains = profiled.get("gains") or (found.as_dict() if found else None)
+        return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), gains, self.delay_uncertainty,
+                             profiled.get("zeros"))
+
+    @property
+    def gains_profiled(self) -> bool:
+        """Whether every comparison fits the channel gains (``chain.zeros``: a gain
+        tolerance stated or by default, some channel's gain not given)."""
+        return bool(self._residual.comparator.priors.gain_channels)
+
+    def profiled_gains(self, model: ModelSpec) -> dict:
+        """The channel gains the comparison fits against ``model``'s simulation (channel -> gain)."""
+        self._remeasure(model, self.result_of(model))
+        fit = self._residual.comparator.zeros
+        return dict(fit.gains) if fit is not None else {}
+
+    @contextlib.contextmanager
+    def holding_gains(self, gains: dict):
+        """Comparisons in this process take ``gains`` as given instead of fitting them (the
+        trade-off of a parameter against the gains, ``gains.gain_trade_offs``)."""
+        comparator = self._residual.comparator
+        before, comparator.held_gains = comparator.held_gains, dict(gains)
+        try:
+            yield
+        finally:
+            comparator.held_gains = before
 
     # -- measurement effects of the chain: re-measuring, no co-simulation ---------------
     def fit_gains(self, model: ModelSpec, weights: Floor):
@@ -349,6 +376,13 @@ class Evaluator:
     def evaluate_many(self, models, keep: bool = False) -> list[Evaluation]:
         futures = [self.submit(m, keep) for m in models]
         return [f.result() for f in futures]
+
+    def results_of(self, models) -> list:
+        """``result_of`` each of ``models``, their simulations submitted together."""
+        physical = [physical_part(m) for m in models]
+        for future in [self.submit(p, keep=True) for p in physical]:
+            future.result()
+        return [self.kept_result(p) for p in physical]
 
     def result_of(self, model: ModelSpec):
         """The kept SimulationResult of ``model``'s physical part (simulating if needed)."""

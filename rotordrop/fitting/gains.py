@@ -137,6 +137,31 @@ def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
     return _jacobian(whitened, z, whitened(z), evaluator.policy), free
 
 
+def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Where every comparison profiles the gains: the whitened residuals' Jacobians in the
+    candidate's coordinates and in the gains, each with the gains held at their fit
+    against ``candidate.model(z)`` (so that the profile does not absorb them), by
+    re-measuring kept simulations (one per coordinate, submitted together): (physics
+    columns, gain columns, the gains' channels)."""
+    policy = evaluator.policy
+    _, hi = candidate.bounds()
+    h = np.where(z + policy.diff_step > hi, -policy.diff_step, policy.diff_step)
+    models = [candidate.model(p) for p in [z] + [z + h[i] * np.eye(z.size)[i] for i in range(z.size)]]
+    evaluator.results_of(models)
+    held = evaluator.profiled_gains(models[0])
+    channels = list(held)
+
+    def whitened(model, gains):
+        with evaluator.holding_gains(gains):
+            return evaluator.objective(evaluator.remeasured(model, dict(evaluator.chain.gains)), weights)
+
+    rows = [whitened(m, held) for m in models]
+    physics = np.array([(rows[i + 1] - rows[0]) / h[i] for i in range(z.size)]).T
+    gains = np.array([(whitened(models[0], {**held, c: held[c] + policy.gain_step}) - rows[0]) / policy.gain_step
+                      for c in channels]).T
+    return physics, gains.reshape(rows[0].size, len(channels)), channels
+
+
 def constrained(value: float, half: float, span: float = DEFAULT_POLICY.gain_range) -> bool:
     """True when the record, not the plausible range, bounds a gain: its whole 95 %
     interval (value +- half, before clipping) lies inside 1 +- ``span`` (the policy's
@@ -189,8 +214,11 @@ def gain_trade_offs(candidate, z, evaluator, weights) -> dict:
     z = np.asarray(z, float)
     if candidate.size == 0:
         return {}
-    physics = whitened_jacobian(candidate, evaluator, z, weights)
-    gains, channels = gain_jacobian(evaluator, candidate.model(z), weights)
+    if evaluator.gains_profiled:
+        physics, gains, channels = held_jacobians(candidate, z, evaluator, weights)
+    else:
+        physics = whitened_jacobian(candidate, evaluator, z, weights)
+        gains, channels = gain_jacobian(evaluator, candidate.model(z), weights)
     if not channels:
         return {}
 
