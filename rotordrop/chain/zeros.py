@@ -36,7 +36,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..confidence import INTERVAL_Z
+from scipy.stats import t as student_t
+
+from ..confidence import INTERVAL_LEVEL, INTERVAL_Z
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 from .policy import DEFAULT_CHAIN_POLICY
@@ -253,19 +255,32 @@ def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: Ze
                                          [-t_mean * drift_variance, drift_variance]])
 
 
+def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int) -> tuple[float, float]:
+    """(mean, variance) of a constant seen in ``values`` under a zero-mean Gaussian prior of
+    std ``prior_sd`` (``_posterior_regression`` on one column of ones)."""
+    value, covariance = _posterior_regression(values, np.ones((values.size, 1)), np.array([prior_sd]), batches)
+    return float(value[0]), float(covariance[0, 0])
+
+
 def _posterior_regression(values: np.ndarray, design: np.ndarray, prior_sds: np.ndarray,
                           batches: int) -> tuple[np.ndarray, np.ndarray]:
     """(coefficients, covariance) of ``values`` ~ ``design`` under zero-mean Gaussian priors
     of stds ``prior_sds``: ``_posterior_mean`` for several columns.  A sample's variance is
     taken from the batch means of what the least-squares fit leaves (batch means of size m:
-    m times their variance), so that a smooth mismatch counts as few independent pieces."""
+    m times their variance), so that a smooth mismatch counts as few independent pieces
+    (e.g. Law and Kelton, Simulation Modeling and Analysis, 9.5.3).  That variance has only
+    batches - columns degrees of freedom, so it is widened by (t / z)^2 at 95 %: the
+    intervals are Student's, which hold their coverage where z's would not (87 % at 8
+    batches, tests/test_profiled_gains.py)."""
     batches = min(batches, values.size // 2)
     prior_precision = np.diag(1.0 / prior_sds ** 2)
-    if batches < 2:
+    dof = batches - design.shape[1]
+    if dof < 1:
         return np.zeros(design.shape[1]), np.linalg.inv(prior_precision)
     left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
     means = np.array([part.mean() for part in np.array_split(left, batches)])
-    sample_variance = max(float(np.var(means, ddof=1)) * values.size / batches, 1e-30)
+    widening = (student_t.ppf(0.5 + INTERVAL_LEVEL / 2, dof) / INTERVAL_Z) ** 2
+    sample_variance = max(float(np.var(means, ddof=1)) * values.size / batches * widening, 1e-30)
     precision = design.T @ design / sample_variance + prior_precision
     covariance = np.linalg.inv(precision)
     return covariance @ (design.T @ values) / sample_variance, covariance
@@ -275,21 +290,6 @@ def _scatter(design: np.ndarray, values: np.ndarray) -> float:
     """The std of what a least-squares fit on ``design`` leaves of ``values``."""
     left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
     return math.sqrt(max(float(left @ left) / max(values.size - design.shape[1], 1), 1e-30))
-
-
-def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int) -> tuple[float, float]:
-    """(mean, variance) of a constant seen in ``values`` under a zero-mean Gaussian prior of
-    std ``prior_sd``.  The mean's variance is that of ``batches`` batch means over their
-    number (batch means: exact for white noise, and for a correlated series, such as what
-    a wrong model leaves of the fall, it counts the series' few independent pieces, so
-    that a smooth mismatch cannot outweigh the prior by its many samples)."""
-    batches = min(batches, values.size // 2)
-    if batches < 2:
-        return 0.0, prior_sd ** 2
-    means = np.array([part.mean() for part in np.array_split(values, batches)])
-    mean_variance = max(float(np.var(means, ddof=1)) / batches, 1e-30)
-    precision = 1.0 / mean_variance + 1.0 / prior_sd ** 2
-    return float(np.mean(values) / mean_variance / precision), 1.0 / precision
 
 
 def with_zeros(record: DropRecord, fit: ZeroFit) -> DropRecord:
