@@ -102,6 +102,20 @@ def covered(diagnosis, effect, values) -> tuple[int, int]:
     return inside, total
 
 
+def gains_covered(diagnosis, chain) -> tuple[int, int, int]:
+    """(gains whose 95 % interval holds the truth, gains with an interval, gains at their
+    prior's edge) of the diagnosis's profiled gains against the chain's (1 where none)."""
+    found = (diagnosis.measurement_chain or {}).get("gains") or {}
+    truth = chain.get("gains", {})
+    inside = total = 0
+    for c, interval in (found.get("intervals") or {}).items():
+        if interval is None:
+            continue
+        total += 1
+        inside += interval[0] <= truth.get(c, 1.0) <= interval[1]
+    return inside, total, len(found.get("at_prior_edge") or [])
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--records", type=int, default=32)
@@ -117,9 +131,9 @@ def main() -> int:
               if args.stated_tolerances else None)
     parts = set(args.only.split(","))
     rng = np.random.default_rng(args.seed)
-    right = inside_total = total_total = 0
+    right = inside_total = total_total = gains_inside = gains_total = at_edge = 0
     started = time.perf_counter()
-    print("| # | truth | chain | verdict | right | intervals | s |\n|---|---|---|---|---|---|---|")
+    print("| # | truth | chain | verdict | right | intervals | gains | s |\n|---|---|---|---|---|---|---|---|")
     for k in range(args.records):
         effect, values = EFFECTS[k % len(EFFECTS)]
         chain = draw_chain(rng, parts)
@@ -131,11 +145,15 @@ def main() -> int:
         right += ok
         inside, total = covered(d, effect, values)
         inside_total, total_total = inside_total + inside, total_total + total
+        g_inside, g_total, g_edge = gains_covered(d, chain)
+        gains_inside, gains_total, at_edge = gains_inside + g_inside, gains_total + g_total, at_edge + g_edge
         described = ", ".join(f"{key}" for key in chain)
         verdict = "unexplained" if d.unexplained else (", ".join(d.missing_effects + d.recalibrate) or "nothing")
         print(f"| {k} | {effect} | {described} (rate {chain.get('rate', 20000):g}) | {verdict} | "
-              f"{'yes' if ok else 'NO'} | {inside}/{total} | {time.perf_counter() - t0:.0f} |", flush=True)
+              f"{'yes' if ok else 'NO'} | {inside}/{total} | {g_inside}/{g_total} | {time.perf_counter() - t0:.0f} |",
+              flush=True)
     print(f"\nverdicts right: {right}/{args.records}; intervals holding the truth: {inside_total}/{total_total}; "
+          f"gain intervals holding the truth: {gains_inside}/{gains_total}, gains at their prior's edge: {at_edge}; "
           f"{time.perf_counter() - started:.0f} s")
     return 0
 

@@ -460,16 +460,18 @@ GAIN = {"y_A": 1.03}   # a 3 % gain on one channel, which the record does not st
 
 
 @functools.lru_cache(maxsize=None)
-def gain_records() -> dict:
+def gain_records(profiled: bool = False) -> dict:
     """A noisy baseline drop read through GAIN and its gain-free twin (same noise), neither
-    stating a chain."""
+    stating a chain; unless ``profiled``, each states a gain tolerance of 0, so that the
+    re-measuring fit (``gains.fit_gains``) is what is tested (the profiled gains:
+    tests/test_profiled_gains.py)."""
     from rotordrop.simulation import scenario_for, simulate_record
     model = ModelSpec()
     out = {}
     for name, gains in (("gained", GAIN), ("plain", {})):
         record = simulate_record(model, scenario_for(model, t_end=0.08), noise=True, seed=5, name=name,
                                  chain=MeasurementChain(gains=gains))
-        out[name] = replace(record, measurement={})
+        out[name] = replace(record, measurement={} if profiled else {"gain_tolerance": 0.0})
     return out
 
 
@@ -501,24 +503,24 @@ def test_no_gain_is_found_on_a_record_without_one():
 
 
 def test_a_gain_the_record_gives_is_taken_and_not_fitted():
-    record = replace(gain_records()["gained"], measurement={"gains": dict(GAIN)})
+    record = replace(gain_records()["gained"], measurement={"gains": dict(GAIN), "gain_tolerance": 0.0})
     found = fitted_gains(record)
     assert found.given == GAIN and "y_A" not in found.intervals and found.values["y_A"] == GAIN["y_A"]
     assert found.significant() == {}            # the rest of the chain: unit gains, as the record was made
 
 
 def test_a_gain_leaves_the_verdict_unchanged_and_is_reported_apart_from_physics():
-    """The diagnosis of the gained drop: nothing missing, as on the plain one; the gain is in
-    ``measurement_chain``, recovered within its interval, and in the chain compared through."""
+    """The diagnosis of the gained drop, its gains profiled (the default): nothing missing,
+    as on the plain one; the gain is in ``measurement_chain``, recovered within its
+    interval, and said in the text."""
     from rotordrop.fitting.diagnose import diagnose, summary_lines
-    diagnosis = diagnose(gain_records()["gained"], limits=False)
+    diagnosis = diagnose(gain_records(profiled=True)["gained"], limits=False)
     assert diagnosis.missing_effects == [] and diagnosis.recalibrate == [] and not diagnosis.unexplained
     gains = diagnosis.to_json()["measurement_chain"]["gains"]
     low, high = gains["intervals"]["y_A"]
-    assert low <= GAIN["y_A"] <= high and set(gains["significant"]) == {"y_A"}
-    assert diagnosis.measurement_chain["chain"]["gains"]["y_A"] == pytest.approx(GAIN["y_A"], abs=high - low)
-    assert gains["whitened_before"] > 2.5 >= gains["whitened_after"]   # without it, no model would explain it
-    assert any("channel gains" in line and "y_A" in line for line in summary_lines(diagnosis))
+    assert gains["profiled"] and low <= GAIN["y_A"] <= high and "y_A" in gains["significant"]
+    assert diagnosis.measurement_chain["chain"]["gains"]["y_A"] == 1.0    # profiled, never taken into the chain
+    assert any("channel gains, profiled" in line and "y_A" in line for line in summary_lines(diagnosis))
 
 
 @pytest.mark.parametrize("rate", [5000.0, 20000.0])

@@ -143,25 +143,23 @@ def test_the_report_lists_the_hum_lines_with_their_amplitudes(chained):
     assert rows == expected and len(rows) == 8     # 60 Hz and its third harmonic on each channel (no second)
 
 
-def test_the_report_gives_each_gain_with_its_interval_and_whether_it_is_used(chained):
+def test_the_report_gives_each_gain_with_its_interval_as_the_json_does(chained):
+    """The gains profiled in every comparison (the default): each channel's row is the
+    JSON's value and interval, or "not constrained" with no number; the 3 % gain is seen."""
     data, section = chained
     gains = data["measurement_chain"]["gains"]
     rows = {r[0]: r[1:] for r in table_rows(section, "gains")}
-    # on this short drop the journal hardly moves sideways: the x gains are not constrained
-    assert set(gains["not_constrained"]) == {"x_A", "x_B"}
-    for channel in gains["not_constrained"]:
-        assert gains["values"][channel] is None and gains["intervals"][channel] is None
-        assert rows[channel] == ["&ndash;", "estimated; not constrained by this record", "&ndash;", "&ndash;"]
+    assert gains["profiled"] and set(rows) == set(gains["values"])
     for channel, value in gains["values"].items():
         if channel in gains["not_constrained"]:
+            assert value is None and gains["intervals"][channel] is None
+            assert rows[channel] == ["&ndash;", "profiled; not constrained by this record", "&ndash;", "&ndash;"]
             continue
         low, high = gains["intervals"][channel]
-        used = "compared through it" if data["measurement_chain"]["chain"]["gains"][channel] != 1.0 else \
-            "not in this comparison's chain" if channel in gains["significant"] else "interval holds 1"
         assert rows[channel][0] == f"{value:.4f}" and rows[channel][2:] == [f"{low:.4f}", f"{high:.4f}"]
-        assert used in rows[channel][1]
-    assert "y_A" in gains["significant"] and "compared through it" in rows["y_A"][1]   # the 3 % gain is seen
-    assert gains["intervals"]["y_A"][0] <= 1.03 <= gains["intervals"]["y_A"][1]
+        assert rows[channel][1].startswith("profiled")
+    assert "y_A" in gains["significant"] and gains["intervals"]["y_A"][0] <= 1.03 <= gains["intervals"]["y_A"][1]
+    assert f"1 +- {gains['prior_95']:g}" in section
 
 
 def test_the_report_states_the_failure_instant_with_its_widened_interval(chained):

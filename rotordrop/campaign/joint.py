@@ -203,7 +203,7 @@ def stacked_floor(floors: list[Floor]) -> StackedFloor:
         start += floor.variance.size
     join = lambda name: np.concatenate([getattr(f, name) for f in floors])   # noqa: E731
     return StackedFloor(join("noise"), join("numerical"), join("predictability"), join("allowance"), blocks,
-                        floors[0].coherent_spans, list(floors))
+                        floors[0].coherent_spans, sum(f.nuisances for f in floors), members=list(floors))
 
 
 class StackedEvaluator:

@@ -72,6 +72,13 @@ class ZeroPriors:
         """The channels whose gain is fitted: all the rig and the record leave open."""
         return () if self.gain <= 0.0 else tuple(c for c in POSITION_COLUMNS if c not in self.known_gains)
 
+    @property
+    def fall_parameters(self) -> int:
+        """How many of them are fitted on the fall, the metric's own samples (the gains and
+        the zeros; the drifts and the hum come from the levitated samples): the degrees of
+        freedom a comparison spends (``fitting.floor.Floor.effective_count``)."""
+        return len(self.gain_channels) + (len(POSITION_COLUMNS) if self.zero > 0.0 else 0)
+
     @classmethod
     def of(cls, record: DropRecord, rig) -> "ZeroPriors":
         """The rig's ``[measurement]`` tolerances, the record's own where it states them."""

@@ -175,9 +175,10 @@ class Evaluator:
         noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool, self.chain,
                                self.policy.noise_seeds)
         reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
-        return build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
-                           self._residual.blocks, allowance if allowance is not None else model.allowance,
-                           self.policy)
+        floor = build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
+                            self._residual.blocks, allowance if allowance is not None else model.allowance,
+                            self.policy)
+        return replace(floor, nuisances=self._residual.comparator.priors.fall_parameters)
 
     def onset_of(self, model: ModelSpec):
         """The shift (``analysis.onset.OnsetShift``, s) that lays ``model``'s fall onto the

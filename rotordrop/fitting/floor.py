@@ -86,6 +86,7 @@ class Floor:
     allowance: np.ndarray
     blocks: list
     coherent_spans: int = DEFAULT_POLICY.coherent_spans   # the policy's: evidence units per window statistic
+    nuisances: int = 0    # the chain's parameters every comparison fits on the residuals' samples (gains, zeros)
 
     @property
     def variance(self) -> np.ndarray:
@@ -138,7 +139,8 @@ class Floor:
             share = float(np.mean(self.noise[b.start:b.stop] / self.variance[b.start:b.stop]))
             coherent = coherent_units(b, self.coherent_spans)
             total += 1.0 / (share ** 2 / white + (1.0 - share) ** 2 / coherent)
-        return max(total, 1.0)
+        # what the comparison's own nuisance fits spend of it (their degrees of freedom)
+        return max(total - self.nuisances, 1.0)
 
     def remaining(self, residuals) -> dict:
         """What is left: RMS in noise stds and in floor units, per block too."""

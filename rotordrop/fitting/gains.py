@@ -193,6 +193,11 @@ def gain_lines(found: dict | None, applied: dict) -> list[str]:
              if c in found["intervals"] and c not in loose for lo, hi in [found["intervals"][c]]]
     parts += [f"{c} not constrained by this record" for c in loose]
     given = [f"{c} {v:g} (given)" for c, v in found["given"].items()]
+    if found.get("profiled"):
+        edge = set(found.get("at_prior_edge", []))
+        parts = [p + (" (at its prior's edge)" if p.split()[0] in edge else "") for p in parts]
+        return [f"  channel gains, profiled in every comparison (prior +-{found['prior_95'] * 100:g} %): "
+                + ", ".join(given + parts)]
     used = {c: g for c, g in applied.items() if g != 1.0 and c not in found["given"]}
     verdict = ("; compared through " + ", ".join(f"{c} {v:.4f}" for c, v in used.items()) if used else
                "; every interval holds 1: compared through unit gains" if not found["significant"] else
@@ -241,9 +246,11 @@ def gain_trade_offs(candidate, z, evaluator, weights) -> dict:
             for parameter, sigma in base.items():
                 if c.names == ("t_fail_offset",) or sigma <= 0 or wide[parameter] < TRADED_OFF * sigma:
                     continue
-                # the gains that carry it: each alone widens the variance by at least its share of the whole widening
-                share = (wide[parameter] ** 2 - sigma ** 2) / len(channels)
-                by = sorted((ch for ch in channels if singles[ch][parameter] ** 2 - sigma ** 2 >= share),
+                # the gains that carry it: each alone widens the variance by at least half what the one
+                # that widens it most does (together gains can widen it by more than the sum of each alone)
+                alone_by = {ch: singles[ch][parameter] ** 2 - sigma ** 2 for ch in channels}
+                most = max(alone_by.values())
+                by = sorted((ch for ch in channels if most > 0 and alone_by[ch] >= 0.5 * most),
                             key=lambda ch: -singles[ch][parameter])
                 # with the gains free, does the parameter's interval still exclude "no effect"?
                 apart = c.size != 1 or abs(z[block][0] - off[block][0]) > z95 * math.sqrt(max(free[i, i], 0.0))

@@ -86,6 +86,8 @@ def _gain_table(gains: dict | None, applied: dict) -> str:
         rows = [[c, g, "given (rig or record)" if g != 1.0 else "unit (not estimated)", None, None]
                 for c, g in applied.items()]
         return html_table(["channel", "gain", "source", "95 % low", "95 % high"], rows, "gains")
+    if gains.get("profiled"):
+        return _profiled_gain_table(gains, applied)
     rows = []
     for c, g in gains["values"].items():
         if c in gains["given"]:
@@ -103,6 +105,22 @@ def _gain_table(gains: dict | None, applied: dict) -> str:
     return ("<p class='note'>Channel gains fitted by re-measuring the model's simulation (no co-simulation). A "
             "diagnosis compares through a gain only where its 95 % interval excludes 1.</p>"
             + html_table(["channel", "gain", "source", "95 % low", "95 % high"], rows, "gains"))
+
+
+def _profiled_gain_table(gains: dict, applied: dict) -> str:
+    """The gains every comparison fitted (``chain.zeros.ZeroFit.gains_dict``) and the given ones."""
+    rows = [[c, _gain(applied.get(c, 1.0)), "given (rig or record)", None, None]
+            for c in applied if c not in gains["values"]]
+    edge = set(gains.get("at_prior_edge", []))
+    for c, g in gains["values"].items():
+        if g is None:
+            rows.append([c, None, "profiled; not constrained by this record", None, None])
+            continue
+        lo, hi = gains["intervals"][c]
+        rows.append([c, _gain(g), "profiled" + ("; at its prior's edge" if c in edge else ""), _gain(lo), _gain(hi)])
+    return (f"<p class='note'>Channel gains fitted in every comparison, in closed form on the fall, under the data "
+            f"sheet's prior (95 %: 1 +- {gains['prior_95']:g}); the simulation is read through them before it is "
+            "compared.</p>" + html_table(["channel", "gain", "source", "95 % low", "95 % high"], rows, "gains"))
 
 
 def _gain(value: float) -> str:
