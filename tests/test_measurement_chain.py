@@ -542,3 +542,27 @@ def test_hum_beyond_the_third_harmonic_is_found_and_is_not_read_as_a_probe_filte
     found = detect_hum(record, chain, RIG)
     assert found is not None and found.f0 == 50.0 and found.harmonics == (1, 5, 7, 9)
     assert chain.probe_bandwidth is None and "probe_bandwidth" not in notes
+
+
+def test_hum_lines_beyond_the_third_are_taken_out_of_the_noise_the_bandwidth_is_estimated_from():
+    """60 Hz hum at its 3rd, 5th and 6th (1.0, 0.87, 0.63 um: a record of the chain matrix)
+    on a 5 kHz DAQ without a probe filter: left in the levitated noise, the 300 and 360 Hz
+    lines read as a 1180 Hz low-pass; the record resolved takes them out first, and no
+    filter is invented (``chain.resolved.resolve``'s second pass)."""
+    from rotordrop.chain.resolved import resolve
+    from rotordrop.chain.spectrum import estimate_probe_bandwidth
+    model = ModelSpec()
+    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.12), rate=5000.0)
+    record = result_to_record(result, noise=True, seed=201)
+    rng = np.random.default_rng(1201)
+    x, y = dict(record.x), dict(record.y)
+    for table in (x, y):
+        for plane in table:
+            table[plane] = table[plane] + sum(a * np.cos(2 * math.pi * k * 60.0 * record.t + rng.uniform(0, 2 * math.pi))
+                                              for k, a in ((3, 1.04e-6), (5, 0.87e-6), (6, 0.63e-6)))
+    record = replace(record, x=x, y=y)
+    blind, _ = estimate_probe_bandwidth(record)
+    case = resolve(record, RIG)
+    assert blind is not None                                  # the lines alone fake a low-pass
+    assert case.chain.probe_bandwidth is None and "probe_bandwidth" not in case.notes
+    assert case.hum_lines is not None and {3, 5, 6} <= set(case.hum_lines.harmonics)

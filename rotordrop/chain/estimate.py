@@ -24,9 +24,10 @@ from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 from .spectrum import estimate_probe_bandwidth
 
 def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: dict,
-                            policy: ChainPolicy = DEFAULT_CHAIN_POLICY) -> dict | None:
+                            policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None) -> dict | None:
     """How well the delay of an estimated probe filter is known (docs/diagnosis.md, "The
     failure instant"); None when the chain's bandwidth is given (or there is none).
+    ``hum_lines``: as for ``effective_chain``.
 
     A first-order low-pass of cutoff f delays slow motion by tau = 1 / (2 pi f), and a
     failure-instant offset cannot be told from a delay: whatever the filter's delay is
@@ -48,7 +49,7 @@ def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: 
     if "probe_bandwidth" not in notes or not chain.probe_bandwidth or chain.probe_order != 1:
         return None
     f, rate = chain.probe_bandwidth, record.rate
-    _, detail = estimate_probe_bandwidth(record, policy)
+    _, detail = estimate_probe_bandwidth(record, policy, hum_lines)
     low, high = detail.get("bandwidth_range_hz", (f, f))
     spread = (detail.get("lag_one_bandwidth_hz") or f) - f
     sigma_f = math.hypot(0.5 * (high - low), spread)
@@ -99,16 +100,16 @@ def periods_in_whole_samples(record: DropRecord) -> bool:
     return bool(np.all(np.abs(samples - np.round(samples)) < 1e-6))
 
 
-def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_CHAIN_POLICY
+def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None
                     ) -> tuple[MeasurementChain, dict]:
     """The record's chain (``record_chain``) with what it leaves unknown filled from the
     data, and notes (key -> sentence) saying what was filled: a probe bandwidth estimated
-    from the noise when none is given, a tachometer when the speed channel holds its
-    value between pulses."""
+    from the noise when none is given (``hum_lines``: the record's hum, taken out of that
+    noise first), a tachometer when the speed channel holds its value between pulses."""
     chain = record_chain(record, rig)
     notes = {}
     if not chain.probe_bandwidth:
-        hz, detail = estimate_probe_bandwidth(record, policy)
+        hz, detail = estimate_probe_bandwidth(record, policy, hum_lines)
         if hz is not None:
             chain = replace(chain, probe_bandwidth=hz, probe_order=1)
             notes["probe_bandwidth"] = (f"no probe bandwidth given; the noise before t_fail shows a first-order "

@@ -23,6 +23,7 @@ from .estimate import effective_chain, probe_delay_uncertainty
 from .hum import HumLines, detect_hum
 from .model import MeasurementChain
 from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
+from .spectrum import HUM_HARMONICS
 
 
 def record_rig(record: DropRecord) -> Rig:
@@ -85,5 +86,13 @@ def resolve(record: DropRecord | ResolvedRecord, rig: Rig | None = None, chain: 
     if chain is not None:
         return ResolvedRecord(record, rig, chain, {}, None, detect_hum(record, chain, rig, policy), policy)
     chain, notes = effective_chain(record, rig, policy)
-    return ResolvedRecord(record, rig, chain, notes, probe_delay_uncertainty(record, chain, notes, policy),
-                          detect_hum(record, chain, rig, policy), policy)
+    hum = detect_hum(record, chain, rig, policy)
+    beyond = hum is not None and bool(set(hum.harmonics) - set(HUM_HARMONICS))
+    if beyond:
+        # lines beyond the 3rd were left in the noise the bandwidth was estimated from, where they
+        # read as a low-pass (a 5 kHz record with 60 Hz hum at its 3rd, 5th and 6th: "1180 Hz"):
+        # the chain again with them taken out, then the hum again through that chain
+        chain, notes = effective_chain(record, rig, policy, hum)
+        hum = detect_hum(record, chain, rig, policy)
+    delay = probe_delay_uncertainty(record, chain, notes, policy, hum if beyond else None)
+    return ResolvedRecord(record, rig, chain, notes, delay, hum, policy)

@@ -69,12 +69,18 @@ def levitated_until(record: DropRecord) -> float:
     return record.t_fail - MAX_OFFSET
 
 
-def pre_failure_noise(record: DropRecord) -> dict[str, np.ndarray]:
+def pre_failure_noise(record: DropRecord, hum_lines=None) -> dict[str, np.ndarray]:
     """Per position channel, the levitated samples (``levitated_until``) minus their
-    least-squares fit on ``quasi_static_design`` (50 and 60 Hz families both): the noise."""
+    least-squares fit on ``quasi_static_design`` (50 and 60 Hz families both, harmonics
+    1-3) and on the lines of ``hum_lines`` (``chain.hum.HumLines``: the record's hum,
+    whose harmonics may reach the 10th) beyond those: the noise."""
     before = record.t < levitated_until(record)
     t = record.t[before]
     design = quasi_static_design(t, record.speed0)
+    extra = [k for k in (hum_lines.harmonics if hum_lines is not None else ()) if k not in HUM_HARMONICS]
+    if extra:
+        angles = [2.0 * math.pi * k * hum_lines.f0 * t for k in extra]
+        design = np.column_stack([design] + [f(a) for a in angles for f in (np.cos, np.sin)])
     values = np.column_stack([channel(record, name)[before] for name in POSITION_COLUMNS])
     coefficients = np.linalg.lstsq(design, values, rcond=None)[0]
     residual = values - design @ coefficients
@@ -138,7 +144,7 @@ def _misfit(log_variances: np.ndarray, gains: np.ndarray, weight: np.ndarray) ->
     return float(r @ weight @ r), level
 
 
-def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY
+def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None
                              ) -> tuple[float | None, dict]:
     """The cutoff (Hz) of a first-order low-pass that the record's position noise went
     through, from the noise before t_fail (``pre_failure_noise``), or None.
@@ -152,8 +158,9 @@ def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_C
     The best f is taken only when "no filter" misfits by more than ``white_noise_rejection`` standard
     errors (chi-square > 25) and the best f does not (else what is left is no probe noise
     at all, e.g. a noise-free simulation's); ``detail`` gives the figures, with the range of cutoffs
-    within one standard error (chi-square within 1 of its minimum)."""
-    noise = pre_failure_noise(record)
+    within one standard error (chi-square within 1 of its minimum).  ``hum_lines``: the
+    record's hum, taken out of the noise first (``pre_failure_noise``)."""
+    noise = pre_failure_noise(record, hum_lines)
     n = sum(v.size for v in noise.values())
     if n < 50 * len(POSITION_COLUMNS):
         return None, {"reason": "fewer than 50 samples per channel before t_fail"}
