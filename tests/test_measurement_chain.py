@@ -566,3 +566,18 @@ def test_hum_lines_beyond_the_third_are_taken_out_of_the_noise_the_bandwidth_is_
     assert blind is not None                                  # the lines alone fake a low-pass
     assert case.chain.probe_bandwidth is None and "probe_bandwidth" not in case.notes
     assert case.hum_lines is not None and {3, 5, 6} <= set(case.hum_lines.harmonics)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_a_probe_filters_order_and_cutoff_are_estimated_from_the_noise(order):
+    """A 5 kHz probe of either order on a 50 kHz DAQ, stated nowhere: the noise before
+    t_fail gives the order (the second only where no first-order cutoff explains it) and
+    the cutoff within 15 %; the delay's uncertainty is that order's."""
+    model = ModelSpec()
+    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.08), rate=50000.0)
+    record = replace(result_to_record(result, noise=True, seed=11, chain=MeasurementChain(5000.0, order)),
+                     measurement={})
+    case = resolve(record, RIG)
+    assert case.chain.probe_order == order and case.chain.probe_bandwidth == pytest.approx(5000.0, rel=0.15)
+    tau = (1.0 if order == 1 else math.sqrt(2.0)) / (2.0 * math.pi * case.chain.probe_bandwidth)
+    assert case.delay_uncertainty["delay"] == pytest.approx(tau)

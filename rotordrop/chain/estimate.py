@@ -46,11 +46,18 @@ def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: 
       samples) lies between.  The physical offset may then lie up to
       tau - a / (1 - a) / rate above the fitted one and up to 1 / (1 - a) / rate - tau
       below: bounds added to the interval's ends, not a distribution."""
-    if "probe_bandwidth" not in notes or not chain.probe_bandwidth or chain.probe_order != 1:
+    if "probe_bandwidth" not in notes or not chain.probe_bandwidth:
         return None
     f, rate = chain.probe_bandwidth, record.rate
     _, detail = estimate_probe_bandwidth(record, policy, hum_lines)
     low, high = detail.get("bandwidth_range_hz", (f, f))
+    if chain.probe_order == 2:
+        # a second-order Butterworth delays slow motion by sqrt(2) / (2 pi f); the lag-1 estimator
+        # is a first-order one's (no second opinion), and its realisation is taken as half a sample
+        # either way (the first order's two ends are one sample apart)
+        tau, sigma_f = math.sqrt(2.0) / (2.0 * math.pi * f), 0.5 * (high - low)
+        return {"delay": tau, "sigma": tau * sigma_f / f, "bandwidth_sigma_hz": sigma_f,
+                "lag_one_bandwidth_hz": None, "realisation": [0.5 / rate, 0.5 / rate]}
     spread = (detail.get("lag_one_bandwidth_hz") or f) - f
     sigma_f = math.hypot(0.5 * (high - low), spread)
     tau = 1.0 / (2.0 * math.pi * f)
@@ -111,9 +118,11 @@ def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_
     if not chain.probe_bandwidth:
         hz, detail = estimate_probe_bandwidth(record, policy, hum_lines)
         if hz is not None:
-            chain = replace(chain, probe_bandwidth=hz, probe_order=1)
-            notes["probe_bandwidth"] = (f"no probe bandwidth given; the noise before t_fail shows a first-order "
-                                        f"low-pass of {hz:.0f} Hz (white noise misfits by "
+            order = detail["order"]
+            chain = replace(chain, probe_bandwidth=hz, probe_order=order)
+            notes["probe_bandwidth"] = (f"no probe bandwidth given; the noise before t_fail shows a "
+                                        f"{('first', 'second')[order - 1]}-order low-pass of {hz:.0f} Hz "
+                                        f"(white noise misfits by "
                                         f"{detail['white_noise_misfit_se']:.1f} standard errors)")
     if chain.speed_sensor == "continuous" and looks_like_tachometer(record, policy):
         sampled = periods_in_whole_samples(record)

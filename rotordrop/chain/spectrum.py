@@ -103,21 +103,29 @@ def first_order_noise_response(rate: float, bandwidth: float, decay: float = 40.
     return np.r_[0.0, (1.0 - a) * a ** np.arange(n - 1)]
 
 
-def _gains(rate: float, bandwidth: float | None) -> np.ndarray:
-    """Variance of each difference of unit white noise through a first-order low-pass of
-    cutoff ``bandwidth`` (None: no filter): sum of the squared filtered kernel."""
+def _noise_response(rate: float, bandwidth: float, order: int, decay: float) -> np.ndarray:
+    """The low-pass's response to one sample of held white noise: first order in closed
+    form (``first_order_noise_response``), second order by the filter itself."""
+    if order == 1:
+        return first_order_noise_response(rate, bandwidth, decay)
+    return impulse_response(rate, bandwidth, order, hold="step", decay=decay)
+
+
+def _gains(rate: float, bandwidth: float | None, order: int = 1) -> np.ndarray:
+    """Variance of each difference of unit white noise through a low-pass of cutoff
+    ``bandwidth`` and ``order`` (None: no filter): sum of the squared filtered kernel."""
     if not bandwidth:
         return np.array([float(comb(2 * m, m)) for m in DIFFERENCE_ORDERS])
-    h = first_order_noise_response(rate, bandwidth)
+    h = _noise_response(rate, bandwidth, order, 40.0)
     return np.array([float(np.sum(np.convolve(h, difference_kernel(m)) ** 2)) for m in DIFFERENCE_ORDERS])
 
 
-def _filtered_kernels(rate: float, bandwidth: float | None) -> list[np.ndarray]:
-    """Each difference kernel convolved with the first-order low-pass's impulse response
-    (the noise's hold; None: no filter), over 10 time constants (enough for covariances)."""
+def _filtered_kernels(rate: float, bandwidth: float | None, order: int = 1) -> list[np.ndarray]:
+    """Each difference kernel convolved with the low-pass's impulse response (the noise's
+    hold; None: no filter), over 10 time constants (enough for covariances)."""
     if not bandwidth:
         return [difference_kernel(m) for m in DIFFERENCE_ORDERS]
-    h = first_order_noise_response(rate, bandwidth, decay=10.0)
+    h = _noise_response(rate, bandwidth, order, 10.0)
     return [np.convolve(h, difference_kernel(m)) for m in DIFFERENCE_ORDERS]
 
 
@@ -146,8 +154,9 @@ def _misfit(log_variances: np.ndarray, gains: np.ndarray, weight: np.ndarray) ->
 
 def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None
                              ) -> tuple[float | None, dict]:
-    """The cutoff (Hz) of a first-order low-pass that the record's position noise went
-    through, from the noise before t_fail (``pre_failure_noise``), or None.
+    """The cutoff (Hz) of a low-pass that the record's position noise went through, from
+    the noise before t_fail (``pre_failure_noise``), or None; its order in ``detail``: the
+    first, or the second where no first-order cutoff explains the noise.
 
     The variances of the 1st, 2nd and 4th differences of white noise of variance s^2
     are s^2 (2, 6, 70); through a low-pass they fall, the higher differences most.  Each
@@ -170,19 +179,22 @@ def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_C
     white, _ = _misfit(log_variances, _gains(record.rate, None), weight)
     reject = policy.white_noise_rejection
     grid = np.geomspace(policy.lowest_bandwidth, 0.5 * record.rate, policy.bandwidth_grid)
-    gains = [_gains(record.rate, f) for f in grid]
-    fits = [_misfit(log_variances, g, weight)[0] for g in gains]
-    best = int(np.argmin(fits))
+    for order in (1, 2):    # a second-order probe only where no first-order one explains the noise
+        gains = [_gains(record.rate, f, order) for f in grid]
+        fits = [_misfit(log_variances, g, weight)[0] for g in gains]
+        best = int(np.argmin(fits))
+        if fits[best] <= reject ** 2:
+            break
     # the interval: chi-square within 1 of its minimum, with the covariance of noise so filtered
-    weight = np.linalg.inv(_log_variance_covariance(n, _filtered_kernels(record.rate, grid[best])))
+    weight = np.linalg.inv(_log_variance_covariance(n, _filtered_kernels(record.rate, grid[best], order)))
     fits_at_best = np.array([_misfit(log_variances, g, weight)[0] for g in gains])
     inside = grid[fits_at_best <= fits_at_best.min() + 1.0]
-    detail = {"white_noise_misfit_se": math.sqrt(white), "best_bandwidth_hz": float(grid[best]),
+    detail = {"white_noise_misfit_se": math.sqrt(white), "best_bandwidth_hz": float(grid[best]), "order": order,
               "bandwidth_range_hz": (float(inside.min()), float(inside.max())),
               "lag_one_bandwidth_hz": lag_one_bandwidth(noise, record.rate),
               "best_misfit_se": math.sqrt(fits[best]), "threshold_se": reject, "samples": n}
     if white <= reject ** 2 or fits[best] > reject ** 2:
-        return None, detail   # white noise explains it, or no first-order low-pass does either
+        return None, detail   # white noise explains it, or no low-pass of either order does either
     return float(grid[best]), detail
 
 
