@@ -12,6 +12,7 @@ priors (``chain.zeros.fit_fall``), the sample variance from batch means.
   when the gains are taken as 1; a gain the record states is not fitted.
 """
 import numpy as np
+import pytest
 
 from rotordrop.analysis.comparator import Comparator
 from rotordrop.chain.instruments import result_to_record
@@ -141,3 +142,18 @@ def test_a_gain_the_record_states_is_not_fitted():
     comparator = Comparator(record)
     comparator.residuals(through_truth)
     assert "y_A" not in comparator.zeros.gains and set(comparator.zeros.gains) == {"x_A", "x_B", "y_B"}
+
+
+def test_a_gains_interval_widened_by_the_physics_is_decided_again():
+    """``gains.widened_gains``: each interval widened about its value by its factor; a gain
+    whose widened interval holds 1 is no longer significant, one whose half-width reaches
+    the prior's is not constrained (no value), and a factor of 1 changes nothing."""
+    from rotordrop.fitting.gains import widened_gains
+    found = {"values": {"x_A": 1.02, "y_A": 1.04, "x_B": 1.01}, "profiled": True, "prior_95": 0.05,
+             "intervals": {"x_A": [1.01, 1.03], "y_A": [1.035, 1.045], "x_B": [0.995, 1.025]},
+             "not_constrained": [], "significant": {"x_A": 1.02, "y_A": 1.04}, "given": {}, "at_prior_edge": []}
+    out = widened_gains(found, {"x_A": 3.0, "y_A": 1.0, "x_B": 4.0})
+    assert out["intervals"]["x_A"] == pytest.approx([0.99, 1.05]) and "x_A" not in out["significant"]
+    assert out["intervals"]["y_A"] == pytest.approx(found["intervals"]["y_A"]) and out["significant"]["y_A"] == 1.04
+    assert out["values"]["x_B"] is None and "x_B" in out["not_constrained"]      # 0.06 >= 0.9 x 0.05
+    assert found["intervals"]["x_A"] == [1.01, 1.03]                              # the input is left as it was

@@ -55,7 +55,7 @@ from .pairs import best_pair, refit_singles
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .ranking import Ranked, polish, round_of
 from .search import DEFAULT_PARAMETERS, Considered, Search, candidates_for
-from .gains import gain_trade_offs
+from .gains import gain_trade_offs, gain_widening, widened_gains
 from .uncertainty import parameter_intervals
 from .verdict import decisive, evidence, partner_evidence, score
 
@@ -257,7 +257,17 @@ class Diagnoser:
             ambiguous=[] if is_decisive else [r.name for r in ranked[:2]], at_bound=pinned,
             structure=reported.floor.structure(residuals, residual_groups(reported.floor.blocks)),
             t_fail_offset=offset, partners=partners, limits=bounds,
-            measurement_chain=reported.measurement_chain(), policy=self.policy, trade_offs=trade_offs)
+            measurement_chain=self.chain_report(reported, final, weights, claimed), policy=self.policy,
+            trade_offs=trade_offs)
+
+    def chain_report(self, reported, final: Ranked, weights, claimed: list) -> dict:
+        """The final model's ``measurement_chain``, its profiled gains' intervals widened by
+        the claimed parameters' uncertainty (``gains.gain_widening``)."""
+        chain = reported.measurement_chain()
+        if claimed and getattr(self.evaluator, "case", None) is not None and chain.get("gains"):
+            factors = gain_widening(final.candidate, final.z, self.evaluator, weights)
+            chain = {**chain, "gains": widened_gains(chain["gains"], factors)}
+        return chain
 
     def detection_limits(self, final_model: ModelSpec, claimed: list, final, ranked) -> dict:
         """The 95 % bounds of what was not claimed, on the final model, under its floor;

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..chain.zeros import NOT_CONSTRAINED
 from ..records.drop_record import POSITION_COLUMNS
 from .policy import DEFAULT_POLICY
 from .uncertainty import allowance_bias, value_spread, whitened_jacobian
@@ -160,6 +161,47 @@ def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.nda
     gains = np.array([(whitened(models[0], {**held, c: held[c] + policy.gain_step}) - rows[0]) / policy.gain_step
                       for c in channels]).T
     return physics, gains.reshape(rows[0].size, len(channels)), channels
+
+
+def gain_widening(candidate, z, evaluator, weights) -> dict:
+    """Per profiled channel, the factor by which its gain's interval widens when
+    ``candidate``'s parameters at ``z`` are free beside it: the gain's variance in the
+    Gaussian marginal of the joint whitened Jacobian (``held_jacobians``) over its variance
+    with the parameters fixed.  A profiled gain's own interval is conditional on the model
+    compared (issue 28's chain matrix: 84 % coverage at the fitted models); widened, it is
+    the interval the record gives with the physics uncertain too.  {} when the gains are
+    not profiled."""
+    z = np.asarray(z, float)
+    if candidate.size == 0 or not evaluator.gains_profiled:
+        return {}
+    physics, gains, channels = held_jacobians(candidate, z, evaluator, weights)
+    joint = np.column_stack([physics, gains])
+    free = np.diag(np.linalg.pinv(joint.T @ joint))[physics.shape[1]:]
+    fixed = np.diag(np.linalg.pinv(gains.T @ gains))
+    return {c: float(math.sqrt(f / x)) if x > 0.0 and f > x else 1.0 for c, f, x in zip(channels, free, fixed)}
+
+
+def widened_gains(found: dict | None, factors: dict) -> dict | None:
+    """The profiled gains' report (``chain.zeros.ZeroFit.gains_dict``) with each interval
+    widened about its value by ``factors`` (``gain_widening``; the factor under
+    ``widened_by``), and what the intervals decide taken again: a gain whose interval then
+    excludes 1 is significant; one whose half-width reaches the prior's is not constrained."""
+    if not found or not found.get("profiled") or not factors:
+        return found
+    out = {**found, "values": dict(found["values"]), "intervals": dict(found["intervals"]),
+           "not_constrained": list(found["not_constrained"]), "significant": {}, "widened_by": dict(factors)}
+    for c, interval in found["intervals"].items():
+        if interval is None:
+            continue
+        value, half = found["values"][c], 0.5 * (interval[1] - interval[0]) * factors.get(c, 1.0)
+        if half >= NOT_CONSTRAINED * found["prior_95"]:
+            out["values"][c] = out["intervals"][c] = None
+            out["not_constrained"].append(c)
+            continue
+        out["intervals"][c] = [value - half, value + half]
+        if not value - half <= 1.0 <= value + half:
+            out["significant"][c] = value
+    return out
 
 
 def constrained(value: float, half: float, span: float = DEFAULT_POLICY.gain_range) -> bool:
