@@ -46,7 +46,6 @@ class LinearWorld:
     others are orthogonal to it.  Known answer: the parameter's standard error with the
     gains free over its standard error with them fixed is 1 / sqrt(1 - lean^2)."""
     policy = DEFAULT_POLICY
-    gains_profiled = False      # the gains by re-measuring, not profiled in its comparisons
 
     def __init__(self, lean: float, n: int = 600):
         t = np.linspace(0.0, 1.0, n)

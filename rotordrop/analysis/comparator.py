@@ -11,6 +11,8 @@ Units: s, m; every residual is dimensionless.
 """
 from __future__ import annotations
 
+import contextlib
+
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -115,6 +117,16 @@ class Comparator:
                               {c: r[1][lines, lines] for c, r in rest.items()})
             simulated = with_hum(simulated, self.hum)
         return (simulated, *self._in_bearing_frame(self.zeros))
+
+    @contextlib.contextmanager
+    def holding_gains(self, gains: dict):
+        """Comparisons take ``gains`` (channel -> gain) as given instead of fitting them
+        (a parameter's trade-off against the gains, ``fitting.gains.held_jacobians``)."""
+        before, self.held_gains = self.held_gains, dict(gains)
+        try:
+            yield
+        finally:
+            self.held_gains = before
 
     def _with_hum(self, simulated: DropRecord) -> DropRecord:
         """``simulated`` with the record's hum, fitted to (record - simulation) on the levitated samples."""

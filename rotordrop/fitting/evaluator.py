@@ -7,8 +7,6 @@ same physical model.
 """
 from __future__ import annotations
 
-import contextlib
-
 import json
 import threading
 from collections import OrderedDict
@@ -215,27 +213,9 @@ class Evaluator:
                              profiled.get("zeros"))
 
     @property
-    def gains_profiled(self) -> bool:
-        """Whether every comparison fits the channel gains (``chain.zeros``: a gain
-        tolerance stated or by default, some channel's gain not given)."""
-        return bool(self._residual.comparator.priors.gain_channels)
-
-    def profiled_gains(self, model: ModelSpec) -> dict:
-        """The channel gains the comparison fits against ``model``'s simulation (channel -> gain)."""
-        self._remeasure(model, self.result_of(model))
-        fit = self._residual.comparator.zeros
-        return dict(fit.gains) if fit is not None else {}
-
-    @contextlib.contextmanager
-    def holding_gains(self, gains: dict):
-        """Comparisons in this process take ``gains`` as given instead of fitting them (the
-        trade-off of a parameter against the gains, ``gains.gain_trade_offs``)."""
-        comparator = self._residual.comparator
-        before, comparator.held_gains = comparator.held_gains, dict(gains)
-        try:
-            yield
-        finally:
-            comparator.held_gains = before
+    def comparator(self):
+        """The comparison against the record in this process (``analysis.comparator.Comparator``)."""
+        return self._residual.comparator
 
     # -- measurement effects of the chain: re-measuring, no co-simulation ---------------
     def fit_gains(self, model: ModelSpec, weights: Floor):

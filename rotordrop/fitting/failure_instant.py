@@ -20,7 +20,7 @@ from ..model_file import ModelSpec
 from .calibrate import Fit, fit_candidate, offset_candidate
 from ..chain.estimate import widen_for_probe_delay
 from .evaluator import Evaluator
-from .gains import GainFit
+from .gains import GainFit, gains_profiled
 from .uncertainty import parameter_intervals
 
 
@@ -47,7 +47,7 @@ def measure_gains(model: ModelSpec, evaluator: Evaluator) -> GainFit | None:
     record, physics is looked for first: a gain never takes what a physical effect could
     explain (on D06, a soft mount, the baseline's y gains came out at 1.017 and would
     have stood in for the mount).  The floor is then taken again through that chain."""
-    if evaluator.gains_profiled:      # every comparison fits them already (chain.zeros)
+    if gains_profiled(evaluator):      # every comparison fits them already (chain.zeros)
         return None
     found = evaluator.fit_gains(model, evaluator.weights)
     if found is not None and found.significant() and found.whitened_after <= evaluator.policy.explained:

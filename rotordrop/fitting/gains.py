@@ -138,6 +138,13 @@ def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
     return _jacobian(whitened, z, whitened(z), evaluator.policy), free
 
 
+def gains_profiled(evaluator) -> bool:
+    """Whether ``evaluator``'s comparisons fit the channel gains (``chain.zeros``: a gain
+    tolerance stated or by default, some channel's gain not given)."""
+    comparator = getattr(evaluator, "comparator", None)
+    return comparator is not None and bool(comparator.priors.gain_channels)
+
+
 def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """Where every comparison profiles the gains: the whitened residuals' Jacobians in the
     candidate's coordinates and in the gains, each with the gains held at their fit
@@ -149,11 +156,13 @@ def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.nda
     h = np.where(z + policy.diff_step > hi, -policy.diff_step, policy.diff_step)
     models = [candidate.model(p) for p in [z] + [z + h[i] * np.eye(z.size)[i] for i in range(z.size)]]
     evaluator.results_of(models)
-    held = evaluator.profiled_gains(models[0])
+    comparator = evaluator.comparator
+    evaluator.remeasured(models[0], dict(evaluator.chain.gains))     # the comparison fits the gains ...
+    held = dict(comparator.zeros.gains)                             # ... against the model at z
     channels = list(held)
 
     def whitened(model, gains):
-        with evaluator.holding_gains(gains):
+        with comparator.holding_gains(gains):
             return evaluator.objective(evaluator.remeasured(model, dict(evaluator.chain.gains)), weights)
 
     rows = [whitened(m, held) for m in models]
@@ -172,7 +181,7 @@ def gain_widening(candidate, z, evaluator, weights) -> dict:
     the interval the record gives with the physics uncertain too.  {} when the gains are
     not profiled."""
     z = np.asarray(z, float)
-    if candidate.size == 0 or not evaluator.gains_profiled:
+    if candidate.size == 0 or not gains_profiled(evaluator):
         return {}
     physics, gains, channels = held_jacobians(candidate, z, evaluator, weights)
     joint = np.column_stack([physics, gains])
@@ -261,7 +270,7 @@ def gain_trade_offs(candidate, z, evaluator, weights) -> dict:
     z = np.asarray(z, float)
     if candidate.size == 0:
         return {}
-    if evaluator.gains_profiled:
+    if gains_profiled(evaluator):
         physics, gains, channels = held_jacobians(candidate, z, evaluator, weights)
     else:
         physics = whitened_jacobian(candidate, evaluator, z, weights)
