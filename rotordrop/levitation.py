@@ -14,6 +14,16 @@ import math
 from .rig import Rig
 
 
+def settling_of(record, rig: Rig) -> tuple[tuple, float]:
+    """(the levitated rotor's free modes still ringing, complex 1/s; the settling time left
+    out at the record's start, s: one decay time constant of ``levitation_settling``): the
+    nuisances of every fit on the levitated samples of ``record`` (its ``speed0``)."""
+    tau, omega = levitation_settling(rig)
+    if not math.isfinite(tau):
+        return levitated_modes(rig, record.speed0), 0.0
+    return levitated_modes(rig, record.speed0) + (complex(-1.0 / tau, omega),), tau
+
+
 def levitation_settling(rig: Rig) -> tuple[float, float]:
     """(decay time constant, s; damped angular frequency, rad/s) of the levitated rotor's
     translational mode on its AMBs: each bearing carries its share m of the rotor (its

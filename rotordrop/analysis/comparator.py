@@ -18,11 +18,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, settling_columns, settling_of, with_hum
+from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, with_hum
+from ..levitation import settling_of
 from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_fall, fit_zeros, levitated_window, spin_columns,
                            with_zeros)
 from ..chain.resolved import ResolvedRecord, resolve
-from ..chain.spectrum import levitated_until
+from ..chain.spectrum import levitated_until, settling_columns
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 from ..rig import Rig

@@ -18,16 +18,18 @@ import numpy as np
 
 from ..confidence import INTERVAL_Z
 from ..records import DropRecord
+from ..levitation import settling_of
 from ..rig import Rig
 from .model import MeasurementChain, record_chain
 from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 from .spectrum import estimate_probe_bandwidth
 
 def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: dict,
-                            policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None) -> dict | None:
+                            policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None, start: float = 0.0
+                            ) -> dict | None:
     """How well the delay of an estimated probe filter is known (docs/diagnosis.md, "The
     failure instant"); None when the chain's bandwidth is given (or there is none).
-    ``hum_lines``: as for ``effective_chain``.
+    ``hum_lines``, ``start``: as for ``estimate_probe_bandwidth``.
 
     A first-order low-pass of cutoff f delays slow motion by tau = 1 / (2 pi f), and a
     failure-instant offset cannot be told from a delay: whatever the filter's delay is
@@ -49,7 +51,7 @@ def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: 
     if "probe_bandwidth" not in notes or not chain.probe_bandwidth:
         return None
     f, rate = chain.probe_bandwidth, record.rate
-    _, detail = estimate_probe_bandwidth(record, policy, hum_lines)
+    _, detail = estimate_probe_bandwidth(record, policy, hum_lines, start)
     low, high = detail.get("bandwidth_range_hz", (f, f))
     if chain.probe_order == 2:
         # a second-order Butterworth delays slow motion by sqrt(2) / (2 pi f); the lag-1 estimator
@@ -111,12 +113,12 @@ def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_
                     ) -> tuple[MeasurementChain, dict]:
     """The record's chain (``record_chain``) with what it leaves unknown filled from the
     data, and notes (key -> sentence) saying what was filled: a probe bandwidth estimated
-    from the noise when none is given (``hum_lines``: the record's hum, taken out of that
-    noise first), a tachometer when the speed channel holds its value between pulses."""
+    from the noise when none is given (the levitation's settling from rest left out, and
+    ``hum_lines``, the record's hum, taken out of that noise first), a tachometer when the speed channel holds its value between pulses."""
     chain = record_chain(record, rig)
     notes = {}
     if not chain.probe_bandwidth:
-        hz, detail = estimate_probe_bandwidth(record, policy, hum_lines)
+        hz, detail = estimate_probe_bandwidth(record, policy, hum_lines, settling_of(record, rig)[1])
         if hz is not None:
             order = detail["order"]
             chain = replace(chain, probe_bandwidth=hz, probe_order=order)

@@ -20,9 +20,10 @@ import numpy as np
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 from .model import MeasurementChain
-from ..levitation import levitated_modes, levitation_settling
+from ..levitation import settling_of
 from ..rig import Rig, load_rig
-from .spectrum import HUM_FAMILIES, HUM_HARMONICS, channel, levitated_until, quasi_static_design, white_noise_sigma
+from .spectrum import (HUM_FAMILIES, HUM_HARMONICS, channel, levitated_until, quasi_static_design, settling_columns,
+                       white_noise_sigma)
 from .estimate import effective_chain
 from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 
@@ -51,19 +52,6 @@ def hum_columns(t: np.ndarray, lines: HumLines) -> np.ndarray:
     t = np.asarray(t, dtype=float)
     return np.column_stack([f(2.0 * math.pi * hz * t) for hz in lines.frequencies for f in (np.cos, np.sin)])
 
-
-
-def _settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float,
-                      visible: float = DEFAULT_CHAIN_POLICY.mode_visible) -> np.ndarray:
-    """cos/sin under each free mode's decay from ``t_start``, for the modes still visible
-    ``settled_after`` s after it (amplitude above ``visible`` of their start: the policy's ``mode_visible``)."""
-    columns = []
-    for root in modes:
-        if math.exp(root.real * settled_after) < visible:
-            continue
-        envelope = np.exp(root.real * (t - t_start))
-        columns += [envelope * np.cos(abs(root.imag) * t), envelope * np.sin(abs(root.imag) * t)]
-    return np.column_stack(columns) if columns else np.zeros((t.size, 0))
 
 
 def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: Rig | None = None,
@@ -111,7 +99,7 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
         return None       # a noise-free simulation: no noise for the chi-square law to stand on
     values = np.column_stack([channel(record, name)[window] for name in POSITION_COLUMNS])
     base = np.column_stack([quasi_static_design(t, record.speed0, hum_hz=()),
-                            _settling_columns(t, modes, record.t[0], settled_after, policy.mode_visible)])
+                            settling_columns(t, modes, record.t[0], settled_after, policy.mode_visible)])
     found = []
     for f0 in HUM_FAMILIES:
         if t[-1] - t[0] < 1.0 / f0:
@@ -126,21 +114,6 @@ def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: R
             continue
         found.append(replace(lines, settling=modes, settled_after=settled_after))
     return max(found, key=lambda lines: lines.statistic) if found else None
-
-
-def settling_of(record: DropRecord, rig: Rig) -> tuple[tuple, float]:
-    """(the levitated rotor's free modes still ringing, complex 1/s; the settling time left
-    out at the record's start, s): the nuisances of every fit on the levitated samples."""
-    tau, omega = levitation_settling(rig)
-    settled_after = tau if math.isfinite(tau) else 0.0
-    modes = levitated_modes(rig, record.speed0) + ((complex(-1.0 / tau, omega),) if math.isfinite(tau) else ())
-    return modes, settled_after
-
-
-def settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float,
-                     visible: float = DEFAULT_CHAIN_POLICY.mode_visible) -> np.ndarray:
-    """The free modes' columns (``_settling_columns``) for a fit on the levitated samples."""
-    return _settling_columns(t, modes, t_start, settled_after, visible)
 
 
 def candidate_harmonics(f0: float, rate: float, samples: int, base_columns: int) -> tuple[int, ...]:
@@ -243,7 +216,7 @@ def fit_hum_lines(measured: DropRecord, simulated: DropRecord, lines: HumLines, 
         keep = measured.t <= t_stop        # too short a window after the settling: all of it
     t = measured.t[keep]
     design = np.column_stack([hum_columns(t, lines), quasi_static_design(t, measured.speed0, hum_hz=()),
-                              _settling_columns(t, lines.settling, measured.t[0], lines.settled_after)])
+                              settling_columns(t, lines.settling, measured.t[0], lines.settled_after)])
     hum = slice(0, 2 * len(lines.frequencies))
     fit = HumFit(lines)
     gram_inverse = np.linalg.pinv(design.T @ design)

@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from ..levitation import settling_of
 from ..records import DropRecord
 from ..rig import Rig, Scenario, load_rig
 from .estimate import effective_chain, probe_delay_uncertainty
@@ -94,5 +95,6 @@ def resolve(record: DropRecord | ResolvedRecord, rig: Rig | None = None, chain: 
         # the chain again with them taken out, then the hum again through that chain
         chain, notes = effective_chain(record, rig, policy, hum)
         hum = detect_hum(record, chain, rig, policy)
-    delay = probe_delay_uncertainty(record, chain, notes, policy, hum if beyond else None)
+    delay = probe_delay_uncertainty(record, chain, notes, policy, hum if beyond else None,
+                                    settling_of(record, rig)[1])
     return ResolvedRecord(record, rig, chain, notes, delay, hum, policy)

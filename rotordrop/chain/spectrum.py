@@ -63,18 +63,36 @@ def quasi_static_design(t: np.ndarray, speed0: float, hum_hz=HUM_FAMILIES) -> np
     return np.column_stack(columns)
 
 
+def settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float,
+                     visible: float = DEFAULT_CHAIN_POLICY.mode_visible) -> np.ndarray:
+    """cos/sin under each free mode's decay from ``t_start`` (``levitation.settling_of``),
+    for the modes still visible ``settled_after`` s after it (amplitude above ``visible``
+    of their start: the policy's ``mode_visible``): the columns of a fit on the levitated
+    samples."""
+    columns = []
+    for root in modes:
+        if math.exp(root.real * settled_after) < visible:
+            continue
+        envelope = np.exp(root.real * (t - t_start))
+        columns += [envelope * np.cos(abs(root.imag) * t), envelope * np.sin(abs(root.imag) * t)]
+    return np.column_stack(columns) if columns else np.zeros((t.size, 0))
+
+
 def levitated_until(record: DropRecord) -> float:
     """The end of the samples known to be levitated (s): the earliest the physical failure
     may come, onset.MAX_OFFSET before the logged t_fail (a trigger, not the physics)."""
     return record.t_fail - MAX_OFFSET
 
 
-def pre_failure_noise(record: DropRecord, hum_lines=None) -> dict[str, np.ndarray]:
-    """Per position channel, the levitated samples (``levitated_until``) minus their
+def pre_failure_noise(record: DropRecord, hum_lines=None, start: float = 0.0) -> dict[str, np.ndarray]:
+    """Per position channel, the levitated samples (``levitated_until``; from ``start`` s
+    after the record's first: the levitation's settling from rest left out) minus their
     least-squares fit on ``quasi_static_design`` (50 and 60 Hz families both, harmonics
-    1-3) and on the lines of ``hum_lines`` (``chain.hum.HumLines``: the record's hum,
-    whose harmonics may reach the 10th) beyond those: the noise."""
-    before = record.t < levitated_until(record)
+    1-3) and on the lines of ``hum_lines`` (``chain.hum.HumLines``: the record's hum, whose
+    harmonics may reach the 10th) beyond those: the noise."""
+    before = (record.t < levitated_until(record)) & (record.t >= record.t[0] + start)
+    if np.count_nonzero(before) < 50:      # a record too short to leave its settling out
+        before = record.t < levitated_until(record)
     t = record.t[before]
     design = quasi_static_design(t, record.speed0)
     extra = [k for k in (hum_lines.harmonics if hum_lines is not None else ()) if k not in HUM_HARMONICS]
@@ -152,8 +170,8 @@ def _misfit(log_variances: np.ndarray, gains: np.ndarray, weight: np.ndarray) ->
     return float(r @ weight @ r), level
 
 
-def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None
-                             ) -> tuple[float | None, dict]:
+def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None,
+                             start: float = 0.0) -> tuple[float | None, dict]:
     """The cutoff (Hz) of a low-pass that the record's position noise went through, from
     the noise before t_fail (``pre_failure_noise``), or None; its order in ``detail``: the
     first, or the second where no first-order cutoff explains the noise.
@@ -168,8 +186,9 @@ def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_C
     errors (chi-square > 25) and the best f does not (else what is left is no probe noise
     at all, e.g. a noise-free simulation's); ``detail`` gives the figures, with the range of cutoffs
     within one standard error (chi-square within 1 of its minimum).  ``hum_lines``: the
-    record's hum, taken out of the noise first (``pre_failure_noise``)."""
-    noise = pre_failure_noise(record, hum_lines)
+    record's hum, taken out of the noise first, and ``start`` (s) the levitation's settling
+    left out (``pre_failure_noise``)."""
+    noise = pre_failure_noise(record, hum_lines, start)
     n = sum(v.size for v in noise.values())
     if n < 50 * len(POSITION_COLUMNS):
         return None, {"reason": "fewer than 50 samples per channel before t_fail"}
