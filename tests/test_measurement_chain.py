@@ -222,7 +222,8 @@ def test_the_probe_bandwidth_is_measured_from_the_noise(bandwidth):
     chain = MeasurementChain(bandwidth)
     assert white_noise_sigma(record, chain) == pytest.approx(NOISE, rel=0.05)
     assert white_noise_sigma(record, None) < 0.9 * NOISE     # uncorrected, the filter hides noise
-    assert effective_chain(record, RIG)[0].probe_bandwidth == found
+    # the record's chain leaves the levitation's settling out of the noise (a rotor at rest here: the same estimate)
+    assert effective_chain(record, RIG)[0].probe_bandwidth == pytest.approx(found, rel=0.05)
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -421,7 +422,9 @@ def test_the_noise_floor_re_measures_with_the_records_spectrum():
 def test_simulate_makes_a_record_through_a_chain(tmp_path, fmu_paths):
     from rotordrop.cli import main
     out = tmp_path / "chain.toml"
-    assert main(["simulate", "--t-fail", "0.05", "--t-end", "0.06", "--noise", "--seed", "3",
+    # 0.1 s levitated: a 3 kHz probe on a 10 kHz DAQ is a weak colour (the settled 35 ms of a 0.05 s
+    # record show it at 4.6 standard errors, under the 5 the estimate asks for)
+    assert main(["simulate", "--t-fail", "0.1", "--t-end", "0.11", "--noise", "--seed", "3",
                  "--probe-bandwidth", "3000", "--tachometer", "--rate", "10000", "--out", str(out)]) == 0
     record = read_record(out)
     assert record.rate == 10000.0 and record.measurement == {"probe_bandwidth": 3000.0,
@@ -460,16 +463,18 @@ GAIN = {"y_A": 1.03}   # a 3 % gain on one channel, which the record does not st
 
 
 @functools.lru_cache(maxsize=None)
-def gain_records() -> dict:
+def gain_records(profiled: bool = False) -> dict:
     """A noisy baseline drop read through GAIN and its gain-free twin (same noise), neither
-    stating a chain."""
+    stating a chain; unless ``profiled``, each states a gain tolerance of 0, so that the
+    re-measuring fit (``gains.fit_gains``) is what is tested (the profiled gains:
+    tests/test_profiled_gains.py)."""
     from rotordrop.simulation import scenario_for, simulate_record
     model = ModelSpec()
     out = {}
     for name, gains in (("gained", GAIN), ("plain", {})):
         record = simulate_record(model, scenario_for(model, t_end=0.08), noise=True, seed=5, name=name,
                                  chain=MeasurementChain(gains=gains))
-        out[name] = replace(record, measurement={})
+        out[name] = replace(record, measurement={} if profiled else {"gain_tolerance": 0.0})
     return out
 
 
@@ -501,24 +506,24 @@ def test_no_gain_is_found_on_a_record_without_one():
 
 
 def test_a_gain_the_record_gives_is_taken_and_not_fitted():
-    record = replace(gain_records()["gained"], measurement={"gains": dict(GAIN)})
+    record = replace(gain_records()["gained"], measurement={"gains": dict(GAIN), "gain_tolerance": 0.0})
     found = fitted_gains(record)
     assert found.given == GAIN and "y_A" not in found.intervals and found.values["y_A"] == GAIN["y_A"]
     assert found.significant() == {}            # the rest of the chain: unit gains, as the record was made
 
 
 def test_a_gain_leaves_the_verdict_unchanged_and_is_reported_apart_from_physics():
-    """The diagnosis of the gained drop: nothing missing, as on the plain one; the gain is in
-    ``measurement_chain``, recovered within its interval, and in the chain compared through."""
+    """The diagnosis of the gained drop, its gains profiled (the default): nothing missing,
+    as on the plain one; the gain is in ``measurement_chain``, recovered within its
+    interval, and said in the text."""
     from rotordrop.fitting.diagnose import diagnose, summary_lines
-    diagnosis = diagnose(gain_records()["gained"], limits=False)
+    diagnosis = diagnose(gain_records(profiled=True)["gained"], limits=False)
     assert diagnosis.missing_effects == [] and diagnosis.recalibrate == [] and not diagnosis.unexplained
     gains = diagnosis.to_json()["measurement_chain"]["gains"]
     low, high = gains["intervals"]["y_A"]
-    assert low <= GAIN["y_A"] <= high and set(gains["significant"]) == {"y_A"}
-    assert diagnosis.measurement_chain["chain"]["gains"]["y_A"] == pytest.approx(GAIN["y_A"], abs=high - low)
-    assert gains["whitened_before"] > 2.5 >= gains["whitened_after"]   # without it, no model would explain it
-    assert any("channel gains" in line and "y_A" in line for line in summary_lines(diagnosis))
+    assert gains["profiled"] and low <= GAIN["y_A"] <= high and "y_A" in gains["significant"]
+    assert diagnosis.measurement_chain["chain"]["gains"]["y_A"] == 1.0    # profiled, never taken into the chain
+    assert any("channel gains, profiled" in line and "y_A" in line for line in summary_lines(diagnosis))
 
 
 @pytest.mark.parametrize("rate", [5000.0, 20000.0])
@@ -540,3 +545,42 @@ def test_hum_beyond_the_third_harmonic_is_found_and_is_not_read_as_a_probe_filte
     found = detect_hum(record, chain, RIG)
     assert found is not None and found.f0 == 50.0 and found.harmonics == (1, 5, 7, 9)
     assert chain.probe_bandwidth is None and "probe_bandwidth" not in notes
+
+
+def test_hum_lines_beyond_the_third_are_taken_out_of_the_noise_the_bandwidth_is_estimated_from():
+    """60 Hz hum at its 3rd, 5th and 6th (1.0, 0.87, 0.63 um: a record of the chain matrix)
+    on a 5 kHz DAQ without a probe filter: left in the levitated noise, the 300 and 360 Hz
+    lines read as a 1180 Hz low-pass; the record resolved takes them out first, and no
+    filter is invented (``chain.resolved.resolve``'s second pass)."""
+    from rotordrop.chain.resolved import resolve
+    from rotordrop.chain.spectrum import estimate_probe_bandwidth
+    model = ModelSpec()
+    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.12), rate=5000.0)
+    record = result_to_record(result, noise=True, seed=201)
+    rng = np.random.default_rng(1201)
+    x, y = dict(record.x), dict(record.y)
+    for table in (x, y):
+        for plane in table:
+            table[plane] = table[plane] + sum(a * np.cos(2 * math.pi * k * 60.0 * record.t + rng.uniform(0, 2 * math.pi))
+                                              for k, a in ((3, 1.04e-6), (5, 0.87e-6), (6, 0.63e-6)))
+    record = replace(record, x=x, y=y)
+    blind, _ = estimate_probe_bandwidth(record)
+    case = resolve(record, RIG)
+    assert blind is not None                                  # the lines alone fake a low-pass
+    assert case.chain.probe_bandwidth is None and "probe_bandwidth" not in case.notes
+    assert case.hum_lines is not None and {3, 5, 6} <= set(case.hum_lines.harmonics)
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_a_probe_filters_order_and_cutoff_are_estimated_from_the_noise(order):
+    """A 5 kHz probe of either order on a 50 kHz DAQ, stated nowhere: the noise before
+    t_fail gives the order (the second only where no first-order cutoff explains it) and
+    the cutoff within 15 %; the delay's uncertainty is that order's."""
+    model = ModelSpec()
+    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.08), rate=50000.0)
+    record = replace(result_to_record(result, noise=True, seed=11, chain=MeasurementChain(5000.0, order)),
+                     measurement={})
+    case = resolve(record, RIG)
+    assert case.chain.probe_order == order and case.chain.probe_bandwidth == pytest.approx(5000.0, rel=0.15)
+    tau = (1.0 if order == 1 else math.sqrt(2.0)) / (2.0 * math.pi * case.chain.probe_bandwidth)
+    assert case.delay_uncertainty["delay"] == pytest.approx(tau)

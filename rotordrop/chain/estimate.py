@@ -18,15 +18,18 @@ import numpy as np
 
 from ..confidence import INTERVAL_Z
 from ..records import DropRecord
+from ..levitation import settling_of
 from ..rig import Rig
 from .model import MeasurementChain, record_chain
 from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 from .spectrum import estimate_probe_bandwidth
 
 def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: dict,
-                            policy: ChainPolicy = DEFAULT_CHAIN_POLICY) -> dict | None:
+                            policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None, start: float = 0.0
+                            ) -> dict | None:
     """How well the delay of an estimated probe filter is known (docs/diagnosis.md, "The
     failure instant"); None when the chain's bandwidth is given (or there is none).
+    ``hum_lines``, ``start``: as for ``estimate_probe_bandwidth``.
 
     A first-order low-pass of cutoff f delays slow motion by tau = 1 / (2 pi f), and a
     failure-instant offset cannot be told from a delay: whatever the filter's delay is
@@ -45,11 +48,18 @@ def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: 
       samples) lies between.  The physical offset may then lie up to
       tau - a / (1 - a) / rate above the fitted one and up to 1 / (1 - a) / rate - tau
       below: bounds added to the interval's ends, not a distribution."""
-    if "probe_bandwidth" not in notes or not chain.probe_bandwidth or chain.probe_order != 1:
+    if "probe_bandwidth" not in notes or not chain.probe_bandwidth:
         return None
     f, rate = chain.probe_bandwidth, record.rate
-    _, detail = estimate_probe_bandwidth(record, policy)
+    _, detail = estimate_probe_bandwidth(record, policy, hum_lines, start)
     low, high = detail.get("bandwidth_range_hz", (f, f))
+    if chain.probe_order == 2:
+        # a second-order Butterworth delays slow motion by sqrt(2) / (2 pi f); the lag-1 estimator
+        # is a first-order one's (no second opinion), and its realisation is taken as half a sample
+        # either way (the first order's two ends are one sample apart)
+        tau, sigma_f = math.sqrt(2.0) / (2.0 * math.pi * f), 0.5 * (high - low)
+        return {"delay": tau, "sigma": tau * sigma_f / f, "bandwidth_sigma_hz": sigma_f,
+                "lag_one_bandwidth_hz": None, "realisation": [0.5 / rate, 0.5 / rate]}
     spread = (detail.get("lag_one_bandwidth_hz") or f) - f
     sigma_f = math.hypot(0.5 * (high - low), spread)
     tau = 1.0 / (2.0 * math.pi * f)
@@ -99,20 +109,22 @@ def periods_in_whole_samples(record: DropRecord) -> bool:
     return bool(np.all(np.abs(samples - np.round(samples)) < 1e-6))
 
 
-def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_CHAIN_POLICY
+def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None
                     ) -> tuple[MeasurementChain, dict]:
     """The record's chain (``record_chain``) with what it leaves unknown filled from the
     data, and notes (key -> sentence) saying what was filled: a probe bandwidth estimated
-    from the noise when none is given, a tachometer when the speed channel holds its
-    value between pulses."""
+    from the noise when none is given (the levitation's settling from rest left out, and
+    ``hum_lines``, the record's hum, taken out of that noise first), a tachometer when the speed channel holds its value between pulses."""
     chain = record_chain(record, rig)
     notes = {}
     if not chain.probe_bandwidth:
-        hz, detail = estimate_probe_bandwidth(record, policy)
+        hz, detail = estimate_probe_bandwidth(record, policy, hum_lines, settling_of(record, rig)[1])
         if hz is not None:
-            chain = replace(chain, probe_bandwidth=hz, probe_order=1)
-            notes["probe_bandwidth"] = (f"no probe bandwidth given; the noise before t_fail shows a first-order "
-                                        f"low-pass of {hz:.0f} Hz (white noise misfits by "
+            order = detail["order"]
+            chain = replace(chain, probe_bandwidth=hz, probe_order=order)
+            notes["probe_bandwidth"] = (f"no probe bandwidth given; the noise before t_fail shows a "
+                                        f"{('first', 'second')[order - 1]}-order low-pass of {hz:.0f} Hz "
+                                        f"(white noise misfits by "
                                         f"{detail['white_noise_misfit_se']:.1f} standard errors)")
     if chain.speed_sensor == "continuous" and looks_like_tachometer(record, policy):
         sampled = periods_in_whole_samples(record)

@@ -63,18 +63,42 @@ def quasi_static_design(t: np.ndarray, speed0: float, hum_hz=HUM_FAMILIES) -> np
     return np.column_stack(columns)
 
 
+def settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float,
+                     visible: float = DEFAULT_CHAIN_POLICY.mode_visible) -> np.ndarray:
+    """cos/sin under each free mode's decay from ``t_start`` (``levitation.settling_of``),
+    for the modes still visible ``settled_after`` s after it (amplitude above ``visible``
+    of their start: the policy's ``mode_visible``): the columns of a fit on the levitated
+    samples."""
+    columns = []
+    for root in modes:
+        if math.exp(root.real * settled_after) < visible:
+            continue
+        envelope = np.exp(root.real * (t - t_start))
+        columns += [envelope * np.cos(abs(root.imag) * t), envelope * np.sin(abs(root.imag) * t)]
+    return np.column_stack(columns) if columns else np.zeros((t.size, 0))
+
+
 def levitated_until(record: DropRecord) -> float:
     """The end of the samples known to be levitated (s): the earliest the physical failure
     may come, onset.MAX_OFFSET before the logged t_fail (a trigger, not the physics)."""
     return record.t_fail - MAX_OFFSET
 
 
-def pre_failure_noise(record: DropRecord) -> dict[str, np.ndarray]:
-    """Per position channel, the levitated samples (``levitated_until``) minus their
-    least-squares fit on ``quasi_static_design`` (50 and 60 Hz families both): the noise."""
-    before = record.t < levitated_until(record)
+def pre_failure_noise(record: DropRecord, hum_lines=None, start: float = 0.0) -> dict[str, np.ndarray]:
+    """Per position channel, the levitated samples (``levitated_until``; from ``start`` s
+    after the record's first: the levitation's settling from rest left out) minus their
+    least-squares fit on ``quasi_static_design`` (50 and 60 Hz families both, harmonics
+    1-3) and on the lines of ``hum_lines`` (``chain.hum.HumLines``: the record's hum, whose
+    harmonics may reach the 10th) beyond those: the noise."""
+    before = (record.t < levitated_until(record)) & (record.t >= record.t[0] + start)
+    if np.count_nonzero(before) < 50:      # a record too short to leave its settling out
+        before = record.t < levitated_until(record)
     t = record.t[before]
     design = quasi_static_design(t, record.speed0)
+    extra = [k for k in (hum_lines.harmonics if hum_lines is not None else ()) if k not in HUM_HARMONICS]
+    if extra:
+        angles = [2.0 * math.pi * k * hum_lines.f0 * t for k in extra]
+        design = np.column_stack([design] + [f(a) for a in angles for f in (np.cos, np.sin)])
     values = np.column_stack([channel(record, name)[before] for name in POSITION_COLUMNS])
     coefficients = np.linalg.lstsq(design, values, rcond=None)[0]
     residual = values - design @ coefficients
@@ -97,21 +121,29 @@ def first_order_noise_response(rate: float, bandwidth: float, decay: float = 40.
     return np.r_[0.0, (1.0 - a) * a ** np.arange(n - 1)]
 
 
-def _gains(rate: float, bandwidth: float | None) -> np.ndarray:
-    """Variance of each difference of unit white noise through a first-order low-pass of
-    cutoff ``bandwidth`` (None: no filter): sum of the squared filtered kernel."""
+def _noise_response(rate: float, bandwidth: float, order: int, decay: float) -> np.ndarray:
+    """The low-pass's response to one sample of held white noise: first order in closed
+    form (``first_order_noise_response``), second order by the filter itself."""
+    if order == 1:
+        return first_order_noise_response(rate, bandwidth, decay)
+    return impulse_response(rate, bandwidth, order, hold="step", decay=decay)
+
+
+def _gains(rate: float, bandwidth: float | None, order: int = 1) -> np.ndarray:
+    """Variance of each difference of unit white noise through a low-pass of cutoff
+    ``bandwidth`` and ``order`` (None: no filter): sum of the squared filtered kernel."""
     if not bandwidth:
         return np.array([float(comb(2 * m, m)) for m in DIFFERENCE_ORDERS])
-    h = first_order_noise_response(rate, bandwidth)
+    h = _noise_response(rate, bandwidth, order, 40.0)
     return np.array([float(np.sum(np.convolve(h, difference_kernel(m)) ** 2)) for m in DIFFERENCE_ORDERS])
 
 
-def _filtered_kernels(rate: float, bandwidth: float | None) -> list[np.ndarray]:
-    """Each difference kernel convolved with the first-order low-pass's impulse response
-    (the noise's hold; None: no filter), over 10 time constants (enough for covariances)."""
+def _filtered_kernels(rate: float, bandwidth: float | None, order: int = 1) -> list[np.ndarray]:
+    """Each difference kernel convolved with the low-pass's impulse response (the noise's
+    hold; None: no filter), over 10 time constants (enough for covariances)."""
     if not bandwidth:
         return [difference_kernel(m) for m in DIFFERENCE_ORDERS]
-    h = first_order_noise_response(rate, bandwidth, decay=10.0)
+    h = _noise_response(rate, bandwidth, order, 10.0)
     return [np.convolve(h, difference_kernel(m)) for m in DIFFERENCE_ORDERS]
 
 
@@ -138,10 +170,11 @@ def _misfit(log_variances: np.ndarray, gains: np.ndarray, weight: np.ndarray) ->
     return float(r @ weight @ r), level
 
 
-def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY
-                             ) -> tuple[float | None, dict]:
-    """The cutoff (Hz) of a first-order low-pass that the record's position noise went
-    through, from the noise before t_fail (``pre_failure_noise``), or None.
+def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None,
+                             start: float = 0.0) -> tuple[float | None, dict]:
+    """The cutoff (Hz) of a low-pass that the record's position noise went through, from
+    the noise before t_fail (``pre_failure_noise``), or None; its order in ``detail``: the
+    first, or the second where no first-order cutoff explains the noise.
 
     The variances of the 1st, 2nd and 4th differences of white noise of variance s^2
     are s^2 (2, 6, 70); through a low-pass they fall, the higher differences most.  Each
@@ -152,8 +185,10 @@ def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_C
     The best f is taken only when "no filter" misfits by more than ``white_noise_rejection`` standard
     errors (chi-square > 25) and the best f does not (else what is left is no probe noise
     at all, e.g. a noise-free simulation's); ``detail`` gives the figures, with the range of cutoffs
-    within one standard error (chi-square within 1 of its minimum)."""
-    noise = pre_failure_noise(record)
+    within one standard error (chi-square within 1 of its minimum).  ``hum_lines``: the
+    record's hum, taken out of the noise first, and ``start`` (s) the levitation's settling
+    left out (``pre_failure_noise``)."""
+    noise = pre_failure_noise(record, hum_lines, start)
     n = sum(v.size for v in noise.values())
     if n < 50 * len(POSITION_COLUMNS):
         return None, {"reason": "fewer than 50 samples per channel before t_fail"}
@@ -163,19 +198,22 @@ def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_C
     white, _ = _misfit(log_variances, _gains(record.rate, None), weight)
     reject = policy.white_noise_rejection
     grid = np.geomspace(policy.lowest_bandwidth, 0.5 * record.rate, policy.bandwidth_grid)
-    gains = [_gains(record.rate, f) for f in grid]
-    fits = [_misfit(log_variances, g, weight)[0] for g in gains]
-    best = int(np.argmin(fits))
+    for order in (1, 2):    # a second-order probe only where no first-order one explains the noise
+        gains = [_gains(record.rate, f, order) for f in grid]
+        fits = [_misfit(log_variances, g, weight)[0] for g in gains]
+        best = int(np.argmin(fits))
+        if fits[best] <= reject ** 2:
+            break
     # the interval: chi-square within 1 of its minimum, with the covariance of noise so filtered
-    weight = np.linalg.inv(_log_variance_covariance(n, _filtered_kernels(record.rate, grid[best])))
+    weight = np.linalg.inv(_log_variance_covariance(n, _filtered_kernels(record.rate, grid[best], order)))
     fits_at_best = np.array([_misfit(log_variances, g, weight)[0] for g in gains])
     inside = grid[fits_at_best <= fits_at_best.min() + 1.0]
-    detail = {"white_noise_misfit_se": math.sqrt(white), "best_bandwidth_hz": float(grid[best]),
+    detail = {"white_noise_misfit_se": math.sqrt(white), "best_bandwidth_hz": float(grid[best]), "order": order,
               "bandwidth_range_hz": (float(inside.min()), float(inside.max())),
               "lag_one_bandwidth_hz": lag_one_bandwidth(noise, record.rate),
               "best_misfit_se": math.sqrt(fits[best]), "threshold_se": reject, "samples": n}
     if white <= reject ** 2 or fits[best] > reject ** 2:
-        return None, detail   # white noise explains it, or no first-order low-pass does either
+        return None, detail   # white noise explains it, or no low-pass of either order does either
     return float(grid[best]), detail
 
 

@@ -173,9 +173,10 @@ class Evaluator:
         noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool, self.chain,
                                self.policy.noise_seeds)
         reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
-        return build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
-                           self._residual.blocks, allowance if allowance is not None else model.allowance,
-                           self.policy)
+        floor = build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
+                            self._residual.blocks, allowance if allowance is not None else model.allowance,
+                            self.policy)
+        return replace(floor, nuisances=self._residual.comparator.priors.fall_parameters)
 
     def onset_of(self, model: ModelSpec):
         """The shift (``analysis.onset.OnsetShift``, s) that lays ``model``'s fall onto the
@@ -205,9 +206,16 @@ class Evaluator:
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             profiled = self._residual.comparator.chain_report(simulated)
-            found = self.fit_gains(model, weights) if weights is not None else None
-        return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), found.as_dict() if found else None,
-                             self.delay_uncertainty, profiled.get("zeros"))
+            if profiled.get("gains") is None and weights is not None:
+                found = self.fit_gains(model, weights)
+        gains = profiled.get("gains") or (found.as_dict() if found else None)
+        return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), gains, self.delay_uncertainty,
+                             profiled.get("zeros"))
+
+    @property
+    def comparator(self):
+        """The comparison against the record in this process (``analysis.comparator.Comparator``)."""
+        return self._residual.comparator
 
     # -- measurement effects of the chain: re-measuring, no co-simulation ---------------
     def fit_gains(self, model: ModelSpec, weights: Floor):
@@ -349,6 +357,13 @@ class Evaluator:
     def evaluate_many(self, models, keep: bool = False) -> list[Evaluation]:
         futures = [self.submit(m, keep) for m in models]
         return [f.result() for f in futures]
+
+    def results_of(self, models) -> list:
+        """``result_of`` each of ``models``, their simulations submitted together."""
+        physical = [physical_part(m) for m in models]
+        for future in [self.submit(p, keep=True) for p in physical]:
+            future.result()
+        return [self.kept_result(p) for p in physical]
 
     def result_of(self, model: ModelSpec):
         """The kept SimulationResult of ``model``'s physical part (simulating if needed)."""

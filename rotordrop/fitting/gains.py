@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..chain.zeros import NOT_CONSTRAINED
 from ..records.drop_record import POSITION_COLUMNS
 from .policy import DEFAULT_POLICY
 from .uncertainty import allowance_bias, value_spread, whitened_jacobian
@@ -137,6 +138,81 @@ def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
     return _jacobian(whitened, z, whitened(z), evaluator.policy), free
 
 
+def gains_profiled(evaluator) -> bool:
+    """Whether ``evaluator``'s comparisons fit the channel gains (``chain.zeros``: a gain
+    tolerance stated or by default, some channel's gain not given)."""
+    comparator = getattr(evaluator, "comparator", None)
+    return comparator is not None and bool(comparator.priors.gain_channels)
+
+
+def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Where every comparison profiles the gains: the whitened residuals' Jacobians in the
+    candidate's coordinates and in the gains, each with the gains held at their fit
+    against ``candidate.model(z)`` (so that the profile does not absorb them), by
+    re-measuring kept simulations (one per coordinate, submitted together): (physics
+    columns, gain columns, the gains' channels)."""
+    policy = evaluator.policy
+    _, hi = candidate.bounds()
+    h = np.where(z + policy.diff_step > hi, -policy.diff_step, policy.diff_step)
+    models = [candidate.model(p) for p in [z] + [z + h[i] * np.eye(z.size)[i] for i in range(z.size)]]
+    evaluator.results_of(models)
+    comparator = evaluator.comparator
+    evaluator.remeasured(models[0], dict(evaluator.chain.gains))     # the comparison fits the gains ...
+    held = dict(comparator.zeros.gains)                             # ... against the model at z
+    channels = list(held)
+
+    def whitened(model, gains):
+        with comparator.holding_gains(gains):
+            return evaluator.objective(evaluator.remeasured(model, dict(evaluator.chain.gains)), weights)
+
+    rows = [whitened(m, held) for m in models]
+    physics = np.array([(rows[i + 1] - rows[0]) / h[i] for i in range(z.size)]).T
+    gains = np.array([(whitened(models[0], {**held, c: held[c] + policy.gain_step}) - rows[0]) / policy.gain_step
+                      for c in channels]).T
+    return physics, gains.reshape(rows[0].size, len(channels)), channels
+
+
+def gain_widening(candidate, z, evaluator, weights) -> dict:
+    """Per profiled channel, the factor by which its gain's interval widens when
+    ``candidate``'s parameters at ``z`` are free beside it: the gain's variance in the
+    Gaussian marginal of the joint whitened Jacobian (``held_jacobians``) over its variance
+    with the parameters fixed.  A profiled gain's own interval is conditional on the model
+    compared (issue 28's chain matrix: 84 % coverage at the fitted models); widened, it is
+    the interval the record gives with the physics uncertain too.  {} when the gains are
+    not profiled."""
+    z = np.asarray(z, float)
+    if candidate.size == 0 or not gains_profiled(evaluator):
+        return {}
+    physics, gains, channels = held_jacobians(candidate, z, evaluator, weights)
+    joint = np.column_stack([physics, gains])
+    free = np.diag(np.linalg.pinv(joint.T @ joint))[physics.shape[1]:]
+    fixed = np.diag(np.linalg.pinv(gains.T @ gains))
+    return {c: float(math.sqrt(f / x)) if x > 0.0 and f > x else 1.0 for c, f, x in zip(channels, free, fixed)}
+
+
+def widened_gains(found: dict | None, factors: dict) -> dict | None:
+    """The profiled gains' report (``chain.zeros.ZeroFit.gains_dict``) with each interval
+    widened about its value by ``factors`` (``gain_widening``; the factor under
+    ``widened_by``), and what the intervals decide taken again: a gain whose interval then
+    excludes 1 is significant; one whose half-width reaches the prior's is not constrained."""
+    if not found or not found.get("profiled") or not factors:
+        return found
+    out = {**found, "values": dict(found["values"]), "intervals": dict(found["intervals"]),
+           "not_constrained": list(found["not_constrained"]), "significant": {}, "widened_by": dict(factors)}
+    for c, interval in found["intervals"].items():
+        if interval is None:
+            continue
+        value, half = found["values"][c], 0.5 * (interval[1] - interval[0]) * factors.get(c, 1.0)
+        if half >= NOT_CONSTRAINED * found["prior_95"]:
+            out["values"][c] = out["intervals"][c] = None
+            out["not_constrained"].append(c)
+            continue
+        out["intervals"][c] = [value - half, value + half]
+        if not value - half <= 1.0 <= value + half:
+            out["significant"][c] = value
+    return out
+
+
 def constrained(value: float, half: float, span: float = DEFAULT_POLICY.gain_range) -> bool:
     """True when the record, not the plausible range, bounds a gain: its whole 95 %
     interval (value +- half, before clipping) lies inside 1 +- ``span`` (the policy's
@@ -168,6 +244,11 @@ def gain_lines(found: dict | None, applied: dict) -> list[str]:
              if c in found["intervals"] and c not in loose for lo, hi in [found["intervals"][c]]]
     parts += [f"{c} not constrained by this record" for c in loose]
     given = [f"{c} {v:g} (given)" for c, v in found["given"].items()]
+    if found.get("profiled"):
+        edge = set(found.get("at_prior_edge", []))
+        parts = [p + (" (at its prior's edge)" if p.split()[0] in edge else "") for p in parts]
+        return [f"  channel gains, profiled in every comparison (prior +-{found['prior_95'] * 100:g} %): "
+                + ", ".join(given + parts)]
     used = {c: g for c, g in applied.items() if g != 1.0 and c not in found["given"]}
     verdict = ("; compared through " + ", ".join(f"{c} {v:.4f}" for c, v in used.items()) if used else
                "; every interval holds 1: compared through unit gains" if not found["significant"] else
@@ -189,8 +270,11 @@ def gain_trade_offs(candidate, z, evaluator, weights) -> dict:
     z = np.asarray(z, float)
     if candidate.size == 0:
         return {}
-    physics = whitened_jacobian(candidate, evaluator, z, weights)
-    gains, channels = gain_jacobian(evaluator, candidate.model(z), weights)
+    if gains_profiled(evaluator):
+        physics, gains, channels = held_jacobians(candidate, z, evaluator, weights)
+    else:
+        physics = whitened_jacobian(candidate, evaluator, z, weights)
+        gains, channels = gain_jacobian(evaluator, candidate.model(z), weights)
     if not channels:
         return {}
 
@@ -213,9 +297,11 @@ def gain_trade_offs(candidate, z, evaluator, weights) -> dict:
             for parameter, sigma in base.items():
                 if c.names == ("t_fail_offset",) or sigma <= 0 or wide[parameter] < TRADED_OFF * sigma:
                     continue
-                # the gains that carry it: each alone widens the variance by at least its share of the whole widening
-                share = (wide[parameter] ** 2 - sigma ** 2) / len(channels)
-                by = sorted((ch for ch in channels if singles[ch][parameter] ** 2 - sigma ** 2 >= share),
+                # the gains that carry it: each alone widens the variance by at least half what the one
+                # that widens it most does (together gains can widen it by more than the sum of each alone)
+                alone_by = {ch: singles[ch][parameter] ** 2 - sigma ** 2 for ch in channels}
+                most = max(alone_by.values())
+                by = sorted((ch for ch in channels if most > 0 and alone_by[ch] >= 0.5 * most),
                             key=lambda ch: -singles[ch][parameter])
                 # with the gains free, does the parameter's interval still exclude "no effect"?
                 apart = c.size != 1 or abs(z[block][0] - off[block][0]) > z95 * math.sqrt(max(free[i, i], 0.0))
