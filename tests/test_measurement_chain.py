@@ -584,3 +584,29 @@ def test_a_probe_filters_order_and_cutoff_are_estimated_from_the_noise(order):
     assert case.chain.probe_order == order and case.chain.probe_bandwidth == pytest.approx(5000.0, rel=0.15)
     tau = (1.0 if order == 1 else math.sqrt(2.0)) / (2.0 * math.pi * case.chain.probe_bandwidth)
     assert case.delay_uncertainty["delay"] == pytest.approx(tau)
+
+
+def test_hum_beyond_the_third_behind_an_unstated_probe_is_found_and_so_is_the_probe():
+    """A 3.46 kHz second-order probe on a 50 kHz DAQ with 50 Hz hum at its 1st to 3rd and
+    6th to 10th (a record of the chain matrix's, its hum 1.5 times as strong): the lines beyond the 3rd colour the noise so that no low-pass
+    explains it, and through no filter the hum test misses them.  Resolved, the hum is
+    looked for through the low-pass the noise comes nearest (``estimate.coloured_chain``),
+    then the chain estimated again without the lines: both are found."""
+    model = ModelSpec()
+    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.06), rate=50000.0)
+    record = replace(result_to_record(result, noise=True, seed=329, chain=MeasurementChain(3460.0, 2)),
+                     measurement={})
+    rng = np.random.default_rng(1329)
+    lines = ((1, 2.9e-6), (2, 1.9e-6), (3, 0.4e-6), (6, 0.95e-6), (7, 0.2e-6), (8, 0.8e-6), (9, 0.6e-6),
+             (10, 0.5e-6))
+    x, y = dict(record.x), dict(record.y)
+    for table in (x, y):
+        for plane in table:
+            table[plane] = table[plane] + sum(a * np.cos(2 * math.pi * k * 50.0 * record.t + rng.uniform(0, 2 * math.pi))
+                                              for k, a in lines)
+    record = replace(record, x=x, y=y)
+    first, _ = effective_chain(record, RIG)
+    case = resolve(record, RIG)
+    assert first.probe_bandwidth is None and detect_hum(record, first, RIG) is None     # the first pass: neither
+    assert case.chain.probe_order == 2 and case.chain.probe_bandwidth == pytest.approx(3460.0, rel=0.15)
+    assert case.hum_lines is not None and case.hum_lines.f0 == 50.0 and {1, 2, 6, 8} <= set(case.hum_lines.harmonics)

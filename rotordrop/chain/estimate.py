@@ -109,6 +109,22 @@ def periods_in_whole_samples(record: DropRecord) -> bool:
     return bool(np.all(np.abs(samples - np.round(samples)) < 1e-6))
 
 
+def coloured_chain(record: DropRecord, rig: Rig, chain: MeasurementChain,
+                   policy: ChainPolicy = DEFAULT_CHAIN_POLICY) -> MeasurementChain | None:
+    """Where ``chain`` (a record's ``effective_chain``) has no low-pass though the noise is
+    not white and no low-pass explains it (both misfits above the policy's
+    ``white_noise_rejection``): the chain with the best low-pass all the same, to look
+    for hum through (lines beyond the 3rd, left in that noise, are what a low-pass cannot
+    explain; ``chain.resolved.resolve``); else None."""
+    if chain.probe_bandwidth:
+        return None
+    hz, detail = estimate_probe_bandwidth(record, policy, None, settling_of(record, rig)[1])
+    if hz is not None or detail.get("white_noise_misfit_se", 0.0) <= policy.white_noise_rejection \
+            or "best_bandwidth_hz" not in detail:
+        return None
+    return replace(chain, probe_bandwidth=detail["best_bandwidth_hz"], probe_order=detail["order"])
+
+
 def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None
                     ) -> tuple[MeasurementChain, dict]:
     """The record's chain (``record_chain``) with what it leaves unknown filled from the

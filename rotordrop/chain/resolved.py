@@ -20,7 +20,7 @@ from pathlib import Path
 from ..levitation import settling_of
 from ..records import DropRecord
 from ..rig import Rig, Scenario, load_rig
-from .estimate import effective_chain, probe_delay_uncertainty
+from .estimate import coloured_chain, effective_chain, probe_delay_uncertainty
 from .hum import HumLines, detect_hum
 from .model import MeasurementChain
 from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
@@ -88,6 +88,9 @@ def resolve(record: DropRecord | ResolvedRecord, rig: Rig | None = None, chain: 
         return ResolvedRecord(record, rig, chain, {}, None, detect_hum(record, chain, rig, policy), policy)
     chain, notes = effective_chain(record, rig, policy)
     hum = detect_hum(record, chain, rig, policy)
+    coloured = coloured_chain(record, rig, chain, policy) if hum is None else None
+    if coloured is not None:      # the hum looked for through the low-pass the noise comes nearest
+        hum = detect_hum(record, coloured, rig, policy)
     beyond = hum is not None and bool(set(hum.harmonics) - set(HUM_HARMONICS))
     if beyond:
         # lines beyond the 3rd were left in the noise the bandwidth was estimated from, where they
