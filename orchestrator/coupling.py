@@ -32,7 +32,7 @@ class CoupledSystem:
     def __init__(self, description: SystemDescription, archives: dict[str, FmuArchive] | None = None):
         self.description = description
         self._own_archives = archives is None
-        self.archives = archives or {k: FmuArchive.open(p) for k, p in description.fmu_paths.items()}
+        self.archives = archives or {k: FmuArchive.kept(p) for k, p in description.fmu_paths.items()}
         self.instances: dict[str, InstanceFace] = {}   # either FMI version's face
         self.names = [c.name for c in description.components]
         try:

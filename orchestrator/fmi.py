@@ -9,10 +9,12 @@ of a master algorithm gets and sets its ports without building arrays on every c
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import math
 import shutil
 import tempfile
+import threading
 import zipfile
 from collections import deque
 from dataclasses import dataclass
@@ -75,12 +77,59 @@ class FmuArchive:
         unzip_dir = Path(extract(str(path), tempfile.mkdtemp(prefix=f"rotordrop_{path.stem}_")))
         return cls(path, description, unzip_dir)
 
+    @classmethod
+    def kept(cls, path: str | Path) -> "FmuArchive":
+        """The FMU at ``path`` opened once in this process and kept, its folder removed at
+        exit: a host running hundreds of simulations of the same FMUs (a diagnosis's
+        worker) otherwise unpacks, parses and removes each FMU on every run (a third of a
+        short run's cost; benchmarks/master_loop_benchmark.py).  Keyed by the file's
+        resolved path, size and modification time, so a rebuilt FMU is opened again.  An
+        FMU that can be instantiated only once per process is opened afresh each time
+        (its copy's library then holds its own globals), and ``close`` of a kept one
+        does nothing."""
+        path = Path(path)
+        try:
+            stat = path.stat()
+        except OSError:
+            return cls.open(path)          # the open names what is wrong
+        key = (str(path.resolve()), stat.st_size, stat.st_mtime_ns)
+        with _KEPT_LOCK:
+            archive = _KEPT.get(key)
+            if archive is not None:
+                return archive
+            archive = cls.open(path)
+            if _once_per_process(archive.description):
+                return archive
+            archive._owned_dir = False
+            if not _KEPT:
+                atexit.register(_remove_kept)
+            _KEPT[key] = archive
+            return archive
+
     def variables(self) -> dict:
         return {v.name: v for v in self.description.modelVariables}
 
     def close(self):
         if self._owned_dir:
             shutil.rmtree(self.unzip_dir, ignore_errors=True)
+
+
+_KEPT: dict[tuple, FmuArchive] = {}    # FmuArchive.kept's: (path, size, mtime) -> the opened archive
+_KEPT_LOCK = threading.Lock()
+
+
+def _once_per_process(description) -> bool:
+    """True when the FMU declares that it can be instantiated only once per process."""
+    face = getattr(description, "coSimulation", None)
+    return bool(getattr(face, "canBeInstantiatedOnlyOncePerProcess", False))
+
+
+def _remove_kept() -> None:
+    """At exit: the kept archives' folders removed."""
+    with _KEPT_LOCK:
+        for archive in _KEPT.values():
+            shutil.rmtree(archive.unzip_dir, ignore_errors=True)
+        _KEPT.clear()
 
 
 class ValueGroup:

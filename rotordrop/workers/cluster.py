@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import warnings
 from contextlib import contextmanager
 
 from ..interrupt import interrupted
@@ -69,9 +70,28 @@ def cluster(scheduler: str | None = None, workers: int | None = None):
                 local.close()
 
 
+QUIET_AFTER_INTERRUPT = ("distributed", "tornado", "asyncio")   # the loggers of the client's event loop
+
+
+def _silence(prefixes) -> None:
+    """No record from the loggers named ``prefixes`` or below them, from now on (a child
+    with a level of its own, as dask's configuration gives some, is silenced too)."""
+    names = [n for n in list(logging.root.manager.loggerDict) if n.split(".")[0] in prefixes]
+    for name in [*prefixes, *names]:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
 def close_at_once(client, local) -> None:
     """Close ``client`` and its ``local`` cluster (or None) without waiting for the runs
-    under way: the local workers are killed (their nannies told not to restart them)."""
+    under way: the local workers are killed (their nannies told not to restart them).
+
+    This process's own dask logs are silenced first: the scheduler (here, in a local
+    cluster) and the client hold batched sends to the workers, and one under way when
+    its worker is killed logs "Error in batched write" with a traceback from the event
+    loop's thread, after the command's last line (issue 33).  Nothing they could say
+    matters once the command is interrupted: its runs are dropped."""
+    _silence(QUIET_AFTER_INTERRUPT)
+    warnings.filterwarnings("ignore")      # nor the loop's "never awaited" at exit
     for nanny in list(getattr(local, "workers", {}).values()):
         pid = getattr(nanny, "pid", None)
         try:
