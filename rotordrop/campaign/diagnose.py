@@ -19,10 +19,12 @@
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..interrupt import interrupted
 from ..parameter_units import units_map
 from ..fitting.diagnose import diagnose
 from ..fitting.policy import DEFAULT_POLICY, DiagnosisPolicy
@@ -78,12 +80,7 @@ def diagnose_campaign(campaign: Campaign, workers=None, progress: bool = False, 
     evaluators = evaluators_for(campaign, workers, fmu_paths=fmu_paths)
     for evaluator in evaluators:
         evaluator.policy = policy
-    singles = []
-    for record, evaluator in zip(campaign.records, evaluators):
-        log(f"{record.name}: diagnosing alone")
-        singles.append(diagnose(record, campaign.model, effects=effects, policy=policy, evaluator=evaluator,
-                                progress=progress, limits=False, forms=False))   # the campaign's own tier: step 6
-        log(f"{record.name}: {', '.join(singles[-1].missing_effects + singles[-1].recalibrate) or 'nothing missing'}")
+    singles = _diagnosed_alone(campaign, evaluators, effects, policy, progress, log)
     named_effects = _union(d.missing_effects for d in singles)
     named_parameters = _union(d.recalibrate for d in singles)
     suspected = forms and not named_effects and not named_parameters and all(d.unexplained for d in singles)
@@ -120,6 +117,31 @@ def diagnose_campaign(campaign: Campaign, workers=None, progress: bool = False, 
         form = campaign_forms(campaign, joint, checks, evaluators, log)
     return CampaignDiagnosis(campaign.name, rows, claimed, recalibrate, unexplained, joint, checks, evidence,
                              sum(e.simulations for e in evaluators), time.perf_counter() - started, policy, form)
+
+
+DROPS_SIDE_BY_SIDE = 2     # drops diagnosed at once: one's serial stages leave the pool to the other's runs
+
+
+def _diagnosed_alone(campaign, evaluators, effects, policy, progress, log) -> list:
+    """Each drop diagnosed alone (``fitting.diagnose``; forms and detection limits are the
+    campaign's own: step 6), DROPS_SIDE_BY_SIDE of them at once on the shared pool: a
+    diagnosis alone keeps two workers busy for ~85 % of its time (its failure instant,
+    floors and least-squares steps wait on one run at a time), two side by side fill
+    each other's gaps.  Each drop's diagnosis is its own (its evaluator, its threads),
+    so its result is the same as one after the other; in-process runs (one worker)
+    go one after the other."""
+    def alone(record, evaluator):
+        log(f"{record.name}: diagnosing alone")
+        single = diagnose(record, campaign.model, effects=effects, policy=policy, evaluator=evaluator,
+                          progress=progress, limits=False, forms=False)
+        log(f"{record.name}: {', '.join(single.missing_effects + single.recalibrate) or 'nothing missing'}")
+        return single
+    side_by_side = 1 if any(e.inline for e in evaluators) else DROPS_SIDE_BY_SIDE
+    threads = ThreadPoolExecutor(side_by_side)
+    try:
+        return list(threads.map(alone, campaign.records, evaluators))
+    finally:
+        threads.shutdown(wait=True, cancel_futures=interrupted())   # Ctrl-C: the drops not begun dropped
 
 
 def _earn_places(campaign, singles, joint, effects, parameters, start, evaluators, log):

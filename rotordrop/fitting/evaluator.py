@@ -106,6 +106,7 @@ class Evaluator:
         self.progress = progress
         self._futures: dict[str, Future] = {}
         self._results: OrderedDict = OrderedDict()   # physical model key -> SimulationResult (recent)
+        self._floors: dict = {}      # floor_of's: (model, allowance) -> (the case, the policy, the Floor)
         self._lock = threading.Lock()
         self.simulations = 0
         self._residual = residual_function(self.case, window)
@@ -163,7 +164,22 @@ class Evaluator:
     def floor_of(self, model: ModelSpec, allowance: dict | None = None) -> Floor:
         """The floor of ``model`` on this record (floor.py): its noise model, its rerun at a
         tighter tolerance and its nudged twin (simulated side by side); ``allowance``
-        overrides the model's own."""
+        overrides the model's own.  Taken once per model, chain and policy: a campaign
+        asks again for the floor of each drop's aligned start in every fit it runs (the
+        joint fit, each nested test's, each drop's own), and its noise re-measurements
+        (``noise.noise_variance``: ``noise_seeds`` comparisons) cost as much as three
+        simulations.  The floor is a function of these alone (its seeds are fixed)."""
+        key = json.dumps([model_key(self.case.bind(model)), allowance], sort_keys=True, default=repr)
+        with self._lock:
+            kept = self._floors.get(key)
+        if kept is not None and kept[0] is self.case and kept[1] == self.policy:
+            return kept[2]
+        floor = self._new_floor(model, allowance)
+        with self._lock:
+            self._floors[key] = (self.case, self.policy, floor)
+        return floor
+
+    def _new_floor(self, model: ModelSpec, allowance: dict | None) -> Floor:
         futures = {name: self.submit(model, keep=name == "default", variant=variant)
                    for name, variant in (("default", None), *floor_variants(self.policy).items())}
         runs = {name: f.result() for name, f in futures.items()}
