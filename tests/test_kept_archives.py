@@ -1,15 +1,13 @@
 """FMU archives opened once per process and kept (``orchestrator.fmi.FmuArchive.kept``):
-the same drop, simulated again and again on the kept archives, is bit-identical to one
-on freshly unpacked ones (the native and the Python FMUs), a rebuilt file is opened
-again, and an FMU that may be instantiated only once per process gets a copy of its own
-each time."""
+the same drop, simulated again and again on the kept native archives, is bit-identical
+to one on freshly unpacked ones, a rebuilt file is opened again, and an FMU that runs
+Python or may be instantiated only once per process gets a copy of its own each time."""
 from __future__ import annotations
 
 import os
 import shutil
 
 import numpy as np
-import pytest
 
 from orchestrator import fmi
 from orchestrator.fmi import FmuArchive
@@ -25,9 +23,8 @@ def _trajectory(result) -> np.ndarray:
     return np.concatenate([np.asarray(v, float).ravel() for _, v in sorted(result.step_values.items())])
 
 
-@pytest.mark.parametrize("kind", ["native", "python"])
-def test_runs_on_kept_archives_equal_a_run_on_fresh_ones(kind, fmu_paths, monkeypatch):
-    paths = ensure_native_fmus() if kind == "native" else fmu_paths
+def test_runs_on_kept_archives_equal_a_run_on_fresh_ones(monkeypatch):
+    paths = ensure_native_fmus()
     model = ModelSpec().with_effect("contact_friction", {"mu": 0.2})
     kept = [_trajectory(simulate(model, SHORT_DROP, fmu_paths=paths, max_step=1e-4)) for _ in range(3)]
     monkeypatch.setattr(FmuArchive, "kept", classmethod(lambda cls, path: cls.open(path)))
@@ -36,9 +33,9 @@ def test_runs_on_kept_archives_equal_a_run_on_fresh_ones(kind, fmu_paths, monkey
         assert np.array_equal(run, fresh)
 
 
-def test_a_kept_archive_is_opened_once_and_again_when_its_file_changes(fmu_paths, tmp_path):
+def test_a_kept_archive_is_opened_once_and_again_when_its_file_changes(tmp_path):
     copy = tmp_path / "amb.fmu"
-    shutil.copy(fmu_paths["amb"], copy)
+    shutil.copy(ensure_native_fmus()["amb"], copy)
     first = FmuArchive.kept(copy)
     assert FmuArchive.kept(copy) is first
     first.close()                                   # a host's close leaves a kept folder in place
@@ -49,9 +46,19 @@ def test_a_kept_archive_is_opened_once_and_again_when_its_file_changes(fmu_paths
     assert again is not first and again.unzip_dir != first.unzip_dir
 
 
-def test_an_fmu_instantiated_only_once_per_process_gets_its_own_copy(fmu_paths, tmp_path, monkeypatch):
+def test_a_python_fmu_gets_its_own_copy_each_time(fmu_paths):
+    """A pythonfmu binary imports its class by a module name a physics plugin's variant
+    of the FMU shares: each system unpacks it afresh, as before archives were kept."""
+    one, two = FmuArchive.kept(fmu_paths["backup_bearing"]), FmuArchive.kept(fmu_paths["backup_bearing"])
+    assert one is not two and one.unzip_dir != two.unzip_dir
+    one.close()
+    two.close()
+    assert not one.unzip_dir.exists() and not two.unzip_dir.exists()
+
+
+def test_an_fmu_instantiated_only_once_per_process_gets_its_own_copy(tmp_path, monkeypatch):
     copy = tmp_path / "backup_bearing.fmu"
-    shutil.copy(fmu_paths["backup_bearing"], copy)
+    shutil.copy(ensure_native_fmus()["backup_bearing"], copy)
     monkeypatch.setattr(fmi, "_once_per_process", lambda description: True)
     one, two = FmuArchive.kept(copy), FmuArchive.kept(copy)
     assert one is not two and one.unzip_dir != two.unzip_dir
