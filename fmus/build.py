@@ -25,6 +25,7 @@ its own runtime into the FMU.  Two things are done on top of it:
 """
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import shutil
@@ -32,9 +33,6 @@ import tempfile
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree
-
-import pythonfmu
-from pythonfmu.builder import FmuBuilder
 
 from .loader import RUNTIME_NAME, compile_loader_or_warn
 from .physics_terms import KIND_LOCATIONS, RESOURCE_FOLDER, load_term_file
@@ -47,7 +45,24 @@ FMU_SOURCES = {  # FMU file stem: (face script, module name inside the FMU, face
     "backup_bearing": ("backup_bearing/fmu.py", "rotordrop_backup_bearing_fmu", "BackupBearingFmu"),
     "amb": ("amb/fmu.py", "rotordrop_amb_fmu", "AmbFmu"),
 }
-PRIVATE_RUNTIME = "rotordrop_pythonfmu_" + re.sub(r"\W", "_", pythonfmu.__version__)
+
+
+def pythonfmu_version() -> str:
+    """pythonfmu's version, read from its package's ``_version.py`` without importing it
+    (pythonfmu imports its builder: ~5 ms of every simulation command's start, which
+    builds nothing when the FMUs are cached); imported where the file does not say."""
+    spec = importlib.util.find_spec("pythonfmu")
+    for folder in (spec.submodule_search_locations or []) if spec is not None else []:
+        version_file = Path(folder) / "_version.py"
+        found = re.search(r"__version__\s*=\s*[\"']([^\"']+)[\"']", version_file.read_text()) \
+            if version_file.is_file() else None
+        if found:
+            return found.group(1)
+    import pythonfmu
+    return pythonfmu.__version__
+
+
+PRIVATE_RUNTIME = "rotordrop_pythonfmu_" + re.sub(r"\W", "_", pythonfmu_version())
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "0.45", "stepSize": "2e-05", "tolerance": "1e-06"}
 
 
@@ -100,6 +115,7 @@ def build_fmu(kind: str, destination: Path, loader_binary: Path | None = None,
             for index, plugin in enumerate(physics_plugins):   # numbered: two files may share a name
                 shutil.copy2(plugin, plugin_folder / f"plugin_{index:02d}_{Path(plugin).name}")
             project_files.append(plugin_folder)
+        from pythonfmu.builder import FmuBuilder   # here: importing pythonfmu costs every command's start
         built = Path(FmuBuilder.build_FMU(packed_script, dest=tmp / "out.fmu", project_files=project_files,
                                           canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                                           canHandleVariableCommunicationStepSize=True))

@@ -353,3 +353,17 @@ def test_without_a_cross_compiler_only_linux64_is_built_and_without_gcc_nothing(
     with pytest.raises(build.NativeBuildError, match=r"no C compiler \(gcc\) on PATH"):
         build.build_native_fmus(tmp_path / "none")
     assert not (tmp_path / "none" / "backup_bearing.fmu").exists()
+
+
+def test_the_native_kinds_are_the_python_ones():
+    """The FMU cache finds the built native FMUs by the Python FMUs' kinds, without
+    importing the native builder (rotordrop.simulation.fmu_cache.ensure_native_fmus)."""
+    from fmus.build import FMU_SOURCES
+    from fmus.native.ports import NATIVE_KINDS
+    assert set(NATIVE_KINDS) == set(FMU_SOURCES)
+
+
+def test_pythonfmu_version_is_read_without_importing_it():
+    import pythonfmu
+    from fmus.build import pythonfmu_version
+    assert pythonfmu_version() == pythonfmu.__version__

@@ -94,13 +94,17 @@ def fit_top(screened: list[Screened], evaluator: Evaluator, baseline: float, top
 def ranked_of(screened: list[Screened], evaluator: Evaluator, floor: Floor) -> list[Ranked]:
     """Ranked explanations, best (lowest whitened error under ``floor``) first, each at its
     best point, evaluated with the master's defaults (a scan point at its aligned failure
-    instant)."""
-    out = []
+    instant).  Every point is submitted before any is waited for: the ~10 scan points
+    that need a run at the defaults go to the workers side by side."""
+    points = []
     for s in screened:
         z, _, _ = s.best()
         candidate = s.fit.candidate if s.fit is not None else s.timed
         model = candidate.model(z)
-        evaluation = evaluator.evaluate(model)
+        points.append((s, z, candidate, model, evaluator.submit(model)))
+    out = []
+    for s, z, candidate, model, future in points:
+        evaluation = future.result()
         fitted = s.fit is not None or s.candidate.physical_size == 0
         out.append(Ranked(candidate, np.asarray(z, float), evaluation.error, model, fitted,
                           whitened=floor.whitened(evaluation.residuals)))

@@ -22,18 +22,32 @@ analyses set aside position samples that cannot be motion (farther than
 """
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from . import delimited, hdf5, mat, tdms
-from .channels import ChannelFile
-from .drop_record import (FORMAT, POSITION_LIMIT, DropRecord, RecordError, RecordWarning, validate_record,
-                          without_impossible_positions)
-from .import_map import ImportMap, read_map
-from .importing import ImportOptions, record_from_channels
+from . import hdf5, tdms
+from .drop_record import (FORMAT, MAT_FORMAT, POSITION_LIMIT, DropRecord, RecordError, RecordWarning,
+                          validate_record, without_impossible_positions)
 from .reader import read_drop_record
 from .writer import write_record
+
+# the DAQ files' modules are loaded when first asked for: a command that reads and writes
+# only drop-record/1 (``simulate``) does not pay for them at its start (~8 ms)
+_LAZY = {"ImportMap": "import_map", "read_map": "import_map", "ImportOptions": "importing",
+         "record_from_channels": "importing", "ChannelFile": "channels"}
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        module = importlib.import_module(f"{__name__}.{_LAZY[name]}")
+        return getattr(module, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _module(name: str):
+    return importlib.import_module(f"{__name__}.{name}")
 
 
 @dataclass(frozen=True)
@@ -78,8 +92,10 @@ def read_record(path: str | Path, column_map: str | Path | ImportMap | None = No
     return reader_for(path).read(Path(path))
 
 
-def open_channels(path: str | Path, import_map: ImportMap = ImportMap()) -> ChannelFile:
-    """The channels of the DAQ file at ``path`` (its format by suffix)."""
+def open_channels(path: str | Path, import_map: ImportMap | None = None) -> ChannelFile:
+    """The channels of the DAQ file at ``path`` (its format by suffix), through
+    ``import_map`` (default: an empty map)."""
+    import_map = import_map if import_map is not None else _module("import_map").ImportMap()
     record_format = reader_for(path)
     if record_format.channels is None:
         raise RecordError(f"{path}: {record_format.name} files are not read through a column map (a "
@@ -88,10 +104,13 @@ def open_channels(path: str | Path, import_map: ImportMap = ImportMap()) -> Chan
 
 
 def import_record(path: str | Path, column_map: str | Path | ImportMap,
-                  options: ImportOptions = ImportOptions()) -> DropRecord:
-    """The drop record the DAQ file at ``path`` holds under ``column_map``."""
-    import_map = column_map if isinstance(column_map, ImportMap) else read_map(column_map)
-    return record_from_channels(open_channels(path, import_map), import_map, options)
+                  options: ImportOptions | None = None) -> DropRecord:
+    """The drop record the DAQ file at ``path`` holds under ``column_map`` (``options``:
+    default ``ImportOptions()``)."""
+    maps, importing = _module("import_map"), _module("importing")
+    import_map = column_map if isinstance(column_map, maps.ImportMap) else maps.read_map(column_map)
+    options = options if options is not None else importing.ImportOptions()
+    return importing.record_from_channels(open_channels(path, import_map), import_map, options)
 
 
 def map_beside(path: str | Path) -> Path:
@@ -114,9 +133,10 @@ def _map_suffixes() -> list[str]:
 
 
 register_reader(RecordFormat(FORMAT, (".toml",), read_drop_record))
-register_reader(RecordFormat(mat.FORMAT, (".mat",), mat.read_mat_drop, lambda path, _: mat.open_mat_channels(path)))
+register_reader(RecordFormat(MAT_FORMAT, (".mat",), lambda path: _module("mat").read_mat_drop(path),
+                             lambda path, _: _module("mat").open_mat_channels(path)))
 register_reader(RecordFormat("delimited-text/1", (".csv", ".txt", ".tsv", ".dat"), _read_with_map_beside,
-                             lambda path, import_map: delimited.open_delimited(path, import_map.text)))
+                             lambda path, import_map: _module("delimited").open_delimited(path, import_map.text)))
 register_reader(RecordFormat("hdf5-drop/1", hdf5.SUFFIXES, _read_with_map_beside,
                              lambda path, _: hdf5.Hdf5Channels(path)))
 register_reader(RecordFormat("tdms-drop/1", tdms.SUFFIXES, _read_with_map_beside,

@@ -24,6 +24,7 @@ from ..planes import PLANES, POSITION_COLUMNS
 from ..rig_measurement import chain_values
 
 FORMAT = "drop-record/1"
+MAT_FORMAT = "matlab-drop/1"    # records.mat's (named here: the registry does not load that reader to name it)
 REQUIRED_COLUMNS = ("t",) + POSITION_COLUMNS + ("speed",)
 FORCE_COLUMNS = ("Fx_A", "Fy_A", "Fx_B", "Fy_B")
 

@@ -31,11 +31,11 @@ from ..files import check_keys, read_toml
 from ..rig import known_rigs
 from .channels import Channel, ChannelTable
 from .hdf5 import Hdf5Channels, is_hdf5_file
-from .drop_record import (FORCE_COLUMNS, PLANES, POSITION_COLUMNS, SI_UNIT, DropRecord, RecordError, check_time,
-                          unit_factor)
+from .drop_record import (FORCE_COLUMNS, MAT_FORMAT, PLANES, POSITION_COLUMNS, SI_UNIT, DropRecord, RecordError,
+                          check_time, unit_factor)
 from .import_map import ChannelSpec, ImportMap
 
-FORMAT = "matlab-drop/1"
+FORMAT = MAT_FORMAT
 MAPPING_FORMAT = "rotordrop-mat-mapping/1"
 MAPPING_KEYS = ("format", "rig", "scenario", "sampling", "columns", "units")
 MAPPING_SUFFIX = ".mapping.toml"

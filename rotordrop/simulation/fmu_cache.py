@@ -32,10 +32,7 @@ from functools import lru_cache
 from pathlib import Path
 from xml.etree import ElementTree
 
-import pythonfmu
-
-from fmus.build import FMU_SOURCES, PACKAGE_DIR, build_fmus, plugins_for
-from fmus.native.build import NATIVE_KINDS, NativeBuildError, build_native_fmus
+from fmus.build import FMU_SOURCES, PACKAGE_DIR, build_fmus, plugins_for, pythonfmu_version
 from fmus.native.rotor_tables import RotorBuild
 from fmus.physics_terms import KIND_LOCATIONS, load_terms
 from fmus.rotor.geometry import REFERENCE_GEOMETRY, RotorGeometry
@@ -50,7 +47,7 @@ def cache_root() -> Path:
 
 
 def source_hash() -> str:
-    digest = hashlib.sha256(pythonfmu.__version__.encode())
+    digest = hashlib.sha256(pythonfmu_version().encode())
     for path in sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c"),   # the C loader and
                         *PACKAGE_DIR.rglob("*.h")]):                            # native sources too
         digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
@@ -93,7 +90,12 @@ def ensure_native_fmus(rotor_build: RotorBuild | None = None) -> dict[str, Path]
         return None
     rotor_build = rotor_build or RotorBuild.of()
     folder = cache_root() / "fmus" / source_hash() / "native"
-    common = tuple(kind for kind in NATIVE_KINDS if kind != "rotor")
+    common = RIG_INDEPENDENT_KINDS      # the native kinds are the Python ones (tests/test_native_fmus.py)
+    paths = {kind: folder / f"{kind}.fmu" for kind in common}
+    rotor = folder / f"rotor-{rotor_build.digest()}" / "rotor.fmu"
+    if rotor.is_file() and all(p.is_file() for p in paths.values()):
+        return {**paths, "rotor": rotor}     # built: the builder (fmus.native.build, ~6 ms to import) not loaded
+    from fmus.native.build import NativeBuildError   # here: building only (the builder costs ~6 ms to import)
     try:
         paths = _ensure(folder, common, {}, _build_native)
         paths.update(_ensure(folder / f"rotor-{rotor_build.digest()}", ("rotor",), {"rotor_build": rotor_build},
@@ -119,6 +121,7 @@ def default_fmus(rotor_geometry: RotorGeometry | None = None, physics_plugins=()
 
 
 def _build_native(folder: Path, kinds: tuple[str, ...], rotor_build: RotorBuild | None = None) -> None:
+    from fmus.native.build import build_native_fmus   # here: building only, as above
     build_native_fmus(folder, kinds, rotor_build, ["linux64"])
 
 
