@@ -4,7 +4,9 @@ another checkout side by side (e.g. ``git archive main | tar -x -C DIR``).
 
     nice -n 10 python benchmarks/campaign_diagnosis_cost.py [--against DIR] [--records C01 C02 ...]
 
-Each tree runs the whole process ``rotordrop campaign diagnose RECORDS --json`` once
+The campaign is examples/campaign/campaign.toml (C01-C04 with its baseline model), or
+with ``--records`` those records of rotordrop/data/independent/campaign/ alone (the
+default model).  Each tree runs the whole process ``rotordrop campaign diagnose`` once
 (``nice -n 10``), one tree after the other; printed: its wall and CPU seconds (all its
 processes: the command and its workers, ``resource.getrusage``), the load before and
 after, and then side by side the verdict, the joint fit's values with their 95 %
@@ -27,11 +29,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "rotordrop" / "data" / "independent" / "campaign"
+EXAMPLE = ROOT / "examples" / "campaign" / "campaign.toml"
 
 
 def whole_campaign(tree: Path, records: list[Path], out: Path) -> tuple[float, float, float, float]:
     """(wall s, CPU s of all its processes, load before, after) of ``rotordrop campaign
-    diagnose`` of ``records`` with the code of ``tree``, its JSON written to ``out``."""
+    diagnose`` of ``records`` (record files, or one campaign file) with the code of
+    ``tree``, its JSON written to ``out``."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
     before, load = resource.getrusage(resource.RUSAGE_CHILDREN), os.getloadavg()[0]
     started = time.perf_counter()
@@ -82,12 +86,13 @@ def largest_difference(a, b) -> float:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--against", type=Path, default=None, metavar="DIR", help="a checkout of the code before")
-    parser.add_argument("--records", nargs="*", default=["C01", "C02", "C03", "C04"])
+    parser.add_argument("--records", nargs="*", default=None, help="records alone (default: the example campaign)")
     args = parser.parse_args(argv)
-    records = [DATA / f"{name}.toml" for name in args.records]
+    records = [DATA / f"{name}.toml" for name in args.records] if args.records else [EXAMPLE]
     trees = {"this tree": ROOT, **({str(args.against): args.against.resolve()} if args.against else {})}
     results = {}
-    print(f"| campaign diagnose {' '.join(args.records)} | wall s | CPU s (all processes) | load before / after |")
+    print(f"| campaign diagnose {' '.join(args.records or [str(EXAMPLE.relative_to(ROOT))])} | wall s | "
+          "CPU s (all processes) | load before / after |")
     print("|---|---|---|---|")
     with tempfile.TemporaryDirectory() as tmp:
         for k, (label, tree) in enumerate(trees.items()):

@@ -158,6 +158,7 @@ class _Stage:
     def __init__(self, root: Progress, desc: str, total: float | None):
         self.root, self.desc, self.total, self.n, self.sub = root, desc, total, 0, ""
         self.reported = 0
+        self.thread = threading.get_ident()   # whose ``stage()`` names its step (side-by-side stages)
         if total is not None:
             root.submitted(total)
 
@@ -243,11 +244,14 @@ def active() -> Progress | None:
 
 
 def stage(name: str) -> None:
-    """Name the step the innermost open progress is at (nothing when none is open)."""
+    """Name the step the innermost open progress of this thread is at (else the innermost
+    one; nothing when none is open): stages open side by side in threads (a campaign's
+    drops) each name their own."""
     with _LOCK:
         if not _OPEN:
             return
-        _OPEN[-1].sub = name
+        own = [shown for shown in _OPEN[1:] if getattr(shown, "thread", None) == threading.get_ident()]
+        (own[-1] if own else _OPEN[-1]).sub = name
         _OPEN[0].show(_label())
 
 

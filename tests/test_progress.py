@@ -144,3 +144,21 @@ def test_the_pools_workers_ignore_sigint(fmu_paths):
         status = dict(line.split(":\t", 1) for line in open(f"/proc/{pid}/status").read().splitlines() if ":\t" in line)
         assert int(status["SigIgn"], 16) & (1 << (signal.SIGINT - 1)), f"worker {pid} does not ignore SIGINT"
         assert not int(status["SigBlk"], 16) & (1 << (signal.SIGINT - 1))
+
+
+def test_stages_open_side_by_side_in_threads_each_name_their_own_step():
+    """A campaign diagnoses two drops at once, each in a thread under the campaign's bar:
+    a drop's ``stage()`` names its own stage, not the one opened last."""
+    import threading
+    stream = io.StringIO()
+    opened, named = threading.Barrier(2), threading.Barrier(2)
+    with progress("campaign diagnose", stream=stream):
+        def drop(name):
+            with progress(f"diagnosis of {name}") as shown:
+                opened.wait()                  # both stages open before either names a step
+                stage(f"screening {name}")
+                named.wait()
+                return shown.sub
+        with ThreadPoolExecutor(2) as threads:
+            subs = list(threads.map(drop, ["C01", "C02"]))
+    assert subs == ["screening C01", "screening C02"]
