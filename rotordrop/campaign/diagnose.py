@@ -125,7 +125,7 @@ DROPS_SIDE_BY_SIDE = 2     # drops diagnosed at once: one's serial stages leave 
 def _diagnosed_alone(campaign, evaluators, effects, policy, progress, log) -> list:
     """Each drop diagnosed alone (``fitting.diagnose``; forms and detection limits are the
     campaign's own: step 6), DROPS_SIDE_BY_SIDE of them at once on the shared pool: a
-    diagnosis alone keeps two workers busy for ~85 % of its time (its failure instant,
+    diagnosis alone leaves the workers idle part of its time (its failure instant,
     floors and least-squares steps wait on one run at a time), two side by side fill
     each other's gaps.  Each drop's diagnosis is its own (its evaluator, its threads),
     so its result is the same as one after the other; in-process runs (one worker)
