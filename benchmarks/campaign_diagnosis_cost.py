@@ -83,6 +83,15 @@ def largest_difference(a, b) -> float:
     return 0.0 if a == b else abs(a - b) / max(abs(a), abs(b))
 
 
+def differences(a, b, path: str = "") -> list[str]:
+    """The paths at which two JSON values differ, with both values."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return [d for k in sorted(set(a) | set(b)) for d in differences(a.get(k), b.get(k), f"{path}.{k}")]
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return [d for k, (x, y) in enumerate(zip(a, b)) for d in differences(x, y, f"{path}[{k}]")]
+    return [] if a == b else [f"{path}: {a!r} / {b!r}"]
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--against", type=Path, default=None, metavar="DIR", help="a checkout of the code before")
@@ -113,7 +122,10 @@ def main(argv=None) -> int:
         a, b = results.values()
         same = a == b
         print(f"\nthe two JSONs {'are the same' if same else 'DIFFER'} (but for wall_time)"
-              + ("" if same else f"; largest relative difference of a number {largest_difference(a, b):.2g}"))
+              + ("" if same else f"; largest relative difference of a number {largest_difference(a, b):.2g}; "
+                                 "where:"))
+        for line in differences(a, b)[:12]:
+            print(f"  {line}")
     return 0
 
 
