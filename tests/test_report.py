@@ -99,7 +99,8 @@ def chained_record():
 
 @pytest.fixture(scope="module")
 def chained(tmp_path_factory):
-    from rotordrop.fitting.evaluator import Evaluator, compare_with
+    from rotordrop.fitting.assessment import compare_with
+    from rotordrop.fitting.evaluator import Evaluator
     from rotordrop.fitting.failure_instant import measure_gains, offset_report
     from rotordrop.model_file import ModelSpec
 

@@ -28,11 +28,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-from ..analysis.compare import Comparison, attach_floor
+from ..analysis.compare import Comparison, attach_floor, compare
+from ..analysis.severity import DEFAULT_WINDOW
 from ..model_file import ModelSpec
 from ..records import DropRecord
+from ..simulation import result_to_record
 from .calibrate import Fit
-from .evaluator import EVALUATION_MAX_STEP, Evaluation, Evaluator, compare_with
+from .evaluator import EVALUATION_MAX_STEP, Evaluation, Evaluator
 from .failure_instant import fit_failure_instant, offset_interval, offset_report
 from .floor import Floor
 
@@ -123,3 +125,20 @@ def error_phrase(error: float, whitened: float, band: float) -> str:
     return (f"error {error:.4g} (drop-residual/1, dimensionless); whitened {whitened:.3g} "
             f"(each residual over its floor, RMS: ~1 for a correct model); "
             f"floor band {band:.3g} (the error a correct model would show)")
+
+
+def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None,
+                 window: float = DEFAULT_WINDOW, weights: Floor | None = None) -> Comparison:
+    """compare(record, model), re-using the evaluator's kept simulation when it has one
+    (else simulating with the evaluator's FMUs); with an evaluator, the comparison's
+    ``measurement_chain`` is the evaluator's (its chain, the hum and the channel gains
+    fitted under ``weights``, default its floor: ``Evaluator.measurement_chain``)."""
+    result = evaluator.kept_result(model) if evaluator is not None else None
+    if result is None:
+        return compare(evaluator.case if evaluator else record, model, window=window,
+                       fmu_paths=evaluator.fmu_paths if evaluator else None)
+    simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model",
+                                 chain=evaluator.chain)
+    comparison = compare(evaluator.case, model, simulated=simulated, window=window)
+    comparison.measurement_chain = evaluator.measurement_chain(model, weights)
+    return comparison

@@ -15,7 +15,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..analysis.compare import Comparison, compare
 from ..analysis.onset import onset_shift
 from ..analysis.severity import DEFAULT_WINDOW
 from ..chain.model import MeasurementChain
@@ -391,20 +390,3 @@ class Evaluator:
 def _rms(values) -> float:
     values = np.asarray(values, dtype=float)
     return float(np.sqrt(np.mean(values ** 2))) if values.size else 0.0
-
-
-def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | None = None,
-                 window: float = DEFAULT_WINDOW, weights: Floor | None = None) -> Comparison:
-    """compare(record, model), re-using the evaluator's kept simulation when it has one
-    (else simulating with the evaluator's FMUs); with an evaluator, the comparison's
-    ``measurement_chain`` is the evaluator's (its chain, the hum and the channel gains
-    fitted under ``weights``, default its floor: ``Evaluator.measurement_chain``)."""
-    result = evaluator.kept_result(model) if evaluator is not None else None
-    if result is None:
-        return compare(evaluator.case if evaluator else record, model, window=window,
-                       fmu_paths=evaluator.fmu_paths if evaluator else None)
-    simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model",
-                                 chain=evaluator.chain)
-    comparison = compare(evaluator.case, model, simulated=simulated, window=window)
-    comparison.measurement_chain = evaluator.measurement_chain(model, weights)
-    return comparison
