@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import json
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -73,6 +75,10 @@ def residual_world(private_fmu_cache):
     with registered([FORM]):
         truth = ModelSpec().with_effect(FORM.effect_name(2), TRUTH)
         record = simulate_record(truth, SHORT_DROP, noise=True, seed=3101, name="amb_residual")
+        # the record states its probes' gains as the unit gains it was made through: the residual force
+        # acts over the fall, where the gains are profiled, and on a 40 ms drop nothing later pins them
+        # (a y gain then takes a share of the slower fall; docs/forms.md, "Which ports")
+        record = replace(record, measurement={**(record.measurement or {}), "gain_tolerance": 0.0})
         yield truth, record
     shutdown_pools()
 
