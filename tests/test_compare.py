@@ -10,6 +10,8 @@ import functools
 import json
 import math
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -40,8 +42,12 @@ def drops() -> dict[str, DropRecord]:
     models = {"baseline": ModelSpec(),
               "stiff": ModelSpec().with_parameters({"contact_stiffness": 6e7}),
               "friction": ModelSpec().with_effect("contact_friction", {"mu": 0.2})}
-    out = {name: simulate_record(m, scenario_for(m, t_end=T_END), name=name) for name, m in models.items()}
-    out["baseline_noisy"] = with_noise(out["baseline"], seed=7)
+    # the records state their probes' unit gains (they were made through none): what this file tests
+    # is the metric, phase by phase, not the gains every comparison otherwise profiles on the fall
+    known = {"gain_tolerance": 0.0}
+    out = {name: replace(simulate_record(m, scenario_for(m, t_end=T_END), name=name), measurement=dict(known))
+           for name, m in models.items()}
+    out["baseline_noisy"] = replace(with_noise(out["baseline"], seed=7), measurement=dict(known))
     return out
 
 

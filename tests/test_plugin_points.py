@@ -3,6 +3,8 @@ indicator, a record format (and the MATLAB reader), a measurement effect."""
 import json
 from pathlib import Path
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import scipy.io
@@ -177,6 +179,9 @@ def test_a_user_measurement_effect_is_diagnosed_and_calibrated_like_sensor_runou
     assert "sensor_gain_A" in [c.name for c in candidates_for(ModelSpec(), parameters=())]
     truth = ModelSpec().with_effect("sensor_gain_A", {"g": 0.08})
     record = simulate_record(truth, scenario_for(truth, t_end=0.08), noise=True, seed=3, name="gain")
+    # a gain plugin beside the gains every comparison profiles is the same parameter twice: the
+    # record states the chain's gains as known, so the plugin's is the one fitted
+    record = replace(record, measurement={**(record.measurement or {}), "gain_tolerance": 0.0})
     fit = calibrate(record, ModelSpec(), effect="sensor_gain_A", workers=1)
     assert fit.values["sensor_gain_A"]["g"] == pytest.approx(0.08, abs=0.01)
     assert fit.error < fit.error_before

@@ -1,6 +1,8 @@
 """The scan's cheaper simulations (scan.SCAN_VARIANT: a looser master tolerance and twice
 the evaluations' step bound) keep what the scan needs: the order of the scan points
 of a candidate, with a fidelity error far below the differences between them."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -20,7 +22,11 @@ T_END = 0.15
 @pytest.fixture(scope="module")
 def friction_record():
     truth = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
-    return simulate_record(truth, scenario_for(truth, t_end=T_END), noise=True, seed=5, name="scan-fidelity")
+    record = simulate_record(truth, scenario_for(truth, t_end=T_END), noise=True, seed=5, name="scan-fidelity")
+    # the simulations' fidelity, apart from the gains' profile: with the gains profiled on the fall the
+    # scan's coarse and nominal scores of the same point differ by up to 0.39 of the points' spacing
+    # (0.7.0; the order kept), as the wrong models' gains, fitted to a chaotic fall, differ between them
+    return replace(record, measurement={**(record.measurement or {}), "gain_tolerance": 0.0})
 
 
 def test_the_scan_variant_bounds_the_step_at_its_own_limit(friction_record):
