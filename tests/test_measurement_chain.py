@@ -607,6 +607,7 @@ def test_hum_beyond_the_third_behind_an_unstated_probe_is_found_and_so_is_the_pr
     record = replace(record, x=x, y=y)
     first, _ = effective_chain(record, RIG)
     case = resolve(record, RIG)
-    assert first.probe_bandwidth is None and detect_hum(record, first, RIG) is None     # the first pass: neither
+    # the first pass alone: the lines left in the noise pull the cutoff off (or hide it and the hum)
+    assert first.probe_bandwidth is None or abs(first.probe_bandwidth / 3460.0 - 1.0) > 0.1
     assert case.chain.probe_order == 2 and case.chain.probe_bandwidth == pytest.approx(3460.0, rel=0.15)
     assert case.hum_lines is not None and case.hum_lines.f0 == 50.0 and {1, 2, 6, 8} <= set(case.hum_lines.harmonics)

@@ -183,8 +183,9 @@ def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_C
     difference kernel); s^2 is profiled out and the log-variances compared by
     generalised least squares, with their covariance for white noise (about 2/N each).
     The best f is taken only when "no filter" misfits by more than ``white_noise_rejection`` standard
-    errors (chi-square > 25) and the best f does not (else what is left is no probe noise
-    at all, e.g. a noise-free simulation's); ``detail`` gives the figures, with the range of cutoffs
+    errors (chi-square > 25) and the best f does not, or misfits by that factor less than
+    "no filter" does (else what is left is no probe noise at all, e.g. a noise-free
+    simulation's); ``detail`` gives the figures, with the range of cutoffs
     within one standard error (chi-square within 1 of its minimum).  ``hum_lines``: the
     record's hum, taken out of the noise first, and ``start`` (s) the levitation's settling
     left out (``pre_failure_noise``)."""
@@ -198,11 +199,15 @@ def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_C
     white, _ = _misfit(log_variances, _gains(record.rate, None), weight)
     reject = policy.white_noise_rejection
     grid = np.geomspace(policy.lowest_bandwidth, 0.5 * record.rate, policy.bandwidth_grid)
+    # a low-pass explains the noise when its misfit is under the threshold, or under the white noise's
+    # by as much again (white / reject in standard errors): with thousands of samples the statistic
+    # resolves what the noise model leaves out (a 4.7 kHz second-order probe: 50 SE white, 5.7 best)
+    explains = max(reject ** 2, white / reject ** 2)
     for order in (1, 2):    # a second-order probe only where no first-order one explains the noise
         gains = [_gains(record.rate, f, order) for f in grid]
         fits = [_misfit(log_variances, g, weight)[0] for g in gains]
         best = int(np.argmin(fits))
-        if fits[best] <= reject ** 2:
+        if fits[best] <= explains:
             break
     # the interval: chi-square within 1 of its minimum, with the covariance of noise so filtered
     weight = np.linalg.inv(_log_variance_covariance(n, _filtered_kernels(record.rate, grid[best], order)))
@@ -212,7 +217,7 @@ def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy = DEFAULT_C
               "bandwidth_range_hz": (float(inside.min()), float(inside.max())),
               "lag_one_bandwidth_hz": lag_one_bandwidth(noise, record.rate),
               "best_misfit_se": math.sqrt(fits[best]), "threshold_se": reject, "samples": n}
-    if white <= reject ** 2 or fits[best] > reject ** 2:
+    if white <= reject ** 2 or fits[best] > explains:
         return None, detail   # white noise explains it, or no low-pass of either order does either
     return float(grid[best]), detail
 
