@@ -1,5 +1,8 @@
-"""The probes' zeros and drifts, profiled out of every comparison (docs/records.md, "Zeros
-and drifts"; issue 28).
+"""The probes' zeros, drifts and gains, profiled out of every comparison (docs/records.md,
+"Zeros and drifts"; docs/diagnosis.md, "Channel gains: profiled in every comparison";
+issue 28).  The gains are fitted on the fall beside the zeros (``fit_fall``: record -
+simulation on [1, the simulation] under the gain's prior, ``gain_tolerance``), by default;
+the zeros and drifts where their tolerances are stated.
 
 A probe reads gain x position + zero + drift x t: its zero is where it was set (on the
 bearing centre, found by touching the backup bearing round its clearance, to within tens
