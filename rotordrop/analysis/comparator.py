@@ -12,18 +12,17 @@ Units: s, m; every residual is dimensionless.
 from __future__ import annotations
 
 import contextlib
-
 from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, with_hum
-from ..levitation import settling_of
 from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_fall, fit_zeros, levitated_window, spin_columns,
                            with_zeros)
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until, settling_columns
+from ..levitation import settling_of
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
 from ..rig import Rig
@@ -99,8 +98,10 @@ class Comparator:
         levitated samples and the fall (``chain.zeros``); the record's denoised planes less the zeros
         and drifts (the denoiser's local quadratics carry a linear trend unchanged) are the
         record as a probe zeroed on the bearing centre would have read it, so that the
-        features, which look for the clearance, see it where it is.  Sets ``zeros`` and
-        ``hum``."""
+        features, which look for the clearance, see it where it is.  The channel gains
+        (by default; ``chain.zeros.fit_fall``) are fitted on the fall beside the zeros and
+        the simulation is read through them (``held_gains``: taken as given instead).
+        Sets ``zeros`` (the gains in it) and ``hum``."""
         if self._rows is None or not self._rows.usable:   # nothing unknown, or nothing to tell it from
             self.zeros = None
             return self._with_hum(simulated), self.measured, self.features
@@ -155,7 +156,8 @@ class Comparator:
     def chain_report(self, simulated: DropRecord) -> dict:
         """What the comparison profiled out against ``simulated``: ``hum`` (amplitudes and
         phases per channel and line, ``HumFit.as_dict``; None without hum) and
-        ``zeros`` (the probes' zeros and drifts, ``ZeroFit.as_dict``)."""
+        ``zeros`` (the probes' zeros and drifts, ``ZeroFit.as_dict``; None where they are
+        known) and ``gains`` (the profiled gains, ``ZeroFit.gains_dict``; None where none is)."""
         self.with_chain(simulated)
         return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
                 "zeros": self.zeros.as_dict() if self.zeros else None,

@@ -17,8 +17,8 @@ from dataclasses import replace
 import numpy as np
 
 from ..confidence import INTERVAL_Z
-from ..records import DropRecord
 from ..levitation import settling_of
+from ..records import DropRecord
 from ..rig import Rig
 from .model import MeasurementChain, record_chain
 from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
@@ -130,7 +130,8 @@ def effective_chain(record: DropRecord, rig: Rig, policy: ChainPolicy = DEFAULT_
     """The record's chain (``record_chain``) with what it leaves unknown filled from the
     data, and notes (key -> sentence) saying what was filled: a probe bandwidth estimated
     from the noise when none is given (the levitation's settling from rest left out, and
-    ``hum_lines``, the record's hum, taken out of that noise first), a tachometer when the speed channel holds its value between pulses."""
+    ``hum_lines``, the record's hum, taken out of that noise first), a tachometer when the
+    speed channel holds its value between pulses."""
     chain = record_chain(record, rig)
     notes = {}
     if not chain.probe_bandwidth:

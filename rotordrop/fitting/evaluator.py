@@ -212,9 +212,10 @@ class Evaluator:
         """What the comparison sees through of the record's measurement chain (the JSON's
         ``measurement_chain``, apart from the physics, ``chain.report.chain_summary``):
         the chain the simulations pass through, what of it was measured from the record,
-        the mains hum and the channel gains (``gains.fit_gains``) fitted against
-        ``model``'s simulation, the gains under ``weights`` (default the evaluator's
-        floor; none: not fitted)."""
+        the mains hum, the zeros and the channel gains fitted against ``model``'s
+        simulation: profiled by the comparison (``chain.zeros``), or, where the rig states
+        ``gain_tolerance = 0``, by re-measuring (``gains.fit_gains``) under ``weights``
+        (default the evaluator's floor; none: not fitted)."""
         profiled, found = {}, None
         result = self.result_of(model) if model is not None else None
         weights = weights if weights is not None else self.weights
