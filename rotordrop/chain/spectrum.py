@@ -1,8 +1,8 @@
 """The record's noise as it is (docs/records.md, "The measurement chain"): its colour, from
 the probes' low-pass, measured from the record itself.
 
-- ``estimate_probe_bandwidth(record)``: the cutoff of a first-order low-pass the
-  position noise went through, or None when white noise explains it;
+- ``estimate_probe_bandwidth(record)``: the cutoff and order (first, else second) of a
+  low-pass the position noise went through, or None when white noise explains it;
 - ``white_noise_sigma(record, chain)``: the std of the white noise before the chain's
   low-pass (what the virtual instrumentation adds before filtering), from the 4th
   differences, corrected for the low-pass;
