@@ -55,7 +55,7 @@ from .pairs import best_pair, refit_singles
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .ranking import Ranked, polish, round_of
 from .search import DEFAULT_PARAMETERS, Considered, Search, candidates_for
-from .gains import gain_trade_offs, gain_widening, widened_gains
+from .gains import gain_coupling, widened_gains
 from .uncertainty import parameter_intervals
 from .verdict import decisive, evidence, partner_evidence, score
 
@@ -236,7 +236,7 @@ class Diagnoser:
         final_model = final.model if claimed else model
         weights = (final.floor or evaluator.floor_of(final.model)) if claimed else None   # the final model's floor, once
         intervals = self.intervals(final, weights) if claimed else {}
-        trade_offs = self.trade_offs(final, weights) if claimed else {}
+        trade_offs, widening = self.gain_coupling(final, weights) if claimed else ({}, {})
         joint = intervals.pop("t_fail_offset", {}).get("t_fail_offset")
         bounds = self.detection_limits(final_model, claimed, final, ranked) if self.limits else {}
         # the figures of the final model are what `compare` of it says (fitting.assessment);
@@ -257,16 +257,15 @@ class Diagnoser:
             ambiguous=[] if is_decisive else [r.name for r in ranked[:2]], at_bound=pinned,
             structure=reported.floor.structure(residuals, residual_groups(reported.floor.blocks)),
             t_fail_offset=offset, partners=partners, limits=bounds,
-            measurement_chain=self.chain_report(reported, final, weights, claimed), policy=self.policy,
+            measurement_chain=self.chain_report(reported, widening), policy=self.policy,
             trade_offs=trade_offs)
 
-    def chain_report(self, reported, final: Ranked, weights, claimed: list) -> dict:
+    def chain_report(self, reported, widening: dict) -> dict:
         """The final model's ``measurement_chain``, its profiled gains' intervals widened by
-        the claimed parameters' uncertainty (``gains.gain_widening``)."""
+        the claimed parameters' uncertainty (``widening``: ``gains.gain_coupling``'s)."""
         chain = reported.measurement_chain()
-        if claimed and getattr(self.evaluator, "case", None) is not None and chain.get("gains"):
-            factors = gain_widening(final.candidate, final.z, self.evaluator, weights)
-            chain = {**chain, "gains": widened_gains(chain["gains"], factors)}
+        if widening and chain.get("gains"):
+            chain = {**chain, "gains": widened_gains(chain["gains"], widening)}
         return chain
 
     def detection_limits(self, final_model: ModelSpec, claimed: list, final, ranked) -> dict:
@@ -283,12 +282,13 @@ class Diagnoser:
         (uncertainty.parameter_intervals) under ``weights``, the final model's floor."""
         return parameter_intervals(final.candidate, final.z, self.evaluator, weights)
 
-    def trade_offs(self, final: Ranked, weights) -> dict:
-        """The claimed parameters traded off against the probe gains
-        (``gains.gain_trade_offs``) under ``weights``, the final model's floor."""
+    def gain_coupling(self, final: Ranked, weights) -> tuple[dict, dict]:
+        """The claimed parameters traded off against the probe gains, and the profiled
+        gains' widening by them (``gains.gain_coupling``), under ``weights``, the final
+        model's floor."""
         if getattr(self.evaluator, "case", None) is None:
-            return {}          # an evaluator of no record (a linear world): no gains to re-measure
-        return gain_trade_offs(final.candidate, final.z, self.evaluator, weights)
+            return {}, {}      # an evaluator of no record (a linear world): no gains to re-measure
+        return gain_coupling(final.candidate, final.z, self.evaluator, weights)
 
     def beyond_the_catalog(self, diagnosis: Diagnosis) -> Diagnosis:
         """The forms tier (``fitting.forms.tier``, docs/forms.md) on an unexplained

@@ -172,27 +172,9 @@ def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.nda
     return physics, gains.reshape(rows[0].size, len(channels)), channels
 
 
-def gain_widening(candidate, z, evaluator, weights) -> dict:
-    """Per profiled channel, the factor by which its gain's interval widens when
-    ``candidate``'s parameters at ``z`` are free beside it: the gain's variance in the
-    Gaussian marginal of the joint whitened Jacobian (``held_jacobians``) over its variance
-    with the parameters fixed.  A profiled gain's own interval is conditional on the model
-    compared (issue 28's chain matrix: 84 % coverage at the fitted models); widened, it is
-    the interval the record gives with the physics uncertain too.  {} when the gains are
-    not profiled."""
-    z = np.asarray(z, float)
-    if candidate.size == 0 or not gains_profiled(evaluator):
-        return {}
-    physics, gains, channels = held_jacobians(candidate, z, evaluator, weights)
-    joint = np.column_stack([physics, gains])
-    free = np.diag(np.linalg.pinv(joint.T @ joint))[physics.shape[1]:]
-    fixed = np.diag(np.linalg.pinv(gains.T @ gains))
-    return {c: float(math.sqrt(f / x)) if x > 0.0 and f > x else 1.0 for c, f, x in zip(channels, free, fixed)}
-
-
 def widened_gains(found: dict | None, factors: dict) -> dict | None:
     """The profiled gains' report (``chain.zeros.ZeroFit.gains_dict``) with each interval
-    widened about its value by ``factors`` (``gain_widening``; the factor under
+    widened about its value by ``factors`` (``gain_coupling``'s widening; the factor under
     ``widened_by``), and what the intervals decide taken again: a gain whose interval then
     excludes 1 is significant; one whose half-width reaches the prior's is not constrained."""
     if not found or not found.get("profiled") or not factors:
@@ -267,17 +249,44 @@ def gain_trade_offs(candidate, z, evaluator, weights) -> dict:
     and of the gains, by re-measuring: no co-simulation), ``{"widening": factor,
     "channels": [the gains that widen it most, each alone by TRADED_OFF or more]}``;
     {name: {parameter: ...}}.  Empty when every gain is given."""
+    return gain_coupling(candidate, z, evaluator, weights)[0]
+
+
+def gain_coupling(candidate, z, evaluator, weights) -> tuple[dict, dict]:
+    """(``gain_trade_offs``, the profiled gains' widening) of ``candidate`` at ``z`` from
+    one pair of Jacobians: the physics' and the gains' (held, ``held_jacobians``, where
+    the gains are profiled; else by re-measuring).  The widening: per profiled channel,
+    the factor by which its gain's interval widens when the candidate's parameters are
+    free beside it (the gain's variance in the Gaussian marginal of the joint Jacobian over
+    its variance with them fixed).  A profiled gain's own interval is conditional on the
+    model compared (issue 28's chain matrix: 84 % coverage at the fitted models); widened,
+    it is the interval the record gives with the physics uncertain too.  ({}, {}) when
+    every gain is given; the widening {} when the gains are not profiled."""
     z = np.asarray(z, float)
     if candidate.size == 0:
-        return {}
-    if gains_profiled(evaluator):
+        return {}, {}
+    profiled = gains_profiled(evaluator)
+    if profiled:
         physics, gains, channels = held_jacobians(candidate, z, evaluator, weights)
     else:
         physics = whitened_jacobian(candidate, evaluator, z, weights)
         gains, channels = gain_jacobian(evaluator, candidate.model(z), weights)
     if not channels:
-        return {}
+        return {}, {}
+    widening = _widening(physics, gains, channels) if profiled else {}
+    return _trade_offs(candidate, z, physics, gains, channels, evaluator.policy), widening
 
+
+def _widening(physics: np.ndarray, gains: np.ndarray, channels: list) -> dict:
+    """Per channel, sqrt(the gain's marginal variance with ``physics`` free / fixed)."""
+    joint = np.column_stack([physics, gains])
+    free = np.diag(np.linalg.pinv(joint.T @ joint))[physics.shape[1]:]
+    fixed = np.diag(np.linalg.pinv(gains.T @ gains))
+    return {c: float(math.sqrt(f / x)) if x > 0.0 and f > x else 1.0 for c, f, x in zip(channels, free, fixed)}
+
+
+def _trade_offs(candidate, z, physics, gains, channels, policy) -> dict:
+    """``gain_trade_offs`` from the two Jacobians."""
     def marginal(columns):
         joint = np.column_stack([physics, columns])
         return np.linalg.pinv(joint.T @ joint)[:z.size, :z.size]
@@ -285,7 +294,7 @@ def gain_trade_offs(candidate, z, evaluator, weights) -> dict:
     fixed = np.linalg.pinv(physics.T @ physics)
     free = marginal(gains)
     off = np.asarray(candidate.off_z(), float)      # where the candidate does nothing
-    z95 = evaluator.policy.interval_z
+    z95 = policy.interval_z
     alone = {ch: marginal(gains[:, [k]]) for k, ch in enumerate(channels)}
     out, i = {}, 0
     for name, coordinates in candidate.groups():
