@@ -23,7 +23,7 @@ from .model import MeasurementChain
 from ..levitation import settling_of
 from ..rig import Rig, load_rig
 from .spectrum import (HUM_FAMILIES, HUM_HARMONICS, channel, levitated_until, quasi_static_design, settling_columns,
-                       white_noise_sigma)
+                       sinusoid_columns, white_noise_sigma)
 from .estimate import effective_chain
 from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
 
@@ -49,9 +49,7 @@ class HumLines:
 
 def hum_columns(t: np.ndarray, lines: HumLines) -> np.ndarray:
     """cos, sin at each line's frequency (columns, in the order of ``lines.frequencies``)."""
-    t = np.asarray(t, dtype=float)
-    return np.column_stack([f(2.0 * math.pi * hz * t) for hz in lines.frequencies for f in (np.cos, np.sin)])
-
+    return sinusoid_columns(t, lines.frequencies)
 
 
 def detect_hum(record: DropRecord, chain: MeasurementChain | None = None, rig: Rig | None = None,

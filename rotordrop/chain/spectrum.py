@@ -63,6 +63,12 @@ def quasi_static_design(t: np.ndarray, speed0: float, hum_hz=HUM_FAMILIES) -> np
     return np.column_stack(columns)
 
 
+def sinusoid_columns(t: np.ndarray, frequencies) -> np.ndarray:
+    """cos, sin at each of ``frequencies`` (Hz), in their order (columns)."""
+    t = np.asarray(t, dtype=float)
+    return np.column_stack([f(2.0 * math.pi * hz * t) for hz in frequencies for f in (np.cos, np.sin)])
+
+
 def settling_columns(t: np.ndarray, modes, t_start: float, settled_after: float,
                      visible: float = DEFAULT_CHAIN_POLICY.mode_visible) -> np.ndarray:
     """cos/sin under each free mode's decay from ``t_start`` (``levitation.settling_of``),
@@ -95,10 +101,9 @@ def pre_failure_noise(record: DropRecord, hum_lines=None, start: float = 0.0) ->
         before = record.t < levitated_until(record)
     t = record.t[before]
     design = quasi_static_design(t, record.speed0)
-    extra = [k for k in (hum_lines.harmonics if hum_lines is not None else ()) if k not in HUM_HARMONICS]
+    extra = [k * hum_lines.f0 for k in (hum_lines.harmonics if hum_lines is not None else ()) if k not in HUM_HARMONICS]
     if extra:
-        angles = [2.0 * math.pi * k * hum_lines.f0 * t for k in extra]
-        design = np.column_stack([design] + [f(a) for a in angles for f in (np.cos, np.sin)])
+        design = np.column_stack([design, sinusoid_columns(t, extra)])
     values = np.column_stack([channel(record, name)[before] for name in POSITION_COLUMNS])
     coefficients = np.linalg.lstsq(design, values, rcond=None)[0]
     residual = values - design @ coefficients
