@@ -526,6 +526,18 @@ def test_a_gain_leaves_the_verdict_unchanged_and_is_reported_apart_from_physics(
     assert any("channel gains, profiled" in line and "y_A" in line for line in summary_lines(diagnosis))
 
 
+def with_harmonics(record: DropRecord, f0: float, lines, seed: int) -> DropRecord:
+    """``record`` with mains hum added to every position channel: per (k, amplitude m) of
+    ``lines`` a line at k ``f0`` Hz, its phase drawn per channel (``seed``)."""
+    rng = np.random.default_rng(seed)
+    x, y = dict(record.x), dict(record.y)
+    for table in (x, y):
+        for plane in table:
+            table[plane] = table[plane] + sum(a * np.cos(2 * math.pi * k * f0 * record.t + rng.uniform(0, 2 * math.pi))
+                                              for k, a in lines)
+    return replace(record, x=x, y=y)
+
+
 @pytest.mark.parametrize("rate", [5000.0, 20000.0])
 def test_hum_beyond_the_third_harmonic_is_found_and_is_not_read_as_a_probe_filter(rate):
     """A rectifier's odd harmonics (issue 28: 'harmonics beyond the 3rd'): 50 Hz with its
@@ -534,13 +546,7 @@ def test_hum_beyond_the_third_harmonic_is_found_and_is_not_read_as_a_probe_filte
     model = ModelSpec()
     result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.12), rate=rate)
     record = result_to_record(result, noise=True, seed=1)
-    rng = np.random.default_rng(1)
-    x, y = dict(record.x), dict(record.y)
-    for table in (x, y):
-        for plane in table:
-            table[plane] = table[plane] + sum(a * np.cos(2 * math.pi * k * 50.0 * record.t + rng.uniform(0, 2 * math.pi))
-                                              for k, a in ((1, 2e-6), (5, 1.5e-6), (7, 1.5e-6), (9, 1.2e-6)))
-    record = replace(record, x=x, y=y)
+    record = with_harmonics(record, 50.0, ((1, 2e-6), (5, 1.5e-6), (7, 1.5e-6), (9, 1.2e-6)), seed=1)
     chain, notes = effective_chain(record, RIG)
     found = detect_hum(record, chain, RIG)
     assert found is not None and found.f0 == 50.0 and found.harmonics == (1, 5, 7, 9)
@@ -557,13 +563,7 @@ def test_hum_lines_beyond_the_third_are_taken_out_of_the_noise_the_bandwidth_is_
     model = ModelSpec()
     result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.12), rate=5000.0)
     record = result_to_record(result, noise=True, seed=201)
-    rng = np.random.default_rng(1201)
-    x, y = dict(record.x), dict(record.y)
-    for table in (x, y):
-        for plane in table:
-            table[plane] = table[plane] + sum(a * np.cos(2 * math.pi * k * 60.0 * record.t + rng.uniform(0, 2 * math.pi))
-                                              for k, a in ((3, 1.04e-6), (5, 0.87e-6), (6, 0.63e-6)))
-    record = replace(record, x=x, y=y)
+    record = with_harmonics(record, 60.0, ((3, 1.04e-6), (5, 0.87e-6), (6, 0.63e-6)), seed=1201)
     blind, _ = estimate_probe_bandwidth(record)
     case = resolve(record, RIG)
     assert blind is not None                                  # the lines alone fake a low-pass
@@ -596,15 +596,9 @@ def test_hum_beyond_the_third_behind_an_unstated_probe_is_found_and_so_is_the_pr
     result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.06), rate=50000.0)
     record = replace(result_to_record(result, noise=True, seed=329, chain=MeasurementChain(3460.0, 2)),
                      measurement={})
-    rng = np.random.default_rng(1329)
     lines = ((1, 2.9e-6), (2, 1.9e-6), (3, 0.4e-6), (6, 0.95e-6), (7, 0.2e-6), (8, 0.8e-6), (9, 0.6e-6),
              (10, 0.5e-6))
-    x, y = dict(record.x), dict(record.y)
-    for table in (x, y):
-        for plane in table:
-            table[plane] = table[plane] + sum(a * np.cos(2 * math.pi * k * 50.0 * record.t + rng.uniform(0, 2 * math.pi))
-                                              for k, a in lines)
-    record = replace(record, x=x, y=y)
+    record = with_harmonics(record, 50.0, lines, seed=1329)
     first, _ = effective_chain(record, RIG)
     case = resolve(record, RIG)
     # the first pass alone: the lines left in the noise pull the cutoff off (or hide it and the hum)
