@@ -172,13 +172,14 @@ def test_profiling_does_not_make_a_correct_models_comparison_worse(drop):
 
 def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
     """The rig's default zero and drift tolerances are 0 (docs/rigs.md, "Priors"): they are
-    not profiled (the gains are, by default) and none is reported."""
+    not profiled (the gains are, by default, out of the metric: ``fitting.gain_profile``)
+    and none is reported."""
     record = result_to_record(drop, noise=True, seed=7)
     comparator = Comparator(record)
     simulated = result_to_record(drop)
     plain = comparator.residuals(simulated)
-    assert not comparator.priors.zeros_profiled and comparator.zeros.as_dict() is None
-    assert all(comparator.zeros.zeros[c] == 0.0 and comparator.zeros.drifts[c] == 0.0 for c in POSITION_COLUMNS)
+    assert not comparator.priors.profiled and comparator.zeros is None
+    assert comparator.chain_report(simulated)["zeros"] is None
     stated = Comparator(replace(record, measurement=dict(STATED)))
     assert not np.array_equal(plain, stated.residuals(simulated)) and stated.zeros is not None
 

@@ -11,15 +11,13 @@ Units: s, m; every residual is dimensionless.
 """
 from __future__ import annotations
 
-import contextlib
 from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, with_hum
-from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_fall, fit_zeros, levitated_window, spin_columns,
-                           with_zeros)
+from ..chain.zeros import ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns, with_zeros
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until, settling_columns
 from ..levitation import settling_of
@@ -70,12 +68,12 @@ class Comparator:
         self.hum_lines: HumLines | None = self.case.hum_lines
         self.hum: HumFit | None = None
         self.zeros: ZeroFit | None = None
-        self.priors = ZeroPriors.of(record, self.rig)
+        # the gains are profiled out of the metric, not of the comparison (fitting.gain_profile)
+        self.priors = replace(ZeroPriors.of(record, self.rig), gain=0.0)
         self._rows = self._zero_rows() if self.priors.profiled else None   # the samples the zeros are fitted on
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
         self._measured_windows = None   # the measured side's window_table in its own frame, once
         self._blocks = None
-        self.held_gains: dict | None = None   # channel -> gain taken as given, not fitted (``chain.zeros.fit_fall``)
 
     def _zero_rows(self) -> ZeroRows:
         """The levitated samples and the fall, with the levitated fit's nuisance columns:
@@ -98,37 +96,18 @@ class Comparator:
         levitated samples and the fall (``chain.zeros``); the record's denoised planes less the zeros
         and drifts (the denoiser's local quadratics carry a linear trend unchanged) are the
         record as a probe zeroed on the bearing centre would have read it, so that the
-        features, which look for the clearance, see it where it is.  The channel gains
-        (by default; ``chain.zeros.fit_fall``) are fitted on the fall beside the zeros and
-        the simulation is read through them (``held_gains``: taken as given instead).
-        Sets ``zeros`` (the gains in it) and ``hum``."""
+        features, which look for the clearance, see it where it is.  Sets ``zeros`` and ``hum``."""
         if self._rows is None or not self._rows.usable:   # nothing unknown, or nothing to tell it from
             self.zeros = None
             return self._with_hum(simulated), self.measured, self.features
-        if not self.priors.zeros_profiled:    # the gains only: the fall, after the hum; the record as it is
-            simulated = self._with_hum(simulated)
-            self.zeros = ZeroFit(self.priors)
-            fit_fall(self.zeros, self.record, simulated, self._rows, {}, {}, self.held_gains)
-            return self.zeros.gained(simulated), self.measured, self.features
         hum_of = (lambda t, c: hum_columns(t, self.hum_lines) @ c) if self.hum_lines is not None else None
-        self.zeros, rest = fit_zeros(self.record, simulated, self._rows, self.priors, hum_of, self.held_gains)
-        simulated = self.zeros.gained(simulated)
+        self.zeros, rest = fit_zeros(self.record, simulated, self._rows, self.priors, hum_of)
         if self.hum_lines is not None:
             lines = slice(0, self._rows.hum_columns)
             self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
                               {c: r[1][lines, lines] for c, r in rest.items()})
             simulated = with_hum(simulated, self.hum)
         return (simulated, *self._in_bearing_frame(self.zeros))
-
-    @contextlib.contextmanager
-    def holding_gains(self, gains: dict):
-        """Comparisons take ``gains`` (channel -> gain) as given instead of fitting them
-        (a parameter's trade-off against the gains, ``fitting.gains.held_jacobians``)."""
-        before, self.held_gains = self.held_gains, dict(gains)
-        try:
-            yield
-        finally:
-            self.held_gains = before
 
     def _with_hum(self, simulated: DropRecord) -> DropRecord:
         """``simulated`` with the record's hum, fitted to (record - simulation) on the levitated samples."""
@@ -157,11 +136,10 @@ class Comparator:
         """What the comparison profiled out against ``simulated``: ``hum`` (amplitudes and
         phases per channel and line, ``HumFit.as_dict``; None without hum) and
         ``zeros`` (the probes' zeros and drifts, ``ZeroFit.as_dict``; None where they are
-        known) and ``gains`` (the profiled gains, ``ZeroFit.gains_dict``; None where none is)."""
+        known)."""
         self.with_chain(simulated)
         return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
-                "zeros": self.zeros.as_dict() if self.zeros else None,
-                "gains": self.zeros.gains_dict() if self.zeros and self.zeros.gains else None}
+                "zeros": self.zeros.as_dict() if self.zeros else None}
 
     def sides(self, simulated: DropRecord, side: SimulatedSide | None = None) -> Sides:
         """The comparison's two sides for ``simulated`` (``Sides``): the chain profiled out

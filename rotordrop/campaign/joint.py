@@ -28,6 +28,7 @@ import numpy as np
 from ..fitting.calibrate import Candidate
 from ..fitting.coordinates import OFFSET, PINNED, Coordinate, PolarCoordinate
 from ..fitting.floor import Floor
+from ..fitting.gain_profile import stacked_profile
 from ..model_file import ModelSpec
 
 
@@ -203,7 +204,8 @@ def stacked_floor(floors: list[Floor]) -> StackedFloor:
         start += floor.variance.size
     join = lambda name: np.concatenate([getattr(f, name) for f in floors])   # noqa: E731
     return StackedFloor(join("noise"), join("numerical"), join("predictability"), join("allowance"), blocks,
-                        floors[0].coherent_spans, sum(f.nuisances for f in floors), members=list(floors))
+                        floors[0].coherent_spans, sum(f.nuisances for f in floors), stacked_profile(floors),
+                        members=list(floors))
 
 
 class StackedEvaluator:

@@ -1,8 +1,7 @@
-"""The probes' zeros, drifts and gains, profiled out of every comparison (docs/records.md,
-"Zeros and drifts"; docs/diagnosis.md, "Channel gains: profiled in every comparison";
-issue 28).  The gains are fitted on the fall beside the zeros (``fit_fall``: record -
-simulation on [1, the simulation] under the gain's prior, ``gain_tolerance``), by default;
-the zeros and drifts where their tolerances are stated.
+"""The probes' zeros and drifts, profiled out of every comparison where their tolerances
+are stated (docs/records.md, "Zeros and drifts"; issue 28), and the data sheet's
+tolerances of the chain's linear nuisances (``ZeroPriors``: the gains' too, which are
+profiled out of the metric itself, ``fitting.gain_profile``).
 
 A probe reads gain x position + zero + drift x t: its zero is where it was set (on the
 bearing centre, found by touching the backup bearing round its clearance, to within tens
@@ -77,9 +76,10 @@ class ZeroPriors:
 
     @property
     def fall_parameters(self) -> int:
-        """How many of them are fitted on the fall, the metric's own samples (the gains and
-        the zeros; the drifts and the hum come from the levitated samples): the degrees of
-        freedom a comparison spends (``fitting.floor.Floor.effective_count``)."""
+        """How many of them are fitted on the metric's own samples (the gains, profiled out
+        of the metric, and the zeros, on the fall; the drifts and the hum come from the
+        levitated samples): the degrees of freedom a comparison spends
+        (``fitting.floor.Floor.effective_count``)."""
         return len(self.gain_channels) + (len(POSITION_COLUMNS) if self.zero > 0.0 else 0)
 
     @classmethod
@@ -103,33 +103,6 @@ class ZeroFit:
     drifts: dict = field(default_factory=dict)
     covariance: dict = field(default_factory=dict)
     hum: object = None
-    gains: dict = field(default_factory=dict)            # channel -> the gain fitted (1: the chain's)
-    gain_variance: dict = field(default_factory=dict)    # channel -> its posterior variance
-
-    def gained(self, record: DropRecord) -> DropRecord:
-        """``record`` (a simulation) read through the fitted gains."""
-        if not any(g != 1.0 for g in self.gains.values()):
-            return record
-        return replace(record, x={p: v * self.gains.get(f"x_{p}", 1.0) for p, v in record.x.items()},
-                       y={p: v * self.gains.get(f"y_{p}", 1.0) for p, v in record.y.items()})
-
-    def gains_dict(self) -> dict:
-        """The fitted gains for the JSON, in ``fitting.gains.GainFit.as_dict``'s layout
-        (values, 95 % intervals, ``not_constrained``, ``significant``) with the prior
-        (``prior_95``) and ``profiled``: true; a gain the record leaves at its prior has
-        neither value nor interval (never a number the prior alone gives)."""
-        loose = [c for c in self.gains if _loose(self.gain_variance[c], self.priors.gain)]
-        values, intervals, significant = {}, {}, {}
-        for c, g in self.gains.items():
-            half = INTERVAL_Z * math.sqrt(max(self.gain_variance[c], 0.0))
-            shown = c not in loose
-            values[c] = g if shown else None
-            intervals[c] = [g - half, g + half] if shown else None
-            if shown and not g - half <= 1.0 <= g + half:
-                significant[c] = g
-        return {"values": values, "intervals": intervals, "not_constrained": loose, "given": {},
-                "significant": significant, "prior_95": self.priors.gain, "profiled": True,
-                "at_prior_edge": [c for c, g in self.gains.items() if abs(g - 1.0) > self.priors.gain]}
 
     def added(self, t: np.ndarray) -> dict[str, np.ndarray]:
         """Per channel the zero + drift x t (m) the fit says the probe reads at times ``t``."""
@@ -201,11 +174,11 @@ class ZeroRows:
 
 
 def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, priors: ZeroPriors,
-              hum_of=None, held: dict | None = None) -> tuple[ZeroFit, dict]:
-    """The zeros, drifts and gains of ``measured`` against ``simulated`` (the module doc's
-    two stages), and per channel the coefficients of the levitated stage's nuisances with
+              hum_of=None) -> tuple[ZeroFit, dict]:
+    """The zeros and drifts of ``measured`` against ``simulated`` (the module doc's two
+    stages), and per channel the coefficients of the levitated stage's nuisances with
     their covariance (the hum's among them).  ``hum_of(t, coefficients)``: the hum those
-    coefficients give at times ``t`` (None: the record has no hum); ``held``: as in ``fit_fall``."""
+    coefficients give at times ``t`` (None: the record has no hum)."""
     t = measured.t[rows.levitated]
     design = np.column_stack([np.ones_like(t), t, rows.nuisances])
     fit, rest, drifts, hums = ZeroFit(priors), {}, {}, {}
@@ -223,41 +196,25 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
         lines = c[2:2 + rows.hum_columns]
         hums[name] = (lambda tt, lines=lines: hum_of(tt, lines)) if hum_of is not None and lines.size else None
         rest[name] = (c[2:], covariance[2:, 2:])
-    fit_fall(fit, measured, simulated, rows, drifts, hums, held)
+    fit_fall(fit, measured, simulated, rows, drifts, hums)
     return fit, rest
 
 
 def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: ZeroRows, drifts: dict,
-             hums: dict, held: dict | None = None) -> None:
-    """The second stage into ``fit``: per channel the zero and the gain from the fall, what
-    the record less ``simulated`` leaves there after the drift (``drifts``: channel ->
-    (drift, its variance), or none) and the hum (``hums``: channel -> t -> hum, or None),
-    regressed on [1, the simulation] under the zero's and the gain's priors (a value known
-    exactly, its column left out), the variance of the mean from batch means
-    (``_posterior_regression``).  ``held``: channel -> a gain taken as given, not fitted
-    (what a parameter's trade-off against the gains is measured with)."""
+             hums: dict) -> None:
+    """The second stage into ``fit``: per channel the zero from the fall, what the record
+    less ``simulated`` leaves there after the drift (``drifts``: channel -> (drift, its
+    variance), or none) and the hum (``hums``: channel -> t -> hum, or None), under the
+    zero's prior, the variance of the mean from batch means (``_posterior_mean``)."""
     priors, t_fall = fit.priors, measured.t[rows.fall]
     zero_sd = max(priors.zero, KNOWN) / INTERVAL_Z
-    gained = set(priors.gain_channels)
     for name in POSITION_COLUMNS:
         drift, drift_variance = drifts.get(name, (0.0, 0.0))
         modelled = np.interp(t_fall, simulated.t, channel(simulated, name))
         fall = channel(measured, name)[rows.fall] - modelled - drift * t_fall
         hum = hums.get(name)
         fall = fall - (hum(t_fall) if hum is not None else 0.0)
-        if held is not None and name in held:
-            fit.gains[name], fit.gain_variance[name] = float(held[name]), 0.0
-            zero, zero_variance = _posterior_mean(fall - (held[name] - 1.0) * modelled, zero_sd, rows.batches) \
-                if priors.zero > 0.0 else (0.0, 0.0)
-        elif name in gained:
-            columns, sds = [modelled], [priors.gain / INTERVAL_Z]
-            if priors.zero > 0.0:
-                columns, sds = [np.ones_like(t_fall)] + columns, [zero_sd] + sds
-            values, covariance = _posterior_regression(fall, np.column_stack(columns), np.array(sds), rows.batches)
-            fit.gains[name], fit.gain_variance[name] = 1.0 + float(values[-1]), float(covariance[-1, -1])
-            zero, zero_variance = (float(values[0]), float(covariance[0, 0])) if priors.zero > 0.0 else (0.0, 0.0)
-        else:
-            zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
+        zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
         # the drift's own error carried into the zero over the fall's mean time
         t_mean = float(np.mean(t_fall))
         fit.zeros[name], fit.drifts[name] = zero, drift

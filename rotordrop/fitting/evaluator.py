@@ -20,6 +20,7 @@ from ..analysis.severity import DEFAULT_WINDOW
 from ..chain.model import MeasurementChain
 from ..chain.report import chain_summary
 from ..chain.resolved import ResolvedRecord, resolve
+from ..chain.zeros import ZeroPriors
 from ..effects import get_effect
 from ..errors import InputError
 from ..model_file import ModelSpec, model_to_dict
@@ -30,7 +31,8 @@ from ..simulation import result_to_record
 from ..workers.pool import InlineExecutor, simulation_pool
 from .floor import Floor, build_floor, floor_variants
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
-from .gains import fit_gains
+from .gains import fit_gains, given_gains
+from .gain_profile import measured_profile
 from .noise import noise_variance
 from .simulation_job import EvaluationJob, evaluation_job, residual_function
 
@@ -150,11 +152,12 @@ class Evaluator:
     def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
         """The residuals a fit minimises: whitened by ``weights`` (a Floor;
         default the evaluator's own) when there is one (weighted least squares: each
-        residual counts by how far above the floor it is)."""
+        residual counts by how far above the floor it is), the channel gains profiled out
+        (``Floor.profiled``)."""
         weights = self.weights if weights is None else weights
         if weights is None or evaluation.residuals.size != weights.variance.size:
             return evaluation.residuals
-        return evaluation.residuals / np.sqrt(weights.variance)
+        return weights.profiled(evaluation.residuals) / np.sqrt(weights.variance)
 
     def score(self, evaluation: Evaluation, weights=None) -> float:
         """Whitened error with a floor or noise model, else the metric's error."""
@@ -191,7 +194,15 @@ class Evaluator:
         floor = build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
                             self._residual.blocks, allowance if allowance is not None else model.allowance,
                             self.policy)
-        return replace(floor, nuisances=self._residual.comparator.priors.fall_parameters)
+        floor = replace(floor, nuisances=self.gain_priors.fall_parameters)
+        return replace(floor, gains=measured_profile(self, model, floor))
+
+    @property
+    def gain_priors(self) -> ZeroPriors:
+        """The data sheet's tolerances of the record's probes (``chain.zeros.ZeroPriors``):
+        the gains they leave open are profiled out of every residual vector a floor judges
+        (``gain_profile``)."""
+        return ZeroPriors.of(self.record, self.rig)
 
     def onset_of(self, model: ModelSpec):
         """The shift (``analysis.onset.OnsetShift``, s) that lays ``model``'s fall onto the
@@ -216,15 +227,17 @@ class Evaluator:
         simulation: profiled by the comparison (``chain.zeros``), or, where the rig states
         ``gain_tolerance = 0``, by re-measuring (``gains.fit_gains``) under ``weights``
         (default the evaluator's floor; none: not fitted)."""
-        profiled, found = {}, None
+        profiled, gains = {}, None
         result = self.result_of(model) if model is not None else None
         weights = weights if weights is not None else self.weights
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             profiled = self._residual.comparator.chain_report(simulated)
-            if profiled.get("gains") is None and weights is not None:
+            if weights is not None and weights.gains is not None:     # profiled out of every judgement
+                gains = weights.gains.report(self.evaluate(model).residuals, given_gains(self.record, self.rig))
+            elif weights is not None:
                 found = self.fit_gains(model, weights)
-        gains = profiled.get("gains") or (found.as_dict() if found else None)
+                gains = found.as_dict() if found else None
         return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), gains, self.delay_uncertainty,
                              profiled.get("zeros"))
 

@@ -87,22 +87,31 @@ class Floor:
     blocks: list
     coherent_spans: int = DEFAULT_POLICY.coherent_spans   # the policy's: evidence units per window statistic
     nuisances: int = 0    # the chain's parameters every comparison fits on the residuals' samples (gains, zeros)
+    gains: object = None  # the channel gains profiled out of every residual vector judged (``gain_profile.GainProfile``)
 
     @property
     def variance(self) -> np.ndarray:
         return self.noise + self.numerical + self.predictability + self.allowance
 
-    def whitened(self, residuals, variance: np.ndarray | None = None) -> float:
-        """RMS of ``residuals`` in units of the floor (or of ``variance``)."""
+    def profiled(self, residuals) -> np.ndarray:
+        """``residuals`` (a whole vector) with the channel gains profiled out
+        (``gain_profile``): what every judgement under this floor sees."""
         residuals = np.asarray(residuals, float)
+        return residuals if self.gains is None else self.gains.profiled(residuals)
+
+    def whitened(self, residuals, variance: np.ndarray | None = None) -> float:
+        """RMS of ``residuals`` in units of the floor, the gains profiled out (or of ``variance``, as they are)."""
+        residuals = np.asarray(residuals, float)
+        if variance is None:
+            residuals = self.profiled(residuals)
         variance = self.variance if variance is None else variance
         if residuals.size != variance.size:
             return float("inf")
         return float(np.sqrt(np.mean(residuals ** 2 / variance)))
 
     def noise_stds(self, residuals) -> float:
-        """RMS of ``residuals`` in units of the measurement noise alone."""
-        return self.whitened(residuals, self.noise)
+        """RMS of ``residuals`` in units of the measurement noise alone (the gains profiled out)."""
+        return self.whitened(self.profiled(residuals), self.noise)
 
     def parts(self) -> dict:
         """Each part as the metric's RMS error it alone would give (drop-residual/1 units),
@@ -126,7 +135,11 @@ class Floor:
         the lag-1 autocorrelation along time); the coherent part counts one unit per
         coherent stretch (``coherent_units``).  They combine as the variance of a mean
         does: n_eff = 1 / (f^2 / n_white + (1 - f)^2 / n_coherent)."""
-        z = np.asarray(residuals, float) / np.sqrt(self.variance)
+        return self.unprofiled_count(self.profiled(residuals) / np.sqrt(self.variance))
+
+    def unprofiled_count(self, z) -> float:
+        """``effective_count`` of a whitened vector ``z`` as it is (no gains profiled)."""
+        z = np.asarray(z, float)
         total = 0.0
         for b in self.blocks:
             part = z[b.start:b.stop]
@@ -143,21 +156,22 @@ class Floor:
         return max(total - self.nuisances, 1.0)
 
     def remaining(self, residuals) -> dict:
-        """What is left: RMS in noise stds and in floor units, per block too."""
-        r = np.asarray(residuals, float)
+        """What is left: RMS in noise stds and in floor units, per block too (the gains profiled out)."""
+        r = self.profiled(residuals)
         per_block = {}
         for b in self.blocks:
             sl = slice(b.start, b.stop)
             if b.stop > b.start:
                 per_block[b.name] = {"noise_stds": self.whitened(r[sl], self.noise[sl]),
                                      "floor_units": self.whitened(r[sl], self.variance[sl])}
-        return {"noise_stds": self.noise_stds(r), "floor_units": self.whitened(r), "blocks": per_block}
+        return {"noise_stds": self.whitened(r, self.noise), "floor_units": self.whitened(r, self.variance),
+                "blocks": per_block}
 
     def structure(self, residuals, labels: dict) -> dict:
         """The share of the excess over the floor carried by each labelled group of
         residuals (``labels``: group name -> index array): one plane, one direction, one
         phase standing out is the signature of physics outside the catalog."""
-        r = np.asarray(residuals, float)
+        r = self.profiled(residuals)
         excess = np.maximum(r ** 2 / self.variance - 1.0, 0.0)
         total = float(np.sum(excess))
         return {name: float(np.sum(excess[idx]) / total) if total else 0.0 for name, idx in labels.items()}

@@ -26,6 +26,7 @@ import numpy as np
 
 from ..chain.zeros import NOT_CONSTRAINED
 from ..records.drop_record import POSITION_COLUMNS
+from .gain_profile import measured_profile
 from .policy import DEFAULT_POLICY
 from .uncertainty import allowance_bias, value_spread, whitened_jacobian
 
@@ -139,37 +140,30 @@ def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
 
 
 def gains_profiled(evaluator) -> bool:
-    """Whether ``evaluator``'s comparisons fit the channel gains (``chain.zeros``: a gain
-    tolerance stated or by default, some channel's gain not given)."""
-    comparator = getattr(evaluator, "comparator", None)
-    return comparator is not None and bool(comparator.priors.gain_channels)
+    """Whether ``evaluator``'s floors profile the channel gains out of every residual
+    vector they judge (``gain_profile``: a gain tolerance stated or by default, some
+    channel's gain not given)."""
+    priors = getattr(evaluator, "gain_priors", None)
+    return priors is not None and bool(priors.gain_channels)
 
 
 def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Where every comparison profiles the gains: the whitened residuals' Jacobians in the
-    candidate's coordinates and in the gains, each with the gains held at their fit
-    against ``candidate.model(z)`` (so that the profile does not absorb them), by
-    re-measuring kept simulations (one per coordinate, submitted together): (physics
-    columns, gain columns, the gains' channels)."""
+    """Where the floors profile the gains: the whitened residuals' Jacobians in the
+    candidate's coordinates and in the gains, both at unit gains of the chain (the
+    physics' with the gains held, so that the profile does not absorb them; the gains'
+    the floor's own, ``weights.gains``, or measured at ``candidate.model(z)`` by
+    re-measuring): (physics columns, gain columns, the gains' channels)."""
     policy = evaluator.policy
     _, hi = candidate.bounds()
     h = np.where(z + policy.diff_step > hi, -policy.diff_step, policy.diff_step)
     models = [candidate.model(p) for p in [z] + [z + h[i] * np.eye(z.size)[i] for i in range(z.size)]]
-    evaluator.results_of(models)
-    comparator = evaluator.comparator
-    evaluator.remeasured(models[0], dict(evaluator.chain.gains))     # the comparison fits the gains ...
-    held = dict(comparator.zeros.gains)                             # ... against the model at z
-    channels = list(held)
-
-    def whitened(model, gains):
-        with comparator.holding_gains(gains):
-            return evaluator.objective(evaluator.remeasured(model, dict(evaluator.chain.gains)), weights)
-
-    rows = [whitened(m, held) for m in models]
+    scale = np.sqrt(weights.variance)
+    rows = [f.result().residuals / scale for f in [evaluator.submit(m) for m in models]]
     physics = np.array([(rows[i + 1] - rows[0]) / h[i] for i in range(z.size)]).T
-    gains = np.array([(whitened(models[0], {**held, c: held[c] + policy.gain_step}) - rows[0]) / policy.gain_step
-                      for c in channels]).T
-    return physics, gains.reshape(rows[0].size, len(channels)), channels
+    profile = weights.gains if weights.gains is not None else measured_profile(evaluator, models[0], weights)
+    if profile is None:
+        return physics, np.zeros((rows[0].size, 0)), []
+    return physics, profile.whitened_jacobian(), list(profile.channels)
 
 
 def widened_gains(found: dict | None, factors: dict) -> dict | None:

@@ -143,7 +143,8 @@ def residual_function(case: ResolvedRecord, window: float) -> ResidualFunction:
     this process."""
     record = case.record
     key = (record.name, id(record) if record.path is None else str(record.path), record.n_samples,
-           float(record.t[-1]), float(np.sum(record.x["A"][:50])), window)
+           float(record.t[-1]), float(np.sum(record.x["A"][:50])), window,
+           repr(sorted((record.measurement or {}).items())))   # a stated tolerance changes the comparison
     if key not in _RESIDUAL_FUNCTIONS:
         if len(_RESIDUAL_FUNCTIONS) > 8:
             _RESIDUAL_FUNCTIONS.clear()
