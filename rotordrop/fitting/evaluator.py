@@ -31,7 +31,7 @@ from ..simulation import result_to_record
 from ..workers.pool import InlineExecutor, simulation_pool
 from .floor import Floor, build_floor, floor_variants
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
-from .gains import fit_gains, given_gains
+from .gains import fit_gains, reported_gains
 from .gain_profile import measured_profile
 from .noise import noise_variance
 from .simulation_job import EvaluationJob, evaluation_job, residual_function
@@ -223,21 +223,15 @@ class Evaluator:
         """What the comparison sees through of the record's measurement chain (the JSON's
         ``measurement_chain``, apart from the physics, ``chain.report.chain_summary``):
         the chain the simulations pass through, what of it was measured from the record,
-        the mains hum, the zeros and the channel gains fitted against ``model``'s
-        simulation: profiled by the comparison (``chain.zeros``), or, where the rig states
-        ``gain_tolerance = 0``, by re-measuring (``gains.fit_gains``) under ``weights``
-        (default the evaluator's floor; none: not fitted)."""
+        the mains hum and the zeros fitted against ``model``'s simulation (``chain.zeros``)
+        and its channel gains under ``weights`` (default the evaluator's floor; none: not
+        fitted; ``gains.reported_gains``)."""
         profiled, gains = {}, None
         result = self.result_of(model) if model is not None else None
-        weights = weights if weights is not None else self.weights
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             profiled = self._residual.comparator.chain_report(simulated)
-            if weights is not None and weights.gains is not None:     # profiled out of every judgement
-                gains = weights.gains.report(self.evaluate(model).residuals, given_gains(self.record, self.rig))
-            elif weights is not None:
-                found = self.fit_gains(model, weights)
-                gains = found.as_dict() if found else None
+            gains = reported_gains(self, model, weights if weights is not None else self.weights)
         return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), gains, self.delay_uncertainty,
                              profiled.get("zeros"))
 

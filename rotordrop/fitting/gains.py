@@ -120,6 +120,18 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))), loose)
 
 
+def reported_gains(evaluator, model, weights) -> dict | None:
+    """The JSON's channel gains of ``model`` under ``weights`` (a Floor; None: none):
+    the floor's profile's (``gain_profile.GainProfile.report``) where the floors profile
+    them, else fitted by re-measuring (``fit_gains``, a rig stating ``gain_tolerance = 0``)."""
+    if weights is None:
+        return None
+    if weights.gains is not None:
+        return weights.gains.report(evaluator.evaluate(model).residuals, given_gains(evaluator.record, evaluator.rig))
+    found = fit_gains(evaluator, model, weights)
+    return found.as_dict() if found else None
+
+
 def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
     """The whitened residuals' Jacobian in the gains the rig and the record leave open,
     at unit gains (the gains the evaluator's chain holds, for the ones taken), by
