@@ -68,8 +68,10 @@ class Comparator:
         self.hum_lines: HumLines | None = self.case.hum_lines
         self.hum: HumFit | None = None
         self.zeros: ZeroFit | None = None
-        # the gains are profiled out of the metric, not of the comparison (fitting.gain_profile)
-        self.priors = replace(ZeroPriors.of(record, self.rig), gain=0.0)
+        # the gains and zeros are profiled out of the metric, not of the comparison
+        # (fitting.chain_profile); a stated drift is fitted here, on the levitated samples
+        self.priors = replace(ZeroPriors.of(record, self.rig), gain=0.0, zero=0.0)
+        self._shift: dict = {}      # channel -> m the record is read off its zeros (``residuals_shifted``)
         self._rows = self._zero_rows() if self.priors.profiled else None   # the samples the zeros are fitted on
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
         self._measured_windows = None   # the measured side's window_table in its own frame, once
@@ -99,15 +101,31 @@ class Comparator:
         features, which look for the clearance, see it where it is.  Sets ``zeros`` and ``hum``."""
         if self._rows is None or not self._rows.usable:   # nothing unknown, or nothing to tell it from
             self.zeros = None
-            return self._with_hum(simulated), self.measured, self.features
+            if not self._shift:
+                return self._with_hum(simulated), self.measured, self.features
+            shift = ZeroFit(self.priors, {c: self._shift.get(c, 0.0) for c in POSITION_COLUMNS},
+                            {c: 0.0 for c in POSITION_COLUMNS})
+            return (self._with_hum(simulated), *self._in_bearing_frame(shift))
         hum_of = (lambda t, c: hum_columns(t, self.hum_lines) @ c) if self.hum_lines is not None else None
         self.zeros, rest = fit_zeros(self.record, simulated, self._rows, self.priors, hum_of)
+        for c, offset in self._shift.items():
+            self.zeros.zeros[c] += offset
         if self.hum_lines is not None:
             lines = slice(0, self._rows.hum_columns)
             self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
                               {c: r[1][lines, lines] for c, r in rest.items()})
             simulated = with_hum(simulated, self.hum)
         return (simulated, *self._in_bearing_frame(self.zeros))
+
+    def residuals_shifted(self, simulated: DropRecord, zeros: dict) -> np.ndarray:
+        """The residual vector of ``simulated`` with the record read ``zeros`` (channel ->
+        m) off its probes' zeros: the record less them, in the frame ``with_chain`` reads
+        it in (a zero's column of the metric's Jacobian, ``fitting.chain_profile``)."""
+        before, self._shift = self._shift, dict(zeros)
+        try:
+            return self.residuals(simulated)
+        finally:
+            self._shift = before
 
     def _with_hum(self, simulated: DropRecord) -> DropRecord:
         """``simulated`` with the record's hum, fitted to (record - simulation) on the levitated samples."""

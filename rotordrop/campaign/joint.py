@@ -27,8 +27,8 @@ import numpy as np
 
 from ..fitting.calibrate import Candidate
 from ..fitting.coordinates import OFFSET, PINNED, Coordinate, PolarCoordinate
+from ..fitting.chain_profile import stacked_profile
 from ..fitting.floor import Floor
-from ..fitting.gain_profile import stacked_profile
 from ..model_file import ModelSpec
 
 

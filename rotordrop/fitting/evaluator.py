@@ -31,8 +31,8 @@ from ..simulation import result_to_record
 from ..workers.pool import InlineExecutor, simulation_pool
 from .floor import Floor, build_floor, floor_variants
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
-from .gains import fit_gains, reported_gains
-from .gain_profile import measured_profile
+from .gains import fit_gains, reported_nuisances
+from .chain_profile import measured_profile
 from .noise import noise_variance
 from .simulation_job import EvaluationJob, evaluation_job, residual_function
 
@@ -195,13 +195,13 @@ class Evaluator:
                             self._residual.blocks, allowance if allowance is not None else model.allowance,
                             self.policy)
         floor = replace(floor, nuisances=self.gain_priors.fall_parameters)
-        return replace(floor, gains=measured_profile(self, model, floor))
+        return replace(floor, profile=measured_profile(self, model, floor))
 
     @property
     def gain_priors(self) -> ZeroPriors:
         """The data sheet's tolerances of the record's probes (``chain.zeros.ZeroPriors``):
-        the gains they leave open are profiled out of every residual vector a floor judges
-        (``gain_profile``)."""
+        the gains and zeros they leave open are profiled out of every residual vector a
+        floor judges (``chain_profile``)."""
         return ZeroPriors.of(self.record, self.rig)
 
     def onset_of(self, model: ModelSpec):
@@ -223,15 +223,16 @@ class Evaluator:
         """What the comparison sees through of the record's measurement chain (the JSON's
         ``measurement_chain``, apart from the physics, ``chain.report.chain_summary``):
         the chain the simulations pass through, what of it was measured from the record,
-        the mains hum and the zeros fitted against ``model``'s simulation (``chain.zeros``)
-        and its channel gains under ``weights`` (default the evaluator's floor; none: not
-        fitted; ``gains.reported_gains``)."""
+        the mains hum and a stated drift fitted against ``model``'s simulation
+        (``chain.zeros``), and its channel gains and zeros under ``weights`` (default the
+        evaluator's floor; none: not fitted; ``gains.reported_nuisances``)."""
         profiled, gains = {}, None
         result = self.result_of(model) if model is not None else None
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             profiled = self._residual.comparator.chain_report(simulated)
-            gains = reported_gains(self, model, weights if weights is not None else self.weights)
+            gains, profiled["zeros"] = reported_nuisances(self, model, weights if weights is not None else self.weights,
+                                                          profiled.get("zeros"))
         return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), gains, self.delay_uncertainty,
                              profiled.get("zeros"))
 
@@ -249,6 +250,17 @@ class Evaluator:
         """``model``'s kept simulation re-measured through the chain with channel ``gains``
         (channel -> gain) in place of the chain's (simulated first if not kept)."""
         return self._remeasure(model, self.result_of(model), replace(self.chain, gains=gains))
+
+    def reframed(self, model: ModelSpec, zeros: dict) -> Evaluation:
+        """``model``'s kept simulation compared with the record read ``zeros`` (channel -> m)
+        off its probes' zeros (``Comparator.residuals_shifted``; no co-simulation)."""
+        result = self.result_of(model)
+        if result is None:
+            return self._failed(model, "its simulation failed")
+        simulated = result_to_record(replace(result, model=model), noise=False, name=f"{self.record.name}-model",
+                                     chain=self.chain)
+        residuals = self._residual.comparator.residuals_shifted(simulated, zeros)
+        return Evaluation(model, residuals, _rms(residuals))
 
     def use_gains(self, gains: dict) -> None:
         """Take channel ``gains`` into the chain every later evaluation passes through.

@@ -87,20 +87,21 @@ class Floor:
     blocks: list
     coherent_spans: int = DEFAULT_POLICY.coherent_spans   # the policy's: evidence units per window statistic
     nuisances: int = 0    # the chain's parameters every comparison fits on the residuals' samples (gains, zeros)
-    gains: object = None  # the channel gains profiled out of every residual vector judged (``gain_profile.GainProfile``)
+    profile: object = None  # the chain's gains and zeros profiled out of every residual vector judged
+                            # (``chain_profile.ChainProfile``; None: none open)
 
     @property
     def variance(self) -> np.ndarray:
         return self.noise + self.numerical + self.predictability + self.allowance
 
     def profiled(self, residuals) -> np.ndarray:
-        """``residuals`` (a whole vector) with the channel gains profiled out
-        (``gain_profile``): what every judgement under this floor sees."""
+        """``residuals`` (a whole vector) with the chain's gains and zeros profiled out
+        (``chain_profile``): what every judgement under this floor sees."""
         residuals = np.asarray(residuals, float)
-        return residuals if self.gains is None else self.gains.profiled(residuals)
+        return residuals if self.profile is None else self.profile.profiled(residuals)
 
     def whitened(self, residuals, variance: np.ndarray | None = None) -> float:
-        """RMS of ``residuals`` in units of the floor, the gains profiled out (or of ``variance``, as they are)."""
+        """RMS of ``residuals`` in units of the floor, the chain profiled out (or of ``variance``, as they are)."""
         residuals = np.asarray(residuals, float)
         if variance is None:
             residuals = self.profiled(residuals)
@@ -110,7 +111,7 @@ class Floor:
         return float(np.sqrt(np.mean(residuals ** 2 / variance)))
 
     def noise_stds(self, residuals) -> float:
-        """RMS of ``residuals`` in units of the measurement noise alone (the gains profiled out)."""
+        """RMS of ``residuals`` in units of the measurement noise alone (the chain profiled out)."""
         return self.whitened(self.profiled(residuals), self.noise)
 
     def parts(self) -> dict:
@@ -156,7 +157,7 @@ class Floor:
         return max(total - self.nuisances, 1.0)
 
     def remaining(self, residuals) -> dict:
-        """What is left: RMS in noise stds and in floor units, per block too (the gains profiled out)."""
+        """What is left: RMS in noise stds and in floor units, per block too (the chain profiled out)."""
         r = self.profiled(residuals)
         per_block = {}
         for b in self.blocks:

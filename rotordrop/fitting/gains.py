@@ -26,7 +26,7 @@ import numpy as np
 
 from ..chain.zeros import NOT_CONSTRAINED
 from ..records.drop_record import POSITION_COLUMNS
-from .gain_profile import measured_profile
+from .chain_profile import measured_profile
 from .policy import DEFAULT_POLICY
 from .uncertainty import allowance_bias, value_spread, whitened_jacobian
 
@@ -120,16 +120,30 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))), loose)
 
 
-def reported_gains(evaluator, model, weights) -> dict | None:
-    """The JSON's channel gains of ``model`` under ``weights`` (a Floor; None: none):
-    the floor's profile's (``gain_profile.GainProfile.report``) where the floors profile
-    them, else fitted by re-measuring (``fit_gains``, a rig stating ``gain_tolerance = 0``)."""
+def reported_nuisances(evaluator, model, weights, fitted_zeros: dict | None = None) -> tuple:
+    """The JSON's channel gains and zeros of ``model`` under ``weights`` (a Floor; None:
+    none): the floor's profile's (``chain_profile.ChainProfile.report`` and
+    ``zeros_report``) where the floors profile them, the gains else fitted by re-measuring
+    (``fit_gains``, a rig stating ``gain_tolerance = 0``); ``fitted_zeros``: the
+    comparison's own report (a stated drift, ``chain.zeros.ZeroFit.as_dict``), whose
+    drifts the profile's zeros carry.  (gains, zeros)."""
     if weights is None:
-        return None
-    if weights.gains is not None:
-        return weights.gains.report(evaluator.evaluate(model).residuals, given_gains(evaluator.record, evaluator.rig))
-    found = fit_gains(evaluator, model, weights)
-    return found.as_dict() if found else None
+        return None, fitted_zeros
+    profile = weights.profile
+    residuals = evaluator.evaluate(model).residuals if profile is not None else None
+    if profile is not None and profile.columns("gain"):
+        gains = profile.report(residuals, given_gains(evaluator.record, evaluator.rig))
+    else:
+        found = fit_gains(evaluator, model, weights)
+        gains = found.as_dict() if found else None
+    zeros = profile.zeros_report(residuals) if profile is not None else None
+    if zeros is None:
+        return gains, fitted_zeros
+    for c, fitted in ((fitted_zeros or {}).get("channels") or {}).items():     # the drifts, from the levitated samples
+        zeros["channels"][c].update(drift=fitted["drift"], drift_interval=fitted["drift_interval"])
+        zeros["prior_95"]["drift"] = fitted_zeros["prior_95"]["drift"]
+    zeros["not_constrained"] += [n for n in (fitted_zeros or {}).get("not_constrained", []) if n.startswith("drift")]
+    return gains, zeros
 
 
 def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
@@ -153,29 +167,33 @@ def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
 
 def gains_profiled(evaluator) -> bool:
     """Whether ``evaluator``'s floors profile the channel gains out of every residual
-    vector they judge (``gain_profile``: a gain tolerance stated or by default, some
+    vector they judge (``chain_profile``: a gain tolerance stated or by default, some
     channel's gain not given)."""
     priors = getattr(evaluator, "gain_priors", None)
     return priors is not None and bool(priors.gain_channels)
 
 
 def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Where the floors profile the gains: the whitened residuals' Jacobians in the
-    candidate's coordinates and in the gains, both at unit gains of the chain (the
-    physics' with the gains held, so that the profile does not absorb them; the gains'
-    the floor's own, ``weights.gains``, or measured at ``candidate.model(z)`` by
-    re-measuring): (physics columns, gain columns, the gains' channels)."""
+    """Where the floors profile the chain: the whitened residuals' Jacobians in the
+    candidate's coordinates and in the chain's nuisances, both with the chain as it is
+    (the physics' with the nuisances held, so that the profile does not absorb them; the
+    nuisances' the floor's own, ``weights.profile``, or measured at ``candidate.model(z)``
+    by re-measuring), each nuisance's column per unit of its prior std: (physics
+    columns, nuisance columns, their names: a gain's channel, "zero x_A")."""
     policy = evaluator.policy
     _, hi = candidate.bounds()
     h = np.where(z + policy.diff_step > hi, -policy.diff_step, policy.diff_step)
     models = [candidate.model(p) for p in [z] + [z + h[i] * np.eye(z.size)[i] for i in range(z.size)]]
-    scale = np.sqrt(weights.variance)
-    rows = [f.result().residuals / scale for f in [evaluator.submit(m) for m in models]]
+    whitening = np.sqrt(weights.variance)
+    rows = [f.result().residuals / whitening for f in [evaluator.submit(m) for m in models]]
     physics = np.array([(rows[i + 1] - rows[0]) / h[i] for i in range(z.size)]).T
-    profile = weights.gains if weights.gains is not None else measured_profile(evaluator, models[0], weights)
+    profile = weights.profile if weights.profile is not None else measured_profile(evaluator, models[0], weights)
     if profile is None:
         return physics, np.zeros((rows[0].size, 0)), []
-    return physics, profile.whitened_jacobian(), list(profile.channels)
+    names = [c if what == "gain" else f"{what} {c}" for what, c in profile.names]
+    # the data counted as the profile counts them (its misfit's scale c) against the unit prior
+    scale = math.sqrt(profile.fit(rows[0] * whitening)[1])
+    return physics / scale, profile.whitened_jacobian() / scale, names
 
 
 def widened_gains(found: dict | None, factors: dict) -> dict | None:
@@ -279,23 +297,33 @@ def gain_coupling(candidate, z, evaluator, weights) -> tuple[dict, dict]:
         gains, channels = gain_jacobian(evaluator, candidate.model(z), weights)
     if not channels:
         return {}, {}
-    widening = _widening(physics, gains, channels) if profiled else {}
-    return _trade_offs(candidate, z, physics, gains, channels, evaluator.policy), widening
+    prior = 1.0 if profiled else 0.0     # the profile's columns are per prior std; fit_gains' have no prior
+    widening = _widening(physics, gains, channels, prior) if profiled else {}
+    return _trade_offs(candidate, z, (physics, gains, prior), channels, evaluator.policy), widening
 
 
-def _widening(physics: np.ndarray, gains: np.ndarray, channels: list) -> dict:
-    """Per channel, sqrt(the gain's marginal variance with ``physics`` free / fixed)."""
-    joint = np.column_stack([physics, gains])
-    free = np.diag(np.linalg.pinv(joint.T @ joint))[physics.shape[1]:]
-    fixed = np.diag(np.linalg.pinv(gains.T @ gains))
+def _normal(physics: np.ndarray, nuisances: np.ndarray, prior: float) -> np.ndarray:
+    """The joint normal matrix of [physics, nuisances], ``prior`` x I on the nuisances' block."""
+    joint = np.column_stack([physics, nuisances])
+    normal = joint.T @ joint
+    k = physics.shape[1]
+    normal[k:, k:] += prior * np.eye(nuisances.shape[1])
+    return normal
+
+
+def _widening(physics: np.ndarray, gains: np.ndarray, channels: list, prior: float) -> dict:
+    """Per channel, sqrt(the nuisance's marginal variance with ``physics`` free / fixed)."""
+    free = np.diag(np.linalg.pinv(_normal(physics, gains, prior)))[physics.shape[1]:]
+    fixed = np.diag(np.linalg.pinv(gains.T @ gains + prior * np.eye(gains.shape[1])))
     return {c: float(math.sqrt(f / x)) if x > 0.0 and f > x else 1.0 for c, f, x in zip(channels, free, fixed)}
 
 
-def _trade_offs(candidate, z, physics, gains, channels, policy) -> dict:
-    """``gain_trade_offs`` from the two Jacobians."""
+def _trade_offs(candidate, z, jacobians: tuple, channels, policy) -> dict:
+    """``gain_trade_offs`` from the Jacobians (physics, nuisances, the nuisances' prior)."""
+    physics, gains, prior = jacobians
+
     def marginal(columns):
-        joint = np.column_stack([physics, columns])
-        return np.linalg.pinv(joint.T @ joint)[:z.size, :z.size]
+        return np.linalg.pinv(_normal(physics, columns, prior))[:z.size, :z.size]
 
     fixed = np.linalg.pinv(physics.T @ physics)
     free = marginal(gains)

@@ -1,0 +1,232 @@
+"""The measurement chain's linear nuisances, the probes' gains and zeros, profiled out of
+the metric itself (issue 28; docs/diagnosis.md, "The chain profiled out of the metric").
+
+A probe reads g x + z0: a scale factor g near 1 (+-5 % on an eddy-current system) and a
+zero z0 near the bearing centre (to within 20 um, set by touching the backup bearing).
+Both are linear in the reading, but the metric is not (features, window statistics), so
+they are profiled by variable projection on the metric linearised in them: at a
+reference simulation (the floor's model) each free channel's gain and zero is stepped
+once by re-measuring (no co-simulation: a gain reads the simulation through it, a zero
+reads the record off it), which gives the residuals' Jacobian J in the nuisances q.
+Every residual vector judged under that floor is then the one the best nuisances leave,
+
+    dq = argmin |W (r + J dq)|^2 / c + |dq / s|^2,        r_profiled = r + J dq,
+
+W the floor's whitening, s the data sheet's prior stds (``gain_tolerance``,
+``zero_tolerance`` / 1.96) and c the misfit's scale (``ChainProfile.fit``): a penalised
+least squares, the prior as extra residuals, solved in closed form for every residual
+vector at no extra simulation or comparison.
+
+Why the metric and not a regression on the fall (0.7.0): on the fall a gain or a zero is
+confounded with whatever physics moves the journal there.  With a side load the model
+misses (D07: Fx -11.9 N for -15 N) the x readings are 24 um off-centre during the whole
+fall, and a regression of record - simulation on the simulation read the missing load as
+an x gain of 1.24, nine prior widths away; the whole metric, its residuals counted as
+independent floor-level noise, asks for the same 1.24: the data overrule the prior
+because a wrong model's misfit is read as evidence.  Counted as what it is (a misfit of
+W floor units correlated over n / n_eff residuals: c = max(1, W^2) n / n_eff, the
+inflation a parameter's interval gets), it holds the x gains at 1.06-1.10 there, and the
+landscape the fits walk is the known gains' again (the joint fit had stopped at 5 floor
+units).  At the truth c ~ 74 and the gains come out at 1.000, the zeros within 0.3 um.
+What tells a zero from a bearing offset or a static force is the same whole metric: a
+zero moves the levitated rotor and the clearance circle alike, a bearing offset the
+circle alone, a force the orbit in contact.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..chain.zeros import NOT_CONSTRAINED
+from ..confidence import INTERVAL_Z
+from ..planes import POSITION_COLUMNS
+
+ROUNDS = 8          # fixed-point rounds of the nuisances and the misfit's scale (converged to 1e-4 in 3-5 on D07)
+ZERO_STEP = 1e-6    # m: a zero's difference step, the probes' noise (the metric is linear in it but for its features)
+
+
+@dataclass(frozen=True)
+class ChainProfile:
+    """The free nuisances (``names``: ("gain" or "zero", channel) per column) and their
+    linearised effect on a residual vector: ``jacobian`` (residuals x nuisances, metric
+    units per unit gain or per m of zero, at the reference simulation read through the
+    chain as it is), fitted under the whitening ``variance`` (the floor's) and the prior
+    stds ``prior_sds`` (1 or m, per column).  ``count(whitened)``: the effective number of
+    independent pieces of a whitened residual vector (``Floor.unprofiled_count``)."""
+    names: tuple
+    jacobian: np.ndarray
+    variance: np.ndarray
+    prior_sds: np.ndarray
+    count: object = None
+
+    @property
+    def size(self) -> int:
+        return int(self.jacobian.shape[0])
+
+    def columns(self, kind: str) -> list[int]:
+        return [k for k, (what, _) in enumerate(self.names) if what == kind]
+
+    def channels(self, kind: str) -> list[str]:
+        return [c for what, c in self.names if what == kind]
+
+    def whitened_jacobian(self) -> np.ndarray:
+        """J in whitened residuals per prior std of each nuisance (the scale all fits see)."""
+        return self.jacobian / np.sqrt(self.variance)[:, None] * self.prior_sds[None, :]
+
+    def _inflation(self, left: np.ndarray) -> float:
+        """The factor by which what ``left`` (whitened) says of the nuisances counts less
+        than independent floor-level residuals would: its misfit where above the floor,
+        and its correlation (n over the effective count), as a parameter's interval is
+        inflated (``uncertainty.parameter_intervals``)."""
+        correlated = left.size / max(float(self.count(left)), 1.0) if self.count is not None else 1.0
+        return max(1.0, float(np.mean(left ** 2))) * correlated
+
+    def fit(self, residuals: np.ndarray) -> tuple[np.ndarray, float]:
+        """(dq in units of the prior stds, the inflation c) for ``residuals``: the
+        nuisances and the noise scale found together, the maximum a posteriori of a
+        Gaussian whose variance is the floor's times c, c estimated from what they leave
+        (a fixed point from the prior's mean).  A model the record rejects leaves a misfit
+        that says little of the chain, so the prior holds it and a gain or a zero never
+        stands in for missing physics; once the model explains the record, the data set it."""
+        w = np.asarray(residuals, float) / np.sqrt(self.variance)
+        j = self.whitened_jacobian()
+        unit = np.eye(len(self.names))
+        du, inflation = np.zeros(len(self.names)), self._inflation(w)
+        for _ in range(ROUNDS):
+            moved = -np.linalg.solve(j.T @ j / inflation + unit, j.T @ w / inflation)
+            inflation = self._inflation(w + j @ moved)
+            done = np.max(np.abs(moved - du)) < 1e-4
+            du = moved
+            if done:
+                break
+        return du, inflation
+
+    def step(self, residuals: np.ndarray) -> np.ndarray:
+        """dq (gain - 1, zero in m, per column) that ``residuals`` asks for (``fit``)."""
+        return self.fit(residuals)[0] * self.prior_sds
+
+    def profiled(self, residuals: np.ndarray) -> np.ndarray:
+        """``residuals`` with the best nuisances' linearised effect taken out (same units)."""
+        residuals = np.asarray(residuals, float)
+        if residuals.size != self.size:
+            return residuals
+        return residuals + self.jacobian @ self.step(residuals)
+
+    def covariance(self, residuals: np.ndarray) -> np.ndarray:
+        """The nuisances' posterior covariance (units of dq) under ``fit``'s inflation."""
+        _, inflation = self.fit(residuals)
+        j = self.whitened_jacobian()
+        unit = np.linalg.inv(j.T @ j / inflation + np.eye(len(self.names)))
+        return unit * np.outer(self.prior_sds, self.prior_sds)
+
+    def report(self, residuals: np.ndarray, given: dict | None = None) -> dict | None:
+        """The JSON's ``measurement_chain.gains`` (None without profiled gains): per
+        channel the gain with its 95 % interval, ``not_constrained`` where the interval is
+        NOT_CONSTRAINED of the prior's or wider (never a value the prior alone gives),
+        ``significant`` where it excludes 1, ``at_prior_edge`` beyond the prior's 95 %
+        half-width."""
+        columns = self.columns("gain")
+        if not columns:
+            return None
+        dq, covariance = self.step(residuals), self.covariance(residuals)
+        prior_95 = INTERVAL_Z * float(self.prior_sds[columns[0]])
+        values, intervals, significant, loose, edge = {}, {}, {}, [], []
+        for k in columns:
+            c = self.names[k][1]
+            g, half = 1.0 + float(dq[k]), INTERVAL_Z * math.sqrt(max(float(covariance[k, k]), 0.0))
+            if half >= NOT_CONSTRAINED * prior_95:
+                values[c] = intervals[c] = None
+                loose.append(c)
+                continue
+            values[c], intervals[c] = g, [g - half, g + half]
+            if not g - half <= 1.0 <= g + half:
+                significant[c] = g
+            if abs(g - 1.0) > prior_95:
+                edge.append(c)
+        return {"values": values, "intervals": intervals, "not_constrained": loose, "given": dict(given or {}),
+                "significant": significant, "prior_95": prior_95, "profiled": True, "at_prior_edge": edge}
+
+    def zeros_report(self, residuals: np.ndarray) -> dict | None:
+        """The JSON's ``measurement_chain.zeros`` (None without profiled zeros), in
+        ``chain.zeros.ZeroFit.as_dict``'s layout: per channel the zero (m) with its 95 %
+        interval (the drift known: 0), ``not_constrained`` ("zero x_A") where the interval
+        is NOT_CONSTRAINED of the prior's or wider, ``at_prior_edge`` per channel."""
+        columns = self.columns("zero")
+        if not columns:
+            return None
+        dq, covariance = self.step(residuals), self.covariance(residuals)
+        prior_95 = INTERVAL_Z * float(self.prior_sds[columns[0]])
+        out = {"prior_95": {"zero": prior_95, "drift": 0.0}, "channels": {}, "not_constrained": [],
+               "profiled": "metric"}
+        for k in columns:
+            c, value = self.names[k][1], float(dq[k])
+            half = INTERVAL_Z * math.sqrt(max(float(covariance[k, k]), 0.0))
+            if half >= NOT_CONSTRAINED * prior_95:
+                out["not_constrained"].append(f"zero {c}")
+            out["channels"][c] = {"zero": value, "zero_interval": [value - half, value + half],
+                                  "drift": 0.0, "drift_interval": [0.0, 0.0],
+                                  "at_prior_edge": bool(abs(value) > prior_95)}
+        return out
+
+
+def stacked_profile(floors: list) -> ChainProfile | None:
+    """Several drops' profiles side by side (a campaign's stacked floor, ``floors`` in its
+    order): each drop's nuisances are its own (a block-diagonal Jacobian; a drop without a
+    profile has rows and no columns); None when no drop has one."""
+    profiles = [getattr(f, "profile", None) for f in floors]
+    if not any(p is not None for p in profiles):
+        return None
+    sizes = [f.variance.size for f in floors]
+    jacobian = np.zeros((sum(sizes), sum(len(p.names) for p in profiles if p is not None)))
+    row = col = 0
+    names, sds = [], []
+    for k, (p, size) in enumerate(zip(profiles, sizes)):
+        if p is not None:
+            jacobian[row:row + size, col:col + len(p.names)] = p.jacobian
+            names += [(what, f"{c}[{k}]") for what, c in p.names]
+            sds += list(p.prior_sds)
+            col += len(p.names)
+        row += size
+    variance = np.concatenate([np.asarray(f.variance, float) for f in floors])
+    return ChainProfile(tuple(names), jacobian, variance, np.array(sds), _stacked_count(floors))
+
+
+def _stacked_count(floors: list):
+    """The effective count of a whitened stacked vector: the drops' counts added."""
+    def count(whitened):
+        total, start = 0.0, 0
+        for f in floors:
+            size = f.variance.size
+            total += f.unprofiled_count(whitened[start:start + size])
+            start += size
+        return total
+    return count
+
+
+def measured_profile(evaluator, model, floor) -> ChainProfile | None:
+    """The profile of the gains and zeros the rig and the record leave open
+    (``chain.zeros.ZeroPriors``: ``gain_channels``, every channel's zero where
+    ``zero_tolerance`` > 0) at ``model``'s kept simulation: one re-measuring per nuisance,
+    a gain stepped by the policy's ``gain_step``, a zero by ZERO_STEP; None when none is
+    open or the model cannot simulate the record."""
+    priors = evaluator.gain_priors
+    names = [("gain", c) for c in priors.gain_channels] + \
+        ([("zero", c) for c in POSITION_COLUMNS] if priors.zero > 0.0 else [])
+    if not names or evaluator.result_of(model) is None:
+        return None
+    gains = {**{c: 1.0 for c in POSITION_COLUMNS}, **dict(evaluator.chain.gains)}
+    gain_step = evaluator.policy.gain_step
+    base = evaluator.remeasured(model, gains).residuals
+    columns, sds = [], []
+    for what, c in names:
+        if what == "gain":
+            moved = evaluator.remeasured(model, {**gains, c: gains[c] + gain_step}).residuals
+            columns.append((moved - base) / gain_step)
+            sds.append(priors.gain / INTERVAL_Z)
+        else:
+            columns.append((evaluator.reframed(model, {c: ZERO_STEP}).residuals - base) / ZERO_STEP)
+            sds.append(priors.zero / INTERVAL_Z)
+    return ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float), np.array(sds),
+                        floor.unprofiled_count)
