@@ -2,8 +2,8 @@
 ``fitting.gains.gain_trade_offs``): in a linear world of known correlation the
 widening is the Gaussian marginal's and names the gain that carries it; on a co-simulated
 drop a softer mount, which lets the journal sink further into the bearing when it rests,
-is traded off against the y probes (a y probe reading a few per cent high shows the
-same), not the x ones."""
+is traded off against the y probes (a y probe reading a few per cent high, or zeroed a few
+um low, shows the same), not the x ones."""
 from concurrent.futures import Future
 from types import SimpleNamespace
 
@@ -36,7 +36,8 @@ def test_a_soft_mount_is_traded_off_against_the_y_gains(soft_mount):
     found = gain_trade_offs(candidate, z, evaluator, floor)
     mount = found["mount_stiffness"]["mount_stiffness"]
     assert mount["widening"] >= TRADED_OFF
-    assert sorted(mount["channels"]) == ["y_A", "y_B"]           # the y probes, not the x ones
+    # the y probes (their gains, and their zeros, which a journal sinking further imitates), not the x ones
+    assert {"y_A", "y_B"} <= set(mount["channels"]) and all(c.endswith(("y_A", "y_B")) for c in mount["channels"])
     assert mount["identifiable"]                                 # the fall and the rest still tell it
 
 

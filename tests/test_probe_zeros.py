@@ -1,6 +1,6 @@
 """The probes' zeros and drifts (issue 28): put into a record by the chain, profiled out of
-every comparison (the drift on the levitated samples, the zero on the fall) under the data
-sheet's priors.
+every judgement (the drift out of the comparison on the levitated samples, the zero out of
+the metric, ``fitting.chain_profile``) under the data sheet's priors.
 
 - linear world: levitated samples and a fall of known zero, drift and noise; the fit
   recovers both inside their 95 % intervals at the nominal rate over many draws; a
@@ -18,6 +18,9 @@ import numpy as np
 import pytest
 
 from rotordrop.analysis.compare import compare
+from rotordrop.fitting.assessment import compare_with
+from rotordrop.fitting.evaluator import Evaluator
+from rotordrop.workers.pool import InlineExecutor
 from rotordrop.chain.zeros import ZeroPriors, ZeroRows, fit_zeros, levitated_window
 from rotordrop.analysis.comparator import Comparator
 from rotordrop.confidence import INTERVAL_Z
@@ -146,28 +149,32 @@ def drop():
 def test_a_record_through_unknown_zeros_and_a_drift_is_explained_once_they_are_profiled(drop):
     chain = MeasurementChain(zeros={"y_A": 15e-6, "x_B": -12e-6}, drifts={"y_B": 4e-6})
     record = replace(result_to_record(drop, noise=True, seed=4, chain=chain), measurement=dict(STATED))   # the zeros: the rig's secret
-    profiled = compare(record, ModelSpec())
+    evaluator = Evaluator(record, pool=InlineExecutor())
+    floor = evaluator.use_floor_of(ModelSpec())
+    profiled = compare_with(record, ModelSpec(), evaluator)      # what `compare` shows: the chain as profiled
     fitted = profiled.measurement_chain["zeros"]["channels"]
     assert fitted["y_A"]["zero_interval"][0] <= 15e-6 <= fitted["y_A"]["zero_interval"][1]
     assert fitted["x_B"]["zero"] == pytest.approx(-12e-6, abs=1e-6)
-    comparator = Comparator(record)
-    simulated = result_to_record(drop)
-    with_zeros = comparator.residuals(simulated)
-    comparator._rows.levitated[:] = False               # the same comparison with nothing profiled out
-    without = comparator.residuals(simulated)
-    assert np.sqrt(np.mean(with_zeros ** 2)) < 0.2 * np.sqrt(np.mean(without ** 2))
+    lo, hi = fitted["y_B"]["drift_interval"]          # within twice its 95 % half-width (one draw)
+    assert abs(fitted["y_B"]["drift"] - 4e-6) <= hi - lo, (lo, hi)
+    known = Evaluator(replace(record, measurement={**STATED, "zero_tolerance": 0.0}), pool=InlineExecutor())
+    blind = known.floor_of(ModelSpec()).whitened(known.evaluate(ModelSpec()).residuals)
+    explained = floor.whitened(evaluator.evaluate(ModelSpec()).residuals)
+    assert explained < 1.5 and blind > 5 * explained, (explained, blind)
+    # the comparison shown is the one judged: read off the found zeros, its error is the profiled one's
+    plain = compare(record, ModelSpec())
+    assert profiled.error < 0.5 * plain.error, (profiled.error, plain.error)
 
 
 def test_profiling_does_not_make_a_correct_models_comparison_worse(drop):
     record = replace(result_to_record(drop, noise=True, seed=5), measurement=dict(STATED))
-    comparator = Comparator(record)
-    simulated = result_to_record(drop)
-    with_zeros = comparator.residuals(simulated)
-    comparator._rows.levitated[:] = False
-    without = comparator.residuals(simulated)
-    assert np.sqrt(np.mean(with_zeros ** 2)) <= 1.1 * np.sqrt(np.mean(without ** 2))
-    report = comparator.zeros
-    assert report is None or all(abs(report.zeros[c]) < 1e-6 for c in POSITION_COLUMNS)
+    evaluator = Evaluator(record, pool=InlineExecutor())
+    floor = evaluator.floor_of(ModelSpec())
+    residuals = evaluator.evaluate(ModelSpec()).residuals
+    profiled, as_is = floor.whitened(residuals), replace(floor, profile=None).whitened(residuals)
+    assert profiled <= as_is and profiled >= 0.8 * as_is, (profiled, as_is)     # a few nuisances of ~3000 residuals
+    found = floor.profile.zeros_report(residuals)["channels"]
+    assert all(abs(found[c]["zero"]) < 1e-6 for c in POSITION_COLUMNS)
 
 
 def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
@@ -202,7 +209,9 @@ def test_the_zeros_are_in_the_text_and_the_report(drop):
     from rotordrop.output.measurement_section import _zero_table
     chain = MeasurementChain(zeros={"y_A": 15e-6})
     record = replace(result_to_record(drop, noise=True, seed=9, chain=chain), measurement=dict(STATED))
-    zeros = compare(record, ModelSpec()).measurement_chain["zeros"]
+    evaluator = Evaluator(record, pool=InlineExecutor())
+    evaluator.use_floor_of(ModelSpec())
+    zeros = compare_with(record, ModelSpec(), evaluator).measurement_chain["zeros"]
     line = zero_lines(zeros)[0]
     assert "y_A zero +15." in line or "y_A zero +14." in line
     assert "Probe zeros and drifts fitted" in _zero_table(zeros) and "taken as known" in _zero_table(None)

@@ -1,7 +1,8 @@
-"""The channel gains profiled out of the metric (issue 28, item 2; ``fitting.gain_profile``):
-the residuals' Jacobian in the gains measured once per floor by re-measuring, and every
-residual vector judged under that floor taken as the best gains leave it, under the data
-sheet's prior and a noise scale estimated from what they leave.
+"""The chain's gains and zeros profiled out of the metric (issue 28, item 2;
+``fitting.chain_profile``): the residuals' Jacobian in them measured once per floor by
+re-measuring, and every residual vector judged under that floor taken as the best
+nuisances leave it, under the data sheet's priors and a noise scale estimated from what
+they leave.
 
 - linear world: a known gain recovered inside its 95 % interval at the nominal rate over
   many draws; a channel the residuals do not see is "not constrained" (never a value the
@@ -10,7 +11,9 @@ sheet's prior and a noise scale estimated from what they leave.
   it would); a stacked campaign profile is its drops' profiles side by side;
 - co-simulated: a drop of the baseline model read through gains 4 % off is explained by
   the baseline under its floor once the gains are profiled, and not when the record
-  states them known; a gain the record states is not fitted.
+  states them known; a gain the record states is not fitted; a drop read through probes
+  zeroed 12 um off the bearing centre is explained with its zeros found, and not when the
+  record states them known.
 """
 from dataclasses import replace
 
@@ -22,7 +25,7 @@ from rotordrop.chain.model import MeasurementChain
 from rotordrop.chain.zeros import ZeroPriors
 from rotordrop.confidence import INTERVAL_Z
 from rotordrop.fitting.evaluator import Evaluator
-from rotordrop.fitting.gain_profile import GainProfile, stacked_profile
+from rotordrop.fitting.chain_profile import ChainProfile, stacked_profile
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig_measurement import DEFAULT_GAIN_TOLERANCE
 from rotordrop.simulation import scenario_for, simulate
@@ -32,7 +35,10 @@ N, CHANNELS = 600, ("x_A", "y_A", "x_B", "y_B")
 SD = DEFAULT_GAIN_TOLERANCE / INTERVAL_Z
 
 
-def profile(seed: int = 0, seen=(0, 1, 2, 3), count=lambda z: z.size) -> GainProfile:
+NAMES = tuple(("gain", c) for c in CHANNELS)
+
+
+def profile(seed: int = 0, seen=(0, 1, 2, 3), count=lambda z: z.size) -> ChainProfile:
     """A linear world's profile: per seen channel a smooth signature over the residuals
     (what a 1 % gain moves, ~2 floor units each), unit floor variance."""
     rng = np.random.default_rng(1000 + seed)
@@ -40,10 +46,10 @@ def profile(seed: int = 0, seen=(0, 1, 2, 3), count=lambda z: z.size) -> GainPro
     jacobian = np.zeros((N, 4))
     for k in seen:
         jacobian[:, k] = 200.0 * np.sin(2 * np.pi * (k + 1) * t + rng.uniform(0, 2 * np.pi))
-    return GainProfile(CHANNELS, jacobian, np.ones(N), SD, count)
+    return ChainProfile(NAMES, jacobian, np.ones(N), np.full(4, SD), count)
 
 
-def residuals_of(p: GainProfile, gains: dict, seed: int, mismatch=None) -> np.ndarray:
+def residuals_of(p: ChainProfile, gains: dict, seed: int, mismatch=None) -> np.ndarray:
     """Residuals at unit gains of a record read through ``gains``: r(g) = r(1) + J (g - 1)
     vanishes but for the noise at the true gains."""
     rng = np.random.default_rng(seed)
@@ -101,7 +107,7 @@ def test_a_wrong_models_misfit_is_held_back_by_the_prior():
 def test_the_profile_of_a_stack_is_its_drops_profiles_side_by_side():
     class Member:
         def __init__(self, p):
-            self.gains, self.variance = p, p.variance
+            self.profile, self.variance = p, p.variance
 
         def unprofiled_count(self, z):
             return float(z.size)
@@ -111,7 +117,7 @@ def test_the_profile_of_a_stack_is_its_drops_profiles_side_by_side():
     ra, rb = residuals_of(a, {"y_A": 1.02}, 4), residuals_of(b, {"y_B": 0.98}, 5)
     joint = stacked.profiled(np.concatenate([ra, rb]))
     assert np.allclose(joint, np.concatenate([a.profiled(ra), b.profiled(rb)]), atol=1e-9)
-    assert len(stacked.channels) == 8 and stacked.channels[4] == "x_A[1]"
+    assert len(stacked.names) == 8 and stacked.names[4] == ("gain", "x_A[1]")
 
 
 def test_stated_gains_are_not_fitted_and_tolerances_of_zero_profile_nothing():
@@ -137,16 +143,16 @@ def test_a_drop_read_through_gains_is_explained_once_they_are_profiled():
     gains = {"y_A": 1.04, "y_B": 0.96}
     evaluator, model = _drop_through(gains)
     floor = evaluator.floor_of(model)
-    assert floor.gains is not None and floor.gains.channels == CHANNELS
+    assert floor.profile is not None and floor.profile.channels("gain") == list(CHANNELS)
     residuals = evaluator.evaluate(model).residuals
     explained = floor.whitened(residuals)
-    report = floor.gains.report(residuals)
+    report = floor.profile.report(residuals)
     for c, g in gains.items():    # within twice its 95 % half-width (one draw: the rate test is above)
         lo, hi = report["intervals"][c]
         assert abs(report["values"][c] - g) <= hi - lo and not lo <= 1.0 <= hi, (c, report["intervals"][c])
-    known, _ = _drop_through(gains, {"gain_tolerance": 0.0})
+    known, _ = _drop_through(gains, {"gain_tolerance": 0.0, "zero_tolerance": 0.0})
     blind_floor = known.floor_of(model)
-    assert blind_floor.gains is None
+    assert blind_floor.profile is None
     blind = blind_floor.whitened(known.evaluate(model).residuals)
     assert explained < 1.5 and blind > 3 * explained, (explained, blind)
 
@@ -154,8 +160,31 @@ def test_a_drop_read_through_gains_is_explained_once_they_are_profiled():
 def test_a_gain_the_record_states_is_not_fitted():
     evaluator, model = _drop_through({"y_A": 1.04}, {"gains": {"y_A": 1.04}})
     floor = evaluator.floor_of(model)
-    assert floor.gains.channels == ("x_A", "x_B", "y_B")
+    assert floor.profile.channels("gain") == ["x_A", "x_B", "y_B"]
     assert floor.whitened(evaluator.evaluate(model).residuals) < 1.5      # the chain reads y_A through 1.04
+
+
+def test_a_drop_read_through_off_centre_probes_is_explained_with_its_zeros_found():
+    zeros = {"x_A": 12e-6, "y_B": -12e-6}
+    model = ModelSpec()
+    result = simulate(model, scenario_for(model, 1047.2, T_FAIL, 0.12), rate=RATE)
+
+    def evaluator(stated):
+        record = result_to_record(result, noise=True, seed=6, name=f"zeroed{sorted(stated.items())}",
+                                  chain=MeasurementChain(zeros=zeros))
+        record.measurement = dict(stated)
+        return Evaluator(record, pool=InlineExecutor())
+
+    profiled = evaluator({})
+    floor = profiled.floor_of(model)
+    residuals = profiled.evaluate(model).residuals
+    found = floor.profile.zeros_report(residuals)
+    for c in CHANNELS:
+        lo, hi = found["channels"][c]["zero_interval"]
+        assert lo - (hi - lo) / 2 <= zeros.get(c, 0.0) <= hi + (hi - lo) / 2, (c, lo, hi)
+    assert floor.whitened(residuals) < 1.5
+    known = evaluator({"zero_tolerance": 0.0})
+    assert known.floor_of(model).whitened(known.evaluate(model).residuals) > 3.0
 
 
 def test_a_gains_interval_widened_by_the_physics_is_decided_again():

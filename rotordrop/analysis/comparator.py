@@ -55,10 +55,12 @@ class Comparator:
     0.2 fitted over 30 ms more gave 16 um of "hum" for 2 um) is added to the simulation
     before it is compared; ``hum`` holds the last fit (None without hum).  ``source``: the
     record, or the record resolved (``chain.resolved.resolve``: its rig, chain and hum
-    test, made once; a plain record is resolved here).
+    test, made once; a plain record is resolved here).  ``zeros``: channel -> m the
+    record is read off its probes' zeros in every comparison (the profile's,
+    ``fitting.chain_profile``, for the comparison a user is shown).
     """
 
-    def __init__(self, source: DropRecord | ResolvedRecord, window: float = DEFAULT_WINDOW):
+    def __init__(self, source: DropRecord | ResolvedRecord, window: float = DEFAULT_WINDOW, zeros: dict | None = None):
         self.case = resolve(source)
         record = self.record = self.case.record
         self.rig = self.case.rig
@@ -71,7 +73,7 @@ class Comparator:
         # the gains and zeros are profiled out of the metric, not of the comparison
         # (fitting.chain_profile); a stated drift is fitted here, on the levitated samples
         self.priors = replace(ZeroPriors.of(record, self.rig), gain=0.0, zero=0.0)
-        self._shift: dict = {}      # channel -> m the record is read off its zeros (``residuals_shifted``)
+        self._shift: dict = dict(zeros or {})   # channel -> m the record is read off its zeros (``residuals_shifted``)
         self._rows = self._zero_rows() if self.priors.profiled else None   # the samples the zeros are fitted on
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
         self._measured_windows = None   # the measured side's window_table in its own frame, once

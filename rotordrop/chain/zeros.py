@@ -129,7 +129,8 @@ class ZeroFit:
                                                          self.zeros[c] + INTERVAL_Z * se[0]],
                 "drift": self.drifts[c], "drift_interval": [self.drifts[c] - INTERVAL_Z * se[1],
                                                             self.drifts[c] + INTERVAL_Z * se[1]],
-                "at_prior_edge": bool(abs(self.zeros[c]) > self.priors.zero or abs(self.drifts[c]) > self.priors.drift)}
+                "at_prior_edge": bool(self.priors.zero > 0.0 and abs(self.zeros[c]) > self.priors.zero
+                                      or self.priors.drift > 0.0 and abs(self.drifts[c]) > self.priors.drift)}
         return out
 
 

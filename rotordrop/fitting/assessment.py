@@ -132,13 +132,32 @@ def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | No
     """compare(record, model), re-using the evaluator's kept simulation when it has one
     (else simulating with the evaluator's FMUs); with an evaluator, the comparison's
     ``measurement_chain`` is the evaluator's (its chain, the hum and the channel gains
-    fitted under ``weights``, default its floor: ``Evaluator.measurement_chain``)."""
+    fitted under ``weights``, default its floor: ``Evaluator.measurement_chain``), and the
+    simulation is read through the gains and the record off the zeros that floor's
+    profile finds (``chain_profile``): the comparison shown is the one judged."""
     result = evaluator.kept_result(model) if evaluator is not None else None
     if result is None:
         return compare(evaluator.case if evaluator else record, model, window=window,
                        fmu_paths=evaluator.fmu_paths if evaluator else None)
+    chain, zeros = profiled_chain(evaluator, model, weights if weights is not None else evaluator.weights)
     simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model",
-                                 chain=evaluator.chain)
-    comparison = compare(evaluator.case, model, simulated=simulated, window=window)
+                                 chain=chain)
+    comparison = compare(evaluator.case, model, simulated=simulated, window=window, zeros=zeros)
     comparison.measurement_chain = evaluator.measurement_chain(model, weights)
     return comparison
+
+
+def profiled_chain(evaluator: Evaluator, model: ModelSpec, weights: Floor | None) -> tuple:
+    """(the evaluator's chain with the gains ``weights``' profile finds against ``model``,
+    the zeros it finds: channel -> m); the chain as it is and no zeros without a profile."""
+    profile = weights.profile if weights is not None else None
+    if profile is None:
+        return evaluator.chain, {}
+    found = profile.step(evaluator.evaluate(model).residuals)
+    gains, zeros = dict(evaluator.chain.gains), {}
+    for (what, c), value in zip(profile.names, found):
+        if what == "gain":
+            gains[c] = gains.get(c, 1.0) + float(value)      # the profile steps the chain's gain
+        else:
+            zeros[c] = float(value)
+    return replace(evaluator.chain, gains=gains), zeros

@@ -54,12 +54,18 @@ class ChainProfile:
     units per unit gain or per m of zero, at the reference simulation read through the
     chain as it is), fitted under the whitening ``variance`` (the floor's) and the prior
     stds ``prior_sds`` (1 or m, per column).  ``count(whitened)``: the effective number of
-    independent pieces of a whitened residual vector (``Floor.unprofiled_count``)."""
+    independent pieces of a whitened residual vector (``Floor.unprofiled_count``).
+    A zero of 15 um moves the clearance-based features further than 15 times a 1 um step
+    does, so J is measured at the reference's own best nuisances (``anchor``, Gauss-Newton
+    on the reference, ``measured_profile``) and a residual vector r at unit gains and zero
+    zeros is taken as r + ``offset`` there: exact at the reference, first order about it."""
     names: tuple
     jacobian: np.ndarray
     variance: np.ndarray
     prior_sds: np.ndarray
     count: object = None
+    anchor: np.ndarray | None = None   # q where J was measured (gain - 1, m; the reference's best), default 0
+    offset: np.ndarray | None = None   # r(anchor) - r(0) at the reference: what the linearisation misses there
 
     @property
     def size(self) -> int:
@@ -90,29 +96,38 @@ class ChainProfile:
         (a fixed point from the prior's mean).  A model the record rejects leaves a misfit
         that says little of the chain, so the prior holds it and a gain or a zero never
         stands in for missing physics; once the model explains the record, the data set it."""
-        w = np.asarray(residuals, float) / np.sqrt(self.variance)
+        w = self._anchored(residuals) / np.sqrt(self.variance)
         j = self.whitened_jacobian()
         unit = np.eye(len(self.names))
+        at = self._anchor_units()
         du, inflation = np.zeros(len(self.names)), self._inflation(w)
-        for _ in range(ROUNDS):
-            moved = -np.linalg.solve(j.T @ j / inflation + unit, j.T @ w / inflation)
+        for _ in range(ROUNDS):      # the prior on the whole nuisance, anchor + du
+            moved = -np.linalg.solve(j.T @ j / inflation + unit, j.T @ w / inflation + at)
             inflation = self._inflation(w + j @ moved)
             done = np.max(np.abs(moved - du)) < 1e-4
             du = moved
             if done:
                 break
-        return du, inflation
+        return at + du, inflation
+
+    def _anchor_units(self) -> np.ndarray:
+        return np.zeros(len(self.names)) if self.anchor is None else self.anchor / self.prior_sds
+
+    def _anchored(self, residuals) -> np.ndarray:
+        residuals = np.asarray(residuals, float)
+        return residuals if self.offset is None else residuals + self.offset
 
     def step(self, residuals: np.ndarray) -> np.ndarray:
-        """dq (gain - 1, zero in m, per column) that ``residuals`` asks for (``fit``)."""
+        """q (gain - 1, zero in m, per column) that ``residuals`` asks for (``fit``)."""
         return self.fit(residuals)[0] * self.prior_sds
 
     def profiled(self, residuals: np.ndarray) -> np.ndarray:
-        """``residuals`` with the best nuisances' linearised effect taken out (same units)."""
+        """``residuals`` with the best nuisances' effect taken out (same units)."""
         residuals = np.asarray(residuals, float)
         if residuals.size != self.size:
             return residuals
-        return residuals + self.jacobian @ self.step(residuals)
+        anchor = np.zeros(len(self.names)) if self.anchor is None else self.anchor
+        return self._anchored(residuals) + self.jacobian @ (self.step(residuals) - anchor)
 
     def covariance(self, residuals: np.ndarray) -> np.ndarray:
         """The nuisances' posterior covariance (units of dq) under ``fit``'s inflation."""
@@ -181,16 +196,19 @@ def stacked_profile(floors: list) -> ChainProfile | None:
     sizes = [f.variance.size for f in floors]
     jacobian = np.zeros((sum(sizes), sum(len(p.names) for p in profiles if p is not None)))
     row = col = 0
-    names, sds = [], []
+    names, sds, anchors, offsets = [], [], [], []
     for k, (p, size) in enumerate(zip(profiles, sizes)):
         if p is not None:
             jacobian[row:row + size, col:col + len(p.names)] = p.jacobian
             names += [(what, f"{c}[{k}]") for what, c in p.names]
             sds += list(p.prior_sds)
+            anchors += list(p.anchor if p.anchor is not None else np.zeros(len(p.names)))
             col += len(p.names)
+        offsets.append(p.offset if p is not None and p.offset is not None else np.zeros(size))
         row += size
     variance = np.concatenate([np.asarray(f.variance, float) for f in floors])
-    return ChainProfile(tuple(names), jacobian, variance, np.array(sds), _stacked_count(floors))
+    return ChainProfile(tuple(names), jacobian, variance, np.array(sds), _stacked_count(floors),
+                        np.array(anchors), np.concatenate(offsets))
 
 
 def _stacked_count(floors: list):
@@ -216,17 +234,36 @@ def measured_profile(evaluator, model, floor) -> ChainProfile | None:
         ([("zero", c) for c in POSITION_COLUMNS] if priors.zero > 0.0 else [])
     if not names or evaluator.result_of(model) is None:
         return None
+    sds = np.array([(priors.gain if what == "gain" else priors.zero) / INTERVAL_Z for what, _ in names])
+    steps = np.array([evaluator.policy.gain_step if what == "gain" else ZERO_STEP for what, _ in names])
+    at_unit = evaluator.remeasured(model, _gains(evaluator, names, np.zeros(len(names)))).residuals
+    anchor = np.zeros(len(names))
+    for _ in range(ANCHOR_ROUNDS):
+        base = _reread(evaluator, model, names, anchor)
+        columns = [(_reread(evaluator, model, names, anchor + steps[k] * np.eye(len(names))[k]) - base) / steps[k]
+                   for k in range(len(names))]
+        profile = ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float), sds,
+                               floor.unprofiled_count, anchor.copy(), base - at_unit)
+        found = profile.step(at_unit)
+        if np.max(np.abs(found - anchor) / sds) < ANCHOR_MOVE:
+            break
+        anchor = found
+    return profile
+
+
+ANCHOR_ROUNDS = 3    # Gauss-Newton steps on the reference: D07's nuisances need one, a 15 um zero two
+ANCHOR_MOVE = 0.1    # prior stds: a step this small moves the linearisation by less than the noise
+
+
+def _gains(evaluator, names, q) -> dict:
     gains = {**{c: 1.0 for c in POSITION_COLUMNS}, **dict(evaluator.chain.gains)}
-    gain_step = evaluator.policy.gain_step
-    base = evaluator.remeasured(model, gains).residuals
-    columns, sds = [], []
-    for what, c in names:
+    for (what, c), value in zip(names, q):
         if what == "gain":
-            moved = evaluator.remeasured(model, {**gains, c: gains[c] + gain_step}).residuals
-            columns.append((moved - base) / gain_step)
-            sds.append(priors.gain / INTERVAL_Z)
-        else:
-            columns.append((evaluator.reframed(model, {c: ZERO_STEP}).residuals - base) / ZERO_STEP)
-            sds.append(priors.zero / INTERVAL_Z)
-    return ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float), np.array(sds),
-                        floor.unprofiled_count)
+            gains[c] += float(value)
+    return gains
+
+
+def _reread(evaluator, model, names, q) -> np.ndarray:
+    """``model``'s residuals with the nuisances at ``q`` (a re-measuring)."""
+    zeros = {c: float(value) for (what, c), value in zip(names, q) if what == "zero" and value != 0.0}
+    return evaluator.reframed(model, zeros, _gains(evaluator, names, q)).residuals

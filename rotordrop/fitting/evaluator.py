@@ -21,9 +21,8 @@ from ..chain.model import MeasurementChain
 from ..chain.report import chain_summary
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.zeros import ZeroPriors
-from ..effects import get_effect
 from ..errors import InputError
-from ..model_file import ModelSpec, model_to_dict
+from ..model_file import ModelSpec
 from ..progress import active
 from ..records import DropRecord
 from ..rig import Scenario, ScenarioError
@@ -34,7 +33,7 @@ from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .gains import fit_gains, reported_nuisances
 from .chain_profile import measured_profile
 from .noise import noise_variance
-from .simulation_job import EvaluationJob, evaluation_job, residual_function
+from .simulation_job import EvaluationJob, evaluation_job, model_key, physical_part, residual_function
 
 KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
 FAILED_RESIDUAL = 10.0       # residual of a simulation that failed (far worse than any fit)
@@ -49,21 +48,6 @@ class Evaluation:
     failed: str | None = None
     onset_shift: float = 0.0    # s: the shift that laid its fall onto the record's (aligned runs only)
     onset_sigma: float = 0.0    # s: its standard error (analysis.onset.OnsetShift)
-
-
-def model_key(model: ModelSpec, variant: dict | None = None) -> str:
-    """Cache key of a model's simulation (``variant``: a ``floor.floor_variants`` entry, or None)."""
-    return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir,
-                       "t_fail_offset": model.t_fail_offset,
-                       **({"variant": variant} if variant else {})}, sort_keys=True)
-
-
-def physical_part(model: ModelSpec) -> ModelSpec:
-    """The model without its measurement effects: what the co-simulation sees."""
-    for name in list(model.effects):
-        if get_effect(name).kind == "measurement":
-            model = model.without_effect(name)
-    return model
 
 
 # s: the step bound of the simulations of a diagnosis or a calibration (hundreds per
@@ -251,16 +235,11 @@ class Evaluator:
         (channel -> gain) in place of the chain's (simulated first if not kept)."""
         return self._remeasure(model, self.result_of(model), replace(self.chain, gains=gains))
 
-    def reframed(self, model: ModelSpec, zeros: dict) -> Evaluation:
-        """``model``'s kept simulation compared with the record read ``zeros`` (channel -> m)
-        off its probes' zeros (``Comparator.residuals_shifted``; no co-simulation)."""
-        result = self.result_of(model)
-        if result is None:
-            return self._failed(model, "its simulation failed")
-        simulated = result_to_record(replace(result, model=model), noise=False, name=f"{self.record.name}-model",
-                                     chain=self.chain)
-        residuals = self._residual.comparator.residuals_shifted(simulated, zeros)
-        return Evaluation(model, residuals, _rms(residuals))
+    def reframed(self, model: ModelSpec, zeros: dict, gains: dict | None = None) -> Evaluation:
+        """``remeasured`` (``gains``: None, the chain's) against the record read ``zeros``
+        (channel -> m) off its probes' zeros (``Comparator.residuals_shifted``)."""
+        chain = self.chain if gains is None else replace(self.chain, gains=gains)
+        return self._remeasure(model, self.result_of(model), chain, zeros)
 
     def use_gains(self, gains: dict) -> None:
         """Take channel ``gains`` into the chain every later evaluation passes through.
@@ -378,12 +357,13 @@ class Evaluator:
                 return future.result().residuals.size
         return 1
 
-    def _remeasure(self, model: ModelSpec, result, chain: MeasurementChain | None = None) -> Evaluation:
+    def _remeasure(self, model: ModelSpec, result, chain: MeasurementChain | None = None,
+                   zeros: dict | None = None) -> Evaluation:
         if result is None:
             return self._failed(model, "its simulation failed")
         simulated = result_to_record(replace(result, model=model), noise=False, name=f"{self.record.name}-model",
                                      chain=chain or self.chain)
-        residuals = self._residual(simulated)
+        residuals = self._residual.comparator.residuals_shifted(simulated, zeros) if zeros else self._residual(simulated)
         return Evaluation(model, residuals, _rms(residuals))
 
     def evaluate(self, model: ModelSpec, keep: bool = False) -> Evaluation:

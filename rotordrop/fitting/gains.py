@@ -140,8 +140,10 @@ def reported_nuisances(evaluator, model, weights, fitted_zeros: dict | None = No
     if zeros is None:
         return gains, fitted_zeros
     for c, fitted in ((fitted_zeros or {}).get("channels") or {}).items():     # the drifts, from the levitated samples
+        drift_prior = fitted_zeros["prior_95"]["drift"]
         zeros["channels"][c].update(drift=fitted["drift"], drift_interval=fitted["drift_interval"])
-        zeros["prior_95"]["drift"] = fitted_zeros["prior_95"]["drift"]
+        zeros["channels"][c]["at_prior_edge"] |= bool(drift_prior > 0.0 and abs(fitted["drift"]) > drift_prior)
+        zeros["prior_95"]["drift"] = drift_prior
     zeros["not_constrained"] += [n for n in (fitted_zeros or {}).get("not_constrained", []) if n.startswith("drift")]
     return gains, zeros
 

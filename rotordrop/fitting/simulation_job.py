@@ -18,7 +18,8 @@ job (``shipped_effects``, taken where the job is made) and are registered in the
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -28,7 +29,8 @@ from ..analysis.comparator import Comparator
 from ..analysis.onset import onset_shift, shifted
 from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
 from ..chain.resolved import ResolvedRecord
-from ..model_file import ModelSpec
+from ..effects import get_effect
+from ..model_file import ModelSpec, model_to_dict
 from ..records import DropRecord
 from ..rig import Scenario
 from ..simulation import result_to_record, scenario_for, simulate
@@ -183,3 +185,18 @@ def indicator_job(job: IndicatorJob):
     t_d = job.simulation.scenario.t_end - record.t_fail
     severity = severity_indicators(record, job.simulation.model.load_rig(), window=job.window, t_d=t_d, denoise=False)
     return severity, (result if job.simulation.keep_result else None)
+
+
+def model_key(model: ModelSpec, variant: dict | None = None) -> str:
+    """Cache key of a model's simulation (``variant``: a ``floor.floor_variants`` entry, or None)."""
+    return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir,
+                       "t_fail_offset": model.t_fail_offset,
+                       **({"variant": variant} if variant else {})}, sort_keys=True)
+
+
+def physical_part(model: ModelSpec) -> ModelSpec:
+    """The model without its measurement effects: what the co-simulation sees."""
+    for name in list(model.effects):
+        if get_effect(name).kind == "measurement":
+            model = model.without_effect(name)
+    return model
