@@ -145,7 +145,7 @@ def test_the_report_lists_the_hum_lines_with_their_amplitudes(chained):
 
 
 def test_the_report_gives_each_gain_with_its_interval_as_the_json_does(chained):
-    """The gains profiled in every comparison (the default): each channel's row is the
+    """The gains profiled out of the metric (the default): each channel's row is the
     JSON's value and interval, or "not constrained" with no number; the 3 % gain is seen."""
     data, section = chained
     gains = data["measurement_chain"]["gains"]

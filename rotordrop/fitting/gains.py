@@ -199,7 +199,7 @@ def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.nda
 
 
 def widened_gains(found: dict | None, factors: dict) -> dict | None:
-    """The profiled gains' report (``chain.zeros.ZeroFit.gains_dict``) with each interval
+    """The profiled gains' report (``chain_profile.ChainProfile.report``) with each interval
     widened about its value by ``factors`` (``gain_coupling``'s widening; the factor under
     ``widened_by``), and what the intervals decide taken again: a gain whose interval then
     excludes 1 is significant; one whose half-width reaches the prior's is not constrained."""
@@ -255,7 +255,7 @@ def gain_lines(found: dict | None, applied: dict) -> list[str]:
     if found.get("profiled"):
         edge = set(found.get("at_prior_edge", []))
         parts = [p + (" (at its prior's edge)" if p.split()[0] in edge else "") for p in parts]
-        return [f"  channel gains, profiled in every comparison (prior +-{found['prior_95'] * 100:g} %): "
+        return [f"  channel gains, profiled out of the metric (prior +-{found['prior_95'] * 100:g} %): "
                 + ", ".join(given + parts)]
     used = {c: g for c, g in applied.items() if g != 1.0 and c not in found["given"]}
     verdict = ("; compared through " + ", ".join(f"{c} {v:.4f}" for c, v in used.items()) if used else

@@ -108,7 +108,7 @@ def _gain_table(gains: dict | None, applied: dict) -> str:
 
 
 def _profiled_gain_table(gains: dict, applied: dict) -> str:
-    """The gains every comparison fitted (``chain.zeros.ZeroFit.gains_dict``) and the given ones."""
+    """The gains profiled out of the metric (``fitting.chain_profile.ChainProfile.report``) and the given ones."""
     rows = [[c, _gain(applied.get(c, 1.0)), "given (rig or record)", None, None]
             for c in applied if c not in gains["values"]]
     edge = set(gains.get("at_prior_edge", []))
@@ -118,9 +118,9 @@ def _profiled_gain_table(gains: dict, applied: dict) -> str:
             continue
         lo, hi = gains["intervals"][c]
         rows.append([c, _gain(g), "profiled" + ("; at its prior's edge" if c in edge else ""), _gain(lo), _gain(hi)])
-    return (f"<p class='note'>Channel gains fitted in every comparison, in closed form on the fall, under the data "
-            f"sheet's prior (95 %: 1 +- {gains['prior_95']:g}); the simulation is read through them before it is "
-            "compared.</p>" + html_table(["channel", "gain", "source", "95 % low", "95 % high"], rows, "gains"))
+    return (f"<p class='note'>Channel gains profiled out of the metric under the data sheet's prior (95 %: "
+            f"1 +- {gains['prior_95']:g}), beside the probes' zeros: every comparison is judged with the gains and "
+            "zeros that suit it best, and the comparison shown is read through them.</p>" + html_table(["channel", "gain", "source", "95 % low", "95 % high"], rows, "gains"))
 
 
 def _gain(value: float) -> str:
