@@ -79,6 +79,22 @@ def test_a_channel_the_residuals_do_not_see_is_not_constrained():
     assert report["intervals"]["x_A"] is None and "x_A" not in report["significant"]
 
 
+def test_a_zero_the_residuals_do_not_see_is_reported_not_constrained():
+    """Beside the four gains, two zeros (prior 20 um): y_A's signature seen, x_B's not."""
+    p = profile(1)
+    zero = np.zeros((N, 2))
+    zero[:, 0] = 1e6 * np.cos(np.linspace(0.0, 9.0, N))        # ~1 floor unit per um
+    names = NAMES + (("zero", "y_A"), ("zero", "x_B"))
+    both = ChainProfile(names, np.column_stack([p.jacobian, zero]), p.variance,
+                        np.concatenate([p.prior_sds, np.full(2, 20e-6 / INTERVAL_Z)]), p.count)
+    r = -zero[:, 0] * 8e-6 + np.random.default_rng(1).normal(0.0, 1.0, N)
+    found = both.zeros_report(r)
+    lo, hi = found["channels"]["y_A"]["zero_interval"]      # within twice its 95 % half-width (one draw)
+    assert abs(found["channels"]["y_A"]["zero"] - 8e-6) <= hi - lo and hi - lo < 1e-6, (lo, hi)
+    assert found["not_constrained"] == ["zero x_B"]
+    assert both.report(r)["values"]["y_A"] == pytest.approx(1.0, abs=0.01)
+
+
 def test_without_a_gain_one_is_claimed_at_about_the_test_level():
     claimed = 0
     for seed in range(80):

@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, with_hum
-from ..chain.zeros import ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns, with_zeros
+from ..chain.zeros import ZeroFit, ZeroPriors, ZeroRows, fit_drifts, levitated_window, spin_columns, with_zeros
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until, settling_columns
 from ..levitation import settling_of
@@ -26,7 +26,7 @@ from ..records import DropRecord
 from ..rig import Rig
 from .features import DropFeatures, drop_features
 from .prepared import Prepared, SimulatedSide, prepare, simulated_side
-from .residuals import Block, ResidualParts, check_pair, check_window, early_range, residual_parts
+from .residuals import Block, ResidualParts, check_pair, check_window, residual_parts
 from .severity import DEFAULT_WINDOW
 
 
@@ -80,18 +80,15 @@ class Comparator:
         self._blocks = None
 
     def _zero_rows(self) -> ZeroRows:
-        """The levitated samples and the fall, with the levitated fit's nuisance columns:
-        the hum's lines, the spin, the free modes (``chain.zeros``)."""
+        """The levitated samples, with the drift fit's nuisance columns: the hum's lines, the
+        spin, the free modes (``chain.zeros``)."""
         record = self.record
         modes, settled_after = settling_of(record, self.rig)
         levitated = levitated_window(record, settled_after, levitated_until(record))
         t = record.t[levitated]
-        fall = np.zeros(record.t.size, dtype=bool)
-        fall[slice(*early_range(record.t, record.t_fail))] = True
         hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
         free = settling_columns(t, modes, record.t[0], settled_after, self.case.policy.mode_visible)
-        return ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
-                        hum.shape[1], self.case.policy.fall_batches)
+        return ZeroRows(levitated, np.column_stack([hum, spin_columns(t, record.speed0), free]), hum.shape[1])
 
     def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
         """The comparison's two sides for ``simulated``: (``simulated`` with the record's
@@ -108,8 +105,7 @@ class Comparator:
             shift = ZeroFit(self.priors, {c: self._shift.get(c, 0.0) for c in POSITION_COLUMNS},
                             {c: 0.0 for c in POSITION_COLUMNS})
             return (self._with_hum(simulated), *self._in_bearing_frame(shift))
-        hum_of = (lambda t, c: hum_columns(t, self.hum_lines) @ c) if self.hum_lines is not None else None
-        self.zeros, rest = fit_zeros(self.record, simulated, self._rows, self.priors, hum_of)
+        self.zeros, rest = fit_drifts(self.record, simulated, self._rows, self.priors)
         for c, offset in self._shift.items():
             self.zeros.zeros[c] += offset
         if self.hum_lines is not None:
