@@ -15,7 +15,8 @@ own chain (``chain.model``); zeros, drift and hum are added to the written posit
 ``--only`` keeps only the named parts of every chain (gains, zeros, drift, hum, probe,
 latency, rate), to see which part breaks a verdict; ``--stated-tolerances`` has every
 record state the data sheet's zero and drift tolerances (not the values), so that its
-zeros and drifts are fitted (docs/rigs.md, "Priors": known by default).
+drifts are fitted too (docs/rigs.md, "Priors": the zeros are profiled by default, the
+drifts known).
 """
 from __future__ import annotations
 
@@ -116,6 +117,22 @@ def gains_covered(diagnosis, chain) -> tuple[int, int, int]:
     return inside, total, len(found.get("at_prior_edge") or [])
 
 
+def zeros_covered(diagnosis, chain) -> tuple[int, int, int]:
+    """(zeros whose 95 % interval holds the truth, zeros reported with an interval, zeros at
+    their prior's edge) of the diagnosis's profiled zeros against the chain's (0 where none)."""
+    found = ((diagnosis.measurement_chain or {}).get("zeros") or {})
+    truth = chain.get("zeros", {})
+    loose = set(found.get("not_constrained") or [])
+    inside = total = edge = 0
+    for c, entry in (found.get("channels") or {}).items():
+        if f"zero {c}" in loose:
+            continue
+        total += 1
+        inside += entry["zero_interval"][0] <= truth.get(c, 0.0) <= entry["zero_interval"][1]
+        edge += bool(entry.get("at_prior_edge"))
+    return inside, total, edge
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--records", type=int, default=32)
@@ -125,15 +142,16 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--stated-tolerances", action="store_true",
                         help="each record states the data sheet's zero and drift tolerances (20 um, 5 um/s; "
-                             "docs/rigs.md, 'Priors'), so its zeros and drifts are fitted")
+                             "docs/rigs.md, 'Priors'), so its drifts are fitted too (the zeros are by default)")
     args = parser.parse_args()
     stated = ({"zero_tolerance": TYPICAL_ZERO_TOLERANCE, "drift_tolerance": TYPICAL_DRIFT_TOLERANCE}
               if args.stated_tolerances else None)
     parts = set(args.only.split(","))
     rng = np.random.default_rng(args.seed)
     right = inside_total = total_total = gains_inside = gains_total = at_edge = 0
+    zeros_inside = zeros_total = zeros_edge = 0
     started = time.perf_counter()
-    print("| # | truth | chain | verdict | right | intervals | gains | s |\n|---|---|---|---|---|---|---|---|")
+    print("| # | truth | chain | verdict | right | intervals | gains | zeros | s |\n|---|---|---|---|---|---|---|---|---|")
     for k in range(args.records):
         effect, values = EFFECTS[k % len(EFFECTS)]
         chain = draw_chain(rng, parts)
@@ -147,13 +165,17 @@ def main() -> int:
         inside_total, total_total = inside_total + inside, total_total + total
         g_inside, g_total, g_edge = gains_covered(d, chain)
         gains_inside, gains_total, at_edge = gains_inside + g_inside, gains_total + g_total, at_edge + g_edge
+        z_inside, z_total, z_edge = zeros_covered(d, chain)
+        zeros_inside, zeros_total, zeros_edge = zeros_inside + z_inside, zeros_total + z_total, zeros_edge + z_edge
         described = ", ".join(f"{key}" for key in chain)
         verdict = "unexplained" if d.unexplained else (", ".join(d.missing_effects + d.recalibrate) or "nothing")
         print(f"| {k} | {effect} | {described} (rate {chain.get('rate', 20000):g}) | {verdict} | "
-              f"{'yes' if ok else 'NO'} | {inside}/{total} | {g_inside}/{g_total} | {time.perf_counter() - t0:.0f} |",
+              f"{'yes' if ok else 'NO'} | {inside}/{total} | {g_inside}/{g_total} | {z_inside}/{z_total} | "
+              f"{time.perf_counter() - t0:.0f} |",
               flush=True)
     print(f"\nverdicts right: {right}/{args.records}; intervals holding the truth: {inside_total}/{total_total}; "
           f"gain intervals holding the truth: {gains_inside}/{gains_total}, gains at their prior's edge: {at_edge}; "
+          f"zero intervals holding the truth: {zeros_inside}/{zeros_total}, zeros at their prior's edge: {zeros_edge}; "
           f"{time.perf_counter() - started:.0f} s")
     return 0
 

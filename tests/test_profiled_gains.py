@@ -216,3 +216,16 @@ def test_a_gains_interval_widened_by_the_physics_is_decided_again():
     assert out["intervals"]["y_A"] == pytest.approx(found["intervals"]["y_A"]) and out["significant"]["y_A"] == 1.04
     assert out["values"]["x_B"] is None and "x_B" in out["not_constrained"]      # 0.06 >= 0.9 x 0.05
     assert found["intervals"]["x_A"] == [1.01, 1.03]                              # the input is left as it was
+
+
+def test_a_zeros_interval_widened_by_the_physics_is_decided_again():
+    """``gains.widened_zeros``: each zero's interval widened about its value by its
+    "zero c" factor; one whose half-width reaches the prior's is not constrained."""
+    from rotordrop.fitting.gains import widened_zeros
+    found = {"profiled": "metric", "prior_95": {"zero": 20e-6, "drift": 0.0}, "not_constrained": [],
+             "channels": {"x_A": {"zero": 3e-6, "zero_interval": [2e-6, 4e-6]},
+                          "y_A": {"zero": 0.0, "zero_interval": [-5e-6, 5e-6]}}}
+    out = widened_zeros(found, {"zero x_A": 2.0, "zero y_A": 4.0, "x_A": 9.0})
+    assert out["channels"]["x_A"]["zero_interval"] == pytest.approx([1e-6, 5e-6])
+    assert out["not_constrained"] == ["zero y_A"]                 # 20 um >= 0.9 x 20 um
+    assert found["channels"]["x_A"]["zero_interval"] == [2e-6, 4e-6]

@@ -221,6 +221,24 @@ def widened_gains(found: dict | None, factors: dict) -> dict | None:
     return out
 
 
+def widened_zeros(found: dict | None, factors: dict) -> dict | None:
+    """The profiled zeros' report (``chain_profile.ChainProfile.zeros_report``) with each
+    interval widened about its value by its factor (``factors``: "zero x_A" -> factor, as
+    ``gain_coupling`` names them); one whose half-width reaches the prior's is listed as
+    not constrained."""
+    if not found or found.get("profiled") != "metric" or not factors:
+        return found
+    out = {**found, "channels": {c: dict(v) for c, v in found["channels"].items()},
+           "not_constrained": list(found["not_constrained"])}
+    for c, entry in out["channels"].items():
+        factor = factors.get(f"zero {c}", 1.0)
+        half = 0.5 * (entry["zero_interval"][1] - entry["zero_interval"][0]) * factor
+        entry["zero_interval"] = [entry["zero"] - half, entry["zero"] + half]
+        if half >= NOT_CONSTRAINED * found["prior_95"]["zero"] and f"zero {c}" not in out["not_constrained"]:
+            out["not_constrained"].append(f"zero {c}")
+    return out
+
+
 def constrained(value: float, half: float, span: float = DEFAULT_POLICY.gain_range) -> bool:
     """True when the record, not the plausible range, bounds a gain: its whole 95 %
     interval (value +- half, before clipping) lies inside 1 +- ``span`` (the policy's
