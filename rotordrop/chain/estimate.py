@@ -22,7 +22,24 @@ from ..records import DropRecord
 from ..rig import Rig
 from .model import MeasurementChain, record_chain
 from .policy import DEFAULT_CHAIN_POLICY, ChainPolicy
-from .spectrum import estimate_probe_bandwidth
+from .spectrum import estimate_probe_bandwidth as _estimate_probe_bandwidth
+
+
+_ESTIMATES: list = []     # (record, policy, hum key, start, result): the last few, by identity
+
+
+def estimate_probe_bandwidth(record: DropRecord, policy: ChainPolicy, hum_lines=None, start: float = 0.0):
+    """``spectrum.estimate_probe_bandwidth``, estimated once per record, policy, hum and
+    start: resolving a record asks for the same estimate up to four times (the chain, the
+    hum looked for through a low-pass, the second pass, the delay's uncertainty)."""
+    key = (repr(hum_lines), float(start), record.n_samples)
+    for kept, kept_policy, kept_key, result in _ESTIMATES:
+        if kept is record and kept_policy is policy and kept_key == key:
+            return result
+    result = _estimate_probe_bandwidth(record, policy, hum_lines, start)
+    _ESTIMATES.append((record, policy, key, result))
+    del _ESTIMATES[:-4]
+    return result
 
 def probe_delay_uncertainty(record: DropRecord, chain: MeasurementChain, notes: dict,
                             policy: ChainPolicy = DEFAULT_CHAIN_POLICY, hum_lines=None, start: float = 0.0
