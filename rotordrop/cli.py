@@ -21,6 +21,14 @@ import warnings
 from .errors import InputError
 from .interrupt import EXIT_STATUS, after_interrupt, handling_interrupts, interrupted
 
+# One BLAS thread unless the environment asks for more, set before numpy is imported: the
+# command's own matrices are small (its workers run one thread each already,
+# workers.cluster.SINGLE_THREAD_ENV; a threaded BLAS in the main process cost 5x under load,
+# docs/masters.md), and OpenBLAS starting its threads is ~55 ms of numpy's import, an eighth
+# of a whole `rotordrop simulate` (issue 33, docs/masters.md "Start-up").
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+
 COMMAND_MODULES = (
     "build_fmus",
     "simulate",
