@@ -149,6 +149,43 @@ def _remove_kept() -> None:
         for archive in _KEPT.values():
             shutil.rmtree(archive.unzip_dir, ignore_errors=True)
         _KEPT.clear()
+        _IDLE.clear()
+
+
+# A kept archive's fmpy wrappers whose instance was freed: (archive id, wrapper class) ->
+# wrappers.  fmpy loads the library and wraps each of its FMI functions per wrapper (it
+# reads every function's signature with ``inspect``: 3-4 ms of a diagnosis's 80 ms
+# simulation, issue 33); a new instance of the same FMU takes an idle one and calls the
+# FMU's own instantiate on it, so every instance is still a fresh one of the library.
+# Only kept archives (native FMUs, no Python inside, not once per process): the library
+# stays loaded between runs, as it does while any instance of it lives.
+_IDLE: dict[tuple, list] = {}
+
+
+def fmpy_wrapper(archive: FmuArchive, wrapper_class, instance_name: str):
+    """An fmpy wrapper (``FMU2Slave``, ``FMU3Slave``) of ``archive``'s library named
+    ``instance_name``: an idle one of a kept archive, else a new one."""
+    if not archive._owned_dir:
+        with _KEPT_LOCK:
+            idle = _IDLE.get((id(archive), wrapper_class))
+            wrapper = idle.pop() if idle else None
+        if wrapper is not None:
+            wrapper.instanceName = instance_name
+            return wrapper
+    md = archive.description
+    return wrapper_class(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
+                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+
+
+def _release_wrapper(archive: FmuArchive, wrapper, free_function: str) -> None:
+    """Free ``wrapper``'s instance; a kept archive's wrapper is kept for its next one,
+    another's library is unloaded (fmpy's ``freeInstance``)."""
+    if archive._owned_dir:
+        wrapper.freeInstance()
+        return
+    getattr(wrapper, free_function)(wrapper.component)
+    with _KEPT_LOCK:
+        _IDLE.setdefault((id(archive), type(wrapper)), []).append(wrapper)
 
 
 class ValueGroup:
@@ -227,7 +264,7 @@ class InstanceFace:
     def free_instance(self):
         if self._instantiated:
             self._instantiated = False
-            self._slave.freeInstance()
+            _release_wrapper(self.archive, self._slave, f"fmi{self.fmi_version[0]}FreeInstance")
 
     def _raw(self, function: str, *args, allow_discard: bool = False):
         try:
@@ -250,10 +287,7 @@ class FmuInstance(InstanceFace):
 
     def __init__(self, archive: FmuArchive, instance_name: str):
         super().__init__(archive, instance_name)
-        md = archive.description
-        self._slave = FMU2Slave(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
-                                modelIdentifier=md.coSimulation.modelIdentifier,
-                                instanceName=instance_name)
+        self._slave = fmpy_wrapper(archive, FMU2Slave, instance_name)
         self._callbacks = self._logging_callbacks()
 
     def _logging_callbacks(self):

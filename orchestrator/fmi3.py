@@ -31,7 +31,7 @@ import math
 
 from fmpy.fmi3 import FMU3Slave
 
-from .fmi import DISCARD, TIME_RESOLUTION, FmuArchive, FmuError, InstanceFace, ValueGroup
+from .fmi import DISCARD, TIME_RESOLUTION, FmuArchive, FmuError, InstanceFace, ValueGroup, fmpy_wrapper
 
 EVENT_ITERATIONS = 100   # fmi3UpdateDiscreteStates calls at one instant before the event iteration is refused
 
@@ -49,8 +49,7 @@ class Fmi3Instance(InstanceFace):
         self.accept_early_return = False
         self.returned_early = False
         self._experiment = (0.0, None)
-        self._slave = FMU3Slave(guid=md.guid, unzipDirectory=str(archive.unzip_dir),
-                                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+        self._slave = fmpy_wrapper(archive, FMU3Slave, instance_name)
 
     def _log(self, environment, status, category, message):
         self.messages.append((message or b"").decode("utf-8", "replace"))

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+from functools import lru_cache
 from pathlib import Path
 
 from fmus.rotor.geometry import GEOMETRY_FILE, RotorGeometry
@@ -54,13 +55,25 @@ def fmu_geometry(rotor_fmu: str | Path) -> RotorGeometry | None:
     return RotorGeometry.from_dict(json.loads(text))
 
 
+@lru_cache(maxsize=64)
+def _carried_digest(rotor_fmu: str, size: int, modified_ns: int) -> str | None:
+    """The digest of the geometry the rotor FMU file carries, read once per file version
+    (every drop checks it: 2 % of a diagnosis's simulation, issue 33)."""
+    carried = fmu_geometry(rotor_fmu)
+    return None if carried is None else carried.digest()
+
+
 def check_rotor_geometry(rig: Rig, rotor_fmu: str | Path) -> None:
     """Raise GeometryMismatch unless the rotor FMU carries the rig's geometry."""
-    carried = fmu_geometry(rotor_fmu)
+    try:
+        stat = Path(rotor_fmu).stat()
+        carried = _carried_digest(str(rotor_fmu), stat.st_size, stat.st_mtime_ns)
+    except OSError:
+        carried = None       # no such file: the host reports it when it loads it, naming the file
     wanted = rig.rotor_geometry()
-    if carried is not None and carried.digest() != wanted.digest():
+    if carried is not None and carried != wanted.digest():
         raise GeometryMismatch(
-            f"{rotor_fmu} carries rotor geometry {carried.digest()}, the rig {rig.name!r} ({rig.source}) is "
+            f"{rotor_fmu} carries rotor geometry {carried}, the rig {rig.name!r} ({rig.source}) is "
             f"{wanted.digest()}: build the FMUs for this rig (rotordrop build-fmus --rig ..., or "
             "simulation.fmu_cache.ensure_fmus(rig.rotor_geometry()))")
 

@@ -20,7 +20,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+from threadpoolctl import ThreadpoolController
 
 from orchestrator.masters import DEFAULT_MASTER, AdaptiveMaster, master_class
 from orchestrator.run import run_system
@@ -135,12 +135,25 @@ def simulate(model: ModelSpec | None = None, scenario: Scenario | None = None, m
     # the matrices here are tiny: BLAS threads only add synchronisation, and on a busy
     # machine OpenBLAS's spinning workers slow each small product down by 10-50x
     try:
-        with threadpool_limits(limits=1, user_api="blas"):
+        with _blas_threads().limit(limits=1, user_api="blas"):
             run = run_system(system, PROBES, master, update, **options)
     finally:
         close()
     wall = time.perf_counter() - started
     return _sampled(run, sample_rate, system.stop_time, scenario, model, wall)
+
+
+_BLAS: list = []
+
+
+def _blas_threads():
+    """threadpoolctl's view of the process's BLAS libraries, taken once: a new
+    ``threadpool_limits`` lists the loaded libraries again every time (2 ms of a
+    diagnosis's 80 ms simulation, issue 33); one loaded later is a thread pool's
+    concern only, never a result's."""
+    if not _BLAS:
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0]
 
 
 def _sampled(run, rate, stop_time, scenario, model, wall) -> SimulationResult:

@@ -47,6 +47,18 @@ def cache_root() -> Path:
 
 
 def source_hash() -> str:
+    """The FMU sources' hash, taken once per process: every drop asked for it, and reading
+    the ~100 source files was 5-7 % of a diagnosis's simulation (issue 33); a process
+    runs with the sources it started with."""
+    if not _SOURCE_HASH:
+        _SOURCE_HASH.append(_hash_of_sources())
+    return _SOURCE_HASH[0]
+
+
+_SOURCE_HASH: list[str] = []
+
+
+def _hash_of_sources() -> str:
     digest = hashlib.sha256(pythonfmu_version().encode())
     for path in sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c"),   # the C loader and
                         *PACKAGE_DIR.rglob("*.h")]):                            # native sources too

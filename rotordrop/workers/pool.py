@@ -144,8 +144,14 @@ def simulation_pool(workers: int | None = None) -> Executor:
             os.environ.update(SINGLE_THREAD_ENV)   # inherited by the spawned workers
             pool = _WorkerPool(workers, mp_context=multiprocessing.get_context("spawn"),
                                        initializer=_worker_start, initargs=(loaded_plugins(),))
+            for _ in range(workers):   # every worker spawned now, side by side (the pool spawns one per
+                pool.submit(_ready)    # submit otherwise: the second's ~0.8 s start fell inside the first floor)
             _POOLS[key] = pool
         return pool
+
+
+def _ready() -> None:
+    """A worker's first job: nothing, once it has started (``_worker_start``)."""
 
 
 def _dask_pool(scheduler: str, workers: int) -> Executor:
