@@ -13,13 +13,12 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..analysis.compare import default_model
 from ..errors import InputError
-from ..fitting.diagnose import DEFAULT_PARAMETERS, diagnose, summary_lines
-from ..fitting.forms.draft import check_draft_folder, write_draft
+from ..fitting.search import DEFAULT_PARAMETERS
 from ..model_file import read_model
 from ..progress import say
 from ..records import read_record
+from ..workers.pool import simulation_pool
 from .common import (add_map_option, add_plugin_option, add_policy_option, add_system_option, add_workers_option,
                      load_plugins, policy_of, system_fmus_of, write_json)
 
@@ -52,10 +51,17 @@ def run(args) -> int:
         raise InputError(f"--top must be at least 1, got {args.top}")
     policy = policy_of(args)
     if args.draft is not None:
+        from ..fitting.forms.draft import check_draft_folder
         check_draft_folder(args.draft)
     load_plugins(args)
     record = read_record(args.record, args.column_map)
-    model = read_model(args.model) if args.model else default_model(record)
+    model = read_model(args.model) if args.model else None
+    # the workers start now, and import what they need while this process loads the
+    # diagnosis's modules (~1 s each, side by side: the first simulation waited on both)
+    simulation_pool(args.workers)
+    from ..analysis.compare import default_model
+    from ..fitting.diagnose import diagnose, summary_lines
+    model = model or default_model(record)
     started = time.perf_counter()
     with system_fmus_of(args) as fmu_paths:
         result = diagnose(record, model, parameters=tuple(args.parameter or DEFAULT_PARAMETERS),
@@ -76,6 +82,7 @@ def _draft(result, model, record, folder) -> None:
     if not proposed:
         print(f"  --draft {folder}: no law beyond the catalog was proposed; nothing drafted")
         return
+    from ..fitting.forms.draft import write_draft
     written = write_draft(proposed, model, record.name, folder)
     print(f"  drafted {proposed['form']} as a plugin: " + ", ".join(str(p) for p in written))
     print(f"  next: rotordrop model calibrate {written[2]} {record.path or record.name} --plugin {written[1]} "

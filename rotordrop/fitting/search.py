@@ -8,12 +8,14 @@ from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from ..effects import CATALOG, get_effect
 from ..model_file import ModelSpec
-from .calibrate import Candidate, effect_candidate, parameter_candidate
 from .policy import DEFAULT_POLICY
+
+if TYPE_CHECKING:
+    from .calibrate import Candidate
 
 # the rig parameters a diagnosis considers mis-set, by default: those a rig file states
 # with the largest uncertainty (docs/rigs.md, "Measured or stated")
@@ -26,7 +28,8 @@ def candidates_for(model: ModelSpec, effects=None, parameters=DEFAULT_PARAMETERS
     """Every effect the model lacks (``effects``: the names to consider, default the whole
     catalog as registered now) and the rig ``parameters``, each fitted within nominal
     x/÷ ``ratio``."""
-    names = sorted(CATALOG) if effects is None else list(effects)
+    from .calibrate import effect_candidate, parameter_candidate   # here: the command line reads
+    names = sorted(CATALOG) if effects is None else list(effects)    # DEFAULT_PARAMETERS before its workers start
     out = []
     for name in names:
         get_effect(name)   # an unknown name: a clear error now
