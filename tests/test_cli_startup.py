@@ -90,3 +90,16 @@ def test_every_help_prints(words, capsys):
         cli.main([*words, "--help"])
     assert done.value.code == 0
     assert "usage: rotordrop" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("asked", [None, "3"])
+def test_the_command_line_runs_one_blas_thread_unless_the_environment_asks(asked):
+    """Set before numpy loads (OpenBLAS starting its threads was ~55 ms of a whole
+    simulate, issue 33); an explicit setting is the user's."""
+    import os
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if asked:
+        env["OPENBLAS_NUM_THREADS"] = asked
+    code = "import os, sys, rotordrop.cli; print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    assert done.stdout.split() == [asked or "1", "False"]

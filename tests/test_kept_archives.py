@@ -1,7 +1,9 @@
 """FMU archives opened once per process and kept (``orchestrator.fmi.FmuArchive.kept``):
 the same drop, simulated again and again on the kept native archives, is bit-identical
 to one on freshly unpacked ones, a rebuilt file is opened again, and an FMU that runs
-Python or may be instantiated only once per process gets a copy of its own each time."""
+Python or may be instantiated only once per process gets a copy of its own each time.
+A kept FMU's fmpy wrapper (its library loaded, its functions wrapped) serves the FMU's
+next instance (issue 33): the runs above reuse them from the second on."""
 from __future__ import annotations
 
 import os
@@ -10,7 +12,7 @@ import shutil
 import numpy as np
 
 from orchestrator import fmi
-from orchestrator.fmi import FmuArchive
+from orchestrator.fmi import FmuArchive, FmuInstance
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario
 from rotordrop.simulation import simulate
@@ -31,6 +33,27 @@ def test_runs_on_kept_archives_equal_a_run_on_fresh_ones(monkeypatch):
     fresh = _trajectory(simulate(model, SHORT_DROP, fmu_paths=paths, max_step=1e-4))
     for run in kept:
         assert np.array_equal(run, fresh)
+
+
+def test_a_kept_fmus_wrapper_serves_its_next_instance_and_a_fresh_ones_does_not(tmp_path):
+    copy = tmp_path / "amb.fmu"
+    shutil.copy(ensure_native_fmus()["amb"], copy)
+    kept = FmuArchive.kept(copy)
+    first = FmuInstance(kept, "amb_A")
+    first.instantiate()
+    first.free_instance()
+    second = FmuInstance(kept, "amb_B")
+    assert second._slave is first._slave and second._slave.instanceName == "amb_B"
+    second.instantiate()                    # the FMU's own fmi2Instantiate: a new instance
+    assert second._slave.component is not None
+    second.free_instance()
+    fresh = FmuArchive.open(copy)
+    third = FmuInstance(fresh, "amb_A")
+    third.instantiate()
+    third.free_instance()                   # unloads its library, as fmpy's freeInstance does
+    fourth = FmuInstance(fresh, "amb_A")
+    assert fourth._slave is not third._slave and fourth._slave is not first._slave
+    fresh.close()
 
 
 def test_a_kept_archive_is_opened_once_and_again_when_its_file_changes(tmp_path):
