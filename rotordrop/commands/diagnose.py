@@ -51,7 +51,7 @@ def run(args) -> int:
         raise InputError(f"--top must be at least 1, got {args.top}")
     policy = policy_of(args)
     if args.draft is not None:
-        from ..fitting.forms.draft import check_draft_folder
+        from ..fitting.forms.draft import check_draft_folder   # here: heavy, loaded beside the workers
         check_draft_folder(args.draft)
     load_plugins(args)
     record = read_record(args.record, args.column_map)
@@ -59,8 +59,8 @@ def run(args) -> int:
     # the workers start now, and import what they need while this process loads the
     # diagnosis's modules (~1 s each, side by side: the first simulation waited on both)
     simulation_pool(args.workers)
-    from ..analysis.compare import default_model
-    from ..fitting.diagnose import diagnose, summary_lines
+    from ..analysis.compare import default_model   # here, as the comment above says
+    from ..fitting.diagnose import diagnose, summary_lines   # (~1 s: scipy, the comparator)
     model = model or default_model(record)
     started = time.perf_counter()
     with system_fmus_of(args) as fmu_paths:
@@ -82,7 +82,7 @@ def _draft(result, model, record, folder) -> None:
     if not proposed:
         print(f"  --draft {folder}: no law beyond the catalog was proposed; nothing drafted")
         return
-    from ..fitting.forms.draft import write_draft
+    from ..fitting.forms.draft import write_draft   # here: only a proposed law is drafted
     written = write_draft(proposed, model, record.name, folder)
     print(f"  drafted {proposed['form']} as a plugin: " + ", ".join(str(p) for p in written))
     print(f"  next: rotordrop model calibrate {written[2]} {record.path or record.name} --plugin {written[1]} "

@@ -15,7 +15,7 @@ from ..model_file import ModelSpec
 from .policy import DEFAULT_POLICY
 
 if TYPE_CHECKING:
-    from .calibrate import Candidate
+    from .calibrate import Candidate   # annotations only: the fits load where candidates are made
 
 # the rig parameters a diagnosis considers mis-set, by default: those a rig file states
 # with the largest uncertainty (docs/rigs.md, "Measured or stated")
