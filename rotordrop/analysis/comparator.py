@@ -11,6 +11,7 @@ Units: s, m; every residual is dimensionless.
 """
 from __future__ import annotations
 
+import hashlib
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -78,6 +79,7 @@ class Comparator:
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
         self._measured_windows = None   # the measured side's window_table in its own frame, once
         self._blocks = None
+        self._last_side = None       # (digest of a simulation's readings, its SimulatedSide): ``_side_of``
 
     def _zero_rows(self) -> ZeroRows:
         """The levitated samples, with the drift fit's nuisance columns: the hum's lines, the
@@ -166,8 +168,20 @@ class Comparator:
         compared, measured, features = self.with_chain(simulated)
         if side is None or not (side.record is simulated is compared and side.rig is self.rig
                                 and side.window == self.window):
-            side = simulated_side(compared, self.rig, self.window)
+            side = self._side_of(compared)
         return Sides(compared, measured, features, prepare(compared, measured.t, side.planes), side.features)
+
+    def _side_of(self, compared: DropRecord) -> SimulatedSide:
+        """``simulated_side`` of ``compared``, kept for the last simulation by the digest of
+        its readings: the profile's zero columns (``fitting.chain_profile``) read the record
+        off its zeros against one simulation eight times, and denoising it is half of a
+        comparison."""
+        digest = hashlib.blake2b(b"".join(np.ascontiguousarray(channel).tobytes()
+                                          for table in (compared.x, compared.y) for channel in table.values())
+                                 + np.ascontiguousarray(compared.t).tobytes(), digest_size=16).digest()
+        if self._last_side is None or self._last_side[0] != digest:
+            self._last_side = (digest, simulated_side(compared, self.rig, self.window))
+        return self._last_side[1]
 
     def parts(self, simulated: DropRecord, side: SimulatedSide | None = None) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record (``side`` as in ``sides``)."""

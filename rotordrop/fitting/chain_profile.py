@@ -236,23 +236,25 @@ def measured_profile(evaluator, model, floor) -> ChainProfile | None:
         return None
     sds = np.array([(priors.gain if what == "gain" else priors.zero) / INTERVAL_Z for what, _ in names])
     steps = np.array([evaluator.policy.gain_step if what == "gain" else ZERO_STEP for what, _ in names])
-    at_unit = evaluator.remeasured(model, _gains(evaluator, names, np.zeros(len(names)))).residuals
-    anchor = np.zeros(len(names))
+    at_unit = _reread(evaluator, model, names, np.zeros(len(names)))
+    anchor, base = np.zeros(len(names)), at_unit
+    whitening = np.sqrt(np.asarray(floor.variance, float))
     for _ in range(ANCHOR_ROUNDS):
-        base = _reread(evaluator, model, names, anchor)
         columns = [(_reread(evaluator, model, names, anchor + steps[k] * np.eye(len(names))[k]) - base) / steps[k]
                    for k in range(len(names))]
-        profile = ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float), sds,
+        profile = ChainProfile(tuple(names), np.array(columns).T, whitening ** 2, sds,
                                floor.unprofiled_count, anchor.copy(), base - at_unit)
         found = profile.step(at_unit)
-        if np.max(np.abs(found - anchor) / sds) < ANCHOR_MOVE:
+        there = _reread(evaluator, model, names, found)
+        predicted = profile.profiled(at_unit)          # the linearisation's residuals at what it found
+        if np.sqrt(np.mean(((there - predicted) / whitening) ** 2)) < LINEAR_ENOUGH:
             break
-        anchor = found
+        anchor, base = found, there                    # linearise again where the nuisances are
     return profile
 
 
-ANCHOR_ROUNDS = 3    # Gauss-Newton steps on the reference: D07's nuisances need one, a 15 um zero two
-ANCHOR_MOVE = 0.1    # prior stds: a step this small moves the linearisation by less than the noise
+ANCHOR_ROUNDS = 3      # Gauss-Newton steps on the reference: most records need one, a 15 um zero two
+LINEAR_ENOUGH = 0.1    # floor units RMS: a linearisation that misses the re-measured residuals by less is kept
 
 
 def _gains(evaluator, names, q) -> dict:
