@@ -5,9 +5,10 @@ A probe reads g x + z0: a scale factor g near 1 (+-5 % on an eddy-current system
 zero z0 near the bearing centre (to within 20 um, set by touching the backup bearing).
 Both are linear in the reading, but the metric is not (features, window statistics), so
 they are profiled by variable projection on the metric linearised in them: at a
-reference simulation (the floor's model) each free channel's gain and zero is stepped
-once by re-measuring (no co-simulation: a gain reads the simulation through it, a zero
-reads the record off it), which gives the residuals' Jacobian J in the nuisances q.
+reference simulation (the floor's model) each free channel's gain and zero is stepped by
+re-measuring (no co-simulation: a gain reads the simulation through it, a zero reads the
+record off it; ``measured_profile``), which gives the residuals' Jacobian J in the
+nuisances q.
 Every residual vector judged under that floor is then the one the best nuisances leave,
 
     dq = argmin |W (r + J dq)|^2 / c + |dq / s|^2,        r_profiled = r + J dq,
@@ -44,7 +45,6 @@ from ..confidence import INTERVAL_Z
 from ..planes import POSITION_COLUMNS
 
 ROUNDS = 8          # fixed-point rounds of the nuisances and the misfit's scale (converged to 1e-4 in 3-5 on D07)
-ZERO_STEP = 1e-6    # m: a zero's difference step, the probes' noise (the metric is linear in it but for its features)
 
 
 @dataclass(frozen=True)
@@ -54,18 +54,12 @@ class ChainProfile:
     units per unit gain or per m of zero, at the reference simulation read through the
     chain as it is), fitted under the whitening ``variance`` (the floor's) and the prior
     stds ``prior_sds`` (1 or m, per column).  ``count(whitened)``: the effective number of
-    independent pieces of a whitened residual vector (``Floor.unprofiled_count``).
-    A zero of 15 um moves the clearance-based features further than 15 times a 1 um step
-    does, so J is measured at the reference's own best nuisances (``anchor``, Gauss-Newton
-    on the reference, ``measured_profile``) and a residual vector r at unit gains and zero
-    zeros is taken as r + ``offset`` there: exact at the reference, first order about it."""
+    independent pieces of a whitened residual vector (``Floor.unprofiled_count``)."""
     names: tuple
     jacobian: np.ndarray
     variance: np.ndarray
     prior_sds: np.ndarray
     count: object = None
-    anchor: np.ndarray | None = None   # q where J was measured (gain - 1, m; the reference's best), default 0
-    offset: np.ndarray | None = None   # r(anchor) - r(0) at the reference: what the linearisation misses there
 
     @property
     def size(self) -> int:
@@ -96,26 +90,18 @@ class ChainProfile:
         (a fixed point from the prior's mean).  A model the record rejects leaves a misfit
         that says little of the chain, so the prior holds it and a gain or a zero never
         stands in for missing physics; once the model explains the record, the data set it."""
-        w = self._anchored(residuals) / np.sqrt(self.variance)
+        w = np.asarray(residuals, float) / np.sqrt(self.variance)
         j = self.whitened_jacobian()
         unit = np.eye(len(self.names))
-        at = self._anchor_units()
         du, inflation = np.zeros(len(self.names)), self._inflation(w)
-        for _ in range(ROUNDS):      # the prior on the whole nuisance, anchor + du
-            moved = -np.linalg.solve(j.T @ j / inflation + unit, j.T @ w / inflation + at)
+        for _ in range(ROUNDS):
+            moved = -np.linalg.solve(j.T @ j / inflation + unit, j.T @ w / inflation)
             inflation = self._inflation(w + j @ moved)
             done = np.max(np.abs(moved - du)) < 1e-4
             du = moved
             if done:
                 break
-        return at + du, inflation
-
-    def _anchor_units(self) -> np.ndarray:
-        return np.zeros(len(self.names)) if self.anchor is None else self.anchor / self.prior_sds
-
-    def _anchored(self, residuals) -> np.ndarray:
-        residuals = np.asarray(residuals, float)
-        return residuals if self.offset is None else residuals + self.offset
+        return du, inflation
 
     def step(self, residuals: np.ndarray) -> np.ndarray:
         """q (gain - 1, zero in m, per column) that ``residuals`` asks for (``fit``)."""
@@ -126,8 +112,7 @@ class ChainProfile:
         residuals = np.asarray(residuals, float)
         if residuals.size != self.size:
             return residuals
-        anchor = np.zeros(len(self.names)) if self.anchor is None else self.anchor
-        return self._anchored(residuals) + self.jacobian @ (self.step(residuals) - anchor)
+        return residuals + self.jacobian @ self.step(residuals)
 
     def covariance(self, residuals: np.ndarray) -> np.ndarray:
         """The nuisances' posterior covariance (units of dq) under ``fit``'s inflation."""
@@ -196,19 +181,16 @@ def stacked_profile(floors: list) -> ChainProfile | None:
     sizes = [f.variance.size for f in floors]
     jacobian = np.zeros((sum(sizes), sum(len(p.names) for p in profiles if p is not None)))
     row = col = 0
-    names, sds, anchors, offsets = [], [], [], []
+    names, sds = [], []
     for k, (p, size) in enumerate(zip(profiles, sizes)):
         if p is not None:
             jacobian[row:row + size, col:col + len(p.names)] = p.jacobian
             names += [(what, f"{c}[{k}]") for what, c in p.names]
             sds += list(p.prior_sds)
-            anchors += list(p.anchor if p.anchor is not None else np.zeros(len(p.names)))
             col += len(p.names)
-        offsets.append(p.offset if p is not None and p.offset is not None else np.zeros(size))
         row += size
     variance = np.concatenate([np.asarray(f.variance, float) for f in floors])
-    return ChainProfile(tuple(names), jacobian, variance, np.array(sds), _stacked_count(floors),
-                        np.array(anchors), np.concatenate(offsets))
+    return ChainProfile(tuple(names), jacobian, variance, np.array(sds), _stacked_count(floors))
 
 
 def _stacked_count(floors: list):
@@ -226,35 +208,38 @@ def _stacked_count(floors: list):
 def measured_profile(evaluator, model, floor) -> ChainProfile | None:
     """The profile of the gains and zeros the rig and the record leave open
     (``chain.zeros.ZeroPriors``: ``gain_channels``, every channel's zero where
-    ``zero_tolerance`` > 0) at ``model``'s kept simulation: one re-measuring per nuisance,
-    a gain stepped by the policy's ``gain_step``, a zero by ZERO_STEP; None when none is
-    open or the model cannot simulate the record."""
+    ``zero_tolerance`` > 0) at ``model``'s kept simulation, by re-measuring it: a gain's
+    column a forward difference of the policy's ``gain_step``, a zero's the central secant
+    over +-ZERO_SECANT of its prior's 95 % half-width (the features that look for the
+    clearance answer a 15 um zero more than 15 times a 1 um one: linearised on 1 um it was
+    found at 11.2 um, on +-10 um at 14.7 [14.3, 15.1]); None when none is open or the
+    model cannot simulate the record.  Always at the chain as it is (unit gains, zero
+    zeros): a profile linearised at one model's own best nuisances carries that model's
+    answer into every other's (a baseline lacking D07's side load wants zeros of -31 um,
+    and the candidates judged about them lost the side load)."""
     priors = evaluator.gain_priors
     names = [("gain", c) for c in priors.gain_channels] + \
         ([("zero", c) for c in POSITION_COLUMNS] if priors.zero > 0.0 else [])
     if not names or evaluator.result_of(model) is None:
         return None
-    sds = np.array([(priors.gain if what == "gain" else priors.zero) / INTERVAL_Z for what, _ in names])
-    steps = np.array([evaluator.policy.gain_step if what == "gain" else ZERO_STEP for what, _ in names])
-    at_unit = _reread(evaluator, model, names, np.zeros(len(names)))
-    anchor, base = np.zeros(len(names)), at_unit
-    whitening = np.sqrt(np.asarray(floor.variance, float))
-    for _ in range(ANCHOR_ROUNDS):
-        columns = [(_reread(evaluator, model, names, anchor + steps[k] * np.eye(len(names))[k]) - base) / steps[k]
-                   for k in range(len(names))]
-        profile = ChainProfile(tuple(names), np.array(columns).T, whitening ** 2, sds,
-                               floor.unprofiled_count, anchor.copy(), base - at_unit)
-        found = profile.step(at_unit)
-        there = _reread(evaluator, model, names, found)
-        predicted = profile.profiled(at_unit)          # the linearisation's residuals at what it found
-        if np.sqrt(np.mean(((there - predicted) / whitening) ** 2)) < LINEAR_ENOUGH:
-            break
-        anchor, base = found, there                    # linearise again where the nuisances are
-    return profile
+    base = _reread(evaluator, model, names, np.zeros(len(names)))
+    columns, sds = [], []
+    for k, (what, _) in enumerate(names):
+        unit = np.eye(len(names))[k]
+        if what == "gain":
+            step = evaluator.policy.gain_step
+            columns.append((_reread(evaluator, model, names, step * unit) - base) / step)
+            sds.append(priors.gain / INTERVAL_Z)
+        else:
+            step = ZERO_SECANT * priors.zero
+            columns.append((_reread(evaluator, model, names, step * unit)
+                            - _reread(evaluator, model, names, -step * unit)) / (2.0 * step))
+            sds.append(priors.zero / INTERVAL_Z)
+    return ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float), np.array(sds),
+                        floor.unprofiled_count)
 
 
-ANCHOR_ROUNDS = 3      # Gauss-Newton steps on the reference: most records need one, a 15 um zero two
-LINEAR_ENOUGH = 0.1    # floor units RMS: a linearisation that misses the re-measured residuals by less is kept
+ZERO_SECANT = 0.5    # of a zero's prior 95 % half-width: the secant's half-span, the middle of the zeros' range
 
 
 def _gains(evaluator, names, q) -> dict:
