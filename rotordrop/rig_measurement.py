@@ -17,16 +17,16 @@ from .rig_geometry import RigError
 CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains", "zeros", "drifts", "zero_tolerance",
               "drift_tolerance", "gain_tolerance")
 
-# A probe's zero is never known to better than how it was set, so it is profiled by default
-# (out of the metric, fitting.chain_profile; docs/rigs.md, "Priors"): zeroed on the bearing
-# centre by touching the backup bearing round its clearance, it is off by up to 20 um (95 %).  Its
-# drift defaults to 0: an eddy-current probe drifts with its temperature, which changes by
-# far less than a kelvin in the second a drop lasts unless the contact heats the probe's
-# target; a rig whose probes sit that close states ``drift_tolerance`` (TYPICAL below).
-DEFAULT_ZERO_TOLERANCE = 20e-6
+# The zero and drift tolerances default to 0: the probes read the bearing centre as zero
+# and do not drift, as the records of the project's and the independent simulator do.  A
+# rig states its own to have them profiled out (docs/rigs.md, "Priors").  Profiled by
+# default, a zero (with a bearing offset) takes the static shift of a side load the model
+# lacks: D07 is then unexplained, with the zeros regressed on the fall (0.6.0-0.7.0) and
+# out of the metric alike (0.8.0, docs/records.md).  TYPICAL_*: what a rig engineer would state.
+DEFAULT_ZERO_TOLERANCE = 0.0
 DEFAULT_DRIFT_TOLERANCE = 0.0
-TYPICAL_ZERO_TOLERANCE = DEFAULT_ZERO_TOLERANCE   # m: a probe zeroed on the bearing centre by touching
-                                   # the backup bearing round its clearance (the centre of a measured circle)
+TYPICAL_ZERO_TOLERANCE = 20e-6     # m: a probe zeroed on the bearing centre by touching the backup bearing
+                                   # round its clearance (the centre of a measured circle) is off by this
 TYPICAL_DRIFT_TOLERANCE = 5e-6     # m/s: 2 um over a 0.4 s drop, an eddy-current probe's thermal drift
                                    # (~0.05 % of its range per K) over the few kelvin a drop's contact heats it
 # A probe's gain is never known to better than its data sheet's scale factor, so it is profiled

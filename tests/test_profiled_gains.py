@@ -12,8 +12,8 @@ they leave.
 - co-simulated: a drop of the baseline model read through gains 4 % off is explained by
   the baseline under its floor once the gains are profiled, and not when the record
   states them known; a gain the record states is not fitted; a drop read through probes
-  zeroed 12 um off the bearing centre is explained with its zeros found, and not when the
-  record states them known.
+  zeroed 12 um off the bearing centre, stating the data sheet's zero tolerance, is
+  explained with its zeros found, and not when they are known (the default).
 """
 from dataclasses import replace
 
@@ -27,7 +27,7 @@ from rotordrop.confidence import INTERVAL_Z
 from rotordrop.fitting.evaluator import Evaluator
 from rotordrop.fitting.chain_profile import ChainProfile, stacked_profile
 from rotordrop.model_file import ModelSpec
-from rotordrop.rig_measurement import DEFAULT_GAIN_TOLERANCE
+from rotordrop.rig_measurement import DEFAULT_GAIN_TOLERANCE, TYPICAL_ZERO_TOLERANCE
 from rotordrop.simulation import scenario_for, simulate
 from rotordrop.workers.pool import InlineExecutor
 
@@ -191,7 +191,7 @@ def test_a_drop_read_through_off_centre_probes_is_explained_with_its_zeros_found
         record.measurement = dict(stated)
         return Evaluator(record, pool=InlineExecutor())
 
-    profiled = evaluator({})
+    profiled = evaluator({"zero_tolerance": TYPICAL_ZERO_TOLERANCE})     # the data sheet's, stated
     floor = profiled.floor_of(model)
     residuals = profiled.evaluate(model).residuals
     found = floor.profile.zeros_report(residuals)
