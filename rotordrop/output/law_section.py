@@ -187,7 +187,9 @@ def _not_proposed(form: dict, source: str) -> str:
                 "cannot tell these ports apart; no law proposed.")
     else:
         text = "no form at the ports tried reaches the floor and passes the nested test; no law proposed."
-    rows = [[name, key, max(abs(v) for v in bound) if isinstance(bound, (list, tuple)) else bound]
+    whole = set(form.get("not_constrained") or ())
+    rows = [[name + (" (not constrained by this record)" if name in whole else ""), key,
+             max(abs(v) for v in bound) if isinstance(bound, (list, tuple)) else bound]
             for name, bounds in (form.get("detection_limits") or {}).items() for key, bound in bounds.items()]
     table = html_table(["form", "coefficient", "95 % detection limit (|value| <)"], rows) if rows else ""
     return f"<p>{html.escape(source)}: {html.escape(text)}</p>{table}"

@@ -61,6 +61,8 @@ class Form:
     built_in: str | None = None      # the FMU's own parameters' prefix (fmus/backup_bearing/forms.py,
                                      # fmus/amb/model.py): native FMUs run it; None: the physics term (Python FMUs)
     roles: tuple = ROLES             # the FMUs the built-in parameters are set on
+    limits_only: bool = False        # the tier reports its detection limit by a scan (forms.scan_limits),
+                                     # never screens or fits it: the record cannot identify it (the race drag)
 
     def spans(self, order: int) -> set:
         """The catalog candidates the first ``order`` coefficients span."""
@@ -202,16 +204,15 @@ FORMS = (
          "inner-race drag torque (N m)", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b + 0.005 N m (c1 v + c2 v^2), "
          "v = |w_b| / 1000 rad/s", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b",
          (Coefficient("c1", 0.5, -0.5, 10.0), Coefficient("c2", 0.5, -5.0, 10.0)), built_in="race_drag",
-         scale=RACE_SPIN_SCALE),
+         scale=RACE_SPIN_SCALE, limits_only=True),
 )
-# The forms the tier tries.  Not the race drag: the race spin is not measured, and on a
-# co-simulated full drop with c1 = 4 a fit from zero stalls at c1 = 0.68 with a 95 %
-# interval [0.30, 0.78] that excludes the truth (whose error is a quarter of it): the
-# landscape is too rough for its local intervals, so the tier would risk a confident wrong
-# law (docs/forms.md, "Which ports this rig can resolve").  It is built in and drafted alike,
-# for a user who adds it by hand (``registered(ALL_FORMS)``).
+# The forms the tier tries.  The race drag only for its detection limit, by a scan
+# (``limits_only``, forms.scan_limits): under Coulomb friction the journal feels mu F_n
+# whatever the race spins at, so while it slips (most of a drop) the drag changes only the
+# race's spin, which is not measured; on a co-simulated full drop made with c1 = 4 the
+# error is flat from c1 = 2 to 8 and a local fit stalls with an interval excluding the
+# truth (docs/forms.md, "Which ports this rig can resolve").  A user adds it by hand.
 ALL_FORMS = FORMS
-FORMS = tuple(f for f in ALL_FORMS if f.name != "race_drag_vs_spin")
 FORM_BY_NAME = {f.name: f for f in ALL_FORMS}
 
 

@@ -21,6 +21,8 @@ The method, in order:
    catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
    failure instant's offset; a second coefficient only when the first does not reach the
    floor.
+   A limits-only form (``Form.limits_only``: the race drag) is neither screened nor
+   fitted; it gets its detection limit by a scan (``forms.scan_limits``).
 4. Proposal: a form is proposed only when it reaches the floor (whitened <= the policy's explained),
    passes the nested test against the base under its own floor
    (``verdict.partner_claimed``: the likelihood ratio over the dispersion beats the
@@ -46,6 +48,7 @@ from ...progress import stage
 from .bases import catalog_best, restarted
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
+from .scan_limits import scan_limits
 
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
@@ -68,7 +71,7 @@ def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_ra
 def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     base = catalog_best(diagnosis, evaluator)
     base_floor = base.floor or evaluator.floor_of(base.model)
-    screened = _screened(base, forms, evaluator, visited, log)
+    screened = _screened(base, [f for f in forms if not f.limits_only], evaluator, visited, log)
     fitted = [_fit_orders(form, base, evaluator, floor, log, z) for form, _, z, floor in screened[:SCREENED_FITS]]
     # the same explanation fitted afresh from its start (forms.bases): the forms the record
     # showed evidence for (they lowered the base) are screened and fitted from there too
@@ -80,13 +83,14 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
                    for form, _, z, floor in again[:SCREENED_FITS]]
     proposal, ambiguous = _select(fitted, [b for b in (base, fresh) if b is not None], evaluator, log)
     not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
-    limits = _limits(base, not_proposed, evaluator, base_floor)
+    limits, not_constrained = _limits(base, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
               "restarted_base": None if fresh is None else {"whitened_error": fresh.whitened,
                                                             "model": fresh.model.describe()},
               "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
                                                          for f, _, _, _ in screened[SCREENED_FITS:]],
-              "detection_limits": limits, "ambiguous": ambiguous, "proposed": None,
+              "detection_limits": limits, "not_constrained": not_constrained, "ambiguous": ambiguous,
+              "proposed": None,
               "explained_below": evaluator.policy.explained,
               "catalog_alike": [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]}
     if proposal is not None:
@@ -316,10 +320,19 @@ def _tried_row(entry) -> dict:
             "chosen": chosen.name if chosen is not None else None}
 
 
-def _limits(base, forms, evaluator, floor) -> dict:
-    """95 % detection limits of each form not proposed (its highest order, on the base)."""
-    candidates = [effect_candidate(base.model, f.effect_name(max(f.orders))) for f in forms]
-    return detection_limits(base.model, candidates, evaluator, floor)
+def _limits(base, forms, evaluator, floor) -> tuple[dict, list]:
+    """(95 % detection limits of each form not proposed, at its highest order on the base;
+    the limits-only forms this record does not constrain at all).  A limits-only form's
+    limit is its scan's (``forms.scan_limits``: its residual is not linear in its size)."""
+    candidates = [effect_candidate(base.model, f.effect_name(max(f.orders))) for f in forms if not f.limits_only]
+    limits = detection_limits(base.model, candidates, evaluator, floor)
+    not_constrained = []
+    for form in (f for f in forms if f.limits_only):
+        bounds, unconstrained = scan_limits(form, base.model, evaluator, floor)
+        limits.update(bounds)
+        if unconstrained:
+            not_constrained.append(form.effect_name(max(form.orders)))
+    return limits, not_constrained
 
 
 def proposal_lines(proposed: dict) -> list[str]:
@@ -356,8 +369,10 @@ def form_lines(report: dict) -> list[str]:
         lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
                  "no law proposed"]
     for name, bounds in report.get("detection_limits", {}).items():
+        whole = " (its whole range: not constrained by this record)" if name in report.get("not_constrained", ()) \
+            else ""
         lines.append(f"  not proposed, 95 % detection limit: {name}: " +
-                     ", ".join(f"|{k}| < {v:.3g}" for k, v in _limit_values(bounds)))
+                     ", ".join(f"|{k}| < {v:.3g}" for k, v in _limit_values(bounds)) + whole)
     return lines
 
 
