@@ -10,7 +10,7 @@ unexplained verdict (timed on its own), and prints:
   holds the truth;
 * the drafted plugin (``--draft``) calibrated to the record (``model calibrate``'s
   ``calibrate``): its whitened error in floor units;
-* the tier's wall time (the target: <= 3 minutes on this 2-core machine).
+* the tier's wall time (the target: <= 3 minutes on this 2-core machine) and its simulations.
 
     nice -n 10 python benchmarks/forms.py              # D14 and D13
     nice -n 10 python benchmarks/forms.py D14 --json OUT.json
@@ -89,9 +89,11 @@ def run(name: str, answers: dict, log, refit_base: bool = False) -> dict:
     if refit_base:
         diagnosis = calibrated_base(diagnosis, record, evaluator)
         out["catalog_best_whitened"] = diagnosis.ranking[0].whitened
-    started = time.perf_counter()
-    report = propose_form(diagnosis, evaluator, log)
+    started, simulations = time.perf_counter(), evaluator.simulations
+    report = propose_form(diagnosis, evaluator,
+                          lambda line: log(f"[{evaluator.simulations - simulations} sims] {line}"))
     out["tier_wall_s"] = time.perf_counter() - started
+    out["tier_simulations"] = evaluator.simulations - simulations
     out["lines"] = form_lines(report)
     out["tier"] = {k: v for k, v in report.items() if k != "proposed"}
     proposed = report["proposed"]
@@ -145,7 +147,7 @@ def main() -> int:
             print(f"  {line}")
         if "tier_wall_s" in result:
             print(f"  expected form {result['expected_form']}; proposed {result.get('proposed_form')}; "
-                  f"tier {result['tier_wall_s']:.0f} s")
+                  f"tier {result['tier_wall_s']:.0f} s, {result['tier_simulations']} simulations")
         if "max_relative_deviation" in result:
             print(f"  law vs truth over the visited range: max deviation {result['max_relative_deviation']:.1%}, "
                   f"band holds the truth: {result['band_holds_truth']}")

@@ -5,7 +5,13 @@ two speeds.  A constant mu fitted jointly is flagged by the consistency check; t
 campaign's forms tier proposes friction vs slip with the true slope inside its 95 %
 interval and the true law inside its band, and with the law the drops are consistent.
 The tier runs only on a flag: on unflagged checks (a campaign the catalog explains) it
-fits nothing and returns {}."""
+fits nothing and returns {}.
+
+A flagged rig parameter too: a machine whose contact stiffens with the penetration
+(k_c delta + k_c delta^2 / d0, from a physics plugin of this test's own), with a known
+unbalance so that the faster drop presses harder, dropped at two speeds: the drops'
+contact_stiffness disagree (flagged), and the contact form, fitted jointly with
+contact_stiffness, makes them consistent."""
 import textwrap
 
 import numpy as np
@@ -110,3 +116,83 @@ def test_nothing_flagged_nothing_tried():
             raise AssertionError(f"the tier simulated ({name}) without a flag")
     checks = [{"coordinate": "contact_friction.mu", "flagged": False}, {"coordinate": "side_load.Fy", "flagged": False}]
     assert campaign_forms(NoSimulation(), NoSimulation(), checks, [NoSimulation()]) == {}
+
+
+CONTACT_D0 = 3e-6                  # m: the world's contact k_c delta (1 + delta / d0), the form's c2 = 1e-5 m / d0
+CONTACT_SPEEDS = (400.0, 1400.0)
+CONTACT_T_END = 0.07
+UNBALANCE = {"u": 1.2e-4, "phase": 0.0}      # known to the campaign: the faster drop's contacts are harder
+
+CONTACT_PHYSICS = '''
+import math
+from fmus.physics_terms import PhysicsTerm, TermParameter
+
+def stiffening_contact(state, params):
+    """k_c delta^2 / d0 beside the plain contact (pushes only), with its Coulomb friction mu."""
+    if state.penetration <= 0.0:
+        return 0.0, 0.0, 0.0
+    extra = state.contact_stiffness * state.penetration ** 2 / params["d0"]
+    f = -params["mu"] * extra * math.tanh(state.slip / 1e-3)
+    return -extra * state.nx - f * state.ny, -extra * state.ny + f * state.nx, state.journal_radius * f
+
+PHYSICS_TERMS = [PhysicsTerm("test_stiffening_contact", "journal",
+                             (TermParameter("d0", "m", 0.0), TermParameter("mu", "1", 0.0)), stiffening_contact)]
+'''
+
+CONTACT_PLUGIN = '''
+from pathlib import Path
+from rotordrop.effects import Effect, EffectParameter, register_effect
+
+def ports(values):
+    return {r: {"test_stiffening_contact.d0": values["d0"], "test_stiffening_contact.mu": values["mu"]}
+            for r in ("bearing_A", "bearing_B")}
+
+register_effect(Effect("test_stiffening_contact", "a contact stiffening with penetration (the test's own world)",
+                       (EffectParameter("d0", "m", 1e-7, 1e-3, 0.0, 5e-6), EffectParameter("mu", "1", 0.0, 0.5, 0.0, 0.1)),
+                       ports, physics=(Path(__file__).with_name("own_physics.py"),)))
+'''
+
+
+@pytest.fixture(scope="module")
+def flagged_stiffness(tmp_path_factory, private_fmu_cache):
+    folder = tmp_path_factory.mktemp("contact_world")
+    (folder / "own_physics.py").write_text(textwrap.dedent(CONTACT_PHYSICS))
+    (folder / "own_plugin.py").write_text(textwrap.dedent(CONTACT_PLUGIN))
+    plugins.load_plugin(folder / "own_plugin.py")
+    machine = ModelSpec().with_effect("unbalance", UNBALANCE)
+    truth = machine.with_effect("contact_friction", {"mu": 0.1}).with_effect("test_stiffening_contact",
+                                                                              {"d0": CONTACT_D0, "mu": 0.1})
+    records = [simulate_record(truth, scenario_for(truth, speed0=s, t_end=CONTACT_T_END), noise=True, seed=80 + k,
+                               name=f"contact-{int(s)}") for k, s in enumerate(CONTACT_SPEEDS)]
+    CATALOG.pop("test_stiffening_contact")        # the campaign must not know the world's law
+    shared = (["contact_friction"], ["contact_stiffness"])
+    campaign = Campaign("contact world", records, machine, *shared)
+    evaluators = evaluators_for(campaign)
+    joint = calibrate_campaign(campaign, *shared, evaluators=evaluators)
+    fits = drop_by_drop(campaign, *shared, evaluators=evaluators, start=joint.values)
+    checks = consistency([drop_fit(f) for f in fits], coordinate_names(joint.candidate.physical), joint.z)
+    report = campaign_forms(campaign, joint, checks, evaluators, forms=(FORM_BY_NAME["contact_vs_penetration"],))
+    yield checks, report
+    plugins._PLUGINS.remove(str((folder / "own_plugin.py").resolve()))
+    shutdown_pools()
+
+
+def test_a_flagged_contact_stiffness_is_made_consistent_by_the_contact_form(flagged_stiffness):
+    checks, report = flagged_stiffness
+    flags = {c["coordinate"]: c["flagged"] for c in checks}
+    assert flags["contact_stiffness.contact_stiffness"] and not flags["contact_friction.mu"], checks
+    proposed = report["proposed"]
+    assert proposed is not None and proposed["form"] == "contact_vs_penetration", report["tried"]
+    tried = report["tried"][0]
+    assert tried["consistent"] and not any(c["flagged"] for c in tried["consistency"])
+    assert max(proposed["drops_whitened"]) <= 2.5 and proposed["whitened_after"] < proposed["whitened_before"]
+    assert list(proposed["coefficients"]) == ["c2"]        # beside contact_stiffness: c1 would add nothing
+    low, high = proposed["intervals"][proposed["effect"]]["c2"]
+    assert low > 0.0                                       # a contact that stiffens, as the world's does
+    # the force law (contact_stiffness and c2 together, which the drops trade against each
+    # other) holds the world's inside its band over the penetrations the drops visited
+    curve = proposed["curve"]
+    delta = np.asarray(curve["x"])
+    truth = 2e7 * delta * (1.0 + delta / CONTACT_D0)      # the reference rig's k_c = 2e7 N/m
+    assert delta[-1] > 5e-6
+    assert np.all((np.asarray(curve["low"]) <= truth) & (truth <= np.asarray(curve["high"])))

@@ -23,9 +23,12 @@ load takes, in each drop, the value of its law weighted by that drop's contacts.
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..effects import get_effect
+from ..fitting.coordinates import DEFAULT_RATIO
 from ..fitting.floor import information_criterion
 from ..fitting.forms.catalog import FORMS, registered
 from ..fitting.forms.law import law_curve, visited_range, CURVE_POINTS
@@ -39,9 +42,17 @@ FORM_ROUNDS = 2             # a joint form fit's refits under its own floor
 
 def forms_for(coordinate: str, forms=FORMS) -> list:
     """The forms whose variable could carry a flagged ``part.parameter``'s difference: the
-    forms built on that catalog constant (``Form.companion``: friction's mu)."""
+    forms built on that catalog constant (``Form.companion``: friction's mu), or on that
+    rig parameter (``Form.rig_law``, or a coefficient that spans it: the contact form and
+    ``contact_stiffness``, the mount form and ``mount_stiffness``).  Never a limits-only
+    form (the tier cannot fit it)."""
     part = coordinate.split(".", 1)[0]
-    return [f for f in forms if f.companion == part]
+    return [f for f in forms if not f.limits_only
+            and (f.companion == part or part in f.rig_law or part in f.spans(max(f.orders)))]
+
+
+def _built_on(form, coordinate: str) -> bool:
+    return bool(forms_for(coordinate, (form,)))
 
 
 def campaign_forms(campaign, joint, checks, evaluators, log=None, forms=FORMS) -> dict:
@@ -66,34 +77,71 @@ def _effects_of(joint) -> tuple[list, list]:
 
 
 def _start(form, joint, flagged, campaign, evaluators) -> dict:
-    """The form's start from the drops' disagreement (the module doc, 1)."""
-    check = next(c for c in flagged if c["coordinate"].split(".", 1)[0] == form.companion)
-    constant = check["coordinate"].split(".", 1)[1]
+    """The form's start from the drops' disagreement (the module doc, 1): the drops'
+    constants m_i against the form's gain at each drop's pivot, g_i (``_gain``: how much
+    the form's first coefficient moves the constant the catalog's law would need there),
+    on the weighted line m_i = a + c1 g_i, its slope clipped into the coefficient's range,
+    the line through the drops' weighted centre.  For a friction form g_i = x_i / scale."""
+    check = next(c for c in flagged if _built_on(form, c["coordinate"]))
+    part, constant = check["coordinate"].split(".", 1)
     values = np.array([d["value"] for d in check["drops"]], float)
     sigma = np.array([max(abs(d["interval"][1] - d["interval"][0]) / 2 / evaluators[0].policy.interval_z, 1e-12)
                       for d in check["drops"]], float)
+    rig = part != form.companion
     pivots = []
     for record, model in zip(campaign.records, joint.models()):
-        drop_model = model.with_effect(form.companion, {constant: float(values[len(pivots)])})
-        pivots.append(visited_range(form, drop_model, record)[2] / form.scale)
+        value = float(values[len(pivots)])
+        # a rig parameter's pivot under the joint's value: a drop fitted stiffer penetrates less
+        # in its own model, which would read the law's stiffening backwards
+        drop_model = model if rig else model.with_effect(part, {constant: value})
+        visited = visited_range(form, drop_model, record)
+        # a rig parameter's linear constant is set by a drop's hardest contacts: its largest value
+        pivots.append(_gain(form, model, part, visited[1]) if rig else visited[2] / form.scale)
     pivots, weights = np.asarray(pivots), 1.0 / sigma ** 2
     slope = np.polyfit(pivots, values, 1, w=1.0 / sigma)[0]
     first = form.coefficients[0]
     slope = float(np.clip(slope, first.lower, first.upper))
     # the line through the drops' weighted centre, its constant inside the effect's range
     centre = float(np.sum(weights * values) / np.sum(weights)), float(np.sum(weights * pivots) / np.sum(weights))
-    bounds = next(p for p in get_effect(form.companion).parameters if p.name == constant)
-    intercept = float(np.clip(centre[0] - slope * centre[1], bounds.lower, bounds.upper))
-    return {form.companion: {constant: intercept}, form.effect_name(1): {first.name: slope}}
+    if rig:
+        nominal = campaign.model.load_rig().parameter(part)
+        low, high = nominal / DEFAULT_RATIO, nominal * DEFAULT_RATIO
+    else:
+        bounds = next(p for p in get_effect(form.companion).parameters if p.name == constant)
+        low, high = bounds.lower, bounds.upper
+    intercept = float(np.clip(centre[0] - slope * centre[1], low, high))
+    return {part: {constant: intercept}, form.effect_name(1): {first.name: slope}}
+
+
+GAIN_STEP = 1e-3        # relative step of the rig parameter in the law's slope
+
+
+def _gain(form, model, key: str, x: float) -> float:
+    """How much the rig parameter ``key`` of the catalog's law at ``x`` must change to do what
+    one unit of the form's first coefficient does there: (law(c = 1) - law(c = 0)) /
+    (d law / d key), the form's linear reading of a drop's own constant."""
+    value = float(model.parameters[key]) if key in model.parameters else float(model.load_rig().parameter(key))
+    first = form.coefficients[0]
+    plain = float(form.law(model, [x])[0])
+    moved = float(form.law(model.with_effect(form.effect_name(1), {first.name: 1.0}), [x])[0])
+    stiffer = float(form.law(model.with_parameters({key: value * (1.0 + GAIN_STEP)}), [x])[0])
+    slope = (stiffer - plain) / (value * GAIN_STEP)
+    return (moved - plain) / slope if slope else 0.0
 
 
 def _try(form, campaign, joint, flagged, evaluators, log) -> dict:
     effects, parameters = _effects_of(joint)
     start = {**joint.values, **_start(form, joint, flagged, campaign, evaluators)}
     log(f"campaign forms: {form.name} from the drops' constants: {start}")
+    if form.companion is None:
+        # a rig parameter's fit starts at the model's value (``start_of``): the form's start puts it there
+        campaign = replace(campaign, model=campaign.model.with_parameters(
+            {k: start[k][k] for k in parameters if k in start}))
     options = JointFitOptions(floor_rounds=FORM_ROUNDS)
     fits, policy = [], evaluators[0].policy
-    for order in form.orders:
+    # a coefficient that spans a rig parameter fitted beside it adds nothing (the contact
+    # form's c1 beside contact_stiffness): those orders are not tried
+    for order in (o for o in form.orders if not form.spans(o) & set(parameters)):
         name = form.effect_name(order)
         if order > 1:       # the rest as fitted, the new coefficient off
             start = dict(fits[-1].values)
