@@ -10,7 +10,7 @@ bound of ``fitting.limits`` (one probe step from zero) can exclude a drag the re
 does not exclude: on a full co-simulated drop made with c1 = 4 the error falls from zero
 to c1 = 2 and is flat from 2 to 8.
 
-So each coefficient is scanned, alone, over its range (SCAN_MULTIPLES x its typical value,
+So each coefficient is scanned, alone, over its range (SCAN_MULTIPLES x its typical value, about
 clipped to its bounds) on top of the base, under the base's floor, and a value is
 excluded only when the likelihood-ratio statistic n_eff (W(c)^2 - W_base^2) / max(1, W_base^2)
 exceeds z95^2 (3.84, one coefficient): the nested test's statistic of ``verdict.partner_claimed``
@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-SCAN_MULTIPLES = (-4.0, -2.0, -1.0, 1.0, 2.0, 4.0, 8.0, 16.0)   # x the coefficient's typical value
+SCAN_MULTIPLES = (-2.0, -1.0, 1.0, 4.0, 16.0)   # x the coefficient's typical value
 
 
 def scan_values(coefficient) -> list[float]:

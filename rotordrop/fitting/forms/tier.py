@@ -35,6 +35,8 @@ The method, in order:
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from ..calibrate import effect_candidate, fit_candidate, joint_candidate
@@ -54,6 +56,7 @@ FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
 SCREEN_EVALUATIONS = 5      # least-squares evaluations of a form's screening fit
 SCREEN_STARTS = 3           # short fits per form, from its best starts
+SIDE_BY_SIDE = 6          # screening starts whose floors are measured at once (the pool stays busy)
 TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a form's first coefficient's starts, x its typical value
 
 
@@ -160,25 +163,39 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
         starts = list({tuple(np.round(z, 12)): z for z in starts}.values())   # a form with no constant: one set
         for z in starts:
             evaluator.submit(joint.model(z))                                  # side by side
-        scored = [_own_floor_score(joint.model(z), evaluator) for z in starts]
+        with ThreadPoolExecutor(min(len(starts), SIDE_BY_SIDE)) as threads:  # the floors too
+            scored = list(threads.map(lambda z: _own_floor_score(joint.model(z), evaluator), starts))
         order = [k for k in np.argsort([score for score, _ in scored]) if np.isfinite(scored[k][0])]
         if order and log is not None:
             log(f"forms: {form.name}: best of {len(starts)} starts whitened {scored[order[0]][0]:.3g}")
         lowering = bool(order) and scored[order[0]][0] < base.whitened
         best = None
-        for k in order[:SCREEN_STARTS if lowering else 1]:   # rough landscape: a short fit from each of the best
-            floor = scored[k][1]
-            z_start = gauss_newton_start(joint, starts[k], evaluator, floor)
-            if not lowering and np.array_equal(z_start, starts[k]):   # not even the linearised step helps
-                best = (form, scored[k][0], starts[k], floor)
-                break
-            fit = fit_candidate(joint, evaluator, z_start, max_nfev=SCREEN_EVALUATIONS, weights=floor)
-            own = _own_floor_score(fit.model, evaluator)
-            if best is None or own[0] < best[1]:
-                best = (form, own[0], fit.z, own[1])
+        if order and not lowering:
+            k = order[0]
+            z_start = gauss_newton_start(joint, starts[k], evaluator, scored[k][1])
+            if np.array_equal(z_start, starts[k]):                   # not even the linearised step helps
+                best = (form, scored[k][0], starts[k], scored[k][1])
+            else:
+                best = _short_fit(form, joint, z_start, evaluator, scored[k][1])
+        elif lowering:      # rough landscape: a short fit from each of the best starts, side by side
+            def from_start(k):
+                floor = scored[k][1]
+                return _short_fit(form, joint, gauss_newton_start(joint, starts[k], evaluator, floor), evaluator, floor)
+            with ThreadPoolExecutor(SCREEN_STARTS) as threads:
+                fits = list(threads.map(from_start, order[:SCREEN_STARTS]))
+            for entry in fits:                                       # the first best, in the starts' order
+                if best is None or entry[1] < best[1]:
+                    best = entry
         if best is not None:
             out.append(best)
     return sorted(out, key=lambda entry: entry[1])
+
+
+def _short_fit(form, joint, z_start, evaluator, floor) -> tuple:
+    """(form, whitened under its own floor, z, that floor) of a screening fit from ``z_start``."""
+    fit = fit_candidate(joint, evaluator, z_start, max_nfev=SCREEN_EVALUATIONS, weights=floor)
+    own = _own_floor_score(fit.model, evaluator)
+    return form, own[0], fit.z, own[1]
 
 
 def _own_floor_score(model, evaluator):
