@@ -78,7 +78,8 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     fitted = [_fit_orders(form, base, evaluator, floor, log, z) for form, _, z, floor in screened[:SCREENED_FITS]]
     # the same explanation fitted afresh from its start (forms.bases): the forms the record
     # showed evidence for (they lowered the base) are screened and fitted from there too
-    fresh = restarted(base, evaluator, getattr(diagnosis, "floor", None)) if screened else None
+    fresh = restarted(base, evaluator, getattr(diagnosis, "floor", None)) \
+        if screened and not _found_at_first_order(fitted, base, evaluator) else None
     if fresh is not None:
         log(f"forms: {base.name} fitted afresh from its start -> whitened {fresh.whitened:.3g}")
         again = _screened(fresh, [entry[0] for entry in screened], evaluator, visited, log)
@@ -100,6 +101,18 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
         stage("forms: the law and its band")
         report["proposed"] = law_report(proposal, proposal["against"], evaluator, visited)
     return report
+
+
+def _found_at_first_order(fitted, base, evaluator) -> bool:
+    """Whether the first start already found what a second could only repeat: a form whose
+    single coefficient reaches the floor, passes the nested test against ``base`` and
+    excludes zero (the fewest coefficients there are).  The fresh start exists for a law
+    the first start's local fits cannot reach (on D14 at 0.6.0 they ended at a wrong
+    two-coefficient law); once one coefficient reaches the floor there is nothing more
+    parsimonious to find, and on D14 (0.7.0+) the fresh start cost 45 % of the tier's
+    simulations to end at the same law (c1's interval equal to three digits)."""
+    proposal, _ = _select(fitted, [base], evaluator, lambda text: None)
+    return proposal is not None and len(proposal["chosen"].candidate.parts[-1].coordinates) == 1
 
 
 def _screened(base, forms, evaluator, visited, log) -> list[tuple]:
