@@ -24,6 +24,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..calibrate import effect_candidate
+from ..limits import detection_limits
+
 SCAN_MULTIPLES = (-2.0, -1.0, 1.0, 4.0, 16.0)   # x the coefficient's typical value
 
 
@@ -64,3 +67,19 @@ def scan_limits(form, model, evaluator, floor) -> tuple[dict, bool]:
         bounds[c.name] = bound
         constrained = constrained or excluded
     return {name: bounds}, not constrained
+
+
+def form_limits(model, forms, evaluator, floor) -> tuple[dict, list]:
+    """(95 % detection limits of each of ``forms``, at its highest order on top of ``model``;
+    the limits-only forms this record does not constrain at all).  A limits-only form's
+    limit is its scan's (``scan_limits``: its residual is not linear in its size), the
+    others' the linearised one of ``fitting.limits``."""
+    candidates = [effect_candidate(model, f.effect_name(max(f.orders))) for f in forms if not f.limits_only]
+    limits = detection_limits(model, candidates, evaluator, floor)
+    not_constrained = []
+    for form in (f for f in forms if f.limits_only):
+        bounds, unconstrained = scan_limits(form, model, evaluator, floor)
+        limits.update(bounds)
+        if unconstrained:
+            not_constrained.append(form.effect_name(max(form.orders)))
+    return limits, not_constrained

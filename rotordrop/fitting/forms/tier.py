@@ -41,7 +41,6 @@ import numpy as np
 
 from ..calibrate import effect_candidate, fit_candidate, joint_candidate
 from ..floor import information_criterion
-from ..limits import detection_limits
 from ..ranking import Ranked, own_floor
 from ..uncertainty import parameter_uncertainty, whitened_jacobian
 from ..policy import DEFAULT_POLICY
@@ -50,7 +49,7 @@ from ...progress import stage
 from .bases import catalog_best, restarted
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
-from .scan_limits import scan_limits
+from .scan_limits import form_limits
 
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
@@ -87,7 +86,7 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
                    for form, _, z, floor in again[:SCREENED_FITS]]
     proposal, ambiguous = _select(fitted, [b for b in (base, fresh) if b is not None], evaluator, log)
     not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
-    limits, not_constrained = _limits(base, not_proposed, evaluator, base_floor)
+    limits, not_constrained = form_limits(base.model, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
               "restarted_base": None if fresh is None else {"whitened_error": fresh.whitened,
                                                             "model": fresh.model.describe()},
@@ -348,21 +347,6 @@ def _tried_row(entry) -> dict:
             "nested_test": {k: v for k, v in entry.get("nested", {}).items()},
             "coefficients_exclude_zero": entry.get("excludes_zero"),
             "chosen": chosen.name if chosen is not None else None}
-
-
-def _limits(base, forms, evaluator, floor) -> tuple[dict, list]:
-    """(95 % detection limits of each form not proposed, at its highest order on the base;
-    the limits-only forms this record does not constrain at all).  A limits-only form's
-    limit is its scan's (``forms.scan_limits``: its residual is not linear in its size)."""
-    candidates = [effect_candidate(base.model, f.effect_name(max(f.orders))) for f in forms if not f.limits_only]
-    limits = detection_limits(base.model, candidates, evaluator, floor)
-    not_constrained = []
-    for form in (f for f in forms if f.limits_only):
-        bounds, unconstrained = scan_limits(form, base.model, evaluator, floor)
-        limits.update(bounds)
-        if unconstrained:
-            not_constrained.append(form.effect_name(max(form.orders)))
-    return limits, not_constrained
 
 
 def proposal_lines(proposed: dict) -> list[str]:
