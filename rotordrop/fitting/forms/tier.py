@@ -21,6 +21,8 @@ The method, in order:
    catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
    failure instant's offset; a second coefficient only when the first does not reach the
    floor.
+   A limits-only form (``Form.limits_only``: the race drag) is neither screened nor
+   fitted; it gets its detection limit by a scan (``forms.scan_limits``).
 4. Proposal: a form is proposed only when it reaches the floor (whitened <= the policy's explained),
    passes the nested test against the base under its own floor
    (``verdict.partner_claimed``: the likelihood ratio over the dispersion beats the
@@ -33,11 +35,12 @@ The method, in order:
 """
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from ..calibrate import effect_candidate, fit_candidate, joint_candidate
 from ..floor import information_criterion
-from ..limits import detection_limits
 from ..ranking import Ranked, own_floor
 from ..uncertainty import parameter_uncertainty, whitened_jacobian
 from ..policy import DEFAULT_POLICY
@@ -46,11 +49,13 @@ from ...progress import stage
 from .bases import catalog_best, restarted
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
+from .scan_limits import form_limits
 
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
 SCREEN_EVALUATIONS = 5      # least-squares evaluations of a form's screening fit
 SCREEN_STARTS = 3           # short fits per form, from its best starts
+SIDE_BY_SIDE = 6          # screening starts whose floors are measured at once (the pool stays busy)
 TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a form's first coefficient's starts, x its typical value
 
 
@@ -68,11 +73,12 @@ def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_ra
 def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     base = catalog_best(diagnosis, evaluator)
     base_floor = base.floor or evaluator.floor_of(base.model)
-    screened = _screened(base, forms, evaluator, visited, log)
+    screened = _screened(base, [f for f in forms if not f.limits_only], evaluator, visited, log)
     fitted = [_fit_orders(form, base, evaluator, floor, log, z) for form, _, z, floor in screened[:SCREENED_FITS]]
     # the same explanation fitted afresh from its start (forms.bases): the forms the record
     # showed evidence for (they lowered the base) are screened and fitted from there too
-    fresh = restarted(base, evaluator, getattr(diagnosis, "floor", None)) if screened else None
+    fresh = restarted(base, evaluator, getattr(diagnosis, "floor", None)) \
+        if screened and not _found_at_first_order(fitted, base, evaluator) else None
     if fresh is not None:
         log(f"forms: {base.name} fitted afresh from its start -> whitened {fresh.whitened:.3g}")
         again = _screened(fresh, [entry[0] for entry in screened], evaluator, visited, log)
@@ -80,19 +86,32 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
                    for form, _, z, floor in again[:SCREENED_FITS]]
     proposal, ambiguous = _select(fitted, [b for b in (base, fresh) if b is not None], evaluator, log)
     not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
-    limits = _limits(base, not_proposed, evaluator, base_floor)
+    limits, not_constrained = form_limits(base.model, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
               "restarted_base": None if fresh is None else {"whitened_error": fresh.whitened,
                                                             "model": fresh.model.describe()},
               "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
                                                          for f, _, _, _ in screened[SCREENED_FITS:]],
-              "detection_limits": limits, "ambiguous": ambiguous, "proposed": None,
+              "detection_limits": limits, "not_constrained": not_constrained, "ambiguous": ambiguous,
+              "proposed": None,
               "explained_below": evaluator.policy.explained,
               "catalog_alike": [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]}
     if proposal is not None:
         stage("forms: the law and its band")
         report["proposed"] = law_report(proposal, proposal["against"], evaluator, visited)
     return report
+
+
+def _found_at_first_order(fitted, base, evaluator) -> bool:
+    """Whether the first start already found what a second could only repeat: a form whose
+    single coefficient reaches the floor, passes the nested test against ``base`` and
+    excludes zero (the fewest coefficients there are).  The fresh start exists for a law
+    the first start's local fits cannot reach (on D14 at 0.6.0 they ended at a wrong
+    two-coefficient law); once one coefficient reaches the floor there is nothing more
+    parsimonious to find, and on D14 (0.7.0+) the fresh start cost 45 % of the tier's
+    simulations to end at the same law (c1's interval equal to three digits)."""
+    proposal, _ = _select(fitted, [base], evaluator, lambda text: None)
+    return proposal is not None and len(proposal["chosen"].candidate.parts[-1].coordinates) == 1
 
 
 def _screened(base, forms, evaluator, visited, log) -> list[tuple]:
@@ -156,25 +175,39 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
         starts = list({tuple(np.round(z, 12)): z for z in starts}.values())   # a form with no constant: one set
         for z in starts:
             evaluator.submit(joint.model(z))                                  # side by side
-        scored = [_own_floor_score(joint.model(z), evaluator) for z in starts]
+        with ThreadPoolExecutor(min(len(starts), SIDE_BY_SIDE)) as threads:  # the floors too
+            scored = list(threads.map(lambda z: _own_floor_score(joint.model(z), evaluator), starts))
         order = [k for k in np.argsort([score for score, _ in scored]) if np.isfinite(scored[k][0])]
         if order and log is not None:
             log(f"forms: {form.name}: best of {len(starts)} starts whitened {scored[order[0]][0]:.3g}")
         lowering = bool(order) and scored[order[0]][0] < base.whitened
         best = None
-        for k in order[:SCREEN_STARTS if lowering else 1]:   # rough landscape: a short fit from each of the best
-            floor = scored[k][1]
-            z_start = gauss_newton_start(joint, starts[k], evaluator, floor)
-            if not lowering and np.array_equal(z_start, starts[k]):   # not even the linearised step helps
-                best = (form, scored[k][0], starts[k], floor)
-                break
-            fit = fit_candidate(joint, evaluator, z_start, max_nfev=SCREEN_EVALUATIONS, weights=floor)
-            own = _own_floor_score(fit.model, evaluator)
-            if best is None or own[0] < best[1]:
-                best = (form, own[0], fit.z, own[1])
+        if order and not lowering:
+            k = order[0]
+            z_start = gauss_newton_start(joint, starts[k], evaluator, scored[k][1])
+            if np.array_equal(z_start, starts[k]):                   # not even the linearised step helps
+                best = (form, scored[k][0], starts[k], scored[k][1])
+            else:
+                best = _short_fit(form, joint, z_start, evaluator, scored[k][1])
+        elif lowering:      # rough landscape: a short fit from each of the best starts, side by side
+            def from_start(k):
+                floor = scored[k][1]
+                return _short_fit(form, joint, gauss_newton_start(joint, starts[k], evaluator, floor), evaluator, floor)
+            with ThreadPoolExecutor(SCREEN_STARTS) as threads:
+                fits = list(threads.map(from_start, order[:SCREEN_STARTS]))
+            for entry in fits:                                       # the first best, in the starts' order
+                if best is None or entry[1] < best[1]:
+                    best = entry
         if best is not None:
             out.append(best)
     return sorted(out, key=lambda entry: entry[1])
+
+
+def _short_fit(form, joint, z_start, evaluator, floor) -> tuple:
+    """(form, whitened under its own floor, z, that floor) of a screening fit from ``z_start``."""
+    fit = fit_candidate(joint, evaluator, z_start, max_nfev=SCREEN_EVALUATIONS, weights=floor)
+    own = _own_floor_score(fit.model, evaluator)
+    return form, own[0], fit.z, own[1]
 
 
 def _own_floor_score(model, evaluator):
@@ -316,12 +349,6 @@ def _tried_row(entry) -> dict:
             "chosen": chosen.name if chosen is not None else None}
 
 
-def _limits(base, forms, evaluator, floor) -> dict:
-    """95 % detection limits of each form not proposed (its highest order, on the base)."""
-    candidates = [effect_candidate(base.model, f.effect_name(max(f.orders))) for f in forms]
-    return detection_limits(base.model, candidates, evaluator, floor)
-
-
 def proposal_lines(proposed: dict) -> list[str]:
     """A proposed law in the text summary: its sentence, the law with its coefficients and
     their 95 % intervals, and the range of its variable the drops visited."""
@@ -356,8 +383,10 @@ def form_lines(report: dict) -> list[str]:
         lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
                  "no law proposed"]
     for name, bounds in report.get("detection_limits", {}).items():
+        whole = " (its whole range: not constrained by this record)" if name in report.get("not_constrained", ()) \
+            else ""
         lines.append(f"  not proposed, 95 % detection limit: {name}: " +
-                     ", ".join(f"|{k}| < {v:.3g}" for k, v in _limit_values(bounds)))
+                     ", ".join(f"|{k}| < {v:.3g}" for k, v in _limit_values(bounds)) + whole)
     return lines
 
 
