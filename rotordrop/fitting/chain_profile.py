@@ -2,7 +2,8 @@
 the metric itself (issue 28; docs/diagnosis.md, "The chain profiled out of the metric").
 
 A probe reads g x + z0: a scale factor g near 1 (+-5 % on an eddy-current system) and a
-zero z0 near the bearing centre (to within 20 um, set by touching the backup bearing).
+zero z0 near the bearing centre (to within 20 um where it was set by touching the backup
+bearing round its clearance).
 Both are linear in the reading, but the metric is not (features, window statistics), so
 they are profiled by variable projection on the metric linearised in them: at a
 reference simulation (the floor's model) each free channel's gain and zero is stepped by
@@ -28,10 +29,9 @@ because a wrong model's misfit is read as evidence.  Counted as what it is (a mi
 W floor units correlated over n / n_eff residuals: c = max(1, W^2) n / n_eff, the
 inflation a parameter's interval gets), it holds the x gains at 1.06-1.10 there, and the
 landscape the fits walk is the known gains' again (the joint fit had stopped at 5 floor
-units).  At the truth c ~ 74 and the gains come out at 1.000, the zeros within 0.3 um.
-What tells a zero from a bearing offset or a static force is the same whole metric: a
-zero moves the levitated rotor and the clearance circle alike, a bearing offset the
-circle alone, a force the orbit in contact.
+units).  At the truth c ~ 74 and the gains come out at 1.000.  The zeros are profiled
+only where a zero tolerance is stated (known by default: with them free a zero and a
+bearing offset take the static shift of a side load the model lacks, docs/records.md).
 """
 from __future__ import annotations
 
@@ -217,7 +217,7 @@ def measured_profile(evaluator, model, floor) -> ChainProfile | None:
     zeros): a profile linearised at one model's own best nuisances carries that model's
     answer into every other's (a baseline lacking D07's side load wants zeros of -31 um,
     and the candidates judged about them lost the side load)."""
-    priors = evaluator.gain_priors
+    priors = evaluator.chain_priors
     names = [("gain", c) for c in priors.gain_channels] + \
         ([("zero", c) for c in POSITION_COLUMNS] if priors.zero > 0.0 else [])
     if not names or evaluator.result_of(model) is None:

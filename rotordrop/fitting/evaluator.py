@@ -28,11 +28,11 @@ from ..records import DropRecord
 from ..rig import Scenario, ScenarioError
 from ..simulation import result_to_record
 from ..workers.pool import InlineExecutor, simulation_pool
-from .floor import Floor, build_floor, floor_variants
-from .policy import DEFAULT_POLICY, DiagnosisPolicy
-from .gains import fit_gains, reported_nuisances
 from .chain_profile import measured_profile
+from .floor import Floor, build_floor, floor_variants
+from .gains import fit_gains, reported_nuisances
 from .noise import noise_variance
+from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .simulation_job import EvaluationJob, evaluation_job, model_key, physical_part, residual_function
 
 KEPT_RESULTS = 48            # recent simulation results kept in memory (~0.3 MB each)
@@ -136,8 +136,8 @@ class Evaluator:
     def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
         """The residuals a fit minimises: whitened by ``weights`` (a Floor;
         default the evaluator's own) when there is one (weighted least squares: each
-        residual counts by how far above the floor it is), the channel gains profiled out
-        (``Floor.profiled``)."""
+        residual counts by how far above the floor it is), the chain's gains and zeros
+        profiled out (``Floor.profiled``)."""
         weights = self.weights if weights is None else weights
         if weights is None or evaluation.residuals.size != weights.variance.size:
             return evaluation.residuals
@@ -178,11 +178,11 @@ class Evaluator:
         floor = build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
                             self._residual.blocks, allowance if allowance is not None else model.allowance,
                             self.policy)
-        floor = replace(floor, nuisances=self.gain_priors.fall_parameters)
+        floor = replace(floor, nuisances=self.chain_priors.fall_parameters)
         return replace(floor, profile=measured_profile(self, model, floor))
 
     @property
-    def gain_priors(self) -> ZeroPriors:
+    def chain_priors(self) -> ZeroPriors:
         """The data sheet's tolerances of the record's probes (``chain.zeros.ZeroPriors``):
         the gains and zeros they leave open are profiled out of every residual vector a
         floor judges (``chain_profile``)."""

@@ -171,7 +171,7 @@ def gains_profiled(evaluator) -> bool:
     """Whether ``evaluator``'s floors profile the channel gains out of every residual
     vector they judge (``chain_profile``: a gain tolerance stated or by default, some
     channel's gain not given)."""
-    priors = getattr(evaluator, "gain_priors", None)
+    priors = getattr(evaluator, "chain_priors", None)
     return priors is not None and bool(priors.gain_channels)
 
 
