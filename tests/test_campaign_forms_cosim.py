@@ -12,7 +12,6 @@ A flagged rig parameter too: a machine whose contact stiffens with the penetrati
 unbalance so that the faster drop presses harder, dropped at two speeds: the drops'
 contact_stiffness disagree (flagged), and the contact form, fitted jointly with
 contact_stiffness, makes them consistent."""
-import textwrap
 
 import numpy as np
 import pytest
@@ -27,6 +26,7 @@ from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import scenario_for, simulate_record
 from rotordrop.workers import plugins
 from rotordrop.workers.pool import shutdown_pools
+from tests.helpers.plugin_world import write_plugin_world
 
 MU, SLOPE = 0.06, 0.004           # the world's law: mu = MU + SLOPE |s|, s in m/s
 SPEEDS = (600.0, 1000.0)
@@ -51,26 +51,13 @@ PHYSICS_TERMS = [PhysicsTerm("test_slip_friction", "journal",
                              (TermParameter("mu0", "1", 0.0), TermParameter("k", "s/m", 0.0)), slip_friction)]
 '''
 
-OWN_PLUGIN = '''
-from pathlib import Path
-from rotordrop.effects import Effect, EffectParameter, register_effect
-
-def ports(values):
-    return {r: {"test_slip_friction.mu0": values["mu0"], "test_slip_friction.k": values["k"]}
-            for r in ("bearing_A", "bearing_B")}
-
-register_effect(Effect("test_slip_friction", "friction rising with slip (the test's own world)",
-                       (EffectParameter("mu0", "1", 0.0, 0.5, 0.0, 0.06), EffectParameter("k", "s/m", 0.0, 0.1, 0.0, 0.004)),
-                       ports, physics=(Path(__file__).with_name("own_physics.py"),)))
-'''
-
 
 @pytest.fixture(scope="module")
 def flagged_campaign(tmp_path_factory, private_fmu_cache):
     folder = tmp_path_factory.mktemp("slip_world")
-    (folder / "own_physics.py").write_text(textwrap.dedent(OWN_PHYSICS))
-    (folder / "own_plugin.py").write_text(textwrap.dedent(OWN_PLUGIN))
-    plugins.load_plugin(folder / "own_plugin.py")
+    plugins.load_plugin(write_plugin_world(
+        folder, "test_slip_friction", "friction rising with slip (the test's own world)", OWN_PHYSICS,
+        [("mu0", "1", 0.0, 0.5, 0.0, 0.06), ("k", "s/m", 0.0, 0.1, 0.0, 0.004)]))
     truth = ModelSpec().with_effect("test_slip_friction", {"mu0": MU, "k": SLOPE})
     records = [simulate_record(truth, scenario_for(truth, speed0=s, t_end=T_END), noise=True, seed=70 + k,
                                name=f"slip-{int(s)}") for k, s in enumerate(SPEEDS)]
@@ -139,26 +126,13 @@ PHYSICS_TERMS = [PhysicsTerm("test_stiffening_contact", "journal",
                              (TermParameter("d0", "m", 0.0), TermParameter("mu", "1", 0.0)), stiffening_contact)]
 '''
 
-CONTACT_PLUGIN = '''
-from pathlib import Path
-from rotordrop.effects import Effect, EffectParameter, register_effect
-
-def ports(values):
-    return {r: {"test_stiffening_contact.d0": values["d0"], "test_stiffening_contact.mu": values["mu"]}
-            for r in ("bearing_A", "bearing_B")}
-
-register_effect(Effect("test_stiffening_contact", "a contact stiffening with penetration (the test's own world)",
-                       (EffectParameter("d0", "m", 1e-7, 1e-3, 0.0, 5e-6), EffectParameter("mu", "1", 0.0, 0.5, 0.0, 0.1)),
-                       ports, physics=(Path(__file__).with_name("own_physics.py"),)))
-'''
-
 
 @pytest.fixture(scope="module")
 def flagged_stiffness(tmp_path_factory, private_fmu_cache):
     folder = tmp_path_factory.mktemp("contact_world")
-    (folder / "own_physics.py").write_text(textwrap.dedent(CONTACT_PHYSICS))
-    (folder / "own_plugin.py").write_text(textwrap.dedent(CONTACT_PLUGIN))
-    plugins.load_plugin(folder / "own_plugin.py")
+    plugins.load_plugin(write_plugin_world(
+        folder, "test_stiffening_contact", "a contact stiffening with penetration (the test's own world)", CONTACT_PHYSICS,
+        [("d0", "m", 1e-7, 1e-3, 0.0, 5e-6), ("mu", "1", 0.0, 0.5, 0.0, 0.1)]))
     machine = ModelSpec().with_effect("unbalance", UNBALANCE)
     truth = machine.with_effect("contact_friction", {"mu": 0.1}).with_effect("test_stiffening_contact",
                                                                               {"d0": CONTACT_D0, "mu": 0.1})

@@ -4,7 +4,6 @@ forms' physics), is left unexplained by the catalog's constant mu; the tier prop
 friction vs load with the true law inside its interval and band; the drafted plugin runs
 through ``model calibrate`` and ``compare``; a non-empty ``--draft`` folder is refused."""
 import json
-import textwrap
 
 import numpy as np
 import pytest
@@ -19,6 +18,7 @@ from rotordrop.simulation import simulate_record
 from rotordrop.fitting.forms.draft import write_draft
 from rotordrop.workers import plugins
 from rotordrop.workers.pool import shutdown_pools
+from tests.helpers.plugin_world import write_plugin_world
 
 MU, LOAD = 0.10, 300.0            # the world's law: mu = MU (1 + F_n / LOAD)
 SHORT_DROP = Scenario(speed0=1047.2, t_fail=0.01, t_end=0.09)
@@ -39,26 +39,13 @@ PHYSICS_TERMS = [PhysicsTerm("test_load_friction", "journal",
                              (TermParameter("mu0", "1", 0.0), TermParameter("f0", "N", 0.0)), load_friction)]
 '''
 
-OWN_PLUGIN = '''
-from pathlib import Path
-from rotordrop.effects import Effect, EffectParameter, register_effect
-
-def ports(values):
-    return {r: {"test_load_friction.mu0": values["mu0"], "test_load_friction.f0": values["f0"]}
-            for r in ("bearing_A", "bearing_B")}
-
-register_effect(Effect("test_load_friction", "friction rising with load (the test's own world)",
-                       (EffectParameter("mu0", "1", 0.0, 0.5, 0.0, 0.1), EffectParameter("f0", "N", 1.0, 1e4, 0.0, 300.0)),
-                       ports, physics=(Path(__file__).with_name("own_physics.py"),)))
-'''
-
 
 @pytest.fixture(scope="module")
 def world(tmp_path_factory, private_fmu_cache):
     folder = tmp_path_factory.mktemp("world")
-    (folder / "own_physics.py").write_text(textwrap.dedent(OWN_PHYSICS))
-    (folder / "own_plugin.py").write_text(textwrap.dedent(OWN_PLUGIN))
-    plugins.load_plugin(folder / "own_plugin.py")
+    plugins.load_plugin(write_plugin_world(
+        folder, "test_load_friction", "friction rising with load (the test's own world)", OWN_PHYSICS,
+        [("mu0", "1", 0.0, 0.5, 0.0, 0.1), ("f0", "N", 1.0, 1e4, 0.0, 300.0)]))
     truth = ModelSpec().with_effect("test_load_friction", {"mu0": MU, "f0": LOAD})
     record = simulate_record(truth, SHORT_DROP, noise=True, seed=3001, name="load_friction")
     CATALOG.pop("test_load_friction")       # the diagnosis must not know the world's law
