@@ -75,7 +75,10 @@ class Assessment:
         if self._comparison is None:
             comparison = compare_with(self.record, self.model, self.evaluator, window=self.evaluator.window,
                                       weights=self.floor)
+            # the figures every command prints: the metric's error of the evaluation (the chain
+            # as estimated) and the whitened error judged under the floor, the chain profiled out
             comparison.t_fail_offset, comparison.whitened = self.t_fail_offset, self.whitened
+            comparison.error = self.error
             self._comparison = attach_floor(comparison, self.floor)
         return self._comparison
 

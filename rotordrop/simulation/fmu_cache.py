@@ -47,24 +47,27 @@ def cache_root() -> Path:
 
 
 def source_hash() -> str:
-    """The FMU sources' hash, taken once per process: every drop asked for it, and reading
-    the ~100 source files was 5-7 % of a diagnosis's simulation (issue 33); a process
-    runs with the sources it started with."""
-    if not _SOURCE_HASH:
-        _SOURCE_HASH.append(_hash_of_sources())
-    return _SOURCE_HASH[0]
+    """The FMU sources' hash (the pythonfmu version, each source's path and bytes), read
+    again only when a source's size or modification time changed: every drop asks for it,
+    and reading the sources is twice the cost of looking at them (2.4 against 1.4 ms), while
+    an edited source must give a new key, so that no stale binary is reused."""
+    paths = _sources()
+    stamp = (str(PACKAGE_DIR), tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in paths))
+    if _SOURCE_HASH.get("stamp") != stamp:
+        digest = hashlib.sha256(pythonfmu_version().encode())
+        for path in paths:
+            digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
+            digest.update(path.read_bytes())
+        _SOURCE_HASH.update(stamp=stamp, hash=digest.hexdigest()[:16])
+    return _SOURCE_HASH["hash"]
 
 
-_SOURCE_HASH: list[str] = []
+_SOURCE_HASH: dict = {}
 
 
-def _hash_of_sources() -> str:
-    digest = hashlib.sha256(pythonfmu_version().encode())
-    for path in sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c"),   # the C loader and
-                        *PACKAGE_DIR.rglob("*.h")]):                            # native sources too
-        digest.update(str(path.relative_to(PACKAGE_DIR)).encode())
-        digest.update(path.read_bytes())
-    return digest.hexdigest()[:16]
+def _sources() -> list[Path]:
+    return sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c"),   # the C loader and
+                   *PACKAGE_DIR.rglob("*.h")])                            # native sources too
 
 
 def build_hash(physics_plugins=()) -> str:
