@@ -1,17 +1,16 @@
 """The probes' zeros and drifts (issue 28): put into a record by the chain, profiled out of
-every judgement (the drift out of the comparison on the levitated samples, the zero out of
-the metric, ``fitting.chain_profile``) under the data sheet's priors.
+every comparison (the drift on the levitated samples, the zero on the fall) under the data
+sheet's priors.
 
-- linear world: levitated samples of known zero, drift and noise; the drift is recovered
-  inside its 95 % interval at the nominal rate over many draws, its covariance the
-  Gaussian posterior's; a static shift of the levitated rotor is not a drift; a drift the
-  record cannot narrow is said so;
+- linear world: levitated samples and a fall of known zero, drift and noise; the fit
+  recovers both inside their 95 % intervals at the nominal rate over many draws; a
+  static shift of the levitated rotor alone is not a zero; a wrong model's smooth
+  mismatch over the fall is held back by the prior;
 - the chain: a simulation measured through zeros and drifts reads exactly gain x position
   + zero + drift x t;
 - co-simulated: a record of the baseline model through unknown zeros and a drift is
-  explained by the baseline (whitened error ~1) once they are profiled out, the zeros
-  found, and far from it when they are known; a correct model's comparison is not made
-  worse by the profiling; the zeros are in the text and the report.
+  explained by the baseline (whitened error ~1) once they are profiled out, and far from
+  it when they are not; a correct model's comparison is not made worse by the profiling.
 """
 from dataclasses import replace
 
@@ -19,10 +18,7 @@ import numpy as np
 import pytest
 
 from rotordrop.analysis.compare import compare
-from rotordrop.fitting.assessment import compare_with
-from rotordrop.fitting.evaluator import Evaluator
-from rotordrop.workers.pool import InlineExecutor
-from rotordrop.chain.zeros import ZeroPriors, ZeroRows, fit_drifts, levitated_window
+from rotordrop.chain.zeros import ZeroPriors, ZeroRows, fit_zeros, levitated_window
 from rotordrop.analysis.comparator import Comparator
 from rotordrop.confidence import INTERVAL_Z
 from rotordrop.model_file import ModelSpec
@@ -66,31 +62,35 @@ def world(seed: int, zeros: dict, drifts: dict, shift: dict | None = None, misma
 
 def rows_of(record, settled=0.005, t_stop=T_FAIL - 2.5e-3) -> ZeroRows:
     keep = levitated_window(record, settled, t_stop)
-    return ZeroRows(keep, np.zeros((int(keep.sum()), 0)))
+    return ZeroRows(keep, record.t >= T_FAIL, np.zeros((int(keep.sum()), 0)))
 
 
-def test_drifts_are_recovered_inside_their_intervals_at_the_nominal_rate():
+def test_zeros_and_drifts_are_recovered_inside_their_intervals_at_the_nominal_rate():
     zeros, drifts = {"x_A": 12e-6, "y_B": -7e-6}, {"y_A": 3e-6, "x_B": -2e-6}
     hits, total = 0, 0
     for seed in range(40):
         measured, model = world(seed, zeros, drifts)
-        fit, _ = fit_drifts(measured, model, rows_of(measured), PRIORS)
+        fit, _ = fit_zeros(measured, model, rows_of(measured), PRIORS)
         report = fit.as_dict()["channels"]
         for c in POSITION_COLUMNS:
+            lo, hi = report[c]["zero_interval"]
+            hits += lo <= zeros.get(c, 0.0) <= hi
             lo, hi = report[c]["drift_interval"]
             hits += lo <= drifts.get(c, 0.0) <= hi
-            total += 1
-        assert all(fit.zeros[c] == 0.0 for c in POSITION_COLUMNS)    # the zeros are the metric's (chain_profile)
+            total += 2
+        assert fit.zeros["x_A"] == pytest.approx(12e-6, abs=0.5e-6)
     assert 0.90 <= hits / total <= 1.0
 
 
-def test_the_drifts_covariance_is_the_gaussian_posterior():
-    """(D^T D / s^2 + P^-1)^-1 on the levitated window, D = [1, t], s the residual's std, P
-    the drift's prior (its 95 % half-width / 1.96, squared; the level has none)."""
+def test_the_drifts_covariance_is_the_gaussian_posterior_and_the_zeros_the_falls():
+    """The drift: (D^T D / s^2 + P^-1)^-1 on the levitated window, D = [1, t], s the
+    residual's std, P the drift's prior (its 95 % half-width / 1.96, squared; the level
+    has none).  The zero: the fall's mean under its prior; for white noise its variance is
+    near s^2 / n (batch means of 8: within a factor 2)."""
     measured, model = world(3, {"x_A": 5e-6}, {})
     rows = rows_of(measured, 0.005, 0.008)                   # 3 ms: the prior matters for the drift
     t = measured.t[rows.levitated]
-    fit, _ = fit_drifts(measured, model, rows, PRIORS)
+    fit, _ = fit_zeros(measured, model, rows, PRIORS)
     design = np.column_stack([np.ones_like(t), t])
     difference = measured.x["A"][rows.levitated] - model.x["A"][rows.levitated]
     left = difference - design @ np.linalg.lstsq(design, difference, rcond=None)[0]
@@ -100,16 +100,28 @@ def test_the_drifts_covariance_is_the_gaussian_posterior():
     assert fit.covariance["x_A"][1, 1] == pytest.approx(posterior[1, 1], rel=1e-6)
     assert np.sqrt(posterior[1, 1]) < PRIORS.drift / INTERVAL_Z          # the data narrowed the prior ...
     assert np.sqrt(posterior[1, 1]) > 0.2 * PRIORS.drift / INTERVAL_Z    # ... but over 3 ms not by much
+    t_fall = measured.t[rows.fall]
+    white = NOISE ** 2 / t_fall.size + np.mean(t_fall) ** 2 * posterior[1, 1]   # the fall's mean and the drift's
+    assert 0.5 * white < fit.covariance["x_A"][0, 0] < 2.0 * white
 
 
-def test_a_static_shift_before_the_failure_is_not_taken_for_a_drift():
-    """A force the model lacks shifts the levitated rotor (24 um on D07) as a zero would:
-    the level is free, so the drift found holds the true one (0)."""
+def test_a_static_shift_before_the_failure_is_not_taken_for_a_zero():
+    """A force the model lacks shifts the levitated rotor (24 um on D07) as a zero would;
+    the fall tells them apart: the zero found is the true one (0), not the shift."""
     measured, model = world(5, {}, {}, shift={"x_A": 24e-6, "x_B": 24e-6})
-    fit, _ = fit_drifts(measured, model, rows_of(measured), PRIORS)
+    fit, _ = fit_zeros(measured, model, rows_of(measured), PRIORS)
     for c in ("x_A", "x_B"):
-        lo, hi = fit.as_dict()["channels"][c]["drift_interval"]
-        assert lo <= 0.0 <= hi
+        lo, hi = fit.as_dict()["channels"][c]["zero_interval"]
+        assert lo <= 0.0 <= hi and abs(fit.zeros[c]) < 1e-6
+
+
+def test_a_wrong_models_smooth_mismatch_does_not_outweigh_the_prior():
+    """What a wrong model leaves of the fall is smooth: its hundreds of samples are a few
+    independent pieces, so the prior holds the zero back (a ramp to 160 um, mean 80 um:
+    the zero stays under half of it, where its samples alone would take all of it)."""
+    measured, model = world(6, {}, {}, mismatch=lambda t: 160e-6 * t / FALL)
+    fit, _ = fit_zeros(measured, model, rows_of(measured), PRIORS)
+    assert 0.0 < fit.zeros["y_A"] < 40e-6
 
 
 def test_the_chain_adds_zero_and_drift_to_every_reading():
@@ -134,37 +146,33 @@ def drop():
 def test_a_record_through_unknown_zeros_and_a_drift_is_explained_once_they_are_profiled(drop):
     chain = MeasurementChain(zeros={"y_A": 15e-6, "x_B": -12e-6}, drifts={"y_B": 4e-6})
     record = replace(result_to_record(drop, noise=True, seed=4, chain=chain), measurement=dict(STATED))   # the zeros: the rig's secret
-    evaluator = Evaluator(record, pool=InlineExecutor())
-    floor = evaluator.use_floor_of(ModelSpec())
-    profiled = compare_with(record, ModelSpec(), evaluator)      # what `compare` shows: the chain as profiled
+    profiled = compare(record, ModelSpec())
     fitted = profiled.measurement_chain["zeros"]["channels"]
     assert fitted["y_A"]["zero_interval"][0] <= 15e-6 <= fitted["y_A"]["zero_interval"][1]
     assert fitted["x_B"]["zero"] == pytest.approx(-12e-6, abs=1e-6)
-    lo, hi = fitted["y_B"]["drift_interval"]          # within twice its 95 % half-width (one draw)
-    assert abs(fitted["y_B"]["drift"] - 4e-6) <= hi - lo, (lo, hi)
-    known = Evaluator(replace(record, measurement={**STATED, "zero_tolerance": 0.0}), pool=InlineExecutor())
-    blind = known.floor_of(ModelSpec()).whitened(known.evaluate(ModelSpec()).residuals)
-    explained = floor.whitened(evaluator.evaluate(ModelSpec()).residuals)
-    assert explained < 1.5 and blind > 5 * explained, (explained, blind)
-    # the comparison shown is the one judged: read off the found zeros, its error is the profiled one's
-    plain = compare(record, ModelSpec())
-    assert profiled.error < 0.5 * plain.error, (profiled.error, plain.error)
+    comparator = Comparator(record)
+    simulated = result_to_record(drop)
+    with_zeros = comparator.residuals(simulated)
+    comparator._rows.levitated[:] = False               # the same comparison with nothing profiled out
+    without = comparator.residuals(simulated)
+    assert np.sqrt(np.mean(with_zeros ** 2)) < 0.2 * np.sqrt(np.mean(without ** 2))
 
 
 def test_profiling_does_not_make_a_correct_models_comparison_worse(drop):
     record = replace(result_to_record(drop, noise=True, seed=5), measurement=dict(STATED))
-    evaluator = Evaluator(record, pool=InlineExecutor())
-    floor = evaluator.floor_of(ModelSpec())
-    residuals = evaluator.evaluate(ModelSpec()).residuals
-    profiled, as_is = floor.whitened(residuals), replace(floor, profile=None).whitened(residuals)
-    assert profiled <= as_is and profiled >= 0.8 * as_is, (profiled, as_is)     # a few nuisances of ~3000 residuals
-    found = floor.profile.zeros_report(residuals)["channels"]
-    assert all(abs(found[c]["zero"]) < 1e-6 for c in POSITION_COLUMNS)
+    comparator = Comparator(record)
+    simulated = result_to_record(drop)
+    with_zeros = comparator.residuals(simulated)
+    comparator._rows.levitated[:] = False
+    without = comparator.residuals(simulated)
+    assert np.sqrt(np.mean(with_zeros ** 2)) <= 1.1 * np.sqrt(np.mean(without ** 2))
+    report = comparator.zeros
+    assert report is None or all(abs(report.zeros[c]) < 1e-6 for c in POSITION_COLUMNS)
 
 
 def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
     """The rig's default zero and drift tolerances are 0 (docs/rigs.md, "Priors"): they are
-    not profiled (the gains are, by default, out of the metric: ``fitting.gain_profile``)
+    not profiled (the gains are, by default, out of the metric: ``fitting.chain_profile``)
     and none is reported."""
     record = result_to_record(drop, noise=True, seed=7)
     comparator = Comparator(record)
@@ -176,17 +184,17 @@ def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
     assert not np.array_equal(plain, stated.residuals(simulated)) and stated.zeros is not None
 
 
-def test_a_drift_the_record_cannot_narrow_is_reported_not_constrained():
-    """A prior far narrower than what 40 ms of levitated samples can tell (1e-9 m/s against
-    samples of 1 um noise) leaves the interval at the prior's: said, not printed."""
+def test_a_zero_the_record_cannot_narrow_is_reported_not_constrained():
+    """A prior far narrower than what the fall can tell (0.1 um against samples of 1 um
+    noise over a few batches) leaves the interval at the prior's: said, not printed."""
     from rotordrop.chain.report import zero_lines
     measured, model = world(8, {}, {})
-    fit, _ = fit_drifts(measured, model, rows_of(measured), ZeroPriors(TYPICAL_ZERO_TOLERANCE, 1e-9))
+    fit, _ = fit_zeros(measured, model, rows_of(measured), ZeroPriors(1e-9, TYPICAL_DRIFT_TOLERANCE))
     report = fit.as_dict()
-    assert {f"drift {c}" for c in POSITION_COLUMNS} <= set(report["not_constrained"])
-    assert "drift not constrained" in zero_lines(report)[0]
-    wide, _ = fit_drifts(measured, model, rows_of(measured), ZeroPriors(TYPICAL_ZERO_TOLERANCE, 1e-3))
-    assert not any(name.startswith("drift") for name in wide.as_dict()["not_constrained"])
+    assert {f"zero {c}" for c in POSITION_COLUMNS} <= set(report["not_constrained"])
+    assert "zero not constrained" in zero_lines(report)[0]
+    wide, _ = fit_zeros(measured, model, rows_of(measured), PRIORS)
+    assert not any(name.startswith("zero") for name in wide.as_dict()["not_constrained"])
 
 
 def test_the_zeros_are_in_the_text_and_the_report(drop):
@@ -194,9 +202,7 @@ def test_the_zeros_are_in_the_text_and_the_report(drop):
     from rotordrop.output.measurement_section import _zero_table
     chain = MeasurementChain(zeros={"y_A": 15e-6})
     record = replace(result_to_record(drop, noise=True, seed=9, chain=chain), measurement=dict(STATED))
-    evaluator = Evaluator(record, pool=InlineExecutor())
-    evaluator.use_floor_of(ModelSpec())
-    zeros = compare_with(record, ModelSpec(), evaluator).measurement_chain["zeros"]
+    zeros = compare(record, ModelSpec()).measurement_chain["zeros"]
     line = zero_lines(zeros)[0]
     assert "y_A zero +15." in line or "y_A zero +14." in line
     assert "Probe zeros and drifts fitted" in _zero_table(zeros) and "taken as known" in _zero_table(None)

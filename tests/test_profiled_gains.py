@@ -1,8 +1,7 @@
-"""The chain's gains and zeros profiled out of the metric (issue 28, item 2;
-``fitting.chain_profile``): the residuals' Jacobian in them measured once per floor by
-re-measuring, and every residual vector judged under that floor taken as the best
-nuisances leave it, under the data sheet's priors and a noise scale estimated from what
-they leave.
+"""The channel gains profiled out of the metric (issue 28, item 2; ``fitting.chain_profile``):
+the residuals' Jacobian in the gains measured once per floor by re-measuring, and every
+residual vector judged under that floor taken as the best gains leave it, under the data
+sheet's prior and a noise scale estimated from what they leave.
 
 - linear world: a known gain recovered inside its 95 % interval at the nominal rate over
   many draws; a channel the residuals do not see is "not constrained" (never a value the
@@ -11,9 +10,7 @@ they leave.
   it would); a stacked campaign profile is its drops' profiles side by side;
 - co-simulated: a drop of the baseline model read through gains 4 % off is explained by
   the baseline under its floor once the gains are profiled, and not when the record
-  states them known; a gain the record states is not fitted; a drop read through probes
-  zeroed 12 um off the bearing centre, stating the data sheet's zero tolerance, is
-  explained with its zeros found, and not when they are known (the default).
+  states them known; a gain the record states is not fitted.
 """
 from dataclasses import replace
 
@@ -27,7 +24,7 @@ from rotordrop.confidence import INTERVAL_Z
 from rotordrop.fitting.evaluator import Evaluator
 from rotordrop.fitting.chain_profile import ChainProfile, stacked_profile
 from rotordrop.model_file import ModelSpec
-from rotordrop.rig_measurement import DEFAULT_GAIN_TOLERANCE, TYPICAL_ZERO_TOLERANCE
+from rotordrop.rig_measurement import DEFAULT_GAIN_TOLERANCE
 from rotordrop.simulation import scenario_for, simulate
 from rotordrop.workers.pool import InlineExecutor
 
@@ -77,22 +74,6 @@ def test_a_channel_the_residuals_do_not_see_is_not_constrained():
     report = p.report(residuals_of(p, {"x_A": 1.04}, 0))
     assert "x_A" in report["not_constrained"] and report["values"]["x_A"] is None
     assert report["intervals"]["x_A"] is None and "x_A" not in report["significant"]
-
-
-def test_a_zero_the_residuals_do_not_see_is_reported_not_constrained():
-    """Beside the four gains, two zeros (prior 20 um): y_A's signature seen, x_B's not."""
-    p = profile(1)
-    zero = np.zeros((N, 2))
-    zero[:, 0] = 1e6 * np.cos(np.linspace(0.0, 9.0, N))        # ~1 floor unit per um
-    names = NAMES + (("zero", "y_A"), ("zero", "x_B"))
-    both = ChainProfile(names, np.column_stack([p.jacobian, zero]), p.variance,
-                        np.concatenate([p.prior_sds, np.full(2, 20e-6 / INTERVAL_Z)]), p.count)
-    r = -zero[:, 0] * 8e-6 + np.random.default_rng(1).normal(0.0, 1.0, N)
-    found = both.zeros_report(r)
-    lo, hi = found["channels"]["y_A"]["zero_interval"]      # within twice its 95 % half-width (one draw)
-    assert abs(found["channels"]["y_A"]["zero"] - 8e-6) <= hi - lo and hi - lo < 1e-6, (lo, hi)
-    assert found["not_constrained"] == ["zero x_B"]
-    assert both.report(r)["values"]["y_A"] == pytest.approx(1.0, abs=0.01)
 
 
 def test_without_a_gain_one_is_claimed_at_about_the_test_level():
@@ -166,7 +147,7 @@ def test_a_drop_read_through_gains_is_explained_once_they_are_profiled():
     for c, g in gains.items():    # within twice its 95 % half-width (one draw: the rate test is above)
         lo, hi = report["intervals"][c]
         assert abs(report["values"][c] - g) <= hi - lo and not lo <= 1.0 <= hi, (c, report["intervals"][c])
-    known, _ = _drop_through(gains, {"gain_tolerance": 0.0, "zero_tolerance": 0.0})
+    known, _ = _drop_through(gains, {"gain_tolerance": 0.0})
     blind_floor = known.floor_of(model)
     assert blind_floor.profile is None
     blind = blind_floor.whitened(known.evaluate(model).residuals)
@@ -178,29 +159,6 @@ def test_a_gain_the_record_states_is_not_fitted():
     floor = evaluator.floor_of(model)
     assert floor.profile.channels("gain") == ["x_A", "x_B", "y_B"]
     assert floor.whitened(evaluator.evaluate(model).residuals) < 1.5      # the chain reads y_A through 1.04
-
-
-def test_a_drop_read_through_off_centre_probes_is_explained_with_its_zeros_found():
-    zeros = {"x_A": 12e-6, "y_B": -12e-6}
-    model = ModelSpec()
-    result = simulate(model, scenario_for(model, 1047.2, T_FAIL, 0.12), rate=RATE)
-
-    def evaluator(stated):
-        record = result_to_record(result, noise=True, seed=6, name=f"zeroed{sorted(stated.items())}",
-                                  chain=MeasurementChain(zeros=zeros))
-        record.measurement = dict(stated)
-        return Evaluator(record, pool=InlineExecutor())
-
-    profiled = evaluator({"zero_tolerance": TYPICAL_ZERO_TOLERANCE})     # the data sheet's, stated
-    floor = profiled.floor_of(model)
-    residuals = profiled.evaluate(model).residuals
-    found = floor.profile.zeros_report(residuals)
-    for c in CHANNELS:
-        lo, hi = found["channels"][c]["zero_interval"]
-        assert lo - (hi - lo) / 2 <= zeros.get(c, 0.0) <= hi + (hi - lo) / 2, (c, lo, hi)
-    assert floor.whitened(residuals) < 1.5
-    known = evaluator({"zero_tolerance": 0.0})
-    assert known.floor_of(model).whitened(known.evaluate(model).residuals) > 3.0
 
 
 def test_a_gains_interval_widened_by_the_physics_is_decided_again():
@@ -216,16 +174,3 @@ def test_a_gains_interval_widened_by_the_physics_is_decided_again():
     assert out["intervals"]["y_A"] == pytest.approx(found["intervals"]["y_A"]) and out["significant"]["y_A"] == 1.04
     assert out["values"]["x_B"] is None and "x_B" in out["not_constrained"]      # 0.06 >= 0.9 x 0.05
     assert found["intervals"]["x_A"] == [1.01, 1.03]                              # the input is left as it was
-
-
-def test_a_zeros_interval_widened_by_the_physics_is_decided_again():
-    """``gains.widened_zeros``: each zero's interval widened about its value by its
-    "zero c" factor; one whose half-width reaches the prior's is not constrained."""
-    from rotordrop.fitting.gains import widened_zeros
-    found = {"profiled": "metric", "prior_95": {"zero": 20e-6, "drift": 0.0}, "not_constrained": [],
-             "channels": {"x_A": {"zero": 3e-6, "zero_interval": [2e-6, 4e-6]},
-                          "y_A": {"zero": 0.0, "zero_interval": [-5e-6, 5e-6]}}}
-    out = widened_zeros(found, {"zero x_A": 2.0, "zero y_A": 4.0, "x_A": 9.0})
-    assert out["channels"]["x_A"]["zero_interval"] == pytest.approx([1e-6, 5e-6])
-    assert out["not_constrained"] == ["zero y_A"]                 # 20 um >= 0.9 x 20 um
-    assert found["channels"]["x_A"]["zero_interval"] == [2e-6, 4e-6]

@@ -11,14 +11,13 @@ Units: s, m; every residual is dimensionless.
 """
 from __future__ import annotations
 
-import hashlib
 from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, with_hum
-from ..chain.zeros import ZeroFit, ZeroPriors, ZeroRows, fit_drifts, levitated_window, spin_columns, with_zeros
+from ..chain.zeros import ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns, with_zeros
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until, settling_columns
 from ..levitation import settling_of
@@ -27,7 +26,7 @@ from ..records import DropRecord
 from ..rig import Rig
 from .features import DropFeatures, drop_features
 from .prepared import Prepared, SimulatedSide, prepare, simulated_side
-from .residuals import Block, ResidualParts, check_pair, check_window, residual_parts
+from .residuals import Block, ResidualParts, check_pair, check_window, early_range, residual_parts
 from .severity import DEFAULT_WINDOW
 
 
@@ -56,12 +55,10 @@ class Comparator:
     0.2 fitted over 30 ms more gave 16 um of "hum" for 2 um) is added to the simulation
     before it is compared; ``hum`` holds the last fit (None without hum).  ``source``: the
     record, or the record resolved (``chain.resolved.resolve``: its rig, chain and hum
-    test, made once; a plain record is resolved here).  ``zeros``: channel -> m the
-    record is read off its probes' zeros in every comparison (the profile's,
-    ``fitting.chain_profile``, for the comparison a user is shown).
+    test, made once; a plain record is resolved here).
     """
 
-    def __init__(self, source: DropRecord | ResolvedRecord, window: float = DEFAULT_WINDOW, zeros: dict | None = None):
+    def __init__(self, source: DropRecord | ResolvedRecord, window: float = DEFAULT_WINDOW):
         self.case = resolve(source)
         record = self.record = self.case.record
         self.rig = self.case.rig
@@ -71,26 +68,26 @@ class Comparator:
         self.hum_lines: HumLines | None = self.case.hum_lines
         self.hum: HumFit | None = None
         self.zeros: ZeroFit | None = None
-        # the gains and zeros are profiled out of the metric, not of the comparison
-        # (fitting.chain_profile); a stated drift is fitted here, on the levitated samples
-        self.priors = replace(ZeroPriors.of(record, self.rig), gain=0.0, zero=0.0)
-        self._shift: dict = dict(zeros or {})   # channel -> m the record is read off its zeros (``residuals_shifted``)
+        # the gains are profiled out of the metric, not of the comparison (fitting.chain_profile)
+        self.priors = replace(ZeroPriors.of(record, self.rig), gain=0.0)
         self._rows = self._zero_rows() if self.priors.profiled else None   # the samples the zeros are fitted on
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
         self._measured_windows = None   # the measured side's window_table in its own frame, once
         self._blocks = None
-        self._last_side = None       # (digest of a simulation's readings, its SimulatedSide): ``_side_of``
 
     def _zero_rows(self) -> ZeroRows:
-        """The levitated samples, with the drift fit's nuisance columns: the hum's lines, the
-        spin, the free modes (``chain.zeros``)."""
+        """The levitated samples and the fall, with the levitated fit's nuisance columns:
+        the hum's lines, the spin, the free modes (``chain.zeros``)."""
         record = self.record
         modes, settled_after = settling_of(record, self.rig)
         levitated = levitated_window(record, settled_after, levitated_until(record))
         t = record.t[levitated]
+        fall = np.zeros(record.t.size, dtype=bool)
+        fall[slice(*early_range(record.t, record.t_fail))] = True
         hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
         free = settling_columns(t, modes, record.t[0], settled_after, self.case.policy.mode_visible)
-        return ZeroRows(levitated, np.column_stack([hum, spin_columns(t, record.speed0), free]), hum.shape[1])
+        return ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
+                        hum.shape[1], self.case.policy.fall_batches)
 
     def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
         """The comparison's two sides for ``simulated``: (``simulated`` with the record's
@@ -102,30 +99,15 @@ class Comparator:
         features, which look for the clearance, see it where it is.  Sets ``zeros`` and ``hum``."""
         if self._rows is None or not self._rows.usable:   # nothing unknown, or nothing to tell it from
             self.zeros = None
-            if not self._shift:
-                return self._with_hum(simulated), self.measured, self.features
-            shift = ZeroFit(self.priors, {c: self._shift.get(c, 0.0) for c in POSITION_COLUMNS},
-                            {c: 0.0 for c in POSITION_COLUMNS})
-            return (self._with_hum(simulated), *self._in_bearing_frame(shift))
-        self.zeros, rest = fit_drifts(self.record, simulated, self._rows, self.priors)
-        for c, offset in self._shift.items():
-            self.zeros.zeros[c] += offset
+            return self._with_hum(simulated), self.measured, self.features
+        hum_of = (lambda t, c: hum_columns(t, self.hum_lines) @ c) if self.hum_lines is not None else None
+        self.zeros, rest = fit_zeros(self.record, simulated, self._rows, self.priors, hum_of)
         if self.hum_lines is not None:
             lines = slice(0, self._rows.hum_columns)
             self.hum = HumFit(self.hum_lines, {c: r[0][lines] for c, r in rest.items()},
                               {c: r[1][lines, lines] for c, r in rest.items()})
             simulated = with_hum(simulated, self.hum)
         return (simulated, *self._in_bearing_frame(self.zeros))
-
-    def residuals_shifted(self, simulated: DropRecord, zeros: dict) -> np.ndarray:
-        """The residual vector of ``simulated`` with the record read ``zeros`` (channel ->
-        m) off its probes' zeros: the record less them, in the frame ``with_chain`` reads
-        it in (a zero's column of the metric's Jacobian, ``fitting.chain_profile``)."""
-        before, self._shift = self._shift, dict(zeros)
-        try:
-            return self.residuals(simulated)
-        finally:
-            self._shift = before
 
     def _with_hum(self, simulated: DropRecord) -> DropRecord:
         """``simulated`` with the record's hum, fitted to (record - simulation) on the levitated samples."""
@@ -168,20 +150,8 @@ class Comparator:
         compared, measured, features = self.with_chain(simulated)
         if side is None or not (side.record is simulated is compared and side.rig is self.rig
                                 and side.window == self.window):
-            side = self._side_of(compared)
+            side = simulated_side(compared, self.rig, self.window)
         return Sides(compared, measured, features, prepare(compared, measured.t, side.planes), side.features)
-
-    def _side_of(self, compared: DropRecord) -> SimulatedSide:
-        """``simulated_side`` of ``compared``, kept for the last simulation by the digest of
-        its readings: the profile's zero columns (``fitting.chain_profile``) read the record
-        off its zeros against one simulation eight times, and denoising it is half of a
-        comparison."""
-        digest = hashlib.blake2b(b"".join(np.ascontiguousarray(channel).tobytes()
-                                          for table in (compared.x, compared.y) for channel in table.values())
-                                 + np.ascontiguousarray(compared.t).tobytes(), digest_size=16).digest()
-        if self._last_side is None or self._last_side[0] != digest:
-            self._last_side = (digest, simulated_side(compared, self.rig, self.window))
-        return self._last_side[1]
 
     def parts(self, simulated: DropRecord, side: SimulatedSide | None = None) -> ResidualParts:
         """The metric's blocks of ``simulated`` against the record (``side`` as in ``sides``)."""

@@ -155,13 +155,13 @@ def default_model(record: DropRecord) -> ModelSpec:
 
 
 def compare(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None, simulated: DropRecord | None = None,
-            window: float = DEFAULT_WINDOW, fmu_paths: dict | None = None, zeros: dict | None = None) -> Comparison:
+            window: float = DEFAULT_WINDOW, fmu_paths: dict | None = None) -> Comparison:
     """Compare ``record`` with ``model`` (default: the rig's baseline model), simulating the
     record's scenario noise-free unless ``simulated`` (that simulation) is given.
     ``record``: the record or the record resolved (``chain.resolved.resolve``: its rig and
     chain, made once; a plain record is resolved here).  ``window``: duration of the
     comparison windows, s; ``fmu_paths``: {FMU kind: file} to simulate with (default: the
-    Python FMUs); ``zeros``: channel -> m the record is read off its probes' zeros."""
+    Python FMUs)."""
     window = check_window(window)
     case = resolve(record)
     record, rig, chain = case.record, case.rig, case.chain
@@ -171,7 +171,7 @@ def compare(record: DropRecord | ResolvedRecord, model: ModelSpec | None = None,
         simulated = simulate_record(model, scenario, noise=False, rate=record.rate, name=f"{record.name}-model",
                                     fmu_paths=fmu_paths, chain=chain)
     clearance = rig.backup_bearing_model.clearance
-    comparator = Comparator(case, window, zeros)   # the measured side; its hum and a stated drift profiled out
+    comparator = Comparator(case, window)   # the measured side; its hum, zeros, drifts profiled out
     sides = comparator.sides(simulated)
     simulated, measured, features_m, modelled, features_s = sides
     parts = comparator.parts_of(sides)

@@ -54,6 +54,10 @@ class ChainPolicy:
     tachometer_pulse_share: float = policy_entry(
         0.2, "tuned", CHAIN_DEVELOPMENT,
         "... when it changes at most once per revolution, give or take this share")
+    fall_batches: int = policy_entry(
+        8, "derived", "batch means (e.g. Law and Kelton, Simulation Modeling and Analysis, 9.5.3): 8 batches give "
+        "the mean's variance with 7 degrees of freedom", "batches of the fall's samples the probes' zeros are "
+        "weighed in against their prior (chain.zeros)")
 
 
 DEFAULT_CHAIN_POLICY = ChainPolicy()

@@ -1,20 +1,31 @@
-"""The data sheet's tolerances of the measurement chain's linear nuisances (``ZeroPriors``:
-the probes' gains, zeros and drifts; docs/rigs.md, "Priors"), and the drifts, fitted in
-every comparison where a drift tolerance is stated (docs/records.md, "Zeros and drifts";
-issue 28).  The gains and zeros are profiled out of the metric itself
-(``fitting.chain_profile``): what tells a zero from a bearing offset or a static force is
-the whole drop, and a model the record rejects must not have its zero take what it lacks.
+"""The probes' zeros and drifts, profiled out of every comparison where their tolerances
+are stated (docs/records.md, "Zeros and drifts"; issue 28), and the data sheet's
+tolerances of the chain's linear nuisances (``ZeroPriors``: the gains' too, which are
+profiled out of the metric itself, ``fitting.chain_profile``).
 
-A probe reads gain x position + zero + drift x t; it drifts with its temperature.  The
-drift is linear in the reading, so it is solved in closed form for every simulation
-compared, on **the levitated samples** (after the levitation has settled, before the
-earliest physical failure, ``chain.spectrum.levitated_until``): per channel, record -
-simulation on [1, t, cos/sin of the spin, the levitated rotor's free modes, the hum's
-lines], the drift's prior (``drift_tolerance``, a 95 % half-width) as an extra residual
-(a penalised least squares).  The level (column 1) is free: a static force the model
-lacks (a side load on AMBs of finite stiffness: 24 um on D07) shifts the levitated rotor
-as a zero does.  The drift (with the hum) is taken off the record over the whole record,
-so the comparison sees the physics apart from the chain.
+A probe reads gain x position + zero + drift x t: its zero is where it was set (on the
+bearing centre, found by touching the backup bearing round its clearance, to within tens
+of um) and it drifts with its temperature.  Neither is physics, and both are linear in
+the reading, so they are solved in closed form for every simulation compared, in two
+stages, each under the data sheet's tolerances as Gaussian priors (``[measurement]``
+``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths; docs/rigs.md, "Priors"):
+
+1. **The levitated samples** (after the levitation has settled, before the earliest
+   physical failure, ``chain.spectrum.levitated_until``): per channel, record -
+   simulation on [1, t, cos/sin of the spin, the levitated rotor's free modes, the hum's
+   lines], the drift's prior as an extra residual (a penalised least squares).  They give
+   the drift, the hum and a *level*, but not the zero: a static force the model lacks (a
+   side load on AMBs of finite stiffness: 24 um on D07) shifts the levitated rotor exactly
+   as a zero does, so the level is zero + an unknown physical shift.
+2. **The fall** (the metric's early span after t_fail, where two correct models agree to
+   well under 1 um): per channel, the mean of record - simulation - drift x t - hum under
+   the zero's prior (``_posterior_mean``: the mean's variance from batch means, so that
+   the smooth mismatch a wrong model leaves counts as few independent pieces, not as
+   hundreds of samples).  The zero moves the whole fall; a force the model lacks bends it.
+
+The zero and drift (with the hum) are added to the simulation over the whole record, so
+the comparison sees the physics apart from the chain; each candidate model gets its own
+(a profile: what its fall leaves is the zero it would need, held by the prior).
 
 The floor's noise part re-measures the model's simulation with noise through the same
 comparison (``fitting.noise``), so what the fit's own noise does to every residual is in
@@ -27,9 +38,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..confidence import INTERVAL_Z
+from scipy.stats import t as student_t
+
+from ..confidence import INTERVAL_LEVEL, INTERVAL_Z
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
+from .policy import DEFAULT_CHAIN_POLICY
 from .spectrum import channel, quasi_static_design
 
 
@@ -81,8 +95,7 @@ class ZeroPriors:
 
 @dataclass
 class ZeroFit:
-    """The zeros (m; the comparison's are 0, the profile reads the record off its own,
-    ``fitting.chain_profile``) and drifts (m/s, from the record's t = 0) per channel, with
+    """The zeros (m) and drifts (m/s, from the record's t = 0) fitted per channel, with
     their 2 x 2 covariances (posterior, the prior included), and the hum's coefficients
     when the fit carried its lines (``hum.HumFit``)."""
     priors: ZeroPriors
@@ -146,26 +159,30 @@ def levitated_window(record: DropRecord, settled_after: float, t_stop: float) ->
 
 @dataclass(frozen=True)
 class ZeroRows:
-    """The levitated samples the drifts are fitted on (``levitated``, a boolean mask over
-    the record's samples) and their nuisance columns (``nuisances``: samples of
-    ``levitated`` x columns; the hum's lines first, ``hum_columns`` of them)."""
+    """The samples of the two stages (``fit_zeros``): ``levitated`` and ``fall`` (boolean
+    masks over the record's samples) and the levitated stage's nuisance columns
+    (``nuisances``: samples of ``levitated`` x columns; the hum's lines first,
+    ``hum_columns`` of them)."""
     levitated: np.ndarray
+    fall: np.ndarray
     nuisances: np.ndarray
     hum_columns: int = 0
+    batches: int = DEFAULT_CHAIN_POLICY.fall_batches   # the fall's, for the zero's variance (_posterior_mean)
 
     @property
     def usable(self) -> bool:
-        return np.count_nonzero(self.levitated) >= self.nuisances.shape[1] + 4
+        return np.count_nonzero(self.levitated) >= self.nuisances.shape[1] + 4 and np.count_nonzero(self.fall) >= 4
 
 
-def fit_drifts(measured: DropRecord, simulated: DropRecord, rows: ZeroRows,
-               priors: ZeroPriors) -> tuple[ZeroFit, dict]:
-    """The drifts of ``measured`` against ``simulated`` on the levitated samples (the module
-    doc), the zeros 0, and per channel the coefficients of the levitated stage's nuisances
-    with their covariance (the hum's among them)."""
+def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, priors: ZeroPriors,
+              hum_of=None) -> tuple[ZeroFit, dict]:
+    """The zeros and drifts of ``measured`` against ``simulated`` (the module doc's two
+    stages), and per channel the coefficients of the levitated stage's nuisances with
+    their covariance (the hum's among them).  ``hum_of(t, coefficients)``: the hum those
+    coefficients give at times ``t`` (None: the record has no hum)."""
     t = measured.t[rows.levitated]
     design = np.column_stack([np.ones_like(t), t, rows.nuisances])
-    fit, rest = ZeroFit(priors), {}
+    fit, rest, drifts, hums = ZeroFit(priors), {}, {}, {}
     drift_sd = max(priors.drift, KNOWN) / INTERVAL_Z    # a tolerance of 0: a prior too narrow for the data to move
     for name in POSITION_COLUMNS:
         difference = channel(measured, name)[rows.levitated] - np.interp(t, simulated.t, channel(simulated, name))
@@ -176,10 +193,65 @@ def fit_drifts(measured: DropRecord, simulated: DropRecord, rows: ZeroRows,
         stacked = np.vstack([design, penalty])
         c = np.linalg.lstsq(stacked, np.concatenate([difference, [0.0]]), rcond=None)[0]
         covariance = sigma ** 2 * np.linalg.pinv(stacked.T @ stacked)
-        fit.zeros[name], fit.drifts[name] = 0.0, float(c[1])
-        fit.covariance[name] = np.array([[0.0, 0.0], [0.0, float(covariance[1, 1])]])
+        drifts[name] = (float(c[1]), float(covariance[1, 1]))
+        lines = c[2:2 + rows.hum_columns]
+        hums[name] = (lambda tt, lines=lines: hum_of(tt, lines)) if hum_of is not None and lines.size else None
         rest[name] = (c[2:], covariance[2:, 2:])
+    fit_fall(fit, measured, simulated, rows, drifts, hums)
     return fit, rest
+
+
+def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: ZeroRows, drifts: dict,
+             hums: dict) -> None:
+    """The second stage into ``fit``: per channel the zero from the fall, what the record
+    less ``simulated`` leaves there after the drift (``drifts``: channel -> (drift, its
+    variance), or none) and the hum (``hums``: channel -> t -> hum, or None), under the
+    zero's prior, the variance of the mean from batch means (``_posterior_mean``)."""
+    priors, t_fall = fit.priors, measured.t[rows.fall]
+    zero_sd = max(priors.zero, KNOWN) / INTERVAL_Z
+    for name in POSITION_COLUMNS:
+        drift, drift_variance = drifts.get(name, (0.0, 0.0))
+        modelled = np.interp(t_fall, simulated.t, channel(simulated, name))
+        fall = channel(measured, name)[rows.fall] - modelled - drift * t_fall
+        hum = hums.get(name)
+        fall = fall - (hum(t_fall) if hum is not None else 0.0)
+        zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
+        # the drift's own error carried into the zero over the fall's mean time
+        t_mean = float(np.mean(t_fall))
+        fit.zeros[name], fit.drifts[name] = zero, drift
+        fit.covariance[name] = np.array([[zero_variance + t_mean ** 2 * drift_variance, -t_mean * drift_variance],
+                                         [-t_mean * drift_variance, drift_variance]])
+
+
+def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int) -> tuple[float, float]:
+    """(mean, variance) of a constant seen in ``values`` under a zero-mean Gaussian prior of
+    std ``prior_sd`` (``_posterior_regression`` on one column of ones)."""
+    value, covariance = _posterior_regression(values, np.ones((values.size, 1)), np.array([prior_sd]), batches)
+    return float(value[0]), float(covariance[0, 0])
+
+
+def _posterior_regression(values: np.ndarray, design: np.ndarray, prior_sds: np.ndarray,
+                          batches: int) -> tuple[np.ndarray, np.ndarray]:
+    """(coefficients, covariance) of ``values`` ~ ``design`` under zero-mean Gaussian priors
+    of stds ``prior_sds``: ``_posterior_mean`` for several columns.  A sample's variance is
+    taken from the batch means of what the least-squares fit leaves (batch means of size m:
+    m times their variance), so that a smooth mismatch counts as few independent pieces
+    (e.g. Law and Kelton, Simulation Modeling and Analysis, 9.5.3).  That variance has only
+    batches - columns degrees of freedom, so it is widened by (t / z)^2 at 95 %: the
+    intervals are Student's, which hold their coverage where z's would not (87 % at 8
+    batches, tests/test_profiled_gains.py)."""
+    batches = min(batches, values.size // 2)
+    prior_precision = np.diag(1.0 / prior_sds ** 2)
+    dof = batches - design.shape[1]
+    if dof < 1:
+        return np.zeros(design.shape[1]), np.linalg.inv(prior_precision)
+    left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
+    means = np.array([part.mean() for part in np.array_split(left, batches)])
+    widening = (student_t.ppf(0.5 + INTERVAL_LEVEL / 2, dof) / INTERVAL_Z) ** 2
+    sample_variance = max(float(np.var(means, ddof=1)) * values.size / batches * widening, 1e-30)
+    precision = design.T @ design / sample_variance + prior_precision
+    covariance = np.linalg.inv(precision)
+    return covariance @ (design.T @ values) / sample_variance, covariance
 
 
 def _scatter(design: np.ndarray, values: np.ndarray) -> float:

@@ -136,31 +136,27 @@ def compare_with(record: DropRecord, model: ModelSpec, evaluator: Evaluator | No
     (else simulating with the evaluator's FMUs); with an evaluator, the comparison's
     ``measurement_chain`` is the evaluator's (its chain, the hum and the channel gains
     fitted under ``weights``, default its floor: ``Evaluator.measurement_chain``), and the
-    simulation is read through the gains and the record off the zeros that floor's
-    profile finds (``chain_profile``): the comparison shown is the one judged."""
+    simulation is read through the gains that floor's profile finds (``chain_profile``):
+    the comparison shown is the one judged."""
     result = evaluator.kept_result(model) if evaluator is not None else None
     if result is None:
         return compare(evaluator.case if evaluator else record, model, window=window,
                        fmu_paths=evaluator.fmu_paths if evaluator else None)
-    chain, zeros = profiled_chain(evaluator, model, weights if weights is not None else evaluator.weights)
+    chain = profiled_chain(evaluator, model, weights if weights is not None else evaluator.weights)
     simulated = result_to_record(replace(result, model=model), noise=False, name=f"{record.name}-model",
                                  chain=chain)
-    comparison = compare(evaluator.case, model, simulated=simulated, window=window, zeros=zeros)
+    comparison = compare(evaluator.case, model, simulated=simulated, window=window)
     comparison.measurement_chain = evaluator.measurement_chain(model, weights)
     return comparison
 
 
-def profiled_chain(evaluator: Evaluator, model: ModelSpec, weights: Floor | None) -> tuple:
-    """(the evaluator's chain with the gains ``weights``' profile finds against ``model``,
-    the zeros it finds: channel -> m); the chain as it is and no zeros without a profile."""
+def profiled_chain(evaluator: Evaluator, model: ModelSpec, weights: Floor | None):
+    """The evaluator's chain with the gains ``weights``' profile finds against ``model``
+    (the chain as it is without a profile)."""
     profile = weights.profile if weights is not None else None
     if profile is None:
-        return evaluator.chain, {}
-    found = profile.step(evaluator.evaluate(model).residuals)
-    gains, zeros = dict(evaluator.chain.gains), {}
-    for (what, c), value in zip(profile.names, found):
-        if what == "gain":
-            gains[c] = gains.get(c, 1.0) + float(value)      # the profile steps the chain's gain
-        else:
-            zeros[c] = float(value)
-    return replace(evaluator.chain, gains=gains), zeros
+        return evaluator.chain
+    gains = dict(evaluator.chain.gains)
+    for (_, c), value in zip(profile.names, profile.step(evaluator.evaluate(model).residuals)):
+        gains[c] = gains.get(c, 1.0) + float(value)      # the profile steps the chain's gain
+    return replace(evaluator.chain, gains=gains)

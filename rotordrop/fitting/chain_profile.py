@@ -1,37 +1,34 @@
-"""The measurement chain's linear nuisances, the probes' gains and zeros, profiled out of
-the metric itself (issue 28; docs/diagnosis.md, "The chain profiled out of the metric").
+"""The measurement chain's channel gains profiled out of the metric itself (issue 28;
+docs/diagnosis.md, "Channel gains: profiled out of the metric").
 
-A probe reads g x + z0: a scale factor g near 1 (+-5 % on an eddy-current system) and a
-zero z0 near the bearing centre (to within 20 um where it was set by touching the backup
-bearing round its clearance).
-Both are linear in the reading, but the metric is not (features, window statistics), so
-they are profiled by variable projection on the metric linearised in them: at a
-reference simulation (the floor's model) each free channel's gain and zero is stepped by
-re-measuring (no co-simulation: a gain reads the simulation through it, a zero reads the
-record off it; ``measured_profile``), which gives the residuals' Jacobian J in the
-nuisances q.
-Every residual vector judged under that floor is then the one the best nuisances leave,
+A probe reads g x with g near 1 (its scale factor, +-5 % on an eddy-current system).  The
+gain is linear in the reading but the metric is not (features, window statistics), so it
+is profiled by variable projection on the metric linearised in the gains: at a reference
+simulation (the floor's model) each free channel's gain is stepped once by re-measuring
+(no co-simulation, ``measured_profile``), which gives the residuals' Jacobian J in the
+gains.  Every residual vector judged under that floor is then the one the best gains
+leave,
 
-    dq = argmin |W (r + J dq)|^2 / c + |dq / s|^2,        r_profiled = r + J dq,
+    dg = argmin |W (r + J dg)|^2 / c + |dg / s|^2,        r_profiled = r + J dg,
 
-W the floor's whitening, s the data sheet's prior stds (``gain_tolerance``,
-``zero_tolerance`` / 1.96) and c the misfit's scale (``ChainProfile.fit``): a penalised
-least squares, the prior as extra residuals, solved in closed form for every residual
-vector at no extra simulation or comparison.
+W the floor's whitening, s the data sheet's prior std (``gain_tolerance`` / 1.96) and c
+the misfit's scale (``ChainProfile.fit``): a penalised least squares, the prior as extra
+residuals, solved in closed form for every residual vector at no extra simulation or
+comparison.
 
-Why the metric and not a regression on the fall (0.7.0): on the fall a gain or a zero is
-confounded with whatever physics moves the journal there.  With a side load the model
-misses (D07: Fx -11.9 N for -15 N) the x readings are 24 um off-centre during the whole
-fall, and a regression of record - simulation on the simulation read the missing load as
-an x gain of 1.24, nine prior widths away; the whole metric, its residuals counted as
-independent floor-level noise, asks for the same 1.24: the data overrule the prior
-because a wrong model's misfit is read as evidence.  Counted as what it is (a misfit of
-W floor units correlated over n / n_eff residuals: c = max(1, W^2) n / n_eff, the
-inflation a parameter's interval gets), it holds the x gains at 1.06-1.10 there, and the
-landscape the fits walk is the known gains' again (the joint fit had stopped at 5 floor
-units).  At the truth c ~ 74 and the gains come out at 1.000.  The zeros are profiled
-only where a zero tolerance is stated (known by default: with them free a zero and a
-bearing offset take the static shift of a side load the model lacks, docs/records.md).
+Why the metric and not a regression on the fall (0.7.0): on the fall a gain is confounded
+with whatever physics moves the journal there.  With a side load the model misses (D07:
+Fx -11.9 N for -15 N) the x readings are 24 um off-centre during the whole fall, and a
+regression of record - simulation on the simulation read the missing load as an x gain of
+1.24, nine prior widths away; the whole metric, its residuals counted as independent
+floor-level noise, asks for the same 1.24: the data overrule the prior because a wrong
+model's misfit is read as evidence.  Counted as what it is (a misfit of W floor units
+correlated over n / n_eff residuals: c = max(1, W^2) n / n_eff, the inflation a
+parameter's interval gets), it holds the x gains at 1.06-1.10 there, and the landscape
+the fits walk is the known gains' again (the joint fit had stopped at 5 floor units).  At
+the truth c ~ 74 and the gains come out at 1.000.  The zeros and drifts stay the
+comparison's (``chain.zeros``, where stated): profiled out of the metric, a zero with a
+bearing offset took a missing side load's static shift (docs/records.md).
 """
 from __future__ import annotations
 
@@ -49,11 +46,10 @@ ROUNDS = 8          # fixed-point rounds of the nuisances and the misfit's scale
 
 @dataclass(frozen=True)
 class ChainProfile:
-    """The free nuisances (``names``: ("gain" or "zero", channel) per column) and their
-    linearised effect on a residual vector: ``jacobian`` (residuals x nuisances, metric
-    units per unit gain or per m of zero, at the reference simulation read through the
-    chain as it is), fitted under the whitening ``variance`` (the floor's) and the prior
-    stds ``prior_sds`` (1 or m, per column).  ``count(whitened)``: the effective number of
+    """The free gains (``names``: ("gain", channel) per column) and their linearised effect
+    on a residual vector: ``jacobian`` (residuals x gains, metric units per unit gain, at
+    the reference simulation read through the chain as it is), fitted under the whitening
+    ``variance`` (the floor's) and the prior stds ``prior_sds`` (per column).  ``count(whitened)``: the effective number of
     independent pieces of a whitened residual vector (``Floor.unprofiled_count``)."""
     names: tuple
     jacobian: np.ndarray
@@ -88,7 +84,7 @@ class ChainProfile:
         nuisances and the noise scale found together, the maximum a posteriori of a
         Gaussian whose variance is the floor's times c, c estimated from what they leave
         (a fixed point from the prior's mean).  A model the record rejects leaves a misfit
-        that says little of the chain, so the prior holds it and a gain or a zero never
+        that says little of the chain, so the prior holds it and a gain never
         stands in for missing physics; once the model explains the record, the data set it."""
         w = np.asarray(residuals, float) / np.sqrt(self.variance)
         j = self.whitened_jacobian()
@@ -104,7 +100,7 @@ class ChainProfile:
         return du, inflation
 
     def step(self, residuals: np.ndarray) -> np.ndarray:
-        """q (gain - 1, zero in m, per column) that ``residuals`` asks for (``fit``)."""
+        """q (gain - 1 per column) that ``residuals`` asks for (``fit``)."""
         return self.fit(residuals)[0] * self.prior_sds
 
     def profiled(self, residuals: np.ndarray) -> np.ndarray:
@@ -148,28 +144,6 @@ class ChainProfile:
         return {"values": values, "intervals": intervals, "not_constrained": loose, "given": dict(given or {}),
                 "significant": significant, "prior_95": prior_95, "profiled": True, "at_prior_edge": edge}
 
-    def zeros_report(self, residuals: np.ndarray) -> dict | None:
-        """The JSON's ``measurement_chain.zeros`` (None without profiled zeros), in
-        ``chain.zeros.ZeroFit.as_dict``'s layout: per channel the zero (m) with its 95 %
-        interval (the drift known: 0), ``not_constrained`` ("zero x_A") where the interval
-        is NOT_CONSTRAINED of the prior's or wider, ``at_prior_edge`` per channel."""
-        columns = self.columns("zero")
-        if not columns:
-            return None
-        dq, covariance = self.step(residuals), self.covariance(residuals)
-        prior_95 = INTERVAL_Z * float(self.prior_sds[columns[0]])
-        out = {"prior_95": {"zero": prior_95, "drift": 0.0}, "channels": {}, "not_constrained": [],
-               "profiled": "metric"}
-        for k in columns:
-            c, value = self.names[k][1], float(dq[k])
-            half = INTERVAL_Z * math.sqrt(max(float(covariance[k, k]), 0.0))
-            if half >= NOT_CONSTRAINED * prior_95:
-                out["not_constrained"].append(f"zero {c}")
-            out["channels"][c] = {"zero": value, "zero_interval": [value - half, value + half],
-                                  "drift": 0.0, "drift_interval": [0.0, 0.0],
-                                  "at_prior_edge": bool(abs(value) > prior_95)}
-        return out
-
 
 def stacked_profile(floors: list) -> ChainProfile | None:
     """Several drops' profiles side by side (a campaign's stacked floor, ``floors`` in its
@@ -206,40 +180,22 @@ def _stacked_count(floors: list):
 
 
 def measured_profile(evaluator, model, floor) -> ChainProfile | None:
-    """The profile of the gains and zeros the rig and the record leave open
-    (``chain.zeros.ZeroPriors``: ``gain_channels``, every channel's zero where
-    ``zero_tolerance`` > 0) at ``model``'s kept simulation, by re-measuring it: a gain's
-    column a forward difference of the policy's ``gain_step``, a zero's the central secant
-    over +-ZERO_SECANT of its prior's 95 % half-width (the features that look for the
-    clearance answer a 15 um zero more than 15 times a 1 um one: linearised on 1 um it was
-    found at 11.2 um, on +-10 um at 14.7 [14.3, 15.1]); None when none is open or the
-    model cannot simulate the record.  Always at the chain as it is (unit gains, zero
-    zeros): a profile linearised at one model's own best nuisances carries that model's
-    answer into every other's (a baseline lacking D07's side load wants zeros of -31 um,
-    and the candidates judged about them lost the side load)."""
+    """The profile of the gains the rig and the record leave open (``chain.zeros.ZeroPriors``
+    ``gain_channels``, under its ``gain`` tolerance) at ``model``'s kept simulation, a
+    column per gain by re-measuring it through the gain stepped by the policy's
+    ``gain_step``, always at the chain as it is (a profile linearised at one model's own
+    best nuisances carries that model's answer into every other's judged under its
+    floor); None when no gain is open or the model cannot simulate the record."""
     priors = evaluator.chain_priors
-    names = [("gain", c) for c in priors.gain_channels] + \
-        ([("zero", c) for c in POSITION_COLUMNS] if priors.zero > 0.0 else [])
+    names = [("gain", c) for c in priors.gain_channels]
     if not names or evaluator.result_of(model) is None:
         return None
+    step = evaluator.policy.gain_step
     base = _reread(evaluator, model, names, np.zeros(len(names)))
-    columns, sds = [], []
-    for k, (what, _) in enumerate(names):
-        unit = np.eye(len(names))[k]
-        if what == "gain":
-            step = evaluator.policy.gain_step
-            columns.append((_reread(evaluator, model, names, step * unit) - base) / step)
-            sds.append(priors.gain / INTERVAL_Z)
-        else:
-            step = ZERO_SECANT * priors.zero
-            columns.append((_reread(evaluator, model, names, step * unit)
-                            - _reread(evaluator, model, names, -step * unit)) / (2.0 * step))
-            sds.append(priors.zero / INTERVAL_Z)
-    return ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float), np.array(sds),
-                        floor.unprofiled_count)
-
-
-ZERO_SECANT = 0.5    # of a zero's prior 95 % half-width: the secant's half-span, the middle of the zeros' range
+    columns = [(_reread(evaluator, model, names, step * np.eye(len(names))[k]) - base) / step
+               for k in range(len(names))]
+    return ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float),
+                        np.full(len(names), priors.gain / INTERVAL_Z), floor.unprofiled_count)
 
 
 def _gains(evaluator, names, q) -> dict:
@@ -251,6 +207,5 @@ def _gains(evaluator, names, q) -> dict:
 
 
 def _reread(evaluator, model, names, q) -> np.ndarray:
-    """``model``'s residuals with the nuisances at ``q`` (a re-measuring)."""
-    zeros = {c: float(value) for (what, c), value in zip(names, q) if what == "zero" and value != 0.0}
-    return evaluator.reframed(model, zeros, _gains(evaluator, names, q)).residuals
+    """``model``'s residuals with the gains at 1 + ``q`` of the chain's (a re-measuring)."""
+    return evaluator.remeasured(model, _gains(evaluator, names, q)).residuals

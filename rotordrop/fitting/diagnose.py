@@ -55,7 +55,7 @@ from .pairs import best_pair, refit_singles
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .ranking import Ranked, polish, round_of
 from .search import DEFAULT_PARAMETERS, Considered, Search, candidates_for
-from .gains import gain_coupling, widened_gains, widened_zeros
+from .gains import gain_coupling, widened_gains
 from .uncertainty import parameter_intervals
 from .verdict import decisive, evidence, partner_evidence, score
 
@@ -261,12 +261,11 @@ class Diagnoser:
             trade_offs=trade_offs)
 
     def chain_report(self, reported, widening: dict) -> dict:
-        """The final model's ``measurement_chain``, its profiled gains' and zeros' intervals
-        widened by the claimed parameters' uncertainty (``widening``: ``gains.gain_coupling``'s)."""
+        """The final model's ``measurement_chain``, its profiled gains' intervals widened by
+        the claimed parameters' uncertainty (``widening``: ``gains.gain_coupling``'s)."""
         chain = reported.measurement_chain()
-        if widening:
-            chain = {**chain, "gains": widened_gains(chain.get("gains"), widening),
-                     "zeros": widened_zeros(chain.get("zeros"), widening)}
+        if widening and chain.get("gains"):
+            chain = {**chain, "gains": widened_gains(chain["gains"], widening)}
         return chain
 
     def detection_limits(self, final_model: ModelSpec, claimed: list, final, ranked) -> dict:

@@ -30,7 +30,7 @@ from ..simulation import result_to_record
 from ..workers.pool import InlineExecutor, simulation_pool
 from .chain_profile import measured_profile
 from .floor import Floor, build_floor, floor_variants
-from .gains import fit_gains, reported_nuisances
+from .gains import fit_gains, reported_gains
 from .noise import noise_variance
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .simulation_job import EvaluationJob, evaluation_job, model_key, physical_part, residual_function
@@ -136,8 +136,8 @@ class Evaluator:
     def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
         """The residuals a fit minimises: whitened by ``weights`` (a Floor;
         default the evaluator's own) when there is one (weighted least squares: each
-        residual counts by how far above the floor it is), the chain's gains and zeros
-        profiled out (``Floor.profiled``)."""
+        residual counts by how far above the floor it is), the channel gains profiled out
+        (``Floor.profiled``)."""
         weights = self.weights if weights is None else weights
         if weights is None or evaluation.residuals.size != weights.variance.size:
             return evaluation.residuals
@@ -184,8 +184,8 @@ class Evaluator:
     @property
     def chain_priors(self) -> ZeroPriors:
         """The data sheet's tolerances of the record's probes (``chain.zeros.ZeroPriors``):
-        the gains and zeros they leave open are profiled out of every residual vector a
-        floor judges (``chain_profile``)."""
+        the gains they leave open are profiled out of every residual vector a floor judges
+        (``chain_profile``), the zeros and drifts out of every comparison (``chain.zeros``)."""
         return ZeroPriors.of(self.record, self.rig)
 
     def onset_of(self, model: ModelSpec):
@@ -207,16 +207,15 @@ class Evaluator:
         """What the comparison sees through of the record's measurement chain (the JSON's
         ``measurement_chain``, apart from the physics, ``chain.report.chain_summary``):
         the chain the simulations pass through, what of it was measured from the record,
-        the mains hum and a stated drift fitted against ``model``'s simulation
-        (``chain.zeros``), and its channel gains and zeros under ``weights`` (default the
-        evaluator's floor; none: not fitted; ``gains.reported_nuisances``)."""
+        the mains hum and the zeros and drifts (where stated) fitted against ``model``'s
+        simulation (``chain.zeros``), and its channel gains under ``weights`` (default the
+        evaluator's floor; none: not fitted; ``gains.reported_gains``)."""
         profiled, gains = {}, None
         result = self.result_of(model) if model is not None else None
         if result is not None:
             simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
             profiled = self._residual.comparator.chain_report(simulated)
-            gains, profiled["zeros"] = reported_nuisances(self, model, weights if weights is not None else self.weights,
-                                                          profiled.get("zeros"))
+            gains = reported_gains(self, model, weights if weights is not None else self.weights)
         return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), gains, self.delay_uncertainty,
                              profiled.get("zeros"))
 
@@ -234,12 +233,6 @@ class Evaluator:
         """``model``'s kept simulation re-measured through the chain with channel ``gains``
         (channel -> gain) in place of the chain's (simulated first if not kept)."""
         return self._remeasure(model, self.result_of(model), replace(self.chain, gains=gains))
-
-    def reframed(self, model: ModelSpec, zeros: dict, gains: dict | None = None) -> Evaluation:
-        """``remeasured`` (``gains``: None, the chain's) against the record read ``zeros``
-        (channel -> m) off its probes' zeros (``Comparator.residuals_shifted``)."""
-        chain = self.chain if gains is None else replace(self.chain, gains=gains)
-        return self._remeasure(model, self.result_of(model), chain, zeros)
 
     def use_gains(self, gains: dict) -> None:
         """Take channel ``gains`` into the chain every later evaluation passes through.
@@ -357,13 +350,12 @@ class Evaluator:
                 return future.result().residuals.size
         return 1
 
-    def _remeasure(self, model: ModelSpec, result, chain: MeasurementChain | None = None,
-                   zeros: dict | None = None) -> Evaluation:
+    def _remeasure(self, model: ModelSpec, result, chain: MeasurementChain | None = None) -> Evaluation:
         if result is None:
             return self._failed(model, "its simulation failed")
         simulated = result_to_record(replace(result, model=model), noise=False, name=f"{self.record.name}-model",
                                      chain=chain or self.chain)
-        residuals = self._residual.comparator.residuals_shifted(simulated, zeros) if zeros else self._residual(simulated)
+        residuals = self._residual(simulated)
         return Evaluation(model, residuals, _rms(residuals))
 
     def evaluate(self, model: ModelSpec, keep: bool = False) -> Evaluation:

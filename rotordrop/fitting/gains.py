@@ -120,32 +120,16 @@ def fit_gains(evaluator, model, weights) -> GainFit | None:
     return GainFit(values, intervals, given, before, float(np.sqrt(np.mean(r ** 2))), loose)
 
 
-def reported_nuisances(evaluator, model, weights, fitted_zeros: dict | None = None) -> tuple:
-    """The JSON's channel gains and zeros of ``model`` under ``weights`` (a Floor; None:
-    none): the floor's profile's (``chain_profile.ChainProfile.report`` and
-    ``zeros_report``) where the floors profile them, the gains else fitted by re-measuring
-    (``fit_gains``, a rig stating ``gain_tolerance = 0``); ``fitted_zeros``: the
-    comparison's own report (a stated drift, ``chain.zeros.ZeroFit.as_dict``), whose
-    drifts the profile's zeros carry.  (gains, zeros)."""
+def reported_gains(evaluator, model, weights) -> dict | None:
+    """The JSON's channel gains of ``model`` under ``weights`` (a Floor; None: none): the
+    floor's profile's (``chain_profile.ChainProfile.report``) where the floors profile
+    them, else fitted by re-measuring (``fit_gains``, a rig stating ``gain_tolerance = 0``)."""
     if weights is None:
-        return None, fitted_zeros
-    profile = weights.profile
-    residuals = evaluator.evaluate(model).residuals if profile is not None else None
-    if profile is not None and profile.columns("gain"):
-        gains = profile.report(residuals, given_gains(evaluator.record, evaluator.rig))
-    else:
-        found = fit_gains(evaluator, model, weights)
-        gains = found.as_dict() if found else None
-    zeros = profile.zeros_report(residuals) if profile is not None else None
-    if zeros is None:
-        return gains, fitted_zeros
-    for c, fitted in ((fitted_zeros or {}).get("channels") or {}).items():     # the drifts, from the levitated samples
-        drift_prior = fitted_zeros["prior_95"]["drift"]
-        zeros["channels"][c].update(drift=fitted["drift"], drift_interval=fitted["drift_interval"])
-        zeros["channels"][c]["at_prior_edge"] |= bool(drift_prior > 0.0 and abs(fitted["drift"]) > drift_prior)
-        zeros["prior_95"]["drift"] = drift_prior
-    zeros["not_constrained"] += [n for n in (fitted_zeros or {}).get("not_constrained", []) if n.startswith("drift")]
-    return gains, zeros
+        return None
+    if weights.profile is not None:
+        return weights.profile.report(evaluator.evaluate(model).residuals, given_gains(evaluator.record, evaluator.rig))
+    found = fit_gains(evaluator, model, weights)
+    return found.as_dict() if found else None
 
 
 def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
@@ -176,12 +160,11 @@ def gains_profiled(evaluator) -> bool:
 
 
 def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Where the floors profile the chain: the whitened residuals' Jacobians in the
-    candidate's coordinates and in the chain's nuisances, both with the chain as it is
-    (the physics' with the nuisances held, so that the profile does not absorb them; the
-    nuisances' the floor's own, ``weights.profile``, or measured at ``candidate.model(z)``
-    by re-measuring), each nuisance's column per unit of its prior std: (physics
-    columns, nuisance columns, their names: a gain's channel, "zero x_A")."""
+    """Where the floors profile the gains: the whitened residuals' Jacobians in the
+    candidate's coordinates and in the gains, both with the chain as it is (the physics'
+    with the gains held, so that the profile does not absorb them; the gains' the floor's
+    own, ``weights.profile``, or measured at ``candidate.model(z)`` by re-measuring), each
+    gain's column per unit of its prior std: (physics columns, gain columns, channels)."""
     policy = evaluator.policy
     _, hi = candidate.bounds()
     h = np.where(z + policy.diff_step > hi, -policy.diff_step, policy.diff_step)
@@ -192,7 +175,7 @@ def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.nda
     profile = weights.profile if weights.profile is not None else measured_profile(evaluator, models[0], weights)
     if profile is None:
         return physics, np.zeros((rows[0].size, 0)), []
-    names = [c if what == "gain" else f"{what} {c}" for what, c in profile.names]
+    names = [c for _, c in profile.names]
     # the data counted as the profile counts them (its misfit's scale c) against the unit prior
     scale = math.sqrt(profile.fit(rows[0] * whitening)[1])
     return physics / scale, profile.whitened_jacobian() / scale, names
@@ -218,24 +201,6 @@ def widened_gains(found: dict | None, factors: dict) -> dict | None:
         out["intervals"][c] = [value - half, value + half]
         if not value - half <= 1.0 <= value + half:
             out["significant"][c] = value
-    return out
-
-
-def widened_zeros(found: dict | None, factors: dict) -> dict | None:
-    """The profiled zeros' report (``chain_profile.ChainProfile.zeros_report``) with each
-    interval widened about its value by its factor (``factors``: "zero x_A" -> factor, as
-    ``gain_coupling`` names them); one whose half-width reaches the prior's is listed as
-    not constrained."""
-    if not found or found.get("profiled") != "metric" or not factors:
-        return found
-    out = {**found, "channels": {c: dict(v) for c, v in found["channels"].items()},
-           "not_constrained": list(found["not_constrained"])}
-    for c, entry in out["channels"].items():
-        factor = factors.get(f"zero {c}", 1.0)
-        half = 0.5 * (entry["zero_interval"][1] - entry["zero_interval"][0]) * factor
-        entry["zero_interval"] = [entry["zero"] - half, entry["zero"] + half]
-        if half >= NOT_CONSTRAINED * found["prior_95"]["zero"] and f"zero {c}" not in out["not_constrained"]:
-            out["not_constrained"].append(f"zero {c}")
     return out
 
 
