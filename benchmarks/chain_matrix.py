@@ -140,6 +140,8 @@ def main() -> int:
     parser.add_argument("--t-end", type=float, default=0.15)
     parser.add_argument("--only", default=",".join(PARTS))
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--record", type=int, default=None,
+                        help="diagnose only this record of the matrix (the chains drawn as for the whole)")
     parser.add_argument("--stated-tolerances", action="store_true",
                         help="each record states the data sheet's zero and drift tolerances (20 um, 5 um/s; "
                              "docs/rigs.md, 'Priors'), so its drifts are fitted too (the zeros are by default)")
@@ -155,6 +157,8 @@ def main() -> int:
     for k in range(args.records):
         effect, values = EFFECTS[k % len(EFFECTS)]
         chain = draw_chain(rng, parts)
+        if args.record is not None and k != args.record:
+            continue
         record, _ = record_through(effect, values, chain, args.seed * 100 + k, args.t_end, stated)
         t0 = time.perf_counter()
         d = diagnose(record, workers=args.workers, limits=False, forms=False)
