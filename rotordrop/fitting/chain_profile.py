@@ -182,20 +182,25 @@ def _stacked_count(floors: list):
 def measured_profile(evaluator, model, floor) -> ChainProfile | None:
     """The profile of the gains the rig and the record leave open (``chain.zeros.ZeroPriors``
     ``gain_channels``, under its ``gain`` tolerance) at ``model``'s kept simulation, a
-    column per gain by re-measuring it through the gain stepped by the policy's
-    ``gain_step``, always at the chain as it is (a profile linearised at one model's own
+    column per gain by re-measuring it through the gain stepped by +-GAIN_SECANT of its
+    prior (the central secant over the gains' middle range: on a side-load drop read
+    through a y gain of 0.957, a 0.2 % forward step found it at 0.981 and left 2.58 floor
+    units, the secant finds 0.957 [0.952, 0.962]), always at the chain as it is (a profile linearised at one model's own
     best nuisances carries that model's answer into every other's judged under its
     floor); None when no gain is open or the model cannot simulate the record."""
     priors = evaluator.chain_priors
     names = [("gain", c) for c in priors.gain_channels]
     if not names or evaluator.result_of(model) is None:
         return None
-    step = evaluator.policy.gain_step
-    base = _reread(evaluator, model, names, np.zeros(len(names)))
-    columns = [(_reread(evaluator, model, names, step * np.eye(len(names))[k]) - base) / step
+    step = GAIN_SECANT * priors.gain
+    columns = [(_reread(evaluator, model, names, step * np.eye(len(names))[k])
+                - _reread(evaluator, model, names, -step * np.eye(len(names))[k])) / (2.0 * step)
                for k in range(len(names))]
     return ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float),
                         np.full(len(names), priors.gain / INTERVAL_Z), floor.unprofiled_count)
+
+
+GAIN_SECANT = 0.5    # of the gain's prior 95 % half-width: the central secant's half-span, the gains' middle range
 
 
 def _gains(evaluator, names, q) -> dict:
