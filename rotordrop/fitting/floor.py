@@ -87,7 +87,7 @@ class Floor:
     blocks: list
     coherent_spans: int = DEFAULT_POLICY.coherent_spans   # the policy's: evidence units per window statistic
     nuisances: int = 0    # the chain's parameters every comparison fits on the residuals' samples (gains, zeros)
-    profile: object = None  # the chain's gains and zeros profiled out of every residual vector judged
+    profile: object = None  # the channel gains profiled out of every residual vector judged
                             # (``chain_profile.ChainProfile``; None: none open)
 
     @property
@@ -95,7 +95,7 @@ class Floor:
         return self.noise + self.numerical + self.predictability + self.allowance
 
     def profiled(self, residuals) -> np.ndarray:
-        """``residuals`` (a whole vector) with the chain's gains and zeros profiled out
+        """``residuals`` (a whole vector) with the channel gains profiled out
         (``chain_profile``): what every judgement under this floor sees."""
         residuals = np.asarray(residuals, float)
         return residuals if self.profile is None else self.profile.profiled(residuals)
