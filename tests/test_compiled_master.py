@@ -209,6 +209,8 @@ def test_ctrl_c_stops_a_compiled_run_cleanly(generic_fmus):
     instances freed (the process ends normally, with the interpreter's exit status)."""
     script = textwrap.dedent(f"""
         import os, signal, sys, threading, time
+        signal.signal(signal.SIGINT, signal.default_int_handler)      # as a terminal's process has it, whatever
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {{signal.SIGINT}})  # the test process left it (ignored, blocked)
         from pathlib import Path
         sys.path.insert(0, {str(ROOT)!r})
         from orchestrator.run import run_system

@@ -111,10 +111,15 @@ def test_a_done_callback_passes_a_broken_pool_on_and_raises_nothing():
 
 @pytest.fixture
 def fresh_interrupt_state():
-    """The test presses Ctrl-C in this process: what follows must not see it pressed."""
+    """The test presses Ctrl-C in this process: what follows must not see it pressed; and
+    it starts with Python's own SIGINT handling, whatever an earlier test left."""
     before = dict(interrupt._STATE)
+    handler = signal.signal(signal.SIGINT, signal.default_int_handler)
+    mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     yield
     interrupt._STATE.update(before)
+    signal.signal(signal.SIGINT, handler)
+    signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
 def test_a_ctrl_c_inside_uninterrupted_takes_effect_at_its_end(fresh_interrupt_state, monkeypatch):

@@ -26,6 +26,7 @@ def _become_terminal_job():
     os.setsid()
     fcntl.ioctl(0, termios.TIOCSCTTY, 0)
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})   # nor blocked by the test process's state
 
 
 @dataclass
