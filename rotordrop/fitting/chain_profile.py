@@ -112,7 +112,9 @@ class ChainProfile:
 
     def covariance(self, residuals: np.ndarray) -> np.ndarray:
         """The nuisances' posterior covariance (units of dq) under ``fit``'s inflation."""
-        _, inflation = self.fit(residuals)
+        return self._covariance(self.fit(residuals)[1])
+
+    def _covariance(self, inflation: float) -> np.ndarray:
         j = self.whitened_jacobian()
         unit = np.linalg.inv(j.T @ j / inflation + np.eye(len(self.names)))
         return unit * np.outer(self.prior_sds, self.prior_sds)
@@ -126,7 +128,8 @@ class ChainProfile:
         columns = self.columns("gain")
         if not columns:
             return None
-        dq, covariance = self.step(residuals), self.covariance(residuals)
+        units, inflation = self.fit(residuals)          # once: the gains and their covariance share it
+        dq, covariance = units * self.prior_sds, self._covariance(inflation)
         prior_95 = INTERVAL_Z * float(self.prior_sds[columns[0]])
         values, intervals, significant, loose, edge = {}, {}, {}, [], []
         for k in columns:
