@@ -32,9 +32,6 @@ N, CHANNELS = 600, ("x_A", "y_A", "x_B", "y_B")
 SD = DEFAULT_GAIN_TOLERANCE / INTERVAL_Z
 
 
-NAMES = tuple(("gain", c) for c in CHANNELS)
-
-
 def profile(seed: int = 0, seen=(0, 1, 2, 3), count=lambda z: z.size) -> ChainProfile:
     """A linear world's profile: per seen channel a smooth signature over the residuals
     (what a 1 % gain moves, ~2 floor units each), unit floor variance."""
@@ -43,7 +40,7 @@ def profile(seed: int = 0, seen=(0, 1, 2, 3), count=lambda z: z.size) -> ChainPr
     jacobian = np.zeros((N, 4))
     for k in seen:
         jacobian[:, k] = 200.0 * np.sin(2 * np.pi * (k + 1) * t + rng.uniform(0, 2 * np.pi))
-    return ChainProfile(NAMES, jacobian, np.ones(N), np.full(4, SD), count)
+    return ChainProfile(CHANNELS, jacobian, np.ones(N), np.full(4, SD), count)
 
 
 def residuals_of(p: ChainProfile, gains: dict, seed: int, mismatch=None) -> np.ndarray:
@@ -114,7 +111,7 @@ def test_the_profile_of_a_stack_is_its_drops_profiles_side_by_side():
     ra, rb = residuals_of(a, {"y_A": 1.02}, 4), residuals_of(b, {"y_B": 0.98}, 5)
     joint = stacked.profiled(np.concatenate([ra, rb]))
     assert np.allclose(joint, np.concatenate([a.profiled(ra), b.profiled(rb)]), atol=1e-9)
-    assert len(stacked.names) == 8 and stacked.names[4] == ("gain", "x_A[1]")
+    assert len(stacked.channels) == 8 and stacked.channels[4] == "x_A[1]"
 
 
 def test_stated_gains_are_not_fitted_and_tolerances_of_zero_profile_nothing():
@@ -140,7 +137,7 @@ def test_a_drop_read_through_gains_is_explained_once_they_are_profiled():
     gains = {"y_A": 1.04, "y_B": 0.96}
     evaluator, model = _drop_through(gains)
     floor = evaluator.floor_of(model)
-    assert floor.profile is not None and floor.profile.channels("gain") == list(CHANNELS)
+    assert floor.profile is not None and floor.profile.channels == CHANNELS
     residuals = evaluator.evaluate(model).residuals
     explained = floor.whitened(residuals)
     report = floor.profile.report(residuals)
@@ -157,7 +154,7 @@ def test_a_drop_read_through_gains_is_explained_once_they_are_profiled():
 def test_a_gain_the_record_states_is_not_fitted():
     evaluator, model = _drop_through({"y_A": 1.04}, {"gains": {"y_A": 1.04}})
     floor = evaluator.floor_of(model)
-    assert floor.profile.channels("gain") == ["x_A", "x_B", "y_B"]
+    assert floor.profile.channels == ("x_A", "x_B", "y_B")
     assert floor.whitened(evaluator.evaluate(model).residuals) < 1.5      # the chain reads y_A through 1.04
 
 

@@ -157,6 +157,6 @@ def profiled_chain(evaluator: Evaluator, model: ModelSpec, weights: Floor | None
     if profile is None:
         return evaluator.chain
     gains = dict(evaluator.chain.gains)
-    for (_, c), value in zip(profile.names, profile.step(evaluator.evaluate(model).residuals)):
+    for c, value in zip(profile.channels, profile.step(evaluator.evaluate(model).residuals)):
         gains[c] = gains.get(c, 1.0) + float(value)      # the profile steps the chain's gain
     return replace(evaluator.chain, gains=gains)

@@ -46,12 +46,12 @@ ROUNDS = 8          # fixed-point rounds of the nuisances and the misfit's scale
 
 @dataclass(frozen=True)
 class ChainProfile:
-    """The free gains (``names``: ("gain", channel) per column) and their linearised effect
+    """The free gains (``channels``: the position channel of each column) and their linearised effect
     on a residual vector: ``jacobian`` (residuals x gains, metric units per unit gain, at
     the reference simulation read through the chain as it is), fitted under the whitening
     ``variance`` (the floor's) and the prior stds ``prior_sds`` (per column).  ``count(whitened)``: the effective number of
     independent pieces of a whitened residual vector (``Floor.unprofiled_count``)."""
-    names: tuple
+    channels: tuple
     jacobian: np.ndarray
     variance: np.ndarray
     prior_sds: np.ndarray
@@ -60,12 +60,6 @@ class ChainProfile:
     @property
     def size(self) -> int:
         return int(self.jacobian.shape[0])
-
-    def columns(self, kind: str) -> list[int]:
-        return [k for k, (what, _) in enumerate(self.names) if what == kind]
-
-    def channels(self, kind: str) -> list[str]:
-        return [c for what, c in self.names if what == kind]
 
     def whitened_jacobian(self) -> np.ndarray:
         """J in whitened residuals per prior std of each nuisance (the scale all fits see)."""
@@ -88,8 +82,8 @@ class ChainProfile:
         stands in for missing physics; once the model explains the record, the data set it."""
         w = np.asarray(residuals, float) / np.sqrt(self.variance)
         j = self.whitened_jacobian()
-        unit = np.eye(len(self.names))
-        du, inflation = np.zeros(len(self.names)), self._inflation(w)
+        unit = np.eye(len(self.channels))
+        du, inflation = np.zeros(len(self.channels)), self._inflation(w)
         for _ in range(ROUNDS):
             moved = -np.linalg.solve(j.T @ j / inflation + unit, j.T @ w / inflation)
             inflation = self._inflation(w + j @ moved)
@@ -116,7 +110,7 @@ class ChainProfile:
 
     def _covariance(self, inflation: float) -> np.ndarray:
         j = self.whitened_jacobian()
-        unit = np.linalg.inv(j.T @ j / inflation + np.eye(len(self.names)))
+        unit = np.linalg.inv(j.T @ j / inflation + np.eye(len(self.channels)))
         return unit * np.outer(self.prior_sds, self.prior_sds)
 
     def report(self, residuals: np.ndarray, given: dict | None = None) -> dict | None:
@@ -125,15 +119,13 @@ class ChainProfile:
         NOT_CONSTRAINED of the prior's or wider (never a value the prior alone gives),
         ``significant`` where it excludes 1, ``at_prior_edge`` beyond the prior's 95 %
         half-width."""
-        columns = self.columns("gain")
-        if not columns:
+        if not self.channels:
             return None
         units, inflation = self.fit(residuals)          # once: the gains and their covariance share it
         dq, covariance = units * self.prior_sds, self._covariance(inflation)
-        prior_95 = INTERVAL_Z * float(self.prior_sds[columns[0]])
+        prior_95 = INTERVAL_Z * float(self.prior_sds[0])
         values, intervals, significant, loose, edge = {}, {}, {}, [], []
-        for k in columns:
-            c = self.names[k][1]
+        for k, c in enumerate(self.channels):
             g, half = 1.0 + float(dq[k]), INTERVAL_Z * math.sqrt(max(float(covariance[k, k]), 0.0))
             if half >= NOT_CONSTRAINED * prior_95:
                 values[c] = intervals[c] = None
@@ -156,18 +148,18 @@ def stacked_profile(floors: list) -> ChainProfile | None:
     if not any(p is not None for p in profiles):
         return None
     sizes = [f.variance.size for f in floors]
-    jacobian = np.zeros((sum(sizes), sum(len(p.names) for p in profiles if p is not None)))
+    jacobian = np.zeros((sum(sizes), sum(len(p.channels) for p in profiles if p is not None)))
     row = col = 0
-    names, sds = [], []
+    channels, sds = [], []
     for k, (p, size) in enumerate(zip(profiles, sizes)):
         if p is not None:
-            jacobian[row:row + size, col:col + len(p.names)] = p.jacobian
-            names += [(what, f"{c}[{k}]") for what, c in p.names]
+            jacobian[row:row + size, col:col + len(p.channels)] = p.jacobian
+            channels += [f"{c}[{k}]" for c in p.channels]
             sds += list(p.prior_sds)
-            col += len(p.names)
+            col += len(p.channels)
         row += size
     variance = np.concatenate([np.asarray(f.variance, float) for f in floors])
-    return ChainProfile(tuple(names), jacobian, variance, np.array(sds), _stacked_count(floors))
+    return ChainProfile(tuple(channels), jacobian, variance, np.array(sds), _stacked_count(floors))
 
 
 def _stacked_count(floors: list):
@@ -192,7 +184,7 @@ def measured_profile(evaluator, model, floor) -> ChainProfile | None:
     best nuisances carries that model's answer into every other's judged under its
     floor); None when no gain is open or the model cannot simulate the record."""
     priors = evaluator.chain_priors
-    names = [("gain", c) for c in priors.gain_channels]
+    names = list(priors.gain_channels)
     if not names or evaluator.result_of(model) is None:
         return None
     step = GAIN_SECANT * priors.gain
@@ -208,9 +200,8 @@ GAIN_SECANT = 0.5    # of the gain's prior 95 % half-width: the central secant's
 
 def _gains(evaluator, names, q) -> dict:
     gains = {**{c: 1.0 for c in POSITION_COLUMNS}, **dict(evaluator.chain.gains)}
-    for (what, c), value in zip(names, q):
-        if what == "gain":
-            gains[c] += float(value)
+    for c, value in zip(names, q):
+        gains[c] += float(value)
     return gains
 
 

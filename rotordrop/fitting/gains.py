@@ -175,7 +175,7 @@ def held_jacobians(candidate, z, evaluator, weights) -> tuple[np.ndarray, np.nda
     profile = weights.profile if weights.profile is not None else measured_profile(evaluator, models[0], weights)
     if profile is None:
         return physics, np.zeros((rows[0].size, 0)), []
-    names = [c for _, c in profile.names]
+    names = list(profile.channels)
     # the data counted as the profile counts them (its misfit's scale c) against the unit prior
     scale = math.sqrt(profile.fit(rows[0] * whitening)[1])
     return physics / scale, profile.whitened_jacobian() / scale, names
