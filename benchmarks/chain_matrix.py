@@ -14,9 +14,11 @@ own chain (``chain.model``); zeros, drift and hum are added to the written posit
 
 ``--only`` keeps only the named parts of every chain (gains, zeros, drift, hum, probe,
 latency, rate), to see which part breaks a verdict; ``--stated-tolerances`` has every
-record state the data sheet's zero and drift tolerances (not the values), so that its
-drifts are fitted too (docs/rigs.md, "Priors": the zeros are profiled by default, the
-drifts known).
+record state the data sheet its chains are drawn from (not the values): zeros within
+20 um and a drift within 2 um over the record (13 um/s over the default 0.15 s, more
+than the 5 um/s a 0.4 s drop's data sheet states: a prior narrower than the drifts drawn
+would bias every zero fitted under it), so that its zeros and drifts are fitted
+(docs/rigs.md, "Priors": both are known by default).
 """
 from __future__ import annotations
 
@@ -37,12 +39,13 @@ from rotordrop.chain.model import MeasurementChain  # noqa: E402
 from rotordrop.fitting.diagnose import diagnose  # noqa: E402
 from rotordrop.model_file import ModelSpec  # noqa: E402
 from rotordrop.planes import POSITION_COLUMNS  # noqa: E402
-from rotordrop.rig_measurement import TYPICAL_DRIFT_TOLERANCE, TYPICAL_ZERO_TOLERANCE  # noqa: E402
+from rotordrop.rig_measurement import TYPICAL_ZERO_TOLERANCE  # noqa: E402
 from rotordrop.simulation import scenario_for, simulate  # noqa: E402
 
 EFFECTS = [("nothing", {}), ("contact_friction", {"mu": 0.12}), ("side_load", {"Fx": 0.0, "Fy": -15.0}),
            ("unbalance", {"u": 2e-5, "phase": 1.0})]
 PARTS = ("gains", "zeros", "drift", "hum", "probe", "latency", "rate")
+DRIFT_OVER_RECORD = 2e-6    # m: the largest drift a chain draws over its record (issue 28)
 
 
 def draw_chain(rng, parts) -> dict:
@@ -53,7 +56,7 @@ def draw_chain(rng, parts) -> dict:
     if "zeros" in parts:
         chain["zeros"] = {c: float(rng.uniform(-20e-6, 20e-6)) for c in POSITION_COLUMNS}
     if "drift" in parts:
-        chain["drift"] = {c: float(rng.uniform(-2e-6, 2e-6)) for c in POSITION_COLUMNS}   # m over the record
+        chain["drift"] = {c: float(rng.uniform(-DRIFT_OVER_RECORD, DRIFT_OVER_RECORD)) for c in POSITION_COLUMNS}
     if "hum" in parts:
         chain["hum_hz"] = float(rng.choice([50.0, 60.0]))
         chain["hum"] = {k: float(rng.uniform(0.0, 2e-6) / k ** 0.5) for k in range(1, 11) if rng.random() < 0.6}
@@ -143,10 +146,11 @@ def main() -> int:
     parser.add_argument("--record", type=int, default=None,
                         help="diagnose only this record of the matrix (the chains drawn as for the whole)")
     parser.add_argument("--stated-tolerances", action="store_true",
-                        help="each record states the data sheet's zero and drift tolerances (20 um, 5 um/s; "
-                             "docs/rigs.md, 'Priors'), so its drifts are fitted too (the zeros are by default)")
+                        help="each record states the data sheet its chains are drawn from (zeros 20 um, "
+                             "drift 2 um over the record), so its zeros and drifts are fitted (docs/rigs.md, 'Priors')")
     args = parser.parse_args()
-    stated = ({"zero_tolerance": TYPICAL_ZERO_TOLERANCE, "drift_tolerance": TYPICAL_DRIFT_TOLERANCE}
+    # the data sheet the matrix's own chains follow: zeros within 20 um, a drift within 2 um over the record
+    stated = ({"zero_tolerance": TYPICAL_ZERO_TOLERANCE, "drift_tolerance": DRIFT_OVER_RECORD / args.t_end}
               if args.stated_tolerances else None)
     parts = set(args.only.split(","))
     rng = np.random.default_rng(args.seed)

@@ -105,6 +105,72 @@ def test_the_drifts_covariance_is_the_gaussian_posterior_and_the_zeros_the_falls
     assert 0.5 * white < fit.covariance["x_A"][0, 0] < 2.0 * white
 
 
+HUM_HZ = 50.0
+
+
+
+
+def hum_lines(t):
+    return np.column_stack([np.cos(2 * np.pi * HUM_HZ * t), np.sin(2 * np.pi * HUM_HZ * t)])
+
+
+def test_the_hum_fitted_before_the_failure_carries_its_error_into_the_zeros():
+    """A 50 Hz line fitted on 7 ms of levitated samples (a third of a period) is
+    extrapolated over the fall, where its error does not average out: the zeros'
+    intervals carry it and hold the truth at the nominal rate (the drift known here, so
+    that the hum's share shows).  The intervals the same world gives without the hum (the
+    fall's batch means alone) would not."""
+    priors = ZeroPriors(TYPICAL_ZERO_TOLERANCE, 1e-9)
+    zeros = {"x_A": 9e-6, "y_A": -4e-6, "x_B": 0.0, "y_B": 14e-6}
+    hits = narrow_hits = total = 0
+    for seed in range(60):
+        phase = np.random.default_rng(1000 + seed).uniform(0.0, 2 * np.pi, 4)
+        plain, model = world(seed, zeros, {})
+        hum = {c: 2e-6 * np.cos(2 * np.pi * HUM_HZ * plain.t + phase[k]) for k, c in enumerate(POSITION_COLUMNS)}
+        measured = replace(plain, x={p: plain.x[p] + hum[f"x_{p}"] for p in "AB"},
+                           y={p: plain.y[p] + hum[f"y_{p}"] for p in "AB"})
+        keep = levitated_window(measured, 0.0405, T_FAIL - 2.5e-3)
+        rows = ZeroRows(keep, measured.t >= T_FAIL, hum_lines(measured.t[keep]), hum_columns=2)
+        fit, _ = fit_zeros(measured, model, rows, priors, hum_of=lambda t, c: hum_lines(t) @ c)
+        without, _ = fit_zeros(plain, model, replace(rows, nuisances=np.zeros((int(keep.sum()), 0)), hum_columns=0),
+                               priors)
+        for c in POSITION_COLUMNS:
+            error = abs(fit.zeros[c] - zeros[c])
+            hits += error <= INTERVAL_Z * np.sqrt(fit.covariance[c][0, 0])
+            narrow_hits += error <= INTERVAL_Z * np.sqrt(without.covariance[c][0, 0])
+            total += 1
+    assert 0.90 <= hits / total <= 1.0
+    assert narrow_hits / total < 0.75
+
+
+def test_the_gains_uncertainty_widens_the_zeros_fitted_through_them():
+    """A probe reads gain x position + zero; the zero fitted on the fall through an
+    estimated gain (drawn about the true 1.03 with the estimate's std, 1 %) is off by the
+    gain's error times the fall's mean position (tens of um in y): the interval widened
+    by it holds the truth at the nominal rate, the unwidened one does not."""
+    from rotordrop.chain.zeros import widened_for_gains
+    hits = narrow_hits = total = 0
+    for seed in range(40):
+        rng = np.random.default_rng(2000 + seed)
+        measured, model = world(seed, {"y_A": 6e-6}, {})
+        # the journal falls onto a 250 um clearance and stays there (the fall's mean: about -220 um)
+        drop_y = -np.minimum(0.5 * 9.81 * np.clip(model.t - T_FAIL, 0.0, None) ** 2, 250e-6)
+        truth_y = model.y["A"] + drop_y
+        model = replace(model, y={"A": truth_y, "B": model.y["B"]})
+        measured = replace(measured, y={"A": measured.y["A"] + drop_y + 0.03 * truth_y, "B": measured.y["B"]})
+        gain = 1.03 + 0.01 * rng.standard_normal()
+        read = replace(model, y={"A": gain * model.y["A"], "B": model.y["B"]})
+        rows = rows_of(measured)
+        fit, _ = fit_zeros(measured, read, rows, PRIORS)
+        narrow = abs(fit.zeros["y_A"] - 6e-6) <= INTERVAL_Z * np.sqrt(fit.covariance["y_A"][0, 0])
+        widened_for_gains(fit, measured.t[rows.fall], read, {"y_A": gain}, {"y_A": 0.01})
+        hits += abs(fit.zeros["y_A"] - 6e-6) <= INTERVAL_Z * np.sqrt(fit.covariance["y_A"][0, 0])
+        narrow_hits += narrow
+        total += 1
+    assert 0.90 <= hits / total <= 1.0
+    assert narrow_hits / total < 0.6
+
+
 def test_a_static_shift_before_the_failure_is_not_taken_for_a_zero():
     """A force the model lacks shifts the levitated rotor (24 um on D07) as a zero would;
     the fall tells them apart: the zero found is the true one (0), not the shift."""

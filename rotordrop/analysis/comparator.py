@@ -17,7 +17,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, with_hum
-from ..chain.zeros import ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns, with_zeros
+from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns,
+                           widened_for_gains, with_zeros)
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until, settling_columns
 from ..levitation import settling_of
@@ -132,12 +133,16 @@ class Comparator:
             self._frames[key] = (prepared, drop_features(shifted, self.rig, planes, self.window))
         return self._frames[key]
 
-    def chain_report(self, simulated: DropRecord) -> dict:
+    def chain_report(self, simulated: DropRecord, gains: dict | None = None, gain_sds: dict | None = None) -> dict:
         """What the comparison profiled out against ``simulated``: ``hum`` (amplitudes and
         phases per channel and line, ``HumFit.as_dict``; None without hum) and
         ``zeros`` (the probes' zeros and drifts, ``ZeroFit.as_dict``; None where they are
-        known)."""
+        known).  ``gains``/``gain_sds``: the channel gains ``simulated`` was read through
+        and their stds, whose uncertainty the zeros' intervals then carry
+        (``chain.zeros.widened_for_gains``)."""
         self.with_chain(simulated)
+        if self.zeros is not None and gain_sds:
+            widened_for_gains(self.zeros, self.record.t[self._rows.fall], simulated, gains or {}, gain_sds)
         return {"hum": self.hum.as_dict() if self.hum_lines is not None and self.hum else None,
                 "zeros": self.zeros.as_dict() if self.zeros else None}
 

@@ -179,11 +179,12 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
     """The zeros and drifts of ``measured`` against ``simulated`` (the module doc's two
     stages), and per channel the coefficients of the levitated stage's nuisances with
     their covariance (the hum's among them).  ``hum_of(t, coefficients)``: the hum those
-    coefficients give at times ``t`` (None: the record has no hum)."""
+    coefficients give at times ``t``, linear in them (None: the record has no hum)."""
     t = measured.t[rows.levitated]
     design = np.column_stack([np.ones_like(t), t, rows.nuisances])
-    fit, rest, drifts, hums = ZeroFit(priors), {}, {}, {}
+    fit, rest, carried = ZeroFit(priors), {}, {}
     drift_sd = max(priors.drift, KNOWN) / INTERVAL_Z    # a tolerance of 0: a prior too narrow for the data to move
+    hum_columns = rows.hum_columns if hum_of is not None else 0
     for name in POSITION_COLUMNS:
         difference = channel(measured, name)[rows.levitated] - np.interp(t, simulated.t, channel(simulated, name))
         sigma = _scatter(design, difference)
@@ -193,34 +194,61 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
         stacked = np.vstack([design, penalty])
         c = np.linalg.lstsq(stacked, np.concatenate([difference, [0.0]]), rcond=None)[0]
         covariance = sigma ** 2 * np.linalg.pinv(stacked.T @ stacked)
-        drifts[name] = (float(c[1]), float(covariance[1, 1]))
-        lines = c[2:2 + rows.hum_columns]
-        hums[name] = (lambda tt, lines=lines: hum_of(tt, lines)) if hum_of is not None and lines.size else None
+        kept = slice(1, 2 + hum_columns)              # the drift and the hum's lines: carried into the fall
+        carried[name] = Carried(c[kept], covariance[kept, kept], hum_of, hum_columns)
         rest[name] = (c[2:], covariance[2:, 2:])
-    fit_fall(fit, measured, simulated, rows, drifts, hums)
+    fit_fall(fit, measured, simulated, rows, carried)
     return fit, rest
 
 
-def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: ZeroRows, drifts: dict,
-             hums: dict) -> None:
+@dataclass(frozen=True)
+class Carried:
+    """What the levitated stage carries into the fall for one channel: the drift (m/s) and
+    the hum's line coefficients, in that order (``coefficients``), their joint covariance,
+    and ``hum_of`` (t, line coefficients) -> hum (m), linear in them."""
+    coefficients: np.ndarray
+    covariance: np.ndarray
+    hum_of: object = None
+    hum_columns: int = 0
+
+    def columns(self, t: np.ndarray) -> np.ndarray:
+        """The carried terms' columns at times ``t``: (t, the hum's lines)."""
+        if not self.hum_columns:
+            return t[:, None]
+        return np.column_stack([t, self.hum_of(t, np.eye(self.hum_columns))])
+
+    @property
+    def drift(self) -> tuple[float, float]:
+        return float(self.coefficients[0]), float(self.covariance[0, 0])
+
+
+def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: ZeroRows,
+             carried: dict) -> None:
     """The second stage into ``fit``: per channel the zero from the fall, what the record
-    less ``simulated`` leaves there after the drift (``drifts``: channel -> (drift, its
-    variance), or none) and the hum (``hums``: channel -> t -> hum, or None), under the
-    zero's prior, the variance of the mean from batch means (``_posterior_mean``)."""
+    less ``simulated`` leaves there after the drift and the hum the levitated samples
+    gave (``carried``: channel -> ``Carried``; a channel missing: neither), under the
+    zero's prior, the variance of the mean from batch means (``_posterior_mean``).  The
+    levitated stage's own error, extrapolated into the fall (the drift's over the fall's
+    mean time, the hum's over the fall's part of its periods, with their correlation), is
+    the zero's too: a 0.2 um error of a 50 Hz line's fit does not average out over a fall
+    of a few ms."""
     priors, t_fall = fit.priors, measured.t[rows.fall]
     zero_sd = max(priors.zero, KNOWN) / INTERVAL_Z
     for name in POSITION_COLUMNS:
-        drift, drift_variance = drifts.get(name, (0.0, 0.0))
-        modelled = np.interp(t_fall, simulated.t, channel(simulated, name))
-        fall = channel(measured, name)[rows.fall] - modelled - drift * t_fall
-        hum = hums.get(name)
-        fall = fall - (hum(t_fall) if hum is not None else 0.0)
+        fall = channel(measured, name)[rows.fall] - np.interp(t_fall, simulated.t, channel(simulated, name))
+        terms = carried.get(name)
+        if terms is None:
+            drift, sensitivity, covariance = 0.0, np.zeros(1), np.zeros((1, 1))
+        else:
+            columns = terms.columns(t_fall)
+            fall = fall - columns @ terms.coefficients
+            drift, sensitivity, covariance = terms.drift[0], columns.mean(axis=0), terms.covariance
         zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
-        # the drift's own error carried into the zero over the fall's mean time
-        t_mean = float(np.mean(t_fall))
         fit.zeros[name], fit.drifts[name] = zero, drift
-        fit.covariance[name] = np.array([[zero_variance + t_mean ** 2 * drift_variance, -t_mean * drift_variance],
-                                         [-t_mean * drift_variance, drift_variance]])
+        # the zero is the fall's mean less the carried terms' mean: their error enters with the opposite sign
+        carried_variance = float(sensitivity @ covariance @ sensitivity)
+        cross = -float(sensitivity @ covariance[:, 0])
+        fit.covariance[name] = np.array([[zero_variance + carried_variance, cross], [cross, covariance[0, 0]]])
 
 
 def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int) -> tuple[float, float]:
@@ -258,6 +286,22 @@ def _scatter(design: np.ndarray, values: np.ndarray) -> float:
     """The std of what a least-squares fit on ``design`` leaves of ``values``."""
     left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
     return math.sqrt(max(float(left @ left) / max(values.size - design.shape[1], 1), 1e-30))
+
+
+def widened_for_gains(fit: ZeroFit, t_fall: np.ndarray, simulated: DropRecord, gains: dict,
+                      gain_sds: dict) -> None:
+    """``fit``'s zero variances widened by the channel gains' uncertainty: ``t_fall``, the
+    fall's sample times (s) the zeros were fitted on; ``gains``, the gain ``simulated``
+    was read through per channel; ``gain_sds``, its std (1).  A gain scales what the
+    probe reads of the fall, whose mean position is far from the centre (about half the
+    clearance in y), so the zero fitted there moves by the gain's error times that mean
+    position."""
+    for name, sd in gain_sds.items():
+        if name not in fit.covariance or sd <= 0.0:
+            continue
+        read = np.interp(t_fall, simulated.t, channel(simulated, name))
+        mean_position = float(np.mean(read)) / gains.get(name, 1.0)
+        fit.covariance[name] = fit.covariance[name] + np.diag([(mean_position * sd) ** 2, 0.0])
 
 
 def with_zeros(record: DropRecord, fit: ZeroFit) -> DropRecord:

@@ -30,7 +30,7 @@ from ..simulation import result_to_record
 from ..workers.pool import InlineExecutor, simulation_pool
 from .chain_profile import measured_profile
 from .floor import Floor, build_floor, floor_variants
-from .gains import fit_gains, reported_gains
+from .gains import fit_gains, gains_read_through, reported_gains
 from .noise import noise_variance
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
 from .simulation_job import EvaluationJob, evaluation_job, model_key, physical_part, residual_function
@@ -213,9 +213,12 @@ class Evaluator:
         profiled, gains = {}, None
         result = self.result_of(model) if model is not None else None
         if result is not None:
-            simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=self.chain)
-            profiled = self._residual.comparator.chain_report(simulated)
             gains = reported_gains(self, model, weights if weights is not None else self.weights)
+            # the zeros as the probes read them: through the profiled gains, carrying their uncertainty
+            read_through, sds = gains_read_through(gains)
+            chain = replace(self.chain, gains={**dict(self.chain.gains), **read_through})
+            simulated = result_to_record(replace(result, model=model), noise=False, name="hum", chain=chain)
+            profiled = self._residual.comparator.chain_report(simulated, chain.gains, sds)
         return chain_summary(self.chain, self.chain_notes, profiled.get("hum"), gains, self.delay_uncertainty,
                              profiled.get("zeros"))
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..chain.zeros import NOT_CONSTRAINED
+from ..confidence import INTERVAL_Z
 from ..records.drop_record import POSITION_COLUMNS
 from .chain_profile import measured_profile
 from .policy import DEFAULT_POLICY
@@ -130,6 +131,22 @@ def reported_gains(evaluator, model, weights) -> dict | None:
         return weights.profile.report(evaluator.evaluate(model).residuals, given_gains(evaluator.record, evaluator.rig))
     found = fit_gains(evaluator, model, weights)
     return found.as_dict() if found else None
+
+
+def gains_read_through(report: dict | None) -> tuple[dict, dict]:
+    """From the JSON's channel gains (``reported_gains``; None: none fitted): the gains a
+    simulation is read through to be compared as the probes read it (channel -> gain, the
+    constrained ones) and every fitted channel's std (1): its interval's, or its prior's
+    where the record does not constrain it (there read at 1)."""
+    if not report:
+        return {}, {}
+    gains, sds = {}, {}
+    for c, interval in (report.get("intervals") or {}).items():
+        if interval is not None:
+            gains[c], sds[c] = report["values"][c], (interval[1] - interval[0]) / (2.0 * INTERVAL_Z)
+        elif report.get("prior_95"):
+            sds[c] = report["prior_95"] / INTERVAL_Z
+    return gains, sds
 
 
 def gain_jacobian(evaluator, model, weights) -> tuple[np.ndarray, list[str]]:
