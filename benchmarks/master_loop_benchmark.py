@@ -22,7 +22,8 @@ process ``rotordrop simulate --no-noise`` (median wall and CPU) and the default 
 in-process (median wall and CPU, in a fresh interpreter per tree), and whether the two
 trees' records are byte-identical (issue 33).
 
-Run it on a quiet machine: print ``uptime`` with the figures.
+Run it on a quiet machine: print ``uptime`` with the figures.  The child processes run
+with Python's bytecode caches on (``environment``), as on a user's machine.
 """
 from __future__ import annotations
 
@@ -54,7 +55,12 @@ def median_wall(command: list[str], repeat: int, env: dict | None = None) -> flo
 
 
 def environment(**changes) -> dict:
-    env = {**os.environ, "PYTHONPATH": str(ROOT), **changes}
+    """The child processes' environment: this one's, with the bytecode caches on.  A user's
+    Python writes and reads ``__pycache__`` (pip compiles an install's modules), so a
+    shell that sets PYTHONDONTWRITEBYTECODE (this machine's does) would time compiling
+    every module of the package from source on every run (~0.15 s CPU), which no user
+    pays; the first of the N runs writes the caches, the median is of warm ones."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "PYTHONDONTWRITEBYTECODE": None, **changes}
     return {k: v for k, v in env.items() if v is not None}
 
 
