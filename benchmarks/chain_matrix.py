@@ -120,18 +120,20 @@ def gains_covered(diagnosis, chain) -> tuple[int, int, int]:
     return inside, total, len(found.get("at_prior_edge") or [])
 
 
-def zeros_covered(diagnosis, chain) -> tuple[int, int, int]:
+def zeros_covered(diagnosis, chain, span: float, what: str = "zero") -> tuple[int, int, int]:
     """(zeros whose 95 % interval holds the truth, zeros reported with an interval, zeros at
-    their prior's edge) of the diagnosis's profiled zeros against the chain's (0 where none)."""
+    their prior's edge) of the diagnosis's profiled zeros against the chain's (0 where none);
+    ``what="drift"``: the same of the drifts (m/s; the chain's drift over ``span`` s)."""
     found = ((diagnosis.measurement_chain or {}).get("zeros") or {})
-    truth = chain.get("zeros", {})
+    truth = chain.get("zeros", {}) if what == "zero" else {c: v / span for c, v in chain.get("drift", {}).items()}
     loose = set(found.get("not_constrained") or [])
     inside = total = edge = 0
     for c, entry in (found.get("channels") or {}).items():
-        if f"zero {c}" in loose:
+        if f"{what} {c}" in loose:
             continue
         total += 1
-        inside += entry["zero_interval"][0] <= truth.get(c, 0.0) <= entry["zero_interval"][1]
+        interval = entry[f"{what}_interval"]
+        inside += interval[0] <= truth.get(c, 0.0) <= interval[1]
         edge += bool(entry.get("at_prior_edge"))
     return inside, total, edge
 
@@ -155,7 +157,7 @@ def main() -> int:
     parts = set(args.only.split(","))
     rng = np.random.default_rng(args.seed)
     right = inside_total = total_total = gains_inside = gains_total = at_edge = 0
-    zeros_inside = zeros_total = zeros_edge = 0
+    zeros_inside = zeros_total = zeros_edge = drifts_inside = drifts_total = 0
     started = time.perf_counter()
     print("| # | truth | chain | verdict | right | intervals | gains | zeros | s |\n|---|---|---|---|---|---|---|---|---|")
     for k in range(args.records):
@@ -173,8 +175,10 @@ def main() -> int:
         inside_total, total_total = inside_total + inside, total_total + total
         g_inside, g_total, g_edge = gains_covered(d, chain)
         gains_inside, gains_total, at_edge = gains_inside + g_inside, gains_total + g_total, at_edge + g_edge
-        z_inside, z_total, z_edge = zeros_covered(d, chain)
+        z_inside, z_total, z_edge = zeros_covered(d, chain, args.t_end)
         zeros_inside, zeros_total, zeros_edge = zeros_inside + z_inside, zeros_total + z_total, zeros_edge + z_edge
+        d_inside, d_total, _ = zeros_covered(d, chain, args.t_end, "drift")
+        drifts_inside, drifts_total = drifts_inside + d_inside, drifts_total + d_total
         described = ", ".join(f"{key}" for key in chain)
         verdict = "unexplained" if d.unexplained else (", ".join(d.missing_effects + d.recalibrate) or "nothing")
         print(f"| {k} | {effect} | {described} (rate {chain.get('rate', 20000):g}) | {verdict} | "
@@ -184,6 +188,7 @@ def main() -> int:
     print(f"\nverdicts right: {right}/{args.records}; intervals holding the truth: {inside_total}/{total_total}; "
           f"gain intervals holding the truth: {gains_inside}/{gains_total}, gains at their prior's edge: {at_edge}; "
           f"zero intervals holding the truth: {zeros_inside}/{zeros_total}, zeros at their prior's edge: {zeros_edge}; "
+          f"drift intervals holding the truth: {drifts_inside}/{drifts_total}; "
           f"{time.perf_counter() - started:.0f} s")
     return 0
 
