@@ -171,6 +171,42 @@ def test_the_gains_uncertainty_widens_the_zeros_fitted_through_them():
     assert narrow_hits / total < 0.6
 
 
+def correlated(rng, n: int, rho: float, sd: float) -> np.ndarray:
+    """AR(1) noise of lag-1 correlation ``rho`` and std ``sd``."""
+    from scipy.signal import lfilter
+    return lfilter([1.0], [1.0, -rho], rng.normal(0.0, sd * np.sqrt(1.0 - rho ** 2), n))
+
+
+def test_correlated_levitated_samples_widen_the_drifts_as_few_independent_ones():
+    """What the levitated fit's columns do not model (a weak hum line, the AMB's own
+    motion, the probe's filter) is correlated from sample to sample: counted as white
+    noise, the drifts' intervals are too narrow; counted by its long-run variance (batch
+    means) they hold the truth at the nominal rate."""
+    import rotordrop.chain.zeros as zeros_module
+    drifts = {"x_A": 8e-6, "y_A": -3e-6, "x_B": 0.0, "y_B": 5e-6}
+    priors = ZeroPriors(TYPICAL_ZERO_TOLERANCE, 20e-6)
+    counted = {True: 0, False: 0}
+    total = 0
+    white = zeros_module._correlation_inflation
+    for seed in range(40):
+        rng = np.random.default_rng(3000 + seed)
+        measured, model = world(seed, {}, drifts)
+        extra = {c: correlated(rng, measured.t.size, 0.9, 1e-6) for c in POSITION_COLUMNS}
+        measured = replace(measured, x={p: measured.x[p] + extra[f"x_{p}"] for p in "AB"},
+                           y={p: measured.y[p] + extra[f"y_{p}"] for p in "AB"})
+        for inflated in (True, False):
+            zeros_module._correlation_inflation = white if inflated else (lambda design, values: 1.0)
+            try:
+                fit, _ = fit_zeros(measured, model, rows_of(measured), priors)
+            finally:
+                zeros_module._correlation_inflation = white
+            for c in POSITION_COLUMNS:
+                counted[inflated] += abs(fit.drifts[c] - drifts[c]) <= INTERVAL_Z * np.sqrt(fit.covariance[c][1, 1])
+        total += len(POSITION_COLUMNS)
+    assert 0.90 <= counted[True] / total <= 1.0
+    assert counted[False] / total < 0.75
+
+
 def test_a_static_shift_before_the_failure_is_not_taken_for_a_zero():
     """A force the model lacks shifts the levitated rotor (24 um on D07) as a zero would;
     the fall tells them apart: the zero found is the true one (0), not the shift."""

@@ -187,7 +187,7 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
     hum_columns = rows.hum_columns if hum_of is not None else 0
     for name in POSITION_COLUMNS:
         difference = channel(measured, name)[rows.levitated] - np.interp(t, simulated.t, channel(simulated, name))
-        sigma = _scatter(design, difference)
+        sigma = _scatter(design, difference) * math.sqrt(_correlation_inflation(design, difference))
         # the level (column 0) is free: zero + a static shift the model may lack; the drift's prior as a residual
         penalty = np.zeros((1, design.shape[1]))
         penalty[0, 1] = sigma / drift_sd
@@ -280,6 +280,27 @@ def _posterior_regression(values: np.ndarray, design: np.ndarray, prior_sds: np.
     precision = design.T @ design / sample_variance + prior_precision
     covariance = np.linalg.inv(precision)
     return covariance @ (design.T @ values) / sample_variance, covariance
+
+
+LEVITATED_BATCH = 25     # samples: the levitated stage's batch means, at least this long (a few times the
+                         # correlation time of what its columns leave: the AMB's motion, a probe's filter)
+LEVITATED_BATCHES = 32   # ... and at most this many (31 degrees of freedom: no Student widening needed)
+
+
+def _correlation_inflation(design: np.ndarray, values: np.ndarray) -> float:
+    """How much less than independent samples what a least-squares fit on ``design`` leaves
+    of ``values`` says: its long-run variance over its variance, from batch means (m
+    var(means) / var(samples), batches of m >= LEVITATED_BATCH samples), at least 1.  The
+    levitated samples carry what the nuisance columns do not model (a hum line too weak
+    to be listed, the AMB's own motion, the probe's filter), and counted as white noise it
+    narrowed the drifts' intervals (84 % of them held the truth in the chain matrix,
+    seed 5)."""
+    left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
+    batches = min(LEVITATED_BATCHES, left.size // LEVITATED_BATCH)
+    if batches < 4:
+        return 1.0
+    means = np.array([part.mean() for part in np.array_split(left, batches)])
+    return max(float(np.var(means, ddof=1)) * left.size / batches / max(float(np.var(left)), 1e-300), 1.0)
 
 
 def _scatter(design: np.ndarray, values: np.ndarray) -> float:
