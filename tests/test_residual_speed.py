@@ -1,6 +1,6 @@
 """The comparator's fast path (issue 33) is the metric as written, to 1e-12: the residual
 vector of a co-simulated record against a measured one, computed by
-``Comparator.residuals`` (the simulation's planes denoised once for the trajectories
+``Comparator.residuals`` (the noise-free simulation's planes taken as sampled, once, for the trajectories
 and the features, the measured side's window statistics kept, each window's sums taken
 from series computed once per record), equals the one composed here from the metric's
 definition (module docstring of analysis/residuals.py): both records prepared and
@@ -19,11 +19,13 @@ import pytest
 
 from rotordrop.analysis.comparator import Comparator
 from rotordrop.analysis.compare import default_model
+from rotordrop.analysis.denoise import DenoisedPlane
 from rotordrop.analysis.features import drop_features
 from rotordrop.analysis.prepared import prepare, simulated_side
 from rotordrop.analysis.residuals import (SPEED_SCALE, ResidualParts, early_range, feature_residuals,
                                           trajectory_residuals, window_bounds)
 from rotordrop.chain.resolved import resolve
+from rotordrop.planes import PLANES
 from rotordrop.records import read_record
 from rotordrop.simulation import result_to_record, scenario_for, simulate
 
@@ -51,9 +53,12 @@ def defined_residuals(comparator: Comparator, simulated) -> np.ndarray:
     """The residual vector of ``simulated`` composed from the definition, nothing shared."""
     record, rig, window = comparator.record, comparator.rig, comparator.window
     simulated, _, _ = comparator.with_chain(simulated)   # the hum added (the zeros are known: none)
-    measured, modelled = prepare(record), prepare(simulated, comparator.measured.t)
+    # a noise-free simulation is its own trajectory: its samples, not denoised (tests/test_noise_free_side.py)
+    as_sampled = {p: DenoisedPlane(*(np.asarray(v, float) for v in simulated.plane_xy(p)), 0.0, 0.0,
+                                   np.zeros(simulated.n_samples)) for p in PLANES}
+    measured, modelled = prepare(record), prepare(simulated, comparator.measured.t, as_sampled)
     features_m = drop_features(record, rig, None, window)
-    features_s = drop_features(simulated, rig, None, window)
+    features_s = drop_features(simulated, rig, as_sampled, window)
     clearance = rig.backup_bearing_model.clearance
     speed_unit = SPEED_SCALE * max(abs(record.speed0), 1.0)
     a, b = early_range(measured.t, record.t_fail)

@@ -82,9 +82,22 @@ class Prepared:
 
 def denoised_planes(record: DropRecord) -> dict[str, DenoisedPlane]:
     """``record``'s planes denoised (its impossible positions set aside first): what
-    ``prepare`` and ``features.drop_features`` work on."""
+    ``prepare`` and ``features.drop_features`` work on.  A noise-free simulation
+    (``is_noise_free``) is its own trajectory: its samples pass as they are
+    (``denoise_plane`` with zero noise), because the local fits of a record whose noise
+    estimate is ~1e-11 m move it by nothing the floor can see (at most 0.02 floor units
+    in one residual, 0.0007 RMS, on D01's baseline; tests/test_prepared_noise_free.py
+    bounds it on co-simulated drops) and cost half of a comparison."""
     record = without_impossible_positions(record)
-    return {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
+    sigma = 0.0 if is_noise_free(record) else None
+    return {p: denoise_plane(*record.plane_xy(p), record.rate, sigma, sigma) for p in PLANES}
+
+
+def is_noise_free(record: DropRecord) -> bool:
+    """True for a record simulated without measurement noise (``chain.instruments.
+    result_to_record(noise=False)`` notes it so; a hum or a time shift added later keeps
+    it): nothing in it is noise for a denoiser to remove."""
+    return (record.notes or {}).get("noise") == "none"
 
 
 @dataclass(frozen=True)
