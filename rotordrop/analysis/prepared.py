@@ -86,7 +86,7 @@ def denoised_planes(record: DropRecord) -> dict[str, DenoisedPlane]:
     (``is_noise_free``) is its own trajectory: its samples pass as they are
     (``denoise_plane`` with zero noise), because the local fits of a record whose noise
     estimate is ~1e-11 m move it by nothing the floor can see (at most 0.02 floor units
-    in one residual, 0.0007 RMS, on D01's baseline; tests/test_prepared_noise_free.py
+    in one residual, 0.0007 RMS, on D01's baseline; tests/test_noise_free_side.py
     bounds it on co-simulated drops) and cost half of a comparison."""
     record = without_impossible_positions(record)
     sigma = 0.0 if is_noise_free(record) else None
