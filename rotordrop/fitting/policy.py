@@ -70,11 +70,6 @@ class DiagnosisPolicy(ChainPolicy):
     competitive_share: float = policy_entry(
         0.25, "tuned", DEVELOPMENT,
         "... or it removed at least (1 - this) of what the best one removed")
-    scan_span: float = policy_entry(
-        0.1, "budget", "tests/test_short_span.py (the error model), benchmarks/diagnosis_cost.py",
-        "s after the failure a candidate's global scan simulates and compares, under that span's floor; "
-        "the candidates still in the race are then simulated over the whole record (a drop shorter than twice "
-        "the span is scanned whole)")
     top_fits: int = policy_entry(3, "budget", "benchmarks/diagnosis_cost.py",
                                  "candidates fitted in full after screening")
     second_top_fits: int = policy_entry(2, "budget", "benchmarks/diagnosis_cost.py",

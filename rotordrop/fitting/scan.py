@@ -15,7 +15,6 @@ from scipy.optimize import lsq_linear
 from .calibrate import Candidate, Fit, fit_candidate, timed
 from .coordinates import SCAN_FRACTIONS, LinearCoordinate
 from .evaluator import ALIGN_ONSET, Evaluator
-from .short_span import RACE_MARGIN, short_span_evaluator
 
 
 # The scan's simulations run at a looser master tolerance and twice the evaluations' step
@@ -108,62 +107,27 @@ class Screened:
 
 
 def screen(candidates: list[Candidate], evaluator: Evaluator, base_eval, threads: ThreadPoolExecutor) -> list[Screened]:
-    """Every candidate scanned (``scan_points``), its local prediction evaluated, the
-    measurement effects fitted.  The scan runs on the policy's short span where it can
-    (``short_span``: the record's first ``scan_span`` s after the failure, under that
-    span's floor); each candidate still in the race (``in_the_race``) then has its best
-    short-span scan point simulated over the whole record.  Every point a Screened holds
-    is the whole record's: what ranks and fits reads whole-record scores only."""
     physical = [c for c in candidates if not c.measurement_only]
     measured = [c for c in candidates if c.measurement_only]
-    short = short_span_evaluator(evaluator, base_eval.model) if physical else None
-    scanner = short or evaluator
-    waves = {id(c): [(z, scanner.submit(c.model(z), variant=SCAN_VARIANT)) for z in scan_points(c)]
+    waves = {id(c): [(z, evaluator.submit(c.model(z), variant=SCAN_VARIANT)) for z in scan_points(c)]
              for c in physical}
     runout_fits = {id(c): threads.submit(fit_candidate, c, evaluator, None, 10) for c in measured}
     # the unchanged model at the scan's fidelity too: the prediction compares like with like
-    coarse_base = scanner.submit(base_eval.model, variant=SCAN_VARIANT).result()
-    base_objective = scanner.objective(coarse_base if coarse_base.failed is None else scanner.evaluate(base_eval.model))
-    out, predictions, scanned = [], {}, {}
+    coarse_base = evaluator.submit(base_eval.model, variant=SCAN_VARIANT).result()
+    base_objective = evaluator.objective(coarse_base if coarse_base.failed is None else base_eval)
+    out, predictions = [], {}
     for c in physical:
         evaluations = [(z, f.result()) for z, f in waves[id(c)]]
-        points = [(z, e.error, scanner.score(e), e.onset_shift) for z, e in evaluations]
-        screened = Screened(c, [] if short else points)
-        scanned[id(c)] = points
+        screened = Screened(c, [(z, e.error, evaluator.score(e), e.onset_shift) for z, e in evaluations])
         if c.size > 0 and all(e.failed is None for _, e in evaluations):
-            z_star = _predict(c, base_objective, [(z, scanner.objective(e)) for z, e in evaluations])
+            z_star = _predict(c, base_objective, [(z, evaluator.objective(e)) for z, e in evaluations])
             predictions[id(c)] = (z_star, evaluator.submit(c.model(z_star), variant=ALIGNED))
         out.append(screened)
-    extended = _extend(out, scanned, evaluator, scanner.score(coarse_base), predictions) if short else {}
     for screened in out:
-        for z, future in filter(None, (predictions.get(id(screened.candidate)), extended.get(id(screened.candidate)))):
+        if id(screened.candidate) in predictions:
+            z_star, future = predictions[id(screened.candidate)]
             evaluation = future.result()
-            screened.points.append((z, evaluation.error, evaluator.score(evaluation), evaluation.onset_shift))
+            screened.points.append((z_star, evaluation.error, evaluator.score(evaluation), evaluation.onset_shift))
     for c in measured:
         out.append(Screened(c, [], runout_fits[id(c)].result()))
     return out
-
-
-def in_the_race(best_scores: list[float], baseline: float, top: int) -> list[bool]:
-    """Which candidates, by their best short-span scan scores, are still in the race (and
-    are simulated over the whole record): the ``top`` best, and every one that removed
-    at least (1 - ``short_span.RACE_MARGIN``) of what the best one removed from
-    ``baseline``'s score."""
-    order = np.argsort(best_scores, kind="stable")
-    best = best_scores[order[0]] if len(order) else baseline
-    ranks = np.empty(len(order), int)
-    ranks[order] = np.arange(len(order))
-    return [bool(rank < top or baseline - score >= (1.0 - RACE_MARGIN) * (baseline - best))
-            for rank, score in zip(ranks, best_scores)]
-
-
-def _extend(out: list[Screened], scanned: dict, evaluator: Evaluator, baseline: float, predictions: dict) -> dict:
-    """{id(candidate): (z, future)}: the best short-span scan point of each candidate in
-    the race, or without a prediction (no coordinate, or a scan point that failed),
-    simulated over the whole record at the scan's fidelity (its failure instant aligned,
-    as a whole-record scan point would be)."""
-    candidates = [s.candidate for s in out if scanned[id(s.candidate)]]
-    bests = [min(scanned[id(c)], key=lambda p: p[2]) for c in candidates]
-    racing = in_the_race([p[2] for p in bests], baseline, evaluator.policy.top_fits)
-    return {id(c): (p[0], evaluator.submit(c.model(p[0]), variant=SCAN_VARIANT))
-            for c, p, running in zip(candidates, bests, racing) if running or id(c) not in predictions}
