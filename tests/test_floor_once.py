@@ -47,3 +47,14 @@ def test_a_floor_asked_again_is_taken_once_and_equals_a_fresh_one(fmu_paths, mon
     evaluator.use_gains(gains)           # another chain: the evaluations through the old one are gone
     assert evaluator.floor_of(ModelSpec()) is not first
     assert evaluator.floor_of(ModelSpec(), allowance={"trajectory": 0.5}) is not evaluator.floor_of(ModelSpec())
+
+
+def test_a_siblings_simulations_count_in_its_parents(fmu_paths):
+    """``Evaluator.sibling`` (a fresh compare's view, ``fitting.assessment``): what it
+    simulates counts in the diagnosis's total too (the JSON's ``simulations``)."""
+    record = simulate_record(ModelSpec(), scenario_for(ModelSpec(), t_end=0.08), noise=True, seed=6, name="sibling")
+    parent = Evaluator(record, workers=1, max_step=EVALUATION_MAX_STEP)
+    before = parent.simulations
+    twin = parent.sibling()
+    twin.evaluate(ModelSpec().with_effect("contact_friction", {"mu": 0.05}))
+    assert twin.simulations == before + 1 and parent.simulations == before + 1

@@ -131,6 +131,7 @@ class Evaluator:
         twin.__dict__.update(self.__dict__)
         twin.case = self._estimated
         twin._residual = residual_function(twin.case, self.window)
+        twin._parent = self
         return twin
 
     def objective(self, evaluation: Evaluation, weights=None) -> np.ndarray:
