@@ -58,8 +58,9 @@ class LinearWorld:
         return self.floor
 
 
-def tier_on(true_mu, seed=0):
-    """The catalog's best (a constant mu, fitted), then the forms tier on top of it."""
+def tier_on(true_mu, seed=0, ambiguous=None):
+    """The catalog's best (a constant mu, fitted), then the forms tier on top of it
+    (``ambiguous``: the diagnosis's catalog explanations alike, the best's among them)."""
     world = LinearWorld(true_mu, seed)
     base_model = ModelSpec()
     candidate = timed(effect_candidate(base_model, "contact_friction"))
@@ -67,7 +68,7 @@ def tier_on(true_mu, seed=0):
     best = Ranked(candidate, fit.z, fit.error, fit.model, True,
                   whitened=world.floor.whitened(world.evaluate(fit.model).residuals))
     best.floor = world.floor
-    diagnosis = SimpleNamespace(ranking=[best], final_model=base_model, final_error=fit.error)
+    diagnosis = SimpleNamespace(ranking=[best], final_model=base_model, final_error=fit.error, ambiguous=ambiguous)
     return propose_form(diagnosis, world, forms=FORMS, visited=lambda *_: [0.0, float(LOADS.max()), float(np.sum(LOADS ** 2) / np.sum(LOADS))]), best
 
 
@@ -89,6 +90,28 @@ def test_a_friction_rising_with_load_is_proposed_at_its_port_with_one_coefficien
     assert low <= 0.10 / 3.0 <= high and low > 0.0
     assert covers(proposed, true_mu)
     assert proposed["whitened_after"] < 2.5 < proposed["whitened_before"]
+
+
+def test_a_law_found_on_top_of_one_of_several_catalog_explanations_alike_is_not_proposed():
+    """Where the diagnosis found another catalog explanation as good as its best (D13: a
+    mount and a contact stiffness, two springs in series), a form that passes on top of
+    the best is conditional on that choice: it is reported as such, with what it found
+    there and the detection limit, and no law is proposed (never a confident wrong law)."""
+    from rotordrop.fitting.forms.tier import form_lines
+    rising = lambda f: 0.08 + 0.25 * (f / 300.0)   # noqa: E731
+    alone, _ = tier_on(rising, seed=3)
+    report, _ = tier_on(rising, seed=3, ambiguous=["contact_friction", "contact_stiffness"])
+    assert alone["proposed"] and alone["proposed"]["form"] == "friction_vs_load"
+    assert report["proposed"] is None
+    conditional = report["conditional"]
+    assert conditional["form"] == "friction_vs_load" and conditional["catalog_alike"] == ["contact_stiffness"]
+    assert conditional["whitened_after"] < conditional["whitened_before"]
+    assert any(name.startswith("friction_vs_load") for name in report["detection_limits"])
+    line = form_lines(report)[0]
+    assert "cannot tell" in line and "contact_stiffness" in line and "no law proposed" in line
+    from rotordrop.output.law_section import law_section
+    html = law_section({"form": report})
+    assert "cannot tell" in html and "friction_vs_load" in html and "<img" not in html
 
 
 def test_a_quadratic_law_needs_and_gets_its_second_coefficient():

@@ -85,6 +85,12 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
         fitted += [{**_fit_orders(form, fresh, evaluator, floor, log, z), "start": "its fresh refit"}
                    for form, _, z, floor in again[:SCREENED_FITS]]
     proposal, ambiguous = _select(fitted, [b for b in (base, fresh) if b is not None], evaluator, log)
+    catalog_alike = [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]
+    conditional = None
+    if proposal is not None and catalog_alike:
+        conditional, proposal = conditional_on(proposal, base, catalog_alike), None
+        log(f"forms: {conditional['form']} found on top of {base.name} only; {', '.join(catalog_alike)} explains "
+            "the record alike: not proposed")
     not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
     limits, not_constrained = form_limits(base.model, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
@@ -95,11 +101,29 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
               "detection_limits": limits, "not_constrained": not_constrained, "ambiguous": ambiguous,
               "proposed": None,
               "explained_below": evaluator.policy.explained,
-              "catalog_alike": [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]}
+              "catalog_alike": catalog_alike, "conditional": conditional}
     if proposal is not None:
         stage("forms: the law and its band")
         report["proposed"] = law_report(proposal, proposal["against"], evaluator, visited)
     return report
+
+
+def conditional_on(proposal: dict, base, catalog_alike: list) -> dict:
+    """A form that passed on top of the catalog's best, where the diagnosis found other
+    catalog explanations alike (``catalog_alike``): not proposed, because its law is
+    conditional on which of them it was added to.  On D13 (a contact stiffening with the
+    penetration, in series with the race and mount springs) the form passed on top of a
+    recalibrated mount stiffness with a band that missed the true law everywhere below 8
+    um of penetration, while a stiffer contact explained the record alike: a record that
+    cannot tell two springs in series apart cannot tell the law of one of them either.
+    What is kept: the form, the base, the alike explanations, its coefficients as found
+    there and the errors before and after (floor units)."""
+    chosen = proposal["chosen"]
+    own = chosen.candidate.parts[-1].name
+    return {"form": proposal["form"].name, "port": proposal["form"].port, "variable": proposal["form"].variable,
+            "on_top_of": base.name, "catalog_alike": list(catalog_alike),
+            "coefficients_there": chosen.parameters.get(own, {}),
+            "whitened_before": proposal["nested"]["base_whitened"], "whitened_after": chosen.whitened}
 
 
 def _found_at_first_order(fitted, base, evaluator) -> bool:
@@ -372,7 +396,15 @@ def form_lines(report: dict) -> list[str]:
         return ["beyond the catalog: " + " and ".join(report["ambiguous"]) +
                 " explain the rest about equally well: this record cannot tell these ports apart; no law proposed"]
     base = report.get("base", {})
-    if base.get("whitened_error", float("inf")) <= report.get("explained_below", DEFAULT_POLICY.explained):
+    conditional = report.get("conditional")
+    if conditional:
+        lines = [f"beyond the catalog: a law of {conditional['variable']} at the {conditional['port']} "
+                 f"({conditional['form']}) explains the rest on top of {conditional['on_top_of']} (whitened "
+                 f"{conditional['whitened_before']:.3g} -> {conditional['whitened_after']:.3g}), but "
+                 f"{' and '.join(conditional['catalog_alike'])} explains the record as well as "
+                 f"{conditional['on_top_of']}: this record cannot tell that law from a stiffer or softer linear "
+                 f"{' or '.join([conditional['on_top_of']] + conditional['catalog_alike'])}; no law proposed"]
+    elif base.get("whitened_error", float("inf")) <= report.get("explained_below", DEFAULT_POLICY.explained):
         alike = report.get("catalog_alike", [])
         alike = f"; the diagnosis found {' and '.join(alike)} explaining it about as well" if alike else ""
         lines = [f"beyond the catalog: the catalog's best, {base['name']}, already reaches the floor "
