@@ -195,7 +195,7 @@ def test_correlated_levitated_samples_widen_the_drifts_as_few_independent_ones()
         measured = replace(measured, x={p: measured.x[p] + extra[f"x_{p}"] for p in "AB"},
                            y={p: measured.y[p] + extra[f"y_{p}"] for p in "AB"})
         for inflated in (True, False):
-            zeros_module._correlation_inflation = white if inflated else (lambda design, values: 1.0)
+            zeros_module._correlation_inflation = white if inflated else (lambda left: 1.0)
             try:
                 fit, _ = fit_zeros(measured, model, rows_of(measured), priors)
             finally:

@@ -23,6 +23,11 @@ stages, each under the data sheet's tolerances as Gaussian priors (``[measuremen
    the smooth mismatch a wrong model leaves counts as few independent pieces, not as
    hundreds of samples).  The zero moves the whole fall; a force the model lacks bends it.
 
+What the levitated stage carries into the fall (the drift and the hum's lines) carries its
+error into the zero (``Carried``), its samples counted by their long-run variance
+(``_correlation_inflation``); the zeros reported are fitted through the channel gains the
+metric profiles, their variance carrying the gains' (``widened_for_gains``; 0.9.0).
+
 The zero and drift (with the hum) are added to the simulation over the whole record, so
 the comparison sees the physics apart from the chain; each candidate model gets its own
 (a profile: what its fall leaves is the zero it would need, held by the prior).
@@ -187,7 +192,8 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
     hum_columns = rows.hum_columns if hum_of is not None else 0
     for name in POSITION_COLUMNS:
         difference = channel(measured, name)[rows.levitated] - np.interp(t, simulated.t, channel(simulated, name))
-        sigma = _scatter(design, difference) * math.sqrt(_correlation_inflation(design, difference))
+        left = _left(design, difference)
+        sigma = _scatter(left, design.shape[1]) * math.sqrt(_correlation_inflation(left))
         # the level (column 0) is free: zero + a static shift the model may lack; the drift's prior as a residual
         penalty = np.zeros((1, design.shape[1]))
         penalty[0, 1] = sigma / drift_sd
@@ -218,8 +224,8 @@ class Carried:
         return np.column_stack([t, self.hum_of(t, np.eye(self.hum_columns))])
 
     @property
-    def drift(self) -> tuple[float, float]:
-        return float(self.coefficients[0]), float(self.covariance[0, 0])
+    def drift(self) -> float:
+        return float(self.coefficients[0])
 
 
 def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: ZeroRows,
@@ -242,7 +248,7 @@ def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: Ze
         else:
             columns = terms.columns(t_fall)
             fall = fall - columns @ terms.coefficients
-            drift, sensitivity, covariance = terms.drift[0], columns.mean(axis=0), terms.covariance
+            drift, sensitivity, covariance = terms.drift, columns.mean(axis=0), terms.covariance
         zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
         fit.zeros[name], fit.drifts[name] = zero, drift
         # the zero is the fall's mean less the carried terms' mean: their error enters with the opposite sign
@@ -287,15 +293,18 @@ LEVITATED_BATCH = 25     # samples: the levitated stage's batch means, at least 
 LEVITATED_BATCHES = 32   # ... and at most this many (31 degrees of freedom: no Student widening needed)
 
 
-def _correlation_inflation(design: np.ndarray, values: np.ndarray) -> float:
-    """How much less than independent samples what a least-squares fit on ``design`` leaves
-    of ``values`` says: its long-run variance over its variance, from batch means (m
-    var(means) / var(samples), batches of m >= LEVITATED_BATCH samples), at least 1.  The
-    levitated samples carry what the nuisance columns do not model (a hum line too weak
-    to be listed, the AMB's own motion, the probe's filter), and counted as white noise it
-    narrowed the drifts' intervals (84 % of them held the truth in the chain matrix,
-    seed 5)."""
-    left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
+def _left(design: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """What a least-squares fit of ``values`` on ``design`` leaves."""
+    return values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
+
+
+def _correlation_inflation(left: np.ndarray) -> float:
+    """How much less than independent samples a fit's remainder ``left`` says: its long-run
+    variance over its variance, from batch means (m var(means) / var(samples), batches of
+    m >= LEVITATED_BATCH samples), at least 1.  The levitated samples carry what the
+    nuisance columns do not model (a hum line too weak to be listed, the AMB's own
+    motion, the probe's filter), and counted as white noise it narrowed the drifts'
+    intervals (84 % of them held the truth in the chain matrix, seed 5)."""
     batches = min(LEVITATED_BATCHES, left.size // LEVITATED_BATCH)
     if batches < 4:
         return 1.0
@@ -303,10 +312,9 @@ def _correlation_inflation(design: np.ndarray, values: np.ndarray) -> float:
     return max(float(np.var(means, ddof=1)) * left.size / batches / max(float(np.var(left)), 1e-300), 1.0)
 
 
-def _scatter(design: np.ndarray, values: np.ndarray) -> float:
-    """The std of what a least-squares fit on ``design`` leaves of ``values``."""
-    left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
-    return math.sqrt(max(float(left @ left) / max(values.size - design.shape[1], 1), 1e-30))
+def _scatter(left: np.ndarray, columns: int) -> float:
+    """The std of a fit's remainder ``left`` over its degrees of freedom (``columns`` fitted)."""
+    return math.sqrt(max(float(left @ left) / max(left.size - columns, 1), 1e-30))
 
 
 def widened_for_gains(fit: ZeroFit, t_fall: np.ndarray, simulated: DropRecord, gains: dict,
