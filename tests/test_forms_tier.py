@@ -58,7 +58,7 @@ class LinearWorld:
         return self.floor
 
 
-def tier_on(true_mu, seed=0, ambiguous=None):
+def tier_on(true_mu, seed=0, ambiguous=None, forms=FORMS):
     """The catalog's best (a constant mu, fitted), then the forms tier on top of it
     (``ambiguous``: the diagnosis's catalog explanations alike, the best's among them)."""
     world = LinearWorld(true_mu, seed)
@@ -69,7 +69,7 @@ def tier_on(true_mu, seed=0, ambiguous=None):
                   whitened=world.floor.whitened(world.evaluate(fit.model).residuals))
     best.floor = world.floor
     diagnosis = SimpleNamespace(ranking=[best], final_model=base_model, final_error=fit.error, ambiguous=ambiguous)
-    return propose_form(diagnosis, world, forms=FORMS, visited=lambda *_: [0.0, float(LOADS.max()), float(np.sum(LOADS ** 2) / np.sum(LOADS))]), best
+    return propose_form(diagnosis, world, forms=forms, visited=lambda *_: [0.0, float(LOADS.max()), float(np.sum(LOADS ** 2) / np.sum(LOADS))]), best
 
 
 def covers(proposed, true_mu) -> bool:
@@ -93,15 +93,23 @@ def test_a_friction_rising_with_load_is_proposed_at_its_port_with_one_coefficien
 
 
 def test_a_law_found_on_top_of_one_of_several_catalog_explanations_alike_is_not_proposed():
-    """Where the diagnosis found another catalog explanation as good as its best (D13: a
-    mount and a contact stiffness, two springs in series), a form that passes on top of
-    the best is conditional on that choice: it is reported as such, with what it found
-    there and the detection limit, and no law is proposed (never a confident wrong law)."""
+    """Where the diagnosis found another catalog explanation as good as its best that
+    re-tunes the form's own port (D13: a mount and a contact stiffness, two springs in
+    series with the contact's law), a form that passes on top of the best is conditional
+    on that choice: it is reported as such, with what it found there and the detection
+    limit, and no law is proposed (never a confident wrong law).  An alike explanation
+    elsewhere (D14's bearing offset beside its friction) leaves the proposal standing."""
+    from dataclasses import replace as replaced
     from rotordrop.fitting.forms.tier import form_lines
     rising = lambda f: 0.08 + 0.25 * (f / 300.0)   # noqa: E731
     alone, _ = tier_on(rising, seed=3)
-    report, _ = tier_on(rising, seed=3, ambiguous=["contact_friction", "contact_stiffness"])
+    elsewhere, _ = tier_on(rising, seed=3, ambiguous=["contact_friction", "bb_offset"])
     assert alone["proposed"] and alone["proposed"]["form"] == "friction_vs_load"
+    assert elsewhere["proposed"] and elsewhere["proposed"]["form"] == "friction_vs_load"
+    # the friction law as if a spring were in series with it (a linear world's stand-in for D13's contact)
+    in_series = tuple(replaced(f, in_series=("contact_stiffness",)) if f.name == "friction_vs_load" else f
+                      for f in FORMS)
+    report, _ = tier_on(rising, seed=3, ambiguous=["contact_friction", "contact_stiffness"], forms=in_series)
     assert report["proposed"] is None
     conditional = report["conditional"]
     assert conditional["form"] == "friction_vs_load" and conditional["catalog_alike"] == ["contact_stiffness"]

@@ -65,6 +65,9 @@ class Form:
                                      # flag on one of them tries the form: campaign/forms.py)
     limits_only: bool = False        # the tier reports its detection limit by a scan (forms.scan_limits),
                                      # never screens or fits it: the record cannot identify it (the race drag)
+    in_series: tuple = ()            # the catalog parameters whose re-tuning a record may not tell from this
+                                     # port's law: its own linear law and the springs in series with it
+                                     # (forms.tier.conditional_on)
 
     def spans(self, order: int) -> set:
         """The catalog candidates the first ``order`` coefficients span."""
@@ -193,11 +196,12 @@ FORMS = (
          "contact normal force F_n (N, static part)",
          "k_c delta + k_c 1e-5 m (c1 (delta / 1e-5 m) + c2 (delta / 1e-5 m)^2)", "F_n = k_c delta + c_c delta'",
          (Coefficient("c2", 0.3, -1.0, 3.0), Coefficient("c1", 0.3, -0.99, 3.0, spans="contact_stiffness")),
-         built_in="contact_form", scale=physics.PENETRATION_SCALE, rig_law=("contact_stiffness",)),
+         built_in="contact_form", scale=physics.PENETRATION_SCALE, rig_law=("contact_stiffness",),
+         in_series=("contact_stiffness", "mount_stiffness")),
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
          (Coefficient("c3", 0.05, -0.2, 2.0),), built_in="mount_form", scale=physics.MOUNT_SCALE,
-         rig_law=("mount_stiffness",)),
+         rig_law=("mount_stiffness",), in_series=("mount_stiffness", "contact_stiffness")),
     Form("amb_residual_vs_time", None, "AMB after failure (both AMBs)", "time since failure t - t_fail (s)",
          "share of the AMB's own force left (1)", "(1 - tau)^2 (c1 + c2 tau), tau = (t - t_fail) / 0.02 s < 1",
          "0 (exp(-(t - t_fail) / tau) with amb_decay)",

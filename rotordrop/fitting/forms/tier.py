@@ -87,10 +87,11 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     proposal, ambiguous = _select(fitted, [b for b in (base, fresh) if b is not None], evaluator, log)
     catalog_alike = [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]
     conditional = None
-    if proposal is not None and catalog_alike:
-        conditional, proposal = conditional_on(proposal, base, catalog_alike), None
-        log(f"forms: {conditional['form']} found on top of {base.name} only; {', '.join(catalog_alike)} explains "
-            "the record alike: not proposed")
+    in_series = [n for n in catalog_alike if proposal is not None and n in proposal["form"].in_series]
+    if in_series:
+        conditional, proposal = conditional_on(proposal, base, in_series), None
+        log(f"forms: {conditional['form']} found on top of {base.name} only; {', '.join(in_series)}, in series "
+            "with its port, explains the record alike: not proposed")
     not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
     limits, not_constrained = form_limits(base.model, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
@@ -109,13 +110,17 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
 
 
 def conditional_on(proposal: dict, base, catalog_alike: list) -> dict:
-    """A form that passed on top of the catalog's best, where the diagnosis found other
-    catalog explanations alike (``catalog_alike``): not proposed, because its law is
-    conditional on which of them it was added to.  On D13 (a contact stiffening with the
-    penetration, in series with the race and mount springs) the form passed on top of a
-    recalibrated mount stiffness with a band that missed the true law everywhere below 8
-    um of penetration, while a stiffer contact explained the record alike: a record that
-    cannot tell two springs in series apart cannot tell the law of one of them either.
+    """A form that passed on top of the catalog's best, where the diagnosis found another
+    catalog explanation alike that re-tunes the form's own port (``catalog_alike``: of the
+    form's ``in_series``, its own linear law and the springs in series with it): not
+    proposed, because its law is conditional on which of them it was added to.  On D13
+    (a contact stiffening with the penetration, in series with the race and mount
+    springs) the form passed on top of a recalibrated mount stiffness with a band that
+    missed the true law everywhere below 8 um of penetration, while a stiffer contact
+    explained the record alike: a record that cannot tell two springs in series apart
+    cannot tell the law of one of them either.  An alike explanation elsewhere (D14's
+    bearing offset beside its friction, both far from the floor) leaves the form's
+    proposal standing: it does not re-tune the law the form departs from.
     What is kept: the form, the base, the alike explanations, its coefficients as found
     there and the errors before and after (floor units)."""
     chosen = proposal["chosen"]
