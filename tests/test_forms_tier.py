@@ -20,10 +20,15 @@ from rotordrop.fitting.forms.catalog import FORM_BY_NAME, FORMS
 from rotordrop.fitting.forms.tier import propose_form
 from rotordrop.fitting.policy import DEFAULT_POLICY
 from rotordrop.model_file import ModelSpec
+from rotordrop.rig import load_rig
 
 LOADS = np.linspace(5.0, 300.0, 60)     # N: the normal loads the drop visited
 MU_PER_FLOOR_UNIT = 0.002               # the residual's noise, in friction-coefficient units
 FRICTION = FORM_BY_NAME["friction_vs_load"]
+# the reference rig read once and bound to the models, as a real evaluator binds its record's
+# rig (chain.resolved.ResolvedRecord.bind): the law's rig constants are then read from it,
+# not from the rig file on each of the ~250 evaluations of a seed (80 % of the test's time)
+REFERENCE_RIG = load_rig("reference")
 
 
 class LinearWorld:
@@ -61,7 +66,7 @@ class LinearWorld:
 def tier_on(true_mu, seed=0):
     """The catalog's best (a constant mu, fitted), then the forms tier on top of it."""
     world = LinearWorld(true_mu, seed)
-    base_model = ModelSpec()
+    base_model = ModelSpec(loaded_rig=REFERENCE_RIG)
     candidate = timed(effect_candidate(base_model, "contact_friction"))
     fit = fit_candidate(candidate, world, candidate.to_z({"mu": 0.1}), max_nfev=20, weights=world.floor)
     best = Ranked(candidate, fit.z, fit.error, fit.model, True,
