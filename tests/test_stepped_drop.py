@@ -113,11 +113,16 @@ def test_a_plain_fmi_host_builds_the_rotor_from_the_packed_geometry(stepped_fmus
 
 def test_the_monolithic_reference_is_the_same_stepped_rotor(stepped_fmus):
     """The monolithic reference (physics classes, one stiff ODE) builds the rotor from the
-    same geometry as the FMU: through the first impacts of a stepped-rig drop the two agree
-    to 0.7 um (observed), tolerance 1 % of the clearance (2.5 um)."""
+    same geometry as the FMU: through the first impacts of a stepped-rig drop (the journals
+    land at 12.1 ms) the two agree to 0.21 um (observed), tolerance 1 % of the clearance
+    (2.5 um).  The drop ends at 18 ms, not 20 ms: integrated to 20 ms the reference's LSODA
+    ground through ~1.3 million right-hand sides at the first impact (400 s at load 8; to
+    18 ms: 11 000, 1.6 s), a step path of the integrator, not the physics.  The span still
+    fails for the bug it is for: a reference built with the reference rig's rotor deviates
+    from this drop by 36 um within 16 ms (observed, 0.8.0, 2026-12-24)."""
     from rotordrop.simulation.monolithic import simulate_monolithic
     rig = load_rig("stepped")
-    scenario = Scenario(rig.scenario.speed0, t_fail=0.005, t_end=0.02)
+    scenario = Scenario(rig.scenario.speed0, t_fail=0.005, t_end=0.018)
     mono = simulate_monolithic(STEPPED, scenario)
     cosim = simulate(STEPPED, scenario, fmu_paths=stepped_fmus)
     clearance = rig.backup_bearing_model.clearance
