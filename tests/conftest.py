@@ -3,6 +3,10 @@ import os
 
 import pytest
 
+# the native FMUs' session fixtures, registered here once: imported into each test module
+# instead, pytest set them up once per importing module (ten native builds a run, five FMI 3.0)
+from tests.native_fixtures import fmi3_fmus, native_amb_lib, native_bearing_lib, native_fmus  # noqa: F401
+
 
 @pytest.fixture(scope="session", autouse=True)
 def private_fmu_cache(tmp_path_factory):

@@ -1,4 +1,6 @@
-"""Fixtures of the native-FMU tests (import them into a test module by name)."""
+"""Fixtures of the native-FMU tests, registered once in tests/conftest.py.  Never import a
+fixture into a test module: pytest then sets a session fixture up again for every module
+that imports it (the native FMUs were built 10 times a run, the FMI 3.0 ones 5 times)."""
 from __future__ import annotations
 
 import shutil
@@ -19,6 +21,14 @@ def native_fmus(tmp_path_factory):
     require_gcc()
     from fmus.native.build import build_native_fmus
     return build_native_fmus(tmp_path_factory.mktemp("native_fmus"))
+
+
+@pytest.fixture(scope="session")
+def fmi3_fmus(tmp_path_factory):
+    """rotor.fmu, backup_bearing.fmu and amb.fmu built natively as FMI 3.0, once per session."""
+    require_gcc()
+    from fmus.native.build import build_native_fmus
+    return build_native_fmus(tmp_path_factory.mktemp("fmi3_fmus"), fmi_version=3)
 
 
 @pytest.fixture(scope="session")

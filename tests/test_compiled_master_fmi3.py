@@ -19,10 +19,8 @@ from orchestrator.run import run_system
 from rotordrop.model_file import ModelSpec
 from rotordrop.rig import Scenario
 from rotordrop.simulation import simulate
-from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
 from tests.helpers.point_mass_fmu import build_point_mass_fmu
 from tests.test_compiled_master import DROP, PROBES, STEP_COUNTS, mass_on_bearings
-from tests.test_fmi3 import fmi3_fmus  # noqa: F401 - fixture
 
 COUNTS = (*STEP_COUNTS, "early_returns")
 

@@ -15,20 +15,12 @@ from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 from fmus.native.ports import ONSET_INDICATORS
-from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
+from tests.native_fixtures import LoggedFmu
 from tests.test_native_fmus import (AMB_OUTPUTS, BEARING_OUTPUTS, NEGATIVE, compile_from_sources, drive,
                                     journal_sequence, refusal)
 from tests.test_native_rotor import ROTOR_INPUTS, ROTOR_OUTPUTS
 
 KINDS = ("rotor", "backup_bearing", "amb")
-
-
-@pytest.fixture(scope="session")
-def fmi3_fmus(tmp_path_factory):
-    """rotor.fmu, backup_bearing.fmu and amb.fmu built natively as FMI 3.0, once per session."""
-    require_gcc()
-    from fmus.native.build import build_native_fmus
-    return build_native_fmus(tmp_path_factory.mktemp("fmi3_fmus"), fmi_version=3)
 
 
 class Fmu3:

@@ -16,8 +16,6 @@ import pytest
 
 from fmus.native.ports import ONSET_INDICATORS
 from tests.fmu_driver import unpack_fmu
-from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
-from tests.test_fmi3 import fmi3_fmus  # noqa: F401 - fixture
 from tests.test_native_no_python import shared_libraries
 from tests.test_native_win64 import MINGW, wine_command
 from tests.test_other_tools import DEPTH, DROP_SPEED, HOST_STEP, HOST_STEPS, parse_final, same_path_in_fmpy

@@ -16,8 +16,6 @@ from rotordrop.analysis.severity import severity_indicators
 from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import result_to_record, simulate
 from rotordrop.simulation.assembly import drop_system
-from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
-from tests.test_fmi3 import fmi3_fmus  # noqa: F401 - fixture
 
 ROUND_OFF = 1e-9        # relative: one C core behind both faces
 MASTER_ACCURACY = 1e-3  # relative: two ways of landing on onsets, each within the master's error

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from tests.native_fixtures import LoggedFmu, native_fmus  # noqa: F401 - fixture
-from tests.test_fmi3 import Fmu3, fmi3_fmus  # noqa: F401 - fixture
+from tests.native_fixtures import LoggedFmu
+from tests.test_fmi3 import Fmu3
 from tests.test_native_fmus import AMB_OUTPUTS, journal_sequence
 
 T_FAIL = 0.01234   # s: not on the hosts' 1 ms grid

@@ -12,7 +12,6 @@ import pytest
 from rotordrop.analysis.severity import severity_indicators
 from rotordrop.model_file import ModelSpec
 from rotordrop.simulation import result_to_record, simulate
-from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
 
 TOLERANCE = 1e-3   # 0.1 %
 CASES = {"default": ModelSpec(), "friction": ModelSpec().with_effect("contact_friction", {"mu": 0.15})}

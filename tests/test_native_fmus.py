@@ -14,7 +14,7 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 from fmus.native.ports import ports_header, ports_table
-from tests.native_fixtures import LoggedFmu, native_fmus  # noqa: F401 - fixture
+from tests.native_fixtures import LoggedFmu
 from tests.test_native_rotor import ROTOR_OUTPUTS
 
 BEARING_OUTPUTS = ["force.x", "force.y", "torque", "force_now.x", "force_now.y", "normal_force", "gap", "min_gap",

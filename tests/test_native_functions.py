@@ -16,7 +16,6 @@ from fmus.backup_bearing.model import (VXJ, VYJ, XB, XJ, YB, YJ, BackupBearing, 
 from tests.native_bindings import AmbParameters as CAmbParameters
 from tests.native_bindings import NativeBearing, Parameters, Prediction
 from tests.native_bindings import RotorMotion as CRotorMotion
-from tests.native_fixtures import native_amb_lib, native_bearing_lib  # noqa: F401 - fixtures
 
 RTOL = 1e-12
 SAMPLES = 10_000

@@ -12,7 +12,6 @@ from pathlib import Path
 import pytest
 
 from tests.fmu_driver import unpack_fmu
-from tests.native_fixtures import native_fmus  # noqa: F401 - fixture
 from tests.test_other_tools import HOST_SOURCE, HOST_STEP, HOST_STEPS, parse_final, same_path_in_fmpy
 
 LDD_PATH = re.compile(r"(/\S+)")

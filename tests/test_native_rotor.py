@@ -26,7 +26,7 @@ from rotordrop.rig import Scenario, load_rig
 from rotordrop.simulation import result_to_record, simulate
 from rotordrop.simulation.assembly import component_parameters
 from tests.native_bindings import NativeRotor, rotor_library
-from tests.native_fixtures import LoggedFmu, native_fmus, require_gcc  # noqa: F401 - fixture
+from tests.native_fixtures import LoggedFmu, require_gcc
 
 ROUND_OFF = 1e-12   # relative to the largest value of a quantity
 # every effect and every tunable parameter away from its default; the drive lets go at 3 ms
