@@ -209,7 +209,10 @@ def test_hertz_data_is_unexplained_by_contact_stiffness_alone_and_named_and_fitt
     diagnosis says without the plugin: it claims amb_negative_stiffness with contact_stiffness
     at its bound (1.8 floor units, measured once, docs/effects.md); with the plugin the full
     diagnosis names hertz_contact alone.  One evaluator: the baseline and its floor are
-    simulated once for both."""
+    simulated once for both.  Neither diagnosis computes what no assertion here reads: the
+    detection limits (limits=False; tests/test_unit_limits.py, tests/test_diagnose.py) and,
+    on the unexplained one, the forms tier (forms=False; tests/test_forms_*.py): they only
+    fill ``limits`` and ``form``, never the verdict, the ranking or the errors asserted."""
     from rotordrop.fitting.diagnose import diagnose
     from rotordrop.fitting.policy import DEFAULT_POLICY
     EXPLAINED = DEFAULT_POLICY.explained
@@ -217,10 +220,11 @@ def test_hertz_data_is_unexplained_by_contact_stiffness_alone_and_named_and_fitt
     truth = ModelSpec().with_effect("hertz_contact", {"k_h": K_H})
     record = simulate_record(truth, scenario_for(truth, t_end=0.085), noise=True, seed=3, name="hertz")
     evaluator = Evaluator(record)
-    without = diagnose(record, effects=[], parameters=("contact_stiffness",), evaluator=evaluator, top=1)
+    without = diagnose(record, effects=[], parameters=("contact_stiffness",), evaluator=evaluator, top=1,
+                       forms=False, limits=False)
     assert without.unexplained and without.missing_effects == [] and without.recalibrate == []
     assert without.ranking[0].whitened > EXPLAINED
-    found = diagnose(record, effects=["hertz_contact"], parameters=(), evaluator=evaluator, top=1)
+    found = diagnose(record, effects=["hertz_contact"], parameters=(), evaluator=evaluator, top=1, limits=False)
     assert found.missing_effects == ["hertz_contact"] and not found.unexplained
     assert found.ranking[0].parameters["k_h"] == pytest.approx(K_H, rel=0.2)
     # calibrating k_h (the diagnosis's fit) makes the error fall, to within the floor
