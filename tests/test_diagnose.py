@@ -93,7 +93,9 @@ def test_diagnosis_json_follows_the_contract(friction_diagnosis, tmp_path):
 @pytest.mark.slow
 def test_nothing_hidden_means_nothing_missing():
     from rotordrop.fitting.diagnose import diagnose
-    d = diagnose(hidden_record("nothing-hidden", seed=5))
+    # no detection limits (limits=False): they never change the verdict asserted here, and the
+    # friction diagnosis above and tests/test_pair_search.py compute them as a diagnosis does
+    d = diagnose(hidden_record("nothing-hidden", seed=5), limits=False)
     assert d.missing_effects == [] and d.recalibrate == [] and not d.unexplained
     assert d.baseline_whitened <= 2.5 and all(r.confidence == 0.0 for r in d.ranking)
 
