@@ -60,7 +60,9 @@ def test_the_campaigns_and_the_history_are_shipped_with_their_truth(folder, name
 @pytest.mark.slow
 def test_null_record_is_explained_by_the_baseline_and_nothing_is_claimed():
     record = read_record(DATA / "D04.toml")
-    d = diagnose(record)
+    # no detection limits (limits=False): they never change the verdict or the remaining
+    # residual asserted here (tests/test_pair_search.py asserts them)
+    d = diagnose(record, limits=False)
     assert ANSWERS["D04"]["expected_verdict"] == {"missing_effects": [], "recalibrate": [], "unexplained": False}
     assert d.missing_effects == [] and d.recalibrate == [] and not d.unexplained
     # a second implementation of the same physics: within its floor, above the noise alone
