@@ -50,7 +50,9 @@ def world(tmp_path_factory, private_fmu_cache):
     record = simulate_record(truth, SHORT_DROP, noise=True, seed=3001, name="load_friction")
     CATALOG.pop("test_load_friction")       # the diagnosis must not know the world's law
     path = write_record(record, folder / "load_friction.toml")
-    diagnosis = diagnose(record, effects=["contact_friction"], parameters=("contact_stiffness",))
+    # the catalog's detection limits are not computed: no test here reads them, and they never
+    # change the verdict or the tier (tests/test_pair_search.py asserts them)
+    diagnosis = diagnose(record, effects=["contact_friction"], parameters=("contact_stiffness",), limits=False)
     yield diagnosis, folder, path
     plugins._PLUGINS.remove(str((folder / "own_plugin.py").resolve()))
     shutdown_pools()
