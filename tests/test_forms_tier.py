@@ -105,7 +105,7 @@ def test_a_law_found_on_top_of_one_of_several_catalog_explanations_alike_is_not_
     limit, and no law is proposed (never a confident wrong law).  An alike explanation
     elsewhere (D14's bearing offset beside its friction) leaves the proposal standing."""
     from dataclasses import replace as replaced
-    from rotordrop.fitting.forms.tier import form_lines
+    from rotordrop.fitting.forms.text import form_lines
     rising = lambda f: 0.08 + 0.25 * (f / 300.0)   # noqa: E731
     alone, _ = tier_on(rising, seed=3)
     elsewhere, _ = tier_on(rising, seed=3, ambiguous=["contact_friction", "bb_offset"])

@@ -20,7 +20,8 @@ from fmus.backup_bearing.parameters import BackupBearingParameters
 from rotordrop.effects import CATALOG, Effect, EffectParameter, register_effect
 from rotordrop.fitting.assessment import new_evaluator
 from rotordrop.fitting.calibrate import effect_candidate, fit_candidate, timed
-from rotordrop.fitting.forms.tier import form_lines, propose_form
+from rotordrop.fitting.forms.text import form_lines
+from rotordrop.fitting.forms.tier import propose_form
 from rotordrop.fitting.ranking import Ranked, own_floor
 from rotordrop.fitting.forms.catalog import FORM_BY_NAME, FORMS, registered
 from rotordrop.model_file import ModelSpec

@@ -11,7 +11,7 @@ from ..parameter_units import unit_of, unit_suffix as _unit, units_map, with_uni
 from .assessment import WHITENED_DEFINITION, error_phrase
 from .failure_instant import offset_line
 from .floor import Floor
-from .forms.tier import form_lines
+from .forms.text import form_lines
 from .gains import gain_lines
 from .limits import limit_lines
 from .policy import DEFAULT_POLICY, DiagnosisPolicy
