@@ -125,7 +125,7 @@ def prepare(record: DropRecord, t: np.ndarray | None = None,
     rate needs none)."""
     if planes is None:
         record = without_impossible_positions(record)
-        planes = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
+        planes = denoised_planes(record)      # a noise-free record as sampled, either side of a comparison
     speed = np.asarray(record.speed, dtype=float)
     if t is not None and (len(t) != len(record.t) or not np.allclose(t, record.t, rtol=0, atol=1e-9)):
         if t[0] < record.t[0] - 1e-9 or t[-1] > record.t[-1] + 1e-9:
