@@ -133,7 +133,9 @@ def _rig_value(model: ModelSpec, key: str, default: float = 0.0) -> float:
 
 
 def _friction(model, form, load_or_slip, scale, catalog_only=False):
-    mu = model.effects.get("contact_friction", {}).get("mu", _rig_value(model, "friction_coefficient"))
+    friction = model.effects.get("contact_friction", {})
+    # the rig's only where the model has no mu: looking a key up in the rig reads the rig file
+    mu = friction["mu"] if "mu" in friction else _rig_value(model, "friction_coefficient")
     return mu + (0.0 if catalog_only else _poly(_coefficients_of(model, form), load_or_slip / scale))
 
 
