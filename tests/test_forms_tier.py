@@ -9,7 +9,6 @@ from concurrent.futures import Future
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 
 from rotordrop.analysis.residuals import Block
 from rotordrop.fitting.calibrate import effect_candidate, fit_candidate, timed
