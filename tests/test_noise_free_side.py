@@ -62,3 +62,16 @@ def test_the_raw_noise_free_side_changes_the_residuals_far_less_than_noise(frict
         noise_change = _rms(through_noise[part] - through_raw[part])
         assert noise_change > 0.0
         assert _rms(through_full[part] - through_raw[part]) <= SHARE_OF_NOISE * noise_change, block.name
+
+
+def test_noise_added_by_hand_to_a_noise_free_record_is_still_noise():
+    """The note "noise: none" survives noise added to a simulated record by hand; such a
+    record is denoised as any measured one (its noise estimate is the rig's)."""
+    from dataclasses import replace
+    from rotordrop.model_file import ModelSpec
+    from rotordrop.simulation import scenario_for, simulate_record
+    clean = simulate_record(ModelSpec(), scenario_for(ModelSpec(), t_end=0.06), noise=False, name="clean")
+    rng = np.random.default_rng(1)
+    noisy = replace(clean, x={p: v + rng.normal(0.0, 1e-6, v.size) for p, v in clean.x.items()})
+    assert is_noise_free(clean) and clean.notes.get("noise") == noisy.notes.get("noise") == "none"
+    assert not is_noise_free(noisy)

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.signal import savgol_filter
 
+from ..chain.spectrum import estimate_noise_sigma
 from ..errors import InputError
 from ..planes import PLANES
 from ..records import DropRecord, without_impossible_positions
@@ -93,11 +94,20 @@ def denoised_planes(record: DropRecord) -> dict[str, DenoisedPlane]:
     return {p: denoise_plane(*record.plane_xy(p), record.rate, sigma, sigma) for p in PLANES}
 
 
+NOISE_FREE_BELOW = 1e-9   # m: a noise estimate below this is no noise (a co-simulation's is ~1e-11 m, the
+                          # rig's noise 1e-6 m)
+
+
 def is_noise_free(record: DropRecord) -> bool:
     """True for a record simulated without measurement noise (``chain.instruments.
     result_to_record(noise=False)`` notes it so; a hum or a time shift added later keeps
-    it): nothing in it is noise for a denoiser to remove."""
-    return (record.notes or {}).get("noise") == "none"
+    it) whose positions indeed show none (``estimate_noise_sigma`` below
+    NOISE_FREE_BELOW on every channel): nothing in it is noise for a denoiser to remove.
+    The note alone is not trusted, because noise added to such a record by hand keeps
+    it."""
+    if (record.notes or {}).get("noise") != "none":
+        return False
+    return all(estimate_noise_sigma(v) < NOISE_FREE_BELOW for plane in (record.x, record.y) for v in plane.values())
 
 
 @dataclass(frozen=True)
