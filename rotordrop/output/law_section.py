@@ -187,11 +187,7 @@ def _not_proposed(form: dict, source: str) -> str:
         text = (f"{' and '.join(map(str, form['ambiguous']))} explain the rest about equally well: the record "
                 "cannot tell these ports apart; no law proposed.")
     elif conditional:
-        text = (f"a law of {conditional['variable']} at the {conditional['port']} ({conditional['form']}) explains "
-                f"the rest on top of {conditional['on_top_of']} (whitened {conditional['whitened_before']:.3g} -> "
-                f"{conditional['whitened_after']:.3g}), but {' and '.join(conditional['catalog_alike'])} explains "
-                f"the record as well as {conditional['on_top_of']}: the record cannot tell that law from a stiffer "
-                "or softer linear one of either; no law proposed.")
+        text = conditional["sentence"] + "."
     else:
         text = "no form at the ports tried reaches the floor and passes the nested test; no law proposed."
     whole = set(form.get("not_constrained") or ())

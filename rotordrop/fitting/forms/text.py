@@ -34,12 +34,7 @@ def form_lines(report: dict) -> list[str]:
     base = report.get("base", {})
     conditional = report.get("conditional")
     if conditional:
-        lines = [f"beyond the catalog: a law of {conditional['variable']} at the {conditional['port']} "
-                 f"({conditional['form']}) explains the rest on top of {conditional['on_top_of']} (whitened "
-                 f"{conditional['whitened_before']:.3g} -> {conditional['whitened_after']:.3g}), but "
-                 f"{' and '.join(conditional['catalog_alike'])} explains the record as well as "
-                 f"{conditional['on_top_of']}: this record cannot tell that law from a stiffer or softer linear "
-                 f"{' or '.join([conditional['on_top_of']] + conditional['catalog_alike'])}; no law proposed"]
+        lines = [f"beyond the catalog: {conditional['sentence']}"]
     elif base.get("whitened_error", float("inf")) <= report.get("explained_below", DEFAULT_POLICY.explained):
         alike = report.get("catalog_alike", [])
         alike = f"; the diagnosis found {' and '.join(alike)} explaining it about as well" if alike else ""

@@ -122,12 +122,17 @@ def conditional_on(proposal: dict, base, catalog_alike: list) -> dict:
     proposal standing: it does not re-tune the law the form departs from.
     What is kept: the form, the base, the alike explanations, its coefficients as found
     there and the errors before and after (floor units)."""
-    chosen = proposal["chosen"]
+    chosen, form = proposal["chosen"], proposal["form"]
     own = chosen.candidate.parts[-1].name
-    return {"form": proposal["form"].name, "port": proposal["form"].port, "variable": proposal["form"].variable,
+    before, after = proposal["nested"]["base_whitened"], chosen.whitened
+    sentence = (f"a law of {form.variable} at the {form.port} ({form.name}) explains the rest on top of "
+                f"{base.name} (whitened {before:.3g} -> {after:.3g}), but {' and '.join(catalog_alike)} explains "
+                f"the record as well as {base.name}: this record cannot tell that law from a stiffer or softer "
+                f"linear {' or '.join([base.name] + list(catalog_alike))}; no law proposed")
+    return {"form": form.name, "port": form.port, "variable": form.variable,
             "on_top_of": base.name, "catalog_alike": list(catalog_alike),
             "coefficients_there": chosen.parameters.get(own, {}),
-            "whitened_before": proposal["nested"]["base_whitened"], "whitened_after": chosen.whitened}
+            "whitened_before": before, "whitened_after": after, "sentence": sentence}
 
 
 def _found_at_first_order(fitted, base, evaluator) -> bool:
