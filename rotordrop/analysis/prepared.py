@@ -89,7 +89,11 @@ def denoised_planes(record: DropRecord) -> dict[str, DenoisedPlane]:
     estimate is ~1e-11 m move it by nothing the floor can see (at most 0.02 floor units
     in one residual, 0.0007 RMS, on D01's baseline; tests/test_noise_free_side.py
     bounds it on co-simulated drops) and cost half of a comparison."""
-    record = without_impossible_positions(record)
+    return _denoised(without_impossible_positions(record))
+
+
+def _denoised(record: DropRecord) -> dict[str, DenoisedPlane]:
+    """``denoised_planes`` of a record whose impossible positions are set aside already."""
     sigma = 0.0 if is_noise_free(record) else None
     return {p: denoise_plane(*record.plane_xy(p), record.rate, sigma, sigma) for p in PLANES}
 
@@ -135,7 +139,7 @@ def prepare(record: DropRecord, t: np.ndarray | None = None,
     rate needs none)."""
     if planes is None:
         record = without_impossible_positions(record)
-        planes = denoised_planes(record)      # a noise-free record as sampled, either side of a comparison
+        planes = _denoised(record)      # a noise-free record as sampled, either side of a comparison
     speed = np.asarray(record.speed, dtype=float)
     if t is not None and (len(t) != len(record.t) or not np.allclose(t, record.t, rtol=0, atol=1e-9)):
         if t[0] < record.t[0] - 1e-9 or t[-1] > record.t[-1] + 1e-9:
