@@ -279,10 +279,9 @@ def _posterior_regression(values: np.ndarray, design: np.ndarray, prior_sds: np.
     dof = batches - design.shape[1]
     if dof < 1:
         return np.zeros(design.shape[1]), np.linalg.inv(prior_precision)
-    left = values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
-    means = np.array([part.mean() for part in np.array_split(left, batches)])
+    left = _left(design, values)
     widening = (student_t.ppf(0.5 + INTERVAL_LEVEL / 2, dof) / INTERVAL_Z) ** 2
-    sample_variance = max(float(np.var(means, ddof=1)) * values.size / batches * widening, 1e-30)
+    sample_variance = max(_long_run_variance(left, batches) * widening, 1e-30)
     precision = design.T @ design / sample_variance + prior_precision
     covariance = np.linalg.inv(precision)
     return covariance @ (design.T @ values) / sample_variance, covariance
@@ -308,8 +307,15 @@ def _correlation_inflation(left: np.ndarray) -> float:
     batches = min(LEVITATED_BATCHES, left.size // LEVITATED_BATCH)
     if batches < 4:
         return 1.0
+    return max(_long_run_variance(left, batches) / max(float(np.var(left)), 1e-300), 1.0)
+
+
+def _long_run_variance(left: np.ndarray, batches: int) -> float:
+    """A sample's variance as ``batches`` batch means of ``left`` tell it: m var(means) for
+    batches of m samples (what white noise's variance is, and more where the samples are
+    correlated)."""
     means = np.array([part.mean() for part in np.array_split(left, batches)])
-    return max(float(np.var(means, ddof=1)) * left.size / batches / max(float(np.var(left)), 1e-300), 1.0)
+    return float(np.var(means, ddof=1)) * left.size / batches
 
 
 def _scatter(left: np.ndarray, columns: int) -> float:
