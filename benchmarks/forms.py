@@ -42,7 +42,8 @@ from rotordrop.fitting.diagnose import diagnose  # noqa: E402
 from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP, Evaluator  # noqa: E402
 from rotordrop.fitting.ranking import Ranked  # noqa: E402
 from rotordrop.fitting.forms.draft import write_draft  # noqa: E402
-from rotordrop.fitting.forms.tier import form_lines, propose_form  # noqa: E402
+from rotordrop.fitting.forms.text import form_lines  # noqa: E402
+from rotordrop.fitting.forms.tier import propose_form  # noqa: E402
 from rotordrop.model_file import read_model  # noqa: E402
 from rotordrop.records import read_record  # noqa: E402
 from rotordrop.workers.plugins import load_plugin  # noqa: E402
