@@ -86,3 +86,27 @@ def test_an_evaluation_and_a_prediction_run_the_same_simulation():
     assert np.array_equal(residuals, expected) and np.sqrt(np.mean(residuals ** 2)) > 0
     severity, none = indicator_job(IndicatorJob(SimulationJob(model, scenario, record.rate)))
     assert none is None and set(severity["planes"]) == {"A", "B"}
+
+
+def test_a_model_thrown_out_of_the_bearing_fails_its_evaluation_instead_of_being_set_aside():
+    """A record's samples beyond POSITION_LIMIT are a logging fault (set aside with a
+    warning); a model's are its rotor leaving the bearing: ``left_the_bearing`` raises,
+    naming the column and the instant, and the evaluator then scores the model failed."""
+    import warnings
+    from rotordrop.fitting.simulation_job import DivergedSimulation, left_the_bearing
+    from rotordrop.records import POSITION_LIMIT, DropRecord
+    t = np.arange(200) / 10000.0
+    inside = np.full(t.size, 0.9 * POSITION_LIMIT)
+    thrown = np.where(t >= 0.0123, 2.0 * POSITION_LIMIT, 0.0)
+
+    def record(y_b):
+        return DropRecord(name="m", t=t, x={"A": inside, "B": inside}, y={"A": inside, "B": y_b},
+                          speed=np.full(t.size, 1000.0), rig="reference", speed0=1000.0, t_fail=0.005, rate=10000.0)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # no RecordWarning either way
+        left_the_bearing(record(inside))
+        with pytest.raises(DivergedSimulation, match=r"y_B .* from t = 0\.0123 s"):
+            left_the_bearing(record(thrown))
+        with pytest.raises(DivergedSimulation, match="y_B"):
+            left_the_bearing(record(np.where(t > 0.01, np.nan, 0.0)))

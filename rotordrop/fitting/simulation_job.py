@@ -31,7 +31,7 @@ from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
 from ..chain.resolved import ResolvedRecord
 from ..effects import get_effect
 from ..model_file import ModelSpec, model_to_dict
-from ..records import DropRecord
+from ..records import POSITION_LIMIT, DropRecord
 from ..rig import Scenario
 from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
@@ -160,6 +160,7 @@ def evaluation_job(job: EvaluationJob):
     a kept result the unshifted one."""
     result = job.simulation().run()
     simulated = result_to_record(result, noise=False, name=f"{job.record.name}-model", chain=job.case.chain)
+    left_the_bearing(simulated)
     shift = sigma = 0.0
     if (job.variant or {}).get("align_onset"):     # the scan: the failure instant profiled by a time shift
         found = onset_shift(job.record, simulated)
@@ -167,6 +168,27 @@ def evaluation_job(job: EvaluationJob):
         simulated = shifted(simulated, shift)
     residuals = residual_function(job.case, job.window)(simulated)   # cached measured side, per worker
     return residuals, (result if job.keep_result else None), (shift, sigma)
+
+
+class DivergedSimulation(RuntimeError):
+    """A model whose simulated journal left the backup bearing: no record can be explained
+    by it, so its evaluation fails (``fitting.evaluator`` scores it FAILED_RESIDUAL)."""
+
+
+def left_the_bearing(simulated: DropRecord) -> None:
+    """Raise ``DivergedSimulation`` where ``simulated``'s positions go farther than
+    POSITION_LIMIT off the sensor axis (or are not finite).  A record's such samples are a
+    logging fault, set aside with a warning (``records.without_impossible_positions``);
+    a model's are its rotor thrown out of the bearing (a candidate far outside what the
+    rig allows, e.g. a softened contact the journal passes through), and setting them
+    aside would compare, and warn the user of, a trajectory that is no physics."""
+    for axis, channels in (("x", simulated.x), ("y", simulated.y)):
+        for plane, values in channels.items():
+            bad = ~(np.abs(np.asarray(values)) <= POSITION_LIMIT)
+            if bad.any():
+                first = int(np.flatnonzero(bad)[0])
+                raise DivergedSimulation(f"the model's journal left the bearing: {axis}_{plane} more than "
+                                         f"{POSITION_LIMIT} m off the sensor axis from t = {simulated.t[first]:.6g} s")
 
 
 @dataclass(frozen=True)
