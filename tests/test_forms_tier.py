@@ -16,6 +16,7 @@ from rotordrop.fitting.evaluator import Evaluation
 from rotordrop.fitting.floor import Floor
 from rotordrop.fitting.ranking import Ranked
 from rotordrop.fitting.forms.catalog import FORM_BY_NAME, FORMS
+from rotordrop.fitting.forms.catalog import registered as registered_forms
 from rotordrop.fitting.forms.tier import propose_form
 from rotordrop.fitting.policy import DEFAULT_POLICY
 from rotordrop.model_file import ModelSpec
@@ -148,3 +149,24 @@ def test_with_no_law_nothing_is_proposed_at_the_one_percent_level_over_many_seed
     proposals = sum(tier_on(lambda load: np.full_like(load, 0.10), seed)[0]["proposed"] is not None
                     for seed in range(200))
     assert proposals <= 5          # binomial(200, 0.01): P(X >= 6) = 1.6 %
+
+
+def test_a_form_that_takes_a_catalog_laws_place_at_its_port_is_fitted_without_it():
+    """The AMB's residual form is the share of the AMB's force left after the failure;
+    ``amb_decay``'s exponential is one shape of that share, so on an amb_decay base the
+    form is fitted in its place (``Form.replaces``), while a friction form keeps the
+    base it builds on.  (Fitted beside the decay, a 30 % residual stalled at 6.32 floor
+    units on a co-simulated drop, 0.81 in its place: benchmarks/forms_matrix.py.)"""
+    from rotordrop.fitting.forms.tier import _parts
+    model = ModelSpec(loaded_rig=REFERENCE_RIG)
+
+    def base_of(effect, values):
+        candidate = timed(effect_candidate(model, effect))
+        return Ranked(candidate, candidate.to_z(values), 0.0, model, True, whitened=5.0)
+
+    amb, friction = FORM_BY_NAME["amb_residual_vs_time"], FORM_BY_NAME["friction_vs_load"]
+    decay = base_of("amb_decay", {"tau": 3e-3})
+    with registered_forms():
+        names = [p.name for p in _parts(amb, 1, decay)[0]]
+        assert names == ["amb_residual_vs_time_1"]
+        assert "amb_decay" in [p.name for p in _parts(friction, 1, decay)[0]]

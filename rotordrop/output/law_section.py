@@ -194,5 +194,7 @@ def _not_proposed(form: dict, source: str) -> str:
     rows = [[name + (" (not constrained by this record)" if name in whole else ""), key,
              max(abs(v) for v in bound) if isinstance(bound, (list, tuple)) else bound]
             for name, bounds in (form.get("detection_limits") or {}).items() for key, bound in bounds.items()]
-    table = html_table(["form", "coefficient", "95 % detection limit (|value| <)"], rows) if rows else ""
+    base = (form.get("base") or {}).get("name")
+    limit = f"95 % detection limit on top of {base} (|value| <)" if base else "95 % detection limit (|value| <)"
+    table = html_table(["form", "coefficient", limit], rows) if rows else ""
     return f"<p>{html.escape(source)}: {html.escape(text)}</p>{table}"

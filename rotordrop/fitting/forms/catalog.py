@@ -68,6 +68,9 @@ class Form:
     in_series: tuple = ()            # the catalog parameters whose re-tuning a record may not tell from this
                                      # port's law: its own linear law and the springs in series with it
                                      # (forms.tier.conditional_on)
+    replaces: tuple = ()             # the catalog effects whose law at this port the form's takes the place of
+                                     # (the AMB's share left after the failure: amb_decay's exponential is one
+                                     # shape of it): on such a base the form is fitted without the base's effect
 
     def spans(self, order: int) -> set:
         """The catalog candidates the first ``order`` coefficients span."""
@@ -208,7 +211,7 @@ FORMS = (
          "share of the AMB's own force left (1)", "(1 - tau)^2 (c1 + c2 tau), tau = (t - t_fail) / 0.02 s < 1",
          "0 (exp(-(t - t_fail) / tau) with amb_decay)",
          (Coefficient("c1", 0.1, -1.0, 1.5), Coefficient("c2", 0.1, -3.0, 3.0)), built_in="residual",
-         scale=RESIDUAL_TIME, roles=AMB_ROLES),
+         scale=RESIDUAL_TIME, roles=AMB_ROLES, replaces=("amb_decay",)),
     Form("race_drag_vs_spin", None, "inner-race drag (both bearings)", "race spin w_b (rad/s)",
          "inner-race drag torque (N m)", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b + 0.005 N m (c1 v + c2 v^2), "
          "v = |w_b| / 1000 rad/s", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b",

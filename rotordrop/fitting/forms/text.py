@@ -43,8 +43,9 @@ def form_lines(report: dict) -> list[str]:
                  f"record cannot tell a law at these ports from {base['name']} refitted{alike}; no law proposed "
                  f"(the detection limits below are on top of {base['name']}, which may stand in for one)"]
     else:
+        on_top = f" (the detection limits below are on top of {base['name']})" if base.get("name") else ""
         lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
-                 "no law proposed"]
+                 f"no law proposed{on_top}"]
     for name, bounds in report.get("detection_limits", {}).items():
         whole = " (its whole range: not constrained by this record)" if name in report.get("not_constrained", ()) \
             else ""

@@ -158,11 +158,15 @@ def _screened(base, forms, evaluator, visited, log) -> list[tuple]:
 def _parts(form: Form, order: int, base: Ranked) -> tuple[list, np.ndarray]:
     """The joint candidate's parts (the base's, the companion's, the form's) and the
     physical z to start from (the base's fit, the companion at the model's value, the
-    form off)."""
+    form off).  The base's effect is left out where the form's law takes its place
+    (``Form.spans``, ``Form.replaces``): an AMB residual fitted on top of ``amb_decay``
+    keeps the decay's exponential share beside its own and stalls there (a co-simulated
+    drop with 30 % of the AMB's force left at the failure: amb_decay 6.39, the form on
+    top of it 6.32 floor units; benchmarks/forms_matrix.py)."""
     model = base.candidate.base
-    spanned = form.spans(order)
+    replaced = form.spans(order) | set(form.replaces)
     parts, z = [], []
-    if base.candidate.physical_size and base.name not in spanned:
+    if base.candidate.physical_size and base.name not in replaced:
         parts.append(base.candidate)
         z.append(base.candidate.physical_z(base.z))
     if form.companion and base.name != form.companion:
