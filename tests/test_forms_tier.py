@@ -101,8 +101,10 @@ def test_a_law_found_on_top_of_one_of_several_catalog_explanations_alike_is_not_
     """Where the diagnosis found another catalog explanation as good as its best that
     re-tunes the form's own port (D13: a mount and a contact stiffness, two springs in
     series with the contact's law), a form that passes on top of the best is conditional
-    on that choice: it is reported as such, with what it found there and the detection
-    limit, and no law is proposed (never a confident wrong law).  An alike explanation
+    on that choice: it is reported as such, with what it found there, and no law is
+    proposed (never a confident wrong law); it gets no detection limit, because it was
+    seen (on a co-simulated contact stiffening, c2 = 1, the limit on top of the re-tuned
+    contact said |c2| < 0.40: benchmarks/forms_matrix.py).  An alike explanation
     elsewhere (D14's bearing offset beside its friction) leaves the proposal standing."""
     from dataclasses import replace as replaced
     from rotordrop.fitting.forms.text import form_lines
@@ -119,9 +121,12 @@ def test_a_law_found_on_top_of_one_of_several_catalog_explanations_alike_is_not_
     conditional = report["conditional"]
     assert conditional["form"] == "friction_vs_load" and conditional["catalog_alike"] == ["contact_stiffness"]
     assert conditional["whitened_after"] < conditional["whitened_before"]
-    assert any(name.startswith("friction_vs_load") for name in report["detection_limits"])
+    assert not any(name.startswith("friction_vs_load") for name in report["detection_limits"])
+    assert any(name.startswith("friction_vs_slip") for name in report["detection_limits"])
     line = form_lines(report)[0]
     assert "cannot tell" in line and "contact_stiffness" in line and "no law proposed" in line
+    c1 = conditional["coefficients_there"]["c1"]
+    assert f"c1 = {c1:.3g} there" in line
     from rotordrop.output.law_section import law_section
     html = law_section({"form": report})
     assert "cannot tell" in html and "friction_vs_load" in html and "<img" not in html

@@ -43,13 +43,12 @@ def form_lines(report: dict) -> list[str]:
                  f"record cannot tell a law at these ports from {base['name']} refitted{alike}; no law proposed "
                  f"(the detection limits below are on top of {base['name']}, which may stand in for one)"]
     else:
-        on_top = f" (the detection limits below are on top of {base['name']})" if base.get("name") else ""
         lines = ["beyond the catalog: no form at the ports tried reaches the floor and passes the nested test; "
-                 f"no law proposed{on_top}"]
+                 "no law proposed"]
     for name, bounds in report.get("detection_limits", {}).items():
         whole = " (its whole range: not constrained by this record)" if name in report.get("not_constrained", ()) \
             else ""
-        lines.append(f"  not proposed, 95 % detection limit: {name}: " +
+        lines.append(f"  not proposed, 95 % detection limit on top of {base.get('name', 'the base')}: {name}: " +
                      ", ".join(f"|{k}| < {v:.3g}" for k, v in _limit_values(bounds)) + whole)
     return lines
 

@@ -91,7 +91,11 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
         conditional, proposal = conditional_on(proposal, base, in_series), None
         log(f"forms: {conditional['form']} found on top of {base.name} only; {', '.join(in_series)}, in series "
             "with its port, explains the record alike: not proposed")
-    not_proposed = [f for f in forms if proposal is None or f is not proposal["form"]]
+    # a form found (proposed, or conditional on its base) gets no detection limit: it was seen, and
+    # a limit on top of a base that re-tuned its linear part would read as its absence (a contact
+    # stiffening c2 = 1 co-simulated, conditional: |c2| < 0.40 on top of contact_stiffness)
+    found = proposal["form"].name if proposal is not None else (conditional or {}).get("form")
+    not_proposed = [f for f in forms if f.name != found]
     limits, not_constrained = form_limits(base.model, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
               "restarted_base": None if fresh is None else {"whitened_error": fresh.whitened,
@@ -125,8 +129,9 @@ def conditional_on(proposal: dict, base, catalog_alike: list) -> dict:
     chosen, form = proposal["chosen"], proposal["form"]
     own = chosen.candidate.parts[-1].name
     before, after = proposal["nested"]["base_whitened"], chosen.whitened
-    sentence = (f"a law of {form.variable} at the {form.port} ({form.name}) explains the rest on top of "
-                f"{base.name} (whitened {before:.3g} -> {after:.3g}), but {' and '.join(catalog_alike)} explains "
+    there = ", ".join(f"{k} = {v:.3g}" for k, v in chosen.parameters.get(own, {}).items())
+    sentence = (f"a law of {form.variable} at the {form.port} ({form.name}: {there} there) explains the rest on "
+                f"top of {base.name} (whitened {before:.3g} -> {after:.3g}), but {' and '.join(catalog_alike)} explains "
                 f"the record as well as {base.name}: this record cannot tell that law from a stiffer or softer "
                 f"linear {' or '.join([base.name] + list(catalog_alike))}; no law proposed")
     return {"form": form.name, "port": form.port, "variable": form.variable,
