@@ -17,7 +17,8 @@ The method, in order:
    step and a short fit (SCREEN_EVALUATIONS); only a ranking: the best SCREENED_FITS forms that lower the
    base's whitened error are fitted further.
 3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
-   base's own parameters (a coefficient that spans a catalog candidate replaces it), the
+   base's own parameters (a coefficient that spans a catalog candidate replaces it, as
+   does a form whose law takes the base's place at its port: ``Form.replaces``), the
    catalog effect its law builds on (friction forms: ``contact_friction``'s mu) and the
    failure instant's offset; a second coefficient only when the first does not reach the
    floor.
