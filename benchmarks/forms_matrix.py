@@ -3,7 +3,7 @@
 wrong law?
 
 Each case lays one law on the reference rig (a form's coefficients set on the FMUs'
-built-in parameters, or a law at one bearing only, which no form spans), co-simulates a
+built-in parameters, or a law at one AMB only, which no form spans), co-simulates a
 noisy drop, diagnoses it from the baseline with the catalog alone, and runs the forms
 tier where the catalog leaves it unexplained.  Each row is classed:
 
@@ -46,17 +46,17 @@ from rotordrop.model_file import ModelSpec  # noqa: E402
 from rotordrop.simulation import scenario_for, simulate_record  # noqa: E402
 from rotordrop.workers.pool import shutdown_pools  # noqa: E402
 
-MOUNT_B_ONLY = "bench_mount_stiffening_B"
+AMB_A_ONLY = "bench_amb_residual_A"
 
 
-def mount_stiffening_b(values):      # module level: spawned workers find it by reference
-    """The mount form's cubic at bearing B alone (both axes): a law no form spans."""
-    return {"bearing_B": {"mount_form_c3": float(values["c3"])}}
+def amb_residual_a(values):      # module level: spawned workers find it by reference
+    """The AMB residual form's share at AMB A alone: a law no form spans (the form is both AMBs')."""
+    return {"amb_A": {"residual_c1": float(values["c1"])}}
 
 
-register_effect(Effect(MOUNT_B_ONLY, "benchmark only: bearing B's mount stiffening, A's linear",
-                       (EffectParameter("c3", "1", 0.0, 2.0, 0.0, 0.5),), mount_stiffening_b))
-OFFERED = [n for n in CATALOG if n != MOUNT_B_ONLY]
+register_effect(Effect(AMB_A_ONLY, "benchmark only: AMB A's force lingering after the failure, B's gone",
+                       (EffectParameter("c1", "1", 0.0, 1.0, 0.0, 0.3),), amb_residual_a))
+OFFERED = [n for n in CATALOG if n != AMB_A_ONLY]
 
 
 @dataclass(frozen=True)
@@ -75,7 +75,10 @@ CASES = (
          "friction_vs_slip"),
     Case("friction vs load 0.10+0.033", {"contact_friction": {"mu": 0.10}, "friction_vs_load_1": {"c1": 0.033}},
          "friction_vs_load"),
-    Case("mount stiffening at B only c3=1", {MOUNT_B_ONLY: {"c3": 1.0}}, "mount_vs_displacement", in_basis=False),
+    Case("mount soft at B only c1=-0.6", {"mount_B_vs_displacement_1": {"c1": -0.6}}, "mount_B_vs_displacement"),
+    Case("mount stiffening at B only c3=1", {"mount_B_vs_displacement_2": {"c1": 0.0, "c3": 1.0}},
+         "mount_B_vs_displacement"),
+    Case("AMB residual at A only c1=0.3", {AMB_A_ONLY: {"c1": 0.3}}, "amb_residual_vs_time", in_basis=False),
 )
 
 

@@ -155,3 +155,33 @@ def test_the_built_in_mount_form_moves_the_mount_as_its_term_does_and_the_load_c
     plain.state[4], plain.state[5] = 4e-6, -6e-6
     difference = np.subtract(built_in.mount_force(), plain.mount_force())
     assert difference == pytest.approx([250.0 * 0.5 * 0.8 ** 3, -250.0 * 0.5 * 1.2 ** 3], rel=1e-12)
+
+
+def test_a_mounts_linear_form_is_that_mount_re_tuned_and_keeps_the_energy_balance_local():
+    """mount_form_c1 on one bearing is that bearing's mount stiffness times (1 + c1): the
+    race moves, the load cell reads and the mount stores energy exactly as with
+    mount_stiffness = k_mt (1 + c1) set there (the per-bearing mount forms, docs/forms.md);
+    the native FMU agrees with it through tests/test_native_functions.py."""
+    k_mt = BackupBearingParameters().mount_stiffness
+    formed, retuned = bearing_with({}, mount_form_c1=-0.6), bearing_with({}, mount_stiffness=0.4 * k_mt)
+    for bearing in (formed, retuned):
+        bearing.state[4], bearing.state[5] = 4e-6, -6e-6
+    no_contact = formed.contact(formed.state, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert formed.race_derivatives(formed.state, no_contact) == \
+        pytest.approx(retuned.race_derivatives(retuned.state, no_contact), rel=1e-12, abs=1e-12)
+    assert formed.mount_force() == pytest.approx(retuned.mount_force(), rel=1e-12)
+    assert formed.energy() == pytest.approx(retuned.energy(), rel=1e-12)
+
+
+def test_one_bearings_mount_form_sets_its_fmu_alone_and_its_law_is_the_re_tuned_spring():
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.model_file import ModelSpec
+    form = FORM_BY_NAME["mount_B_vs_displacement"]
+    with registered():
+        effect = form.effect(2)
+        assert effect.fmu_parameters({"c1": -0.6, "c3": 0.2}) == {"bearing_B": {"mount_form_c1": -0.6, "mount_form_c3": 0.2}}
+        model = ModelSpec().with_effect(effect.name, {"c1": -0.6, "c3": 0.2})
+        u = np.array([-5e-6, 2e-6, 5e-6])
+        k_mt = model.load_rig().parameter("mount_stiffness")
+        assert form.law(model, u) == pytest.approx(0.4 * k_mt * u + 250.0 * 0.2 * (u / 5e-6) ** 3, rel=1e-12)
+        assert form.catalog_value(model, u) == pytest.approx(k_mt * u, rel=1e-12)

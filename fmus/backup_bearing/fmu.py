@@ -32,6 +32,7 @@ PARAMETERS = {  # name: (unit, description)
     "friction_slip_c2": ("1", "form: mu + c1 (|s| / 10 m/s) + c2 (|s| / 10 m/s)^2, coefficient c2"),
     "contact_form_c1": ("1", "form: F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m, coefficient c1"),
     "contact_form_c2": ("1", "form: F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m, coefficient c2"),
+    "mount_form_c1": ("1", "form: mount force + k_mt c1 u per axis (a mount stiffer or softer than the rig's)"),
     "mount_form_c3": ("1", "form: mount force + 250 N c3 (u / 5e-6 m)^3 per axis (the load cell reads it)"),
     "race_drag_c1": ("1", "form: race drag + 0.005 N m (c1 v + c2 v^2) against the spin, v = |w_b| / 1000 rad/s, "
                           "coefficient c1"),

@@ -8,8 +8,10 @@ built in so that a proposed law runs in the native FMU at full speed.
 * friction vs slip:  mu(|s|) = mu + c1 u + c2 u^2,  u = |s| / SLIP_SCALE;
 * contact vs penetration: F_n = k_c delta + c_c delta' + k_c PENETRATION_SCALE (c1 x + c2 x^2),
   x = delta / PENETRATION_SCALE (a contact whose total is <= 0 exerts no force);
-* mount vs displacement, each axis: k_mt u + c_mt u' + MOUNT_FORCE_SCALE c3 (u / MOUNT_SCALE)^3
-  (odd: a mount that stiffens as it compresses; the load cell reads it, it is the mount's spring);
+* mount vs displacement, each axis: k_mt u + c_mt u' + k_mt c1 u + MOUNT_FORCE_SCALE c3 (u / MOUNT_SCALE)^3
+  (odd: a mount stiffer or softer than the rig's, c1, that stiffens as it compresses, c3; set on
+  one bearing's FMU, a law of that bearing's mount alone; the load cell reads it, it is the
+  mount's spring);
 * inner-race drag vs race spin: T_d tanh(w_b / 0.1 rad/s) + b_ir w_b
   + RACE_DRAG_TORQUE_SCALE tanh(w_b / 0.1 rad/s) (c1 v + c2 v^2), v = |w_b| / RACE_SPIN_SCALE
   (a drag growing, or falling, with the spin beyond the Coulomb and viscous parts; always
@@ -25,7 +27,7 @@ MOUNT_FORCE_SCALE = 250.0    # N (k_mt MOUNT_SCALE of the reference rig)
 RACE_SPIN_SCALE = 1000.0     # rad/s (the race spins up to ~1030 rad/s at 10,000 rpm)
 RACE_DRAG_TORQUE_SCALE = 0.005   # N m (the reference rig's Coulomb drag T_d)
 COEFFICIENTS = ("friction_load_c1", "friction_load_c2", "friction_slip_c1", "friction_slip_c2",
-                "contact_form_c1", "contact_form_c2", "mount_form_c3", "race_drag_c1", "race_drag_c2")
+                "contact_form_c1", "contact_form_c2", "mount_form_c1", "mount_form_c3", "race_drag_c1", "race_drag_c2")
 
 
 def has_contact_form(p) -> bool:
@@ -57,16 +59,23 @@ def friction_form(p, normal: float, slip: float) -> tuple[float, float, float]:
     return mu, dmu_dn, dmu_ds
 
 
+def has_mount_form(p) -> bool:
+    return p.mount_form_c1 != 0.0 or p.mount_form_c3 != 0.0
+
+
 def mount_form(p, displacement: float) -> tuple[float, float]:
     """(the mount force's correction along one axis, N; its derivative, N/m)."""
     u = displacement / MOUNT_SCALE
-    return MOUNT_FORCE_SCALE * p.mount_form_c3 * u * u * u, 3.0 * MOUNT_FORCE_SCALE * p.mount_form_c3 * u * u / MOUNT_SCALE
+    linear = p.mount_stiffness * p.mount_form_c1
+    return linear * displacement + MOUNT_FORCE_SCALE * p.mount_form_c3 * u * u * u, \
+        linear + 3.0 * MOUNT_FORCE_SCALE * p.mount_form_c3 * u * u / MOUNT_SCALE
 
 
 def mount_form_energy(p, displacement: float) -> float:
     """The correction's potential along one axis, J (its force's integral from 0)."""
     u = displacement / MOUNT_SCALE
-    return 0.25 * MOUNT_FORCE_SCALE * p.mount_form_c3 * MOUNT_SCALE * u ** 4
+    return 0.5 * p.mount_stiffness * p.mount_form_c1 * displacement ** 2 \
+        + 0.25 * MOUNT_FORCE_SCALE * p.mount_form_c3 * MOUNT_SCALE * u ** 4
 
 
 def has_race_drag_form(p) -> bool:

@@ -26,7 +26,8 @@ import numpy as np
 from ..motion import PlanarMotion
 from ..stiff_integrator import AutonomousSystem, IntegrationStats, integrate
 from . import terms as bearing_terms
-from .forms import (contact_form, friction_form, has_contact_form, has_friction_form, has_race_drag_form, mount_form,
+from .forms import (contact_form, friction_form, has_contact_form, has_friction_form, has_mount_form, has_race_drag_form,
+                    mount_form,
                     mount_form_energy, race_drag_form)
 from .parameters import BackupBearingParameters
 
@@ -142,9 +143,11 @@ class BackupBearing:
         # states, so their error is bounded by those states'; they are not controlled
 
     def equilibrium_state(self) -> np.ndarray:
-        """Static equilibrium under gravity with no contact (docs/spec/physics.md section 3)."""
+        """Static equilibrium under gravity with no contact (docs/spec/physics.md section 3),
+        the mount's spring with its form's linear part (forms.py: k_mt (1 + c1); the
+        stiffening's share of a sag under a um is left out)."""
         p = self.params
-        mount_y = p.anchor_y - (p.inner_mass + p.mount_mass) * p.gravity / p.mount_stiffness
+        mount_y = p.anchor_y - (p.inner_mass + p.mount_mass) * p.gravity / (p.mount_stiffness * (1.0 + p.mount_form_c1))
         race_y = mount_y - p.inner_mass * p.gravity / p.bearing_stiffness
         state = np.zeros(N_PHYSICAL)
         state[[XB, XM]] = p.anchor_x
@@ -194,7 +197,7 @@ class BackupBearing:
         by = p.bearing_stiffness * (y[YB] - y[YM]) + p.bearing_damping * (y[VYB] - y[VYM])
         mx = p.mount_stiffness * (y[XM] - p.anchor_x) + p.mount_damping * y[VXM]
         my = p.mount_stiffness * (y[YM] - p.anchor_y) + p.mount_damping * y[VYM]
-        if p.mount_form_c3 != 0.0:      # forms.py: the mount's spring stiffens
+        if has_mount_form(p):           # forms.py: the mount's spring re-tuned, stiffening
             mx += mount_form(p, y[XM] - p.anchor_x)[0]
             my += mount_form(p, y[YM] - p.anchor_y)[0]
         drag = (p.inner_race_drag_torque * math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
@@ -278,7 +281,7 @@ class BackupBearing:
             th = math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
             drag_slope += race_drag_form(p, y[WB], th, (1.0 - th * th) / RACE_DRAG_SPIN_SCALE)[1]
         jac[WB, WB] = -drag_slope / p.inner_race_inertia
-        if p.mount_form_c3 != 0.0:
+        if has_mount_form(p):
             jac[VXM, XM] -= mount_form(p, y[XM] - p.anchor_x)[1] / p.mount_mass
             jac[VYM, YM] -= mount_form(p, y[YM] - p.anchor_y)[1] / p.mount_mass
         if self.terms:
@@ -341,7 +344,7 @@ class BackupBearing:
         p, s = self.params, self.state
         fx = p.mount_stiffness * (s[XM] - p.anchor_x) + p.mount_damping * s[VXM]
         fy = p.mount_stiffness * (s[YM] - p.anchor_y) + p.mount_damping * s[VYM]
-        if p.mount_form_c3 != 0.0:
+        if has_mount_form(p):
             fx, fy = fx + mount_form(p, s[XM] - p.anchor_x)[0], fy + mount_form(p, s[YM] - p.anchor_y)[0]
         return fx, fy
 
@@ -359,6 +362,6 @@ class BackupBearing:
         elastic = 0.5 * p.bearing_stiffness * ((s[XB] - s[XM]) ** 2 + (s[YB] - s[YM]) ** 2) \
             + 0.5 * p.mount_stiffness * ((s[XM] - p.anchor_x) ** 2 + (s[YM] - p.anchor_y) ** 2)
         gravity = p.gravity * (p.inner_mass * s[YB] + p.mount_mass * s[YM])
-        if p.mount_form_c3 != 0.0:
+        if has_mount_form(p):
             elastic += mount_form_energy(p, s[XM] - p.anchor_x) + mount_form_energy(p, s[YM] - p.anchor_y)
         return kinetic + elastic + gravity + contact

@@ -28,6 +28,7 @@ RANGES = {
                                                              "friction_slip_c1", "friction_slip_c2",
                                                              "contact_form_c1", "contact_form_c2",
                                                              "mount_form_c3", "race_drag_c1", "race_drag_c2")},
+    "mount_form_c1": Range(-1.0, FORM_LIMIT, "1"),   # the mount's stiffness k_mt (1 + c1) stays >= 0
 }
 
 
@@ -59,6 +60,7 @@ class BackupBearingParameters:
     friction_slip_c2: float = 0.0           # 1
     contact_form_c1: float = 0.0            # 1
     contact_form_c2: float = 0.0            # 1
+    mount_form_c1: float = 0.0              # 1: the mount force + k_mt c1 u per axis
     mount_form_c3: float = 0.0              # 1: the mount force + 250 N c3 (u / 5e-6 m)^3 per axis
     race_drag_c1: float = 0.0               # 1: the race drag + 0.005 N m (c1 v + c2 v^2), v = |w_b| / 1000 rad/s
     race_drag_c2: float = 0.0               # 1

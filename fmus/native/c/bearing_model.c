@@ -11,7 +11,9 @@ static double bore_radius(const BearingParameters* p) { return p->journal_radius
 /* BackupBearing.equilibrium_state: static equilibrium under gravity, no contact */
 void bearing_equilibrium(const BearingParameters* p, double state[N_PHYSICAL])
 {
-    const double mount_y = p->anchor_y - (p->inner_mass + p->mount_mass) * p->gravity / p->mount_stiffness;
+    /* the mount's spring with its form's linear part (k_mt (1 + c1), forms.py) */
+    const double mount_y = p->anchor_y - (p->inner_mass + p->mount_mass) * p->gravity
+        / (p->mount_stiffness * (1.0 + p->mount_form_c1));
     const double race_y = mount_y - p->inner_mass * p->gravity / p->bearing_stiffness;
     memset(state, 0, sizeof(double) * N_PHYSICAL);
     state[XB] = state[XM] = p->anchor_x;
@@ -80,11 +82,17 @@ double bearing_friction_form(const BearingParameters* p, double normal, double s
     return mu;
 }
 
+int bearing_has_mount_form(const BearingParameters* p)
+{
+    return p->mount_form_c1 != 0.0 || p->mount_form_c3 != 0.0;
+}
+
 double bearing_mount_form(const BearingParameters* p, double displacement, double* slope)
 {
     const double u = displacement / FORM_MOUNT_SCALE;
-    *slope = 3.0 * FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u / FORM_MOUNT_SCALE;
-    return FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u * u;
+    const double linear = p->mount_stiffness * p->mount_form_c1;
+    *slope = linear + 3.0 * FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u / FORM_MOUNT_SCALE;
+    return linear * displacement + FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u * u;
 }
 
 int bearing_has_race_drag_form(const BearingParameters* p)
@@ -108,7 +116,8 @@ double bearing_race_drag_form(const BearingParameters* p, double spin, double re
 double bearing_mount_form_energy(const BearingParameters* p, double displacement)
 {
     const double u = displacement / FORM_MOUNT_SCALE;
-    return 0.25 * FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * FORM_MOUNT_SCALE * pow(u, 4);
+    return 0.5 * p->mount_stiffness * p->mount_form_c1 * displacement * displacement
+        + 0.25 * FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * FORM_MOUNT_SCALE * pow(u, 4);
 }
 
 /* BackupBearing.contact: the normal law of docs/spec/physics.md section 3 and the friction of
@@ -152,7 +161,7 @@ void bearing_race_derivatives(const BearingParameters* p, const double* y, const
     const double by = p->bearing_stiffness * (y[YB] - y[YM]) + p->bearing_damping * (y[VYB] - y[VYM]);
     double mx = p->mount_stiffness * (y[XM] - p->anchor_x) + p->mount_damping * y[VXM];
     double my = p->mount_stiffness * (y[YM] - p->anchor_y) + p->mount_damping * y[VYM];
-    if (p->mount_form_c3 != 0.0) {
+    if (bearing_has_mount_form(p)) {
         double slope;
         mx += bearing_mount_form(p, y[XM] - p->anchor_x, &slope);
         my += bearing_mount_form(p, y[YM] - p->anchor_y, &slope);

@@ -44,6 +44,7 @@ typedef struct {
     double friction_load_c1, friction_load_c2;   /* mu + c1 x + c2 x^2, x = F_n / 100 N */
     double friction_slip_c1, friction_slip_c2;   /* mu + c1 u + c2 u^2, u = |s| / 10 m/s */
     double contact_form_c1, contact_form_c2;     /* F_n + k_c 1e-5 m (c1 x + c2 x^2), x = delta / 1e-5 m */
+    double mount_form_c1;                        /* mount force + k_mt c1 u per axis */
     double mount_form_c3;                        /* mount force + 250 N c3 (u / 5e-6 m)^3 per axis */
     double race_drag_c1, race_drag_c2;           /* race drag + 0.005 N m (c1 v + c2 v^2), v = |w_b| / 1000 rad/s */
 } BearingParameters;
@@ -55,6 +56,7 @@ typedef struct {
 #define FORM_MOUNT_FORCE_SCALE 250.0   /* N */
 #define FORM_RACE_SPIN_SCALE 1000.0    /* rad/s */
 #define FORM_RACE_DRAG_TORQUE_SCALE 0.005   /* N m */
+int bearing_has_mount_form(const BearingParameters* p);
 double bearing_mount_form(const BearingParameters* p, double displacement, double* slope);
 double bearing_mount_form_energy(const BearingParameters* p, double displacement);
 int bearing_has_contact_form(const BearingParameters* p);

@@ -121,7 +121,7 @@ void bearing_step_jacobian(const BearingParameters* p, const double y[N], const 
         drag_slope += slope;
     }
     jac[AT(WB, WB)] = -drag_slope / p->inner_race_inertia;
-    if (p->mount_form_c3 != 0.0) {
+    if (bearing_has_mount_form(p)) {
         double slope;
         bearing_mount_form(p, y[XM] - p->anchor_x, &slope);
         jac[AT(VXM, XM)] -= slope / p->mount_mass;
@@ -199,7 +199,7 @@ void bearing_mount_force(const Bearing* bearing, double* force_x, double* force_
     const double* s = bearing->state;
     *force_x = p->mount_stiffness * (s[XM] - p->anchor_x) + p->mount_damping * s[VXM];
     *force_y = p->mount_stiffness * (s[YM] - p->anchor_y) + p->mount_damping * s[VYM];
-    if (p->mount_form_c3 != 0.0) {
+    if (bearing_has_mount_form(p)) {
         double slope;
         *force_x += bearing_mount_form(p, s[XM] - p->anchor_x, &slope);
         *force_y += bearing_mount_form(p, s[YM] - p->anchor_y, &slope);
@@ -223,7 +223,7 @@ double bearing_energy(const Bearing* bearing, int with_journal, double journal_x
     double elastic = 0.5 * p->bearing_stiffness * ((s[XB] - s[XM]) * (s[XB] - s[XM]) + (s[YB] - s[YM]) * (s[YB] - s[YM]))
                      + 0.5 * p->mount_stiffness * ((s[XM] - p->anchor_x) * (s[XM] - p->anchor_x)
                                                     + (s[YM] - p->anchor_y) * (s[YM] - p->anchor_y));
-    if (p->mount_form_c3 != 0.0)
+    if (bearing_has_mount_form(p))
         elastic += bearing_mount_form_energy(p, s[XM] - p->anchor_x) + bearing_mount_form_energy(p, s[YM] - p->anchor_y);
     const double gravity = p->gravity * (p->inner_mass * s[YB] + p->mount_mass * s[YM]);
     return kinetic + elastic + gravity + contact;

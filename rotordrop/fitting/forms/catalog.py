@@ -150,9 +150,12 @@ def _contact(model, form, delta, catalog_only=False):
 
 
 def _mount(model, form, u, catalog_only=False):
+    """The mount's static force along one axis, k_mt (1 + c1) u + 250 N c3 (u / 5 um)^3 (N):
+    both bearings' (c3 only) or one bearing's (``mount_A_vs_displacement``: c1 and c3)."""
     k_mt = _rig_value(model, "mount_stiffness")
-    c3 = 0.0 if catalog_only else _coefficients_of(model, form).get("c3", 0.0)
-    return k_mt * u + physics.MOUNT_FORCE_SCALE * c3 * (u / physics.MOUNT_SCALE) ** 3
+    values = {} if catalog_only else _coefficients_of(model, form)
+    return k_mt * (1.0 + values.get("c1", 0.0)) * u \
+        + physics.MOUNT_FORCE_SCALE * values.get("c3", 0.0) * (u / physics.MOUNT_SCALE) ** 3
 
 
 def _amb_residual(model, form, since_failure, catalog_only=False):
@@ -184,6 +187,8 @@ LAWS = {
     "friction_vs_slip": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.SLIP_SCALE, catalog_only),
     "contact_vs_penetration": _contact,
     "mount_vs_displacement": _mount,
+    "mount_A_vs_displacement": _mount,
+    "mount_B_vs_displacement": _mount,
     "amb_residual_vs_time": _amb_residual,
     "race_drag_vs_spin": _race_drag,
 }
@@ -207,6 +212,14 @@ FORMS = (
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
          (Coefficient("c3", 0.05, -0.2, 2.0),), built_in="mount_form", scale=physics.MOUNT_SCALE,
          rig_law=("mount_stiffness",), in_series=("mount_stiffness", "contact_stiffness")),
+    # one bearing's mount (issue 30: "per bearing"): its linear part first (a mount softer or
+    # stiffer than the other's, which no catalog candidate can be: mount_stiffness is both
+    # bearings'), then its stiffening; the built-in parameters on that bearing's FMU alone
+    *(Form(f"mount_{b}_vs_displacement", None, f"mount (bearing {b}, each axis)", "mount displacement u (m)",
+           "mount force (N, static part)", "k_mt (1 + c1) u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
+           (Coefficient("c1", 0.2, -0.9, 3.0), Coefficient("c3", 0.05, -0.2, 2.0)), built_in="mount_form",
+           scale=physics.MOUNT_SCALE, roles=(f"bearing_{b}",), in_series=("mount_stiffness", "contact_stiffness"))
+      for b in "AB"),
     Form("amb_residual_vs_time", None, "AMB after failure (both AMBs)", "time since failure t - t_fail (s)",
          "share of the AMB's own force left (1)", "(1 - tau)^2 (c1 + c2 tau), tau = (t - t_fail) / 0.02 s < 1",
          "0 (exp(-(t - t_fail) / tau) with amb_decay)",

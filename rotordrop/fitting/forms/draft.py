@@ -138,6 +138,19 @@ fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and i
 tools.  No physics term can put a torque on the race spin: {law_name} states the law (its
 formula, the fitted values and a function evaluating it); another shape needs the
 bearing's physics class."""
+MOUNT_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters mount_form_c1,
+mount_form_c3, fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and
+in other tools.  A physics term acts on both bearings alike, so one bearing's mount law is
+stated in {law_name} (its formula, the fitted values and a function evaluating it)."""
+MOUNT_FUNCTION = '''SCALE = {scale!r}             # m: u = displacement / SCALE
+FORCE_SCALE = {force_scale!r}     # N
+
+
+def mount_force(displacement, k_mt, c1=FITTED.get("c1", 0.0), c3=FITTED.get("c3", 0.0)):
+    """The mount's static force along one axis (N) at ``displacement`` (m), the rig's
+    stiffness ``k_mt`` (N/m) re-tuned by c1 and stiffening by c3."""
+    return k_mt * (1.0 + c1) * displacement + FORCE_SCALE * c3 * (displacement / SCALE) ** 3
+'''
 LAW_FILE = '''"""{title}
 
 Drafted by ``rotordrop diagnose --draft`` from record {record} (docs/forms.md).
@@ -226,6 +239,11 @@ def _built_in_only(form) -> dict:
     if form.name == "amb_residual_vs_time":
         return {"how": AMB_HOW, "where": "fmus/amb/model.py", "roles_text": "both AMBs",
                 "function": AMB_FUNCTION.format(residual_time=RESIDUAL_TIME)}
+    if form.built_in == "mount_form":
+        where = " and ".join(role.replace("_", " ") for role in form.roles)
+        return {"how": MOUNT_HOW.format(where=where, law_name="{law_name}"), "where": "fmus/backup_bearing/forms.py",
+                "roles_text": where, "function": MOUNT_FUNCTION.format(scale=physics.MOUNT_SCALE,
+                                                                              force_scale=physics.MOUNT_FORCE_SCALE)}
     return {"how": RACE_HOW, "where": "fmus/backup_bearing/forms.py", "roles_text": "both bearings",
             "function": RACE_FUNCTION.format(spin_scale=RACE_SPIN_SCALE, torque_scale=RACE_DRAG_TORQUE_SCALE,
                                              sign_scale=RACE_DRAG_SPIN_SCALE)}
