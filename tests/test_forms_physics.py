@@ -185,3 +185,34 @@ def test_one_bearings_mount_form_sets_its_fmu_alone_and_its_law_is_the_re_tuned_
         k_mt = model.load_rig().parameter("mount_stiffness")
         assert form.law(model, u) == pytest.approx(0.4 * k_mt * u + 250.0 * 0.2 * (u / 5e-6) ** 3, rel=1e-12)
         assert form.catalog_value(model, u) == pytest.approx(k_mt * u, rel=1e-12)
+
+
+def test_one_bearings_mount_law_is_drafted_as_a_plugin_on_that_bearing_alone(tmp_path):
+    from rotordrop.effects import CATALOG
+    from rotordrop.fitting.calibrate import effect_candidate
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.fitting.forms.draft import write_draft
+    from rotordrop.fitting.forms.law import law_curve
+    from rotordrop.model_file import ModelSpec
+    from rotordrop.workers.plugins import load_plugin
+    form = FORM_BY_NAME["mount_B_vs_displacement"]
+    before = set(CATALOG)
+    try:
+        with registered():
+            candidate = effect_candidate(ModelSpec(), form.effect_name(2))
+            values = {"c1": -0.5, "c3": 0.2}
+            z = candidate.to_z(values)
+            x = np.linspace(0.0, 6e-6, 7)
+            report = {"form": form.name, "effect": form.effect_name(2), "port": form.port, "variable": form.variable,
+                      "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
+                      "coefficients": values, "intervals": {}, "visited_range": [0.0, 6e-6],
+                      "curve": law_curve(form, candidate, z, 1e-6 * np.eye(z.size), x),
+                      "model_effects": {form.effect_name(2): values}, "model_parameters": {}}
+        law_file, plugin, _, picture = write_draft(report, ModelSpec(), "mount_world", tmp_path / "draft")
+        assert "def mount_force" in law_file.read_text() and "bearing B" in plugin.read_text()
+        assert picture.stat().st_size > 0
+        load_plugin(plugin)
+        assert CATALOG[plugin.stem].fmu_parameters(values) == {"bearing_B": {"mount_form_c1": -0.5, "mount_form_c3": 0.2}}
+    finally:
+        for name in set(CATALOG) - before:
+            CATALOG.pop(name)
