@@ -114,7 +114,8 @@ def built_in_ports(prefix: str, roles: tuple, values: dict) -> dict:
     return {role: {f"{prefix}_{k}": float(v) for k, v in values.items()} for role in roles}
 
 
-def _coefficients_of(model: ModelSpec, form: Form) -> dict:
+def coefficients_of(model: ModelSpec, form: Form) -> dict:
+    """``form``'s coefficients in ``model`` (its highest order present), {} where it is off."""
     for order in reversed(form.orders):
         values = model.effects.get(form.effect_name(order))
         if values is not None:
@@ -139,12 +140,12 @@ def _friction(model, form, load_or_slip, scale, catalog_only=False):
     friction = model.effects.get("contact_friction", {})
     # the rig's only where the model has no mu: looking a key up in the rig reads the rig file
     mu = friction["mu"] if "mu" in friction else _rig_value(model, "friction_coefficient")
-    return mu + (0.0 if catalog_only else _poly(_coefficients_of(model, form), load_or_slip / scale))
+    return mu + (0.0 if catalog_only else _poly(coefficients_of(model, form), load_or_slip / scale))
 
 
 def _contact(model, form, delta, catalog_only=False):
     k_c = _rig_value(model, "contact_stiffness")
-    extra = 0.0 if catalog_only else k_c * physics.PENETRATION_SCALE * _poly(_coefficients_of(model, form),
+    extra = 0.0 if catalog_only else k_c * physics.PENETRATION_SCALE * _poly(coefficients_of(model, form),
                                                                              delta / physics.PENETRATION_SCALE)
     return np.maximum(k_c * delta + extra, 0.0)
 
@@ -153,7 +154,7 @@ def _mount(model, form, u, catalog_only=False):
     """The mount's static force along one axis, k_mt (1 + c1) u + 250 N c3 (u / 5 um)^3 (N):
     both bearings' (c3 only) or one bearing's (``mount_A_vs_displacement``: c1 and c3)."""
     k_mt = _rig_value(model, "mount_stiffness")
-    values = {} if catalog_only else _coefficients_of(model, form)
+    values = {} if catalog_only else coefficients_of(model, form)
     return k_mt * (1.0 + values.get("c1", 0.0)) * u \
         + physics.MOUNT_FORCE_SCALE * values.get("c3", 0.0) * (u / physics.MOUNT_SCALE) ** 3
 
@@ -165,7 +166,7 @@ def _amb_residual(model, form, since_failure, catalog_only=False):
     catalog = np.exp(-since_failure / decay) if decay else np.zeros_like(since_failure)
     if catalog_only:
         return catalog
-    values = _coefficients_of(model, form)
+    values = coefficients_of(model, form)
     tau = since_failure / RESIDUAL_TIME
     share = (1.0 - tau) ** 2 * (values.get("c1", 0.0) + values.get("c2", 0.0) * tau)
     return catalog + np.where(tau < 1.0, share, 0.0)
@@ -179,7 +180,7 @@ def _race_drag(model, form, spin, catalog_only=False):
         * spin
     if catalog_only:
         return catalog
-    return catalog + RACE_DRAG_TORQUE_SCALE * regularised * _poly(_coefficients_of(model, form), spin / RACE_SPIN_SCALE)
+    return catalog + RACE_DRAG_TORQUE_SCALE * regularised * _poly(coefficients_of(model, form), spin / RACE_SPIN_SCALE)
 
 
 LAWS = {

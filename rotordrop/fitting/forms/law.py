@@ -10,7 +10,7 @@ from ...analysis.residuals import residual_groups
 from fmus.amb.model import RESIDUAL_TIME
 from ...confidence import INTERVAL_Z
 from ...simulation import scenario_for, simulate
-from .catalog import Form
+from .catalog import Form, coefficients_of
 
 CURVE_POINTS = 25
 LAW_STEP = 1e-4          # z step of the law's gradient (the law is a cheap function of z)
@@ -23,7 +23,8 @@ def visited_range(form: Form, model, record) -> list[float]:
     """[low, high, pivot] of the form's variable over the drop's contacts, from one
     simulation of ``model``: F_n, |s| (the rolling part spin R_j - race spin R_b, the
     journal's own tangential speed being ~1 % of it), delta, |mount displacement| (the
-    load-cell force over k_mt).  ``pivot`` is the variable's mean weighted by the normal
+    load-cell force over the mount's linear stiffness, k_mt (1 + c1) for one mount's form,
+    at the form's bearings only).  ``pivot`` is the variable's mean weighted by the normal
     force, where a constant friction coefficient does the same friction work as a law in
     the variable (the catalog's mu is that law's F_n-weighted mean).  The AMB's residual
     form needs no simulation: the drop visits every time since failure up to its end, and
@@ -35,7 +36,7 @@ def visited_range(form: Form, model, record) -> list[float]:
     result = simulate(model, scenario_for(model, record.speed0, record.t_fail, record.t_end), rate=record.rate)
     rig = model.load_rig()
     values, weights = [], []
-    for role in ("bearing_A", "bearing_B"):
+    for role in form.roles:          # a bearing form's: both bearings, or one mount's
         normal = np.asarray(result.step_values[(role, "normal_force")])
         touching = normal > 0.0
         if form.name == "friction_vs_load":
@@ -52,7 +53,8 @@ def visited_range(form: Form, model, record) -> list[float]:
             variable = np.maximum(-np.asarray(result.step_values[(role, "gap")]), 0.0)
         else:
             fx, fy = (np.asarray(result.step_values[(role, f"mount_force.{a}")]) for a in "xy")
-            variable = np.hypot(fx, fy) / rig.parameter("mount_stiffness")
+            linear = 1.0 + coefficients_of(model, form).get("c1", 0.0)     # one mount's re-tuned spring
+            variable = np.hypot(fx, fy) / (rig.parameter("mount_stiffness") * linear)
             touching = np.ones_like(touching)
         values.append(variable[touching])
         weights.append(normal[touching] if form.name.startswith("friction") else np.ones(int(np.sum(touching))))
