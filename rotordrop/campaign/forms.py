@@ -10,8 +10,10 @@ load takes, in each drop, the value of its law weighted by that drop's contacts.
 1. **Start.** Each drop's own constant m_i (its converged drop-by-drop fit, with its
    standard error s_i) is its law's normal-force-weighted mean, ~ the law at the drop's
    pivot x_i (``law.visited_range``'s third entry, one simulation of the drop's own fit).
-   The weighted line m_i = a + c1 x_i / scale is the form's start (the constant a, the
-   first coefficient c1): the drops' disagreement, read as a law.
+   The weighted line m_i = a + c1 x_i / scale is the form's first start (the constant a,
+   the first coefficient c1): the drops' disagreement, read as a law.  A law on a catalog
+   constant is also started tilted about points of the visited range, as the single-record
+   tier does, and the fit starts from whichever scores lowest over the drops.
 2. **Joint fit** over all drops (``calibrate_campaign``: the shared constant, the form's
    coefficients, the other shared parts, each drop's offset), refitted under its own floor
    until converged; the second coefficient only when the first does not reach the floor.
@@ -33,6 +35,7 @@ from ..fitting.floor import information_criterion
 from ..fitting.forms.catalog import FORMS, registered
 from ..fitting.forms.law import law_curve, visited_range, CURVE_POINTS
 from ..fitting.forms.text import proposal_lines
+from ..fitting.forms.tier import TILTS
 from ..fitting.verdict import partner_claimed
 from .calibrate import JointFitOptions, calibrate_campaign, drop_by_drop, drop_fit
 from .consistency import consistency, coordinate_names
@@ -76,25 +79,27 @@ def _effects_of(joint) -> tuple[list, list]:
     return [p.name for p in parts if p.kind == "effect"], [p.name for p in parts if p.kind == "parameter"]
 
 
-def _start(form, joint, flagged, campaign, evaluators) -> dict:
-    """The form's start from the drops' disagreement (the module doc, 1): the drops'
+def _start(form, joint, flagged, campaign, evaluators) -> list[dict]:
+    """The form's starts from the drops' disagreement (the module doc, 1): first the drops'
     constants m_i against the form's gain at each drop's pivot, g_i (``_gain``: how much
     the form's first coefficient moves the constant the catalog's law would need there),
     on the weighted line m_i = a + c1 g_i, its slope clipped into the coefficient's range,
-    the line through the drops' weighted centre.  For a friction form g_i = x_i / scale."""
+    the line through the drops' weighted centre.  For a friction form g_i = x_i / scale,
+    and the law tilted about the visited range follows (``_best_start`` picks one)."""
     check = next(c for c in flagged if _built_on(form, c["coordinate"]))
     part, constant = check["coordinate"].split(".", 1)
     values = np.array([d["value"] for d in check["drops"]], float)
     sigma = np.array([max(abs(d["interval"][1] - d["interval"][0]) / 2 / evaluators[0].policy.interval_z, 1e-12)
                       for d in check["drops"]], float)
     rig = part != form.companion
-    pivots = []
+    pivots, highest = [], 0.0
     for record, model in zip(campaign.records, joint.models()):
         value = float(values[len(pivots)])
         # a rig parameter's pivot under the joint's value: a drop fitted stiffer penetrates less
         # in its own model, which would read the law's stiffening backwards
         drop_model = model if rig else model.with_effect(part, {constant: value})
         visited = visited_range(form, drop_model, record)
+        highest = max(highest, visited[1] / form.scale)
         # a rig parameter's linear constant is set by a drop's hardest contacts: its largest value
         pivots.append(_gain(form, model, part, visited[1]) if rig else visited[2] / form.scale)
     pivots, weights = np.asarray(pivots), 1.0 / sigma ** 2
@@ -110,7 +115,40 @@ def _start(form, joint, flagged, campaign, evaluators) -> dict:
         bounds = next(p for p in get_effect(form.companion).parameters if p.name == constant)
         low, high = bounds.lower, bounds.upper
     intercept = float(np.clip(centre[0] - slope * centre[1], low, high))
-    return {part: {constant: intercept}, form.effect_name(1): {first.name: slope}}
+    line = {part: {constant: intercept}, form.effect_name(1): {first.name: slope}}
+    if rig:
+        return [line]
+    # the law tilted about points of the range the drops visited, as the single-record tier
+    # starts it (forms.tier.tilted_starts): each drop's constant is its law's mean weighted by
+    # its contacts, and on C05-C07 those pivots sit low, so the drops' line (mu 0.074, c1
+    # 0.099) ended at 1.73 floor units where the truth (0.06, 0.04) is 0.81
+    starts = [line]
+    for pivot in sorted({centre[1], 0.5 * highest, 0.7 * highest}):
+        for tilt in TILTS:
+            c = tilt * first.typical
+            starts.append({part: {constant: float(np.clip(centre[0] - c * pivot ** int(first.name[1:]), low, high))},
+                           form.effect_name(1): {first.name: c}})
+    return starts
+
+
+def _best_start(form, starts: list, joint, evaluators, log) -> dict:
+    """The start whose models score lowest over the drops (RMS of each drop's whitened error
+    under its evaluator's weights, every drop at its joint fit's offset), all submitted at once."""
+    if len(starts) == 1:
+        return starts[0]
+    models = joint.models()
+    futures = [[e.submit(_with(m, start)) for e, m in zip(evaluators, models)] for start in starts]
+    scores = [float(np.sqrt(np.mean([e.score(f.result()) ** 2 for e, f in zip(evaluators, row)]))) for row in futures]
+    best = int(np.argmin(scores))
+    log(f"campaign forms: {form.name}: best of {len(starts)} starts {starts[best]} (whitened {scores[best]:.3g}; "
+        f"the drops' line {scores[0]:.3g})")
+    return starts[best]
+
+
+def _with(model, values: dict):
+    for name, parameters in values.items():
+        model = model.with_effect(name, parameters)
+    return model
 
 
 GAIN_STEP = 1e-3        # relative step of the rig parameter in the law's slope
@@ -131,7 +169,8 @@ def _gain(form, model, key: str, x: float) -> float:
 
 def _try(form, campaign, joint, flagged, evaluators, log) -> dict:
     effects, parameters = _effects_of(joint)
-    start = {**joint.values, **_start(form, joint, flagged, campaign, evaluators)}
+    start = {**joint.values, **_best_start(form, _start(form, joint, flagged, campaign, evaluators), joint,
+                                           evaluators, log)}
     log(f"campaign forms: {form.name} from the drops' constants: {start}")
     if form.companion is None:
         # a rig parameter's fit starts at the model's value (``start_of``): the form's start puts it there
