@@ -171,7 +171,7 @@ def _try(form, campaign, joint, flagged, evaluators, log) -> dict:
     effects, parameters = _effects_of(joint)
     start = {**joint.values, **_best_start(form, _start(form, joint, flagged, campaign, evaluators), joint,
                                            evaluators, log)}
-    log(f"campaign forms: {form.name} from the drops' constants: {start}")
+    log(f"campaign forms: {form.name} from {start}")
     if form.companion is None:
         # a rig parameter's fit starts at the model's value (``start_of``): the form's start puts it there
         campaign = replace(campaign, model=campaign.model.with_parameters(
