@@ -175,3 +175,23 @@ def test_a_form_that_takes_a_catalog_laws_place_at_its_port_is_fitted_without_it
         names = [p.name for p in _parts(amb, 1, decay)[0]]
         assert names == ["amb_residual_vs_time_1"]
         assert "amb_decay" in [p.name for p in _parts(friction, 1, decay)[0]]
+
+
+def test_where_the_next_order_reaches_the_floor_too_the_band_holds_its_shape(monkeypatch):
+    """Parsimony proposes the fewest coefficients that reach the floor; a gently curved law
+    then reaches it with one coefficient, and that fit's band claims a straight line the
+    record never showed (it missed the truth on every seed).  The next order reaches the
+    floor too, so the band is the envelope of both (forms.shape): it holds the truth on
+    most seeds, the proposed law staying the first order's."""
+    import rotordrop.fitting.forms.tier as tier
+    curved = lambda f: 0.08 + 0.01 * (f / 100.0) + 0.002 * (f / 100.0) ** 2   # noqa: E731
+    seeds = range(8)
+    held = []
+    for seed in seeds:
+        report, _ = tier_on(curved, seed=seed)
+        proposed = report["proposed"]
+        assert proposed["effect"] == "friction_vs_load_1" and proposed["band_holds_order"]["order"] == 2
+        held.append(covers(proposed, curved))
+    monkeypatch.setattr(tier, "next_order", lambda *args, **kwargs: None)
+    alone = [covers(tier_on(curved, seed=seed)[0]["proposed"], curved) for seed in seeds]
+    assert sum(held) >= 6 and sum(alone) <= 1, (held, alone)

@@ -11,6 +11,7 @@ from fmus.amb.model import RESIDUAL_TIME
 from ...confidence import INTERVAL_Z
 from ...simulation import scenario_for, simulate
 from .catalog import Form, coefficients_of
+from .shape import widened
 
 CURVE_POINTS = 25
 LAW_STEP = 1e-4          # z step of the law's gradient (the law is a cheap function of z)
@@ -108,6 +109,9 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
     own = chosen.candidate.parts[-1].name
     nested = proposal["nested"]
     curve = law_curve(form, chosen.candidate, chosen.z, proposal["covariance"], x)
+    shape = proposal.get("next_order")
+    if shape is not None:       # the record cannot tell the next order's shape: the band holds it too (forms.shape)
+        curve = widened(curve, law_curve(form, shape["candidate"], shape["z"], shape["covariance"], x))
     # the catalog's law as the catalog's own best fit left it (what the form is compared with)
     curve["catalog_best"] = list(map(float, np.broadcast_to(form.catalog_value(base.model, x), x.shape)))
     return {"form": form.name, "effect": own, "port": form.port, "variable": form.variable,
@@ -117,6 +121,7 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
             "t_fail_offset": chosen.candidate.offset(chosen.z),
             "visited_range": visited, "outside_visited_range": outside_of(form),
             "curve": curve,
+            "band_holds_order": None if shape is None else {"order": shape["order"], "whitened": shape["whitened"]},
             "whitened_before": nested["base_whitened"], "whitened_after": chosen.whitened,
             "base": base.name, "nested_test": nested, "mattered_in": proposal["gain_phase"],
             "model": chosen.model.describe(), "model_effects": chosen.model.effects,

@@ -18,7 +18,14 @@ def proposal_lines(proposed: dict) -> list[str]:
             ", ".join(f"{k} = {v:.4g} (95 % {lo:.4g} .. {hi:.4g})"
                       for (k, v), (lo, hi) in zip(proposed["coefficients"].items(), intervals.values())) +
             f"; constrained over {proposed['variable']} {proposed['visited_range'][0]:.4g} .. "
-            f"{proposed['visited_range'][1]:.4g} only"]
+            f"{proposed['visited_range'][1]:.4g} only" + _shape_note(proposed.get("band_holds_order"))]
+
+
+def _shape_note(shape: dict | None) -> str:
+    if not shape:
+        return ""
+    return (f"; the record cannot tell its shape: order {shape['order']} reaches the floor too "
+            f"(whitened {shape['whitened']:.3g}), and the law's 95 % band holds both")
 
 
 def form_lines(report: dict) -> list[str]:

@@ -50,6 +50,7 @@ from .bases import catalog_best, restarted
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
 from .scan_limits import form_limits
+from .shape import next_order
 
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
@@ -109,6 +110,8 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
               "catalog_alike": catalog_alike, "conditional": conditional}
     if proposal is not None:
         stage("forms: the law and its band")
+        proposal["next_order"] = next_order(proposal, _joint, evaluator, FORM_EVALUATIONS,
+                                            lambda joint, z, floor: gauss_newton_start(joint, z, evaluator, floor))
         report["proposed"] = law_report(proposal, proposal["against"], evaluator, visited)
     return report
 

@@ -1,0 +1,51 @@
+"""The band of a proposed law that carries the basis's next order (docs/forms.md, "The
+shape of a law the record cannot tell").
+
+The tier proposes the fewest coefficients that reach the floor (parsimony), and its 95 %
+band is that fit's: the band of a law *in that basis*.  Where the next order reaches the
+floor too, the record cannot tell the two shapes apart, and the lower order's band alone
+claims a shape the record never showed: a mount stiffening at one bearing (c3 = 1,
+co-simulated) reached the floor as that mount's linear re-tuning (c1 = 0.73 [0.42, 1.04]),
+a secant of the true law over the displacements visited, 72 % off it near zero where the
+band said +-20 %.  So the next order is fitted from the proposal (its new coefficient off,
+one Gauss-Newton step, the tier's budget), and where it reaches the floor too the
+reported band is the envelope of both orders' bands; the proposed law and its
+coefficients stay the lower order's.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..calibrate import fit_candidate
+from ..ranking import own_floor
+from ..uncertainty import parameter_uncertainty
+
+
+def next_order(entry: dict, joint_of, evaluator, budget: int, start_of) -> dict | None:
+    """The proposal's form fitted at the next order from ``entry["chosen"]`` (``joint_of(form,
+    order, base)``: the tier's joint candidate and start; ``start_of(joint, z, floor)``: its
+    Gauss-Newton start), as {"candidate", "z", "covariance", "whitened", "order"} where it
+    reaches the floor, else None (the highest order already, or the next does not reach it)."""
+    form, chosen = entry["form"], entry["chosen"]
+    order = len(chosen.parameters[chosen.candidate.parts[-1].name])
+    if order >= len(form.coefficients):
+        return None
+    joint, z0 = joint_of(form, order + 1, entry["base"])
+    z = np.asarray(chosen.z, float)
+    if z.size + 1 == z0.size:       # else a coefficient that spans the base replaced it: the tier's own start
+        z0 = np.insert(z, joint.physical_size - 1, 0.0)   # the new coefficient off, the rest as fitted
+    z0 = start_of(joint, z0, chosen.floor)
+    fit = fit_candidate(joint, evaluator, z0, max_nfev=budget, weights=chosen.floor)
+    floor, whitened = own_floor(evaluator, fit.model)
+    if not whitened <= evaluator.policy.explained:
+        return None
+    _, covariance = parameter_uncertainty(joint, fit.z, evaluator, floor)
+    return {"candidate": joint, "z": fit.z, "covariance": covariance, "whitened": whitened, "order": order + 1}
+
+
+def widened(curve: dict, other: dict) -> dict:
+    """``curve``'s band widened to hold ``other``'s (the envelope), its law unchanged."""
+    out = dict(curve)
+    out["low"] = list(map(float, np.minimum(curve["low"], other["low"])))
+    out["high"] = list(map(float, np.maximum(curve["high"], other["high"])))
+    return out
