@@ -52,7 +52,8 @@ def source_hash() -> str:
     and reading the sources is twice the cost of looking at them (2.4 against 1.4 ms), while
     an edited source must give a new key, so that no stale binary is reused."""
     paths = _sources()
-    stamp = (str(PACKAGE_DIR), tuple((str(p), p.stat().st_mtime_ns, p.stat().st_size) for p in paths))
+    stamps = [(str(p), p.stat()) for p in paths]
+    stamp = (str(PACKAGE_DIR), tuple((name, st.st_mtime_ns, st.st_size) for name, st in stamps))
     if _SOURCE_HASH.get("stamp") != stamp:
         digest = hashlib.sha256(pythonfmu_version().encode())
         for path in paths:
@@ -66,8 +67,20 @@ _SOURCE_HASH: dict = {}
 
 
 def _sources() -> list[Path]:
-    return sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c"),   # the C loader and
-                   *PACKAGE_DIR.rglob("*.h")])                            # native sources too
+    """The FMU sources (Python, the C loader and native sources), listed again only when a
+    folder of the package changed (a file added, removed or renamed changes its folder's
+    modification time): walking the tree is 1.6 of the 2 ms every drop spent here, stating
+    its ~15 folders 0.05 ms (issue 33)."""
+    folders = _SOURCE_LIST.get("folders")
+    if _SOURCE_LIST.get("root") != str(PACKAGE_DIR) or any(os.stat(f).st_mtime_ns != m for f, m in folders):
+        paths = sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c"), *PACKAGE_DIR.rglob("*.h")])
+        folders = [PACKAGE_DIR, *(d for d in PACKAGE_DIR.rglob("*") if d.is_dir() and d.name != "__pycache__")]
+        _SOURCE_LIST.update(root=str(PACKAGE_DIR), paths=paths,
+                            folders=tuple((str(f), f.stat().st_mtime_ns) for f in folders))
+    return _SOURCE_LIST["paths"]
+
+
+_SOURCE_LIST: dict = {}
 
 
 def build_hash(physics_plugins=()) -> str:
