@@ -19,7 +19,7 @@ from ..planes import PLANES
 from ..records import without_impossible_positions
 from .denoise import DenoisedPlane, denoise_plane
 from .phases import CONTACT_LEVEL, first_crossing
-from .severity import DEFAULT_WINDOW, detect_impacts, severity_indicators
+from .severity import DEFAULT_WINDOW, analyse, detect_impacts, indicators_of
 
 WHIRL_MIN_FREQUENCY = 2.0    # Hz: slower orbit components are drift, not whirl
 WHIRL_DIRECTIONALITY = 0.2   # |(P+ - P-)/(P+ + P-)| below this: planar motion, no whirl sense
@@ -106,14 +106,17 @@ def spin_down(t: np.ndarray, speed: np.ndarray, t_fail: float) -> tuple[float, f
 
 
 def plane_features(t: np.ndarray, est: DenoisedPlane, clearance: float, rate: float, t_fail: float,
-                   spin_sign: float = 1.0, indicators: dict | None = None) -> PlaneFeatures:
-    """Features of one plane from its denoised trajectory ``est`` (m)."""
+                   spin_sign: float = 1.0, indicators: dict | None = None,
+                   impacts: list[dict] | None = None) -> PlaneFeatures:
+    """Features of one plane from its denoised trajectory ``est`` (m); ``impacts``: its
+    ``detect_impacts`` from t_fail to the last sample, where detected already."""
     x, y = est.x, est.y
     r = np.hypot(x, y)
     rho = r / clearance
     start = int(np.searchsorted(t, t_fail - 0.5 / rate))
     t_contact = first_crossing(t, rho, 1.0, start)
-    impacts = detect_impacts(t, x, y, clearance, rate, t_fail, float(t[-1]))
+    if impacts is None:
+        impacts = detect_impacts(t, x, y, clearance, rate, t_fail, float(t[-1]))
     impact_velocity = rebound = None
     whirl = ("none", None, 0.0)
     if t_contact is not None:
@@ -161,10 +164,15 @@ def drop_features(record, rig, trajectories: dict[str, DenoisedPlane] | None = N
     t = np.asarray(record.t, dtype=float)
     if trajectories is None:
         trajectories = {p: denoise_plane(*record.plane_xy(p), record.rate) for p in PLANES}
-    severity = severity_indicators(record, rig, window=window, trajectories=trajectories)
+    drop = analyse(record, rig, window, trajectories=trajectories)
+    severity = indicators_of(drop)
     after = t >= record.t_fail
     spin_sign = -1.0 if np.median(record.speed[after] if after.any() else record.speed) < 0 else 1.0
+    # the indicators' impacts are the features' where their span ends at the last sample, as it
+    # does to the bit unless t_fail + (t_end - t_fail) rounds off t_end: then detected again
+    same_span = drop.t_fail + drop.t_d == float(t[-1])
     planes = {p: plane_features(t, trajectories[p], clearance, record.rate, record.t_fail, spin_sign,
-                                severity["planes"][p]) for p in PLANES}
+                                severity["planes"][p], drop.plane_impacts[p] if same_span else None)
+              for p in PLANES}
     rate, rate_std = spin_down(t, np.asarray(record.speed, float), record.t_fail)
     return DropFeatures(planes, rate, rate_std, severity)

@@ -94,8 +94,20 @@ def segment_stats(data: Prepared, a: int, b: int, clearance: float, window: floa
     path = np.sum(steps[lo - 1:b - 1]) / clearance
     sweep = np.sum(swept[lo - 1:b - 1]) / clearance ** 2
     scale = window / duration
-    return np.array([r.mean(), r.std(), path * scale, xc[a:b].mean() / clearance, yc[a:b].mean() / clearance,
-                     sweep * scale, data.speed[a:b].mean() / speed_unit], dtype=float)
+    return np.array([_mean(r), _std(r), path * scale, _mean(xc[a:b]) / clearance, _mean(yc[a:b]) / clearance,
+                     sweep * scale, _mean(data.speed[a:b]) / speed_unit], dtype=float)
+
+
+# A record has ~90 windows of 7 statistics, each of a few dozen samples: numpy's mean and
+# std wrappers cost more than their sums there.  These are the same sums (np.add.reduce,
+# pairwise, as ndarray.mean and .std take them) and the same divisions, to the bit.
+def _mean(values: np.ndarray):
+    return np.add.reduce(values) / values.size
+
+
+def _std(values: np.ndarray):
+    centred = values - np.add.reduce(values) / values.size
+    return np.sqrt(np.add.reduce(centred * centred) / values.size)
 
 
 def early_range(t: np.ndarray, t_fail: float, span: float = EARLY_SPAN) -> tuple[int, int]:

@@ -134,22 +134,18 @@ def detect_impacts(t: np.ndarray, x: np.ndarray, y: np.ndarray, clearance: float
     r = np.hypot(x, y)
     v_r = np.gradient(r) * rate
     span = max(1, int(round(IMPACT_SPAN * rate)))
-    n = r.size
     in_span = (t >= t_start) & (t <= t_stop)
     spread = 1.4826 * float(np.median(np.abs(v_r[in_span] - np.median(v_r[in_span])))) if in_span.any() else 0.0
     min_speed = max(IMPACT_MIN_SPEED, IMPACT_NOISE_FACTOR * spread)
     crossing = np.flatnonzero((v_r[:-1] > 0) & (v_r[1:] <= 0)) + 1
+    crossing = crossing[(t_start <= t[crossing]) & (t[crossing] <= t_stop)
+                        & ~(r[crossing] < IMPACT_NEAR_CLEARANCE * clearance)]
+    i_in, i_out = _reversal_extremes(v_r, crossing, span)
+    strong = ~(v_r[i_in] < min_speed) & ~(-v_r[i_out] < min_speed)
     found: list[dict] = []
-    for i in crossing:
-        if not (t_start <= t[i] <= t_stop) or r[i] < IMPACT_NEAR_CLEARANCE * clearance:
-            continue
-        lo, hi = max(0, i - span), min(n, i + span + 1)
-        i_in = lo + int(np.argmax(v_r[lo:i + 1]))
-        i_out = i + int(np.argmin(v_r[i:hi]))
-        v_in, v_out = float(v_r[i_in]), float(v_r[i_out])
-        if v_in < min_speed or -v_out < min_speed:
-            continue
-        event = {"t": float(t[i]), "i": int(i), "i_in": i_in, "i_out": i_out,
+    for i, j_in, j_out in zip(crossing[strong].tolist(), i_in[strong].tolist(), i_out[strong].tolist()):
+        v_in, v_out = float(v_r[j_in]), float(v_r[j_out])
+        event = {"t": float(t[i]), "i": i, "i_in": j_in, "i_out": j_out,
                  "r": float(r[i]), "v_in": v_in, "v_out": v_out}
         if found and i - found[-1]["i"] <= span:
             if v_in - v_out > found[-1]["v_in"] - found[-1]["v_out"]:
@@ -157,6 +153,21 @@ def detect_impacts(t: np.ndarray, x: np.ndarray, y: np.ndarray, clearance: float
             continue
         found.append(event)
     return found
+
+
+def _reversal_extremes(v_r: np.ndarray, reversals: np.ndarray, span: int) -> tuple[np.ndarray, np.ndarray]:
+    """(index of the largest ``v_r`` in the ``span`` samples up to each reversal, index of
+    the smallest in the ``span`` after it), the record's ends cutting the spans: what
+    ``np.argmax(v_r[max(0, i - span):i + 1])`` and ``np.argmin(v_r[i:i + span + 1])``
+    give per reversal ``i`` (the first of equal values), for all reversals at once (the
+    padding never wins: -inf before a maximum, +inf after a minimum)."""
+    if reversals.size == 0:
+        return reversals, reversals
+    before = np.concatenate([np.full(span, -np.inf), v_r])
+    after = np.concatenate([v_r, np.full(span, np.inf)])
+    windows_in = np.lib.stride_tricks.sliding_window_view(before, span + 1)[reversals]
+    windows_out = np.lib.stride_tricks.sliding_window_view(after, span + 1)[reversals]
+    return reversals - span + np.argmax(windows_in, axis=1), reversals + np.argmin(windows_out, axis=1)
 
 
 def _power_law_fit(energy: np.ndarray, force: np.ndarray) -> dict | None:
@@ -213,6 +224,13 @@ class DropAnalysis:
         velocities = {p: (np.gradient(self.trajectories[p].x) * rate, np.gradient(self.trajectories[p].y) * rate)
                       for p in PLANES}
         return lateral_kinetic_energy(velocities, self.rig)
+
+    @cached_property
+    def plane_impacts(self) -> dict[str, list[dict]]:
+        """{plane: ``detect_impacts`` over the analysed span}, detected once: the severity
+        indicators and a drop's features (``features.drop_features``) both count them."""
+        return {plane: detect_impacts(self.t, est.x, est.y, self.clearance, self.record.rate, self.t_fail,
+                                      self.t_fail + self.t_d) for plane, est in self.trajectories.items()}
 
     @cached_property
     def impacts(self) -> tuple[list[dict], list[tuple[float, float, float]]]:
@@ -327,7 +345,11 @@ def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WI
     ``window`` is t_k (s); ``t_d`` the analysed duration after t_fail (s, default: to the
     record's end); ``denoise=False`` sums the raw samples (for noise-free simulations);
     ``trajectories``: the planes already denoised (``analyse``)."""
-    drop = analyse(record, rig, window, t_d, denoise, trajectories)
+    return indicators_of(analyse(record, rig, window, t_d, denoise, trajectories))
+
+
+def indicators_of(drop: DropAnalysis) -> dict:
+    """``severity_indicators`` of an analysed drop (``analyse``)."""
     result = {"record": drop.record.name, "window": drop.window, "t_fail": drop.t_fail, "t_d": drop.t_d}
     result.update({name: indicator(drop) for name, indicator in INDICATORS.items()})
     result["method"] = _method(drop)
@@ -345,7 +367,7 @@ def _impacts(drop: DropAnalysis) -> tuple[list[dict], list[tuple[float, float, f
             before = t < t_fail
             chosen = before if before.sum() >= 10 else np.ones_like(before)
             baseline = (float(np.mean(force[0][chosen])), float(np.mean(force[1][chosen])))
-        for event in detect_impacts(t, est.x, est.y, drop.clearance, rate, t_fail, t_fail + drop.t_d):
+        for event in drop.plane_impacts[plane]:
             m = shares[plane]
             entry = {"plane": plane, "t": event["t"], "r": event["r"],
                      "v_in": event["v_in"], "v_out": event["v_out"],
