@@ -19,7 +19,8 @@ from ..planes import PLANES
 from ..records import without_impossible_positions
 from .denoise import DenoisedPlane, denoise_plane
 from .phases import CONTACT_LEVEL, first_crossing
-from .severity import DEFAULT_WINDOW, analyse, detect_impacts, indicators_of
+from .impacts import detect_impacts
+from .severity import DEFAULT_WINDOW, analyse, indicators_of
 
 WHIRL_MIN_FREQUENCY = 2.0    # Hz: slower orbit components are drift, not whirl
 WHIRL_DIRECTIONALITY = 0.2   # |(P+ - P-)/(P+ + P-)| below this: planar motion, no whirl sense
@@ -34,7 +35,7 @@ class PlaneFeatures:
     t_contact: float | None            # s, first time |r| reaches the clearance
     impact_velocity: float | None      # m/s, outward radial speed at the first contact
     rebound_height: float | None       # m, first rebound's largest distance back from the circle
-    n_impacts: int                     # impacts after t_fail (severity.detect_impacts)
+    n_impacts: int                     # impacts after t_fail (impacts.detect_impacts)
     whirl_direction: str               # "forward", "backward" or "none"
     whirl_frequency: float | None      # Hz, signed: > 0 forward (with the spin), < 0 backward
     whirl_directionality: float        # (P+ - P-)/(P+ + P-) of the full spectrum, in [-1, 1]
