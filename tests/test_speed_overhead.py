@@ -33,6 +33,9 @@ def test_the_fmu_cache_key_follows_an_added_source_file(tmp_path, monkeypatch):
     time.sleep(0.05)
     (copy / "native" / "c" / "extra.h").write_text("/* new */\n")
     assert cache.source_hash() != after
+    after = cache.source_hash()
+    shutil.rmtree(copy / "amb")                          # a folder gone: its sources with it
+    assert cache.source_hash() != after
 
 
 # ----- the impacts: detected once, their candidates screened by arrays ------------------

@@ -69,10 +69,10 @@ _SOURCE_HASH: dict = {}
 def _sources() -> list[Path]:
     """The FMU sources (Python, the C loader and native sources), listed again only when a
     folder of the package changed (a file added, removed or renamed changes its folder's
-    modification time): walking the tree is 1.6 of the 2 ms every drop spent here, stating
-    its ~15 folders 0.05 ms (issue 33)."""
+    modification time; a folder gone is a change too): walking the tree is 1.6 of the 2 ms
+    every drop spent here, stating its few folders 0.05 ms (issue 33)."""
     folders = _SOURCE_LIST.get("folders")
-    if _SOURCE_LIST.get("root") != str(PACKAGE_DIR) or any(os.stat(f).st_mtime_ns != m for f, m in folders):
+    if _SOURCE_LIST.get("root") != str(PACKAGE_DIR) or any(_modified(f) != m for f, m in folders):
         paths = sorted([*PACKAGE_DIR.rglob("*.py"), *PACKAGE_DIR.rglob("*.c"), *PACKAGE_DIR.rglob("*.h")])
         folders = [PACKAGE_DIR, *(d for d in PACKAGE_DIR.rglob("*") if d.is_dir() and d.name != "__pycache__")]
         _SOURCE_LIST.update(root=str(PACKAGE_DIR), paths=paths,
@@ -81,6 +81,14 @@ def _sources() -> list[Path]:
 
 
 _SOURCE_LIST: dict = {}
+
+
+def _modified(folder: str) -> int | None:
+    """A folder's modification time (ns), None where it is gone."""
+    try:
+        return os.stat(folder).st_mtime_ns
+    except OSError:
+        return None
 
 
 def build_hash(physics_plugins=()) -> str:
