@@ -27,12 +27,10 @@ from ..errors import InputError
 from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig
 from .denoise import DenoisedPlane, denoise_plane
+from .impacts import (IMPACT_MIN_SPEED, IMPACT_NEAR_CLEARANCE, IMPACT_NOISE_FACTOR,  # noqa: F401  (severity's names)
+                      IMPACT_SPAN, detect_impacts)
 
 DEFAULT_WINDOW = 0.005  # s, t_k of the seed paper
-IMPACT_SPAN = 0.0015      # s, look-back/ahead for in/out radial velocities (contact ~1 ms)
-IMPACT_MIN_SPEED = 2e-3   # m/s, slower "impacts" are sliding or noise
-IMPACT_NOISE_FACTOR = 5.0  # ... and so are reversals within 5 robust stds of the radial velocity
-IMPACT_NEAR_CLEARANCE = 0.8  # impacts happen with r >= this fraction of the clearance
 RESERVED_KEYS = ("record", "window", "t_fail", "t_d", "method")   # the JSON's own keys
 
 
@@ -120,45 +118,6 @@ def lateral_kinetic_energy(velocities: dict[str, tuple[np.ndarray, np.ndarray]],
     return energy
 
 
-# ----- impacts ----------------------------------------------------------------------------
-def detect_impacts(t: np.ndarray, x: np.ndarray, y: np.ndarray, clearance: float, rate: float,
-                   t_start: float, t_stop: float) -> list[dict]:
-    """Impacts at one plane: sharp reversals of the radial velocity near the clearance
-    circle.  A candidate is a local maximum of r = |(x, y)| with r >= 0.8*clearance; its
-    inbound speed is the largest outward radial velocity in the IMPACT_SPAN before it, the
-    rebound the largest inward one in the IMPACT_SPAN after; both must exceed
-    IMPACT_MIN_SPEED and IMPACT_NOISE_FACTOR times the robust std (MAD) of the radial
-    velocity over the span, which during a whirl or at rest is the residual noise of the
-    denoised trajectory.  Candidates closer than IMPACT_SPAN keep the strongest.
-    Returns [{"t", "i", "i_in", "i_out", "r", "v_in", "v_out"}] (m, m/s; v_out < 0)."""
-    r = np.hypot(x, y)
-    v_r = np.gradient(r) * rate
-    span = max(1, int(round(IMPACT_SPAN * rate)))
-    n = r.size
-    in_span = (t >= t_start) & (t <= t_stop)
-    spread = 1.4826 * float(np.median(np.abs(v_r[in_span] - np.median(v_r[in_span])))) if in_span.any() else 0.0
-    min_speed = max(IMPACT_MIN_SPEED, IMPACT_NOISE_FACTOR * spread)
-    crossing = np.flatnonzero((v_r[:-1] > 0) & (v_r[1:] <= 0)) + 1
-    found: list[dict] = []
-    for i in crossing:
-        if not (t_start <= t[i] <= t_stop) or r[i] < IMPACT_NEAR_CLEARANCE * clearance:
-            continue
-        lo, hi = max(0, i - span), min(n, i + span + 1)
-        i_in = lo + int(np.argmax(v_r[lo:i + 1]))
-        i_out = i + int(np.argmin(v_r[i:hi]))
-        v_in, v_out = float(v_r[i_in]), float(v_r[i_out])
-        if v_in < min_speed or -v_out < min_speed:
-            continue
-        event = {"t": float(t[i]), "i": int(i), "i_in": i_in, "i_out": i_out,
-                 "r": float(r[i]), "v_in": v_in, "v_out": v_out}
-        if found and i - found[-1]["i"] <= span:
-            if v_in - v_out > found[-1]["v_in"] - found[-1]["v_out"]:
-                found[-1] = event
-            continue
-        found.append(event)
-    return found
-
-
 def _power_law_fit(energy: np.ndarray, force: np.ndarray) -> dict | None:
     """Least-squares fit of log F = log a + b log E, and correlations."""
     keep = (energy > 0) & (force > 0)
@@ -213,6 +172,13 @@ class DropAnalysis:
         velocities = {p: (np.gradient(self.trajectories[p].x) * rate, np.gradient(self.trajectories[p].y) * rate)
                       for p in PLANES}
         return lateral_kinetic_energy(velocities, self.rig)
+
+    @cached_property
+    def plane_impacts(self) -> dict[str, list[dict]]:
+        """{plane: ``detect_impacts`` over the analysed span}, detected once: the severity
+        indicators and a drop's features (``features.drop_features``) both count them."""
+        return {plane: detect_impacts(self.t, est.x, est.y, self.clearance, self.record.rate, self.t_fail,
+                                      self.t_fail + self.t_d) for plane, est in self.trajectories.items()}
 
     @cached_property
     def impacts(self) -> tuple[list[dict], list[tuple[float, float, float]]]:
@@ -327,7 +293,11 @@ def severity_indicators(record: DropRecord, rig: Rig, window: float = DEFAULT_WI
     ``window`` is t_k (s); ``t_d`` the analysed duration after t_fail (s, default: to the
     record's end); ``denoise=False`` sums the raw samples (for noise-free simulations);
     ``trajectories``: the planes already denoised (``analyse``)."""
-    drop = analyse(record, rig, window, t_d, denoise, trajectories)
+    return indicators_of(analyse(record, rig, window, t_d, denoise, trajectories))
+
+
+def indicators_of(drop: DropAnalysis) -> dict:
+    """``severity_indicators`` of an analysed drop (``analyse``)."""
     result = {"record": drop.record.name, "window": drop.window, "t_fail": drop.t_fail, "t_d": drop.t_d}
     result.update({name: indicator(drop) for name, indicator in INDICATORS.items()})
     result["method"] = _method(drop)
@@ -345,7 +315,7 @@ def _impacts(drop: DropAnalysis) -> tuple[list[dict], list[tuple[float, float, f
             before = t < t_fail
             chosen = before if before.sum() >= 10 else np.ones_like(before)
             baseline = (float(np.mean(force[0][chosen])), float(np.mean(force[1][chosen])))
-        for event in detect_impacts(t, est.x, est.y, drop.clearance, rate, t_fail, t_fail + drop.t_d):
+        for event in drop.plane_impacts[plane]:
             m = shares[plane]
             entry = {"plane": plane, "t": event["t"], "r": event["r"],
                      "v_in": event["v_in"], "v_out": event["v_out"],
