@@ -35,7 +35,7 @@ from ..fitting.floor import information_criterion
 from ..fitting.forms.catalog import FORMS, registered
 from ..fitting.forms.law import law_curve, visited_range, CURVE_POINTS
 from ..fitting.forms.text import proposal_lines
-from ..fitting.forms.tier import TILTS
+from ..fitting.forms.bases import TILTS
 from ..fitting.verdict import partner_claimed
 from .calibrate import JointFitOptions, calibrate_campaign, drop_by_drop, drop_fit
 from .consistency import consistency, coordinate_names

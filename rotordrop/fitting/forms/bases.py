@@ -19,6 +19,7 @@ from ..calibrate import fit_candidate, offset_candidate, start_of
 from ..ranking import Ranked, own_floor
 
 RESTART_EVALUATIONS = 10     # least-squares evaluations of the fresh fit (a calibration's budget)
+TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a coefficient's starts, x its typical value (forms.tier, forms.shape)
 
 
 def catalog_best(diagnosis, evaluator) -> Ranked:

@@ -19,6 +19,7 @@ import numpy as np
 from ..calibrate import fit_candidate
 from ..ranking import own_floor
 from ..uncertainty import parameter_uncertainty
+from .bases import TILTS
 
 
 def next_order(entry: dict, joint_of, evaluator, budget: int, start_of) -> dict | None:
@@ -34,13 +35,33 @@ def next_order(entry: dict, joint_of, evaluator, budget: int, start_of) -> dict 
     z = np.asarray(chosen.z, float)
     if z.size + 1 == z0.size:       # else a coefficient that spans the base replaced it: the tier's own start
         z0 = np.insert(z, joint.physical_size - 1, 0.0)   # the new coefficient off, the rest as fitted
-    z0 = start_of(joint, z0, chosen.floor)
-    fit = fit_candidate(joint, evaluator, z0, max_nfev=budget, weights=chosen.floor)
+    fit = fit_candidate(joint, evaluator, _best_start(joint, z0, form.coefficients[order], evaluator, chosen.floor,
+                                                      start_of), max_nfev=budget, weights=chosen.floor)
     floor, whitened = own_floor(evaluator, fit.model)
     if not whitened <= evaluator.policy.explained:
         return None
     _, covariance = parameter_uncertainty(joint, fit.z, evaluator, floor)
     return {"candidate": joint, "z": fit.z, "covariance": covariance, "whitened": whitened, "order": order + 1}
+
+
+def _best_start(joint, z0, coefficient, evaluator, floor, start_of):
+    """The new coefficient off and at each of the tier's TILTS x its typical value, the rest
+    re-tuned by one Gauss-Newton step from each: the lowest-scoring.  From the proposal
+    alone the fit stays where the first order was (the mount stiffening's second order
+    ended beside the linear secant, the true law outside both bands); a tilted start lets
+    the rest move along the valley the two orders share."""
+    own = joint.parts[-1].name
+    starts = [z0]
+    for tilt in TILTS:
+        values = {name: dict(v) for name, v in joint.values(z0).items()}
+        values[own][coefficient.name] = tilt * coefficient.typical
+        try:
+            starts.append(np.clip(joint.to_z(values, joint.offset(z0)), *joint.bounds()))
+        except (ValueError, ArithmeticError):
+            continue
+    stepped = [start_of(joint, z, floor) for z in starts]
+    scores = [evaluator.score(evaluator.evaluate(joint.model(z)), floor) for z in stepped]
+    return stepped[int(np.argmin(scores))]
 
 
 def widened(curve: dict, other: dict) -> dict:

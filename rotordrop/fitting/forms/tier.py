@@ -46,7 +46,7 @@ from ..ranking import Ranked, own_floor
 from ..uncertainty import parameter_uncertainty, whitened_jacobian
 from ..verdict import partner_claimed
 from ...progress import stage
-from .bases import catalog_best, restarted
+from .bases import TILTS, catalog_best, restarted
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
 from .scan_limits import form_limits
@@ -57,7 +57,6 @@ SCREENED_FITS = 2           # forms fitted after screening
 SCREEN_EVALUATIONS = 5      # least-squares evaluations of a form's screening fit
 SCREEN_STARTS = 3           # short fits per form, from its best starts
 SIDE_BY_SIDE = 6          # screening starts whose floors are measured at once (the pool stays busy)
-TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a form's first coefficient's starts, x its typical value
 
 
 def propose_form(diagnosis, evaluator, log=None, forms=FORMS, visited=visited_range) -> dict:
