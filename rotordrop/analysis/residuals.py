@@ -50,6 +50,7 @@ from .prepared import CompareError, Prepared
 
 METRIC = "drop-residual/1"
 EARLY_SPAN = 0.030           # s after t_fail compared sample by sample
+LEVITATED_SPAN = 0.005       # s before t_fail, too
 SPEED_SCALE = 0.05           # spin speeds are compared in units of 5 % of speed0
 SPIN_RATE_FLOOR = 3.0        # rad/s^2: spin-down rates below this count as "no spin-down"
 BLOCK_WEIGHTS = {"trajectory": 1.0, "windows": 1.0, "features": 0.2}
@@ -245,7 +246,7 @@ def residual_parts(measured: Prepared, model: Prepared, measured_features: DropF
     record = measured.record
     clearance = rig.backup_bearing_model.clearance
     speed_unit = SPEED_SCALE * max(abs(record.speed0), 1.0)
-    a, b = early_range(measured.t, record.t_fail)
+    a, b = early_range(measured.t, record.t_fail - LEVITATED_SPAN, EARLY_SPAN + LEVITATED_SPAN)
     trajectory = trajectory_residuals(measured, model, a, b, clearance)
     bounds = window_bounds(measured.t, record.t_fail, window)
     stats_m = window_table(measured, bounds, clearance, window, speed_unit) if measured_windows is None \

@@ -66,6 +66,16 @@ def best_pair(model, ranked: list[Ranked], evaluator, search: Search):
         pair(first, other_kind, joint_refit)     # an effect beside a mis-set rig parameter (or the reverse)
     for a, b in sorted(combinations(singles, 2), key=lambda p: p[0].whitened ** 2 + p[1].whitened ** 2):
         pair(a, b, pool_pair)
+    for runner_up in [s for s in singles if s is not first]:
+        # the winner can be the imitation and the runner-up the right half, whose partner
+        # shows only on top of it (D07 with its probes' zeros fitted: a bearing offset wins
+        # round one, and a side load is worse than the baseline alone but the truth on top
+        # of the friction): the second round again, on top of each other best single
+        if within_floor():
+            break
+        partner, _ = second_round(runner_up, evaluator, search)
+        if partner is not None:
+            pair(runner_up, partner, joint_refit)
     if best is not None and not within_floor():
         polish(best[1], evaluator, search.log)      # not there yet: go on under the pair's own floor
     return best
