@@ -1,5 +1,5 @@
-"""The probes' zeros and drifts, profiled out of every comparison where their tolerances
-are stated (docs/records.md, "Zeros and drifts"; issue 28), and the data sheet's
+"""The probes' zeros and drifts, profiled out of every comparison unless a record states
+them known (docs/records.md, "Zeros and drifts"; issue 28), and the data sheet's
 tolerances of the chain's linear nuisances (``ZeroPriors``: the gains' too, which are
 profiled out of the metric itself, ``fitting.chain_profile``).
 
@@ -8,7 +8,8 @@ bearing centre, found by touching the backup bearing round its clearance, to wit
 of um) and it drifts with its temperature.  Neither is physics, and both are linear in
 the reading, so they are solved in closed form for every simulation compared, in two
 stages, each under the data sheet's tolerances as Gaussian priors (``[measurement]``
-``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths; docs/rigs.md, "Priors"):
+``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths, by default 20 um and 2 um
+over the record; docs/rigs.md, "Priors"):
 
 1. **The levitated samples** (after the levitation has settled, before the earliest
    physical failure, ``chain.spectrum.levitated_until``): per channel, record -
@@ -21,7 +22,10 @@ stages, each under the data sheet's tolerances as Gaussian priors (``[measuremen
    well under 1 um): per channel, the mean of record - simulation - drift x t - hum under
    the zero's prior (``_posterior_mean``: the mean's variance from batch means, so that
    the smooth mismatch a wrong model leaves counts as few independent pieces, not as
-   hundreds of samples).  The zero moves the whole fall; a force the model lacks bends it.
+   hundreds of samples), and what the model leaves beyond the noise counted as one piece
+   (``_coherent_misfit``: a wrong model's misfit says as little of the zero as of the
+   physics).  The zero moves the whole fall; a force the model lacks bends it, and shifts
+   the levitated samples the metric's early trajectory starts with.
 
 What the levitated stage carries into the fall (the drift and the hum's lines) carries its
 error into the zero (``Carried``), its samples counted by their long-run variance

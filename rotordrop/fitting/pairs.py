@@ -12,7 +12,12 @@ shift).  Whatever share of the excess the first removed, the search:
    imitates the side load's static shift and edges out friction);
 2. then, unless a pair is within the floor, fits jointly the pairs among the best
    ``pool`` (the policy's) fitted singles, each from its two singles' fits after a short scan of the
-   partner's size on top of the other (``partner_scan``).
+   partner's size on top of the other (``partner_scan``);
+3. then, unless a pair is within the floor, searches the whole catalog again on top of
+   each other best single and fits its best second with it (forward selection from each:
+   the winner can be the imitation and the runner-up the right half; on D07 with its
+   probes' zeros fitted, a bearing offset wins round one by 0.1 floor units and the side
+   load shows only on top of the friction).
 
 Every joint fit takes the failure instant along (``calibrate.joint_candidate``).  Whether
 the partner is *claimed* is the verdict's business (``verdict.decisive``: a pair must
