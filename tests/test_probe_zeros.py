@@ -272,62 +272,18 @@ def test_profiling_does_not_make_a_correct_models_comparison_worse(drop):
     assert report is None or all(abs(report.zeros[c]) < 1e-6 for c in POSITION_COLUMNS)
 
 
-def test_zeros_and_drifts_are_profiled_by_default_under_the_data_sheets_widths(drop):
-    """A rig that states nothing has its zeros and drifts fitted under the defaults
-    (docs/rigs.md, "Priors": 20 um, 2 um over the record); a record stating 0 has them
-    known, and the comparison is then the one without offsets."""
-    from rotordrop.rig_measurement import DEFAULT_DRIFT_OVER_RECORD, DEFAULT_ZERO_TOLERANCE
+def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
+    """The rig's default zero and drift tolerances are 0 (docs/rigs.md, "Priors"): they are
+    not profiled (the gains are, by default, out of the metric: ``fitting.chain_profile``)
+    and none is reported."""
     record = result_to_record(drop, noise=True, seed=7)
     comparator = Comparator(record)
     simulated = result_to_record(drop)
-    profiled = comparator.residuals(simulated)
-    span = record.t[-1] - record.t[0]
-    assert comparator.priors.zero == DEFAULT_ZERO_TOLERANCE
-    assert comparator.priors.drift == pytest.approx(DEFAULT_DRIFT_OVER_RECORD / span)
-    assert comparator.zeros is not None and comparator.chain_report(simulated)["zeros"] is not None
-    known = Comparator(replace(record, measurement={"zero_tolerance": 0.0, "drift_tolerance": 0.0}))
-    assert not np.array_equal(profiled, known.residuals(simulated)) and known.zeros is None
-    assert known.chain_report(simulated)["zeros"] is None
-
-
-def test_a_wrong_models_coherent_misfit_counts_as_one_piece_of_evidence_on_the_zero():
-    """What a wrong model leaves of the fall says as little of the zero as of the physics:
-    a smooth mismatch of 60 um over the fall moves the zero by less than half the prior's
-    std (the batch means alone let it take most of the mismatch's mean), while a right
-    model's zero is still the record's (inside its interval)."""
-    from rotordrop.chain.zeros import _posterior_mean
-    rng = np.random.default_rng(5)
-    n, prior_sd, noise = 600, TYPICAL_ZERO_TOLERANCE / INTERVAL_Z, NOISE ** 2
-    ramp = 60e-6 * np.linspace(0.0, 1.0, n) ** 2 + rng.normal(0.0, NOISE, n)
-    held, _ = _posterior_mean(ramp, prior_sd, 8, noise)
-    free, _ = _posterior_mean(ramp, prior_sd, 8)
-    assert abs(held) < 0.5 * prior_sd < abs(free)
-    hits = 0
-    for seed in range(40):
-        right = 12e-6 + np.random.default_rng(seed).normal(0.0, NOISE, n)
-        zero, variance = _posterior_mean(right, prior_sd, 8, noise)
-        hits += abs(zero - 12e-6) <= INTERVAL_Z * np.sqrt(variance)
-    assert hits >= 35
-
-
-@pytest.mark.slow
-def test_a_record_whose_probes_sit_off_centre_is_diagnosed_right_stating_nothing():
-    """A short friction drop of the project's simulator read through probes zeroed 12-16 um
-    off the bearing centre, the record stating nothing of them: the diagnosis claims the
-    friction alone, its interval holds the truth, and so do the zeros' intervals."""
-    from rotordrop.fitting.diagnose import diagnose
-    zeros = {"x_A": 15e-6, "y_A": -12e-6, "x_B": -14e-6, "y_B": 16e-6}
-    model = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
-    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.15))
-    record = result_to_record(result, noise=True, seed=3, name="off-centre", chain=MeasurementChain(zeros=zeros))
-    record = replace(record, measurement={})           # the zeros: the rig's secret
-    d = diagnose(record)
-    assert d.missing_effects == ["contact_friction"] and d.recalibrate == [] and not d.unexplained
-    lo, hi = d.intervals["contact_friction"]["mu"]
-    assert lo <= 0.15 <= hi
-    fitted = d.measurement_chain["zeros"]["channels"]
-    for c, truth in zeros.items():
-        assert fitted[c]["zero_interval"][0] <= truth <= fitted[c]["zero_interval"][1], (c, fitted[c])
+    plain = comparator.residuals(simulated)
+    assert not comparator.priors.profiled and comparator.zeros is None
+    assert comparator.chain_report(simulated)["zeros"] is None
+    stated = Comparator(replace(record, measurement=dict(STATED)))
+    assert not np.array_equal(plain, stated.residuals(simulated)) and stated.zeros is not None
 
 
 def test_a_zero_the_record_cannot_narrow_is_reported_not_constrained():

@@ -1,5 +1,5 @@
-"""The probes' zeros and drifts, profiled out of every comparison unless a record states
-them known (docs/records.md, "Zeros and drifts"; issue 28), and the data sheet's
+"""The probes' zeros and drifts, profiled out of every comparison where their tolerances
+are stated (docs/records.md, "Zeros and drifts"; issue 28), and the data sheet's
 tolerances of the chain's linear nuisances (``ZeroPriors``: the gains' too, which are
 profiled out of the metric itself, ``fitting.chain_profile``).
 
@@ -8,8 +8,7 @@ bearing centre, found by touching the backup bearing round its clearance, to wit
 of um) and it drifts with its temperature.  Neither is physics, and both are linear in
 the reading, so they are solved in closed form for every simulation compared, in two
 stages, each under the data sheet's tolerances as Gaussian priors (``[measurement]``
-``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths, by default 20 um and 2 um
-over the record; docs/rigs.md, "Priors"):
+``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths; docs/rigs.md, "Priors"):
 
 1. **The levitated samples** (after the levitation has settled, before the earliest
    physical failure, ``chain.spectrum.levitated_until``): per channel, record -
@@ -22,10 +21,7 @@ over the record; docs/rigs.md, "Priors"):
    well under 1 um): per channel, the mean of record - simulation - drift x t - hum under
    the zero's prior (``_posterior_mean``: the mean's variance from batch means, so that
    the smooth mismatch a wrong model leaves counts as few independent pieces, not as
-   hundreds of samples), and what the model leaves beyond the noise counted as one piece
-   (``_coherent_misfit``: a wrong model's misfit says as little of the zero as of the
-   physics).  The zero moves the whole fall; a force the model lacks bends it, and shifts
-   the levitated samples the metric's early trajectory starts with.
+   hundreds of samples).  The zero moves the whole fall; a force the model lacks bends it.
 
 What the levitated stage carries into the fall (the drift and the hum's lines) carries its
 error into the zero (``Carried``), its samples counted by their long-run variance
@@ -52,7 +48,6 @@ from scipy.stats import t as student_t
 from ..confidence import INTERVAL_LEVEL, INTERVAL_Z
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
-from ..rig_measurement import drift_tolerance_over
 from .policy import DEFAULT_CHAIN_POLICY
 from .spectrum import channel, quasi_static_design
 
@@ -98,10 +93,8 @@ class ZeroPriors:
         stated = record.measurement or {}
         m = rig.measurement
         known = frozenset({**dict(m.gains), **dict(stated.get("gains", {}))})
-        drift = stated.get("drift_tolerance", m.drift_tolerance)
-        if drift is None:      # the rig states none: the default drift over this record's span
-            drift = drift_tolerance_over(record.t[-1] - record.t[0]) if record.t.size > 1 else 0.0
-        return cls(float(stated.get("zero_tolerance", m.zero_tolerance)), float(drift),
+        return cls(float(stated.get("zero_tolerance", m.zero_tolerance)),
+                   float(stated.get("drift_tolerance", m.drift_tolerance)),
                    float(stated.get("gain_tolerance", m.gain_tolerance)), known)
 
 
@@ -208,7 +201,7 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
         c = np.linalg.lstsq(stacked, np.concatenate([difference, [0.0]]), rcond=None)[0]
         covariance = sigma ** 2 * np.linalg.pinv(stacked.T @ stacked)
         kept = slice(1, 2 + hum_columns)              # the drift and the hum's lines: carried into the fall
-        carried[name] = Carried(c[kept], covariance[kept, kept], hum_of, hum_columns, sigma ** 2)
+        carried[name] = Carried(c[kept], covariance[kept, kept], hum_of, hum_columns)
         rest[name] = (c[2:], covariance[2:, 2:])
     fit_fall(fit, measured, simulated, rows, carried)
     return fit, rest
@@ -218,14 +211,11 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
 class Carried:
     """What the levitated stage carries into the fall for one channel: the drift (m/s) and
     the hum's line coefficients, in that order (``coefficients``), their joint covariance,
-    ``hum_of`` (t, line coefficients) -> hum (m), linear in them, and ``noise``: the
-    long-run variance per sample (m^2) of what the levitated fit left, the noise as the
-    fall's samples carry it (None: unknown)."""
+    and ``hum_of`` (t, line coefficients) -> hum (m), linear in them."""
     coefficients: np.ndarray
     covariance: np.ndarray
     hum_of: object = None
     hum_columns: int = 0
-    noise: float | None = None
 
     def columns(self, t: np.ndarray) -> np.ndarray:
         """The carried terms' columns at times ``t``: (t, the hum's lines)."""
@@ -254,12 +244,12 @@ def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: Ze
         fall = channel(measured, name)[rows.fall] - np.interp(t_fall, simulated.t, channel(simulated, name))
         terms = carried.get(name)
         if terms is None:
-            drift, sensitivity, covariance, noise = 0.0, np.zeros(1), np.zeros((1, 1)), None
+            drift, sensitivity, covariance = 0.0, np.zeros(1), np.zeros((1, 1))
         else:
             columns = terms.columns(t_fall)
             fall = fall - columns @ terms.coefficients
-            drift, sensitivity, covariance, noise = terms.drift, columns.mean(axis=0), terms.covariance, terms.noise
-        zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches, noise)
+            drift, sensitivity, covariance = terms.drift, columns.mean(axis=0), terms.covariance
+        zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
         fit.zeros[name], fit.drifts[name] = zero, drift
         # the zero is the fall's mean less the carried terms' mean: their error enters with the opposite sign
         carried_variance = float(sensitivity @ covariance @ sensitivity)
@@ -267,35 +257,11 @@ def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: Ze
         fit.covariance[name] = np.array([[zero_variance + carried_variance, cross], [cross, covariance[0, 0]]])
 
 
-def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int,
-                    noise: float | None = None) -> tuple[float, float]:
+def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int) -> tuple[float, float]:
     """(mean, variance) of a constant seen in ``values`` under a zero-mean Gaussian prior of
-    std ``prior_sd`` (``_posterior_regression`` on one column of ones), the mean's variance
-    the noise's and the model's *coherent* misfit's (``_coherent_misfit``; ``noise``: the
-    noise's long-run variance per sample, m^2, None: the batch means' alone)."""
+    std ``prior_sd`` (``_posterior_regression`` on one column of ones)."""
     value, covariance = _posterior_regression(values, np.ones((values.size, 1)), np.array([prior_sd]), batches)
-    coherent = _coherent_misfit(values, batches, noise)
-    if coherent <= 0.0:
-        return float(value[0]), float(covariance[0, 0])
-    data_variance = 1.0 / max(1.0 / covariance[0, 0] - 1.0 / prior_sd ** 2, 1e-300) + coherent
-    variance = 1.0 / (1.0 / data_variance + 1.0 / prior_sd ** 2)
-    return float(values.mean() / data_variance * variance), float(variance)
-
-
-def _coherent_misfit(values: np.ndarray, batches: int, noise: float | None) -> float:
-    """The variance (m^2) that a smooth misfit of the model adds to the mean of ``values``
-    (the fall, less the model and the carried terms), counted as ONE piece of evidence:
-    the floor's model of a model-form discrepancy, which acts alike over the early
-    trajectory's span (``fitting.floor``: one unit per early row), so that what a wrong
-    model leaves of the fall says as little of the zero as it says of the physics (as the
-    gains' profile counts a misfit, ``fitting.chain_profile``).  Estimated as the batch
-    means' variance beyond what the noise (``noise``, per sample) gives them; 0 where
-    they are the noise's (a model that explains the fall: its samples set the zero)."""
-    batches = min(batches, values.size // 2)
-    if noise is None or batches < 2:
-        return 0.0
-    means = np.array([part.mean() for part in np.array_split(values - values.mean(), batches)])
-    return max(float(np.var(means, ddof=1)) - noise * batches / values.size, 0.0)
+    return float(value[0]), float(covariance[0, 0])
 
 
 def _posterior_regression(values: np.ndarray, design: np.ndarray, prior_sds: np.ndarray,
