@@ -22,6 +22,9 @@ from ..uncertainty import parameter_uncertainty
 from .bases import TILTS
 
 
+RANGE_FRACTIONS = (0.25, 0.5, 1.0)    # of a new coefficient's upper bound, beside the tilts
+
+
 def next_order(entry: dict, joint_of, evaluator, budget: int, start_of) -> dict | None:
     """The proposal's form fitted at the next order from ``entry["chosen"]`` (``joint_of(form,
     order, base)``: the tier's joint candidate and start; ``start_of(joint, z, floor)``: its
@@ -45,16 +48,18 @@ def next_order(entry: dict, joint_of, evaluator, budget: int, start_of) -> dict 
 
 
 def _best_start(joint, z0, coefficient, evaluator, floor, start_of):
-    """The new coefficient off and at each of the tier's TILTS x its typical value, the rest
-    re-tuned by one Gauss-Newton step from each: the lowest-scoring.  From the proposal
-    alone the fit stays where the first order was (the mount stiffening's second order
-    ended beside the linear secant, the true law outside both bands); a tilted start lets
-    the rest move along the valley the two orders share."""
+    """The new coefficient off, at each of the tier's TILTS x its typical value and at
+    RANGE_FRACTIONS of its upper bound (a strong curvature: the typical is a screening's
+    probe, a small one), the rest re-tuned by one Gauss-Newton step from each: the
+    lowest-scoring.  From the proposal alone, or from the tilts alone, the fit stayed where
+    the first order was (a mount stiffening, c3 = 1 against a typical of 0.05: its second
+    order ended beside the linear secant, the true law outside both bands)."""
     own = joint.parts[-1].name
     starts = [z0]
-    for tilt in TILTS:
+    reach = [tilt * coefficient.typical for tilt in TILTS] + [f * coefficient.upper for f in RANGE_FRACTIONS]
+    for value in reach:
         values = {name: dict(v) for name, v in joint.values(z0).items()}
-        values[own][coefficient.name] = tilt * coefficient.typical
+        values[own][coefficient.name] = value
         try:
             starts.append(np.clip(joint.to_z(values, joint.offset(z0)), *joint.bounds()))
         except (ValueError, ArithmeticError):
