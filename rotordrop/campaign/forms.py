@@ -35,7 +35,7 @@ from ..fitting.floor import information_criterion
 from ..fitting.forms.catalog import FORMS, registered
 from ..fitting.forms.law import law_curve, visited_range, CURVE_POINTS
 from ..fitting.forms.text import proposal_lines
-from ..fitting.forms.bases import TILTS
+from ..fitting.forms.bases import TILTS, tilt_share
 from ..fitting.verdict import partner_claimed
 from .calibrate import JointFitOptions, calibrate_campaign, drop_by_drop, drop_fit
 from .consistency import consistency, coordinate_names
@@ -126,7 +126,7 @@ def _start(form, joint, flagged, campaign, evaluators) -> list[dict]:
     for pivot in sorted({centre[1], 0.5 * highest, 0.7 * highest}):
         for tilt in TILTS:
             c = tilt * first.typical
-            starts.append({part: {constant: float(np.clip(centre[0] - c * pivot ** int(first.name[1:]), low, high))},
+            starts.append({part: {constant: float(np.clip(centre[0] - tilt_share(first, c, pivot), low, high))},
                            form.effect_name(1): {first.name: c}})
     return starts
 

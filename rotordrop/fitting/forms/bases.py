@@ -22,6 +22,13 @@ RESTART_EVALUATIONS = 10     # least-squares evaluations of the fresh fit (a cal
 TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a coefficient's starts, x its typical value (forms.tier, forms.shape)
 
 
+def tilt_share(coefficient, value: float, pivot: float) -> float:
+    """What the coefficient c_k at ``value`` adds to the law at ``pivot`` (in the form's
+    scaled variable), value pivot^k: a tilted start takes it off the catalog constant the
+    form builds on, so that the law keeps its value there (forms.tier, campaign.forms)."""
+    return value * pivot ** int(coefficient.name[1:])
+
+
 def catalog_best(diagnosis, evaluator) -> Ranked:
     """The catalog's best fitted single (not a pair), else the baseline itself."""
     for r in diagnosis.ranking:

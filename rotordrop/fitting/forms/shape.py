@@ -7,10 +7,10 @@ floor too, the record cannot tell the two shapes apart, and the lower order's ba
 claims a shape the record never showed: a mount stiffening at one bearing (c3 = 1,
 co-simulated) reached the floor as that mount's linear re-tuning (c1 = 0.73 [0.42, 1.04]),
 a secant of the true law over the displacements visited, 72 % off it near zero where the
-band said +-20 %.  So the next order is fitted from the proposal (its new coefficient off,
-one Gauss-Newton step, the tier's budget), and where it reaches the floor too the
-reported band is the envelope of both orders' bands; the proposed law and its
-coefficients stay the lower order's.
+band said +-20 %.  So the next order is fitted from the best of the proposal with its new
+coefficient off, tilted and reaching into its range (one Gauss-Newton step from each, the
+tier's budget), and where it reaches the floor too the reported band is the envelope of
+both orders' bands; the proposed law and its coefficients stay the lower order's.
 """
 from __future__ import annotations
 

@@ -46,7 +46,7 @@ from ..ranking import Ranked, own_floor
 from ..uncertainty import parameter_uncertainty, whitened_jacobian
 from ..verdict import partner_claimed
 from ...progress import stage
-from .bases import TILTS, catalog_best, restarted
+from .bases import TILTS, catalog_best, restarted, tilt_share
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
 from .scan_limits import form_limits
@@ -279,7 +279,7 @@ def tilted_starts(form: Form, joint, z0, pivot: float) -> list[np.ndarray]:
         moved[own][first.name] = tilt * first.typical
         if form.companion and form.companion in moved:
             constant = next(iter(moved[form.companion]))
-            moved[form.companion][constant] -= tilt * first.typical * pivot ** int(first.name[1:])
+            moved[form.companion][constant] -= tilt_share(first, tilt * first.typical, pivot)
         try:
             z = joint.to_z(moved, joint.offset(z0))
         except (ValueError, ArithmeticError):
