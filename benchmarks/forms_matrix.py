@@ -83,10 +83,7 @@ CASES = (
 
 
 def truth_model(case: Case) -> ModelSpec:
-    model = ModelSpec()
-    for name, values in case.effects.items():
-        model = model.with_effect(name, values)
-    return model
+    return ModelSpec().with_effects(case.effects)
 
 
 def make_record(case: Case, t_end: float, seed: int):

@@ -35,9 +35,8 @@ DATA = ROOT / "rotordrop" / "data" / "independent"
 
 
 def true_model(base, answer):
-    model = replace(base, t_fail_offset=answer.get("measurement_chain", {}).get("latency", 0.0))
-    for name, values in answer["effects"].items():
-        model = model.with_effect(name, values)
+    model = replace(base, t_fail_offset=answer.get("measurement_chain", {}).get("latency", 0.0)).with_effects(
+        answer["effects"])
     if answer["mis_set_parameters"]:
         model = model.with_parameters({k: v["value"] for k, v in answer["mis_set_parameters"].items()})
     return model

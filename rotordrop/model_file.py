@@ -111,6 +111,13 @@ class ModelSpec:
             return replace(self, without=without)
         return replace(self, effects={**self.effects, name: completed}, without=without)
 
+    def with_effects(self, effects: dict) -> "ModelSpec":
+        """``with_effect`` for each of ``effects`` (effect name -> parameter values), in order."""
+        model = self
+        for name, values in effects.items():
+            model = model.with_effect(name, values)
+        return model
+
     def without_effect(self, name: str) -> "ModelSpec":
         effect = get_effect(name)
         effects = {k: v for k, v in self.effects.items() if k != name}

@@ -137,18 +137,13 @@ def _best_start(form, starts: list, joint, evaluators, log) -> dict:
     if len(starts) == 1:
         return starts[0]
     models = joint.models()
-    futures = [[e.submit(_with(m, start)) for e, m in zip(evaluators, models)] for start in starts]
+    futures = [[e.submit(m.with_effects(start)) for e, m in zip(evaluators, models)] for start in starts]
     scores = [float(np.sqrt(np.mean([e.score(f.result()) ** 2 for e, f in zip(evaluators, row)]))) for row in futures]
     best = int(np.argmin(scores))
     log(f"campaign forms: {form.name}: best of {len(starts)} starts {starts[best]} (whitened {scores[best]:.3g}; "
         f"the drops' line {scores[0]:.3g})")
     return starts[best]
 
-
-def _with(model, values: dict):
-    for name, parameters in values.items():
-        model = model.with_effect(name, parameters)
-    return model
 
 
 GAIN_STEP = 1e-3        # relative step of the rig parameter in the law's slope

@@ -235,9 +235,7 @@ class _Tracker:
 
 def _merged(previous: ModelSpec, diagnosed: ModelSpec) -> ModelSpec:
     """The previous drop's model with the diagnosis's effects and rig values on top."""
-    model = previous
-    for name, values in diagnosed.effects.items():
-        model = model.with_effect(name, values)
+    model = previous.with_effects(diagnosed.effects)
     return replace(model.with_parameters(diagnosed.parameters), t_fail_offset=diagnosed.t_fail_offset)
 
 
