@@ -31,7 +31,7 @@ from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
 from ..chain.resolved import ResolvedRecord
 from ..effects import get_effect
 from ..model_file import ModelSpec, model_to_dict
-from ..records import POSITION_LIMIT, DropRecord
+from ..records import POSITION_LIMIT, DropRecord, off_the_axis
 from ..rig import Scenario
 from ..simulation import result_to_record, scenario_for, simulate
 from ..workers.plugins import foreign_effects, register_shipped
@@ -184,7 +184,7 @@ def left_the_bearing(simulated: DropRecord) -> None:
     aside would compare, and warn the user of, a trajectory that is no physics."""
     for axis, channels in (("x", simulated.x), ("y", simulated.y)):
         for plane, values in channels.items():
-            bad = ~(np.abs(np.asarray(values)) <= POSITION_LIMIT)
+            bad = off_the_axis(values)
             if bad.any():
                 first = int(np.flatnonzero(bad)[0])
                 raise DivergedSimulation(f"the model's journal left the bearing: {axis}_{plane} more than "

@@ -29,7 +29,7 @@ from typing import Callable
 
 from . import hdf5, tdms
 from .drop_record import (FORMAT, MAT_FORMAT, POSITION_LIMIT, DropRecord, RecordError, RecordWarning,
-                          validate_record, without_impossible_positions)
+                          off_the_axis, validate_record, without_impossible_positions)
 from .reader import read_drop_record
 from .writer import write_record
 
@@ -145,4 +145,4 @@ register_reader(RecordFormat("tdms-drop/1", tdms.SUFFIXES, _read_with_map_beside
 __all__ = ["FORMAT", "POSITION_LIMIT", "READERS", "DropRecord", "ImportMap", "ImportOptions", "RecordError",
            "RecordFormat", "RecordWarning", "import_record", "map_beside", "open_channels", "read_map", "read_record",
            "reader_for", "record_from_channels", "register_reader", "validate_record",
-           "without_impossible_positions", "write_record"]
+           "off_the_axis", "without_impossible_positions", "write_record"]

@@ -221,6 +221,12 @@ def validate_record(record: DropRecord) -> None:
 _WARNED: set[str] = set()   # what was already said, so a record analysed n times warns once
 
 
+def off_the_axis(values) -> np.ndarray:
+    """Which position samples (m) cannot be motion: farther than POSITION_LIMIT from the
+    sensor axis, or not finite."""
+    return ~(np.abs(np.asarray(values)) <= POSITION_LIMIT)
+
+
 def without_impossible_positions(record: DropRecord) -> DropRecord:
     """``record``, or a copy of it with the position samples that cannot be motion set
     aside: those farther than POSITION_LIMIT (m) from the sensor axis are replaced by
@@ -233,7 +239,7 @@ def without_impossible_positions(record: DropRecord) -> DropRecord:
     aside = {}
     for axis, channels in kept.items():
         for plane, values in channels.items():
-            bad = ~(np.abs(values) <= POSITION_LIMIT)
+            bad = off_the_axis(values)
             if not bad.any():
                 continue
             column = f"{axis}_{plane}"
