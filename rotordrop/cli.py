@@ -125,6 +125,9 @@ def _main(argv: list[str] | None) -> int:
             args = build_parser(argv).parse_args(argv)
             return _run(args)
     except KeyboardInterrupt:
+        shown = sys.modules.get("rotordrop.progress")   # loaded: a bar no `with` closed is cleared first
+        if shown is not None:
+            shown.clear_all()
         action = getattr(args, "action", None)   # campaign calibrate, model add-effect...
         name = f"rotordrop {args.command}{f' {action}' if action else ''}" if args is not None else "rotordrop"
         print(f"{name}: interrupted", file=sys.stderr, flush=True)

@@ -29,7 +29,8 @@ import time
 from functools import cache
 
 _OPEN: list = []            # the open progress (root first), then its open stages
-_LOCK = threading.RLock()   # RLock: stop_all runs in a signal handler, maybe inside a method here
+_LOCK = threading.RLock()   # RLock: a method here may be running when Ctrl-C unwinds the main thread
+_UNWIND_WAIT = 1.0          # s a Ctrl-C's unwinding waits for _LOCK before it leaves the bar as it is
 
 
 @cache
@@ -127,23 +128,29 @@ class Progress:
                 self._line(f"{self.desc}: {label} ({so_far} {self.unit} done)")
 
     def close(self) -> None:
-        with _LOCK:
+        """The end: the bar cleared; redirected, a growing total's closing line (none
+        after ``stop``)."""
+        if not _LOCK.acquire(timeout=_UNWIND_WAIT if self.stopped else -1):
+            return   # stopped by a Ctrl-C and the lock not freed: leave the bar, never hang
+        try:
             if self in _OPEN:
                 del _OPEN[:]       # and any stage left open
-            if self.stopped:
-                return
-            self.stopped = True
             if self.bar is not None:
-                self.bar.close()
-            elif not self.known:
+                self.bar.close()   # idempotent
+            elif not self.stopped and not self.known:
                 self._line(f"{self.desc}: {_number(self.n)} {self.unit} in {time.perf_counter() - self.started:.0f} s")
+            self.stopped = True
+        finally:
+            _LOCK.release()
 
     def stop(self) -> None:
-        """Draw nothing more (the bar cleared, no closing line)."""
-        with _LOCK:
-            self.stopped = True
-            if self.bar is not None:
-                self.bar.close()
+        """Draw nothing more (Ctrl-C): a flag only, no lock taken.  It runs in the signal
+        handler, between two bytecodes of the main thread, which may be inside tqdm's
+        write lock (``say``) while a simulation's callback thread holds ``_LOCK`` and
+        waits for that write lock: taking ``_LOCK`` here would deadlock (a ``demo`` hung
+        after Ctrl-C once in CI, 0.10.0).  The bar is cleared by ``close`` as the command
+        unwinds, when the main thread holds no lock."""
+        self.stopped = True
 
     def __enter__(self):
         return self
@@ -266,7 +273,15 @@ def say(line: str = "") -> None:
 
 
 def stop_all() -> None:
-    """Ctrl-C: clear the bar; nothing is drawn any more."""
+    """Ctrl-C (in the signal handler): nothing is drawn any more; the bar is cleared as
+    the command unwinds (``Progress.close``, ``clear_all``).  Takes no lock."""
     for shown in list(_OPEN):
         if isinstance(shown, Progress):
             shown.stop()
+
+
+def clear_all() -> None:
+    """After a Ctrl-C, before the command's last line: clear a bar no ``with`` closed."""
+    for shown in list(_OPEN):
+        if isinstance(shown, Progress):
+            shown.close()

@@ -93,6 +93,7 @@ def test_one_ctrl_c_stops_the_command_at_once_and_cleanly(name, inputs, tmp_path
         time.sleep(1.0)                       # busy: simulations running in the workers
         assert run.process.poll() is None, run.text()[-2000:]
         run.press_ctrl_c(timeout=30)
+        assert run.latency is not None, f"still running 30 s after Ctrl-C:\n{run.text()[-3000:]}"
         print(f"\n{name}: exit {run.process.returncode} {run.latency:.2f} s after Ctrl-C")
         assert run.process.returncode == 130, run.text()[-3000:]
         assert run.latency <= LATENCY_LIMIT
@@ -121,6 +122,7 @@ def test_a_second_ctrl_c_while_the_first_is_handled_ends_it_at_once(inputs, tmp_
         assert run.wait_for(working, timeout=120), run.text()[-2000:]
         time.sleep(1.0)
         run.press_ctrl_c(timeout=30, times=2)
+        assert run.latency is not None, f"still running 30 s after Ctrl-C:\n{run.text()[-3000:]}"
         print(f"\ndiagnose, Ctrl-C twice: exit {run.process.returncode} {run.latency:.2f} s after the first")
         assert run.process.returncode == 130 and run.latency <= LATENCY_LIMIT
         assert len(run.lines_after_press()) <= 1

@@ -167,3 +167,38 @@ def test_stages_open_side_by_side_in_threads_each_name_their_own_step():
         with ThreadPoolExecutor(2) as threads:
             subs = list(threads.map(drop, ["C01", "C02"]))
     assert subs == ["screening C01", "screening C02"]
+
+
+def test_the_ctrl_c_hook_takes_no_lock_and_the_bar_is_cleared_as_the_command_unwinds():
+    """The deadlock a demo met in CI: the signal handler ran in the main thread while a
+    simulation's callback thread held the progress lock (waiting for tqdm's write lock,
+    which the main thread held in ``say``).  ``stop_all`` must return at once; the bar is
+    cleared when the ``with`` closes, with no line after it."""
+    import threading
+    import time
+
+    from rotordrop import progress as progress_module
+    stream = Terminal()
+    held, release = threading.Event(), threading.Event()
+
+    def callback_thread():
+        with progress_module._LOCK:
+            held.set()
+            release.wait(5.0)
+
+    with progress("demo", stream=stream) as shown:
+        shown.submitted(2)
+        holder = threading.Thread(target=callback_thread)
+        holder.start()
+        held.wait(5.0)
+        started = time.monotonic()
+        progress_module.stop_all()          # what the Ctrl-C handler runs
+        waited = time.monotonic() - started
+        release.set()
+        holder.join()
+        drawn = len(stream.getvalue())
+        shown.done(1)                        # a late callback draws nothing
+        assert len(stream.getvalue()) == drawn
+    assert waited < 0.5, f"stop_all waited {waited:.2f} s for a lock"
+    assert shown.stopped and shown.bar.disable    # closed (cleared) on the way out
+    assert active() is None
