@@ -20,6 +20,28 @@ from ..ranking import Ranked, own_floor
 
 RESTART_EVALUATIONS = 10     # least-squares evaluations of the fresh fit (a calibration's budget)
 TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a coefficient's starts, x its typical value (forms.tier, forms.shape)
+LADDER_RATIO = 2.5           # beyond the tilts, each start this far from the last, towards a bound
+INSIDE_BOUND = 0.9           # the last start on a side, as a fraction of that bound
+
+
+def reach(coefficient) -> list[float]:
+    """The values a coefficient's starts take (forms.tier's screening, forms.shape's next
+    order): TILTS x its typical value, then on towards each bound, LADDER_RATIO apart, the
+    last at INSIDE_BOUND of it.  The typical is a probe's step, small beside the range a
+    law may need: a mount at bearing B at a fifth of its stiffness (c1 = -0.8, the hidden
+    matrix) lay beyond the tilts' -0.4 .. 0.6, and the tier proposed nothing; a mount
+    stiffening (c3 = 1 against a typical of 0.05) beyond the tilts' 0.15."""
+    values = [tilt * coefficient.typical for tilt in TILTS]
+    for bound in (coefficient.upper, coefficient.lower):
+        last = max(values) if bound > 0 else min(values)
+        if bound == 0 or last * bound <= 0:
+            continue
+        while abs(last) < INSIDE_BOUND * abs(bound):
+            last = last * LADDER_RATIO
+            if abs(last) >= INSIDE_BOUND * abs(bound):
+                last = INSIDE_BOUND * bound
+            values.append(last)
+    return values
 
 
 def tilt_share(coefficient, value: float, pivot: float) -> float:

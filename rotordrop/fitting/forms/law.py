@@ -104,7 +104,7 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
     """The verdict's ``form``: port, variable, law curve and band over the visited
     range, coefficients with intervals, errors before and after (floor units), phase."""
     form, chosen = proposal["form"], proposal["chosen"]
-    visited = list(visited(form, chosen.model, evaluator.record))[:2]
+    visited = list(proposal.get("visited") or visited(form, chosen.model, evaluator.record))[:2]   # the tier's, once
     x = np.linspace(visited[0], visited[1], CURVE_POINTS)
     own = chosen.candidate.parts[-1].name
     nested = proposal["nested"]

@@ -13,7 +13,8 @@ The method, in order:
    stronger of the two.
 2. Screening: each form's first coefficient jointly with the base's parameters, from
    the best of tilted starts (the law pivoting about the catalog's compromise at a few
-   points of the visited range), each scored under its own floor, then one Gauss-Newton
+   points of the visited range; the coefficient at multiples of its typical value and on
+   towards its bounds, ``forms.bases.reach``), each scored under its own floor, then one Gauss-Newton
    step and a short fit (SCREEN_EVALUATIONS); only a ranking: the best SCREENED_FITS forms that lower the
    base's whitened error are fitted further.
 3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
@@ -46,7 +47,7 @@ from ..ranking import Ranked, own_floor
 from ..uncertainty import parameter_uncertainty, whitened_jacobian
 from ..verdict import partner_claimed
 from ...progress import stage
-from .bases import TILTS, catalog_best, restarted, tilt_share
+from .bases import catalog_best, reach, restarted, tilt_share
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
 from .scan_limits import form_limits
@@ -109,6 +110,7 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
               "catalog_alike": catalog_alike, "conditional": conditional}
     if proposal is not None:
         stage("forms: the law and its band")
+        proposal["visited"] = list(visited(proposal["form"], proposal["chosen"].model, evaluator.record))
         proposal["next_order"] = next_order(proposal, _joint, evaluator, FORM_EVALUATIONS,
                                             lambda joint, z, floor: gauss_newton_start(joint, z, evaluator, floor))
         report["proposed"] = law_report(proposal, proposal["against"], evaluator, visited)
@@ -264,22 +266,23 @@ def _own_floor_score(model, evaluator):
 
 
 def tilted_starts(form: Form, joint, z0, pivot: float) -> list[np.ndarray]:
-    """z0 and the form's first coefficient at each of TILTS x its typical value, the law
-    kept at ``pivot`` (in the form's scaled variable) where the form builds on a catalog
-    constant (friction's mu): the catalog's fit is a compromise of the law over the range,
-    so a tilted law pivots about a point inside it (which one depends on where the record
-    weighs the law most: the load-weighted mean, the middle, two thirds of the range)."""
+    """z0 and the form's first coefficient at each of its ``reach`` (TILTS x its typical
+    value, then on towards its bounds), the law kept at ``pivot`` (in the form's scaled
+    variable) where the form builds on a catalog constant (friction's mu): the catalog's
+    fit is a compromise of the law over the range, so a tilted law pivots about a point
+    inside it (which one depends on where the record weighs the law most: the
+    load-weighted mean, the middle, two thirds of the range)."""
     values = joint.values(z0)
     own = form.effect_name(1)
     first = form.coefficients[0]
     lo, hi = joint.bounds()
     starts = [np.asarray(z0, float)]
-    for tilt in TILTS:
+    for value in reach(first):
         moved = {name: dict(v) for name, v in values.items()}
-        moved[own][first.name] = tilt * first.typical
+        moved[own][first.name] = value
         if form.companion and form.companion in moved:
             constant = next(iter(moved[form.companion]))
-            moved[form.companion][constant] -= tilt_share(first, tilt * first.typical, pivot)
+            moved[form.companion][constant] -= tilt_share(first, value, pivot)
         try:
             z = joint.to_z(moved, joint.offset(z0))
         except (ValueError, ArithmeticError):
