@@ -120,10 +120,11 @@ def gains_covered(diagnosis, chain) -> tuple[int, int, int]:
     return inside, total, len(found.get("at_prior_edge") or [])
 
 
-def zeros_covered(diagnosis, chain, span: float, what: str = "zero") -> tuple[int, int, int]:
+def zeros_covered(diagnosis, chain, span: float, what: str = "zero", misses: list | None = None) -> tuple[int, int, int]:
     """(zeros whose 95 % interval holds the truth, zeros reported with an interval, zeros at
     their prior's edge) of the diagnosis's profiled zeros against the chain's (0 where none);
-    ``what="drift"``: the same of the drifts (m/s; the chain's drift over ``span`` s)."""
+    ``what="drift"``: the same of the drifts (m/s; the chain's drift over ``span`` s).
+    ``misses``: given, each interval missing its truth is appended to it as a line."""
     found = ((diagnosis.measurement_chain or {}).get("zeros") or {})
     truth = chain.get("zeros", {}) if what == "zero" else {c: v / span for c, v in chain.get("drift", {}).items()}
     loose = set(found.get("not_constrained") or [])
@@ -133,7 +134,12 @@ def zeros_covered(diagnosis, chain, span: float, what: str = "zero") -> tuple[in
             continue
         total += 1
         interval = entry[f"{what}_interval"]
-        inside += interval[0] <= truth.get(c, 0.0) <= interval[1]
+        held = interval[0] <= truth.get(c, 0.0) <= interval[1]
+        inside += held
+        if not held and misses is not None:
+            centre, half = 0.5 * (interval[0] + interval[1]), 0.5 * (interval[1] - interval[0])
+            misses.append(f"{what} {c}: truth {truth.get(c, 0.0):.3g}, interval [{interval[0]:.3g}, {interval[1]:.3g}]"
+                          f" ({abs(truth.get(c, 0.0) - centre) / max(half, 1e-300):.2f} half-widths off)")
         edge += bool(entry.get("at_prior_edge"))
     return inside, total, edge
 
@@ -159,7 +165,8 @@ def main() -> int:
     right = inside_total = total_total = gains_inside = gains_total = at_edge = 0
     zeros_inside = zeros_total = zeros_edge = drifts_inside = drifts_total = 0
     started = time.perf_counter()
-    print("| # | truth | chain | verdict | right | intervals | gains | zeros | s |\n|---|---|---|---|---|---|---|---|---|")
+    print("| # | truth | chain | verdict | right | intervals | gains | zeros | drifts | s |\n"
+          "|---|---|---|---|---|---|---|---|---|---|")
     for k in range(args.records):
         effect, values = EFFECTS[k % len(EFFECTS)]
         chain = draw_chain(rng, parts)
@@ -175,16 +182,19 @@ def main() -> int:
         inside_total, total_total = inside_total + inside, total_total + total
         g_inside, g_total, g_edge = gains_covered(d, chain)
         gains_inside, gains_total, at_edge = gains_inside + g_inside, gains_total + g_total, at_edge + g_edge
-        z_inside, z_total, z_edge = zeros_covered(d, chain, args.t_end)
+        missed = []
+        z_inside, z_total, z_edge = zeros_covered(d, chain, args.t_end, misses=missed)
         zeros_inside, zeros_total, zeros_edge = zeros_inside + z_inside, zeros_total + z_total, zeros_edge + z_edge
-        d_inside, d_total, _ = zeros_covered(d, chain, args.t_end, "drift")
+        d_inside, d_total, _ = zeros_covered(d, chain, args.t_end, "drift", misses=missed)
         drifts_inside, drifts_total = drifts_inside + d_inside, drifts_total + d_total
         described = ", ".join(f"{key}" for key in chain)
         verdict = "unexplained" if d.unexplained else (", ".join(d.missing_effects + d.recalibrate) or "nothing")
         print(f"| {k} | {effect} | {described} (rate {chain.get('rate', 20000):g}) | {verdict} | "
               f"{'yes' if ok else 'NO'} | {inside}/{total} | {g_inside}/{g_total} | {z_inside}/{z_total} | "
-              f"{time.perf_counter() - t0:.0f} |",
+              f"{d_inside}/{d_total} | {time.perf_counter() - t0:.0f} |",
               flush=True)
+        for line in missed:
+            print(f"|   | missed: {line} |", flush=True)
     print(f"\nverdicts right: {right}/{args.records}; intervals holding the truth: {inside_total}/{total_total}; "
           f"gain intervals holding the truth: {gains_inside}/{gains_total}, gains at their prior's edge: {at_edge}; "
           f"zero intervals holding the truth: {zeros_inside}/{zeros_total}, zeros at their prior's edge: {zeros_edge}; "
