@@ -3,7 +3,7 @@
 wrong law?
 
 Each case lays one law on the reference rig (a form's coefficients set on the FMUs'
-built-in parameters, or a law at one AMB only, which no form spans), co-simulates a
+built-in parameters: both bearings' or AMBs', or one's), co-simulates a
 noisy drop, diagnoses it from the baseline with the catalog alone, and runs the forms
 tier where the catalog leaves it unexplained.  Each row is classed:
 
@@ -36,7 +36,6 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rotordrop.effects import CATALOG, Effect, EffectParameter, register_effect  # noqa: E402
 from rotordrop.fitting.diagnose import diagnose  # noqa: E402
 from rotordrop.fitting.evaluator import EVALUATION_MAX_STEP, Evaluator  # noqa: E402
 from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered  # noqa: E402
@@ -45,19 +44,6 @@ from rotordrop.fitting.forms.tier import propose_form  # noqa: E402
 from rotordrop.model_file import ModelSpec  # noqa: E402
 from rotordrop.simulation import scenario_for, simulate_record  # noqa: E402
 from rotordrop.workers.pool import shutdown_pools  # noqa: E402
-
-AMB_A_ONLY = "bench_amb_residual_A"
-
-
-def amb_residual_a(values):      # module level: spawned workers find it by reference
-    """The AMB residual form's share at AMB A alone: a law no form spans (the form is both AMBs')."""
-    return {"amb_A": {"residual_c1": float(values["c1"])}}
-
-
-register_effect(Effect(AMB_A_ONLY, "benchmark only: AMB A's force lingering after the failure, B's gone",
-                       (EffectParameter("c1", "1", 0.0, 1.0, 0.0, 0.3),), amb_residual_a))
-OFFERED = [n for n in CATALOG if n != AMB_A_ONLY]
-
 
 @dataclass(frozen=True)
 class Case:
@@ -78,7 +64,7 @@ CASES = (
     Case("mount soft at B only c1=-0.6", {"mount_B_vs_displacement_1": {"c1": -0.6}}, "mount_B_vs_displacement"),
     Case("mount stiffening at B only c3=1", {"mount_B_vs_displacement_2": {"c1": 0.0, "c3": 1.0}},
          "mount_B_vs_displacement"),
-    Case("AMB residual at A only c1=0.3", {AMB_A_ONLY: {"c1": 0.3}}, "amb_residual_vs_time", in_basis=False),
+    Case("AMB residual at A only c1=0.3", {"amb_A_residual_vs_time_1": {"c1": 0.3}}, "amb_A_residual_vs_time"),
 )
 
 
@@ -142,7 +128,7 @@ def run_case(case: Case, t_end: float, seed: int, log) -> dict:
     record = make_record(case, t_end, seed)
     evaluator = Evaluator(record, max_step=EVALUATION_MAX_STEP)
     started = time.perf_counter()
-    diagnosis = diagnose(record, effects=OFFERED, evaluator=evaluator, forms=False, log=log, limits=False)
+    diagnosis = diagnose(record, evaluator=evaluator, forms=False, log=log, limits=False)
     catalog_s = time.perf_counter() - started
     row = {"case": case.name, "catalog_s": catalog_s, "catalog_verdict":
            f"missing={diagnosis.missing_effects} recal={diagnosis.recalibrate} unexpl={diagnosis.unexplained}",

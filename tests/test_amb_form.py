@@ -167,3 +167,19 @@ def test_the_tier_proposes_the_amb_residual_with_the_truth_in_its_intervals_and_
     truth_curve = np.array([own_share(v, **WORLD_TRUTH) for v in curve["x"]])
     assert np.all((np.asarray(curve["low"]) <= truth_curve + 1e-12) & (truth_curve <= np.asarray(curve["high"]) + 1e-12))
     assert proposed["whitened_after"] <= 2.5 < proposed["whitened_before"]
+
+
+def test_one_ambs_residual_form_holds_that_plane_alone(private_fmu_cache):
+    """``amb_A_residual_vs_time`` sets AMB A's own parameters only, and in a co-simulated
+    fall its lift holds plane A up while plane B falls as in the plain drop: the tilt the
+    two planes' probes tell from both AMBs' share."""
+    one = FORM_BY_NAME["amb_A_residual_vs_time"]
+    with registered([one, FORM]):
+        assert CATALOG[one.effect_name(1)].fmu_parameters({"c1": 0.3}) == {"amb_A": {"residual_c1": 0.3}}
+        plain = simulate(ModelSpec(), SHORT_DROP)
+        held = simulate(ModelSpec().with_effect(one.effect_name(1), {"c1": 0.5}), SHORT_DROP)
+    falling = (plain.t > SHORT_DROP.t_fail) & (plain.t < SHORT_DROP.t_fail + 0.006)   # before the first impact
+    lift_a = held.positions["A"][1][falling] - plain.positions["A"][1][falling]
+    lift_b = held.positions["B"][1][falling] - plain.positions["B"][1][falling]
+    assert lift_a[-1] > 1e-6                              # plane A held up by um
+    assert abs(lift_b[-1]) < 0.5 * lift_a[-1]             # plane B much less: the rotor tilts

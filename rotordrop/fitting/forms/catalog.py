@@ -191,6 +191,8 @@ LAWS = {
     "mount_A_vs_displacement": _mount,
     "mount_B_vs_displacement": _mount,
     "amb_residual_vs_time": _amb_residual,
+    "amb_A_residual_vs_time": _amb_residual,
+    "amb_B_residual_vs_time": _amb_residual,
     "race_drag_vs_spin": _race_drag,
 }
 
@@ -221,11 +223,17 @@ FORMS = (
            (Coefficient("c1", 0.2, -0.9, 3.0), Coefficient("c3", 0.05, -0.2, 2.0)), built_in="mount_form",
            scale=physics.MOUNT_SCALE, roles=(f"bearing_{b}",), in_series=("mount_stiffness", "contact_stiffness"))
       for b in "AB"),
-    Form("amb_residual_vs_time", None, "AMB after failure (both AMBs)", "time since failure t - t_fail (s)",
-         "share of the AMB's own force left (1)", "(1 - tau)^2 (c1 + c2 tau), tau = (t - t_fail) / 0.02 s < 1",
-         "0 (exp(-(t - t_fail) / tau) with amb_decay)",
-         (Coefficient("c1", 0.1, -1.0, 1.5), Coefficient("c2", 0.1, -3.0, 3.0)), built_in="residual",
-         scale=RESIDUAL_TIME, roles=AMB_ROLES, replaces=("amb_decay",)),
+    # the AMBs' residual: both alike, or one AMB's alone (a coil or amplifier of one plane
+    # that fails later or holds more: its lift tilts the falling rotor, which the probes of
+    # the two planes tell from both AMBs' share); the built-in parameters on those AMBs' FMUs
+    *(Form(name, None, f"AMB after failure ({where})", "time since failure t - t_fail (s)",
+           "share of the AMB's own force left (1)", "(1 - tau)^2 (c1 + c2 tau), tau = (t - t_fail) / 0.02 s < 1",
+           "0 (exp(-(t - t_fail) / tau) with amb_decay)",
+           (Coefficient("c1", 0.1, -1.0, 1.5), Coefficient("c2", 0.1, -3.0, 3.0)), built_in="residual",
+           scale=RESIDUAL_TIME, roles=roles, replaces=("amb_decay",))
+      for name, where, roles in (("amb_residual_vs_time", "both AMBs", AMB_ROLES),
+                                 ("amb_A_residual_vs_time", "AMB A", ("amb_A",)),
+                                 ("amb_B_residual_vs_time", "AMB B", ("amb_B",)))),
     Form("race_drag_vs_spin", None, "inner-race drag (both bearings)", "race spin w_b (rad/s)",
          "inner-race drag torque (N m)", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b + 0.005 N m (c1 v + c2 v^2), "
          "v = |w_b| / 1000 rad/s", "T_d tanh(w_b / 0.1 rad/s) + b_ir w_b",

@@ -236,8 +236,9 @@ def write_draft(form_report: dict, diagnosed: ModelSpec, record: str, folder: Pa
 
 def _built_in_only(form) -> dict:
     """What the draft of a form with no physics term says: how it runs, and its law file's code."""
-    if form.name == "amb_residual_vs_time":
-        return {"how": AMB_HOW, "where": "fmus/amb/model.py", "roles_text": "both AMBs",
+    if form.built_in == "residual":
+        where = "both AMBs" if len(form.roles) > 1 else form.roles[0].replace("_", " ").replace("amb", "AMB")
+        return {"how": AMB_HOW, "where": "fmus/amb/model.py", "roles_text": where,
                 "function": AMB_FUNCTION.format(residual_time=RESIDUAL_TIME)}
     if form.built_in == "mount_form":
         where = " and ".join(role.replace("_", " ") for role in form.roles)

@@ -31,7 +31,7 @@ def visited_range(form: Form, model, record) -> list[float]:
     form needs no simulation: the drop visits every time since failure up to its end, and
     the form's basis lives on its first RESIDUAL_TIME (zero beyond, where the catalog's law
     holds), so that is its range."""
-    if form.name == "amb_residual_vs_time":
+    if form.built_in == "residual":   # the AMBs' residual, both or one
         high = max(0.0, min(RESIDUAL_TIME, record.t_end - record.t_fail))
         return [0.0, high, 0.5 * high]
     result = simulate(model, scenario_for(model, record.speed0, record.t_fail, record.t_end), rate=record.rate)
@@ -131,7 +131,7 @@ def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
 def outside_of(form: Form) -> str:
     """What the law is beyond the range reported: unconstrained by the record, or, for the
     AMB's residual (whose basis ends RESIDUAL_TIME after the failure), the catalog's law."""
-    if form.name == "amb_residual_vs_time":
+    if form.built_in == "residual":   # the AMBs' residual, both or one
         return f"the form ends {RESIDUAL_TIME * 1e3:g} ms after the failure: the catalog's law"
     return "not constrained"
 
