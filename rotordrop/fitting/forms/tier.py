@@ -47,7 +47,7 @@ from ..ranking import Ranked, own_floor
 from ..uncertainty import parameter_uncertainty, whitened_jacobian
 from ..verdict import partner_claimed
 from ...progress import stage
-from .bases import catalog_best, reach, restarted, tilt_share
+from .bases import TILTS, catalog_best, reach, restarted, tilt_share
 from .catalog import FORMS, Form, registered
 from .law import law_report, phase_of_gain, visited_range
 from .scan_limits import form_limits
@@ -217,8 +217,15 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
     for form in forms:
         joint, z0 = _joint(form, 1, base)
         span = list(visited(form, base.model, evaluator.record))
-        pivots = {span[2] if len(span) > 2 else 0.5 * span[1], 0.5 * span[1], 0.7 * span[1]}
-        starts = [z0] + [z for pivot in sorted(pivots) for z in tilted_starts(form, joint, z0, pivot / form.scale)[1:]]
+        weighted = span[2] if len(span) > 2 else 0.5 * span[1]
+        first = form.coefficients[0]
+        # the whole reach about the weighted pivot; about the others (where a catalog constant
+        # is kept at all) the tilts only: each start costs its floor (D14: 919 simulations
+        # with the reach about all three, against 750 with the tilts alone)
+        tilts = [tilt * first.typical for tilt in TILTS]
+        pivots = [(weighted, reach(first))] + [(p, tilts) for p in (0.5 * span[1], 0.7 * span[1]) if p != weighted]
+        starts = [z0] + [z for pivot, values in pivots
+                         for z in tilted_starts(form, joint, z0, pivot / form.scale, values)[1:]]
         starts = list({tuple(np.round(z, 12)): z for z in starts}.values())   # a form with no constant: one set
         for z in starts:
             evaluator.submit(joint.model(z))                                  # side by side
@@ -265,20 +272,20 @@ def _own_floor_score(model, evaluator):
     return whitened, floor
 
 
-def tilted_starts(form: Form, joint, z0, pivot: float) -> list[np.ndarray]:
-    """z0 and the form's first coefficient at each of its ``reach`` (TILTS x its typical
-    value, then on towards its bounds), the law kept at ``pivot`` (in the form's scaled
+def tilted_starts(form: Form, joint, z0, pivot: float, values=None) -> list[np.ndarray]:
+    """z0 and the form's first coefficient at each of ``values`` (default its ``reach``:
+    TILTS x its typical value, then on towards its bounds), the law kept at ``pivot`` (in the form's scaled
     variable) where the form builds on a catalog constant (friction's mu): the catalog's
     fit is a compromise of the law over the range, so a tilted law pivots about a point
     inside it (which one depends on where the record weighs the law most: the
     load-weighted mean, the middle, two thirds of the range)."""
-    values = joint.values(z0)
+    start = joint.values(z0)
     own = form.effect_name(1)
     first = form.coefficients[0]
     lo, hi = joint.bounds()
     starts = [np.asarray(z0, float)]
-    for value in reach(first):
-        moved = {name: dict(v) for name, v in values.items()}
+    for value in (reach(first) if values is None else values):
+        moved = {name: dict(v) for name, v in start.items()}
         moved[own][first.name] = value
         if form.companion and form.companion in moved:
             constant = next(iter(moved[form.companion]))
