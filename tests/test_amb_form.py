@@ -183,3 +183,27 @@ def test_one_ambs_residual_form_holds_that_plane_alone(private_fmu_cache):
     lift_b = held.positions["B"][1][falling] - plain.positions["B"][1][falling]
     assert lift_a[-1] > 1e-6                              # plane A held up by um
     assert abs(lift_b[-1]) < 0.5 * lift_a[-1]             # plane B much less: the rotor tilts
+
+
+def test_one_ambs_residual_law_is_drafted_as_a_plugin_on_that_amb_alone(tmp_path):
+    from rotordrop.workers.plugins import load_plugin
+    one = FORM_BY_NAME["amb_B_residual_vs_time"]
+    before = set(CATALOG)
+    try:
+        with registered([one]):
+            candidate = effect_candidate(ModelSpec(), one.effect_name(2))
+            z = candidate.to_z(TRUTH)
+            x = np.linspace(0.0, 0.02, 9)
+            report = {"form": one.name, "effect": one.effect_name(2), "port": one.port, "variable": one.variable,
+                      "law_quantity": one.law_quantity, "basis": one.basis, "catalog_law": one.catalog_law,
+                      "coefficients": TRUTH, "intervals": {}, "visited_range": [0.0, 0.02],
+                      "curve": law_curve(one, candidate, z, 1e-6 * np.eye(z.size), x),
+                      "model_effects": {one.effect_name(2): TRUTH}, "model_parameters": {}}
+        law_file, plugin, _, _ = write_draft(report, ModelSpec(), "amb_world", tmp_path / "draft")
+        assert plugin.name == f"drafted_{one.name}.py" and "def " in law_file.read_text()
+        assert "AMB B" in plugin.read_text()
+        load_plugin(plugin)
+        assert CATALOG[plugin.stem].fmu_parameters(TRUTH) == {"amb_B": {"residual_c1": 0.4, "residual_c2": 0.6}}
+    finally:
+        for name in set(CATALOG) - before:
+            CATALOG.pop(name)
