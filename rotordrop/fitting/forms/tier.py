@@ -208,7 +208,8 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
     penalise the true law's own chaotic part and ranked a local minimum above it.
 
     A form none of whose starts lowers the base's whitened error is fitted from its best
-    start only, and only if one Gauss-Newton step from there lowers the score (else its
+    start near the catalog's fit (``_starts``) only, and only if one Gauss-Newton step from
+    there lowers the score (else its
     entry is that start, which ``_screened`` then drops): on D14 three of five forms ended
     their three short fits exactly at the base (the form off), about 80 simulations each,
     40 % of the tier's time on forms it could not keep; friction vs slip, whose best start
@@ -216,17 +217,7 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
     out = []
     for form in forms:
         joint, z0 = _joint(form, 1, base)
-        span = list(visited(form, base.model, evaluator.record))
-        weighted = span[2] if len(span) > 2 else 0.5 * span[1]
-        first = form.coefficients[0]
-        # the whole reach about the weighted pivot; about the others (where a catalog constant
-        # is kept at all) the tilts only: each start costs its floor (D14: 919 simulations
-        # with the reach about all three, against 750 with the tilts alone)
-        tilts = [tilt * first.typical for tilt in TILTS]
-        pivots = [(weighted, reach(first))] + [(p, tilts) for p in (0.5 * span[1], 0.7 * span[1]) if p != weighted]
-        starts = [z0] + [z for pivot, values in pivots
-                         for z in tilted_starts(form, joint, z0, pivot / form.scale, values)[1:]]
-        starts = list({tuple(np.round(z, 12)): z for z in starts}.values())   # a form with no constant: one set
+        starts, near = _starts(form, joint, z0, list(visited(form, base.model, evaluator.record)))
         for z in starts:
             evaluator.submit(joint.model(z))                                  # side by side
         with ThreadPoolExecutor(min(len(starts), SIDE_BY_SIDE)) as threads:  # the floors too
@@ -237,7 +228,7 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
         lowering = bool(order) and scored[order[0]][0] < base.whitened
         best = None
         if order and not lowering:
-            k = order[0]
+            k = next((k for k in order if k < near), order[0])   # the best near the catalog's fit
             z_start = gauss_newton_start(joint, starts[k], evaluator, scored[k][1])
             if np.array_equal(z_start, starts[k]):                   # not even the linearised step helps
                 best = (form, scored[k][0], starts[k], scored[k][1])
@@ -255,6 +246,28 @@ def _screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
         if best is not None:
             out.append(best)
     return sorted(out, key=lambda entry: entry[1])
+
+
+def _starts(form, joint, z0, span) -> tuple[list, int]:
+    """(the screening's starts, how many of them come first as *near* the catalog's fit):
+    z0 and the tilts about each pivot (the load-weighted mean, the middle and two thirds of
+    ``span``, the visited range), then the coefficient on towards its bounds (the rest of
+    its ``reach``) about the weighted pivot alone (each start costs its floor: D14's tier
+    took 919 simulations with the reach about all three pivots, 750 with the tilts alone).
+    A far start earns a fit only by lowering the base by itself: one that does not is no
+    direction a step from the catalog's fit should take (a far start that scored best of
+    those that did not lower the base took the AMB residual's one Gauss-Newton step, which
+    went nowhere, where the best tilt's step had led to the truth: forms matrix, seed 12)."""
+    first = form.coefficients[0]
+    tilts = [tilt * first.typical for tilt in TILTS]
+    weighted = span[2] if len(span) > 2 else 0.5 * span[1]
+    near = [z0] + [z for pivot in sorted({weighted, 0.5 * span[1], 0.7 * span[1]})
+                   for z in tilted_starts(form, joint, z0, pivot / form.scale, tilts)[1:]]
+    far = tilted_starts(form, joint, z0, weighted / form.scale, reach(first)[len(TILTS):])[1:]
+    near = list({tuple(np.round(z, 12)): z for z in near}.values())   # a form with no constant: one set
+    kept = {tuple(np.round(z, 12)) for z in near}
+    far = [z for z in far if tuple(np.round(z, 12)) not in kept]
+    return near + far, len(near)
 
 
 def _short_fit(form, joint, z_start, evaluator, floor) -> tuple:
