@@ -104,6 +104,21 @@ def values_match(case: Case, top) -> str:
     return "yes" if ok else "no"
 
 
+def _tier(d) -> str:
+    """What the forms tier said of an unexplained record: the law proposed, else the
+    detection limit it gave bearing B's mount form (the out-of-catalog case's truth)."""
+    report = getattr(d, "form", None)
+    if not report:
+        return ""
+    proposed = report.get("proposed")
+    if proposed:
+        coefficients = ", ".join(f"{k} {v:.3g} [{lo:.3g}, {hi:.3g}]" for k, v in proposed["coefficients"].items()
+                                 for lo, hi in [proposed["intervals"][proposed["effect"]][k]])
+        return f"; form {proposed['form']} {coefficients}"
+    limit = next((v for k, v in (report.get("detection_limits") or {}).items() if k.startswith("mount_B")), None)
+    return f"; no form proposed (mount_B limit {limit})"
+
+
 def run_case(case: Case, t_end: float, workers: int, seed: int) -> dict:
     from rotordrop.fitting.diagnose import diagnose
     record = make_record(case, case.t_end or t_end, seed)
@@ -119,7 +134,7 @@ def run_case(case: Case, t_end: float, workers: int, seed: int) -> dict:
             "within_30": values_match(case, top) if top else "-",
             "reduction": top.reduction if top else 0.0, "whitened": top.whitened if top else d.baseline_whitened,
             "baseline_whitened": d.baseline_whitened,
-            "verdict": f"missing={d.missing_effects} recal={d.recalibrate} unexpl={d.unexplained}",
+            "verdict": f"missing={d.missing_effects} recal={d.recalibrate} unexpl={d.unexplained}{_tier(d)}",
             "correct": correct, "seconds": seconds, "simulations": d.simulations}
 
 
