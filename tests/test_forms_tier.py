@@ -162,7 +162,7 @@ def test_a_form_that_takes_a_catalog_laws_place_at_its_port_is_fitted_without_it
     form is fitted in its place (``Form.replaces``), while a friction form keeps the
     base it builds on.  (Fitted beside the decay, a 30 % residual stalled at 6.32 floor
     units on a co-simulated drop, 0.81 in its place: benchmarks/forms_matrix.py.)"""
-    from rotordrop.fitting.forms.tier import _parts
+    from rotordrop.fitting.forms.screening import parts_of as _parts
     model = ModelSpec(loaded_rig=REFERENCE_RIG)
 
     def base_of(effect, values):

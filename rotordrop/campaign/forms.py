@@ -119,7 +119,7 @@ def _start(form, joint, flagged, campaign, evaluators) -> list[dict]:
     if rig:
         return [line]
     # the law tilted about points of the range the drops visited, as the single-record tier
-    # starts it (forms.tier.tilted_starts): each drop's constant is its law's mean weighted by
+    # starts it (forms.screening.tilted_starts): each drop's constant is its law's mean weighted by
     # its contacts, and on C05-C07 those pivots sit low, so the drops' line (mu 0.074, c1
     # 0.099) ended at 1.73 floor units where the truth (0.06, 0.04) is 0.81
     starts = [line]
