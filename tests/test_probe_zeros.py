@@ -308,3 +308,51 @@ def test_the_zeros_are_in_the_text_and_the_report(drop):
     line = zero_lines(zeros)[0]
     assert "y_A zero +15." in line or "y_A zero +14." in line
     assert "Probe zeros and drifts fitted" in _zero_table(zeros) and "taken as known" in _zero_table(None)
+
+
+def test_the_noise_models_inflation_is_the_low_passed_noises_long_run_variance():
+    """(sum h)^2 / sum h^2 of the probe's filter: white noise through it, its batch means
+    over long records (independent of the drift code) tell the same."""
+    from rotordrop.chain.filters import lowpass
+    from rotordrop.chain.zeros import noise_inflation
+    rng = np.random.default_rng(11)
+    assert noise_inflation(RATE, None) == 1.0
+    for bandwidth, order in ((2148.0, 2), (5000.0, 1)):
+        noise = lowpass(rng.normal(size=400_000), RATE, bandwidth, order, hold="step")   # as the instruments do
+        means = noise.reshape(-1, 400).mean(axis=1)
+        measured = 400 * np.var(means) / np.var(noise)
+        assert noise_inflation(RATE, bandwidth, order) == pytest.approx(measured, rel=0.1)
+
+
+def test_a_low_passed_noise_holds_the_drifts_only_with_the_noise_models_inflation():
+    """Through a second-order 2148 Hz probe, with the slow columns a levitated fit has (a
+    few decaying free modes and hum lines beside [1, t]): the remainder's batch means read the noise as
+    whiter than it is (the fit took its low frequencies), so the drifts' intervals held
+    their truth too seldom; with the chain's noise model as their floor, at the nominal
+    rate (flat prior: coverage, not shrinkage)."""
+    import rotordrop.chain.zeros as zeros_module
+    from rotordrop.chain.filters import lowpass
+    from rotordrop.chain.zeros import noise_inflation
+    bandwidth, order = 2148.0, 2
+    priors = ZeroPriors(TYPICAL_ZERO_TOLERANCE, 1.0)      # a drift prior far wider than the data
+    held = {True: 0, False: 0}
+    total = 0
+    for seed in range(60):
+        rng = np.random.default_rng(5000 + seed)
+        measured, model = world(seed, {}, {})
+        extra = {c: lowpass(rng.normal(0.0, 3e-6, measured.t.size), RATE, bandwidth, order, hold="step")
+                 for c in POSITION_COLUMNS}
+        measured = replace(measured, x={p: model.x[p] + extra[f"x_{p}"] for p in "AB"},
+                           y={p: model.y[p] + extra[f"y_{p}"] for p in "AB"})
+        rows = rows_of(measured)
+        t = measured.t[rows.levitated]
+        slow = np.column_stack([np.exp(-(t - t[0]) / tau) for tau in (0.002, 0.004, 0.008, 0.016)]   # free modes
+                               + [f(2 * np.pi * k * 50.0 * t) for k in (1, 2, 3) for f in (np.cos, np.sin)])  # hum
+        for floored in (True, False):
+            floor = noise_inflation(RATE, bandwidth, order) if floored else 1.0
+            fit, _ = fit_zeros(measured, model, replace(rows, nuisances=slow, noise_inflation=floor), priors)
+            for c in POSITION_COLUMNS:
+                held[floored] += abs(fit.drifts[c]) <= INTERVAL_Z * np.sqrt(fit.covariance[c][1, 1])
+        total += len(POSITION_COLUMNS)
+    assert 0.90 <= held[True] / total <= 1.0, held                 # issue 28's 90-100 % (92.9 % measured)
+    assert held[False] / total <= held[True] / total - 0.05, held   # 84.2 % without the floor

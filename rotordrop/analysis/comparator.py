@@ -17,7 +17,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, with_hum
-from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns,
+from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, noise_inflation,
+                           spin_columns,
                            widened_for_gains, with_zeros)
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until, settling_columns
@@ -87,8 +88,10 @@ class Comparator:
         fall[slice(*early_range(record.t, record.t_fail))] = True
         hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
         free = settling_columns(t, modes, record.t[0], settled_after, self.case.policy.mode_visible)
+        chain = self.case.chain
         return ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
-                        hum.shape[1], self.case.policy.fall_batches)
+                        hum.shape[1], self.case.policy.fall_batches,
+                        noise_inflation(record.rate, chain.probe_bandwidth, chain.probe_order))
 
     def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
         """The comparison's two sides for ``simulated``: (``simulated`` with the record's

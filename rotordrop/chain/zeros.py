@@ -173,6 +173,7 @@ class ZeroRows:
     nuisances: np.ndarray
     hum_columns: int = 0
     batches: int = DEFAULT_CHAIN_POLICY.fall_batches   # the fall's, for the zero's variance (_posterior_mean)
+    noise_inflation: float = 1.0   # the chain's noise model's long-run over plain variance (``noise_inflation``)
 
     @property
     def usable(self) -> bool:
@@ -193,7 +194,10 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
     for name in POSITION_COLUMNS:
         difference = channel(measured, name)[rows.levitated] - np.interp(t, simulated.t, channel(simulated, name))
         left = _left(design, difference)
-        sigma = _scatter(left, design.shape[1]) * math.sqrt(_correlation_inflation(left))
+        # the remainder's own batch means, but never below what the chain's noise model says: the fit
+        # on slow columns takes the remainder's low frequencies with it, so its batch means read the
+        # low-passed noise as whiter than it is (``noise_inflation``)
+        sigma = _scatter(left, design.shape[1]) * math.sqrt(max(_correlation_inflation(left), rows.noise_inflation))
         # the level (column 0) is free: zero + a static shift the model may lack; the drift's prior as a residual
         penalty = np.zeros((1, design.shape[1]))
         penalty[0, 1] = sigma / drift_sd
@@ -308,6 +312,26 @@ def _correlation_inflation(left: np.ndarray) -> float:
     if batches < 4:
         return 1.0
     return max(_long_run_variance(left, batches) / max(float(np.var(left)), 1e-300), 1.0)
+
+
+def noise_inflation(rate: float, bandwidth: float | None, order: int = 1) -> float:
+    """The long-run variance of the chain's noise over its variance: white noise through
+    the probes' low-pass (the chain's noise model, ``chain.spectrum``), (sum h)^2 / sum h^2
+    of the filter's unit-sample response h; 1 without a low-pass.
+
+    What a drift is read through: a slope over the levitated samples averages the noise
+    over the whole window, so its variance is the noise's at zero frequency, the long-run
+    variance.  Estimated from the levitated remainder alone it comes out low, because the
+    fit on [1, t, the free modes, ...] removed the remainder's own low frequencies: with
+    white noise of 1 um through a second-order 2148 Hz probe at 20 kHz (662 levitated
+    samples, 16 columns) the batch means gave 3.35 where the noise's is 4.65, and the
+    drift's interval held its truth 89.5 % of the time (flat prior, 200 records; a lag
+    model of the remainder, 3.65).  Measured in 0.11.0 (2026-12-24)."""
+    if not bandwidth:
+        return 1.0
+    from .filters import impulse_response   # here: scipy.signal only where a probe low-pass is known
+    h = impulse_response(rate, bandwidth, order)
+    return max(float(np.sum(h)) ** 2 / float(np.sum(h * h)), 1.0)
 
 
 def _long_run_variance(left: np.ndarray, batches: int) -> float:
