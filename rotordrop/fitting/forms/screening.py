@@ -141,10 +141,10 @@ def _own_floor_score(model, evaluator):
     return whitened, floor
 
 
-def tilted_starts(form: Form, joint, z0, pivot: float, values=None) -> list[np.ndarray]:
-    """z0 and the form's first coefficient at each of ``values`` (default its ``reach``:
-    TILTS x its typical value, then on towards its bounds), the law kept at ``pivot`` (in the form's scaled
-    variable) where the form builds on a catalog constant (friction's mu): the catalog's
+def tilted_starts(form: Form, joint, z0, pivot: float, values) -> list[np.ndarray]:
+    """z0 and the form's first coefficient at each of ``values`` (a part of its ``reach``:
+    TILTS x its typical value, then on towards its bounds), the law kept at ``pivot`` (in
+    the form's scaled variable) where the form builds on a catalog constant (friction's mu): the catalog's
     fit is a compromise of the law over the range, so a tilted law pivots about a point
     inside it (which one depends on where the record weighs the law most: the
     load-weighted mean, the middle, two thirds of the range)."""
@@ -153,7 +153,7 @@ def tilted_starts(form: Form, joint, z0, pivot: float, values=None) -> list[np.n
     first = form.coefficients[0]
     lo, hi = joint.bounds()
     starts = [np.asarray(z0, float)]
-    for value in (reach(first) if values is None else values):
+    for value in values:
         moved = {name: dict(v) for name, v in start.items()}
         moved[own][first.name] = value
         if form.companion and form.companion in moved:
