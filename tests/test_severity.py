@@ -15,9 +15,9 @@ from rotordrop.analysis.denoise import denoise_plane, recover_oscillations
 from rotordrop.chain.spectrum import estimate_noise_sigma
 from rotordrop.records import DropRecord, write_record
 from rotordrop.rig import load_rig
+from rotordrop.analysis.impacts import detect_impacts
 from rotordrop.analysis.severity import (
-    detect_impacts, lateral_kinetic_energy, plane_mass_shares, rotor_mass_properties, severity_indicators,
-    step_lengths)
+    lateral_kinetic_energy, plane_mass_shares, rotor_mass_properties, severity_indicators, step_lengths)
 
 RIG = load_rig("reference")
 C = RIG.backup_bearing_model.clearance   # 0.25 mm

@@ -42,20 +42,14 @@ def test_the_fmu_cache_key_follows_an_added_source_file(tmp_path, monkeypatch):
 from pathlib import Path   # noqa: E402
 
 from rotordrop.analysis.denoise import denoise_plane   # noqa: E402
-from rotordrop.analysis.severity import (IMPACT_MIN_SPEED, IMPACT_NEAR_CLEARANCE, IMPACT_NOISE_FACTOR,   # noqa: E402
-                                         IMPACT_SPAN, detect_impacts)
+from rotordrop.analysis.impacts import IMPACT_NEAR_CLEARANCE, detect_impacts, radial_motion   # noqa: E402
 
 DATA = Path(__file__).resolve().parents[1] / "rotordrop" / "data" / "independent"
 
 
 def impacts_by_the_loop(t, x, y, clearance, rate, t_start, t_stop):
     """``detect_impacts`` as 0.9.0 wrote it: every reversal of the radial velocity in turn."""
-    r = np.hypot(x, y)
-    v_r = np.gradient(r) * rate
-    span = max(1, int(round(IMPACT_SPAN * rate)))
-    in_span = (t >= t_start) & (t <= t_stop)
-    spread = 1.4826 * float(np.median(np.abs(v_r[in_span] - np.median(v_r[in_span])))) if in_span.any() else 0.0
-    min_speed = max(IMPACT_MIN_SPEED, IMPACT_NOISE_FACTOR * spread)
+    r, v_r, span, min_speed = radial_motion(t, x, y, rate, t_start, t_stop)   # the same threshold: the loop is what differs
     found = []
     for i in np.flatnonzero((v_r[:-1] > 0) & (v_r[1:] <= 0)) + 1:
         if not (t_start <= t[i] <= t_stop) or r[i] < IMPACT_NEAR_CLEARANCE * clearance:

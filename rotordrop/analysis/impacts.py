@@ -24,12 +24,7 @@ def detect_impacts(t: np.ndarray, x: np.ndarray, y: np.ndarray, clearance: float
     velocity over the span, which during a whirl or at rest is the residual noise of the
     denoised trajectory.  Candidates closer than IMPACT_SPAN keep the strongest.
     Returns [{"t", "i", "i_in", "i_out", "r", "v_in", "v_out"}] (m, m/s; v_out < 0)."""
-    r = np.hypot(x, y)
-    v_r = np.gradient(r) * rate
-    span = max(1, int(round(IMPACT_SPAN * rate)))
-    in_span = (t >= t_start) & (t <= t_stop)
-    spread = 1.4826 * float(np.median(np.abs(v_r[in_span] - np.median(v_r[in_span])))) if in_span.any() else 0.0
-    min_speed = max(IMPACT_MIN_SPEED, IMPACT_NOISE_FACTOR * spread)
+    r, v_r, span, min_speed = radial_motion(t, x, y, rate, t_start, t_stop)
     crossing = np.flatnonzero((v_r[:-1] > 0) & (v_r[1:] <= 0)) + 1
     crossing = crossing[(t_start <= t[crossing]) & (t[crossing] <= t_stop)
                         & ~(r[crossing] < IMPACT_NEAR_CLEARANCE * clearance)]
@@ -46,6 +41,23 @@ def detect_impacts(t: np.ndarray, x: np.ndarray, y: np.ndarray, clearance: float
             continue
         found.append(event)
     return found
+
+
+def impact_span(rate: float) -> int:
+    """IMPACT_SPAN in samples at ``rate`` (Hz), at least one."""
+    return max(1, int(round(IMPACT_SPAN * rate)))
+
+
+def radial_motion(t: np.ndarray, x: np.ndarray, y: np.ndarray, rate: float, t_start: float,
+                  t_stop: float) -> tuple[np.ndarray, np.ndarray, int, float]:
+    """(r (m), radial velocity (m/s), ``impact_span`` in samples, the speed an impact's
+    inbound and rebound velocities must exceed (m/s): IMPACT_MIN_SPEED, or
+    IMPACT_NOISE_FACTOR robust stds (MAD) of the radial velocity over [t_start, t_stop])."""
+    r = np.hypot(x, y)
+    v_r = np.gradient(r) * rate
+    in_span = (t >= t_start) & (t <= t_stop)
+    spread = 1.4826 * float(np.median(np.abs(v_r[in_span] - np.median(v_r[in_span])))) if in_span.any() else 0.0
+    return r, v_r, impact_span(rate), max(IMPACT_MIN_SPEED, IMPACT_NOISE_FACTOR * spread)
 
 
 def _reversal_extremes(v_r: np.ndarray, reversals: np.ndarray, span: int) -> tuple[np.ndarray, np.ndarray]:

@@ -27,8 +27,7 @@ from ..errors import InputError
 from ..records import DropRecord, without_impossible_positions
 from ..rig import Rig
 from .denoise import DenoisedPlane, denoise_plane
-from .impacts import (IMPACT_MIN_SPEED, IMPACT_NEAR_CLEARANCE, IMPACT_NOISE_FACTOR,  # noqa: F401  (severity's names)
-                      IMPACT_SPAN, detect_impacts)
+from .impacts import detect_impacts, impact_span
 
 DEFAULT_WINDOW = 0.005  # s, t_k of the seed paper
 RESERVED_KEYS = ("record", "window", "t_fail", "t_d", "method")   # the JSON's own keys
@@ -324,8 +323,7 @@ def _impacts(drop: DropAnalysis) -> tuple[list[dict], list[tuple[float, float, f
                      "energy_in": 0.5 * m * event["v_in"] ** 2,
                      "rotor_energy": float(drop.energy[event["i_in"]])}
             if force is not None:
-                span = max(1, int(round(IMPACT_SPAN * rate)))
-                lo, hi = event["i_in"], min(len(t), event["i_out"] + span + 1)
+                lo, hi = event["i_in"], min(len(t), event["i_out"] + impact_span(rate) + 1)
                 magnitude = np.hypot(force[0][lo:hi] - baseline[0], force[1][lo:hi] - baseline[1])
                 entry["F_peak"] = float(magnitude.max())
                 force_pairs.append((entry["energy_in"], entry["v_in"], entry["F_peak"]))
