@@ -49,7 +49,7 @@ DATA = Path(__file__).resolve().parents[1] / "rotordrop" / "data" / "independent
 
 def impacts_by_the_loop(t, x, y, clearance, rate, t_start, t_stop):
     """``detect_impacts`` as 0.9.0 wrote it: every reversal of the radial velocity in turn."""
-    r, v_r, span, min_speed = radial_motion(t, x, y, rate, t_start, t_stop)   # the same threshold: the loop is what differs
+    r, v_r, span, min_speed = radial_motion(t, x, y, rate, t_start, t_stop)   # the loop is what differs
     found = []
     for i in np.flatnonzero((v_r[:-1] > 0) & (v_r[1:] <= 0)) + 1:
         if not (t_start <= t[i] <= t_stop) or r[i] < IMPACT_NEAR_CLEARANCE * clearance:

@@ -145,7 +145,6 @@ def _best_start(form, starts: list, joint, evaluators, log) -> dict:
     return starts[best]
 
 
-
 GAIN_STEP = 1e-3        # relative step of the rig parameter in the law's slope
 
 

@@ -19,13 +19,13 @@ from ..calibrate import fit_candidate, offset_candidate, start_of
 from ..ranking import Ranked, own_floor
 
 RESTART_EVALUATIONS = 10     # least-squares evaluations of the fresh fit (a calibration's budget)
-TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # a coefficient's starts, x its typical value (forms.tier, forms.shape)
+TILTS = (-2.0, -1.0, 0.5, 1.0, 1.5, 2.0, 3.0)   # starts, x a coefficient's typical (screening, shape, campaign)
 LADDER_RATIO = 2.5           # beyond the tilts, each start this far from the last, towards a bound
 INSIDE_BOUND = 0.9           # the last start on a side, as a fraction of that bound
 
 
 def reach(coefficient) -> list[float]:
-    """The values a coefficient's starts take (forms.tier's screening, forms.shape's next
+    """The values a coefficient's starts take (forms.screening's, forms.shape's next
     order): TILTS x its typical value, then on towards each bound, LADDER_RATIO apart, the
     last at INSIDE_BOUND of it.  The typical is a probe's step, small beside the range a
     law may need: a mount at bearing B at a fifth of its stiffness (c1 = -0.8, the hidden
@@ -47,7 +47,7 @@ def reach(coefficient) -> list[float]:
 def tilt_share(coefficient, value: float, pivot: float) -> float:
     """What the coefficient c_k at ``value`` adds to the law at ``pivot`` (in the form's
     scaled variable), value pivot^k: a tilted start takes it off the catalog constant the
-    form builds on, so that the law keeps its value there (forms.tier, campaign.forms)."""
+    form builds on, so that the law keeps its value there (forms.screening, campaign.forms)."""
     return value * pivot ** int(coefficient.name[1:])
 
 

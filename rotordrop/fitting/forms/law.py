@@ -100,11 +100,12 @@ def phase_of_gain(chosen, base, evaluator) -> dict:
     return {"phase": max(shares, key=shares.get), "shares": shares}
 
 
-def law_report(proposal: dict, base, evaluator, visited=visited_range) -> dict:
-    """The verdict's ``form``: port, variable, law curve and band over the visited
-    range, coefficients with intervals, errors before and after (floor units), phase."""
+def law_report(proposal: dict, base, evaluator) -> dict:
+    """The verdict's ``form``: port, variable, law curve and band over the visited range
+    (``proposal["visited"]``, the tier's), coefficients with intervals, errors before and
+    after (floor units), phase."""
     form, chosen = proposal["form"], proposal["chosen"]
-    visited = list(proposal.get("visited") or visited(form, chosen.model, evaluator.record))[:2]   # the tier's, once
+    visited = list(proposal["visited"])[:2]
     x = np.linspace(visited[0], visited[1], CURVE_POINTS)
     own = chosen.candidate.parts[-1].name
     nested = proposal["nested"]

@@ -22,15 +22,16 @@ from ..calibrate import fit_candidate
 from ..ranking import own_floor
 from ..uncertainty import parameter_uncertainty
 from .bases import reach
+from .screening import gauss_newton_start, joint_of
 
 LAW_POINTS = 25          # points of the visited range where a start's law is kept the proposal's
 
 
-def next_order(entry: dict, joint_of, evaluator, budget: int, start_of) -> dict | None:
-    """The proposal's form fitted at the next order from ``entry["chosen"]`` (``joint_of(form,
-    order, base)``: the tier's joint candidate and start; ``start_of(joint, z, floor)``: its
-    Gauss-Newton start), as {"candidate", "z", "covariance", "whitened", "order"} where it
-    reaches the floor, else None (the highest order already, or the next does not reach it)."""
+def next_order(entry: dict, evaluator, budget: int) -> dict | None:
+    """The proposal's form fitted at the next order from ``entry["chosen"]`` (the tier's
+    joint candidate on ``entry["base"]``, over ``entry["visited"]``), as {"candidate", "z",
+    "covariance", "whitened", "order"} where it reaches the floor, else None (the highest
+    order already, or the next does not reach it)."""
     form, chosen = entry["form"], entry["chosen"]
     order = len(chosen.parameters[chosen.candidate.parts[-1].name])
     if order >= len(form.coefficients):
@@ -39,9 +40,9 @@ def next_order(entry: dict, joint_of, evaluator, budget: int, start_of) -> dict 
     z = np.asarray(chosen.z, float)
     if z.size + 1 == z0.size:       # else a coefficient that spans the base replaced it: the tier's own start
         z0 = np.insert(z, joint.physical_size - 1, 0.0)   # the new coefficient off, the rest as fitted
-    law = _Law(form, joint, np.linspace(0.0, float(entry.get("visited", [0.0, 0.0])[1]), LAW_POINTS))
-    fit = fit_candidate(joint, evaluator, _best_start(law, z0, form.coefficients[order], evaluator, chosen.floor,
-                                                      start_of), max_nfev=budget, weights=chosen.floor)
+    law = _Law(form, joint, np.linspace(0.0, float(entry["visited"][1]), LAW_POINTS))
+    fit = fit_candidate(joint, evaluator, _best_start(law, z0, form.coefficients[order], evaluator, chosen.floor),
+                        max_nfev=budget, weights=chosen.floor)
     floor, whitened = own_floor(evaluator, fit.model)
     if not whitened <= evaluator.policy.explained:
         return None
@@ -96,7 +97,7 @@ class _Law:
         return np.clip(self.joint.to_z(values, offset), *self.joint.bounds())
 
 
-def _best_start(law: _Law, z0, coefficient, evaluator, floor, start_of):
+def _best_start(law: _Law, z0, coefficient, evaluator, floor):
     """The new coefficient off, and at each value of its ``reach`` with the law kept
     (``_Law.start``), the rest re-tuned by one Gauss-Newton step from each: the
     lowest-scoring.  From the proposal alone, or from the tilts alone, the fit stayed where
@@ -109,7 +110,7 @@ def _best_start(law: _Law, z0, coefficient, evaluator, floor, start_of):
             starts.append(law.start(z0, coefficient, value))
         except (ValueError, ArithmeticError, np.linalg.LinAlgError):
             continue
-    stepped = [start_of(joint, z, floor) for z in starts]
+    stepped = [gauss_newton_start(joint, z, evaluator, floor) for z in starts]
     scores = [evaluator.score(evaluator.evaluate(joint.model(z)), floor) for z in stepped]
     return stepped[int(np.argmin(scores))]
 

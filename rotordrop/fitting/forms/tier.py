@@ -107,9 +107,8 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     if proposal is not None:
         stage("forms: the law and its band")
         proposal["visited"] = list(visited(proposal["form"], proposal["chosen"].model, evaluator.record))
-        proposal["next_order"] = next_order(proposal, joint_of, evaluator, FORM_EVALUATIONS,
-                                            lambda joint, z, floor: gauss_newton_start(joint, z, evaluator, floor))
-        report["proposed"] = law_report(proposal, proposal["against"], evaluator, visited)
+        proposal["next_order"] = next_order(proposal, evaluator, FORM_EVALUATIONS)
+        report["proposed"] = law_report(proposal, proposal["against"], evaluator)
     return report
 
 
