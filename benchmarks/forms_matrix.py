@@ -49,8 +49,7 @@ from rotordrop.workers.pool import shutdown_pools  # noqa: E402
 class Case:
     name: str
     effects: dict                 # the truth: effect name -> values (forms' effects by f"{form}_{order}")
-    form: str                     # the true form (its port and variable), or the one nearest it
-    in_basis: bool = True         # False: the law is outside every form's basis (a right port at best)
+    form: str                     # the true form (its port and variable)
 
 
 CASES = (
@@ -79,10 +78,8 @@ def make_record(case: Case, t_end: float, seed: int):
                                name=case.name.split(" c")[0].replace(" ", "_"))
 
 
-def true_law(case: Case, x: np.ndarray) -> np.ndarray | None:
-    """The true law at the case's form's variable (None where the law is not the form's)."""
-    if not case.in_basis:
-        return None
+def true_law(case: Case, x: np.ndarray) -> np.ndarray:
+    """The true law at the case's form's variable."""
     with registered():
         return FORM_BY_NAME[case.form].law(truth_model(case), x)
 
@@ -110,8 +107,6 @@ def classify(case: Case, report: dict | None) -> tuple[str, dict]:
     if proposed["form"] != case.form:
         return "WRONG", {**details, "why": "another port or variable"}
     truth = true_law(case, np.asarray(proposed["curve"]["x"]))
-    if truth is None:
-        return "port right (law outside the bases)", details
     curve = proposed["curve"]
     low, high, law = (np.asarray(curve[k]) for k in ("low", "high", "law"))
     holds = bool(np.all((low <= truth) & (truth <= high)))
