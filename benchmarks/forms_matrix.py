@@ -10,7 +10,7 @@ tier where the catalog leaves it unexplained.  Each row is classed:
 * ``right``: the law proposed at the true port and variable, its 95 % band holding the
   true law over the range the drop visited;
 * ``cannot tell``: no law proposed (none passed, or the proposal is conditional on a
-  spring in series, or ambiguous), or the catalog explains the record under its floor
+  spring in series, or its shape untold, or ambiguous), or the catalog explains the record under its floor
   (a recalibrated linear law the record cannot tell from the true one); where the true
   form has a detection limit, whether it holds the true coefficient is printed;
 * ``WRONG``: a law proposed at another port, or at the true port with a band that misses
@@ -100,7 +100,7 @@ def classify(case: Case, report: dict | None) -> tuple[str, dict]:
         details["limits_hold_truth"] = all(abs(value) <= _bound(limits.get(name, np.inf))
                                            for name, value in truth.items())
     if proposed is None:
-        why = "conditional" if report.get("conditional") else ("ambiguous" if report.get("ambiguous") else "none passed")
+        why = next((k for k in ("conditional", "shape_untold", "ambiguous") if report.get(k)), "none passed")
         return "cannot tell", {**details, "why": why}
     details.update(proposed_form=proposed["form"], coefficients=proposed["coefficients"],
                    intervals=proposed["intervals"], visited=proposed["visited_range"])

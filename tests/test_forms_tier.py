@@ -177,21 +177,34 @@ def test_a_form_that_takes_a_catalog_laws_place_at_its_port_is_fitted_without_it
         assert "amb_decay" in [p.name for p in _parts(friction, 1, decay)[0]]
 
 
-def test_where_the_next_order_reaches_the_floor_too_the_band_holds_its_shape(monkeypatch):
+def test_where_the_next_order_reaches_the_floor_too_the_record_tells_its_shape_or_nothing_is_proposed(monkeypatch):
     """Parsimony proposes the fewest coefficients that reach the floor; a gently curved law
     then reaches it with one coefficient, and that fit's band claims a straight line the
-    record never showed (it missed the truth on every seed).  The next order reaches the
-    floor too, so the band is the envelope of both (forms.shape): it holds the truth on
-    most seeds, the proposed law staying the first order's."""
+    record never showed (it misses the truth on nearly every seed).  The next order reaches
+    the floor too, and what the record tells decides (forms.shape.told): the curved law
+    proposed where its nested test against the line passes, its band holding the truth;
+    no law where the second order's band excludes the line and no test claims the curve.
+    Never the line with a band that misses the truth."""
     import rotordrop.fitting.forms.tier as tier
     curved = lambda f: 0.08 + 0.01 * (f / 100.0) + 0.002 * (f / 100.0) ** 2   # noqa: E731
     seeds = range(8)
-    held = []
+    outcomes = []
     for seed in seeds:
         report, _ = tier_on(curved, seed=seed)
         proposed = report["proposed"]
-        assert proposed["effect"] == "friction_vs_load_1" and proposed["band_holds_order"]["order"] == 2
-        held.append(covers(proposed, curved))
+        if proposed is None:
+            untold = report["shape_untold"]
+            assert untold["form"] == "friction_vs_load" and [o["order"] for o in untold["orders"]] == [1, 2]
+            assert "cannot tell its shape" in untold["sentence"]
+            assert "friction_vs_load" not in report["detection_limits"]      # found: no limit
+            outcomes.append("untold")
+        else:
+            assert proposed["effect"] == "friction_vs_load_2" and covers(proposed, curved), seed
+            low, high = proposed["intervals"]["friction_vs_load_2"]["c2"]
+            assert low <= 0.002 <= high and low > 0.0
+            outcomes.append("curve")
+    assert outcomes.count("curve") >= 5, outcomes
     monkeypatch.setattr(tier, "next_order", lambda *args, **kwargs: None)
-    alone = [covers(tier_on(curved, seed=seed)[0]["proposed"], curved) for seed in seeds]
-    assert sum(held) >= 6 and sum(alone) <= 1, (held, alone)
+    alone = [tier_on(curved, seed=seed)[0]["proposed"] for seed in seeds]
+    assert all(p["effect"] == "friction_vs_load_1" for p in alone)
+    assert sum(covers(p, curved) for p in alone) <= 1

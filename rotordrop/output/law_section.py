@@ -182,12 +182,12 @@ def law_section(data: dict, source: str = "the diagnosis") -> str:
 
 
 def _not_proposed(form: dict, source: str) -> str:
-    conditional = form.get("conditional")
+    found = form.get("conditional") or form.get("shape_untold")   # found, not proposed
     if form.get("ambiguous"):
         text = (f"{' and '.join(map(str, form['ambiguous']))} explain the rest about equally well: the record "
                 "cannot tell these ports apart; no law proposed.")
-    elif conditional:
-        text = conditional["sentence"] + "."
+    elif found:
+        text = found["sentence"] + "."
     else:
         text = "no form at the ports tried reaches the floor and passes the nested test; no law proposed."
     whole = set(form.get("not_constrained") or ())

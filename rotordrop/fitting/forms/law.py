@@ -11,7 +11,6 @@ from fmus.amb.model import RESIDUAL_TIME
 from ...confidence import INTERVAL_Z
 from ...simulation import scenario_for, simulate
 from .catalog import Form, coefficients_of
-from .shape import widened
 
 CURVE_POINTS = 25
 LAW_STEP = 1e-4          # z step of the law's gradient (the law is a cheap function of z)
@@ -83,6 +82,14 @@ def law_curve(form: Form, candidate, z, covariance, x) -> dict:
             "low": list(map(float, centre - spread)), "high": list(map(float, centre + spread)),
             "catalog": list(map(float, np.broadcast_to(form.catalog_value(candidate.model(z), x), np.shape(x)))),
             "band": f"95 % (the delta method, {INTERVAL_Z} sigma of the fit's covariance)"}
+
+
+def widened(curve: dict, other: dict) -> dict:
+    """``curve``'s band widened to hold ``other``'s (the envelope), its law unchanged."""
+    out = dict(curve)
+    out["low"] = list(map(float, np.minimum(curve["low"], other["low"])))
+    out["high"] = list(map(float, np.maximum(curve["high"], other["high"])))
+    return out
 
 
 def phase_of_gain(chosen, base, evaluator) -> dict:

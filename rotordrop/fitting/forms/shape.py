@@ -11,17 +11,31 @@ band said +-20 %.  So the next order is fitted from the best of the proposal wit
 coefficient off, and at each value of its reach (``forms.bases.reach``: tilted, then on
 towards its bounds) with the law's other coefficients re-solved so that the law over the
 visited range stays the proposal's (one Gauss-Newton step from each, the tier's budget),
-and where it reaches the floor too the reported band is the envelope of both orders'
-bands; the proposed law and its coefficients stay the lower order's.
+and where it reaches the floor too, what the record says of the shape decides
+(``told``):
+
+* the next order passes the nested test against the proposal (under its own floor): the
+  record tells the higher order, which is proposed in its place;
+* else, the proposal's law lies inside the next order's band over the visited range: the
+  record cannot tell the two shapes apart, and the reported band is the envelope of both
+  orders' bands, the proposed law and its coefficients the lower order's;
+* else the next order's band excludes the proposal's law, and no test claims the next
+  order: the record tells neither shape, and no law is proposed (``untold``: the port and
+  variable found, both orders' fits).  On a 0.4 s drop with a mount stiffening at bearing
+  B (c3 = 1) the secant c1 = 0.60 [0.39, 1.00] reached the floor (1.01), the second order
+  too (0.92, ending at c1 = 0.52, c3 = 0.38, short of the truth's 0.85), and the envelope
+  of both bands missed the true law by up to 59 % (the forms matrix, 0.11.0).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..calibrate import fit_candidate
-from ..ranking import own_floor
+from ..ranking import Ranked, own_floor
 from ..uncertainty import parameter_uncertainty
+from ..verdict import partner_claimed
 from .bases import reach
+from .law import CURVE_POINTS, law_curve
 from .screening import gauss_newton_start, joint_of
 
 LAW_POINTS = 25          # points of the visited range where a start's law is kept the proposal's
@@ -29,9 +43,10 @@ LAW_POINTS = 25          # points of the visited range where a start's law is ke
 
 def next_order(entry: dict, evaluator, budget: int) -> dict | None:
     """The proposal's form fitted at the next order from ``entry["chosen"]`` (the tier's
-    joint candidate on ``entry["base"]``, over ``entry["visited"]``), as {"candidate", "z",
-    "covariance", "whitened", "order"} where it reaches the floor, else None (the highest
-    order already, or the next does not reach it)."""
+    joint candidate on ``entry["base"]``, over ``entry["visited"]``), as {"chosen" (its
+    Ranked fit, with its floor), "candidate", "z", "covariance", "intervals", "whitened",
+    "order"} where it reaches the floor, else None (the highest order already, or the next
+    does not reach it)."""
     form, chosen = entry["form"], entry["chosen"]
     order = len(chosen.parameters[chosen.candidate.parts[-1].name])
     if order >= len(form.coefficients):
@@ -46,8 +61,56 @@ def next_order(entry: dict, evaluator, budget: int) -> dict | None:
     floor, whitened = own_floor(evaluator, fit.model)
     if not whitened <= evaluator.policy.explained:
         return None
-    _, covariance = parameter_uncertainty(joint, fit.z, evaluator, floor)
-    return {"candidate": joint, "z": fit.z, "covariance": covariance, "whitened": whitened, "order": order + 1}
+    intervals, covariance = parameter_uncertainty(joint, fit.z, evaluator, floor)
+    chosen = Ranked(joint, fit.z, fit.error, fit.model, True, whitened=whitened)
+    chosen.floor, chosen.fit = floor, fit
+    return {"chosen": chosen, "candidate": joint, "z": fit.z, "covariance": covariance, "intervals": intervals,
+            "whitened": whitened, "order": order + 1}
+
+
+def told(entry: dict, shape: dict | None, evaluator) -> str:
+    """What the record tells of the proposal's shape, given its next order ``shape``
+    (``next_order``): "its own" (no next order reaches the floor), "next order" (it passes
+    the nested test against the proposal under its own floor, and its new coefficient's
+    interval excludes zero), "either" (the proposal's law inside the next order's band over
+    the visited range: the envelope) or "neither" (the next order's band excludes the
+    proposal's law, and no test claims it)."""
+    if shape is None:
+        return "its own"
+    higher, lower = shape["chosen"], entry["chosen"]
+    residuals = evaluator.evaluate(higher.model).residuals
+    count = higher.floor.effective_count(residuals)
+    lower_there = higher.floor.whitened(evaluator.evaluate(lower.model).residuals)
+    own = shape["intervals"].get(higher.candidate.parts[-1].name, {})
+    newest = list(own.values())[-1] if own else (0.0, 0.0)
+    if partner_claimed(count, lower_there, higher.whitened, 1, evaluator.policy) and (newest[0] > 0 or newest[1] < 0):
+        return "next order"
+    x = np.linspace(*list(entry["visited"])[:2], CURVE_POINTS)
+    law = np.asarray(law_curve(entry["form"], lower.candidate, lower.z, entry["covariance"], x)["law"])
+    band = law_curve(entry["form"], shape["candidate"], shape["z"], shape["covariance"], x)
+    inside = (np.asarray(band["low"]) <= law) & (law <= np.asarray(band["high"]))
+    return "either" if bool(np.all(inside)) else "neither"
+
+
+def untold(entry: dict, shape: dict) -> dict:
+    """A law found at a port whose shape the record does not tell (``told``: "neither"):
+    not proposed.  What is kept: the form, the base, each order's coefficients and
+    whitened error, and a sentence for the summary."""
+    form, base = entry["form"], entry["against"]
+    orders = []
+    for chosen in (entry["chosen"], shape["chosen"]):
+        own = chosen.candidate.parts[-1].name
+        orders.append({"order": len(chosen.parameters[own]), "coefficients": chosen.parameters[own],
+                       "whitened": chosen.whitened})
+    said = "; ".join(f"order {o['order']} (" + ", ".join(f"{k} = {v:.3g}" for k, v in o["coefficients"].items())
+                     + f") {o['whitened']:.3g}" for o in orders)
+    sentence = (f"a law of {form.variable} at the {form.port} ({form.name}) explains the rest on top of "
+                f"{base.name} (whitened {entry['nested']['base_whitened']:.3g} -> {orders[0]['whitened']:.3g}), "
+                f"but this record cannot tell its shape: {said} floor units, the higher order's band excludes "
+                f"the lower's law and no test claims the higher; no law proposed")
+    return {"form": form.name, "port": form.port, "variable": form.variable, "on_top_of": base.name,
+            "orders": orders, "visited_range": list(entry["visited"])[:2],
+            "whitened_before": entry["nested"]["base_whitened"], "sentence": sentence}
 
 
 class _Law:
@@ -113,11 +176,3 @@ def _best_start(law: _Law, z0, coefficient, evaluator, floor):
     stepped = [gauss_newton_start(joint, z, evaluator, floor) for z in starts]
     scores = [evaluator.score(evaluator.evaluate(joint.model(z)), floor) for z in stepped]
     return stepped[int(np.argmin(scores))]
-
-
-def widened(curve: dict, other: dict) -> dict:
-    """``curve``'s band widened to hold ``other``'s (the envelope), its law unchanged."""
-    out = dict(curve)
-    out["low"] = list(map(float, np.minimum(curve["low"], other["low"])))
-    out["high"] = list(map(float, np.maximum(curve["high"], other["high"])))
-    return out

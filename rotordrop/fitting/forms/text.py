@@ -39,9 +39,9 @@ def form_lines(report: dict) -> list[str]:
         return ["beyond the catalog: " + " and ".join(report["ambiguous"]) +
                 " explain the rest about equally well: this record cannot tell these ports apart; no law proposed"]
     base = report.get("base", {})
-    conditional = report.get("conditional")
-    if conditional:
-        lines = [f"beyond the catalog: {conditional['sentence']}"]
+    found = report.get("conditional") or report.get("shape_untold")   # found, not proposed
+    if found:
+        lines = [f"beyond the catalog: {found['sentence']}"]
     elif base.get("whitened_error", float("inf")) <= report.get("explained_below", DEFAULT_POLICY.explained):
         alike = report.get("catalog_alike", [])
         alike = f"; the diagnosis found {' and '.join(alike)} explaining it about as well" if alike else ""

@@ -50,7 +50,7 @@ from .catalog import FORMS, registered
 from .law import law_report, phase_of_gain, visited_range
 from .scan_limits import form_limits
 from .screening import gauss_newton_start, joint_of, screen
-from .shape import next_order
+from .shape import next_order, told, untold
 
 FORM_EVALUATIONS = 6        # least-squares evaluations of one form's joint fit
 SCREENED_FITS = 2           # forms fitted after screening
@@ -89,10 +89,15 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
         conditional, proposal = conditional_on(proposal, base, in_series), None
         log(f"forms: {conditional['form']} found on top of {base.name} only; {', '.join(in_series)}, in series "
             "with its port, explains the record alike: not proposed")
-    # a form found (proposed, or conditional on its base) gets no detection limit: it was seen, and
-    # a limit on top of a base that re-tuned its linear part would read as its absence (a contact
-    # stiffening c2 = 1 co-simulated, conditional: |c2| < 0.40 on top of contact_stiffness)
-    found = proposal["form"].name if proposal is not None else (conditional or {}).get("form")
+    shape_untold = None
+    if proposal is not None:
+        stage("forms: the law and its band")
+        proposal["visited"] = list(visited(proposal["form"], proposal["chosen"].model, evaluator.record))
+        proposal, shape_untold = _shaped(proposal, [b for b in (base, fresh) if b is not None], evaluator, log)
+    # a form found (proposed, conditional on its base, or its shape untold) gets no detection limit:
+    # it was seen, and a limit on top of a base that re-tuned its linear part would read as its absence
+    # (a contact stiffening c2 = 1 co-simulated, conditional: |c2| < 0.40 on top of contact_stiffness)
+    found = proposal["form"].name if proposal is not None else (conditional or shape_untold or {}).get("form")
     not_proposed = [f for f in forms if f.name != found]
     limits, not_constrained = form_limits(base.model, not_proposed, evaluator, base_floor)
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
@@ -103,13 +108,32 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
               "detection_limits": limits, "not_constrained": not_constrained, "ambiguous": ambiguous,
               "proposed": None,
               "explained_below": evaluator.policy.explained,
-              "catalog_alike": catalog_alike, "conditional": conditional}
+              "catalog_alike": catalog_alike, "conditional": conditional, "shape_untold": shape_untold}
     if proposal is not None:
-        stage("forms: the law and its band")
-        proposal["visited"] = list(visited(proposal["form"], proposal["chosen"].model, evaluator.record))
-        proposal["next_order"] = next_order(proposal, evaluator, FORM_EVALUATIONS)
         report["proposed"] = law_report(proposal, proposal["against"], evaluator)
     return report
+
+
+def _shaped(proposal: dict, bases: list, evaluator, log) -> tuple[dict | None, dict | None]:
+    """(the proposal as the record tells its shape, or None; the untold shape, or None):
+    the next order fitted (``forms.shape.next_order``) and what the record tells of it
+    (``shape.told``): the next order proposed in its place (and its own next tried), the
+    proposal standing with the envelope of both bands, or no law proposed."""
+    while True:
+        shape = next_order(proposal, evaluator, FORM_EVALUATIONS)
+        verdict = told(proposal, shape, evaluator)
+        if shape is not None:
+            log(f"forms: {shape['chosen'].name} -> whitened {shape['whitened']:.3g}: the record tells {verdict}")
+        if verdict == "neither":
+            return None, untold(proposal, shape)
+        if verdict != "next order":
+            proposal["next_order"] = shape if verdict == "either" else None
+            return proposal, None
+        chosen = shape["chosen"]
+        nested, against = _nested(chosen, bases, evaluator)
+        proposal = {**proposal, "chosen": chosen, "intervals": shape["intervals"], "covariance": shape["covariance"],
+                    "nested": nested, "against": against, "excludes_zero": True,
+                    "gain_phase": phase_of_gain(chosen, against, evaluator)}
 
 
 def conditional_on(proposal: dict, base, catalog_alike: list) -> dict:
