@@ -106,18 +106,30 @@ def covered(diagnosis, effect, values) -> tuple[int, int]:
     return inside, total
 
 
-def gains_covered(diagnosis, chain) -> tuple[int, int, int]:
+def gains_covered(diagnosis, chain, misses: list | None = None) -> tuple[int, int, int]:
     """(gains whose 95 % interval holds the truth, gains with an interval, gains at their
-    prior's edge) of the diagnosis's profiled gains against the chain's (1 where none)."""
+    prior's edge) of the diagnosis's profiled gains against the chain's (1 where none).
+    ``misses``: given, each interval missing its truth is appended to it as a line."""
     found = (diagnosis.measurement_chain or {}).get("gains") or {}
     truth = chain.get("gains", {})
+    edge = set(found.get("at_prior_edge") or [])
     inside = total = 0
     for c, interval in (found.get("intervals") or {}).items():
         if interval is None:
             continue
         total += 1
-        inside += interval[0] <= truth.get(c, 1.0) <= interval[1]
-    return inside, total, len(found.get("at_prior_edge") or [])
+        held = interval[0] <= truth.get(c, 1.0) <= interval[1]
+        inside += held
+        if not held and misses is not None:
+            misses.append(_miss(f"gain {c}", truth.get(c, 1.0), interval) + (" (at its prior's edge)" if c in edge else ""))
+    return inside, total, len(edge)
+
+
+def _miss(what: str, truth: float, interval) -> str:
+    """One interval that misses its truth, and by how many of its half-widths."""
+    centre, half = 0.5 * (interval[0] + interval[1]), 0.5 * (interval[1] - interval[0])
+    return (f"{what}: truth {truth:.4g}, interval [{interval[0]:.4g}, {interval[1]:.4g}]"
+            f" ({abs(truth - centre) / max(half, 1e-300):.2f} half-widths off)")
 
 
 def zeros_covered(diagnosis, chain, span: float, what: str = "zero", misses: list | None = None) -> tuple[int, int, int]:
@@ -137,9 +149,7 @@ def zeros_covered(diagnosis, chain, span: float, what: str = "zero", misses: lis
         held = interval[0] <= truth.get(c, 0.0) <= interval[1]
         inside += held
         if not held and misses is not None:
-            centre, half = 0.5 * (interval[0] + interval[1]), 0.5 * (interval[1] - interval[0])
-            misses.append(f"{what} {c}: truth {truth.get(c, 0.0):.3g}, interval [{interval[0]:.3g}, {interval[1]:.3g}]"
-                          f" ({abs(truth.get(c, 0.0) - centre) / max(half, 1e-300):.2f} half-widths off)")
+            misses.append(_miss(f"{what} {c}", truth.get(c, 0.0), interval))
         edge += bool(entry.get("at_prior_edge"))
     return inside, total, edge
 
@@ -180,9 +190,9 @@ def main() -> int:
         right += ok
         inside, total = covered(d, effect, values)
         inside_total, total_total = inside_total + inside, total_total + total
-        g_inside, g_total, g_edge = gains_covered(d, chain)
-        gains_inside, gains_total, at_edge = gains_inside + g_inside, gains_total + g_total, at_edge + g_edge
         missed = []
+        g_inside, g_total, g_edge = gains_covered(d, chain, misses=missed)
+        gains_inside, gains_total, at_edge = gains_inside + g_inside, gains_total + g_total, at_edge + g_edge
         z_inside, z_total, z_edge = zeros_covered(d, chain, args.t_end, misses=missed)
         zeros_inside, zeros_total, zeros_edge = zeros_inside + z_inside, zeros_total + z_total, zeros_edge + z_edge
         d_inside, d_total, _ = zeros_covered(d, chain, args.t_end, "drift", misses=missed)

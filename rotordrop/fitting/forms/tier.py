@@ -31,7 +31,10 @@ The method, in order:
    coefficients' BIC price by the policy's decisive), has every coefficient's 95 % interval
    excluding zero, and no other form comes within the policy's decisive of its information criterion
    (two ports explaining alike: the record cannot tell them apart, and nothing is proposed).
-5. What is reported (``forms.law``): the law as a curve with its 95 % band over the range
+5. The shape (``forms.shape``): the proposal's next order fitted; where it reaches the
+   floor too, the record tells the higher order (proposed instead), either shape (the
+   band the envelope of both) or neither (no law proposed: ``shape_untold``).
+6. What is reported (``forms.law``): the law as a curve with its 95 % band over the range
    the drop visited, the coefficients with their intervals, the error before and after in
    floor units, the phase where it mattered; detection limits for every form not proposed.
 """
