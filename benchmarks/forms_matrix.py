@@ -10,9 +10,10 @@ tier where the catalog leaves it unexplained.  Each row is classed:
 * ``right``: the law proposed at the true port and variable, its 95 % band holding the
   true law over the range the drop visited;
 * ``cannot tell``: no law proposed (none passed, or the proposal is conditional on a
-  spring in series, or its shape untold, or ambiguous), or the catalog explains the record under its floor
-  (a recalibrated linear law the record cannot tell from the true one); where the true
-  form has a detection limit, whether it holds the true coefficient is printed;
+  spring in series, or its shape untold, or ambiguous), or the catalog explains the
+  record under its floor (a recalibrated linear law the record cannot tell from the true
+  one); where the true form has a detection limit, whether it holds the true coefficient
+  is printed;
 * ``WRONG``: a law proposed at another port, or at the true port with a band that misses
   the truth: the outcome the issue forbids.
 
@@ -64,6 +65,8 @@ CASES = (
     Case("mount stiffening at B only c3=1", {"mount_B_vs_displacement_2": {"c1": 0.0, "c3": 1.0}},
          "mount_B_vs_displacement"),
     Case("AMB residual at A only c1=0.3", {"amb_A_residual_vs_time_1": {"c1": 0.3}}, "amb_A_residual_vs_time"),
+    Case("contact stiffening at A only c2=1", {"contact_A_vs_penetration_2": {"c1": 0.0, "c2": 1.0}},
+         "contact_A_vs_penetration"),
 )
 
 

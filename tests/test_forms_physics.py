@@ -216,3 +216,66 @@ def test_one_bearings_mount_law_is_drafted_as_a_plugin_on_that_bearing_alone(tmp
     finally:
         for name in set(CATALOG) - before:
             CATALOG.pop(name)
+
+
+def test_one_bearings_contact_form_sets_its_fmu_alone_and_is_that_contact_re_tuned():
+    """contact_A_vs_penetration sets contact_form_c1, c2 on bearing A's FMU alone; its
+    linear coefficient is that bearing's contact stiffness times (1 + c1) (the contact law
+    of this test: the force along the normal), and its law is the re-tuned spring plus
+    the square, never pulling."""
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.model_file import ModelSpec
+    form = FORM_BY_NAME["contact_A_vs_penetration"]
+    with registered():
+        effect = form.effect(2)
+        assert effect.fmu_parameters({"c1": 0.5, "c2": 0.2}) == \
+            {"bearing_A": {"contact_form_c1": 0.5, "contact_form_c2": 0.2}}
+        model = ModelSpec().with_effect(effect.name, {"c1": 0.5, "c2": 0.2})
+        k_c = model.load_rig().parameter("contact_stiffness")
+        delta = np.array([0.0, 4e-6, 12e-6])
+        x = delta / physics.PENETRATION_SCALE
+        assert form.law(model, delta) == pytest.approx(
+            k_c * delta + k_c * physics.PENETRATION_SCALE * (0.5 * x + 0.2 * x ** 2), rel=1e-12)
+        assert form.catalog_value(model, delta) == pytest.approx(k_c * delta, rel=1e-12)
+    k_c = BackupBearingParameters().contact_stiffness
+    formed, retuned = bearing_with({}, contact_form_c1=0.5), bearing_with({}, contact_stiffness=1.5 * k_c)
+    nx, ny = math.cos(-1.2), math.sin(-1.2)
+    for delta in (4e-6, 12e-6):
+        a, b = contact_of(formed, delta, rate=0.0), contact_of(retuned, delta, rate=0.0)
+        assert -(a.force_x * nx + a.force_y * ny) == pytest.approx(b.normal_force, rel=1e-12)
+        assert b.normal_force == pytest.approx(1.5 * k_c * delta, rel=1e-12)
+
+
+def test_one_bearings_contact_law_is_drafted_as_a_plugin_on_that_bearing_alone(tmp_path):
+    from rotordrop.effects import CATALOG
+    from rotordrop.fitting.calibrate import effect_candidate
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.fitting.forms.draft import write_draft
+    from rotordrop.fitting.forms.law import law_curve
+    from rotordrop.model_file import ModelSpec
+    from rotordrop.workers.plugins import load_plugin
+    form = FORM_BY_NAME["contact_B_vs_penetration"]
+    before = set(CATALOG)
+    try:
+        with registered():
+            candidate = effect_candidate(ModelSpec(), form.effect_name(2))
+            values = {"c1": 0.4, "c2": 0.6}
+            z = candidate.to_z(values)
+            x = np.linspace(0.0, 12e-6, 7)
+            report = {"form": form.name, "effect": form.effect_name(2), "port": form.port, "variable": form.variable,
+                      "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
+                      "coefficients": values, "intervals": {}, "visited_range": [0.0, 12e-6],
+                      "curve": law_curve(form, candidate, z, 1e-6 * np.eye(z.size), x),
+                      "model_effects": {form.effect_name(2): values}, "model_parameters": {}}
+        law_file, plugin, _, picture = write_draft(report, ModelSpec(), "contact_world", tmp_path / "draft")
+        namespace = {}
+        exec(compile(law_file.read_text(), str(law_file), "exec"), namespace)   # the law file evaluates its law
+        k_c, delta = 2.0e8, 8e-6
+        assert namespace["contact_force"](delta, k_c) == pytest.approx(
+            k_c * delta + k_c * 1e-5 * (0.4 * 0.8 + 0.6 * 0.8 ** 2), rel=1e-12)
+        assert "bearing B" in plugin.read_text() and picture.stat().st_size > 0
+        load_plugin(plugin)
+        assert CATALOG[plugin.stem].fmu_parameters(values) == {"bearing_B": {"contact_form_c1": 0.4, "contact_form_c2": 0.6}}
+    finally:
+        for name in set(CATALOG) - before:
+            CATALOG.pop(name)

@@ -68,6 +68,14 @@ def own_floor(evaluator, model: ModelSpec) -> tuple[Floor, float]:
     return floor, floor.whitened(evaluator.evaluate(model).residuals)
 
 
+def competitive(score: float, best_score: float, baseline: float, policy) -> bool:
+    """Whether a screened score can still win a fit against the best one's: within the
+    policy's ``competitive`` x of it, or removing at least (1 - ``competitive_share``) of
+    what the best removed from ``baseline``."""
+    return score - best_score <= policy.competitive_share * (baseline - best_score) or \
+        score <= policy.competitive * best_score
+
+
 def fit_top(screened: list[Screened], evaluator: Evaluator, baseline: float, top: int,
             threads: ThreadPoolExecutor) -> list[Screened]:
     """Fit the best ``top`` screened candidates in full (side by side, the failure instant
@@ -80,9 +88,8 @@ def fit_top(screened: list[Screened], evaluator: Evaluator, baseline: float, top
     jobs = {}
     for s in order[:top]:
         z, _, score = s.best()
-        competitive = score - best_score <= policy.competitive_share * (baseline - best_score) or \
-            score <= policy.competitive * best_score
-        if s.fit is None and s.candidate.size > 0 and score < baseline and competitive:
+        if s.fit is None and s.candidate.size > 0 and score < baseline and \
+                competitive(score, best_score, baseline, policy):
             max_nfev = policy.screening_budget(s.candidate.size)
             jobs[id(s)] = threads.submit(fit_candidate, s.timed, evaluator, z, max_nfev)
     for s in screened:

@@ -187,6 +187,8 @@ LAWS = {
     "friction_vs_load": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.LOAD_SCALE, catalog_only),
     "friction_vs_slip": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.SLIP_SCALE, catalog_only),
     "contact_vs_penetration": _contact,
+    "contact_A_vs_penetration": _contact,
+    "contact_B_vs_penetration": _contact,
     "mount_vs_displacement": _mount,
     "mount_A_vs_displacement": _mount,
     "mount_B_vs_displacement": _mount,
@@ -211,6 +213,16 @@ FORMS = (
          (Coefficient("c2", 0.3, -1.0, 3.0), Coefficient("c1", 0.3, -0.99, 3.0, spans="contact_stiffness")),
          built_in="contact_form", scale=physics.PENETRATION_SCALE, rig_law=("contact_stiffness",),
          in_series=("contact_stiffness", "mount_stiffness")),
+    # one bearing's contact (issue 30: "per bearing"): its linear part first (that bearing's
+    # contact stiffer or softer than the other's, which no catalog candidate can be:
+    # contact_stiffness is both bearings'), then its stiffening; on that bearing's FMU alone
+    *(Form(f"contact_{b}_vs_penetration", None, f"backup-bearing contact (bearing {b})", "penetration delta (m)",
+           "contact normal force F_n (N, static part)",
+           "k_c delta + k_c 1e-5 m (c1 (delta / 1e-5 m) + c2 (delta / 1e-5 m)^2)", "F_n = k_c delta + c_c delta'",
+           (Coefficient("c1", 0.3, -0.99, 3.0), Coefficient("c2", 0.3, -1.0, 3.0)), built_in="contact_form",
+           scale=physics.PENETRATION_SCALE, roles=(f"bearing_{b}",),
+           in_series=("contact_stiffness", "mount_stiffness"))
+      for b in "AB"),
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
          (Coefficient("c3", 0.05, -0.2, 2.0),), built_in="mount_form", scale=physics.MOUNT_SCALE,

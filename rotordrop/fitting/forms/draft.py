@@ -142,6 +142,19 @@ MOUNT_HOW = """The law is built into the backup-bearing FMU of {where} (its para
 mount_form_c3, fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and
 in other tools.  A physics term acts on both bearings alike, so one bearing's mount law is
 stated in {law_name} (its formula, the fitted values and a function evaluating it)."""
+CONTACT_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters contact_form_c1,
+contact_form_c2, fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and
+in other tools.  A physics term acts on both bearings alike, so one bearing's contact law is
+stated in {law_name} (its formula, the fitted values and a function evaluating it)."""
+CONTACT_FUNCTION = '''SCALE = {scale!r}             # m: x = penetration / SCALE
+
+
+def contact_force(penetration, k_c, c1=FITTED.get("c1", 0.0), c2=FITTED.get("c2", 0.0)):
+    """The contact's static normal force (N) at ``penetration`` (m) >= 0, the rig's contact
+    stiffness ``k_c`` (N/m) re-tuned by c1 and stiffening by c2 (never pulling)."""
+    x = penetration / SCALE
+    return max(k_c * penetration + k_c * SCALE * (c1 * x + c2 * x * x), 0.0)
+'''
 MOUNT_FUNCTION = '''SCALE = {scale!r}             # m: u = displacement / SCALE
 FORCE_SCALE = {force_scale!r}     # N
 
@@ -240,18 +253,22 @@ def _built_in_only(form) -> dict:
         where = "both AMBs" if len(form.roles) > 1 else form.roles[0].replace("_", " ").replace("amb", "AMB")
         return {"how": AMB_HOW, "where": "fmus/amb/model.py", "roles_text": where,
                 "function": AMB_FUNCTION.format(residual_time=RESIDUAL_TIME)}
+    where = " and ".join(role.replace("_", " ") for role in form.roles)
     if form.built_in == "mount_form":
-        where = " and ".join(role.replace("_", " ") for role in form.roles)
         return {"how": MOUNT_HOW.format(where=where, law_name="{law_name}"), "where": "fmus/backup_bearing/forms.py",
                 "roles_text": where, "function": MOUNT_FUNCTION.format(scale=physics.MOUNT_SCALE,
                                                                               force_scale=physics.MOUNT_FORCE_SCALE)}
+    if form.built_in == "contact_form":       # one bearing's: both bearings' has its physics term
+        return {"how": CONTACT_HOW.format(where=where, law_name="{law_name}"), "where": "fmus/backup_bearing/forms.py",
+                "roles_text": where, "function": CONTACT_FUNCTION.format(scale=physics.PENETRATION_SCALE)}
     return {"how": RACE_HOW, "where": "fmus/backup_bearing/forms.py", "roles_text": "both bearings",
             "function": RACE_FUNCTION.format(spin_scale=RACE_SPIN_SCALE, torque_scale=RACE_DRAG_TORQUE_SCALE,
                                              sign_scale=RACE_DRAG_SPIN_SCALE)}
 
 
 def _write_built_in_draft(form_report: dict, form, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
-    """The draft of a form no physics term can carry (the AMB's residual, the race drag):
+    """The draft of a form no physics term can carry (the AMB's residual, the race drag,
+    one bearing's mount or contact):
     the law stated in a file of its own, the plugin on the FMUs' own parameters, the model,
     the plot."""
     effect = f"drafted_{form.name}"

@@ -36,20 +36,20 @@ def visited_range(form: Form, model, record) -> list[float]:
     result = simulate(model, scenario_for(model, record.speed0, record.t_fail, record.t_end), rate=record.rate)
     rig = model.load_rig()
     values, weights = [], []
-    for role in form.roles:          # a bearing form's: both bearings, or one mount's
+    for role in form.roles:          # a bearing form's: both bearings, or one's
         normal = np.asarray(result.step_values[(role, "normal_force")])
         touching = normal > 0.0
-        if form.name == "friction_vs_load":
+        if form.built_in == "friction_load":           # the form's variable by its FMU parameters' prefix
             variable = normal
-        elif form.name == "friction_vs_slip":
+        elif form.built_in == "friction_slip":
             spin = np.interp(result.step_times, result.t, result.speed)
             race = np.asarray(result.step_values[(role, "race.spin")])
             radius = rig.parameter("journal_radius")
             variable = np.abs(spin * radius - race * (radius + rig.parameter("clearance")))
-        elif form.name == "race_drag_vs_spin":       # the race spins free between contacts too
+        elif form.built_in == "race_drag":       # the race spins free between contacts too
             variable = np.abs(np.asarray(result.step_values[(role, "race.spin")]))
             touching = np.ones_like(touching)
-        elif form.name == "contact_vs_penetration":
+        elif form.built_in == "contact_form":    # both bearings' or one's
             variable = np.maximum(-np.asarray(result.step_values[(role, "gap")]), 0.0)
         else:
             fx, fy = (np.asarray(result.step_values[(role, f"mount_force.{a}")]) for a in "xy")

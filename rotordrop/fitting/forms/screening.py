@@ -11,7 +11,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from ..calibrate import effect_candidate, fit_candidate, joint_candidate
-from ..ranking import Ranked, own_floor
+from ..ranking import Ranked, competitive, own_floor
 from ..uncertainty import whitened_jacobian
 from .bases import TILTS, reach, tilt_share
 from .catalog import Form
@@ -69,39 +69,63 @@ def screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
     entry is that start, which ``_screened`` then drops): on D14 three of five forms ended
     their three short fits exactly at the base (the form off), about 80 simulations each,
     40 % of the tier's time on forms it could not keep; friction vs slip, whose best start
-    was the base too, still gets its one fit (it lowered the base, 4.89 -> 4.24)."""
+    was the base too, still gets its one fit (it lowered the base, 4.89 -> 4.24).
+
+    A form whose starts lower the base is fitted from its best start; the landscape is
+    rough, so its next best starts (up to SCREEN_STARTS in all) get short fits too, but
+    only where its first is competitive with the best form's first (``ranking.competitive``,
+    the catalog screening's rule): each short fit costs ~35 simulations with a bearing
+    offset's four coordinates beside it, and a 0.4 s drop with a mount stiffening at one
+    bearing had six forms lowering the base, 630 of its tier's 1200 simulations on
+    forms ranked behind the one it proposed."""
+    first = [_first_screen(form, base, evaluator, visited, log) for form in forms]
+    scores = [entry["best"][1] for entry in first if entry["best"] is not None]
+    best_score = min(scores) if scores else base.whitened
     out = []
-    for form in forms:
-        joint, z0 = joint_of(form, 1, base)
-        starts, near = _starts(form, joint, z0, list(visited(form, base.model, evaluator.record)))
-        for z in starts:
-            evaluator.submit(joint.model(z))                                  # side by side
-        with ThreadPoolExecutor(min(len(starts), SIDE_BY_SIDE)) as threads:  # the floors too
-            scored = list(threads.map(lambda z: _own_floor_score(joint.model(z), evaluator), starts))
-        order = [k for k in np.argsort([score for score, _ in scored]) if np.isfinite(scored[k][0])]
-        if order and log is not None:
-            log(f"forms: {form.name}: best of {len(starts)} starts whitened {scored[order[0]][0]:.3g}")
-        lowering = bool(order) and scored[order[0]][0] < base.whitened
-        best = None
-        if order and not lowering:
-            k = next((k for k in order if k < near), order[0])   # the best near the catalog's fit
-            z_start = gauss_newton_start(joint, starts[k], evaluator, scored[k][1])
-            if np.array_equal(z_start, starts[k]):                   # not even the linearised step helps
-                best = (form, scored[k][0], starts[k], scored[k][1])
-            else:
-                best = _short_fit(form, joint, z_start, evaluator, scored[k][1])
-        elif lowering:      # rough landscape: a short fit from each of the best starts, side by side
-            def from_start(k):
-                floor = scored[k][1]
-                return _short_fit(form, joint, gauss_newton_start(joint, starts[k], evaluator, floor), evaluator, floor)
-            with ThreadPoolExecutor(SCREEN_STARTS) as threads:
-                fits = list(threads.map(from_start, order[:SCREEN_STARTS]))
-            for entry in fits:                                       # the first best, in the starts' order
-                if best is None or entry[1] < best[1]:
-                    best = entry
+    for entry in first:
+        best = entry["best"]
+        if entry["rough"] and best is not None and competitive(best[1], best_score, base.whitened, evaluator.policy):
+            with ThreadPoolExecutor(SCREEN_STARTS - 1) as threads:      # side by side
+                fits = list(threads.map(entry["fit_from"], entry["order"][1:SCREEN_STARTS]))
+            for fit in fits:                                         # the first best, in the starts' order
+                if fit[1] < best[1]:
+                    best = fit
         if best is not None:
             out.append(best)
     return sorted(out, key=lambda entry: entry[1])
+
+
+def _first_screen(form, base, evaluator, visited, log) -> dict:
+    """One form's starts scored and its first short fit: {"best": (form, whitened, z,
+    floor) or None, "rough": whether its starts lowered the base (its next best starts
+    may be fitted too), "order": the finite starts, best first, "fit_from": a short fit
+    from the k-th start}."""
+    joint, z0 = joint_of(form, 1, base)
+    starts, near = _starts(form, joint, z0, list(visited(form, base.model, evaluator.record)))
+    for z in starts:
+        evaluator.submit(joint.model(z))                                  # side by side
+    with ThreadPoolExecutor(min(len(starts), SIDE_BY_SIDE)) as threads:  # the floors too
+        scored = list(threads.map(lambda z: _own_floor_score(joint.model(z), evaluator), starts))
+    order = [k for k in np.argsort([score for score, _ in scored]) if np.isfinite(scored[k][0])]
+    if order and log is not None:
+        log(f"forms: {form.name}: best of {len(starts)} starts whitened {scored[order[0]][0]:.3g}")
+
+    def fit_from(k):
+        floor = scored[k][1]
+        return _short_fit(form, joint, gauss_newton_start(joint, starts[k], evaluator, floor), evaluator, floor)
+
+    lowering = bool(order) and scored[order[0]][0] < base.whitened
+    best = None
+    if order and not lowering:
+        k = next((k for k in order if k < near), order[0])   # the best near the catalog's fit
+        z_start = gauss_newton_start(joint, starts[k], evaluator, scored[k][1])
+        if np.array_equal(z_start, starts[k]):                   # not even the linearised step helps
+            best = (form, scored[k][0], starts[k], scored[k][1])
+        else:
+            best = _short_fit(form, joint, z_start, evaluator, scored[k][1])
+    elif lowering:
+        best = fit_from(order[0])
+    return {"best": best, "rough": lowering, "order": order, "fit_from": fit_from}
 
 
 def _starts(form, joint, z0, span) -> tuple[list, int]:
