@@ -59,6 +59,8 @@ class Effect:
     measure: Callable[[dict, object], None] | None = field(default=None, compare=False)
     in_baseline: bool = False   # on in a rig's baseline model
     physics: tuple = ()         # physics files (fmus.physics_terms) packed into its FMUs, absolute paths
+    zero_is_plain: bool = False  # every parameter 0 runs the model without it bit for bit (the forms built
+                                 # into the FMUs): a simulation's cache key leaves it out there
 
     def __post_init__(self):
         object.__setattr__(self, "physics", tuple(str(Path(p).resolve()) for p in self.physics))

@@ -279,3 +279,86 @@ def test_one_bearings_contact_law_is_drafted_as_a_plugin_on_that_bearing_alone(t
     finally:
         for name in set(CATALOG) - before:
             CATALOG.pop(name)
+
+
+def test_one_axis_mount_form_acts_along_that_axis_alone_and_keeps_the_energy_balance():
+    """mount_y_form_c1, c3 are the mount form along y only: the mount's y rate, the load
+    cell's y force and the y axis's potential are those of mount_form_c1, c3 (both axes),
+    its x axis the plain mount's; the static sag along y takes its linear part."""
+    k_mt = BackupBearingParameters().mount_stiffness
+    axis_only = bearing_with({}, mount_y_form_c1=0.3, mount_y_form_c3=0.5)
+    both, plain = bearing_with({}, mount_form_c1=0.3, mount_form_c3=0.5), bearing_with({})
+    sag = axis_only.equilibrium_state()[5] - axis_only.params.anchor_y
+    assert sag == pytest.approx(both.equilibrium_state()[5] - both.params.anchor_y, rel=1e-12)
+    plain.state[4], plain.state[5] = 4e-6, -6e-6
+    for bearing in (axis_only, both):
+        bearing.state[:] = plain.state          # the same state (each started from its own sag)
+    no_contact = plain.contact(plain.state, 0.0, 0.0, 0.0, 0.0, 0.0)
+    rates = [b.race_derivatives(b.state, no_contact) for b in (axis_only, both, plain)]
+    assert rates[0][6] == pytest.approx(rates[2][6], rel=1e-12) and rates[0][6] != pytest.approx(rates[1][6])
+    assert rates[0][7] == pytest.approx(rates[1][7], rel=1e-12) and rates[0][7] != pytest.approx(rates[2][7])
+    forces = [b.mount_force() for b in (axis_only, both, plain)]
+    assert forces[0][0] == pytest.approx(forces[2][0], rel=1e-12) and forces[0][1] == pytest.approx(forces[1][1], rel=1e-12)
+    y_share = 0.5 * k_mt * 0.3 * 6e-6 ** 2 + 0.25 * 250.0 * 0.5 * 5e-6 * (6e-6 / 5e-6) ** 4
+    assert axis_only.energy() - plain.energy() == pytest.approx(y_share, rel=1e-9)
+
+
+def test_one_axis_mount_form_sets_that_axis_on_both_bearings_and_is_drafted_there(tmp_path):
+    from rotordrop.effects import CATALOG
+    from rotordrop.fitting.calibrate import effect_candidate
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.fitting.forms.draft import write_draft
+    from rotordrop.fitting.forms.law import law_curve
+    from rotordrop.model_file import ModelSpec
+    from rotordrop.workers.plugins import load_plugin
+    form = FORM_BY_NAME["mount_y_vs_displacement"]
+    values = {"c1": 0.3, "c3": 0.5}
+    expected = {role: {"mount_y_form_c1": 0.3, "mount_y_form_c3": 0.5} for role in ("bearing_A", "bearing_B")}
+    before = set(CATALOG)
+    try:
+        with registered():
+            effect = form.effect(2)
+            assert effect.fmu_parameters(values) == expected
+            model = ModelSpec().with_effect(effect.name, values)
+            u = np.array([-5e-6, 2e-6, 6e-6])
+            k_mt = model.load_rig().parameter("mount_stiffness")
+            assert form.law(model, u) == pytest.approx(1.3 * k_mt * u + 250.0 * 0.5 * (u / 5e-6) ** 3, rel=1e-12)
+            candidate = effect_candidate(ModelSpec(), form.effect_name(2))
+            z = candidate.to_z(values)
+            x = np.linspace(0.0, 6e-6, 7)
+            report = {"form": form.name, "effect": form.effect_name(2), "port": form.port, "variable": form.variable,
+                      "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
+                      "coefficients": values, "intervals": {}, "visited_range": [0.0, 6e-6],
+                      "curve": law_curve(form, candidate, z, 1e-6 * np.eye(z.size), x),
+                      "model_effects": {form.effect_name(2): values}, "model_parameters": {}}
+        law_file, plugin, _, _ = write_draft(report, ModelSpec(), "axis_world", tmp_path / "draft")
+        assert "def mount_force" in law_file.read_text() and "mount_y_form_c1" in plugin.read_text()
+        load_plugin(plugin)
+        assert CATALOG[plugin.stem].fmu_parameters(values) == expected
+    finally:
+        for name in set(CATALOG) - before:
+            CATALOG.pop(name)
+
+
+def test_a_built_in_form_at_zero_is_the_plain_models_simulation_in_the_cache():
+    """A form built into the FMUs runs the plain code path at zero coefficients (bit for
+    bit, above), so a simulation's cache key leaves it out there: the tier's start with a
+    form off is the base's simulation and floor.  Not where a coefficient is on, and not
+    for a form as a physics term (other FMUs, packed with its physics file)."""
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.fitting.simulation_job import model_key
+    from rotordrop.model_file import ModelSpec
+    base = ModelSpec().with_effect("contact_friction", {"mu": 0.1})
+    with registered():
+        built_in = FORM_BY_NAME["friction_vs_load"].effect_name(2)
+        assert model_key(base.with_effect(built_in, {"c1": 0.0, "c2": 0.0})) == model_key(base)
+        assert model_key(base.with_effect(built_in, {"c1": 0.0, "c2": 1e-3})) != model_key(base)
+        assert model_key(base.with_effect("amb_A_residual_vs_time_1", {"c1": 0.0})) == model_key(base)
+    from rotordrop.effects import Effect, EffectParameter, CATALOG, register_effect
+    term = Effect("a_term_form_of_this_test", "a physics term's form", (EffectParameter("c1", "1", -1.0, 1.0, 0.0, 0.1),),
+                  lambda values: {"bearing_A": {"a_term.c1": values["c1"]}})
+    register_effect(term)
+    try:
+        assert model_key(base.with_effect(term.name, {"c1": 0.0})) != model_key(base)
+    finally:
+        CATALOG.pop(term.name)

@@ -38,6 +38,9 @@ PARAMETERS = {  # name: (unit, description)
                           "coefficient c1"),
     "race_drag_c2": ("1", "form: race drag + 0.005 N m (c1 v + c2 v^2) against the spin, v = |w_b| / 1000 rad/s, "
                           "coefficient c2"),
+    **{f"mount_{axis}_form_c{k}": ("1", f"form: mount_form_c{k} along {axis} only, on top of mount_form_c{k} "
+                                        f"(a mount stiffer or stiffening {'horizontally' if axis == 'x' else 'vertically'})")
+       for axis in "xy" for k in (1, 3)},
 }
 JOURNAL_INPUTS = ("journal.x", "journal.y", "journal.vx", "journal.vy")
 ALL_INPUTS = JOURNAL_INPUTS + ("journal.ax", "journal.ay", "journal.spin", "journal.effective_mass")

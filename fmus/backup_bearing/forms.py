@@ -27,7 +27,8 @@ MOUNT_FORCE_SCALE = 250.0    # N (k_mt MOUNT_SCALE of the reference rig)
 RACE_SPIN_SCALE = 1000.0     # rad/s (the race spins up to ~1030 rad/s at 10,000 rpm)
 RACE_DRAG_TORQUE_SCALE = 0.005   # N m (the reference rig's Coulomb drag T_d)
 COEFFICIENTS = ("friction_load_c1", "friction_load_c2", "friction_slip_c1", "friction_slip_c2",
-                "contact_form_c1", "contact_form_c2", "mount_form_c1", "mount_form_c3", "race_drag_c1", "race_drag_c2")
+                "contact_form_c1", "contact_form_c2", "mount_form_c1", "mount_form_c3", "race_drag_c1", "race_drag_c2",
+                "mount_x_form_c1", "mount_x_form_c3", "mount_y_form_c1", "mount_y_form_c3")
 
 
 def has_contact_form(p) -> bool:
@@ -60,22 +61,31 @@ def friction_form(p, normal: float, slip: float) -> tuple[float, float, float]:
 
 
 def has_mount_form(p) -> bool:
-    return p.mount_form_c1 != 0.0 or p.mount_form_c3 != 0.0
+    return p.mount_form_c1 != 0.0 or p.mount_form_c3 != 0.0 or p.mount_x_form_c1 != 0.0 \
+        or p.mount_x_form_c3 != 0.0 or p.mount_y_form_c1 != 0.0 or p.mount_y_form_c3 != 0.0
 
 
-def mount_form(p, displacement: float) -> tuple[float, float]:
-    """(the mount force's correction along one axis, N; its derivative, N/m)."""
+def mount_coefficients(p, axis: int) -> tuple[float, float]:
+    """(c1, c3) of the mount's form along ``axis`` (0: x, 1: y): both axes' plus that axis's own."""
+    if axis == 0:
+        return p.mount_form_c1 + p.mount_x_form_c1, p.mount_form_c3 + p.mount_x_form_c3
+    return p.mount_form_c1 + p.mount_y_form_c1, p.mount_form_c3 + p.mount_y_form_c3
+
+
+def mount_form(p, displacement: float, axis: int) -> tuple[float, float]:
+    """(the mount force's correction along ``axis`` (0: x, 1: y), N; its derivative, N/m)."""
+    c1, c3 = mount_coefficients(p, axis)
     u = displacement / MOUNT_SCALE
-    linear = p.mount_stiffness * p.mount_form_c1
-    return linear * displacement + MOUNT_FORCE_SCALE * p.mount_form_c3 * u * u * u, \
-        linear + 3.0 * MOUNT_FORCE_SCALE * p.mount_form_c3 * u * u / MOUNT_SCALE
+    linear = p.mount_stiffness * c1
+    return linear * displacement + MOUNT_FORCE_SCALE * c3 * u * u * u, \
+        linear + 3.0 * MOUNT_FORCE_SCALE * c3 * u * u / MOUNT_SCALE
 
 
-def mount_form_energy(p, displacement: float) -> float:
-    """The correction's potential along one axis, J (its force's integral from 0)."""
+def mount_form_energy(p, displacement: float, axis: int) -> float:
+    """The correction's potential along ``axis``, J (its force's integral from 0)."""
+    c1, c3 = mount_coefficients(p, axis)
     u = displacement / MOUNT_SCALE
-    return 0.5 * p.mount_stiffness * p.mount_form_c1 * displacement ** 2 \
-        + 0.25 * MOUNT_FORCE_SCALE * p.mount_form_c3 * MOUNT_SCALE * u ** 4
+    return 0.5 * p.mount_stiffness * c1 * displacement ** 2 + 0.25 * MOUNT_FORCE_SCALE * c3 * MOUNT_SCALE * u ** 4
 
 
 def has_race_drag_form(p) -> bool:

@@ -27,8 +27,7 @@ from ..motion import PlanarMotion
 from ..stiff_integrator import AutonomousSystem, IntegrationStats, integrate
 from . import terms as bearing_terms
 from .forms import (contact_form, friction_form, has_contact_form, has_friction_form, has_mount_form, has_race_drag_form,
-                    mount_form,
-                    mount_form_energy, race_drag_form)
+                    mount_coefficients, mount_form, mount_form_energy, race_drag_form)
 from .parameters import BackupBearingParameters
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (docs/spec/physics.md)
@@ -144,10 +143,10 @@ class BackupBearing:
 
     def equilibrium_state(self) -> np.ndarray:
         """Static equilibrium under gravity with no contact (docs/spec/physics.md section 3),
-        the mount's spring with its form's linear part (forms.py: k_mt (1 + c1); the
+        the mount's spring with its form's linear part (forms.py: k_mt (1 + c1) along y; the
         stiffening's share of a sag under a um is left out)."""
         p = self.params
-        mount_y = p.anchor_y - (p.inner_mass + p.mount_mass) * p.gravity / (p.mount_stiffness * (1.0 + p.mount_form_c1))
+        mount_y = p.anchor_y - (p.inner_mass + p.mount_mass) * p.gravity / (p.mount_stiffness * (1.0 + mount_coefficients(p, 1)[0]))
         race_y = mount_y - p.inner_mass * p.gravity / p.bearing_stiffness
         state = np.zeros(N_PHYSICAL)
         state[[XB, XM]] = p.anchor_x
@@ -198,8 +197,8 @@ class BackupBearing:
         mx = p.mount_stiffness * (y[XM] - p.anchor_x) + p.mount_damping * y[VXM]
         my = p.mount_stiffness * (y[YM] - p.anchor_y) + p.mount_damping * y[VYM]
         if has_mount_form(p):           # forms.py: the mount's spring re-tuned, stiffening
-            mx += mount_form(p, y[XM] - p.anchor_x)[0]
-            my += mount_form(p, y[YM] - p.anchor_y)[0]
+            mx += mount_form(p, y[XM] - p.anchor_x, 0)[0]
+            my += mount_form(p, y[YM] - p.anchor_y, 1)[0]
         drag = (p.inner_race_drag_torque * math.tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
                 + p.inner_race_viscous_drag * y[WB])
         if has_race_drag_form(p):        # forms.py: the drag's own law in the race spin
@@ -282,8 +281,8 @@ class BackupBearing:
             drag_slope += race_drag_form(p, y[WB], th, (1.0 - th * th) / RACE_DRAG_SPIN_SCALE)[1]
         jac[WB, WB] = -drag_slope / p.inner_race_inertia
         if has_mount_form(p):
-            jac[VXM, XM] -= mount_form(p, y[XM] - p.anchor_x)[1] / p.mount_mass
-            jac[VYM, YM] -= mount_form(p, y[YM] - p.anchor_y)[1] / p.mount_mass
+            jac[VXM, XM] -= mount_form(p, y[XM] - p.anchor_x, 0)[1] / p.mount_mass
+            jac[VYM, YM] -= mount_form(p, y[YM] - p.anchor_y, 1)[1] / p.mount_mass
         if self.terms:
             bearing_terms.add_term_jacobian(self, jac, y, prediction)
         contact_block = self._contact_jacobian(y, prediction.spin)
@@ -345,7 +344,7 @@ class BackupBearing:
         fx = p.mount_stiffness * (s[XM] - p.anchor_x) + p.mount_damping * s[VXM]
         fy = p.mount_stiffness * (s[YM] - p.anchor_y) + p.mount_damping * s[VYM]
         if has_mount_form(p):
-            fx, fy = fx + mount_form(p, s[XM] - p.anchor_x)[0], fy + mount_form(p, s[YM] - p.anchor_y)[0]
+            fx, fy = fx + mount_form(p, s[XM] - p.anchor_x, 0)[0], fy + mount_form(p, s[YM] - p.anchor_y, 1)[0]
         return fx, fy
 
     def energy(self, journal_x: float | None = None, journal_y: float | None = None) -> float:
@@ -363,5 +362,5 @@ class BackupBearing:
             + 0.5 * p.mount_stiffness * ((s[XM] - p.anchor_x) ** 2 + (s[YM] - p.anchor_y) ** 2)
         gravity = p.gravity * (p.inner_mass * s[YB] + p.mount_mass * s[YM])
         if has_mount_form(p):
-            elastic += mount_form_energy(p, s[XM] - p.anchor_x) + mount_form_energy(p, s[YM] - p.anchor_y)
+            elastic += mount_form_energy(p, s[XM] - p.anchor_x, 0) + mount_form_energy(p, s[YM] - p.anchor_y, 1)
         return kinetic + elastic + gravity + contact

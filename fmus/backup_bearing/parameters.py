@@ -29,6 +29,10 @@ RANGES = {
                                                              "contact_form_c1", "contact_form_c2",
                                                              "mount_form_c3", "race_drag_c1", "race_drag_c2")},
     "mount_form_c1": Range(-1.0, FORM_LIMIT, "1"),   # the mount's stiffness k_mt (1 + c1) stays >= 0
+    # one axis's share on top (x horizontal, y vertical): the stiffness k_mt (1 + c1 + c1_axis) stays >= 0
+    # with each >= -1/2
+    **{f"mount_{axis}_form_c1": Range(-0.5, FORM_LIMIT, "1") for axis in "xy"},
+    **{f"mount_{axis}_form_c3": Range(-FORM_LIMIT, FORM_LIMIT, "1") for axis in "xy"},
 }
 
 
@@ -64,6 +68,10 @@ class BackupBearingParameters:
     mount_form_c3: float = 0.0              # 1: the mount force + 250 N c3 (u / 5e-6 m)^3 per axis
     race_drag_c1: float = 0.0               # 1: the race drag + 0.005 N m (c1 v + c2 v^2), v = |w_b| / 1000 rad/s
     race_drag_c2: float = 0.0               # 1
+    mount_x_form_c1: float = 0.0            # 1: along x only, on top of mount_form_c1 (a mount stiffer one way)
+    mount_x_form_c3: float = 0.0            # 1: along x only, on top of mount_form_c3
+    mount_y_form_c1: float = 0.0            # 1: along y only, on top of mount_form_c1
+    mount_y_form_c3: float = 0.0            # 1: along y only, on top of mount_form_c3
 
     def __post_init__(self):
         check_ranges(self, RANGES, "backup bearing: ")

@@ -29,7 +29,7 @@ from ..analysis.comparator import Comparator
 from ..analysis.onset import onset_shift, shifted
 from ..analysis.severity import DEFAULT_WINDOW, severity_indicators
 from ..chain.resolved import ResolvedRecord
-from ..effects import get_effect
+from ..effects import CATALOG, get_effect
 from ..model_file import ModelSpec, model_to_dict
 from ..records import POSITION_LIMIT, DropRecord, off_the_axis
 from ..rig import Scenario
@@ -210,7 +210,15 @@ def indicator_job(job: IndicatorJob):
 
 
 def model_key(model: ModelSpec, variant: dict | None = None) -> str:
-    """Cache key of a model's simulation (``variant``: a ``floor.floor_variants`` entry, or None)."""
+    """Cache key of a model's simulation (``variant``: a ``floor.floor_variants`` entry, or
+    None).  An effect that is plain at zero (``Effect.zero_is_plain``: a form built into the
+    FMUs) with every value 0 is left out: that model is the model without it, so the forms
+    tier's start with a form off (one per form screened) is the base's simulation and floor,
+    not a new one (a floor is three simulations and a noise re-measurement)."""
+    plain = [name for name, values in model.effects.items()
+             if getattr(CATALOG.get(name), "zero_is_plain", False) and all(v == 0.0 for v in values.values())]
+    for name in plain:
+        model = model.without_effect(name)
     return json.dumps({**model_to_dict(replace(model, name="")), "base": model.base_dir,
                        "t_fail_offset": model.t_fail_offset,
                        **({"variant": variant} if variant else {})}, sort_keys=True)

@@ -11,9 +11,9 @@ static double bore_radius(const BearingParameters* p) { return p->journal_radius
 /* BackupBearing.equilibrium_state: static equilibrium under gravity, no contact */
 void bearing_equilibrium(const BearingParameters* p, double state[N_PHYSICAL])
 {
-    /* the mount's spring with its form's linear part (k_mt (1 + c1), forms.py) */
+    /* the mount's spring with its form's linear part along y (k_mt (1 + c1), forms.py) */
     const double mount_y = p->anchor_y - (p->inner_mass + p->mount_mass) * p->gravity
-        / (p->mount_stiffness * (1.0 + p->mount_form_c1));
+        / (p->mount_stiffness * (1.0 + (p->mount_form_c1 + p->mount_y_form_c1)));
     const double race_y = mount_y - p->inner_mass * p->gravity / p->bearing_stiffness;
     memset(state, 0, sizeof(double) * N_PHYSICAL);
     state[XB] = state[XM] = p->anchor_x;
@@ -84,15 +84,25 @@ double bearing_friction_form(const BearingParameters* p, double normal, double s
 
 int bearing_has_mount_form(const BearingParameters* p)
 {
-    return p->mount_form_c1 != 0.0 || p->mount_form_c3 != 0.0;
+    return p->mount_form_c1 != 0.0 || p->mount_form_c3 != 0.0 || p->mount_x_form_c1 != 0.0
+        || p->mount_x_form_c3 != 0.0 || p->mount_y_form_c1 != 0.0 || p->mount_y_form_c3 != 0.0;
 }
 
-double bearing_mount_form(const BearingParameters* p, double displacement, double* slope)
+/* forms.mount_coefficients: (c1, c3) along the axis, both axes' plus that axis's own */
+static void mount_coefficients(const BearingParameters* p, int axis, double* c1, double* c3)
 {
+    *c1 = p->mount_form_c1 + (axis == 0 ? p->mount_x_form_c1 : p->mount_y_form_c1);
+    *c3 = p->mount_form_c3 + (axis == 0 ? p->mount_x_form_c3 : p->mount_y_form_c3);
+}
+
+double bearing_mount_form(const BearingParameters* p, double displacement, int axis, double* slope)
+{
+    double c1, c3;
+    mount_coefficients(p, axis, &c1, &c3);
     const double u = displacement / FORM_MOUNT_SCALE;
-    const double linear = p->mount_stiffness * p->mount_form_c1;
-    *slope = linear + 3.0 * FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u / FORM_MOUNT_SCALE;
-    return linear * displacement + FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * u * u * u;
+    const double linear = p->mount_stiffness * c1;
+    *slope = linear + 3.0 * FORM_MOUNT_FORCE_SCALE * c3 * u * u / FORM_MOUNT_SCALE;
+    return linear * displacement + FORM_MOUNT_FORCE_SCALE * c3 * u * u * u;
 }
 
 int bearing_has_race_drag_form(const BearingParameters* p)
@@ -113,11 +123,13 @@ double bearing_race_drag_form(const BearingParameters* p, double spin, double re
     return FORM_RACE_DRAG_TORQUE_SCALE * regularised_sign * shape;
 }
 
-double bearing_mount_form_energy(const BearingParameters* p, double displacement)
+double bearing_mount_form_energy(const BearingParameters* p, double displacement, int axis)
 {
+    double c1, c3;
+    mount_coefficients(p, axis, &c1, &c3);
     const double u = displacement / FORM_MOUNT_SCALE;
-    return 0.5 * p->mount_stiffness * p->mount_form_c1 * displacement * displacement
-        + 0.25 * FORM_MOUNT_FORCE_SCALE * p->mount_form_c3 * FORM_MOUNT_SCALE * pow(u, 4);
+    return 0.5 * p->mount_stiffness * c1 * displacement * displacement
+        + 0.25 * FORM_MOUNT_FORCE_SCALE * c3 * FORM_MOUNT_SCALE * pow(u, 4);
 }
 
 /* BackupBearing.contact: the normal law of docs/spec/physics.md section 3 and the friction of
@@ -163,8 +175,8 @@ void bearing_race_derivatives(const BearingParameters* p, const double* y, const
     double my = p->mount_stiffness * (y[YM] - p->anchor_y) + p->mount_damping * y[VYM];
     if (bearing_has_mount_form(p)) {
         double slope;
-        mx += bearing_mount_form(p, y[XM] - p->anchor_x, &slope);
-        my += bearing_mount_form(p, y[YM] - p->anchor_y, &slope);
+        mx += bearing_mount_form(p, y[XM] - p->anchor_x, 0, &slope);
+        my += bearing_mount_form(p, y[YM] - p->anchor_y, 1, &slope);
     }
     double drag = p->inner_race_drag_torque * tanh(y[WB] / RACE_DRAG_SPIN_SCALE)
                   + p->inner_race_viscous_drag * y[WB];

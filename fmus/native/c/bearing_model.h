@@ -47,6 +47,8 @@ typedef struct {
     double mount_form_c1;                        /* mount force + k_mt c1 u per axis */
     double mount_form_c3;                        /* mount force + 250 N c3 (u / 5e-6 m)^3 per axis */
     double race_drag_c1, race_drag_c2;           /* race drag + 0.005 N m (c1 v + c2 v^2), v = |w_b| / 1000 rad/s */
+    double mount_x_form_c1, mount_x_form_c3;     /* along x only, on top of mount_form_c1, c3 */
+    double mount_y_form_c1, mount_y_form_c3;     /* along y only, on top of mount_form_c1, c3 */
 } BearingParameters;
 
 #define FORM_LOAD_SCALE 100.0          /* N */
@@ -57,8 +59,9 @@ typedef struct {
 #define FORM_RACE_SPIN_SCALE 1000.0    /* rad/s */
 #define FORM_RACE_DRAG_TORQUE_SCALE 0.005   /* N m */
 int bearing_has_mount_form(const BearingParameters* p);
-double bearing_mount_form(const BearingParameters* p, double displacement, double* slope);
-double bearing_mount_form_energy(const BearingParameters* p, double displacement);
+/* axis: 0 along x, 1 along y */
+double bearing_mount_form(const BearingParameters* p, double displacement, int axis, double* slope);
+double bearing_mount_form_energy(const BearingParameters* p, double displacement, int axis);
 int bearing_has_contact_form(const BearingParameters* p);
 int bearing_has_friction_form(const BearingParameters* p);
 int bearing_has_race_drag_form(const BearingParameters* p);

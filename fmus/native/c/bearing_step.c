@@ -123,9 +123,9 @@ void bearing_step_jacobian(const BearingParameters* p, const double y[N], const 
     jac[AT(WB, WB)] = -drag_slope / p->inner_race_inertia;
     if (bearing_has_mount_form(p)) {
         double slope;
-        bearing_mount_form(p, y[XM] - p->anchor_x, &slope);
+        bearing_mount_form(p, y[XM] - p->anchor_x, 0, &slope);
         jac[AT(VXM, XM)] -= slope / p->mount_mass;
-        bearing_mount_form(p, y[YM] - p->anchor_y, &slope);
+        bearing_mount_form(p, y[YM] - p->anchor_y, 1, &slope);
         jac[AT(VYM, YM)] -= slope / p->mount_mass;
     }
     if (bearing_contact_jacobian(p, y, prediction->spin, block))
@@ -201,8 +201,8 @@ void bearing_mount_force(const Bearing* bearing, double* force_x, double* force_
     *force_y = p->mount_stiffness * (s[YM] - p->anchor_y) + p->mount_damping * s[VYM];
     if (bearing_has_mount_form(p)) {
         double slope;
-        *force_x += bearing_mount_form(p, s[XM] - p->anchor_x, &slope);
-        *force_y += bearing_mount_form(p, s[YM] - p->anchor_y, &slope);
+        *force_x += bearing_mount_form(p, s[XM] - p->anchor_x, 0, &slope);
+        *force_y += bearing_mount_form(p, s[YM] - p->anchor_y, 1, &slope);
     }
 }
 
@@ -224,7 +224,7 @@ double bearing_energy(const Bearing* bearing, int with_journal, double journal_x
                      + 0.5 * p->mount_stiffness * ((s[XM] - p->anchor_x) * (s[XM] - p->anchor_x)
                                                     + (s[YM] - p->anchor_y) * (s[YM] - p->anchor_y));
     if (bearing_has_mount_form(p))
-        elastic += bearing_mount_form_energy(p, s[XM] - p->anchor_x) + bearing_mount_form_energy(p, s[YM] - p->anchor_y);
+        elastic += bearing_mount_form_energy(p, s[XM] - p->anchor_x, 0) + bearing_mount_form_energy(p, s[YM] - p->anchor_y, 1);
     const double gravity = p->gravity * (p->inner_mass * s[YB] + p->mount_mass * s[YM]);
     return kinetic + elastic + gravity + contact;
 }

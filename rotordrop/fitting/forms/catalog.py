@@ -87,9 +87,9 @@ class Form:
         parameters = tuple(EffectParameter(c.name, "1", c.lower, c.upper, 0.0, c.typical)
                            for c in self.coefficients[:order])
         description = f"{self.port}: {self.law_quantity} vs {self.variable}, correction {self.basis} (order {order})"
-        if self.built_in:
+        if self.built_in:        # at zero the FMUs take their plain code path (docs/forms.md)
             return Effect(self.effect_name(order), description, parameters,
-                          partial(built_in_ports, self.built_in, self.roles))
+                          partial(built_in_ports, self.built_in, self.roles), zero_is_plain=True)
         return Effect(self.effect_name(order), description, parameters, partial(term_ports, self.term),
                       physics=(PHYSICS_FILE,))
 
@@ -152,7 +152,8 @@ def _contact(model, form, delta, catalog_only=False):
 
 def _mount(model, form, u, catalog_only=False):
     """The mount's static force along one axis, k_mt (1 + c1) u + 250 N c3 (u / 5 um)^3 (N):
-    both bearings' (c3 only) or one bearing's (``mount_A_vs_displacement``: c1 and c3)."""
+    both bearings' (c3 only), one bearing's (``mount_A_vs_displacement``: c1 and c3) or one
+    axis's (``mount_y_vs_displacement``: c1 and c3)."""
     k_mt = _rig_value(model, "mount_stiffness")
     values = {} if catalog_only else coefficients_of(model, form)
     return k_mt * (1.0 + values.get("c1", 0.0)) * u \
@@ -192,6 +193,8 @@ LAWS = {
     "mount_vs_displacement": _mount,
     "mount_A_vs_displacement": _mount,
     "mount_B_vs_displacement": _mount,
+    "mount_x_vs_displacement": _mount,
+    "mount_y_vs_displacement": _mount,
     "amb_residual_vs_time": _amb_residual,
     "amb_A_residual_vs_time": _amb_residual,
     "amb_B_residual_vs_time": _amb_residual,
@@ -235,6 +238,15 @@ FORMS = (
            (Coefficient("c1", 0.2, -0.9, 3.0), Coefficient("c3", 0.05, -0.2, 2.0)), built_in="mount_form",
            scale=physics.MOUNT_SCALE, roles=(f"bearing_{b}",), in_series=("mount_stiffness", "contact_stiffness"))
       for b in "AB"),
+    # one axis's mount at both bearings (issue 30: "per axis"): a mount stiffer or softer, or
+    # stiffening, vertically than horizontally (a pedestal, a bracket), which no catalog
+    # candidate can be (mount_stiffness is both axes'); the built-in parameters along that axis
+    *(Form(f"mount_{axis}_vs_displacement", None, f"mount (both bearings, {axis} axis only)",
+           f"mount displacement u_{axis} (m)", f"mount force along {axis} (N, static part)",
+           "k_mt (1 + c1) u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
+           (Coefficient("c1", 0.2, -0.45, 3.0), Coefficient("c3", 0.05, -0.2, 2.0)), built_in=f"mount_{axis}_form",
+           scale=physics.MOUNT_SCALE, in_series=("mount_stiffness", "contact_stiffness"))
+      for axis in "xy"),
     # the AMBs' residual: both alike, or one AMB's alone (a coil or amplifier of one plane
     # that fails later or holds more: its lift tilts the falling rotor, which the probes of
     # the two planes tell from both AMBs' share); the built-in parameters on those AMBs' FMUs

@@ -138,10 +138,11 @@ fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and i
 tools.  No physics term can put a torque on the race spin: {law_name} states the law (its
 formula, the fitted values and a function evaluating it); another shape needs the
 bearing's physics class."""
-MOUNT_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters mount_form_c1,
-mount_form_c3, fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and
-in other tools.  A physics term acts on both bearings alike, so one bearing's mount law is
-stated in {law_name} (its formula, the fitted values and a function evaluating it)."""
+MOUNT_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters {prefix}_c1,
+{prefix}_c3, fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and
+in other tools.  The mount's physics term acts on both bearings and both axes alike, so this
+law ({what}) is stated in {law_name} (its formula, the fitted values and a function
+evaluating it)."""
 CONTACT_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters contact_form_c1,
 contact_form_c2, fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and
 in other tools.  A physics term acts on both bearings alike, so one bearing's contact law is
@@ -254,8 +255,9 @@ def _built_in_only(form) -> dict:
         return {"how": AMB_HOW, "where": "fmus/amb/model.py", "roles_text": where,
                 "function": AMB_FUNCTION.format(residual_time=RESIDUAL_TIME)}
     where = " and ".join(role.replace("_", " ") for role in form.roles)
-    if form.built_in == "mount_form":
-        return {"how": MOUNT_HOW.format(where=where, law_name="{law_name}"), "where": "fmus/backup_bearing/forms.py",
+    if form.built_in.startswith("mount_"):       # one bearing's mount or one axis's
+        how = MOUNT_HOW.format(where=where, prefix=form.built_in, what=form.port, law_name="{law_name}")
+        return {"how": how, "where": "fmus/backup_bearing/forms.py",
                 "roles_text": where, "function": MOUNT_FUNCTION.format(scale=physics.MOUNT_SCALE,
                                                                               force_scale=physics.MOUNT_FORCE_SCALE)}
     if form.built_in == "contact_form":       # one bearing's: both bearings' has its physics term

@@ -23,8 +23,8 @@ def visited_range(form: Form, model, record) -> list[float]:
     """[low, high, pivot] of the form's variable over the drop's contacts, from one
     simulation of ``model``: F_n, |s| (the rolling part spin R_j - race spin R_b, the
     journal's own tangential speed being ~1 % of it), delta, |mount displacement| (the
-    load-cell force over the mount's linear stiffness, k_mt (1 + c1) for one mount's form,
-    at the form's bearings only).  ``pivot`` is the variable's mean weighted by the normal
+    load-cell force over the mount's linear stiffness, k_mt (1 + c1) for one mount's or one
+    axis's form, at the form's bearings only, along its axis only).  ``pivot`` is the variable's mean weighted by the normal
     force, where a constant friction coefficient does the same friction work as a law in
     the variable (the catalog's mu is that law's F_n-weighted mean).  The AMB's residual
     form needs no simulation: the drop visits every time since failure up to its end, and
@@ -53,8 +53,9 @@ def visited_range(form: Form, model, record) -> list[float]:
             variable = np.maximum(-np.asarray(result.step_values[(role, "gap")]), 0.0)
         else:
             fx, fy = (np.asarray(result.step_values[(role, f"mount_force.{a}")]) for a in "xy")
-            linear = 1.0 + coefficients_of(model, form).get("c1", 0.0)     # one mount's re-tuned spring
-            variable = np.hypot(fx, fy) / (rig.parameter("mount_stiffness") * linear)
+            linear = 1.0 + coefficients_of(model, form).get("c1", 0.0)     # one mount's (axis's) re-tuned spring
+            force = {"mount_x_form": np.abs(fx), "mount_y_form": np.abs(fy)}.get(form.built_in, np.hypot(fx, fy))
+            variable = force / (rig.parameter("mount_stiffness") * linear)
             touching = np.ones_like(touching)
         values.append(variable[touching])
         weights.append(normal[touching] if form.name.startswith("friction") else np.ones(int(np.sum(touching))))
