@@ -67,6 +67,7 @@ CASES = (
     Case("AMB residual at A only c1=0.3", {"amb_A_residual_vs_time_1": {"c1": 0.3}}, "amb_A_residual_vs_time"),
     Case("contact stiffening at A only c2=1", {"contact_A_vs_penetration_2": {"c1": 0.0, "c2": 1.0}},
          "contact_A_vs_penetration"),
+    Case("mount stiffer vertically c1=0.6", {"mount_y_vs_displacement_1": {"c1": 0.6}}, "mount_y_vs_displacement"),
 )
 
 
