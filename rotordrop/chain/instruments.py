@@ -92,7 +92,10 @@ def measure(motion: TrueMotion, instruments: Instruments, effects=(), seed: int 
     pulse timer).  The noise is drawn in one order (positions plane by plane, x then y;
     the speed; the forces), so a seed gives one record."""
     chain = instruments.chain or MeasurementChain()
-    rng = np.random.default_rng(seed)
+    noisy = instruments.position_noise or instruments.speed_noise or instruments.force_noise
+    # no noise and no seed to check: nothing drawn, so no generator (numpy.random is ~7 ms of
+    # a noise-free `rotordrop simulate`'s start-up); a seed given is still checked by numpy
+    rng = np.random.default_rng(seed) if noisy or seed is not None else None
     readings = _readings(motion)
     for effect, values in effects:
         effect.measure(values, readings)
