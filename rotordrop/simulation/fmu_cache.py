@@ -30,7 +30,6 @@ import warnings
 import zipfile
 from functools import lru_cache
 from pathlib import Path
-from xml.etree import ElementTree
 
 from fmus.build import FMU_SOURCES, PACKAGE_DIR, build_fmus, plugins_for, pythonfmu_version
 from fmus.native.rotor_tables import RotorBuild
@@ -185,6 +184,7 @@ def _ensure(folder: Path, kinds: tuple[str, ...], options: dict, build=_build_py
 
 @lru_cache(maxsize=64)
 def _parameters_of(path: str, mtime: float) -> frozenset:
+    from xml.etree import ElementTree   # here: only physics plugins need it, and it costs ~3 ms at start-up
     with zipfile.ZipFile(path) as fmu:
         root = ElementTree.fromstring(fmu.read("modelDescription.xml"))
     return frozenset(v.get("name") for v in root.iter("ScalarVariable") if v.get("causality") == "parameter")
