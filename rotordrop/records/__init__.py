@@ -27,14 +27,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from . import hdf5, tdms
 from .drop_record import (FORMAT, MAT_FORMAT, POSITION_LIMIT, DropRecord, RecordError, RecordWarning,
                           off_the_axis, validate_record, without_impossible_positions)
-from .reader import read_drop_record
 from .writer import write_record
 
-# the DAQ files' modules are loaded when first asked for: a command that reads and writes
-# only drop-record/1 (``simulate``) does not pay for them at its start (~8 ms)
+# the readers' modules are loaded when first asked for: a command that writes a drop-record/1
+# record and reads none (``simulate``) pays at its start for neither the DAQ files' readers
+# (~10 ms) nor the record reader
 _LAZY = {"ImportMap": "import_map", "read_map": "import_map", "ImportOptions": "importing",
          "record_from_channels": "importing", "ChannelFile": "channels"}
 
@@ -132,15 +131,15 @@ def _map_suffixes() -> list[str]:
     return [s for f in READERS.values() if f.channels is not None for s in f.suffixes]
 
 
-register_reader(RecordFormat(FORMAT, (".toml",), read_drop_record))
+register_reader(RecordFormat(FORMAT, (".toml",), lambda path: _module("reader").read_drop_record(path)))
 register_reader(RecordFormat(MAT_FORMAT, (".mat",), lambda path: _module("mat").read_mat_drop(path),
                              lambda path, _: _module("mat").open_mat_channels(path)))
 register_reader(RecordFormat("delimited-text/1", (".csv", ".txt", ".tsv", ".dat"), _read_with_map_beside,
                              lambda path, import_map: _module("delimited").open_delimited(path, import_map.text)))
-register_reader(RecordFormat("hdf5-drop/1", hdf5.SUFFIXES, _read_with_map_beside,
-                             lambda path, _: hdf5.Hdf5Channels(path)))
-register_reader(RecordFormat("tdms-drop/1", tdms.SUFFIXES, _read_with_map_beside,
-                             lambda path, _: tdms.TdmsChannels(path)))
+register_reader(RecordFormat("hdf5-drop/1", (".h5", ".hdf5", ".he5"), _read_with_map_beside,
+                             lambda path, _: _module("hdf5").Hdf5Channels(path)))
+register_reader(RecordFormat("tdms-drop/1", (".tdms",), _read_with_map_beside,
+                             lambda path, _: _module("tdms").TdmsChannels(path)))
 
 __all__ = ["FORMAT", "POSITION_LIMIT", "READERS", "DropRecord", "ImportMap", "ImportOptions", "RecordError",
            "RecordFormat", "RecordWarning", "import_record", "map_beside", "open_channels", "read_map", "read_record",

@@ -10,7 +10,6 @@ from .channels import Channel, as_vector, matching_name, shown
 from .drop_record import RecordError
 
 KIND = "HDF5"
-SUFFIXES = (".h5", ".hdf5", ".he5")
 
 
 class Hdf5Channels:

@@ -10,7 +10,6 @@ from .channels import Channel, as_vector, matching_name, shown
 from .drop_record import RecordError
 
 KIND = "TDMS"
-SUFFIXES = (".tdms",)
 
 
 class TdmsChannels:
