@@ -32,7 +32,6 @@ import shutil
 import tempfile
 import zipfile
 from pathlib import Path
-from xml.etree import ElementTree
 
 from .loader import RUNTIME_NAME, compile_loader_or_warn
 from .physics_terms import KIND_LOCATIONS, RESOURCE_FOLDER, load_term_file
@@ -152,6 +151,7 @@ def _rewrite_with_complete_description(source: Path, target: Path, face, loader_
 def complete_model_description(xml_bytes: bytes, face, resources: Path | None = None) -> bytes:
     """Add units, UnitDefinitions, output dependencies and the default experiment
     (``resources``: the folder the FMU's resources were packed from, for its plugins)."""
+    from xml.etree import ElementTree   # here: building only; xml.etree costs ~3 ms of a cached drop's start-up
     root = ElementTree.fromstring(xml_bytes)
     kwargs = {"resources": str(resources)} if resources is not None else {}
     ports = {p.name: p for p in face(instance_name="describe", **kwargs).ports}
@@ -174,6 +174,7 @@ def complete_model_description(xml_bytes: bytes, face, resources: Path | None = 
 
 
 def _insert_unit_definitions(root, units):
+    from xml.etree import ElementTree   # here: building only, as above
     definitions = ElementTree.Element("UnitDefinitions")
     for unit in units:
         element = ElementTree.SubElement(definitions, "Unit", name=unit)
@@ -186,6 +187,7 @@ def _insert_unit_definitions(root, units):
 
 
 def _set_default_experiment(root):
+    from xml.etree import ElementTree   # here: building only, as above
     experiment = root.find("DefaultExperiment")
     if experiment is None:
         experiment = ElementTree.Element("DefaultExperiment")
@@ -195,6 +197,7 @@ def _set_default_experiment(root):
 
 
 def _write_output_dependencies(root, ports, index_of):
+    from xml.etree import ElementTree   # here: building only, as above
     structure = root.find("ModelStructure")
     for child in list(structure):
         structure.remove(child)
