@@ -12,10 +12,17 @@ from the interdependent (exact static) Timoshenko shape functions, integrated wi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
-_GAUSS_POINTS, _GAUSS_WEIGHTS = np.polynomial.legendre.leggauss(4)
+
+@cache
+def _gauss_rule() -> tuple[np.ndarray, np.ndarray]:
+    """The 4-point Gauss-Legendre points and weights on [-1, 1], computed on first use:
+    numpy.polynomial costs ~3 ms to import, and a drop whose rotor is cached assembles no
+    element."""
+    return np.polynomial.legendre.leggauss(4)
 
 
 @dataclass(frozen=True)
@@ -81,8 +88,9 @@ def planar_element_matrices(length: float, section: BeamSection):
     (4,), for DOF (w1, psi1, w2, psi2)."""
     s = section
     phi = 12 * s.E * s.second_moment / (s.kappa * s.shear_modulus * s.area * length ** 2)
-    xi = (_GAUSS_POINTS + 1) / 2
-    weights = _GAUSS_WEIGHTS * length / 2           # ds = length/2 dxi_gauss
+    points, gauss_weights = _gauss_rule()
+    xi = (points + 1) / 2
+    weights = gauss_weights * length / 2            # ds = length/2 dxi_gauss
     n_w, n_psi, dn_w, dn_psi = timoshenko_shape_functions(xi, length, phi)
     shear_strain = dn_w - n_psi
 
