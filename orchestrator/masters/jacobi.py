@@ -13,8 +13,6 @@ an FMU's result depends on the t and h it is given, so only the exact grid repro
 them to the bit.  Each step is then h_n = t_{n+1} - t_n, which differs from the nominal h
 in the last bits, exactly as libcosim's (tests/test_other_tools.py, docs/other_tools.md).
 """
-from fractions import Fraction
-
 from .base import EVENT_EPSILON, MasterAlgorithm
 
 
@@ -23,6 +21,7 @@ class JacobiMaster(MasterAlgorithm):
 
     def __init__(self, system, t_end, step_size=1e-5, probes=None, output_interval=None):
         super().__init__(system, t_end, step_size=step_size, probes=probes, output_interval=output_interval)
+        from fractions import Fraction   # here: only a Jacobi run needs it, and it costs ~2 ms at start-up
         self._step_exact = Fraction(repr(self.step_size))
         self._anchor, self._steps_from_anchor = Fraction(repr(self.t)), 0
 
@@ -40,6 +39,7 @@ class JacobiMaster(MasterAlgorithm):
             self._steps_from_anchor += 1
         else:
             # a step cut short by an event or end time off the grid: the grid restarts there
+            from fractions import Fraction   # here: as in __init__
             fmu_h = taken = h
             self._anchor, self._steps_from_anchor = Fraction(t + h), 0
         self._pending = []

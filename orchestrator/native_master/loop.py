@@ -14,7 +14,6 @@ A failure inside the loop is raised as the Python master raises it.
 from __future__ import annotations
 
 import ctypes
-from fractions import Fraction
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
@@ -193,6 +192,7 @@ class CompiledRun:
     def _next_grid(self):
         a, m = self.algorithm, self.master
         if m.anchor_moved:
+            from fractions import Fraction   # here: a Jacobi grid only, as in masters/jacobi.py (~2 ms at start-up)
             a._anchor, m.anchor_moved, m.steps_from_anchor = Fraction(m.anchor), 0, 0
         self._grid(base=m.steps_from_anchor + 1)
 
