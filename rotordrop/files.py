@@ -6,7 +6,6 @@ temporary file in the target's folder, then ``os.replace``), so a file is writte
 completely or not at all."""
 from __future__ import annotations
 
-import difflib
 import tomllib
 from pathlib import Path
 
@@ -32,6 +31,7 @@ def read_toml(path: Path, error: type[Exception], kind: str) -> dict:
 def nearest(name: str, known) -> str:
     """"did you mean 'X'?" for the known name closest to ``name`` (difflib, ignoring
     case), else "known: A, B, ..." (every known name), for a one-line error."""
+    import difflib   # here: only an error's message needs it, and it costs ~1.5 ms at start-up
     known = [str(k) for k in known]
     folded = {k.casefold(): k for k in known}
     close = difflib.get_close_matches(str(name).casefold(), list(folded), n=1, cutoff=0.6)
