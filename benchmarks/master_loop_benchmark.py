@@ -18,9 +18,11 @@
 
 ``--against DIR`` (a checkout of the code before a change, e.g. ``git archive main | tar
 -x -C DIR``) prints this tree and DIR side by side, their runs interleaved: the whole
-process ``rotordrop simulate --no-noise`` (median wall and CPU) and the default drop
-in-process (median wall and CPU, in a fresh interpreter per tree), and whether the two
-trees' records are byte-identical (issue 33).
+process ``rotordrop simulate --no-noise`` (median wall and CPU), its imports as
+``python -X importtime`` times them (median of the total and of the biggest top-level
+modules: which ones a change stopped loading), the default drop in-process (median wall
+and CPU, in a fresh interpreter per tree), and whether the two trees' records (CSV and
+TOML, written under the same name) are byte-identical (issue 33).
 
 Run it on a quiet machine: print ``uptime`` with the figures.  The child processes run
 with Python's bytecode caches on (``environment``), as on a user's machine.
@@ -198,19 +200,39 @@ def whole_process_cpu(command: list[str], env: dict, cwd: Path) -> tuple[float, 
     return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
 
 
+def import_times(stderr: str) -> tuple[dict[str, float], dict[str, float]]:
+    """A ``python -X importtime`` run's report as ({top-level module: cumulative s}, with
+    their sum as "(total)"; {every module: its own s}): a module's cumulative time counts
+    what it imported while it loaded, its own time does not."""
+    top, own = {}, {}
+    for line in stderr.splitlines():
+        if line.startswith("import time:") and "self [us]" not in line:
+            itself, cumulative, name = line[len("import time:"):].split("|")
+            own[name.strip()] = int(itself) * 1e-6
+            if not name.startswith("  "):   # top level: imported by the command, not by another module
+                top[name.strip()] = top.get(name.strip(), 0.0) + int(cumulative) * 1e-6
+    return {"(total)": sum(top.values()), **top}, own
+
+
 def against(other: Path, repeat: int) -> int:
     """This tree and ``other`` side by side (the module's docstring, ``--against``)."""
     trees = {"this tree": ROOT, f"{other}": other.resolve()}
     load_before = os.getloadavg()[0]
     whole = {name: [] for name in trees}
+    imports = {name: [] for name in trees}
     with tempfile.TemporaryDirectory() as tmp:
         for _ in range(repeat):
             for k, (name, tree) in enumerate(trees.items()):
-                out = Path(tmp) / f"tree{k}.toml"
+                out = Path(tmp) / f"tree{k}" / "drop.toml"   # one name: the TOML names its CSV
+                out.parent.mkdir(exist_ok=True)
                 command = [sys.executable, "-m", "rotordrop.cli", "simulate", "--no-noise", "--out", str(out)]
-                whole[name].append(whole_process_cpu(command, {**environment(), "PYTHONPATH": str(tree)}, tree))
-        same = all((Path(tmp) / f"tree0{suffix}").read_bytes() == (Path(tmp) / f"tree1{suffix}").read_bytes()
-                   for suffix in (".csv",))
+                env = {**environment(), "PYTHONPATH": str(tree)}
+                whole[name].append(whole_process_cpu(command, env, tree))
+                timed = subprocess.run([sys.executable, "-X", "importtime", *command[1:]], cwd=tree, env=env,
+                                       check=True, capture_output=True, text=True)
+                imports[name].append(import_times(timed.stderr))
+        same = all((Path(tmp) / "tree0" / f"drop{suffix}").read_bytes()
+                   == (Path(tmp) / "tree1" / f"drop{suffix}").read_bytes() for suffix in (".csv", ".toml"))
     inside = {name: [] for name in trees}
     for _ in range(3):
         for name, tree in trees.items():
@@ -223,11 +245,34 @@ def against(other: Path, repeat: int) -> int:
     for label, figures, column in rows:
         print(f"{label:<48}" + "".join(f"{statistics.median(v[column] for v in figures[name]):>26.3f}"
                                        for name in trees))
-    print(f"records' CSV byte-identical: {same}")
+    print_import_times(imports)
+    print(f"records' CSV and TOML byte-identical: {same}")
     print(f"load: {load_before:.2f} before, {os.getloadavg()[0]:.2f} after (1 min), {os.cpu_count()} cores; "
-          f"whole process: median of {repeat} runs each, interleaved; in-process: median of 3 interpreters' "
-          f"medians of {repeat}")
+          f"whole process and -X importtime: median of {repeat} runs each, interleaved; in-process: median of "
+          f"3 interpreters' medians of {repeat}")
     return 0 if same else 1
+
+
+def print_import_times(imports: dict[str, list[tuple[dict, dict]]], shown: int = 12) -> None:
+    """The median import times (ms) of the total and of the biggest top-level modules of
+    either tree (cumulative), and the own times of the modules one tree loads and the
+    other does not, the biggest first, with their sum (0: not imported)."""
+    def median(name, module, part):
+        return statistics.median(run[part].get(module, 0.0) for run in imports[name]) * 1e3
+
+    def biggest(modules, part):
+        return sorted(modules, key=lambda module: -max(median(name, module, part) for name in imports))
+    top = biggest({module for runs in imports.values() for run in runs for module in run[0]}, 0)
+    loaded = [{module for run in runs for module in run[1]} for runs in imports.values()]
+    apart = biggest(set.union(*loaded) - set.intersection(*loaded), 1)
+    print(f"{'rotordrop simulate --no-noise, -X importtime ms':<48}" + "".join(f"{name[-24:]:>26}" for name in imports))
+    for module in top[:shown]:
+        print(f"{'  ' + module:<48}" + "".join(f"{median(name, module, 0):>26.1f}" for name in imports))
+    print(f"  loaded by one tree only ({len(apart)} modules), own time:")
+    for module in apart[:shown]:
+        print(f"{'    ' + module:<48}" + "".join(f"{median(name, module, 1):>26.1f}" for name in imports))
+    print(f"{'    (sum)':<48}" + "".join(f"{sum(median(name, module, 1) for module in apart):>26.1f}"
+                                         for name in imports))
 
 
 def main(argv=None) -> int:
