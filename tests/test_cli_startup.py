@@ -51,6 +51,18 @@ def test_a_redirected_simulation_never_imports_tqdm(tmp_path):
     assert "rotordrop.simulation.cosim" in loaded and "tqdm" not in loaded
 
 
+def test_a_noise_free_simulation_imports_only_what_it_uses(tmp_path):
+    """Nor the noise's generator, the record readers, the FMU builder's XML, the Jacobi
+    master's fractions, numpy.polynomial (the rotor's FE quadrature) or difflib (an
+    error's suggestion): ~25 ms of the whole process (issue 33)."""
+    loaded = imported_by(f"import rotordrop.cli\nrotordrop.cli.main(['simulate', '--no-noise', '--t-end', '0.06', "
+                         f"'--out', {str(tmp_path / 'd.toml')!r}])")
+    assert (tmp_path / "d.csv").is_file() and "rotordrop.records.writer" in loaded
+    unused = {"numpy.random", "rotordrop.records.reader", "rotordrop.records.hdf5", "rotordrop.records.tdms",
+              "rotordrop.records.channels", "xml.etree.ElementTree", "fractions", "numpy.polynomial", "difflib"}
+    assert unused & loaded == set()
+
+
 def test_the_listing_says_what_each_sub_command_says_of_itself():
     full = cli.build_parser()   # every sub-command module imported: its own help
     own = {action.dest: action.help for action in full._subparsers._group_actions[0]._choices_actions}
