@@ -186,6 +186,8 @@ def test_where_the_next_order_reaches_the_floor_too_the_record_tells_its_shape_o
     no law where the second order's band excludes the line and no test claims the curve.
     Never the line with a band that misses the truth."""
     import rotordrop.fitting.forms.tier as tier
+    from rotordrop.fitting.forms.text import form_lines
+    from rotordrop.output.law_section import law_section
     curved = lambda f: 0.08 + 0.01 * (f / 100.0) + 0.002 * (f / 100.0) ** 2   # noqa: E731
     seeds = range(8)
     outcomes = []
@@ -196,7 +198,11 @@ def test_where_the_next_order_reaches_the_floor_too_the_record_tells_its_shape_o
             untold = report["shape_untold"]
             assert untold["form"] == "friction_vs_load" and [o["order"] for o in untold["orders"]] == [1, 2]
             assert "cannot tell its shape" in untold["sentence"]
-            assert "friction_vs_load" not in report["detection_limits"]      # found: no limit
+            assert not any(name.startswith("friction_vs_load") for name in report["detection_limits"])  # found
+            assert any(name.startswith("friction_vs_slip") for name in report["detection_limits"])
+            assert "cannot tell its shape" in form_lines(report)[0] and "no law proposed" in form_lines(report)[0]
+            html = law_section({"form": report})
+            assert "cannot tell its shape" in html and "<img" not in html
             outcomes.append("untold")
         else:
             assert proposed["effect"] == "friction_vs_load_2" and covers(proposed, curved), seed
