@@ -19,7 +19,7 @@ import sys
 import warnings
 
 from .errors import InputError
-from .interrupt import EXIT_STATUS, after_interrupt, handling_interrupts, interrupted
+from .interrupt import EXIT_STATUS, after_interrupt, handling_interrupts, interrupted, named, say_interrupted
 
 # One BLAS thread unless the environment asks for more, set before numpy is imported: the
 # command's own matrices are small (its workers run one thread each already,
@@ -121,16 +121,16 @@ def _main(argv: list[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     args = None
     try:
-        with handling_interrupts():   # from the start: a Ctrl-C while the command's modules load too
+        with handling_interrupts(exiting):   # from the start: a Ctrl-C while the command's modules load too
             args = build_parser(argv).parse_args(argv)
+            action = getattr(args, "action", None)   # campaign calibrate, model add-effect...
+            named(f"rotordrop {args.command}{f' {action}' if action else ''}")
             return _run(args)
     except KeyboardInterrupt:
         shown = sys.modules.get("rotordrop.progress")   # loaded: a bar no `with` closed is cleared first
         if shown is not None:
             shown.clear_all()
-        action = getattr(args, "action", None)   # campaign calibrate, model add-effect...
-        name = f"rotordrop {args.command}{f' {action}' if action else ''}" if args is not None else "rotordrop"
-        print(f"{name}: interrupted", file=sys.stderr, flush=True)
+        say_interrupted()
         return EXIT_STATUS
     finally:
         after_interrupt(exiting)   # after a Ctrl-C (the sweep says so itself): no second one mid-exit

@@ -14,6 +14,16 @@ command in) installs the command's handler; on the first Ctrl-C it
    write in progress removes its temporary file, ``rotordrop.files``); the CLI prints
    one line and returns 130.
 
+The last resort (``_watch``, for a command run as its own process): the command must
+have said its line within UNWIND_LIMIT of the KeyboardInterrupt, and have exited within
+UNWIND_LIMIT of saying it; past either, a watching thread clears the progress bar, says
+the line (if the command has not) and ends the process with status 130.  Why: the
+unwinding waits for the command's threads, and a thread that waits for something a
+Ctrl-C broke (a lock left held by an interrupted ``with``, a future no killed pool will
+fail) holds it for ever; that was seen once in a CI-like run of the test suite
+(``campaign calibrate``, still running 30 s after Ctrl-C, 0.12.0) and could not be
+reproduced on purpose.
+
 Inside ``uninterrupted()`` (writing a set of files that belong together, e.g. a fitted
 model and its calibration) a Ctrl-C waits until the block is done.  A second Ctrl-C
 while the first one unwinds ends the process at once (status 130, no traceback); once
@@ -25,12 +35,17 @@ import os
 import signal
 import sys
 import threading
+import time
 from contextlib import contextmanager
 
 EXIT_STATUS = 130            # 128 + SIGINT, what a shell reports for a job ended by Ctrl-C
+UNWIND_LIMIT = 3.0           # s: a command unwinds in 0.06-0.2 s (25 presses of `demo`, 0.11.0); the
+                             # Ctrl-C tests allow 5 s
+WATCH_PERIOD = 0.2           # s between the watching thread's looks
 
 _HOOKS: list = []
-_STATE = {"pressed": 0, "deferred": 0, "pending": False, "installed": False}
+_STATE = {"pressed": 0, "deferred": 0, "pending": False, "installed": False,
+          "raised_at": None, "said_at": None, "name": "rotordrop", "watched": False}
 
 
 def on_interrupt(hook) -> None:
@@ -65,18 +80,60 @@ def _handler(signum, frame):
         _STATE["pending"] = True
         return
     _run_hooks()
+    _STATE["raised_at"] = time.monotonic()
     raise KeyboardInterrupt
 
 
+def named(name: str) -> None:
+    """The command's name, for its last line ("rotordrop campaign calibrate")."""
+    _STATE["name"] = name
+
+
+def say_interrupted() -> None:
+    """The command's last line after a Ctrl-C (stderr)."""
+    _STATE["said_at"] = time.monotonic()
+    print(f"{_STATE['name']}: interrupted", file=sys.stderr, flush=True)
+
+
+def _watch() -> None:
+    """The last resort of a command run as its own process (see the module docstring).
+    Takes no lock a stuck thread could hold: the bar is cleared by ``Progress.close``,
+    which waits at most 1 s for its lock after a Ctrl-C, and the line is written to the
+    file descriptor."""
+    while True:
+        time.sleep(WATCH_PERIOD)
+        raised, said = _STATE["raised_at"], _STATE["said_at"]
+        if raised is None or _STATE["deferred"]:
+            continue
+        if said is not None and "distributed" in sys.modules:   # dask's clusters close in the usual exit
+            return
+        if time.monotonic() - (said if said is not None else raised) < UNWIND_LIMIT:
+            continue
+        try:
+            if said is None:
+                shown = sys.modules.get("rotordrop.progress")
+                if shown is not None:
+                    shown.clear_all()
+                os.write(2, f"{_STATE['name']}: interrupted\n".encode())
+        finally:
+            os._exit(EXIT_STATUS)
+
+
 @contextmanager
-def handling_interrupts():
+def handling_interrupts(exiting: bool = False):
     """Run a command with the Ctrl-C handling above (main thread only; a process that
-    was started with SIGINT ignored, e.g. a shell's background job, keeps ignoring it)."""
+    was started with SIGINT ignored, e.g. a shell's background job, keeps ignoring it).
+    ``exiting``: the command is the process's own, which ends when it returns: its last
+    resort is watched (``_watch``); a program calling ``cli.main`` is never ended."""
     main = threading.current_thread() is threading.main_thread()
     if not main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
         yield
         return
-    _STATE.update(pressed=0, deferred=0, pending=False, installed=True)
+    _STATE.update(pressed=0, deferred=0, pending=False, installed=True, raised_at=None, said_at=None,
+                  name="rotordrop")
+    if exiting and not _STATE["watched"]:
+        _STATE["watched"] = True
+        threading.Thread(target=_watch, name="rotordrop-ctrl-c-watch", daemon=True).start()
     signal.signal(signal.SIGINT, _handler)
     try:
         yield
@@ -115,4 +172,5 @@ def uninterrupted():
         if not _STATE["deferred"] and _STATE["pending"]:
             _STATE["pending"] = False
             _run_hooks()
+            _STATE["raised_at"] = time.monotonic()
             raise KeyboardInterrupt

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -131,3 +132,36 @@ def test_a_second_ctrl_c_while_the_first_is_handled_ends_it_at_once(inputs, tmp_
     finally:
         run.stop()
     assert not (out / "d.json").exists() and [p.name for p in out.iterdir()] == []
+
+
+STUCK = '''
+import os, signal, sys, threading, time
+from rotordrop.interrupt import handling_interrupts, named, say_interrupted
+try:
+    with handling_interrupts(exiting=True):
+        named("rotordrop stuck")
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(10)
+except KeyboardInterrupt:
+    if sys.argv[1] == "before":
+        threading.Event().wait()          # an unwinding that waits for ever: the line never said
+    say_interrupted()
+    threading.Event().wait()              # the line said, the exit stuck
+'''
+
+
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_a_command_stuck_after_ctrl_c_is_ended_by_its_last_resort(where, tmp_path):
+    """The last resort (rotordrop.interrupt._watch): a command whose unwinding waits for
+    ever after a Ctrl-C (before its line, or after it) still ends with status 130 and
+    one line, within the unwind limit and a margin."""
+    from rotordrop.interrupt import UNWIND_LIMIT
+    script = tmp_path / "stuck.py"
+    script.write_text(STUCK)
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, str(script), where], capture_output=True, text=True, timeout=30,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})
+    took = time.monotonic() - started
+    assert done.returncode == 130, done.stderr
+    assert done.stderr.count("rotordrop stuck: interrupted") == 1, done.stderr
+    assert UNWIND_LIMIT <= took <= UNWIND_LIMIT + 5.0, took
