@@ -187,7 +187,10 @@ def test_one_bearings_mount_form_sets_its_fmu_alone_and_its_law_is_the_re_tuned_
         assert form.catalog_value(model, u) == pytest.approx(k_mt * u, rel=1e-12)
 
 
-def test_one_bearings_mount_law_is_drafted_as_a_plugin_on_that_bearing_alone(tmp_path):
+def drafted(form_name: str, values: dict, high: float, folder):
+    """A two-coefficient law of ``form_name`` drafted into ``folder`` (the report a
+    proposal would carry, over 0 .. ``high``) and its plugin loaded: (law file, plugin
+    file, law.png, the plugin's FMU parameters for ``values``); the catalog left as found."""
     from rotordrop.effects import CATALOG
     from rotordrop.fitting.calibrate import effect_candidate
     from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
@@ -195,27 +198,32 @@ def test_one_bearings_mount_law_is_drafted_as_a_plugin_on_that_bearing_alone(tmp
     from rotordrop.fitting.forms.law import law_curve
     from rotordrop.model_file import ModelSpec
     from rotordrop.workers.plugins import load_plugin
-    form = FORM_BY_NAME["mount_B_vs_displacement"]
+    form = FORM_BY_NAME[form_name]
     before = set(CATALOG)
     try:
         with registered():
             candidate = effect_candidate(ModelSpec(), form.effect_name(2))
-            values = {"c1": -0.5, "c3": 0.2}
             z = candidate.to_z(values)
-            x = np.linspace(0.0, 6e-6, 7)
+            x = np.linspace(0.0, high, 7)
             report = {"form": form.name, "effect": form.effect_name(2), "port": form.port, "variable": form.variable,
                       "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
-                      "coefficients": values, "intervals": {}, "visited_range": [0.0, 6e-6],
+                      "coefficients": values, "intervals": {}, "visited_range": [0.0, high],
                       "curve": law_curve(form, candidate, z, 1e-6 * np.eye(z.size), x),
                       "model_effects": {form.effect_name(2): values}, "model_parameters": {}}
-        law_file, plugin, _, picture = write_draft(report, ModelSpec(), "mount_world", tmp_path / "draft")
-        assert "def mount_force" in law_file.read_text() and "bearing B" in plugin.read_text()
-        assert picture.stat().st_size > 0
+        law_file, plugin, _, picture = write_draft(report, ModelSpec(), f"{form_name}_world", folder)
         load_plugin(plugin)
-        assert CATALOG[plugin.stem].fmu_parameters(values) == {"bearing_B": {"mount_form_c1": -0.5, "mount_form_c3": 0.2}}
+        return law_file, plugin, picture, CATALOG[plugin.stem].fmu_parameters(values)
     finally:
         for name in set(CATALOG) - before:
             CATALOG.pop(name)
+
+
+def test_one_bearings_mount_law_is_drafted_as_a_plugin_on_that_bearing_alone(tmp_path):
+    values = {"c1": -0.5, "c3": 0.2}
+    law_file, plugin, picture, ports = drafted("mount_B_vs_displacement", values, 6e-6, tmp_path / "draft")
+    assert "def mount_force" in law_file.read_text() and "bearing B" in plugin.read_text()
+    assert picture.stat().st_size > 0
+    assert ports == {"bearing_B": {"mount_form_c1": -0.5, "mount_form_c3": 0.2}}
 
 
 def test_one_bearings_contact_form_sets_its_fmu_alone_and_is_that_contact_re_tuned():
@@ -247,38 +255,15 @@ def test_one_bearings_contact_form_sets_its_fmu_alone_and_is_that_contact_re_tun
 
 
 def test_one_bearings_contact_law_is_drafted_as_a_plugin_on_that_bearing_alone(tmp_path):
-    from rotordrop.effects import CATALOG
-    from rotordrop.fitting.calibrate import effect_candidate
-    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
-    from rotordrop.fitting.forms.draft import write_draft
-    from rotordrop.fitting.forms.law import law_curve
-    from rotordrop.model_file import ModelSpec
-    from rotordrop.workers.plugins import load_plugin
-    form = FORM_BY_NAME["contact_B_vs_penetration"]
-    before = set(CATALOG)
-    try:
-        with registered():
-            candidate = effect_candidate(ModelSpec(), form.effect_name(2))
-            values = {"c1": 0.4, "c2": 0.6}
-            z = candidate.to_z(values)
-            x = np.linspace(0.0, 12e-6, 7)
-            report = {"form": form.name, "effect": form.effect_name(2), "port": form.port, "variable": form.variable,
-                      "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
-                      "coefficients": values, "intervals": {}, "visited_range": [0.0, 12e-6],
-                      "curve": law_curve(form, candidate, z, 1e-6 * np.eye(z.size), x),
-                      "model_effects": {form.effect_name(2): values}, "model_parameters": {}}
-        law_file, plugin, _, picture = write_draft(report, ModelSpec(), "contact_world", tmp_path / "draft")
-        namespace = {}
-        exec(compile(law_file.read_text(), str(law_file), "exec"), namespace)   # the law file evaluates its law
-        k_c, delta = 2.0e8, 8e-6
-        assert namespace["contact_force"](delta, k_c) == pytest.approx(
-            k_c * delta + k_c * 1e-5 * (0.4 * 0.8 + 0.6 * 0.8 ** 2), rel=1e-12)
-        assert "bearing B" in plugin.read_text() and picture.stat().st_size > 0
-        load_plugin(plugin)
-        assert CATALOG[plugin.stem].fmu_parameters(values) == {"bearing_B": {"contact_form_c1": 0.4, "contact_form_c2": 0.6}}
-    finally:
-        for name in set(CATALOG) - before:
-            CATALOG.pop(name)
+    values = {"c1": 0.4, "c2": 0.6}
+    law_file, plugin, picture, ports = drafted("contact_B_vs_penetration", values, 12e-6, tmp_path / "draft")
+    namespace = {}
+    exec(compile(law_file.read_text(), str(law_file), "exec"), namespace)   # the law file evaluates its law
+    k_c, delta = 2.0e8, 8e-6
+    assert namespace["contact_force"](delta, k_c) == pytest.approx(
+        k_c * delta + k_c * 1e-5 * (0.4 * 0.8 + 0.6 * 0.8 ** 2), rel=1e-12)
+    assert "bearing B" in plugin.read_text() and picture.stat().st_size > 0
+    assert ports == {"bearing_B": {"contact_form_c1": 0.4, "contact_form_c2": 0.6}}
 
 
 def test_one_axis_mount_form_acts_along_that_axis_alone_and_keeps_the_energy_balance():
@@ -304,40 +289,21 @@ def test_one_axis_mount_form_acts_along_that_axis_alone_and_keeps_the_energy_bal
 
 
 def test_one_axis_mount_form_sets_that_axis_on_both_bearings_and_is_drafted_there(tmp_path):
-    from rotordrop.effects import CATALOG
-    from rotordrop.fitting.calibrate import effect_candidate
     from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
-    from rotordrop.fitting.forms.draft import write_draft
-    from rotordrop.fitting.forms.law import law_curve
     from rotordrop.model_file import ModelSpec
-    from rotordrop.workers.plugins import load_plugin
     form = FORM_BY_NAME["mount_y_vs_displacement"]
     values = {"c1": 0.3, "c3": 0.5}
     expected = {role: {"mount_y_form_c1": 0.3, "mount_y_form_c3": 0.5} for role in ("bearing_A", "bearing_B")}
-    before = set(CATALOG)
-    try:
-        with registered():
-            effect = form.effect(2)
-            assert effect.fmu_parameters(values) == expected
-            model = ModelSpec().with_effect(effect.name, values)
-            u = np.array([-5e-6, 2e-6, 6e-6])
-            k_mt = model.load_rig().parameter("mount_stiffness")
-            assert form.law(model, u) == pytest.approx(1.3 * k_mt * u + 250.0 * 0.5 * (u / 5e-6) ** 3, rel=1e-12)
-            candidate = effect_candidate(ModelSpec(), form.effect_name(2))
-            z = candidate.to_z(values)
-            x = np.linspace(0.0, 6e-6, 7)
-            report = {"form": form.name, "effect": form.effect_name(2), "port": form.port, "variable": form.variable,
-                      "law_quantity": form.law_quantity, "basis": form.basis, "catalog_law": form.catalog_law,
-                      "coefficients": values, "intervals": {}, "visited_range": [0.0, 6e-6],
-                      "curve": law_curve(form, candidate, z, 1e-6 * np.eye(z.size), x),
-                      "model_effects": {form.effect_name(2): values}, "model_parameters": {}}
-        law_file, plugin, _, _ = write_draft(report, ModelSpec(), "axis_world", tmp_path / "draft")
-        assert "def mount_force" in law_file.read_text() and "mount_y_form_c1" in plugin.read_text()
-        load_plugin(plugin)
-        assert CATALOG[plugin.stem].fmu_parameters(values) == expected
-    finally:
-        for name in set(CATALOG) - before:
-            CATALOG.pop(name)
+    with registered():
+        effect = form.effect(2)
+        assert effect.fmu_parameters(values) == expected
+        model = ModelSpec().with_effect(effect.name, values)
+        u = np.array([-5e-6, 2e-6, 6e-6])
+        k_mt = model.load_rig().parameter("mount_stiffness")
+        assert form.law(model, u) == pytest.approx(1.3 * k_mt * u + 250.0 * 0.5 * (u / 5e-6) ** 3, rel=1e-12)
+    law_file, plugin, _, ports = drafted(form.name, values, 6e-6, tmp_path / "draft")
+    assert "def mount_force" in law_file.read_text() and "mount_y_form_c1" in plugin.read_text()
+    assert ports == expected
 
 
 def test_a_built_in_form_at_zero_is_the_plain_models_simulation_in_the_cache():
