@@ -138,14 +138,9 @@ fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and i
 tools.  No physics term can put a torque on the race spin: {law_name} states the law (its
 formula, the fitted values and a function evaluating it); another shape needs the
 bearing's physics class."""
-MOUNT_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters {prefix}_c1,
-{prefix}_c3, fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and
-in other tools.  The mount's physics term acts on both bearings and both axes alike, so this
-law ({what}) is stated in {law_name} (its formula, the fitted values and a function
-evaluating it)."""
-CONTACT_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters contact_form_c1,
-contact_form_c2, fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and
-in other tools.  A physics term acts on both bearings alike, so one bearing's contact law is
+ONE_PART_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters {parameters},
+fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and in other
+tools.  A physics term acts on both bearings and both axes alike, so this law ({port}) is
 stated in {law_name} (its formula, the fitted values and a function evaluating it)."""
 CONTACT_FUNCTION = '''SCALE = {scale!r}             # m: x = penetration / SCALE
 
@@ -255,14 +250,13 @@ def _built_in_only(form) -> dict:
         return {"how": AMB_HOW, "where": "fmus/amb/model.py", "roles_text": where,
                 "function": AMB_FUNCTION.format(residual_time=RESIDUAL_TIME)}
     where = " and ".join(role.replace("_", " ") for role in form.roles)
-    if form.built_in.startswith("mount_"):       # one bearing's mount or one axis's
-        how = MOUNT_HOW.format(where=where, prefix=form.built_in, what=form.port, law_name="{law_name}")
-        return {"how": how, "where": "fmus/backup_bearing/forms.py",
-                "roles_text": where, "function": MOUNT_FUNCTION.format(scale=physics.MOUNT_SCALE,
-                                                                              force_scale=physics.MOUNT_FORCE_SCALE)}
-    if form.built_in == "contact_form":       # one bearing's: both bearings' has its physics term
-        return {"how": CONTACT_HOW.format(where=where, law_name="{law_name}"), "where": "fmus/backup_bearing/forms.py",
-                "roles_text": where, "function": CONTACT_FUNCTION.format(scale=physics.PENETRATION_SCALE)}
+    if form.built_in.startswith("mount_") or form.built_in == "contact_form":   # one bearing's, or one axis's
+        how = ONE_PART_HOW.format(where=where, parameters=", ".join(f"{form.built_in}_{c.name}"
+                                                                    for c in form.coefficients),
+                                  port=form.port, law_name="{law_name}")
+        function = MOUNT_FUNCTION.format(scale=physics.MOUNT_SCALE, force_scale=physics.MOUNT_FORCE_SCALE) \
+            if form.built_in.startswith("mount_") else CONTACT_FUNCTION.format(scale=physics.PENETRATION_SCALE)
+        return {"how": how, "where": "fmus/backup_bearing/forms.py", "roles_text": where, "function": function}
     return {"how": RACE_HOW, "where": "fmus/backup_bearing/forms.py", "roles_text": "both bearings",
             "function": RACE_FUNCTION.format(spin_scale=RACE_SPIN_SCALE, torque_scale=RACE_DRAG_TORQUE_SCALE,
                                              sign_scale=RACE_DRAG_SPIN_SCALE)}
