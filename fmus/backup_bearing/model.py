@@ -146,7 +146,8 @@ class BackupBearing:
         the mount's spring with its form's linear part (forms.py: k_mt (1 + c1) along y; the
         stiffening's share of a sag under a um is left out)."""
         p = self.params
-        mount_y = p.anchor_y - (p.inner_mass + p.mount_mass) * p.gravity / (p.mount_stiffness * (1.0 + mount_coefficients(p, 1)[0]))
+        linear_y = p.mount_stiffness * (1.0 + mount_coefficients(p, 1)[0])
+        mount_y = p.anchor_y - (p.inner_mass + p.mount_mass) * p.gravity / linear_y
         race_y = mount_y - p.inner_mass * p.gravity / p.bearing_stiffness
         state = np.zeros(N_PHYSICAL)
         state[[XB, XM]] = p.anchor_x

@@ -24,8 +24,8 @@ def visited_range(form: Form, model, record) -> list[float]:
     simulation of ``model``: F_n, |s| (the rolling part spin R_j - race spin R_b, the
     journal's own tangential speed being ~1 % of it), delta, |mount displacement| (the
     load-cell force over the mount's linear stiffness, k_mt (1 + c1) for one mount's or one
-    axis's form, at the form's bearings only, along its axis only).  ``pivot`` is the variable's mean weighted by the normal
-    force, where a constant friction coefficient does the same friction work as a law in
+    axis's form, at the form's bearings only, along its axis only).  ``pivot`` is the
+    variable's mean weighted by the normal force, where a constant friction coefficient does the same friction work as a law in
     the variable (the catalog's mu is that law's F_n-weighted mean).  The AMB's residual
     form needs no simulation: the drop visits every time since failure up to its end, and
     the form's basis lives on its first RESIDUAL_TIME (zero beyond, where the catalog's law
