@@ -330,7 +330,6 @@ def test_a_low_passed_noise_holds_the_drifts_only_with_the_noise_models_inflatio
     whiter than it is (the fit took its low frequencies), so the drifts' intervals held
     their truth too seldom; with the chain's noise model as their floor, at the nominal
     rate (flat prior: coverage, not shrinkage)."""
-    import rotordrop.chain.zeros as zeros_module
     from rotordrop.chain.filters import lowpass
     from rotordrop.chain.zeros import noise_inflation
     bandwidth, order = 2148.0, 2
