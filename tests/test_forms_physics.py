@@ -328,3 +328,123 @@ def test_a_built_in_form_at_zero_is_the_plain_models_simulation_in_the_cache():
         assert model_key(base.with_effect(term.name, {"c1": 0.0})) != model_key(base)
     finally:
         CATALOG.pop(term.name)
+
+
+# ----- the contact's damping in the penetration's rate (contact_rate_c1, c2) -------------------------
+RATE_SCALE = 0.1        # m/s: this test's own reading of the form's scale (docs/forms.md)
+
+
+def own_rate_law(k_c, c_c, delta, rate, c1, c2):
+    """This test's reading of the law: k_c delta + c_c delta' + c_c 0.1 m/s (c1 w + c2 w |w|),
+    w = delta' / 0.1 m/s, and no force where the total is <= 0."""
+    w = rate / RATE_SCALE
+    return max(k_c * delta + c_c * rate + c_c * RATE_SCALE * (c1 * w + c2 * w * abs(w)), 0.0)
+
+
+def along_normal(contact, angle=-1.2):
+    """The contact force on the journal along the race-to-journal normal, as a push (N)."""
+    return -(contact.force_x * math.cos(angle) + contact.force_y * math.sin(angle))
+
+
+def test_the_rate_form_is_the_stated_damping_law_and_at_zero_the_plain_contact_bit_for_bit():
+    formed, plain = bearing_with({}, contact_rate_c1=0.4, contact_rate_c2=0.7), bearing_with({})
+    off = bearing_with({}, contact_rate_c1=0.0, contact_rate_c2=0.0)
+    p = plain.params
+    pulled = 0
+    for delta, rate in ((12e-6, 0.08), (12e-6, 0.02), (4e-6, -0.01), (8e-6, -0.05), (6e-6, 0.0), (2e-6, -0.3)):
+        expected = own_rate_law(p.contact_stiffness, p.contact_damping, delta, rate, 0.4, 0.7)
+        got = contact_of(formed, delta, rate)
+        assert got.normal_force == pytest.approx(expected, rel=1e-12, abs=1e-12)
+        assert along_normal(got) == pytest.approx(expected, rel=1e-12, abs=1e-12)   # no friction: along n alone
+        pulled += expected == 0.0
+        assert contact_of(off, delta, rate) == contact_of(plain, delta, rate)      # the plain code path, every field
+    assert pulled == 1          # the last rebound pulls harder than the spring pushes: no force
+
+
+def test_the_rate_forms_linear_coefficient_is_the_contacts_damping_re_tuned():
+    """c1 alone is the contact damping c_c (1 + c1) (c1 spans contact_damping), at every rate."""
+    c_c = BackupBearingParameters().contact_damping
+    formed, retuned = bearing_with({}, contact_rate_c1=0.6), bearing_with({}, contact_damping=1.6 * c_c)
+    for rate in (0.08, 0.01, -0.03):
+        assert contact_of(formed, 10e-6, rate).normal_force == \
+            pytest.approx(contact_of(retuned, 10e-6, rate).normal_force, rel=1e-12)
+
+
+def test_the_rate_form_only_dissipates_for_non_negative_coefficients():
+    """The correction's power on the journal, (F_n - F_n plain) delta', is >= 0 for c1, c2 >= 0 at
+    every penetration and rate (rebounds clipped at no force included), > 0 wherever the rate
+    is not zero and the contact presses; a c2 < 0 damper weaker than the catalog's at speed feeds
+    energy in there (what the coefficient's range lets the fit reach, docs/forms.md)."""
+    plain = bearing_with({})
+    deltas, rates = np.linspace(0.5e-6, 15e-6, 8), np.linspace(-0.3, 0.3, 25)
+    for c1, c2 in ((0.0, 1.0), (0.5, 0.0), (0.3, 2.0)):
+        formed = bearing_with({}, contact_rate_c1=c1, contact_rate_c2=c2)
+        power = np.array([[(contact_of(formed, d, r).normal_force - contact_of(plain, d, r).normal_force) * r
+                           for r in rates] for d in deltas])
+        presses = np.array([[contact_of(plain, d, r).normal_force > 0.0 and r != 0.0 for r in rates] for d in deltas])
+        assert np.all(power >= 0.0)
+        assert np.all(power[presses] > 0.0) and np.sum(presses) > 0.5 * presses.size
+    weaker = bearing_with({}, contact_rate_c2=-0.5)
+    assert (contact_of(weaker, 10e-6, 0.25).normal_force - contact_of(plain, 10e-6, 0.25).normal_force) * 0.25 < 0.0
+
+
+def restitution(params: dict, speed, mass=5.0, h=6e-3):
+    """The journal's rebound speed over its impact speed: a free 5 kg journal (the host's
+    effective mass, so the in-step journal reacts to the contact) moving straight down into the
+    race at ``speed`` (m/s), one 6 ms step holding the whole impact (the bearing's integrator
+    at rtol 1e-6); its velocity at the end is the impact speed plus the contact's impulse over
+    its mass."""
+    bearing = BackupBearing(BackupBearingParameters(**params), rtol=1e-6)
+    p, state = bearing.params, bearing.state
+    start = state[YB] - p.clearance + 0.2e-6         # 0.2 um above the race's bore, no spin, no friction
+    result = bearing.step(h, JournalPrediction(state[XB], start, 0.0, -speed, effective_mass=mass))
+    return (-speed + result.mean_force_y * h / mass) / speed
+
+
+def test_over_an_impact_a_damping_growing_with_speed_rebounds_less_the_harder_the_impact():
+    """The catalog's linear contact rebounds alike at every impact speed (a linear system: the
+    restitution of a spring-dashpot does not depend on the speed), as does c1 (a re-tuned
+    damping), lower; with c2 > 0 the hard impact (0.08 m/s, the reference rig's hardest) keeps
+    less of its speed than the soft one (0.02 m/s), and every impact less than the plain one's."""
+    e = {name: [restitution(params, v) for v in (0.02, 0.08)]
+         for name, params in (("plain", {}), ("c1", {"contact_rate_c1": 0.5}), ("c2", {"contact_rate_c2": 2.0}))}
+    assert 0.1 < e["plain"][0] < 1.0 and e["plain"][1] == pytest.approx(e["plain"][0], abs=1e-4)   # 0.843
+    assert e["c1"][1] == pytest.approx(e["c1"][0], abs=1e-4) and e["c1"][0] < e["plain"][0] - 0.03   # 0.801
+    assert e["c2"][1] < e["c2"][0] - 0.03 and max(e["c2"]) < e["plain"][0]       # 0.826 at 0.02, 0.783 at 0.08 m/s
+
+
+@pytest.mark.parametrize("friction", [0.0, 0.1])
+def test_the_contact_jacobian_holds_the_rate_forms_derivatives(friction):
+    """The analytic contact block d(force x, force y, torque)/d(x_j, y_j, vx_j, vy_j, omega_b)
+    with the rate form on equals central differences of the contact force (relative 1e-6), and
+    along the normal its velocity columns are c_c (1 + c1 + 2 c2 |w|) (the plain damper's c_c
+    re-tuned by the form's slope)."""
+    c1, c2 = 0.3, 0.8
+    bearing = bearing_with({}, friction_coefficient=friction, contact_rate_c1=c1, contact_rate_c2=c2)
+    p = bearing.params
+    y = np.concatenate([bearing.state, np.zeros(7)])
+    angle, delta = -1.1, 9e-6
+    nx, ny = math.cos(angle), math.sin(angle)
+    y[XJ], y[XJ + 1] = y[XB] + (p.clearance + delta) * nx, y[YB] + (p.clearance + delta) * ny
+    y[XJ + 2], y[XJ + 3] = 0.06 * nx - 0.02 * ny, 0.06 * ny + 0.02 * nx    # closing at 0.06 m/s, sliding 0.02
+    y[WB], spin = 300.0, 800.0          # slip ~ 7 m/s: friction's tanh saturated, a smooth point
+    block = bearing._contact_jacobian(y, spin)
+    steps = (1e-9, 1e-9, 1e-5, 1e-5, 1e-2)
+    numeric = np.empty((3, 5))
+    for k, (column, step) in enumerate(zip((XJ, XJ + 1, XJ + 2, XJ + 3, WB), steps)):
+        forces = []
+        for sign in (1.0, -1.0):
+            moved = y.copy()
+            moved[column] += sign * step
+            c = bearing.contact(moved, moved[XJ], moved[XJ + 1], moved[XJ + 2], moved[XJ + 3], spin)
+            forces.append(np.array([c.force_x, c.force_y, c.torque]))
+        numeric[:, k] = (forces[0] - forces[1]) / (2.0 * step)
+    scale = np.max(np.abs(numeric[:2, :4]))
+    assert np.allclose(block, numeric, rtol=1e-6, atol=1e-6 * scale)
+    w = 0.06 / RATE_SCALE
+    damping = p.contact_damping * (1.0 + c1 + 2.0 * c2 * w)
+    normal_column = -(block[0, 2:4] * nx + block[1, 2:4] * ny)     # d(push along n)/d(journal velocity)
+    if friction == 0.0:
+        assert normal_column == pytest.approx([damping * nx, damping * ny], rel=1e-12)
+    plain = bearing_with({}, friction_coefficient=friction)._contact_jacobian(y, spin)
+    assert not np.allclose(block[:2, :4], plain[:2, :4], rtol=0.1)    # the form's columns are not the plain ones

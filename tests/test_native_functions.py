@@ -51,7 +51,8 @@ def relative_error(native: np.ndarray, python: np.ndarray, scale: np.ndarray | N
 FORMS = {"friction_coefficient": 0.1, "friction_load_c1": 0.03, "friction_load_c2": 0.01, "friction_slip_c1": 0.02,
          "friction_slip_c2": -0.005, "contact_form_c1": -0.3, "contact_form_c2": 0.05, "mount_form_c1": -0.2, "mount_form_c3": 0.4,
          "race_drag_c1": 0.8, "race_drag_c2": -0.3,
-         "mount_x_form_c1": 0.15, "mount_x_form_c3": -0.1, "mount_y_form_c1": -0.25, "mount_y_form_c3": 0.3}
+         "mount_x_form_c1": 0.15, "mount_x_form_c3": -0.1, "mount_y_form_c1": -0.25, "mount_y_form_c3": 0.3,
+         "contact_rate_c1": 0.3, "contact_rate_c2": 0.5}
 
 
 @pytest.fixture(scope="module", params=[{}, {"friction_coefficient": 0.15}, FORMS],

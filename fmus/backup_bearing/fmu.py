@@ -41,6 +41,8 @@ PARAMETERS = {  # name: (unit, description)
     **{f"mount_{axis}_form_c{k}": ("1", f"form: mount_form_c{k} along {axis} only, on top of mount_form_c{k} "
                                         f"(a mount stiffer or stiffening {'horizontally' if axis == 'x' else 'vertically'})")
        for axis in "xy" for k in (1, 3)},
+    **{f"contact_rate_c{k}": ("1", f"form: F_n + c_c 0.1 m/s (c1 w + c2 w |w|), w = delta' / 0.1 m/s (the penetration's "
+                                   f"rate), coefficient c{k}") for k in (1, 2)},
 }
 JOURNAL_INPUTS = ("journal.x", "journal.y", "journal.vx", "journal.vy")
 ALL_INPUTS = JOURNAL_INPUTS + ("journal.ax", "journal.ay", "journal.spin", "journal.effective_mass")

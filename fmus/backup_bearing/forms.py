@@ -8,6 +8,17 @@ built in so that a proposed law runs in the native FMU at full speed.
 * friction vs slip:  mu(|s|) = mu + c1 u + c2 u^2,  u = |s| / SLIP_SCALE;
 * contact vs penetration: F_n = k_c delta + c_c delta' + k_c PENETRATION_SCALE (c1 x + c2 x^2),
   x = delta / PENETRATION_SCALE (a contact whose total is <= 0 exerts no force);
+* contact vs the penetration's rate: F_n = k_c delta + c_c delta' + c_c RATE_SCALE (c1 w + c2 w |w|),
+  w = delta' / RATE_SCALE: the contact's damping re-tuned (c1: c_c (1 + c1)) and a damping
+  growing with the impact speed (c2: a quadratic damper, odd in the rate, so that with
+  c1, c2 >= 0 its power c_c RATE_SCALE (c1 w + c2 w |w|) delta' is never negative: it only
+  dissipates); as for the plain law, a contact whose total is <= 0 exerts no force.
+  RATE_SCALE = 0.1 m/s is the hardest impact's speed on the reference rig, rounded up (a
+  0.45 s drop at 10,000 rpm, the journal's radial speed just before each contact: the first
+  impact at 0.063 m/s, where the free fall over the clearance would give sqrt(2 g c) = 0.070
+  m/s, the second, with the whirl's share, at 0.080 m/s, the later ones at 0.01 .. 0.05 m/s,
+  the rolling contact at ~0.001 m/s), so |w| <= ~1 over a drop and a coefficient of order
+  0.1 .. 1 changes the damping force by its own size at the hard impacts;
 * mount vs displacement, each axis: k_mt u + c_mt u' + k_mt c1 u + MOUNT_FORCE_SCALE c3 (u / MOUNT_SCALE)^3
   (odd: a mount stiffer or softer than the rig's, c1, that stiffens as it compresses, c3; set on
   one bearing's FMU, a law of that bearing's mount alone; the load cell reads it, it is the
@@ -26,13 +37,28 @@ MOUNT_SCALE = 5e-6           # m (300 N / 5e7 N/m = 6e-6 m)
 MOUNT_FORCE_SCALE = 250.0    # N (k_mt MOUNT_SCALE of the reference rig)
 RACE_SPIN_SCALE = 1000.0     # rad/s (the race spins up to ~1030 rad/s at 10,000 rpm)
 RACE_DRAG_TORQUE_SCALE = 0.005   # N m (the reference rig's Coulomb drag T_d)
+RATE_SCALE = 0.1             # m/s (the reference rig's impacts reach 0.06 .. 0.08 m/s; the module doc)
 COEFFICIENTS = ("friction_load_c1", "friction_load_c2", "friction_slip_c1", "friction_slip_c2",
                 "contact_form_c1", "contact_form_c2", "mount_form_c1", "mount_form_c3", "race_drag_c1", "race_drag_c2",
-                "mount_x_form_c1", "mount_x_form_c3", "mount_y_form_c1", "mount_y_form_c3")
+                "mount_x_form_c1", "mount_x_form_c3", "mount_y_form_c1", "mount_y_form_c3",
+                "contact_rate_c1", "contact_rate_c2")
 
 
 def has_contact_form(p) -> bool:
     return p.contact_form_c1 != 0.0 or p.contact_form_c2 != 0.0
+
+
+def has_contact_rate_form(p) -> bool:
+    return p.contact_rate_c1 != 0.0 or p.contact_rate_c2 != 0.0
+
+
+def contact_rate_form(p, rate: float) -> tuple[float, float]:
+    """(the normal force's correction in the penetration's rate ``rate`` = delta' (m/s), N;
+    its derivative in the rate, N s/m: c_c (c1 + 2 c2 |w|))."""
+    w = rate / RATE_SCALE
+    force = p.contact_damping * RATE_SCALE * (p.contact_rate_c1 * w + p.contact_rate_c2 * w * abs(w))
+    slope = p.contact_damping * (p.contact_rate_c1 + 2.0 * p.contact_rate_c2 * abs(w))
+    return force, slope
 
 
 def has_friction_form(p) -> bool:

@@ -26,8 +26,9 @@ import numpy as np
 from ..motion import PlanarMotion
 from ..stiff_integrator import AutonomousSystem, IntegrationStats, integrate
 from . import terms as bearing_terms
-from .forms import (contact_form, friction_form, has_contact_form, has_friction_form, has_mount_form, has_race_drag_form,
-                    mount_coefficients, mount_form, mount_form_energy, race_drag_form)
+from .forms import (contact_form, contact_rate_form, friction_form, has_contact_form, has_contact_rate_form,
+                    has_friction_form, has_mount_form, has_race_drag_form, mount_coefficients, mount_form,
+                    mount_form_energy, race_drag_form)
 from .parameters import BackupBearingParameters
 
 FRICTION_SLIP_SCALE = 1e-3   # m/s, regularisation of Coulomb friction (docs/spec/physics.md)
@@ -174,9 +175,12 @@ class BackupBearing:
             return ContactState(gap=gap)
         nx, ny = dx / distance, dy / distance
         dvx, dvy = journal_vx - state[VXB], journal_vy - state[VYB]
-        normal = p.contact_stiffness * (-gap) + p.contact_damping * (dvx * nx + dvy * ny)
+        rate = dvx * nx + dvy * ny        # the penetration's rate delta', m/s
+        normal = p.contact_stiffness * (-gap) + p.contact_damping * rate
         if has_contact_form(p):          # forms.py: zero coefficients leave the plain law untouched
             normal += contact_form(p, -gap)[0]
+        if has_contact_rate_form(p):     # forms.py: the damping's own law in the rate
+            normal += contact_rate_form(p, rate)[0]
         if normal <= 0.0:
             return ContactState(gap=gap)
         tx, ty = -ny, nx
@@ -235,10 +239,14 @@ class BackupBearing:
         tx, ty = -ny, nx
         dvx, dvy = y[VXJ] - y[VXB], y[VYJ] - y[VYB]
         kc, cc = p.contact_stiffness, p.contact_damping
-        normal = kc * (distance - p.clearance) + cc * (dvx * nx + dvy * ny)
+        rate = dvx * nx + dvy * ny
+        normal = kc * (distance - p.clearance) + cc * rate
         if has_contact_form(p):
             extra, slope = contact_form(p, distance - p.clearance)
             normal, kc = normal + extra, kc + slope     # kc: d(normal)/d(penetration) from here on
+        if has_contact_rate_form(p):
+            extra, slope = contact_rate_form(p, rate)
+            normal, cc = normal + extra, cc + slope     # cc: d(normal)/d(rate) from here on, c_c (1 + c1 + 2 c2 |w|)
         if normal <= 0.0:
             return None
         # dn/dr = P/d with P = I - n n^T;  dt/dr = R P/d with R the +90 degree rotation

@@ -33,6 +33,10 @@ RANGES = {
     # with each >= -1/2
     **{f"mount_{axis}_form_c1": Range(-0.5, FORM_LIMIT, "1") for axis in "xy"},
     **{f"mount_{axis}_form_c3": Range(-FORM_LIMIT, FORM_LIMIT, "1") for axis in "xy"},
+    # the contact's damping re-tuned, c_c (1 + c1), stays >= 0 (a negative damping feeds energy
+    # in); c2, the damping growing with the impact speed, as the other forms' coefficients
+    "contact_rate_c1": Range(-1.0, FORM_LIMIT, "1"),
+    "contact_rate_c2": Range(-FORM_LIMIT, FORM_LIMIT, "1"),
 }
 
 
@@ -72,6 +76,8 @@ class BackupBearingParameters:
     mount_x_form_c3: float = 0.0            # 1: along x only, on top of mount_form_c3
     mount_y_form_c1: float = 0.0            # 1: along y only, on top of mount_form_c1
     mount_y_form_c3: float = 0.0            # 1: along y only, on top of mount_form_c3
+    contact_rate_c1: float = 0.0            # 1: the normal force + c_c 0.1 m/s (c1 w + c2 w |w|), w = delta' / 0.1 m/s
+    contact_rate_c2: float = 0.0            # 1
 
     def __post_init__(self):
         check_ranges(self, RANGES, "backup bearing: ")

@@ -21,7 +21,8 @@ static const unsigned PARAMETER_VRS[] = {
     VR_inner_race_inertia, VR_inner_race_drag_torque, VR_inner_race_viscous_drag, VR_friction_coefficient,
     VR_anchor_x, VR_anchor_y, VR_gravity, VR_friction_load_c1, VR_friction_load_c2, VR_friction_slip_c1,
     VR_friction_slip_c2, VR_contact_form_c1, VR_contact_form_c2, VR_mount_form_c1, VR_mount_form_c3, VR_race_drag_c1, VR_race_drag_c2,
-    VR_mount_x_form_c1, VR_mount_x_form_c3, VR_mount_y_form_c1, VR_mount_y_form_c3};
+    VR_mount_x_form_c1, VR_mount_x_form_c3, VR_mount_y_form_c1, VR_mount_y_form_c3, VR_contact_rate_c1,
+    VR_contact_rate_c2};
 /* the physical ranges (a zero mass, a negative stiffness ...) are the face's, from
  * fmus/parameter_ranges.py (face_check_ranges), checked before the build */
 #define COUNT(array) (sizeof(array) / sizeof((array)[0]))

@@ -70,6 +70,19 @@ void bearing_contact_form(const BearingParameters* p, double penetration, double
     *slope = p->contact_stiffness * (p->contact_form_c1 + 2.0 * p->contact_form_c2 * x);
 }
 
+int bearing_has_contact_rate_form(const BearingParameters* p)
+{
+    return p->contact_rate_c1 != 0.0 || p->contact_rate_c2 != 0.0;
+}
+
+/* contact_rate_form: the contact's damping re-tuned (c1) and growing with the impact speed (c2), odd in the rate */
+void bearing_contact_rate_form(const BearingParameters* p, double rate, double* force, double* slope)
+{
+    const double w = rate / FORM_RATE_SCALE;
+    *force = p->contact_damping * FORM_RATE_SCALE * (p->contact_rate_c1 * w + p->contact_rate_c2 * w * fabs(w));
+    *slope = p->contact_damping * (p->contact_rate_c1 + 2.0 * p->contact_rate_c2 * fabs(w));
+}
+
 double bearing_friction_form(const BearingParameters* p, double normal, double slip, double* dmu_dn, double* dmu_ds)
 {
     const double x = normal / FORM_LOAD_SCALE;
@@ -144,10 +157,16 @@ Contact bearing_contact(const BearingParameters* p, const double* state, double 
     if (c.gap >= 0.0) return c;
     const double nx = dx / distance, ny = dy / distance;
     const double dvx = journal_vx - state[VXB], dvy = journal_vy - state[VYB];
-    double normal = p->contact_stiffness * (-c.gap) + p->contact_damping * (dvx * nx + dvy * ny);
+    const double rate = dvx * nx + dvy * ny;   /* the penetration's rate delta', m/s */
+    double normal = p->contact_stiffness * (-c.gap) + p->contact_damping * rate;
     if (bearing_has_contact_form(p)) {
         double extra, slope;
         bearing_contact_form(p, -c.gap, &extra, &slope);
+        normal += extra;
+    }
+    if (bearing_has_contact_rate_form(p)) {   /* forms.py: the damping's own law in the rate */
+        double extra, slope;
+        bearing_contact_rate_form(p, rate, &extra, &slope);
         normal += extra;
     }
     if (normal <= 0.0) return c;

@@ -49,6 +49,7 @@ typedef struct {
     double race_drag_c1, race_drag_c2;           /* race drag + 0.005 N m (c1 v + c2 v^2), v = |w_b| / 1000 rad/s */
     double mount_x_form_c1, mount_x_form_c3;     /* along x only, on top of mount_form_c1, c3 */
     double mount_y_form_c1, mount_y_form_c3;     /* along y only, on top of mount_form_c1, c3 */
+    double contact_rate_c1, contact_rate_c2;     /* F_n + c_c 0.1 m/s (c1 w + c2 w |w|), w = delta' / 0.1 m/s */
 } BearingParameters;
 
 #define FORM_LOAD_SCALE 100.0          /* N */
@@ -58,6 +59,7 @@ typedef struct {
 #define FORM_MOUNT_FORCE_SCALE 250.0   /* N */
 #define FORM_RACE_SPIN_SCALE 1000.0    /* rad/s */
 #define FORM_RACE_DRAG_TORQUE_SCALE 0.005   /* N m */
+#define FORM_RATE_SCALE 0.1            /* m/s: the reference rig's hardest impacts, 0.06 .. 0.08 m/s */
 int bearing_has_mount_form(const BearingParameters* p);
 /* axis: 0 along x, 1 along y */
 double bearing_mount_form(const BearingParameters* p, double displacement, int axis, double* slope);
@@ -68,6 +70,9 @@ int bearing_has_race_drag_form(const BearingParameters* p);
 double bearing_race_drag_form(const BearingParameters* p, double spin, double regularised_sign, double sign_slope,
                               double* slope);
 void bearing_contact_form(const BearingParameters* p, double penetration, double* force, double* slope);
+int bearing_has_contact_rate_form(const BearingParameters* p);
+/* rate: the penetration's rate delta' (m/s); slope: d(force)/d(rate), N s/m */
+void bearing_contact_rate_form(const BearingParameters* p, double rate, double* force, double* slope);
 double bearing_friction_form(const BearingParameters* p, double normal, double slip, double* dmu_dn, double* dmu_ds);
 
 /* instantaneous contact quantities: forces on the rotor / journal */

@@ -23,13 +23,20 @@ int bearing_contact_jacobian(const BearingParameters* p, const double y[N], doub
     const double tx = -ny, ty = nx;
     const double dvx = y[VXJ] - y[VXB], dvy = y[VYJ] - y[VYB];
     double kc = p->contact_stiffness;
-    const double cc = p->contact_damping;
-    double normal = kc * (distance - p->clearance) + cc * (dvx * nx + dvy * ny);
+    double cc = p->contact_damping;
+    const double rate = dvx * nx + dvy * ny;
+    double normal = kc * (distance - p->clearance) + cc * rate;
     if (bearing_has_contact_form(p)) {
         double extra, slope;
         bearing_contact_form(p, distance - p->clearance, &extra, &slope);
         normal += extra;
         kc += slope;   /* d(normal)/d(penetration) from here on */
+    }
+    if (bearing_has_contact_rate_form(p)) {
+        double extra, slope;
+        bearing_contact_rate_form(p, rate, &extra, &slope);
+        normal += extra;
+        cc += slope;   /* d(normal)/d(rate) from here on, c_c (1 + c1 + 2 c2 |w|) */
     }
     if (normal <= 0.0) return 0;
     /* dn/dr = P/d with P = I - n n^T; dt/dr = R P/d with R the +90 degree rotation */
