@@ -68,6 +68,7 @@ CASES = (
     Case("contact stiffening at A only c2=1", {"contact_A_vs_penetration_2": {"c1": 0.0, "c2": 1.0}},
          "contact_A_vs_penetration"),
     Case("mount stiffer vertically c1=0.6", {"mount_y_vs_displacement_1": {"c1": 0.6}}, "mount_y_vs_displacement"),
+    Case("contact damping growing with speed c2=1", {"contact_vs_rate_1": {"c2": 1.0}}, "contact_vs_rate"),
 )
 
 

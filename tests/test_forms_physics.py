@@ -448,3 +448,111 @@ def test_the_contact_jacobian_holds_the_rate_forms_derivatives(friction):
         assert normal_column == pytest.approx([damping * nx, damping * ny], rel=1e-12)
     plain = bearing_with({}, friction_coefficient=friction)._contact_jacobian(y, spin)
     assert not np.allclose(block[:2, :4], plain[:2, :4], rtol=0.1)    # the form's columns are not the plain ones
+
+
+def test_the_rate_form_sets_both_bearings_and_its_law_is_the_damping_law():
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.model_file import ModelSpec
+    form = FORM_BY_NAME["contact_vs_rate"]
+    values = {"c2": 0.8, "c1": 0.3}
+    assert [c.name for c in form.coefficients] == ["c2", "c1"] and form.spans(1) == set() \
+        and form.spans(2) == {"contact_damping"} and "contact_damping" in form.in_series
+    with registered():
+        effect = form.effect(2)
+        assert effect.zero_is_plain
+        assert effect.fmu_parameters(values) == {role: {"contact_rate_c2": 0.8, "contact_rate_c1": 0.3}
+                                                 for role in ("bearing_A", "bearing_B")}
+        model = ModelSpec().with_effect(effect.name, values)
+        c_c = model.load_rig().parameter("contact_damping")
+        rate = np.array([-0.05, 0.0, 0.02, 0.08])
+        w = rate / RATE_SCALE
+        assert form.law(model, rate) == pytest.approx(c_c * rate + c_c * RATE_SCALE * (0.3 * w + 0.8 * w * np.abs(w)),
+                                                      rel=1e-12)
+        assert form.catalog_value(model, rate) == pytest.approx(c_c * rate, rel=1e-12)
+        damped = model.with_parameters({"contact_damping": 2.0 * c_c})     # a re-tuned c_c scales the whole law
+        assert form.law(damped, rate) == pytest.approx(2.0 * form.law(model, rate), rel=1e-12)
+
+
+def test_the_rate_forms_visited_range_is_the_impacts_penetration_rate():
+    """The range of |delta'| over a short drop's contacts (the gap's rate at the step ends)
+    is the contact law's own rate, (F_n - k_c delta) / c_c, at its hardest (within 2 %), and
+    reaches the first impact's speed (~0.06 m/s on the reference rig, the free fall over the
+    clearance)."""
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME
+    from rotordrop.fitting.forms.law import visited_range
+    from rotordrop.model_file import ModelSpec
+    from types import SimpleNamespace
+    model = ModelSpec()
+    record = SimpleNamespace(speed0=SHORT_DROP.speed0, t_fail=SHORT_DROP.t_fail, t_end=SHORT_DROP.t_end, rate=None)
+    low, high, pivot = visited_range(FORM_BY_NAME["contact_vs_rate"], model, record)
+    result = simulate(model, SHORT_DROP)
+    rig = model.load_rig()
+    normal = np.asarray(result.step_values[("bearing_A", "normal_force")])
+    delta = -np.asarray(result.step_values[("bearing_A", "gap")])
+    own = (normal - rig.parameter("contact_stiffness") * delta)[normal > 0] / rig.parameter("contact_damping")
+    assert low == 0.0 and 0.0 < pivot < high
+    assert high == pytest.approx(np.max(np.abs(own)), rel=0.02)
+    assert 0.04 < high < RATE_SCALE
+
+
+def test_the_rate_law_is_drafted_as_a_plugin_on_both_bearings_damping(tmp_path):
+    values = {"c2": 0.8, "c1": 0.3}
+    law_file, plugin, picture, ports = drafted("contact_vs_rate", values, 0.08, tmp_path / "draft")
+    namespace = {}
+    exec(compile(law_file.read_text(), str(law_file), "exec"), namespace)   # the law file evaluates its law
+    c_c, rate = 1500.0, -0.06
+    w = rate / RATE_SCALE
+    assert namespace["damping_force"](rate, c_c) == pytest.approx(
+        c_c * rate + c_c * RATE_SCALE * (0.3 * w + 0.8 * w * abs(w)), rel=1e-12)
+    assert "contact_rate_c1" in plugin.read_text() and picture.stat().st_size > 0
+    assert ports == {role: {"contact_rate_c2": 0.8, "contact_rate_c1": 0.3} for role in ("bearing_A", "bearing_B")}
+    bearing = BackupBearing(BackupBearingParameters(**ports["bearing_A"]))     # the FMU's own parameters
+    assert contact_of(bearing, 10e-6, rate).normal_force == \
+        pytest.approx(own_rate_law(2e7, 1500.0, 10e-6, rate, 0.3, 0.8), rel=1e-12)
+
+
+FIRST_IMPACT = Scenario(speed0=1047.2, t_fail=0.005, t_end=0.03)     # the first impact at ~12 ms, ~5 ms long
+
+
+def test_the_rate_form_at_zero_is_the_plain_drop_bit_for_bit_and_on_moves_the_rebound():
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.model_file import ModelSpec
+    form = FORM_BY_NAME["contact_vs_rate"]
+    with registered([form]):
+        plain = simulate(ModelSpec(), FIRST_IMPACT)
+        off = simulate(ModelSpec().with_effect(form.effect_name(2), {"c2": 0.0, "c1": 0.0}), FIRST_IMPACT)
+        on = simulate(ModelSpec().with_effect(form.effect_name(1), {"c2": 2.0}), FIRST_IMPACT)
+    for plane in "AB":
+        np.testing.assert_array_equal(np.asarray(off.positions[plane]), np.asarray(plain.positions[plane]))
+        np.testing.assert_array_equal(np.asarray(off.mount_forces[plane]), np.asarray(plain.mount_forces[plane]))
+        moved = np.abs(np.asarray(on.positions[plane]) - np.asarray(plain.positions[plane]))
+        assert moved.max() > 1e-6                   # the damper moves the rebound by ~2 um
+
+
+def test_a_first_impact_with_a_quadratic_damper_holds_it_in_the_fits_interval_but_cannot_claim_it():
+    """A co-simulated first impact (30 ms, noisy) of a contact whose damping grows with the
+    impact speed, c2 = 2 (at the reference rig's ~0.06 m/s first impact the damping force
+    twice the catalog's): fitted from zero, c2 comes back towards the truth with the truth in
+    its 95 % interval; but the plain contact already reaches the floor on this record (what
+    docs/forms.md, "Which ports", says of the rate: the damping acts only during the short
+    impacts, whose rebound the floor's own chaotic share hides), so no record of this rig
+    claims the law alone.  On four noise seeds: c2 = 1.41 .. 2.57, the truth inside every
+    interval, zero inside three of them."""
+    from rotordrop.fitting.assessment import new_evaluator
+    from rotordrop.fitting.calibrate import effect_candidate, fit_candidate
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME, registered
+    from rotordrop.fitting.uncertainty import parameter_uncertainty
+    from rotordrop.model_file import ModelSpec
+    from rotordrop.simulation import simulate_record
+    form = FORM_BY_NAME["contact_vs_rate"]
+    with registered([form]):
+        truth = ModelSpec().with_effect(form.effect_name(1), {"c2": 2.0})
+        record = simulate_record(truth, FIRST_IMPACT, noise=True, seed=3202, name="rate_world")
+        evaluator = new_evaluator(record, workers=1)
+        plain = evaluator.floor_of(ModelSpec()).whitened(evaluator.evaluate(ModelSpec()).residuals)
+        candidate = effect_candidate(ModelSpec(), form.effect_name(1))
+        fit = fit_candidate(candidate, evaluator, max_nfev=8)
+        intervals, _ = parameter_uncertainty(candidate, fit.z, evaluator, evaluator.floor_of(fit.model))
+    low, high = intervals[form.effect_name(1)]["c2"]
+    assert plain < evaluator.policy.explained          # the catalog's contact explains the record already
+    assert fit.model.effects[form.effect_name(1)]["c2"] > 0.5 and low <= 2.0 <= high

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from fmus.amb.model import RESIDUAL_TIME
-from fmus.backup_bearing.forms import RACE_DRAG_TORQUE_SCALE, RACE_SPIN_SCALE
+from fmus.backup_bearing.forms import RACE_DRAG_TORQUE_SCALE, RACE_SPIN_SCALE, RATE_SCALE
 from fmus.backup_bearing.model import RACE_DRAG_SPIN_SCALE
 from ...errors import InputError
 from ...effects import CATALOG, Effect, EffectParameter, register_effect
@@ -150,6 +150,18 @@ def _contact(model, form, delta, catalog_only=False):
     return np.maximum(k_c * delta + extra, 0.0)
 
 
+def _contact_rate(model, form, rate, catalog_only=False):
+    """The normal force's part in the penetration's rate ``rate`` = delta' (m/s; a speed |delta'|
+    gives the force's size, the law being odd), c_c delta' + c_c 0.1 m/s (c1 w + c2 w |w|),
+    w = delta' / 0.1 m/s (N): the catalog's damper re-tuned (c1) and growing with the impact
+    speed (c2).  Not clipped: beside the static part k_c delta it may be negative (a
+    rebound), and only the whole force is (<= 0: no force)."""
+    c_c = _rig_value(model, "contact_damping")
+    values = {} if catalog_only else coefficients_of(model, form)
+    w = rate / RATE_SCALE
+    return c_c * rate + c_c * RATE_SCALE * (values.get("c1", 0.0) * w + values.get("c2", 0.0) * w * np.abs(w))
+
+
 def _mount(model, form, u, catalog_only=False):
     """The mount's static force along one axis, k_mt (1 + c1) u + 250 N c3 (u / 5 um)^3 (N):
     both bearings' (c3 only), one bearing's (``mount_A_vs_displacement``: c1 and c3) or one
@@ -190,6 +202,7 @@ LAWS = {
     "contact_vs_penetration": _contact,
     "contact_A_vs_penetration": _contact,
     "contact_B_vs_penetration": _contact,
+    "contact_vs_rate": _contact_rate,
     "mount_vs_displacement": _mount,
     "mount_A_vs_displacement": _mount,
     "mount_B_vs_displacement": _mount,
@@ -226,6 +239,20 @@ FORMS = (
            scale=physics.PENETRATION_SCALE, roles=(f"bearing_{b}",),
            in_series=("contact_stiffness", "mount_stiffness"))
       for b in "AB"),
+    # the contact's damping in the penetration's rate (issue 30: "normal force vs penetration
+    # delta (and its rate)"): a damping growing with the impact speed first (c2, a quadratic
+    # damper, which no catalog candidate can be), then the damping re-tuned (c1, which spans
+    # contact_damping and replaces it, as the penetration form's c1 does contact_stiffness).
+    # Both bearings only: a one-bearing rate form would cost the tier two more screenings
+    # (~80 simulations each) for a law this rig's few impacts barely resolve at both
+    # (docs/forms.md, "Which ports").  Its in_series: the contact's own damping and the
+    # springs that set an impact's restitution with it (the contact's, the mount's in series)
+    Form("contact_vs_rate", None, "backup-bearing contact damping (both bearings)", "penetration rate |delta'| (m/s)",
+         "contact normal force's rate part F_d (N)",
+         "c_c delta' + c_c 0.1 m/s (c1 w + c2 w |w|), w = delta' / 0.1 m/s", "F_d = c_c delta'",
+         (Coefficient("c2", 0.3, -0.5, 3.0), Coefficient("c1", 0.3, -0.9, 3.0, spans="contact_damping")),
+         built_in="contact_rate", scale=RATE_SCALE, rig_law=("contact_damping",),
+         in_series=("contact_damping", "contact_stiffness", "mount_stiffness")),
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
          (Coefficient("c3", 0.05, -0.2, 2.0),), built_in="mount_form", scale=physics.MOUNT_SCALE,

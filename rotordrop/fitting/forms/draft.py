@@ -5,7 +5,8 @@ Three files, readable and documented:
 
 * ``<effect>_physics.py``: the physics file (fmus/physics_terms.py's API), the law's
   formula in its docstring, packed into the bearing FMUs (a form no physics term can carry,
-  the AMB's residual or the race drag: ``<effect>_law.py``, the law stated and evaluated);
+  the AMB's residual, the race drag, one bearing's or one axis's law, the contact's damping:
+  ``<effect>_law.py``, the law stated and evaluated);
 * ``<effect>.py``: the ``--plugin`` file registering the effect ``<effect>`` with the
   form's coefficients as parameters (bounds from the form, typical = the fitted value);
 * ``model.toml``: the diagnosed model with the effect on at its fitted coefficients and
@@ -18,7 +19,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from fmus.amb.model import RESIDUAL_TIME
-from fmus.backup_bearing.forms import RACE_DRAG_TORQUE_SCALE, RACE_SPIN_SCALE
+from fmus.backup_bearing.forms import RACE_DRAG_TORQUE_SCALE, RACE_SPIN_SCALE, RATE_SCALE
 from fmus.backup_bearing.model import RACE_DRAG_SPIN_SCALE
 from ...errors import InputError
 from ...model_file import ModelSpec, write_model
@@ -140,8 +141,12 @@ formula, the fitted values and a function evaluating it); another shape needs th
 bearing's physics class."""
 ONE_PART_HOW = """The law is built into the backup-bearing FMU of {where} (its parameters {parameters},
 fmus/backup_bearing/forms.py), so it runs in the native FMUs at full speed and in other
-tools.  A physics term acts on both bearings and both axes alike, so this law ({port}) is
+tools.  {why}, so this law ({port}) is
 stated in {law_name} (its formula, the fitted values and a function evaluating it)."""
+# why no physics term carries the law: one part's (a bearing's, an axis's), or the contact's damping
+ONE_PART_WHY = "A physics term acts on both bearings and both axes alike"
+DAMPING_WHY = ("A physics term sees the contact's stiffness k_c but not its damping c_c\n"
+               "(fmus/physics_terms.JournalState), which this law scales")
 CONTACT_FUNCTION = '''SCALE = {scale!r}             # m: x = penetration / SCALE
 
 
@@ -150,6 +155,17 @@ def contact_force(penetration, k_c, c1=FITTED.get("c1", 0.0), c2=FITTED.get("c2"
     stiffness ``k_c`` (N/m) re-tuned by c1 and stiffening by c2 (never pulling)."""
     x = penetration / SCALE
     return max(k_c * penetration + k_c * SCALE * (c1 * x + c2 * x * x), 0.0)
+'''
+CONTACT_RATE_FUNCTION = '''SCALE = {scale!r}             # m/s: w = rate / SCALE
+
+
+def damping_force(rate, c_c, c1=FITTED.get("c1", 0.0), c2=FITTED.get("c2", 0.0)):
+    """The contact normal force's part in the penetration's rate (N) at ``rate`` = delta'
+    (m/s, > 0 closing), the rig's contact damping ``c_c`` (N s/m) re-tuned by c1 and growing
+    with the impact speed by c2 (odd in the rate: with c1, c2 >= 0 it only dissipates); the
+    whole normal force k_c delta + this exerts no force where it is <= 0."""
+    w = rate / SCALE
+    return c_c * rate + c_c * SCALE * (c1 * w + c2 * w * abs(w))
 '''
 MOUNT_FUNCTION = '''SCALE = {scale!r}             # m: u = displacement / SCALE
 FORCE_SCALE = {force_scale!r}     # N
@@ -250,12 +266,15 @@ def _built_in_only(form) -> dict:
         return {"how": AMB_HOW, "where": "fmus/amb/model.py", "roles_text": where,
                 "function": AMB_FUNCTION.format(residual_time=RESIDUAL_TIME)}
     where = " and ".join(role.replace("_", " ") for role in form.roles)
-    if form.built_in.startswith("mount_") or form.built_in == "contact_form":   # one bearing's, or one axis's
+    if form.built_in.startswith("mount_") or form.built_in in ("contact_form", "contact_rate"):
+        # one bearing's, one axis's, or the contact's damping (both bearings')
         how = ONE_PART_HOW.format(where=where, parameters=", ".join(f"{form.built_in}_{c.name}"
                                                                     for c in form.coefficients),
+                                  why=DAMPING_WHY if form.built_in == "contact_rate" else ONE_PART_WHY,
                                   port=form.port, law_name="{law_name}")
         function = MOUNT_FUNCTION.format(scale=physics.MOUNT_SCALE, force_scale=physics.MOUNT_FORCE_SCALE) \
-            if form.built_in.startswith("mount_") else CONTACT_FUNCTION.format(scale=physics.PENETRATION_SCALE)
+            if form.built_in.startswith("mount_") else CONTACT_FUNCTION.format(scale=physics.PENETRATION_SCALE) \
+            if form.built_in == "contact_form" else CONTACT_RATE_FUNCTION.format(scale=RATE_SCALE)
         return {"how": how, "where": "fmus/backup_bearing/forms.py", "roles_text": where, "function": function}
     return {"how": RACE_HOW, "where": "fmus/backup_bearing/forms.py", "roles_text": "both bearings",
             "function": RACE_FUNCTION.format(spin_scale=RACE_SPIN_SCALE, torque_scale=RACE_DRAG_TORQUE_SCALE,
@@ -264,7 +283,7 @@ def _built_in_only(form) -> dict:
 
 def _write_built_in_draft(form_report: dict, form, diagnosed: ModelSpec, record: str, folder: Path) -> list[Path]:
     """The draft of a form no physics term can carry (the AMB's residual, the race drag,
-    one bearing's mount or contact):
+    one bearing's mount or contact, one axis's mount, the contact's damping):
     the law stated in a file of its own, the plugin on the FMUs' own parameters, the model,
     the plot."""
     effect = f"drafted_{form.name}"

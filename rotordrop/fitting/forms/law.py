@@ -22,7 +22,10 @@ PHASES = (("trajectory", "first impact and bouncing"), ("windows", "first half",
 def visited_range(form: Form, model, record) -> list[float]:
     """[low, high, pivot] of the form's variable over the drop's contacts, from one
     simulation of ``model``: F_n, |s| (the rolling part spin R_j - race spin R_b, the
-    journal's own tangential speed being ~1 % of it), delta, |mount displacement| (the
+    journal's own tangential speed being ~1 % of it), delta, |delta'| (the gap's rate over
+    the master's step ends: ~25 us apart and finer at the contact onsets, where the impacts
+    last ms; within 1e-4 m/s of the contact law's own rate on 99 % of a drop's contacts),
+    |mount displacement| (the
     load-cell force over the mount's linear stiffness, k_mt (1 + c1) for one mount's or one
     axis's form, at the form's bearings only, along its axis only).  ``pivot`` is the
     variable's mean weighted by the normal force, where a constant friction coefficient does the same friction work as a law in
@@ -51,6 +54,11 @@ def visited_range(form: Form, model, record) -> list[float]:
             touching = np.ones_like(touching)
         elif form.built_in == "contact_form":    # both bearings' or one's
             variable = np.maximum(-np.asarray(result.step_values[(role, "gap")]), 0.0)
+        elif form.built_in == "contact_rate":    # the gap is smooth through a contact's onset and end
+            with np.errstate(divide="ignore", invalid="ignore"):
+                variable = np.abs(np.gradient(np.asarray(result.step_values[(role, "gap")]),
+                                              np.asarray(result.step_times)))
+            touching &= np.isfinite(variable)
         else:
             fx, fy = (np.asarray(result.step_values[(role, f"mount_force.{a}")]) for a in "xy")
             linear = 1.0 + coefficients_of(model, form).get("c1", 0.0)     # one mount's (axis's) re-tuned spring
