@@ -532,7 +532,7 @@ def test_the_rate_form_at_zero_is_the_plain_drop_bit_for_bit_and_on_moves_the_re
 def test_a_first_impact_with_a_quadratic_damper_holds_it_in_the_fits_interval_but_cannot_claim_it():
     """A co-simulated first impact (30 ms, noisy) of a contact whose damping grows with the
     impact speed, c2 = 2 (at the reference rig's ~0.06 m/s first impact the damping force
-    twice the catalog's): fitted from zero, c2 comes back towards the truth with the truth in
+    2.2 times the catalog's): fitted from zero, c2 comes back towards the truth with the truth in
     its 95 % interval; but the plain contact already reaches the floor on this record (what
     docs/forms.md, "Which ports", says of the rate: the damping acts only during the short
     impacts, whose rebound the floor's own chaotic share hides), so no record of this rig
