@@ -243,15 +243,18 @@ FORMS = (
     # delta (and its rate)"): a damping growing with the impact speed first (c2, a quadratic
     # damper, which no catalog candidate can be), then the damping re-tuned (c1, which spans
     # contact_damping and replaces it, as the penetration form's c1 does contact_stiffness).
-    # Both bearings only: a one-bearing rate form would cost the tier two more screenings
-    # (~80 simulations each) for a law this rig's few impacts barely resolve at both
-    # (docs/forms.md, "Which ports").  Its in_series: the contact's own damping and the
-    # springs that set an impact's restitution with it (the contact's, the mount's in series)
+    # Both bearings only.  Limits only (as the race drag): on this rig's drops the plain
+    # contact explains a record made with the law (c2 = 1 and 3 on 0.15 s drops: 0.87 and
+    # 1.25 floor units) and a fit from zero stopped short of the truth with an interval
+    # excluding it, so the tier reports its limit by a scan (forms.scan_limits, ~10
+    # simulations) rather than screen it (~45-80) for a law it cannot claim (docs/forms.md,
+    # "Which ports").  Its in_series: the contact's own damping and the springs that set an
+    # impact's restitution with it (the contact's, the mount's in series)
     Form("contact_vs_rate", None, "backup-bearing contact damping (both bearings)", "penetration rate |delta'| (m/s)",
          "contact normal force's rate part F_d (N)",
          "c_c delta' + c_c 0.1 m/s (c1 w + c2 w |w|), w = delta' / 0.1 m/s", "F_d = c_c delta'",
          (Coefficient("c2", 0.3, -0.5, 3.0), Coefficient("c1", 0.3, -0.9, 3.0, spans="contact_damping")),
-         built_in="contact_rate", scale=RATE_SCALE, rig_law=("contact_damping",),
+         built_in="contact_rate", scale=RATE_SCALE, limits_only=True,
          in_series=("contact_damping", "contact_stiffness", "mount_stiffness")),
     Form("mount_vs_displacement", "form_mount", "mount (both bearings, each axis)", "mount displacement u (m)",
          "mount force (N, static part)", "k_mt u + 250 N c3 (u / 5e-6 m)^3", "F = k_mt u + c_mt u'",
