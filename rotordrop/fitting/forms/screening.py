@@ -75,12 +75,15 @@ def screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
     rough, so its next best starts (up to SCREEN_STARTS in all) get short fits too, but
     only where its first has not reached the floor (a further start could only end
     elsewhere under the floor, which a ranking cannot tell apart) and is competitive
-    (``ranking.competitive``, the catalog screening's rule) with the best score so far: the
-    forms go best first, so the best form's further fits raise the bar for the rest.  Each
-    short fit costs ~20-35 simulations; a 0.4 s drop with a mount stiffening at one bearing
-    had six forms lowering the base, 630 of its tier's 1200 simulations on forms ranked
-    behind the one it proposed, and on D14 (0.12.0) six forms got further fits beside
-    friction vs load's, whose further fits took it from 2.59 to 0.73 floor units.
+    (``ranking.competitive``, the catalog screening's rule) with the best form's first: each
+    short fit costs ~20-35 simulations, and a 0.4 s drop with a mount stiffening at one
+    bearing had six forms lowering the base, 630 of its tier's 1200 simulations on forms
+    ranked behind the one it proposed.  First fits against first fits: a form's first fit
+    says little of what its other starts reach, so a bar raised by the best form's further
+    fits is unfair to the rest (tried in 0.13.0's making: on the hidden matrix's soft mount
+    at B the true form's first fit ranked sixth of the forms, 11.9 floor units against the
+    best's 7.15, and with the bar raised by the best's further fits the case took 3279
+    simulations against 0.12.0's 2233 to end at the same law).
 
     Each start's floor is its own (its tighter rerun and its nudged twin: the parts a
     law changes, its numerical error at the contacts and its chaotic bouncing) with the
@@ -93,10 +96,10 @@ def screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
     log = log or (lambda text: None)
     noise_of = base.floor or evaluator.floor_of(base.model)
     first = [_first_screen(form, base, evaluator, visited, log, noise_of) for form in forms]
-    first = sorted((entry for entry in first if entry["best"] is not None), key=lambda entry: entry["best"][1])
-    best_score = first[0]["best"][1] if first else base.whitened
+    first = [entry for entry in first if entry["best"] is not None]
+    best_score = min((entry["best"][1] for entry in first), default=base.whitened)
     out = []
-    for entry in first:                                 # the best first: its further fits can raise the bar
+    for entry in first:
         best = entry["best"]
         if entry["rough"] and best[1] > evaluator.policy.explained \
                 and competitive(best[1], best_score, base.whitened, evaluator.policy):
@@ -106,7 +109,6 @@ def screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
                 if fit[1] < best[1]:
                     best = fit
             log(f"forms: {best[0].name}: {len(fits)} further short fits -> whitened {best[1]:.3g}")
-        best_score = min(best_score, best[1])
         out.append(best)
     return sorted(out, key=lambda entry: entry[1])
 
