@@ -95,11 +95,11 @@ class Form:
 
     def law(self, model: ModelSpec, x: np.ndarray) -> np.ndarray:
         """The whole law at the port for ``model`` at the variable's values ``x``."""
-        return LAWS[self.name](model, self, np.asarray(x, float))
+        return LAWS[self.built_in](model, self, np.asarray(x, float))
 
     def catalog_value(self, model: ModelSpec, x: np.ndarray) -> np.ndarray:
         """The catalog's law of ``model`` (the correction off) at ``x``."""
-        return LAWS[self.name](model, self, np.asarray(x, float), catalog_only=True)
+        return LAWS[self.built_in](model, self, np.asarray(x, float), catalog_only=True)
 
 
 def term_ports(term: str, values: dict) -> dict:
@@ -136,11 +136,12 @@ def _rig_value(model: ModelSpec, key: str, default: float = 0.0) -> float:
         return default
 
 
-def _friction(model, form, load_or_slip, scale, catalog_only=False):
+def _friction(model, form, load_or_slip, catalog_only=False):
+    """mu + c1 x + c2 x^2, x = the normal load or the slip speed over the form's scale."""
     friction = model.effects.get("contact_friction", {})
     # the rig's only where the model has no mu: looking a key up in the rig reads the rig file
     mu = friction["mu"] if "mu" in friction else _rig_value(model, "friction_coefficient")
-    return mu + (0.0 if catalog_only else _poly(coefficients_of(model, form), load_or_slip / scale))
+    return mu + (0.0 if catalog_only else _poly(coefficients_of(model, form), load_or_slip / form.scale))
 
 
 def _contact(model, form, delta, catalog_only=False):
@@ -196,22 +197,18 @@ def _race_drag(model, form, spin, catalog_only=False):
     return catalog + RACE_DRAG_TORQUE_SCALE * regularised * _poly(coefficients_of(model, form), spin / RACE_SPIN_SCALE)
 
 
+# each form's whole law at its port, by the FMU parameters' prefix it is built in as (``Form.built_in``):
+# a form of one bearing, one axis or one AMB draws the law of the port it re-tunes there
 LAWS = {
-    "friction_vs_load": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.LOAD_SCALE, catalog_only),
-    "friction_vs_slip": lambda m, f, x, catalog_only=False: _friction(m, f, x, physics.SLIP_SCALE, catalog_only),
-    "contact_vs_penetration": _contact,
-    "contact_A_vs_penetration": _contact,
-    "contact_B_vs_penetration": _contact,
-    "contact_vs_rate": _contact_rate,
-    "mount_vs_displacement": _mount,
-    "mount_A_vs_displacement": _mount,
-    "mount_B_vs_displacement": _mount,
-    "mount_x_vs_displacement": _mount,
-    "mount_y_vs_displacement": _mount,
-    "amb_residual_vs_time": _amb_residual,
-    "amb_A_residual_vs_time": _amb_residual,
-    "amb_B_residual_vs_time": _amb_residual,
-    "race_drag_vs_spin": _race_drag,
+    "friction_load": _friction,
+    "friction_slip": _friction,
+    "contact_form": _contact,
+    "contact_rate": _contact_rate,
+    "mount_form": _mount,
+    "mount_x_form": _mount,
+    "mount_y_form": _mount,
+    "residual": _amb_residual,
+    "race_drag": _race_drag,
 }
 
 FORMS = (
