@@ -58,25 +58,3 @@ def test_a_siblings_simulations_count_in_its_parents(fmu_paths):
     twin = parent.sibling()
     twin.evaluate(ModelSpec().with_effect("contact_friction", {"mu": 0.05}))
     assert twin.simulations == before + 1 and parent.simulations == before + 1
-
-
-def test_a_floor_that_borrows_the_noise_part_keeps_its_own_reruns(fmu_paths, monkeypatch):
-    """``floor_of(model, noise_of=other)`` (the forms screening's starts): the noise part
-    is ``other``'s exactly, with no noise re-measurement, the numerical and predictability
-    parts are the model's own (equal to its whole floor's), and it is kept apart from the
-    model's whole floor, which is then taken as before."""
-    truth = ModelSpec().with_effect("contact_friction", {"mu": 0.1})
-    record = simulate_record(truth, scenario_for(truth, t_end=0.08), noise=True, seed=7, name="borrowed_noise")
-    noise_calls = _counting_noise(monkeypatch)
-    evaluator = Evaluator(record, workers=1, max_step=EVALUATION_MAX_STEP)
-    base = evaluator.floor_of(ModelSpec())
-    start = ModelSpec().with_effect("contact_friction", {"mu": 0.12})
-    borrowed = evaluator.floor_of(start, noise_of=base)
-    assert len(noise_calls) == 1 and np.array_equal(borrowed.noise, base.noise)
-    whole = evaluator.floor_of(start)
-    assert whole is not borrowed and len(noise_calls) == 2
-    assert not np.array_equal(whole.noise, base.noise)          # the start's own noise part differs ...
-    assert np.array_equal(borrowed.numerical, whole.numerical)  # ... its reruns are its own in both
-    assert np.array_equal(borrowed.predictability, whole.predictability)
-    assert not np.array_equal(borrowed.numerical, base.numerical)
-    assert evaluator.floor_of(start, noise_of=base) is borrowed

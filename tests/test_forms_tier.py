@@ -59,7 +59,7 @@ class LinearWorld:
     def score(self, evaluation, weights=None):
         return float(np.sqrt(np.mean(self.objective(evaluation, weights) ** 2)))
 
-    def floor_of(self, model, allowance=None, noise_of=None):   # one floor: the noise is the world's
+    def floor_of(self, model, allowance=None):
         return self.floor
 
 

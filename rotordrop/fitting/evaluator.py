@@ -7,7 +7,6 @@ same physical model.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import threading
 from collections import OrderedDict
@@ -149,38 +148,33 @@ class Evaluator:
         """Whitened error with a floor or noise model, else the metric's error."""
         return _rms(self.objective(evaluation, weights)) if evaluation.failed is None else float("inf")
 
-    def floor_of(self, model: ModelSpec, allowance: dict | None = None, noise_of: Floor | None = None) -> Floor:
+    def floor_of(self, model: ModelSpec, allowance: dict | None = None) -> Floor:
         """The floor of ``model`` on this record (floor.py): its noise model, its rerun at a
         tighter tolerance and its nudged twin (simulated side by side); ``allowance``
         overrides the model's own.  Taken once per model, chain and policy: a campaign
         asks again for the floor of each drop's aligned start in every fit it runs (the
         joint fit, each nested test's, each drop's own), and its noise re-measurements
         (``noise.noise_variance``: ``noise_seeds`` comparisons) cost as much as three
-        simulations.  The floor is a function of these alone (its seeds are fixed).
-        ``noise_of``: another model's floor on this record whose noise part this one takes
-        instead of re-measuring its own (a ranking of many nearby models: the forms
-        screening's starts, ``forms.screening``); its reruns are this model's own."""
-        borrowed = None if noise_of is None else hashlib.sha1(np.ascontiguousarray(noise_of.noise)).hexdigest()
-        key = json.dumps([model_key(self.case.bind(model)), allowance, borrowed], sort_keys=True, default=repr)
+        simulations.  The floor is a function of these alone (its seeds are fixed)."""
+        key = json.dumps([model_key(self.case.bind(model)), allowance], sort_keys=True, default=repr)
         with self._lock:
             kept = self._floors.get(key)
         if kept is not None and kept[0] is self.case and kept[1] == self.policy:
             return kept[2]
-        floor = self._new_floor(model, allowance, None if noise_of is None else noise_of.noise)
+        floor = self._new_floor(model, allowance)
         with self._lock:
             self._floors[key] = (self.case, self.policy, floor)
         return floor
 
-    def _new_floor(self, model: ModelSpec, allowance: dict | None, noise: np.ndarray | None = None) -> Floor:
+    def _new_floor(self, model: ModelSpec, allowance: dict | None) -> Floor:
         futures = {name: self.submit(model, keep=name == "default", variant=variant)
                    for name, variant in (("default", None), *floor_variants(self.policy).items())}
         runs = {name: f.result() for name, f in futures.items()}
         if runs["default"].failed:
             raise InputError(f"{self.record.path or self.record.name}: the model cannot simulate this record "
                              f"({runs['default'].failed})")
-        if noise is None:
-            noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool, self.chain,
-                                   self.policy.noise_seeds)
+        noise = noise_variance(self.record, self.result_of(model), self.window, self.rig, self.pool, self.chain,
+                               self.policy.noise_seeds)
         reruns = {name: (None if e.failed else e.residuals) for name, e in runs.items()}
         floor = build_floor(noise, runs["default"].residuals, reruns["tight"], reruns["nudged"],
                             self._residual.blocks, allowance if allowance is not None else model.allowance,

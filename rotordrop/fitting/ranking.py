@@ -61,10 +61,10 @@ class Ranked:
                 "evidence": self.evidence}
 
 
-def own_floor(evaluator, model: ModelSpec, noise_of: Floor | None = None) -> tuple[Floor, float]:
+def own_floor(evaluator, model: ModelSpec) -> tuple[Floor, float]:
     """(``model``'s own floor on the evaluator's record, ``model``'s whitened error under
-    it): how every stage scores a fit where it ended (``noise_of``: ``Evaluator.floor_of``'s)."""
-    floor = evaluator.floor_of(model, noise_of=noise_of)
+    it): how every stage scores a fit where it ended."""
+    floor = evaluator.floor_of(model)
     return floor, floor.whitened(evaluator.evaluate(model).residuals)
 
 

@@ -56,7 +56,7 @@ class LinearEvaluator:
     def score(self, evaluation, weights=None):
         return float(np.sqrt(np.mean(self.objective(evaluation, weights) ** 2)))
 
-    def floor_of(self, model, allowance=None, noise_of=None):   # one floor: the noise is the world's
+    def floor_of(self, model, allowance=None):
         return self.floor
 
     def use_floor_of(self, model):

@@ -73,47 +73,29 @@ def screen(base, forms, evaluator, visited, log=None) -> list[tuple]:
 
     A form whose starts lower the base is fitted from its best start; the landscape is
     rough, so its next best starts (up to SCREEN_STARTS in all) get short fits too, but
-    only where its first has not reached the floor (a further start could only end
-    elsewhere under the floor, which a ranking cannot tell apart) and is competitive
-    (``ranking.competitive``, the catalog screening's rule) with the best form's first: each
-    short fit costs ~20-35 simulations, and a 0.4 s drop with a mount stiffening at one
-    bearing had six forms lowering the base, 630 of its tier's 1200 simulations on forms
-    ranked behind the one it proposed.  First fits against first fits: a form's first fit
-    says little of what its other starts reach, so a bar raised by the best form's further
-    fits is unfair to the rest (tried in 0.13.0's making: on the hidden matrix's soft mount
-    at B the true form's first fit ranked sixth of the forms, 11.9 floor units against the
-    best's 7.15, and with the bar raised by the best's further fits the case took 3279
-    simulations against 0.12.0's 2233 to end at the same law).
-
-    Each start's floor is its own (its tighter rerun and its nudged twin: the parts a
-    law changes, its numerical error at the contacts and its chaotic bouncing) with the
-    base's noise part (``Evaluator.floor_of``'s ``noise_of``): the record's noise through
-    the same chain, re-measured eight times per floor, cost as much as the three
-    simulations of a start's floor together; on D14 the noise part is 5-7 % of each
-    start's floor variance, and taking the base's kept the four best starts of each
-    friction form in their order, the best's score within 1 % (docs/forms.md).  A short
-    fit's end is scored under its own whole floor."""
-    log = log or (lambda text: None)
-    noise_of = base.floor or evaluator.floor_of(base.model)
-    first = [_first_screen(form, base, evaluator, visited, log, noise_of) for form in forms]
-    first = [entry for entry in first if entry["best"] is not None]
-    best_score = min((entry["best"][1] for entry in first), default=base.whitened)
+    only where its first is competitive with the best form's first (``ranking.competitive``,
+    the catalog screening's rule): each short fit costs ~35 simulations with a bearing
+    offset's four coordinates beside it, and a 0.4 s drop with a mount stiffening at one
+    bearing had six forms lowering the base, 630 of its tier's 1200 simulations on
+    forms ranked behind the one it proposed."""
+    first = [_first_screen(form, base, evaluator, visited, log) for form in forms]
+    scores = [entry["best"][1] for entry in first if entry["best"] is not None]
+    best_score = min(scores) if scores else base.whitened
     out = []
     for entry in first:
         best = entry["best"]
-        if entry["rough"] and best[1] > evaluator.policy.explained \
-                and competitive(best[1], best_score, base.whitened, evaluator.policy):
+        if entry["rough"] and best is not None and competitive(best[1], best_score, base.whitened, evaluator.policy):
             with ThreadPoolExecutor(SCREEN_STARTS - 1) as threads:      # side by side
                 fits = list(threads.map(entry["fit_from"], entry["order"][1:SCREEN_STARTS]))
             for fit in fits:                                         # the first best, in the starts' order
                 if fit[1] < best[1]:
                     best = fit
-            log(f"forms: {best[0].name}: {len(fits)} further short fits -> whitened {best[1]:.3g}")
-        out.append(best)
+        if best is not None:
+            out.append(best)
     return sorted(out, key=lambda entry: entry[1])
 
 
-def _first_screen(form, base, evaluator, visited, log, noise_of) -> dict:
+def _first_screen(form, base, evaluator, visited, log) -> dict:
     """One form's starts scored and its first short fit: {"best": (form, whitened, z,
     floor) or None, "rough": whether its starts lowered the base (its next best starts
     may be fitted too), "order": the finite starts, best first, "fit_from": a short fit
@@ -123,9 +105,9 @@ def _first_screen(form, base, evaluator, visited, log, noise_of) -> dict:
     for z in starts:
         evaluator.submit(joint.model(z))                                  # side by side
     with ThreadPoolExecutor(min(len(starts), SIDE_BY_SIDE)) as threads:  # the floors too
-        scored = list(threads.map(lambda z: _own_floor_score(joint.model(z), evaluator, noise_of), starts))
+        scored = list(threads.map(lambda z: _own_floor_score(joint.model(z), evaluator), starts))
     order = [k for k in np.argsort([score for score, _ in scored]) if np.isfinite(scored[k][0])]
-    if order:
+    if order and log is not None:
         log(f"forms: {form.name}: best of {len(starts)} starts whitened {scored[order[0]][0]:.3g}")
 
     def fit_from(k):
@@ -143,8 +125,6 @@ def _first_screen(form, base, evaluator, visited, log, noise_of) -> dict:
             best = _short_fit(form, joint, z_start, evaluator, scored[k][1])
     elif lowering:
         best = fit_from(order[0])
-    if best is not None:
-        log(f"forms: {form.name}: screened -> whitened {best[1]:.3g}")
     return {"best": best, "rough": lowering, "order": order, "fit_from": fit_from}
 
 
@@ -177,12 +157,11 @@ def _short_fit(form, joint, z_start, evaluator, floor) -> tuple:
     return form, own[0], fit.z, own[1]
 
 
-def _own_floor_score(model, evaluator, noise_of=None):
-    """(whitened error under the model's own floor, that floor), inf where it fails;
-    ``noise_of``: the floor whose noise part a start's floor takes (``screen``)."""
+def _own_floor_score(model, evaluator):
+    """(whitened error under the model's own floor, that floor), inf where it fails."""
     if evaluator.evaluate(model).failed is not None:
         return float("inf"), None
-    floor, whitened = own_floor(evaluator, model, noise_of)
+    floor, whitened = own_floor(evaluator, model)
     return whitened, floor
 
 
