@@ -272,9 +272,12 @@ def _built_in_only(form) -> dict:
                                                                     for c in form.coefficients),
                                   why=DAMPING_WHY if form.built_in == "contact_rate" else ONE_PART_WHY,
                                   port=form.port, law_name="{law_name}")
-        function = MOUNT_FUNCTION.format(scale=physics.MOUNT_SCALE, force_scale=physics.MOUNT_FORCE_SCALE) \
-            if form.built_in.startswith("mount_") else CONTACT_FUNCTION.format(scale=physics.PENETRATION_SCALE) \
-            if form.built_in == "contact_form" else CONTACT_RATE_FUNCTION.format(scale=RATE_SCALE)
+        if form.built_in.startswith("mount_"):
+            function = MOUNT_FUNCTION.format(scale=physics.MOUNT_SCALE, force_scale=physics.MOUNT_FORCE_SCALE)
+        elif form.built_in == "contact_form":
+            function = CONTACT_FUNCTION.format(scale=physics.PENETRATION_SCALE)
+        else:
+            function = CONTACT_RATE_FUNCTION.format(scale=RATE_SCALE)
         return {"how": how, "where": "fmus/backup_bearing/forms.py", "roles_text": where, "function": function}
     return {"how": RACE_HOW, "where": "fmus/backup_bearing/forms.py", "roles_text": "both bearings",
             "function": RACE_FUNCTION.format(spin_scale=RACE_SPIN_SCALE, torque_scale=RACE_DRAG_TORQUE_SCALE,
