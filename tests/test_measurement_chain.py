@@ -17,6 +17,7 @@ import pytest
 from rotordrop.analysis.comparator import Comparator
 from rotordrop.chain.estimate import effective_chain
 from rotordrop.chain.filters import apply_gains, impulse_response, lowpass, tachometer_speed
+from rotordrop.chain import hum as hum_module
 from rotordrop.chain.hum import detect_hum, fit_hum, fit_hum_lines
 from rotordrop.chain.instruments import Instruments, TrueMotion, measure, result_to_record
 from rotordrop.chain.model import MeasurementChain, record_chain, rig_chain
@@ -551,6 +552,27 @@ def test_hum_beyond_the_third_harmonic_is_found_and_is_not_read_as_a_probe_filte
     found = detect_hum(record, chain, RIG)
     assert found is not None and found.f0 == 50.0 and found.harmonics == (1, 5, 7, 9)
     assert chain.probe_bandwidth is None and "probe_bandwidth" not in notes
+
+
+def test_hum_tests_on_the_same_times_share_their_factors_and_each_answers_as_alone():
+    """A floor's noise part tests one simulation re-measured with several noise seeds for
+    hum (``fitting.noise``): the tests share their designs' QR factors (``chain.hum`` keeps
+    them by the bytes of the times, the base and the lines), and each finds exactly what
+    it finds alone, statistic and all: the lines laid on, 50 Hz with its 5th."""
+    model = ModelSpec()
+    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.12), rate=5000.0)
+    records = [with_harmonics(result_to_record(result, noise=True, seed=seed), 50.0, ((1, 2e-6), (5, 1.5e-6)), seed)
+               for seed in (1, 2, 3)]
+    chains = [effective_chain(record, RIG)[0] for record in records]
+    alone = []
+    for record, chain in zip(records, chains):
+        hum_module._KEPT_FACTORS.clear()
+        alone.append(detect_hum(record, chain, RIG))
+    hum_module._KEPT_FACTORS.clear()
+    shared = [detect_hum(record, chain, RIG) for record, chain in zip(records, chains)]
+    assert len(hum_module._KEPT_FACTORS) == 2          # one selection per family (50, 60 Hz) for all three
+    assert shared == alone
+    assert all(lines is not None and lines.f0 == 50.0 and lines.harmonics == (1, 5) for lines in shared)
 
 
 def test_hum_lines_beyond_the_third_are_taken_out_of_the_noise_the_bandwidth_is_estimated_from():

@@ -11,7 +11,9 @@ Units: s, Hz, m, rad.
 """
 from __future__ import annotations
 
+import hashlib
 import math
+import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -134,13 +136,12 @@ def _select_harmonics(t, values, base, f0, candidates, variance, false_alarm: fl
     from scipy.stats import chi2   # scipy.stats costs start-up time; only the test needs it
     dof = 2 * values.shape[1]
     threshold = float(chi2.isf(false_alarm / len(candidates), dof))
-    columns = {k: hum_columns(t, HumLines(f0, (k,))) for k in candidates}
+    factors = _factors(t, base, f0, candidates)
     chosen, total = [], 0.0
     while len(chosen) < len(candidates):
-        design = np.column_stack([base] + [columns[k] for k in chosen])
-        q, _ = np.linalg.qr(design)
+        q, bases = factors.given(chosen)
         rest = values - q @ (q.T @ values)
-        gains = {k: _reduction(q, columns[k], rest) / variance for k in candidates if k not in chosen}
+        gains = {k: float(np.sum((bases(k).T @ rest) ** 2)) / variance for k in candidates if k not in chosen}
         best = max(gains, key=gains.get)
         if gains[best] <= threshold:
             break
@@ -151,12 +152,55 @@ def _select_harmonics(t, values, base, f0, candidates, variance, false_alarm: fl
     return HumLines(f0, tuple(sorted(chosen)), total, threshold, dof * len(chosen))
 
 
-def _reduction(q: np.ndarray, lines: np.ndarray, rest: np.ndarray) -> float:
-    """The residual sum of squares (all channels) that ``lines`` (samples x 2), made
-    orthogonal to the columns of ``q``, remove from ``rest``."""
-    own = lines - q @ (q.T @ lines)
-    basis, _ = np.linalg.qr(own)
-    return float(np.sum((basis.T @ rest) ** 2))
+class _Factors:
+    """The QR factors of one forward selection's designs (``_select_harmonics``): for the
+    lines already chosen, the orthonormal basis ``q`` of the base and their columns, and
+    for each candidate k the orthonormal basis of its cos/sin columns made orthogonal to
+    ``q``, whose squared projection of the rest is the residual sum of squares that line
+    removes.  They depend on the times, the base and the lines alone, not on the samples."""
+
+    def __init__(self, t, base, f0, candidates):
+        self._columns = {k: hum_columns(t, HumLines(f0, (k,))) for k in candidates}
+        self._base = base
+        self._given = {}
+
+    def given(self, chosen) -> tuple:
+        """(q, k -> the candidate's basis) with the lines ``chosen`` taken."""
+        key = tuple(chosen)
+        if key not in self._given:
+            design = np.column_stack([self._base] + [self._columns[k] for k in key])
+            q, _ = np.linalg.qr(design)
+            self._given[key] = (q, {})
+        q, kept = self._given[key]
+
+        def basis(k):
+            if k not in kept:
+                own = self._columns[k] - q @ (q.T @ self._columns[k])
+                kept[k], _ = np.linalg.qr(own)
+            return kept[k]
+        return q, basis
+
+
+# A floor's noise part re-measures one simulation with several noise seeds and tests each
+# re-measurement for hum as the record was (fitting.noise): the same times, spin and
+# candidate lines every time, so the selections share their QR factors, kept here by the
+# bytes of what they depend on.  They were half of a floor's noise part (D14, cProfile,
+# 0.13.0: 0.84 of 1.9 s); a worker keeps the last few records' (memory: samples x 2 floats
+# per candidate and selection step).
+_KEPT_FACTORS: dict = {}
+_KEPT_LOCK = threading.Lock()
+KEPT_SELECTIONS = 8      # two hum families of four records (a campaign's)
+
+
+def _factors(t, base, f0, candidates) -> _Factors:
+    key = hashlib.blake2b(np.ascontiguousarray(t).tobytes() + np.ascontiguousarray(base).tobytes()
+                          + repr((f0, tuple(candidates), base.shape)).encode(), digest_size=16).digest()
+    with _KEPT_LOCK:
+        factors = _KEPT_FACTORS.pop(key, None) or _Factors(t, base, f0, candidates)
+        _KEPT_FACTORS[key] = factors                      # the newest last
+        while len(_KEPT_FACTORS) > KEPT_SELECTIONS:
+            _KEPT_FACTORS.pop(next(iter(_KEPT_FACTORS)))
+    return factors
 
 
 def _rss(design: np.ndarray, values: np.ndarray) -> np.ndarray:
