@@ -35,7 +35,7 @@ from ..fitting.floor import information_criterion
 from ..fitting.forms.catalog import FORMS, registered
 from ..fitting.forms.law import law_curve, visited_range, CURVE_POINTS
 from ..fitting.forms.text import proposal_lines
-from ..fitting.forms.bases import TILTS, tilt_share
+from ..fitting.forms.bases import TILTS, tilt_pivots, tilt_share
 from ..fitting.verdict import partner_claimed
 from .calibrate import JointFitOptions, calibrate_campaign, drop_by_drop, drop_fit
 from .consistency import consistency, coordinate_names
@@ -123,7 +123,7 @@ def _start(form, joint, flagged, campaign, evaluators) -> list[dict]:
     # its contacts, and on C05-C07 those pivots sit low, so the drops' line (mu 0.074, c1
     # 0.099) ended at 1.73 floor units where the truth (0.06, 0.04) is 0.81
     starts = [line]
-    for pivot in sorted({centre[1], 0.5 * highest, 0.7 * highest}):
+    for pivot in tilt_pivots(centre[1], highest):
         for tilt in TILTS:
             c = tilt * first.typical
             starts.append({part: {constant: float(np.clip(centre[0] - tilt_share(first, c, pivot), low, high))},

@@ -44,6 +44,14 @@ def reach(coefficient) -> list[float]:
     return values
 
 
+def tilt_pivots(weighted: float, top: float) -> list[float]:
+    """The points a tilted law pivots about (forms.screening, campaign.forms), in the units
+    given: ``weighted`` (where the record weighs the law most, its contacts' load-weighted
+    mean), the middle and two thirds of the visited range's ``top``.  The catalog's fit is
+    a compromise of the law over the range, so which point it holds depends on the drop."""
+    return sorted({weighted, 0.5 * top, 0.7 * top})
+
+
 def tilt_share(coefficient, value: float, pivot: float) -> float:
     """What the coefficient c_k at ``value`` adds to the law at ``pivot`` (in the form's
     scaled variable), value pivot^k: a tilted start takes it off the catalog constant the

@@ -13,7 +13,7 @@ import numpy as np
 from ..calibrate import effect_candidate, fit_candidate, joint_candidate
 from ..ranking import Ranked, competitive, own_floor
 from ..uncertainty import whitened_jacobian
-from .bases import TILTS, reach, tilt_share
+from .bases import TILTS, reach, tilt_pivots, tilt_share
 from .catalog import Form
 
 SCREEN_EVALUATIONS = 5      # least-squares evaluations of a form's screening fit
@@ -141,7 +141,7 @@ def _starts(form, joint, z0, span) -> tuple[list, int]:
     first = form.coefficients[0]
     tilts = [tilt * first.typical for tilt in TILTS]
     weighted = span[2] if len(span) > 2 else 0.5 * span[1]
-    near = [z0] + [z for pivot in sorted({weighted, 0.5 * span[1], 0.7 * span[1]})
+    near = [z0] + [z for pivot in tilt_pivots(weighted, span[1])
                    for z in tilted_starts(form, joint, z0, pivot / form.scale, tilts)[1:]]
     far = tilted_starts(form, joint, z0, weighted / form.scale, reach(first)[len(TILTS):])[1:]
     near = list({tuple(np.round(z, 12)): z for z in near}.values())   # a form with no constant: one set
