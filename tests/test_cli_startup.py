@@ -115,3 +115,27 @@ def test_the_command_line_runs_one_blas_thread_unless_the_environment_asks(asked
     code = "import os, sys, rotordrop.cli; print(os.environ['OPENBLAS_NUM_THREADS'], 'numpy' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
     assert done.stdout.split() == [asked or "1", "False"]
+
+
+@pytest.mark.parametrize("asked", [None, "2"])
+def test_a_process_that_starts_a_worker_pool_runs_its_own_blas_on_one_thread_unless_asked(asked):
+    """A script or notebook calling ``diagnose`` (not the command line, which sets one
+    thread before numpy loads) had OpenBLAS's threads spinning against its own workers for
+    the two cores; the pool's start limits them (workers.pool), and leaves an explicit
+    setting alone."""
+    import os
+    env = {k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    if asked:
+        env["OPENBLAS_NUM_THREADS"] = asked
+    code = ("import numpy; from threadpoolctl import threadpool_info; "
+            "from rotordrop.workers.pool import simulation_pool, shutdown_pools; "
+            "before = max(i['num_threads'] for i in threadpool_info() if i['user_api'] == 'blas'); "
+            "simulation_pool(2); "
+            "after = max(i['num_threads'] for i in threadpool_info() if i['user_api'] == 'blas'); "
+            "shutdown_pools(); print(before, after)")
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, check=True)
+    before, after = (int(v) for v in done.stdout.split())
+    if asked:
+        assert before == after == int(asked)
+    else:
+        assert after == 1 and (before > 1 or (os.cpu_count() or 1) == 1)

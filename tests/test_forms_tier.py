@@ -214,3 +214,14 @@ def test_where_the_next_order_reaches_the_floor_too_the_record_tells_its_shape_o
     alone = [tier_on(curved, seed=seed)[0]["proposed"] for seed in seeds]
     assert all(p["effect"] == "friction_vs_load_1" for p in alone)
     assert sum(covers(p, curved) for p in alone) <= 1
+
+
+def test_only_the_screened_forms_competitive_with_the_best_are_fitted_in_full():
+    """The catalog's ``fit_top`` rule, for the forms: after screening, a form far behind the
+    best (D14: friction vs slip at 4.19 floor units, friction vs load at 0.73, the base at
+    4.91) cannot win a fit, nor reach the floor to rival it; one within reach is fitted."""
+    from rotordrop.fitting.forms.tier import _to_fit
+    base, evaluator = SimpleNamespace(whitened=4.91), SimpleNamespace(policy=DEFAULT_POLICY)
+    load, slip = FORM_BY_NAME["friction_vs_load"], FORM_BY_NAME["friction_vs_slip"]
+    assert [e[0] for e in _to_fit([(load, 0.73, None, None), (slip, 4.19, None, None)], base, evaluator)] == [load]
+    assert [e[0] for e in _to_fit([(load, 0.73, None, None), (slip, 1.2, None, None)], base, evaluator)] == [load, slip]

@@ -141,13 +141,30 @@ def simulation_pool(workers: int | None = None) -> Executor:
     with _POOL_LOCK:
         pool = _POOLS.get(key)
         if pool is None:
+            asked = any(name in os.environ for name in SINGLE_THREAD_ENV)
             os.environ.update(SINGLE_THREAD_ENV)   # inherited by the spawned workers
+            if not asked:
+                _one_blas_thread_here()
             pool = _WorkerPool(workers, mp_context=multiprocessing.get_context("spawn"),
                                        initializer=_worker_start, initargs=(loaded_plugins(),))
             for _ in range(workers):   # every worker spawned now, side by side (the pool spawns one per
                 pool.submit(_ready)    # submit otherwise: the second's ~0.8 s start fell inside the first floor)
             _POOLS[key] = pool
         return pool
+
+
+def _one_blas_thread_here() -> None:
+    """This process's BLAS on one thread from now on, where its environment named no
+    thread count (an explicit one is the user's): its workers take every core, and its
+    own matrices (a fit's least squares, a floor's profile, a comparison's) are small, so
+    a threaded BLAS only spins against them (the command sets one thread before numpy
+    loads, ``rotordrop.cli``; a script, a notebook or a benchmark calling ``diagnose``
+    had as many as cores, and spinning threads slowed each small product 10-50x under
+    load, docs/masters.md).  On D14's forms tier the difference is within the host's
+    drift (docs/diagnosis.md, "Cost"): what it buys is that a benchmark runs as the
+    command does."""
+    from threadpoolctl import threadpool_limits   # loaded by the co-simulation already; not at import
+    threadpool_limits(limits=1, user_api="blas")
 
 
 def _ready() -> None:

@@ -16,7 +16,7 @@ The method, in order:
    points of the visited range; the coefficient at multiples of its typical value and on
    towards its bounds, ``forms.bases.reach``), each scored under its own floor, then one Gauss-Newton
    step and a short fit (SCREEN_EVALUATIONS); only a ranking: the best SCREENED_FITS forms that lower the
-   base's whitened error are fitted further.
+   base's whitened error, and are competitive with the best (``ranking.competitive``), are fitted further.
 3. Fits, the fewest coefficients first (parsimony): each form is fitted jointly with the
    base's own parameters (a coefficient that spans a catalog candidate replaces it, as
    does a form whose law takes the base's place at its port: ``Form.replaces``), the
@@ -44,7 +44,7 @@ import numpy as np
 
 from ..calibrate import fit_candidate
 from ..floor import information_criterion
-from ..ranking import Ranked, own_floor
+from ..ranking import Ranked, competitive, own_floor
 from ..uncertainty import parameter_uncertainty
 from ..verdict import partner_claimed
 from ...progress import stage
@@ -74,7 +74,8 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     base = catalog_best(diagnosis, evaluator)
     base_floor = base.floor or evaluator.floor_of(base.model)
     screened = _screened(base, [f for f in forms if not f.limits_only], evaluator, visited, log)
-    fitted = [_fit_orders(form, base, evaluator, floor, log, z) for form, _, z, floor in screened[:SCREENED_FITS]]
+    fitted = [_fit_orders(form, base, evaluator, floor, log, z)
+              for form, _, z, floor in _to_fit(screened, base, evaluator)]
     # the same explanation fitted afresh from its start (forms.bases): the forms the record
     # showed evidence for (they lowered the base) are screened and fitted from there too
     fresh = restarted(base, evaluator, getattr(diagnosis, "floor", None)) \
@@ -83,7 +84,7 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
         log(f"forms: {base.name} fitted afresh from its start -> whitened {fresh.whitened:.3g}")
         again = _screened(fresh, [entry[0] for entry in screened], evaluator, visited, log)
         fitted += [{**_fit_orders(form, fresh, evaluator, floor, log, z), "start": "its fresh refit"}
-                   for form, _, z, floor in again[:SCREENED_FITS]]
+                   for form, _, z, floor in _to_fit(again, fresh, evaluator)]
     proposal, ambiguous = _select(fitted, [b for b in (base, fresh) if b is not None], evaluator, log)
     catalog_alike = [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]
     conditional = None
@@ -107,7 +108,8 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
               "restarted_base": None if fresh is None else {"whitened_error": fresh.whitened,
                                                             "model": fresh.model.describe()},
               "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
-                                                         for f, _, _, _ in screened[SCREENED_FITS:]],
+                                                         for f, _, _, _ in screened
+                                                         if f not in {r["form"] for r in fitted}],
               "detection_limits": limits, "not_constrained": not_constrained, "ambiguous": ambiguous,
               "proposed": None,
               "explained_below": evaluator.policy.explained,
@@ -177,6 +179,16 @@ def _found_at_first_order(fitted, base, evaluator) -> bool:
     simulations to end at the same law (c1's interval equal to three digits)."""
     proposal, _ = _select(fitted, [base], evaluator, lambda text: None)
     return proposal is not None and len(proposal["chosen"].candidate.parts[-1].coordinates) == 1
+
+
+def _to_fit(screened: list, base, evaluator) -> list:
+    """The screened forms fitted in full: the best SCREENED_FITS, each only where its
+    screening score is competitive with the best's (``ranking.competitive``, the catalog's
+    ``fit_top`` rule: a form far behind the best after screening cannot win a fit, nor
+    reach the floor to rival it).  On D14 friction vs slip (4.19 floor units after
+    screening, the best 0.73) took ~55 simulations to end at 4.21."""
+    best = screened[0][1] if screened else base.whitened
+    return [entry for entry in screened[:SCREENED_FITS] if competitive(entry[1], best, base.whitened, evaluator.policy)]
 
 
 def _screened(base, forms, evaluator, visited, log) -> list[tuple]:
