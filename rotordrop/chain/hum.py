@@ -184,9 +184,10 @@ class _Factors:
 # A floor's noise part re-measures one simulation with several noise seeds and tests each
 # re-measurement for hum as the record was (fitting.noise): the same times, spin and
 # candidate lines every time, so the selections share their QR factors, kept here by the
-# bytes of what they depend on.  They were half of a floor's noise part (D14, cProfile,
-# 0.13.0: 0.84 of 1.9 s); a worker keeps the last few records' (memory: samples x 2 floats
-# per candidate and selection step).
+# bytes of what they depend on (D14's eight twins: 1.9-2.6 s -> 0.4-0.5 s in one process with
+# a threaded BLAS, 0.46-0.54 -> 0.41 s with one thread as the workers run; docs/diagnosis.md,
+# "Cost").  A process keeps the last few records' (memory: samples x 2 floats per candidate
+# and selection step).
 _KEPT_FACTORS: dict = {}
 _KEPT_LOCK = threading.Lock()
 KEPT_SELECTIONS = 8      # two hum families of four records (a campaign's)
