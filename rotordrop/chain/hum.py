@@ -141,7 +141,7 @@ def _select_harmonics(t, values, base, f0, candidates, variance, false_alarm: fl
     while len(chosen) < len(candidates):
         q, bases = factors.given(chosen)
         rest = values - q @ (q.T @ values)
-        gains = {k: float(np.sum((bases(k).T @ rest) ** 2)) / variance for k in candidates if k not in chosen}
+        gains = {k: float(np.sum((basis.T @ rest) ** 2)) / variance for k, basis in bases.items()}
         best = max(gains, key=gains.get)
         if gains[best] <= threshold:
             break
@@ -165,20 +165,14 @@ class _Factors:
         self._given = {}
 
     def given(self, chosen) -> tuple:
-        """(q, k -> the candidate's basis) with the lines ``chosen`` taken."""
+        """(q, {k: the candidate's basis} for every candidate not in ``chosen``) with the
+        lines ``chosen`` taken."""
         key = tuple(chosen)
         if key not in self._given:
-            design = np.column_stack([self._base] + [self._columns[k] for k in key])
-            q, _ = np.linalg.qr(design)
-            self._given[key] = (q, {})
-        q, kept = self._given[key]
-
-        def basis(k):
-            if k not in kept:
-                own = self._columns[k] - q @ (q.T @ self._columns[k])
-                kept[k], _ = np.linalg.qr(own)
-            return kept[k]
-        return q, basis
+            q, _ = np.linalg.qr(np.column_stack([self._base] + [self._columns[k] for k in key]))
+            self._given[key] = (q, {k: np.linalg.qr(lines - q @ (q.T @ lines))[0]
+                                    for k, lines in self._columns.items() if k not in key})
+        return self._given[key]
 
 
 # A floor's noise part re-measures one simulation with several noise seeds and tests each

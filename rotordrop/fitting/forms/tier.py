@@ -104,12 +104,12 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
     found = proposal["form"].name if proposal is not None else (conditional or shape_untold or {}).get("form")
     not_proposed = [f for f in forms if f.name != found]
     limits, not_constrained = form_limits(base.model, not_proposed, evaluator, base_floor)
+    fitted_forms = {r["form"] for r in fitted}
     report = {"base": {"name": base.name, "whitened_error": base.whitened, "model": base.model.describe()},
               "restarted_base": None if fresh is None else {"whitened_error": fresh.whitened,
                                                             "model": fresh.model.describe()},
               "tried": [_tried_row(r) for r in fitted] + [{"form": f.name, "screened_only": True}
-                                                         for f, _, _, _ in screened
-                                                         if f not in {r["form"] for r in fitted}],
+                                                         for f, _, _, _ in screened if f not in fitted_forms],
               "detection_limits": limits, "not_constrained": not_constrained, "ambiguous": ambiguous,
               "proposed": None,
               "explained_below": evaluator.policy.explained,
