@@ -42,6 +42,14 @@ class Stats(ctypes.Structure):
     _fields_ = [("steps", ctypes.c_longlong), ("rejected", ctypes.c_longlong)]
 
 
+class LuFactors(ctypes.Structure):   # ros2.h
+    _fields_ = [("n", ctypes.c_int), ("a", ctypes.c_double * (N_STEP_STATES * N_STEP_STATES)),
+                ("pivots", ctypes.c_int * N_STEP_STATES), ("lower_count", ctypes.c_int * N_STEP_STATES),
+                ("upper_count", ctypes.c_int * N_STEP_STATES),
+                ("lower_column", (ctypes.c_ubyte * N_STEP_STATES) * N_STEP_STATES),
+                ("upper_column", (ctypes.c_ubyte * N_STEP_STATES) * N_STEP_STATES)]
+
+
 class StepResult(ctypes.Structure):
     _fields_ = [("mean_force_x", ctypes.c_double), ("mean_force_y", ctypes.c_double),
                 ("mean_torque", ctypes.c_double), ("end_contact", Contact), ("min_gap", ctypes.c_double),
@@ -68,6 +76,8 @@ def bearing_library(path) -> ctypes.CDLL:
     lib.bearing_step.argtypes = [P(Bearing), D, P(Prediction), P(StepResult), P(Stats), ctypes.c_char_p, ctypes.c_int]
     lib.bearing_energy.restype = D
     lib.bearing_energy.argtypes = [P(Bearing), ctypes.c_int, D, D]
+    lib.lu_factor.argtypes = [P(LuFactors), ctypes.c_int]
+    lib.lu_solve.argtypes = [P(LuFactors), DoubleArray]
     return lib
 
 

@@ -9,12 +9,13 @@ import math
 
 import numpy as np
 import pytest
+import scipy.linalg
 
 from fmus.amb.model import Amb, AmbParameters, RotorMotion
 from fmus.backup_bearing.model import (VXJ, VYJ, XB, XJ, YB, YJ, BackupBearing, BackupBearingParameters,
                                        JournalPrediction)
 from tests.native_bindings import AmbParameters as CAmbParameters
-from tests.native_bindings import NativeBearing, Parameters, Prediction
+from tests.native_bindings import LuFactors, NativeBearing, Parameters, Prediction
 from tests.native_bindings import RotorMotion as CRotorMotion
 
 RTOL = 1e-12
@@ -128,6 +129,39 @@ def test_step_jacobian_matches_python(sampled):
     with_mass = pressing & (np.arange(SAMPLES) % 2 == 1)
     without_mass = np.arange(SAMPLES) % 2 == 0
     assert np.all(native[with_mass, journal_row] != 0.0) and np.all(native[without_mass, journal_row] == 0.0)
+
+
+def test_the_sparse_lu_is_lapacks_on_the_bearings_iteration_matrices(sampled, native_bearing_lib):
+    """ros2.c's LU visits only the nonzeros of I - gamma h J: on the sampled Jacobians
+    (free, pulling and pressing contacts) it pivots as LAPACK's dgetrf does, its factors
+    and solutions agree with LAPACK's to round-off, and a dense-pattern matrix (every
+    entry nonzero) is solved as well as a sparse one."""
+    lib, rng = native_bearing_lib, np.random.default_rng(5)
+    gamma = 1.0 + 1.0 / math.sqrt(2.0)
+    jacobians = sampled["jacobian"][1][::50]
+    matrices = [np.eye(16) - gamma * rng.uniform(1e-7, 1e-4) * j.reshape(16, 16) for j in jacobians]
+    matrices.append(rng.normal(size=(16, 16)))
+    worst_factor = worst_solution = 0.0
+    for matrix in matrices:
+        factors = LuFactors()
+        factors.a[:] = matrix.ravel()
+        assert lib.lu_factor(ctypes.byref(factors), 16) == 0
+        lu, pivots = scipy.linalg.lu_factor(matrix)
+        assert list(factors.pivots) == list(pivots)
+        native = np.array(factors.a[:]).reshape(16, 16)
+        worst_factor = max(worst_factor, np.max(np.abs(native - lu)) / np.max(np.abs(lu)))
+        rhs = rng.normal(size=16)
+        solution = rhs.copy()
+        lib.lu_solve(ctypes.byref(factors), solution)
+        expected = np.linalg.solve(matrix, rhs)
+        worst_solution = max(worst_solution, np.max(np.abs(solution - expected)) / np.max(np.abs(expected)))
+        # the kept pattern is the factors' nonzeros, in increasing column order
+        for row in range(16):
+            lower = list(factors.lower_column[row][:factors.lower_count[row]])
+            upper = list(factors.upper_column[row][:factors.upper_count[row]])
+            assert lower == [k for k in range(row) if native[row, k] != 0.0]
+            assert upper == [k for k in range(row + 1, 16) if native[row, k] != 0.0]
+    assert worst_factor < 1e-13 and worst_solution < 1e-10, (worst_factor, worst_solution)
 
 
 @pytest.mark.parametrize("values, effective_mass", [({}, 0.0), ({"friction_coefficient": 0.15}, 0.0), ({}, 2.5),

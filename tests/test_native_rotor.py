@@ -205,3 +205,24 @@ def test_the_all_native_drop_is_the_python_drop(native_fmus, fmu_paths, referenc
         d_native, d_python = (severity_indicators(result_to_record(r), reference_rig, denoise=False)
                               ["planes"][plane]["D_val_a"] for r in (native, python))
         assert d_native == pytest.approx(d_python, rel=1e-6)
+
+
+def test_the_rate_pattern_covers_exactly_the_nonzeros_of_the_damping_and_gyroscopic_tables():
+    """rotor_tables.patterns: the runs of rows of each column of D + Omega G hold every
+    entry nonzero in either table and no other (the C derivative skips the rest), and the
+    flexible rotor's planar basis leaves the gyroscopic term's same-plane blocks out."""
+    from fmus.native.rotor_tables import patterns, reduced_models
+    for model in reduced_models(None):
+        arrays = model.reduced_system()
+        n, pattern = model.n_coordinates, patterns(arrays)
+        covered = np.zeros((n, n), dtype=bool)
+        for column in range(n):
+            for run in range(pattern["rate_start"][column], pattern["rate_start"][column + 1]):
+                first = pattern["rate_first"][run]
+                rows = range(first, first + pattern["rate_length"][run])
+                assert not covered[list(rows), column].any()
+                covered[list(rows), column] = True
+        expected = (np.asarray(arrays["damping_per_beta"]) != 0) | (np.asarray(arrays["gyroscopic_term"]) != 0)
+        np.testing.assert_array_equal(covered, expected)
+        if model.params.flexible:
+            assert covered.sum() < 0.6 * n * n

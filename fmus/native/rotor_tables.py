@@ -49,20 +49,50 @@ VARIANT_TABLES = (
     ("stiffness_reduced", "n x n: B^T K B (strain energy)"),
     ("gravity_modal_per_g", "n: B^T f_gravity per m/s^2 of g (gravitational energy)"),
     ("effective_mass", "8: 1 / instantaneous compliance at each station row, kg"))
-# the nonzero entries of stiffness_term, row by row (diagonal in modal coordinates, zero on
-# the rigid-body modes): the C derivative skips the exact zeros, which changes no sum
+# the nonzero entries of stiffness_term (diagonal in modal coordinates, zero on the
+# rigid-body modes) by their columns, row by row, and those of the rate matrix
+# D + Omega G (the damping diagonal; the gyroscopic term only between the x-z and the
+# y-z plane's modes, RotorModel._planar_modes) by runs of adjacent rows, column by
+# column: the C derivative skips the exact zeros, which changes no sum, and runs keep
+# its inner loop contiguous
 PATTERN_TABLES = (
     ("stiffness_start", "n + 1: row i's entries are stiffness_column[start[i] .. start[i + 1])"),
-    ("stiffness_column", "the column of each nonzero entry of stiffness_term"))
+    ("stiffness_column", "the column of each nonzero entry of stiffness_term"),
+    ("rate_start", "n + 1: column j's runs are rate_first/rate_length[start[j] .. start[j + 1])"),
+    ("rate_first", "the first row of each run of entries nonzero in damping_per_beta or gyroscopic_term"),
+    ("rate_length", "the number of rows of each run"))
 
 
-def stiffness_pattern(stiffness_term: np.ndarray) -> dict[str, list[int]]:
-    """PATTERN_TABLES of a (n x n) stiffness term: row starts and columns of its nonzeros."""
+def nonzero_columns(matrix: np.ndarray, name: str) -> dict[str, list[int]]:
+    """Row starts and columns of the nonzeros of a (n x n) matrix, as the tables
+    ``{name}_start`` and ``{name}_column``."""
     start, columns = [0], []
-    for row in np.asarray(stiffness_term, dtype=float):
+    for row in np.asarray(matrix, dtype=float):
         columns += [int(j) for j in np.flatnonzero(row != 0.0)]
         start.append(len(columns))
-    return {"stiffness_start": start, "stiffness_column": columns}
+    return {f"{name}_start": start, f"{name}_column": columns}
+
+
+def nonzero_runs(matrix: np.ndarray, name: str) -> dict[str, list[int]]:
+    """Row starts, first columns and lengths of the runs of adjacent nonzeros in each
+    row of a (n x n) matrix, as the tables ``{name}_start``, ``{name}_first``,
+    ``{name}_length`` (of its transpose: the runs of rows in each column)."""
+    start, first, length = [0], [], []
+    for row in np.asarray(matrix, dtype=float):
+        for column in np.flatnonzero(row != 0.0):
+            if first and len(first) > start[-1] and first[-1] + length[-1] == column:
+                length[-1] += 1
+            else:
+                first.append(int(column))
+                length.append(1)
+        start.append(len(first))
+    return {f"{name}_start": start, f"{name}_first": first, f"{name}_length": length}
+
+
+def patterns(arrays: dict[str, np.ndarray]) -> dict[str, list[int]]:
+    """PATTERN_TABLES of a variant's reduced system (RotorModel.reduced_system)."""
+    rate = (np.asarray(arrays["damping_per_beta"]) != 0.0) | (np.asarray(arrays["gyroscopic_term"]) != 0.0)
+    return {**nonzero_columns(arrays["stiffness_term"], "stiffness"), **nonzero_runs(rate.T, "rate")}
 
 
 def _int_literal(values: list[int]) -> str:
@@ -134,7 +164,7 @@ def tables_source(models: list[RotorModel], parameters: dict | None = None) -> s
     for variant, model in zip(("rigid", "flexible"), models):
         arrays = model.reduced_system()
         lines += [f"static const double {variant}_{name}[] = {_literal(arrays[name])};" for name, _ in VARIANT_TABLES]
-        pattern = stiffness_pattern(arrays["stiffness_term"])
+        pattern = patterns(arrays)
         lines += [f"static const int {variant}_{name}[] = {_int_literal(pattern[name])};" for name, _ in PATTERN_TABLES]
     lines.append("")
     lines.append("const RotorTables ROTOR_VARIANTS[2] = {")

@@ -12,45 +12,78 @@
 #define MIN_SHRINK 0.2
 #define NONFINITE_ERROR 1e6   /* error norm given to a step that produced NaN or inf */
 
-int lu_factor(double* a, int n, int* pivots)
+/* The bearing's iteration matrix is mostly zeros (out of contact its LU holds 38 of 256
+ * entries, in contact ~155), so the factors keep, row by row, the columns of their
+ * nonzero entries, and the elimination and the solves visit only those.  Skipping an
+ * exact zero changes no sum (x - 0 * y is x), so the products are the dense loops', in
+ * the same order: the factors and the solutions are the dense ones to the bit. */
+int lu_factor(LuFactors* f, int n)
 {
+    double* a = f->a;
+    f->n = n;
+    for (int i = 0; i < n; ++i) f->lower_count[i] = 0;
     for (int k = 0; k < n; ++k) {
         int pivot = k;   /* the first largest magnitude, as LAPACK's idamax */
         for (int i = k + 1; i < n; ++i)
             if (fabs(a[i * n + k]) > fabs(a[pivot * n + k])) pivot = i;
-        pivots[k] = pivot;
+        f->pivots[k] = pivot;
         if (a[pivot * n + k] == 0.0) return -1;
-        if (pivot != k)
+        if (pivot != k) {   /* whole rows swap, multipliers (and their columns) included */
             for (int j = 0; j < n; ++j) {
                 double swap = a[k * n + j];
                 a[k * n + j] = a[pivot * n + j];
                 a[pivot * n + j] = swap;
             }
+            unsigned char columns[ROS2_MAX_N];
+            const int count = f->lower_count[k];
+            memcpy(columns, f->lower_column[k], ROS2_MAX_N);
+            memcpy(f->lower_column[k], f->lower_column[pivot], ROS2_MAX_N);
+            memcpy(f->lower_column[pivot], columns, ROS2_MAX_N);
+            f->lower_count[k] = f->lower_count[pivot];
+            f->lower_count[pivot] = count;
+        }
+        int upper = 0;   /* row k of U is final now: its nonzero columns right of k */
+        for (int j = k + 1; j < n; ++j)
+            if (a[k * n + j] != 0.0) f->upper_column[k][upper++] = (unsigned char)j;
+        f->upper_count[k] = upper;
         for (int i = k + 1; i < n; ++i) {
-            double factor = a[i * n + k] / a[k * n + k];
+            if (a[i * n + k] == 0.0) continue;   /* its multiplier is zero: no division */
+            const double factor = a[i * n + k] / a[k * n + k];
             a[i * n + k] = factor;
-            if (factor != 0.0)   /* the bearing's matrix is mostly zeros */
-                for (int j = k + 1; j < n; ++j) a[i * n + j] -= factor * a[k * n + j];
+            if (factor == 0.0) continue;   /* underflow */
+            f->lower_column[i][f->lower_count[i]++] = (unsigned char)k;
+            for (int u = 0; u < upper; ++u) {
+                const int j = f->upper_column[k][u];
+                a[i * n + j] -= factor * a[k * n + j];
+            }
         }
     }
     return 0;
 }
 
-void lu_solve(const double* lu, int n, const int* pivots, double* b)
+void lu_solve(const LuFactors* f, double* b)
 {
+    const int n = f->n;
+    const double* lu = f->a;
     /* the factorisation swapped whole rows (multipliers included, as LAPACK's dgetrf):
      * permute b completely first, then substitute forwards and backwards */
     for (int k = 0; k < n; ++k)
-        if (pivots[k] != k) {
+        if (f->pivots[k] != k) {
             double swap = b[k];
-            b[k] = b[pivots[k]];
-            b[pivots[k]] = swap;
+            b[k] = b[f->pivots[k]];
+            b[f->pivots[k]] = swap;
         }
     for (int i = 1; i < n; ++i)
-        for (int k = 0; k < i; ++k) b[i] -= lu[i * n + k] * b[k];
+        for (int l = 0; l < f->lower_count[i]; ++l) {
+            const int k = f->lower_column[i][l];
+            b[i] -= lu[i * n + k] * b[k];
+        }
     for (int i = n - 1; i >= 0; --i) {
         double sum = b[i];
-        for (int j = i + 1; j < n; ++j) sum -= lu[i * n + j] * b[j];
+        for (int u = 0; u < f->upper_count[i]; ++u) {
+            const int j = f->upper_column[i][u];
+            sum -= lu[i * n + j] * b[j];
+        }
         b[i] = sum / lu[i * n + i];
     }
 }
@@ -60,23 +93,23 @@ void lu_solve(const double* lu, int n, const int* pivots, double* b)
 static int ros2_step(const Ros2System* system, const double* y, double h, double* y_new, double* error)
 {
     const int n = system->n;
-    double matrix[ROS2_MAX_N * ROS2_MAX_N], k1[ROS2_MAX_N], k2[ROS2_MAX_N], stage[ROS2_MAX_N];
-    int pivots[ROS2_MAX_N];
+    LuFactors matrix;
+    double k1[ROS2_MAX_N], k2[ROS2_MAX_N], stage[ROS2_MAX_N];
     const double* jac = system->jacobian(system->context, y);
-    for (int i = 0; i < n * n; ++i) matrix[i] = jac[i] * (-GAMMA * h);
-    for (int i = 0; i < n; ++i) matrix[i * n + i] += 1.0;
-    if (lu_factor(matrix, n, pivots) != 0) return -1;
+    for (int i = 0; i < n * n; ++i) matrix.a[i] = jac[i] * (-GAMMA * h);
+    for (int i = 0; i < n; ++i) matrix.a[i * n + i] += 1.0;
+    if (lu_factor(&matrix, n) != 0) return -1;
     system->rhs(system->context, y, k1);
-    lu_solve(matrix, n, pivots, k1);
+    lu_solve(&matrix, k1);
     for (int i = 0; i < n; ++i) stage[i] = y[i] + h * k1[i];
     system->rhs(system->context, stage, k2);
     for (int i = 0; i < n; ++i) k2[i] -= 2.0 * k1[i];
-    lu_solve(matrix, n, pivots, k2);
+    lu_solve(&matrix, k2);
     for (int i = 0; i < n; ++i) {
         y_new[i] = y[i] + h * (1.5 * k1[i] + 0.5 * k2[i]);
         error[i] = 0.5 * h * (k1[i] + k2[i]);
     }
-    lu_solve(matrix, n, pivots, error);
+    lu_solve(&matrix, error);
     return 0;
 }
 

@@ -25,8 +25,20 @@ typedef struct {
 int ros2_integrate(const Ros2System* system, double* y, double duration, double h_first, double rtol,
                    const double* atol, double h_min, double* h_next, Ros2Stats* stats, char* why, int why_size);
 
-/* LU with partial pivoting of an n x n row-major matrix, in place; 0, or -1 if singular */
-int lu_factor(double* a, int n, int* pivots);
-void lu_solve(const double* lu, int n, const int* pivots, double* b);
+/* An LU with partial pivoting of an n x n row-major matrix (a, factored in place) and,
+ * row by row, the columns of its nonzero multipliers (L) and of U's nonzeros right of
+ * the diagonal, in increasing order. */
+typedef struct {
+    int n;
+    double a[ROS2_MAX_N * ROS2_MAX_N];
+    int pivots[ROS2_MAX_N];
+    int lower_count[ROS2_MAX_N], upper_count[ROS2_MAX_N];
+    unsigned char lower_column[ROS2_MAX_N][ROS2_MAX_N], upper_column[ROS2_MAX_N][ROS2_MAX_N];
+} LuFactors;
+
+/* Factor f->a (n x n); 0, or -1 if singular */
+int lu_factor(LuFactors* f, int n);
+/* b = A^-1 b with A's factors */
+void lu_solve(const LuFactors* f, double* b);
 
 #endif

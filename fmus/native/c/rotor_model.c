@@ -210,24 +210,35 @@ static double stiffness_row_times(const RotorTables* t, int i, const double* x)
 typedef struct {        /* RotorModel._linear_system, in the form the derivative uses */
     int n;
     const RotorTables* tables;     /* K = stiffness_term, taken by its nonzero entries */
-    double rate[ROTOR_N_MAX * ROTOR_N_MAX];   /* D + Omega G, n x n */
+    double rate_by_column[ROTOR_N_MAX * ROTOR_N_MAX];   /* D + Omega G, n x n, column-major */
     double forcing[ROTOR_N_MAX];   /* held forces' modal acceleration */
     double cosine[ROTOR_N_MAX];    /* unbalance force's coefficient of cos a */
     double sine[ROTOR_N_MAX];      /* ... of sin a */
     double spin;                   /* the frozen spin, rad/s */
 } LinearSystem;
 
+/* (D + Omega G) eta' is accumulated column by column over the runs of nonzero rows of
+ * each column (rotor_tables.py's pattern): every element still sums its products in
+ * the order of its columns, as the dense row loop did (skipping exact zeros changes no
+ * sum), but the inner loop updates independent rows instead of adding into one sum, so
+ * it is not one long chain of dependent additions. */
 static void derivative(const LinearSystem* s, const double* z, double* dz)
 {
     const int n = s->n;
+    const RotorTables* t = s->tables;
     const double c = z[2 * n], sn = z[2 * n + 1];
+    double sum[ROTOR_N_MAX];
     memcpy(dz, z + n, n * sizeof *dz);
-    for (int i = 0; i < n; ++i) {
-        double sum = 0.0;
-        sum += stiffness_row_times(s->tables, i, z);
-        for (int j = 0; j < n; ++j) sum += s->rate[i * n + j] * z[n + j];
-        dz[n + i] = sum + s->forcing[i] + s->cosine[i] * c + s->sine[i] * sn;
+    for (int i = 0; i < n; ++i) sum[i] = 0.0 + stiffness_row_times(t, i, z);
+    for (int j = 0; j < n; ++j) {
+        const double velocity = z[n + j];
+        const double* column = s->rate_by_column + j * n;
+        for (int run = t->rate_start[j]; run < t->rate_start[j + 1]; ++run) {
+            const int first = t->rate_first[run], last = first + t->rate_length[run];
+            for (int i = first; i < last; ++i) sum[i] += column[i] * velocity;
+        }
     }
+    for (int i = 0; i < n; ++i) dz[n + i] = sum[i] + s->forcing[i] + s->cosine[i] * c + s->sine[i] * sn;
     dz[2 * n] = -s->spin * sn;
     dz[2 * n + 1] = s->spin * c;
 }
@@ -238,8 +249,10 @@ static void linear_system(const Rotor* rotor, double spin, double spin_acc, Line
     const int n = s->n = t->n;
     s->tables = t;
     s->spin = rotor->p.unbalance ? spin : 0.0;
-    for (int k = 0; k < n * n; ++k)
-        s->rate[k] = rotor->p.damping_beta * t->damping_per_beta[k] + spin * t->gyroscopic_term[k];
+    for (int i = 0; i < n; ++i)
+        for (int j = 0; j < n; ++j)
+            s->rate_by_column[j * n + i] = rotor->p.damping_beta * t->damping_per_beta[i * n + j]
+                                           + spin * t->gyroscopic_term[i * n + j];
     held_forcing(rotor, s->forcing);
     const double radial = rotor->p.unbalance * spin * spin, tangential = rotor->p.unbalance * spin_acc;
     for (int i = 0; i < n; ++i) {
