@@ -13,6 +13,7 @@ The search's callback (the candidates to try on top of the first) is the contrac
 ``Considered(effects, ())``: here every named effect the model lacks."""
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
 import pytest
 
 from rotordrop.fitting.calibrate import effect_candidate
@@ -94,3 +95,53 @@ def test_refit_singles_are_never_worse_than_round_ones(weak_pair):
         first = next(r for r in ranked if r.name == single.name and r.kind != "joint")
         assert single.whitened <= first.whitened * (1 + 1e-9)
         assert single.whitened > DEFAULT_POLICY.explained          # alone, neither half explains the record
+
+
+class CombWorld(KnownWorld):
+    """The known world with friction 0.1 and a side load Fy = 12 N, plus what a drop's
+    residuals show along a pair's scale: a term periodic in how far both sizes are off
+    together (a whirl's phase by the record's end), teeth PERIOD apart, and a slope
+    along it, so that the tooth next to the truth is a local minimum short of the floor."""
+    PERIOD, COMB, SLOPE = 0.2, 0.6, 3.0
+
+    def residuals(self, model):
+        values = self.parameters_of(model)
+        along = (values["mu"] / 0.1 - 1.0) + (values["Fy"] / 12.0 - 1.0)
+        x = np.linspace(0.0, 2 * np.pi, len(self.noise_draw), endpoint=False)
+        comb = self.COMB * 0.08 * np.cos(13 * x) * (1.0 - np.cos(2 * np.pi * along / self.PERIOD))
+        return super().residuals(model) + comb + self.SLOPE * 0.08 * np.sin(17 * x) * along
+
+
+def test_a_near_miss_pair_in_a_comb_is_restarted_along_its_scale_to_the_truth():
+    """fitting.pairs.along_its_scale: a pair stuck in the tooth next to the truth (10 %
+    short on both sizes, a local minimum of the least squares between the floor and
+    far_from_floor) is scored at the policy's multiples of its size and refitted from the
+    best: it reaches the floor at the truth; the plain fit from the same point does not."""
+    from rotordrop.fitting.calibrate import fit_candidate, joint_candidate
+    from rotordrop.fitting.pairs import along_its_scale
+    from rotordrop.fitting.ranking import Ranked
+    world = CombWorld({"mu": 0.1, "Fy": 12.0})
+    base = ModelSpec()
+    parts = [effect_candidate(base, "contact_friction"), effect_candidate(base, "side_load")]
+    joint = joint_candidate(base, parts, with_offset=True)
+    z_stuck = joint.to_z({"contact_friction": {"mu": 0.09}, "side_load": {"Fx": 0.0, "Fy": 10.8}}, 0.0)
+    stuck = fit_candidate(joint, world, z_stuck, max_nfev=20, weights=world.floor)
+    stuck_whitened = world.whitened(stuck.model)
+    assert DEFAULT_POLICY.explained < stuck_whitened and not DEFAULT_POLICY.is_far(stuck_whitened)
+    assert joint.values(stuck.z)["contact_friction"]["mu"] < 0.097          # it stays in its tooth
+    singles = [Ranked(c, c.off_z(), 1.0, c.model(c.off_z()), True, whitened=50.0) for c in parts]
+    pair = Ranked(joint, stuck.z, stuck.error, stuck.model, True, whitened=stuck_whitened)
+    pair.floor = world.floor
+    with ThreadPoolExecutor(1) as threads:
+        restarted = along_its_scale(base, (singles, pair), world, Search(Considered(tuple(EFFECTS), ()), threads, quiet))
+    assert restarted is not None and restarted.whitened <= DEFAULT_POLICY.explained
+    assert restarted.parameters["contact_friction"]["mu"] == pytest.approx(0.1, rel=0.02)
+    assert restarted.parameters["side_load"]["Fy"] == pytest.approx(12.0, rel=0.05)   # as the search test above
+
+
+def test_a_pair_at_its_least_squares_answer_is_not_restarted(weak_pair):
+    """No multiple of the size beats a pair at the truth of a linear world: None."""
+    from rotordrop.fitting.pairs import along_its_scale
+    world, ranked, pair = weak_pair
+    with ThreadPoolExecutor(1) as threads:
+        assert along_its_scale(ModelSpec(), pair, world, Search(Considered(tuple(EFFECTS), ()), threads, quiet)) is None

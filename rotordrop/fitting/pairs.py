@@ -12,7 +12,10 @@ shift).  Whatever share of the excess the first removed, the search:
    imitates the side load's static shift and edges out friction);
 2. then, unless a pair is within the floor, fits jointly the pairs among the best
    ``pool`` (the policy's) fitted singles, each from its two singles' fits after a short scan of the
-   partner's size on top of the other (``partner_scan``).
+   partner's size on top of the other (``partner_scan``);
+3. restarts the best pair along its own scale when it ends short of the floor but not
+   far from it (``along_its_scale``: a least-squares fit stops in the first tooth of a
+   comb-like landscape), then polishes it under its own floor.
 
 Every joint fit takes the failure instant along (``calibrate.joint_candidate``).  Whether
 the partner is *claimed* is the verdict's business (``verdict.decisive``: a pair must
@@ -66,9 +69,39 @@ def best_pair(model, ranked: list[Ranked], evaluator, search: Search):
         pair(first, other_kind, joint_refit)     # an effect beside a mis-set rig parameter (or the reverse)
     for a, b in sorted(combinations(singles, 2), key=lambda p: p[0].whitened ** 2 + p[1].whitened ** 2):
         pair(a, b, pool_pair)
+    if best is not None and not within_floor() and not policy.is_far(best[1].whitened):
+        consider(*best[0], along_its_scale(model, best, evaluator, search))
     if best is not None and not within_floor():
         polish(best[1], evaluator, search.log)      # not there yet: go on under the pair's own floor
     return best
+
+
+def along_its_scale(model, pair, evaluator, search: Search) -> Ranked | None:
+    """A near miss (a pair short of the floor, not far from it) restarted along its own
+    scale: both parts' sizes times each of the policy's ``near_miss_scales``, the failure
+    instant kept, scored under the pair's floor; the best of them, if it beats the pair,
+    fitted jointly again.  None if no scale beats it.
+
+    A drop's residuals are periodic in what sets a whirl's or a bounce's phase by the
+    record's end, so a pair's landscape is a comb along the sizes that move that phase,
+    and a least-squares fit from the singles' values stops in the first tooth: on D07
+    (friction 0.15 + side load -15 N), the pair fitted from a bearing offset's round ended
+    at mu 0.132, Fx -13.2 N, 3.45 floor units, its teeth ~10 % apart along the pair's
+    scale (1.1x: 2.09, 1.25x: 5.3, the truth 0.90)."""
+    (first, second), joint = pair
+    candidate, policy = joint.candidate, evaluator.policy
+    physical, off = candidate.physical_z(joint.z), candidate.physical_z(candidate.off_z())
+    starts = [candidate.timed_z(off + scale * (physical - off), candidate.offset(joint.z))
+              for scale in policy.near_miss_scales]
+    futures = [evaluator.submit(candidate.model(z)) for z in starts]
+    scores = [evaluator.score(f.result(), joint.floor) for f in futures]
+    best = int(np.argmin(scores))
+    if scores[best] >= joint.whitened:
+        return None
+    search.log(f"{joint.name} restarted at {policy.near_miss_scales[best]:g}x its size "
+               f"(whitened {scores[best]:.3g}, was {joint.whitened:.3g})")
+    return _joint_fit(model, (first, second), starts[best], (joint.floor, policy.joint_refit_evaluations),
+                      evaluator, search)
 
 
 def partner_scan(model, first: Ranked, second: Ranked, evaluator) -> np.ndarray:

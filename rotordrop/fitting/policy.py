@@ -92,6 +92,11 @@ class DiagnosisPolicy(ChainPolicy):
     partner_scales: tuple = policy_entry(
         (0.5, 1.0), "tuned", DEVELOPMENT + " (D07)",
         "the partner's single fit scaled so, on top of the other's, to start a pool pair's joint fit")
+    near_miss_scales: tuple = policy_entry(
+        (0.8, 0.85, 0.9, 0.95, 1.05, 1.1, 1.15, 1.2), "tuned",
+        DEVELOPMENT + "; D07's pair landscape (fitting.pairs.along_its_scale): teeth ~10 % apart along the pair's scale",
+        "a near miss (a pair short of the floor, within far_from_floor of it) is restarted at these "
+        "multiples of its parts' sizes: steps of 5 %, half a tooth, out to two teeth either side")
     pair_evaluations: int = policy_entry(5, "budget", "benchmarks/diagnosis_cost.py",
                                           "least-squares evaluations of a pool pair's joint fit")
     joint_refit_evaluations: int = policy_entry(
