@@ -13,9 +13,10 @@ shift).  Whatever share of the excess the first removed, the search:
 2. then, unless a pair is within the floor, fits jointly the pairs among the best
    ``pool`` (the policy's) fitted singles, each from its two singles' fits after a short scan of the
    partner's size on top of the other (``partner_scan``);
-3. restarts the best pair along its own scale when it ends short of the floor but not
-   far from it (``along_its_scale``: a least-squares fit stops in the first tooth of a
-   comb-like landscape), then polishes it under its own floor.
+3. restarts a pair along its own scale, as soon as it is fitted, when it is the best so
+   far and ends short of the floor but not far from it (``along_its_scale``: a
+   least-squares fit stops in the first tooth of a comb-like landscape); a pair within
+   the floor ends the search; the best one not within it is polished under its own floor.
 
 Every joint fit takes the failure instant along (``calibrate.joint_candidate``).  Whether
 the partner is *claimed* is the verdict's business (``verdict.decisive``: a pair must
@@ -52,7 +53,11 @@ def best_pair(model, ranked: list[Ranked], evaluator, search: Search):
     def pair(a, b, fit):
         if not within_floor() and frozenset((a.name, b.name)) not in tried and a.name != b.name:
             tried.add(frozenset((a.name, b.name)))
-            consider(a, b, fit(model, (a, b), evaluator, search))
+            joint = fit(model, (a, b), evaluator, search)
+            consider(a, b, joint)
+            if joint is not None and best[1] is joint and policy.near_miss(joint.whitened):
+                # restarted at once: if it reaches the floor, the pairs after it are not needed
+                consider(a, b, along_its_scale(model, ([a, b], joint), evaluator, search))
 
     first = ranked[0]
     second, other_kind = second_round(first, evaluator, search)
@@ -69,8 +74,6 @@ def best_pair(model, ranked: list[Ranked], evaluator, search: Search):
         pair(first, other_kind, joint_refit)     # an effect beside a mis-set rig parameter (or the reverse)
     for a, b in sorted(combinations(singles, 2), key=lambda p: p[0].whitened ** 2 + p[1].whitened ** 2):
         pair(a, b, pool_pair)
-    if best is not None and not within_floor() and not policy.is_far(best[1].whitened):
-        consider(*best[0], along_its_scale(model, best, evaluator, search))
     if best is not None and not within_floor():
         polish(best[1], evaluator, search.log)      # not there yet: go on under the pair's own floor
     return best

@@ -166,6 +166,10 @@ class DiagnosisPolicy(ChainPolicy):
         """A fit this far from the floor is a pair's part (``far_from_floor``)."""
         return whitened > self.far_from_floor * self.explained
 
+    def near_miss(self, whitened: float) -> bool:
+        """A fit short of the floor but not far from it (``near_miss_scales``)."""
+        return self.explained < whitened and not self.is_far(whitened)
+
     def to_json(self) -> dict:
         return {f.name: {"value": list(v) if isinstance((v := getattr(self, f.name)), tuple) else v,
                          "section": f.metadata["section"], "source": f.metadata["source"], "why": f.metadata["why"]}
