@@ -94,8 +94,9 @@ def along_its_scale(model, pair, evaluator, search: Search) -> Ranked | None:
     (first, second), joint = pair
     candidate, policy = joint.candidate, evaluator.policy
     physical, off = candidate.physical_z(joint.z), candidate.physical_z(candidate.off_z())
-    starts = [candidate.timed_z(off + scale * (physical - off), candidate.offset(joint.z))
-              for scale in policy.near_miss_scales]
+    lo, hi = candidate.bounds()
+    starts = [np.clip(candidate.timed_z(off + scale * (physical - off), candidate.offset(joint.z)), lo, hi)
+              for scale in policy.near_miss_scales]   # clipped as a fit clips its start
     futures = [evaluator.submit(candidate.model(z)) for z in starts]
     scores = [evaluator.score(f.result(), joint.floor) for f in futures]
     best = int(np.argmin(scores))
