@@ -209,8 +209,8 @@ def test_the_all_native_drop_is_the_python_drop(native_fmus, fmu_paths, referenc
 
 def test_the_rate_pattern_covers_exactly_the_nonzeros_of_the_damping_and_gyroscopic_tables():
     """rotor_tables.patterns: the runs of rows of each column of D + Omega G hold every
-    entry nonzero in either table and no other (the C derivative skips the rest), and the
-    flexible rotor's planar basis leaves the gyroscopic term's same-plane blocks out."""
+    entry nonzero in either table and no other (the C derivative skips the rest): the
+    rigid rotor's gyroscopic term couples each plane with the other only."""
     from fmus.native.rotor_tables import patterns, reduced_models
     for model in reduced_models(None):
         arrays = model.reduced_system()
@@ -224,5 +224,5 @@ def test_the_rate_pattern_covers_exactly_the_nonzeros_of_the_damping_and_gyrosco
                 covered[list(rows), column] = True
         expected = (np.asarray(arrays["damping_per_beta"]) != 0) | (np.asarray(arrays["gyroscopic_term"]) != 0)
         np.testing.assert_array_equal(covered, expected)
-        if model.params.flexible:
-            assert covered.sum() < 0.6 * n * n
+        if not model.params.flexible:
+            assert covered.sum() == n * n // 2   # x, theta_y with y, theta_x: the same-plane blocks zero

@@ -492,30 +492,3 @@ def test_rigid_body_modes_are_stress_free():
     residual = np.abs(fe.K @ basis).max()
     assert residual < 1e-9 * np.abs(fe.K).max() * np.abs(basis).max()
 
-
-def test_the_planar_modal_basis_is_the_4n_eigensolvers_reduced_model_with_the_planes_apart():
-    """RotorModel._planar_modes solves one bending plane and takes each mode in both:
-    the same subspace and frequencies as the 4N-DOF eigensolver below the cutoff,
-    mass-normalised, the stiffness diagonal, and a gyroscopic term that couples only the
-    x-z with the y-z modes (exact zeros on the two diagonal blocks)."""
-    from fmus.rotor.model import RotorModel
-    from fmus.rotor.parameters import RotorParameters
-    model = RotorModel(RotorParameters())
-    fe, basis, n = model.fe, model.basis, model.n_coordinates
-    omega2, modes = scipy.linalg.eigh(fe.K, fe.M)
-    kept = np.sqrt(np.clip(omega2, 0.0, None)) <= 2 * math.pi * model.params.mode_cutoff
-    assert kept.sum() == n
-    overlap = np.linalg.svd(np.linalg.qr(modes[:, kept])[0].T @ np.linalg.qr(basis)[0], compute_uv=False)
-    assert overlap.min() > 1 - 1e-10                       # the same subspace
-    np.testing.assert_allclose(basis.T @ fe.M @ basis, np.eye(n), atol=1e-12)
-    stiffness = basis.T @ fe.K @ basis
-    assert np.abs(stiffness - np.diag(np.diag(stiffness))).max() < 1e-9 * np.abs(stiffness).max()
-    flexible = np.sqrt(omega2[kept][4:]) / (2 * math.pi)  # the 4N solver's, rigid-body modes aside
-    np.testing.assert_allclose(np.sort(model.mode_frequencies)[4:], flexible, rtol=1e-9)
-    np.testing.assert_allclose(np.sqrt(np.diag(stiffness)[model.mode_frequencies > 0]) / (2 * math.pi),
-                               model.mode_frequencies[model.mode_frequencies > 0], rtol=1e-9)
-    half = n // 2
-    np.testing.assert_array_equal(model.mode_frequencies[:half], model.mode_frequencies[half:])
-    gyroscopic = model._gyroscopic_term
-    assert not gyroscopic[:half, :half].any() and not gyroscopic[half:, half:].any()
-    assert np.abs(gyroscopic[:half, half:]).max() > 0.1 * np.abs(gyroscopic).max()

@@ -9,8 +9,7 @@ Equations, in the reduced coordinates eta (q = basis @ eta)::
     phi' = Omega
 
 The flexible basis is the mass-normalised free-free modes of the FE model below
-``mode_cutoff`` (the four rigid-body modes included), the x-z plane's and then the y-z
-plane's (``RotorModel._planar_modes``); the rigid rotor uses the four
+``mode_cutoff`` (the four rigid-body modes included); the rigid rotor uses the four
 rigid-body motions of the same FE mass matrix, so both carry the same mass and inertia.
 
 Over a communication step the station forces are inputs held constant (the bearing and
@@ -29,7 +28,7 @@ import numpy as np
 from scipy.linalg import eigh, expm
 
 from . import terms as rotor_terms
-from .fe import RotorFE, build_rotor_fe_sections, plane_maps, section_edges
+from .fe import RotorFE, build_rotor_fe_sections, section_edges
 from .parameters import RotorParameters
 
 STATIONS = ("bearing_A", "bearing_B", "amb_A", "amb_B")  # force inputs, in this order
@@ -76,7 +75,11 @@ class RotorModel:
     def _build_reduced_model(self):
         p, fe = self.params, self.fe
         if p.flexible:
-            self.basis, omega2 = self._planar_modes()
+            omega2, modes = eigh(fe.K, fe.M)
+            keep = np.sqrt(np.clip(omega2, 0.0, None)) <= 2 * math.pi * p.mode_cutoff
+            self.basis = modes[:, keep]
+            omega2 = np.clip(omega2[keep], 0.0, None)
+            omega2[:4] = 0.0  # the rigid-body modes: round-off is not stiffness
             mass_r = np.eye(self.basis.shape[1])
             stiffness_r = np.diag(omega2)
             damping_r = p.damping_beta * stiffness_r
@@ -106,25 +109,6 @@ class RotorModel:
         self.effective_mass = 1.0 / np.diag(compliance)
         self._substep = self._stable_substep()
         self._terms = rotor_terms.prepare(self, inv_mass) if self.terms else []
-
-    def _planar_modes(self) -> tuple[np.ndarray, np.ndarray]:
-        """The mass-normalised free-free modes below ``mode_cutoff`` and their omega^2
-        (rad^2/s^2), each planar mode taken in the x-z and then in the y-z plane.
-
-        The rotor is axisymmetric, so every frequency is a pair; an eigensolver of the
-        4N-DOF model returns each pair as an arbitrary mix of the two planes.  Solved
-        in one plane, the pair stays apart: the x-z modes come first, then the same
-        modes in the y-z plane, so the gyroscopic term (which couples only the two
-        planes) is zero on the two diagonal blocks, which the native rotor's derivative
-        skips (fmus/native/rotor_tables.py).  The subspace and the reduced model are
-        the same as the 4N eigensolver's; only the basis within each pair differs."""
-        fe, p = self.fe, self.params
-        omega2, modes = eigh(fe.planar_K, fe.planar_M)
-        keep = np.sqrt(np.clip(omega2, 0.0, None)) <= 2 * math.pi * p.mode_cutoff
-        modes, omega2 = modes[:, keep], np.clip(omega2[keep], 0.0, None)
-        omega2[:2] = 0.0  # the planar rigid-body modes: round-off is not stiffness
-        plane_x, plane_y = plane_maps(fe.n_nodes)
-        return np.hstack([plane_x @ modes, plane_y @ modes]), np.concatenate([omega2, omega2])
 
     def _centre_of_mass(self) -> float:
         p = self.params
