@@ -491,4 +491,3 @@ def test_rigid_body_modes_are_stress_free():
     basis = fe.rigid_body_basis(0.3)
     residual = np.abs(fe.K @ basis).max()
     assert residual < 1e-9 * np.abs(fe.K).max() * np.abs(basis).max()
-

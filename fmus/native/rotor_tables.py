@@ -51,10 +51,11 @@ VARIANT_TABLES = (
     ("effective_mass", "8: 1 / instantaneous compliance at each station row, kg"))
 # the nonzero entries of stiffness_term (diagonal in modal coordinates, zero on the
 # rigid-body modes) by their columns, row by row, and those of the rate matrix
-# D + Omega G (the damping diagonal; the gyroscopic term only between the x-z and the
-# y-z plane's modes, RotorModel._planar_modes) by runs of adjacent rows, column by
-# column: the C derivative skips the exact zeros, which changes no sum, and runs keep
-# its inner loop contiguous
+# D + Omega G (dense for the flexible rotor's modes; the rigid rotor's couples each
+# plane with the other only) by runs of adjacent rows, column by column: the C
+# derivative skips the exact zeros, which changes no sum, and accumulates by columns,
+# which keeps each element's sum in the row loop's order without its chain of
+# dependent additions (docs/rotor.md, "The derivative by columns")
 PATTERN_TABLES = (
     ("stiffness_start", "n + 1: row i's entries are stiffness_column[start[i] .. start[i + 1])"),
     ("stiffness_column", "the column of each nonzero entry of stiffness_term"),

@@ -88,7 +88,8 @@ def along_its_scale(model, pair, evaluator, search: Search) -> Ranked | None:
     A drop's residuals are periodic in what sets a whirl's or a bounce's phase by the
     record's end, so a pair's landscape is a comb along the sizes that move that phase,
     and a least-squares fit from the singles' values stops in the first tooth: on D07
-    (friction 0.15 + side load -15 N), the pair fitted from a bearing offset's round ended
+    (friction 0.15 + side load -15 N), simulated with a rotor basis that moved it by
+    round-off (docs/rotor.md), the pair fitted from a bearing offset's round ended
     at mu 0.132, Fx -13.2 N, 3.45 floor units, its teeth ~10 % apart along the pair's
     scale (1.1x: 2.09, 1.25x: 5.3, the truth 0.90)."""
     (first, second), joint = pair
