@@ -98,8 +98,7 @@ def along_its_scale(model, pair, evaluator, search: Search) -> Ranked | None:
     lo, hi = candidate.bounds()
     starts = [np.clip(candidate.timed_z(off + scale * (physical - off), candidate.offset(joint.z)), lo, hi)
               for scale in policy.near_miss_scales]   # clipped as a fit clips its start
-    futures = [evaluator.submit(candidate.model(z)) for z in starts]
-    scores = [evaluator.score(f.result(), joint.floor) for f in futures]
+    scores = _scores(candidate, starts, evaluator, joint.floor)
     best = int(np.argmin(scores))
     if scores[best] >= joint.whitened:
         return None
@@ -118,9 +117,15 @@ def partner_scan(model, first: Ranked, second: Ranked, evaluator) -> np.ndarray:
     off_second = second.candidate.physical_z(second.candidate.off_z())
     starts = [joint.timed_z(np.concatenate([z_first, off_second + s * (z_second - off_second)]),
                             first.candidate.offset(first.z)) for s in evaluator.policy.partner_scales]
-    futures = [evaluator.submit(joint.model(z)) for z in starts]
-    scores = [evaluator.score(f.result()) for f in futures]
-    return starts[int(np.argmin(scores))]
+    return starts[int(np.argmin(_scores(joint, starts, evaluator)))]
+
+
+def _scores(candidate, starts, evaluator, weights=None) -> list[float]:
+    """The whitened score of ``candidate`` at each of ``starts`` (under ``weights``, a
+    Floor, else the evaluator's), all submitted before the first is awaited, so they
+    simulate in parallel."""
+    futures = [evaluator.submit(candidate.model(z)) for z in starts]
+    return [evaluator.score(f.result(), weights) for f in futures]
 
 
 def pool_pair(model, pair: tuple[Ranked, Ranked], evaluator, search: Search) -> Ranked:
