@@ -13,15 +13,19 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
-from rotordrop.campaign.calibrate import calibrate_campaign
-from rotordrop.campaign.campaign_file import campaign_from_paths
-from rotordrop.prediction.predict import predict
-from rotordrop.campaign.validate import validate_campaign
-from rotordrop.rig import Scenario
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))   # this tree's package, not whichever is installed (a snapshot measures itself)
+
+from rotordrop.campaign.calibrate import calibrate_campaign  # noqa: E402
+from rotordrop.campaign.campaign_file import campaign_from_paths  # noqa: E402
+from rotordrop.prediction.predict import predict  # noqa: E402
+from rotordrop.campaign.validate import validate_campaign  # noqa: E402
+from rotordrop.rig import Scenario  # noqa: E402
 
 DATA = Path(__file__).resolve().parent.parent / "rotordrop" / "data" / "independent" / "campaign"
 EFFECTS = ["contact_friction", "side_load"]

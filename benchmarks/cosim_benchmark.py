@@ -19,14 +19,17 @@ from pathlib import Path
 
 import numpy as np
 
-from rotordrop.analysis.severity import severity_indicators
-from rotordrop.model_file import ModelSpec
-from rotordrop.rig import Scenario, load_rig
-from rotordrop.simulation import DropAssembly, simulate
-from rotordrop.simulation.assembly import drop_system
-from rotordrop.simulation.fmu_cache import ensure_fmus
-from rotordrop.chain.instruments import Instruments, TrueMotion, measure
-from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))   # this tree's package, not whichever is installed (a snapshot measures itself)
+
+from rotordrop.analysis.severity import severity_indicators  # noqa: E402
+from rotordrop.model_file import ModelSpec  # noqa: E402
+from rotordrop.rig import Scenario, load_rig  # noqa: E402
+from rotordrop.simulation import DropAssembly, simulate  # noqa: E402
+from rotordrop.simulation.assembly import drop_system  # noqa: E402
+from rotordrop.simulation.fmu_cache import ensure_fmus  # noqa: E402
+from rotordrop.chain.instruments import Instruments, TrueMotion, measure  # noqa: E402
+from rotordrop.simulation.monolithic import MonolithicOptions, simulate_monolithic  # noqa: E402
 
 CLEARANCE = 0.25e-3
 EARLY = 0.030   # s after t_fail: the window of sample-by-sample agreement

@@ -13,12 +13,17 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
-from rotordrop.effects import CATALOG, Effect, EffectParameter, register_effect
-from rotordrop.model_file import ModelSpec
-from rotordrop.rig import load_rig
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))   # this tree's package, not whichever is installed (a snapshot measures itself)
+
+from rotordrop.effects import CATALOG, Effect, EffectParameter, register_effect  # noqa: E402
+from rotordrop.model_file import ModelSpec  # noqa: E402
+from rotordrop.rig import load_rig  # noqa: E402
 
 NOMINAL_MOUNT = load_rig("reference").parameter("mount_stiffness")
 

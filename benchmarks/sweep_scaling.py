@@ -6,13 +6,17 @@ per-run overhead of the batch path against a direct call.  Run on purpose:
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from rotordrop.batch.sweep import ResultStore, read_sweep, run_job, run_sweep
-from rotordrop.simulation.fmu_cache import ensure_fmus
-from rotordrop.workers.cluster import cluster
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))   # this tree's package, not whichever is installed (a snapshot measures itself)
+
+from rotordrop.batch.sweep import ResultStore, read_sweep, run_job, run_sweep  # noqa: E402
+from rotordrop.simulation.fmu_cache import ensure_fmus  # noqa: E402
+from rotordrop.workers.cluster import cluster  # noqa: E402
 
 
 def sweep_file(folder: Path, runs: int, t_end: float) -> Path:

@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from rotordrop.fitting.diagnose import diagnose
-from rotordrop.model_file import ModelSpec
-from rotordrop.simulation import scenario_for, simulate_record
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))   # this tree's package, not whichever is installed (a snapshot measures itself)
+
+from rotordrop.fitting.diagnose import diagnose  # noqa: E402
+from rotordrop.model_file import ModelSpec  # noqa: E402
+from rotordrop.simulation import scenario_for, simulate_record  # noqa: E402
 
 
 def holds(interval, truth, periodic=False) -> bool:
