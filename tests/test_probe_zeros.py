@@ -272,6 +272,21 @@ def test_profiling_does_not_make_a_correct_models_comparison_worse(drop):
     assert report is None or all(abs(report.zeros[c]) < 1e-6 for c in POSITION_COLUMNS)
 
 
+def test_a_comparison_does_not_hang_on_what_its_comparator_compared_before(drop):
+    """The measured side in the bearing frame is kept by its exact zeros: a simulation whose
+    zeros come out 0.03 um from another's is compared against its own frame, as a fresh
+    comparator compares it (a key rounded to 0.1 um handed it the other's: with the
+    zeros fitted, compare and diagnose disagreed by 0.2-3 % on the same model)."""
+    chain = MeasurementChain(zeros={"y_A": 15e-6, "x_B": -12e-6})
+    record = replace(result_to_record(drop, noise=True, seed=4, chain=chain), measurement=dict(STATED))
+    simulated = result_to_record(drop)
+    nudged = replace(simulated, y={**simulated.y, "A": simulated.y["A"] + 0.03e-6})
+    fresh = Comparator(record).residuals(nudged)
+    used = Comparator(record)
+    used.residuals(simulated)
+    assert np.array_equal(used.residuals(nudged), fresh)
+
+
 def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
     """The rig's default zero and drift tolerances are 0 (docs/rigs.md, "Priors"): they are
     not profiled (the gains are, by default, out of the metric: ``fitting.chain_profile``)

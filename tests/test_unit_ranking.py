@@ -8,13 +8,16 @@ signatures, plus one noise draw).
 - the winner is fitted to the truth; a candidate that is absent removes nothing;
 - ``Ranked.removed`` is the share of the excess over the floor, as documented;
 - ``polish`` never leaves the best candidate worse, and from a poor start reaches the
-  least-squares answer."""
+  least-squares answer; a measurement-only winner short of the floor is polished with the
+  failure instant along (the base's instant was fitted without it), one within it not."""
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from rotordrop.fitting.calibrate import effect_candidate, timed
+from rotordrop.fitting.policy import DEFAULT_POLICY
 from rotordrop.fitting.ranking import Ranked, polish, round_of
 from rotordrop.model_file import ModelSpec
 
@@ -82,3 +85,50 @@ def test_polish_reaches_the_least_squares_answer_and_never_worsens():
     again = best.whitened
     polish(best, world, lambda line: None)                 # at the answer: stays there
     assert best.whitened <= again * (1 + 1e-9)
+
+
+class RunoutWorld(KnownWorld):
+    """The known world with a measurement-only effect: the runout's r_A has a signature of
+    its own (cos 13x), its phases none."""
+    scales = {**KnownWorld.scales, "r_A": 1e-5}
+
+    def __init__(self, truth):
+        super().__init__(truth)
+        x = np.linspace(0.0, 2 * np.pi, self.noise_draw.size, endpoint=False)
+        self.gradients = {**self.gradients, "r_A": 0.08 * np.cos(13 * x)}
+        self.truth = {**self.truth, "r_A": truth.get("r_A", 0.0)}
+
+    def parameters_of(self, model):
+        return {**super().parameters_of(model), "r_A": model.effects.get("sensor_runout", {}).get("r_A", 0.0)}
+
+
+def runout_at(world, offset):
+    """The runout (its r_A at the truth) ranked as round one leaves a measurement-only
+    candidate: untimed, at the base's failure instant ``offset`` (s)."""
+    base = replace(ModelSpec(), t_fail_offset=offset)
+    candidate = effect_candidate(base, "sensor_runout")
+    z = candidate.to_z({"r_A": 1e-5, "phase_A": 0.0, "r_B": 0.0, "phase_B": 0.0})
+    model = candidate.model(z)
+    return Ranked(candidate, z, 0.0, model, whitened=world.whitened(model), floor=world.floor)
+
+
+def test_a_measurement_only_winner_short_of_the_floor_is_polished_with_the_failure_instant_along():
+    # the base's instant 0.25 ms off (fitted without the runout it misread): ~2.9 floor units
+    # that no runout can remove, the instant a co-simulation away (ranking._as_polished)
+    world = RunoutWorld({"r_A": 1e-5})
+    best = runout_at(world, 2.5e-4)
+    assert not best.candidate.timed and best.whitened > DEFAULT_POLICY.explained
+    polish(best, world, lambda line: None)
+    assert best.candidate.timed
+    assert abs(best.model.t_fail_offset) < 1e-5
+    assert best.parameters["r_A"] == pytest.approx(1e-5, rel=0.02)
+    assert best.whitened == pytest.approx(world.whitened(model_with({}).with_effect("sensor_runout", {"r_A": 1e-5})),
+                                          rel=0.02)
+
+
+def test_a_measurement_only_winner_within_the_floor_keeps_the_base_instant():
+    world = RunoutWorld({"r_A": 1e-5})
+    best = runout_at(world, 0.0)
+    assert best.whitened <= DEFAULT_POLICY.explained
+    polish(best, world, lambda line: None)
+    assert not best.candidate.timed and best.model.t_fail_offset == 0.0

@@ -121,10 +121,11 @@ class Comparator:
         return with_hum(simulated, self.hum)
 
     def _in_bearing_frame(self, fit: ZeroFit) -> tuple[Prepared, DropFeatures]:
-        """The measured side less ``fit``'s zeros and drifts (cached to 0.1 um over the record)."""
-        span = float(self.record.t[-1] - self.record.t[0])
-        key = tuple(round(fit.zeros[c] * 1e7) for c in POSITION_COLUMNS) + \
-            tuple(round(fit.drifts[c] * span * 1e7) for c in POSITION_COLUMNS)
+        """The measured side less ``fit``'s zeros and drifts (the last few kept by their values)."""
+        # exact values: a key rounded to 0.1 um handed a fit the frame of the first fit near it,
+        # so a comparison hung on what the process had compared before (with the zeros fitted,
+        # compare and diagnose disagreed by 0.2-3 % on D01's and D09's final models)
+        key = tuple(fit.zeros[c] for c in POSITION_COLUMNS) + tuple(fit.drifts[c] for c in POSITION_COLUMNS)
         if key not in self._frames:
             if len(self._frames) > 16:
                 self._frames.clear()

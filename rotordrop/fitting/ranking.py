@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model_file import ModelSpec
-from .calibrate import Candidate, Fit, fit_candidate
+from .calibrate import Candidate, Fit, fit_candidate, timed
 from .evaluator import Evaluator
 from .floor import Floor, floor_variants
 from .scan import Screened, screen
@@ -154,12 +154,28 @@ def round_of(base: ModelSpec, evaluator: Evaluator, candidates, top, search, flo
 def polish(best: Ranked, evaluator, log) -> None:
     """Continue the best candidate's (or pair's) fit weighted by its own floor (screening
     fits stop early and weigh by the baseline's floor), then take the floor at the new
-    point."""
+    point.  A measurement-only candidate re-measures one co-simulation at the base's
+    failure instant, which the base fitted without it; where it ends short of the floor,
+    it is polished with the failure instant along (``_as_polished``)."""
     weights = best.floor or evaluator.floor_of(best.model)
-    fit = fit_candidate(best.candidate, evaluator, best.z, max_nfev=evaluator.policy.polish_evaluations, weights=weights)
+    candidate, z0 = _as_polished(best, evaluator.policy)
+    fit = fit_candidate(candidate, evaluator, z0, max_nfev=evaluator.policy.polish_evaluations, weights=weights)
     floor, whitened = own_floor(evaluator, fit.model)
     if whitened < best.whitened:
-        best.z, best.error, best.model, best.whitened, best.fitted, best.floor = \
-            fit.z, fit.error, fit.model, whitened, True, floor
+        best.candidate, best.z, best.error, best.model, best.whitened, best.fitted, best.floor = \
+            candidate, fit.z, fit.error, fit.model, whitened, True, floor
     best.fit = fit if best.fit is None or whitened <= best.whitened else best.fit
     log(f"polished {best.name} -> error {best.error:.4g} (whitened {best.whitened:.3g})")
+
+
+def _as_polished(best: Ranked, policy) -> tuple[Candidate, np.ndarray]:
+    """(the candidate a polish fits, its start): ``best``'s own, but the timed twin of a
+    measurement-only one short of the floor.  The base's failure instant was fitted to a
+    record whose probes the base misread: a runout of 10-15 um moved the baseline's
+    instant by +0.06 ms, where the true runout scores 2.8 floor units against 0.8 at the
+    true instant (the hidden-effect matrix's runout; the figures in docs/diagnosis.md)."""
+    candidate = best.candidate
+    if not candidate.measurement_only or best.whitened <= policy.explained:
+        return candidate, best.z
+    twin = timed(candidate)
+    return twin, twin.timed_z(best.z, best.model.t_fail_offset)
