@@ -153,11 +153,20 @@ def after_interrupt(exiting: bool) -> None:
         return
     signal.signal(signal.SIGINT, signal.SIG_IGN if exiting else signal.default_int_handler)
     _STATE["installed"] = False
+    if exiting:
+        threading.excepthook = _quiet_thread
     if not exiting:
         pools = sys.modules.get("rotordrop.workers.pool")   # loaded: it may hold killed pools
         if pools is not None:
             pools.shutdown_pools()
         _STATE.update(pressed=0, pending=False)
+
+
+def _quiet_thread(args) -> None:
+    """A thread's exception while an interrupted command exits: nothing printed.  The
+    killed workers' pools break as they go, and a pool's manager thread (concurrent.futures'
+    unnamed "Thread-1") printed its traceback under the "interrupted" line, where it reads
+    as a crash (tests/test_ctrl_c.py, campaign diagnose, now and then)."""
 
 
 @contextmanager
