@@ -155,7 +155,7 @@ def after_interrupt(exiting: bool) -> None:
     _STATE["installed"] = False
     if exiting:
         threading.excepthook = _quiet_thread
-    if not exiting:
+    else:
         pools = sys.modules.get("rotordrop.workers.pool")   # loaded: it may hold killed pools
         if pools is not None:
             pools.shutdown_pools()
