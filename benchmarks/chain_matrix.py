@@ -17,8 +17,8 @@ latency, rate), to see which part breaks a verdict; ``--stated-tolerances`` has 
 record state the data sheet its chains are drawn from (not the values): zeros within
 20 um and a drift within 2 um over the record (13 um/s over the default 0.15 s, more
 than the 5 um/s a 0.4 s drop's data sheet states: a prior narrower than the drifts drawn
-would bias every zero fitted under it), so that its zeros and drifts are fitted
-(docs/rigs.md, "Priors": both are known by default).
+would bias every zero fitted under it).  Since 0.16.0 that is what a record stating
+nothing gets by default (docs/rigs.md, "Priors"), so the flag states the same widths.
 """
 from __future__ import annotations
 
@@ -39,7 +39,7 @@ from rotordrop.chain.model import MeasurementChain  # noqa: E402
 from rotordrop.fitting.diagnose import diagnose  # noqa: E402
 from rotordrop.model_file import ModelSpec  # noqa: E402
 from rotordrop.planes import POSITION_COLUMNS  # noqa: E402
-from rotordrop.rig_measurement import TYPICAL_ZERO_TOLERANCE  # noqa: E402
+from rotordrop.rig_measurement import DEFAULT_ZERO_TOLERANCE  # noqa: E402
 from rotordrop.simulation import scenario_for, simulate  # noqa: E402
 
 EFFECTS = [("nothing", {}), ("contact_friction", {"mu": 0.12}), ("side_load", {"Fx": 0.0, "Fy": -15.0}),
@@ -165,10 +165,10 @@ def main() -> int:
                         help="diagnose only this record of the matrix (the chains drawn as for the whole)")
     parser.add_argument("--stated-tolerances", action="store_true",
                         help="each record states the data sheet its chains are drawn from (zeros 20 um, "
-                             "drift 2 um over the record), so its zeros and drifts are fitted (docs/rigs.md, 'Priors')")
+                             "drift 2 um over the record; the defaults since 0.16.0, docs/rigs.md, 'Priors')")
     args = parser.parse_args()
     # the data sheet the matrix's own chains follow: zeros within 20 um, a drift within 2 um over the record
-    stated = ({"zero_tolerance": TYPICAL_ZERO_TOLERANCE, "drift_tolerance": DRIFT_OVER_RECORD / args.t_end}
+    stated = ({"zero_tolerance": DEFAULT_ZERO_TOLERANCE, "drift_tolerance": DRIFT_OVER_RECORD / args.t_end}
               if args.stated_tolerances else None)
     parts = set(args.only.split(","))
     rng = np.random.default_rng(args.seed)

@@ -1,8 +1,8 @@
 """What fitting the probes' zeros costs where a static force is missing (docs/records.md,
 "Zeros and drifts"): the independent D07 (friction 0.15 and a side load of -15 N) compared
-with the baseline, the friction alone and the truth, its zeros and drifts fitted under a
-rig engineer's tolerances (20 um, 5 um/s) and, beside it, as the rig's defaults leave them
-(known: not fitted).  Prints each model's metric error and the zero fitted on x_A; then
+with the baseline, the friction alone and the truth, its zeros and drifts fitted under the
+rig's defaults (20 um, 2 um over the record: a rig engineer's tolerances, docs/rigs.md)
+and, beside it, known (the record stating 0, as 0.6.0-0.15.0 took them by default).  Prints each model's metric error and the zero fitted on x_A; then
 the side load alone and on top of the friction over a range of Fx, the landscape a
 diagnosis searches.
 
@@ -26,22 +26,20 @@ def main(argv=None) -> int:
     from rotordrop.analysis.comparator import Comparator
     from rotordrop.chain.resolved import resolve
     from rotordrop.records import read_record
-    from rotordrop.rig_measurement import TYPICAL_DRIFT_TOLERANCE, TYPICAL_ZERO_TOLERANCE
     from rotordrop.simulation import scenario_for, simulate_record
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--record", default=str(ROOT / "rotordrop" / "data" / "independent" / "D07.toml"))
     args = parser.parse_args(argv)
     record = read_record(args.record)
-    stated = replace(record, measurement={**(record.measurement or {}), "zero_tolerance": TYPICAL_ZERO_TOLERANCE,
-                                          "drift_tolerance": TYPICAL_DRIFT_TOLERANCE})
-    cases = {"known (the default)": resolve(record), "fitted (20 um, 5 um/s)": resolve(stated)}
+    known = replace(record, measurement={**(record.measurement or {}), "zero_tolerance": 0.0, "drift_tolerance": 0.0})
+    cases = {"known (stated 0)": resolve(known), "fitted (the defaults)": resolve(record)}
     comparators = {name: Comparator(case) for name, case in cases.items()}
-    base = cases["known (the default)"].bind(default_model(record))
+    base = cases["known (stated 0)"].bind(default_model(record))
     friction = base.with_effect("contact_friction", {"mu": 0.15})
 
     def row(label, model):
         simulated = simulate_record(model, scenario_for(model, record.speed0, record.t_fail, record.t_end),
-                                    noise=False, rate=record.rate, chain=cases["known (the default)"].chain)
+                                    noise=False, rate=record.rate, chain=cases["known (stated 0)"].chain)
         cells = []
         for comparator in comparators.values():
             error = float(np.sqrt(np.mean(comparator.residuals(simulated) ** 2)))

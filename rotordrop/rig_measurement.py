@@ -17,18 +17,23 @@ from .rig_geometry import RigError
 CHAIN_KEYS = ("probe_bandwidth", "probe_order", "speed_sensor", "gains", "zeros", "drifts", "zero_tolerance",
               "drift_tolerance", "gain_tolerance")
 
-# The zero and drift tolerances default to 0: the probes read the bearing centre as zero
-# and do not drift, as the records of the project's and the independent simulator do.  A
-# rig states its own to have them profiled out (docs/rigs.md, "Priors").  Profiled by
-# default, a zero (with a bearing offset) takes the static shift of a side load the model
-# lacks: D07 is then unexplained, with the zeros regressed on the fall (0.6.0-0.7.0) and
-# out of the metric alike (0.8.0, docs/records.md).  TYPICAL_*: what a rig engineer would state.
-DEFAULT_ZERO_TOLERANCE = 0.0
-DEFAULT_DRIFT_TOLERANCE = 0.0
-TYPICAL_ZERO_TOLERANCE = 20e-6     # m: a probe zeroed on the bearing centre by touching the backup bearing
+# The zero and drift tolerances default to what a rig engineer setting up eddy-current
+# probes would state (docs/rigs.md, "Priors"), so that a record whose probes sit off the
+# bearing centre, or drift, is read right without stating anything (0.16.0; before, they
+# were known, 0, by default: docs/records.md, "Decision: profiled by default").
+DEFAULT_ZERO_TOLERANCE = 20e-6     # m: a probe zeroed on the bearing centre by touching the backup bearing
                                    # round its clearance (the centre of a measured circle) is off by this
-TYPICAL_DRIFT_TOLERANCE = 5e-6     # m/s: 2 um over a 0.4 s drop, an eddy-current probe's thermal drift
-                                   # (~0.05 % of its range per K) over the few kelvin a drop's contact heats it
+DEFAULT_DRIFT_OVER_RECORD = 2e-6   # m: a probe's drift over one drop record (its thermal drift, ~0.05 % of
+                                   # its range per K, over the few kelvin a drop's contact heats it)
+DEFAULT_DRIFT_TOLERANCE = None     # m/s: None, the default's rate: DEFAULT_DRIFT_OVER_RECORD over the record
+TYPICAL_DRIFT_TOLERANCE = 5e-6     # m/s: the default over a 0.4 s drop (2 um), as a rig would state it
+
+
+def drift_tolerance_over(span: float) -> float:
+    """The default drift tolerance (m/s) of a record ``span`` s long: DEFAULT_DRIFT_OVER_RECORD over it."""
+    return DEFAULT_DRIFT_OVER_RECORD / max(float(span), 1e-3)
+
+
 # A probe's gain is never known to better than its data sheet's scale factor, so it is profiled
 # by default: an eddy-current system's incremental scale factor holds +-5 % on its calibration
 # target (docs/rigs.md, "Priors"); a rig that calibrated its probes on the shaft states less.
@@ -51,7 +56,7 @@ class Measurement:
     # the data sheet's tolerances (95 % half-widths) of what the chain leaves unknown: the
     # priors of the zeros and drifts every comparison profiles out (docs/rigs.md, "Priors")
     zero_tolerance: float = DEFAULT_ZERO_TOLERANCE     # m
-    drift_tolerance: float = DEFAULT_DRIFT_TOLERANCE   # m/s
+    drift_tolerance: float | None = DEFAULT_DRIFT_TOLERANCE   # m/s; None: 2 um over the record
     gain_tolerance: float = DEFAULT_GAIN_TOLERANCE     # 1, of the gains neither the rig nor the record gives
 
 

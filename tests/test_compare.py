@@ -21,6 +21,7 @@ from rotordrop.analysis.features import drop_features, full_spectrum, whirl_from
 from rotordrop.analysis.residuals import CompareError, window_bounds
 from rotordrop.analysis.comparator import residual_vector
 from rotordrop.model_file import ModelSpec
+from rotordrop.rig_measurement import DEFAULT_ZERO_TOLERANCE
 from rotordrop.records import DropRecord, write_record
 from rotordrop.rig import load_rig
 from rotordrop.chain.instruments import Instruments, TrueMotion, measure
@@ -42,9 +43,10 @@ def drops() -> dict[str, DropRecord]:
     models = {"baseline": ModelSpec(),
               "stiff": ModelSpec().with_parameters({"contact_stiffness": 6e7}),
               "friction": ModelSpec().with_effect("contact_friction", {"mu": 0.2})}
-    # the records state their probes' unit gains (they were made through none): what this file tests
-    # is the metric, phase by phase, not the gains every comparison otherwise profiles on the fall
-    known = {"gain_tolerance": 0.0}
+    # the records state their probes' unit gains and their zeros (they were made through none): what
+    # this file tests is the metric, phase by phase, not the chain every comparison otherwise profiles
+    # (the zeros' share: test_a_wrong_contact_takes_a_small_zero_by_default)
+    known = {"gain_tolerance": 0.0, "zero_tolerance": 0.0, "drift_tolerance": 0.0}
     out = {name: replace(simulate_record(m, scenario_for(m, t_end=T_END), name=name), measurement=dict(known))
            for name, m in models.items()}
     out["baseline_noisy"] = replace(with_noise(out["baseline"], seed=7), measurement=dict(known))
@@ -184,6 +186,24 @@ def test_stiffer_contact_shows_in_impact_and_bouncing_not_before():
     before = [w for w in cmp.windows if w["t1"] <= cmp.features.planes["A"].t_contact]
     after = [w for w in cmp.windows if w["t0"] >= cmp.features.planes["A"].t_contact]
     assert max(w["error"] for w in before) < 0.05 * max(w["error"] for w in after)
+
+
+def test_a_wrong_contact_takes_a_small_zero_by_default():
+    """The stiff-contact record stating nothing of its probes (zeros within 20 um, a drift
+    within 2 um over the record, gains within 5 %: the defaults, docs/rigs.md) against the
+    baseline: the baseline's misfit after the impact is counted as one piece of evidence
+    on each zero, so it takes a zero of a fifth of the prior's half-width at most
+    (measured: 2.8 um in y), and the error still sits where the contact acts (the zero
+    puts a little into the levitated phase: measured 0.0057 against 0.013 at the first
+    impact).  The right model takes none."""
+    right = compare(replace(drops()["baseline"], measurement={}), simulated=drops()["baseline"])
+    assert max(abs(e["zero"]) for e in right.measurement_chain["zeros"]["channels"].values()) < 0.1e-6
+    cmp = compare(replace(drops()["stiff"], measurement={}), simulated=drops()["baseline"])
+    zeros = cmp.measurement_chain["zeros"]["channels"]
+    assert max(abs(entry["zero"]) for entry in zeros.values()) < 0.2 * DEFAULT_ZERO_TOLERANCE
+    acting = max(cmp.phase_errors["first_impact"], cmp.phase_errors["bouncing"])
+    assert max(cmp.phase_errors, key=cmp.phase_errors.get) in ("first_impact", "bouncing")
+    assert cmp.phase_errors["levitated"] < 0.5 * acting
 
 
 def test_friction_shows_after_contact_and_in_the_spin_down():

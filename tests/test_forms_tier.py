@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from rotordrop.analysis.residuals import Block
-from rotordrop.fitting.calibrate import effect_candidate, fit_candidate, timed
+from rotordrop.fitting.calibrate import effect_candidate, fit_candidate, parameter_candidate, timed
 from rotordrop.fitting.evaluator import Evaluation
 from rotordrop.fitting.floor import Floor
 from rotordrop.fitting.ranking import Ranked
@@ -63,9 +63,11 @@ class LinearWorld:
         return self.floor
 
 
-def tier_on(true_mu, seed=0, ambiguous=None, forms=FORMS):
+def tier_on(true_mu, seed=0, ambiguous=None, forms=FORMS, rivals=None):
     """The catalog's best (a constant mu, fitted), then the forms tier on top of it
-    (``ambiguous``: the diagnosis's catalog explanations alike, the best's among them)."""
+    (``ambiguous``: the diagnosis's undecided catalog explanations, the best's among them;
+    ``rivals``: {name: whitened error as a multiple of the best's} of those ranked beside
+    it, 1 by default: alike)."""
     world = LinearWorld(true_mu, seed)
     base_model = ModelSpec(loaded_rig=REFERENCE_RIG)
     candidate = timed(effect_candidate(base_model, "contact_friction"))
@@ -73,8 +75,17 @@ def tier_on(true_mu, seed=0, ambiguous=None, forms=FORMS):
     best = Ranked(candidate, fit.z, fit.error, fit.model, True,
                   whitened=world.floor.whitened(world.evaluate(fit.model).residuals))
     best.floor = world.floor
-    diagnosis = SimpleNamespace(ranking=[best], final_model=base_model, final_error=fit.error, ambiguous=ambiguous)
+    ranking = [best] + [_rival(base_model, name, (rivals or {}).get(name, 1.0) * best.whitened)
+                        for name in (ambiguous or []) if name != "contact_friction"]
+    diagnosis = SimpleNamespace(ranking=ranking, final_model=base_model, final_error=fit.error, ambiguous=ambiguous)
     return propose_form(diagnosis, world, forms=forms, visited=lambda *_: [0.0, float(LOADS.max()), float(np.sum(LOADS ** 2) / np.sum(LOADS))]), best
+
+
+def _rival(base_model, name, whitened) -> Ranked:
+    """A ranked catalog explanation ``name`` (an effect or a rig parameter) at ``whitened``."""
+    from rotordrop.effects import CATALOG
+    candidate = timed(effect_candidate(base_model, name) if name in CATALOG else parameter_candidate(base_model, name))
+    return Ranked(candidate, candidate.off_z(), 0.0, base_model, True, whitened=whitened)
 
 
 def covers(proposed, true_mu) -> bool:
@@ -105,7 +116,8 @@ def test_a_law_found_on_top_of_one_of_several_catalog_explanations_alike_is_not_
     proposed (never a confident wrong law); it gets no detection limit, because it was
     seen (on a co-simulated contact stiffening, c2 = 1, the limit on top of the re-tuned
     contact said |c2| < 0.40: benchmarks/forms_matrix.py).  An alike explanation
-    elsewhere (D14's bearing offset beside its friction) leaves the proposal standing."""
+    elsewhere (D14's bearing offset beside its friction) leaves the proposal standing, and
+    so does one the diagnosis lists undecided but far worse than its best."""
     from dataclasses import replace as replaced
     from rotordrop.fitting.forms.text import form_lines
     rising = lambda f: 0.08 + 0.25 * (f / 300.0)   # noqa: E731
@@ -116,6 +128,12 @@ def test_a_law_found_on_top_of_one_of_several_catalog_explanations_alike_is_not_
     # the friction law as if a spring were in series with it (a linear world's stand-in for D13's contact)
     in_series = tuple(replaced(f, in_series=("contact_stiffness",)) if f.name == "friction_vs_load" else f
                       for f in FORMS)
+    undecided, _ = tier_on(rising, seed=3, ambiguous=["contact_friction", "contact_stiffness"], forms=in_series,
+                           rivals={"contact_stiffness": 2.5})
+    # listed by an undecided diagnosis but far worse than the best (a pair's partner that failed its
+    # nested test): not alike, and the law stands
+    assert undecided["proposed"] and undecided["proposed"]["form"] == "friction_vs_load"
+    assert undecided["catalog_alike"] == []
     report, _ = tier_on(rising, seed=3, ambiguous=["contact_friction", "contact_stiffness"], forms=in_series)
     assert report["proposed"] is None
     conditional = report["conditional"]

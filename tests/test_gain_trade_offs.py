@@ -5,6 +5,7 @@ drop a softer mount, which lets the journal sink further into the bearing when i
 is traded off against the y probes (a y probe reading a few per cent high, or zeroed a few
 um low, shows the same), not the x ones."""
 from concurrent.futures import Future
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -24,21 +25,34 @@ T_END = 0.15
 def soft_mount():
     model = ModelSpec().with_parameters({"mount_stiffness": 2e7})
     record = simulate_record(model, scenario_for(model, t_end=T_END), noise=True, seed=12, name="soft-mount")
+    return record, model
+
+
+def mount_trade_offs(record) -> dict:
     evaluator = Evaluator(record, workers=1, max_step=EVALUATION_MAX_STEP)
-    return evaluator, model
-
-
-def test_a_soft_mount_is_traded_off_against_the_y_gains(soft_mount):
-    evaluator, model = soft_mount
     candidate = parameter_candidate(evaluator.case.bind(ModelSpec()), "mount_stiffness")
     z = candidate.to_z({"mount_stiffness": 2e7})
     floor = evaluator.use_floor_of(candidate.model(z))
-    found = gain_trade_offs(candidate, z, evaluator, floor)
+    return gain_trade_offs(candidate, z, evaluator, floor)
+
+
+def test_a_soft_mount_is_traded_off_against_the_y_gains(soft_mount):
+    record, _ = soft_mount
+    # the record states its zeros known: the gains are then the chain's only share of the sinking
+    found = mount_trade_offs(replace(record, measurement={"zero_tolerance": 0.0, "drift_tolerance": 0.0}))
     mount = found["mount_stiffness"]["mount_stiffness"]
     assert mount["widening"] >= TRADED_OFF
     # the y probes (their gains, and their zeros, which a journal sinking further imitates), not the x ones
     assert {"y_A", "y_B"} <= set(mount["channels"]) and all(c.endswith(("y_A", "y_B")) for c in mount["channels"])
     assert mount["identifiable"]                                 # the fall and the rest still tell it
+
+
+def test_with_the_zeros_profiled_the_gains_add_little_to_a_soft_mount(soft_mount):
+    """Stating nothing (the zeros profiled, the default): the zeros, profiled inside every
+    comparison, take the sinking's static share, and what the gains add to the mount's
+    interval stays under TRADED_OFF (measured: 1.30 with the zeros known)."""
+    record, _ = soft_mount
+    assert "mount_stiffness" not in mount_trade_offs(record)
 
 
 class LinearWorld:

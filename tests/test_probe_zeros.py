@@ -25,12 +25,12 @@ from rotordrop.model_file import ModelSpec
 from rotordrop.planes import POSITION_COLUMNS
 from rotordrop.records import DropRecord
 from rotordrop.chain.model import MeasurementChain
-from rotordrop.rig_measurement import TYPICAL_DRIFT_TOLERANCE, TYPICAL_ZERO_TOLERANCE
+from rotordrop.rig_measurement import DEFAULT_ZERO_TOLERANCE, TYPICAL_DRIFT_TOLERANCE
 from rotordrop.simulation import scenario_for, simulate
 from rotordrop.chain.instruments import result_to_record
 
-PRIORS = ZeroPriors(TYPICAL_ZERO_TOLERANCE, TYPICAL_DRIFT_TOLERANCE)
-STATED = {"zero_tolerance": TYPICAL_ZERO_TOLERANCE, "drift_tolerance": TYPICAL_DRIFT_TOLERANCE}   # a rig's data sheet
+PRIORS = ZeroPriors(DEFAULT_ZERO_TOLERANCE, TYPICAL_DRIFT_TOLERANCE)
+STATED = {"zero_tolerance": DEFAULT_ZERO_TOLERANCE, "drift_tolerance": TYPICAL_DRIFT_TOLERANCE}   # a rig's data sheet
 RATE, T_FAIL, NOISE = 20000.0, 0.05, 1e-6
 
 
@@ -120,7 +120,7 @@ def test_the_hum_fitted_before_the_failure_carries_its_error_into_the_zeros():
     intervals carry it and hold the truth at the nominal rate (the drift known here, so
     that the hum's share shows).  The intervals the same world gives without the hum (the
     fall's batch means alone) would not."""
-    priors = ZeroPriors(TYPICAL_ZERO_TOLERANCE, 1e-9)
+    priors = ZeroPriors(DEFAULT_ZERO_TOLERANCE, 1e-9)
     zeros = {"x_A": 9e-6, "y_A": -4e-6, "x_B": 0.0, "y_B": 14e-6}
     hits = narrow_hits = total = 0
     for seed in range(60):
@@ -184,10 +184,10 @@ def test_correlated_levitated_samples_widen_the_drifts_as_few_independent_ones()
     means) they hold the truth at the nominal rate."""
     import rotordrop.chain.zeros as zeros_module
     drifts = {"x_A": 8e-6, "y_A": -3e-6, "x_B": 0.0, "y_B": 5e-6}
-    priors = ZeroPriors(TYPICAL_ZERO_TOLERANCE, 20e-6)
+    priors = ZeroPriors(DEFAULT_ZERO_TOLERANCE, 20e-6)
     counted = {True: 0, False: 0}
     total = 0
-    white = zeros_module._correlation_inflation
+    white = zeros_module.correlation_inflation
     for seed in range(40):
         rng = np.random.default_rng(3000 + seed)
         measured, model = world(seed, {}, drifts)
@@ -195,11 +195,11 @@ def test_correlated_levitated_samples_widen_the_drifts_as_few_independent_ones()
         measured = replace(measured, x={p: measured.x[p] + extra[f"x_{p}"] for p in "AB"},
                            y={p: measured.y[p] + extra[f"y_{p}"] for p in "AB"})
         for inflated in (True, False):
-            zeros_module._correlation_inflation = white if inflated else (lambda left: 1.0)
+            zeros_module.correlation_inflation = white if inflated else (lambda left: 1.0)
             try:
                 fit, _ = fit_zeros(measured, model, rows_of(measured), priors)
             finally:
-                zeros_module._correlation_inflation = white
+                zeros_module.correlation_inflation = white
             for c in POSITION_COLUMNS:
                 counted[inflated] += abs(fit.drifts[c] - drifts[c]) <= INTERVAL_Z * np.sqrt(fit.covariance[c][1, 1])
         total += len(POSITION_COLUMNS)
@@ -272,33 +272,82 @@ def test_profiling_does_not_make_a_correct_models_comparison_worse(drop):
     assert report is None or all(abs(report.zeros[c]) < 1e-6 for c in POSITION_COLUMNS)
 
 
-def test_a_comparison_does_not_hang_on_what_its_comparator_compared_before(drop):
-    """The measured side in the bearing frame is kept by its exact zeros: a simulation whose
-    zeros come out 0.03 um from another's is compared against its own frame, as a fresh
-    comparator compares it (a key rounded to 0.1 um handed it the other's: with the
-    zeros fitted, compare and diagnose disagreed by 0.2-3 % on the same model)."""
-    chain = MeasurementChain(zeros={"y_A": 15e-6, "x_B": -12e-6})
-    record = replace(result_to_record(drop, noise=True, seed=4, chain=chain), measurement=dict(STATED))
-    simulated = result_to_record(drop)
-    nudged = replace(simulated, y={**simulated.y, "A": simulated.y["A"] + 0.03e-6})
-    fresh = Comparator(record).residuals(nudged)
-    used = Comparator(record)
-    used.residuals(simulated)
-    assert np.array_equal(used.residuals(nudged), fresh)
-
-
-def test_zeros_and_drifts_known_by_default_are_not_fitted(drop):
-    """The rig's default zero and drift tolerances are 0 (docs/rigs.md, "Priors"): they are
-    not profiled (the gains are, by default, out of the metric: ``fitting.chain_profile``)
-    and none is reported."""
+def test_zeros_and_drifts_are_profiled_by_default_under_the_data_sheets_widths(drop):
+    """A rig that states nothing has its zeros and drifts fitted under the defaults
+    (docs/rigs.md, "Priors": 20 um, 2 um over the record); a record stating 0 has them
+    known, and the comparison is then the one without offsets."""
+    from rotordrop.rig_measurement import DEFAULT_DRIFT_OVER_RECORD
     record = result_to_record(drop, noise=True, seed=7)
     comparator = Comparator(record)
     simulated = result_to_record(drop)
-    plain = comparator.residuals(simulated)
-    assert not comparator.priors.profiled and comparator.zeros is None
-    assert comparator.chain_report(simulated)["zeros"] is None
-    stated = Comparator(replace(record, measurement=dict(STATED)))
-    assert not np.array_equal(plain, stated.residuals(simulated)) and stated.zeros is not None
+    profiled = comparator.residuals(simulated)
+    span = record.t[-1] - record.t[0]
+    assert comparator.priors.zero == DEFAULT_ZERO_TOLERANCE
+    assert comparator.priors.drift == pytest.approx(DEFAULT_DRIFT_OVER_RECORD / span)
+    assert comparator.zeros is not None and comparator.chain_report(simulated)["zeros"] is not None
+    known = Comparator(replace(record, measurement={"zero_tolerance": 0.0, "drift_tolerance": 0.0}))
+    assert not np.array_equal(profiled, known.residuals(simulated)) and known.zeros is None
+    assert known.chain_report(simulated)["zeros"] is None
+
+
+def test_a_wrong_models_coherent_misfit_counts_as_one_piece_of_evidence_on_the_zero():
+    """What a wrong model leaves of the fall says as little of the zero as of the physics:
+    a smooth mismatch of 60 um over the fall moves the zero by less than half the prior's
+    std (the batch means alone let it take most of the mismatch's mean), while a right
+    model's zero is still the record's (inside its interval)."""
+    from rotordrop.chain.zeros import _coherent_misfit, _posterior_mean
+    rng = np.random.default_rng(5)
+    n, prior_sd, noise = 600, DEFAULT_ZERO_TOLERANCE / INTERVAL_Z, NOISE ** 2
+    ramp = 60e-6 * np.linspace(0.0, 1.0, n) ** 2 + rng.normal(0.0, NOISE, n)
+    held, _ = _posterior_mean(ramp, prior_sd, 8, _coherent_misfit(ramp, 8, noise))
+    free, _ = _posterior_mean(ramp, prior_sd, 8)
+    assert abs(held) < 0.5 * prior_sd < abs(free)
+    hits = 0
+    for seed in range(40):
+        right = 12e-6 + np.random.default_rng(seed).normal(0.0, NOISE, n)
+        zero, variance = _posterior_mean(right, prior_sd, 8, _coherent_misfit(right, 8, noise))
+        hits += abs(zero - 12e-6) <= INTERVAL_Z * np.sqrt(variance)
+    assert hits >= 35
+
+
+def test_a_gain_error_is_the_chains_not_a_models_misfit_on_the_zero():
+    """A right model read through a probe 4 % off leaves 4 % of the fall's motion: counted
+    as a coherent misfit it holds the zero near the prior's centre; with the gain's share
+    fitted under its prior (``_less_gain``) what is left is the noise's, and the zero is
+    the record's (its mean: the zero and the gain's share of the mean position)."""
+    from rotordrop.chain.zeros import _coherent_misfit, _less_gain, _posterior_mean
+    n, prior_sd, noise, gain_sd = 600, DEFAULT_ZERO_TOLERANCE / INTERVAL_Z, NOISE ** 2, 0.05 / INTERVAL_Z
+    read = -125e-6 * np.linspace(0.0, 1.0, n) ** 2          # the simulated fall onto the bearing
+    hits = 0
+    for seed in range(40):
+        fall = 0.04 * read + 12e-6 + np.random.default_rng(seed).normal(0.0, NOISE, n)
+        as_misfit = _coherent_misfit(fall, 8, noise)
+        coherent = _coherent_misfit(_less_gain(fall, read, gain_sd, noise), 8, noise)
+        assert coherent < 0.05 * as_misfit
+        zero, variance = _posterior_mean(fall, prior_sd, 8, coherent)
+        hits += abs(zero - (12e-6 + 0.04 * read.mean())) <= INTERVAL_Z * np.sqrt(variance)
+    assert hits >= 35
+    assert np.array_equal(_less_gain(fall, read, 0.0, noise), fall)      # a known gain: nothing taken
+
+
+@pytest.mark.slow
+def test_a_record_whose_probes_sit_off_centre_is_diagnosed_right_stating_nothing():
+    """A short friction drop of the project's simulator read through probes zeroed 12-16 um
+    off the bearing centre, the record stating nothing of them: the diagnosis claims the
+    friction alone, its interval holds the truth, and so do the zeros' intervals."""
+    from rotordrop.fitting.diagnose import diagnose
+    zeros = {"x_A": 15e-6, "y_A": -12e-6, "x_B": -14e-6, "y_B": 16e-6}
+    model = ModelSpec().with_effect("contact_friction", {"mu": 0.15})
+    result = simulate(model, scenario_for(model, 1047.2, 0.05, 0.15))
+    record = result_to_record(result, noise=True, seed=3, name="off-centre", chain=MeasurementChain(zeros=zeros))
+    record = replace(record, measurement={})           # the zeros: the rig's secret
+    d = diagnose(record)
+    assert d.missing_effects == ["contact_friction"] and d.recalibrate == [] and not d.unexplained
+    lo, hi = d.intervals["contact_friction"]["mu"]
+    assert lo <= 0.15 <= hi
+    fitted = d.measurement_chain["zeros"]["channels"]
+    for c, truth in zeros.items():
+        assert fitted[c]["zero_interval"][0] <= truth <= fitted[c]["zero_interval"][1], (c, fitted[c])
 
 
 def test_a_zero_the_record_cannot_narrow_is_reported_not_constrained():
@@ -329,7 +378,7 @@ def test_the_noise_models_inflation_is_the_low_passed_noises_long_run_variance()
     """(sum h)^2 / sum h^2 of the probe's filter: white noise through it, its batch means
     over long records (independent of the drift code) tell the same."""
     from rotordrop.chain.filters import lowpass
-    from rotordrop.chain.zeros import noise_inflation
+    from rotordrop.chain.long_run import noise_inflation
     rng = np.random.default_rng(11)
     assert noise_inflation(RATE, None) == 1.0
     for bandwidth, order in ((2148.0, 2), (5000.0, 1)):
@@ -346,9 +395,9 @@ def test_a_low_passed_noise_holds_the_drifts_only_with_the_noise_models_inflatio
     their truth too seldom; with the chain's noise model as their floor, at the nominal
     rate (flat prior: coverage, not shrinkage)."""
     from rotordrop.chain.filters import lowpass
-    from rotordrop.chain.zeros import noise_inflation
+    from rotordrop.chain.long_run import noise_inflation
     bandwidth, order = 2148.0, 2
-    priors = ZeroPriors(TYPICAL_ZERO_TOLERANCE, 1.0)      # a drift prior far wider than the data
+    priors = ZeroPriors(DEFAULT_ZERO_TOLERANCE, 1.0)      # a drift prior far wider than the data
     held = {True: 0, False: 0}
     total = 0
     for seed in range(60):

@@ -12,6 +12,7 @@ second, different simulation against the same comparator (what is kept between
 evaluations must not leak from one into the next)."""
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +23,7 @@ from rotordrop.analysis.compare import default_model
 from rotordrop.analysis.denoise import DenoisedPlane
 from rotordrop.analysis.features import drop_features
 from rotordrop.analysis.prepared import prepare, simulated_side
-from rotordrop.analysis.residuals import (SPEED_SCALE, ResidualParts, early_range, feature_residuals,
+from rotordrop.analysis.residuals import (SPEED_SCALE, ResidualParts, feature_residuals, trajectory_range,
                                           trajectory_residuals, window_bounds)
 from rotordrop.chain.resolved import resolve
 from rotordrop.planes import PLANES
@@ -61,7 +62,7 @@ def defined_residuals(comparator: Comparator, simulated) -> np.ndarray:
     features_s = drop_features(simulated, rig, as_sampled, window)
     clearance = rig.backup_bearing_model.clearance
     speed_unit = SPEED_SCALE * max(abs(record.speed0), 1.0)
-    a, b = early_range(measured.t, record.t_fail)
+    a, b = trajectory_range(measured.t, record.t_fail)
     bounds = window_bounds(measured.t, record.t_fail, window)
     stats_m = np.array([window_statistics(measured, i, j, clearance, window, speed_unit) for i, j in bounds])
     stats_s = np.array([window_statistics(modelled, i, j, clearance, window, speed_unit) for i, j in bounds])
@@ -74,6 +75,9 @@ def defined_residuals(comparator: Comparator, simulated) -> np.ndarray:
 @pytest.mark.parametrize("name", ["D01", "D09"])
 def test_the_comparators_residuals_are_the_metric_as_defined(name):
     record = read_record(DATA / f"{name}.toml")
+    # the zeros known (profiled by default, they put the measured side in the bearing frame: tested apart,
+    # tests/test_probe_zeros.py); the metric's composition is what is tested here
+    record = replace(record, measurement={**(record.measurement or {}), "zero_tolerance": 0.0, "drift_tolerance": 0.0})
     case = resolve(record)
     rig, chain = case.rig, case.chain
     comparator = Comparator(case)

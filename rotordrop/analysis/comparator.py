@@ -17,11 +17,12 @@ from typing import NamedTuple
 import numpy as np
 
 from ..chain.hum import HumFit, HumLines, fit_hum_lines, hum_columns, with_hum
-from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, noise_inflation,
-                           spin_columns,
+from ..chain.long_run import noise_inflation
+from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_window, spin_columns,
                            widened_for_gains, with_zeros)
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until, settling_columns
+from ..confidence import INTERVAL_Z
 from ..levitation import settling_of
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
@@ -89,9 +90,11 @@ class Comparator:
         hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
         free = settling_columns(t, modes, record.t[0], settled_after, self.case.policy.mode_visible)
         chain = self.case.chain
+        gains = ZeroPriors.of(record, self.rig)      # the gains' priors: their share of the fall is not a misfit
         return ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
                         hum.shape[1], self.case.policy.fall_batches,
-                        noise_inflation(record.rate, chain.probe_bandwidth, chain.probe_order))
+                        noise_inflation(record.rate, chain.probe_bandwidth, chain.probe_order),
+                        {c: gains.gain / INTERVAL_Z for c in gains.gain_channels})
 
     def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
         """The comparison's two sides for ``simulated``: (``simulated`` with the record's
@@ -123,8 +126,8 @@ class Comparator:
     def _in_bearing_frame(self, fit: ZeroFit) -> tuple[Prepared, DropFeatures]:
         """The measured side less ``fit``'s zeros and drifts (the last few kept by their values)."""
         # exact values: a key rounded to 0.1 um handed a fit the frame of the first fit near it,
-        # so a comparison hung on what the process had compared before (with the zeros fitted,
-        # compare and diagnose disagreed by 0.2-3 % on D01's and D09's final models)
+        # so a comparison hung on what the process had compared before (compare and diagnose
+        # disagreed by 0.2-3 % on the same model, tests/test_one_answer.py)
         key = tuple(fit.zeros[c] for c in POSITION_COLUMNS) + tuple(fit.drifts[c] for c in POSITION_COLUMNS)
         if key not in self._frames:
             if len(self._frames) > 16:

@@ -27,8 +27,8 @@ from .comparator import Comparator
 from .features import DropFeatures
 from .phases import OVERALL, PHASE_NAMES, Phase, phase_labels_at, record_phases
 from .prepared import Prepared
-from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE, SPIN_RATE_FLOOR,
-                        WINDOW_STATS, ResidualParts, check_window, relative_difference, segment_stats)
+from .residuals import (BLOCK_WEIGHTS, EARLY_SPAN, LEVITATED_SPAN, METRIC, PLANES, RESIDUAL_FEATURES, SPEED_SCALE,
+                        SPIN_RATE_FLOOR, WINDOW_STATS, ResidualParts, check_window, relative_difference, segment_stats)
 from .severity import DEFAULT_WINDOW
 
 
@@ -115,7 +115,7 @@ class Comparison:
             **({"t_fail_offset": self.t_fail_offset} if self.t_fail_offset is not None else {}),
             **({"measurement_chain": self.measurement_chain} if self.measurement_chain is not None else {}),
             "blocks": {k: {"error": v, "weight": BLOCK_WEIGHTS[k]} for k, v in self.block_errors.items()},
-            "trajectory": {"span": EARLY_SPAN, **self.trajectory_errors},
+            "trajectory": {"span": EARLY_SPAN, "levitated_span": LEVITATED_SPAN, **self.trajectory_errors},
             "windows": self.windows,
             "phases": [p.as_dict() for p in self.phases],
             "model_phases": [p.as_dict() for p in self.model_phases],
@@ -126,10 +126,11 @@ class Comparison:
             "planes": planes,
             "method": {
                 "description": ("RMS of three equally weighted blocks: early trajectory (plane-common and "
-                                "plane-difference x, y over the first 30 ms after t_fail, sample by sample), "
+                                "plane-difference x, y from 5 ms before t_fail to 30 ms after, sample by sample), "
                                 "window statistics (radius mean/std, path, common centroid and swept area, "
                                 "spin speed) and feature differences; positions denoised, in clearance units"),
-                "early_span": EARLY_SPAN, "speed_scale": SPEED_SCALE, "spin_rate_floor": SPIN_RATE_FLOOR,
+                "early_span": EARLY_SPAN, "levitated_span": LEVITATED_SPAN, "speed_scale": SPEED_SCALE,
+                "spin_rate_floor": SPIN_RATE_FLOOR,
                 "window_stats": list(WINDOW_STATS), "residual_features": list(RESIDUAL_FEATURES) + ["spin_down_rate"],
                 "clearance": self.rig.backup_bearing_model.clearance,
                 "units": {"error": "1", "t": "s", "positions": "m"},

@@ -11,10 +11,13 @@ linear nuisances profiled out.
 The metric ("drop-residual/1") is the RMS of a vector of dimensionless residuals made of
 three blocks of equal weight (each block contributes its mean square):
 
-1. ``trajectory``: the first EARLY_SPAN (30 ms) after t_fail, sample by sample: the
-   difference model - measurement of the plane-common motion (mean of planes A and B) and
-   of the plane-difference motion (half of A - B), x and y, divided by the clearance.
-   Early in the drop two correct models agree to well under 1 um (docs/spec/physics.md section 7).
+1. ``trajectory``: from LEVITATED_SPAN (5 ms) before t_fail to EARLY_SPAN (30 ms) after
+   it, sample by sample: the difference model - measurement of the plane-common motion
+   (mean of planes A and B) and of the plane-difference motion (half of A - B), x and y,
+   divided by the clearance.  Early in the drop two correct models agree to well under
+   1 um (docs/spec/physics.md section 7); the levitated samples before t_fail show a
+   static shift the model lacks (a side load's on the AMBs) that a probe zero fitted on
+   the fall does not take (docs/records.md, "Zeros and drifts").
 2. ``windows``: every `window` (5 ms) of the whole record, statistics that do not depend
    on the phase of chaotic late motion: per plane the mean and std of the radius and the
    path travelled (the window's D_val), for the common motion the centroid (x, y) and the
@@ -24,7 +27,7 @@ three blocks of equal weight (each block contributes its mean square):
    the fall time), first-impact velocity, rebound height (in clearances) and D_val,a; the
    spin-down rate relative to max(|measured|, SPIN_RATE_FLOOR, 3 standard errors).
 
-Mains hum on the record (``chain.hum.detect_hum``) and, where their tolerances are stated,
+Mains hum on the record (``chain.hum.detect_hum``) and, unless a record states them known,
 the probes' zeros and drifts (``chain.zeros``) are profiled out: fitted to (record -
 simulation), they are added to the simulation before the comparison
 (``Comparator.with_chain``).
@@ -50,6 +53,7 @@ from .prepared import CompareError, Prepared
 
 METRIC = "drop-residual/1"
 EARLY_SPAN = 0.030           # s after t_fail compared sample by sample
+LEVITATED_SPAN = 0.005       # s before t_fail, too: the levitated level (one window's span)
 SPEED_SCALE = 0.05           # spin speeds are compared in units of 5 % of speed0
 SPIN_RATE_FLOOR = 3.0        # rad/s^2: spin-down rates below this count as "no spin-down"
 BLOCK_WEIGHTS = {"trajectory": 1.0, "windows": 1.0, "features": 0.2}
@@ -114,6 +118,11 @@ def early_range(t: np.ndarray, t_fail: float, span: float = EARLY_SPAN) -> tuple
     """Sample range [a, b) of the first ``span`` s after t_fail."""
     dt = float(np.median(np.diff(t)))
     return int(np.searchsorted(t, t_fail - 1e-6 * dt)), int(np.searchsorted(t, t_fail + span - 1e-6 * dt))
+
+
+def trajectory_range(t: np.ndarray, t_fail: float) -> tuple[int, int]:
+    """Sample range [a, b) of the trajectory block: LEVITATED_SPAN before t_fail to EARLY_SPAN after."""
+    return early_range(t, t_fail - LEVITATED_SPAN, EARLY_SPAN + LEVITATED_SPAN)
 
 
 def trajectory_residuals(measured: Prepared, model: Prepared, a: int, b: int, clearance: float) -> np.ndarray:
@@ -257,7 +266,7 @@ def residual_parts(measured: Prepared, model: Prepared, measured_features: DropF
     record = measured.record
     clearance = rig.backup_bearing_model.clearance
     speed_unit = SPEED_SCALE * max(abs(record.speed0), 1.0)
-    a, b = early_range(measured.t, record.t_fail)
+    a, b = trajectory_range(measured.t, record.t_fail)
     trajectory = trajectory_residuals(measured, model, a, b, clearance)
     bounds = window_bounds(measured.t, record.t_fail, window)
     stats_m = window_table(measured, bounds, clearance, window, speed_unit) if measured_windows is None \

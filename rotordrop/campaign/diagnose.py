@@ -134,7 +134,8 @@ def _diagnosed_alone(campaign, evaluators, effects, policy, progress, log) -> li
         log(f"{record.name}: diagnosing alone")
         single = diagnose(record, campaign.model, effects=effects, policy=policy, evaluator=evaluator,
                           progress=progress, limits=False, forms=False)
-        log(f"{record.name}: {', '.join(single.missing_effects + single.recalibrate) or 'nothing missing'}")
+        claimed = ", ".join(single.missing_effects + single.recalibrate)
+        log(f"{record.name}: {claimed or ('unexplained' if single.unexplained else 'nothing missing')}")
         return single
     side_by_side = 1 if any(e.inline for e in evaluators) else DROPS_SIDE_BY_SIDE
     threads = ThreadPoolExecutor(side_by_side)

@@ -1,5 +1,5 @@
-"""The probes' zeros and drifts, profiled out of every comparison where their tolerances
-are stated (docs/records.md, "Zeros and drifts"; issue 28), and the data sheet's
+"""The probes' zeros and drifts, profiled out of every comparison unless a record states
+them known (docs/records.md, "Zeros and drifts"; issue 28), and the data sheet's
 tolerances of the chain's linear nuisances (``ZeroPriors``: the gains' too, which are
 profiled out of the metric itself, ``fitting.chain_profile``).
 
@@ -8,7 +8,8 @@ bearing centre, found by touching the backup bearing round its clearance, to wit
 of um) and it drifts with its temperature.  Neither is physics, and both are linear in
 the reading, so they are solved in closed form for every simulation compared, in two
 stages, each under the data sheet's tolerances as Gaussian priors (``[measurement]``
-``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths; docs/rigs.md, "Priors"):
+``zero_tolerance`` and ``drift_tolerance``, 95 % half-widths, by default 20 um and 2 um
+over the record; docs/rigs.md, "Priors"):
 
 1. **The levitated samples** (after the levitation has settled, before the earliest
    physical failure, ``chain.spectrum.levitated_until``): per channel, record -
@@ -21,11 +22,14 @@ stages, each under the data sheet's tolerances as Gaussian priors (``[measuremen
    well under 1 um): per channel, the mean of record - simulation - drift x t - hum under
    the zero's prior (``_posterior_mean``: the mean's variance from batch means, so that
    the smooth mismatch a wrong model leaves counts as few independent pieces, not as
-   hundreds of samples).  The zero moves the whole fall; a force the model lacks bends it.
+   hundreds of samples), and what the model leaves beyond the noise counted as one piece
+   (``_coherent_misfit``: a wrong model's misfit says as little of the zero as of the
+   physics).  The zero moves the whole fall; a force the model lacks bends it, and shifts
+   the levitated samples the metric's early trajectory starts with.
 
 What the levitated stage carries into the fall (the drift and the hum's lines) carries its
 error into the zero (``Carried``), its samples counted by their long-run variance
-(``_correlation_inflation``); the zeros reported are fitted through the channel gains the
+(``correlation_inflation``); the zeros reported are fitted through the channel gains the
 metric profiles, their variance carrying the gains' (``widened_for_gains``; 0.9.0).
 
 The zero and drift (with the hum) are added to the simulation over the whole record, so
@@ -48,6 +52,8 @@ from scipy.stats import t as student_t
 from ..confidence import INTERVAL_LEVEL, INTERVAL_Z
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
+from ..rig_measurement import drift_tolerance_over
+from .long_run import correlation_inflation, long_run_variance
 from .policy import DEFAULT_CHAIN_POLICY
 from .spectrum import channel, quasi_static_design
 
@@ -93,8 +99,10 @@ class ZeroPriors:
         stated = record.measurement or {}
         m = rig.measurement
         known = frozenset({**dict(m.gains), **dict(stated.get("gains", {}))})
-        return cls(float(stated.get("zero_tolerance", m.zero_tolerance)),
-                   float(stated.get("drift_tolerance", m.drift_tolerance)),
+        drift = stated.get("drift_tolerance", m.drift_tolerance)
+        if drift is None:      # the rig states none: the default drift over this record's span
+            drift = drift_tolerance_over(record.t[-1] - record.t[0]) if record.t.size > 1 else 0.0
+        return cls(float(stated.get("zero_tolerance", m.zero_tolerance)), float(drift),
                    float(stated.get("gain_tolerance", m.gain_tolerance)), known)
 
 
@@ -167,13 +175,15 @@ class ZeroRows:
     """The samples of the two stages (``fit_zeros``): ``levitated`` and ``fall`` (boolean
     masks over the record's samples) and the levitated stage's nuisance columns
     (``nuisances``: samples of ``levitated`` x columns; the hum's lines first,
-    ``hum_columns`` of them)."""
+    ``hum_columns`` of them); ``gain_sds``: per channel whose gain is not known, its
+    prior's std (1), whose share of the fall is not a model's misfit (``_less_gain``)."""
     levitated: np.ndarray
     fall: np.ndarray
     nuisances: np.ndarray
     hum_columns: int = 0
     batches: int = DEFAULT_CHAIN_POLICY.fall_batches   # the fall's, for the zero's variance (_posterior_mean)
     noise_inflation: float = 1.0   # the chain's noise model's long-run over plain variance (``noise_inflation``)
+    gain_sds: dict = field(default_factory=dict)
 
     @property
     def usable(self) -> bool:
@@ -197,7 +207,7 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
         # the remainder's own batch means, but never below what the chain's noise model says: the fit
         # on slow columns takes the remainder's low frequencies with it, so its batch means read the
         # low-passed noise as whiter than it is (``noise_inflation``)
-        sigma = _scatter(left, design.shape[1]) * math.sqrt(max(_correlation_inflation(left), rows.noise_inflation))
+        sigma = _scatter(left, design.shape[1]) * math.sqrt(max(correlation_inflation(left), rows.noise_inflation))
         # the level (column 0) is free: zero + a static shift the model may lack; the drift's prior as a residual
         penalty = np.zeros((1, design.shape[1]))
         penalty[0, 1] = sigma / drift_sd
@@ -205,7 +215,7 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
         c = np.linalg.lstsq(stacked, np.concatenate([difference, [0.0]]), rcond=None)[0]
         covariance = sigma ** 2 * np.linalg.pinv(stacked.T @ stacked)
         kept = slice(1, 2 + hum_columns)              # the drift and the hum's lines: carried into the fall
-        carried[name] = Carried(c[kept], covariance[kept, kept], hum_of, hum_columns)
+        carried[name] = Carried(c[kept], covariance[kept, kept], hum_of, hum_columns, sigma ** 2)
         rest[name] = (c[2:], covariance[2:, 2:])
     fit_fall(fit, measured, simulated, rows, carried)
     return fit, rest
@@ -215,11 +225,14 @@ def fit_zeros(measured: DropRecord, simulated: DropRecord, rows: ZeroRows, prior
 class Carried:
     """What the levitated stage carries into the fall for one channel: the drift (m/s) and
     the hum's line coefficients, in that order (``coefficients``), their joint covariance,
-    and ``hum_of`` (t, line coefficients) -> hum (m), linear in them."""
+    ``hum_of`` (t, line coefficients) -> hum (m), linear in them, and ``noise``: the
+    long-run variance per sample (m^2) of what the levitated fit left, the noise as the
+    fall's samples carry it (None: unknown)."""
     coefficients: np.ndarray
     covariance: np.ndarray
     hum_of: object = None
     hum_columns: int = 0
+    noise: float | None = None
 
     def columns(self, t: np.ndarray) -> np.ndarray:
         """The carried terms' columns at times ``t``: (t, the hum's lines)."""
@@ -237,7 +250,8 @@ def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: Ze
     """The second stage into ``fit``: per channel the zero from the fall, what the record
     less ``simulated`` leaves there after the drift and the hum the levitated samples
     gave (``carried``: channel -> ``Carried``; a channel missing: neither), under the
-    zero's prior, the variance of the mean from batch means (``_posterior_mean``).  The
+    zero's prior, the variance of the mean from batch means and a model's coherent misfit
+    beyond the gain's share (``_posterior_mean``, ``_less_gain``).  The
     levitated stage's own error, extrapolated into the fall (the drift's over the fall's
     mean time, the hum's over the fall's part of its periods, with their correlation), is
     the zero's too: a 0.2 um error of a 50 Hz line's fit does not average out over a fall
@@ -245,15 +259,17 @@ def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: Ze
     priors, t_fall = fit.priors, measured.t[rows.fall]
     zero_sd = max(priors.zero, KNOWN) / INTERVAL_Z
     for name in POSITION_COLUMNS:
-        fall = channel(measured, name)[rows.fall] - np.interp(t_fall, simulated.t, channel(simulated, name))
+        read = np.interp(t_fall, simulated.t, channel(simulated, name))
+        fall = channel(measured, name)[rows.fall] - read
         terms = carried.get(name)
         if terms is None:
-            drift, sensitivity, covariance = 0.0, np.zeros(1), np.zeros((1, 1))
+            drift, sensitivity, covariance, noise = 0.0, np.zeros(1), np.zeros((1, 1)), None
         else:
             columns = terms.columns(t_fall)
             fall = fall - columns @ terms.coefficients
-            drift, sensitivity, covariance = terms.drift, columns.mean(axis=0), terms.covariance
-        zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches)
+            drift, sensitivity, covariance, noise = terms.drift, columns.mean(axis=0), terms.covariance, terms.noise
+        coherent = _coherent_misfit(_less_gain(fall, read, rows.gain_sds.get(name, 0.0), noise), rows.batches, noise)
+        zero, zero_variance = _posterior_mean(fall, zero_sd, rows.batches, coherent)
         fit.zeros[name], fit.drifts[name] = zero, drift
         # the zero is the fall's mean less the carried terms' mean: their error enters with the opposite sign
         carried_variance = float(sensitivity @ covariance @ sensitivity)
@@ -261,11 +277,49 @@ def fit_fall(fit: ZeroFit, measured: DropRecord, simulated: DropRecord, rows: Ze
         fit.covariance[name] = np.array([[zero_variance + carried_variance, cross], [cross, covariance[0, 0]]])
 
 
-def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int) -> tuple[float, float]:
+def _posterior_mean(values: np.ndarray, prior_sd: float, batches: int,
+                    coherent: float = 0.0) -> tuple[float, float]:
     """(mean, variance) of a constant seen in ``values`` under a zero-mean Gaussian prior of
-    std ``prior_sd`` (``_posterior_regression`` on one column of ones)."""
+    std ``prior_sd`` (``_posterior_regression`` on one column of ones), the mean's variance
+    the noise's and ``coherent``'s, a model's coherent misfit (m^2, ``_coherent_misfit``)."""
     value, covariance = _posterior_regression(values, np.ones((values.size, 1)), np.array([prior_sd]), batches)
-    return float(value[0]), float(covariance[0, 0])
+    if coherent <= 0.0:
+        return float(value[0]), float(covariance[0, 0])
+    data_variance = 1.0 / max(1.0 / covariance[0, 0] - 1.0 / prior_sd ** 2, 1e-300) + coherent
+    variance = 1.0 / (1.0 / data_variance + 1.0 / prior_sd ** 2)
+    return float(values.mean() / data_variance * variance), float(variance)
+
+
+def _less_gain(fall: np.ndarray, read: np.ndarray, gain_sd: float, noise: float | None) -> np.ndarray:
+    """``fall`` less what a channel gain off by its prior's std ``gain_sd`` (1; 0: the gain
+    is known) would leave of it: the simulated reading ``read`` about its mean, fitted
+    under that prior (``noise``: the samples' variance, m^2).  A gain error is the chain's,
+    not a misfit of the model: a true model read through a probe 4 % off leaves 4 % of
+    the fall's motion about its mean (5 um on a fall across half the clearance), which
+    counted as a coherent misfit held its zeros at the prior's centre (a chain-matrix side
+    load, probes 11-17 um off centre and gains of 0.97-1.04: the truth 2.78 floor units,
+    1.25 with the gain's share left out; docs/records.md, "Zeros and drifts").  The mean
+    is untouched: the gain's share of it is the zero's interval's (``widened_for_gains``)."""
+    if gain_sd <= 0.0 or noise is None:
+        return fall
+    about = read - read.mean()
+    share = float(about @ (fall - fall.mean())) / (float(about @ about) + noise / gain_sd ** 2)
+    return fall - share * about
+
+
+def _coherent_misfit(values: np.ndarray, batches: int, noise: float | None) -> float:
+    """The variance (m^2) that a smooth misfit of the model adds to the mean of ``values``
+    (the fall, less the model and the carried terms), counted as ONE piece of evidence:
+    the floor's model of a model-form discrepancy, which acts alike over the early
+    trajectory's span (``fitting.floor``: one unit per early row), so that what a wrong
+    model leaves of the fall says as little of the zero as it says of the physics (as the
+    gains' profile counts a misfit, ``fitting.chain_profile``).  Estimated as the batch
+    means' variance beyond what the noise (``noise``, per sample) gives them; 0 where
+    they are the noise's (a model that explains the fall: its samples set the zero)."""
+    batches = min(batches, values.size // 2)
+    if noise is None or batches < 2:
+        return 0.0
+    return max(long_run_variance(values - values.mean(), batches) - noise, 0.0) * batches / values.size
 
 
 def _posterior_regression(values: np.ndarray, design: np.ndarray, prior_sds: np.ndarray,
@@ -285,61 +339,15 @@ def _posterior_regression(values: np.ndarray, design: np.ndarray, prior_sds: np.
         return np.zeros(design.shape[1]), np.linalg.inv(prior_precision)
     left = _left(design, values)
     widening = (student_t.ppf(0.5 + INTERVAL_LEVEL / 2, dof) / INTERVAL_Z) ** 2
-    sample_variance = max(_long_run_variance(left, batches) * widening, 1e-30)
+    sample_variance = max(long_run_variance(left, batches) * widening, 1e-30)
     precision = design.T @ design / sample_variance + prior_precision
     covariance = np.linalg.inv(precision)
     return covariance @ (design.T @ values) / sample_variance, covariance
 
 
-LEVITATED_BATCH = 25     # samples: the levitated stage's batch means, at least this long (a few times the
-                         # correlation time of what its columns leave: the AMB's motion, a probe's filter)
-LEVITATED_BATCHES = 32   # ... and at most this many (31 degrees of freedom: no Student widening needed)
-
-
 def _left(design: np.ndarray, values: np.ndarray) -> np.ndarray:
     """What a least-squares fit of ``values`` on ``design`` leaves."""
     return values - design @ np.linalg.lstsq(design, values, rcond=None)[0]
-
-
-def _correlation_inflation(left: np.ndarray) -> float:
-    """How much less than independent samples a fit's remainder ``left`` says: its long-run
-    variance over its variance, from batch means (m var(means) / var(samples), batches of
-    m >= LEVITATED_BATCH samples), at least 1.  The levitated samples carry what the
-    nuisance columns do not model (a hum line too weak to be listed, the AMB's own
-    motion, the probe's filter), and counted as white noise it narrowed the drifts'
-    intervals (84 % of them held the truth in the chain matrix, seed 5)."""
-    batches = min(LEVITATED_BATCHES, left.size // LEVITATED_BATCH)
-    if batches < 4:
-        return 1.0
-    return max(_long_run_variance(left, batches) / max(float(np.var(left)), 1e-300), 1.0)
-
-
-def noise_inflation(rate: float, bandwidth: float | None, order: int = 1) -> float:
-    """The long-run variance of the chain's noise over its variance: white noise through
-    the probes' low-pass (the chain's noise model, ``chain.spectrum``), (sum h)^2 / sum h^2
-    of the filter's unit-sample response h; 1 without a low-pass.
-
-    What a drift is read through: a slope over the levitated samples averages the noise
-    over the whole window, so its variance is the noise's at zero frequency, the long-run
-    variance.  Estimated from the levitated remainder alone it comes out low, because the
-    fit on [1, t, the free modes, ...] removed the remainder's own low frequencies: with
-    white noise of 1 um through a second-order 2148 Hz probe at 20 kHz (662 levitated
-    samples, 16 columns) the batch means gave 3.35 where the noise's is 4.65, and the
-    drift's interval held its truth 89.5 % of the time (flat prior, 200 records; a lag
-    model of the remainder, 3.65).  Measured in 0.11.0 (2026-12-24)."""
-    if not bandwidth:
-        return 1.0
-    from .filters import impulse_response   # here: scipy.signal only where a probe low-pass is known
-    h = impulse_response(rate, bandwidth, order)
-    return max(float(np.sum(h)) ** 2 / float(np.sum(h * h)), 1.0)
-
-
-def _long_run_variance(left: np.ndarray, batches: int) -> float:
-    """A sample's variance as ``batches`` batch means of ``left`` tell it: m var(means) for
-    batches of m samples (what white noise's variance is, and more where the samples are
-    correlated)."""
-    means = np.array([part.mean() for part in np.array_split(left, batches)])
-    return float(np.var(means, ddof=1)) * left.size / batches
 
 
 def _scatter(left: np.ndarray, columns: int) -> float:

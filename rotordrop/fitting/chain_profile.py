@@ -27,7 +27,7 @@ correlated over n / n_eff residuals: c = max(1, W^2) n / n_eff, the inflation a
 parameter's interval gets), it holds the x gains at 1.06-1.10 there, and the landscape
 the fits walk is the known gains' again (the joint fit had stopped at 5 floor units).  At
 the truth c ~ 74 and the gains come out at 1.000.  The zeros and drifts stay the
-comparison's (``chain.zeros``, where stated): profiled out of the metric, a zero with a
+comparison's (``chain.zeros``, on the fall): profiled out of the metric, a zero with a
 bearing offset took a missing side load's static shift (docs/records.md).
 """
 from __future__ import annotations

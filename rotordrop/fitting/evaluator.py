@@ -208,7 +208,7 @@ class Evaluator:
         """What the comparison sees through of the record's measurement chain (the JSON's
         ``measurement_chain``, apart from the physics, ``chain.report.chain_summary``):
         the chain the simulations pass through, what of it was measured from the record,
-        the mains hum and the zeros and drifts (where stated) fitted against ``model``'s
+        the mains hum and the zeros and drifts (unless known) fitted against ``model``'s
         simulation (``chain.zeros``), and its channel gains under ``weights`` (default the
         evaluator's floor; none: not fitted; ``gains.reported_gains``)."""
         profiled, gains = {}, None

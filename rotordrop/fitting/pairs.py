@@ -13,10 +13,16 @@ shift).  Whatever share of the excess the first removed, the search:
 2. then, unless a pair is within the floor, fits jointly the pairs among the best
    ``pool`` (the policy's) fitted singles, each from its two singles' fits after a short scan of the
    partner's size on top of the other (``partner_scan``);
-3. restarts a pair along its own scale, as soon as it is fitted, when it is the best so
-   far and ends short of the floor but not far from it (``along_its_scale``: a
-   least-squares fit stops in the first tooth of a comb-like landscape); a pair within
-   the floor ends the search; the best one not within it is polished under its own floor.
+3. then, unless a pair is within the floor, searches the whole catalog again on top of
+   each other best single and fits its best second with it (forward selection from each:
+   the winner can be the imitation and the runner-up the right half; on D07 with its
+   probes' zeros fitted, a bearing offset wins round one by 0.1 floor units and the side
+   load shows only on top of the friction).
+
+At every step a pair is restarted along its own scale as soon as it is fitted, when it is
+the best so far and ends short of the floor but not far from it (``along_its_scale``: a
+least-squares fit stops in the first tooth of a comb-like landscape); a pair within the
+floor ends the search; the best one not within it is polished under its own floor.
 
 Every joint fit takes the failure instant along (``calibrate.joint_candidate``).  Whether
 the partner is *claimed* is the verdict's business (``verdict.decisive``: a pair must
@@ -74,6 +80,16 @@ def best_pair(model, ranked: list[Ranked], evaluator, search: Search):
         pair(first, other_kind, joint_refit)     # an effect beside a mis-set rig parameter (or the reverse)
     for a, b in sorted(combinations(singles, 2), key=lambda p: p[0].whitened ** 2 + p[1].whitened ** 2):
         pair(a, b, pool_pair)
+    for runner_up in [s for s in singles if s is not first]:
+        # the winner can be the imitation and the runner-up the right half, whose partner
+        # shows only on top of it (D07 with its probes' zeros fitted: a bearing offset wins
+        # round one, and a side load is worse than the baseline alone but the truth on top
+        # of the friction): the second round again, on top of each other best single
+        if within_floor():
+            break
+        partner, _ = second_round(runner_up, evaluator, search)
+        if partner is not None:
+            pair(runner_up, partner, joint_refit)
     if best is not None and not within_floor():
         polish(best[1], evaluator, search.log)      # not there yet: go on under the pair's own floor
     return best

@@ -88,10 +88,13 @@ def decisive(ranked, accepted, final, base_whitened: float, count: float, partne
         return False
     if len(accepted) > 1 and not all(p["partner_claimed"] for p in partners):
         return False
-    final_ic = information_criterion(count, final.whitened, final.candidate.size)
     names = {r.name for r in accepted}
-    rivals = [r for r in ranked if r.name not in names]
-    if not rivals:
-        return True
-    rival_ic = min(information_criterion(count, r.whitened, r.candidate.size) for r in rivals)
-    return rival_ic - final_ic >= policy.decisive
+    return not alike(final, [r for r in ranked if r.name not in names], count, policy)
+
+
+def alike(reference, others, count: float, policy: DiagnosisPolicy = DEFAULT_POLICY) -> list:
+    """Those of ``others`` (Ranked) whose information criterion comes within the policy's
+    ``decisive`` of ``reference``'s, or below it, under the same ``count`` (n_eff): the
+    explanations the record cannot tell from ``reference``."""
+    ic = information_criterion(count, reference.whitened, reference.candidate.size)
+    return [r for r in others if information_criterion(count, r.whitened, r.candidate.size) - ic < policy.decisive]

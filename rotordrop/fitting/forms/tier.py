@@ -46,7 +46,7 @@ from ..calibrate import fit_candidate
 from ..floor import information_criterion
 from ..ranking import Ranked, competitive, own_floor
 from ..uncertainty import parameter_uncertainty
-from ..verdict import partner_claimed
+from ..verdict import alike, partner_claimed
 from ...progress import stage
 from .bases import catalog_best, restarted
 from .catalog import FORMS, registered
@@ -86,7 +86,7 @@ def _tier(diagnosis, evaluator, log, forms, visited) -> dict:
         fitted += [{**_fit_orders(form, fresh, evaluator, floor, log, z), "start": "its fresh refit"}
                    for form, _, z, floor in _to_fit(again, fresh, evaluator)]
     proposal, ambiguous = _select(fitted, [b for b in (base, fresh) if b is not None], evaluator, log)
-    catalog_alike = [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]
+    catalog_alike = _catalog_alike(diagnosis, base, evaluator)
     conditional = None
     in_series = [n for n in catalog_alike if proposal is not None and n in proposal["form"].in_series]
     if in_series:
@@ -139,6 +139,25 @@ def _shaped(proposal: dict, bases: list, evaluator, log) -> tuple[dict | None, d
         proposal = {**proposal, "chosen": chosen, "intervals": shape["intervals"], "covariance": shape["covariance"],
                     "nested": nested, "against": against, "excludes_zero": True,
                     "gain_phase": phase_of_gain(chosen, against, evaluator)}
+
+
+def _catalog_alike(diagnosis, base, evaluator) -> list[str]:
+    """The catalog explanations the diagnosis could not tell from ``base``: of those it
+    lists as ambiguous, the singles whose information criterion comes within the policy's
+    decisive of ``base``'s (``verdict.alike``, the test that made it undecided).  A
+    diagnosis is undecided too where a pair's partner fails its nested test, and then it
+    lists its top two without their being alike: the hidden-effect matrix's soft mount at
+    B, read through fitted zeros, ended on the pair bb_offset + mount_stiffness (9.8 floor
+    units, the partner not claimed), and the mount law found on top of the bearing offset
+    (14 -> 0.76, c1 -0.80 for the truth's -0.8) was withheld as conditional on a
+    mount_stiffness that alone left 35.8."""
+    named = [n for n in (getattr(diagnosis, "ambiguous", None) or []) if n != base.name]
+    singles = [r for r in diagnosis.ranking if r.name in named and r.kind != "joint" and np.isfinite(r.whitened)]
+    if not singles:
+        return []
+    floor = base.floor or evaluator.floor_of(base.model)
+    count = floor.effective_count(evaluator.evaluate(base.model).residuals)
+    return [r.name for r in alike(base, singles, count, evaluator.policy)]
 
 
 def conditional_on(proposal: dict, base, catalog_alike: list) -> dict:
