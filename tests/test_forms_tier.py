@@ -243,3 +243,26 @@ def test_only_the_screened_forms_competitive_with_the_best_are_fitted_in_full():
     load, slip = FORM_BY_NAME["friction_vs_load"], FORM_BY_NAME["friction_vs_slip"]
     assert [e[0] for e in _to_fit([(load, 0.73, None, None), (slip, 4.19, None, None)], base, evaluator)] == [load]
     assert [e[0] for e in _to_fit([(load, 0.73, None, None), (slip, 1.2, None, None)], base, evaluator)] == [load, slip]
+
+
+def test_a_first_order_law_only_inside_the_margin_keeps_the_fresh_start(monkeypatch):
+    """forms.tier._found_at_first_order: the fresh start is skipped only where the one-
+    coefficient proposal leaves what a correct model leaves (the policy's correct_model,
+    1 floor unit).  One inside explained but above it may stand in another valley of the
+    same law (D14 read through fitted zeros: c1 0.015 for 0.033 at 2.43 floor units, the
+    truth 0.75), so the tier still restarts; two coefficients never skip it."""
+    import rotordrop.fitting.forms.tier as tier
+    world = SimpleNamespace(policy=DEFAULT_POLICY)
+
+    def proposal(whitened, coefficients=1):
+        part = SimpleNamespace(coordinates=[object()] * coefficients)
+        chosen = SimpleNamespace(whitened=whitened, candidate=SimpleNamespace(parts=[object(), part]))
+        return {"chosen": chosen}
+
+    for whitened, coefficients, found in ((0.8, 1, True), (DEFAULT_POLICY.correct_model, 1, True),
+                                          (2.43, 1, False), (0.8, 2, False)):
+        assert whitened <= DEFAULT_POLICY.explained
+        monkeypatch.setattr(tier, "_select", lambda *args, p=proposal(whitened, coefficients): (p, []))
+        assert tier._found_at_first_order([], None, world) is found, (whitened, coefficients)
+    monkeypatch.setattr(tier, "_select", lambda *args: (None, []))
+    assert tier._found_at_first_order([], None, world) is False

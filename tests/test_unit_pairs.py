@@ -145,3 +145,51 @@ def test_a_pair_at_its_least_squares_answer_is_not_restarted(weak_pair):
     world, ranked, pair = weak_pair
     with ThreadPoolExecutor(1) as threads:
         assert along_its_scale(ModelSpec(), pair, world, Search(Considered(tuple(EFFECTS), ()), threads, quiet)) is None
+
+
+class FrictionCombWorld(CombWorld):
+    """CombWorld with its teeth along the friction alone (the whirl's phase set by mu, the
+    side load only shifting the rotor): scaling both sizes moves the side load off a value
+    the record pins (PIN: its own signature's strength), so only the friction's own scale
+    leaves the tooth."""
+    PIN = 40.0
+
+    def residuals(self, model):
+        values = self.parameters_of(model)
+        along = values["mu"] / 0.1 - 1.0
+        x = np.linspace(0.0, 2 * np.pi, len(self.noise_draw), endpoint=False)
+        comb = self.COMB * 0.08 * np.cos(13 * x) * (1.0 - np.cos(2 * np.pi * along / self.PERIOD))
+        pinned = self.PIN * 0.08 * np.cos(7 * x) * (values["Fy"] / 12.0 - 1.0)
+        return KnownWorld.residuals(self, model) + comb + self.SLOPE * 0.08 * np.sin(17 * x) * along + pinned
+
+
+def test_a_near_miss_whose_teeth_run_along_one_part_is_restarted_along_that_parts_scale():
+    """fitting.pairs.along_its_scale: where every multiple of both sizes scores worse than
+    the stuck pair (the side load pinned, the comb along the friction alone: C03 read
+    through fitted zeros), each part's size is scaled alone, and the fit from the best
+    reaches the truth."""
+    from rotordrop.fitting.calibrate import fit_candidate, joint_candidate
+    from rotordrop.fitting.pairs import _scaled_starts, along_its_scale
+    from rotordrop.fitting.ranking import Ranked
+    world = FrictionCombWorld({"mu": 0.1, "Fy": 12.0})
+    base = ModelSpec()
+    parts = [effect_candidate(base, "contact_friction"), effect_candidate(base, "side_load")]
+    joint = joint_candidate(base, parts, with_offset=True)
+    z_stuck = joint.to_z({"contact_friction": {"mu": 0.08}, "side_load": {"Fx": 0.0, "Fy": 12.0}}, 0.0)
+    stuck = fit_candidate(joint, world, z_stuck, max_nfev=20, weights=world.floor)
+    stuck_whitened = world.whitened(stuck.model)
+    assert DEFAULT_POLICY.explained < stuck_whitened and not DEFAULT_POLICY.is_far(stuck_whitened)
+    assert joint.values(stuck.z)["contact_friction"]["mu"] < 0.087          # it stays in its tooth
+    pair = Ranked(joint, stuck.z, stuck.error, stuck.model, True, whitened=stuck_whitened)
+    pair.floor = world.floor
+    groups = dict(_scaled_starts(pair, DEFAULT_POLICY.near_miss_scales))
+    assert list(groups) == ["its size", "contact_friction's size", "side_load's size"]
+    assert min(world.whitened(joint.model(z)) for z in groups["its size"]) > stuck_whitened   # the old restart fails
+    for z in groups["contact_friction's size"]:      # the other part and the failure instant kept
+        assert np.allclose(z[1:], stuck.z[1:])
+    singles = [Ranked(c, c.off_z(), 1.0, c.model(c.off_z()), True, whitened=50.0) for c in parts]
+    with ThreadPoolExecutor(1) as threads:
+        restarted = along_its_scale(base, (singles, pair), world, Search(Considered(tuple(EFFECTS), ()), threads, quiet))
+    assert restarted is not None and restarted.whitened <= DEFAULT_POLICY.explained
+    assert restarted.parameters["contact_friction"]["mu"] == pytest.approx(0.1, rel=0.02)
+    assert restarted.parameters["side_load"]["Fy"] == pytest.approx(12.0, rel=0.05)

@@ -48,6 +48,7 @@ class JointFitOptions:
     progress: bool = False
     fmu_paths: dict | None = None
     floor_rounds: int = 0         # refits under the floor at the fit, until it stops moving (converged)
+    weigh_at_start: bool = False  # the first fit under the floor at its start (default: at the model's)
 
 
 @dataclass
@@ -130,7 +131,9 @@ def calibrate_campaign(campaign: Campaign, effects=(), parameters=(), start: dic
         z0 = candidate.to_z(start_values(physical, model, start), [m.t_fail_offset for m in aligned])
         if candidate.angles:
             z0 = phase_start(candidate, stacked, z0)
-        fit = fit_candidate(candidate, stacked, np.clip(z0, *candidate.bounds()), max_nfev=options.max_nfev)
+        z0 = np.clip(z0, *candidate.bounds())
+        weights = stacked.floor_of(candidate.model(z0)) if options.weigh_at_start else None
+        fit = fit_candidate(candidate, stacked, z0, max_nfev=options.max_nfev, weights=weights)
         fit, floor = converged(candidate, stacked, fit, options)
         intervals, covariance = parameter_uncertainty(candidate, fit.z, stacked, floor)
         after = stacked.evaluate(fit.model)
@@ -233,7 +236,8 @@ def drop_by_drop(campaign: Campaign, effects=(), parameters=(), evaluators: list
     options = options or JointFitOptions()
     evaluators = evaluators or evaluators_for(campaign, options.workers)
     # as before, the drops' fits draw no bars of their own
-    alone = replace(options, progress=False, floor_rounds=max(options.floor_rounds, DROP_FLOOR_ROUNDS))
+    alone = replace(options, progress=False, floor_rounds=max(options.floor_rounds, DROP_FLOOR_ROUNDS),
+                    weigh_at_start=True)
     with ThreadPoolExecutor(len(evaluators)) as threads:
         return list(threads.map(
             lambda re: calibrate_campaign(replace(campaign, records=[re[0]]), effects, parameters, start,

@@ -98,8 +98,9 @@ def best_pair(model, ranked: list[Ranked], evaluator, search: Search):
 def along_its_scale(model, pair, evaluator, search: Search) -> Ranked | None:
     """A near miss (a pair short of the floor, not far from it) restarted along its own
     scale: both parts' sizes times each of the policy's ``near_miss_scales``, the failure
-    instant kept, scored under the pair's floor; the best of them, if it beats the pair,
-    fitted jointly again.  None if no scale beats it.
+    instant kept, scored under the pair's floor; where none beats the pair, each part's
+    size alone so; the best of them, if it beats the pair, fitted jointly again.  None if
+    no start beats it.
 
     A drop's residuals are periodic in what sets a whirl's or a bounce's phase by the
     record's end, so a pair's landscape is a comb along the sizes that move that phase,
@@ -107,21 +108,35 @@ def along_its_scale(model, pair, evaluator, search: Search) -> Ranked | None:
     (friction 0.15 + side load -15 N), simulated with a rotor basis that moved it by
     round-off (docs/rotor.md), the pair fitted from a bearing offset's round ended
     at mu 0.132, Fx -13.2 N, 3.45 floor units, its teeth ~10 % apart along the pair's
-    scale (1.1x: 2.09, 1.25x: 5.3, the truth 0.90)."""
+    scale (1.1x: 2.09, 1.25x: 5.3, the truth 0.90).  The teeth can run along one part
+    alone: C03 (friction 0.110 + side load -9.9 N) read through fitted zeros ended at mu
+    0.0975, Fy -8.86 N, 3.25; both scaled, the best start scored 3.89, the friction alone
+    x1.1 2.88, and the fit from there reached the truth's 0.77."""
     (first, second), joint = pair
-    candidate, policy = joint.candidate, evaluator.policy
+    policy = evaluator.policy
+    for label, starts in _scaled_starts(joint, policy.near_miss_scales):
+        scores = _scores(joint.candidate, starts, evaluator, joint.floor)
+        best = int(np.argmin(scores))
+        if scores[best] < joint.whitened:
+            search.log(f"{joint.name} restarted at {policy.near_miss_scales[best]:g}x {label} "
+                       f"(whitened {scores[best]:.3g}, was {joint.whitened:.3g})")
+            return _joint_fit(model, (first, second), starts[best], (joint.floor, policy.joint_refit_evaluations),
+                              evaluator, search)
+    return None
+
+
+def _scaled_starts(joint: Ranked, scales) -> list[tuple[str, list]]:
+    """(what is scaled, the starts at each of ``scales``): both parts' sizes, then each
+    part's alone, the other's and the failure instant kept, clipped as a fit clips its start."""
+    candidate = joint.candidate
     physical, off = candidate.physical_z(joint.z), candidate.physical_z(candidate.off_z())
     lo, hi = candidate.bounds()
-    starts = [np.clip(candidate.timed_z(off + scale * (physical - off), candidate.offset(joint.z)), lo, hi)
-              for scale in policy.near_miss_scales]   # clipped as a fit clips its start
-    scores = _scores(candidate, starts, evaluator, joint.floor)
-    best = int(np.argmin(scores))
-    if scores[best] >= joint.whitened:
-        return None
-    search.log(f"{joint.name} restarted at {policy.near_miss_scales[best]:g}x its size "
-               f"(whitened {scores[best]:.3g}, was {joint.whitened:.3g})")
-    return _joint_fit(model, (first, second), starts[best], (joint.floor, policy.joint_refit_evaluations),
-                      evaluator, search)
+    sizes = [part.size for part in candidate.parts]
+    scaled = [("its size", np.ones(physical.size, bool))] + \
+        [(f"{part.name}'s size", np.repeat(np.arange(len(sizes)) == k, sizes)) for k, part in enumerate(candidate.parts)]
+    return [(label, [np.clip(candidate.timed_z(np.where(mask, off + scale * (physical - off), physical),
+                                               candidate.offset(joint.z)), lo, hi) for scale in scales])
+            for label, mask in scaled]
 
 
 def partner_scan(model, first: Ranked, second: Ranked, evaluator) -> np.ndarray:

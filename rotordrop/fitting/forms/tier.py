@@ -190,14 +190,19 @@ def conditional_on(proposal: dict, base, catalog_alike: list) -> dict:
 
 def _found_at_first_order(fitted, base, evaluator) -> bool:
     """Whether the first start already found what a second could only repeat: a form whose
-    single coefficient reaches the floor, passes the nested test against ``base`` and
-    excludes zero (the fewest coefficients there are).  The fresh start exists for a law
-    the first start's local fits cannot reach (on D14 at 0.6.0 they ended at a wrong
-    two-coefficient law); once one coefficient reaches the floor there is nothing more
-    parsimonious to find, and on D14 (0.7.0+) the fresh start cost 45 % of the tier's
-    simulations to end at the same law (c1's interval equal to three digits)."""
+    single coefficient leaves what a correct model leaves (the policy's ``correct_model``),
+    passes the nested test against ``base`` and excludes zero (the fewest coefficients
+    there are).  The fresh start exists for a law the first start's local fits cannot
+    reach (on D14 at 0.6.0 they ended at a wrong two-coefficient law); once one
+    coefficient reaches the floor there is nothing more parsimonious to find, and on D14
+    (0.7.0+) the fresh start cost 45 % of the tier's simulations to end at the same law
+    (c1's interval equal to three digits).  Reaching only the explained margin is not
+    enough: on D14 read through fitted zeros the first start ended in another valley of
+    the same law, c1 0.015 for 0.033 at 2.43 floor units (the truth 0.75, a ridge of 5.1
+    between them), under explained by 0.07, and its next order fitted a wrong curve."""
     proposal, _ = _select(fitted, [base], evaluator, lambda text: None)
-    return proposal is not None and len(proposal["chosen"].candidate.parts[-1].coordinates) == 1
+    return proposal is not None and len(proposal["chosen"].candidate.parts[-1].coordinates) == 1 \
+        and proposal["chosen"].whitened <= evaluator.policy.correct_model
 
 
 def _to_fit(screened: list, base, evaluator) -> list:
