@@ -112,31 +112,44 @@ class CombWorld(KnownWorld):
         return super().residuals(model) + comb + self.SLOPE * 0.08 * np.sin(17 * x) * along
 
 
+def stuck_pair(world, mu, fy):
+    """The friction + side load pair fitted in ``world`` from (mu, Fy), as a Ranked near
+    miss under the world's floor: (the joint candidate, the pair, the two singles)."""
+    from rotordrop.fitting.calibrate import fit_candidate, joint_candidate
+    from rotordrop.fitting.ranking import Ranked
+    base = ModelSpec()
+    parts = [effect_candidate(base, "contact_friction"), effect_candidate(base, "side_load")]
+    joint = joint_candidate(base, parts, with_offset=True)
+    z_stuck = joint.to_z({"contact_friction": {"mu": mu}, "side_load": {"Fx": 0.0, "Fy": fy}}, 0.0)
+    stuck = fit_candidate(joint, world, z_stuck, max_nfev=20, weights=world.floor)
+    whitened = world.whitened(stuck.model)
+    assert DEFAULT_POLICY.explained < whitened and not DEFAULT_POLICY.is_far(whitened)
+    pair = Ranked(joint, stuck.z, stuck.error, stuck.model, True, whitened=whitened)
+    pair.floor = world.floor
+    singles = [Ranked(c, c.off_z(), 1.0, c.model(c.off_z()), True, whitened=50.0) for c in parts]
+    return joint, pair, singles
+
+
+def restarted_to_the_truth(world, pair, singles):
+    """``along_its_scale`` on ``pair``: it reaches the floor at the world's truth."""
+    from rotordrop.fitting.pairs import along_its_scale
+    with ThreadPoolExecutor(1) as threads:
+        restarted = along_its_scale(ModelSpec(), (singles, pair), world,
+                                    Search(Considered(tuple(EFFECTS), ()), threads, quiet))
+    assert restarted is not None and restarted.whitened <= DEFAULT_POLICY.explained
+    assert restarted.parameters["contact_friction"]["mu"] == pytest.approx(0.1, rel=0.02)
+    assert restarted.parameters["side_load"]["Fy"] == pytest.approx(12.0, rel=0.05)   # as the search test above
+
+
 def test_a_near_miss_pair_in_a_comb_is_restarted_along_its_scale_to_the_truth():
     """fitting.pairs.along_its_scale: a pair stuck in the tooth next to the truth (10 %
     short on both sizes, a local minimum of the least squares between the floor and
     far_from_floor) is scored at the policy's multiples of its size and refitted from the
     best: it reaches the floor at the truth; the plain fit from the same point does not."""
-    from rotordrop.fitting.calibrate import fit_candidate, joint_candidate
-    from rotordrop.fitting.pairs import along_its_scale
-    from rotordrop.fitting.ranking import Ranked
     world = CombWorld({"mu": 0.1, "Fy": 12.0})
-    base = ModelSpec()
-    parts = [effect_candidate(base, "contact_friction"), effect_candidate(base, "side_load")]
-    joint = joint_candidate(base, parts, with_offset=True)
-    z_stuck = joint.to_z({"contact_friction": {"mu": 0.09}, "side_load": {"Fx": 0.0, "Fy": 10.8}}, 0.0)
-    stuck = fit_candidate(joint, world, z_stuck, max_nfev=20, weights=world.floor)
-    stuck_whitened = world.whitened(stuck.model)
-    assert DEFAULT_POLICY.explained < stuck_whitened and not DEFAULT_POLICY.is_far(stuck_whitened)
-    assert joint.values(stuck.z)["contact_friction"]["mu"] < 0.097          # it stays in its tooth
-    singles = [Ranked(c, c.off_z(), 1.0, c.model(c.off_z()), True, whitened=50.0) for c in parts]
-    pair = Ranked(joint, stuck.z, stuck.error, stuck.model, True, whitened=stuck_whitened)
-    pair.floor = world.floor
-    with ThreadPoolExecutor(1) as threads:
-        restarted = along_its_scale(base, (singles, pair), world, Search(Considered(tuple(EFFECTS), ()), threads, quiet))
-    assert restarted is not None and restarted.whitened <= DEFAULT_POLICY.explained
-    assert restarted.parameters["contact_friction"]["mu"] == pytest.approx(0.1, rel=0.02)
-    assert restarted.parameters["side_load"]["Fy"] == pytest.approx(12.0, rel=0.05)   # as the search test above
+    joint, pair, singles = stuck_pair(world, 0.09, 10.8)
+    assert joint.values(pair.z)["contact_friction"]["mu"] < 0.097          # it stays in its tooth
+    restarted_to_the_truth(world, pair, singles)
 
 
 def test_a_pair_at_its_least_squares_answer_is_not_restarted(weak_pair):
@@ -168,28 +181,13 @@ def test_a_near_miss_whose_teeth_run_along_one_part_is_restarted_along_that_part
     the stuck pair (the side load pinned, the comb along the friction alone: C03 read
     through fitted zeros), each part's size is scaled alone, and the fit from the best
     reaches the truth."""
-    from rotordrop.fitting.calibrate import fit_candidate, joint_candidate
-    from rotordrop.fitting.pairs import _scaled_starts, along_its_scale
-    from rotordrop.fitting.ranking import Ranked
+    from rotordrop.fitting.pairs import _scaled_starts
     world = FrictionCombWorld({"mu": 0.1, "Fy": 12.0})
-    base = ModelSpec()
-    parts = [effect_candidate(base, "contact_friction"), effect_candidate(base, "side_load")]
-    joint = joint_candidate(base, parts, with_offset=True)
-    z_stuck = joint.to_z({"contact_friction": {"mu": 0.08}, "side_load": {"Fx": 0.0, "Fy": 12.0}}, 0.0)
-    stuck = fit_candidate(joint, world, z_stuck, max_nfev=20, weights=world.floor)
-    stuck_whitened = world.whitened(stuck.model)
-    assert DEFAULT_POLICY.explained < stuck_whitened and not DEFAULT_POLICY.is_far(stuck_whitened)
-    assert joint.values(stuck.z)["contact_friction"]["mu"] < 0.087          # it stays in its tooth
-    pair = Ranked(joint, stuck.z, stuck.error, stuck.model, True, whitened=stuck_whitened)
-    pair.floor = world.floor
+    joint, pair, singles = stuck_pair(world, 0.08, 12.0)
+    assert joint.values(pair.z)["contact_friction"]["mu"] < 0.087          # it stays in its tooth
     groups = dict(_scaled_starts(pair, DEFAULT_POLICY.near_miss_scales))
     assert list(groups) == ["its size", "contact_friction's size", "side_load's size"]
-    assert min(world.whitened(joint.model(z)) for z in groups["its size"]) > stuck_whitened   # the old restart fails
+    assert min(world.whitened(joint.model(z)) for z in groups["its size"]) > pair.whitened   # the old restart fails
     for z in groups["contact_friction's size"]:      # the other part and the failure instant kept
-        assert np.allclose(z[1:], stuck.z[1:])
-    singles = [Ranked(c, c.off_z(), 1.0, c.model(c.off_z()), True, whitened=50.0) for c in parts]
-    with ThreadPoolExecutor(1) as threads:
-        restarted = along_its_scale(base, (singles, pair), world, Search(Considered(tuple(EFFECTS), ()), threads, quiet))
-    assert restarted is not None and restarted.whitened <= DEFAULT_POLICY.explained
-    assert restarted.parameters["contact_friction"]["mu"] == pytest.approx(0.1, rel=0.02)
-    assert restarted.parameters["side_load"]["Fy"] == pytest.approx(12.0, rel=0.05)
+        assert np.allclose(z[1:], pair.z[1:])
+    restarted_to_the_truth(world, pair, singles)

@@ -85,7 +85,7 @@ def _start(form, joint, flagged, campaign, evaluators) -> list[dict]:
     the form's first coefficient moves the constant the catalog's law would need there),
     on the weighted line m_i = a + c1 g_i, its slope clipped into the coefficient's range,
     the line through the drops' weighted centre.  For a friction form g_i = x_i / scale,
-    and the law tilted about the visited range follows (``_best_start`` picks one)."""
+    and the law tilted about the visited range follows (``_ranked_starts`` ranks them)."""
     check = next(c for c in flagged if _built_on(form, c["coordinate"]))
     part, constant = check["coordinate"].split(".", 1)
     values = np.array([d["value"] for d in check["drops"]], float)
@@ -131,18 +131,26 @@ def _start(form, joint, flagged, campaign, evaluators) -> list[dict]:
     return starts
 
 
-def _best_start(form, starts: list, joint, evaluators, log) -> dict:
-    """The start whose models score lowest over the drops (RMS of each drop's whitened error
-    under its evaluator's weights, every drop at its joint fit's offset), all submitted at once."""
+def _ranked_starts(form, starts: list, joint, evaluators, log) -> list[dict]:
+    """``starts`` ranked by how their models score over the drops, lowest first (RMS of
+    each drop's whitened error under its evaluator's weights, every drop at its joint
+    fit's offset), all submitted at once."""
     if len(starts) == 1:
-        return starts[0]
+        return starts
     models = joint.models()
     futures = [[e.submit(m.with_effects(start)) for e, m in zip(evaluators, models)] for start in starts]
     scores = [float(np.sqrt(np.mean([e.score(f.result()) ** 2 for e, f in zip(evaluators, row)]))) for row in futures]
-    best = int(np.argmin(scores))
-    log(f"campaign forms: {form.name}: best of {len(starts)} starts {starts[best]} (whitened {scores[best]:.3g}; "
-        f"the drops' line {scores[0]:.3g})")
-    return starts[best]
+    order = [int(k) for k in np.argsort(scores)]
+    log(f"campaign forms: {form.name}: best of {len(starts)} starts {starts[order[0]]} (whitened "
+        f"{scores[order[0]]:.3g}; the drops' line {scores[0]:.3g})")
+    return [starts[k] for k in order]
+
+
+def _other_valley(form, ranked: list) -> dict | None:
+    """The best of ``ranked`` (starts, best first) whose first coefficient differs from the
+    best's: another tilt of the law, the start of a second fit."""
+    name, first = form.effect_name(1), form.coefficients[0].name
+    return next((s for s in ranked[1:] if s[name][first] != ranked[0][name][first]), None)
 
 
 GAIN_STEP = 1e-3        # relative step of the rig parameter in the law's slope
@@ -163,8 +171,8 @@ def _gain(form, model, key: str, x: float) -> float:
 
 def _try(form, campaign, joint, flagged, evaluators, log) -> dict:
     effects, parameters = _effects_of(joint)
-    start = {**joint.values, **_best_start(form, _start(form, joint, flagged, campaign, evaluators), joint,
-                                           evaluators, log)}
+    ranked = _ranked_starts(form, _start(form, joint, flagged, campaign, evaluators), joint, evaluators, log)
+    start = {**joint.values, **ranked[0]}
     log(f"campaign forms: {form.name} from {start}")
     if form.companion is None:
         # a rig parameter's fit starts at the model's value (``start_of``): the form's start puts it there
@@ -181,6 +189,16 @@ def _try(form, campaign, joint, flagged, evaluators, log) -> dict:
             start[name] = {**start.pop(form.effect_name(order - 1)), form.coefficients[order - 1].name: 0.0}
         fit = calibrate_campaign(campaign, effects + [name], parameters, start=start, evaluators=evaluators,
                                  options=options)
+        other = _other_valley(form, ranked) if order == 1 and fit.whitened > policy.correct_model else None
+        if other is not None:
+            # inside the floor's margin but short of what a correct model leaves: maybe another
+            # valley of the law (forms.tier._found_at_first_order).  On C05-C07 (0.16.0) the best
+            # start (mu 0.068, c1 0.04) ended at 1.63 floor units with a law 21 % off the truth;
+            # the drops' centre a hair apart had picked c1 0.06, and the fit from it reached 0.79
+            again = calibrate_campaign(campaign, effects + [name], parameters, start={**joint.values, **other},
+                                       evaluators=evaluators, options=options)
+            log(f"campaign forms: {name} from {other} -> whitened {again.whitened:.3g}")
+            fit = again if again.whitened < fit.whitened else fit
         drops = ", ".join(f"{d['whitened']:.3g}" for d in fit.drops)
         log(f"campaign forms: {name} -> whitened {fit.whitened:.3g} (drops {drops})")
         fits.append(fit)

@@ -111,7 +111,7 @@ def along_its_scale(model, pair, evaluator, search: Search) -> Ranked | None:
     scale (1.1x: 2.09, 1.25x: 5.3, the truth 0.90).  The teeth can run along one part
     alone: C03 (friction 0.110 + side load -9.9 N) read through fitted zeros ended at mu
     0.0975, Fy -8.86 N, 3.25; both scaled, the best start scored 3.89, the friction alone
-    x1.1 2.88, and the fit from there reached the truth's 0.77."""
+    x1.15 2.87, and the fit from there reached the truth's 0.76."""
     (first, second), joint = pair
     policy = evaluator.policy
     for label, starts in _scaled_starts(joint, policy.near_miss_scales):
