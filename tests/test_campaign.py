@@ -205,3 +205,20 @@ def test_campaign_calibrate_refuses_a_missing_model_and_writes_nothing(drops, ca
     err = capsys.readouterr().err
     assert code == 2 and "none.toml" in err and "not found" in err
     assert not out.exists() and not (drops / "fitted.calibration.json").exists()
+
+
+def test_a_campaign_forms_second_start_is_the_best_of_another_tilt():
+    """campaign.forms._other_valley: of the ranked starts, the best whose first coefficient
+    differs from the best's (another tilt of the law, where a second fit may find the
+    valley the first missed); none where every start shares it."""
+    from rotordrop.campaign.forms import _other_valley
+    from rotordrop.fitting.forms.catalog import FORM_BY_NAME
+    form = FORM_BY_NAME["friction_vs_slip"]
+
+    def start(mu, c1):
+        return {"contact_friction": {"mu": mu}, "friction_vs_slip_1": {"c1": c1}}
+
+    ranked = [start(0.068, 0.04), start(0.070, 0.04), start(0.044, 0.06), start(0.02, 0.08)]
+    assert _other_valley(form, ranked) == start(0.044, 0.06)
+    assert _other_valley(form, ranked[:2]) is None
+    assert _other_valley(form, ranked[:1]) is None
