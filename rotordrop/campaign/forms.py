@@ -191,10 +191,11 @@ def _try(form, campaign, joint, flagged, evaluators, log) -> dict:
                                  options=options)
         other = _other_valley(form, ranked) if order == 1 and fit.whitened > policy.correct_model else None
         if other is not None:
-            # inside the floor's margin but short of what a correct model leaves: maybe another
-            # valley of the law (forms.tier._found_at_first_order).  On C05-C07 (0.16.0) the best
-            # start (mu 0.068, c1 0.04) ended at 1.63 floor units with a law 21 % off the truth;
-            # the drops' centre a hair apart had picked c1 0.06, and the fit from it reached 0.79
+            # short of what a correct model leaves (inside the floor's margin or not): maybe
+            # another valley of the law (as forms.tier._found_at_first_order).  On C05-C07
+            # (0.16.0) the best start (mu 0.068, c1 0.04) ended at 1.63 floor units with a law
+            # 21 % off the truth; the drops' centre a hair apart had picked c1 0.06, and the
+            # fit from it reached 0.79
             again = calibrate_campaign(campaign, effects + [name], parameters, start={**joint.values, **other},
                                        evaluators=evaluators, options=options)
             log(f"campaign forms: {name} from {other} -> whitened {again.whitened:.3g}")

@@ -133,7 +133,8 @@ def _scaled_starts(joint: Ranked, scales) -> list[tuple[str, list]]:
     lo, hi = candidate.bounds()
     sizes = [part.size for part in candidate.parts]
     scaled = [("its size", np.ones(physical.size, bool))] + \
-        [(f"{part.name}'s size", np.repeat(np.arange(len(sizes)) == k, sizes)) for k, part in enumerate(candidate.parts)]
+        [(f"{part.name}'s size", np.repeat(np.arange(len(sizes)) == k, sizes))
+         for k, part in enumerate(candidate.parts)]
     return [(label, [np.clip(candidate.timed_z(np.where(mask, off + scale * (physical - off), physical),
                                                candidate.offset(joint.z)), lo, hi) for scale in scales])
             for label, mask in scaled]

@@ -52,7 +52,7 @@ class DiagnosisPolicy(ChainPolicy):
         1.0, "derived", "the floor's definition (fitting.floor): each residual over its floor, RMS, is ~1 "
         "for a correct model (0.75-0.92 at the development records' truths)",
         "whitened error a fit at the truth leaves: a search that reached explained but not this may "
-        "stand in a local minimum, and keeps its restarts (forms.tier)")
+        "stand in a local minimum, and keeps its restarts (forms.tier, campaign.forms)")
     decisive: float = policy_entry(
         10.0, "derived", "Kass and Raftery (1995), J. Am. Stat. Assoc. 90, 773: 'very strong' evidence",
         "information-criterion (BIC) difference by which a claim beats every rival, and a pair's partner "
