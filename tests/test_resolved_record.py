@@ -58,7 +58,9 @@ class Climbs:
 
 @pytest.fixture
 def climbs():
-    record = short_record("resolved-once")
+    # a friction drop, so that the diagnosis screens, fits and ranks (a clean record stops at
+    # the baseline: with the zeros fitted, in 10 simulations)
+    record = short_record("resolved-once", effects=(("contact_friction", {"mu": 0.1}),))
     counter = Climbs(record.name)
     counter.watch("read the rig", rig_module.load_rig)
     counter.watch("estimate the chain", estimate.effective_chain, on_record_only=True)
@@ -71,7 +73,8 @@ def test_a_diagnosis_resolves_its_record_once(climbs):
     from rotordrop.fitting.diagnose import diagnose
     record, counter = climbs
     diagnosis = diagnose(record, workers=1, limits=False, forms=False, progress=False)
-    assert diagnosis.simulations > 10                       # a real diagnosis ran
+    assert diagnosis.missing_effects == ["contact_friction"]        # a real diagnosis ran
+    assert diagnosis.simulations > 30
     assert counter.counts == Counter({"read the rig": 1, "estimate the chain": 1, "test the hum": 1}), counter.counts
     assert counter.total <= 5
 
