@@ -8,7 +8,7 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from rotordrop.chain import estimate, hum, resolved
+from rotordrop.chain import estimate, hum
 from rotordrop.chain.model import MeasurementChain
 from rotordrop.chain.resolved import ResolvedRecord, resolve
 from rotordrop.model_file import ModelSpec
