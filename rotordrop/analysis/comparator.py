@@ -22,7 +22,6 @@ from ..chain.zeros import (ZeroFit, ZeroPriors, ZeroRows, fit_zeros, levitated_w
                            widened_for_gains, with_zeros)
 from ..chain.resolved import ResolvedRecord, resolve
 from ..chain.spectrum import levitated_until, settling_columns
-from ..confidence import INTERVAL_Z
 from ..levitation import settling_of
 from ..planes import POSITION_COLUMNS
 from ..records import DropRecord
@@ -71,16 +70,19 @@ class Comparator:
         self.hum_lines: HumLines | None = self.case.hum_lines
         self.hum: HumFit | None = None
         self.zeros: ZeroFit | None = None
+        stated = ZeroPriors.of(record, self.rig)
         # the gains are profiled out of the metric, not of the comparison (fitting.chain_profile)
-        self.priors = replace(ZeroPriors.of(record, self.rig), gain=0.0)
-        self._rows = self._zero_rows() if self.priors.profiled else None   # the samples the zeros are fitted on
+        self.priors = replace(stated, gain=0.0)
+        # the samples the zeros are fitted on; the gains' priors say how much of the fall is theirs
+        self._rows = self._zero_rows(stated) if self.priors.profiled else None
         self._frames: dict = {}      # the measured side in the bearing frame, by rounded zeros and drifts
         self._measured_windows = None   # the measured side's window_table in its own frame, once
         self._blocks = None
 
-    def _zero_rows(self) -> ZeroRows:
+    def _zero_rows(self, stated: ZeroPriors) -> ZeroRows:
         """The levitated samples and the fall, with the levitated fit's nuisance columns:
-        the hum's lines, the spin, the free modes (``chain.zeros``)."""
+        the hum's lines, the spin, the free modes (``chain.zeros``), and the stds of the
+        gains ``stated`` leaves open (their share of the fall is not a misfit)."""
         record = self.record
         modes, settled_after = settling_of(record, self.rig)
         levitated = levitated_window(record, settled_after, levitated_until(record))
@@ -90,11 +92,10 @@ class Comparator:
         hum = hum_columns(t, self.hum_lines) if self.hum_lines else np.zeros((t.size, 0))
         free = settling_columns(t, modes, record.t[0], settled_after, self.case.policy.mode_visible)
         chain = self.case.chain
-        gains = ZeroPriors.of(record, self.rig)      # the gains' priors: their share of the fall is not a misfit
         return ZeroRows(levitated, fall, np.column_stack([hum, spin_columns(t, record.speed0), free]),
                         hum.shape[1], self.case.policy.fall_batches,
                         noise_inflation(record.rate, chain.probe_bandwidth, chain.probe_order),
-                        {c: gains.gain / INTERVAL_Z for c in gains.gain_channels})
+                        {c: stated.gain_sd for c in stated.gain_channels})
 
     def with_chain(self, simulated: DropRecord) -> tuple[DropRecord, Prepared, DropFeatures]:
         """The comparison's two sides for ``simulated``: (``simulated`` with the record's

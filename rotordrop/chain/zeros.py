@@ -86,6 +86,11 @@ class ZeroPriors:
         return () if self.gain <= 0.0 else tuple(c for c in POSITION_COLUMNS if c not in self.known_gains)
 
     @property
+    def gain_sd(self) -> float:
+        """The std (1) of the prior of each fitted channel gain: its 95 % half-width over z."""
+        return self.gain / INTERVAL_Z
+
+    @property
     def fall_parameters(self) -> int:
         """How many of them are fitted on the metric's own samples (the gains, profiled out
         of the metric, and the zeros, on the fall; the drifts and the hum come from the

@@ -192,7 +192,7 @@ def measured_profile(evaluator, model, floor) -> ChainProfile | None:
                 - _reread(evaluator, model, names, -step * np.eye(len(names))[k])) / (2.0 * step)
                for k in range(len(names))]
     return ChainProfile(tuple(names), np.array(columns).T, np.asarray(floor.variance, float),
-                        np.full(len(names), priors.gain / INTERVAL_Z), floor.unprofiled_count)
+                        np.full(len(names), priors.gain_sd), floor.unprofiled_count)
 
 
 GAIN_SECANT = 0.5    # of the gain's prior 95 % half-width: the central secant's half-span, the gains' middle range
